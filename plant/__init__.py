@@ -1,4 +1,5 @@
-"""The plant: an M365-class e-scooter with a supercapacitor bank, its rider and its sensors.
+"""The plant: an M365-class e-scooter with a supercapacitor bank, its rider and its sensors,
+and the published studies' cars.
 
 One module per part, composed by ``scooter.Scooter``:
 
@@ -13,4 +14,11 @@ One module per part, composed by ``scooter.Scooter``:
 - ``sensors``: ACS712, dividers, ADS1015 round robin, Hall timer, handlebar ESP32 ADC
 - ``energy``: the energy ledger and its balance check
 - ``profile``, ``rider``: speed profiles and the riders that follow them or play phases
+
+The studies' cars (REFERENCE sections 2 to 4) are composed from the same kind of parts:
+
+- ``single_wheel``: lumped wheel on a tyre curve, DC machine, ideal boost, friction brake
+- ``two_axle``: point mass on two axles, two motors, tyre forces in (the AWD study)
+- ``tyre``, ``wheel``, ``longitudinal``, ``dc_machine``, ``boost``, ``friction_brake``: their parts
+- ``ledger``: joules per named flow, the studies' energy ledger
 """

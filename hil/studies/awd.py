@@ -50,15 +50,47 @@ absent auxiliary load.
 from __future__ import annotations
 
 import math
-from typing import Any, Callable, Optional, Sequence
+from typing import Any, Callable, NamedTuple, Optional, Sequence
 
+from firmware.brake_distribution import distribute
 from plant import longitudinal
+from plant.two_axle import motor_force_capacity_n, road_load_n
 
 from .common import Ledger, Row, add_panel, add_trace, balance_row, check, tree_for
-from .two_axle import brake_split, coast_force_n, motor_force_capacity_n
 
 STUDY = "awd"
 PRESET = "awd-regen"
+
+
+class BrakeSplit(NamedTuple):
+    regen_n: float  # front motor, at the tyre
+    front_friction_n: float
+    rear_friction_n: float
+
+
+def coast_force_n(tree: Any, mode: str, v: float) -> float:
+    """The front motor's force with the pedal released in ``mode`` at speed ``v``: M a - R(v)."""
+    p = tree.plant
+    m = p.vehicle.mass_kg + p.vehicle.rider_mass_kg
+    a = p.study.coast_low_decel_mps2 if mode == "LOW" else p.study.coast_high_decel_mps2
+    return max(0.0, m * a - road_load_n(tree, v))
+
+
+def brake_split(tree: Any, mode: str, speed_mps: float, brake_n: float,
+                capacity_n: float) -> BrakeSplit:
+    """Split a braking demand ``brake_n`` (N, >= 0) at ``speed_mps``: the coast mode's
+    regeneration first (its budget ``coast_force_n``, within one motor's ``capacity_n``),
+    friction beyond it over the axles by curve I and beta (``firmware.brake_distribution``)."""
+    p = tree.plant
+    vc, ax = p.vehicle, p.axles
+    budget = min(coast_force_n(tree, mode, speed_mps), capacity_n)
+    regen = min(max(0.0, brake_n), budget)
+    if brake_n <= regen:
+        return BrakeSplit(regen, 0.0, 0.0)
+    f = distribute(brake_n - regen, vc.mass_kg + vc.rider_mass_kg, ax.cg_to_front_m,
+                   ax.cg_to_rear_m, ax.cg_height_m, 0.0, 0.0, p.study.hydraulic_front_ratio,
+                   vc.gravity_mps2)
+    return BrakeSplit(regen, f.front_friction_n, f.rear_friction_n)
 
 
 def rated_capacity_n(tree: Any) -> float:

@@ -55,7 +55,7 @@ from firmware.speed_loop import PiState, pi_step
 
 from .common import (Row, add_panel, add_published, add_trace, balance_row, columns, thin,
                      tree_for)
-from .single_wheel import SingleWheelCar
+from plant.single_wheel import SingleWheelCar
 
 STUDY = "ev_speed_pi"
 PRESET = "ev-speed-pi"

@@ -5,13 +5,13 @@ AWD presets have no CAN firmware node (their controllers are the studies' laws, 
 scooter's frames), so the ride runs in one process on the same plant code the studies use, with
 the firmware's laws where the study has one. Lever positions are fractions of full travel:
 
-* ``single_wheel`` (``ev-speed-pi``, ``ev-iswara``, ``hev-brake``; ``single_wheel.SingleWheelCar``):
+* ``single_wheel`` (``ev-speed-pi``, ``ev-iswara``, ``hev-brake``; ``plant.single_wheel.SingleWheelCar``):
   throttle = that fraction of the DC machine's current limit; brake = that fraction of the
   friction brake's full torque (1.5 Kc Kb) as a wheel braking-torque request, regenerated
   first within the machine's limit, the rest by the friction brake; with
   ``study.brake_slip_control`` the request first passes the firmware's ``SlipController``
   (target ``study.target_slip``), as in the HEV study.
-* ``two_axle`` (``awd-regen``): see ``two_axle.TwoAxleCar``.
+* ``two_axle`` (``awd-regen``; ``plant.two_axle.TwoAxleCar``): see ``_TwoAxle``.
 
 It writes ``signals.csv`` (at ``record_hz``), ``summary.json`` (energies by flow and
 ``energy_balance_error_pct``) and ``run.png``, like a scooter run minus the bus.
@@ -41,7 +41,7 @@ class _SingleWheel:
     """Phase commands to wheel-torque demands on ``SingleWheelCar``."""
 
     def __init__(self, tree: Any):
-        from .single_wheel import SingleWheelCar
+        from plant.single_wheel import SingleWheelCar
 
         self.car = SingleWheelCar(tree)
         st, tc = tree.plant.study, tree.plant.tyre
@@ -75,12 +75,46 @@ class _SingleWheel:
                 "soc_pct": s.soc_pct, "wheel_speed_radps": s.wheel_speed_radps, "slip": s.slip}
 
 
-def _car(tree: Any) -> Any:
-    if tree.plant.layout == "single_wheel":
-        return _SingleWheel(tree)
-    from .two_axle import TwoAxleCar
+class _TwoAxle:
+    """Phase commands to tyre forces on ``TwoAxleCar``: the throttle is that fraction of both
+    motors' capacity at this speed, shared equally; with it released the coast mode's
+    regeneration (``awd.coast_force_n``, front motor) applies; the brake adds that fraction of
+    M g (full pedal: 1 g) to the braking demand. The demand is split by ``awd.brake_split``:
+    the mode's regeneration first, so with the throttle released the pedal's part is friction."""
 
-    return TwoAxleCar(tree)
+    PEDAL_FULL_DECEL_G = 1.0
+
+    def __init__(self, tree: Any):
+        from plant.two_axle import TwoAxleCar
+
+        self.car = TwoAxleCar(tree)
+        self.tree = tree
+        self.mode = tree.plant.study.coast_mode
+        self.step_s = self.car.step_s
+        self.ledger = self.car.ledger
+
+    @property
+    def speed_mps(self) -> float:
+        return self.car.v
+
+    def step(self, throttle: float, brake: float, grade_pct: float) -> dict[str, float]:
+        from .awd import BrakeSplit, brake_split, coast_force_n
+
+        car, tree = self.car, self.tree
+        v0 = car.v
+        cap = car.motor_capacity_n()
+        split = BrakeSplit(0.0, 0.0, 0.0)
+        if v0 > 0.0:
+            vc = tree.plant.vehicle
+            pedal = car.mass_kg * vc.gravity_mps2 * self.PEDAL_FULL_DECEL_G * brake
+            coast = 0.0 if throttle > 0.0 else min(coast_force_n(tree, self.mode, v0), cap)
+            if pedal + coast > 0.0:
+                split = brake_split(tree, self.mode, v0, pedal + coast, cap)
+        return car.step(throttle * 2.0 * cap, *split, grade_pct)
+
+
+def _car(tree: Any) -> Any:
+    return (_SingleWheel if tree.plant.layout == "single_wheel" else _TwoAxle)(tree)
 
 
 def ride(scenario: Any, out_dir: Path, record_hz: float,

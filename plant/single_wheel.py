@@ -15,13 +15,12 @@ from __future__ import annotations
 
 from typing import Any, NamedTuple
 
-from plant import boost, longitudinal, tyre
-from plant.battery import ConstantVoltageBattery
-from plant.dc_machine import DcMachine
-from plant.friction_brake import FrictionBrake
-from plant.wheel import Wheel
-
-from .common import Ledger
+from . import boost, longitudinal, tyre
+from .battery import ConstantVoltageBattery
+from .dc_machine import DcMachine
+from .friction_brake import FrictionBrake
+from .ledger import Ledger
+from .wheel import Wheel
 
 
 class CarStep(NamedTuple):
