@@ -138,6 +138,41 @@ def build_parser() -> argparse.ArgumentParser:
                         help="preset name or vehicle TOML path (default: m365-bench)")
     reproduce.add_parser(sub)
 
+    rep = sub.add_parser(
+        "replay", formatter_class=argparse.RawDescriptionHelpFormatter,
+        help="feed a recorded bus log or bench CSV to the firmware and compare its commands",
+        description="Replay a recording into the firmware core (no plant): a bus log (candump -L "
+                    ".log, Vector .asc or .blf, e.g. a run's bus.log or a bench capture) or a "
+                    "bench CSV. The firmware steps once per recorded SENSOR_ADC, as in lock-step, "
+                    "and each ESC_CMD it sends is compared with the recorded one. A lock-step "
+                    "run's bus.log replays bit for bit; a firmware change shows where its "
+                    "commands start to differ. Writes replay.csv (replayed and recorded commands "
+                    "per step), bus.log (the replayed session), summary.json and replay.png.",
+        epilog="bench CSV columns: t_s, then per input its raw counts or its physical value\n"
+               "  bus_current_counts | bus_current_a          battery_voltage_counts | battery_voltage_v\n"
+               "  supercap_voltage_counts | supercap_voltage_v supercap_current_counts | supercap_current_a\n"
+               "  hall_period_us | speed_mps                  throttle_counts | throttle (0..1)\n"
+               "  brake_counts | brake (0..1)\n"
+               "optional: hall_edges, speed_target_mps (sends SPEED_TARGET), and the recorded\n"
+               "  motor_current_cmd_a, supercap_switch, supercap_current_cmd_a to compare with.\n"
+               "Physical values go through the vehicle's sensor chain (ACS712, dividers, ADS1015,\n"
+               "Hall timing, handlebar ADC) without noise. A run's signals.csv is a bench CSV.")
+    rep.add_argument("recording", type=Path, metavar="RECORDING",
+                     help="bus log (.log, .asc, .blf) or bench CSV (.csv)")
+    rep.add_argument("--scenario", default=None, metavar="S",
+                     help="scenario whose vehicle's firmware is replayed (default: the one named "
+                          "in a summary.json beside the recording, else m365-urban)")
+    rep.add_argument("--set", action="append", default=[], metavar="NAME=VALUE", dest="overrides",
+                     help="override a firmware parameter for the replay (repeatable); with a "
+                          "summary.json beside the recording its overrides come first")
+    rep.add_argument("--out", type=Path, default=None, metavar="DIR",
+                     help="output folder (default: runs/replay-<recording>-<timestamp>/)")
+    rep.add_argument("--duration", type=float, default=None, metavar="S",
+                     help="replay only the recording's first S seconds (default: all of it)")
+    rep.add_argument("--check", action="store_true",
+                     help="exit 1 when any recorded command differs from the replayed one")
+    rep.add_argument("--no-progress", action="store_true", help="no progress display")
+
     split = sub.add_parser(
         "split-report", help="battery peak and RMS current per ionistor split strategy",
         description="Ride a scenario in SIL once without the bank and once per "
@@ -302,6 +337,68 @@ def cmd_node(args: argparse.Namespace) -> int:
     return 0 if status == "completed" else 1
 
 
+def cmd_replay(args: argparse.Namespace) -> int:
+    from .replay import LOG_SUFFIXES, format_summary, replay
+    from .scenario import load_scenario
+
+    recording: Path = args.recording
+    if not recording.is_file():
+        raise UserError(f"no such recording: {recording}")
+    if recording.suffix.lower() not in (*LOG_SUFFIXES, ".csv"):
+        raise UserError(f"{recording}: expected a bus log (.log, .asc, .blf) or a bench CSV (.csv)")
+    ref, overrides = args.scenario, list(args.overrides)
+    beside = recording.parent / "summary.json"
+    if ref is None and beside.is_file():
+        try:
+            recorded = json.loads(beside.read_text())
+            ref = str(recorded["scenario"])
+            overrides = [str(x) for x in recorded.get("overrides", [])] + overrides
+        except (ValueError, KeyError, TypeError) as exc:
+            raise UserError(f"cannot read the run's scenario: {exc}", str(beside)) from None
+        print(f"regen-hil: replaying into the firmware of scenario {ref} (from {beside})",
+              file=sys.stderr)
+    scenario = load_scenario(ref or "m365-urban", tuple(overrides))
+    if scenario.tree.plant.layout != "scooter":
+        raise UserError(f"vehicle {scenario.vehicle!r}: only the scooter firmware talks CAN, "
+                        "so only it replays")
+    if args.duration is not None and args.duration <= 0:
+        raise UserError("--duration must be a positive number of seconds")
+    total_s = args.duration
+    if recording.suffix.lower() == ".csv":
+        from .replay import bench_rows
+
+        table = bench_rows(recording)  # every field checked before any output exists
+        length = table[-1][1]["t_s"]
+        total_s = length if total_s is None else min(total_s, length)
+    out = _out_dir(args.out, f"replay-{recording.stem}")
+    out.mkdir(parents=True, exist_ok=True)
+    bar = None
+    if not args.no_progress:
+        from tqdm import tqdm
+
+        bar = tqdm(total=None if total_s is None else round(total_s, 1), unit="sim s",
+                   desc="replaying", disable=None)
+
+    def progress(done_s: float) -> None:
+        if bar is not None:
+            bar.update(round(done_s, 1) - bar.n)
+
+    try:
+        summary = replay(recording, scenario, out, progress, args.duration)
+    except UserError:
+        import shutil
+
+        shutil.rmtree(out, ignore_errors=True)  # a bad recording leaves no partial output
+        raise
+    finally:
+        if bar is not None:
+            bar.close()
+    print(format_summary(summary, out))
+    if summary["status"] != "completed":
+        return 1
+    return 1 if args.check and summary["commands_differing"] else 0
+
+
 def cmd_split_report(args: argparse.Namespace) -> int:
     from .scenario import load_scenario
     from .split_report import format_table, split_report
@@ -359,6 +456,8 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
             return cmd_params(args)
         if args.command == "reproduce":
             return reproduce.main(args)
+        if args.command == "replay":
+            return cmd_replay(args)
         if args.command == "split-report":
             return cmd_split_report(args)
         parser.print_help()

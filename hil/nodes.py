@@ -321,7 +321,7 @@ class PlantNode:
                 self.fw_faults, self.cmd.motor_current_cmd_a, int(self.cmd.supercap_switch_closed),
                 self.cmd.supercap_current_cmd_a,
                 self.profile.at(self.t_s)[0] if self.profile is not None else math.nan,
-                self.grade_pct]
+                self.grade_pct, s.bus_current_a]
 
     def _next(self, name: str) -> int:
         value = self._tx_counter[name]
@@ -360,4 +360,4 @@ COLUMNS = ["t_s", "speed_mps", "distance_m", "accel_mps2", "throttle", "brake",
            "motor_current_a", "motor_torque_nm", "battery_current_a", "supercap_current_a",
            "battery_voltage_v", "supercap_voltage_v", "soc_pct", "state", "fault_bits",
            "motor_current_cmd_a", "supercap_switch", "supercap_current_cmd_a", "target_speed_mps",
-           "grade_pct"]
+           "grade_pct", "bus_current_a"]

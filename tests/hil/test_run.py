@@ -154,11 +154,13 @@ def test_malformed_scenario_file_exits_2_naming_its_line(tmp_path):
 
 
 def test_help_of_every_subcommand_says_what_it_writes():
-    for args in (["run"], ["sil"], ["node"], ["dbc", "check"], ["params"]):
+    for args in (["run"], ["sil"], ["node"], ["dbc", "check"], ["params"], ["replay"]):
         result = run_cli(*args, "--help")
         assert result.returncode == 0
         assert "usage: regen-hil" in result.stdout
     assert "bus.log" in run_cli("run", "--help").stdout
+    replay_help = run_cli("replay", "--help").stdout
+    assert "replay.csv" in replay_help and "bus_current_counts | bus_current_a" in replay_help
 
 
 def test_params_lists_every_parameter_with_unit_and_meaning():
@@ -238,3 +240,21 @@ def test_the_readme_inspection_commands_read_a_bus_log(tmp_path):
                              env={**os.environ, "MPLBACKEND": "Agg"})
     assert plotted.returncode == 0, plotted.stderr
     assert png.stat().st_size > 10_000
+
+
+def test_the_two_process_bus_log_replays_into_the_firmware_bit_for_bit(udp_run, tmp_path):
+    """`regen-hil replay` feeds the recorded plant frames to the firmware core: a lock-step
+    run's log gives back every recorded ESC_CMD byte for byte; a changed firmware does not."""
+    same, changed = tmp_path / "same", tmp_path / "changed"
+    assert main(["replay", str(udp_run / "bus.log"), "--duration", "8", "--check",
+                 "--out", str(same), "--no-progress"]) == 0
+    s = read_summary(same)
+    assert s["steps"] == 4000 and s["commands_compared"] == 4000
+    assert s["commands_byte_identical"] == 4000 and s["link"]["crc_errors"] == 0
+    assert len(decode_log(same / "bus.log")) > 8000  # the replayed session, decodable
+    assert main(["replay", str(udp_run / "bus.log"), "--duration", "8", "--check",
+                 "--set", "firmware.max_drive_current_a=20", "--out", str(changed),
+                 "--no-progress"]) == 1
+    c = read_summary(changed)
+    assert c["commands_differing"] > 0 and 0.0 < c["first_difference_s"] < 8.0
+    assert c["max_current_difference_a"] == pytest.approx(5.0, abs=0.06)  # 25 A vs 20 A cap

@@ -1,0 +1,87 @@
+"""`regen-hil replay` of bench CSVs: physical values through the sensor chain, raw counts,
+and bad input (the bus-log replay of a real two-process run is in test_run.py)."""
+
+import json
+
+import pytest
+
+from hil.cli import main
+from hil.replay import BENCH_INPUTS
+
+COUNTS_HEADER = "t_s," + ",".join(c for _, c, _p in BENCH_INPUTS)
+
+
+@pytest.fixture(scope="module")
+def sil_ride(tmp_path_factory):
+    out = tmp_path_factory.mktemp("ride") / "run"
+    assert main(["sil", "--duration", "8", "--out", str(out), "--no-progress"]) == 0
+    return out
+
+
+def summary(out):
+    return json.loads((out / "summary.json").read_text())
+
+
+def test_a_runs_signals_csv_replays_close_to_its_commands(sil_ride, tmp_path):
+    """signals.csv is a bench CSV in physical units; without the ride's sensor noise and ADC
+    timing the replayed commands are close to the recorded ones, not equal."""
+    out = tmp_path / "replay"
+    assert main(["replay", str(sil_ride / "signals.csv"), "--out", str(out),
+                 "--no-progress"]) == 0
+    s = summary(out)
+    assert s["kind"] == "bench CSV" and s["commands_compared"] == s["steps"] > 3900
+    assert s["commands_matching"] >= 0.8 * s["commands_compared"]
+    assert 0.0 < s["max_current_difference_a"] < 1.0
+    assert s["fault_steps"] == 0
+    for name in ("replay.csv", "bus.log", "replay.png"):
+        assert (out / name).stat().st_size > 0
+
+
+def test_raw_counts_go_to_the_firmware_as_they_are(tmp_path):
+    """A bench log in ADC counts at 6.144 V full scale: 0 A on both ACS712s (2.5 V: 833),
+    40 V on both dividers (battery 256/2456: 1390; bank 200/2400: 1111), a stopped wheel and
+    released levers: the firmware arms (INIT -> IDLE) and commands no current."""
+    csv_path = tmp_path / "bench.csv"
+    rows = [COUNTS_HEADER] + [f"{t / 10:.1f},833,1390,1111,833,65535,662,662" for t in range(11)]
+    csv_path.write_text("\n".join(rows) + "\n")
+    out = tmp_path / "replay"
+    assert main(["replay", str(csv_path), "--out", str(out), "--no-progress"]) == 0
+    s = summary(out)
+    assert s["commands_compared"] == 0 and s["fault_steps"] == 0 and s["steps"] == 501
+    lines = (out / "replay.csv").read_text().splitlines()
+    last = dict(zip(lines[0].split(","), lines[-1].split(",")))
+    assert last["state"] == "1" and float(last["motor_current_cmd_a"]) == 0.0
+
+
+@pytest.mark.parametrize("text, fragment", [
+    (COUNTS_HEADER + "\n0,825,542,542,825,65535,662,662\n0.1,825,5x2,542,825,65535,662,662\n",
+     "bench.csv:3: field battery_voltage_counts: '5x2' is not a number"),
+    ("t_s,speed_mps\n0,1\n", "bench.csv:1: no bus current column"),
+    (COUNTS_HEADER + "\n0.2,825,542,542,825,65535,662,662\n0.1,825,542,542,825,65535,662,662\n",
+     "bench.csv:3: field t_s: 0.1 does not increase"),
+    (COUNTS_HEADER + "\n0,825,542\n", "bench.csv:2: 3 fields, the header has 8"),
+])
+def test_a_bad_bench_csv_exits_2_naming_line_and_field_and_writes_nothing(tmp_path, capsys, text,
+                                                                         fragment):
+    csv_path = tmp_path / "bench.csv"
+    csv_path.write_text(text)
+    out = tmp_path / "replay"
+    assert main(["replay", str(csv_path), "--out", str(out), "--no-progress"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert fragment in err and len(err.splitlines()) == 1
+    assert not out.exists()
+
+
+@pytest.mark.parametrize("name, text, fragment", [
+    ("bus.log", "(0.000000) can0 110#0011223344\n\nthis is not a candump line\n",
+     "bus.log:3: not a readable bus log"),
+    ("bus.log", "(0.000000) can0 120#00112233\n", "bus.log: no SENSOR_ADC frame in it"),
+])
+def test_an_unreadable_bus_log_exits_2_and_writes_nothing(tmp_path, capsys, name, text, fragment):
+    log = tmp_path / name
+    log.write_text(text)
+    out = tmp_path / "replay"
+    assert main(["replay", str(log), "--out", str(out), "--no-progress"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert fragment in err and len(err.splitlines()) == 1
+    assert not out.exists()
