@@ -34,7 +34,7 @@ from plant import sensors as S
 
 from . import codec as C
 from .errors import UserError
-from .nodes import FirmwareNode, Frame
+from .nodes import FirmwareNode, Frame, send_every
 from .recorder import BusLog, SignalRecorder
 from .scenario import Scenario
 
@@ -154,7 +154,7 @@ class _Sensing:
                                                sc.battery_divider_bottom_ohm),
                            S.divider_front_end(sc.bank_divider_top_ohm, sc.bank_divider_bottom_ohm),
                            S.acs712_front_end(sc))
-        gear = getattr(p.drivetrain, "gear_ratio", 1.0) or 1.0
+        gear = p.drivetrain.gear_ratio
         # Hall edges per metre travelled: the sensors turn with the motor shaft.
         self.edges_per_m = (p.motor.pole_pairs * sc.hall_edges_per_electrical_rev * gear
                             / (2.0 * math.pi * p.vehicle.wheel_radius_m))
@@ -180,8 +180,6 @@ def read_bench_csv(path: Path, tree: Any, codec: C.Codec) -> Iterator[Step]:
     table = rows[1:]
     sensing = _Sensing(tree)
     counters = {C.SENSOR_ADC: 0, C.WHEEL_SPEED: 0, C.RIDER_INPUT: 0, C.SPEED_TARGET: 0}
-    from .nodes import send_every
-
     rider_every = send_every(codec, C.RIDER_INPUT, period)
     target_every = send_every(codec, C.SPEED_TARGET, period)
 

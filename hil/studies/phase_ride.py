@@ -37,25 +37,32 @@ COLUMNS = ("t_s", "speed_mps", "distance_m", "throttle", "brake", "grade_pct",
            "wheel_speed_radps", "slip")
 
 
-class _SingleWheel:
+class _Adapter:
+    """Lever positions to a study car's actuators; the car's step, speed and ledger."""
+
+    def __init__(self, car: Any):
+        self.car = car
+        self.step_s = car.step_s
+        self.ledger = car.ledger
+
+    @property
+    def speed_mps(self) -> float:
+        return float(self.car.v)
+
+
+class _SingleWheel(_Adapter):
     """Phase commands to wheel-torque demands on ``SingleWheelCar``."""
 
     def __init__(self, tree: Any):
         from plant.single_wheel import SingleWheelCar
 
-        self.car = SingleWheelCar(tree)
+        super().__init__(SingleWheelCar(tree))
         st, tc = tree.plant.study, tree.plant.tyre
         self.radius_m = tree.plant.vehicle.wheel_radius_m
         self.slip: Optional[SlipController] = None
         if st.brake_slip_control:
             self.slip = SlipController(st.slip_kp_nm, st.slip_ki_nm_per_s, st.target_slip, 0.0,
                                        self.car.brake_full_nm, tc.slip_eps_mps)
-        self.step_s = self.car.step_s
-        self.ledger = self.car.ledger
-
-    @property
-    def speed_mps(self) -> float:
-        return self.car.v
 
     def step(self, throttle: float, brake: float, grade_pct: float) -> dict[str, float]:
         car = self.car
@@ -75,7 +82,7 @@ class _SingleWheel:
                 "soc_pct": s.soc_pct, "wheel_speed_radps": s.wheel_speed_radps, "slip": s.slip}
 
 
-class _TwoAxle:
+class _TwoAxle(_Adapter):
     """Phase commands to tyre forces on ``TwoAxleCar``: the throttle is that fraction of both
     motors' capacity at this speed, shared equally; with it released the coast mode's
     regeneration (``awd.coast_force_n``, front motor) applies; the brake adds that fraction of
@@ -87,15 +94,9 @@ class _TwoAxle:
     def __init__(self, tree: Any):
         from plant.two_axle import TwoAxleCar
 
-        self.car = TwoAxleCar(tree)
+        super().__init__(TwoAxleCar(tree))
         self.tree = tree
         self.mode = tree.plant.study.coast_mode
-        self.step_s = self.car.step_s
-        self.ledger = self.car.ledger
-
-    @property
-    def speed_mps(self) -> float:
-        return self.car.v
 
     def step(self, throttle: float, brake: float, grade_pct: float) -> dict[str, float]:
         from .awd import BrakeSplit, brake_split, coast_force_n
