@@ -169,6 +169,16 @@ def build_parser() -> argparse.ArgumentParser:
                      help="output folder (default: runs/replay-<recording>-<timestamp>/)")
     rep.add_argument("--duration", type=float, default=None, metavar="S",
                      help="replay only the recording's first S seconds (default: all of it)")
+    rep.add_argument("--interface", default=None, metavar="I",
+                     help="replay over this python-can bus (udp_multicast, socketcan, virtual) in "
+                          "lock-step, the firmware as its own node process; default: no bus, "
+                          "the firmware in this process")
+    rep.add_argument("--channel", default=None, metavar="C",
+                     help="bus channel (default: a private one per replay; with "
+                          "--external-firmware the node default, as `regen-hil node`)")
+    rep.add_argument("--external-firmware", action="store_true",
+                     help="start no firmware node: the one already on the bus answers "
+                          "(another `regen-hil node firmware`, a tool, a real controller)")
     rep.add_argument("--check", action="store_true",
                      help="exit 1 when any recorded command differs from the replayed one")
     rep.add_argument("--no-progress", action="store_true", help="no progress display")
@@ -338,7 +348,7 @@ def cmd_node(args: argparse.Namespace) -> int:
 
 
 def cmd_replay(args: argparse.Namespace) -> int:
-    from .replay import LOG_SUFFIXES, format_summary, replay
+    from .replay import LOG_SUFFIXES, BusFirmware, format_summary, replay
     from .scenario import load_scenario
 
     recording: Path = args.recording
@@ -346,6 +356,8 @@ def cmd_replay(args: argparse.Namespace) -> int:
         raise UserError(f"no such recording: {recording}")
     if recording.suffix.lower() not in (*LOG_SUFFIXES, ".csv"):
         raise UserError(f"{recording}: expected a bus log (.log, .asc, .blf) or a bench CSV (.csv)")
+    if args.duration is not None and args.duration <= 0:
+        raise UserError("--duration must be a positive number of seconds")
     ref, overrides = args.scenario, list(args.overrides)
     beside = recording.parent / "summary.json"
     if ref is None and beside.is_file():
@@ -357,34 +369,43 @@ def cmd_replay(args: argparse.Namespace) -> int:
             raise UserError(f"cannot read the run's scenario: {exc}", str(beside)) from None
         print(f"regen-hil: replaying into the firmware of scenario {ref} (from {beside})",
               file=sys.stderr)
-    scenario = load_scenario(ref or "m365-urban", tuple(overrides))
+    ref = ref or "m365-urban"
+    scenario = load_scenario(ref, tuple(overrides))
     if scenario.tree.plant.layout != "scooter":
         raise UserError(f"vehicle {scenario.vehicle!r}: only the scooter firmware talks CAN, "
                         "so only it replays")
-    if args.duration is not None and args.duration <= 0:
-        raise UserError("--duration must be a positive number of seconds")
-    total_s = args.duration
-    if recording.suffix.lower() == ".csv":
-        from .replay import bench_rows
-
-        table = bench_rows(recording)  # every field checked before any output exists
-        length = table[-1][1]["t_s"]
-        total_s = length if total_s is None else min(total_s, length)
+    channel = ""
+    if args.interface is not None:
+        busmod.check_interface(args.interface)
+        channel = args.channel or (busmod.default_channel(args.interface, None)
+                                   if args.external_firmware
+                                   else busmod.private_channel(args.interface))
+        busmod.open_bus(args.interface, channel).shutdown()  # fail before any output exists
+    elif args.external_firmware:
+        raise UserError("--external-firmware needs --interface (the bus that firmware is on)")
     out = _out_dir(args.out, f"replay-{recording.stem}")
     out.mkdir(parents=True, exist_ok=True)
+    bus = None
+    if args.interface is not None:
+        scenario_ref = ref if not Path(ref).is_file() else str(Path(ref).resolve())
+        bus = BusFirmware(scenario, scenario_ref, args.interface, channel, out,
+                          args.external_firmware)
     bar = None
+    period = scenario.tree.firmware.control_period_s
     if not args.no_progress:
         from tqdm import tqdm
 
-        bar = tqdm(total=None if total_s is None else round(total_s, 1), unit="sim s",
-                   desc="replaying", disable=None)
+        bar = tqdm(unit="sim s", desc="replaying", disable=None,
+                   bar_format="{desc}: {percentage:3.0f}%|{bar}| {n:.1f}/{total:.1f} sim s "
+                              "[{elapsed}<{remaining}]")
 
-    def progress(done_s: float) -> None:
+    def progress(done: int, total: int) -> None:
         if bar is not None:
-            bar.update(round(done_s, 1) - bar.n)
+            bar.total = round(total * period, 1)
+            bar.update(round(done * period, 1) - bar.n)
 
     try:
-        summary = replay(recording, scenario, out, progress, args.duration)
+        summary = replay(recording, scenario, out, progress, args.duration, bus)
     except UserError:
         import shutil
 

@@ -1,8 +1,11 @@
 """``regen-hil replay``: recorded sensor frames into the firmware core, its commands compared.
 
-The firmware node (``nodes.FirmwareNode``, the same one a HIL run uses) is fed what a recording
-says the plant sent, one control period per SENSOR_ADC as in lock-step, and each ESC_CMD it
-answers with is compared with the recorded one. The plant is not simulated: the recording is.
+``ReplayNode`` takes the plant node's place: it sends what a recording says the plant sent, one
+control period per SENSOR_ADC as in lock-step, and compares each ESC_CMD the firmware answers
+with the recorded one. The plant is not simulated: the recording is. The firmware is the same
+``nodes.FirmwareNode`` a HIL run uses, in this process (``loops.run_sil``) or on a python-can
+bus (``BusFirmware``: ``loops.plant_lockstep`` to a node process, a thread for ``virtual``, or
+a firmware already on the bus).
 
 Two kinds of recording:
 
@@ -24,6 +27,7 @@ from __future__ import annotations
 import csv
 import json
 import math
+import threading
 from pathlib import Path
 from typing import Any, Callable, Iterator, NamedTuple, Optional
 
@@ -33,8 +37,9 @@ from firmware import e2e
 from plant import sensors as S
 
 from . import codec as C
+from . import loops
 from .errors import UserError
-from .nodes import FirmwareNode, Frame, send_every
+from .nodes import FirmwareNode, Frame, LinkStats, send_every
 from .recorder import BusLog, SignalRecorder
 from .scenario import Scenario
 
@@ -80,9 +85,9 @@ class Step(NamedTuple):
 # Reading recordings
 
 
-def read_bus_log(path: Path, codec: C.Codec) -> Iterator[Step]:
+def read_bus_log(path: Path, codec: C.Codec, with_inputs: bool = True) -> Iterator[Step]:
     """A bus log's control periods: the plant-side frames up to each SENSOR_ADC and the first
-    recorded ESC_CMD after it."""
+    recorded ESC_CMD after it (``with_inputs=False``: only the periods, for counting)."""
     inputs: list[Frame] = []
     pending: Optional[tuple[float, list[Frame]]] = None
     t0: Optional[float] = None
@@ -99,12 +104,14 @@ def read_bus_log(path: Path, codec: C.Codec) -> Iterator[Step]:
             t0 = msg.timestamp if t0 is None else t0
             if msg.arbitration_id == cmd_id:
                 if pending is not None:
-                    yield Step(pending[0], pending[1], _recorded_cmd(codec, frame, path, n))
+                    yield Step(pending[0], pending[1], _recorded_cmd(codec, frame, path, n)
+                               if with_inputs else None)
                     pending = None
                 continue
             if msg.arbitration_id not in plant_side:
                 continue
-            inputs.append(frame)
+            if with_inputs:
+                inputs.append(frame)
             if msg.arbitration_id == adc_id:
                 if pending is not None:  # the previous step had no recorded answer
                     yield Step(pending[0], pending[1], None)
@@ -280,88 +287,178 @@ def agree(cmd: C.EscCmd, recorded: Recorded) -> bool:
             and abs(cmd.supercap_current_cmd_a - recorded.supercap_current_cmd_a) <= CURRENT_TOL_A)
 
 
-def replay(recording: Path, scenario: Scenario, out_dir: Path,
-           progress: Optional[Callable[[int], None]] = None,
-           duration_s: Optional[float] = None) -> dict[str, Any]:
-    """Replay ``recording`` (at most its first ``duration_s``) into the firmware of
-    ``scenario``'s vehicle; write ``out_dir``."""
-    codec = C.Codec()
-    is_log = recording.suffix.lower() in LOG_SUFFIXES
-    steps = (read_bus_log(recording, codec) if is_log
-             else read_bench_csv(recording, scenario.tree, codec))
-    firmware = FirmwareNode(scenario, codec)
-    period = scenario.tree.firmware.control_period_s
-    n_steps = compared = matched = identical = 0
-    first_mismatch: Optional[float] = None
-    max_diff = 0.0
-    status = "interrupted"
-    recorder = SignalRecorder(out_dir / "replay.csv", COLUMNS)
-    log = BusLog(out_dir / "bus.log", period, lockstep=False, schedule={}, order=())
-    cmd_id = codec.ids[C.ESC_CMD]
-    max_steps = None if duration_s is None else max(1, round(duration_s / period))
-    try:
-        for step in steps:
-            if max_steps is not None and n_steps >= max_steps:
-                break
-            for frame_id, data in step.inputs:
-                firmware.receive(frame_id, data)
-                log.add(can.Message(timestamp=step.t_s, arbitration_id=frame_id, data=data,
-                                    is_extended_id=False))
-            out_frames = firmware.step()
-            for j, (frame_id, data) in enumerate(out_frames, start=1):
-                log.add(can.Message(timestamp=step.t_s + j * 1e-6, arbitration_id=frame_id,
-                                    data=data, is_extended_id=False))
-            cmd = codec.decode(*next(f for f in out_frames if f[0] == cmd_id))
-            assert isinstance(cmd, C.EscCmd)
-            out = firmware.last_output
-            assert out is not None
-            rec = step.recorded
-            match: Any = ""
-            if rec is not None:
-                compared += 1
-                ok = agree(cmd, rec)
-                matched += ok
-                match = int(ok)
-                if rec.data is not None and rec.data == out_frames[-1][1]:
-                    identical += 1
-                diff = max(abs(cmd.motor_current_cmd_a - rec.motor_current_cmd_a),
-                           abs(cmd.supercap_current_cmd_a - rec.supercap_current_cmd_a))
-                max_diff = max(max_diff, diff)
-                if not ok and first_mismatch is None:
-                    first_mismatch = step.t_s
-            recorder.write([
-                step.t_s, cmd.motor_current_cmd_a,
-                rec.motor_current_cmd_a if rec else math.nan, int(cmd.supercap_switch_closed),
-                int(rec.supercap_switch) if rec else "", cmd.supercap_current_cmd_a,
-                rec.supercap_current_cmd_a if rec else math.nan, out.state, out.fault_bits, match])
-            n_steps += 1
-            if progress is not None and n_steps % 500 == 0:
-                progress(n_steps * period)
-        status = "completed"
-        if n_steps == 0:
+class ReplayNode:
+    """The recording on the bus in the plant's place (the ``PlantNode`` loop contract, so
+    ``loops.run_sil`` and ``loops.plant_lockstep`` drive it): each step sends a recorded
+    period's plant frames, takes the firmware's ESC_CMD as its trigger, compares it with the
+    recorded one and writes a row of ``replay.csv``. Every frame it sends or receives goes into
+    ``bus.log``. State and fault bits come from the firmware's FW_STATUS frames."""
+
+    trigger = C.ESC_CMD
+
+    def __init__(self, steps: Iterator[Step], steps_total: int, codec: C.Codec, period_s: float,
+                 out_dir: Path) -> None:
+        self.codec = codec
+        self.period_s = period_s
+        self.steps_total = steps_total
+        self._steps = steps
+        self._step: Optional[Step] = None
+        self.step_index = 0
+        self._advance()
+        self.stats = LinkStats()
+        self.recorder = SignalRecorder(out_dir / "replay.csv", COLUMNS)
+        self.log = BusLog(out_dir / "bus.log", period_s, lockstep=False, schedule={}, order=())
+        self.start_requested = self.stop_requested = False
+        self.cmd: Optional[tuple[C.EscCmd, bytes]] = None
+        self.state = 0
+        self.fault_bits = 0
+        self.fault_bits_seen = 0
+        self.compared = self.matched = self.identical = 0
+        self.first_difference_s: Optional[float] = None
+        self.max_difference_a = 0.0
+        self._answers = 0
+
+    def _advance(self) -> None:
+        if self.step_index >= self.steps_total:
+            self._step = None
+            return
+        self._step = next(self._steps, None)
+        if self._step is None:
+            self.steps_total = self.step_index
+
+    @property
+    def done(self) -> bool:
+        return self._step is None
+
+    @property
+    def t_s(self) -> float:
+        return self._step.t_s if self._step is not None else self.step_index * self.period_s
+
+    def _log(self, frame_id: int, data: bytes) -> None:
+        self._answers += 1
+        self.log.add(can.Message(timestamp=self.t_s + self._answers * 1e-6,
+                                 arbitration_id=frame_id, data=data, is_extended_id=False))
+
+    def frames(self) -> list[Frame]:
+        assert self._step is not None
+        self._answers = 0
+        for frame_id, data in self._step.inputs:
+            self.log.add(can.Message(timestamp=self.t_s, arbitration_id=frame_id, data=data,
+                                     is_extended_id=False))
+        self.stats.sent += len(self._step.inputs)
+        return self._step.inputs
+
+    def receive(self, frame_id: int, data: bytes) -> bool:
+        record = self.codec.decode(frame_id, data)
+        if isinstance(record, C.EscCmd):
+            self._log(frame_id, data)
+            self.stats.seen(frame_id, C.ESC_CMD, record)
+            self.cmd = (record, data)
+            return True
+        if isinstance(record, C.FwStatus):
+            self._log(frame_id, data)
+            self.stats.seen(frame_id, C.FW_STATUS, record)
+            if record.crc_ok:
+                self.state, self.fault_bits = record.state, record.fault_bits
+                self.fault_bits_seen |= record.fault_bits
+        elif isinstance(record, C.HilCtrl) and record.crc_ok:
+            self.start_requested |= record.command == C.CMD_START
+            self.stop_requested |= record.command == C.CMD_STOP
+        return False
+
+    def step(self) -> None:
+        """Compare this period's answer with the recorded command, write its row, move on."""
+        assert self._step is not None and self.cmd is not None
+        cmd, data = self.cmd
+        rec = self._step.recorded
+        match: Any = ""
+        if rec is not None:
+            ok = agree(cmd, rec)
+            self.compared += 1
+            self.matched += ok
+            self.identical += rec.data is not None and rec.data == data
+            match = int(ok)
+            self.max_difference_a = max(
+                self.max_difference_a, abs(cmd.motor_current_cmd_a - rec.motor_current_cmd_a),
+                abs(cmd.supercap_current_cmd_a - rec.supercap_current_cmd_a))
+            if not ok and self.first_difference_s is None:
+                self.first_difference_s = self.t_s
+        self.recorder.write([
+            self.t_s, cmd.motor_current_cmd_a, rec.motor_current_cmd_a if rec else math.nan,
+            int(cmd.supercap_switch_closed), int(rec.supercap_switch) if rec else "",
+            cmd.supercap_current_cmd_a, rec.supercap_current_cmd_a if rec else math.nan,
+            self.state, self.fault_bits, match])
+        self.step_index += 1
+        self._advance()
+
+    def close(self) -> None:
+        self.recorder.close()
+        self.log.close()
+
+
+def count_steps(recording: Path, tree: Any, codec: C.Codec) -> int:
+    """How many control periods the recording holds; reads (and so checks) all of it."""
+    if recording.suffix.lower() in LOG_SUFFIXES:
+        steps = sum(1 for _ in read_bus_log(recording, codec, with_inputs=False))
+        if steps == 0:
             raise UserError("no SENSOR_ADC frame in it: nothing to replay", str(recording))
+        return steps
+    t_end = bench_rows(recording)[-1][1]["t_s"]
+    return int(math.floor(t_end / tree.firmware.control_period_s + 1e-9)) + 1
+
+
+def replay(recording: Path, scenario: Scenario, out_dir: Path,
+           progress: Optional[Callable[[int, int], None]] = None,
+           duration_s: Optional[float] = None,
+           bus: Optional["BusFirmware"] = None) -> dict[str, Any]:
+    """Replay ``recording`` (at most its first ``duration_s``) into the firmware of
+    ``scenario``'s vehicle and write ``out_dir``. With ``bus`` (a ``BusFirmware``), the
+    recording goes onto that bus in lock-step and a firmware node there answers; without, the
+    firmware node runs in this process (``loops.run_sil``)."""
+    codec = C.Codec()
+    tree = scenario.tree
+    period = tree.firmware.control_period_s
+    total = count_steps(recording, tree, codec)
+    if duration_s is not None:
+        total = min(total, max(1, round(duration_s / period)))
+    is_log = recording.suffix.lower() in LOG_SUFFIXES
+    steps = (read_bus_log(recording, codec) if is_log else read_bench_csv(recording, tree, codec))
+    node = ReplayNode(steps, total, codec, period, out_dir)
+    firmware: Optional[FirmwareNode] = None
+    firmware_report: dict[str, Any] = {}
+    status = "interrupted"
+    try:
+        if bus is None:
+            firmware = FirmwareNode(scenario, codec)
+            loops.run_sil(node, firmware, progress)  # type: ignore[arg-type]
+            firmware_report = firmware.report()
+        else:
+            firmware_report = bus.run(node, progress)
+        status = "completed"
     except KeyboardInterrupt:
         status = "interrupted"
+    except loops.LinkTimeout as exc:
+        status = f"failed: {exc}"
     finally:
-        recorder.close()
-        log.close()
+        node.close()
         summary = {
             "status": status,
             "recording": str(recording),
             "kind": "bus log" if is_log else "bench CSV",
             "vehicle": scenario.vehicle,
             "overrides": list(scenario.overrides),
-            "steps": n_steps,
-            "duration_s": n_steps * period,
-            "commands_compared": compared,
-            "commands_matching": matched,
-            "commands_differing": compared - matched,
-            "commands_byte_identical": identical if is_log else None,
-            "first_difference_s": first_mismatch,
-            "max_current_difference_a": max_diff,
-            "fault_bits_seen": firmware.fault_bits_seen,
-            "fault_steps": firmware.fault_steps,
-            "link": firmware.stats.as_dict(),
+            "firmware": "this process" if bus is None else bus.describe(),
+            "steps": node.step_index,
+            "duration_s": node.step_index * period,
+            "commands_compared": node.compared,
+            "commands_matching": node.matched,
+            "commands_differing": node.compared - node.matched,
+            "commands_byte_identical": node.identical if is_log else None,
+            "first_difference_s": node.first_difference_s,
+            "max_current_difference_a": node.max_difference_a,
+            "fault_bits_seen": node.fault_bits_seen,
+            "link": node.stats.as_dict(),
+            "firmware_report": firmware_report,
         }
         tmp = out_dir / "summary.json.tmp"
         tmp.write_text(json.dumps(summary, indent=2) + "\n")
@@ -376,9 +473,10 @@ def replay(recording: Path, scenario: Scenario, out_dir: Path,
 def format_summary(summary: dict[str, Any], out_dir: Path) -> str:
     lines = [f"replay of {summary['recording']} ({summary['kind']}) into the {summary['vehicle']} "
              f"firmware: {summary['status']}",
-             f"  steps     {summary['steps']} ({summary['duration_s']:.1f} s), fault steps "
-             f"{summary['fault_steps']}, E2E errors {summary['link']['crc_errors']} CRC / "
-             f"{summary['link']['counter_jumps']} counter"]
+             f"  firmware  {summary['firmware']}",
+             f"  steps     {summary['steps']} ({summary['duration_s']:.1f} s), fault bits seen "
+             f"0x{summary['fault_bits_seen']:03x}, E2E errors in its frames "
+             f"{summary['link']['crc_errors']} CRC / {summary['link']['counter_jumps']} counter"]
     if summary["commands_compared"]:
         line = (f"  commands  {summary['commands_matching']} of {summary['commands_compared']} "
                 f"recorded ESC_CMD agree")
@@ -427,3 +525,88 @@ def write_plot(replay_csv: Path, png: Path, title: str) -> None:
     fig.suptitle(title)
     fig.savefig(png, dpi=90)
     plt.close(fig)
+
+
+class BusFirmware:
+    """The replay over a real python-can bus: this process plays the recording in lock-step
+    (``loops.plant_lockstep``: a period's frames out, wait for the ESC_CMD) and a firmware
+    node answers, started here as its own process (``regen-hil node firmware``) or, with
+    ``external``, already on the bus (another tool or a real controller)."""
+
+    def __init__(self, scenario: Scenario, scenario_ref: str, interface: str, channel: str,
+                 out_dir: Path, external: bool = False) -> None:
+        self.scenario, self.ref = scenario, scenario_ref
+        self.interface, self.channel = interface, channel
+        self.out_dir, self.external = out_dir, external
+
+    def describe(self) -> str:
+        who = ("on the bus already" if self.external else
+               "a node thread (virtual is in-process)" if self.interface == "virtual" else
+               "a node process started by replay")
+        return f"{who}, over {self.interface} channel {self.channel}, lock-step"
+
+    def run(self, node: ReplayNode, progress: Optional[Callable[[int, int], None]]) -> dict:
+        from .bus import open_bus
+        from .harness import _spawn, _stderr, _stop_nodes, scenario_args
+
+        codec = node.codec
+        bus = open_bus(self.interface, self.channel)
+        proc = None
+        report = self.out_dir / "firmware.json"
+        thread = None
+        try:
+            if self.interface == "virtual" and not self.external:
+                thread = _FirmwareThread(self.scenario, codec, open_bus(self.interface,
+                                                                        self.channel))
+                thread.start()
+            elif not self.external:
+                proc = _spawn("firmware", ["--interface", self.interface, "--channel",
+                                           self.channel, "--mode", "lockstep", "--wait-start",
+                                           "--report", str(report),
+                                           *scenario_args(self.scenario, self.ref)])
+                assert proc.stdout is not None
+                line = proc.stdout.readline()
+                if not line.startswith("READY"):
+                    raise RuntimeError(f"firmware node did not start: {_stderr(proc)}")
+            frame_id, data = codec.hil_ctrl(C.CMD_START, 0)
+            bus.send(can.Message(arbitration_id=frame_id, data=data, is_extended_id=False))
+            loops.plant_lockstep(bus, node, progress=progress)  # type: ignore[arg-type]
+            frame_id, data = codec.hil_ctrl(C.CMD_STOP, 1)
+            bus.send(can.Message(arbitration_id=frame_id, data=data, is_extended_id=False))
+            if proc is not None:
+                proc.wait(timeout=10.0)
+                if proc.returncode != 0:
+                    raise RuntimeError(f"firmware node failed: {_stderr(proc)}")
+        except BaseException:
+            if proc is not None:
+                _stop_nodes({"firmware": proc})
+            raise
+        finally:
+            if thread is not None:
+                thread.finish()
+            bus.shutdown()
+        if thread is not None:
+            return thread.firmware.report()
+        return json.loads(report.read_text()) if report.is_file() else {}
+
+
+class _FirmwareThread(threading.Thread):
+    """The firmware node as a thread on the in-process ``virtual`` bus, as ``run`` does."""
+
+    def __init__(self, scenario: Scenario, codec: C.Codec, bus: can.BusABC) -> None:
+        super().__init__(daemon=True, name="replay-firmware")
+        self.firmware = FirmwareNode(scenario, codec)
+        self.bus = bus
+        self.error: Optional[BaseException] = None
+
+    def run(self) -> None:
+        try:
+            loops.wait_for_start(self.bus, self.firmware, timeout_s=30.0)
+            loops.firmware_lockstep(self.bus, self.firmware)
+        except BaseException as exc:  # reported by finish()
+            self.error = exc
+
+    def finish(self) -> None:
+        self.firmware.stop_requested = True
+        self.join(timeout=10.0)
+        self.bus.shutdown()

@@ -2,6 +2,7 @@
 and bad input (the bus-log replay of a real two-process run is in test_run.py)."""
 
 import json
+import os
 
 import pytest
 
@@ -32,7 +33,7 @@ def test_a_runs_signals_csv_replays_close_to_its_commands(sil_ride, tmp_path):
     assert s["kind"] == "bench CSV" and s["commands_compared"] == s["steps"] > 3900
     assert s["commands_matching"] >= 0.8 * s["commands_compared"]
     assert 0.0 < s["max_current_difference_a"] < 1.0
-    assert s["fault_steps"] == 0
+    assert s["fault_bits_seen"] == 0
     for name in ("replay.csv", "bus.log", "replay.png"):
         assert (out / name).stat().st_size > 0
 
@@ -47,7 +48,7 @@ def test_raw_counts_go_to_the_firmware_as_they_are(tmp_path):
     out = tmp_path / "replay"
     assert main(["replay", str(csv_path), "--out", str(out), "--no-progress"]) == 0
     s = summary(out)
-    assert s["commands_compared"] == 0 and s["fault_steps"] == 0 and s["steps"] == 501
+    assert s["commands_compared"] == 0 and s["fault_bits_seen"] == 0 and s["steps"] == 501
     lines = (out / "replay.csv").read_text().splitlines()
     last = dict(zip(lines[0].split(","), lines[-1].split(",")))
     assert last["state"] == "1" and float(last["motor_current_cmd_a"]) == 0.0
@@ -85,3 +86,25 @@ def test_an_unreadable_bus_log_exits_2_and_writes_nothing(tmp_path, capsys, name
     err = capsys.readouterr().err.strip()
     assert fragment in err and len(err.splitlines()) == 1
     assert not out.exists()
+
+
+@pytest.fixture(scope="module")
+def virtual_run(tmp_path_factory):
+    out = tmp_path_factory.mktemp("virtual") / "run"
+    assert main(["run", "--interface", "virtual", "--duration", "5", "--out", str(out),
+                 "--no-progress"]) == 0
+    return out
+
+
+def test_a_bus_log_replays_over_udp_multicast_to_a_firmware_process(virtual_run, tmp_path):
+    """Over a real bus the recording is played in lock-step to a firmware node in its own
+    process; its answers are the recorded ones, byte for byte."""
+    out = tmp_path / "replay"
+    assert main(["replay", str(virtual_run / "bus.log"), "--interface", "udp_multicast",
+                 "--check", "--out", str(out), "--no-progress"]) == 0
+    s = summary(out)
+    assert s["firmware"].startswith("a node process") and s["status"] == "completed"
+    assert s["steps"] == s["commands_byte_identical"] == 2500
+    fw = s["firmware_report"]
+    assert fw["pid"] != os.getpid() and fw["link"]["crc_errors"] == 0 and fw["steps"] == 2500
+    assert (out / "firmware.json").is_file()
