@@ -176,6 +176,10 @@ def build_parser() -> argparse.ArgumentParser:
     rep.add_argument("--channel", default=None, metavar="C",
                      help="bus channel (default: a private one per replay; with "
                           "--external-firmware the node default, as `regen-hil node`)")
+    rep.add_argument("--mode", choices=("lockstep", "realtime"), default="lockstep",
+                     help="with --interface: lockstep waits for each ESC_CMD (default); realtime "
+                          "sends every control period on the wall clock and compares the latest "
+                          "command (for a controller on its own clock: close, not exact)")
     rep.add_argument("--external-firmware", action="store_true",
                      help="start no firmware node: the one already on the bus answers "
                           "(another `regen-hil node firmware`, a tool, a real controller)")
@@ -381,15 +385,15 @@ def cmd_replay(args: argparse.Namespace) -> int:
                                    if args.external_firmware
                                    else busmod.private_channel(args.interface))
         busmod.open_bus(args.interface, channel).shutdown()  # fail before any output exists
-    elif args.external_firmware:
-        raise UserError("--external-firmware needs --interface (the bus that firmware is on)")
+    elif args.external_firmware or args.mode != "lockstep":
+        raise UserError("--external-firmware and --mode need --interface (the bus to replay on)")
     out = _out_dir(args.out, f"replay-{recording.stem}")
     out.mkdir(parents=True, exist_ok=True)
     bus = None
     if args.interface is not None:
         scenario_ref = ref if not Path(ref).is_file() else str(Path(ref).resolve())
         bus = BusFirmware(scenario, scenario_ref, args.interface, channel, out,
-                          args.external_firmware)
+                          args.external_firmware, args.mode)
     bar = None
     period = scenario.tree.firmware.control_period_s
     if not args.no_progress:

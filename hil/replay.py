@@ -316,6 +316,7 @@ class ReplayNode:
         self.compared = self.matched = self.identical = 0
         self.first_difference_s: Optional[float] = None
         self.max_difference_a = 0.0
+        self.unanswered = 0  # real time: periods that ended before the firmware's first answer
         self._answers = 0
 
     def _advance(self) -> None:
@@ -368,9 +369,18 @@ class ReplayNode:
 
     def step(self) -> None:
         """Compare this period's answer with the recorded command, write its row, move on."""
-        assert self._step is not None and self.cmd is not None
-        cmd, data = self.cmd
+        assert self._step is not None
         rec = self._step.recorded
+        if self.cmd is None:  # real time: no answer yet, nothing to compare
+            self.unanswered += 1
+            self.recorder.write([self.t_s, math.nan, rec.motor_current_cmd_a if rec else math.nan,
+                                 "", int(rec.supercap_switch) if rec else "", math.nan,
+                                 rec.supercap_current_cmd_a if rec else math.nan, self.state,
+                                 self.fault_bits, ""])
+            self.step_index += 1
+            self._advance()
+            return
+        cmd, data = self.cmd
         match: Any = ""
         if rec is not None:
             ok = agree(cmd, rec)
@@ -456,6 +466,8 @@ def replay(recording: Path, scenario: Scenario, out_dir: Path,
             "commands_byte_identical": node.identical if is_log else None,
             "first_difference_s": node.first_difference_s,
             "max_current_difference_a": node.max_difference_a,
+            "steps_unanswered": node.unanswered,
+            "deadline_misses": bus.deadline_misses if bus is not None else 0,
             "fault_bits_seen": node.fault_bits_seen,
             "link": node.stats.as_dict(),
             "firmware_report": firmware_report,
@@ -488,6 +500,9 @@ def format_summary(summary: dict[str, Any], out_dir: Path) -> str:
         lines.append(line)
     else:
         lines.append("  commands  none recorded to compare with")
+    if summary["steps_unanswered"] or summary["deadline_misses"]:
+        lines.append(f"  realtime  {summary['steps_unanswered']} periods before the first answer, "
+                     f"{summary['deadline_misses']} deadline misses")
     lines.append(f"  wrote     {out_dir}/ (summary.json, replay.csv, bus.log, replay.png)")
     return "\n".join(lines)
 
@@ -529,21 +544,24 @@ def write_plot(replay_csv: Path, png: Path, title: str) -> None:
 
 class BusFirmware:
     """The replay over a real python-can bus: this process plays the recording in lock-step
-    (``loops.plant_lockstep``: a period's frames out, wait for the ESC_CMD) and a firmware
-    node answers, started here as its own process (``regen-hil node firmware``) or, with
-    ``external``, already on the bus (another tool or a real controller)."""
+    (``loops.plant_lockstep``: a period's frames out, wait for the ESC_CMD) or paced to the wall
+    clock (``loops.plant_realtime``: the frames every period, the latest command taken, as a
+    controller running on its own clock needs), and a firmware node answers, started here as
+    its own process (``regen-hil node firmware``) or, with ``external``, already on the bus
+    (another tool or a real controller)."""
 
     def __init__(self, scenario: Scenario, scenario_ref: str, interface: str, channel: str,
-                 out_dir: Path, external: bool = False) -> None:
+                 out_dir: Path, external: bool = False, mode: str = "lockstep") -> None:
         self.scenario, self.ref = scenario, scenario_ref
         self.interface, self.channel = interface, channel
-        self.out_dir, self.external = out_dir, external
+        self.out_dir, self.external, self.mode = out_dir, external, mode
+        self.deadline_misses = 0
 
     def describe(self) -> str:
         who = ("on the bus already" if self.external else
                "a node thread (virtual is in-process)" if self.interface == "virtual" else
                "a node process started by replay")
-        return f"{who}, over {self.interface} channel {self.channel}, lock-step"
+        return f"{who}, over {self.interface} channel {self.channel}, {self.mode}"
 
     def run(self, node: ReplayNode, progress: Optional[Callable[[int, int], None]]) -> dict:
         from .bus import open_bus
@@ -557,11 +575,11 @@ class BusFirmware:
         try:
             if self.interface == "virtual" and not self.external:
                 thread = _FirmwareThread(self.scenario, codec, open_bus(self.interface,
-                                                                        self.channel))
+                                                                        self.channel), self.mode)
                 thread.start()
             elif not self.external:
                 proc = _spawn("firmware", ["--interface", self.interface, "--channel",
-                                           self.channel, "--mode", "lockstep", "--wait-start",
+                                           self.channel, "--mode", self.mode, "--wait-start",
                                            "--report", str(report),
                                            *scenario_args(self.scenario, self.ref)])
                 assert proc.stdout is not None
@@ -570,7 +588,11 @@ class BusFirmware:
                     raise RuntimeError(f"firmware node did not start: {_stderr(proc)}")
             frame_id, data = codec.hil_ctrl(C.CMD_START, 0)
             bus.send(can.Message(arbitration_id=frame_id, data=data, is_extended_id=False))
-            loops.plant_lockstep(bus, node, progress=progress)  # type: ignore[arg-type]
+            if self.mode == "lockstep":
+                loops.plant_lockstep(bus, node, progress=progress)  # type: ignore[arg-type]
+            else:
+                self.deadline_misses = loops.plant_realtime(bus, node,  # type: ignore[arg-type]
+                                                            progress=progress)
             frame_id, data = codec.hil_ctrl(C.CMD_STOP, 1)
             bus.send(can.Message(arbitration_id=frame_id, data=data, is_extended_id=False))
             if proc is not None:
@@ -593,16 +615,20 @@ class BusFirmware:
 class _FirmwareThread(threading.Thread):
     """The firmware node as a thread on the in-process ``virtual`` bus, as ``run`` does."""
 
-    def __init__(self, scenario: Scenario, codec: C.Codec, bus: can.BusABC) -> None:
+    def __init__(self, scenario: Scenario, codec: C.Codec, bus: can.BusABC, mode: str) -> None:
         super().__init__(daemon=True, name="replay-firmware")
         self.firmware = FirmwareNode(scenario, codec)
         self.bus = bus
+        self.mode = mode
         self.error: Optional[BaseException] = None
 
     def run(self) -> None:
         try:
             loops.wait_for_start(self.bus, self.firmware, timeout_s=30.0)
-            loops.firmware_lockstep(self.bus, self.firmware)
+            if self.mode == "lockstep":
+                loops.firmware_lockstep(self.bus, self.firmware)
+            else:
+                loops.firmware_realtime(self.bus, self.firmware)
         except BaseException as exc:  # reported by finish()
             self.error = exc
 

@@ -108,3 +108,24 @@ def test_a_bus_log_replays_over_udp_multicast_to_a_firmware_process(virtual_run,
     fw = s["firmware_report"]
     assert fw["pid"] != os.getpid() and fw["link"]["crc_errors"] == 0 and fw["steps"] == 2500
     assert (out / "firmware.json").is_file()
+
+
+def test_a_realtime_replay_paces_the_recording_and_compares_the_latest_command(virtual_run,
+                                                                              tmp_path):
+    out = tmp_path / "replay"
+    assert main(["replay", str(virtual_run / "bus.log"), "--interface", "udp_multicast",
+                 "--mode", "realtime", "--duration", "3", "--out", str(out),
+                 "--no-progress"]) == 0
+    s = summary(out)
+    assert s["status"] == "completed" and s["steps"] == 1500 and "realtime" in s["firmware"]
+    assert s["commands_compared"] == s["steps"] - s["steps_unanswered"] > 1000
+    assert s["commands_matching"] >= 0.5 * s["commands_compared"]  # close, not exact
+
+
+def test_bus_options_need_an_interface(tmp_path, capsys):
+    csv_path = tmp_path / "bench.csv"
+    csv_path.write_text(COUNTS_HEADER + "\n0,833,1390,1111,833,65535,662,662\n")
+    assert main(["replay", str(csv_path), "--mode", "realtime", "--out",
+                 str(tmp_path / "r")]) == 2
+    assert "need --interface" in capsys.readouterr().err
+    assert not (tmp_path / "r").exists()
