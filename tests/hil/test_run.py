@@ -198,6 +198,10 @@ def test_vector_log_formats_are_read_back_whole(tmp_path, fmt, name):
     s = read_summary(out)
     frames = decode_log(out / name)
     assert len(frames) == s["frames_sent"] == s["frames_logged"] and s["bus_log"] == name
+    replayed = tmp_path / "replay"  # and the firmware gives back its commands from it
+    assert main(["replay", str(out / name), "--check", "--out", str(replayed),
+                 "--no-progress"]) == 0
+    assert read_summary(replayed)["commands_byte_identical"] == 1000
 
 
 @pytest.mark.skipif(__import__("shutil").which("log2asc") is None, reason="can-utils not installed")
