@@ -10,7 +10,9 @@ can ask for:
   frames (``frames.step(controller, throttle=0.5, speed_mps=4, battery_v=39)``);
 - ``plant``: the preset's ``plant.scooter.Scooter`` with seed 1;
 - ``sil``: ``sil(scenario, duration_s, overrides) -> RunResult``, a closed loop in one process;
-- ``hil_run``: the same as a real two-process lock-step run over ``udp_multicast``.
+- ``hil_run``: the same as a real two-process lock-step run over ``udp_multicast``;
+- ``replay``: ``replay(recording, scenario, overrides) -> ReplayResult``, a recorded bus log or
+  bench CSV into the firmware, its commands compared with the recorded ones.
 
 Imports of the project are inside the fixtures, so loading the plugin costs nothing.
 """
@@ -241,6 +243,15 @@ def read_signals(path: Path) -> dict[str, Any]:
 RunFn = Callable[..., RunResult]
 
 
+class ReplayResult(NamedTuple):
+    """A finished replay: ``summary`` as in its summary.json, ``rows`` as replay.csv columns
+    (replayed and recorded commands, state, fault bits, match per step)."""
+
+    summary: dict[str, Any]
+    rows: dict[str, Any]
+    out_dir: Path
+
+
 def _scenario(scenario: str, duration_s: Optional[float], overrides: Sequence[str],
               seed: Optional[int]) -> tuple[Any, str]:
     from hil.scenario import load_scenario
@@ -336,5 +347,22 @@ def hil_run(tmp_path_factory: pytest.TempPathFactory) -> RunFn:
         out = tmp_path_factory.mktemp("hil")
         summary = run_hil(loaded, ref, "udp_multicast", channel, mode, out, record_hz)
         return RunResult(summary, read_signals(out / "signals.csv"), out)
+
+    return run
+
+
+@pytest.fixture
+def replay(tmp_path_factory: pytest.TempPathFactory) -> Callable[..., ReplayResult]:
+    """``replay(recording, scenario="m365-urban", overrides=(), duration_s=None)``: a bus log
+    (candump, ASC, BLF) or bench CSV fed to the firmware of ``scenario``'s vehicle in this
+    process, each ESC_CMD compared with the recorded one (``regen-hil replay``)."""
+    from hil.replay import replay as run_replay
+
+    def run(recording: "str | Path", scenario: str = "m365-urban",
+            overrides: Sequence[str] = (), duration_s: Optional[float] = None) -> ReplayResult:
+        loaded, _ = _scenario(scenario, None, overrides, None)
+        out = tmp_path_factory.mktemp("replay")
+        summary = run_replay(Path(recording), loaded, out, duration_s=duration_s)
+        return ReplayResult(summary, read_signals(out / "replay.csv"), out)
 
     return run
