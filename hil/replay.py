@@ -509,21 +509,15 @@ def format_summary(summary: dict[str, Any], out_dir: Path) -> str:
 
 def write_plot(replay_csv: Path, png: Path, title: str) -> None:
     """Replayed against recorded commands, and the firmware's state, against time."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    from .report import read_columns
-
-    col = read_columns(replay_csv)
-    if col is None:
-        return
     from firmware.states import NAMES
 
-    t = col("t_s")
+    from .report import TimePlot
+
+    plot = TimePlot.open(replay_csv, 3, 8)
+    if plot is None:
+        return
+    t, col, axes = plot.t, plot.col, plot.axes
     differ = [m == 0.0 for m in col("match")]
-    fig, axes = plt.subplots(3, 1, sharex=True, figsize=(11, 8), constrained_layout=True)
     for ax, name, label in ((axes[0], "motor_current_cmd_a", "motor current command (A)"),
                             (axes[1], "supercap_current_cmd_a", "bank current command (A)")):
         ax.plot(t, col(f"recorded_{name}"), lw=2.2, color="0.7", label="recorded")
@@ -536,10 +530,7 @@ def write_plot(replay_csv: Path, png: Path, title: str) -> None:
     axes[2].step(t, col("state"), where="post", lw=1)
     axes[2].set_yticks(range(len(NAMES)), NAMES)
     axes[2].set_ylabel("firmware state")
-    axes[2].set_xlabel("time (s)")
-    fig.suptitle(title)
-    fig.savefig(png, dpi=90)
-    plt.close(fig)
+    plot.save(png, title)
 
 
 class BusFirmware:

@@ -154,18 +154,45 @@ def steady_tracking_errors(target_mps: list[float], speed_mps: list[float], sett
             and max(target_mps[i - n:i + 1]) == min(target_mps[i - n:i + 1])]
 
 
+class TimePlot:
+    """Panels against time from one CSV of a run folder (``run.png``, ``replay.png``): the
+    figure, its axes and a column getter; ``save`` writes the PNG and frees the figure. ``None``
+    from ``open`` when the CSV has no rows (a run stopped before its first sample)."""
+
+    def __init__(self, fig: Any, axes: Any, col: Callable[[str], list[float]]) -> None:
+        self.fig, self.axes, self.col = fig, axes, col
+        self.t = col("t_s")
+
+    @classmethod
+    def open(cls, csv_path: Path, panels: int, height_in: float) -> Optional["TimePlot"]:
+        import matplotlib
+
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+
+        col = read_columns(csv_path)
+        if col is None:
+            return None
+        fig, axes = plt.subplots(panels, 1, sharex=True, figsize=(11, height_in),
+                                 constrained_layout=True)
+        return cls(fig, axes, col)
+
+    def save(self, png: Path, title: str = "") -> None:
+        import matplotlib.pyplot as plt
+
+        self.axes[-1].set_xlabel("time (s)")
+        if title:
+            self.fig.suptitle(title)
+        self.fig.savefig(png, dpi=90)
+        plt.close(self.fig)
+
+
 def write_plot(signals_csv: Path, png: Path, title: str = "") -> None:
     """Speed, currents, voltages and SOC against time, one panel each."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    col = read_columns(signals_csv)
-    if col is None:
+    plot = TimePlot.open(signals_csv, 4, 10)
+    if plot is None:
         return
-    t = col("t_s")
-    fig, axes = plt.subplots(4, 1, sharex=True, figsize=(11, 10), constrained_layout=True)
+    t, col, axes = plot.t, plot.col, plot.axes
     ax = axes[0]
     ax.plot(t, [v * 3.6 for v in col("target_speed_mps")], "--", color="grey", lw=1,
             label="target")
@@ -188,8 +215,4 @@ def write_plot(signals_csv: Path, png: Path, title: str = "") -> None:
     ax = axes[3]
     ax.plot(t, col("soc_pct"), lw=1.2)
     ax.set_ylabel("battery SOC (%)")
-    ax.set_xlabel("time (s)")
-    if title:
-        fig.suptitle(title)
-    fig.savefig(png, dpi=90)
-    plt.close(fig)
+    plot.save(png, title)

@@ -216,18 +216,12 @@ def format_study_summary(summary: dict[str, Any], out_dir: Path) -> str:
 
 def write_plot_study(signals_csv: Path, png: Path, title: str) -> None:
     """Speed, levers, forces at the tyre and SOC against time."""
-    import matplotlib
+    from hil.report import TimePlot
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    from hil.report import read_columns
-
-    col = read_columns(signals_csv)
-    if col is None:
+    plot = TimePlot.open(signals_csv, 4, 9)
+    if plot is None:
         return
-    t = col("t_s")
-    fig, axes = plt.subplots(4, 1, sharex=True, figsize=(11, 9), constrained_layout=True)
+    t, col, axes = plot.t, plot.col, plot.axes
     axes[0].plot(t, [v * 3.6 for v in col("speed_mps")], lw=1.3)
     axes[0].set_ylabel("speed (km/h)")
     axes[1].plot(t, col("throttle"), lw=1, label="throttle")
@@ -241,7 +235,4 @@ def write_plot_study(signals_csv: Path, png: Path, title: str) -> None:
     axes[2].legend(loc="upper right")
     axes[3].plot(t, col("soc_pct"), lw=1.2)
     axes[3].set_ylabel("battery SOC (%)")
-    axes[3].set_xlabel("time (s)")
-    fig.suptitle(title)
-    fig.savefig(png, dpi=90)
-    plt.close(fig)
+    plot.save(png, title)
