@@ -54,35 +54,25 @@ def test_raw_counts_go_to_the_firmware_as_they_are(tmp_path):
     assert last["state"] == "1" and float(last["motor_current_cmd_a"]) == 0.0
 
 
-@pytest.mark.parametrize("text, fragment", [
-    (COUNTS_HEADER + "\n0,825,542,542,825,65535,662,662\n0.1,825,5x2,542,825,65535,662,662\n",
-     "bench.csv:3: field battery_voltage_counts: '5x2' is not a number"),
-    ("t_s,speed_mps\n0,1\n", "bench.csv:1: no bus current column"),
-    (COUNTS_HEADER + "\n0.2,825,542,542,825,65535,662,662\n0.1,825,542,542,825,65535,662,662\n",
-     "bench.csv:3: field t_s: 0.1 does not increase"),
-    (COUNTS_HEADER + "\n0,825,542\n", "bench.csv:2: 3 fields, the header has 8"),
-])
-def test_a_bad_bench_csv_exits_2_naming_line_and_field_and_writes_nothing(tmp_path, capsys, text,
-                                                                         fragment):
-    csv_path = tmp_path / "bench.csv"
-    csv_path.write_text(text)
-    out = tmp_path / "replay"
-    assert main(["replay", str(csv_path), "--out", str(out), "--no-progress"]) == 2
-    err = capsys.readouterr().err.strip()
-    assert fragment in err and len(err.splitlines()) == 1
-    assert not out.exists()
-
-
 @pytest.mark.parametrize("name, text, fragment", [
+    ("bench.csv", COUNTS_HEADER + "\n0,825,542,542,825,65535,662,662\n"
+                                  "0.1,825,5x2,542,825,65535,662,662\n",
+     "bench.csv:3: field battery_voltage_counts: '5x2' is not a number"),
+    ("bench.csv", "t_s,speed_mps\n0,1\n", "bench.csv:1: no bus current column"),
+    ("bench.csv", COUNTS_HEADER + "\n0.2,825,542,542,825,65535,662,662\n"
+                                  "0.1,825,542,542,825,65535,662,662\n",
+     "bench.csv:3: field t_s: 0.1 does not increase"),
+    ("bench.csv", COUNTS_HEADER + "\n0,825,542\n", "bench.csv:2: 3 fields, the header has 8"),
     ("bus.log", "(0.000000) can0 110#0011223344\n\nthis is not a candump line\n",
      "bus.log:3: not a readable bus log"),
     ("bus.log", "(0.000000) can0 120#00112233\n", "bus.log: no SENSOR_ADC frame in it"),
 ])
-def test_an_unreadable_bus_log_exits_2_and_writes_nothing(tmp_path, capsys, name, text, fragment):
-    log = tmp_path / name
-    log.write_text(text)
+def test_a_bad_recording_exits_2_naming_line_and_field_and_writes_nothing(tmp_path, capsys, name,
+                                                                          text, fragment):
+    recording = tmp_path / name
+    recording.write_text(text)
     out = tmp_path / "replay"
-    assert main(["replay", str(log), "--out", str(out), "--no-progress"]) == 2
+    assert main(["replay", str(recording), "--out", str(out), "--no-progress"]) == 2
     err = capsys.readouterr().err.strip()
     assert fragment in err and len(err.splitlines()) == 1
     assert not out.exists()
