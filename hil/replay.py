@@ -447,10 +447,12 @@ def replay(recording: Path, scenario: Scenario, out_dir: Path,
         status = "completed"
     except KeyboardInterrupt:
         status = "interrupted"
-    except loops.LinkTimeout as exc:
+    except RuntimeError as exc:  # the link timed out, or the firmware node failed
         status = f"failed: {exc}"
     finally:
         node.close()
+        if bus is not None and not firmware_report:
+            firmware_report = bus.firmware_report()
         summary = {
             "status": status,
             "recording": str(recording),
@@ -547,6 +549,7 @@ class BusFirmware:
         self.interface, self.channel = interface, channel
         self.out_dir, self.external, self.mode = out_dir, external, mode
         self.deadline_misses = 0
+        self.thread: Optional[_FirmwareThread] = None
 
     def describe(self) -> str:
         who = ("on the bus already" if self.external else
@@ -562,7 +565,7 @@ class BusFirmware:
         bus = open_bus(self.interface, self.channel)
         proc = None
         report = self.out_dir / "firmware.json"
-        thread = None
+        thread: Optional[_FirmwareThread] = None
         try:
             if self.interface == "virtual" and not self.external:
                 thread = _FirmwareThread(self.scenario, codec, open_bus(self.interface,
@@ -598,8 +601,14 @@ class BusFirmware:
             if thread is not None:
                 thread.finish()
             bus.shutdown()
-        if thread is not None:
-            return thread.firmware.report()
+            self.thread = thread
+        return self.firmware_report()
+
+    def firmware_report(self) -> dict[str, Any]:
+        """The firmware node's counters, once it has stopped (also after an interruption)."""
+        if self.thread is not None:
+            return self.thread.firmware.report()
+        report = self.out_dir / "firmware.json"
         return json.loads(report.read_text()) if report.is_file() else {}
 
 

@@ -1,0 +1,73 @@
+"""Ctrl-C (SIGINT) and SIGTERM stop a run or a replay cleanly: what was recorded is kept and
+readable, the summary says "interrupted", the exit status is 1 and no node is left running."""
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import can
+import pytest
+
+
+def start(*args):
+    """The CLI as its own process, with Ctrl-C deliverable (a parent may have ignored it)."""
+    return subprocess.Popen([sys.executable, "-m", "hil", *args], stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True,
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
+
+
+def wait_for(path, min_bytes, proc, limit_s=90.0):
+    deadline = time.monotonic() + limit_s
+    while not (path.is_file() and path.stat().st_size >= min_bytes):
+        assert proc.poll() is None, proc.communicate()
+        assert time.monotonic() < deadline, f"{path} did not grow within {limit_s:g} s"
+        time.sleep(0.2)
+
+
+def gone(pid):
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return True
+    return False
+
+
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM], ids=["ctrl-c", "sigterm"])
+def test_an_interrupted_two_process_run_keeps_what_it_recorded(tmp_path, sig):
+    out = tmp_path / "run"
+    proc = start("run", "--duration", "120", "--out", str(out), "--no-progress")
+    wait_for(out / "bus.log", 200_000, proc)  # riding: the bus log is being written
+    proc.send_signal(sig)
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == 1, err
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["status"] == "interrupted"
+    frames = list(can.LogReader(str(out / "bus.log")))
+    assert len(frames) > 2000 and frames[-1].timestamp < 120.0
+    rows = (out / "signals.csv").read_text().splitlines()
+    assert len(rows) > 50 and len(rows[-1].split(",")) == len(rows[0].split(","))
+    for role in ("plant", "firmware"):
+        report = json.loads((out / f"{role}.json").read_text())
+        assert report["status"] == "interrupted" and gone(report["pid"])
+
+
+def test_an_interrupted_replay_keeps_its_rows_and_says_so(tmp_path):
+    ride = tmp_path / "ride"
+    subprocess.run([sys.executable, "-m", "hil", "run", "--interface", "virtual", "--duration",
+                    "30", "--out", str(ride), "--no-progress"], check=True, capture_output=True,
+                   timeout=300)
+    out = tmp_path / "replay"
+    proc = start("replay", str(ride / "bus.log"), "--interface", "udp_multicast", "--out",
+                 str(out), "--no-progress")
+    wait_for(out / "replay.csv", 20_000, proc)
+    proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == 1, err
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["status"] == "interrupted" and 0 < summary["steps"] < 15000
+    assert summary["commands_differing"] == 0  # what was replayed before the stop still agrees
+    assert len((out / "replay.csv").read_text().splitlines()) >= summary["steps"]
+    assert gone(summary["firmware_report"]["pid"])
