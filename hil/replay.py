@@ -92,9 +92,10 @@ def read_bus_log(path: Path, codec: C.Codec, with_inputs: bool = True) -> Iterat
     pending: Optional[tuple[float, list[Frame]]] = None
     t0: Optional[float] = None
     n = 0
-    plant_side = {codec.ids[n] for n in (C.SENSOR_ADC, C.WHEEL_SPEED, C.RIDER_INPUT,
-                                         C.SPEED_TARGET, C.HIL_CTRL)}
-    adc_id, cmd_id = codec.ids[C.SENSOR_ADC], codec.ids[C.ESC_CMD]
+    plant_side = {codec.ids[name] for name in (C.SENSOR_ADC, C.WHEEL_SPEED, C.RIDER_INPUT,
+                                               C.SPEED_TARGET, C.HIL_CTRL)}
+    adc_id, cmd_id, ctrl_id = (codec.ids[C.SENSOR_ADC], codec.ids[C.ESC_CMD],
+                               codec.ids[C.HIL_CTRL])
     try:
         reader = can.LogReader(str(path))
         for n, msg in enumerate(reader, start=1):
@@ -110,6 +111,8 @@ def read_bus_log(path: Path, codec: C.Codec, with_inputs: bool = True) -> Iterat
                 continue
             if msg.arbitration_id not in plant_side:
                 continue
+            if msg.arbitration_id == ctrl_id and not _is_clear_faults(codec, frame):
+                continue  # the recording's START/STOP: the replay starts and stops on its own
             if with_inputs:
                 inputs.append(frame)
             if msg.arbitration_id == adc_id:
@@ -121,6 +124,14 @@ def read_bus_log(path: Path, codec: C.Codec, with_inputs: bool = True) -> Iterat
         raise UserError(f"not a readable bus log ({exc})", _where(path, n + 1)) from None
     if pending is not None:
         yield Step(pending[0], pending[1], None)
+
+
+def _is_clear_faults(codec: C.Codec, frame: Frame) -> bool:
+    try:
+        record = codec.decode(*frame)
+    except Exception:  # a malformed HIL_CTRL is the firmware's to judge: pass it on
+        return True
+    return isinstance(record, C.HilCtrl) and record.command == C.CMD_CLEAR_FAULTS
 
 
 def _where(path: Path, frame: int) -> str:

@@ -57,7 +57,7 @@ def test_an_interrupted_two_process_run_keeps_what_it_recorded(tmp_path, sig):
 def test_an_interrupted_replay_keeps_its_rows_and_says_so(tmp_path):
     ride = tmp_path / "ride"
     subprocess.run([sys.executable, "-m", "hil", "run", "--interface", "virtual", "--duration",
-                    "30", "--out", str(ride), "--no-progress"], check=True, capture_output=True,
+                    "12", "--out", str(ride), "--no-progress"], check=True, capture_output=True,
                    timeout=300)
     out = tmp_path / "replay"
     proc = start("replay", str(ride / "bus.log"), "--interface", "udp_multicast", "--out",
@@ -67,7 +67,7 @@ def test_an_interrupted_replay_keeps_its_rows_and_says_so(tmp_path):
     _, err = proc.communicate(timeout=60)
     assert proc.returncode == 1, err
     summary = json.loads((out / "summary.json").read_text())
-    assert summary["status"] == "interrupted" and 0 < summary["steps"] < 15000
+    assert summary["status"] == "interrupted" and 0 < summary["steps"] < 6000
     assert summary["commands_differing"] == 0  # what was replayed before the stop still agrees
     assert len((out / "replay.csv").read_text().splitlines()) >= summary["steps"]
     assert gone(summary["firmware_report"]["pid"])
