@@ -226,3 +226,31 @@ def test_a_ride_on_an_altitude_profile_books_the_climb_as_potential_energy(tmp_p
     assert summary["energy_flows_wh"]["potential_gain"] == pytest.approx(climbed_wh, rel=0.05)
     assert summary["energy_balance_error_pct"] <= 0.1
     assert "potential gain" in result.stdout
+
+
+def test_the_readme_scenario_example_loads_as_documented(tmp_path):
+    import re
+    from pathlib import Path
+
+    readme = (Path(__file__).resolve().parents[2] / "README.md").read_text()
+    section = readme.split("## Scenarios and vehicles", 1)[1]
+    example = re.search(r"```toml\n(.*?)```", section, flags=re.S).group(1)
+    path = tmp_path / "example.toml"
+    path.write_text(example)
+    s = load_scenario(str(path))
+    assert s.name == "m365-urban" and s.vehicle == "m365-bench" and s.seed == 1
+    assert s.profile is not None and s.tree.firmware.kers_level == "strong"
+    # the commented alternatives load too: the target-speed options, then phases for the profile
+    lines = example.splitlines()
+    options = [ln[2:] if ln.startswith(("# target_speed", "# cycle_fit")) else ln for ln in lines]
+    path.write_text("\n".join(options) + "\n")
+    s = load_scenario(str(path))
+    assert s.target_speed and s.profile is not None
+    start = next(i for i, ln in enumerate(lines) if ln.startswith("# [[phase]]"))
+    end = next(i for i, ln in enumerate(lines) if ln.startswith("[set]"))
+    phased = [ln for ln in lines[:start] if not ln.startswith(("profile", " "))]
+    phased += [ln[2:] for ln in lines[start:end]] + lines[end:]
+    path.write_text("\n".join(phased) + "\n")
+    s = load_scenario(str(path))
+    assert s.profile is None and len(s.phases) == 1 and s.phases[0].throttle == 1.0
+    assert s.duration_s == 50.0
