@@ -143,13 +143,14 @@ def build_parser() -> argparse.ArgumentParser:
     rep = sub.add_parser(
         "replay", formatter_class=argparse.RawDescriptionHelpFormatter,
         help="feed a recorded bus log or bench CSV to the firmware and compare its commands",
-        description="Replay a recording into the firmware core (no plant): a bus log (candump -L "
-                    ".log, Vector .asc or .blf, e.g. a run's bus.log or a bench capture) or a "
-                    "bench CSV. The firmware steps once per recorded SENSOR_ADC, as in lock-step, "
-                    "and each ESC_CMD it sends is compared with the recorded one. A lock-step "
-                    "run's bus.log replays bit for bit; a firmware change shows where its "
-                    "commands start to differ. Writes replay.csv (replayed and recorded commands "
-                    "per step), bus.log (the replayed session), summary.json and replay.png.",
+        description="Replay a recording into the firmware core, in the plant's place (no plant\n"
+                    "is simulated): a bus log (candump -L .log, Vector .asc or .blf: a run's\n"
+                    "bus.log or a bench capture) or a bench CSV. The firmware steps once per\n"
+                    "recorded SENSOR_ADC, as in lock-step, and each ESC_CMD it sends is compared\n"
+                    "with the recorded one. A lock-step run's bus.log replays bit for bit; after\n"
+                    "a firmware change it shows where the commands start to differ. Writes\n"
+                    "replay.csv (replayed and recorded commands per step), bus.log (the replayed\n"
+                    "session), summary.json and replay.png.",
         epilog="bench CSV columns: t_s, then per input its raw counts or its physical value\n"
                "  bus_current_counts | bus_current_a          battery_voltage_counts | battery_voltage_v\n"
                "  supercap_voltage_counts | supercap_voltage_v supercap_current_counts | supercap_current_a\n"
@@ -172,9 +173,9 @@ def build_parser() -> argparse.ArgumentParser:
     rep.add_argument("--duration", type=float, default=None, metavar="S",
                      help="replay only the recording's first S seconds (default: all of it)")
     rep.add_argument("--interface", default=None, metavar="I",
-                     help="replay over this python-can bus (udp_multicast, socketcan, virtual) in "
-                          "lock-step, the firmware as its own node process; default: no bus, "
-                          "the firmware in this process")
+                     help="replay over this python-can bus (udp_multicast, socketcan, virtual), "
+                          "the firmware as its own node process (a thread for virtual); "
+                          "default: no bus, the firmware in this process")
     rep.add_argument("--channel", default=None, metavar="C",
                      help="bus channel (default: a private one per replay; with "
                           "--external-firmware the node default, as `regen-hil node`)")
