@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import contextlib
 import json
+import math
 import os
 import signal
 import sys
@@ -355,41 +356,52 @@ def cmd_node(args: argparse.Namespace) -> int:
 
 
 def cmd_replay(args: argparse.Namespace) -> int:
-    from .replay import LOG_SUFFIXES, BusFirmware, format_summary, replay
-    from .scenario import load_scenario
+    from .replay import BENCH_TARGET, LOG_SUFFIXES, BusFirmware, format_summary, replay
+    from .scenario import load_scenario, require_can_path
 
     recording: Path = args.recording
     if not recording.is_file():
         raise UserError(f"no such recording: {recording}")
     if recording.suffix.lower() not in (*LOG_SUFFIXES, ".csv"):
         raise UserError(f"{recording}: expected a bus log (.log, .asc, .blf) or a bench CSV (.csv)")
-    if args.duration is not None and args.duration <= 0:
+    if args.duration is not None and not (math.isfinite(args.duration) and args.duration > 0):
         raise UserError("--duration must be a positive number of seconds")
     ref, overrides = args.scenario, list(args.overrides)
     beside = recording.parent / "summary.json"
     if ref is None and beside.is_file():
         try:
             recorded = json.loads(beside.read_text())
-            ref = str(recorded["scenario"])
+            ref = str(recorded.get("scenario_ref") or recorded["scenario"])
             overrides = [str(x) for x in recorded.get("overrides", [])] + overrides
-        except (ValueError, KeyError, TypeError) as exc:
-            raise UserError(f"cannot read the run's scenario: {exc}", str(beside)) from None
+        except (ValueError, KeyError, TypeError, AttributeError) as exc:
+            raise UserError(f"cannot read the run's scenario ({type(exc).__name__}: {exc}); "
+                            "name it with --scenario", str(beside)) from None
         print(f"regen-hil: replaying into the firmware of scenario {ref} (from {beside})",
               file=sys.stderr)
     ref = ref or "m365-urban"
     scenario = load_scenario(ref, tuple(overrides))
-    if scenario.tree.plant.layout != "scooter":
-        raise UserError(f"vehicle {scenario.vehicle!r}: only the scooter firmware talks CAN, "
-                        "so only it replays")
+    require_can_path(scenario)
+    target_column = BENCH_TARGET
+    if scenario.target_speed and recording.suffix.lower() == ".csv":
+        # A target-speed scenario sends its profile as SPEED_TARGET: a run's signals.csv has it
+        # as target_speed_mps (in other runs that column is only the rider's profile).
+        with recording.open(encoding="utf-8-sig", errors="replace") as f:
+            header = f.readline().strip().split(",")
+        if BENCH_TARGET not in header:
+            target_column = "target_speed_mps"
     channel = ""
     if args.interface is not None:
         busmod.check_interface(args.interface)
+        if args.interface == "virtual" and args.external_firmware:
+            raise UserError("--external-firmware on the virtual interface: nothing outside this "
+                            "process can be on it; use udp_multicast or socketcan")
         channel = args.channel or (busmod.default_channel(args.interface, None)
                                    if args.external_firmware
                                    else busmod.private_channel(args.interface))
         busmod.open_bus(args.interface, channel).shutdown()  # fail before any output exists
-    elif args.external_firmware or args.mode != "lockstep":
-        raise UserError("--external-firmware and --mode need --interface (the bus to replay on)")
+    elif args.external_firmware or args.mode != "lockstep" or args.channel is not None:
+        raise UserError("--external-firmware, --mode and --channel need --interface (the bus "
+                        "to replay on)")
     out = _out_dir(args.out, f"replay-{recording.stem}")
     out.mkdir(parents=True, exist_ok=True)
     bus = None
@@ -412,7 +424,7 @@ def cmd_replay(args: argparse.Namespace) -> int:
             bar.update(round(done * period, 1) - bar.n)
 
     try:
-        summary = replay(recording, scenario, out, progress, args.duration, bus)
+        summary = replay(recording, scenario, out, progress, args.duration, bus, target_column)
     except UserError:
         import shutil
 
@@ -423,6 +435,10 @@ def cmd_replay(args: argparse.Namespace) -> int:
             bar.close()
     print(format_summary(summary, out))
     if summary["status"] != "completed":
+        return 1
+    if args.check and not summary["commands_compared"]:
+        print("regen-hil: --check: the recording has no commands to compare with",
+              file=sys.stderr)
         return 1
     return 1 if args.check and summary["commands_differing"] else 0
 

@@ -28,6 +28,7 @@ import csv
 import json
 import math
 import threading
+import time
 from pathlib import Path
 from typing import Any, Callable, Iterator, NamedTuple, Optional
 
@@ -41,7 +42,7 @@ from . import loops
 from .errors import UserError
 from .nodes import FirmwareNode, Frame, LinkStats, send_every
 from .recorder import BusLog, SignalRecorder
-from .scenario import Scenario
+from .scenario import Scenario, scenario_ref
 
 LOG_SUFFIXES = (".log", ".asc", ".blf")
 
@@ -59,6 +60,16 @@ BENCH_INPUTS = (
 #: Optional bench CSV columns: recorded commands to compare with, and SPEED_TARGET frames.
 BENCH_COMMANDS = ("motor_current_cmd_a", "supercap_switch", "supercap_current_cmd_a")
 BENCH_TARGET = "speed_target_mps"
+#: (low, high, whole number) for the columns with a hardware range: the ADS1015's single-ended
+#: codes, the ESP32's 12-bit ADC, the 16-bit Hall timer, lever travel and the switch state.
+BENCH_RANGES = {
+    **{c: (0.0, 2047.0, True) for c in ("bus_current_counts", "battery_voltage_counts",
+                                       "supercap_voltage_counts", "supercap_current_counts")},
+    "throttle_counts": (0.0, 4095.0, True), "brake_counts": (0.0, 4095.0, True),
+    "hall_period_us": (0.0, 65535.0, True), "hall_edges": (0.0, math.inf, True),
+    "throttle": (0.0, 1.0, False), "brake": (0.0, 1.0, False),
+    "supercap_switch": (0.0, 1.0, True),
+}
 
 COLUMNS = ["t_s", "motor_current_cmd_a", "recorded_motor_current_cmd_a", "supercap_switch",
            "recorded_supercap_switch", "supercap_current_cmd_a", "recorded_supercap_current_cmd_a",
@@ -96,16 +107,21 @@ def read_bus_log(path: Path, codec: C.Codec, with_inputs: bool = True) -> Iterat
                                                C.SPEED_TARGET, C.HIL_CTRL)}
     adc_id, cmd_id, ctrl_id = (codec.ids[C.SENSOR_ADC], codec.ids[C.ESC_CMD],
                                codec.ids[C.HIL_CTRL])
+    length = {codec.ids[name]: m.length for name, m in codec.messages.items()}
     try:
         reader = can.LogReader(str(path))
+    except Exception as exc:  # python-can raises its own types per format
+        raise UserError(f"not a readable bus log ({exc})", str(path)) from None
+    try:
         for n, msg in enumerate(reader, start=1):
             if msg.is_error_frame or msg.is_remote_frame:
                 continue
             frame = (msg.arbitration_id, bytes(msg.data))
             t0 = msg.timestamp if t0 is None else t0
+            well_formed = len(frame[1]) == length.get(frame[0], -1)
             if msg.arbitration_id == cmd_id:
-                if pending is not None:
-                    yield Step(pending[0], pending[1], _recorded_cmd(codec, frame, path, n)
+                if pending is not None and well_formed:  # a malformed one answers nothing
+                    yield Step(pending[0], pending[1], _recorded_cmd(codec, frame)
                                if with_inputs else None)
                     pending = None
                 continue
@@ -115,28 +131,34 @@ def read_bus_log(path: Path, codec: C.Codec, with_inputs: bool = True) -> Iterat
                 continue  # the recording's START/STOP: the replay starts and stops on its own
             if with_inputs:
                 inputs.append(frame)
-            if msg.arbitration_id == adc_id:
+            if msg.arbitration_id == adc_id and well_formed:
+                # A malformed SENSOR_ADC goes to the firmware as recorded (it ignores it, as
+                # on the bus) but triggers no step: the firmware would not answer it.
                 if pending is not None:  # the previous step had no recorded answer
                     yield Step(pending[0], pending[1], None)
                 pending = (msg.timestamp - t0, inputs)
                 inputs = []
-    except (ValueError, OSError, UnicodeDecodeError) as exc:
-        raise UserError(f"not a readable bus log ({exc})", _where(path, n + 1)) from None
+    except UserError:
+        raise
+    except Exception as exc:  # a line or block python-can cannot parse
+        raise UserError(f"not a readable bus log ({type(exc).__name__}: {exc})",
+                        _where(path, n + 1)) from None
+    finally:
+        reader.stop()
     if pending is not None:
         yield Step(pending[0], pending[1], None)
 
 
 def _is_clear_faults(codec: C.Codec, frame: Frame) -> bool:
-    try:
-        record = codec.decode(*frame)
-    except Exception:  # a malformed HIL_CTRL is the firmware's to judge: pass it on
-        return True
-    return isinstance(record, C.HilCtrl) and record.command == C.CMD_CLEAR_FAULTS
+    """A HIL_CTRL to pass on: CLEAR FAULTS, or a malformed one (the firmware's to judge)."""
+    record = codec.decode(*frame)
+    return record is None or (isinstance(record, C.HilCtrl)
+                              and record.command == C.CMD_CLEAR_FAULTS)
 
 
 def _where(path: Path, frame: int) -> str:
     """``path:line`` of the ``frame``-th frame of a candump log (one per non-blank line), else
-    ``path: frame N``."""
+    ``path: after frame N-1`` (ASC and BLF count only the frames read before the fault)."""
     if path.suffix.lower() == ".log":
         try:
             with path.open(encoding="utf-8", errors="replace") as f:
@@ -147,16 +169,12 @@ def _where(path: Path, frame: int) -> str:
                         return f"{path}:{number}"
         except OSError:
             pass
-    return f"{path}: frame {frame}"
+    return f"{path}: after frame {frame - 1}"
 
 
-def _recorded_cmd(codec: C.Codec, frame: Frame, path: Path, n: int) -> Recorded:
-    try:
-        rec = codec.decode(*frame)
-    except Exception as exc:  # cantools: short or malformed payload
-        raise UserError(f"ESC_CMD does not decode with the DBC ({exc})", _where(path, n)) \
-            from None
-    assert isinstance(rec, C.EscCmd)
+def _recorded_cmd(codec: C.Codec, frame: Frame) -> Recorded:
+    rec = codec.decode(*frame)
+    assert isinstance(rec, C.EscCmd)  # the caller checked its id and length
     return Recorded(rec.motor_current_cmd_a, rec.supercap_switch_closed,
                     rec.supercap_current_cmd_a, frame[1])
 
@@ -191,10 +209,11 @@ class _Sensing:
         return S.handlebar_counts(fraction, self.sc)
 
 
-def read_bench_csv(path: Path, tree: Any, codec: C.Codec) -> Iterator[Step]:
+def read_bench_csv(path: Path, tree: Any, codec: C.Codec,
+                   target_column: str = BENCH_TARGET) -> Iterator[Step]:
     """A bench CSV's control periods (module notes), frames numbered as the plant numbers them."""
     period = tree.firmware.control_period_s
-    rows = bench_rows(path)
+    rows = bench_rows(path, target_column)
     table = rows[1:]
     sensing = _Sensing(tree)
     counters = {C.SENSOR_ADC: 0, C.WHEEL_SPEED: 0, C.RIDER_INPUT: 0, C.SPEED_TARGET: 0}
@@ -206,13 +225,14 @@ def read_bench_csv(path: Path, tree: Any, codec: C.Codec) -> Iterator[Step]:
         counters[name] = e2e.next_counter(value)
         return value
 
-    t_end = table[-1][1]["t_s"]
+    t0 = table[0][1]["t_s"]  # a log's clock (time since boot) need not start at 0
+    t_end = table[-1][1]["t_s"] - t0
     edges = 0.0
     i = 0
     k = 0
     while k * period <= t_end + 1e-9:
         t = k * period
-        while i + 1 < len(table) and table[i + 1][1]["t_s"] <= t + 1e-9:
+        while i + 1 < len(table) and table[i + 1][1]["t_s"] - t0 <= t + 1e-9:
             i += 1
         _, row = table[i]
         counts = [row[c] if c in row else None for _, c, _p in BENCH_INPUTS]
@@ -229,8 +249,8 @@ def read_bench_csv(path: Path, tree: Any, codec: C.Codec) -> Iterator[Step]:
         if k % rider_every == 0:
             frames.append(codec.rider_input(int(throttle), int(brake), False, 0,
                                             nxt(C.RIDER_INPUT)))
-        if BENCH_TARGET in row and k % target_every == 0:
-            frames.append(codec.speed_target(row[BENCH_TARGET], True, nxt(C.SPEED_TARGET)))
+        if target_column in row and k % target_every == 0:
+            frames.append(codec.speed_target(row[target_column], True, nxt(C.SPEED_TARGET)))
         frames.append(codec.sensor_adc(tuple(int(c) for c in counts[:4]),  # type: ignore[arg-type]
                                        nxt(C.SENSOR_ADC)))
         recorded = None
@@ -241,10 +261,10 @@ def read_bench_csv(path: Path, tree: Any, codec: C.Codec) -> Iterator[Step]:
         k += 1
 
 
-def bench_rows(path: Path) -> list[Any]:
+def bench_rows(path: Path, target_column: str = BENCH_TARGET) -> list[Any]:
     """[header, (line, {column: value}), ...], every field checked; raises UserError."""
     try:
-        with path.open(newline="", encoding="utf-8") as f:
+        with path.open(newline="", encoding="utf-8-sig") as f:
             lines = list(csv.reader(f))
     except (OSError, UnicodeDecodeError) as exc:
         raise UserError(f"cannot read: {exc}", str(path)) from None
@@ -256,10 +276,15 @@ def bench_rows(path: Path) -> list[Any]:
     for what, counts, physical in BENCH_INPUTS:
         if counts not in header and physical not in header:
             raise UserError(f"no {what} column: give {counts} or {physical}", f"{path}:1")
-    wanted = {"t_s", "hall_edges", BENCH_TARGET, *BENCH_COMMANDS,
+    given = [c for c in BENCH_COMMANDS if c in header]
+    if given and len(given) != len(BENCH_COMMANDS):
+        missing = [c for c in BENCH_COMMANDS if c not in header]
+        raise UserError(f"recorded commands need all of {', '.join(BENCH_COMMANDS)}: "
+                        f"{missing[0]} is missing", f"{path}:1")
+    wanted = {"t_s", "hall_edges", target_column, *BENCH_COMMANDS,
               *(c for _, c, _p in BENCH_INPUTS), *(p for _, _c, p in BENCH_INPUTS)}
     keep = [(j, h) for j, h in enumerate(header) if h in wanted]
-    optional_blank = {BENCH_TARGET, *BENCH_COMMANDS}
+    optional_blank = {target_column, *BENCH_COMMANDS}
     table: list[Any] = [header]
     last_t = -math.inf
     for n, fields in enumerate(lines[1:], start=2):
@@ -278,6 +303,11 @@ def bench_rows(path: Path) -> list[Any]:
                 raise UserError(f"field {name}: {text!r} is not a number", f"{path}:{n}") from None
             if not math.isfinite(value):
                 raise UserError(f"field {name}: {text!r} is not finite", f"{path}:{n}")
+            low, high, whole = BENCH_RANGES.get(name, (-math.inf, math.inf, False))
+            if not low <= value <= high or (whole and value != int(value)):
+                kind = "a whole number" if whole else "a number"
+                raise UserError(f"field {name}: {text!r} is not {kind} within {low:g}..{high:g}",
+                                f"{path}:{n}")
             row[name] = value
         if row["t_s"] <= last_t:
             raise UserError(f"field t_s: {row['t_s']:g} does not increase", f"{path}:{n}")
@@ -413,6 +443,9 @@ class ReplayNode:
         self._advance()
 
     def close(self) -> None:
+        close = getattr(self._steps, "close", None)
+        if close is not None:
+            close()  # a recording left part-read (--duration, Ctrl-C) closes its reader
         self.recorder.close()
         self.log.close()
 
@@ -424,14 +457,16 @@ def count_steps(recording: Path, tree: Any, codec: C.Codec) -> int:
         if steps == 0:
             raise UserError("no SENSOR_ADC frame in it: nothing to replay", str(recording))
         return steps
-    t_end = bench_rows(recording)[-1][1]["t_s"]
+    table = bench_rows(recording)
+    t_end = table[-1][1]["t_s"] - table[1][1]["t_s"]
     return int(math.floor(t_end / tree.firmware.control_period_s + 1e-9)) + 1
 
 
 def replay(recording: Path, scenario: Scenario, out_dir: Path,
            progress: Optional[Callable[[int, int], None]] = None,
            duration_s: Optional[float] = None,
-           bus: Optional["BusFirmware"] = None) -> dict[str, Any]:
+           bus: Optional["BusFirmware"] = None,
+           target_column: str = BENCH_TARGET) -> dict[str, Any]:
     """Replay ``recording`` (at most its first ``duration_s``) into the firmware of
     ``scenario``'s vehicle and write ``out_dir``. With ``bus`` (a ``BusFirmware``), the
     recording goes onto that bus in lock-step and a firmware node there answers; without, the
@@ -443,11 +478,12 @@ def replay(recording: Path, scenario: Scenario, out_dir: Path,
     if duration_s is not None:
         total = min(total, max(1, round(duration_s / period)))
     is_log = recording.suffix.lower() in LOG_SUFFIXES
-    steps = (read_bus_log(recording, codec) if is_log else read_bench_csv(recording, tree, codec))
+    steps = (read_bus_log(recording, codec) if is_log
+             else read_bench_csv(recording, tree, codec, target_column))
     node = ReplayNode(steps, total, codec, period, out_dir)
     firmware: Optional[FirmwareNode] = None
     firmware_report: dict[str, Any] = {}
-    status = "interrupted"
+    status = "failed"  # until the replay ends one of the ways below
     try:
         if bus is None:
             firmware = FirmwareNode(scenario, codec)
@@ -468,6 +504,8 @@ def replay(recording: Path, scenario: Scenario, out_dir: Path,
             "status": status,
             "recording": str(recording),
             "kind": "bus log" if is_log else "bench CSV",
+            "scenario": scenario.name,
+            "scenario_ref": scenario_ref(scenario),
             "vehicle": scenario.vehicle,
             "overrides": list(scenario.overrides),
             "firmware": "this process" if bus is None else bus.describe(),
@@ -569,6 +607,8 @@ class BusFirmware:
         return f"{who}, over {self.interface} channel {self.channel}, {self.mode}"
 
     def run(self, node: ReplayNode, progress: Optional[Callable[[int, int], None]]) -> dict:
+        import subprocess
+
         from .bus import open_bus
         from .harness import _spawn, _stderr, _stop_nodes, scenario_args
 
@@ -577,6 +617,11 @@ class BusFirmware:
         proc = None
         report = self.out_dir / "firmware.json"
         thread: Optional[_FirmwareThread] = None
+
+        def control(command: int, counter: int) -> None:
+            frame_id, data = codec.hil_ctrl(command, counter)
+            bus.send(can.Message(arbitration_id=frame_id, data=data, is_extended_id=False))
+
         try:
             if self.interface == "virtual" and not self.external:
                 thread = _FirmwareThread(self.scenario, codec, open_bus(self.interface,
@@ -587,21 +632,21 @@ class BusFirmware:
                                            self.channel, "--mode", self.mode, "--wait-start",
                                            "--report", str(report),
                                            *scenario_args(self.scenario, self.ref)])
-                assert proc.stdout is not None
-                line = proc.stdout.readline()
-                if not line.startswith("READY"):
-                    raise RuntimeError(f"firmware node did not start: {_stderr(proc)}")
-            frame_id, data = codec.hil_ctrl(C.CMD_START, 0)
-            bus.send(can.Message(arbitration_id=frame_id, data=data, is_extended_id=False))
-            if self.mode == "lockstep":
-                loops.plant_lockstep(bus, node, progress=progress)  # type: ignore[arg-type]
-            else:
-                self.deadline_misses = loops.plant_realtime(bus, node,  # type: ignore[arg-type]
-                                                            progress=progress)
-            frame_id, data = codec.hil_ctrl(C.CMD_STOP, 1)
-            bus.send(can.Message(arbitration_id=frame_id, data=data, is_extended_id=False))
+                _wait_ready(proc, 60.0)
+            control(C.CMD_START, 0)
+            try:
+                if self.mode == "lockstep":
+                    loops.plant_lockstep(bus, node, progress=progress)  # type: ignore[arg-type]
+                else:
+                    self.deadline_misses = loops.plant_realtime(
+                        bus, node, progress=progress)  # type: ignore[arg-type]
+            finally:  # an external firmware must stop too, however the replay ended
+                control(C.CMD_STOP, 1)
             if proc is not None:
-                proc.wait(timeout=10.0)
+                try:
+                    proc.wait(timeout=10.0)
+                except subprocess.TimeoutExpired:
+                    raise RuntimeError("firmware node did not stop after HIL_CTRL STOP") from None
                 if proc.returncode != 0:
                     raise RuntimeError(f"firmware node failed: {_stderr(proc)}")
         except BaseException:
@@ -609,10 +654,12 @@ class BusFirmware:
                 _stop_nodes({"firmware": proc})
             raise
         finally:
-            if thread is not None:
-                thread.finish()
-            bus.shutdown()
             self.thread = thread
+            try:
+                if thread is not None:
+                    thread.finish()
+            finally:
+                bus.shutdown()
         return self.firmware_report()
 
     def firmware_report(self) -> dict[str, Any]:
@@ -644,6 +691,32 @@ class _FirmwareThread(threading.Thread):
             self.error = exc
 
     def finish(self) -> None:
+        """Stop the thread; a failure inside it becomes the replay's failure."""
         self.firmware.stop_requested = True
         self.join(timeout=10.0)
         self.bus.shutdown()
+        if self.error is not None and not isinstance(self.error, KeyboardInterrupt):
+            raise RuntimeError(f"firmware node failed: {self.error}") from self.error
+
+
+def _wait_ready(proc: Any, limit_s: float) -> None:
+    """Wait for a node's READY line (as the harness does), at most ``limit_s``."""
+    import queue
+
+    from .harness import _lines, _stderr
+
+    lines: "queue.Queue[tuple[str, str]]" = queue.Queue()
+    threading.Thread(target=_lines, args=(proc, lines, "firmware"), daemon=True).start()
+    deadline = time.monotonic() + limit_s
+    while True:
+        try:
+            _, line = lines.get(timeout=max(0.1, deadline - time.monotonic()))
+        except queue.Empty:
+            raise RuntimeError(f"the firmware node did not become ready within {limit_s:g} s") \
+                from None
+        if line.startswith("READY"):
+            return
+        if line == "" and proc.poll() is not None:
+            raise RuntimeError(f"firmware node exited early: {_stderr(proc)}")
+        if time.monotonic() > deadline:
+            raise RuntimeError(f"the firmware node did not become ready within {limit_s:g} s")

@@ -6,7 +6,7 @@ import csv
 from pathlib import Path
 from typing import Any, Callable, Optional
 
-from .scenario import Scenario
+from .scenario import Scenario, scenario_ref
 
 
 def build_summary(scenario: Scenario, *, mode: str, interface: str, channel: str,
@@ -34,6 +34,8 @@ def build_summary(scenario: Scenario, *, mode: str, interface: str, channel: str
     summary: dict[str, Any] = {
         "status": status,
         "scenario": scenario.name,
+        "scenario_ref": scenario_ref(scenario),
+        "target_speed": scenario.target_speed,
         "vehicle": scenario.vehicle,
         "mode": mode,
         "interface": interface,

@@ -235,6 +235,15 @@ def fit_profile(profile: Profile, top_mps: float, how: str) -> tuple[Profile, st
     return profile._replace(speed_mps=speeds), note
 
 
+def scenario_ref(scenario: Scenario) -> str:
+    """What loads ``scenario`` again from anywhere: a built-in's name, else its file's
+    absolute path (kept in a run's summary.json, so a replay of its log finds it)."""
+    where = scenario.source
+    if "/" not in where and (DATA / "scenarios" / where).is_file():
+        return where[:-len(".toml")] if where.endswith(".toml") else where
+    return str(Path(where).resolve())
+
+
 def require_can_path(scenario: Scenario) -> None:
     """Refuse a vehicle whose plant the bus nodes cannot build (a study-only layout)."""
     layout = scenario.tree.plant.layout

@@ -42,7 +42,17 @@ def test_module_imports_only_what_its_layer_allows(package: str, path: pathlib.P
 
 @pytest.mark.parametrize("path", [p for pkg, p in FILES if pkg == "plant"], ids=lambda p: p.name)
 def test_plant_randomness_is_only_seeded_generators(path: pathlib.Path) -> None:
+    """``import random`` only as itself, and only ``random.Random(seed)`` used from it."""
     for node in ast.walk(ast.parse(path.read_text())):
+        where = f"{path.name}:{getattr(node, 'lineno', 0)}"
+        if isinstance(node, ast.ImportFrom) and node.module == "random":
+            raise AssertionError(f"{where}: from random import ...")
+        if isinstance(node, ast.Import):
+            for alias in node.names:
+                assert alias.name != "random" or alias.asname is None, f"{where}: random as"
         if isinstance(node, ast.Attribute) and isinstance(node.value, ast.Name) \
                 and node.value.id == "random":
-            assert node.attr == "Random", f"{path.name}:{node.lineno}: random.{node.attr}"
+            assert node.attr == "Random", f"{where}: random.{node.attr}"
+        if isinstance(node, ast.Call) and isinstance(node.func, ast.Attribute) \
+                and node.func.attr == "Random":
+            assert node.args or node.keywords, f"{where}: random.Random() without a seed"

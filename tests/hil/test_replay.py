@@ -32,7 +32,7 @@ def test_a_runs_signals_csv_replays_close_to_its_commands(sil_ride, tmp_path):
     s = summary(out)
     assert s["kind"] == "bench CSV" and s["commands_compared"] == s["steps"] > 3900
     assert s["commands_matching"] >= 0.8 * s["commands_compared"]
-    assert 0.0 < s["max_current_difference_a"] < 1.0
+    assert 0.0 < s["max_current_difference_a"] < 0.3  # 0.23 A measured: noise-free sensing
     assert s["fault_bits_seen"] == 0
     for name in ("replay.csv", "bus.log", "replay.png"):
         assert (out / name).stat().st_size > 0
@@ -66,6 +66,15 @@ def test_raw_counts_go_to_the_firmware_as_they_are(tmp_path):
     ("bus.log", "(0.000000) can0 110#0011223344\n\nthis is not a candump line\n",
      "bus.log:3: not a readable bus log"),
     ("bus.log", "(0.000000) can0 120#00112233\n", "bus.log: no SENSOR_ADC frame in it"),
+    ("bus.log", "(0.000000) can0 100##\n", "bus.log:1: not a readable bus log"),
+    ("bus.blf", "not a binary logging file at all", "bus.blf"),
+    ("bench.csv", COUNTS_HEADER + "\n0,833,99999,1111,833,65535,662,662\n",
+     "bench.csv:2: field battery_voltage_counts: '99999' is not a whole number within 0..2047"),
+    ("bench.csv", "t_s,bus_current_a,battery_voltage_v,supercap_voltage_v,supercap_current_a,"
+                  "speed_mps,throttle,brake\n0,0,40,40,0,0,7,0\n",
+     "bench.csv:2: field throttle: '7' is not a number within 0..1"),
+    ("bench.csv", COUNTS_HEADER + ",motor_current_cmd_a\n0,833,1390,1111,833,65535,662,662,0\n",
+     "bench.csv:1: recorded commands need all of"),
 ])
 def test_a_bad_recording_exits_2_naming_line_and_field_and_writes_nothing(tmp_path, capsys, name,
                                                                           text, fragment):
@@ -119,3 +128,84 @@ def test_bus_options_need_an_interface(tmp_path, capsys):
                  str(tmp_path / "r")]) == 2
     assert "need --interface" in capsys.readouterr().err
     assert not (tmp_path / "r").exists()
+
+
+def test_a_bench_clock_that_does_not_start_at_zero_is_read_from_its_first_row(tmp_path):
+    """An ESP32 logs time since boot: the replay starts at the first row, not at t = 0."""
+    csv_path = tmp_path / "bench.csv"
+    rows = [COUNTS_HEADER] + [f"{1000 + t / 10:.1f},833,1390,1111,833,65535,662,662"
+                              for t in range(11)]
+    csv_path.write_text("\n".join(rows) + "\n")
+    out = tmp_path / "replay"
+    assert main(["replay", str(csv_path), "--out", str(out), "--no-progress"]) == 0
+    assert summary(out)["steps"] == 501
+
+
+def test_a_target_speed_runs_signals_csv_replays_with_its_speed_target(tmp_path):
+    """signals.csv's target_speed_mps is the profile; for a target-speed scenario (named by
+    the run's summary.json) it went out as SPEED_TARGET frames, and the replay sends it too.
+    Without it the firmware's speed loop has nothing to track and the commands differ widely."""
+    ride = tmp_path / "ride"
+    assert main(["sil", "--scenario", "m365-target-speed", "--duration", "12", "--out",
+                 str(ride), "--no-progress"]) == 0
+    out, plain = tmp_path / "replay", tmp_path / "plain"
+    assert main(["replay", str(ride / "signals.csv"), "--out", str(out), "--no-progress"]) == 0
+    assert main(["replay", str(ride / "signals.csv"), "--scenario", "m365-urban", "--out",
+                 str(plain), "--no-progress"]) == 0
+    with_target, without = summary(out), summary(plain)
+    assert with_target["max_current_difference_a"] < 3.0  # close: the ride's noise is not in it
+    assert without["max_current_difference_a"] > 10.0
+
+
+def test_a_run_from_a_scenario_file_replays_into_that_scenarios_firmware(tmp_path):
+    """The summary keeps where the scenario came from, not just its name (which a file may
+    share with a built-in)."""
+    scenario = tmp_path / "mine.toml"
+    scenario.write_text('name = "m365-urban"\nprofile = "m365-urban"\n'
+                        '[set]\n"firmware.max_drive_current_a" = 20.0\n')
+    ride = tmp_path / "ride"
+    assert main(["run", "--interface", "virtual", "--scenario", str(scenario), "--duration", "6",
+                 "--out", str(ride), "--no-progress"]) == 0
+    out = tmp_path / "replay"
+    assert main(["replay", str(ride / "bus.log"), "--check", "--out", str(out),
+                 "--no-progress"]) == 0
+    assert summary(out)["scenario_ref"] == str(scenario.resolve())
+
+
+def test_malformed_frames_in_a_log_go_to_the_firmware_but_trigger_and_answer_nothing(
+        virtual_run, tmp_path):
+    """A short SENSOR_ADC or ESC_CMD in a capture: the firmware ignores it as on the bus; it
+    is no step and no recorded answer, and the rest replays as recorded."""
+    lines = (virtual_run / "bus.log").read_text().splitlines()
+    bad = [ln.split("#")[0] + "#00" if ("110#" in ln or "100#" in ln) and i in (200, 201, 202)
+           else ln for i, ln in enumerate(lines)]
+    assert bad != lines
+    log = tmp_path / "bus.log"
+    log.write_text("\n".join(bad) + "\n")
+    out = tmp_path / "replay"
+    assert main(["replay", str(log), "--scenario", "m365-urban", "--out", str(out),
+                 "--no-progress"]) in (0, 1)
+    s = summary(out)
+    assert s["status"] == "completed" and 2490 <= s["steps"] < 2500
+
+
+@pytest.mark.parametrize("args, fragment", [
+    (["--duration", "nan"], "--duration must be a positive number"),
+    (["--channel", "vcan0"], "need --interface"),
+    (["--interface", "virtual", "--external-firmware"], "nothing outside this process"),
+])
+def test_bad_replay_options_exit_2_and_write_nothing(tmp_path, capsys, args, fragment):
+    csv_path = tmp_path / "bench.csv"
+    csv_path.write_text(COUNTS_HEADER + "\n0,833,1390,1111,833,65535,662,662\n")
+    out = tmp_path / "r"
+    assert main(["replay", str(csv_path), *args, "--out", str(out), "--no-progress"]) == 2
+    assert fragment in capsys.readouterr().err
+    assert not out.exists()
+
+
+def test_check_with_nothing_recorded_to_compare_fails(tmp_path, capsys):
+    csv_path = tmp_path / "bench.csv"
+    csv_path.write_text(COUNTS_HEADER + "\n0,833,1390,1111,833,65535,662,662\n")
+    assert main(["replay", str(csv_path), "--check", "--out", str(tmp_path / "r"),
+                 "--no-progress"]) == 1
+    assert "no commands to compare" in capsys.readouterr().err

@@ -33,7 +33,7 @@ def test_two_axle_friction_stop_matches_constant_deceleration():
     assert x == pytest.approx(m * 20.0 ** 2 / (2 * force), abs=force / m * car.step_s ** 2)
     flows = car.ledger.as_dict()
     assert flows["friction_brake"] == pytest.approx(0.5 * m * 20.0 ** 2, rel=1e-9)
-    assert car.step(0.0, 0.0, force, 0.0)["speed_mps"] == 0.0  # held brakes never reverse it
+    assert car.step(0.0, 0.0, force, 0.0)["speed_mps"] == 0.0  # at rest a held brake holds it
     assert car.ledger.balance_error_pct() < 1e-9
 
 
