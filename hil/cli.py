@@ -17,6 +17,7 @@ from typing import Any, Iterator, Optional, Sequence
 from . import bus as busmod
 from . import reproduce
 from .errors import UserError
+from .recorder import write_json
 
 EPILOG_BUS = """bus options:
   udp_multicast  python-can over UDP multicast on this machine: no root, no kernel module (default)
@@ -349,9 +350,7 @@ def cmd_node(args: argparse.Namespace) -> int:
         if args.report is not None:
             report = {**node.report(), "deadline_misses": misses, "status": status,
                       "pid": os.getpid()}
-            tmp = args.report.with_suffix(".tmp")
-            tmp.write_text(json.dumps(report, indent=2))
-            tmp.replace(args.report)
+            write_json(args.report, report)
     return 0 if status == "completed" else 1
 
 
@@ -403,6 +402,7 @@ def cmd_replay(args: argparse.Namespace) -> int:
         raise UserError("--external-firmware, --mode and --channel need --interface (the bus "
                         "to replay on)")
     out = _out_dir(args.out, f"replay-{recording.stem}")
+    created = not out.exists()
     out.mkdir(parents=True, exist_ok=True)
     bus = None
     if args.interface is not None:
@@ -428,7 +428,12 @@ def cmd_replay(args: argparse.Namespace) -> int:
     except UserError:
         import shutil
 
-        shutil.rmtree(out, ignore_errors=True)  # a bad recording leaves no partial output
+        # A bad recording leaves no partial output (an empty --out given in advance stays).
+        if created:
+            shutil.rmtree(out, ignore_errors=True)
+        else:
+            for item in out.iterdir():
+                shutil.rmtree(item) if item.is_dir() else item.unlink()
         raise
     finally:
         if bar is not None:

@@ -26,7 +26,7 @@ from . import codec as C
 from . import loops
 from .bus import open_bus
 from .nodes import COLUMNS, SEND_ORDER, FirmwareNode, PlantNode, send_schedule
-from .recorder import LOG_FILES, BusLog, SignalRecorder
+from .recorder import LOG_FILES, BusLog, SignalRecorder, write_json
 from .scenario import Scenario
 
 READY = "READY"
@@ -304,9 +304,7 @@ def finish(scenario: Scenario, out_dir: Path, *, mode: str, interface: str, chan
     summary = build_summary(scenario, mode=mode, interface=interface, channel=channel,
                             plant=plant_report, firmware=firmware_report, bus_frames=bus_frames,
                             wall_s=wall_s, processes=processes, status=status)
-    tmp = out_dir / "summary.json.tmp"
-    tmp.write_text(json.dumps(summary, indent=2) + "\n")
-    tmp.replace(out_dir / "summary.json")
+    write_json(out_dir / "summary.json", summary)
     if (out_dir / "signals.csv").is_file():
         try:
             write_plot(out_dir / "signals.csv", out_dir / "run.png", title=f"{scenario.name} ({mode})")

@@ -6,6 +6,7 @@ Both write as they go and flush often, so a crash or Ctrl-C keeps everything rec
 
 from __future__ import annotations
 
+import json
 import math
 from pathlib import Path
 from typing import Any, Sequence
@@ -13,6 +14,13 @@ from typing import Any, Sequence
 import can
 
 BITRATE_BPS = 500_000
+
+
+def write_json(path: Path, data: Any) -> None:
+    """``data`` as indented JSON, atomically: a reader (or a crash) never sees half a file."""
+    tmp = path.with_name(path.name + ".tmp")
+    tmp.write_text(json.dumps(data, indent=2) + "\n")
+    tmp.replace(path)
 
 
 def frame_bits(dlc: int) -> int:

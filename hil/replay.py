@@ -41,7 +41,7 @@ from . import codec as C
 from . import loops
 from .errors import UserError
 from .nodes import FirmwareNode, Frame, LinkStats, send_every
-from .recorder import BusLog, SignalRecorder
+from .recorder import BusLog, SignalRecorder, write_json
 from .scenario import Scenario, scenario_ref
 
 LOG_SUFFIXES = (".log", ".asc", ".blf")
@@ -523,9 +523,7 @@ def replay(recording: Path, scenario: Scenario, out_dir: Path,
             "link": node.stats.as_dict(),
             "firmware_report": firmware_report,
         }
-        tmp = out_dir / "summary.json.tmp"
-        tmp.write_text(json.dumps(summary, indent=2) + "\n")
-        tmp.replace(out_dir / "summary.json")
+        write_json(out_dir / "summary.json", summary)
     try:
         write_plot(out_dir / "replay.csv", out_dir / "replay.png", f"replay of {recording.name}")
     except Exception as exc:  # a plot must never cost the recorded data

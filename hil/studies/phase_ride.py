@@ -20,12 +20,12 @@ It writes ``signals.csv`` (at ``record_hz``), ``summary.json`` (energies by flow
 from __future__ import annotations
 
 import csv
-import json
 import time
 from pathlib import Path
 from typing import Any, Callable, Optional
 
 from firmware.slip_control import SlipController
+from hil.recorder import write_json
 from plant.rider import PhaseRider
 
 from .common import Ledger
@@ -156,7 +156,7 @@ def ride(scenario: Any, out_dir: Path, record_hz: float,
     finally:
         summary = _summary(scenario, car.ledger, status, n * h, distance, peak_speed, energy_out,
                            energy_in, last, time.monotonic() - started)
-        (out_dir / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
+        write_json(out_dir / "summary.json", summary)
     write_plot_study(signals, out_dir / "run.png", f"{scenario.name} on {scenario.vehicle}")
     return summary
 
