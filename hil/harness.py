@@ -182,21 +182,8 @@ def _run_processes(scenario: Scenario, ref: str, interface: str, channel: str, m
                              "--out", str(out_dir), "--record-hz", repr(record_hz),
                              "--progress"])
     procs = {"plant": plant, "firmware": firmware}
-    lines: "queue.Queue[tuple[str, str]]" = queue.Queue()
-    for role, proc in procs.items():
-        threading.Thread(target=_lines, args=(proc, lines, role), daemon=True).start()
     try:
-        ready: set[str] = set()
-        deadline = time.monotonic() + 60.0
-        while ready != set(procs):
-            try:
-                role, line = lines.get(timeout=max(0.1, deadline - time.monotonic()))
-            except queue.Empty:
-                raise RuntimeError("the nodes did not become ready within 60 s") from None
-            if line.startswith(READY):
-                ready.add(role)
-            elif line == "" and procs[role].poll() is not None:
-                raise RuntimeError(f"{role} node exited early: {_stderr(procs[role])}")
+        lines = await_ready(procs)
         control(C.CMD_START)
         while plant.poll() is None or not lines.empty():
             try:
@@ -220,6 +207,30 @@ def _run_processes(scenario: Scenario, ref: str, interface: str, channel: str, m
         _stop_nodes(procs)
         raise
     return _read_reports(out_dir), {role: proc.pid for role, proc in procs.items()}
+
+
+def await_ready(procs: dict[str, subprocess.Popen[str]],
+                limit_s: float = 60.0) -> "queue.Queue[tuple[str, str]]":
+    """Wait until every node process has printed its READY line; RuntimeError if one exits
+    first or ``limit_s`` passes. Returns the queue their further output lines go to, as
+    (role, line), with ("role", "") when a node's output ends."""
+    lines: "queue.Queue[tuple[str, str]]" = queue.Queue()
+    for role, proc in procs.items():
+        threading.Thread(target=_lines, args=(proc, lines, role), daemon=True).start()
+    ready: set[str] = set()
+    deadline = time.monotonic() + limit_s
+    while ready != set(procs):
+        try:
+            role, line = lines.get(timeout=max(0.1, deadline - time.monotonic()))
+        except queue.Empty:
+            raise RuntimeError(f"the nodes did not become ready within {limit_s:g} s") from None
+        if line.startswith(READY):
+            ready.add(role)
+        elif line == "" and procs[role].poll() is not None:
+            raise RuntimeError(f"{role} node exited early: {_stderr(procs[role])}")
+        elif time.monotonic() > deadline:
+            raise RuntimeError(f"the nodes did not become ready within {limit_s:g} s")
+    return lines
 
 
 def _stop_nodes(procs: dict[str, subprocess.Popen[str]]) -> None:

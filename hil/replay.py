@@ -28,7 +28,6 @@ import csv
 import json
 import math
 import threading
-import time
 from pathlib import Path
 from typing import Any, Callable, Iterator, NamedTuple, Optional
 
@@ -608,7 +607,7 @@ class BusFirmware:
         import subprocess
 
         from .bus import open_bus
-        from .harness import _spawn, _stderr, _stop_nodes, scenario_args
+        from .harness import _spawn, _stderr, _stop_nodes, await_ready, scenario_args
 
         codec = node.codec
         bus = open_bus(self.interface, self.channel)
@@ -630,7 +629,7 @@ class BusFirmware:
                                            self.channel, "--mode", self.mode, "--wait-start",
                                            "--report", str(report),
                                            *scenario_args(self.scenario, self.ref)])
-                _wait_ready(proc, 60.0)
+                await_ready({"firmware": proc})
             control(C.CMD_START, 0)
             try:
                 if self.mode == "lockstep":
@@ -695,26 +694,3 @@ class _FirmwareThread(threading.Thread):
         self.bus.shutdown()
         if self.error is not None and not isinstance(self.error, KeyboardInterrupt):
             raise RuntimeError(f"firmware node failed: {self.error}") from self.error
-
-
-def _wait_ready(proc: Any, limit_s: float) -> None:
-    """Wait for a node's READY line (as the harness does), at most ``limit_s``."""
-    import queue
-
-    from .harness import _lines, _stderr
-
-    lines: "queue.Queue[tuple[str, str]]" = queue.Queue()
-    threading.Thread(target=_lines, args=(proc, lines, "firmware"), daemon=True).start()
-    deadline = time.monotonic() + limit_s
-    while True:
-        try:
-            _, line = lines.get(timeout=max(0.1, deadline - time.monotonic()))
-        except queue.Empty:
-            raise RuntimeError(f"the firmware node did not become ready within {limit_s:g} s") \
-                from None
-        if line.startswith("READY"):
-            return
-        if line == "" and proc.poll() is not None:
-            raise RuntimeError(f"firmware node exited early: {_stderr(proc)}")
-        if time.monotonic() > deadline:
-            raise RuntimeError(f"the firmware node did not become ready within {limit_s:g} s")
