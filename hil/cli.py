@@ -323,11 +323,7 @@ def cmd_node(args: argparse.Namespace) -> int:
         if args.progress:
             print(f"PROGRESS {done} {total}", flush=True)
 
-    def stop(signum: int, frame: Any) -> None:
-        raise KeyboardInterrupt  # SIGTERM stops as Ctrl-C does: close files, write the report
-
-    signal.signal(signal.SIGTERM, stop)
-    try:
+    try:  # SIGTERM stops as Ctrl-C does (main's _terminate_as_interrupt): files, report
         if args.wait_start:
             loops.wait_for_start(bus, node, timeout_s=120.0)
         if args.role == "plant":
