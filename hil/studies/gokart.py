@@ -248,14 +248,42 @@ def run(tree: Any = None, progress: Optional[Callable[[str], None]] = None,
         rows.append(Row(STUDY, case, "stopping distance", None,
                         res.distance_m - released_at_m, "m", 0.0))
         rows.append(balance_row(STUDY, case, res.ledger))
+    rows.extend(coast_then_brake_rows(tree, released_at_m, traces, trace_s))
     if progress:
         progress("coast and brake")
+    return rows
+
+
+#: Coast-then-brake profiles after 100 s at full throttle: (coast s, brake pedal). The study's
+#: own four profiles are not in REFERENCE; these four span the same kind of case (a short and a
+#: long coast, each with a moderate and a full pedal), with the regeneration law on throughout.
+COAST_THEN_BRAKE = ((3.0, 0.5), (3.0, 1.0), (10.0, 0.5), (10.0, 1.0))
+
+
+def coast_then_brake_rows(tree: Any, released_at_m: float, traces: Optional[dict] = None,
+                          trace_s: float = 1.0) -> list[Row]:
+    """Release the throttle after 100 s, coast (regenerating), then hold the brake pedal to rest:
+    stopping distance and time from the release, SOC at rest."""
+    rows: list[Row] = []
+    for coast_s, pedal in COAST_THEN_BRAKE:
+        res = simulate(tree, [Phase(RELEASE_S, 1.0), Phase(coast_s, 0.0),
+                              Phase(300.0, 0.0, pedal)], stop_at_rest=True, trace_s=trace_s)
+        case = f"100 s full throttle, coast {coast_s:g} s, then brake pedal {pedal:.0%}"
+        _record_after_release(traces, COAST_BRAKE_PANEL,
+                              f"coast {coast_s:g} s, pedal {pedal:.0%}", res, "speed (m/s)")
+        rows.append(Row(STUDY, case, "stopping distance after release", None,
+                        res.distance_m - released_at_m, "m", 0.0))
+        rows.append(Row(STUDY, case, "time to rest after release", None,
+                        (res.stop_time_s or res.t_s) - RELEASE_S, "s", 0.0))
+        rows.append(Row(STUDY, case, "SOC at rest", None, res.soc_pct, "%", 0.0))
+        rows.append(balance_row(STUDY, case, res.ledger))
     return rows
 
 
 COAST_PANEL = "after 100 s full throttle, throttle released: coasting speed"
 SOC_PANEL = "after 100 s full throttle, throttle released: battery SOC while coasting"
 BRAKE_PANEL = "after 100 s full throttle: braking at three pedal strengths (with regen)"
+COAST_BRAKE_PANEL = "after 100 s full throttle: coast, then brake (with regen)"
 RELEASE_S = 100.0
 
 

@@ -24,6 +24,33 @@ def test_gokart_coasting_with_regen_stops_sooner_and_keeps_more_soc():
     assert on.soc_pct > off.soc_pct
 
 
+
+def test_gokart_coast_then_brake_stops_shorter_with_a_shorter_coast_and_a_firmer_pedal():
+    _, tree = load_vehicle("gokart-regen")
+    released_at_m = gokart.simulate(tree, [gokart.Phase(100.0, 1.0)]).distance_m
+    rows = {(r.case, r.quantity): r.simulated
+            for r in gokart.coast_then_brake_rows(tree, released_at_m)}
+
+    def got(coast_s, pedal, quantity):
+        case = f"100 s full throttle, coast {coast_s:g} s, then brake pedal {pedal:.0%}"
+        return rows[(case, quantity)]
+
+    for pedal in (0.5, 1.0):
+        assert got(3, pedal, "stopping distance after release") < got(
+            10, pedal, "stopping distance after release")
+    for coast_s in (3, 10):
+        assert got(coast_s, 1.0, "time to rest after release") < got(
+            coast_s, 0.5, "time to rest after release")
+    assert all(v <= 0.1 for (_, q), v in rows.items() if q == "energy_balance_error_pct")
+    # The built-in scenario is the first profile, pedal 50 %: braking ends the coast sooner.
+    braked = gokart.run_scenario(load_scenario("gokart-coast-brake"))
+    coasted = gokart.run_scenario(load_scenario("gokart-coast-regen"))
+    assert braked.stop_time_s is not None and coasted.stop_time_s is not None
+    assert braked.stop_time_s - 1.0 - 100.0 == pytest.approx(
+        got(3, 0.5, "time to rest after release"), abs=0.01)
+    assert braked.stop_time_s < coasted.stop_time_s
+
+
 def test_hev_braking_impulse_is_m_v0():
     _, tree = load_vehicle("hev-brake")
     res = hev.simulate(tree, 16.66, 0.1, "dry")
