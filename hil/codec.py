@@ -68,13 +68,16 @@ class Codec:
             name: {s.name: (s.minimum, s.maximum) for s in m.signals}
             for name, m in self.messages.items()
         }
+        self._e2e_keys = {name: (f"{name}_CRC", f"{name}_Counter") for name in self.messages}
 
     # -- generic -------------------------------------------------------------------------------
     def encode(self, name: str, signals: dict[str, Any], counter: int) -> tuple[int, bytes]:
         """(frame id, payload) for message ``name``, signals clamped to their DBC range."""
         message = self.messages[name]
         limits = self._limits[name]
-        values: dict[str, Any] = {f"{name}_CRC": 0, f"{name}_Counter": counter % e2e.COUNTER_MODULO}
+        crc_key, counter_key = self._e2e_keys[name]
+        counter %= e2e.COUNTER_MODULO
+        values: dict[str, Any] = {crc_key: 0, counter_key: counter}
         for key, value in signals.items():
             low, high = limits[key]
             if low is not None and value < low:
@@ -83,7 +86,7 @@ class Codec:
                 value = high
             values[key] = value
         data = bytearray(message.encode(values, scaling=True, strict=False))  # clamped above
-        e2e.protect(message.frame_id, data, counter % e2e.COUNTER_MODULO)
+        e2e.protect(message.frame_id, data, counter)
         return message.frame_id, bytes(data)
 
     def decode_signals(self, frame_id: int, data: bytes) -> tuple[str, dict[str, Any], bool]:
@@ -98,7 +101,7 @@ class Codec:
         if name is None or len(data) != self.messages[name].length:
             return None
         _, v, ok = self.decode_signals(frame_id, data)
-        counter = int(v[f"{name}_Counter"])
+        counter = int(v[self._e2e_keys[name][1]])
         if name == SENSOR_ADC:
             return AdcFrame(counter, ok, int(v["MotorCurrentRaw"]), int(v["BatteryVoltageRaw"]),
                             int(v["SupercapVoltageRaw"]), int(v["SupercapCurrentRaw"]))

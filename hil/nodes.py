@@ -28,6 +28,13 @@ Frame = tuple[int, bytes]
 #: (the firmware's trigger), then the firmware's FW_STATUS and ESC_CMD (the plant's trigger).
 SEND_ORDER = (C.WHEEL_SPEED, C.RIDER_INPUT, C.SPEED_TARGET, C.SENSOR_ADC, C.FW_STATUS, C.ESC_CMD)
 _EVERY_PERIOD = (C.WHEEL_SPEED, C.SENSOR_ADC, C.ESC_CMD)
+#: What each node acts on (the DBC's receivers); anything else it hears is skipped undecoded.
+FIRMWARE_RECEIVES = (C.SENSOR_ADC, C.WHEEL_SPEED, C.RIDER_INPUT, C.SPEED_TARGET, C.HIL_CTRL)
+PLANT_RECEIVES = (C.ESC_CMD, C.FW_STATUS, C.HIL_CTRL)
+
+
+def _ids(codec: C.Codec, names: tuple[str, ...]) -> frozenset[int]:
+    return frozenset(codec.ids[name] for name in names)
 
 
 def send_every(codec: C.Codec, name: str, period_s: float) -> int:
@@ -100,9 +107,12 @@ class FirmwareNode:
         self.start_requested = False
         self.inputs_seen = False
         self._seen: set[str] = set()
+        self._listens = _ids(codec, FIRMWARE_RECEIVES)
 
     def receive(self, frame_id: int, data: bytes) -> bool:
         """Take one frame; True when it is this step's trigger."""
+        if frame_id not in self._listens:
+            return False  # its own frames heard back, or another node's traffic
         record = self.codec.decode(frame_id, data)
         if isinstance(record, AdcFrame):
             self.stats.seen(frame_id, C.SENSOR_ADC, record)
@@ -230,6 +240,7 @@ class PlantNode:
         self.max_battery_charge_current_a = 0.0
         self.max_supercap_voltage_v = self.scooter.supercap_voltage_v
         self.max_motor_current_a = 0.0
+        self._listens = _ids(codec, PLANT_RECEIVES)
         self._update_rider()
 
     @property
@@ -266,6 +277,8 @@ class PlantNode:
         return frames
 
     def receive(self, frame_id: int, data: bytes) -> bool:
+        if frame_id not in self._listens:
+            return False  # its own frames heard back, or another node's traffic
         record = self.codec.decode(frame_id, data)
         if isinstance(record, C.EscCmd):
             self.stats.seen(frame_id, C.ESC_CMD, record)
