@@ -307,14 +307,15 @@ def cmd_node(args: argparse.Namespace) -> int:
     scenario = load_scenario(args.scenario, tuple(args.overrides), args.duration, args.seed)
     require_can_path(scenario)
     _check_record_hz(args.record_hz, scenario.tree.firmware.control_period_s)
+    busmod.check_interface(args.interface)
     channel = busmod.default_channel(args.interface, args.channel)
+    bus = busmod.open_bus(args.interface, channel)  # fail before any output exists
     codec = C.Codec()
     out = args.out if args.role == "plant" else None
     if out is not None:
         out.mkdir(parents=True, exist_ok=True)
     plant, firmware, recorder = make_nodes(scenario, codec, out, args.record_hz)
     node: Any = plant if args.role == "plant" else firmware
-    bus = busmod.open_bus(args.interface, channel)
     print(f"READY {os.getpid()} {args.role} {args.interface} {channel}", flush=True)
     misses = 0
     status = "completed"

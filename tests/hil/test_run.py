@@ -143,6 +143,19 @@ def test_bad_input_exits_2_with_one_line_and_no_output(tmp_path, args, fragment)
     assert not out.exists()
 
 
+@pytest.mark.parametrize("args,fragment", [
+    (["--interface", "carrier-pigeon"], "unknown interface 'carrier-pigeon'"),
+    (["--interface", "socketcan", "--channel", "vcan-missing"], "does not exist"),
+])
+def test_a_node_on_a_bad_bus_exits_2_before_writing(tmp_path, args, fragment):
+    out = tmp_path / "out"
+    result = run_cli("node", "plant", *args, "--out", str(out))
+    assert result.returncode == 2
+    lines = result.stderr.strip().splitlines()
+    assert len(lines) == 1 and fragment in lines[0]
+    assert not out.exists()
+
+
 def test_malformed_scenario_file_exits_2_naming_its_line(tmp_path):
     bad = tmp_path / "bad.toml"
     bad.write_text('name = "bad"\nprofile = "m365-urban"\nseed = [1,\n')
