@@ -120,7 +120,8 @@ def build_parser() -> argparse.ArgumentParser:
         "check", help="lint the DBC and print the bus load",
         description="Strict cantools load, signal overlaps and ranges, E2E layout, missing cycle "
                     "times, then the per-message and total worst-case bus load (55 + 10 n bits per "
-                    "standard frame, as can-utils' canbusload counts). Exit 1 on any problem.")
+                    "standard frame, as can-utils' canbusload counts). Each problem is printed as "
+                    "FILE:LINE: text, as a compiler does. Exit 1 on any problem.")
     check.add_argument("file", nargs="?", type=Path, default=None,
                        help="DBC file (default: the project's dbc/scooter.dbc)")
     c_header = dbc_sub.add_parser(

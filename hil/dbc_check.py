@@ -1,9 +1,16 @@
-"""``regen-hil dbc check``: lint a DBC file and print its worst-case bus load."""
+"""``regen-hil dbc check``: lint a DBC file and print its worst-case bus load.
+
+Each problem names the file and the line it is on, as a compiler does (``FILE:LINE: text``),
+so an editor jumps to it; problems of the whole file (bus load, a missing message) name the
+file alone.
+"""
 
 from __future__ import annotations
 
 from pathlib import Path
 from typing import NamedTuple
+
+import re
 
 import cantools
 
@@ -38,66 +45,99 @@ def _raw_range(signal: cantools.database.can.Signal) -> tuple[float, float]:
     return min(ends), max(ends)
 
 
+class _Lines:
+    """Where each message, signal and cycle time is defined in the DBC text (1-based lines)."""
+
+    _BO = re.compile(r"^BO_\s+(\d+)\s")
+    _SG = re.compile(r"^\s*SG_\s+(\w+)")
+    _CYCLE = re.compile(r'^BA_\s+"GenMsgCycleTime"\s+BO_\s+(\d+)\s')
+
+    def __init__(self, text: str) -> None:
+        self.message: dict[int, int] = {}
+        self.signal: dict[tuple[int, str], int] = {}
+        self.cycle: dict[int, int] = {}
+        current = None
+        for number, line in enumerate(text.splitlines(), 1):
+            if m := self._BO.match(line):
+                current = int(m.group(1)) & 0x1FFFFFFF  # an extended id carries bit 31
+                self.message.setdefault(current, number)
+            elif current is not None and (m := self._SG.match(line)):
+                self.signal.setdefault((current, m.group(1)), number)
+            elif m := self._CYCLE.match(line):
+                self.cycle.setdefault(int(m.group(1)) & 0x1FFFFFFF, number)
+            elif line.strip() and not line.startswith((" ", "\t")):
+                current = None
+
+
 def check(path: Path) -> CheckResult:
-    """All problems found in the file (empty when clean) and the load table."""
+    """All problems found in the file (empty when clean), each ``FILE:LINE: text`` or
+    ``FILE: text``, and the load table."""
     try:
         db = cantools.database.load_file(str(path), strict=True)
+        text = Path(path).read_text(encoding="utf-8", errors="replace")
     except FileNotFoundError:
         raise UserError("no such file", str(path)) from None
     except Exception as exc:  # cantools raises several types; all mean "bad file"
         raise UserError(f"cantools strict load failed: {str(exc).splitlines()[0]}", str(path)) from None
+    lines = _Lines(text)
     problems: list[str] = []
+
+    def problem(line: int, message: str) -> None:
+        problems.append(f"{path}:{line}: {message}" if line else f"{path}: {message}")
+
     nodes = {n.name for n in db.nodes}
     rows: list[LoadRow] = []
     for msg in db.messages:
         where = f"{msg.name} (0x{msg.frame_id:03X})"
+        at_msg = lines.message.get(msg.frame_id, 0)
         if msg.is_extended_frame:
-            problems.append(f"{where}: extended id; this bus is 11-bit classic CAN")
+            problem(at_msg, f"{where}: extended id; this bus is 11-bit classic CAN")
         if msg.is_fd or msg.length > 8:
-            problems.append(f"{where}: length {msg.length} > 8, not classic CAN")
+            problem(at_msg, f"{where}: length {msg.length} > 8, not classic CAN")
         if not msg.cycle_time:
-            problems.append(f"{where}: no GenMsgCycleTime")
+            problem(at_msg, f"{where}: no GenMsgCycleTime")
         for sender in msg.senders:
             if sender not in nodes:
-                problems.append(f"{where}: sender {sender} is not a node")
-        names = {s.name for s in msg.signals}
+                problem(at_msg, f"{where}: sender {sender} is not a node")
         for suffix, start, length in (("CRC", 0, 8), ("Counter", 8, 4)):
             sig = next((s for s in msg.signals if s.name == f"{msg.name}_{suffix}"), None)
             if sig is None or sig.start != start or sig.length != length:
-                problems.append(f"{where}: needs {msg.name}_{suffix} at bit {start}, {length} bits "
-                                "(E2E profile 1 layout)")
+                line = lines.signal.get((msg.frame_id, f"{msg.name}_{suffix}"), at_msg)
+                problem(line, f"{where}: needs {msg.name}_{suffix} at bit {start}, {length} bits "
+                              "(E2E profile 1 layout)")
         for sig in msg.signals:
             at = f"{where} signal {sig.name}"
+            line = lines.signal.get((msg.frame_id, sig.name), at_msg)
             if sig.minimum is None or sig.maximum is None:
-                problems.append(f"{at}: no [min|max] range")
+                problem(line, f"{at}: no [min|max] range")
                 continue
             low, high = _raw_range(sig)
             if sig.minimum < low - 1e-9 or sig.maximum > high + 1e-9:
-                problems.append(f"{at}: range [{sig.minimum}|{sig.maximum}] does not fit "
-                                f"{sig.length} bits (raw covers {low:g}..{high:g})")
+                problem(line, f"{at}: range [{sig.minimum}|{sig.maximum}] does not fit "
+                              f"{sig.length} bits (raw covers {low:g}..{high:g})")
             if sig.minimum > sig.maximum:
-                problems.append(f"{at}: minimum above maximum")
+                problem(line, f"{at}: minimum above maximum")
             if not sig.unit and not sig.choices and not sig.name.endswith(("_CRC", "_Counter")) \
                     and sig.length > 1:
-                problems.append(f"{at}: no unit and no value table")
+                problem(line, f"{at}: no unit and no value table")
             for receiver in sig.receivers:
                 if receiver not in nodes:
-                    problems.append(f"{at}: receiver {receiver} is not a node")
-        del names
+                    problem(line, f"{at}: receiver {receiver} is not a node")
         cycle = msg.cycle_time or 0
         bits = frame_bits(msg.length)
         load = 100.0 * bits / (cycle / 1000.0) / BITRATE_BPS if cycle else 0.0
         rows.append(LoadRow(msg.name, msg.frame_id, msg.length, cycle, bits, load))
     total = sum(r.load_pct for r in rows)
     if total > MAX_LOAD_PCT:
-        problems.append(f"worst-case bus load {total:.1f} % exceeds {MAX_LOAD_PCT:g} % of "
-                        f"{BITRATE_BPS // 1000} kbit/s")
+        problem(0, f"worst-case bus load {total:.1f} % exceeds {MAX_LOAD_PCT:g} % of "
+                   f"{BITRATE_BPS // 1000} kbit/s")
     esc = next((m for m in db.messages if m.name == "ESC_CMD"), None)
     if esc is None:
-        problems.append("no ESC_CMD message")
+        problem(0, "no ESC_CMD message")
     elif (esc.cycle_time or 10**6) > MAX_CONTROL_PERIOD_MS:
-        problems.append(f"ESC_CMD cycle {esc.cycle_time} ms: the control loop must run at "
-                        f"{1000 // MAX_CONTROL_PERIOD_MS} Hz or faster")
+        problem(lines.cycle.get(esc.frame_id, lines.message.get(esc.frame_id, 0)),
+                f"ESC_CMD cycle {esc.cycle_time} ms: the control loop must run at "
+                f"{1000 // MAX_CONTROL_PERIOD_MS} Hz or faster")
     return CheckResult(problems, rows, total)
 
 
@@ -109,7 +149,7 @@ def format_result(path: Path, result: CheckResult) -> str:
                      f"{r.bits:>6}{r.load_pct:>9.2f}")
     lines.append(f"{'total (worst case, 55 + 10 n bits per frame)':<50}{result.total_load_pct:>9.2f}")
     if result.problems:
-        lines += [f"problem: {p}" for p in result.problems]
+        lines += result.problems
     else:
         lines.append("ok: strict load, no overlaps, ranges fit, cycle times set, "
                      f"load <= {MAX_LOAD_PCT:g} %")

@@ -36,8 +36,9 @@ def test_lint_reports_a_missing_cycle_time_and_an_overload(tmp_path):
     bad = tmp_path / "bad.dbc"
     bad.write_text(text)
     problems = check(bad).problems
-    assert any("FW_STATUS" in p and "GenMsgCycleTime" in p for p in problems)
-    assert any("bus load" in p for p in problems)
+    fw_status_line = text.splitlines().index("BO_ 512 FW_STATUS: 8 FW") + 1
+    assert f"{bad}:{fw_status_line}: FW_STATUS (0x200): no GenMsgCycleTime" in problems
+    assert any(p.startswith(f"{bad}: worst-case bus load") for p in problems)  # the whole file
 
 
 def test_lint_reports_a_range_that_does_not_fit_its_bits(tmp_path):
@@ -45,7 +46,9 @@ def test_lint_reports_a_range_that_does_not_fit_its_bits(tmp_path):
                                           "HallEdges : 32|8@1+ (1,0) [0|300]")
     bad = tmp_path / "bad.dbc"
     bad.write_text(text)
-    assert any("HallEdges" in p and "does not fit" in p for p in check(bad).problems)
+    line = next(n for n, t in enumerate(text.splitlines(), 1) if "SG_ HallEdges" in t)
+    assert any(p.startswith(f"{bad}:{line}: WHEEL_SPEED (0x120) signal HallEdges: range")
+               and "does not fit" in p for p in check(bad).problems)
 
 
 def test_esc_cmd_round_trip_through_cantools():
