@@ -338,9 +338,13 @@ def load_scenario(ref: str, overrides: tuple[str, ...] = (), duration_s: Optiona
                         f"{where}:{line_of(text, 'target_speed')}")
     length = data.get("duration_s", natural)
     if duration_s is not None:
+        if not isinstance(duration_s, (int, float)) or not duration_s > 0:
+            raise UserError(f"--duration {duration_s:g}: duration must be a positive number "
+                            "of seconds")
         length = duration_s
     if not isinstance(length, (int, float)) or length <= 0:
-        raise UserError("duration must be a positive number of seconds", where)
+        raise UserError("duration must be a positive number of seconds",
+                        f"{where}:{line_of(text, 'duration_s')}" if "duration_s" in data else where)
     return Scenario(
         name=str(data.get("name", Path(where).stem)),
         source=where,
