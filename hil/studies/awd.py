@@ -45,6 +45,15 @@ says), a driver following the trace regenerates the same in LOW and HIGH, and th
 +11.2 % range gain of HIGH over LOW would have no cause. It is a reading, not a stated model.
 Nothing is tuned to the ranges, which also depend on the assumed efficiency and drag and on the
 absent auxiliary load.
+
+The ranges hinge on the mass
+----------------------------
+The coast figures fix M = 1885 kg; a VF8's own curb mass is nearer 2.4-2.5 t (not in REFERENCE).
+Ridden with 2460 kg instead (``plant.vehicle.mass_kg``, all else unchanged) the same model gives
+WLTP ranges of 466/518 km and a HIGH-over-LOW gain of +11.2 % (published 481/535 km, +11.2 %);
+with 1885 kg, 544/598 km and +9.9 %. The published ranges look like those of a heavier car than
+the one the coast figures describe. The preset keeps the derived mass: picking the mass that
+lands on the ranges would be fitting it to them.
 """
 
 from __future__ import annotations
