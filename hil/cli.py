@@ -193,6 +193,28 @@ def build_parser() -> argparse.ArgumentParser:
                      help="exit 1 when any recorded command differs from the replayed one")
     rep.add_argument("--no-progress", action="store_true", help="no progress display")
 
+    sw = sub.add_parser(
+        "sweep", help="ride a scenario in SIL for every combination of parameter values",
+        description="Ride one scenario in SIL (one process per case, no bus) for every "
+                    "combination of the --vary values, on all cores, and tabulate per case the "
+                    "energy recovered, its share of the battery's output, the battery's peak and "
+                    "RMS current, the end SOC and the fault steps. Writes sweep.csv (a row per "
+                    "case as it finishes: a stopped sweep keeps its finished cases), "
+                    "summary.json (every figure, with units) and sweep.png (the figures against "
+                    "the first varied parameter, a line per combination of the others).",
+        epilog="example: regen-hil sweep --scenario m365-coast "
+               "--vary firmware.kers_level=weak,medium,strong "
+               "--vary plant.vehicle.rider_mass_kg=60,80,100")
+    _scenario_options(sw)
+    sw.add_argument("--vary", action="append", default=[], metavar="NAME=V1,V2,...",
+                    help="a parameter and the values to ride it at (repeatable; the sweep rides "
+                         "every combination; `regen-hil params` lists the names)")
+    sw.add_argument("--jobs", type=int, default=None, metavar="N",
+                    help="worker processes (default: one per core, at most one per case)")
+    sw.add_argument("--out", type=Path, default=None, metavar="DIR",
+                    help="output folder (default: runs/sweep-<scenario>-<timestamp>/)")
+    sw.add_argument("--no-progress", action="store_true", help="no progress bar")
+
     split = sub.add_parser(
         "split-report", help="battery peak and RMS current per ionistor split strategy",
         description="Ride a scenario in SIL once without the bank and once per "
@@ -446,6 +468,39 @@ def cmd_replay(args: argparse.Namespace) -> int:
     return 1 if args.check and summary["commands_differing"] else 0
 
 
+def _case_progress(enabled: bool, cases: int) -> tuple[Any, Any]:
+    if not enabled:
+        return None, None
+    from tqdm import tqdm
+
+    bar = tqdm(total=cases, unit="case", desc="sweeping", disable=None)
+
+    def update(done: int, total: int) -> None:
+        bar.update(done - bar.n)
+
+    return bar, update
+
+
+def cmd_sweep(args: argparse.Namespace) -> int:
+    from .scenario import load_scenario
+    from .sweep import format_table, parse_vary, sweep
+
+    varies = parse_vary(args.vary)
+    if args.jobs is not None and args.jobs < 1:
+        raise UserError(f"--jobs {args.jobs}: must be 1 or more")
+    base = load_scenario(args.scenario, tuple(args.overrides), args.duration, args.seed)
+    out = _out_dir(args.out, f"sweep-{base.name}")
+    bar, update = _case_progress(not args.no_progress, math.prod(len(v.values) for v in varies))
+    try:
+        summary = sweep(args.scenario, varies, out, tuple(args.overrides), args.duration,
+                        args.seed, args.jobs, update)
+    finally:
+        if bar is not None:
+            bar.close()
+    print(format_table(summary, out))
+    return 0 if summary["status"] == "completed" else 1
+
+
 def cmd_split_report(args: argparse.Namespace) -> int:
     from .scenario import load_scenario
     from .split_report import format_table, split_report
@@ -528,6 +583,8 @@ def _dispatch(parser: argparse.ArgumentParser, args: argparse.Namespace) -> int:
             return reproduce.main(args)
         if args.command == "replay":
             return cmd_replay(args)
+        if args.command == "sweep":
+            return cmd_sweep(args)
         if args.command == "split-report":
             return cmd_split_report(args)
         parser.print_help()

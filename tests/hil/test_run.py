@@ -167,13 +167,15 @@ def test_malformed_scenario_file_exits_2_naming_its_line(tmp_path):
 
 
 def test_help_of_every_subcommand_says_what_it_writes():
-    for args in (["run"], ["sil"], ["node"], ["dbc", "check"], ["params"], ["replay"]):
+    for args in (["run"], ["sil"], ["node"], ["dbc", "check"], ["params"], ["replay"],
+                 ["sweep"], ["split-report"], ["reproduce"]):
         result = run_cli(*args, "--help")
         assert result.returncode == 0
         assert "usage: regen-hil" in result.stdout
     assert "bus.log" in run_cli("run", "--help").stdout
     replay_help = run_cli("replay", "--help").stdout
     assert "replay.csv" in replay_help and "bus_current_counts | bus_current_a" in replay_help
+    assert "sweep.csv" in run_cli("sweep", "--help").stdout
 
 
 def test_params_lists_every_parameter_with_unit_and_meaning():

@@ -1,0 +1,280 @@
+"""``regen-hil sweep``: one scenario ridden in SIL for every combination of parameter values.
+
+``--vary NAME=V1,V2,...`` (repeatable) names a parameter and its values; the sweep rides the
+cartesian product of them, each case a closed loop in one process with no bus (the ``sil``
+loop, frames still encoded and decoded with the DBC), spread over worker processes
+(``multiprocessing``: the cases share nothing, so a process pool on one machine is all it takes).
+Each case gives one row of figures (:data:`METRICS`). Rows go to ``sweep.csv`` as the cases
+finish, so a sweep stopped by Ctrl-C keeps every finished case; ``summary.json`` and
+``sweep.png`` follow at the end. Every case is deterministic (fixed seed), so the rows do not
+depend on the number of workers.
+"""
+
+from __future__ import annotations
+
+import csv
+import itertools
+import math
+import multiprocessing
+import os
+import signal
+import time
+from pathlib import Path
+from typing import Any, Callable, Iterator, NamedTuple, Optional, Sequence
+
+from . import codec as C
+from . import loops
+from .errors import UserError
+from .harness import make_nodes
+from .scenario import load_scenario, require_can_path
+
+#: The figures of one case: (key, unit, meaning).
+METRICS = (
+    ("distance_m", "m", "distance ridden"),
+    ("energy_battery_out_wh", "Wh", "energy out of the battery"),
+    ("energy_recovered_wh", "Wh", "energy into the battery and the bank"),
+    ("recovered_pct", "%", "recovered over battery out"),
+    ("battery_peak_a", "A", "largest |battery current| (sampled every control period)"),
+    ("battery_rms_a", "A", "RMS battery current"),
+    ("max_battery_voltage_v", "V", "highest battery voltage"),
+    ("speed_mean_abs_err_mps", "m/s", "mean |speed - profile| (profile rides)"),
+    ("final_soc_pct", "%", "battery SOC at the end"),
+    ("fault_steps", "", "control periods with a fault bit set"),
+    ("energy_balance_error_pct", "%", "the plant's energy balance error"),
+)
+KEYS = tuple(m[0] for m in METRICS)
+
+
+class Vary(NamedTuple):
+    name: str
+    values: tuple[str, ...]
+
+
+class Case(NamedTuple):
+    index: int
+    values: tuple[str, ...]  # one per Vary, in order
+    overrides: tuple[str, ...]  # the base --set, then NAME=VALUE per Vary
+
+
+def parse_vary(items: Sequence[str]) -> list[Vary]:
+    """``NAME=V1,V2,...`` arguments; UserError naming the bad one."""
+    out: list[Vary] = []
+    for item in items:
+        name, eq, rest = item.partition("=")
+        values = tuple(v.strip() for v in rest.split(","))
+        if not eq or not name.strip() or not rest.strip() or any(not v for v in values):
+            raise UserError(f"--vary {item!r}: expected NAME=V1,V2,... (comma-separated values)")
+        if name.strip() in {v.name for v in out}:
+            raise UserError(f"--vary {item!r}: {name.strip()} is varied twice")
+        out.append(Vary(name.strip(), values))
+    if not out:
+        raise UserError("sweep: give at least one --vary NAME=V1,V2,...")
+    return out
+
+
+def make_cases(varies: Sequence[Vary], base: tuple[str, ...] = ()) -> list[Case]:
+    combos = itertools.product(*(v.values for v in varies))
+    return [Case(i, values, base + tuple(f"{v.name}={x}" for v, x in zip(varies, values)))
+            for i, values in enumerate(combos)]
+
+
+def check_cases(scenario: str, cases: Sequence[Case], varies: Sequence[Vary],
+                duration_s: Optional[float], seed: Optional[int]) -> None:
+    """Load every case's scenario before anything runs: a bad name, value or combination is a
+    one-line error (naming the --vary it came from) with no output."""
+    n_base = len(cases[0].overrides) - len(varies) if cases else 0
+    for case in cases:
+        try:
+            require_can_path(load_scenario(scenario, case.overrides, duration_s, seed))
+        except UserError as exc:
+            text = str(exc)
+            for assignment in case.overrides[n_base:]:
+                if text.startswith(f"--set {assignment}:"):
+                    raise UserError("--vary " + text[len("--set "):]) from None
+            if len(varies) > 1 and not text.startswith("--set "):
+                where = ", ".join(f"{v.name}={x}" for v, x in zip(varies, case.values))
+                raise UserError(f"{text} (sweep case {where})") from None
+            raise
+
+
+def ride(scenario: str, overrides: tuple[str, ...], duration_s: Optional[float],
+         seed: Optional[int]) -> dict[str, Optional[float]]:
+    """One case: the closed loop in this process, its figures (:data:`METRICS`; None where a
+    figure does not apply: no profile to track, nothing drawn from the battery)."""
+    sc = load_scenario(scenario, overrides, duration_s, seed)
+    plant, firmware, _ = make_nodes(sc, C.Codec(), None, 100.0)
+    peak = sq = 0.0
+    n = 0
+
+    def sample(p: Any) -> None:
+        nonlocal peak, sq, n
+        i = p.scooter.battery_current_a
+        peak = max(peak, abs(i))
+        sq += i * i
+        n += 1
+
+    loops.run_sil(plant, firmware, on_step=sample)
+    rep, fw = plant.report(), firmware.report()
+    out = rep["energy_battery_out_wh"]
+    return {
+        "distance_m": rep["distance_m"],
+        "energy_battery_out_wh": out,
+        "energy_recovered_wh": rep["energy_recovered_wh"],
+        "recovered_pct": 100.0 * rep["energy_recovered_wh"] / out if out > 0 else None,
+        "battery_peak_a": peak,
+        "battery_rms_a": math.sqrt(sq / max(1, n)),
+        "max_battery_voltage_v": rep["max_battery_voltage_v"],
+        "speed_mean_abs_err_mps": rep["speed_mean_abs_err_mps"],
+        "final_soc_pct": rep["final_soc_pct"],
+        "fault_steps": fw["fault_steps"],
+        "energy_balance_error_pct": rep["energy_balance_error_pct"],
+    }
+
+
+Figures = dict[str, Optional[float]]
+
+
+def _ride_case(job: tuple[str, Case, Optional[float], Optional[int]]) -> tuple[int, Figures]:
+    scenario, case, duration_s, seed = job
+    return case.index, ride(scenario, case.overrides, duration_s, seed)
+
+
+def _quiet_worker() -> None:
+    # Ctrl-C reaches the parent alone, which ends the pool; a worker never dies half-way
+    # through reporting a row.
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
+def run_cases(scenario: str, cases: Sequence[Case], duration_s: Optional[float] = None,
+              seed: Optional[int] = None, jobs: int = 1
+              ) -> Iterator[tuple[int, Figures]]:
+    """(case index, figures) as the cases finish, over ``jobs`` worker processes (in this
+    process for 1). Closing the iterator early (or an exception in the caller) ends the pool."""
+    work = [(scenario, case, duration_s, seed) for case in cases]
+    if jobs <= 1 or len(work) <= 1:
+        for job in work:
+            yield _ride_case(job)
+        return
+    pool = multiprocessing.get_context("spawn").Pool(min(jobs, len(work)), _quiet_worker)
+    try:
+        yield from pool.imap_unordered(_ride_case, work)
+        pool.close()
+    finally:
+        pool.terminate()
+        pool.join()
+
+
+def default_jobs(n_cases: int) -> int:
+    return max(1, min(n_cases, os.cpu_count() or 1))
+
+
+def sweep(scenario: str, varies: Sequence[Vary], out_dir: Path, base: tuple[str, ...] = (),
+          duration_s: Optional[float] = None, seed: Optional[int] = None,
+          jobs: Optional[int] = None,
+          progress: Optional[Callable[[int, int], None]] = None) -> dict[str, Any]:
+    """Ride every case into ``out_dir`` (sweep.csv as they finish, then summary.json and
+    sweep.png); returns the summary. Ctrl-C keeps the finished rows, status "interrupted"."""
+    from .recorder import write_json
+
+    cases = make_cases(varies, base)
+    check_cases(scenario, cases, varies, duration_s, seed)
+    jobs = jobs or default_jobs(len(cases))
+    names = [v.name for v in varies]
+    rows: dict[int, dict[str, Any]] = {}
+    status = "completed"
+    wall = time.perf_counter()
+    out_dir.mkdir(parents=True, exist_ok=True)
+    with open(out_dir / "sweep.csv", "w", newline="") as f:
+        writer = csv.writer(f)
+        writer.writerow(["case", *names, *KEYS])
+        f.flush()
+        results = run_cases(scenario, cases, duration_s, seed, jobs)
+        try:
+            for index, figures in results:
+                case = cases[index]
+                rows[index] = {"case": index, **dict(zip(names, case.values)), **figures}
+                writer.writerow([index, *case.values,
+                                 *("" if figures[k] is None else repr(figures[k]) for k in KEYS)])
+                f.flush()
+                if progress is not None:
+                    progress(len(rows), len(cases))
+        except KeyboardInterrupt:
+            status = "interrupted"
+        finally:
+            results.close()  # ends the pool
+    ordered = [rows[i] for i in sorted(rows)]
+    summary = {"scenario": scenario, "status": status, "duration_s": duration_s, "seed": seed,
+               "set": list(base), "vary": {v.name: list(v.values) for v in varies},
+               "cases": len(cases), "finished": len(rows), "jobs": jobs,
+               "wall_s": round(time.perf_counter() - wall, 3),
+               "metrics": {k: {"unit": u, "meaning": m} for k, u, m in METRICS},
+               "rows": ordered}
+    write_json(out_dir / "summary.json", summary)
+    if ordered:
+        write_plot(varies, ordered, out_dir / "sweep.png", f"sweep of {scenario}")
+    return summary
+
+
+PLOTTED = ("energy_recovered_wh", "recovered_pct", "battery_peak_a", "battery_rms_a")
+
+
+def _number(text: str) -> Optional[float]:
+    try:
+        return float(text)
+    except ValueError:
+        return None
+
+
+def write_plot(varies: Sequence[Vary], rows: Sequence[dict[str, Any]], png: Path,
+               title: str = "") -> None:
+    """The plotted figures against the first varied parameter, a line per combination of the
+    others (categorical values at even spacing, labelled)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    first, rest = varies[0], varies[1:]
+    numeric = all(_number(v) is not None for v in first.values)
+    pos = {v: (_number(v) if numeric else float(i)) for i, v in enumerate(first.values)}
+    units = {k: u for k, u, _ in METRICS}
+    fig, axes = plt.subplots(2, 2, figsize=(11, 7), constrained_layout=True)
+    groups: dict[tuple[str, ...], list[dict[str, Any]]] = {}
+    for row in rows:
+        groups.setdefault(tuple(row[v.name] for v in rest), []).append(row)
+    for ax, key in zip(axes.flat, PLOTTED):
+        for group, members in groups.items():
+            members = sorted(members, key=lambda r: pos[r[first.name]])
+            label = ", ".join(f"{v.name}={x}" for v, x in zip(rest, group)) or None
+            members = [r for r in members if r[key] is not None]
+            ax.plot([pos[r[first.name]] for r in members], [r[key] for r in members], "o-",
+                    label=label)
+        ax.set_xlabel(first.name)
+        ax.set_ylabel(f"{key} ({units[key]})" if units[key] else key)
+        if not numeric:
+            ax.set_xticks(list(pos.values()), list(pos))
+        ax.ticklabel_format(axis="y", useOffset=False)
+        ax.grid(alpha=0.3)
+        if rest:
+            ax.legend(fontsize=7)
+    if title:
+        fig.suptitle(title)
+    fig.savefig(png, dpi=90)
+    plt.close(fig)
+
+
+def format_table(summary: dict[str, Any], out_dir: Path) -> str:
+    names = list(summary["vary"])
+    shown = ("energy_recovered_wh", "recovered_pct", "battery_peak_a", "battery_rms_a",
+             "final_soc_pct", "fault_steps")
+    widths = [max(len(n), *(len(str(r[n])) for r in summary["rows"])) for n in names]
+    head = "  ".join(n.ljust(w) for n, w in zip(names, widths))
+    lines = [f"{head}  " + "  ".join(f"{k:>{len(k)}}" for k in shown)]
+    for r in summary["rows"]:
+        cells = "  ".join(str(r[n]).ljust(w) for n, w in zip(names, widths))
+        lines.append(f"{cells}  " + "  ".join(
+            f"{'-':>{len(k)}}" if r[k] is None else f"{r[k]:>{len(k)}.4g}" for k in shown))
+    lines.append(f"{summary['finished']} of {summary['cases']} cases {summary['status']} in "
+                 f"{summary['wall_s']:.1f} s on {summary['jobs']} worker(s); wrote {out_dir}/ "
+                 "(sweep.csv, summary.json" + (", sweep.png)" if summary["rows"] else ")"))
+    return "\n".join(lines)

@@ -1,0 +1,110 @@
+"""`regen-hil sweep`: every combination ridden, the figures follow the physics, bad input and
+Ctrl-C behave."""
+
+import csv
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import pytest
+
+from hil import sweep
+
+# m365-coast: 2 s standstill, 20 s full throttle, then coasting with KERS regeneration.
+SCENARIO = "m365-coast"
+DURATION_S = 26.0
+
+
+def run_cli(*args, **kw):
+    return subprocess.Popen([sys.executable, "-m", "hil", *args], stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True, **kw)
+
+
+@pytest.fixture(scope="module")
+def swept(tmp_path_factory):
+    out = tmp_path_factory.mktemp("sweep") / "out"
+    varies = sweep.parse_vary(["firmware.kers_level=weak,strong",
+                               "plant.vehicle.rider_mass_kg=60,100"])
+    summary = sweep.sweep(SCENARIO, varies, out, duration_s=DURATION_S, jobs=2)
+    return out, summary
+
+
+def test_every_combination_is_a_row_in_case_order(swept):
+    out, summary = swept
+    assert summary["status"] == "completed" and summary["finished"] == summary["cases"] == 4
+    got = [(r["firmware.kers_level"], r["plant.vehicle.rider_mass_kg"]) for r in summary["rows"]]
+    assert got == [("weak", "60"), ("weak", "100"), ("strong", "60"), ("strong", "100")]
+    with (out / "sweep.csv").open() as f:
+        rows = list(csv.DictReader(f))
+    assert sorted(int(r["case"]) for r in rows) == [0, 1, 2, 3]
+    by_case = {int(r["case"]): r for r in rows}
+    for r in summary["rows"]:
+        assert float(by_case[r["case"]]["energy_recovered_wh"]) == r["energy_recovered_wh"]
+    assert json.loads((out / "summary.json").read_text())["rows"] == summary["rows"]
+    assert (out / "sweep.png").read_bytes()[:4] == b"\x89PNG"
+
+
+def test_a_worker_rides_a_case_exactly_as_this_process_does(swept):
+    _, summary = swept
+    here = sweep.ride(SCENARIO, ("firmware.kers_level=strong", "plant.vehicle.rider_mass_kg=100"),
+                      DURATION_S, None)
+    row = summary["rows"][3]
+    assert {k: row[k] for k in sweep.KEYS} == here  # bit for bit
+
+
+def test_stronger_kers_and_a_heavier_rider_recover_more(swept):
+    _, summary = swept
+    rec = {(r["firmware.kers_level"], r["plant.vehicle.rider_mass_kg"]): r["energy_recovered_wh"]
+           for r in summary["rows"]}
+    for mass in ("60", "100"):
+        assert rec[("strong", mass)] > rec[("weak", mass)] > 0
+    dist = {(r["firmware.kers_level"], r["plant.vehicle.rider_mass_kg"]): r["distance_m"]
+            for r in summary["rows"]}
+    for level in ("weak", "strong"):  # the same current-limited throttle moves less mass further
+        assert dist[(level, "60")] > dist[(level, "100")]
+    assert all(r["energy_balance_error_pct"] <= 0.1 and r["fault_steps"] == 0
+               for r in summary["rows"])
+
+
+@pytest.mark.parametrize("vary,fragment", [
+    ("firmware.kers_level", "expected NAME=V1,V2"),
+    ("firmware.kers_level=weak,", "expected NAME=V1,V2"),
+    ("firmware.no_such=1,2", "--vary firmware.no_such=1: unknown parameter"),
+    ("plant.vehicle.rider_mass_kg=60,heavy", "--vary plant.vehicle.rider_mass_kg=heavy: wrong type"),
+])
+def test_bad_vary_exits_2_with_one_line_and_no_output(tmp_path, vary, fragment):
+    out = tmp_path / "out"
+    proc = run_cli("sweep", "--scenario", SCENARIO, "--vary", vary, "--out", str(out),
+                   "--no-progress")
+    _, err = proc.communicate(timeout=120)
+    assert proc.returncode == 2
+    lines = err.strip().splitlines()
+    assert len(lines) == 1 and fragment in lines[0]
+    assert not out.exists()
+
+
+def test_ctrl_c_keeps_the_finished_cases(tmp_path):
+    out = tmp_path / "out"
+    proc = run_cli("sweep", "--scenario", SCENARIO, "--duration", "6", "--jobs", "1",
+                   "--vary", "plant.vehicle.rider_mass_kg=60,70,80,90,100,110,120,130",
+                   "--out", str(out), "--no-progress")
+    csv_path = out / "sweep.csv"
+    deadline = time.monotonic() + 120
+    while time.monotonic() < deadline:  # wait for the first finished case
+        if csv_path.exists() and len(csv_path.read_text().splitlines()) >= 2:
+            break
+        time.sleep(0.1)
+    proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == 1, err
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["status"] == "interrupted"
+    assert 1 <= summary["finished"] < summary["cases"] == 8
+    with csv_path.open() as f:
+        rows = list(csv.DictReader(f))
+    assert len(rows) == summary["finished"]
+    assert all(float(r["distance_m"]) > 0 for r in rows)
+    assert not [p for p in os.listdir(out) if p.endswith(".tmp")]
