@@ -485,7 +485,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     from .scenario import load_scenario
     from .sweep import format_table, parse_vary, sweep
 
-    varies = parse_vary(args.vary)
+    varies = parse_vary(args.vary, args.overrides)
     if args.jobs is not None and args.jobs < 1:
         raise UserError(f"--jobs {args.jobs}: must be 1 or more")
     base = load_scenario(args.scenario, tuple(args.overrides), args.duration, args.seed)
@@ -498,6 +498,8 @@ def cmd_sweep(args: argparse.Namespace) -> int:
         if bar is not None:
             bar.close()
     print(format_table(summary, out))
+    if summary["error"]:
+        print(f"regen-hil: {summary['error']}", file=sys.stderr)
     return 0 if summary["status"] == "completed" else 1
 
 

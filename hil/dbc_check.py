@@ -46,27 +46,35 @@ def _raw_range(signal: cantools.database.can.Signal) -> tuple[float, float]:
 
 
 class _Lines:
-    """Where each message, signal and cycle time is defined in the DBC text (1-based lines)."""
+    """Where each message, signal and cycle time is defined in the DBC text (1-based lines, as
+    an editor counts them). Keys are the ids as the file writes them: an extended id carries
+    bit 31 (:func:`dbc_id`)."""
 
     _BO = re.compile(r"^BO_\s+(\d+)\s")
-    _SG = re.compile(r"^\s*SG_\s+(\w+)")
+    _SG = re.compile(r"^\s+SG_\s+(\w+)")
     _CYCLE = re.compile(r'^BA_\s+"GenMsgCycleTime"\s+BO_\s+(\d+)\s')
+    _KEYWORD = re.compile(r"^[A-Z][A-Z_]*\b")  # a top-level DBC section ends a message block
 
     def __init__(self, text: str) -> None:
         self.message: dict[int, int] = {}
         self.signal: dict[tuple[int, str], int] = {}
         self.cycle: dict[int, int] = {}
         current = None
-        for number, line in enumerate(text.splitlines(), 1):
+        for number, line in enumerate(text.split("\n"), 1):
             if m := self._BO.match(line):
-                current = int(m.group(1)) & 0x1FFFFFFF  # an extended id carries bit 31
+                current = int(m.group(1))
                 self.message.setdefault(current, number)
             elif current is not None and (m := self._SG.match(line)):
                 self.signal.setdefault((current, m.group(1)), number)
             elif m := self._CYCLE.match(line):
-                self.cycle.setdefault(int(m.group(1)) & 0x1FFFFFFF, number)
-            elif line.strip() and not line.startswith((" ", "\t")):
+                self.cycle.setdefault(int(m.group(1)), number)
+            elif self._KEYWORD.match(line):
                 current = None
+
+
+def dbc_id(msg: cantools.database.can.Message) -> int:
+    """The id as a DBC file writes it: bit 31 set for an extended frame."""
+    return msg.frame_id | 0x80000000 if msg.is_extended_frame else msg.frame_id
 
 
 def check(path: Path) -> CheckResult:
@@ -89,7 +97,7 @@ def check(path: Path) -> CheckResult:
     rows: list[LoadRow] = []
     for msg in db.messages:
         where = f"{msg.name} (0x{msg.frame_id:03X})"
-        at_msg = lines.message.get(msg.frame_id, 0)
+        at_msg = lines.message.get(dbc_id(msg), 0)
         if msg.is_extended_frame:
             problem(at_msg, f"{where}: extended id; this bus is 11-bit classic CAN")
         if msg.is_fd or msg.length > 8:
@@ -102,12 +110,12 @@ def check(path: Path) -> CheckResult:
         for suffix, start, length in (("CRC", 0, 8), ("Counter", 8, 4)):
             sig = next((s for s in msg.signals if s.name == f"{msg.name}_{suffix}"), None)
             if sig is None or sig.start != start or sig.length != length:
-                line = lines.signal.get((msg.frame_id, f"{msg.name}_{suffix}"), at_msg)
+                line = lines.signal.get((dbc_id(msg), f"{msg.name}_{suffix}"), at_msg)
                 problem(line, f"{where}: needs {msg.name}_{suffix} at bit {start}, {length} bits "
                               "(E2E profile 1 layout)")
         for sig in msg.signals:
             at = f"{where} signal {sig.name}"
-            line = lines.signal.get((msg.frame_id, sig.name), at_msg)
+            line = lines.signal.get((dbc_id(msg), sig.name), at_msg)
             if sig.minimum is None or sig.maximum is None:
                 problem(line, f"{at}: no [min|max] range")
                 continue
@@ -135,7 +143,7 @@ def check(path: Path) -> CheckResult:
     if esc is None:
         problem(0, "no ESC_CMD message")
     elif (esc.cycle_time or 10**6) > MAX_CONTROL_PERIOD_MS:
-        problem(lines.cycle.get(esc.frame_id, lines.message.get(esc.frame_id, 0)),
+        problem(lines.cycle.get(dbc_id(esc), lines.message.get(dbc_id(esc), 0)),
                 f"ESC_CMD cycle {esc.cycle_time} ms: the control loop must run at "
                 f"{1000 // MAX_CONTROL_PERIOD_MS} Hz or faster")
     return CheckResult(problems, rows, total)

@@ -1,5 +1,7 @@
 """The one error type users see: a one-line message, exit status 2."""
 
+import re
+
 
 class UserError(Exception):
     """Bad input from the user (file, parameter, option). The CLI prints it on one line, exits 2."""
@@ -10,8 +12,20 @@ class UserError(Exception):
 
 
 def line_of(text: str, needle: str) -> int:
-    """1-based number of the first line of ``text`` that contains ``needle`` (0 if none)."""
-    for number, line in enumerate(text.splitlines(), start=1):
+    """1-based number of the line of ``text`` where ``needle`` is defined (0 if nowhere): the
+    first line assigning it as a TOML key (``needle =``, ``"needle" =``) or opening it as a table
+    (``[needle]``, ``[[needle]]``), else the first line outside a comment that mentions it, else
+    any line that does."""
+    lines = text.split("\n")
+    key = re.compile(r'^\s*(?:"%s"|%s)\s*=|^\s*\[\[?\s*%s\s*\]\]?' % (
+        re.escape(needle), re.escape(needle), re.escape(needle)))
+    for number, line in enumerate(lines, start=1):
+        if key.match(line):
+            return number
+    for number, line in enumerate(lines, start=1):
+        if needle in line.split("#", 1)[0]:
+            return number
+    for number, line in enumerate(lines, start=1):
         if needle in line:
             return number
     return 0

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import csv
 import io
+import math
 import tomllib
 from importlib import resources
 from pathlib import Path
@@ -192,7 +193,7 @@ def _phases(data: Any, text: str, where: str) -> tuple[Phase, ...]:
         for field in ("throttle", "brake"):
             if not 0.0 <= getattr(phase, field) <= 1.0:
                 raise UserError(f"[[phase]] {index + 1}: field {field} must be within 0..1", at)
-        if phase.duration_s <= 0:
+        if not 0 < phase.duration_s < math.inf:
             raise UserError(f"[[phase]] {index + 1}: field duration_s must be positive", at)
         phases.append(phase)
     return tuple(phases)
@@ -338,11 +339,11 @@ def load_scenario(ref: str, overrides: tuple[str, ...] = (), duration_s: Optiona
                         f"{where}:{line_of(text, 'target_speed')}")
     length = data.get("duration_s", natural)
     if duration_s is not None:
-        if not isinstance(duration_s, (int, float)) or not duration_s > 0:
-            raise UserError(f"--duration {duration_s:g}: duration must be a positive number "
+        if not isinstance(duration_s, (int, float)) or not 0 < duration_s < math.inf:
+            raise UserError(f"--duration {duration_s!r}: duration must be a positive number "
                             "of seconds")
         length = duration_s
-    if not isinstance(length, (int, float)) or length <= 0:
+    if not isinstance(length, (int, float)) or not 0 < length < math.inf:
         raise UserError("duration must be a positive number of seconds",
                         f"{where}:{line_of(text, 'duration_s')}" if "duration_s" in data else where)
     return Scenario(

@@ -2,9 +2,9 @@
 
 ``--vary NAME=V1,V2,...`` (repeatable) names a parameter and its values; the sweep rides the
 cartesian product of them, each case a closed loop in one process with no bus (the ``sil``
-loop, frames still encoded and decoded with the DBC), spread over worker processes
-(``multiprocessing``: the cases share nothing, so a process pool on one machine is all it takes).
-Each case gives one row of figures (:data:`METRICS`). Rows go to ``sweep.csv`` as the cases
+loop, frames still encoded and decoded with the DBC), spread over worker processes (a
+``concurrent.futures`` process pool: the cases share nothing, so a pool on one machine is all it
+takes). Each case gives one row of figures (:data:`METRICS`). Rows go to ``sweep.csv`` as the cases
 finish, so a sweep stopped by Ctrl-C keeps every finished case; ``summary.json`` and
 ``sweep.png`` follow at the end. Every case is deterministic (fixed seed), so the rows do not
 depend on the number of workers.
@@ -12,13 +12,17 @@ depend on the number of workers.
 
 from __future__ import annotations
 
+import contextlib
 import csv
 import itertools
 import math
 import multiprocessing
 import os
 import signal
+import threading
 import time
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from concurrent.futures.process import BrokenProcessPool
 from pathlib import Path
 from typing import Any, Callable, Iterator, NamedTuple, Optional, Sequence
 
@@ -50,23 +54,33 @@ class Vary(NamedTuple):
     values: tuple[str, ...]
 
 
+Figures = dict[str, Optional[float]]
+
+
 class Case(NamedTuple):
     index: int
     values: tuple[str, ...]  # one per Vary, in order
     overrides: tuple[str, ...]  # the base --set, then NAME=VALUE per Vary
 
 
-def parse_vary(items: Sequence[str]) -> list[Vary]:
-    """``NAME=V1,V2,...`` arguments; UserError naming the bad one."""
+def parse_vary(items: Sequence[str], base: Sequence[str] = ()) -> list[Vary]:
+    """``NAME=V1,V2,...`` arguments; UserError naming the bad one. ``base`` is the ``--set``
+    list: a name both set and varied is an error (the varied value would silently win)."""
+    set_names = {item.partition("=")[0].strip() for item in base}
     out: list[Vary] = []
     for item in items:
         name, eq, rest = item.partition("=")
+        name = name.strip()
         values = tuple(v.strip() for v in rest.split(","))
-        if not eq or not name.strip() or not rest.strip() or any(not v for v in values):
+        if not eq or not name or not rest.strip() or any(not v for v in values):
             raise UserError(f"--vary {item!r}: expected NAME=V1,V2,... (comma-separated values)")
-        if name.strip() in {v.name for v in out}:
-            raise UserError(f"--vary {item!r}: {name.strip()} is varied twice")
-        out.append(Vary(name.strip(), values))
+        if name in {v.name for v in out}:
+            raise UserError(f"--vary {item!r}: {name} is varied twice")
+        if len(set(values)) != len(values):
+            raise UserError(f"--vary {item!r}: a value is given twice")
+        if name in set_names:
+            raise UserError(f"--vary {item!r}: {name} is also given with --set; vary it or set it")
+        out.append(Vary(name, values))
     if not out:
         raise UserError("sweep: give at least one --vary NAME=V1,V2,...")
     return out
@@ -78,27 +92,41 @@ def make_cases(varies: Sequence[Vary], base: tuple[str, ...] = ()) -> list[Case]
             for i, values in enumerate(combos)]
 
 
+def describe(varies: Sequence[Vary], case: Case) -> str:
+    return ", ".join(f"{v.name}={x}" for v, x in zip(varies, case.values))
+
+
 def check_cases(scenario: str, cases: Sequence[Case], varies: Sequence[Vary],
                 duration_s: Optional[float], seed: Optional[int]) -> None:
-    """Load every case's scenario before anything runs: a bad name, value or combination is a
-    one-line error (naming the --vary it came from) with no output."""
+    """Load every case's scenario and build its nodes before anything runs: a bad name, value
+    or combination is a one-line error (naming the --vary it came from) with no output."""
     n_base = len(cases[0].overrides) - len(varies) if cases else 0
     for case in cases:
         try:
-            require_can_path(load_scenario(scenario, case.overrides, duration_s, seed))
+            sc = load_scenario(scenario, case.overrides, duration_s, seed)
+            require_can_path(sc)
+            make_nodes(sc, C.Codec(), None, 100.0)
         except UserError as exc:
             text = str(exc)
             for assignment in case.overrides[n_base:]:
                 if text.startswith(f"--set {assignment}:"):
                     raise UserError("--vary " + text[len("--set "):]) from None
-            if len(varies) > 1 and not text.startswith("--set "):
-                where = ", ".join(f"{v.name}={x}" for v, x in zip(varies, case.values))
-                raise UserError(f"{text} (sweep case {where})") from None
-            raise
+            if text.startswith("--set "):
+                raise
+            raise UserError(f"{text} (sweep case {describe(varies, case)})") from None
+        except (ValueError, OverflowError, ArithmeticError) as exc:
+            raise UserError(f"sweep case {describe(varies, case)}: {exc}") from None
+
+
+def _finite(value: Any) -> Optional[float]:
+    """A figure for the row: None where it does not apply or is not a finite number."""
+    if value is None or not math.isfinite(value):
+        return None
+    return value
 
 
 def ride(scenario: str, overrides: tuple[str, ...], duration_s: Optional[float],
-         seed: Optional[int]) -> dict[str, Optional[float]]:
+         seed: Optional[int]) -> Figures:
     """One case: the closed loop in this process, its figures (:data:`METRICS`; None where a
     figure does not apply: no profile to track, nothing drawn from the battery)."""
     sc = load_scenario(scenario, overrides, duration_s, seed)
@@ -116,7 +144,7 @@ def ride(scenario: str, overrides: tuple[str, ...], duration_s: Optional[float],
     loops.run_sil(plant, firmware, on_step=sample)
     rep, fw = plant.report(), firmware.report()
     out = rep["energy_battery_out_wh"]
-    return {
+    figures = {
         "distance_m": rep["distance_m"],
         "energy_battery_out_wh": out,
         "energy_recovered_wh": rep["energy_recovered_wh"],
@@ -129,14 +157,23 @@ def ride(scenario: str, overrides: tuple[str, ...], duration_s: Optional[float],
         "fault_steps": fw["fault_steps"],
         "energy_balance_error_pct": rep["energy_balance_error_pct"],
     }
+    return {k: _finite(v) for k, v in figures.items()}
 
 
-Figures = dict[str, Optional[float]]
+class CaseFailed(RuntimeError):
+    """A case raised while riding (not bad input: that is caught before any case runs)."""
+
+    def __init__(self, index: int, error: str) -> None:
+        super().__init__(error)
+        self.index = index
 
 
 def _ride_case(job: tuple[str, Case, Optional[float], Optional[int]]) -> tuple[int, Figures]:
     scenario, case, duration_s, seed = job
-    return case.index, ride(scenario, case.overrides, duration_s, seed)
+    try:
+        return case.index, ride(scenario, case.overrides, duration_s, seed)
+    except Exception as exc:  # reported by the parent as one line naming the case
+        raise CaseFailed(case.index, f"{type(exc).__name__}: {exc}") from None
 
 
 def _quiet_worker() -> None:
@@ -149,23 +186,49 @@ def run_cases(scenario: str, cases: Sequence[Case], duration_s: Optional[float] 
               seed: Optional[int] = None, jobs: int = 1
               ) -> Iterator[tuple[int, Figures]]:
     """(case index, figures) as the cases finish, over ``jobs`` worker processes (in this
-    process for 1). Closing the iterator early (or an exception in the caller) ends the pool."""
+    process for 1). Raises CaseFailed for a case that failed (a worker that died included).
+    Closing the iterator early, or an exception, stops the workers at once."""
     work = [(scenario, case, duration_s, seed) for case in cases]
     if jobs <= 1 or len(work) <= 1:
         for job in work:
             yield _ride_case(job)
         return
-    pool = multiprocessing.get_context("spawn").Pool(min(jobs, len(work)), _quiet_worker)
+    ctx = multiprocessing.get_context("spawn")
+    pool = ProcessPoolExecutor(min(jobs, len(work)), mp_context=ctx, initializer=_quiet_worker)
+    futures = {pool.submit(_ride_case, job): job[1].index for job in work}
     try:
-        yield from pool.imap_unordered(_ride_case, work)
-        pool.close()
+        for future in as_completed(futures):
+            try:
+                yield future.result()
+            except BrokenProcessPool:
+                raise CaseFailed(futures[future], "a worker process died") from None
     finally:
-        pool.terminate()
-        pool.join()
+        # Stop now, not after the running cases: the pool's own shutdown would wait for them.
+        processes = list(getattr(pool, "_processes", {}).values())
+        pool.shutdown(wait=False, cancel_futures=True)
+        for proc in processes:
+            if proc.is_alive():
+                proc.terminate()
+        for proc in processes:
+            proc.join(timeout=5.0)
 
 
 def default_jobs(n_cases: int) -> int:
     return max(1, min(n_cases, os.cpu_count() or 1))
+
+
+@contextlib.contextmanager
+def _no_interrupts() -> Iterator[None]:
+    """A second Ctrl-C (or SIGTERM) must not cut the summary and the plot short."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    previous = {sig: signal.signal(sig, signal.SIG_IGN) for sig in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        yield
+    finally:
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
 
 
 def sweep(scenario: str, varies: Sequence[Vary], out_dir: Path, base: tuple[str, ...] = (),
@@ -173,15 +236,17 @@ def sweep(scenario: str, varies: Sequence[Vary], out_dir: Path, base: tuple[str,
           jobs: Optional[int] = None,
           progress: Optional[Callable[[int, int], None]] = None) -> dict[str, Any]:
     """Ride every case into ``out_dir`` (sweep.csv as they finish, then summary.json and
-    sweep.png); returns the summary. Ctrl-C keeps the finished rows, status "interrupted"."""
+    sweep.png); returns the summary. Ctrl-C keeps the finished rows (status "interrupted"); a
+    case that fails ends the sweep with status "failed" and the error in the summary."""
     from .recorder import write_json
 
     cases = make_cases(varies, base)
     check_cases(scenario, cases, varies, duration_s, seed)
-    jobs = jobs or default_jobs(len(cases))
+    jobs = min(jobs or default_jobs(len(cases)), len(cases))
     names = [v.name for v in varies]
     rows: dict[int, dict[str, Any]] = {}
     status = "completed"
+    error = None
     wall = time.perf_counter()
     out_dir.mkdir(parents=True, exist_ok=True)
     with open(out_dir / "sweep.csv", "w", newline="") as f:
@@ -192,26 +257,32 @@ def sweep(scenario: str, varies: Sequence[Vary], out_dir: Path, base: tuple[str,
         try:
             for index, figures in results:
                 case = cases[index]
-                rows[index] = {"case": index, **dict(zip(names, case.values)), **figures}
                 writer.writerow([index, *case.values,
                                  *("" if figures[k] is None else repr(figures[k]) for k in KEYS)])
                 f.flush()
+                rows[index] = {"case": index, **dict(zip(names, case.values)), **figures}
                 if progress is not None:
                     progress(len(rows), len(cases))
         except KeyboardInterrupt:
             status = "interrupted"
+        except CaseFailed as exc:
+            status = "failed"
+            error = f"case {exc.index} ({describe(varies, cases[exc.index])}) failed: {exc}"
         finally:
-            results.close()  # ends the pool
-    ordered = [rows[i] for i in sorted(rows)]
-    summary = {"scenario": scenario, "status": status, "duration_s": duration_s, "seed": seed,
-               "set": list(base), "vary": {v.name: list(v.values) for v in varies},
-               "cases": len(cases), "finished": len(rows), "jobs": jobs,
-               "wall_s": round(time.perf_counter() - wall, 3),
-               "metrics": {k: {"unit": u, "meaning": m} for k, u, m in METRICS},
-               "rows": ordered}
-    write_json(out_dir / "summary.json", summary)
-    if ordered:
-        write_plot(varies, ordered, out_dir / "sweep.png", f"sweep of {scenario}")
+            with _no_interrupts():
+                results.close()  # stops the workers
+    with _no_interrupts():
+        ordered = [rows[i] for i in sorted(rows)]
+        summary = {"scenario": scenario, "status": status, "error": error,
+                   "duration_s": duration_s, "seed": seed, "set": list(base),
+                   "vary": {v.name: list(v.values) for v in varies},
+                   "cases": len(cases), "finished": len(rows), "jobs": jobs,
+                   "wall_s": round(time.perf_counter() - wall, 3),
+                   "metrics": {k: {"unit": u, "meaning": m} for k, u, m in METRICS},
+                   "rows": ordered}
+        write_json(out_dir / "summary.json", summary)
+        if ordered:
+            write_plot(varies, ordered, out_dir / "sweep.png", f"sweep of {scenario}")
     return summary
 
 
@@ -267,13 +338,15 @@ def format_table(summary: dict[str, Any], out_dir: Path) -> str:
     names = list(summary["vary"])
     shown = ("energy_recovered_wh", "recovered_pct", "battery_peak_a", "battery_rms_a",
              "final_soc_pct", "fault_steps")
-    widths = [max(len(n), *(len(str(r[n])) for r in summary["rows"])) for n in names]
+    widths = [max([len(n)] + [len(str(r[n])) for r in summary["rows"]]) for n in names]
     head = "  ".join(n.ljust(w) for n, w in zip(names, widths))
     lines = [f"{head}  " + "  ".join(f"{k:>{len(k)}}" for k in shown)]
     for r in summary["rows"]:
         cells = "  ".join(str(r[n]).ljust(w) for n, w in zip(names, widths))
         lines.append(f"{cells}  " + "  ".join(
             f"{'-':>{len(k)}}" if r[k] is None else f"{r[k]:>{len(k)}.4g}" for k in shown))
+    if summary.get("error"):
+        lines.append(f"error: {summary['error']}")
     lines.append(f"{summary['finished']} of {summary['cases']} cases {summary['status']} in "
                  f"{summary['wall_s']:.1f} s on {summary['jobs']} worker(s); wrote {out_dir}/ "
                  "(sweep.csv, summary.json" + (", sweep.png)" if summary["rows"] else ")"))

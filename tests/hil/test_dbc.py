@@ -51,6 +51,23 @@ def test_lint_reports_a_range_that_does_not_fit_its_bits(tmp_path):
                and "does not fit" in p for p in check(bad).problems)
 
 
+def test_lint_lines_survive_comments_and_an_extended_id_with_the_same_number(tmp_path):
+    text = C.DBC_PATH.read_text().replace("HallEdges : 32|8@1+ (1,0) [0|255]",
+                                          "HallEdges : 32|8@1+ (1,0) [0|300]")
+    # An extended frame 0x120 (bit 31 set in the file) with a signal of the same name, first.
+    extended = ('BO_ 2147483936 EXT_WHEEL: 5 FW\n'
+                ' SG_ HallEdges : 32|8@1+ (1,0) [0|255] "edges" PLANT\n\n')
+    text = text.replace("BO_ 288 WHEEL_SPEED", extended + "BO_ 288 WHEEL_SPEED")
+    text = text.replace(" SG_ HallEdges : 32|8@1+ (1,0) [0|300]",
+                        "// a note inside the message\n SG_ HallEdges : 32|8@1+ (1,0) [0|300]")
+    bad = tmp_path / "bad.dbc"
+    bad.write_text(text)
+    line = text.split("\n").index(' SG_ HallEdges : 32|8@1+ (1,0) [0|300] "edges" FW') + 1
+    problems = check(bad).problems
+    assert any(p.startswith(f"{bad}:{line}: WHEEL_SPEED (0x120) signal HallEdges: range")
+               for p in problems), problems
+
+
 def test_esc_cmd_round_trip_through_cantools():
     codec = C.Codec()
     out = Outputs(-12.34, True, 5.5, True, 3, 0, 0, 4.2, 80.0, 50.0)

@@ -8,6 +8,7 @@ import signal
 import subprocess
 import sys
 import time
+from pathlib import Path
 
 import pytest
 
@@ -69,16 +70,22 @@ def test_stronger_kers_and_a_heavier_rider_recover_more(swept):
                for r in summary["rows"])
 
 
-@pytest.mark.parametrize("vary,fragment", [
-    ("firmware.kers_level", "expected NAME=V1,V2"),
-    ("firmware.kers_level=weak,", "expected NAME=V1,V2"),
-    ("firmware.no_such=1,2", "--vary firmware.no_such=1: unknown parameter"),
-    ("plant.vehicle.rider_mass_kg=60,heavy", "--vary plant.vehicle.rider_mass_kg=heavy: wrong type"),
+@pytest.mark.parametrize("args,fragment", [
+    (["--vary", "firmware.kers_level"], "expected NAME=V1,V2"),
+    (["--vary", "firmware.kers_level=weak,"], "expected NAME=V1,V2"),
+    (["--vary", "firmware.no_such=1,2"], "--vary firmware.no_such=1: unknown parameter"),
+    (["--vary", "plant.vehicle.rider_mass_kg=60,heavy"],
+     "--vary plant.vehicle.rider_mass_kg=heavy: wrong type"),
+    (["--vary", "firmware.kers_level=weak,weak"], "a value is given twice"),
+    (["--vary", "firmware.kers_level=weak", "--set", "firmware.kers_level=strong"],
+     "also given with --set"),
+    (["--vary", "firmware.kers_level=weak,WEAK"], "(sweep case firmware.kers_level=WEAK)"),
+    (["--vary", "firmware.kers_level=weak", "--jobs", "0"], "--jobs 0: must be 1 or more"),
+    ([], "give at least one --vary"),
 ])
-def test_bad_vary_exits_2_with_one_line_and_no_output(tmp_path, vary, fragment):
+def test_bad_input_exits_2_with_one_line_and_no_output(tmp_path, args, fragment):
     out = tmp_path / "out"
-    proc = run_cli("sweep", "--scenario", SCENARIO, "--vary", vary, "--out", str(out),
-                   "--no-progress")
+    proc = run_cli("sweep", "--scenario", SCENARIO, *args, "--out", str(out), "--no-progress")
     _, err = proc.communicate(timeout=120)
     assert proc.returncode == 2
     lines = err.strip().splitlines()
@@ -86,9 +93,37 @@ def test_bad_vary_exits_2_with_one_line_and_no_output(tmp_path, vary, fragment):
     assert not out.exists()
 
 
-def test_ctrl_c_keeps_the_finished_cases(tmp_path):
+def test_a_case_that_fails_ends_the_sweep_naming_it_and_keeps_the_rows_before(tmp_path,
+                                                                            monkeypatch):
+    real = sweep.ride
+
+    def ride(scenario, overrides, duration_s, seed):
+        if "plant.vehicle.rider_mass_kg=80" in overrides:
+            raise ZeroDivisionError("float division by zero")
+        return real(scenario, overrides, duration_s, seed)
+
+    monkeypatch.setattr(sweep, "ride", ride)
+    varies = sweep.parse_vary(["plant.vehicle.rider_mass_kg=60,80,100"])
+    summary = sweep.sweep(SCENARIO, varies, tmp_path, duration_s=3.0, jobs=1)
+    assert summary["status"] == "failed" and summary["finished"] == 1
+    assert summary["error"] == ("case 1 (plant.vehicle.rider_mass_kg=80) failed: "
+                                "ZeroDivisionError: float division by zero")
+    assert json.loads((tmp_path / "summary.json").read_text())["error"] == summary["error"]
+    assert len((tmp_path / "sweep.csv").read_text().splitlines()) == 2  # header + case 0
+    assert "error: case 1" in sweep.format_table(summary, tmp_path)
+
+
+def test_the_table_of_a_sweep_stopped_before_any_case_finished():
+    summary = {"vary": {"firmware.kers_level": ["weak"]}, "rows": [], "finished": 0, "cases": 1,
+               "status": "interrupted", "wall_s": 0.5, "jobs": 1, "error": None}
+    text = sweep.format_table(summary, Path("out"))
+    assert "0 of 1 cases interrupted" in text and "sweep.png" not in text
+
+
+@pytest.mark.parametrize("jobs,signum", [("1", signal.SIGINT), ("2", signal.SIGTERM)])
+def test_a_stop_keeps_the_finished_cases(tmp_path, jobs, signum):
     out = tmp_path / "out"
-    proc = run_cli("sweep", "--scenario", SCENARIO, "--duration", "6", "--jobs", "1",
+    proc = run_cli("sweep", "--scenario", SCENARIO, "--duration", "6", "--jobs", jobs,
                    "--vary", "plant.vehicle.rider_mass_kg=60,70,80,90,100,110,120,130",
                    "--out", str(out), "--no-progress")
     csv_path = out / "sweep.csv"
@@ -97,7 +132,7 @@ def test_ctrl_c_keeps_the_finished_cases(tmp_path):
         if csv_path.exists() and len(csv_path.read_text().splitlines()) >= 2:
             break
         time.sleep(0.1)
-    proc.send_signal(signal.SIGINT)
+    proc.send_signal(signum)
     _, err = proc.communicate(timeout=60)
     assert proc.returncode == 1, err
     summary = json.loads((out / "summary.json").read_text())
