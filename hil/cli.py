@@ -506,9 +506,15 @@ def cmd_sweep(args: argparse.Namespace) -> int:
 def cmd_split_report(args: argparse.Namespace) -> int:
     from .scenario import load_scenario
     from .split_report import format_table, split_report
+    from .sweep import CaseFailed
 
     duration_s = args.duration or load_scenario(args.scenario).duration_s  # checks the name too
-    print(format_table(split_report(duration_s, args.scenario)))
+    try:
+        rows = split_report(duration_s, args.scenario)
+    except CaseFailed as exc:
+        print(f"regen-hil: split-report: a ride failed: {exc}", file=sys.stderr)
+        return 1
+    print(format_table(rows))
     return 0
 
 
