@@ -191,3 +191,13 @@ def test_timeouts_still_running_at_stop_are_shutdown_not_ride_faults():
     assert report["fault_steps"] == blip
     assert report["shutdown_timeout_steps"] == before_stop["fault_steps"] - blip
     assert report["fault_bits_seen"] & faults.CAN_TIMEOUT  # the blip's bits stay reported
+
+
+def test_each_node_listens_to_the_messages_the_dbc_names_it_a_receiver_of():
+    from hil.nodes import FIRMWARE_RECEIVES, PLANT_RECEIVES
+
+    def received_by(node):
+        return {m.name for m in DB.messages if any(node in s.receivers for s in m.signals)}
+
+    assert set(FIRMWARE_RECEIVES) == received_by("FW")
+    assert set(PLANT_RECEIVES) == received_by("PLANT")
