@@ -3,20 +3,18 @@
 from __future__ import annotations
 
 import argparse
-import contextlib
 import json
 import math
 import os
-import signal
 import sys
-import threading
 import time
 from pathlib import Path
-from typing import Any, Iterator, Optional, Sequence
+from typing import Any, Optional, Sequence
 
 from . import bus as busmod
 from . import reproduce
 from .errors import UserError
+from .interrupts import no_interrupts, terminate_as_interrupt
 from .recorder import write_json
 
 EPILOG_BUS = """bus options:
@@ -347,7 +345,7 @@ def cmd_node(args: argparse.Namespace) -> int:
         if args.progress:
             print(f"PROGRESS {done} {total}", flush=True)
 
-    try:  # SIGTERM stops as Ctrl-C does (main's _terminate_as_interrupt): files, report
+    try:  # SIGTERM stops as Ctrl-C does (main's terminate_as_interrupt): files, report
         if args.wait_start:
             loops.wait_for_start(bus, node, timeout_s=120.0)
         if args.role == "plant":
@@ -362,15 +360,14 @@ def cmd_node(args: argparse.Namespace) -> int:
     except KeyboardInterrupt:
         status = "interrupted"
     finally:
-        signal.signal(signal.SIGINT, signal.SIG_IGN)  # a second Ctrl-C must not cut this short
-        signal.signal(signal.SIGTERM, signal.SIG_IGN)
-        if recorder is not None:
-            recorder.close()
-        bus.shutdown()
-        if args.report is not None:
-            report = {**node.report(), "deadline_misses": misses, "status": status,
-                      "pid": os.getpid()}
-            write_json(args.report, report)
+        with no_interrupts():
+            if recorder is not None:
+                recorder.close()
+            bus.shutdown()
+            if args.report is not None:
+                report = {**node.report(), "deadline_misses": misses, "status": status,
+                          "pid": os.getpid()}
+                write_json(args.report, report)
     return 0 if status == "completed" else 1
 
 
@@ -552,28 +549,10 @@ def cmd_params(args: argparse.Namespace) -> int:
     return 0
 
 
-@contextlib.contextmanager
-def _terminate_as_interrupt() -> Iterator[None]:
-    """SIGTERM (a CI runner's timeout, ``kill``) stops a command as Ctrl-C does: runs and
-    replays close their files and write their summary. The previous handler comes back after."""
-    if threading.current_thread() is not threading.main_thread():
-        yield
-        return
-
-    def stop(signum: int, frame: Any) -> None:
-        raise KeyboardInterrupt
-
-    previous = signal.signal(signal.SIGTERM, stop)
-    try:
-        yield
-    finally:
-        signal.signal(signal.SIGTERM, previous)
-
-
 def main(argv: Optional[Sequence[str]] = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
-    with _terminate_as_interrupt():
+    with terminate_as_interrupt():
         return _dispatch(parser, args)
 
 

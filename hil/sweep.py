@@ -12,14 +12,12 @@ depend on the number of workers.
 
 from __future__ import annotations
 
-import contextlib
 import csv
 import itertools
 import math
 import multiprocessing
 import os
 import signal
-import threading
 import time
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from concurrent.futures.process import BrokenProcessPool
@@ -29,6 +27,7 @@ from typing import Any, Callable, Iterator, NamedTuple, Optional, Sequence
 from . import codec as C
 from . import loops
 from .errors import UserError
+from .interrupts import no_interrupts
 from .harness import make_nodes
 from .scenario import load_scenario, require_can_path
 
@@ -217,20 +216,6 @@ def default_jobs(n_cases: int) -> int:
     return max(1, min(n_cases, os.cpu_count() or 1))
 
 
-@contextlib.contextmanager
-def _no_interrupts() -> Iterator[None]:
-    """A second Ctrl-C (or SIGTERM) must not cut the summary and the plot short."""
-    if threading.current_thread() is not threading.main_thread():
-        yield
-        return
-    previous = {sig: signal.signal(sig, signal.SIG_IGN) for sig in (signal.SIGINT, signal.SIGTERM)}
-    try:
-        yield
-    finally:
-        for sig, handler in previous.items():
-            signal.signal(sig, handler)
-
-
 def sweep(scenario: str, varies: Sequence[Vary], out_dir: Path, base: tuple[str, ...] = (),
           duration_s: Optional[float] = None, seed: Optional[int] = None,
           jobs: Optional[int] = None,
@@ -269,9 +254,9 @@ def sweep(scenario: str, varies: Sequence[Vary], out_dir: Path, base: tuple[str,
             status = "failed"
             error = f"case {exc.index} ({describe(varies, cases[exc.index])}) failed: {exc}"
         finally:
-            with _no_interrupts():
+            with no_interrupts():
                 results.close()  # stops the workers
-    with _no_interrupts():
+    with no_interrupts():
         ordered = [rows[i] for i in sorted(rows)]
         summary = {"scenario": scenario, "status": status, "error": error,
                    "duration_s": duration_s, "seed": seed, "set": list(base),
