@@ -3,9 +3,11 @@
 from __future__ import annotations
 
 import argparse
+import faulthandler
 import json
 import math
 import os
+import signal
 import sys
 import time
 from pathlib import Path
@@ -337,7 +339,6 @@ def cmd_node(args: argparse.Namespace) -> int:
         out.mkdir(parents=True, exist_ok=True)
     plant, firmware, recorder = make_nodes(scenario, codec, out, args.record_hz)
     node: Any = plant if args.role == "plant" else firmware
-    print(f"READY {os.getpid()} {args.role} {args.interface} {channel}", flush=True)
     misses = 0
     status = "completed"
 
@@ -345,7 +346,12 @@ def cmd_node(args: argparse.Namespace) -> int:
         if args.progress:
             print(f"PROGRESS {done} {total}", flush=True)
 
+    # A harness that has to kill this node first asks for every thread's stack (node_procs).
+    faulthandler.register(signal.SIGUSR1, all_threads=True)
     try:  # SIGTERM stops as Ctrl-C does (main's terminate_as_interrupt): files, report
+        # Ctrl-C is how a harness asks a node to stop, even one started with it ignored.
+        signal.signal(signal.SIGINT, signal.default_int_handler)
+        print(f"READY {os.getpid()} {args.role} {args.interface} {channel}", flush=True)
         if args.wait_start:
             loops.wait_for_start(bus, node, timeout_s=120.0)
         if args.role == "plant":

@@ -10,9 +10,7 @@ from __future__ import annotations
 import json
 import os
 import queue
-import signal
 import subprocess
-import sys
 import threading
 import time
 from pathlib import Path
@@ -25,12 +23,10 @@ from firmware import e2e
 from . import codec as C
 from . import loops
 from .bus import open_bus
+from .node_procs import NodeProcesses
 from .nodes import COLUMNS, SEND_ORDER, FirmwareNode, PlantNode, send_schedule
 from .recorder import LOG_FILES, BusLog, SignalRecorder, write_json
 from .scenario import Scenario
-
-READY = "READY"
-
 
 def make_nodes(scenario: Scenario, codec: C.Codec, out_dir: Optional[Path],
                record_hz: float) -> tuple[PlantNode, FirmwareNode, Optional[SignalRecorder]]:
@@ -94,20 +90,6 @@ class _Recorder(threading.Thread):
         self.join(timeout=2.0)
 
 
-def _spawn(role: str, args: list[str]) -> subprocess.Popen[str]:
-    cmd = [sys.executable, "-m", "hil", "node", role, *args]
-    # Own session: a Ctrl-C reaches the harness alone, which then stops the nodes in order.
-    return subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                            bufsize=1, start_new_session=True)
-
-
-def _lines(proc: subprocess.Popen[str], sink: "queue.Queue[tuple[str, str]]", role: str) -> None:
-    assert proc.stdout is not None
-    for line in proc.stdout:
-        sink.put((role, line.rstrip("\n")))
-    sink.put((role, ""))
-
-
 def run_hil(scenario: Scenario, scenario_ref: str, interface: str, channel: str, mode: str,
             out_dir: Path, record_hz: float = 100.0,
             progress: Optional[loops.ProgressFn] = None,
@@ -133,19 +115,20 @@ def run_hil(scenario: Scenario, scenario_ref: str, interface: str, channel: str,
 
     wall = time.perf_counter()
     status = "completed"
+    nodes = NodeProcesses()
     try:
         if interface == "virtual":
-            reports, processes = _run_threads(scenario, codec, interface, channel, mode, out_dir,
-                                              record_hz, control, progress)
+            reports = _run_threads(scenario, codec, interface, channel, mode, out_dir,
+                                   record_hz, control, progress)
         else:
-            reports, processes = _run_processes(scenario, scenario_ref, interface, channel, mode,
-                                                out_dir, record_hz, control, progress)
+            reports = _run_processes(scenario, scenario_ref, interface, channel, mode,
+                                     out_dir, record_hz, control, progress, nodes)
     except KeyboardInterrupt:
         status = "interrupted"
-        reports, processes = _read_reports(out_dir), {}
+        reports = _read_reports(out_dir)
     except RuntimeError as exc:  # a node failed: keep what was recorded, say what happened
         status = f"failed: {exc}"
-        reports, processes = _read_reports(out_dir), {}
+        reports = _read_reports(out_dir)
     finally:
         recorder.drain_and_stop()
         log.close()
@@ -156,11 +139,17 @@ def run_hil(scenario: Scenario, scenario_ref: str, interface: str, channel: str,
     firmware_report = reports.get("firmware", {})
     if status == "completed" and (not plant_report or not firmware_report):
         status = "failed"
+    node_exits = nodes.exits()
+    if node_exits:
+        processes = {role: exit["pid"] for role, exit in node_exits.items()}
+    else:
+        processes = {"plant": os.getpid(), "firmware": os.getpid()}
     return finish(scenario, out_dir, mode=mode, interface=interface, channel=channel,
                   plant_report=plant_report, firmware_report=firmware_report,
                   bus_frames={"logged": log.frames, "harness_sent": harness_sent,
                               "log_file": log.path.name},
-                  wall_s=wall, processes=processes, status=status)
+                  wall_s=wall, processes=processes, status=status,
+                  node_exits=node_exits or None)
 
 
 def _read_reports(out_dir: Path) -> dict[str, Any]:
@@ -174,90 +163,42 @@ def _read_reports(out_dir: Path) -> dict[str, Any]:
 
 def _run_processes(scenario: Scenario, ref: str, interface: str, channel: str, mode: str,
                    out_dir: Path, record_hz: float, control: Callable[[int], None],
-                   progress: Optional[loops.ProgressFn]) -> tuple[dict[str, Any], dict[str, int]]:
+                   progress: Optional[loops.ProgressFn], nodes: NodeProcesses) -> dict[str, Any]:
     common = ["--interface", interface, "--channel", channel, "--mode", mode, "--wait-start",
               *scenario_args(scenario, ref)]
-    firmware = _spawn("firmware", [*common, "--report", str(out_dir / "firmware.json")])
-    plant = _spawn("plant", [*common, "--report", str(out_dir / "plant.json"),
-                             "--out", str(out_dir), "--record-hz", repr(record_hz),
-                             "--progress"])
-    procs = {"plant": plant, "firmware": firmware}
+    firmware = nodes.spawn("firmware", [*common, "--report", str(out_dir / "firmware.json")])
+    plant = nodes.spawn("plant", [*common, "--report", str(out_dir / "plant.json"),
+                                  "--out", str(out_dir), "--record-hz", repr(record_hz),
+                                  "--progress"])
     try:
-        lines = await_ready(procs)
+        nodes.await_ready()
         control(C.CMD_START)
-        while plant.poll() is None or not lines.empty():
+        while plant.poll() is None or not nodes.lines.empty():
             try:
-                role, line = lines.get(timeout=0.2)
+                role, line = nodes.lines.get(timeout=0.2)
             except queue.Empty:
                 continue
             if line.startswith("PROGRESS") and progress is not None:
                 _, done, total = line.split()
                 progress(int(done), int(total))
         if plant.returncode != 0:
-            raise RuntimeError(f"plant node failed: {_stderr(plant)}")
+            raise RuntimeError(f"plant node failed: {nodes.last_error('plant')}")
         control(C.CMD_STOP)
         try:
             firmware.wait(timeout=10.0)
         except subprocess.TimeoutExpired:
-            firmware.kill()
             raise RuntimeError("firmware node did not stop after HIL_CTRL STOP") from None
         if firmware.returncode != 0:
-            raise RuntimeError(f"firmware node failed: {_stderr(firmware)}")
+            raise RuntimeError(f"firmware node failed: {nodes.last_error('firmware')}")
     except BaseException:
-        _stop_nodes(procs)
+        nodes.stop()
         raise
-    return _read_reports(out_dir), {role: proc.pid for role, proc in procs.items()}
-
-
-def await_ready(procs: dict[str, subprocess.Popen[str]],
-                limit_s: float = 60.0) -> "queue.Queue[tuple[str, str]]":
-    """Wait until every node process has printed its READY line; RuntimeError if one exits
-    first or ``limit_s`` passes. Returns the queue their further output lines go to, as
-    (role, line), with ("role", "") when a node's output ends."""
-    lines: "queue.Queue[tuple[str, str]]" = queue.Queue()
-    for role, proc in procs.items():
-        threading.Thread(target=_lines, args=(proc, lines, role), daemon=True).start()
-    ready: set[str] = set()
-    deadline = time.monotonic() + limit_s
-    while ready != set(procs):
-        try:
-            role, line = lines.get(timeout=max(0.1, deadline - time.monotonic()))
-        except queue.Empty:
-            raise RuntimeError(f"the nodes did not become ready within {limit_s:g} s") from None
-        if line.startswith(READY):
-            ready.add(role)
-        elif line == "" and procs[role].poll() is not None:
-            raise RuntimeError(f"{role} node exited early: {_stderr(procs[role])}")
-        elif time.monotonic() > deadline:
-            raise RuntimeError(f"the nodes did not become ready within {limit_s:g} s")
-    return lines
-
-
-def _stop_nodes(procs: dict[str, subprocess.Popen[str]]) -> None:
-    """Ask each running node to stop as on Ctrl-C (it then writes its files), then insist."""
-    for proc in procs.values():
-        if proc.poll() is None:
-            proc.send_signal(signal.SIGINT)
-    for proc in procs.values():
-        for action in (None, proc.terminate, proc.kill):
-            if action is not None:
-                action()
-            try:
-                proc.wait(timeout=5.0)
-                break
-            except subprocess.TimeoutExpired:
-                continue
-
-
-def _stderr(proc: subprocess.Popen[str]) -> str:
-    assert proc.stderr is not None
-    text = proc.stderr.read().strip()
-    return text.splitlines()[-1] if text else f"exit status {proc.returncode}"
+    return _read_reports(out_dir)
 
 
 def _run_threads(scenario: Scenario, codec: C.Codec, interface: str, channel: str, mode: str,
                  out_dir: Path, record_hz: float, control: Callable[[int], None],
-                 progress: Optional[loops.ProgressFn]) -> tuple[dict[str, Any], dict[str, int]]:
+                 progress: Optional[loops.ProgressFn]) -> dict[str, Any]:
     plant, firmware, recorder = make_nodes(scenario, codec, out_dir, record_hz)
     errors: list[BaseException] = []
     misses = {"plant": 0, "firmware": 0}
@@ -302,19 +243,22 @@ def _run_threads(scenario: Scenario, codec: C.Codec, interface: str, channel: st
                "firmware": {**firmware.report(), "deadline_misses": misses["firmware"]}}
     for role, report in reports.items():
         (out_dir / f"{role}.json").write_text(json.dumps(report, indent=2))
-    return reports, {"plant": os.getpid(), "firmware": os.getpid()}
+    return reports
 
 
 def finish(scenario: Scenario, out_dir: Path, *, mode: str, interface: str, channel: str,
            plant_report: dict[str, Any], firmware_report: dict[str, Any],
            bus_frames: Optional[dict[str, Any]], wall_s: float, processes: dict[str, int],
-           status: str) -> dict[str, Any]:
-    """Build summary.json (atomically) and run.png from the node reports."""
+           status: str, node_exits: Optional[dict[str, Any]] = None) -> dict[str, Any]:
+    """Build summary.json (atomically) and run.png from the node reports; ``node_exits``
+    (two-process runs) says how each node process ended."""
     from .report import build_summary, write_plot
 
     summary = build_summary(scenario, mode=mode, interface=interface, channel=channel,
                             plant=plant_report, firmware=firmware_report, bus_frames=bus_frames,
                             wall_s=wall_s, processes=processes, status=status)
+    if node_exits is not None:
+        summary["node_exits"] = node_exits
     write_json(out_dir / "summary.json", summary)
     if (out_dir / "signals.csv").is_file():
         try:

@@ -607,10 +607,12 @@ class BusFirmware:
         import subprocess
 
         from .bus import open_bus
-        from .harness import _spawn, _stderr, _stop_nodes, await_ready, scenario_args
+        from .harness import scenario_args
+        from .node_procs import NodeProcesses
 
         codec = node.codec
         bus = open_bus(self.interface, self.channel)
+        nodes = NodeProcesses()
         proc = None
         report = self.out_dir / "firmware.json"
         thread: Optional[_FirmwareThread] = None
@@ -625,11 +627,11 @@ class BusFirmware:
                                                                         self.channel), self.mode)
                 thread.start()
             elif not self.external:
-                proc = _spawn("firmware", ["--interface", self.interface, "--channel",
-                                           self.channel, "--mode", self.mode, "--wait-start",
-                                           "--report", str(report),
-                                           *scenario_args(self.scenario, self.ref)])
-                await_ready({"firmware": proc})
+                proc = nodes.spawn("firmware", ["--interface", self.interface, "--channel",
+                                                self.channel, "--mode", self.mode, "--wait-start",
+                                                "--report", str(report),
+                                                *scenario_args(self.scenario, self.ref)])
+                nodes.await_ready()
             control(C.CMD_START, 0)
             try:
                 if self.mode == "lockstep":
@@ -645,10 +647,9 @@ class BusFirmware:
                 except subprocess.TimeoutExpired:
                     raise RuntimeError("firmware node did not stop after HIL_CTRL STOP") from None
                 if proc.returncode != 0:
-                    raise RuntimeError(f"firmware node failed: {_stderr(proc)}")
+                    raise RuntimeError(f"firmware node failed: {nodes.last_error('firmware')}")
         except BaseException:
-            if proc is not None:
-                _stop_nodes({"firmware": proc})
+            nodes.stop()
             raise
         finally:
             self.thread = thread

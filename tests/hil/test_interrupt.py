@@ -50,6 +50,8 @@ def test_an_interrupted_two_process_run_keeps_what_it_recorded(tmp_path, sig):
     rows = (out / "signals.csv").read_text().splitlines()
     assert len(rows) > 50 and len(rows[-1].split(",")) == len(rows[0].split(","))
     for role in ("plant", "firmware"):
+        exit = summary["node_exits"][role]  # asked to stop with Ctrl-C, and it did
+        assert exit["stopped_by"] == "SIGINT" and exit["exit_status"] == 1, exit
         report = json.loads((out / f"{role}.json").read_text())
         assert report["status"] == "interrupted" and gone(report["pid"])
 

@@ -1,0 +1,141 @@
+"""The node processes of a run or a replay: start them, wait until they are ready, stop them
+in order, and say how each one ended.
+
+Each node is ``python -m hil node ROLE ...`` in its own session (a Ctrl-C reaches the harness
+alone, which then stops the nodes itself). Its stdout lines (READY, PROGRESS) go to one queue;
+its stderr is read as it comes, so a chatty node can never block on a full pipe, and the last
+lines are kept for the error message and the summary.
+
+Stopping asks first and insists after: SIGINT (the node closes its files and writes its
+report), then SIGTERM, then SIGUSR1 (the node prints every thread's stack to stderr, kept in
+``exits()``) and SIGKILL. A node that had to be killed is named with its stack in the summary.
+"""
+
+from __future__ import annotations
+
+import collections
+import queue
+import signal
+import subprocess
+import sys
+import threading
+import time
+from typing import Any, Optional
+
+READY = "READY"
+#: Seconds a node gets after SIGINT, then after SIGTERM, before it is killed. Nodes write their
+#: report within a tenth of a second; the rest is room for a machine that is busy.
+STOP_GRACE_S = (10.0, 5.0)
+STDERR_LINES_KEPT = 40
+
+
+class NodeProcesses:
+    def __init__(self, grace_s: tuple[float, float] = STOP_GRACE_S) -> None:
+        self.grace_s = grace_s
+        self.procs: dict[str, subprocess.Popen[str]] = {}
+        #: (role, line) from every node's stdout; (role, "") once that node's stdout ends.
+        self.lines: "queue.Queue[tuple[str, str]]" = queue.Queue()
+        self._stderr: dict[str, collections.deque[str]] = {}
+        self._readers: dict[str, threading.Thread] = {}
+        self._stopped_by: dict[str, str] = {}
+
+    def spawn(self, role: str, args: list[str]) -> subprocess.Popen[str]:
+        """``regen-hil node ROLE ARGS...`` as a child process."""
+        return self.start(role, [sys.executable, "-m", "hil", "node", role, *args])
+
+    def start(self, role: str, cmd: list[str]) -> subprocess.Popen[str]:
+        """Any command as the node ``role`` (``spawn`` is the usual way)."""
+        proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                                bufsize=1, start_new_session=True)
+        self.procs[role] = proc
+        self._stderr[role] = collections.deque(maxlen=STDERR_LINES_KEPT)
+        threading.Thread(target=self._read_stdout, args=(role, proc), daemon=True).start()
+        reader = threading.Thread(target=self._read_stderr, args=(role, proc), daemon=True)
+        reader.start()
+        self._readers[role] = reader
+        return proc
+
+    def _read_stdout(self, role: str, proc: subprocess.Popen[str]) -> None:
+        assert proc.stdout is not None
+        for line in proc.stdout:
+            self.lines.put((role, line.rstrip("\n")))
+        self.lines.put((role, ""))
+
+    def _read_stderr(self, role: str, proc: subprocess.Popen[str]) -> None:
+        assert proc.stderr is not None
+        for line in proc.stderr:
+            self._stderr[role].append(line.rstrip("\n"))
+
+    def await_ready(self, limit_s: float = 60.0) -> None:
+        """Until every node has printed its READY line; RuntimeError if one exits first or
+        ``limit_s`` passes. Lines other than READY stay unread."""
+        ready: set[str] = set()
+        deadline = time.monotonic() + limit_s
+        while ready != set(self.procs):
+            try:
+                role, line = self.lines.get(timeout=max(0.1, deadline - time.monotonic()))
+            except queue.Empty:
+                raise RuntimeError(f"the nodes did not become ready within {limit_s:g} s") from None
+            if line.startswith(READY):
+                ready.add(role)
+            elif line == "" and self.procs[role].poll() is not None:
+                raise RuntimeError(f"{role} node exited early: {self.last_error(role)}")
+            elif time.monotonic() > deadline:
+                raise RuntimeError(f"the nodes did not become ready within {limit_s:g} s")
+
+    def stop(self) -> None:
+        """Ask each running node to stop as on Ctrl-C (it then writes its files), then insist."""
+        running = [role for role, proc in self.procs.items() if proc.poll() is None]
+        for role in running:
+            self._signal(role, signal.SIGINT)
+        for role in running:
+            proc = self.procs[role]
+            for grace_s, then in zip(self.grace_s, (signal.SIGTERM, None)):
+                if _wait(proc, grace_s):
+                    break
+                if then is not None:
+                    self._signal(role, then)
+            else:
+                self._signal(role, signal.SIGUSR1)  # its stack to stderr, for exits()
+                _wait(proc, 1.0)
+                self._signal(role, signal.SIGKILL)
+                _wait(proc, 5.0)
+
+    def _signal(self, role: str, sig: signal.Signals) -> None:
+        proc = self.procs[role]
+        if proc.poll() is None:
+            proc.send_signal(sig)
+            self._stopped_by[role] = sig.name
+
+    def stderr_lines(self, role: str) -> list[str]:
+        """The last lines the node wrote to stderr (all of them once it has exited)."""
+        if self.procs[role].poll() is not None:
+            self._readers[role].join(timeout=2.0)
+        return list(self._stderr[role])
+
+    def last_error(self, role: str) -> str:
+        lines = [line for line in self.stderr_lines(role) if line.strip()]
+        return lines[-1].strip() if lines else f"exit status {self.procs[role].returncode}"
+
+    def exits(self) -> dict[str, dict[str, Any]]:
+        """How each node ended: pid, exit status, the last signal the harness sent it (None
+        when it stopped on HIL_CTRL STOP or by itself) and, if it did not exit with 0 and wrote
+        to stderr, the end of that."""
+        out: dict[str, dict[str, Any]] = {}
+        for role, proc in self.procs.items():
+            code: Optional[int] = proc.poll()
+            entry: dict[str, Any] = {"pid": proc.pid, "exit_status": code,
+                                     "stopped_by": self._stopped_by.get(role)}
+            tail = self.stderr_lines(role)[-20:] if code != 0 else []
+            if tail:
+                entry["stderr_tail"] = tail
+            out[role] = entry
+        return out
+
+
+def _wait(proc: subprocess.Popen[str], timeout_s: float) -> bool:
+    try:
+        proc.wait(timeout=timeout_s)
+        return True
+    except subprocess.TimeoutExpired:
+        return False
