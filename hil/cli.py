@@ -378,7 +378,8 @@ def cmd_node(args: argparse.Namespace) -> int:
 
 
 def cmd_replay(args: argparse.Namespace) -> int:
-    from .replay import BENCH_TARGET, LOG_SUFFIXES, BusFirmware, format_summary, replay
+    from .recordings import BENCH_TARGET, LOG_SUFFIXES
+    from .replay import BusFirmware, format_summary, replay
     from .scenario import load_scenario, require_can_path
 
     recording: Path = args.recording

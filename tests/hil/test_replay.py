@@ -7,7 +7,7 @@ import os
 import pytest
 
 from hil.cli import main
-from hil.replay import BENCH_INPUTS
+from hil.recordings import BENCH_INPUTS
 
 COUNTS_HEADER = "t_s," + ",".join(c for _, c, _p in BENCH_INPUTS)
 
