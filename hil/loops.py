@@ -10,6 +10,8 @@ import can
 from .nodes import FirmwareNode, Frame, PlantNode
 
 ProgressFn = Callable[[int, int], None]
+#: The longest a loop blocks on the bus before it looks again (and notices a stop request).
+WAIT_SLICE_S = 0.5
 
 
 class LinkTimeout(RuntimeError):
@@ -49,7 +51,7 @@ def wait_for_start(bus: can.BusABC, node: PlantNode | FirmwareNode,
         left = None if deadline is None else deadline - time.monotonic()
         if left is not None and left <= 0:
             raise LinkTimeout("no HIL_CTRL START frame arrived")
-        msg = bus.recv(timeout=0.5 if left is None else min(0.5, left))
+        msg = bus.recv(timeout=WAIT_SLICE_S if left is None else min(WAIT_SLICE_S, left))
         if msg is not None:
             node.receive(msg.arbitration_id, bytes(msg.data))
 
@@ -60,12 +62,16 @@ def plant_lockstep(bus: can.BusABC, plant: PlantNode, timeout_s: float = 10.0,
     every = max(1, plant.steps_total // 200)
     while not plant.done and not plant.stop_requested:
         _send(bus, plant.frames())
+        deadline = time.monotonic() + timeout_s
         while True:
-            msg = bus.recv(timeout=timeout_s)
-            if msg is None:
+            left = deadline - time.monotonic()
+            if left <= 0:
                 raise LinkTimeout(f"no ESC_CMD from the firmware within {timeout_s:g} s "
                                   f"at step {plant.step_index}")
-            if plant.receive(msg.arbitration_id, bytes(msg.data)):
+            # In slices: a signal the kernel hands to another thread of this process (replay's
+            # progress bar or firmware thread) is only seen once this thread wakes up.
+            msg = bus.recv(timeout=min(WAIT_SLICE_S, left))
+            if msg is not None and plant.receive(msg.arbitration_id, bytes(msg.data)):
                 break
         plant.step()
         if progress is not None and plant.step_index % every == 0:
@@ -76,7 +82,7 @@ def firmware_lockstep(bus: can.BusABC, firmware: FirmwareNode, idle_timeout_s: f
     """Step once per SENSOR_ADC frame (the plant's last frame of a period) until HIL_CTRL STOP."""
     last = time.monotonic()
     while not firmware.stop_requested:
-        msg = bus.recv(timeout=0.5)
+        msg = bus.recv(timeout=WAIT_SLICE_S)
         if msg is None:
             if time.monotonic() - last > idle_timeout_s:
                 raise LinkTimeout(f"no frame from the plant for {idle_timeout_s:g} s")

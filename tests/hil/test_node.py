@@ -3,11 +3,16 @@
 import json
 import subprocess
 import sys
+import time
 
 import can
+import pytest
 
 from hil import codec as C
+from hil import loops
 from hil.bus import open_bus, private_channel
+from hil.harness import make_nodes
+from hil.scenario import load_scenario
 
 
 def start_node(role, channel, *args):
@@ -41,3 +46,16 @@ def test_separately_started_nodes_ride_and_stop_on_a_python_can_frame(tmp_path):
     assert plant_report["steps"] == 1000 == fw_report["steps"]
     assert fw_report["link"]["received_by_message"]["SENSOR_ADC"] == 1000
     assert (tmp_path / "signals.csv").read_text().count("\n") == 201  # header + 100 Hz x 2 s
+
+
+def test_a_lockstep_plant_whose_firmware_is_silent_times_out_naming_the_step():
+    plant, _, _ = make_nodes(load_scenario("m365-urban", (), 5.0, 1), C.Codec(), None, 100.0)
+    bus = open_bus("virtual", private_channel("virtual"))
+    try:
+        start = time.monotonic()
+        with pytest.raises(loops.LinkTimeout, match="no ESC_CMD from the firmware within 1.2 s "
+                                                    "at step 0"):
+            loops.plant_lockstep(bus, plant, timeout_s=1.2)
+        assert time.monotonic() - start >= 1.2  # it waited out its time, in slices
+    finally:
+        bus.shutdown()
