@@ -166,11 +166,11 @@ def _run_processes(scenario: Scenario, ref: str, interface: str, channel: str, m
                    progress: Optional[loops.ProgressFn], nodes: NodeProcesses) -> dict[str, Any]:
     common = ["--interface", interface, "--channel", channel, "--mode", mode, "--wait-start",
               *scenario_args(scenario, ref)]
-    firmware = nodes.spawn("firmware", [*common, "--report", str(out_dir / "firmware.json")])
-    plant = nodes.spawn("plant", [*common, "--report", str(out_dir / "plant.json"),
-                                  "--out", str(out_dir), "--record-hz", repr(record_hz),
-                                  "--progress"])
-    try:
+    try:  # a Ctrl-C between the two starts stops the first one too
+        firmware = nodes.spawn("firmware", [*common, "--report", str(out_dir / "firmware.json")])
+        plant = nodes.spawn("plant", [*common, "--report", str(out_dir / "plant.json"),
+                                      "--out", str(out_dir), "--record-hz", repr(record_hz),
+                                      "--progress"])
         nodes.await_ready()
         control(C.CMD_START)
         while plant.poll() is None or not nodes.lines.empty():
