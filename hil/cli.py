@@ -225,6 +225,21 @@ def build_parser() -> argparse.ArgumentParser:
                        help="built-in scenario name or path (default: m365-urban)")
     split.add_argument("--duration", type=float, default=None, metavar="S",
                        help="simulated seconds per ride (default: the scenario's length)")
+
+    cmp_ = sub.add_parser(
+        "compare", help="two run folders side by side: figures, differences, signals overlaid",
+        description="Put two rides side by side (run, sil or a study ride's folder): each "
+                    "one's summary figures (distance, energies in and out of the battery and "
+                    "the bank, recovered energy, speed error, voltage and current maxima, SOC, "
+                    "faults, balance error), B - A and its percentage of A. Writes "
+                    "compare.json (the same table) and compare.png (both rides' speed, "
+                    "currents, bank voltage and SOC overlaid).",
+        epilog="example: regen-hil sil --out runs/a && regen-hil sil --out runs/b "
+               "--set firmware.max_regen_current_a=25 && regen-hil compare runs/a runs/b")
+    cmp_.add_argument("a", type=Path, metavar="A", help="the first run folder (the baseline)")
+    cmp_.add_argument("b", type=Path, metavar="B", help="the second run folder")
+    cmp_.add_argument("--out", type=Path, default=None, metavar="DIR",
+                      help="output folder (default: runs/compare-<timestamp>/)")
     return parser
 
 
@@ -507,6 +522,16 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     return 0 if summary["status"] == "completed" else 1
 
 
+def cmd_compare(args: argparse.Namespace) -> int:
+    from .compare import compare, format_table, read_ride
+
+    read_ride(args.a), read_ride(args.b)  # both checked before an output folder exists
+    out = _out_dir(args.out, "compare")
+    result = compare(args.a, args.b, out)
+    print(format_table(result, out))
+    return 0
+
+
 def cmd_split_report(args: argparse.Namespace) -> int:
     from .scenario import load_scenario
     from .split_report import format_table, split_report
@@ -581,6 +606,8 @@ def _dispatch(parser: argparse.ArgumentParser, args: argparse.Namespace) -> int:
             return cmd_sweep(args)
         if args.command == "split-report":
             return cmd_split_report(args)
+        if args.command == "compare":
+            return cmd_compare(args)
         parser.print_help()
         return 2
     except UserError as exc:

@@ -1,18 +1,21 @@
 """Whole runs through the CLI: SIL, lock-step over real python-can buses, bad input."""
 
+import argparse
 import json
 import os
 import subprocess
 import sys
+from pathlib import Path
 
 import can
 import cantools
 import pytest
 
 from hil import codec as C
-from hil.cli import main
+from hil.cli import build_parser, main
 
 DB = cantools.database.load_file(str(C.DBC_PATH), strict=True)
+README = Path(__file__).resolve().parents[2] / "README.md"
 SHORT = ["--duration", "12", "--no-progress"]
 
 
@@ -167,15 +170,25 @@ def test_malformed_scenario_file_exits_2_naming_its_line(tmp_path):
 
 
 def test_help_of_every_subcommand_says_what_it_writes():
-    for args in (["run"], ["sil"], ["node"], ["dbc", "check"], ["params"], ["replay"],
-                 ["sweep"], ["split-report"], ["reproduce"]):
+    def commands(parser, prefix=()):
+        """Every leaf subcommand, from argparse itself, so none can be left out."""
+        subs = [a for a in parser._actions if isinstance(a, argparse._SubParsersAction)]
+        if not subs:
+            return [prefix]
+        return [c for name, sub in subs[0].choices.items() for c in commands(sub, (*prefix, name))]
+
+    found = list(commands(build_parser()))
+    assert {("run",), ("compare",), ("dbc", "check"), ("dbc", "c-header")} <= set(found)
+    for args in found:
         result = run_cli(*args, "--help")
-        assert result.returncode == 0
+        assert result.returncode == 0, args
         assert "usage: regen-hil" in result.stdout
+        assert f"`regen-hil {' '.join(args)}" in README.read_text(encoding="utf-8"), args
     assert "bus.log" in run_cli("run", "--help").stdout
     replay_help = run_cli("replay", "--help").stdout
     assert "replay.csv" in replay_help and "bus_current_counts | bus_current_a" in replay_help
     assert "sweep.csv" in run_cli("sweep", "--help").stdout
+    assert "compare.png" in run_cli("compare", "--help").stdout
 
 
 def test_params_lists_every_parameter_with_unit_and_meaning():

@@ -1,0 +1,182 @@
+"""``regen-hil compare A B``: two run folders side by side.
+
+What changed between two rides (a firmware change, a ``--set``, another seed or mode): each
+ride's summary figures and their difference, printed and written to ``compare.json``, and
+``compare.png`` with both rides' signals overlaid. A run folder is what ``run`` or ``sil``
+writes (``summary.json``, ``signals.csv``); a study ride's works too, with the figures and
+signals it has. Both folders are read and checked before anything is written.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+from pathlib import Path
+from typing import Any, NamedTuple, Optional
+
+from .errors import UserError
+from .recorder import write_json
+
+#: The figures compared: (summary key, unit, meaning).
+FIGURES = (
+    ("duration_s", "s", "ride time"),
+    ("distance_m", "m", "distance"),
+    ("energy_battery_out_wh", "Wh", "energy out of the battery"),
+    ("energy_battery_in_wh", "Wh", "energy into the battery"),
+    ("energy_supercap_in_wh", "Wh", "energy into the ionistor bank"),
+    ("energy_supercap_out_wh", "Wh", "energy out of the ionistor bank"),
+    ("energy_recovered_wh", "Wh", "energy recovered (battery and bank)"),
+    ("speed_mean_abs_err_mps", "m/s", "mean |speed - profile|"),
+    ("speed_rmse_mps", "m/s", "RMS speed error"),
+    ("max_battery_voltage_v", "V", "highest battery voltage"),
+    ("max_battery_charge_current_a", "A", "largest battery charge current"),
+    ("max_supercap_voltage_v", "V", "highest bank voltage"),
+    ("max_motor_current_a", "A", "largest motor current"),
+    ("final_soc_pct", "%", "battery SOC at the end"),
+    ("faults", "", "control periods with a fault bit set"),
+    ("frames_lost", "", "frames sent but not heard"),
+    ("energy_balance_error_pct", "%", "the plant's energy balance error"),
+)
+#: Panels of compare.png: (signals.csv column, axis label, scale). Those both rides have.
+PANELS = (
+    ("speed_mps", "speed (km/h)", 3.6),
+    ("motor_current_a", "motor current (A)", 1.0),
+    ("battery_current_a", "battery current (A)\n+ = discharging", 1.0),
+    ("supercap_voltage_v", "bank voltage (V)", 1.0),
+    ("soc_pct", "battery SOC (%)", 1.0),
+)
+
+
+class Ride(NamedTuple):
+    folder: Path
+    summary: dict[str, Any]
+    signals: Optional[Path]  # None when the folder has no signals.csv
+    columns: tuple[str, ...]
+
+
+def read_ride(folder: Path) -> Ride:
+    """A run folder's summary and signals header; UserError naming what is wrong."""
+    if not folder.is_dir():
+        raise UserError(f"no such run folder: {folder}")
+    path = folder / "summary.json"
+    if not path.is_file():
+        raise UserError("no summary.json in it: not a run folder", str(folder))
+    try:
+        summary = json.loads(path.read_text(encoding="utf-8"))
+    except json.JSONDecodeError as exc:
+        raise UserError(f"not valid JSON: {exc.msg}", f"{path}:{exc.lineno}") from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise UserError(f"cannot read: {exc}", str(path)) from None
+    if not isinstance(summary, dict):
+        raise UserError("expected a JSON object (a run's summary)", f"{path}:1")
+    for key, _unit, _meaning in FIGURES:
+        value = summary.get(key)
+        if value is not None and (isinstance(value, bool) or not isinstance(value, (int, float))):
+            raise UserError(f"field {key}: {value!r} is not a number", str(path))
+    signals: Optional[Path] = folder / "signals.csv"
+    columns: tuple[str, ...] = ()
+    if signals.is_file():
+        with signals.open(newline="", encoding="utf-8") as f:
+            columns = tuple(next(csv.reader(f), []))
+        if "t_s" not in columns:
+            raise UserError("no t_s column in the header", f"{signals}:1")
+    else:
+        signals = None
+    return Ride(folder, summary, signals, columns)
+
+
+def _describe(ride: Ride) -> str:
+    s = ride.summary
+    sets = " ".join(f"--set {o}" for o in s.get("overrides") or [])
+    parts = [f"{s.get('scenario', '?')} on {s.get('vehicle', '?')}", str(s.get("mode", "?")),
+             f"seed {s.get('seed', '?')}", str(s.get("status", "?"))]
+    return ", ".join(parts) + (f", {sets}" if sets else "")
+
+
+def compare_rows(a: Ride, b: Ride) -> list[dict[str, Any]]:
+    """One row per figure either ride has: both values, B - A and its percentage of |A|."""
+    rows = []
+    for key, unit, meaning in FIGURES:
+        va, vb = a.summary.get(key), b.summary.get(key)
+        if va is None and vb is None:
+            continue
+        change = vb - va if va is not None and vb is not None else None
+        pct = (100.0 * change / abs(va) if change is not None and va not in (0, 0.0)
+               and math.isfinite(change) else None)
+        rows.append({"key": key, "unit": unit, "meaning": meaning, "a": va, "b": vb,
+                     "change": change, "change_pct": pct})
+    return rows
+
+
+def compare(a_dir: Path, b_dir: Path, out_dir: Path) -> dict[str, Any]:
+    """Compare two run folders; writes ``compare.json`` and ``compare.png`` into ``out_dir``."""
+    a, b = read_ride(a_dir), read_ride(b_dir)
+    result = {"a": {"folder": str(a.folder), "ride": _describe(a)},
+              "b": {"folder": str(b.folder), "ride": _describe(b)},
+              "rows": compare_rows(a, b)}
+    out_dir.mkdir(parents=True, exist_ok=True)
+    panels = [p for p in PANELS if p[0] in a.columns and p[0] in b.columns]
+    result["plot"] = None
+    if a.signals is not None and b.signals is not None and panels:
+        try:
+            write_plot(a, b, panels, out_dir / "compare.png")
+            result["plot"] = "compare.png"
+        except Exception as exc:  # a plot must never cost the table
+            result["plot_error"] = str(exc)
+    write_json(out_dir / "compare.json", result)
+    return result
+
+
+def write_plot(a: Ride, b: Ride, panels: list[tuple[str, str, float]], png: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from .report import read_columns
+
+    fig, axes = plt.subplots(len(panels), 1, sharex=True, figsize=(11, 2.2 * len(panels) + 1),
+                             constrained_layout=True, squeeze=False)
+    for ride, label, style in ((a, "A", "-"), (b, "B", "--")):
+        assert ride.signals is not None
+        col = read_columns(ride.signals)
+        if col is None:
+            continue
+        t = col("t_s")
+        for ax, (name, _ylabel, scale) in zip(axes[:, 0], panels):
+            ax.plot(t, [v * scale for v in col(name)], style, lw=1.1,
+                    label=f"{label}: {ride.folder.name}")
+    for ax, (_name, ylabel, _scale) in zip(axes[:, 0], panels):
+        ax.set_ylabel(ylabel)
+        ax.legend(loc="upper right", fontsize="small")
+    axes[-1, 0].set_xlabel("time (s)")
+    fig.suptitle(f"A: {_describe(a)}\nB: {_describe(b)}", fontsize="medium")
+    fig.savefig(png, dpi=90)
+    plt.close(fig)
+
+
+def _fmt(value: Optional[float]) -> str:
+    if value is None:
+        return "-"
+    if isinstance(value, int):
+        return str(value)
+    return f"{value:.4g}"
+
+
+def format_table(result: dict[str, Any], out_dir: Path) -> str:
+    lines = [f"A  {result['a']['folder']}: {result['a']['ride']}",
+             f"B  {result['b']['folder']}: {result['b']['ride']}", ""]
+    header = ("figure", "unit", "A", "B", "B - A", "change")
+    table = [header]
+    for row in result["rows"]:
+        pct = row["change_pct"]
+        table.append((row["key"], row["unit"], _fmt(row["a"]), _fmt(row["b"]),
+                      _fmt(row["change"]), "-" if pct is None else f"{pct:+.1f} %"))
+    widths = [max(len(r[i]) for r in table) for i in range(len(header))]
+    for r in table:
+        lines.append("  ".join(c.ljust(w) if i < 2 else c.rjust(w)
+                               for i, (c, w) in enumerate(zip(r, widths))).rstrip())
+    wrote = "compare.json" + (", compare.png" if result.get("plot") else "")
+    lines += ["", f"wrote {out_dir}/ ({wrote})"]
+    return "\n".join(lines)

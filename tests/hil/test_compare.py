@@ -1,0 +1,83 @@
+"""`regen-hil compare A B`: two real rides side by side, read back from what it writes."""
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from hil.compare import Ride, compare_rows
+
+
+def cli(*args):
+    return subprocess.run([sys.executable, "-m", "hil", *args], capture_output=True, text=True,
+                          timeout=300)
+
+
+@pytest.fixture(scope="module")
+def rides(tmp_path_factory):
+    root = tmp_path_factory.mktemp("rides")
+    for name, extra in (("a", []), ("b", ["--set", "firmware.max_regen_current_a=25"])):
+        done = cli("sil", "--duration", "30", "--out", str(root / name), "--no-progress", *extra)
+        assert done.returncode == 0, done.stderr
+    return root
+
+
+def test_a_stronger_regen_limit_shows_as_more_energy_recovered(rides, tmp_path):
+    out = tmp_path / "cmp"
+    done = cli("compare", str(rides / "a"), str(rides / "b"), "--out", str(out))
+    assert done.returncode == 0, done.stderr
+    assert "--set firmware.max_regen_current_a=25" in done.stdout  # B's ride is described
+    result = json.loads((out / "compare.json").read_text())
+    rows = {r["key"]: r for r in result["rows"]}
+    summaries = [json.loads((rides / n / "summary.json").read_text()) for n in "ab"]
+    for key, row in rows.items():  # the values are the rides' own, the change is B - A
+        assert (row["a"], row["b"]) == (summaries[0][key], summaries[1][key])
+        assert row["change"] == pytest.approx(row["b"] - row["a"])
+    recovered = rows["energy_recovered_wh"]
+    assert recovered["change"] > 0
+    assert recovered["change_pct"] == pytest.approx(100 * recovered["change"] / recovered["a"])
+    assert rows["duration_s"]["change"] == 0
+    assert (out / "compare.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_a_ride_compared_with_itself_changes_nothing(rides, tmp_path):
+    done = cli("compare", str(rides / "a"), str(rides / "a"), "--out", str(tmp_path / "cmp"))
+    assert done.returncode == 0, done.stderr
+    rows = json.loads((tmp_path / "cmp" / "compare.json").read_text())["rows"]
+    assert len(rows) > 10 and all(r["change"] == 0 for r in rows)
+
+
+def test_figures_one_ride_lacks_are_shown_without_a_change():
+    a = Ride(Path("a"), {"distance_m": 100.0, "faults": 0, "final_soc_pct": 80.0}, None, ())
+    b = Ride(Path("b"), {"distance_m": 150.0, "faults": 3}, None, ())
+    rows = {r["key"]: r for r in compare_rows(a, b)}
+    assert set(rows) == {"distance_m", "faults", "final_soc_pct"}
+    assert rows["distance_m"]["change_pct"] == pytest.approx(50.0)
+    assert rows["faults"]["change"] == 3 and rows["faults"]["change_pct"] is None  # from 0
+    assert rows["final_soc_pct"]["b"] is None and rows["final_soc_pct"]["change"] is None
+
+
+@pytest.mark.parametrize("summary, message", [
+    (None, "no summary.json in it: not a run folder"),
+    ('{"distance_m": 1,\n "faults": }\n', "summary.json:2: not valid JSON"),
+    ('{"distance_m": "far"}\n', "field distance_m: 'far' is not a number"),
+    ("[1, 2]\n", "expected a JSON object"),
+])
+def test_a_bad_run_folder_is_one_line_and_writes_nothing(rides, tmp_path, summary, message):
+    bad = tmp_path / "bad"
+    bad.mkdir()
+    if summary is not None:
+        (bad / "summary.json").write_text(summary)
+    out = tmp_path / "cmp"
+    done = cli("compare", str(rides / "a"), str(bad), "--out", str(out))
+    assert done.returncode == 2
+    assert done.stderr.count("\n") == 1 and message in done.stderr, done.stderr
+    assert str(bad) in done.stderr and not out.exists()
+
+
+def test_a_missing_folder_is_named(tmp_path):
+    done = cli("compare", str(tmp_path / "nope"), str(tmp_path / "nope2"))
+    assert done.returncode == 2 and done.stderr.strip() == (
+        f"regen-hil: error: no such run folder: {tmp_path / 'nope'}")
