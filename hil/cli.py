@@ -347,12 +347,16 @@ def cmd_node(args: argparse.Namespace) -> int:
     _check_record_hz(args.record_hz, scenario.tree.firmware.control_period_s)
     busmod.check_interface(args.interface)
     channel = busmod.default_channel(args.interface, args.channel)
-    bus = busmod.open_bus(args.interface, channel)  # fail before any output exists
     codec = C.Codec()
-    out = args.out if args.role == "plant" else None
-    if out is not None:
-        out.mkdir(parents=True, exist_ok=True)
-    plant, firmware, recorder = make_nodes(scenario, codec, out, args.record_hz)
+    bus = busmod.open_bus(args.interface, channel)  # fail before any output exists
+    try:
+        out = args.out if args.role == "plant" else None
+        if out is not None:
+            out.mkdir(parents=True, exist_ok=True)
+        plant, firmware, recorder = make_nodes(scenario, codec, out, args.record_hz)
+    except BaseException:
+        bus.shutdown()
+        raise
     node: Any = plant if args.role == "plant" else firmware
     misses = 0
     status = "completed"

@@ -63,27 +63,47 @@ def read_ride(folder: Path) -> Ride:
     if not path.is_file():
         raise UserError("no summary.json in it: not a run folder", str(folder))
     try:
-        summary = json.loads(path.read_text(encoding="utf-8"))
+        text = path.read_text(encoding="utf-8")
+        summary = json.loads(text)
     except json.JSONDecodeError as exc:
         raise UserError(f"not valid JSON: {exc.msg}", f"{path}:{exc.lineno}") from None
     except (OSError, UnicodeDecodeError) as exc:
         raise UserError(f"cannot read: {exc}", str(path)) from None
     if not isinstance(summary, dict):
         raise UserError("expected a JSON object (a run's summary)", f"{path}:1")
+    if "mode" not in summary or "cases" in summary or "recording" in summary:
+        kind = ("a sweep's" if "cases" in summary else "a replay's" if "recording" in summary
+                else "no mode field")
+        raise UserError(f"not the summary of a ride ({kind}): give a folder run or sil wrote",
+                        str(path))
     for key, _unit, _meaning in FIGURES:
         value = summary.get(key)
         if value is not None and (isinstance(value, bool) or not isinstance(value, (int, float))):
-            raise UserError(f"field {key}: {value!r} is not a number", str(path))
+            raise UserError(f"field {key}: {value!r} is not a number",
+                            f"{path}:{_line_of(text, key)}")
     signals: Optional[Path] = folder / "signals.csv"
     columns: tuple[str, ...] = ()
     if signals.is_file():
-        with signals.open(newline="", encoding="utf-8") as f:
-            columns = tuple(next(csv.reader(f), []))
-        if "t_s" not in columns:
+        try:
+            with signals.open(newline="", encoding="utf-8") as f:
+                columns = tuple(next(csv.reader(f), []))
+        except (OSError, UnicodeDecodeError, csv.Error) as exc:
+            raise UserError(f"cannot read: {exc}", f"{signals}:1") from None
+        if not columns:  # a run stopped before its header: figures only, no plot
+            signals = None
+        elif "t_s" not in columns:
             raise UserError("no t_s column in the header", f"{signals}:1")
     else:
         signals = None
     return Ride(folder, summary, signals, columns)
+
+
+def _line_of(text: str, key: str) -> int:
+    """The line of a JSON text where ``key`` is given (1 if nowhere)."""
+    for number, line in enumerate(text.splitlines(), start=1):
+        if f'"{key}"' in line:
+            return number
+    return 1
 
 
 def _describe(ride: Ride) -> str:
@@ -178,5 +198,8 @@ def format_table(result: dict[str, Any], out_dir: Path) -> str:
         lines.append("  ".join(c.ljust(w) if i < 2 else c.rjust(w)
                                for i, (c, w) in enumerate(zip(r, widths))).rstrip())
     wrote = "compare.json" + (", compare.png" if result.get("plot") else "")
-    lines += ["", f"wrote {out_dir}/ ({wrote})"]
+    lines += [""]
+    if result.get("plot_error"):
+        lines.append(f"compare.png not written: {result['plot_error']}")
+    lines.append(f"wrote {out_dir}/ ({wrote})")
     return "\n".join(lines)

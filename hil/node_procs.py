@@ -22,6 +22,8 @@ import threading
 import time
 from typing import Any, Optional
 
+from .interrupts import no_interrupts
+
 READY = "READY"
 #: Seconds a node gets after SIGINT, then after SIGTERM, before it is killed. Nodes write their
 #: report within a tenth of a second; the rest is room for a machine that is busy.
@@ -41,12 +43,17 @@ class NodeProcesses:
 
     def spawn(self, role: str, args: list[str]) -> subprocess.Popen[str]:
         """``regen-hil node ROLE ARGS...`` as a child process."""
-        return self.start(role, [sys.executable, "-m", "hil", "node", role, *args])
+        # -P: the working directory is not put on sys.path, so a folder there named like one
+        # of the project's packages (dbc/, plant/) cannot stand in for it.
+        return self.start(role, [sys.executable, "-P", "-m", "hil", "node", role, *args])
 
     def start(self, role: str, cmd: list[str]) -> subprocess.Popen[str]:
         """Any command as the node ``role`` (``spawn`` is the usual way)."""
-        proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                                bufsize=1, start_new_session=True)
+        # Text that is not UTF-8 (a C driver's message) must not stop a reader: a pipe nobody
+        # drains would block the node.
+        proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                                encoding="utf-8", errors="replace", bufsize=1,
+                                start_new_session=True)
         self.procs[role] = proc
         self._stderr[role] = collections.deque(maxlen=STDERR_LINES_KEPT)
         threading.Thread(target=self._read_stdout, args=(role, proc), daemon=True).start()
@@ -84,28 +91,36 @@ class NodeProcesses:
                 raise RuntimeError(f"the nodes did not become ready within {limit_s:g} s")
 
     def stop(self) -> None:
-        """Ask each running node to stop as on Ctrl-C (it then writes its files), then insist."""
-        running = [role for role, proc in self.procs.items() if proc.poll() is None]
-        for role in running:
-            self._signal(role, signal.SIGINT)
-        for role in running:
-            proc = self.procs[role]
-            for grace_s, then in zip(self.grace_s, (signal.SIGTERM, None)):
-                if _wait(proc, grace_s):
-                    break
-                if then is not None:
-                    self._signal(role, then)
-            else:
-                self._signal(role, signal.SIGUSR1)  # its stack to stderr, for exits()
-                _wait(proc, 1.0)
-                self._signal(role, signal.SIGKILL)
-                _wait(proc, 5.0)
+        """Ask each running node to stop as on Ctrl-C (it then writes its files), then insist:
+        SIGTERM to those still running ``grace_s[0]`` later, a stack dump and SIGKILL
+        ``grace_s[1]`` after that. The deadlines are shared, so a stuck node does not delay
+        another's; a second Ctrl-C meanwhile does not cut this short (a node would be left)."""
+        with no_interrupts():
+            self._signal_running(signal.SIGINT)
+            if self._still_running_after(self.grace_s[0]):
+                self._signal_running(signal.SIGTERM)
+                if self._still_running_after(self.grace_s[1]):
+                    self._signal_running(signal.SIGUSR1)  # its stack to stderr, for exits()
+                    self._still_running_after(1.0)
+                    self._signal_running(signal.SIGKILL)
+                    self._still_running_after(5.0)
+
+    def _signal_running(self, sig: signal.Signals) -> None:
+        for role, proc in self.procs.items():
+            if proc.poll() is None:
+                self._signal(role, sig)
+
+    def _still_running_after(self, timeout_s: float) -> bool:
+        """Wait until every node has exited or ``timeout_s`` has passed; whether one runs."""
+        deadline = time.monotonic() + timeout_s
+        for proc in self.procs.values():
+            if not _wait(proc, max(0.0, deadline - time.monotonic())):
+                return True
+        return False
 
     def _signal(self, role: str, sig: signal.Signals) -> None:
-        proc = self.procs[role]
-        if proc.poll() is None:
-            proc.send_signal(sig)
-            self._stopped_by[role] = sig.name
+        self.procs[role].send_signal(sig)
+        self._stopped_by[role] = sig.name
 
     def stderr_lines(self, role: str) -> list[str]:
         """The last lines the node wrote to stderr (all of them once it has exited)."""
@@ -114,7 +129,17 @@ class NodeProcesses:
         return list(self._stderr[role])
 
     def last_error(self, role: str) -> str:
-        lines = [line for line in self.stderr_lines(role) if line.strip()]
+        """The line that says why the node failed: a traceback's exception line, else the
+        CLI's own error line, else the last line of stderr, else its exit status."""
+        lines = [line.rstrip() for line in self.stderr_lines(role) if line.strip()]
+        tracebacks = [i for i, line in enumerate(lines) if line.startswith("Traceback (")]
+        if tracebacks:
+            after = [line for line in lines[tracebacks[-1] + 1:] if not line[0].isspace()]
+            if after:
+                return after[0]
+        own = [line for line in lines if line.startswith("regen-hil: ")]
+        if own:
+            return own[-1]
         return lines[-1].strip() if lines else f"exit status {self.procs[role].returncode}"
 
     def exits(self) -> dict[str, dict[str, Any]]:

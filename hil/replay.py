@@ -228,6 +228,8 @@ def replay(recording: Path, scenario: Scenario, out_dir: Path,
             "link": node.stats.as_dict(),
             "firmware_report": firmware_report,
         }
+        if bus is not None and bus.node_exits:
+            summary["node_exits"] = bus.node_exits
         write_json(out_dir / "summary.json", summary)
     try:
         write_plot(out_dir / "replay.csv", out_dir / "replay.png", f"replay of {recording.name}")
@@ -302,6 +304,8 @@ class BusFirmware:
         self.out_dir, self.external, self.mode = out_dir, external, mode
         self.deadline_misses = 0
         self.thread: Optional[_FirmwareThread] = None
+        #: How the firmware node process ended (``NodeProcesses.exits``), once it has.
+        self.node_exits: dict[str, Any] = {}
 
     def describe(self) -> str:
         who = ("on the bus already" if self.external else
@@ -359,6 +363,7 @@ class BusFirmware:
             raise
         finally:
             self.thread = thread
+            self.node_exits = nodes.exits()
             try:
                 if thread is not None:
                     thread.finish()

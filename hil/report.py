@@ -134,9 +134,11 @@ def format_flows(flows_wh: dict[str, float]) -> str:
 
 
 def read_columns(signals_csv: Path) -> Optional[Callable[[str], list[float]]]:
-    """A column getter for a signals.csv (blank cells are NaN), or None when it has no rows."""
+    """A column getter for a signals.csv (blank cells are NaN), or None when it has no whole
+    rows."""
     with signals_csv.open(encoding="utf-8") as f:
-        rows = list(csv.DictReader(f))
+        # A row cut short (the last one of a run killed mid-write) is left out.
+        rows = [r for r in csv.DictReader(f) if None not in r and None not in r.values()]
     if not rows:
         return None
 

@@ -62,8 +62,11 @@ def test_figures_one_ride_lacks_are_shown_without_a_change():
 @pytest.mark.parametrize("summary, message", [
     (None, "no summary.json in it: not a run folder"),
     ('{"distance_m": 1,\n "faults": }\n', "summary.json:2: not valid JSON"),
-    ('{"distance_m": "far"}\n', "field distance_m: 'far' is not a number"),
+    ('{"mode": "sil",\n "distance_m": "far"}\n', "summary.json:2: field distance_m: 'far' is "
+                                                  "not a number"),
     ("[1, 2]\n", "expected a JSON object"),
+    ('{"status": "completed", "cases": 3, "rows": []}\n', "not the summary of a ride (a sweep's)"),
+    ('{"status": "completed", "recording": "bus.log"}\n', "not the summary of a ride (a replay's)"),
 ])
 def test_a_bad_run_folder_is_one_line_and_writes_nothing(rides, tmp_path, summary, message):
     bad = tmp_path / "bad"
@@ -75,6 +78,41 @@ def test_a_bad_run_folder_is_one_line_and_writes_nothing(rides, tmp_path, summar
     assert done.returncode == 2
     assert done.stderr.count("\n") == 1 and message in done.stderr, done.stderr
     assert str(bad) in done.stderr and not out.exists()
+
+
+def test_a_run_stopped_before_its_first_row_compares_its_figures_without_a_plot(rides, tmp_path):
+    stopped = tmp_path / "stopped"
+    stopped.mkdir()
+    summary = json.loads((rides / "a" / "summary.json").read_text())
+    (stopped / "summary.json").write_text(json.dumps({**summary, "status": "interrupted"}))
+    (stopped / "signals.csv").write_text("")  # killed before the header
+    done = cli("compare", str(rides / "a"), str(stopped), "--out", str(tmp_path / "cmp"))
+    assert done.returncode == 0, done.stderr
+    result = json.loads((tmp_path / "cmp" / "compare.json").read_text())
+    assert result["plot"] is None and not (tmp_path / "cmp" / "compare.png").exists()
+    assert "interrupted" in result["b"]["ride"]
+
+
+def test_a_last_row_cut_short_is_left_out_of_the_plot(rides, tmp_path):
+    cut = tmp_path / "cut"
+    cut.mkdir()
+    (cut / "summary.json").write_text((rides / "b" / "summary.json").read_text())
+    lines = (rides / "b" / "signals.csv").read_text().splitlines()
+    (cut / "signals.csv").write_text("\n".join(lines + [lines[-1][:7]]) + "\n")
+    done = cli("compare", str(rides / "a"), str(cut), "--out", str(tmp_path / "cmp"))
+    assert done.returncode == 0, done.stderr
+    assert "not written" not in done.stdout and (tmp_path / "cmp" / "compare.png").is_file()
+
+
+def test_a_signals_file_that_is_not_text_is_one_line(rides, tmp_path):
+    bad = tmp_path / "bad"
+    bad.mkdir()
+    (bad / "summary.json").write_text((rides / "a" / "summary.json").read_text())
+    (bad / "signals.csv").write_bytes(b"t_s,speed_mps\n\xff\xfe\x00\n")
+    done = cli("compare", str(rides / "a"), str(bad), "--out", str(tmp_path / "cmp"))
+    assert done.returncode == 2 and done.stderr.count("\n") == 1
+    assert f"{bad / 'signals.csv'}:1: cannot read" in done.stderr
+    assert not (tmp_path / "cmp").exists()
 
 
 def test_a_missing_folder_is_named(tmp_path):

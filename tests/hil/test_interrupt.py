@@ -12,11 +12,13 @@ import can
 import pytest
 
 
-def start(*args):
-    """The CLI as its own process, with Ctrl-C deliverable (a parent may have ignored it)."""
+def start(*args, ctrl_c=signal.SIG_DFL):
+    """The CLI as its own process, with Ctrl-C deliverable (a parent may have ignored it), or
+    with Ctrl-C ignored (``ctrl_c=signal.SIG_IGN``), as under nohup or as a shell's background
+    job: its node processes then start with it ignored too."""
     return subprocess.Popen([sys.executable, "-m", "hil", *args], stdout=subprocess.PIPE,
                             stderr=subprocess.PIPE, text=True,
-                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, ctrl_c))
 
 
 def wait_for(path, min_bytes, proc, limit_s=90.0):
@@ -35,10 +37,13 @@ def gone(pid):
     return False
 
 
-@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM], ids=["ctrl-c", "sigterm"])
-def test_an_interrupted_two_process_run_keeps_what_it_recorded(tmp_path, sig):
+@pytest.mark.parametrize("sig, ctrl_c", [(signal.SIGINT, signal.SIG_DFL),
+                                         (signal.SIGTERM, signal.SIG_DFL),
+                                         (signal.SIGTERM, signal.SIG_IGN)],
+                         ids=["ctrl-c", "sigterm", "sigterm-with-ctrl-c-ignored"])
+def test_an_interrupted_two_process_run_keeps_what_it_recorded(tmp_path, sig, ctrl_c):
     out = tmp_path / "run"
-    proc = start("run", "--duration", "120", "--out", str(out), "--no-progress")
+    proc = start("run", "--duration", "120", "--out", str(out), "--no-progress", ctrl_c=ctrl_c)
     wait_for(out / "bus.log", 200_000, proc)  # riding: the bus log is being written
     proc.send_signal(sig)
     _, err = proc.communicate(timeout=60)

@@ -1,8 +1,11 @@
 """Each side alone on a bus, driven by the other side and by plain python-can, as a user would."""
 
 import json
+import os
+import signal
 import subprocess
 import sys
+import threading
 import time
 
 import can
@@ -58,4 +61,32 @@ def test_a_lockstep_plant_whose_firmware_is_silent_times_out_naming_the_step():
             loops.plant_lockstep(bus, plant, timeout_s=1.2)
         assert time.monotonic() - start >= 1.2  # it waited out its time, in slices
     finally:
+        bus.shutdown()
+
+
+def test_a_ctrl_c_the_kernel_hands_to_another_thread_stops_a_waiting_lockstep_plant():
+    """As in a replay (progress bar and firmware threads): the signal lands on a thread that
+    is not the one blocked on the bus, so only the waiting loop's slices let it be seen."""
+    plant, _, _ = make_nodes(load_scenario("m365-urban", (), 5.0, 1), C.Codec(), None, 100.0)
+    bus = open_bus("virtual", private_channel("virtual"))
+    previous = signal.signal(signal.SIGINT, signal.default_int_handler)
+    signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})  # only the helper can take it
+
+    def press_ctrl_c():
+        signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})
+        time.sleep(0.5)
+        os.kill(os.getpid(), signal.SIGINT)
+
+    helper = threading.Thread(target=press_ctrl_c)
+    try:
+        start = time.monotonic()
+        helper.start()
+        with pytest.raises(KeyboardInterrupt):
+            loops.plant_lockstep(bus, plant, timeout_s=30.0)
+        # One 30 s wait would only see it after 30 s; slices see it within one of them.
+        assert time.monotonic() - start < 15.0
+    finally:
+        helper.join()
+        signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})
+        signal.signal(signal.SIGINT, previous)
         bus.shutdown()

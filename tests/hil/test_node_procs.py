@@ -1,8 +1,13 @@
 """How the harness stops node processes: it asks (SIGINT), then insists, and says how each
 one ended, with the stack of one it had to kill."""
 
+import os
+import signal
 import sys
 import textwrap
+import threading
+
+import pytest
 
 from hil.node_procs import NodeProcesses
 
@@ -48,3 +53,52 @@ def test_a_node_that_ignores_ctrl_c_and_sigterm_is_killed_and_its_stack_kept():
     assert exit["exit_status"] == -9 and exit["stopped_by"] == "SIGKILL"
     tail = "\n".join(exit["stderr_tail"])
     assert "stuck in the wrap-up" in tail and "in wrap_up" in tail  # faulthandler's stack
+
+
+SLOW_WRAP_UP = textwrap.dedent("""
+    import sys, time
+    try:
+        print("READY", flush=True)
+        time.sleep(60)
+    except KeyboardInterrupt:
+        time.sleep(1.0)  # closing its files
+        sys.exit(1)
+""")
+
+CHATTY = textwrap.dedent("""
+    import sys, time
+    sys.stderr.buffer.write(b"\\xff\\xfe not UTF-8\\n" + b"x" * 200_000 + b"\\n")
+    sys.stderr.flush()  # more than a pipe holds: only a live reader lets this return
+    print("READY", flush=True)
+    try:
+        time.sleep(60)
+    except KeyboardInterrupt:
+        sys.exit(1)
+""")
+
+
+def test_a_second_ctrl_c_while_stopping_does_not_leave_a_node_running():
+    nodes = NodeProcesses(grace_s=(20.0, 1.0))
+    nodes.start("plant", [sys.executable, "-c", SLOW_WRAP_UP])
+    nodes.await_ready()
+    previous = signal.signal(signal.SIGINT, signal.default_int_handler)
+    second = threading.Timer(0.3, os.kill, (os.getpid(), signal.SIGINT))
+    second.start()
+    try:
+        nodes.stop()
+    except KeyboardInterrupt:
+        pytest.fail("a second Ctrl-C cut the stop short")
+    finally:
+        second.join()
+        signal.signal(signal.SIGINT, previous)
+    exit = nodes.exits()["plant"]
+    assert exit["exit_status"] == 1 and exit["stopped_by"] == "SIGINT"
+
+
+def test_a_node_writing_bytes_that_are_not_utf8_is_still_read():
+    nodes = NodeProcesses(grace_s=(20.0, 1.0))
+    nodes.start("plant", [sys.executable, "-c", CHATTY])
+    nodes.await_ready(limit_s=30.0)
+    nodes.stop()
+    assert nodes.exits()["plant"]["exit_status"] == 1
+    assert any("not UTF-8" in line for line in nodes.stderr_lines("plant"))

@@ -290,3 +290,16 @@ def test_the_two_process_bus_log_replays_into_the_firmware_bit_for_bit(udp_run, 
     c = read_summary(changed)
     assert c["commands_differing"] > 0 and 0.0 < c["first_difference_s"] < 8.0
     assert c["max_current_difference_a"] == pytest.approx(5.0, abs=0.06)  # 25 A vs 20 A cap
+
+
+def test_a_run_started_in_a_folder_holding_dbc_and_plant_folders_uses_the_projects(tmp_path):
+    """A user's bench folder may well hold a dbc/ or plant/ of its own; the nodes must not
+    import those in place of the project's packages (`python -m` puts the working directory
+    first on sys.path)."""
+    for name in ("dbc", "plant", "firmware"):
+        (tmp_path / name).mkdir()
+        (tmp_path / name / "notes.txt").write_text("not the project's\n")
+    result = subprocess.run([sys.executable, "-P", "-m", "hil", "run", "--out", "ride", *SHORT],
+                            cwd=tmp_path, capture_output=True, text=True, timeout=600)
+    assert result.returncode == 0, result.stderr
+    assert read_summary(tmp_path / "ride")["status"] == "completed"
