@@ -24,20 +24,31 @@ STUBBORN = textwrap.dedent("""
     wrap_up()
 """)
 
-POLITE = textwrap.dedent("""
-    import sys, time
-    try:
-        print("READY", flush=True)
-        time.sleep(60)
-    except KeyboardInterrupt:
-        sys.exit(1)
-""")
+
+def fake_node(before_ready="pass", wrap_up="pass"):
+    """A stand-in node: runs ``before_ready``, prints READY and waits; on Ctrl-C it runs
+    ``wrap_up`` (one line) and exits 1, as a node that has written its report does."""
+    return textwrap.dedent(f"""
+        import sys, time
+        {before_ready}
+        try:
+            print("READY", flush=True)
+            time.sleep(60)
+        except KeyboardInterrupt:
+            {wrap_up}
+            sys.exit(1)
+    """)
+
+
+def started(script, grace_s):
+    nodes = NodeProcesses(grace_s=grace_s)
+    nodes.start("plant", [sys.executable, "-c", script])
+    nodes.await_ready(limit_s=30.0)
+    return nodes
 
 
 def test_a_node_that_stops_on_ctrl_c_is_not_pushed_further():
-    nodes = NodeProcesses(grace_s=(20.0, 1.0))
-    nodes.start("plant", [sys.executable, "-c", POLITE])
-    nodes.await_ready()
+    nodes = started(fake_node(), grace_s=(20.0, 1.0))
     nodes.stop()
     exit = nodes.exits()["plant"]
     assert exit["exit_status"] == 1 and exit["stopped_by"] == "SIGINT"
@@ -45,9 +56,7 @@ def test_a_node_that_stops_on_ctrl_c_is_not_pushed_further():
 
 
 def test_a_node_that_ignores_ctrl_c_and_sigterm_is_killed_and_its_stack_kept():
-    nodes = NodeProcesses(grace_s=(0.3, 0.3))
-    nodes.start("plant", [sys.executable, "-c", STUBBORN])
-    nodes.await_ready()
+    nodes = started(STUBBORN, grace_s=(0.3, 0.3))
     nodes.stop()
     exit = nodes.exits()["plant"]
     assert exit["exit_status"] == -9 and exit["stopped_by"] == "SIGKILL"
@@ -55,32 +64,9 @@ def test_a_node_that_ignores_ctrl_c_and_sigterm_is_killed_and_its_stack_kept():
     assert "stuck in the wrap-up" in tail and "in wrap_up" in tail  # faulthandler's stack
 
 
-SLOW_WRAP_UP = textwrap.dedent("""
-    import sys, time
-    try:
-        print("READY", flush=True)
-        time.sleep(60)
-    except KeyboardInterrupt:
-        time.sleep(1.0)  # closing its files
-        sys.exit(1)
-""")
-
-CHATTY = textwrap.dedent("""
-    import sys, time
-    sys.stderr.buffer.write(b"\\xff\\xfe not UTF-8\\n" + b"x" * 200_000 + b"\\n")
-    sys.stderr.flush()  # more than a pipe holds: only a live reader lets this return
-    print("READY", flush=True)
-    try:
-        time.sleep(60)
-    except KeyboardInterrupt:
-        sys.exit(1)
-""")
-
-
 def test_a_second_ctrl_c_while_stopping_does_not_leave_a_node_running():
-    nodes = NodeProcesses(grace_s=(20.0, 1.0))
-    nodes.start("plant", [sys.executable, "-c", SLOW_WRAP_UP])
-    nodes.await_ready()
+    nodes = started(fake_node(wrap_up="time.sleep(1.0)  # closing its files"),
+                    grace_s=(20.0, 1.0))
     previous = signal.signal(signal.SIGINT, signal.default_int_handler)
     second = threading.Timer(0.3, os.kill, (os.getpid(), signal.SIGINT))
     second.start()
@@ -96,9 +82,10 @@ def test_a_second_ctrl_c_while_stopping_does_not_leave_a_node_running():
 
 
 def test_a_node_writing_bytes_that_are_not_utf8_is_still_read():
-    nodes = NodeProcesses(grace_s=(20.0, 1.0))
-    nodes.start("plant", [sys.executable, "-c", CHATTY])
-    nodes.await_ready(limit_s=30.0)
+    # More than a pipe holds, first: only a live reader lets the write return and READY come.
+    chatty = fake_node(before_ready='sys.stderr.buffer.write(b"\\xff\\xfe not UTF-8\\n" '
+                                    '+ b"x" * 200_000 + b"\\n"); sys.stderr.flush()')
+    nodes = started(chatty, grace_s=(20.0, 1.0))
     nodes.stop()
     assert nodes.exits()["plant"]["exit_status"] == 1
     assert any("not UTF-8" in line for line in nodes.stderr_lines("plant"))
