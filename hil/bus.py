@@ -7,9 +7,11 @@ default between processes (no root, no kernel module), ``socketcan`` where the m
 
 from __future__ import annotations
 
+import logging
 import os
 import secrets
 import socket
+import time
 from typing import Any, Optional
 
 import can
@@ -33,32 +35,74 @@ def check_interface(interface: str) -> None:
 
 
 def _free_udp_port() -> int:
-    """A UDP port nobody on this machine is bound to right now."""
+    """A UDP port nobody on this machine is bound to right now (IPv6 where it exists)."""
     for _ in range(50):
         port = 20000 + secrets.randbelow(40000)
-        with socket.socket(socket.AF_INET6, socket.SOCK_DGRAM) as probe:
+        for family, address in ((socket.AF_INET6, "::"), (socket.AF_INET, "0.0.0.0")):
             try:
-                probe.bind(("::", port))
+                with socket.socket(family, socket.SOCK_DGRAM) as probe:
+                    probe.bind((address, port))
+                    return port
             except OSError:
-                continue
-        return port
+                continue  # taken, or no such address family here
     raise UserError("no free UDP port found for a private udp_multicast channel")
+
+
+def _random_groups() -> dict[str, str]:
+    """A random multicast group per IP version: IPv6 site-local scope (ff15::/16), IPv4
+    organisation-local scope (239.255.0.0/16)."""
+    tail = secrets.token_bytes(8)
+    words = [f"{tail[i] << 8 | tail[i + 1]:x}" for i in range(0, 6, 2)]
+    return {"IPv6": "ff15:7265:6765:6e2d:6869:" + ":".join(words),
+            "IPv4": f"239.255.{tail[6]}.{tail[7]}"}
+
+
+def multicast_problem(group: str, port: int, timeout_s: float = 0.5) -> Optional[str]:
+    """None if a frame sent to ``group`` on ``port`` comes back on this machine, else why not
+    (no such address family, no route, nothing heard)."""
+    buses: list[can.BusABC] = []
+    can_log = logging.getLogger("can")
+    level = can_log.level
+    can_log.setLevel(logging.ERROR)  # not python-can's warning about a bus that failed to open
+    try:
+        for _ in range(2):
+            buses.append(can.Bus(interface="udp_multicast", channel=group, port=port))
+        buses[0].send(can.Message(arbitration_id=0x7FF, data=b"probe", is_extended_id=False))
+        deadline = time.monotonic() + timeout_s
+        while (left := deadline - time.monotonic()) > 0:
+            msg = buses[1].recv(timeout=left)
+            if msg is not None and msg.arbitration_id == 0x7FF:
+                return None
+        return f"nothing came back within {timeout_s:g} s"
+    except (OSError, ValueError, can.CanError) as exc:
+        return str(exc) or type(exc).__name__
+    finally:
+        for bus in buses:
+            bus.shutdown()
+        can_log.setLevel(level)
 
 
 def private_channel(interface: str) -> str:
     """A channel no other run uses.
 
-    For udp_multicast: a random IPv6 multicast group (site-local scope, ff15::/16) on a random
-    free port, written ``GROUP@PORT``. The port matters as much as the group: python-can binds
-    its sockets to the wildcard address, and Linux then delivers every group's datagrams for that
-    port to every such socket, so runs on the same port would hear each other. For virtual: a
-    random name. SocketCAN needs a device, so it has none.
+    For udp_multicast: a random multicast group on a random free port, written ``GROUP@PORT``;
+    IPv6 (site-local scope) where multicast over it works on this machine, else IPv4
+    (organisation-local scope), each checked by sending a frame round. The port matters as much
+    as the group: python-can binds its sockets to the wildcard address, and Linux then delivers
+    every group's datagrams for that port to every such socket, so runs on the same port would
+    hear each other. For virtual: a random name. SocketCAN needs a device, so it has none.
     """
     check_interface(interface)
     if interface == "udp_multicast":
-        tail = secrets.token_bytes(6)
-        words = [f"{tail[i] << 8 | tail[i + 1]:x}" for i in range(0, 6, 2)]
-        return "ff15:7265:6765:6e2d:6869:" + ":".join(words) + f"@{_free_udp_port()}"
+        port = _free_udp_port()
+        problems = []
+        for family, group in _random_groups().items():
+            problem = multicast_problem(group, port)
+            if problem is None:
+                return f"{group}@{port}"
+            problems.append(f"{family}: {problem}")
+        raise UserError(f"udp_multicast does not work on this machine ({'; '.join(problems)}); "
+                        "use --interface virtual (both nodes in one process) or socketcan")
     if interface == "virtual":
         return f"regen-hil-{secrets.token_hex(4)}"
     raise UserError("socketcan needs --channel (a device such as vcan0 or can0)")
@@ -101,7 +145,7 @@ def _enlarge_receive_buffer(fd: int) -> None:
     a receiver unscheduled for a tenth of a second, and UDP then drops frames silently. Root may
     exceed net.core.rmem_max (SO_RCVBUFFORCE); anyone else gets what rmem_max allows.
     """
-    with socket.fromfd(fd, socket.AF_INET6, socket.SOCK_DGRAM) as sock:  # a dup of the same socket
+    with socket.socket(fileno=os.dup(fd)) as sock:  # the same socket, IPv6 or IPv4
         for option in (getattr(socket, "SO_RCVBUFFORCE", None), socket.SO_RCVBUF):
             if option is None:
                 continue

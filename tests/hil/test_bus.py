@@ -1,9 +1,17 @@
-"""The bus layer: private channels really are private; bad channels fail clearly."""
+"""The bus layer: private channels really are private, work without IPv6, and bad channels
+fail clearly."""
+
+import json
+import os
+import socket
+import subprocess
+import sys
 
 import pytest
 
 import can
 
+from hil import bus as busmod
 from hil.bus import open_bus, private_channel
 from hil.errors import UserError
 
@@ -34,11 +42,54 @@ def test_bad_udp_port_is_a_user_error():
 
 
 def test_udp_buses_get_a_receive_buffer_of_megabytes():
-    import socket
-
     bus = open_bus("udp_multicast", private_channel("udp_multicast"))
     try:
-        with socket.fromfd(bus.fileno(), socket.AF_INET6, socket.SOCK_DGRAM) as sock:
+        with socket.socket(fileno=os.dup(bus.fileno())) as sock:
             assert sock.getsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF) >= 1 << 20
     finally:
         bus.shutdown()
+
+
+def without_ipv6(monkeypatch):
+    """This machine as one with no IPv6 multicast (a container with IPv6 switched off)."""
+    real = busmod.multicast_problem
+    monkeypatch.setattr(busmod, "multicast_problem", lambda group, port: (
+        "[Errno 97] Address family not supported by protocol" if ":" in group
+        else real(group, port)))
+
+
+def test_without_ipv6_a_private_udp_channel_is_an_ipv4_group_that_carries_frames(monkeypatch):
+    without_ipv6(monkeypatch)
+    channel = private_channel("udp_multicast")
+    group, port = channel.split("@")
+    assert group.startswith("239.255.") and int(port) > 0
+    a, b = open_bus("udp_multicast", channel), open_bus("udp_multicast", channel)
+    try:
+        a.send(can.Message(arbitration_id=0x101, data=b"\x02", is_extended_id=False))
+        got = b.recv(timeout=1.0)
+        assert got is not None and got.arbitration_id == 0x101
+    finally:
+        a.shutdown()
+        b.shutdown()
+
+
+def test_a_machine_with_no_working_multicast_gets_one_line_saying_what_to_use(monkeypatch):
+    monkeypatch.setattr(busmod, "multicast_problem", lambda group, port: "no route")
+    with pytest.raises(UserError) as caught:
+        private_channel("udp_multicast")
+    message = str(caught.value)
+    assert "IPv6: no route; IPv4: no route" in message and "--interface virtual" in message
+    assert "\n" not in message
+
+
+def test_a_two_process_run_over_an_ipv4_group_is_clean(tmp_path, monkeypatch):
+    without_ipv6(monkeypatch)
+    channel = private_channel("udp_multicast")
+    out = tmp_path / "run"
+    done = subprocess.run([sys.executable, "-m", "hil", "run", "--channel", channel, "--duration",
+                           "5", "--out", str(out), "--no-progress"], capture_output=True,
+                          text=True, timeout=300)
+    assert done.returncode == 0, done.stderr
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["status"] == "completed" and summary["channel"] == channel
+    assert summary["frames_lost"] == 0 and summary["frames_logged"] > 2000
