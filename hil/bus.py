@@ -1,8 +1,9 @@
 """The bus layer: which python-can interface, which channel, and opening it.
 
-python-can does the transport; this module only chooses. ``udp_multicast`` on loopback is the
-default between processes (no root, no kernel module), ``socketcan`` where the machine has
-``vcan``/``can`` devices, ``virtual`` inside one process.
+python-can does the transport; this module only chooses. ``udp_multicast`` is the default
+between processes (no root, no kernel module; python-can sends with a hop limit of 1, so frames
+stay on this machine and its link), ``socketcan`` where the machine has ``vcan``/``can``
+devices, ``virtual`` inside one process.
 """
 
 from __future__ import annotations
