@@ -16,7 +16,7 @@ from typing import Any, Optional, Sequence
 from . import bus as busmod
 from . import reproduce
 from .errors import UserError
-from .interrupts import no_interrupts, terminate_as_interrupt
+from .interrupts import signals_request_stop, terminate_as_interrupt
 from .recorder import write_json
 
 EPILOG_BUS = """bus options:
@@ -359,33 +359,34 @@ def cmd_node(args: argparse.Namespace) -> int:
         raise
     node: Any = plant if args.role == "plant" else firmware
     misses = 0
-    status = "completed"
+    stopped_by: list[str] = []
 
     def progress(done: int, total: int) -> None:
         if args.progress:
             print(f"PROGRESS {done} {total}", flush=True)
 
+    def request_stop(signal_name: str) -> None:  # Ctrl-C or SIGTERM: as HIL_CTRL STOP does
+        stopped_by.append(signal_name)
+        node.stop_requested = True
+
     # A harness that has to kill this node first asks for every thread's stack (node_procs).
     faulthandler.register(signal.SIGUSR1, all_threads=True)
-    try:  # SIGTERM stops as Ctrl-C does (main's terminate_as_interrupt): files, report
-        # Ctrl-C is how a harness asks a node to stop, even one started with it ignored.
-        signal.signal(signal.SIGINT, signal.default_int_handler)
-        print(f"READY {os.getpid()} {args.role} {args.interface} {channel}", flush=True)
-        if args.wait_start:
-            loops.wait_for_start(bus, node, timeout_s=120.0)
-        if args.role == "plant":
-            if args.mode == "lockstep":
-                loops.plant_lockstep(bus, plant, progress=progress)
+    with signals_request_stop(request_stop):
+        try:
+            print(f"READY {os.getpid()} {args.role} {args.interface} {channel}", flush=True)
+            if args.wait_start:
+                loops.wait_for_start(bus, node, timeout_s=120.0)
+            if args.role == "plant":
+                if args.mode == "lockstep":
+                    loops.plant_lockstep(bus, plant, progress=progress)
+                else:
+                    misses = loops.plant_realtime(bus, plant, progress=progress)
+            elif args.mode == "lockstep":
+                loops.firmware_lockstep(bus, firmware)
             else:
-                misses = loops.plant_realtime(bus, plant, progress=progress)
-        elif args.mode == "lockstep":
-            loops.firmware_lockstep(bus, firmware)
-        else:
-            misses = loops.firmware_realtime(bus, firmware)
-    except KeyboardInterrupt:
-        status = "interrupted"
-    finally:
-        with no_interrupts():
+                misses = loops.firmware_realtime(bus, firmware)
+        finally:  # files and report, however the loop ended (a signal only sets a flag)
+            status = "interrupted" if stopped_by else "completed"
             if recorder is not None:
                 recorder.close()
             bus.shutdown()

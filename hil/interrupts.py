@@ -1,6 +1,7 @@
-"""How commands stop: SIGTERM as Ctrl-C, and wrap-ups a second signal cannot cut short.
+"""How commands stop: SIGTERM as Ctrl-C, wrap-ups a second signal cannot cut short, and
+signals as a stop request for loops that must never be cut into.
 
-Both only act in the main thread (a signal handler can only be set there); elsewhere they do
+All only act in the main thread (a signal handler can only be set there); elsewhere they do
 nothing.
 """
 
@@ -9,7 +10,7 @@ from __future__ import annotations
 import contextlib
 import signal
 import threading
-from typing import Any, Iterator
+from typing import Any, Callable, Iterator
 
 
 def _main_thread() -> bool:
@@ -47,3 +48,26 @@ def no_interrupts() -> Iterator[None]:
     finally:
         for sig, handler in previous.items():
             signal.signal(sig, handler)
+
+
+@contextlib.contextmanager
+def signals_request_stop(request: Callable[[str], None]) -> Iterator[None]:
+    """Ctrl-C and SIGTERM call ``request(signal name)`` instead of raising KeyboardInterrupt,
+    for a loop that checks a stop flag every so often (a node: every bus wait is at most half a
+    second). Nothing is raised, so no signal can land between the loop's end and its wrap-up
+    and cut that short; a signal during the wrap-up only asks again. This also takes Ctrl-C
+    back where a parent started the process with it ignored. The previous handlers come back
+    after."""
+    if not _main_thread():
+        yield
+        return
+
+    def handler(signum: int, frame: Any) -> None:
+        request(signal.Signals(signum).name)
+
+    previous = {sig: signal.signal(sig, handler) for sig in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        yield
+    finally:
+        for sig, old in previous.items():
+            signal.signal(sig, old)

@@ -47,7 +47,7 @@ def wait_for_start(bus: can.BusABC, node: PlantNode | FirmwareNode,
                    timeout_s: Optional[float] = None) -> None:
     """Block until a HIL_CTRL START frame arrives (the harness sends it once all nodes listen)."""
     deadline = None if timeout_s is None else time.monotonic() + timeout_s
-    while not node.start_requested:
+    while not node.start_requested and not node.stop_requested:
         left = None if deadline is None else deadline - time.monotonic()
         if left is not None and left <= 0:
             raise LinkTimeout("no HIL_CTRL START frame arrived")
@@ -68,11 +68,13 @@ def plant_lockstep(bus: can.BusABC, plant: PlantNode, timeout_s: float = 10.0,
             if left <= 0:
                 raise LinkTimeout(f"no ESC_CMD from the firmware within {timeout_s:g} s "
                                   f"at step {plant.step_index}")
-            # In slices: a signal the kernel hands to another thread of this process (replay's
-            # progress bar or firmware thread) is only seen once this thread wakes up.
+            # In slices: a stop request is seen within one, and so is a signal the kernel
+            # hands to another thread of this process (replay's progress bar or firmware).
             msg = bus.recv(timeout=min(WAIT_SLICE_S, left))
             if msg is not None and plant.receive(msg.arbitration_id, bytes(msg.data)):
                 break
+            if plant.stop_requested:  # HIL_CTRL STOP, or a signal to the node (cli.cmd_node)
+                return
         plant.step()
         if progress is not None and plant.step_index % every == 0:
             progress(plant.step_index, plant.steps_total)

@@ -40,6 +40,7 @@ class NodeProcesses:
         self._stderr: dict[str, collections.deque[str]] = {}
         self._readers: dict[str, threading.Thread] = {}
         self._stopped_by: dict[str, str] = {}
+        self._stderr_lock = threading.Lock()
 
     def spawn(self, role: str, args: list[str]) -> subprocess.Popen[str]:
         """``regen-hil node ROLE ARGS...`` as a child process."""
@@ -71,7 +72,8 @@ class NodeProcesses:
     def _read_stderr(self, role: str, proc: subprocess.Popen[str]) -> None:
         assert proc.stderr is not None
         for line in proc.stderr:
-            self._stderr[role].append(line.rstrip("\n"))
+            with self._stderr_lock:
+                self._stderr[role].append(line.rstrip("\n"))
 
     def await_ready(self, limit_s: float = 60.0) -> None:
         """Until every node has printed its READY line; RuntimeError if one exits first or
@@ -126,7 +128,8 @@ class NodeProcesses:
         """The last lines the node wrote to stderr (all of them once it has exited)."""
         if self.procs[role].poll() is not None:
             self._readers[role].join(timeout=2.0)
-        return list(self._stderr[role])
+        with self._stderr_lock:
+            return list(self._stderr[role])
 
     def last_error(self, role: str) -> str:
         """The line that says why the node failed: a traceback's exception line, else the
@@ -151,7 +154,7 @@ class NodeProcesses:
             code: Optional[int] = proc.poll()
             entry: dict[str, Any] = {"pid": proc.pid, "exit_status": code,
                                      "stopped_by": self._stopped_by.get(role)}
-            tail = self.stderr_lines(role)[-20:] if code != 0 else []
+            tail = self.stderr_lines(role)[-20:] if code not in (None, 0) else []
             if tail:
                 entry["stderr_tail"] = tail
             out[role] = entry

@@ -77,4 +77,5 @@ def test_an_interrupted_replay_keeps_its_rows_and_says_so(tmp_path):
     assert summary["status"] == "interrupted" and 0 < summary["steps"] < 6000
     assert summary["commands_differing"] == 0  # what was replayed before the stop still agrees
     assert len((out / "replay.csv").read_text().splitlines()) == summary["steps"] + 1  # header
+    assert "pid" in summary["firmware_report"], summary.get("node_exits")
     assert gone(summary["firmware_report"]["pid"])

@@ -6,6 +6,7 @@ import signal
 import sys
 import textwrap
 import threading
+import time
 
 import pytest
 
@@ -65,13 +66,21 @@ def test_a_node_that_ignores_ctrl_c_and_sigterm_is_killed_and_its_stack_kept():
 
 
 def test_a_second_ctrl_c_while_stopping_does_not_leave_a_node_running():
-    nodes = started(fake_node(wrap_up="time.sleep(1.0)  # closing its files"),
+    nodes = started(fake_node(wrap_up="time.sleep(2.0)  # closing its files"),
                     grace_s=(20.0, 1.0))
     previous = signal.signal(signal.SIGINT, signal.default_int_handler)
-    second = threading.Timer(0.3, os.kill, (os.getpid(), signal.SIGINT))
+
+    def second_ctrl_c():  # once the stop is under way: the node has had its first
+        deadline = time.monotonic() + 10.0
+        while nodes.exits()["plant"]["stopped_by"] is None and time.monotonic() < deadline:
+            time.sleep(0.01)
+        os.kill(os.getpid(), signal.SIGINT)
+
+    second = threading.Thread(target=second_ctrl_c)
     second.start()
     try:
         nodes.stop()
+        second.join()
     except KeyboardInterrupt:
         pytest.fail("a second Ctrl-C cut the stop short")
     finally:
