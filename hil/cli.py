@@ -360,6 +360,7 @@ def cmd_node(args: argparse.Namespace) -> int:
     node: Any = plant if args.role == "plant" else firmware
     misses = 0
     stopped_by: list[str] = []
+    failure: Optional[str] = None
 
     def progress(done: int, total: int) -> None:
         if args.progress:
@@ -385,8 +386,11 @@ def cmd_node(args: argparse.Namespace) -> int:
                 loops.firmware_lockstep(bus, firmware)
             else:
                 misses = loops.firmware_realtime(bus, firmware)
+        except Exception as exc:  # the link timed out, say: in the report too, then raised
+            failure = f"failed: {exc}"
+            raise
         finally:  # files and report, however the loop ended (a signal only sets a flag)
-            status = "interrupted" if stopped_by else "completed"
+            status = "interrupted" if stopped_by else failure or "completed"
             if recorder is not None:
                 recorder.close()
             bus.shutdown()

@@ -90,3 +90,16 @@ def test_a_ctrl_c_the_kernel_hands_to_another_thread_stops_a_waiting_lockstep_pl
         signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})
         signal.signal(signal.SIGINT, previous)
         bus.shutdown()
+
+
+def test_a_plant_node_whose_firmware_never_answers_says_so_in_its_report(tmp_path):
+    report = tmp_path / "plant.json"
+    channel = private_channel("udp_multicast")  # nobody else on it
+    plant = subprocess.run(
+        [sys.executable, "-m", "hil", "node", "plant", "--channel", channel, "--duration", "2",
+         "--report", str(report), "--out", str(tmp_path)],
+        capture_output=True, text=True, timeout=120)
+    assert plant.returncode == 1
+    assert "LinkTimeout: no ESC_CMD from the firmware within 10 s at step 0" in plant.stderr
+    status = json.loads(report.read_text())["status"]
+    assert status == "failed: no ESC_CMD from the firmware within 10 s at step 0"
