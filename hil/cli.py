@@ -534,9 +534,9 @@ def cmd_sweep(args: argparse.Namespace) -> int:
 def cmd_compare(args: argparse.Namespace) -> int:
     from .compare import compare, format_table, read_ride
 
-    read_ride(args.a), read_ride(args.b)  # both checked before an output folder exists
+    a, b = read_ride(args.a), read_ride(args.b)  # both checked before an output folder exists
     out = _out_dir(args.out, "compare")
-    result = compare(args.a, args.b, out)
+    result = compare(a, b, out)
     print(format_table(result, out))
     return 0
 

@@ -15,7 +15,7 @@ import math
 from pathlib import Path
 from typing import Any, NamedTuple, Optional
 
-from .errors import UserError
+from .errors import UserError, line_of
 from .recorder import write_json
 
 #: The figures compared: (summary key, unit, meaning).
@@ -80,7 +80,7 @@ def read_ride(folder: Path) -> Ride:
         value = summary.get(key)
         if value is not None and (isinstance(value, bool) or not isinstance(value, (int, float))):
             raise UserError(f"field {key}: {value!r} is not a number",
-                            f"{path}:{_line_of(text, key)}")
+                            f"{path}:{line_of(text, key) or 1}")
     signals: Optional[Path] = folder / "signals.csv"
     columns: tuple[str, ...] = ()
     if signals.is_file():
@@ -96,14 +96,6 @@ def read_ride(folder: Path) -> Ride:
     else:
         signals = None
     return Ride(folder, summary, signals, columns)
-
-
-def _line_of(text: str, key: str) -> int:
-    """The line of a JSON text where ``key`` is given (1 if nowhere)."""
-    for number, line in enumerate(text.splitlines(), start=1):
-        if f'"{key}"' in line:
-            return number
-    return 1
 
 
 def _describe(ride: Ride) -> str:
@@ -129,9 +121,9 @@ def compare_rows(a: Ride, b: Ride) -> list[dict[str, Any]]:
     return rows
 
 
-def compare(a_dir: Path, b_dir: Path, out_dir: Path) -> dict[str, Any]:
-    """Compare two run folders; writes ``compare.json`` and ``compare.png`` into ``out_dir``."""
-    a, b = read_ride(a_dir), read_ride(b_dir)
+def compare(a: Ride, b: Ride, out_dir: Path) -> dict[str, Any]:
+    """Compare two rides (``read_ride``); writes ``compare.json`` and ``compare.png`` into
+    ``out_dir``."""
     result = {"a": {"folder": str(a.folder), "ride": _describe(a)},
               "b": {"folder": str(b.folder), "ride": _describe(b)},
               "rows": compare_rows(a, b)}
