@@ -26,7 +26,7 @@ FIGURES = (
     ("energy_battery_in_wh", "Wh", "energy into the battery"),
     ("energy_supercap_in_wh", "Wh", "energy into the ionistor bank"),
     ("energy_supercap_out_wh", "Wh", "energy out of the ionistor bank"),
-    ("energy_recovered_wh", "Wh", "energy recovered (battery and bank)"),
+    ("energy_recovered_wh", "Wh", "energy the motor regenerated onto the bus"),
     ("speed_mean_abs_err_mps", "m/s", "mean |speed - profile|"),
     ("speed_rmse_mps", "m/s", "RMS speed error"),
     ("max_battery_voltage_v", "V", "highest battery voltage"),

@@ -354,7 +354,7 @@ class PlantNode:
             "energy_battery_in_wh": e.battery_in_j * wh,
             "energy_supercap_in_wh": e.supercap_in_j * wh,
             "energy_supercap_out_wh": e.supercap_out_j * wh,
-            "energy_recovered_wh": (e.battery_in_j + e.supercap_in_j) * wh,
+            "energy_recovered_wh": e.regen_bus_j * wh,
             "energy_balance_error_pct": e.balance_error_pct(),
             "energy_flows_wh": {k: v * wh for k, v in e.flows_j().items()},
             "speed_mean_abs_err_mps": self._err_abs_sum / n if self._err_n else None,

@@ -35,7 +35,7 @@ from .scenario import load_scenario, require_can_path
 METRICS = (
     ("distance_m", "m", "distance ridden"),
     ("energy_battery_out_wh", "Wh", "energy out of the battery"),
-    ("energy_recovered_wh", "Wh", "energy into the battery and the bank"),
+    ("energy_recovered_wh", "Wh", "energy the motor regenerated onto the bus"),
     ("recovered_pct", "%", "recovered over battery out"),
     ("battery_peak_a", "A", "largest |battery current| (sampled every control period)"),
     ("battery_rms_a", "A", "RMS battery current"),

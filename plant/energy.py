@@ -17,7 +17,7 @@ class EnergyLedger:
         "supercap_out_j", "supercap_in_j", "supercap_loss_j",
         "copper_loss_j", "inverter_loss_j", "dcdc_loss_j",
         "brake_j", "rolling_j", "aero_j", "potential_j", "kinetic_j",
-        "motor_work_j", "motor_loss_j", "drivetrain_loss_j", "tyre_slip_j",
+        "motor_work_j", "motor_loss_j", "drivetrain_loss_j", "tyre_slip_j", "regen_bus_j",
         "supercap_stored_j", "battery_rc_stored_j", "inductor_stored_j",
         "initial_kinetic_j", "initial_supercap_stored_j", "initial_battery_rc_stored_j",
         "initial_inductor_stored_j",
@@ -44,6 +44,9 @@ class EnergyLedger:
         self.motor_loss_j = 0.0  # efficiency-model loss (drivetrain.motor_efficiency < 1)
         self.drivetrain_loss_j = 0.0  # motor-shaft viscous damping (drivetrain.damping)
         self.tyre_slip_j = 0.0  # front tyre contact-patch heat (plant.tyre_slip.enabled)
+        # energy the motor drive puts onto the DC bus while it regenerates (a flow between
+        # terms above, not a term of the balance): the ride's recovered energy
+        self.regen_bus_j = 0.0
         self.supercap_stored_j = supercap_stored_j
         self.battery_rc_stored_j = battery_rc_stored_j
         self.inductor_stored_j = inductor_stored_j

@@ -291,6 +291,8 @@ class Scooter:
                 -converted_w * (1.0 - eta)
             bus_power_w += loss_w
             ledger.motor_loss_j += loss_w * h
+        if bus_power_w < 0.0:
+            ledger.regen_bus_j -= bus_power_w * h
         bus_v = solve_bus_voltage_v(conductance, source_a, bus_power_w)
 
         # Battery and bank carry their shares.

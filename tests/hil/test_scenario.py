@@ -128,14 +128,18 @@ def test_relative_profile_and_vehicle_paths_are_read_beside_the_scenario(tmp_pat
     assert s.tree.plant.vehicle.rider_mass_kg == 100.0
 
 
-@pytest.mark.parametrize("name,length_km,top_kmh", [
-    ("udds", 11.99, 91.25), ("kick-scooter", 0.79, 10.0)])
-def test_shipped_drive_cycles_have_their_published_length_and_top_speed(name, length_km, top_kmh):
+@pytest.mark.parametrize("name,duration_s,length_km,top_kmh", [  # the regulations' figures
+    ("udds", 1369, 11.99, 91.25), ("hwfet", 765, 16.51, 96.4), ("us06", 600, 12.89, 129.2),
+    ("wltc-class1", 1022, 8.091, 64.4), ("wltc-class2", 1800, 22.649, 123.1),
+    ("wltc-class3", 1800, 23.266, 131.3), ("kick-scooter", 1799, 0.79, 10.0)])
+def test_shipped_drive_cycles_have_their_published_duration_length_and_top_speed(
+        name, duration_s, length_km, top_kmh):
     p = load_profile(name)
     dt = [b - a for a, b in zip(p.t_s, p.t_s[1:])]
-    assert set(dt) == {1.0}
+    assert set(dt) == {1.0} and p.t_s[0] == 0.0
+    assert p.duration_s == duration_s  # standstills included: a lost second shows here
     distance_km = sum(v * 1.0 for v in p.speed_mps[:-1]) / 1000.0
-    assert distance_km == pytest.approx(length_km, rel=0.01)
+    assert distance_km == pytest.approx(length_km, rel=0.002)
     assert max(p.speed_mps) * 3.6 == pytest.approx(top_kmh, rel=0.001)
 
 

@@ -60,6 +60,24 @@ def test_different_seeds_give_different_noise():
     assert _readings(7) != _readings(8)
 
 
+def test_recovered_energy_is_what_the_motor_returns_to_the_bus_not_the_bank_charging():
+    """The passive bank charges from the battery while the motor drives: that is energy moved
+    from one store to the other, not recovered. Only regeneration onto the bus counts."""
+    s = Scooter(PlantConfig(bank=BankConfig(initial_voltage_v=30.0)), 0)
+    for _ in range(4000):  # drive: the battery tops the bank up
+        s.step(20.0, True, 0.0, 0.5, 0.0, 0.0)
+    e = s.energy
+    assert e.supercap_in_j > 1.0 and e.battery_in_j == 0.0
+    assert e.regen_bus_j == 0.0
+    regen_j = 0.0
+    for _ in range(1000):  # regenerate: the motor pushes current back onto the bus
+        s.step(-15.0, True, 0.0, 0.0, 0.0, 0.0)
+        assert s.bus_current_a < 0.0
+        regen_j -= s.bus_current_a * s.bus_voltage_v * s.step_s
+    assert e.regen_bus_j == pytest.approx(regen_j, rel=1e-9)
+    assert regen_j > 1.0
+
+
 def test_driving_speeds_the_scooter_up_and_draws_from_the_battery():
     s = Scooter(PlantConfig(), 0)
     for _ in range(3000):

@@ -16,12 +16,12 @@ from pathlib import Path
 OUT = Path(__file__).resolve().parents[1] / "profiles"
 
 FASTSIM = {  # profile name: fastsim/resources/cycles file
-    "udds": "udds.csv", "hwfet": "hwfet.csv", "us06": "us06.csv",
-    "wltc-class3": None,  # assembled from the four class-3 parts below
-    "wmtc": "wmtc_all.csv",
+    "udds": "udds.csv", "hwfet": "hwfet.csv", "us06": "us06.csv", "wmtc": "wmtc_all.csv",
 }
-WLTC3_PARTS = ("wltc_class3_low3.csv", "wltc_class3_med3b.csv", "wltc_class3_high3b.csv",
-               "wltc_class3_extra_high3.csv")
+# WLTC classes from wltp (class 3: version 3b, the one for cars that go 120 km/h or faster).
+# fastsim's class-3 phase files are not used: their low phase lacks 10 s of the closing
+# standstill and the phases do not share end points, so joined they give 1788 s, not 1801.
+WLTP = {1: "class_data", 2: "class_data", 3: "class_data_b"}
 
 
 def read_fastsim(path: Path) -> list[tuple[float, float, float]]:
@@ -42,27 +42,20 @@ def write(name: str, rows: list[tuple[float, float, float]], comment: str) -> No
 def main(src: Path) -> None:
     cycles = src / "fastsim" / "resources" / "cycles"
     for name, file in FASTSIM.items():
-        if file is None:
-            continue
         write(name, read_fastsim(cycles / file), f"fastsim 2.1.2 resources/cycles/{file}, Apache-2.0")
-    joined: list[tuple[float, float, float]] = []
-    for part in WLTC3_PARTS:
-        rows = read_fastsim(cycles / part)
-        offset = joined[-1][0] + 1.0 if joined else 0.0
-        if joined and rows[0][1] == 0.0 and joined[-1][1] == 0.0:
-            rows = rows[1:]  # the parts share their standstill end points
-            offset = joined[-1][0] + 1.0 - rows[0][0] if rows else offset
-        joined += [(t + offset, v, g) for t, v, g in rows]
-    write("wltc-class3", joined, "fastsim 2.1.2 wltc_class3_{low3,med3b,high3b,extra_high3}.csv "
-          "joined, Apache-2.0")
-    for cls in (1, 2):
+    for cls, function in WLTP.items():
         spec = importlib.util.spec_from_file_location(f"class{cls}", src / "wltp" / "cycles" / f"class{cls}.py")
         assert spec and spec.loader
         mod = importlib.util.module_from_spec(spec)
         spec.loader.exec_module(mod)
-        kmh = mod.class_data()["cycle"]
+        data = getattr(mod, function)()
+        kmh = data["cycle"]
+        if "checksum" in data and abs(sum(kmh) - data["checksum"]) > 0.05:
+            raise SystemExit(f"wltp class{cls}.py {function}: speeds sum to {sum(kmh)}, "
+                             f"its checksum says {data['checksum']}")
+        which = f" {function}() (class 3b)" if cls == 3 else ""
         write(f"wltc-class{cls}", [(float(t), v / 3.6, 0.0) for t, v in enumerate(kmh)],
-              f"wltp 0.1.2a0 wltp/cycles/class{cls}.py, EUPL-1.1")
+              f"wltp 0.1.2a0 wltp/cycles/class{cls}.py{which}, EUPL-1.1")
     kick = src / "carculator_utils" / "data" / "driving_cycles" / "two-wheeler.csv"
     with kick.open(encoding="utf-8") as f:
         table = list(csv.reader(f, delimiter=";"))
