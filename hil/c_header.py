@@ -8,10 +8,11 @@ the code generation is cantools' (``cantools generate_c_source`` does the same f
 
 from __future__ import annotations
 
+import os
+import secrets
 from pathlib import Path
 from typing import NamedTuple, Optional, Union
 
-import cantools
 from cantools.database.can.c_source import camel_to_snake_case, generate
 
 from .codec import DBC_PATH
@@ -32,34 +33,62 @@ def database_name(dbc_path: Union[str, Path]) -> str:
 
 
 def write_c_source(out_dir: Union[str, Path], dbc_path: Optional[Union[str, Path]] = None,
-                   ) -> CSource:
+                   force: bool = False) -> CSource:
     """Write ``<name>.h`` and ``<name>.c`` for the DBC into ``out_dir`` (created if missing).
 
-    Raises UserError when the DBC does not load strictly or ``out_dir`` cannot be a folder.
+    The DBC must pass ``regen-hil dbc check`` first (:func:`hil.dbc_check.check`): C code for a
+    frame of 99 bytes, two frames with one id or no frames at all would compile and be wrong.
+    An existing ``<name>.h`` or ``<name>.c`` is replaced only with ``force``. Both files are
+    written to temporary names first and renamed into place, so a failure leaves neither a half
+    file nor one new file next to an old one.
+
+    Raises UserError (one line, nothing written) when ``out_dir`` cannot be a folder, a file
+    would be replaced without ``force``, or the DBC has a problem (the first one, ``FILE:LINE:
+    text``, and how many more ``regen-hil dbc check`` lists).
     """
+    from .dbc_check import check
+
     path = Path(dbc_path) if dbc_path is not None else DBC_PATH
     out = Path(out_dir)
     if out.exists() and not out.is_dir():
         raise UserError("not a folder; give a folder to write the C files into", str(out))
-    try:
-        db = cantools.database.load_file(str(path), strict=True)
-    except FileNotFoundError:
-        raise UserError("no such file", str(path)) from None
-    except Exception as exc:  # cantools raises several types; all mean "bad file"
-        raise UserError(f"cantools strict load failed: {str(exc).splitlines()[0]}",
-                        str(path)) from None
-    if not isinstance(db, cantools.database.can.Database):
-        raise UserError("not a CAN database (give a .dbc file)", str(path))
     name = database_name(path)
     header_name, source_name = f"{name}.h", f"{name}.c"
+    if not force:
+        for existing in (out / header_name, out / source_name):
+            if existing.exists() or existing.is_symlink():
+                raise UserError("already exists; give --force to replace it", str(existing))
+    result = check(path)
+    if result.problems:
+        more = len(result.problems) - 1
+        raise UserError(result.problems[0] + (
+            f" (and {more} more: regen-hil dbc check {path})" if more else "")
+            + "; no C files written")
+    db = result.database
     # Floating point on (signals are scaled), bit fields off, double, packers and unpackers for
     # every message (no node filter): the same defaults as `cantools generate_c_source`.
     header, source, _fuzzer, _makefile = generate(
         db, name, header_name, source_name, f"{name}_fuzzer.c")
+    created = not out.exists()
+    temps: list[Path] = []
     try:
         out.mkdir(parents=True, exist_ok=True)
-        (out / header_name).write_text(header, encoding="utf-8")
-        (out / source_name).write_text(source, encoding="utf-8")
+        for file_name, text in ((header_name, header), (source_name, source)):
+            temp = out / f".{file_name}.{os.getpid()}.{secrets.token_hex(4)}.tmp"
+            # os.open, not mkstemp: the file gets the usual mode (0666 less the umask), not 0600.
+            fd = os.open(temp, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o666)
+            temps.append(temp)
+            with os.fdopen(fd, "w", encoding="utf-8", newline="\n") as f:
+                f.write(text)
+        for temp, file_name in zip(temps, (header_name, source_name)):
+            os.replace(temp, out / file_name)
     except OSError as exc:
+        for temp in temps:
+            temp.unlink(missing_ok=True)
+        if created:
+            try:
+                out.rmdir()
+            except OSError:
+                pass
         raise UserError(f"cannot write the C files: {exc.strerror or exc}", str(out)) from None
     return CSource(name, out / header_name, out / source_name)

@@ -129,11 +129,16 @@ def build_parser() -> argparse.ArgumentParser:
         description="Write <db>.h and <db>.c (e.g. scooter.h, scooter.c) into OUTDIR with "
                     "cantools' C generator: one struct per message, <db>_<message>_pack/_unpack, "
                     "per-signal _encode/_decode/_is_in_range, and frame id, length and cycle-time "
-                    "defines. Compiles with gcc -Wall -Werror. Prints the paths it wrote.")
+                    "defines. Compiles with gcc -Wall -Werror. Prints the paths it wrote. The DBC "
+                    "must pass `regen-hil dbc check` first; on any problem, or if a file would be "
+                    "replaced without --force, nothing is written and the exit status is 2.")
     c_header.add_argument("outdir", type=Path, metavar="OUTDIR",
                           help="folder to write into (created if missing)")
     c_header.add_argument("--dbc", type=Path, default=None, metavar="FILE",
                           help="DBC file (default: the project's dbc/scooter.dbc)")
+    c_header.add_argument("--force", action="store_true",
+                          help="replace <db>.h and <db>.c if OUTDIR already has them (default: "
+                               "refuse)")
 
     params = sub.add_parser(
         "params", help="list every parameter of a vehicle",
@@ -563,7 +568,7 @@ def cmd_dbc(args: argparse.Namespace) -> int:
     if args.dbc_command == "c-header":
         from .c_header import write_c_source
 
-        written = write_c_source(args.outdir, args.dbc)
+        written = write_c_source(args.outdir, args.dbc, force=args.force)
         print(written.header)
         print(written.source)
         return 0

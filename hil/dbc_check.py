@@ -7,10 +7,11 @@ file alone.
 
 from __future__ import annotations
 
-from pathlib import Path
-from typing import NamedTuple
-
+import contextlib
+import logging
 import re
+from pathlib import Path
+from typing import Iterator, NamedTuple, Optional
 
 import cantools
 
@@ -34,6 +35,7 @@ class CheckResult(NamedTuple):
     problems: list[str]
     rows: list[LoadRow]
     total_load_pct: float
+    database: Optional[cantools.database.can.Database] = None  # the strict load, if it loaded
 
 
 def _raw_range(signal: cantools.database.can.Signal) -> tuple[float, float]:
@@ -45,31 +47,44 @@ def _raw_range(signal: cantools.database.can.Signal) -> tuple[float, float]:
     return min(ends), max(ends)
 
 
+class _Block(NamedTuple):
+    """One ``BO_`` block of the DBC text: its id as the file writes it, name, line and the lines
+    of its signals by name (a list: a name can be written twice)."""
+
+    frame_id: int
+    name: str
+    line: int
+    signals: dict[str, list[int]]
+
+
 class _Lines:
     """Where each message, signal and cycle time is defined in the DBC text (1-based lines, as
-    an editor counts them). Keys are the ids as the file writes them: an extended id carries
+    an editor counts them). Ids are the ids as the file writes them: an extended id carries
     bit 31 (:func:`dbc_id`)."""
 
-    _BO = re.compile(r"^BO_\s+(\d+)\s")
+    _BO = re.compile(r"^BO_\s+(\d+)\s+(\w+)")
     _SG = re.compile(r"^\s+SG_\s+(\w+)")
     _CYCLE = re.compile(r'^BA_\s+"GenMsgCycleTime"\s+BO_\s+(\d+)\s')
     _KEYWORD = re.compile(r"^[A-Z][A-Z_]*\b")  # a top-level DBC section ends a message block
 
     def __init__(self, text: str) -> None:
-        self.message: dict[int, int] = {}
-        self.signal: dict[tuple[int, str], int] = {}
+        self.blocks: list[_Block] = []
         self.cycle: dict[int, int] = {}
-        current = None
+        current: Optional[_Block] = None
         for number, line in enumerate(text.split("\n"), 1):
             if m := self._BO.match(line):
-                current = int(m.group(1))
-                self.message.setdefault(current, number)
+                current = _Block(int(m.group(1)), m.group(2), number, {})
+                self.blocks.append(current)
             elif current is not None and (m := self._SG.match(line)):
-                self.signal.setdefault((current, m.group(1)), number)
+                current.signals.setdefault(m.group(1), []).append(number)
             elif m := self._CYCLE.match(line):
                 self.cycle.setdefault(int(m.group(1)), number)
             elif self._KEYWORD.match(line):
                 current = None
+
+    def message_id_line(self, frame_id: int) -> int:
+        """The line of the first ``BO_`` with this id (0 if none)."""
+        return next((b.line for b in self.blocks if b.frame_id == frame_id), 0)
 
 
 def dbc_id(msg: cantools.database.can.Message) -> int:
@@ -77,27 +92,117 @@ def dbc_id(msg: cantools.database.can.Message) -> int:
     return msg.frame_id | 0x80000000 if msg.is_extended_frame else msg.frame_id
 
 
+@contextlib.contextmanager
+def _quiet_cantools() -> Iterator[None]:
+    """Keep cantools' log lines (``Overwriting message ...``) off stderr while it loads: the
+    check reports what they are about itself, with the file and line."""
+    logger = logging.getLogger("cantools")
+    handler = logging.NullHandler()
+    propagate = logger.propagate
+    logger.addHandler(handler)
+    logger.propagate = False
+    try:
+        yield
+    finally:
+        logger.removeHandler(handler)
+        logger.propagate = propagate
+
+
+def _load(path: Path, strict: bool):
+    with _quiet_cantools():
+        return cantools.database.load_file(str(path), strict=strict)
+
+
+def _duplicates(db: cantools.database.can.Database, blocks: list[Optional[_Block]],
+                ) -> list[tuple[int, str]]:
+    """(line, text) for each frame id, message name or signal name (within its message) that is
+    written a second time. cantools' strict load lets the first two through (the later message
+    silently replaces the earlier in its id and name look-ups) and calls the third an overlap."""
+    found: list[tuple[int, str]] = []
+    by_id: dict[int, int] = {}
+    by_name: dict[str, int] = {}
+
+    def line(i: int) -> int:
+        block = blocks[i]
+        return block.line if block else 0
+
+    for i, msg in enumerate(db.messages):
+        where = f"{msg.name} (0x{msg.frame_id:03X})"
+        if (first := by_id.setdefault(dbc_id(msg), i)) != i:
+            other = db.messages[first]
+            found.append((line(i), f"{where}: frame id 0x{msg.frame_id:03X} already belongs to "
+                                   f"{other.name} (line {line(first)})"))
+        if (first := by_name.setdefault(msg.name, i)) != i:
+            found.append((line(i), f"{where}: message name {msg.name} is already used by "
+                                   f"0x{db.messages[first].frame_id:03X} (line {line(first)})"))
+        seen: dict[str, int] = {}
+        for sig in msg.signals:
+            n = seen[sig.name] = seen.get(sig.name, 0) + 1
+            if n > 1:
+                at = blocks[i].signals.get(sig.name, []) if blocks[i] else []
+                found.append((at[n - 1] if len(at) >= n else line(i),
+                              f"{where}: signal {sig.name} is defined twice"
+                              + (f" (first at line {at[0]})" if at else "")))
+    return found
+
+
+def _signal_line(block: Optional[_Block], name: str, default: int) -> int:
+    at = block.signals.get(name) if block else None
+    return at[0] if at else default
+
+
 def check(path: Path) -> CheckResult:
     """All problems found in the file (empty when clean), each ``FILE:LINE: text`` or
-    ``FILE: text``, and the load table."""
+    ``FILE: text``, and the load table.
+
+    Raises UserError when the file is missing, does not parse, or fails cantools' strict load
+    for a reason other than a name written twice (which is a problem of the list)."""
     try:
-        db = cantools.database.load_file(str(path), strict=True)
         text = Path(path).read_text(encoding="utf-8", errors="replace")
+        db = _load(path, strict=False)
     except FileNotFoundError:
         raise UserError("no such file", str(path)) from None
+    except IsADirectoryError:
+        raise UserError("is a folder, not a DBC file", str(path)) from None
+    except OSError as exc:
+        raise UserError(f"cannot read: {exc.strerror or exc}", str(path)) from None
     except Exception as exc:  # cantools raises several types; all mean "bad file"
-        raise UserError(f"cantools strict load failed: {str(exc).splitlines()[0]}", str(path)) from None
+        raise UserError(f"cantools strict load failed: {str(exc).splitlines()[0]}",
+                        str(path)) from None
+    if not isinstance(db, cantools.database.can.Database):
+        raise UserError("not a CAN database (give a .dbc file)", str(path))
     lines = _Lines(text)
+    # The block of the file each message came from: the n-th message with an id and name is the
+    # n-th BO_ block with them.
+    taken: set[int] = set()
+    blocks: list[Optional[_Block]] = []
+    for msg in db.messages:
+        index = next((j for j, b in enumerate(lines.blocks) if j not in taken
+                      and (b.frame_id, b.name) == (dbc_id(msg), msg.name)), None)
+        if index is not None:
+            taken.add(index)
+        blocks.append(lines.blocks[index] if index is not None else None)
     problems: list[str] = []
 
     def problem(line: int, message: str) -> None:
         problems.append(f"{path}:{line}: {message}" if line else f"{path}: {message}")
 
+    duplicates = _duplicates(db, blocks)
+    for line, message in duplicates:
+        problem(line, message)
+    try:
+        strict_db = _load(path, strict=True)
+    except Exception as exc:
+        if not duplicates:  # else the duplicate is what it tripped on: reported above
+            raise UserError(f"cantools strict load failed: {str(exc).splitlines()[0]}",
+                            str(path)) from None
+        strict_db = None
+
     nodes = {n.name for n in db.nodes}
     rows: list[LoadRow] = []
-    for msg in db.messages:
+    for msg, block in zip(db.messages, blocks):
         where = f"{msg.name} (0x{msg.frame_id:03X})"
-        at_msg = lines.message.get(dbc_id(msg), 0)
+        at_msg = block.line if block else 0
         if msg.is_extended_frame:
             problem(at_msg, f"{where}: extended id; this bus is 11-bit classic CAN")
         if msg.is_fd or msg.length > 8:
@@ -107,15 +212,16 @@ def check(path: Path) -> CheckResult:
         for sender in msg.senders:
             if sender not in nodes:
                 problem(at_msg, f"{where}: sender {sender} is not a node")
+
         for suffix, start, length in (("CRC", 0, 8), ("Counter", 8, 4)):
             sig = next((s for s in msg.signals if s.name == f"{msg.name}_{suffix}"), None)
             if sig is None or sig.start != start or sig.length != length:
-                line = lines.signal.get((dbc_id(msg), f"{msg.name}_{suffix}"), at_msg)
-                problem(line, f"{where}: needs {msg.name}_{suffix} at bit {start}, {length} bits "
-                              "(E2E profile 1 layout)")
+                problem(_signal_line(block, f"{msg.name}_{suffix}", at_msg),
+                        f"{where}: needs {msg.name}_{suffix} at bit {start}, {length} bits "
+                        "(E2E profile 1 layout)")
         for sig in msg.signals:
             at = f"{where} signal {sig.name}"
-            line = lines.signal.get((dbc_id(msg), sig.name), at_msg)
+            line = _signal_line(block, sig.name, at_msg)
             if sig.minimum is None or sig.maximum is None:
                 problem(line, f"{at}: no [min|max] range")
                 continue
@@ -139,14 +245,16 @@ def check(path: Path) -> CheckResult:
     if total > MAX_LOAD_PCT:
         problem(0, f"worst-case bus load {total:.1f} % exceeds {MAX_LOAD_PCT:g} % of "
                    f"{BITRATE_BPS // 1000} kbit/s")
+    if not db.messages:
+        problem(0, "no messages")
     esc = next((m for m in db.messages if m.name == "ESC_CMD"), None)
     if esc is None:
         problem(0, "no ESC_CMD message")
     elif (esc.cycle_time or 10**6) > MAX_CONTROL_PERIOD_MS:
-        problem(lines.cycle.get(dbc_id(esc), lines.message.get(dbc_id(esc), 0)),
+        problem(lines.cycle.get(dbc_id(esc), lines.message_id_line(dbc_id(esc))),
                 f"ESC_CMD cycle {esc.cycle_time} ms: the control loop must run at "
                 f"{1000 // MAX_CONTROL_PERIOD_MS} Hz or faster")
-    return CheckResult(problems, rows, total)
+    return CheckResult(problems, rows, total, strict_db)
 
 
 def format_result(path: Path, result: CheckResult) -> str:

@@ -10,6 +10,7 @@ import pytest
 from hil import codec as C
 from hil.c_header import write_c_source
 from hil.cli import main
+from hil.dbc_check import check
 
 GCC = shutil.which("gcc")
 needs_gcc = pytest.mark.skipif(GCC is None, reason="gcc is not installed")
@@ -118,3 +119,52 @@ def test_help_says_what_it_writes():
                             capture_output=True, text=True, timeout=60)
     assert result.returncode == 0 and "usage: regen-hil dbc c-header" in result.stdout
     assert "scooter.h" in result.stdout and "scooter.c" in result.stdout
+    assert "--force" in result.stdout and "dbc check" in result.stdout
+
+
+def _bad_dbc(tmp_path, kind):
+    text = C.DBC_PATH.read_text()
+    if kind == "dlc 99":
+        text = text.replace("BO_ 256 ESC_CMD: 6 FW", "BO_ 256 ESC_CMD: 99 FW")
+    elif kind == "no messages":
+        text = text[:text.index("BO_ ")]
+    else:  # duplicate frame id
+        text = text.replace("BO_ 272 SENSOR_ADC", "BO_ 256 SENSOR_ADC")
+    path = tmp_path / "bad.dbc"
+    path.write_text(text)
+    return path
+
+
+@pytest.mark.parametrize("kind", ["dlc 99", "no messages", "duplicate id"])
+def test_a_dbc_that_fails_the_check_writes_nothing_one_line_exit_2(tmp_path, capsys, kind):
+    bad = _bad_dbc(tmp_path, kind)
+    assert main(["dbc", "check", str(bad)]) == 1
+    first_problem = check(bad).problems[0]
+    assert first_problem in capsys.readouterr().out.splitlines()
+    out = tmp_path / "out"
+    assert main(["dbc", "c-header", str(out), "--dbc", str(bad)]) == 2
+    captured = capsys.readouterr()
+    err = captured.err.strip().splitlines()
+    assert len(err) == 1 and first_problem in err[0] and "no C files written" in err[0], err
+    assert captured.out == "" and not out.exists()
+
+
+def test_an_existing_header_is_refused_without_force_and_replaced_with_it(tmp_path, capsys):
+    out = tmp_path / "out"
+    assert main(["dbc", "c-header", str(out)]) == 0
+    (out / "scooter.h").write_text("/* hand-edited */\n")
+    capsys.readouterr()
+    assert main(["dbc", "c-header", str(out)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and str(out / "scooter.h") in err[0] and "--force" in err[0], err
+    assert (out / "scooter.h").read_text() == "/* hand-edited */\n"
+    assert main(["dbc", "c-header", str(out), "--force"]) == 0
+    assert "int scooter_esc_cmd_pack(" in (out / "scooter.h").read_text()
+    assert sorted(p.name for p in out.iterdir()) == ["scooter.c", "scooter.h"]  # no temp files
+
+
+def test_an_existing_source_alone_is_refused_too(tmp_path, capsys):
+    (tmp_path / "scooter.c").write_text("int keep;\n")
+    assert main(["dbc", "c-header", str(tmp_path)]) == 2
+    assert "scooter.c: already exists" in capsys.readouterr().err
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["scooter.c"]

@@ -201,3 +201,67 @@ def test_each_node_listens_to_the_messages_the_dbc_names_it_a_receiver_of():
 
     assert set(FIRMWARE_RECEIVES) == received_by("FW")
     assert set(PLANT_RECEIVES) == received_by("PLANT")
+
+
+def _variant(tmp_path, old, new, name="bad.dbc"):
+    text = C.DBC_PATH.read_text()
+    assert old in text
+    text = text.replace(old, new)
+    path = tmp_path / name
+    path.write_text(text)
+    return path, text
+
+
+def _line(text, start):
+    return next(n for n, t in enumerate(text.split("\n"), 1) if t.startswith(start))
+
+
+def test_check_fails_a_duplicate_frame_id_at_the_second_message_with_cantools_kept_quiet(
+        tmp_path):
+    import subprocess
+    import sys
+
+    bad, text = _variant(tmp_path, "BO_ 272 SENSOR_ADC", "BO_ 256 SENSOR_ADC")
+    result = subprocess.run([sys.executable, "-m", "hil", "dbc", "check", str(bad)],
+                            capture_output=True, text=True, timeout=60)
+    assert result.returncode == 1, result.stdout
+    second = _line(text, "BO_ 256 SENSOR_ADC")
+    assert (f"{bad}:{second}: SENSOR_ADC (0x100): frame id 0x100 already belongs to ESC_CMD "
+            f"(line {_line(text, 'BO_ 256 ESC_CMD')})") in result.stdout.splitlines()
+    assert "ok:" not in result.stdout
+    assert result.stderr == ""  # no "Overwriting message ..." from cantools' logger
+
+
+def test_check_fails_a_duplicate_message_name_at_the_second_message(tmp_path):
+    bad, text = _variant(tmp_path, "BO_ 320 SPEED_TARGET", "BO_ 320 RIDER_INPUT")
+    problems = check(bad).problems
+    first, second = _line(text, "BO_ 304 RIDER_INPUT"), _line(text, "BO_ 320 RIDER_INPUT")
+    assert (f"{bad}:{second}: RIDER_INPUT (0x140): message name RIDER_INPUT is already used by "
+            f"0x130 (line {first})") in problems
+
+
+def test_check_names_a_signal_written_twice_not_an_overlap(tmp_path):
+    # cantools' strict load calls this "HallPeriod and HallPeriod are overlapping"
+    bad, text = _variant(tmp_path, " SG_ HallEdges :", " SG_ HallPeriod :")
+    first, second = (n for n, t in enumerate(text.split("\n"), 1)
+                     if t.startswith(" SG_ HallPeriod :"))
+    assert check(bad).problems == [
+        f"{bad}:{second}: WHEEL_SPEED (0x120): signal HallPeriod is defined twice "
+        f"(first at line {first})"]
+
+
+def test_an_extended_frame_with_a_standard_frames_number_is_not_a_duplicate(tmp_path):
+    bad, _ = _variant(tmp_path, "BO_ 288 WHEEL_SPEED",
+                      'BO_ 2147483936 EXT_WHEEL: 2 FW\n SG_ EXT_WHEEL_CRC : 0|8@1+ (1,0) [0|255] '
+                      '"" PLANT\n SG_ EXT_WHEEL_Counter : 8|4@1+ (1,0) [0|14] "" PLANT\n\n'
+                      "BO_ 288 WHEEL_SPEED")
+    problems = check(bad).problems
+    assert [p for p in problems if "already" in p] == []
+    assert any("EXT_WHEEL (0x120): extended id" in p for p in problems)
+
+
+def test_check_says_a_dbc_without_messages_has_none(tmp_path):
+    text = C.DBC_PATH.read_text()
+    empty = tmp_path / "empty.dbc"
+    empty.write_text(text[:text.index("BO_ ")])
+    assert f"{empty}: no messages" in check(empty).problems
