@@ -8,6 +8,7 @@ devices, ``virtual`` inside one process.
 
 from __future__ import annotations
 
+import gc
 import logging
 import os
 import secrets
@@ -127,10 +128,21 @@ def open_bus(interface: str, channel: str, receive_own_messages: bool = False) -
             kwargs["port"] = int(port)
         except ValueError:
             raise UserError(f"udp_multicast channel {channel}@{port}: port must be a number") from None
-    try:
-        bus = can.Bus(interface=interface, channel=channel, **kwargs)
-    except (OSError, ValueError, can.CanError, ImportError) as exc:
-        raise UserError(f"cannot open {interface} bus on {channel!r}: {exc}") from None
+    failure = ""
+    bus_log = logging.getLogger("can.bus")
+    level = bus_log.level
+    bus_log.setLevel(logging.ERROR)  # a bus that failed half-way is collected here, with a
+    try:  # "was not properly shut down" warning: the error below says it all, on one line
+        try:
+            bus = can.Bus(interface=interface, channel=channel, **kwargs)
+        except (OSError, ValueError, can.CanError, ImportError) as exc:
+            failure = f"cannot open {interface} bus on {channel!r}: {exc}"
+        if failure:
+            gc.collect()
+    finally:
+        bus_log.setLevel(level)
+    if failure:
+        raise UserError(failure)
     if interface == "udp_multicast":
         _enlarge_receive_buffer(bus.fileno())
     return bus

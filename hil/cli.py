@@ -11,7 +11,7 @@ import signal
 import sys
 import time
 from pathlib import Path
-from typing import Any, Optional, Sequence
+from typing import Any, NoReturn, Optional, Sequence
 
 from . import bus as busmod
 from . import reproduce
@@ -39,8 +39,9 @@ def _scenario_options(p: argparse.ArgumentParser) -> None:
 def _output_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--out", type=Path, default=None, metavar="DIR",
                    help="output folder (default: runs/<scenario>-<timestamp>/)")
-    p.add_argument("--record-hz", type=float, default=100.0, metavar="N",
-                   help="signals.csv sample rate in Hz (default: 100)")
+    p.add_argument("--record-hz", type=float, default=None, metavar="N",
+                   help="signals.csv sample rate in Hz (default: 100, or the control rate if "
+                        "that is lower)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
 
 
@@ -59,8 +60,15 @@ def _bus_options(p: argparse.ArgumentParser, node: bool) -> None:
                         "frame lost (default); realtime: paced to the wall clock")
 
 
+class Parser(argparse.ArgumentParser):
+    """argparse with its errors on one line (the usage is one `--help` away), exit status 2."""
+
+    def error(self, message: str) -> NoReturn:
+        self.exit(2, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
+
+
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
+    parser = Parser(
         prog="regen-hil",
         description="E-scooter regenerative-braking firmware and its CAN hardware-in-the-loop "
                     "harness. Start with `regen-hil run`.",
@@ -108,7 +116,7 @@ def build_parser() -> argparse.ArgumentParser:
                       help="wait for a HIL_CTRL START frame before the first step")
     node.add_argument("--out", type=Path, default=None, metavar="DIR",
                       help="plant only: write signals.csv here")
-    node.add_argument("--record-hz", type=float, default=100.0, metavar="N")
+    node.add_argument("--record-hz", type=float, default=None, metavar="N")
     node.add_argument("--report", type=Path, default=None, metavar="FILE",
                       help="write the node's counters and results as JSON")
     node.add_argument("--progress", action="store_true",
@@ -249,9 +257,14 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def _out_dir(given: Optional[Path], scenario_name: str) -> Path:
+    """The output folder to write (not yet created): ``given`` if it is new or empty, else
+    ``runs/<name>-<timestamp>``; checked that it can be created there."""
     if given is not None:
-        if given.exists() and (not given.is_dir() or any(given.iterdir())):
+        if given.exists() and not given.is_dir():
+            raise UserError(f"--out {given}: exists and is a file; choose a folder")
+        if given.is_dir() and any(given.iterdir()):
             raise UserError(f"output folder {given} exists and is not empty; choose another --out")
+        _check_can_create(given)
         return given
     stamp = time.strftime("%Y%m%d-%H%M%S")
     path = Path("runs") / f"{scenario_name}-{stamp}"
@@ -259,14 +272,31 @@ def _out_dir(given: Optional[Path], scenario_name: str) -> Path:
     while path.exists():
         n += 1
         path = Path("runs") / f"{scenario_name}-{stamp}-{n}"
+    _check_can_create(path)
     return path
 
 
-def _check_record_hz(record_hz: float, period_s: float) -> None:
+def _check_can_create(path: Path) -> None:
+    """A one-line error, before anything runs, where ``path`` cannot be made a folder: its
+    nearest existing ancestor is a file or cannot be written."""
+    here = path.absolute()
+    while not here.exists() and here != here.parent:
+        here = here.parent
+    if not here.is_dir():
+        raise UserError(f"--out {path}: {here} is a file, so no folder can be made below it")
+    if not os.access(here, os.W_OK | os.X_OK):
+        raise UserError(f"--out {path}: {here} is not writable")
+
+
+def _check_record_hz(record_hz: Optional[float], period_s: float) -> float:
+    """The signals.csv rate: as given (checked), or 100 Hz at most the control rate."""
     top = 1.0 / period_s
+    if record_hz is None:
+        return min(100.0, top)
     if not 0.0 < record_hz <= top:
         raise UserError(f"--record-hz {record_hz:g}: must be above 0 and at most the control "
                         f"rate, {top:g} Hz")
+    return record_hz
 
 
 def _progress(enabled: bool, total_s: float) -> tuple[Any, Any]:
@@ -295,7 +325,7 @@ def cmd_run(args: argparse.Namespace, sil: bool) -> int:
     if sil and scenario.tree.plant.layout in study_layouts:
         return _study_ride(args, scenario)
     require_can_path(scenario)
-    _check_record_hz(args.record_hz, scenario.tree.firmware.control_period_s)
+    args.record_hz = _check_record_hz(args.record_hz, scenario.tree.firmware.control_period_s)
     if scenario.profile_fit:
         print(f"regen-hil: {scenario.profile_fit}", file=sys.stderr)
     if not sil:
@@ -328,7 +358,7 @@ def _study_ride(args: argparse.Namespace, scenario: Any) -> int:
     from .studies.phase_ride import format_study_summary, ride
 
     require_phases(scenario)
-    _check_record_hz(args.record_hz, scenario.tree.plant.step_s)
+    args.record_hz = _check_record_hz(args.record_hz, scenario.tree.plant.step_s)
     out = _out_dir(args.out, scenario.name)
     out.mkdir(parents=True, exist_ok=True)
     bar, update = _progress(not args.no_progress, scenario.duration_s)
@@ -349,7 +379,7 @@ def cmd_node(args: argparse.Namespace) -> int:
 
     scenario = load_scenario(args.scenario, tuple(args.overrides), args.duration, args.seed)
     require_can_path(scenario)
-    _check_record_hz(args.record_hz, scenario.tree.firmware.control_period_s)
+    args.record_hz = _check_record_hz(args.record_hz, scenario.tree.firmware.control_period_s)
     busmod.check_interface(args.interface)
     channel = busmod.default_channel(args.interface, args.channel)
     codec = C.Codec()
@@ -628,6 +658,11 @@ def _dispatch(parser: argparse.ArgumentParser, args: argparse.Namespace) -> int:
         print(f"regen-hil: error: {exc}", file=sys.stderr)
         return 2
     except BrokenPipeError:
+        return 1
+    except OSError as exc:  # a file or folder that cannot be written (a full disk, /proc): one line
+        where = f"{exc.filename}: " if exc.filename else ""
+        print(f"regen-hil: error: {where}{exc.strerror or exc} ({type(exc).__name__})",
+              file=sys.stderr)
         return 1
     except KeyboardInterrupt:  # where a command had nothing of its own to close
         print("regen-hil: interrupted", file=sys.stderr)

@@ -6,8 +6,10 @@ import re
 class UserError(Exception):
     """Bad input from the user (file, parameter, option). The CLI prints it on one line, exits 2."""
 
-    def __init__(self, message: str, where: str = "") -> None:
+    def __init__(self, message: str, where: str = "", field: str = "") -> None:
         self.where = where
+        self.message = message
+        self.field = field  # the parameter or field the message is about, when there is one
         super().__init__(f"{where}: {message}" if where else message)
 
 

@@ -8,6 +8,8 @@ strings, and type-checks what it sets.
 
 from __future__ import annotations
 
+import math
+import re
 import typing
 from typing import Any, Iterator, NamedTuple
 
@@ -76,9 +78,11 @@ def iter_params(tree: Tree) -> Iterator[Param]:
         yield from walk(getattr(tree, root), root, root, "")
 
 
-def _convert(name: str, hint: Any, value: Any) -> Any:
-    """Check (TOML value) or parse (string from --set) ``value`` against ``hint``."""
-    text = isinstance(value, str)
+def _convert(name: str, hint: Any, value: Any, parse_text: bool = True) -> Any:
+    """Check ``value`` against ``hint``; with ``parse_text``, a string (from ``--set``) is
+    parsed as the type. A TOML file's values come typed and are only checked (``"4.4"`` is not
+    a number there). Floats must be finite."""
+    text = parse_text and isinstance(value, str)
     if hint is bool:
         if isinstance(value, bool):
             return value
@@ -95,58 +99,74 @@ def _convert(name: str, hint: Any, value: Any) -> Any:
             except ValueError:
                 pass
     elif hint is float:
+        number = None
         if isinstance(value, (int, float)) and not isinstance(value, bool):
-            return float(value)
-        if text:
+            number = float(value)
+        elif text:
             try:
-                return float(value)
+                number = float(value)
             except ValueError:
                 pass
+        if number is not None:
+            if not math.isfinite(number):
+                raise UserError(f"{name} must be a finite number, got {value!r}", field=name)
+            return number
     elif hint is str:
-        if text:
+        if isinstance(value, str):
             return value
     elif typing.get_origin(hint) is tuple:
         (elem,) = typing.get_args(hint)[:1]
         items = value.split(",") if text else value
         if isinstance(items, (list, tuple)):
             try:
-                return tuple(_convert(name, elem, item.strip() if isinstance(item, str) else item)
-                             for item in items)
-            except UserError:
-                pass
-    raise UserError(f"wrong type for {name}: expected {_type_name(hint)}, got {value!r}")
+                return tuple(_convert(name, elem, item.strip() if isinstance(item, str) else item,
+                                      parse_text) for item in items)
+            except UserError as exc:
+                if "finite" in str(exc):
+                    raise
+    raise UserError(f"wrong type for {name}: expected {_type_name(hint)}, got {value!r}",
+                    field=name)
 
 
-def _set_in(record: Any, path: list[str], full: str, value: Any) -> Any:
+def _set_in(record: Any, path: list[str], full: str, value: Any, parse_text: bool) -> Any:
     field = path[0]
     if not _is_record(record) or field not in record._fields:
-        raise UserError(f"unknown parameter {full!r} (see `regen-hil params`)")
+        raise UserError(f"unknown parameter {full!r} (see `regen-hil params`)", field=full)
     current = getattr(record, field)
     if len(path) == 1:
         if _is_record(current):
-            raise UserError(f"{full!r} is a section, not a parameter")
-        new = _convert(full, _hints(record)[field], value)
+            raise UserError(f"{full!r} is a section, not a parameter", field=full)
+        new = _convert(full, _hints(record)[field], value, parse_text)
     else:
-        new = _set_in(current, path[1:], full, value)
+        new = _set_in(current, path[1:], full, value, parse_text)
     return record._replace(**{field: new})
 
 
-def set_param(tree: Tree, name: str, value: Any) -> Tree:
-    """Return ``tree`` with the dotted parameter ``name`` set to ``value`` (type-checked)."""
+def set_param(tree: Tree, name: str, value: Any, parse_text: bool = True) -> Tree:
+    """Return ``tree`` with the dotted parameter ``name`` set to ``value`` (type-checked; a
+    string is parsed as the parameter's type unless ``parse_text`` is false, as for TOML)."""
     parts = name.split(".")
     if parts[0] not in Tree._fields or len(parts) < 2:
-        raise UserError(f"unknown parameter {name!r} (names start with firmware. or plant.)")
-    return _set_in(tree, parts, name, value)
+        raise UserError(f"unknown parameter {name!r} (names start with firmware. or plant.)",
+                        field=name)
+    return _set_in(tree, parts, name, value, parse_text)
 
 
-def apply_table(tree: Tree, table: dict[str, Any], prefix: str = "") -> Tree:
-    """Apply nested TOML tables (``[plant.battery] capacity_ah = 4.4``) to the tree."""
+def leaves(table: dict[str, Any], prefix: str = "") -> Iterator[tuple[str, Any]]:
+    """The (dotted name, value) pairs of nested TOML tables (``[plant.battery]
+    capacity_ah = 4.4`` gives ``("plant.battery.capacity_ah", 4.4)``)."""
     for key, value in table.items():
         name = f"{prefix}.{key}" if prefix else key
         if isinstance(value, dict):
-            tree = apply_table(tree, value, name)
+            yield from leaves(value, name)
         else:
-            tree = set_param(tree, name, value)
+            yield name, value
+
+
+def apply_table(tree: Tree, table: dict[str, Any], prefix: str = "") -> Tree:
+    """Apply nested TOML tables to the tree (values checked, not parsed)."""
+    for name, value in leaves(table, prefix):
+        tree = set_param(tree, name, value, parse_text=False)
     return tree
 
 
@@ -158,12 +178,18 @@ def parse_assignment(text: str) -> tuple[str, str]:
     return name.strip(), value.strip()
 
 
+_NAMED = re.compile(r"\b(?:firmware|plant)(?:\.\w+)+")
+
+
 def validate(tree: Tree) -> None:
-    """Cross-field checks of both records; raises UserError naming the parameter."""
+    """Cross-field checks of both records; raises UserError naming the parameter (its
+    ``field``: the first dotted name in the message)."""
     for module, record in ((fw_config, tree.firmware), (plant_config, tree.plant)):
         check = getattr(module, "validate", None)
         if check is not None:
             try:
                 check(record)
             except ValueError as exc:
-                raise UserError(str(exc)) from None
+                message = str(exc).replace("FirmwareConfig.", "firmware.")
+                named = _NAMED.search(message)
+                raise UserError(message, field=named.group(0) if named else "") from None

@@ -9,6 +9,7 @@ from __future__ import annotations
 import csv
 import io
 import math
+import re
 import tomllib
 from importlib import resources
 from pathlib import Path
@@ -17,9 +18,10 @@ from typing import Any, NamedTuple, Optional
 from plant.rider import Phase
 
 from .errors import UserError, line_of
-from .params import Tree, apply_table, default_tree, parse_assignment, set_param, validate
+from .params import Tree, default_tree, leaves, parse_assignment, set_param, validate
 
 DATA = resources.files("hil.data")
+SAFE_NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9._-]*")
 
 
 class Profile(NamedTuple):
@@ -61,9 +63,16 @@ def _read(kind: str, ref: str, suffix: str) -> tuple[str, str]:
     path = Path(ref)
     if path.is_file():
         try:
-            return path.read_text(encoding="utf-8"), str(path)
-        except (OSError, UnicodeDecodeError) as exc:
-            raise UserError(f"cannot read: {exc}", str(path)) from None
+            data = path.read_bytes()
+        except OSError as exc:
+            raise UserError(f"cannot read: {exc.strerror or exc}", str(path)) from None
+        try:
+            return data.decode("utf-8-sig"), str(path)  # a byte-order mark is dropped
+        except UnicodeDecodeError as exc:
+            line_start = data.rfind(b"\n", 0, exc.start) + 1
+            line = data.count(b"\n", 0, exc.start) + 1
+            raise UserError(f"not UTF-8 text: byte 0x{data[exc.start]:02x} at column "
+                            f"{exc.start - line_start + 1}", f"{path}:{line}") from None
     names = ", ".join(builtin_names(kind))
     raise UserError(f"unknown {kind[:-1]} {ref!r}: not a file, and the built-ins are {names}")
 
@@ -80,23 +89,49 @@ def _toml(text: str, where: str) -> dict[str, Any]:
         raise UserError(f"malformed TOML: {msg}", f"{where}{line}") from None
 
 
-def _apply(tree: Tree, table: dict[str, Any], text: str, where: str, flat: bool) -> Tree:
-    """Apply a TOML table, turning errors into ones that name the file and line."""
-    try:
-        if flat:
-            for key, value in table.items():
-                tree = set_param(tree, key, value)
-            return tree
-        return apply_table(tree, table)
-    except UserError as exc:
-        key = str(exc).split("'")[1] if "'" in str(exc) else ""
-        leaf = key.rsplit(".", 1)[-1]
-        line = line_of(text, key) or line_of(text, leaf)
-        raise UserError(str(exc), f"{where}:{line}" if line else where) from None
+_HEADER = re.compile(r"^\s*\[\[?\s*([^\]]+?)\s*\]\]?")
 
 
-def load_vehicle(ref: str) -> tuple[str, Tree]:
-    """A vehicle preset (built-in name or TOML path) as (name, parameter tree)."""
+def key_line(text: str, name: str, flat: bool = False) -> int:
+    """The line of ``text`` (TOML) that sets the dotted ``name``: a quoted ``"name" = ...`` in
+    a flat table (``[set]``), else ``leaf = ...`` inside its ``[section]`` (or a dotted key
+    below a parent section); 0 if none is found."""
+    if flat:
+        return line_of(text, name)
+    lines = text.split("\n")
+    parts = name.split(".")
+    for cut in range(len(parts) - 1, 0, -1):  # [plant.battery] capacity_ah, [plant] battery.x
+        section, key = ".".join(parts[:cut]), ".".join(parts[cut:])
+        pattern = re.compile(r'^\s*(?:"%s"|%s)\s*=' % (re.escape(key), re.escape(key)))
+        inside = False
+        for number, line in enumerate(lines, start=1):
+            header = _HEADER.match(line)
+            if header:
+                inside = header.group(1).replace(" ", "") == section
+            elif inside and pattern.match(line):
+                return number
+    return line_of(text, name) or line_of(text, parts[-1])
+
+
+def _apply(tree: Tree, table: dict[str, Any], text: str, where: str, flat: bool,
+           origin: dict[str, str]) -> Tree:
+    """Apply a TOML table's values (typed, not parsed); errors name the file and line.
+    ``origin`` learns where each parameter was set, for the cross-field checks' errors."""
+    pairs = table.items() if flat else leaves(table)
+    for name, value in pairs:
+        line = key_line(text, name, flat)
+        at = f"{where}:{line}" if line else where
+        try:
+            tree = set_param(tree, name, value, parse_text=False)
+        except UserError as exc:
+            raise UserError(exc.message, at, exc.field) from None
+        origin[name] = at
+    return tree
+
+
+def load_vehicle(ref: str, origin: Optional[dict[str, str]] = None) -> tuple[str, Tree]:
+    """A vehicle preset (built-in name or TOML path) as (name, parameter tree); ``origin``
+    learns the file and line of each parameter it sets."""
     text, where = _read("vehicles", ref, ".toml")
     data = _toml(text, where)
     name = data.pop("name", ref)
@@ -105,7 +140,8 @@ def load_vehicle(ref: str) -> tuple[str, Tree]:
     if unknown:
         raise UserError(f"unknown section {unknown[0]!r} (expected firmware, plant)",
                         f"{where}:{line_of(text, unknown[0])}")
-    return str(name), _apply(default_tree(), data, text, where, flat=False)
+    return str(name), _apply(default_tree(), data, text, where, False,
+                             origin if origin is not None else {})
 
 
 def load_profile(ref: str) -> Profile:
@@ -133,10 +169,14 @@ def load_profile(ref: str) -> Profile:
         values = []
         for column, cell in zip(columns, cells):
             try:
-                values.append(float(cell))
+                value = float(cell)
             except ValueError:
                 raise UserError(f"field {column}: not a number: {cell!r}",
                                 f"{where}:{number}") from None
+            if not math.isfinite(value):
+                raise UserError(f"field {column}: not a finite number: {cell!r}",
+                                f"{where}:{number}")
+            values.append(value)
         if values[1] < 0:
             raise UserError(f"field speed_mps: negative speed {cells[1]}", f"{where}:{number}")
         if t_s and values[0] <= t_s[-1]:
@@ -185,16 +225,30 @@ def _phases(data: Any, text: str, where: str) -> tuple[Phase, ...]:
         unknown = set(table) - set(Phase._fields)
         if unknown:
             raise UserError(f"[[phase]] {index + 1}: unknown field {sorted(unknown)[0]!r}", at)
-        try:
-            phase = Phase(**{k: float(v) for k, v in table.items()})
-        except (TypeError, ValueError):
-            raise UserError(f"[[phase]] {index + 1}: fields must be numbers, duration_s required",
-                            at) from None
+        def at_field(field: str) -> str:
+            start = _nth_line(text, "[[phase]]", index)
+            for number, line in enumerate(text.split("\n")[start:], start=start + 1):
+                if _HEADER.match(line):
+                    break
+                if re.match(r"^\s*%s\s*=" % field, line):
+                    return f"{where}:{number}"
+            return at
+
+        for field, value in table.items():
+            if isinstance(value, bool) or not isinstance(value, (int, float)) or \
+                    not math.isfinite(value):
+                raise UserError(f"[[phase]] {index + 1}: field {field} must be a finite number, "
+                                f"got {value!r}", at_field(field))
+        if "duration_s" not in table:
+            raise UserError(f"[[phase]] {index + 1}: field duration_s is required", at)
+        phase = Phase(**{k: float(v) for k, v in table.items()})
         for field in ("throttle", "brake"):
             if not 0.0 <= getattr(phase, field) <= 1.0:
-                raise UserError(f"[[phase]] {index + 1}: field {field} must be within 0..1", at)
+                raise UserError(f"[[phase]] {index + 1}: field {field} must be within 0..1",
+                                at_field(field))
         if not 0 < phase.duration_s < math.inf:
-            raise UserError(f"[[phase]] {index + 1}: field duration_s must be positive", at)
+            raise UserError(f"[[phase]] {index + 1}: field duration_s must be positive",
+                            at_field("duration_s"))
         phases.append(phase)
     return tuple(phases)
 
@@ -282,8 +336,9 @@ def load_scenario(ref: str, overrides: tuple[str, ...] = (), duration_s: Optiona
         raise UserError("field vehicle must be a preset name or a path",
                         f"{where}:{line_of(text, 'vehicle')}")
     vehicle_ref = _beside(vehicle_ref, where, "vehicles", ".toml")
+    origin: dict[str, str] = {}
     try:
-        _, tree = load_vehicle(vehicle_ref)
+        _, tree = load_vehicle(vehicle_ref, origin)
     except UserError as exc:
         if exc.where:
             raise
@@ -291,14 +346,21 @@ def load_scenario(ref: str, overrides: tuple[str, ...] = (), duration_s: Optiona
     table = data.get("set", {})
     if not isinstance(table, dict):
         raise UserError("[set] must be a table", f"{where}:{line_of(text, 'set')}")
-    tree = _apply(tree, table, text, where, flat=True)
+    tree = _apply(tree, table, text, where, True, origin)
     for assignment in overrides:
         name, value = parse_assignment(assignment)
         try:
             tree = set_param(tree, name, value)
         except UserError as exc:
             raise UserError(f"--set {assignment}: {exc}") from None
-    validate(tree)
+        origin[name] = f"--set {assignment}"
+    try:
+        validate(tree)
+    except UserError as exc:  # say where the offending value was set
+        at = origin.get(exc.field, "")
+        if at.startswith("--set "):
+            raise UserError(f"{at}: {exc.message}", field=exc.field) from None
+        raise UserError(exc.message, at, exc.field) from None
 
     profile = None
     phases: tuple[Phase, ...] = ()
@@ -331,7 +393,7 @@ def load_scenario(ref: str, overrides: tuple[str, ...] = (), duration_s: Optiona
         raise UserError("a scenario needs a profile or [[phase]] tables", where)
 
     scenario_seed = data.get("seed", 1)
-    if not isinstance(scenario_seed, int):
+    if not isinstance(scenario_seed, int) or isinstance(scenario_seed, bool):
         raise UserError("field seed must be an integer", f"{where}:{line_of(text, 'seed')}")
     target_speed = data.get("target_speed", False)
     if not isinstance(target_speed, bool) or (target_speed and profile is None):
@@ -343,11 +405,19 @@ def load_scenario(ref: str, overrides: tuple[str, ...] = (), duration_s: Optiona
             raise UserError(f"--duration {duration_s!r}: duration must be a positive number "
                             "of seconds")
         length = duration_s
-    if not isinstance(length, (int, float)) or not 0 < length < math.inf:
+    if not isinstance(length, (int, float)) or isinstance(length, bool) or \
+            not 0 < length < math.inf:
         raise UserError("duration must be a positive number of seconds",
                         f"{where}:{line_of(text, 'duration_s')}" if "duration_s" in data else where)
+    name = data.get("name")
+    if name is None:  # the file's name, made safe for a folder name
+        name = re.sub(r"[^A-Za-z0-9._-]+", "-", Path(where).stem).strip(".-_") or "scenario"
+    elif not isinstance(name, str) or not SAFE_NAME.fullmatch(name):
+        raise UserError("field name: letters, digits, '.', '_' and '-' only, starting with a "
+                        f"letter or digit (it names the output folder), got {name!r}",
+                        f"{where}:{line_of(text, 'name')}")
     return Scenario(
-        name=str(data.get("name", Path(where).stem)),
+        name=name,
         source=where,
         vehicle=str(data.get("vehicle", "m365-bench")),
         seed=seed if seed is not None else scenario_seed,

@@ -376,7 +376,7 @@ def validate(config: PlantConfig) -> None:
         if ts.slip_eps_mps <= 0.0:
             raise ValueError(f"plant.tyre_slip.slip_eps_mps must be > 0, got {ts.slip_eps_mps}")
     positive = {
-        "vehicle.mass_kg": config.vehicle.mass_kg + config.vehicle.rider_mass_kg,
+        "vehicle.mass_kg": config.vehicle.mass_kg,
         "vehicle.wheel_radius_m": config.vehicle.wheel_radius_m,
         "motor.resistance_ohm": config.motor.resistance_ohm,
         "battery.capacity_ah": config.battery.capacity_ah,
@@ -389,5 +389,25 @@ def validate(config: PlantConfig) -> None:
     for name, value in positive.items():
         if value <= 0.0:
             raise ValueError(f"plant.{name} must be > 0, got {value}")
+    not_negative = {
+        "vehicle.rider_mass_kg": config.vehicle.rider_mass_kg,
+        "vehicle.initial_speed_mps": config.vehicle.initial_speed_mps,
+        "bank.initial_voltage_v": config.bank.initial_voltage_v,
+        "motor.inductance_h": config.motor.inductance_h,
+        "battery.r1_ohm": config.battery.r1_ohm,
+        "battery.internal_resistance_ohm": config.battery.internal_resistance_ohm,
+        "brake.max_force_n": config.brake.max_force_n,
+    }
+    for name, value in not_negative.items():
+        if value < 0.0:
+            raise ValueError(f"plant.{name} must be >= 0, got {value}")
+    if not 0.0 <= config.battery.initial_soc_pct <= 100.0:
+        raise ValueError("plant.battery.initial_soc_pct must be within 0..100, "
+                         f"got {config.battery.initial_soc_pct}")
+    rated_v = config.bank.series_cells * config.bank.cell_rated_voltage_v
+    if config.bank.initial_voltage_v > rated_v:
+        raise ValueError(f"plant.bank.initial_voltage_v must be at most the bank's rated "
+                         f"{rated_v:g} V (series_cells x cell_rated_voltage_v), "
+                         f"got {config.bank.initial_voltage_v}")
     if config.bank.dcdc_efficiency > 1.0:
         raise ValueError(f"plant.bank.dcdc_efficiency must be <= 1, got {config.bank.dcdc_efficiency}")

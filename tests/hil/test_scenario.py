@@ -98,7 +98,7 @@ def test_unknown_vehicle_names_the_scenario_line(tmp_path):
 def test_phase_fields_are_checked(tmp_path):
     path = tmp_path / "p.toml"
     path.write_text('name = "p"\n[[phase]]\nduration_s = 5\nthrottle = 1.5\n')
-    with pytest.raises(UserError, match=r"p.toml:2: \[\[phase\]\] 1: field throttle"):
+    with pytest.raises(UserError, match=r"p.toml:4: \[\[phase\]\] 1: field throttle"):
         load_scenario(str(path))
 
 

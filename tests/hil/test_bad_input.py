@@ -1,0 +1,152 @@
+"""Bad input: one line naming the file, the line and the field, exit status 2, nothing written.
+
+Values in TOML files are typed (a string is not a number there), floats must be finite, and
+the cross-field checks name where the offending value was set."""
+
+import subprocess
+import sys
+
+import pytest
+
+from hil.errors import UserError
+from hil.scenario import load_profile, load_scenario
+
+
+def cli(*args, cwd=None):
+    return subprocess.run([sys.executable, "-m", "hil", *args], capture_output=True, text=True,
+                          timeout=120, cwd=cwd)
+
+
+def scenario_error(tmp_path, text, *overrides, name="s.toml"):
+    path = tmp_path / name
+    path.write_text(text, encoding="utf-8")
+    with pytest.raises(UserError) as err:
+        load_scenario(str(path), overrides)
+    return str(err.value)
+
+
+def test_a_wrong_type_in_set_names_its_own_line(tmp_path):
+    text = 'name = "s"\nprofile = "udds"\n\n# a comment\n\n[set]\n"firmware.kers_level" = 5\n'
+    msg = scenario_error(tmp_path, text)
+    assert msg.startswith(f"{tmp_path / 's.toml'}:7: ") and "firmware.kers_level" in msg
+
+
+def test_a_quoted_number_in_a_vehicle_file_is_a_wrong_type_at_its_line(tmp_path):
+    (tmp_path / "v.toml").write_text('name = "v"\n[plant.bank]\nenabled = true\n'
+                                     '[plant.battery]\ncapacity_ah = "4.4"\n')
+    msg = scenario_error(tmp_path, 'vehicle = "v.toml"\nprofile = "udds"\n')
+    assert msg.startswith(f"{tmp_path / 'v.toml'}:5: wrong type for plant.battery.capacity_ah")
+
+
+@pytest.mark.parametrize("value", ["nan", "inf", "-inf"])
+def test_a_float_that_is_not_finite_is_refused_in_a_file(tmp_path, value):
+    (tmp_path / "v.toml").write_text(f'name = "v"\n[plant.battery]\ncapacity_ah = {value}\n')
+    msg = scenario_error(tmp_path, 'vehicle = "v.toml"\nprofile = "udds"\n')
+    assert msg.startswith(f"{tmp_path / 'v.toml'}:3: plant.battery.capacity_ah must be a finite")
+
+
+@pytest.mark.parametrize("assignment", ["plant.battery.capacity_ah=nan",
+                                        "plant.vehicle.rider_mass_kg=inf",
+                                        "plant.battery.cell_ocv_v=3,nan"])
+def test_a_float_that_is_not_finite_is_refused_in_set(assignment):
+    with pytest.raises(UserError, match=f"^--set {assignment}: .* must be a finite number"):
+        load_scenario("m365-urban", (assignment,))
+
+
+def test_a_range_error_names_the_file_and_line_that_set_the_value(tmp_path):
+    (tmp_path / "v.toml").write_text('name = "v"\n[plant.bank]\ninitial_voltage_v = 10.0\n'
+                                     '[plant.battery]\ncapacity_ah = -4.4\n')
+    msg = scenario_error(tmp_path, 'vehicle = "v.toml"\nprofile = "udds"\n')
+    assert msg == f"{tmp_path / 'v.toml'}:5: plant.battery.capacity_ah must be > 0, got -4.4"
+
+
+def test_a_range_error_names_the_field_the_user_wrote(tmp_path):
+    msg = scenario_error(tmp_path, 'profile = "udds"\n[set]\n"plant.vehicle.rider_mass_kg" = -75\n')
+    assert msg == f"{tmp_path / 's.toml'}:3: plant.vehicle.rider_mass_kg must be >= 0, got -75.0"
+
+
+@pytest.mark.parametrize("assignment,fragment", [
+    ("plant.battery.initial_soc_pct=150", "initial_soc_pct must be within 0..100"),
+    ("plant.battery.initial_soc_pct=-20", "initial_soc_pct must be within 0..100"),
+    ("plant.bank.initial_voltage_v=-10", "initial_voltage_v must be >= 0"),
+    ("plant.bank.initial_voltage_v=60", "at most the bank's rated 54 V"),
+    ("plant.vehicle.initial_speed_mps=-5", "initial_speed_mps must be >= 0"),
+    ("firmware.rider_cycle_steps=0", "firmware.rider_cycle_steps: must be >= 1"),
+])
+def test_out_of_range_values_are_refused_naming_the_set(assignment, fragment):
+    with pytest.raises(UserError) as err:
+        load_scenario("m365-urban", (assignment,))
+    assert str(err.value).startswith(f"--set {assignment}: ") and fragment in str(err.value)
+
+
+@pytest.mark.parametrize("field,value", [("throttle", '"0.5"'), ("brake", "true"),
+                                         ("grade_pct", "nan"), ("grade_pct", "inf")])
+def test_a_phase_field_must_be_a_finite_number_at_its_line(tmp_path, field, value):
+    text = (f'vehicle = "gokart-regen"\n[[phase]]\nduration_s = 5\n\n[[phase]]\n'
+            f'duration_s = 2\n{field} = {value}\n')
+    msg = scenario_error(tmp_path, text)
+    assert msg.startswith(f"{tmp_path / 's.toml'}:7: [[phase]] 2: field {field} must be a finite")
+
+
+@pytest.mark.parametrize("line", ["seed = true", "duration_s = true"])
+def test_a_boolean_is_not_a_number(tmp_path, line):
+    msg = scenario_error(tmp_path, f'profile = "udds"\n{line}\n')
+    assert msg.startswith(f"{tmp_path / 's.toml'}:2: ")
+
+
+@pytest.mark.parametrize("name", ["../../escape", "/tmp/abs", "", ".hidden", "a b"])
+def test_a_scenario_name_that_is_not_a_plain_folder_name_is_refused(tmp_path, name):
+    msg = scenario_error(tmp_path, f'name = "{name}"\nprofile = "udds"\n')
+    assert msg.startswith(f"{tmp_path / 's.toml'}:1: field name: ")
+
+
+def test_without_a_name_the_file_name_is_made_safe_for_a_folder(tmp_path):
+    path = tmp_path / "my ride (v2).toml"
+    path.write_text('profile = "udds"\n')
+    assert load_scenario(str(path)).name == "my-ride-v2"
+
+
+def test_a_profile_value_that_is_not_finite_names_line_and_field(tmp_path):
+    path = tmp_path / "p.csv"
+    path.write_text("t_s,speed_mps,grade_pct\n0,0,0\n1,nan,0\n2,1,0\n")
+    with pytest.raises(UserError, match=r"p\.csv:3: field speed_mps: not a finite number"):
+        load_profile(str(path))
+
+
+def test_a_profile_with_a_byte_order_mark_loads(tmp_path):
+    path = tmp_path / "p.csv"
+    path.write_bytes("t_s,speed_mps\r\n0,0\r\n10,5\r\n".encode("utf-8-sig"))
+    assert load_profile(str(path)).speed_mps == (0.0, 5.0)
+
+
+def test_a_byte_that_is_not_utf8_is_named_by_line(tmp_path):
+    path = tmp_path / "p.csv"
+    path.write_bytes(b"t_s,speed_mps\n0,0\n# caf\xe9\n10,5\n")
+    with pytest.raises(UserError, match=r"p\.csv:3: not UTF-8 text: byte 0xe9 at column 6"):
+        load_profile(str(path))
+
+
+def test_cli_bad_input_is_one_line_exit_2_and_writes_nothing(tmp_path):
+    (tmp_path / "afile").write_text("x")
+    cases = [
+        ("sil", "--duration", "abc"),
+        ("run", "--mode", "fast"),
+        ("sil", "--duration", "1", "--set", "plant.battery.capacity_ah=nan"),
+        ("sil", "--duration", "1", "--out", "afile/sub"),
+        ("sil", "--duration", "1", "--out", "afile"),
+        ("run", "--duration", "1", "--channel", "notagroup"),
+    ]
+    for args in cases:
+        done = cli(*args, "--no-progress", cwd=tmp_path)
+        lines = done.stderr.strip().splitlines()
+        assert done.returncode == 2 and len(lines) == 1, (args, done.stderr)
+        assert "Traceback" not in done.stderr
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["afile"]  # no runs/, nothing else
+
+
+def test_the_record_rate_defaults_to_the_control_rate_where_that_is_below_100_hz(tmp_path):
+    done = cli("sil", "--duration", "1", "--set", "firmware.control_period_s=0.02",
+               "--no-progress", "--out", str(tmp_path / "o"))
+    assert done.returncode == 0, done.stderr
+    rows = (tmp_path / "o" / "signals.csv").read_text().splitlines()
+    assert len(rows) - 1 == pytest.approx(50, abs=2)  # 1 s at 50 Hz
