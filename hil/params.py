@@ -14,6 +14,7 @@ import typing
 from typing import Any, Iterator, NamedTuple
 
 from firmware import config as fw_config
+from firmware.split import DCDC_MODES
 from plant import config as plant_config
 
 from .errors import UserError
@@ -193,3 +194,10 @@ def validate(tree: Tree) -> None:
                 message = str(exc).replace("FirmwareConfig.", "firmware.")
                 named = _NAMED.search(message)
                 raise UserError(message, field=named.group(0) if named else "") from None
+    split, bank = tree.firmware.split_mode, tree.plant.bank
+    if bank.enabled and (split in DCDC_MODES) != (bank.coupling == "dcdc"):
+        need = "plant.bank.coupling=dcdc" if split in DCDC_MODES else \
+            "a passive bank (plant.bank.coupling=passive)"
+        raise UserError(f"firmware.split_mode {split!r} needs {need}; plant.bank.coupling is "
+                        f"{bank.coupling!r} (a mismatch leaves the bank idle)",
+                        field="firmware.split_mode")

@@ -357,7 +357,8 @@ def load_scenario(ref: str, overrides: tuple[str, ...] = (), duration_s: Optiona
     try:
         validate(tree)
     except UserError as exc:  # say where the offending value was set
-        at = origin.get(exc.field, "")
+        at = origin.get(exc.field) or next(  # else another parameter the message names
+            (where for name, where in reversed(origin.items()) if name in exc.message), "")
         if at.startswith("--set "):
             raise UserError(f"{at}: {exc.message}", field=exc.field) from None
         raise UserError(exc.message, at, exc.field) from None

@@ -150,3 +150,19 @@ def test_the_record_rate_defaults_to_the_control_rate_where_that_is_below_100_hz
     assert done.returncode == 0, done.stderr
     rows = (tmp_path / "o" / "signals.csv").read_text().splitlines()
     assert len(rows) - 1 == pytest.approx(50, abs=2)  # 1 s at 50 Hz
+
+
+@pytest.mark.parametrize("overrides,named", [
+    (("firmware.split_mode=dcdc",), "--set firmware.split_mode=dcdc"),
+    (("plant.bank.coupling=dcdc",), "--set plant.bank.coupling=dcdc"),
+])
+def test_a_split_mode_that_does_not_fit_the_bank_coupling_is_refused(overrides, named):
+    """A DC/DC strategy on a passive bank (or the reverse) would leave the bank idle."""
+    with pytest.raises(UserError, match="a mismatch leaves the bank idle") as err:
+        load_scenario("m365-urban", overrides)
+    assert str(err.value).startswith(named + ": ")
+
+
+def test_a_dcdc_split_on_a_dcdc_bank_and_any_split_without_a_bank_load():
+    load_scenario("m365-urban", ("firmware.split_mode=soe_target", "plant.bank.coupling=dcdc"))
+    load_scenario("m365-urban", ("firmware.split_mode=dcdc", "plant.bank.enabled=false"))
