@@ -3,10 +3,17 @@
 ``run_hil`` starts the plant and the firmware as two OS processes (``regen-hil node ...``) that
 exchange only CAN frames; with the ``virtual`` interface they are two threads of this process.
 ``run_sil`` is the same loop with no bus. Both write the same output folder.
+
+Ctrl-C or SIGTERM: node processes are asked to stop and write their reports (``node_procs``);
+nodes in this process (SIL, ``virtual``) take it as a stop request, as a node process does
+(``interrupts.StopRequest``): their loops end between two steps, never inside one, and the
+harness writes their reports and the summary of the part ridden. No second signal cuts a
+wrap-up short.
 """
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 import queue
@@ -23,6 +30,7 @@ from firmware import e2e
 from . import codec as C
 from . import loops
 from .bus import open_bus
+from .interrupts import StopRequest, no_interrupts, signals_request_stop
 from .node_procs import NodeProcesses
 from .nodes import COLUMNS, SEND_ORDER, FirmwareNode, PlantNode, send_schedule
 from .recorder import LOG_FILES, BusLog, SignalRecorder, write_json
@@ -40,22 +48,23 @@ def run_sil(scenario: Scenario, out_dir: Path, record_hz: float = 100.0,
             progress: Optional[loops.ProgressFn] = None) -> dict[str, Any]:
     """Closed loop in one process, no bus; returns the summary (also written to out_dir)."""
     codec = C.Codec()
-    plant, firmware, recorder = make_nodes(scenario, codec, out_dir, record_hz)
-    wall = time.perf_counter()
-    status = "completed"
-    try:
-        loops.run_sil(plant, firmware, progress)
-    except KeyboardInterrupt:
-        status = "interrupted"
-    finally:
-        if recorder is not None:
-            recorder.close()
-    wall = time.perf_counter() - wall
-    return finish(scenario, out_dir, mode="sil", interface="none", channel="none",
-                  plant_report=plant.report(), firmware_report=firmware.report(),
-                  bus_frames=None, wall_s=wall, processes={"plant": os.getpid(),
-                                                           "firmware": os.getpid()},
-                  status=status)
+    stop = StopRequest()
+    with signals_request_stop(stop):  # a signal ends the ride between two steps
+        plant, firmware, recorder = make_nodes(scenario, codec, out_dir, record_hz)
+        stop.tell(plant)
+        wall = time.perf_counter()
+        try:
+            loops.run_sil(plant, firmware, progress)
+        finally:
+            if recorder is not None:
+                recorder.close()
+        wall = time.perf_counter() - wall
+        status = "interrupted" if stop and not plant.done else "completed"
+        return finish(scenario, out_dir, mode="sil", interface="none", channel="none",
+                      plant_report=plant.report(), firmware_report=firmware.report(),
+                      bus_frames=None, wall_s=wall, processes={"plant": os.getpid(),
+                                                               "firmware": os.getpid()},
+                      status=status)
 
 
 def scenario_args(scenario: Scenario, ref: str) -> list[str]:
@@ -95,6 +104,17 @@ def run_hil(scenario: Scenario, scenario_ref: str, interface: str, channel: str,
             progress: Optional[loops.ProgressFn] = None,
             log_format: str = "candump") -> dict[str, Any]:
     """Plant and firmware as two processes (two threads for ``virtual``) over a real bus."""
+    stop = StopRequest()
+    # Nodes in this process take a signal as a stop request (their loops check it); node
+    # processes are stopped from the KeyboardInterrupt it raises here.
+    with (signals_request_stop(stop) if interface == "virtual" else contextlib.nullcontext()):
+        return _run_hil(scenario, scenario_ref, interface, channel, mode, out_dir, record_hz,
+                        progress, log_format, stop)
+
+
+def _run_hil(scenario: Scenario, scenario_ref: str, interface: str, channel: str, mode: str,
+             out_dir: Path, record_hz: float, progress: Optional[loops.ProgressFn],
+             log_format: str, stop: StopRequest) -> dict[str, Any]:
     codec = C.Codec()
     period_s = scenario.tree.firmware.control_period_s
     bus = open_bus(interface, channel)  # the recorder's connection
@@ -118,8 +138,8 @@ def run_hil(scenario: Scenario, scenario_ref: str, interface: str, channel: str,
     nodes = NodeProcesses()
     try:
         if interface == "virtual":
-            reports = _run_threads(scenario, codec, interface, channel, mode, out_dir,
-                                   record_hz, control, progress)
+            reports, status = _run_threads(scenario, codec, interface, channel, mode,
+                                           out_dir, record_hz, control, progress, stop)
         else:
             reports = _run_processes(scenario, scenario_ref, interface, channel, mode,
                                      out_dir, record_hz, control, progress, nodes)
@@ -130,26 +150,28 @@ def run_hil(scenario: Scenario, scenario_ref: str, interface: str, channel: str,
         status = f"failed: {exc}"
         reports = _read_reports(out_dir)
     finally:
-        recorder.drain_and_stop()
-        log.close()
-        bus.shutdown()
-        ctrl_bus.shutdown()
-    wall = time.perf_counter() - wall
-    plant_report = reports.get("plant", {})
-    firmware_report = reports.get("firmware", {})
-    if status == "completed" and (not plant_report or not firmware_report):
-        status = "failed"
-    node_exits = nodes.exits()
-    if node_exits:
-        processes = {role: exit["pid"] for role, exit in node_exits.items()}
-    else:
-        processes = {"plant": os.getpid(), "firmware": os.getpid()}
-    return finish(scenario, out_dir, mode=mode, interface=interface, channel=channel,
-                  plant_report=plant_report, firmware_report=firmware_report,
-                  bus_frames={"logged": log.frames, "harness_sent": harness_sent,
-                              "log_file": log.path.name},
-                  wall_s=wall, processes=processes, status=status,
-                  node_exits=node_exits or None)
+        with no_interrupts():
+            recorder.drain_and_stop()
+            log.close()
+            bus.shutdown()
+            ctrl_bus.shutdown()
+    with no_interrupts():
+        wall = time.perf_counter() - wall
+        plant_report = reports.get("plant", {})
+        firmware_report = reports.get("firmware", {})
+        if status == "completed" and (not plant_report or not firmware_report):
+            status = "failed"
+        node_exits = nodes.exits()
+        if node_exits:
+            processes = {role: exit["pid"] for role, exit in node_exits.items()}
+        else:
+            processes = {"plant": os.getpid(), "firmware": os.getpid()}
+        return finish(scenario, out_dir, mode=mode, interface=interface, channel=channel,
+                      plant_report=plant_report, firmware_report=firmware_report,
+                      bus_frames={"logged": log.frames, "harness_sent": harness_sent,
+                                  "log_file": log.path.name},
+                      wall_s=wall, processes=processes, status=status,
+                      node_exits=node_exits or None)
 
 
 def _read_reports(out_dir: Path) -> dict[str, Any]:
@@ -196,11 +218,21 @@ def _run_processes(scenario: Scenario, ref: str, interface: str, channel: str, m
     return _read_reports(out_dir)
 
 
+#: Seconds the plant thread gets to end its loop after a stop request (it looks at least
+#: every ``loops.WAIT_SLICE_S``) before the harness writes what it has without it.
+THREAD_STOP_GRACE_S = 10.0
+
+
 def _run_threads(scenario: Scenario, codec: C.Codec, interface: str, channel: str, mode: str,
                  out_dir: Path, record_hz: float, control: Callable[[int], None],
-                 progress: Optional[loops.ProgressFn]) -> dict[str, Any]:
+                 progress: Optional[loops.ProgressFn],
+                 stop: StopRequest) -> tuple[dict[str, Any], str]:
+    """Both nodes as threads of this process; their reports (written as a node process
+    writes its own, also when a node failed or a signal asked to stop) and the run's status.
+    RuntimeError, once the reports are written, if a node failed."""
     plant, firmware, recorder = make_nodes(scenario, codec, out_dir, record_hz)
-    errors: list[BaseException] = []
+    stop.tell(plant, firmware)
+    errors: dict[str, BaseException] = {}
     misses = {"plant": 0, "firmware": 0}
     plant_bus = open_bus(interface, channel)
     fw_bus = open_bus(interface, channel)
@@ -212,7 +244,7 @@ def _run_threads(scenario: Scenario, codec: C.Codec, interface: str, channel: st
             else:
                 misses["firmware"] = loops.firmware_realtime(fw_bus, firmware)
         except BaseException as exc:  # reported by the harness
-            errors.append(exc)
+            errors["firmware"] = exc
 
     def plant_main() -> None:
         try:
@@ -222,28 +254,42 @@ def _run_threads(scenario: Scenario, codec: C.Codec, interface: str, channel: st
             else:
                 misses["plant"] = loops.plant_realtime(plant_bus, plant, progress=progress)
         except BaseException as exc:
-            errors.append(exc)
+            errors["plant"] = exc
 
-    threads = [threading.Thread(target=fw_main, daemon=True),
-               threading.Thread(target=plant_main, daemon=True)]
-    for t in threads:
-        t.start()
-    time.sleep(0.05)
-    control(C.CMD_START)
-    threads[1].join()
-    control(C.CMD_STOP)
-    threads[0].join(timeout=10.0)
-    if recorder is not None:
-        recorder.close()
-    plant_bus.shutdown()
-    fw_bus.shutdown()
+    threads = {"firmware": threading.Thread(target=fw_main, daemon=True, name="firmware"),
+               "plant": threading.Thread(target=plant_main, daemon=True, name="plant")}
+    try:
+        for t in threads.values():
+            t.start()
+        time.sleep(0.05)
+        control(C.CMD_START)
+        while threads["plant"].is_alive():
+            threads["plant"].join(timeout=loops.WAIT_SLICE_S)
+            if stop.first_at is not None and threads["plant"].is_alive() \
+                    and time.monotonic() - stop.first_at > THREAD_STOP_GRACE_S:
+                errors.setdefault("plant", RuntimeError(
+                    f"the plant did not stop within {THREAD_STOP_GRACE_S:g} s of a signal"))
+                break
+        control(C.CMD_STOP)
+        threads["firmware"].join(timeout=10.0)
+    finally:  # (run_hil takes signals as a stop request meanwhile: nothing cuts this short)
+        if recorder is not None:
+            recorder.close()
+        plant_bus.shutdown()
+        fw_bus.shutdown()
+    interrupted = bool(stop) and not plant.done
+    reports = {}
+    for role, node in (("plant", plant), ("firmware", firmware)):
+        error = errors.get(role)
+        status = (f"failed: {error}" if error is not None
+                  else "interrupted" if interrupted else "completed")
+        reports[role] = {**node.report(), "deadline_misses": misses[role], "status": status,
+                         "pid": os.getpid()}
+        write_json(out_dir / f"{role}.json", reports[role])
     if errors:
-        raise RuntimeError(f"node failed: {errors[0]}")
-    reports = {"plant": {**plant.report(), "deadline_misses": misses["plant"]},
-               "firmware": {**firmware.report(), "deadline_misses": misses["firmware"]}}
-    for role, report in reports.items():
-        (out_dir / f"{role}.json").write_text(json.dumps(report, indent=2))
-    return reports
+        role, error = next(iter(errors.items()))
+        raise RuntimeError(f"{role} node failed: {error}")
+    return reports, "interrupted" if interrupted else "completed"
 
 
 def finish(scenario: Scenario, out_dir: Path, *, mode: str, interface: str, channel: str,

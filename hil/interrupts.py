@@ -1,5 +1,6 @@
 """How commands stop: SIGTERM as Ctrl-C, wrap-ups a second signal cannot cut short, and
-signals as a stop request for loops that must never be cut into.
+signals as a stop request for loops that must never be cut into (``StopRequest`` passes one
+on to the nodes of this process).
 
 All only act in the main thread (a signal handler can only be set there); elsewhere they do
 nothing.
@@ -10,7 +11,8 @@ from __future__ import annotations
 import contextlib
 import signal
 import threading
-from typing import Any, Callable, Iterator
+import time
+from typing import Any, Callable, Iterator, Optional
 
 
 def _main_thread() -> bool:
@@ -71,3 +73,31 @@ def signals_request_stop(request: Callable[[str], None]) -> Iterator[None]:
     finally:
         for sig, old in previous.items():
             signal.signal(sig, old)
+
+
+class StopRequest:
+    """The ``request`` for ``signals_request_stop`` where the nodes run in this process (SIL,
+    the ``virtual`` interface): each signal sets the ``stop_requested`` flag of every node it
+    was told about, so their loops end between two steps and the caller still writes their
+    reports. A node told after a request is stopped at once. True once a signal asked."""
+
+    def __init__(self) -> None:
+        self.signals: list[str] = []
+        self.first_at: Optional[float] = None  # time.monotonic() of the first request
+        self._nodes: list[Any] = []
+
+    def __call__(self, signal_name: str) -> None:
+        self.signals.append(signal_name)
+        if self.first_at is None:
+            self.first_at = time.monotonic()
+        for node in self._nodes:
+            node.stop_requested = True
+
+    def tell(self, *nodes: Any) -> None:
+        self._nodes.extend(nodes)
+        for node in nodes:
+            if self.signals:
+                node.stop_requested = True
+
+    def __bool__(self) -> bool:
+        return bool(self.signals)

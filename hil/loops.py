@@ -29,9 +29,11 @@ def run_sil(plant: PlantNode, firmware: FirmwareNode,
     """The closed loop in one process, frames encoded and decoded exactly as on the bus.
 
     ``on_step(plant)`` is called after every control period, for measurements at full rate.
+    It ends early, between two periods, once ``plant.stop_requested`` is set (a signal, via
+    ``interrupts.StopRequest``).
     """
     every = max(1, plant.steps_total // 200)
-    while not plant.done:
+    while not plant.done and not plant.stop_requested:
         for frame_id, data in plant.frames():
             firmware.receive(frame_id, data)
         for frame_id, data in firmware.step():

@@ -61,6 +61,32 @@ def test_an_interrupted_two_process_run_keeps_what_it_recorded(tmp_path, sig, ct
         assert report["status"] == "interrupted" and gone(report["pid"])
 
 
+@pytest.mark.parametrize("command, sig", [(("run", "--interface", "virtual"), signal.SIGINT),
+                                          (("run", "--interface", "virtual"), signal.SIGTERM),
+                                          (("sil",), signal.SIGTERM)],
+                         ids=["virtual-ctrl-c", "virtual-sigterm", "sil-sigterm"])
+def test_an_interrupted_in_process_run_sums_up_the_part_ridden(tmp_path, command, sig):
+    """Both nodes in the harness's process: the signal stops their loops between two steps,
+    and their reports and the summary carry what the plant rode until then."""
+    out = tmp_path / "run"
+    proc = start(*command, "--duration", "120", "--out", str(out), "--no-progress")
+    wait_for(out / "signals.csv", 60_000, proc)  # a few seconds into the ride
+    proc.send_signal(sig)
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == 1, err
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["status"] == "interrupted"
+    assert 0 < summary["duration_s"] < 120 and summary["distance_m"] > 0
+    assert summary["energy_battery_out_wh"] > 0 and summary["frames_sent"] > 1000
+    last = (out / "signals.csv").read_text().splitlines()[-1].split(",")
+    assert abs(float(last[0]) - summary["duration_s"]) < 0.05  # the summary is of the rows
+    if command[0] == "run":
+        assert summary["frames_logged"] > 1000
+        for role in ("plant", "firmware"):
+            report = json.loads((out / f"{role}.json").read_text())
+            assert report["status"] == "interrupted" and report["steps"] > 0
+
+
 def test_an_interrupted_replay_keeps_its_rows_and_says_so(tmp_path):
     ride = tmp_path / "ride"
     subprocess.run([sys.executable, "-m", "hil", "run", "--interface", "virtual", "--duration",
