@@ -146,6 +146,19 @@ def _duplicates(db: cantools.database.can.Database, blocks: list[Optional[_Block
     return found
 
 
+def _line_named(blocks: list[_Block], text: str) -> int:
+    """The line of the first signal, else message, that ``text`` names (0 if none): where a
+    cantools error such as 'The signal X does not fit in message Y.' points."""
+    words = set(re.findall(r"\w+", text))
+    for block in blocks:
+        if block.name in words:
+            for name, at in block.signals.items():
+                if name in words and at:
+                    return at[0]
+            return block.line
+    return 0
+
+
 def _signal_line(block: Optional[_Block], name: str, default: int) -> int:
     at = block.signals.get(name) if block else None
     return at[0] if at else default
@@ -155,8 +168,9 @@ def check(path: Path) -> CheckResult:
     """All problems found in the file (empty when clean), each ``FILE:LINE: text`` or
     ``FILE: text``, and the load table.
 
-    Raises UserError when the file is missing, does not parse, or fails cantools' strict load
-    for a reason other than a name written twice (which is a problem of the list)."""
+    Raises UserError when the file is missing or does not parse at all; what cantools' strict
+    load refuses in a file that parses (a signal that does not fit its frame) is a problem of
+    the list, at the line of what it names."""
     try:
         text = Path(path).read_text(encoding="utf-8", errors="replace")
         db = _load(path, strict=False)
@@ -194,8 +208,8 @@ def check(path: Path) -> CheckResult:
         strict_db = _load(path, strict=True)
     except Exception as exc:
         if not duplicates:  # else the duplicate is what it tripped on: reported above
-            raise UserError(f"cantools strict load failed: {str(exc).splitlines()[0]}",
-                            str(path)) from None
+            reason = str(exc).splitlines()[0]
+            problem(_line_named(lines.blocks, reason), f"cantools strict load: {reason}")
         strict_db = None
 
     nodes = {n.name for n in db.nodes}

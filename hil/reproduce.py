@@ -30,14 +30,23 @@ from .studies import PRESETS, STUDIES
 from .studies.common import Row
 
 
-def reproduce(study: str = "all", out_dir: Optional[Path] = None, progress: bool = True,
-              echo: bool = True) -> list[Row]:
+def study_name(name: str) -> str:
+    """A study by its name (``ev_speed_pi``), with a hyphen (``ev-speed-pi``) or by its
+    vehicle preset (``awd-regen``)."""
     from .errors import UserError
 
-    names = list(STUDIES) if study == "all" else [study]
-    for name in names:
-        if name not in STUDIES:
-            raise UserError(f"unknown study {name!r}: choose one of {', '.join(STUDIES)} or all")
+    by_preset = {preset: study for study, preset in PRESETS.items()}
+    found = by_preset.get(name, name.replace("-", "_"))
+    if found not in STUDIES:
+        raise UserError(f"unknown study {name!r}: choose one of {', '.join(STUDIES)} or all")
+    return found
+
+
+def reproduce(study: str = "all", out_dir: Optional[Path] = None, progress: bool = True,
+              echo: bool = True) -> list[Row]:
+    """Run the studies; each one's table is printed and reproduce.json/csv rewritten as it
+    finishes, so a stop (Ctrl-C) keeps the studies done."""
+    names = list(STUDIES) if study == "all" else [study_name(study)]
     if out_dir is None:
         out_dir = Path("runs") / f"reproduce-{time.strftime('%Y%m%d-%H%M%S')}"
     bar = None
@@ -45,34 +54,58 @@ def reproduce(study: str = "all", out_dir: Optional[Path] = None, progress: bool
         from tqdm import tqdm
 
         bar = tqdm(total=len(names), unit="study", desc="reproducing", disable=None)
+    say = bar.write if bar is not None else print
     out_dir.mkdir(parents=True, exist_ok=True)
     rows: list[Row] = []
-    with FigureWriter(out_dir, background=len(names) > 1) as figures:
-        for name in names:
-            module = importlib.import_module(f"hil.studies.{name}")
+    done = 0
+    try:
+        with FigureWriter(out_dir, background=len(names) > 1) as figures:
+            for name in names:
+                module = importlib.import_module(f"hil.studies.{name}")
+                if bar is not None:
+                    bar.set_postfix_str(name)
+                traces: dict[str, Any] = {}
+                study_rows = module.run(
+                    None, (lambda case: bar.set_postfix_str(f"{name}: {case}"))
+                    if bar is not None else None, traces=traces)
+                rows += study_rows
+                write_tables(out_dir, rows)
+                done += 1
+                figures.submit(name, traces)
+                if echo:
+                    say(format_tables(study_rows))
+                if bar is not None:
+                    bar.update(1)
             if bar is not None:
-                bar.set_postfix_str(name)
-            traces: dict[str, Any] = {}
-            rows += module.run(None, (lambda case: bar.set_postfix_str(f"{name}: {case}"))
-                               if bar is not None else None, traces=traces)
-            figures.submit(name, traces)
-            if bar is not None:
-                bar.update(1)
+                bar.close()
+            pngs = figures.finish()
+    except KeyboardInterrupt:
         if bar is not None:
             bar.close()
-        records = [_record(r) for r in rows]
-        (out_dir / "reproduce.json").write_text(json.dumps(records, indent=2))
-        with (out_dir / "reproduce.csv").open("w", newline="") as f:
-            writer = csv.DictWriter(f, fieldnames=list(records[0]))
-            writer.writeheader()
-            writer.writerows(records)
         if echo:
-            print(format_tables(rows))
-        pngs = figures.finish()
+            kept = (f"; {summary_line(rows)}, kept in {out_dir}/: reproduce.json, reproduce.csv"
+                    if rows else "")
+            print(f"\ninterrupted after {done} of {len(names)} studies{kept}")
+        raise
     if echo:
         print(f"\n{summary_line(rows)}; written to {out_dir}/: reproduce.json, reproduce.csv"
               + "".join(f", {p.name}" for p in pngs))
     return rows
+
+
+def write_tables(out_dir: Path, rows: list[Row]) -> None:
+    """reproduce.json and reproduce.csv of ``rows``, each replaced whole (written beside under
+    a temporary name, then renamed), so a stop never leaves half a file."""
+    records = [_record(r) for r in rows]
+    json_tmp = out_dir / ".reproduce.json.tmp"
+    json_tmp.write_text(json.dumps(records, indent=2))
+    csv_tmp = out_dir / ".reproduce.csv.tmp"
+    with csv_tmp.open("w", newline="") as f:
+        writer = csv.DictWriter(f, fieldnames=list(records[0]))
+        writer.writeheader()
+        writer.writerows(records)
+    json_tmp.replace(out_dir / "reproduce.json")
+    csv_tmp.replace(out_dir / "reproduce.csv")
 
 
 class FigureWriter:
@@ -184,7 +217,8 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
                     "per study (<study>.png: its curves, the published figures marked). Exit 1 "
                     "when a figure is out of tolerance (3 % for each figure a study publishes; "
                     "energy balance <= 0.1 %).")
-    p.add_argument("study", nargs="?", default="all", help=f"{', '.join(STUDIES)} or all (default)")
+    p.add_argument("study", nargs="?", default="all",
+                   help=f"{', '.join(STUDIES)} (or its vehicle preset's name) or all (default)")
     p.add_argument("--out", type=Path, default=None, metavar="DIR",
                    help="output folder (default: runs/reproduce-<timestamp>/)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
@@ -192,5 +226,8 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
 
 
 def main(args: argparse.Namespace) -> int:
-    rows = reproduce(args.study, args.out, progress=not args.no_progress)
+    from .outdir import choose_out_dir
+
+    study = args.study if args.study == "all" else study_name(args.study)
+    rows = reproduce(study, choose_out_dir(args.out, "reproduce"), progress=not args.no_progress)
     return 0 if all(r.ok for r in rows) else 1

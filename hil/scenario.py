@@ -406,6 +406,12 @@ def load_scenario(ref: str, overrides: tuple[str, ...] = (), duration_s: Optiona
             raise UserError(f"--duration {duration_s!r}: duration must be a positive number "
                             "of seconds")
         length = duration_s
+        if length > natural:
+            after = ("the rider releases both levers" if phases else
+                     "the profile holds its last speed and grade")
+            fitted = "; ".join(x for x in (fitted, (
+                f"--duration {length:g} s is longer than the scenario's {natural:g} s: "
+                f"after its end {after}")) if x)
     if not isinstance(length, (int, float)) or isinstance(length, bool) or \
             not 0 < length < math.inf:
         raise UserError("duration must be a positive number of seconds",

@@ -22,7 +22,7 @@ from typing import Any, Callable, Optional
 
 from hil.report import steady_tracking_errors
 
-from .common import BALANCE_TOL_PCT, Row, add_published, add_trace, check, tree_for
+from .common import BALANCE_TOL_PCT, Row, add_published, add_trace, check, ride_sil, tree_for
 
 STUDY = "bench"
 RIDE = "m365-target-speed"
@@ -75,13 +75,12 @@ def _ride() -> tuple[Any, dict[str, Any], Callable[[str], list[float]]]:
     import tempfile
     from pathlib import Path
 
-    from hil.harness import run_sil
     from hil.report import read_columns
     from hil.scenario import load_scenario
 
     scenario = load_scenario(RIDE)
     with tempfile.TemporaryDirectory(prefix="regen-hil-bench-") as tmp:
-        summary = run_sil(scenario, Path(tmp), record_hz=RECORD_HZ)
+        summary = ride_sil(scenario, Path(tmp), RECORD_HZ)
         col = read_columns(Path(tmp) / "signals.csv")
     assert col is not None
     return scenario, summary, col

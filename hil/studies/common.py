@@ -55,6 +55,18 @@ def balance_row(study: str, case: str, ledger: Ledger) -> Row:
                "friction brake, rolling, aero, tyre slip)")
 
 
+def ride_sil(scenario: Any, out_dir: Any, record_hz: float) -> dict[str, Any]:
+    """``hil.harness.run_sil`` for a study's row: run_sil takes Ctrl-C as the end of the ride
+    (its files kept, status "interrupted"); a study stops there instead of judging half a
+    ride, so ``reproduce`` stops too."""
+    from hil.harness import run_sil
+
+    summary = run_sil(scenario, out_dir, record_hz=record_hz)
+    if summary["status"] == "interrupted":
+        raise KeyboardInterrupt
+    return summary
+
+
 def tree_for(preset: str, tree=None):  # type: ignore[no-untyped-def]
     if tree is not None:
         return tree

@@ -30,7 +30,7 @@ from plant.battery import ConstantVoltageBattery
 from plant.rider import Phase
 
 from .common import (BALANCE_TOL_PCT, Ledger, Row, add_published, add_trace, balance_row, check,
-                     columns, tree_for)
+                     columns, ride_sil, tree_for)
 
 STUDY = "gokart"
 PRESET = "gokart-regen"
@@ -141,7 +141,6 @@ def can_path_ride(tree: Any, throttle: float, duration_s: float = 100.0,
     firmware over encoded frames) on the go-kart tree, CAN_ARM_S at zero throttle, then
     ``throttle`` for ``duration_s``. A ``trace`` list receives the recorded (t, v, soc) once a
     second, t from the start of the ride."""
-    from hil.harness import run_sil
     from hil.report import read_columns
     from hil.scenario import Scenario
 
@@ -153,7 +152,7 @@ def can_path_ride(tree: Any, throttle: float, duration_s: float = 100.0,
     scenario = Scenario(f"gokart-throttle-{throttle * 100:.0f}", "built-in:hil.studies.gokart",
                         PRESET, 1, tree, None, phases, end_s + period_s, ())
     with tempfile.TemporaryDirectory(prefix="gokart-can-") as tmp:
-        summary = run_sil(scenario, Path(tmp), record_hz=1.0)
+        summary = ride_sil(scenario, Path(tmp), 1.0)
         col = read_columns(Path(tmp) / "signals.csv")
     t_s, speed, soc = (col("t_s"), col("speed_mps"), col("soc_pct")) if col else ([], [], [])
     at_end = [k for k, t in enumerate(t_s) if abs(t - end_s) < 0.5 * period_s]

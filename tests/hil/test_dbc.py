@@ -265,3 +265,32 @@ def test_check_says_a_dbc_without_messages_has_none(tmp_path):
     empty = tmp_path / "empty.dbc"
     empty.write_text(text[:text.index("BO_ ")])
     assert f"{empty}: no messages" in check(empty).problems
+
+
+def test_dbc_path_prints_the_installed_dbc_from_any_folder(tmp_path):
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    done = subprocess.run([sys.executable, "-m", "hil", "dbc", "path"], capture_output=True,
+                          text=True, timeout=60, cwd=tmp_path)
+    assert done.returncode == 0, done.stderr
+    path = Path(done.stdout.strip())
+    assert path.is_absolute() and path == Path(C.DBC_PATH).resolve()
+    assert cantools.database.load_file(str(path)).get_message_by_name("ESC_CMD")
+
+
+def test_what_the_strict_load_refuses_is_a_problem_at_the_line_it_names(tmp_path):
+    """A frame too short for its signals parses, but cantools' strict load refuses it: the
+    check lists it at the signal's line, exit 1, as any other problem."""
+    from pathlib import Path
+
+    text = Path(C.DBC_PATH).read_text()
+    assert "BO_ 256 ESC_CMD: 6 FW" in text
+    bad = tmp_path / "short.dbc"
+    bad.write_text(text.replace("BO_ 256 ESC_CMD: 6 FW", "BO_ 256 ESC_CMD: 1 FW"))
+    result = check(bad)
+    strict = [p for p in result.problems if "cantools strict load" in p]
+    assert len(strict) == 1 and "does not fit in message ESC_CMD" in strict[0]
+    number = int(strict[0].split(":")[1])
+    assert bad.read_text().splitlines()[number - 1].lstrip().startswith("SG_ ESC_CMD")

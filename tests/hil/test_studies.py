@@ -119,3 +119,36 @@ def test_bench_ride_beats_the_published_tracking_error_and_ends_regen_near_1_mps
     assert ends.ok and ends.derived
     assert rows["energy_balance_error_pct"].ok
     assert 0.0 < rows["energy recovered / energy drawn from the battery"].simulated < 100.0
+
+
+def test_a_study_answers_to_its_name_with_a_hyphen_and_to_its_preset():
+    from hil.errors import UserError
+    from hil.reproduce import study_name
+
+    assert study_name("ev-speed-pi") == study_name("ev_speed_pi") == "ev_speed_pi"
+    assert study_name("awd-regen") == "awd" and study_name("m365-bench") == "bench"
+    with pytest.raises(UserError, match="unknown study 'm365'"):
+        study_name("m365")
+
+
+def test_an_interrupted_reproduce_keeps_the_studies_done(tmp_path, monkeypatch, capsys):
+    """Ctrl-C in the second study: the first one's rows are in reproduce.json and .csv."""
+    from hil.studies.common import Row
+
+    first = [Row("bench", "case", "q", 1.0, 1.0, "-", 0.03),
+             Row("bench", "case", "r", 2.0, 3.0, "-", 0.03)]
+
+    def interrupted(*args, **kwargs):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(bench, "run", lambda *a, **k: list(first))
+    monkeypatch.setattr(gokart, "run", interrupted)
+    with pytest.raises(KeyboardInterrupt):
+        reproduce("all", tmp_path, progress=False, echo=True)
+    data = json.loads((tmp_path / "reproduce.json").read_text())
+    assert [(r["quantity"], r["ok"]) for r in data] == [("q", True), ("r", False)]
+    assert len((tmp_path / "reproduce.csv").read_text().splitlines()) == 3
+    assert not list(tmp_path.glob(".*.tmp"))
+    out = capsys.readouterr().out
+    assert "== bench (m365-bench) ==" in out  # its table was printed as it finished
+    assert "interrupted after 1 of 5 studies; 2 rows, 1 out of tolerance" in out
