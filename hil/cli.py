@@ -452,7 +452,7 @@ def cmd_replay(args: argparse.Namespace) -> int:
     beside = recording.parent / "summary.json"
     if ref is None and beside.is_file():
         try:
-            recorded = json.loads(beside.read_text())
+            recorded = json.loads(beside.read_text(encoding="utf-8-sig"))
             ref = str(recorded.get("scenario_ref") or recorded["scenario"])
             overrides = [str(x) for x in recorded.get("overrides", [])] + overrides
         except (ValueError, KeyError, TypeError, AttributeError) as exc:
@@ -485,7 +485,7 @@ def cmd_replay(args: argparse.Namespace) -> int:
         raise UserError("--external-firmware, --mode and --channel need --interface (the bus "
                         "to replay on)")
     out = _out_dir(args.out, f"replay-{recording.stem}")
-    created = not out.exists()
+    created = [d for d in (out, *out.parents) if not d.exists()]  # runs/ too, where it was new
     out.mkdir(parents=True, exist_ok=True)
     bus = None
     if args.interface is not None:
@@ -511,9 +511,15 @@ def cmd_replay(args: argparse.Namespace) -> int:
     except UserError:
         import shutil
 
-        # A bad recording leaves no partial output (an empty --out given in advance stays).
+        # A bad recording leaves no partial output (an empty --out given in advance stays),
+        # nor the folders made for it (runs/ where this made it; one since filled stays).
         if created:
             shutil.rmtree(out, ignore_errors=True)
+            for folder in created[1:]:
+                try:
+                    folder.rmdir()
+                except OSError:
+                    break
         else:
             for item in out.iterdir():
                 shutil.rmtree(item) if item.is_dir() else item.unlink()

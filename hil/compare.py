@@ -9,11 +9,11 @@ signals it has. Both folders are read and checked before anything is written.
 
 from __future__ import annotations
 
-import csv
 import json
 import math
+import re
 from pathlib import Path
-from typing import Any, NamedTuple, Optional
+from typing import Any, Callable, NamedTuple, Optional
 
 from .errors import UserError, line_of
 from .recorder import write_json
@@ -53,6 +53,28 @@ class Ride(NamedTuple):
     summary: dict[str, Any]
     signals: Optional[Path]  # None when the folder has no signals.csv
     columns: tuple[str, ...]
+    col: Optional[Callable[[str], list[float]]] = None  # signals.csv's columns, read and checked
+
+
+class _Duplicate(Exception):
+    pass
+
+
+def _no_duplicates(pairs: list[tuple[str, Any]]) -> dict[str, Any]:
+    """json.loads' object hook: a key given twice is an error (json keeps the last)."""
+    out: dict[str, Any] = {}
+    for key, value in pairs:
+        if key in out:
+            raise _Duplicate(key)
+        out[key] = value
+    return out
+
+
+def _duplicate_where(path: Path, text: str, key: str) -> str:
+    """``path:line`` of a key's second occurrence, where the text has it exactly twice."""
+    lines = [n for n, line in enumerate(text.split("\n"), start=1)
+             for _ in re.finditer(r'"%s"\s*:' % re.escape(key), line)]
+    return f"{path}:{lines[1]}" if len(lines) == 2 else str(path)
 
 
 def read_ride(folder: Path) -> Ride:
@@ -63,10 +85,14 @@ def read_ride(folder: Path) -> Ride:
     if not path.is_file():
         raise UserError("no summary.json in it: not a run folder", str(folder))
     try:
-        text = path.read_text(encoding="utf-8")
-        summary = json.loads(text)
+        text = path.read_text(encoding="utf-8-sig")  # a UTF-8 byte-order mark is dropped
+        summary = json.loads(text, object_pairs_hook=_no_duplicates)
     except json.JSONDecodeError as exc:
         raise UserError(f"not valid JSON: {exc.msg}", f"{path}:{exc.lineno}") from None
+    except _Duplicate as exc:
+        key = str(exc.args[0])
+        raise UserError(f"field {key}: the key is given twice", _duplicate_where(path, text, key)
+                        ) from None
     except (OSError, UnicodeDecodeError) as exc:
         raise UserError(f"cannot read: {exc}", str(path)) from None
     if not isinstance(summary, dict):
@@ -81,21 +107,27 @@ def read_ride(folder: Path) -> Ride:
         if value is not None and (isinstance(value, bool) or not isinstance(value, (int, float))):
             raise UserError(f"field {key}: {value!r} is not a number",
                             f"{path}:{line_of(text, key) or 1}")
-    signals: Optional[Path] = folder / "signals.csv"
+        if isinstance(value, float) and not math.isfinite(value):
+            summary[key] = None  # NaN or Infinity: no figure (compare.json must be JSON)
+    signals: Optional[Path] = None  # None: no signals.csv, or one stopped before its header
     columns: tuple[str, ...] = ()
-    if signals.is_file():
+    col = None
+    if (folder / "signals.csv").is_file():
+        from .report import read_table
+
+        csv_path = folder / "signals.csv"
         try:
-            with signals.open(newline="", encoding="utf-8") as f:
-                columns = tuple(next(csv.reader(f), []))
-        except (OSError, UnicodeDecodeError, csv.Error) as exc:
-            raise UserError(f"cannot read: {exc}", f"{signals}:1") from None
-        if not columns:  # a run stopped before its header: figures only, no plot
-            signals = None
-        elif "t_s" not in columns:
-            raise UserError("no t_s column in the header", f"{signals}:1")
-    else:
-        signals = None
-    return Ride(folder, summary, signals, columns)
+            columns, col = read_table(csv_path)
+        except OSError as exc:
+            raise UserError(f"cannot read: {exc}", str(csv_path)) from None
+        if columns and "t_s" not in columns:
+            raise UserError("no t_s column in the header", f"{csv_path}:1")
+        if columns:  # a run stopped before its header: figures only, no plot
+            signals = csv_path
+        if col is not None:
+            for name in ("t_s", *(p[0] for p in PANELS if p[0] in columns)):
+                col(name)  # every cell plotted is a number, checked before anything is written
+    return Ride(folder, summary, signals, columns, col)
 
 
 def _describe(ride: Ride) -> str:
@@ -152,7 +184,7 @@ def write_plot(a: Ride, b: Ride, panels: list[tuple[str, str, float]], png: Path
                              constrained_layout=True, squeeze=False)
     for ride, label, style in ((a, "A", "-"), (b, "B", "--")):
         assert ride.signals is not None
-        col = read_columns(ride.signals)
+        col = ride.col or read_columns(ride.signals)
         if col is None:
             continue
         t = col("t_s")

@@ -17,8 +17,9 @@ from __future__ import annotations
 
 import csv
 import math
+import re
 from pathlib import Path
-from typing import Any, Iterator, NamedTuple, Optional
+from typing import Any, Callable, Iterator, NamedTuple, Optional
 
 import can
 
@@ -30,6 +31,8 @@ from .errors import UserError
 from .nodes import Frame, send_every
 
 LOG_SUFFIXES = (".log", ".asc", ".blf")
+#: A BLF header's size: python-can's writer leaves it as the file size until it closes the file.
+BLF_HEADER_SIZE = 144
 
 #: Bench CSV inputs: (what, counts column, physical column). Each input needs one of the two;
 #: counts win where both are present.
@@ -45,6 +48,9 @@ BENCH_INPUTS = (
 #: Optional bench CSV columns: recorded commands to compare with, and SPEED_TARGET frames.
 BENCH_COMMANDS = ("motor_current_cmd_a", "supercap_switch", "supercap_current_cmd_a")
 BENCH_TARGET = "speed_target_mps"
+#: The longest step between two bench CSV rows: the replay holds a row until the next, so a
+#: longer one is a gap in the log or a clock in other units (milliseconds: 0, 20, 40, ...).
+BENCH_MAX_GAP_S = 10.0
 #: (low, high, whole number) for the columns with a hardware range: the ADS1015's single-ended
 #: codes, the ESP32's 12-bit ADC, the 16-bit Hall timer, lever travel and the switch state.
 BENCH_RANGES = {
@@ -73,7 +79,11 @@ class Step(NamedTuple):
 
 def read_bus_log(path: Path, codec: C.Codec, with_inputs: bool = True) -> Iterator[Step]:
     """A bus log's control periods: the plant-side frames up to each SENSOR_ADC and the first
-    recorded ESC_CMD after it (``with_inputs=False``: only the periods, for counting)."""
+    recorded ESC_CMD after it (``with_inputs=False``: only the periods, for counting).
+
+    Every frame is checked: a finite timestamp, never before the previous frame of its id, whole
+    bytes of data (candump), as many as its DLC says (ASC); and the log must be whole: a text
+    log's last line ended, an ASC's trigger block closed, a BLF as long as its header says."""
     inputs: list[Frame] = []
     pending: Optional[tuple[float, list[Frame]]] = None
     t0: Optional[float] = None
@@ -83,16 +93,34 @@ def read_bus_log(path: Path, codec: C.Codec, with_inputs: bool = True) -> Iterat
     adc_id, cmd_id, ctrl_id = (codec.ids[C.SENSOR_ADC], codec.ids[C.ESC_CMD],
                                codec.ids[C.HIL_CTRL])
     length = {codec.ids[name]: m.length for name, m in codec.messages.items()}
-    try:
-        reader = can.LogReader(str(path))
-    except Exception as exc:  # python-can raises its own types per format
-        raise UserError(f"not a readable bus log ({exc})", str(path)) from None
+    reader, lines = _open_log(path)
+    is_asc = path.suffix.lower() == ".asc"
+    last_stamp: dict[tuple[int, bool], float] = {}
+
+    def where() -> str:
+        return f"{path}:{lines.number}" if lines is not None else f"{path}: frame {n}"
+
     try:
         for n, msg in enumerate(reader, start=1):
+            stamp = msg.timestamp
+            if not math.isfinite(stamp):
+                raise UserError(f"field timestamp: {stamp!r} is not a finite number of seconds",
+                                where())
             if msg.is_error_frame or msg.is_remote_frame:
                 continue
+            key = (msg.arbitration_id, msg.is_extended_id)
+            before = last_stamp.get(key)
+            if before is not None and stamp < before:
+                # Per id: frames of different senders may interleave a few ms out of order in
+                # a real-time capture (each stamped by its sender), one sender's never.
+                raise UserError(f"field timestamp: {stamp:.6f} goes backwards (the previous "
+                                f"frame {msg.arbitration_id:03X} is at {before:.6f})", where())
+            last_stamp[key] = stamp
+            if is_asc and not msg.is_fd and len(msg.data) < min(msg.dlc, 8):
+                raise UserError(f"field data: {len(msg.data)} bytes, its DLC says {msg.dlc} "
+                                "(the line is cut short)", where())
             frame = (msg.arbitration_id, bytes(msg.data))
-            t0 = msg.timestamp if t0 is None else t0
+            t0 = stamp if t0 is None else t0
             well_formed = len(frame[1]) == length.get(frame[0], -1)
             if msg.arbitration_id == cmd_id:
                 if pending is not None and well_formed:  # a malformed one answers nothing
@@ -111,17 +139,147 @@ def read_bus_log(path: Path, codec: C.Codec, with_inputs: bool = True) -> Iterat
                 # on the bus) but triggers no step: the firmware would not answer it.
                 if pending is not None:  # the previous step had no recorded answer
                     yield Step(pending[0], pending[1], None)
-                pending = (msg.timestamp - t0, inputs)
+                pending = (stamp - t0, inputs)
                 inputs = []
     except UserError:
         raise
     except Exception as exc:  # a line or block python-can cannot parse
+        if lines is None:
+            n += 1  # the frame after the last one read
         raise UserError(f"not a readable bus log ({type(exc).__name__}: {exc})",
-                        _where(path, n + 1)) from None
+                        where()) from None
     finally:
         reader.stop()
     if pending is not None:
         yield Step(pending[0], pending[1], None)
+
+
+#: A candump -L line: (seconds) interface id#data, python-can's R/T after it; CAN FD's data
+#: after ``##`` and a flags digit, a remote frame's as ``R`` and an optional DLC.
+CANDUMP_LINE = re.compile(r"\((?P<stamp>[^()\s]*)\)\s+\S+\s+(?P<id>[0-9A-Fa-f]{1,8})#"
+                          r"(?P<fd>#[0-9A-Fa-f])?(?P<data>\S*)(?:\s+[RrTt])?")
+HEX_BYTES = re.compile(r"(?:[0-9A-Fa-f]{2})*")
+
+
+class _Lines:
+    """A text log's lines for python-can's readers (they take any iterable of lines), counted:
+    ``number`` is the line handed out last, so a reader's frame or failure has its line.
+    Read as UTF-8 (a byte-order mark dropped; a stray byte in a comment does not matter, one in
+    a frame fails that frame's check). Each line is checked by ``check``; a last line with no
+    end of line, or an ASC trigger block never closed, is a log cut short."""
+
+    def __init__(self, path: Path, check: Callable[[str, str], None]) -> None:
+        self.path = path
+        self.check = check
+        self.file = path.open(encoding="utf-8-sig", errors="replace", newline=None)
+        self.number = 0
+        self.block_open = False  # ASC: inside Begin Triggerblock ... End TriggerBlock
+
+    def __iter__(self) -> "_Lines":
+        return self
+
+    def __next__(self) -> str:
+        line = self.file.readline()
+        where = f"{self.path}:{self.number}"
+        if not line:
+            if self.block_open:
+                raise UserError("the log ends here inside its trigger block (no End "
+                                "TriggerBlock): it was cut short (truncated)", where)
+            raise StopIteration
+        self.number += 1
+        where = f"{self.path}:{self.number}"
+        text = line.strip()
+        lowered = text.lower()
+        if re.match(r"begin\s+triggerblock\b", lowered):
+            self.block_open = True
+        elif re.match(r"end\s+triggerblock\b", lowered):
+            self.block_open = False
+        elif text and not line.endswith("\n"):
+            raise UserError("the last line has no end of line: the log was cut short here "
+                            "(truncated); if the line is whole, end it with a newline", where)
+        if text:
+            self.check(text, where)
+        return line
+
+    def close(self) -> None:
+        self.file.close()
+
+
+def _check_candump(text: str, where: str) -> None:
+    """One candump -L line, each field, with what is wrong with it (python-can's reader takes
+    ``nan`` as a time and an odd hex digit as a byte)."""
+    m = CANDUMP_LINE.fullmatch(text)
+    if m is None:
+        raise UserError(f"not a readable bus log: expected a candump -L line, (SECONDS) IFACE "
+                        f"ID#HEXDATA, got {text[:60]!r}", where)
+    try:
+        stamp = float(m["stamp"])
+    except ValueError:
+        stamp = math.nan
+    if not math.isfinite(stamp):
+        raise UserError(f"field timestamp: {m['stamp']!r} is not a finite number of seconds",
+                        where)
+    data = m["data"]
+    if m["fd"] is None and data[:1] in ("R", "r"):
+        if not data[1:].isdigit() and data[1:] != "":
+            raise UserError(f"field data: {data!r} is not a remote frame's R and DLC", where)
+        return
+    if not HEX_BYTES.fullmatch(data):
+        odd = all(c in "0123456789abcdefABCDEF" for c in data)
+        raise UserError(f"field data: {data!r} " + (
+            f"has an odd number of hex digits ({len(data)}): not whole bytes" if odd
+            else "is not hex bytes"), where)
+    most = 64 if m["fd"] else 8
+    if len(data) // 2 > most:
+        raise UserError(f"field data: {len(data) // 2} bytes, more than a CAN"
+                        f"{' FD' if m['fd'] else ''} frame holds ({most})", where)
+
+
+def _no_check(text: str, where: str) -> None:
+    return None
+
+
+def _open_log(path: Path) -> tuple[Any, Optional[_Lines]]:
+    """python-can's reader for the log and, for a text log, its counted lines. A BLF must be
+    as long as its header says: python-can's reader stops quietly where the file does."""
+    suffix = path.suffix.lower()
+    _refuse_utf16(path)
+    try:
+        if suffix == ".blf":
+            reader = can.BLFReader(str(path))
+            size, declared = path.stat().st_size, reader.file_size
+            if declared <= BLF_HEADER_SIZE < size:
+                reader.stop()
+                raise UserError("truncated: its header was never completed (the writer did not "
+                                "close the file)", str(path))
+            if size < declared:
+                reader.stop()
+                raise UserError(f"truncated: {size} bytes of the {declared} its header gives",
+                                str(path))
+            return reader, None
+        lines = _Lines(path, _check_candump if suffix == ".log" else _no_check)
+        try:
+            text_reader = can.CanutilsLogReader if suffix == ".log" else can.ASCReader
+            return text_reader(lines), lines  # type: ignore[arg-type]  # any iterable of lines
+        except BaseException:
+            lines.close()
+            raise
+    except UserError:
+        raise
+    except Exception as exc:  # python-can raises its own types per format
+        raise UserError(f"not a readable bus log ({exc})", str(path)) from None
+
+
+def _refuse_utf16(path: Path) -> None:
+    """UTF-16 text (a spreadsheet's "Unicode text") named as such, not as a bad first field."""
+    try:
+        with path.open("rb") as f:
+            start = f.read(2)
+    except OSError as exc:
+        raise UserError(f"cannot read: {exc.strerror or exc}", str(path)) from None
+    if start in (b"\xff\xfe", b"\xfe\xff"):
+        raise UserError("UTF-16 text (it starts with a UTF-16 byte-order mark): save it as "
+                        "UTF-8", str(path))
 
 
 def _is_clear_faults(codec: C.Codec, frame: Frame) -> bool:
@@ -129,22 +287,6 @@ def _is_clear_faults(codec: C.Codec, frame: Frame) -> bool:
     record = codec.decode(*frame)
     return record is None or (isinstance(record, C.HilCtrl)
                               and record.command == C.CMD_CLEAR_FAULTS)
-
-
-def _where(path: Path, frame: int) -> str:
-    """``path:line`` of the ``frame``-th frame of a candump log (one per non-blank line), else
-    ``path: after frame N-1`` (ASC and BLF count only the frames read before the fault)."""
-    if path.suffix.lower() == ".log":
-        try:
-            with path.open(encoding="utf-8", errors="replace") as f:
-                seen = 0
-                for number, line in enumerate(f, start=1):
-                    seen += bool(line.strip())
-                    if seen == frame:
-                        return f"{path}:{number}"
-        except OSError:
-            pass
-    return f"{path}: after frame {frame - 1}"
 
 
 def _recorded_cmd(codec: C.Codec, frame: Frame) -> Recorded:
@@ -238,10 +380,13 @@ def read_bench_csv(path: Path, tree: Any, codec: C.Codec,
 
 def bench_rows(path: Path, target_column: str = BENCH_TARGET) -> list[Any]:
     """[header, (line, {column: value}), ...], every field checked; raises UserError."""
+    _refuse_utf16(path)
     try:
-        with path.open(newline="", encoding="utf-8-sig") as f:
+        with path.open(newline="", encoding="utf-8-sig") as f:  # a UTF-8 byte-order mark is dropped
             lines = list(csv.reader(f))
-    except (OSError, UnicodeDecodeError) as exc:
+    except UnicodeDecodeError as exc:
+        raise UserError(f"not UTF-8 text ({exc.reason} at byte {exc.start})", str(path)) from None
+    except (OSError, csv.Error) as exc:
         raise UserError(f"cannot read: {exc}", str(path)) from None
     if not lines:
         raise UserError("empty file: expected a header line", str(path))
@@ -259,6 +404,12 @@ def bench_rows(path: Path, target_column: str = BENCH_TARGET) -> list[Any]:
     wanted = {"t_s", "hall_edges", target_column, *BENCH_COMMANDS,
               *(c for _, c, _p in BENCH_INPUTS), *(p for _, _c, p in BENCH_INPUTS)}
     keep = [(j, h) for j, h in enumerate(header) if h in wanted]
+    seen: dict[str, int] = {}
+    for j, name in keep:
+        if name in seen:
+            raise UserError(f"field {name}: the header names it twice (columns {seen[name] + 1} "
+                            f"and {j + 1})", f"{path}:1")
+        seen[name] = j
     optional_blank = {target_column, *BENCH_COMMANDS}
     table: list[Any] = [header]
     last_t = -math.inf
@@ -286,6 +437,10 @@ def bench_rows(path: Path, target_column: str = BENCH_TARGET) -> list[Any]:
             row[name] = value
         if row["t_s"] <= last_t:
             raise UserError(f"field t_s: {row['t_s']:g} does not increase", f"{path}:{n}")
+        if last_t > -math.inf and row["t_s"] - last_t > BENCH_MAX_GAP_S:
+            raise UserError(f"field t_s: {row['t_s']:g} is {row['t_s'] - last_t:g} s after the "
+                            f"row before; rows more than {BENCH_MAX_GAP_S:g} s apart are a gap "
+                            "in the log, or t_s is not in seconds", f"{path}:{n}")
         last_t = row["t_s"]
         table.append((n, row))
     if len(table) < 2:

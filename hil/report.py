@@ -3,9 +3,12 @@
 from __future__ import annotations
 
 import csv
+import io
+import math
 from pathlib import Path
 from typing import Any, Callable, Optional
 
+from .errors import UserError
 from .scenario import Scenario, scenario_ref
 
 
@@ -135,17 +138,62 @@ def format_flows(flows_wh: dict[str, float]) -> str:
 
 def read_columns(signals_csv: Path) -> Optional[Callable[[str], list[float]]]:
     """A column getter for a signals.csv (blank cells are NaN), or None when it has no whole
-    rows."""
-    with signals_csv.open(encoding="utf-8") as f:
-        # A row cut short (the last one of a run killed mid-write) is left out.
-        rows = [r for r in csv.DictReader(f) if None not in r and None not in r.values()]
-    if not rows:
-        return None
+    rows (``read_table``)."""
+    return read_table(signals_csv)[1]
+
+
+Columns = Callable[[str], list[float]]
+
+
+def read_table(signals_csv: Path) -> tuple[tuple[str, ...], Optional[Columns]]:
+    """A run's CSV (signals.csv, replay.csv): its header and a column getter (blank cells are
+    NaN; None when it has no whole rows). A last row cut short (a run killed mid-write) is left
+    out. ``UserError`` naming the file, line and column for text that is not UTF-8 (a UTF-8
+    byte-order mark is dropped), a row of the wrong length before the last, a column named
+    twice or a cell that is not a number."""
+    data = signals_csv.read_bytes()
+    try:
+        text = data.decode("utf-8-sig")
+    except UnicodeDecodeError as exc:
+        line = data.count(b"\n", 0, exc.start) + 1
+        raise UserError(f"cannot read: not UTF-8 text (byte 0x{data[exc.start]:02x})",
+                        f"{signals_csv}:{line}") from None
+    try:
+        reader = csv.reader(io.StringIO(text, newline=""))
+        header = tuple(h.strip() for h in next(reader, []))
+        rows = [(reader.line_num, cells) for cells in reader if cells]
+    except csv.Error as exc:
+        raise UserError(f"cannot read: {exc}", f"{signals_csv}:{reader.line_num}") from None
+    for number, cells in rows[:-1]:
+        if len(cells) != len(header):
+            raise UserError(f"{len(cells)} fields, the header has {len(header)}",
+                            f"{signals_csv}:{number}")
+    whole = [(n, cells) for n, cells in rows if len(cells) == len(header)]
+    if not header or not whole:
+        return header, None
+
+    read: dict[str, list[float]] = {}
 
     def col(name: str) -> list[float]:
-        return [float(r[name]) if r[name] != "" else float("nan") for r in rows]
+        if name in read:
+            return list(read[name])
+        if header.count(name) > 1:
+            raise UserError(f"field {name}: the header names it twice", f"{signals_csv}:1")
+        j = header.index(name) if name in header else None
+        if j is None:
+            raise KeyError(name)
+        values = []
+        for number, cells in whole:
+            cell = cells[j].strip()
+            try:
+                values.append(float(cell) if cell else math.nan)
+            except ValueError:
+                raise UserError(f"field {name}: {cell!r} is not a number",
+                                f"{signals_csv}:{number}") from None
+        read[name] = values
+        return list(values)
 
-    return col
+    return header, col
 
 
 def steady_tracking_errors(target_mps: list[float], speed_mps: list[float], settle_samples: int,

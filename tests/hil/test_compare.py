@@ -111,7 +111,7 @@ def test_a_signals_file_that_is_not_text_is_one_line(rides, tmp_path):
     (bad / "signals.csv").write_bytes(b"t_s,speed_mps\n\xff\xfe\x00\n")
     done = cli("compare", str(rides / "a"), str(bad), "--out", str(tmp_path / "cmp"))
     assert done.returncode == 2 and done.stderr.count("\n") == 1
-    assert f"{bad / 'signals.csv'}:1: cannot read" in done.stderr
+    assert f"{bad / 'signals.csv'}:2: cannot read: not UTF-8 text (byte 0xff)" in done.stderr
     assert not (tmp_path / "cmp").exists()
 
 
@@ -119,3 +119,52 @@ def test_a_missing_folder_is_named(tmp_path):
     done = cli("compare", str(tmp_path / "nope"), str(tmp_path / "nope2"))
     assert done.returncode == 2 and done.stderr.strip() == (
         f"regen-hil: error: no such run folder: {tmp_path / 'nope'}")
+
+
+def folder(root, name, summary_text, signals="t_s,speed_mps\n0,1\n0.01,2\n"):
+    """A small run folder, written on the spot (compare reads figures and signals, no ride)."""
+    path = root / name
+    path.mkdir()
+    (path / "summary.json").write_text(summary_text)
+    (path / "signals.csv").write_text(signals)
+    return path
+
+
+SUMMARY = '{\n  "mode": "sil",\n  "distance_m": 10.0,\n  "faults": 0\n}\n'
+
+
+@pytest.mark.parametrize("summary, signals, message", [
+    (SUMMARY, "t_s,speed_mps\n0,1\n0.01,fast\n0.02,3\n",
+     "signals.csv:3: field speed_mps: 'fast' is not a number"),
+    (SUMMARY, "t_s,speed_mps\n0,1\n0.01\n0.02,3\n", "signals.csv:3: 1 fields, the header has 2"),
+    ('{\n  "mode": "sil",\n  "distance_m": 10.0,\n  "distance_m": 12.0\n}\n', None,
+     "summary.json:4: field distance_m: the key is given twice"),
+])
+def test_a_bad_cell_or_a_key_given_twice_is_one_line_naming_file_line_and_field(
+        tmp_path, capsys, summary, signals, message):
+    from hil.cli import main
+
+    a = folder(tmp_path, "a", SUMMARY)
+    b = folder(tmp_path, "b", summary, *([signals] if signals else []))
+    out = tmp_path / "cmp"
+    assert main(["compare", str(a), str(b), "--out", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and f"{b}/{message}" in err, err
+    assert not out.exists()
+
+
+def test_a_figure_that_is_nan_or_infinity_is_null_in_compare_json(tmp_path, capsys, monkeypatch):
+    from hil.cli import main
+
+    monkeypatch.setattr("hil.compare.write_plot", lambda *args, **kwargs: None)
+    a = folder(tmp_path, "a", SUMMARY)
+    b = folder(tmp_path, "b", '{"mode": "sil", "distance_m": NaN, "faults": Infinity}')
+    out = tmp_path / "cmp"
+    assert main(["compare", str(a), str(b), "--out", str(out)]) == 0
+    table = {line.split()[0]: line.split() for line in capsys.readouterr().out.splitlines()
+             if line.startswith(("distance_m", "faults"))}
+    assert table["distance_m"][2:] == ["10", "-", "-", "-"] and table["faults"][1:] == ["0", "-",
+                                                                                      "-", "-"]
+    text = (out / "compare.json").read_text()
+    rows = {r["key"]: r for r in json.loads(text, parse_constant=pytest.fail)["rows"]}
+    assert rows["distance_m"]["b"] is None and rows["faults"]["change"] is None

@@ -66,7 +66,7 @@ def test_raw_counts_go_to_the_firmware_as_they_are(tmp_path):
     ("bus.log", "(0.000000) can0 110#0011223344\n\nthis is not a candump line\n",
      "bus.log:3: not a readable bus log"),
     ("bus.log", "(0.000000) can0 120#00112233\n", "bus.log: no SENSOR_ADC frame in it"),
-    ("bus.log", "(0.000000) can0 100##\n", "bus.log:1: not a readable bus log"),
+    ("bus.log", "(0.000000) can0 100##\n", "bus.log:1: field data: '#' is not hex bytes"),
     ("bus.blf", "not a binary logging file at all", "bus.blf"),
     ("bench.csv", COUNTS_HEADER + "\n0,833,99999,1111,833,65535,662,662\n",
      "bench.csv:2: field battery_voltage_counts: '99999' is not a whole number within 0..2047"),

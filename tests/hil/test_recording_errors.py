@@ -1,0 +1,185 @@
+"""Bad recordings for `regen-hil replay`: each a one-line error naming the file, line and field,
+exit status 2 and no output folder; logs cut short are refused, not replayed in part. The logs
+here are small and written on the spot (no ride): the recording is read and checked in full
+before the firmware takes a step."""
+
+import json
+import os
+
+import can
+import pytest
+
+from firmware import e2e
+from hil import codec as C
+from hil.cli import main
+from hil.recordings import BENCH_INPUTS
+
+COUNTS_HEADER = "t_s," + ",".join(c for _, c, _p in BENCH_INPUTS)
+ROW = "833,1390,1111,833,65535,662,662"
+STEPS = 60
+
+
+@pytest.fixture(autouse=True)
+def no_plot(monkeypatch):
+    """replay.png is not what these tests look at, and takes most of a short replay's time."""
+    monkeypatch.setattr("hil.replay.write_plot", lambda *args, **kwargs: None)
+
+
+def messages(steps=STEPS):
+    """A plant's frames for ``steps`` control periods: WHEEL_SPEED, then SENSOR_ADC."""
+    codec = C.Codec()
+    out, counter = [], 0
+    for k in range(steps):
+        t = k * 0.002
+        for dt, (frame_id, data) in ((0.0, codec.wheel_speed(65535, 0, counter)),
+                                     (0.0002, codec.sensor_adc((833, 1390, 1111, 833), counter))):
+            out.append(can.Message(timestamp=t + dt, arbitration_id=frame_id, data=data,
+                                   is_extended_id=False))
+        counter = e2e.next_counter(counter)
+    return out
+
+
+def candump_lines(steps=STEPS):
+    return [f"({m.timestamp:.6f}) can0 {m.arbitration_id:03X}#{m.data.hex().upper()} R"
+            for m in messages(steps)]
+
+
+def write_log(path, messages_):
+    writer = can.Logger(str(path))
+    for m in messages_:
+        writer.on_message_received(m)
+    writer.stop()
+
+
+def replay(tmp_path, recording, *extra):
+    out = tmp_path / "replay"
+    code = main(["replay", str(recording), "--scenario", "m365-urban", "--out", str(out),
+                 "--no-progress", *extra])
+    return code, out
+
+
+def assert_refused(tmp_path, capsys, recording, fragment):
+    code, out = replay(tmp_path, recording)
+    err = capsys.readouterr().err.strip()
+    assert code == 2, err
+    assert fragment in err and len(err.splitlines()) == 1, err
+    assert not out.exists()
+
+
+ADC_LINE = 2 * 50  # line of the 50th SENSOR_ADC in candump_lines()
+
+
+@pytest.mark.parametrize("edit, fragment", [
+    # A frame stamped before the previous frame of its id, inserted after line 100.
+    (lambda lines: lines[:ADC_LINE] + ["(0.000100) can0 110#5F004133564F1434 R"]
+     + lines[ADC_LINE:], f"bus.log:{ADC_LINE + 1}: field timestamp: 0.000100 goes backwards"),
+    (lambda lines: lines[:ADC_LINE - 1] + ["(nan) can0 110#5F004133564F1434 R"]
+     + lines[ADC_LINE:], f"bus.log:{ADC_LINE}: field timestamp: 'nan' is not a finite number"),
+    (lambda lines: lines[:ADC_LINE - 1] + ["(0.099000) can0 110#5F004133564F143 R"]
+     + lines[ADC_LINE:],
+     f"bus.log:{ADC_LINE}: field data: '5F004133564F143' has an odd number of hex digits"),
+    (lambda lines: lines[:ADC_LINE - 1] + ["(0.099000) can0 110#5F0041ZZ564F1434 R"]
+     + lines[ADC_LINE:], f"bus.log:{ADC_LINE}: field data: '5F0041ZZ564F1434' is not hex"),
+])
+def test_a_bad_frame_in_a_candump_log_is_named_by_line_and_field(tmp_path, capsys, edit,
+                                                                 fragment):
+    log = tmp_path / "bus.log"
+    log.write_text("\n".join(edit(candump_lines())) + "\n")
+    assert_refused(tmp_path, capsys, log, fragment)
+
+
+def test_a_candump_log_cut_mid_line_is_refused_naming_its_last_line(tmp_path, capsys):
+    lines = candump_lines()
+    log = tmp_path / "bus.log"
+    log.write_text("\n".join(lines) + "\n" + lines[-1][:30])  # cut at an even hex digit
+    assert_refused(tmp_path, capsys, log,
+                   f"bus.log:{len(lines) + 1}: the last line has no end of line: the log was "
+                   "cut short here (truncated)")
+
+
+def test_senders_interleaved_a_few_ms_out_of_order_still_replay(tmp_path, capsys):
+    """A real-time capture stamps each frame when its sender sent it: another sender's frame
+    may land after one stamped later. Only a frame before the previous one of its id is time
+    going backwards."""
+    lines = candump_lines()
+    lines[ADC_LINE:ADC_LINE] = ["(0.090000) can0 130#0000000000 R"]  # before 0.0982: fine
+    log = tmp_path / "bus.log"
+    log.write_text("\n".join(lines) + "\n")
+    code, out = replay(tmp_path, log)
+    assert code == 0, capsys.readouterr().err
+    assert json.loads((out / "summary.json").read_text())["steps"] == STEPS
+
+
+def test_a_whole_asc_and_blf_replay_and_a_truncated_one_is_refused(tmp_path, capsys):
+    for suffix in (".asc", ".blf"):
+        whole = tmp_path / f"bus{suffix}"
+        write_log(whole, messages())
+        code, out = replay(tmp_path, whole)
+        assert code == 0, capsys.readouterr().err
+        assert json.loads((out / "summary.json").read_text())["steps"] == STEPS
+        for item in out.iterdir():
+            item.unlink()
+        out.rmdir()
+
+    data = (tmp_path / "bus.blf").read_bytes()
+    cut = tmp_path / "cut.blf"
+    cut.write_bytes(data[:len(data) // 2])  # head -c: python-can reads what there is, quietly
+    assert_refused(tmp_path, capsys, cut, f"cut.blf: truncated: {len(data) // 2} bytes of the "
+                                          f"{len(data)} its header gives")
+    # A writer killed before it closed the file: its header still gives the header's size.
+    open_blf = tmp_path / "open.blf"
+    open_blf.write_bytes(data[:16] + (144).to_bytes(8, "little") + data[24:])  # file size
+    assert_refused(tmp_path, capsys, open_blf, "open.blf: truncated: its header was never "
+                                               "completed")
+
+    text = (tmp_path / "bus.asc").read_text()
+    lines = text.splitlines()
+    at = next(i for i, ln in enumerate(lines) if " 110 " in ln and i > 60)
+    mid = tmp_path / "mid.asc"  # cut after the DLC: the frame's bytes are missing
+    mid.write_text("\n".join(lines[:at]) + "\n" + lines[at][:lines[at].index(" d 8") + 7] + "\n")
+    assert_refused(tmp_path, capsys, mid, f"mid.asc:{at + 1}: field data: 1 bytes, its DLC says 8")
+    end = tmp_path / "end.asc"  # cut between two lines: no End TriggerBlock
+    end.write_text("\n".join(lines[:at]) + "\n")
+    assert_refused(tmp_path, capsys, end, f"end.asc:{at}: the log ends here inside its trigger "
+                                          "block (no End TriggerBlock)")
+
+
+@pytest.mark.parametrize("text, fragment", [
+    ("t_s," + COUNTS_HEADER + f"\n0,0,{ROW}\n",
+     "bench.csv:1: field t_s: the header names it twice (columns 1 and 2)"),
+    (COUNTS_HEADER + f"\n0,{ROW}\n20000000,{ROW}\n",
+     "bench.csv:3: field t_s: 2e+07 is 2e+07 s after the row before; rows more than 10 s apart"),
+])
+def test_a_bench_csv_with_a_column_named_twice_or_a_clock_in_ms_is_refused(tmp_path, capsys,
+                                                                            text, fragment):
+    csv_path = tmp_path / "bench.csv"
+    csv_path.write_text(text)
+    assert_refused(tmp_path, capsys, csv_path, fragment)
+
+
+def test_a_utf8_byte_order_mark_is_dropped_and_utf16_is_named(tmp_path, capsys):
+    csv_path = tmp_path / "bench.csv"
+    csv_path.write_bytes(b"\xef\xbb\xbf" + f"{COUNTS_HEADER}\n0,{ROW}\n0.1,{ROW}\n".encode())
+    assert replay(tmp_path, csv_path)[0] == 0, capsys.readouterr().err
+    log = tmp_path / "bom.log"
+    log.write_bytes(b"\xef\xbb\xbf" + ("\n".join(candump_lines()) + "\n").encode())
+    assert main(["replay", str(log), "--scenario", "m365-urban", "--out", str(tmp_path / "r2"),
+                 "--no-progress"]) == 0, capsys.readouterr().err
+    wide = tmp_path / "wide.csv"
+    wide.write_bytes(f"{COUNTS_HEADER}\n0,{ROW}\n".encode("utf-16"))
+    capsys.readouterr()
+    out = tmp_path / "r3"
+    assert main(["replay", str(wide), "--out", str(out), "--no-progress"]) == 2
+    err = capsys.readouterr().err
+    assert "wide.csv: UTF-16 text (it starts with a UTF-16 byte-order mark): save it as UTF-8" \
+        in err
+    assert not out.exists()
+
+
+def test_a_bad_recording_leaves_no_runs_folder(tmp_path, capsys, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    log = tmp_path / "bus.log"
+    log.write_text("\n".join(candump_lines()[:-1] + ["(nan) can0 110#00 R"]) + "\n")
+    assert main(["replay", str(log), "--scenario", "m365-urban", "--no-progress"]) == 2
+    assert "field timestamp" in capsys.readouterr().err
+    assert sorted(os.listdir(tmp_path)) == ["bus.log"]
