@@ -21,6 +21,14 @@ from __future__ import annotations
 from typing import Callable, NamedTuple
 
 
+# The implicit step is solved by Newton iterations on the tyre force (at most this many), until
+# the linearised force at the end of the step is the tyre curve's to NEWTON_TOLERANCE x Fz: a
+# single linearisation about the step's start overshoots the curve where the slip jumps (a
+# brake applied at once booked 1.66 Fz for one step, above the tyre's peak).
+NEWTON_ITERATIONS = 6
+NEWTON_TOLERANCE = 1e-6
+
+
 class WheelStep(NamedTuple):
     wheel_speed_radps: float  # end of step
     speed_mps: float  # vehicle, end of step
@@ -73,31 +81,44 @@ class Wheel:
         r = self.radius_m
         jw = self.inertia_kgm2
         m = self.mass_kg
-        f0 = self.force_n(w0, v0, normal_n)
-        dw_eps = 1e-6 * max(1.0, abs(w0))
-        dv_eps = 1e-6 * max(1.0, abs(v0))
-        a = (self.force_n(w0 + dw_eps, v0, normal_n) - f0) / dw_eps  # dFx/dw
-        b = (self.force_n(w0, v0 + dv_eps, normal_n) - f0) / dv_eps  # dFx/dv
-        # The brake is piecewise linear in w: first assume it stays in the zone it starts in;
-        # if the wheel would cross theta, redo the step in the linear zone |w| < theta, where
-        # the torque is implicit (T_b,max w1 / theta), so it can never reverse the wheel.
         c_lin = brake_max_nm / self.theta_radps
         if abs(w0) < self.theta_radps:
             zones = ((w0 * c_lin, c_lin),)
         else:
             zones = ((_brake(w0, brake_max_nm, self.theta_radps), 0.0), (w0 * c_lin, c_lin))
-        for tb0, c in zones:
-            # [jw + h(r a + c)] dw + h r b dv = h (T - r f0 - tb0);  -h a dw + (m - h b) dv = h (f0 - R)
-            a11 = jw + h * (r * a + c)
-            a12 = h * r * b
-            a21 = -h * a
-            a22 = m - h * b
-            r1 = h * (drive_nm - r * f0 - tb0)
-            r2 = h * (f0 - resist_n)
-            det = a11 * a22 - a12 * a21
-            dw = (r1 * a22 - a12 * r2) / det
-            dv = (a11 * r2 - a21 * r1) / det
-            if c > 0.0 or (w0 + dw) * w0 >= self.theta_radps * abs(w0):  # still saturated
+        tolerance_n = NEWTON_TOLERANCE * max(abs(normal_n), 1.0)
+        dw = dv = 0.0
+        wk, vk = w0, v0
+        fk = self.force_n(wk, vk, normal_n)
+        for _ in range(NEWTON_ITERATIONS):
+            # The tyre force linearised about the current end-of-step estimate (wk, vk):
+            # F ~ fk + a (dW - dw) + b (dV - dv) = f0 + a dW + b dV.
+            dw_eps = 1e-6 * max(1.0, abs(wk))
+            dv_eps = 1e-6 * max(1.0, abs(vk))
+            a = (self.force_n(wk + dw_eps, vk, normal_n) - fk) / dw_eps  # dFx/dw
+            b = (self.force_n(wk, vk + dv_eps, normal_n) - fk) / dv_eps  # dFx/dv
+            f0 = fk - a * dw - b * dv
+            # The brake is piecewise linear in w: first assume it stays in the zone it starts
+            # in; if the wheel would cross theta, redo the step in the linear zone
+            # |w| < theta, where the torque is implicit (T_b,max w1 / theta), so it can never
+            # reverse the wheel.
+            for tb0, c in zones:
+                # [jw + h(r a + c)] dW + h r b dV = h (T - r f0 - tb0);
+                # -h a dW + (m - h b) dV = h (f0 - R)
+                a11 = jw + h * (r * a + c)
+                a12 = h * r * b
+                a21 = -h * a
+                a22 = m - h * b
+                r1 = h * (drive_nm - r * f0 - tb0)
+                r2 = h * (f0 - resist_n)
+                det = a11 * a22 - a12 * a21
+                dw = (r1 * a22 - a12 * r2) / det
+                dv = (a11 * r2 - a21 * r1) / det
+                if c > 0.0 or (w0 + dw) * w0 >= self.theta_radps * abs(w0):  # still saturated
+                    break
+            wk, vk = w0 + dw, v0 + dv
+            fk = self.force_n(wk, vk, normal_n)
+            if abs(fk - (f0 + a * dw + b * dv)) <= tolerance_n:  # the step's force is on the curve
                 break
         w1 = w0 + dw
         v1 = v0 + dv

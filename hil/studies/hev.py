@@ -69,7 +69,10 @@ def simulate(tree: Any, v0_mps: float, target_slip: float, surface: str,
         step = wheel.step(w, v, -gen_nm, friction_nm, fz, 0.0, h)
         w_prev = w
         w, v = step.wheel_speed_radps, step.speed_mps
-        impulse += -step.tyre_force_n * h
+        # The impulse from the tyre curve at the step's end (the implicit step's force), not
+        # from the speed change: it equals M (v0 - v) only where the wheel integrator lands on
+        # the curve, so the published "impulse = M v0" checks the integration too.
+        impulse += -wheel.force_n(w, v, fz) * h
         charge += -gen.mean_current_a * h
         peak_current = max(peak_current, -gen.mean_current_a)
         ledger.add("battery", gen.terminal_j)  # Vin delivers V i h (negative: charged)

@@ -1,6 +1,7 @@
 """The study runners and `regen-hil reproduce`: the published figures that must come out."""
 
 import json
+import math
 
 import pytest
 
@@ -52,10 +53,29 @@ def test_gokart_coast_then_brake_stops_shorter_with_a_shorter_coast_and_a_firmer
 
 
 def test_hev_braking_impulse_is_m_v0():
+    """The impulse is summed from the tyre curve's force, not from the speed change: M v0 comes
+    out only if the wheel integrator's force is the curve's."""
     _, tree = load_vehicle("hev-brake")
     res = hev.simulate(tree, 16.66, 0.1, "dry")
+    assert res["impulse_ns"] == pytest.approx(450.0 * (16.66 - 0.01), rel=1e-3)
     assert res["impulse_ns"] == pytest.approx(7450.0, rel=0.03)
     assert res["ledger"].balance_error_pct() <= 0.1
+
+
+@pytest.mark.parametrize("surface,a,b,c", [("dry", 0.6, 18.0, 0.52), ("wet", 0.15, 40.0, 0.52)])
+@pytest.mark.parametrize("target", [0.05, 0.1])
+def test_hev_slip_control_holds_its_target_and_stops_as_mu_of_that_slip_says(surface, a, b, c,
+                                                                            target):
+    """Closed form: with the slip held at the target, M dv/dt = -mu(target) M g, so the car
+    stops v0 / (mu g) after the 0.2 s reaction (REFERENCE's printed Burckhardt sets); the PI's
+    settling and the last metres at low speed add a little."""
+    _, tree = load_vehicle("hev-brake")
+    res = hev.simulate(tree, 16.66, target, surface)
+    braking = [p for p in res["trace"] if p[0] > 1.0 and p[1] > 2.0]
+    mean_slip = sum(p[2] for p in braking) / len(braking)
+    assert mean_slip == pytest.approx(target, rel=0.03)
+    mu = a * (1.0 - math.exp(-b * target) - c * target)
+    assert res["t_s"] == pytest.approx(0.2 + 16.66 / (mu * 9.81), rel=0.05)
 
 
 def test_reproduce_bench_writes_json_and_csv_and_passes(tmp_path):

@@ -51,7 +51,8 @@ def test_a_big_regen_torque_on_ice_locks_the_wheel_without_control():
     assert v_lock > START_MPS - 0.2  # ... while the vehicle itself has barely slowed
     # Ice's grip (mu <= 0.05 of the front load) plus rolling and air: well under 0.1 g.
     assert (START_MPS - v_lock) / t_lock < 0.6
-    assert abs(s.tyre_force_n) <= 0.05 * s.front_normal_n
+    # Locked, the tyre gives ice's mu(-1) = 0.05 of its load, no more (the curve's own value).
+    assert abs(s.tyre_force_n) == pytest.approx(0.05 * s.front_normal_n, rel=1e-4)
 
 
 def test_the_same_regen_on_dry_asphalt_does_not_lock():

@@ -56,3 +56,23 @@ def test_energy_of_a_step_closes_exactly():
         work += st.drive_j - st.brake_j - st.resist_j - st.slip_loss_j
     ke1 = 0.5 * 450 * v * v + 0.5 * wheel * wheel
     assert ke1 - ke0 == pytest.approx(work, rel=1e-9)
+
+
+@pytest.mark.parametrize("drive_nm,brake_nm", [(0.0, 800.0), (0.0, 5000.0), (400.0, 0.0)])
+def test_the_forces_the_ledger_books_are_the_tyre_curve_and_the_brake_law(drive_nm, brake_nm):
+    """The energy closure above is bookkeeping (the held forces' work equals the kinetic
+    energy change by construction); what makes it physics is that those held forces are the
+    tyre curve at the step's end, mu(s1) Fz, and the brake law, to first order in the step."""
+    fz = 450 * 9.81
+    w = Wheel(DRY, 0.3, 1.0, 450.0)
+    wheel, v = 15.0 / 0.3, 15.0
+    worst_force = worst_brake = 0.0
+    for _ in range(1500):
+        st = w.step(wheel, v, drive_nm, brake_nm, fz, 50.0, 0.001)
+        wheel, v = st.wheel_speed_radps, st.speed_mps
+        curve = DRY(slip_ratio(wheel, v, 0.3, 0.5)) * fz
+        worst_force = max(worst_force, abs(st.tyre_force_n - curve) / fz)
+        law = brake_nm * max(-1.0, min(1.0, wheel / 1.0))
+        worst_brake = max(worst_brake, abs(st.brake_torque_nm - law) / max(brake_nm, 1.0))
+    assert worst_force < 0.01  # within 1 % of the normal load at every step
+    assert worst_brake < 0.01
