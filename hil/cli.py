@@ -9,13 +9,13 @@ import math
 import os
 import signal
 import sys
-import time
 from pathlib import Path
 from typing import Any, NoReturn, Optional, Sequence
 
 from . import bus as busmod
 from . import reproduce
 from .errors import UserError
+from .outdir import choose_out_dir
 from .interrupts import signals_request_stop, terminate_as_interrupt
 from .recorder import write_json
 
@@ -116,7 +116,9 @@ def build_parser() -> argparse.ArgumentParser:
                       help="wait for a HIL_CTRL START frame before the first step")
     node.add_argument("--out", type=Path, default=None, metavar="DIR",
                       help="plant only: write signals.csv here")
-    node.add_argument("--record-hz", type=float, default=None, metavar="N")
+    node.add_argument("--record-hz", type=float, default=None, metavar="N",
+                      help="the plant's signals.csv sample rate in Hz (default: 100, or the "
+                           "control rate if that is lower)")
     node.add_argument("--report", type=Path, default=None, metavar="FILE",
                       help="write the node's counters and results as JSON")
     node.add_argument("--progress", action="store_true",
@@ -147,6 +149,11 @@ def build_parser() -> argparse.ArgumentParser:
     c_header.add_argument("--force", action="store_true",
                           help="replace <db>.h and <db>.c if OUTDIR already has them (default: "
                                "refuse)")
+    dbc_sub.add_parser(
+        "path", help="print where the installed DBC file is",
+        description="Print the path of the DBC the harness and the firmware use (inside the "
+                    "installed package), for other tools: "
+                    "python -m cantools decode \"$(regen-hil dbc path)\" < runs/RUN/bus.log")
 
     params = sub.add_parser(
         "params", help="list every parameter of a vehicle",
@@ -256,38 +263,6 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
-def _out_dir(given: Optional[Path], scenario_name: str) -> Path:
-    """The output folder to write (not yet created): ``given`` if it is new or empty, else
-    ``runs/<name>-<timestamp>``; checked that it can be created there."""
-    if given is not None:
-        if given.exists() and not given.is_dir():
-            raise UserError(f"--out {given}: exists and is a file; choose a folder")
-        if given.is_dir() and any(given.iterdir()):
-            raise UserError(f"output folder {given} exists and is not empty; choose another --out")
-        _check_can_create(given)
-        return given
-    stamp = time.strftime("%Y%m%d-%H%M%S")
-    path = Path("runs") / f"{scenario_name}-{stamp}"
-    n = 1
-    while path.exists():
-        n += 1
-        path = Path("runs") / f"{scenario_name}-{stamp}-{n}"
-    _check_can_create(path)
-    return path
-
-
-def _check_can_create(path: Path) -> None:
-    """A one-line error, before anything runs, where ``path`` cannot be made a folder: its
-    nearest existing ancestor is a file or cannot be written."""
-    here = path.absolute()
-    while not here.exists() and here != here.parent:
-        here = here.parent
-    if not here.is_dir():
-        raise UserError(f"--out {path}: {here} is a file, so no folder can be made below it")
-    if not os.access(here, os.W_OK | os.X_OK):
-        raise UserError(f"--out {path}: {here} is not writable")
-
-
 def _check_record_hz(record_hz: Optional[float], period_s: float) -> float:
     """The signals.csv rate: as given (checked), or 100 Hz at most the control rate."""
     top = 1.0 / period_s
@@ -296,6 +271,10 @@ def _check_record_hz(record_hz: Optional[float], period_s: float) -> float:
     if not 0.0 < record_hz <= top:
         raise UserError(f"--record-hz {record_hz:g}: must be above 0 and at most the control "
                         f"rate, {top:g} Hz")
+    every = top / record_hz
+    if abs(every - round(every)) > 1e-6:
+        raise UserError(f"--record-hz {record_hz:g}: signals.csv takes every Nth control period "
+                        f"of {top:g} Hz; use {top:g}/N Hz (e.g. {top / math.ceil(every):g})")
     return record_hz
 
 
@@ -332,7 +311,7 @@ def cmd_run(args: argparse.Namespace, sil: bool) -> int:
         busmod.check_interface(args.interface)
         channel = args.channel or busmod.private_channel(args.interface)
         busmod.open_bus(args.interface, channel).shutdown()  # fail before any output exists
-    out = _out_dir(args.out, scenario.name)
+    out = choose_out_dir(args.out, scenario.name)
     out.mkdir(parents=True, exist_ok=True)
     if not sil:
         print(f"regen-hil: {scenario.name} on {args.interface} channel {channel}, "
@@ -359,7 +338,9 @@ def _study_ride(args: argparse.Namespace, scenario: Any) -> int:
 
     require_phases(scenario)
     args.record_hz = _check_record_hz(args.record_hz, scenario.tree.plant.step_s)
-    out = _out_dir(args.out, scenario.name)
+    if scenario.profile_fit:
+        print(f"regen-hil: {scenario.profile_fit}", file=sys.stderr)
+    out = choose_out_dir(args.out, scenario.name)
     out.mkdir(parents=True, exist_ok=True)
     bar, update = _progress(not args.no_progress, scenario.duration_s)
     try:
@@ -484,7 +465,7 @@ def cmd_replay(args: argparse.Namespace) -> int:
     elif args.external_firmware or args.mode != "lockstep" or args.channel is not None:
         raise UserError("--external-firmware, --mode and --channel need --interface (the bus "
                         "to replay on)")
-    out = _out_dir(args.out, f"replay-{recording.stem}")
+    out = choose_out_dir(args.out, f"replay-{recording.stem}")
     created = [d for d in (out, *out.parents) if not d.exists()]  # runs/ too, where it was new
     out.mkdir(parents=True, exist_ok=True)
     bus = None
@@ -558,7 +539,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     if args.jobs is not None and args.jobs < 1:
         raise UserError(f"--jobs {args.jobs}: must be 1 or more")
     base = load_scenario(args.scenario, tuple(args.overrides), args.duration, args.seed)
-    out = _out_dir(args.out, f"sweep-{base.name}")
+    out = choose_out_dir(args.out, f"sweep-{base.name}")
     bar, update = _case_progress(not args.no_progress, math.prod(len(v.values) for v in varies))
     try:
         summary = sweep(args.scenario, varies, out, tuple(args.overrides), args.duration,
@@ -576,7 +557,7 @@ def cmd_compare(args: argparse.Namespace) -> int:
     from .compare import compare, format_table, read_ride
 
     a, b = read_ride(args.a), read_ride(args.b)  # both checked before an output folder exists
-    out = _out_dir(args.out, "compare")
+    out = choose_out_dir(args.out, "compare")
     result = compare(a, b, out)
     print(format_table(result, out))
     return 0
@@ -608,8 +589,11 @@ def cmd_dbc(args: argparse.Namespace) -> int:
         print(written.header)
         print(written.source)
         return 0
+    if args.dbc_command == "path":
+        print(Path(DBC_PATH).resolve())
+        return 0
     if args.dbc_command != "check":
-        raise UserError("dbc: choose an action: check, c-header")
+        raise UserError("dbc: choose an action: check, c-header, path")
     path = args.file or DBC_PATH
     result = check(path)
     print(format_result(path, result))

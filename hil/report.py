@@ -83,9 +83,18 @@ def format_summary(summary: dict[str, Any], out_dir: Path) -> str:
         value = summary.get(key)
         return "-" if value is None else format(value, fmt)
 
+    in_process = summary["mode"] == "sil"
+    how = ("sil (one process, no bus)" if in_process else
+           f"{summary['mode']} over {summary['interface']} ({summary['channel']})")
+    if in_process:
+        frames = (f"  frames    {summary['frames_sent']} encoded and decoded in process, "
+                  f"{summary['e2e_errors']} E2E errors, {summary['faults']} fault steps")
+    else:
+        frames = (f"  bus       {summary['frames_sent']} frames sent, {summary['frames_lost']} lost, "
+                  f"{summary['e2e_errors']} E2E errors, {summary['deadline_misses']} deadline "
+                  f"misses, {summary['faults']} fault steps")
     lines = [
-        f"{summary['scenario']} on {summary['vehicle']}: {summary['status']}, "
-        f"{summary['mode']} over {summary['interface']} ({summary['channel']})",
+        f"{summary['scenario']} on {summary['vehicle']}: {summary['status']}, {how}",
         *([f"  note      {summary['profile_fit']}"] if summary.get("profile_fit") else []),
         *([f"  note      {_interlock_note(summary)}"] if _interlock_note(summary) else []),
         f"  ride      {num('duration_s', '.1f')} s, {num('distance_m', '.0f')} m, "
@@ -99,10 +108,9 @@ def format_summary(summary: dict[str, Any], out_dir: Path) -> str:
         f"  recovered {num('energy_recovered_wh', '.3f')} Wh; energy balance error "
         f"{num('energy_balance_error_pct', '.4f')} %",
         *([f"  flows     {format_flows(summary['energy_flows_wh'])}"]
-          if summary.get("energy_flows_wh") else []),
-        f"  bus       {summary['frames_sent']} frames sent, {summary['frames_lost']} lost, "
-        f"{summary['e2e_errors']} E2E errors, {summary['deadline_misses']} deadline misses, "
-        f"{summary['faults']} fault steps",
+          if any(abs(v) >= FLOW_SHOWN_WH for v in (summary.get("energy_flows_wh") or {}).values())
+          else []),
+        frames,
         f"  wall      {summary['wall_s']} s ({summary['realtime_factor']} x real time)",
         f"  wrote     {out_dir}/ (summary.json, signals.csv"
         + (f", {summary['bus_log']}" if summary.get("bus_log") else "") + ", run.png)",
@@ -122,9 +130,12 @@ def _interlock_note(summary: dict[str, Any]) -> str:
             "phases with a standstill)")
 
 
+FLOW_SHOWN_WH = 5e-4  # flows below this print as 0.000 Wh: left out
+
+
 def format_flows(flows_wh: dict[str, float]) -> str:
     """The non-zero energy flows, largest first, in Wh."""
-    items = sorted(((k, v) for k, v in flows_wh.items() if abs(v) >= 5e-4),
+    items = sorted(((k, v) for k, v in flows_wh.items() if abs(v) >= FLOW_SHOWN_WH),
                    key=lambda kv: -abs(kv[1]))
     parts = [f"{k.replace('_', ' ')} {v:.3f}" for k, v in items]
     lines, line = [], ""
