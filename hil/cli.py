@@ -60,6 +60,15 @@ def _bus_options(p: argparse.ArgumentParser, node: bool) -> None:
                         "frame lost (default); realtime: paced to the wall clock")
 
 
+def _version() -> str:
+    from importlib.metadata import PackageNotFoundError, version
+
+    try:
+        return version("regen-hil")
+    except PackageNotFoundError:  # run from a source tree that is not installed
+        return "(not installed)"
+
+
 class Parser(argparse.ArgumentParser):
     """argparse with its errors on one line (the usage is one `--help` away), exit status 2."""
 
@@ -73,6 +82,7 @@ def build_parser() -> argparse.ArgumentParser:
         description="E-scooter regenerative-braking firmware and its CAN hardware-in-the-loop "
                     "harness. Start with `regen-hil run`.",
         formatter_class=argparse.RawDescriptionHelpFormatter, epilog=EPILOG_BUS)
+    parser.add_argument("--version", action="version", version=f"%(prog)s {_version()}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
 
     run = sub.add_parser(
@@ -439,10 +449,18 @@ def cmd_replay(args: argparse.Namespace) -> int:
         except (ValueError, KeyError, TypeError, AttributeError) as exc:
             raise UserError(f"cannot read the run's scenario ({type(exc).__name__}: {exc}); "
                             "name it with --scenario", str(beside)) from None
+    from_run = ref is not None and args.scenario is None
+    ref = ref or "m365-urban"
+    try:
+        scenario = load_scenario(ref, tuple(overrides))
+    except UserError as exc:
+        if not from_run:
+            raise
+        raise UserError(f"{exc} (the scenario {beside} names; give another with --scenario)",
+                        field=exc.field) from None
+    if from_run:
         print(f"regen-hil: replaying into the firmware of scenario {ref} (from {beside})",
               file=sys.stderr)
-    ref = ref or "m365-urban"
-    scenario = load_scenario(ref, tuple(overrides))
     require_can_path(scenario)
     target_column = BENCH_TARGET
     if scenario.target_speed and recording.suffix.lower() == ".csv":

@@ -254,12 +254,23 @@ def format_summary(summary: dict[str, Any], out_dir: Path) -> str:
             line += (f"; first difference at {summary['first_difference_s']:.3f} s, largest "
                      f"{summary['max_current_difference_a']:.2f} A")
         lines.append(line)
+    elif summary["status"].startswith("failed") and summary["steps"] <= 1:
+        lines.append("  commands  none compared: the firmware never answered")
     else:
         lines.append("  commands  none recorded to compare with")
+    if summary["status"].startswith("failed: no ESC_CMD") and \
+            summary["firmware"].startswith("on the bus already"):
+        channel = summary["firmware"].split(" channel ", 1)[1].rsplit(",", 1)[0]
+        interface = summary["firmware"].split(", over ", 1)[1].split(" ", 1)[0]
+        lines.append(f"  hint      nothing answered on {interface} {channel}: start a firmware "
+                     f"first, e.g. regen-hil node firmware --interface {interface} --channel "
+                     f"{channel} --wait-start")
     if summary["steps_unanswered"] or summary["deadline_misses"]:
         lines.append(f"  realtime  {summary['steps_unanswered']} periods before the first answer, "
                      f"{summary['deadline_misses']} deadline misses")
-    lines.append(f"  wrote     {out_dir}/ (summary.json, replay.csv, bus.log, replay.png)")
+    written = [n for n in ("summary.json", "replay.csv", "bus.log", "replay.png")
+               if (out_dir / n).is_file()]
+    lines.append(f"  wrote     {out_dir}/ ({', '.join(written) or 'nothing'})")
     return "\n".join(lines)
 
 

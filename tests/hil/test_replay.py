@@ -109,6 +109,51 @@ def test_a_bus_log_replays_over_udp_multicast_to_a_firmware_process(virtual_run,
     assert (out / "firmware.json").is_file()
 
 
+def test_a_bus_log_replays_to_a_firmware_already_on_the_bus(virtual_run, tmp_path):
+    """--external-firmware: a firmware node started on its own (as another tool or a real
+    controller would be) answers the replay byte for byte, and the replay's STOP ends it."""
+    import subprocess
+    import sys
+
+    from hil.bus import private_channel
+
+    channel = private_channel("udp_multicast")
+    node = subprocess.Popen([sys.executable, "-m", "hil", "node", "firmware", "--interface",
+                             "udp_multicast", "--channel", channel, "--wait-start"],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        assert node.stdout.readline().startswith("READY ")
+        out = tmp_path / "replay"
+        assert main(["replay", str(virtual_run / "bus.log"), "--interface", "udp_multicast",
+                     "--channel", channel, "--external-firmware", "--check", "--out", str(out),
+                     "--no-progress"]) == 0
+        s = summary(out)
+        assert s["firmware"].startswith("on the bus already") and s["status"] == "completed"
+        assert s["steps"] == s["commands_byte_identical"] == 2500
+        assert node.wait(timeout=30) == 0  # HIL_CTRL STOP ended the node
+    finally:
+        if node.poll() is None:
+            node.kill()
+        node.communicate(timeout=10)
+
+
+def test_a_firmware_that_never_answers_is_said_so_with_how_to_start_one(tmp_path):
+    from hil.replay import format_summary
+
+    (tmp_path / "summary.json").write_text("{}")
+    text = format_summary({
+        "recording": "bus.log", "kind": "bus log", "vehicle": "m365-bench",
+        "status": "failed: no ESC_CMD from the firmware within 10 s at step 0",
+        "firmware": "on the bus already, over udp_multicast channel 239.255.1.2@40000, lockstep",
+        "steps": 0, "duration_s": 0.0, "fault_bits_seen": 0,
+        "link": {"crc_errors": 0, "counter_jumps": 0}, "commands_compared": 0,
+        "steps_unanswered": 0, "deadline_misses": 0}, tmp_path)
+    assert "none compared: the firmware never answered" in text
+    assert ("regen-hil node firmware --interface udp_multicast --channel 239.255.1.2@40000 "
+            "--wait-start") in text
+    assert text.rstrip().endswith("(summary.json)")  # only what was written
+
+
 def test_a_realtime_replay_paces_the_recording_and_compares_the_latest_command(virtual_run,
                                                                               tmp_path):
     out = tmp_path / "replay"
