@@ -8,7 +8,7 @@ import pytest
 from hil import codec as C
 from hil import loops
 from hil.harness import make_nodes
-from hil.scenario import load_scenario
+from hil.scenario import load_scenario, load_vehicle
 
 
 def ride(tmp_path: Path, phases: list[tuple[float, float, float, float]],
@@ -81,11 +81,27 @@ def test_coast_regen_jerk_is_at_most_2_mps3_over_10_ms(
 @pytest.mark.parametrize("level", LEVELS)
 def test_the_fade_stops_cleanly(coast_rides: dict[str, list[dict[str, float]]],
                                 level: str) -> None:
-    rows = coast_rides[level]
-    end = between(rows, 32.0, 34.0)
-    # stopped or rolling out with no regen current chatter around zero
-    currents = [r["motor_current_a"] for r in end]
-    assert max(currents) <= 0.01 and min(currents) > -0.5
+    # While the speed crosses the fade band (fade start down to fade end) the coast regen
+    # current decays monotonically from the full KERS level to exactly 0, never reversing
+    # sign and never chattering back up; the coast gate switching off inside the band
+    # (coast_regen_off_speed_mps) only takes it to 0 sooner.
+    fw = load_vehicle("m365-bench")[1].firmware
+    start, end = fw.regen_fade_start_speed_mps, fw.regen_fade_end_speed_mps
+    full_a = getattr(fw, f"coast_regen_{level}_a")
+    coast = between(coast_rides[level], 10.3, 34.0)
+    first = next(i for i, r in enumerate(coast) if r["speed_mps"] <= start)
+    last = next(i for i, r in enumerate(coast) if r["speed_mps"] <= end)
+    band = coast[first - 1:last + 1]  # from the last row above the band to the first below
+    currents = [r["motor_current_a"] for r in band]
+    assert len(band) > 100, len(band)  # the band takes seconds to cross, not one sample
+    assert currents[0] == pytest.approx(-full_a, abs=0.02)  # entering it at the full level
+    assert max(currents) <= 0.0, max(currents)  # regen throughout: no sign flip
+    for a, b in zip(band, band[1:]):
+        assert b["motor_current_a"] >= a["motor_current_a"], (a, b)  # |I| only decreases
+    assert currents[-1] == 0.0 and currents.index(0.0) < len(currents) - 10
+    # a fade, not a cut at some threshold: halfway through the band about half the current
+    mid = min(band, key=lambda r: abs(r["speed_mps"] - (start + end) / 2))
+    assert -mid["motor_current_a"] == pytest.approx(full_a / 2, rel=0.1), mid
 
 
 def test_kers_levels_give_increasing_deceleration(

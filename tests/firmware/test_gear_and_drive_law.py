@@ -50,13 +50,20 @@ def test_hall_travel_per_shaft_revolution(radius: float, gear: float, expected_u
     assert adc.hall_circumference_um(radius, gear) == expected_um
 
 
-def test_gear_one_is_bit_identical_to_the_hub_motor_formula() -> None:
-    for radius in (0.0242189, 0.109, 0.1397, 0.15, 0.3):
-        assert adc.hall_circumference_um(radius, 1.0) == adc.hall_circumference_um(radius)
-        assert regen.available_torque_nm(5.0, radius, 10.0, 350.0, 1.0) == \
-            regen.available_torque_nm(5.0, radius, 10.0, 350.0)
-        assert regen.target_decel_regen_a(0.5, 89.0, radius, 0.5, 1.0) == \
-            0.5 * 89.0 * radius / 0.5
+@pytest.mark.parametrize("radius, gear, travel_um, torque_nm", [
+    # travel = 2 pi r / G per Hall-shaft revolution; at 5 m/s w = 5 G / r, T = min(10, 350 / w)
+    (0.109, 1.0, 684867, 7.63),     # the scooter's hub motor: w = 45.9 rad/s, power-limited
+    (0.109, 2.0, 342434, 3.815),    # w = 91.7 rad/s: half the torque
+    (0.109, KART_G, 110578, 350.0 * 0.109 / (5.0 * KART_G)),  # 1.23 N m
+    (0.3, 1.0, 1884956, 10.0),      # w = 16.7 rad/s: P/w = 21 N m, torque-limited
+    (0.3, 2.0, 942478, 10.0),       # w = 33.3 rad/s: P/w = 10.5 N m, still torque-limited
+    (0.3, KART_G, 304344, 350.0 * 0.3 / (5.0 * KART_G)),  # 3.39 N m on the power envelope
+])
+def test_a_scooter_sized_gear_divides_the_hall_travel_and_the_power_limited_torque(
+        radius: float, gear: float, travel_um: int, torque_nm: float) -> None:
+    assert adc.hall_circumference_um(radius, gear) == travel_um
+    assert regen.available_torque_nm(5.0, radius, 10.0, 350.0, gear) == \
+        pytest.approx(torque_nm, rel=1e-12)
 
 
 @pytest.mark.parametrize("speed, gear, expected_nm", [

@@ -98,12 +98,16 @@ def test_corrupt_and_dropped_frames_reach_the_controller_as_such(controller, fra
 
 
 def test_other_input_fields_pass_through_to_inputs(frames):
-    from firmware.io import Inputs
+    from firmware.io import Inputs, TargetFrame
 
-    field = next((f for f in Inputs._fields if f not in ("adc", "wheel", "rider")), None)
-    if field is None:
-        pytest.skip("Inputs has no fields beyond the three frames yet")
-    assert getattr(frames.inputs(**{field: None}), field) is None
+    values = {"target": TargetFrame(counter=7, crc_ok=False, target_speed_mps=3.5, enable=True),
+              "temperature_c": 61.5}
+    # every field beyond the three frames the helper builds (a new one needs a value here)
+    assert set(values) == set(Inputs._fields) - {"adc", "wheel", "rider"}
+    assert all(v != Inputs._field_defaults[f] for f, v in values.items())
+    got = frames.inputs(speed_mps=2.0, **values)
+    assert {f: getattr(got, f) for f in values} == values
+    assert got.adc is not None and got.wheel is not None  # the frames are still built
     with pytest.raises(TypeError):
         frames.inputs(no_such_input=1)
 

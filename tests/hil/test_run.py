@@ -1,8 +1,10 @@
 """Whole runs through the CLI: SIL, lock-step over real python-can buses, bad input."""
 
 import argparse
+import ast
 import json
 import os
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -13,6 +15,8 @@ import pytest
 
 from hil import codec as C
 from hil.cli import build_parser, main
+from hil.params import iter_params
+from hil.scenario import load_vehicle
 
 DB = cantools.database.load_file(str(C.DBC_PATH), strict=True)
 README = Path(__file__).resolve().parents[2] / "README.md"
@@ -193,8 +197,23 @@ def test_help_of_every_subcommand_says_what_it_writes():
 
 def test_params_lists_every_parameter_with_unit_and_meaning():
     result = run_cli("params", "m365")
-    assert result.returncode == 0
-    assert "plant.bank.enabled" in result.stdout and "firmware.kers_level" in result.stdout
+    assert result.returncode == 0, result.stderr
+    header, *lines = result.stdout.splitlines()
+    expected = list(iter_params(load_vehicle("m365")[1]))
+    assert header.startswith(f"# m365: {len(expected)} parameters"), header
+    assert len(lines) == len(expected)
+    # columns: name, value, unit, meaning; separated by 2+ spaces (a unit may be "N m/A")
+    rows = [re.split(r" {2,}", line.strip()) for line in lines]
+    assert all(len(row) == 4 for row in rows), [r for r in rows if len(r) != 4][:3]
+    assert [row[0] for row in rows] == [p.name for p in expected]
+    for (name, value, unit, meaning), p in zip(rows, expected):
+        assert ast.literal_eval(value) == p.value, name  # 'medium' quoted, tuples as tuples
+        assert unit == p.unit and meaning == p.doc and unit and meaning, name
+    by_name = {row[0]: row[1:] for row in rows}
+    # the vehicle's own values, not the defaults (m365: 7.8 Ah, no bank), with their units
+    assert by_name["plant.battery.capacity_ah"][:2] == ["7.8", "A h"]
+    assert by_name["plant.bank.enabled"][0] == "False"
+    assert by_name["firmware.kers_level"][0] == "'medium'"
 
 
 def test_dbc_check_prints_the_load_and_passes():

@@ -3,6 +3,7 @@ Ctrl-C behave."""
 
 import csv
 import json
+import math
 import os
 import signal
 import subprocess
@@ -12,7 +13,11 @@ from pathlib import Path
 
 import pytest
 
-from hil import sweep
+from hil import codec as C
+from hil import loops, sweep
+from hil.cli import main
+from hil.harness import make_nodes
+from hil.scenario import load_scenario
 
 # m365-coast: 2 s standstill, 20 s full throttle, then coasting with KERS regeneration.
 SCENARIO = "m365-coast"
@@ -70,6 +75,74 @@ def test_stronger_kers_and_a_heavier_rider_recover_more(swept):
                for r in summary["rows"])
 
 
+# 0.5 s standstill, 3 s full throttle, 1.5 s on the lever: regen within 5 s of riding.
+BRAKE_TOML = """name = "throttle-brake"
+vehicle = "m365-bench"
+seed = 1
+[[phase]]
+duration_s = 0.5
+throttle = 0.0
+[[phase]]
+duration_s = 3
+throttle = 1.0
+[[phase]]
+duration_s = 1.5
+throttle = 0.0
+brake = 0.6
+"""
+SET = "firmware.max_drive_current_a=20"  # a 16 A battery peak becomes 10 A
+VARY = "plant.vehicle.rider_mass_kg"
+
+
+@pytest.fixture(scope="module")
+def set_and_vary(tmp_path_factory):
+    """`regen-hil sweep --set ... --vary ...` (in this process, one job), and the first case
+    ridden directly with both overrides, its battery current recorded every control period."""
+    tmp = tmp_path_factory.mktemp("setvary")
+    scenario = tmp / "throttle-brake.toml"
+    scenario.write_text(BRAKE_TOML)
+    out = tmp / "out"
+    assert main(["sweep", "--scenario", str(scenario), "--set", SET, "--vary", f"{VARY}=60,100",
+                 "--jobs", "1", "--out", str(out), "--no-progress"]) == 0
+    summary = json.loads((out / "summary.json").read_text())
+    sc = load_scenario(str(scenario), (SET, f"{VARY}=60"))
+    direct = tmp / "direct"
+    direct.mkdir()
+    plant, firmware, recorder = make_nodes(sc, C.Codec(), direct,
+                                           1.0 / sc.tree.firmware.control_period_s)
+    loops.run_sil(plant, firmware)
+    recorder.close()
+    with (direct / "signals.csv").open() as f:
+        current = [float(r["battery_current_a"]) for r in csv.DictReader(f)]
+    return summary, plant.report(), firmware.report(), current
+
+
+def test_a_sweep_rides_each_case_with_the_set_and_its_varied_value(set_and_vary):
+    summary, rep, fw, _ = set_and_vary
+    assert summary["status"] == "completed" and summary["set"] == [SET]
+    assert [r[VARY] for r in summary["rows"]] == ["60", "100"]
+    row = summary["rows"][0]
+    for key in ("distance_m", "energy_battery_out_wh", "energy_recovered_wh",
+                "max_battery_voltage_v", "final_soc_pct", "energy_balance_error_pct"):
+        assert row[key] == rep[key], key  # bit for bit: the same ride
+    assert row["fault_steps"] == fw["fault_steps"] == 0
+    assert summary["rows"][1]["distance_m"] < row["distance_m"]  # the varied mass counts too
+
+
+def test_battery_peak_rms_and_recovered_pct_follow_from_the_ride(set_and_vary):
+    summary, rep, _, current = set_and_vary
+    row = summary["rows"][0]
+    assert len(current) == round(5.0 / 0.002)
+    # the recorder samples before each period, the sweep after: one sample apart at each end
+    assert row["battery_peak_a"] == pytest.approx(max(abs(i) for i in current), abs=1e-5)
+    rms = math.sqrt(sum(i * i for i in current) / len(current))
+    assert row["battery_rms_a"] == pytest.approx(rms, rel=1e-3)
+    assert 0.0 < rms < row["battery_peak_a"]
+    assert rep["energy_recovered_wh"] > 0.0  # the lever regenerates
+    assert row["recovered_pct"] == pytest.approx(
+        100.0 * rep["energy_recovered_wh"] / rep["energy_battery_out_wh"], rel=1e-12)
+
+
 @pytest.mark.parametrize("args,fragment", [
     (["--vary", "firmware.kers_level"], "expected NAME=V1,V2"),
     (["--vary", "firmware.kers_level=weak,"], "expected NAME=V1,V2"),
@@ -79,7 +152,8 @@ def test_stronger_kers_and_a_heavier_rider_recover_more(swept):
     (["--vary", "firmware.kers_level=weak,weak"], "a value is given twice"),
     (["--vary", "firmware.kers_level=weak", "--set", "firmware.kers_level=strong"],
      "also given with --set"),
-    (["--vary", "firmware.kers_level=weak,WEAK"], "(sweep case firmware.kers_level=WEAK)"),
+    (["--vary", "firmware.kers_level=weak,WEAK"],
+     "--vary firmware.kers_level=WEAK: firmware.kers_level: 'WEAK' is not one of"),
     (["--vary", "firmware.kers_level=weak", "--jobs", "0"], "--jobs 0: must be 1 or more"),
     ([], "give at least one --vary"),
 ])
