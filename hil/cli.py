@@ -255,6 +255,7 @@ def build_parser() -> argparse.ArgumentParser:
                        help="built-in scenario name or path (default: m365-urban)")
     split.add_argument("--duration", type=float, default=None, metavar="S",
                        help="simulated seconds per ride (default: the scenario's length)")
+    split.add_argument("--no-progress", action="store_true", help="no progress bar")
 
     cmp_ = sub.add_parser(
         "compare", help="two run folders side by side: figures, differences, signals overlaid",
@@ -541,7 +542,7 @@ def _case_progress(enabled: bool, cases: int) -> tuple[Any, Any]:
         return None, None
     from tqdm import tqdm
 
-    bar = tqdm(total=cases, unit="case", desc="sweeping", disable=None)
+    bar = tqdm(total=cases, unit="case", desc="riding cases", disable=None)
 
     def update(done: int, total: int) -> None:
         bar.update(done - bar.n)
@@ -587,11 +588,17 @@ def cmd_split_report(args: argparse.Namespace) -> int:
     from .sweep import CaseFailed
 
     duration_s = args.duration or load_scenario(args.scenario).duration_s  # checks the name too
+    from .split_report import SPLIT_MODES
+
+    bar, update = _case_progress(not args.no_progress, 1 + len(SPLIT_MODES))
     try:
-        rows = split_report(duration_s, args.scenario)
+        rows = split_report(duration_s, args.scenario, progress=update)
     except CaseFailed as exc:
         print(f"regen-hil: split-report: a ride failed: {exc}", file=sys.stderr)
         return 1
+    finally:
+        if bar is not None:
+            bar.close()
     print(format_table(rows))
     return 0
 

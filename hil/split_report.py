@@ -10,7 +10,7 @@ sampled every control period (positive = discharging; the peak is of its magnitu
 from __future__ import annotations
 
 import argparse
-from typing import NamedTuple, Optional
+from typing import Callable, NamedTuple, Optional
 
 from firmware.config import SPLIT_MODES
 from firmware.split import DCDC_MODES
@@ -32,14 +32,21 @@ class SplitRow(NamedTuple):
 
 def split_report(duration_s: float = 60.0, scenario: str = DEFAULT_SCENARIO,
                  modes: Optional[tuple[str, ...]] = None,
-                 jobs: Optional[int] = None) -> list[SplitRow]:
-    """One row for the no-bank case, then one per split mode."""
+                 jobs: Optional[int] = None,
+                 progress: Optional[Callable[[int, int], None]] = None) -> list[SplitRow]:
+    """One row for the no-bank case, then one per split mode; ``progress(done, total)`` after
+    each ride."""
     modes = modes if modes is not None else SPLIT_MODES
     couplings = ["none"] + ["dcdc" if mode in DCDC_MODES else "passive" for mode in modes]
     cases = [Case(0, ("no bank",), ("plant.bank.enabled=false",))] + [
         Case(i, (mode,), (f"firmware.split_mode={mode}", f"plant.bank.coupling={coupling}"))
         for i, (mode, coupling) in enumerate(zip(modes, couplings[1:]), 1)]
-    figures = dict(run_cases(scenario, cases, duration_s, None, jobs or default_jobs(len(cases))))
+    figures = {}
+    for index, result in run_cases(scenario, cases, duration_s, None,
+                                   jobs or default_jobs(len(cases))):
+        figures[index] = result
+        if progress is not None:
+            progress(len(figures), len(cases))
     base = figures[0]
     rows = []
     for case, coupling in zip(cases, couplings):
