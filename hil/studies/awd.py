@@ -196,6 +196,11 @@ def dt_range_km(tree: Any, net_j: float, dist_km: float) -> float:
     return capacity_j / (net_j / dist_km) if net_j > 0.0 else float("inf")
 
 
+# The driver follows the trace exactly: each segment's force is worked out from its speed
+# change (dKE = F dx), so this balance checks the ledger's sums, not an integration.
+BOOKKEEPING_NOTE = ("<= 0.1, bookkeeping only: the forces are worked out from the cycle's "
+                    "speed changes, so this checks the ledger's sums, not an integration")
+
 COAST_FIGURES = (("LOW", 0.5, 558.91, 0.08), ("HIGH", 1.0, 1501.36, 0.21))
 
 
@@ -252,7 +257,7 @@ def run(tree: Any = None, progress: Optional[Callable[[str], None]] = None,
                             res["regen_wheel_j"] / res["braking_j"] if res["braking_j"] > 0.0
                             else 0.0, "1", 0.0,
                             "the rest is friction (the mode's budget is used)"))
-            rows.append(balance_row(STUDY, case, res["ledger"]))
+            rows.append(balance_row(STUDY, case, res["ledger"], BOOKKEEPING_NOTE))
         if progress:
             progress(cycle)
     low, high = per_cycle["wltc-class3/LOW"], per_cycle["wltc-class3/HIGH"]

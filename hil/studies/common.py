@@ -49,10 +49,13 @@ def check(study: str, case: str, quantity: str, holds: bool, note: str = "") -> 
     return Row(study, case, quantity, 1.0, 1.0 if holds else 0.0, "bool", 0.0, note)
 
 
-def balance_row(study: str, case: str, ledger: Ledger) -> Row:
+BALANCE_NOTE = ("must be <= 0.1 (kinetic, potential, battery, bank, copper, inverter, "
+                "friction brake, rolling, aero, tyre slip)")
+
+
+def balance_row(study: str, case: str, ledger: Ledger, note: str = BALANCE_NOTE) -> Row:
     return Row(study, case, "energy_balance_error_pct", BALANCE_TOL_PCT, ledger.balance_error_pct(),
-               "%", 0.0, "must be <= 0.1 (kinetic, potential, battery, bank, copper, inverter, "
-               "friction brake, rolling, aero, tyre slip)")
+               "%", 0.0, note)
 
 
 def ride_sil(scenario: Any, out_dir: Any, record_hz: float) -> dict[str, Any]:
