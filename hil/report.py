@@ -97,6 +97,7 @@ def format_summary(summary: dict[str, Any], out_dir: Path) -> str:
         f"{summary['scenario']} on {summary['vehicle']}: {summary['status']}, {how}",
         *([f"  note      {summary['profile_fit']}"] if summary.get("profile_fit") else []),
         *([f"  note      {_interlock_note(summary)}"] if _interlock_note(summary) else []),
+        *([f"  note      {_realtime_note(summary)}"] if _realtime_note(summary) else []),
         f"  ride      {num('duration_s', '.1f')} s, {num('distance_m', '.0f')} m, "
         f"speed error mean {num('speed_mean_abs_err_mps', '.3f')} m/s, "
         f"rms {num('speed_rmse_mps', '.3f')} m/s",
@@ -116,6 +117,15 @@ def format_summary(summary: dict[str, Any], out_dir: Path) -> str:
         + (f", {summary['bus_log']}" if summary.get("bus_log") else "") + ", run.png)",
     ]
     return "\n".join(lines)
+
+
+def _realtime_note(summary: dict[str, Any]) -> str:
+    """Say so when a real-time run missed deadlines: its figures then depend on the load."""
+    misses = summary.get("deadline_misses") or 0
+    if summary.get("mode") != "realtime" or misses == 0:
+        return ""
+    return (f"{misses} deadline misses: this machine did not keep real time throughout (other "
+            "load?), so this ride's figures depend on it; --mode lockstep does not")
 
 
 def _interlock_note(summary: dict[str, Any]) -> str:

@@ -166,3 +166,4 @@ def test_a_split_mode_that_does_not_fit_the_bank_coupling_is_refused(overrides, 
 def test_a_dcdc_split_on_a_dcdc_bank_and_any_split_without_a_bank_load():
     load_scenario("m365-urban", ("firmware.split_mode=soe_target", "plant.bank.coupling=dcdc"))
     load_scenario("m365-urban", ("firmware.split_mode=dcdc", "plant.bank.enabled=false"))
+

@@ -126,6 +126,9 @@ def test_realtime_mode_paces_to_the_wall_clock(tmp_path):
     s = read_summary(out)
     assert s["wall_s"] >= 3.0
     assert s["status"] == "completed"
+    # Missed deadlines make the figures load-dependent: the summary says so exactly then.
+    noted = "deadline misses: this machine did not keep real time" in result.stdout
+    assert noted == (s["deadline_misses"] > 0), result.stdout
     decode_log(out / "bus.log")
 
 
