@@ -40,8 +40,8 @@ def _output_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--out", type=Path, default=None, metavar="DIR",
                    help="output folder (default: runs/<scenario>-<timestamp>/)")
     p.add_argument("--record-hz", type=float, default=None, metavar="N",
-                   help="signals.csv sample rate in Hz (default: 100, or the control rate if "
-                        "that is lower)")
+                   help="signals.csv sample rate in Hz, the control rate divided by a whole "
+                        "number (default: 100, or the nearest such rate below it)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
 
 
@@ -127,8 +127,8 @@ def build_parser() -> argparse.ArgumentParser:
     node.add_argument("--out", type=Path, default=None, metavar="DIR",
                       help="plant only: write signals.csv here")
     node.add_argument("--record-hz", type=float, default=None, metavar="N",
-                      help="the plant's signals.csv sample rate in Hz (default: 100, or the "
-                           "control rate if that is lower)")
+                      help="the plant's signals.csv sample rate in Hz, the control rate divided "
+                           "by a whole number (default: 100, or the nearest such rate below)")
     node.add_argument("--report", type=Path, default=None, metavar="FILE",
                       help="write the node's counters and results as JSON")
     node.add_argument("--progress", action="store_true",
@@ -277,16 +277,16 @@ def build_parser() -> argparse.ArgumentParser:
 def _check_record_hz(record_hz: Optional[float], period_s: float) -> float:
     """The signals.csv rate: as given (checked), or 100 Hz at most the control rate."""
     top = 1.0 / period_s
-    if record_hz is None:
-        return min(100.0, top)
-    if not 0.0 < record_hz <= top:
+    if record_hz is None:  # 100 Hz, or the nearest rate below it that is top / N
+        return top / math.ceil(top / 100.0 - 1e-9)
+    if not 0.0 < record_hz <= top * (1.0 + 1e-6):
         raise UserError(f"--record-hz {record_hz:g}: must be above 0 and at most the control "
                         f"rate, {top:g} Hz")
     every = top / record_hz
-    if abs(every - round(every)) > 1e-6:
+    if abs(every - round(every)) > 1e-4 * every:
         raise UserError(f"--record-hz {record_hz:g}: signals.csv takes every Nth control period "
                         f"of {top:g} Hz; use {top:g}/N Hz (e.g. {top / math.ceil(every):g})")
-    return record_hz
+    return top / round(every)  # exactly top / N (a rate given to 6 digits, say)
 
 
 def _progress(enabled: bool, total_s: float) -> tuple[Any, Any]:

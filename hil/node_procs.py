@@ -87,7 +87,11 @@ class NodeProcesses:
                 raise RuntimeError(f"the nodes did not become ready within {limit_s:g} s") from None
             if line.startswith(READY):
                 ready.add(role)
-            elif line == "" and self.procs[role].poll() is not None:
+            elif line == "":  # its stdout ended: it is exiting (give it a moment to)
+                try:
+                    self.procs[role].wait(timeout=5.0)
+                except subprocess.TimeoutExpired:
+                    continue
                 raise RuntimeError(f"{role} node exited early: {self.last_error(role)}")
             elif time.monotonic() > deadline:
                 raise RuntimeError(f"the nodes did not become ready within {limit_s:g} s")

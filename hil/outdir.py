@@ -15,6 +15,8 @@ def choose_out_dir(given: Optional[Path], scenario_name: str) -> Path:
     """The output folder to write (not yet created): ``given`` if it is new or empty, else
     ``runs/<name>-<timestamp>``; checked that it can be created there."""
     if given is not None:
+        if given.is_symlink() and not given.exists():
+            raise UserError(f"--out {given}: a link to nothing ({os.readlink(given)})")
         if given.exists() and not given.is_dir():
             raise UserError(f"--out {given}: exists and is a file; choose a folder")
         if given.is_dir() and any(given.iterdir()):

@@ -102,7 +102,10 @@ def _convert(name: str, hint: Any, value: Any, parse_text: bool = True) -> Any:
     elif hint is float:
         number = None
         if isinstance(value, (int, float)) and not isinstance(value, bool):
-            number = float(value)
+            try:
+                number = float(value)
+            except OverflowError:  # an integer too large for a float
+                number = math.inf
         elif text:
             try:
                 number = float(value)

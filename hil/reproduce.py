@@ -26,6 +26,7 @@ import time
 from pathlib import Path
 from typing import Any, Optional
 
+from .interrupts import no_interrupts
 from .studies import PRESETS, STUDIES
 from .studies.common import Row
 
@@ -57,7 +58,7 @@ def reproduce(study: str = "all", out_dir: Optional[Path] = None, progress: bool
     say = bar.write if bar is not None else print
     out_dir.mkdir(parents=True, exist_ok=True)
     rows: list[Row] = []
-    done = 0
+    done = written = 0
     try:
         with FigureWriter(out_dir, background=len(names) > 1) as figures:
             for name in names:
@@ -69,7 +70,9 @@ def reproduce(study: str = "all", out_dir: Optional[Path] = None, progress: bool
                     None, (lambda case: bar.set_postfix_str(f"{name}: {case}"))
                     if bar is not None else None, traces=traces)
                 rows += study_rows
-                write_tables(out_dir, rows)
+                with no_interrupts():  # both files of the same studies, or neither replaced
+                    write_tables(out_dir, rows)
+                    written = len(rows)
                 done += 1
                 figures.submit(name, traces)
                 if echo:
@@ -83,8 +86,8 @@ def reproduce(study: str = "all", out_dir: Optional[Path] = None, progress: bool
         if bar is not None:
             bar.close()
         if echo:
-            kept = (f"; {summary_line(rows)}, kept in {out_dir}/: reproduce.json, reproduce.csv"
-                    if rows else "")
+            kept = (f"; {summary_line(rows[:written])}, kept in {out_dir}/: reproduce.json, "
+                    "reproduce.csv" if (out_dir / "reproduce.json").is_file() else "")
             print(f"\ninterrupted after {done} of {len(names)} studies{kept}")
         raise
     if echo:

@@ -21,7 +21,8 @@ from .errors import UserError, line_of
 from .params import Tree, default_tree, leaves, parse_assignment, set_param, validate
 
 DATA = resources.files("hil.data")
-SAFE_NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9._-]*")
+# A scenario's name names its output folder: no path separators, not hidden, printable.
+SAFE_NAME = re.compile(r"[^./\\\s][^/\\\x00-\x1f]*")
 
 
 class Profile(NamedTuple):
@@ -322,6 +323,16 @@ SCENARIO_KEYS = {"name", "vehicle", "seed", "profile", "phase", "set", "duration
                  "target_speed", "cycle_fit"}
 
 
+def _where_set(origin: dict[str, str], field: str, message: str) -> str:
+    """Where the value a cross-field check refused was set: of the parameters the message
+    names (``field``, dotted names, or the bare names firmware's checks use), the one set last
+    (the change that broke the pair); "" if none was set by the user."""
+    words = set(re.findall(r"[\w.]+", message))
+    named = [at for name, at in origin.items()
+             if name == field or name in words or name.rsplit(".", 1)[-1] in words]
+    return named[-1] if named else ""
+
+
 def load_scenario(ref: str, overrides: tuple[str, ...] = (), duration_s: Optional[float] = None,
                   seed: Optional[int] = None) -> Scenario:
     """Load a scenario and apply ``--set`` overrides; raises UserError on any bad input."""
@@ -357,8 +368,7 @@ def load_scenario(ref: str, overrides: tuple[str, ...] = (), duration_s: Optiona
     try:
         validate(tree)
     except UserError as exc:  # say where the offending value was set
-        at = origin.get(exc.field) or next(  # else another parameter the message names
-            (where for name, where in reversed(origin.items()) if name in exc.message), "")
+        at = _where_set(origin, exc.field, exc.message)
         if at.startswith("--set "):
             raise UserError(f"{at}: {exc.message}", field=exc.field) from None
         raise UserError(exc.message, at, exc.field) from None
@@ -420,8 +430,8 @@ def load_scenario(ref: str, overrides: tuple[str, ...] = (), duration_s: Optiona
     if name is None:  # the file's name, made safe for a folder name
         name = re.sub(r"[^A-Za-z0-9._-]+", "-", Path(where).stem).strip(".-_") or "scenario"
     elif not isinstance(name, str) or not SAFE_NAME.fullmatch(name):
-        raise UserError("field name: letters, digits, '.', '_' and '-' only, starting with a "
-                        f"letter or digit (it names the output folder), got {name!r}",
+        raise UserError("field name: a folder name (no '/' or '\\', not starting with '.' or a "
+                        f"space; it names the output folder), got {name!r}",
                         f"{where}:{line_of(text, 'name')}")
     return Scenario(
         name=name,

@@ -202,6 +202,7 @@ LAYOUTS = ("scooter", "single_wheel", "two_axle")
 BATTERY_MODELS = ("ecm", "constant_voltage")
 TYRE_MODELS = ("burckhardt", "hev", "pacejka")
 BURCKHARDT_SURFACES = ("dry", "wet", "snow", "ice")  # plant.tyre.BURCKHARDT's keys
+HEV_SURFACES = ("dry", "wet", "dry-usual")  # plant.tyre.HEV_ABC's keys
 
 DOCS: dict[str, tuple[str, str]] = {
     "step_s": ("s", "fixed plant integration step"),
@@ -356,6 +357,10 @@ def validate(config: PlantConfig) -> None:
     if config.tyre.model not in TYRE_MODELS:
         raise ValueError(f"plant.tyre.model must be one of {', '.join(TYRE_MODELS)}, "
                          f"got {config.tyre.model!r}")
+    surfaces = {"burckhardt": BURCKHARDT_SURFACES, "hev": HEV_SURFACES}.get(config.tyre.model)
+    if surfaces is not None and config.tyre.surface not in surfaces:
+        raise ValueError(f"plant.tyre.surface must be one of {', '.join(surfaces)} for the "
+                         f"{config.tyre.model} model, got {config.tyre.surface!r}")
     if config.study.coast_mode not in ("LOW", "HIGH"):
         raise ValueError(f"plant.study.coast_mode must be LOW or HIGH, got {config.study.coast_mode!r}")
     if config.drivetrain.gear_ratio <= 0.0:
@@ -386,6 +391,9 @@ def validate(config: PlantConfig) -> None:
         "bank.dcdc_efficiency": config.bank.dcdc_efficiency,
         "sensors.adc_data_rate_sps": config.sensors.adc_data_rate_sps,
     }
+    positive.update({"battery.series_cells": config.battery.series_cells,
+                     "bank.series_cells": config.bank.series_cells,
+                     "motor.pole_pairs": config.motor.pole_pairs})
     for name, value in positive.items():
         if value <= 0.0:
             raise ValueError(f"plant.{name} must be > 0, got {value}")

@@ -8,3 +8,21 @@ from hypothesis import settings
 settings.register_profile("dev", deadline=None)
 settings.register_profile("ci", deadline=None, derandomize=True, print_blob=True)
 settings.load_profile("ci" if os.environ.get("CI") else "dev")
+
+
+import pytest  # noqa: E402
+
+
+@pytest.fixture(scope="session")
+def udp_multicast_channel():
+    """A private udp_multicast channel that works here; skips the test where the machine has
+    no multicast at all (a container without it), as the plugin's hil_run does."""
+    from hil import bus
+    from hil.errors import UserError
+
+    try:
+        channel = bus.private_channel("udp_multicast")
+        bus.open_bus("udp_multicast", channel).shutdown()
+    except UserError as exc:
+        pytest.skip(f"no udp_multicast bus here: {exc}")
+    return channel

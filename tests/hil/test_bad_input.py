@@ -94,7 +94,7 @@ def test_a_boolean_is_not_a_number(tmp_path, line):
     assert msg.startswith(f"{tmp_path / 's.toml'}:2: ")
 
 
-@pytest.mark.parametrize("name", ["../../escape", "/tmp/abs", "", ".hidden", "a b"])
+@pytest.mark.parametrize("name", ["../../escape", "/tmp/abs", "", ".hidden", "a/b", " lead"])
 def test_a_scenario_name_that_is_not_a_plain_folder_name_is_refused(tmp_path, name):
     msg = scenario_error(tmp_path, f'name = "{name}"\nprofile = "udds"\n')
     assert msg.startswith(f"{tmp_path / 's.toml'}:1: field name: ")
@@ -167,3 +167,52 @@ def test_a_dcdc_split_on_a_dcdc_bank_and_any_split_without_a_bank_load():
     load_scenario("m365-urban", ("firmware.split_mode=soe_target", "plant.bank.coupling=dcdc"))
     load_scenario("m365-urban", ("firmware.split_mode=dcdc", "plant.bank.enabled=false"))
 
+
+
+@pytest.mark.parametrize("name", ["urban ride", "Stadtfahrt-München", "m365-urban"])
+def test_a_scenario_name_with_spaces_or_letters_beyond_ascii_loads(tmp_path, name):
+    path = tmp_path / "s.toml"
+    path.write_text(f'name = "{name}"\nprofile = "udds"\n', encoding="utf-8")
+    assert load_scenario(str(path)).name == name
+
+
+@pytest.mark.parametrize("assignment,fragment", [
+    ("plant.bank.series_cells=0", "plant.bank.series_cells must be > 0"),
+    ("plant.battery.series_cells=0", "plant.battery.series_cells must be > 0"),
+    ("plant.tyre.surface=ice", "plant.tyre.surface must be one of dry, wet, dry-usual"),
+])
+def test_counts_and_surfaces_that_cannot_work_are_refused(assignment, fragment):
+    scenario = "hev-coast-brake" if "tyre" in assignment else "m365-urban"
+    with pytest.raises(UserError, match=f"^--set {assignment}: {fragment}"):
+        load_scenario(scenario, (assignment,))
+
+
+def test_the_surface_names_the_checks_know_are_the_tyre_tables():
+    from plant import config, tyre
+
+    assert set(config.BURCKHARDT_SURFACES) == set(tyre.BURCKHARDT)
+    assert set(config.HEV_SURFACES) == set(tyre.HEV_ABC)
+
+
+def test_an_integer_too_large_for_a_float_is_not_finite(tmp_path):
+    (tmp_path / "v.toml").write_text('name = "v"\n[plant.battery]\ncapacity_ah = 1' + "0" * 400
+                                     + "\n")
+    msg = scenario_error(tmp_path, 'vehicle = "v.toml"\nprofile = "udds"\n')
+    assert msg.startswith(f"{tmp_path / 'v.toml'}:3: plant.battery.capacity_ah must be a finite")
+
+
+def test_a_firmware_pair_check_names_the_set_that_broke_it(tmp_path):
+    """The check names coast_regen_strong_a against max_regen_current_a; the [set] line that
+    lowered the limit is the one to blame, not where the other was set."""
+    (tmp_path / "v.toml").write_text('name = "v"\n[firmware]\ncoast_regen_strong_a = 8.0\n')
+    msg = scenario_error(tmp_path, 'vehicle = "v.toml"\nprofile = "udds"\n\n[set]\n'
+                                   '"firmware.max_regen_current_a" = 5.0\n')
+    assert msg.startswith(f"{tmp_path / 's.toml'}:5: firmware.coast_regen_strong_a")
+    with pytest.raises(UserError, match=r"^--set firmware.max_regen_current_a=5: "):
+        load_scenario("m365-urban", ("firmware.max_regen_current_a=5",))
+
+
+def test_an_out_folder_that_is_a_dangling_link_is_bad_input(tmp_path):
+    (tmp_path / "d").symlink_to(tmp_path / "nowhere")
+    done = cli("sil", "--duration", "1", "--out", "d", "--no-progress", cwd=tmp_path)
+    assert done.returncode == 2 and "a link to nothing" in done.stderr

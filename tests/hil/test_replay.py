@@ -109,15 +109,14 @@ def test_a_bus_log_replays_over_udp_multicast_to_a_firmware_process(virtual_run,
     assert (out / "firmware.json").is_file()
 
 
-def test_a_bus_log_replays_to_a_firmware_already_on_the_bus(virtual_run, tmp_path):
+def test_a_bus_log_replays_to_a_firmware_already_on_the_bus(virtual_run, tmp_path,
+                                                           udp_multicast_channel):
     """--external-firmware: a firmware node started on its own (as another tool or a real
     controller would be) answers the replay byte for byte, and the replay's STOP ends it."""
     import subprocess
     import sys
 
-    from hil.bus import private_channel
-
-    channel = private_channel("udp_multicast")
+    channel = udp_multicast_channel
     node = subprocess.Popen([sys.executable, "-m", "hil", "node", "firmware", "--interface",
                              "udp_multicast", "--channel", channel, "--wait-start"],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)

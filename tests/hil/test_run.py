@@ -228,8 +228,17 @@ def test_dbc_check_prints_the_load_and_passes():
 VCAN = "vcan0"
 
 
-@pytest.mark.skipif(not __import__("os").path.exists(f"/sys/class/net/{VCAN}"),
-                    reason="no vcan0 here (ip link add dev vcan0 type vcan && ip link set up vcan0)")
+def _vcan_up(name: str) -> bool:
+    """The device exists and is up (a vcan added but never set up would fail the test)."""
+    try:
+        flags = int(open(f"/sys/class/net/{name}/flags").read(), 16)
+    except (OSError, ValueError):
+        return False
+    return bool(flags & 0x1)  # IFF_UP
+
+
+@pytest.mark.skipif(not _vcan_up(VCAN),
+                    reason="no vcan0 up here (ip link add dev vcan0 type vcan && ip link set up vcan0)")
 def test_two_process_socketcan_run_matches_sil(tmp_path, sil_run):
     out = tmp_path / "socketcan"
     result = run_cli("run", "--interface", "socketcan", "--channel", VCAN, "--out", str(out),

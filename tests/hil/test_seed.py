@@ -51,6 +51,13 @@ def seeded(tmp_path_factory):
     ride = ["--scenario", str(scenario), "--no-progress"]
     for seed in (2, 3):
         assert main(["sil", "--seed", str(seed), "--out", str(tmp / f"sil{seed}"), *ride]) == 0
+    return tmp, ride
+
+
+@pytest.fixture(scope="module")
+def seeded_run(seeded, udp_multicast_channel):
+    """The seed-3 ride as two node processes over udp_multicast (skipped without multicast)."""
+    tmp, ride = seeded
     result = subprocess.run([sys.executable, "-m", "hil", "run", "--seed", "3",
                              "--out", str(tmp / "run3"), *ride],
                             capture_output=True, text=True, timeout=600)
@@ -58,8 +65,8 @@ def seeded(tmp_path_factory):
     return tmp, ride
 
 
-def test_run_over_the_bus_with_the_same_seed_writes_the_same_signals(seeded):
-    tmp, _ = seeded
+def test_run_over_the_bus_with_the_same_seed_writes_the_same_signals(seeded_run):
+    tmp, _ = seeded_run
     run, sil = summary(tmp / "run3"), summary(tmp / "sil3")
     assert run["seed"] == sil["seed"] == 3 and run["mode"] == "lockstep"
     assert run["processes"]["plant"] != run["processes"]["firmware"]  # the seed went to both
