@@ -58,10 +58,11 @@ def write_c_source(out_dir: Union[str, Path], dbc_path: Optional[Union[str, Path
         for existing in (out / header_name, out / source_name):
             if existing.exists() or existing.is_symlink():
                 raise UserError("already exists; give --force to replace it", str(existing))
-    result = check(path)
-    if result.problems:
-        more = len(result.problems) - 1
-        raise UserError(result.problems[0] + (
+    result = check(path)  # only what makes it no CAN database: the project's conventions
+    if result.structural or result.database is None:  # (cycle times, E2E) are not the C's
+        problems = list(result.structural) or result.problems
+        more = len(problems) - 1
+        raise UserError(problems[0] + (
             f" (and {more} more: regen-hil dbc check {path})" if more else "")
             + "; no C files written")
     db = result.database

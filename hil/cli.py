@@ -150,8 +150,10 @@ def build_parser() -> argparse.ArgumentParser:
                     "cantools' C generator: one struct per message, <db>_<message>_pack/_unpack, "
                     "per-signal _encode/_decode/_is_in_range, and frame id, length and cycle-time "
                     "defines. Compiles with gcc -Wall -Werror. Prints the paths it wrote. The DBC "
-                    "must pass `regen-hil dbc check` first; on any problem, or if a file would be "
-                    "replaced without --force, nothing is written and the exit status is 2.")
+                    "must be a usable CAN database first (no name or id twice, nothing cantools' "
+                    "strict load refuses, frames of at most 8 bytes); on such a problem, or if a "
+                    "file would be replaced without --force, nothing is written and the exit "
+                    "status is 2.")
     c_header.add_argument("outdir", type=Path, metavar="OUTDIR",
                           help="folder to write into (created if missing)")
     c_header.add_argument("--dbc", type=Path, default=None, metavar="FILE",

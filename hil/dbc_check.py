@@ -36,6 +36,10 @@ class CheckResult(NamedTuple):
     rows: list[LoadRow]
     total_load_pct: float
     database: Optional[cantools.database.can.Database] = None  # the strict load, if it loaded
+    # The problems that make the file unusable as a CAN database at all (names or ids written
+    # twice, what the strict load refuses, frames longer than classic CAN, no messages), as
+    # opposed to this project's conventions (cycle times, E2E layout, units, the bus load).
+    structural: tuple[str, ...] = ()
 
 
 def _raw_range(signal: cantools.database.can.Signal) -> tuple[float, float]:
@@ -198,18 +202,23 @@ def check(path: Path) -> CheckResult:
         blocks.append(lines.blocks[index] if index is not None else None)
     problems: list[str] = []
 
-    def problem(line: int, message: str) -> None:
+    structural: list[str] = []
+
+    def problem(line: int, message: str, fatal: bool = False) -> None:
         problems.append(f"{path}:{line}: {message}" if line else f"{path}: {message}")
+        if fatal:
+            structural.append(problems[-1])
 
     duplicates = _duplicates(db, blocks)
     for line, message in duplicates:
-        problem(line, message)
+        problem(line, message, fatal=True)
     try:
         strict_db = _load(path, strict=True)
     except Exception as exc:
         if not duplicates:  # else the duplicate is what it tripped on: reported above
             reason = str(exc).splitlines()[0]
-            problem(_line_named(lines.blocks, reason), f"cantools strict load: {reason}")
+            problem(_line_named(lines.blocks, reason), f"cantools strict load: {reason}",
+                    fatal=True)
         strict_db = None
 
     nodes = {n.name for n in db.nodes}
@@ -220,7 +229,7 @@ def check(path: Path) -> CheckResult:
         if msg.is_extended_frame:
             problem(at_msg, f"{where}: extended id; this bus is 11-bit classic CAN")
         if msg.is_fd or msg.length > 8:
-            problem(at_msg, f"{where}: length {msg.length} > 8, not classic CAN")
+            problem(at_msg, f"{where}: length {msg.length} > 8, not classic CAN", fatal=True)
         if not msg.cycle_time:
             problem(at_msg, f"{where}: no GenMsgCycleTime")
         for sender in msg.senders:
@@ -260,7 +269,7 @@ def check(path: Path) -> CheckResult:
         problem(0, f"worst-case bus load {total:.1f} % exceeds {MAX_LOAD_PCT:g} % of "
                    f"{BITRATE_BPS // 1000} kbit/s")
     if not db.messages:
-        problem(0, "no messages")
+        problem(0, "no messages", fatal=True)
     esc = next((m for m in db.messages if m.name == "ESC_CMD"), None)
     if esc is None:
         problem(0, "no ESC_CMD message")
@@ -268,7 +277,7 @@ def check(path: Path) -> CheckResult:
         problem(lines.cycle.get(dbc_id(esc), lines.message_id_line(dbc_id(esc))),
                 f"ESC_CMD cycle {esc.cycle_time} ms: the control loop must run at "
                 f"{1000 // MAX_CONTROL_PERIOD_MS} Hz or faster")
-    return CheckResult(problems, rows, total, strict_db)
+    return CheckResult(problems, rows, total, strict_db, tuple(structural))
 
 
 def format_result(path: Path, result: CheckResult) -> str:

@@ -119,7 +119,7 @@ def test_help_says_what_it_writes():
                             capture_output=True, text=True, timeout=60)
     assert result.returncode == 0 and "usage: regen-hil dbc c-header" in result.stdout
     assert "scooter.h" in result.stdout and "scooter.c" in result.stdout
-    assert "--force" in result.stdout and "dbc check" in result.stdout
+    assert "--force" in result.stdout and "strict load" in result.stdout
 
 
 def _bad_dbc(tmp_path, kind):
@@ -168,3 +168,16 @@ def test_an_existing_source_alone_is_refused_too(tmp_path, capsys):
     assert main(["dbc", "c-header", str(tmp_path)]) == 2
     assert "scooter.c: already exists" in capsys.readouterr().err
     assert sorted(p.name for p in tmp_path.iterdir()) == ["scooter.c"]
+
+
+def test_another_projects_dbc_without_this_ones_conventions_gets_its_c_files(tmp_path):
+    """No cycle times, no E2E signals, no units: `dbc check` lists those as this project's
+    conventions, but they do not stop the C generator; a name written twice would."""
+    plain = tmp_path / "engine.dbc"
+    plain.write_text('VERSION ""\n\nNS_ :\n\nBS_:\n\nBU_: ECU\n\n'
+                     'BO_ 256 ENGINE: 2 ECU\n'
+                     ' SG_ Rpm : 0|12@1+ (1,0) [0|4000] "" Vector__XXX\n'
+                     ' SG_ Hot : 12|1@1+ (1,0) [0|1] "" Vector__XXX\n')
+    assert check(plain).problems  # the project's lint has things to say
+    written = write_c_source(tmp_path / "out", plain)
+    assert written.header.name == "engine.h" and "engine_engine_pack" in written.source.read_text()
