@@ -153,12 +153,20 @@ def compare_rows(a: Ride, b: Ride) -> list[dict[str, Any]]:
     return rows
 
 
+def _basis(basis: Any) -> str:
+    return str(basis) if basis else "battery and bank inputs (a run from before the bus basis)"
+
+
 def compare(a: Ride, b: Ride, out_dir: Path) -> dict[str, Any]:
     """Compare two rides (``read_ride``); writes ``compare.json`` and ``compare.png`` into
     ``out_dir``."""
     result = {"a": {"folder": str(a.folder), "ride": _describe(a)},
               "b": {"folder": str(b.folder), "ride": _describe(b)},
               "rows": compare_rows(a, b)}
+    bases = [r.summary.get("energy_recovered_basis") for r in (a, b)]
+    if bases[0] != bases[1]:
+        result["notes"] = [f"energy_recovered_wh is counted differently: A as {_basis(bases[0])}, "
+                           f"B as {_basis(bases[1])} (compare energy_battery_in_wh instead)"]
     out_dir.mkdir(parents=True, exist_ok=True)
     panels = [p for p in PANELS if p[0] in a.columns and p[0] in b.columns]
     result["plot"] = None
@@ -222,7 +230,7 @@ def format_table(result: dict[str, Any], out_dir: Path) -> str:
         lines.append("  ".join(c.ljust(w) if i < 2 else c.rjust(w)
                                for i, (c, w) in enumerate(zip(r, widths))).rstrip())
     wrote = "compare.json" + (", compare.png" if result.get("plot") else "")
-    lines += [""]
+    lines += [""] + [f"note: {n}" for n in result.get("notes", [])]
     if result.get("plot_error"):
         lines.append(f"compare.png not written: {result['plot_error']}")
     lines.append(f"wrote {out_dir}/ ({wrote})")

@@ -55,6 +55,9 @@ def build_summary(scenario: Scenario, *, mode: str, interface: str, channel: str
                 "max_battery_voltage_v", "max_battery_charge_current_a", "max_supercap_voltage_v",
                 "max_motor_current_a", "final_soc_pct"):
         summary[key] = plant.get(key)
+    # Since regen-hil 0.1.0's recovered-energy fix: what the motor regenerated onto the bus (a
+    # summary without this key counted the battery's and the bank's inputs, bank top-ups too).
+    summary["energy_recovered_basis"] = RECOVERED_BASIS
     summary.update({
         "frames_sent": frames_sent,
         "frames_received": fw_got + plant_got,
@@ -140,6 +143,7 @@ def _interlock_note(summary: dict[str, Any]) -> str:
             "phases with a standstill)")
 
 
+RECOVERED_BASIS = "motor regeneration onto the DC bus"
 FLOW_SHOWN_WH = 5e-4  # flows below this print as 0.000 Wh: left out
 
 

@@ -188,6 +188,7 @@ def _summary(scenario: Any, ledger: Ledger, status: str, duration_s: float, dist
         "energy_battery_out_wh": out_j / 3600.0,
         "energy_battery_in_wh": in_j / 3600.0,
         "energy_recovered_wh": in_j / 3600.0,
+        "energy_recovered_basis": "battery input while regenerating (the study plants have no bank)",
         "energy_flows_wh": {k: v / 3600.0 for k, v in ledger.as_dict().items()
                             if k != "energy_balance_error_pct" and not k.startswith("gap_")},
         "energy_balance_error_pct": ledger.balance_error_pct(),

@@ -168,3 +168,20 @@ def test_a_figure_that_is_nan_or_infinity_is_null_in_compare_json(tmp_path, caps
     text = (out / "compare.json").read_text()
     rows = {r["key"]: r for r in json.loads(text, parse_constant=pytest.fail)["rows"]}
     assert rows["distance_m"]["b"] is None and rows["faults"]["change"] is None
+
+
+def test_rides_that_count_recovered_energy_differently_are_told_apart(rides, tmp_path):
+    """A folder from before recovered energy was counted at the bus has no basis key: the
+    comparison says so instead of showing the change as the firmware's."""
+    import shutil
+
+    old = tmp_path / "old"
+    shutil.copytree(rides / "a", old)
+    summary = json.loads((old / "summary.json").read_text())
+    assert summary.pop("energy_recovered_basis") == "motor regeneration onto the DC bus"
+    (old / "summary.json").write_text(json.dumps(summary))
+    done = cli("compare", str(old), str(rides / "b"), "--out", str(tmp_path / "cmp"))
+    assert done.returncode == 0, done.stderr
+    assert "note: energy_recovered_wh is counted differently" in done.stdout
+    same = cli("compare", str(rides / "a"), str(rides / "b"), "--out", str(tmp_path / "cmp2"))
+    assert "counted differently" not in same.stdout
