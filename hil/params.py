@@ -79,6 +79,10 @@ def iter_params(tree: Tree) -> Iterator[Param]:
         yield from walk(getattr(tree, root), root, root, "")
 
 
+class NotFinite(UserError):
+    """A number that is NaN or infinite (the right type, the wrong value)."""
+
+
 def _convert(name: str, hint: Any, value: Any, parse_text: bool = True) -> Any:
     """Check ``value`` against ``hint``; with ``parse_text``, a string (from ``--set``) is
     parsed as the type. A TOML file's values come typed and are only checked (``"4.4"`` is not
@@ -113,7 +117,7 @@ def _convert(name: str, hint: Any, value: Any, parse_text: bool = True) -> Any:
                 pass
         if number is not None:
             if not math.isfinite(number):
-                raise UserError(f"{name} must be a finite number, got {value!r}", field=name)
+                raise NotFinite(f"{name} must be a finite number, got {value!r}", field=name)
             return number
     elif hint is str:
         if isinstance(value, str):
@@ -125,9 +129,10 @@ def _convert(name: str, hint: Any, value: Any, parse_text: bool = True) -> Any:
             try:
                 return tuple(_convert(name, elem, item.strip() if isinstance(item, str) else item,
                                       parse_text) for item in items)
-            except UserError as exc:
-                if "finite" in str(exc):
-                    raise
+            except NotFinite:
+                raise
+            except UserError:
+                pass  # an element of the wrong type: the tuple's type is what to name
     raise UserError(f"wrong type for {name}: expected {_type_name(hint)}, got {value!r}",
                     field=name)
 

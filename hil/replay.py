@@ -214,6 +214,9 @@ def replay(recording: Path, scenario: Scenario, out_dir: Path,
             "vehicle": scenario.vehicle,
             "overrides": list(scenario.overrides),
             "firmware": "this process" if bus is None else bus.describe(),
+            "interface": None if bus is None else bus.interface,
+            "channel": None if bus is None else bus.channel,
+            "external_firmware": bus is not None and bus.external,
             "steps": node.step_index,
             "duration_s": node.step_index * period,
             "commands_compared": node.compared,
@@ -258,10 +261,8 @@ def format_summary(summary: dict[str, Any], out_dir: Path) -> str:
         lines.append("  commands  none compared: the firmware never answered")
     else:
         lines.append("  commands  none recorded to compare with")
-    if summary["status"].startswith("failed: no ESC_CMD") and \
-            summary["firmware"].startswith("on the bus already"):
-        channel = summary["firmware"].split(" channel ", 1)[1].rsplit(",", 1)[0]
-        interface = summary["firmware"].split(", over ", 1)[1].split(" ", 1)[0]
+    if summary["status"].startswith("failed: no ESC_CMD") and summary.get("external_firmware"):
+        interface, channel = summary["interface"], summary["channel"]
         lines.append(f"  hint      nothing answered on {interface} {channel}: start a firmware "
                      f"first, e.g. regen-hil node firmware --interface {interface} --channel "
                      f"{channel} --wait-start")

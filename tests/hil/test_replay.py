@@ -144,6 +144,7 @@ def test_a_firmware_that_never_answers_is_said_so_with_how_to_start_one(tmp_path
         "recording": "bus.log", "kind": "bus log", "vehicle": "m365-bench",
         "status": "failed: no ESC_CMD from the firmware within 10 s at step 0",
         "firmware": "on the bus already, over udp_multicast channel 239.255.1.2@40000, lockstep",
+        "interface": "udp_multicast", "channel": "239.255.1.2@40000", "external_firmware": True,
         "steps": 0, "duration_s": 0.0, "fault_bits_seen": 0,
         "link": {"crc_errors": 0, "counter_jumps": 0}, "commands_compared": 0,
         "steps_unanswered": 0, "deadline_misses": 0}, tmp_path)
