@@ -16,7 +16,7 @@ from pathlib import Path
 from typing import Any, Callable, NamedTuple, Optional
 
 from .errors import UserError, line_of
-from .recorder import write_json
+from .recorder import write_json, write_png
 
 #: The figures compared: (summary key, unit, meaning).
 FIGURES = (
@@ -204,8 +204,7 @@ def write_plot(a: Ride, b: Ride, panels: list[tuple[str, str, float]], png: Path
         ax.legend(loc="upper right", fontsize="small")
     axes[-1, 0].set_xlabel("time (s)")
     fig.suptitle(f"A: {_describe(a)}\nB: {_describe(b)}", fontsize="medium")
-    fig.savefig(png, dpi=90)
-    plt.close(fig)
+    write_png(fig, png, dpi=90)
 
 
 def _fmt(value: Optional[float]) -> str:

@@ -23,6 +23,21 @@ def write_json(path: Path, data: Any) -> None:
     tmp.replace(path)
 
 
+def write_png(fig: Any, path: Path, dpi: int) -> None:
+    """A matplotlib figure as PNG, atomically (a crash or Ctrl-C mid-draw leaves no half image
+    behind, and an older image whole), then closed."""
+    import matplotlib.pyplot as plt
+
+    path = Path(path)
+    tmp = path.with_name(path.name + ".tmp")
+    try:
+        fig.savefig(tmp, dpi=dpi, format="png")
+        tmp.replace(path)
+    finally:
+        tmp.unlink(missing_ok=True)
+        plt.close(fig)
+
+
 def frame_bits(dlc: int) -> int:
     """Worst-case bits of a classic standard frame with ``dlc`` bytes, as canbusload counts."""
     return 55 + 10 * dlc

@@ -9,6 +9,7 @@ from pathlib import Path
 from typing import Any, Callable, Optional
 
 from .errors import UserError
+from .recorder import write_png
 from .scenario import Scenario, scenario_ref
 
 
@@ -255,13 +256,10 @@ class TimePlot:
         return cls(fig, axes, col)
 
     def save(self, png: Path, title: str = "") -> None:
-        import matplotlib.pyplot as plt
-
         self.axes[-1].set_xlabel("time (s)")
         if title:
             self.fig.suptitle(title)
-        self.fig.savefig(png, dpi=90)
-        plt.close(self.fig)
+        write_png(self.fig, png, dpi=90)
 
 
 def write_plot(signals_csv: Path, png: Path, title: str = "") -> None:

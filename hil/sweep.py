@@ -28,6 +28,7 @@ from . import codec as C
 from . import loops
 from .errors import UserError
 from .interrupts import no_interrupts
+from .recorder import write_png
 from .harness import make_nodes
 from .scenario import load_scenario, require_can_path
 
@@ -315,8 +316,7 @@ def write_plot(varies: Sequence[Vary], rows: Sequence[dict[str, Any]], png: Path
             ax.legend(fontsize=7)
     if title:
         fig.suptitle(title)
-    fig.savefig(png, dpi=90)
-    plt.close(fig)
+    write_png(fig, png, dpi=90)
 
 
 def format_table(summary: dict[str, Any], out_dir: Path) -> str:

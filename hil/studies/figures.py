@@ -12,6 +12,8 @@ import math
 from pathlib import Path
 from typing import Any
 
+from ..recorder import write_png
+
 _PUBLISHED_NOTE = "published figures: dashed lines and black-edged markers / hatched bars"
 
 
@@ -37,8 +39,7 @@ def write_study_figure(traces: dict[str, Any], png: Path, title: str = "",
         ax.set_visible(False)
     if title:
         fig.suptitle(f"{title}\n{_PUBLISHED_NOTE}", fontsize=12)
-    fig.savefig(png, dpi=80)
-    plt.close(fig)
+    write_png(fig, png, dpi=80)
     return True
 
 
