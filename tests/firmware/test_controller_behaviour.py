@@ -134,18 +134,105 @@ def test_full_battery_stops_regen_in_passive_mode(bench: "Bench") -> None:
     assert bench.run(20).motor_current_cmd_a == pytest.approx(0.0, abs=0.01)
 
 
-@pytest.mark.parametrize("battery_v", [41.0, 41.3, 41.6, 41.9])
-def test_regen_folds_back_as_the_battery_fills(bench: "Bench", battery_v: float) -> None:
-    bench.battery_v = battery_v
-    rolling(bench, speed_mps=6.0)
-    bench.brake(1.0)
-    out = bench.run(20)
-    measured_v = bench.measured_battery_v()  # the ADC resolves about 29 mV here
-    factor = (42.0 - measured_v) / 1.0
-    # allowance: charge limit x fold-back, at the bus, converted by the power balance
-    expected_a = min(20.0, 5.0 * factor * measured_v / (4.75 * out.speed_est_mps))
-    regen_a = -out.motor_current_cmd_a
-    assert regen_a == pytest.approx(expected_a, rel=0.01)
+def test_regen_folds_back_as_the_battery_fills(bench: "Bench",
+                                               make_bench: Callable[..., "Bench"]) -> None:
+    """The documented law (config DOCS, regen.voltage_foldback): the battery's share of the
+    regen allowance is scaled by a factor 1 at and below ``battery_regen_cut_start_v`` (41 V),
+    0 at and above ``battery_regen_cut_end_v`` (42 V), linear between.  The expectation is not
+    computed here: the same ride on a firmware whose band is out of reach (100..101 V) gives
+    the unscaled allowance at each voltage, and the ratio of the two is the fold-back factor.
+    At 6 m/s and full lever the allowance (about 7 A), not the 20 A demand, sets the regen."""
+    far = make_bench(battery_regen_cut_start_v=100.0, battery_regen_cut_end_v=101.0)
+    for b in (bench, far):
+        rolling(b, speed_mps=6.0)
+        b.brake(1.0)
+        b.run(20)
+    points = []  # (voltage the firmware reads, regen, unscaled regen)
+    for i in range(37):  # 40.6 .. 42.4 V in 50 mV steps
+        for b in (bench, far):
+            b.battery_v = 40.6 + 0.05 * i
+        regen_a = -bench.run(5).motor_current_cmd_a
+        unscaled_a = -far.run(5).motor_current_cmd_a
+        points.append((bench.measured_battery_v(), regen_a, unscaled_a))
+    assert all(unscaled_a > 5.0 for _, _, unscaled_a in points)  # the allowance binds
+    below = [(r, u) for v, r, u in points if v <= 41.0]
+    band = [r for v, r, _ in points if 41.0 < v < 42.0]
+    above = [r for v, r, _ in points if v >= 42.0]
+    assert len(below) >= 7 and len(band) >= 15 and len(above) >= 7
+    for regen_a, unscaled_a in below:  # full: no fold-back yet
+        assert regen_a == pytest.approx(unscaled_a, rel=1e-9)
+    # Falls through the band (the unscaled allowance itself rises with the voltage).
+    assert all(b < a for a, b in zip(band, band[1:]))
+    assert above == [0.0] * len(above)
+    # Linear between the ends: half at the band's middle (the ADC's 29 mV step is 0.03 of it).
+    v_mid, regen_mid, unscaled_mid = min(points, key=lambda p: abs(p[0] - 41.5))
+    assert abs(v_mid - 41.5) < 0.03
+    assert regen_mid / unscaled_mid == pytest.approx(0.5, abs=0.035)
+
+
+def _brake_on_the_plant(battery_ocv_v: float) -> list[tuple[float, float]]:
+    """Full lever from 6 m/s on the real plant (no bank, so the battery takes all of the regen;
+    a constant-voltage battery behind 10 mOhm, so its voltage stays where it is put): the
+    battery's (terminal voltage, charge current) over 0.4 s after the first 50 ms of braking."""
+    from firmware.controller import Controller
+    from firmware.io import AdcFrame, Inputs, RiderFrame, WheelFrame
+    from plant.config import BankConfig, BatteryConfig, PlantConfig, VehicleConfig
+    from plant.scooter import Scooter
+
+    fw = FirmwareConfig()
+    plant_config = PlantConfig(
+        vehicle=VehicleConfig(initial_speed_mps=6.0),
+        battery=BatteryConfig(model="constant_voltage", constant_ocv_v=battery_ocv_v,
+                              internal_resistance_ohm=0.01),
+        bank=BankConfig(enabled=False))
+    controller, scooter = Controller(fw), Scooter(plant_config, 1)
+    substeps = round(fw.control_period_s / plant_config.step_s)
+    counters = [0, 0, 0]
+
+    def counter(i: int) -> int:
+        counters[i] = (counters[i] + 1) % 15
+        return counters[i]
+
+    armed_k = round(0.6 / fw.control_period_s)  # past the INIT interlock
+    samples = []
+    for k in range(armed_k + round(0.45 / fw.control_period_s)):
+        brake = 1.0 if k >= armed_k else 0.0
+        scooter.brake = brake
+        r = scooter.sensors()
+        rider = (RiderFrame(counter(2), True, r.throttle_counts, r.brake_counts, False, 0)
+                 if k % fw.rider_cycle_steps == 0 else None)
+        out = controller.step(Inputs(
+            adc=AdcFrame(counter(0), True, r.motor_current_counts, r.battery_voltage_counts,
+                         r.supercap_voltage_counts, r.supercap_current_counts),
+            wheel=WheelFrame(counter(1), True, r.hall_period_us, r.hall_edges), rider=rider))
+        for _ in range(substeps):
+            scooter.step(out.motor_current_cmd_a, out.supercap_switch_closed,
+                         out.supercap_current_cmd_a, 0.0, brake, 0.0)
+        if k >= armed_k + round(0.05 / fw.control_period_s):
+            assert out.state == states.REGEN
+            samples.append((scooter.battery_voltage_v, -scooter.battery_current_a))
+    return samples
+
+
+def test_the_battery_charge_current_the_plant_sees_stays_within_the_folded_back_limit() -> None:
+    """What the battery actually takes (the plant's current, after its motor and inverter
+    losses, not the firmware's power-balance estimate) against the documented limit:
+    ``battery_charge_current_limit_a`` (5 A) times the fold-back factor, 1 below 41 V, 1/2 at
+    41.5 V, 0 at and above 42 V.  Below the band the regen is not held back either: the
+    battery takes most of the 5 A (what the losses leave of it)."""
+    peak: dict[float, float] = {}
+    for ocv_v in (40.0, 40.6, 41.25, 41.5, 41.75, 42.3):
+        samples = _brake_on_the_plant(ocv_v)
+        assert all(abs(v - ocv_v) < 0.1 for v, _ in samples)  # the voltage stayed put
+        peak[ocv_v] = max(charge_a for _, charge_a in samples)
+        assert peak[ocv_v] <= 5.0 + 0.1
+    assert 3.5 < peak[40.0] and 3.5 < peak[40.6]  # full allowance below the band
+    # Half the limit in the band's middle: at most that, and not much less (2.15 A here: the
+    # losses take about a tenth, as below the band).
+    assert 1.6 < peak[41.5] <= 2.5 + 0.15
+    assert peak[42.3] <= 0.05  # none above its top
+    band = [peak[v] for v in (40.6, 41.25, 41.5, 41.75, 42.3)]
+    assert all(b < a for a, b in zip(band, band[1:]))
 
 
 def test_charge_current_limiter_reduces_regen_when_the_battery_takes_too_much(
