@@ -50,6 +50,40 @@ def pytest_configure(config: pytest.Config) -> None:
                    "fw_config, controller, frames and plant fixtures")
 
 
+#: Raw readings a test may give instead of a physical value, under their bench CSV names:
+#: name -> (frame, the physical value it stands in for, the frame's field).
+RAW_COUNTS = {
+    "bus_current_counts": ("adc", "bus_current_a", "motor_current_counts"),
+    "battery_voltage_counts": ("adc", "battery_v", "battery_voltage_counts"),
+    "supercap_voltage_counts": ("adc", "bank_v", "supercap_voltage_counts"),
+    "supercap_current_counts": ("adc", "bank_current_a", "supercap_current_counts"),
+    "hall_period_us": ("wheel", "speed_mps", "hall_period_us"),
+    "hall_edges": ("wheel", None, "hall_edges"),
+    "throttle_counts": ("rider", "throttle", "throttle_counts"),
+    "brake_counts": ("rider", "brake", "brake_counts"),
+}
+_VALUES = ("throttle", "brake", "speed_mps", "battery_v", "bus_current_a", "bank_v",
+           "bank_current_a", "cruise", "kers_level", "drop", "corrupt")
+
+
+def _unexpected(name: str) -> str:
+    """A TypeError's text for a keyword the frames helper does not take, with the nearest."""
+    import difflib
+
+    from firmware.io import Inputs
+
+    known = [*_VALUES, *RAW_COUNTS, *(f for f in Inputs._fields if f not in ("adc", "wheel",
+                                                                            "rider"))]
+    near = difflib.get_close_matches(name, known, n=1)
+    hint = f"did you mean {near[0]!r}? " if near else ""
+    return (f"frames: unexpected keyword argument {name!r} ({hint}values: {', '.join(_VALUES)}; "
+            f"raw readings: {', '.join(RAW_COUNTS)}; or a firmware.io.Inputs field)")
+
+
+def _frame_names(names: "str | Collection[str]") -> set[str]:
+    return {names} if isinstance(names, str) else set(names)
+
+
 # --- frames from physical values ----------------------------------------------------------------
 
 class Frames:
@@ -59,7 +93,13 @@ class Frames:
     travel fraction 0..1 the controller should read *after* its deadband. Every frame gets the
     next alive counter of its message (0..14) and a good CRC flag; RIDER_INPUT arrives every
     ``rider_cycle_steps`` steps, as from the plant. ``drop`` and ``corrupt`` name frames
-    (``"adc"``, ``"wheel"``, ``"rider"``) to leave out or to flag with a bad CRC.
+    (``"adc"``, ``"wheel"``, ``"rider"``, one or several) to leave out or to flag with a bad CRC.
+    Raw readings (``brake_counts=3475``, ``hall_period_us=900``, ...) may stand in for the
+    physical values, for tests on the counts themselves (see :meth:`inputs`).
+
+    ``step(controller, **values)`` runs one period, ``run(controller, seconds, **values)``
+    holds the values for a while, ``power_up(controller)`` steps at rest until the safe-start
+    interlock lets the controller out of INIT.
     """
 
     def __init__(self, config: "FirmwareConfig", bank_fitted: bool = True) -> None:
@@ -160,32 +200,58 @@ class Frames:
         return RiderFrame(self._counter("rider"), crc_ok, self.throttle_counts(throttle),
                           self.brake_counts(brake), cruise, kers_level)
 
-    def inputs(self, *, throttle: float = 0.0, brake: float = 0.0, speed_mps: float = 0.0,
-               battery_v: float = 38.0, bus_current_a: float = 0.0,
-               bank_v: Optional[float] = None, bank_current_a: float = 0.0,
-               cruise: bool = False, kers_level: int = 0, drop: Collection[str] = (),
-               corrupt: Collection[str] = (), **fields: Any) -> "Inputs":
+    def inputs(self, *, throttle: Optional[float] = None, brake: Optional[float] = None,
+               speed_mps: Optional[float] = None, battery_v: Optional[float] = None,
+               bus_current_a: Optional[float] = None, bank_v: Optional[float] = None,
+               bank_current_a: Optional[float] = None, cruise: bool = False,
+               kers_level: int = 0, drop: "str | Collection[str]" = (),
+               corrupt: "str | Collection[str]" = (), **fields: Any) -> "Inputs":
         """One control period's frames (RIDER_INPUT only when due), as the CAN driver gives them.
 
-        Any other keyword is passed to ``Inputs`` as it is (e.g. ``temperature_c=60.0``), so
-        inputs the core gains later are usable before this helper knows them."""
+        Physical values default to a standing scooter at rest (38 V, no current, levers
+        released). A raw reading instead of a physical value, under its bench CSV name
+        (``bus_current_counts``, ``battery_voltage_counts``, ``supercap_voltage_counts``,
+        ``supercap_current_counts``, ``hall_period_us``, ``hall_edges``, ``throttle_counts``,
+        ``brake_counts``), goes into its frame as given, alive counter and CRC flag kept; a
+        value and its raw reading together are an error. Any other keyword that is an
+        ``Inputs`` field is passed on as it is (e.g. ``temperature_c=60.0``), so inputs the
+        core gains later are usable before this helper knows them."""
         from firmware.io import Inputs
 
-        unknown = (set(drop) | set(corrupt)) - set(self.counters)
+        given = {"throttle": throttle, "brake": brake, "speed_mps": speed_mps,
+                 "battery_v": battery_v, "bus_current_a": bus_current_a, "bank_v": bank_v,
+                 "bank_current_a": bank_current_a}
+        raw = {name: fields.pop(name) for name in list(fields) if name in RAW_COUNTS}
+        unknown = [name for name in fields if name not in Inputs._fields]
         if unknown:
-            raise ValueError(f"unknown frame {sorted(unknown)[0]!r}: use adc, wheel or rider")
+            raise TypeError(_unexpected(unknown[0]))
+        for name in raw:
+            value = RAW_COUNTS[name][1]
+            if value is not None and given[value] is not None:
+                raise ValueError(f"give {value} or {name}, not both")
+        drop, corrupt = _frame_names(drop), _frame_names(corrupt)
+        bad = (drop | corrupt) - set(self.counters)
+        if bad:
+            raise ValueError(f"unknown frame {sorted(bad)[0]!r}: use adc, wheel or rider")
+        v = {name: 0.0 if value is None else value for name, value in given.items()}
+        v["battery_v"] = 38.0 if battery_v is None else battery_v
         rider_due = self.steps % self.config.rider_cycle_steps == 0
         self.steps += 1
-        wheel = None if "wheel" in drop else self.wheel(speed_mps=speed_mps,
+        wheel = None if "wheel" in drop else self.wheel(speed_mps=v["speed_mps"],
                                                         crc_ok="wheel" not in corrupt)
         rider = None
         if rider_due and "rider" not in drop:
-            rider = self.rider(throttle=throttle, brake=brake, cruise=cruise,
+            rider = self.rider(throttle=v["throttle"], brake=v["brake"], cruise=cruise,
                                kers_level=kers_level, crc_ok="rider" not in corrupt)
         adc = None if "adc" in drop else self.adc(
-            battery_v=battery_v, bus_current_a=bus_current_a, bank_v=bank_v,
-            bank_current_a=bank_current_a, crc_ok="adc" not in corrupt)
-        return Inputs(adc=adc, wheel=wheel, rider=rider, **fields)
+            battery_v=v["battery_v"], bus_current_a=v["bus_current_a"], bank_v=bank_v,
+            bank_current_a=v["bank_current_a"], crc_ok="adc" not in corrupt)
+        frames = {"adc": adc, "wheel": wheel, "rider": rider}
+        for name, value in raw.items():
+            frame, _, field = RAW_COUNTS[name]
+            if frames[frame] is not None:
+                frames[frame] = frames[frame]._replace(**{field: int(value)})
+        return Inputs(**frames, **fields)
 
     def step(self, controller: "Controller", **values: Any) -> "Outputs":
         """One ``controller.step`` on the frames for these physical values (see :meth:`inputs`)."""

@@ -1,5 +1,6 @@
 """The pytest plugin shipped with the package, used the way a user's test would use it."""
 
+import math
 import re
 from pathlib import Path
 
@@ -110,6 +111,58 @@ def test_other_input_fields_pass_through_to_inputs(frames):
     assert got.adc is not None and got.wheel is not None  # the frames are still built
     with pytest.raises(TypeError):
         frames.inputs(no_such_input=1)
+
+
+def test_raw_counts_go_into_the_frames_as_given_with_counters_and_crc_kept(frames, fw_config):
+    c = fw_config
+    first = frames.inputs(speed_mps=4.0, brake_counts=c.brake_full_counts, bus_current_counts=812,
+                          battery_voltage_counts=1301, supercap_voltage_counts=17,
+                          supercap_current_counts=790)
+    assert first.rider.brake_counts == c.brake_full_counts
+    assert first.rider.throttle_counts == frames.throttle_counts(0.0)  # the others from values
+    assert first.adc[2:] == (812, 1301, 17, 790)
+    assert first.wheel.hall_period_us == frames.hall_period_us(4.0)
+    second = frames.inputs(hall_period_us=4321, hall_edges=200, throttle_counts=3000)
+    assert second.wheel[2:] == (4321, 200)
+    assert second.adc.counter == first.adc.counter + 1 and second.adc.crc_ok
+    with pytest.raises(ValueError, match="brake or brake_counts, not both"):
+        frames.inputs(brake=0.5, brake_counts=3000)
+
+
+def test_the_regen_law_on_raw_counts(controller, frames, fw_config):
+    """At 5 m/s on 38 V: a touch of the lever past its deadband asks for the minimum regen
+    current; the full lever for more than the battery may take, so the command is its charge
+    limit through the power balance (5 A x 38 V / 23.75 V back-EMF = 8 A); a lever reading
+    past its valid range is a brake sensor fault and no regen."""
+    c = fw_config
+    touch = c.brake_idle_counts + math.ceil(c.brake_deadband * (c.brake_full_counts
+                                                                 - c.brake_idle_counts)) + 1
+    frames.power_up(controller)
+    frames.run(controller, 0.3, speed_mps=5.0)
+    out = frames.run(controller, 0.3, speed_mps=5.0, brake_counts=touch)
+    assert out.fault_bits == 0
+    assert out.motor_current_cmd_a == pytest.approx(-c.min_regen_current_a, abs=0.05)
+    out = frames.run(controller, 0.3, speed_mps=5.0, brake_counts=c.brake_full_counts)
+    bemf_v = c.motor_bemf_v_per_mps * 5.0
+    assert c.max_regen_current_a > c.battery_charge_current_limit_a * 38.0 / bemf_v
+    assert out.motor_current_cmd_a == pytest.approx(
+        -c.battery_charge_current_limit_a * 38.0 / bemf_v, abs=0.05)
+    out = frames.run(controller, 0.1, speed_mps=5.0, brake_counts=c.brake_valid_max_counts + 50)
+    assert out.fault_bits & faults.BRAKE_SENSOR_FAULT and out.motor_current_cmd_a == 0.0
+
+
+def test_a_misspelt_value_is_named_with_what_the_helper_takes(controller, frames):
+    with pytest.raises(TypeError, match=r"unexpected keyword argument 'throtle' "
+                                        r"\(did you mean 'throttle'\?"):
+        frames.run(controller, 0.01, throtle=0.5)
+    with pytest.raises(TypeError, match="'brake_count' .*did you mean 'brake_counts'"):
+        frames.inputs(brake_count=3000)
+
+
+def test_drop_and_corrupt_take_one_frame_name_as_a_string(frames):
+    got = frames.inputs(drop="wheel", corrupt="adc")
+    assert got.wheel is None and got.adc is not None and not got.adc.crc_ok
+    assert got.rider is not None and got.rider.crc_ok
 
 
 def test_sil_returns_the_summary_and_the_signals_as_columns(sil):
