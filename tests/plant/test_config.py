@@ -1,7 +1,10 @@
 import typing
 
+import pytest
+
 from plant import config
 from plant.config import PlantConfig
+from plant.scooter import Scooter
 
 LEAF_TYPES = (int, float, bool, str)
 
@@ -43,20 +46,62 @@ def test_leaf_types_are_plain_scalars_or_float_tables():
             assert type(value) is hint, path
 
 
-def test_default_bank_is_one_farad_54_volts():
-    bank = PlantConfig().bank
-    assert bank.cell_capacitance_f / bank.series_cells == 1.0
-    assert abs(bank.cell_rated_voltage_v * bank.series_cells - 54.0) < 1e-9
+# The reference bench: a 54 V 1 F ionistor bank (20 x 2.7 V 20 F in series) in parallel with a
+# 10S Li-ion battery (open-circuit 32 V empty .. 42 V full). The shipped preset is checked
+# against it through what the plant built from it does, not by reading its numbers back.
 
 
-def test_default_battery_ocv_spans_32_to_42_volts():
-    b = PlantConfig().battery
-    assert abs(b.cell_ocv_v[0] * b.series_cells - 32.0) < 1e-9
-    assert abs(b.cell_ocv_v[-1] * b.series_cells - 42.0) < 1e-9
+def _bench_plant(**changes):
+    """The ``m365-bench`` preset's plant tree, with ``section=dict(field=value)`` changes."""
+    from hil.scenario import load_vehicle
+
+    plant = load_vehicle("m365-bench")[1].plant
+    return plant._replace(**{section: getattr(plant, section)._replace(**fields)
+                             for section, fields in changes.items()})
+
+
+def test_the_bench_bank_charges_as_one_farad_in_parallel_with_the_battery():
+    """Regen from 6 m/s with the bank switch closed: the charge the bank takes (its measured
+    current, integrated) raises its capacitor voltage by dV = Q / C with C = 1 F, and its
+    terminals sit at the battery's (one bus)."""
+    scooter = Scooter(_bench_plant(vehicle=dict(initial_speed_mps=6.0)), seed=1)
+    h = scooter.step_s
+    v0 = scooter.supercap_internal_voltage_v
+    charge_c = 0.0
+    for _ in range(round(1.0 / h)):
+        scooter.step(-15.0, True, 0.0, 0.0, 0.0, 0.0)
+        charge_c -= scooter.supercap_current_a * h  # the bank current is positive discharging
+        assert scooter.supercap_voltage_v == pytest.approx(scooter.battery_voltage_v, abs=1e-9)
+    rise_v = scooter.supercap_internal_voltage_v - v0
+    assert charge_c > 0.5  # it did charge (0.92 C)
+    assert charge_c / rise_v == pytest.approx(1.0, rel=1e-3)  # leakage: 0.01 %
+
+
+def test_the_bench_bank_is_rated_54_volts():
+    """The plant starts a bank charged to its rated voltage and refuses one charged above it;
+    charged through a DC/DC (the converter stops at rated voltage), the bank stops at 54 V."""
+    Scooter(_bench_plant(bank=dict(initial_voltage_v=54.0)), seed=1)
+    with pytest.raises(ValueError, match="bank.initial_voltage_v"):
+        Scooter(_bench_plant(bank=dict(initial_voltage_v=54.05)), seed=1)
+    scooter = Scooter(_bench_plant(bank=dict(coupling="dcdc", initial_voltage_v=53.5)), seed=1)
+    for _ in range(300):  # 10 A from the bus: about 7 mV a step, 54 V after some 70 steps
+        scooter.step(0.0, True, -10.0, 0.0, 0.0, 0.0)
+    assert scooter.supercap_current_a == 0.0
+    assert scooter.supercap_internal_voltage_v == pytest.approx(54.0, abs=0.01)
+
+
+@pytest.mark.parametrize(("soc_pct", "ocv_v"), [(0.0, 32.0), (100.0, 42.0)])
+def test_the_bench_battery_rests_at_32_volts_empty_and_42_full(soc_pct, ocv_v):
+    """At rest (no current) the battery's terminals, and the bank in parallel with it, are at
+    the open-circuit voltage of its state of charge."""
+    scooter = Scooter(_bench_plant(battery=dict(initial_soc_pct=soc_pct)), seed=1)
+    for _ in range(100):
+        scooter.step(0.0, True, 0.0, 0.0, 0.0, 0.0)
+    assert scooter.battery_voltage_v == pytest.approx(ocv_v, abs=1e-3)
+    assert scooter.supercap_voltage_v == pytest.approx(ocv_v, abs=1e-3)
 
 
 def test_validate_rejects_an_unknown_coupling():
-    import pytest
     bad = PlantConfig(bank=PlantConfig().bank._replace(coupling="series"))
     with pytest.raises(ValueError, match="bank.coupling"):
         config.validate(bad)
