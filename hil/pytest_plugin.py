@@ -22,7 +22,8 @@ from __future__ import annotations
 import csv
 import math
 from pathlib import Path
-from typing import TYPE_CHECKING, Any, Callable, Collection, NamedTuple, Optional, Sequence
+from typing import (TYPE_CHECKING, Any, Callable, Collection, Mapping, NamedTuple, Optional,
+                    Sequence)
 
 import pytest
 
@@ -282,7 +283,8 @@ class Frames:
 # --- closed-loop results -------------------------------------------------------------------------
 
 class RunResult(NamedTuple):
-    """A finished SIL or HIL run: ``summary`` as in summary.json, ``signals`` as columns."""
+    """A finished SIL or HIL run: ``summary`` as in summary.json, ``signals`` as columns of
+    signals.csv (numpy arrays), ``out_dir`` the run folder (bus.log of a HIL run, run.png)."""
 
     summary: dict[str, Any]
     signals: dict[str, Any]  # column name -> numpy float array, from signals.csv
@@ -306,6 +308,14 @@ def read_signals(path: Path) -> dict[str, Any]:
     return {name: table[:, i] for i, name in enumerate(header)}
 
 
+def _read_table(path: Path, summary: dict[str, Any]) -> dict[str, Any]:
+    """A run's or replay's table as columns; a run that failed before writing it says how."""
+    if not path.is_file():
+        raise AssertionError(f"{path.parent.name}: the run wrote no {path.name}: "
+                             f"{summary.get('status')}")
+    return read_signals(path)
+
+
 RunFn = Callable[..., RunResult]
 
 
@@ -317,16 +327,49 @@ class ReplayResult(NamedTuple):
     rows: dict[str, Any]
     out_dir: Path
 
+    @property
+    def status(self) -> str:
+        return str(self.summary.get("status"))
 
-def _scenario(scenario: str, duration_s: Optional[float], overrides: Sequence[str],
+
+Overrides = "Sequence[str] | Mapping[str, Any]"
+
+
+def _override_list(overrides: Any) -> tuple[str, ...]:
+    """``--set`` items from a list of NAME=VALUE, one such string, or a {name: value} mapping."""
+    if isinstance(overrides, str):
+        return (overrides,)
+    if isinstance(overrides, Mapping):
+        return tuple(f"{name}={str(value).lower() if isinstance(value, bool) else value}"
+                     for name, value in overrides.items())
+    return tuple(overrides)
+
+
+def _scenario(scenario: str, duration_s: Optional[float], overrides: Any,
               seed: Optional[int]) -> tuple[Any, str]:
     from hil.scenario import load_scenario
 
-    if isinstance(overrides, str):
-        overrides = (overrides,)
-    loaded = load_scenario(scenario, tuple(overrides), duration_s, seed)
+    loaded = load_scenario(scenario, _override_list(overrides), duration_s, seed)
     ref = str(Path(scenario).resolve()) if Path(scenario).is_file() else scenario
     return loaded, ref
+
+
+def _record_hz(record_hz: Optional[float], period_s: float) -> float:
+    """As ``--record-hz``: None for 100 Hz (or the nearest rate below that divides the control
+    rate), else checked; the error names the fixture's argument."""
+    from hil.cli import _check_record_hz
+    from hil.errors import UserError
+
+    try:
+        return _check_record_hz(record_hz, period_s)
+    except UserError as exc:
+        raise UserError(str(exc).replace("--record-hz ", "record_hz=", 1)) from None
+
+
+def _named(fn: Callable[..., Any], name: str) -> Callable[..., Any]:
+    """The fixture's function under the fixture's name (a wrong keyword says ``sil()``)."""
+    fn.__name__ = fn.__qualname__ = name
+    return fn
 
 
 # --- fixtures ------------------------------------------------------------------------------------
@@ -376,59 +419,117 @@ def plant(regen_vehicle: tuple[str, "Tree"]) -> "Scooter":
 
 @pytest.fixture
 def sil(tmp_path_factory: pytest.TempPathFactory) -> RunFn:
-    """``sil(scenario="m365-urban", duration_s=10, overrides=(), seed=None, record_hz=100)``:
-    plant and firmware in one process (frames still through the DBC codec)."""
-    from hil.harness import run_sil
+    """``sil(scenario="m365-urban", duration_s=10, overrides=(), seed=None, record_hz=None)
+    -> RunResult``: plant and firmware in one process (frames still through the DBC codec), as
+    `regen-hil sil`; a study preset's ``[[phase]]`` scenario rides its study plant.
+    ``overrides``: ``["firmware.kers_level=strong"]`` or ``{"firmware.kers_level": "strong"}``;
+    ``duration_s=None`` rides the whole scenario; ``record_hz=None``: 100 Hz. The result has
+    ``.summary`` (summary.json), ``.signals`` (signals.csv columns), ``.status``, ``.out_dir``.
+    The vehicle is the scenario's (not ``regen_vehicle``'s)."""
+    from hil import harness
+    from hil.scenario import require_can_path, require_phases
+    from hil.studies.phase_ride import LAYOUTS, ride
 
     def run(scenario: str = "m365-urban", duration_s: Optional[float] = 10.0,
-            overrides: Sequence[str] = (), seed: Optional[int] = None,
-            record_hz: float = 100.0) -> RunResult:
+            overrides: Overrides = (), seed: Optional[int] = None,
+            record_hz: Optional[float] = None) -> RunResult:
         loaded, _ = _scenario(scenario, duration_s, overrides, seed)
+        study = loaded.tree.plant.layout in LAYOUTS
+        if study:
+            require_phases(loaded)
+            hz = _record_hz(record_hz, loaded.tree.plant.step_s)
+        else:
+            require_can_path(loaded)
+            hz = _record_hz(record_hz, loaded.tree.firmware.control_period_s)
         out = tmp_path_factory.mktemp("sil")
-        summary = run_sil(loaded, out, record_hz)
-        return RunResult(summary, read_signals(out / "signals.csv"), out)
+        summary = ride(loaded, out, hz) if study else harness.run_sil(loaded, out, hz)
+        return RunResult(summary, _read_table(out / "signals.csv", summary), out)
 
-    return run
+    return _named(run, "sil")
+
+
+MODES = ("lockstep", "realtime")
 
 
 @pytest.fixture
 def hil_run(tmp_path_factory: pytest.TempPathFactory) -> RunFn:
-    """``hil_run(scenario="m365-urban", duration_s=10, overrides=(), seed=None, record_hz=100,
-    mode="lockstep")``: plant and firmware as two OS processes over python-can's
-    ``udp_multicast``, on a private multicast group; skips where the machine has no IPv6
-    multicast on loopback."""
+    """``hil_run(scenario="m365-urban", duration_s=10, overrides=(), seed=None, record_hz=None,
+    mode="lockstep") -> RunResult``: as ``sil``, but plant and firmware as two OS processes
+    over python-can's ``udp_multicast`` (`regen-hil run`), on a private multicast group
+    (IPv6, else IPv4); ``.out_dir`` holds its bus.log. Skips the test where this machine has
+    no working multicast."""
     from hil import bus
+    from hil import harness
     from hil.errors import UserError
-    from hil.harness import run_hil
+    from hil.scenario import require_can_path
 
     def run(scenario: str = "m365-urban", duration_s: Optional[float] = 10.0,
-            overrides: Sequence[str] = (), seed: Optional[int] = None,
-            record_hz: float = 100.0, mode: str = "lockstep") -> RunResult:
+            overrides: Overrides = (), seed: Optional[int] = None,
+            record_hz: Optional[float] = None, mode: str = "lockstep") -> RunResult:
+        if mode not in MODES:
+            raise UserError(f"mode={mode!r}: choose {' or '.join(MODES)}")
         loaded, ref = _scenario(scenario, duration_s, overrides, seed)
-        channel = bus.private_channel("udp_multicast")
+        require_can_path(loaded)
+        hz = _record_hz(record_hz, loaded.tree.firmware.control_period_s)
         try:
+            channel = bus.private_channel("udp_multicast")
             bus.open_bus("udp_multicast", channel).shutdown()
         except UserError as exc:
             pytest.skip(f"no udp_multicast bus here: {exc}")
         out = tmp_path_factory.mktemp("hil")
-        summary = run_hil(loaded, ref, "udp_multicast", channel, mode, out, record_hz)
-        return RunResult(summary, read_signals(out / "signals.csv"), out)
+        summary = harness.run_hil(loaded, ref, "udp_multicast", channel, mode, out, hz)
+        return RunResult(summary, _read_table(out / "signals.csv", summary), out)
 
-    return run
+    return _named(run, "hil_run")
+
+
+def _recorded_scenario(recording: Path, scenario: Optional[str],
+                       overrides: tuple[str, ...]) -> tuple[str, tuple[str, ...]]:
+    """The scenario and overrides to replay into, as `regen-hil replay` chooses them: the one
+    given, else the run's (summary.json beside the recording: its scenario, then its
+    overrides before those given), else m365-urban."""
+    import json
+
+    from hil.errors import UserError
+
+    beside = recording.parent / "summary.json"
+    if scenario is not None or not beside.is_file():
+        return scenario or "m365-urban", overrides
+    try:
+        recorded = json.loads(beside.read_text(encoding="utf-8-sig"))
+        ref = str(recorded.get("scenario_ref") or recorded["scenario"])
+        return ref, (*(str(x) for x in recorded.get("overrides", [])), *overrides)
+    except (ValueError, KeyError, TypeError, AttributeError) as exc:
+        raise UserError(f"cannot read the run's scenario ({type(exc).__name__}: {exc}); "
+                        "name it with scenario=", str(beside)) from None
 
 
 @pytest.fixture
 def replay(tmp_path_factory: pytest.TempPathFactory) -> Callable[..., ReplayResult]:
-    """``replay(recording, scenario="m365-urban", overrides=(), duration_s=None)``: a bus log
-    (candump, ASC, BLF) or bench CSV fed to the firmware of ``scenario``'s vehicle in this
-    process, each ESC_CMD compared with the recorded one (``regen-hil replay``)."""
+    """``replay(recording, scenario=None, overrides=(), duration_s=None) -> ReplayResult``: a
+    bus log (candump, ASC, BLF) or bench CSV fed to the firmware in this process, each ESC_CMD
+    compared with the recorded one, as `regen-hil replay`: without ``scenario``, a run
+    folder's summary.json beside the recording names the scenario and overrides (``overrides``
+    apply on top), else m365-urban. The result has ``.summary`` (``commands_compared``,
+    ``commands_differing``, ...), ``.rows`` (replay.csv columns), ``.status``, ``.out_dir``."""
+    from hil.recordings import BENCH_TARGET
     from hil.replay import replay as run_replay
+    from hil.scenario import load_scenario, require_can_path
 
-    def run(recording: "str | Path", scenario: str = "m365-urban",
-            overrides: Sequence[str] = (), duration_s: Optional[float] = None) -> ReplayResult:
-        loaded, _ = _scenario(scenario, None, overrides, None)
+    def run(recording: "str | Path", scenario: Optional[str] = None, overrides: Overrides = (),
+            duration_s: Optional[float] = None) -> ReplayResult:
+        recording = Path(recording)
+        ref, items = _recorded_scenario(recording, scenario, _override_list(overrides))
+        loaded = load_scenario(ref, items)
+        require_can_path(loaded)
+        target = BENCH_TARGET
+        if loaded.target_speed and recording.suffix.lower() == ".csv" and recording.is_file():
+            # A run's signals.csv has the SPEED_TARGET it sent as target_speed_mps.
+            with recording.open(encoding="utf-8-sig", errors="replace") as f:
+                if BENCH_TARGET not in f.readline().strip().split(","):
+                    target = "target_speed_mps"
         out = tmp_path_factory.mktemp("replay")
-        summary = run_replay(Path(recording), loaded, out, duration_s=duration_s)
-        return ReplayResult(summary, read_signals(out / "replay.csv"), out)
+        summary = run_replay(recording, loaded, out, duration_s=duration_s, target_column=target)
+        return ReplayResult(summary, _read_table(out / "replay.csv", summary), out)
 
-    return run
+    return _named(run, "replay")

@@ -185,6 +185,78 @@ def test_hil_run_is_two_processes_over_udp_multicast_and_matches_sil(hil_run, si
         np.testing.assert_array_equal(hil.signals[name], column, err_msg=name)
 
 
+def test_hil_run_skips_where_no_multicast_works(hil_run, monkeypatch):
+    from hil import bus
+
+    monkeypatch.setattr(bus, "multicast_problem", lambda *args, **kwargs: "no route to host")
+    with pytest.raises(pytest.skip.Exception, match="no udp_multicast bus here"):
+        hil_run("m365-urban", duration_s=1)
+
+
+def test_bad_arguments_are_refused_before_riding(sil, hil_run, replay):
+    from hil.errors import UserError
+
+    with pytest.raises(UserError, match="mode='lock-step': choose lockstep or realtime"):
+        hil_run("m365-urban", duration_s=1, mode="lock-step")
+    with pytest.raises(UserError, match="record_hz=0: must be above 0"):
+        sil("m365-urban", duration_s=1, record_hz=0)
+    with pytest.raises(UserError, match=r"record_hz=30: .* use 500/N Hz \(e.g. 29.4118\)"):
+        sil("m365-urban", duration_s=1, record_hz=30)
+    with pytest.raises(TypeError, match=r"^sil\(\) got an unexpected keyword argument 'duration'"):
+        sil("m365-urban", duration=1)
+    with pytest.raises(TypeError, match=r"^replay\(\) got an unexpected keyword argument 'scenaro'"):
+        replay("bus.log", scenaro="m365-urban")
+    # overrides may be a mapping; a bad value is named as NAME=VALUE
+    with pytest.raises(UserError, match="firmware.kers_level=bogus"):
+        sil("m365-urban", duration_s=1, overrides={"firmware.kers_level": "bogus"})
+
+
+def test_a_study_preset_rides_its_study_plant_in_sil_and_is_refused_on_the_bus(sil, hil_run,
+                                                                            replay, tmp_path):
+    from hil.errors import UserError
+
+    ride = sil("ev-throttle-brake", duration_s=0.5)
+    assert ride.summary["layout"] == "single_wheel" and ride.status == "completed"
+    assert ride.signals["speed_mps"][-1] > 0.0
+    for run in (lambda: hil_run("ev-throttle-brake", duration_s=1),
+                lambda: replay(tmp_path / "bench.csv", scenario="ev-throttle-brake")):
+        with pytest.raises(UserError, match="only 'scooter' layouts ride over CAN"):
+            run()
+
+
+def test_a_failed_run_without_signals_says_how_it_ended(hil_run, monkeypatch):
+    from hil import harness
+
+    monkeypatch.setattr(harness, "run_hil", lambda *args, **kwargs: {
+        "status": "failed: plant node exited early: boom"})
+    with pytest.raises(AssertionError, match="wrote no signals.csv: failed: plant node exited "
+                                             "early: boom"):
+        hil_run("m365-urban", duration_s=1)
+
+
+BENCH_ROWS = ("t_s,bus_current_a,battery_voltage_v,supercap_voltage_v,supercap_current_a,"
+              "speed_mps,throttle,brake\n") + "".join(f"{k * 0.002:.3f},0,38.5,38.5,0,0,0,0\n"
+                                                       for k in range(50))
+
+
+def test_replay_uses_the_scenario_and_overrides_of_the_run_beside_the_recording(replay,
+                                                                                 tmp_path):
+    """As `regen-hil replay`: a run folder's summary.json names the firmware the recording
+    came from; overrides given to replay apply on top; a scenario given is used as it is."""
+    import json
+
+    (tmp_path / "bench.csv").write_text(BENCH_ROWS)
+    (tmp_path / "summary.json").write_text(json.dumps({
+        "scenario_ref": "m365-urban-nobank", "overrides": ["firmware.max_drive_current_a=5"]}))
+    got = replay(tmp_path / "bench.csv", overrides={"firmware.kers_level": "strong"})
+    assert got.summary["scenario"] == "m365-urban-nobank" and got.summary["vehicle"] == "m365"
+    assert got.summary["overrides"] == ["firmware.max_drive_current_a=5",
+                                        "firmware.kers_level=strong"]
+    assert got.summary["steps"] == 50 and got.status == "completed"
+    named = replay(tmp_path / "bench.csv", scenario="m365-urban")
+    assert named.summary["vehicle"] == "m365-bench" and named.summary["overrides"] == []
+
+
 # --- as a user's own project would: pytester, the ini option, the README's examples -----------
 
 def test_the_ini_option_chooses_the_preset_and_the_marker_wins(pytester):
