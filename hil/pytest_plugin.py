@@ -11,8 +11,9 @@ can ask for:
 - ``plant``: the preset's ``plant.scooter.Scooter`` with seed 1;
 - ``sil``: ``sil(scenario, duration_s, overrides) -> RunResult``, a closed loop in one process;
 - ``hil_run``: the same as a real two-process lock-step run over ``udp_multicast``;
-- ``replay``: ``replay(recording, scenario, overrides) -> ReplayResult``, a recorded bus log or
-  bench CSV into the firmware, its commands compared with the recorded ones.
+- ``replay``: ``replay(recording, scenario=None, overrides) -> ReplayResult``, a recorded bus
+  log or bench CSV into the firmware (of the run it came from, as ``regen-hil replay``), its
+  commands compared with the recorded ones.
 
 Imports of the project are inside the fixtures, so loading the plugin costs nothing.
 """
@@ -376,7 +377,9 @@ def _named(fn: Callable[..., Any], name: str) -> Callable[..., Any]:
 
 @pytest.fixture
 def regen_vehicle(request: pytest.FixtureRequest) -> tuple[str, "Tree"]:
-    """(name, parameter tree) of the vehicle preset this test uses."""
+    """(name, parameter tree) of the vehicle preset for fw_config, controller, frames and
+    plant: ``@pytest.mark.regen_vehicle("m365")``, else the ini option ``regen_hil_vehicle``,
+    else m365-bench (sil, hil_run and replay ride their scenario's vehicle instead)."""
     from hil.scenario import load_vehicle
 
     marker = request.node.get_closest_marker(MARKER)
@@ -391,7 +394,7 @@ def regen_vehicle(request: pytest.FixtureRequest) -> tuple[str, "Tree"]:
 
 @pytest.fixture
 def fw_config(regen_vehicle: tuple[str, "Tree"]) -> "FirmwareConfig":
-    """The preset's firmware configuration."""
+    """The preset's ``firmware.config.FirmwareConfig`` (limits, sensor scaling, timing)."""
     return regen_vehicle[1].firmware
 
 
@@ -405,7 +408,10 @@ def controller(fw_config: "FirmwareConfig") -> "Controller":
 
 @pytest.fixture
 def frames(fw_config: "FirmwareConfig", regen_vehicle: tuple[str, "Tree"]) -> Frames:
-    """Input frames from physical values for ``fw_config`` (see :class:`Frames`)."""
+    """Input frames from physical values or raw readings for ``fw_config``, alive counters
+    and CRC flags included: ``frames.power_up(controller)``, then ``frames.run(controller,
+    seconds, throttle=0.5, speed_mps=4.0, ...)`` or ``frames.step(controller, brake_counts=3475,
+    ...)`` give the controller's ``Outputs`` (see :class:`hil.pytest_plugin.Frames`)."""
     return Frames(fw_config, bank_fitted=regen_vehicle[1].plant.bank.enabled)
 
 
@@ -454,10 +460,10 @@ MODES = ("lockstep", "realtime")
 @pytest.fixture
 def hil_run(tmp_path_factory: pytest.TempPathFactory) -> RunFn:
     """``hil_run(scenario="m365-urban", duration_s=10, overrides=(), seed=None, record_hz=None,
-    mode="lockstep") -> RunResult``: as ``sil``, but plant and firmware as two OS processes
-    over python-can's ``udp_multicast`` (`regen-hil run`), on a private multicast group
-    (IPv6, else IPv4); ``.out_dir`` holds its bus.log. Skips the test where this machine has
-    no working multicast."""
+    mode="lockstep") -> RunResult``: as ``sil`` (scooter presets only), but plant and firmware
+    as two OS processes over python-can's ``udp_multicast`` (`regen-hil run`), on a private
+    multicast group (IPv6, else IPv4); ``.out_dir`` holds its bus.log. Skips the test where
+    this machine has no working multicast."""
     from hil import bus
     from hil import harness
     from hil.errors import UserError

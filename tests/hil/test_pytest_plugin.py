@@ -274,6 +274,19 @@ def test_the_ini_option_chooses_the_preset_and_the_marker_wins(pytester):
     pytester.runpytest("-p", "no:cacheprovider").assert_outcomes(passed=2)
 
 
+def test_pytest_fixtures_shows_each_fixture_with_how_to_call_it_and_what_it_gives(pytester):
+    result = pytester.runpytest("--fixtures", "-p", "no:cacheprovider")
+    text = result.stdout.str()
+    section = text.split("fixtures defined from hil.pytest_plugin", 1)[1].split("\n---", 1)[0]
+    docs = dict(re.findall(r"^(\w+) -- .*\n((?:    .*\n)+)", section, flags=re.M))
+    assert set(docs) == {"regen_vehicle", "fw_config", "controller", "frames", "plant", "sil",
+                         "hil_run", "replay"}
+    assert "regen_hil_vehicle" in docs["regen_vehicle"] and "frames.run(" in docs["frames"]
+    for name, gives in (("sil", "RunResult"), ("hil_run", "RunResult"), ("replay", "ReplayResult")):
+        doc = " ".join(docs[name].split())
+        assert f"{name}(" in doc and f"-> {gives}" in doc and ".out_dir" in doc, name
+
+
 def _readme_examples():
     text = README.read_text(encoding="utf-8")
     section = text.split("## Writing tests with the plugin", 1)
