@@ -169,15 +169,16 @@ def test_a_profile_within_the_vehicle_is_left_alone():
     assert s.profile_fit == "" and s.profile == load_profile("m365-urban")
 
 
-def _hill_csv(tmp_path, rise_m=20.0, name="hill.csv"):
-    # 3 s standing (the firmware's throttle interlock), then 5 m/s for 100 s over 500 m,
-    # rising rise_m on an even slope, with a start and a stop ramp on the flat.
+def _hill_csv(tmp_path, rise_m=20.0, climb_s=100, name="hill.csv"):
+    # 3 s standing (the firmware's throttle interlock), then 5 m/s for climb_s over 5 m each
+    # second, rising rise_m on an even slope, with a start and a stop ramp on the flat.
     lines = ["t_s,speed_mps,altitude_m", "0,0,0"]
     z = 0.0
-    for t in range(3, 124):
-        v = min(5.0, (t - 3) * 0.5, max(0.0, (123 - t) * 0.5))
-        if 13 < t <= 113:
-            z = rise_m * (t - 13) / 100.0
+    end = climb_s + 23
+    for t in range(3, end + 1):
+        v = min(5.0, (t - 3) * 0.5, max(0.0, (end - t) * 0.5))
+        if 13 < t <= 13 + climb_s:
+            z = rise_m * (t - 13) / climb_s
         lines.append(f"{t},{v:g},{z:.6f}")
     path = tmp_path / name
     path.write_text("\n".join(lines) + "\n")
@@ -212,24 +213,24 @@ def test_impossible_altitude_names_line_and_field(tmp_path, rows, fragment):
     assert fragment in str(err.value)
 
 
-def test_a_ride_on_an_altitude_profile_books_the_climb_as_potential_energy(tmp_path):
+def test_a_ride_on_an_altitude_profile_books_the_climb_as_potential_energy(tmp_path, capsys):
     import json
-    import subprocess
-    import sys
 
-    _hill_csv(tmp_path)
+    from hil.cli import main
+
+    # One climb at the profile test's 4 % grade, 20 s (100 m, 4 m up) instead of its 100 s: the
+    # booking is per metre climbed, so a shorter climb shows it as well.
+    _hill_csv(tmp_path, rise_m=4.0, climb_s=20)
     (tmp_path / "hill.toml").write_text('name = "hill"\nprofile = "hill.csv"\n')
     out = tmp_path / "out"
-    result = subprocess.run([sys.executable, "-m", "hil.cli", "sil", "--scenario",
-                             str(tmp_path / "hill.toml"), "--out", str(out), "--no-progress"],
-                            capture_output=True, text=True, timeout=300)
-    assert result.returncode == 0, result.stderr
+    assert main(["sil", "--scenario", str(tmp_path / "hill.toml"), "--out", str(out),
+                 "--no-progress"]) == 0
     summary = json.loads((out / "summary.json").read_text())
     mass = 14.0 + 75.0  # m365-bench with its rider
-    climbed_wh = mass * 9.81 * 20.0 / 3600.0
+    climbed_wh = mass * 9.81 * 4.0 / 3600.0
     assert summary["energy_flows_wh"]["potential_gain"] == pytest.approx(climbed_wh, rel=0.05)
     assert summary["energy_balance_error_pct"] <= 0.1
-    assert "potential gain" in result.stdout
+    assert "potential gain" in capsys.readouterr().out
 
 
 def test_the_readme_scenario_example_loads_as_documented(tmp_path):
