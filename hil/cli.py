@@ -365,6 +365,42 @@ def _study_ride(args: argparse.Namespace, scenario: Any) -> int:
     return 0 if summary["status"] == "completed" else 1
 
 
+def _node_refusals(args: argparse.Namespace) -> None:
+    """What a node cannot do, refused before it opens a bus or writes anything."""
+    if args.interface == "virtual":
+        raise UserError("--interface virtual: a node alone on python-can's in-process bus has "
+                        "nobody to talk to; use udp_multicast or socketcan (`regen-hil run "
+                        "--interface virtual` runs both nodes in one process)")
+    if args.role == "firmware":
+        for option, value in (("--out", args.out), ("--record-hz", args.record_hz)):
+            if value is not None:
+                raise UserError(f"{option} is the plant's signals.csv option: the firmware node "
+                                "writes only its --report")
+    if args.report is not None:
+        if args.report.is_dir():
+            raise UserError(f"--report {args.report}: is a folder; name the JSON file to write")
+        for parent in args.report.parents:  # the folder it goes in, made as --out's is
+            if parent.exists():
+                if not parent.is_dir():
+                    raise UserError(f"--report {args.report}: cannot make its folder "
+                                    f"({parent} is a file)")
+                break
+
+
+def _node_timeout_hint(role: str, node: Any, interface: str, channel: str) -> str:
+    """For a link timeout of a node that never heard the other side: where it listened and how
+    to start that side."""
+    other = "firmware" if role == "plant" else "plant"
+    theirs = ("ESC_CMD", "FW_STATUS") if role == "plant" else ("SENSOR_ADC", "WHEEL_SPEED",
+                                                                "RIDER_INPUT", "SPEED_TARGET")
+    if any(node.stats.by_message.get(name) for name in theirs):
+        return ""
+    first = (" before the plant: in lock-step the plant sends each period's frames once"
+             if role == "plant" else "")
+    return (f": nothing from a {other} was heard on {interface} channel {channel} (start "
+            f"`regen-hil node {other} --interface {interface} --channel {channel}`{first})")
+
+
 def cmd_node(args: argparse.Namespace) -> int:
     from . import codec as C
     from . import loops
@@ -373,8 +409,9 @@ def cmd_node(args: argparse.Namespace) -> int:
 
     scenario = load_scenario(args.scenario, tuple(args.overrides), args.duration, args.seed)
     require_can_path(scenario)
-    args.record_hz = _check_record_hz(args.record_hz, scenario.tree.firmware.control_period_s)
     busmod.check_interface(args.interface)
+    _node_refusals(args)
+    args.record_hz = _check_record_hz(args.record_hz, scenario.tree.firmware.control_period_s)
     channel = busmod.default_channel(args.interface, args.channel)
     codec = C.Codec()
     bus = busmod.open_bus(args.interface, channel)  # fail before any output exists
@@ -382,14 +419,20 @@ def cmd_node(args: argparse.Namespace) -> int:
         out = args.out if args.role == "plant" else None
         if out is not None:
             out.mkdir(parents=True, exist_ok=True)
+        if args.report is not None:
+            args.report.parent.mkdir(parents=True, exist_ok=True)
         plant, firmware, recorder = make_nodes(scenario, codec, out, args.record_hz)
     except BaseException:
         bus.shutdown()
         raise
     node: Any = plant if args.role == "plant" else firmware
+    # A plant nobody else starts runs the ride: HIL_CTRL START before its first step, STOP
+    # after its last (however it ended), so a firmware node started by hand ends with it.
+    leads = args.role == "plant" and not args.wait_start
     misses = 0
     stopped_by: list[str] = []
     failure: Optional[str] = None
+    timed_out: Optional[str] = None
 
     def progress(done: int, total: int) -> None:
         if args.progress:
@@ -399,6 +442,12 @@ def cmd_node(args: argparse.Namespace) -> int:
         stopped_by.append(signal_name)
         node.stop_requested = True
 
+    def control(command: int, counter: int) -> None:
+        import can
+
+        frame_id, data = codec.hil_ctrl(command, counter)
+        bus.send(can.Message(arbitration_id=frame_id, data=data, is_extended_id=False))
+
     # A harness that has to kill this node first asks for every thread's stack (node_procs).
     faulthandler.register(signal.SIGUSR1, all_threads=True)
     with signals_request_stop(request_stop):
@@ -406,6 +455,8 @@ def cmd_node(args: argparse.Namespace) -> int:
             print(f"READY {os.getpid()} {args.role} {args.interface} {channel}", flush=True)
             if args.wait_start:
                 loops.wait_for_start(bus, node, timeout_s=120.0)
+            if leads:
+                control(C.CMD_START, 0)
             if args.role == "plant":
                 if args.mode == "lockstep":
                     loops.plant_lockstep(bus, plant, progress=progress)
@@ -415,18 +466,36 @@ def cmd_node(args: argparse.Namespace) -> int:
                 loops.firmware_lockstep(bus, firmware)
             else:
                 misses = loops.firmware_realtime(bus, firmware)
-        except Exception as exc:  # the link timed out, say: in the report too, then raised
+        except loops.LinkTimeout as exc:  # the other side never came, or went quiet: one line
+            failure = f"failed: {exc}"
+            timed_out = f"{exc}{_node_timeout_hint(args.role, node, args.interface, channel)}"
+        except Exception as exc:  # anything else: in the report too, then raised
             failure = f"failed: {exc}"
             raise
         finally:  # files and report, however the loop ended (a signal only sets a flag)
             status = "interrupted" if stopped_by else failure or "completed"
             if recorder is not None:
                 recorder.close()
-            bus.shutdown()
+            try:
+                if leads:
+                    control(C.CMD_STOP, 1)
+            finally:
+                bus.shutdown()
             if args.report is not None:
                 report = {**node.report(), "deadline_misses": misses, "status": status,
                           "pid": os.getpid()}
                 write_json(args.report, report)
+    if timed_out is not None:
+        print(f"regen-hil: error: {timed_out}", file=sys.stderr)
+        return 1
+    how = (f" ({stopped_by[0]})" if stopped_by else
+           " (HIL_CTRL STOP)" if args.role == "firmware" and status == "completed" else "")
+    written = [str(p) for p in ((out / "signals.csv") if out is not None else None, args.report)
+               if p is not None]
+    steps = node.step_index
+    print(f"regen-hil node {args.role}: {status}{how}, {steps} steps "
+          f"({steps * scenario.tree.firmware.control_period_s:g} s)"
+          f"{'; wrote ' + ', '.join(written) if written else ''}", flush=True)
     return 0 if status == "completed" else 1
 
 

@@ -13,6 +13,7 @@ import pytest
 
 from hil import codec as C
 from hil import loops
+from hil.cli import main
 from hil.bus import open_bus, private_channel
 from hil.harness import make_nodes
 from hil.scenario import load_scenario
@@ -25,30 +26,53 @@ def start_node(role, channel, *args):
     return proc
 
 
-def test_separately_started_nodes_ride_and_stop_on_a_python_can_frame(tmp_path):
+def test_separately_started_nodes_ride_and_the_plant_stops_the_firmware_at_its_end(tmp_path):
+    """Two nodes started by hand, as in two shells: the plant, which nobody else starts, ends
+    the ride with HIL_CTRL STOP, so the firmware exits with it instead of waiting on (it used
+    to run until its 60 s idle timeout and then fail). Each says at the end what it did and
+    where it wrote; a report's folder is made as --out's is."""
     channel = private_channel("udp_multicast")
-    firmware = start_node("firmware", channel, "--report", str(tmp_path / "fw.json"))
+    fw_report = tmp_path / "reports" / "fw.json"
+    firmware = start_node("firmware", channel, "--wait-start", "--report", str(fw_report))
     try:
         plant = subprocess.run(
             [sys.executable, "-m", "hil", "node", "plant", "--channel", channel, "--duration", "2",
              "--report", str(tmp_path / "plant.json"), "--out", str(tmp_path)],
             capture_output=True, text=True, timeout=120)
         assert plant.returncode == 0, plant.stderr
-        bus = open_bus("udp_multicast", channel)
-        try:
-            frame_id, data = C.Codec().hil_ctrl(C.CMD_STOP, 0)
-            bus.send(can.Message(arbitration_id=frame_id, data=data, is_extended_id=False))
-        finally:
-            bus.shutdown()
-        assert firmware.wait(timeout=10) == 0
+        out, err = firmware.communicate(timeout=10)
+        assert firmware.returncode == 0, err
     finally:
         if firmware.poll() is None:
             firmware.kill()
+    assert plant.stdout.splitlines()[-1] == (
+        f"regen-hil node plant: completed, 1000 steps (2 s); wrote {tmp_path}/signals.csv, "
+        f"{tmp_path}/plant.json")
+    assert out.splitlines()[-1] == ("regen-hil node firmware: completed (HIL_CTRL STOP), "
+                                    f"1000 steps (2 s); wrote {fw_report}")
     plant_report = json.loads((tmp_path / "plant.json").read_text())
-    fw_report = json.loads((tmp_path / "fw.json").read_text())
-    assert plant_report["steps"] == 1000 == fw_report["steps"]
-    assert fw_report["link"]["received_by_message"]["SENSOR_ADC"] == 1000
+    fw = json.loads(fw_report.read_text())
+    assert plant_report["steps"] == 1000 == fw["steps"] and fw["status"] == "completed"
+    assert fw["link"]["received_by_message"]["SENSOR_ADC"] == 1000
+    assert fw["link"]["received_by_message"]["HIL_CTRL"] == 2  # the plant's START and STOP
     assert (tmp_path / "signals.csv").read_text().count("\n") == 201  # header + 100 Hz x 2 s
+
+
+@pytest.mark.parametrize("args, fragment", [
+    (["firmware", "--interface", "virtual"], "--interface virtual: a node alone"),
+    (["firmware", "--out", "{tmp}/fw"], "--out is the plant's signals.csv"),
+    (["firmware", "--record-hz", "50"], "--record-hz is the plant's"),
+    (["plant", "--report", "{tmp}"], "--report {tmp}: is a folder"),
+    (["plant", "--report", "{tmp}/file/plant.json"], "--report {tmp}/file/plant.json: cannot"),
+])
+def test_a_node_refuses_what_it_cannot_do_before_opening_the_bus(tmp_path, capsys, args,
+                                                                 fragment):
+    (tmp_path / "file").write_text("a file where a folder would go")
+    args = [a.replace("{tmp}", str(tmp_path)) for a in args]
+    assert main(["node", *args, "--channel", "ff15::1@1"]) == 2  # port 1: never opened
+    lines = capsys.readouterr().err.strip().splitlines()
+    assert len(lines) == 1 and fragment.replace("{tmp}", str(tmp_path)) in lines[0], lines
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["file"]
 
 
 def test_a_lockstep_plant_whose_firmware_is_silent_times_out_naming_the_step():
@@ -92,7 +116,7 @@ def test_a_ctrl_c_the_kernel_hands_to_another_thread_stops_a_waiting_lockstep_pl
         bus.shutdown()
 
 
-def test_a_plant_node_whose_firmware_never_answers_says_so_in_its_report(tmp_path):
+def test_a_plant_node_whose_firmware_never_answers_says_so_in_one_line_and_its_report(tmp_path):
     report = tmp_path / "plant.json"
     channel = private_channel("udp_multicast")  # nobody else on it
     plant = subprocess.run(
@@ -100,6 +124,10 @@ def test_a_plant_node_whose_firmware_never_answers_says_so_in_its_report(tmp_pat
          "--report", str(report), "--out", str(tmp_path)],
         capture_output=True, text=True, timeout=120)
     assert plant.returncode == 1
-    assert "LinkTimeout: no ESC_CMD from the firmware within 10 s at step 0" in plant.stderr
+    assert plant.stderr.splitlines() == [
+        "regen-hil: error: no ESC_CMD from the firmware within 10 s at step 0: nothing from a "
+        f"firmware was heard on udp_multicast channel {channel} (start `regen-hil node firmware "
+        f"--interface udp_multicast --channel {channel}` before the plant: in lock-step the "
+        "plant sends each period's frames once)"]
     status = json.loads(report.read_text())["status"]
     assert status == "failed: no ESC_CMD from the firmware within 10 s at step 0"
