@@ -47,7 +47,9 @@ def _output_options(p: argparse.ArgumentParser) -> None:
 
 def _bus_options(p: argparse.ArgumentParser, node: bool) -> None:
     p.add_argument("--interface", default=busmod.DEFAULT_INTERFACE, metavar="I",
-                   help="python-can interface: udp_multicast (default), socketcan or virtual")
+                   help="python-can interface: udp_multicast (default) or socketcan"
+                   if node else
+                   "python-can interface: udp_multicast (default), socketcan or virtual")
     p.add_argument("--channel", default=None, metavar="C",
                    help=("bus channel; for udp_multicast GROUP or GROUP@PORT (default: "
                          f"python-can's group {busmod.DEFAULT_NODE_CHANNEL['udp_multicast']} "
@@ -113,24 +115,35 @@ def build_parser() -> argparse.ArgumentParser:
     node = sub.add_parser(
         "node", formatter_class=argparse.RawDescriptionHelpFormatter, epilog=EPILOG_BUS,
         help="run one side alone (firmware or plant) on a bus",
-        description="Run the firmware or the plant alone on a bus, so the other side can be real "
-                    "hardware or another tool. In lock-step mode a node waits for a HIL_CTRL START "
-                    "frame (id 0x7F0) only with --wait-start; the plant then steps once per ESC_CMD "
-                    "and the firmware once per SENSOR_ADC. The firmware stops on HIL_CTRL STOP or "
-                    "Ctrl-C; the plant at the end of the scenario. The plant writes signals.csv "
-                    "only with --out.")
-    node.add_argument("role", choices=("firmware", "plant"))
+        description=(
+            "Run the firmware or the plant alone on a bus, so the other side can be real\n"
+            "hardware, another tool or a node in another shell.\n\n"
+            "Start the firmware first: in lock-step the firmware steps once per SENSOR_ADC, and\n"
+            "the plant sends each period's frames once and waits up to 10 s for each ESC_CMD.\n"
+            "With --wait-start a node waits up to 120 s for a HIL_CTRL START frame (id 0x7F0, as\n"
+            "`run` and `replay` send); without it the plant leads the ride: it sends HIL_CTRL\n"
+            "START before its first step and STOP after its last, however it ends. The plant\n"
+            "stops at the end of the scenario (--duration); the firmware on HIL_CTRL STOP,\n"
+            "Ctrl-C or SIGTERM, or after 60 s without a frame from the plant (lock-step, exit 1).\n"
+            "The firmware's parameters are its own --scenario's and --set's.\n\n"
+            "Each node prints READY <pid> <role> <interface> <channel> once it listens, and one\n"
+            "line at the end: how it ended, its steps, what it wrote. It writes nothing unless\n"
+            "asked: the plant signals.csv into --out, either node its report to --report (folders\n"
+            "made as needed). Exit status 0 completed, 1 failed or interrupted, 2 bad input."))
+    node.add_argument("role", choices=("firmware", "plant"), help="the side to run")
     _scenario_options(node)
     _bus_options(node, node=True)
     node.add_argument("--wait-start", action="store_true",
-                      help="wait for a HIL_CTRL START frame before the first step")
+                      help="wait for a HIL_CTRL START frame before the first step (and, for the "
+                           "plant, leave START and STOP to whoever sends them)")
     node.add_argument("--out", type=Path, default=None, metavar="DIR",
-                      help="plant only: write signals.csv here")
+                      help="plant only: write signals.csv into DIR")
     node.add_argument("--record-hz", type=float, default=None, metavar="N",
-                      help="the plant's signals.csv sample rate in Hz, the control rate divided "
+                      help="plant only: signals.csv sample rate in Hz, the control rate divided "
                            "by a whole number (default: 100, or the nearest such rate below)")
     node.add_argument("--report", type=Path, default=None, metavar="FILE",
-                      help="write the node's counters and results as JSON")
+                      help="write the node's counters and status as JSON to FILE (at the end, "
+                           "also when it failed or was interrupted)")
     node.add_argument("--progress", action="store_true",
                       help="print PROGRESS <step> <total> lines (used by `run`)")
 

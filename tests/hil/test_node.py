@@ -75,6 +75,21 @@ def test_a_node_refuses_what_it_cannot_do_before_opening_the_bus(tmp_path, capsy
     assert sorted(p.name for p in tmp_path.iterdir()) == ["file"]
 
 
+def test_node_help_says_how_each_side_starts_stops_and_times_out(capsys):
+    import inspect
+
+    with pytest.raises(SystemExit):
+        main(["node", "--help"])
+    text = " ".join(capsys.readouterr().out.split())
+    idle = inspect.signature(loops.firmware_lockstep).parameters["idle_timeout_s"].default
+    answer = inspect.signature(loops.plant_lockstep).parameters["timeout_s"].default
+    assert f"after {idle:g} s without a frame from the plant" in text
+    assert f"waits up to {answer:g} s for each ESC_CMD" in text and "Start the firmware first" in text
+    assert "sends HIL_CTRL START before its first step and STOP after its last" in text
+    assert "READY <pid> <role> <interface> <channel>" in text
+    assert "--report FILE write the node's counters and status as JSON to FILE" in text
+
+
 def test_a_lockstep_plant_whose_firmware_is_silent_times_out_naming_the_step():
     plant, _, _ = make_nodes(load_scenario("m365-urban", (), 5.0, 1), C.Codec(), None, 100.0)
     bus = open_bus("virtual", private_channel("virtual"))
