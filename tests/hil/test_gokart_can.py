@@ -83,14 +83,22 @@ def test_constant_voltage_battery_and_the_study_envelope(tree):
     assert kart.energy.balance_error_pct() < 0.1
 
 
+#: Coast lengths: with regen the kart stands still after 20.7 s on the CAN path, without after
+#: 35.1 s; each ride lasts a few seconds past its own stop (a ride that does not stop in time
+#: has no stop time, and the comparisons below fail).
+COAST_ON_S, COAST_OFF_S = 25.0, 40.0
+
+
 def test_coasting_with_regen_stops_sooner_and_ends_with_more_soc(sil, tmp_path):
-    on = sil(coast_file(tmp_path, True), duration_s=None, record_hz=20)
-    off = sil(coast_file(tmp_path, False), duration_s=None, record_hz=20)
+    on_path = coast_file(tmp_path, True, duration=COAST_ON_S)
+    off_path = coast_file(tmp_path, False, duration=COAST_OFF_S)
+    on = sil(on_path, duration_s=None, record_hz=20)
+    off = sil(off_path, duration_s=None, record_hz=20)
     for run in (on, off):
         assert run.summary["status"] == "completed" and run.summary["faults"] == 0
         assert run.summary["energy_balance_error_pct"] <= 0.1
     t_on, t_off = stop_time(on.signals), stop_time(off.signals)
-    assert t_on < t_off < 40.0
+    assert t_on < t_off < COAST_OFF_S
     assert on.signals["soc_pct"][-1] > off.signals["soc_pct"][-1]
     assert off.summary["energy_recovered_wh"] == 0.0 < on.summary["energy_recovered_wh"]
     # The firmware applies the study's -0.5 T_max(w): at 13.7 m/s the motor is on its power
@@ -103,7 +111,7 @@ def test_coasting_with_regen_stops_sooner_and_ends_with_more_soc(sil, tmp_path):
     from hil.scenario import load_scenario
     from hil.studies import gokart
 
-    for path, t_can in ((coast_file(tmp_path, True), t_on), (coast_file(tmp_path, False), t_off)):
+    for path, t_can in ((on_path, t_on), (off_path, t_off)):
         study = gokart.run_scenario(load_scenario(path, (), None, None))
         assert study.stop_time_s == pytest.approx(t_can, abs=0.5)
 
@@ -119,19 +127,26 @@ def test_gokart_regen_over_udp_multicast(hil_run, sil, tmp_path):
     assert (same.out_dir / "signals.csv").read_bytes() == (run.out_dir / "signals.csv").read_bytes()
 
 
+#: How long the 30 % throttle is held on the CAN path. The published 7.2 m/s is the steady speed
+#: the study reads at 100 s; measured on this path the speed is within 0.05 % of its 100 s value
+#: from 60 s on and within the ride's ripple (0.01 %) from 65 s, so 70 s reads the same figure.
+SETTLED_S = 70.0
+
+
 def test_thirty_percent_throttle_reaches_the_published_speed_on_the_can_path(tree):
-    """REFERENCE section 5: 30 % throttle for 100 s from rest, 95 % SOC: 7.2 m/s (3 %). The
-    firmware drives 0.3 T_max(w): at 7.2 m/s the motor is on its power envelope."""
+    """REFERENCE section 5: 30 % throttle for 100 s from rest, 95 % SOC: 7.2 m/s (3 %), a steady
+    speed, held here until it has settled (SETTLED_S). The firmware drives 0.3 T_max(w): at
+    7.2 m/s the motor is on its power envelope."""
     from hil.studies import gokart
 
-    res = gokart.can_path_ride(tree, 0.3)
+    res = gokart.can_path_ride(tree, 0.3, duration_s=SETTLED_S)
     s = res.summary
     assert s["status"] == "completed" and s["faults"] == 0 and s["frames_lost"] == 0
     assert s["energy_balance_error_pct"] <= 0.1
     assert res.speed_mps == pytest.approx(7.2, rel=0.03)
-    # Beside the study's own equations: the firmware's 1 % throttle deadband makes 30 % pedal
-    # 29.3 % torque, a little less speed.
-    study = gokart.simulate(tree, [gokart.Phase(100.0, 0.3)]).speed_mps
+    # Beside the study's own equations over the same time: the firmware's 1 % throttle deadband
+    # makes 30 % pedal 29.3 % torque, a little less speed.
+    study = gokart.simulate(tree, [gokart.Phase(SETTLED_S, 0.3)]).speed_mps
     assert res.speed_mps < study
     assert res.speed_mps == pytest.approx(study, rel=0.02)
     assert 90.0 < res.soc_pct < 95.0
