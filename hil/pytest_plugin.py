@@ -24,7 +24,7 @@ import csv
 import math
 from pathlib import Path
 from typing import (TYPE_CHECKING, Any, Callable, Collection, Mapping, NamedTuple, Optional,
-                    Sequence)
+                    Sequence, Union)
 
 import pytest
 
@@ -248,12 +248,15 @@ class Frames:
         adc = None if "adc" in drop else self.adc(
             battery_v=v["battery_v"], bus_current_a=v["bus_current_a"], bank_v=bank_v,
             bank_current_a=v["bank_current_a"], crc_ok="adc" not in corrupt)
-        frames = {"adc": adc, "wheel": wheel, "rider": rider}
         for name, value in raw.items():
             frame, _, field = RAW_COUNTS[name]
-            if frames[frame] is not None:
-                frames[frame] = frames[frame]._replace(**{field: int(value)})
-        return Inputs(**frames, **fields)
+            if frame == "adc" and adc is not None:
+                adc = adc._replace(**{field: int(value)})  # type: ignore[arg-type]
+            elif frame == "wheel" and wheel is not None:
+                wheel = wheel._replace(**{field: int(value)})  # type: ignore[arg-type]
+            elif frame == "rider" and rider is not None:
+                rider = rider._replace(**{field: int(value)})  # type: ignore[arg-type]
+        return Inputs(adc=adc, wheel=wheel, rider=rider, **fields)
 
     def step(self, controller: "Controller", **values: Any) -> "Outputs":
         """One ``controller.step`` on the frames for these physical values (see :meth:`inputs`)."""
@@ -333,7 +336,7 @@ class ReplayResult(NamedTuple):
         return str(self.summary.get("status"))
 
 
-Overrides = "Sequence[str] | Mapping[str, Any]"
+Overrides = Union[Sequence[str], Mapping[str, Any]]
 
 
 def _override_list(overrides: Any) -> tuple[str, ...]:

@@ -84,7 +84,8 @@ def test_node_help_says_how_each_side_starts_stops_and_times_out(capsys):
     idle = inspect.signature(loops.firmware_lockstep).parameters["idle_timeout_s"].default
     answer = inspect.signature(loops.plant_lockstep).parameters["timeout_s"].default
     assert f"after {idle:g} s without a frame from the plant" in text
-    assert f"waits up to {answer:g} s for each ESC_CMD" in text and "Start the firmware first" in text
+    assert f"waits up to {answer:g} s for each ESC_CMD" in text
+    assert "Start the firmware first" in text
     assert "sends HIL_CTRL START before its first step and STOP after its last" in text
     assert "READY <pid> <role> <interface> <channel>" in text
     assert "--report FILE write the node's counters and status as JSON to FILE" in text

@@ -204,7 +204,8 @@ def test_bad_arguments_are_refused_before_riding(sil, hil_run, replay):
         sil("m365-urban", duration_s=1, record_hz=30)
     with pytest.raises(TypeError, match=r"^sil\(\) got an unexpected keyword argument 'duration'"):
         sil("m365-urban", duration=1)
-    with pytest.raises(TypeError, match=r"^replay\(\) got an unexpected keyword argument 'scenaro'"):
+    with pytest.raises(TypeError, match=r"^replay\(\) got an unexpected keyword argument "
+                                        r"'scenaro'"):
         replay("bus.log", scenaro="m365-urban")
     # overrides may be a mapping; a bad value is named as NAME=VALUE
     with pytest.raises(UserError, match="firmware.kers_level=bogus"):
