@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import argparse
 import faulthandler
-import json
 import math
 import os
 import signal
@@ -513,8 +512,8 @@ def cmd_node(args: argparse.Namespace) -> int:
 
 
 def cmd_replay(args: argparse.Namespace) -> int:
-    from .recordings import BENCH_TARGET, LOG_SUFFIXES
-    from .replay import BusFirmware, format_summary, replay
+    from .recordings import LOG_SUFFIXES
+    from .replay import BusFirmware, format_summary, recorded_scenario, replay, target_column
     from .scenario import load_scenario, require_can_path
 
     recording: Path = args.recording
@@ -524,37 +523,19 @@ def cmd_replay(args: argparse.Namespace) -> int:
         raise UserError(f"{recording}: expected a bus log (.log, .asc, .blf) or a bench CSV (.csv)")
     if args.duration is not None and not (math.isfinite(args.duration) and args.duration > 0):
         raise UserError("--duration must be a positive number of seconds")
-    ref, overrides = args.scenario, list(args.overrides)
-    beside = recording.parent / "summary.json"
-    if ref is None and beside.is_file():
-        try:
-            recorded = json.loads(beside.read_text(encoding="utf-8-sig"))
-            ref = str(recorded.get("scenario_ref") or recorded["scenario"])
-            overrides = [str(x) for x in recorded.get("overrides", [])] + overrides
-        except (ValueError, KeyError, TypeError, AttributeError) as exc:
-            raise UserError(f"cannot read the run's scenario ({type(exc).__name__}: {exc}); "
-                            "name it with --scenario", str(beside)) from None
-    from_run = ref is not None and args.scenario is None
-    ref = ref or "m365-urban"
+    ref, overrides, beside = recorded_scenario(recording, args.scenario, tuple(args.overrides))
     try:
-        scenario = load_scenario(ref, tuple(overrides))
+        scenario = load_scenario(ref, overrides)
     except UserError as exc:
-        if not from_run:
+        if beside is None:
             raise
         raise UserError(f"{exc} (the scenario {beside} names; give another with --scenario)",
                         field=exc.field) from None
-    if from_run:
+    if beside is not None:
         print(f"regen-hil: replaying into the firmware of scenario {ref} (from {beside})",
               file=sys.stderr)
     require_can_path(scenario)
-    target_column = BENCH_TARGET
-    if scenario.target_speed and recording.suffix.lower() == ".csv":
-        # A target-speed scenario sends its profile as SPEED_TARGET: a run's signals.csv has it
-        # as target_speed_mps (in other runs that column is only the rider's profile).
-        with recording.open(encoding="utf-8-sig", errors="replace") as f:
-            header = f.readline().strip().split(",")
-        if BENCH_TARGET not in header:
-            target_column = "target_speed_mps"
+    column = target_column(recording, scenario)
     channel = ""
     if args.interface is not None:
         busmod.check_interface(args.interface)
@@ -591,7 +572,7 @@ def cmd_replay(args: argparse.Namespace) -> int:
             bar.update(round(done * period, 1) - bar.n)
 
     try:
-        summary = replay(recording, scenario, out, progress, args.duration, bus, target_column)
+        summary = replay(recording, scenario, out, progress, args.duration, bus, column)
     except UserError:
         import shutil
 

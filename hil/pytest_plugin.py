@@ -492,27 +492,6 @@ def hil_run(tmp_path_factory: pytest.TempPathFactory) -> RunFn:
     return _named(run, "hil_run")
 
 
-def _recorded_scenario(recording: Path, scenario: Optional[str],
-                       overrides: tuple[str, ...]) -> tuple[str, tuple[str, ...]]:
-    """The scenario and overrides to replay into, as `regen-hil replay` chooses them: the one
-    given, else the run's (summary.json beside the recording: its scenario, then its
-    overrides before those given), else m365-urban."""
-    import json
-
-    from hil.errors import UserError
-
-    beside = recording.parent / "summary.json"
-    if scenario is not None or not beside.is_file():
-        return scenario or "m365-urban", overrides
-    try:
-        recorded = json.loads(beside.read_text(encoding="utf-8-sig"))
-        ref = str(recorded.get("scenario_ref") or recorded["scenario"])
-        return ref, (*(str(x) for x in recorded.get("overrides", [])), *overrides)
-    except (ValueError, KeyError, TypeError, AttributeError) as exc:
-        raise UserError(f"cannot read the run's scenario ({type(exc).__name__}: {exc}); "
-                        "name it with scenario=", str(beside)) from None
-
-
 @pytest.fixture
 def replay(tmp_path_factory: pytest.TempPathFactory) -> Callable[..., ReplayResult]:
     """``replay(recording, scenario=None, overrides=(), duration_s=None) -> ReplayResult``: a
@@ -521,22 +500,18 @@ def replay(tmp_path_factory: pytest.TempPathFactory) -> Callable[..., ReplayResu
     folder's summary.json beside the recording names the scenario and overrides (``overrides``
     apply on top), else m365-urban. The result has ``.summary`` (``commands_compared``,
     ``commands_differing``, ...), ``.rows`` (replay.csv columns), ``.status``, ``.out_dir``."""
-    from hil.recordings import BENCH_TARGET
+    from hil.replay import recorded_scenario, target_column
     from hil.replay import replay as run_replay
     from hil.scenario import load_scenario, require_can_path
 
     def run(recording: "str | Path", scenario: Optional[str] = None, overrides: Overrides = (),
             duration_s: Optional[float] = None) -> ReplayResult:
         recording = Path(recording)
-        ref, items = _recorded_scenario(recording, scenario, _override_list(overrides))
+        ref, items, _ = recorded_scenario(recording, scenario, _override_list(overrides),
+                                          flag="scenario=")
         loaded = load_scenario(ref, items)
         require_can_path(loaded)
-        target = BENCH_TARGET
-        if loaded.target_speed and recording.suffix.lower() == ".csv" and recording.is_file():
-            # A run's signals.csv has the SPEED_TARGET it sent as target_speed_mps.
-            with recording.open(encoding="utf-8-sig", errors="replace") as f:
-                if BENCH_TARGET not in f.readline().strip().split(","):
-                    target = "target_speed_mps"
+        target = target_column(recording, loaded)
         out = tmp_path_factory.mktemp("replay")
         summary = run_replay(recording, loaded, out, duration_s=duration_s, target_column=target)
         return ReplayResult(summary, _read_table(out / "replay.csv", summary), out)

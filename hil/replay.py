@@ -25,6 +25,7 @@ import can
 
 from . import codec as C
 from . import loops
+from .errors import UserError
 from .nodes import FirmwareNode, Frame, LinkStats
 from .recorder import BusLog, SignalRecorder, write_json
 from .recordings import (BENCH_TARGET, LOG_SUFFIXES, Recorded, Step, count_steps, read_bench_csv,
@@ -165,6 +166,35 @@ class ReplayNode:
             close()  # a recording left part-read (--duration, Ctrl-C) closes its reader
         self.recorder.close()
         self.log.close()
+
+
+def recorded_scenario(recording: Path, scenario: Optional[str], overrides: tuple[str, ...],
+                      flag: str = "--scenario") -> tuple[str, tuple[str, ...], Optional[Path]]:
+    """The scenario and overrides to replay ``recording`` into: ``scenario`` if given, else the
+    run's own (its folder's summary.json: the scenario, then its overrides before
+    ``overrides``), else m365-urban. The third item is that summary.json when it chose.
+    ``flag`` is how the caller names the scenario argument in an error."""
+    beside = recording.parent / "summary.json"
+    if scenario is not None or not beside.is_file():
+        return scenario or "m365-urban", overrides, None
+    try:
+        recorded = json.loads(beside.read_text(encoding="utf-8-sig"))
+        ref = str(recorded.get("scenario_ref") or recorded["scenario"])
+        return ref, (*(str(x) for x in recorded.get("overrides", [])), *overrides), beside
+    except (ValueError, KeyError, TypeError, AttributeError) as exc:
+        raise UserError(f"cannot read the run's scenario ({type(exc).__name__}: {exc}); "
+                        f"name it with {flag}", str(beside)) from None
+
+
+def target_column(recording: Path, scenario: Scenario) -> str:
+    """The CSV column holding the speed target to send: the bench CSV's, except for a
+    target-speed scenario's own signals.csv, which has the SPEED_TARGET it sent as
+    target_speed_mps (in other runs that column is only the rider's profile)."""
+    if scenario.target_speed and recording.suffix.lower() == ".csv" and recording.is_file():
+        with recording.open(encoding="utf-8-sig", errors="replace") as f:
+            if BENCH_TARGET not in f.readline().strip().split(","):
+                return "target_speed_mps"
+    return BENCH_TARGET
 
 
 def replay(recording: Path, scenario: Scenario, out_dir: Path,
