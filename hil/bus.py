@@ -122,12 +122,15 @@ def open_bus(interface: str, channel: str, receive_own_messages: bool = False) -
     kwargs: dict[str, Any] = {}
     if interface == "virtual":
         kwargs["receive_own_messages"] = receive_own_messages
+    given = channel
     if interface == "udp_multicast" and "@" in channel:
         channel, port = channel.rsplit("@", 1)
         try:
             kwargs["port"] = int(port)
         except ValueError:
-            raise UserError(f"udp_multicast channel {channel}@{port}: port must be a number") from None
+            raise UserError(f"udp_multicast channel {given}: port must be a number") from None
+        if not 1 <= kwargs["port"] <= 65535:
+            raise UserError(f"udp_multicast channel {given}: port must be 1 to 65535")
     failure = ""
     bus_log = logging.getLogger("can.bus")
     level = bus_log.level
@@ -136,7 +139,7 @@ def open_bus(interface: str, channel: str, receive_own_messages: bool = False) -
         try:
             bus = can.Bus(interface=interface, channel=channel, **kwargs)
         except (OSError, ValueError, can.CanError, ImportError) as exc:
-            failure = f"cannot open {interface} bus on {channel!r}: {exc}"
+            failure = f"cannot open {interface} bus on {given!r}: {exc}"
         if failure:
             gc.collect()
     finally:

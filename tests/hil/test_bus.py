@@ -36,9 +36,12 @@ def test_missing_socketcan_device_is_a_user_error():
         open_bus("socketcan", "vcan-not-here")
 
 
-def test_bad_udp_port_is_a_user_error():
-    with pytest.raises(UserError, match="port must be a number"):
+def test_bad_udp_port_is_a_user_error_naming_the_channel_as_given():
+    with pytest.raises(UserError, match=r"ff15::1@http: port must be a number"):
         open_bus("udp_multicast", "ff15::1@http")
+    for port in ("0", "65536"):
+        with pytest.raises(UserError, match=rf"ff15::1@{port}: port must be 1 to 65535"):
+            open_bus("udp_multicast", f"ff15::1@{port}")
 
 
 def test_udp_buses_get_a_receive_buffer_of_megabytes():
