@@ -21,7 +21,28 @@ from hil.scenario import load_scenario
 
 # m365-coast: 2 s standstill, 20 s full throttle, then coasting with KERS regeneration.
 SCENARIO = "m365-coast"
-DURATION_S = 26.0
+
+# The swept ride: m365-coast with 12 s of full throttle instead of 20 s, then its first 4 s of
+# coasting (the 26 s the sweep used to ride of it). A 100 kg rider reaches the 25 km/h limit
+# after 11 s of throttle, so every case still coasts from top speed; m365-coast then only holds
+# that speed for longer.
+COAST_TOML = """name = "m365-coast-short"
+vehicle = "m365-bench"
+seed = 1
+[[phase]]
+duration_s = 2
+throttle = 0.0
+[[phase]]
+duration_s = 12
+throttle = 1.0
+[[phase]]
+duration_s = 4
+throttle = 0.0
+[set]
+"firmware.kers_level" = "strong"
+"firmware.cruise_enabled" = false
+"""
+DURATION_S = 18.0
 
 
 def run_cli(*args, **kw):
@@ -31,15 +52,18 @@ def run_cli(*args, **kw):
 
 @pytest.fixture(scope="module")
 def swept(tmp_path_factory):
-    out = tmp_path_factory.mktemp("sweep") / "out"
+    tmp = tmp_path_factory.mktemp("sweep")
+    scenario = tmp / "m365-coast-short.toml"
+    scenario.write_text(COAST_TOML)
+    out = tmp / "out"
     varies = sweep.parse_vary(["firmware.kers_level=weak,strong",
                                "plant.vehicle.rider_mass_kg=60,100"])
-    summary = sweep.sweep(SCENARIO, varies, out, duration_s=DURATION_S, jobs=2)
-    return out, summary
+    summary = sweep.sweep(str(scenario), varies, out, duration_s=DURATION_S, jobs=2)
+    return out, summary, str(scenario)
 
 
 def test_every_combination_is_a_row_in_case_order(swept):
-    out, summary = swept
+    out, summary, _ = swept
     assert summary["status"] == "completed" and summary["finished"] == summary["cases"] == 4
     got = [(r["firmware.kers_level"], r["plant.vehicle.rider_mass_kg"]) for r in summary["rows"]]
     assert got == [("weak", "60"), ("weak", "100"), ("strong", "60"), ("strong", "100")]
@@ -54,15 +78,15 @@ def test_every_combination_is_a_row_in_case_order(swept):
 
 
 def test_a_worker_rides_a_case_exactly_as_this_process_does(swept):
-    _, summary = swept
-    here = sweep.ride(SCENARIO, ("firmware.kers_level=strong", "plant.vehicle.rider_mass_kg=100"),
+    _, summary, scenario = swept
+    here = sweep.ride(scenario, ("firmware.kers_level=strong", "plant.vehicle.rider_mass_kg=100"),
                       DURATION_S, None)
     row = summary["rows"][3]
     assert {k: row[k] for k in sweep.KEYS} == here  # bit for bit
 
 
 def test_stronger_kers_and_a_heavier_rider_recover_more(swept):
-    _, summary = swept
+    _, summary, _ = swept
     rec = {(r["firmware.kers_level"], r["plant.vehicle.rider_mass_kg"]): r["energy_recovered_wh"]
            for r in summary["rows"]}
     for mass in ("60", "100"):
