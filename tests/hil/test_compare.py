@@ -17,10 +17,14 @@ def cli(*args):
 
 @pytest.fixture(scope="module")
 def rides(tmp_path_factory):
+    """Two real `sil` rides (in this process: the folders are what compare reads) of the default
+    scenario up to its first stop: the braking from 22 s to 25 s, then a second at rest."""
+    from hil.cli import main
+
     root = tmp_path_factory.mktemp("rides")
     for name, extra in (("a", []), ("b", ["--set", "firmware.max_regen_current_a=25"])):
-        done = cli("sil", "--duration", "30", "--out", str(root / name), "--no-progress", *extra)
-        assert done.returncode == 0, done.stderr
+        assert main(["sil", "--duration", "26", "--out", str(root / name), "--no-progress",
+                     *extra]) == 0
     return root
 
 
@@ -170,18 +174,22 @@ def test_a_figure_that_is_nan_or_infinity_is_null_in_compare_json(tmp_path, caps
     assert rows["distance_m"]["b"] is None and rows["faults"]["change"] is None
 
 
-def test_rides_that_count_recovered_energy_differently_are_told_apart(rides, tmp_path):
+def test_rides_that_count_recovered_energy_differently_are_told_apart(rides, tmp_path, capsys):
     """A folder from before recovered energy was counted at the bus has no basis key: the
-    comparison says so instead of showing the change as the firmware's."""
+    comparison says so instead of showing the change as the firmware's. (In this process: the
+    note is in what compare prints; test_a_stronger_regen_limit_... runs the command itself.)"""
     import shutil
+
+    from hil.cli import main
 
     old = tmp_path / "old"
     shutil.copytree(rides / "a", old)
     summary = json.loads((old / "summary.json").read_text())
     assert summary.pop("energy_recovered_basis") == "motor regeneration onto the DC bus"
     (old / "summary.json").write_text(json.dumps(summary))
-    done = cli("compare", str(old), str(rides / "b"), "--out", str(tmp_path / "cmp"))
-    assert done.returncode == 0, done.stderr
-    assert "note: energy_recovered_wh is counted differently" in done.stdout
-    same = cli("compare", str(rides / "a"), str(rides / "b"), "--out", str(tmp_path / "cmp2"))
-    assert "counted differently" not in same.stdout
+    capsys.readouterr()
+    assert main(["compare", str(old), str(rides / "b"), "--out", str(tmp_path / "cmp")]) == 0
+    assert "note: energy_recovered_wh is counted differently" in capsys.readouterr().out
+    assert main(["compare", str(rides / "a"), str(rides / "b"), "--out",
+                 str(tmp_path / "cmp2")]) == 0
+    assert "counted differently" not in capsys.readouterr().out
