@@ -1,8 +1,10 @@
 """`regen-hil replay` of bench CSVs: physical values through the sensor chain, raw counts,
 and bad input (the bus-log replay of a real two-process run is in test_run.py)."""
 
+import csv
 import json
 import os
+import time
 
 import pytest
 
@@ -154,16 +156,64 @@ def test_a_firmware_that_never_answers_is_said_so_with_how_to_start_one(tmp_path
     assert text.rstrip().endswith("(summary.json)")  # only what was written
 
 
+# The firmware's receive supervision widened for the real-time replay below: its 4 ms input
+# timeouts and counter checks trip on a shared machine's scheduling stalls (hundreds of missed
+# 2 ms deadlines in 5 s), and a fault while the throttle is open leaves it in INIT (the safe-start
+# interlock) for the rest of the drive, commanding 0 A: measured with the defaults, 2 % of the
+# recording's non-zero commands were reproduced. What is checked here is the replay, not the
+# firmware's supervision (test_controller_safety pins that).
+REALTIME_TOLERANT = ["--set", "firmware.adc_timeout_steps=100",
+                     "--set", "firmware.wheel_timeout_steps=100",
+                     "--set", "firmware.rider_timeout_margin_steps=100",
+                     "--set", "firmware.e2e_max_counter_delta=14",
+                     "--set", "firmware.comm_fault_resume_steps=100000"]
+
+
 def test_a_realtime_replay_paces_the_recording_and_compares_the_latest_command(virtual_run,
                                                                               tmp_path):
+    """The whole 5 s recording on the wall clock. Its first 3.1 s are a standstill (0 A
+    recorded, which any replay matches, however broken); from 3.1 s the rider drives, 0 to
+    25 A. On those commanded periods the replayed command must be within 1 A of the recorded
+    one on at least 60 % of them.
+
+    Measured, 29 runs on this 2-core machine loaded by other suites (load 1.8..4.5): a correct
+    replay 78..100 % (less where a stall of the firmware node lets it lag 0.1..0.2 s for a
+    while; exact agreement to the DBC's 0.05 A only 47..99 %: the firmware's clock floats
+    against the replay's by a few periods, and one period of the throttle ramp is 0.06 A).
+    Broken replays (scratch breaks of hil/replay.py and hil/loops.py): the first answer kept
+    instead of the latest, 1 %; each period paired with the recorded command 50 periods
+    (0.1 s) away, 37 % (up to 48 % re-pairing the rows of loaded runs), 100 away, 27 %; not
+    paced (done in 3.3 s), 29 %. The test before passed all of these: it replayed only the
+    first 3 s, the standstill, and asked half of the periods to match. Not told apart: a
+    pairing off by up to a few tens of periods (25: 60..86 %), real time's own float; the
+    lock-step replays above, byte for byte, catch any offset."""
     out = tmp_path / "replay"
+    started = time.monotonic()
     assert main(["replay", str(virtual_run / "bus.log"), "--interface", "udp_multicast",
-                 "--mode", "realtime", "--duration", "3", "--out", str(out),
+                 "--mode", "realtime", *REALTIME_TOLERANT, "--out", str(out),
                  "--no-progress"]) == 0
+    wall_s = time.monotonic() - started
     s = summary(out)
-    assert s["status"] == "completed" and s["steps"] == 1500 and "realtime" in s["firmware"]
-    assert s["commands_compared"] == s["steps"] - s["steps_unanswered"] > 1000
-    assert s["commands_matching"] >= 0.5 * s["commands_compared"]  # close, not exact
+    assert s["status"] == "completed" and s["steps"] == 2500 and "realtime" in s["firmware"]
+    assert wall_s >= 5.0  # paced: 2500 periods of 2 ms on the wall clock, however loaded
+    assert s["commands_compared"] == s["steps"] - s["steps_unanswered"] > 2400
+    with (out / "replay.csv").open() as f:
+        rows = [r for r in csv.DictReader(f) if r["match"] != ""]  # the compared periods
+    assert s["commands_matching"] == sum(r["match"] == "1" for r in rows)
+    # A firmware node starved of CPU for long works through a backlog of old frames: its
+    # answers are then to inputs up to seconds old, and it is still answering once the replay
+    # has ended (the STOP waits behind that backlog). That is no real time to judge a replay
+    # by. Seen with the machine overloaded (a CPU hog beside the other helpers' suites): 182 to
+    # 2338 frames, and then under 10 % of the commands within 1 A; otherwise 0..34.
+    unheard = s["firmware_report"]["link"]["sent"] - s["link"]["received"]
+    if unheard > 100:
+        pytest.skip(f"the firmware node ran behind the wall clock ({unheard} of its frames "
+                    "came after the replay ended): too loaded a machine to compare commands")
+    commanded = [(float(r["motor_current_cmd_a"]), float(r["recorded_motor_current_cmd_a"]))
+                 for r in rows if abs(float(r["recorded_motor_current_cmd_a"])) > 0.5]
+    assert len(commanded) > 900  # the drive, not only the standstill
+    close = sum(abs(replayed - recorded) <= 1.0 for replayed, recorded in commanded)
+    assert close >= 0.6 * len(commanded), f"{close} of {len(commanded)} within 1 A"
 
 
 def test_bus_options_need_an_interface(tmp_path, capsys):
