@@ -12,33 +12,47 @@ from firmware.controller import Controller
 from firmware.io import AdcFrame, Inputs, Outputs, RiderFrame, WheelFrame
 
 
+# The strategies, built once: building them inline on every draw cost about a quarter of the
+# time of these tests (hypothesis looks each one up in its strategy cache), for the same draws.
+STEPS = st.integers(1, 400)
+ONE_IN_10 = st.integers(0, 9)  # 0: the frame is dropped
+ONE_IN_20 = st.integers(0, 19)  # 0: the alive counter jumps
+ONE_IN_30 = st.integers(0, 29)  # 0: a CRC failure
+ONE_IN_5 = st.integers(0, 4)  # 0: a RIDER_INPUT this step
+COUNTER = st.integers(0, 15)
+COUNTS = st.integers(-10, 2100)
+HALL_PERIOD = st.integers(0, 65535)
+HALL_EDGES = st.integers(0, 255)
+LEVER = st.integers(0, 4095)
+KERS = st.integers(0, 5)
+BOOL = st.booleans()
+
+
 @st.composite
 def input_sequences(draw: st.DrawFn) -> list[Inputs]:
     """Mostly well-sequenced frames with random contents, drops, CRC failures and jumps."""
-    steps = draw(st.integers(1, 400))
+    steps = draw(STEPS)
     counters = [0, 0, 0]
     sequence = []
     for _ in range(steps):
         frames: list[Optional[tuple[int, bool]]] = []
         for i in range(3):
-            if draw(st.integers(0, 9)) == 0:
+            if draw(ONE_IN_10) == 0:
                 frames.append(None)  # dropped
                 continue
-            if draw(st.integers(0, 19)) == 0:
-                counters[i] = draw(st.integers(0, 15))  # jump, repeat or invalid
+            if draw(ONE_IN_20) == 0:
+                counters[i] = draw(COUNTER)  # jump, repeat or invalid
             else:
                 counters[i] = (counters[i] + 1) % 15
-            frames.append((counters[i], draw(st.integers(0, 29)) != 0))
-        counts = st.integers(-10, 2100)
+            frames.append((counters[i], draw(ONE_IN_30) != 0))
         adc = None if frames[0] is None else AdcFrame(
-            frames[0][0], frames[0][1], draw(counts), draw(counts), draw(counts), draw(counts))
+            frames[0][0], frames[0][1], draw(COUNTS), draw(COUNTS), draw(COUNTS), draw(COUNTS))
         wheel = None if frames[1] is None else WheelFrame(
-            frames[1][0], frames[1][1], draw(st.integers(0, 65535)), draw(st.integers(0, 255)))
+            frames[1][0], frames[1][1], draw(HALL_PERIOD), draw(HALL_EDGES))
         rider = None
-        if frames[2] is not None and draw(st.integers(0, 4)) == 0:
-            rider = RiderFrame(frames[2][0], frames[2][1], draw(st.integers(0, 4095)),
-                               draw(st.integers(0, 4095)), draw(st.booleans()),
-                               draw(st.integers(0, 5)))
+        if frames[2] is not None and draw(ONE_IN_5) == 0:
+            rider = RiderFrame(frames[2][0], frames[2][1], draw(LEVER), draw(LEVER),
+                               draw(BOOL), draw(KERS))
         sequence.append(Inputs(adc, wheel, rider))
     return sequence
 
@@ -48,11 +62,17 @@ def run(config: FirmwareConfig, sequence: list[Inputs]) -> list[Outputs]:
     return [controller.step(inputs) for inputs in sequence]
 
 
+# One test for the three properties of a random sequence: drawing a sequence costs some twenty
+# times as much as stepping the controller through it, so every drawn sequence is checked for
+# all three (they were three tests of 150, 50 and 30 sequences, each drawing its own).
 @settings(max_examples=150, deadline=None)
 @given(input_sequences(), st.sampled_from(["passive", "dcdc"]))
-def test_step_never_raises_and_outputs_stay_in_bounds(sequence: list[Inputs], mode: str) -> None:
-    config = FirmwareConfig(split_mode=mode)
-    for out in run(config, sequence):
+def test_any_sequence_stays_in_bounds_commands_nothing_faulted_and_replays_identically(
+        sequence: list[Inputs], mode: str) -> None:
+    config = FirmwareConfig(split_mode=mode)  # passive is the default configuration
+    outputs = run(config, sequence)
+    # step never raises and its outputs stay in bounds
+    for out in outputs:
         assert -config.max_regen_current_a <= out.motor_current_cmd_a <= config.max_drive_current_a
         assert abs(out.supercap_current_cmd_a) <= config.dcdc_current_limit_a
         assert 0 <= out.state < len(states.NAMES)
@@ -62,21 +82,12 @@ def test_step_never_raises_and_outputs_stay_in_bounds(sequence: list[Inputs], mo
             assert math.isfinite(value)
         assert out.speed_est_mps >= 0.0
         assert 0.0 <= out.soc_est_pct <= 100.0 and 0.0 <= out.bank_soe_pct <= 100.0
-
-
-@settings(max_examples=50, deadline=None)
-@given(input_sequences())
-def test_faulted_steps_command_no_current(sequence: list[Inputs]) -> None:
-    for out in run(FirmwareConfig(), sequence):
+    # faulted (and not yet initialised) steps command no current
+    for out in outputs:
         if out.state == states.FAULT or out.state == states.INIT:
             assert out.motor_current_cmd_a == 0.0
-
-
-@settings(max_examples=30, deadline=None)
-@given(input_sequences(), st.sampled_from(["passive", "dcdc"]))
-def test_same_inputs_give_identical_outputs(sequence: list[Inputs], mode: str) -> None:
-    config = FirmwareConfig(split_mode=mode)
-    assert run(config, sequence) == run(config, sequence)
+    # the same inputs give identical outputs (a fresh controller)
+    assert run(config, sequence) == outputs
 
 
 def test_reset_replays_identically() -> None:
