@@ -11,28 +11,39 @@ from firmware.config import REGEN_LAWS, SPLIT_MODES, FirmwareConfig
 from firmware.controller import Controller
 from firmware.io import AdcFrame, Inputs, RiderFrame, TargetFrame, WheelFrame
 
+# The strategies, built once: built inline on every draw they cost about a quarter of the time
+# of the sequence test (a lookup in hypothesis's strategy cache each), for the same draws.
 counts = st.integers(-10, 2100)
+ONE_IN_10 = st.integers(0, 9)  # 0: the frame is dropped
+ONE_IN_30 = st.integers(0, 29)  # 0: a CRC failure
+ONE_IN_4 = st.integers(0, 3)  # 0: a SPEED_TARGET this step
+HALL_PERIOD = st.integers(0, 65535)
+LEVER = st.integers(0, 4095)
+KERS = st.integers(0, 5)
+BOOL = st.booleans()
+TARGET = st.floats(-5.0, 50.0)
+TEMPERATURE = st.one_of(st.none(), st.floats(-20.0, 130.0))
+STEPS = st.integers(1, 200)
 
 
 @st.composite
 def any_inputs(draw: st.DrawFn, k: int) -> Inputs:
-    adc = None if draw(st.integers(0, 9)) == 0 else AdcFrame(
-        k % 15, draw(st.integers(0, 29)) != 0, draw(counts), draw(counts), draw(counts),
+    adc = None if draw(ONE_IN_10) == 0 else AdcFrame(
+        k % 15, draw(ONE_IN_30) != 0, draw(counts), draw(counts), draw(counts),
         draw(counts))
-    wheel = None if draw(st.integers(0, 9)) == 0 else WheelFrame(
-        k % 15, True, draw(st.integers(0, 65535)), k & 0xFF)
-    rider = None if k % 5 else RiderFrame((k // 5) % 15, True, draw(st.integers(0, 4095)),
-                                          draw(st.integers(0, 4095)), draw(st.booleans()),
-                                          draw(st.integers(0, 5)))
-    target = None if draw(st.integers(0, 3)) else TargetFrame(
-        k % 15, draw(st.booleans()), draw(st.floats(-5.0, 50.0)), draw(st.booleans()))
-    temperature: Optional[float] = draw(st.one_of(st.none(), st.floats(-20.0, 130.0)))
+    wheel = None if draw(ONE_IN_10) == 0 else WheelFrame(
+        k % 15, True, draw(HALL_PERIOD), k & 0xFF)
+    rider = None if k % 5 else RiderFrame((k // 5) % 15, True, draw(LEVER), draw(LEVER),
+                                          draw(BOOL), draw(KERS))
+    target = None if draw(ONE_IN_4) else TargetFrame(
+        k % 15, draw(BOOL), draw(TARGET), draw(BOOL))
+    temperature: Optional[float] = draw(TEMPERATURE)
     return Inputs(adc, wheel, rider, target, temperature)
 
 
 @st.composite
 def sequences(draw: st.DrawFn) -> list[Inputs]:
-    return [draw(any_inputs(k)) for k in range(draw(st.integers(1, 200)))]
+    return [draw(any_inputs(k)) for k in range(draw(STEPS))]
 
 
 @settings(max_examples=40, deadline=None)
