@@ -128,8 +128,13 @@ def _realtime_note(summary: dict[str, Any]) -> str:
     misses = summary.get("deadline_misses") or 0
     if summary.get("mode") != "realtime" or misses == 0:
         return ""
-    return (f"{misses} deadline misses: this machine did not keep real time throughout (other "
+    note = (f"{misses} deadline misses: this machine did not keep real time throughout (other "
             "load?), so this ride's figures depend on it; --mode lockstep does not")
+    if summary.get("faults"):
+        note += (f". Its {summary['faults']} fault steps may be the firmware's input timeouts "
+                 "(a few periods) tripping on those stalls: README \"Bus options\" says how "
+                 "to widen them for such a machine")
+    return note
 
 
 def _interlock_note(summary: dict[str, Any]) -> str:

@@ -132,6 +132,21 @@ def test_realtime_mode_paces_to_the_wall_clock(tmp_path):
     decode_log(out / "bus.log")
 
 
+def test_a_realtime_summary_points_at_the_supervision_only_when_stalls_went_with_faults(sil_run):
+    from hil.report import format_summary
+
+    base = {**read_summary(sil_run), "mode": "realtime", "interface": "udp_multicast",
+            "channel": "x"}
+    hint = 'README "Bus options" says how to widen them'
+    cases = [(0, 0, False, False), (12, 0, True, False), (12, 7, True, True), (0, 7, False, False)]
+    for misses, faults, noted, hinted in cases:
+        text = format_summary({**base, "deadline_misses": misses, "faults": faults}, sil_run)
+        assert ("did not keep real time" in text) == noted, (misses, faults)
+        assert (hint in text) == hinted, (misses, faults)
+        if hinted:
+            assert "Its 7 fault steps" in text
+
+
 @pytest.mark.parametrize("args,fragment", [
     (["run", "--scenario", "nope"], "unknown scenario 'nope'"),
     (["run", "--set", "plant.vehicle.wings=2"], "unknown parameter 'plant.vehicle.wings'"),
