@@ -10,15 +10,31 @@ from hil.scenario import load_scenario, load_vehicle
 from hil.studies import bench, gokart, hev
 
 
-def test_gokart_full_throttle_settles_at_the_published_13_7_mps():
-    _, tree = load_vehicle("gokart-regen")
-    res = gokart.simulate(tree, [gokart.Phase(100.0, 1.0)])
+@pytest.fixture(scope="module")
+def gokart_tree():
+    return load_vehicle("gokart-regen")[1]
+
+
+@pytest.fixture(scope="module")
+def gokart_full_throttle(gokart_tree):
+    """100 s at full throttle from rest on the study's equations (two tests read it)."""
+    return gokart.simulate(gokart_tree, [gokart.Phase(100.0, 1.0)])
+
+
+@pytest.fixture(scope="module")
+def gokart_coast_regen():
+    """The built-in gokart-coast-regen scenario on the study's equations (two tests read it)."""
+    return gokart.run_scenario(load_scenario("gokart-coast-regen"))
+
+
+def test_gokart_full_throttle_settles_at_the_published_13_7_mps(gokart_full_throttle):
+    res = gokart_full_throttle
     assert res.speed_mps == pytest.approx(13.7, rel=0.03)
     assert res.ledger.balance_error_pct() <= 0.1
 
 
-def test_gokart_coasting_with_regen_stops_sooner_and_keeps_more_soc():
-    on = gokart.run_scenario(load_scenario("gokart-coast-regen"))
+def test_gokart_coasting_with_regen_stops_sooner_and_keeps_more_soc(gokart_coast_regen):
+    on = gokart_coast_regen
     off = gokart.run_scenario(load_scenario("gokart-coast-noregen"))
     assert on.stop_time_s is not None and off.stop_time_s is not None
     assert on.stop_time_s < off.stop_time_s
@@ -26,9 +42,10 @@ def test_gokart_coasting_with_regen_stops_sooner_and_keeps_more_soc():
 
 
 
-def test_gokart_coast_then_brake_stops_shorter_with_a_shorter_coast_and_a_firmer_pedal():
-    _, tree = load_vehicle("gokart-regen")
-    released_at_m = gokart.simulate(tree, [gokart.Phase(100.0, 1.0)]).distance_m
+def test_gokart_coast_then_brake_stops_shorter_with_a_shorter_coast_and_a_firmer_pedal(
+        gokart_tree, gokart_full_throttle, gokart_coast_regen):
+    tree = gokart_tree
+    released_at_m = gokart_full_throttle.distance_m
     rows = {(r.case, r.quantity): r.simulated
             for r in gokart.coast_then_brake_rows(tree, released_at_m)}
 
@@ -45,7 +62,7 @@ def test_gokart_coast_then_brake_stops_shorter_with_a_shorter_coast_and_a_firmer
     assert all(v <= 0.1 for (_, q), v in rows.items() if q == "energy_balance_error_pct")
     # The built-in scenario is the first profile, pedal 50 %: braking ends the coast sooner.
     braked = gokart.run_scenario(load_scenario("gokart-coast-brake"))
-    coasted = gokart.run_scenario(load_scenario("gokart-coast-regen"))
+    coasted = gokart_coast_regen
     assert braked.stop_time_s is not None and coasted.stop_time_s is not None
     assert braked.stop_time_s - 1.0 - 100.0 == pytest.approx(
         got(3, 0.5, "time to rest after release"), abs=0.01)
@@ -78,12 +95,26 @@ def test_hev_slip_control_holds_its_target_and_stops_as_mu_of_that_slip_says(sur
     assert res["t_s"] == pytest.approx(0.2 + 16.66 / (mu * 9.81), rel=0.05)
 
 
-def test_reproduce_bench_writes_json_and_csv_and_passes(tmp_path):
-    rows = reproduce("bench", tmp_path, progress=False, echo=False)
+@pytest.fixture(scope="module")
+def reproduced_bench(tmp_path_factory):
+    """`reproduce bench` once, with what it printed: (folder, rows, output). Two tests read the
+    same folder; each ran it (and drew bench.png) before."""
+    import contextlib
+    import io
+
+    out = tmp_path_factory.mktemp("reproduce-bench")
+    printed = io.StringIO()
+    with contextlib.redirect_stdout(printed):
+        rows = reproduce("bench", out, progress=False, echo=True)
+    return out, rows, printed.getvalue()
+
+
+def test_reproduce_bench_writes_json_and_csv_and_passes(reproduced_bench):
+    out, rows, _ = reproduced_bench
     assert rows and all(r.ok for r in rows)
-    data = json.loads((tmp_path / "reproduce.json").read_text())
+    data = json.loads((out / "reproduce.json").read_text())
     assert {"case", "quantity", "published", "simulated", "relative_error", "tolerance", "ok"} <= set(data[0])
-    assert (tmp_path / "reproduce.csv").read_text().startswith("study,")
+    assert (out / "reproduce.csv").read_text().startswith("study,")
 
 
 def test_unknown_study_is_a_user_error(tmp_path):
@@ -93,12 +124,12 @@ def test_unknown_study_is_a_user_error(tmp_path):
         reproduce("nope", tmp_path, progress=False, echo=False)
 
 
-def test_reproduce_draws_one_figure_per_study_beside_the_tables(tmp_path, capsys):
-    reproduce("bench", tmp_path, progress=False, echo=True)
-    png = tmp_path / "bench.png"
+def test_reproduce_draws_one_figure_per_study_beside_the_tables(reproduced_bench):
+    out, _, printed = reproduced_bench
+    png = out / "bench.png"
     assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     assert png.stat().st_size > 20_000  # four panels of curves, not an empty canvas
-    assert capsys.readouterr().out.rstrip().endswith("reproduce.json, reproduce.csv, bench.png")
+    assert printed.rstrip().endswith("reproduce.json, reproduce.csv, bench.png")
 
 
 def test_figure_writer_in_a_worker_process_writes_the_same_figure(tmp_path):
