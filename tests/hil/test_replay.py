@@ -205,10 +205,16 @@ def test_a_realtime_replay_paces_the_recording_and_compares_the_latest_command(v
     # has ended (the STOP waits behind that backlog). That is no real time to judge a replay
     # by. Seen with the machine overloaded (a CPU hog beside the other helpers' suites): 182 to
     # 2338 frames, and then under 10 % of the commands within 1 A; otherwise 0..34.
+    # The replay's own side falls behind the same way: on this machine under the suite's two
+    # workers plus this test, 10 replays missed 61..304 of their 2500 deadlines and matched
+    # 100 %, or 1773..2283 (running the missed periods back to back) and matched 1..28 %, the
+    # firmware then 200..2250 frames behind; one such run in a full suite had fewer than 100
+    # frames unheard and failed at 24 %. Either way the wall clock was not kept.
     unheard = s["firmware_report"]["link"]["sent"] - s["link"]["received"]
-    if unheard > 100:
-        pytest.skip(f"the firmware node ran behind the wall clock ({unheard} of its frames "
-                    "came after the replay ended): too loaded a machine to compare commands")
+    if unheard > 100 or s["deadline_misses"] > 0.2 * s["steps"]:
+        pytest.skip(f"the replay missed {s['deadline_misses']} of {s['steps']} deadlines and "
+                    f"the firmware node ran behind the wall clock ({unheard} of its frames came "
+                    "after the replay ended): too loaded a machine to compare commands")
     commanded = [(float(r["motor_current_cmd_a"]), float(r["recorded_motor_current_cmd_a"]))
                  for r in rows if abs(float(r["recorded_motor_current_cmd_a"])) > 0.5]
     assert len(commanded) > 900  # the drive, not only the standstill
