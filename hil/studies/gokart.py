@@ -55,8 +55,16 @@ def regen_torque_nm(throttle: float, speed_mps: float, t_max_nm: float, fraction
     return 0.0
 
 
+#: With ``stop_at_rest``, a run ends this long after the kart comes to rest (the figures show
+#: that much after the stop; nothing moves or flows at rest with the throttle released).
+REST_TAIL_S = 3.0
+
+
 def simulate(tree: Any, phases: Sequence[Phase], stop_at_rest: bool = False,
              trace_s: float = 1.0) -> Result:
+    """Ride ``phases`` open loop on the study's kart at its fixed step; with ``stop_at_rest``
+    the ride ends ``REST_TAIL_S`` after the kart, having moved, comes to rest. ``trace_s``:
+    the sample interval of the (time, speed, SOC) trace."""
     p = tree.plant
     vc, dt, bc, ax, st = p.vehicle, p.drivetrain, p.battery, p.axles, p.study
     h = p.step_s
@@ -115,6 +123,8 @@ def simulate(tree: Any, phases: Sequence[Phase], stop_at_rest: bool = False,
             if t >= next_trace - 0.5 * h:
                 trace.append((t, v, battery.soc_frac * 100.0))
                 next_trace += trace_s
+            if stop_at_rest and stop_time is not None and t >= stop_time + REST_TAIL_S - 0.5 * h:
+                break
         if stop_at_rest and stop_time is not None:
             break
     ledger.kinetic_j = 0.5 * m * v * v

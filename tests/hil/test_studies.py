@@ -33,6 +33,21 @@ def test_gokart_full_throttle_settles_at_the_published_13_7_mps(gokart_full_thro
     assert res.ledger.balance_error_pct() <= 0.1
 
 
+def test_a_gokart_ride_that_stops_at_rest_ends_its_tail_after_the_stop_and_loses_nothing(
+        gokart_tree):
+    phases = [gokart.Phase(5.0, 1.0), gokart.Phase(20.0, 0.0, 1.0)]  # at rest well before 25 s
+    whole = gokart.simulate(gokart_tree, phases)
+    short = gokart.simulate(gokart_tree, phases, stop_at_rest=True)
+    assert whole.stop_time_s is not None and whole.stop_time_s < 20.0
+    assert short.stop_time_s == whole.stop_time_s
+    assert short.t_s == pytest.approx(whole.stop_time_s + gokart.REST_TAIL_S, abs=0.01)
+    assert whole.t_s == pytest.approx(25.0)
+    assert (short.distance_m, short.soc_pct, short.speed_mps) == (
+        whole.distance_m, whole.soc_pct, whole.speed_mps)
+    assert short.ledger.as_dict() == whole.ledger.as_dict()
+    assert short.trace == [p for p in whole.trace if p[0] <= short.t_s + 1e-9]
+
+
 def test_gokart_coasting_with_regen_stops_sooner_and_keeps_more_soc(gokart_coast_regen):
     on = gokart_coast_regen
     off = gokart.run_scenario(load_scenario("gokart-coast-noregen"))
