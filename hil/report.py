@@ -256,8 +256,10 @@ class TimePlot:
         col = read_columns(csv_path)
         if col is None:
             return None
-        fig, axes = plt.subplots(panels, 1, sharex=True, figsize=(11, height_in),
-                                 constrained_layout=True)
+        # Fixed margins, not constrained_layout: the panels are alike, and the layout solver
+        # took a third to a half of the drawing time (a 30 s ride's run.png: 1.14 s -> 0.69 s).
+        fig, axes = plt.subplots(panels, 1, sharex=True, figsize=(11, height_in))
+        fig.subplots_adjust(left=0.095, right=0.985, bottom=0.055, top=0.95, hspace=0.1)
         return cls(fig, axes, col)
 
     def save(self, png: Path, title: str = "") -> None:
