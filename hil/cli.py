@@ -399,18 +399,26 @@ def _node_refusals(args: argparse.Namespace) -> None:
                 break
 
 
-def _node_timeout_hint(role: str, node: Any, interface: str, channel: str) -> str:
+#: How long a node started with --wait-start waits for HIL_CTRL START.
+NODE_START_TIMEOUT_S = 120.0
+
+
+def _node_timeout_hint(args: argparse.Namespace, node: Any, channel: str) -> str:
     """For a link timeout of a node that never heard the other side: where it listened and how
-    to start that side."""
-    other = "firmware" if role == "plant" else "plant"
-    theirs = ("ESC_CMD", "FW_STATUS") if role == "plant" else ("SENSOR_ADC", "WHEEL_SPEED",
-                                                                "RIDER_INPUT", "SPEED_TARGET")
+    to start that side (or, waiting for START, who sends it)."""
+    where = f"on {args.interface} channel {channel}"
+    if args.wait_start and not node.start_requested:
+        return (f" {where} (HIL_CTRL START comes from `regen-hil run` or `replay`, or from a "
+                "plant node started without --wait-start)")
+    other = "firmware" if args.role == "plant" else "plant"
+    theirs = ("ESC_CMD", "FW_STATUS") if args.role == "plant" else ("SENSOR_ADC", "WHEEL_SPEED",
+                                                                     "RIDER_INPUT", "SPEED_TARGET")
     if any(node.stats.by_message.get(name) for name in theirs):
         return ""
     first = (" before the plant: in lock-step the plant sends each period's frames once"
-             if role == "plant" else "")
-    return (f": nothing from a {other} was heard on {interface} channel {channel} (start "
-            f"`regen-hil node {other} --interface {interface} --channel {channel}`{first})")
+             if args.role == "plant" and args.mode == "lockstep" else "")
+    return (f": nothing from a {other} was heard {where} (start `regen-hil node {other} "
+            f"--interface {args.interface} --channel {channel} --mode {args.mode}`{first})")
 
 
 def cmd_node(args: argparse.Namespace) -> int:
@@ -466,7 +474,7 @@ def cmd_node(args: argparse.Namespace) -> int:
         try:
             print(f"READY {os.getpid()} {args.role} {args.interface} {channel}", flush=True)
             if args.wait_start:
-                loops.wait_for_start(bus, node, timeout_s=120.0)
+                loops.wait_for_start(bus, node, timeout_s=NODE_START_TIMEOUT_S)
             if leads:
                 control(C.CMD_START, 0)
             if args.role == "plant":
@@ -480,7 +488,7 @@ def cmd_node(args: argparse.Namespace) -> int:
                 misses = loops.firmware_realtime(bus, firmware)
         except loops.LinkTimeout as exc:  # the other side never came, or went quiet: one line
             failure = f"failed: {exc}"
-            timed_out = f"{exc}{_node_timeout_hint(args.role, node, args.interface, channel)}"
+            timed_out = f"{exc}{_node_timeout_hint(args, node, channel)}"
         except Exception as exc:  # anything else: in the report too, then raised
             failure = f"failed: {exc}"
             raise
@@ -488,14 +496,19 @@ def cmd_node(args: argparse.Namespace) -> int:
             status = "interrupted" if stopped_by else failure or "completed"
             if recorder is not None:
                 recorder.close()
+            stop_error = None
             try:
                 if leads:
                     control(C.CMD_STOP, 1)
+            except Exception as exc:  # often the bus failure that ended the loop: report anyway
+                stop_error = f"HIL_CTRL STOP not sent: {exc}"
+                print(f"regen-hil: warning: {stop_error}", file=sys.stderr)
             finally:
                 bus.shutdown()
             if args.report is not None:
                 report = {**node.report(), "deadline_misses": misses, "status": status,
-                          "pid": os.getpid()}
+                          "pid": os.getpid(),
+                          **({"stop_error": stop_error} if stop_error else {})}
                 write_json(args.report, report)
     if timed_out is not None:
         print(f"regen-hil: error: {timed_out}", file=sys.stderr)

@@ -13,6 +13,7 @@ import pytest
 
 from hil import codec as C
 from hil import loops
+from hil import cli
 from hil.cli import main
 from hil.bus import open_bus, private_channel
 from hil.harness import make_nodes
@@ -26,14 +27,17 @@ def start_node(role, channel, *args):
     return proc
 
 
-def test_separately_started_nodes_ride_and_the_plant_stops_the_firmware_at_its_end(tmp_path):
+@pytest.mark.parametrize("firmware_args", [["--wait-start"], []],
+                         ids=["firmware-waits-for-start", "firmware-as-in-the-readme"])
+def test_separately_started_nodes_ride_and_the_plant_stops_the_firmware_at_its_end(
+        tmp_path, firmware_args):
     """Two nodes started by hand, as in two shells: the plant, which nobody else starts, ends
     the ride with HIL_CTRL STOP, so the firmware exits with it instead of waiting on (it used
     to run until its 60 s idle timeout and then fail). Each says at the end what it did and
     where it wrote; a report's folder is made as --out's is."""
     channel = private_channel("udp_multicast")
     fw_report = tmp_path / "reports" / "fw.json"
-    firmware = start_node("firmware", channel, "--wait-start", "--report", str(fw_report))
+    firmware = start_node("firmware", channel, *firmware_args, "--report", str(fw_report))
     try:
         plant = subprocess.run(
             [sys.executable, "-m", "hil", "node", "plant", "--channel", channel, "--duration", "2",
@@ -88,6 +92,7 @@ def test_node_help_says_how_each_side_starts_stops_and_times_out(capsys):
     assert "Start the firmware first" in text
     assert "sends HIL_CTRL START before its first step and STOP after its last" in text
     assert "READY <pid> <role> <interface> <channel>" in text
+    assert f"waits up to {cli.NODE_START_TIMEOUT_S:g} s for a HIL_CTRL START frame" in text
     assert "--report FILE write the node's counters and status as JSON to FILE" in text
 
 
@@ -143,7 +148,47 @@ def test_a_plant_node_whose_firmware_never_answers_says_so_in_one_line_and_its_r
     assert plant.stderr.splitlines() == [
         "regen-hil: error: no ESC_CMD from the firmware within 10 s at step 0: nothing from a "
         f"firmware was heard on udp_multicast channel {channel} (start `regen-hil node firmware "
-        f"--interface udp_multicast --channel {channel}` before the plant: in lock-step the "
+        f"--interface udp_multicast --channel {channel} --mode lockstep` before the plant: in lock-step the "
         "plant sends each period's frames once)"]
     status = json.loads(report.read_text())["status"]
     assert status == "failed: no ESC_CMD from the firmware within 10 s at step 0"
+
+
+def test_a_plant_waiting_for_a_start_nobody_sends_says_who_sends_it(monkeypatch, capfd):
+    monkeypatch.setattr(cli, "NODE_START_TIMEOUT_S", 0.3)
+    channel = private_channel("udp_multicast")
+    assert main(["node", "plant", "--wait-start", "--mode", "realtime", "--channel", channel]) == 1
+    lines = capfd.readouterr().err.strip().splitlines()
+    assert len(lines) == 1, lines
+    assert lines[0] == (f"regen-hil: error: no HIL_CTRL START frame arrived on udp_multicast "
+                        f"channel {channel} (HIL_CTRL START comes from `regen-hil run` or "
+                        "`replay`, or from a plant node started without --wait-start)")
+
+
+def test_a_leading_plant_whose_stop_cannot_be_sent_still_writes_its_report(monkeypatch, tmp_path,
+                                                                          capfd):
+    """The bus failing is often what ended the ride; the report is written all the same."""
+    real_open = cli.busmod.open_bus
+
+    def failing_after_start(*args, **kwargs):
+        bus = real_open(*args, **kwargs)
+        real_send, sent = bus.send, []
+
+        def send(msg, timeout=None):
+            sent.append(msg)
+            if len(sent) > 1:  # HIL_CTRL START goes out, nothing after it
+                raise can.CanOperationError("Failed to transmit: [Errno 105] No buffer space")
+            return real_send(msg, timeout)
+
+        bus.send = send
+        return bus
+
+    monkeypatch.setattr(cli.busmod, "open_bus", failing_after_start)
+    report = tmp_path / "plant.json"
+    with pytest.raises(can.CanOperationError):
+        main(["node", "plant", "--channel", private_channel("udp_multicast"), "--duration", "1",
+              "--report", str(report)])
+    written = json.loads(report.read_text())
+    assert written["status"].startswith("failed: Failed to transmit")
+    assert written["stop_error"].startswith("HIL_CTRL STOP not sent: Failed to transmit")
+    assert "warning: HIL_CTRL STOP not sent" in capfd.readouterr().err
