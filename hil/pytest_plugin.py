@@ -132,6 +132,13 @@ class Frames:
         top, bottom = c.battery_divider_top_ohm, c.battery_divider_bottom_ohm
         return self._ads_counts(voltage_v * 1000.0 * bottom / (top + bottom))
 
+    def battery_voltage_v(self, counts: int) -> float:
+        """The battery voltage a divider reading stands for (the inverse of the above)."""
+        c = self.config
+        top, bottom = c.battery_divider_top_ohm, c.battery_divider_bottom_ohm
+        input_mv = counts * c.ads1015_full_scale_mv / c.ads1015_full_scale_counts
+        return input_mv / 1000.0 * (top + bottom) / bottom
+
     def bank_voltage_counts(self, voltage_v: float) -> int:
         c = self.config
         top, bottom = c.bank_divider_top_ohm, c.bank_divider_bottom_ohm
@@ -224,19 +231,25 @@ class Frames:
                  "battery_v": battery_v, "bus_current_a": bus_current_a, "bank_v": bank_v,
                  "bank_current_a": bank_current_a}
         raw = {name: fields.pop(name) for name in list(fields) if name in RAW_COUNTS}
-        unknown = [name for name in fields if name not in Inputs._fields]
+        unknown = [name for name in fields
+                   if name not in Inputs._fields or name in ("adc", "wheel", "rider")]
         if unknown:
             raise TypeError(_unexpected(unknown[0]))
-        for name in raw:
+        for name, reading in raw.items():
             value = RAW_COUNTS[name][1]
             if value is not None and given[value] is not None:
                 raise ValueError(f"give {value} or {name}, not both")
+            if isinstance(reading, bool) or not float(reading).is_integer():
+                raise ValueError(f"{name}={reading!r}: a raw reading is a whole number of counts")
         drop, corrupt = _frame_names(drop), _frame_names(corrupt)
         bad = (drop | corrupt) - set(self.counters)
         if bad:
             raise ValueError(f"unknown frame {sorted(bad)[0]!r}: use adc, wheel or rider")
         v = {name: 0.0 if value is None else value for name, value in given.items()}
         v["battery_v"] = 38.0 if battery_v is None else battery_v
+        if "battery_voltage_counts" in raw and bank_v is None:
+            # a passive bank sits at the battery's voltage: the one these counts stand for
+            v["battery_v"] = self.battery_voltage_v(int(raw["battery_voltage_counts"]))
         rider_due = self.steps % self.config.rider_cycle_steps == 0
         self.steps += 1
         wheel = None if "wheel" in drop else self.wheel(speed_mps=v["speed_mps"],
@@ -276,7 +289,10 @@ class Frames:
         interlock); AssertionError if it has not within ``limit_s``."""
         from firmware import states
 
-        values = {**values, "throttle": 0.0, "brake": 0.0}
+        values = {**values}
+        for lever in ("throttle", "brake"):  # at rest, unless given as raw counts
+            if f"{lever}_counts" not in values:
+                values[lever] = 0.0
         for _ in range(max(1, round(limit_s / self.config.control_period_s))):
             out = self.step(controller, **values)
             if out.state != states.INIT:

@@ -129,6 +129,26 @@ def test_raw_counts_go_into_the_frames_as_given_with_counters_and_crc_kept(frame
         frames.inputs(brake=0.5, brake_counts=3000)
 
 
+def test_raw_battery_counts_carry_a_passive_bank_with_them(frames):
+    """A passive bank sits at the battery's voltage: with the battery given as counts, the
+    bank's reading is the one for the voltage those counts stand for, not the 38 V default."""
+    counts = frames.battery_voltage_counts(41.5)
+    adc = frames.inputs(battery_voltage_counts=counts).adc
+    assert adc.battery_voltage_counts == counts
+    assert adc.supercap_voltage_counts == frames.bank_voltage_counts(41.5)
+    assert adc.supercap_voltage_counts != frames.bank_voltage_counts(38.0)
+
+
+def test_raw_readings_are_whole_counts_and_frames_are_not_keywords(controller, frames, fw_config):
+    with pytest.raises(ValueError, match=r"brake_counts=3475.9: a raw reading is a whole number"):
+        frames.inputs(brake_counts=3475.9)
+    with pytest.raises(TypeError, match="unexpected keyword argument 'adc'"):
+        frames.inputs(adc=None)
+    assert frames.steps == 0  # refused calls take no period
+    out = frames.power_up(controller, brake_counts=fw_config.brake_idle_counts)
+    assert out.fault_bits == 0  # raw lever counts at rest instead of the fractions
+
+
 def test_the_regen_law_on_raw_counts(controller, frames, fw_config):
     """At 5 m/s on 38 V: a touch of the lever past its deadband asks for the minimum regen
     current; the full lever for more than the battery may take, so the command is its charge
