@@ -463,10 +463,7 @@ def cmd_node(args: argparse.Namespace) -> int:
         node.stop_requested = True
 
     def control(command: int, counter: int) -> None:
-        import can
-
-        frame_id, data = codec.hil_ctrl(command, counter)
-        bus.send(can.Message(arbitration_id=frame_id, data=data, is_extended_id=False))
+        loops.send_control(bus, codec, command, counter)
 
     # A harness that has to kill this node first asks for every thread's stack (node_procs).
     faulthandler.register(signal.SIGUSR1, all_threads=True)

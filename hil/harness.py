@@ -128,9 +128,8 @@ def _run_hil(scenario: Scenario, scenario_ref: str, interface: str, channel: str
 
     def control(command: int) -> None:
         nonlocal harness_sent, ctrl_counter
-        frame_id, data = codec.hil_ctrl(command, ctrl_counter)
+        loops.send_control(ctrl_bus, codec, command, ctrl_counter)
         ctrl_counter = e2e.next_counter(ctrl_counter)
-        ctrl_bus.send(can.Message(arbitration_id=frame_id, data=data, is_extended_id=False))
         harness_sent += 1
 
     wall = time.perf_counter()

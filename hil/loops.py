@@ -7,6 +7,7 @@ from typing import Callable, Optional
 
 import can
 
+from . import codec as C
 from .nodes import FirmwareNode, Frame, PlantNode
 
 ProgressFn = Callable[[int, int], None]
@@ -21,6 +22,11 @@ class LinkTimeout(RuntimeError):
 def _send(bus: can.BusABC, frames: list[Frame]) -> None:
     for frame_id, data in frames:
         bus.send(can.Message(arbitration_id=frame_id, data=data, is_extended_id=False))
+
+
+def send_control(bus: can.BusABC, codec: "C.Codec", command: int, counter: int) -> None:
+    """One HIL_CTRL frame (``codec.CMD_START``, ``CMD_STOP``, ...) with its alive counter."""
+    _send(bus, [codec.hil_ctrl(command, counter)])
 
 
 def run_sil(plant: PlantNode, firmware: FirmwareNode,

@@ -370,8 +370,7 @@ class BusFirmware:
         thread: Optional[_FirmwareThread] = None
 
         def control(command: int, counter: int) -> None:
-            frame_id, data = codec.hil_ctrl(command, counter)
-            bus.send(can.Message(arbitration_id=frame_id, data=data, is_extended_id=False))
+            loops.send_control(bus, codec, command, counter)
 
         try:
             if self.interface == "virtual" and not self.external:

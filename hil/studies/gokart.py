@@ -301,7 +301,7 @@ def _record_after_release(traces: Optional[dict], panel: str, label: str, res: R
     """The run from ``before_s`` before the release at RELEASE_S to 3 s after the stop."""
     if traces is None:
         return
-    end = (res.stop_time_s or res.t_s) + 3.0
+    end = (res.stop_time_s or res.t_s) + REST_TAIL_S
     pts = [p for p in res.trace if RELEASE_S - before_s <= p[0] <= end]
     add_trace(traces, panel, label, [p[0] for p in pts], [p[column] for p in pts], "time (s)",
               ylabel)
