@@ -14,7 +14,7 @@ from typing import Any, NoReturn, Optional, Sequence
 from . import bus as busmod
 from . import reproduce
 from .errors import UserError
-from .outdir import choose_out_dir
+from .outdir import check_can_create, choose_out_dir
 from .interrupts import signals_request_stop, terminate_as_interrupt
 from .recorder import write_json
 
@@ -388,6 +388,8 @@ def _node_refusals(args: argparse.Namespace) -> None:
             if value is not None:
                 raise UserError(f"{option} is the plant's signals.csv option: the firmware node "
                                 "writes only its --report")
+    if args.role == "plant" and args.out is not None:
+        check_can_create(args.out)
     if args.report is not None:
         if args.report.is_dir():
             raise UserError(f"--report {args.report}: is a folder; name the JSON file to write")

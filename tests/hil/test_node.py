@@ -68,6 +68,8 @@ def test_separately_started_nodes_ride_and_the_plant_stops_the_firmware_at_its_e
     (["firmware", "--record-hz", "50"], "--record-hz is the plant's"),
     (["plant", "--report", "{tmp}"], "--report {tmp}: is a folder"),
     (["plant", "--report", "{tmp}/file/plant.json"], "--report {tmp}/file/plant.json: cannot"),
+    (["plant", "--out", "{tmp}/file"], "--out {tmp}/file: {tmp}/file is a file"),
+    (["plant", "--out", "{tmp}/file/ride"], "--out {tmp}/file/ride: {tmp}/file is a file"),
 ])
 def test_a_node_refuses_what_it_cannot_do_before_opening_the_bus(tmp_path, capsys, args,
                                                                  fragment):
