@@ -16,7 +16,7 @@ from . import reproduce
 from .errors import UserError
 from .outdir import check_can_create, choose_out_dir
 from .interrupts import signals_request_stop, terminate_as_interrupt
-from .recorder import write_json
+from .recorder import record_rate_hz, write_json
 
 EPILOG_BUS = """bus options:
   udp_multicast  python-can over UDP multicast on this machine: no root, no kernel module (default)
@@ -288,21 +288,6 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
-def _check_record_hz(record_hz: Optional[float], period_s: float) -> float:
-    """The signals.csv rate: as given (checked), or 100 Hz at most the control rate."""
-    top = 1.0 / period_s
-    if record_hz is None:  # 100 Hz, or the nearest rate below it that is top / N
-        return top / math.ceil(top / 100.0 - 1e-9)
-    if not 0.0 < record_hz <= top * (1.0 + 1e-6):
-        raise UserError(f"--record-hz {record_hz:g}: must be above 0 and at most the control "
-                        f"rate, {top:g} Hz")
-    every = top / record_hz
-    if abs(every - round(every)) > 1e-4 * every:
-        raise UserError(f"--record-hz {record_hz:g}: signals.csv takes every Nth control period "
-                        f"of {top:g} Hz; use {top:g}/N Hz (e.g. {top / math.ceil(every):g})")
-    return top / round(every)  # exactly top / N (a rate given to 6 digits, say)
-
-
 def _progress(enabled: bool, total_s: float) -> tuple[Any, Any]:
     if not enabled:
         return None, None
@@ -329,7 +314,7 @@ def cmd_run(args: argparse.Namespace, sil: bool) -> int:
     if sil and scenario.tree.plant.layout in study_layouts:
         return _study_ride(args, scenario)
     require_can_path(scenario)
-    args.record_hz = _check_record_hz(args.record_hz, scenario.tree.firmware.control_period_s)
+    args.record_hz = record_rate_hz(args.record_hz, scenario.tree.firmware.control_period_s)
     if scenario.profile_fit:
         print(f"regen-hil: {scenario.profile_fit}", file=sys.stderr)
     if not sil:
@@ -362,7 +347,7 @@ def _study_ride(args: argparse.Namespace, scenario: Any) -> int:
     from .studies.phase_ride import format_study_summary, ride
 
     require_phases(scenario)
-    args.record_hz = _check_record_hz(args.record_hz, scenario.tree.plant.step_s)
+    args.record_hz = record_rate_hz(args.record_hz, scenario.tree.plant.step_s)
     if scenario.profile_fit:
         print(f"regen-hil: {scenario.profile_fit}", file=sys.stderr)
     out = choose_out_dir(args.out, scenario.name)
@@ -433,7 +418,7 @@ def cmd_node(args: argparse.Namespace) -> int:
     require_can_path(scenario)
     busmod.check_interface(args.interface)
     _node_refusals(args)
-    args.record_hz = _check_record_hz(args.record_hz, scenario.tree.firmware.control_period_s)
+    args.record_hz = record_rate_hz(args.record_hz, scenario.tree.firmware.control_period_s)
     channel = busmod.default_channel(args.interface, args.channel)
     codec = C.Codec()
     bus = busmod.open_bus(args.interface, channel)  # fail before any output exists

@@ -377,13 +377,9 @@ def _scenario(scenario: str, duration_s: Optional[float], overrides: Any,
 def _record_hz(record_hz: Optional[float], period_s: float) -> float:
     """As ``--record-hz``: None for 100 Hz (or the nearest rate below that divides the control
     rate), else checked; the error names the fixture's argument."""
-    from hil.cli import _check_record_hz
-    from hil.errors import UserError
+    from hil.recorder import record_rate_hz
 
-    try:
-        return _check_record_hz(record_hz, period_s)
-    except UserError as exc:
-        raise UserError(str(exc).replace("--record-hz ", "record_hz=", 1)) from None
+    return record_rate_hz(record_hz, period_s, option="record_hz=")
 
 
 def _named(fn: Callable[..., Any], name: str) -> Callable[..., Any]:

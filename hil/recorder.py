@@ -9,9 +9,11 @@ from __future__ import annotations
 import json
 import math
 from pathlib import Path
-from typing import Any, Sequence
+from typing import Any, Optional, Sequence
 
 import can
+
+from .errors import UserError
 
 BITRATE_BPS = 500_000
 
@@ -36,6 +38,23 @@ def write_png(fig: Any, path: Path, dpi: int) -> None:
     finally:
         tmp.unlink(missing_ok=True)
         plt.close(fig)
+
+
+def record_rate_hz(record_hz: Optional[float], period_s: float,
+                   option: str = "--record-hz ") -> float:
+    """The signals.csv rate for a loop of ``period_s``: ``record_hz`` checked (``option`` names
+    it in the error, as ``--record-hz `` or ``record_hz=``), or by default 100 Hz, or the nearest rate below that divides the loop's."""
+    top = 1.0 / period_s
+    if record_hz is None:  # 100 Hz, or the nearest rate below it that is top / N
+        return top / math.ceil(top / 100.0 - 1e-9)
+    if not 0.0 < record_hz <= top * (1.0 + 1e-6):
+        raise UserError(f"{option}{record_hz:g}: must be above 0 and at most the control "
+                        f"rate, {top:g} Hz")
+    every = top / record_hz
+    if abs(every - round(every)) > 1e-4 * every:
+        raise UserError(f"{option}{record_hz:g}: signals.csv takes every Nth control period "
+                        f"of {top:g} Hz; use {top:g}/N Hz (e.g. {top / math.ceil(every):g})")
+    return top / round(every)  # exactly top / N (a rate given to 6 digits, say)
 
 
 def frame_bits(dlc: int) -> int:
