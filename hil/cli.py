@@ -305,16 +305,20 @@ def _progress(enabled: bool, total_s: float) -> tuple[Any, Any]:
 
 
 def cmd_run(args: argparse.Namespace, sil: bool) -> int:
-    from .harness import run_hil, run_sil
+    from .harness import SilPlan, plan_sil, ride_sil, run_hil
     from .report import format_summary
     from .scenario import load_scenario, require_can_path
-    from .studies.phase_ride import LAYOUTS as study_layouts
 
     scenario = load_scenario(args.scenario, tuple(args.overrides), args.duration, args.seed)
-    if sil and scenario.tree.plant.layout in study_layouts:
-        return _study_ride(args, scenario)
-    require_can_path(scenario)
-    args.record_hz = record_rate_hz(args.record_hz, scenario.tree.firmware.control_period_s)
+    if sil:
+        plan = plan_sil(scenario, args.record_hz)
+        if plan.study:
+            return _study_ride(args, scenario, plan)
+    else:
+        require_can_path(scenario)
+        plan = SilPlan(False, record_rate_hz(args.record_hz,
+                                             scenario.tree.firmware.control_period_s))
+    args.record_hz = plan.record_hz
     if scenario.profile_fit:
         print(f"regen-hil: {scenario.profile_fit}", file=sys.stderr)
     if not sil:
@@ -330,7 +334,7 @@ def cmd_run(args: argparse.Namespace, sil: bool) -> int:
     ref = args.scenario if not Path(args.scenario).is_file() else str(Path(args.scenario).resolve())
     try:
         if sil:
-            summary = run_sil(scenario, out, args.record_hz, update)
+            summary = ride_sil(scenario, plan, out, update)
         else:
             summary = run_hil(scenario, ref, args.interface, channel, args.mode, out,
                               args.record_hz, update, args.log_format)
@@ -341,20 +345,18 @@ def cmd_run(args: argparse.Namespace, sil: bool) -> int:
     return 0 if summary["status"] == "completed" else 1
 
 
-def _study_ride(args: argparse.Namespace, scenario: Any) -> int:
+def _study_ride(args: argparse.Namespace, scenario: Any, plan: Any) -> int:
     """``sil`` on a study plant (single_wheel, two_axle): an open-loop phase ride, no bus."""
-    from .scenario import require_phases
-    from .studies.phase_ride import format_study_summary, ride
+    from .harness import ride_sil
+    from .studies.phase_ride import format_study_summary
 
-    require_phases(scenario)
-    args.record_hz = record_rate_hz(args.record_hz, scenario.tree.plant.step_s)
     if scenario.profile_fit:
         print(f"regen-hil: {scenario.profile_fit}", file=sys.stderr)
     out = choose_out_dir(args.out, scenario.name)
     out.mkdir(parents=True, exist_ok=True)
     bar, update = _progress(not args.no_progress, scenario.duration_s)
     try:
-        summary = ride(scenario, out, args.record_hz, update)
+        summary = ride_sil(scenario, plan, out, update)
     finally:
         if bar is not None:
             bar.close()

@@ -21,7 +21,7 @@ import subprocess
 import threading
 import time
 from pathlib import Path
-from typing import Any, Callable, Optional
+from typing import Any, Callable, NamedTuple, Optional
 
 import can
 
@@ -33,7 +33,7 @@ from .bus import open_bus
 from .interrupts import StopRequest, no_interrupts, signals_request_stop
 from .node_procs import NodeProcesses
 from .nodes import COLUMNS, SEND_ORDER, FirmwareNode, PlantNode, send_schedule
-from .recorder import LOG_FILES, BusLog, SignalRecorder, write_json
+from .recorder import LOG_FILES, BusLog, SignalRecorder, record_rate_hz, write_json
 from .scenario import Scenario
 
 def make_nodes(scenario: Scenario, codec: C.Codec, out_dir: Optional[Path],
@@ -65,6 +65,39 @@ def run_sil(scenario: Scenario, out_dir: Path, record_hz: float = 100.0,
                       bus_frames=None, wall_s=wall, processes={"plant": os.getpid(),
                                                                "firmware": os.getpid()},
                       status=status)
+
+
+class SilPlan(NamedTuple):
+    """How ``sil`` rides a scenario: on its study plant (an open-loop ``[[phase]]`` ride) or
+    on the scooter's CAN path, and the checked signals.csv rate."""
+
+    study: bool
+    record_hz: float
+
+
+def plan_sil(scenario: Scenario, record_hz: Optional[float],
+             option: str = "--record-hz ") -> SilPlan:
+    """Check, before anything is written, that ``sil`` can ride ``scenario`` at ``record_hz``
+    (None: the default rate); ``option`` names the rate in an error."""
+    from .scenario import require_can_path, require_phases
+    from .studies.phase_ride import LAYOUTS
+
+    tree = scenario.tree
+    if tree.plant.layout in LAYOUTS:
+        require_phases(scenario)
+        return SilPlan(True, record_rate_hz(record_hz, tree.plant.step_s, option))
+    require_can_path(scenario)
+    return SilPlan(False, record_rate_hz(record_hz, tree.firmware.control_period_s, option))
+
+
+def ride_sil(scenario: Scenario, plan: SilPlan, out_dir: Path,
+             progress: Optional[loops.ProgressFn] = None) -> dict[str, Any]:
+    """The ``sil`` ride ``plan`` chose; returns the summary (also written to out_dir)."""
+    if plan.study:
+        from .studies.phase_ride import ride
+
+        return ride(scenario, out_dir, plan.record_hz, progress)
+    return run_sil(scenario, out_dir, plan.record_hz, progress)
 
 
 def scenario_args(scenario: Scenario, ref: str) -> list[str]:

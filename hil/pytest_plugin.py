@@ -374,12 +374,8 @@ def _scenario(scenario: str, duration_s: Optional[float], overrides: Any,
     return loaded, ref
 
 
-def _record_hz(record_hz: Optional[float], period_s: float) -> float:
-    """As ``--record-hz``: None for 100 Hz (or the nearest rate below that divides the control
-    rate), else checked; the error names the fixture's argument."""
-    from hil.recorder import record_rate_hz
-
-    return record_rate_hz(record_hz, period_s, option="record_hz=")
+#: How the fixtures name the signals.csv rate in an error.
+RECORD_HZ = "record_hz="
 
 
 def _named(fn: Callable[..., Any], name: str) -> Callable[..., Any]:
@@ -448,22 +444,14 @@ def sil(tmp_path_factory: pytest.TempPathFactory) -> RunFn:
     ``.summary`` (summary.json), ``.signals`` (signals.csv columns), ``.status``, ``.out_dir``.
     The vehicle is the scenario's (not ``regen_vehicle``'s)."""
     from hil import harness
-    from hil.scenario import require_can_path, require_phases
-    from hil.studies.phase_ride import LAYOUTS, ride
 
     def run(scenario: str = "m365-urban", duration_s: Optional[float] = 10.0,
             overrides: Overrides = (), seed: Optional[int] = None,
             record_hz: Optional[float] = None) -> RunResult:
         loaded, _ = _scenario(scenario, duration_s, overrides, seed)
-        study = loaded.tree.plant.layout in LAYOUTS
-        if study:
-            require_phases(loaded)
-            hz = _record_hz(record_hz, loaded.tree.plant.step_s)
-        else:
-            require_can_path(loaded)
-            hz = _record_hz(record_hz, loaded.tree.firmware.control_period_s)
+        plan = harness.plan_sil(loaded, record_hz, option=RECORD_HZ)
         out = tmp_path_factory.mktemp("sil")
-        summary = ride(loaded, out, hz) if study else harness.run_sil(loaded, out, hz)
+        summary = harness.ride_sil(loaded, plan, out)
         return RunResult(summary, _read_table(out / "signals.csv", summary), out)
 
     return _named(run, "sil")
@@ -482,6 +470,7 @@ def hil_run(tmp_path_factory: pytest.TempPathFactory) -> RunFn:
     from hil import bus
     from hil import harness
     from hil.errors import UserError
+    from hil.recorder import record_rate_hz
     from hil.scenario import require_can_path
 
     def run(scenario: str = "m365-urban", duration_s: Optional[float] = 10.0,
@@ -491,7 +480,7 @@ def hil_run(tmp_path_factory: pytest.TempPathFactory) -> RunFn:
             raise UserError(f"mode={mode!r}: choose {' or '.join(MODES)}")
         loaded, ref = _scenario(scenario, duration_s, overrides, seed)
         require_can_path(loaded)
-        hz = _record_hz(record_hz, loaded.tree.firmware.control_period_s)
+        hz = record_rate_hz(record_hz, loaded.tree.firmware.control_period_s, RECORD_HZ)
         try:
             channel = bus.private_channel("udp_multicast")
             bus.open_bus("udp_multicast", channel).shutdown()
