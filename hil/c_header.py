@@ -3,7 +3,10 @@
 What a real controller links against: one struct per message, ``<db>_<message>_pack`` /
 ``_unpack`` and per-signal ``_encode`` / ``_decode`` / ``_is_in_range`` functions, and the frame
 ids, lengths and cycle times as defines. This module only chooses the names and writes the files;
-the code generation is cantools' (``cantools generate_c_source`` does the same from the shell).
+the code generation is cantools' (``cantools generate_c_source --use-round`` does the same from
+the shell). The encoders round to the nearest raw value with C's ``round()`` (link with ``-lm``),
+as cantools' Python encoder does, except at an exact half (C rounds away from zero, Python to
+even).
 """
 
 from __future__ import annotations
@@ -67,9 +70,11 @@ def write_c_source(out_dir: Union[str, Path], dbc_path: Optional[Union[str, Path
             + "; no C files written")
     db = result.database
     # Floating point on (signals are scaled), bit fields off, double, packers and unpackers for
-    # every message (no node filter): the same defaults as `cantools generate_c_source`.
+    # every message (no node filter), as `cantools generate_c_source` defaults to; but encoders
+    # that round (`--use-round`): its default truncates, so 4.18 A became 417 counts of 0.01 A
+    # where cantools and this project's codec send 418.
     header, source, _fuzzer, _makefile = generate(
-        db, name, header_name, source_name, f"{name}_fuzzer.c")
+        db, name, header_name, source_name, f"{name}_fuzzer.c", use_round=True)
     created = not out.exists()
     temps: list[Path] = []
     try:

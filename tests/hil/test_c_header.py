@@ -59,8 +59,34 @@ int main(void)
 """
 
 
+# Encodes physical values with the generated per-signal encoders, one raw value per line.
+ENCODE_C = r"""
+#include <stdio.h>
+#include "scooter.h"
+
+static const double motor[] = {MOTOR};
+static const double target[] = {TARGET};
+static const double soc[] = {SOC};
+
+int main(void)
+{
+    unsigned i;
+    for (i = 0; i < sizeof(motor) / sizeof(motor[0]); i++) {
+        printf("%d\n", (int)scooter_esc_cmd_motor_current_cmd_encode(motor[i]));
+    }
+    for (i = 0; i < sizeof(target) / sizeof(target[0]); i++) {
+        printf("%u\n", (unsigned)scooter_speed_target_target_speed_encode(target[i]));
+    }
+    for (i = 0; i < sizeof(soc) / sizeof(soc[0]); i++) {
+        printf("%u\n", (unsigned)scooter_fw_status_soc_estimate_encode(soc[i]));
+    }
+    return 0;
+}
+"""
+
+
 def gcc(*args, cwd):
-    result = subprocess.run([GCC, "-std=c99", "-Wall", "-Werror", *args], cwd=cwd,
+    result = subprocess.run([GCC, "-std=c99", "-Wall", "-Werror", *args, "-lm"], cwd=cwd,
                             capture_output=True, text=True, timeout=60)
     assert result.returncode == 0, result.stderr
     return result
@@ -112,6 +138,36 @@ def test_esc_cmd_packed_in_c_round_trips_and_matches_cantools_in_python(tmp_path
         "ESC_CMD_CRC": 0, "ESC_CMD_Counter": 7, "SupercapSwitch": 1, "BrakeLight": 1,
         "MotorCurrentCmd": -12.34, "SupercapCurrentCmd": 5.5})
     assert bytes.fromhex(payload_hex) == expected
+
+
+@needs_gcc
+def test_c_encoders_round_as_cantools_does(tmp_path):
+    """Scaled values that do not fall on a raw step (4.18 A is 417.99999 counts of 0.01 A in
+    binary floating point) encode to the same raw value in C as in cantools, the Python side's
+    encoder: a C node must put the same bytes on the bus for the same command."""
+    motor = [4.18, -0.29, -12.34, 0.07, 1.13, 99.99, -100.0, 0.0]
+    target = [65.535, 8.333, 0.1, 12.345]
+    soc = [77.4, 77.6, 99.9, 0.2]
+    c_list = lambda values: ", ".join(repr(v) for v in values)  # noqa: E731
+    write_c_source(tmp_path)
+    (tmp_path / "encode.c").write_text(ENCODE_C.replace("{MOTOR}", "{" + c_list(motor) + "}")
+                                       .replace("{TARGET}", "{" + c_list(target) + "}")
+                                       .replace("{SOC}", "{" + c_list(soc) + "}"))
+    gcc("encode.c", "scooter.c", "-o", "encode", cwd=tmp_path)
+    run = subprocess.run([str(tmp_path / "encode")], capture_output=True, text=True, timeout=10)
+    assert run.returncode == 0
+    db = cantools.database.load_file(str(C.DBC_PATH), strict=True)
+
+    def raw(message, signal, value):
+        msg = db.get_message_by_name(message)
+        values = {s.name: 0 for s in msg.signals}
+        values[signal] = value
+        return msg.decode(msg.encode(values), scaling=False)[signal]
+
+    expected = ([raw("ESC_CMD", "MotorCurrentCmd", v) for v in motor]
+                + [raw("SPEED_TARGET", "TargetSpeed", v) for v in target]
+                + [raw("FW_STATUS", "SocEstimate", v) for v in soc])
+    assert [int(line) for line in run.stdout.split()] == expected
 
 
 def test_help_says_what_it_writes():
