@@ -157,19 +157,19 @@ class Controller:
 
         # 2. Sensor conversion (integer mV / mA, then V / A for the laws).
         if adc_fresh and a is not None:
-            self._convert_adc(a.motor_current_counts, a.battery_voltage_counts,
+            self._convert_adc(a.bus_current_counts, a.battery_voltage_counts,
                               a.supercap_voltage_counts, a.supercap_current_counts)
             fsc = c.ads1015_full_scale_counts
-            self._sensor_range_fault = (faults.adc_range_fault(a.motor_current_counts, fsc)
+            self._sensor_range_fault = (faults.adc_range_fault(a.bus_current_counts, fsc)
                                         or faults.adc_range_fault(a.supercap_current_counts, fsc)
                                         or faults.adc_range_fault(a.battery_voltage_counts, fsc))
-            if (a.motor_current_counts == self._last_bus_counts
+            if (a.bus_current_counts == self._last_bus_counts
                     and abs(self._last_command_a) > c.sensor_stuck_min_current_a):
                 if self._stuck_steps < c.sensor_stuck_steps:
                     self._stuck_steps += 1
             else:
                 self._stuck_steps = 0
-            self._last_bus_counts = a.motor_current_counts
+            self._last_bus_counts = a.bus_current_counts
         if wheel_fresh and w is not None:
             speed_mmps = adc.hall_period_to_speed_mmps(
                 w.hall_period_us, self._circumference_um, self._edges_per_wheel_rev,

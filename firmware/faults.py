@@ -9,8 +9,8 @@ short blips resume at once, see ``comm_fault_resume_steps``), and the faults in
 (power cycle).  Over-temperature derating (:func:`temperature_derate`) reduces the current
 limits before the over-temperature fault itself is reached.
 
-Bits 8 and up do not fit FW_STATUS's 8-bit FaultBits signal yet; their codes do fit
-LastFaultCode.
+FW_STATUS carries the bits in its 12-bit FaultBits signal and the code in LastFaultCode, whose
+value table in the DBC names each code as ``NAMES`` does (a test keeps the two in step).
 """
 
 CAN_TIMEOUT = 1 << 0

@@ -14,7 +14,7 @@ class AdcFrame(NamedTuple):
 
     counter: int  # 4-bit alive counter, 0..14 (15 is reserved, AUTOSAR profile 1 style)
     crc_ok: bool  # CRC8 over data id + payload verified by the E2E library
-    motor_current_counts: int  # AIN0: ACS712 on the controller's battery-side (bus) current
+    bus_current_counts: int  # AIN0: ACS712 on the controller's battery-side (bus) current
     battery_voltage_counts: int  # AIN1: battery voltage divider
     supercap_voltage_counts: int  # AIN2: ionistor bank voltage divider
     supercap_current_counts: int  # AIN3: ACS712 on the bank current

@@ -99,8 +99,8 @@ def build_parser() -> argparse.ArgumentParser:
     _output_options(run)
     run.add_argument("--log-format", choices=("candump", "asc", "blf"), default="candump",
                      help="bus log format: candump -L text (bus.log, default), Vector ASC "
-                          "(bus.asc) or Vector BLF (bus.blf); python-can, can-utils and CANalyzer-"
-                          "class tools read them")
+                          "(bus.asc) or Vector BLF (bus.blf); python-can reads all three, can-utils "
+                          "the candump log (and ASC through asc2log), Vector tools ASC and BLF")
 
     sil = sub.add_parser(
         "sil", help="the same closed loop in one process, no bus",
@@ -151,8 +151,10 @@ def build_parser() -> argparse.ArgumentParser:
     check = dbc_sub.add_parser(
         "check", help="lint the DBC and print the bus load",
         description="Strict cantools load, signal overlaps and ranges, E2E layout, missing cycle "
-                    "times, then the per-message and total worst-case bus load (55 + 10 n bits per "
-                    "standard frame, as can-utils' canbusload counts). Each problem is printed as "
+                    "times (a GenMsgSendType Event message needs none), then the per-message and "
+                    "total worst-case bus load (55 + 10 n bits per standard frame, 80 + 10 n per "
+                    "extended one, as can-utils' canbusload counts) at the DBC's Baudrate (500 "
+                    "kbit/s if it gives none). Each problem is printed as "
                     "FILE:LINE: text, as a compiler does. Exit 1 on any problem.")
     check.add_argument("file", nargs="?", type=Path, default=None,
                        help="DBC file (default: the project's dbc/scooter.dbc)")

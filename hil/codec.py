@@ -103,7 +103,7 @@ class Codec:
         _, v, ok = self.decode_signals(frame_id, data)
         counter = int(v[self._e2e_keys[name][1]])
         if name == SENSOR_ADC:
-            return AdcFrame(counter, ok, int(v["MotorCurrentRaw"]), int(v["BatteryVoltageRaw"]),
+            return AdcFrame(counter, ok, int(v["BusCurrentRaw"]), int(v["BatteryVoltageRaw"]),
                             int(v["SupercapVoltageRaw"]), int(v["SupercapCurrentRaw"]))
         if name == WHEEL_SPEED:
             return WheelFrame(counter, ok, int(v["HallPeriod"]), int(v["HallEdges"]))
@@ -143,7 +143,7 @@ class Codec:
     def sensor_adc(self, adc_counts: tuple[int, int, int, int], counter: int) -> tuple[int, bytes]:
         motor, battery, bank_v, bank_i = adc_counts
         return self.encode(SENSOR_ADC, {
-            "MotorCurrentRaw": motor, "BatteryVoltageRaw": battery,
+            "BusCurrentRaw": motor, "BatteryVoltageRaw": battery,
             "SupercapVoltageRaw": bank_v, "SupercapCurrentRaw": bank_i,
         }, counter)
 

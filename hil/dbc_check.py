@@ -35,6 +35,8 @@ class CheckResult(NamedTuple):
     problems: list[str]
     rows: list[LoadRow]
     total_load_pct: float
+    bitrate_bps: int = BITRATE_BPS  # the DBC's Baudrate, or 500 kbit/s where it gives none
+    bitrate_given: bool = False  # whether the DBC gives a Baudrate
     database: Optional[cantools.database.can.Database] = None  # the strict load, if it loaded
     # The problems that make the file unusable as a CAN database at all (names or ids written
     # twice, what the strict load refuses, frames longer than classic CAN, no messages), as
@@ -222,6 +224,7 @@ def check(path: Path) -> CheckResult:
         strict_db = None
 
     nodes = {n.name for n in db.nodes}
+    bitrate, given = _bitrate_bps(db)
     rows: list[LoadRow] = []
     for msg, block in zip(db.messages, blocks):
         where = f"{msg.name} (0x{msg.frame_id:03X})"
@@ -230,8 +233,9 @@ def check(path: Path) -> CheckResult:
             problem(at_msg, f"{where}: extended id; this bus is 11-bit classic CAN")
         if msg.is_fd or msg.length > 8:
             problem(at_msg, f"{where}: length {msg.length} > 8, not classic CAN", fatal=True)
-        if not msg.cycle_time:
-            problem(at_msg, f"{where}: no GenMsgCycleTime")
+        if not msg.cycle_time and msg.send_type != "Event":
+            problem(at_msg, f"{where}: no GenMsgCycleTime (or GenMsgSendType Event, for a "
+                            "message sent on event only)")
         for sender in msg.senders:
             if sender not in nodes:
                 problem(at_msg, f"{where}: sender {sender} is not a node")
@@ -261,13 +265,13 @@ def check(path: Path) -> CheckResult:
                 if receiver not in nodes:
                     problem(line, f"{at}: receiver {receiver} is not a node")
         cycle = msg.cycle_time or 0
-        bits = frame_bits(msg.length)
-        load = 100.0 * bits / (cycle / 1000.0) / BITRATE_BPS if cycle else 0.0
+        bits = frame_bits(msg.length, msg.is_extended_frame)
+        load = 100.0 * bits / (cycle / 1000.0) / bitrate if cycle else 0.0
         rows.append(LoadRow(msg.name, msg.frame_id, msg.length, cycle, bits, load))
     total = sum(r.load_pct for r in rows)
     if total > MAX_LOAD_PCT:
         problem(0, f"worst-case bus load {total:.1f} % exceeds {MAX_LOAD_PCT:g} % of "
-                   f"{BITRATE_BPS // 1000} kbit/s")
+                   f"{bitrate / 1000:g} kbit/s")
     if not db.messages:
         problem(0, "no messages", fatal=True)
     esc = next((m for m in db.messages if m.name == "ESC_CMD"), None)
@@ -277,15 +281,33 @@ def check(path: Path) -> CheckResult:
         problem(lines.cycle.get(dbc_id(esc), lines.message_id_line(dbc_id(esc))),
                 f"ESC_CMD cycle {esc.cycle_time} ms: the control loop must run at "
                 f"{1000 // MAX_CONTROL_PERIOD_MS} Hz or faster")
-    return CheckResult(problems, rows, total, strict_db, tuple(structural))
+    return CheckResult(problems, rows, total, bitrate, given, strict_db, tuple(structural))
+
+
+def _bitrate_bps(db: cantools.database.can.Database) -> tuple[int, bool]:
+    """The bus bitrate the DBC gives (its ``Baudrate`` attribute, or that attribute's default),
+    else this bus's 500 kbit/s."""
+    value = 0
+    if db.dbc is not None:
+        attribute = db.dbc.attributes.get("Baudrate")
+        definition = db.dbc.attribute_definitions.get("Baudrate")
+        raw = (attribute.value if attribute is not None else
+               definition.default_value if definition is not None else None)
+        try:
+            value = int(raw) if raw is not None else 0
+        except (TypeError, ValueError):
+            value = 0
+    return (value, True) if value > 0 else (BITRATE_BPS, False)
 
 
 def format_result(path: Path, result: CheckResult) -> str:
-    lines = [f"{path}: {len(result.rows)} messages, classic CAN at {BITRATE_BPS // 1000} kbit/s",
+    rate = (f"{result.bitrate_bps / 1000:g} kbit/s" + ("" if result.bitrate_given else
+            " (the DBC gives no Baudrate; this bus's rate assumed)"))
+    lines = [f"{path}: {len(result.rows)} messages, classic CAN at {rate}",
              f"{'message':<14}{'id':>6}{'dlc':>5}{'cycle ms':>10}{'bits':>6}{'load %':>9}"]
     for r in result.rows:
-        lines.append(f"{r.name:<14}{'0x%03X' % r.frame_id:>6}{r.dlc:>5}{r.cycle_ms:>10}"
-                     f"{r.bits:>6}{r.load_pct:>9.2f}")
+        lines.append(f"{r.name:<14}{'0x%03X' % r.frame_id:>6}{r.dlc:>5}"
+                     f"{r.cycle_ms if r.cycle_ms else 'event':>10}{r.bits:>6}{r.load_pct:>9.2f}")
     lines.append(f"{'total (worst case, 55 + 10 n bits per frame)':<50}{result.total_load_pct:>9.2f}")
     if result.problems:
         lines += result.problems

@@ -270,7 +270,7 @@ class PlantNode:
             assert self.profile is not None
             frames.append(self.codec.speed_target(self.profile.at(self.t_s)[0], True,
                                                   self._next(C.SPEED_TARGET)))
-        frames.append(self.codec.sensor_adc((r.motor_current_counts, r.battery_voltage_counts,
+        frames.append(self.codec.sensor_adc((r.bus_current_counts, r.battery_voltage_counts,
                                              r.supercap_voltage_counts, r.supercap_current_counts),
                                             self._next(C.SENSOR_ADC)))
         self.stats.sent += len(frames)

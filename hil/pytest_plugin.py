@@ -55,7 +55,7 @@ def pytest_configure(config: pytest.Config) -> None:
 #: Raw readings a test may give instead of a physical value, under their bench CSV names:
 #: name -> (frame, the physical value it stands in for, the frame's field).
 RAW_COUNTS = {
-    "bus_current_counts": ("adc", "bus_current_a", "motor_current_counts"),
+    "bus_current_counts": ("adc", "bus_current_a", "bus_current_counts"),
     "battery_voltage_counts": ("adc", "battery_v", "battery_voltage_counts"),
     "supercap_voltage_counts": ("adc", "bank_v", "supercap_voltage_counts"),
     "supercap_current_counts": ("adc", "bank_current_a", "supercap_current_counts"),

@@ -57,9 +57,11 @@ def record_rate_hz(record_hz: Optional[float], period_s: float,
     return top / round(every)  # exactly top / N (a rate given to 6 digits, say)
 
 
-def frame_bits(dlc: int) -> int:
-    """Worst-case bits of a classic standard frame with ``dlc`` bytes, as canbusload counts."""
-    return 55 + 10 * dlc
+def frame_bits(dlc: int, extended: bool = False) -> int:
+    """Worst-case bits of a classic frame with ``dlc`` bytes, as can-utils' canbusload counts:
+    47 (standard id) or 67 (extended id) bits plus the data, and a stuff bit for every 4 of the
+    34 + 8 n (54 + 8 n) bits from start of frame to the CRC, less one."""
+    return (80 if extended else 55) + 10 * dlc
 
 
 def _fmt(value: Any) -> str:
@@ -180,7 +182,7 @@ class BusLog:
             if period != self._offset_period:
                 self._offset_period, self._offset_s = period, 0.0
             stamp = max(period * self.period_s + self._offset_s, self._last_stamp)
-            self._offset_s += frame_bits(msg.dlc) / BITRATE_BPS
+            self._offset_s += frame_bits(msg.dlc, msg.is_extended_id) / BITRATE_BPS
             self._write(msg, stamp)
         self._written_period = max(self._written_period, up_to_period)
 

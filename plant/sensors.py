@@ -21,7 +21,7 @@ HALL_PERIOD_MAX_US = 65535
 class SensorReadings(NamedTuple):
     """One snapshot of everything the controller reads, as the hardware gives it (integers)."""
 
-    motor_current_counts: int  # ADS1015 AIN0: ACS712 on the controller's bus-side current
+    bus_current_counts: int  # ADS1015 AIN0: ACS712 on the controller's bus-side current
     battery_voltage_counts: int  # AIN1: battery voltage divider
     supercap_voltage_counts: int  # AIN2: bank voltage divider
     supercap_current_counts: int  # AIN3: ACS712 on the bank current

@@ -28,7 +28,7 @@ def per_step_us(seconds: float, steps: int) -> float:
 def bench_codec(n: int = 20000) -> tuple[float, float]:
     codec = C.Codec()
     msg = codec.messages[C.SENSOR_ADC]
-    values = {"SENSOR_ADC_CRC": 0, "SENSOR_ADC_Counter": 3, "MotorCurrentRaw": 833,
+    values = {"SENSOR_ADC_CRC": 0, "SENSOR_ADC_Counter": 3, "BusCurrentRaw": 833,
               "BatteryVoltageRaw": 1459, "SupercapVoltageRaw": 1500, "SupercapCurrentRaw": 900}
     t = time.perf_counter()
     for _ in range(n):

@@ -54,7 +54,7 @@ class PlantLoop:
         if self.target is not None and self.k % 10 == 0:
             target = TargetFrame(self._next(3), True, self.target[0], self.target[1])
         inputs = Inputs(
-            adc=AdcFrame(self._next(0), True, r.motor_current_counts, r.battery_voltage_counts,
+            adc=AdcFrame(self._next(0), True, r.bus_current_counts, r.battery_voltage_counts,
                          r.supercap_voltage_counts, r.supercap_current_counts),
             wheel=WheelFrame(self._next(1), True, r.hall_period_us, r.hall_edges),
             rider=rider, target=target)

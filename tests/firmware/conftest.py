@@ -76,7 +76,7 @@ class Bench:
         c = self.config
         return AdcFrame(
             counter=self._next("adc", repeat), crc_ok=crc_ok,
-            motor_current_counts=self.current_counts(self.bus_a),
+            bus_current_counts=self.current_counts(self.bus_a),
             battery_voltage_counts=self.voltage_counts(
                 self.battery_v, c.battery_divider_top_ohm, c.battery_divider_bottom_ohm),
             supercap_voltage_counts=self.voltage_counts(

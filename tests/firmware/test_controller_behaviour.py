@@ -202,7 +202,7 @@ def _brake_on_the_plant(battery_ocv_v: float) -> list[tuple[float, float]]:
         rider = (RiderFrame(counter(2), True, r.throttle_counts, r.brake_counts, False, 0)
                  if k % fw.rider_cycle_steps == 0 else None)
         out = controller.step(Inputs(
-            adc=AdcFrame(counter(0), True, r.motor_current_counts, r.battery_voltage_counts,
+            adc=AdcFrame(counter(0), True, r.bus_current_counts, r.battery_voltage_counts,
                          r.supercap_voltage_counts, r.supercap_current_counts),
             wheel=WheelFrame(counter(1), True, r.hall_period_us, r.hall_edges), rider=rider))
         for _ in range(substeps):

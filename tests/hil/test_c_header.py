@@ -173,9 +173,10 @@ def test_c_encoders_round_as_cantools_does(tmp_path):
 def test_help_says_what_it_writes():
     result = subprocess.run([sys.executable, "-m", "hil", "dbc", "c-header", "--help"],
                             capture_output=True, text=True, timeout=60)
-    assert result.returncode == 0 and "usage: regen-hil dbc c-header" in result.stdout
-    assert "scooter.h" in result.stdout and "scooter.c" in result.stdout
-    assert "--force" in result.stdout and "strict load" in result.stdout
+    text = " ".join(result.stdout.split())  # as read, whatever argparse's line breaks
+    assert result.returncode == 0 and "usage: regen-hil dbc c-header" in text
+    assert "scooter.h" in text and "scooter.c" in text
+    assert "--force" in text and "strict load" in text and "-lm" in text
 
 
 def _bad_dbc(tmp_path, kind):

@@ -5,6 +5,7 @@ import pytest
 
 from firmware.io import Outputs
 from hil import codec as C
+from hil.cli import main
 from hil.dbc_check import check
 from hil.recorder import frame_bits
 
@@ -19,9 +20,79 @@ def test_project_dbc_passes_the_lint_with_load_under_half_the_bus():
 
 def test_bus_load_counts_55_plus_10_bits_per_byte():
     result = check(C.DBC_PATH)
+    assert result.bitrate_bps == 500_000 and result.bitrate_given
     for row in result.rows:
         assert row.bits == frame_bits(row.dlc) == 55 + 10 * row.dlc
+        if row.name == "HIL_CTRL":  # sent on event only: no cyclic load
+            assert row.cycle_ms == 0 and row.load_pct == 0.0
+            continue
         assert row.load_pct == pytest.approx(100 * row.bits / (row.cycle_ms / 1000) / 500_000)
+
+
+def test_an_extended_frame_counts_its_longer_header():
+    """canbusload's worst case: 67 + 8 n bits and a stuff bit per 4 of the 54 + 8 n stuffable."""
+    for n in range(9):
+        assert frame_bits(n, extended=True) == 67 + 8 * n + (54 + 8 * n - 1) // 4
+        assert frame_bits(n) == 47 + 8 * n + (34 + 8 * n - 1) // 4
+
+
+def test_the_load_is_figured_at_the_dbcs_own_baudrate(tmp_path, capsys):
+    """Another bus's DBC at 250 kbit/s: twice the load, over the limit, named at its rate."""
+    text = C.DBC_PATH.read_text()
+    assert 'BA_ "Baudrate" 500000;' in text
+    slow = tmp_path / "slow.dbc"
+    slow.write_text(text.replace('BA_ "Baudrate" 500000;', 'BA_ "Baudrate" 250000;'))
+    result = check(slow)
+    assert result.bitrate_bps == 250_000
+    assert result.total_load_pct == pytest.approx(2 * check(C.DBC_PATH).total_load_pct)
+    assert f"{slow}: worst-case bus load 79.8 % exceeds 50 % of 250 kbit/s" in result.problems
+    assert main(["dbc", "check", str(slow)]) == 1
+    assert "classic CAN at 250 kbit/s" in capsys.readouterr().out.splitlines()[0]
+    unstated = tmp_path / "unstated.dbc"
+    unstated.write_text(text.replace('BA_ "Baudrate" 500000;\n', ""))
+    result = check(unstated)
+    assert (result.bitrate_bps, result.bitrate_given) == (500_000, True)  # BA_DEF_DEF_ default
+    bare = tmp_path / "bare.dbc"
+    bare.write_text(text.replace('BA_ "Baudrate" 500000;\n', "")
+                    .replace('BA_DEF_DEF_ "Baudrate" 500000;\n', "")
+                    .replace('BA_DEF_ "Baudrate" INT 1000 1000000;\n', ""))
+    result = check(bare)
+    assert (result.bitrate_bps, result.bitrate_given) == (500_000, False)
+    assert main(["dbc", "check", str(bare)]) == 0
+    assert "the DBC gives no Baudrate" in capsys.readouterr().out.splitlines()[0]
+
+
+def test_an_event_message_needs_no_cycle_time_but_a_cyclic_one_does(tmp_path):
+    assert DB.get_message_by_name("HIL_CTRL").send_type == "Event"
+    assert DB.get_message_by_name("HIL_CTRL").cycle_time is None
+    text = C.DBC_PATH.read_text().replace('BA_ "GenMsgSendType" BO_ 2032 1;', "")
+    cyclic = tmp_path / "cyclic.dbc"
+    cyclic.write_text(text)
+    line = text.splitlines().index("BO_ 2032 HIL_CTRL: 3 HARNESS") + 1
+    assert any(p.startswith(f"{cyclic}:{line}: HIL_CTRL (0x7F0): no GenMsgCycleTime")
+               for p in check(cyclic).problems)
+
+
+def test_fault_codes_and_states_have_the_firmwares_names():
+    """cantools, CANalyzer and the like print LastFaultCode and State by name: the same names,
+    in the same order, as the firmware's fault and state tables."""
+    from firmware import faults, states
+
+    def camel(name):
+        return "".join(word.capitalize() for word in name.split("_"))
+    fw_status = DB.get_message_by_name("FW_STATUS")
+    codes = fw_status.get_signal_by_name("LastFaultCode").choices
+    assert {k: str(v) for k, v in codes.items()} == {
+        0: "None", **{i + 1: camel(name) for i, name in enumerate(faults.NAMES)}}
+    assert len(faults.NAMES) == faults.FAULT_COUNT
+    assert {k: str(v) for k, v in fw_status.get_signal_by_name("State").choices.items()} == {
+        i: camel(name) for i, name in enumerate(states.NAMES)}
+    assert fw_status.get_signal_by_name("FaultBits").length >= faults.FAULT_COUNT
+
+
+def test_hil_ctrl_names_every_node_that_sends_it():
+    """The harness, and a plant node started alone (it sends its own START and STOP)."""
+    assert sorted(DB.get_message_by_name("HIL_CTRL").senders) == ["HARNESS", "PLANT"]
 
 
 def test_control_frames_run_at_500_hz_or_faster():
@@ -37,7 +108,8 @@ def test_lint_reports_a_missing_cycle_time_and_an_overload(tmp_path):
     bad.write_text(text)
     problems = check(bad).problems
     fw_status_line = text.splitlines().index("BO_ 512 FW_STATUS: 8 FW") + 1
-    assert f"{bad}:{fw_status_line}: FW_STATUS (0x200): no GenMsgCycleTime" in problems
+    assert any(p.startswith(f"{bad}:{fw_status_line}: FW_STATUS (0x200): no GenMsgCycleTime")
+               for p in problems)
     assert any(p.startswith(f"{bad}: worst-case bus load") for p in problems)  # the whole file
 
 
@@ -93,7 +165,7 @@ def test_sensor_counts_survive_encoding_exactly():
     codec = C.Codec()
     frame_id, data = codec.sensor_adc((0, 2047, 1234, 1), counter=14)
     record = codec.decode(frame_id, data)
-    assert (record.motor_current_counts, record.battery_voltage_counts,
+    assert (record.bus_current_counts, record.battery_voltage_counts,
             record.supercap_voltage_counts, record.supercap_current_counts) == (0, 2047, 1234, 1)
     assert record.counter == 14
 
