@@ -152,8 +152,12 @@ def _run_hil(scenario: Scenario, scenario_ref: str, interface: str, channel: str
     period_s = scenario.tree.firmware.control_period_s
     bus = open_bus(interface, channel)  # the recorder's connection
     ctrl_bus = open_bus(interface, channel)  # the harness's own sender: the recorder hears it
+    # Lock-step frames are stamped in simulated time from the whole wall-clock second the run
+    # starts at (whole, so each stamp's fraction is the simulated time's own).
+    log_start_s = float(int(time.time())) if mode == "lockstep" else None
     log = BusLog(out_dir / LOG_FILES[log_format], period_s, mode == "lockstep",
-                 send_schedule(codec, period_s), [codec.ids[n] for n in SEND_ORDER])
+                 send_schedule(codec, period_s), [codec.ids[n] for n in SEND_ORDER],
+                 start_s=log_start_s or 0.0)
     recorder = _Recorder(bus, log)
     recorder.start()
     harness_sent = 0
@@ -201,7 +205,7 @@ def _run_hil(scenario: Scenario, scenario_ref: str, interface: str, channel: str
         return finish(scenario, out_dir, mode=mode, interface=interface, channel=channel,
                       plant_report=plant_report, firmware_report=firmware_report,
                       bus_frames={"logged": log.frames, "harness_sent": harness_sent,
-                                  "log_file": log.path.name},
+                                  "log_file": log.path.name, "log_start_s": log_start_s},
                       wall_s=wall, processes=processes, status=status,
                       node_exits=node_exits or None)
 

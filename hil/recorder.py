@@ -105,7 +105,9 @@ LOG_FILES = {"candump": "bus.log", "asc": "bus.asc", "blf": "bus.blf"}
 class BusLog:
     """Every frame on the bus into a log file: candump -L (``.log``), Vector ASC or BLF.
 
-    In lock-step mode the timestamps are simulated time. Each frame is placed in the control
+    In lock-step mode the timestamps are simulated time from ``start_s`` (the harness passes the
+    wall-clock second the run started: tools that take a log's times as dates, such as can-utils'
+    log2asc, an ASC header or a BLF's start time, then see a real one). Each frame is placed in the control
     period it belongs to, worked out from its own alive counter (byte 1, low nibble, 0..14) and
     its send schedule (``schedule``: frame id -> periods between sends, every sender starting at
     period 0), and spaced within the period by the send order (``order``) and each frame's
@@ -119,7 +121,7 @@ class BusLog:
 
     def __init__(self, path: Path, period_s: float, lockstep: bool,
                  schedule: dict[int, int], order: Sequence[int], channel: str = "can0",
-                 hold_periods: int = 6) -> None:
+                 hold_periods: int = 6, start_s: float = 0.0) -> None:
         self.path = Path(path)
         if self.path.suffix == ".log":
             self.writer: can.io.generic.MessageWriter = can.CanutilsLogWriter(
@@ -127,6 +129,7 @@ class BusLog:
         else:  # .asc, .blf: python-can picks the writer by suffix
             self.writer = can.Logger(str(self.path))
         self.period_s = period_s
+        self.start_s = start_s
         self.lockstep = lockstep
         self.schedule = dict(schedule)
         self.rank = {frame_id: i for i, frame_id in enumerate(order)}
@@ -181,7 +184,7 @@ class BusLog:
         for period, _rank, _arrival, msg in sorted(ready, key=lambda h: h[:3]):
             if period != self._offset_period:
                 self._offset_period, self._offset_s = period, 0.0
-            stamp = max(period * self.period_s + self._offset_s, self._last_stamp)
+            stamp = max(self.start_s + period * self.period_s + self._offset_s, self._last_stamp)
             self._offset_s += frame_bits(msg.dlc, msg.is_extended_id) / BITRATE_BPS
             self._write(msg, stamp)
         self._written_period = max(self._written_period, up_to_period)

@@ -18,6 +18,7 @@ from __future__ import annotations
 import json
 import math
 import threading
+import time
 from pathlib import Path
 from typing import Any, Callable, Iterator, Optional
 
@@ -67,6 +68,9 @@ class ReplayNode:
         self.stats = LinkStats()
         self.recorder = SignalRecorder(out_dir / "replay.csv", COLUMNS)
         self.log = BusLog(out_dir / "bus.log", period_s, lockstep=False, schedule={}, order=())
+        # The replayed session's times are the recording's, from its first frame, counted from
+        # the whole wall-clock second the replay starts at (a date for log2asc and the like).
+        self.log_start_s = float(int(time.time()))
         self.start_requested = self.stop_requested = False
         self.cmd: Optional[tuple[C.EscCmd, bytes]] = None
         self.state = 0
@@ -96,14 +100,15 @@ class ReplayNode:
 
     def _log(self, frame_id: int, data: bytes) -> None:
         self._answers += 1
-        self.log.add(can.Message(timestamp=self.t_s + self._answers * 1e-6,
+        self.log.add(can.Message(timestamp=self.log_start_s + self.t_s + self._answers * 1e-6,
                                  arbitration_id=frame_id, data=data, is_extended_id=False))
 
     def frames(self) -> list[Frame]:
         assert self._step is not None
         self._answers = 0
         for frame_id, data in self._step.inputs:
-            self.log.add(can.Message(timestamp=self.t_s, arbitration_id=frame_id, data=data,
+            self.log.add(can.Message(timestamp=self.log_start_s + self.t_s,
+                                     arbitration_id=frame_id, data=data,
                                      is_extended_id=False))
         self.stats.sent += len(self._step.inputs)
         return self._step.inputs

@@ -64,6 +64,9 @@ def build_summary(scenario: Scenario, *, mode: str, interface: str, channel: str
         "frames_received": fw_got + plant_got,
         "frames_logged": (bus_frames or {}).get("logged"),
         "bus_log": (bus_frames or {}).get("log_file"),
+        # Lock-step: the log's time origin (simulated time = timestamp - this); real time: none,
+        # the log has the receive times.
+        "bus_log_start_s": (bus_frames or {}).get("log_start_s"),
         "frames_lost": lost,
         "e2e_errors": (plant_link.get("crc_errors", 0) + plant_link.get("counter_jumps", 0)
                        + fw_link.get("crc_errors", 0) + fw_link.get("counter_jumps", 0)),

@@ -32,9 +32,9 @@ def sent_frames(codec, periods):
     return out
 
 
-def write_log(path, frames, codec):
+def write_log(path, frames, codec, start_s=0.0):
     log = BusLog(path, PERIOD_S, True, send_schedule(codec, PERIOD_S),
-                 [codec.ids[n] for n in SEND_ORDER])
+                 [codec.ids[n] for n in SEND_ORDER], start_s=start_s)
     for _, msg in frames:
         log.add(msg)
     log.close()
@@ -73,6 +73,18 @@ def test_each_frame_is_stamped_inside_its_own_period_in_send_order(tmp_path):
         if period is not None:
             assert period * PERIOD_S - 1e-6 <= t < (period + 1) * PERIOD_S  # log: 1 us
     assert logged[-1][0] == pytest.approx(199 * PERIOD_S, abs=PERIOD_S)
+
+
+def test_a_start_time_shifts_every_stamp_and_keeps_the_simulated_spacing(tmp_path):
+    """What `run` passes (the wall-clock second it started at): the same log, dated."""
+    codec = C.Codec()
+    frames = sent_frames(codec, 100)
+    from_zero = write_log(tmp_path / "a.log", frames, codec)
+    start = 1_797_480_000.0
+    dated = write_log(tmp_path / "b.log", frames, codec, start_s=start)
+    assert [(i, d) for _, i, d in dated] == [(i, d) for _, i, d in from_zero]
+    assert max(abs((t - start) - t0) for (t, _, _), (t0, _, _) in zip(dated, from_zero)) < 1e-6
+    assert dated[0][0] >= start
 
 
 def test_a_frame_later_than_the_reorder_window_is_still_logged_in_time_order(tmp_path):

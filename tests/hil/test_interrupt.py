@@ -51,7 +51,7 @@ def test_an_interrupted_two_process_run_keeps_what_it_recorded(tmp_path, sig, ct
     summary = json.loads((out / "summary.json").read_text())
     assert summary["status"] == "interrupted"
     frames = list(can.LogReader(str(out / "bus.log")))
-    assert len(frames) > 2000 and frames[-1].timestamp < 120.0
+    assert len(frames) > 2000 and frames[-1].timestamp - summary["bus_log_start_s"] < 120.0
     rows = (out / "signals.csv").read_text().splitlines()
     assert len(rows) > 50 and len(rows[-1].split(",")) == len(rows[0].split(","))
     for role in ("plant", "firmware"):

@@ -7,6 +7,7 @@ import os
 import re
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import can
@@ -102,7 +103,11 @@ def test_bus_log_is_read_back_by_python_can_and_decoded_by_cantools(udp_run):
     assert len(frames) == s["frames_sent"] == s["frames_logged"]
     stamps = [m.timestamp for m in frames]
     assert stamps == sorted(stamps)
-    assert stamps[-1] == pytest.approx(s["duration_s"], abs=0.01)  # simulated time in lock-step
+    # Simulated time in lock-step, from the whole wall-clock second the run started at.
+    start = s["bus_log_start_s"]
+    assert start == int(start) and abs(start - time.time()) < 3600
+    assert stamps[0] >= start
+    assert stamps[-1] - start == pytest.approx(s["duration_s"], abs=0.01)
 
 
 def test_lockstep_and_sil_write_byte_identical_signals(sil_full, udp_run):
@@ -283,6 +288,16 @@ def test_can_utils_reads_the_candump_log(udp_run, tmp_path):
     asc = tmp_path / "bus.asc"
     subprocess.run(["log2asc", "-I", str(udp_run / "bus.log"), "-O", str(asc), "can0"], check=True)
     assert sum(1 for _ in can.ASCReader(str(asc))) == read_summary(udp_run)["frames_logged"]
+    # One header, and the frames at the log's own times from its first frame: log2asc takes a
+    # zero timestamp for "no start yet" (it gave a log stamped from 0 a header per frame for
+    # its first second, and every later frame 1 s early).
+    text = asc.read_text()
+    assert text.count("\ndate ") + text.startswith("date ") == 1
+    stamps = [m.timestamp for m in can.LogReader(str(udp_run / "bus.log"))]
+    rows = [float(line.split()[0]) for line in text.splitlines()
+            if line[:1] == " " and line.split()[0][0].isdigit() and len(line.split()) > 3]
+    assert len(rows) == len(stamps)
+    assert max(abs(r - (t - stamps[0])) for r, t in zip(rows, stamps)) < 2e-6
 
 
 def test_a_ride_that_never_clears_the_throttle_interlock_says_so(tmp_path):
