@@ -22,12 +22,24 @@ from .codec import DBC_PATH
 from .errors import UserError
 
 
+#: The E2E profile 1 helpers every frame of this bus needs (CRC in byte 0, alive counter in
+#: byte 1), hand-written C beside the generated code; a test checks them against firmware/e2e.py.
+E2E_FILES = ("e2e_p01.h", "e2e_p01.c")
+E2E_DIR = Path(__file__).resolve().parent / "data" / "c"
+
+
 class CSource(NamedTuple):
-    """The two files written: the header and the source that includes it."""
+    """The files written: the header, the source that includes it, and the E2E helpers."""
 
     database_name: str  # prefix of every define, struct and function, e.g. "scooter"
     header: Path
     source: Path
+    e2e_header: Path
+    e2e_source: Path
+
+    @property
+    def paths(self) -> tuple[Path, ...]:
+        return (self.header, self.source, self.e2e_header, self.e2e_source)
 
 
 def database_name(dbc_path: Union[str, Path]) -> str:
@@ -37,13 +49,14 @@ def database_name(dbc_path: Union[str, Path]) -> str:
 
 def write_c_source(out_dir: Union[str, Path], dbc_path: Optional[Union[str, Path]] = None,
                    force: bool = False) -> CSource:
-    """Write ``<name>.h`` and ``<name>.c`` for the DBC into ``out_dir`` (created if missing).
+    """Write ``<name>.h`` and ``<name>.c`` for the DBC into ``out_dir`` (created if missing),
+    and the E2E profile 1 helpers ``e2e_p01.h`` / ``e2e_p01.c`` (CRC and alive counter).
 
     The DBC must pass ``regen-hil dbc check`` first (:func:`hil.dbc_check.check`): C code for a
     frame of 99 bytes, two frames with one id or no frames at all would compile and be wrong.
-    An existing ``<name>.h`` or ``<name>.c`` is replaced only with ``force``. Both files are
-    written to temporary names first and renamed into place, so a failure leaves neither a half
-    file nor one new file next to an old one.
+    An existing file of those names is replaced only with ``force``. The files are written to
+    temporary names first and renamed into place, so a failure leaves no half file and no new
+    file next to an old one.
 
     Raises UserError (one line, nothing written) when ``out_dir`` cannot be a folder, a file
     would be replaced without ``force``, or the DBC has a problem (the first one, ``FILE:LINE:
@@ -57,8 +70,12 @@ def write_c_source(out_dir: Union[str, Path], dbc_path: Optional[Union[str, Path
         raise UserError("not a folder; give a folder to write the C files into", str(out))
     name = database_name(path)
     header_name, source_name = f"{name}.h", f"{name}.c"
+    if header_name in E2E_FILES or source_name in E2E_FILES:
+        raise UserError(f"a DBC named {path.name} would write over the E2E helpers "
+                        f"{' and '.join(E2E_FILES)}; rename it", str(path))
+    names = (header_name, source_name) + E2E_FILES
     if not force:
-        for existing in (out / header_name, out / source_name):
+        for existing in (out / n for n in names):
             if existing.exists() or existing.is_symlink():
                 raise UserError("already exists; give --force to replace it", str(existing))
     result = check(path)  # only what makes it no CAN database: the project's conventions
@@ -79,14 +96,15 @@ def write_c_source(out_dir: Union[str, Path], dbc_path: Optional[Union[str, Path
     temps: list[Path] = []
     try:
         out.mkdir(parents=True, exist_ok=True)
-        for file_name, text in ((header_name, header), (source_name, source)):
+        texts = [header, source] + [(E2E_DIR / n).read_text(encoding="utf-8") for n in E2E_FILES]
+        for file_name, text in zip(names, texts):
             temp = out / f".{file_name}.{os.getpid()}.{secrets.token_hex(4)}.tmp"
             # os.open, not mkstemp: the file gets the usual mode (0666 less the umask), not 0600.
             fd = os.open(temp, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o666)
             temps.append(temp)
             with os.fdopen(fd, "w", encoding="utf-8", newline="\n") as f:
                 f.write(text)
-        for temp, file_name in zip(temps, (header_name, source_name)):
+        for temp, file_name in zip(temps, names):
             os.replace(temp, out / file_name)
     except OSError as exc:
         for temp in temps:
@@ -97,4 +115,4 @@ def write_c_source(out_dir: Union[str, Path], dbc_path: Optional[Union[str, Path
             except OSError:
                 pass
         raise UserError(f"cannot write the C files: {exc.strerror or exc}", str(out)) from None
-    return CSource(name, out / header_name, out / source_name)
+    return CSource(name, *(out / n for n in names))

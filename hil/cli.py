@@ -163,7 +163,8 @@ def build_parser() -> argparse.ArgumentParser:
         description="Write <db>.h and <db>.c (e.g. scooter.h, scooter.c) into OUTDIR with "
                     "cantools' C generator: one struct per message, <db>_<message>_pack/_unpack, "
                     "per-signal _encode/_decode/_is_in_range, and frame id, length and cycle-time "
-                    "defines; encoders round to the nearest raw step as cantools does in Python "
+                    "defines; and e2e_p01.h, e2e_p01.c: the E2E profile 1 CRC and alive counter "
+                    "every frame carries (e2e_p01_protect, e2e_p01_check). Encoders round to the nearest raw step as cantools does in Python "
                     "(link with -lm). Compiles with gcc -Wall -Werror. Prints the paths it wrote. The DBC "
                     "must be a usable CAN database first (no name or id twice, nothing cantools' "
                     "strict load refuses, frames of at most 8 bytes); on such a problem, or if a "
@@ -174,8 +175,7 @@ def build_parser() -> argparse.ArgumentParser:
     c_header.add_argument("--dbc", type=Path, default=None, metavar="FILE",
                           help="DBC file (default: the project's dbc/scooter.dbc)")
     c_header.add_argument("--force", action="store_true",
-                          help="replace <db>.h and <db>.c if OUTDIR already has them (default: "
-                               "refuse)")
+                          help="replace the files if OUTDIR already has them (default: refuse)")
     dbc_sub.add_parser(
         "path", help="print where the installed DBC file is",
         description="Print the path of the DBC the harness and the firmware use (inside the "
@@ -678,8 +678,8 @@ def cmd_dbc(args: argparse.Namespace) -> int:
         from .c_header import write_c_source
 
         written = write_c_source(args.outdir, args.dbc, force=args.force)
-        print(written.header)
-        print(written.source)
+        for path in written.paths:
+            print(path)
         return 0
     if args.dbc_command == "path":
         print(Path(DBC_PATH).resolve())

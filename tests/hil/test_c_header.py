@@ -106,7 +106,8 @@ def test_writes_a_header_and_a_source_named_after_the_database(tmp_path):
 def test_cli_prints_the_files_it_wrote(tmp_path, capsys):
     assert main(["dbc", "c-header", str(tmp_path / "out")]) == 0
     lines = capsys.readouterr().out.splitlines()
-    assert lines == [str(tmp_path / "out" / "scooter.h"), str(tmp_path / "out" / "scooter.c")]
+    assert lines == [str(tmp_path / "out" / n)
+                     for n in ("scooter.h", "scooter.c", "e2e_p01.h", "e2e_p01.c")]
 
 
 def test_an_outdir_that_is_a_file_is_a_one_line_error_exit_2(tmp_path, capsys):
@@ -170,6 +171,82 @@ def test_c_encoders_round_as_cantools_does(tmp_path):
     assert [int(line) for line in run.stdout.split()] == expected
 
 
+# Reads "<frame id hex> <payload hex> <counter>" lines; prints the CRC of the payload as it is,
+# whether it checks, and the payload protected with the counter.
+E2E_C = r"""
+#include <stdio.h>
+#include <string.h>
+#include "e2e_p01.h"
+
+int main(void)
+{
+    unsigned id, counter;
+    char hex[64];
+    uint8_t data[8];
+    while (scanf("%x %63s %u", &id, hex, &counter) == 3) {
+        size_t n = strlen(hex) / 2u, i;
+        for (i = 0; i < n; i++) {
+            unsigned byte;
+            sscanf(hex + 2u * i, "%2x", &byte);
+            data[i] = (uint8_t)byte;
+        }
+        printf("%02x %d ", e2e_p01_crc((uint16_t)id, data, n),
+               e2e_p01_check((uint16_t)id, data, n));
+        e2e_p01_protect((uint16_t)id, data, n, (uint8_t)counter);
+        for (i = 0; i < n; i++) {
+            printf("%02x", data[i]);
+        }
+        printf(" %u\n", e2e_p01_next_counter((uint8_t)counter));
+    }
+    return 0;
+}
+"""
+
+
+@needs_gcc
+def test_the_c_e2e_helpers_protect_and_check_as_the_firmware_does(tmp_path):
+    """Every frame a ride sends, and altered ones, through the C helpers and firmware/e2e.py;
+    plus profile 1's published vector (data id 0x123, 8 zero bytes: 0xCC, counter 1: 0x91)."""
+    import random
+
+    from firmware import e2e
+
+    write_c_source(tmp_path)
+    (tmp_path / "e2e_main.c").write_text(E2E_C)
+    gcc("-Wextra", "e2e_main.c", "e2e_p01.c", "-o", "e2e_main", cwd=tmp_path)
+    codec = C.Codec()
+    rng = random.Random(7)
+    cases = [(0x123, bytes(8), 0), (0x123, bytes(8), 1)]
+    db = cantools.database.load_file(str(C.DBC_PATH), strict=True)
+    for message in db.messages:
+        for counter in range(15):
+            payload = bytearray(rng.randrange(256) for _ in range(message.length))
+            e2e.protect(message.frame_id, payload, counter)
+            cases.append((message.frame_id, bytes(payload), (counter + 5) % 15))
+            broken = bytearray(payload)
+            broken[rng.randrange(1, message.length)] ^= 1 << rng.randrange(8)
+            cases.append((message.frame_id, bytes(broken), counter))
+    cases.append((codec.ids[C.ESC_CMD], b"\x00", 3))  # too short to check
+    lines = "".join(f"{i:x} {d.hex()} {c}\n" for i, d, c in cases)
+    run = subprocess.run([str(tmp_path / "e2e_main")], input=lines, capture_output=True,
+                         text=True, timeout=10)
+    assert run.returncode == 0
+    out = run.stdout.splitlines()
+    assert len(out) == len(cases)
+    for (frame_id, data, counter), line in zip(cases, out):
+        crc, ok, protected, following = line.split()
+        if len(data) >= 2:
+            assert int(crc, 16) == e2e.profile1_crc(frame_id, data[1:])
+        assert bool(int(ok)) == e2e.check(frame_id, data)
+        expected = bytearray(data)
+        if len(data) >= 2:
+            e2e.protect(frame_id, expected, counter)
+            assert bytes.fromhex(protected) == bytes(expected)
+        assert int(following) == e2e.next_counter(counter)
+    assert out[0].split()[2][:2] == "cc" and out[1].split()[2][:2] == "91"
+    assert sum(line.split()[1] == "1" for line in out) == 7 * 15  # every good frame, no other
+
+
 def test_help_says_what_it_writes():
     result = subprocess.run([sys.executable, "-m", "hil", "dbc", "c-header", "--help"],
                             capture_output=True, text=True, timeout=60)
@@ -217,7 +294,8 @@ def test_an_existing_header_is_refused_without_force_and_replaced_with_it(tmp_pa
     assert (out / "scooter.h").read_text() == "/* hand-edited */\n"
     assert main(["dbc", "c-header", str(out), "--force"]) == 0
     assert "int scooter_esc_cmd_pack(" in (out / "scooter.h").read_text()
-    assert sorted(p.name for p in out.iterdir()) == ["scooter.c", "scooter.h"]  # no temp files
+    assert sorted(p.name for p in out.iterdir()) == [  # no temp files
+        "e2e_p01.c", "e2e_p01.h", "scooter.c", "scooter.h"]
 
 
 def test_an_existing_source_alone_is_refused_too(tmp_path, capsys):
