@@ -145,6 +145,12 @@ def run_hil(scenario: Scenario, scenario_ref: str, interface: str, channel: str,
                         progress, log_format, stop)
 
 
+def log_channel(interface: str, channel: str) -> str:
+    """The interface name a candump log gives its frames: the SocketCAN device itself (can1,
+    vcan0), else can0 (a multicast group or virtual bus name is no interface name)."""
+    return channel if interface == "socketcan" else "can0"
+
+
 def _run_hil(scenario: Scenario, scenario_ref: str, interface: str, channel: str, mode: str,
              out_dir: Path, record_hz: float, progress: Optional[loops.ProgressFn],
              log_format: str, stop: StopRequest) -> dict[str, Any]:
@@ -157,7 +163,7 @@ def _run_hil(scenario: Scenario, scenario_ref: str, interface: str, channel: str
     log_start_s = float(int(time.time())) if mode == "lockstep" else None
     log = BusLog(out_dir / LOG_FILES[log_format], period_s, mode == "lockstep",
                  send_schedule(codec, period_s), [codec.ids[n] for n in SEND_ORDER],
-                 start_s=log_start_s or 0.0)
+                 channel=log_channel(interface, channel), start_s=log_start_s or 0.0)
     recorder = _Recorder(bus, log)
     recorder.start()
     harness_sent = 0

@@ -267,6 +267,8 @@ def test_two_process_socketcan_run_matches_sil(tmp_path, sil_run):
     s = read_summary(out)
     assert s["frames_lost"] == 0 and s["e2e_errors"] == 0
     assert (out / "signals.csv").read_bytes() == (sil_run / "signals.csv").read_bytes()
+    # The log names the device the frames were on, as candump would.
+    assert {m.channel for m in can.LogReader(str(out / "bus.log"))} == {VCAN}
 
 
 @pytest.mark.parametrize("fmt,name", [("asc", "bus.asc"), ("blf", "bus.blf")])
