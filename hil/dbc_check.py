@@ -187,8 +187,10 @@ def check(path: Path) -> CheckResult:
     except OSError as exc:
         raise UserError(f"cannot read: {exc.strerror or exc}", str(path)) from None
     except Exception as exc:  # cantools raises several types; all mean "bad file"
-        raise UserError(f"cantools strict load failed: {str(exc).splitlines()[0]}",
-                        str(path)) from None
+        reason = " ".join(str(exc).split())  # one line, whatever cantools' layout
+        at = re.search(r"at line (\d+), column (\d+)", reason)
+        where = f"{path}:{at.group(1)}" if at else str(path)
+        raise UserError(f"cantools cannot parse it: {reason}", where) from None
     if not isinstance(db, cantools.database.can.Database):
         raise UserError("not a CAN database (give a .dbc file)", str(path))
     lines = _Lines(text)

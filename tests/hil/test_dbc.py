@@ -366,3 +366,18 @@ def test_what_the_strict_load_refuses_is_a_problem_at_the_line_it_names(tmp_path
     assert len(strict) == 1 and "does not fit in message ESC_CMD" in strict[0]
     number = int(strict[0].split(":")[1])
     assert bad.read_text().splitlines()[number - 1].lstrip().startswith("SG_ ESC_CMD")
+
+
+def test_a_file_cantools_cannot_parse_is_one_line_at_its_line(tmp_path, capsys):
+    text = C.DBC_PATH.read_text().replace('VAL_ 320 TargetEnable 0 "Off" 1 "On" ;',
+                                          'VAL_ 320 TargetEnable 0 "Off" 1 ;')
+    bad = tmp_path / "bad.dbc"
+    bad.write_text(text)
+    line = next(n for n, t in enumerate(text.splitlines(), 1) if t.startswith("VAL_ 320"))
+    for argv in (["dbc", "check", str(bad)], ["dbc", "c-header", str(tmp_path / "c"),
+                                               "--dbc", str(bad)]):
+        assert main(argv) == 2
+        err = capsys.readouterr().err.strip().splitlines()
+        assert len(err) == 1 and err[0].startswith(f"regen-hil: error: {bad}:{line}: "), err
+        assert "cannot parse" in err[0] and "column" in err[0]
+    assert not (tmp_path / "c").exists()
