@@ -650,16 +650,12 @@ def cmd_compare(args: argparse.Namespace) -> int:
 
 
 def cmd_split_report(args: argparse.Namespace) -> int:
-    from .scenario import load_scenario
-    from .split_report import format_table, split_report
+    from .split_report import SPLIT_MODES, format_table, split_report
     from .sweep import CaseFailed
 
-    duration_s = args.duration or load_scenario(args.scenario).duration_s  # checks the name too
-    from .split_report import SPLIT_MODES
-
     bar, update = _case_progress(not args.no_progress, 1 + len(SPLIT_MODES))
-    try:
-        rows = split_report(duration_s, args.scenario, progress=update)
+    try:  # every case checked before any rides (bad input: one line, exit 2)
+        rows = split_report(args.duration, args.scenario, progress=update)
     except CaseFailed as exc:
         print(f"regen-hil: split-report: a ride failed: {exc}", file=sys.stderr)
         return 1

@@ -300,12 +300,13 @@ def scenario_ref(scenario: Scenario) -> str:
     return str(Path(where).resolve())
 
 
-def require_can_path(scenario: Scenario) -> None:
-    """Refuse a vehicle whose plant the bus nodes cannot build (a study-only layout)."""
+def require_can_path(scenario: Scenario, where: str = "over CAN (run, node)") -> None:
+    """Refuse a vehicle whose plant the bus nodes cannot build (a study-only layout);
+    ``where`` says what needs them."""
     layout = scenario.tree.plant.layout
     if layout != "scooter":
         raise UserError(f"vehicle {scenario.vehicle!r} has plant.layout = {layout!r}: only "
-                        "'scooter' layouts ride over CAN (run, node); ride its [[phase]] "
+                        f"'scooter' layouts ride {where}; ride its [[phase]] "
                         "scenarios with `regen-hil sil`, its studies with `regen-hil reproduce`",
                         scenario.source)
 
@@ -411,6 +412,10 @@ def load_scenario(ref: str, overrides: tuple[str, ...] = (), duration_s: Optiona
         raise UserError("field target_speed must be true or false, and needs a profile",
                         f"{where}:{line_of(text, 'target_speed')}")
     length = data.get("duration_s", natural)
+    if not isinstance(length, (int, float)) or isinstance(length, bool) or \
+            not 0 < length < math.inf:  # the file's own, checked even when --duration overrides it
+        raise UserError("duration must be a positive number of seconds",
+                        f"{where}:{line_of(text, 'duration_s')}" if "duration_s" in data else where)
     if duration_s is not None:
         if not isinstance(duration_s, (int, float)) or not 0 < duration_s < math.inf:
             raise UserError(f"--duration {duration_s!r}: duration must be a positive number "
@@ -422,10 +427,6 @@ def load_scenario(ref: str, overrides: tuple[str, ...] = (), duration_s: Optiona
             fitted = "; ".join(x for x in (fitted, (
                 f"--duration {length:g} s is longer than the scenario's {natural:g} s: "
                 f"after its end {after}")) if x)
-    if not isinstance(length, (int, float)) or isinstance(length, bool) or \
-            not 0 < length < math.inf:
-        raise UserError("duration must be a positive number of seconds",
-                        f"{where}:{line_of(text, 'duration_s')}" if "duration_s" in data else where)
     name = data.get("name")
     if name is None:  # the file's name, made safe for a folder name
         name = re.sub(r"[^A-Za-z0-9._-]+", "-", Path(where).stem).strip(".-_") or "scenario"

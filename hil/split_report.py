@@ -1,7 +1,7 @@
 """Battery peak and RMS current of each bank split strategy against the no-bank case.
 
 ``split_report(duration_s)`` rides the default scenario (SIL, no bus) once without the bank and
-once per ``firmware.split_mode`` (the DC/DC strategies with ``plant.bank.coupling=dcdc``) and
+once per ``firmware.split_mode`` with it (the DC/DC strategies with ``plant.bank.coupling=dcdc``) and
 returns one row per case; ``main()`` prints them as a table. The rides are a sweep's cases
 (``hil.sweep.run_cases``: one worker process each, the same figures); the battery current is
 sampled every control period (positive = discharging; the peak is of its magnitude).
@@ -15,7 +15,7 @@ from typing import Callable, NamedTuple, Optional
 from firmware.config import SPLIT_MODES
 from firmware.split import DCDC_MODES
 
-from .sweep import Case, default_jobs, run_cases
+from .sweep import Case, check_cases, default_jobs, run_cases
 
 DEFAULT_SCENARIO = "m365-urban"
 
@@ -30,20 +30,23 @@ class SplitRow(NamedTuple):
     faults: int  # control periods with a fault bit set
 
 
-def split_report(duration_s: float = 60.0, scenario: str = DEFAULT_SCENARIO,
+def split_report(duration_s: Optional[float] = 60.0, scenario: str = DEFAULT_SCENARIO,
                  modes: Optional[tuple[str, ...]] = None,
                  jobs: Optional[int] = None,
                  progress: Optional[Callable[[int, int], None]] = None) -> list[SplitRow]:
-    """One row for the no-bank case, then one per split mode; ``progress(done, total)`` after
-    each ride."""
+    """One row for the no-bank case, then one per split mode with the vehicle's bank switched
+    on (``duration_s`` None: the scenario's own length); ``progress(done, total)`` after each
+    ride. Every case is checked first (UserError: an unknown scenario, a bad duration, a study
+    layout that has no scooter bank to split with)."""
     modes = modes if modes is not None else SPLIT_MODES
     couplings = ["none"] + ["dcdc" if mode in DCDC_MODES else "passive" for mode in modes]
     cases = [Case(0, ("no bank",), ("plant.bank.enabled=false",))] + [
-        Case(i, (mode,), (f"firmware.split_mode={mode}", f"plant.bank.coupling={coupling}"))
+        Case(i, (mode,), ("plant.bank.enabled=true", f"firmware.split_mode={mode}",
+                          f"plant.bank.coupling={coupling}"))
         for i, (mode, coupling) in enumerate(zip(modes, couplings[1:]), 1)]
+    scenarios = check_cases(scenario, cases, (), duration_s, None)
     figures = {}
-    for index, result in run_cases(scenario, cases, duration_s, None,
-                                   jobs or default_jobs(len(cases))):
+    for index, result in run_cases(cases, scenarios, jobs or default_jobs(len(cases))):
         figures[index] = result
         if progress is not None:
             progress(len(figures), len(cases))

@@ -30,7 +30,7 @@ from .errors import UserError
 from .interrupts import no_interrupts
 from .recorder import write_png
 from .harness import make_nodes
-from .scenario import load_scenario, require_can_path
+from .scenario import Scenario, load_scenario, require_can_path
 
 #: The figures of one case: (key, unit, meaning).
 METRICS = (
@@ -93,19 +93,31 @@ def make_cases(varies: Sequence[Vary], base: tuple[str, ...] = ()) -> list[Case]
 
 
 def describe(varies: Sequence[Vary], case: Case) -> str:
+    """The case by its varied values (NAME=VALUE, ...), or by its label where nothing is
+    varied (split-report's strategies)."""
+    if not varies:
+        return ", ".join(case.values)
     return ", ".join(f"{v.name}={x}" for v, x in zip(varies, case.values))
 
 
 def check_cases(scenario: str, cases: Sequence[Case], varies: Sequence[Vary],
-                duration_s: Optional[float], seed: Optional[int]) -> None:
+                duration_s: Optional[float], seed: Optional[int]) -> list[Scenario]:
     """Load every case's scenario and build its nodes before anything runs: a bad name, value
-    or combination is a one-line error (naming the --vary it came from) with no output."""
+    or combination is a one-line error (naming the --vary it came from) with no output.
+    Returns the loaded scenarios, one per case: the cases ride these (the workers do not read
+    the scenario file again, so every row is of the file as it was checked)."""
     n_base = len(cases[0].overrides) - len(varies) if cases else 0
+    if cases:  # what every case shares first: its errors are no one case's
+        shared = load_scenario(scenario, cases[0].overrides[:n_base] if varies else (),
+                               duration_s, seed)
+        require_can_path(shared, "in sweep and split-report (the bus nodes' loop, in SIL)")
+    loaded = []
     for case in cases:
         try:
             sc = load_scenario(scenario, case.overrides, duration_s, seed)
-            require_can_path(sc)
+            require_can_path(sc, "in sweep and split-report (the bus nodes' loop, in SIL)")
             make_nodes(sc, C.Codec(), None, 100.0)
+            loaded.append(sc)
         except UserError as exc:
             text = str(exc)
             for assignment in case.overrides[n_base:]:
@@ -116,6 +128,7 @@ def check_cases(scenario: str, cases: Sequence[Case], varies: Sequence[Vary],
             raise UserError(f"{text} (sweep case {describe(varies, case)})") from None
         except (ValueError, OverflowError, ArithmeticError) as exc:
             raise UserError(f"sweep case {describe(varies, case)}: {exc}") from None
+    return loaded
 
 
 def _finite(value: Any) -> Optional[float]:
@@ -127,9 +140,13 @@ def _finite(value: Any) -> Optional[float]:
 
 def ride(scenario: str, overrides: tuple[str, ...], duration_s: Optional[float],
          seed: Optional[int]) -> Figures:
+    """One case from its scenario name or file and ``--set`` overrides (:func:`ride_scenario`)."""
+    return ride_scenario(load_scenario(scenario, overrides, duration_s, seed))
+
+
+def ride_scenario(sc: Scenario) -> Figures:
     """One case: the closed loop in this process, its figures (:data:`METRICS`; None where a
     figure does not apply: no profile to track, nothing drawn from the battery)."""
-    sc = load_scenario(scenario, overrides, duration_s, seed)
     plant, firmware, _ = make_nodes(sc, C.Codec(), None, 100.0)
     peak = sq = 0.0
     n = 0
@@ -164,16 +181,22 @@ class CaseFailed(RuntimeError):
     """A case raised while riding (not bad input: that is caught before any case runs)."""
 
     def __init__(self, index: int, error: str) -> None:
-        super().__init__(error)
+        # Both in args: a worker's exception reaches the parent pickled, rebuilt from its args
+        # (with the error alone it could not be rebuilt, and the pool called it a dead worker).
+        super().__init__(index, error)
         self.index = index
+        self.error = error
+
+    def __str__(self) -> str:
+        return self.error
 
 
-def _ride_case(job: tuple[str, Case, Optional[float], Optional[int]]) -> tuple[int, Figures]:
-    scenario, case, duration_s, seed = job
+def _ride_case(job: tuple[int, Scenario]) -> tuple[int, Figures]:
+    index, sc = job
     try:
-        return case.index, ride(scenario, case.overrides, duration_s, seed)
+        return index, ride_scenario(sc)
     except Exception as exc:  # reported by the parent as one line naming the case
-        raise CaseFailed(case.index, f"{type(exc).__name__}: {exc}") from None
+        raise CaseFailed(index, f"{type(exc).__name__}: {exc}") from None
 
 
 def _quiet_worker() -> None:
@@ -182,20 +205,20 @@ def _quiet_worker() -> None:
     signal.signal(signal.SIGINT, signal.SIG_IGN)
 
 
-def run_cases(scenario: str, cases: Sequence[Case], duration_s: Optional[float] = None,
-              seed: Optional[int] = None, jobs: int = 1
+def run_cases(cases: Sequence[Case], scenarios: Sequence[Scenario], jobs: int = 1
               ) -> Iterator[tuple[int, Figures]]:
-    """(case index, figures) as the cases finish, over ``jobs`` worker processes (in this
-    process for 1). Raises CaseFailed for a case that failed (a worker that died included).
-    Closing the iterator early, or an exception, stops the workers at once."""
-    work = [(scenario, case, duration_s, seed) for case in cases]
+    """(case index, figures) as the cases finish, each case riding its loaded scenario (from
+    :func:`check_cases`), over ``jobs`` worker processes (in this process for 1). Raises
+    CaseFailed for a case that failed (a worker that died included). Closing the iterator
+    early, or an exception, stops the workers at once."""
+    work = [(case.index, sc) for case, sc in zip(cases, scenarios, strict=True)]
     if jobs <= 1 or len(work) <= 1:
         for job in work:
             yield _ride_case(job)
         return
     ctx = multiprocessing.get_context("spawn")
     pool = ProcessPoolExecutor(min(jobs, len(work)), mp_context=ctx, initializer=_quiet_worker)
-    futures = {pool.submit(_ride_case, job): job[1].index for job in work}
+    futures = {pool.submit(_ride_case, job): job[0] for job in work}
     try:
         for future in as_completed(futures):
             try:
@@ -227,7 +250,7 @@ def sweep(scenario: str, varies: Sequence[Vary], out_dir: Path, base: tuple[str,
     from .recorder import write_json
 
     cases = make_cases(varies, base)
-    check_cases(scenario, cases, varies, duration_s, seed)
+    scenarios = check_cases(scenario, cases, varies, duration_s, seed)
     jobs = min(jobs or default_jobs(len(cases)), len(cases))
     names = [v.name for v in varies]
     rows: dict[int, dict[str, Any]] = {}
@@ -239,7 +262,7 @@ def sweep(scenario: str, varies: Sequence[Vary], out_dir: Path, base: tuple[str,
         writer = csv.writer(f)
         writer.writerow(["case", *names, *KEYS])
         f.flush()
-        results = run_cases(scenario, cases, duration_s, seed, jobs)
+        results = run_cases(cases, scenarios, jobs)
         try:
             for index, figures in results:
                 case = cases[index]

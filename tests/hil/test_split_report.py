@@ -24,3 +24,28 @@ def test_split_report_rows_and_the_bank_cuts_rms_current() -> None:
         assert cells[1] == r.coupling and int(cells[6]) == r.faults
         assert [float(c.rstrip("%")) for c in cells[2:6]] == pytest.approx(
             [r.peak_a, r.rms_a, r.peak_cut_pct, r.rms_cut_pct], abs=0.051)
+
+
+def test_a_vehicle_without_a_bank_gets_one_for_the_strategies() -> None:
+    """m365-urban-nobank: the strategy rows ride with the bank switched on (they were the
+    no-bank ride again, every step a fault for the DC/DC ones)."""
+    rows = split_report(6.0, "m365-urban-nobank", modes=("soe_target",))
+    assert all(r.faults == 0 for r in rows)
+    assert rows[1].rms_a < rows[0].rms_a
+
+
+@pytest.mark.parametrize("argv, fragment", [
+    (["--scenario", "nope", "--duration", "2"], "unknown scenario 'nope'"),
+    (["--duration", "0"], "--duration 0.0: duration must be a positive number"),
+    (["--duration", "nan"], "duration must be a positive number"),
+    (["--scenario", "hev-coast-brake", "--duration", "2"], "only 'scooter' layouts ride in sweep "
+                                                          "and split-report"),
+])
+def test_bad_input_is_one_line_exit_2_before_any_ride(argv, fragment, capsys) -> None:
+    from hil.cli import main
+
+    assert main(["split-report", *argv, "--no-progress"]) == 2
+    captured = capsys.readouterr()
+    err = captured.err.strip().splitlines()
+    assert len(err) == 1 and fragment in err[0] and "sweep case" not in err[0], err
+    assert captured.out == ""

@@ -193,14 +193,14 @@ def test_bad_input_exits_2_with_one_line_and_no_output(tmp_path, args, fragment)
 
 def test_a_case_that_fails_ends_the_sweep_naming_it_and_keeps_the_rows_before(tmp_path,
                                                                             monkeypatch):
-    real = sweep.ride
+    real = sweep.ride_scenario
 
-    def ride(scenario, overrides, duration_s, seed):
-        if "plant.vehicle.rider_mass_kg=80" in overrides:
+    def ride(sc):
+        if sc.tree.plant.vehicle.rider_mass_kg == 80:
             raise ZeroDivisionError("float division by zero")
-        return real(scenario, overrides, duration_s, seed)
+        return real(sc)
 
-    monkeypatch.setattr(sweep, "ride", ride)
+    monkeypatch.setattr(sweep, "ride_scenario", ride)
     varies = sweep.parse_vary(["plant.vehicle.rider_mass_kg=60,80,100"])
     summary = sweep.sweep(SCENARIO, varies, tmp_path, duration_s=3.0, jobs=1)
     assert summary["status"] == "failed" and summary["finished"] == 1
@@ -241,3 +241,34 @@ def test_a_stop_keeps_the_finished_cases(tmp_path, jobs, signum):
     assert len(rows) == summary["finished"]
     assert all(float(r["distance_m"]) > 0 for r in rows)
     assert not [p for p in os.listdir(out) if p.endswith(".tmp")]
+
+
+def test_a_case_failing_in_a_worker_process_is_reported_by_its_own_error(tmp_path):
+    """The error crosses the process boundary pickled; it used to come back as "a worker
+    process died" (CaseFailed could not be rebuilt from its args)."""
+    import pickle
+
+    again = pickle.loads(pickle.dumps(sweep.CaseFailed(3, "ValueError: no")))
+    assert (again.index, str(again)) == (3, "ValueError: no")
+    varies = sweep.parse_vary(["firmware.kers_level=weak,strong"])
+    cases = sweep.make_cases(varies)
+    good = load_scenario(SCENARIO, cases[0].overrides, 1.0)
+    # A plant the checks would refuse, past them: it fails while riding, in the worker.
+    bad = good._replace(tree=good.tree._replace(
+        plant=good.tree.plant._replace(step_s=-0.001)))
+    with pytest.raises(sweep.CaseFailed) as failed:
+        list(sweep.run_cases(cases, [good, bad], jobs=2))
+    assert failed.value.index == 1
+    assert "step_s" in str(failed.value) and "worker process died" not in str(failed.value)
+
+
+def test_the_cases_ride_the_scenario_as_checked_not_as_the_file_is_later(tmp_path):
+    scenario = tmp_path / "s.toml"
+    scenario.write_text(COAST_TOML)
+    varies = sweep.parse_vary(["firmware.kers_level=weak,strong"])
+    cases = sweep.make_cases(varies)
+    checked = sweep.check_cases(str(scenario), cases, varies, 3.0, None)
+    scenario.write_text("this is no longer a scenario [")
+    rows = dict(sweep.run_cases(cases, checked, jobs=2))
+    assert sorted(rows) == [0, 1] and rows[0]["distance_m"] > 0
+    assert rows[0] == sweep.ride_scenario(checked[0])
