@@ -690,9 +690,11 @@ def cmd_dbc(args: argparse.Namespace) -> int:
 
 def cmd_params(args: argparse.Namespace) -> int:
     from .params import iter_params
-    from .scenario import load_vehicle
+    from .scenario import load_vehicle, validate_where
 
-    name, tree = load_vehicle(args.vehicle)
+    origin: dict[str, str] = {}
+    name, tree = load_vehicle(args.vehicle, origin)
+    validate_where(tree, origin)  # a vehicle no ride would accept is refused here too
     rows = [(p.name, repr(p.value) if isinstance(p.value, str) else str(p.value), p.unit, p.doc)
             for p in iter_params(tree)]
     width = max(len(r[0]) for r in rows)

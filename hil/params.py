@@ -202,6 +202,17 @@ def validate(tree: Tree) -> None:
                 message = str(exc).replace("FirmwareConfig.", "firmware.")
                 named = _NAMED.search(message)
                 raise UserError(message, field=named.group(0) if named else "") from None
+    # The scooter plant (the bus nodes') runs a whole number of steps per control period; the
+    # study layouts step the firmware's laws once per plant step, so the period is not theirs.
+    period_s, step_s = tree.firmware.control_period_s, tree.plant.step_s
+    steps = period_s / step_s  # both > 0: checked above
+    if tree.plant.layout == "scooter" and (
+            round(steps) < 1 or abs(steps - round(steps)) > 1e-6 * steps):
+        whole = period_s / max(1, math.ceil(steps - 1e-6))
+        raise UserError(f"plant.step_s {step_s:g} s does not divide firmware.control_period_s "
+                        f"{period_s:g} s: each control period runs a whole number of plant steps "
+                        f"(else the plant's clock runs fast or slow); use e.g. {whole:g} s",
+                        field="plant.step_s")
     split, bank = tree.firmware.split_mode, tree.plant.bank
     if bank.enabled and (split in DCDC_MODES) != (bank.coupling == "dcdc"):
         need = "plant.bank.coupling=dcdc" if split in DCDC_MODES else \

@@ -13,12 +13,13 @@ import re
 import tomllib
 from importlib import resources
 from pathlib import Path
-from typing import Any, NamedTuple, Optional
+from typing import Any, Iterator, NamedTuple, Optional
 
 from plant.rider import Phase
 
 from .errors import UserError, line_of
-from .params import Tree, default_tree, leaves, parse_assignment, set_param, validate
+from .params import (Tree, default_tree, iter_params, leaves, parse_assignment, set_param,
+                     validate)
 
 DATA = resources.files("hil.data")
 # A scenario's name names its output folder: no path separators, not hidden, printable.
@@ -114,13 +115,32 @@ def key_line(text: str, name: str, flat: bool = False) -> int:
     return line_of(text, name) or line_of(text, parts[-1])
 
 
+def _empty_tables(table: dict[str, Any], prefix: str = "") -> Iterator[str]:
+    """The dotted names of the tables in ``table`` that hold nothing."""
+    for key, value in table.items():
+        name = f"{prefix}.{key}" if prefix else key
+        if isinstance(value, dict):
+            if value:
+                yield from _empty_tables(value, name)
+            else:
+                yield name
+
+
 def _apply(tree: Tree, table: dict[str, Any], text: str, where: str, flat: bool,
            origin: dict[str, str]) -> Tree:
     """Apply a TOML table's values (typed, not parsed); errors name the file and line.
-    ``origin`` learns where each parameter was set, for the cross-field checks' errors."""
-    pairs = table.items() if flat else leaves(table)
-    for name, value in pairs:
-        line = key_line(text, name, flat)
+    ``origin`` learns where each parameter was set, for the cross-field checks' errors.
+    ``flat``: the scenario's ``[set]``, whose names are quoted dotted keys (``"plant.step_s" =``),
+    bare dotted keys (``plant.step_s =``, nested by TOML) or keys in ``[set.plant]`` tables."""
+    for section in _empty_tables(table):  # a misspelled [plant.batery] sets nothing: say so
+        if not any(p.name.startswith(section + ".") for p in iter_params(tree)):
+            header = f"set.{section}" if flat else section
+            line = line_of(text, header)
+            raise UserError(f"unknown section [{header}] (see `regen-hil params`)",
+                            f"{where}:{line}" if line else where)
+    for name, value in leaves(table):
+        line = key_line(text, name, True) if flat else 0
+        line = line or key_line(text, f"set.{name}" if flat else name)
         at = f"{where}:{line}" if line else where
         try:
             tree = set_param(tree, name, value, parse_text=False)
@@ -222,12 +242,15 @@ def _phases(data: Any, text: str, where: str) -> tuple[Phase, ...]:
         raise UserError("phase must be an array of tables ([[phase]])", where)
     phases = []
     for index, table in enumerate(data):
-        at = f"{where}:{_nth_line(text, '[[phase]]', index)}"
+        at = f"{where}:{_phase_line(text, index) or line_of(text, 'phase')}"
+        if not isinstance(table, dict):
+            raise UserError(f"[[phase]] {index + 1}: must be a table (duration_s, throttle, "
+                            f"brake, grade_pct), got {table!r}", at)
         unknown = set(table) - set(Phase._fields)
         if unknown:
             raise UserError(f"[[phase]] {index + 1}: unknown field {sorted(unknown)[0]!r}", at)
         def at_field(field: str) -> str:
-            start = _nth_line(text, "[[phase]]", index)
+            start = _phase_line(text, index)
             for number, line in enumerate(text.split("\n")[start:], start=start + 1):
                 if _HEADER.match(line):
                     break
@@ -254,18 +277,26 @@ def _phases(data: Any, text: str, where: str) -> tuple[Phase, ...]:
     return tuple(phases)
 
 
-def _nth_line(text: str, needle: str, index: int) -> int:
-    hits = [n for n, line in enumerate(text.splitlines(), start=1) if needle in line]
+_PHASE_HEADER = re.compile(r"^\s*\[\[\s*phase\s*\]\]")
+
+
+def _phase_line(text: str, index: int) -> int:
+    """The line of the ``index``-th ``[[phase]]`` header (not one in a comment), 0 if there is
+    none (an inline ``phase = [...]`` array: the caller falls back to its key's line)."""
+    hits = [n for n, line in enumerate(text.splitlines(), start=1) if _PHASE_HEADER.match(line)]
     return hits[index] if index < len(hits) else 0
 
 
 def _beside(ref: str, where: str, kind: str, suffix: str) -> str:
-    """A relative path in a scenario file means beside that file (built-in names win)."""
+    """A relative path in a scenario file means beside that file, never the working folder
+    (built-in names win): the scenario means the same wherever it is run from."""
     if (DATA / kind / f"{ref}{suffix}").is_file() or Path(ref).is_absolute():
         return ref
-    scenario = Path(where)
-    if scenario.is_file() and (scenario.parent / ref).is_file():
-        return str(scenario.parent / ref)
+    if "/" not in ref and not ref.endswith(suffix):
+        return ref  # a name: a built-in or nothing (the error lists the built-ins)
+    builtin = "/" not in where and (DATA / "scenarios" / where).is_file()
+    if not builtin and Path(where).is_file():
+        return str(Path(where).parent / ref)
     return ref
 
 
@@ -334,6 +365,18 @@ def _where_set(origin: dict[str, str], field: str, message: str) -> str:
     return named[-1] if named else ""
 
 
+def validate_where(tree: Tree, origin: dict[str, str]) -> None:
+    """The cross-field checks (:func:`hil.params.validate`); an error names where the value it
+    refused was set (``origin``: parameter -> FILE:LINE or ``--set ...``)."""
+    try:
+        validate(tree)
+    except UserError as exc:
+        at = _where_set(origin, exc.field, exc.message)
+        if at.startswith("--set "):
+            raise UserError(f"{at}: {exc.message}", field=exc.field) from None
+        raise UserError(exc.message, at, exc.field) from None
+
+
 def load_scenario(ref: str, overrides: tuple[str, ...] = (), duration_s: Optional[float] = None,
                   seed: Optional[int] = None) -> Scenario:
     """Load a scenario and apply ``--set`` overrides; raises UserError on any bad input."""
@@ -366,13 +409,7 @@ def load_scenario(ref: str, overrides: tuple[str, ...] = (), duration_s: Optiona
         except UserError as exc:
             raise UserError(f"--set {assignment}: {exc}") from None
         origin[name] = f"--set {assignment}"
-    try:
-        validate(tree)
-    except UserError as exc:  # say where the offending value was set
-        at = _where_set(origin, exc.field, exc.message)
-        if at.startswith("--set "):
-            raise UserError(f"{at}: {exc.message}", field=exc.field) from None
-        raise UserError(exc.message, at, exc.field) from None
+    validate_where(tree, origin)
 
     profile = None
     phases: tuple[Phase, ...] = ()

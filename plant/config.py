@@ -7,7 +7,8 @@ of them by dotted name (``plant.vehicle.mass_kg=90``) and type-check it against 
 
 from __future__ import annotations
 
-from typing import NamedTuple
+import math
+from typing import Any, Iterator, NamedTuple
 
 
 class VehicleConfig(NamedTuple):
@@ -336,6 +337,24 @@ def total_mass_kg(vehicle: VehicleConfig) -> float:
     return vehicle.mass_kg + vehicle.rider_mass_kg
 
 
+#: Plant numbers that may be negative (Pacejka's curvature factor E); every other is a mass,
+#: length, resistance, capacity, limit, gain, rate or coefficient, and >= 0.
+SIGNED = frozenset({"tyre.pacejka_e"})
+
+
+def _numbers(record: Any, prefix: str = "") -> Iterator[tuple[str, float]]:
+    """(dotted name below plant., value) of every number in the record, tuples' items too."""
+    for field in record._fields:
+        value = getattr(record, field)
+        name = f"{prefix}{field}"
+        if hasattr(value, "_fields"):
+            yield from _numbers(value, name + ".")
+        elif isinstance(value, tuple):
+            yield from ((name, v) for v in value if isinstance(v, (int, float)))
+        elif isinstance(value, (int, float)) and not isinstance(value, bool):
+            yield name, value
+
+
 def validate(config: PlantConfig) -> None:
     """Cross-field checks; raises ValueError naming the parameter."""
     if config.step_s <= 0.0:
@@ -387,6 +406,7 @@ def validate(config: PlantConfig) -> None:
         "battery.capacity_ah": config.battery.capacity_ah,
         "battery.r0_ohm": config.battery.r0_ohm,
         "bank.cell_capacitance_f": config.bank.cell_capacitance_f,
+        "bank.cell_rated_voltage_v": config.bank.cell_rated_voltage_v,
         "bank.cell_esr_ohm": config.bank.cell_esr_ohm,
         "bank.dcdc_efficiency": config.bank.dcdc_efficiency,
         "sensors.adc_data_rate_sps": config.sensors.adc_data_rate_sps,
@@ -419,3 +439,9 @@ def validate(config: PlantConfig) -> None:
                          f"got {config.bank.initial_voltage_v}")
     if config.bank.dcdc_efficiency > 1.0:
         raise ValueError(f"plant.bank.dcdc_efficiency must be <= 1, got {config.bank.dcdc_efficiency}")
+    # Last, so that the checks above name their own limits (> 0, within 0..1) first.
+    for name, value in _numbers(config):
+        if not math.isfinite(value):
+            raise ValueError(f"plant.{name} must be a finite number, got {value}")
+        if value < 0 and name not in SIGNED:
+            raise ValueError(f"plant.{name} must be >= 0 (a physical magnitude), got {value}")

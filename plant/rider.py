@@ -84,9 +84,14 @@ class PhaseRider:
     def duration_s(self) -> float:
         return self.ends_s[-1] if self.ends_s else 0.0
 
+    #: A phase ends at the first step at or after its end time; this much below counts as at
+    #: it (float sums: 0.8 + 2.1 s of phases end at 2.9000000000000004 s, and the step at
+    #: 1450 x 2 ms, 2.9 s, would still be in the second phase).
+    END_TOLERANCE_S = 1e-9
+
     def command(self, t_s: float, speed_mps: float, step_s: float) -> RiderCommand:
         for end, p in zip(self.ends_s, self.phases):
-            if t_s < end:
+            if t_s < end - self.END_TOLERANCE_S:
                 return RiderCommand(p.throttle, p.brake, p.grade_pct)
         last = self.phases[-1].grade_pct if self.phases else 0.0
         return RiderCommand(0.0, 0.0, last)

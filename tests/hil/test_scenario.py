@@ -1,5 +1,7 @@
 """Scenarios, vehicles, profiles and the parameter tree: loading, overrides and their errors."""
 
+from pathlib import Path
+
 import pytest
 
 from hil.errors import UserError
@@ -126,6 +128,19 @@ def test_relative_profile_and_vehicle_paths_are_read_beside_the_scenario(tmp_pat
     s = load_scenario(str(tmp_path / "s.toml"))
     assert s.profile.speed_mps == (0.0, 2.0)
     assert s.tree.plant.vehicle.rider_mass_kg == 100.0
+
+
+def test_a_relative_path_missing_beside_the_scenario_is_not_taken_from_the_working_folder(
+        tmp_path, monkeypatch):
+    """The same scenario must mean the same ride wherever it is run from (and when a replay
+    loads it again by its path)."""
+    (tmp_path / "only_here.csv").write_text("t_s,speed_mps\n0,0\n5,2\n")
+    (tmp_path / "sub").mkdir()
+    (tmp_path / "sub" / "s.toml").write_text('name = "x"\nprofile = "only_here.csv"\n')
+    monkeypatch.chdir(tmp_path)
+    with pytest.raises(UserError) as err:
+        load_scenario("sub/s.toml")
+    assert str(Path("sub") / "only_here.csv") in str(err.value)
 
 
 @pytest.mark.parametrize("name,duration_s,length_km,top_kmh", [  # the regulations' figures
@@ -259,3 +274,97 @@ def test_the_readme_scenario_example_loads_as_documented(tmp_path):
     s = load_scenario(str(path))
     assert s.profile is None and len(s.phases) == 1 and s.phases[0].throttle == 1.0
     assert s.duration_s == 50.0
+
+
+def test_set_takes_quoted_dotted_names_bare_dotted_keys_and_subtables(tmp_path):
+    """TOML's own ways of writing a dotted name all work in [set], as in a vehicle file; an
+    error names the line of the value, whichever way it was written."""
+    forms = {
+        "quoted": '[set]\n"firmware.kers_level" = "strong"\n"plant.battery.initial_soc_pct" = 50.0\n',
+        "bare": '[set]\nfirmware.kers_level = "strong"\nplant.battery.initial_soc_pct = 50.0\n',
+        "tables": '[set.firmware]\nkers_level = "strong"\n[set.plant.battery]\n'
+                  'initial_soc_pct = 50.0\n',
+    }
+    for form, body in forms.items():
+        path = tmp_path / f"{form}.toml"
+        path.write_text('name = "x"\nprofile = "m365-urban"\n' + body)
+        tree = load_scenario(str(path)).tree
+        assert (tree.firmware.kers_level, tree.plant.battery.initial_soc_pct) == ("strong", 50.0)
+        bad = tmp_path / f"{form}-bad.toml"
+        text = 'name = "x"\nprofile = "m365-urban"\n' + body.replace("50.0", "500.0")
+        bad.write_text(text)
+        line = next(n for n, t in enumerate(text.splitlines(), 1) if "500.0" in t)
+        with pytest.raises(UserError, match=rf"{form}-bad.toml:{line}: plant.battery."
+                                            "initial_soc_pct must be within 0..100"):
+            load_scenario(str(bad))
+
+
+@pytest.mark.parametrize("body, line, fragment", [
+    # A commented-out [[phase]] (as the README's examples have) is not a phase.
+    ('# Each [[phase]] holds the levers:\n# [[phase]]\n[[phase]]\nduration_s = 2\n'
+     '[[phase]]\nduration_s = 2\nthrottle = 1.5\n', 8, "[[phase]] 2: field throttle"),
+    ('phase = [{duration_s = 2, throttle = 1.5}]\n', 2, "[[phase]] 1: field throttle"),
+    ('phase = [1, 2]\n', 2, "[[phase]] 1: must be a table"),
+])
+def test_phase_errors_name_the_line_of_the_phase(tmp_path, body, line, fragment):
+    path = tmp_path / "p.toml"
+    path.write_text('name = "p"\n' + body)
+    with pytest.raises(UserError) as err:
+        load_scenario(str(path))
+    assert str(err.value).startswith(f"{path}:{line}: ") and fragment in str(err.value)
+
+
+@pytest.mark.parametrize("name", [
+    "plant.vehicle.rolling_resistance", "plant.vehicle.drag_area_m2",
+    "plant.vehicle.air_density_kgpm3", "plant.vehicle.gravity_mps2",
+    "plant.inverter.phase_current_limit_a", "plant.bank.dcdc_current_limit_a",
+    "plant.sensors.acs712_sensitivity_vpa", "plant.friction_brake.tau_s"])
+def test_a_negative_physical_magnitude_is_refused_naming_it(name):
+    with pytest.raises(UserError, match=rf"--set {name}=-1: {name} must be >= 0"):
+        load_scenario("m365-urban", (f"{name}=-1",))
+
+
+def test_every_plant_number_of_every_preset_is_checked_and_only_pacejka_e_may_be_negative():
+    from plant.config import SIGNED, _numbers
+
+    for vehicle in builtin_names("vehicles"):
+        _, tree = load_vehicle(vehicle)
+        names = {n for n, _ in _numbers(tree.plant)}
+        assert SIGNED <= names and len(names) > 100
+    assert load_scenario("m365-urban", ("plant.tyre.pacejka_e=-0.5",)).tree.plant.tyre.pacejka_e \
+        == -0.5
+
+
+def test_a_study_plant_is_not_held_to_the_control_period_but_the_scooter_plant_is():
+    with pytest.raises(UserError, match="plant.step_s 0.0015 s does not divide "
+                                        "firmware.control_period_s 0.002 s"):
+        load_scenario("m365-urban", ("plant.step_s=0.0015",))
+    assert load_scenario("m365-urban", ("plant.step_s=0.0005",)).tree.plant.step_s == 0.0005
+    assert load_scenario("ev-throttle-brake").tree.plant.step_s == 0.005  # its laws per step
+
+
+def test_params_refuses_a_vehicle_no_ride_would_accept(tmp_path, capsys):
+    from hil.cli import main
+
+    bad = tmp_path / "v.toml"
+    bad.write_text('name = "v"\n[plant.battery]\ncapacity_ah = -6.0\n')
+    assert main(["params", str(bad)]) == 2
+    captured = capsys.readouterr()
+    assert captured.out == ""
+    assert captured.err.strip() == (f"regen-hil: error: {bad}:3: plant.battery.capacity_ah "
+                                    "must be > 0, got -6.0")
+
+
+@pytest.mark.parametrize("where, body, header", [
+    ("vehicle", "[plant.batery]\n", "plant.batery"),
+    ("scenario", 'profile = "m365-urban"\n[set.plant.batery]\n', "set.plant.batery"),
+])
+def test_an_empty_misspelled_section_is_an_error_not_silently_nothing(tmp_path, where, body,
+                                                                      header):
+    path = tmp_path / "x.toml"
+    path.write_text('name = "x"\n' + body)
+    load = load_vehicle if where == "vehicle" else load_scenario
+    with pytest.raises(UserError, match=rf"x.toml:\d: unknown section \[{header}\]"):
+        load(str(path))
+    path.write_text('name = "x"\n' + body.replace("batery", "battery"))
+    load(str(path))  # an empty section of a real name sets nothing, and that is fine

@@ -62,3 +62,21 @@ def test_phase_rider_plays_its_phases_in_order_then_idles():
     assert rider.command(2.5, 0.0, H) == (0.0, 0.8, 3.0)
     assert rider.command(3.5, 0.0, H)[:2] == (0.0, 0.0)
     assert rider.duration_s == 3.0
+
+
+def test_a_phase_boundary_on_a_control_period_switches_at_that_period():
+    """Durations of whole periods end exactly on their step, whatever the float sums: 0.8 + 2.1 s
+    (2.9000000000000004) switched one 2 ms period late, and so did 14 % of random scenarios."""
+    import random
+
+    period_s = 0.002
+    rng = random.Random(5)
+    for _ in range(300):
+        durations = [rng.randint(1, 30) / 10 for _ in range(rng.randint(2, 6))]
+        rider = PhaseRider([(d, float(i % 2), 0.0, float(i)) for i, d in enumerate(durations)])
+        boundary_step = 0
+        for i, d in enumerate(durations[:-1]):
+            boundary_step += round(d / period_s)
+            before = rider.command((boundary_step - 1) * period_s, 0.0, period_s)
+            at = rider.command(boundary_step * period_s, 0.0, period_s)
+            assert (before.grade_pct, at.grade_pct) == (float(i), float(i + 1)), durations
