@@ -89,11 +89,12 @@ def build_parser() -> argparse.ArgumentParser:
     run = sub.add_parser(
         "run", formatter_class=argparse.RawDescriptionHelpFormatter, epilog=EPILOG_BUS,
         help="HIL ride: plant and firmware as two processes talking CAN",
-        description="Run a scenario as a hardware-in-the-loop test: the plant (scooter, battery, "
-                    "ionistor bank, sensors, rider) and the firmware core run as two OS processes "
-                    "that exchange only CAN frames (dbc/scooter.dbc) through python-can. Writes "
-                    "bus.log (candump -L, every frame; or bus.asc / bus.blf), signals.csv, summary.json and run.png "
-                    "into the output folder and prints a summary.")
+        description=(
+            "Run a scenario as a hardware-in-the-loop test: the plant (scooter, battery, ionistor\n"
+            "bank, sensors, rider) and the firmware core run as two OS processes that exchange\n"
+            "only CAN frames (dbc/scooter.dbc) through python-can. Writes bus.log (candump -L,\n"
+            "every frame; or bus.asc / bus.blf), signals.csv, summary.json and run.png into the\n"
+            "output folder and prints a summary."))
     _scenario_options(run)
     _bus_options(run, node=False)
     _output_options(run)

@@ -355,7 +355,9 @@ def format_table(summary: dict[str, Any], out_dir: Path) -> str:
             f"{'-':>{len(k)}}" if r[k] is None else f"{r[k]:>{len(k)}.4g}" for k in shown))
     if summary.get("error"):
         lines.append(f"error: {summary['error']}")
-    lines.append(f"{summary['finished']} of {summary['cases']} cases {summary['status']} in "
+    status = summary["status"]
+    lines.append(f"{summary['finished']} of {summary['cases']} cases finished"
+                 f"{'' if status == 'completed' else ' (sweep ' + status + ')'} in "
                  f"{summary['wall_s']:.1f} s on {summary['jobs']} worker(s); wrote {out_dir}/ "
                  "(sweep.csv, summary.json" + (", sweep.png)" if summary["rows"] else ")"))
     return "\n".join(lines)

@@ -266,8 +266,9 @@ DOCS: dict[str, tuple[str, str]] = {
     "rider.kp_per_mps": ("1/(m/s)", "speed-following rider: proportional gain"),
     "rider.ki_per_m": ("1/m", "speed-following rider: integral gain (per m/s per s)"),
     "rider.dead_zone": ("1", "rider output dead zone between throttle and brake"),
-    "layout": ("str", "which plant `run`/`sil` ride: 'scooter' (plant.scooter, one driven wheel, "
-                      "optional gear); 'single_wheel', 'two_axle': study models only (reproduce)"),
+    "layout": ("str", "which plant rides: 'scooter' (plant.scooter, one driven wheel, optional "
+                      "gear; run, sil, sweep, node); 'single_wheel', 'two_axle': the studies' cars "
+                      "(sil [[phase]] rides and reproduce; no CAN nodes)"),
     "battery.model": ("str", "'ecm' (OCV table, R0, RC pair) or 'constant_voltage' (V_oc behind R_int)"),
     "battery.constant_ocv_v": ("V", "constant_voltage model: open-circuit voltage"),
     "battery.internal_resistance_ohm": ("ohm", "constant_voltage model: internal resistance"),

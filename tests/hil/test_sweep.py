@@ -215,7 +215,7 @@ def test_the_table_of_a_sweep_stopped_before_any_case_finished():
     summary = {"vary": {"firmware.kers_level": ["weak"]}, "rows": [], "finished": 0, "cases": 1,
                "status": "interrupted", "wall_s": 0.5, "jobs": 1, "error": None}
     text = sweep.format_table(summary, Path("out"))
-    assert "0 of 1 cases interrupted" in text and "sweep.png" not in text
+    assert "0 of 1 cases finished (sweep interrupted)" in text and "sweep.png" not in text
 
 
 @pytest.mark.parametrize("jobs,signum", [("1", signal.SIGINT), ("2", signal.SIGTERM)])
