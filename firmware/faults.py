@@ -2,9 +2,9 @@
 
 A fault *bit* is set in ``Outputs.fault_bits`` while the fault is active; its *code* (bit index
 plus one, 0 = none) is what ``Outputs.last_fault_code`` reports for the most recently raised
-fault.  The masks say what each fault does to the outputs.  A non-link fault
-stays active for a hold-off time after its cause goes away (link faults excepted: their
-short blips resume at once, see ``comm_fault_resume_steps``), and the faults in
+fault.  The masks say what each fault does to the outputs.  A non-link fault stays active
+for a hold-off time after its own cause goes away, each bit on its own timer (link faults
+excepted: their short blips resume at once, see ``comm_fault_resume_steps``), and the faults in
 ``LATCHED_MASK`` stay until :meth:`FaultManager.clear` (a command) or :meth:`FaultManager.reset`
 (power cycle).  Over-temperature derating (:func:`temperature_derate`) reduces the current
 limits before the over-temperature fault itself is reached.
@@ -105,7 +105,12 @@ def measurement_faults(
 
 
 class FaultManager:
-    """Holds the active fault bits, the latched and held-off ones, and the last fault code."""
+    """Holds the active fault bits, the latched and held-off ones, and the last fault code.
+
+    Each non-link fault bit has its own hold-off timer (``hold_s[i]`` for bit ``1 << i``, a
+    fixed array of ``FAULT_COUNT`` on the target): a bit is held ``holdoff_s`` after *its own*
+    last detection, whatever the other faults do.
+    """
 
     __slots__ = ("active_bits", "last_code", "latched_bits", "held_bits", "hold_s")
 
@@ -114,39 +119,44 @@ class FaultManager:
         self.last_code = CODE_NONE
         self.latched_bits = 0
         self.held_bits = 0
-        self.hold_s = 0.0
+        self.hold_s = [0.0] * FAULT_COUNT
 
     def reset(self) -> None:
         """Forget all faults (power-up)."""
         self.active_bits = 0
         self.last_code = CODE_NONE
-        self.latched_bits = 0
-        self.held_bits = 0
-        self.hold_s = 0.0
+        self.clear()
 
     def clear(self) -> None:
         """The clear-faults command: release latched and held faults (causes still present
         come back at the next update)."""
         self.latched_bits = 0
         self.held_bits = 0
-        self.hold_s = 0.0
+        for i in range(FAULT_COUNT):
+            self.hold_s[i] = 0.0
 
     def update(self, detected_bits: int, holdoff_s: float = 0.0, period_s: float = 0.0) -> int:
         """Take this step's detected faults; return the active bits.
 
         Active = detected | latched | held: a non-link fault stays active ``holdoff_s`` after
-        its last detection.  The last code names the highest newly raised bit, so a new fault
+        its own last detection (one timer per bit, so a persistent fault does not keep another,
+        long gone, alive).  The last code names the highest newly raised bit, so a new fault
         is reported even while older ones stay active.
         """
         non_comm = detected_bits & ~COMM_MASK
-        if non_comm:
-            self.held_bits |= non_comm
-            self.hold_s = holdoff_s
-        elif self.hold_s > 0.5 * period_s:
-            self.hold_s -= period_s
-        else:
-            self.hold_s = 0.0
-            self.held_bits = 0
+        held = 0
+        for i in range(FAULT_COUNT):
+            bit = 1 << i
+            if non_comm & bit:
+                self.hold_s[i] = holdoff_s
+                held |= bit
+            elif self.held_bits & bit:
+                if self.hold_s[i] > 0.5 * period_s:
+                    self.hold_s[i] -= period_s
+                    held |= bit
+                else:
+                    self.hold_s[i] = 0.0
+        self.held_bits = held
         self.latched_bits |= detected_bits & LATCHED_MASK
         active = detected_bits | self.latched_bits | self.held_bits
         raised = active & ~self.active_bits

@@ -61,6 +61,60 @@ def test_non_link_fault_is_held_for_the_holdoff_time(steps_after: int, active: b
     assert bool(fm.active_bits & faults.BATTERY_OVERVOLTAGE) is active
 
 
+@pytest.mark.parametrize("gone, persistent", [
+    (faults.BATTERY_OVERVOLTAGE, faults.BANK_UNDERVOLTAGE),
+    (faults.THROTTLE_FAULT, faults.BATTERY_UNDERVOLTAGE),
+    (faults.BANK_OVERVOLTAGE, faults.OVER_TEMPERATURE),
+])
+@pytest.mark.parametrize("steps_after, active", [(1, True), (249, True), (251, False)])
+def test_each_fault_is_held_on_its_own_timer(gone: int, persistent: int, steps_after: int,
+                                             active: bool) -> None:
+    """Another fault that stays detected does not extend the hold-off of one whose cause went."""
+    fm = FaultManager()
+    fm.update(gone, 0.5, DT)
+    for _ in range(steps_after):
+        fm.update(persistent, 0.5, DT)
+    assert bool(fm.active_bits & gone) is active
+    assert fm.active_bits & persistent
+
+
+def test_one_overvoltage_step_does_not_block_regen_behind_a_persistent_bank_fault() -> None:
+    fm = FaultManager()
+    fm.update(faults.BATTERY_OVERVOLTAGE, 0.5, DT)  # one step over the limit (a regen spike)
+    for _ in range(50_000):  # 100 s of an empty bank
+        fm.update(faults.BANK_UNDERVOLTAGE, 0.5, DT)
+    assert fm.active_bits == faults.BANK_UNDERVOLTAGE
+    assert fm.regen_allowed() and not fm.bank_switch_allowed()
+
+
+@pytest.mark.parametrize("steps, first_active, second_active", [
+    (250, True, True), (251, False, True), (350, False, True), (351, False, False)])
+def test_a_later_fault_does_not_extend_an_earlier_ones_hold(
+        steps: int, first_active: bool, second_active: bool) -> None:
+    fm = FaultManager()
+    fm.update(faults.BATTERY_OVERVOLTAGE, 0.5, DT)  # step 0
+    for k in range(1, steps + 1):
+        fm.update(faults.THROTTLE_FAULT if k == 100 else 0, 0.5, DT)
+    assert bool(fm.active_bits & faults.BATTERY_OVERVOLTAGE) is first_active
+    assert bool(fm.active_bits & faults.THROTTLE_FAULT) is second_active
+
+
+def test_controller_regen_resumes_after_an_overvoltage_blip_while_the_bank_stays_empty(
+        make_bench: Callable[..., "Bench"]) -> None:
+    bench = make_bench(split_mode="dcdc")
+    bench.bank_v = 15.0  # below bank_undervoltage_v: BANK_UNDERVOLTAGE all along
+    bench.start()
+    bench.speed_mps = 5.0
+    bench.battery_v = 43.5  # 6 ms over battery_overvoltage_v
+    bench.run(3)
+    bench.battery_v = 38.0
+    bench.brake(1.0)
+    out = bench.run_s(1.0)  # twice fault_holdoff_s
+    assert out.fault_bits & faults.BANK_UNDERVOLTAGE
+    assert not out.fault_bits & faults.BATTERY_OVERVOLTAGE
+    assert out.motor_current_cmd_a < 0.0  # the lever regenerates again
+
+
 def test_link_faults_are_not_held() -> None:
     fm = FaultManager()
     fm.update(faults.CAN_TIMEOUT, 0.5, DT)
