@@ -106,7 +106,11 @@ class CounterMonitor:
         if self.last_counter < 0:
             self.last_counter = counter
             return STATUS_INITIAL
-        delta = (counter - self.last_counter) % COUNTER_MODULO
+        # Forward distance from the last counter, 0..14.  Adding COUNTER_MODULO first keeps the
+        # dividend positive (both counters are 0..14, so it is 1..29): Python's % floors, but C's
+        # truncates toward zero, and a literal port of (counter - last) % 15 would give a negative
+        # delta for a backwards counter (3 -> 2: -1) and accept it as OK instead of a jump of 14.
+        delta = (counter - self.last_counter + COUNTER_MODULO) % COUNTER_MODULO
         if delta == 0:
             return STATUS_REPEATED
         # Resynchronise on a jump so that one lost burst costs one rejected frame, not all later.

@@ -103,6 +103,27 @@ def test_counter_monitor_with_a_larger_accepted_delta() -> None:
     assert monitor_verdicts([3, 5, 8], max_delta=2) == [INITIAL, OK, WRONG]
 
 
+@pytest.mark.parametrize(
+    ("last", "counter", "max_delta", "verdict"),
+    [
+        # Backwards by k is a forward jump of 15 - k: never OK for max_delta 1 or 2.  (C's %
+        # truncates: a literal port of (counter - last) % 15 gets -1, -6, 14 for the first
+        # three and would accept two of them.)
+        (3, 2, 1, WRONG), (3, 2, 2, WRONG),
+        (10, 4, 1, WRONG), (10, 4, 2, WRONG),
+        (0, 14, 1, WRONG), (0, 14, 2, WRONG),
+        (1, 0, 2, WRONG), (0, 13, 2, WRONG),
+        # Forward across the wrap: 14 -> 0 is one step, 14 -> 1 and 13 -> 0 are two.
+        (14, 0, 1, OK), (14, 0, 2, OK),
+        (14, 1, 1, WRONG), (14, 1, 2, OK),
+        (13, 0, 1, WRONG), (13, 0, 2, OK),
+    ],
+)
+def test_counter_distance_is_forward_modulo_15(last: int, counter: int, max_delta: int,
+                                               verdict: int) -> None:
+    assert monitor_verdicts([last, counter], max_delta) == [INITIAL, verdict]
+
+
 def test_only_ok_and_initial_are_accepted() -> None:
     assert [e2e.status_accepted(s) for s in (OK, INITIAL, REPEATED, WRONG, INVALID)] == [
         True, True, False, False, False]
