@@ -152,8 +152,13 @@ class Controller:
         if target_fresh and t is not None:
             self._target_enable = t.enable
             self._target_speed_mps = t.target_speed_mps
-        if self._target_monitor.timed_out and self._target_enable:
+        target_lost = self._target_monitor.timed_out and self._target_enable
+        if target_lost:
+            # The commanding source is gone: a fault, once, and then the rider's levers again,
+            # after the safe-start re-arm (the last frame's enable must not hold for ever: it
+            # was a CAN timeout every step, zero torque that CLEAR FAULTS could not lift).
             detected |= faults.CAN_TIMEOUT
+            self._target_enable = False
 
         # 2. Sensor conversion (integer mV / mA, then V / A for the laws).
         if adc_fresh and a is not None:
@@ -247,8 +252,18 @@ class Controller:
             self._cruise.button_was_pressed = self._cruise_button
             if self._fault_steps <= c.comm_fault_resume_steps:
                 self._fault_steps += 1
-            if fm.active_bits & ~faults.COMM_MASK:
+            if fm.active_bits & ~faults.COMM_MASK or target_lost:
                 self._fault_steps = c.comm_fault_resume_steps + 1  # not a comm blip: re-arm
+        elif fm.active_bits & faults.THROTTLE_FAULT:
+            # A bad throttle must not drive, and once it reads again the rider must show zero
+            # throttle before anything drives (the interlock below); the lever still brakes.
+            self._state = states.INIT
+            self._cruise.reset()
+            self._target.reset()
+            self._safe_start.reset()
+            self._cruise.button_was_pressed = self._cruise_button
+            self._was_armed = False
+            self._fault_steps = 0
         elif (self._state == states.FAULT and self._was_armed
               and self._fault_steps <= c.comm_fault_resume_steps):
             # A communication blip of a few periods (torque was zero throughout) resumes at once:
@@ -273,9 +288,12 @@ class Controller:
                 throttle_current_a = self._throttle_current_a(speed_mps)
             tracking = (self._target_enable and self._target_monitor.data_valid()
                         and fm.drive_allowed() and not braking)
+            # Cruise starts from the current last commanded (after the limiter's taper), so
+            # engaging it never steps the current.
             cruising = speed_loop.cruise_update(
-                self._cruise, c.cruise_enabled and fm.drive_allowed() and not tracking, self._throttle_target, braking,
-                self._cruise_button, speed_mps, throttle_current_a, c.cruise_engage_delay_s,
+                self._cruise, c.cruise_enabled and fm.drive_allowed() and not tracking,
+                self._throttle_target, braking, self._cruise_button, speed_mps,
+                self._last_command_a, c.cruise_engage_delay_s,
                 c.cruise_throttle_tolerance, c.cruise_min_speed_mps, c.speed_limit_mps, dt_s)
             target_demand_a = speed_loop.target_current_a(
                 self._target, tracking, self._target_speed_mps, speed_mps, self._last_command_a,
@@ -308,6 +326,12 @@ class Controller:
             demand_a = speed_loop.speed_limit_current_a(
                 demand_a, speed_mps, c.speed_limit_mps, taper_mps,
                 c.speed_limit_regen_gain_a_per_mps, c.speed_limit_regen_max_a)
+
+        elif self._state == states.INIT and braking:
+            # Not armed for drive (safe start pending, or a throttle fault), but braking needs no
+            # throttle interlock: the lever regenerates as in any other state.
+            demand_a = -regen.lever_regen_a(self._brake, c.min_regen_current_a,
+                                            c.max_regen_current_a)
 
         # 6. Limits.
         bemf_v = self._bemf_v_per_mps * speed_mps

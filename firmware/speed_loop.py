@@ -92,28 +92,31 @@ class CruiseState:
         # button_was_pressed is kept: a button held through a reset must not re-trigger.
 
 
-def _engage(state: CruiseState, speed_mps: float, throttle: float, present_demand_a: float,
+def _engage(state: CruiseState, speed_mps: float, throttle: float, present_command_a: float,
             speed_limit_mps: float) -> None:
     state.engaged = True
     state.target_speed_mps = min(speed_mps, speed_limit_mps)
     state.min_throttle_since_engage = throttle
-    # Bumpless: start the integrator at the current the rider was already asking for.
-    state.pi.integral_a = present_demand_a
-    state.pi.output_a = present_demand_a
+    # Bumpless: start the integrator at the current the motor was already commanded.
+    state.pi.integral_a = present_command_a
+    state.pi.output_a = present_command_a
 
 
 def cruise_update(state: CruiseState, enabled: bool, throttle: float, braking: bool,
-                  button_pressed: bool, speed_mps: float, throttle_current_a: float,
+                  button_pressed: bool, speed_mps: float, present_command_a: float,
                   engage_delay_s: float, tolerance: float, min_speed_mps: float,
                   speed_limit_mps: float, period_s: float) -> bool:
     """Advance cruise engagement by one step; return True while cruise is engaged.
 
     Engages when the throttle (fraction, > 0) has stayed within ``tolerance`` of one value for
     ``engage_delay_s`` above ``min_speed_mps``, or on a cruise-button press while moving above
-    ``min_speed_mps``.  Releases on the brake, on a second button press, or when the throttle
-    rises by more than ``tolerance`` above the lowest it has been since engaging (so letting go
-    of the throttle keeps cruising, and opening it again hands control back to the rider).
-    Faults release it through :meth:`CruiseState.reset`.
+    ``min_speed_mps``; the PI starts from ``present_command_a`` (the last motor command).
+    Releases on the brake, on a second button press, when the throttle rises by more than
+    ``tolerance`` above the lowest it has been since engaging (so letting go of the throttle
+    keeps cruising, and opening it again hands control back to the rider), or when the speed
+    falls below ``min_speed_mps`` (a stalled wheel, a steep hill, or a speed reading lost to
+    zero: cruise must not push full current into a wheel that does not turn). Faults release
+    it through :meth:`CruiseState.reset`.
     """
     button_edge = button_pressed and not state.button_was_pressed
     state.button_was_pressed = button_pressed
@@ -122,13 +125,14 @@ def cruise_update(state: CruiseState, enabled: bool, throttle: float, braking: b
         return False
     if state.engaged:
         state.min_throttle_since_engage = min(state.min_throttle_since_engage, throttle)
-        if button_edge or throttle > state.min_throttle_since_engage + tolerance:
+        if (button_edge or throttle > state.min_throttle_since_engage + tolerance
+                or speed_mps < min_speed_mps):
             state.reset()
             return False
         return True
     moving = speed_mps > min_speed_mps
     if button_edge and moving:
-        _engage(state, speed_mps, throttle, throttle_current_a, speed_limit_mps)
+        _engage(state, speed_mps, throttle, present_command_a, speed_limit_mps)
         return True
     if throttle > 0.0 and moving and abs(throttle - state.steady_ref_throttle) <= tolerance:
         state.steady_s += period_s
@@ -136,7 +140,7 @@ def cruise_update(state: CruiseState, enabled: bool, throttle: float, braking: b
         state.steady_s = 0.0
         state.steady_ref_throttle = throttle
     if state.steady_s >= engage_delay_s - 0.5 * period_s:  # half a period absorbs float sums
-        _engage(state, speed_mps, throttle, throttle_current_a, speed_limit_mps)
+        _engage(state, speed_mps, throttle, present_command_a, speed_limit_mps)
         return True
     return False
 

@@ -51,11 +51,16 @@ def test_target_above_the_limit_is_held_below_it(plant_loop: Callable[..., "Plan
 
 def test_losing_the_target_frame_while_enabled_is_a_can_timeout(
         plant_loop: Callable[..., "PlantLoop"]) -> None:
-    from firmware import faults
+    from firmware import faults, states
     loop = plant_loop()
     loop.run_s(0.6)
     loop.target = (4.0, True)
     loop.run_s(2.0)
     loop.target = None  # the sender goes quiet
-    out = loop.run_s(0.2)
-    assert out.fault_bits & faults.CAN_TIMEOUT and out.motor_current_cmd_a == 0.0
+    seen = 0
+    for _ in range(100):  # 0.2 s: one CAN timeout, then the rider's levers after a re-arm
+        out = loop.step()
+        if seen & faults.CAN_TIMEOUT:
+            assert out.motor_current_cmd_a <= 0.0  # the speed loop no longer drives
+        seen |= out.fault_bits
+    assert seen & faults.CAN_TIMEOUT and out.state == states.INIT

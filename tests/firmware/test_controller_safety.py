@@ -191,6 +191,110 @@ def test_throttle_sensor_fault_stops_drive_but_lever_still_brakes(bench: "Bench"
     assert bench.run(10).motor_current_cmd_a < -4.0
 
 
+def test_a_throttle_fault_at_power_up_still_lets_the_lever_brake(bench: "Bench") -> None:
+    """The interlock cannot clear with a bad throttle, so the scooter stays unarmed (INIT), but
+    braking needs no interlock: it used to command nothing at all in INIT."""
+    bench.throttle_counts = 4000  # shorted at power-up
+    bench.speed_mps = 5.0
+    bench.brake(1.0)
+    out = bench.run_s(2.0)
+    assert out.state == states.INIT and out.fault_bits & faults.THROTTLE_FAULT
+    assert out.motor_current_cmd_a < -4.0
+    bench.brake(0.0)
+    assert bench.run_s(0.5).motor_current_cmd_a <= 0.0  # and never drives
+
+
+def test_a_throttle_fault_while_riding_needs_the_throttle_closed_before_it_drives_again(
+        bench: "Bench") -> None:
+    """A throttle wire that drops out for 100 ms while held open comes back reading 60 %: the
+    rider must show zero throttle first (as after any other fault), the lever brakes meanwhile."""
+    bench.start()
+    bench.speed_mps = 4.0
+    bench.throttle(0.6)
+    assert bench.run_s(1.0).motor_current_cmd_a > 5.0
+    bench.throttle_counts = 4000
+    assert bench.run_s(0.1).state == states.INIT
+    bench.throttle(0.6)  # the reading is back, the throttle still open
+    for _ in range(round(2.0 / bench.config.control_period_s)):
+        out = bench.step()
+        assert out.motor_current_cmd_a <= 0.0 and out.state == states.INIT
+    bench.brake(1.0)
+    assert bench.run_s(0.2).motor_current_cmd_a < -4.0
+    bench.brake(0.0)
+    bench.throttle(0.0)
+    bench.run_s(1.0)
+    bench.throttle(0.6)
+    assert bench.run_s(1.0).motor_current_cmd_a > 5.0  # re-armed: drives again
+
+
+def test_cruise_drops_out_when_the_wheel_stops(bench: "Bench") -> None:
+    """Engaged at 3 m/s with the throttle released, then the wheel reads standstill (blocked,
+    stalled, or its sensor reads zero): cruise drove 25 A into it for as long as it lasted."""
+    bench.start()
+    bench.speed_mps = 3.0
+    bench.run(50)
+    bench.cruise_button = True
+    bench.run(5)
+    bench.cruise_button = False
+    assert bench.run(5).state == states.CRUISE
+    bench.speed_mps = 0.0
+    out = bench.run_s(0.5)
+    assert out.state != states.CRUISE and out.motor_current_cmd_a <= 0.0
+    assert max(bench.step().motor_current_cmd_a for _ in range(500)) <= 0.0
+
+
+def test_cruise_engages_from_the_current_commanded_near_the_speed_limit(bench: "Bench") -> None:
+    """At 6.8 m/s the limiter's taper cuts full throttle to ~13 A; cruise seeded its PI with the
+    untapered 25 A and stepped to it in one period (the rate limit allows 0.5 A per period)."""
+    bench.start()
+    bench.speed_mps = 6.8
+    bench.throttle(1.0)
+    bench.run_s(1.0)
+    step_a = bench.config.speed_loop_rate_a_per_s * bench.config.control_period_s
+    prev = bench.step()
+    engaged = False
+    for _ in range(round(6.0 / bench.config.control_period_s)):
+        out = bench.step()
+        assert abs(out.motor_current_cmd_a - prev.motor_current_cmd_a) <= step_a + 1e-9
+        engaged |= out.state == states.CRUISE
+        prev = out
+    assert engaged
+
+
+def test_losing_the_speed_target_hands_back_to_the_rider_after_a_re_arm(bench: "Bench") -> None:
+    """SPEED_TARGET with enable set, then its sender goes quiet: one CAN timeout, then the
+    rider's levers after the safe-start re-arm. The last frame's enable used to hold, a CAN
+    timeout every step and zero torque (no lever regen) that CLEAR FAULTS could not lift."""
+    from firmware.io import TargetFrame
+
+    bench.start()
+    bench.speed_mps = 4.0
+    step = bench.controller.step
+    counter = [0]
+    sending = [True]
+
+    def with_target(inputs):  # type: ignore[no-untyped-def]
+        if sending[0] and bench.k % 10 == 0:
+            counter[0] = (counter[0] + 1) % 15
+            inputs = inputs._replace(target=TargetFrame(counter[0], True, 4.0, True))
+        return step(inputs)
+
+    bench.controller.step = with_target  # type: ignore[method-assign]
+    assert bench.run_s(1.0).state == states.CRUISE  # tracking the target
+    sending[0] = False
+    seen = 0
+    for _ in range(round(1.0 / bench.config.control_period_s)):
+        seen |= bench.step().fault_bits
+    assert seen & faults.CAN_TIMEOUT
+    bench.brake(1.0)
+    out = bench.run_s(1.0)
+    assert out.fault_bits == 0 and out.motor_current_cmd_a < -4.0
+    bench.brake(0.0)
+    bench.run_s(1.0)
+    bench.throttle(0.5)
+    assert bench.run_s(1.0).motor_current_cmd_a > 5.0
+
+
 def test_brake_sensor_fault_zeroes_torque(bench: "Bench") -> None:
     bench.start()
     bench.speed_mps = 5.0

@@ -84,8 +84,10 @@ def test_any_sequence_stays_in_bounds_commands_nothing_faulted_and_replays_ident
         assert 0.0 <= out.soc_est_pct <= 100.0 and 0.0 <= out.bank_soe_pct <= 100.0
     # faulted (and not yet initialised) steps command no current
     for out in outputs:
-        if out.state == states.FAULT or out.state == states.INIT:
+        if out.state == states.FAULT:
             assert out.motor_current_cmd_a == 0.0
+        if out.state == states.INIT:  # unarmed: never drives (the lever may still regenerate)
+            assert out.motor_current_cmd_a <= 0.0
     # the same inputs give identical outputs (a fresh controller)
     assert run(config, sequence) == outputs
 
