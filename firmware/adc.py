@@ -54,8 +54,40 @@ def hall_period_to_speed_mmps(period_us: int, circumference_um: int, edges_per_w
     """
     if period_us <= 0 or period_us >= standstill_period_us:
         return 0
-    # mm/s = (um per edge) / (us per edge) * 1000
-    return div_round(circumference_um * 1000, edges_per_wheel_rev * period_us)
+    # mm/s = (um per edge) / (us per edge) * 1000 = circumference_um * 1000 / divisor, rounded to
+    # nearest, halves up, exactly as div_round(circumference_um * 1000, divisor).  That product
+    # (doubled inside div_round) leaves int32 for a hub-motor wheel of about 0.171 m and more,
+    # so this is long division instead: divide first, then bring the factor 1000 in one decimal
+    # digit at a time.  Every intermediate is >= 0 (C's / and % agree with Python's) and at most
+    # max(circumference_um, 10 x divisor, the result): hall_speed_intermediate_bound, which
+    # config.validate keeps inside int32.
+    divisor = edges_per_wheel_rev * period_us
+    quotient = circumference_um // divisor
+    remainder = circumference_um % divisor
+    for _ in range(3):  # x 10 ** 3
+        remainder *= 10
+        quotient = quotient * 10 + remainder // divisor
+        remainder %= divisor
+    if remainder >= divisor - remainder:  # remainder >= divisor / 2, without doubling it
+        quotient += 1
+    return quotient
+
+
+def hall_speed_intermediate_bound(circumference_um: int, edges_per_wheel_rev: int,
+                                  standstill_period_us: int) -> int:
+    """Largest value :func:`hall_period_to_speed_mmps` can form for these constants, over
+    every period it converts (1 .. ``standstill_period_us`` - 1 us); computed at configuration
+    time, so that :func:`firmware.config.validate` can keep it inside a 32-bit int.
+
+    The conversion forms the circumference, ten times its divisor (edges x period) at most, and
+    quotients no larger than its result, which is largest at the shortest period, 1 us.
+    """
+    longest_period_us = standstill_period_us - 1
+    if longest_period_us < 1:
+        return circumference_um  # every period reads standstill: nothing is computed
+    return max(circumference_um, 10 * edges_per_wheel_rev * longest_period_us,
+               hall_period_to_speed_mmps(1, circumference_um, edges_per_wheel_rev,
+                                         standstill_period_us))
 
 
 class LeverReading(NamedTuple):

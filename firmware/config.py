@@ -9,6 +9,10 @@ options are strings checked by :func:`validate`.
 
 from typing import NamedTuple
 
+from firmware import adc
+
+INT32_MAX = 2**31 - 1  # the target's int: integer intermediates must stay at or below this
+
 KERS_LEVELS = ("weak", "medium", "strong")
 SPLIT_MODES = ("passive", "switched", "dcdc", "lowpass", "soe_target")
 REGEN_LAWS = ("kers", "constant_fraction", "target_decel")
@@ -336,6 +340,20 @@ def validate(config: FirmwareConfig) -> None:
     _require(c.speed_filter_tau_s >= 0.0, "speed_filter_tau_s", "must be >= 0")
     _require(c.motor_bemf_v_per_mps > 0.0, "motor_bemf_v_per_mps", "must be > 0")
     _require(c.gear_ratio > 0.0, "gear_ratio", "must be > 0")
+    # The Hall period -> speed conversion runs in 32-bit integers on the target: bound what it
+    # forms (adc.hall_speed_intermediate_bound), ten times edges x period and the speed at 1 us.
+    edges = c.motor_pole_pairs * c.hall_edges_per_erev
+    _require(10 * edges * (c.hall_standstill_period_us - 1) <= INT32_MAX,
+             "hall_standstill_period_us",
+             f"motor_pole_pairs x hall_edges_per_erev x (hall_standstill_period_us - 1) must be "
+             f"<= {INT32_MAX // 10} (32-bit Hall speed arithmetic)")
+    shaft_travel_um = 2.0 * 3.141592653589793 * c.wheel_radius_m * 1_000_000.0 / c.gear_ratio
+    _require(shaft_travel_um < INT32_MAX and adc.hall_speed_intermediate_bound(
+        adc.hall_circumference_um(c.wheel_radius_m, c.gear_ratio), edges,
+        c.hall_standstill_period_us) <= INT32_MAX, "wheel_radius_m",
+        f"wheel travel per Hall edge, 2 pi wheel_radius_m / gear_ratio / (motor_pole_pairs x "
+        f"hall_edges_per_erev), must be under {INT32_MAX / 1e9:.3f} m (32-bit Hall speed "
+        f"arithmetic)")
     _require(c.drive_law in DRIVE_LAWS, "drive_law",
              f"{c.drive_law!r} is not one of {'|'.join(DRIVE_LAWS)}")
     _require(c.ads1015_full_scale_mv > 0, "ads1015_full_scale_mv", "must be > 0")

@@ -1,0 +1,192 @@
+"""The Hall period -> speed conversion stays inside the target's 32-bit int.
+
+A C port of :func:`firmware.adc.hall_period_to_speed_mmps` computes in ``int32_t``: every value
+it forms must be below 2**31 for any configuration :func:`firmware.config.validate` accepts, and
+the conversion must still be the exact rounded quotient circumference x 1000 / (edges x period).
+"""
+
+from fractions import Fraction
+from typing import Any, Union
+
+import pytest
+
+from firmware import adc
+from firmware.config import FirmwareConfig, validate
+
+INT32_LIMIT = 2**31
+STANDSTILL = 65535
+
+
+class Traced:
+    """An integer that records every value computed from it (what a C port would form)."""
+
+    def __init__(self, value: int, seen: list[int]) -> None:
+        self.value = value
+        self.seen = seen
+        seen.append(value)
+
+    def _new(self, value: int) -> "Traced":
+        return Traced(value, self.seen)
+
+    @staticmethod
+    def _int(other: Union["Traced", int]) -> int:
+        return other.value if isinstance(other, Traced) else other
+
+    def __add__(self, other: Union["Traced", int]) -> "Traced":
+        return self._new(self.value + self._int(other))
+
+    __radd__ = __add__
+
+    def __sub__(self, other: Union["Traced", int]) -> "Traced":
+        return self._new(self.value - self._int(other))
+
+    def __rsub__(self, other: int) -> "Traced":
+        return self._new(other - self.value)
+
+    def __mul__(self, other: Union["Traced", int]) -> "Traced":
+        return self._new(self.value * self._int(other))
+
+    __rmul__ = __mul__
+
+    def __floordiv__(self, other: Union["Traced", int]) -> "Traced":
+        return self._new(self.value // self._int(other))
+
+    def __rfloordiv__(self, other: int) -> "Traced":
+        return self._new(other // self.value)
+
+    def __mod__(self, other: Union["Traced", int]) -> "Traced":
+        return self._new(self.value % self._int(other))
+
+    def __rmod__(self, other: int) -> "Traced":
+        return self._new(other % self.value)
+
+    def __neg__(self) -> "Traced":
+        return self._new(-self.value)
+
+    def __lt__(self, other: Union["Traced", int]) -> bool:
+        return self.value < self._int(other)
+
+    def __le__(self, other: Union["Traced", int]) -> bool:
+        return self.value <= self._int(other)
+
+    def __gt__(self, other: Union["Traced", int]) -> bool:
+        return self.value > self._int(other)
+
+    def __ge__(self, other: Union["Traced", int]) -> bool:
+        return self.value >= self._int(other)
+
+
+def traced_speed(period_us: int, circumference_um: int, edges: int,
+                 standstill_us: int) -> tuple[int, int]:
+    """(speed in mm/s, largest magnitude of any value the conversion formed)."""
+    seen: list[int] = []
+    result: Any = adc.hall_period_to_speed_mmps(
+        Traced(period_us, seen), Traced(circumference_um, seen),  # type: ignore[arg-type]
+        Traced(edges, seen), Traced(standstill_us, seen))  # type: ignore[arg-type]
+    speed = result.value if isinstance(result, Traced) else result
+    return speed, max(abs(v) for v in seen)
+
+
+def exact_speed(period_us: int, circumference_um: int, edges: int) -> int:
+    """circumference x 1000 / (edges x period), rounded to nearest, halves up."""
+    quotient = Fraction(circumference_um * 1000, edges * period_us)
+    return int(quotient + Fraction(1, 2))  # int() floors a positive Fraction
+
+
+def sample_periods(standstill_us: int) -> list[int]:
+    """The shortest periods (largest speeds), a spread, and the longest ones (largest divisor)."""
+    last = standstill_us - 1
+    return sorted({*range(1, min(last, 300) + 1), *range(1, last + 1, 97),
+                   *range(max(1, last - 300), last + 1)})
+
+
+def hall_constants(config: FirmwareConfig) -> tuple[int, int, int]:
+    return (adc.hall_circumference_um(config.wheel_radius_m, config.gear_ratio),
+            config.motor_pole_pairs * config.hall_edges_per_erev,
+            config.hall_standstill_period_us)
+
+
+def largest_accepted_radius(**fixed: Any) -> float:
+    """The largest wheel_radius_m validate() accepts with ``fixed`` (bisection)."""
+    def accepted(radius: float) -> bool:
+        try:
+            validate(FirmwareConfig()._replace(wheel_radius_m=radius, **fixed))
+        except ValueError:
+            return False
+        return True
+
+    lo, hi = 0.1, 1.0e4
+    assert accepted(lo) and not accepted(hi)
+    for _ in range(100):
+        mid = (lo + hi) / 2.0
+        lo, hi = (mid, hi) if accepted(mid) else (lo, mid)
+    return lo
+
+
+# Configurations validate() accepts, from the shipped ones to the edges of its bound.
+ACCEPTED: list[tuple[str, dict[str, Any]]] = [
+    ("m365 hub motor (default)", {}),
+    ("gokart geared motor", dict(wheel_radius_m=0.15, gear_ratio=6.1935, motor_pole_pairs=4)),
+    ("e-bike 28 inch hub motor", dict(wheel_radius_m=0.35)),
+    ("0.2 m hub motor", dict(wheel_radius_m=0.2)),
+    ("overdriven Hall shaft", dict(gear_ratio=0.5)),
+    ("most Hall edges the bound allows", dict(motor_pole_pairs=546)),  # 3276 x 65534 x 10
+    ("longest standstill period the bound allows",
+     dict(hall_standstill_period_us=2_147_483_647 // 900 + 1)),
+]
+
+
+@pytest.mark.parametrize("overrides", [o for _, o in ACCEPTED], ids=[n for n, _ in ACCEPTED])
+def test_every_value_the_conversion_forms_fits_int32(overrides: dict[str, Any]) -> None:
+    config = FirmwareConfig()._replace(**overrides)
+    validate(config)
+    circumference_um, edges, standstill_us = hall_constants(config)
+    bound = adc.hall_speed_intermediate_bound(circumference_um, edges, standstill_us)
+    assert bound < INT32_LIMIT
+    for period_us in sample_periods(standstill_us):
+        speed, largest = traced_speed(period_us, circumference_um, edges, standstill_us)
+        assert largest <= bound, period_us
+        assert speed == exact_speed(period_us, circumference_um, edges), period_us
+
+
+@pytest.mark.parametrize("fixed", [{}, dict(motor_pole_pairs=1, hall_edges_per_erev=1),
+                                   dict(motor_pole_pairs=546)],
+                         ids=["90 edges", "1 edge", "3276 edges"])
+def test_the_largest_wheel_the_bound_allows_fits_int32(fixed: dict[str, Any]) -> None:
+    config = FirmwareConfig()._replace(wheel_radius_m=largest_accepted_radius(**fixed), **fixed)
+    circumference_um, edges, standstill_us = hall_constants(config)
+    assert adc.hall_speed_intermediate_bound(circumference_um, edges, standstill_us) < INT32_LIMIT
+    for period_us in (1, 2, 3, 1000, standstill_us - 1):  # 1 us: the largest speed
+        speed, largest = traced_speed(period_us, circumference_um, edges, standstill_us)
+        assert largest < INT32_LIMIT, period_us
+        assert speed == exact_speed(period_us, circumference_um, edges), period_us
+
+
+@pytest.mark.parametrize(
+    ("overrides", "field"),
+    [
+        (dict(motor_pole_pairs=547), "hall_standstill_period_us"),  # 3282 x 65534 x 10 > 2**31
+        (dict(hall_standstill_period_us=2_147_483_647 // 900 + 2), "hall_standstill_period_us"),
+        (dict(wheel_radius_m=31.0), "wheel_radius_m"),  # 2.16e9 mm/s at 1 us
+        (dict(gear_ratio=0.003), "wheel_radius_m"),
+        (dict(wheel_radius_m=0.35, motor_pole_pairs=1, hall_edges_per_erev=1), "wheel_radius_m"),
+        (dict(wheel_radius_m=400.0, motor_pole_pairs=546), "wheel_radius_m"),  # 2.5e9 um
+        (dict(wheel_radius_m=float("inf")), "wheel_radius_m"),
+    ],
+)
+def test_validate_refuses_hall_constants_beyond_int32(overrides: dict[str, Any],
+                                                      field: str) -> None:
+    with pytest.raises(ValueError, match=f"FirmwareConfig.{field}: .*32-bit"):
+        validate(FirmwareConfig()._replace(**overrides))
+
+
+@pytest.mark.parametrize(("radius_m", "gear", "pole_pairs"),
+                         [(0.109, 1.0, 15), (0.15, 6.1935, 4)], ids=["m365", "gokart"])
+def test_shipped_wheels_convert_bit_identically_at_every_period(radius_m: float, gear: float,
+                                                                pole_pairs: int) -> None:
+    """Same result as the plain div_round(circumference_um * 1000, edges x period)."""
+    circumference_um = adc.hall_circumference_um(radius_m, gear)
+    edges = pole_pairs * 6
+    for period_us in range(1, STANDSTILL):
+        assert adc.hall_period_to_speed_mmps(period_us, circumference_um, edges) == \
+            adc.div_round(circumference_um * 1000, edges * period_us), period_us
