@@ -334,3 +334,18 @@ def test_bank_overvoltage_opens_the_switch(bench: "Bench") -> None:
 def test_no_frames_at_all_is_a_timeout(bench: "Bench") -> None:
     out = bench.run(3, drop=["adc", "wheel", "rider"])
     assert out.fault_bits & faults.CAN_TIMEOUT and out.motor_current_cmd_a == 0.0
+
+
+def test_an_empty_pack_must_not_be_drained_but_may_be_charged(bench: "Bench") -> None:
+    """Below battery_undervoltage_v the throttle drives nothing; the lever still regenerates
+    (charging is what an empty pack needs)."""
+    bench.start()
+    bench.speed_mps = 4.0
+    bench.throttle(0.8)
+    assert bench.run_s(0.5).motor_current_cmd_a > 5.0
+    bench.battery_v = bench.config.battery_undervoltage_v - 1.0
+    out = bench.run_s(0.2)
+    assert out.fault_bits & faults.BATTERY_UNDERVOLTAGE and out.motor_current_cmd_a <= 0.0
+    bench.throttle(0.0)
+    bench.brake(1.0)
+    assert bench.run_s(0.2).motor_current_cmd_a < -4.0
