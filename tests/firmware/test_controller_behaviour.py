@@ -87,11 +87,15 @@ def test_coast_regen_ramps_in_no_faster_than_the_attack_rate(instant_bench: "Ben
 def test_releasing_the_lever_hands_over_to_coast_regen_without_a_step(bench: "Bench") -> None:
     rolling(bench)
     bench.brake(1.0)
-    before = bench.run(20).motor_current_cmd_a
+    previous = bench.run(20).motor_current_cmd_a
     bench.brake(0.0)
-    after = bench.run(RIDER).motor_current_cmd_a
     release_bound = bench.config.coast_regen_release_a_per_s * bench.config.control_period_s
-    assert after - before <= RIDER * release_bound + 1e-9
+    # Every step of the hand-over, not one sample: the release reaches the controller through
+    # the lever's filter a few periods later, and that is where a step would show.
+    for _ in range(round(0.5 / bench.config.control_period_s)):
+        now = bench.step().motor_current_cmd_a
+        assert now - previous <= release_bound + 1e-9
+        previous = now
     assert bench.run_s(1.0).motor_current_cmd_a == pytest.approx(-4.0)
 
 
