@@ -205,11 +205,13 @@ class Controller:
                 detected |= faults.THROTTLE_FAULT
             if self._brake_fault:
                 detected |= faults.BRAKE_SENSOR_FAULT
+        battery_current_a = self._bus_current_a - self._bank_current_a
         if self._adc_monitor.has_data:
             detected |= faults.measurement_faults(
                 self._battery_voltage_v, self._bank_voltage_v, self._bus_current_a,
                 self._bank_current_a, c.battery_overvoltage_v, c.battery_undervoltage_v,
-                c.bank_overvoltage_v, c.overcurrent_a)
+                c.bank_overvoltage_v, c.overcurrent_a,
+                battery_sag_v=battery_current_a * c.battery_internal_resistance_ohm)
         if self._adc_monitor.has_data:
             if self._sensor_range_fault or (
                     c.sensor_stuck_steps > 0 and self._stuck_steps >= c.sensor_stuck_steps):
@@ -225,7 +227,6 @@ class Controller:
         fm = self._faults
         fm.update(detected, c.fault_holdoff_s, dt_s)
 
-        battery_current_a = self._bus_current_a - self._bank_current_a
         battery_allow_a = c.battery_charge_current_limit_a * regen.voltage_foldback(
             self._battery_voltage_v, c.battery_regen_cut_start_v, c.battery_regen_cut_end_v)
         bank_allow_a = 0.0
@@ -312,6 +313,10 @@ class Controller:
                     c.max_drive_current_a, c.cruise_max_regen_a, c.speed_loop_rate_a_per_s)
             elif throttle_current_a > 0.0:
                 demand_a = throttle_current_a
+            elif self._throttle_target > 0.0 and not fm.drive_allowed():
+                # Drive blocked (an empty pack) with the throttle held open: freewheel; coast
+                # regen would brake a rider who is asking to go.
+                demand_a = 0.0
             else:
                 target_a = 0.0
                 if self._coast_enabled:

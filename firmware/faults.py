@@ -90,12 +90,19 @@ def measurement_faults(
     battery_undervoltage_v: float,
     bank_overvoltage_v: float,
     overcurrent_a: float,
+    battery_sag_v: float = 0.0,
 ) -> int:
-    """Fault bits raised by the measured voltages (V) and currents (A) of one step."""
+    """Fault bits raised by the measured voltages (V) and currents (A) of one step.
+
+    ``battery_sag_v`` is what the pack's internal resistance drops at its present discharge
+    current (I R, >= 0): under-voltage is judged on the terminal voltage plus it, the pack's
+    open-circuit voltage, so a pack sagging under full throttle does not trip, stop, recover
+    and trip again (it limit-cycled 0 <-> full current every hold-off), while an empty one
+    still trips. Over-voltage stays on the terminal voltage, which is what the cells see."""
     bits = 0
     if battery_voltage_v > battery_overvoltage_v:
         bits |= BATTERY_OVERVOLTAGE
-    if battery_voltage_v < battery_undervoltage_v:
+    if battery_voltage_v + max(0.0, battery_sag_v) < battery_undervoltage_v:
         bits |= BATTERY_UNDERVOLTAGE
     if bank_voltage_v > bank_overvoltage_v:
         bits |= BANK_OVERVOLTAGE

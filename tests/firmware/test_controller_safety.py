@@ -5,6 +5,7 @@ from typing import TYPE_CHECKING, Callable
 import pytest
 
 from firmware import faults, states
+from firmware.io import Outputs
 
 if TYPE_CHECKING:  # the bench fixture comes from conftest.py
     from conftest import Bench
@@ -349,3 +350,38 @@ def test_an_empty_pack_must_not_be_drained_but_may_be_charged(bench: "Bench") ->
     bench.throttle(0.0)
     bench.brake(1.0)
     assert bench.run_s(0.2).motor_current_cmd_a < -4.0
+
+
+def _ride_a_sagging_pack(bench: "Bench", ocv_v: float, seconds: float) -> list["Outputs"]:
+    """Full throttle at 5 m/s on a pack of ``ocv_v`` behind 0.15 ohm (the firmware's own
+    battery_internal_resistance_ohm): the bus current each command draws sags the voltage."""
+    r_ohm = bench.config.battery_internal_resistance_ohm
+    bench.start()
+    bench.speed_mps = 5.0
+    bench.throttle(1.0)
+    command_a, log = 0.0, []
+    for _ in range(round(seconds / bench.config.control_period_s)):
+        bench.bus_a = command_a * bench.config.motor_bemf_v_per_mps * bench.speed_mps / ocv_v
+        bench.battery_v = ocv_v - r_ohm * bench.bus_a
+        out = bench.step()
+        command_a = out.motor_current_cmd_a
+        log.append(out)
+    return log
+
+
+def test_a_pack_sagging_under_load_is_not_an_empty_pack(bench: "Bench") -> None:
+    """30.6 V open-circuit sags below the 28 V cut-off at full throttle: judged on the sagging
+    terminal voltage it tripped, stopped, recovered and tripped again every hold-off (25 A for
+    2 ms, then nothing). Judged on the voltage plus the sag, it drives on."""
+    log = _ride_a_sagging_pack(bench, 30.6, 4.0)
+    assert not any(o.fault_bits & faults.BATTERY_UNDERVOLTAGE for o in log)
+    assert all(o.motor_current_cmd_a > 20.0 for o in log[-1000:])
+
+
+def test_an_empty_pack_trips_and_freewheels_with_the_throttle_open(
+        make_bench: Callable[..., "Bench"]) -> None:
+    """Below the cut-off even unloaded: drive stops and stays stopped, and holding the throttle
+    open gives no coast regen either (it braked a rider asking to go)."""
+    log = _ride_a_sagging_pack(make_bench(), 27.0, 2.0)
+    assert all(o.fault_bits & faults.BATTERY_UNDERVOLTAGE for o in log[-500:])
+    assert all(o.motor_current_cmd_a == 0.0 for o in log[-500:])
