@@ -31,6 +31,8 @@ class FirmwareConfig(NamedTuple):
     rider_timeout_margin_steps: int = 2
     e2e_max_counter_delta: int = 2
     comm_fault_resume_steps: int = 10
+    e2e_error_weight: int = 9
+    e2e_escalate_score: int = 250
     # --- wheel and Hall sensors ---
     wheel_radius_m: float = 0.109
     motor_pole_pairs: int = 15
@@ -173,6 +175,10 @@ DOCS: dict[str, tuple[str, str]] = {
                                         "2 accepts one lost frame, AUTOSAR OK-SOME-LOST)"),
     "comm_fault_resume_steps": ("steps", "a CAN timeout/E2E outage at most this long resumes "
                                          "without re-arming the throttle; longer ones need zero throttle"),
+    "e2e_error_weight": ("-", "E2E error score added per step with a rejected frame (a clean step "
+                              "takes 1 off): sustained errors above 1 in (weight + 1) frames escalate"),
+    "e2e_escalate_score": ("-", "E2E error score at which rejected frames are no blip: the next "
+                                "E2E/timeout fault needs the throttle re-armed (0 = never)"),
     "wheel_radius_m": ("m", "effective rolling radius of the front wheel"),
     "motor_pole_pairs": ("-", "hub motor pole pairs (electrical revs per mechanical rev)"),
     "hall_edges_per_erev": ("-", "Hall edges per electrical revolution"),
@@ -333,6 +339,8 @@ def validate(config: FirmwareConfig) -> None:
     _require(c.rider_timeout_margin_steps >= 0, "rider_timeout_margin_steps", "must be >= 0")
     _require(1 <= c.e2e_max_counter_delta <= 14, "e2e_max_counter_delta", "must be 1..14")
     _require(c.comm_fault_resume_steps >= 0, "comm_fault_resume_steps", "must be >= 0")
+    _require(c.e2e_error_weight >= 1, "e2e_error_weight", "must be >= 1")
+    _require(c.e2e_escalate_score >= 0, "e2e_escalate_score", "must be >= 0")
     _require(c.wheel_radius_m > 0.0, "wheel_radius_m", "must be > 0")
     _require(c.motor_pole_pairs >= 1, "motor_pole_pairs", "must be >= 1")
     _require(c.hall_edges_per_erev >= 1, "hall_edges_per_erev", "must be >= 1")

@@ -94,6 +94,10 @@ class Controller:
         self._state = states.INIT
         self._was_armed = False  # the throttle interlock has been cleared since power-up
         self._fault_steps = 0  # length of the current zero-torque fault, saturating
+        # Leaky bucket of rejected frames: + e2e_error_weight per step with one, - 1 per clean
+        # step; at e2e_escalate_score the errors are no blip (AUTOSAR's E2E state machine
+        # judges a window of frames the same way), saturating.
+        self._e2e_score = 0
         # Last fresh measurements (held until their message times out).
         self._battery_voltage_v = 0.0
         self._bank_voltage_v = 0.0
@@ -149,6 +153,13 @@ class Controller:
         # the speed is, and a corrupt one always is.
         if self._target_monitor.e2e_error:
             detected |= faults.E2E_ERROR
+        if detected & faults.E2E_ERROR:
+            self._e2e_score = min(c.e2e_escalate_score, self._e2e_score + c.e2e_error_weight)
+        elif self._e2e_score > 0:
+            self._e2e_score -= 1
+        # Every other frame corrupt kept the scooter driving, its current chopping 0 <-> full
+        # every 2 ms: each error was a blip that resumed at once.
+        e2e_escalated = 0 < c.e2e_escalate_score <= self._e2e_score
         if target_fresh and t is not None:
             self._target_enable = t.enable
             self._target_speed_mps = t.target_speed_mps
@@ -253,7 +264,7 @@ class Controller:
             self._cruise.button_was_pressed = self._cruise_button
             if self._fault_steps <= c.comm_fault_resume_steps:
                 self._fault_steps += 1
-            if fm.active_bits & ~faults.COMM_MASK or target_lost:
+            if fm.active_bits & ~faults.COMM_MASK or target_lost or e2e_escalated:
                 self._fault_steps = c.comm_fault_resume_steps + 1  # not a comm blip: re-arm
         elif fm.active_bits & faults.THROTTLE_FAULT:
             # A bad throttle must not drive, and once it reads again the rider must show zero

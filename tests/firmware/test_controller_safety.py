@@ -385,3 +385,32 @@ def test_an_empty_pack_trips_and_freewheels_with_the_throttle_open(
     log = _ride_a_sagging_pack(make_bench(), 27.0, 2.0)
     assert all(o.fault_bits & faults.BATTERY_UNDERVOLTAGE for o in log[-500:])
     assert all(o.motor_current_cmd_a == 0.0 for o in log[-500:])
+
+
+def test_sustained_e2e_errors_escalate_and_stop_the_chopping(bench: "Bench") -> None:
+    """Every other SENSOR_ADC corrupt: each error was a blip that resumed at once, so the motor
+    current chopped 0 <-> 14 A every 2 ms for as long as it lasted. Now the errors pile up and
+    the next one needs the throttle re-armed: nothing drives while they go on."""
+    bench.start()
+    bench.speed_mps = 4.0
+    bench.throttle(0.6)
+    bench.run_s(1.0)
+    steps = round(2.0 / bench.config.control_period_s)
+    outs = [bench.step(corrupt=["adc"] if k % 2 else []) for k in range(steps)]
+    assert all(o.motor_current_cmd_a <= 0.0 for o in outs[100:])  # after 0.2 s: escalated
+    bench.throttle(0.0)
+    bench.run_s(1.0)  # clean frames, throttle closed: re-armed
+    bench.throttle(0.6)
+    assert bench.run_s(1.0).motor_current_cmd_a > 5.0
+
+
+def test_an_occasional_e2e_error_is_still_a_blip(bench: "Bench") -> None:
+    """One corrupt frame in 20 (5 %, below 1 in e2e_error_weight + 1): each resumes at once."""
+    bench.start()
+    bench.speed_mps = 4.0
+    bench.throttle(0.6)
+    bench.run_s(1.0)
+    outs = [bench.step(corrupt=["adc"] if k % 20 == 0 else [])
+            for k in range(round(3.0 / bench.config.control_period_s))]
+    assert sum(o.motor_current_cmd_a > 5.0 for o in outs) > 0.9 * len(outs)
+    assert outs[-1].state == states.DRIVE
