@@ -21,7 +21,9 @@ from the bus.  With the switch open and the DC/DC carrying ``bank_a``, the batte
 - ``soe_target`` (semi-active, DC/DC): the bank is steered toward a state-of-energy target that
   falls with speed, so there is room for the kinetic energy of the next stop and the bank is
   full again at standstill for the next start: V_target^2 = V_rated^2 - 2 eta E_kin / C,
-  at least (rated/2)^2.  Regen the battery may not take goes to the bank first.
+  at least (rated/2)^2.  Regen the battery may not take goes to the bank first; the bank may
+  take all the regen, but what it draws beyond that from the battery (refilling) is at most
+  ``soe_recharge_a``, and nothing while the battery drives above the assist threshold.
 
 The three DC/DC strategies need the plant's bank behind a converter
 (``--set plant.bank.coupling=dcdc``).
@@ -170,13 +172,15 @@ def soe_target_split(inputs: SplitInputs, state: Optional[SplitState] = None) ->
     bank_a = i.soe_gain_a_per_v * (i.bank_voltage_v - target_v)
     if bank_a > 0.0:
         bank_a = min(bank_a, max(0.0, i.bus_current_a) + i.battery_charge_allow_a)
-    elif i.bus_current_a >= 0.0:
-        # Refilling from the battery only while it is lightly loaded, and gently: the point is
-        # to cut the battery's peaks, not to add to them.
-        if i.bus_current_a > i.assist_threshold_a:
-            bank_a = 0.0
-        else:
-            bank_a = max(bank_a, -i.soe_recharge_a)
+    elif i.bus_current_a > i.assist_threshold_a:
+        bank_a = 0.0  # no refill while the battery is loaded
+    else:
+        # The bank may take what the motor regenerates; what it takes beyond that comes from
+        # the battery, and that refill is gentle (at most soe_recharge_a) whether the bus is
+        # regenerating, idle or lightly loaded: the point is to cut the battery's peaks, not to
+        # add to them.  Continuous across bus current 0.
+        regen_a = max(0.0, -i.bus_current_a)
+        bank_a = max(bank_a, -(regen_a + i.soe_recharge_a))
     assist_a = i.bus_current_a - i.assist_threshold_a
     if assist_a > 0.0:  # heavy drive: help the battery as the dcdc strategy does
         bank_a = max(bank_a, assist_a)

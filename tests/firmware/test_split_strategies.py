@@ -57,10 +57,28 @@ def test_soe_target_voltage_falls_with_speed(speed: float, expected_v: float) ->
     (0.0, 40.0, 0.0, -1.0),    # below target at standstill: refill gently from the battery
     (8.0, 40.0, 0.0, 3.0),     # heavy drive: assist, never recharge
     (-12.0, 40.0, 6.9, -7.0),  # regen beyond the battery allowance: bank takes it
+    (-3.0, 35.0, 0.5, -4.0),   # low bank, light regen: all the regen plus the gentle refill
+    (-12.0, 35.0, 0.5, -10.0),  # low bank, strong regen: the DC/DC limit
 ])
 def test_soe_target_table(bus_a: float, bank_v: float, speed: float, expected_a: float) -> None:
     got = split.soe_target_split(inputs(bus_a, bank_v, speed=speed)).bank_current_a
     assert got == pytest.approx(expected_a)
+
+
+def test_soe_target_refill_from_the_battery_stays_gentle_around_zero_bus_current() -> None:
+    # A low bank (35 V of 54) wants far more than the DC/DC's 10 A. Whatever the sign of the
+    # bus current, the bank takes at most the regen plus soe_recharge_a (1 A) from the battery,
+    # still takes all the regen, and its command does not jump as the bus current crosses zero.
+    recharge_a = 1.0
+
+    def bank_a(bus_a: float) -> float:
+        return split.soe_target_split(inputs(bus_a, bank_v=35.0, speed=0.5)).bank_current_a
+
+    for bus_a in [k * 0.01 for k in range(-50, 51)] + [-1e-4, 1e-4]:
+        regen_a = max(0.0, -bus_a)
+        assert regen_a - 1e-9 <= -bank_a(bus_a) <= regen_a + recharge_a + 1e-9, bus_a
+    assert abs(bank_a(-1e-4) - bank_a(0.0)) < 1e-3
+    assert abs(bank_a(1e-4) - bank_a(0.0)) < 1e-3
 
 
 def test_every_mode_has_a_strategy_and_dcdc_modes_an_allowance() -> None:
