@@ -17,10 +17,15 @@ the wheel slows faster than the applied brakes can slow the vehicle
 reference, which is slip.  The bound must be tight: on ice the vehicle slows at ~0.8 m/s^2,
 and a reference falling at the 7 m/s^2 a vehicle can do on a dry road collapses onto a locking
 wheel within ~0.2 s (measured slip 0, e-ABS lets go).  The release-reapply cycle corrects what
-drift remains, each time the wheel has spun back up to the vehicle speed.
+drift remains, each time the wheel has spun back up to the vehicle speed.  Upward the reference
+follows the wheel only as fast as a vehicle can accelerate: one glitched Hall period (a good
+frame reading hundreds of m/s) moves it by max_accel x dt (1.4 cm/s at 7 m/s^2 and 2 ms), not
+to that speed for the next minute.
 
 All are small state records with :meth:`reset` (or pure functions), nothing allocated per step.
 """
+
+from typing import Optional
 
 DEFAULT_EPS_MPS = 0.5  # below this vehicle speed slip is measured against eps, not v
 
@@ -132,24 +137,36 @@ def plausible_decel_mps2(regen_torque_nm: float, wheel_radius_m: float, mass_kg:
 
 
 class VehicleSpeedEstimator:
-    """Vehicle speed (m/s) from the single sensed wheel, with a bounded deceleration.
+    """Vehicle speed (m/s) from the single sensed wheel, with bounded deceleration and
+    acceleration.
 
     ``max_decel_mps2`` is the largest deceleration the vehicle itself can have (all brakes,
     best road); a wheel slowing faster than that is slipping, and the estimate falls at that
-    rate instead of following it.  Upward the estimate follows the wheel at once.
+    rate instead of following it.  ``max_accel_mps2`` (default: ``max_decel_mps2``, the same
+    road grip) bounds its rise the same way: a vehicle cannot speed up faster than its
+    traction allows, so a wheel reading that rises faster (a spinning wheel, or one glitched
+    Hall period reading hundreds of m/s) is followed only at that rate.  From standstill
+    (estimate 0: after power-up, or once the wheel has read 0 long enough) the reading is taken
+    as it is, so the estimate starts at the first reading of a launch, or at the speed of a
+    vehicle powered up while rolling; a glitched reading there is not caught by this bound.
 
-    :meth:`update` may be given a tighter bound for the present step (see
+    :meth:`update` may be given a tighter deceleration bound for the present step (see
     :func:`plausible_decel_mps2`: what the brakes applied now can actually do); :meth:`anchor`
     sets the estimate to the wheel once the wheel is known to roll with the vehicle (after a
     release of the slip control).
     """
 
-    __slots__ = ("max_decel_mps2", "speed_mps")
+    __slots__ = ("max_decel_mps2", "max_accel_mps2", "speed_mps")
 
-    def __init__(self, max_decel_mps2: float) -> None:
+    def __init__(self, max_decel_mps2: float, max_accel_mps2: Optional[float] = None) -> None:
         if not max_decel_mps2 > 0.0:
             raise ValueError("VehicleSpeedEstimator: max_decel_mps2 must be > 0")
+        if max_accel_mps2 is None:
+            max_accel_mps2 = max_decel_mps2
+        if not max_accel_mps2 > 0.0:
+            raise ValueError("VehicleSpeedEstimator: max_accel_mps2 must be > 0")
         self.max_decel_mps2 = max_decel_mps2
+        self.max_accel_mps2 = max_accel_mps2
         self.speed_mps = 0.0
 
     def reset(self) -> None:
@@ -158,16 +175,23 @@ class VehicleSpeedEstimator:
 
     def update(self, wheel_speed_mps: float, dt_s: float,
                decel_bound_mps2: float = -1.0) -> float:
-        """One period; return the estimate (>= the wheel speed, >= 0).
+        """One period; return the estimate (>= 0).
 
+        The estimate follows the wheel while it changes plausibly; it stays above a wheel
+        slowing faster than the deceleration bound, and below one rising faster than
+        ``max_accel_mps2`` (except from standstill, where it takes the reading).
         ``decel_bound_mps2`` (if > 0) is this step's largest plausible deceleration; it is
         capped by ``max_decel_mps2``.
         """
+        if self.speed_mps <= 0.0:
+            self.speed_mps = max(0.0, wheel_speed_mps)
+            return self.speed_mps
         decel = self.max_decel_mps2
         if 0.0 < decel_bound_mps2 < decel:
             decel = decel_bound_mps2
         floor_mps = self.speed_mps - decel * dt_s
-        self.speed_mps = max(0.0, wheel_speed_mps, floor_mps)
+        ceiling_mps = self.speed_mps + self.max_accel_mps2 * dt_s
+        self.speed_mps = max(0.0, floor_mps, min(wheel_speed_mps, ceiling_mps))
         return self.speed_mps
 
     def anchor(self, wheel_speed_mps: float) -> None:

@@ -1,6 +1,8 @@
 """Slip control (e-ABS): the PI, the release-and-reapply cycle, the reference-speed bound and the
 single-wheel vehicle-speed estimate."""
 
+from typing import Optional
+
 import pytest
 
 from firmware.slip_control import (ABS_OFF, ABS_REAPPLY, ABS_RELEASE, ReleaseReapply,
@@ -97,7 +99,8 @@ def test_bad_construction_is_rejected(kwargs: dict[str, float]) -> None:
 
 
 @pytest.mark.parametrize("wheels, expected", [
-    ([5.0, 5.1, 5.2], 5.2),          # follows upward
+    ([5.0, 5.01, 5.02], 5.02),       # follows a plausible rise (5 m/s^2)
+    ([5.0, 5.1, 5.2], 5.0 + 2 * 7.0 * 0.002),  # a faster rise only at max accel (= max decel)
     ([5.0, 4.999, 4.998], 4.998),    # plausible slowing is followed
     ([5.0, 0.0], 5.0 - 7.0 * 0.002),  # locked wheel: falls at max decel
     ([0.0, 0.0], 0.0),
@@ -113,7 +116,7 @@ def test_vehicle_speed_estimate_table(wheels: list[float], expected: float) -> N
     ([5.0, 0.0], 0.8, 5.0 - 0.8 * 0.002),   # a tighter bound this step
     ([5.0, 0.0], 20.0, 5.0 - 7.0 * 0.002),  # never looser than max_decel_mps2
     ([5.0, 0.0], -1.0, 5.0 - 7.0 * 0.002),  # no bound given: max_decel_mps2
-    ([5.0, 5.5], 0.8, 5.5),                 # still follows the wheel upward at once
+    ([5.0, 5.01], 0.8, 5.01),               # a plausible rise is still followed
 ])
 def test_vehicle_speed_estimate_with_a_step_bound_table(wheels: list[float], bound: float,
                                                         expected: float) -> None:
@@ -121,6 +124,49 @@ def test_vehicle_speed_estimate_with_a_step_bound_table(wheels: list[float], bou
     for w in wheels:
         out = est.update(w, 0.002, bound)
     assert out == pytest.approx(expected)
+
+
+def test_vehicle_speed_estimate_moves_at_most_accel_dt_on_one_glitched_reading() -> None:
+    # Riding at 3 m/s, one good frame with a 20 us Hall period reads ~380 m/s.
+    est = VehicleSpeedEstimator(max_decel_mps2=7.0)
+    for _ in range(100):
+        est.update(3.0, 0.002, 0.45)
+    assert est.update(380.0, 0.002, 0.45) <= 3.0 + 7.0 * 0.002 + 1e-9
+    for _ in range(50):  # 0.1 s later it is back with the wheel
+        out = est.update(3.0, 0.002, 0.45)
+    assert out == pytest.approx(3.0)
+
+
+def test_vehicle_speed_estimate_tracks_a_real_launch_from_standstill() -> None:
+    est = VehicleSpeedEstimator(max_decel_mps2=7.0)
+    for k in range(1500):  # 3 m/s^2 for 3 s
+        wheel = 3.0 * k * 0.002
+        assert est.update(wheel, 0.002) == pytest.approx(wheel, abs=1e-12)
+
+
+@pytest.mark.parametrize("accel, expected", [
+    (None, 2.0 + 7.0 * 0.002),   # default: the deceleration bound, both ways
+    (20.0, 2.0 + 20.0 * 0.002),  # its own bound
+])
+def test_vehicle_speed_estimate_rise_bound_table(accel: Optional[float], expected: float) -> None:
+    est = VehicleSpeedEstimator(max_decel_mps2=7.0, max_accel_mps2=accel)
+    est.update(2.0, 0.002)
+    assert est.update(50.0, 0.002) == pytest.approx(expected)
+
+
+def test_vehicle_speed_estimate_takes_the_reading_as_it_is_from_standstill() -> None:
+    est = VehicleSpeedEstimator(max_decel_mps2=7.0)
+    est.update(0.0, 0.002)
+    assert est.update(6.0, 0.002) == 6.0  # powered up rolling: no climb from 0
+    assert est.update(60.0, 0.002) == pytest.approx(6.0 + 7.0 * 0.002)  # rolling: bounded
+    est.reset()
+    assert est.update(6.0, 0.002) == 6.0
+
+
+@pytest.mark.parametrize("accel", [0.0, -1.0])
+def test_vehicle_speed_estimate_refuses_a_rise_bound_that_is_not_positive(accel: float) -> None:
+    with pytest.raises(ValueError):
+        VehicleSpeedEstimator(max_decel_mps2=7.0, max_accel_mps2=accel)
 
 
 @pytest.mark.parametrize("anchor, expected", [(3.0, 3.0), (-1.0, 0.0)])
