@@ -627,6 +627,8 @@ def cmd_sweep(args: argparse.Namespace) -> int:
         raise UserError(f"--jobs {args.jobs}: must be 1 or more")
     base = load_scenario(args.scenario, tuple(args.overrides), args.duration, args.seed)
     out = choose_out_dir(args.out, f"sweep-{base.name}")
+    if base.profile_fit:  # as run and sil say it: every case rides the fitted profile
+        print(f"regen-hil: {base.profile_fit}", file=sys.stderr)
     bar, update = _case_progress(not args.no_progress, math.prod(len(v.values) for v in varies))
     try:
         summary = sweep(args.scenario, varies, out, tuple(args.overrides), args.duration,

@@ -284,6 +284,7 @@ def sweep(scenario: str, varies: Sequence[Vary], out_dir: Path, base: tuple[str,
         ordered = [rows[i] for i in sorted(rows)]
         summary = {"scenario": scenario, "status": status, "error": error,
                    "duration_s": duration_s, "seed": seed, "set": list(base),
+                   "profile_fit": (scenarios[0].profile_fit or None) if scenarios else None,
                    "vary": {v.name: list(v.values) for v in varies},
                    "cases": len(cases), "finished": len(rows), "jobs": jobs,
                    "wall_s": round(time.perf_counter() - wall, 3),

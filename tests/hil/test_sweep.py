@@ -272,3 +272,16 @@ def test_the_cases_ride_the_scenario_as_checked_not_as_the_file_is_later(tmp_pat
     rows = dict(sweep.run_cases(cases, checked, jobs=2))
     assert sorted(rows) == [0, 1] and rows[0]["distance_m"] > 0
     assert rows[0] == sweep.ride_scenario(checked[0])
+
+
+def test_a_sweep_says_when_its_profile_was_fitted_to_the_vehicle(tmp_path, capsys):
+    """UDDS on the scooter is clipped to its 25 km/h, as run and sil say; the sweep said
+    nothing of it."""
+    (tmp_path / "udds.toml").write_text('name = "udds-scooter"\nprofile = "udds"\n')
+    out = tmp_path / "out"
+    assert main(["sweep", "--scenario", str(tmp_path / "udds.toml"), "--duration", "1",
+                 "--vary", "firmware.kers_level=weak,strong", "--jobs", "1", "--out", str(out),
+                 "--no-progress"]) == 0
+    note = json.loads((out / "summary.json").read_text())["profile_fit"]
+    assert note and "clipped" in note
+    assert note in capsys.readouterr().err
