@@ -133,7 +133,10 @@ def read_ride(folder: Path) -> Ride:
 def _describe(ride: Ride) -> str:
     s = ride.summary
     sets = " ".join(f"--set {o}" for o in s.get("overrides") or [])
-    parts = [f"{s.get('scenario', '?')} on {s.get('vehicle', '?')}", str(s.get("mode", "?")),
+    # A scenario file (its path) is named with it: two files may share a name, not a [set].
+    name, ref = s.get("scenario", "?"), s.get("scenario_ref")
+    scenario = f"{name} ({ref})" if ref and ref != name else str(name)
+    parts = [f"{scenario} on {s.get('vehicle', '?')}", str(s.get("mode", "?")),
              f"seed {s.get('seed', '?')}", str(s.get("status", "?"))]
     return ", ".join(parts) + (f", {sets}" if sets else "")
 

@@ -193,3 +193,18 @@ def test_rides_that_count_recovered_energy_differently_are_told_apart(rides, tmp
     assert main(["compare", str(rides / "a"), str(rides / "b"), "--out",
                  str(tmp_path / "cmp2")]) == 0
     assert "counted differently" not in capsys.readouterr().out
+
+
+def test_rides_of_two_scenario_files_of_one_name_are_told_apart():
+    """The README's example scenario is named m365-urban too: a file is described with its path
+    (its [set] is in it), a built-in by its name alone."""
+    from hil.compare import _describe
+
+    def ride(**summary):
+        return Ride(Path("x"), {"vehicle": "m365-bench", "mode": "sil", "seed": 1,
+                                "status": "completed", **summary}, None, [], None)
+
+    builtin = _describe(ride(scenario="m365-urban", scenario_ref="m365-urban"))
+    mine = _describe(ride(scenario="m365-urban", scenario_ref="/home/me/strong.toml"))
+    assert builtin.startswith("m365-urban on m365-bench, sil")
+    assert mine.startswith("m365-urban (/home/me/strong.toml) on m365-bench") and mine != builtin
