@@ -246,7 +246,8 @@ DOCS: dict[str, tuple[str, str]] = {
     "abs_enabled": ("-", "e-ABS: limit regen when the front wheel slips"),
     "abs_target_slip": ("fraction", "e-ABS: slip against the reference speed that starts a "
                                     "release of regen"),
-    "vehicle_max_decel_mps2": ("m/s^2", "largest plausible vehicle deceleration (speed estimate)"),
+    "vehicle_max_decel_mps2": ("m/s^2", "largest plausible vehicle deceleration, and "
+                                        "acceleration (the reference speed estimate)"),
     "abs_rear_brake_decel_mps2": ("m/s^2", "e-ABS reference speed: deceleration the rear "
                                            "mechanical brake gives at full lever on a dry road "
                                            "(scaled by the lever travel)"),

@@ -26,6 +26,10 @@ from firmware.message_monitor import MessageMonitor
 from firmware.soc import SocFilter, soc_from_pack_pct
 
 
+#: A Hall reading faster than this many times the speed limit is no ride (a glitch).
+HALL_PLAUSIBLE_SPEED_FACTOR = 3.0
+
+
 class Controller:
     """The firmware core: owns all state that survives from one step to the next."""
 
@@ -104,6 +108,7 @@ class Controller:
         self._bus_current_a = 0.0
         self._bank_current_a = 0.0
         self._raw_speed_mps = 0.0
+        self._implausible_wheel_steps = 0  # consecutive Hall readings too fast to be real
         self._speed_mps = 0.0
         self._throttle = 0.0  # after the ramp
         self._throttle_target = 0.0  # mapped and filtered, before the ramp
@@ -190,7 +195,14 @@ class Controller:
             speed_mmps = adc.hall_period_to_speed_mmps(
                 w.hall_period_us, self._circumference_um, self._edges_per_wheel_rev,
                 c.hall_standstill_period_us)
-            self._raw_speed_mps = speed_mmps / 1000.0
+            # A period too short for any real ride (a 20 us glitch read 380 m/s and took the
+            # filtered speed to 66 m/s, the limiter then braking) is held at the last reading;
+            # a run of them is a sensor fault.
+            if speed_mmps <= HALL_PLAUSIBLE_SPEED_FACTOR * c.speed_limit_mps * 1000.0:
+                self._raw_speed_mps = speed_mmps / 1000.0
+                self._implausible_wheel_steps = 0
+            elif self._implausible_wheel_steps < c.wheel_timeout_steps:
+                self._implausible_wheel_steps += 1
         self._speed_mps += (self._raw_speed_mps - self._speed_mps) * self._speed_alpha
         speed_mps = self._speed_mps
         # The reference may fall only as fast as the brakes applied in the last period can
@@ -229,6 +241,8 @@ class Controller:
                 detected |= faults.SENSOR_FAULT
             if self._bank_voltage_v < c.bank_undervoltage_v and c.split_mode != "passive":
                 detected |= faults.BANK_UNDERVOLTAGE
+        if self._implausible_wheel_steps >= c.wheel_timeout_steps:
+            detected |= faults.SENSOR_FAULT
         temperature_c = (inputs.temperature_c if inputs.temperature_c is not None
                          else c.ambient_temperature_c)
         derate = faults.temperature_derate(temperature_c, c.temperature_derate_start_c,

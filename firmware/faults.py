@@ -23,7 +23,7 @@ BANK_OVERVOLTAGE = 1 << 6
 OVERCURRENT = 1 << 7
 BANK_UNDERVOLTAGE = 1 << 8
 OVER_TEMPERATURE = 1 << 9
-SENSOR_FAULT = 1 << 10  # an ADC channel at its rail (open/shorted) or a current reading stuck
+SENSOR_FAULT = 1 << 10  # an ADC channel at its rail, a current reading stuck, or Hall glitches
 
 FAULT_COUNT = 11
 CODE_NONE = 0

@@ -414,3 +414,26 @@ def test_an_occasional_e2e_error_is_still_a_blip(bench: "Bench") -> None:
             for k in range(round(3.0 / bench.config.control_period_s))]
     assert sum(o.motor_current_cmd_a > 5.0 for o in outs) > 0.9 * len(outs)
     assert outs[-1].state == states.DRIVE
+
+
+def test_one_hall_glitch_leaves_the_ride_alone_and_a_run_of_them_is_a_sensor_fault(
+        bench: "Bench") -> None:
+    """A WHEEL_SPEED with a good CRC and a 20 us period (380 m/s) while riding at 3 m/s: it
+    took the filtered speed to 66 m/s and the limiter braked. Held at the last reading now; one
+    implausible reading after another is a SENSOR_FAULT."""
+    bench.start()
+    bench.speed_mps = 3.0
+    bench.throttle(0.4)
+    steady = bench.run_s(1.0)
+    real_period = bench.hall_period_us
+    bench.hall_period_us = lambda speed_mps: 20  # type: ignore[method-assign]
+    glitch = bench.step()
+    bench.hall_period_us = real_period  # type: ignore[method-assign]
+    after = [bench.step() for _ in range(100)]
+    for out in [glitch, *after]:
+        assert out.speed_est_mps == pytest.approx(steady.speed_est_mps, abs=0.05)
+        assert out.motor_current_cmd_a == pytest.approx(steady.motor_current_cmd_a, abs=0.5)
+        assert not out.fault_bits
+    bench.hall_period_us = lambda speed_mps: 20  # type: ignore[method-assign]
+    out = bench.run(10)
+    assert out.fault_bits & faults.SENSOR_FAULT and out.motor_current_cmd_a == 0.0
