@@ -11,6 +11,16 @@ if TYPE_CHECKING:  # the bench fixture comes from conftest.py
     from conftest import Bench
 
 
+def assert_rearms_and_drives(bench: "Bench") -> None:
+    """Levers released for a second (the safe-start interlock clears), then half throttle
+    drives again."""
+    bench.brake(0.0)
+    bench.throttle(0.0)
+    bench.run_s(1.0)
+    bench.throttle(0.5)
+    assert bench.run_s(1.0).motor_current_cmd_a > 5.0
+
+
 def test_throttle_open_at_power_up_keeps_init(bench: "Bench") -> None:
     bench.throttle(0.5)
     bench.speed_mps = 3.0
@@ -221,11 +231,7 @@ def test_a_throttle_fault_while_riding_needs_the_throttle_closed_before_it_drive
         assert out.motor_current_cmd_a <= 0.0 and out.state == states.INIT
     bench.brake(1.0)
     assert bench.run_s(0.2).motor_current_cmd_a < -4.0
-    bench.brake(0.0)
-    bench.throttle(0.0)
-    bench.run_s(1.0)
-    bench.throttle(0.6)
-    assert bench.run_s(1.0).motor_current_cmd_a > 5.0  # re-armed: drives again
+    assert_rearms_and_drives(bench)
 
 
 def test_cruise_drops_out_when_the_wheel_stops(bench: "Bench") -> None:
@@ -290,10 +296,7 @@ def test_losing_the_speed_target_hands_back_to_the_rider_after_a_re_arm(bench: "
     bench.brake(1.0)
     out = bench.run_s(1.0)
     assert out.fault_bits == 0 and out.motor_current_cmd_a < -4.0
-    bench.brake(0.0)
-    bench.run_s(1.0)
-    bench.throttle(0.5)
-    assert bench.run_s(1.0).motor_current_cmd_a > 5.0
+    assert_rearms_and_drives(bench)
 
 
 def test_brake_sensor_fault_zeroes_torque(bench: "Bench") -> None:
@@ -398,10 +401,7 @@ def test_sustained_e2e_errors_escalate_and_stop_the_chopping(bench: "Bench") -> 
     steps = round(2.0 / bench.config.control_period_s)
     outs = [bench.step(corrupt=["adc"] if k % 2 else []) for k in range(steps)]
     assert all(o.motor_current_cmd_a <= 0.0 for o in outs[100:])  # after 0.2 s: escalated
-    bench.throttle(0.0)
-    bench.run_s(1.0)  # clean frames, throttle closed: re-armed
-    bench.throttle(0.6)
-    assert bench.run_s(1.0).motor_current_cmd_a > 5.0
+    assert_rearms_and_drives(bench)  # clean frames again
 
 
 def test_an_occasional_e2e_error_is_still_a_blip(bench: "Bench") -> None:
