@@ -43,6 +43,13 @@ class Controller:
         self._circumference_um = adc.hall_circumference_um(c.wheel_radius_m, c.gear_ratio)
         self._edges_per_wheel_rev = c.motor_pole_pairs * c.hall_edges_per_erev
         self._bemf_v_per_mps = c.motor_bemf_v_per_mps * c.gear_ratio  # exact for gear 1
+        # The laws chosen by name, decided once (a C port compares no strings per step).
+        self._envelope_drive = c.drive_law == "torque_envelope"
+        self._fraction_coast = c.regen_law == "constant_fraction"
+        self._decel_coast = c.regen_law == "target_decel"
+        self._coast_decel_mps2 = (c.coast_decel_high_mps2 if c.coast_decel_level == "high"
+                                  else c.coast_decel_low_mps2)
+        self._bank_faults_apply = c.split_mode != "passive"
         tau_s = c.speed_filter_tau_s
         period_s = c.control_period_s
         self._speed_alpha = 1.0 if tau_s <= 0.0 else period_s / (tau_s + period_s)
@@ -239,7 +246,7 @@ class Controller:
             if self._sensor_range_fault or (
                     c.sensor_stuck_steps > 0 and self._stuck_steps >= c.sensor_stuck_steps):
                 detected |= faults.SENSOR_FAULT
-            if self._bank_voltage_v < c.bank_undervoltage_v and c.split_mode != "passive":
+            if self._bank_voltage_v < c.bank_undervoltage_v and self._bank_faults_apply:
                 detected |= faults.BANK_UNDERVOLTAGE
         if self._implausible_wheel_steps >= c.wheel_timeout_steps:
             detected |= faults.SENSOR_FAULT
@@ -441,7 +448,7 @@ class Controller:
     def _throttle_current_a(self, speed_mps: float) -> float:
         """Drive demand (A) of the configured throttle law, at most ``max_drive_current_a``."""
         c = self.config
-        if c.drive_law == "torque_envelope":
+        if self._envelope_drive:
             return min(c.max_drive_current_a, regen.torque_envelope_drive_a(
                 self._throttle, speed_mps, c.wheel_radius_m, c.gear_ratio, c.motor_max_torque_nm,
                 c.motor_max_power_w, c.motor_torque_constant_nm_per_a))
@@ -450,14 +457,13 @@ class Controller:
     def _coast_target_a(self, speed_mps: float) -> float:
         """Coast-regen demand (A) of the configured law, at most the lever's maximum."""
         c = self.config
-        if c.regen_law == "constant_fraction":
+        if self._fraction_coast:
             target_a = regen.constant_fraction_regen_a(
                 speed_mps, c.coast_fraction, c.coast_fraction_min_speed_mps, c.wheel_radius_m,
                 c.motor_max_torque_nm, c.motor_max_power_w, c.motor_torque_constant_nm_per_a,
                 c.gear_ratio)
-        elif c.regen_law == "target_decel":
-            decel = c.coast_decel_high_mps2 if c.coast_decel_level == "high" else \
-                c.coast_decel_low_mps2
+        elif self._decel_coast:
+            decel = self._coast_decel_mps2
             target_a = regen.target_decel_regen_a(decel, c.vehicle_mass_kg, c.wheel_radius_m,
                                                   c.motor_torque_constant_nm_per_a, c.gear_ratio)
         else:

@@ -2,8 +2,9 @@
 
 These are what the CAN driver and the generated unpack code hand the control core on a real
 controller: raw ADC counts, Hall timer periods and flags, plus each frame's E2E status.  A field
-is ``None`` when that message did not arrive during the step.  Nothing here is a float that the
-hardware would not produce: counts stay integers.
+is ``None`` when that message did not arrive during the step.  Sensor readings stay integers
+(ADC counts, timer periods, edge counts); the only floats are values a frame carries scaled
+(SPEED_TARGET's speed, decoded as the generated unpack code does) and the temperature.
 """
 
 from typing import NamedTuple, Optional
