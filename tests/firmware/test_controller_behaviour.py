@@ -308,6 +308,24 @@ def test_brake_light_on_strong_coast_regen_off_on_weak(bench: "Bench") -> None:
     assert not bench.run_s(1.0).brake_light
 
 
+def test_the_brake_light_has_hysteresis_between_its_on_and_off_currents(
+        make_bench: Callable[..., "Bench"]) -> None:
+    """Coast regen of 2.5 A, between the 2 A off and 3 A on thresholds: a light that is on
+    stays on, one that is off stays off (no flicker around one threshold)."""
+    lit = make_bench(coast_regen_weak_a=2.5)
+    lit.kers_level = 2  # medium, 4 A: on
+    rolling(lit)
+    assert lit.run_s(1.0).brake_light
+    lit.kers_level = 1  # weak, 2.5 A
+    out = lit.run_s(1.0)
+    assert -out.motor_current_cmd_a == pytest.approx(2.5) and out.brake_light
+    dark = make_bench(coast_regen_weak_a=2.5)
+    dark.kers_level = 1
+    rolling(dark)
+    out = dark.run_s(1.0)
+    assert -out.motor_current_cmd_a == pytest.approx(2.5) and not out.brake_light
+
+
 def test_speed_estimate_from_the_hall_period(bench: "Bench") -> None:
     out = rolling(bench, speed_mps=5.0).run(100)
     assert out.speed_est_mps == pytest.approx(5.0, abs=0.005)

@@ -152,11 +152,14 @@ def test_controller_over_temperature_is_zero_torque(bench: "Bench") -> None:
     assert out.motor_current_cmd_a == 0.0 and out.state == states.FAULT
 
 
-def test_current_sensor_at_its_rail_is_a_latched_sensor_fault(bench: "Bench") -> None:
+@pytest.mark.parametrize("sensor", ["bus_a", "bank_a"])
+def test_current_sensor_at_its_rail_is_a_latched_sensor_fault(bench: "Bench",
+                                                              sensor: str) -> None:
+    """Either ACS712 (the bus's or the bank's) reading 0 counts: an open sensor."""
     bench.start()
-    bench.bus_a = -60.0  # reads 0 counts: open sensor
+    setattr(bench, sensor, -60.0)
     bench.run(3)
-    bench.bus_a = 0.0
+    setattr(bench, sensor, 0.0)
     out = bench.run(300)
     assert out.fault_bits & faults.SENSOR_FAULT and out.state == states.FAULT
 
