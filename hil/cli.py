@@ -111,6 +111,11 @@ def build_parser() -> argparse.ArgumentParser:
                     "summary.json and run.png.")
     _scenario_options(sil)
     _output_options(sil)
+    sil.add_argument("--bus-log", nargs="?", const="candump", default=None,
+                     choices=("candump", "asc", "blf"), metavar="FORMAT",
+                     help="also log every frame, as a lock-step run's bus.log (candump, the "
+                          "default; or asc, blf): the same frames, stamped the same way, "
+                          "without the harness's HIL_CTRL START and STOP")
 
     node = sub.add_parser(
         "node", formatter_class=argparse.RawDescriptionHelpFormatter, epilog=EPILOG_BUS,
@@ -317,6 +322,9 @@ def cmd_run(args: argparse.Namespace, sil: bool) -> int:
     if sil:
         plan = plan_sil(scenario, args.record_hz)
         if plan.study:
+            if args.bus_log is not None:  # refused before any output exists
+                raise UserError(f"--bus-log: vehicle {scenario.vehicle!r} rides its study "
+                                "plant, which exchanges no CAN frames")
             return _study_ride(args, scenario, plan)
     else:
         require_can_path(scenario)
@@ -338,7 +346,7 @@ def cmd_run(args: argparse.Namespace, sil: bool) -> int:
     ref = args.scenario if not Path(args.scenario).is_file() else str(Path(args.scenario).resolve())
     try:
         if sil:
-            summary = ride_sil(scenario, plan, out, update)
+            summary = ride_sil(scenario, plan, out, update, args.bus_log)
         else:
             summary = run_hil(scenario, ref, args.interface, channel, args.mode, out,
                               args.record_hz, update, args.log_format)

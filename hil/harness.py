@@ -30,6 +30,7 @@ from firmware import e2e
 from . import codec as C
 from . import loops
 from .bus import open_bus
+from .errors import UserError
 from .interrupts import StopRequest, no_interrupts, signals_request_stop
 from .node_procs import NodeProcesses
 from .nodes import COLUMNS, SEND_ORDER, FirmwareNode, PlantNode, send_schedule
@@ -45,25 +46,44 @@ def make_nodes(scenario: Scenario, codec: C.Codec, out_dir: Optional[Path],
 
 
 def run_sil(scenario: Scenario, out_dir: Path, record_hz: float = 100.0,
-            progress: Optional[loops.ProgressFn] = None) -> dict[str, Any]:
-    """Closed loop in one process, no bus; returns the summary (also written to out_dir)."""
+            progress: Optional[loops.ProgressFn] = None,
+            bus_log: Optional[str] = None) -> dict[str, Any]:
+    """Closed loop in one process, no bus; returns the summary (also written to out_dir).
+    ``bus_log`` (candump, asc or blf) also logs every frame, stamped as a lock-step run's
+    bus.log is (the same frames and times, but the harness's HIL_CTRL START and STOP)."""
     codec = C.Codec()
     stop = StopRequest()
     with signals_request_stop(stop):  # a signal ends the ride between two steps
         plant, firmware, recorder = make_nodes(scenario, codec, out_dir, record_hz)
         stop.tell(plant)
+        log = on_frame = None
+        log_start_s = None
+        if bus_log is not None:
+            log_start_s = float(int(time.time()))
+            period_s = scenario.tree.firmware.control_period_s
+            log = BusLog(out_dir / LOG_FILES[bus_log], period_s, True,
+                         send_schedule(codec, period_s), [codec.ids[n] for n in SEND_ORDER],
+                         start_s=log_start_s)
+
+            def on_frame(frame_id: int, data: bytes) -> None:
+                assert log is not None
+                log.add(can.Message(arbitration_id=frame_id, data=data, is_extended_id=False))
         wall = time.perf_counter()
         try:
-            loops.run_sil(plant, firmware, progress)
+            loops.run_sil(plant, firmware, progress, on_frame=on_frame)
         finally:
             if recorder is not None:
                 recorder.close()
+            if log is not None:
+                log.close()
         wall = time.perf_counter() - wall
         status = "interrupted" if stop and not plant.done else "completed"
+        frames = None if log is None else {"logged": log.frames, "log_file": log.path.name,
+                                           "log_start_s": log_start_s}
         return finish(scenario, out_dir, mode="sil", interface="none", channel="none",
                       plant_report=plant.report(), firmware_report=firmware.report(),
-                      bus_frames=None, wall_s=wall, processes={"plant": os.getpid(),
-                                                               "firmware": os.getpid()},
+                      bus_frames=frames, wall_s=wall, processes={"plant": os.getpid(),
+                                                                 "firmware": os.getpid()},
                       status=status)
 
 
@@ -91,13 +111,18 @@ def plan_sil(scenario: Scenario, record_hz: Optional[float],
 
 
 def ride_sil(scenario: Scenario, plan: SilPlan, out_dir: Path,
-             progress: Optional[loops.ProgressFn] = None) -> dict[str, Any]:
-    """The ``sil`` ride ``plan`` chose; returns the summary (also written to out_dir)."""
+             progress: Optional[loops.ProgressFn] = None,
+             bus_log: Optional[str] = None) -> dict[str, Any]:
+    """The ``sil`` ride ``plan`` chose; returns the summary (also written to out_dir).
+    ``bus_log``: the frames' log format (the CAN path only; a study plant has no frames)."""
     if plan.study:
         from .studies.phase_ride import ride
 
+        if bus_log is not None:
+            raise UserError(f"vehicle {scenario.vehicle!r} rides its study plant, which "
+                            "exchanges no CAN frames: no bus log to write")
         return ride(scenario, out_dir, plan.record_hz, progress)
-    return run_sil(scenario, out_dir, plan.record_hz, progress)
+    return run_sil(scenario, out_dir, plan.record_hz, progress, bus_log)
 
 
 def scenario_args(scenario: Scenario, ref: str) -> list[str]:

@@ -31,18 +31,24 @@ def send_control(bus: can.BusABC, codec: "C.Codec", command: int, counter: int) 
 
 def run_sil(plant: PlantNode, firmware: FirmwareNode,
             progress: Optional[ProgressFn] = None,
-            on_step: Optional[Callable[[PlantNode], None]] = None) -> None:
+            on_step: Optional[Callable[[PlantNode], None]] = None,
+            on_frame: Optional[Callable[[int, bytes], None]] = None) -> None:
     """The closed loop in one process, frames encoded and decoded exactly as on the bus.
 
-    ``on_step(plant)`` is called after every control period, for measurements at full rate.
-    It ends early, between two periods, once ``plant.stop_requested`` is set (a signal, via
-    ``interrupts.StopRequest``).
+    ``on_step(plant)`` is called after every control period, for measurements at full rate;
+    ``on_frame(id, payload)`` for every frame, in the order a lock-step bus carries them (the
+    plant's, then the firmware's). It ends early, between two periods, once
+    ``plant.stop_requested`` is set (a signal, via ``interrupts.StopRequest``).
     """
     every = max(1, plant.steps_total // 200)
     while not plant.done and not plant.stop_requested:
         for frame_id, data in plant.frames():
+            if on_frame is not None:
+                on_frame(frame_id, data)
             firmware.receive(frame_id, data)
         for frame_id, data in firmware.step():
+            if on_frame is not None:
+                on_frame(frame_id, data)
             plant.receive(frame_id, data)
         plant.step()
         if on_step is not None:

@@ -59,7 +59,7 @@ def udp_run(tmp_path_factory):
 @pytest.fixture(scope="module")
 def sil_full(tmp_path_factory):
     out = tmp_path_factory.mktemp("silfull") / "run"
-    assert main(["sil", "--out", str(out), "--no-progress"]) == 0
+    assert main(["sil", "--out", str(out), "--no-progress", "--bus-log"]) == 0
     return out
 
 
@@ -112,6 +112,25 @@ def test_bus_log_is_read_back_by_python_can_and_decoded_by_cantools(udp_run):
 
 def test_lockstep_and_sil_write_byte_identical_signals(sil_full, udp_run):
     assert (sil_full / "signals.csv").read_bytes() == (udp_run / "signals.csv").read_bytes()
+
+
+def test_sil_logs_the_frames_the_two_process_run_put_on_the_bus(sil_full, udp_run):
+    """`sil --bus-log`: every frame of the two-process run but the harness's HIL_CTRL, byte for
+    byte and in the same order, each at the same time from its log's start (the first
+    period's frames in the run follow START's 170 us on the wire)."""
+    ctrl = 0x7F0
+
+    def frames(run):
+        start = read_summary(run)["bus_log_start_s"]
+        return [(round(m.timestamp - start, 6), m.arbitration_id, bytes(m.data))
+                for m in can.LogReader(str(run / "bus.log")) if m.arbitration_id != ctrl]
+
+    sil, hil = frames(sil_full), frames(udp_run)
+    assert len(sil) == len(hil) == read_summary(sil_full)["frames_logged"] > 200_000
+    assert [f[1:] for f in sil] == [f[1:] for f in hil]
+    period_s = 0.002
+    later = [(a[0], b[0]) for a, b in zip(sil, hil) if b[0] >= period_s]
+    assert len(later) > len(sil) - 10 and all(a == b for a, b in later)
 
 
 def test_virtual_interface_runs_both_nodes_in_one_process(tmp_path, sil_run):
