@@ -56,7 +56,8 @@ def run_sil(scenario: Scenario, out_dir: Path, record_hz: float = 100.0,
     with signals_request_stop(stop):  # a signal ends the ride between two steps
         plant, firmware, recorder = make_nodes(scenario, codec, out_dir, record_hz)
         stop.tell(plant)
-        log = on_frame = None
+        log: Optional[BusLog] = None
+        on_frame: Optional[Callable[[int, bytes], None]] = None
         log_start_s = None
         if bus_log is not None:
             log_start_s = float(int(time.time()))
@@ -64,10 +65,7 @@ def run_sil(scenario: Scenario, out_dir: Path, record_hz: float = 100.0,
             log = BusLog(out_dir / LOG_FILES[bus_log], period_s, True,
                          send_schedule(codec, period_s), [codec.ids[n] for n in SEND_ORDER],
                          start_s=log_start_s)
-
-            def on_frame(frame_id: int, data: bytes) -> None:
-                assert log is not None
-                log.add(can.Message(arbitration_id=frame_id, data=data, is_extended_id=False))
+            on_frame = _log_frames_to(log)
         wall = time.perf_counter()
         try:
             loops.run_sil(plant, firmware, progress, on_frame=on_frame)
@@ -85,6 +83,12 @@ def run_sil(scenario: Scenario, out_dir: Path, record_hz: float = 100.0,
                       bus_frames=frames, wall_s=wall, processes={"plant": os.getpid(),
                                                                  "firmware": os.getpid()},
                       status=status)
+
+
+def _log_frames_to(log: BusLog) -> Callable[[int, bytes], None]:
+    def add(frame_id: int, data: bytes) -> None:
+        log.add(can.Message(arbitration_id=frame_id, data=data, is_extended_id=False))
+    return add
 
 
 class SilPlan(NamedTuple):
