@@ -36,11 +36,16 @@ def divider_mv_to_bus_mv(tap_mv: int, top_ohm: int, bottom_ohm: int) -> int:
     return div_round(tap_mv * (top_ohm + bottom_ohm), bottom_ohm)
 
 
+def hall_shaft_travel_um(wheel_radius_m: float, gear_ratio: float = 1.0) -> float:
+    """Wheel travel (um) per revolution of the Hall sensors' shaft: the wheel circumference
+    divided by the gear ratio (motor revolutions per wheel revolution; 1 for a hub motor, whose
+    shaft is the wheel). Not rounded: configuration checks bound it before it is."""
+    return 2.0 * 3.141592653589793 * wheel_radius_m * 1_000_000.0 / gear_ratio
+
+
 def hall_circumference_um(wheel_radius_m: float, gear_ratio: float = 1.0) -> int:
-    """Wheel travel (um) per revolution of the Hall sensors' shaft, computed once at
-    configuration time: the wheel circumference divided by the gear ratio (motor revolutions per
-    wheel revolution; 1 for a hub motor, whose shaft is the wheel)."""
-    return round(2.0 * 3.141592653589793 * wheel_radius_m * 1_000_000.0 / gear_ratio)
+    """:func:`hall_shaft_travel_um` in whole um, computed once at configuration time."""
+    return round(hall_shaft_travel_um(wheel_radius_m, gear_ratio))
 
 
 def hall_period_to_speed_mmps(period_us: int, circumference_um: int, edges_per_wheel_rev: int,

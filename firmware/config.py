@@ -356,7 +356,7 @@ def validate(config: FirmwareConfig) -> None:
              "hall_standstill_period_us",
              f"motor_pole_pairs x hall_edges_per_erev x (hall_standstill_period_us - 1) must be "
              f"<= {INT32_MAX // 10} (32-bit Hall speed arithmetic)")
-    shaft_travel_um = 2.0 * 3.141592653589793 * c.wheel_radius_m * 1_000_000.0 / c.gear_ratio
+    shaft_travel_um = adc.hall_shaft_travel_um(c.wheel_radius_m, c.gear_ratio)
     _require(shaft_travel_um < INT32_MAX and adc.hall_speed_intermediate_bound(
         adc.hall_circumference_um(c.wheel_radius_m, c.gear_ratio), edges,
         c.hall_standstill_period_us) <= INT32_MAX, "wheel_radius_m",

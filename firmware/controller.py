@@ -278,11 +278,7 @@ class Controller:
         cruising = False
         if fm.zero_torque():
             self._state = states.FAULT
-            self._cruise.reset()
-            self._target.reset()
-            self._safe_start.reset()
-            # Track the button so that one held through the fault is not a press afterwards.
-            self._cruise.button_was_pressed = self._cruise_button
+            self._drop_speed_loops()
             if self._fault_steps <= c.comm_fault_resume_steps:
                 self._fault_steps += 1
             if fm.active_bits & ~faults.COMM_MASK or target_lost or e2e_escalated:
@@ -291,10 +287,7 @@ class Controller:
             # A bad throttle must not drive, and once it reads again the rider must show zero
             # throttle before anything drives (the interlock below); the lever still brakes.
             self._state = states.INIT
-            self._cruise.reset()
-            self._target.reset()
-            self._safe_start.reset()
-            self._cruise.button_was_pressed = self._cruise_button
+            self._drop_speed_loops()
             self._was_armed = False
             self._fault_steps = 0
         elif (self._state == states.FAULT and self._was_armed
@@ -444,6 +437,15 @@ class Controller:
             soc_est_pct=self._soc.soc_pct,
             bank_soe_pct=split.bank_soe_pct(self._bank_voltage_v, c.bank_rated_voltage_v),
         )
+
+    def _drop_speed_loops(self) -> None:
+        """Out of the armed states (FAULT, or INIT on a throttle fault): cruise and target
+        tracking let go and the safe-start interlock starts over."""
+        self._cruise.reset()
+        self._target.reset()
+        self._safe_start.reset()
+        # Track the button so that one held through the fault is not a press afterwards.
+        self._cruise.button_was_pressed = self._cruise_button
 
     def _throttle_current_a(self, speed_mps: float) -> float:
         """Drive demand (A) of the configured throttle law, at most ``max_drive_current_a``."""

@@ -320,11 +320,8 @@ def cmd_run(args: argparse.Namespace, sil: bool) -> int:
 
     scenario = load_scenario(args.scenario, tuple(args.overrides), args.duration, args.seed)
     if sil:
-        plan = plan_sil(scenario, args.record_hz)
+        plan = plan_sil(scenario, args.record_hz, bus_log=args.bus_log)
         if plan.study:
-            if args.bus_log is not None:  # refused before any output exists
-                raise UserError(f"--bus-log: vehicle {scenario.vehicle!r} rides its study "
-                                "plant, which exchanges no CAN frames")
             return _study_ride(args, scenario, plan)
     else:
         require_can_path(scenario)
@@ -346,7 +343,7 @@ def cmd_run(args: argparse.Namespace, sil: bool) -> int:
     ref = args.scenario if not Path(args.scenario).is_file() else str(Path(args.scenario).resolve())
     try:
         if sil:
-            summary = ride_sil(scenario, plan, out, update, args.bus_log)
+            summary = ride_sil(scenario, plan, out, update)
         else:
             summary = run_hil(scenario, ref, args.interface, channel, args.mode, out,
                               args.record_hz, update, args.log_format)

@@ -93,40 +93,42 @@ def _log_frames_to(log: BusLog) -> Callable[[int, bytes], None]:
 
 class SilPlan(NamedTuple):
     """How ``sil`` rides a scenario: on its study plant (an open-loop ``[[phase]]`` ride) or
-    on the scooter's CAN path, and the checked signals.csv rate."""
+    on the scooter's CAN path, the checked signals.csv rate, and the bus log's format (None:
+    no bus log; the CAN path only)."""
 
     study: bool
     record_hz: float
+    bus_log: Optional[str] = None
 
 
 def plan_sil(scenario: Scenario, record_hz: Optional[float],
-             option: str = "--record-hz ") -> SilPlan:
+             option: str = "--record-hz ", bus_log: Optional[str] = None) -> SilPlan:
     """Check, before anything is written, that ``sil`` can ride ``scenario`` at ``record_hz``
-    (None: the default rate); ``option`` names the rate in an error."""
+    (None: the default rate) and, with ``bus_log``, log its frames; ``option`` names the rate
+    in an error."""
     from .scenario import require_can_path, require_phases
     from .studies.phase_ride import LAYOUTS
 
     tree = scenario.tree
     if tree.plant.layout in LAYOUTS:
         require_phases(scenario)
+        if bus_log is not None:
+            raise UserError(f"--bus-log: vehicle {scenario.vehicle!r} rides its study plant, "
+                            "which exchanges no CAN frames")
         return SilPlan(True, record_rate_hz(record_hz, tree.plant.step_s, option))
     require_can_path(scenario)
-    return SilPlan(False, record_rate_hz(record_hz, tree.firmware.control_period_s, option))
+    return SilPlan(False, record_rate_hz(record_hz, tree.firmware.control_period_s, option),
+                   bus_log)
 
 
 def ride_sil(scenario: Scenario, plan: SilPlan, out_dir: Path,
-             progress: Optional[loops.ProgressFn] = None,
-             bus_log: Optional[str] = None) -> dict[str, Any]:
-    """The ``sil`` ride ``plan`` chose; returns the summary (also written to out_dir).
-    ``bus_log``: the frames' log format (the CAN path only; a study plant has no frames)."""
+             progress: Optional[loops.ProgressFn] = None) -> dict[str, Any]:
+    """The ``sil`` ride ``plan`` chose; returns the summary (also written to out_dir)."""
     if plan.study:
         from .studies.phase_ride import ride
 
-        if bus_log is not None:
-            raise UserError(f"vehicle {scenario.vehicle!r} rides its study plant, which "
-                            "exchanges no CAN frames: no bus log to write")
         return ride(scenario, out_dir, plan.record_hz, progress)
-    return run_sil(scenario, out_dir, plan.record_hz, progress, bus_log)
+    return run_sil(scenario, out_dir, plan.record_hz, progress, plan.bus_log)
 
 
 def scenario_args(scenario: Scenario, ref: str) -> list[str]:

@@ -139,8 +139,10 @@ def _apply(tree: Tree, table: dict[str, Any], text: str, where: str, flat: bool,
             raise UserError(f"unknown section [{header}] (see `regen-hil params`)",
                             f"{where}:{line}" if line else where)
     for name, value in leaves(table):
-        line = key_line(text, name, True) if flat else 0
-        line = line or key_line(text, f"set.{name}" if flat else name)
+        if flat:  # "a.b" = ... or a.b = ... in [set], else b = ... in a [set.a] table
+            line = key_line(text, name, True) or key_line(text, f"set.{name}")
+        else:
+            line = key_line(text, name)
         at = f"{where}:{line}" if line else where
         try:
             tree = set_param(tree, name, value, parse_text=False)

@@ -100,6 +100,10 @@ def describe(varies: Sequence[Vary], case: Case) -> str:
     return ", ".join(f"{v.name}={x}" for v, x in zip(varies, case.values))
 
 
+#: What needs the scooter's CAN path, as a refused study layout is told.
+_CAN_PATH_USERS = "in sweep and split-report (the bus nodes' loop, in SIL)"
+
+
 def check_cases(scenario: str, cases: Sequence[Case], varies: Sequence[Vary],
                 duration_s: Optional[float], seed: Optional[int]) -> list[Scenario]:
     """Load every case's scenario and build its nodes before anything runs: a bad name, value
@@ -110,12 +114,12 @@ def check_cases(scenario: str, cases: Sequence[Case], varies: Sequence[Vary],
     if cases:  # what every case shares first: its errors are no one case's
         shared = load_scenario(scenario, cases[0].overrides[:n_base] if varies else (),
                                duration_s, seed)
-        require_can_path(shared, "in sweep and split-report (the bus nodes' loop, in SIL)")
+        require_can_path(shared, _CAN_PATH_USERS)
     loaded = []
     for case in cases:
         try:
             sc = load_scenario(scenario, case.overrides, duration_s, seed)
-            require_can_path(sc, "in sweep and split-report (the bus nodes' loop, in SIL)")
+            require_can_path(sc, _CAN_PATH_USERS)
             make_nodes(sc, C.Codec(), None, 100.0)
             loaded.append(sc)
         except UserError as exc:

@@ -25,15 +25,22 @@ def glitched_wheel_frame(b: "Bench") -> None:
         del b.wheel_frame
 
 
-@pytest.mark.parametrize("abs_enabled", [False, True])
-def test_one_glitched_hall_period_does_not_defeat_the_regen_fade(
-        make_bench: Callable[..., "Bench"], abs_enabled: bool) -> None:
+def riding_through_a_glitch(make_bench: Callable[..., "Bench"], abs_enabled: bool,
+                            after_s: float) -> "Bench":
+    """At 3 m/s, one glitched frame, then ``after_s`` of riding on."""
     b = make_bench(abs_enabled=abs_enabled)
     b.start()
     b.speed_mps = 3.0
     b.run_s(0.5)
     glitched_wheel_frame(b)
-    b.run_s(1.0)
+    b.run_s(after_s)
+    return b
+
+
+@pytest.mark.parametrize("abs_enabled", [False, True])
+def test_one_glitched_hall_period_does_not_defeat_the_regen_fade(
+        make_bench: Callable[..., "Bench"], abs_enabled: bool) -> None:
+    b = riding_through_a_glitch(make_bench, abs_enabled, 1.0)
     # The rider coasts down to walking pace at 0.4 m/s^2 (without brakes the reference may
     # fall only at road + margin, 0.45 m/s^2).
     while b.speed_mps > 0.5:
@@ -47,12 +54,7 @@ def test_one_glitched_hall_period_does_not_defeat_the_regen_fade(
 
 def test_after_a_glitched_hall_period_the_lever_still_brakes_at_speed(
         make_bench: Callable[..., "Bench"]) -> None:
-    b = make_bench(abs_enabled=False)
-    b.start()
-    b.speed_mps = 3.0
-    b.run_s(0.5)
-    glitched_wheel_frame(b)
-    b.run_s(0.5)
+    b = riding_through_a_glitch(make_bench, False, 0.5)
     b.brake(1.0)
     out = b.run_s(0.3)
     assert out.motor_current_cmd_a < -5.0
