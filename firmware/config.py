@@ -146,6 +146,9 @@ class FirmwareConfig(NamedTuple):
     ambient_temperature_c: float = 25.0
     sensor_stuck_steps: int = 0
     sensor_stuck_min_current_a: float = 3.0
+    stall_time_s: float = 3.0
+    stall_current_a: float = 15.0
+    stall_speed_mps: float = 0.3
     # --- ionistor bank and split ---
     bank_rated_voltage_v: float = 54.0
     bank_capacitance_f: float = 1.0
@@ -303,6 +306,10 @@ DOCS: dict[str, tuple[str, str]] = {
     "sensor_stuck_steps": ("steps", "bus current reading unchanged this long while commanding "
                                     "current is SENSOR_FAULT (0 = off; needs sensor noise)"),
     "sensor_stuck_min_current_a": ("A", "stuck check only while |command| is above this"),
+    "stall_time_s": ("s", "drive current of at least stall_current_a this long with the wheel "
+                          "below stall_speed_mps is MOTOR_STALL (0 = off)"),
+    "stall_current_a": ("A", "stall check: the drive current that counts as pushing"),
+    "stall_speed_mps": ("m/s", "stall check: a wheel slower than this is not turning"),
     "bank_undervoltage_v": ("V", "bank voltage below which BANK_UNDERVOLTAGE is set"),
     "bank_rated_voltage_v": ("V", "ionistor bank rated voltage (20 x 2.7 V)"),
     "bank_capacitance_f": ("F", "ionistor bank capacitance"),
@@ -461,6 +468,9 @@ def validate(config: FirmwareConfig) -> None:
              "temperature_derate_end_c", "must be above temperature_derate_start_c")
     _require(c.sensor_stuck_steps >= 0, "sensor_stuck_steps", "must be >= 0")
     _require(c.sensor_stuck_min_current_a >= 0.0, "sensor_stuck_min_current_a", "must be >= 0")
+    _require(c.stall_time_s >= 0.0, "stall_time_s", "must be >= 0")
+    _require(c.stall_current_a > 0.0, "stall_current_a", "must be > 0")
+    _require(c.stall_speed_mps >= 0.0, "stall_speed_mps", "must be >= 0")
     _require(0.0 <= c.bank_undervoltage_v < c.bank_rated_voltage_v, "bank_undervoltage_v",
              "must be in [0, bank_rated_voltage_v)")
     _require(c.bank_rated_voltage_v > 0.0, "bank_rated_voltage_v", "must be > 0")

@@ -87,7 +87,9 @@ class Controller:
         self._slip.reset()
         self._vehicle_speed.reset()
         self._target_enable = False
+        self._target_withheld = False  # a stall dropped the target: wait for enable = 0
         self._target_speed_mps = 0.0
+        self._stall_s = 0.0  # how long drive current has pushed a wheel that does not turn
         self._last_command_a = 0.0
         self._regen_torque_nm = 0.0  # regen torque at the wheel last period (N m)
         self._sensor_range_fault = False
@@ -173,7 +175,9 @@ class Controller:
         # every 2 ms: each error was a blip that resumed at once.
         e2e_escalated = 0 < c.e2e_escalate_score <= self._e2e_score
         if target_fresh and t is not None:
-            self._target_enable = t.enable
+            if not t.enable:
+                self._target_withheld = False  # the source let go: it may command again
+            self._target_enable = t.enable and not self._target_withheld
             self._target_speed_mps = t.target_speed_mps
         target_lost = self._target_monitor.timed_out and self._target_enable
         if target_lost:
@@ -250,6 +254,17 @@ class Controller:
                 detected |= faults.BANK_UNDERVOLTAGE
         if self._implausible_wheel_steps >= c.wheel_timeout_steps:
             detected |= faults.SENSOR_FAULT
+        # Full drive into a wheel that does not turn (a kerb, a locked wheel, a hill too steep,
+        # or a speed reading lost to zero) heats the motor and goes nowhere: cruise lets go by
+        # itself below its minimum speed, the throttle and a CAN target need this.
+        if c.stall_time_s > 0.0:
+            self._stall_s = faults.stall_time_s(self._stall_s, self._last_command_a, speed_mps,
+                                                c.stall_current_a, c.stall_speed_mps, dt_s)
+            if self._stall_s >= c.stall_time_s - 0.5 * dt_s:  # half a period absorbs float sums
+                detected |= faults.MOTOR_STALL
+                if self._target_enable:
+                    self._target_withheld = True  # until SPEED_TARGET reads disabled
+                    self._target_enable = False
         temperature_c = (inputs.temperature_c if inputs.temperature_c is not None
                          else c.ambient_temperature_c)
         derate = faults.temperature_derate(temperature_c, c.temperature_derate_start_c,
@@ -283,9 +298,10 @@ class Controller:
                 self._fault_steps += 1
             if fm.active_bits & ~faults.COMM_MASK or target_lost or e2e_escalated:
                 self._fault_steps = c.comm_fault_resume_steps + 1  # not a comm blip: re-arm
-        elif fm.active_bits & faults.THROTTLE_FAULT:
-            # A bad throttle must not drive, and once it reads again the rider must show zero
-            # throttle before anything drives (the interlock below); the lever still brakes.
+        elif fm.active_bits & faults.REARM_MASK:
+            # A bad throttle (or a stall) must not drive, and once it clears the rider must
+            # show zero throttle before anything drives (the interlock below); the lever still
+            # brakes. A stalled CAN target also stays off until its source withdraws it.
             self._state = states.INIT
             self._drop_speed_loops()
             self._was_armed = False
@@ -439,7 +455,7 @@ class Controller:
         )
 
     def _drop_speed_loops(self) -> None:
-        """Out of the armed states (FAULT, or INIT on a throttle fault): cruise and target
+        """Out of the armed states (FAULT, or INIT on a throttle fault or stall): cruise and target
         tracking let go and the safe-start interlock starts over."""
         self._cruise.reset()
         self._target.reset()

@@ -24,8 +24,9 @@ OVERCURRENT = 1 << 7
 BANK_UNDERVOLTAGE = 1 << 8
 OVER_TEMPERATURE = 1 << 9
 SENSOR_FAULT = 1 << 10  # an ADC channel at its rail, a current reading stuck, or Hall glitches
+MOTOR_STALL = 1 << 11  # drive current held into a wheel that does not turn
 
-FAULT_COUNT = 11
+FAULT_COUNT = 12
 CODE_NONE = 0
 NAMES = (
     "CAN_TIMEOUT",
@@ -39,6 +40,7 @@ NAMES = (
     "BANK_UNDERVOLTAGE",
     "OVER_TEMPERATURE",
     "SENSOR_FAULT",
+    "MOTOR_STALL",
 )
 
 # Stale or corrupt inputs and over-current leave nothing trustworthy to act on, and a brake
@@ -48,8 +50,12 @@ COMM_MASK = CAN_TIMEOUT | E2E_ERROR
 ZERO_TORQUE_MASK = (CAN_TIMEOUT | E2E_ERROR | BRAKE_SENSOR_FAULT | OVERCURRENT
                     | OVER_TEMPERATURE | SENSOR_FAULT)
 # A bad throttle must not drive, but the lever can still brake electrically; an empty pack
-# must not be drained further.
-NO_DRIVE_MASK = ZERO_TORQUE_MASK | THROTTLE_FAULT | BATTERY_UNDERVOLTAGE
+# must not be drained further; a stalled motor must not be pushed on (its copper heats in one
+# phase; whoever commanded the drive must let go first, see the controller).
+NO_DRIVE_MASK = ZERO_TORQUE_MASK | THROTTLE_FAULT | BATTERY_UNDERVOLTAGE | MOTOR_STALL
+#: Faults after which drive needs a new command: the throttle re-armed (and a CAN target
+#: withdrawn, for a stall), not merely the fault gone.
+REARM_MASK = THROTTLE_FAULT | MOTOR_STALL
 # A full pack must not be charged further.
 NO_REGEN_MASK = ZERO_TORQUE_MASK | BATTERY_OVERVOLTAGE
 # An over-charged bank is disconnected (passive) and its DC/DC stopped.
@@ -79,6 +85,16 @@ def temperature_derate(temperature_c: float, start_c: float, end_c: float) -> fl
 def adc_range_fault(counts: int, full_scale_counts: int) -> bool:
     """True for a single-ended reading at either rail (0 or full scale - 1): open or shorted."""
     return counts <= 0 or counts >= full_scale_counts - 1
+
+
+def stall_time_s(timer_s: float, command_a: float, speed_mps: float, stall_current_a: float,
+                 stall_speed_mps: float, period_s: float) -> float:
+    """Advance the stall timer (s): it counts while the drive current commanded last period
+    (A) is at least ``stall_current_a`` and the wheel reads below ``stall_speed_mps``, and
+    restarts from 0 otherwise.  The caller raises MOTOR_STALL when it reaches its limit."""
+    if command_a >= stall_current_a and speed_mps < stall_speed_mps:
+        return timer_s + period_s
+    return 0.0
 
 
 def measurement_faults(

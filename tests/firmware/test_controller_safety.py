@@ -437,3 +437,86 @@ def test_one_hall_glitch_leaves_the_ride_alone_and_a_run_of_them_is_a_sensor_fau
     bench.hall_period_us = lambda speed_mps: 20  # type: ignore[method-assign]
     out = bench.run(10)
     assert out.fault_bits & faults.SENSOR_FAULT and out.motor_current_cmd_a == 0.0
+
+
+def test_full_throttle_into_a_blocked_wheel_is_a_stall_until_the_throttle_closes(
+        bench: "Bench") -> None:
+    """Front wheel against a kerb, throttle held open: 25 A into a motor that does not turn,
+    for as long as the rider held it. After stall_time_s it is MOTOR_STALL, no drive while the
+    throttle stays open, and a re-arm drives again."""
+    c = bench.config
+    bench.start()
+    bench.throttle(1.0)
+    pushing = [bench.step() for _ in range(round((c.stall_time_s - 0.2) / c.control_period_s))]
+    assert pushing[-1].motor_current_cmd_a == pytest.approx(c.max_drive_current_a)
+    assert not any(out.fault_bits & faults.MOTOR_STALL for out in pushing)
+    out = bench.run_s(0.4)
+    assert out.fault_bits & faults.MOTOR_STALL and out.last_fault_code == faults.code_of(
+        faults.MOTOR_STALL)
+    held = [bench.step() for _ in range(round(5.0 / c.control_period_s))]
+    assert max(o.motor_current_cmd_a for o in held) == 0.0
+    assert held[-1].state == states.INIT and held[-1].fault_bits == 0
+    bench.speed_mps = 2.0  # freed from the kerb
+    assert_rearms_and_drives(bench)
+
+
+@pytest.mark.parametrize("throttle, speed_mps, stalls", [
+    (1.0, 0.0, True), (0.5, 0.0, False), (1.0, 0.5, False)])
+def test_the_stall_check_needs_both_the_current_and_a_still_wheel(
+        bench: "Bench", throttle: float, speed_mps: float, stalls: bool) -> None:
+    """Half throttle (12.5 A, below stall_current_a) or a wheel turning at 0.5 m/s (above
+    stall_speed_mps) is no stall, however long it lasts."""
+    bench.start()
+    bench.speed_mps = speed_mps
+    bench.throttle(throttle)
+    seen = 0
+    for _ in range(round(10.0 / bench.config.control_period_s)):
+        seen |= bench.step().fault_bits
+    assert bool(seen & faults.MOTOR_STALL) is stalls
+
+
+def test_a_stall_off_by_config_drives_on(make_bench: Callable[..., "Bench"]) -> None:
+    bench = make_bench(stall_time_s=0.0)
+    bench.start()
+    bench.throttle(1.0)
+    out = bench.run_s(10.0)
+    assert out.fault_bits == 0 and out.motor_current_cmd_a == pytest.approx(25.0)
+
+
+def test_a_can_target_into_a_blocked_wheel_stalls_until_its_source_withdraws_it(
+        bench: "Bench") -> None:
+    """SPEED_TARGET asks for 4 m/s with the wheel blocked: the tracking PI winds to full
+    drive and held it there for as long as the frames came. A stall drops the target until a
+    frame reads enable = 0; the lever still brakes meanwhile."""
+    from firmware.io import TargetFrame
+
+    c = bench.config
+    bench.start()
+    step = bench.controller.step
+    counter = [0]
+    enable = [True]
+
+    def with_target(inputs):  # type: ignore[no-untyped-def]
+        if bench.k % 10 == 0:
+            counter[0] = (counter[0] + 1) % 15
+            inputs = inputs._replace(target=TargetFrame(counter[0], True, 4.0, enable[0]))
+        return step(inputs)
+
+    bench.controller.step = with_target  # type: ignore[method-assign]
+    seen = 0
+    for _ in range(round((c.stall_time_s + 1.0) / c.control_period_s)):
+        seen |= bench.step().fault_bits
+    assert seen & faults.MOTOR_STALL
+    held = [bench.step() for _ in range(round(5.0 / c.control_period_s))]
+    assert max(o.motor_current_cmd_a for o in held) == 0.0  # enable still set: withheld
+    assert held[-1].fault_bits == 0 and held[-1].state != states.CRUISE
+    bench.speed_mps = 3.0
+    bench.brake(1.0)
+    assert bench.run_s(0.5).motor_current_cmd_a < -4.0
+    bench.brake(0.0)
+    assert bench.run_s(1.0).motor_current_cmd_a <= 0.0  # still withheld, rider at rest
+    enable[0] = False
+    bench.run_s(0.1)
+    enable[0] = True
+    out = bench.run_s(1.0)
+    assert out.state == states.CRUISE and out.motor_current_cmd_a > 5.0
