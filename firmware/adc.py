@@ -36,6 +36,17 @@ def divider_mv_to_bus_mv(tap_mv: int, top_ohm: int, bottom_ohm: int) -> int:
     return div_round(tap_mv * (top_ohm + bottom_ohm), bottom_ohm)
 
 
+def divider_intermediate_bound(full_scale_mv: int, top_ohm: int, bottom_ohm: int) -> int:
+    """Largest value :func:`divider_mv_to_bus_mv` forms (inside :func:`div_round`) for a tap
+    reading up to ``full_scale_mv``; :func:`firmware.config.validate` keeps it inside int32."""
+    return 2 * full_scale_mv * (top_ohm + bottom_ohm) + bottom_ohm
+
+
+def ads1015_intermediate_bound(full_scale_mv: int, full_scale_counts: int) -> int:
+    """Largest value :func:`ads1015_counts_to_mv` forms for a reading up to full scale."""
+    return 2 * full_scale_counts * full_scale_mv + full_scale_counts
+
+
 def hall_shaft_travel_um(wheel_radius_m: float, gear_ratio: float = 1.0) -> float:
     """Wheel travel (um) per revolution of the Hall sensors' shaft: the wheel circumference
     divided by the gear ratio (motor revolutions per wheel revolution; 1 for a hub motor, whose

@@ -7,6 +7,7 @@ layer type-checks overrides against these annotations (this module therefore doe
 options are strings checked by :func:`validate`.
 """
 
+import math
 from typing import NamedTuple
 
 from firmware import adc
@@ -187,8 +188,12 @@ DOCS: dict[str, tuple[str, str]] = {
     "hall_edges_per_erev": ("-", "Hall edges per electrical revolution"),
     "hall_standstill_period_us": ("us", "hall_period_us at or above which the wheel stands still"),
     "speed_filter_tau_s": ("s", "first-order filter time constant on the Hall speed (0 = none)"),
-    "motor_bemf_v_per_mps": ("V/(m/s)", "motor back-EMF per wheel speed at gear 1, i.e. "
-                                        "Ke / wheel_radius_m (hub motor: 33 V at 25 km/h); the "
+    "motor_bemf_v_per_mps": ("V/(m/s)", "motor back-EMF per wheel speed at gear 1, Ke / "
+                                        "wheel_radius_m; the default is the M365 community "
+                                        "figure, 33 V at 25 km/h (the plant's Kt-derived "
+                                        "0.5 / 0.109 is 3.5 % lower: the firmware's own "
+                                        "calibration, not the plant's; a higher figure only "
+                                        "makes the regen allowance conservative); the "
                                         "firmware multiplies it by gear_ratio"),
     "gear_ratio": ("-", "motor revolutions per wheel revolution (1 = hub motor); the Hall "
                         "sensors sit on the motor shaft, motor speed = gear x wheel speed and "
@@ -333,9 +338,32 @@ def _require(ok: bool, field: str, message: str) -> None:
         raise ValueError(f"FirmwareConfig.{field}: {message}")
 
 
+_KINDS = {float: "a number", int: "an integer", bool: "true or false", str: "a string"}
+
+
+def _require_types(c: FirmwareConfig) -> None:
+    """Each field holds its annotated type (an int where a float is wanted is fine; a bool is
+    no int), and every number is finite: a string or a NaN must not get as far as a law, and a
+    float in an integer field would turn the integer ADC chain into float arithmetic."""
+    for name, kind in FirmwareConfig.__annotations__.items():
+        value = getattr(c, name)
+        if kind is float:
+            ok = isinstance(value, (int, float)) and not isinstance(value, bool)
+            if ok and not math.isfinite(value):
+                _require(False, name, f"{value!r} is not a finite number")
+        elif kind is int:
+            ok = isinstance(value, int) and not isinstance(value, bool)
+        else:
+            ok = isinstance(value, kind)
+        _require(ok, name, f"must be {_KINDS[kind]}, got {value!r} ({type(value).__name__})")
+
+
 def validate(config: FirmwareConfig) -> None:
     """Raise ValueError naming the first field whose value cannot work."""
     c = config
+    if not isinstance(c, FirmwareConfig):
+        raise TypeError(f"expected a FirmwareConfig, got {type(c).__name__}")
+    _require_types(c)
     _require(c.kers_level in KERS_LEVELS, "kers_level",
              f"{c.kers_level!r} is not one of {'|'.join(KERS_LEVELS)}")
     _require(c.split_mode in SPLIT_MODES, "split_mode",
@@ -378,6 +406,19 @@ def validate(config: FirmwareConfig) -> None:
                  "battery_divider_top_ohm", "battery_divider_bottom_ohm",
                  "bank_divider_top_ohm", "bank_divider_bottom_ohm"):
         _require(getattr(c, name) > 0, name, "must be > 0")
+    # The analog chain runs in 32-bit integers too: the largest intermediate is a divider's
+    # (the full-scale tap voltage times top + bottom, doubled inside div_round).
+    for store in ("battery", "bank"):
+        top = getattr(c, f"{store}_divider_top_ohm")
+        bottom = getattr(c, f"{store}_divider_bottom_ohm")
+        _require(adc.divider_intermediate_bound(c.ads1015_full_scale_mv, top, bottom)
+                 <= INT32_MAX, f"{store}_divider_top_ohm",
+                 f"ads1015_full_scale_mv x ({store}_divider_top_ohm + {store}_divider_bottom_ohm) "
+                 f"must be under {INT32_MAX // 2} (32-bit divider arithmetic: use smaller "
+                 f"resistor values of the same ratio)")
+    _require(adc.ads1015_intermediate_bound(c.ads1015_full_scale_mv, c.ads1015_full_scale_counts)
+             <= INT32_MAX, "ads1015_full_scale_mv",
+             "ads1015_full_scale_mv x ads1015_full_scale_counts leaves 32-bit arithmetic")
     for name in ("bus_current_polarity", "bank_current_polarity"):
         _require(getattr(c, name) in (1, -1), name, "must be 1 or -1")
     for lever in ("throttle", "brake"):
@@ -444,6 +485,8 @@ def validate(config: FirmwareConfig) -> None:
              "must be >= 0")
     _require(c.speed_limit_regen_max_a >= 0.0, "speed_limit_regen_max_a", "must be >= 0")
     _require(c.cruise_engage_delay_s > 0.0, "cruise_engage_delay_s", "must be > 0")
+    _require(c.cruise_min_speed_mps > 0.0, "cruise_min_speed_mps",
+             "must be > 0 (cruise lets go of a wheel that stops below it)")
     _require(c.cruise_throttle_tolerance >= 0.0, "cruise_throttle_tolerance", "must be >= 0")
     _require(c.cruise_kp_a_per_mps >= 0.0, "cruise_kp_a_per_mps", "must be >= 0")
     _require(c.cruise_ki_a_per_m >= 0.0, "cruise_ki_a_per_m", "must be >= 0")

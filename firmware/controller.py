@@ -19,6 +19,8 @@ Sign conventions (all currents in A):
   charge current that the limiter bounds is ``max(0, -battery current)``.
 """
 
+import math
+
 from firmware import adc, faults, input_mapping, regen, slip_control, speed_loop, split, states
 from firmware.config import FirmwareConfig, validate
 from firmware.io import Inputs, Outputs
@@ -154,7 +156,10 @@ class Controller:
         rider_fresh = self._rider_monitor.update(r is not None, r is not None and r.crc_ok,
                                                  r.counter if r is not None else 0)
         t = inputs.target
-        target_fresh = self._target_monitor.update(t is not None, t is not None and t.crc_ok,
+        # A target that is no number (only an API caller can send one: the DBC's is a 16-bit
+        # raw value) fails its check like a corrupt frame.
+        target_ok = t is not None and t.crc_ok and math.isfinite(t.target_speed_mps)
+        target_fresh = self._target_monitor.update(t is not None, target_ok,
                                                    t.counter if t is not None else 0)
         detected = 0
         monitors = (self._adc_monitor, self._wheel_monitor, self._rider_monitor)
@@ -267,10 +272,14 @@ class Controller:
                     self._target_enable = False
         temperature_c = (inputs.temperature_c if inputs.temperature_c is not None
                          else c.ambient_temperature_c)
-        derate = faults.temperature_derate(temperature_c, c.temperature_derate_start_c,
-                                           c.temperature_derate_end_c)
-        if derate <= 0.0:
-            detected |= faults.OVER_TEMPERATURE
+        if math.isfinite(temperature_c):
+            derate = faults.temperature_derate(temperature_c, c.temperature_derate_start_c,
+                                               c.temperature_derate_end_c)
+            if derate <= 0.0:
+                detected |= faults.OVER_TEMPERATURE
+        else:  # a NaN reading compares false with everything: it went out as a NaN command
+            derate = 0.0
+            detected |= faults.SENSOR_FAULT
         fm = self._faults
         fm.update(detected, c.fault_holdoff_s, dt_s)
 

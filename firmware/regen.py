@@ -7,10 +7,11 @@ them into ``motor_current_cmd_a``.  Battery-side currents follow the project's s
 Pieces, applied by the controller in this order:
 1. demand: brake lever (min..max regen, overrides throttle) or coast regen at the KERS level
    through an attack/release ramp;
-2. speed fade: a smoothstep from 1 at the fade start speed to 0 at the cutoff speed;
-3. allowance: what the battery (after voltage fold-back) and the bank may take, turned into a
+2. allowance: what the battery (after voltage fold-back) and the bank may take, turned into a
    motor current by the power balance I_bus ~= I_motor x V_bemf / V_bus, corrected by an
-   integrating limiter on the measured battery charge current.
+   integrating limiter on the measured battery charge current; the demand is cut to it;
+3. speed fade: a smoothstep from 1 at the fade start speed to 0 at the cutoff speed, scaling
+   what the allowance left (so near standstill the fade, not the allowance, sets the current).
 """
 
 KERS_WEAK = 1

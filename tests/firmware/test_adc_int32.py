@@ -171,7 +171,6 @@ def test_the_largest_wheel_the_bound_allows_fits_int32(fixed: dict[str, Any]) ->
         (dict(gear_ratio=0.003), "wheel_radius_m"),
         (dict(wheel_radius_m=0.35, motor_pole_pairs=1, hall_edges_per_erev=1), "wheel_radius_m"),
         (dict(wheel_radius_m=400.0, motor_pole_pairs=546), "wheel_radius_m"),  # 2.5e9 um
-        (dict(wheel_radius_m=float("inf")), "wheel_radius_m"),
     ],
 )
 def test_validate_refuses_hall_constants_beyond_int32(overrides: dict[str, Any],
@@ -190,3 +189,36 @@ def test_shipped_wheels_convert_bit_identically_at_every_period(radius_m: float,
     for period_us in range(1, STANDSTILL):
         assert adc.hall_period_to_speed_mmps(period_us, circumference_um, edges) == \
             adc.div_round(circumference_um * 1000, edges * period_us), period_us
+
+
+def traced_divider(tap_mv: int, top_ohm: int, bottom_ohm: int) -> tuple[int, int]:
+    """(bus mV, largest magnitude of any value the divider conversion formed)."""
+    seen: list[int] = []
+    result: Any = adc.divider_mv_to_bus_mv(Traced(tap_mv, seen),  # type: ignore[arg-type]
+                                           Traced(top_ohm, seen),  # type: ignore[arg-type]
+                                           Traced(bottom_ohm, seen))  # type: ignore[arg-type]
+    return (result.value if isinstance(result, Traced) else result), max(abs(v) for v in seen)
+
+
+@pytest.mark.parametrize(("top_ohm", "bottom_ohm"),
+                         [(2200, 256), (22000, 2560), (87000, 10000)],
+                         ids=["bench 2.2k/256", "22k/2.56k", "87k/10k (near the bound)"])
+def test_accepted_dividers_convert_a_full_scale_tap_inside_int32(top_ohm: int,
+                                                                 bottom_ohm: int) -> None:
+    config = FirmwareConfig()._replace(battery_divider_top_ohm=top_ohm,
+                                       battery_divider_bottom_ohm=bottom_ohm)
+    validate(config)
+    fs_mv = config.ads1015_full_scale_mv
+    bus_mv, largest = traced_divider(fs_mv, top_ohm, bottom_ohm)
+    assert largest <= adc.divider_intermediate_bound(fs_mv, top_ohm, bottom_ohm) < INT32_LIMIT
+    assert bus_mv == int(Fraction(fs_mv * (top_ohm + bottom_ohm), bottom_ohm) + Fraction(1, 2))
+
+
+@pytest.mark.parametrize("store", ["battery", "bank"])
+def test_validate_refuses_a_divider_whose_arithmetic_leaves_int32(store: str) -> None:
+    """220 k / 25.6 k has the bench's ratio, but a full-scale tap times 245.6 k, doubled, is
+    3.0e9: a C port read -25 V at 42 V, where the over-voltage checks must act."""
+    config = FirmwareConfig()._replace(**{f"{store}_divider_top_ohm": 220_000,
+                                          f"{store}_divider_bottom_ohm": 25_600})
+    with pytest.raises(ValueError, match=f"FirmwareConfig.{store}_divider_top_ohm: .*32-bit"):
+        validate(config)

@@ -55,11 +55,38 @@ def test_defaults_are_valid() -> None:
         ("abs_reapply_rate_a_per_s", 0.0),
         ("abs_release_settle_s", 0.0),
         ("abs_release_settle_s", 0.5),
+        ("cruise_min_speed_mps", -5.0),
+        ("cruise_min_speed_mps", 0.0),
+        ("stall_current_a", 0.0),
     ],
 )
 def test_validate_names_the_bad_field(field: str, value: Any) -> None:
     with pytest.raises(ValueError, match=field):
         validate(FirmwareConfig()._replace(**{field: value}))
+
+
+@pytest.mark.parametrize(("field", "value", "says"), [
+    ("max_drive_current_a", "25", "must be a number, got '25'"),
+    ("motor_pole_pairs", 15.0, "must be an integer, got 15.0"),
+    ("ads1015_full_scale_mv", 6144.5, "must be an integer"),
+    ("cruise_enabled", 1, "must be true or false"),
+    ("motor_pole_pairs", True, "must be an integer"),
+    ("split_mode", None, "must be a string"),
+    ("ambient_temperature_c", float("nan"), "nan is not a finite number"),
+    ("wheel_radius_m", float("inf"), "inf is not a finite number"),
+])
+def test_validate_refuses_a_value_of_the_wrong_kind(field: str, value: Any, says: str) -> None:
+    """A string failed deep inside a comparison without naming its field, and a float in an
+    integer field turned the integer ADC chain into float arithmetic."""
+    with pytest.raises(ValueError, match=f"FirmwareConfig.{field}: {says}"):
+        validate(FirmwareConfig()._replace(**{field: value}))
+
+
+def test_a_controller_needs_a_config() -> None:
+    from firmware.controller import Controller
+
+    with pytest.raises(TypeError, match="expected a FirmwareConfig, got NoneType"):
+        Controller(None)  # type: ignore[arg-type]
 
 
 @pytest.mark.parametrize(

@@ -520,3 +520,30 @@ def test_a_can_target_into_a_blocked_wheel_stalls_until_its_source_withdraws_it(
     enable[0] = True
     out = bench.run_s(1.0)
     assert out.state == states.CRUISE and out.motor_current_cmd_a > 5.0
+
+
+def test_a_temperature_that_is_no_number_is_a_sensor_fault(bench: "Bench") -> None:
+    """NaN compares false with every limit: the derating came out NaN and went out as the
+    motor command, state DRIVE, no fault."""
+    bench.start()
+    bench.throttle(0.5)
+    bench.speed_mps = 3.0
+    bench.run_s(0.5)
+    step = bench.controller.step
+    bench.controller.step = lambda inputs: step(  # type: ignore[method-assign]
+        inputs._replace(temperature_c=float("nan")))
+    out = bench.step()
+    assert out.motor_current_cmd_a == 0.0 and out.fault_bits & faults.SENSOR_FAULT
+    assert out.state == states.FAULT
+
+
+def test_a_speed_target_that_is_no_number_fails_its_check(bench: "Bench") -> None:
+    from firmware.io import TargetFrame
+
+    bench.start()
+    bench.speed_mps = 3.0
+    step = bench.controller.step
+    bench.controller.step = lambda inputs: step(  # type: ignore[method-assign]
+        inputs._replace(target=TargetFrame(1, True, float("nan"), True)))
+    out = bench.step()
+    assert out.fault_bits & faults.E2E_ERROR and out.motor_current_cmd_a == 0.0
