@@ -8,6 +8,7 @@ strings, and type-checks what it sets.
 
 from __future__ import annotations
 
+import functools
 import math
 import re
 import typing
@@ -190,6 +191,36 @@ def parse_assignment(text: str) -> tuple[str, str]:
 _NAMED = re.compile(r"\b(?:firmware|plant)(?:\.\w+)+")
 
 
+@functools.lru_cache(maxsize=1)
+def _dbc_cycles_s() -> dict[str, float]:
+    from .codec import Codec  # cantools: loaded only for a scooter ride's check
+
+    return Codec().cycle_s
+
+
+def _check_frame_timing(fw: fw_config.FirmwareConfig) -> None:
+    """The firmware's supervision counts control periods; the plant sends each cyclic frame at
+    its DBC cycle time. Where the two disagree every RIDER_INPUT (or SPEED_TARGET) timed out:
+    the scooter never left INIT, and the ride still said completed."""
+    cycles = _dbc_cycles_s()
+    period_s = fw.control_period_s
+    rider_every = max(1, round(cycles["RIDER_INPUT"] / period_s))
+    if fw.rider_cycle_steps != rider_every:
+        raise UserError(
+            f"firmware.rider_cycle_steps {fw.rider_cycle_steps} does not match RIDER_INPUT's "
+            f"{cycles['RIDER_INPUT'] * 1000:g} ms DBC cycle at firmware.control_period_s "
+            f"{period_s:g} s ({rider_every} periods): every frame would time out; set "
+            f"firmware.rider_cycle_steps={rider_every}", field="firmware.rider_cycle_steps")
+    target_every = max(1, round(cycles["SPEED_TARGET"] / period_s))
+    if fw.target_timeout_steps <= target_every:
+        raise UserError(
+            f"firmware.target_timeout_steps {fw.target_timeout_steps} is not longer than "
+            f"SPEED_TARGET's {cycles['SPEED_TARGET'] * 1000:g} ms DBC cycle at "
+            f"firmware.control_period_s {period_s:g} s ({target_every} periods): a tracked "
+            f"target would time out between frames; set it above {target_every}",
+            field="firmware.target_timeout_steps")
+
+
 def validate(tree: Tree) -> None:
     """Cross-field checks of both records; raises UserError naming the parameter (its
     ``field``: the first dotted name in the message)."""
@@ -213,6 +244,8 @@ def validate(tree: Tree) -> None:
                         f"{period_s:g} s: each control period runs a whole number of plant steps "
                         f"(else the plant's clock runs fast or slow); use e.g. {whole:g} s",
                         field="plant.step_s")
+    if tree.plant.layout == "scooter":
+        _check_frame_timing(tree.firmware)
     split, bank = tree.firmware.split_mode, tree.plant.bank
     if bank.enabled and (split in DCDC_MODES) != (bank.coupling == "dcdc"):
         need = "plant.bank.coupling=dcdc" if split in DCDC_MODES else \

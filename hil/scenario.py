@@ -15,6 +15,7 @@ from importlib import resources
 from pathlib import Path
 from typing import Any, Iterator, NamedTuple, Optional
 
+from plant.config import SCOOTER_UNUSED
 from plant.rider import Phase
 
 from .errors import UserError, line_of
@@ -379,6 +380,30 @@ def validate_where(tree: Tree, origin: dict[str, str]) -> None:
         raise UserError(exc.message, at, exc.field) from None
 
 
+def _refuse_unread(tree: Tree, names: list[str], origin: dict[str, str]) -> None:
+    """A parameter set by ``[set]`` or ``--set`` that this ride never reads is an error: an
+    ice tyre for the study plants gave a dry-road scooter ride, recorded as if applied."""
+    if tree.plant.layout != "scooter":
+        return
+    for name in names:
+        parts = name.split(".")
+        if parts[0] != "plant" or len(parts) < 3:
+            continue
+        if parts[1] in SCOOTER_UNUSED:
+            tyre = "; the scooter's front tyre is plant.tyre_slip" if parts[1] == "tyre" else ""
+            message = (f"{name}: a scooter-layout ride does not read plant.{parts[1]} (a part "
+                       f"of the single_wheel and two_axle layouts{tyre})")
+        elif parts[1] == "tyre_slip" and parts[2] != "enabled" and not tree.plant.tyre_slip.enabled:
+            message = (f"{name} has no effect while plant.tyre_slip.enabled is false (set "
+                       "plant.tyre_slip.enabled=true too)")
+        else:
+            continue
+        at = origin[name]
+        if at.startswith("--set "):
+            raise UserError(f"{at}: {message}", field=name)
+        raise UserError(message, at, name)
+
+
 def load_scenario(ref: str, overrides: tuple[str, ...] = (), duration_s: Optional[float] = None,
                   seed: Optional[int] = None) -> Scenario:
     """Load a scenario and apply ``--set`` overrides; raises UserError on any bad input."""
@@ -396,6 +421,7 @@ def load_scenario(ref: str, overrides: tuple[str, ...] = (), duration_s: Optiona
     origin: dict[str, str] = {}
     try:
         _, tree = load_vehicle(vehicle_ref, origin)
+        from_vehicle = dict(origin)
     except UserError as exc:
         if exc.where:
             raise
@@ -412,6 +438,7 @@ def load_scenario(ref: str, overrides: tuple[str, ...] = (), duration_s: Optiona
             raise UserError(f"--set {assignment}: {exc}") from None
         origin[name] = f"--set {assignment}"
     validate_where(tree, origin)
+    _refuse_unread(tree, [n for n in origin if from_vehicle.get(n) != origin[n]], origin)
 
     profile = None
     phases: tuple[Phase, ...] = ()

@@ -60,6 +60,22 @@ def test_a_range_error_names_the_file_and_line_that_set_the_value(tmp_path):
     assert msg == f"{tmp_path / 'v.toml'}:5: plant.battery.capacity_ah must be > 0, got -4.4"
 
 
+def test_a_part_the_ride_does_not_read_is_refused_at_its_line(tmp_path):
+    msg = scenario_error(tmp_path, 'profile = "udds"\n[set]\n"plant.tyre.model" = "pacejka"\n')
+    assert msg.startswith(f"{tmp_path / 's.toml'}:3: plant.tyre.model: a scooter-layout ride "
+                          "does not read plant.tyre")
+
+
+def test_the_study_parts_stay_settable_where_they_are_read():
+    """The refusal is the scooter's: a study layout reads its tyre, and a scooter's tyre_slip
+    settings apply once it is enabled."""
+    wet = load_scenario("awd-throttle-coast", ("plant.tyre.surface=wet",))
+    assert wet.tree.plant.tyre.surface == "wet"
+    icy = load_scenario("m365-urban", ("plant.tyre_slip.enabled=true",
+                                       "plant.tyre_slip.surface=ice"))
+    assert icy.tree.plant.tyre_slip.surface == "ice"
+
+
 def test_a_range_error_names_the_field_the_user_wrote(tmp_path):
     msg = scenario_error(tmp_path, 'profile = "udds"\n[set]\n"plant.vehicle.rider_mass_kg" = -75\n')
     assert msg == f"{tmp_path / 's.toml'}:3: plant.vehicle.rider_mass_kg must be >= 0, got -75.0"
@@ -72,6 +88,17 @@ def test_a_range_error_names_the_field_the_user_wrote(tmp_path):
     ("plant.bank.initial_voltage_v=60", "at most the bank's rated 54 V"),
     ("plant.vehicle.initial_speed_mps=-5", "initial_speed_mps must be >= 0"),
     ("firmware.rider_cycle_steps=0", "firmware.rider_cycle_steps: must be >= 1"),
+    # RIDER_INPUT then timed out every cycle: the scooter never left INIT, "completed"
+    ("firmware.rider_cycle_steps=2", "does not match RIDER_INPUT's 10 ms DBC cycle at "
+     "firmware.control_period_s 0.002 s (5 periods)"),
+    ("firmware.control_period_s=0.001", "set firmware.rider_cycle_steps=10"),
+    ("firmware.target_timeout_steps=10", "SPEED_TARGET's 20 ms DBC cycle"),
+    # ignored by the scooter plant: a dry-road ride recorded as an icy one
+    ("plant.tyre.surface=ice", "a scooter-layout ride does not read plant.tyre (a part of the "
+     "single_wheel and two_axle layouts; the scooter's front tyre is plant.tyre_slip)"),
+    ("plant.friction_brake.tau_s=5", "does not read plant.friction_brake"),
+    ("plant.dc_machine.supply_v=48", "does not read plant.dc_machine"),
+    ("plant.tyre_slip.surface=ice", "no effect while plant.tyre_slip.enabled is false"),
 ])
 def test_out_of_range_values_are_refused_naming_the_set(assignment, fragment):
     with pytest.raises(UserError) as err:
@@ -146,7 +173,7 @@ def test_cli_bad_input_is_one_line_exit_2_and_writes_nothing(tmp_path):
 
 def test_the_record_rate_defaults_to_the_control_rate_where_that_is_below_100_hz(tmp_path):
     done = cli("sil", "--duration", "1", "--set", "firmware.control_period_s=0.02",
-               "--no-progress", "--out", str(tmp_path / "o"))
+               "--set", "firmware.rider_cycle_steps=1", "--no-progress", "--out", str(tmp_path / "o"))
     assert done.returncode == 0, done.stderr
     rows = (tmp_path / "o" / "signals.csv").read_text().splitlines()
     assert len(rows) - 1 == pytest.approx(50, abs=2)  # 1 s at 50 Hz

@@ -331,7 +331,7 @@ def test_every_plant_number_of_every_preset_is_checked_and_only_pacejka_e_may_be
         _, tree = load_vehicle(vehicle)
         names = {n for n, _ in _numbers(tree.plant)}
         assert SIGNED <= names and len(names) > 100
-    assert load_scenario("m365-urban", ("plant.tyre.pacejka_e=-0.5",)).tree.plant.tyre.pacejka_e \
+    assert load_scenario("awd-throttle-coast", ("plant.tyre.pacejka_e=-0.5",)).tree.plant.tyre.pacejka_e \
         == -0.5
 
 
@@ -368,3 +368,33 @@ def test_an_empty_misspelled_section_is_an_error_not_silently_nothing(tmp_path, 
         load(str(path))
     path.write_text('name = "x"\n' + body.replace("batery", "battery"))
     load(str(path))  # an empty section of a real name sets nothing, and that is fine
+
+
+@pytest.mark.parametrize("name,overrides", [
+    ("m365-urban", ("plant.tyre_slip.enabled=true",)), ("gokart-coast-regen", ())])
+def test_a_scooter_ride_reads_none_of_the_sections_its_overrides_refuse(monkeypatch, name,
+                                                                       overrides):
+    """plant.config.SCOOTER_UNUSED is what `--set` refuses for a scooter-layout ride: a ride
+    (with tyre slip on, too) must never read any of those sections."""
+    import plant.scooter
+    from hil import sweep
+    from plant.config import SCOOTER_UNUSED, PlantConfig
+
+    read: set[str] = set()
+
+    class Traced(PlantConfig):
+        __slots__ = ()
+
+        def __getattribute__(self, attr):  # type: ignore[no-untyped-def]
+            if attr in PlantConfig._fields:
+                read.add(attr)
+            return super().__getattribute__(attr)
+
+    checked = plant.scooter.validate
+    monkeypatch.setattr(plant.scooter, "validate", lambda c: checked(PlantConfig(*c)))
+    build = plant.scooter.Scooter.__init__
+    monkeypatch.setattr(plant.scooter.Scooter, "__init__",
+                        lambda self, config, seed: build(self, Traced(*config), seed))
+    sweep.ride_scenario(load_scenario(name, overrides, duration_s=5.0))
+    assert {"battery", "motor", "vehicle"} <= read  # the tracing sees what is read
+    assert not read & set(SCOOTER_UNUSED)
