@@ -202,9 +202,21 @@ class Frames:
                           int(self._edges) & 0xFF)
 
     def rider(self, *, throttle: float = 0.0, brake: float = 0.0, cruise: bool = False,
-              kers_level: int = 0, crc_ok: bool = True) -> "RiderFrame":
-        """RIDER_INPUT; ``kers_level`` 0 means the configured level, 1..3 weak..strong."""
+              kers_level: "int | str" = 0, crc_ok: bool = True) -> "RiderFrame":
+        """RIDER_INPUT; ``kers_level`` 0 means the configured level, 1..3 weak..strong
+        (a name such as ``"strong"`` is taken too, as the config spells it)."""
         from firmware.io import RiderFrame
+        from firmware.regen import kers_level_code
+
+        if isinstance(kers_level, str):
+            try:
+                kers_level = kers_level_code(kers_level)
+            except KeyError:
+                raise ValueError(f"kers_level {kers_level!r}: expected 0..3 or weak, medium, "
+                                 "strong") from None
+        if isinstance(kers_level, bool) or not isinstance(kers_level, int) \
+                or not 0 <= kers_level <= 3:
+            raise ValueError(f"kers_level {kers_level!r}: expected 0..3 or weak, medium, strong")
 
         return RiderFrame(self._counter("rider"), crc_ok, self.throttle_counts(throttle),
                           self.brake_counts(brake), cruise, kers_level)
@@ -213,7 +225,7 @@ class Frames:
                speed_mps: Optional[float] = None, battery_v: Optional[float] = None,
                bus_current_a: Optional[float] = None, bank_v: Optional[float] = None,
                bank_current_a: Optional[float] = None, cruise: bool = False,
-               kers_level: int = 0, drop: "str | Collection[str]" = (),
+               kers_level: "int | str" = 0, drop: "str | Collection[str]" = (),
                corrupt: "str | Collection[str]" = (), **fields: Any) -> "Inputs":
         """One control period's frames (RIDER_INPUT only when due), as the CAN driver gives them.
 
@@ -355,13 +367,21 @@ class ReplayResult(NamedTuple):
 Overrides = Union[Sequence[str], Mapping[str, Any]]
 
 
+def _set_text(value: Any) -> str:
+    """A Python value as ``--set`` spells it: true/false, and a tuple or list as a,b,c."""
+    if isinstance(value, bool):
+        return str(value).lower()
+    if isinstance(value, (tuple, list)):
+        return ",".join(_set_text(item) for item in value)
+    return str(value)
+
+
 def _override_list(overrides: Any) -> tuple[str, ...]:
     """``--set`` items from a list of NAME=VALUE, one such string, or a {name: value} mapping."""
     if isinstance(overrides, str):
         return (overrides,)
     if isinstance(overrides, Mapping):
-        return tuple(f"{name}={str(value).lower() if isinstance(value, bool) else value}"
-                     for name, value in overrides.items())
+        return tuple(f"{name}={_set_text(value)}" for name, value in overrides.items())
     return tuple(overrides)
 
 

@@ -185,6 +185,27 @@ def test_drop_and_corrupt_take_one_frame_name_as_a_string(frames):
     assert got.rider is not None and got.rider.crc_ok
 
 
+def test_the_kers_level_is_taken_by_name_or_code_and_refused_otherwise(controller, frames):
+    """The config spells it "strong", the frame carries 3: the name crashed inside the
+    controller with a bare TypeError."""
+    assert frames.rider(kers_level="strong").kers_level == frames.rider(kers_level=3).kers_level
+    frames.power_up(controller)
+    assert frames.step(controller, kers_level="weak").fault_bits == 0
+    for bad in ("turbo", 7, 2.0):
+        with pytest.raises(ValueError, match="kers_level .*: expected 0..3 or weak, medium, strong"):
+            frames.rider(kers_level=bad)
+
+
+def test_a_tuple_parameter_may_be_given_as_a_tuple_in_the_mapping_form(sil):
+    from hil.pytest_plugin import _override_list
+
+    table = (3.0, 3.5, 3.7, 3.9, 4.0, 4.2)
+    assert _override_list({"plant.battery.cell_ocv_v": table, "firmware.cruise_enabled": False}) \
+        == ("plant.battery.cell_ocv_v=3.0,3.5,3.7,3.9,4.0,4.2", "firmware.cruise_enabled=false")
+    ride = sil("m365-urban", duration_s=0.5, overrides={"plant.battery.cell_ocv_v": list(table)})
+    assert ride.status == "completed"
+
+
 def test_sil_returns_the_summary_and_the_signals_as_columns(sil):
     ride = sil("m365-urban", duration_s=5, overrides=["firmware.kers_level=strong"])
     assert ride.status == "completed" and ride.summary["duration_s"] == pytest.approx(5.0)
