@@ -419,6 +419,18 @@ def _node_timeout_hint(args: argparse.Namespace, node: Any, channel: str) -> str
             f"--interface {args.interface} --channel {channel} --mode {args.mode}`{first})")
 
 
+def _firmware_end(firmware: Any) -> tuple[str, str]:
+    """A firmware node's status and end-line note once HIL_CTRL STOP ended its loop: the
+    plant's ride's outcome, as the STOP states it."""
+    outcome = firmware.stop_outcome
+    if outcome == "completed":
+        return "completed", " (HIL_CTRL STOP)"
+    if outcome == "interrupted":
+        return "interrupted", " (HIL_CTRL STOP: the plant's ride was interrupted)"
+    return ("failed: the plant's ride failed (HIL_CTRL STOP)",
+            " (HIL_CTRL STOP: the plant's ride failed)")
+
+
 def cmd_node(args: argparse.Namespace) -> int:
     from . import codec as C
     from . import loops
@@ -444,13 +456,22 @@ def cmd_node(args: argparse.Namespace) -> int:
         bus.shutdown()
         raise
     node: Any = plant if args.role == "plant" else firmware
+    node.mode = args.mode  # a START stating another mode or control period is refused
+    period_s = scenario.tree.firmware.control_period_s
+    if args.role == "firmware":
+        def restarted(ridden: int) -> None:  # a plant restarted: HIL_CTRL START mid-ride
+            print(f"regen-hil node firmware: HIL_CTRL START after {ridden} steps ("
+                  f"{ridden * period_s:g} s), a plant restarted: the controller starts afresh "
+                  "as at power-up and the report covers the new ride only", file=sys.stderr,
+                  flush=True)
+        firmware.on_restart = restarted
     # A plant nobody else starts runs the ride: HIL_CTRL START before its first step, STOP
     # after its last (however it ended), so a firmware node started by hand ends with it.
     leads = args.role == "plant" and not args.wait_start
     misses = 0
     stopped_by: list[str] = []
     failure: Optional[str] = None
-    timed_out: Optional[str] = None
+    timed_out: Optional[str] = None  # the error line of a link that failed (also a refusal)
 
     def progress(done: int, total: int) -> None:
         if args.progress:
@@ -460,8 +481,8 @@ def cmd_node(args: argparse.Namespace) -> int:
         stopped_by.append(signal_name)
         node.stop_requested = True
 
-    def control(command: int, counter: int) -> None:
-        loops.send_control(bus, codec, command, counter)
+    def control(command: int, counter: int, **fields: Any) -> None:
+        loops.send_control(bus, codec, command, counter, **fields)
 
     # A harness that has to kill this node first asks for every thread's stack (node_procs).
     faulthandler.register(signal.SIGUSR1, all_threads=True)
@@ -471,7 +492,7 @@ def cmd_node(args: argparse.Namespace) -> int:
             if args.wait_start:
                 loops.wait_for_start(bus, node, timeout_s=NODE_START_TIMEOUT_S)
             if leads:
-                control(C.CMD_START, 0)
+                control(C.CMD_START, 0, mode=args.mode, period_s=period_s)
             if args.role == "plant":
                 if args.mode == "lockstep":
                     loops.plant_lockstep(bus, plant, progress=progress)
@@ -484,17 +505,27 @@ def cmd_node(args: argparse.Namespace) -> int:
         except loops.LinkTimeout as exc:  # the other side never came, or went quiet: one line
             failure = f"failed: {exc}"
             timed_out = f"{exc}{_node_timeout_hint(args, node, channel)}"
+        except loops.StartRefused as exc:  # the sides disagree: one line naming both values
+            failure = f"failed: {exc}"
+            timed_out = str(exc)
         except Exception as exc:  # anything else: in the report too, then raised
             failure = f"failed: {exc}"
             raise
         finally:  # files and report, however the loop ended (a signal only sets a flag)
             status = "interrupted" if stopped_by else failure or "completed"
+            how = f" ({stopped_by[0]})" if stopped_by else ""
+            if status == "completed" and args.role == "firmware":
+                status, how = _firmware_end(firmware)
+            link_problem = node.stats.lockstep_problem() if args.mode == "lockstep" else None
+            if status == "completed" and link_problem is not None:
+                status = f"failed: {link_problem}"
+                print(f"regen-hil: error: {link_problem}", file=sys.stderr, flush=True)
             if recorder is not None:
                 recorder.close()
             stop_error = None
             try:
                 if leads:
-                    control(C.CMD_STOP, 1)
+                    control(C.CMD_STOP, 1, outcome=status.split(":")[0])
             except Exception as exc:  # often the bus failure that ended the loop: report anyway
                 stop_error = f"HIL_CTRL STOP not sent: {exc}"
                 print(f"regen-hil: warning: {stop_error}", file=sys.stderr)
@@ -508,12 +539,10 @@ def cmd_node(args: argparse.Namespace) -> int:
     if timed_out is not None:
         print(f"regen-hil: error: {timed_out}", file=sys.stderr)
         return 1
-    how = (f" ({stopped_by[0]})" if stopped_by else
-           " (HIL_CTRL STOP)" if args.role == "firmware" and status == "completed" else "")
     written = [str(p) for p in ((out / "signals.csv") if out is not None else None, args.report)
                if p is not None]
     steps = node.step_index
-    print(f"regen-hil node {args.role}: {status}{how}, {steps} steps "
+    print(f"regen-hil node {args.role}: {status.split(':')[0]}{how}, {steps} steps "
           f"({steps * scenario.tree.firmware.control_period_s:g} s)"
           f"{'; wrote ' + ', '.join(written) if written else ''}", flush=True)
     return 0 if status == "completed" else 1

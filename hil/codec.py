@@ -21,7 +21,11 @@ DBC_PATH = Path(str(resources.files("dbc") / "scooter.dbc"))
 ESC_CMD, SENSOR_ADC, WHEEL_SPEED, RIDER_INPUT, SPEED_TARGET, FW_STATUS, HIL_CTRL = (
     "ESC_CMD", "SENSOR_ADC", "WHEEL_SPEED", "RIDER_INPUT", "SPEED_TARGET", "FW_STATUS", "HIL_CTRL")
 
-CMD_NONE, CMD_START, CMD_STOP, CMD_CLEAR_FAULTS = 0, 1, 2, 3
+CMD_NONE, CMD_START, CMD_STOP, CMD_CLEAR_FAULTS, CMD_REFUSE = 0, 1, 2, 3, 4
+#: HIL_CTRL Mode (START and REFUSE): how the sender steps; 0 = unstated, not checked.
+MODES = {"lockstep": 1, "realtime": 2}
+#: HIL_CTRL Outcome (STOP): how the sender's ride ended.
+OUTCOMES = ("completed", "failed", "interrupted")
 
 
 class EscCmd(NamedTuple):
@@ -50,6 +54,9 @@ class HilCtrl(NamedTuple):
     counter: int
     crc_ok: bool
     command: int
+    mode: Optional[str] = None  # START, REFUSE: "lockstep", "realtime" or None (unstated)
+    period_us: int = 0  # START, REFUSE: the sender's control period, 0 = unstated
+    outcome: str = "completed"  # STOP: how the sender's ride ended (OUTCOMES)
 
 
 Decoded = Union[AdcFrame, WheelFrame, RiderFrame, TargetFrame, EscCmd, FwStatus, HilCtrl]
@@ -119,7 +126,11 @@ class Codec:
             return FwStatus(counter, ok, int(v["State"]), int(v["FaultBits"]),
                             int(v["LastFaultCode"]), float(v["SpeedEstimate"]),
                             float(v["SocEstimate"]), float(v["BankSoe"]))
-        return HilCtrl(counter, ok, int(v["Command"]))
+        modes = {code: name for name, code in MODES.items()}
+        outcome = int(v["Outcome"])
+        return HilCtrl(counter, ok, int(v["Command"]), modes.get(int(v["Mode"])),
+                       int(v["ControlPeriod"]),
+                       OUTCOMES[outcome] if outcome < len(OUTCOMES) else f"outcome {outcome}")
 
     # -- typed encoders ------------------------------------------------------------------------
     def esc_cmd(self, out: Outputs, counter: int) -> tuple[int, bytes]:
@@ -161,5 +172,12 @@ class Codec:
         return self.encode(SPEED_TARGET, {"TargetSpeed": max(0.0, target_speed_mps),
                                           "TargetEnable": int(enable)}, counter)
 
-    def hil_ctrl(self, command: int, counter: int) -> tuple[int, bytes]:
-        return self.encode(HIL_CTRL, {"Command": command}, counter)
+    def hil_ctrl(self, command: int, counter: int, *, mode: Optional[str] = None,
+                 period_s: Optional[float] = None,
+                 outcome: str = "completed") -> tuple[int, bytes]:
+        """HIL_CTRL: START and REFUSE state ``mode`` and ``period_s`` (None: unstated), STOP
+        its ``outcome`` (one of ``OUTCOMES``)."""
+        return self.encode(HIL_CTRL, {
+            "Command": command, "Mode": MODES[mode] if mode is not None else 0,
+            "ControlPeriod": round(period_s * 1e6) if period_s is not None else 0,
+            "Outcome": OUTCOMES.index(outcome) if command == CMD_STOP else 0}, counter)

@@ -202,7 +202,10 @@ def _run_hil(scenario: Scenario, scenario_ref: str, interface: str, channel: str
 
     def control(command: int) -> None:
         nonlocal harness_sent, ctrl_counter
-        loops.send_control(ctrl_bus, codec, command, ctrl_counter)
+        # START states what both nodes must agree on; the harness sends STOP only after a
+        # ride it has nothing against (the default outcome, completed).
+        fields = {"mode": mode, "period_s": period_s} if command == C.CMD_START else {}
+        loops.send_control(ctrl_bus, codec, command, ctrl_counter, **fields)
         ctrl_counter = e2e.next_counter(ctrl_counter)
         harness_sent += 1
 

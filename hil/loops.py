@@ -19,14 +19,29 @@ class LinkTimeout(RuntimeError):
     """The other node went quiet in lock-step mode."""
 
 
+class StartRefused(RuntimeError):
+    """A HIL_CTRL START the two sides disagree on (control period, mode): refused by this
+    node, or by the firmware (its REFUSE)."""
+
+
+def _refused(bus: can.BusABC, node: object) -> None:
+    """Raise StartRefused once a node has a START it cannot ride (sending its REFUSE first)."""
+    refusal = getattr(node, "refusal", None)  # (a replay's stand-in plant has none)
+    if refusal is not None:
+        _send(bus, getattr(node, "reply", []))
+        raise StartRefused(refusal)
+
+
 def _send(bus: can.BusABC, frames: list[Frame]) -> None:
     for frame_id, data in frames:
         bus.send(can.Message(arbitration_id=frame_id, data=data, is_extended_id=False))
 
 
-def send_control(bus: can.BusABC, codec: "C.Codec", command: int, counter: int) -> None:
-    """One HIL_CTRL frame (``codec.CMD_START``, ``CMD_STOP``, ...) with its alive counter."""
-    _send(bus, [codec.hil_ctrl(command, counter)])
+def send_control(bus: can.BusABC, codec: "C.Codec", command: int, counter: int,
+                 **fields: object) -> None:
+    """One HIL_CTRL frame (``codec.CMD_START``, ``CMD_STOP``, ...) with its alive counter and
+    ``codec.hil_ctrl``'s fields (START: mode, period_s; STOP: outcome)."""
+    _send(bus, [codec.hil_ctrl(command, counter, **fields)])  # type: ignore[arg-type]
 
 
 def run_sil(plant: PlantNode, firmware: FirmwareNode,
@@ -68,6 +83,7 @@ def wait_for_start(bus: can.BusABC, node: PlantNode | FirmwareNode,
         msg = bus.recv(timeout=WAIT_SLICE_S if left is None else min(WAIT_SLICE_S, left))
         if msg is not None:
             node.receive(msg.arbitration_id, bytes(msg.data))
+            _refused(bus, node)
 
 
 def plant_lockstep(bus: can.BusABC, plant: PlantNode, timeout_s: float = 10.0,
@@ -85,7 +101,9 @@ def plant_lockstep(bus: can.BusABC, plant: PlantNode, timeout_s: float = 10.0,
             # In slices: a stop request is seen within one, and so is a signal the kernel
             # hands to another thread of this process (replay's progress bar or firmware).
             msg = bus.recv(timeout=min(WAIT_SLICE_S, left))
-            if msg is not None and plant.receive(msg.arbitration_id, bytes(msg.data)):
+            answered = msg is not None and plant.receive(msg.arbitration_id, bytes(msg.data))
+            _refused(bus, plant)  # the firmware's REFUSE of this plant's START
+            if answered:
                 break
             if plant.stop_requested:  # HIL_CTRL STOP, or a signal to the node (cli.cmd_node)
                 return
@@ -104,7 +122,9 @@ def firmware_lockstep(bus: can.BusABC, firmware: FirmwareNode, idle_timeout_s: f
                 raise LinkTimeout(f"no frame from the plant for {idle_timeout_s:g} s")
             continue
         last = time.monotonic()
-        if firmware.receive(msg.arbitration_id, bytes(msg.data)):
+        trigger = firmware.receive(msg.arbitration_id, bytes(msg.data))
+        _refused(bus, firmware)
+        if trigger:
             _send(bus, firmware.step())
 
 
@@ -154,6 +174,7 @@ def plant_realtime(bus: can.BusABC, plant: PlantNode,
     while not plant.done and not plant.stop_requested:
         _send(bus, plant.frames())
         pacer.receive_until_deadline(bus, plant.receive)
+        _refused(bus, plant)
         plant.step()
         pacer.tick()
         if progress is not None and plant.step_index % every == 0:
@@ -167,5 +188,6 @@ def firmware_realtime(bus: can.BusABC, firmware: FirmwareNode) -> int:
     while not firmware.stop_requested:
         _send(bus, firmware.step())
         pacer.receive_until_deadline(bus, firmware.receive)
+        _refused(bus, firmware)
         pacer.tick()
     return pacer.deadline_misses

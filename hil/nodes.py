@@ -8,7 +8,7 @@ it sends. Lock-step, real-time and SIL differ only in who calls ``step`` and whe
 from __future__ import annotations
 
 import math
-from typing import Any, Optional
+from typing import Any, Callable, Optional
 
 from firmware import e2e, faults, states
 from firmware.controller import Controller
@@ -60,11 +60,15 @@ class LinkStats:
         self.by_message: dict[str, int] = {}
         self._last: dict[int, int] = {}
 
-    def seen(self, frame_id: int, name: str, record: Any) -> None:
+    def seen(self, frame_id: int, name: str, record: Any, sequence: bool = True) -> None:
+        """Count a frame; ``sequence=False`` for one whose alive counter is no one sender's
+        sequence (HIL_CTRL: the harness, a plant and a firmware each send it)."""
         self.received += 1
         self.by_message[name] = self.by_message.get(name, 0) + 1
         if not record.crc_ok:
             self.crc_errors += 1
+            return
+        if not sequence:
             return
         last = self._last.get(frame_id)
         if last is not None and record.counter != e2e.next_counter(last):
@@ -79,15 +83,80 @@ class LinkStats:
         return {"sent": self.sent, "received": self.received, "crc_errors": self.crc_errors,
                 "counter_jumps": self.counter_jumps, "received_by_message": self.by_message}
 
+    def lockstep_problem(self) -> Optional[str]:
+        """Why this node's lock-step link was broken, or None: in lock-step no frame is ever
+        lost or repeated on a healthy bus, so any CRC failure or alive-counter jump means
+        frames that were not its peer's (another pair on the channel) or a failing bus."""
+        if not self.e2e_errors:
+            return None
+        return (f"{self.e2e_errors} E2E errors ({self.crc_errors} CRC failures, "
+                f"{self.counter_jumps} alive-counter jumps) in lock-step: {ANOTHER_SENDER}")
+
+
+#: What broken lock-step link counters most likely mean, and what to do about it.
+ANOTHER_SENDER = ("another sender on this channel? each node pair needs its own PORT "
+                  "(--channel GROUP@PORT; the group alone does not isolate)")
+
+
+def start_disagreement(asked: C.HilCtrl, period_s: float,
+                       mode: Optional[str]) -> list[tuple[str, str, str]]:
+    """What a HIL_CTRL START (or REFUSE) states that this side does not do: (theirs, ours,
+    the option both sides must give alike) per disagreement; an unstated field agrees."""
+    ours_us = round(period_s * 1e6)
+    out = []
+    if asked.period_us and asked.period_us != ours_us:
+        out.append((f"a {asked.period_us} us control period", f"{ours_us} us",
+                    "--set firmware.control_period_s"))
+    if asked.mode is not None and mode is not None and asked.mode != mode:
+        out.append((f"{asked.mode} mode", mode, "--mode"))
+    return out
+
+
+def _refusal_line(asked: C.HilCtrl, period_s: float, mode: Optional[str],
+                  me: str) -> Optional[str]:
+    """A START this side cannot ride, in one line naming both values; None if it agrees."""
+    found = _joined(start_disagreement(asked, period_s, mode))
+    if found is None:
+        return None
+    return (f"HIL_CTRL START asks for {found[0]}, this {me} runs {found[1]}: start both sides "
+            f"with the same {found[2]}")
+
+
+def _joined(found: list[tuple[str, str, str]]) -> Optional[tuple[str, str, str]]:
+    """Disagreements as three phrases (theirs, ours, options), each joined with "and"."""
+    if not found:
+        return None
+    return tuple(" and ".join(part) for part in zip(*found))  # type: ignore[return-value]
+
 
 class FirmwareNode:
     """The controller core on the bus: frames in, one control step, ESC_CMD (+ FW_STATUS) out."""
 
     trigger = C.SENSOR_ADC  # in lock-step, the firmware steps once this frame has arrived
 
-    def __init__(self, scenario: Scenario, codec: C.Codec) -> None:
+    def __init__(self, scenario: Scenario, codec: C.Codec,
+                 mode: Optional[str] = None) -> None:
         self.config = scenario.tree.firmware
         self.codec = codec
+        #: How this firmware steps ("lockstep", "realtime"; None: not checked): a START stating
+        #: another mode, or another control period, is refused (``refusal``, ``reply``).
+        self.mode = mode
+        self.refusal: Optional[str] = None
+        self.reply: list[Frame] = []
+        #: How the plant's ride ended, as its HIL_CTRL STOP states it.
+        self.stop_outcome = "completed"
+        #: Called with the steps ridden so far when a START comes mid-ride (a plant restarted)
+        #: and the firmware starts afresh.
+        self.on_restart: Optional[Callable[[int], None]] = None
+        self.restarts = 0
+        self.stop_requested = False
+        self.start_requested = False
+        self._listens = _ids(codec, FIRMWARE_RECEIVES)
+        self._fresh()
+
+    def _fresh(self) -> None:
+        """The controller and the ride's counters as at power-up."""
+        codec = self.codec
         self.controller = Controller(self.config)
         self.stats = LinkStats()
         self.step_index = 0
@@ -103,11 +172,8 @@ class FirmwareNode:
         self._trailing_comm_steps = 0
         self._trailing_bits = 0
         self.last_output: Optional[Outputs] = None
-        self.stop_requested = False
-        self.start_requested = False
         self.inputs_seen = False
         self._seen: set[str] = set()
-        self._listens = _ids(codec, FIRMWARE_RECEIVES)
 
     def receive(self, frame_id: int, data: bytes) -> bool:
         """Take one frame; True when it is this step's trigger."""
@@ -128,13 +194,33 @@ class FirmwareNode:
             self.stats.seen(frame_id, C.SPEED_TARGET, record)
             self._target = record
         elif isinstance(record, C.HilCtrl):
-            self.stats.seen(frame_id, C.HIL_CTRL, record)
+            if record.crc_ok and record.command == C.CMD_START:
+                self._start(record)
+            self.stats.seen(frame_id, C.HIL_CTRL, record, sequence=False)
             if record.crc_ok:
-                self.stop_requested |= record.command == C.CMD_STOP
-                self.start_requested |= record.command == C.CMD_START
+                if record.command == C.CMD_STOP:
+                    self.stop_requested = True
+                    self.stop_outcome = record.outcome
                 if record.command == C.CMD_CLEAR_FAULTS:
                     self.controller.clear_faults()
         return False
+
+    def _start(self, record: C.HilCtrl) -> None:
+        """A START: refused if it disagrees with this firmware (answered with REFUSE stating
+        its own period and mode); mid-ride (a plant restarted), a fresh start as at power-up,
+        so the new ride gets its safe-start interlock and a report of its own."""
+        period = self.config.control_period_s
+        self.refusal = _refusal_line(record, period, self.mode, "firmware")
+        if self.refusal is not None:
+            self.reply = [self.codec.hil_ctrl(C.CMD_REFUSE, 0, mode=self.mode, period_s=period)]
+            return
+        if self.start_requested and self.step_index > 0:  # (not a real-time firmware's first)
+            ridden = self.step_index
+            self.restarts += 1
+            self._fresh()
+            if self.on_restart is not None:
+                self.on_restart(ridden)
+        self.start_requested = True
 
     def step(self) -> list[Frame]:
         """One control period with what arrived since the last one; FW_STATUS then ESC_CMD."""
@@ -184,6 +270,7 @@ class FirmwareNode:
 
     def report(self) -> dict[str, Any]:
         return {"steps": self.step_index, "link": self.stats.as_dict(),
+                "restarts": self.restarts, "stop_outcome": self.stop_outcome,
                 "fault_bits_seen": self.fault_bits_seen,
                 "fault_steps": self.fault_steps - self._shutdown_steps(),
                 "shutdown_timeout_steps": self._shutdown_steps(),
@@ -232,6 +319,10 @@ class PlantNode:
         self.grade_pct = 0.0
         self.start_requested = False
         self.stop_requested = False
+        #: How this plant steps (None: not checked); see ``FirmwareNode.mode``.
+        self.mode: Optional[str] = None
+        self.refusal: Optional[str] = None  # a START it cannot ride, or the firmware's REFUSE
+        self.reply: list[Frame] = []
         self.invalid_commands = 0
         self._err_abs_sum = 0.0
         self._err_sq_sum = 0.0
@@ -294,10 +385,18 @@ class PlantNode:
                 self.fw_state = record.state
                 self.fw_faults = record.fault_bits
         elif isinstance(record, C.HilCtrl):
-            self.stats.seen(frame_id, C.HIL_CTRL, record)
+            self.stats.seen(frame_id, C.HIL_CTRL, record, sequence=False)
             if record.crc_ok:
-                self.start_requested |= record.command == C.CMD_START
+                if record.command == C.CMD_START:
+                    self.refusal = _refusal_line(record, self.period_s, self.mode, "plant")
+                    self.start_requested |= self.refusal is None
                 self.stop_requested |= record.command == C.CMD_STOP
+                if record.command == C.CMD_REFUSE and self.refusal is None:
+                    found = _joined(start_disagreement(record, self.period_s, self.mode))
+                    self.refusal = ("the firmware refused HIL_CTRL START: it runs "
+                                    f"{found[0]}, this plant {found[1]} (start both sides with "
+                                    f"the same {found[2]})" if found else
+                                    "the firmware refused HIL_CTRL START (see its error line)")
         return False
 
     def step(self) -> None:

@@ -374,8 +374,8 @@ class BusFirmware:
         report = self.out_dir / "firmware.json"
         thread: Optional[_FirmwareThread] = None
 
-        def control(command: int, counter: int) -> None:
-            loops.send_control(bus, codec, command, counter)
+        def control(command: int, counter: int, **fields: Any) -> None:
+            loops.send_control(bus, codec, command, counter, **fields)
 
         try:
             if self.interface == "virtual" and not self.external:
@@ -388,15 +388,21 @@ class BusFirmware:
                                                 "--report", str(report),
                                                 *scenario_args(self.scenario, self.ref)])
                 nodes.await_ready()
-            control(C.CMD_START, 0)
+            control(C.CMD_START, 0, mode=self.mode,
+                    period_s=self.scenario.tree.firmware.control_period_s)
+            outcome = "failed"
             try:
                 if self.mode == "lockstep":
                     loops.plant_lockstep(bus, node, progress=progress)  # type: ignore[arg-type]
                 else:
                     self.deadline_misses = loops.plant_realtime(
                         bus, node, progress=progress)  # type: ignore[arg-type]
+                outcome = "interrupted" if node.stop_requested and not node.done else "completed"
+            except KeyboardInterrupt:
+                outcome = "interrupted"
+                raise
             finally:  # an external firmware must stop too, however the replay ended
-                control(C.CMD_STOP, 1)
+                control(C.CMD_STOP, 1, outcome=outcome)
             if proc is not None:
                 try:
                     proc.wait(timeout=10.0)

@@ -34,6 +34,11 @@ def build_summary(scenario: Scenario, *, mode: str, interface: str, channel: str
         lost = max(0, plant_sent - fw_got) + max(0, fw_sent - plant_got)
     if bus_frames is not None:
         lost = max(lost, frames_sent - int(bus_frames["logged"]))
+    e2e_errors = (plant_link.get("crc_errors", 0) + plant_link.get("counter_jumps", 0)
+                  + fw_link.get("crc_errors", 0) + fw_link.get("counter_jumps", 0))
+    link_problem = lockstep_link_problem(mode, status, lost, e2e_errors)
+    if link_problem is not None and status == "completed":
+        status = f"failed: {link_problem}"
     duration_s = plant.get("duration_s", 0.0)
     summary: dict[str, Any] = {
         "status": status,
@@ -68,8 +73,8 @@ def build_summary(scenario: Scenario, *, mode: str, interface: str, channel: str
         # the log has the receive times.
         "bus_log_start_s": (bus_frames or {}).get("log_start_s"),
         "frames_lost": lost,
-        "e2e_errors": (plant_link.get("crc_errors", 0) + plant_link.get("counter_jumps", 0)
-                       + fw_link.get("crc_errors", 0) + fw_link.get("counter_jumps", 0)),
+        "e2e_errors": e2e_errors,
+        "link_problem": link_problem,
         "deadline_misses": plant.get("deadline_misses", 0) + firmware.get("deadline_misses", 0),
         "faults": firmware.get("fault_steps", 0),
         "shutdown_timeout_steps": firmware.get("shutdown_timeout_steps", 0),
@@ -81,6 +86,19 @@ def build_summary(scenario: Scenario, *, mode: str, interface: str, channel: str
         "processes": processes,
     })
     return summary
+
+
+def lockstep_link_problem(mode: str, status: str, lost: int, e2e_errors: int) -> Optional[str]:
+    """Why a lock-step ride's link was broken, or None. In lock-step no frame is ever lost on a
+    healthy bus, so lost frames or E2E errors (CRC failures, alive-counter jumps) mean frames
+    that were not the peer's: another sender on the channel, or a failing bus. Frames lost
+    alone count only in a ride that completed (one stopped or failed mid-period leaves some
+    unanswered); real time misses frames by design (its deadline misses say so)."""
+    from .nodes import ANOTHER_SENDER
+
+    if mode != "lockstep" or not (e2e_errors or (lost and status == "completed")):
+        return None
+    return f"{lost} frames lost and {e2e_errors} E2E errors in lock-step: {ANOTHER_SENDER}"
 
 
 def format_summary(summary: dict[str, Any], out_dir: Path) -> str:
@@ -103,6 +121,7 @@ def format_summary(summary: dict[str, Any], out_dir: Path) -> str:
     lines = [
         f"{summary['scenario']} on {summary['vehicle']}: {summary['status']}, {how}",
         *([f"  note      {summary['profile_fit']}"] if summary.get("profile_fit") else []),
+        *([f"  note      {summary['link_problem']}"] if summary.get("link_problem") else []),
         *([f"  note      {_interlock_note(summary)}"] if _interlock_note(summary) else []),
         *([f"  note      {_realtime_note(summary)}"] if _realtime_note(summary) else []),
         f"  ride      {num('duration_s', '.1f')} s, {num('distance_m', '.0f')} m, "
@@ -145,7 +164,7 @@ def _interlock_note(summary: dict[str, Any]) -> str:
     throttle at once never clears the safe-start interlock, and the ride goes nowhere."""
     waited = summary.get("interlock_s") or 0.0
     needed = summary.get("safe_start_zero_s") or 0.0
-    if waited <= needed + 1.0:
+    if waited <= needed + 1.0 or summary.get("link_problem"):  # (a broken link explains it)
         return ""
     return (f"the firmware waited {waited:.1f} s in INIT: its throttle interlock needs the "
             f"throttle at zero for {needed:g} s after power-up (start the profile or the "

@@ -68,7 +68,7 @@ def test_an_event_message_needs_no_cycle_time_but_a_cyclic_one_does(tmp_path):
     text = C.DBC_PATH.read_text().replace('BA_ "GenMsgSendType" BO_ 2032 1;', "")
     cyclic = tmp_path / "cyclic.dbc"
     cyclic.write_text(text)
-    line = text.splitlines().index("BO_ 2032 HIL_CTRL: 3 HARNESS") + 1
+    line = text.splitlines().index("BO_ 2032 HIL_CTRL: 5 HARNESS") + 1
     assert any(p.startswith(f"{cyclic}:{line}: HIL_CTRL (0x7F0): no GenMsgCycleTime")
                for p in check(cyclic).problems)
 
@@ -91,8 +91,28 @@ def test_fault_codes_and_states_have_the_firmwares_names():
 
 
 def test_hil_ctrl_names_every_node_that_sends_it():
-    """The harness, and a plant node started alone (it sends its own START and STOP)."""
-    assert sorted(DB.get_message_by_name("HIL_CTRL").senders) == ["HARNESS", "PLANT"]
+    """The harness, a plant node started alone (it sends its own START and STOP) and the
+    firmware (its REFUSE of a START it cannot ride)."""
+    assert sorted(DB.get_message_by_name("HIL_CTRL").senders) == ["FW", "HARNESS", "PLANT"]
+
+
+def test_hil_ctrl_carries_what_the_sides_must_agree_on_and_how_a_ride_ended():
+    """START states the control period and the mode, STOP the outcome; each field documented
+    and its values named, and a frame round-trips through the codec."""
+    msg = DB.get_message_by_name("HIL_CTRL")
+    for name in ("Mode", "Outcome", "ControlPeriod", "Command"):
+        assert msg.get_signal_by_name(name).comment, name
+    choices = {name: {k: str(v) for k, v in msg.get_signal_by_name(name).choices.items()}
+               for name in ("Mode", "Outcome", "Command")}
+    assert choices["Mode"] == {0: "Unstated", 1: "Lockstep", 2: "Realtime"}
+    assert choices["Outcome"] == {0: "Completed", 1: "Failed", 2: "Interrupted"}
+    assert choices["Command"][C.CMD_REFUSE] == "Refuse"
+    codec = C.Codec()
+    start = codec.decode(*codec.hil_ctrl(C.CMD_START, 3, mode="realtime", period_s=0.004))
+    assert start == C.HilCtrl(3, True, C.CMD_START, "realtime", 4000, "completed")
+    stop = codec.decode(*codec.hil_ctrl(C.CMD_STOP, 4, outcome="interrupted"))
+    assert (stop.command, stop.mode, stop.period_us, stop.outcome) == (
+        C.CMD_STOP, None, 0, "interrupted")
 
 
 def test_control_frames_run_at_500_hz_or_faster():

@@ -1,0 +1,213 @@
+"""What the two sides of a ride agree on, over real buses: HIL_CTRL START states the control
+period and the mode (a firmware refuses a START it cannot ride, and tells the plant), STOP how
+the plant's ride ended (the firmware ends with it), a START mid-ride (a plant restarted) starts
+the firmware afresh, and a lock-step ride whose frames were not only its peer's fails."""
+
+import json
+import signal
+import subprocess
+import sys
+import threading
+import time
+from pathlib import Path
+
+import can
+
+from hil import codec as C
+from hil.bus import open_bus, private_channel
+from hil.cli import main
+from hil.report import format_summary
+
+
+def start_node(role, channel, *args):
+    proc = subprocess.Popen([sys.executable, "-m", "hil", "node", role, "--channel", channel,
+                             *args], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    assert proc.stdout.readline().startswith("READY"), proc.stderr.read()
+    return proc
+
+
+def ride_plant(channel, *args):
+    return subprocess.run([sys.executable, "-m", "hil", "node", "plant", "--channel", channel,
+                           *args], capture_output=True, text=True, timeout=180)
+
+
+def finish(proc, timeout=30):
+    try:
+        return proc.communicate(timeout=timeout)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.communicate()
+
+
+def test_a_firmware_with_another_control_period_refuses_the_start_and_the_plant_says_so(
+        tmp_path):
+    channel = private_channel("udp_multicast")
+    report = tmp_path / "fw.json"
+    firmware = start_node("firmware", channel, "--set", "firmware.control_period_s=0.004",
+                          "--report", str(report))
+    plant = ride_plant(channel, "--duration", "2")
+    out, err = finish(firmware)
+    assert firmware.returncode == 1 and plant.returncode == 1
+    assert err.splitlines() == [
+        "regen-hil: error: HIL_CTRL START asks for a 2000 us control period, this firmware "
+        "runs 4000 us: start both sides with the same --set firmware.control_period_s"]
+    assert plant.stderr.splitlines() == [
+        "regen-hil: error: the firmware refused HIL_CTRL START: it runs a 4000 us control "
+        "period, this plant 2000 us (start both sides with the same --set "
+        "firmware.control_period_s)"]
+    fw = json.loads(report.read_text())
+    assert fw["steps"] == 0 and fw["status"].startswith("failed: HIL_CTRL START asks for")
+
+
+def test_a_realtime_firmware_refuses_a_lockstep_plant():
+    channel = private_channel("udp_multicast")
+    firmware = start_node("firmware", channel, "--mode", "realtime")
+    plant = ride_plant(channel, "--duration", "2")
+    _, err = finish(firmware)
+    assert firmware.returncode == 1 and plant.returncode == 1
+    assert err.splitlines()[-1] == (
+        "regen-hil: error: HIL_CTRL START asks for lockstep mode, this firmware runs "
+        "realtime: start both sides with the same --mode")
+    assert plant.stderr.splitlines() == [
+        "regen-hil: error: the firmware refused HIL_CTRL START: it runs realtime mode, this "
+        "plant lockstep (start both sides with the same --mode)"]
+
+
+def test_the_firmware_node_ends_as_the_plants_ride_did(tmp_path):
+    """A plant Ctrl-C'd mid-ride sends STOP stating it; the firmware used to say
+    "completed (HIL_CTRL STOP)" and exit 0 whatever the plant's ride had been."""
+    channel = private_channel("udp_multicast")
+    report = tmp_path / "fw.json"
+    firmware = start_node("firmware", channel, "--report", str(report))
+    plant = start_node("plant", channel, "--duration", "60", "--progress")
+    try:
+        for _ in range(3):  # a few hundredths of the ride
+            assert plant.stdout.readline().startswith("PROGRESS")
+        plant.send_signal(signal.SIGINT)
+        plant_out, _ = finish(plant)
+    finally:
+        if plant.poll() is None:
+            plant.kill()
+    out, err = finish(firmware)
+    assert plant.returncode == 1 and "interrupted (SIGINT)" in plant_out
+    assert firmware.returncode == 1, err
+    assert out.splitlines()[-1].startswith(
+        "regen-hil node firmware: interrupted (HIL_CTRL STOP: the plant's ride was "
+        "interrupted), ")
+    assert json.loads(report.read_text())["status"] == "interrupted"
+
+
+def test_a_stop_stating_a_failed_ride_fails_the_firmware_node():
+    channel = private_channel("udp_multicast")
+    firmware = start_node("firmware", channel)
+    codec = C.Codec()
+    bus = open_bus("udp_multicast", channel)
+    try:
+        bus.send(can.Message(arbitration_id=0x7F0, is_extended_id=False,
+                             data=codec.hil_ctrl(C.CMD_STOP, 0, outcome="failed")[1]))
+        out, err = finish(firmware)
+    finally:
+        bus.shutdown()
+    assert firmware.returncode == 1, err
+    assert out.splitlines()[-1] == ("regen-hil node firmware: failed (HIL_CTRL STOP: the "
+                                    "plant's ride failed), 0 steps (0 s)")
+
+
+def test_a_restarted_plant_gets_a_firmware_started_afresh(tmp_path):
+    """A plant killed mid-ride and started again: its START mid-ride resets the controller as
+    at power-up (INIT: the safe-start interlock again) and the report covers the new ride;
+    the firmware used to ride on from the old state and merge both rides in one report."""
+    channel = private_channel("udp_multicast")
+    report = tmp_path / "fw.json"
+    firmware = start_node("firmware", channel, "--report", str(report))
+    try:
+        first = start_node("plant", channel, "--duration", "60", "--progress")
+        for _ in range(5):
+            assert first.stdout.readline().startswith("PROGRESS")
+        first.kill()  # no STOP: as kill -9 does
+        first.communicate()
+        again = ride_plant(channel, "--duration", "2", "--out", str(tmp_path / "ride"))
+        assert again.returncode == 0, again.stderr
+        out, err = finish(firmware)
+    finally:
+        if firmware.poll() is None:
+            firmware.kill()
+    assert firmware.returncode == 0, err
+    notice = [line for line in err.splitlines() if "HIL_CTRL START after" in line]
+    assert len(notice) == 1 and "the controller starts afresh as at power-up" in notice[0]
+    fw = json.loads(report.read_text())
+    assert fw["restarts"] == 1 and fw["steps"] == 1000
+    assert fw["link"]["counter_jumps"] == 0
+    assert out.splitlines()[-1].startswith("regen-hil node firmware: completed (HIL_CTRL "
+                                           "STOP), 1000 steps (2 s)")
+    rows = (tmp_path / "ride" / "signals.csv").read_text().splitlines()
+    state = rows[0].split(",").index("state")
+    assert rows[1].split(",")[state] == "0"  # INIT, as after power-up
+
+
+def test_two_node_pairs_on_one_channel_fail_naming_the_port():
+    """The operator's case: two pairs by hand on the same channel hear each other's frames;
+    every node used to print "completed" and exit 0."""
+    channel = private_channel("udp_multicast")
+    firmwares = [start_node("firmware", channel) for _ in range(2)]
+    plants = [subprocess.Popen([sys.executable, "-m", "hil", "node", "plant", "--channel",
+                                channel, "--duration", "4"], stdout=subprocess.PIPE,
+                               stderr=subprocess.PIPE, text=True) for _ in range(2)]
+    results = [finish(p, timeout=180) for p in plants]
+    for firmware in firmwares:
+        finish(firmware)
+    for plant, (out, err) in zip(plants, results):
+        assert plant.returncode == 1, (out, err)
+        assert "E2E errors" in err and "alive-counter jumps) in lock-step: another sender on " \
+            "this channel? each node pair needs its own PORT" in err, err
+        assert out.splitlines()[-1].startswith("regen-hil node plant: failed, ")
+    assert all(f.returncode == 1 for f in firmwares)
+
+
+def test_a_lockstep_run_that_heard_another_sender_fails_and_says_why(tmp_path, capsys):
+    """Frames that were not the peer's (here a stray WHEEL_SPEED sender on the run's virtual
+    bus) in lock-step: the run fails, and the note says so instead of blaming the profile."""
+    channel = private_channel("virtual")
+    codec = C.Codec()
+    stray = open_bus("virtual", channel)
+    stop = threading.Event()
+
+    def send_stray():
+        counter = 0
+        while not stop.is_set():
+            frame_id, data = codec.wheel_speed(65535, 0, counter)
+            stray.send(can.Message(arbitration_id=frame_id, data=data, is_extended_id=False))
+            counter = (counter + 5) % 15
+            time.sleep(0.01)
+
+    sender = threading.Thread(target=send_stray, daemon=True)
+    sender.start()
+    try:
+        code = main(["run", "--interface", "virtual", "--channel", channel, "--duration", "2",
+                     "--no-progress", "--out", str(tmp_path / "run")])
+    finally:
+        stop.set()
+        sender.join()
+        stray.shutdown()
+    out = capsys.readouterr().out
+    summary = json.loads((tmp_path / "run" / "summary.json").read_text())
+    assert code == 1
+    assert summary["status"].startswith("failed: ") and "E2E errors in lock-step" in \
+        summary["status"]
+    assert summary["link_problem"] and summary["e2e_errors"] > 0
+    assert f"note      {summary['link_problem']}" in out
+    assert "another sender on this channel? each node pair needs its own PORT" in out
+
+
+def test_the_interlock_note_is_no_explanation_for_a_broken_link():
+    summary = {"scenario": "s", "vehicle": "v", "status": "failed: x", "mode": "lockstep",
+               "interface": "udp_multicast", "channel": "c", "frames_sent": 10,
+               "frames_lost": 3, "e2e_errors": 4, "deadline_misses": 0, "faults": 9,
+               "interlock_s": 4.0, "safe_start_zero_s": 0.5, "wall_s": 1.0,
+               "realtime_factor": 1.0, "link_problem": "3 frames lost and 4 E2E errors"}
+    text = format_summary(summary, Path("out"))
+    assert "note      3 frames lost and 4 E2E errors" in text
+    assert "interlock" not in text
+    summary["link_problem"] = None
+    assert "interlock" in format_summary(summary, Path("out"))  # it still says so otherwise
