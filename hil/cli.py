@@ -52,7 +52,10 @@ def _bus_options(p: argparse.ArgumentParser, node: bool) -> None:
     p.add_argument("--channel", default=None, metavar="C",
                    help=("bus channel; for udp_multicast GROUP or GROUP@PORT (default: "
                          f"python-can's group {busmod.DEFAULT_NODE_CHANNEL['udp_multicast']} "
-                         "on its port 43113; vcan0 for socketcan)")
+                         "on its port 43113; vcan0 for socketcan). The PORT is what isolates a "
+                         "pair: python-can binds the wildcard address, so nodes on the same "
+                         "port hear each other whatever their groups; give each firmware/plant "
+                         "pair its own, e.g. --channel ff15::1@46001 on both sides")
                    if node else
                    "bus channel; for udp_multicast GROUP or GROUP@PORT (default: a private group and "
                    "port per run, printed at start)")
@@ -130,7 +133,13 @@ def build_parser() -> argparse.ArgumentParser:
             "START before its first step and STOP after its last, however it ends. The plant\n"
             "stops at the end of the scenario (--duration); the firmware on HIL_CTRL STOP,\n"
             "Ctrl-C or SIGTERM, or after 60 s without a frame from the plant (lock-step, exit 1).\n"
-            "The firmware's parameters are its own --scenario's and --set's.\n\n"
+            "The firmware's parameters are its own --scenario's and --set's. START states the\n"
+            "control period and the mode: a firmware that runs another refuses it in one line\n"
+            "(exit 1) and tells the plant, which says so too. STOP states how the plant's ride\n"
+            "ended, and the firmware ends the same way. A START mid-ride (a plant restarted)\n"
+            "starts the firmware afresh, as at power-up, and says so. In lock-step a healthy\n"
+            "bus loses no frame, so any E2E error (CRC, alive-counter jump) fails the node:\n"
+            "another pair on the same channel; each pair needs its own PORT (--channel).\n\n"
             "Each node prints READY <pid> <role> <interface> <channel> once it listens, and one\n"
             "line at the end: how it ended, its steps, what it wrote. It writes nothing unless\n"
             "asked: the plant signals.csv into --out, either node its report to --report (folders\n"

@@ -211,3 +211,18 @@ def test_the_interlock_note_is_no_explanation_for_a_broken_link():
     assert "interlock" not in text
     summary["link_problem"] = None
     assert "interlock" in format_summary(summary, Path("out"))  # it still says so otherwise
+
+
+def test_node_help_and_the_readme_say_the_port_isolates_a_pair(capsys):
+    import pytest
+
+    with pytest.raises(SystemExit):
+        main(["node", "--help"])
+    text = " ".join(capsys.readouterr().out.split())
+    assert "The PORT is what isolates a pair" in text
+    assert "give each firmware/plant pair its own, e.g. --channel ff15::1@46001" in text
+    readme = (Path(__file__).resolve().parents[2] / "README.md").read_text(encoding="utf-8")
+    bus_options = " ".join(readme.split("## Bus options")[1].split("\n## ")[0].split())
+    assert "never hears it" not in bus_options  # it did, on another group of the same port
+    assert "the PORT is what isolates a pair, not the group" in bus_options
+    assert "--channel ff15::1@46001" in bus_options
