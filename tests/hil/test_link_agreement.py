@@ -45,6 +45,7 @@ def test_a_firmware_with_another_control_period_refuses_the_start_and_the_plant_
     channel = private_channel("udp_multicast")
     report = tmp_path / "fw.json"
     firmware = start_node("firmware", channel, "--set", "firmware.control_period_s=0.004",
+                          "--set", "firmware.rider_cycle_steps=2",  # RIDER_INPUT's 10 ms at 4 ms
                           "--report", str(report))
     plant = ride_plant(channel, "--duration", "2")
     out, err = finish(firmware)
