@@ -386,9 +386,15 @@ def _node_refusals(args: argparse.Namespace) -> None:
                                 "writes only its --report")
     if args.role == "plant" and args.out is not None:
         check_can_create(args.out)
+        if (args.out / "signals.csv").exists():  # as `run` refuses a folder with a ride in it
+            raise UserError(f"--out {args.out}: {args.out / 'signals.csv'} exists (a previous "
+                            "ride?); choose another --out or remove it")
     if args.report is not None:
         if args.report.is_dir():
             raise UserError(f"--report {args.report}: is a folder; name the JSON file to write")
+        if args.report.exists() or args.report.is_symlink():
+            raise UserError(f"--report {args.report}: exists (a previous ride's report?); "
+                            "choose another --report or remove it")
         for parent in args.report.parents:  # the folder it goes in, made as --out's is
             if parent.exists():
                 if not parent.is_dir():

@@ -81,6 +81,29 @@ def test_a_node_refuses_what_it_cannot_do_before_opening_the_bus(tmp_path, capsy
     assert sorted(p.name for p in tmp_path.iterdir()) == ["file"]
 
 
+@pytest.mark.parametrize("args, fragment", [
+    (["plant", "--out", "{tmp}/ride", "--report", "{tmp}/ride/new.json"],
+     "--out {tmp}/ride: {tmp}/ride/signals.csv exists"),
+    (["plant", "--out", "{tmp}/new", "--report", "{tmp}/ride/plant.json"],
+     "--report {tmp}/ride/plant.json: exists"),
+    (["firmware", "--report", "{tmp}/ride/plant.json"], "--report {tmp}/ride/plant.json: exists"),
+], ids=["plant-out", "plant-report", "firmware-report"])
+def test_a_node_refuses_to_write_over_a_previous_ride(tmp_path, capsys, args, fragment):
+    """As `run` refuses a folder with something in it: a node started again from the shell's
+    history used to truncate the last ride's signals.csv to its header and replace its report."""
+    ride = tmp_path / "ride"
+    ride.mkdir()
+    (ride / "signals.csv").write_text("t_s\n0\n0.01\n")
+    (ride / "plant.json").write_text('{"status": "completed"}\n')
+    before = {p.name: p.read_bytes() for p in ride.iterdir()}
+    args = [a.replace("{tmp}", str(tmp_path)) for a in args]
+    assert main(["node", *args, "--channel", "ff15::1@1"]) == 2  # port 1: never opened
+    lines = capsys.readouterr().err.strip().splitlines()
+    assert len(lines) == 1 and fragment.replace("{tmp}", str(tmp_path)) in lines[0], lines
+    assert {p.name: p.read_bytes() for p in ride.iterdir()} == before
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["ride"]
+
+
 def test_node_help_says_how_each_side_starts_stops_and_times_out(capsys):
     import inspect
 
