@@ -15,7 +15,7 @@ from . import bus as busmod
 from . import reproduce
 from .errors import UserError
 from .outdir import check_can_create, choose_out_dir
-from .interrupts import signals_request_stop, terminate_as_interrupt
+from .interrupts import hang_up_on_broken_pipe, signals_request_stop, terminate_as_interrupt
 from .recorder import record_rate_hz, write_json
 
 EPILOG_BUS = """bus options:
@@ -129,7 +129,9 @@ def build_parser() -> argparse.ArgumentParser:
             "`run` and `replay` send); without it the plant leads the ride: it sends HIL_CTRL\n"
             "START before its first step and STOP after its last, however it ends. The plant\n"
             "stops at the end of the scenario (--duration); the firmware on HIL_CTRL STOP,\n"
-            "Ctrl-C or SIGTERM, or after 60 s without a frame from the plant (lock-step, exit 1).\n"
+            "Ctrl-C, SIGTERM or SIGHUP, or after 60 s without a frame from the plant (lock-step,\n"
+            "exit 1). Either side takes Ctrl-C, SIGTERM and SIGHUP (also a broken stdout or\n"
+            "stderr pipe) as a stop request: it closes its files and writes its report.\n"
             "The firmware's parameters are its own --scenario's and --set's.\n\n"
             "Each node prints READY <pid> <role> <interface> <channel> once it listens, and one\n"
             "line at the end: how it ended, its steps, what it wrote. It writes nothing unless\n"
@@ -722,6 +724,8 @@ def cmd_params(args: argparse.Namespace) -> int:
 def main(argv: Optional[Sequence[str]] = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
+    if args.command == "node" and argv is None:  # its stdout and stderr: pipes to a harness
+        hang_up_on_broken_pipe()
     with terminate_as_interrupt():
         return _dispatch(parser, args)
 

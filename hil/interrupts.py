@@ -1,6 +1,11 @@
-"""How commands stop: SIGTERM as Ctrl-C, wrap-ups a second signal cannot cut short, and
-signals as a stop request for loops that must never be cut into (``StopRequest`` passes one
+"""How commands stop: SIGTERM and SIGHUP as Ctrl-C, wrap-ups a second signal cannot cut short,
+and signals as a stop request for loops that must never be cut into (``StopRequest`` passes one
 on to the nodes of this process).
+
+SIGHUP (the terminal closed, an ssh session dropped) is taken as SIGTERM is: by default it
+would end the process on the spot, with no report, no summary and its node processes left
+running in their own sessions. ``hang_up_on_broken_pipe`` makes a stdout or stderr whose
+reader went away (a harness that died) a SIGHUP too, so a node still finishes its files.
 
 All only act in the main thread (a signal handler can only be set there); elsewhere they do
 nothing.
@@ -9,10 +14,15 @@ nothing.
 from __future__ import annotations
 
 import contextlib
+import os
 import signal
+import sys
 import threading
 import time
 from typing import Any, Callable, Iterator, Optional
+
+#: The signals that stop a command as Ctrl-C does (SIGINT itself included).
+STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
 
 
 def _main_thread() -> bool:
@@ -21,8 +31,9 @@ def _main_thread() -> bool:
 
 @contextlib.contextmanager
 def terminate_as_interrupt() -> Iterator[None]:
-    """SIGTERM (a CI runner's timeout, ``kill``) stops a command as Ctrl-C does: runs and
-    replays close their files and write their summary. The previous handler comes back after."""
+    """SIGTERM (a CI runner's timeout, ``kill``) and SIGHUP (the terminal closed) stop a
+    command as Ctrl-C does: runs and replays close their files and write their summary. The
+    previous handlers come back after."""
     if not _main_thread():
         yield
         return
@@ -30,21 +41,22 @@ def terminate_as_interrupt() -> Iterator[None]:
     def stop(signum: int, frame: Any) -> None:
         raise KeyboardInterrupt
 
-    previous = signal.signal(signal.SIGTERM, stop)
+    previous = {sig: signal.signal(sig, stop) for sig in STOP_SIGNALS[1:]}
     try:
         yield
     finally:
-        signal.signal(signal.SIGTERM, previous)
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
 
 
 @contextlib.contextmanager
 def no_interrupts() -> Iterator[None]:
-    """Ctrl-C and SIGTERM ignored for a wrap-up (closing files, writing a summary or report)
+    """Ctrl-C, SIGTERM and SIGHUP ignored for a wrap-up (closing files, writing a summary or report)
     that a second signal must not cut short; the previous handlers come back after."""
     if not _main_thread():
         yield
         return
-    previous = {sig: signal.signal(sig, signal.SIG_IGN) for sig in (signal.SIGINT, signal.SIGTERM)}
+    previous = {sig: signal.signal(sig, signal.SIG_IGN) for sig in STOP_SIGNALS}
     try:
         yield
     finally:
@@ -54,7 +66,7 @@ def no_interrupts() -> Iterator[None]:
 
 @contextlib.contextmanager
 def signals_request_stop(request: Callable[[str], None]) -> Iterator[None]:
-    """Ctrl-C and SIGTERM call ``request(signal name)`` instead of raising KeyboardInterrupt,
+    """Ctrl-C, SIGTERM and SIGHUP call ``request(signal name)`` instead of raising KeyboardInterrupt,
     for a loop that checks a stop flag every so often (a node: every bus wait is at most half a
     second). Nothing is raised, so no signal can land between the loop's end and its wrap-up
     and cut that short; a signal during the wrap-up only asks again. This also takes Ctrl-C
@@ -67,7 +79,7 @@ def signals_request_stop(request: Callable[[str], None]) -> Iterator[None]:
     def handler(signum: int, frame: Any) -> None:
         request(signal.Signals(signum).name)
 
-    previous = {sig: signal.signal(sig, handler) for sig in (signal.SIGINT, signal.SIGTERM)}
+    previous = {sig: signal.signal(sig, handler) for sig in STOP_SIGNALS}
     try:
         yield
     finally:
@@ -101,3 +113,55 @@ class StopRequest:
 
     def __bool__(self) -> bool:
         return bool(self.signals)
+
+
+class _HangUpOnBrokenPipe:
+    """A text stream (stdout, stderr) that takes its reader going away as a hangup: the first
+    write or flush that finds the pipe broken points the stream at /dev/null (nothing else then
+    fails on it, exit included) and, where a handler listens for SIGHUP, sends this process
+    one, so the command winds down as on a closed terminal."""
+
+    def __init__(self, stream: Any) -> None:
+        self._stream = stream
+        self.broken = False
+
+    def write(self, text: str) -> int:
+        try:
+            return self._stream.write(text)
+        except BrokenPipeError:
+            self._hang_up()
+            return len(text)
+
+    def flush(self) -> None:
+        try:
+            self._stream.flush()
+        except BrokenPipeError:
+            self._hang_up()
+
+    def _hang_up(self) -> None:
+        if self.broken:
+            return
+        self.broken = True
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        try:
+            os.dup2(devnull, self._stream.fileno())
+        finally:
+            os.close(devnull)
+        with contextlib.suppress(BrokenPipeError):
+            self._stream.flush()  # what it still held, into /dev/null
+        if callable(signal.getsignal(signal.SIGHUP)):
+            os.kill(os.getpid(), signal.SIGHUP)
+
+    def __getattr__(self, name: str) -> Any:
+        return getattr(self._stream, name)
+
+
+def hang_up_on_broken_pipe() -> None:
+    """stdout and stderr as ``_HangUpOnBrokenPipe``: for a node, whose stdout (READY, PROGRESS)
+    and stderr are pipes to the harness that started it. If that harness dies, the node takes
+    it as SIGHUP (a stop request: it closes its files and writes its report) instead of failing
+    on a broken pipe mid-ride."""
+    for name in ("stdout", "stderr"):
+        stream = getattr(sys, name)
+        if stream is not None and not isinstance(stream, _HangUpOnBrokenPipe):
+            setattr(sys, name, _HangUpOnBrokenPipe(stream))

@@ -1,4 +1,4 @@
-"""Ctrl-C (SIGINT) and SIGTERM stop a run or a replay cleanly: what was recorded is kept and
+"""Ctrl-C (SIGINT), SIGTERM and SIGHUP stop a run, a node or a replay cleanly: what was recorded is kept and
 readable, the summary says "interrupted", the exit status is 1 and no node is left running."""
 
 import json
@@ -10,6 +10,8 @@ import time
 
 import can
 import pytest
+
+from hil.bus import private_channel
 
 
 def start(*args, ctrl_c=signal.SIG_DFL):
@@ -39,8 +41,10 @@ def gone(pid):
 
 @pytest.mark.parametrize("sig, ctrl_c", [(signal.SIGINT, signal.SIG_DFL),
                                          (signal.SIGTERM, signal.SIG_DFL),
-                                         (signal.SIGTERM, signal.SIG_IGN)],
-                         ids=["ctrl-c", "sigterm", "sigterm-with-ctrl-c-ignored"])
+                                         (signal.SIGTERM, signal.SIG_IGN),
+                                         (signal.SIGHUP, signal.SIG_DFL)],
+                         ids=["ctrl-c", "sigterm", "sigterm-with-ctrl-c-ignored",
+                              "sighup-terminal-closed"])
 def test_an_interrupted_two_process_run_keeps_what_it_recorded(tmp_path, sig, ctrl_c):
     out = tmp_path / "run"
     proc = start("run", "--duration", "120", "--out", str(out), "--no-progress", ctrl_c=ctrl_c)
@@ -105,3 +109,53 @@ def test_an_interrupted_replay_keeps_its_rows_and_says_so(tmp_path):
     assert len((out / "replay.csv").read_text().splitlines()) == summary["steps"] + 1  # header
     assert "pid" in summary["firmware_report"], summary.get("node_exits")
     assert gone(summary["firmware_report"]["pid"])
+
+
+def start_node(role, channel, *args):
+    proc = subprocess.Popen([sys.executable, "-m", "hil", "node", role, "--channel", channel,
+                             *args], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    assert proc.stdout.readline().startswith("READY"), proc.stderr.read()
+    return proc
+
+
+def rows_of(path):
+    lines = path.read_text().splitlines()
+    assert all(len(line.split(",")) == len(lines[0].split(",")) for line in lines), lines[-1]
+    return len(lines) - 1
+
+
+@pytest.mark.parametrize("how", ["sighup", "harness-gone"])
+def test_a_hand_started_plant_hung_up_finishes_its_files_and_stops_its_firmware(tmp_path, how):
+    """A leading plant node whose terminal closed (SIGHUP), or whose stdout pipe lost its
+    reader (the harness that started it died): it ends the ride as on Ctrl-C, with its whole
+    signals.csv, its report and HIL_CTRL STOP, so its firmware ends too. It used to die on the
+    spot (SIGHUP: no report, no STOP, the csv's tail lost) or fail on the broken pipe."""
+    channel = private_channel("udp_multicast")
+    firmware = start_node("firmware", channel, "--report", str(tmp_path / "fw.json"))
+    try:
+        plant = start_node("plant", channel, "--duration", "120", "--out", str(tmp_path / "ride"),
+                           "--report", str(tmp_path / "plant.json"), "--progress")
+        wait_for(tmp_path / "ride" / "signals.csv", 20_000, plant)
+        if how == "sighup":
+            plant.send_signal(signal.SIGHUP)
+            out, err = plant.communicate(timeout=60)
+            assert out.splitlines()[-1].startswith("regen-hil node plant: interrupted (SIGHUP)")
+        else:
+            plant.stdout.close()  # the next PROGRESS line finds the pipe broken
+            err = plant.stderr.read()
+            plant.wait(timeout=60)
+        assert plant.returncode == 1, err
+        assert "Traceback" not in err and "Broken pipe" not in err, err
+        _, fw_err = firmware.communicate(timeout=30)  # ended by the plant's HIL_CTRL STOP
+        assert firmware.returncode == 0, fw_err
+    finally:
+        for proc in (firmware, plant):
+            if proc.poll() is None:
+                proc.kill()
+    report = json.loads((tmp_path / "plant.json").read_text())
+    assert report["status"] == "interrupted", report
+    assert 0 < report["steps"] < 60_000
+    rows = rows_of(tmp_path / "ride" / "signals.csv")  # every row up to the last step: 100 Hz
+    assert abs(rows - report["steps"] / 5) <= 1, (rows, report["steps"])
+    fw = json.loads((tmp_path / "fw.json").read_text())
+    assert fw["status"] == "completed" and abs(fw["steps"] - report["steps"]) <= 1
