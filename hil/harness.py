@@ -269,6 +269,11 @@ def _run_processes(scenario: Scenario, ref: str, interface: str, channel: str, m
         nodes.await_ready()
         control(C.CMD_START)
         while plant.poll() is None or not nodes.lines.empty():
+            # Either side may die mid-ride: a firmware gone is named at once, not by the plant
+            # 10 s later as a missing ESC_CMD; the plant then stops as on Ctrl-C.
+            if plant.poll() is None and firmware.poll() is not None:
+                raise RuntimeError("firmware node failed before the plant's end: "
+                                   f"{nodes.last_error('firmware')}")
             try:
                 role, line = nodes.lines.get(timeout=0.2)
             except queue.Empty:
@@ -373,9 +378,11 @@ def finish(scenario: Scenario, out_dir: Path, *, mode: str, interface: str, chan
     (two-process runs) says how each node process ended."""
     from .report import build_summary, write_plot
 
+    recorded_s = None if plant_report else _recorded_duration_s(out_dir / "signals.csv")
     summary = build_summary(scenario, mode=mode, interface=interface, channel=channel,
                             plant=plant_report, firmware=firmware_report, bus_frames=bus_frames,
-                            wall_s=wall_s, processes=processes, status=status)
+                            wall_s=wall_s, processes=processes, status=status,
+                            recorded_s=recorded_s)
     if node_exits is not None:
         summary["node_exits"] = node_exits
     write_json(out_dir / "summary.json", summary)
@@ -386,3 +393,15 @@ def finish(scenario: Scenario, out_dir: Path, *, mode: str, interface: str, chan
             summary["plot_error"] = str(exc)
     return summary
 
+
+
+def _recorded_duration_s(signals_csv: Path) -> Optional[float]:
+    """The time of the last whole row of ``signals_csv``, for a summary whose plant report is
+    missing (its node died); None without one."""
+    from .report import read_columns
+
+    try:
+        col = read_columns(signals_csv) if signals_csv.is_file() else None
+        return col("t_s")[-1] if col is not None else None
+    except (UserError, KeyError, OSError):
+        return None

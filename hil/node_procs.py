@@ -136,8 +136,12 @@ class NodeProcesses:
             return list(self._stderr[role])
 
     def last_error(self, role: str) -> str:
-        """The line that says why the node failed: a traceback's exception line, else the
-        CLI's own error line, else the last line of stderr, else its exit status."""
+        """The line that says why the node failed: the signal that killed it, else a
+        traceback's exception line, else the CLI's own error line, else the last line of
+        stderr, else its exit status."""
+        code = self.procs[role].returncode
+        if code is not None and code < 0:
+            return f"killed by {_signal_name(-code)}"
         lines = [line.rstrip() for line in self.stderr_lines(role) if line.strip()]
         tracebacks = [i for i, line in enumerate(lines) if line.startswith("Traceback (")]
         if tracebacks:
@@ -147,7 +151,7 @@ class NodeProcesses:
         own = [line for line in lines if line.startswith("regen-hil: ")]
         if own:
             return own[-1]
-        return lines[-1].strip() if lines else f"exit status {self.procs[role].returncode}"
+        return lines[-1].strip() if lines else f"exit status {code}"
 
     def exits(self) -> dict[str, dict[str, Any]]:
         """How each node ended: pid, exit status, the last signal the harness sent it (None
@@ -171,3 +175,10 @@ def _wait(proc: subprocess.Popen[str], timeout_s: float) -> bool:
         return True
     except subprocess.TimeoutExpired:
         return False
+
+
+def _signal_name(number: int) -> str:
+    try:
+        return signal.Signals(number).name
+    except ValueError:
+        return f"signal {number}"

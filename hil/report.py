@@ -16,7 +16,11 @@ from .scenario import Scenario, scenario_ref
 def build_summary(scenario: Scenario, *, mode: str, interface: str, channel: str,
                   plant: dict[str, Any], firmware: dict[str, Any],
                   bus_frames: Optional[dict[str, Any]], wall_s: float,
-                  processes: dict[str, int], status: str) -> dict[str, Any]:
+                  processes: dict[str, int], status: str,
+                  recorded_s: Optional[float] = None) -> dict[str, Any]:
+    """summary.json's figures. A node report that is missing (its node died) leaves the
+    counts that need it unknown (None), and the duration ``recorded_s``: what signals.csv
+    holds, where the plant's report is the missing one."""
     plant_link = plant.get("link", {})
     fw_link = firmware.get("link", {})
     plant_sent = plant_link.get("sent", 0)
@@ -34,7 +38,7 @@ def build_summary(scenario: Scenario, *, mode: str, interface: str, channel: str
         lost = max(0, plant_sent - fw_got) + max(0, fw_sent - plant_got)
     if bus_frames is not None:
         lost = max(lost, frames_sent - int(bus_frames["logged"]))
-    duration_s = plant.get("duration_s", 0.0)
+    duration_s = plant.get("duration_s", 0.0) if plant else recorded_s
     summary: dict[str, Any] = {
         "status": status,
         "scenario": scenario.name,
@@ -77,10 +81,23 @@ def build_summary(scenario: Scenario, *, mode: str, interface: str, channel: str
         "safe_start_zero_s": scenario.tree.firmware.safe_start_zero_s,
         "fault_bits_seen": firmware.get("fault_bits_seen", 0),
         "wall_s": round(wall_s, 3),
-        "realtime_factor": round(duration_s / wall_s, 3) if wall_s > 0 else None,
+        "realtime_factor": (round(duration_s / wall_s, 3)
+                            if wall_s > 0 and duration_s is not None else None),
         "processes": processes,
     })
+    if not plant or not firmware:  # no counts of a node that left no report, not 0
+        summary.update({key: None for key in UNKNOWN_WITHOUT_A_REPORT})
+        if not plant:
+            summary["steps"] = None
+        if not firmware:
+            summary.update({key: None for key in ("faults", "shutdown_timeout_steps",
+                                                  "interlock_s", "fault_bits_seen")})
     return summary
+
+
+#: The figures that need both node reports.
+UNKNOWN_WITHOUT_A_REPORT = ("frames_sent", "frames_received", "frames_lost", "e2e_errors",
+                            "deadline_misses")
 
 
 def format_summary(summary: dict[str, Any], out_dir: Path) -> str:
@@ -97,9 +114,9 @@ def format_summary(summary: dict[str, Any], out_dir: Path) -> str:
         frames = (f"  frames    {summary['frames_sent']} encoded and decoded in process, "
                   f"{summary['e2e_errors']} E2E errors, {summary['faults']} fault steps")
     else:
-        frames = (f"  bus       {summary['frames_sent']} frames sent, {summary['frames_lost']} lost, "
-                  f"{summary['e2e_errors']} E2E errors, {summary['deadline_misses']} deadline "
-                  f"misses, {summary['faults']} fault steps")
+        frames = (f"  bus       {num('frames_sent', 'd')} frames sent, {num('frames_lost', 'd')} lost, "
+                  f"{num('e2e_errors', 'd')} E2E errors, {num('deadline_misses', 'd')} deadline "
+                  f"misses, {num('faults', 'd')} fault steps")
     lines = [
         f"{summary['scenario']} on {summary['vehicle']}: {summary['status']}, {how}",
         *([f"  note      {summary['profile_fit']}"] if summary.get("profile_fit") else []),

@@ -159,3 +159,51 @@ def test_a_hand_started_plant_hung_up_finishes_its_files_and_stops_its_firmware(
     assert abs(rows - report["steps"] / 5) <= 1, (rows, report["steps"])
     fw = json.loads((tmp_path / "fw.json").read_text())
     assert fw["status"] == "completed" and abs(fw["steps"] - report["steps"]) <= 1
+
+
+def node_pid(run_pid, role):
+    """The pid of the run's ``role`` node process (a child of the run)."""
+    for task in os.listdir(f"/proc/{run_pid}/task"):
+        with open(f"/proc/{run_pid}/task/{task}/children") as f:
+            for pid in f.read().split():
+                with open(f"/proc/{pid}/cmdline", "rb") as c:
+                    if f"\0node\0{role}\0".encode() in c.read():
+                        return int(pid)
+    raise AssertionError(f"no {role} node under {run_pid}")
+
+
+@pytest.mark.parametrize("role", ["firmware", "plant"])
+def test_a_node_killed_mid_run_is_named_at_once_and_the_summary_invents_no_counts(tmp_path,
+                                                                                  role):
+    """A run whose node is SIGKILLed mid-ride: the harness names the node that died and how,
+    at once (it used to wait for the plant's 10 s ESC_CMD timeout and blame the plant), and the
+    summary leaves the counts of the node without a report unknown (it said "5558 lost" for
+    frames all in bus.log, or a 0.0 s ride for 3 s recorded)."""
+    out = tmp_path / "run"
+    proc = start("run", "--duration", "120", "--out", str(out), "--no-progress")
+    wait_for(out / "signals.csv", 30_000, proc)
+    os.kill(node_pid(proc.pid, role), signal.SIGKILL)
+    killed_at = time.time()
+    printed, err = proc.communicate(timeout=60)
+    assert proc.returncode == 1, err
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["status"] == f"failed: {role} node failed" + (
+        " before the plant's end" if role == "firmware" else "") + ": killed by SIGKILL"
+    # Summed up at once, not after the plant's 10 s ESC_CMD timeout (run.png comes after).
+    assert (out / "summary.json").stat().st_mtime - killed_at < 6.0
+    assert summary["frames_lost"] is None and summary["frames_sent"] is None
+    assert summary["frames_logged"] > 1000
+    rows = (out / "signals.csv").read_text().splitlines()
+    recorded_s = float(rows[-1].split(",")[0])
+    assert recorded_s > 0.5
+    if role == "plant":  # its report is missing: the ride is what signals.csv holds
+        assert summary["duration_s"] == recorded_s and summary["steps"] is None
+    else:  # the plant stopped as on Ctrl-C and reported the part ridden
+        plant = json.loads((out / "plant.json").read_text())
+        assert plant["status"] == "interrupted" and summary["faults"] is None
+        assert abs(summary["duration_s"] - recorded_s) < 0.05
+    other = "plant" if role == "firmware" else "firmware"
+    assert summary["node_exits"][role]["exit_status"] == -9
+    assert summary["node_exits"][other]["stopped_by"] == "SIGINT"
+    assert gone(summary["node_exits"][other]["pid"])
+    assert "killed by SIGKILL" in printed and "- frames sent, - lost" in printed, printed

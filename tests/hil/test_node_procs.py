@@ -98,3 +98,11 @@ def test_a_node_writing_bytes_that_are_not_utf8_is_still_read():
     nodes.stop()
     assert nodes.exits()["plant"]["exit_status"] == 1
     assert any("not UTF-8" in line for line in nodes.stderr_lines("plant"))
+
+
+def test_a_node_killed_by_a_signal_is_said_to_be_so():
+    nodes = started(fake_node(before_ready='print("a warning of no interest", file=sys.stderr)'),
+                    grace_s=(20.0, 1.0))
+    nodes.procs["plant"].kill()
+    nodes.procs["plant"].wait(timeout=10)
+    assert nodes.last_error("plant") == "killed by SIGKILL"  # was "exit status -9" (or the warning)

@@ -385,3 +385,32 @@ def test_a_run_started_in_a_folder_holding_dbc_and_plant_folders_uses_the_projec
                             cwd=tmp_path, capture_output=True, text=True, timeout=600)
     assert result.returncode == 0, result.stderr
     assert read_summary(tmp_path / "ride")["status"] == "completed"
+
+
+def test_a_summary_missing_a_node_report_leaves_its_counts_unknown(tmp_path):
+    """A node that died left no report: the summary does not count its frames as 0 (that made
+    every frame the other side sent "lost"), and without the plant's report the ride is as long
+    as signals.csv says, not 0 s."""
+    from hil.report import build_summary, format_summary
+    from hil.scenario import load_scenario
+
+    ride = tmp_path / "ride"
+    assert main(["run", "--interface", "virtual", "--duration", "2", "--out", str(ride),
+                 "--no-progress"]) == 0
+    summary = read_summary(ride)
+    plant = json.loads((ride / "plant.json").read_text())
+    firmware = json.loads((ride / "firmware.json").read_text())
+    frames = {"logged": summary["frames_logged"], "harness_sent": 2, "log_file": "bus.log",
+              "log_start_s": summary["bus_log_start_s"]}
+    common = dict(mode="lockstep", interface="virtual", channel="c", bus_frames=frames,
+                  wall_s=1.0, processes={}, status="failed")
+    sc = load_scenario("m365-urban", (), 2.0)
+    no_fw = build_summary(sc, plant=plant, firmware={}, **common)
+    assert no_fw["frames_lost"] is None and no_fw["frames_sent"] is None
+    assert no_fw["faults"] is None and no_fw["duration_s"] == plant["duration_s"]
+    no_plant = build_summary(sc, plant={}, firmware=firmware, recorded_s=3.2, **common)
+    assert no_plant["duration_s"] == 3.2 and no_plant["steps"] is None
+    assert no_plant["frames_lost"] is None and no_plant["faults"] == firmware["fault_steps"]
+    assert "- frames sent, - lost" in format_summary(no_plant, ride)
+    whole = build_summary(sc, plant=plant, firmware=firmware, **common)
+    assert whole["frames_lost"] == 0 and whole["frames_sent"] == summary["frames_sent"]
