@@ -758,7 +758,9 @@ def _dispatch(parser: argparse.ArgumentParser, args: argparse.Namespace) -> int:
     except BrokenPipeError:
         return 1
     except OSError as exc:  # a file or folder that cannot be written (a full disk, /proc): one line
-        where = f"{exc.filename}: " if exc.filename else ""
+        out = getattr(args, "out", None)  # a write() names no file: then at least the folder
+        where = (f"{exc.filename}: " if exc.filename else
+                 f"writing into {out}/: " if out is not None else "")
         print(f"regen-hil: error: {where}{exc.strerror or exc} ({type(exc).__name__})",
               file=sys.stderr)
         return 1

@@ -69,11 +69,10 @@ def run_sil(scenario: Scenario, out_dir: Path, record_hz: float = 100.0,
         wall = time.perf_counter()
         try:
             loops.run_sil(plant, firmware, progress, on_frame=on_frame)
-        finally:
-            if recorder is not None:
-                recorder.close()
-            if log is not None:
-                log.close()
+        finally:  # both, whatever raised
+            problem = _shut_down(*(f.close for f in (recorder, log) if f is not None))
+        if problem is not None:
+            raise problem
         wall = time.perf_counter() - wall
         status = "interrupted" if stop and not plant.done else "completed"
         frames = None if log is None else {"logged": log.frames, "log_file": log.path.name,
@@ -139,7 +138,9 @@ def scenario_args(scenario: Scenario, ref: str) -> list[str]:
 
 
 class _Recorder(threading.Thread):
-    """Reads the harness's own bus connection into bus.log until told to stop."""
+    """Reads the harness's own bus connection into bus.log until told to stop. A write that
+    fails (a full disk) ends the ride at once, as a signal would, rather than let it go on
+    unrecorded; ``drain_and_stop`` then raises it (an OSError naming the log)."""
 
     def __init__(self, bus: can.BusABC, log: BusLog) -> None:
         super().__init__(daemon=True, name="bus-recorder")
@@ -147,13 +148,18 @@ class _Recorder(threading.Thread):
         self.log = log
         self.stop_event = threading.Event()
         self.last_frame = time.monotonic()
+        self.error: Optional[OSError] = None
 
     def run(self) -> None:
-        while not self.stop_event.is_set():
-            msg = self.bus.recv(timeout=0.05)
-            if msg is not None:
-                self.log.add(msg)
-                self.last_frame = time.monotonic()
+        try:
+            while not self.stop_event.is_set():
+                msg = self.bus.recv(timeout=0.05)
+                if msg is not None:
+                    self.log.add(msg)
+                    self.last_frame = time.monotonic()
+        except OSError as exc:
+            self.error = exc
+            _stop_the_ride()
 
     def drain_and_stop(self, quiet_s: float = 0.3, limit_s: float = 5.0) -> None:
         start = time.monotonic()
@@ -161,6 +167,42 @@ class _Recorder(threading.Thread):
             time.sleep(0.05)
         self.stop_event.set()
         self.join(timeout=2.0)
+        if self.error is not None:
+            raise self.error
+
+
+def _stop_the_ride() -> None:
+    """From another thread: stop the main thread's ride as SIGTERM does (as Ctrl-C where
+    nothing handles SIGTERM: a caller that is not the CLI)."""
+    import _thread
+    import signal
+
+    handled = callable(signal.getsignal(signal.SIGTERM))
+    _thread.interrupt_main(signal.SIGTERM if handled else signal.SIGINT)
+
+
+def _shut_down(*steps: Callable[[], Any]) -> Optional[OSError]:
+    """Run every step whatever an earlier one raised (a log that cannot be closed must not
+    leave the buses open); the first OSError (a file that could not be written) is returned,
+    anything else raised once all have run."""
+    problem: Optional[OSError] = None
+    other: Optional[BaseException] = None
+    for step in steps:
+        try:
+            step()
+        except OSError as exc:
+            problem = problem or exc
+        except BaseException as exc:
+            other = other or exc
+    if other is not None:
+        raise other
+    return problem
+
+
+def _failure(exc: OSError) -> str:
+    """A write error as a status names the file: ``failed: FILE: No space left on device``."""
+    where = f"{exc.filename}: " if exc.filename else ""
+    return f"failed: {where}{exc.strerror or exc}"
 
 
 def run_hil(scenario: Scenario, scenario_ref: str, interface: str, channel: str, mode: str,
@@ -223,11 +265,11 @@ def _run_hil(scenario: Scenario, scenario_ref: str, interface: str, channel: str
         status = f"failed: {exc}"
         reports = _read_reports(out_dir)
     finally:
-        with no_interrupts():
-            recorder.drain_and_stop()
-            log.close()
-            bus.shutdown()
-            ctrl_bus.shutdown()
+        with no_interrupts():  # all of it, whatever raised; a recording cut short fails the run
+            problem = _shut_down(recorder.drain_and_stop, log.close, bus.shutdown,
+                                 ctrl_bus.shutdown)
+            if problem is not None and not status.startswith("failed"):
+                status = _failure(problem)
     with no_interrupts():
         wall = time.perf_counter() - wall
         plant_report = reports.get("plant", {})
@@ -385,7 +427,11 @@ def finish(scenario: Scenario, out_dir: Path, *, mode: str, interface: str, chan
                             recorded_s=recorded_s)
     if node_exits is not None:
         summary["node_exits"] = node_exits
-    write_json(out_dir / "summary.json", summary)
+    try:
+        write_json(out_dir / "summary.json", summary)
+    except OSError as exc:  # a full disk: say how the run went too, on the one error line
+        raise OSError(exc.errno, f"{exc.strerror}; the run {status}"
+                      if status != "completed" else exc.strerror, exc.filename) from None
     if (out_dir / "signals.csv").is_file():
         try:
             write_plot(out_dir / "signals.csv", out_dir / "run.png", title=f"{scenario.name} ({mode})")

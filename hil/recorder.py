@@ -6,10 +6,12 @@ Both write as they go and flush often, so a crash or Ctrl-C keeps everything rec
 
 from __future__ import annotations
 
+import contextlib
 import json
 import math
+import os
 from pathlib import Path
-from typing import Any, Optional, Sequence
+from typing import Any, NoReturn, Optional, Sequence
 
 import can
 
@@ -18,11 +20,27 @@ from .errors import UserError
 BITRATE_BPS = 500_000
 
 
+def named(exc: OSError, path: Path) -> OSError:
+    """``exc`` as an OSError naming ``path`` (a failed write() names no file)."""
+    if exc.filename is not None and Path(exc.filename) == Path(path):
+        return exc
+    return OSError(exc.errno, exc.strerror or str(exc), str(path))
+
+
 def write_json(path: Path, data: Any) -> None:
-    """``data`` as indented JSON, atomically: a reader (or a crash) never sees half a file."""
+    """``data`` as indented JSON, atomically: a reader (or a crash) never sees half a file, and
+    a write that fails (a full disk) leaves the old file, no temporary, and an OSError naming
+    ``path``."""
     tmp = path.with_name(path.name + ".tmp")
-    tmp.write_text(json.dumps(data, indent=2) + "\n")
-    tmp.replace(path)
+    try:
+        tmp.write_text(json.dumps(data, indent=2) + "\n")
+        tmp.replace(path)
+    except BaseException as exc:
+        with contextlib.suppress(OSError):
+            tmp.unlink(missing_ok=True)
+        if isinstance(exc, OSError):
+            raise named(exc, path) from None
+        raise
 
 
 def write_png(fig: Any, path: Path, dpi: int) -> None:
@@ -77,32 +95,69 @@ def _fmt(value: Any) -> str:
     return str(value)
 
 
-class SignalRecorder:
-    """Rows of plant signals at a fixed rate into a CSV file; formatting is deterministic."""
+class _WholeUpToLastFlush:
+    """For a recorder whose file a write failed on (a full disk): the file is cut back to what
+    its last successful flush left, whole lines only, and closed; ``error`` is the OSError
+    naming it, raised again by any later write (``close`` does nothing more)."""
+
+    path: Path
+    error: Optional[OSError] = None
+    _good = 0  # the file's size after its last successful flush
+
+    def _flushed(self, file: Any) -> None:
+        file.flush()
+        self._good = file.tell()
+
+    def _fail(self, exc: OSError, close: Any) -> NoReturn:
+        self.error = named(exc, self.path)
+        with contextlib.suppress(Exception):  # what its buffer holds cannot be written either
+            close()
+        if self._good is not None:
+            with contextlib.suppress(OSError):
+                os.truncate(self.path, self._good)
+        raise self.error
+
+
+class SignalRecorder(_WholeUpToLastFlush):
+    """Rows of plant signals at a fixed rate into a CSV file; formatting is deterministic. A
+    write that fails leaves the rows up to the last flush, whole, and raises an OSError naming
+    the file."""
 
     def __init__(self, path: Path, columns: Sequence[str], flush_every: int = 100) -> None:
         self.path = Path(path)
         self.file = self.path.open("w", encoding="utf-8", newline="\n")
-        self.file.write(",".join(columns) + "\n")
         self.rows = 0
         self.flush_every = flush_every
+        try:
+            self.file.write(",".join(columns) + "\n")
+            self._flushed(self.file)
+        except OSError as exc:
+            self._fail(exc, self.file.close)
 
     def write(self, row: Sequence[Any]) -> None:
-        self.file.write(",".join(_fmt(v) for v in row) + "\n")
-        self.rows += 1
-        if self.rows % self.flush_every == 0:
-            self.file.flush()
+        if self.error is not None:
+            raise self.error
+        try:
+            self.file.write(",".join(_fmt(v) for v in row) + "\n")
+            self.rows += 1
+            if self.rows % self.flush_every == 0:
+                self._flushed(self.file)
+        except OSError as exc:
+            self._fail(exc, self.file.close)
 
     def close(self) -> None:
         if not self.file.closed:
-            self.file.close()
+            try:
+                self.file.close()
+            except OSError as exc:
+                self._fail(exc, self.file.close)
 
 
 #: Log formats a run can write, by file name; python-can writes each, and reads each back.
 LOG_FILES = {"candump": "bus.log", "asc": "bus.asc", "blf": "bus.blf"}
 
 
-class BusLog:
+class BusLog(_WholeUpToLastFlush):
     """Every frame on the bus into a log file: candump -L (``.log``), Vector ASC or BLF.
 
     In lock-step mode the timestamps are simulated time from ``start_s`` (the harness passes the
@@ -117,6 +172,9 @@ class BusLog:
     frames wait ``hold_periods`` periods in a small buffer and are written sorted. Frames off the
     schedule (the harness's HIL_CTRL) go at the latest period seen. In real-time mode the
     receive timestamps (wall clock) are kept, in arrival order.
+
+    A write that fails (a full disk) raises an OSError naming the file, then and on every later
+    ``add``; a text log is cut back to its last whole flush (a BLF is left as it is).
     """
 
     def __init__(self, path: Path, period_s: float, lockstep: bool,
@@ -144,8 +202,19 @@ class BusLog:
         self._written = 0
         self._offset_period = -1
         self._offset_s = 0.0
+        text = self.path.suffix in (".log", ".asc") and hasattr(self.writer, "file")
+        self._good = self._position() if text else None
+
+    def _position(self) -> int:
+        try:
+            self._flushed(self.writer.file)
+        except OSError as exc:
+            self._fail(exc, self.writer.stop)
+        return self._good
 
     def add(self, msg: can.Message) -> None:
+        if self.error is not None:
+            raise self.error
         self.frames += 1
         self.by_id[msg.arbitration_id] = self.by_id.get(msg.arbitration_id, 0) + 1
         if not self.lockstep:
@@ -194,12 +263,24 @@ class BusLog:
         out = can.Message(timestamp=stamp, arbitration_id=msg.arbitration_id,
                           is_extended_id=msg.is_extended_id, data=msg.data, dlc=msg.dlc,
                           is_rx=True, channel=None)
-        self.writer.on_message_received(out)
-        self._written += 1
-        if self._written % 500 == 0 and hasattr(self.writer, "file"):
-            self.writer.file.flush()
+        try:
+            self.writer.on_message_received(out)
+            self._written += 1
+            if self._written % 500 == 0 and hasattr(self.writer, "file"):
+                if self._good is None:
+                    self.writer.file.flush()
+                else:
+                    self._flushed(self.writer.file)
+        except OSError as exc:
+            self._fail(exc, self.writer.stop)
 
     def close(self) -> None:
-        """Write what the reorder buffer still holds, then close the file."""
-        self._flush(max([self._latest] + [h[0] for h in self._held]))
-        self.writer.stop()
+        """Write what the reorder buffer still holds, then close the file (nothing more after
+        a write failed: it is closed already)."""
+        if self.error is not None:
+            return
+        try:
+            self._flush(max([self._latest] + [h[0] for h in self._held]))
+            self.writer.stop()
+        except OSError as exc:
+            self._fail(exc, self.writer.stop)

@@ -52,3 +52,26 @@ def test_json_is_replaced_whole(tmp_path):
     write_json(path, {"status": "completed", "steps": 3})
     assert json.loads(path.read_text()) == {"status": "completed", "steps": 3}
     assert [p.name for p in tmp_path.iterdir()] == ["summary.json"]
+
+
+def test_json_that_cannot_be_written_keeps_the_old_file_leaves_no_temporary_and_names_it(
+        tmp_path, monkeypatch):
+    """A full disk mid-write: the old summary stays whole, no 0-byte ``.tmp`` is left behind
+    (there used to be one per report), and the error names the file."""
+    import errno
+    import pathlib
+
+    path = tmp_path / "summary.json"
+    write_json(path, {"status": "completed"})
+
+    def half_then_full(self, text, *args, **kwargs):
+        with open(self, "w") as f:
+            f.write(text[: len(text) // 2])
+        raise OSError(errno.ENOSPC, "No space left on device")
+
+    monkeypatch.setattr(pathlib.Path, "write_text", half_then_full)
+    with pytest.raises(OSError) as caught:
+        write_json(path, {"status": "failed", "steps": 3})
+    assert caught.value.errno == errno.ENOSPC and caught.value.filename == str(path)
+    assert json.loads(path.read_text()) == {"status": "completed"}
+    assert [p.name for p in tmp_path.iterdir()] == ["summary.json"]
