@@ -619,8 +619,20 @@ def cmd_replay(args: argparse.Namespace) -> int:
 
 
 def _case_progress(enabled: bool, cases: int) -> tuple[Any, Any]:
+    """A progress bar over the cases and its update function; where stderr is no terminal
+    (nohup, a log file, CI), where a bar would show nothing, a plain line per finished case
+    (per 5 % of the cases, for more than 20)."""
     if not enabled:
         return None, None
+    if not sys.stderr.isatty():
+        every = max(1, cases // 20)
+
+        def line(done: int, total: int) -> None:
+            if done % every == 0 or done == total:
+                print(f"regen-hil: {done} of {total} cases finished", file=sys.stderr,
+                      flush=True)
+
+        return None, line
     from tqdm import tqdm
 
     bar = tqdm(total=cases, unit="case", desc="riding cases", disable=None)

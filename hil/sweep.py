@@ -21,6 +21,7 @@ import signal
 import time
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from concurrent.futures.process import BrokenProcessPool
+from multiprocessing import resource_tracker
 from pathlib import Path
 from typing import Any, Callable, Iterator, NamedTuple, Optional, Sequence
 
@@ -203,10 +204,17 @@ def _ride_case(job: tuple[int, Scenario]) -> tuple[int, Figures]:
         raise CaseFailed(index, f"{type(exc).__name__}: {exc}") from None
 
 
+#: What a worker ignores: Ctrl-C and a hangup reach the whole process group, and the parent
+#: alone acts on them (it ends the pool); a worker never dies half-way through reporting a row.
+WORKER_IGNORES = frozenset({signal.SIGINT, signal.SIGHUP})
+
+
 def _quiet_worker() -> None:
-    # Ctrl-C reaches the parent alone, which ends the pool; a worker never dies half-way
-    # through reporting a row.
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    # A worker starts with these blocked (``run_cases``): ignored from here on, and one that
+    # came meanwhile, pending, is dropped with them.
+    for sig in WORKER_IGNORES:
+        signal.signal(sig, signal.SIG_IGN)
+    signal.pthread_sigmask(signal.SIG_UNBLOCK, WORKER_IGNORES)
 
 
 def run_cases(cases: Sequence[Case], scenarios: Sequence[Scenario], jobs: int = 1
@@ -221,9 +229,22 @@ def run_cases(cases: Sequence[Case], scenarios: Sequence[Scenario], jobs: int = 
             yield _ride_case(job)
         return
     ctx = multiprocessing.get_context("spawn")
-    pool = ProcessPoolExecutor(min(jobs, len(work)), mp_context=ctx, initializer=_quiet_worker)
-    futures = {pool.submit(_ride_case, job): job[0] for job in work}
+    # The workers are spawned (at submit) with Ctrl-C and SIGHUP blocked, as the signal mask
+    # is inherited across exec: a Ctrl-C while one is still starting, before its initializer
+    # ignores it, used to print a KeyboardInterrupt traceback from every worker. One that
+    # reaches the parent meanwhile waits until its mask is restored, and is raised there.
+    # (multiprocessing's resource tracker, started with the pool's first lock, unblocks
+    # SIGINT after starting: started first, it leaves the mask alone.)
+    resource_tracker.ensure_running()
+    pool: Optional[ProcessPoolExecutor] = None
+    held = signal.pthread_sigmask(signal.SIG_BLOCK, WORKER_IGNORES)
     try:
+        try:
+            pool = ProcessPoolExecutor(min(jobs, len(work)), mp_context=ctx,
+                                       initializer=_quiet_worker)
+            futures = {pool.submit(_ride_case, job): job[0] for job in work}
+        finally:
+            signal.pthread_sigmask(signal.SIG_SETMASK, held)
         for future in as_completed(futures):
             try:
                 yield future.result()
@@ -231,8 +252,9 @@ def run_cases(cases: Sequence[Case], scenarios: Sequence[Scenario], jobs: int = 
                 raise CaseFailed(futures[future], "a worker process died") from None
     finally:
         # Stop now, not after the running cases: the pool's own shutdown would wait for them.
-        processes = list(getattr(pool, "_processes", {}).values())
-        pool.shutdown(wait=False, cancel_futures=True)
+        processes = list((getattr(pool, "_processes", None) or {}).values())
+        if pool is not None:
+            pool.shutdown(wait=False, cancel_futures=True)
         for proc in processes:
             if proc.is_alive():
                 proc.terminate()

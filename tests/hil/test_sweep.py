@@ -285,3 +285,68 @@ def test_a_sweep_says_when_its_profile_was_fitted_to_the_vehicle(tmp_path, capsy
     note = json.loads((out / "summary.json").read_text())["profile_fit"]
     assert note and "clipped" in note
     assert note in capsys.readouterr().err
+
+
+def _children(pid):
+    out = []
+    for task in os.listdir(f"/proc/{pid}/task"):
+        with open(f"/proc/{pid}/task/{task}/children") as f:
+            out += [int(p) for p in f.read().split()]
+    return out
+
+
+def test_a_ctrl_c_while_the_workers_start_prints_no_traceback_from_them(tmp_path):
+    """Ctrl-C reaches the whole process group, workers that are still starting included:
+    those used to die each with a KeyboardInterrupt traceback, since they ignored Ctrl-C only
+    once their initializer ran. Here every worker gets Ctrl-C again and again from the moment
+    it exists, the whole start-up through (it must not die of it), then the sweep gets one."""
+    out = tmp_path / "out"
+    proc = run_cli("sweep", "--scenario", SCENARIO, "--duration", "6", "--jobs", "4",
+                   "--vary", "plant.vehicle.rider_mass_kg=60,70,80,90,100,110,120,130",
+                   "--out", str(out), "--no-progress", start_new_session=True)
+
+    def workers():
+        found = []
+        for pid in _children(proc.pid):
+            try:
+                with open(f"/proc/{pid}/cmdline", "rb") as f:
+                    if b"spawn_main" in f.read():
+                        found.append(pid)
+            except OSError:  # gone meanwhile
+                pass
+        return found
+
+    deadline = time.monotonic() + 120
+    while not workers():
+        assert proc.poll() is None and time.monotonic() < deadline, proc.communicate()
+        time.sleep(0.005)
+    until = time.monotonic() + 4.0  # the start-up of all four, on a loaded machine
+    while time.monotonic() < until and proc.poll() is None:
+        for pid in workers():
+            try:
+                os.kill(pid, signal.SIGINT)
+            except ProcessLookupError:
+                pass
+        time.sleep(0.01)
+    os.killpg(proc.pid, signal.SIGINT)  # as a terminal's Ctrl-C does
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == 1, err
+    assert "Traceback" not in err and "KeyboardInterrupt" not in err, err
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["status"] == "interrupted", summary["error"]  # no worker died
+
+
+def test_a_sweep_without_a_terminal_says_how_far_it_is_on_plain_lines(capsys):
+    from hil import cli
+
+    bar, update = cli._case_progress(True, 3)  # capsys: stderr is no terminal
+    for done in (1, 2, 3):
+        update(done, 3)
+    assert capsys.readouterr().err.splitlines() == [
+        f"regen-hil: {n} of 3 cases finished" for n in (1, 2, 3)]
+    bar, update = cli._case_progress(True, 100)
+    for done in range(1, 101):
+        update(done, 100)
+    lines = capsys.readouterr().err.splitlines()
+    assert len(lines) == 20 and lines[-1] == "regen-hil: 100 of 100 cases finished"
+    assert cli._case_progress(False, 3) == (None, None)
