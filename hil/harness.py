@@ -4,11 +4,11 @@
 exchange only CAN frames; with the ``virtual`` interface they are two threads of this process.
 ``run_sil`` is the same loop with no bus. Both write the same output folder.
 
-Ctrl-C or SIGTERM: node processes are asked to stop and write their reports (``node_procs``);
-nodes in this process (SIL, ``virtual``) take it as a stop request, as a node process does
-(``interrupts.StopRequest``): their loops end between two steps, never inside one, and the
-harness writes their reports and the summary of the part ridden. No second signal cuts a
-wrap-up short.
+Ctrl-C, SIGTERM or SIGHUP: node processes are asked to stop and write their reports
+(``node_procs``); nodes in this process (SIL, ``virtual``) take it as a stop request, as a
+node process does (``interrupts.StopRequest``): their loops end between two steps, never
+inside one, and the harness writes their reports and the summary of the part ridden. No
+second signal cuts a wrap-up short.
 """
 
 from __future__ import annotations
