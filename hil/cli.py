@@ -15,7 +15,7 @@ from . import bus as busmod
 from . import reproduce
 from .errors import UserError
 from .outdir import check_can_create, choose_out_dir
-from .interrupts import signals_request_stop, terminate_as_interrupt
+from .interrupts import hang_up_on_broken_pipe, signals_request_stop, terminate_as_interrupt
 from .recorder import record_rate_hz, write_json
 
 EPILOG_BUS = """bus options:
@@ -132,7 +132,9 @@ def build_parser() -> argparse.ArgumentParser:
             "`run` and `replay` send); without it the plant leads the ride: it sends HIL_CTRL\n"
             "START before its first step and STOP after its last, however it ends. The plant\n"
             "stops at the end of the scenario (--duration); the firmware on HIL_CTRL STOP,\n"
-            "Ctrl-C or SIGTERM, or after 60 s without a frame from the plant (lock-step, exit 1).\n"
+            "Ctrl-C, SIGTERM or SIGHUP, or after 60 s without a frame from the plant (lock-step,\n"
+            "exit 1). Either side takes Ctrl-C, SIGTERM and SIGHUP (also a broken stdout or\n"
+            "stderr pipe) as a stop request: it closes its files and writes its report.\n"
             "The firmware's parameters are its own --scenario's and --set's. START states the\n"
             "control period and the mode: a firmware that runs another refuses it in one line\n"
             "(exit 1) and tells the plant, which says so too. STOP states how the plant's ride\n"
@@ -395,9 +397,15 @@ def _node_refusals(args: argparse.Namespace) -> None:
                                 "writes only its --report")
     if args.role == "plant" and args.out is not None:
         check_can_create(args.out)
+        if (args.out / "signals.csv").exists():  # as `run` refuses a folder with a ride in it
+            raise UserError(f"--out {args.out}: {args.out / 'signals.csv'} exists (a previous "
+                            "ride?); choose another --out or remove it")
     if args.report is not None:
         if args.report.is_dir():
             raise UserError(f"--report {args.report}: is a folder; name the JSON file to write")
+        if args.report.exists() or args.report.is_symlink():
+            raise UserError(f"--report {args.report}: exists (a previous ride's report?); "
+                            "choose another --report or remove it")
         for parent in args.report.parents:  # the folder it goes in, made as --out's is
             if parent.exists():
                 if not parent.is_dir():
@@ -649,8 +657,20 @@ def cmd_replay(args: argparse.Namespace) -> int:
 
 
 def _case_progress(enabled: bool, cases: int) -> tuple[Any, Any]:
+    """A progress bar over the cases and its update function; where stderr is no terminal
+    (nohup, a log file, CI), where a bar would show nothing, a plain line per finished case
+    (per 5 % of the cases, for more than 20)."""
     if not enabled:
         return None, None
+    if not sys.stderr.isatty():
+        every = max(1, cases // 20)
+
+        def line(done: int, total: int) -> None:
+            if done % every == 0 or done == total:
+                print(f"regen-hil: {done} of {total} cases finished", file=sys.stderr,
+                      flush=True)
+
+        return None, line
     from tqdm import tqdm
 
     bar = tqdm(total=cases, unit="case", desc="riding cases", disable=None)
@@ -754,6 +774,8 @@ def cmd_params(args: argparse.Namespace) -> int:
 def main(argv: Optional[Sequence[str]] = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
+    if args.command == "node" and argv is None:  # its stdout and stderr: pipes to a harness
+        hang_up_on_broken_pipe()
     with terminate_as_interrupt():
         return _dispatch(parser, args)
 
@@ -786,7 +808,9 @@ def _dispatch(parser: argparse.ArgumentParser, args: argparse.Namespace) -> int:
     except BrokenPipeError:
         return 1
     except OSError as exc:  # a file or folder that cannot be written (a full disk, /proc): one line
-        where = f"{exc.filename}: " if exc.filename else ""
+        out = getattr(args, "out", None)  # a write() names no file: then at least the folder
+        where = (f"{exc.filename}: " if exc.filename else
+                 f"writing into {out}/: " if out is not None else "")
         print(f"regen-hil: error: {where}{exc.strerror or exc} ({type(exc).__name__})",
               file=sys.stderr)
         return 1

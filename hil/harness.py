@@ -4,11 +4,11 @@
 exchange only CAN frames; with the ``virtual`` interface they are two threads of this process.
 ``run_sil`` is the same loop with no bus. Both write the same output folder.
 
-Ctrl-C or SIGTERM: node processes are asked to stop and write their reports (``node_procs``);
-nodes in this process (SIL, ``virtual``) take it as a stop request, as a node process does
-(``interrupts.StopRequest``): their loops end between two steps, never inside one, and the
-harness writes their reports and the summary of the part ridden. No second signal cuts a
-wrap-up short.
+Ctrl-C, SIGTERM or SIGHUP: node processes are asked to stop and write their reports
+(``node_procs``); nodes in this process (SIL, ``virtual``) take it as a stop request, as a
+node process does (``interrupts.StopRequest``): their loops end between two steps, never
+inside one, and the harness writes their reports and the summary of the part ridden. No
+second signal cuts a wrap-up short.
 """
 
 from __future__ import annotations
@@ -69,11 +69,10 @@ def run_sil(scenario: Scenario, out_dir: Path, record_hz: float = 100.0,
         wall = time.perf_counter()
         try:
             loops.run_sil(plant, firmware, progress, on_frame=on_frame)
-        finally:
-            if recorder is not None:
-                recorder.close()
-            if log is not None:
-                log.close()
+        finally:  # both, whatever raised
+            problem = _shut_down(*(f.close for f in (recorder, log) if f is not None))
+        if problem is not None:
+            raise problem
         wall = time.perf_counter() - wall
         status = "interrupted" if stop and not plant.done else "completed"
         frames = None if log is None else {"logged": log.frames, "log_file": log.path.name,
@@ -139,7 +138,9 @@ def scenario_args(scenario: Scenario, ref: str) -> list[str]:
 
 
 class _Recorder(threading.Thread):
-    """Reads the harness's own bus connection into bus.log until told to stop."""
+    """Reads the harness's own bus connection into bus.log until told to stop. A write that
+    fails (a full disk) ends the ride at once, as a signal would, rather than let it go on
+    unrecorded; ``drain_and_stop`` then raises it (an OSError naming the log)."""
 
     def __init__(self, bus: can.BusABC, log: BusLog) -> None:
         super().__init__(daemon=True, name="bus-recorder")
@@ -147,13 +148,18 @@ class _Recorder(threading.Thread):
         self.log = log
         self.stop_event = threading.Event()
         self.last_frame = time.monotonic()
+        self.error: Optional[OSError] = None
 
     def run(self) -> None:
-        while not self.stop_event.is_set():
-            msg = self.bus.recv(timeout=0.05)
-            if msg is not None:
-                self.log.add(msg)
-                self.last_frame = time.monotonic()
+        try:
+            while not self.stop_event.is_set():
+                msg = self.bus.recv(timeout=0.05)
+                if msg is not None:
+                    self.log.add(msg)
+                    self.last_frame = time.monotonic()
+        except OSError as exc:
+            self.error = exc
+            _stop_the_ride()
 
     def drain_and_stop(self, quiet_s: float = 0.3, limit_s: float = 5.0) -> None:
         start = time.monotonic()
@@ -161,6 +167,42 @@ class _Recorder(threading.Thread):
             time.sleep(0.05)
         self.stop_event.set()
         self.join(timeout=2.0)
+        if self.error is not None:
+            raise self.error
+
+
+def _stop_the_ride() -> None:
+    """From another thread: stop the main thread's ride as SIGTERM does (as Ctrl-C where
+    nothing handles SIGTERM: a caller that is not the CLI)."""
+    import _thread
+    import signal
+
+    handled = callable(signal.getsignal(signal.SIGTERM))
+    _thread.interrupt_main(signal.SIGTERM if handled else signal.SIGINT)
+
+
+def _shut_down(*steps: Callable[[], Any]) -> Optional[OSError]:
+    """Run every step whatever an earlier one raised (a log that cannot be closed must not
+    leave the buses open); the first OSError (a file that could not be written) is returned,
+    anything else raised once all have run."""
+    problem: Optional[OSError] = None
+    other: Optional[BaseException] = None
+    for step in steps:
+        try:
+            step()
+        except OSError as exc:
+            problem = problem or exc
+        except BaseException as exc:
+            other = other or exc
+    if other is not None:
+        raise other
+    return problem
+
+
+def _failure(exc: OSError) -> str:
+    """A write error as a status names the file: ``failed: FILE: No space left on device``."""
+    where = f"{exc.filename}: " if exc.filename else ""
+    return f"failed: {where}{exc.strerror or exc}"
 
 
 def run_hil(scenario: Scenario, scenario_ref: str, interface: str, channel: str, mode: str,
@@ -226,11 +268,11 @@ def _run_hil(scenario: Scenario, scenario_ref: str, interface: str, channel: str
         status = f"failed: {exc}"
         reports = _read_reports(out_dir)
     finally:
-        with no_interrupts():
-            recorder.drain_and_stop()
-            log.close()
-            bus.shutdown()
-            ctrl_bus.shutdown()
+        with no_interrupts():  # all of it, whatever raised; a recording cut short fails the run
+            problem = _shut_down(recorder.drain_and_stop, log.close, bus.shutdown,
+                                 ctrl_bus.shutdown)
+            if problem is not None and not status.startswith("failed"):
+                status = _failure(problem)
     with no_interrupts():
         wall = time.perf_counter() - wall
         plant_report = reports.get("plant", {})
@@ -272,6 +314,11 @@ def _run_processes(scenario: Scenario, ref: str, interface: str, channel: str, m
         nodes.await_ready()
         control(C.CMD_START)
         while plant.poll() is None or not nodes.lines.empty():
+            # Either side may die mid-ride: a firmware gone is named at once, not by the plant
+            # 10 s later as a missing ESC_CMD; the plant then stops as on Ctrl-C.
+            if plant.poll() is None and firmware.poll() is not None:
+                raise RuntimeError("firmware node failed before the plant's end: "
+                                   f"{nodes.last_error('firmware')}")
             try:
                 role, line = nodes.lines.get(timeout=0.2)
             except queue.Empty:
@@ -376,12 +423,18 @@ def finish(scenario: Scenario, out_dir: Path, *, mode: str, interface: str, chan
     (two-process runs) says how each node process ended."""
     from .report import build_summary, write_plot
 
+    recorded_s = None if plant_report else _recorded_duration_s(out_dir / "signals.csv")
     summary = build_summary(scenario, mode=mode, interface=interface, channel=channel,
                             plant=plant_report, firmware=firmware_report, bus_frames=bus_frames,
-                            wall_s=wall_s, processes=processes, status=status)
+                            wall_s=wall_s, processes=processes, status=status,
+                            recorded_s=recorded_s)
     if node_exits is not None:
         summary["node_exits"] = node_exits
-    write_json(out_dir / "summary.json", summary)
+    try:
+        write_json(out_dir / "summary.json", summary)
+    except OSError as exc:  # a full disk: say how the run went too, on the one error line
+        raise OSError(exc.errno, f"{exc.strerror}; the run {status}"
+                      if status != "completed" else exc.strerror, exc.filename) from None
     if (out_dir / "signals.csv").is_file():
         try:
             write_plot(out_dir / "signals.csv", out_dir / "run.png", title=f"{scenario.name} ({mode})")
@@ -389,3 +442,15 @@ def finish(scenario: Scenario, out_dir: Path, *, mode: str, interface: str, chan
             summary["plot_error"] = str(exc)
     return summary
 
+
+
+def _recorded_duration_s(signals_csv: Path) -> Optional[float]:
+    """The time of the last whole row of ``signals_csv``, for a summary whose plant report is
+    missing (its node died); None without one."""
+    from .report import read_columns
+
+    try:
+        col = read_columns(signals_csv) if signals_csv.is_file() else None
+        return col("t_s")[-1] if col is not None else None
+    except (UserError, KeyError, OSError):
+        return None
