@@ -242,6 +242,10 @@ def build_parser() -> argparse.ArgumentParser:
     rep.add_argument("--external-firmware", action="store_true",
                      help="start no firmware node: the one already on the bus answers "
                           "(another `regen-hil node firmware`, a tool, a real controller)")
+    rep.add_argument("--log-channel", metavar="CH",
+                     help="a bus log of several buses (candump -L any, a two-channel ASC or "
+                          "BLF): replay the DBC's frames of this channel (candump: the "
+                          "interface, e.g. can0; ASC, BLF: its number, 1, 2, ...)")
     rep.add_argument("--check", action="store_true",
                      help="exit 1 when any recorded command differs from the replayed one")
     rep.add_argument("--no-progress", action="store_true", help="no progress display")
@@ -531,6 +535,8 @@ def cmd_replay(args: argparse.Namespace) -> int:
         raise UserError(f"{recording}: expected a bus log (.log, .asc, .blf) or a bench CSV (.csv)")
     if args.duration is not None and not (math.isfinite(args.duration) and args.duration > 0):
         raise UserError("--duration must be a positive number of seconds")
+    if args.log_channel is not None and recording.suffix.lower() not in LOG_SUFFIXES:
+        raise UserError("--log-channel picks a bus log's channel: a bench CSV has none")
     ref, overrides, beside = recorded_scenario(recording, args.scenario, tuple(args.overrides))
     try:
         scenario = load_scenario(ref, overrides)
@@ -580,7 +586,8 @@ def cmd_replay(args: argparse.Namespace) -> int:
             bar.update(round(done * period, 1) - bar.n)
 
     try:
-        summary = replay(recording, scenario, out, progress, args.duration, bus, column)
+        summary = replay(recording, scenario, out, progress, args.duration, bus, column,
+                         args.log_channel)
     except UserError:
         import shutil
 

@@ -10,6 +10,7 @@ from importlib import resources
 from pathlib import Path
 from typing import Any, NamedTuple, Optional, Union
 
+import can
 import cantools
 
 from firmware import e2e
@@ -95,10 +96,40 @@ class Codec:
         values = self.messages[name].decode(data, decode_choices=False, scaling=True)
         return name, dict(values), e2e.check(frame_id, data)
 
-    def decode(self, frame_id: int, data: bytes) -> Optional[Decoded]:
-        """A typed record for a known, well-formed frame; None for a foreign id or a bad length."""
+    def frame_of(self, msg: can.Message) -> Optional[tuple[int, bytes]]:
+        """(frame id, payload) of a python-can message that is one of this DBC's frames: a data
+        frame whose id is the DBC message's, with the 11- or 29-bit id and the classic or CAN FD
+        format the DBC gives it. None for anything else: another node's 29-bit or CAN FD
+        traffic that shares an id number (a BMS's extended 0x00000110 is not SENSOR_ADC), a
+        remote or an error frame."""
+        if msg.is_error_frame or msg.is_remote_frame:
+            return None
+        name = self.names.get(msg.arbitration_id)
+        if name is None:
+            return None
+        message = self.messages[name]
+        if (bool(msg.is_extended_id) != bool(message.is_extended_frame)
+                or bool(msg.is_fd) != bool(message.is_fd)):
+            return None
+        return msg.arbitration_id, bytes(msg.data)
+
+    def can_filters(self) -> list[dict[str, Any]]:
+        """python-can receive filters passing only this DBC's ids, each with its 11- or 29-bit
+        flag (``bus.set_filters``: in the kernel on SocketCAN, in python-can otherwise)."""
+        return [{"can_id": m.frame_id, "can_mask": 0x1FFFFFFF if m.is_extended_frame else 0x7FF,
+                 "extended": bool(m.is_extended_frame)} for m in self.db.messages]
+
+    def decode(self, frame_id: int, data: bytes, extended: bool = False,
+               fd: bool = False) -> Optional[Decoded]:
+        """A typed record for a known, well-formed frame; None for a foreign id, a bad length,
+        or an id with the other 11/29-bit or classic/FD format than the DBC's (``extended``,
+        ``fd``: the frame's flags; a transport that drops them passes only 11-bit classic
+        frames here, or uses ``frame_of``)."""
         name = self.names.get(frame_id)
         if name is None or len(data) != self.messages[name].length:
+            return None
+        message = self.messages[name]
+        if extended != bool(message.is_extended_frame) or fd != bool(message.is_fd):
             return None
         _, v, ok = self.decode_signals(frame_id, data)
         counter = int(v[self._e2e_keys[name][1]])

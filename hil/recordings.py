@@ -77,13 +77,18 @@ class Step(NamedTuple):
 
 
 
-def read_bus_log(path: Path, codec: C.Codec, with_inputs: bool = True) -> Iterator[Step]:
+def read_bus_log(path: Path, codec: C.Codec, with_inputs: bool = True,
+                 channel: Optional[str] = None) -> Iterator[Step]:
     """A bus log's control periods: the plant-side frames up to each SENSOR_ADC and the first
     recorded ESC_CMD after it (``with_inputs=False``: only the periods, for counting).
 
     Every frame is checked: a finite timestamp, never before the previous frame of its id, whole
     bytes of data (candump), as many as its DLC says (ASC); and the log must be whole: a text
-    log's last line ended, an ASC's trigger block closed, a BLF as long as its header says."""
+    log's last line ended, an ASC's trigger block closed, a BLF as long as its header says.
+    Only this DBC's frames count (``Codec.frame_of``: the id with the DBC's 11/29-bit and
+    classic/FD format; other traffic is skipped), and only from one channel: ``channel``
+    (``log_channel``'s name), or else the log's DBC frames must all come on one, and a log of
+    several buses is refused, naming them."""
     inputs: list[Frame] = []
     pending: Optional[tuple[float, list[Frame]]] = None
     t0: Optional[float] = None
@@ -94,8 +99,8 @@ def read_bus_log(path: Path, codec: C.Codec, with_inputs: bool = True) -> Iterat
                                codec.ids[C.HIL_CTRL])
     length = {codec.ids[name]: m.length for name, m in codec.messages.items()}
     reader, lines = _open_log(path)
-    is_asc = path.suffix.lower() == ".asc"
-    last_stamp: dict[tuple[int, bool], float] = {}
+    last_stamp: dict[tuple[Any, int, bool, bool], float] = {}
+    first_on: dict[str, str] = {}  # channel: where its first DBC frame is
 
     def where() -> str:
         return f"{path}:{lines.number}" if lines is not None else f"{path}: frame {n}"
@@ -108,7 +113,7 @@ def read_bus_log(path: Path, codec: C.Codec, with_inputs: bool = True) -> Iterat
                                 where())
             if msg.is_error_frame or msg.is_remote_frame:
                 continue
-            key = (msg.arbitration_id, msg.is_extended_id)
+            key = (msg.channel, msg.arbitration_id, msg.is_extended_id, msg.is_fd)
             before = last_stamp.get(key)
             if before is not None and stamp < before:
                 # Per id: frames of different senders may interleave a few ms out of order in
@@ -116,10 +121,22 @@ def read_bus_log(path: Path, codec: C.Codec, with_inputs: bool = True) -> Iterat
                 raise UserError(f"field timestamp: {stamp:.6f} goes backwards (the previous "
                                 f"frame {msg.arbitration_id:03X} is at {before:.6f})", where())
             last_stamp[key] = stamp
-            if is_asc and not msg.is_fd and len(msg.data) < min(msg.dlc, 8):
-                raise UserError(f"field data: {len(msg.data)} bytes, its DLC says {msg.dlc} "
-                                "(the line is cut short)", where())
-            frame = (msg.arbitration_id, bytes(msg.data))
+            frame = codec.frame_of(msg)
+            if frame is None:
+                continue  # not this DBC's: another node's 29-bit, CAN FD or unknown id
+            on = log_channel(msg, path)
+            if channel is not None:
+                if on != channel:
+                    continue
+            elif on not in first_on:
+                first_on[on] = where()
+                if len(first_on) > 1:
+                    a, at = next(iter(first_on.items()))
+                    raise UserError(
+                        f"field channel: frame {msg.arbitration_id:03X} on channel {on}, this "
+                        f"DBC's frames before it on channel {a} ({at}): a log of several "
+                        f"buses; replay one with --log-channel {a} or --log-channel {on}",
+                        where())
             t0 = stamp if t0 is None else t0
             well_formed = len(frame[1]) == length.get(frame[0], -1)
             if msg.arbitration_id == cmd_id:
@@ -152,6 +169,14 @@ def read_bus_log(path: Path, codec: C.Codec, with_inputs: bool = True) -> Iterat
         reader.stop()
     if pending is not None:
         yield Step(pending[0], pending[1], None)
+
+
+def log_channel(msg: can.Message, path: Path) -> str:
+    """A frame's channel as the log names it: candump's interface (``can0``), an ASC's or
+    BLF's channel number (1, 2, ...; python-can counts from 0)."""
+    if isinstance(msg.channel, int) and path.suffix.lower() in (".asc", ".blf"):
+        return str(msg.channel + 1)
+    return "none" if msg.channel is None else str(msg.channel)
 
 
 #: A candump -L line: (seconds) interface id#data, python-can's R/T after it; CAN FD's data
@@ -235,8 +260,62 @@ def _check_candump(text: str, where: str) -> None:
                         f"{' FD' if m['fd'] else ''} frame holds ({most})", where)
 
 
-def _no_check(text: str, where: str) -> None:
-    return None
+#: ASC lines that are not events: the header, comments, the trigger block's bounds.
+ASC_NOT_EVENT = re.compile(r"(?:date\b|base\s|(?:no\s+)?internal\s+events\s+logged|//|"
+                           r"begin\s+triggerblock\b|end\s+triggerblock\b)", re.IGNORECASE)
+#: A classic CAN frame's event after its time: channel, id (``x``: 29-bit), direction, d|r.
+ASC_FRAME = re.compile(r"(?P<chan>\d+)\s+(?P<id>[0-9A-Fa-f]+x?)\s+(?P<dir>Rx|Tx)\s+"
+                       r"(?P<kind>[dr])(?:\s+(?P<rest>.*))?", re.IGNORECASE)
+
+
+class _AscCheck:
+    """One ASC line, each field (python-can's reader skips any line it cannot match, so a
+    corrupt frame would vanish): an event starts with a finite time; a classic frame has a
+    DLC of 0 to 8 and exactly that many bytes, in the header's base. Other events (CAN FD
+    frames, error frames, statistics, status lines) are python-can's to read or skip."""
+
+    def __init__(self) -> None:
+        self.base = 16
+
+    def __call__(self, text: str, where: str) -> None:
+        if ASC_NOT_EVENT.match(text):
+            if re.match(r"base\s+dec\b", text, re.IGNORECASE):
+                self.base = 10
+            return
+        stamp_text, _, rest = text.partition(" ")
+        rest = rest.strip()
+        frame = ASC_FRAME.fullmatch(rest)
+        try:
+            stamp = float(stamp_text)
+        except ValueError:
+            if frame is None:
+                raise UserError(f"not a readable bus log: expected an ASC event line, SECONDS "
+                                f"CHANNEL ID Rx|Tx d DLC BYTES..., got {text[:60]!r}",
+                                where) from None
+            stamp = math.nan
+        if not math.isfinite(stamp):
+            raise UserError(f"field timestamp: {stamp_text!r} is not a finite number of seconds",
+                            where)
+        if frame is None or frame["kind"].lower() == "r":
+            return
+        fields = (frame["rest"] or "").split()
+        if not fields or not fields[0].isdigit() or int(fields[0]) > 8:
+            raise UserError(f"field dlc: {fields[0] if fields else ''!r} is not a classic CAN "
+                            "frame's DLC (0 to 8)", where)
+        dlc = int(fields[0])
+        data = fields[1:1 + dlc]
+        digits = "0123456789abcdefABCDEF"[:22 if self.base == 16 else 10]
+        for item in data:
+            if not (all(c in digits for c in item) and 0 <= int(item, self.base) <= 255
+                    and (self.base == 10 or len(item) == 2)):
+                raise UserError(f"field data: {item!r} is not a byte"
+                                f"{' in hex' if self.base == 16 else ''}", where)
+        if len(data) < dlc:
+            raise UserError(f"field data: {len(data)} bytes, its DLC says {dlc} (the line is "
+                            "cut short)", where)
+        after = fields[1 + dlc:2 + dlc]
+        if after and all(c in digits for c in after[0]) and len(after[0]) <= 3:
+            raise UserError(f"field data: more bytes than its DLC ({dlc}) says", where)
 
 
 def _open_log(path: Path) -> tuple[Any, Optional[_Lines]]:
@@ -257,7 +336,7 @@ def _open_log(path: Path) -> tuple[Any, Optional[_Lines]]:
                 raise UserError(f"truncated: {size} bytes of the {declared} its header gives",
                                 str(path))
             return reader, None
-        lines = _Lines(path, _check_candump if suffix == ".log" else _no_check)
+        lines = _Lines(path, _check_candump if suffix == ".log" else _AscCheck())
         try:
             text_reader = can.CanutilsLogReader if suffix == ".log" else can.ASCReader
             return text_reader(lines), lines  # type: ignore[arg-type]  # any iterable of lines
@@ -448,12 +527,15 @@ def bench_rows(path: Path, target_column: str = BENCH_TARGET) -> list[Any]:
     return table
 
 
-def count_steps(recording: Path, tree: Any, codec: C.Codec) -> int:
+def count_steps(recording: Path, tree: Any, codec: C.Codec,
+                channel: Optional[str] = None) -> int:
     """How many control periods the recording holds; reads (and so checks) all of it."""
     if recording.suffix.lower() in LOG_SUFFIXES:
-        steps = sum(1 for _ in read_bus_log(recording, codec, with_inputs=False))
+        steps = sum(1 for _ in read_bus_log(recording, codec, with_inputs=False,
+                                            channel=channel))
         if steps == 0:
-            raise UserError("no SENSOR_ADC frame in it: nothing to replay", str(recording))
+            on = f" on channel {channel} (--log-channel)" if channel is not None else ""
+            raise UserError(f"no SENSOR_ADC frame{on} in it: nothing to replay", str(recording))
         return steps
     table = bench_rows(recording)
     t_end = table[-1][1]["t_s"] - table[1][1]["t_s"]

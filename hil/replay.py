@@ -206,19 +206,21 @@ def replay(recording: Path, scenario: Scenario, out_dir: Path,
            progress: Optional[Callable[[int, int], None]] = None,
            duration_s: Optional[float] = None,
            bus: Optional["BusFirmware"] = None,
-           target_column: str = BENCH_TARGET) -> dict[str, Any]:
+           target_column: str = BENCH_TARGET,
+           log_channel: Optional[str] = None) -> dict[str, Any]:
     """Replay ``recording`` (at most its first ``duration_s``) into the firmware of
     ``scenario``'s vehicle and write ``out_dir``. With ``bus`` (a ``BusFirmware``), the
     recording goes onto that bus in lock-step and a firmware node there answers; without, the
-    firmware node runs in this process (``loops.run_sil``)."""
+    firmware node runs in this process (``loops.run_sil``). ``log_channel``: the bus log's
+    channel to replay, for a log of several buses."""
     codec = C.Codec()
     tree = scenario.tree
     period = tree.firmware.control_period_s
-    total = count_steps(recording, tree, codec)
+    total = count_steps(recording, tree, codec, log_channel)
     if duration_s is not None:
         total = min(total, max(1, round(duration_s / period)))
     is_log = recording.suffix.lower() in LOG_SUFFIXES
-    steps = (read_bus_log(recording, codec) if is_log
+    steps = (read_bus_log(recording, codec, channel=log_channel) if is_log
              else read_bench_csv(recording, tree, codec, target_column))
     node = ReplayNode(steps, total, codec, period, out_dir)
     firmware: Optional[FirmwareNode] = None
@@ -244,6 +246,7 @@ def replay(recording: Path, scenario: Scenario, out_dir: Path,
             "status": status,
             "recording": str(recording),
             "kind": "bus log" if is_log else "bench CSV",
+            "log_channel": log_channel,
             "scenario": scenario.name,
             "scenario_ref": scenario_ref(scenario),
             "vehicle": scenario.vehicle,
@@ -369,6 +372,7 @@ class BusFirmware:
 
         codec = node.codec
         bus = open_bus(self.interface, self.channel)
+        bus.set_filters(codec.can_filters())  # not another node's 29-bit frame of the same id
         nodes = NodeProcesses()
         proc = None
         report = self.out_dir / "firmware.json"
@@ -379,8 +383,9 @@ class BusFirmware:
 
         try:
             if self.interface == "virtual" and not self.external:
-                thread = _FirmwareThread(self.scenario, codec, open_bus(self.interface,
-                                                                        self.channel), self.mode)
+                firmware_bus = open_bus(self.interface, self.channel)
+                firmware_bus.set_filters(codec.can_filters())
+                thread = _FirmwareThread(self.scenario, codec, firmware_bus, self.mode)
                 thread.start()
             elif not self.external:
                 proc = nodes.spawn("firmware", ["--interface", self.interface, "--channel",

@@ -183,3 +183,108 @@ def test_a_bad_recording_leaves_no_runs_folder(tmp_path, capsys, monkeypatch):
     assert main(["replay", str(log), "--scenario", "m365-urban", "--no-progress"]) == 2
     assert "field timestamp" in capsys.readouterr().err
     assert sorted(os.listdir(tmp_path)) == ["bus.log"]
+
+
+def asc_lines(tmp_path):
+    """messages() as python-can's ASC writer writes them, and the line of the 50th SENSOR_ADC."""
+    path = tmp_path / "whole.asc"
+    write_log(path, messages())
+    lines = path.read_text().splitlines()
+    at = [i for i, ln in enumerate(lines) if " 110 " in ln][49]
+    return lines, at
+
+
+@pytest.mark.parametrize("edit, fragment", [
+    (lambda ln: "garbage line here", "not a readable bus log: expected an ASC event line"),
+    (lambda ln: " nan" + ln[ln.index(" ", 1):], "field timestamp: 'nan' is not a finite number"),
+    (lambda ln: ln.replace(" d 8 ", " d 9 "), "field dlc: '9' is not a classic CAN frame's DLC"),
+    (lambda ln: ln[:-2] + "ZZ", "field data: 'ZZ' is not a byte in hex"),
+    (lambda ln: ln + " 00", "field data: more bytes than its DLC (8) says"),
+])
+def test_a_bad_line_in_an_asc_log_is_named_by_line_and_field(tmp_path, capsys, edit, fragment):
+    """python-can's ASC reader skips a line it cannot match: without a check of its own the
+    replay would lose that period and still pass --check."""
+    lines, at = asc_lines(tmp_path)
+    lines[at] = edit(lines[at])
+    log = tmp_path / "bus.asc"
+    log.write_text("\n".join(lines) + "\n")
+    assert_refused(tmp_path, capsys, log, f"bus.asc:{at + 1}: {fragment}")
+
+
+def replayed(tmp_path, capsys, log, *extra):
+    code, out = replay(tmp_path, log, *extra)
+    assert code == 0, capsys.readouterr().err
+    s = json.loads((out / "summary.json").read_text())
+    for item in out.iterdir():
+        item.unlink()
+    out.rmdir()
+    return s
+
+
+@pytest.mark.parametrize("frame", [
+    "(0.098100) can0 00000110#0000000000000000 R",  # a 29-bit id 0x00000110: a BMS, J1939
+    "(0.098100) can0 110##10000000000000000 R",     # CAN FD with the id of SENSOR_ADC
+    "(0.098100) can0 20000080#0000000000000000 R",  # an error frame
+])
+def test_29_bit_fd_and_error_frames_are_not_the_dbcs_frames(tmp_path, capsys, frame):
+    lines = candump_lines()
+    lines[ADC_LINE:ADC_LINE] = [frame]
+    log = tmp_path / "bus.log"
+    log.write_text("\n".join(lines) + "\n")
+    assert replayed(tmp_path, capsys, log)["steps"] == STEPS
+
+    asc, at = asc_lines(tmp_path)
+    asc[at:at] = [" 0.098100 1  110x            Rx   d 8 00 00 00 00 00 00 00 00"]
+    log = tmp_path / "bus.asc"
+    log.write_text("\n".join(asc) + "\n")
+    assert replayed(tmp_path, capsys, log)["steps"] == STEPS
+
+
+def test_the_codec_takes_a_frame_only_with_the_dbcs_id_format():
+    codec = C.Codec()
+    frame_id, data = codec.sensor_adc((833, 1390, 1111, 833), 0)
+    assert codec.decode(frame_id, data) is not None
+    assert codec.decode(frame_id, data, extended=True) is None
+    assert codec.decode(frame_id, data, fd=True) is None
+    ok = can.Message(arbitration_id=frame_id, data=data, is_extended_id=False)
+    assert codec.frame_of(ok) == (frame_id, data)
+    for other in (can.Message(arbitration_id=frame_id, data=data, is_extended_id=True),
+                  can.Message(arbitration_id=frame_id, data=data, is_extended_id=False,
+                              is_fd=True),
+                  can.Message(arbitration_id=frame_id, is_extended_id=False,
+                              is_remote_frame=True, dlc=8)):
+        assert codec.frame_of(other) is None
+    # On a bus the filters drop the 29-bit frame before any node sees it.
+    rx = can.Bus(interface="virtual", channel="codec-filters")
+    tx = can.Bus(interface="virtual", channel="codec-filters")
+    try:
+        rx.set_filters(codec.can_filters())
+        tx.send(can.Message(arbitration_id=frame_id, data=data, is_extended_id=True))
+        tx.send(ok)
+        got = rx.recv(timeout=1.0)
+        assert got is not None and not got.is_extended_id
+        assert rx.recv(timeout=0.05) is None
+    finally:
+        rx.shutdown()
+        tx.shutdown()
+
+
+def test_a_log_of_two_buses_is_refused_unless_log_channel_picks_one(tmp_path, capsys):
+    lines = candump_lines()
+    other = [ln.replace(" can0 ", " can1 ") for ln in candump_lines()[:10]]
+    log = tmp_path / "bus.log"
+    log.write_text("\n".join(lines[:ADC_LINE] + other + lines[ADC_LINE:]) + "\n")
+    assert_refused(tmp_path, capsys, log,
+                   f"bus.log:{ADC_LINE + 1}: field channel: frame 120 on channel can1, this "
+                   "DBC's frames before it on channel can0 (")
+    s = replayed(tmp_path, capsys, log, "--log-channel", "can0")
+    assert s["steps"] == STEPS and s["log_channel"] == "can0"
+    assert replayed(tmp_path, capsys, log, "--log-channel", "can1")["steps"] == 5
+
+    asc, at = asc_lines(tmp_path)
+    asc[at] = asc[at].replace(" 1  110 ", " 2  110 ")
+    log = tmp_path / "bus.asc"
+    log.write_text("\n".join(asc) + "\n")
+    assert_refused(tmp_path, capsys, log, f"bus.asc:{at + 1}: field channel: frame 110 on "
+                                          "channel 2, this DBC's frames before it on channel 1")
+    assert replayed(tmp_path, capsys, log, "--log-channel", "1")["steps"] == STEPS - 1
