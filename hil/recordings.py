@@ -51,6 +51,16 @@ BENCH_TARGET = "speed_target_mps"
 #: The longest step between two bench CSV rows: the replay holds a row until the next, so a
 #: longer one is a gap in the log or a clock in other units (milliseconds: 0, 20, 40, ...).
 BENCH_MAX_GAP_S = 10.0
+#: The longest median step between bench CSV rows, in control periods: 250 (0.5 s at 2 ms).
+#: A clock in milliseconds passes the gap check at 100 Hz to 2 kHz (rows 0.5 to 10 units
+#: apart) but replays 1000 times too slowly, each row held for hundreds of periods.
+BENCH_MAX_MEDIAN_STEPS = 250
+#: Plausibility bounds for the physical columns (beyond them a value is a unit or a column
+#: mix-up, not a scooter): amperes, volts, metres per second.
+BENCH_PHYSICAL_LIMIT = {"bus_current_a": 1000.0, "supercap_current_a": 1000.0,
+                        "battery_voltage_v": 1000.0, "supercap_voltage_v": 1000.0,
+                        "speed_mps": 100.0, "speed_target_mps": 100.0, "target_speed_mps": 100.0,
+                        "motor_current_cmd_a": 1000.0, "supercap_current_cmd_a": 1000.0}
 #: (low, high, whole number) for the columns with a hardware range: the ADS1015's single-ended
 #: codes, the ESP32's 12-bit ADC, the 16-bit Hall timer, lever travel and the switch state.
 BENCH_RANGES = {
@@ -60,6 +70,7 @@ BENCH_RANGES = {
     "hall_period_us": (0.0, 65535.0, True), "hall_edges": (0.0, math.inf, True),
     "throttle": (0.0, 1.0, False), "brake": (0.0, 1.0, False),
     "supercap_switch": (0.0, 1.0, True),
+    **{c: (-limit, limit, False) for c, limit in BENCH_PHYSICAL_LIMIT.items()},
 }
 
 
@@ -409,7 +420,7 @@ def read_bench_csv(path: Path, tree: Any, codec: C.Codec,
                    target_column: str = BENCH_TARGET) -> Iterator[Step]:
     """A bench CSV's control periods (module notes), frames numbered as the plant numbers them."""
     period = tree.firmware.control_period_s
-    rows = bench_rows(path, target_column)
+    rows = bench_rows(path, target_column, period)
     table = rows[1:]
     sensing = _Sensing(tree)
     counters = {C.SENSOR_ADC: 0, C.WHEEL_SPEED: 0, C.RIDER_INPUT: 0, C.SPEED_TARGET: 0}
@@ -457,8 +468,11 @@ def read_bench_csv(path: Path, tree: Any, codec: C.Codec,
         k += 1
 
 
-def bench_rows(path: Path, target_column: str = BENCH_TARGET) -> list[Any]:
-    """[header, (line, {column: value}), ...], every field checked; raises UserError."""
+def bench_rows(path: Path, target_column: str = BENCH_TARGET,
+               period_s: Optional[float] = None) -> list[Any]:
+    """[header, (line, {column: value}), ...], every field checked; raises UserError. With
+    ``period_s`` (the control period) the rows' median step must be at most
+    ``BENCH_MAX_MEDIAN_STEPS`` periods: t_s in seconds, not milliseconds."""
     _refuse_utf16(path)
     try:
         with path.open(newline="", encoding="utf-8-sig") as f:  # a UTF-8 byte-order mark is dropped
@@ -503,6 +517,8 @@ def bench_rows(path: Path, target_column: str = BENCH_TARGET) -> list[Any]:
             if text == "" and name in optional_blank:
                 continue  # a blank target or command: none at this row
             try:
+                if "_" in text:  # Python's float() reads 1_0 as 10; no logger writes that
+                    raise ValueError(text)
                 value = float(text)
             except ValueError:
                 raise UserError(f"field {name}: {text!r} is not a number", f"{path}:{n}") from None
@@ -524,6 +540,14 @@ def bench_rows(path: Path, target_column: str = BENCH_TARGET) -> list[Any]:
         table.append((n, row))
     if len(table) < 2:
         raise UserError("no data rows", str(path))
+    if period_s is not None and len(table) > 2:
+        steps = sorted((b[1]["t_s"] - a[1]["t_s"], b[0]) for a, b in zip(table[1:], table[2:]))
+        median, line = steps[(len(steps) - 1) // 2]
+        if median > BENCH_MAX_MEDIAN_STEPS * period_s:
+            raise UserError(f"field t_s: its rows are {median:g} apart (the median step): as "
+                            f"seconds, one row per {median / period_s:.0f} control periods of "
+                            f"{period_s * 1e3:g} ms; t_s looks like milliseconds (or "
+                            "microseconds): give t_s in seconds", f"{path}:{line}")
     return table
 
 
@@ -537,6 +561,6 @@ def count_steps(recording: Path, tree: Any, codec: C.Codec,
             on = f" on channel {channel} (--log-channel)" if channel is not None else ""
             raise UserError(f"no SENSOR_ADC frame{on} in it: nothing to replay", str(recording))
         return steps
-    table = bench_rows(recording)
+    table = bench_rows(recording, period_s=tree.firmware.control_period_s)
     t_end = table[-1][1]["t_s"] - table[1][1]["t_s"]
     return int(math.floor(t_end / tree.firmware.control_period_s + 1e-9)) + 1

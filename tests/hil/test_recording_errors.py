@@ -149,9 +149,19 @@ def test_a_whole_asc_and_blf_replay_and_a_truncated_one_is_refused(tmp_path, cap
      "bench.csv:1: field t_s: the header names it twice (columns 1 and 2)"),
     (COUNTS_HEADER + f"\n0,{ROW}\n20000000,{ROW}\n",
      "bench.csv:3: field t_s: 2e+07 is 2e+07 s after the row before; rows more than 10 s apart"),
+    # A 500 Hz log stamped in ms: rows 2 apart pass the gap check, but would each be held for
+    # 1000 control periods (38 ms of bench data replayed as 38 s).
+    (COUNTS_HEADER + "".join(f"\n{12000 + 2 * k},{ROW}" for k in range(20)) + "\n",
+     "field t_s: its rows are 2 apart (the median step): as seconds, one row per 1000 control "
+     "periods of 2 ms; t_s looks like milliseconds"),
+    (COUNTS_HEADER + f"\n0,{ROW}\n0.1,{ROW.replace('833', '8_33', 1)}\n",
+     "bench.csv:3: field bus_current_counts: '8_33' is not a number"),
+    ("t_s,bus_current_a,battery_voltage_v,supercap_voltage_v,supercap_current_a,speed_mps,"
+     "throttle,brake\n0,0,40,40,0,1e9,0,0\n",
+     "bench.csv:2: field speed_mps: '1e9' is not a number within -100..100"),
 ])
-def test_a_bench_csv_with_a_column_named_twice_or_a_clock_in_ms_is_refused(tmp_path, capsys,
-                                                                            text, fragment):
+def test_a_bench_csv_with_a_column_twice_a_clock_in_ms_or_an_implausible_value_is_refused(
+        tmp_path, capsys, text, fragment):
     csv_path = tmp_path / "bench.csv"
     csv_path.write_text(text)
     assert_refused(tmp_path, capsys, csv_path, fragment)
