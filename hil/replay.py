@@ -35,16 +35,36 @@ from .scenario import Scenario, scenario_ref
 
 COLUMNS = ["t_s", "motor_current_cmd_a", "recorded_motor_current_cmd_a", "supercap_switch",
            "recorded_supercap_switch", "supercap_current_cmd_a", "recorded_supercap_current_cmd_a",
-           "state", "fault_bits", "match"]
+           "state", "fault_bits", "match", "brake_light", "recorded_brake_light"]
 
 # Two commands agree when each field is equal to the DBC's resolution.
 CURRENT_TOL_A = 0.051
 
+#: The ESC_CMD fields compared, each counted on its own (summary.json ``fields``), with the
+#: name the one-screen summary gives it. The brake light is compared where the recording has
+#: it (a bus log's ESC_CMD), though ``agree`` leaves it out: it drives no current.
+FIELDS = {"motor_current_cmd_a": "motor current", "supercap_switch": "supercap switch",
+          "supercap_current_cmd_a": "bank current", "brake_light": "brake light"}
+
+
+def differing_fields(cmd: C.EscCmd, recorded: Recorded,
+                     recorded_brake_light: Optional[bool] = None) -> list[str]:
+    """The ``FIELDS`` in which the replayed command differs from the recorded one."""
+    out = []
+    if abs(cmd.motor_current_cmd_a - recorded.motor_current_cmd_a) > CURRENT_TOL_A:
+        out.append("motor_current_cmd_a")
+    if cmd.supercap_switch_closed != recorded.supercap_switch:
+        out.append("supercap_switch")
+    if abs(cmd.supercap_current_cmd_a - recorded.supercap_current_cmd_a) > CURRENT_TOL_A:
+        out.append("supercap_current_cmd_a")
+    if recorded_brake_light is not None and cmd.brake_light != recorded_brake_light:
+        out.append("brake_light")
+    return out
+
 
 def agree(cmd: C.EscCmd, recorded: Recorded) -> bool:
-    return (abs(cmd.motor_current_cmd_a - recorded.motor_current_cmd_a) <= CURRENT_TOL_A
-            and cmd.supercap_switch_closed == recorded.supercap_switch
-            and abs(cmd.supercap_current_cmd_a - recorded.supercap_current_cmd_a) <= CURRENT_TOL_A)
+    """Motor current, switch and bank current equal to the DBC's resolution."""
+    return not [f for f in differing_fields(cmd, recorded) if f != "brake_light"]
 
 
 class ReplayNode:
@@ -79,6 +99,8 @@ class ReplayNode:
         self.compared = self.matched = self.identical = 0
         self.first_difference_s: Optional[float] = None
         self.max_difference_a = 0.0
+        #: Per field of ``FIELDS`` compared: {"compared", "differing", "first_difference_s"}.
+        self.fields: dict[str, dict[str, Any]] = {}
         self.unanswered = 0  # real time: periods that ended before the firmware's first answer
         self._answers = 0
 
@@ -140,13 +162,25 @@ class ReplayNode:
             self.recorder.write([self.t_s, math.nan, rec.motor_current_cmd_a if rec else math.nan,
                                  "", int(rec.supercap_switch) if rec else "", math.nan,
                                  rec.supercap_current_cmd_a if rec else math.nan, self.state,
-                                 self.fault_bits, ""])
+                                 self.fault_bits, "", "", self._brake_light(rec)])
             self.step_index += 1
             self._advance()
             return
         cmd, data = self.cmd
         match: Any = ""
+        brake = self._brake_light(rec)
         if rec is not None:
+            differing = differing_fields(cmd, rec, None if brake == "" else bool(brake))
+            for name in FIELDS:
+                if name == "brake_light" and brake == "":
+                    continue
+                field = self.fields.setdefault(name, {"compared": 0, "differing": 0,
+                                                      "first_difference_s": None})
+                field["compared"] += 1
+                if name in differing:
+                    field["differing"] += 1
+                    if field["first_difference_s"] is None:
+                        field["first_difference_s"] = self.t_s
             ok = agree(cmd, rec)
             self.compared += 1
             self.matched += ok
@@ -161,9 +195,16 @@ class ReplayNode:
             self.t_s, cmd.motor_current_cmd_a, rec.motor_current_cmd_a if rec else math.nan,
             int(cmd.supercap_switch_closed), int(rec.supercap_switch) if rec else "",
             cmd.supercap_current_cmd_a, rec.supercap_current_cmd_a if rec else math.nan,
-            self.state, self.fault_bits, match])
+            self.state, self.fault_bits, match, int(cmd.brake_light), brake])
         self.step_index += 1
         self._advance()
+
+    def _brake_light(self, rec: Optional[Recorded]) -> Any:
+        """The recorded ESC_CMD's brake light (1, 0), "" where the recording has none."""
+        if rec is None or rec.data is None:
+            return ""
+        record = self.codec.decode(self.codec.ids[C.ESC_CMD], rec.data)
+        return int(record.brake_light) if isinstance(record, C.EscCmd) else ""
 
     def close(self) -> None:
         close = getattr(self._steps, "close", None)
@@ -263,10 +304,15 @@ def replay(recording: Path, scenario: Scenario, out_dir: Path,
             "commands_byte_identical": node.identical if is_log else None,
             "first_difference_s": node.first_difference_s,
             "max_current_difference_a": node.max_difference_a,
+            "fields": node.fields,
             "steps_unanswered": node.unanswered,
             "deadline_misses": bus.deadline_misses if bus is not None else 0,
             "fault_bits_seen": node.fault_bits_seen,
             "link": node.stats.as_dict(),
+            # What the firmware found in the recorded frames it took (its own link counters).
+            "inputs_e2e": ({k: firmware_report["link"][k]
+                            for k in ("received", "crc_errors", "counter_jumps")}
+                           if isinstance(firmware_report.get("link"), dict) else None),
             "firmware_report": firmware_report,
         }
         if bus is not None and bus.node_exits:
@@ -284,8 +330,19 @@ def format_summary(summary: dict[str, Any], out_dir: Path) -> str:
              f"firmware: {summary['status']}",
              f"  firmware  {summary['firmware']}",
              f"  steps     {summary['steps']} ({summary['duration_s']:.1f} s), fault bits seen "
-             f"0x{summary['fault_bits_seen']:03x}, E2E errors in its frames "
-             f"{summary['link']['crc_errors']} CRC / {summary['link']['counter_jumps']} counter"]
+             f"0x{summary['fault_bits_seen']:03x}"]
+    inputs = summary.get("inputs_e2e")
+    line = (f"  E2E       errors: firmware's frames {summary['link']['crc_errors']} CRC / "
+            f"{summary['link']['counter_jumps']} counter; ")
+    if inputs:
+        line += (f"recorded inputs {inputs['crc_errors']} CRC / {inputs['counter_jumps']} "
+                 f"counter of {inputs['received']}")
+    else:
+        line += "recorded inputs not known (no firmware report)"
+    lines.append(line)
+    if inputs and inputs["crc_errors"] * 2 > inputs["received"] > 0:
+        lines.append("  hint      most recorded inputs fail their CRC, so the firmware ignored "
+                     "them: a log of another DBC or layout?")
     if summary["commands_compared"]:
         line = (f"  commands  {summary['commands_matching']} of {summary['commands_compared']} "
                 f"recorded ESC_CMD agree")
@@ -295,6 +352,11 @@ def format_summary(summary: dict[str, Any], out_dir: Path) -> str:
             line += (f"; first difference at {summary['first_difference_s']:.3f} s, largest "
                      f"{summary['max_current_difference_a']:.2f} A")
         lines.append(line)
+        differing = [f"{FIELDS.get(name, name)} {f['differing']} (from "
+                     f"{f['first_difference_s']:.3f} s)"
+                     for name, f in summary.get("fields", {}).items() if f["differing"]]
+        if differing:
+            lines.append(f"  differ    {', '.join(differing)}")
     elif summary["status"].startswith("failed") and summary["steps"] <= 1:
         lines.append("  commands  none compared: the firmware never answered")
     else:
@@ -319,23 +381,28 @@ def write_plot(replay_csv: Path, png: Path, title: str) -> None:
 
     from .report import TimePlot
 
-    plot = TimePlot.open(replay_csv, 3, 8)
+    plot = TimePlot.open(replay_csv, 4, 10)
     if plot is None:
         return
     t, col, axes = plot.t, plot.col, plot.axes
-    differ = [m == 0.0 for m in col("match")]
-    for ax, name, label in ((axes[0], "motor_current_cmd_a", "motor current command (A)"),
-                            (axes[1], "supercap_current_cmd_a", "bank current command (A)")):
-        ax.plot(t, col(f"recorded_{name}"), lw=2.2, color="0.7", label="recorded")
-        ax.plot(t, col(name), lw=1.0, label="replayed")
-        if any(differ):
+    for ax, name, label, tol in (
+            (axes[0], "motor_current_cmd_a", "motor current command (A)", CURRENT_TOL_A),
+            (axes[1], "supercap_current_cmd_a", "bank current command (A)", CURRENT_TOL_A),
+            (axes[2], "supercap_switch", "supercap switch (closed 1)", 0.5)):
+        replayed, recorded = col(name), col(f"recorded_{name}")
+        draw = ax.step if name == "supercap_switch" else ax.plot
+        kwargs = {"where": "post"} if name == "supercap_switch" else {}
+        draw(t, recorded, lw=2.2, color="0.7", label="recorded", **kwargs)
+        draw(t, replayed, lw=1.0, label="replayed", **kwargs)
+        differ = [abs(a - b) > tol for a, b in zip(replayed, recorded)]  # NaN: not compared
+        if any(differ):  # each panel shaded where its own field differs
             ax.fill_between(t, 0, 1, where=differ, transform=ax.get_xaxis_transform(),
-                            color="tab:red", alpha=0.12, lw=0, label="commands differ")
+                            color="tab:red", alpha=0.12, lw=0, label="differs")
         ax.set_ylabel(label)
         ax.legend(loc="upper right")
-    axes[2].step(t, col("state"), where="post", lw=1)
-    axes[2].set_yticks(range(len(NAMES)), NAMES)
-    axes[2].set_ylabel("firmware state")
+    axes[3].step(t, col("state"), where="post", lw=1)
+    axes[3].set_yticks(range(len(NAMES)), NAMES)
+    axes[3].set_ylabel("firmware state")
     plot.save(png, title)
 
 

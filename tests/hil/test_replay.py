@@ -315,3 +315,56 @@ def test_check_with_nothing_recorded_to_compare_fails(tmp_path, capsys):
     assert main(["replay", str(csv_path), "--check", "--out", str(tmp_path / "r"),
                  "--no-progress"]) == 1
     assert "no commands to compare" in capsys.readouterr().err
+
+
+@pytest.fixture(scope="module")
+def sil_bus_log(tmp_path_factory):
+    out = tmp_path_factory.mktemp("ride") / "run"
+    assert main(["sil", "--duration", "2", "--bus-log", "--out", str(out), "--no-progress"]) == 0
+    return out / "bus.log"
+
+
+def test_the_comparison_names_the_field_that_differs(sil_bus_log, tmp_path, capsys):
+    """The switched split mode changes only SupercapSwitch: the summary says so, per field,
+    where it used to read "largest 0.00 A" alone, and replay.png draws the switch."""
+    out = tmp_path / "replay"
+    assert main(["replay", str(sil_bus_log), "--set", "firmware.split_mode=switched",
+                 "--out", str(out), "--no-progress"]) == 0
+    printed = capsys.readouterr().out
+    s = summary(out)
+    fields = s["fields"]
+    assert set(fields) == {"motor_current_cmd_a", "supercap_switch", "supercap_current_cmd_a",
+                           "brake_light"}
+    assert all(f["compared"] == s["commands_compared"] == s["steps"] for f in fields.values())
+    switch = fields["supercap_switch"]
+    assert switch["differing"] == s["commands_differing"] > 0
+    assert switch["first_difference_s"] == s["first_difference_s"]
+    assert all(fields[n]["differing"] == 0 and fields[n]["first_difference_s"] is None
+               for n in ("motor_current_cmd_a", "supercap_current_cmd_a", "brake_light"))
+    assert f"  differ    supercap switch {switch['differing']} (from " in printed
+    assert "motor current" not in printed.split("  differ")[1]
+    with (out / "replay.csv").open() as f:
+        rows = list(csv.DictReader(f))
+    assert sum(r["supercap_switch"] != r["recorded_supercap_switch"] for r in rows) \
+        == switch["differing"]
+
+
+def test_recorded_inputs_failing_e2e_are_shown(sil_bus_log, tmp_path, capsys):
+    """The firmware's CRC errors on the recorded inputs are in the one-screen summary (they
+    were only in firmware_report.link), with a hint when most inputs fail."""
+    lines = sil_bus_log.read_text().splitlines()
+    for i, line in enumerate(lines):  # flip the CRC byte of every plant-side input
+        head, sep, data = line.partition("#")
+        if sep and head.split()[-1] in ("110", "120", "130"):
+            lines[i] = f"{head}#{int(data[:2], 16) ^ 0xFF:02X}{data[2:]}"
+    bad = tmp_path / "bad.log"
+    bad.write_text("\n".join(lines) + "\n")
+    out = tmp_path / "replay"
+    assert main(["replay", str(bad), "--scenario", "m365-urban", "--out", str(out),
+                 "--no-progress"]) == 0
+    printed = capsys.readouterr().out
+    inputs = summary(out)["inputs_e2e"]
+    assert inputs["received"] > 0 and inputs["crc_errors"] == inputs["received"]
+    assert (f"recorded inputs {inputs['crc_errors']} CRC / {inputs['counter_jumps']} counter "
+            f"of {inputs['received']}") in printed
+    assert "most recorded inputs fail their CRC" in printed
