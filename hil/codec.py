@@ -11,6 +11,7 @@ from pathlib import Path
 from typing import Any, NamedTuple, Optional, Union
 
 import can
+import can.typechecking
 import cantools
 
 from firmware import e2e
@@ -113,11 +114,11 @@ class Codec:
             return None
         return msg.arbitration_id, bytes(msg.data)
 
-    def can_filters(self) -> list[dict[str, Any]]:
+    def can_filters(self) -> list[can.typechecking.CanFilter]:
         """python-can receive filters passing only this DBC's ids, each with its 11- or 29-bit
         flag (``bus.set_filters``: in the kernel on SocketCAN, in python-can otherwise)."""
         return [{"can_id": m.frame_id, "can_mask": 0x1FFFFFFF if m.is_extended_frame else 0x7FF,
-                 "extended": bool(m.is_extended_frame)} for m in self.db.messages]
+                 "extended": bool(m.is_extended_frame)} for m in self.messages.values()]
 
     def decode(self, frame_id: int, data: bytes, extended: bool = False,
                fd: bool = False) -> Optional[Decoded]:

@@ -257,10 +257,20 @@ def replay(recording: Path, scenario: Scenario, out_dir: Path,
     codec = C.Codec()
     tree = scenario.tree
     period = tree.firmware.control_period_s
-    total = count_steps(recording, tree, codec, log_channel)
+    is_log = recording.suffix.lower() in LOG_SUFFIXES
+    try:
+        total = count_steps(recording, tree, codec, log_channel)
+    except KeyboardInterrupt:
+        # Ctrl-C while the recording is still being checked (a long log takes seconds): it
+        # ends as any interrupted replay does, status "interrupted" and exit 1, with nothing
+        # replayed and so no replay.csv, bus.log or plot, only summary.json saying so.
+        summary = _summary("interrupted", recording, scenario, is_log, log_channel, bus, period,
+                           None, {})
+        summary["note"] = "interrupted while checking the recording, before the first step"
+        write_json(out_dir / "summary.json", summary)
+        return summary
     if duration_s is not None:
         total = min(total, max(1, round(duration_s / period)))
-    is_log = recording.suffix.lower() in LOG_SUFFIXES
     steps = (read_bus_log(recording, codec, channel=log_channel) if is_log
              else read_bench_csv(recording, tree, codec, target_column))
     node = ReplayNode(steps, total, codec, period, out_dir)
@@ -283,38 +293,8 @@ def replay(recording: Path, scenario: Scenario, out_dir: Path,
         node.close()
         if bus is not None and not firmware_report:
             firmware_report = bus.firmware_report()
-        summary = {
-            "status": status,
-            "recording": str(recording),
-            "kind": "bus log" if is_log else "bench CSV",
-            "log_channel": log_channel,
-            "scenario": scenario.name,
-            "scenario_ref": scenario_ref(scenario),
-            "vehicle": scenario.vehicle,
-            "overrides": list(scenario.overrides),
-            "firmware": "this process" if bus is None else bus.describe(),
-            "interface": None if bus is None else bus.interface,
-            "channel": None if bus is None else bus.channel,
-            "external_firmware": bus is not None and bus.external,
-            "steps": node.step_index,
-            "duration_s": node.step_index * period,
-            "commands_compared": node.compared,
-            "commands_matching": node.matched,
-            "commands_differing": node.compared - node.matched,
-            "commands_byte_identical": node.identical if is_log else None,
-            "first_difference_s": node.first_difference_s,
-            "max_current_difference_a": node.max_difference_a,
-            "fields": node.fields,
-            "steps_unanswered": node.unanswered,
-            "deadline_misses": bus.deadline_misses if bus is not None else 0,
-            "fault_bits_seen": node.fault_bits_seen,
-            "link": node.stats.as_dict(),
-            # What the firmware found in the recorded frames it took (its own link counters).
-            "inputs_e2e": ({k: firmware_report["link"][k]
-                            for k in ("received", "crc_errors", "counter_jumps")}
-                           if isinstance(firmware_report.get("link"), dict) else None),
-            "firmware_report": firmware_report,
-        }
+        summary = _summary(status, recording, scenario, is_log, log_channel, bus, period, node,
+                           firmware_report)
         if bus is not None and bus.node_exits:
             summary["node_exits"] = bus.node_exits
         write_json(out_dir / "summary.json", summary)
@@ -323,6 +303,46 @@ def replay(recording: Path, scenario: Scenario, out_dir: Path,
     except Exception as exc:  # a plot must never cost the recorded data
         summary["plot_error"] = str(exc)
     return summary
+
+
+def _summary(status: str, recording: Path, scenario: Scenario, is_log: bool,
+             log_channel: Optional[str], bus: Optional["BusFirmware"], period: float,
+             node: Optional[ReplayNode], firmware_report: dict[str, Any]) -> dict[str, Any]:
+    """summary.json's contents; ``node`` None: nothing was replayed (interrupted before)."""
+    steps = node.step_index if node else 0
+    compared, matched = (node.compared, node.matched) if node else (0, 0)
+    return {
+        "status": status,
+        "recording": str(recording),
+        "kind": "bus log" if is_log else "bench CSV",
+        "log_channel": log_channel,
+        "scenario": scenario.name,
+        "scenario_ref": scenario_ref(scenario),
+        "vehicle": scenario.vehicle,
+        "overrides": list(scenario.overrides),
+        "firmware": "this process" if bus is None else bus.describe(),
+        "interface": None if bus is None else bus.interface,
+        "channel": None if bus is None else bus.channel,
+        "external_firmware": bus is not None and bus.external,
+        "steps": steps,
+        "duration_s": steps * period,
+        "commands_compared": compared,
+        "commands_matching": matched,
+        "commands_differing": compared - matched,
+        "commands_byte_identical": (node.identical if node else 0) if is_log else None,
+        "first_difference_s": node.first_difference_s if node else None,
+        "max_current_difference_a": node.max_difference_a if node else 0.0,
+        "fields": node.fields if node else {},
+        "steps_unanswered": node.unanswered if node else 0,
+        "deadline_misses": bus.deadline_misses if bus is not None else 0,
+        "fault_bits_seen": node.fault_bits_seen if node else 0,
+        "link": (node.stats if node else LinkStats()).as_dict(),
+        # What the firmware found in the recorded frames it took (its own link counters).
+        "inputs_e2e": ({k: firmware_report["link"][k]
+                        for k in ("received", "crc_errors", "counter_jumps")}
+                       if isinstance(firmware_report.get("link"), dict) else None),
+        "firmware_report": firmware_report,
+    }
 
 
 def format_summary(summary: dict[str, Any], out_dir: Path) -> str:
@@ -339,7 +359,8 @@ def format_summary(summary: dict[str, Any], out_dir: Path) -> str:
                  f"counter of {inputs['received']}")
     else:
         line += "recorded inputs not known (no firmware report)"
-    lines.append(line)
+    if inputs or summary["steps"]:  # nothing to say of a replay that never took a step
+        lines.append(line)
     if inputs and inputs["crc_errors"] * 2 > inputs["received"] > 0:
         lines.append("  hint      most recorded inputs fail their CRC, so the firmware ignored "
                      "them: a log of another DBC or layout?")
@@ -357,6 +378,8 @@ def format_summary(summary: dict[str, Any], out_dir: Path) -> str:
                      for name, f in summary.get("fields", {}).items() if f["differing"]]
         if differing:
             lines.append(f"  differ    {', '.join(differing)}")
+    elif summary.get("note"):
+        lines.append(f"  commands  none compared: {summary['note']}")
     elif summary["status"].startswith("failed") and summary["steps"] <= 1:
         lines.append("  commands  none compared: the firmware never answered")
     else:

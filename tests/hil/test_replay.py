@@ -368,3 +368,36 @@ def test_recorded_inputs_failing_e2e_are_shown(sil_bus_log, tmp_path, capsys):
     assert (f"recorded inputs {inputs['crc_errors']} CRC / {inputs['counter_jumps']} counter "
             f"of {inputs['received']}") in printed
     assert "most recorded inputs fail their CRC" in printed
+
+
+def test_ctrl_c_while_the_recording_is_checked_ends_as_an_interrupted_replay(tmp_path):
+    """A long log takes seconds to check before the first step; Ctrl-C then used to escape
+    replay() (exit 130, no summary.json, an empty output folder)."""
+    import signal
+    import subprocess
+    import sys
+
+    lines = []
+    for k in range(100_000):  # 200 s of periods: checking it takes several seconds
+        lines += [f"({k * 0.002:.6f}) can0 120#0D00FFFF00", f"({k * 0.002 + 0.0002:.6f}) can0 "
+                  "110#5F004133564F1434"]
+    log = tmp_path / "long.log"
+    log.write_text("\n".join(lines) + "\n")
+    out = tmp_path / "replay"
+    proc = subprocess.Popen([sys.executable, "-m", "hil", "replay", str(log), "--scenario",
+                             "m365-urban", "--out", str(out), "--no-progress"],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
+    deadline = time.monotonic() + 60
+    while not out.is_dir():  # made just before the check starts
+        assert proc.poll() is None, proc.communicate()
+        assert time.monotonic() < deadline
+        time.sleep(0.05)
+    time.sleep(1.0)
+    proc.send_signal(signal.SIGINT)
+    printed, err = proc.communicate(timeout=60)
+    assert proc.returncode == 1, err
+    s = summary(out)
+    assert s["status"] == "interrupted" and s["steps"] == 0
+    assert "interrupted while checking the recording" in printed
+    assert sorted(os.listdir(out)) == ["summary.json"]  # nothing half-written beside it
