@@ -72,6 +72,13 @@ def run_sil(plant: PlantNode, firmware: FirmwareNode,
             progress(plant.step_index, plant.steps_total)
 
 
+def _receive(node: PlantNode | FirmwareNode, msg: Optional[can.Message]) -> bool:
+    """Hand ``msg`` to ``node`` if it is one of the DBC's frames (``Codec.frame_of``: another
+    node's 29-bit or CAN FD traffic with the same id number is not); the node's answer."""
+    frame = None if msg is None else node.codec.frame_of(msg)
+    return frame is not None and bool(node.receive(*frame))
+
+
 def wait_for_start(bus: can.BusABC, node: PlantNode | FirmwareNode,
                    timeout_s: Optional[float] = None) -> None:
     """Block until a HIL_CTRL START frame arrives (the harness sends it once all nodes listen)."""
@@ -82,7 +89,7 @@ def wait_for_start(bus: can.BusABC, node: PlantNode | FirmwareNode,
             raise LinkTimeout("no HIL_CTRL START frame arrived")
         msg = bus.recv(timeout=WAIT_SLICE_S if left is None else min(WAIT_SLICE_S, left))
         if msg is not None:
-            node.receive(msg.arbitration_id, bytes(msg.data))
+            _receive(node, msg)
             _refused(bus, node)
 
 
@@ -101,7 +108,7 @@ def plant_lockstep(bus: can.BusABC, plant: PlantNode, timeout_s: float = 10.0,
             # In slices: a stop request is seen within one, and so is a signal the kernel
             # hands to another thread of this process (replay's progress bar or firmware).
             msg = bus.recv(timeout=min(WAIT_SLICE_S, left))
-            answered = msg is not None and plant.receive(msg.arbitration_id, bytes(msg.data))
+            answered = _receive(plant, msg)
             _refused(bus, plant)  # the firmware's REFUSE of this plant's START
             if answered:
                 break
@@ -122,7 +129,7 @@ def firmware_lockstep(bus: can.BusABC, firmware: FirmwareNode, idle_timeout_s: f
                 raise LinkTimeout(f"no frame from the plant for {idle_timeout_s:g} s")
             continue
         last = time.monotonic()
-        trigger = firmware.receive(msg.arbitration_id, bytes(msg.data))
+        trigger = _receive(firmware, msg)
         _refused(bus, firmware)
         if trigger:
             _send(bus, firmware.step())
@@ -147,7 +154,7 @@ class Pacer:
     def deadline(self) -> float:
         return self.t0 + (self.k + 1) * self.period_s
 
-    def receive_until_deadline(self, bus: can.BusABC, on_frame: Callable[[int, bytes], object]) -> None:
+    def receive_until_deadline(self, bus: can.BusABC, node: PlantNode | FirmwareNode) -> None:
         deadline = self.deadline()
         while True:
             left = deadline - time.perf_counter()
@@ -155,7 +162,7 @@ class Pacer:
                 break
             msg = bus.recv(timeout=left)
             if msg is not None:
-                on_frame(msg.arbitration_id, bytes(msg.data))
+                _receive(node, msg)
 
     def tick(self) -> None:
         now = time.perf_counter()
@@ -173,7 +180,7 @@ def plant_realtime(bus: can.BusABC, plant: PlantNode,
     every = max(1, plant.steps_total // 200)
     while not plant.done and not plant.stop_requested:
         _send(bus, plant.frames())
-        pacer.receive_until_deadline(bus, plant.receive)
+        pacer.receive_until_deadline(bus, plant)
         _refused(bus, plant)
         plant.step()
         pacer.tick()
@@ -187,7 +194,7 @@ def firmware_realtime(bus: can.BusABC, firmware: FirmwareNode) -> int:
     pacer = Pacer(firmware.config.control_period_s, catch_up=False)
     while not firmware.stop_requested:
         _send(bus, firmware.step())
-        pacer.receive_until_deadline(bus, firmware.receive)
+        pacer.receive_until_deadline(bus, firmware)
         _refused(bus, firmware)
         pacer.tick()
     return pacer.deadline_misses

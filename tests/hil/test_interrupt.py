@@ -146,8 +146,8 @@ def test_a_hand_started_plant_hung_up_finishes_its_files_and_stops_its_firmware(
             plant.wait(timeout=60)
         assert plant.returncode == 1, err
         assert "Traceback" not in err and "Broken pipe" not in err, err
-        _, fw_err = firmware.communicate(timeout=30)  # ended by the plant's HIL_CTRL STOP
-        assert firmware.returncode == 0, fw_err
+        _, fw_err = firmware.communicate(timeout=30)  # ended by the plant's HIL_CTRL STOP,
+        assert firmware.returncode == 1, fw_err  # which says the plant's ride was interrupted
     finally:
         for proc in (firmware, plant):
             if proc.poll() is None:
@@ -158,7 +158,7 @@ def test_a_hand_started_plant_hung_up_finishes_its_files_and_stops_its_firmware(
     rows = rows_of(tmp_path / "ride" / "signals.csv")  # every row up to the last step: 100 Hz
     assert abs(rows - report["steps"] / 5) <= 1, (rows, report["steps"])
     fw = json.loads((tmp_path / "fw.json").read_text())
-    assert fw["status"] == "completed" and abs(fw["steps"] - report["steps"]) <= 1
+    assert fw["status"].startswith("interrupted") and abs(fw["steps"] - report["steps"]) <= 1
 
 
 def node_pid(run_pid, role):

@@ -166,9 +166,9 @@ def test_two_node_pairs_on_one_channel_fail_naming_the_port():
     assert all(f.returncode == 1 for f in firmwares)
 
 
-def test_a_lockstep_run_that_heard_another_sender_fails_and_says_why(tmp_path, capsys):
-    """Frames that were not the peer's (here a stray WHEEL_SPEED sender on the run's virtual
-    bus) in lock-step: the run fails, and the note says so instead of blaming the profile."""
+def _run_beside_a_stray_wheel_speed_sender(tmp_path, extended):
+    """A run on a virtual bus while another sender puts out WHEEL_SPEED's id (an 11-bit
+    frame, or a 29-bit one of another node's that shares the number): (exit code, summary)."""
     channel = private_channel("virtual")
     codec = C.Codec()
     stray = open_bus("virtual", channel)
@@ -178,7 +178,7 @@ def test_a_lockstep_run_that_heard_another_sender_fails_and_says_why(tmp_path, c
         counter = 0
         while not stop.is_set():
             frame_id, data = codec.wheel_speed(65535, 0, counter)
-            stray.send(can.Message(arbitration_id=frame_id, data=data, is_extended_id=False))
+            stray.send(can.Message(arbitration_id=frame_id, data=data, is_extended_id=extended))
             counter = (counter + 5) % 15
             time.sleep(0.01)
 
@@ -191,14 +191,28 @@ def test_a_lockstep_run_that_heard_another_sender_fails_and_says_why(tmp_path, c
         stop.set()
         sender.join()
         stray.shutdown()
+    return code, json.loads((tmp_path / "run" / "summary.json").read_text())
+
+
+def test_a_lockstep_run_that_heard_another_sender_fails_and_says_why(tmp_path, capsys):
+    """Frames that were not the peer's (here a stray WHEEL_SPEED sender on the run's virtual
+    bus) in lock-step: the run fails, and the note says so instead of blaming the profile."""
+    code, summary = _run_beside_a_stray_wheel_speed_sender(tmp_path, extended=False)
     out = capsys.readouterr().out
-    summary = json.loads((tmp_path / "run" / "summary.json").read_text())
     assert code == 1
     assert summary["status"].startswith("failed: ") and "E2E errors in lock-step" in \
         summary["status"]
     assert summary["link_problem"] and summary["e2e_errors"] > 0
     assert f"note      {summary['link_problem']}" in out
     assert "another sender on this channel? each node pair needs its own PORT" in out
+
+
+def test_another_nodes_29_bit_frame_with_a_dbc_id_number_is_not_that_frame(tmp_path):
+    """An extended 0x00000120 is some other node's frame, not WHEEL_SPEED: the nodes took it
+    as theirs (a CRC error or a counter jump each, the ride failing)."""
+    code, summary = _run_beside_a_stray_wheel_speed_sender(tmp_path, extended=True)
+    assert code == 0 and summary["status"] == "completed", summary["status"]
+    assert summary["e2e_errors"] == 0 and summary["link_problem"] is None
 
 
 def test_the_interlock_note_is_no_explanation_for_a_broken_link():
