@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 import time
 from typing import Callable, Optional
 
@@ -72,6 +73,18 @@ def run_sil(plant: PlantNode, firmware: FirmwareNode,
             progress(plant.step_index, plant.steps_total)
 
 
+#: Set by the harness for the nodes it starts: its pid. Such a node in its own session hears
+#: nothing when the harness is killed (no SIGHUP, and an idle firmware writes to no pipe); its
+#: parent pid changing says so.
+HARNESS_PID_ENV = "REGEN_HIL_HARNESS_PID"
+
+
+def harness_gone() -> bool:
+    """True in a node started by a harness that is no longer its parent (it died)."""
+    pid = os.environ.get(HARNESS_PID_ENV)
+    return pid is not None and pid.isdigit() and os.getppid() != int(pid)
+
+
 def _receive(node: PlantNode | FirmwareNode, msg: Optional[can.Message]) -> bool:
     """Hand ``msg`` to ``node`` if it is one of the DBC's frames (``Codec.frame_of``: another
     node's 29-bit or CAN FD traffic with the same id number is not); the node's answer."""
@@ -127,6 +140,8 @@ def firmware_lockstep(bus: can.BusABC, firmware: FirmwareNode, idle_timeout_s: f
         if msg is None:
             if time.monotonic() - last > idle_timeout_s:
                 raise LinkTimeout(f"no frame from the plant for {idle_timeout_s:g} s")
+            if harness_gone():
+                raise LinkTimeout("the harness that started this node is gone")
             continue
         last = time.monotonic()
         trigger = _receive(firmware, msg)
@@ -192,9 +207,12 @@ def plant_realtime(bus: can.BusABC, plant: PlantNode,
 def firmware_realtime(bus: can.BusABC, firmware: FirmwareNode) -> int:
     """Steps every control period with whatever arrived (or nothing: safe outputs, fault bits)."""
     pacer = Pacer(firmware.config.control_period_s, catch_up=False)
+    check_every = max(1, round(WAIT_SLICE_S / firmware.config.control_period_s))
     while not firmware.stop_requested:
         _send(bus, firmware.step())
         pacer.receive_until_deadline(bus, firmware)
         _refused(bus, firmware)
         pacer.tick()
+        if pacer.k % check_every == 0 and harness_gone():
+            raise LinkTimeout("the harness that started this node is gone")
     return pacer.deadline_misses

@@ -14,6 +14,7 @@ report), then SIGTERM, then SIGUSR1 (the node prints every thread's stack to std
 from __future__ import annotations
 
 import collections
+import os
 import queue
 import signal
 import subprocess
@@ -23,6 +24,7 @@ import time
 from typing import Any, Optional
 
 from .interrupts import no_interrupts
+from .loops import HARNESS_PID_ENV
 
 READY = "READY"
 #: Seconds a node gets after SIGINT, then after SIGTERM, before it is killed. Nodes write their
@@ -52,9 +54,12 @@ class NodeProcesses:
         """Any command as the node ``role`` (``spawn`` is the usual way)."""
         # Text that is not UTF-8 (a C driver's message) must not stop a reader: a pipe nobody
         # drains would block the node.
+        # Its own session (a Ctrl-C reaches it through the harness, in order), so it learns
+        # of a harness that died by its parent pid (loops.harness_gone).
+        env = {**os.environ, HARNESS_PID_ENV: str(os.getpid())}
         proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                                 encoding="utf-8", errors="replace", bufsize=1,
-                                start_new_session=True)
+                                start_new_session=True, env=env)
         self.procs[role] = proc
         self._stderr[role] = collections.deque(maxlen=STDERR_LINES_KEPT)
         threading.Thread(target=self._read_stdout, args=(role, proc), daemon=True).start()

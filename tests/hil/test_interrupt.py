@@ -207,3 +207,18 @@ def test_a_node_killed_mid_run_is_named_at_once_and_the_summary_invents_no_count
     assert summary["node_exits"][other]["stopped_by"] == "SIGINT"
     assert gone(summary["node_exits"][other]["pid"])
     assert "killed by SIGKILL" in printed and "- frames sent, - lost" in printed, printed
+
+
+def test_the_nodes_of_a_harness_killed_outright_do_not_outlive_it(tmp_path):
+    """SIGKILL to `run` itself (no handler runs): its plant stops on the broken pipe, and its
+    firmware, idle in its own session and writing to no pipe, waited out its 60 s timeout."""
+    out = tmp_path / "run"
+    proc = start("run", "--duration", "120", "--out", str(out), "--no-progress")
+    wait_for(out / "signals.csv", 30_000, proc)
+    nodes = [node_pid(proc.pid, role) for role in ("firmware", "plant")]
+    proc.kill()
+    proc.communicate(timeout=30)
+    deadline = time.monotonic() + 15.0
+    while time.monotonic() < deadline and not all(gone(pid) for pid in nodes):
+        time.sleep(0.2)
+    assert all(gone(pid) for pid in nodes), nodes
