@@ -374,10 +374,15 @@ def validate_where(tree: Tree, origin: dict[str, str]) -> None:
     try:
         validate(tree)
     except UserError as exc:
-        at = _where_set(origin, exc.field, exc.message)
-        if at.startswith("--set "):
-            raise UserError(f"{at}: {exc.message}", field=exc.field) from None
-        raise UserError(exc.message, at, exc.field) from None
+        _refuse_at(_where_set(origin, exc.field, exc.message), exc.message, exc.field)
+
+
+def _refuse_at(at: str, message: str, field: str) -> None:
+    """Raise ``message`` at ``at``, where a value was set: FILE:LINE, or a ``--set`` argument,
+    which leads the message (a command line has no line number)."""
+    if at.startswith("--set "):
+        raise UserError(f"{at}: {message}", field=field) from None
+    raise UserError(message, at, field) from None
 
 
 def _refuse_unread(tree: Tree, names: list[str], origin: dict[str, str]) -> None:
@@ -398,10 +403,7 @@ def _refuse_unread(tree: Tree, names: list[str], origin: dict[str, str]) -> None
                        "plant.tyre_slip.enabled=true too)")
         else:
             continue
-        at = origin[name]
-        if at.startswith("--set "):
-            raise UserError(f"{at}: {message}", field=name)
-        raise UserError(message, at, name)
+        _refuse_at(origin[name], message, name)
 
 
 def load_scenario(ref: str, overrides: tuple[str, ...] = (), duration_s: Optional[float] = None,
