@@ -258,7 +258,8 @@ def build_parser() -> argparse.ArgumentParser:
                           "BLF): replay the DBC's frames of this channel (candump: the "
                           "interface, e.g. can0; ASC, BLF: its number, 1, 2, ...)")
     rep.add_argument("--check", action="store_true",
-                     help="exit 1 when any recorded command differs from the replayed one")
+                     help="exit 1 when any recorded command, or a bus log's firmware state "
+                          "or fault bits (FW_STATUS), differs from the replayed one")
     rep.add_argument("--no-progress", action="store_true", help="no progress display")
 
     sw = sub.add_parser(
@@ -660,7 +661,8 @@ def cmd_replay(args: argparse.Namespace) -> int:
         print("regen-hil: --check: the recording has no commands to compare with",
               file=sys.stderr)
         return 1
-    return 1 if args.check and summary["commands_differing"] else 0
+    return 1 if args.check and (summary["commands_differing"]
+                                or summary["status_differing"]) else 0
 
 
 def _case_progress(enabled: bool, cases: int) -> tuple[Any, Any]:

@@ -27,7 +27,7 @@ class StartRefused(RuntimeError):
 
 def _refused(bus: can.BusABC, node: object) -> None:
     """Raise StartRefused once a node has a START it cannot ride (sending its REFUSE first)."""
-    refusal = getattr(node, "refusal", None)  # (a replay's stand-in plant has none)
+    refusal = getattr(node, "refusal", None)
     if refusal is not None:
         _send(bus, getattr(node, "reply", []))
         raise StartRefused(refusal)

@@ -122,6 +122,16 @@ def _refusal_line(asked: C.HilCtrl, period_s: float, mode: Optional[str],
             f"with the same {found[2]}")
 
 
+def firmware_refusal(refuse: C.HilCtrl, period_s: float, mode: Optional[str], me: str) -> str:
+    """The one line a plant-side node (``me``: the plant, a replay) gives the firmware's
+    HIL_CTRL REFUSE of its START: what the firmware runs against what this side does."""
+    found = _joined(start_disagreement(refuse, period_s, mode))
+    if found is None:
+        return "the firmware refused HIL_CTRL START (see its error line)"
+    return (f"the firmware refused HIL_CTRL START: it runs {found[0]}, this {me} {found[1]} "
+            f"(start both sides with the same {found[2]})")
+
+
 def _joined(found: list[tuple[str, str, str]]) -> Optional[tuple[str, str, str]]:
     """Disagreements as three phrases (theirs, ours, options), each joined with "and"."""
     if not found:
@@ -392,11 +402,7 @@ class PlantNode:
                     self.start_requested |= self.refusal is None
                 self.stop_requested |= record.command == C.CMD_STOP
                 if record.command == C.CMD_REFUSE and self.refusal is None:
-                    found = _joined(start_disagreement(record, self.period_s, self.mode))
-                    self.refusal = ("the firmware refused HIL_CTRL START: it runs "
-                                    f"{found[0]}, this plant {found[1]} (start both sides with "
-                                    f"the same {found[2]})" if found else
-                                    "the firmware refused HIL_CTRL START (see its error line)")
+                    self.refusal = firmware_refusal(record, self.period_s, self.mode, "plant")
         return False
 
     def step(self) -> None:

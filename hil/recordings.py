@@ -79,6 +79,10 @@ class Recorded(NamedTuple):
     supercap_switch: bool
     supercap_current_cmd_a: float
     data: Optional[bytes]  # the recorded ESC_CMD's payload (bus logs only)
+    #: The firmware's FW_STATUS of the same period (it comes just before the ESC_CMD), as
+    #: (state, fault_bits); None where the period has none (a bus log sends one every few
+    #: periods) or the recording cannot have one (a bench CSV).
+    status: Optional[tuple[int, int]] = None
 
 
 class Step(NamedTuple):
@@ -106,8 +110,9 @@ def read_bus_log(path: Path, codec: C.Codec, with_inputs: bool = True,
     n = 0
     plant_side = {codec.ids[name] for name in (C.SENSOR_ADC, C.WHEEL_SPEED, C.RIDER_INPUT,
                                                C.SPEED_TARGET, C.HIL_CTRL)}
-    adc_id, cmd_id, ctrl_id = (codec.ids[C.SENSOR_ADC], codec.ids[C.ESC_CMD],
-                               codec.ids[C.HIL_CTRL])
+    adc_id, cmd_id, ctrl_id, status_id = (codec.ids[C.SENSOR_ADC], codec.ids[C.ESC_CMD],
+                                          codec.ids[C.HIL_CTRL], codec.ids[C.FW_STATUS])
+    status: Optional[tuple[int, int]] = None  # the period's recorded FW_STATUS, if any
     length = {codec.ids[name]: m.length for name, m in codec.messages.items()}
     reader, lines = _open_log(path)
     last_stamp: dict[tuple[Any, int, bool, bool], float] = {}
@@ -152,9 +157,14 @@ def read_bus_log(path: Path, codec: C.Codec, with_inputs: bool = True,
             well_formed = len(frame[1]) == length.get(frame[0], -1)
             if msg.arbitration_id == cmd_id:
                 if pending is not None and well_formed:  # a malformed one answers nothing
-                    yield Step(pending[0], pending[1], _recorded_cmd(codec, frame)
+                    yield Step(pending[0], pending[1], _recorded_cmd(codec, frame, status)
                                if with_inputs else None)
                     pending = None
+                status = None
+                continue
+            if msg.arbitration_id == status_id:
+                if pending is not None and with_inputs:
+                    status = _recorded_status(codec, frame)
                 continue
             if msg.arbitration_id not in plant_side:
                 continue
@@ -168,6 +178,7 @@ def read_bus_log(path: Path, codec: C.Codec, with_inputs: bool = True,
                 if pending is not None:  # the previous step had no recorded answer
                     yield Step(pending[0], pending[1], None)
                 pending = (stamp - t0, inputs)
+                status = None
                 inputs = []
     except UserError:
         raise
@@ -379,11 +390,21 @@ def _is_clear_faults(codec: C.Codec, frame: Frame) -> bool:
                               and record.command == C.CMD_CLEAR_FAULTS)
 
 
-def _recorded_cmd(codec: C.Codec, frame: Frame) -> Recorded:
+def _recorded_cmd(codec: C.Codec, frame: Frame,
+                  status: Optional[tuple[int, int]] = None) -> Recorded:
     rec = codec.decode(*frame)
     assert isinstance(rec, C.EscCmd)  # the caller checked its id and length
     return Recorded(rec.motor_current_cmd_a, rec.supercap_switch_closed,
-                    rec.supercap_current_cmd_a, frame[1])
+                    rec.supercap_current_cmd_a, frame[1], status)
+
+
+def _recorded_status(codec: C.Codec, frame: Frame) -> Optional[tuple[int, int]]:
+    """A recorded FW_STATUS's (state, fault_bits); None if it is malformed or fails its CRC
+    (the replay has nothing trustworthy to compare with)."""
+    rec = codec.decode(*frame)
+    if not isinstance(rec, C.FwStatus) or not rec.crc_ok:
+        return None
+    return rec.state, rec.fault_bits
 
 
 class _Sensing:

@@ -27,7 +27,7 @@ import can
 from . import codec as C
 from . import loops
 from .errors import UserError
-from .nodes import FirmwareNode, Frame, LinkStats
+from .nodes import FirmwareNode, Frame, LinkStats, firmware_refusal
 from .recorder import BusLog, SignalRecorder, write_json
 from .recordings import (BENCH_TARGET, LOG_SUFFIXES, Recorded, Step, count_steps, read_bench_csv,
                          read_bus_log)
@@ -35,22 +35,32 @@ from .scenario import Scenario, scenario_ref
 
 COLUMNS = ["t_s", "motor_current_cmd_a", "recorded_motor_current_cmd_a", "supercap_switch",
            "recorded_supercap_switch", "supercap_current_cmd_a", "recorded_supercap_current_cmd_a",
-           "state", "fault_bits", "match", "brake_light", "recorded_brake_light"]
+           "state", "fault_bits", "match", "brake_light", "recorded_brake_light",
+           "recorded_state", "recorded_fault_bits"]
 
 # Two commands agree when each field is equal to the DBC's resolution.
 CURRENT_TOL_A = 0.051
 
-#: The ESC_CMD fields compared, each counted on its own (summary.json ``fields``), with the
-#: name the one-screen summary gives it. The brake light is compared where the recording has
-#: it (a bus log's ESC_CMD), though ``agree`` leaves it out: it drives no current.
+#: The fields compared, each counted on its own (summary.json ``fields``), with the name the
+#: one-screen summary gives it. The brake light is compared where the recording has it (a bus
+#: log's ESC_CMD), though ``agree`` leaves it out: it drives no current. State and fault bits
+#: are the firmware's FW_STATUS, compared in the periods a bus log has one (``STATUS_FIELDS``).
 FIELDS = {"motor_current_cmd_a": "motor current", "supercap_switch": "supercap switch",
-          "supercap_current_cmd_a": "bank current", "brake_light": "brake light"}
+          "supercap_current_cmd_a": "bank current", "brake_light": "brake light",
+          "state": "state", "fault_bits": "fault bits"}
+STATUS_FIELDS = ("state", "fault_bits")
 
 
 def differing_fields(cmd: C.EscCmd, recorded: Recorded,
-                     recorded_brake_light: Optional[bool] = None) -> list[str]:
-    """The ``FIELDS`` in which the replayed command differs from the recorded one."""
+                     recorded_brake_light: Optional[bool] = None,
+                     status: Optional[tuple[int, int]] = None) -> list[str]:
+    """The ``FIELDS`` in which the replayed command differs from the recorded one; where the
+    recording has the period's FW_STATUS, also state and fault bits against ``status``, the
+    replayed firmware's of that period (None: it sent none, so both differ)."""
     out = []
+    if recorded.status is not None:
+        out += [name for name, mine, theirs in zip(STATUS_FIELDS, status or (None, None),
+                                                   recorded.status) if mine != theirs]
     if abs(cmd.motor_current_cmd_a - recorded.motor_current_cmd_a) > CURRENT_TOL_A:
         out.append("motor_current_cmd_a")
     if cmd.supercap_switch_closed != recorded.supercap_switch:
@@ -64,7 +74,8 @@ def differing_fields(cmd: C.EscCmd, recorded: Recorded,
 
 def agree(cmd: C.EscCmd, recorded: Recorded) -> bool:
     """Motor current, switch and bank current equal to the DBC's resolution."""
-    return not [f for f in differing_fields(cmd, recorded) if f != "brake_light"]
+    return not [f for f in differing_fields(cmd, recorded._replace(status=None))
+                if f != "brake_light"]
 
 
 class ReplayNode:
@@ -96,12 +107,16 @@ class ReplayNode:
         self.state = 0
         self.fault_bits = 0
         self.fault_bits_seen = 0
+        self._status: Optional[tuple[int, int]] = None  # this period's replayed FW_STATUS
+        self.status_compared = self.status_differing = 0
         self.compared = self.matched = self.identical = 0
         self.first_difference_s: Optional[float] = None
         self.max_difference_a = 0.0
         #: Per field of ``FIELDS`` compared: {"compared", "differing", "first_difference_s"}.
         self.fields: dict[str, dict[str, Any]] = {}
         self.unanswered = 0  # real time: periods that ended before the firmware's first answer
+        self.mode: Optional[str] = None  # the bus replay's mode (its START states it)
+        self.refusal: Optional[str] = None  # the firmware's REFUSE of that START, in one line
         self._answers = 0
 
     def _advance(self) -> None:
@@ -148,9 +163,14 @@ class ReplayNode:
             if record.crc_ok:
                 self.state, self.fault_bits = record.state, record.fault_bits
                 self.fault_bits_seen |= record.fault_bits
+                self._status = (record.state, record.fault_bits)
         elif isinstance(record, C.HilCtrl) and record.crc_ok:
             self.start_requested |= record.command == C.CMD_START
             self.stop_requested |= record.command == C.CMD_STOP
+            if record.command == C.CMD_REFUSE and self.refusal is None:
+                # a firmware on the bus that runs another period or mode (loops._refused
+                # ends the replay with this line instead of waiting out the ESC_CMD timeout)
+                self.refusal = firmware_refusal(record, self.period_s, self.mode, "replay")
         return False
 
     def step(self) -> None:
@@ -162,17 +182,27 @@ class ReplayNode:
             self.recorder.write([self.t_s, math.nan, rec.motor_current_cmd_a if rec else math.nan,
                                  "", int(rec.supercap_switch) if rec else "", math.nan,
                                  rec.supercap_current_cmd_a if rec else math.nan, self.state,
-                                 self.fault_bits, "", "", self._brake_light(rec)])
-            self.step_index += 1
-            self._advance()
+                                 self.fault_bits, "", "", self._brake_light(rec),
+                                 *self._recorded_status(rec)])
+            self._next_period()
             return
         cmd, data = self.cmd
         match: Any = ""
         brake = self._brake_light(rec)
+        if rec is not None and self.mode == "realtime":
+            # paced by two clocks, a period's FW_STATUS may come in the next one: the status
+            # is not compared (the commands are, the latest against the recorded)
+            rec = rec._replace(status=None)
         if rec is not None:
-            differing = differing_fields(cmd, rec, None if brake == "" else bool(brake))
+            differing = differing_fields(cmd, rec, None if brake == "" else bool(brake),
+                                         self._status)
+            if rec.status is not None:
+                self.status_compared += 1
+                self.status_differing += any(f in differing for f in STATUS_FIELDS)
             for name in FIELDS:
                 if name == "brake_light" and brake == "":
+                    continue
+                if name in STATUS_FIELDS and rec.status is None:
                     continue
                 field = self.fields.setdefault(name, {"compared": 0, "differing": 0,
                                                       "first_difference_s": None})
@@ -195,9 +225,19 @@ class ReplayNode:
             self.t_s, cmd.motor_current_cmd_a, rec.motor_current_cmd_a if rec else math.nan,
             int(cmd.supercap_switch_closed), int(rec.supercap_switch) if rec else "",
             cmd.supercap_current_cmd_a, rec.supercap_current_cmd_a if rec else math.nan,
-            self.state, self.fault_bits, match, int(cmd.brake_light), brake])
+            self.state, self.fault_bits, match, int(cmd.brake_light), brake,
+            *self._recorded_status(rec)])
+        self._next_period()
+
+    def _next_period(self) -> None:
+        self._status = None
         self.step_index += 1
         self._advance()
+
+    @staticmethod
+    def _recorded_status(rec: Optional[Recorded]) -> tuple[Any, Any]:
+        """replay.csv's recorded_state, recorded_fault_bits: blank where the period has none."""
+        return rec.status if rec is not None and rec.status is not None else ("", "")
 
     def _brake_light(self, rec: Optional[Recorded]) -> Any:
         """The recorded ESC_CMD's brake light (1, 0), "" where the recording has none."""
@@ -333,6 +373,9 @@ def _summary(status: str, recording: Path, scenario: Scenario, is_log: bool,
         "first_difference_s": node.first_difference_s if node else None,
         "max_current_difference_a": node.max_difference_a if node else 0.0,
         "fields": node.fields if node else {},
+        # the periods with a recorded FW_STATUS, and those whose state or fault bits differ
+        "status_compared": node.status_compared if node else 0,
+        "status_differing": node.status_differing if node else 0,
         "steps_unanswered": node.unanswered if node else 0,
         "deadline_misses": bus.deadline_misses if bus is not None else 0,
         "fault_bits_seen": node.fault_bits_seen if node else 0,
@@ -373,6 +416,10 @@ def format_summary(summary: dict[str, Any], out_dir: Path) -> str:
             line += (f"; first difference at {summary['first_difference_s']:.3f} s, largest "
                      f"{summary['max_current_difference_a']:.2f} A")
         lines.append(line)
+        if summary.get("status_compared"):
+            lines.append(f"  status    {summary['status_compared'] - summary['status_differing']}"
+                         f" of {summary['status_compared']} recorded FW_STATUS agree (state, "
+                         f"fault bits)")
         differing = [f"{FIELDS.get(name, name)} {f['differing']} (from "
                      f"{f['first_difference_s']:.3f} s)"
                      for name, f in summary.get("fields", {}).items() if f["differing"]]
@@ -380,6 +427,8 @@ def format_summary(summary: dict[str, Any], out_dir: Path) -> str:
             lines.append(f"  differ    {', '.join(differing)}")
     elif summary.get("note"):
         lines.append(f"  commands  none compared: {summary['note']}")
+    elif "refused HIL_CTRL START" in summary["status"]:
+        lines.append("  commands  none compared: the firmware refused the replay's HIL_CTRL START")
     elif summary["status"].startswith("failed") and summary["steps"] <= 1:
         lines.append("  commands  none compared: the firmware never answered")
     else:
@@ -483,6 +532,7 @@ class BusFirmware:
                                                 "--report", str(report),
                                                 *scenario_args(self.scenario, self.ref)])
                 nodes.await_ready()
+            node.mode = self.mode
             control(C.CMD_START, 0, mode=self.mode,
                     period_s=self.scenario.tree.firmware.control_period_s)
             outcome = "failed"

@@ -106,6 +106,8 @@ def test_a_bus_log_replays_over_udp_multicast_to_a_firmware_process(virtual_run,
     s = summary(out)
     assert s["firmware"].startswith("a node process") and s["status"] == "completed"
     assert s["steps"] == s["commands_byte_identical"] == 2500
+    # every recorded FW_STATUS (one per 10 periods: 100 Hz) matched, state and fault bits
+    assert s["status_compared"] == 250 and s["status_differing"] == 0
     fw = s["firmware_report"]
     assert fw["pid"] != os.getpid() and fw["link"]["crc_errors"] == 0 and fw["steps"] == 2500
     assert (out / "firmware.json").is_file()
@@ -132,6 +134,81 @@ def test_a_bus_log_replays_to_a_firmware_already_on_the_bus(virtual_run, tmp_pat
         assert s["firmware"].startswith("on the bus already") and s["status"] == "completed"
         assert s["steps"] == s["commands_byte_identical"] == 2500
         assert node.wait(timeout=30) == 0  # HIL_CTRL STOP ended the node
+    finally:
+        if node.poll() is None:
+            node.kill()
+        node.communicate(timeout=10)
+
+
+def test_a_recorded_fw_status_the_firmware_no_longer_sends_fails_the_check(virtual_run,
+                                                                          tmp_path, capsys):
+    """State and fault bits are compared too: one recorded FW_STATUS altered to say DRIVE with
+    an over-voltage fault (its CRC made good again) is the one difference --check finds,
+    though every command agrees, and replay.csv shows it against the replayed status."""
+    from firmware import e2e, faults, states
+    from hil import codec as C
+
+    codec = C.Codec()
+    status_id = codec.ids[C.FW_STATUS]
+    lines = (virtual_run / "bus.log").read_text().splitlines()
+    hits = [i for i, line in enumerate(lines) if f" {status_id:03X}#" in line]
+    i = hits[100]
+    head, rest = lines[i].rsplit("#", 1)
+    data, direction = rest.split()  # python-can's candump: "... 200#B4000000009A4E R"
+    payload = bytearray(bytes.fromhex(data))
+    msg = codec.messages[C.FW_STATUS]
+    values = msg.decode(bytes(payload), decode_choices=False)
+    was = values["State"]
+    assert values["FaultBits"] == 0
+    values.update(State=states.DRIVE, FaultBits=faults.BATTERY_OVERVOLTAGE)
+    payload = bytearray(msg.encode(values))
+    e2e.protect(status_id, payload, e2e.counter_of(payload))
+    lines[i] = f"{head}#{payload.hex().upper()} {direction}"
+    log = tmp_path / "edited.log"
+    log.write_text("\n".join(lines) + "\n")
+    out = tmp_path / "replay"
+    assert main(["replay", str(log), "--scenario", "m365-urban", "--check", "--out", str(out),
+                 "--no-progress"]) == 1
+    s = summary(out)
+    assert s["status"] == "completed" and s["commands_differing"] == 0
+    assert s["status_compared"] == 250 and s["status_differing"] == 1
+    assert s["fields"]["fault_bits"]["differing"] == 1
+    state_differs = s["fields"]["state"]["differing"]
+    assert state_differs == (0 if was == states.DRIVE else 1)
+    text = capsys.readouterr().out
+    assert "status    249 of 250 recorded FW_STATUS agree (state, fault bits)" in text
+    with (out / "replay.csv").open() as f:
+        rows = [r for r in csv.DictReader(f) if r["recorded_fault_bits"] not in ("", "0")]
+    assert len(rows) == 1 and int(rows[0]["recorded_fault_bits"]) == faults.BATTERY_OVERVOLTAGE
+    assert int(rows[0]["fault_bits"]) == 0 and rows[0]["match"] == "1"
+
+
+def test_a_firmware_on_the_bus_that_refuses_the_replays_start_ends_it_at_once(
+        virtual_run, tmp_path, udp_multicast_channel, capsys):
+    """A firmware already on the bus that runs real time refuses a lock-step replay's START:
+    the replay fails with the firmware's reason in one line (before, it waited 10 s for an
+    ESC_CMD that could not come and failed as a firmware that never answered)."""
+    import subprocess
+    import sys
+    channel = udp_multicast_channel
+    node = subprocess.Popen([sys.executable, "-m", "hil", "node", "firmware", "--interface",
+                             "udp_multicast", "--channel", channel, "--mode", "realtime",
+                             "--wait-start"],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        assert node.stdout.readline().startswith("READY ")
+        out = tmp_path / "replay"
+        assert main(["replay", str(virtual_run / "bus.log"), "--interface", "udp_multicast",
+                     "--channel", channel, "--external-firmware", "--out", str(out),
+                     "--no-progress"]) == 1
+        s = summary(out)
+        assert s["status"] == ("failed: the firmware refused HIL_CTRL START: it runs realtime "
+                               "mode, this replay lockstep (start both sides with the same "
+                               "--mode)")
+        assert s["steps"] == 0 and s["commands_compared"] == 0
+        assert "none compared: the firmware refused the replay's HIL_CTRL START" in (
+            capsys.readouterr().out)
+        assert node.wait(timeout=30) == 1  # the node said no, and ended
     finally:
         if node.poll() is None:
             node.kill()
@@ -334,13 +411,17 @@ def test_the_comparison_names_the_field_that_differs(sil_bus_log, tmp_path, caps
     s = summary(out)
     fields = s["fields"]
     assert set(fields) == {"motor_current_cmd_a", "supercap_switch", "supercap_current_cmd_a",
-                           "brake_light"}
-    assert all(f["compared"] == s["commands_compared"] == s["steps"] for f in fields.values())
+                           "brake_light", "state", "fault_bits"}
+    commands = [f for name, f in fields.items() if name not in ("state", "fault_bits")]
+    assert all(f["compared"] == s["commands_compared"] == s["steps"] for f in commands)
+    # FW_STATUS goes out every 10th period: those are compared, and agree
+    assert fields["state"]["compared"] == s["status_compared"] == s["steps"] // 10
     switch = fields["supercap_switch"]
     assert switch["differing"] == s["commands_differing"] > 0
     assert switch["first_difference_s"] == s["first_difference_s"]
     assert all(fields[n]["differing"] == 0 and fields[n]["first_difference_s"] is None
-               for n in ("motor_current_cmd_a", "supercap_current_cmd_a", "brake_light"))
+               for n in ("motor_current_cmd_a", "supercap_current_cmd_a", "brake_light",
+                         "state", "fault_bits"))
     assert f"  differ    supercap switch {switch['differing']} (from " in printed
     assert "motor current" not in printed.split("  differ")[1]
     with (out / "replay.csv").open() as f:
