@@ -77,6 +77,7 @@ class FirmwareConfig(NamedTuple):
     # --- regeneration ---
     max_regen_current_a: float = 20.0
     min_regen_current_a: float = 4.0
+    lever_regen: bool = True
     kers_level: str = "medium"
     coast_regen_weak_a: float = 2.0
     coast_regen_medium_a: float = 4.0
@@ -233,6 +234,9 @@ DOCS: dict[str, tuple[str, str]] = {
                   "motor_max_power_w / w), w the motor speed (the go-kart study's)"),
     "max_regen_current_a": ("A", "regen motor current at full brake lever"),
     "min_regen_current_a": ("A", "regen motor current as the lever leaves its deadband"),
+    "lever_regen": ("-", "the brake lever asks for regen (min..max_regen_current_a); false: "
+                         "it brakes by friction only and regen is the coast law's, as the "
+                         "go-kart study's pedal"),
     "kers_level": ("weak|medium|strong", "coast-regen strength when the rider frame says 0"),
     "coast_regen_weak_a": ("A", "coast regen motor current at KERS level weak"),
     "coast_regen_medium_a": ("A", "coast regen motor current at KERS level medium"),

@@ -352,8 +352,20 @@ class Controller:
                 c.target_max_regen_a, c.speed_loop_rate_a_per_s, c.speed_limit_mps,
                 c.target_limit_margin_mps)
             if braking:  # brake overrides throttle, cruise and the CAN target
-                demand_a = -regen.lever_regen_a(self._brake, c.min_regen_current_a,
-                                                c.max_regen_current_a)
+                # The lever never regenerates less than letting it go would: a coast law
+                # stronger than a light lever (the go-kart's half torque, KERS strong) stays,
+                # reached at its own attack rate.
+                coast_a = 0.0
+                if self._coast_enabled:
+                    target_a = self._coast_target_a(speed_mps)
+                    coast_a = regen.ramp_toward(
+                        min(self._coast_regen_a, target_a), target_a,
+                        c.coast_regen_attack_a_per_s, c.coast_regen_release_a_per_s, dt_s)
+                lever_a = 0.0
+                if c.lever_regen:
+                    lever_a = regen.lever_regen_a(self._brake, c.min_regen_current_a,
+                                                  c.max_regen_current_a)
+                demand_a = -max(coast_a, lever_a)
             elif tracking:
                 demand_a = target_demand_a
                 cruising = True  # reported as CRUISE: the speed loop holds the speed
@@ -382,7 +394,7 @@ class Controller:
                 demand_a, speed_mps, c.speed_limit_mps, taper_mps,
                 c.speed_limit_regen_gain_a_per_mps, c.speed_limit_regen_max_a)
 
-        elif self._state == states.INIT and braking:
+        elif self._state == states.INIT and braking and c.lever_regen:
             # Not armed for drive (safe start pending, or a throttle fault), but braking needs no
             # throttle interlock: the lever regenerates as in any other state.
             demand_a = -regen.lever_regen_a(self._brake, c.min_regen_current_a,

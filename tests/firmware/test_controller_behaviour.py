@@ -99,6 +99,24 @@ def test_releasing_the_lever_hands_over_to_coast_regen_without_a_step(bench: "Be
     assert bench.run_s(1.0).motor_current_cmd_a == pytest.approx(-4.0)
 
 
+@pytest.mark.parametrize("lever", [0.1, 0.2, 1.0])
+def test_touching_the_lever_never_regenerates_less_than_coasting(bench: "Bench",
+                                                                 lever: float) -> None:
+    """KERS strong coasts at 7 A, a light lever asks for less (4 A at its deadband edge):
+    braking keeps the coast law's current (the go-kart's half-torque coast is 71 A against a
+    lever from 4 A: pressing the pedal stopped the kart later than letting go)."""
+    bench.kers_level = 3
+    rolling(bench)
+    coast = bench.run_s(1.0).motor_current_cmd_a
+    assert coast == pytest.approx(-7.0)
+    bench.brake(lever)
+    for _ in range(round(0.5 / bench.config.control_period_s)):
+        assert bench.step().motor_current_cmd_a <= coast + 1e-9
+    held = bench.run_s(0.5).motor_current_cmd_a
+    if lever == 1.0:  # a full lever still brakes harder (up to the 5 A charge limit: 8 A)
+        assert held < coast - 0.5
+
+
 def test_no_regen_below_the_cutoff_speed(bench: "Bench") -> None:
     rolling(bench, speed_mps=0.9)
     bench.brake(1.0)

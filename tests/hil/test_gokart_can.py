@@ -116,6 +116,45 @@ def test_coasting_with_regen_stops_sooner_and_ends_with_more_soc(sil, tmp_path):
         assert study.stop_time_s == pytest.approx(t_can, abs=0.5)
 
 
+BRAKE = """
+name = "gokart-brake-{pedal}"
+vehicle = "gokart-regen"
+
+[[phase]]
+duration_s = {duration}
+brake = {pedal}
+
+[set]
+"plant.vehicle.initial_speed_mps" = 13.7
+"""
+
+
+@pytest.mark.parametrize("pedal", [0.25, 1.0])
+def test_the_brake_pedal_adds_friction_to_the_coast_regen(sil, tmp_path, pedal):
+    """The study's pedal is a friction brake on top of the -0.5 T_max(w) that a released
+    throttle regenerates: the CAN path stops sooner than coasting, keeps the coast law's
+    torque while braking, and agrees with the study's own equations (the firmware arms
+    0.6 s in, the study at once). Before, the lever's own regen map replaced the coast law,
+    so a 25 % pedal (36 A) stopped the kart later than letting go (71 A)."""
+    from hil.scenario import load_scenario
+    from hil.studies import gokart
+
+    path = tmp_path / f"brake-{pedal}.toml"
+    path.write_text(BRAKE.format(pedal=pedal, duration=COAST_ON_S))
+    run = sil(str(path), duration_s=None, record_hz=20)
+    assert run.summary["status"] == "completed" and run.summary["faults"] == 0
+    assert run.summary["energy_balance_error_pct"] <= 0.1
+    coast = sil(coast_file(tmp_path, True, duration=COAST_ON_S), duration_s=None, record_hz=20)
+    t_brake = stop_time(run.signals)
+    assert t_brake < stop_time(coast.signals)
+    study = gokart.run_scenario(load_scenario(str(path), (), None, None))
+    assert study.stop_time_s == pytest.approx(t_brake, abs=0.5)
+    fw = run.signals  # at 13.7 m/s, on the power envelope: 0.5 P_max / w
+    i = int((fw["t_s"] >= 1.0).argmax())
+    w = fw["speed_mps"][i] * 6.1935 / 0.15
+    assert -fw["motor_torque_nm"][i] == pytest.approx(0.5 * 1800.0 / w, rel=0.03)
+
+
 def test_gokart_regen_over_udp_multicast(hil_run, sil, tmp_path):
     path = coast_file(tmp_path, True, duration=4.0)
     run = hil_run(path, duration_s=None, record_hz=20)
