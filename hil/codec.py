@@ -79,6 +79,12 @@ class Codec:
         }
         self._e2e_keys = {name: (f"{name}_CRC", f"{name}_Counter") for name in self.messages}
 
+    def signal_range(self, message: str, signal: str) -> tuple[float, float]:
+        """The DBC's [minimum|maximum] of a signal (physical units), what ``encode`` clamps to."""
+        low, high = self._limits[message][signal]
+        assert low is not None and high is not None, f"{message}.{signal} has no DBC range"
+        return float(low), float(high)
+
     # -- generic -------------------------------------------------------------------------------
     def encode(self, name: str, signals: dict[str, Any], counter: int) -> tuple[int, bytes]:
         """(frame id, payload) for message ``name``, signals clamped to their DBC range."""

@@ -20,6 +20,9 @@ from plant import config as plant_config
 
 from .errors import UserError
 
+if typing.TYPE_CHECKING:
+    from .codec import Codec
+
 
 class Param(NamedTuple):
     name: str  # dotted, e.g. "plant.vehicle.mass_kg"
@@ -192,17 +195,27 @@ _NAMED = re.compile(r"\b(?:firmware|plant)(?:\.\w+)+")
 
 
 @functools.lru_cache(maxsize=1)
-def _dbc_cycles_s() -> dict[str, float]:
-    from .codec import Codec  # cantools: loaded only for a scooter ride's check
+def _check_command_range(fw: fw_config.FirmwareConfig, codec: "Codec") -> None:
+    """A current limit beyond what ESC_CMD can carry is clamped by the codec, silently: the
+    go-kart's 142 A full throttle went out as 100 A. Refused instead, naming the signal."""
+    checks = [("max_drive_current_a", fw.max_drive_current_a, "MotorCurrentCmd"),
+              ("max_regen_current_a", fw.max_regen_current_a, "MotorCurrentCmd")]
+    if fw.split_mode in DCDC_MODES:
+        checks.append(("dcdc_current_limit_a", fw.dcdc_current_limit_a, "SupercapCurrentCmd"))
+    for name, value, signal in checks:
+        low, high = codec.signal_range("ESC_CMD", signal)
+        reach = min(abs(low), abs(high))
+        if value > reach:
+            raise UserError(f"firmware.{name} {value:g} A is beyond what ESC_CMD.{signal} "
+                            f"carries ({low:g}..{high:g} A in the DBC): the command would be "
+                            f"clamped to {reach:g} A", field=f"firmware.{name}")
 
-    return Codec().cycle_s
 
-
-def _check_frame_timing(fw: fw_config.FirmwareConfig) -> None:
+def _check_frame_timing(fw: fw_config.FirmwareConfig, codec: "Codec") -> None:
     """The firmware's supervision counts control periods; the plant sends each cyclic frame at
     its DBC cycle time. Where the two disagree every RIDER_INPUT (or SPEED_TARGET) timed out:
     the scooter never left INIT, and the ride still said completed."""
-    cycles = _dbc_cycles_s()
+    cycles = codec.cycle_s
     period_s = fw.control_period_s
     rider_every = max(1, round(cycles["RIDER_INPUT"] / period_s))
     if fw.rider_cycle_steps != rider_every:
@@ -244,8 +257,12 @@ def validate(tree: Tree) -> None:
                         f"{period_s:g} s: each control period runs a whole number of plant steps "
                         f"(else the plant's clock runs fast or slow); use e.g. {whole:g} s",
                         field="plant.step_s")
-    if tree.plant.layout == "scooter":
-        _check_frame_timing(tree.firmware)
+    if tree.plant.layout == "scooter":  # the bus nodes' frames (cantools: loaded only here)
+        from .codec import Codec
+
+        codec = Codec()
+        _check_frame_timing(tree.firmware, codec)
+        _check_command_range(tree.firmware, codec)
     split, bank = tree.firmware.split_mode, tree.plant.bank
     if bank.enabled and (split in DCDC_MODES) != (bank.coupling == "dcdc"):
         need = "plant.bank.coupling=dcdc" if split in DCDC_MODES else \

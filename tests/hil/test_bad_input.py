@@ -93,6 +93,11 @@ def test_a_range_error_names_the_field_the_user_wrote(tmp_path):
      "firmware.control_period_s 0.002 s (5 periods)"),
     ("firmware.control_period_s=0.001", "set firmware.rider_cycle_steps=10"),
     ("firmware.target_timeout_steps=10", "SPEED_TARGET's 20 ms DBC cycle"),
+    # the codec clamped it to the DBC's range, silently (the go-kart's 142 A went out as 100 A)
+    ("firmware.max_drive_current_a=350", "firmware.max_drive_current_a 350 A is beyond what "
+     "ESC_CMD.MotorCurrentCmd carries (-300..300 A in the DBC): the command would be clamped "
+     "to 300 A"),
+    ("firmware.max_regen_current_a=301", "firmware.max_regen_current_a 301 A is beyond"),
     # ignored by the scooter plant: a dry-road ride recorded as an icy one
     ("plant.tyre.surface=ice", "a scooter-layout ride does not read plant.tyre (a part of the "
      "single_wheel and two_axle layouts; the scooter's front tyre is plant.tyre_slip)"),

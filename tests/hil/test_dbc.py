@@ -194,7 +194,7 @@ def test_out_of_range_command_is_clamped_to_the_dbc_range():
     codec = C.Codec()
     out = Outputs(500.0, False, -500.0, False, 0, 0, 0, 0.0, 0.0, 0.0)
     decoded = DB.decode_message(*codec.esc_cmd(out, 0))
-    assert decoded["MotorCurrentCmd"] == pytest.approx(100.0)
+    assert decoded["MotorCurrentCmd"] == pytest.approx(300.0)
     assert decoded["SupercapCurrentCmd"] == pytest.approx(-60.0)
 
 

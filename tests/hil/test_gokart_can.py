@@ -155,6 +155,18 @@ def test_the_brake_pedal_adds_friction_to_the_coast_regen(sil, tmp_path, pedal):
     assert -fw["motor_torque_nm"][i] == pytest.approx(0.5 * 1800.0 / w, rel=0.03)
 
 
+def test_full_throttle_commands_the_studys_full_torque(sil, tmp_path):
+    """T_max = 9.971 N m is 142.4 A at Kt 0.07: the firmware commands it and the motor makes
+    it until the power envelope takes over (ESC_CMD used to carry at most 100 A, 7 N m)."""
+    path = tmp_path / "full.toml"
+    path.write_text('vehicle = "gokart-regen"\n[[phase]]\nduration_s = 1\n'
+                    '[[phase]]\nduration_s = 2\nthrottle = 1.0\n')
+    run = sil(str(path), duration_s=None, record_hz=100)
+    assert run.summary["faults"] == 0
+    assert run.signals["motor_current_a"].max() == pytest.approx(142.443, abs=0.1)
+    assert run.signals["motor_torque_nm"].max() == pytest.approx(9.971, abs=0.01)
+
+
 def test_gokart_regen_over_udp_multicast(hil_run, sil, tmp_path):
     path = coast_file(tmp_path, True, duration=4.0)
     run = hil_run(path, duration_s=None, record_hz=20)
