@@ -102,22 +102,30 @@ def cycle_reference(t_s: Sequence[float], v_mps: Sequence[float]) -> Callable[[f
     return ref
 
 
+def pi_demand_nm(car: SingleWheelCar, pi: PiState, target_mps: float) -> float:
+    """One control step of the study's speed loop: the firmware's PI (``pi_step``) turns the
+    speed error into a wheel-torque demand, within the machine's drive limit and its regen
+    limit plus the friction brake's full torque; parked (target 0, car below 0.05 m/s) it
+    only holds, never creeps."""
+    st = car.tree.plant.study
+    motor_max = car.motor_max_wheel_nm
+    demand = pi_step(pi, target_mps - car.v, st.speed_kp_nm_per_mps, st.speed_ki_nm_per_m,
+                     car.step_s, -(motor_max + car.brake_full_nm), motor_max)
+    if target_mps <= 0.0 and car.v < 0.05:
+        demand = min(demand, 0.0)  # parked: the controller holds, never creeps
+    return demand
+
+
 def simulate(tree: Any, ref: Callable[[float], float], duration_s: float) -> dict[str, Any]:
-    """The PI (``firmware.speed_loop.pi_step``) following ``ref`` on the stepped car."""
-    st = tree.plant.study
+    """The PI (``pi_demand_nm``) following ``ref`` on the stepped car."""
     car = SingleWheelCar(tree)
     h = car.step_s
-    motor_max = car.motor_max_wheel_nm
     pi = PiState()
     t = x = err_sum = recovered = 0.0
     times: list[tuple[float, float]] = []
     for k in range(int(round(duration_s / h))):
         target = ref(t)
-        demand = pi_step(pi, target - car.v, st.speed_kp_nm_per_mps, st.speed_ki_nm_per_m, h,
-                         -(motor_max + car.brake_full_nm), motor_max)
-        if target <= 0.0 and car.v < 0.05:
-            demand = min(demand, 0.0)  # parked: the controller holds, never creeps
-        s = car.step(demand)
+        s = car.step(pi_demand_nm(car, pi, target))
         x += s.distance_m
         recovered += max(0.0, -s.battery_power_w) * h
         t = (k + 1) * h
