@@ -123,6 +123,39 @@ def route(t_s: Sequence[float], v_mps: Sequence[float]) -> tuple[list[float], li
     return xs, vs
 
 
+class TraceForce(NamedTuple):
+    v1_mps: float  # the speed reached: the trace's, unless the motors cannot follow it
+    need_n: float  # the force at the tyres that takes the car there (+ drive, - brake)
+    aero_n: float  # drag at the mean speed, held over the stretch
+    capacity_n: float  # one motor's force capacity (at the higher of the two speeds)
+    clipped: bool  # the trace asked for more than both motors give
+
+
+def trace_force(tree: Any, v_mps: float, v1_mps: float, dx_m: float, roll_n: float,
+                climb_n: float = 0.0) -> TraceForce:
+    """The driver following the trace: the force that takes the car from ``v_mps`` to
+    ``v1_mps`` over ``dx_m`` (> 0) against rolling ``roll_n``, drag at the mean speed and the
+    grade's ``climb_n`` (dKE = F dx exactly), clipped to both motors' capacity (the speed then
+    reached instead). ``drive_cycle`` and the profile ride (``profile_ride``) both follow
+    with it."""
+    p = tree.plant
+    vc, ax = p.vehicle, p.axles
+    m = vc.mass_kg + vc.rider_mass_kg
+    v, v1, dx = v_mps, v1_mps, dx_m
+    aero = longitudinal.aero_n(0.5 * (v + v1), vc.air_density_kgpm3, ax.drag_coefficient,
+                               ax.frontal_area_m2)
+    need = 0.5 * m * (v1 * v1 - v * v) / dx + roll_n + aero + climb_n
+    cap = motor_force_capacity_n(tree, max(v, v1))
+    clipped = need > 2.0 * cap
+    if clipped:  # the vehicle cannot follow: clip to its capacity
+        need = 2.0 * cap
+        v1 = math.sqrt(max(0.0, v * v + 2.0 * dx * (need - roll_n - aero - climb_n) / m))
+        aero = longitudinal.aero_n(0.5 * (v + v1), vc.air_density_kgpm3,
+                                   ax.drag_coefficient, ax.frontal_area_m2)
+        need = 0.5 * m * (v1 * v1 - v * v) / dx + roll_n + aero + climb_n
+    return TraceForce(v1, need, aero, cap, clipped)
+
+
 def drive_cycle(tree: Any, t_s: Any, v_mps: Any, mode: str) -> dict[str, Any]:
     """Energies over one cycle, the driver following the trace (module notes).
 
@@ -145,19 +178,9 @@ def drive_cycle(tree: Any, t_s: Any, v_mps: Any, mode: str) -> dict[str, Any]:
     roll_n = longitudinal.rolling_n(m, vc.rolling_resistance, g, 0.0)
     for i in range(len(xs) - 1):
         dx = xs[i + 1] - xs[i]
-        v1 = target[i + 1]
-        # Forces held over the segment, drag at the mean speed: dKE = F dx exactly.
-        aero = longitudinal.aero_n(0.5 * (v + v1), vc.air_density_kgpm3, ax.drag_coefficient,
-                                   ax.frontal_area_m2)
-        need = 0.5 * m * (v1 * v1 - v * v) / dx + roll_n + aero
-        cap = motor_force_capacity_n(tree, max(v, v1))
-        if need > 2.0 * cap:  # the vehicle cannot follow: clip to its capacity
-            clipped += 1
-            need = 2.0 * cap
-            v1 = math.sqrt(max(0.0, v * v + 2.0 * dx * (need - roll_n - aero) / m))
-            aero = longitudinal.aero_n(0.5 * (v + v1), vc.air_density_kgpm3,
-                                       ax.drag_coefficient, ax.frontal_area_m2)
-            need = 0.5 * m * (v1 * v1 - v * v) / dx + roll_n + aero
+        f = trace_force(tree, v, target[i + 1], dx, roll_n)
+        v1, need, aero, cap = f.v1_mps, f.need_n, f.aero_n, f.capacity_n
+        clipped += f.clipped
         v_mean = 0.5 * (v + v1)
         budget = min(coast_force_n(tree, mode, v_mean), cap)
         if need >= 0.0:
