@@ -121,10 +121,29 @@ def _car(tree: Any) -> Any:
 def ride(scenario: Any, out_dir: Path, record_hz: float,
          progress: Optional[Callable[[int, int], None]] = None) -> dict[str, Any]:
     """Ride ``scenario``'s phases on its study plant; write the run folder; return the summary."""
-    started = time.monotonic()
     car = _car(scenario.tree)
-    h = car.step_s
     rider = PhaseRider(scenario.phases)
+
+    def step(t: float) -> dict[str, float]:
+        cmd = rider.command(t, car.speed_mps, car.step_s)
+        s = car.step(cmd.throttle, cmd.brake, cmd.grade_pct)
+        return {"throttle": cmd.throttle, "brake": cmd.brake, "grade_pct": cmd.grade_pct, **s}
+
+    return record_ride(scenario, out_dir, record_hz, car, step, progress)
+
+
+def record_ride(scenario: Any, out_dir: Path, record_hz: float, car: Any,
+                step: Callable[[float], dict[str, float]],
+                progress: Optional[Callable[[int, int], None]] = None,
+                columns: tuple[str, ...] = COLUMNS, first: Optional[dict[str, float]] = None,
+                extra: Optional[Callable[[], dict[str, Any]]] = None) -> dict[str, Any]:
+    """The run folder of a study-plant ride: ``step(t)`` advances ``car`` one step from time
+    ``t`` and returns that step's values (the levers, grade and the car's figures); every
+    ``1 / record_hz`` a row of ``columns`` goes to signals.csv (``first``: the t = 0 row's values
+    beyond the car's speed), then summary.json (``extra()`` adds to it) and run.png. Used by
+    the phase ride and the profile ride (``profile_ride``)."""
+    started = time.monotonic()
+    h = car.step_s
     n = int(round(scenario.duration_s / h))
     every = max(1, int(round(1.0 / (record_hz * h))))
     distance = peak_speed = 0.0
@@ -135,12 +154,12 @@ def ride(scenario: Any, out_dir: Path, record_hz: float,
     try:
         with signals.open("w", newline="", encoding="utf-8") as f:
             writer = csv.writer(f)
-            writer.writerow(COLUMNS)
-            writer.writerow(_row(0.0, 0.0, 0.0, 0.0, car.speed_mps, {}, 0.0))
+            writer.writerow(columns)
+            writer.writerow(_row(columns, {"t_s": 0.0, "speed_mps": car.speed_mps,
+                                           "distance_m": 0.0, "throttle": 0.0, "brake": 0.0,
+                                           "grade_pct": 0.0, **(first or {})}))
             for k in range(n):
-                t = k * h
-                cmd = rider.command(t, car.speed_mps, h)
-                s = car.step(cmd.throttle, cmd.brake, cmd.grade_pct)
+                s = step(k * h)
                 distance += s["distance_m"]
                 peak_speed = max(peak_speed, s["speed_mps"])
                 e = s["battery_power_w"] * h
@@ -148,25 +167,23 @@ def ride(scenario: Any, out_dir: Path, record_hz: float,
                 energy_in += max(0.0, -e)
                 last = s
                 if (k + 1) % every == 0:
-                    writer.writerow(_row((k + 1) * h, cmd.throttle, cmd.brake, cmd.grade_pct,
-                                         s["speed_mps"], s, distance))
+                    writer.writerow(_row(columns, {**s, "t_s": (k + 1) * h,
+                                                   "distance_m": distance}))
                 if progress is not None and (k % 1000 == 0 or k == n - 1):
                     progress(k + 1, n)
         status = "completed"
     finally:
         summary = _summary(scenario, car.ledger, status, n * h, distance, peak_speed, energy_out,
                            energy_in, last, time.monotonic() - started)
+        if extra is not None:
+            summary.update(extra())
         write_json(out_dir / "summary.json", summary)
     write_plot_study(signals, out_dir / "run.png", f"{scenario.name} on {scenario.vehicle}")
     return summary
 
 
-def _row(t: float, throttle: float, brake: float, grade: float, speed: float,
-         s: dict[str, float], distance: float) -> list[str]:
-    values = {"t_s": t, "speed_mps": speed, "distance_m": distance, "throttle": throttle,
-              "brake": brake, "grade_pct": grade, **{k: v for k, v in s.items()
-                                                     if k not in ("speed_mps", "distance_m")}}
-    return [format(values[c], ".6g") if c in values else "" for c in COLUMNS]
+def _row(columns: tuple[str, ...], values: dict[str, float]) -> list[str]:
+    return [format(values[c], ".6g") if c in values else "" for c in columns]
 
 
 def _summary(scenario: Any, ledger: Ledger, status: str, duration_s: float, distance_m: float,
