@@ -303,26 +303,46 @@ def _beside(ref: str, where: str, kind: str, suffix: str) -> str:
     return ref
 
 
-def fit_profile(profile: Profile, top_mps: float, how: str) -> tuple[Profile, str]:
+def fit_profile(profile: Profile, top_mps: float, how: str,
+                limit: str = "the vehicle's top speed") -> tuple[Profile, str]:
     """A profile the vehicle can follow: speeds above ``top_mps`` clipped to it (``clip``) or
     the whole profile scaled down so its peak is ``top_mps`` (``scale``); and a sentence saying
-    what was done ("" when nothing had to be)."""
+    what was done, naming the ``limit`` ("" when nothing had to be)."""
     peak = max(profile.speed_mps)
     if peak <= top_mps:
         return profile, ""
     if how == "scale":
         factor = top_mps / peak
         speeds = tuple(v * factor for v in profile.speed_mps)
-        note = (f"profile {profile.name} peaks at {peak * 3.6:.1f} km/h, above the vehicle's "
+        note = (f"profile {profile.name} peaks at {peak * 3.6:.1f} km/h, above {limit}, "
                 f"{top_mps * 3.6:.1f} km/h: scaled by {factor:.3f}")
     else:
         speeds = tuple(min(v, top_mps) for v in profile.speed_mps)
         above = sum(b - a for a, b, v, w in zip(profile.t_s, profile.t_s[1:], profile.speed_mps,
                                                 profile.speed_mps[1:]) if v > top_mps or w > top_mps)
-        note = (f"profile {profile.name} peaks at {peak * 3.6:.1f} km/h, above the vehicle's "
+        note = (f"profile {profile.name} peaks at {peak * 3.6:.1f} km/h, above {limit}, "
                 f"{top_mps * 3.6:.1f} km/h: clipped to it for about {above:.0f} s of "
                 f"{profile.duration_s:.0f} s")
     return profile._replace(speed_mps=speeds), note
+
+
+def profile_limit(tree: Tree) -> tuple[float, str]:
+    """The fastest a profile may ask of ``tree``'s vehicle, and what sets it: the lower of the
+    firmware's speed limit (less its target margin; scooter layouts, the only ones with a
+    firmware node) and the vehicle's top speed on flat ground from its own plant models
+    (``plant.top_speed``: full-throttle drive force equal to the road load)."""
+    from plant.top_speed import flat_top_speed_mps
+
+    top = flat_top_speed_mps(tree)
+    physical = "the vehicle's top speed on flat ground (full-throttle drive force = road load)"
+    if tree.plant.layout != "scooter":
+        return top, physical
+    fw = tree.firmware
+    limit = fw.speed_limit_mps - fw.target_limit_margin_mps
+    if limit <= top:
+        return limit, "the firmware's speed limit (firmware.speed_limit_mps less " \
+                      "target_limit_margin_mps)"
+    return top, physical
 
 
 def scenario_ref(scenario: Scenario) -> str:
@@ -464,8 +484,8 @@ def load_scenario(ref: str, overrides: tuple[str, ...] = (), duration_s: Optiona
         if fit not in ("clip", "scale"):
             raise UserError("field cycle_fit must be \"clip\" or \"scale\"",
                             f"{where}:{line_of(text, 'cycle_fit')}")
-        profile, fitted = fit_profile(profile, tree.firmware.speed_limit_mps
-                                      - tree.firmware.target_limit_margin_mps, fit)
+        top, limit = profile_limit(tree)
+        profile, fitted = fit_profile(profile, top, fit, limit)
     elif "phase" in data:
         phases = _phases(data["phase"], text, where)
         natural = sum(p.duration_s for p in phases)

@@ -1,0 +1,44 @@
+"""The vehicle's top speed on flat ground (``plant.top_speed``) against its own plant ridden at
+full throttle, and profiles fitted to the lower of it and the firmware's speed limit."""
+
+import pytest
+
+from hil.scenario import load_profile, load_scenario, load_vehicle
+from plant.scooter import Scooter
+from plant.top_speed import flat_top_speed_mps
+
+
+@pytest.mark.parametrize("preset", ["gokart-regen", "m365"])
+def test_the_scooter_plant_at_full_throttle_settles_at_the_computed_top_speed(preset):
+    _, tree = load_vehicle(preset)
+    top = flat_top_speed_mps(tree)
+    plant = tree.plant._replace(step_s=0.005, vehicle=tree.plant.vehicle._replace(
+        initial_speed_mps=0.95 * top))
+    scooter = Scooter(plant, 1)
+    for _ in range(int(60.0 / plant.step_s)):  # the firmware's full-throttle current, held
+        scooter.step(tree.firmware.max_drive_current_a, False, 0.0, 1.0, 0.0, 0.0)
+    assert scooter.speed_mps == pytest.approx(top, rel=2e-3)
+
+
+def _udds_on(tmp_path, vehicle):
+    path = tmp_path / f"{vehicle}.toml"
+    path.write_text(f'name = "x"\nvehicle = "{vehicle}"\nprofile = "udds"\n')
+    return load_scenario(str(path))
+
+
+def test_udds_on_the_gokart_is_clipped_to_what_the_kart_can_do_not_to_its_firmware_limit(
+        tmp_path):
+    s = _udds_on(tmp_path, "gokart-regen")
+    top = flat_top_speed_mps(s.tree)
+    assert top < s.tree.firmware.speed_limit_mps - s.tree.firmware.target_limit_margin_mps
+    assert max(s.profile.speed_mps) == pytest.approx(top)
+    assert s.profile.speed_mps == tuple(min(v, top) for v in load_profile("udds").speed_mps)
+    assert "top speed on flat ground" in s.profile_fit and f"{top * 3.6:.1f} km/h" in s.profile_fit
+
+
+def test_udds_on_the_m365_is_clipped_to_the_firmware_limit_below_its_top_speed(tmp_path):
+    s = _udds_on(tmp_path, "m365")
+    limit = s.tree.firmware.speed_limit_mps - s.tree.firmware.target_limit_margin_mps
+    assert limit < flat_top_speed_mps(s.tree)
+    assert max(s.profile.speed_mps) == pytest.approx(limit)
+    assert "the firmware's speed limit" in s.profile_fit
