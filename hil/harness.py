@@ -91,8 +91,8 @@ def _log_frames_to(log: BusLog) -> Callable[[int, bytes], None]:
 
 
 class SilPlan(NamedTuple):
-    """How ``sil`` rides a scenario: on its study plant (an open-loop ``[[phase]]`` ride) or
-    on the scooter's CAN path, the checked signals.csv rate, and the bus log's format (None:
+    """How ``sil`` rides a scenario: on its study plant (an open-loop ``[[phase]]`` ride, or a
+    profile followed by the study's closed loop) or on the scooter's CAN path, the checked signals.csv rate, and the bus log's format (None:
     no bus log; the CAN path only)."""
 
     study: bool
@@ -105,12 +105,14 @@ def plan_sil(scenario: Scenario, record_hz: Optional[float],
     """Check, before anything is written, that ``sil`` can ride ``scenario`` at ``record_hz``
     (None: the default rate) and, with ``bus_log``, log its frames; ``option`` names the rate
     in an error."""
-    from .scenario import require_can_path, require_phases
+    from .scenario import require_can_path
     from .studies.phase_ride import LAYOUTS
+    from .studies.profile_ride import require_profile_ride
 
     tree = scenario.tree
     if tree.plant.layout in LAYOUTS:
-        require_phases(scenario)
+        if scenario.profile is not None:
+            require_profile_ride(scenario)
         if bus_log is not None:
             raise UserError(f"--bus-log: vehicle {scenario.vehicle!r} rides its study plant, "
                             "which exchanges no CAN frames")
@@ -124,7 +126,10 @@ def ride_sil(scenario: Scenario, plan: SilPlan, out_dir: Path,
              progress: Optional[loops.ProgressFn] = None) -> dict[str, Any]:
     """The ``sil`` ride ``plan`` chose; returns the summary (also written to out_dir)."""
     if plan.study:
-        from .studies.phase_ride import ride
+        if scenario.profile is not None:
+            from .studies.profile_ride import ride
+        else:
+            from .studies.phase_ride import ride
 
         return ride(scenario, out_dir, plan.record_hz, progress)
     return run_sil(scenario, out_dir, plan.record_hz, progress, plan.bus_log)

@@ -360,18 +360,9 @@ def require_can_path(scenario: Scenario, where: str = "over CAN (run, node)") ->
     layout = scenario.tree.plant.layout
     if layout != "scooter":
         raise UserError(f"vehicle {scenario.vehicle!r} has plant.layout = {layout!r}: only "
-                        f"'scooter' layouts ride {where}; ride its [[phase]] "
+                        f"'scooter' layouts ride {where}; ride its [[phase]] or profile "
                         "scenarios with `regen-hil sil`, its studies with `regen-hil reproduce`",
                         scenario.source)
-
-
-def require_phases(scenario: Scenario) -> None:
-    """A study-layout ride is open loop: it needs ``[[phase]]`` entries, not a profile."""
-    if not scenario.phases:
-        raise UserError(f"vehicle {scenario.vehicle!r} has plant.layout = "
-                        f"{scenario.tree.plant.layout!r}: its sil rides are open-loop [[phase]] "
-                        "scenarios (throttle, brake, grade_pct); a speed profile is not ridden "
-                        "on it (its drive cycles run in `regen-hil reproduce`)", scenario.source)
 
 
 SCENARIO_KEYS = {"name", "vehicle", "seed", "profile", "phase", "set", "duration_s", "description",

@@ -225,11 +225,19 @@ def format_study_summary(summary: dict[str, Any], out_dir: Path) -> str:
         f"  battery   out {summary['energy_battery_out_wh']:.3f} Wh, "
         f"in (recovered) {summary['energy_battery_in_wh']:.3f} Wh, SOC at end "
         + ("-" if summary["final_soc_pct"] is None else f"{summary['final_soc_pct']:.2f} %"),
+        *([f"  profile   {summary['profile']} ({summary['controller']}): speed error mean "
+           f"{summary['speed_mean_abs_err_mps']:.3f} m/s, rms {summary['speed_rmse_mps']:.3f} m/s"]
+          if "profile" in summary else []),
         f"  flows     {format_flows(summary['energy_flows_wh'])}",
         f"  energy balance error {summary['energy_balance_error_pct']:.6f} %",
         f"  wall      {summary['wall_s']} s",
         f"  wrote     {out_dir}/ (summary.json, signals.csv, run.png)",
     ])
+
+
+def columns_of(signals_csv: Path) -> list[str]:
+    with signals_csv.open(encoding="utf-8") as f:
+        return next(csv.reader(f), [])
 
 
 def write_plot_study(signals_csv: Path, png: Path, title: str) -> None:
@@ -240,7 +248,11 @@ def write_plot_study(signals_csv: Path, png: Path, title: str) -> None:
     if plot is None:
         return
     t, col, axes = plot.t, plot.col, plot.axes
-    axes[0].plot(t, [v * 3.6 for v in col("speed_mps")], lw=1.3)
+    axes[0].plot(t, [v * 3.6 for v in col("speed_mps")], lw=1.3, label="speed")
+    if "target_speed_mps" in columns_of(signals_csv):  # a profile ride: its target too
+        axes[0].plot(t, [v * 3.6 for v in col("target_speed_mps")], "--", color="grey", lw=1,
+                     label="profile (target)")
+        axes[0].legend(loc="upper right")
     axes[0].set_ylabel("speed (km/h)")
     axes[1].plot(t, col("throttle"), lw=1, label="throttle")
     axes[1].plot(t, col("brake"), lw=1, label="brake")

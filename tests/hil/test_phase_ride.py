@@ -77,17 +77,6 @@ def test_a_grade_phase_books_potential_energy_and_the_balance_closes(tmp_path):
     assert summary["energy_balance_error_pct"] <= 0.1
 
 
-def test_a_profile_scenario_on_a_study_plant_exits_2_naming_the_file(tmp_path):
-    toml = tmp_path / "cycle.toml"
-    toml.write_text('name = "cycle"\nvehicle = "ev-speed-pi"\nprofile = "udds"\n')
-    out = tmp_path / "out"
-    result = run_cli("sil", "--scenario", str(toml), "--out", str(out), "--no-progress")
-    assert result.returncode == 2
-    lines = result.stderr.strip().splitlines()
-    assert len(lines) == 1 and str(toml) in lines[0] and "[[phase]]" in lines[0]
-    assert not out.exists()
-
-
 def test_awd_high_coast_mode_slows_harder_and_recovers_more_than_low(tmp_path):
     toml = tmp_path / "coast.toml"
     toml.write_text('name = "coast"\nvehicle = "awd-regen"\n'

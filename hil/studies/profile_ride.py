@@ -1,0 +1,153 @@
+"""Speed-profile rides on the study plants: the studies' own closed loops follow a scenario's
+profile (drive cycle, constant speed, CSV with grade or altitude), as ``regen-hil reproduce``
+rides its cycles.
+
+* ``single_wheel`` with a speed loop (``ev-speed-pi``, ``ev-iswara``): the firmware's PI
+  (``ev_speed_pi.pi_demand_nm``, the loop ``reproduce`` rides) turns the error to the profile's
+  speed into a wheel-torque demand on ``plant.single_wheel.SingleWheelCar``; drive when
+  positive, the machine regenerates first when negative, the friction brake takes the rest.
+* ``two_axle`` (``awd-regen``): the driver follows the trace (``awd.trace_force``, the follower
+  of ``awd.drive_cycle``): each step the force that brings the car from its speed to the
+  profile's next-step speed, clipped to both motors; braking goes through ``awd.brake_split``
+  (the coast mode's regeneration first, friction beyond it by curve I and beta). Unlike
+  ``drive_cycle`` (forces worked out per route segment) the car is stepped on
+  ``plant.two_axle.TwoAxleCar``, so its energy balance is an integration's.
+* A ``single_wheel`` preset with ``study.brake_slip_control`` (``hev-brake``) has no speed loop:
+  refused (``require_profile_ride``).
+
+The profile's grade (a CSV's grade_pct or altitude_m column, linear between rows) reaches the
+plant every step. The run folder is the phase ride's (``phase_ride.record_ride``), with a
+``target_speed_mps`` column; ``throttle`` and ``brake`` record the loop's command as the phase
+ride's lever fractions (single_wheel: drive over the machine's limit, braking over the friction
+brake's full torque; two_axle: drive over both motors' capacity, braking over M g).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any, Callable, Optional
+
+from firmware.speed_loop import PiState
+from hil.errors import UserError
+from plant import longitudinal
+from plant.profile import SpeedProfile
+
+from .phase_ride import COLUMNS as PHASE_COLUMNS
+from .phase_ride import record_ride
+
+COLUMNS = PHASE_COLUMNS + ("target_speed_mps",)
+
+
+def require_profile_ride(scenario: Any) -> None:
+    """Refuse a profile on a study plant with no loop to follow it (the HEV braking study)."""
+    tree = scenario.tree
+    if tree.plant.layout == "single_wheel" and tree.plant.study.brake_slip_control:
+        raise UserError(f"vehicle {scenario.vehicle!r} is a braking study (slip control, "
+                        "study.brake_slip_control) with no speed loop to follow a profile: ride "
+                        "it with [[phase]] (throttle, brake; from plant.vehicle.initial_speed_mps),"
+                        " or a profile on ev-speed-pi, ev-iswara or awd-regen", scenario.source)
+
+
+class _PiFollower:
+    """The EV study's PI speed loop on ``SingleWheelCar``."""
+
+    lead_s = 0.0  # the loop aims at the profile's speed now, as ``ev_speed_pi.simulate``
+
+    def __init__(self, tree: Any):
+        from plant.single_wheel import SingleWheelCar
+
+        self.car = SingleWheelCar(tree)
+        self.step_s, self.ledger = self.car.step_s, self.car.ledger
+        self.radius_m = tree.plant.vehicle.wheel_radius_m
+        self.pi = PiState()
+
+    @property
+    def speed_mps(self) -> float:
+        return float(self.car.v)
+
+    def step(self, target_mps: float, grade_pct: float) -> dict[str, float]:
+        from .ev_speed_pi import pi_demand_nm
+
+        car = self.car
+        demand = pi_demand_nm(car, self.pi, target_mps)
+        s = car.step(demand, grade_pct)
+        return {"throttle": max(0.0, demand) / car.motor_max_wheel_nm,
+                "brake": min(1.0, max(0.0, -demand) / car.brake_full_nm),
+                "speed_mps": s.speed_mps, "distance_m": s.distance_m,
+                "drive_force_n": s.motor_wheel_torque_nm / self.radius_m,
+                "friction_force_n": s.friction_torque_nm / self.radius_m,
+                "battery_current_a": s.battery_current_a, "battery_power_w": s.battery_power_w,
+                "soc_pct": s.soc_pct, "wheel_speed_radps": s.wheel_speed_radps, "slip": s.slip}
+
+
+class _TraceFollower:
+    """The AWD study's driver on ``TwoAxleCar``: aims at the profile's speed one step ahead."""
+
+    def __init__(self, tree: Any):
+        from plant.two_axle import TwoAxleCar
+
+        self.car = TwoAxleCar(tree)
+        self.tree = tree
+        self.step_s, self.ledger = self.car.step_s, self.car.ledger
+        self.lead_s = self.step_s
+        self.mode = tree.plant.study.coast_mode
+
+    @property
+    def speed_mps(self) -> float:
+        return float(self.car.v)
+
+    def step(self, target_mps: float, grade_pct: float) -> dict[str, float]:
+        from .awd import BrakeSplit, brake_split, trace_force
+
+        car, vc = self.car, self.tree.plant.vehicle
+        m, g, v0 = car.mass_kg, vc.gravity_mps2, car.v
+        climb = longitudinal.grade_n(m, g, grade_pct)
+        roll = longitudinal.rolling_n(m, vc.rolling_resistance, g, grade_pct) if v0 > 0.0 else 0.0
+        dx = 0.5 * (v0 + target_mps) * self.step_s
+        drive, split, cap = max(0.0, climb), BrakeSplit(0.0, 0.0, 0.0), car.motor_capacity_n()
+        if dx > 0.0:  # else standing, to stay standing: hold against the grade
+            f = trace_force(self.tree, v0, target_mps, dx, roll, climb)
+            drive, cap = max(0.0, f.need_n), f.capacity_n
+            if f.need_n < 0.0:
+                split = brake_split(self.tree, self.mode, 0.5 * (v0 + f.v1_mps), -f.need_n, cap)
+        s = car.step(drive, *split, grade_pct)
+        return {"throttle": min(1.0, drive / (2.0 * cap)) if cap > 0.0 else 0.0,
+                "brake": (split.regen_n + split.front_friction_n + split.rear_friction_n)
+                / (m * g), **s}
+
+
+def ride(scenario: Any, out_dir: Path, record_hz: float,
+         progress: Optional[Callable[[int, int], None]] = None) -> dict[str, Any]:
+    """Ride ``scenario``'s profile on its study plant; write the run folder; return the
+    summary (the phase ride's, with the profile's tracking error)."""
+    require_profile_ride(scenario)
+    tree = scenario.tree
+    follower = (_PiFollower if tree.plant.layout == "single_wheel" else _TraceFollower)(tree)
+    prof = scenario.profile
+    profile = SpeedProfile(prof.t_s, prof.speed_mps, prof.grade_pct)
+    h = follower.step_s
+    err = {"abs": 0.0, "sq": 0.0, "n": 0}
+
+    def step(t: float) -> dict[str, float]:
+        target = profile.at(t + follower.lead_s)[0]
+        grade = profile.at(t)[1]
+        s = follower.step(target, grade)
+        e = s["speed_mps"] - profile.at(t + h)[0]
+        err["abs"] += abs(e)
+        err["sq"] += e * e
+        err["n"] += 1
+        return {**s, "grade_pct": grade, "target_speed_mps": target}
+
+    def extra() -> dict[str, Any]:
+        n = max(1, err["n"])
+        return {"profile": prof.name, "profile_fit": scenario.profile_fit or None,
+                "controller": ("the EV study's PI speed loop (firmware.speed_loop)"
+                               if tree.plant.layout == "single_wheel" else
+                               "the AWD study's trace follower, coast mode "
+                               f"{follower.mode} (awd.trace_force, awd.brake_split)"),
+                "speed_mean_abs_err_mps": err["abs"] / n,
+                "speed_rmse_mps": (err["sq"] / n) ** 0.5}
+
+    v0, g0 = profile.at(0.0)
+    return record_ride(scenario, out_dir, record_hz, follower, step, progress, COLUMNS,
+                       {"grade_pct": g0, "target_speed_mps": v0}, extra)

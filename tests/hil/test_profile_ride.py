@@ -1,0 +1,109 @@
+"""`regen-hil sil` with a speed profile on the study plants: the studies' own closed loops
+(the EV's PI speed loop, the AWD's trace follower) ride it (hil/studies/profile_ride.py)."""
+
+import csv
+import json
+import math
+import subprocess
+import sys
+
+import pytest
+
+from hil.harness import plan_sil, ride_sil
+from hil.scenario import load_scenario, load_vehicle
+from hil.studies.ev_speed_pi import constant_reference, simulate
+
+
+def run_cli(*args):
+    return subprocess.run([sys.executable, "-m", "hil.cli", *args], capture_output=True, text=True,
+                          timeout=300)
+
+
+def sil(toml, out, *overrides):
+    scenario = load_scenario(str(toml), tuple(overrides))
+    out.mkdir()
+    return scenario, ride_sil(scenario, plan_sil(scenario, None), out)
+
+
+def signals(out):
+    with (out / "signals.csv").open() as f:
+        return [{k: float(v) if v != "" else None for k, v in r.items()} for r in csv.DictReader(f)]
+
+
+def test_a_constant_60_kmh_profile_on_ev_speed_pi_covers_reproduces_60_kmh_distance(tmp_path):
+    """The profile ride and `reproduce`'s 60 km/h run are the same loop on the same car: the
+    trapezoid written as a CSV gives the same distance."""
+    _, tree = load_vehicle("ev-speed-pi")
+    v, ramp = 60.0 / 3.6, tree.plant.study.reference_ramp_s
+    (tmp_path / "ev60.csv").write_text(f"t_s,speed_mps\n0,0\n{ramp!r},{v!r}\n15,{v!r}\n30,0\n")
+    (tmp_path / "ev60.toml").write_text('name = "ev60"\nvehicle = "ev-speed-pi"\n'
+                                        'profile = "ev60.csv"\n')
+    _, summary = sil(tmp_path / "ev60.toml", tmp_path / "out")
+    published = simulate(tree, constant_reference(v, ramp), 30.0)
+    assert summary["distance_m"] == pytest.approx(published["distance_m"], rel=1e-12)
+    assert summary["energy_balance_error_pct"] <= 0.1
+    rows = signals(tmp_path / "out")
+    assert max(r["target_speed_mps"] for r in rows) == pytest.approx(v, rel=1e-5)
+    assert (tmp_path / "out" / "run.png").stat().st_size > 10_000
+
+
+def _cycle_distance_m(profile, duration_s):
+    t, v = profile.t_s, profile.speed_mps
+    return sum(0.5 * (v[i] + v[i + 1]) * (t[i + 1] - t[i]) for i in range(len(t) - 1)
+               if t[i + 1] <= duration_s)
+
+
+@pytest.mark.parametrize("mode", ["LOW", "HIGH"])
+def test_awd_regen_rides_udds_closing_its_balance_and_covering_the_cycle(tmp_path, mode):
+    (tmp_path / "udds.toml").write_text('name = "awd-udds"\nvehicle = "awd-regen"\n'
+                                        'profile = "udds"\nduration_s = 400\n')
+    scenario, summary = sil(tmp_path / "udds.toml", tmp_path / "out",
+                            f"plant.study.coast_mode={mode}")
+    assert summary["status"] == "completed" and summary["layout"] == "two_axle"
+    assert summary["energy_balance_error_pct"] <= 0.1
+    cycle = _cycle_distance_m(scenario.profile, 400.0)
+    assert summary["distance_m"] == pytest.approx(cycle, rel=0.01)
+    assert summary["max_speed_mps"] > 24.0  # UDDS's 91 km/h, not a firmware's 25 km/h
+    assert summary["energy_flows_wh"]["battery"] > 0.0
+    assert summary["energy_battery_in_wh"] > 0.0  # the coast mode regenerates on the way down
+
+
+def _grade_ride(tmp_path, grade_pct):
+    (tmp_path / "g.csv").write_text(f"t_s,speed_mps,grade_pct\n0,0,{grade_pct}\n3,10,{grade_pct}\n"
+                                    f"20,10,{grade_pct}\n")
+    (tmp_path / "g.toml").write_text('name = "g"\nvehicle = "ev-speed-pi"\nprofile = "g.csv"\n')
+    scenario, summary = sil(tmp_path / "g.toml", tmp_path / "out")
+    return scenario, summary
+
+
+@pytest.mark.parametrize("grade_pct", [4.0, -4.0])
+def test_a_csv_grade_reaches_the_ev_plant_as_potential_energy_of_its_sign(tmp_path, grade_pct):
+    scenario, summary = _grade_ride(tmp_path, grade_pct)
+    vc = scenario.tree.plant.vehicle
+    rise = summary["distance_m"] * math.sin(math.atan(grade_pct / 100.0))
+    expected_wh = (vc.mass_kg + vc.rider_mass_kg) * vc.gravity_mps2 * rise / 3600.0
+    potential = summary["energy_flows_wh"]["potential"]
+    assert math.copysign(1.0, potential) == math.copysign(1.0, grade_pct)
+    assert potential == pytest.approx(expected_wh, rel=1e-6)
+    assert summary["distance_m"] == pytest.approx(10.0 * (20.0 - 1.5), rel=0.01)
+    assert summary["energy_balance_error_pct"] <= 0.1
+
+
+def test_a_profile_on_hev_brake_exits_2_with_one_line_saying_why(tmp_path):
+    toml = tmp_path / "cycle.toml"
+    toml.write_text('name = "cycle"\nvehicle = "hev-brake"\nprofile = "udds"\n')
+    out = tmp_path / "out"
+    result = run_cli("sil", "--scenario", str(toml), "--out", str(out), "--no-progress")
+    assert result.returncode == 2
+    lines = result.stderr.strip().splitlines()
+    assert len(lines) == 1 and str(toml) in lines[0]
+    assert "no speed loop" in lines[0] and "[[phase]]" in lines[0] and "ev-speed-pi" in lines[0]
+    assert not out.exists()
+
+
+def test_the_ev_speed_pi_udds_profile_is_not_clipped_to_a_firmware_limit(tmp_path):
+    """The study plants have no firmware node: UDDS (91.3 km/h) fits ev-speed-pi's 117 km/h."""
+    toml = tmp_path / "u.toml"
+    toml.write_text('name = "u"\nvehicle = "ev-speed-pi"\nprofile = "udds"\n')
+    s = load_scenario(str(toml))
+    assert s.profile_fit == "" and max(s.profile.speed_mps) * 3.6 == pytest.approx(91.25, rel=1e-3)
