@@ -15,7 +15,7 @@ from importlib import resources
 from pathlib import Path
 from typing import Any, Iterator, NamedTuple, Optional
 
-from plant.config import SCOOTER_UNUSED
+from plant.config import BATTERY_FIELDS, SCOOTER_UNUSED, STUDY_UNUSED
 from plant.rider import Phase
 
 from .errors import UserError, line_of
@@ -398,23 +398,53 @@ def _refuse_at(at: str, message: str, field: str) -> None:
 
 def _refuse_unread(tree: Tree, names: list[str], origin: dict[str, str]) -> None:
     """A parameter set by ``[set]`` or ``--set`` that this ride never reads is an error: an
-    ice tyre for the study plants gave a dry-road scooter ride, recorded as if applied."""
-    if tree.plant.layout != "scooter":
-        return
+    ice tyre for the study plants gave a dry-road scooter ride, a go-kart study switch left
+    the kart's regeneration on, each recorded as if applied."""
     for name in names:
-        parts = name.split(".")
-        if parts[0] != "plant" or len(parts) < 3:
-            continue
-        if parts[1] in SCOOTER_UNUSED:
-            tyre = "; the scooter's front tyre is plant.tyre_slip" if parts[1] == "tyre" else ""
-            message = (f"{name}: a scooter-layout ride does not read plant.{parts[1]} (a part "
-                       f"of the single_wheel and two_axle layouts{tyre})")
-        elif parts[1] == "tyre_slip" and parts[2] != "enabled" and not tree.plant.tyre_slip.enabled:
-            message = (f"{name} has no effect while plant.tyre_slip.enabled is false (set "
-                       "plant.tyre_slip.enabled=true too)")
-        else:
-            continue
-        _refuse_at(origin[name], message, name)
+        message = _unread(tree, name.split("."))
+        if message is not None:
+            _refuse_at(origin[name], f"{name}: {message}", name)
+
+
+def _unread(tree: Tree, parts: list[str]) -> Optional[str]:
+    """Why a ride of ``tree`` never reads the parameter ``parts`` (dotted name split); None
+    if it may (``plant.config.SCOOTER_UNUSED``, ``STUDY_UNUSED``, ``BATTERY_FIELDS``)."""
+    layout = tree.plant.layout
+    section = parts[1] if len(parts) > 2 else ""
+    if layout != "scooter":
+        if parts[0] == "firmware":
+            return (f"a {layout}-layout ride does not read firmware.* (no scooter firmware: "
+                    "its controller is the study's law, set in plant.study)")
+        if section in STUDY_UNUSED.get(layout, ()):
+            whose = ("the single_wheel layout's: the two_axle car's wheels are rigid"
+                     if section in STUDY_UNUSED["two_axle"] and section not in
+                     STUDY_UNUSED["single_wheel"] else "the scooter layout's")
+            return f"a {layout}-layout ride does not read plant.{section} ({whose})"
+        if parts[1:] == ["vehicle", "drag_area_m2"]:
+            return ("a study-layout ride does not read it: its drag is plant.axles."
+                    "drag_coefficient x plant.axles.frontal_area_m2")
+        if section == "battery" and parts[2] in BATTERY_FIELDS["ecm"]:
+            return ("a study-layout ride's battery is the constant-voltage source "
+                    f"({', '.join(BATTERY_FIELDS['constant_voltage'])}), not the ecm pack")
+        return None
+    if parts[0] != "plant" or not section:
+        return None
+    if section in SCOOTER_UNUSED:
+        hint = {"tyre": "; the scooter's front tyre is plant.tyre_slip",
+                "axles": "; the scooter's drag is plant.vehicle.drag_area_m2",
+                "study": "; the go-kart's study equations read the firmware's law too: "
+                         "firmware.coast_fraction switches its regeneration"}.get(section, "")
+        return (f"a scooter-layout ride does not read plant.{section} (a part of the "
+                f"single_wheel and two_axle layouts{hint})")
+    if section == "tyre_slip" and parts[2] != "enabled" and not tree.plant.tyre_slip.enabled:
+        return ("has no effect while plant.tyre_slip.enabled is false (set "
+                "plant.tyre_slip.enabled=true too)")
+    model = tree.plant.battery.model
+    other = [m for m in BATTERY_FIELDS if m != model]
+    if section == "battery" and other and parts[2] in BATTERY_FIELDS[other[0]]:
+        return (f"the battery is plant.battery.model = {model!r}; this is the "
+                f"{other[0]} model's parameter (set plant.battery.model too)")
+    return None
 
 
 def load_scenario(ref: str, overrides: tuple[str, ...] = (), duration_s: Optional[float] = None,

@@ -159,9 +159,6 @@ class AxlesConfig(NamedTuple):
 
 
 class StudyConfig(NamedTuple):
-    regen_torque_fraction: float = 0.5
-    regen_min_speed_mps: float = 2.5
-    brake_pedal_gain_n: float = 100.0
     speed_kp_nm_per_mps: float = 400.0
     speed_ki_nm_per_m: float = 40.0
     brake_delay_s: float = 0.2
@@ -200,9 +197,23 @@ class PlantConfig(NamedTuple):
 
 COUPLINGS = ("passive", "dcdc")
 LAYOUTS = ("scooter", "single_wheel", "two_axle")
-#: Sections no scooter-layout ride or study reads: the study layouts' parts. (``axles`` and
-#: ``study`` are the go-kart study's too, which rides a scooter-layout scenario's phases.)
-SCOOTER_UNUSED = ("tyre", "friction_brake", "dc_machine")
+#: Sections no scooter-layout ride or study reads: the study layouts' parts (the go-kart's
+#: study equations read the same parameters as its CAN path: firmware.coast_fraction, ...).
+SCOOTER_UNUSED = ("tyre", "friction_brake", "dc_machine", "axles", "study")
+#: Sections a study-layout ride never reads: the scooter's parts (its motor, inverter, bank,
+#: sensors and rider), and for the rigid-wheeled two_axle also the wheel, tyre and DC machine.
+STUDY_UNUSED = {
+    "single_wheel": ("motor", "inverter", "bank", "brake", "sensors", "rider", "tyre_slip"),
+    "two_axle": ("motor", "inverter", "bank", "brake", "sensors", "rider", "tyre_slip", "tyre",
+                 "friction_brake", "dc_machine"),
+}
+#: Each battery model's own parameters (``initial_soc_pct`` and ``model`` are both's); the study
+#: layouts read only the constant-voltage source's (a stiff supply stands in for an ecm pack).
+BATTERY_FIELDS = {
+    "ecm": ("series_cells", "cell_ocv_v", "capacity_ah", "r0_ohm", "r1_ohm", "tau1_s"),
+    "constant_voltage": ("constant_ocv_v", "internal_resistance_ohm", "energy_capacity_wh",
+                         "soc_by"),
+}
 BATTERY_MODELS = ("ecm", "constant_voltage")
 TYRE_MODELS = ("burckhardt", "hev", "pacejka")
 BURCKHARDT_SURFACES = ("dry", "wet", "snow", "ice")  # plant.tyre.BURCKHARDT's keys
@@ -307,9 +318,6 @@ DOCS: dict[str, tuple[str, str]] = {
     "axles.track_m": ("m", "track width (study layouts)"),
     "axles.drag_coefficient": ("1", "aerodynamic drag coefficient Cd (study layouts)"),
     "axles.frontal_area_m2": ("m^2", "frontal area A (study layouts)"),
-    "study.regen_torque_fraction": ("1", "go-kart law: regen torque = -fraction x T_max(w) on throttle release"),
-    "study.regen_min_speed_mps": ("m/s", "go-kart law: regen only above this speed"),
-    "study.brake_pedal_gain_n": ("N", "go-kart friction brake F_b = k_b x_b (k_b)"),
     "study.speed_kp_nm_per_mps": ("N m/(m/s)", "EV speed PI: proportional gain (wheel torque)"),
     "study.speed_ki_nm_per_m": ("N m/m", "EV speed PI: integral gain (wheel torque per m/s per s)"),
     "study.brake_delay_s": ("s", "HEV braking: driver reaction before the brake is applied"),

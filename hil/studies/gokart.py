@@ -66,7 +66,12 @@ def simulate(tree: Any, phases: Sequence[Phase], stop_at_rest: bool = False,
     the ride ends ``REST_TAIL_S`` after the kart, having moved, comes to rest. ``trace_s``:
     the sample interval of the (time, speed, SOC) trace."""
     p = tree.plant
-    vc, dt, bc, ax, st = p.vehicle, p.drivetrain, p.battery, p.axles, p.study
+    vc, dt, bc = p.vehicle, p.drivetrain, p.battery
+    # The study's laws are the ones the kart's firmware runs on the CAN path, read from the same
+    # parameters (one setting switches both): -coast_fraction T_max(w) above
+    # coast_fraction_min_speed_mps, and the friction brake F_b = k_b x_b with k_b the plant's
+    # brake force at full pedal; drag_area_m2 is Cd A.
+    fw = tree.firmware
     h = p.step_s
     m = vc.mass_kg + vc.rider_mass_kg
     g = vc.gravity_mps2
@@ -86,18 +91,17 @@ def simulate(tree: Any, phases: Sequence[Phase], stop_at_rest: bool = False,
         n = int(round(phase.duration_s / h))
         grade_n = longitudinal.grade_n(m, g, phase.grade_pct)
         roll = longitudinal.rolling_n(m, vc.rolling_resistance, g, phase.grade_pct)
-        brake_n = st.brake_pedal_gain_n * phase.brake
+        brake_n = p.brake.max_force_n * phase.brake
         for _ in range(n):
             w = v * gr_over_r
             t_max = dt.max_torque_nm
             if dt.max_power_w > 0.0 and w * t_max > dt.max_power_w:
                 t_max = dt.max_power_w / w
             t_net = phase.throttle * t_max + regen_torque_nm(
-                phase.throttle, v, t_max, st.regen_torque_fraction, st.regen_min_speed_mps)
+                phase.throttle, v, t_max, fw.coast_fraction, fw.coast_fraction_min_speed_mps)
             t_loss = dt.damping_nm_per_radps * w
             drive_n = gr_over_r * (t_net - t_loss)
-            aero = longitudinal.aero_n(v, vc.air_density_kgpm3, ax.drag_coefficient,
-                                       ax.frontal_area_m2)
+            aero = longitudinal.aero_n(v, vc.air_density_kgpm3, vc.drag_area_m2, 1.0)
             rolling = roll if v > 0.0 else 0.0  # the study: no rolling resistance at rest
             vs = vehicle_model.advance(v, drive_n, grade_n, rolling + brake_n, aero, m, h, False)
             dx = vs.distance_m
@@ -234,8 +238,7 @@ def run(tree: Any = None, progress: Optional[Callable[[str], None]] = None,
     # Coasting from full speed, with the regeneration law and with it switched off.
     coast = [Phase(100.0, 1.0), Phase(300.0, 0.0)]
     on = simulate(tree, coast, stop_at_rest=True, trace_s=trace_s)
-    off_tree = tree._replace(plant=tree.plant._replace(
-        study=tree.plant.study._replace(regen_torque_fraction=0.0)))
+    off_tree = tree._replace(firmware=tree.firmware._replace(coast_fraction=0.0))
     off = simulate(off_tree, coast, stop_at_rest=True, trace_s=trace_s)
     _record_coast(traces, on, off)
     case = "100 s full throttle, then coast to rest"

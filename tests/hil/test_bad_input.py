@@ -67,13 +67,35 @@ def test_a_part_the_ride_does_not_read_is_refused_at_its_line(tmp_path):
 
 
 def test_the_study_parts_stay_settable_where_they_are_read():
-    """The refusal is the scooter's: a study layout reads its tyre, and a scooter's tyre_slip
-    settings apply once it is enabled."""
-    wet = load_scenario("awd-throttle-coast", ("plant.tyre.surface=wet",))
+    """The refusal is the scooter's: a single_wheel study reads its tyre (the rigid-wheeled
+    two_axle does not, and refuses it), and a scooter's tyre_slip settings apply once it is
+    enabled."""
+    wet = load_scenario("ev-throttle-brake", ("plant.tyre.surface=wet",))
     assert wet.tree.plant.tyre.surface == "wet"
     icy = load_scenario("m365-urban", ("plant.tyre_slip.enabled=true",
                                        "plant.tyre_slip.surface=ice"))
     assert icy.tree.plant.tyre_slip.surface == "ice"
+
+
+@pytest.mark.parametrize("vehicle_scenario,assignment,fragment", [
+    # the go-kart's CAN path never read the study's own switches (regeneration stayed on)
+    ("gokart-coast-regen", "plant.study.coast_mode=LOW", "does not read plant.study"),
+    ("gokart-coast-regen", "plant.axles.drag_coefficient=2", "drag is plant.vehicle.drag_area_m2"),
+    ("gokart-coast-regen", "plant.battery.capacity_ah=10", "model = 'constant_voltage'; this is "
+     "the ecm model's parameter"),
+    ("m365-urban", "plant.battery.constant_ocv_v=40", "model = 'ecm'"),
+    # the study plants have no scooter firmware, motor, or (two_axle) tyre
+    ("hev-coast-brake", "firmware.kers_level=strong", "does not read firmware.*"),
+    ("hev-coast-brake", "plant.motor.resistance_ohm=1", "does not read plant.motor"),
+    ("hev-coast-brake", "plant.battery.capacity_ah=10", "not the ecm pack"),
+    ("ev-throttle-brake", "plant.vehicle.drag_area_m2=5", "plant.axles.drag_coefficient x "
+     "plant.axles.frontal_area_m2"),
+    ("awd-throttle-coast", "plant.tyre.surface=ice", "the two_axle car's wheels are rigid"),
+])
+def test_a_parameter_the_ride_never_reads_is_refused(vehicle_scenario, assignment, fragment):
+    with pytest.raises(UserError) as err:
+        load_scenario(vehicle_scenario, (assignment,))
+    assert str(err.value).startswith(f"--set {assignment}: ") and fragment in str(err.value)
 
 
 def test_a_range_error_names_the_field_the_user_wrote(tmp_path):

@@ -23,7 +23,7 @@ throttle = 0.0
 {extra}
 """
 
-NO_REGEN = '"plant.study.regen_torque_fraction" = 0.0\n"firmware.coast_fraction" = 0.0'
+NO_REGEN = '"firmware.coast_fraction" = 0.0'
 
 
 def coast_file(tmp_path, regen, duration=40.0):

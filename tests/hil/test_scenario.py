@@ -331,7 +331,7 @@ def test_every_plant_number_of_every_preset_is_checked_and_only_pacejka_e_may_be
         _, tree = load_vehicle(vehicle)
         names = {n for n, _ in _numbers(tree.plant)}
         assert SIGNED <= names and len(names) > 100
-    assert load_scenario("awd-throttle-coast", ("plant.tyre.pacejka_e=-0.5",)).tree.plant.tyre.pacejka_e \
+    assert load_scenario("ev-throttle-brake", ("plant.tyre.pacejka_e=-0.5",)).tree.plant.tyre.pacejka_e \
         == -0.5
 
 
@@ -398,3 +398,40 @@ def test_a_scooter_ride_reads_none_of_the_sections_its_overrides_refuse(monkeypa
     sweep.ride_scenario(load_scenario(name, overrides, duration_s=5.0))
     assert {"battery", "motor", "vehicle"} <= read  # the tracing sees what is read
     assert not read & set(SCOOTER_UNUSED)
+
+
+@pytest.mark.parametrize("ref,overrides,duration_s", [
+    ("ev-throttle-brake", (), 12.0), ("hev-coast-brake", (), 6.0),
+    ("ev-throttle-brake", ("plant.tyre.model=pacejka",), 4.0),
+    ("awd-throttle-coast", (), 20.0), ("gokart-coast-brake", (), 4.0), ("m365-urban", (), 4.0)])
+def test_no_ride_reads_a_parameter_its_overrides_refuse(monkeypatch, tmp_path, ref, overrides,
+                                                        duration_s):
+    """What `--set` refuses as unread (hil.scenario._unread: firmware.* and the scooter's parts
+    on a study layout, the other battery model's parameters, ...) is never read by a ride:
+    every config record's fields are traced while it rides (its validation aside)."""
+    import sys
+
+    import firmware.config as fc
+    import plant.config as pc
+    from hil import harness
+    from hil.scenario import _unread
+
+    records = {fc.FirmwareConfig: "firmware"}
+    plant = pc.PlantConfig()
+    records.update({type(getattr(plant, f)): f"plant.{f}" for f in pc.PlantConfig._fields
+                    if hasattr(getattr(plant, f), "_fields")})
+    read: set[str] = set()
+    for cls, prefix in records.items():
+        for i, field in enumerate(cls._fields):
+            def getter(self, i=i, name=f"{prefix}.{field}"):  # type: ignore[no-untyped-def]
+                caller = sys._getframe(1).f_code.co_filename
+                if not caller.endswith(("config.py", "params.py")):  # the checks read all
+                    read.add(name)
+                return tuple.__getitem__(self, i)
+            monkeypatch.setattr(cls, field, property(getter))
+    scenario = load_scenario(ref, overrides, duration_s=duration_s)
+    read.clear()
+    harness.ride_sil(scenario, harness.plan_sil(scenario, None), tmp_path)
+    assert len(read) > 15  # the tracing sees the ride's reads
+    refused = {name for name in read if _unread(scenario.tree, name.split(".")) is not None}
+    assert not refused
