@@ -1,12 +1,14 @@
 """Longitudinal vehicle dynamics for the study layouts (single wheel, two axles):
 
     M dv/dt = Fx_total - F_aero - F_roll - F_grade
-    F_aero = rho Cd A v^2 / 2,  F_roll = Crr M g cos(theta),  F_grade = M g sin(theta)
+    F_aero = rho Cd A v |v| / 2,  F_roll = Crr M g cos(theta),  F_grade = M g sin(theta)
     Fz_front = M (lr g cos + h a) / (lf + lr) when braking (a = deceleration > 0),
     Fz_rear  = M (lf g cos - h a) / (lf + lr)
 
-With every force held over a step, ``plant.vehicle.advance`` (Coulomb rolling resistance, exact
-stop at zero speed) is the integrator; this module gives the forces and the axle loads.
+Drag and rolling resistance oppose the motion in either direction: ``aero_n`` is signed like the
+speed (v |v|), ``rolling_n`` is a magnitude that ``plant.vehicle.advance`` (the scooter's
+integrator: Coulomb friction, exact stop at zero speed, static hold at rest, ``allow_rollback``)
+turns against the motion. This module gives the forces and the axle loads.
 """
 
 from __future__ import annotations
@@ -33,8 +35,9 @@ def axle_loads(mass_kg: float, lf_m: float, lr_m: float, cg_height_m: float,
 
 def aero_n(speed_mps: float, air_density_kgpm3: float, drag_coefficient: float,
            frontal_area_m2: float) -> float:
-    """Drag magnitude rho Cd A v^2 / 2 (N)."""
-    return 0.5 * air_density_kgpm3 * drag_coefficient * frontal_area_m2 * speed_mps * speed_mps
+    """Drag rho Cd A v |v| / 2 (N), signed like the speed: positive opposes forward motion,
+    negative (rolling backwards) opposes backward motion."""
+    return 0.5 * air_density_kgpm3 * drag_coefficient * frontal_area_m2 * speed_mps * abs(speed_mps)
 
 
 def rolling_n(mass_kg: float, crr: float, gravity_mps2: float, grade_pct: float) -> float:

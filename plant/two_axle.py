@@ -9,16 +9,18 @@ front motor's regenerative braking force and the friction brakes' front and rear
 driver's levers become those forces (the coast mode, the series strategy, curve I) is the
 controller's business: ``hil/studies/awd.py`` (``brake_split``) and the phase ride's adapter.
 
-Forces are held over a step and the step's distance is its mean speed times h, so every force's
-work is booked exactly and the ledger closes to rounding. Brakes and rolling resistance that
-would stop the car within a step hold just what stopping needs: they never push it backwards.
+Forces are held over a step and integrated by ``plant.vehicle.advance`` (as on the scooter), so
+every force's work is booked exactly and the ledger closes to rounding. Brakes and rolling
+resistance are Coulomb friction: they oppose the motion in either direction, stop the car at the
+exact zero crossing and hold it at rest; drag is k v |v|. ``plant.vehicle.allow_rollback``
+decides whether a grade can roll the car backwards.
 """
 
 from __future__ import annotations
 
 from typing import Any
 
-from . import longitudinal
+from . import longitudinal, vehicle
 from .ledger import Ledger
 
 
@@ -63,45 +65,66 @@ class TwoAxleCar:
         """One motor's force capacity at the tyre at the present speed."""
         return motor_force_capacity_n(self.tree, self.v)
 
+    def regen_headroom_j(self) -> float:
+        """Energy the battery can still take before it is full (J, >= 0)."""
+        return max(0.0, (1.0 - self.soc_frac) * self.capacity_j)
+
     def step(self, drive_n: float, regen_n: float, front_friction_n: float,
-             rear_friction_n: float, grade_pct: float = 0.0) -> dict[str, float]:
+             rear_friction_n: float, grade_pct: float = 0.0,
+             rear_regen_n: float = 0.0) -> dict[str, float]:
         """Hold the forces for one step (all >= 0): ``drive_n`` from both motors, ``regen_n``
-        braking from the front motor, the friction brakes' forces on each axle."""
+        braking from the front motor (``rear_regen_n`` from the rear one), the friction brakes'
+        forces on each axle.
+
+        ``plant.vehicle.advance`` integrates (the scooter's mechanism): the brakes and rolling
+        resistance are Coulomb friction against the motion in either direction, drag is
+        k v |v|; a car that would cross zero stops there at the exact crossing, and at rest it
+        holds unless the drive and grade forces overcome the friction, rolling backwards only
+        with ``plant.vehicle.allow_rollback``. A held car does no work, so the ledger closes
+        with nothing booked for the holding force. The motor regenerates only moving forwards
+        and only into a battery that is not full: regeneration the battery cannot take this
+        step goes to the same axle's friction brake (same force, so the same motion)."""
         p, h, m, v0, led = self.plant, self.step_s, self.mass_kg, self.v, self.ledger
         vc, ax = p.vehicle, p.axles
         g = vc.gravity_mps2
         eta = p.drivetrain.motor_efficiency
-        if v0 <= 0.0:  # at rest there is nothing to brake
-            regen_n = front_friction_n = rear_friction_n = 0.0
-        roll = longitudinal.rolling_n(m, vc.rolling_resistance, g, grade_pct) if v0 > 0.0 else 0.0
-        aero = longitudinal.aero_n(v0, vc.air_density_kgpm3, ax.drag_coefficient,
-                                   ax.frontal_area_m2)
+        if v0 <= 0.0:  # regeneration needs forward motion; the friction brakes still hold
+            front_friction_n += regen_n
+            rear_friction_n += rear_regen_n
+            regen_n = rear_regen_n = 0.0
+        roll = longitudinal.rolling_n(m, vc.rolling_resistance, g, grade_pct)
+        aero = abs(longitudinal.aero_n(v0, vc.air_density_kgpm3, ax.drag_coefficient,
+                                       ax.frontal_area_m2))
         climb = longitudinal.grade_n(m, g, grade_pct)
-        stopping = regen_n + front_friction_n + rear_friction_n + roll
-        net = drive_n - stopping - aero - climb
-        v1 = v0 + h * net / m
-        if v1 < 0.0 and stopping > 0.0:
-            # The brakes and rolling resistance stop the car within the step; they hold just
-            # what that needs (scaled alike), and never push it backwards.
-            scale = max(0.0, min(1.0, (drive_n - aero - climb + m * v0 / h) / stopping))
-            regen_n, front_friction_n, rear_friction_n, roll = (
-                f * scale for f in (regen_n, front_friction_n, rear_friction_n, roll))
-            stopping *= scale
-            net = drive_n - stopping - aero - climb
-            v1 = max(0.0, v0 + h * net / m) if scale > 0.0 else v0 + h * net / m
-        dx = 0.5 * (v0 + v1) * h
         friction = front_friction_n + rear_friction_n
-        electric_j = drive_n * dx / eta - regen_n * dx * eta
+        vs = vehicle.advance(v0, drive_n, climb, regen_n + rear_regen_n + friction + roll, aero,
+                             m, h, vc.allow_rollback)
+        v1, dx = vs.speed_mps, vs.distance_m
+        adx = abs(dx)
+        regen_j = (regen_n + rear_regen_n) * adx * eta
+        headroom_j = self.regen_headroom_j()
+        if regen_j > headroom_j:  # a full battery takes no more: each axle's friction brake does it
+            keep = headroom_j / regen_j
+            front_friction_n += regen_n * (1.0 - keep)
+            rear_friction_n += rear_regen_n * (1.0 - keep)
+            friction = front_friction_n + rear_friction_n
+            regen_n *= keep
+            rear_regen_n *= keep
+            regen_j = headroom_j
+        drive_j = drive_n * dx  # motor work on the car (negative: driven backwards)
+        drive_elec_j = drive_j / eta if drive_j >= 0.0 else drive_j * eta
+        electric_j = drive_elec_j - regen_j
         led.add("battery", electric_j)
-        led.add("motor_loss", drive_n * dx * (1.0 / eta - 1.0) + regen_n * dx * (1.0 - eta))
-        led.add("friction_brake", friction * dx)
-        led.add("rolling", roll * dx)
-        led.add("aero", aero * dx)
+        led.add("motor_loss", drive_elec_j - drive_j
+                + (regen_n + rear_regen_n) * adx * (1.0 - eta))
+        led.add("friction_brake", friction * adx)
+        led.add("rolling", roll * adx)
+        led.add("aero", aero * adx)
         led.add("potential", climb * dx)
         self.v = v1
         led.kinetic_j = 0.5 * m * v1 * v1
         self.soc_frac -= electric_j / self.capacity_j
         power_w = electric_j / h
-        return {"speed_mps": v1, "distance_m": dx, "drive_force_n": drive_n - regen_n,
+        return {"speed_mps": v1, "distance_m": dx, "drive_force_n": drive_n - regen_n - rear_regen_n,
                 "friction_force_n": friction, "battery_current_a": power_w / self.ocv_v,
                 "battery_power_w": power_w, "soc_pct": self.soc_frac * 100.0}
