@@ -127,6 +127,12 @@ class ConstantVoltageBattery:
     def thevenin(self) -> tuple[float, float]:
         return self.ocv_v, self.r_int_ohm
 
+    def charge_headroom_j(self) -> float:
+        """Chemical energy the battery can still take before it is full (J, >= 0): a
+        controller that keeps its charging power at the terminals within headroom / h never
+        takes SOC above 100 % (the terminal power exceeds the chemical one by the I^2 R heat)."""
+        return max(0.0, (1.0 - self.soc_frac) * self.capacity_j)
+
     def open_circuit_v(self) -> float:
         return self.ocv_v
 

@@ -49,3 +49,14 @@ class DcMachine:
         k = self.coeff
         steady = target_a if k.decay >= 1.0 else (target_a - k.decay * self.current_a) / (1.0 - k.decay)
         return steady * self.resistance_ohm + self.kv * speed_radps
+
+    def mean_current_line(self, speed_radps: float) -> tuple[float, float]:
+        """(slope, zero_v): the step-mean current a held voltage V gives this step is
+        slope (V - zero_v), slope > 0 (``zero_v`` is the voltage of zero mean current)."""
+        k = self.coeff
+        slope = (1.0 - k.mean_weight) / self.resistance_ohm
+        emf = self.kv * speed_radps
+        if slope <= 0.0:
+            return 0.0, emf
+        return slope, emf - self.current_a * k.mean_weight / slope
+

@@ -23,6 +23,12 @@ from .ledger import Ledger
 from .wheel import Wheel
 
 
+# Speed (m/s) below which a decaying vehicle or wheel has come to rest: a numerical floor far
+# below any physical speed (a held brake's w / theta law and a tyre's eps-regularised slip
+# only approach zero exponentially, down to denormals); the energy it drops is < 1e-12 J.
+STANDSTILL_MPS = 1e-9
+
+
 class CarStep(NamedTuple):
     speed_mps: float  # end of step
     wheel_speed_radps: float
@@ -76,7 +82,14 @@ class SingleWheelCar:
              friction_demand_nm: float = -1.0) -> CarStep:
         """Hold a wheel-torque demand for one step: positive drives, negative brakes (the
         machine first, within its limit; the friction brake gets the rest unless
-        ``friction_demand_nm`` >= 0 says what it gets)."""
+        ``friction_demand_nm`` >= 0 says what it gets).
+
+        Braking, the machine only generates (REFERENCE 3: it regenerates in quadrants 2 and
+        4): the controller's ratio K stays between 0 and the voltage that drives the asked
+        current, so the battery never feeds a braking machine (no plugging), and a braking
+        current the back-EMF cannot drive is not made up from the battery; into a full battery
+        it delivers at most what the battery can still take. Whatever braking torque the
+        machine does not give this step goes to the friction brake on top of its demand."""
         p = self.tree.plant
         vc, ax = p.vehicle, p.axles
         h, m, gear, led = self.step_s, self.mass_kg, self.gear, self.ledger
@@ -84,29 +97,42 @@ class SingleWheelCar:
         if friction_demand_nm < 0.0:
             friction_demand_nm = max(0.0, -wheel_demand_nm - self.motor_max_wheel_nm)
         w_m = gear * (self.w + 0.5 * (self.w - self.w_prev))
-        volts = self.machine.voltage_for_current(motor_wheel_nm / (gear * self.k_nm_per_a), w_m)
-        k_ratio = boost.ratio_for(volts, self.battery.ocv_v, self.boost_max_ratio)
-        volts = k_ratio * self.battery.ocv_v
-        e0 = self.machine.magnetic_energy_j()
-        mot = self.machine.step(volts, w_m)
+        machine, battery = self.machine, self.battery
+        want_a = motor_wheel_nm / (gear * self.k_nm_per_a)
+        braking = want_a < 0.0
+        if braking and w_m <= 0.0:
+            want_a = 0.0  # nothing turns the machine forwards: it cannot generate
+        volts = machine.voltage_for_current(want_a, w_m)
+        k_ratio = boost.ratio_for(volts, battery.ocv_v, self.boost_max_ratio)
+        if braking:
+            k_ratio = boost.ratio_for(self._generating_voltage_v(k_ratio * battery.ocv_v, w_m),
+                                      battery.ocv_v, self.boost_max_ratio)
+        volts = k_ratio * battery.ocv_v
+        e0 = machine.magnetic_energy_j()
+        mot = machine.step(volts, w_m)
+        motor_nm = mot.torque_nm * gear
+        if braking:  # the friction brake takes what the machine did not brake
+            friction_demand_nm += max(0.0, motor_nm - motor_wheel_nm)
         capacity = self.brake.step(friction_demand_nm / self.brake_full_nm)
         g = vc.gravity_mps2
         climb_n = longitudinal.grade_n(m, g, grade_pct)
-        resist = ((longitudinal.rolling_n(m, vc.rolling_resistance, g, grade_pct)
-                   if self.v > 0.01 else 0.0)
-                  + longitudinal.aero_n(self.v, vc.air_density_kgpm3, ax.drag_coefficient,
-                                        ax.frontal_area_m2)
-                  + climb_n)
-        st = self.wheel.step(self.w, self.v, mot.torque_nm * gear, capacity, m * g, resist, h)
+        roll_n = longitudinal.rolling_n(m, vc.rolling_resistance, g, grade_pct)
+        st = self._mechanics(motor_nm, capacity, climb_n, roll_n, vc.allow_rollback, h)
         self.w_prev = self.w
         self.w, self.v = st.wheel_speed_radps, st.speed_mps
+        if self.v == 0.0 and abs(self.w) * self.wheel.radius_m < STANDSTILL_MPS and \
+                abs(self.w) <= abs(self.w_prev):
+            # At rest, the wheel's last creep (a vanishing exponential under the brake's
+            # w / theta law) ends at exact zero; its few nanojoules go to the brake.
+            led.add("friction_brake", 0.5 * self.wheel.inertia_kgm2 * self.w * self.w)
+            self.w = 0.0
         power_w = mot.terminal_j / h  # the ideal controller passes it to the battery unchanged
-        bat = self.battery.step(self.battery.current_for_power_a(power_w))
+        bat = battery.step(battery.current_for_power_a(power_w))
         led.add("battery", bat.chemical_j)
         led.add("battery_loss", bat.loss_j)
-        led.add("stored", self.machine.magnetic_energy_j() - e0)
+        led.add("stored", machine.magnetic_energy_j() - e0)
         led.add("motor_copper", mot.copper_loss_j)
-        led.add("gap_electromechanical", mot.emf_j - mot.torque_nm * gear * st.angle_rad)
+        led.add("gap_electromechanical", mot.emf_j - motor_nm * st.angle_rad)
         led.add("gap_battery_terminal", bat.terminal_j - mot.terminal_j)
         led.add("friction_brake", st.brake_j)
         led.add("tyre_slip", st.slip_loss_j)
@@ -114,5 +140,61 @@ class SingleWheelCar:
         led.add("rolling_and_aero", st.resist_j - climb_n * st.distance_m)
         led.kinetic_j = self.kinetic_j()
         return CarStep(self.v, self.w, st.distance_m, st.slip, mot.mean_current_a,
-                       mot.torque_nm * gear, st.brake_torque_nm, bat.current_a, bat.terminal_j / h,
-                       self.battery.soc_frac * 100.0)
+                       motor_nm, st.brake_torque_nm, bat.current_a, bat.terminal_j / h,
+                       battery.soc_frac * 100.0)
+
+    def _generating_voltage_v(self, volts: float, w_m: float) -> float:
+        """The held voltage for a braking current on a machine turning forwards (w_m >= 0):
+        at least 0 (K >= 0: the battery never feeds the braking machine; at 0 the machine is
+        shorted and its own resistance takes the energy), and within the battery's charge
+        headroom: if the step would deliver more, the voltage moves towards the zero-current
+        voltage until it delivers just that."""
+        volts = max(0.0, volts)
+        slope, zero_v = self.machine.mean_current_line(w_m)
+        headroom_w = self.battery.charge_headroom_j() / self.step_s
+        charge_w = -volts * slope * (volts - zero_v)  # power into the battery, >= 0 here
+        if charge_w > headroom_w and slope > 0.0:
+            # -slope V (V - zero_v) = headroom: the root nearer zero_v (less braking).
+            disc = 0.25 * zero_v * zero_v - headroom_w / slope
+            volts = 0.5 * zero_v + max(0.0, disc) ** 0.5
+        return volts
+
+    def _mechanics(self, motor_nm: float, brake_nm: float, climb_n: float, roll_n: float,
+                   allow_rollback: bool, h: float) -> Any:
+        """The wheel and the vehicle over one step (``plant.wheel``) with rolling resistance as
+        Coulomb friction, as on the scooter (``plant.vehicle.advance``): it and drag
+        (k v |v|) oppose the motion in either direction; at rest the vehicle is held while the
+        tyre force on it, less the grade, stays within the rolling resistance (and always when
+        it would roll backwards without ``allow_rollback``); a vehicle that would cross zero
+        stops there at the exact crossing (its held forces' work over the stopping distance is
+        its kinetic energy, so the ledger closes)."""
+        wheel, w0, v0 = self.wheel, self.w, self.v
+        ax, vc = self.tree.plant.axles, self.tree.plant.vehicle
+        fz = self.mass_kg * vc.gravity_mps2
+        if v0 > 0.0:
+            direction = 1.0
+        elif v0 < 0.0:
+            direction = -1.0
+        else:
+            held = wheel.step(w0, 0.0, motor_nm, brake_nm, fz, 0.0, h, held=True)
+            active = held.tyre_force_n - climb_n
+            if active > roll_n:
+                direction = 1.0
+            elif active < -roll_n and allow_rollback:
+                direction = -1.0
+            else:
+                return held
+        aero = longitudinal.aero_n(v0, vc.air_density_kgpm3, ax.drag_coefficient,
+                                   ax.frontal_area_m2)
+        resist = climb_n + aero + direction * roll_n
+        st = wheel.step(w0, v0, motor_nm, brake_nm, fz, resist, h)
+        v1 = st.speed_mps
+        if v1 * direction < 0.0 or (v1 * direction < STANDSTILL_MPS and abs(v1) < abs(v0)):
+            # Stops within the step: the held net force fx - resist = M (v1 - v0) / h acts
+            # until the speed is zero, over 0.5 v0^2 h / (v0 - v1); at rest for the remainder.
+            # (A decay that would only reach zero as a denormal stops here too.)
+            dx = 0.5 * v0 * v0 * h / (v0 - v1) if v1 != v0 else 0.0
+            st = st._replace(speed_mps=0.0, distance_m=dx,
+                             slip_loss_j=st.tyre_force_n * (wheel.radius_m * st.angle_rad - dx),
+                             resist_j=resist * dx)
+        return st

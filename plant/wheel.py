@@ -74,9 +74,14 @@ class Wheel:
         return self.mu(slip_ratio(wheel_speed_radps, speed_mps, self.radius_m, self.eps_mps)) * normal_n
 
     def step(self, w0: float, v0: float, drive_nm: float, brake_max_nm: float, normal_n: float,
-             resist_n: float, step_s: float) -> WheelStep:
+             resist_n: float, step_s: float, held: bool = False) -> WheelStep:
         """One linearised implicit-Euler step under held drive torque, brake capacity,
-        normal load and resisting force (signed, positive opposing forward motion)."""
+        normal load and resisting force (signed, positive opposing forward motion).
+
+        ``held``: the vehicle is held at rest (``v0`` = 0) by static friction over the step;
+        only the wheel turns, against the tyre force on the standing vehicle (``tyre_force_n``
+        is that force, which the caller compares with the static friction). The held vehicle
+        does no work: no distance, no resisting work."""
         h = step_s
         r = self.radius_m
         jw = self.inertia_kgm2
@@ -111,9 +116,12 @@ class Wheel:
                 a22 = m - h * b
                 r1 = h * (drive_nm - r * f0 - tb0)
                 r2 = h * (f0 - resist_n)
-                det = a11 * a22 - a12 * a21
-                dw = (r1 * a22 - a12 * r2) / det
-                dv = (a11 * r2 - a21 * r1) / det
+                if held:  # the vehicle's equation is replaced by dV = 0
+                    dw, dv = r1 / a11, 0.0
+                else:
+                    det = a11 * a22 - a12 * a21
+                    dw = (r1 * a22 - a12 * r2) / det
+                    dv = (a11 * r2 - a21 * r1) / det
                 if c > 0.0 or (w0 + dw) * w0 >= self.theta_radps * abs(w0):  # still saturated
                     break
             wk, vk = w0 + dw, v0 + dv
@@ -121,6 +129,14 @@ class Wheel:
             if abs(fk - (f0 + a * dw + b * dv)) <= tolerance_n:  # the step's force is on the curve
                 break
         w1 = w0 + dw
+        if held:
+            # The effective held tyre force (linearised end-of-step value) and the brake torque
+            # that closes the wheel's own equation exactly.
+            fx = f0 + a * dw
+            tb = drive_nm - r * fx - jw * dw / h
+            dth = 0.5 * (w0 + w1) * h
+            return WheelStep(w1, v0, fx, tb, slip_ratio(w0, v0, r, self.eps_mps), 0.0, dth,
+                             fx * r * dth, tb * dth, drive_nm * dth, 0.0)
         v1 = v0 + dv
         # The effective held forces (= the linearised end-of-step values f0 + a dw + b dv and
         # tb0 + c dw, written so that the work bookkeeping is exact in floating point too).
