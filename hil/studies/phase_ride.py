@@ -8,9 +8,10 @@ the firmware's laws where the study has one. Lever positions are fractions of fu
 * ``single_wheel`` (``ev-speed-pi``, ``ev-iswara``, ``hev-brake``; ``plant.single_wheel.SingleWheelCar``):
   throttle = that fraction of the DC machine's current limit; brake = that fraction of the
   friction brake's full torque (1.5 Kc Kb) as a wheel braking-torque request, regenerated
-  first within the machine's limit, the rest by the friction brake; with
-  ``study.brake_slip_control`` the request first passes the firmware's ``SlipController``
-  (target ``study.target_slip``), as in the HEV study.
+  first within what the machine can generate (its current limit, the back-EMF: the battery
+  never feeds a braking machine, and a full battery takes nothing), the rest by the friction
+  brake; with ``study.brake_slip_control`` the request first passes the firmware's
+  ``SlipController`` (target ``study.target_slip``), as in the HEV study.
 * ``two_axle`` (``awd-regen``; ``plant.two_axle.TwoAxleCar``): see ``_TwoAxle``.
 
 It writes ``signals.csv`` (at ``record_hz``), ``summary.json`` (energies by flow and
@@ -34,7 +35,7 @@ LAYOUTS = ("single_wheel", "two_axle")
 
 COLUMNS = ("t_s", "speed_mps", "distance_m", "throttle", "brake", "grade_pct",
            "drive_force_n", "friction_force_n", "battery_current_a", "battery_power_w", "soc_pct",
-           "wheel_speed_radps", "slip")
+           "wheel_speed_radps", "slip", "machine_current_a")
 
 
 class _Adapter:
@@ -79,15 +80,19 @@ class _SingleWheel(_Adapter):
                 "drive_force_n": s.motor_wheel_torque_nm / self.radius_m,
                 "friction_force_n": s.friction_torque_nm / self.radius_m,
                 "battery_current_a": s.battery_current_a, "battery_power_w": s.battery_power_w,
-                "soc_pct": s.soc_pct, "wheel_speed_radps": s.wheel_speed_radps, "slip": s.slip}
+                "soc_pct": s.soc_pct, "wheel_speed_radps": s.wheel_speed_radps,
+                "slip": -s.slip, "machine_current_a": s.motor_current_a}
 
 
 class _TwoAxle(_Adapter):
     """Phase commands to tyre forces on ``TwoAxleCar``: the throttle is that fraction of both
     motors' capacity at this speed, shared equally; with it released the coast mode's
-    regeneration (``awd.coast_force_n``, front motor) applies; the brake adds that fraction of
-    M g (full pedal: 1 g) to the braking demand. The demand is split by ``awd.brake_split``:
-    the mode's regeneration first, so with the throttle released the pedal's part is friction."""
+    regeneration (``awd.coast_force_n``, front motor) applies. The brake adds that fraction of
+    M g (full pedal: 1 g) to the braking demand, and a demand with the pedal pressed follows
+    the published series strategy (``firmware.brake_distribution.distribute``): curve I over
+    the axles, each motor regenerating its share up to its capacity at this speed, friction
+    only beyond it (split by beta where both axles need it). At rest or rolling backwards
+    there is nothing to regenerate: the pedal's demand is the friction brakes', which hold."""
 
     PEDAL_FULL_DECEL_G = 1.0
 
@@ -99,19 +104,33 @@ class _TwoAxle(_Adapter):
         self.mode = tree.plant.study.coast_mode
 
     def step(self, throttle: float, brake: float, grade_pct: float) -> dict[str, float]:
-        from .awd import BrakeSplit, brake_split, coast_force_n
+        from firmware.brake_distribution import distribute
+
+        from .awd import brake_split, coast_force_n
 
         car, tree = self.car, self.tree
+        p = tree.plant
+        vc, ax = p.vehicle, p.axles
         v0 = car.v
         cap = car.motor_capacity_n()
-        split = BrakeSplit(0.0, 0.0, 0.0)
+        m, g = car.mass_kg, vc.gravity_mps2
+        pedal = m * g * self.PEDAL_FULL_DECEL_G * brake
+        regen = rear_regen = front_friction = rear_friction = 0.0
         if v0 > 0.0:
-            vc = tree.plant.vehicle
-            pedal = car.mass_kg * vc.gravity_mps2 * self.PEDAL_FULL_DECEL_G * brake
             coast = 0.0 if throttle > 0.0 else min(coast_force_n(tree, self.mode, v0), cap)
-            if pedal + coast > 0.0:
-                split = brake_split(tree, self.mode, v0, pedal + coast, cap)
-        return car.step(throttle * 2.0 * cap, *split, grade_pct)
+            if pedal > 0.0:  # series strategy: regeneration first, friction beyond capacity
+                f = distribute(pedal + coast, m, ax.cg_to_front_m, ax.cg_to_rear_m,
+                               ax.cg_height_m, cap, cap, p.study.hydraulic_front_ratio, g)
+                regen, front_friction, rear_regen, rear_friction = f[:4]
+            elif coast > 0.0:  # pedal released: the mode's regeneration, front motor
+                regen, front_friction, rear_friction = brake_split(tree, self.mode, v0, coast,
+                                                                   cap)
+        elif pedal > 0.0:  # at rest or rolling backwards: the friction brakes hold
+            f = distribute(pedal, m, ax.cg_to_front_m, ax.cg_to_rear_m, ax.cg_height_m, 0.0,
+                           0.0, p.study.hydraulic_front_ratio, g)
+            front_friction, rear_friction = f.front_friction_n, f.rear_friction_n
+        return car.step(throttle * 2.0 * cap, regen, front_friction, rear_friction, grade_pct,
+                        rear_regen_n=rear_regen)
 
 
 def _car(tree: Any) -> Any:
