@@ -5,8 +5,12 @@ and grade forces oppose the motion. A DC machine (``plant.dc_machine``) drives t
 the gear, fed by the ideal ratio-K controller (``plant.boost``: VH = K VL, IH = IL / K, no loss)
 from a constant-voltage battery (``plant.battery`` with ``model = "constant_voltage"``; any
 other battery model is read as a stiff supply at ``dc_machine.supply_v``). A wheel-torque
-demand drives when positive; negative regenerates first, within the machine's current limit,
-and the friction brake (``plant.friction_brake``, pressure lag) takes what the machine cannot.
+demand drives when positive; negative regenerates first, within what the machine can generate
+(its current limit, its back-EMF and the battery's charge headroom: the battery never feeds a
+braking machine), and the friction brake (``plant.friction_brake``, pressure lag) takes what the
+machine cannot. Rolling resistance is Coulomb friction and drag is k v |v|, both against the
+motion; at rest the vehicle is held, and rolls backwards only with
+``plant.vehicle.allow_rollback`` (as on the scooter, ``plant.vehicle``).
 
 One ``step`` books every joule in a ``Ledger``: the balance closes to rounding.
 """
