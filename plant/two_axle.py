@@ -124,7 +124,7 @@ class TwoAxleCar:
         self.v = v1
         led.kinetic_j = 0.5 * m * v1 * v1
         self.soc_frac -= electric_j / self.capacity_j
-        power_w = electric_j / h
+        power_w = electric_j / h + 0.0  # + 0.0: a held car reports 0, not -0
         return {"speed_mps": v1, "distance_m": dx, "drive_force_n": drive_n - regen_n - rear_regen_n,
                 "friction_force_n": friction, "battery_current_a": power_w / self.ocv_v,
                 "battery_power_w": power_w, "soc_pct": self.soc_frac * 100.0}

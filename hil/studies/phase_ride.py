@@ -81,7 +81,7 @@ class _SingleWheel(_Adapter):
                 "friction_force_n": s.friction_torque_nm / self.radius_m,
                 "battery_current_a": s.battery_current_a, "battery_power_w": s.battery_power_w,
                 "soc_pct": s.soc_pct, "wheel_speed_radps": s.wheel_speed_radps,
-                "slip": -s.slip, "machine_current_a": s.motor_current_a}
+                "slip": 0.0 - s.slip, "machine_current_a": s.motor_current_a}
 
 
 class _TwoAxle(_Adapter):
