@@ -442,7 +442,9 @@ def finish(scenario: Scenario, out_dir: Path, *, mode: str, interface: str, chan
                       if status != "completed" else exc.strerror, exc.filename) from None
     if (out_dir / "signals.csv").is_file():
         try:
-            write_plot(out_dir / "signals.csv", out_dir / "run.png", title=f"{scenario.name} ({mode})")
+            write_plot(out_dir / "signals.csv", out_dir / "run.png", title=f"{scenario.name} ({mode})",
+                       bank=scenario.tree.plant.bank.enabled,
+                       overvoltage_v=scenario.tree.firmware.battery_overvoltage_v)
         except Exception as exc:  # a plot must never cost the recorded data
             summary["plot_error"] = str(exc)
     return summary

@@ -341,6 +341,7 @@ class PlantNode:
         self.max_battery_charge_current_a = 0.0
         self.max_supercap_voltage_v = self.scooter.supercap_voltage_v
         self.max_motor_current_a = 0.0
+        self.max_speed_mps = 0.0
         self._listens = _ids(codec, PLANT_RECEIVES)
         self._update_rider()
 
@@ -430,6 +431,7 @@ class PlantNode:
                                                 -s.battery_current_a)
         self.max_supercap_voltage_v = max(self.max_supercap_voltage_v, s.supercap_voltage_v)
         self.max_motor_current_a = max(self.max_motor_current_a, abs(s.motor_current_a))
+        self.max_speed_mps = max(self.max_speed_mps, s.speed_mps)
 
     def row(self) -> list[Any]:
         s = self.scooter
@@ -468,6 +470,8 @@ class PlantNode:
             "max_battery_charge_current_a": self.max_battery_charge_current_a,
             "max_supercap_voltage_v": self.max_supercap_voltage_v,
             "max_motor_current_a": self.max_motor_current_a,
+            "max_speed_mps": max(self.max_speed_mps, s.speed_mps),
+            "final_speed_mps": s.speed_mps,
             "final_soc_pct": s.soc_pct,
             "invalid_commands": self.invalid_commands,
             "link": self.stats.as_dict(),

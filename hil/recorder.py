@@ -70,8 +70,9 @@ def record_rate_hz(record_hz: Optional[float], period_s: float,
                         f"rate, {top:g} Hz")
     every = top / record_hz
     if abs(every - round(every)) > 1e-4 * every:
-        raise UserError(f"{option}{record_hz:g}: signals.csv takes every Nth control period "
-                        f"of {top:g} Hz; use {top:g}/N Hz (e.g. {top / math.ceil(every):g})")
+        below, above = top / math.ceil(every), top / max(1, math.floor(every))
+        raise UserError(f"{option}{record_hz:g}: signals.csv takes every Nth step of the "
+                        f"{top:g} Hz loop; use {top:g}/N Hz (e.g. {below:g} or {above:g})")
     return top / round(every)  # exactly top / N (a rate given to 6 digits, say)
 
 

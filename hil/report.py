@@ -65,7 +65,7 @@ def build_summary(scenario: Scenario, *, mode: str, interface: str, channel: str
                 "energy_supercap_in_wh", "energy_supercap_out_wh", "energy_recovered_wh",
                 "energy_balance_error_pct", "energy_flows_wh", "speed_mean_abs_err_mps", "speed_rmse_mps",
                 "max_battery_voltage_v", "max_battery_charge_current_a", "max_supercap_voltage_v",
-                "max_motor_current_a", "final_soc_pct"):
+                "max_motor_current_a", "max_speed_mps", "final_speed_mps", "final_soc_pct"):
         summary[key] = plant.get(key)
     # Since regen-hil 0.1.0's recovered-energy fix: what the motor regenerated onto the bus (a
     # summary without this key counted the battery's and the bank's inputs, bank top-ups too).
@@ -144,8 +144,11 @@ def format_summary(summary: dict[str, Any], out_dir: Path) -> str:
         *([f"  note      {_interlock_note(summary)}"] if _interlock_note(summary) else []),
         *([f"  note      {_realtime_note(summary)}"] if _realtime_note(summary) else []),
         f"  ride      {num('duration_s', '.1f')} s, {num('distance_m', '.0f')} m, "
-        f"speed error mean {num('speed_mean_abs_err_mps', '.3f')} m/s, "
-        f"rms {num('speed_rmse_mps', '.3f')} m/s",
+        + (f"speed error mean {num('speed_mean_abs_err_mps', '.3f')} m/s, "
+           f"rms {num('speed_rmse_mps', '.3f')} m/s"
+           if summary.get("speed_mean_abs_err_mps") is not None else  # [[phase]]: no target
+           f"top speed {num('max_speed_mps', '.3f')} m/s, at the end "
+           f"{num('final_speed_mps', '.3f')} m/s"),
         f"  battery   out {num('energy_battery_out_wh', '.3f')} Wh, in {num('energy_battery_in_wh', '.3f')} Wh, "
         f"max {num('max_battery_voltage_v')} V, max charge {num('max_battery_charge_current_a')} A, "
         f"SOC at end {num('final_soc_pct', '.1f')} %",
@@ -157,7 +160,8 @@ def format_summary(summary: dict[str, Any], out_dir: Path) -> str:
           if any(abs(v) >= FLOW_SHOWN_WH for v in (summary.get("energy_flows_wh") or {}).values())
           else []),
         frames,
-        f"  wall      {summary['wall_s']} s ({summary['realtime_factor']} x real time)",
+        f"  wall      {summary['wall_s']} s for {num('duration_s', '.1f')} s simulated "
+        f"({summary['realtime_factor']} x real time)",
         f"  wrote     {out_dir}/ (summary.json, signals.csv"
         + (f", {summary['bus_log']}" if summary.get("bus_log") else "") + ", run.png)",
     ]
@@ -310,29 +314,37 @@ class TimePlot:
         write_png(self.fig, png, dpi=90)
 
 
-def write_plot(signals_csv: Path, png: Path, title: str = "") -> None:
-    """Speed, currents, voltages and SOC against time, one panel each."""
+def write_plot(signals_csv: Path, png: Path, title: str = "", *, bank: bool = True,
+               overvoltage_v: Optional[float] = None) -> None:
+    """Speed (and the profile's target, where it has one), currents, voltages and SOC against
+    time, one panel each; the ionistor's traces only with ``bank``, and the firmware's
+    battery over-voltage threshold ``overvoltage_v`` as a line."""
     plot = TimePlot.open(signals_csv, 4, 10)
     if plot is None:
         return
     t, col, axes = plot.t, plot.col, plot.axes
     ax = axes[0]
-    ax.plot(t, [v * 3.6 for v in col("target_speed_mps")], "--", color="grey", lw=1,
-            label="target")
+    target = col("target_speed_mps")
+    if any(v == v for v in target):  # a [[phase]] ride has no target: all blank (NaN)
+        ax.plot(t, [v * 3.6 for v in target], "--", color="grey", lw=1, label="target")
     ax.plot(t, [v * 3.6 for v in col("speed_mps")], lw=1.3, label="speed")
     ax.set_ylabel("speed (km/h)")
     ax.legend(loc="upper right")
     ax = axes[1]
     ax.plot(t, col("motor_current_a"), lw=1, label="motor")
     ax.plot(t, col("battery_current_a"), lw=1, label="battery")
-    ax.plot(t, col("supercap_current_a"), lw=1, label="ionistor")
+    if bank:
+        ax.plot(t, col("supercap_current_a"), lw=1, label="ionistor")
     ax.axhline(0, color="black", lw=0.5)
     ax.set_ylabel("current (A)\n+ = discharging")
     ax.legend(loc="upper right")
     ax = axes[2]
     ax.plot(t, col("battery_voltage_v"), lw=1, label="battery")
-    ax.plot(t, col("supercap_voltage_v"), lw=1, label="ionistor")
-    ax.axhline(42.0, color="red", lw=0.6, ls=":", label="42 V")
+    if bank:
+        ax.plot(t, col("supercap_voltage_v"), lw=1, label="ionistor")
+    if overvoltage_v is not None:
+        ax.axhline(overvoltage_v, color="red", lw=0.6, ls=":",
+                   label=f"{overvoltage_v:g} V over-voltage (firmware)")
     ax.set_ylabel("voltage (V)")
     ax.legend(loc="upper right")
     ax = axes[3]

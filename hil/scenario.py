@@ -189,7 +189,11 @@ def load_profile(ref: str) -> Profile:
     for number, line in rows[1:]:
         cells = [c.strip() for c in next(csv.reader(io.StringIO(line)))]
         if len(cells) != len(columns):
-            raise UserError(f"expected {len(columns)} fields, got {len(cells)}", f"{where}:{number}")
+            what = (f"no field {', '.join(columns[len(cells):])}" if len(cells) < len(columns)
+                    else f"{len(cells) - len(columns)} field(s) past the header's last, "
+                         f"{columns[-1]}")
+            raise UserError(f"expected {len(columns)} fields ({', '.join(columns)}), got "
+                            f"{len(cells)}: {what}", f"{where}:{number}")
         values = []
         for column, cell in zip(columns, cells):
             try:

@@ -95,7 +95,7 @@ class SingleWheelCar:
         it delivers at most what the battery can still take. Whatever braking torque the
         machine does not give this step goes to the friction brake on top of its demand."""
         p = self.tree.plant
-        vc, ax = p.vehicle, p.axles
+        vc = p.vehicle
         h, m, gear, led = self.step_s, self.mass_kg, self.gear, self.ledger
         motor_wheel_nm = max(-self.motor_max_wheel_nm, min(self.motor_max_wheel_nm, wheel_demand_nm))
         if friction_demand_nm < 0.0:

@@ -164,7 +164,7 @@ def drive_cycle(tree: Any, t_s: Any, v_mps: Any, mode: str) -> dict[str, Any]:
     friction brakes' part and the mode's regeneration budget there.
     """
     p = tree.plant
-    vc, ax, dt = p.vehicle, p.axles, p.drivetrain
+    vc, dt = p.vehicle, p.drivetrain
     m = vc.mass_kg + vc.rider_mass_kg
     g = vc.gravity_mps2
     eta = dt.motor_efficiency

@@ -167,6 +167,17 @@ def test_a_profile_value_that_is_not_finite_names_line_and_field(tmp_path):
         load_profile(str(path))
 
 
+@pytest.mark.parametrize("row,what", [("1,2", "no field grade_pct"),
+                                      ("1,2,0,5", "1 field(s) past the header's last, grade_pct")])
+def test_a_profile_row_of_the_wrong_width_names_the_missing_column(tmp_path, row, what):
+    path = tmp_path / "p.csv"
+    path.write_text(f"t_s,speed_mps,grade_pct\n0,0,0\n{row}\n")
+    with pytest.raises(UserError) as err:
+        load_profile(str(path))
+    assert str(err.value) == (f"{path}:3: expected 3 fields (t_s, speed_mps, grade_pct), got "
+                              f"{len(row.split(','))}: {what}")
+
+
 def test_a_profile_with_a_byte_order_mark_loads(tmp_path):
     path = tmp_path / "p.csv"
     path.write_bytes("t_s,speed_mps\r\n0,0\r\n10,5\r\n".encode("utf-8-sig"))

@@ -165,6 +165,15 @@ def test_full_throttle_commands_the_studys_full_torque(sil, tmp_path):
     assert run.summary["faults"] == 0
     assert run.signals["motor_current_a"].max() == pytest.approx(142.443, abs=0.1)
     assert run.signals["motor_torque_nm"].max() == pytest.approx(9.971, abs=0.01)
+    # a [[phase]] ride has no target to track: its summary gives the speeds reached instead
+    from hil.report import format_summary
+
+    text = format_summary(run.summary, run.out_dir)
+    top, end = run.summary["max_speed_mps"], run.summary["final_speed_mps"]
+    recorded = run.signals["speed_mps"].max()  # at 100 Hz: the last step's is past its last row
+    assert recorded <= top < recorded + 0.05 and end <= top
+    assert f"top speed {top:.3f} m/s, at the end {end:.3f} m/s" in text
+    assert "speed error" not in text
 
 
 def test_gokart_regen_over_udp_multicast(hil_run, sil, tmp_path):

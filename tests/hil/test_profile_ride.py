@@ -2,7 +2,6 @@
 (the EV's PI speed loop, the AWD's trace follower) ride it (hil/studies/profile_ride.py)."""
 
 import csv
-import json
 import math
 import subprocess
 import sys

@@ -241,7 +241,7 @@ def test_bad_arguments_are_refused_before_riding(sil, hil_run, replay):
         hil_run("m365-urban", duration_s=1, mode="lock-step")
     with pytest.raises(UserError, match="record_hz=0: must be above 0"):
         sil("m365-urban", duration_s=1, record_hz=0)
-    with pytest.raises(UserError, match=r"record_hz=30: .* use 500/N Hz \(e.g. 29.4118\)"):
+    with pytest.raises(UserError, match=r"record_hz=30: .* use 500/N Hz \(e.g. 29.4118 or 31.25\)"):
         sil("m365-urban", duration_s=1, record_hz=30)
     with pytest.raises(TypeError, match=r"^sil\(\) got an unexpected keyword argument 'duration'"):
         sil("m365-urban", duration=1)
