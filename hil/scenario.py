@@ -15,7 +15,7 @@ from importlib import resources
 from pathlib import Path
 from typing import Any, Iterator, NamedTuple, Optional
 
-from plant.config import BATTERY_FIELDS, SCOOTER_UNUSED, STUDY_UNUSED
+from plant.config import BATTERY_FIELDS, REPRODUCE_ONLY, SCOOTER_UNUSED, STUDY_UNUSED
 from plant.rider import Phase
 
 from .errors import UserError, line_of
@@ -424,6 +424,9 @@ def _unread(tree: Tree, parts: list[str]) -> Optional[str]:
                      if section in STUDY_UNUSED["two_axle"] and section not in
                      STUDY_UNUSED["single_wheel"] else "the scooter layout's")
             return f"a {layout}-layout ride does not read plant.{section} ({whose})"
+        if section == "study" and parts[2] in REPRODUCE_ONLY:
+            return ("read only by `regen-hil reproduce`'s own cases, not by a sil ride (its "
+                    "[[phase]] levers, or a profile fitted by the scenario's cycle_fit)")
         if parts[1:] == ["vehicle", "drag_area_m2"]:
             return ("a study-layout ride does not read it: its drag is plant.axles."
                     "drag_coefficient x plant.axles.frontal_area_m2")

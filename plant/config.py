@@ -207,6 +207,10 @@ STUDY_UNUSED = {
     "two_axle": ("motor", "inverter", "bank", "brake", "sensors", "rider", "tyre_slip", "tyre",
                  "friction_brake", "dc_machine"),
 }
+#: plant.study parameters only ``regen-hil reproduce``'s own cases read (the HEV study's
+#: braking schedule, the EV study's reference and cycle scaling); a sil ride (its [[phase]]
+#: levers, or a profile fitted by the scenario's cycle_fit) does not.
+REPRODUCE_ONLY = ("brake_delay_s", "brake_torque_max_nm", "cycle_speed_scale", "reference_ramp_s")
 #: Each battery model's own parameters (``initial_soc_pct`` and ``model`` are both's); the study
 #: layouts read only the constant-voltage source's (a stiff supply stands in for an ecm pack).
 BATTERY_FIELDS = {

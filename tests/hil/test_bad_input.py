@@ -91,6 +91,9 @@ def test_the_study_parts_stay_settable_where_they_are_read():
     ("ev-throttle-brake", "plant.vehicle.drag_area_m2=5", "plant.axles.drag_coefficient x "
      "plant.axles.frontal_area_m2"),
     ("awd-throttle-coast", "plant.tyre.surface=ice", "the two_axle car's wheels are rigid"),
+    ("hev-coast-brake", "plant.study.brake_delay_s=1", "read only by `regen-hil reproduce`"),
+    ("ev-throttle-brake", "plant.study.cycle_speed_scale=0.5", "fitted by the scenario's "
+     "cycle_fit"),
 ])
 def test_a_parameter_the_ride_never_reads_is_refused(vehicle_scenario, assignment, fragment):
     with pytest.raises(UserError) as err:
