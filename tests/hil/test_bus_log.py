@@ -97,3 +97,27 @@ def test_a_frame_later_than_the_reorder_window_is_still_logged_in_time_order(tmp
     stamps = [t for t, _, _ in logged]
     assert stamps == sorted(stamps)
     assert (late[1].arbitration_id, bytes(late[1].data)) in [(i, d) for _, i, d in logged]
+
+
+def test_a_29_bit_frame_takes_its_longer_transmission_time_before_the_next_frame(tmp_path):
+    """Two frames of one lock-step period, the first with a 29-bit id: the second is stamped
+    one 29-bit frame's transmission time later at 500 kbit/s (8 bytes: 80 + 80 = 160 bits,
+    320 us), not an 11-bit frame's (135 bits, 270 us)."""
+    from hil.recorder import BITRATE_BPS, frame_bits
+
+    ext, std = 0x18FF0110, 0x110
+    log = BusLog(tmp_path / "bus.log", PERIOD_S, True, {ext: 1, std: 1}, [ext, std])
+    for period in range(3):
+        for frame_id, extended in ((ext, True), (std, False)):
+            log.add(can.Message(arbitration_id=frame_id, is_extended_id=extended,
+                                data=[0x5A, period, 0, 0, 0, 0, 0, 0]))
+    log.close()
+    logged = [(m.timestamp, m.arbitration_id, m.is_extended_id)
+              for m in can.LogReader(str(tmp_path / "bus.log"))]
+    assert [(i, e) for _, i, e in logged] == [(ext, True), (std, False)] * 3
+    gap = frame_bits(8, extended=True) / BITRATE_BPS
+    assert gap == pytest.approx(320e-6)
+    for period in range(3):
+        (t_ext, _, _), (t_std, _, _) = logged[2 * period:2 * period + 2]
+        assert t_ext == pytest.approx(period * PERIOD_S, abs=1e-6)
+        assert t_std - t_ext == pytest.approx(gap, abs=1.5e-6)  # candump -L: 1 us

@@ -3,6 +3,7 @@
 import cantools
 import pytest
 
+from firmware import e2e
 from firmware.io import Outputs
 from hil import codec as C
 from hil.cli import main
@@ -401,3 +402,40 @@ def test_a_file_cantools_cannot_parse_is_one_line_at_its_line(tmp_path, capsys):
         assert len(err) == 1 and err[0].startswith(f"regen-hil: error: {bad}:{line}: "), err
         assert "cannot parse" in err[0] and "column" in err[0]
     assert not (tmp_path / "c").exists()
+
+
+def test_a_stop_with_an_outcome_the_dbc_does_not_name_decodes_to_its_number():
+    """HIL_CTRL's Outcome is 2 bits wide: a sender (another tool, a newer harness) can put 3
+    in it. The codec gives "outcome 3" for it (the STOP still stops), not an IndexError."""
+    codec = C.Codec()
+    frame_id, data = codec.hil_ctrl(C.CMD_STOP, 5, outcome="completed")
+    raw = bytearray(data)
+    raw[1] |= 0xC0  # Outcome: bits 14..15, raw 3 (the DBC's range stops at 2)
+    e2e.protect(frame_id, raw, 5)
+    assert DB.decode_message(frame_id, bytes(raw), decode_choices=False)["Outcome"] == 3
+    stop = codec.decode(frame_id, bytes(raw))
+    assert (stop.crc_ok, stop.command, stop.outcome) == (True, C.CMD_STOP, "outcome 3")
+
+
+def test_receive_filters_of_an_extended_message_pass_only_its_own_29_bit_id(tmp_path):
+    """A DBC with a 29-bit message: its filter compares all 29 bits, so a foreign extended id
+    that agrees with it only in the low 11 bits (0x10000120 against 0x120) never reaches the
+    node (python-can's own filtering on the virtual bus, the kernel's on SocketCAN)."""
+    import can
+
+    path, _ = _variant(tmp_path, "BO_ 288 WHEEL_SPEED",
+                       'BO_ 2147483936 EXT_WHEEL: 2 FW\n SG_ EXT_WHEEL_CRC : 0|8@1+ (1,0) [0|255] '
+                       '"" PLANT\n SG_ EXT_WHEEL_Counter : 8|4@1+ (1,0) [0|14] "" PLANT\n\n'
+                       "BO_ 288 WHEEL_SPEED", name="ext.dbc")
+    codec = C.Codec(path)
+    ext = [f for f in codec.can_filters() if f["extended"]]
+    assert ext == [{"can_id": 0x120, "can_mask": 0x1FFFFFFF, "extended": True}]
+    channel = f"filters-{tmp_path.name}"
+    with can.Bus(interface="virtual", channel=channel) as rx, \
+            can.Bus(interface="virtual", channel=channel) as tx:
+        rx.set_filters(codec.can_filters())
+        for frame_id in (0x10000120, 0x120):
+            tx.send(can.Message(arbitration_id=frame_id, is_extended_id=True, data=[0, 0]))
+        got = rx.recv(timeout=1.0)
+        assert got is not None and got.arbitration_id == 0x120 and got.is_extended_id
+        assert rx.recv(timeout=0.05) is None
