@@ -208,3 +208,67 @@ def test_rides_of_two_scenario_files_of_one_name_are_told_apart():
     mine = _describe(ride(scenario="m365-urban", scenario_ref="/home/me/strong.toml"))
     assert builtin.startswith("m365-urban on m365-bench, sil")
     assert mine.startswith("m365-urban (/home/me/strong.toml) on m365-bench") and mine != builtin
+
+
+def test_the_change_of_a_negative_figure_is_a_percentage_of_its_size_with_its_sign_printed():
+    """B - A as a percentage of |A|: a negative figure (a net energy flow, a signed current)
+    that moves towards zero is a rise, +50 %; the table prints the sign of either change."""
+    from hil.compare import format_table
+
+    a = Ride(Path("a"), {"energy_balance_error_pct": -2.0, "distance_m": 100.0}, None, ())
+    b = Ride(Path("b"), {"energy_balance_error_pct": -1.0, "distance_m": 50.0}, None, ())
+    rows = {r["key"]: r for r in compare_rows(a, b)}
+    assert rows["energy_balance_error_pct"]["change"] == 1.0
+    assert rows["energy_balance_error_pct"]["change_pct"] == pytest.approx(50.0)
+    assert rows["distance_m"]["change_pct"] == pytest.approx(-50.0)
+    result = {"a": {"folder": "a", "ride": "A"}, "b": {"folder": "b", "ride": "B"},
+              "rows": compare_rows(a, b)}
+    table = {line.split()[0]: line.split() for line in format_table(result, Path("cmp"))
+             .splitlines() if line.startswith(("distance_m", "energy_balance"))}
+    assert table["energy_balance_error_pct"][-2:] == ["+50.0", "%"]
+    assert table["distance_m"][-2:] == ["-50.0", "%"]
+
+
+FULL = "t_s,speed_mps,motor_current_a,battery_current_a,supercap_voltage_v,soc_pct\n" \
+       "0,1,2,3,40,90\n0.01,2,3,4,40.1,89.9\n"
+
+
+def test_a_ride_lacking_a_signal_is_plotted_with_the_panels_both_have(tmp_path, capsys,
+                                                                      monkeypatch):
+    """A study ride's signals.csv may lack a column (no bank, no SOC): compare.png shows the
+    signals both rides have, instead of giving up on the plot. (The drawing is stubbed: it
+    takes a second; test_a_stronger_regen_limit_... draws a real one.)"""
+    from hil.cli import main
+
+    drawn = []
+
+    def draw(a, b, panels, png):
+        for ride in (a, b):  # what write_plot reads: each panel's column of each ride
+            for name, _label, _scale in panels:
+                ride.col(name)
+        drawn.append([p[0] for p in panels])
+        png.write_bytes(b"png")
+
+    monkeypatch.setattr("hil.compare.write_plot", draw)
+    a = folder(tmp_path, "a", SUMMARY, FULL)
+    b = folder(tmp_path, "b", SUMMARY, "t_s,speed_mps,motor_current_a,battery_current_a,"
+                                       "supercap_voltage_v\n0,1,2,3,40\n0.01,2,3,4,40\n")
+    out = tmp_path / "cmp"
+    assert main(["compare", str(a), str(b), "--out", str(out)]) == 0
+    printed = capsys.readouterr().out
+    result = json.loads((out / "compare.json").read_text())
+    assert result["plot"] == "compare.png" and "plot_error" not in result, result
+    assert drawn == [["speed_mps", "motor_current_a", "battery_current_a", "supercap_voltage_v"]]
+    assert "not written" not in printed and "compare.png)" in printed
+
+
+def test_a_signals_csv_without_a_time_column_is_one_line_naming_it(tmp_path, capsys):
+    from hil.cli import main
+
+    a = folder(tmp_path, "a", SUMMARY)
+    b = folder(tmp_path, "b", SUMMARY, "time,speed_mps\n0,1\n0.01,2\n")
+    out = tmp_path / "cmp"
+    assert main(["compare", str(a), str(b), "--out", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and f"{b}/signals.csv:1: no t_s column in the header" in err, err
+    assert not out.exists()
