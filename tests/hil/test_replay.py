@@ -482,3 +482,34 @@ def test_ctrl_c_while_the_recording_is_checked_ends_as_an_interrupted_replay(tmp
     assert s["status"] == "interrupted" and s["steps"] == 0
     assert "interrupted while checking the recording" in printed
     assert sorted(os.listdir(out)) == ["summary.json"]  # nothing half-written beside it
+
+
+def test_each_command_field_is_compared_to_the_dbc_resolution(tmp_path, monkeypatch, capsys):
+    """A bench CSV's recorded commands against a firmware that, armed at a standstill, commands
+    0 A and 0 A with the bank switch closed: 0.05 A off agrees (the DBC's resolution), 0.1 A
+    off does not; a bank current 1 A off differs on its own, and is the largest difference."""
+    monkeypatch.setattr("hil.replay.write_plot", lambda *args, **kwargs: None)
+    header = COUNTS_HEADER + ",motor_current_cmd_a,supercap_switch,supercap_current_cmd_a"
+    recorded = ["0.05,1,0"] * 3 + ["0.1,1,0"] * 3 + ["0,1,1.0"] * 4
+    rows = [header] + [f"{k * 0.002:.3f},833,1390,1111,833,65535,662,662,{cmd}"
+                       for k, cmd in enumerate(recorded)]
+    csv_path = tmp_path / "bench.csv"
+    csv_path.write_text("\n".join(rows) + "\n")
+    out = tmp_path / "replay"
+    assert main(["replay", str(csv_path), "--out", str(out), "--no-progress"]) == 0
+    printed = capsys.readouterr().out
+    with (out / "replay.csv").open() as f:
+        replayed = list(csv.DictReader(f))
+    assert [(float(r["motor_current_cmd_a"]), r["supercap_switch"],
+             float(r["supercap_current_cmd_a"])) for r in replayed] == [(0.0, "1", 0.0)] * 10
+    s = summary(out)
+    assert (s["steps"], s["commands_compared"], s["commands_matching"]) == (10, 10, 3)
+    fields = s["fields"]
+    assert (fields["motor_current_cmd_a"]["differing"],
+            fields["motor_current_cmd_a"]["first_difference_s"]) == (3, pytest.approx(0.006))
+    assert (fields["supercap_current_cmd_a"]["differing"],
+            fields["supercap_current_cmd_a"]["first_difference_s"]) == (4, pytest.approx(0.012))
+    assert fields["supercap_switch"]["differing"] == 0
+    assert s["first_difference_s"] == pytest.approx(0.006)
+    assert s["max_current_difference_a"] == pytest.approx(1.0)
+    assert "largest 1.00 A" in printed and "bank current 4 (from 0.012 s)" in printed
