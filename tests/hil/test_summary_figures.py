@@ -1,0 +1,75 @@
+"""summary.json's link and timing figures and the one-screen summary's notes, from hand-made
+node reports (``build_summary``): what the ride tests only see end to end."""
+
+import pytest
+
+from hil.report import build_summary, format_flows, format_summary
+from hil.scenario import load_scenario
+
+
+@pytest.fixture(scope="module")
+def scenario():
+    return load_scenario("m365-urban")
+
+
+def summarise(scenario, *, mode="lockstep", status="completed", plant=None, firmware=None,
+              wall_s=5.0):
+    plant = {"duration_s": 10.0, "steps": 5000, "link": {}, **(plant or {})}
+    firmware = {"link": {}, **(firmware or {})}
+    return build_summary(scenario, mode=mode, interface="udp_multicast", channel="239.0.0.1",
+                         plant=plant, firmware=firmware, bus_frames=None, wall_s=wall_s,
+                         processes={}, status=status)
+
+
+# plant sent 100, the firmware heard 98 of them (and 2 HIL_CTRL from the harness, no plant
+# frames); the firmware sent 50, the plant heard 49: 2 + 1 lost
+LINKS = {"plant": {"link": {"sent": 100, "received_by_message": {"ESC_CMD": 45, "FW_STATUS": 4,
+                                                                "HIL_CTRL": 2}}},
+         "firmware": {"link": {"sent": 50, "received_by_message": {"SENSOR_ADC": 60,
+                                                                   "WHEEL_SPEED": 38,
+                                                                   "HIL_CTRL": 2}}}}
+
+
+def test_frames_lost_counts_both_directions_and_not_the_harnesss_control_frames(scenario):
+    s = summarise(scenario, status="interrupted", **LINKS)
+    assert s["frames_lost"] == 3
+    assert s["frames_received"] == 98 + 49
+    assert s["frames_sent"] == 150
+
+
+def test_lost_frames_break_a_completed_lockstep_ride_but_not_one_stopped_mid_period(scenario):
+    """A ride interrupted or failed mid-period leaves frames unanswered: that is no sign of
+    another sender on the channel. A completed one lost none on a healthy bus."""
+    stopped = summarise(scenario, status="interrupted", **LINKS)
+    assert stopped["status"] == "interrupted" and stopped["link_problem"] is None
+    completed = summarise(scenario, status="completed", **LINKS)
+    assert completed["link_problem"].startswith("3 frames lost and 0 E2E errors in lock-step")
+    assert completed["status"] == f"failed: {completed['link_problem']}"
+    realtime = summarise(scenario, mode="realtime", status="completed", **LINKS)
+    assert realtime["link_problem"] is None and realtime["status"] == "completed"
+
+
+def test_realtime_factor_is_simulated_over_wall_time_and_both_nodes_misses_count(scenario):
+    s = summarise(scenario, mode="realtime", plant={"deadline_misses": 2},
+                  firmware={"deadline_misses": 3}, wall_s=5.0)
+    assert s["realtime_factor"] == 2.0  # 10 s ridden in 5 s of wall time
+    assert s["deadline_misses"] == 5
+    assert "(2.0 x real time)" in format_summary(s, "out")
+    assert "  note      5 deadline misses" in format_summary(s, "out")
+
+
+def test_the_interlock_note_allows_a_second_past_the_safe_start_time(scenario):
+    needed = scenario.tree.firmware.safe_start_zero_s
+    short = summarise(scenario, firmware={"interlock_s": needed + 0.5})
+    assert "throttle interlock" not in format_summary(short, "out")
+    long = summarise(scenario, firmware={"interlock_s": needed + 1.5})
+    assert (f"  note      the firmware waited {needed + 1.5:.1f} s in INIT: its throttle "
+            "interlock") in format_summary(long, "out")
+
+
+def test_energy_flows_are_printed_largest_first_by_size_whatever_their_sign(scenario):
+    """A ride downhill gains a large negative flow (potential gain): it comes first."""
+    assert format_flows({"friction_brake": 2.0, "potential_gain": -3.0, "bank_loss": 0.5}) == (
+        "potential gain -3.000, friction brake 2.000, bank loss 0.500 Wh")
+    s = summarise(scenario, plant={"energy_flows_wh": {"inverter": 0.1, "potential_gain": -3.0}})
+    assert "  flows     potential gain -3.000, inverter 0.100 Wh" in format_summary(s, "out")
