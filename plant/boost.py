@@ -14,7 +14,7 @@ def low_side_current_a(high_current_a: float, ratio: float) -> float:
 
 
 def ratio_for(high_voltage_v: float, low_voltage_v: float, max_ratio: float) -> float:
-    """K that puts ``high_voltage_v`` on the motor, limited to 0..max_ratio (signed volts keep sign)."""
+    """K that puts ``high_voltage_v`` on the motor, |K| limited to max_ratio (signed like the volts)."""
     if low_voltage_v <= 0.0:
         return 0.0
     k = high_voltage_v / low_voltage_v
