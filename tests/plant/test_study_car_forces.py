@@ -2,7 +2,6 @@
 the friction brake taking the rest, normal load M g on the lumped wheel, low-speed rolling
 resistance, and the ledger's electromechanical gap (the speed estimate it rests on)."""
 
-import math
 
 import pytest
 
