@@ -462,6 +462,8 @@ class Scooter:
                 dx = 0.5 * v0 * h
                 resist_n = fx + m * v0 / h  # M (0 - v0) / h = Fx - resist
                 scale = (resist_n - grade_n) / (direction * coulomb_n)
+                # the contact patch's heat with the distance the vehicle now covers
+                slip_j = fx * (r * dth - dx) + ws.brake_j
         adx = dx if dx >= 0.0 else -dx
         ledger.rolling_j += scale * load.rolling_n * adx
         ledger.brake_j += scale * brake_n * adx

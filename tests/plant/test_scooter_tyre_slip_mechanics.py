@@ -78,12 +78,10 @@ def test_braking_to_a_stop_with_tyre_slip_stops_within_the_step_it_crosses_zero(
     assert s.energy.balance_error_pct() <= 1e-3
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "plant/scooter.py _step_tyre_slip: the stop-in-step branch (scale = ...) replaces dx by "
-    "0.5 v0 h but keeps slip_j = ws.slip_loss_j, booked with the wheel step's own distance; "
-    "the contact-patch heat should be fx (r dth - dx) with the new dx (as single_wheel does): "
-    "the stopping step leaves fx v1 h / 2 (about 10 % of its kinetic drop) unbooked"))
 def test_braking_to_a_stop_with_tyre_slip_closes_to_rounding_on_the_stopping_step():
+    """The stop-in-step books the contact patch's heat with the distance the vehicle then
+    covers, fx (r dth - dx), as single_wheel does (it used the wheel step's own distance and
+    left fx v1 h / 2, about 10 % of the stopping step's kinetic drop, unbooked)."""
     gap, kinetic_drop, _ = _stopping_step()
     assert abs(gap) <= 1e-6 * kinetic_drop
 
