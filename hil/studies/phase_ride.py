@@ -76,12 +76,18 @@ class _SingleWheel(_Adapter):
         regen_nm = min(request_nm, car.motor_max_wheel_nm) * fade
         s = car.step(throttle * car.motor_max_wheel_nm - regen_nm, grade_pct,
                      friction_demand_nm=request_nm - regen_nm)
-        return {"speed_mps": s.speed_mps, "distance_m": s.distance_m,
-                "drive_force_n": s.motor_wheel_torque_nm / self.radius_m,
-                "friction_force_n": s.friction_torque_nm / self.radius_m,
-                "battery_current_a": s.battery_current_a, "battery_power_w": s.battery_power_w,
-                "soc_pct": s.soc_pct, "wheel_speed_radps": s.wheel_speed_radps,
-                "slip": 0.0 - s.slip, "machine_current_a": s.motor_current_a}
+        return single_wheel_row(s, self.radius_m)
+
+
+def single_wheel_row(s: Any, radius_m: float) -> dict[str, float]:
+    """A ``SingleWheelCar`` step as signals.csv's columns (``COLUMNS``): forces at the tyre,
+    slip as the studies define it, (v - w r) / max(v, w r), positive while braking."""
+    return {"speed_mps": s.speed_mps, "distance_m": s.distance_m,
+            "drive_force_n": s.motor_wheel_torque_nm / radius_m,
+            "friction_force_n": s.friction_torque_nm / radius_m,
+            "battery_current_a": s.battery_current_a, "battery_power_w": s.battery_power_w,
+            "soc_pct": s.soc_pct, "wheel_speed_radps": s.wheel_speed_radps,
+            "slip": 0.0 - s.slip, "machine_current_a": s.motor_current_a}
 
 
 class _TwoAxle(_Adapter):

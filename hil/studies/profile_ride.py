@@ -33,7 +33,7 @@ from plant import longitudinal
 from plant.profile import SpeedProfile
 
 from .phase_ride import COLUMNS as PHASE_COLUMNS
-from .phase_ride import record_ride
+from .phase_ride import record_ride, single_wheel_row
 
 COLUMNS = PHASE_COLUMNS + ("target_speed_mps",)
 
@@ -73,11 +73,7 @@ class _PiFollower:
         s = car.step(demand, grade_pct)
         return {"throttle": max(0.0, demand) / car.motor_max_wheel_nm,
                 "brake": min(1.0, max(0.0, -demand) / car.brake_full_nm),
-                "speed_mps": s.speed_mps, "distance_m": s.distance_m,
-                "drive_force_n": s.motor_wheel_torque_nm / self.radius_m,
-                "friction_force_n": s.friction_torque_nm / self.radius_m,
-                "battery_current_a": s.battery_current_a, "battery_power_w": s.battery_power_w,
-                "soc_pct": s.soc_pct, "wheel_speed_radps": s.wheel_speed_radps, "slip": s.slip}
+                **single_wheel_row(s, self.radius_m)}
 
 
 class _TraceFollower:

@@ -44,6 +44,10 @@ def test_a_constant_60_kmh_profile_on_ev_speed_pi_covers_reproduces_60_kmh_dista
     rows = signals(tmp_path / "out")
     assert max(r["target_speed_mps"] for r in rows) == pytest.approx(v, rel=1e-5)
     assert (tmp_path / "out" / "run.png").stat().st_size > 10_000
+    # the phase ride's columns mean the same here: slip positive and the machine generating
+    # (negative current) while the loop brakes at speed
+    braking = [r for r in rows if r["brake"] > 0.05 and r["speed_mps"] > 5.0]
+    assert braking and all(r["slip"] > 0.0 and r["machine_current_a"] < 0.0 for r in braking)
 
 
 def _cycle_distance_m(profile, duration_s):
