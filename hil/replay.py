@@ -183,7 +183,7 @@ class ReplayNode:
                                  "", int(rec.supercap_switch) if rec else "", math.nan,
                                  rec.supercap_current_cmd_a if rec else math.nan, self.state,
                                  self.fault_bits, "", "", self._brake_light(rec),
-                                 *self._recorded_status(rec)])
+                                 *self._status_cells(rec)])
             self._next_period()
             return
         cmd, data = self.cmd
@@ -226,7 +226,7 @@ class ReplayNode:
             int(cmd.supercap_switch_closed), int(rec.supercap_switch) if rec else "",
             cmd.supercap_current_cmd_a, rec.supercap_current_cmd_a if rec else math.nan,
             self.state, self.fault_bits, match, int(cmd.brake_light), brake,
-            *self._recorded_status(rec)])
+            *self._status_cells(rec)])
         self._next_period()
 
     def _next_period(self) -> None:
@@ -235,7 +235,7 @@ class ReplayNode:
         self._advance()
 
     @staticmethod
-    def _recorded_status(rec: Optional[Recorded]) -> tuple[Any, Any]:
+    def _status_cells(rec: Optional[Recorded]) -> tuple[Any, Any]:
         """replay.csv's recorded_state, recorded_fault_bits: blank where the period has none."""
         return rec.status if rec is not None and rec.status is not None else ("", "")
 
