@@ -341,6 +341,7 @@ def test_the_readme_examples_pass(pytester):
     examples = _readme_examples()
     assert len(examples) >= 2
     pytester.makepyfile(**{f"test_example_{n}": code for n, code in enumerate(examples)})
-    result = pytester.runpytest("-p", "no:cacheprovider")
+    # In a pytest of its own, as in a user's project (in this process it took twice as long).
+    result = pytester.runpytest_subprocess("-p", "no:cacheprovider")
     result.assert_outcomes(passed=sum(code.count("\ndef test_") + code.startswith("def test_")
                                       for code in examples))
