@@ -8,6 +8,7 @@ import math
 import os
 import signal
 import sys
+import textwrap
 from pathlib import Path
 from typing import Any, NoReturn, Optional, Sequence
 
@@ -264,16 +265,23 @@ def build_parser() -> argparse.ArgumentParser:
 
     sw = sub.add_parser(
         "sweep", help="ride a scenario in SIL for every combination of parameter values",
-        description="Ride one scenario in SIL (one process per case, no bus) for every "
+        description=textwrap.fill(
+                    "Ride one scenario in SIL (one process per case, no bus) for every "
                     "combination of the --vary values, on all cores, and tabulate per case the "
                     "energy recovered, its share of the battery's output, the battery's peak and "
                     "RMS current, the end SOC and the fault steps. Writes sweep.csv (a row per "
                     "case as it finishes: a stopped sweep keeps its finished cases), "
                     "summary.json (every figure, with units) and sweep.png (the figures against "
-                    "the first varied parameter, a line per combination of the others).",
-        epilog="example: regen-hil sweep --scenario m365-coast "
-               "--vary firmware.kers_level=weak,medium,strong "
-               "--vary plant.vehicle.rider_mass_kg=60,80,100")
+                    "the first varied parameter, a line per combination of the others). A "
+                    "study preset's scenario (ev-speed-pi, ev-iswara, hev-brake, awd-regen) "
+                    "rides its study plant, as sil does; its fault steps and battery voltage "
+                    "are blank.", 80),
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+        epilog="examples:\n"
+               "  regen-hil sweep --scenario m365-coast --vary firmware.kers_level=weak,medium,"
+               "strong \\\n      --vary plant.vehicle.rider_mass_kg=60,80,100\n"
+               "  regen-hil sweep --scenario awd-throttle-coast "
+               "--vary plant.study.coast_mode=LOW,HIGH")
     _scenario_options(sw)
     sw.add_argument("--vary", action="append", default=[], metavar="NAME=V1,V2,...",
                     help="a parameter and the values to ride it at (repeatable; the sweep rides "
@@ -289,7 +297,8 @@ def build_parser() -> argparse.ArgumentParser:
         description="Ride a scenario in SIL once without the bank and once per "
                     "firmware.split_mode (the DC/DC ones with plant.bank.coupling=dcdc) and print "
                     "the battery's peak and RMS current and how much each strategy cuts them "
-                    "against the no-bank case. Writes nothing.")
+                    "against the no-bank case. Writes nothing. Scooter-layout scenarios only "
+                    "(the study presets have no bank).")
     split.add_argument("--scenario", default="m365-urban", metavar="S",
                        help="built-in scenario name or path (default: m365-urban)")
     split.add_argument("--duration", type=float, default=None, metavar="S",

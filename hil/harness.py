@@ -126,13 +126,21 @@ def ride_sil(scenario: Scenario, plan: SilPlan, out_dir: Path,
              progress: Optional[loops.ProgressFn] = None) -> dict[str, Any]:
     """The ``sil`` ride ``plan`` chose; returns the summary (also written to out_dir)."""
     if plan.study:
-        if scenario.profile is not None:
-            from .studies.profile_ride import ride
-        else:
-            from .studies.phase_ride import ride
-
-        return ride(scenario, out_dir, plan.record_hz, progress)
+        return ride_study(scenario, out_dir, plan.record_hz, progress)
     return run_sil(scenario, out_dir, plan.record_hz, progress, plan.bus_log)
+
+
+def ride_study(scenario: Scenario, out_dir: Optional[Path], record_hz: float,
+               progress: Optional[loops.ProgressFn] = None) -> dict[str, Any]:
+    """A study-plant ride (``plan_sil`` chose it): the profile ride for a scenario with a
+    profile, else the ``[[phase]]`` ride; its summary, its run folder in ``out_dir`` (None:
+    no file, as a sweep's case)."""
+    if scenario.profile is not None:
+        from .studies.profile_ride import ride
+    else:
+        from .studies.phase_ride import ride
+
+    return ride(scenario, out_dir, record_hz, progress)
 
 
 def scenario_args(scenario: Scenario, ref: str) -> list[str]:

@@ -44,7 +44,9 @@ def split_report(duration_s: Optional[float] = 60.0, scenario: str = DEFAULT_SCE
         Case(i, (mode,), ("plant.bank.enabled=true", f"firmware.split_mode={mode}",
                           f"plant.bank.coupling={coupling}"))
         for i, (mode, coupling) in enumerate(zip(modes, couplings[1:]), 1)]
-    scenarios = check_cases(scenario, cases, (), duration_s, None)
+    scenarios = check_cases(scenario, cases, (), duration_s, None,
+                            can_path="in split-report (its cases switch the scooter's ionistor "
+                                     "bank on and off)")
     figures = {}
     for index, result in run_cases(cases, scenarios, jobs or default_jobs(len(cases))):
         figures[index] = result

@@ -4,7 +4,9 @@
 cartesian product of them, each case a closed loop in one process with no bus (the ``sil``
 loop, frames still encoded and decoded with the DBC), spread over worker processes (a
 ``concurrent.futures`` process pool: the cases share nothing, so a pool on one machine is all it
-takes). Each case gives one row of figures (:data:`METRICS`). Rows go to ``sweep.csv`` as the cases
+takes). A study preset's scenario (``ev-speed-pi``, ``awd-regen``, ...) rides its study plant
+instead, as ``sil`` does (``harness.ride_study``, no file per case). Each case gives one row of
+figures (:data:`METRICS`). Rows go to ``sweep.csv`` as the cases
 finish, so a sweep stopped by Ctrl-C keeps every finished case; ``summary.json`` and
 ``sweep.png`` follow at the end. Every case is deterministic (fixed seed), so the rows do not
 depend on the number of workers.
@@ -30,7 +32,7 @@ from . import loops
 from .errors import UserError
 from .interrupts import no_interrupts
 from .recorder import write_png
-from .harness import make_nodes
+from .harness import make_nodes, plan_sil, ride_study
 from .scenario import Scenario, load_scenario, require_can_path
 
 #: The figures of one case: (key, unit, meaning).
@@ -39,12 +41,14 @@ METRICS = (
     ("energy_battery_out_wh", "Wh", "energy out of the battery"),
     ("energy_recovered_wh", "Wh", "energy the motor regenerated onto the bus"),
     ("recovered_pct", "%", "recovered over battery out"),
-    ("battery_peak_a", "A", "largest |battery current| (sampled every control period)"),
+    ("battery_peak_a", "A", "largest |battery current| (sampled every control period; every "
+                            "plant step on a study plant)"),
     ("battery_rms_a", "A", "RMS battery current"),
-    ("max_battery_voltage_v", "V", "highest battery voltage"),
+    ("max_battery_voltage_v", "V", "highest battery voltage (scooter layouts)"),
     ("speed_mean_abs_err_mps", "m/s", "mean |speed - profile| (profile rides)"),
     ("final_soc_pct", "%", "battery SOC at the end"),
-    ("fault_steps", "", "control periods with a fault bit set"),
+    ("fault_steps", "", "control periods with a fault bit set (scooter layouts: the CAN "
+                         "firmware's)"),
     ("energy_balance_error_pct", "%", "the plant's energy balance error"),
 )
 KEYS = tuple(m[0] for m in METRICS)
@@ -101,27 +105,36 @@ def describe(varies: Sequence[Vary], case: Case) -> str:
     return ", ".join(f"{v.name}={x}" for v, x in zip(varies, case.values))
 
 
-#: What needs the scooter's CAN path, as a refused study layout is told.
-_CAN_PATH_USERS = "in sweep and split-report (the bus nodes' loop, in SIL)"
+def _check_ride(sc: Scenario, can_path: Optional[str]) -> None:
+    """What ``sil`` checks before it rides ``sc`` (``harness.plan_sil``), and the nodes a
+    scooter layout's case builds; ``can_path``: the scooter's CAN path only, and who needs
+    it (``scenario.require_can_path``)."""
+    if can_path is not None:
+        require_can_path(sc, can_path)
+    if not plan_sil(sc, None).study:
+        make_nodes(sc, C.Codec(), None, 100.0)
 
 
 def check_cases(scenario: str, cases: Sequence[Case], varies: Sequence[Vary],
-                duration_s: Optional[float], seed: Optional[int]) -> list[Scenario]:
+                duration_s: Optional[float], seed: Optional[int],
+                can_path: Optional[str] = None) -> list[Scenario]:
     """Load every case's scenario and build its nodes before anything runs: a bad name, value
     or combination is a one-line error (naming the --vary it came from) with no output.
     Returns the loaded scenarios, one per case: the cases ride these (the workers do not read
-    the scenario file again, so every row is of the file as it was checked)."""
+    the scenario file again, so every row is of the file as it was checked). ``can_path``
+    refuses a study layout, saying who needs the scooter's CAN path (split-report)."""
     n_base = len(cases[0].overrides) - len(varies) if cases else 0
     if cases:  # what every case shares first: its errors are no one case's
         shared = load_scenario(scenario, cases[0].overrides[:n_base] if varies else (),
                                duration_s, seed)
-        require_can_path(shared, _CAN_PATH_USERS)
+        if can_path is not None:
+            require_can_path(shared, can_path)
+        plan_sil(shared, None)
     loaded = []
     for case in cases:
         try:
             sc = load_scenario(scenario, case.overrides, duration_s, seed)
-            require_can_path(sc, _CAN_PATH_USERS)
-            make_nodes(sc, C.Codec(), None, 100.0)
+            _check_ride(sc, can_path)
             loaded.append(sc)
         except UserError as exc:
             text = str(exc)
@@ -151,7 +164,10 @@ def ride(scenario: str, overrides: tuple[str, ...], duration_s: Optional[float],
 
 def ride_scenario(sc: Scenario) -> Figures:
     """One case: the closed loop in this process, its figures (:data:`METRICS`; None where a
-    figure does not apply: no profile to track, nothing drawn from the battery)."""
+    figure does not apply: no profile to track, nothing drawn from the battery, no CAN
+    firmware on a study plant)."""
+    if plan_sil(sc, None).study:
+        return _study_figures(sc)
     plant, firmware, _ = make_nodes(sc, C.Codec(), None, 100.0)
     peak = sq = 0.0
     n = 0
@@ -177,6 +193,26 @@ def ride_scenario(sc: Scenario) -> Figures:
         "speed_mean_abs_err_mps": rep["speed_mean_abs_err_mps"],
         "final_soc_pct": rep["final_soc_pct"],
         "fault_steps": fw["fault_steps"],
+        "energy_balance_error_pct": rep["energy_balance_error_pct"],
+    }
+    return {k: _finite(v) for k, v in figures.items()}
+
+
+def _study_figures(sc: Scenario) -> Figures:
+    """One case on a study plant: ``sil``'s ride of it, without its files."""
+    rep = ride_study(sc, None, 1.0)
+    out = rep["energy_battery_out_wh"]
+    figures = {
+        "distance_m": rep["distance_m"],
+        "energy_battery_out_wh": out,
+        "energy_recovered_wh": rep["energy_recovered_wh"],
+        "recovered_pct": 100.0 * rep["energy_recovered_wh"] / out if out > 0 else None,
+        "battery_peak_a": rep["battery_peak_a"],
+        "battery_rms_a": rep["battery_rms_a"],
+        "max_battery_voltage_v": None,
+        "speed_mean_abs_err_mps": rep.get("speed_mean_abs_err_mps"),
+        "final_soc_pct": rep["final_soc_pct"],
+        "fault_steps": None,
         "energy_balance_error_pct": rep["energy_balance_error_pct"],
     }
     return {k: _finite(v) for k, v in figures.items()}

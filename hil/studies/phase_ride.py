@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import csv
 import time
+from contextlib import nullcontext
 from pathlib import Path
 from typing import Any, Callable, Optional
 
@@ -143,9 +144,10 @@ def _car(tree: Any) -> Any:
     return (_SingleWheel if tree.plant.layout == "single_wheel" else _TwoAxle)(tree)
 
 
-def ride(scenario: Any, out_dir: Path, record_hz: float,
+def ride(scenario: Any, out_dir: Optional[Path], record_hz: float,
          progress: Optional[Callable[[int, int], None]] = None) -> dict[str, Any]:
-    """Ride ``scenario``'s phases on its study plant; write the run folder; return the summary."""
+    """Ride ``scenario``'s phases on its study plant; write the run folder (none for
+    ``out_dir`` None: a sweep's case); return the summary."""
     car = _car(scenario.tree)
     rider = PhaseRider(scenario.phases)
 
@@ -157,7 +159,7 @@ def ride(scenario: Any, out_dir: Path, record_hz: float,
     return record_ride(scenario, out_dir, record_hz, car, step, progress)
 
 
-def record_ride(scenario: Any, out_dir: Path, record_hz: float, car: Any,
+def record_ride(scenario: Any, out_dir: Optional[Path], record_hz: float, car: Any,
                 step: Callable[[float], dict[str, float]],
                 progress: Optional[Callable[[int, int], None]] = None,
                 columns: tuple[str, ...] = COLUMNS, first: Optional[dict[str, float]] = None,
@@ -165,24 +167,29 @@ def record_ride(scenario: Any, out_dir: Path, record_hz: float, car: Any,
     """The run folder of a study-plant ride: ``step(t)`` advances ``car`` one step from time
     ``t`` and returns that step's values (the levers, grade and the car's figures); every
     ``1 / record_hz`` a row of ``columns`` goes to signals.csv (``first``: the t = 0 row's values
-    beyond the car's speed), then summary.json (``extra()`` adds to it) and run.png. Used by
-    the phase ride and the profile ride (``profile_ride``)."""
+    beyond the car's speed), then summary.json (``extra()`` adds to it) and run.png; with
+    ``out_dir`` None, no file (the summary only). Used by the phase ride and the profile ride
+    (``profile_ride``)."""
     started = time.monotonic()
     h = car.step_s
     n = int(round(scenario.duration_s / h))
     every = max(1, int(round(1.0 / (record_hz * h))))
     distance = peak_speed = 0.0
     energy_out = energy_in = 0.0
+    current_peak = current_sq = 0.0
+    done = 0
     last: dict[str, float] = {}
     status = "interrupted"
-    signals = out_dir / "signals.csv"
+    signals = None if out_dir is None else out_dir / "signals.csv"
     try:
-        with signals.open("w", newline="", encoding="utf-8") as f:
-            writer = csv.writer(f)
-            writer.writerow(columns)
-            writer.writerow(_row(columns, {"t_s": 0.0, "speed_mps": car.speed_mps,
-                                           "distance_m": 0.0, "throttle": 0.0, "brake": 0.0,
-                                           "grade_pct": 0.0, **(first or {})}))
+        with (nullcontext() if signals is None else signals.open("w", newline="",
+                                                                  encoding="utf-8")) as f:
+            writer = None if f is None else csv.writer(f)
+            if writer is not None:
+                writer.writerow(columns)
+                writer.writerow(_row(columns, {"t_s": 0.0, "speed_mps": car.speed_mps,
+                                               "distance_m": 0.0, "throttle": 0.0, "brake": 0.0,
+                                               "grade_pct": 0.0, **(first or {})}))
             for k in range(n):
                 s = step(k * h)
                 distance += s["distance_m"]
@@ -190,8 +197,12 @@ def record_ride(scenario: Any, out_dir: Path, record_hz: float, car: Any,
                 e = s["battery_power_w"] * h
                 energy_out += max(0.0, e)
                 energy_in += max(0.0, -e)
+                i = s["battery_current_a"]
+                current_peak = max(current_peak, abs(i))
+                current_sq += i * i
+                done += 1
                 last = s
-                if (k + 1) % every == 0:
+                if writer is not None and (k + 1) % every == 0:
                     writer.writerow(_row(columns, {**s, "t_s": (k + 1) * h,
                                                    "distance_m": distance}))
                 if progress is not None and (k % 1000 == 0 or k == n - 1):
@@ -200,10 +211,14 @@ def record_ride(scenario: Any, out_dir: Path, record_hz: float, car: Any,
     finally:
         summary = _summary(scenario, car.ledger, status, n * h, distance, peak_speed, energy_out,
                            energy_in, last, time.monotonic() - started)
+        summary["battery_peak_a"] = current_peak
+        summary["battery_rms_a"] = (current_sq / done) ** 0.5 if done else 0.0
         if extra is not None:
             summary.update(extra())
-        write_json(out_dir / "summary.json", summary)
-    write_plot_study(signals, out_dir / "run.png", f"{scenario.name} on {scenario.vehicle}")
+        if out_dir is not None:
+            write_json(out_dir / "summary.json", summary)
+    if signals is not None and out_dir is not None:
+        write_plot_study(signals, out_dir / "run.png", f"{scenario.name} on {scenario.vehicle}")
     return summary
 
 
@@ -245,11 +260,13 @@ def format_study_summary(summary: dict[str, Any], out_dir: Path) -> str:
         f"{summary['scenario']} on {summary['vehicle']} ({summary['layout']}): "
         f"{summary['status']}, {summary['mode']}",
         f"  ride      {summary['duration_s']:.1f} s, {summary['distance_m']:.0f} m, "
-        f"top {summary['max_speed_mps'] * 3.6:.1f} km/h, "
-        f"end {summary['final_speed_mps'] * 3.6:.1f} km/h",
+        f"top {summary['max_speed_mps'] * 3.6:.1f} km/h ({summary['max_speed_mps']:.2f} m/s), "
+        f"end {summary['final_speed_mps'] * 3.6:.1f} km/h ({summary['final_speed_mps']:.2f} m/s)",
         f"  battery   out {summary['energy_battery_out_wh']:.3f} Wh, "
         f"in (recovered) {summary['energy_battery_in_wh']:.3f} Wh, SOC at end "
         + ("-" if summary["final_soc_pct"] is None else f"{summary['final_soc_pct']:.2f} %"),
+        f"  current   battery peak {summary['battery_peak_a']:.1f} A, "
+        f"RMS {summary['battery_rms_a']:.1f} A",
         *([f"  profile   {summary['profile']} ({summary['controller']}): speed error mean "
            f"{summary['speed_mean_abs_err_mps']:.3f} m/s, rms {summary['speed_rmse_mps']:.3f} m/s"]
           if "profile" in summary else []),

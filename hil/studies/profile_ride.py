@@ -112,10 +112,11 @@ class _TraceFollower:
                 / (m * g), **s}
 
 
-def ride(scenario: Any, out_dir: Path, record_hz: float,
+def ride(scenario: Any, out_dir: Optional[Path], record_hz: float,
          progress: Optional[Callable[[int, int], None]] = None) -> dict[str, Any]:
-    """Ride ``scenario``'s profile on its study plant; write the run folder; return the
-    summary (the phase ride's, with the profile's tracking error)."""
+    """Ride ``scenario``'s profile on its study plant; write the run folder (none for
+    ``out_dir`` None); return the summary (the phase ride's, with the profile's tracking
+    error)."""
     require_profile_ride(scenario)
     tree = scenario.tree
     follower = (_PiFollower if tree.plant.layout == "single_wheel" else _TraceFollower)(tree)

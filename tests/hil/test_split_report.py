@@ -38,8 +38,9 @@ def test_a_vehicle_without_a_bank_gets_one_for_the_strategies() -> None:
     (["--scenario", "nope", "--duration", "2"], "unknown scenario 'nope'"),
     (["--duration", "0"], "--duration 0.0: duration must be a positive number"),
     (["--duration", "nan"], "duration must be a positive number"),
-    (["--scenario", "hev-coast-brake", "--duration", "2"], "only 'scooter' layouts ride in sweep "
-                                                          "and split-report"),
+    (["--scenario", "hev-coast-brake", "--duration", "2"], "only 'scooter' layouts ride in "
+                                                          "split-report (its cases switch the "
+                                                          "scooter's ionistor bank"),
 ])
 def test_bad_input_is_one_line_exit_2_before_any_ride(argv, fragment, capsys) -> None:
     from hil.cli import main

@@ -350,3 +350,84 @@ def test_a_sweep_without_a_terminal_says_how_far_it_is_on_plain_lines(capsys):
     lines = capsys.readouterr().err.splitlines()
     assert len(lines) == 20 and lines[-1] == "regen-hil: 100 of 100 cases finished"
     assert cli._case_progress(False, 3) == (None, None)
+
+
+# --- study presets: the cases ride the study plant, as `sil` does -------------------------------
+
+def test_a_study_preset_sweeps_its_coast_modes_on_the_study_plant_as_sil_rides_them(tmp_path):
+    """awd-regen's coast modes in one sweep (two workers): each row is the figures of `sil`
+    with that --set, bit for bit; HIGH recovers more than LOW (the AWD study's claim); the
+    figures the study plant has no source for (its CAN firmware's faults, a battery voltage)
+    are blank, and no case leaves a run folder behind."""
+    from hil.harness import plan_sil, ride_sil
+
+    out = tmp_path / "out"
+    varies = sweep.parse_vary(["plant.study.coast_mode=LOW,HIGH"])
+    summary = sweep.sweep("awd-throttle-coast", varies, out, jobs=2)
+    assert summary["status"] == "completed" and summary["jobs"] == 2
+    rows = {r["plant.study.coast_mode"]: r for r in summary["rows"]}
+    for mode, row in rows.items():
+        sc = load_scenario("awd-throttle-coast", (f"plant.study.coast_mode={mode}",))
+        folder = tmp_path / mode
+        folder.mkdir()
+        rep = ride_sil(sc, plan_sil(sc, None), folder)
+        for key in ("distance_m", "energy_battery_out_wh", "energy_recovered_wh",
+                    "battery_peak_a", "battery_rms_a", "final_soc_pct",
+                    "energy_balance_error_pct"):
+            assert row[key] == rep[key], (mode, key)
+        assert row["fault_steps"] is None and row["max_battery_voltage_v"] is None
+        assert row["speed_mean_abs_err_mps"] is None  # [[phase]]: no profile to track
+        assert row["energy_balance_error_pct"] <= 0.1
+    assert rows["HIGH"]["energy_recovered_wh"] > rows["LOW"]["energy_recovered_wh"]
+    assert sorted(p.name for p in out.iterdir()) == ["summary.json", "sweep.csv", "sweep.png"]
+    with (out / "sweep.csv").open() as f:
+        cells = list(csv.DictReader(f))
+    assert [c["fault_steps"] for c in cells] == ["", ""]
+
+
+def test_a_study_plants_battery_peak_and_rms_are_of_every_step(tmp_path):
+    """The study ride's summary gives the battery current's peak and RMS over every plant step:
+    recorded at the plant's rate, they are signals.csv's (to its 6 significant digits)."""
+    from hil.harness import plan_sil, ride_sil
+
+    sc = load_scenario("ev-throttle-brake", duration_s=30.0)
+    rate = 1.0 / sc.tree.plant.step_s
+    rep = ride_sil(sc, plan_sil(sc, rate), tmp_path, None)
+    with (tmp_path / "signals.csv").open() as f:
+        current = [float(r["battery_current_a"]) for r in list(csv.DictReader(f))[1:]]  # t > 0
+    assert len(current) == round(30.0 / sc.tree.plant.step_s)
+    assert rep["battery_peak_a"] == pytest.approx(max(abs(i) for i in current), rel=1e-5)
+    rms = math.sqrt(sum(i * i for i in current) / len(current))
+    assert rep["battery_rms_a"] == pytest.approx(rms, rel=1e-5)
+    assert 0.0 < rms < rep["battery_peak_a"]
+
+
+def test_a_profile_case_on_a_study_plant_gives_its_tracking_error(tmp_path):
+    """ev-speed-pi on a constant-speed CSV profile, swept over the car's mass: the PI loop's
+    tracking error is in the rows, and the heavier car draws more from the battery."""
+    (tmp_path / "v.csv").write_text("t_s,speed_mps\n0,0\n10,10\n20,10\n")
+    (tmp_path / "v.toml").write_text('name = "v"\nvehicle = "ev-speed-pi"\nprofile = "v.csv"\n')
+    varies = sweep.parse_vary(["plant.vehicle.mass_kg=1000,1500"])
+    summary = sweep.sweep(str(tmp_path / "v.toml"), varies, tmp_path / "out", jobs=1)
+    light, heavy = summary["rows"]
+    assert 0.0 < light["speed_mean_abs_err_mps"] < 0.5 and heavy["speed_mean_abs_err_mps"] > 0
+    assert heavy["energy_battery_out_wh"] > light["energy_battery_out_wh"]
+
+
+@pytest.mark.parametrize("toml, vary, fragment", [
+    ('name = "c"\nvehicle = "hev-brake"\nprofile = "udds"\n', "plant.study.target_slip=0.05,0.1",
+     "no speed loop to follow a profile"),
+    ('name = "b"\nvehicle = "ev-speed-pi"\n[[phase]]\nduration_s = 1\nthrottle = 0.1\n',
+     "plant.bank.enabled=true,false", "--vary plant.bank.enabled=true: plant.bank.enabled: a "
+     "single_wheel-layout ride does not read plant.bank"),
+])
+def test_a_study_case_sil_would_refuse_is_refused_before_any_ride(tmp_path, toml, vary,
+                                                                  fragment):
+    (tmp_path / "s.toml").write_text(toml)
+    out = tmp_path / "out"
+    proc = run_cli("sweep", "--scenario", str(tmp_path / "s.toml"), "--vary", vary, "--out",
+                   str(out), "--no-progress")
+    _, err = proc.communicate(timeout=120)
+    lines = err.strip().splitlines()
+    assert proc.returncode == 2 and len(lines) == 1 and fragment in lines[0], err
+    assert not out.exists()
