@@ -166,8 +166,9 @@ def ride_scenario(sc: Scenario) -> Figures:
     """One case: the closed loop in this process, its figures (:data:`METRICS`; None where a
     figure does not apply: no profile to track, nothing drawn from the battery, no CAN
     firmware on a study plant)."""
-    if plan_sil(sc, None).study:
-        return _study_figures(sc)
+    if plan_sil(sc, None).study:  # sil's ride of it, without its files
+        rep = ride_study(sc, None, 1.0)
+        return _figures(rep, rep["battery_peak_a"], rep["battery_rms_a"], None)
     plant, firmware, _ = make_nodes(sc, C.Codec(), None, 100.0)
     peak = sq = 0.0
     n = 0
@@ -180,39 +181,26 @@ def ride_scenario(sc: Scenario) -> Figures:
         n += 1
 
     loops.run_sil(plant, firmware, on_step=sample)
-    rep, fw = plant.report(), firmware.report()
+    return _figures(plant.report(), peak, math.sqrt(sq / max(1, n)),
+                    firmware.report()["fault_steps"])
+
+
+def _figures(rep: dict[str, Any], peak_a: float, rms_a: float,
+             fault_steps: Optional[int]) -> Figures:
+    """A case's row from its ride's summary (``rep``), the battery current's peak and RMS, and
+    its CAN firmware's fault steps (None: a study plant's, which has none)."""
     out = rep["energy_battery_out_wh"]
     figures = {
         "distance_m": rep["distance_m"],
         "energy_battery_out_wh": out,
         "energy_recovered_wh": rep["energy_recovered_wh"],
         "recovered_pct": 100.0 * rep["energy_recovered_wh"] / out if out > 0 else None,
-        "battery_peak_a": peak,
-        "battery_rms_a": math.sqrt(sq / max(1, n)),
-        "max_battery_voltage_v": rep["max_battery_voltage_v"],
-        "speed_mean_abs_err_mps": rep["speed_mean_abs_err_mps"],
-        "final_soc_pct": rep["final_soc_pct"],
-        "fault_steps": fw["fault_steps"],
-        "energy_balance_error_pct": rep["energy_balance_error_pct"],
-    }
-    return {k: _finite(v) for k, v in figures.items()}
-
-
-def _study_figures(sc: Scenario) -> Figures:
-    """One case on a study plant: ``sil``'s ride of it, without its files."""
-    rep = ride_study(sc, None, 1.0)
-    out = rep["energy_battery_out_wh"]
-    figures = {
-        "distance_m": rep["distance_m"],
-        "energy_battery_out_wh": out,
-        "energy_recovered_wh": rep["energy_recovered_wh"],
-        "recovered_pct": 100.0 * rep["energy_recovered_wh"] / out if out > 0 else None,
-        "battery_peak_a": rep["battery_peak_a"],
-        "battery_rms_a": rep["battery_rms_a"],
-        "max_battery_voltage_v": None,
+        "battery_peak_a": peak_a,
+        "battery_rms_a": rms_a,
+        "max_battery_voltage_v": rep.get("max_battery_voltage_v"),
         "speed_mean_abs_err_mps": rep.get("speed_mean_abs_err_mps"),
         "final_soc_pct": rep["final_soc_pct"],
-        "fault_steps": None,
+        "fault_steps": fault_steps,
         "energy_balance_error_pct": rep["energy_balance_error_pct"],
     }
     return {k: _finite(v) for k, v in figures.items()}
