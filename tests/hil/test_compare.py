@@ -196,8 +196,8 @@ def test_rides_that_count_recovered_energy_differently_are_told_apart(rides, tmp
 
 
 def test_rides_of_two_scenario_files_of_one_name_are_told_apart():
-    """The README's example scenario is named m365-urban too: a file is described with its path
-    (its [set] is in it), a built-in by its name alone."""
+    """A scenario file may be named as a built-in is: a file is described with its path (its
+    [set] is in it), a built-in by its name alone."""
     from hil.compare import _describe
 
     def ride(**summary):

@@ -258,7 +258,7 @@ def test_the_readme_scenario_example_loads_as_documented(tmp_path):
     path = tmp_path / "example.toml"
     path.write_text(example)
     s = load_scenario(str(path))
-    assert s.name == "m365-urban" and s.vehicle == "m365-bench" and s.seed == 1
+    assert s.name == "m365-urban-strong" and s.vehicle == "m365-bench" and s.seed == 1
     assert s.profile is not None and s.tree.firmware.kers_level == "strong"
     # the commented alternatives load too: the target-speed options, then phases for the profile
     lines = example.splitlines()
