@@ -273,9 +273,10 @@ def build_parser() -> argparse.ArgumentParser:
                     "case as it finishes: a stopped sweep keeps its finished cases), "
                     "summary.json (every figure, with units) and sweep.png (the figures against "
                     "the first varied parameter, a line per combination of the others). A "
-                    "study preset's scenario (ev-speed-pi, ev-iswara, hev-brake, awd-regen) "
-                    "rides its study plant, as sil does; its fault steps and battery voltage "
-                    "are blank.", 80),
+                    "scenario on a study preset (vehicles ev-speed-pi, ev-iswara, hev-brake, "
+                    "awd-regen; built-in scenarios ev-throttle-brake, ev-iswara-throttle-brake, "
+                    "hev-coast-brake, awd-throttle-coast) rides its study plant, as sil does; "
+                    "its fault steps and battery voltage are blank.", 80),
         formatter_class=argparse.RawDescriptionHelpFormatter,
         epilog="examples:\n"
                "  regen-hil sweep --scenario m365-coast --vary firmware.kers_level=weak,medium,"
@@ -708,12 +709,14 @@ def cmd_sweep(args: argparse.Namespace) -> int:
         raise UserError(f"--jobs {args.jobs}: must be 1 or more")
     base = load_scenario(args.scenario, tuple(args.overrides), args.duration, args.seed)
     out = choose_out_dir(args.out, f"sweep-{base.name}")
-    if base.profile_fit:  # as run and sil say it: every case rides the fitted profile
-        print(f"regen-hil: {base.profile_fit}", file=sys.stderr)
     bar, update = _case_progress(not args.no_progress, math.prod(len(v.values) for v in varies))
+
+    def note(text: str) -> None:  # as run and sil say it, for the cases it applies to
+        print(f"regen-hil: {text}", file=sys.stderr)
+
     try:
         summary = sweep(args.scenario, varies, out, tuple(args.overrides), args.duration,
-                        args.seed, args.jobs, update)
+                        args.seed, args.jobs, update, note)
     finally:
         if bar is not None:
             bar.close()

@@ -22,6 +22,8 @@ from .recorder import write_json, write_png
 FIGURES = (
     ("duration_s", "s", "ride time"),
     ("distance_m", "m", "distance"),
+    ("max_speed_mps", "m/s", "top speed"),
+    ("final_speed_mps", "m/s", "speed at the end"),
     ("energy_battery_out_wh", "Wh", "energy out of the battery"),
     ("energy_battery_in_wh", "Wh", "energy into the battery"),
     ("energy_supercap_in_wh", "Wh", "energy into the ionistor bank"),
@@ -33,6 +35,8 @@ FIGURES = (
     ("max_battery_charge_current_a", "A", "largest battery charge current"),
     ("max_supercap_voltage_v", "V", "highest bank voltage"),
     ("max_motor_current_a", "A", "largest motor current"),
+    ("battery_peak_a", "A", "largest |battery current| (study plants: over every plant step)"),
+    ("battery_rms_a", "A", "RMS battery current (study plants: over every plant step)"),
     ("final_soc_pct", "%", "battery SOC at the end"),
     ("faults", "", "control periods with a fault bit set"),
     ("frames_lost", "", "frames sent but not heard"),

@@ -149,6 +149,7 @@ def _apply(tree: Tree, table: dict[str, Any], text: str, where: str, flat: bool,
             tree = set_param(tree, name, value, parse_text=False)
         except UserError as exc:
             raise UserError(exc.message, at, exc.field) from None
+        origin.pop(name, None)  # set again: now the latest (``_where_set`` blames the latest)
         origin[name] = at
     return tree
 
@@ -322,12 +323,21 @@ def fit_profile(profile: Profile, top_mps: float, how: str,
                 f"{top_mps * 3.6:.1f} km/h: scaled by {factor:.3f}")
     else:
         speeds = tuple(min(v, top_mps) for v in profile.speed_mps)
-        above = sum(b - a for a, b, v, w in zip(profile.t_s, profile.t_s[1:], profile.speed_mps,
-                                                profile.speed_mps[1:]) if v > top_mps or w > top_mps)
+        above = sum(_time_above(b - a, v, w, top_mps) for a, b, v, w in zip(
+            profile.t_s, profile.t_s[1:], profile.speed_mps, profile.speed_mps[1:]))
         note = (f"profile {profile.name} peaks at {peak * 3.6:.1f} km/h, above {limit}, "
                 f"{top_mps * 3.6:.1f} km/h: clipped to it for about {above:.0f} s of "
                 f"{profile.duration_s:.0f} s")
     return profile._replace(speed_mps=speeds), note
+
+
+def _time_above(dt: float, v0: float, v1: float, top: float) -> float:
+    """How long a segment that goes linearly from ``v0`` to ``v1`` in ``dt`` is above ``top``."""
+    if v0 > top and v1 > top:
+        return dt
+    if v0 > top or v1 > top:  # crosses top once: the share of the segment above it
+        return dt * (max(v0, v1) - top) / abs(v1 - v0)
+    return 0.0
 
 
 def profile_limit(tree: Tree) -> tuple[float, str]:
@@ -486,6 +496,7 @@ def load_scenario(ref: str, overrides: tuple[str, ...] = (), duration_s: Optiona
             tree = set_param(tree, name, value)
         except UserError as exc:
             raise UserError(f"--set {assignment}: {exc}") from None
+        origin.pop(name, None)
         origin[name] = f"--set {assignment}"
     validate_where(tree, origin)
     _refuse_unread(tree, [n for n in origin if from_vehicle.get(n) != origin[n]], origin)
@@ -537,6 +548,13 @@ def load_scenario(ref: str, overrides: tuple[str, ...] = (), duration_s: Optiona
             raise UserError(f"--duration {duration_s!r}: duration must be a positive number "
                             "of seconds")
         length = duration_s
+        step_s = (tree.firmware.control_period_s if tree.plant.layout == "scooter"
+                  else tree.plant.step_s)
+        if length < step_s:  # it rode no step, and said "completed"
+            raise UserError(f"--duration {duration_s!r}: shorter than one step of this ride "
+                            f"({step_s:g} s, the " + ("firmware's control_period_s)"
+                                                      if tree.plant.layout == "scooter"
+                                                      else "study plant's plant.step_s)"))
         if length > natural:
             after = ("the rider releases both levers" if phases else
                      "the profile holds its last speed and grade")

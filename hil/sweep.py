@@ -52,6 +52,9 @@ METRICS = (
     ("energy_balance_error_pct", "%", "the plant's energy balance error"),
 )
 KEYS = tuple(m[0] for m in METRICS)
+#: Energy out of the battery below which ``recovered_pct`` is blank: 3.6 uJ, where what is
+#: left is the integration's rounding (a braking-only ride's 1e-18 Wh gave 1e47 %).
+NEGLIGIBLE_WH = 1e-9
 
 
 class Vary(NamedTuple):
@@ -124,12 +127,18 @@ def check_cases(scenario: str, cases: Sequence[Case], varies: Sequence[Vary],
     the scenario file again, so every row is of the file as it was checked). ``can_path``
     refuses a study layout, saying who needs the scooter's CAN path (split-report)."""
     n_base = len(cases[0].overrides) - len(varies) if cases else 0
-    if cases:  # what every case shares first: its errors are no one case's
-        shared = load_scenario(scenario, cases[0].overrides[:n_base] if varies else (),
-                               duration_s, seed)
-        if can_path is not None:
-            require_can_path(shared, can_path)
-        plan_sil(shared, None)
+    base = cases[0].overrides[:n_base] if cases and varies else ()
+
+    def shared(text: str) -> bool:
+        """True when the scenario with the base --set alone fails so too: an error of no one
+        case (checked only once a case failed: a varied value may be what makes the base
+        ride, as brake_slip_control=false makes a profile ride on hev-brake)."""
+        try:
+            _check_ride(load_scenario(scenario, base, duration_s, seed), can_path)
+        except UserError as exc:
+            return str(exc) == text
+        return False
+
     loaded = []
     for case in cases:
         try:
@@ -141,7 +150,7 @@ def check_cases(scenario: str, cases: Sequence[Case], varies: Sequence[Vary],
             for assignment in case.overrides[n_base:]:
                 if text.startswith(f"--set {assignment}:"):
                     raise UserError("--vary " + text[len("--set "):]) from None
-            if text.startswith("--set "):
+            if text.startswith("--set ") or shared(text):
                 raise
             raise UserError(f"{text} (sweep case {describe(varies, case)})") from None
         except (ValueError, OverflowError, ArithmeticError) as exc:
@@ -194,7 +203,8 @@ def _figures(rep: dict[str, Any], peak_a: float, rms_a: float,
         "distance_m": rep["distance_m"],
         "energy_battery_out_wh": out,
         "energy_recovered_wh": rep["energy_recovered_wh"],
-        "recovered_pct": 100.0 * rep["energy_recovered_wh"] / out if out > 0 else None,
+        "recovered_pct": (100.0 * rep["energy_recovered_wh"] / out
+                          if out > NEGLIGIBLE_WH else None),
         "battery_peak_a": peak_a,
         "battery_rms_a": rms_a,
         "max_battery_voltage_v": rep.get("max_battery_voltage_v"),
@@ -293,14 +303,20 @@ def default_jobs(n_cases: int) -> int:
 def sweep(scenario: str, varies: Sequence[Vary], out_dir: Path, base: tuple[str, ...] = (),
           duration_s: Optional[float] = None, seed: Optional[int] = None,
           jobs: Optional[int] = None,
-          progress: Optional[Callable[[int, int], None]] = None) -> dict[str, Any]:
+          progress: Optional[Callable[[int, int], None]] = None,
+          note: Optional[Callable[[str], None]] = None) -> dict[str, Any]:
     """Ride every case into ``out_dir`` (sweep.csv as they finish, then summary.json and
     sweep.png); returns the summary. Ctrl-C keeps the finished rows (status "interrupted"); a
-    case that fails ends the sweep with status "failed" and the error in the summary."""
+    case that fails ends the sweep with status "failed" and the error in the summary.
+    ``note(text)`` hears, once the cases are checked and before any rides, how their profile
+    was fitted to the vehicle (``fit_notes``)."""
     from .recorder import write_json
 
     cases = make_cases(varies, base)
     scenarios = check_cases(scenario, cases, varies, duration_s, seed)
+    if note is not None:
+        for text in fit_notes(varies, cases, scenarios):
+            note(text)
     jobs = min(jobs or default_jobs(len(cases)), len(cases))
     names = [v.name for v in varies]
     rows: dict[int, dict[str, Any]] = {}
@@ -319,7 +335,8 @@ def sweep(scenario: str, varies: Sequence[Vary], out_dir: Path, base: tuple[str,
                 writer.writerow([index, *case.values,
                                  *("" if figures[k] is None else repr(figures[k]) for k in KEYS)])
                 f.flush()
-                rows[index] = {"case": index, **dict(zip(names, case.values)), **figures}
+                rows[index] = {"case": index, **dict(zip(names, case.values)), **figures,
+                               "profile_fit": scenarios[index].profile_fit or None}
                 if progress is not None:
                     progress(len(rows), len(cases))
         except KeyboardInterrupt:
@@ -334,7 +351,8 @@ def sweep(scenario: str, varies: Sequence[Vary], out_dir: Path, base: tuple[str,
         ordered = [rows[i] for i in sorted(rows)]
         summary = {"scenario": scenario, "status": status, "error": error,
                    "duration_s": duration_s, "seed": seed, "set": list(base),
-                   "profile_fit": (scenarios[0].profile_fit or None) if scenarios else None,
+                   # the fit every case shares; where they differ, each row's own
+                   "profile_fit": _common_fit(scenarios),
                    "vary": {v.name: list(v.values) for v in varies},
                    "cases": len(cases), "finished": len(rows), "jobs": jobs,
                    "wall_s": round(time.perf_counter() - wall, 3),
@@ -344,6 +362,26 @@ def sweep(scenario: str, varies: Sequence[Vary], out_dir: Path, base: tuple[str,
         if ordered:
             write_plot(varies, ordered, out_dir / "sweep.png", f"sweep of {scenario}")
     return summary
+
+
+def _common_fit(scenarios: Sequence[Scenario]) -> Optional[str]:
+    fits = {sc.profile_fit for sc in scenarios}
+    return (fits.pop() or None) if len(fits) == 1 else None
+
+
+def fit_notes(varies: Sequence[Vary], cases: Sequence[Case],
+              scenarios: Sequence[Scenario]) -> list[str]:
+    """How the cases' profile was fitted to the vehicle (clipped or scaled to its top speed,
+    which a varied parameter may move): the note alone where every case shares it, else one
+    line per fit naming its cases."""
+    common = _common_fit(scenarios)
+    if common is not None or len({sc.profile_fit for sc in scenarios}) == 1:
+        return [common] if common else []
+    by_fit: dict[str, list[str]] = {}
+    for case, sc in zip(cases, scenarios):
+        if sc.profile_fit:
+            by_fit.setdefault(sc.profile_fit, []).append(f"{case.index} ({describe(varies, case)})")
+    return [f"case{'s' if len(c) > 1 else ''} {', '.join(c)}: {fit}" for fit, c in by_fit.items()]
 
 
 PLOTTED = ("energy_recovered_wh", "recovered_pct", "battery_peak_a", "battery_rms_a")
@@ -395,7 +433,8 @@ def write_plot(varies: Sequence[Vary], rows: Sequence[dict[str, Any]], png: Path
 
 def format_table(summary: dict[str, Any], out_dir: Path) -> str:
     names = list(summary["vary"])
-    shown = ("energy_recovered_wh", "recovered_pct", "battery_peak_a", "battery_rms_a",
+    shown = ("distance_m", "energy_battery_out_wh", "energy_recovered_wh", "recovered_pct",
+             "battery_peak_a", "battery_rms_a",
              "final_soc_pct", "fault_steps")
     widths = [max([len(n)] + [len(str(r[n])) for r in summary["rows"]]) for n in names]
     head = "  ".join(n.ljust(w) for n, w in zip(names, widths))

@@ -427,6 +427,24 @@ def validate(config: PlantConfig) -> None:
         "bank.dcdc_efficiency": config.bank.dcdc_efficiency,
         "sensors.adc_data_rate_sps": config.sensors.adc_data_rate_sps,
     }
+    # The study plants' parts: each divides by its value (0 was a ZeroDivisionError mid-ride).
+    positive.update({
+        "battery.constant_ocv_v": config.battery.constant_ocv_v,
+        "battery.energy_capacity_wh": config.battery.energy_capacity_wh,
+        "tyre.slip_eps_mps": config.tyre.slip_eps_mps,
+        "friction_brake.kc_pa": config.friction_brake.kc_pa,
+        "friction_brake.kb_nm_per_pa": config.friction_brake.kb_nm_per_pa,
+        "friction_brake.theta_radps": config.friction_brake.theta_radps,
+        "dc_machine.resistance_ohm": config.dc_machine.resistance_ohm,
+        "dc_machine.k_nm_per_a": config.dc_machine.k_nm_per_a,
+        "dc_machine.kv_vs_per_rad": config.dc_machine.kv_vs_per_rad,
+        "dc_machine.supply_v": config.dc_machine.supply_v,
+        "drivetrain.motor_efficiency": config.drivetrain.motor_efficiency,
+        # and the scooter's: 0 divided by zero too (a 0 ohm leakage is a shorted bank)
+        "bank.cell_leakage_resistance_ohm": config.bank.cell_leakage_resistance_ohm,
+        "sensors.adc_full_scale_v": config.sensors.adc_full_scale_v,
+        "sensors.esp32_reference_v": config.sensors.esp32_reference_v,
+    })
     positive.update({"battery.series_cells": config.battery.series_cells,
                      "bank.series_cells": config.bank.series_cells,
                      "motor.pole_pairs": config.motor.pole_pairs})
@@ -453,6 +471,23 @@ def validate(config: PlantConfig) -> None:
         raise ValueError(f"plant.bank.initial_voltage_v must be at most the bank's rated "
                          f"{rated_v:g} V (series_cells x cell_rated_voltage_v), "
                          f"got {config.bank.initial_voltage_v}")
+    if (config.layout == "scooter" and config.battery.model == "constant_voltage"
+            and config.battery.internal_resistance_ohm <= 0.0):
+        raise ValueError("plant.battery.internal_resistance_ohm must be > 0 on the scooter "
+                         "layout (its DC bus is solved through the battery's resistance, the "
+                         f"bank in parallel), got {config.battery.internal_resistance_ohm}")
+    dc = config.dc_machine
+    if not math.isclose(dc.k_nm_per_a, dc.kv_vs_per_rad, rel_tol=1e-9):
+        # T = k i and E = kv w: in SI units the power balance T w = E i needs k = kv, else the
+        # machine makes or destroys energy (kv = 0 gave a 3.5 % balance error)
+        raise ValueError(f"plant.dc_machine.k_nm_per_a ({dc.k_nm_per_a:g} N m/A) must equal "
+                         f"plant.dc_machine.kv_vs_per_rad ({dc.kv_vs_per_rad:g} V s/rad): in SI "
+                         "units a DC machine's torque and back-EMF constants are one number")
+    if config.drivetrain.motor_efficiency > 1.0:
+        raise ValueError("plant.drivetrain.motor_efficiency must be <= 1, "
+                         f"got {config.drivetrain.motor_efficiency}")
+    if not 0.0 < config.study.target_slip < 1.0:
+        raise ValueError(f"plant.study.target_slip must be in (0, 1), got {config.study.target_slip}")
     if config.bank.dcdc_efficiency > 1.0:
         raise ValueError(f"plant.bank.dcdc_efficiency must be <= 1, got {config.bank.dcdc_efficiency}")
     # Last, so that the checks above name their own limits (> 0, within 0..1) first.

@@ -42,10 +42,11 @@ def require_profile_ride(scenario: Any) -> None:
     """Refuse a profile on a study plant with no loop to follow it (the HEV braking study)."""
     tree = scenario.tree
     if tree.plant.layout == "single_wheel" and tree.plant.study.brake_slip_control:
-        raise UserError(f"vehicle {scenario.vehicle!r} is a braking study (slip control, "
-                        "study.brake_slip_control) with no speed loop to follow a profile: ride "
+        raise UserError(f"vehicle {scenario.vehicle!r} rides as a braking study (plant.study."
+                        "brake_slip_control = true) with no speed loop to follow a profile: ride "
                         "it with [[phase]] (throttle, brake; from plant.vehicle.initial_speed_mps),"
-                        " or a profile on ev-speed-pi, ev-iswara or awd-regen", scenario.source)
+                        " or set plant.study.brake_slip_control = false for the EV study's PI "
+                        "speed loop", scenario.source)
 
 
 class _PiFollower:

@@ -272,3 +272,20 @@ def test_a_signals_csv_without_a_time_column_is_one_line_naming_it(tmp_path, cap
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and f"{b}/signals.csv:1: no t_s column in the header" in err, err
     assert not out.exists()
+
+
+def test_two_study_rides_compare_their_battery_current_and_speeds(tmp_path):
+    """A study ride's summary gives the battery current's peak and RMS and its top and end
+    speed: compare shows them (it left them out)."""
+    from hil.cli import main
+    from hil.compare import read_ride
+
+    for name, mode in (("low", "LOW"), ("high", "HIGH")):
+        assert main(["sil", "--scenario", "awd-throttle-coast", "--duration", "30", "--out",
+                     str(tmp_path / name), "--set", f"plant.study.coast_mode={mode}",
+                     "--no-progress"]) == 0
+    a, b = read_ride(tmp_path / "low"), read_ride(tmp_path / "high")
+    rows = {r["key"]: r for r in compare_rows(a, b)}
+    for key in ("battery_peak_a", "battery_rms_a", "max_speed_mps", "final_speed_mps"):
+        assert rows[key]["a"] == a.summary[key] and rows[key]["b"] == b.summary[key], key
+    assert rows["final_speed_mps"]["change"] < 0  # HIGH coasts down harder

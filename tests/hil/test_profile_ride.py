@@ -100,8 +100,13 @@ def test_a_profile_on_hev_brake_exits_2_with_one_line_saying_why(tmp_path):
     assert result.returncode == 2
     lines = result.stderr.strip().splitlines()
     assert len(lines) == 1 and str(toml) in lines[0]
-    assert "no speed loop" in lines[0] and "[[phase]]" in lines[0] and "ev-speed-pi" in lines[0]
+    assert "no speed loop" in lines[0] and "[[phase]]" in lines[0]
+    assert "or set plant.study.brake_slip_control = false" in lines[0]  # what would ride it
     assert not out.exists()
+    # ... as it does: the EV study's PI loop follows the profile
+    result = run_cli("sil", "--scenario", str(toml), "--out", str(out), "--no-progress",
+                     "--duration", "5", "--set", "plant.study.brake_slip_control=false")
+    assert result.returncode == 0, result.stderr
 
 
 def test_the_ev_speed_pi_udds_profile_is_not_clipped_to_a_firmware_limit(tmp_path):

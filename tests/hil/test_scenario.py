@@ -435,3 +435,62 @@ def test_no_ride_reads_a_parameter_its_overrides_refuse(monkeypatch, tmp_path, r
     assert len(read) > 15  # the tracing sees the ride's reads
     refused = {name for name in read if _unread(scenario.tree, name.split(".")) is not None}
     assert not refused
+
+
+def test_a_clip_note_counts_the_time_above_the_top_speed_not_whole_segments(tmp_path):
+    """A coarse CSV (3 rows) above ev-speed-pi's 116.9 km/h top speed only around its peak:
+    linear between rows, 0 -> 40 m/s -> 0 over 40 s is above 32.48 m/s for 2 x 20 x
+    (40 - 32.48) / 40 = 7.5 s (the note said 40 s of 40 s, every segment that touched it)."""
+    from plant.top_speed import flat_top_speed_mps
+
+    (tmp_path / "p.csv").write_text("t_s,speed_mps\n0,0\n20,40\n40,0\n")
+    (tmp_path / "p.toml").write_text('name = "p"\nvehicle = "ev-speed-pi"\nprofile = "p.csv"\n')
+    s = load_scenario(str(tmp_path / "p.toml"))
+    top = flat_top_speed_mps(s.tree)
+    above = 2 * 20.0 * (40.0 - top) / 40.0
+    assert f"clipped to it for about {above:.0f} s of 40 s" in s.profile_fit, s.profile_fit
+
+
+@pytest.mark.parametrize("scenario, assignment, fragment", [
+    ("hev-coast-brake", "plant.study.target_slip=2", "plant.study.target_slip must be in (0, 1)"),
+    ("hev-coast-brake", "plant.study.target_slip=0", "plant.study.target_slip must be in (0, 1)"),
+    ("hev-coast-brake", "plant.friction_brake.theta_radps=0", "theta_radps must be > 0"),
+    ("hev-coast-brake", "plant.tyre.slip_eps_mps=0", "plant.tyre.slip_eps_mps must be > 0"),
+    ("ev-throttle-brake", "plant.dc_machine.k_nm_per_a=0", "k_nm_per_a must be > 0"),
+    ("ev-throttle-brake", "plant.dc_machine.kv_vs_per_rad=0.3", "must equal "
+                                                               "plant.dc_machine.kv_vs_per_rad"),
+    ("ev-throttle-brake", "plant.battery.energy_capacity_wh=0", "energy_capacity_wh must be > 0"),
+    ("awd-throttle-coast", "plant.drivetrain.motor_efficiency=0", "motor_efficiency must be > 0"),
+    ("awd-throttle-coast", "plant.drivetrain.motor_efficiency=1.5", "motor_efficiency must be <= 1"),
+    ("awd-throttle-coast", "plant.battery.constant_ocv_v=0", "constant_ocv_v must be > 0"),
+    ("gokart-coast-regen", "plant.battery.internal_resistance_ohm=0", "must be > 0 on the "
+                                                                       "scooter layout"),
+    ("m365-coast", "plant.sensors.adc_full_scale_v=0", "adc_full_scale_v must be > 0"),
+    ("m365-coast", "plant.sensors.esp32_reference_v=0", "esp32_reference_v must be > 0"),
+    ("m365-coast", "plant.bank.cell_leakage_resistance_ohm=0", "leakage_resistance_ohm must be > 0"),
+])
+def test_a_part_value_that_would_fail_mid_ride_is_refused_naming_the_set(
+        scenario, assignment, fragment):
+    """Each of these divided by zero (or failed the slip controller's check, or, a shorted
+    bank, broke the energy balance) once the ride had started: a traceback from sil, a failed
+    sweep case after the others had ridden."""
+    with pytest.raises(UserError) as info:
+        load_scenario(scenario, (assignment,))
+    assert str(info.value).startswith(f"--set {assignment}: ") and fragment in str(info.value)
+
+
+def test_a_pair_check_blames_the_value_set_last_even_when_it_was_set_before():
+    """k = kv checked as a pair: the --set that broke it is named, not the preset's line of
+    the other one (a key set again kept its first place in the record of where it was set)."""
+    with pytest.raises(UserError) as info:
+        load_scenario("hev-coast-brake", ("plant.dc_machine.kv_vs_per_rad=2.1",))
+    assert str(info.value).startswith("--set plant.dc_machine.kv_vs_per_rad=2.1: ")
+
+
+@pytest.mark.parametrize("scenario, duration, step", [("ev-throttle-brake", 0.001, "0.005 s"),
+                                                      ("m365-urban", 0.001, "0.002 s")])
+def test_a_duration_shorter_than_one_step_is_refused(scenario, duration, step):
+    """It rode no step and called itself completed, with an empty summary."""
+    with pytest.raises(UserError, match=f"--duration {duration}: shorter than one step of this "
+                                        rf"ride \({step}"):
+        load_scenario(scenario, duration_s=duration)

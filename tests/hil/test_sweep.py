@@ -16,6 +16,7 @@ import pytest
 from hil import codec as C
 from hil import loops, sweep
 from hil.cli import main
+from hil.errors import UserError
 from hil.harness import make_nodes
 from hil.scenario import load_scenario
 
@@ -431,3 +432,50 @@ def test_a_study_case_sil_would_refuse_is_refused_before_any_ride(tmp_path, toml
     lines = err.strip().splitlines()
     assert proc.returncode == 2 and len(lines) == 1 and fragment in lines[0], err
     assert not out.exists()
+
+
+def test_a_value_that_makes_the_base_ride_lets_the_sweep_ride(tmp_path):
+    """hev-brake rides a profile only with its slip control off: varied to false, every case
+    rides (the sweep refused it, as the base scenario without the varied value cannot)."""
+    (tmp_path / "v.csv").write_text("t_s,speed_mps\n0,0\n10,10\n")
+    (tmp_path / "h.toml").write_text('name = "h"\nvehicle = "hev-brake"\nprofile = "v.csv"\n')
+    varies = sweep.parse_vary(["plant.study.brake_slip_control=false",
+                               "plant.vehicle.mass_kg=400,500"])
+    summary = sweep.sweep(str(tmp_path / "h.toml"), varies, tmp_path / "out", jobs=1)
+    assert summary["status"] == "completed" and len(summary["rows"]) == 2
+
+
+def test_an_error_every_case_shares_is_named_once_without_a_case(tmp_path):
+    (tmp_path / "h.toml").write_text('name = "h"\nvehicle = "hev-brake"\nprofile = "udds"\n')
+    with pytest.raises(UserError) as info:
+        sweep.sweep(str(tmp_path / "h.toml"), sweep.parse_vary(["plant.vehicle.mass_kg=400,500"]),
+                    tmp_path / "out")
+    assert "no speed loop to follow a profile" in str(info.value)
+    assert "sweep case" not in str(info.value) and not (tmp_path / "out").exists()
+
+
+def test_recovered_pct_is_blank_where_the_battery_gave_only_rounding():
+    """A braking-only ride draws ~1e-18 Wh of integration noise from the battery: its share
+    recovered read 1e47 %."""
+    rep = {"distance_m": 1.0, "energy_battery_out_wh": 5.7e-46, "energy_recovered_wh": 5.0,
+           "final_soc_pct": 80.0, "energy_balance_error_pct": 0.0}
+    assert sweep._figures(rep, 1.0, 1.0, None)["recovered_pct"] is None
+    rep["energy_battery_out_wh"] = 10.0
+    assert sweep._figures(rep, 1.0, 1.0, None)["recovered_pct"] == pytest.approx(50.0)
+
+
+def test_cases_whose_profile_is_fitted_differently_are_named_with_their_fit(tmp_path, capsys):
+    """The car's top speed moves with a varied parameter (here its battery voltage): the note
+    was the base scenario's for all (none, here), and summary.json claimed case 0's."""
+    (tmp_path / "f.csv").write_text("t_s,speed_mps\n0,0\n20,30\n40,0\n")
+    (tmp_path / "f.toml").write_text('name = "f"\nvehicle = "ev-speed-pi"\nprofile = "f.csv"\n')
+    out = tmp_path / "out"
+    assert main(["sweep", "--scenario", str(tmp_path / "f.toml"), "--duration", "1",
+                 "--vary", "plant.battery.constant_ocv_v=400,150", "--jobs", "1",
+                 "--out", str(out), "--no-progress"]) == 0
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["profile_fit"] is None
+    fits = [r["profile_fit"] for r in summary["rows"]]
+    assert fits[0] is None and "clipped" in fits[1]
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err == [f"regen-hil: case 1 (plant.battery.constant_ocv_v=150): {fits[1]}"]
