@@ -15,7 +15,8 @@ from importlib import resources
 from pathlib import Path
 from typing import Any, Iterator, NamedTuple, Optional
 
-from plant.config import BATTERY_FIELDS, REPRODUCE_ONLY, SCOOTER_UNUSED, STUDY_UNUSED
+from plant.config import (BATTERY_FIELDS, REPRODUCE_ONLY, SCOOTER_UNUSED, SLIP_CONTROL_FIELDS,
+                          SPEED_LOOP_FIELDS, STUDY_UNUSED, STUDY_UNUSED_FIELDS)
 from plant.rider import Phase
 
 from .errors import UserError, line_of
@@ -400,19 +401,23 @@ def _refuse_at(at: str, message: str, field: str) -> None:
     raise UserError(message, at, field) from None
 
 
-def _refuse_unread(tree: Tree, names: list[str], origin: dict[str, str]) -> None:
+def _refuse_unread(tree: Tree, names: list[str], origin: dict[str, str],
+                   profile_ride: bool) -> None:
     """A parameter set by ``[set]`` or ``--set`` that this ride never reads is an error: an
     ice tyre for the study plants gave a dry-road scooter ride, a go-kart study switch left
-    the kart's regeneration on, each recorded as if applied."""
+    the kart's regeneration on, each recorded as if applied. ``profile_ride``: the scenario
+    rides a profile (else [[phase]] levers)."""
     for name in names:
-        message = _unread(tree, name.split("."))
+        message = _unread(tree, name.split("."), profile_ride)
         if message is not None:
             _refuse_at(origin[name], f"{name}: {message}", name)
 
 
-def _unread(tree: Tree, parts: list[str]) -> Optional[str]:
-    """Why a ride of ``tree`` never reads the parameter ``parts`` (dotted name split); None
-    if it may (``plant.config.SCOOTER_UNUSED``, ``STUDY_UNUSED``, ``BATTERY_FIELDS``)."""
+def _unread(tree: Tree, parts: list[str], profile_ride: bool) -> Optional[str]:
+    """Why a ride of ``tree`` (a profile ride if ``profile_ride``, else a [[phase]] ride) never
+    reads the parameter ``parts`` (dotted name split); None if it may (``plant.config.
+    SCOOTER_UNUSED``, ``STUDY_UNUSED``, ``STUDY_UNUSED_FIELDS``, ``BATTERY_FIELDS``, and the
+    conditions below on the final tree)."""
     layout = tree.plant.layout
     section = parts[1] if len(parts) > 2 else ""
     if layout != "scooter":
@@ -430,9 +435,27 @@ def _unread(tree: Tree, parts: list[str]) -> Optional[str]:
         if parts[1:] == ["vehicle", "drag_area_m2"]:
             return ("a study-layout ride does not read it: its drag is plant.axles."
                     "drag_coefficient x plant.axles.frontal_area_m2")
+        whose = STUDY_UNUSED_FIELDS.get(layout, {}).get(".".join(parts[1:]))
+        if parts[0] == "plant" and whose is not None:
+            return f"a {layout}-layout ride does not read it ({whose})"
         if section == "battery" and parts[2] in BATTERY_FIELDS["ecm"]:
-            return ("a study-layout ride's battery is the constant-voltage source "
-                    f"({', '.join(BATTERY_FIELDS['constant_voltage'])}), not the ecm pack")
+            if layout == "single_wheel" and tree.plant.battery.model != "constant_voltage":
+                return (f"a single_wheel-layout ride with plant.battery.model = "
+                        f"{tree.plant.battery.model!r} reads a stiff supply at plant.dc_machine."
+                        "supply_v (energy_capacity_wh, initial_soc_pct), not the ecm pack")
+            source = (", ".join(BATTERY_FIELDS["constant_voltage"]) if layout == "single_wheel"
+                      else "constant_ocv_v, energy_capacity_wh")
+            return (f"a study-layout ride's battery is the constant-voltage source ({source}), "
+                    "not the ecm pack")
+        if layout == "single_wheel":
+            return _single_wheel_unread(tree, parts, profile_ride)
+        if parts[1:3] == ["study", "coast_low_decel_mps2"] and tree.plant.study.coast_mode != "LOW":
+            return ("read only with plant.study.coast_mode = 'LOW' (this ride's mode is "
+                    f"{tree.plant.study.coast_mode!r}: plant.study.coast_high_decel_mps2)")
+        if parts[1:3] == ["study", "coast_high_decel_mps2"] and \
+                tree.plant.study.coast_mode != "HIGH":
+            return ("read only with plant.study.coast_mode = 'HIGH' (this ride's mode is "
+                    f"{tree.plant.study.coast_mode!r}: plant.study.coast_low_decel_mps2)")
         return None
     if parts[0] != "plant" or not section:
         return None
@@ -451,6 +474,46 @@ def _unread(tree: Tree, parts: list[str]) -> Optional[str]:
     if section == "battery" and other and parts[2] in BATTERY_FIELDS[other[0]]:
         return (f"the battery is plant.battery.model = {model!r}; this is the "
                 f"{other[0]} model's parameter (set plant.battery.model too)")
+    return None
+
+
+def _single_wheel_unread(tree: Tree, parts: list[str], profile_ride: bool) -> Optional[str]:
+    """What a single_wheel ride reads only under a condition on the final tree or the
+    scenario's kind (``hil.studies.phase_ride``, ``profile_ride``, ``plant.single_wheel``,
+    ``plant.top_speed``): the battery model decides between the constant-voltage source and a
+    stiff supply at dc_machine.supply_v, the tyre model between a surface's set and Pacejka's
+    factors; the speed loop rides only a profile, the slip controller only [[phase]] levers
+    with study.brake_slip_control (a profile on a slip-controlled preset is refused as such,
+    by ``profile_ride.require_profile_ride``)."""
+    p = tree.plant
+    name = ".".join(parts[1:])
+    cv = p.battery.model == "constant_voltage"
+    if name in ("battery.constant_ocv_v", "battery.internal_resistance_ohm",
+                "battery.soc_by") and not cv:
+        return ("read only with plant.battery.model = 'constant_voltage': with "
+                f"{p.battery.model!r} a single_wheel-layout ride's battery is a stiff supply at "
+                "plant.dc_machine.supply_v (set plant.battery.model too)")
+    if name == "dc_machine.supply_v" and cv:
+        return ("read only with a plant.battery.model other than 'constant_voltage' (a stiff "
+                "supply at this voltage): this ride's battery is plant.battery.constant_ocv_v "
+                "behind internal_resistance_ohm")
+    if parts[1] == "tyre" and parts[2].startswith("pacejka_") and p.tyre.model != "pacejka":
+        return (f"read only with plant.tyre.model = 'pacejka': the tyre is {p.tyre.model!r}, "
+                "its curve plant.tyre.surface's set (set plant.tyre.model too)")
+    if name == "tyre.surface" and p.tyre.model == "pacejka":
+        return ("read only with plant.tyre.model = 'burckhardt' or 'hev': the 'pacejka' tyre's "
+                "curve is plant.tyre.pacejka_b .. pacejka_e as given")
+    if parts[1] == "study" and parts[2] in SPEED_LOOP_FIELDS and not profile_ride:
+        return ("read only on a profile ride (the EV study's PI speed loop follows the "
+                "profile): a [[phase]] ride's levers are open-loop")
+    if parts[1] == "study" and parts[2] in SLIP_CONTROL_FIELDS and \
+            not p.study.brake_slip_control:
+        if profile_ride:
+            return ("read only on a [[phase]] ride with plant.study.brake_slip_control = true "
+                    "(the slip controller): a profile ride follows its profile with the speed "
+                    "loop, plant.study.speed_kp_nm_per_mps and speed_ki_nm_per_m")
+        return ("read only with plant.study.brake_slip_control = true (the slip controller on "
+                "the brake pedal; set it too)")
     return None
 
 
@@ -488,7 +551,8 @@ def load_scenario(ref: str, overrides: tuple[str, ...] = (), duration_s: Optiona
             raise UserError(f"--set {assignment}: {exc}") from None
         origin[name] = f"--set {assignment}"
     validate_where(tree, origin)
-    _refuse_unread(tree, [n for n in origin if from_vehicle.get(n) != origin[n]], origin)
+    _refuse_unread(tree, [n for n in origin if from_vehicle.get(n) != origin[n]], origin,
+                   "profile" in data)
 
     profile = None
     phases: tuple[Phase, ...] = ()

@@ -207,12 +207,68 @@ STUDY_UNUSED = {
     "two_axle": ("motor", "inverter", "bank", "brake", "sensors", "rider", "tyre_slip", "tyre",
                  "friction_brake", "dc_machine"),
 }
+_CURVE_I = ("the two_axle car's axle geometry for curve I: the single_wheel car lumps its wheels "
+            "into one, Fz = M g")
+_NO_RIDE = "the track width: no layout's ride reads it"
+_TWO_AXLE_BATTERY = ("its battery is always a stiff constant-voltage source: plant.battery."
+                     "constant_ocv_v, SOC by energy over energy_capacity_wh, whatever the model")
+_SLIP_CONTROL = "the single_wheel HEV study's slip control: the two_axle car's wheels are rigid"
+_SPEED_LOOP = ("the single_wheel EV study's PI speed loop: the two_axle car's driver follows a "
+               "profile by the force its trace needs")
+#: Single parameters inside sections a study layout reads that its ride still never reads,
+#: whatever else is set (dotted below ``plant.`` -> whose they are). What a ride reads only
+#: under a condition (the battery or tyre model, study.brake_slip_control, study.coast_mode,
+#: a profile or a [[phase]] ride) is ``hil.scenario._unread``'s to judge on the final tree.
+STUDY_UNUSED_FIELDS: dict[str, dict[str, str]] = {
+    "single_wheel": {
+        "axles.cg_to_front_m": _CURVE_I,
+        "axles.cg_to_rear_m": _CURVE_I,
+        "axles.cg_height_m": _CURVE_I,
+        "axles.track_m": _NO_RIDE,
+        "drivetrain.damping_nm_per_radps": "the scooter layout's motor-shaft damping",
+        "drivetrain.max_torque_nm": "the two_axle car's motor envelope: the DC machine's limit "
+                                    "is plant.dc_machine.current_limit_a",
+        "drivetrain.max_power_w": "the two_axle car's and the scooter's motor envelope: the DC "
+                                  "machine's limit is plant.dc_machine.current_limit_a",
+        "drivetrain.motor_efficiency": "the two_axle car's and the scooter's motor loss: the DC "
+                                       "machine's loss is its plant.dc_machine.resistance_ohm",
+        "drivetrain.motors": "the single_wheel car has one DC machine, plant.dc_machine",
+        "study.coast_mode": "the two_axle AWD study's coast regeneration",
+        "study.coast_low_decel_mps2": "the two_axle AWD study's coast regeneration",
+        "study.coast_high_decel_mps2": "the two_axle AWD study's coast regeneration",
+        "study.hydraulic_front_ratio": "the two_axle AWD study's front/rear friction split",
+    },
+    "two_axle": {
+        "vehicle.wheel_inertia_kgm2": "the single_wheel layout's: the two_axle car's wheels are "
+                                      "rigid, the car a point mass",
+        "axles.track_m": _NO_RIDE,
+        "battery.model": _TWO_AXLE_BATTERY,
+        "battery.internal_resistance_ohm": _TWO_AXLE_BATTERY,
+        "battery.soc_by": _TWO_AXLE_BATTERY,
+        "drivetrain.damping_nm_per_radps": "the scooter layout's motor-shaft damping",
+        "drivetrain.boost_max_ratio": "the single_wheel layout's DC-machine controller ratio K",
+        "drivetrain.motors": "the two_axle car always has two equal motors, one per axle",
+        "study.speed_kp_nm_per_mps": _SPEED_LOOP,
+        "study.speed_ki_nm_per_m": _SPEED_LOOP,
+        "study.target_slip": _SLIP_CONTROL,
+        "study.slip_kp_nm": _SLIP_CONTROL,
+        "study.slip_ki_nm_per_s": _SLIP_CONTROL,
+        "study.brake_slip_control": _SLIP_CONTROL,
+    },
+}
+#: The single_wheel layout's slip controller and speed loop (``hil.studies.phase_ride``,
+#: ``profile_ride``): the first is read only by a [[phase]] ride with study.brake_slip_control,
+#: the second only by a profile ride.
+SLIP_CONTROL_FIELDS = ("target_slip", "slip_kp_nm", "slip_ki_nm_per_s")
+SPEED_LOOP_FIELDS = ("speed_kp_nm_per_mps", "speed_ki_nm_per_m")
 #: plant.study parameters only ``regen-hil reproduce``'s own cases read (the HEV study's
 #: braking schedule, the EV study's reference and cycle scaling); a sil ride (its [[phase]]
 #: levers, or a profile fitted by the scenario's cycle_fit) does not.
 REPRODUCE_ONLY = ("brake_delay_s", "brake_torque_max_nm", "cycle_speed_scale", "reference_ramp_s")
 #: Each battery model's own parameters (``initial_soc_pct`` and ``model`` are both's); the study
-#: layouts read only the constant-voltage source's (a stiff supply stands in for an ecm pack).
+#: layouts never read the ecm pack's: single_wheel reads the constant-voltage source's with
+#: ``model = "constant_voltage"``, else a stiff supply at dc_machine.supply_v stands in for the
+#: pack; two_axle's is always a stiff supply at constant_ocv_v (``STUDY_UNUSED_FIELDS``).
 BATTERY_FIELDS = {
     "ecm": ("series_cells", "cell_ocv_v", "capacity_ah", "r0_ohm", "r1_ohm", "tau1_s"),
     "constant_voltage": ("constant_ocv_v", "internal_resistance_ohm", "energy_capacity_wh",

@@ -57,8 +57,7 @@ class SingleWheelCar:
         self.boost_max_ratio = p.drivetrain.boost_max_ratio
         self.k_nm_per_a = dc.k_nm_per_a
         self.current_limit_a = dc.current_limit_a
-        mu = tyre.curve(tc.model, tc.surface,
-                        (tc.pacejka_b, tc.pacejka_c, tc.pacejka_d, tc.pacejka_e)).mu
+        mu = tyre.curve_of(tc).mu
         self.wheel = Wheel(mu, vc.wheel_radius_m, vc.wheel_inertia_kgm2, self.mass_kg,
                            tc.slip_eps_mps, fb.theta_radps)
         self.brake = FrictionBrake(fb.kc_pa, fb.tau_s, fb.kb_nm_per_pa, fb.theta_radps, h)

@@ -8,7 +8,7 @@ mu * Fz and regularises the slip near standstill.
 from __future__ import annotations
 
 import math
-from typing import Callable, NamedTuple
+from typing import Any, Callable, NamedTuple
 
 # Burckhardt mu = c1 (1 - exp(-c2 s)) - c3 s (REFERENCE tyre notes).
 BURCKHARDT: dict[str, tuple[float, float, float]] = {
@@ -82,3 +82,13 @@ def curve(model: str, surface: str, pacejka: tuple[float, float, float, float]) 
     if model == "pacejka":
         return TyreCurve(model, tuple(pacejka))
     raise ValueError(f"unknown tyre model {model!r} (expected {', '.join(MODELS)})")
+
+
+def curve_of(config: Any) -> TyreCurve:
+    """The curve a ``plant.tyre`` record names, reading only its model's own parameters: the
+    surface's set (burckhardt, hev) or Pacejka's B, C, D, E (``hil.scenario`` refuses the other
+    model's as unread)."""
+    if config.model == "pacejka":
+        return curve("pacejka", "", (config.pacejka_b, config.pacejka_c, config.pacejka_d,
+                                     config.pacejka_e))
+    return curve(config.model, config.surface, (0.0, 0.0, 0.0, 0.0))

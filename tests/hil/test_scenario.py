@@ -331,8 +331,9 @@ def test_every_plant_number_of_every_preset_is_checked_and_only_pacejka_e_may_be
         _, tree = load_vehicle(vehicle)
         names = {n for n, _ in _numbers(tree.plant)}
         assert SIGNED <= names and len(names) > 100
-    assert load_scenario("ev-throttle-brake", ("plant.tyre.pacejka_e=-0.5",)).tree.plant.tyre.pacejka_e \
-        == -0.5
+    # (on the Pacejka tyre, the only model that reads E)
+    pacejka = ("plant.tyre.model=pacejka", "plant.tyre.pacejka_e=-0.5")
+    assert load_scenario("ev-throttle-brake", pacejka).tree.plant.tyre.pacejka_e == -0.5
 
 
 def test_a_study_plant_is_not_held_to_the_control_period_but_the_scooter_plant_is():
@@ -400,15 +401,61 @@ def test_a_scooter_ride_reads_none_of_the_sections_its_overrides_refuse(monkeypa
     assert not read & set(SCOOTER_UNUSED)
 
 
-@pytest.mark.parametrize("ref,overrides,duration_s", [
-    ("ev-throttle-brake", (), 12.0), ("hev-coast-brake", (), 6.0),
-    ("ev-throttle-brake", ("plant.tyre.model=pacejka",), 4.0),
-    ("awd-throttle-coast", (), 20.0), ("gokart-coast-brake", (), 4.0), ("m365-urban", (), 4.0)])
+# A profile a study car can follow within seconds: up a grade to 12 m/s, down one, braking
+# to a stop (so the speed loop drives, holds and regenerates, and the friction brake works).
+SHORT_PROFILE = "t_s,speed_mps,grade_pct\n0,0,0\n8,12,2\n14,12,-1\n22,0,0\n24,0,0\n"
+SW_ALWAYS = {"plant.axles.cg_to_front_m", "plant.axles.cg_to_rear_m", "plant.axles.cg_height_m",
+             "plant.axles.track_m", "plant.drivetrain.damping_nm_per_radps",
+             "plant.drivetrain.max_torque_nm", "plant.drivetrain.max_power_w",
+             "plant.drivetrain.motor_efficiency", "plant.drivetrain.motors",
+             "plant.study.coast_mode", "plant.study.coast_low_decel_mps2",
+             "plant.study.coast_high_decel_mps2", "plant.study.hydraulic_front_ratio"}
+SLIP = {"plant.study.target_slip", "plant.study.slip_kp_nm", "plant.study.slip_ki_nm_per_s"}
+SPEED_LOOP = {"plant.study.speed_kp_nm_per_mps", "plant.study.speed_ki_nm_per_m"}
+CV = {"plant.battery.constant_ocv_v", "plant.battery.internal_resistance_ohm",
+      "plant.battery.soc_by"}
+AWD_ALWAYS = {"plant.vehicle.wheel_inertia_kgm2", "plant.axles.track_m", "plant.battery.model",
+              "plant.battery.internal_resistance_ohm", "plant.battery.soc_by",
+              "plant.drivetrain.damping_nm_per_radps", "plant.drivetrain.boost_max_ratio",
+              "plant.drivetrain.motors", "plant.study.brake_slip_control"} | SLIP | SPEED_LOOP
+
+
+@pytest.mark.parametrize("ref,overrides,duration_s,refused_too,read_too", [
+    # [[phase]] rides: the slip controller off (ev) and on (hev, and ev switched on)
+    ("ev-throttle-brake", (), 12.0, SW_ALWAYS | SLIP | SPEED_LOOP | {"plant.dc_machine.supply_v"},
+     CV),
+    ("ev-throttle-brake", ("plant.study.brake_slip_control=true",), 12.0,
+     SW_ALWAYS | SPEED_LOOP, SLIP),
+    ("ev-throttle-brake", ("plant.tyre.model=pacejka",), 4.0, {"plant.tyre.surface"},
+     {"plant.tyre.pacejka_b", "plant.tyre.pacejka_e"}),
+    ("ev-iswara-throttle-brake", (), 12.0, SW_ALWAYS | {"plant.tyre.pacejka_b"},
+     {"plant.tyre.surface"}),
+    ("hev-coast-brake", (), 6.0, SW_ALWAYS | SPEED_LOOP | CV, SLIP | {"plant.dc_machine.supply_v"}),
+    ("hev-coast-brake", ("plant.study.brake_slip_control=false",), 6.0, SLIP, set()),
+    ("hev-coast-brake", ("plant.battery.model=constant_voltage",), 6.0,
+     {"plant.dc_machine.supply_v"}, CV),
+    ("awd-throttle-coast", (), 32.0, AWD_ALWAYS | {"plant.study.coast_low_decel_mps2"},
+     {"plant.study.coast_high_decel_mps2", "plant.axles.cg_height_m",
+      "plant.study.hydraulic_front_ratio", "plant.drivetrain.motor_efficiency"}),
+    ("awd-throttle-coast", ("plant.study.coast_mode=LOW",), 32.0,
+     {"plant.study.coast_high_decel_mps2"}, {"plant.study.coast_low_decel_mps2"}),
+    # profile rides (the slip controller off: a profile on a slip-controlled preset is refused)
+    ("profile:ev-speed-pi", (), 24.0, SW_ALWAYS | SLIP | {"plant.dc_machine.supply_v"},
+     SPEED_LOOP | CV),
+    ("profile:ev-speed-pi", ("plant.battery.model=ecm",), 24.0, SW_ALWAYS | SLIP | CV,
+     SPEED_LOOP | {"plant.dc_machine.supply_v"}),
+    ("profile:awd-regen", (), 24.0, AWD_ALWAYS | {"plant.study.coast_low_decel_mps2"},
+     {"plant.study.coast_high_decel_mps2", "plant.axles.cg_to_front_m"}),
+    ("gokart-coast-brake", (), 4.0, set(), set()), ("m365-urban", (), 4.0, set(), set())])
 def test_no_ride_reads_a_parameter_its_overrides_refuse(monkeypatch, tmp_path, ref, overrides,
-                                                        duration_s):
+                                                        duration_s, refused_too, read_too):
     """What `--set` refuses as unread (hil.scenario._unread: firmware.* and the scooter's parts
-    on a study layout, the other battery model's parameters, ...) is never read by a ride:
-    every config record's fields are traced while it rides (its validation aside)."""
+    on a study layout, the other layout's and the other battery or tyre model's parameters, the
+    slip controller without study.brake_slip_control, the speed loop on a [[phase]] ride, ...)
+    is never read by a ride: every config record's fields are traced while the scenario loads
+    (a profile is fitted to the car's top speed) and rides, the checks and _unread's own look
+    at the tree aside. ``refused_too`` must be among the refused (the rules this case proves),
+    ``read_too`` among what the ride reads (the conditions under which they are accepted)."""
     import sys
 
     import firmware.config as fc
@@ -416,22 +463,160 @@ def test_no_ride_reads_a_parameter_its_overrides_refuse(monkeypatch, tmp_path, r
     from hil import harness
     from hil.scenario import _unread
 
+    if ref.startswith("profile:"):
+        (tmp_path / "p.csv").write_text(SHORT_PROFILE)
+        (tmp_path / "p.toml").write_text(f'name = "p"\nvehicle = "{ref[8:]}"\n'
+                                         'profile = "p.csv"\n')
+        ref = str(tmp_path / "p.toml")
     records = {fc.FirmwareConfig: "firmware"}
     plant = pc.PlantConfig()
     records.update({type(getattr(plant, f)): f"plant.{f}" for f in pc.PlantConfig._fields
                     if hasattr(getattr(plant, f), "_fields")})
     read: set[str] = set()
+    judges = ("_unread", "_single_wheel_unread", "_refuse_unread")
     for cls, prefix in records.items():
         for i, field in enumerate(cls._fields):
             def getter(self, i=i, name=f"{prefix}.{field}"):  # type: ignore[no-untyped-def]
-                caller = sys._getframe(1).f_code.co_filename
-                if not caller.endswith(("config.py", "params.py")):  # the checks read all
+                code = sys._getframe(1).f_code
+                if not code.co_filename.endswith(("config.py", "params.py")) and \
+                        code.co_name not in judges:  # the checks read all
                     read.add(name)
                 return tuple.__getitem__(self, i)
             monkeypatch.setattr(cls, field, property(getter))
     scenario = load_scenario(ref, overrides, duration_s=duration_s)
-    read.clear()
-    harness.ride_sil(scenario, harness.plan_sil(scenario, None), tmp_path)
+    out = tmp_path / "out"
+    out.mkdir()
+    harness.ride_sil(scenario, harness.plan_sil(scenario, None), out)
     assert len(read) > 15  # the tracing sees the ride's reads
-    refused = {name for name in read if _unread(scenario.tree, name.split(".")) is not None}
-    assert not refused
+    profile = scenario.profile is not None
+    refused = {p.name for p in iter_params(scenario.tree)
+               if _unread(scenario.tree, p.name.split("."), profile) is not None}
+    assert not refused & read, sorted(refused & read)
+    assert refused_too <= refused
+    assert read_too <= read
+
+
+SW = "a single_wheel-layout ride does not read it"
+AWD = "a two_axle-layout ride does not read it"
+SLIP_OFF = "read only with plant.study.brake_slip_control = true"
+ON_PROFILE = "read only on a profile ride (the EV study's PI speed loop follows the profile)"
+
+
+@pytest.mark.parametrize("ref,assignment,message", [
+    # ev-speed-pi, [[phase]] levers: the AWD study's switches, the HEV slip controller (off),
+    # the speed loop (a profile ride's), the two_axle car's geometry and motor efficiency
+    ("ev-throttle-brake", "plant.study.coast_mode=LOW",
+     f"{SW} (the two_axle AWD study's coast regeneration)"),
+    ("ev-throttle-brake", "plant.study.target_slip=0.2", SLIP_OFF),
+    ("ev-throttle-brake", "plant.study.slip_kp_nm=500", SLIP_OFF),
+    ("ev-throttle-brake", "plant.study.speed_kp_nm_per_mps=100", ON_PROFILE),
+    ("ev-throttle-brake", "plant.study.hydraulic_front_ratio=0.5",
+     f"{SW} (the two_axle AWD study's front/rear friction split)"),
+    ("ev-throttle-brake", "plant.study.coast_high_decel_mps2=2",
+     f"{SW} (the two_axle AWD study's coast regeneration)"),
+    ("ev-throttle-brake", "plant.axles.cg_height_m=1", f"{SW} (the two_axle car's axle geometry "
+     "for curve I"),
+    ("ev-throttle-brake", "plant.drivetrain.motor_efficiency=0.8", f"{SW} (the two_axle car's "
+     "and the scooter's motor loss"),
+    ("ev-throttle-brake", "plant.dc_machine.supply_v=300", "read only with a plant.battery.model "
+     "other than 'constant_voltage'"),
+    ("ev-throttle-brake", "plant.tyre.pacejka_d=0.8", "read only with plant.tyre.model = "
+     "'pacejka': the tyre is 'burckhardt'"),
+    # ev-speed-pi on a profile: its constant-voltage battery, no slip controller
+    ("profile:ev-speed-pi", "plant.dc_machine.supply_v=300", "read only with a "
+     "plant.battery.model other than 'constant_voltage' (a stiff supply at this voltage)"),
+    ("profile:ev-speed-pi", "plant.study.target_slip=0.2", "read only on a [[phase]] ride with "
+     "plant.study.brake_slip_control = true"),
+    # hev-brake: its battery is a stiff supply at dc_machine.supply_v (model ecm)
+    ("hev-coast-brake", "plant.battery.constant_ocv_v=300", "read only with plant.battery.model "
+     "= 'constant_voltage': with 'ecm' a single_wheel-layout ride's battery is a stiff supply at "
+     "plant.dc_machine.supply_v"),
+    ("hev-coast-brake", "plant.battery.internal_resistance_ohm=0.2", "read only with "
+     "plant.battery.model = 'constant_voltage'"),
+    ("hev-coast-brake", "plant.study.coast_mode=LOW", SW),
+    ("hev-coast-brake", "plant.study.speed_kp_nm_per_mps=100", ON_PROFILE),
+    # awd-regen: rigid wheels, no slip controller or speed loop, one coast mode at a time
+    ("awd-throttle-coast", "plant.study.target_slip=0.2", f"{AWD} (the single_wheel HEV study's "
+     "slip control"),
+    ("awd-throttle-coast", "plant.study.speed_kp_nm_per_mps=100", f"{AWD} (the single_wheel EV "
+     "study's PI speed loop"),
+    ("awd-throttle-coast", "plant.vehicle.wheel_inertia_kgm2=2", f"{AWD} (the single_wheel "
+     "layout's: the two_axle car's wheels are rigid"),
+    ("awd-throttle-coast", "plant.drivetrain.damping_nm_per_radps=0.1", f"{AWD} (the scooter "
+     "layout's motor-shaft damping)"),
+    ("awd-throttle-coast", "plant.battery.model=ecm", f"{AWD} (its battery is always a stiff "
+     "constant-voltage source"),
+    ("awd-throttle-coast", "plant.study.coast_low_decel_mps2=0.3", "read only with "
+     "plant.study.coast_mode = 'LOW' (this ride's mode is 'HIGH'"),
+    ("profile:awd-regen", "plant.study.speed_ki_nm_per_m=10", AWD),
+])
+def test_a_study_parameter_its_ride_never_reads_is_a_one_line_error(tmp_path, ref, assignment,
+                                                                    message):
+    """Each of these was accepted and changed nothing (a sweep over it gave identical rows)."""
+    if ref.startswith("profile:"):
+        (tmp_path / "p.toml").write_text(f'name = "p"\nvehicle = "{ref[8:]}"\nprofile = "udds"\n')
+        ref = str(tmp_path / "p.toml")
+    name = assignment.split("=")[0]
+    with pytest.raises(UserError) as err:
+        load_scenario(ref, (assignment,))
+    text = str(err.value)
+    assert text.startswith(f"--set {assignment}: {name}: {message}") and "\n" not in text, text
+
+
+@pytest.mark.parametrize("ref,overrides", [
+    ("ev-throttle-brake", ("plant.study.brake_slip_control=true", "plant.study.target_slip=0.2")),
+    ("profile:ev-speed-pi", ("plant.study.speed_kp_nm_per_mps=500",)),
+    ("hev-coast-brake", ("plant.battery.model=constant_voltage",
+                         "plant.battery.constant_ocv_v=300")),
+    ("hev-coast-brake", ("plant.dc_machine.supply_v=250", "plant.study.target_slip=0.05")),
+    ("ev-throttle-brake", ("plant.tyre.model=pacejka", "plant.tyre.pacejka_d=0.8")),
+    ("awd-throttle-coast", ("plant.study.coast_mode=LOW", "plant.study.coast_low_decel_mps2=0.3")),
+    ("awd-throttle-coast", ("plant.axles.cg_height_m=0.5",
+                            "plant.drivetrain.motor_efficiency=0.8")),
+])
+def test_a_conditional_study_parameter_is_accepted_where_its_ride_reads_it(tmp_path, ref,
+                                                                           overrides):
+    if ref.startswith("profile:"):
+        (tmp_path / "p.toml").write_text(f'name = "p"\nvehicle = "{ref[8:]}"\nprofile = "udds"\n')
+        ref = str(tmp_path / "p.toml")
+    values = {p.name: p.value for p in iter_params(load_scenario(ref, overrides).tree)}
+    for item in overrides:
+        name, value = item.split("=")
+        got = values[name]
+        if isinstance(got, bool):
+            got = str(got).lower()
+        assert got == (value if isinstance(got, str) else float(value))
+
+
+def test_a_presets_own_unread_values_are_never_refused_only_a_users(tmp_path):
+    """ev-iswara sets its car's CG and track, awd-regen both coast decelerations, hev-brake its
+    slip gains: the preset's own (and a vehicle file's) values load; the same set by [set] or
+    --set is refused, at its line."""
+    for scenario in builtin_names("scenarios"):
+        load_scenario(scenario)
+    (tmp_path / "v.toml").write_text('name = "v"\n[plant]\nlayout = "single_wheel"\n'
+                                     '[plant.axles]\ncg_height_m = 0.7\n'
+                                     '[plant.study]\ncoast_mode = "LOW"\n')
+    (tmp_path / "s.toml").write_text('vehicle = "v.toml"\n[[phase]]\nduration_s = 1\n')
+    assert load_scenario(str(tmp_path / "s.toml")).tree.plant.axles.cg_height_m == 0.7
+    (tmp_path / "s.toml").write_text('vehicle = "ev-iswara"\n[[phase]]\nduration_s = 1\n'
+                                     '[set]\n"plant.axles.cg_height_m" = 0.7\n')
+    with pytest.raises(UserError) as err:
+        load_scenario(str(tmp_path / "s.toml"))
+    assert str(err.value).startswith(f"{tmp_path / 's.toml'}:5: plant.axles.cg_height_m: {SW}")
+
+
+def test_sil_refuses_a_study_parameter_its_ride_never_reads_in_one_line(tmp_path):
+    import subprocess
+    import sys
+
+    out = tmp_path / "o"
+    done = subprocess.run([sys.executable, "-m", "hil", "sil", "--scenario", "ev-throttle-brake",
+                           "--set", "plant.study.coast_mode=LOW", "--out", str(out),
+                           "--no-progress"], capture_output=True, text=True, timeout=120)
+    lines = done.stderr.strip().splitlines()
+    assert done.returncode == 2 and len(lines) == 1, done.stderr
+    assert lines[0] == ("regen-hil: error: --set plant.study.coast_mode=LOW: "
+                        f"plant.study.coast_mode: {SW} (the two_axle AWD study's coast "
+                        "regeneration)")
+    assert done.stdout == "" and not out.exists() and list(tmp_path.iterdir()) == []

@@ -420,6 +420,12 @@ def test_a_profile_case_on_a_study_plant_gives_its_tracking_error(tmp_path):
     ('name = "b"\nvehicle = "ev-speed-pi"\n[[phase]]\nduration_s = 1\nthrottle = 0.1\n',
      "plant.bank.enabled=true,false", "--vary plant.bank.enabled=true: plant.bank.enabled: a "
      "single_wheel-layout ride does not read plant.bank"),
+    # a single parameter of a section the ride reads: the AWD study's coast mode (it gave
+    # identical rows on the single_wheel car)
+    ('name = "b"\nvehicle = "ev-speed-pi"\n[[phase]]\nduration_s = 1\nthrottle = 0.1\n',
+     "plant.study.coast_mode=LOW,HIGH", "--vary plant.study.coast_mode=LOW: "
+     "plant.study.coast_mode: a single_wheel-layout ride does not read it (the two_axle AWD "
+     "study's coast regeneration)"),
 ])
 def test_a_study_case_sil_would_refuse_is_refused_before_any_ride(tmp_path, toml, vary,
                                                                   fragment):
