@@ -145,7 +145,6 @@ class DrivetrainConfig(NamedTuple):
     max_torque_nm: float = 0.0
     max_power_w: float = 0.0
     motor_efficiency: float = 1.0
-    motors: int = 1
     boost_max_ratio: float = 1.0
 
 
@@ -232,7 +231,6 @@ STUDY_UNUSED_FIELDS: dict[str, dict[str, str]] = {
                                   "machine's limit is plant.dc_machine.current_limit_a",
         "drivetrain.motor_efficiency": "the two_axle car's and the scooter's motor loss: the DC "
                                        "machine's loss is its plant.dc_machine.resistance_ohm",
-        "drivetrain.motors": "the single_wheel car has one DC machine, plant.dc_machine",
         "study.coast_mode": "the two_axle AWD study's coast regeneration",
         "study.coast_low_decel_mps2": "the two_axle AWD study's coast regeneration",
         "study.coast_high_decel_mps2": "the two_axle AWD study's coast regeneration",
@@ -247,7 +245,6 @@ STUDY_UNUSED_FIELDS: dict[str, dict[str, str]] = {
         "battery.soc_by": _TWO_AXLE_BATTERY,
         "drivetrain.damping_nm_per_radps": "the scooter layout's motor-shaft damping",
         "drivetrain.boost_max_ratio": "the single_wheel layout's DC-machine controller ratio K",
-        "drivetrain.motors": "the two_axle car always has two equal motors, one per axle",
         "study.speed_kp_nm_per_mps": _SPEED_LOOP,
         "study.speed_ki_nm_per_m": _SPEED_LOOP,
         "study.target_slip": _SLIP_CONTROL,
@@ -370,7 +367,6 @@ DOCS: dict[str, tuple[str, str]] = {
     "drivetrain.max_torque_nm": ("N m", "motor torque limit (0 = not used)"),
     "drivetrain.max_power_w": ("W", "motor power limit: T_max(w) = min(T_max, P_max / w) (0 = not used)"),
     "drivetrain.motor_efficiency": ("1", "motor efficiency: P_loss = T w / eta - T w driving"),
-    "drivetrain.motors": ("1", "equal motors (two_axle: one per axle)"),
     "drivetrain.boost_max_ratio": ("1", "ideal controller ratio K limit (VH = K VL)"),
     "axles.cg_to_front_m": ("m", "CG behind the front axle (a, lf) (study layouts)"),
     "axles.cg_to_rear_m": ("m", "CG ahead of the rear axle (b, lr) (study layouts)"),

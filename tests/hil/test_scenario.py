@@ -407,7 +407,7 @@ SHORT_PROFILE = "t_s,speed_mps,grade_pct\n0,0,0\n8,12,2\n14,12,-1\n22,0,0\n24,0,
 SW_ALWAYS = {"plant.axles.cg_to_front_m", "plant.axles.cg_to_rear_m", "plant.axles.cg_height_m",
              "plant.axles.track_m", "plant.drivetrain.damping_nm_per_radps",
              "plant.drivetrain.max_torque_nm", "plant.drivetrain.max_power_w",
-             "plant.drivetrain.motor_efficiency", "plant.drivetrain.motors",
+             "plant.drivetrain.motor_efficiency",
              "plant.study.coast_mode", "plant.study.coast_low_decel_mps2",
              "plant.study.coast_high_decel_mps2", "plant.study.hydraulic_front_ratio"}
 SLIP = {"plant.study.target_slip", "plant.study.slip_kp_nm", "plant.study.slip_ki_nm_per_s"}
@@ -417,7 +417,7 @@ CV = {"plant.battery.constant_ocv_v", "plant.battery.internal_resistance_ohm",
 AWD_ALWAYS = {"plant.vehicle.wheel_inertia_kgm2", "plant.axles.track_m", "plant.battery.model",
               "plant.battery.internal_resistance_ohm", "plant.battery.soc_by",
               "plant.drivetrain.damping_nm_per_radps", "plant.drivetrain.boost_max_ratio",
-              "plant.drivetrain.motors", "plant.study.brake_slip_control"} | SLIP | SPEED_LOOP
+              "plant.study.brake_slip_control"} | SLIP | SPEED_LOOP
 
 
 @pytest.mark.parametrize("ref,overrides,duration_s,refused_too,read_too", [
