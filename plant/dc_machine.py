@@ -7,6 +7,7 @@ closed forms. Positive current motors; a negative current generates (regeneratio
 
 from __future__ import annotations
 
+import math
 from typing import NamedTuple
 
 from . import first_order
@@ -44,6 +45,14 @@ class DcMachine:
         return DcStep(s.current_a, s.mean_current_a, self.k * s.mean_current_a, s.copper_loss_j,
                       s.terminal_energy_j, emf * s.mean_current_a * h)
 
+    def open_step(self) -> DcStep:
+        """The controller disconnects the machine for a step: no current, no torque, nothing
+        at its terminals; the energy its inductance held (0.5 L i^2, the current interrupted)
+        is dissipated in the machine and booked as its copper loss."""
+        loss_j = self.magnetic_energy_j()
+        self.current_a = 0.0
+        return DcStep(0.0, 0.0, 0.0, loss_j, 0.0, 0.0)
+
     def voltage_for_current(self, target_a: float, speed_radps: float) -> float:
         """The held voltage that brings the current to ``target_a`` by the end of the step."""
         k = self.coeff
@@ -60,3 +69,30 @@ class DcMachine:
             return 0.0, emf
         return slope, emf - self.current_a * k.mean_weight / slope
 
+    def end_current_line(self, speed_radps: float) -> tuple[float, float]:
+        """(slope, zero_v): the end-of-step current a held voltage V gives is
+        slope (V - zero_v), slope > 0 (``zero_v`` is ``voltage_for_current(0)``)."""
+        k = self.coeff
+        emf = self.kv * speed_radps
+        if k.decay >= 1.0:
+            return 0.0, emf
+        slope = (1.0 - k.decay) / self.resistance_ohm
+        return slope, emf - self.current_a * k.decay / slope
+
+    def ramp_down_charge_terms(self, speed_radps: float,
+                               max_voltage_v: float) -> tuple[float, float]:
+        """(q, l): at most q i^2 + l |i| joules reach the supply while the highest voltage
+        ``max_voltage_v`` held step by step brings a generating current i (< 0) back to zero,
+        the speed held (or falling). With a = V_max - Kv w > 0 the current rises at least at
+        a / L, so the supply gets at most V_max L i^2 / (2 a) (exact for R = 0: the charge is
+        V_max times the integral of |i|); the step that ends at zero (at a voltage <= V_max)
+        takes V_max beta |i| h more at most, beta the weight of the start current in that
+        step's mean. At or above that speed (Kv w >= V_max) the current cannot be brought down
+        at all: q is infinite."""
+        a = max_voltage_v - self.kv * speed_radps
+        k = self.coeff
+        beta = (k.mean_weight - k.decay) / (1.0 - k.decay) if k.decay < 1.0 else 1.0
+        last = max_voltage_v * beta * self.step_s
+        if a <= 0.0:
+            return math.inf, last
+        return 0.5 * self.inductance_h * max_voltage_v / a, last

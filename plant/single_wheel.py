@@ -7,17 +7,23 @@ from a constant-voltage battery (``plant.battery`` with ``model = "constant_volt
 other battery model is read as a stiff supply at ``dc_machine.supply_v``). A wheel-torque
 demand drives when positive; negative regenerates first, within what the machine can generate
 (its current limit, its back-EMF and the battery's charge headroom: the battery never feeds a
-braking machine), and the friction brake (``plant.friction_brake``, pressure lag) takes what the
-machine cannot. Rolling resistance is Coulomb friction and drag is k v |v|, both against the
-motion; at rest the vehicle is held, and rolls backwards only with
-``plant.vehicle.allow_rollback`` (as on the scooter, ``plant.vehicle``).
+braking machine, and it never takes a charge that would lift its SOC above 100 %, counting what
+bringing the winding's current back to zero will still deliver, so a full battery gets no
+braking current), and the friction brake (``plant.friction_brake``, pressure lag) takes what the
+machine cannot. Where the battery could only be kept within 100 % by no current at all, as
+above the speed where the back-EMF exceeds the controller's top voltage, the controller
+disconnects the machine (its winding's stored energy booked as its loss). Rolling resistance is
+Coulomb friction and drag is k v |v|, both against the motion; at rest the vehicle is held, and
+rolls backwards only with ``plant.vehicle.allow_rollback`` (as on the scooter,
+``plant.vehicle``).
 
 One ``step`` books every joule in a ``Ledger``: the balance closes to rounding.
 """
 
 from __future__ import annotations
 
-from typing import Any, NamedTuple
+import math
+from typing import Any, NamedTuple, Optional
 
 from . import boost, longitudinal, tyre
 from .battery import ConstantVoltageBattery
@@ -91,9 +97,12 @@ class SingleWheelCar:
         Braking, the machine only generates (REFERENCE 3: it regenerates in quadrants 2 and
         4): the controller's ratio K stays between 0 and the voltage that drives the asked
         current, so the battery never feeds a braking machine (no plugging), and a braking
-        current the back-EMF cannot drive is not made up from the battery; into a full battery
-        it delivers at most what the battery can still take. Whatever braking torque the
-        machine does not give this step goes to the friction brake on top of its demand."""
+        current the back-EMF cannot drive is not made up from the battery; near a full battery
+        it delivers at most what the battery can still take, this step and while its current
+        is brought back to zero (``_generating_voltage_v``), and a full battery takes nothing:
+        where no voltage the controller can hold avoids charging it, the machine is
+        disconnected. Whatever braking torque the machine does not give this step goes to the
+        friction brake on top of its demand."""
         p = self.tree.plant
         vc = p.vehicle
         h, m, gear, led = self.step_s, self.mass_kg, self.gear, self.ledger
@@ -108,12 +117,11 @@ class SingleWheelCar:
             want_a = 0.0  # nothing turns the machine forwards: it cannot generate
         volts = machine.voltage_for_current(want_a, w_m)
         k_ratio = boost.ratio_for(volts, battery.ocv_v, self.boost_max_ratio)
-        if braking:
-            k_ratio = boost.ratio_for(self._generating_voltage_v(k_ratio * battery.ocv_v, w_m),
-                                      battery.ocv_v, self.boost_max_ratio)
         volts = k_ratio * battery.ocv_v
+        held_v = (self._generating_voltage_v(volts, w_m) if braking
+                  else self._within_headroom_v(volts, w_m))
         e0 = machine.magnetic_energy_j()
-        mot = machine.step(volts, w_m)
+        mot = machine.open_step() if held_v is None else machine.step(held_v, w_m)
         motor_nm = mot.torque_nm * gear
         if braking:  # the friction brake takes what the machine did not brake
             friction_demand_nm += max(0.0, motor_nm - motor_wheel_nm)
@@ -147,21 +155,80 @@ class SingleWheelCar:
                        motor_nm, st.brake_torque_nm, bat.current_a, bat.terminal_j / h,
                        battery.soc_frac * 100.0)
 
-    def _generating_voltage_v(self, volts: float, w_m: float) -> float:
-        """The held voltage for a braking current on a machine turning forwards (w_m >= 0):
-        at least 0 (K >= 0: the battery never feeds the braking machine; at 0 the machine is
-        shorted and its own resistance takes the energy), and within the battery's charge
-        headroom: if the step would deliver more, the voltage moves towards the zero-current
-        voltage until it delivers just that."""
-        volts = max(0.0, volts)
+    def _charge_roots_v(self, w_m: float, headroom_j: float) -> tuple[float, float]:
+        """(low, high): this step's charge into the battery at a held voltage V is
+        h slope V (zero_v - V) (``DcMachine.mean_current_line``), at most ``headroom_j``
+        outside (low, high); low = high = zero_v / 2 where it never exceeds it."""
         slope, zero_v = self.machine.mean_current_line(w_m)
-        headroom_w = self.battery.charge_headroom_j() / self.step_s
-        charge_w = -volts * slope * (volts - zero_v)  # power into the battery, >= 0 here
-        if charge_w > headroom_w and slope > 0.0:
-            # -slope V (V - zero_v) = headroom: the root nearer zero_v (less braking).
-            disc = 0.25 * zero_v * zero_v - headroom_w / slope
-            volts = 0.5 * zero_v + max(0.0, disc) ** 0.5
-        return volts
+        if headroom_j <= 0.0:
+            return min(0.0, zero_v), max(0.0, zero_v)  # exactly: no charge at all
+        disc = 0.25 * zero_v * zero_v - headroom_j / (self.step_s * slope) if slope > 0.0 else -1.0
+        half = 0.5 * zero_v
+        if disc <= 0.0:
+            return half, half
+        root = disc ** 0.5
+        return half - root, half + root
+
+    def _within_headroom_v(self, volts: float, w_m: float) -> Optional[float]:
+        """Not braking: ``volts`` if its charge fits in the battery's headroom. A voltage that
+        would charge it beyond (a generating current left from braking, or a back-EMF above the
+        controller's top voltage) moves towards the voltage of zero mean current until it takes
+        just the headroom; where that is beyond the controller's range, or the battery is full,
+        the machine is disconnected (None)."""
+        headroom_j = self.battery.charge_headroom_j()
+        low, high = self._charge_roots_v(w_m, headroom_j)
+        if not low < volts < high:
+            return volts
+        # towards the voltage of zero mean current (the far root: the near one shorts the
+        # machine, which would brake it)
+        far = high if abs(high) >= abs(low) else low
+        fits = abs(far) <= self.boost_max_ratio * self.battery.ocv_v and headroom_j > 0.0
+        return far if fits else None
+
+    def _generating_voltage_v(self, volts: float, w_m: float) -> Optional[float]:
+        """The held voltage for a braking current on a machine turning forwards (w_m >= 0),
+        ``volts`` the asked one within the controller's range 0..V_max (V_max = K_max V_oc), or
+        None: the machine disconnected this step (``DcMachine.open_step``).
+
+        At least 0 (K >= 0: the battery never feeds the braking machine; at 0 the machine is
+        shorted and its own resistance takes the energy), and within what the battery can still
+        take: not only this step's charge but also that of bringing the current the step leaves
+        in the winding back to zero afterwards, which charges the battery too. That ramp-down
+        delivers at most ``DcMachine.ramp_down_charge_terms`` (at the faster of the wheel and
+        the rolling car, so that a wheel recovering from slip does not outrun it; below the
+        speed where the back-EMF reaches V_max) and at most the winding's 0.5 L i^2 plus the
+        car's kinetic energy. If the asked voltage does not fit, it rises towards the one that
+        ends the step at zero current (less braking: the friction brake takes the rest) until
+        it does, so a battery regenerates up to full and a full one gets no braking current at
+        all. Where not even that fits (a wheel that sped up, or above that speed, where no
+        current can be brought down), only this step's charge is kept within the headroom: the
+        voltage nearest zero current that fits, else the machine is disconnected (a current
+        shorted instead would brake the car far beyond its demand)."""
+        machine, battery, h = self.machine, self.battery, self.step_s
+        v_max = self.boost_max_ratio * battery.ocv_v
+        volts = max(0.0, volts)
+        headroom_j = battery.charge_headroom_j()
+        slope, zero_v = machine.mean_current_line(w_m)
+        lines = (h * slope, zero_v) + machine.end_current_line(w_m)
+        # The ramp-down's charge is at most q u^2 + l u + k (u > 0 the current left).
+        bounds = [(0.5 * machine.inductance_h, 0.0, self.kinetic_j())]
+        q, l = machine.ramp_down_charge_terms(max(w_m, self.gear * self.v / self.wheel.radius_m),
+                                              v_max)
+        if not math.isinf(q):
+            bounds.append((q, l, 0.0))
+        if any(_needed_j(volts, lines, b) <= headroom_j for b in bounds):
+            return volts
+        top_v = min(v_max, lines[3])  # no braking current left beyond it (or the limit)
+        fits = [_most_braking_v(volts, top_v, lines, b, headroom_j) for b in bounds
+                if volts < top_v and _needed_j(top_v, lines, b) <= headroom_j]
+        if fits:
+            return min(fits)
+        # nothing to plan with: this step's own charge within the headroom, or disconnected
+        # (into a full battery, not even the rounding of a zero mean current)
+        low, high = self._charge_roots_v(w_m, headroom_j)
+        if not low < top_v < high:
+            return top_v  # the fastest way back to zero current fits
+        return high if high <= v_max and headroom_j > 0.0 else None
 
     def _mechanics(self, motor_nm: float, brake_nm: float, climb_n: float, roll_n: float,
                    allow_rollback: bool, h: float) -> Any:
@@ -202,3 +269,45 @@ class SingleWheelCar:
                              slip_loss_j=st.tyre_force_n * (wheel.radius_m * st.angle_rad - dx),
                              resist_j=resist * dx)
         return st
+
+
+# A braking step's voltage (``SingleWheelCar._generating_voltage_v``): ``lines`` is
+# (h slope, zero_v, end_slope, end_zero_v), the step's charge into the battery at a held V being
+# h slope V (zero_v - V) and the current it leaves end_slope (V - end_zero_v); ``bound`` is
+# (q, l, k), a ramp-down charge of at most q u^2 + l u + k for a generating current u > 0 left.
+
+def _needed_j(volts: float, lines: tuple[float, float, float, float],
+              bound: tuple[float, float, float]) -> float:
+    """This step's charge plus the bound on bringing the current it leaves back to zero."""
+    hs, zero_v, end_slope, end_zero_v = lines
+    q, l, k = bound
+    u = end_slope * (end_zero_v - volts)
+    return hs * volts * (zero_v - volts) + ((q * u + l) * u + k if u > 0.0 else 0.0)
+
+
+def _most_braking_v(volts: float, top_v: float, lines: tuple[float, float, float, float],
+                    bound: tuple[float, float, float], headroom_j: float) -> float:
+    """The lowest voltage in (volts, top_v] whose ``_needed_j`` fits in the headroom, given
+    that ``top_v``'s does and ``volts``' does not: in x = end_zero_v - V (u = end_slope x) it
+    is the one root of a x^2 + b x + c = 0 there; ``top_v`` where rounding finds none."""
+    hs, zero_v, end_slope, e = lines
+    q, l, k = bound
+    a = q * end_slope * end_slope - hs
+    b = hs * (2.0 * e - zero_v) + l * end_slope
+    c = hs * e * (zero_v - e) + k - headroom_j
+    roots = []
+    if a == 0.0:
+        if b != 0.0:
+            roots.append(-c / b)
+    else:
+        disc = b * b - 4.0 * a * c
+        if disc >= 0.0:
+            root = disc ** 0.5
+            half = -0.5 * (b + (root if b >= 0.0 else -root))
+            roots.append(half / a)
+            if half != 0.0:
+                roots.append(c / half)
+    inside = [x for x in roots if max(0.0, e - top_v) < x <= e - volts]
+    v = e - max(inside) if inside else top_v
+    # rounding: whatever the bound, the step's own charge stays within the headroom
+    return v if hs * v * (zero_v - v) <= headroom_j else top_v

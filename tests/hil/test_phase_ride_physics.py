@@ -93,6 +93,37 @@ def test_a_full_battery_takes_no_charge_and_the_friction_brake_stops_the_car(tmp
     assert summary["energy_flows_wh"]["friction_brake"] > 0.5 * 0.5 * 1000.0 * 25.0 ** 2 / 3600.0
 
 
+@pytest.mark.parametrize("soc_pct", [100.0, 99.99])
+@pytest.mark.parametrize("brake,extra", [
+    (0.5, ()),  # the preset: the pedal through the slip PI
+    # no slip PI: a pedal within the machine's limit (a harder one locks the wheel)
+    (0.1, ("plant.study.brake_slip_control=false",)),
+    # the 48 V pack: the back-EMF at 20 m/s is above what the controller can hold
+    (0.5, ("plant.battery.model=constant_voltage",)),
+])
+def test_hev_braking_into_a_full_battery_never_lifts_its_soc_above_100_pct(tmp_path, soc_pct,
+                                                                          brake, extra):
+    text = (f'name = "hev-stop"\nvehicle = "hev-brake"\n[[phase]]\nduration_s = 15\n'
+            f'brake = {brake}\n[set]\n"plant.vehicle.initial_speed_mps" = 20.0\n')
+    summary, rows, scenario = _ride(tmp_path, text, f"plant.battery.initial_soc_pct={soc_pct}",
+                                    *extra, record_hz=1000.0)  # every 1 ms step
+    assert summary["final_speed_mps"] == 0.0
+    assert summary["final_soc_pct"] <= 100.0
+    assert max(r["soc_pct"] for r in rows[1:]) <= 100.0
+    flows = summary["energy_flows_wh"]
+    # the chemistry stored at most the room it had
+    room_wh = (100.0 - soc_pct) / 100.0 * scenario.tree.plant.battery.energy_capacity_wh
+    assert -flows.get("battery", 0.0) <= room_wh * (1.0 + 1e-9)
+    if soc_pct == 100.0:  # full from the start: no charge current at all (to rounding) ...
+        assert min(r["battery_current_a"] for r in rows[1:]) >= -1e-9
+        assert summary["energy_battery_in_wh"] <= 1e-12
+        # ... so no generating current either: the friction brake took all the braking
+        assert min(r["machine_current_a"] for r in rows[1:]) >= -1e-9
+        assert flows.get("motor_copper", 0.0) <= 1e-12
+        assert flows["friction_brake"] + flows["tyre_slip"] == pytest.approx(
+            -flows["kinetic_change"], rel=1e-6)
+
+
 def test_awd_pedal_regenerates_up_to_the_motors_capacity_before_friction(tmp_path):
     text = ('name = "stop"\nvehicle = "awd-regen"\n[[phase]]\nduration_s = 15\nbrake = {b}\n'
             '[set]\n"plant.vehicle.initial_speed_mps" = 30.0\n')

@@ -1,6 +1,7 @@
 """The single_wheel car (EV/HEV presets): the machine's braking within its current limit with
-the friction brake taking the rest, normal load M g on the lumped wheel, low-speed rolling
-resistance, and the ledger's electromechanical gap (the speed estimate it rests on)."""
+the friction brake taking the rest, a nearly full battery taking no more than its room (a full
+one no charge), normal load M g on the lumped wheel, low-speed rolling resistance, and the
+ledger's electromechanical gap (the speed estimate it rests on)."""
 
 
 import pytest
@@ -74,6 +75,26 @@ def test_rolling_resistance_acts_at_walking_speed():
     decel = (v0 - car.v) / (n * car.step_s)
     assert decel == pytest.approx(vc.rolling_resistance * m * vc.gravity_mps2 / (m + j / r ** 2),
                                   rel=0.01)
+
+
+@pytest.mark.parametrize("soc_pct", [100.0, 99.99])
+@pytest.mark.parametrize("model", ["ecm", "constant_voltage"])
+def test_a_nearly_full_battery_takes_only_its_room_and_a_full_one_no_charge(soc_pct, model):
+    # hev-brake from 20 m/s, the machine's full braking torque held 0.1 s, released 0.1 s:
+    # every release leaves a generating current in the winding (L / R = 25 ms, 1 ms steps).
+    # The stiff 200 V supply (ecm: read as dc_machine.supply_v) holds the back-EMF; the 48 V
+    # constant_voltage pack cannot (above the machine's base speed nothing stops it generating).
+    car = SingleWheelCar(_tree("hev-brake", plant__vehicle__initial_speed_mps=20.0,
+                               plant__battery__initial_soc_pct=soc_pct,
+                               plant__battery__model=model))
+    limit_nm = car.motor_max_wheel_nm
+    for k in range(int(6.0 / car.step_s)):
+        full = car.battery.soc_frac >= 1.0
+        s = car.step(-limit_nm if (k // 100) % 2 == 0 else 0.0)
+        assert car.battery.soc_frac <= 1.0
+        if full:
+            assert s.battery_current_a >= -1e-9  # never charging (to rounding)
+    assert car.ledger.balance_error_pct() <= 0.1
 
 
 def _gaps(led):

@@ -44,6 +44,26 @@ def test_dc_machine_voltage_for_current_hits_the_target():
     assert m.step(v, 30.0).current_a == pytest.approx(-5.0)
 
 
+@pytest.mark.parametrize("resistance_ohm", [0.2, 1e-6])
+def test_dc_machine_ramp_down_at_the_top_voltage_charges_at_most_its_bound(resistance_ohm):
+    # A generating current brought back to zero by the highest voltage, the last step ending
+    # exactly at zero: the supply gets at most q i^2 + l |i| (V_max L i^2 / (2 (V_max - Kv w))
+    # plus the last step's share), and for R -> 0 the quadratic part is exact.
+    h, v_max, w = 0.001, 200.0, 50.0
+    m = DcMachine(resistance_ohm, 0.005, 2.0, 2.0, h)
+    m.current_a = i0 = -150.0
+    q, l = m.ramp_down_charge_terms(w, v_max)
+    charge_j = 0.0
+    while m.current_a < 0.0:
+        v = min(v_max, m.voltage_for_current(0.0, w))
+        charge_j -= m.step(v, w).terminal_j
+    assert m.current_a == pytest.approx(0.0, abs=1e-9)
+    assert 0.0 < charge_j <= q * i0 * i0 + l * abs(i0)
+    if resistance_ohm < 1e-3:
+        assert charge_j == pytest.approx(q * i0 * i0, rel=0.01)
+    assert m.ramp_down_charge_terms(v_max / 2.0, v_max)[0] == math.inf  # back-EMF = V_max
+
+
 def test_boost_is_lossless():
     vh, ih = boost.high_side(400.0, 10.0, 0.5)
     assert (vh, ih) == (200.0, 20.0)
