@@ -45,10 +45,10 @@ def split_report(duration_s: Optional[float] = 60.0, scenario: str = DEFAULT_SCE
         Case(i, (mode,), ("plant.bank.enabled=true", f"firmware.split_mode={mode}",
                           f"plant.bank.coupling={coupling}"))
         for i, (mode, coupling) in enumerate(zip(modes, couplings[1:]), 1)]
-    where = "in split-report (its cases switch the scooter's ionistor bank on and off)"
     # the layout first: a study plant would refuse the cases' plant.bank settings as unread
-    require_can_path(load_scenario(scenario, (), duration_s), where)
-    scenarios = check_cases(scenario, cases, (), duration_s, None, can_path=where)
+    require_can_path(load_scenario(scenario, (), duration_s),
+                     "in split-report (its cases switch the scooter's ionistor bank on and off)")
+    scenarios = check_cases(scenario, cases, (), duration_s, None)
     figures = {}
     for index, result in run_cases(cases, scenarios, jobs or default_jobs(len(cases))):
         figures[index] = result

@@ -33,7 +33,7 @@ from .errors import UserError
 from .interrupts import no_interrupts
 from .recorder import write_png
 from .harness import make_nodes, plan_sil, ride_study
-from .scenario import Scenario, load_scenario, require_can_path
+from .scenario import Scenario, load_scenario
 
 #: The figures of one case: (key, unit, meaning).
 METRICS = (
@@ -108,24 +108,19 @@ def describe(varies: Sequence[Vary], case: Case) -> str:
     return ", ".join(f"{v.name}={x}" for v, x in zip(varies, case.values))
 
 
-def _check_ride(sc: Scenario, can_path: Optional[str]) -> None:
+def _check_ride(sc: Scenario) -> None:
     """What ``sil`` checks before it rides ``sc`` (``harness.plan_sil``), and the nodes a
-    scooter layout's case builds; ``can_path``: the scooter's CAN path only, and who needs
-    it (``scenario.require_can_path``)."""
-    if can_path is not None:
-        require_can_path(sc, can_path)
+    scooter layout's case builds."""
     if not plan_sil(sc, None).study:
         make_nodes(sc, C.Codec(), None, 100.0)
 
 
 def check_cases(scenario: str, cases: Sequence[Case], varies: Sequence[Vary],
-                duration_s: Optional[float], seed: Optional[int],
-                can_path: Optional[str] = None) -> list[Scenario]:
+                duration_s: Optional[float], seed: Optional[int]) -> list[Scenario]:
     """Load every case's scenario and build its nodes before anything runs: a bad name, value
     or combination is a one-line error (naming the --vary it came from) with no output.
     Returns the loaded scenarios, one per case: the cases ride these (the workers do not read
-    the scenario file again, so every row is of the file as it was checked). ``can_path``
-    refuses a study layout, saying who needs the scooter's CAN path (split-report)."""
+    the scenario file again, so every row is of the file as it was checked)."""
     n_base = len(cases[0].overrides) - len(varies) if cases else 0
     base = cases[0].overrides[:n_base] if cases and varies else ()
 
@@ -134,7 +129,7 @@ def check_cases(scenario: str, cases: Sequence[Case], varies: Sequence[Vary],
         case (checked only once a case failed: a varied value may be what makes the base
         ride, as brake_slip_control=false makes a profile ride on hev-brake)."""
         try:
-            _check_ride(load_scenario(scenario, base, duration_s, seed), can_path)
+            _check_ride(load_scenario(scenario, base, duration_s, seed))
         except UserError as exc:
             return str(exc) == text
         return False
@@ -143,7 +138,7 @@ def check_cases(scenario: str, cases: Sequence[Case], varies: Sequence[Vary],
     for case in cases:
         try:
             sc = load_scenario(scenario, case.overrides, duration_s, seed)
-            _check_ride(sc, can_path)
+            _check_ride(sc)
             loaded.append(sc)
         except UserError as exc:
             text = str(exc)
