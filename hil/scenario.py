@@ -612,13 +612,12 @@ def load_scenario(ref: str, overrides: tuple[str, ...] = (), duration_s: Optiona
             raise UserError(f"--duration {duration_s!r}: duration must be a positive number "
                             "of seconds")
         length = duration_s
-        step_s = (tree.firmware.control_period_s if tree.plant.layout == "scooter"
-                  else tree.plant.step_s)
+        step_s, step = ((tree.firmware.control_period_s, "the firmware's control_period_s")
+                        if tree.plant.layout == "scooter" else
+                        (tree.plant.step_s, "the study plant's plant.step_s"))
         if length < step_s:  # it rode no step, and said "completed"
             raise UserError(f"--duration {duration_s!r}: shorter than one step of this ride "
-                            f"({step_s:g} s, the " + ("firmware's control_period_s)"
-                                                      if tree.plant.layout == "scooter"
-                                                      else "study plant's plant.step_s)"))
+                            f"({step_s:g} s, {step})")
         if length > natural:
             after = ("the rider releases both levers" if phases else
                      "the profile holds its last speed and grade")
