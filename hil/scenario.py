@@ -15,8 +15,9 @@ from importlib import resources
 from pathlib import Path
 from typing import Any, Iterator, NamedTuple, Optional
 
-from plant.config import (BATTERY_FIELDS, REPRODUCE_ONLY, SCOOTER_UNUSED, SLIP_CONTROL_FIELDS,
-                          SPEED_LOOP_FIELDS, STUDY_UNUSED, STUDY_UNUSED_FIELDS)
+from plant.config import (BATTERY_FIELDS, REPRODUCE_ONLY, SCOOTER_UNUSED, SCOOTER_UNUSED_FIELDS,
+                          SLIP_CONTROL_FIELDS, SPEED_LOOP_FIELDS, STUDY_UNUSED,
+                          STUDY_UNUSED_FIELDS)
 from plant.rider import Phase
 
 from .errors import UserError, line_of
@@ -426,7 +427,7 @@ def _refuse_unread(tree: Tree, names: list[str], origin: dict[str, str],
 def _unread(tree: Tree, parts: list[str], profile_ride: bool) -> Optional[str]:
     """Why a ride of ``tree`` (a profile ride if ``profile_ride``, else a [[phase]] ride) never
     reads the parameter ``parts`` (dotted name split); None if it may (``plant.config.
-    SCOOTER_UNUSED``, ``STUDY_UNUSED``, ``STUDY_UNUSED_FIELDS``, ``BATTERY_FIELDS``, and the
+    SCOOTER_UNUSED(_FIELDS)``, ``STUDY_UNUSED(_FIELDS)``, ``BATTERY_FIELDS``, and the
     conditions below on the final tree)."""
     layout = tree.plant.layout
     section = parts[1] if len(parts) > 2 else ""
@@ -476,6 +477,9 @@ def _unread(tree: Tree, parts: list[str], profile_ride: bool) -> Optional[str]:
                          "firmware.coast_fraction switches its regeneration"}.get(section, "")
         return (f"a scooter-layout ride does not read plant.{section} (a part of the "
                 f"single_wheel and two_axle layouts{hint})")
+    whose = SCOOTER_UNUSED_FIELDS.get(".".join(parts[1:]))
+    if whose is not None:
+        return f"a scooter-layout ride does not read it ({whose})"
     if section == "tyre_slip" and parts[2] != "enabled" and not tree.plant.tyre_slip.enabled:
         return ("has no effect while plant.tyre_slip.enabled is false (set "
                 "plant.tyre_slip.enabled=true too)")

@@ -199,6 +199,16 @@ LAYOUTS = ("scooter", "single_wheel", "two_axle")
 #: Sections no scooter-layout ride or study reads: the study layouts' parts (the go-kart's
 #: study equations read the same parameters as its CAN path: firmware.coast_fraction, ...).
 SCOOTER_UNUSED = ("tyre", "friction_brake", "dc_machine", "axles", "study")
+#: Single parameters of sections a scooter-layout ride reads that it still never reads (dotted
+#: below ``plant.`` -> whose they are): its motor's torque comes from the firmware's current
+#: command through the motor model, never from a plant-side envelope.
+SCOOTER_UNUSED_FIELDS = {
+    "drivetrain.max_torque_nm": "the two_axle car's motor envelope and the go-kart study "
+                                "equations' T_max in `regen-hil reproduce`; a scooter-layout "
+                                "ride's torque envelope is the firmware's "
+                                "firmware.motor_max_torque_nm",
+    "drivetrain.boost_max_ratio": "the single_wheel layout's DC-machine controller ratio K",
+}
 #: Sections a study-layout ride never reads: the scooter's parts (its motor, inverter, bank,
 #: sensors and rider), and for the rigid-wheeled two_axle also the wheel, tyre and DC machine.
 STUDY_UNUSED = {

@@ -128,6 +128,10 @@ def test_a_range_error_names_the_field_the_user_wrote(tmp_path):
      "single_wheel and two_axle layouts; the scooter's front tyre is plant.tyre_slip)"),
     ("plant.friction_brake.tau_s=5", "does not read plant.friction_brake"),
     ("plant.dc_machine.supply_v=48", "does not read plant.dc_machine"),
+    ("plant.drivetrain.boost_max_ratio=2", "a scooter-layout ride does not read it (the "
+     "single_wheel layout's DC-machine controller ratio K)"),
+    ("plant.drivetrain.max_torque_nm=20", "a scooter-layout ride's torque envelope is the "
+     "firmware's firmware.motor_max_torque_nm"),
     ("plant.tyre_slip.surface=ice", "no effect while plant.tyre_slip.enabled is false"),
 ])
 def test_out_of_range_values_are_refused_naming_the_set(assignment, fragment):

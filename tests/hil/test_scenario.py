@@ -419,6 +419,8 @@ AWD_ALWAYS = {"plant.vehicle.wheel_inertia_kgm2", "plant.axles.track_m", "plant.
               "plant.drivetrain.damping_nm_per_radps", "plant.drivetrain.boost_max_ratio",
               "plant.study.brake_slip_control"} | SLIP | SPEED_LOOP
 
+SCOOTER_ALWAYS = {"plant.drivetrain.max_torque_nm", "plant.drivetrain.boost_max_ratio"}
+
 
 @pytest.mark.parametrize("ref,overrides,duration_s,refused_too,read_too", [
     # [[phase]] rides: the slip controller off (ev) and on (hev, and ev switched on)
@@ -446,7 +448,8 @@ AWD_ALWAYS = {"plant.vehicle.wheel_inertia_kgm2", "plant.axles.track_m", "plant.
      SPEED_LOOP | {"plant.dc_machine.supply_v"}),
     ("profile:awd-regen", (), 24.0, AWD_ALWAYS | {"plant.study.coast_low_decel_mps2"},
      {"plant.study.coast_high_decel_mps2", "plant.axles.cg_to_front_m"}),
-    ("gokart-coast-brake", (), 4.0, set(), set()), ("m365-urban", (), 4.0, set(), set())])
+    ("gokart-coast-brake", (), 4.0, SCOOTER_ALWAYS, {"plant.drivetrain.max_power_w"}),
+    ("m365-urban", (), 4.0, SCOOTER_ALWAYS, {"plant.drivetrain.gear_ratio"})])
 def test_no_ride_reads_a_parameter_its_overrides_refuse(monkeypatch, tmp_path, ref, overrides,
                                                         duration_s, refused_too, read_too):
     """What `--set` refuses as unread (hil.scenario._unread: firmware.* and the scooter's parts
