@@ -412,6 +412,23 @@ def _refuse_at(at: str, message: str, field: str) -> None:
     raise UserError(message, at, field) from None
 
 
+def _refuse_layout_change(tree: Tree, vehicle_ref: str, layout: str,
+                          origin: dict[str, str]) -> None:
+    """plant.layout belongs to the vehicle: its parts and laws (the scooter's firmware and
+    bank, a study car's wheel, tyre and loops) come with it, so a scenario cannot switch it
+    (the m365 as a single_wheel car rode a nonsense car to "completed")."""
+    if tree.plant.layout == layout:
+        return
+    wanted = tree.plant.layout
+    fits = [name for name in builtin_names("vehicles")
+            if load_vehicle(name)[1].plant.layout == wanted]
+    _refuse_at(origin["plant.layout"],
+               f"plant.layout: the vehicle's own ({Path(vehicle_ref).stem} is a {layout!r} "
+               "vehicle; a layout's parts and laws come with its vehicle): choose a "
+               f"{wanted!r} vehicle with the scenario's vehicle field "
+               f"({', '.join(fits) or 'none is built in'})", "plant.layout")
+
+
 def _refuse_unread(tree: Tree, names: list[str], origin: dict[str, str],
                    profile_ride: bool) -> None:
     """A parameter set by ``[set]`` or ``--set`` that this ride never reads is an error: an
@@ -549,6 +566,7 @@ def load_scenario(ref: str, overrides: tuple[str, ...] = (), duration_s: Optiona
     try:
         _, tree = load_vehicle(vehicle_ref, origin)
         from_vehicle = dict(origin)
+        from_layout = tree.plant.layout
     except UserError as exc:
         if exc.where:
             raise
@@ -565,6 +583,7 @@ def load_scenario(ref: str, overrides: tuple[str, ...] = (), duration_s: Optiona
             raise UserError(f"--set {assignment}: {exc}") from None
         origin.pop(name, None)
         origin[name] = f"--set {assignment}"
+    _refuse_layout_change(tree, vehicle_ref, from_layout, origin)
     validate_where(tree, origin)
     _refuse_unread(tree, [n for n in origin if from_vehicle.get(n) != origin[n]], origin,
                    "profile" in data)

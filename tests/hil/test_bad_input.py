@@ -9,7 +9,7 @@ import sys
 import pytest
 
 from hil.errors import UserError
-from hil.scenario import load_profile, load_scenario
+from hil.scenario import load_profile, load_scenario, load_vehicle
 
 
 def cli(*args, cwd=None):
@@ -51,6 +51,25 @@ def test_a_float_that_is_not_finite_is_refused_in_a_file(tmp_path, value):
 def test_a_float_that_is_not_finite_is_refused_in_set(assignment):
     with pytest.raises(UserError, match=f"^--set {assignment}: .* must be a finite number"):
         load_scenario("m365-urban", (assignment,))
+
+
+@pytest.mark.parametrize("vehicle,layout,fits", [
+    ("m365-bench", "single_wheel", "(ev-iswara, ev-speed-pi, hev-brake)"),
+    ("ev-speed-pi", "two_axle", "(awd-regen)"),
+    ("awd-regen", "scooter", "(gokart-regen, m365, m365-bench)")])
+def test_a_scenario_cannot_switch_its_vehicles_layout(tmp_path, vehicle, layout, fits):
+    """The m365 as a single_wheel car, or ev-speed-pi as a two_axle one, rode to "completed"
+    (the second never moved): a layout comes with its vehicle's parts and laws."""
+    text = (f'name = "s"\nvehicle = "{vehicle}"\n[set]\n"plant.layout" = "{layout}"\n'
+            '[[phase]]\nduration_s = 2\nthrottle = 0.5\n')
+    msg = scenario_error(tmp_path, text)
+    assert msg.startswith(f"{tmp_path / 's.toml'}:4: plant.layout: the vehicle's own "
+                          f"({vehicle} is a ")
+    assert msg.endswith(f"choose a {layout!r} vehicle with the scenario's vehicle field {fits}")
+    msg = scenario_error(tmp_path, text.replace(layout, "scooter" if vehicle == "m365-bench"
+                                                else load_vehicle(vehicle)[1].plant.layout),
+                         f"plant.layout={layout}")
+    assert msg.startswith(f"--set plant.layout={layout}: plant.layout: the vehicle's own")
 
 
 def test_a_range_error_names_the_file_and_line_that_set_the_value(tmp_path):
