@@ -2,6 +2,7 @@
 
 import csv
 import json
+import math
 import subprocess
 import sys
 
@@ -74,6 +75,34 @@ def test_a_grade_phase_books_potential_energy_and_the_balance_closes(tmp_path):
     rows = signals(out)
     climb = rows[-1]["distance_m"] * 1000.0 * 9.81 * 0.08 / (1.0 + 0.08 ** 2) ** 0.5
     assert flows["potential"] * 3600.0 == pytest.approx(climb, rel=0.01)
+    assert summary["energy_balance_error_pct"] <= 0.1
+
+
+@pytest.mark.parametrize("theta_radps", [1.0, 0.1])
+def test_a_braked_single_wheel_car_creeps_down_a_steep_grade_as_the_study_law_says(tmp_path,
+                                                                                 theta_radps):
+    """The EV study's brake law Tb = Pb Kb min(1, w / theta) holds no standing wheel (the README
+    says so): with the pedal full on -20 % the car settles where the law's torque balances the
+    grade less the rolling resistance, w = theta r (M g sin a - Froll) / (Pb Kb)."""
+    toml = tmp_path / "hill.toml"
+    toml.write_text('name = "hill"\nvehicle = "ev-speed-pi"\n'
+                    '[[phase]]\nduration_s = 10\nbrake = 1.0\ngrade_pct = -20\n')
+    scenario = load_scenario(str(toml), (f"plant.friction_brake.theta_radps={theta_radps}",))
+    p = scenario.tree.plant
+    out = tmp_path / "hill"
+    out.mkdir()
+    summary = phase_ride.ride(scenario, out, 50.0)
+    alpha = math.atan(0.2)
+    weight_n = p.vehicle.mass_kg * p.vehicle.gravity_mps2
+    net_n = weight_n * (math.sin(alpha)
+                        - p.vehicle.rolling_resistance * math.cos(alpha))
+    capacity_nm = 1.5 * p.friction_brake.kc_pa * p.friction_brake.kb_nm_per_pa
+    r = p.vehicle.wheel_radius_m
+    last = signals(out)[-1]
+    assert last["wheel_speed_radps"] == pytest.approx(theta_radps * r * net_n / capacity_nm,
+                                                      rel=1e-3)
+    assert last["friction_force_n"] == pytest.approx(net_n, rel=1e-3)
+    assert 0.0 < last["speed_mps"] < 0.1 and last["distance_m"] > 0.0  # creeps, never runs away
     assert summary["energy_balance_error_pct"] <= 0.1
 
 
