@@ -454,7 +454,7 @@ def plant(regen_vehicle: tuple[str, "Tree"]) -> "Scooter":
     return Scooter(regen_vehicle[1].plant, 1)
 
 
-@pytest.fixture
+@pytest.fixture(scope="session")  # stateless: a module fixture may ride once
 def sil(tmp_path_factory: pytest.TempPathFactory) -> RunFn:
     """``sil(scenario="m365-urban", duration_s=10, overrides=(), seed=None, record_hz=None)
     -> RunResult``: plant and firmware in one process (frames still through the DBC codec), as
@@ -480,7 +480,7 @@ def sil(tmp_path_factory: pytest.TempPathFactory) -> RunFn:
 MODES = ("lockstep", "realtime")
 
 
-@pytest.fixture
+@pytest.fixture(scope="session")  # stateless: a module fixture may ride once
 def hil_run(tmp_path_factory: pytest.TempPathFactory) -> RunFn:
     """``hil_run(scenario="m365-urban", duration_s=10, overrides=(), seed=None, record_hz=None,
     mode="lockstep") -> RunResult``: as ``sil`` (scooter presets only), but plant and firmware
@@ -513,7 +513,7 @@ def hil_run(tmp_path_factory: pytest.TempPathFactory) -> RunFn:
     return _named(run, "hil_run")
 
 
-@pytest.fixture
+@pytest.fixture(scope="session")  # stateless: a module fixture may ride once
 def replay(tmp_path_factory: pytest.TempPathFactory) -> Callable[..., ReplayResult]:
     """``replay(recording, scenario=None, overrides=(), duration_s=None) -> ReplayResult``: a
     bus log (candump, ASC, BLF) or bench CSV fed to the firmware in this process, each ESC_CMD

@@ -316,11 +316,35 @@ def test_the_ini_option_chooses_the_preset_and_the_marker_wins(pytester):
     pytester.runpytest("-p", "no:cacheprovider").assert_outcomes(passed=2)
 
 
+def test_a_module_fixture_may_ride_once_for_all_its_tests(pytester):
+    """A closed-loop tester rides once per module and checks several things of that ride; as
+    function-scoped fixtures sil, hil_run and replay failed such a fixture with ScopeMismatch."""
+    pytester.makepyfile("""
+        import pytest
+
+        @pytest.fixture(scope="module")
+        def ride(sil):
+            return sil("m365-urban", duration_s=0.5)
+
+        @pytest.fixture(scope="module")
+        def runs(hil_run, replay):
+            return hil_run, replay
+
+        def test_it_completed(ride):
+            assert ride.status == "completed"
+
+        def test_it_is_the_same_ride(ride, runs):
+            assert ride.summary["duration_s"] == pytest.approx(0.5)
+    """)
+    pytester.runpytest("-p", "no:cacheprovider").assert_outcomes(passed=2)
+
+
 def test_pytest_fixtures_shows_each_fixture_with_how_to_call_it_and_what_it_gives(pytester):
     result = pytester.runpytest("--fixtures", "-p", "no:cacheprovider")
     text = result.stdout.str()
     section = text.split("fixtures defined from hil.pytest_plugin", 1)[1].split("\n---", 1)[0]
-    docs = dict(re.findall(r"^(\w+) -- .*\n((?:    .*\n)+)", section, flags=re.M))
+    docs = dict(re.findall(r"^(\w+)(?: \[\w+ scope\])? -- .*\n((?:    .*\n)+)", section,
+                           flags=re.M))
     assert set(docs) == {"regen_vehicle", "fw_config", "controller", "frames", "plant", "sil",
                          "hil_run", "replay"}
     assert "regen_hil_vehicle" in docs["regen_vehicle"] and "frames.run(" in docs["frames"]
