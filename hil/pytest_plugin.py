@@ -41,8 +41,9 @@ MARKER = "regen_vehicle"
 
 
 def pytest_addoption(parser: pytest.Parser) -> None:
-    parser.addini(INI_VEHICLE, f"regen-hil vehicle preset (name or TOML path) for the fw_config, "
-                               f"controller, frames and plant fixtures (default: {DEFAULT_VEHICLE})",
+    parser.addini(INI_VEHICLE, f"regen-hil vehicle preset (name, or TOML path from the ini's "
+                               f"folder) for the fw_config, controller, frames and plant "
+                               f"fixtures (default: {DEFAULT_VEHICLE})",
                   default=DEFAULT_VEHICLE)
 
 
@@ -411,7 +412,7 @@ def regen_vehicle(request: pytest.FixtureRequest) -> tuple[str, "Tree"]:
     """(name, parameter tree) of the vehicle preset for fw_config, controller, frames and
     plant: ``@pytest.mark.regen_vehicle("m365")``, else the ini option ``regen_hil_vehicle``,
     else m365-bench (sil, hil_run and replay ride their scenario's vehicle instead)."""
-    from hil.scenario import load_vehicle
+    from hil.scenario import _beside, load_vehicle
 
     marker = request.node.get_closest_marker(MARKER)
     if marker is not None:
@@ -420,6 +421,8 @@ def regen_vehicle(request: pytest.FixtureRequest) -> tuple[str, "Tree"]:
         ref = str(marker.args[0])
     else:
         ref = str(request.config.getini(INI_VEHICLE) or DEFAULT_VEHICLE)
+        if request.config.inipath is not None:  # a relative path: beside the ini, as pytest's own
+            ref = _beside(ref, str(request.config.inipath), "vehicles", ".toml")
     return load_vehicle(ref)
 
 

@@ -316,6 +316,22 @@ def test_the_ini_option_chooses_the_preset_and_the_marker_wins(pytester):
     pytester.runpytest("-p", "no:cacheprovider").assert_outcomes(passed=2)
 
 
+def test_a_vehicle_file_named_in_the_ini_is_read_beside_the_ini(pytester, monkeypatch):
+    """pytest run from a subfolder (``cd tests && pytest``, an IDE) read the ini's relative
+    vehicle path from there: unknown vehicle 'vehicles/mine.toml'."""
+    from hil.scenario import DATA
+
+    vehicle = DATA / "vehicles" / "m365.toml"
+    (pytester.path / "vehicles").mkdir()
+    (pytester.path / "vehicles" / "mine.toml").write_text(vehicle.read_text(encoding="utf-8"))
+    pytester.makeini("[pytest]\nregen_hil_vehicle = vehicles/mine.toml\n")
+    (pytester.path / "tests").mkdir()
+    (pytester.path / "tests" / "test_mine.py").write_text(
+        "def test_mine(frames):\n    assert not frames.bank_fitted\n")
+    monkeypatch.chdir(pytester.path / "tests")
+    pytester.runpytest("-p", "no:cacheprovider").assert_outcomes(passed=1)
+
+
 def test_a_module_fixture_may_ride_once_for_all_its_tests(pytester):
     """A closed-loop tester rides once per module and checks several things of that ride; as
     function-scoped fixtures sil, hil_run and replay failed such a fixture with ScopeMismatch."""
