@@ -353,7 +353,11 @@ def _require_types(c: FirmwareConfig) -> None:
         value = getattr(c, name)
         if kind is float:
             ok = isinstance(value, (int, float)) and not isinstance(value, bool)
-            if ok and not math.isfinite(value):
+            try:
+                finite = ok and math.isfinite(value)
+            except OverflowError:  # an int beyond any float: math.isfinite cannot convert it
+                finite = False
+            if ok and not finite:
                 _require(False, name, f"{value!r} is not a finite number")
         elif kind is int:
             ok = isinstance(value, int) and not isinstance(value, bool)

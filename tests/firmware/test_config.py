@@ -74,6 +74,9 @@ def test_validate_names_the_bad_field(field: str, value: Any) -> None:
     ("split_mode", None, "must be a string"),
     ("ambient_temperature_c", float("nan"), "nan is not a finite number"),
     ("wheel_radius_m", float("inf"), "inf is not a finite number"),
+    # an int no float can hold: validate raised math's bare OverflowError, naming no field
+    pytest.param("max_drive_current_a", 10**400, "1000.* is not a finite number",
+                 id="max_drive_current_a-10**400"),
 ])
 def test_validate_refuses_a_value_of_the_wrong_kind(field: str, value: Any, says: str) -> None:
     """A string failed deep inside a comparison without naming its field, and a float in an
