@@ -41,8 +41,9 @@ MARKER = "regen_vehicle"
 
 
 def pytest_addoption(parser: pytest.Parser) -> None:
-    parser.addini(INI_VEHICLE, f"regen-hil vehicle preset (name or TOML path) for the fw_config, "
-                               f"controller, frames and plant fixtures (default: {DEFAULT_VEHICLE})",
+    parser.addini(INI_VEHICLE, f"regen-hil vehicle preset (name, or TOML path from the ini's "
+                               f"folder) for the fw_config, controller, frames and plant "
+                               f"fixtures (default: {DEFAULT_VEHICLE})",
                   default=DEFAULT_VEHICLE)
 
 
@@ -411,7 +412,7 @@ def regen_vehicle(request: pytest.FixtureRequest) -> tuple[str, "Tree"]:
     """(name, parameter tree) of the vehicle preset for fw_config, controller, frames and
     plant: ``@pytest.mark.regen_vehicle("m365")``, else the ini option ``regen_hil_vehicle``,
     else m365-bench (sil, hil_run and replay ride their scenario's vehicle instead)."""
-    from hil.scenario import load_vehicle
+    from hil.scenario import _beside, load_vehicle
 
     marker = request.node.get_closest_marker(MARKER)
     if marker is not None:
@@ -420,6 +421,8 @@ def regen_vehicle(request: pytest.FixtureRequest) -> tuple[str, "Tree"]:
         ref = str(marker.args[0])
     else:
         ref = str(request.config.getini(INI_VEHICLE) or DEFAULT_VEHICLE)
+        if request.config.inipath is not None:  # a relative path: beside the ini, as pytest's own
+            ref = _beside(ref, str(request.config.inipath), "vehicles", ".toml")
     return load_vehicle(ref)
 
 
@@ -454,7 +457,7 @@ def plant(regen_vehicle: tuple[str, "Tree"]) -> "Scooter":
     return Scooter(regen_vehicle[1].plant, 1)
 
 
-@pytest.fixture
+@pytest.fixture(scope="session")  # stateless: a module fixture may ride once
 def sil(tmp_path_factory: pytest.TempPathFactory) -> RunFn:
     """``sil(scenario="m365-urban", duration_s=10, overrides=(), seed=None, record_hz=None)
     -> RunResult``: plant and firmware in one process (frames still through the DBC codec), as
@@ -480,7 +483,7 @@ def sil(tmp_path_factory: pytest.TempPathFactory) -> RunFn:
 MODES = ("lockstep", "realtime")
 
 
-@pytest.fixture
+@pytest.fixture(scope="session")  # stateless: a module fixture may ride once
 def hil_run(tmp_path_factory: pytest.TempPathFactory) -> RunFn:
     """``hil_run(scenario="m365-urban", duration_s=10, overrides=(), seed=None, record_hz=None,
     mode="lockstep") -> RunResult``: as ``sil`` (scooter presets only), but plant and firmware
@@ -513,7 +516,7 @@ def hil_run(tmp_path_factory: pytest.TempPathFactory) -> RunFn:
     return _named(run, "hil_run")
 
 
-@pytest.fixture
+@pytest.fixture(scope="session")  # stateless: a module fixture may ride once
 def replay(tmp_path_factory: pytest.TempPathFactory) -> Callable[..., ReplayResult]:
     """``replay(recording, scenario=None, overrides=(), duration_s=None) -> ReplayResult``: a
     bus log (candump, ASC, BLF) or bench CSV fed to the firmware in this process, each ESC_CMD
