@@ -42,6 +42,12 @@ def divider_intermediate_bound(full_scale_mv: int, top_ohm: int, bottom_ohm: int
     return 2 * full_scale_mv * (top_ohm + bottom_ohm) + bottom_ohm
 
 
+def acs712_intermediate_bound(full_scale_mv: int, zero_mv: int, sensitivity_mv_per_a: int) -> int:
+    """Largest value :func:`acs712_mv_to_ma` forms (inside :func:`div_round`) for an output
+    between 0 and ``full_scale_mv``."""
+    return 2000 * max(abs(full_scale_mv - zero_mv), abs(zero_mv)) + sensitivity_mv_per_a
+
+
 def ads1015_intermediate_bound(full_scale_mv: int, full_scale_counts: int) -> int:
     """Largest value :func:`ads1015_counts_to_mv` forms for a reading up to full scale."""
     return 2 * full_scale_counts * full_scale_mv + full_scale_counts

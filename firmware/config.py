@@ -427,6 +427,15 @@ def validate(config: FirmwareConfig) -> None:
     _require(adc.ads1015_intermediate_bound(c.ads1015_full_scale_mv, c.ads1015_full_scale_counts)
              <= INT32_MAX, "ads1015_full_scale_mv",
              "ads1015_full_scale_mv x ads1015_full_scale_counts leaves 32-bit arithmetic")
+    for sensor in ("bus", "bank"):
+        zero = getattr(c, f"{sensor}_current_zero_mv")
+        _require(0 <= zero <= c.ads1015_full_scale_mv, f"{sensor}_current_zero_mv",
+                 f"must be a voltage the ADC reads, 0 to ads1015_full_scale_mv "
+                 f"{c.ads1015_full_scale_mv} mV (else zero current reads as a large one)")
+        _require(adc.acs712_intermediate_bound(
+            c.ads1015_full_scale_mv, zero, getattr(c, f"{sensor}_current_sensitivity_mv_per_a"))
+            <= INT32_MAX, "ads1015_full_scale_mv",
+            f"ads1015_full_scale_mv x 2000 leaves the {sensor} current's 32-bit arithmetic")
     for name in ("bus_current_polarity", "bank_current_polarity"):
         _require(getattr(c, name) in (1, -1), name, "must be 1 or -1")
     for lever in ("throttle", "brake"):

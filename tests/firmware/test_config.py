@@ -58,6 +58,9 @@ def test_defaults_are_valid() -> None:
         ("cruise_min_speed_mps", -5.0),
         ("cruise_min_speed_mps", 0.0),
         ("stall_current_a", 0.0),
+        # a zero-current output the ADC cannot read: every frame latched OVERCURRENT
+        ("bus_current_zero_mv", 25000),
+        ("bank_current_zero_mv", -1),
     ],
 )
 def test_validate_names_the_bad_field(field: str, value: Any) -> None:
@@ -83,6 +86,20 @@ def test_validate_refuses_a_value_of_the_wrong_kind(field: str, value: Any, says
     integer field turned the integer ADC chain into float arithmetic."""
     with pytest.raises(ValueError, match=f"FirmwareConfig.{field}: {says}"):
         validate(FirmwareConfig()._replace(**{field: value}))
+
+
+def test_the_current_sensors_arithmetic_stays_in_32_bits() -> None:
+    """The ACS712 conversion forms (output - zero) x 1000 x 2: a full scale the dividers and
+    the ADS1015 chain allow can still take it past int32."""
+    from firmware.config import INT32_MAX
+
+    big = FirmwareConfig()._replace(ads1015_full_scale_mv=1_100_000, ads1015_full_scale_counts=1,
+                                    battery_divider_top_ohm=1, battery_divider_bottom_ohm=1,
+                                    bank_divider_top_ohm=1, bank_divider_bottom_ohm=1)
+    assert 2 * 1_100_000 * 1000 > INT32_MAX
+    with pytest.raises(ValueError, match="bus current's 32-bit arithmetic"):
+        validate(big)
+    validate(big._replace(ads1015_full_scale_mv=1_000_000))
 
 
 def test_a_controller_needs_a_config() -> None:
