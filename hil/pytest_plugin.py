@@ -289,7 +289,8 @@ class Frames:
         return controller.step(self.inputs(**values))
 
     def run(self, controller: "Controller", seconds: float, **values: Any) -> "Outputs":
-        """Hold these values for ``seconds`` of control periods; the last step's outputs."""
+        """Hold these values for ``seconds`` of control periods (at least one); the last
+        step's outputs."""
         steps = max(1, round(seconds / self.config.control_period_s))
         out = None
         for _ in range(steps):
