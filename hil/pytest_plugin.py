@@ -307,11 +307,17 @@ class Frames:
         for lever in ("throttle", "brake"):  # at rest, unless given as raw counts
             if f"{lever}_counts" not in values:
                 values[lever] = 0.0
+        from firmware import faults
+
         for _ in range(max(1, round(limit_s / self.config.control_period_s))):
             out = self.step(controller, **values)
             if out.state != states.INIT:
                 return out
-        raise AssertionError(f"controller still in INIT after {limit_s:g} s at rest")
+        active = [name for bit, name in enumerate(faults.NAMES) if out.fault_bits >> bit & 1]
+        why = (f"active faults: {', '.join(active)}" if active else
+               "no fault active: the throttle never read at rest for the safe-start time "
+               "(raw counts given open?)")
+        raise AssertionError(f"controller still in INIT after {limit_s:g} s at rest ({why})")
 
 
 # --- closed-loop results -------------------------------------------------------------------------

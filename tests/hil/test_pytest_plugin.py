@@ -149,6 +149,14 @@ def test_raw_readings_are_whole_counts_and_frames_are_not_keywords(controller, f
     assert out.fault_bits == 0  # raw lever counts at rest instead of the fractions
 
 
+@pytest.mark.parametrize("values,why", [
+    ({"throttle_counts": 2500}, "no fault active: the throttle never read at rest"),
+    ({"throttle_counts": 0}, "active faults: THROTTLE_FAULT")])
+def test_a_power_up_that_never_leaves_init_says_why(controller, frames, values, why):
+    with pytest.raises(AssertionError, match=f"still in INIT after 1 s at rest \\({why}"):
+        frames.power_up(controller, limit_s=1.0, **values)
+
+
 def test_the_regen_law_on_raw_counts(controller, frames, fw_config):
     """At 5 m/s on 38 V: a touch of the lever past its deadband asks for the minimum regen
     current; the full lever for more than the battery may take, so the command is its charge
