@@ -389,6 +389,27 @@ def _number(text: str) -> Optional[float]:
         return None
 
 
+#: Figures that differ by less than this share of their size are the same ride's figure up to
+#: floating-point rounding: drawn flat, not magnified by the axis into a step.
+FLAT_RELATIVE = 1e-6
+
+
+def _hold_flat(ax: Any, values: list[float]) -> None:
+    """A panel whose values agree within ``FLAT_RELATIVE`` gets a +-1 % axis and says so
+    (matplotlib's autoscale drew a 2e-9 A spread of battery_peak_a as a full-height drop)."""
+    if len(values) < 2:
+        return
+    top, low = max(values), min(values)
+    size = max(abs(top), abs(low))
+    if top - low > FLAT_RELATIVE * size:
+        return
+    centre = 0.5 * (top + low)
+    half = 0.01 * size if size > 0.0 else 1.0
+    ax.set_ylim(centre - half, centre + half)
+    ax.text(0.5, 0.9, "the same in every case", transform=ax.transAxes, ha="center",
+            fontsize=8, color="0.4")
+
+
 def write_plot(varies: Sequence[Vary], rows: Sequence[dict[str, Any]], png: Path,
                title: str = "") -> None:
     """The plotted figures against the first varied parameter, a line per combination of the
@@ -413,6 +434,7 @@ def write_plot(varies: Sequence[Vary], rows: Sequence[dict[str, Any]], png: Path
             members = [r for r in members if r[key] is not None]
             ax.plot([pos[r[first.name]] for r in members], [r[key] for r in members], "o-",
                     label=label)
+        _hold_flat(ax, [r[key] for r in rows if r[key] is not None])
         ax.set_xlabel(first.name)
         ax.set_ylabel(f"{key} ({units[key]})" if units[key] else key)
         if not numeric:

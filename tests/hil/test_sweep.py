@@ -485,3 +485,24 @@ def test_cases_whose_profile_is_fitted_differently_are_named_with_their_fit(tmp_
     assert fits[0] is None and "clipped" in fits[1]
     err = capsys.readouterr().err.strip().splitlines()
     assert err == [f"regen-hil: case 1 (plant.battery.constant_ocv_v=150): {fits[1]}"]
+
+
+def test_a_figure_the_same_in_every_case_is_drawn_flat_not_magnified(monkeypatch, tmp_path):
+    """battery_peak_a that differed by 2e-9 A between KERS levels filled its panel's height as
+    a drop; a real 1 % difference keeps the autoscaled axis."""
+    drawn = {}
+    monkeypatch.setattr(sweep, "write_png", lambda fig, png, dpi: drawn.update(fig=fig))
+    varies = [sweep.Vary("firmware.kers_level", ("weak", "medium", "strong"))]
+    rows = [{"firmware.kers_level": level, "energy_recovered_wh": 0.3674 * (1 + 0.01 * i),
+             "recovered_pct": 4.8, "battery_peak_a": 16.9676088879 - 2e-9 * i,
+             "battery_rms_a": None}
+            for i, level in enumerate(("weak", "medium", "strong"))]
+    sweep.write_plot(varies, rows, tmp_path / "sweep.png")
+    axes = {ax.get_ylabel().split()[0]: ax for ax in drawn["fig"].axes}
+    low, high = axes["battery_peak_a"].get_ylim()
+    assert low == pytest.approx(16.9676 * 0.99, rel=1e-4) and high == pytest.approx(
+        16.9676 * 1.01, rel=1e-4)
+    assert [t.get_text() for t in axes["battery_peak_a"].texts] == ["the same in every case"]
+    assert [t.get_text() for t in axes["recovered_pct"].texts] == ["the same in every case"]
+    low, high = axes["energy_recovered_wh"].get_ylim()
+    assert high - low < 0.02 and not axes["energy_recovered_wh"].texts  # 1 %: autoscaled
