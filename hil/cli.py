@@ -201,11 +201,16 @@ def build_parser() -> argparse.ArgumentParser:
                     "python -m cantools decode \"$(regen-hil dbc path)\" < runs/RUN/bus.log")
 
     params = sub.add_parser(
-        "params", help="list every parameter of a vehicle",
-        description="List every parameter of a vehicle preset with its value, unit and meaning; "
-                    "each name works in a scenario's [set] table and with --set NAME=VALUE.")
+        "params", help="list the parameters of a vehicle",
+        description="List the parameters a vehicle's rides read, with value, unit and meaning; "
+                    "each name works in a scenario's [set] table and with --set NAME=VALUE. "
+                    "The others (another layout's parts, another battery or tyre model's "
+                    "constants, ...) are refused there as the vehicle stands; --all lists them "
+                    "too, each with the reason it is refused.")
     params.add_argument("vehicle", nargs="?", default="m365-bench",
                         help="preset name or vehicle TOML path (default: m365-bench)")
+    params.add_argument("--all", action="store_true",
+                        help="also list the parameters refused as the vehicle stands, with why")
     reproduce.add_parser(sub)
 
     rep = sub.add_parser(
@@ -777,16 +782,24 @@ def cmd_dbc(args: argparse.Namespace) -> int:
 
 def cmd_params(args: argparse.Namespace) -> int:
     from .params import iter_params
-    from .scenario import load_vehicle, validate_where
+    from .scenario import load_vehicle, refused_as_is, validate_where
 
     origin: dict[str, str] = {}
     name, tree = load_vehicle(args.vehicle, origin)
     validate_where(tree, origin)  # a vehicle no ride would accept is refused here too
-    rows = [(p.name, repr(p.value) if isinstance(p.value, str) else str(p.value), p.unit, p.doc)
-            for p in iter_params(tree)]
+    read, refused = [], []
+    for p in iter_params(tree):
+        reason = refused_as_is(tree, p.name)
+        row = (p.name, repr(p.value) if isinstance(p.value, str) else str(p.value), p.unit,
+               p.doc if reason is None else f"refused: {reason}")
+        (read if reason is None else refused).append(row)
+    rows = read + refused if args.all else read
     width = max(len(r[0]) for r in rows)
     vwidth = min(24, max(len(r[1]) for r in rows))
-    print(f"# {name}: {len(rows)} parameters (set with --set NAME=VALUE or a scenario's [set])")
+    print(f"# {name}: {len(read)} parameters its rides read (set with --set NAME=VALUE or a "
+          f"scenario's [set])" + (f"; {len(refused)} more refused as it stands (" +
+                                  ("listed last, with why)" if args.all else "--all lists them)")
+                                  if refused else ""))
     for pname, value, unit, doc in rows:
         print(f"{pname:<{width}}  {value:<{vwidth}}  {unit:<8}  {doc}")
     return 0

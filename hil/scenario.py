@@ -441,6 +441,17 @@ def _refuse_unread(tree: Tree, names: list[str], origin: dict[str, str],
             _refuse_at(origin[name], f"{name}: {message}", name)
 
 
+def refused_as_is(tree: Tree, name: str) -> Optional[str]:
+    """Why ``--set name=...`` is refused on ``tree`` as it stands (no ride of it, [[phase]] or
+    profile, reads the parameter: ``_unread``'s reason for a [[phase]] ride; plant.layout is
+    the vehicle's own, ``_refuse_layout_change``); None if a ride may read it."""
+    if name == "plant.layout":
+        return "the vehicle's own: a scenario picks another layout by its vehicle field"
+    parts = name.split(".")
+    reason = _unread(tree, parts, False)
+    return None if reason is None or _unread(tree, parts, True) is None else reason
+
+
 def _unread(tree: Tree, parts: list[str], profile_ride: bool) -> Optional[str]:
     """Why a ride of ``tree`` (a profile ride if ``profile_ride``, else a [[phase]] ride) never
     reads the parameter ``parts`` (dotted name split); None if it may (``plant.config.

@@ -238,11 +238,20 @@ def test_help_of_every_subcommand_says_what_it_writes():
 
 
 def test_params_lists_every_parameter_with_unit_and_meaning():
-    result = run_cli("params", "m365")
+    from hil.scenario import refused_as_is
+
+    result = run_cli("params", "m365", "--all")
     assert result.returncode == 0, result.stderr
     header, *lines = result.stdout.splitlines()
-    expected = list(iter_params(load_vehicle("m365")[1]))
-    assert header.startswith(f"# m365: {len(expected)} parameters"), header
+    tree = load_vehicle("m365")[1]
+    everything = list(iter_params(tree))
+    read = [p for p in everything if refused_as_is(tree, p.name) is None]
+    refused = [p for p in everything if refused_as_is(tree, p.name) is not None]
+    assert header.startswith(f"# m365: {len(read)} parameters its rides read"), header
+    assert f"; {len(refused)} more refused as it stands (listed last, with why)" in header
+    assert {"plant.tyre.surface", "plant.layout", "plant.drivetrain.boost_max_ratio",
+            "plant.battery.constant_ocv_v"} <= {p.name for p in refused}
+    expected = read + refused
     assert len(lines) == len(expected)
     # columns: name, value, unit, meaning; separated by 2+ spaces (a unit may be "N m/A")
     rows = [re.split(r" {2,}", line.strip()) for line in lines]
@@ -250,12 +259,28 @@ def test_params_lists_every_parameter_with_unit_and_meaning():
     assert [row[0] for row in rows] == [p.name for p in expected]
     for (name, value, unit, meaning), p in zip(rows, expected):
         assert ast.literal_eval(value) == p.value, name  # 'medium' quoted, tuples as tuples
-        assert unit == p.unit and meaning == p.doc and unit and meaning, name
+        why = refused_as_is(tree, name)
+        assert unit == p.unit and meaning == (p.doc if why is None else f"refused: {why}"), name
+        assert unit and meaning, name
+    default = run_cli("params", "m365").stdout.splitlines()
+    assert default[0].endswith(f"; {len(refused)} more refused as it stands (--all lists them)")
+    assert default[1:] == lines[:len(read)]
     by_name = {row[0]: row[1:] for row in rows}
     # the vehicle's own values, not the defaults (m365: 7.8 Ah, no bank), with their units
     assert by_name["plant.battery.capacity_ah"][:2] == ["7.8", "A h"]
     assert by_name["plant.bank.enabled"][0] == "False"
     assert by_name["firmware.kers_level"][0] == "'medium'"
+
+
+def test_params_of_a_study_vehicle_lists_what_its_rides_read():
+    """`params ev-speed-pi` listed the scooter firmware's 130 parameters, each refused by
+    --set on that car."""
+    names = [line.split()[0] for line in run_cli("params", "ev-speed-pi").stdout.splitlines()[1:]]
+    assert not [n for n in names if n.startswith(("firmware.", "plant.bank.", "plant.motor."))]
+    # read on a profile ride only (the PI speed loop), and on every ride
+    assert {"plant.study.speed_kp_nm_per_mps", "plant.friction_brake.theta_radps",
+            "plant.dc_machine.resistance_ohm"} <= set(names)
+    assert "plant.study.target_slip" not in names  # only with study.brake_slip_control = true
 
 
 def test_dbc_check_prints_the_load_and_passes():
