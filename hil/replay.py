@@ -331,6 +331,8 @@ def replay(recording: Path, scenario: Scenario, out_dir: Path,
         status = f"failed: {exc}"
     finally:
         node.close()
+        if firmware is not None and not firmware_report:
+            firmware_report = firmware.report()  # interrupted: what it counted until then
         if bus is not None and not firmware_report:
             firmware_report = bus.firmware_report()
         summary = _summary(status, recording, scenario, is_log, log_channel, bus, period, node,

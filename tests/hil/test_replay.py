@@ -513,3 +513,24 @@ def test_each_command_field_is_compared_to_the_dbc_resolution(tmp_path, monkeypa
     assert s["first_difference_s"] == pytest.approx(0.006)
     assert s["max_current_difference_a"] == pytest.approx(1.0)
     assert "largest 1.00 A" in printed and "bank current 4 (from 0.012 s)" in printed
+
+
+def test_ctrl_c_mid_replay_keeps_the_firmwares_counts(sil_bus_log, tmp_path):
+    """Ctrl-C (a KeyboardInterrupt, here from the progress callback) in the middle of an
+    in-process replay: the summary still has the firmware's report and the E2E counts of the
+    recorded inputs it took (they were null: "recorded inputs not known")."""
+    from hil.replay import format_summary, replay
+    from hil.scenario import load_scenario
+
+    def progress(done, total):
+        if done >= 300:
+            raise KeyboardInterrupt
+
+    out = tmp_path / "replay"
+    out.mkdir()
+    s = replay(sil_bus_log, load_scenario("m365-urban"), out, progress)
+    assert s["status"] == "interrupted" and 300 <= s["steps"] < 1000
+    assert s["firmware_report"]["steps"] >= s["steps"]
+    assert s["inputs_e2e"]["received"] > 0 and s["inputs_e2e"]["crc_errors"] == 0
+    assert "recorded inputs 0 CRC / 0 counter of" in format_summary(s, out)
+    assert summary(out)["inputs_e2e"] == s["inputs_e2e"]
