@@ -16,6 +16,7 @@ readers check every field and raise ``UserError`` naming the file, line and fiel
 from __future__ import annotations
 
 import csv
+import io
 import math
 import re
 from pathlib import Path
@@ -497,13 +498,18 @@ def bench_rows(path: Path, target_column: str = BENCH_TARGET,
     _refuse_utf16(path)
     try:
         with path.open(newline="", encoding="utf-8-sig") as f:  # a UTF-8 byte-order mark is dropped
-            lines = list(csv.reader(f))
+            text = f.read()
+        lines = list(csv.reader(io.StringIO(text, newline="")))
     except UnicodeDecodeError as exc:
         raise UserError(f"not UTF-8 text ({exc.reason} at byte {exc.start})", str(path)) from None
     except (OSError, csv.Error) as exc:
         raise UserError(f"cannot read: {exc}", str(path)) from None
     if not lines:
         raise UserError("empty file: expected a header line", str(path))
+    if text[-1] not in "\r\n" and text.splitlines()[-1].strip():  # a logger stopped mid-row
+        raise UserError("the last line has no end of line: the file was cut short here "
+                        "(truncated); if the line is whole, end it with a newline",
+                        f"{path}:{len(lines)}")
     header = [h.strip() for h in lines[0]]
     if "t_s" not in header:
         raise UserError("no t_s column in the header", f"{path}:1")

@@ -97,6 +97,19 @@ def test_a_candump_log_cut_mid_line_is_refused_naming_its_last_line(tmp_path, ca
                    "cut short here (truncated)")
 
 
+def test_a_bench_csv_cut_mid_row_is_refused_naming_its_last_line(tmp_path, capsys):
+    """A logger stopped mid-row: the last row's last number cut short ("662" as "66") is still
+    a number in range, and used to replay as if the log were whole."""
+    rows = [COUNTS_HEADER] + [f"{k * 0.002:.3f},{ROW}" for k in range(STEPS)]
+    csv_path = tmp_path / "bench.csv"
+    csv_path.write_text("\n".join(rows)[:-1])
+    assert_refused(tmp_path, capsys, csv_path,
+                   f"bench.csv:{len(rows)}: the last line has no end of line: the file was cut "
+                   "short here (truncated)")
+    csv_path.write_text("\n".join(rows) + "\n")  # the same log whole replays
+    assert replay(tmp_path, csv_path)[0] == 0, capsys.readouterr().err
+
+
 def test_senders_interleaved_a_few_ms_out_of_order_still_replay(tmp_path, capsys):
     """A real-time capture stamps each frame when its sender sent it: another sender's frame
     may land after one stamped later. Only a frame before the previous one of its id is time
