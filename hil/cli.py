@@ -586,6 +586,9 @@ def cmd_replay(args: argparse.Namespace) -> int:
     from .scenario import load_scenario, require_can_path
 
     recording: Path = args.recording
+    if recording.is_dir():
+        raise UserError("is a folder, not a recording: give a bus log (.log, .asc, .blf) or a "
+                        "bench CSV (.csv)", str(recording))
     if not recording.is_file():
         raise UserError(f"no such recording: {recording}")
     if recording.suffix.lower() not in (*LOG_SUFFIXES, ".csv"):

@@ -386,6 +386,21 @@ def test_bad_replay_options_exit_2_and_write_nothing(tmp_path, capsys, args, fra
     assert not out.exists()
 
 
+def test_a_folder_given_as_the_recording_is_named_as_a_folder(tmp_path, capsys):
+    """A run folder (or bus.log/ made a folder) in the recording's place was "no such
+    recording", as if it did not exist."""
+    folder = tmp_path / "bus.log"
+    folder.mkdir()
+    out = tmp_path / "r"
+    assert main(["replay", str(folder), "--out", str(out), "--no-progress"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err == (f"regen-hil: error: {folder}: is a folder, not a recording: give a bus log "
+                   "(.log, .asc, .blf) or a bench CSV (.csv)")
+    assert not out.exists()
+    assert main(["replay", str(tmp_path / "nope.log"), "--out", str(out), "--no-progress"]) == 2
+    assert "no such recording" in capsys.readouterr().err
+
+
 def test_check_with_nothing_recorded_to_compare_fails(tmp_path, capsys):
     csv_path = tmp_path / "bench.csv"
     csv_path.write_text(COUNTS_HEADER + "\n0,833,1390,1111,833,65535,662,662\n")
