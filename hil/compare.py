@@ -83,6 +83,9 @@ def _duplicate_where(path: Path, text: str, key: str) -> str:
 
 def read_ride(folder: Path) -> Ride:
     """A run folder's summary and signals header; UserError naming what is wrong."""
+    if folder.exists() and not folder.is_dir():
+        raise UserError(f"is a file, not a run folder: give the folder run or sil wrote "
+                        f"({folder.parent}?)", str(folder))
     if not folder.is_dir():
         raise UserError(f"no such run folder: {folder}")
     path = folder / "summary.json"

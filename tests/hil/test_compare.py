@@ -125,6 +125,17 @@ def test_a_missing_folder_is_named(tmp_path):
         f"regen-hil: error: no such run folder: {tmp_path / 'nope'}")
 
 
+def test_a_file_given_as_a_run_folder_is_named_as_a_file(rides, tmp_path):
+    """A run's summary.json (or signals.csv) in the folder's place was "no such run folder",
+    as if it did not exist."""
+    given = rides / "b" / "summary.json"
+    done = cli("compare", str(rides / "a"), str(given), "--out", str(tmp_path / "cmp"))
+    assert done.returncode == 2 and done.stderr.strip() == (
+        f"regen-hil: error: {given}: is a file, not a run folder: give the folder run or sil "
+        f"wrote ({rides / 'b'}?)")
+    assert not (tmp_path / "cmp").exists()
+
+
 def folder(root, name, summary_text, signals="t_s,speed_mps\n0,1\n0.01,2\n"):
     """A small run folder, written on the spot (compare reads figures and signals, no ride)."""
     path = root / name
