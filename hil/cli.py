@@ -581,7 +581,7 @@ def cmd_node(args: argparse.Namespace) -> int:
 
 
 def cmd_replay(args: argparse.Namespace) -> int:
-    from .recordings import LOG_SUFFIXES
+    from .recordings import LOG_SUFFIXES, OTHER_LOG_SUFFIXES
     from .replay import BusFirmware, format_summary, recorded_scenario, replay, target_column
     from .scenario import load_scenario, require_can_path
 
@@ -592,7 +592,11 @@ def cmd_replay(args: argparse.Namespace) -> int:
     if not recording.is_file():
         raise UserError(f"no such recording: {recording}")
     if recording.suffix.lower() not in (*LOG_SUFFIXES, ".csv"):
-        raise UserError(f"{recording}: expected a bus log (.log, .asc, .blf) or a bench CSV (.csv)")
+        convert = (f"; convert it to a candump log with python -m can.logconvert {recording} "
+                   f"{recording.with_suffix('.log')}"
+                   if recording.suffix.lower() in OTHER_LOG_SUFFIXES else "")
+        raise UserError(f"{recording}: expected a bus log (.log, .asc, .blf) or a bench CSV "
+                        f"(.csv){convert}")
     if args.duration is not None and not (math.isfinite(args.duration) and args.duration > 0):
         raise UserError("--duration must be a positive number of seconds")
     if args.log_channel is not None and recording.suffix.lower() not in LOG_SUFFIXES:

@@ -4,8 +4,8 @@ Each control period is a ``Step``: the plant-side frames the firmware receives b
 (the SENSOR_ADC that triggers the step last) and the command recorded in answer, if any. Both
 readers check every field and raise ``UserError`` naming the file, line and field.
 
-* ``read_bus_log``: a candump ``-L`` ``.log``, Vector ``.asc`` or ``.blf`` (whatever
-  ``can.LogReader`` reads). Plant-side frames in the recorded order; the recorded command of a
+* ``read_bus_log``: a candump ``-L`` ``.log``, Vector ``.asc`` or ``.blf`` (python-can's
+  readers). Plant-side frames in the recorded order; the recorded command of a
   period is the first ESC_CMD after its SENSOR_ADC.
 * ``read_bench_csv``: ``t_s`` and, per input, raw counts or a physical value
   (``BENCH_INPUTS``), sampled at the control period (the latest row at or before each period)
@@ -32,6 +32,10 @@ from .errors import UserError
 from .nodes import Frame, send_every
 
 LOG_SUFFIXES = (".log", ".asc", ".blf")
+#: python-can's other log formats (PCAN .trc, SQLite, MF4): ``can.logconvert`` makes a .log.
+OTHER_LOG_SUFFIXES = (".trc", ".db", ".mf4")
+#: The first columns of python-can's CSV log (can.CSVWriter), which is no bench CSV.
+PYTHON_CAN_CSV = ("timestamp", "arbitration_id", "extended")
 #: A BLF header's size: python-can's writer leaves it as the file size until it closes the file.
 BLF_HEADER_SIZE = 144
 
@@ -511,6 +515,10 @@ def bench_rows(path: Path, target_column: str = BENCH_TARGET,
                         "(truncated); if the line is whole, end it with a newline",
                         f"{path}:{len(lines)}")
     header = [h.strip() for h in lines[0]]
+    if header[:3] == list(PYTHON_CAN_CSV):
+        raise UserError("a python-can CSV bus log, not a bench CSV: convert it to a candump "
+                        f"log with python -m can.logconvert {path} {path.with_suffix('.log')}",
+                        f"{path}:1")
     if "t_s" not in header:
         raise UserError("no t_s column in the header", f"{path}:1")
     for what, counts, physical in BENCH_INPUTS:

@@ -110,6 +110,26 @@ def test_a_bench_csv_cut_mid_row_is_refused_naming_its_last_line(tmp_path, capsy
     assert replay(tmp_path, csv_path)[0] == 0, capsys.readouterr().err
 
 
+@pytest.mark.parametrize("name, fragment", [
+    ("cap.csv", "cap.csv:1: a python-can CSV bus log, not a bench CSV: convert it to a candump "
+                "log with python -m can.logconvert"),
+    ("cap.trc", "cap.trc: expected a bus log (.log, .asc, .blf) or a bench CSV (.csv); convert "
+                "it to a candump log with python -m can.logconvert"),
+])
+def test_a_log_in_another_python_can_format_is_named_with_how_to_convert_it(tmp_path, capsys,
+                                                                            name, fragment):
+    """can.Logger("cap.csv") writes python-can's CSV log: it was read as a bench CSV ("no t_s
+    column"), and a PCAN .trc was only "expected a bus log"; the converted log replays."""
+    log = tmp_path / name
+    write_log(log, messages())
+    assert_refused(tmp_path, capsys, log, fragment)
+    converted = tmp_path / "converted.log"  # as python -m can.logconvert does
+    with can.LogReader(str(log)) as reader, can.Logger(str(converted)) as writer:
+        for msg in reader:
+            writer.on_message_received(msg)
+    assert replayed(tmp_path, capsys, converted)["steps"] == STEPS
+
+
 def test_senders_interleaved_a_few_ms_out_of_order_still_replay(tmp_path, capsys):
     """A real-time capture stamps each frame when its sender sent it: another sender's frame
     may land after one stamped later. Only a frame before the previous one of its id is time
