@@ -386,6 +386,21 @@ def test_bad_replay_options_exit_2_and_write_nothing(tmp_path, capsys, args, fra
     assert not out.exists()
 
 
+def test_a_folder_given_as_the_recording_is_named_as_a_folder(tmp_path, capsys):
+    """A run folder (or bus.log/ made a folder) in the recording's place was "no such
+    recording", as if it did not exist."""
+    folder = tmp_path / "bus.log"
+    folder.mkdir()
+    out = tmp_path / "r"
+    assert main(["replay", str(folder), "--out", str(out), "--no-progress"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err == (f"regen-hil: error: {folder}: is a folder, not a recording: give a bus log "
+                   "(.log, .asc, .blf) or a bench CSV (.csv)")
+    assert not out.exists()
+    assert main(["replay", str(tmp_path / "nope.log"), "--out", str(out), "--no-progress"]) == 2
+    assert "no such recording" in capsys.readouterr().err
+
+
 def test_check_with_nothing_recorded_to_compare_fails(tmp_path, capsys):
     csv_path = tmp_path / "bench.csv"
     csv_path.write_text(COUNTS_HEADER + "\n0,833,1390,1111,833,65535,662,662\n")
@@ -513,3 +528,24 @@ def test_each_command_field_is_compared_to_the_dbc_resolution(tmp_path, monkeypa
     assert s["first_difference_s"] == pytest.approx(0.006)
     assert s["max_current_difference_a"] == pytest.approx(1.0)
     assert "largest 1.00 A" in printed and "bank current 4 (from 0.012 s)" in printed
+
+
+def test_ctrl_c_mid_replay_keeps_the_firmwares_counts(sil_bus_log, tmp_path):
+    """Ctrl-C (a KeyboardInterrupt, here from the progress callback) in the middle of an
+    in-process replay: the summary still has the firmware's report and the E2E counts of the
+    recorded inputs it took (they were null: "recorded inputs not known")."""
+    from hil.replay import format_summary, replay
+    from hil.scenario import load_scenario
+
+    def progress(done, total):
+        if done >= 300:
+            raise KeyboardInterrupt
+
+    out = tmp_path / "replay"
+    out.mkdir()
+    s = replay(sil_bus_log, load_scenario("m365-urban"), out, progress)
+    assert s["status"] == "interrupted" and 300 <= s["steps"] < 1000
+    assert s["firmware_report"]["steps"] >= s["steps"]
+    assert s["inputs_e2e"]["received"] > 0 and s["inputs_e2e"]["crc_errors"] == 0
+    assert "recorded inputs 0 CRC / 0 counter of" in format_summary(s, out)
+    assert summary(out)["inputs_e2e"] == s["inputs_e2e"]
