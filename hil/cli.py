@@ -239,7 +239,9 @@ def build_parser() -> argparse.ArgumentParser:
                      help="scenario whose vehicle's firmware is replayed (default: the one named "
                           "in a summary.json beside the recording, else m365-urban)")
     rep.add_argument("--set", action="append", default=[], metavar="NAME=VALUE", dest="overrides",
-                     help="override a firmware parameter for the replay (repeatable); with a "
+                     help="override a firmware parameter for the replay (repeatable; of "
+                          "the plant only a bench CSV's sensor chain, plant.sensors.* and the "
+                          "Hall geometry, is read: other plant.* are refused); with a "
                           "summary.json beside the recording its overrides come first")
     rep.add_argument("--out", type=Path, default=None, metavar="DIR",
                      help="output folder (default: runs/replay-<recording>-<timestamp>/)")

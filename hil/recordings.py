@@ -412,6 +412,28 @@ def _recorded_status(codec: C.Codec, frame: Frame) -> Optional[tuple[int, int]]:
     return rec.state, rec.fault_bits
 
 
+#: The plant parameters a replay reads (``_Sensing``: a bench CSV's physical values turned into
+#: the counts the bench's sensors would send); a bus log's replay reads none.
+BENCH_PLANT_PARAMS = ("plant.sensors.", "plant.drivetrain.gear_ratio", "plant.motor.pole_pairs",
+                      "plant.vehicle.wheel_radius_m")
+
+
+def replay_unread(name: str, bench_csv: bool) -> Optional[str]:
+    """Why a replay never reads parameter ``name`` (it runs the firmware alone on the recorded
+    inputs); None if it may."""
+    if not name.startswith("plant."):
+        return None
+    if bench_csv and name.startswith(BENCH_PLANT_PARAMS):
+        return None
+    if bench_csv:
+        return ("a replay runs the firmware alone on the recorded inputs; of the plant, a bench "
+                "CSV's physical values read only the sensor chain (plant.sensors.*, "
+                "plant.drivetrain.gear_ratio, plant.motor.pole_pairs, plant.vehicle."
+                "wheel_radius_m)")
+    return ("a replay runs the firmware alone on the recorded frames: a bus log's replay reads "
+            "no plant.* parameter")
+
+
 class _Sensing:
     """Physical bench values to the counts the plant's sensors would send (no noise)."""
 

@@ -30,7 +30,8 @@ from .errors import UserError
 from .nodes import FirmwareNode, Frame, LinkStats, firmware_refusal
 from .recorder import BusLog, SignalRecorder, write_json
 from .recordings import (BENCH_TARGET, LOG_SUFFIXES, Recorded, Step, count_steps, read_bench_csv,
-                         read_bus_log)
+                         read_bus_log, replay_unread)
+from .params import parse_assignment
 from .scenario import Scenario, scenario_ref
 
 COLUMNS = ["t_s", "motor_current_cmd_a", "recorded_motor_current_cmd_a", "supercap_switch",
@@ -259,7 +260,13 @@ def recorded_scenario(recording: Path, scenario: Optional[str], overrides: tuple
     """The scenario and overrides to replay ``recording`` into: ``scenario`` if given, else the
     run's own (its folder's summary.json: the scenario, then its overrides before
     ``overrides``), else m365-urban. The third item is that summary.json when it chose.
-    ``flag`` is how the caller names the scenario argument in an error."""
+    ``flag`` is how the caller names the scenario argument in an error. An override the
+    replay never reads (``recordings.replay_unread``: a plant parameter) is refused; the run's
+    own may set the plant, as its ride did."""
+    for assignment in overrides:
+        reason = replay_unread(parse_assignment(assignment)[0], recording.suffix.lower() == ".csv")
+        if reason is not None:
+            raise UserError(f"--set {assignment}: {reason}")
     beside = recording.parent / "summary.json"
     if scenario is not None or not beside.is_file():
         return scenario or "m365-urban", overrides, None

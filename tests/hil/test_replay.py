@@ -549,3 +549,40 @@ def test_ctrl_c_mid_replay_keeps_the_firmwares_counts(sil_bus_log, tmp_path):
     assert s["inputs_e2e"]["received"] > 0 and s["inputs_e2e"]["crc_errors"] == 0
     assert "recorded inputs 0 CRC / 0 counter of" in format_summary(s, out)
     assert summary(out)["inputs_e2e"] == s["inputs_e2e"]
+
+
+@pytest.mark.parametrize("recording,assignment,fragment", [
+    ("bus.log", "plant.sensors.supply_v=5.1", "a bus log's replay reads no plant.* parameter"),
+    ("signals.csv", "plant.vehicle.rider_mass_kg=90", "of the plant, a bench CSV's physical "
+     "values read only the sensor chain (plant.sensors.*")])
+def test_a_plant_parameter_the_replay_never_reads_is_refused(sil_bus_log, tmp_path, capsys,
+                                                             recording, assignment, fragment):
+    """Both were accepted and changed nothing: the replay runs the firmware alone."""
+    out = tmp_path / "replay"
+    assert main(["replay", str(sil_bus_log.parent / recording), "--set", assignment, "--out", str(out),
+                 "--no-progress"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and f"--set {assignment}: " in err[0] and fragment in err[0]
+    assert not out.exists()
+
+
+def test_a_runs_own_plant_overrides_and_a_bench_csvs_sensor_chain_are_replayed(tmp_path):
+    """The run's summary.json may set the plant (its ride read it); a bench CSV's physical
+    values go through plant.sensors, so --set may change them: with another battery divider
+    the SENSOR_ADC frames the replay sends carry other counts."""
+    run = tmp_path / "run"
+    assert main(["sil", "--duration", "3", "--set", "plant.vehicle.rider_mass_kg=90",
+                 "--out", str(run), "--no-progress", "--bus-log"]) == 0
+    out = tmp_path / "log"
+    assert main(["replay", str(run / "bus.log"), "--out", str(out), "--no-progress",
+                 "--check"]) == 0
+    assert summary(out)["overrides"] == ["plant.vehicle.rider_mass_kg=90"]
+    plain, changed = tmp_path / "plain", tmp_path / "changed"
+    assert main(["replay", str(run / "signals.csv"), "--out", str(plain), "--no-progress"]) == 0
+    assert main(["replay", str(run / "signals.csv"), "--out", str(changed), "--no-progress",
+                 "--set", "plant.sensors.battery_divider_top_ohm=2300"]) == 0
+    def adc_payloads(out):
+        return [line.split()[2] for line in (out / "bus.log").read_text().splitlines()
+                if line.split()[2].startswith("110#")]
+
+    assert len(adc_payloads(plain)) > 1400 and adc_payloads(plain) != adc_payloads(changed)
