@@ -223,7 +223,8 @@ def build_parser() -> argparse.ArgumentParser:
                     "with the recorded one. A lock-step run's bus.log replays bit for bit; after\n"
                     "a firmware change it shows where the commands start to differ. Writes\n"
                     "replay.csv (replayed and recorded commands per step), bus.log (the replayed\n"
-                    "session), summary.json and replay.png.",
+                    "session), summary.json and replay.png (and the firmware node's\n"
+                    "firmware.json with --interface).",
         epilog="bench CSV columns: t_s, then per input its raw counts or its physical value\n"
                "  bus_current_counts | bus_current_a          battery_voltage_counts | battery_voltage_v\n"
                "  supercap_voltage_counts | supercap_voltage_v supercap_current_counts | supercap_current_a\n"

@@ -450,7 +450,7 @@ def format_summary(summary: dict[str, Any], out_dir: Path) -> str:
     if summary["steps_unanswered"] or summary["deadline_misses"]:
         lines.append(f"  realtime  {summary['steps_unanswered']} periods before the first answer, "
                      f"{summary['deadline_misses']} deadline misses")
-    written = [n for n in ("summary.json", "replay.csv", "bus.log", "replay.png")
+    written = [n for n in ("summary.json", "replay.csv", "bus.log", "replay.png", "firmware.json")
                if (out_dir / n).is_file()]
     lines.append(f"  wrote     {out_dir}/ ({', '.join(written) or 'nothing'})")
     return "\n".join(lines)

@@ -97,12 +97,14 @@ def virtual_run(tmp_path_factory):
     return out
 
 
-def test_a_bus_log_replays_over_udp_multicast_to_a_firmware_process(virtual_run, tmp_path):
+def test_a_bus_log_replays_over_udp_multicast_to_a_firmware_process(virtual_run, tmp_path,
+                                                                     capsys):
     """Over a real bus the recording is played in lock-step to a firmware node in its own
     process; its answers are the recorded ones, byte for byte."""
     out = tmp_path / "replay"
     assert main(["replay", str(virtual_run / "bus.log"), "--interface", "udp_multicast",
                  "--check", "--out", str(out), "--no-progress"]) == 0
+    assert "bus.log, replay.png, firmware.json)" in capsys.readouterr().out
     s = summary(out)
     assert s["firmware"].startswith("a node process") and s["status"] == "completed"
     assert s["steps"] == s["commands_byte_identical"] == 2500
