@@ -247,6 +247,43 @@ def test_the_c_e2e_helpers_protect_and_check_as_the_firmware_does(tmp_path):
     assert sum(line.split()[1] == "1" for line in out) == 7 * 15  # every good frame, no other
 
 
+GXX = shutil.which("g++")
+
+# A C++ node (an Arduino sketch, an ESP-IDF or STM32Cube C++ file) using the C files compiled as C.
+CPP_MAIN = r"""
+#include "scooter.h"
+#include "e2e_p01.h"
+
+int main()
+{
+    scooter_esc_cmd_t cmd;
+    uint8_t data[SCOOTER_ESC_CMD_LENGTH];
+    scooter_esc_cmd_init(&cmd);
+    cmd.motor_current_cmd = scooter_esc_cmd_motor_current_cmd_encode(-12.34);
+    int size = scooter_esc_cmd_pack(data, &cmd, sizeof(data));
+    e2e_p01_protect(SCOOTER_ESC_CMD_FRAME_ID, data, static_cast<size_t>(size), 7u);
+    return e2e_p01_check(SCOOTER_ESC_CMD_FRAME_ID, data, sizeof(data)) == 1
+        && e2e_p01_counter(data) == 7u ? 0 : 1;
+}
+"""
+
+
+@needs_gcc
+@pytest.mark.skipif(GXX is None, reason="g++ is not installed")
+def test_a_cpp_node_links_against_the_c_files(tmp_path):
+    """Both headers declare their functions extern "C" for C++: e2e_p01.h did not, so a C++
+    file calling e2e_p01_protect looked for a C++-mangled symbol and failed to link."""
+    write_c_source(tmp_path)
+    gcc("-c", "scooter.c", "-o", "scooter.o", cwd=tmp_path)
+    gcc("-c", "e2e_p01.c", "-o", "e2e_p01.o", cwd=tmp_path)
+    (tmp_path / "node.cpp").write_text(CPP_MAIN)
+    result = subprocess.run([GXX, "-std=c++17", "-Wall", "-Wextra", "-Werror", "node.cpp",
+                             "scooter.o", "e2e_p01.o", "-o", "node", "-lm"], cwd=tmp_path,
+                            capture_output=True, text=True, timeout=60)
+    assert result.returncode == 0, result.stderr
+    assert subprocess.run([str(tmp_path / "node")], timeout=10).returncode == 0
+
+
 def test_help_says_what_it_writes():
     result = subprocess.run([sys.executable, "-m", "hil", "dbc", "c-header", "--help"],
                             capture_output=True, text=True, timeout=60)

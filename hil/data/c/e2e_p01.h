@@ -12,6 +12,10 @@
 #include <stddef.h>
 #include <stdint.h>
 
+#ifdef __cplusplus
+extern "C" {
+#endif
+
 #define E2E_P01_COUNTER_MODULO (15u)
 
 /* The profile 1 CRC of a frame (byte 0 is not included). length >= 2. */
@@ -28,5 +32,9 @@ uint8_t e2e_p01_counter(const uint8_t *payload);
 
 /* The counter a sender uses after counter. */
 uint8_t e2e_p01_next_counter(uint8_t counter);
+
+#ifdef __cplusplus
+}
+#endif
 
 #endif
