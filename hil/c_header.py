@@ -4,9 +4,9 @@ What a real controller links against: one struct per message, ``<db>_<message>_p
 ``_unpack`` and per-signal ``_encode`` / ``_decode`` / ``_is_in_range`` functions, and the frame
 ids, lengths and cycle times as defines. This module only chooses the names and writes the files;
 the code generation is cantools' (``cantools generate_c_source --use-round`` does the same from
-the shell). The encoders round to the nearest raw value with C's ``round()`` (link with ``-lm``),
-as cantools' Python encoder does, except at an exact half (C rounds away from zero, Python to
-even).
+the shell), except that the encoders round with C's ``rint()`` instead of ``round()`` (link with
+``-lm``): to the nearest raw value and an exact half to even, as cantools' Python encoder does
+(Python's ``round()``), where ``round()`` takes a half away from zero.
 """
 
 from __future__ import annotations
@@ -92,6 +92,10 @@ def write_c_source(out_dir: Union[str, Path], dbc_path: Optional[Union[str, Path
     # where cantools and this project's codec send 418.
     header, source, _fuzzer, _makefile = generate(
         db, name, header_name, source_name, f"{name}_fuzzer.c", use_round=True)
+    # C's round() takes an exact half away from zero, Python's (cantools' encoder) to even: 77.25 %
+    # (154.5 steps of 0.5 %) went out as 155 from C and 154 from Python, an ADC average of
+    # 1082.5 counts as 1083 and 1082. rint() in the default rounding mode rounds a half to even.
+    source = source.replace("(round(", "(rint(")
     created = not out.exists()
     temps: list[Path] = []
     try:

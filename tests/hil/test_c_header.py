@@ -145,10 +145,12 @@ def test_esc_cmd_packed_in_c_round_trips_and_matches_cantools_in_python(tmp_path
 def test_c_encoders_round_as_cantools_does(tmp_path):
     """Scaled values that do not fall on a raw step (4.18 A is 417.99999 counts of 0.01 A in
     binary floating point) encode to the same raw value in C as in cantools, the Python side's
-    encoder: a C node must put the same bytes on the bus for the same command."""
-    motor = [4.18, -0.29, -12.34, 0.07, 1.13, 99.99, -100.0, 0.0]
-    target = [65.535, 8.333, 0.1, 12.345]
-    soc = [77.4, 77.6, 99.9, 0.2]
+    encoder: a C node must put the same bytes on the bus for the same command. So do exact
+    halves (0.005 A is 0.5 counts, 77.25 % is 154.5 steps of 0.5 %): to even, as Python rounds;
+    C's round() took them away from zero (1 and 155 where cantools sends 0 and 154)."""
+    motor = [4.18, -0.29, -12.34, 0.07, 1.13, 99.99, -100.0, 0.0, 0.005, -0.045, 0.025, 0.015]
+    target = [65.535, 8.333, 0.1, 12.345, 0.0005, 0.0025, 12.3455]
+    soc = [77.4, 77.6, 99.9, 0.2, 77.25, 0.25, 50.75]
     c_list = lambda values: ", ".join(repr(v) for v in values)  # noqa: E731
     write_c_source(tmp_path)
     (tmp_path / "encode.c").write_text(ENCODE_C.replace("{MOTOR}", "{" + c_list(motor) + "}")
