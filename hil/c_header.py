@@ -6,7 +6,9 @@ ids, lengths and cycle times as defines. This module only chooses the names and 
 the code generation is cantools' (``cantools generate_c_source --use-round`` does the same from
 the shell), except that the encoders round with C's ``rint()`` instead of ``round()`` (link with
 ``-lm``): to the nearest raw value and an exact half to even, as cantools' Python encoder does
-(Python's ``round()``), where ``round()`` takes a half away from zero.
+(Python's ``round()``), where ``round()`` takes a half away from zero; and that each integer
+signal's encoder first clamps its value to the DBC's range, as the Python codec does (NaN encodes
+as 0, clamped too).
 """
 
 from __future__ import annotations
@@ -16,6 +18,7 @@ import secrets
 from pathlib import Path
 from typing import NamedTuple, Optional, Union
 
+import cantools
 from cantools.database.can.c_source import camel_to_snake_case, generate
 
 from .codec import DBC_PATH
@@ -40,6 +43,47 @@ class CSource(NamedTuple):
     @property
     def paths(self) -> tuple[Path, ...]:
         return (self.header, self.source, self.e2e_header, self.e2e_source)
+
+
+#: cantools' comment on each ``_is_in_phys_range``, which the clamping encoders make untrue.
+_PHYS_RANGE_ADVICE = """\
+ * Use this BEFORE calling _encode() to avoid silent integer overflow:
+ *   encode(-1.0) on a [0,100] signal wraps to 255 and passes is_in_range().
+ *   is_in_phys_range(-1.0) correctly returns false.
+"""
+_PHYS_RANGE_CLAMPED = """\
+ * An integer signal's _encode() clamps a value outside this range to it (NaN to 0,
+ * clamped too): use this to tell such a value before encoding it.
+"""
+
+
+def _clamp_encoders(source: str, db: cantools.database.can.Database, name: str) -> str:
+    """Make each integer signal's ``_encode`` clamp its value to the DBC's [min|max] (and to
+    what the raw field holds) before scaling, as ``hil.codec.Codec.encode`` does; NaN becomes 0,
+    then clamped. cantools' encoder converts whatever it gets: 451 A went out as -204.36 A (a
+    drive command as regen), 41 m/s as 0.04 m/s, and a value beyond the C type or NaN is
+    undefined behaviour (the conversion of a double to an integer that cannot hold it)."""
+    from .dbc_check import _raw_range
+
+    for message in db.messages:
+        for signal in message.signals:
+            if signal.conversion.is_float:
+                continue
+            low, high = signal.minimum, signal.maximum
+            if signal.length <= 53:  # the raw field's ends are exact in a double
+                raw_low, raw_high = _raw_range(signal)
+                low = raw_low if low is None else max(low, raw_low)
+                high = raw_high if high is None else min(high, raw_high)
+            clamp = "    if (isnan(value)) {\n        value = 0.0;\n    }\n"
+            for op, end in (("<", low), (">", high)):
+                if end is not None:
+                    clamp += (f"    if (value {op} {float(end)!r}) {{\n"
+                              f"        value = {float(end)!r};\n    }}\n")
+            head = (f"{name}_{camel_to_snake_case(message.name)}_"
+                    f"{camel_to_snake_case(signal.name)}_encode(double value)\n{{\n")
+            assert source.count(head) == 1, head
+            source = source.replace(head, head + clamp)
+    return source
 
 
 def database_name(dbc_path: Union[str, Path]) -> str:
@@ -96,6 +140,8 @@ def write_c_source(out_dir: Union[str, Path], dbc_path: Optional[Union[str, Path
     # (154.5 steps of 0.5 %) went out as 155 from C and 154 from Python, an ADC average of
     # 1082.5 counts as 1083 and 1082. rint() in the default rounding mode rounds a half to even.
     source = source.replace("(round(", "(rint(")
+    source = _clamp_encoders(source, db, name)
+    header = header.replace(_PHYS_RANGE_ADVICE, _PHYS_RANGE_CLAMPED)
     created = not out.exists()
     temps: list[Path] = []
     try:

@@ -183,7 +183,7 @@ def build_parser() -> argparse.ArgumentParser:
                     "per-signal _encode/_decode/_is_in_range, and frame id, length and cycle-time "
                     "defines; and e2e_p01.h, e2e_p01.c: the E2E profile 1 CRC and alive counter "
                     "every frame carries (e2e_p01_protect, e2e_p01_check). Encoders round to the nearest raw step as cantools does in Python "
-                    "(link with -lm). Compiles with gcc -Wall -Werror. Prints the paths it wrote. The DBC "
+                    "and clamp to the DBC range as the codec does (link with -lm). Compiles with gcc -Wall -Werror. Prints the paths it wrote. The DBC "
                     "must be a usable CAN database first (no name or id twice, nothing cantools' "
                     "strict load refuses, frames of at most 8 bytes); on such a problem, or if a "
                     "file would be replaced without --force, nothing is written and the exit "

@@ -173,6 +173,46 @@ def test_c_encoders_round_as_cantools_does(tmp_path):
     assert [int(line) for line in run.stdout.split()] == expected
 
 
+@needs_gcc
+def test_c_encoders_clamp_to_the_dbc_range_as_the_codec_does(tmp_path):
+    """A value beyond the DBC's range encodes as the end of the range, as hil.codec does, and
+    NaN as 0: cantools' encoder converted it as is, so 451 A went out as -204.36 A (a drive
+    command as full regen), 128 % as 0 % (256 in 8 bits), and a value beyond int16_t or NaN was
+    undefined behaviour (x86 gives 0 or a wrapped value, an ARM core saturates)."""
+    import math
+
+    motor = [451.0, -1300.0, 300.01, 1e6, -1e6, math.inf, -math.inf, math.nan, 300.0]
+    target = [70.0, -1.0, 1e12, math.nan]
+    soc = [128.0, 101.0, -1.0, -0.3, math.inf, math.nan]
+    c_value = {math.inf: "INFINITY", -math.inf: "-INFINITY"}
+    c_list = lambda values: ", ".join(  # noqa: E731
+        "NAN" if math.isnan(v) else c_value.get(v, repr(v)) for v in values)
+    write_c_source(tmp_path)
+    (tmp_path / "clamp.c").write_text(
+        ENCODE_C.replace("#include <stdio.h>", "#include <math.h>\n#include <stdio.h>")
+        .replace("{MOTOR}", "{" + c_list(motor) + "}")
+        .replace("{TARGET}", "{" + c_list(target) + "}")
+        .replace("{SOC}", "{" + c_list(soc) + "}"))
+    gcc("clamp.c", "scooter.c", "-o", "clamp", cwd=tmp_path)
+    run = subprocess.run([str(tmp_path / "clamp")], capture_output=True, text=True, timeout=10)
+    assert run.returncode == 0
+    codec = C.Codec()
+
+    def raw(message, signal, value):
+        if math.isnan(value):
+            return 0
+        values = {s.name: 0 for s in codec.messages[message].signals[2:]}  # not CRC, counter
+        values[signal] = value
+        _, data = codec.encode(message, values, 0)  # clamps to the DBC range
+        return codec.messages[message].decode(data, scaling=False)[signal]
+
+    expected = ([raw("ESC_CMD", "MotorCurrentCmd", v) for v in motor]
+                + [raw("SPEED_TARGET", "TargetSpeed", v) for v in target]
+                + [raw("FW_STATUS", "SocEstimate", v) for v in soc])
+    assert expected[:3] == [30000, -30000, 30000] and expected[-6:-2] == [200, 200, 0, 0]
+    assert [int(line) for line in run.stdout.split()] == expected
+
+
 # Reads "<frame id hex> <payload hex> <counter>" lines; prints the CRC of the payload as it is,
 # whether it checks, and the payload protected with the counter.
 E2E_C = r"""
