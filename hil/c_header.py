@@ -63,7 +63,7 @@ def _clamp_encoders(source: str, db: cantools.database.can.Database, name: str) 
     then clamped. cantools' encoder converts whatever it gets: 451 A went out as -204.36 A (a
     drive command as regen), 41 m/s as 0.04 m/s, and a value beyond the C type or NaN is
     undefined behaviour (the conversion of a double to an integer that cannot hold it)."""
-    from .dbc_check import _raw_range
+    from .dbc_check import raw_range
 
     for message in db.messages:
         for signal in message.signals:
@@ -71,7 +71,7 @@ def _clamp_encoders(source: str, db: cantools.database.can.Database, name: str) 
                 continue
             low, high = signal.minimum, signal.maximum
             if signal.length <= 53:  # the raw field's ends are exact in a double
-                raw_low, raw_high = _raw_range(signal)
+                raw_low, raw_high = raw_range(signal)
                 low = raw_low if low is None else max(low, raw_low)
                 high = raw_high if high is None else min(high, raw_high)
             clamp = "    if (isnan(value)) {\n        value = 0.0;\n    }\n"

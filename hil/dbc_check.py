@@ -44,7 +44,7 @@ class CheckResult(NamedTuple):
     structural: tuple[str, ...] = ()
 
 
-def _raw_range(signal: cantools.database.can.Signal) -> tuple[float, float]:
+def raw_range(signal: cantools.database.can.Signal) -> tuple[float, float]:
     if signal.is_signed:
         raw = (-(1 << (signal.length - 1)), (1 << (signal.length - 1)) - 1)
     else:
@@ -254,7 +254,7 @@ def check(path: Path) -> CheckResult:
             if sig.minimum is None or sig.maximum is None:
                 problem(line, f"{at}: no [min|max] range")
                 continue
-            low, high = _raw_range(sig)
+            low, high = raw_range(sig)
             if sig.minimum < low - 1e-9 or sig.maximum > high + 1e-9:
                 problem(line, f"{at}: range [{sig.minimum}|{sig.maximum}] does not fit "
                               f"{sig.length} bits (raw covers {low:g}..{high:g})")
