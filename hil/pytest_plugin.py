@@ -31,7 +31,7 @@ import pytest
 if TYPE_CHECKING:
     from firmware.config import FirmwareConfig
     from firmware.controller import Controller
-    from firmware.io import AdcFrame, Inputs, Outputs, RiderFrame, WheelFrame
+    from firmware.io import AdcFrame, Inputs, Outputs, RiderFrame, TargetFrame, WheelFrame
     from hil.params import Tree
     from plant.scooter import Scooter
 
@@ -66,7 +66,8 @@ RAW_COUNTS = {
     "brake_counts": ("rider", "brake", "brake_counts"),
 }
 _VALUES = ("throttle", "brake", "speed_mps", "battery_v", "bus_current_a", "bank_v",
-           "bank_current_a", "cruise", "kers_level", "drop", "corrupt")
+           "bank_current_a", "cruise", "kers_level", "target_speed_mps", "target_enable", "drop",
+           "corrupt")
 
 
 def _unexpected(name: str) -> str:
@@ -109,7 +110,8 @@ class Frames:
         self.config = config
         self.bank_fitted = bank_fitted  # without a bank its divider reads 0 V
         self.steps = 0
-        self.counters = {"adc": 0, "wheel": 0, "rider": 0}
+        self.counters = {"adc": 0, "wheel": 0, "rider": 0, "target": 0}
+        self._target_every: Optional[int] = None  # SPEED_TARGET's DBC cycle in periods
         self._edges = 0.0  # Hall edges travelled, fractional
 
     # -- physical value -> counts (the inverse of firmware.adc with this config) ---------------
@@ -222,13 +224,34 @@ class Frames:
         return RiderFrame(self._counter("rider"), crc_ok, self.throttle_counts(throttle),
                           self.brake_counts(brake), cruise, kers_level)
 
+    def target(self, *, target_speed_mps: float, enable: bool = True,
+               crc_ok: bool = True) -> "TargetFrame":
+        """SPEED_TARGET: track ``target_speed_mps`` (``enable`` False: back to the rider)."""
+        from firmware.io import TargetFrame
+
+        return TargetFrame(self._counter("target"), crc_ok, float(target_speed_mps), enable)
+
+    def _target_due(self) -> bool:
+        if self._target_every is None:
+            from hil.codec import Codec  # lazy: cantools and the DBC only for a test that asks
+            from hil.nodes import send_every
+
+            self._target_every = send_every(Codec(), "SPEED_TARGET",
+                                            self.config.control_period_s)
+        return self.steps % self._target_every == 0
+
     def inputs(self, *, throttle: Optional[float] = None, brake: Optional[float] = None,
                speed_mps: Optional[float] = None, battery_v: Optional[float] = None,
                bus_current_a: Optional[float] = None, bank_v: Optional[float] = None,
                bank_current_a: Optional[float] = None, cruise: bool = False,
-               kers_level: "int | str" = 0, drop: "str | Collection[str]" = (),
+               kers_level: "int | str" = 0, target_speed_mps: Optional[float] = None,
+               target_enable: bool = True, drop: "str | Collection[str]" = (),
                corrupt: "str | Collection[str]" = (), **fields: Any) -> "Inputs":
         """One control period's frames (RIDER_INPUT only when due), as the CAN driver gives them.
+
+        ``target_speed_mps`` sends SPEED_TARGET at its DBC cycle (20 ms), with its own alive
+        counter, as a dashboard or test rig would (``target_enable=False``: the same frames
+        handing control back to the rider); without it no SPEED_TARGET is sent.
 
         Physical values default to a standing scooter at rest (38 V, no current, levers
         released). A raw reading instead of a physical value, under its bench CSV name
@@ -257,13 +280,20 @@ class Frames:
         drop, corrupt = _frame_names(drop), _frame_names(corrupt)
         bad = (drop | corrupt) - set(self.counters)
         if bad:
-            raise ValueError(f"unknown frame {sorted(bad)[0]!r}: use adc, wheel or rider")
+            raise ValueError(f"unknown frame {sorted(bad)[0]!r}: use adc, wheel, rider or "
+                             "target")
+        if target_speed_mps is not None and "target" in fields:
+            raise ValueError("give target_speed_mps or target, not both")
         v = {name: 0.0 if value is None else value for name, value in given.items()}
         v["battery_v"] = 38.0 if battery_v is None else battery_v
         if "battery_voltage_counts" in raw and bank_v is None:
             # a passive bank sits at the battery's voltage: the one these counts stand for
             v["battery_v"] = self.battery_voltage_v(int(raw["battery_voltage_counts"]))
         rider_due = self.steps % self.config.rider_cycle_steps == 0
+        if target_speed_mps is not None and self._target_due() and "target" not in drop:
+            fields["target"] = self.target(target_speed_mps=target_speed_mps,
+                                           enable=target_enable,
+                                           crc_ok="target" not in corrupt)
         self.steps += 1
         wheel = None if "wheel" in drop else self.wheel(speed_mps=v["speed_mps"],
                                                         crc_ok="wheel" not in corrupt)

@@ -113,6 +113,29 @@ def test_other_input_fields_pass_through_to_inputs(frames):
         frames.inputs(no_such_input=1)
 
 
+def test_target_speed_goes_out_as_speed_target_at_its_dbc_cycle(controller, frames):
+    """A firmware test of target tracking no longer builds TargetFrames and their alive
+    counters by hand (stepping the counter by one per period gave E2E_ERROR)."""
+    from firmware import states
+
+    sent = [frames.inputs(target_speed_mps=4.0).target for _ in range(21)]
+    every = round(0.020 / frames.config.control_period_s)  # SPEED_TARGET: 20 ms in the DBC
+    assert [i for i, t in enumerate(sent) if t is not None] == [0, every, 2 * every]
+    assert [t.counter for t in sent if t is not None] == [0, 1, 2]
+    assert all(t.enable and t.crc_ok and t.target_speed_mps == 4.0 for t in sent if t)
+    assert frames.inputs().target is None  # no target_speed_mps: no SPEED_TARGET
+    frames.power_up(controller)
+    out = frames.run(controller, 2.0, target_speed_mps=4.0, speed_mps=2.0)
+    assert out.state == states.CRUISE and out.motor_current_cmd_a > 0.0 and out.fault_bits == 0
+    out = frames.run(controller, 0.2, target_speed_mps=4.0, target_enable=False, speed_mps=2.0)
+    # back to the rider, whose throttle is released: coast regeneration
+    assert out.state == states.REGEN and out.motor_current_cmd_a < 0.0
+    dropped = [frames.inputs(target_speed_mps=4.0, drop="target").target for _ in range(21)]
+    assert dropped == [None] * 21
+    with pytest.raises(ValueError, match="give target_speed_mps or target, not both"):
+        frames.inputs(target_speed_mps=4.0, target=sent[0])
+
+
 def test_raw_counts_go_into_the_frames_as_given_with_counters_and_crc_kept(frames, fw_config):
     c = fw_config
     first = frames.inputs(speed_mps=4.0, brake_counts=c.brake_full_counts, bus_current_counts=812,
