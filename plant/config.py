@@ -545,6 +545,15 @@ def validate(config: PlantConfig) -> None:
         raise ValueError(f"plant.dc_machine.k_nm_per_a ({dc.k_nm_per_a:g} N m/A) must equal "
                          f"plant.dc_machine.kv_vs_per_rad ({dc.kv_vs_per_rad:g} V s/rad): in SI "
                          "units a DC machine's torque and back-EMF constants are one number")
+    mc = config.motor
+    if config.layout == "scooter" and not math.isclose(
+            mc.torque_constant_nmpa, mc.back_emf_constant_vspr, rel_tol=1e-9):
+        # the scooter's DC-equivalent motor: force Kt i / r and back-EMF Ke w exchange
+        # Kt i w = Ke w i only for Kt = Ke (Kt 0.8, Ke 0.5 gave a 29.6 % balance error)
+        raise ValueError(f"plant.motor.torque_constant_nmpa ({mc.torque_constant_nmpa:g} N m/A) "
+                         f"must equal plant.motor.back_emf_constant_vspr "
+                         f"({mc.back_emf_constant_vspr:g} V s/rad): in SI units a DC-equivalent "
+                         "motor's torque and back-EMF constants are one number")
     if config.drivetrain.motor_efficiency > 1.0:
         raise ValueError("plant.drivetrain.motor_efficiency must be <= 1, "
                          f"got {config.drivetrain.motor_efficiency}")

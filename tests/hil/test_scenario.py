@@ -656,6 +656,9 @@ def test_a_clip_note_counts_the_time_above_the_top_speed_not_whole_segments(tmp_
     ("m365-coast", "plant.sensors.adc_full_scale_v=0", "adc_full_scale_v must be > 0"),
     ("m365-coast", "plant.sensors.esp32_reference_v=0", "esp32_reference_v must be > 0"),
     ("m365-coast", "plant.bank.cell_leakage_resistance_ohm=0", "leakage_resistance_ohm must be > 0"),
+    ("m365-coast", "plant.motor.torque_constant_nmpa=0.8", "must equal "
+                                                           "plant.motor.back_emf_constant_vspr"),
+    ("gokart-coast-regen", "plant.motor.back_emf_constant_vspr=0.1", "(0.1 V s/rad): in SI"),
 ])
 def test_a_part_value_that_would_fail_mid_ride_is_refused_naming_the_set(
         scenario, assignment, fragment):

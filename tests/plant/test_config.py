@@ -105,3 +105,16 @@ def test_validate_rejects_an_unknown_coupling():
     bad = PlantConfig(bank=PlantConfig().bank._replace(coupling="series"))
     with pytest.raises(ValueError, match="bank.coupling"):
         config.validate(bad)
+
+
+def test_a_scooter_motor_whose_torque_and_back_emf_constants_differ_is_refused():
+    """Kt != Ke makes the motor create energy (its force Kt i / r against the bus's Ke w i):
+    Kt 0.8, Ke 0.5 on m365-coast rode to "completed" with a 29.6 % balance error."""
+    plant = PlantConfig()
+    bad = plant._replace(motor=plant.motor._replace(torque_constant_nmpa=0.8))
+    with pytest.raises(ValueError, match=r"plant\.motor\.torque_constant_nmpa \(0\.8 N m/A\) must "
+                                         r"equal plant\.motor\.back_emf_constant_vspr"):
+        config.validate(bad)
+    both = plant._replace(motor=plant.motor._replace(torque_constant_nmpa=0.8,
+                                                     back_emf_constant_vspr=0.8))
+    config.validate(both)
