@@ -659,6 +659,9 @@ def test_a_clip_note_counts_the_time_above_the_top_speed_not_whole_segments(tmp_
     ("m365-coast", "plant.motor.torque_constant_nmpa=0.8", "must equal "
                                                            "plant.motor.back_emf_constant_vspr"),
     ("gokart-coast-regen", "plant.motor.back_emf_constant_vspr=0.1", "(0.1 V s/rad): in SI"),
+    ("ev-throttle-brake", "plant.vehicle.wheel_inertia_kgm2=0", "plant.vehicle.wheel_inertia_kgm2 "
+                                                                "must be > 0 on the single_wheel"),
+    ("hev-coast-brake", "plant.vehicle.wheel_inertia_kgm2=0", "wheel_inertia_kgm2 must be > 0"),
 ])
 def test_a_part_value_that_would_fail_mid_ride_is_refused_naming_the_set(
         scenario, assignment, fragment):

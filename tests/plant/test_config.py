@@ -118,3 +118,19 @@ def test_a_scooter_motor_whose_torque_and_back_emf_constants_differ_is_refused()
     both = plant._replace(motor=plant.motor._replace(torque_constant_nmpa=0.8,
                                                      back_emf_constant_vspr=0.8))
     config.validate(both)
+
+
+def test_a_single_wheel_car_without_wheel_inertia_is_refused():
+    """Its wheel's speed is a state of its own: with J = 0, ev-throttle-brake's first full
+    tyre force divided by zero in plant.wheel mid-ride (a ZeroDivisionError from sil)."""
+    from hil.scenario import load_vehicle
+
+    plant = load_vehicle("ev-speed-pi")[1].plant
+    bad = plant._replace(vehicle=plant.vehicle._replace(wheel_inertia_kgm2=0.0))
+    with pytest.raises(ValueError, match=r"plant\.vehicle\.wheel_inertia_kgm2 must be > 0 on the "
+                                         r"single_wheel layout"):
+        config.validate(bad)
+    config.validate(plant)
+    gokart = load_vehicle("gokart-regen")[1].plant  # the scooter layout lumps it: 0 rides
+    assert gokart.vehicle.wheel_inertia_kgm2 == 0.0
+    config.validate(gokart)
