@@ -420,6 +420,14 @@ def total_mass_kg(vehicle: VehicleConfig) -> float:
 SIGNED = frozenset({"tyre.pacejka_e"})
 
 
+#: The single_wheel layout's step as a share of its wheel's electromechanical time constant
+#: J R / (k G)^2 at most: the machine's back-EMF on the wheel is stepped explicitly, and a
+#: wheel spinning up or at the top speed on a longer step left a gap between the machine's
+#: electrical and mechanical energy (0.13 % at 0.3 of it, 0.47 % at 0.72; beyond 1 the wheel
+#: oscillated, 26 % and more); the presets' is 0.08 (EV) and 0.02 (HEV).
+WHEEL_TAU_STEPS = 0.2
+
+
 def _numbers(record: Any, prefix: str = "") -> Iterator[tuple[str, float]]:
     """(dotted name below plant., value) of every number in the record, tuples' items too."""
     for field in record._fields:
@@ -560,6 +568,21 @@ def validate(config: PlantConfig) -> None:
         raise ValueError("plant.vehicle.wheel_inertia_kgm2 must be > 0 on the single_wheel "
                          "layout (its wheel turns on its own inertia against the tyre force), "
                          f"got {config.vehicle.wheel_inertia_kgm2}")
+    if config.layout == "single_wheel":
+        # The DC machine's torque on the wheel is held over a step at an extrapolated speed
+        # (plant.single_wheel): its back-EMF brakes the wheel alone (a spinning or
+        # voltage-limited wheel) with tau = J R / (k G)^2, which the step must resolve.
+        wheel_tau_s = (config.vehicle.wheel_inertia_kgm2 * config.dc_machine.resistance_ohm
+                       / (config.dc_machine.k_nm_per_a * config.drivetrain.gear_ratio) ** 2)
+        if config.step_s > WHEEL_TAU_STEPS * wheel_tau_s:
+            raise ValueError(
+                f"plant.step_s {config.step_s:g} s is too long for this single_wheel car's "
+                "wheel: its DC machine's back-EMF brakes it with the time constant "
+                "plant.vehicle.wheel_inertia_kgm2 x plant.dc_machine.resistance_ohm / "
+                "(plant.dc_machine.k_nm_per_a x plant.drivetrain.gear_ratio)^2 = "
+                f"{wheel_tau_s:.3g} s, stepped explicitly; use plant.step_s at most "
+                f"{WHEEL_TAU_STEPS * wheel_tau_s:.3g} s ({WHEEL_TAU_STEPS:g} x the time "
+                "constant)")
     if config.drivetrain.motor_efficiency > 1.0:
         raise ValueError("plant.drivetrain.motor_efficiency must be <= 1, "
                          f"got {config.drivetrain.motor_efficiency}")

@@ -662,6 +662,8 @@ def test_a_clip_note_counts_the_time_above_the_top_speed_not_whole_segments(tmp_
     ("ev-throttle-brake", "plant.vehicle.wheel_inertia_kgm2=0", "plant.vehicle.wheel_inertia_kgm2 "
                                                                 "must be > 0 on the single_wheel"),
     ("hev-coast-brake", "plant.vehicle.wheel_inertia_kgm2=0", "wheel_inertia_kgm2 must be > 0"),
+    ("ev-throttle-brake", "plant.drivetrain.gear_ratio=100", "plant.step_s 0.005 s is too long "
+                                                             "for this single_wheel car's wheel"),
 ])
 def test_a_part_value_that_would_fail_mid_ride_is_refused_naming_the_set(
         scenario, assignment, fragment):

@@ -134,3 +134,23 @@ def test_a_single_wheel_car_without_wheel_inertia_is_refused():
     gokart = load_vehicle("gokart-regen")[1].plant  # the scooter layout lumps it: 0 rides
     assert gokart.vehicle.wheel_inertia_kgm2 == 0.0
     config.validate(gokart)
+
+
+def test_a_single_wheel_step_too_long_for_the_wheels_back_emf_time_constant_is_refused():
+    """The DC machine's torque is held over a step at an extrapolated wheel speed, so its
+    back-EMF braking of the wheel alone, tau = J R / (k G)^2, must be resolved by the step:
+    ev-throttle-brake with gear 44.2 and k = kv = 0.449 (tau 2.0 ms, 2.5 steps of 5 ms per
+    tau) rode to "completed" with the wheel oscillating and a 26 % balance error. The presets'
+    steps are 0.08 (EV) and 0.02 (HEV) of their tau; a shorter step makes that car ride."""
+    from hil.scenario import load_vehicle
+
+    plant = load_vehicle("ev-speed-pi")[1].plant
+    dc = plant.dc_machine._replace(k_nm_per_a=0.449, kv_vs_per_rad=0.449)
+    bad = plant._replace(dc_machine=dc, drivetrain=plant.drivetrain._replace(gear_ratio=44.2))
+    tau = 4.0 * 0.2 / (0.449 * 44.2) ** 2
+    with pytest.raises(ValueError, match=rf"plant\.step_s 0\.005 s is too long .* = "
+                                         rf"{tau:.3g} s, .* at most {0.2 * tau:.3g} s"):
+        config.validate(bad)
+    config.validate(bad._replace(step_s=0.0004))
+    for preset in ("ev-speed-pi", "ev-iswara", "hev-brake"):
+        config.validate(load_vehicle(preset)[1].plant)
