@@ -293,7 +293,13 @@ class Scooter:
             ledger.motor_loss_j += loss_w * h
         if bus_power_w < 0.0:
             ledger.regen_bus_j -= bus_power_w * h
-        bus_v = solve_bus_voltage_v(conductance, source_a, bus_power_w)
+        if bus_power_w == 0.0 and not passive_on and dcdc_a == 0.0:
+            # no load and the battery alone on the bus: the node sits at its source voltage
+            # exactly (the root I_src / G rounds E / R x R off E by an ulp, which drew a
+            # 1e-14 A current from nowhere: an idle ride's 100 % balance error)
+            bus_v = e_b
+        else:
+            bus_v = solve_bus_voltage_v(conductance, source_a, bus_power_w)
 
         # Battery and bank carry their shares.
         bat = battery.step((e_b - bus_v) / r_b)

@@ -200,3 +200,21 @@ def test_dcdc_charging_stops_at_rated_voltage():
         s.step(0.0, False, -20.0, 0.0, 0.0, 0.0)
     assert 54.0 <= s.supercap_internal_voltage_v < 54.05
     assert s.supercap_current_a == 0.0
+
+
+def test_an_idle_scooter_without_a_bank_draws_no_current_and_balances_exactly():
+    """Nothing on the bus but the battery, and no load: the node's root I_src / G is
+    (E / R) / (1 / R), an ulp off E for about a fifth of pack resistances, so the battery
+    drew 1e-14 A into nothing and a ride that never moved (m365-coast's first 1.5 s with
+    plant.bank.enabled=false and R0 0.2, R1 0.03) reported a 100 % energy balance error."""
+    from plant.config import BatteryConfig
+
+    cfg = PlantConfig(bank=BankConfig(enabled=False),
+                      battery=BatteryConfig(r0_ohm=0.2, r1_ohm=0.03))
+    s = Scooter(cfg, 1)
+    for _ in range(1500):
+        s.step(0.0, False, 0.0, 0.0, 0.0, 0.0)
+        assert s.battery_current_a == 0.0
+    assert s.bus_voltage_v == s.battery.open_circuit_v()
+    assert s.energy.battery_chemical_j == 0.0
+    assert s.energy.balance_error_pct() == 0.0
