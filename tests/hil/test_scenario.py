@@ -656,6 +656,14 @@ def test_a_clip_note_counts_the_time_above_the_top_speed_not_whole_segments(tmp_
     ("m365-coast", "plant.sensors.adc_full_scale_v=0", "adc_full_scale_v must be > 0"),
     ("m365-coast", "plant.sensors.esp32_reference_v=0", "esp32_reference_v must be > 0"),
     ("m365-coast", "plant.bank.cell_leakage_resistance_ohm=0", "leakage_resistance_ohm must be > 0"),
+    ("m365-coast", "plant.motor.torque_constant_nmpa=0.8", "must equal "
+                                                           "plant.motor.back_emf_constant_vspr"),
+    ("gokart-coast-regen", "plant.motor.back_emf_constant_vspr=0.1", "(0.1 V s/rad): in SI"),
+    ("ev-throttle-brake", "plant.vehicle.wheel_inertia_kgm2=0", "plant.vehicle.wheel_inertia_kgm2 "
+                                                                "must be > 0 on the single_wheel"),
+    ("hev-coast-brake", "plant.vehicle.wheel_inertia_kgm2=0", "wheel_inertia_kgm2 must be > 0"),
+    ("ev-throttle-brake", "plant.drivetrain.gear_ratio=100", "plant.step_s 0.005 s is too long "
+                                                             "for this single_wheel car's wheel"),
 ])
 def test_a_part_value_that_would_fail_mid_ride_is_refused_naming_the_set(
         scenario, assignment, fragment):

@@ -105,3 +105,52 @@ def test_validate_rejects_an_unknown_coupling():
     bad = PlantConfig(bank=PlantConfig().bank._replace(coupling="series"))
     with pytest.raises(ValueError, match="bank.coupling"):
         config.validate(bad)
+
+
+def test_a_scooter_motor_whose_torque_and_back_emf_constants_differ_is_refused():
+    """Kt != Ke makes the motor create energy (its force Kt i / r against the bus's Ke w i):
+    Kt 0.8, Ke 0.5 on m365-coast rode to "completed" with a 29.6 % balance error."""
+    plant = PlantConfig()
+    bad = plant._replace(motor=plant.motor._replace(torque_constant_nmpa=0.8))
+    with pytest.raises(ValueError, match=r"plant\.motor\.torque_constant_nmpa \(0\.8 N m/A\) must "
+                                         r"equal plant\.motor\.back_emf_constant_vspr"):
+        config.validate(bad)
+    both = plant._replace(motor=plant.motor._replace(torque_constant_nmpa=0.8,
+                                                     back_emf_constant_vspr=0.8))
+    config.validate(both)
+
+
+def test_a_single_wheel_car_without_wheel_inertia_is_refused():
+    """Its wheel's speed is a state of its own: with J = 0, ev-throttle-brake's first full
+    tyre force divided by zero in plant.wheel mid-ride (a ZeroDivisionError from sil)."""
+    from hil.scenario import load_vehicle
+
+    plant = load_vehicle("ev-speed-pi")[1].plant
+    bad = plant._replace(vehicle=plant.vehicle._replace(wheel_inertia_kgm2=0.0))
+    with pytest.raises(ValueError, match=r"plant\.vehicle\.wheel_inertia_kgm2 must be > 0 on the "
+                                         r"single_wheel layout"):
+        config.validate(bad)
+    config.validate(plant)
+    gokart = load_vehicle("gokart-regen")[1].plant  # the scooter layout lumps it: 0 rides
+    assert gokart.vehicle.wheel_inertia_kgm2 == 0.0
+    config.validate(gokart)
+
+
+def test_a_single_wheel_step_too_long_for_the_wheels_back_emf_time_constant_is_refused():
+    """The DC machine's torque is held over a step at an extrapolated wheel speed, so its
+    back-EMF braking of the wheel alone, tau = J R / (k G)^2, must be resolved by the step:
+    ev-throttle-brake with gear 44.2 and k = kv = 0.449 (tau 2.0 ms, 2.5 steps of 5 ms per
+    tau) rode to "completed" with the wheel oscillating and a 26 % balance error. The presets'
+    steps are 0.08 (EV) and 0.02 (HEV) of their tau; a shorter step makes that car ride."""
+    from hil.scenario import load_vehicle
+
+    plant = load_vehicle("ev-speed-pi")[1].plant
+    dc = plant.dc_machine._replace(k_nm_per_a=0.449, kv_vs_per_rad=0.449)
+    bad = plant._replace(dc_machine=dc, drivetrain=plant.drivetrain._replace(gear_ratio=44.2))
+    tau = 4.0 * 0.2 / (0.449 * 44.2) ** 2
+    with pytest.raises(ValueError, match=rf"plant\.step_s 0\.005 s is too long .* = "
+                                         rf"{tau:.3g} s, .* at most {0.2 * tau:.3g} s"):
+        config.validate(bad)
+    config.validate(bad._replace(step_s=0.0004))
+    for preset in ("ev-speed-pi", "ev-iswara", "hev-brake"):
+        config.validate(load_vehicle(preset)[1].plant)
