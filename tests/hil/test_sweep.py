@@ -302,7 +302,10 @@ def test_a_ctrl_c_while_the_workers_start_prints_no_traceback_from_them(tmp_path
     once their initializer ran. Here every worker gets Ctrl-C again and again from the moment
     it exists, the whole start-up through (it must not die of it), then the sweep gets one."""
     out = tmp_path / "out"
-    proc = run_cli("sweep", "--scenario", SCENARIO, "--duration", "6", "--jobs", "4",
+    # 40 s rides: the sweep is still riding at the Ctrl-C however fast the machine (6 s ones
+    # were all done within the 4 s of worker Ctrl-Cs on an idle one, and the late Ctrl-C met
+    # an interpreter already exiting: killed by SIGINT, status -2)
+    proc = run_cli("sweep", "--scenario", SCENARIO, "--duration", "40", "--jobs", "4",
                    "--vary", "plant.vehicle.rider_mass_kg=60,70,80,90,100,110,120,130",
                    "--out", str(out), "--no-progress", start_new_session=True)
 
