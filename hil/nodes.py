@@ -342,6 +342,7 @@ class PlantNode:
         self.max_supercap_voltage_v = self.scooter.supercap_voltage_v
         self.max_motor_current_a = 0.0
         self.max_speed_mps = 0.0
+        self.min_soc_pct = self.max_soc_pct = self.scooter.soc_pct
         self._listens = _ids(codec, PLANT_RECEIVES)
         self._update_rider()
 
@@ -432,6 +433,8 @@ class PlantNode:
         self.max_supercap_voltage_v = max(self.max_supercap_voltage_v, s.supercap_voltage_v)
         self.max_motor_current_a = max(self.max_motor_current_a, abs(s.motor_current_a))
         self.max_speed_mps = max(self.max_speed_mps, s.speed_mps)
+        self.min_soc_pct = min(self.min_soc_pct, s.soc_pct)
+        self.max_soc_pct = max(self.max_soc_pct, s.soc_pct)
 
     def row(self) -> list[Any]:
         s = self.scooter
@@ -473,6 +476,8 @@ class PlantNode:
             "max_speed_mps": max(self.max_speed_mps, s.speed_mps),
             "final_speed_mps": s.speed_mps,
             "final_soc_pct": s.soc_pct,
+            "min_soc_pct": min(self.min_soc_pct, s.soc_pct),
+            "max_soc_pct": max(self.max_soc_pct, s.soc_pct),
             "invalid_commands": self.invalid_commands,
             "link": self.stats.as_dict(),
         }

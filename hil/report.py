@@ -65,7 +65,8 @@ def build_summary(scenario: Scenario, *, mode: str, interface: str, channel: str
                 "energy_supercap_in_wh", "energy_supercap_out_wh", "energy_recovered_wh",
                 "energy_balance_error_pct", "energy_flows_wh", "speed_mean_abs_err_mps", "speed_rmse_mps",
                 "max_battery_voltage_v", "max_battery_charge_current_a", "max_supercap_voltage_v",
-                "max_motor_current_a", "max_speed_mps", "final_speed_mps", "final_soc_pct"):
+                "max_motor_current_a", "max_speed_mps", "final_speed_mps", "final_soc_pct",
+                "min_soc_pct", "max_soc_pct"):
         summary[key] = plant.get(key)
     # Since regen-hil 0.1.0's recovered-energy fix: what the motor regenerated onto the bus (a
     # summary without this key counted the battery's and the bank's inputs, bank top-ups too).
@@ -143,6 +144,7 @@ def format_summary(summary: dict[str, Any], out_dir: Path) -> str:
         *([f"  note      {summary['link_problem']}"] if summary.get("link_problem") else []),
         *([f"  note      {_interlock_note(summary)}"] if _interlock_note(summary) else []),
         *([f"  note      {_realtime_note(summary)}"] if _realtime_note(summary) else []),
+        *([f"  note      {soc_note(summary)}"] if soc_note(summary) else []),
         f"  ride      {num('duration_s', '.1f')} s, {num('distance_m', '.0f')} m, "
         + (f"speed error mean {num('speed_mean_abs_err_mps', '.3f')} m/s, "
            f"rms {num('speed_rmse_mps', '.3f')} m/s"
@@ -180,6 +182,25 @@ def _realtime_note(summary: dict[str, Any]) -> str:
                  "(a few periods) tripping on those stalls: README \"Bus options\" says how "
                  "to widen them for such a machine")
     return note
+
+
+def soc_note(summary: dict[str, Any], firmware: str = "firmware") -> str:
+    """Say so when the pack went past empty or full: the plants have no battery management
+    cut-off, so only the controller's limits (the scooter firmware's undervoltage and regen
+    fold-back; a single_wheel car's full-battery guard) keep a ride within 0..100 %, and a
+    ride beyond them reads a pack that is not. ``firmware``: "" for a study ride (no scooter
+    firmware; its law is the study's)."""
+    low, high = summary.get("min_soc_pct"), summary.get("max_soc_pct")
+    if low is None or high is None or (low >= 0.0 and high <= 100.0):
+        return ""
+    where = f"below empty (min {low:.2f} %)" if low < 0.0 else f"past full (max {high:.2f} %)"
+    limit = ("firmware.battery_undervoltage_v" if low < 0.0 else
+             "firmware.battery_regen_cut_start_v/end_v")
+    stopper = (f"and the firmware's limit ({limit}) did not stop it" if firmware else
+               "and the study's law has no limit there")
+    return (f"the battery's SOC went {where}: the plant has no battery management cut-off "
+            f"{stopper}, so the pack's figures past that point are extrapolated, not a real "
+            "pack's")
 
 
 def _interlock_note(summary: dict[str, Any]) -> str:

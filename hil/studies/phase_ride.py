@@ -21,6 +21,7 @@ It writes ``signals.csv`` (at ``record_hz``), ``summary.json`` (energies by flow
 from __future__ import annotations
 
 import csv
+import math
 import time
 from contextlib import nullcontext
 from pathlib import Path
@@ -178,6 +179,7 @@ def record_ride(scenario: Any, out_dir: Optional[Path], record_hz: float, car: A
     energy_out = energy_in = 0.0
     current_peak = current_sq = 0.0
     done = 0
+    soc_low, soc_high = math.inf, -math.inf
     last: dict[str, float] = {}
     status = "interrupted"
     signals = None if out_dir is None else out_dir / "signals.csv"
@@ -198,6 +200,7 @@ def record_ride(scenario: Any, out_dir: Optional[Path], record_hz: float, car: A
                 energy_out += max(0.0, e)
                 energy_in += max(0.0, -e)
                 i = s["battery_current_a"]
+                soc_low, soc_high = min(soc_low, s["soc_pct"]), max(soc_high, s["soc_pct"])
                 current_peak = max(current_peak, abs(i))
                 current_sq += i * i
                 done += 1
@@ -213,6 +216,8 @@ def record_ride(scenario: Any, out_dir: Optional[Path], record_hz: float, car: A
                            energy_in, last, time.monotonic() - started)
         summary["battery_peak_a"] = current_peak
         summary["battery_rms_a"] = (current_sq / done) ** 0.5 if done else 0.0
+        if done:
+            summary["min_soc_pct"], summary["max_soc_pct"] = soc_low, soc_high
         if extra is not None:
             summary.update(extra())
         if out_dir is not None:
@@ -254,7 +259,7 @@ def _summary(scenario: Any, ledger: Ledger, status: str, duration_s: float, dist
 
 
 def format_study_summary(summary: dict[str, Any], out_dir: Path) -> str:
-    from hil.report import format_flows
+    from hil.report import format_flows, soc_note
 
     return "\n".join([
         f"{summary['scenario']} on {summary['vehicle']} ({summary['layout']}): "
@@ -267,6 +272,7 @@ def format_study_summary(summary: dict[str, Any], out_dir: Path) -> str:
         + ("-" if summary["final_soc_pct"] is None else f"{summary['final_soc_pct']:.2f} %"),
         f"  current   battery peak {summary['battery_peak_a']:.1f} A, "
         f"RMS {summary['battery_rms_a']:.1f} A",
+        *([f"  note      {soc_note(summary, '')}"] if soc_note(summary, '') else []),
         *([f"  profile   {summary['profile']} ({summary['controller']}): speed error mean "
            f"{summary['speed_mean_abs_err_mps']:.3f} m/s, rms {summary['speed_rmse_mps']:.3f} m/s"]
           if "profile" in summary else []),

@@ -73,3 +73,34 @@ def test_energy_flows_are_printed_largest_first_by_size_whatever_their_sign(scen
         "potential gain -3.000, friction brake 2.000, bank loss 0.500 Wh")
     s = summarise(scenario, plant={"energy_flows_wh": {"inverter": 0.1, "potential_gain": -3.0}})
     assert "  flows     potential gain -3.000, inverter 0.100 Wh" in format_summary(s, "out")
+
+
+def test_a_ride_past_an_empty_or_full_pack_says_so_and_a_ride_within_does_not(tmp_path):
+    """The plants have no battery management cut-off: a scooter started at 0.5 % SOC rode to
+    -0.2 % with nothing said (its firmware's 28 V undervoltage lies below the empty pack's
+    32 V), and a study car on an empty pack the same."""
+    from hil import harness
+    from hil.studies.phase_ride import format_study_summary
+
+    def ride(scenario, name):
+        out = tmp_path / name
+        out.mkdir()
+        return harness.ride_sil(scenario, harness.plan_sil(scenario, None), out)
+
+    empty = ride(load_scenario("m365-coast", ("plant.battery.initial_soc_pct=0.5",),
+                               duration_s=10.0), "empty")
+    assert empty["min_soc_pct"] < 0.0 <= empty["max_soc_pct"] <= 0.5
+    text = format_summary(empty, tmp_path)
+    assert "the battery's SOC went below empty (min -0." in text
+    assert "firmware.battery_undervoltage_v) did not stop it" in text
+    full = {**empty, "min_soc_pct": 99.0, "max_soc_pct": 100.04}
+    assert "past full (max 100.04 %)" in format_summary(full, tmp_path)
+    within = ride(load_scenario("m365-coast", duration_s=10.0), "within")
+    assert 0.0 <= within["min_soc_pct"] <= within["final_soc_pct"] <= within["max_soc_pct"] <= 100
+    assert "SOC went" not in format_summary(within, tmp_path)
+    (tmp_path / "ev.toml").write_text(
+        'name = "ev"\nvehicle = "ev-speed-pi"\n[set]\n"plant.battery.initial_soc_pct" = 0.001\n'
+        '[[phase]]\nduration_s = 3\nthrottle = 1.0\n')
+    study = ride(load_scenario(str(tmp_path / "ev.toml")), "study")
+    assert study["min_soc_pct"] < 0.0
+    assert "study's law has no limit there" in format_study_summary(study, tmp_path)
