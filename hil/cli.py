@@ -613,8 +613,8 @@ def cmd_replay(args: argparse.Namespace) -> int:
     try:
         scenario = load_scenario(ref, overrides)
     except UserError as exc:
-        if beside is None:
-            raise
+        if beside is None or any(str(exc).startswith(f"--set {a}:") for a in args.overrides):
+            raise  # the user's own --set: no hint about the recorded scenario
         raise UserError(f"{exc} (the scenario {beside} names; give another with --scenario)",
                         field=exc.field) from None
     if beside is not None:

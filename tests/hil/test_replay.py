@@ -588,3 +588,31 @@ def test_a_runs_own_plant_overrides_and_a_bench_csvs_sensor_chain_are_replayed(t
                 if line.split()[2].startswith("110#")]
 
     assert len(adc_payloads(plain)) > 1400 and adc_payloads(plain) != adc_payloads(changed)
+
+
+def test_a_bad_set_of_the_users_own_gets_no_hint_about_the_recorded_scenario(sil_bus_log,
+                                                                            tmp_path, capsys):
+    """The hint "(the scenario .../summary.json names; give another with --scenario)" followed
+    the user's own bad --set too, pointing away from the value at fault."""
+    out = tmp_path / "replay"
+    assert main(["replay", str(sil_bus_log), "--set", "firmware.max_drive_current_a=-5",
+                 "--out", str(out), "--no-progress"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.startswith("regen-hil: error: --set firmware.max_drive_current_a=-5: ")
+    assert "summary.json names" not in err and not out.exists()
+
+
+def test_a_recorded_scenario_that_no_longer_loads_is_named_with_how_to_give_another(
+        sil_bus_log, tmp_path, capsys):
+    import shutil
+
+    run = tmp_path / "run"
+    shutil.copytree(sil_bus_log.parent, run)
+    recorded = json.loads((run / "summary.json").read_text())
+    (run / "summary.json").write_text(json.dumps({**recorded, "scenario_ref": "gone-scenario"}))
+    out = tmp_path / "replay"
+    assert main(["replay", str(run / "bus.log"), "--out", str(out), "--no-progress"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()[-1]
+    assert "unknown scenario 'gone-scenario'" in err
+    assert err.endswith(f"(the scenario {run / 'summary.json'} names; give another with "
+                        "--scenario)")
