@@ -28,6 +28,7 @@ from . import codec as C
 from . import loops
 from .errors import UserError
 from .nodes import FirmwareNode, Frame, LinkStats, firmware_refusal
+from .interrupts import no_interrupts
 from .recorder import BusLog, SignalRecorder, write_json
 from .recordings import (BENCH_TARGET, LOG_SUFFIXES, Recorded, Step, count_steps, read_bench_csv,
                          read_bus_log, replay_unread)
@@ -337,16 +338,17 @@ def replay(recording: Path, scenario: Scenario, out_dir: Path,
     except RuntimeError as exc:  # the link timed out, or the firmware node failed
         status = f"failed: {exc}"
     finally:
-        node.close()
-        if firmware is not None and not firmware_report:
-            firmware_report = firmware.report()  # interrupted: what it counted until then
-        if bus is not None and not firmware_report:
-            firmware_report = bus.firmware_report()
-        summary = _summary(status, recording, scenario, is_log, log_channel, bus, period, node,
-                           firmware_report)
-        if bus is not None and bus.node_exits:
-            summary["node_exits"] = bus.node_exits
-        write_json(out_dir / "summary.json", summary)
+        with no_interrupts():  # a second Ctrl-C must not cut the wrap-up short
+            node.close()
+            if firmware is not None and not firmware_report:
+                firmware_report = firmware.report()  # interrupted: what it counted until then
+            if bus is not None and not firmware_report:
+                firmware_report = bus.firmware_report()
+            summary = _summary(status, recording, scenario, is_log, log_channel, bus, period,
+                               node, firmware_report)
+            if bus is not None and bus.node_exits:
+                summary["node_exits"] = bus.node_exits
+            write_json(out_dir / "summary.json", summary)
     try:
         write_plot(out_dir / "replay.csv", out_dir / "replay.png", f"replay of {recording.name}")
     except Exception as exc:  # a plot must never cost the recorded data

@@ -616,3 +616,32 @@ def test_a_recorded_scenario_that_no_longer_loads_is_named_with_how_to_give_anot
     assert "unknown scenario 'gone-scenario'" in err
     assert err.endswith(f"(the scenario {run / 'summary.json'} names; give another with "
                         "--scenario)")
+
+
+def test_a_second_ctrl_c_while_the_replay_wraps_up_still_writes_its_summary(sil_bus_log,
+                                                                          tmp_path,
+                                                                          monkeypatch):
+    """The first Ctrl-C stops the replay; a second one, as the replay closes its files and
+    builds its summary, was raised there and left no summary.json."""
+    import signal
+
+    from hil import replay as replay_module
+    from hil.scenario import load_scenario
+
+    def progress(done, total):
+        if done >= 300:
+            raise KeyboardInterrupt
+
+    build = replay_module._summary
+
+    def impatient(*args, **kwargs):  # the user presses Ctrl-C again mid wrap-up
+        os.kill(os.getpid(), signal.SIGINT)
+        time.sleep(0.05)  # where an unprotected wrap-up takes it
+        return build(*args, **kwargs)
+
+    monkeypatch.setattr(replay_module, "_summary", impatient)
+    out = tmp_path / "replay"
+    out.mkdir()
+    s = replay_module.replay(sil_bus_log, load_scenario("m365-urban"), out, progress)
+    assert s["status"] == "interrupted"
+    assert summary(out)["status"] == "interrupted" and summary(out)["steps"] == s["steps"]
