@@ -38,6 +38,8 @@ OTHER_LOG_SUFFIXES = (".trc", ".db", ".mf4")
 PYTHON_CAN_CSV = ("timestamp", "arbitration_id", "extended")
 #: A BLF header's size: python-can's writer leaves it as the file size until it closes the file.
 BLF_HEADER_SIZE = 144
+#: The fixed part of a BLF file header, what any reader needs before anything else.
+BLF_FILE_HEADER_BYTES = 72
 
 #: Bench CSV inputs: (what, counts column, physical column). Each input needs one of the two;
 #: counts win where both are present.
@@ -352,6 +354,11 @@ def _open_log(path: Path) -> tuple[Any, Optional[_Lines]]:
     _refuse_utf16(path)
     try:
         if suffix == ".blf":
+            size = path.stat().st_size
+            if size < BLF_FILE_HEADER_BYTES:  # python-can: "unpack requires a buffer of 72 bytes"
+                raise UserError(f"not a readable bus log: {size} bytes, shorter than a BLF file "
+                                f"header ({BLF_FILE_HEADER_BYTES} bytes): an empty or cut-off "
+                                "file", str(path))
             reader = can.BLFReader(str(path))
             size, declared = path.stat().st_size, reader.file_size
             if declared <= BLF_HEADER_SIZE < size:

@@ -164,6 +164,12 @@ def test_a_whole_asc_and_blf_replay_and_a_truncated_one_is_refused(tmp_path, cap
     open_blf.write_bytes(data[:16] + (144).to_bytes(8, "little") + data[24:])  # file size
     assert_refused(tmp_path, capsys, open_blf, "open.blf: truncated: its header was never "
                                                "completed")
+    # empty, or cut inside the file header: python-can's "unpack requires a buffer of 72 bytes"
+    for size in (0, 50):
+        stub = tmp_path / f"stub{size}.blf"
+        stub.write_bytes(data[:size])
+        assert_refused(tmp_path, capsys, stub, f"stub{size}.blf: not a readable bus log: {size} "
+                                               "bytes, shorter than a BLF file header (72 bytes)")
 
     text = (tmp_path / "bus.asc").read_text()
     lines = text.splitlines()
