@@ -449,7 +449,7 @@ def regen_vehicle(request: pytest.FixtureRequest) -> tuple[str, "Tree"]:
     """(name, parameter tree) of the vehicle preset for fw_config, controller, frames and
     plant: ``@pytest.mark.regen_vehicle("m365")``, else the ini option ``regen_hil_vehicle``,
     else m365-bench (sil, hil_run and replay ride their scenario's vehicle instead)."""
-    from hil.scenario import _beside, load_vehicle
+    from hil.scenario import load_vehicle, ref_beside
 
     marker = request.node.get_closest_marker(MARKER)
     if marker is not None:
@@ -459,7 +459,7 @@ def regen_vehicle(request: pytest.FixtureRequest) -> tuple[str, "Tree"]:
     else:
         ref = str(request.config.getini(INI_VEHICLE) or DEFAULT_VEHICLE)
         if request.config.inipath is not None:  # a relative path: beside the ini, as pytest's own
-            ref = _beside(ref, str(request.config.inipath), "vehicles", ".toml")
+            ref = ref_beside(ref, str(request.config.inipath), "vehicles", ".toml")
     return load_vehicle(ref)
 
 

@@ -297,7 +297,7 @@ def _phase_line(text: str, index: int) -> int:
     return hits[index] if index < len(hits) else 0
 
 
-def _beside(ref: str, where: str, kind: str, suffix: str) -> str:
+def ref_beside(ref: str, where: str, kind: str, suffix: str) -> str:
     """A relative path in a scenario file means beside that file, never the working folder
     (built-in names win): the scenario means the same wherever it is run from."""
     if (DATA / kind / f"{ref}{suffix}").is_file() or Path(ref).is_absolute():
@@ -572,7 +572,7 @@ def load_scenario(ref: str, overrides: tuple[str, ...] = (), duration_s: Optiona
     if not isinstance(vehicle_ref, str):
         raise UserError("field vehicle must be a preset name or a path",
                         f"{where}:{line_of(text, 'vehicle')}")
-    vehicle_ref = _beside(vehicle_ref, where, "vehicles", ".toml")
+    vehicle_ref = ref_beside(vehicle_ref, where, "vehicles", ".toml")
     origin: dict[str, str] = {}
     try:
         _, tree = load_vehicle(vehicle_ref, origin)
@@ -609,7 +609,7 @@ def load_scenario(ref: str, overrides: tuple[str, ...] = (), duration_s: Optiona
         if not isinstance(prof_ref, str):
             raise UserError("field profile must be a name or a CSV path",
                             f"{where}:{line_of(text, 'profile')}")
-        prof_ref = _beside(prof_ref, where, "profiles", ".csv")
+        prof_ref = ref_beside(prof_ref, where, "profiles", ".csv")
         try:
             profile = load_profile(prof_ref)
         except UserError as exc:

@@ -562,13 +562,13 @@ def validate(config: PlantConfig) -> None:
                          f"must equal plant.motor.back_emf_constant_vspr "
                          f"({mc.back_emf_constant_vspr:g} V s/rad): in SI units a DC-equivalent "
                          "motor's torque and back-EMF constants are one number")
-    if config.layout == "single_wheel" and config.vehicle.wheel_inertia_kgm2 <= 0.0:
-        # its wheel's speed is a state of its own (J dw/dt = T - T_b - r Fx): J = 0 divided by
-        # zero mid-ride once the tyre force saturated
-        raise ValueError("plant.vehicle.wheel_inertia_kgm2 must be > 0 on the single_wheel "
-                         "layout (its wheel turns on its own inertia against the tyre force), "
-                         f"got {config.vehicle.wheel_inertia_kgm2}")
     if config.layout == "single_wheel":
+        if config.vehicle.wheel_inertia_kgm2 <= 0.0:
+            # its wheel's speed is a state of its own (J dw/dt = T - T_b - r Fx): J = 0
+            # divided by zero mid-ride once the tyre force saturated
+            raise ValueError("plant.vehicle.wheel_inertia_kgm2 must be > 0 on the single_wheel "
+                             "layout (its wheel turns on its own inertia against the tyre "
+                             f"force), got {config.vehicle.wheel_inertia_kgm2}")
         # The DC machine's torque on the wheel is held over a step at an extrapolated speed
         # (plant.single_wheel): its back-EMF brakes the wheel alone (a spinning or
         # voltage-limited wheel) with tau = J R / (k G)^2, which the step must resolve.
