@@ -323,13 +323,29 @@ def fit_profile(profile: Profile, top_mps: float, how: str,
         speeds = tuple(v * factor for v in profile.speed_mps)
         note = (f"profile {profile.name} peaks at {peak * 3.6:.1f} km/h, above {limit}, "
                 f"{top_mps * 3.6:.1f} km/h: scaled by {factor:.3f}")
-    else:
-        speeds = tuple(min(v, top_mps) for v in profile.speed_mps)
+    else:  # a point where a segment crosses top_mps: between rows the ride is linear, so
+        # clipping the rows alone rode a sparse profile's peak as a scaled-down ramp
+        t_s, speeds, grades = [profile.t_s[0]], [min(profile.speed_mps[0], top_mps)], \
+            [profile.grade_pct[0]]
+        for a, b, v, w, g, h in zip(profile.t_s, profile.t_s[1:], profile.speed_mps,
+                                    profile.speed_mps[1:], profile.grade_pct,
+                                    profile.grade_pct[1:]):
+            if (v > top_mps) != (w > top_mps):
+                f = (top_mps - v) / (w - v)
+                if a < a + f * (b - a) < b:
+                    t_s.append(a + f * (b - a))
+                    speeds.append(top_mps)
+                    grades.append(g + f * (h - g))
+            t_s.append(b)
+            speeds.append(min(w, top_mps))
+            grades.append(h)
         above = sum(_time_above(b - a, v, w, top_mps) for a, b, v, w in zip(
             profile.t_s, profile.t_s[1:], profile.speed_mps, profile.speed_mps[1:]))
         note = (f"profile {profile.name} peaks at {peak * 3.6:.1f} km/h, above {limit}, "
                 f"{top_mps * 3.6:.1f} km/h: clipped to it for about {above:.0f} s of "
                 f"{profile.duration_s:.0f} s")
+        return profile._replace(t_s=tuple(t_s), speed_mps=tuple(speeds),
+                                grade_pct=tuple(grades)), note
     return profile._replace(speed_mps=speeds), note
 
 

@@ -166,7 +166,28 @@ def test_a_cycle_faster_than_the_vehicle_is_clipped_and_the_scenario_says_so(tmp
     assert max(s.profile.speed_mps) == pytest.approx(top)
     assert "udds peaks at 91.3 km/h" in s.profile_fit and "clipped" in s.profile_fit
     raw = load_profile("udds")
-    assert s.profile.speed_mps == tuple(min(v, top) for v in raw.speed_mps)
+    rows = dict(zip(s.profile.t_s, s.profile.speed_mps))
+    assert all(rows[t] == min(v, top) for t, v in zip(raw.t_s, raw.speed_mps))
+
+
+def test_a_sparse_profile_is_clipped_between_its_rows_not_only_at_them(tmp_path):
+    """Rows 0 -> 15 m/s -> 0 over 40 s on the scooter (24.8 km/h limit): clipped, the ride
+    holds the limit for the ~20 s the note says (the rows alone clipped gave the same
+    scaled-down ramp as cycle_fit = "scale", at the limit for no time at all)."""
+    from plant.profile import SpeedProfile
+
+    (tmp_path / "p.csv").write_text("t_s,speed_mps,grade_pct\n0,0,0\n3,0,0\n20,15,4\n40,0,0\n")
+    (tmp_path / "p.toml").write_text('name = "p"\nprofile = "p.csv"\n')
+    s = load_scenario(str(tmp_path / "p.toml"))
+    top = s.tree.firmware.speed_limit_mps - s.tree.firmware.target_limit_margin_mps
+    raw = SpeedProfile(*load_profile(str(tmp_path / "p.csv"))[1:])
+    ride = SpeedProfile(s.profile.t_s, s.profile.speed_mps, s.profile.grade_pct)
+    for k in range(401):
+        t = k * 0.1
+        assert ride.at(t)[0] == pytest.approx(min(raw.at(t)[0], top), abs=1e-9), t
+        assert ride.at(t)[1] == pytest.approx(raw.at(t)[1], abs=1e-9), t
+    held = sum(0.1 for k in range(400) if ride.at(k * 0.1)[0] >= top - 1e-9)
+    assert f"for about {held:.0f} s of 40 s" in s.profile_fit, s.profile_fit
 
 
 def test_a_cycle_can_be_scaled_instead(tmp_path):
