@@ -256,18 +256,19 @@ def _phases(data: Any, text: str, where: str) -> tuple[Phase, ...]:
         if not isinstance(table, dict):
             raise UserError(f"[[phase]] {index + 1}: must be a table (duration_s, throttle, "
                             f"brake, grade_pct), got {table!r}", at)
-        unknown = set(table) - set(Phase._fields)
-        if unknown:
-            raise UserError(f"[[phase]] {index + 1}: unknown field {sorted(unknown)[0]!r}", at)
         def at_field(field: str) -> str:
             start = _phase_line(text, index)
             for number, line in enumerate(text.split("\n")[start:], start=start + 1):
                 if _HEADER.match(line):
                     break
-                if re.match(r"^\s*%s\s*=" % field, line):
+                if re.match(r"^\s*\"?%s\"?\s*=" % re.escape(field), line):
                     return f"{where}:{number}"
             return at
 
+        unknown = set(table) - set(Phase._fields)
+        if unknown:  # the misspelt key's own line, not its [[phase]] header's
+            field = sorted(unknown)[0]
+            raise UserError(f"[[phase]] {index + 1}: unknown field {field!r}", at_field(field))
         for field, value in table.items():
             if isinstance(value, bool) or not isinstance(value, (int, float)) or \
                     not math.isfinite(value):

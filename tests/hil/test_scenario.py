@@ -326,6 +326,10 @@ def test_set_takes_quoted_dotted_names_bare_dotted_keys_and_subtables(tmp_path):
      '[[phase]]\nduration_s = 2\nthrottle = 1.5\n', 8, "[[phase]] 2: field throttle"),
     ('phase = [{duration_s = 2, throttle = 1.5}]\n', 2, "[[phase]] 1: field throttle"),
     ('phase = [1, 2]\n', 2, "[[phase]] 1: must be a table"),
+    # A misspelt key is named at its own line, not at its [[phase]] header's.
+    ('[[phase]]\nduration_s = 2\n\n[[phase]]\nduration_s = 3\nthrotle = 1.0\n', 7,
+     "[[phase]] 2: unknown field 'throtle'"),
+    ('[[phase]]\nduration_s = 3\n"thr(ottle" = 1.0\n', 4, "unknown field 'thr(ottle'"),
 ])
 def test_phase_errors_name_the_line_of_the_phase(tmp_path, body, line, fragment):
     path = tmp_path / "p.toml"
