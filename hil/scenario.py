@@ -249,7 +249,8 @@ def grades_from_altitude(t_s: list[float], speed_mps: list[float], altitude_m: l
 
 def _phases(data: Any, text: str, where: str) -> tuple[Phase, ...]:
     if not isinstance(data, list):
-        raise UserError("phase must be an array of tables ([[phase]])", where)
+        raise UserError("phase must be an array of tables ([[phase]])",
+                        f"{where}:{line_of(text, 'phase')}")
     phases = []
     for index, table in enumerate(data):
         at = f"{where}:{_phase_line(text, index) or line_of(text, 'phase')}"
