@@ -621,7 +621,9 @@ def load_scenario(ref: str, overrides: tuple[str, ...] = (), duration_s: Optiona
     phases: tuple[Phase, ...] = ()
     fitted = ""
     if "profile" in data and "phase" in data:
-        raise UserError("give either profile or [[phase]], not both", where)
+        raise UserError(f"field profile: give either profile or [[phase]] (line "
+                        f"{line_of(text, 'phase')}), not both",
+                        f"{where}:{line_of(text, 'profile')}")
     if "profile" in data:
         prof_ref = data["profile"]
         if not isinstance(prof_ref, str):

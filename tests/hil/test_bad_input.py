@@ -314,3 +314,10 @@ def test_an_out_folder_that_is_a_dangling_link_is_bad_input(tmp_path):
 def test_a_phase_that_is_not_an_array_of_tables_names_its_line(tmp_path, body):
     msg = scenario_error(tmp_path, 'name = "s"\nseed = 1\n' + body)
     assert msg.startswith(f"{tmp_path / 's.toml'}:3: phase must be an array of tables"), msg
+
+
+def test_a_profile_and_phases_together_name_the_lines_of_both(tmp_path):
+    msg = scenario_error(tmp_path, 'name = "s"\nprofile = "m365-urban"\n\n[[phase]]\n'
+                                   'duration_s = 3\n')
+    assert msg == (f"{tmp_path / 's.toml'}:2: field profile: give either profile or [[phase]] "
+                   "(line 4), not both"), msg
