@@ -661,14 +661,17 @@ def load_scenario(ref: str, overrides: tuple[str, ...] = (), duration_s: Optiona
             not 0 < length < math.inf:  # the file's own, checked even when --duration overrides it
         raise UserError("duration must be a positive number of seconds",
                         f"{where}:{line_of(text, 'duration_s')}" if "duration_s" in data else where)
+    step_s, step = ((tree.firmware.control_period_s, "the firmware's control_period_s")
+                    if tree.plant.layout == "scooter" else
+                    (tree.plant.step_s, "the study plant's plant.step_s"))
+    if duration_s is None and "duration_s" in data and length < step_s:  # as --duration's
+        raise UserError(f"field duration_s: {length!r} s is shorter than one step of this ride "
+                        f"({step_s:g} s, {step})", f"{where}:{line_of(text, 'duration_s')}")
     if duration_s is not None:
         if not isinstance(duration_s, (int, float)) or not 0 < duration_s < math.inf:
             raise UserError(f"--duration {duration_s!r}: duration must be a positive number "
                             "of seconds")
         length = duration_s
-        step_s, step = ((tree.firmware.control_period_s, "the firmware's control_period_s")
-                        if tree.plant.layout == "scooter" else
-                        (tree.plant.step_s, "the study plant's plant.step_s"))
         if length < step_s:  # it rode no step, and said "completed"
             raise UserError(f"--duration {duration_s!r}: shorter than one step of this ride "
                             f"({step_s:g} s, {step})")

@@ -321,3 +321,11 @@ def test_a_profile_and_phases_together_name_the_lines_of_both(tmp_path):
                                    'duration_s = 3\n')
     assert msg == (f"{tmp_path / 's.toml'}:2: field profile: give either profile or [[phase]] "
                    "(line 4), not both"), msg
+
+
+def test_a_files_duration_shorter_than_one_step_is_refused_at_its_line(tmp_path):
+    """As --duration's: 0.001 s rode no step of the scooter's 2 ms control period and said
+    "completed" (ride 0.0 s)."""
+    msg = scenario_error(tmp_path, 'name = "s"\nduration_s = 0.0001\n[[phase]]\nduration_s = 2\n')
+    assert msg.startswith(f"{tmp_path / 's.toml'}:2: field duration_s: 0.0001 s is shorter than "
+                          "one step of this ride"), msg
