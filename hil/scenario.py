@@ -675,12 +675,14 @@ def load_scenario(ref: str, overrides: tuple[str, ...] = (), duration_s: Optiona
         if length < step_s:  # it rode no step, and said "completed"
             raise UserError(f"--duration {duration_s!r}: shorter than one step of this ride "
                             f"({step_s:g} s, {step})")
-        if length > natural:
-            after = ("the rider releases both levers" if phases else
-                     "the profile holds its last speed and grade")
-            fitted = "; ".join(x for x in (fitted, (
-                f"--duration {length:g} s is longer than the scenario's {natural:g} s: "
-                f"after its end {after}")) if x)
+    if length > natural:  # --duration's, or the file's own duration_s (said as --duration's)
+        after = ("the rider releases both levers" if phases else
+                 "the profile holds its last speed and grade")
+        given = "--duration" if duration_s is not None else "duration_s"
+        what = "scenario's" if duration_s is not None else "profile's" if profile else "phases'"
+        fitted = "; ".join(x for x in (fitted, (
+            f"{given} {length:g} s is longer than the {what} {natural:g} s: "
+            f"after its end {after}")) if x)
     name = data.get("name")
     if name is None:  # the file's name, made safe for a folder name
         name = re.sub(r"[^A-Za-z0-9._-]+", "-", Path(where).stem).strip(".-_") or "scenario"

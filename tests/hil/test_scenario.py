@@ -715,3 +715,15 @@ def test_a_duration_shorter_than_one_step_is_refused(scenario, duration, step):
     with pytest.raises(UserError, match=f"--duration {duration}: shorter than one step of this "
                                         rf"ride \({step}"):
         load_scenario(scenario, duration_s=duration)
+
+
+def test_a_files_duration_longer_than_its_phases_is_said_as_the_options_is(tmp_path):
+    """README: duration_s rides "only the first" seconds; a longer one rode on past the phases
+    (levers released) with no word, where --duration's says so."""
+    path = tmp_path / "s.toml"
+    path.write_text('name = "s"\nduration_s = 30\n[[phase]]\nduration_s = 2\n')
+    s = load_scenario(str(path))
+    assert s.duration_s == 30.0
+    assert s.profile_fit == ("duration_s 30 s is longer than the phases' 2 s: after its end "
+                             "the rider releases both levers"), s.profile_fit
+    assert load_scenario(str(path), duration_s=1.0).profile_fit == ""
