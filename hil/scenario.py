@@ -644,6 +644,10 @@ def load_scenario(ref: str, overrides: tuple[str, ...] = (), duration_s: Optiona
         top, limit = profile_limit(tree)
         profile, fitted = fit_profile(profile, top, fit, limit)
     elif "phase" in data:
+        if "cycle_fit" in data:  # it fits a profile; on [[phase]] levers it did nothing
+            raise UserError("field cycle_fit needs a profile (it fits a profile to the vehicle; "
+                            "[[phase]] levers are open-loop)",
+                            f"{where}:{line_of(text, 'cycle_fit')}")
         phases = _phases(data["phase"], text, where)
         natural = sum(p.duration_s for p in phases)
     else:

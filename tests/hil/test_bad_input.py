@@ -329,3 +329,9 @@ def test_a_files_duration_shorter_than_one_step_is_refused_at_its_line(tmp_path)
     msg = scenario_error(tmp_path, 'name = "s"\nduration_s = 0.0001\n[[phase]]\nduration_s = 2\n')
     assert msg.startswith(f"{tmp_path / 's.toml'}:2: field duration_s: 0.0001 s is shorter than "
                           "one step of this ride"), msg
+
+
+@pytest.mark.parametrize("fit", ['"scale"', '"clip"', '"bogus"'])
+def test_cycle_fit_on_a_phase_ride_is_refused_at_its_line(tmp_path, fit):
+    msg = scenario_error(tmp_path, f'name = "s"\ncycle_fit = {fit}\n[[phase]]\nduration_s = 2\n')
+    assert msg.startswith(f"{tmp_path / 's.toml'}:2: field cycle_fit needs a profile"), msg
