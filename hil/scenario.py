@@ -216,8 +216,9 @@ def load_profile(ref: str) -> Profile:
         t_s.append(values[0])
         speed.append(values[1])
         grade.append(values[2] if len(values) > 2 else 0.0)
-    if len(t_s) < 2:
-        raise UserError("a profile needs at least two points", where)
+    if len(t_s) < 2:  # named at its last line: the header, or the one row under it
+        raise UserError(f"a profile needs at least two points (rows of {', '.join(columns)}), "
+                        f"got {len(t_s)}", f"{where}:{rows[-1][0]}")
     if columns[2:] == ["altitude_m"]:
         grade = grades_from_altitude(t_s, speed, grade, [n for n, _ in rows[1:]], where)
     name = Path(ref).stem

@@ -335,3 +335,13 @@ def test_a_files_duration_shorter_than_one_step_is_refused_at_its_line(tmp_path)
 def test_cycle_fit_on_a_phase_ride_is_refused_at_its_line(tmp_path, fit):
     msg = scenario_error(tmp_path, f'name = "s"\ncycle_fit = {fit}\n[[phase]]\nduration_s = 2\n')
     assert msg.startswith(f"{tmp_path / 's.toml'}:2: field cycle_fit needs a profile"), msg
+
+
+@pytest.mark.parametrize("text, line, got", [("# a profile\nt_s,speed_mps\n", 2, 0),
+                                             ("t_s,speed_mps\r\n\r\n0,0\r\n", 3, 1)])
+def test_a_profile_of_fewer_than_two_rows_names_its_last_line(tmp_path, text, line, got):
+    (tmp_path / "p.csv").write_text(text, newline="")
+    with pytest.raises(UserError) as err:
+        load_profile(str(tmp_path / "p.csv"))
+    assert str(err.value) == (f"{tmp_path / 'p.csv'}:{line}: a profile needs at least two "
+                              f"points (rows of t_s, speed_mps), got {got}"), str(err.value)
