@@ -208,6 +208,9 @@ def load_profile(ref: str) -> Profile:
                 raise UserError(f"field {column}: not a finite number: {cell!r}",
                                 f"{where}:{number}")
             values.append(value)
+        if values[0] < 0:  # a ride starts at 0 s: what came before was silently skipped
+            raise UserError(f"field t_s: negative time {cells[0]} (a ride starts at 0 s)",
+                            f"{where}:{number}")
         if values[1] < 0:
             raise UserError(f"field speed_mps: negative speed {cells[1]}", f"{where}:{number}")
         if t_s and values[0] <= t_s[-1]:

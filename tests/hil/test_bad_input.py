@@ -345,3 +345,12 @@ def test_a_profile_of_fewer_than_two_rows_names_its_last_line(tmp_path, text, li
         load_profile(str(tmp_path / "p.csv"))
     assert str(err.value) == (f"{tmp_path / 'p.csv'}:{line}: a profile needs at least two "
                               f"points (rows of t_s, speed_mps), got {got}"), str(err.value)
+
+
+@pytest.mark.parametrize("rows", ["-10,0\n-5,0\n", "-10,0\n0,0\n5,3\n"])
+def test_a_profile_time_before_the_start_names_its_line_and_field(tmp_path, rows):
+    """A ride starts at 0 s: rows before it were skipped without a word, and a profile ending
+    before it was 'duration must be a positive number of seconds' at the scenario alone."""
+    (tmp_path / "p.csv").write_text("t_s,speed_mps\n" + rows)
+    msg = scenario_error(tmp_path, 'name = "s"\nprofile = "p.csv"\n')
+    assert msg == f"{tmp_path / 'p.csv'}:2: field t_s: negative time -10 (a ride starts at 0 s)"
