@@ -141,12 +141,17 @@ def _apply(tree: Tree, table: dict[str, Any], text: str, where: str, flat: bool,
             line = line_of(text, header)
             raise UserError(f"unknown section [{header}] (see `regen-hil params`)",
                             f"{where}:{line}" if line else where)
+    seen: set[str] = set()
     for name, value in leaves(table):
         if flat:  # "a.b" = ... or a.b = ... in [set], else b = ... in a [set.a] table
             line = key_line(text, name, True) or key_line(text, f"set.{name}")
         else:
             line = key_line(text, name)
         at = f"{where}:{line}" if line else where
+        if name in seen:  # "a.b" and a.b are two keys to TOML: one value was silently dropped
+            raise UserError(f"{name}: set twice (a quoted \"{name}\" key and a bare dotted key or "
+                            "a table are the same parameter); give it once", at, name)
+        seen.add(name)
         try:
             tree = set_param(tree, name, value, parse_text=False)
         except UserError as exc:

@@ -354,3 +354,14 @@ def test_a_profile_time_before_the_start_names_its_line_and_field(tmp_path, rows
     (tmp_path / "p.csv").write_text("t_s,speed_mps\n" + rows)
     msg = scenario_error(tmp_path, 'name = "s"\nprofile = "p.csv"\n')
     assert msg == f"{tmp_path / 'p.csv'}:2: field t_s: negative time -10 (a ride starts at 0 s)"
+
+
+@pytest.mark.parametrize("body", ['[set]\nfirmware.kers_level = "strong"\n"firmware.kers_level" = "weak"\n',
+                                  '[set]\n"firmware.kers_level" = "weak"\n[set.firmware]\n'
+                                  'kers_level = "strong"\n'])
+def test_a_parameter_set_twice_in_set_is_refused_not_silently_one_of_them(tmp_path, body):
+    """TOML takes a quoted "a.b" key and a bare a.b (or [set.a] b) as two keys: both loaded,
+    and the ride took one (here 'weak') without a word about the other."""
+    msg = scenario_error(tmp_path, 'name = "s"\n[[phase]]\nduration_s = 2\n' + body)
+    assert msg.startswith(f"{tmp_path / 's.toml'}:") and \
+        "firmware.kers_level: set twice" in msg, msg
