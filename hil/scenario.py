@@ -257,8 +257,9 @@ def grades_from_altitude(t_s: list[float], speed_mps: list[float], altitude_m: l
 
 
 def _phases(data: Any, text: str, where: str) -> tuple[Phase, ...]:
-    if not isinstance(data, list):
-        raise UserError("phase must be an array of tables ([[phase]])",
+    if not isinstance(data, list) or not data:  # phase = [] was a bad duration, at no line
+        raise UserError("phase must be an array of tables ([[phase]])"
+                        + ("" if data else ", got an empty one"),
                         f"{where}:{line_of(text, 'phase')}")
     phases = []
     for index, table in enumerate(data):

@@ -310,7 +310,7 @@ def test_an_out_folder_that_is_a_dangling_link_is_bad_input(tmp_path):
 
 
 @pytest.mark.parametrize("body", ['[phase]\nduration_s = 3\n', 'phase = 3\n',
-                                  'phase = {duration_s = 3}\n'])
+                                  'phase = {duration_s = 3}\n', 'phase = []\n'])
 def test_a_phase_that_is_not_an_array_of_tables_names_its_line(tmp_path, body):
     msg = scenario_error(tmp_path, 'name = "s"\nseed = 1\n' + body)
     assert msg.startswith(f"{tmp_path / 's.toml'}:3: phase must be an array of tables"), msg
