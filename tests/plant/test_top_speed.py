@@ -32,7 +32,12 @@ def test_udds_on_the_gokart_is_clipped_to_what_the_kart_can_do_not_to_its_firmwa
     top = flat_top_speed_mps(s.tree)
     assert top < s.tree.firmware.speed_limit_mps - s.tree.firmware.target_limit_margin_mps
     assert max(s.profile.speed_mps) == pytest.approx(top)
-    assert s.profile.speed_mps == tuple(min(v, top) for v in load_profile("udds").speed_mps)
+    udds = load_profile("udds")
+    rows = dict(zip(s.profile.t_s, s.profile.speed_mps))
+    # every row clipped, and a point at the limit where a segment crosses it (clip, not scale)
+    assert all(rows[t] == min(v, top) for t, v in zip(udds.t_s, udds.speed_mps))
+    assert all(v == top for t, v in rows.items() if t not in set(udds.t_s))
+    assert len(rows) > len(udds.t_s)
     assert "top speed on flat ground" in s.profile_fit and f"{top * 3.6:.1f} km/h" in s.profile_fit
 
 
