@@ -221,6 +221,8 @@ def load_profile(ref: str) -> Profile:
         if t_s and values[0] <= t_s[-1]:
             raise UserError(f"field t_s: time must increase ({cells[0]} after {t_s[-1]:g})",
                             f"{where}:{number}")
+        if columns[2:] == ["grade_pct"] and abs(values[2]) > MAX_GRADE_PCT:
+            raise UserError(f"field grade_pct: {cells[2]} % {_STEEP}", f"{where}:{number}")
         t_s.append(values[0])
         speed.append(values[1])
         grade.append(values[2] if len(values) > 2 else 0.0)
@@ -231,6 +233,13 @@ def load_profile(ref: str) -> Profile:
         grade = grades_from_altitude(t_s, speed, grade, [n for n, _ in rows[1:]], where)
     name = Path(ref).stem
     return Profile(name, tuple(t_s), tuple(speed), tuple(grade))
+
+
+#: The steepest road grade a scenario may give (45 degrees): the steepest streets are under
+#: 40 %; 5000 % rode the scooter backwards into a firmware restart blamed on the throttle.
+MAX_GRADE_PCT = 100.0
+_STEEP = (f"is steeper than {MAX_GRADE_PCT:g} % (45 degrees, rise over run): a wall, not a road "
+          "(the steepest streets are under 40 %)")
 
 
 def grades_from_altitude(t_s: list[float], speed_mps: list[float], altitude_m: list[float],
@@ -253,6 +262,9 @@ def grades_from_altitude(t_s: list[float], speed_mps: list[float], altitude_m: l
         run = sum(ds[j] for j in segs)
         rise = sum(dz[j] for j in segs)
         grades.append(0.0 if run <= 0.0 else 100.0 * rise / (run * run - rise * rise) ** 0.5)
+        if abs(grades[-1]) > MAX_GRADE_PCT:
+            raise UserError(f"field altitude_m: a grade of {grades[-1]:.0f} % at t_s {t_s[i]:g} "
+                            f"{_STEEP}", f"{where}:{lines[i]}")
     return grades
 
 
@@ -295,6 +307,9 @@ def _phases(data: Any, text: str, where: str) -> tuple[Phase, ...]:
         if not 0 < phase.duration_s < math.inf:
             raise UserError(f"[[phase]] {index + 1}: field duration_s must be positive",
                             at_field("duration_s"))
+        if abs(phase.grade_pct) > MAX_GRADE_PCT:
+            raise UserError(f"[[phase]] {index + 1}: field grade_pct {phase.grade_pct:g} % "
+                            f"{_STEEP}", at_field("grade_pct"))
         phases.append(phase)
     return tuple(phases)
 

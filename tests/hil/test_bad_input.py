@@ -365,3 +365,23 @@ def test_a_parameter_set_twice_in_set_is_refused_not_silently_one_of_them(tmp_pa
     msg = scenario_error(tmp_path, 'name = "s"\n[[phase]]\nduration_s = 2\n' + body)
     assert msg.startswith(f"{tmp_path / 's.toml'}:") and \
         "firmware.kers_level: set twice" in msg, msg
+
+
+@pytest.mark.parametrize("text,csv_text,fragment", [
+    ('[[phase]]\nduration_s = 5\nthrottle = 0.5\ngrade_pct = -120\n', None,
+     "s.toml:5: [[phase]] 1: field grade_pct -120 % is steeper than 100 %"),
+    ('profile = "p.csv"\n', "t_s,speed_mps,grade_pct\n0,0,0\n10,5,5000\n20,0,0\n",
+     "p.csv:3: field grade_pct: 5000 % is steeper than 100 %"),
+    ('profile = "p.csv"\n', "t_s,speed_mps,altitude_m\n0,1,0\n1,1,0.8\n2,1,1.6\n3,1,1.6\n",
+     "p.csv:2: field altitude_m: a grade of 133 % at t_s 0 is steeper than 100 %")])
+def test_a_grade_steeper_than_45_degrees_is_refused_at_its_line(tmp_path, text, csv_text,
+                                                               fragment):
+    """5000 % in a profile rode the scooter backwards into a firmware restart that the summary
+    blamed on the throttle interlock."""
+    if csv_text is not None:
+        (tmp_path / "p.csv").write_text(csv_text)
+    msg = scenario_error(tmp_path, 'name = "s"\n' + text)
+    assert fragment in msg and msg.startswith(str(tmp_path))
+    # 100 % itself (45 degrees) is a grade a scenario may give
+    (tmp_path / "ok.toml").write_text('name = "s"\n[[phase]]\nduration_s = 1\ngrade_pct = 100\n')
+    assert load_scenario(str(tmp_path / "ok.toml")).phases[0].grade_pct == 100.0
