@@ -424,6 +424,10 @@ def require_can_path(scenario: Scenario, where: str = "over CAN (run, node)") ->
                         scenario.source)
 
 
+def _negative_seed(seed: int) -> str:
+    return f"Python's random seeds with its absolute value: {seed} would ride seed {-seed}'s noise"
+
+
 SCENARIO_KEYS = {"name", "vehicle", "seed", "profile", "phase", "set", "duration_s", "description",
                  "target_speed", "cycle_fit"}
 
@@ -681,6 +685,13 @@ def load_scenario(ref: str, overrides: tuple[str, ...] = (), duration_s: Optiona
     scenario_seed = data.get("seed", 1)
     if not isinstance(scenario_seed, int) or isinstance(scenario_seed, bool):
         raise UserError("field seed must be an integer", f"{where}:{line_of(text, 'seed')}")
+    # Python's random takes -4 as 4: a negative seed rode another seed's sensor noise
+    if scenario_seed < 0:
+        raise UserError(f"field seed must be 0 or more, got {scenario_seed} "
+                        f"({_negative_seed(scenario_seed)})",
+                        f"{where}:{line_of(text, 'seed')}")
+    if seed is not None and seed < 0:
+        raise UserError(f"--seed {seed}: must be 0 or more ({_negative_seed(seed)})")
     target_speed = data.get("target_speed", False)
     if not isinstance(target_speed, bool) or (target_speed and profile is None):
         raise UserError("field target_speed must be true or false, and needs a profile",

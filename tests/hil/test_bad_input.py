@@ -385,3 +385,17 @@ def test_a_grade_steeper_than_45_degrees_is_refused_at_its_line(tmp_path, text, 
     # 100 % itself (45 degrees) is a grade a scenario may give
     (tmp_path / "ok.toml").write_text('name = "s"\n[[phase]]\nduration_s = 1\ngrade_pct = 100\n')
     assert load_scenario(str(tmp_path / "ok.toml")).phases[0].grade_pct == 100.0
+
+
+def test_a_negative_seed_is_refused_in_a_file_and_on_the_command_line(tmp_path, capsys):
+    """Python's random takes -4 as 4: seed -4 rode seed 4's sensor noise, so a sweep over
+    seeds -5..5 rode most of them twice."""
+    msg = scenario_error(tmp_path, 'name = "s"\nseed = -3\n[[phase]]\nduration_s = 1\n')
+    assert msg == (f"{tmp_path / 's.toml'}:2: field seed must be 0 or more, got -3 (Python's "
+                   "random seeds with its absolute value: -3 would ride seed 3's noise)")
+    out = tmp_path / "out"
+    assert cli("sil", "--seed", "-4", "--duration", "1", "--out", str(out)).returncode == 2
+    assert not out.exists()
+    with pytest.raises(UserError, match=r"^--seed -4: must be 0 or more"):
+        load_scenario("m365-urban", seed=-4)
+    assert load_scenario("m365-urban", seed=0).seed == 0
