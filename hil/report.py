@@ -184,20 +184,20 @@ def _realtime_note(summary: dict[str, Any]) -> str:
     return note
 
 
-def soc_note(summary: dict[str, Any], firmware: str = "firmware") -> str:
+def soc_note(summary: dict[str, Any], study: bool = False) -> str:
     """Say so when the pack went past empty or full: the plants have no battery management
     cut-off, so only the controller's limits (the scooter firmware's undervoltage and regen
     fold-back; a single_wheel car's full-battery guard) keep a ride within 0..100 %, and a
-    ride beyond them reads a pack that is not. ``firmware``: "" for a study ride (no scooter
-    firmware; its law is the study's)."""
+    ride beyond them reads a pack that is not. ``study``: a study ride (no scooter firmware;
+    its law is the study's)."""
     low, high = summary.get("min_soc_pct"), summary.get("max_soc_pct")
     if low is None or high is None or (low >= 0.0 and high <= 100.0):
         return ""
     where = f"below empty (min {low:.2f} %)" if low < 0.0 else f"past full (max {high:.2f} %)"
     limit = ("firmware.battery_undervoltage_v" if low < 0.0 else
              "firmware.battery_regen_cut_start_v/end_v")
-    stopper = (f"and the firmware's limit ({limit}) did not stop it" if firmware else
-               "and the study's law has no limit there")
+    stopper = ("and the study's law has no limit there" if study else
+               f"and the firmware's limit ({limit}) did not stop it")
     return (f"the battery's SOC went {where}: the plant has no battery management cut-off "
             f"{stopper}, so the pack's figures past that point are extrapolated, not a real "
             "pack's")

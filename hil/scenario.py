@@ -176,6 +176,13 @@ def load_vehicle(ref: str, origin: Optional[dict[str, str]] = None) -> tuple[str
                              origin if origin is not None else {})
 
 
+#: The steepest road grade a scenario may give (45 degrees): the steepest streets are under
+#: 40 %; 5000 % rode the scooter backwards into a firmware restart blamed on the throttle.
+MAX_GRADE_PCT = 100.0
+_STEEP = (f"is steeper than {MAX_GRADE_PCT:g} % (45 degrees, rise over run): a wall, not a road "
+          "(the steepest streets are under 40 %)")
+
+
 def load_profile(ref: str) -> Profile:
     """A speed profile: built-in name or CSV with columns t_s, speed_mps[, grade_pct or
     altitude_m]. An altitude column is turned into the grade of the road the profile covers
@@ -233,13 +240,6 @@ def load_profile(ref: str) -> Profile:
         grade = grades_from_altitude(t_s, speed, grade, [n for n, _ in rows[1:]], where)
     name = Path(ref).stem
     return Profile(name, tuple(t_s), tuple(speed), tuple(grade))
-
-
-#: The steepest road grade a scenario may give (45 degrees): the steepest streets are under
-#: 40 %; 5000 % rode the scooter backwards into a firmware restart blamed on the throttle.
-MAX_GRADE_PCT = 100.0
-_STEEP = (f"is steeper than {MAX_GRADE_PCT:g} % (45 degrees, rise over run): a wall, not a road "
-          "(the steepest streets are under 40 %)")
 
 
 def grades_from_altitude(t_s: list[float], speed_mps: list[float], altitude_m: list[float],

@@ -272,7 +272,7 @@ def format_study_summary(summary: dict[str, Any], out_dir: Path) -> str:
         + ("-" if summary["final_soc_pct"] is None else f"{summary['final_soc_pct']:.2f} %"),
         f"  current   battery peak {summary['battery_peak_a']:.1f} A, "
         f"RMS {summary['battery_rms_a']:.1f} A",
-        *([f"  note      {soc_note(summary, '')}"] if soc_note(summary, '') else []),
+        *(f"  note      {note}" for note in [soc_note(summary, study=True)] if note),
         *([f"  profile   {summary['profile']} ({summary['controller']}): speed error mean "
            f"{summary['speed_mean_abs_err_mps']:.3f} m/s, rms {summary['speed_rmse_mps']:.3f} m/s"]
           if "profile" in summary else []),
