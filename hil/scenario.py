@@ -118,6 +118,27 @@ def key_line(text: str, name: str, flat: bool = False) -> int:
     return line_of(text, name) or line_of(text, parts[-1])
 
 
+def _set_lines(text: str, name: str) -> list[int]:
+    """Every line of a scenario's ``[set]`` (and its ``[set.a]`` tables) that sets ``name``,
+    in any of its spellings: ``"a.b" =``, ``a.b =``, or ``b =`` under ``[set.a]``."""
+    found, section = [], None
+    for number, line in enumerate(text.split("\n"), start=1):
+        header = _HEADER.match(line)
+        if header:
+            section = header.group(1).replace(" ", "")
+            continue
+        if section == "set":
+            key = name
+        elif section is not None and section.startswith("set.") and \
+                name.startswith(section[4:] + "."):
+            key = name[len(section) - 3:]
+        else:
+            continue
+        if re.match(r'^\s*(?:"%s"|%s)\s*=' % (re.escape(key), re.escape(key)), line):
+            found.append(number)
+    return found
+
+
 def _empty_tables(table: dict[str, Any], prefix: str = "") -> Iterator[str]:
     """The dotted names of the tables in ``table`` that hold nothing."""
     for key, value in table.items():
@@ -149,8 +170,11 @@ def _apply(tree: Tree, table: dict[str, Any], text: str, where: str, flat: bool,
             line = key_line(text, name)
         at = f"{where}:{line}" if line else where
         if name in seen:  # "a.b" and a.b are two keys to TOML: one value was silently dropped
-            raise UserError(f"{name}: set twice (a quoted \"{name}\" key and a bare dotted key or "
-                            "a table are the same parameter); give it once", at, name)
+            lines = _set_lines(text, name)
+            first = f" (first at line {lines[0]})" if len(lines) > 1 else ""
+            at = f"{where}:{lines[-1]}" if lines else at
+            raise UserError(f"{name}: set twice{first}: a quoted \"{name}\" key and a bare "
+                            "dotted key or a table are the same parameter; give it once", at, name)
         seen.add(name)
         try:
             tree = set_param(tree, name, value, parse_text=False)

@@ -361,10 +361,12 @@ def test_a_profile_time_before_the_start_names_its_line_and_field(tmp_path, rows
                                   'kers_level = "strong"\n'])
 def test_a_parameter_set_twice_in_set_is_refused_not_silently_one_of_them(tmp_path, body):
     """TOML takes a quoted "a.b" key and a bare a.b (or [set.a] b) as two keys: both loaded,
-    and the ride took one (here 'weak') without a word about the other."""
+    and the ride took one (here 'weak') without a word about the other. The error is at the
+    second line, naming the first."""
     msg = scenario_error(tmp_path, 'name = "s"\n[[phase]]\nduration_s = 2\n' + body)
-    assert msg.startswith(f"{tmp_path / 's.toml'}:") and \
-        "firmware.kers_level: set twice" in msg, msg
+    second = 6 if body.count("\n") == 3 else 7  # the line that sets it again, not the first
+    assert msg.startswith(f"{tmp_path / 's.toml'}:{second}: firmware.kers_level: set twice "
+                          "(first at line 5)"), msg
 
 
 @pytest.mark.parametrize("text,csv_text,fragment", [
