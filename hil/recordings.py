@@ -16,6 +16,7 @@ readers check every field and raise ``UserError`` naming the file, line and fiel
 from __future__ import annotations
 
 import csv
+import difflib
 import io
 import math
 import re
@@ -29,7 +30,7 @@ from plant import sensors as S
 
 from . import codec as C
 from .errors import UserError
-from .nodes import Frame, send_every
+from .nodes import COLUMNS as SIGNALS_COLUMNS, Frame, send_every
 
 LOG_SUFFIXES = (".log", ".asc", ".blf")
 #: python-can's other log formats (PCAN .trc, SQLite, MF4): ``can.logconvert`` makes a .log.
@@ -523,6 +524,32 @@ def read_bench_csv(path: Path, tree: Any, codec: C.Codec,
         k += 1
 
 
+def bench_read_columns(target_column: str = BENCH_TARGET) -> set[str]:
+    """Every bench CSV column the replay reads (any other column is left alone)."""
+    return {"t_s", "hall_edges", target_column, *BENCH_COMMANDS,
+            *(c for _, c, _p in BENCH_INPUTS), *(p for _, _c, p in BENCH_INPUTS)}
+
+
+def bench_unread_columns(path: Path, target_column: str = BENCH_TARGET) -> list[str]:
+    """The header's columns the replay does not read that look like a misspelling of one it
+    would and that the header lacks (``hall_edge``, ``Speed_Target_mps``), each with the name
+    it reads: other columns are welcome and ignored, but a misspelt optional one (edge count,
+    speed target, recorded commands) was left out without a word. A run's own signals.csv
+    columns are not misspellings. ``bench_rows`` has checked the file."""
+    with path.open(newline="", encoding="utf-8-sig") as f:
+        header = [h.strip() for h in next(csv.reader(f), [])]
+    absent = sorted(bench_read_columns(target_column) - set(header))
+    by_lower = {a.lower(): a for a in absent}
+    found = []
+    for column in header:
+        if column in bench_read_columns(target_column) or column in SIGNALS_COLUMNS:
+            continue
+        close = difflib.get_close_matches(column.lower(), list(by_lower), n=1, cutoff=0.85)
+        if close:
+            found.append(f"{column} (did you mean {by_lower[close[0]]}?)")
+    return found
+
+
 def bench_rows(path: Path, target_column: str = BENCH_TARGET,
                period_s: Optional[float] = None) -> list[Any]:
     """[header, (line, {column: value}), ...], every field checked; raises UserError. With
@@ -558,8 +585,7 @@ def bench_rows(path: Path, target_column: str = BENCH_TARGET,
         missing = [c for c in BENCH_COMMANDS if c not in header]
         raise UserError(f"recorded commands need all of {', '.join(BENCH_COMMANDS)}: "
                         f"{missing[0]} is missing", f"{path}:1")
-    wanted = {"t_s", "hall_edges", target_column, *BENCH_COMMANDS,
-              *(c for _, c, _p in BENCH_INPUTS), *(p for _, _c, p in BENCH_INPUTS)}
+    wanted = bench_read_columns(target_column)
     keep = [(j, h) for j, h in enumerate(header) if h in wanted]
     seen: dict[str, int] = {}
     for j, name in keep:

@@ -30,8 +30,8 @@ from .errors import UserError
 from .nodes import FirmwareNode, Frame, LinkStats, firmware_refusal
 from .interrupts import no_interrupts
 from .recorder import BusLog, SignalRecorder, write_json
-from .recordings import (BENCH_TARGET, LOG_SUFFIXES, Recorded, Step, count_steps, read_bench_csv,
-                         read_bus_log, replay_unread)
+from .recordings import (BENCH_TARGET, LOG_SUFFIXES, Recorded, Step, bench_unread_columns,
+                         count_steps, read_bench_csv, read_bus_log, replay_unread)
 from .params import parse_assignment
 from .scenario import Scenario, scenario_ref
 
@@ -348,6 +348,8 @@ def replay(recording: Path, scenario: Scenario, out_dir: Path,
                                node, firmware_report)
             if bus is not None and bus.node_exits:
                 summary["node_exits"] = bus.node_exits
+            if not is_log:
+                summary["unread_columns"] = bench_unread_columns(recording, target_column)
             write_json(out_dir / "summary.json", summary)
     try:
         write_plot(out_dir / "replay.csv", out_dir / "replay.png", f"replay of {recording.name}")
@@ -449,6 +451,8 @@ def format_summary(summary: dict[str, Any], out_dir: Path) -> str:
         lines.append(f"  hint      nothing answered on {interface} {channel}: start a firmware "
                      f"first, e.g. regen-hil node firmware --interface {interface} --channel "
                      f"{channel} --wait-start")
+    if summary.get("unread_columns"):
+        lines.append(f"  columns   not read: {', '.join(summary['unread_columns'])}")
     if summary["steps_unanswered"] or summary["deadline_misses"]:
         lines.append(f"  realtime  {summary['steps_unanswered']} periods before the first answer, "
                      f"{summary['deadline_misses']} deadline misses")

@@ -35,7 +35,7 @@ def test_a_runs_signals_csv_replays_close_to_its_commands(sil_ride, tmp_path):
     assert s["kind"] == "bench CSV" and s["commands_compared"] == s["steps"] > 3900
     assert s["commands_matching"] >= 0.8 * s["commands_compared"]
     assert 0.0 < s["max_current_difference_a"] < 0.3  # 0.23 A measured: noise-free sensing
-    assert s["fault_bits_seen"] == 0
+    assert s["fault_bits_seen"] == 0 and s["unread_columns"] == []  # its columns: no typos
     for name in ("replay.csv", "bus.log", "replay.png"):
         assert (out / name).stat().st_size > 0
 
@@ -313,6 +313,21 @@ def test_bus_options_need_an_interface(tmp_path, capsys):
                  str(tmp_path / "r")]) == 2
     assert "need --interface" in capsys.readouterr().err
     assert not (tmp_path / "r").exists()
+
+
+def test_a_misspelt_optional_column_is_named_as_not_read(tmp_path, capsys):
+    """Extra columns are welcome, but a misspelt optional one (here the edge count and the
+    speed target) was dropped without a word; an unrelated column is still not mentioned."""
+    csv_path = tmp_path / "bench.csv"
+    rows = [COUNTS_HEADER + ",hall_edge,Speed_Target_mps,esp32_temp_c"] + \
+        [f"{t / 10:.1f},833,1390,1111,833,65535,662,662,0,0,30" for t in range(11)]
+    csv_path.write_text("\n".join(rows) + "\n")
+    out = tmp_path / "replay"
+    assert main(["replay", str(csv_path), "--out", str(out), "--no-progress"]) == 0
+    assert summary(out)["unread_columns"] == ["hall_edge (did you mean hall_edges?)",
+                                              "Speed_Target_mps (did you mean speed_target_mps?)"]
+    assert "  columns   not read: hall_edge (did you mean hall_edges?), Speed_Target_mps " \
+        "(did you mean speed_target_mps?)\n" in capsys.readouterr().out
 
 
 def test_a_bench_clock_that_does_not_start_at_zero_is_read_from_its_first_row(tmp_path):
