@@ -43,3 +43,10 @@ def check_can_create(path: Path) -> None:
         raise UserError(f"--out {path}: {here} is a file, so no folder can be made below it")
     if not os.access(here, os.W_OK | os.X_OK):
         raise UserError(f"--out {path}: {here} is not writable")
+    probe = here / f".regen-hil-probe-{os.getpid()}"
+    try:  # access() says yes to root anywhere, and to /proc or a full inode table
+        probe.mkdir()
+    except OSError as exc:
+        raise UserError(f"--out {path}: no folder can be made in {here}: "
+                        f"{exc.strerror or exc}") from None
+    probe.rmdir()

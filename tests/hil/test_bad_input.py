@@ -3,6 +3,7 @@
 Values in TOML files are typed (a string is not a number there), floats must be finite, and
 the cross-field checks name where the offending value was set."""
 
+import os
 import subprocess
 import sys
 
@@ -233,6 +234,18 @@ def test_cli_bad_input_is_one_line_exit_2_and_writes_nothing(tmp_path):
         assert done.returncode == 2 and len(lines) == 1, (args, done.stderr)
         assert "Traceback" not in done.stderr
     assert sorted(p.name for p in tmp_path.iterdir()) == ["afile"]  # no runs/, nothing else
+
+
+@pytest.mark.skipif(not os.path.isdir("/proc/self"), reason="needs Linux's /proc")
+def test_an_out_folder_where_none_can_be_made_is_refused_before_the_ride(tmp_path):
+    """/proc takes no folder even from root, whom access() tells it is writable: the ride ran
+    and failed writing, exit 1; now it is refused up front like any bad --out."""
+    done = cli("sil", "--duration", "1", "--out", "/proc/regen-hil-x", "--no-progress",
+               cwd=tmp_path)
+    lines = done.stderr.strip().splitlines()  # as root: "no folder can be made in /proc: ..."
+    assert done.returncode == 2 and len(lines) == 1 and \
+        lines[0].startswith("regen-hil: error: --out /proc/regen-hil-x: "), done.stderr
+    assert list(tmp_path.iterdir()) == []
 
 
 def test_the_record_rate_defaults_to_the_control_rate_where_that_is_below_100_hz(tmp_path):
