@@ -392,16 +392,23 @@ def _number(text: str) -> Optional[float]:
 #: Figures that differ by less than this share of their size are the same ride's figure up to
 #: floating-point rounding: drawn flat, not magnified by the axis into a step.
 FLAT_RELATIVE = 1e-6
+#: A spread below this fraction of the panel's largest value is said on the panel: the
+#: autoscaled axis draws 0.08 % between KERS levels as steeply as 80 %.
+SMALL_RELATIVE = 0.01
 
 
 def _hold_flat(ax: Any, values: list[float]) -> None:
     """A panel whose values agree within ``FLAT_RELATIVE`` gets a +-1 % axis and says so
-    (matplotlib's autoscale drew a 2e-9 A spread of battery_peak_a as a full-height drop)."""
+    (matplotlib's autoscale drew a 2e-9 A spread of battery_peak_a as a full-height drop);
+    one within ``SMALL_RELATIVE`` keeps its magnified axis and says how small the spread is."""
     if len(values) < 2:
         return
     top, low = max(values), min(values)
     size = max(abs(top), abs(low))
     if top - low > FLAT_RELATIVE * size:
+        if top - low < SMALL_RELATIVE * size:
+            ax.text(0.5, 0.9, f"magnified: the cases differ by {100 * (top - low) / size:.2g} %"
+                    " at most", transform=ax.transAxes, ha="center", fontsize=8, color="0.4")
         return
     centre = 0.5 * (top + low)
     half = 0.01 * size if size > 0.0 else 1.0

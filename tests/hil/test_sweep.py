@@ -509,3 +509,21 @@ def test_a_figure_the_same_in_every_case_is_drawn_flat_not_magnified(monkeypatch
     assert [t.get_text() for t in axes["recovered_pct"].texts] == ["the same in every case"]
     low, high = axes["energy_recovered_wh"].get_ylim()
     assert high - low < 0.02 and not axes["energy_recovered_wh"].texts  # 1 %: autoscaled
+
+
+def test_a_small_spread_keeps_its_magnified_axis_and_says_how_small(monkeypatch, tmp_path):
+    """0.08 % between KERS levels filled the panel's height like a real trend, with nothing
+    to tell it apart from one."""
+    drawn = {}
+    monkeypatch.setattr(sweep, "write_png", lambda fig, png, dpi: drawn.update(fig=fig))
+    varies = [sweep.Vary("firmware.kers_level", ("weak", "medium", "strong"))]
+    rows = [{"firmware.kers_level": level, "energy_recovered_wh": 0.045556 + 0.000018 * i,
+             "recovered_pct": 1.4 + 0.1 * i, "battery_peak_a": 17.0, "battery_rms_a": 6.7}
+            for i, level in enumerate(("weak", "medium", "strong"))]
+    sweep.write_plot(varies, rows, tmp_path / "sweep.png")
+    axes = {ax.get_ylabel().split()[0]: ax for ax in drawn["fig"].axes}
+    assert [t.get_text() for t in axes["energy_recovered_wh"].texts] == [
+        "magnified: the cases differ by 0.079 % at most"]
+    low, high = axes["energy_recovered_wh"].get_ylim()
+    assert high - low < 0.0001  # still magnified: the difference is shown, and labelled
+    assert not axes["recovered_pct"].texts  # 12.5 %: a plain autoscaled panel
