@@ -13,7 +13,7 @@ from pathlib import Path
 from typing import Any, NoReturn, Optional, Sequence
 
 from . import bus as busmod
-from . import reproduce
+from . import catalogue, reproduce
 from .errors import UserError
 from .outdir import check_can_create, choose_out_dir
 from .interrupts import hang_up_on_broken_pipe, signals_request_stop, terminate_as_interrupt
@@ -27,7 +27,8 @@ EPILOG_BUS = """bus options:
 
 def _scenario_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--scenario", default="m365-urban", metavar="S",
-                   help="built-in scenario name or path to a scenario TOML (default: m365-urban)")
+                   help="built-in scenario name (`regen-hil list` shows them) or path to a "
+                        "scenario TOML (default: m365-urban)")
     p.add_argument("--duration", type=float, default=None, metavar="S",
                    help="simulated seconds to run (default: the scenario's length)")
     p.add_argument("--seed", type=int, default=None, help="sensor-noise seed (default: the scenario's)")
@@ -211,6 +212,13 @@ def build_parser() -> argparse.ArgumentParser:
                         help="preset name or vehicle TOML path (default: m365-bench)")
     params.add_argument("--all", action="store_true",
                         help="also list the parameters refused as the vehicle stands, with why")
+    lst = sub.add_parser(
+        "list", help="the built-in scenarios, vehicles, speed profiles and studies",
+        description="List the built-in scenarios (with their vehicle and length), vehicle "
+                    "presets, speed profiles (length, distance, top speed) and published "
+                    "studies, each with what it is.")
+    lst.add_argument("kind", nargs="?", choices=catalogue.KINDS, metavar="KIND",
+                     help=f"one of {', '.join(catalogue.KINDS)} (default: all four)")
     reproduce.add_parser(sub)
 
     rep = sub.add_parser(
@@ -309,7 +317,7 @@ def build_parser() -> argparse.ArgumentParser:
                     "against the no-bank case. Writes nothing. Scooter-layout scenarios only "
                     "(the study presets have no bank).")
     split.add_argument("--scenario", default="m365-urban", metavar="S",
-                       help="built-in scenario name or path (default: m365-urban)")
+                       help="built-in scenario name (`regen-hil list`) or path (default: m365-urban)")
     split.add_argument("--duration", type=float, default=None, metavar="S",
                        help="simulated seconds per ride (default: the scenario's length)")
     split.add_argument("--no-progress", action="store_true", help="no progress bar")
@@ -834,6 +842,9 @@ def _dispatch(parser: argparse.ArgumentParser, args: argparse.Namespace) -> int:
             return cmd_dbc(args)
         if args.command == "params":
             return cmd_params(args)
+        if args.command == "list":
+            print(catalogue.format_list((args.kind,) if args.kind else catalogue.KINDS))
+            return 0
         if args.command == "reproduce":
             return reproduce.main(args)
         if args.command == "replay":

@@ -1,5 +1,5 @@
-"""`m365-bench`: the ionistor-bank sizing and kinetic-energy tables of REFERENCE section 1, and
-the bench's published ride results.
+"""`m365-bench`: the ionistor-bank sizing and kinetic-energy tables, and the bench's published
+ride results (REFERENCE section 1).
 
 Closed forms: E = C (U1^2 - U2^2) / 2, so C = 2 E / (U1^2 - U2^2) with U1 = 150 V, U2 = 75 V;
 E = m v^2 / 2 for the 3000 kg vehicle; the bench bank's 54 V x 1 F energies; the scooter's

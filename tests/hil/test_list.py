@@ -1,0 +1,60 @@
+"""`regen-hil list`: every built-in, once, with figures worked out from its data."""
+
+import re
+
+import pytest
+
+from hil.cli import main
+from hil.scenario import builtin_names, load_scenario
+from hil.studies import STUDIES
+
+
+def listed(capsys, *kind):
+    assert main(["list", *kind]) == 0
+    return capsys.readouterr().out
+
+
+def rows(text, heading):
+    """{name: rest of line} of the block under ``heading``."""
+    block = text.split(f"{heading} (", 1)[1].split("\n\n", 1)[0].splitlines()[1:]
+    out = {}
+    for line in block:
+        name, rest = re.match(r"  (\S+(?: \(default\))?)\s+(.*)", line).groups()
+        out[name] = rest
+    return out
+
+
+def test_every_built_in_is_listed_once_with_what_it_is(capsys):
+    text = listed(capsys)
+    for heading, names in (("scenarios", builtin_names("scenarios")),
+                           ("vehicles", builtin_names("vehicles")),
+                           ("profiles", builtin_names("profiles")), ("studies", STUDIES)):
+        found = rows(text, heading)
+        assert sorted(n.removesuffix(" (default)") for n in found) == sorted(names), heading
+        for name, rest in found.items():
+            assert re.search(r"\S\s{2,}\S.{15,}$", rest), (heading, name, rest)  # what it is
+    assert "m365-urban (default)" in rows(text, "scenarios")
+    assert "m365-bench (default)" in rows(text, "vehicles")
+
+
+def test_the_figures_come_from_the_data(capsys):
+    """UDDS: 11.99 km and 91.25 km/h are the cycle's published length and top speed."""
+    udds = rows(listed(capsys, "profiles"), "profiles")["udds"]
+    assert udds.startswith("1369 s, 11.99 km, top 91.3 km/h"), udds
+    scenarios = rows(listed(capsys, "scenarios"), "scenarios")
+    for name, rest in scenarios.items():
+        s = load_scenario(name.removesuffix(" (default)"))
+        assert rest.startswith(f"{s.vehicle}, {s.duration_s:g} s, "), (name, rest)
+    assert scenarios["gokart-coast-brake"].startswith("gokart-regen, 144 s, 4 phases")
+
+
+def test_one_kind_lists_that_kind_only(capsys):
+    text = listed(capsys, "vehicles")
+    assert text.startswith("vehicles (") and "scenarios (" not in text and "\n\n" not in text
+
+
+def test_an_unknown_kind_is_a_usage_error(capsys):
+    with pytest.raises(SystemExit) as exc:
+        main(["list", "cars"])
+    assert exc.value.code == 2
+    assert "invalid choice: 'cars'" in capsys.readouterr().err
