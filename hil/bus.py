@@ -84,6 +84,19 @@ def multicast_problem(group: str, port: int, timeout_s: float = 0.5) -> Optional
         can_log.setLevel(level)
 
 
+def working_family(port: int) -> str:
+    """The IP version ("IPv6", else "IPv4") whose multicast works on this machine, checked by
+    sending a frame round a random group of each on ``port``; a UserError where neither does."""
+    problems = []
+    for family, group in _random_groups().items():
+        problem = multicast_problem(group, port)
+        if problem is None:
+            return family
+        problems.append(f"{family}: {problem}")
+    raise UserError(f"udp_multicast does not work on this machine ({'; '.join(problems)}); "
+                    "use --interface virtual (both nodes in one process) or socketcan")
+
+
 def private_channel(interface: str) -> str:
     """A channel no other run uses.
 
@@ -97,14 +110,7 @@ def private_channel(interface: str) -> str:
     check_interface(interface)
     if interface == "udp_multicast":
         port = _free_udp_port()
-        problems = []
-        for family, group in _random_groups().items():
-            problem = multicast_problem(group, port)
-            if problem is None:
-                return f"{group}@{port}"
-            problems.append(f"{family}: {problem}")
-        raise UserError(f"udp_multicast does not work on this machine ({'; '.join(problems)}); "
-                        "use --interface virtual (both nodes in one process) or socketcan")
+        return f"{_random_groups()[working_family(port)]}@{port}"
     if interface == "virtual":
         return f"regen-hil-{secrets.token_hex(4)}"
     raise UserError("socketcan needs --channel (a device such as vcan0 or can0)")
@@ -173,4 +179,12 @@ def _enlarge_receive_buffer(fd: int) -> None:
 
 
 def default_channel(interface: str, channel: Optional[str]) -> str:
-    return channel if channel else DEFAULT_NODE_CHANNEL[interface]
+    """``channel``, or where separately started nodes meet: for udp_multicast python-can's
+    IPv6 default group, or its IPv4 one (239.74.163.2) on a machine where IPv6 multicast does
+    not work (a container with IPv6 off), so that every node there makes the same choice. The
+    check rides a random group on a free port, never the meeting place itself."""
+    if channel:
+        return channel
+    if interface == "udp_multicast" and working_family(_free_udp_port()) == "IPv4":
+        return UdpMulticastBus.DEFAULT_GROUP_IPv4
+    return DEFAULT_NODE_CHANNEL[interface]

@@ -54,7 +54,8 @@ def _bus_options(p: argparse.ArgumentParser, node: bool) -> None:
     p.add_argument("--channel", default=None, metavar="C",
                    help=("bus channel; for udp_multicast GROUP or GROUP@PORT (default: "
                          f"python-can's group {busmod.DEFAULT_NODE_CHANNEL['udp_multicast']} "
-                         "on its port 43113; vcan0 for socketcan). The PORT is what isolates a "
+                         "on its port 43113, or its IPv4 group 239.74.163.2 where IPv6 "
+                         "multicast does not work; vcan0 for socketcan). The PORT is what isolates a "
                          "pair: python-can binds the wildcard address, so nodes on the same "
                          "port hear each other whatever their groups; give each firmware/plant "
                          "pair its own, e.g. --channel ff15::1@46001 on both sides")

@@ -96,3 +96,25 @@ def test_a_two_process_run_over_an_ipv4_group_is_clean(tmp_path, monkeypatch):
     summary = json.loads((out / "summary.json").read_text())
     assert summary["status"] == "completed" and summary["channel"] == channel
     assert summary["frames_lost"] == 0 and summary["frames_logged"] > 2000
+
+
+def test_a_node_without_ipv6_meets_the_others_on_python_cans_ipv4_group(monkeypatch):
+    """Separately started nodes meet on python-can's IPv6 default group, which cannot be
+    opened where IPv6 is off: each node there now takes python-can's IPv4 group instead, the
+    same choice on every node of the machine, and a frame crosses it."""
+    without_ipv6(monkeypatch)
+    group = busmod.default_channel("udp_multicast", None)
+    assert group == can.interfaces.udp_multicast.UdpMulticastBus.DEFAULT_GROUP_IPv4
+    assert busmod.default_channel("udp_multicast", "ff15::1@46001") == "ff15::1@46001"
+    channel = f"{group}@{busmod._free_udp_port()}"  # its group, a port no other test is on
+    a, b = open_bus("udp_multicast", channel), open_bus("udp_multicast", channel)
+    try:
+        a.send(can.Message(arbitration_id=0x102, data=b"\x03", is_extended_id=False))
+        got = b.recv(timeout=1.0)
+        assert got is not None and got.arbitration_id == 0x102
+    finally:
+        a.shutdown()
+        b.shutdown()
+    monkeypatch.setattr(busmod, "multicast_problem", lambda group, port: "no route")
+    with pytest.raises(UserError, match=r"IPv6: no route; IPv4: no route\); use --interface"):
+        busmod.default_channel("udp_multicast", None)
