@@ -10,7 +10,7 @@ options are strings checked by :func:`validate`.
 import math
 from typing import NamedTuple
 
-from firmware import adc
+from firmware import adc, soc
 
 INT32_MAX = 2**31 - 1  # the target's int: integer intermediates must stay at or below this
 
@@ -140,7 +140,8 @@ class FirmwareConfig(NamedTuple):
     battery_internal_resistance_ohm: float = 0.15
     soc_filter_tau_s: float = 5.0
     battery_overvoltage_v: float = 43.0
-    battery_undervoltage_v: float = 28.0
+    battery_undervoltage_v: float = 33.0
+    battery_undervoltage_recover_v: float = 34.0
     overcurrent_a: float = 35.0
     fault_holdoff_s: float = 0.5
     temperature_derate_start_c: float = 80.0
@@ -306,7 +307,22 @@ DOCS: dict[str, tuple[str, str]] = {
     "battery_internal_resistance_ohm": ("ohm", "pack resistance used to correct OCV for SOC"),
     "soc_filter_tau_s": ("s", "first-order filter time constant of the SOC estimate"),
     "battery_overvoltage_v": ("V", "battery voltage above which BATTERY_OVERVOLTAGE is set"),
-    "battery_undervoltage_v": ("V", "battery voltage below which BATTERY_UNDERVOLTAGE is set"),
+    "battery_undervoltage_v": ("V", "BATTERY_UNDERVOLTAGE (no drive; regen still allowed) "
+                                    "below this terminal voltage plus the discharge I R sag "
+                                    "(battery_internal_resistance_ohm), the pack's open-circuit "
+                                    "voltage: 3.30 V a cell (33 V for the M365's 10S Li-ion), "
+                                    "about 4 % SOC on the plant's OCV table (3.20 V a cell "
+                                    "empty, 3.46 V at 10 %), so drive stops before the pack is "
+                                    "empty even with the RC-pair polarisation the firmware's R0 "
+                                    "does not see (at most 0.085 V a cell at the 17 A limit); "
+                                    "at least cell_count x 3.20 V, the empty cell of the "
+                                    "firmware's own SOC table"),
+    "battery_undervoltage_recover_v": ("V", "once under-voltage, drive comes back only when the "
+                                            "terminal voltage plus I R (either sign) reaches "
+                                            "this: 3.40 V a cell (34 V, about 8 % SOC) is above "
+                                            "what a resting pack's relaxation returns, so only "
+                                            "charge (regen) brings drive back, not the sag "
+                                            "going away; a power cycle judges it afresh"),
     "overcurrent_a": ("A", "bus or bank current magnitude above which OVERCURRENT is set"),
     "fault_holdoff_s": ("s", "a non-link fault stays active this long after its cause is gone"),
     "temperature_derate_start_c": ("C", "current limits start falling at this temperature"),
@@ -522,6 +538,14 @@ def validate(config: FirmwareConfig) -> None:
     _require(c.soc_filter_tau_s >= 0.0, "soc_filter_tau_s", "must be >= 0")
     _require(c.battery_undervoltage_v < c.battery_overvoltage_v, "battery_overvoltage_v",
              "must be above battery_undervoltage_v")
+    empty_v = c.cell_count * soc.EMPTY_CELL_MV / 1000.0
+    _require(c.battery_undervoltage_v >= empty_v, "battery_undervoltage_v",
+             f"must be at least cell_count x {soc.EMPTY_CELL_MV / 1000.0:.2f} V = {empty_v:g} V "
+             "(an empty Li-ion cell, firmware/soc.py): below it the pack is empty before "
+             "drive stops")
+    _require(c.battery_undervoltage_v <= c.battery_undervoltage_recover_v
+             < c.battery_overvoltage_v, "battery_undervoltage_recover_v",
+             "must be in [battery_undervoltage_v, battery_overvoltage_v)")
     _require(c.overcurrent_a > 0.0, "overcurrent_a", "must be > 0")
     _require(c.fault_holdoff_s >= 0.0, "fault_holdoff_s", "must be >= 0")
     _require(c.temperature_derate_start_c < c.temperature_derate_end_c,

@@ -118,6 +118,9 @@ class Controller:
         self._bank_voltage_v = 0.0
         self._bus_current_a = 0.0
         self._bank_current_a = 0.0
+        # The pack read empty at its last measurement: it stays so until it reads
+        # battery_undervoltage_recover_v (hysteresis), not merely the trip voltage.
+        self._battery_low = False
         self._raw_speed_mps = 0.0
         self._implausible_wheel_steps = 0  # consecutive Hall readings too fast to be real
         self._speed_mps = 0.0
@@ -250,7 +253,10 @@ class Controller:
                 self._battery_voltage_v, self._bank_voltage_v, self._bus_current_a,
                 self._bank_current_a, c.battery_overvoltage_v, c.battery_undervoltage_v,
                 c.bank_overvoltage_v, c.overcurrent_a,
-                battery_sag_v=battery_current_a * c.battery_internal_resistance_ohm)
+                battery_sag_v=battery_current_a * c.battery_internal_resistance_ohm,
+                battery_low=self._battery_low,
+                battery_undervoltage_recover_v=c.battery_undervoltage_recover_v)
+            self._battery_low = (detected & faults.BATTERY_UNDERVOLTAGE) != 0
         if self._adc_monitor.has_data:
             if self._sensor_range_fault or (
                     c.sensor_stuck_steps > 0 and self._stuck_steps >= c.sensor_stuck_steps):

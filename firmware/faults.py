@@ -107,18 +107,28 @@ def measurement_faults(
     bank_overvoltage_v: float,
     overcurrent_a: float,
     battery_sag_v: float = 0.0,
+    battery_low: bool = False,
+    battery_undervoltage_recover_v: float = 0.0,
 ) -> int:
     """Fault bits raised by the measured voltages (V) and currents (A) of one step.
 
-    ``battery_sag_v`` is what the pack's internal resistance drops at its present discharge
-    current (I R, >= 0): under-voltage is judged on the terminal voltage plus it, the pack's
-    open-circuit voltage, so a pack sagging under full throttle does not trip, stop, recover
-    and trip again (it limit-cycled 0 <-> full current every hold-off), while an empty one
-    still trips. Over-voltage stays on the terminal voltage, which is what the cells see."""
+    ``battery_sag_v`` is what the pack's internal resistance drops at its present current
+    (I R, positive discharging): under-voltage is judged on the terminal voltage plus the
+    discharge sag, the pack's open-circuit voltage, so a pack sagging under full throttle does
+    not trip, stop, recover and trip again (it limit-cycled 0 <-> full current every hold-off),
+    while an empty one still trips. Under-voltage has hysteresis: a pack found low last step
+    (``battery_low``) stays low until terminal voltage + I R, of either sign (a charging pack's
+    I R rise is no charge), reaches ``battery_undervoltage_recover_v`` (at least the trip
+    voltage), so drive does not come and go as the sag does. Over-voltage stays on the
+    terminal voltage, which is what the cells see."""
     bits = 0
     if battery_voltage_v > battery_overvoltage_v:
         bits |= BATTERY_OVERVOLTAGE
-    if battery_voltage_v + max(0.0, battery_sag_v) < battery_undervoltage_v:
+    if battery_low:
+        if battery_voltage_v + battery_sag_v < max(battery_undervoltage_v,
+                                                   battery_undervoltage_recover_v):
+            bits |= BATTERY_UNDERVOLTAGE
+    elif battery_voltage_v + max(0.0, battery_sag_v) < battery_undervoltage_v:
         bits |= BATTERY_UNDERVOLTAGE
     if bank_voltage_v > bank_overvoltage_v:
         bits |= BANK_OVERVOLTAGE

@@ -5,9 +5,12 @@ Li-ion OCV table (3.2 V empty, 4.2 V full: 32 V / 42 V for 10S) and low-pass fil
 load steps move the terminal voltage much faster than the charge changes.
 """
 
+#: An empty Li-ion cell's open-circuit voltage (mV): the table's 0 %.
+EMPTY_CELL_MV = 3200
+
 # (cell open-circuit voltage mV, SOC %): a generic NMC 18650 curve.
 _OCV_TABLE_MV_PCT = (
-    (3200, 0.0),
+    (EMPTY_CELL_MV, 0.0),
     (3400, 5.0),
     (3500, 10.0),
     (3600, 20.0),

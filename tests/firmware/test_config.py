@@ -61,6 +61,10 @@ def test_defaults_are_valid() -> None:
         # a zero-current output the ADC cannot read: every frame latched OVERCURRENT
         ("bus_current_zero_mv", 25000),
         ("bank_current_zero_mv", -1),
+        # below cell_count x 3.20 V (an empty Li-ion cell): the old 28 V lay under the 10S
+        # pack's empty 32 V, so drive never stopped before the pack was empty
+        ("battery_undervoltage_v", 28.0),
+        ("battery_undervoltage_recover_v", 32.5),  # below the trip voltage: no hysteresis
     ],
 )
 def test_validate_names_the_bad_field(field: str, value: Any) -> None:

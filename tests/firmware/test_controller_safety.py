@@ -373,10 +373,10 @@ def _ride_a_sagging_pack(bench: "Bench", ocv_v: float, seconds: float) -> list["
 
 
 def test_a_pack_sagging_under_load_is_not_an_empty_pack(bench: "Bench") -> None:
-    """30.6 V open-circuit sags below the 28 V cut-off at full throttle: judged on the sagging
-    terminal voltage it tripped, stopped, recovered and tripped again every hold-off (25 A for
-    2 ms, then nothing). Judged on the voltage plus the sag, it drives on."""
-    log = _ride_a_sagging_pack(bench, 30.6, 4.0)
+    """2.6 V above the cut-off open-circuit, the pack sags below it at full throttle: judged on
+    the sagging terminal voltage it tripped, stopped, recovered and tripped again every
+    hold-off (25 A for 2 ms, then nothing). Judged on the voltage plus the sag, it drives on."""
+    log = _ride_a_sagging_pack(bench, bench.config.battery_undervoltage_v + 2.6, 4.0)
     assert not any(o.fault_bits & faults.BATTERY_UNDERVOLTAGE for o in log)
     assert all(o.motor_current_cmd_a > 20.0 for o in log[-1000:])
 
@@ -385,9 +385,39 @@ def test_an_empty_pack_trips_and_freewheels_with_the_throttle_open(
         make_bench: Callable[..., "Bench"]) -> None:
     """Below the cut-off even unloaded: drive stops and stays stopped, and holding the throttle
     open gives no coast regen either (it braked a rider asking to go)."""
-    log = _ride_a_sagging_pack(make_bench(), 27.0, 2.0)
+    bench = make_bench()
+    log = _ride_a_sagging_pack(bench, bench.config.battery_undervoltage_v - 1.0, 2.0)
     assert all(o.fault_bits & faults.BATTERY_UNDERVOLTAGE for o in log[-500:])
     assert all(o.motor_current_cmd_a == 0.0 for o in log[-500:])
+
+
+def test_an_empty_pack_stays_empty_until_charged_past_its_recovery_voltage(
+        bench: "Bench") -> None:
+    """Once under-voltage, the pack recovering a little as its sag and polarisation go away
+    (or as regen's charge current lifts the terminal voltage) gives no drive back: drive came
+    and went with the sag at the trip voltage. Only reading the recovery voltage (charged)
+    brings it back, and with it the throttle drives at once."""
+    c = bench.config
+    bench.start()
+    bench.speed_mps = 4.0
+    bench.throttle(0.8)
+    assert bench.run_s(0.5).motor_current_cmd_a > 5.0
+    bench.battery_v = c.battery_undervoltage_v - 0.2  # tripped
+    assert bench.run_s(0.2).fault_bits & faults.BATTERY_UNDERVOLTAGE
+    between_v = 0.5 * (c.battery_undervoltage_v + c.battery_undervoltage_recover_v)
+    bench.battery_v = between_v  # rested: above the trip voltage, below the recovery one
+    log = [bench.step() for _ in range(round(3.0 / c.control_period_s))]
+    assert all(o.fault_bits & faults.BATTERY_UNDERVOLTAGE and o.motor_current_cmd_a <= 0.0
+               for o in log)
+    # regen's charge current: the terminal voltage reads the recovery voltage, its I R does not
+    bench.bus_a = -5.0
+    bench.battery_v = between_v + 5.0 * c.battery_internal_resistance_ohm
+    assert all(o.fault_bits & faults.BATTERY_UNDERVOLTAGE
+               for o in (bench.step() for _ in range(round(2.0 / c.control_period_s))))
+    bench.bus_a = 0.0
+    bench.battery_v = c.battery_undervoltage_recover_v + 0.1  # charged
+    out = bench.run_s(c.fault_holdoff_s + 0.5)
+    assert not out.fault_bits & faults.BATTERY_UNDERVOLTAGE and out.motor_current_cmd_a > 5.0
 
 
 def test_sustained_e2e_errors_escalate_and_stop_the_chopping(bench: "Bench") -> None:
