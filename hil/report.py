@@ -66,7 +66,7 @@ def build_summary(scenario: Scenario, *, mode: str, interface: str, channel: str
                 "energy_balance_error_pct", "energy_flows_wh", "speed_mean_abs_err_mps", "speed_rmse_mps",
                 "max_battery_voltage_v", "max_battery_charge_current_a", "max_supercap_voltage_v",
                 "max_motor_current_a", "max_speed_mps", "final_speed_mps", "final_soc_pct",
-                "min_soc_pct", "max_soc_pct"):
+                "min_soc_pct", "max_soc_pct", *BMS_KEYS):
         summary[key] = plant.get(key)
     # Since regen-hil 0.1.0's recovered-energy fix: what the motor regenerated onto the bus (a
     # summary without this key counted the battery's and the bank's inputs, bank top-ups too).
@@ -145,6 +145,7 @@ def format_summary(summary: dict[str, Any], out_dir: Path) -> str:
         *([f"  note      {_interlock_note(summary)}"] if _interlock_note(summary) else []),
         *([f"  note      {_realtime_note(summary)}"] if _realtime_note(summary) else []),
         *([f"  note      {soc_note(summary)}"] if soc_note(summary) else []),
+        *([f"  note      {bms_note(summary)}"] if bms_note(summary) else []),
         f"  ride      {num('duration_s', '.1f')} s, {num('distance_m', '.0f')} m, "
         + (f"speed error mean {num('speed_mean_abs_err_mps', '.3f')} m/s, "
            f"rms {num('speed_rmse_mps', '.3f')} m/s"
@@ -185,11 +186,12 @@ def _realtime_note(summary: dict[str, Any]) -> str:
 
 
 def soc_note(summary: dict[str, Any], study: bool = False) -> str:
-    """Say so when the pack went past empty or full: the plants have no battery management
-    cut-off, so only the controller's limits (the scooter firmware's undervoltage and regen
-    fold-back; a single_wheel car's full-battery guard) keep a ride within 0..100 %, and a
-    ride beyond them reads a pack that is not. ``study``: a study ride (no scooter firmware;
-    its law is the study's)."""
+    """Say so when the pack went past empty or full. The scooter layout's ecm pack has a BMS
+    (``plant.bms``) that keeps its SOC within 0..100 %, so this is the other packs': the
+    scooter layout's constant-voltage pack and the study cars', where only the controller's
+    limits (the scooter firmware's undervoltage and regen fold-back; a study car's
+    full-battery guard) keep a ride within 0..100 %, and a ride beyond them reads a pack that
+    is not. ``study``: a study ride (no scooter firmware; its law is the study's)."""
     low, high = summary.get("min_soc_pct"), summary.get("max_soc_pct")
     if low is None or high is None or (low >= 0.0 and high <= 100.0):
         return ""
@@ -198,9 +200,33 @@ def soc_note(summary: dict[str, Any], study: bool = False) -> str:
              "firmware.battery_regen_cut_start_v/end_v")
     stopper = ("and the study's law has no limit there" if study else
                f"and the firmware's limit ({limit}) did not stop it")
-    return (f"the battery's SOC went {where}: the plant has no battery management cut-off "
-            f"{stopper}, so the pack's figures past that point are extrapolated, not a real "
-            "pack's")
+    return (f"the battery's SOC went {where}: this pack has no battery management cut-off "
+            f"(only the scooter layout's ecm pack has one) {stopper}, so the pack's figures "
+            "past that point are extrapolated, not a real pack's")
+
+
+#: The BMS figures of a ride on the scooter layout's ecm pack (``plant.bms.Bms.report``).
+BMS_KEYS = ("bms_discharge_open_s", "bms_charge_open_s", "bms_first_open_t_s", "bms_openings")
+
+
+def bms_note(summary: dict[str, Any]) -> str:
+    """Say when and for how long the pack's BMS cut it off: the firmware's own limits (its
+    undervoltage cut-off, its regen fold-back) should have kept it from having to."""
+    if not summary.get("bms_openings"):
+        return ""
+    parts, limits = [], []
+    if summary.get("bms_discharge_open_s"):
+        parts.append(f"discharge (empty) for {summary['bms_discharge_open_s']:.2f} s")
+        limits.append("firmware.battery_undervoltage_v")
+    if summary.get("bms_charge_open_s"):
+        parts.append(f"charge (full) for {summary['bms_charge_open_s']:.2f} s")
+        limits.append("firmware.battery_regen_cut_start_v/end_v")
+    n = summary["bms_openings"]
+    return (f"the pack's BMS opened {n} time{'' if n == 1 else 's'}, first at "
+            f"{summary.get('bms_first_open_t_s') or 0.0:.2f} s: it cut off "
+            + " and ".join(parts or ["for less than a step"])
+            + f"; the firmware's limit ({', '.join(limits or ['its pack limits'])}) did not "
+            "keep the pack from it")
 
 
 def _interlock_note(summary: dict[str, Any]) -> str:

@@ -55,6 +55,8 @@ class BatteryConfig(NamedTuple):
     internal_resistance_ohm: float = 0.1
     energy_capacity_wh: float = 5000.0
     soc_by: str = "charge"
+    bms_diode_drop_v: float = 0.7
+    bms_release_pct: float = 2.0
 
 
 class BankConfig(NamedTuple):
@@ -277,7 +279,8 @@ REPRODUCE_ONLY = ("brake_delay_s", "brake_torque_max_nm", "cycle_speed_scale", "
 #: ``model = "constant_voltage"``, else a stiff supply at dc_machine.supply_v stands in for the
 #: pack; two_axle's is always a stiff supply at constant_ocv_v (``STUDY_UNUSED_FIELDS``).
 BATTERY_FIELDS = {
-    "ecm": ("series_cells", "cell_ocv_v", "capacity_ah", "r0_ohm", "r1_ohm", "tau1_s"),
+    "ecm": ("series_cells", "cell_ocv_v", "capacity_ah", "r0_ohm", "r1_ohm", "tau1_s",
+            "bms_diode_drop_v", "bms_release_pct"),
     "constant_voltage": ("constant_ocv_v", "internal_resistance_ohm", "energy_capacity_wh",
                          "soc_by"),
 }
@@ -313,6 +316,12 @@ DOCS: dict[str, tuple[str, str]] = {
     "battery.r1_ohm": ("ohm", "pack RC pair resistance R1"),
     "battery.tau1_s": ("s", "pack RC pair time constant R1*C1"),
     "battery.initial_soc_pct": ("%", "state of charge at t = 0"),
+    "battery.bms_diode_drop_v": ("V", "ecm pack's BMS (scooter layout): forward drop of an open "
+                                      "FET's body diode, through which an empty pack still "
+                                      "takes charge and a full one still delivers"),
+    "battery.bms_release_pct": ("%", "ecm pack's BMS: its discharge FET opens at 0 % SOC, its "
+                                     "charge FET at 100 %; each closes again this far back "
+                                     "inside"),
     "bank.enabled": ("bool", "fit the supercapacitor bank at all (false = stock m365)"),
     "bank.coupling": ("str", "'passive' (parallel through the switch) or 'dcdc' (ideal converter)"),
     "bank.series_cells": ("1", "supercapacitor cells in series"),
@@ -529,6 +538,7 @@ def validate(config: PlantConfig) -> None:
         "battery.r1_ohm": config.battery.r1_ohm,
         "battery.internal_resistance_ohm": config.battery.internal_resistance_ohm,
         "brake.max_force_n": config.brake.max_force_n,
+        "battery.bms_diode_drop_v": config.battery.bms_diode_drop_v,
     }
     for name, value in not_negative.items():
         if value < 0.0:
@@ -536,6 +546,9 @@ def validate(config: PlantConfig) -> None:
     if not 0.0 <= config.battery.initial_soc_pct <= 100.0:
         raise ValueError("plant.battery.initial_soc_pct must be within 0..100, "
                          f"got {config.battery.initial_soc_pct}")
+    if not 0.0 < config.battery.bms_release_pct < 50.0:
+        raise ValueError("plant.battery.bms_release_pct must be in (0, 50) % (the FETs' "
+                         f"release points inside 0..100 %), got {config.battery.bms_release_pct}")
     rated_v = config.bank.series_cells * config.bank.cell_rated_voltage_v
     if config.bank.initial_voltage_v > rated_v:
         raise ValueError(f"plant.bank.initial_voltage_v must be at most the bank's rated "

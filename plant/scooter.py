@@ -26,6 +26,13 @@ sensors, the back-EMF and the power envelope then follow the wheel (motor shaft)
 vehicle, and the contact-patch heat Fx (w r - v) goes into ``energy.tyre_slip_j``. With it
 disabled (the default) none of this runs and every float is as before.
 
+The ECM pack has its BMS (``plant.bms``): a step whose battery current would take the SOC past
+0 or 100 % is ridden again with that FET open, the pack then conducting one way only, through
+the open FET's body diode (``_electrical``); with it blocked the passive bank alone carries the
+bus, or nothing does and the inverter draws (and, full, returns) no power. The pack's terminal
+voltage the sensors read is then the bus side of the FETs. While both FETs are closed every
+float is as without a BMS.
+
 Sign conventions: motor current and torque positive when driving; battery and bank currents
 positive when discharging; bus current (ADS1015 AIN0) positive when the controller draws from
 the battery + bank node; grade positive uphill.
@@ -37,11 +44,12 @@ import math
 import random
 
 from . import vehicle as vehicle_model
-from .battery import make_battery
+from .battery import Battery, make_battery
+from .bms import Bms
 from .dc_bus import solve_bus_voltage_v
 from .config import PlantConfig, validate
 from .energy import EnergyLedger
-from .inverter import Inverter
+from .inverter import Inverter, InverterStep
 from .tyre import BURCKHARDT, TyreCurve
 from .wheel import Wheel, slip_ratio
 from .sensors import (Ads1015, HallTimer, SensorReadings, acs712_front_end, divider_front_end,
@@ -90,6 +98,10 @@ class Scooter:
 
         self.inverter = Inverter(config.motor, config.inverter, h)
         self.battery = make_battery(config.battery, h)
+        # The ECM pack has its BMS (plant.bms); the constant-voltage study pack has none.
+        self.bms: Bms | None = None
+        if isinstance(self.battery, Battery):
+            self.bms = Bms(config.battery.bms_diode_drop_v, config.battery.bms_release_pct)
         ocv = self.battery.open_circuit_v()
         self.bank: Bank | None = None
         self.dcdc: DcDc | None = None
@@ -260,8 +272,6 @@ class Scooter:
         battery = self.battery
         bank = self.bank
         e_b, r_b = battery.thevenin()
-        conductance = 1.0 / r_b
-        source_a = e_b / r_b
         dcdc = self.dcdc
         passive_on = False
         e_s = r_s = 0.0
@@ -269,46 +279,54 @@ class Scooter:
         if bank is not None:
             if dcdc is not None:
                 dcdc_a = dcdc.bus_current_a(supercap_current_cmd_a, bank, self.bus_voltage_v)
-                source_a += dcdc_a
             elif supercap_switch_closed:
                 passive_on = True
                 e_s, r_s = bank.thevenin()
-                conductance += 1.0 / r_s
-                source_a += e_s / r_s
 
-        # Inverter, within the bus-side drive limit and what the node can deliver.
-        limit_w = self._battery_limit_a * self.bus_voltage_v
-        node_w = NODE_POWER_MARGIN * source_a * source_a / (4.0 * conductance)
-        if node_w < limit_w:
-            limit_w = node_w
-        inv = self.inverter.step(self.motor_current_a, motor_current_cmd_a, emf_v,
-                                 self.bus_voltage_v, limit_w)
-        bus_power_w = inv.bus_power_w
-        if self._eta_loss:
-            converted_w = emf_v * inv.mean_current_a  # electrical power turned into torque
-            eta = self._eta
-            loss_w = converted_w * (1.0 / eta - 1.0) if converted_w > 0.0 else \
-                -converted_w * (1.0 - eta)
-            bus_power_w += loss_w
+        # Inverter and bus node, with the pack's FETs as the BMS holds them; a step that would
+        # take the SOC past empty or full is ridden again with that FET open.
+        bms = self.bms
+        if bms is None:
+            inv, loss_w, bus_v, battery_a, diode_v, dcdc_a = self._electrical(
+                motor_current_cmd_a, emf_v, e_b, r_b, passive_on, e_s, r_s, dcdc_a, False, False)
+        else:
+            while True:
+                inv, loss_w, bus_v, battery_a, diode_v, bus_dcdc_a = self._electrical(
+                    motor_current_cmd_a, emf_v, e_b, r_b, passive_on, e_s, r_s, dcdc_a,
+                    bms.discharge_open, bms.charge_open)
+                soc1 = battery.soc_frac - battery_a * h / battery.capacity_as
+                if soc1 < 0.0 and not bms.discharge_open:
+                    bms.trip(True, t0)
+                elif soc1 > 1.0 and not bms.charge_open:
+                    bms.trip(False, t0)
+                else:
+                    break
+            dcdc_a = bus_dcdc_a
+        bus_power_w = inv.bus_power_w + loss_w
+        if loss_w != 0.0:
             ledger.motor_loss_j += loss_w * h
         if bus_power_w < 0.0:
             ledger.regen_bus_j -= bus_power_w * h
-        if bus_power_w == 0.0 and not passive_on and dcdc_a == 0.0:
-            # no load and the battery alone on the bus: the node sits at its source voltage
-            # exactly (the root I_src / G rounds E / R x R off E by an ulp, which drew a
-            # 1e-14 A current from nowhere: an idle ride's 100 % balance error)
-            bus_v = e_b
-        else:
-            bus_v = solve_bus_voltage_v(conductance, source_a, bus_power_w)
 
         # Battery and bank carry their shares.
-        bat = battery.step((e_b - bus_v) / r_b)
-        if bat.terminal_j > 0.0:
-            ledger.battery_out_j += bat.terminal_j
+        bat = battery.step(battery_a)
+        pack_v = bat.terminal_voltage_v
+        terminal_j = bat.terminal_j
+        if bms is not None:
+            if bms.discharge_open or bms.charge_open:
+                pack_v = bus_v  # the pack's terminals are the bus side of its FETs
+            if diode_v != 0.0:  # through an open FET's body diode: its forward drop
+                diode_j = diode_v * (battery_a if battery_a >= 0.0 else -battery_a) * h
+                ledger.battery_loss_j += diode_j
+                terminal_j += -diode_j if battery_a >= 0.0 else diode_j
+        if terminal_j > 0.0:
+            ledger.battery_out_j += terminal_j
         else:
-            ledger.battery_in_j -= bat.terminal_j
+            ledger.battery_in_j -= terminal_j
         ledger.battery_chemical_j += bat.chemical_j
         ledger.battery_loss_j += bat.loss_j
+        if bms is not None:
+            bms.after_step(battery.soc_frac, h)
         if bank is not None:
             if passive_on:
                 cap = bank.step((e_s - bus_v) / r_s)
@@ -387,7 +405,7 @@ class Scooter:
         self.motor_torque_nm = self._kt * inv.mean_current_a  # on the motor shaft
         self.motor_voltage_v = inv.voltage_v
         self.bus_voltage_v = bus_v
-        self.battery_voltage_v = bat.terminal_voltage_v
+        self.battery_voltage_v = pack_v
         self.battery_current_a = bat.current_a
         bus_a = self.bus_current_a = bus_power_w / bus_v if bus_v > 0.0 else 0.0
         self.throttle = throttle
@@ -396,8 +414,81 @@ class Scooter:
         # Sensors.
         if angle1 != angle0:
             self.hall.advance(t0, h, angle0, angle1)
-        self.adc.advance(t0, t1, (bus_a, bat.terminal_voltage_v, self.supercap_voltage_v,
+        self.adc.advance(t0, t1, (bus_a, pack_v, self.supercap_voltage_v,
                                   self.supercap_current_a))
+
+    def _electrical(self, command_a: float, emf_v: float, e_b: float, r_b: float,
+                    passive_on: bool, e_s: float, r_s: float, dcdc_a: float,
+                    discharge_open: bool, charge_open: bool
+                    ) -> tuple[InverterStep, float, float, float, float, float]:
+        """The inverter's step and the bus node's solution for one step, the pack's FETs as
+        given: (inverter step, efficiency-model loss in W, bus voltage, battery current, the
+        forward drop of the body diode that current flows through (0 through closed FETs),
+        the DC/DC's bus current).
+
+        With both FETs closed the battery is a Thevenin source either way. With one open it
+        conducts one way only, through the open FET's body diode (E + drop charging an empty
+        pack, E - drop from a full one), and not at all with both open. The inverter then
+        draws at most what can still deliver (0 with nothing: no division by a zero
+        conductance) and, where nothing can take charge, puts no power on the bus; a DC/DC
+        regulates against the pack's bus, so it stops while a FET is open.
+        """
+        closed = not (discharge_open or charge_open)
+        floor_w = -math.inf
+        if closed:
+            conductance = 1.0 / r_b
+            source_a = e_b / r_b
+            if self.dcdc is not None:
+                source_a += dcdc_a
+            elif passive_on:
+                conductance += 1.0 / r_s
+                source_a += e_s / r_s
+            node_w = NODE_POWER_MARGIN * source_a * source_a / (4.0 * conductance)
+        else:
+            assert self.bms is not None
+            drop = self.bms.diode_drop_v
+            dcdc_a = 0.0
+            rest_g = 1.0 / r_s if passive_on else 0.0
+            rest_a = e_s / r_s if passive_on else 0.0
+            g, a = rest_g, rest_a
+            if not discharge_open:  # the full pack still delivers through its diode
+                g += 1.0 / r_b
+                a += (e_b - drop) / r_b
+            node_w = NODE_POWER_MARGIN * a * a / (4.0 * g) if g > 0.0 else 0.0
+            if charge_open and rest_g <= 0.0:
+                floor_w = 0.0  # nothing takes charge: no regeneration onto the bus
+        limit_w = self._battery_limit_a * self.bus_voltage_v
+        if node_w < limit_w:
+            limit_w = node_w
+        inv = self.inverter.step(self.motor_current_a, command_a, emf_v, self.bus_voltage_v,
+                                 limit_w, floor_w)
+        bus_power_w = inv.bus_power_w
+        loss_w = 0.0
+        if self._eta_loss:
+            converted_w = emf_v * inv.mean_current_a  # electrical power turned into torque
+            eta = self._eta
+            loss_w = converted_w * (1.0 / eta - 1.0) if converted_w > 0.0 else \
+                -converted_w * (1.0 - eta)
+            bus_power_w += loss_w
+        if closed:
+            if bus_power_w == 0.0 and not passive_on and dcdc_a == 0.0:
+                # no load and the battery alone on the bus: the node sits at its source voltage
+                # exactly (the root I_src / G rounds E / R x R off E by an ulp, which drew a
+                # 1e-14 A current from nowhere: an idle ride's 100 % balance error)
+                bus_v = e_b
+            else:
+                bus_v = solve_bus_voltage_v(conductance, source_a, bus_power_w)
+            return inv, loss_w, bus_v, (e_b - bus_v) / r_b, 0.0, dcdc_a
+        if not (discharge_open and charge_open):
+            e_bat = e_b + drop if discharge_open else e_b - drop
+            bus_v = solve_bus_voltage_v(rest_g + 1.0 / r_b, rest_a + e_bat / r_b, bus_power_w)
+            battery_a = (e_bat - bus_v) / r_b
+            if (battery_a <= 0.0) if discharge_open else (battery_a >= 0.0):
+                return inv, loss_w, bus_v, battery_a, drop, dcdc_a
+        # The diode blocks too: the bank alone carries the bus, or nothing does (the limits
+        # held the inverter at zero bus power) and the bus sits at the pack's voltage.
+        bus_v = solve_bus_voltage_v(rest_g, rest_a, bus_power_w) if rest_g > 0.0 else e_b
+        return inv, loss_w, bus_v, 0.0, 0.0, dcdc_a
 
     def _step_tyre_slip(self, v0: float, motor_nm: float, load: vehicle_model.RoadLoad,
                         brake_n: float, aero_n: float, grade_pct: float,

@@ -76,9 +76,11 @@ def test_energy_flows_are_printed_largest_first_by_size_whatever_their_sign(scen
 
 
 def test_a_ride_past_an_empty_or_full_pack_says_so_and_a_ride_within_does_not(tmp_path):
-    """The plants have no battery management cut-off: a scooter started at 0.5 % SOC rode to
-    -0.2 % with nothing said (its firmware's 28 V undervoltage lies below the empty pack's
-    32 V), and a study car on an empty pack the same."""
+    """A scooter started at 0.5 % SOC rode to -0.2 % with nothing said (its firmware's 28 V
+    undervoltage lay below the empty pack's 32 V, and the plant had no cut-off). Now its
+    firmware stops drive at once and its ecm pack's BMS keeps it within 0..100 %: nothing
+    past empty to note. A pack without a BMS (the go-kart's constant-voltage one, a study
+    car's) that goes past empty or full still says so."""
     from hil import harness
     from hil.studies.phase_ride import format_study_summary
 
@@ -89,9 +91,12 @@ def test_a_ride_past_an_empty_or_full_pack_says_so_and_a_ride_within_does_not(tm
 
     empty = ride(load_scenario("m365-coast", ("plant.battery.initial_soc_pct=0.5",),
                                duration_s=10.0), "empty")
-    assert empty["min_soc_pct"] < 0.0 <= empty["max_soc_pct"] <= 0.5
-    text = format_summary(empty, tmp_path)
-    assert "the battery's SOC went below empty (min -0." in text
+    assert 0.0 <= empty["min_soc_pct"] <= empty["max_soc_pct"] <= 0.5
+    assert "SOC went" not in format_summary(empty, tmp_path)
+    past = {**empty, "min_soc_pct": -0.2, "bms_openings": None}
+    text = format_summary(past, tmp_path)
+    assert "the battery's SOC went below empty (min -0.20 %)" in text
+    assert "this pack has no battery management cut-off" in text
     assert "firmware.battery_undervoltage_v) did not stop it" in text
     full = {**empty, "min_soc_pct": 99.0, "max_soc_pct": 100.04}
     assert "past full (max 100.04 %)" in format_summary(full, tmp_path)

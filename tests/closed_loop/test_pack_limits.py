@@ -1,0 +1,98 @@
+"""Rides at the ends of the pack: the firmware stops drive before the pack is empty without
+chattering, and the plant's BMS keeps the SOC within 0..100 % where the firmware lets it go."""
+
+import csv
+
+import pytest
+
+from firmware import faults
+from hil.harness import run_sil
+from hil.report import format_summary
+from hil.scenario import load_scenario
+
+EMPTY = """name = "empty"
+vehicle = "m365-bench"
+[[phase]]
+duration_s = 1
+[[phase]]
+duration_s = 40
+throttle = 0.8
+[set]
+"firmware.cruise_enabled" = false
+"plant.battery.initial_soc_pct" = {soc}
+"""
+
+FULL_DOWNHILL = """name = "full-downhill"
+vehicle = "{vehicle}"
+[[phase]]
+duration_s = 1
+[[phase]]
+duration_s = 4
+throttle = 0.8
+[[phase]]
+duration_s = 20
+grade_pct = -8
+[[phase]]
+duration_s = 5
+grade_pct = -8
+brake = 0.6
+[set]
+"firmware.cruise_enabled" = false
+"firmware.kers_level" = "strong"
+"plant.battery.initial_soc_pct" = 99.98
+"""
+
+
+def _ride(tmp_path, text, *overrides):
+    (tmp_path / "s.toml").write_text(text)
+    summary = run_sil(load_scenario(str(tmp_path / "s.toml"), overrides), tmp_path)
+    with (tmp_path / "signals.csv").open() as f:
+        rows = list(csv.DictReader(f))
+    return summary, rows
+
+
+@pytest.mark.parametrize("soc_pct", [1.0, 5.0])
+def test_a_nearly_empty_pack_stops_drive_once_and_for_good_before_it_is_empty(tmp_path, soc_pct):
+    """Full throttle from 1 % and 5 % SOC: the firmware's 28 V cut-off lay under the empty
+    pack's 32 V, so the ride drained it below 0 % (1 %) or never tripped (5 %). Now
+    BATTERY_UNDERVOLTAGE trips and stays (no DRIVE/no-drive chatter as the sag comes and
+    goes), the pack never reaches empty, so its BMS never has to open, and the ledger closes."""
+    summary, rows = _ride(tmp_path, EMPTY.format(soc=soc_pct))
+    assert summary["status"] == "completed"
+    assert summary["min_soc_pct"] > 0.0
+    assert summary["fault_bits_seen"] & faults.BATTERY_UNDERVOLTAGE
+    low = [int(float(r["fault_bits"])) & faults.BATTERY_UNDERVOLTAGE != 0 for r in rows]
+    assert sum(1 for a, b in zip(low, low[1:]) if a != b) <= 1  # raised once, never cleared
+    assert low[-1]
+    assert summary["bms_openings"] == 0
+    assert summary["energy_balance_error_pct"] <= 0.1
+
+
+def test_a_firmware_that_lets_the_pack_go_empty_meets_its_bms(tmp_path):
+    """A firmware set up for a smaller pack (8 cells, 28 V) does not stop drive before empty:
+    the plant's BMS opens the discharge FET at 0 %, the SOC stays there (it went to -0.2 %),
+    and the summary says when and for how long."""
+    summary, _ = _ride(tmp_path, EMPTY.format(soc=1.0), "firmware.cell_count=8",
+                       "firmware.battery_undervoltage_v=28", "firmware.battery_undervoltage_recover_v=29")
+    assert summary["min_soc_pct"] >= 0.0 and summary["final_soc_pct"] < 0.01
+    assert summary["bms_openings"] >= 1 and summary["bms_discharge_open_s"] > 1.0
+    assert 0.0 < summary["bms_first_open_t_s"] < 41.0 - summary["bms_discharge_open_s"] + 0.01
+    assert summary["energy_balance_error_pct"] <= 0.1
+    text = format_summary(summary, tmp_path)
+    assert "the pack's BMS opened" in text and "discharge (empty) for" in text
+    assert "SOC went" not in text
+
+
+@pytest.mark.parametrize("vehicle", ["m365", "m365-bench"])
+def test_a_nearly_full_pack_braking_downhill_never_passes_full(tmp_path, vehicle):
+    """99.98 % SOC down an 8 % grade with strong KERS, the firmware's regen fold-back set past
+    the full pack's 42 V: the pack charged to 100.2-100.3 %. The BMS opens the charge FET at
+    100 % (the bench's bank takes the regen; the stock scooter's inverter regenerates nothing
+    more onto the bus) and the ledger closes."""
+    summary, rows = _ride(tmp_path, FULL_DOWNHILL.format(vehicle=vehicle),
+                          "firmware.battery_regen_cut_start_v=44",
+                          "firmware.battery_regen_cut_end_v=45", "firmware.battery_overvoltage_v=46")
+    assert max(float(r["soc_pct"]) for r in rows) <= 100.0 and summary["max_soc_pct"] <= 100.0
+    assert summary["bms_charge_open_s"] > 1.0 and summary["bms_discharge_open_s"] == 0.0
+    assert summary["energy_balance_error_pct"] <= 0.1
+    assert "charge (full) for" in format_summary(summary, tmp_path)
