@@ -187,11 +187,12 @@ def _realtime_note(summary: dict[str, Any]) -> str:
 
 def soc_note(summary: dict[str, Any], study: bool = False) -> str:
     """Say so when the pack went past empty or full. The scooter layout's ecm pack has a BMS
-    (``plant.bms``) that keeps its SOC within 0..100 %, so this is the other packs': the
-    scooter layout's constant-voltage pack and the study cars', where only the controller's
-    limits (the scooter firmware's undervoltage and regen fold-back; a study car's
-    full-battery guard) keep a ride within 0..100 %, and a ride beyond them reads a pack that
-    is not. ``study``: a study ride (no scooter firmware; its law is the study's)."""
+    (``plant.bms``) that keeps it from going below empty but never blocks regeneration (the
+    stock BMS opens only the charger path), so past full is the firmware's regen fold-back's
+    to prevent; the scooter layout's constant-voltage pack and the study cars' have no cut-off
+    at all, only the controller's limits (the scooter firmware's undervoltage and regen
+    fold-back; a study car's full-battery guard). A ride beyond them reads a pack that is not
+    a real one. ``study``: a study ride (no scooter firmware; its law is the study's)."""
     low, high = summary.get("min_soc_pct"), summary.get("max_soc_pct")
     if low is None or high is None or (low >= 0.0 and high <= 100.0):
         return ""
@@ -200,33 +201,27 @@ def soc_note(summary: dict[str, Any], study: bool = False) -> str:
              "firmware.battery_regen_cut_start_v/end_v")
     stopper = ("and the study's law has no limit there" if study else
                f"and the firmware's limit ({limit}) did not stop it")
-    return (f"the battery's SOC went {where}: this pack has no battery management cut-off "
-            f"(only the scooter layout's ecm pack has one) {stopper}, so the pack's figures "
-            "past that point are extrapolated, not a real pack's")
+    bms = ("this pack's BMS never blocks regeneration (it opens only the charger path)"
+           if summary.get("bms_openings") is not None and low >= 0.0 else
+           "this pack has no battery management cut-off")
+    return (f"the battery's SOC went {where}: {bms} {stopper}, so the pack's figures past that "
+            "point are extrapolated, not a real pack's")
 
 
 #: The BMS figures of a ride on the scooter layout's ecm pack (``plant.bms.Bms.report``).
-BMS_KEYS = ("bms_discharge_open_s", "bms_charge_open_s", "bms_first_open_t_s", "bms_openings")
+BMS_KEYS = ("bms_discharge_open_s", "bms_first_open_t_s", "bms_openings")
 
 
 def bms_note(summary: dict[str, Any]) -> str:
-    """Say when and for how long the pack's BMS cut it off: the firmware's own limits (its
-    undervoltage cut-off, its regen fold-back) should have kept it from having to."""
+    """Say when and for how long the pack's BMS cut it off empty: the firmware's undervoltage
+    cut-off should have kept it from having to."""
     if not summary.get("bms_openings"):
         return ""
-    parts, limits = [], []
-    if summary.get("bms_discharge_open_s"):
-        parts.append(f"discharge (empty) for {summary['bms_discharge_open_s']:.2f} s")
-        limits.append("firmware.battery_undervoltage_v")
-    if summary.get("bms_charge_open_s"):
-        parts.append(f"charge (full) for {summary['bms_charge_open_s']:.2f} s")
-        limits.append("firmware.battery_regen_cut_start_v/end_v")
     n = summary["bms_openings"]
-    return (f"the pack's BMS opened {n} time{'' if n == 1 else 's'}, first at "
-            f"{summary.get('bms_first_open_t_s') or 0.0:.2f} s: it cut off "
-            + " and ".join(parts or ["for less than a step"])
-            + f"; the firmware's limit ({', '.join(limits or ['its pack limits'])}) did not "
-            "keep the pack from it")
+    return (f"the pack's BMS cut it off empty {n} time{'' if n == 1 else 's'}, first at "
+            f"{summary.get('bms_first_open_t_s') or 0.0:.2f} s, for "
+            f"{summary.get('bms_discharge_open_s') or 0.0:.2f} s in all; the firmware's limit "
+            "(firmware.battery_undervoltage_v) did not keep the pack from it")
 
 
 def _interlock_note(summary: dict[str, Any]) -> str:

@@ -316,12 +316,12 @@ DOCS: dict[str, tuple[str, str]] = {
     "battery.r1_ohm": ("ohm", "pack RC pair resistance R1"),
     "battery.tau1_s": ("s", "pack RC pair time constant R1*C1"),
     "battery.initial_soc_pct": ("%", "state of charge at t = 0"),
-    "battery.bms_diode_drop_v": ("V", "ecm pack's BMS (scooter layout): forward drop of an open "
-                                      "FET's body diode, through which an empty pack still "
-                                      "takes charge and a full one still delivers"),
-    "battery.bms_release_pct": ("%", "ecm pack's BMS: its discharge FET opens at 0 % SOC, its "
-                                     "charge FET at 100 %; each closes again this far back "
-                                     "inside"),
+    "battery.bms_diode_drop_v": ("V", "ecm pack's BMS (scooter layout): forward drop of the open "
+                                      "discharge FET's body diode, through which an empty pack "
+                                      "still takes charge"),
+    "battery.bms_release_pct": ("%", "ecm pack's BMS: its discharge FET opens at 0 % SOC and "
+                                     "closes again at this SOC (regen is never blocked: the "
+                                     "stock BMS opens only the charger path)"),
     "bank.enabled": ("bool", "fit the supercapacitor bank at all (false = stock m365)"),
     "bank.coupling": ("str", "'passive' (parallel through the switch) or 'dcdc' (ideal converter)"),
     "bank.series_cells": ("1", "supercapacitor cells in series"),
@@ -546,9 +546,10 @@ def validate(config: PlantConfig) -> None:
     if not 0.0 <= config.battery.initial_soc_pct <= 100.0:
         raise ValueError("plant.battery.initial_soc_pct must be within 0..100, "
                          f"got {config.battery.initial_soc_pct}")
-    if not 0.0 < config.battery.bms_release_pct < 50.0:
-        raise ValueError("plant.battery.bms_release_pct must be in (0, 50) % (the FETs' "
-                         f"release points inside 0..100 %), got {config.battery.bms_release_pct}")
+    if not 0.0 < config.battery.bms_release_pct < 100.0:
+        raise ValueError("plant.battery.bms_release_pct must be in (0, 100) % (the SOC at "
+                         "which the discharge FET closes again), got "
+                         f"{config.battery.bms_release_pct}")
     rated_v = config.bank.series_cells * config.bank.cell_rated_voltage_v
     if config.bank.initial_voltage_v > rated_v:
         raise ValueError(f"plant.bank.initial_voltage_v must be at most the bank's rated "

@@ -56,10 +56,8 @@ class Inverter:
                 self._c_i0 * emf * i0 + self._c_i0sq * i0 * i0)
 
     def step(self, current_a: float, command_a: float, back_emf_v: float, bus_voltage_v: float,
-             bus_power_limit_w: float, bus_power_floor_w: float = -math.inf) -> InverterStep:
-        """Advance the motor current one step toward ``command_a`` within the limits: bus
-        power at most ``bus_power_limit_w`` (W) and at least ``bus_power_floor_w`` (what the
-        bus can take back while regenerating; 0 when nothing on it can)."""
+             bus_power_limit_w: float) -> InverterStep:
+        """Advance the motor current one step toward ``command_a`` within the limits."""
         limit = self.config.phase_current_limit_a
         target = limit if command_a > limit else (-limit if command_a < -limit else command_a)
         k = self.k
@@ -76,13 +74,6 @@ class Inverter:
                 steady = (-b + math.sqrt(disc)) / (2.0 * a)
             else:
                 steady = (-b - math.sqrt(disc)) / (2.0 * a)
-        elif power < bus_power_floor_w:
-            # the same quadratic at the floor: its root on this side of the vertex (the floor
-            # lies above the vertex's power, since this power is below it)
-            vertex = -b / (2.0 * a)
-            disc = b * b - 4.0 * a * (c - bus_power_floor_w)
-            root = math.sqrt(disc) if disc > 0.0 else 0.0
-            steady = (-b + root) / (2.0 * a) if steady > vertex else (-b - root) / (2.0 * a)
         voltage = r * steady + back_emf_v
         v_max = bus_voltage_v if bus_voltage_v > 0.0 else 0.0
         if voltage > v_max:

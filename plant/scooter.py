@@ -26,11 +26,12 @@ sensors, the back-EMF and the power envelope then follow the wheel (motor shaft)
 vehicle, and the contact-patch heat Fx (w r - v) goes into ``energy.tyre_slip_j``. With it
 disabled (the default) none of this runs and every float is as before.
 
-The ECM pack has its BMS (``plant.bms``): a step whose battery current would take the SOC past
-0 or 100 % is ridden again with that FET open, the pack then conducting one way only, through
-the open FET's body diode (``_electrical``); with it blocked the passive bank alone carries the
-bus, or nothing does and the inverter draws (and, full, returns) no power. The pack's terminal
-voltage the sensors read is then the bus side of the FETs. While both FETs are closed every
+The ECM pack has its BMS (``plant.bms``): a step whose battery current would take the SOC below
+0 % is ridden again with its discharge FET open, the pack then only taking charge, through the
+FET's body diode (``_electrical``); with it blocked the passive bank alone carries the bus, or
+nothing does and the inverter draws no power. The pack's terminal voltage the sensors read is
+then the bus side of the FET. Regeneration is never blocked (the stock BMS opens only the
+charger path): the firmware keeps a full pack from overcharging. While the FET is closed every
 float is as without a BMS.
 
 Sign conventions: motor current and torque positive when driving; battery and bank currents
@@ -283,25 +284,18 @@ class Scooter:
                 passive_on = True
                 e_s, r_s = bank.thevenin()
 
-        # Inverter and bus node, with the pack's FETs as the BMS holds them; a step that would
-        # take the SOC past empty or full is ridden again with that FET open.
+        # Inverter and bus node, with the pack's discharge FET as the BMS holds it; a step that
+        # would take the SOC below empty is ridden again with the FET open.
         bms = self.bms
-        if bms is None:
-            inv, loss_w, bus_v, battery_a, diode_v, dcdc_a = self._electrical(
-                motor_current_cmd_a, emf_v, e_b, r_b, passive_on, e_s, r_s, dcdc_a, False, False)
-        else:
-            while True:
-                inv, loss_w, bus_v, battery_a, diode_v, bus_dcdc_a = self._electrical(
-                    motor_current_cmd_a, emf_v, e_b, r_b, passive_on, e_s, r_s, dcdc_a,
-                    bms.discharge_open, bms.charge_open)
-                soc1 = battery.soc_frac - battery_a * h / battery.capacity_as
-                if soc1 < 0.0 and not bms.discharge_open:
-                    bms.trip(True, t0)
-                elif soc1 > 1.0 and not bms.charge_open:
-                    bms.trip(False, t0)
-                else:
-                    break
-            dcdc_a = bus_dcdc_a
+        cut_off = bms is not None and bms.discharge_open
+        inv, loss_w, bus_v, battery_a, diode_v, bus_dcdc_a = self._electrical(
+            motor_current_cmd_a, emf_v, e_b, r_b, passive_on, e_s, r_s, dcdc_a, cut_off)
+        if bms is not None and not cut_off and \
+                battery.soc_frac - battery_a * h / battery.capacity_as < 0.0:
+            bms.trip(t0)
+            inv, loss_w, bus_v, battery_a, diode_v, bus_dcdc_a = self._electrical(
+                motor_current_cmd_a, emf_v, e_b, r_b, passive_on, e_s, r_s, dcdc_a, True)
+        dcdc_a = bus_dcdc_a
         bus_power_w = inv.bus_power_w + loss_w
         if loss_w != 0.0:
             ledger.motor_loss_j += loss_w * h
@@ -312,13 +306,12 @@ class Scooter:
         bat = battery.step(battery_a)
         pack_v = bat.terminal_voltage_v
         terminal_j = bat.terminal_j
-        if bms is not None:
-            if bms.discharge_open or bms.charge_open:
-                pack_v = bus_v  # the pack's terminals are the bus side of its FETs
-            if diode_v != 0.0:  # through an open FET's body diode: its forward drop
-                diode_j = diode_v * (battery_a if battery_a >= 0.0 else -battery_a) * h
+        if bms is not None and bms.discharge_open:
+            pack_v = bus_v  # the pack's terminals are the bus side of its FET
+            if diode_v != 0.0:  # charging through the open FET's body diode: its forward drop
+                diode_j = -diode_v * battery_a * h
                 ledger.battery_loss_j += diode_j
-                terminal_j += -diode_j if battery_a >= 0.0 else diode_j
+                terminal_j -= diode_j  # the bus gave the cells' share and the diode's heat
         if terminal_j > 0.0:
             ledger.battery_out_j += terminal_j
         else:
@@ -418,24 +411,19 @@ class Scooter:
                                   self.supercap_current_a))
 
     def _electrical(self, command_a: float, emf_v: float, e_b: float, r_b: float,
-                    passive_on: bool, e_s: float, r_s: float, dcdc_a: float,
-                    discharge_open: bool, charge_open: bool
+                    passive_on: bool, e_s: float, r_s: float, dcdc_a: float, cut_off: bool
                     ) -> tuple[InverterStep, float, float, float, float, float]:
-        """The inverter's step and the bus node's solution for one step, the pack's FETs as
-        given: (inverter step, efficiency-model loss in W, bus voltage, battery current, the
-        forward drop of the body diode that current flows through (0 through closed FETs),
-        the DC/DC's bus current).
+        """The inverter's step and the bus node's solution for one step, the pack's discharge
+        FET open (``cut_off``) or closed: (inverter step, efficiency-model loss in W, bus
+        voltage, battery current, the forward drop of the body diode that current flows
+        through (0 through the closed FET), the DC/DC's bus current).
 
-        With both FETs closed the battery is a Thevenin source either way. With one open it
-        conducts one way only, through the open FET's body diode (E + drop charging an empty
-        pack, E - drop from a full one), and not at all with both open. The inverter then
-        draws at most what can still deliver (0 with nothing: no division by a zero
-        conductance) and, where nothing can take charge, puts no power on the bus; a DC/DC
-        regulates against the pack's bus, so it stops while a FET is open.
+        With the FET closed the battery is a Thevenin source either way. Open, the pack only
+        takes charge, through the FET's body diode (E + drop); the inverter then draws at most
+        what the bank can deliver (0 with no bank: no division by a zero conductance), and a
+        DC/DC, which regulates against the pack's bus, stops.
         """
-        closed = not (discharge_open or charge_open)
-        floor_w = -math.inf
-        if closed:
+        if not cut_off:
             conductance = 1.0 / r_b
             source_a = e_b / r_b
             if self.dcdc is not None:
@@ -445,23 +433,15 @@ class Scooter:
                 source_a += e_s / r_s
             node_w = NODE_POWER_MARGIN * source_a * source_a / (4.0 * conductance)
         else:
-            assert self.bms is not None
-            drop = self.bms.diode_drop_v
             dcdc_a = 0.0
             rest_g = 1.0 / r_s if passive_on else 0.0
             rest_a = e_s / r_s if passive_on else 0.0
-            g, a = rest_g, rest_a
-            if not discharge_open:  # the full pack still delivers through its diode
-                g += 1.0 / r_b
-                a += (e_b - drop) / r_b
-            node_w = NODE_POWER_MARGIN * a * a / (4.0 * g) if g > 0.0 else 0.0
-            if charge_open and rest_g <= 0.0:
-                floor_w = 0.0  # nothing takes charge: no regeneration onto the bus
+            node_w = NODE_POWER_MARGIN * rest_a * rest_a / (4.0 * rest_g) if passive_on else 0.0
         limit_w = self._battery_limit_a * self.bus_voltage_v
         if node_w < limit_w:
             limit_w = node_w
         inv = self.inverter.step(self.motor_current_a, command_a, emf_v, self.bus_voltage_v,
-                                 limit_w, floor_w)
+                                 limit_w)
         bus_power_w = inv.bus_power_w
         loss_w = 0.0
         if self._eta_loss:
@@ -470,7 +450,7 @@ class Scooter:
             loss_w = converted_w * (1.0 / eta - 1.0) if converted_w > 0.0 else \
                 -converted_w * (1.0 - eta)
             bus_power_w += loss_w
-        if closed:
+        if not cut_off:
             if bus_power_w == 0.0 and not passive_on and dcdc_a == 0.0:
                 # no load and the battery alone on the bus: the node sits at its source voltage
                 # exactly (the root I_src / G rounds E / R x R off E by an ulp, which drew a
@@ -479,15 +459,17 @@ class Scooter:
             else:
                 bus_v = solve_bus_voltage_v(conductance, source_a, bus_power_w)
             return inv, loss_w, bus_v, (e_b - bus_v) / r_b, 0.0, dcdc_a
-        if not (discharge_open and charge_open):
-            e_bat = e_b + drop if discharge_open else e_b - drop
-            bus_v = solve_bus_voltage_v(rest_g + 1.0 / r_b, rest_a + e_bat / r_b, bus_power_w)
-            battery_a = (e_bat - bus_v) / r_b
-            if (battery_a <= 0.0) if discharge_open else (battery_a >= 0.0):
-                return inv, loss_w, bus_v, battery_a, drop, dcdc_a
-        # The diode blocks too: the bank alone carries the bus, or nothing does (the limits
-        # held the inverter at zero bus power) and the bus sits at the pack's voltage.
-        bus_v = solve_bus_voltage_v(rest_g, rest_a, bus_power_w) if rest_g > 0.0 else e_b
+        assert self.bms is not None
+        if bus_power_w == 0.0 and not passive_on:  # idle: no current, not an ulp's worth
+            return inv, loss_w, e_b, 0.0, 0.0, dcdc_a
+        e_diode = e_b + self.bms.diode_drop_v  # the bus voltage above which the diode conducts
+        bus_v = solve_bus_voltage_v(rest_g + 1.0 / r_b, rest_a + e_diode / r_b, bus_power_w)
+        battery_a = (e_diode - bus_v) / r_b
+        if battery_a <= 0.0:
+            return inv, loss_w, bus_v, battery_a, self.bms.diode_drop_v, dcdc_a
+        # The diode blocks: the bank alone carries the bus, or nothing does (the limit held the
+        # inverter at zero bus power) and the bus sits at the pack's voltage.
+        bus_v = solve_bus_voltage_v(rest_g, rest_a, bus_power_w) if passive_on else e_b
         return inv, loss_w, bus_v, 0.0, 0.0, dcdc_a
 
     def _step_tyre_slip(self, v0: float, motor_nm: float, load: vehicle_model.RoadLoad,

@@ -1,5 +1,6 @@
 """Rides at the ends of the pack: the firmware stops drive before the pack is empty without
-chattering, and the plant's BMS keeps the SOC within 0..100 % where the firmware lets it go."""
+chattering, the plant's BMS keeps the SOC from going below empty where the firmware lets it
+go, and a full pack is the firmware's regen fold-back's alone (the BMS never blocks regen)."""
 
 import csv
 
@@ -79,20 +80,25 @@ def test_a_firmware_that_lets_the_pack_go_empty_meets_its_bms(tmp_path):
     assert 0.0 < summary["bms_first_open_t_s"] < 41.0 - summary["bms_discharge_open_s"] + 0.01
     assert summary["energy_balance_error_pct"] <= 0.1
     text = format_summary(summary, tmp_path)
-    assert "the pack's BMS opened" in text and "discharge (empty) for" in text
+    assert "the pack's BMS cut it off empty 1 time, first at" in text
     assert "SOC went" not in text
 
 
 @pytest.mark.parametrize("vehicle", ["m365", "m365-bench"])
-def test_a_nearly_full_pack_braking_downhill_never_passes_full(tmp_path, vehicle):
-    """99.98 % SOC down an 8 % grade with strong KERS, the firmware's regen fold-back set past
-    the full pack's 42 V: the pack charged to 100.2-100.3 %. The BMS opens the charge FET at
-    100 % (the bench's bank takes the regen; the stock scooter's inverter regenerates nothing
-    more onto the bus) and the ledger closes."""
-    summary, rows = _ride(tmp_path, FULL_DOWNHILL.format(vehicle=vehicle),
+def test_a_nearly_full_pack_braking_downhill_is_kept_from_full_by_the_firmware(tmp_path, vehicle):
+    """99.98 % SOC down an 8 % grade with strong KERS: the firmware's regen fold-back keeps the
+    pack under 100 %. Set past the full pack's 42 V, nothing else does (the stock BMS never
+    blocks regen): the pack charges past full and the summary says which limit let it."""
+    summary, rows = _ride(tmp_path, FULL_DOWNHILL.format(vehicle=vehicle))
+    assert summary["max_soc_pct"] <= 100.0 and summary["bms_openings"] == 0
+    assert "SOC went" not in format_summary(summary, tmp_path)
+    past = tmp_path / "past"
+    past.mkdir()
+    summary, rows = _ride(past, FULL_DOWNHILL.format(vehicle=vehicle),
                           "firmware.battery_regen_cut_start_v=44",
                           "firmware.battery_regen_cut_end_v=45", "firmware.battery_overvoltage_v=46")
-    assert max(float(r["soc_pct"]) for r in rows) <= 100.0 and summary["max_soc_pct"] <= 100.0
-    assert summary["bms_charge_open_s"] > 1.0 and summary["bms_discharge_open_s"] == 0.0
+    assert summary["max_soc_pct"] > 100.0 and summary["bms_openings"] == 0
     assert summary["energy_balance_error_pct"] <= 0.1
-    assert "charge (full) for" in format_summary(summary, tmp_path)
+    text = format_summary(summary, past)
+    assert "SOC went past full" in text and "never blocks regeneration" in text
+    assert "firmware.battery_regen_cut_start_v/end_v) did not stop it" in text

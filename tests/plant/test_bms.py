@@ -1,5 +1,6 @@
-"""The scooter's ecm pack has a BMS: back-to-back FETs that cut it off empty and full, each
-FET's body diode still conducting the other way (plant/bms.py, plant/scooter.py)."""
+"""The scooter's ecm pack has a BMS: its discharge FET cuts it off empty, the FET's body diode
+still taking charge; regeneration is never blocked, as on the stock pack, whose BMS opens
+only the charger path (plant/bms.py, plant/scooter.py)."""
 
 import pytest
 
@@ -61,6 +62,10 @@ def test_an_empty_pack_still_takes_charge_through_the_discharge_fets_body_diode(
     assert s.battery_voltage_v == s.bus_voltage_v  # the pack's terminals: the bus side
     cell_loss_j = (s.config.battery.r0_ohm * i * i * s.step_s)  # R0 alone, R1's below it
     assert s.energy.battery_loss_j - loss0 > cell_loss_j + drop * -i * s.step_s * 0.999
+    in0 = s.energy.battery_in_j
+    s.step(-10.0, True, 0.0, 0.0, 0.0, 0.0)  # the bus gives the cells' share and the diode's
+    assert s.energy.battery_in_j - in0 == pytest.approx(
+        -s.bus_voltage_v * s.battery_current_a * s.step_s, rel=1e-3)
     _ride(s, -10.0, 1.0)
     assert s.soc_pct > 0.01 and s.energy.balance_error_pct() <= 0.1
 
@@ -82,32 +87,14 @@ def test_the_discharge_fet_closes_again_once_the_pack_is_charged_past_its_releas
     assert s.battery_current_a > 10.0 and s.bms.openings == 1
 
 
-def test_a_full_pack_opens_its_charge_fet_and_regen_puts_nothing_on_the_bus():
-    """Regen into a 100 % pack with no bank: the SOC never passes 100 % (it did, the plant
-    had no cut-off), and with nothing else to take the charge the inverter puts no power on
-    the bus; the ledger closes."""
+def test_a_full_pack_still_takes_regen_the_firmware_alone_must_stop_it():
+    """The stock BMS opens only the charger path, so regen into a 100 % pack is not blocked:
+    the pack charges past full (the firmware's fold-back is what prevents it), the BMS never
+    opens, and the ledger closes."""
     s = _scooter(100.0)
-    log = []
-    _ride(s, -15.0, 2.0, grade_pct=-5.0, log=log)
-    assert all(soc <= 100.0 for soc, *_ in log)
-    assert s.bms.charge_open and s.bms.first_open_t_s == 0.0
-    assert all(i == 0.0 and bus_a > -1e-9 for _, i, _, bus_a, _ in log[-1000:])
-    assert s.energy.regen_bus_j < 1.0
-    assert s.energy.balance_error_pct() <= 0.1
-
-
-def test_a_full_pack_still_delivers_through_the_charge_fets_body_diode():
-    """Drive from the cut-off full pack: it delivers, the bus one diode drop below the cells'
-    terminals (E - drop - R i)."""
-    s = _scooter(100.0)
-    _ride(s, -15.0, 0.2)
-    assert s.bms.charge_open
-    e_b, r_b = s.battery.thevenin()
-    s.step(15.0, True, 0.0, 0.0, 0.0, 0.0)
-    i = s.battery_current_a
-    assert i > 1.0 and s.bms.charge_open
-    drop = s.config.battery.bms_diode_drop_v
-    assert s.bus_voltage_v == pytest.approx(e_b - drop - r_b * i, rel=1e-9)
+    _ride(s, -15.0, 2.0, grade_pct=-5.0)
+    assert s.soc_pct > 100.0 and s.battery_current_a < -1.0
+    assert s.bms.openings == 0 and s.energy.regen_bus_j > 100.0
     assert s.energy.balance_error_pct() <= 0.1
 
 
