@@ -5,8 +5,8 @@ Each control period is a ``Step``: the plant-side frames the firmware receives b
 readers check every field and raise ``UserError`` naming the file, line and field.
 
 * ``read_bus_log``: a candump ``-L`` ``.log``, Vector ``.asc`` or ``.blf`` (python-can's
-  readers). Plant-side frames in the recorded order; the recorded command of a
-  period is the first ESC_CMD after its SENSOR_ADC.
+  readers, through ``read_log_frames``, every frame checked). Plant-side frames in the
+  recorded order; the recorded command of a period is the first ESC_CMD after its SENSOR_ADC.
 * ``read_bench_csv``: ``t_s`` and, per input, raw counts or a physical value
   (``BENCH_INPUTS``), sampled at the control period (the latest row at or before each period)
   and encoded as the plant would send it (physical values through the preset's sensor chain,
@@ -100,31 +100,27 @@ class Step(NamedTuple):
 
 
 
-def read_bus_log(path: Path, codec: C.Codec, with_inputs: bool = True,
-                 channel: Optional[str] = None) -> Iterator[Step]:
-    """A bus log's control periods: the plant-side frames up to each SENSOR_ADC and the first
-    recorded ESC_CMD after it (``with_inputs=False``: only the periods, for counting).
+class LogFrame(NamedTuple):
+    """One data frame of a bus log, checked: its own time stamp (s, the log's clock), its
+    channel as ``log_channel`` names it, the python-can message, and where it is (``file:line``
+    in a text log, ``file: frame n`` in a BLF)."""
 
-    Every frame is checked: a finite timestamp, never before the previous frame of its id, whole
-    bytes of data (candump), as many as its DLC says (ASC); and the log must be whole: a text
-    log's last line ended, an ASC's trigger block closed, a BLF as long as its header says.
-    Only this DBC's frames count (``Codec.frame_of``: the id with the DBC's 11/29-bit and
-    classic/FD format; other traffic is skipped), and only from one channel: ``channel``
-    (``log_channel``'s name), or else the log's DBC frames must all come on one, and a log of
-    several buses is refused, naming them."""
-    inputs: list[Frame] = []
-    pending: Optional[tuple[float, list[Frame]]] = None
-    t0: Optional[float] = None
-    n = 0
-    plant_side = {codec.ids[name] for name in (C.SENSOR_ADC, C.WHEEL_SPEED, C.RIDER_INPUT,
-                                               C.SPEED_TARGET, C.HIL_CTRL)}
-    adc_id, cmd_id, ctrl_id, status_id = (codec.ids[C.SENSOR_ADC], codec.ids[C.ESC_CMD],
-                                          codec.ids[C.HIL_CTRL], codec.ids[C.FW_STATUS])
-    status: Optional[tuple[int, int]] = None  # the period's recorded FW_STATUS, if any
-    length = {codec.ids[name]: m.length for name, m in codec.messages.items()}
+    stamp: float
+    channel: str
+    msg: can.Message
+    where: str
+
+
+def read_log_frames(path: Path) -> Iterator[LogFrame]:
+    """Every data frame of a candump ``-L`` ``.log``, Vector ``.asc`` or ``.blf`` in the log's
+    order (python-can's readers; error and remote frames are skipped), each checked: a finite
+    timestamp, never before the previous frame of its id on its channel, whole bytes of data
+    (candump), as many as its DLC says (ASC); and the log must be whole: a text log's last line
+    ended, an ASC's trigger block closed, a BLF as long as its header says. Raises
+    ``UserError`` naming the file and line (a BLF: the frame's number) and the field."""
     reader, lines = _open_log(path)
     last_stamp: dict[tuple[Any, int, bool, bool], float] = {}
-    first_on: dict[str, str] = {}  # channel: where its first DBC frame is
+    n = 0
 
     def where() -> str:
         return f"{path}:{lines.number}" if lines is not None else f"{path}: frame {n}"
@@ -145,49 +141,7 @@ def read_bus_log(path: Path, codec: C.Codec, with_inputs: bool = True,
                 raise UserError(f"field timestamp: {stamp:.6f} goes backwards (the previous "
                                 f"frame {msg.arbitration_id:03X} is at {before:.6f})", where())
             last_stamp[key] = stamp
-            frame = codec.frame_of(msg)
-            if frame is None:
-                continue  # not this DBC's: another node's 29-bit, CAN FD or unknown id
-            on = log_channel(msg, path)
-            if channel is not None:
-                if on != channel:
-                    continue
-            elif on not in first_on:
-                first_on[on] = where()
-                if len(first_on) > 1:
-                    a, at = next(iter(first_on.items()))
-                    raise UserError(
-                        f"field channel: frame {msg.arbitration_id:03X} on channel {on}, this "
-                        f"DBC's frames before it on channel {a} ({at}): a log of several "
-                        f"buses; replay one with --log-channel {a} or --log-channel {on}",
-                        where())
-            t0 = stamp if t0 is None else t0
-            well_formed = len(frame[1]) == length.get(frame[0], -1)
-            if msg.arbitration_id == cmd_id:
-                if pending is not None and well_formed:  # a malformed one answers nothing
-                    yield Step(pending[0], pending[1], _recorded_cmd(codec, frame, status)
-                               if with_inputs else None)
-                    pending = None
-                status = None
-                continue
-            if msg.arbitration_id == status_id:
-                if pending is not None and with_inputs:
-                    status = _recorded_status(codec, frame)
-                continue
-            if msg.arbitration_id not in plant_side:
-                continue
-            if msg.arbitration_id == ctrl_id and not _is_clear_faults(codec, frame):
-                continue  # the recording's START/STOP: the replay starts and stops on its own
-            if with_inputs:
-                inputs.append(frame)
-            if msg.arbitration_id == adc_id and well_formed:
-                # A malformed SENSOR_ADC goes to the firmware as recorded (it ignores it, as
-                # on the bus) but triggers no step: the firmware would not answer it.
-                if pending is not None:  # the previous step had no recorded answer
-                    yield Step(pending[0], pending[1], None)
-                pending = (stamp - t0, inputs)
-                status = None
-                inputs = []
+            yield LogFrame(stamp, log_channel(msg, path), msg, where())
     except UserError:
         raise
     except Exception as exc:  # a line or block python-can cannot parse
@@ -197,6 +151,71 @@ def read_bus_log(path: Path, codec: C.Codec, with_inputs: bool = True,
                         where()) from None
     finally:
         reader.stop()
+
+
+def read_bus_log(path: Path, codec: C.Codec, with_inputs: bool = True,
+                 channel: Optional[str] = None) -> Iterator[Step]:
+    """A bus log's control periods: the plant-side frames up to each SENSOR_ADC and the first
+    recorded ESC_CMD after it (``with_inputs=False``: only the periods, for counting).
+
+    Every frame is checked as ``read_log_frames`` checks it. Only this DBC's frames count
+    (``Codec.frame_of``: the id with the DBC's 11/29-bit and classic/FD format; other traffic
+    is skipped), and only from one channel: ``channel`` (``log_channel``'s name), or else the
+    log's DBC frames must all come on one, and a log of several buses is refused, naming
+    them."""
+    inputs: list[Frame] = []
+    pending: Optional[tuple[float, list[Frame]]] = None
+    t0: Optional[float] = None
+    plant_side = {codec.ids[name] for name in (C.SENSOR_ADC, C.WHEEL_SPEED, C.RIDER_INPUT,
+                                               C.SPEED_TARGET, C.HIL_CTRL)}
+    adc_id, cmd_id, ctrl_id, status_id = (codec.ids[C.SENSOR_ADC], codec.ids[C.ESC_CMD],
+                                          codec.ids[C.HIL_CTRL], codec.ids[C.FW_STATUS])
+    status: Optional[tuple[int, int]] = None  # the period's recorded FW_STATUS, if any
+    length = {codec.ids[name]: m.length for name, m in codec.messages.items()}
+    first_on: dict[str, str] = {}  # channel: where its first DBC frame is
+    for stamp, on, msg, where in read_log_frames(path):
+        frame = codec.frame_of(msg)
+        if frame is None:
+            continue  # not this DBC's: another node's 29-bit, CAN FD or unknown id
+        if channel is not None:
+            if on != channel:
+                continue
+        elif on not in first_on:
+            first_on[on] = where
+            if len(first_on) > 1:
+                a, at = next(iter(first_on.items()))
+                raise UserError(
+                    f"field channel: frame {msg.arbitration_id:03X} on channel {on}, this "
+                    f"DBC's frames before it on channel {a} ({at}): a log of several "
+                    f"buses; replay one with --log-channel {a} or --log-channel {on}",
+                    where)
+        t0 = stamp if t0 is None else t0
+        well_formed = len(frame[1]) == length.get(frame[0], -1)
+        if msg.arbitration_id == cmd_id:
+            if pending is not None and well_formed:  # a malformed one answers nothing
+                yield Step(pending[0], pending[1], _recorded_cmd(codec, frame, status)
+                           if with_inputs else None)
+                pending = None
+            status = None
+            continue
+        if msg.arbitration_id == status_id:
+            if pending is not None and with_inputs:
+                status = _recorded_status(codec, frame)
+            continue
+        if msg.arbitration_id not in plant_side:
+            continue
+        if msg.arbitration_id == ctrl_id and not _is_clear_faults(codec, frame):
+            continue  # the recording's START/STOP: the replay starts and stops on its own
+        if with_inputs:
+            inputs.append(frame)
+        if msg.arbitration_id == adc_id and well_formed:
+            # A malformed SENSOR_ADC goes to the firmware as recorded (it ignores it, as
+            # on the bus) but triggers no step: the firmware would not answer it.
+            if pending is not None:  # the previous step had no recorded answer
+                yield Step(pending[0], pending[1], None)
+            pending = (stamp - t0, inputs)
+            status = None
+            inputs = []
     if pending is not None:
         yield Step(pending[0], pending[1], None)
 
