@@ -194,6 +194,52 @@ def build_parser() -> argparse.ArgumentParser:
                           help="DBC file (default: the project's dbc/scooter.dbc)")
     c_header.add_argument("--force", action="store_true",
                           help="replace the files if OUTDIR already has them (default: refuse)")
+    frames = dbc_sub.add_parser(
+        "frames", formatter_class=argparse.RawDescriptionHelpFormatter,
+        help="print a bus log's frames decoded, with their E2E verdicts, or --stats per message",
+        description="Print each frame of a bus log (candump -L .log, Vector .asc or .blf: a\n"
+                    "run's bus.log or a bench capture) on one line, decoded with the project's\n"
+                    "DBC: time in seconds from the log's first frame, the channel where the log\n"
+                    "has several, the id in hex, the message and its signals (units, value-table\n"
+                    "names, FaultBits' set bits by name), then the E2E verdict: ok, CRC error,\n"
+                    "counter jump by N (frames lost before it), repeated counter (a stale\n"
+                    "frame);"
+                    " and \"; late: ...\" where a frame came more than 1.5 cycle times\n"
+                    "(GenMsgCycleTime) after the previous one of its id. A frame of the wrong\n"
+                    "length is printed raw as malformed, one not in the DBC raw as unknown.\n"
+                    "The alive counter is checked per id with the firmware's monitor, any step\n"
+                    "over 1 a jump (the firmware accepts up to e2e_max_counter_delta); frames\n"
+                    "with a CRC error or the wrong length do not count, and the counter may step\n"
+                    "over them: each error is reported once, at its frame. Verdicts do not\n"
+                    "depend on the filters. The whole log is checked before anything is printed:\n"
+                    "a bad line or a truncated log is one error naming the file and line, exit 2.",
+        epilog="examples:\n"
+               "  regen-hil dbc frames runs/RUN/bus.log --message ESC_CMD --start 10 --end 10.1\n"
+               "  regen-hil dbc frames capture.asc --errors      # only the frames with an error\n"
+               "  regen-hil dbc frames capture.blf --stats       # periods and errors per message\n"
+               "  regen-hil dbc frames runs/RUN/bus.log | grep -v 'E2E ok$'\n"
+               "\n"
+               "a line (one per frame):\n"
+               "  0.004480  100  ESC_CMD(ESC_CMD_CRC: 124, ESC_CMD_Counter: 2, SupercapSwitch: "
+               "Closed, BrakeLight: Off, MotorCurrentCmd: 0.00 A, SupercapCurrentCmd: 0.00 A)  "
+               "E2E ok")
+    frames.add_argument("log", type=Path, metavar="LOG", help="bus log (.log, .asc, .blf)")
+    frames.add_argument("--message", action="append", default=[], metavar="NAME",
+                        help="only this message (a DBC name, or an id such as 0x110, also one "
+                             "not in the DBC); repeatable")
+    frames.add_argument("--start", type=float, default=None, metavar="S",
+                        help="only frames from S seconds after the log's first frame")
+    frames.add_argument("--end", type=float, default=None, metavar="S",
+                        help="only frames up to S seconds after the log's first frame")
+    frames.add_argument("--errors", action="store_true",
+                        help="only frames with an E2E error (CRC, counter) or a malformed length")
+    frames.add_argument("--log-channel", metavar="CH",
+                        help="only this channel of a log of several buses (candump: the "
+                             "interface, e.g. can0; ASC, BLF: its number, 1, 2, ...)")
+    frames.add_argument("--stats", action="store_true",
+                        help="instead of frames, a table per message: count, mean/min/max period "
+                             "(ms) against the DBC's cycle time, late frames, CRC errors, "
+                             "counter jumps and repeats, malformed frames; and the totals")
     dbc_sub.add_parser(
         "path", help="print where the installed DBC file is",
         description="Print the path of the DBC the harness and the firmware use (inside the "
@@ -782,12 +828,42 @@ def cmd_dbc(args: argparse.Namespace) -> int:
     if args.dbc_command == "path":
         print(Path(DBC_PATH).resolve())
         return 0
+    if args.dbc_command == "frames":
+        return cmd_dbc_frames(args)
     if args.dbc_command != "check":
-        raise UserError("dbc: choose an action: check, c-header, path")
+        raise UserError("dbc: choose an action: check, c-header, frames, path")
     path = args.file or DBC_PATH
     result = check(path)
     print(format_result(path, result))
     return 1 if result.problems else 0
+
+
+def cmd_dbc_frames(args: argparse.Namespace) -> int:
+    from . import frames
+    from .codec import Codec
+
+    for option in ("start", "end"):
+        value = getattr(args, option)
+        if value is not None and not (math.isfinite(value) and value >= 0):
+            raise UserError(f"--{option} {value:g}: must be a number of seconds, 0 or more")
+    if args.start is not None and args.end is not None and args.end < args.start:
+        raise UserError(f"--end {args.end:g} is before --start {args.start:g}")
+    if args.stats and args.errors:
+        raise UserError("--errors lists the frames with an error; --stats counts them already: "
+                        "give one of the two")
+    frames.check_log_path(args.log)
+    codec = Codec()
+    selection = frames.Selection(
+        frames.message_ids(codec, args.message),
+        args.start if args.start is not None else 0.0,
+        args.end if args.end is not None else math.inf, args.log_channel, args.errors)
+    if args.stats:
+        print(frames.format_stats(frames.stats(args.log, codec, selection)))
+        return 0
+    write = sys.stdout.write
+    for line in frames.frame_lines(args.log, codec, selection):
+        write(line + "\n")
+    return 0
 
 
 def cmd_params(args: argparse.Namespace) -> int:
@@ -824,32 +900,41 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
         return _dispatch(parser, args)
 
 
+def _command(parser: argparse.ArgumentParser, args: argparse.Namespace) -> int:
+    if args.command in ("run", "sil"):
+        return cmd_run(args, sil=args.command == "sil")
+    if args.command == "node":
+        return cmd_node(args)
+    if args.command == "dbc":
+        return cmd_dbc(args)
+    if args.command == "params":
+        return cmd_params(args)
+    if args.command == "reproduce":
+        return reproduce.main(args)
+    if args.command == "replay":
+        return cmd_replay(args)
+    if args.command == "sweep":
+        return cmd_sweep(args)
+    if args.command == "split-report":
+        return cmd_split_report(args)
+    if args.command == "compare":
+        return cmd_compare(args)
+    parser.print_help()
+    return 2
+
+
 def _dispatch(parser: argparse.ArgumentParser, args: argparse.Namespace) -> int:
     try:
-        if args.command in ("run", "sil"):
-            return cmd_run(args, sil=args.command == "sil")
-        if args.command == "node":
-            return cmd_node(args)
-        if args.command == "dbc":
-            return cmd_dbc(args)
-        if args.command == "params":
-            return cmd_params(args)
-        if args.command == "reproduce":
-            return reproduce.main(args)
-        if args.command == "replay":
-            return cmd_replay(args)
-        if args.command == "sweep":
-            return cmd_sweep(args)
-        if args.command == "split-report":
-            return cmd_split_report(args)
-        if args.command == "compare":
-            return cmd_compare(args)
-        parser.print_help()
-        return 2
+        status = _command(parser, args)
+        # Output still buffered when the reader has gone (| head, | true) fails here, where it
+        # is handled, not in the interpreter's last flush ("Exception ignored", status 120).
+        sys.stdout.flush()
+        return status
     except UserError as exc:
         print(f"regen-hil: error: {exc}", file=sys.stderr)
         return 2
-    except BrokenPipeError:
+    except BrokenPipeError:  # the reader went away (| head): no traceback
+        _silence_stdout()
         return 1
     except OSError as exc:  # a file or folder that cannot be written (a full disk, /proc): one line
         out = getattr(args, "out", None)  # a write() names no file: then at least the folder
@@ -861,6 +946,17 @@ def _dispatch(parser: argparse.ArgumentParser, args: argparse.Namespace) -> int:
     except KeyboardInterrupt:  # where a command had nothing of its own to close
         print("regen-hil: interrupted", file=sys.stderr)
         return 130
+
+
+def _silence_stdout() -> None:
+    """Point stdout at /dev/null once its reader has gone, so the interpreter's last flush
+    cannot fail again ("Exception ignored ... BrokenPipeError"), as Python's documentation of
+    SIGPIPE advises."""
+    try:
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+    except (OSError, ValueError):  # a stdout with no file descriptor (a test's capture)
+        pass
 
 
 if __name__ == "__main__":

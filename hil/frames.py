@@ -1,0 +1,390 @@
+"""``regen-hil dbc frames``: a bus log's frames decoded with the DBC, one line each, with the
+E2E verdict of each (profile 1 CRC in byte 0, alive counter in byte 1) and its timing against
+the DBC's ``GenMsgCycleTime``; or, with ``--stats``, a table per message.
+
+The log is read twice: once to check all of it (a bad or truncated log is refused before a
+line is printed) and find its first frame and channels, then to print. E2E verdicts and
+periods are worked out over every frame of an id on its channel, whatever the filters show,
+so a frame has the same verdict with or without ``--message``, ``--start`` or ``--end``.
+"""
+
+from __future__ import annotations
+
+import difflib
+import math
+import re
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Iterator, NamedTuple, Optional
+
+from firmware import e2e
+
+from . import codec as C
+from .errors import UserError
+from .recordings import LOG_SUFFIXES, OTHER_LOG_SUFFIXES, read_log_frames
+
+#: A frame is late when it comes more than this many cycle times after the previous frame of
+#: its id: between one period's jitter and a frame missed.
+LATE_CYCLES = 1.5
+#: Bit-field signals whose bits a value table names: (message, signal) -> (value-table signal,
+#: the value naming bit 0). FaultBits' bit i is LastFaultCode i + 1 (the DBC's comments).
+BIT_NAMES = {(C.FW_STATUS, "FaultBits"): ("LastFaultCode", 1)}
+
+# Error kinds, each a column of the --stats table.
+CRC, JUMP, REPEAT, INVALID, MALFORMED = ERRORS = ("crc", "jump", "repeat", "invalid",
+                                                  "malformed")
+
+
+class Selection(NamedTuple):
+    """What to show: frame ids (None: all), a time window (s from the log's first frame), one
+    channel (None: all), errors only."""
+
+    ids: Optional[frozenset[int]] = None
+    start_s: float = 0.0
+    end_s: float = math.inf
+    channel: Optional[str] = None
+    errors_only: bool = False
+
+
+class Inspected(NamedTuple):
+    """One frame with what this DBC and the E2E checks make of it."""
+
+    t_s: float  # from the log's first frame
+    channel: str
+    frame_id: int
+    extended: bool
+    fd: bool
+    data: bytes
+    name: Optional[str]  # the DBC message; None for a frame not of this DBC
+    error: str  # "" (ok, or not this DBC's), CRC, JUMP, REPEAT, INVALID or MALFORMED
+    verdict: str  # "ok", "CRC error ...", "counter jump by N ...", ...; "" if not this DBC's
+    gap_s: Optional[float]  # since the previous frame of its id on its channel; None: first
+    cycle_s: float  # the DBC's cycle time, 0 for an event message or a foreign frame
+
+    @property
+    def late(self) -> bool:
+        return (self.cycle_s > 0 and self.gap_s is not None
+                and self.gap_s > LATE_CYCLES * self.cycle_s)
+
+
+class LogShape(NamedTuple):
+    """What the checking pass finds: the first frame's time stamp, the channels in order of
+    their first frame, and those that carry this DBC's frames."""
+
+    t0: Optional[float]
+    channels: list[str]
+    dbc_channels: list[str]
+
+
+def check_log_path(path: Path) -> None:
+    """Refuse what is no bus log before reading it (a folder, a missing file, another
+    format), in one line naming it."""
+    if path.is_dir():
+        raise UserError("is a folder, not a bus log: give a .log (candump -L), .asc or .blf",
+                        str(path))
+    if not path.is_file():
+        raise UserError("no such bus log", str(path))
+    suffix = path.suffix.lower()
+    if suffix not in LOG_SUFFIXES:
+        convert = (f"; convert it to a candump log with python -m can.logconvert {path} "
+                   f"{path.with_suffix('.log')}" if suffix in OTHER_LOG_SUFFIXES else "")
+        raise UserError(f"expected a bus log (.log, .asc, .blf){convert}", str(path))
+
+
+def message_ids(codec: C.Codec, names: list[str]) -> Optional[frozenset[int]]:
+    """The frame ids ``--message`` picks: DBC message names, or ids (``0x110``, ``272``) of
+    any frame, this DBC's or not. None for no ``--message``."""
+    if not names:
+        return None
+    ids = set()
+    for text in names:
+        if re.fullmatch(r"0[xX][0-9A-Fa-f]+|[0-9]+", text):
+            value = int(text, 0) if text[:2].lower() == "0x" else int(text)
+            if value > 0x1FFFFFFF:
+                raise UserError(f"--message {text}: not a CAN id (at most 0x1FFFFFFF)")
+            ids.add(value)
+            continue
+        if text not in codec.ids:
+            close = difflib.get_close_matches(text.upper(), list(codec.ids), n=1)
+            hint = f"did you mean {close[0]}? " if close else ""
+            raise UserError(f"--message {text}: no such message in the DBC ({hint}its "
+                            f"messages: {', '.join(codec.ids)}; or give an id, e.g. 0x110)")
+        ids.add(codec.ids[text])
+    return frozenset(ids)
+
+
+def scan(path: Path, codec: C.Codec) -> LogShape:
+    """Read and check the whole log (``read_log_frames``): its first time stamp and channels."""
+    t0: Optional[float] = None
+    channels: dict[str, bool] = {}  # channel: carries this DBC's frames
+    for stamp, channel, msg, _ in read_log_frames(path):
+        t0 = stamp if t0 is None else t0
+        ours = codec.frame_of(msg) is not None
+        channels[channel] = channels.get(channel, False) or ours
+    return LogShape(t0, list(channels), [c for c, ours in channels.items() if ours])
+
+
+def inspect(path: Path, codec: C.Codec, t0: float) -> Iterator[Inspected]:
+    """Every data frame of the log with its E2E verdict and the time since the previous frame
+    of its id on its channel. The alive counter is checked with the firmware's
+    ``CounterMonitor`` per id, each step of more than 1 a jump (the firmware accepts up to
+    ``e2e_max_counter_delta``): only frames of the right length and a good CRC count, a jump
+    resynchronises, the first frame of an id is ok. Each error is reported once, at its frame:
+    the counter may step over the frames since the last good one that failed their CRC or were
+    malformed (they were there, not lost)."""
+    monitors: dict[tuple[str, int, bool, bool], e2e.CounterMonitor] = {}
+    bad_since_good: dict[tuple[str, int, bool, bool], int] = {}
+    last: dict[tuple[str, int, bool, bool], float] = {}
+    for stamp, channel, msg, _ in read_log_frames(path):
+        key = (channel, msg.arbitration_id, bool(msg.is_extended_id), bool(msg.is_fd))
+        before = last.get(key)
+        last[key] = stamp
+        gap = None if before is None else stamp - before
+        data = bytes(msg.data)
+        frame = codec.frame_of(msg)
+        name = codec.names[frame[0]] if frame is not None else None
+        error = verdict = ""
+        cycle = 0.0
+        if name is not None:
+            message = codec.messages[name]
+            cycle = codec.cycle_s[name]
+            monitor = monitors.setdefault(key, e2e.CounterMonitor())
+            bad = bad_since_good.get(key, 0)
+            bad_since_good[key] = bad + 1  # until it proves good
+            if len(data) != message.length:
+                error = MALFORMED
+                verdict = f"malformed: {len(data)} bytes, the DBC's {name} has {message.length}"
+            elif not e2e.check(msg.arbitration_id, data):
+                error = CRC
+                expected = e2e.profile1_crc(msg.arbitration_id, data[1:])
+                verdict = f"CRC error (byte 0 is {data[0]:02X}, the CRC is {expected:02X})"
+            else:
+                counter = e2e.counter_of(data)
+                previous = monitor.last_counter
+                monitor.max_delta = 1 + min(bad, e2e.COUNTER_MODULO - 2)
+                status = monitor.check(counter)
+                bad_since_good[key] = 0
+                if status == e2e.STATUS_WRONG_SEQUENCE:
+                    error = JUMP
+                    delta = (counter - previous + e2e.COUNTER_MODULO) % e2e.COUNTER_MODULO
+                    verdict = f"counter jump by {delta} ({previous} -> {counter})"
+                elif status == e2e.STATUS_REPEATED:
+                    error = REPEAT
+                    verdict = f"repeated counter {counter}"
+                elif status == e2e.STATUS_INVALID:
+                    error = INVALID
+                    verdict = f"invalid counter {counter} (0..{e2e.COUNTER_MODULO - 1})"
+                else:
+                    verdict = "ok"
+        yield Inspected(stamp - t0, channel, msg.arbitration_id, bool(msg.is_extended_id),
+                        bool(msg.is_fd), data, name, error, verdict, gap, cycle)
+
+
+def shown(frame: Inspected, selection: Selection) -> bool:
+    return ((selection.ids is None or frame.frame_id in selection.ids)
+            and selection.start_s <= frame.t_s <= selection.end_s
+            and (selection.channel is None or frame.channel == selection.channel)
+            and (not selection.errors_only or frame.error != ""))
+
+
+def _begin(path: Path, codec: C.Codec, selection: Selection) -> LogShape:
+    shape = scan(path, codec)
+    if selection.channel is not None and selection.channel not in shape.channels:
+        have = ", ".join(shape.channels) if shape.channels else "none, it has no data frame"
+        raise UserError(f"no frame on channel {selection.channel} (--log-channel); its "
+                        f"channels: {have}", str(path))
+    return shape
+
+
+def frame_lines(path: Path, codec: C.Codec, selection: Selection = Selection()) -> Iterator[str]:
+    """One line per frame shown (``format_frame``), after the whole log has been checked."""
+    shape = _begin(path, codec, selection)
+    if shape.t0 is None:
+        return
+    several = len(shape.channels) > 1 and selection.channel is None
+    width = max(len(c) for c in shape.channels) if several else 0
+    for frame in inspect(path, codec, shape.t0):
+        if shown(frame, selection):
+            yield format_frame(codec, frame, width if several else None)
+
+
+def _hex_id(frame: Inspected) -> str:
+    return f"{frame.frame_id:08X}" if frame.extended else f"{frame.frame_id:03X}"
+
+
+def _raw(frame: Inspected) -> str:
+    return f"[{len(frame.data)}]" + "".join(f" {b:02X}" for b in frame.data)
+
+
+def format_frame(codec: C.Codec, frame: Inspected, channel_width: Optional[int] = None) -> str:
+    """``TIME [CHANNEL] ID NAME(Signal: value unit, ...)  E2E verdict[; late ...]``; a frame of
+    the wrong length ``TIME ID NAME [n] bytes  malformed: ...``, one not of this DBC
+    ``TIME ID unknown [n] bytes``. TIME in seconds from the log's first frame, ID in hex as
+    candump prints it (8 digits for a 29-bit id)."""
+    head = f"{frame.t_s:10.6f}  "
+    if channel_width is not None:
+        head += f"{frame.channel:<{channel_width}}  "
+    head += _hex_id(frame) + "  "
+    if frame.name is None:
+        return head + "unknown " + ("FD " if frame.fd else "") + _raw(frame)
+    if frame.error == MALFORMED:
+        line = f"{head}{frame.name} {_raw(frame)}  {frame.verdict}"
+    else:
+        line = f"{head}{frame.name}({format_signals(codec, frame.name, frame.data)})  E2E " \
+               f"{frame.verdict}"
+    if frame.late:
+        assert frame.gap_s is not None
+        line += (f"; late: {frame.gap_s * 1e3:.2f} ms after the previous "
+                 f"(cycle {frame.cycle_s * 1e3:g} ms)")
+    return line
+
+
+def _decimals(step: float) -> int:
+    """Decimals that show every multiple of ``step`` exactly (0.01: 2, 0.5: 1, 1: 0)."""
+    for d in range(10):
+        if abs(step * 10 ** d - round(step * 10 ** d)) < 1e-9 * 10 ** d:
+            return d
+    return 10
+
+
+class _SignalFormat(NamedTuple):
+    name: str
+    choices: dict[int, str]  # the value table, {} for none
+    bit_names: Optional[tuple[str, ...]]  # a bit field's names, bit 0 first
+    scale: float
+    offset: float
+    decimals: int  # -1: a whole number
+    unit: str
+
+
+_FORMATS: dict[tuple[int, str], list[_SignalFormat]] = {}
+
+
+def _formats(codec: C.Codec, name: str) -> list[_SignalFormat]:
+    """How to print each signal of message ``name``, worked out once per codec."""
+    key = (id(codec), name)
+    if key not in _FORMATS:
+        message = codec.messages[name]
+        by_name = {s.name: s for s in message.signals}
+        formats = []
+        for signal in message.signals:
+            bit_names = None
+            if (name, signal.name) in BIT_NAMES:
+                table, first = BIT_NAMES[(name, signal.name)]
+                choices: Any = by_name[table].choices or {}
+                bit_names = tuple(str(choices.get(bit + first, f"bit{bit}"))
+                                  for bit in range(signal.length))
+            scale, offset = float(signal.scale), float(signal.offset)
+            whole = scale == int(scale) and offset == int(offset)
+            formats.append(_SignalFormat(
+                signal.name, {int(k): str(v) for k, v in (signal.choices or {}).items()},
+                bit_names, scale, offset,
+                -1 if whole else max(_decimals(scale), _decimals(offset)), signal.unit or ""))
+        _FORMATS[key] = formats
+    return _FORMATS[key]
+
+
+def format_signals(codec: C.Codec, name: str, data: bytes) -> str:
+    """The message's signals in DBC order as cantools' decode prints them (``Name: value
+    unit``, a value-table name for a value it names), values rounded to their scale's step
+    (0.57 A, not 0.5700000000000001 A), bit fields with the names of their set bits."""
+    raw = codec.messages[name].decode(data, decode_choices=False, scaling=False)
+    parts = []
+    for f in _formats(codec, name):
+        value = int(raw[f.name])
+        if value in f.choices:
+            parts.append(f"{f.name}: {f.choices[value]}")
+        elif f.bit_names is not None:
+            bits = [b for i, b in enumerate(f.bit_names) if value >> i & 1]
+            parts.append(f"{f.name}: {value}" + (f" ({'|'.join(bits)})" if bits else ""))
+        else:
+            text = (str(int(value * f.scale + f.offset)) if f.decimals < 0
+                    else f"{value * f.scale + f.offset:.{f.decimals}f}")
+            parts.append(f"{f.name}: {text} {f.unit}" if f.unit else f"{f.name}: {text}")
+    return ", ".join(parts)
+
+
+@dataclass
+class StatsRow:
+    channel: str
+    name: str  # "unknown" for a frame not of this DBC
+    frame_id: int
+    extended: bool
+    cycle_ms: Optional[float]  # None: not this DBC's; 0: an event message
+    count: int = 0
+    periods_ms: list[float] = field(default_factory=list)  # since the previous frame of the id
+    errors: dict[str, int] = field(default_factory=lambda: dict.fromkeys(ERRORS, 0))
+    late: int = 0
+
+
+def stats(path: Path, codec: C.Codec, selection: Selection = Selection()) -> list[StatsRow]:
+    """Per channel and id, over the frames shown: count, periods, late frames, errors. Every
+    DBC message (of ``selection.ids``) gets a row on each channel with this DBC's frames, a
+    message never sent with count 0."""
+    shape = _begin(path, codec, selection)
+    rows: dict[tuple[str, int, bool, bool], StatsRow] = {}
+    channels = [c for c in (shape.dbc_channels or shape.channels[:1] or [""])
+                if selection.channel in (None, c)]  # "": an empty log's messages, all 0
+    for channel in channels:
+        for name, message in codec.messages.items():
+            if selection.ids is None or message.frame_id in selection.ids:
+                rows[(channel, message.frame_id, bool(message.is_extended_frame),
+                      bool(message.is_fd))] = StatsRow(channel, name, message.frame_id,
+                                                    bool(message.is_extended_frame),
+                                                    codec.cycle_s[name] * 1e3)
+    if shape.t0 is not None:
+        for frame in inspect(path, codec, shape.t0):
+            if not shown(frame, selection):
+                continue
+            key = (frame.channel, frame.frame_id, frame.extended, frame.fd)
+            if key not in rows:
+                rows[key] = StatsRow(frame.channel, frame.name or "unknown", frame.frame_id,
+                                 frame.extended, None if frame.name is None
+                                 else frame.cycle_s * 1e3)
+            row = rows[key]
+            row.count += 1
+            row.late += frame.late
+            if frame.gap_s is not None:
+                row.periods_ms.append(frame.gap_s * 1e3)
+            if frame.error:
+                row.errors[frame.error] += 1
+    order = {c: i for i, c in enumerate(shape.channels)}
+    return sorted(rows.values(), key=lambda r: (order.get(r.channel, 0), r.name == "unknown",
+                                                r.extended, r.frame_id))
+
+
+STATS_COLUMNS = ("count", "cycle ms", "mean ms", "min ms", "max ms", "late", "CRC errors",
+                 "jumps", "repeats", "malformed")
+
+
+def format_stats(rows: list[StatsRow]) -> str:
+    """The --stats table: a row per message (and channel, where there are several), periods
+    against the DBC's cycle time, late frames and E2E errors; then the totals."""
+    several = len({r.channel for r in rows}) > 1
+    left = (["channel"] if several else []) + ["message", "id"]
+    table = []
+    for r in rows:
+        cycle = "-" if r.cycle_ms is None else "event" if r.cycle_ms == 0 else f"{r.cycle_ms:g}"
+        p = r.periods_ms
+        periods = ([f"{sum(p) / len(p):.2f}", f"{min(p):.2f}", f"{max(p):.2f}"] if p
+                   else ["-"] * 3)
+        table.append(([r.channel] if several else [])
+                     + [r.name, f"0x{r.frame_id:08X}" if r.extended else f"0x{r.frame_id:03X}",
+                        str(r.count), cycle, *periods, str(r.late)]
+                     + [str(r.errors[k]) for k in (CRC, JUMP, REPEAT, MALFORMED)])
+    total = {k: sum(r.errors[k] for r in rows) for k in ERRORS}
+    table.append((["total"] if several else []) + ["" if several else "total", "",
+                 str(sum(r.count for r in rows)), "", "", "", "", str(sum(r.late for r in rows))]
+                 + [str(total[k]) for k in (CRC, JUMP, REPEAT, MALFORMED)])
+    titles = left + list(STATS_COLUMNS)
+    widths = [max(len(t), *(len(row[i]) for row in table)) for i, t in enumerate(titles)]
+
+    def line(cells: list[str]) -> str:
+        return "  ".join(c.ljust(w) if i < len(left) - 1 else c.rjust(w)
+                         for i, (c, w) in enumerate(zip(cells, widths))).rstrip()
+
+    lines = [line(titles)] + [line(row) for row in table]
+    if total[INVALID]:
+        lines.append(f"and {total[INVALID]} frames with an invalid alive counter (15), in no "
+                     "column")
+    return "\n".join(lines)

@@ -1,0 +1,381 @@
+"""`regen-hil dbc frames`: a bus log's frames decoded, each with its E2E verdict, or --stats per
+message. The logs are a short `sil --bus-log` ride's, read back here with python-can and
+decoded with cantools on their own, and copies of them with a byte corrupted, a frame left out
+or repeated, a frame cut short."""
+
+import os
+import re
+import subprocess
+import sys
+from collections import Counter
+
+import can
+import cantools
+import pytest
+
+from hil.cli import main
+from hil.codec import DBC_PATH
+
+DB = cantools.database.load_file(str(DBC_PATH))
+NAMES = {m.frame_id: m.name for m in DB.messages}
+LINE = re.compile(r"\s*(?P<t>\d+\.\d{6})  (?:(?P<chan>\S+)  )?(?P<id>[0-9A-F]{3,8})  "
+                  r"(?P<rest>.*)")
+
+
+@pytest.fixture(scope="module")
+def logs(tmp_path_factory):
+    """A 2 s candump ride and 1 s ASC and BLF ones, by format."""
+    found = {}
+    for fmt, seconds in (("candump", "2"), ("asc", "1"), ("blf", "1")):
+        out = tmp_path_factory.mktemp("ride") / fmt
+        assert main(["sil", "--duration", seconds, "--bus-log", fmt, "--out", str(out),
+                     "--no-progress"]) == 0
+        found[fmt] = next(out.glob("bus.*"))
+    return found
+
+
+@pytest.fixture
+def log(logs):
+    return logs["candump"]
+
+
+def frames(capsys, *args):
+    """(exit status, stdout lines, stderr) of `regen-hil dbc frames ARGS`."""
+    code = main(["dbc", "frames", *map(str, args)])
+    out, err = capsys.readouterr()
+    return code, out.splitlines(), err
+
+
+def parsed(lines):
+    return [LINE.fullmatch(line).groupdict() for line in lines]
+
+
+def read_back(path):
+    """The log's data frames as python-can reads them, and its first frame's time stamp."""
+    with can.LogReader(str(path)) as reader:
+        msgs = [m for m in reader if not m.is_error_frame and not m.is_remote_frame]
+    return msgs, msgs[0].timestamp
+
+
+def copy_with(log, tmp_path, edit):
+    """A copy of the candump log with ``edit(lines)`` applied to its lines."""
+    lines = log.read_text().splitlines()
+    edit(lines)
+    path = tmp_path / "edited.log"
+    path.write_text("\n".join(lines) + "\n")
+    return path
+
+
+def candump_line(line):
+    """(stamp, channel, id, data) of a candump -L line."""
+    stamp, channel, frame = line.split()[:3]
+    ident, data = frame.split("#")
+    return float(stamp.strip("()")), channel, int(ident, 16), bytes.fromhex(data)
+
+
+def index_of(lines, name, nth):
+    """The line index of the nth frame of message ``name``."""
+    ident = DB.get_message_by_name(name).frame_id
+    found = [i for i, line in enumerate(lines) if candump_line(line)[2] == ident]
+    return found[nth]
+
+
+@pytest.mark.parametrize("fmt", ["candump", "asc", "blf"])
+def test_every_frame_is_printed_once_at_its_time_with_its_message(logs, capsys, fmt):
+    code, lines, err = frames(capsys, logs[fmt])
+    assert code == 0 and err == ""
+    msgs, t0 = read_back(logs[fmt])
+    rows = parsed(lines)
+    assert len(rows) == len(msgs)
+    assert Counter(r["rest"].split("(")[0] for r in rows) == Counter(
+        NAMES[m.arbitration_id] for m in msgs)
+    for row, msg in zip(rows, msgs):
+        assert int(row["id"], 16) == msg.arbitration_id
+        assert float(row["t"]) == pytest.approx(msg.timestamp - t0, abs=1.5e-6)
+        assert row["chan"] is None  # one channel: none printed
+    # a lock-step ride: every frame's CRC and counter are right, and none is late
+    assert all(r["rest"].endswith(")  E2E ok") for r in rows)
+
+
+def signal_values(rest):
+    """{signal: text} of ``NAME(Signal: value unit, ...)  E2E ...``."""
+    inside = rest[rest.index("(") + 1:rest.rindex(")  E2E")]
+    return dict(part.split(": ", 1) for part in inside.split(", "))
+
+
+def test_signals_are_the_values_cantools_decodes_with_units_and_value_table_names(log, capsys):
+    _, lines, _ = frames(capsys, log)
+    msgs, _ = read_back(log)
+    checked = Counter()
+    for row, msg in list(zip(parsed(lines), msgs))[::7]:
+        message = DB.get_message_by_frame_id(msg.arbitration_id)
+        decoded = message.decode(msg.data, decode_choices=True)
+        shown = signal_values(row["rest"])
+        assert list(shown) == [s.name for s in message.signals]
+        for signal in message.signals:
+            value, text = decoded[signal.name], shown[signal.name]
+            if isinstance(value, cantools.database.namedsignalvalue.NamedSignalValue):
+                assert text == value.name
+                continue
+            number = text.split()[0]
+            assert float(number) == pytest.approx(value, abs=signal.scale / 2)
+            if signal.unit and signal.name != "FaultBits":
+                assert text == f"{number} {signal.unit}"
+        checked[message.name] += 1
+    assert set(checked) == {"ESC_CMD", "SENSOR_ADC", "WHEEL_SPEED", "RIDER_INPUT", "FW_STATUS"}
+
+
+def test_fault_bits_are_named_by_the_fault_code_table(tmp_path, capsys):
+    """FaultBits bit i is LastFaultCode i + 1: bits 1 and 10 are E2eError and SensorFault."""
+    from hil.codec import Codec
+
+    codec = Codec()
+    frame_id, data = codec.encode("FW_STATUS", {"State": 5, "FaultBits": (1 << 1) | (1 << 10),
+                                                "LastFaultCode": 11, "SpeedEstimate": 0.57,
+                                                "SocEstimate": 50, "BankSoe": 60}, 3)
+    path = tmp_path / "one.log"
+    path.write_text(f"(10.000000) can0 {frame_id:03X}#{data.hex().upper()}\n")
+    code, lines, _ = frames(capsys, path)
+    assert code == 0
+    values = signal_values(parsed(lines)[0]["rest"])
+    assert values["FaultBits"] == "1026 (E2eError|SensorFault)"
+    assert values["State"] == "Fault" and values["LastFaultCode"] == "SensorFault"
+    assert values["SpeedEstimate"] == "0.57 m/s"  # cantools says 0.5700000000000001
+
+
+def errors_of(capsys, path):
+    code, lines, _ = frames(capsys, path, "--errors")
+    assert code == 0
+    return [(float(r["t"]), int(r["id"], 16), r["rest"]) for r in parsed(lines)]
+
+
+def test_a_corrupted_byte_is_a_crc_error_at_its_frame_and_the_only_error(log, tmp_path, capsys):
+    _, t0 = read_back(log)
+    at = {}
+
+    def corrupt(lines):
+        i = at["i"] = index_of(lines, "ESC_CMD", 40)
+        stamp, channel, ident, data = candump_line(lines[i])
+        data = data[:3] + bytes([data[3] ^ 0x10]) + data[4:]
+        at["t"] = stamp
+        lines[i] = f"({stamp:.6f}) {channel} {ident:03X}#{data.hex().upper()} R"
+
+    path = copy_with(log, tmp_path, corrupt)
+    found = errors_of(capsys, path)
+    assert len(found) == 1  # the next frame's counter steps over it: no jump reported there
+    t, ident, rest = found[0]
+    assert ident == 0x100 and t == pytest.approx(at["t"] - t0, abs=1.5e-6)
+    assert "E2E CRC error (byte 0 is" in rest
+    _, lines, _ = frames(capsys, path)
+    assert lines[at["i"]].endswith(rest) and sum("E2E ok" not in x for x in lines) == 1
+
+
+def test_a_frame_left_out_is_a_counter_jump_at_the_next_one(log, tmp_path, capsys):
+    _, t0 = read_back(log)
+    at = {}
+
+    def drop(lines):
+        i = index_of(lines, "SENSOR_ADC", 100)
+        before = candump_line(lines[i])[3][1] & 0x0F
+        del lines[i]
+        j = index_of(lines, "SENSOR_ADC", 100)  # the one after it, now the 100th
+        at["t"], at["counter"] = candump_line(lines[j])[0], candump_line(lines[j])[3][1] & 0x0F
+        at["before"] = (before - 1) % 15
+
+    found = errors_of(capsys, copy_with(log, tmp_path, drop))
+    assert len(found) == 1
+    t, ident, rest = found[0]
+    assert ident == 0x110 and t == pytest.approx(at["t"] - t0, abs=1.5e-6)
+    assert rest.endswith(f"E2E counter jump by 2 ({at['before']} -> {at['counter']}); late: "
+                         "4.00 ms after the previous (cycle 2 ms)")
+
+
+def test_a_frame_sent_twice_is_a_repeated_counter(log, tmp_path, capsys):
+    def repeat(lines):
+        i = index_of(lines, "WHEEL_SPEED", 10)
+        lines.insert(i + 1, lines[i])
+
+    found = errors_of(capsys, copy_with(log, tmp_path, repeat))
+    assert [(ident, rest.split("E2E ")[1]) for _, ident, rest in found] == [
+        (0x120, f"repeated counter {10 % 15}")]
+
+
+def test_errors_lists_exactly_the_damaged_frames_and_stats_counts_them(log, tmp_path, capsys):
+    damaged = {}
+
+    def damage(lines):
+        for name, nth, how in (("ESC_CMD", 5, "crc"), ("FW_STATUS", 3, "crc"),
+                               ("RIDER_INPUT", 7, "short"), ("SENSOR_ADC", 300, "drop")):
+            i = index_of(lines, name, nth)
+            stamp, channel, ident, data = candump_line(lines[i])
+            if how == "drop":
+                del lines[i]
+                stamp = candump_line(lines[index_of(lines, name, nth)])[0]
+            else:
+                data = data[:-1] if how == "short" else data[:-1] + bytes([data[-1] ^ 1])
+                lines[i] = f"({stamp:.6f}) {channel} {ident:03X}#{data.hex().upper()} R"
+            damaged[(round(stamp, 6), ident)] = how
+
+    path = copy_with(log, tmp_path, damage)
+    _, t0 = read_back(path)
+    found = errors_of(capsys, path)
+    assert {(round(t + t0, 6), ident) for t, ident, _ in found} == set(damaged)
+    kinds = Counter(damaged.values())
+    code, lines, _ = frames(capsys, path, "--stats")
+    assert code == 0
+    total = lines[-1].split()
+    assert total[0] == "total"
+    late, crc, jumps, repeats, malformed = map(int, total[2:])
+    assert (crc, jumps, repeats, malformed) == (kinds["crc"], kinds["drop"], 0, kinds["short"])
+    assert late == 1  # the SENSOR_ADC after the one left out
+
+
+def stats_table(lines):
+    header = re.split(r"\s{2,}", lines[0].strip())
+    rows = {}
+    for line in lines[1:-1]:
+        cells = line.split()
+        rows[cells[0]] = dict(zip(header, cells))
+    return header, rows
+
+
+@pytest.mark.parametrize("fmt", ["candump", "blf"])
+def test_stats_periods_are_the_dbcs_cycle_times_on_a_lock_step_log(logs, capsys, fmt):
+    code, lines, err = frames(capsys, logs[fmt], "--stats")
+    assert code == 0 and err == ""
+    header, rows = stats_table(lines)
+    assert header == ["message", "id", "count", "cycle ms", "mean ms", "min ms", "max ms",
+                      "late", "CRC errors", "jumps", "repeats", "malformed"]
+    msgs, _ = read_back(logs[fmt])
+    counts = Counter(NAMES[m.arbitration_id] for m in msgs)
+    assert set(rows) == {m.name for m in DB.messages}  # SPEED_TARGET, HIL_CTRL: none sent
+    for message in DB.messages:
+        row = rows[message.name]
+        assert int(row["count"]) == counts[message.name]
+        assert row["id"] == f"0x{message.frame_id:03X}"
+        assert all(row[k] == "0" for k in ("late", "CRC errors", "jumps", "repeats",
+                                           "malformed"))
+        if counts[message.name] > 1:
+            assert float(row["mean ms"]) == message.cycle_time
+            # each frame stamped within its period, after those sent before it
+            assert message.cycle_time - 0.5 < float(row["min ms"]) <= message.cycle_time
+            assert message.cycle_time <= float(row["max ms"]) < message.cycle_time + 0.5
+    assert rows["HIL_CTRL"]["cycle ms"] == "event" and rows["SPEED_TARGET"]["mean ms"] == "-"
+    assert lines[-1].split()[:2] == ["total", str(len(msgs))]
+
+
+def test_message_filter_takes_names_and_ids_and_repeats(log, capsys):
+    msgs, _ = read_back(log)
+    _, lines, _ = frames(capsys, log, "--message", "FW_STATUS", "--message", "0x130")
+    rows = parsed(lines)
+    assert len(rows) == sum(m.arbitration_id in (0x200, 0x130) for m in msgs)
+    assert {r["id"] for r in rows} == {"200", "130"}
+    _, by_decimal, _ = frames(capsys, log, "--message", "512")
+    assert by_decimal == [line for line in lines if " 200  FW_STATUS(" in line]
+
+
+def test_time_window_counts_from_the_first_frame_and_keeps_its_ends(log, capsys):
+    msgs, t0 = read_back(log)
+    _, lines, _ = frames(capsys, log, "--start", "0.5", "--end", "0.6")
+    times = [float(r["t"]) for r in parsed(lines)]
+    expected = [round(m.timestamp - t0, 6) for m in msgs
+                if 0.5 <= round(m.timestamp - t0, 6) <= 0.6]
+    assert times == expected and times[0] == 0.5 and times[-1] == 0.6
+    _, stats, _ = frames(capsys, log, "--stats", "--start", "0.5", "--end", "0.6",
+                         "--message", "WHEEL_SPEED")
+    _, rows = stats_table(stats)
+    assert rows["WHEEL_SPEED"]["count"] == "51" and list(rows) == ["WHEEL_SPEED"]
+
+
+def test_a_log_of_two_buses_shows_channels_and_log_channel_picks_one(log, tmp_path, capsys):
+    """can1 carries the same frames a microsecond later, and a foreign id once."""
+    def second_bus(lines):
+        doubled = []
+        for line in lines[:200]:
+            stamp, _, ident, data = candump_line(line)
+            doubled += [line, f"({stamp + 1e-6:.6f}) can1 {ident:03X}#{data.hex().upper()} R"]
+        doubled.append(f"({stamp + 1e-3:.6f}) can1 7FF#010203 R")
+        lines[:] = doubled
+
+    path = copy_with(log, tmp_path, second_bus)
+    _, lines, _ = frames(capsys, path)
+    rows = parsed(lines)
+    assert Counter(r["chan"] for r in rows) == {"can0": 200, "can1": 201}
+    assert lines[-1].endswith("can1  7FF  unknown [3] 01 02 03")
+    assert all(r["rest"].endswith("E2E ok") for r in rows[:-1])  # each bus's counters apart
+    _, only, _ = frames(capsys, path, "--log-channel", "can1")
+    assert only == [line.replace("can1  ", "") for line in lines if "  can1  " in line]
+    _, stats, _ = frames(capsys, path, "--stats")
+    assert [line.split()[:2] for line in stats[-3:-1]] == [["can1", "HIL_CTRL"],
+                                                           ["can1", "unknown"]]
+
+
+@pytest.mark.parametrize("make, args, message", [
+    (None, ["missing.log"], "missing.log: no such bus log"),
+    ("folder", ["dir.log"], "dir.log: is a folder, not a bus log"),
+    ("cap.trc", ["cap.trc"], "cap.trc: expected a bus log (.log, .asc, .blf); convert it to a "
+                             "candump log with python -m can.logconvert"),
+    ("cut", ["cut.log"], "cut.log:3: the last line has no end of line: the log was cut short"),
+    ("bad", ["bad.log"], "bad.log:2: field data: '0102F' has an odd number of hex digits"),
+    ("good", ["good.log", "--message", "ESC_CDM"],
+     "--message ESC_CDM: no such message in the DBC (did you mean ESC_CMD?"),
+    ("good", ["good.log", "--log-channel", "can7"],
+     "good.log: no frame on channel can7 (--log-channel); its channels: can0"),
+    ("good", ["good.log", "--start", "2", "--end", "1"], "--end 1 is before --start 2"),
+    ("good", ["good.log", "--stats", "--errors"], "--errors lists the frames with an error"),
+])
+def test_bad_input_is_one_line_naming_file_and_line_and_exit_2(tmp_path, capsys, monkeypatch,
+                                                               make, args, message):
+    monkeypatch.chdir(tmp_path)
+    frame = "(1.000000) can0 7FF#0102"
+    if make == "folder":
+        (tmp_path / "dir.log").mkdir()
+    elif make == "cap.trc":
+        (tmp_path / "cap.trc").write_text("")
+    elif make == "cut":
+        (tmp_path / "cut.log").write_text(f"{frame}\n{frame}\n(1.002000) can0 7FF#01")
+    elif make == "bad":
+        (tmp_path / "bad.log").write_text(f"{frame}\n(1.002000) can0 7FF#0102F\n")
+    elif make == "good":
+        (tmp_path / "good.log").write_text(f"{frame}\n")
+    code, lines, err = frames(capsys, *args)
+    assert code == 2 and lines == []
+    assert err.startswith(f"regen-hil: error: {message}") and err.count("\n") == 1
+
+
+def command(*args):
+    """`regen-hil dbc frames ARGS` as a process whose stdout is a pipe, block-buffered as in a
+    shell (``PYTHONUNBUFFERED`` unset)."""
+    env = {k: v for k, v in os.environ.items() if k != "PYTHONUNBUFFERED"}
+    return subprocess.Popen([sys.executable, "-m", "hil", "dbc", "frames", *map(str, args)],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, env=env)
+
+
+def test_a_pipe_closed_early_ends_it_quietly(log):
+    """`| head -1`: no traceback, no "Exception ignored" at exit, status 1."""
+    proc = command(log)
+    first = proc.stdout.readline()
+    proc.stdout.close()
+    err = proc.stderr.read().decode()
+    proc.wait(timeout=120)
+    assert first.decode().startswith("  0.000000  120  WHEEL_SPEED(")
+    assert err == "" and proc.returncode == 1
+
+
+def test_a_pipe_closed_before_a_short_output_ends_it_quietly(log):
+    """`--stats | true`: the table fits in stdout's buffer, so the write fails at the last
+    flush; that used to print "Exception ignored ... BrokenPipeError" and exit 120."""
+    proc = command(log, "--stats")
+    proc.stdout.close()
+    err = proc.stderr.read().decode()
+    proc.wait(timeout=120)
+    assert err == "" and proc.returncode == 1
+
+
+def test_help_explains_the_line_and_gives_examples(capsys):
+    with pytest.raises(SystemExit) as done:
+        main(["dbc", "frames", "--help"])
+    text = capsys.readouterr().out
+    assert done.value.code == 0
+    assert "usage: regen-hil dbc frames" in text and "examples:" in text
+    assert "regen-hil dbc frames capture.blf --stats" in text
