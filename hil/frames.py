@@ -288,7 +288,7 @@ def format_signals(codec: C.Codec, name: str, data: bytes) -> str:
     """The message's signals in DBC order as cantools' decode prints them (``Name: value
     unit``, a value-table name for a value it names), values rounded to their scale's step
     (0.57 A, not 0.5700000000000001 A), bit fields with the names of their set bits."""
-    raw = codec.messages[name].decode(data, decode_choices=False, scaling=False)
+    raw: Any = codec.messages[name].decode(data, decode_choices=False, scaling=False)
     parts = []
     for f in _formats(codec, name):
         value = int(raw[f.name])

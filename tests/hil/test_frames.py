@@ -343,6 +343,23 @@ def test_bad_input_is_one_line_naming_file_and_line_and_exit_2(tmp_path, capsys,
     assert err.startswith(f"regen-hil: error: {message}") and err.count("\n") == 1
 
 
+def test_a_truncated_asc_or_blf_is_refused_before_any_frame_is_printed(logs, tmp_path, capsys):
+    blf = logs["blf"].read_bytes()
+    cut = tmp_path / "cut.blf"
+    cut.write_bytes(blf[:len(blf) // 2])
+    code, lines, err = frames(capsys, cut)
+    assert (code, lines) == (2, [])
+    assert err == f"regen-hil: error: {cut}: truncated: {len(blf) // 2} bytes of the {len(blf)} " \
+                  "its header gives\n"
+    asc = logs["asc"].read_text().splitlines(keepends=True)
+    cut = tmp_path / "cut.asc"
+    cut.write_text("".join(asc[:len(asc) // 2]))  # whole lines, no End TriggerBlock
+    code, lines, err = frames(capsys, cut, "--stats")
+    assert (code, lines) == (2, [])
+    assert err.startswith(f"regen-hil: error: {cut}:{len(asc) // 2}: the log ends here inside "
+                          "its trigger block")
+
+
 def command(*args):
     """`regen-hil dbc frames ARGS` as a process whose stdout is a pipe, block-buffered as in a
     shell (``PYTHONUNBUFFERED`` unset)."""
