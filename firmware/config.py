@@ -29,9 +29,9 @@ class FirmwareConfig(NamedTuple):
     rider_cycle_steps: int = 5
     adc_timeout_steps: int = 2
     wheel_timeout_steps: int = 2
-    rider_timeout_margin_steps: int = 2
+    rider_timeout_margin_s: float = 0.004
     e2e_max_counter_delta: int = 2
-    comm_fault_resume_steps: int = 10
+    comm_fault_resume_s: float = 0.02
     e2e_error_weight: int = 9
     e2e_escalate_score: int = 250
     # --- wheel and Hall sensors ---
@@ -130,7 +130,7 @@ class FirmwareConfig(NamedTuple):
     cruise_max_regen_a: float = 5.0
     speed_loop_rate_a_per_s: float = 250.0
     # --- target-speed tracking (SPEED_TARGET over CAN) ---
-    target_timeout_steps: int = 50
+    target_timeout_s: float = 0.1
     target_max_regen_a: float = 10.0
     target_limit_margin_mps: float = 0.05
     target_kp_a_per_mps: float = 60.0
@@ -168,18 +168,24 @@ class FirmwareConfig(NamedTuple):
 
 
 DOCS: dict[str, tuple[str, str]] = {
-    "control_period_s": ("s", "time between two calls of Controller.step"),
-    "rider_cycle_steps": ("steps", "RIDER_INPUT arrives once every this many control steps"),
-    "adc_timeout_steps": ("steps", "SENSOR_ADC missing this many steps in a row sets CAN_TIMEOUT"),
-    "wheel_timeout_steps": ("steps", "WHEEL_SPEED missing this many steps in a row: CAN_TIMEOUT"),
-    "rider_timeout_margin_steps": (
-        "steps",
-        "RIDER_INPUT times out after rider_cycle_steps plus this many steps without a frame",
+    "control_period_s": ("s", "time between two calls of Controller.step; every other time "
+                              "below is in seconds and holds at any period (rounded to whole "
+                              "periods: see periods_at_least), the *_steps counts are not"),
+    "rider_cycle_steps": ("steps", "RIDER_INPUT arrives once every this many control steps (its "
+                                   "DBC cycle over control_period_s: 5 at 2 ms, 10 at 1 ms)"),
+    "adc_timeout_steps": ("steps", "SENSOR_ADC missing this many steps in a row sets "
+                                   "CAN_TIMEOUT (frames: it comes every period, so 4 ms at 2 ms)"),
+    "wheel_timeout_steps": ("steps", "WHEEL_SPEED missing this many steps in a row: CAN_TIMEOUT "
+                                     "(frames: it comes every period)"),
+    "rider_timeout_margin_s": (
+        "s",
+        "RIDER_INPUT times out this long after its cycle (rider_cycle_steps periods) without a "
+        "frame",
     ),
     "e2e_max_counter_delta": ("counts", "largest accepted alive-counter step (1 = no frame lost; "
                                         "2 accepts one lost frame, AUTOSAR OK-SOME-LOST)"),
-    "comm_fault_resume_steps": ("steps", "a CAN timeout/E2E outage at most this long resumes "
-                                         "without re-arming the throttle; longer ones need zero throttle"),
+    "comm_fault_resume_s": ("s", "a CAN timeout/E2E outage at most this long resumes "
+                                 "without re-arming the throttle; longer ones need zero throttle"),
     "e2e_error_weight": ("-", "E2E error score added per step with a rejected frame (a clean step "
                               "takes 1 off): sustained errors above 1 in (weight + 1) frames escalate"),
     "e2e_escalate_score": ("-", "E2E error score at which rejected frames are no blip: the next "
@@ -296,7 +302,7 @@ DOCS: dict[str, tuple[str, str]] = {
     "cruise_ki_a_per_m": ("A/m", "cruise PI integral gain (A per m/s of error per second)"),
     "cruise_max_regen_a": ("A", "largest regen current cruise may command to hold speed"),
     "speed_loop_rate_a_per_s": ("A/s", "largest rate of change of the speed-loop output (0 = none)"),
-    "target_timeout_steps": ("steps", "SPEED_TARGET missing this long while enabled: CAN_TIMEOUT"),
+    "target_timeout_s": ("s", "SPEED_TARGET missing this long while enabled: CAN_TIMEOUT"),
     "target_max_regen_a": ("A", "largest regen current target-speed tracking may command"),
     "target_limit_margin_mps": ("m/s", "a CAN target is clamped this far below the speed limit, "
                                        "so the loop's overshoot stays under it"),
@@ -335,6 +341,13 @@ DOCS: dict[str, tuple[str, str]] = {
     "dcdc_discharge_taper_v": ("V", "bank discharge tapers to zero over this band above rated/2"),
     "dcdc_assist_threshold_a": ("A", "bus drive current above which the bank helps the battery"),
 }
+
+
+def periods(seconds: float, period_s: float) -> int:
+    """A time in whole control periods, to the nearest (what a C port computes once, as a
+    const): the supervision's times are given in seconds so that they mean the same at any
+    ``control_period_s``; a time the period does not divide is off by at most half a period."""
+    return int(math.floor(seconds / period_s + 0.5))
 
 
 def _require(ok: bool, field: str, message: str) -> None:
@@ -380,9 +393,9 @@ def validate(config: FirmwareConfig) -> None:
     _require(c.rider_cycle_steps >= 1, "rider_cycle_steps", "must be >= 1")
     _require(c.adc_timeout_steps >= 1, "adc_timeout_steps", "must be >= 1")
     _require(c.wheel_timeout_steps >= 1, "wheel_timeout_steps", "must be >= 1")
-    _require(c.rider_timeout_margin_steps >= 0, "rider_timeout_margin_steps", "must be >= 0")
+    _require(c.rider_timeout_margin_s >= 0.0, "rider_timeout_margin_s", "must be >= 0")
     _require(1 <= c.e2e_max_counter_delta <= 14, "e2e_max_counter_delta", "must be 1..14")
-    _require(c.comm_fault_resume_steps >= 0, "comm_fault_resume_steps", "must be >= 0")
+    _require(c.comm_fault_resume_s >= 0.0, "comm_fault_resume_s", "must be >= 0")
     _require(c.e2e_error_weight >= 1, "e2e_error_weight", "must be >= 1")
     _require(c.e2e_escalate_score >= 0, "e2e_escalate_score", "must be >= 0")
     _require(c.wheel_radius_m > 0.0, "wheel_radius_m", "must be > 0")
@@ -511,7 +524,8 @@ def validate(config: FirmwareConfig) -> None:
     _require(c.speed_loop_rate_a_per_s >= 0.0, "speed_loop_rate_a_per_s", "must be >= 0")
     _require(c.target_kp_a_per_mps >= 0.0, "target_kp_a_per_mps", "must be >= 0")
     _require(c.target_ki_a_per_m >= 0.0, "target_ki_a_per_m", "must be >= 0")
-    _require(c.target_timeout_steps >= 1, "target_timeout_steps", "must be >= 1")
+    _require(periods(c.target_timeout_s, c.control_period_s) >= 1, "target_timeout_s",
+             "must be at least one control period (control_period_s)")
     _require(0.0 <= c.target_limit_margin_mps < c.speed_limit_mps, "target_limit_margin_mps",
              "must be >= 0 and below speed_limit_mps")
     _require(0.0 <= c.target_max_regen_a <= c.max_regen_current_a, "target_max_regen_a",

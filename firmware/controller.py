@@ -22,7 +22,7 @@ Sign conventions (all currents in A):
 import math
 
 from firmware import adc, faults, input_mapping, regen, slip_control, speed_loop, split, states
-from firmware.config import FirmwareConfig, validate
+from firmware.config import FirmwareConfig, periods, validate
 from firmware.io import Inputs, Outputs
 from firmware.message_monitor import MessageMonitor
 from firmware.soc import SocFilter, soc_from_pack_pct
@@ -61,9 +61,13 @@ class Controller:
         self._default_kers = regen.kers_level_code(c.kers_level)
         self._adc_monitor = MessageMonitor(c.adc_timeout_steps, c.e2e_max_counter_delta)
         self._wheel_monitor = MessageMonitor(c.wheel_timeout_steps, c.e2e_max_counter_delta)
-        self._rider_monitor = MessageMonitor(c.rider_cycle_steps + c.rider_timeout_margin_steps,
-                                             c.e2e_max_counter_delta)
-        self._target_monitor = MessageMonitor(c.target_timeout_steps, c.e2e_max_counter_delta)
+        self._rider_monitor = MessageMonitor(
+            c.rider_cycle_steps + periods(c.rider_timeout_margin_s, period_s),
+            c.e2e_max_counter_delta)
+        self._target_monitor = MessageMonitor(periods(c.target_timeout_s, period_s),
+                                              c.e2e_max_counter_delta)
+        # Outages up to this many periods are a blip that resumes without a re-arm.
+        self._resume_steps = periods(c.comm_fault_resume_s, period_s)
         self._faults = faults.FaultManager()
         self._cruise = speed_loop.CruiseState()
         self._target = speed_loop.TargetState()
@@ -303,10 +307,10 @@ class Controller:
         if fm.zero_torque():
             self._state = states.FAULT
             self._drop_speed_loops()
-            if self._fault_steps <= c.comm_fault_resume_steps:
+            if self._fault_steps <= self._resume_steps:
                 self._fault_steps += 1
             if fm.active_bits & ~faults.COMM_MASK or target_lost or e2e_escalated:
-                self._fault_steps = c.comm_fault_resume_steps + 1  # not a comm blip: re-arm
+                self._fault_steps = self._resume_steps + 1  # not a comm blip: re-arm
         elif fm.active_bits & faults.REARM_MASK:
             # A bad throttle (or a stall) must not drive, and once it clears the rider must
             # show zero throttle before anything drives (the interlock below); the lever still
@@ -316,7 +320,7 @@ class Controller:
             self._was_armed = False
             self._fault_steps = 0
         elif (self._state == states.FAULT and self._was_armed
-              and self._fault_steps <= c.comm_fault_resume_steps):
+              and self._fault_steps <= self._resume_steps):
             # A communication blip of a few periods (torque was zero throughout) resumes at once:
             # the rider never noticed it, so asking them to release the throttle would only
             # make the scooter stutter. Longer outages and other faults re-arm below.

@@ -4,7 +4,7 @@ A fault *bit* is set in ``Outputs.fault_bits`` while the fault is active; its *c
 plus one, 0 = none) is what ``Outputs.last_fault_code`` reports for the most recently raised
 fault.  The masks say what each fault does to the outputs.  A non-link fault stays active
 for a hold-off time after its own cause goes away, each bit on its own timer (link faults
-excepted: their short blips resume at once, see ``comm_fault_resume_steps``), and the faults in
+excepted: their short blips resume at once, see ``comm_fault_resume_s``), and the faults in
 ``LATCHED_MASK`` stay until :meth:`FaultManager.clear` (a command) or :meth:`FaultManager.reset`
 (power cycle).  Over-temperature derating (:func:`temperature_derate`) reduces the current
 limits before the over-temperature fault itself is reached.

@@ -176,6 +176,11 @@ def build_parser() -> argparse.ArgumentParser:
                     "FILE:LINE: text, as a compiler does. Exit 1 on any problem.")
     check.add_argument("file", nargs="?", type=Path, default=None,
                        help="DBC file (default: the project's dbc/scooter.dbc)")
+    check.add_argument("--control-period", type=float, default=None, metavar="S",
+                       help="the load as the nodes send at this firmware.control_period_s: "
+                            "ESC_CMD, SENSOR_ADC and WHEEL_SPEED every period whatever their "
+                            "GenMsgCycleTime, the others every whole number of periods (a "
+                            "cycle the period does not divide is a problem)")
     c_header = dbc_sub.add_parser(
         "c-header", help="write the C pack/unpack code for the DBC",
         description="Write <db>.h and <db>.c (e.g. scooter.h, scooter.c) into OUTDIR with "
@@ -785,7 +790,10 @@ def cmd_dbc(args: argparse.Namespace) -> int:
     if args.dbc_command != "check":
         raise UserError("dbc: choose an action: check, c-header, path")
     path = args.file or DBC_PATH
-    result = check(path)
+    period = args.control_period
+    if period is not None and not (math.isfinite(period) and period > 0.0):
+        raise UserError(f"--control-period {period:g}: must be a positive number of seconds")
+    result = check(path, period)
     print(format_result(path, result))
     return 1 if result.problems else 0
 

@@ -15,6 +15,7 @@ from typing import Iterator, NamedTuple, Optional
 
 import cantools
 
+from . import schedule
 from .errors import UserError
 from .recorder import BITRATE_BPS, frame_bits
 
@@ -26,7 +27,7 @@ class LoadRow(NamedTuple):
     name: str
     frame_id: int
     dlc: int
-    cycle_ms: int
+    cycle_ms: float  # as sent: the DBC's GenMsgCycleTime, or what the control period makes it
     bits: int
     load_pct: float
 
@@ -42,6 +43,7 @@ class CheckResult(NamedTuple):
     # twice, what the strict load refuses, frames longer than classic CAN, no messages), as
     # opposed to this project's conventions (cycle times, E2E layout, units, the bus load).
     structural: tuple[str, ...] = ()
+    control_period_s: Optional[float] = None  # the load is at this control period's schedule
 
 
 def raw_range(signal: cantools.database.can.Signal) -> tuple[float, float]:
@@ -170,9 +172,11 @@ def _signal_line(block: Optional[_Block], name: str, default: int) -> int:
     return at[0] if at else default
 
 
-def check(path: Path) -> CheckResult:
+def check(path: Path, control_period_s: Optional[float] = None) -> CheckResult:
     """All problems found in the file (empty when clean), each ``FILE:LINE: text`` or
-    ``FILE: text``, and the load table.
+    ``FILE: text``, and the load table: at the DBC's cycle times, or with ``control_period_s``
+    as the nodes send at that period (``hil.schedule``: ESC_CMD, SENSOR_ADC and WHEEL_SPEED
+    every period, the others every whole number of periods, which must make their cycle).
 
     Raises UserError when the file is missing or does not parse at all; what cantools' strict
     load refuses in a file that parses (a signal that does not fit its frame) is a problem of
@@ -266,7 +270,15 @@ def check(path: Path) -> CheckResult:
             for receiver in sig.receivers:
                 if receiver not in nodes:
                     problem(line, f"{at}: receiver {receiver} is not a node")
-        cycle = msg.cycle_time or 0
+        cycle: float = msg.cycle_time or 0
+        if control_period_s is not None:
+            if cycle and msg.name not in schedule.EVERY_PERIOD and not schedule.divides(
+                    control_period_s, cycle / 1000.0):
+                problem(lines.cycle.get(dbc_id(msg), at_msg),
+                        f"{where}: cycle {cycle:g} ms is no whole number of "
+                        f"{control_period_s * 1000:g} ms control periods")
+            cycle = round(schedule.sent_cycle_s(msg.name, cycle / 1000.0,
+                                                control_period_s) * 1000.0, 6)
         bits = frame_bits(msg.length, msg.is_extended_frame)
         load = 100.0 * bits / (cycle / 1000.0) / bitrate if cycle else 0.0
         rows.append(LoadRow(msg.name, msg.frame_id, msg.length, cycle, bits, load))
@@ -283,7 +295,8 @@ def check(path: Path) -> CheckResult:
         problem(lines.cycle.get(dbc_id(esc), lines.message_id_line(dbc_id(esc))),
                 f"ESC_CMD cycle {esc.cycle_time} ms: the control loop must run at "
                 f"{1000 // MAX_CONTROL_PERIOD_MS} Hz or faster")
-    return CheckResult(problems, rows, total, bitrate, given, strict_db, tuple(structural))
+    return CheckResult(problems, rows, total, bitrate, given, strict_db, tuple(structural),
+                       control_period_s)
 
 
 def _bitrate_bps(db: cantools.database.can.Database) -> tuple[int, bool]:
@@ -305,11 +318,15 @@ def _bitrate_bps(db: cantools.database.can.Database) -> tuple[int, bool]:
 def format_result(path: Path, result: CheckResult) -> str:
     rate = (f"{result.bitrate_bps / 1000:g} kbit/s" + ("" if result.bitrate_given else
             " (the DBC gives no Baudrate; this bus's rate assumed)"))
-    lines = [f"{path}: {len(result.rows)} messages, classic CAN at {rate}",
+    at = result.control_period_s
+    lines = [f"{path}: {len(result.rows)} messages, classic CAN at {rate}"
+             + ("" if at is None else f", as sent at a {at * 1000:g} ms control period ("
+                f"{', '.join(schedule.EVERY_PERIOD)} every period)"),
              f"{'message':<14}{'id':>6}{'dlc':>5}{'cycle ms':>10}{'bits':>6}{'load %':>9}"]
     for r in result.rows:
         lines.append(f"{r.name:<14}{'0x%03X' % r.frame_id:>6}{r.dlc:>5}"
-                     f"{r.cycle_ms if r.cycle_ms else 'event':>10}{r.bits:>6}{r.load_pct:>9.2f}")
+                     f"{format(r.cycle_ms, 'g') if r.cycle_ms else 'event':>10}{r.bits:>6}"
+                     f"{r.load_pct:>9.2f}")
     lines.append(f"{'total (worst case, 55 + 10 n bits per frame)':<50}{result.total_load_pct:>9.2f}")
     if result.problems:
         lines += result.problems

@@ -18,8 +18,10 @@ from plant.rider import PhaseRider, SpeedFollower
 from plant.scooter import Scooter
 
 from . import codec as C
+from . import schedule
 from .recorder import SignalRecorder
 from .scenario import Scenario
+from .schedule import send_every
 
 Frame = tuple[int, bytes]
 
@@ -27,7 +29,6 @@ Frame = tuple[int, bytes]
 #: The order a lock-step period's frames are sent in: the plant's sensor frames, SENSOR_ADC last
 #: (the firmware's trigger), then the firmware's FW_STATUS and ESC_CMD (the plant's trigger).
 SEND_ORDER = (C.WHEEL_SPEED, C.RIDER_INPUT, C.SPEED_TARGET, C.SENSOR_ADC, C.FW_STATUS, C.ESC_CMD)
-_EVERY_PERIOD = (C.WHEEL_SPEED, C.SENSOR_ADC, C.ESC_CMD)
 #: What each node acts on (the DBC's receivers); anything else it hears is skipped undecoded.
 FIRMWARE_RECEIVES = (C.SENSOR_ADC, C.WHEEL_SPEED, C.RIDER_INPUT, C.SPEED_TARGET, C.HIL_CTRL)
 PLANT_RECEIVES = (C.ESC_CMD, C.FW_STATUS, C.HIL_CTRL)
@@ -37,16 +38,9 @@ def _ids(codec: C.Codec, names: tuple[str, ...]) -> frozenset[int]:
     return frozenset(codec.ids[name] for name in names)
 
 
-def send_every(codec: C.Codec, name: str, period_s: float) -> int:
-    """Control periods between sends of a cyclic frame (its DBC cycle time), at least 1."""
-    if name in _EVERY_PERIOD:
-        return 1
-    return max(1, round(codec.cycle_s[name] / period_s))
-
-
 def send_schedule(codec: C.Codec, period_s: float) -> dict[int, int]:
     """Frame id -> periods between sends, for every frame the nodes send (from period 0)."""
-    return {codec.ids[name]: send_every(codec, name, period_s) for name in SEND_ORDER}
+    return schedule.send_schedule(codec, period_s, SEND_ORDER)
 
 
 class LinkStats:

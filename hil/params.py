@@ -141,8 +141,18 @@ def _convert(name: str, hint: Any, value: Any, parse_text: bool = True) -> Any:
                     field=name)
 
 
+#: Supervision times once counted in control periods, now in seconds (a count meant another
+#: time at every period): the old name says what to write instead.
+RENAMED = {"firmware.comm_fault_resume_steps": "firmware.comm_fault_resume_s",
+           "firmware.target_timeout_steps": "firmware.target_timeout_s",
+           "firmware.rider_timeout_margin_steps": "firmware.rider_timeout_margin_s"}
+
+
 def _set_in(record: Any, path: list[str], full: str, value: Any, parse_text: bool) -> Any:
     field = path[0]
+    if full in RENAMED:
+        raise UserError(f"unknown parameter {full!r}: it is {RENAMED[full]} now, in seconds "
+                        f"(steps x firmware.control_period_s, 0.002 s by default)", field=full)
     if not _is_record(record) or field not in record._fields:
         raise UserError(f"unknown parameter {full!r} (see `regen-hil params`)", field=full)
     current = getattr(record, field)
@@ -214,9 +224,40 @@ def _check_command_range(fw: fw_config.FirmwareConfig, codec: "Codec") -> None:
 def _check_frame_timing(fw: fw_config.FirmwareConfig, codec: "Codec") -> None:
     """The firmware's supervision counts control periods; the plant sends each cyclic frame at
     its DBC cycle time. Where the two disagree every RIDER_INPUT (or SPEED_TARGET) timed out:
-    the scooter never left INIT, and the ride still said completed."""
+    the scooter never left INIT, and the ride still said completed. A period that does not
+    divide a frame's cycle sent it at another rate (RIDER_INPUT every 8 ms at 4 ms), and one
+    whose every-period frames do not fit the bus pushed bus.log's stamps past their period."""
+    from . import schedule
+
     cycles = codec.cycle_s
     period_s = fw.control_period_s
+    cyclic = [name for name in ("RIDER_INPUT", "SPEED_TARGET", "FW_STATUS")
+              if not schedule.divides(period_s, cycles[name])]
+    if cyclic:
+        name = cyclic[0]
+        every = schedule.send_every(codec, name, period_s)
+        fits = schedule.fitting_periods_s(
+            (cycles[n] for n in ("RIDER_INPUT", "SPEED_TARGET", "FW_STATUS")), period_s)
+        raise UserError(
+            f"firmware.control_period_s {period_s:g} s does not divide {name}'s "
+            f"{cycles[name] * 1000:g} ms DBC cycle: it would go every "
+            + ("period" if every == 1 else f"{every} periods")
+            + f" ({every * period_s * 1000:g} ms) instead; use a period that divides it, e.g. "
+            + " or ".join(f"{p:g} s" for p in fits), field="firmware.control_period_s")
+    load = schedule.load_pct(codec.db.messages, period_s)
+    if load > 100.0:
+        every_period = [codec.messages[n] for n in schedule.EVERY_PERIOD]
+        rest = schedule.load_pct([m for m in codec.db.messages if m.name not in
+                                  schedule.EVERY_PERIOD], period_s)
+        from .recorder import BITRATE_BPS, frame_bits
+
+        per_period_s = sum(frame_bits(m.length) for m in every_period) / BITRATE_BPS
+        shortest_s = per_period_s / max(1e-9, 1.0 - rest / 100.0)
+        raise UserError(
+            f"firmware.control_period_s {period_s:g} s: {', '.join(schedule.EVERY_PERIOD)} "
+            f"every period and the other frames at their cycles need {load:.0f} % of the "
+            f"{BITRATE_BPS // 1000} kbit/s bus; the frames fit at a period of "
+            f"{shortest_s * 1000:.2f} ms or more", field="firmware.control_period_s")
     rider_every = max(1, round(cycles["RIDER_INPUT"] / period_s))
     if fw.rider_cycle_steps != rider_every:
         raise UserError(
@@ -225,13 +266,13 @@ def _check_frame_timing(fw: fw_config.FirmwareConfig, codec: "Codec") -> None:
             f"{period_s:g} s ({rider_every} periods): every frame would time out; set "
             f"firmware.rider_cycle_steps={rider_every}", field="firmware.rider_cycle_steps")
     target_every = max(1, round(cycles["SPEED_TARGET"] / period_s))
-    if fw.target_timeout_steps <= target_every:
+    if fw_config.periods(fw.target_timeout_s, period_s) <= target_every:
         raise UserError(
-            f"firmware.target_timeout_steps {fw.target_timeout_steps} is not longer than "
-            f"SPEED_TARGET's {cycles['SPEED_TARGET'] * 1000:g} ms DBC cycle at "
-            f"firmware.control_period_s {period_s:g} s ({target_every} periods): a tracked "
-            f"target would time out between frames; set it above {target_every}",
-            field="firmware.target_timeout_steps")
+            f"firmware.target_timeout_s {fw.target_timeout_s:g} s is not longer than "
+            f"SPEED_TARGET's {cycles['SPEED_TARGET'] * 1000:g} ms DBC cycle (in whole "
+            f"periods of {period_s:g} s): a tracked target would time out between frames; "
+            f"set it above {cycles['SPEED_TARGET']:g} s",
+            field="firmware.target_timeout_s")
 
 
 def validate(tree: Tree) -> None:

@@ -234,7 +234,7 @@ class Frames:
     def _target_due(self) -> bool:
         if self._target_every is None:
             from hil.codec import Codec  # lazy: cantools and the DBC only for a test that asks
-            from hil.nodes import send_every
+            from hil.schedule import send_every
 
             self._target_every = send_every(Codec(), "SPEED_TARGET",
                                             self.config.control_period_s)

@@ -29,7 +29,8 @@ from plant import sensors as S
 
 from . import codec as C
 from .errors import UserError
-from .nodes import Frame, send_every
+from .nodes import Frame
+from .schedule import send_every
 
 LOG_SUFFIXES = (".log", ".asc", ".blf")
 #: python-can's other log formats (PCAN .trc, SQLite, MF4): ``can.logconvert`` makes a .log.
@@ -100,7 +101,8 @@ class Step(NamedTuple):
 
 
 def read_bus_log(path: Path, codec: C.Codec, with_inputs: bool = True,
-                 channel: Optional[str] = None) -> Iterator[Step]:
+                 channel: Optional[str] = None,
+                 period_s: Optional[float] = None) -> Iterator[Step]:
     """A bus log's control periods: the plant-side frames up to each SENSOR_ADC and the first
     recorded ESC_CMD after it (``with_inputs=False``: only the periods, for counting).
 
@@ -110,7 +112,8 @@ def read_bus_log(path: Path, codec: C.Codec, with_inputs: bool = True,
     Only this DBC's frames count (``Codec.frame_of``: the id with the DBC's 11/29-bit and
     classic/FD format; other traffic is skipped), and only from one channel: ``channel``
     (``log_channel``'s name), or else the log's DBC frames must all come on one, and a log of
-    several buses is refused, naming them."""
+    several buses is refused, naming them. With ``period_s`` (the replaying firmware's control
+    period) a recorded HIL_CTRL START stating another period is refused at its line."""
     inputs: list[Frame] = []
     pending: Optional[tuple[float, list[Frame]]] = None
     t0: Optional[float] = None
@@ -175,6 +178,8 @@ def read_bus_log(path: Path, codec: C.Codec, with_inputs: bool = True,
                 continue
             if msg.arbitration_id not in plant_side:
                 continue
+            if msg.arbitration_id == ctrl_id and period_s is not None:
+                _check_start_period(codec, frame, period_s, where())
             if msg.arbitration_id == ctrl_id and not _is_clear_faults(codec, frame):
                 continue  # the recording's START/STOP: the replay starts and stops on its own
             if with_inputs:
@@ -393,6 +398,42 @@ def _refuse_utf16(path: Path) -> None:
     if start in (b"\xff\xfe", b"\xfe\xff"):
         raise UserError("UTF-16 text (it starts with a UTF-16 byte-order mark): save it as "
                         "UTF-8", str(path))
+
+
+#: How far a bus log's SENSOR_ADC spacing (the median) may be from the control period: a
+#: real-time capture's jitter, not another period.
+PERIOD_TOLERANCE = 0.1
+
+
+def _period_hint(period_us: float, period_s: float) -> str:
+    return (f"this firmware runs {period_s * 1e6:.0f} us, and it steps once per recorded "
+            f"SENSOR_ADC, so its clock (filters, ramps, timeouts) would run at "
+            f"{period_s * 1e6 / period_us:.3g} x the recording's; replay with "
+            f"--set firmware.control_period_s={period_us / 1e6:g} (and the rider_cycle_steps "
+            "that period needs)")
+
+
+def _check_start_period(codec: C.Codec, frame: Frame, period_s: float, where: str) -> None:
+    """A recorded HIL_CTRL START states the control period the recording was made at."""
+    record = codec.decode(*frame)
+    if (isinstance(record, C.HilCtrl) and record.crc_ok and record.command == C.CMD_START
+            and record.period_us and record.period_us != round(period_s * 1e6)):
+        raise UserError(f"field ControlPeriod: the recording's HIL_CTRL START states a "
+                        f"{record.period_us} us control period; "
+                        + _period_hint(record.period_us, period_s), where)
+
+
+def check_spacing(path: Path, stamps_s: list[float], period_s: float) -> None:
+    """A bus log's SENSOR_ADC frames (one per control period as recorded) must come about one
+    control period apart: the recording's time over its periods, within ``PERIOD_TOLERANCE``
+    (a mean, not a median: the frames sit at varying offsets within their periods)."""
+    if len(stamps_s) < 2:
+        return
+    mean = (stamps_s[-1] - stamps_s[0]) / (len(stamps_s) - 1)
+    if abs(mean - period_s) > PERIOD_TOLERANCE * period_s:
+        mean_us = 10 * round(mean * 1e5)  # (to 10 us: the frames' offsets within a period)
+        raise UserError(f"field timestamp: its SENSOR_ADC frames are {mean_us} us apart (on "
+                        f"average); " + _period_hint(mean_us, period_s), str(path))
 
 
 def _is_clear_faults(codec: C.Codec, frame: Frame) -> bool:
@@ -619,8 +660,11 @@ def count_steps(recording: Path, tree: Any, codec: C.Codec,
                 channel: Optional[str] = None) -> int:
     """How many control periods the recording holds; reads (and so checks) all of it."""
     if recording.suffix.lower() in LOG_SUFFIXES:
-        steps = sum(1 for _ in read_bus_log(recording, codec, with_inputs=False,
-                                            channel=channel))
+        period_s = tree.firmware.control_period_s
+        stamps = [step.t_s for step in read_bus_log(recording, codec, with_inputs=False,
+                                                    channel=channel, period_s=period_s)]
+        steps = len(stamps)
+        check_spacing(recording, stamps, period_s)
         if steps == 0:
             on = f" on channel {channel} (--log-channel)" if channel is not None else ""
             raise UserError(f"no SENSOR_ADC frame{on} in it: nothing to replay", str(recording))

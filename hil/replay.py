@@ -268,6 +268,12 @@ def recorded_scenario(recording: Path, scenario: Optional[str], overrides: tuple
         reason = replay_unread(parse_assignment(assignment)[0], recording.suffix.lower() == ".csv")
         if reason is not None:
             raise UserError(f"--set {assignment}: {reason}")
+    # A replay steps no plant, so the plant step need not divide another control period (and
+    # may not be set): it is put at the period, where the check that it divides passes.
+    periods = [value for name, value in map(parse_assignment, overrides)
+               if name == "firmware.control_period_s"]
+    if periods:
+        overrides = (*overrides, f"plant.step_s={periods[-1]}")
     beside = recording.parent / "summary.json"
     if scenario is not None or not beside.is_file():
         return scenario or "m365-urban", overrides, None

@@ -60,6 +60,7 @@ def build_summary(scenario: Scenario, *, mode: str, interface: str, channel: str
         "profile_fit": scenario.profile_fit or None,
         "duration_s": duration_s,
         "steps": plant.get("steps", 0),
+        **frame_rates(scenario.tree.firmware.control_period_s),
     }
     for key in ("distance_m", "energy_battery_out_wh", "energy_battery_in_wh",
                 "energy_supercap_in_wh", "energy_supercap_out_wh", "energy_recovered_wh",
@@ -103,6 +104,20 @@ def build_summary(scenario: Scenario, *, mode: str, interface: str, channel: str
     return summary
 
 
+def frame_rates(period_s: float) -> dict[str, Any]:
+    """The control period, how often each frame went (ms) and, where the every-period frames
+    left at another rate than the DBC's cycle time, a note saying so."""
+    from . import schedule
+    from .codec import Codec
+    from .nodes import SEND_ORDER
+
+    codec = Codec()
+    return {"control_period_s": period_s,
+            "frame_cycles_ms": {name: round(schedule.send_every(codec, name, period_s)
+                                            * period_s * 1000.0, 6) for name in SEND_ORDER},
+            "frame_rate_note": schedule.rate_note(codec, period_s) or None}
+
+
 def lockstep_link_problem(mode: str, status: str, lost: int, e2e_errors: int) -> Optional[str]:
     """Why a lock-step ride's link was broken, or None. In lock-step no frame is ever lost on a
     healthy bus, so lost frames or E2E errors (CRC failures, alive-counter jumps) mean frames
@@ -142,6 +157,7 @@ def format_summary(summary: dict[str, Any], out_dir: Path) -> str:
         f"{summary['scenario']} on {summary['vehicle']}: {summary['status']}, {how}",
         *([f"  note      {summary['profile_fit']}"] if summary.get("profile_fit") else []),
         *([f"  note      {summary['link_problem']}"] if summary.get("link_problem") else []),
+        *([f"  note      {summary['frame_rate_note']}"] if summary.get("frame_rate_note") else []),
         *([f"  note      {_interlock_note(summary)}"] if _interlock_note(summary) else []),
         *([f"  note      {_realtime_note(summary)}"] if _realtime_note(summary) else []),
         *([f"  note      {soc_note(summary)}"] if soc_note(summary) else []),

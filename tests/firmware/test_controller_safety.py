@@ -91,11 +91,12 @@ def test_one_missed_adc_frame_is_tolerated(bench: "Bench") -> None:
     assert out.motor_current_cmd_a > 0.0 and out.fault_bits == 0
 
 
-def test_rider_timeout_after_cycle_plus_two_steps(bench: "Bench") -> None:
+def test_rider_timeout_after_cycle_plus_its_margin(bench: "Bench") -> None:
     brake_and_drive_steps(bench)
     while bench.k % bench.config.rider_cycle_steps != 1:  # just after a rider frame
         bench.step()
-    limit = bench.config.rider_cycle_steps + bench.config.rider_timeout_margin_steps
+    c = bench.config
+    limit = c.rider_cycle_steps + round(c.rider_timeout_margin_s / c.control_period_s)
     outs = [bench.step(drop=["rider"]) for _ in range(limit)]
     assert all(o.fault_bits == 0 for o in outs[:limit - 2])
     assert outs[-1].fault_bits & faults.CAN_TIMEOUT

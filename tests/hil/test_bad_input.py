@@ -136,7 +136,7 @@ def test_a_range_error_names_the_field_the_user_wrote(tmp_path):
     ("firmware.rider_cycle_steps=2", "does not match RIDER_INPUT's 10 ms DBC cycle at "
      "firmware.control_period_s 0.002 s (5 periods)"),
     ("firmware.control_period_s=0.001", "set firmware.rider_cycle_steps=10"),
-    ("firmware.target_timeout_steps=10", "SPEED_TARGET's 20 ms DBC cycle"),
+    ("firmware.target_timeout_s=0.02", "SPEED_TARGET's 20 ms DBC cycle"),
     # the codec clamped it to the DBC's range, silently (the go-kart's 142 A went out as 100 A)
     ("firmware.max_drive_current_a=350", "firmware.max_drive_current_a 350 A is beyond what "
      "ESC_CMD.MotorCurrentCmd carries (-300..300 A in the DBC): the command would be clamped "
@@ -236,8 +236,9 @@ def test_cli_bad_input_is_one_line_exit_2_and_writes_nothing(tmp_path):
 
 
 def test_the_record_rate_defaults_to_the_control_rate_where_that_is_below_100_hz(tmp_path):
-    done = cli("sil", "--duration", "1", "--set", "firmware.control_period_s=0.02",
-               "--set", "firmware.rider_cycle_steps=1", "--no-progress", "--out", str(tmp_path / "o"))
+    # (a study plant's loop: the scooter's control period is at most RIDER_INPUT's 10 ms)
+    done = cli("sil", "--scenario", "awd-throttle-coast", "--duration", "1",
+               "--set", "plant.step_s=0.02", "--no-progress", "--out", str(tmp_path / "o"))
     assert done.returncode == 0, done.stderr
     rows = (tmp_path / "o" / "signals.csv").read_text().splitlines()
     assert len(rows) - 1 == pytest.approx(50, abs=2)  # 1 s at 50 Hz

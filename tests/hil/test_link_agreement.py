@@ -44,17 +44,17 @@ def test_a_firmware_with_another_control_period_refuses_the_start_and_the_plant_
         tmp_path):
     channel = private_channel("udp_multicast")
     report = tmp_path / "fw.json"
-    firmware = start_node("firmware", channel, "--set", "firmware.control_period_s=0.004",
-                          "--set", "firmware.rider_cycle_steps=2",  # RIDER_INPUT's 10 ms at 4 ms
+    firmware = start_node("firmware", channel, "--set", "firmware.control_period_s=0.005",
+                          "--set", "firmware.rider_cycle_steps=2",  # RIDER_INPUT's 10 ms at 5 ms
                           "--report", str(report))
     plant = ride_plant(channel, "--duration", "2")
     out, err = finish(firmware)
     assert firmware.returncode == 1 and plant.returncode == 1
     assert err.splitlines() == [
         "regen-hil: error: HIL_CTRL START asks for a 2000 us control period, this firmware "
-        "runs 4000 us: start both sides with the same --set firmware.control_period_s"]
+        "runs 5000 us: start both sides with the same --set firmware.control_period_s"]
     assert plant.stderr.splitlines() == [
-        "regen-hil: error: the firmware refused HIL_CTRL START: it runs a 4000 us control "
+        "regen-hil: error: the firmware refused HIL_CTRL START: it runs a 5000 us control "
         "period, this plant 2000 us (start both sides with the same --set "
         "firmware.control_period_s)"]
     fw = json.loads(report.read_text())

@@ -243,9 +243,9 @@ def test_a_firmware_that_never_answers_is_said_so_with_how_to_start_one(tmp_path
 # firmware's supervision (test_controller_safety pins that).
 REALTIME_TOLERANT = ["--set", "firmware.adc_timeout_steps=100",
                      "--set", "firmware.wheel_timeout_steps=100",
-                     "--set", "firmware.rider_timeout_margin_steps=100",
+                     "--set", "firmware.rider_timeout_margin_s=0.2",
                      "--set", "firmware.e2e_max_counter_delta=14",
-                     "--set", "firmware.comm_fault_resume_steps=100000"]
+                     "--set", "firmware.comm_fault_resume_s=200"]
 
 
 def test_a_realtime_replay_paces_the_recording_and_compares_the_latest_command(virtual_run,

@@ -1,0 +1,61 @@
+"""The receive supervision's times are seconds: they mean the same at any control period.
+
+They were counts of periods (comm_fault_resume_steps 10, target_timeout_steps 50), so a port at
+1 ms re-armed the throttle after a 12 ms blip the 2 ms firmware rode through, and one at 10 ms
+kept driving on a lost SPEED_TARGET for half a second instead of 0.1 s.
+"""
+
+import pytest
+
+from firmware import faults, states
+from firmware.config import FirmwareConfig
+from firmware.controller import Controller
+from hil.pytest_plugin import Frames
+
+#: Control periods a port may run (each divides the DBC's 10 and 20 ms cycles), with the
+#: RIDER_INPUT cycle in periods they need.
+PERIODS = [(0.001, 10), (0.002, 5), (0.005, 2), (0.01, 1)]
+RIDE = {"throttle": 0.5, "speed_mps": 4.0, "battery_v": 39.0}
+
+
+def driving(period_s: float, rider_steps: int) -> tuple[Controller, Frames]:
+    config = FirmwareConfig(control_period_s=period_s, rider_cycle_steps=rider_steps)
+    controller, frames = Controller(config), Frames(config)
+    frames.power_up(controller)
+    assert frames.run(controller, 0.3, **RIDE).motor_current_cmd_a > 0.0
+    return controller, frames
+
+
+@pytest.mark.parametrize("period_s,rider_steps", PERIODS)
+def test_a_link_blip_shorter_than_comm_fault_resume_s_resumes_at_any_period(period_s,
+                                                                           rider_steps):
+    controller, frames = driving(period_s, rider_steps)
+    blip = frames.run(controller, 0.016, drop="adc", **RIDE)  # (comm_fault_resume_s 0.02)
+    assert blip.fault_bits & faults.CAN_TIMEOUT and blip.motor_current_cmd_a == 0.0
+    out = frames.run(controller, 0.02, **RIDE)
+    assert out.fault_bits == 0 and out.motor_current_cmd_a > 0.0  # no re-arm asked
+
+
+@pytest.mark.parametrize("period_s,rider_steps", PERIODS)
+def test_an_outage_longer_than_comm_fault_resume_s_needs_the_throttle_re_armed(period_s,
+                                                                              rider_steps):
+    controller, frames = driving(period_s, rider_steps)
+    frames.run(controller, 0.05, drop="adc", **RIDE)
+    out = frames.run(controller, 0.1, **RIDE)
+    assert out.state == states.INIT and out.motor_current_cmd_a == 0.0
+    frames.run(controller, 1.0, throttle=0.0, speed_mps=4.0, battery_v=39.0)
+    assert frames.run(controller, 0.3, **RIDE).motor_current_cmd_a > 0.0
+
+
+@pytest.mark.parametrize("period_s,rider_steps", PERIODS)
+def test_a_lost_speed_target_times_out_after_target_timeout_s_at_any_period(period_s,
+                                                                           rider_steps):
+    controller, frames = driving(period_s, rider_steps)
+    ride = {**RIDE, "throttle": 0.0}
+    tracking = frames.run(controller, 0.5, target_speed_mps=5.0, **ride)
+    assert tracking.state == states.CRUISE and tracking.motor_current_cmd_a > 0.0
+    # SPEED_TARGET stops: its last frame came at most one 20 ms cycle ago
+    held = frames.run(controller, 0.1 - 0.02 - period_s, **ride)  # (target_timeout_s 0.1)
+    assert held.fault_bits == 0 and held.state == states.CRUISE
+    lost = frames.run(controller, 0.02 + period_s, **ride)
+    assert lost.fault_bits & faults.CAN_TIMEOUT or lost.state == states.INIT

@@ -1,0 +1,150 @@
+"""Rides at another firmware.control_period_s: the frames go as the run says, or it is refused.
+
+ESC_CMD, SENSOR_ADC and WHEEL_SPEED go every control period (lock-step steps on them); the
+other cyclic frames every whole number of periods that makes their DBC cycle. A period that
+does not divide a cycle sent RIDER_INPUT every 8 ms at 4 ms (every 20 ms at 20 ms), silently;
+a bus log recorded at one period replayed into a firmware at another ran its clock at another
+speed, also silently.
+"""
+
+import json
+
+import pytest
+
+from hil import codec as C
+from hil.cli import main
+
+
+def ride(capsys, tmp_path, *args, name="o"):
+    code = main(["sil", "--no-progress", "--out", str(tmp_path / name), *args])
+    out, err = capsys.readouterr()
+    return code, out, err
+
+
+@pytest.mark.parametrize("period,rider,divides", [
+    ("0.004", "2", "does not divide RIDER_INPUT's 10 ms DBC cycle: it would go every 2 periods "
+                   "(8 ms) instead; use a period that divides it, e.g. 0.0025 s or 0.005 s"),
+    ("0.02", "1", "does not divide RIDER_INPUT's 10 ms DBC cycle: it would go every period "
+                  "(20 ms) instead"),
+])
+def test_a_period_that_does_not_divide_a_frames_cycle_is_refused(capsys, tmp_path, period,
+                                                                 rider, divides):
+    code, _, err = ride(capsys, tmp_path, "--duration", "0.1", "--set",
+                        f"firmware.control_period_s={period}", "--set",
+                        f"firmware.rider_cycle_steps={rider}")
+    assert code == 2 and len(err.splitlines()) == 1
+    assert f"firmware.control_period_s {period} s {divides}" in err
+    assert not (tmp_path / "o").exists()
+
+
+def test_a_period_whose_frames_do_not_fit_the_bus_is_refused(capsys, tmp_path):
+    code, _, err = ride(capsys, tmp_path, "--duration", "0.1",
+                        "--set", "firmware.control_period_s=0.0005", "--set", "plant.step_s=0.0005",
+                        "--set", "firmware.rider_cycle_steps=20")
+    assert code == 2 and len(err.splitlines()) == 1
+    assert ("firmware.control_period_s 0.0005 s: WHEEL_SPEED, SENSOR_ADC, ESC_CMD every period "
+            "and the other frames at their cycles need 146 % of the 500 kbit/s bus") in err
+
+
+def test_a_ride_at_1_ms_says_how_often_each_frame_went_and_its_log_agrees(capsys, tmp_path):
+    code, out, _ = ride(capsys, tmp_path, "--duration", "0.2", "--bus-log",
+                        "--set", "firmware.control_period_s=0.001",
+                        "--set", "firmware.rider_cycle_steps=10")
+    assert code == 0
+    summary = json.loads((tmp_path / "o" / "summary.json").read_text())
+    assert summary["control_period_s"] == 0.001
+    assert summary["frame_cycles_ms"] == {"WHEEL_SPEED": 1.0, "RIDER_INPUT": 10.0,
+                                          "SPEED_TARGET": 20.0, "SENSOR_ADC": 1.0,
+                                          "FW_STATUS": 20.0, "ESC_CMD": 1.0}
+    note = ("WHEEL_SPEED, SENSOR_ADC and ESC_CMD went every 1 ms control period, not at their "
+            "DBC GenMsgCycleTime of 2 ms (worst-case bus load 75.4 % of 500 kbit/s")
+    assert summary["frame_rate_note"].startswith(note) and note in out
+    stamps: dict[str, list[float]] = {}
+    names = {0x100: "ESC_CMD", 0x130: "RIDER_INPUT", 0x200: "FW_STATUS"}
+    for line in (tmp_path / "o" / "bus.log").read_text().splitlines():
+        stamp, _, frame = line.split()[:3]
+        frame_id = int(frame.split("#")[0], 16)
+        if frame_id in names:
+            stamps.setdefault(names[frame_id], []).append(float(stamp.strip("()")))
+    # Each frame in its period (ESC_CMD the i-th period's, RIDER_INPUT every 10th, FW_STATUS
+    # every 20th), the period that carries them all spilling 0.38 ms into the next, as a
+    # 500 kbit/s bus would deliver it (the note says so).
+    assert "needs 1.38 ms of the bus" in summary["frame_rate_note"]
+    t0 = summary["bus_log_start_s"]
+    for name, every_ms, count in (("ESC_CMD", 1, 200), ("RIDER_INPUT", 10, 20),
+                                  ("FW_STATUS", 20, 10)):
+        late = [t - (t0 + i * every_ms / 1000.0) for i, t in enumerate(stamps[name])]
+        assert len(late) == count and all(0.0 <= s < 0.00138 for s in late), name
+
+
+def test_a_ride_at_the_dbcs_period_has_no_frame_rate_note(capsys, tmp_path):
+    code, out, _ = ride(capsys, tmp_path, "--duration", "0.1")
+    summary = json.loads((tmp_path / "o" / "summary.json").read_text())
+    assert code == 0 and summary["frame_rate_note"] is None and "GenMsgCycleTime" not in out
+
+
+def test_dbc_check_gives_the_load_at_a_control_period(capsys):
+    assert main(["dbc", "check", "--control-period", "0.001"]) == 1
+    out = capsys.readouterr().out
+    assert "as sent at a 1 ms control period" in out
+    assert "ESC_CMD        0x100    6         1   115    23.00" in out
+    assert "worst-case bus load 75.4 % exceeds 50 % of 500 kbit/s" in out
+    assert main(["dbc", "check", "--control-period", "0.005"]) == 0
+    assert "18.60" in capsys.readouterr().out
+    assert main(["dbc", "check", "--control-period", "0.004"]) == 1
+    assert ("RIDER_INPUT (0x130): cycle 10 ms is no whole number of 4 ms control periods"
+            in capsys.readouterr().out)
+
+
+@pytest.fixture(scope="module")
+def log_at_5_ms(tmp_path_factory):
+    """A 1 s ride's bus log at a 5 ms control period, alone (no summary.json beside it)."""
+    out = tmp_path_factory.mktemp("ride5")
+    assert main(["sil", "--no-progress", "--out", str(out / "run"), "--duration", "1",
+                 "--bus-log", "--set", "firmware.control_period_s=0.005",
+                 "--set", "firmware.rider_cycle_steps=2"]) == 0
+    lone = out / "lone"
+    lone.mkdir()
+    (lone / "bus.log").write_text((out / "run" / "bus.log").read_text())
+    return out
+
+
+def test_a_bus_log_at_another_period_is_refused_by_its_frame_spacing(capsys, log_at_5_ms,
+                                                                    tmp_path):
+    capsys.readouterr()
+    code = main(["replay", str(log_at_5_ms / "lone" / "bus.log"), "--no-progress",
+                 "--out", str(tmp_path / "r")])
+    err = capsys.readouterr().err
+    assert code == 2 and len(err.splitlines()) == 1
+    assert ("field timestamp: its SENSOR_ADC frames are 5000 us apart (on average); this "
+            "firmware runs 2000 us") in err
+    assert "--set firmware.control_period_s=0.005" in err and not (tmp_path / "r").exists()
+
+
+def test_a_bus_log_whose_start_states_another_period_is_refused_at_that_line(capsys,
+                                                                            log_at_5_ms,
+                                                                            tmp_path):
+    capsys.readouterr()
+    codec = C.Codec()
+    _, data = codec.hil_ctrl(C.CMD_START, 0, mode="lockstep", period_s=0.005)
+    lines = (log_at_5_ms / "lone" / "bus.log").read_text().splitlines()
+    first = float(lines[0].split()[0].strip("()"))
+    start = f"({first - 0.0005:.6f}) can0 7F0#{data.hex().upper()} R"
+    path = tmp_path / "bus.log"
+    path.write_text("\n".join([start, *lines]) + "\n")
+    code = main(["replay", str(path), "--no-progress", "--out", str(tmp_path / "r"),
+                 "--set", "firmware.control_period_s=0.0025",
+                 "--set", "firmware.rider_cycle_steps=4"])
+    err = capsys.readouterr().err
+    assert code == 2 and err.startswith(
+        f"regen-hil: error: {path}:1: field ControlPeriod: the recording's HIL_CTRL START "
+        "states a 5000 us control period; this firmware runs 2500 us")
+
+
+def test_a_bus_log_beside_its_summary_replays_at_its_own_period(capsys, log_at_5_ms,
+                                                               tmp_path):
+    capsys.readouterr()
+    assert main(["replay", str(log_at_5_ms / "run" / "bus.log"), "--no-progress", "--check",
+                 "--out", str(tmp_path / "r")]) == 0
+    summary = json.loads((tmp_path / "r" / "summary.json").read_text())
+    assert summary["commands_compared"] == 200 and summary["commands_differing"] == 0
