@@ -61,6 +61,7 @@ class FirmwareConfig(NamedTuple):
     throttle_valid_min_counts: int = 250
     throttle_valid_max_counts: int = 3900
     throttle_deadband: float = 0.05
+    throttle_drive_hysteresis_counts: int = 28
     brake_idle_counts: int = 662
     brake_full_counts: int = 3475
     brake_valid_min_counts: int = 250
@@ -216,6 +217,13 @@ DOCS: dict[str, tuple[str, str]] = {
     "throttle_valid_min_counts": ("counts", "throttle readings below this are a sensor fault"),
     "throttle_valid_max_counts": ("counts", "throttle readings above this are a sensor fault"),
     "throttle_deadband": ("fraction", "throttle travel ignored at the idle end"),
+    "throttle_drive_hysteresis_counts": (
+        "counts",
+        "drive/coast hysteresis: a released throttle drives once its filtered reading is this "
+        "far past the deadband's edge, and coasts (coast regen) again only back inside the "
+        "deadband (28 = 1 % of the default span: about 20 x the bench handlebar's noise after "
+        "the filter, 1.4 counts rms, and small beside a deliberate press)",
+    ),
     "brake_idle_counts": ("counts", "brake lever reading when released"),
     "brake_full_counts": ("counts", "brake lever reading when fully pulled"),
     "brake_valid_min_counts": ("counts", "brake readings below this are a sensor fault"),
@@ -448,6 +456,11 @@ def validate(config: FirmwareConfig) -> None:
         _require(hi >= full, f"{lever}_valid_max_counts", f"must be >= {lever}_full_counts")
         db = getattr(c, f"{lever}_deadband")
         _require(0.0 <= db < 1.0, f"{lever}_deadband", "must be in [0, 1)")
+    span = c.throttle_full_counts - c.throttle_idle_counts
+    _require(0 <= c.throttle_drive_hysteresis_counts < (1.0 - c.throttle_deadband) * span,
+             "throttle_drive_hysteresis_counts",
+             "must be >= 0 and leave the drive point (deadband edge + hysteresis) short of "
+             "throttle_full_counts, else the throttle never drives")
     for name in ("throttle_filter_length", "brake_filter_length"):
         _require(1 <= getattr(c, name) <= 16, name, "must be 1..16")
     for name in ("throttle_ramp_up_s", "throttle_ramp_down_s", "safe_start_zero_s"):

@@ -123,6 +123,7 @@ class Controller:
         self._speed_mps = 0.0
         self._throttle = 0.0  # after the ramp
         self._throttle_target = 0.0  # mapped and filtered, before the ramp
+        self._throttle_engaged = False  # past the drive hysteresis: throttle, not coast regen
         self._throttle_fault = False
         self._brake = 0.0
         self._brake_fault = False
@@ -541,12 +542,19 @@ class Controller:
         self._throttle_fault = not throttle_lo <= throttle_counts <= throttle_hi
         if self._throttle_fault:
             self._throttle_filter.reset()
+            self._throttle_engaged = False
             self._throttle_target = 0.0
             self._throttle = 0.0
         else:
-            self._throttle_target = adc.lever_counts_to_fraction(
-                self._throttle_filter.update(throttle_counts), c.throttle_idle_counts,
-                c.throttle_full_counts, throttle_lo, throttle_hi, c.throttle_deadband).fraction
+            filtered_counts = self._throttle_filter.update(throttle_counts)
+            self._throttle_engaged = input_mapping.throttle_engaged(
+                self._throttle_engaged, filtered_counts, c.throttle_idle_counts,
+                c.throttle_full_counts, c.throttle_deadband, c.throttle_drive_hysteresis_counts)
+            self._throttle_target = 0.0
+            if self._throttle_engaged:
+                self._throttle_target = adc.lever_counts_to_fraction(
+                    filtered_counts, c.throttle_idle_counts, c.throttle_full_counts,
+                    throttle_lo, throttle_hi, c.throttle_deadband).fraction
         brake_lo, brake_hi = c.brake_valid_min_counts, c.brake_valid_max_counts
         self._brake_fault = not brake_lo <= brake_counts <= brake_hi
         if self._brake_fault:

@@ -7,6 +7,7 @@ lever_counts_to_fraction`; this module adds what happens over time:
   a settable number of them in use), averaged with integer arithmetic;
 - :func:`ramp`: a rate limit on a 0..1 travel with separate times for a full rise and a full
   fall (0 s = no limit);
+- :func:`throttle_engaged`: the drive/coast decision, with hysteresis on the deadband's edge;
 - :class:`SafeStart`: after power-up (and after a fault that needs re-arming) the throttle must
   read zero continuously for a settable time before drive is allowed.
 """
@@ -65,6 +66,22 @@ def ramp(value: float, target: float, rise_time_s: float, fall_time_s: float,
     if fall_time_s <= 0.0:
         return target
     return max(target, value - period_s / fall_time_s)
+
+
+def throttle_engaged(was_engaged: bool, counts: int, idle_counts: int, full_counts: int,
+                     deadband: float, hysteresis_counts: int) -> bool:
+    """Drive/coast decision on the filtered throttle reading (counts), with hysteresis.
+
+    A released throttle engages drive once it reads more than ``hysteresis_counts`` past the
+    deadband's edge; an engaged one stays engaged until it is back inside the deadband, where
+    its travel maps to 0 and coast regen takes over.  On the edge itself a count or two of
+    noise or a thumb's waver would otherwise switch between drive and coast regen every frame.
+    """
+    margin = 0 if was_engaged else hysteresis_counts
+    span = full_counts - idle_counts
+    travel = max(0, min(span, counts - idle_counts - margin))
+    # The test lever_counts_to_fraction makes for a travel past its deadband.
+    return travel / span > deadband
 
 
 class SafeStart:

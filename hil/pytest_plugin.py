@@ -94,7 +94,8 @@ class Frames:
     """Builds the controller's input frames from physical values, inverting its sensor chain.
 
     Currents in A (positive = discharging), voltages in V, speed in m/s, throttle and brake as the
-    travel fraction 0..1 the controller should read *after* its deadband. Every frame gets the
+    travel fraction 0..1 the controller should read *after* its deadband (a released throttle
+    drives only past ``throttle_drive_hysteresis_counts`` more, about 0.01). Every frame gets the
     next alive counter of its message (0..14) and a good CRC flag; RIDER_INPUT arrives every
     ``rider_cycle_steps`` steps, as from the plant. ``drop`` and ``corrupt`` name frames
     (``"adc"``, ``"wheel"``, ``"rider"``, one or several) to leave out or to flag with a bad CRC.

@@ -61,6 +61,9 @@ def test_defaults_are_valid() -> None:
         # a zero-current output the ADC cannot read: every frame latched OVERCURRENT
         ("bus_current_zero_mv", 25000),
         ("bank_current_zero_mv", -1),
+        ("throttle_drive_hysteresis_counts", -1),
+        # the drive point past full travel (5 % deadband + 2700 counts of 2813): no drive at all
+        ("throttle_drive_hysteresis_counts", 2700),
     ],
 )
 def test_validate_names_the_bad_field(field: str, value: Any) -> None:

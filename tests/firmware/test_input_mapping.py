@@ -5,7 +5,8 @@ from typing import TYPE_CHECKING, Callable
 import pytest
 
 from firmware import faults, states
-from firmware.input_mapping import MAX_FILTER_LENGTH, MovingAverage, SafeStart, ramp
+from firmware.input_mapping import (MAX_FILTER_LENGTH, MovingAverage, SafeStart, ramp,
+                                    throttle_engaged)
 
 if TYPE_CHECKING:
     from conftest import Bench
@@ -129,3 +130,79 @@ def test_deadband_reads_zero(bench: "Bench") -> None:
     bench.speed_mps = 3.0
     bench.throttle(0.04)
     assert bench.run_s(0.5).motor_current_cmd_a <= 0.0
+
+
+# --- drive/coast hysteresis on the throttle's deadband edge ---------------------------------
+# Bench lever: idle 662, full 3475 counts (span 2813), 5 % deadband: a reading of 803 counts
+# (141 past idle) is the first past the edge; with the default 28-count hysteresis a released
+# throttle drives from 803 + 28 = 831 counts (6 % of the travel) on.
+EDGE_COUNTS = 803
+DRIVE_COUNTS = EDGE_COUNTS + 28
+
+
+@pytest.mark.parametrize("was_engaged, counts, engaged", [
+    (False, EDGE_COUNTS - 1, False),
+    (False, EDGE_COUNTS, False),       # past the deadband, inside the hysteresis
+    (False, DRIVE_COUNTS - 1, False),
+    (False, DRIVE_COUNTS, True),
+    (True, DRIVE_COUNTS, True),
+    (True, EDGE_COUNTS, True),         # engaged: drives down to the deadband's edge
+    (True, EDGE_COUNTS - 1, False),    # back inside the deadband: coast
+    (True, 3475, True),
+    (False, 3600, True),               # a little past the end stop is full travel
+])
+def test_throttle_engages_past_the_hysteresis_and_releases_at_the_deadband(
+        was_engaged: bool, counts: int, engaged: bool) -> None:
+    assert throttle_engaged(was_engaged, counts, 662, 3475, 0.05, 28) == engaged
+
+
+def test_without_hysteresis_the_throttle_engages_exactly_past_the_deadband() -> None:
+    assert not throttle_engaged(False, EDGE_COUNTS - 1, 662, 3475, 0.05, 0)
+    assert throttle_engaged(False, EDGE_COUNTS, 662, 3475, 0.05, 0)
+
+
+def _drive_regen_switches(codes: list[int]) -> int:
+    return sum(1 for a, b in zip(codes, codes[1:]) if a != b and {a, b} == {states.DRIVE,
+                                                                           states.REGEN})
+
+
+@pytest.mark.parametrize("pressed_first", [False, True])
+def test_a_throttle_wavering_on_the_deadband_edge_does_not_switch_drive_and_coast_regen(
+        bench: "Bench", pressed_first: bool) -> None:
+    """Three counts either side of the edge, frame by frame (the filter averages three): the
+    firmware switched DRIVE <-> REGEN every frame or two. Released, it stays in coast regen;
+    let back to the edge after a press, it goes to coast regen once and stays there."""
+    bench.start()
+    bench.speed_mps = 4.0  # coast regen is on
+    if pressed_first:
+        bench.throttle(0.3)
+        assert bench.run_s(0.5).state == states.DRIVE
+    codes = []
+    for k in range(200):
+        bench.throttle_counts = EDGE_COUNTS + (3 if k % 2 else -3)
+        codes.append(bench.run(bench.config.rider_cycle_steps).state)
+    assert _drive_regen_switches(codes) == (1 if pressed_first else 0)
+    assert codes[-1] == states.REGEN and bench.last is not None
+    assert bench.last.motor_current_cmd_a < 0.0
+
+
+def test_a_touch_inside_the_hysteresis_does_not_drive(bench: "Bench") -> None:
+    bench.start()
+    bench.speed_mps = 4.0
+    bench.throttle_counts = DRIVE_COUNTS - 3  # past the deadband, short of the drive point
+    out = bench.run_s(0.5)
+    assert out.state == states.REGEN and out.motor_current_cmd_a < 0.0
+
+
+def test_a_clear_press_still_drives_and_a_clear_release_still_regenerates(
+        bench: "Bench") -> None:
+    bench.start()
+    bench.speed_mps = 4.0
+    bench.throttle(0.07)  # 7 % of the travel: past the drive point
+    out = bench.run_s(0.1)
+    assert out.state == states.DRIVE and out.motor_current_cmd_a > 0.0
+    bench.throttle(0.0)
+    out = bench.run_s(0.2)
+    assert out.state == states.REGEN and out.motor_current_cmd_a < 0.0
+    bench.throttle(0.07)  # and drives again on the next press
+    assert bench.run_s(0.1).state == states.DRIVE

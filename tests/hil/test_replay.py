@@ -10,6 +10,7 @@ import pytest
 
 from hil.cli import main
 from hil.recordings import BENCH_INPUTS
+from hil.scenario import load_vehicle
 
 COUNTS_HEADER = "t_s," + ",".join(c for _, c, _p in BENCH_INPUTS)
 
@@ -34,7 +35,13 @@ def test_a_runs_signals_csv_replays_close_to_its_commands(sil_ride, tmp_path):
     s = summary(out)
     assert s["kind"] == "bench CSV" and s["commands_compared"] == s["steps"] > 3900
     assert s["commands_matching"] >= 0.8 * s["commands_compared"]
-    assert 0.0 < s["max_current_difference_a"] < 0.3  # 0.23 A measured: noise-free sensing
+    # A bench CSV holds each 10 ms sample for five control periods: while the throttle's ramp
+    # limit raises the current (the rider opening the throttle at 3.1 s) the replayed command
+    # runs up to four periods ahead of the sample; sensing without noise differs by less.
+    fw = load_vehicle("m365-bench")[1].firmware
+    ramp_a = (fw.max_drive_current_a / fw.throttle_ramp_up_s * fw.control_period_s
+              * (round(0.01 / fw.control_period_s) - 1))
+    assert 0.0 < s["max_current_difference_a"] <= ramp_a + 0.01 + 1e-9  # + ESC_CMD's 0.01 A
     assert s["fault_bits_seen"] == 0
     for name in ("replay.csv", "bus.log", "replay.png"):
         assert (out / name).stat().st_size > 0
