@@ -101,6 +101,8 @@ class RiderConfig(NamedTuple):
     kp_per_mps: float = 1.0
     ki_per_m: float = 0.5
     dead_zone: float = 0.03
+    notice_speed_error_mps: float = 0.139
+    settle_speed_error_mps: float = 0.069
 
 
 class TyreConfig(NamedTuple):
@@ -347,6 +349,14 @@ DOCS: dict[str, tuple[str, str]] = {
     "rider.kp_per_mps": ("1/(m/s)", "speed-following rider: proportional gain"),
     "rider.ki_per_m": ("1/m", "speed-following rider: integral gain (per m/s per s)"),
     "rider.dead_zone": ("1", "rider output dead zone between throttle and brake"),
+    "rider.notice_speed_error_mps": ("m/s", "speed-following rider: a speed error beyond this "
+                                            "is noticed and corrected; smaller ones are not, the "
+                                            "levers are held (0.139 m/s: 0.5 km/h, the "
+                                            "rounding of a dashboard showing whole km/h)"),
+    "rider.settle_speed_error_mps": ("m/s", "speed-following rider: a correction ends once the "
+                                            "error is back to this (0.069 m/s, half the notice "
+                                            "threshold: the speed looks right again), or past "
+                                            "the target; at most notice_speed_error_mps"),
     "layout": ("str", "which plant rides: 'scooter' (plant.scooter, one driven wheel, optional "
                       "gear; run, sil, sweep, node); 'single_wheel', 'two_axle': the studies' cars "
                       "(sil [[phase]] rides and reproduce; no CAN nodes)"),
@@ -583,6 +593,11 @@ def validate(config: PlantConfig) -> None:
                 f"{wheel_tau_s:.3g} s, stepped explicitly; use plant.step_s at most "
                 f"{WHEEL_TAU_STEPS * wheel_tau_s:.3g} s ({WHEEL_TAU_STEPS:g} x the time "
                 "constant)")
+    if config.rider.settle_speed_error_mps > config.rider.notice_speed_error_mps:
+        raise ValueError("plant.rider.settle_speed_error_mps must be at most "
+                         "plant.rider.notice_speed_error_mps (a correction ends no later than "
+                         f"where it starts), got {config.rider.settle_speed_error_mps} > "
+                         f"{config.rider.notice_speed_error_mps}")
     if config.drivetrain.motor_efficiency > 1.0:
         raise ValueError("plant.drivetrain.motor_efficiency must be <= 1, "
                          f"got {config.drivetrain.motor_efficiency}")

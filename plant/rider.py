@@ -3,7 +3,9 @@
 ``SpeedFollower`` tracks a speed profile with a PI on the speed error (anti-windup by
 conditional integration): a positive output opens the throttle (0..1), a negative one pulls the
 brake lever (0..1), with a dead zone between them so it does not dither, and the throttle is
-released fully for one step before the lever moves. ``PhaseRider`` plays open-loop phases.
+released fully for one step before the lever moves.  Like a human rider it corrects a speed
+error only once it notices it (``notice_speed_error_mps``), until the speed looks right again
+(``settle_speed_error_mps``), and holds the levers still in between. ``PhaseRider`` plays open-loop phases.
 Both answer ``command(t_s, speed_mps, step_s) -> RiderCommand``.
 """
 
@@ -30,6 +32,8 @@ class SpeedFollower:
         self.integral = 0.0  # the integral term's contribution to the output (dimensionless)
         self.throttle = 0.0
         self.brake = 0.0
+        self.correcting = 0  # the sign of the speed error being corrected; 0: levers held
+        self.output = 0.0  # last PI output, -1 (full brake lever) .. 1 (full throttle)
 
     @property
     def duration_s(self) -> float:
@@ -39,6 +43,17 @@ class SpeedFollower:
         cfg = self.config
         target_mps, grade_pct = self.profile.at(t_s)
         error = target_mps - speed_mps
+        # A rider corrects a speed error once it is noticed, until the speed looks right again,
+        # and holds the levers still in between. One reacting to every mm/s held the throttle on
+        # the firmware's drive/coast edge down a slope, between drive and coast regen several
+        # times a second.
+        if self.correcting != 0 and self.correcting * error <= cfg.settle_speed_error_mps:
+            self.correcting = 0
+            self.integral = self.output  # the levers stay where the correction left them
+        if self.correcting == 0 and abs(error) > cfg.notice_speed_error_mps:
+            self.correcting = 1 if error > 0.0 else -1
+        if self.correcting == 0:
+            error = 0.0
         p = cfg.kp_per_mps * error
         u = p + self.integral
         # Integrate only while the output is not saturated in the error's direction.
@@ -50,6 +65,7 @@ class SpeedFollower:
                 self.integral = -1.0
             u = p + self.integral
         u = 1.0 if u > 1.0 else (-1.0 if u < -1.0 else u)
+        self.output = u
         dz = cfg.dead_zone
         throttle = (u - dz) / (1.0 - dz) if u > dz else 0.0
         brake = (-u - dz) / (1.0 - dz) if u < -dz else 0.0

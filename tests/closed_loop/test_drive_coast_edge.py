@@ -3,7 +3,8 @@
 On the default ride's 3 % downhill (95 to 105 s) coasting with KERS slows the scooter and
 freewheeling speeds it up, so holding the speed takes a throttle at the deadband's edge: the
 firmware switched DRIVE <-> REGEN about 9 times a second there, the motor current a 0 .. -1.5 A
-saw tooth. A throttle wavering by a count or two must not switch (the firmware's hysteresis).
+saw tooth. A throttle wavering by a count or two must not switch (the firmware's hysteresis),
+and a rider does not correct every mm/s (the rider's notice threshold).
 """
 
 import csv
@@ -52,3 +53,28 @@ def test_a_throttle_held_on_the_deadband_edge_down_a_slope_stays_in_coast_regen(
     assert drive_regen_switches(rows) == 0  # it was 180 in these 9 s
     assert all(int(r["state"]) == states.REGEN for r in rows)
     assert max(float(r["motor_current_cmd_a"]) for r in rows) < 0.0
+
+
+# The default ride's approach to its downhill (m365-urban, 80 to 107 s) from a standstill.
+PROFILE = """t_s,speed_mps,grade_pct
+0,0,0
+2,0,0
+7,3.0,0
+10,3.0,0
+13,5.5,0
+25,5.5,-3
+35,5.5,-3
+37,5.5,0
+"""
+
+
+def test_the_rider_following_the_profile_down_a_slope_switches_drive_and_regen_rarely(
+        tmp_path):
+    (tmp_path / "p.csv").write_text(PROFILE)
+    # Cruise off: the rider alone holds the speed (cruise would take over after 5 s steady).
+    rows = ride(tmp_path, 'name = "downhill"\nprofile = "p.csv"\n'
+                          '[set]\n"firmware.cruise_enabled" = false\n', 25.0, 35.0)
+    speeds = [float(r["speed_mps"]) for r in rows]
+    assert max(abs(v - 5.5) for v in speeds) < 0.3  # still following the profile
+    # A correction or two each way in the 10 s, not the rider hunting on the edge.
+    assert drive_regen_switches(rows) <= 6

@@ -107,6 +107,16 @@ def test_validate_rejects_an_unknown_coupling():
         config.validate(bad)
 
 
+def test_a_rider_settling_later_than_noticing_is_refused():
+    plant = PlantConfig()
+    bad = plant._replace(rider=plant.rider._replace(settle_speed_error_mps=0.2))
+    with pytest.raises(ValueError, match=r"plant\.rider\.settle_speed_error_mps must be at most "
+                                         r"plant\.rider\.notice_speed_error_mps"):
+        config.validate(bad)
+    config.validate(plant._replace(rider=plant.rider._replace(notice_speed_error_mps=0.0,
+                                                              settle_speed_error_mps=0.0)))
+
+
 def test_a_scooter_motor_whose_torque_and_back_emf_constants_differ_is_refused():
     """Kt != Ke makes the motor create energy (its force Kt i / r against the bus's Ke w i):
     Kt 0.8, Ke 0.5 on m365-coast rode to "completed" with a 29.6 % balance error."""

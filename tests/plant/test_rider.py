@@ -24,6 +24,32 @@ def test_small_errors_inside_the_dead_zone_touch_neither():
     assert cmd.throttle == 0.0 and cmd.brake == 0.0
 
 
+def test_a_speed_error_too_small_to_notice_leaves_the_levers_where_they_are():
+    """A rider does not see 0.1 m/s (the dashboard shows whole km/h): the levers stay still,
+    where a PI reacting to every mm/s moved them (and hunted on the firmware's drive/coast
+    edge down a slope)."""
+    rider = SpeedFollower(RiderConfig(), _flat(5.0))
+    held = rider.command(0.0, 3.0, H).throttle  # a noticed 2 m/s: the throttle opens
+    while rider.correcting:  # until the speed looks right again
+        held = rider.command(0.0, 5.0 - 0.5 * RiderConfig().settle_speed_error_mps, H).throttle
+    for k, speed_mps in enumerate((4.9, 5.1, 4.87, 5.13, 5.0)):
+        assert rider.command(k * H, speed_mps, H).throttle == held > 0.0
+
+
+def test_a_noticed_error_is_corrected_until_the_speed_looks_right_again():
+    cfg = RiderConfig()
+    rider = SpeedFollower(cfg, _flat(5.0))
+    assert rider.command(0.0, 5.0 - 0.9 * cfg.notice_speed_error_mps, H).throttle == 0.0
+    assert rider.command(0.0, 5.0 - 1.1 * cfg.notice_speed_error_mps, H).throttle > 0.0
+    # Once noticed, a smaller error is still corrected: the throttle keeps opening.
+    t1 = rider.command(H, 5.0 - 0.9 * cfg.notice_speed_error_mps, H).throttle
+    t2 = rider.command(2 * H, 5.0 - 0.9 * cfg.notice_speed_error_mps, H).throttle
+    assert 0.0 < t1 < t2
+    # Back within the settle threshold, the throttle stays where the correction left it.
+    t3 = rider.command(3 * H, 5.0 - 0.9 * cfg.settle_speed_error_mps, H).throttle
+    assert rider.command(4 * H, 5.0 - 0.5 * cfg.notice_speed_error_mps, H).throttle == t3
+
+
 def test_throttle_is_released_for_a_step_before_braking():
     rider = SpeedFollower(RiderConfig(), SpeedProfile([0.0, 1.0, 1.001, 9.0], [5.0, 5.0, 0.0, 0.0]))
     assert rider.command(0.5, 3.0, H).throttle > 0.0
