@@ -65,6 +65,9 @@ def test_defaults_are_valid() -> None:
         # pack's empty 32 V, so drive never stopped before the pack was empty
         ("battery_undervoltage_v", 28.0),
         ("battery_undervoltage_recover_v", 32.5),  # below the trip voltage: no hysteresis
+        ("throttle_drive_hysteresis_counts", -1),
+        # the drive point past full travel (5 % deadband + 2700 counts of 2813): no drive at all
+        ("throttle_drive_hysteresis_counts", 2700),
     ],
 )
 def test_validate_names_the_bad_field(field: str, value: Any) -> None:
