@@ -472,7 +472,7 @@ class PlantNode:
             "final_soc_pct": s.soc_pct,
             "min_soc_pct": min(self.min_soc_pct, s.soc_pct),
             "max_soc_pct": max(self.max_soc_pct, s.soc_pct),
-            **(s.bms.report() if s.bms is not None else {}),
+            **s.bms.report(),
             "invalid_commands": self.invalid_commands,
             "link": self.stats.as_dict(),
         }

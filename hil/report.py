@@ -202,29 +202,33 @@ def _realtime_note(summary: dict[str, Any]) -> str:
 
 
 def soc_note(summary: dict[str, Any], study: bool = False) -> str:
-    """Say so when the pack went past empty or full. The scooter layout's ecm pack has a BMS
-    (``plant.bms``) that keeps it from going below empty but never blocks regeneration (the
-    stock BMS opens only the charger path), so past full is the firmware's regen fold-back's
-    to prevent; the scooter layout's constant-voltage pack and the study cars' have no cut-off
-    at all, only the controller's limits (the scooter firmware's undervoltage and regen
-    fold-back; a study car's full-battery guard). A ride beyond them reads a pack that is not
-    a real one. ``study``: a study ride (no scooter firmware; its law is the study's)."""
+    """Say so when the pack went past full, the one way a SOC can still leave 0..100 %: the
+    scooter layout's packs (ecm and constant-voltage) have a BMS (``plant.bms``) that keeps
+    them from going below empty but never blocks regeneration (the stock BMS opens only the
+    charger path), so past full is the firmware's regen fold-back's to prevent; the study cars
+    keep their battery within 0..100 % themselves (``plant.single_wheel``, ``plant.two_axle``).
+    A SOC outside it anywhere else is the plant's fault, and noted as such. A ride beyond
+    them reads a pack that is not a real one. ``study``: a study ride (no scooter firmware)."""
     low, high = summary.get("min_soc_pct"), summary.get("max_soc_pct")
     if low is None or high is None or (low >= 0.0 and high <= 100.0):
         return ""
-    where = f"below empty (min {low:.2f} %)" if low < 0.0 else f"past full (max {high:.2f} %)"
-    limit = ("firmware.battery_undervoltage_v" if low < 0.0 else
-             "firmware.battery_regen_cut_start_v/end_v")
-    stopper = ("and the study's law has no limit there" if study else
-               f"and the firmware's limit ({limit}) did not stop it")
-    bms = ("this pack's BMS never blocks regeneration (it opens only the charger path)"
-           if summary.get("bms_openings") is not None and low >= 0.0 else
-           "this pack has no battery management cut-off")
-    return (f"the battery's SOC went {where}: {bms} {stopper}, so the pack's figures past that "
-            "point are extrapolated, not a real pack's")
+    if low < 0.0:
+        where = f"below empty (min {low:.2f} %)"
+        why = ("the plant's empty cut-off (a study car's own, the scooter layout's BMS) did "
+               "not hold")
+    elif study:
+        where = f"past full (max {high:.2f} %)"
+        why = "the study car's full-battery guard did not hold"
+    else:
+        where = f"past full (max {high:.2f} %)"
+        why = ("this pack's BMS never blocks regeneration (it opens only the charger path) "
+               "and the firmware's limit (firmware.battery_regen_cut_start_v/end_v) did not "
+               "stop it")
+    return (f"the battery's SOC went {where}: {why}, so the pack's figures past that point are "
+            "extrapolated, not a real pack's")
 
 
-#: The BMS figures of a ride on the scooter layout's ecm pack (``plant.bms.Bms.report``).
+#: The BMS figures of a ride on the scooter layout (either pack) (``plant.bms.Bms.report``).
 BMS_KEYS = ("bms_discharge_open_s", "bms_first_open_t_s", "bms_openings")
 
 

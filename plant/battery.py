@@ -12,6 +12,11 @@ from typing import NamedTuple, Sequence
 from . import first_order
 from .config import BatteryConfig
 
+#: A study car's guard against an empty pack (``discharge_headroom_j``) plans its draw against
+#: the energy the pack holds less this share of its capacity, so that a step's rounding never
+#: takes the SOC below 0 %: a pack drawn down stops within 1e-7 % of empty.
+EMPTY_MARGIN_FRAC = 1e-9
+
 
 def ocv_v(soc_frac: float, table_v: Sequence[float]) -> float:
     """Open-circuit voltage at ``soc_frac`` (0..1) from a table evenly spaced over SOC 0..1.
@@ -64,6 +69,10 @@ class Battery:
         """Energy held in the RC pair's capacitance, 0.5 C1 v1^2."""
         return 0.5 * self.c1_f * self.rc_voltage_v * self.rc_voltage_v
 
+    def soc_after_frac(self, current_a: float) -> float:
+        """The SOC a step drawing ``current_a`` leaves (what ``step`` sets it to)."""
+        return self.soc_frac - current_a * self.step_s / self.capacity_as
+
     def step(self, current_a: float) -> BatteryStep:
         """Draw ``current_a`` for one step: update SOC and v1, return the step's energies."""
         cfg = self.config
@@ -78,7 +87,7 @@ class Battery:
         if cfg.r1_ohm > 0.0:
             r1_loss_j = (v_ss * v_ss * h + 2.0 * v_ss * d * k.cross_s + d * d * k.square_s) / cfg.r1_ohm
         self.rc_voltage_v = v_ss + d * k.decay
-        self.soc_frac -= current_a * h / self.capacity_as
+        self.soc_frac = self.soc_after_frac(current_a)
         self.ocv_v = ocv_v(self.soc_frac, self.table_v)
         terminal_v = ocv - cfg.r0_ohm * current_a - v1_mean
         return BatteryStep(current_a, terminal_v, terminal_v * current_a * h, ocv * current_a * h,
@@ -133,6 +142,28 @@ class ConstantVoltageBattery:
         takes SOC above 100 % (the terminal power exceeds the chemical one by the I^2 R heat)."""
         return max(0.0, (1.0 - self.soc_frac) * self.capacity_j)
 
+    def discharge_headroom_j(self) -> float:
+        """Chemical energy the battery can still give before it is empty (J, >= 0), less
+        ``EMPTY_MARGIN_FRAC`` of its capacity: a controller that keeps this step's chemical
+        draw within it (``power_for_chemical_w``) never takes SOC below 0 %."""
+        return max(0.0, (self.soc_frac - EMPTY_MARGIN_FRAC) * self.capacity_j)
+
+    def power_for_chemical_w(self, chemical_j: float) -> float:
+        """The terminal power (W, >= 0) whose step draws ``chemical_j`` (>= 0) from the
+        chemistry: at I = chemical_j / (V_oc h), P = V_oc I - R I^2, at most V_oc^2 / 4R (the
+        most ``current_for_power_a`` delivers, at a smaller current)."""
+        v, r = self.ocv_v, self.r_int_ohm
+        i = chemical_j / (v * self.step_s)
+        if r > 0.0 and i > 0.5 * v / r:
+            return 0.25 * v * v / r
+        return v * i - r * i * i
+
+    def soc_after_frac(self, current_a: float) -> float:
+        """The SOC a step drawing ``current_a`` leaves (what ``step`` sets it to)."""
+        if self.soc_by == "energy":
+            return self.soc_frac - current_a * self.ocv_v * self.step_s / self.capacity_j
+        return self.soc_frac - current_a * self.step_s / self.capacity_as
+
     def open_circuit_v(self) -> float:
         return self.ocv_v
 
@@ -142,10 +173,7 @@ class ConstantVoltageBattery:
 
     def step(self, current_a: float) -> SourceStep:
         h = self.step_s
-        if self.soc_by == "energy":
-            self.soc_frac -= current_a * self.ocv_v * h / self.capacity_j
-        else:
-            self.soc_frac -= current_a * h / self.capacity_as
+        self.soc_frac = self.soc_after_frac(current_a)
         terminal_v = self.ocv_v - self.r_int_ohm * current_a
         return SourceStep(current_a, terminal_v, terminal_v * current_a * h,
                           self.ocv_v * current_a * h, self.r_int_ohm * current_a * current_a * h)

@@ -1,4 +1,5 @@
-"""The pack's battery management system: its discharge FET.
+"""The pack's battery management system: its discharge FET (the scooter layout's, on the ecm
+pack and the constant-voltage one alike).
 
 The M365's BMS opens its discharge FET when the pack is empty; the FET's body diode still
 conducts the other way, with its forward drop, so a pack cut off for discharge still takes

@@ -223,6 +223,8 @@ _CURVE_I = ("the two_axle car's axle geometry for curve I: the single_wheel car 
 _NO_RIDE = "the track width: no layout's ride reads it"
 _TWO_AXLE_BATTERY = ("its battery is always a stiff constant-voltage source: plant.battery."
                      "constant_ocv_v, SOC by energy over energy_capacity_wh, whatever the model")
+_BMS = ("the scooter layout's BMS: a study car keeps its battery within 0..100 % itself, with no "
+        "FET or diode")
 _SLIP_CONTROL = "the single_wheel HEV study's slip control: the two_axle car's wheels are rigid"
 _SPEED_LOOP = ("the single_wheel EV study's PI speed loop: the two_axle car's driver follows a "
                "profile by the force its trace needs")
@@ -247,6 +249,8 @@ STUDY_UNUSED_FIELDS: dict[str, dict[str, str]] = {
         "study.coast_low_decel_mps2": "the two_axle AWD study's coast regeneration",
         "study.coast_high_decel_mps2": "the two_axle AWD study's coast regeneration",
         "study.hydraulic_front_ratio": "the two_axle AWD study's front/rear friction split",
+        "battery.bms_diode_drop_v": _BMS,
+        "battery.bms_release_pct": _BMS,
     },
     "two_axle": {
         "vehicle.wheel_inertia_kgm2": "the single_wheel layout's: the two_axle car's wheels are "
@@ -263,6 +267,8 @@ STUDY_UNUSED_FIELDS: dict[str, dict[str, str]] = {
         "study.slip_kp_nm": _SLIP_CONTROL,
         "study.slip_ki_nm_per_s": _SLIP_CONTROL,
         "study.brake_slip_control": _SLIP_CONTROL,
+        "battery.bms_diode_drop_v": _BMS,
+        "battery.bms_release_pct": _BMS,
     },
 }
 #: The single_wheel layout's slip controller and speed loop (``hil.studies.phase_ride``,
@@ -279,8 +285,7 @@ REPRODUCE_ONLY = ("brake_delay_s", "brake_torque_max_nm", "cycle_speed_scale", "
 #: ``model = "constant_voltage"``, else a stiff supply at dc_machine.supply_v stands in for the
 #: pack; two_axle's is always a stiff supply at constant_ocv_v (``STUDY_UNUSED_FIELDS``).
 BATTERY_FIELDS = {
-    "ecm": ("series_cells", "cell_ocv_v", "capacity_ah", "r0_ohm", "r1_ohm", "tau1_s",
-            "bms_diode_drop_v", "bms_release_pct"),
+    "ecm": ("series_cells", "cell_ocv_v", "capacity_ah", "r0_ohm", "r1_ohm", "tau1_s"),
     "constant_voltage": ("constant_ocv_v", "internal_resistance_ohm", "energy_capacity_wh",
                          "soc_by"),
 }
@@ -316,11 +321,11 @@ DOCS: dict[str, tuple[str, str]] = {
     "battery.r1_ohm": ("ohm", "pack RC pair resistance R1"),
     "battery.tau1_s": ("s", "pack RC pair time constant R1*C1"),
     "battery.initial_soc_pct": ("%", "state of charge at t = 0"),
-    "battery.bms_diode_drop_v": ("V", "ecm pack's BMS (scooter layout): forward drop of the open "
-                                      "discharge FET's body diode, through which an empty pack "
-                                      "still takes charge"),
-    "battery.bms_release_pct": ("%", "ecm pack's BMS: its discharge FET opens at 0 % SOC and "
-                                     "closes again at this SOC (regen is never blocked: the "
+    "battery.bms_diode_drop_v": ("V", "the scooter layout's BMS (either pack): forward drop of "
+                                      "the open discharge FET's body diode, through which an "
+                                      "empty pack still takes charge"),
+    "battery.bms_release_pct": ("%", "the scooter layout's BMS: its discharge FET opens at 0 % "
+                                     "SOC and closes again at this SOC (regen is never blocked: the "
                                      "stock BMS opens only the charger path)"),
     "bank.enabled": ("bool", "fit the supercapacitor bank at all (false = stock m365)"),
     "bank.coupling": ("str", "'passive' (parallel through the switch) or 'dcdc' (ideal converter)"),

@@ -26,13 +26,13 @@ sensors, the back-EMF and the power envelope then follow the wheel (motor shaft)
 vehicle, and the contact-patch heat Fx (w r - v) goes into ``energy.tyre_slip_j``. With it
 disabled (the default) none of this runs and every float is as before.
 
-The ECM pack has its BMS (``plant.bms``): a step whose battery current would take the SOC below
-0 % is ridden again with its discharge FET open, the pack then only taking charge, through the
-FET's body diode (``_electrical``); with it blocked the passive bank alone carries the bus, or
-nothing does and the inverter draws no power. The pack's terminal voltage the sensors read is
-then the bus side of the FET. Regeneration is never blocked (the stock BMS opens only the
-charger path): the firmware keeps a full pack from overcharging. While the FET is closed every
-float is as without a BMS.
+Either pack, the ECM one or the constant-voltage one, has its BMS (``plant.bms``): a step whose
+battery current would take the SOC below 0 % is ridden again with its discharge FET open, the
+pack then only taking charge, through the FET's body diode (``_electrical``); with it blocked
+the passive bank alone carries the bus, or nothing does and the inverter draws no power. The
+pack's terminal voltage the sensors read is then the bus side of the FET. Regeneration is never
+blocked (the stock BMS opens only the charger path): the firmware keeps a full pack from
+overcharging. While the FET is closed every float is as without a BMS.
 
 Sign conventions: motor current and torque positive when driving; battery and bank currents
 positive when discharging; bus current (ADS1015 AIN0) positive when the controller draws from
@@ -45,7 +45,7 @@ import math
 import random
 
 from . import vehicle as vehicle_model
-from .battery import Battery, make_battery
+from .battery import make_battery
 from .bms import Bms
 from .dc_bus import solve_bus_voltage_v
 from .config import PlantConfig, validate
@@ -99,10 +99,8 @@ class Scooter:
 
         self.inverter = Inverter(config.motor, config.inverter, h)
         self.battery = make_battery(config.battery, h)
-        # The ECM pack has its BMS (plant.bms); the constant-voltage study pack has none.
-        self.bms: Bms | None = None
-        if isinstance(self.battery, Battery):
-            self.bms = Bms(config.battery.bms_diode_drop_v, config.battery.bms_release_pct)
+        # Either pack has its BMS (plant.bms): its discharge FET cuts the pack off empty.
+        self.bms = Bms(config.battery.bms_diode_drop_v, config.battery.bms_release_pct)
         ocv = self.battery.open_circuit_v()
         self.bank: Bank | None = None
         self.dcdc: DcDc | None = None
@@ -287,11 +285,10 @@ class Scooter:
         # Inverter and bus node, with the pack's discharge FET as the BMS holds it; a step that
         # would take the SOC below empty is ridden again with the FET open.
         bms = self.bms
-        cut_off = bms is not None and bms.discharge_open
+        cut_off = bms.discharge_open
         inv, loss_w, bus_v, battery_a, diode_v, bus_dcdc_a = self._electrical(
             motor_current_cmd_a, emf_v, e_b, r_b, passive_on, e_s, r_s, dcdc_a, cut_off)
-        if bms is not None and not cut_off and \
-                battery.soc_frac - battery_a * h / battery.capacity_as < 0.0:
+        if not cut_off and battery.soc_after_frac(battery_a) < 0.0:
             bms.trip(t0)
             inv, loss_w, bus_v, battery_a, diode_v, bus_dcdc_a = self._electrical(
                 motor_current_cmd_a, emf_v, e_b, r_b, passive_on, e_s, r_s, dcdc_a, True)
@@ -306,7 +303,7 @@ class Scooter:
         bat = battery.step(battery_a)
         pack_v = bat.terminal_voltage_v
         terminal_j = bat.terminal_j
-        if bms is not None and bms.discharge_open:
+        if bms.discharge_open:
             pack_v = bus_v  # the pack's terminals are the bus side of its FET
             if diode_v != 0.0:  # charging through the open FET's body diode: its forward drop
                 diode_j = -diode_v * battery_a * h
@@ -318,8 +315,7 @@ class Scooter:
             ledger.battery_in_j -= terminal_j
         ledger.battery_chemical_j += bat.chemical_j
         ledger.battery_loss_j += bat.loss_j
-        if bms is not None:
-            bms.after_step(battery.soc_frac, h)
+        bms.after_step(battery.soc_frac, h)
         if bank is not None:
             if passive_on:
                 cap = bank.step((e_s - bus_v) / r_s)
@@ -421,8 +417,13 @@ class Scooter:
         With the FET closed the battery is a Thevenin source either way. Open, the pack only
         takes charge, through the FET's body diode (E + drop); the inverter then draws at most
         what the bank can deliver (0 with no bank: no division by a zero conductance), and a
-        DC/DC, which regulates against the pack's bus, stops.
+        DC/DC, which regulates against the pack's bus, stops. With nothing else on the bus it
+        cannot drive at all: a drive command becomes 0, so the winding's current is brought
+        down into the bus (and through the diode into the pack) rather than freewheeling
+        on, which the efficiency model's loss would draw on with nothing to supply it.
         """
+        if cut_off and not passive_on and command_a > 0.0:
+            command_a = 0.0
         if not cut_off:
             conductance = 1.0 / r_b
             source_a = e_b / r_b
@@ -459,7 +460,6 @@ class Scooter:
             else:
                 bus_v = solve_bus_voltage_v(conductance, source_a, bus_power_w)
             return inv, loss_w, bus_v, (e_b - bus_v) / r_b, 0.0, dcdc_a
-        assert self.bms is not None
         if bus_power_w == 0.0 and not passive_on:  # idle: no current, not an ulp's worth
             return inv, loss_w, e_b, 0.0, 0.0, dcdc_a
         e_diode = e_b + self.bms.diode_drop_v  # the bus voltage above which the diode conducts

@@ -12,10 +12,12 @@ bringing the winding's current back to zero will still deliver, so a full batter
 braking current), and the friction brake (``plant.friction_brake``, pressure lag) takes what the
 machine cannot. Where the battery could only be kept within 100 % by no current at all, as
 above the speed where the back-EMF exceeds the controller's top voltage, the controller
-disconnects the machine (its winding's stored energy booked as its loss). Rolling resistance is
-Coulomb friction and drag is k v |v|, both against the motion; at rest the vehicle is held, and
-rolls backwards only with ``plant.vehicle.allow_rollback`` (as on the scooter,
-``plant.vehicle``).
+disconnects the machine (its winding's stored energy booked as its loss). Nor does the machine
+draw more than the battery still holds: at empty its drive falls to what is left, and at
+0 % it gets nothing, so the SOC never goes below 0 % (regeneration still charges it). Rolling
+resistance is Coulomb friction and drag is k v |v|, both against the motion; at rest the
+vehicle is held, and rolls backwards only with ``plant.vehicle.allow_rollback`` (as on the
+scooter, ``plant.vehicle``).
 
 One ``step`` books every joule in a ``Ledger``: the balance closes to rounding.
 """
@@ -119,6 +121,8 @@ class SingleWheelCar:
         volts = k_ratio * battery.ocv_v
         held_v = (self._generating_voltage_v(volts, w_m) if braking
                   else self._within_headroom_v(volts, w_m))
+        if held_v is not None:
+            held_v = self._within_charge_left_v(held_v, w_m)
         e0 = machine.magnetic_energy_j()
         mot = machine.open_step() if held_v is None else machine.step(held_v, w_m)
         motor_nm = mot.torque_nm * gear
@@ -183,6 +187,28 @@ class SingleWheelCar:
         far = high if abs(high) >= abs(low) else low
         fits = abs(far) <= self.boost_max_ratio * self.battery.ocv_v and headroom_j > 0.0
         return far if fits else None
+
+    def _within_charge_left_v(self, volts: float, w_m: float) -> Optional[float]:
+        """``volts`` if this step draws no more from the battery than it still holds
+        (``ConstantVoltageBattery.discharge_headroom_j``), as a step that only charges it
+        always does. Otherwise the voltage moves towards the one of zero mean current until
+        the step draws just what is left (less drive; braking, the friction brake takes what
+        the machine then does not give); an empty battery gives nothing: the machine is
+        disconnected (None), so that, as at a full one, not even the rounding of a zero mean
+        current is drawn."""
+        slope, zero_v = self.machine.mean_current_line(w_m)
+        battery = self.battery
+        draw_w = volts * slope * (volts - zero_v)  # this step's mean power from the battery
+        left_j = battery.discharge_headroom_j()
+        limit_w = battery.power_for_chemical_w(left_j)
+        if draw_w <= limit_w:
+            return volts
+        if left_j <= 0.0:
+            return None
+        # the root of slope V (V - zero_v) = limit_w on volts' side (draw_w > 0: slope > 0)
+        half = 0.5 * zero_v
+        root = (half * half + limit_w / slope) ** 0.5
+        return half + root if volts > half else half - root
 
     def _generating_voltage_v(self, volts: float, w_m: float) -> Optional[float]:
         """The held voltage for a braking current on a machine turning forwards (w_m >= 0),

@@ -2,7 +2,9 @@
 
 A point mass on two axles with rigid wheels (the study's distribution is about forces), one
 equal motor per axle (constant torque below the base speed, constant power above it, constant
-efficiency both ways), a constant-voltage battery with SOC by energy.
+efficiency both ways), a constant-voltage battery with SOC by energy that the motors never take
+past full (regeneration beyond it goes to the friction brakes) nor below empty (the drive falls
+to what the battery still holds).
 
 The car takes forces at the tyres, not lever positions: a drive force shared by both motors, the
 front motor's regenerative braking force and the friction brakes' front and rear forces. How a
@@ -21,6 +23,7 @@ from __future__ import annotations
 from typing import Any
 
 from . import longitudinal, vehicle
+from .battery import EMPTY_MARGIN_FRAC
 from .ledger import Ledger
 
 
@@ -69,6 +72,12 @@ class TwoAxleCar:
         """Energy the battery can still take before it is full (J, >= 0)."""
         return max(0.0, (1.0 - self.soc_frac) * self.capacity_j)
 
+    def drive_headroom_j(self) -> float:
+        """Energy the battery can still give before it is empty (J, >= 0), less
+        ``plant.battery.EMPTY_MARGIN_FRAC`` of its capacity (so that rounding never takes the
+        SOC below 0 %)."""
+        return max(0.0, (self.soc_frac - EMPTY_MARGIN_FRAC) * self.capacity_j)
+
     def step(self, drive_n: float, regen_n: float, front_friction_n: float,
              rear_friction_n: float, grade_pct: float = 0.0,
              rear_regen_n: float = 0.0) -> dict[str, float]:
@@ -83,7 +92,9 @@ class TwoAxleCar:
         with ``plant.vehicle.allow_rollback``. A held car does no work, so the ledger closes
         with nothing booked for the holding force. The motor regenerates only moving forwards
         and only into a battery that is not full: regeneration the battery cannot take this
-        step goes to the same axle's friction brake (same force, so the same motion)."""
+        step goes to the same axle's friction brake (same force, so the same motion). The
+        motors draw no more than the battery still holds: at empty the drive force falls to
+        what is left, zero at 0 %."""
         p, h, m, v0, led = self.plant, self.step_s, self.mass_kg, self.v, self.ledger
         vc, ax = p.vehicle, p.axles
         g = vc.gravity_mps2
@@ -99,6 +110,14 @@ class TwoAxleCar:
         friction = front_friction_n + rear_friction_n
         vs = vehicle.advance(v0, drive_n, climb, regen_n + rear_regen_n + friction + roll, aero,
                              m, h, vc.allow_rollback)
+        left_j = self.drive_headroom_j()
+        if drive_n * vs.distance_m > left_j * eta:
+            # an empty battery gives no more: the drive falls to what it still holds (without
+            # counting this step's regeneration; less drive moves the car less, so it draws
+            # less than that)
+            drive_n *= left_j * eta / (drive_n * vs.distance_m)
+            vs = vehicle.advance(v0, drive_n, climb, regen_n + rear_regen_n + friction + roll,
+                                 aero, m, h, vc.allow_rollback)
         v1, dx = vs.speed_mps, vs.distance_m
         adx = abs(dx)
         regen_j = (regen_n + rear_regen_n) * adx * eta

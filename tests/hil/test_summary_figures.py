@@ -79,8 +79,9 @@ def test_a_ride_past_an_empty_or_full_pack_says_so_and_a_ride_within_does_not(tm
     """A scooter started at 0.5 % SOC rode to -0.2 % with nothing said (its firmware's 28 V
     undervoltage lay below the empty pack's 32 V, and the plant had no cut-off). Now its
     firmware stops drive at once and its ecm pack's BMS keeps it within 0..100 %: nothing
-    past empty to note. A pack without a BMS (the go-kart's constant-voltage one, a study
-    car's) that goes past empty or full still says so."""
+    past empty to note. Past full (no pack's BMS blocks regeneration) still says so, and a
+    summary below empty says the plant's cut-off did not hold. A study car from 0.001 % (it
+    rode to -0.19 % before its empty guard) stays within 0..100 %: nothing to note."""
     from hil import harness
     from hil.studies.phase_ride import format_study_summary
 
@@ -96,10 +97,11 @@ def test_a_ride_past_an_empty_or_full_pack_says_so_and_a_ride_within_does_not(tm
     past = {**empty, "min_soc_pct": -0.2, "bms_openings": None}
     text = format_summary(past, tmp_path)
     assert "the battery's SOC went below empty (min -0.20 %)" in text
-    assert "this pack has no battery management cut-off" in text
-    assert "firmware.battery_undervoltage_v) did not stop it" in text
+    assert "the plant's empty cut-off (a study car's own, the scooter layout's BMS) did " \
+        "not hold" in text
     full = {**empty, "min_soc_pct": 99.0, "max_soc_pct": 100.04}
-    assert "past full (max 100.04 %)" in format_summary(full, tmp_path)
+    assert "past full (max 100.04 %): this pack's BMS never blocks regeneration" in \
+        format_summary(full, tmp_path)
     within = ride(load_scenario("m365-coast", duration_s=10.0), "within")
     assert 0.0 <= within["min_soc_pct"] <= within["final_soc_pct"] <= within["max_soc_pct"] <= 100
     assert "SOC went" not in format_summary(within, tmp_path)
@@ -107,5 +109,5 @@ def test_a_ride_past_an_empty_or_full_pack_says_so_and_a_ride_within_does_not(tm
         'name = "ev"\nvehicle = "ev-speed-pi"\n[set]\n"plant.battery.initial_soc_pct" = 0.001\n'
         '[[phase]]\nduration_s = 3\nthrottle = 1.0\n')
     study = ride(load_scenario(str(tmp_path / "ev.toml")), "study")
-    assert study["min_soc_pct"] < 0.0
-    assert "study's law has no limit there" in format_study_summary(study, tmp_path)
+    assert 0.0 <= study["min_soc_pct"] <= study["max_soc_pct"] <= 100.0
+    assert "SOC went" not in format_study_summary(study, tmp_path)
