@@ -36,10 +36,10 @@ CRC, JUMP, REPEAT, INVALID, MALFORMED = ERRORS = ("crc", "jump", "repeat", "inva
 
 
 class Selection(NamedTuple):
-    """What to show: frame ids (None: all), a time window (s from the log's first frame), one
-    channel (None: all), errors only."""
+    """What to show: frames by (id, 29-bit) (None: all), a time window (s from the log's first
+    frame), one channel (None: all), errors only."""
 
-    ids: Optional[frozenset[int]] = None
+    ids: Optional[frozenset[tuple[int, bool]]] = None
     start_s: float = 0.0
     end_s: float = math.inf
     channel: Optional[str] = None
@@ -91,9 +91,11 @@ def check_log_path(path: Path) -> None:
         raise UserError(f"expected a bus log (.log, .asc, .blf){convert}", str(path))
 
 
-def message_ids(codec: C.Codec, names: list[str]) -> Optional[frozenset[int]]:
-    """The frame ids ``--message`` picks: DBC message names, or ids (``0x110``, ``272``) of
-    any frame, this DBC's or not. None for no ``--message``."""
+def message_ids(codec: C.Codec, names: list[str]) -> Optional[frozenset[tuple[int, bool]]]:
+    """The frames ``--message`` picks, as (id, 29-bit): DBC message names (that message's
+    format: not a 29-bit frame of another node that has its id), or ids (``0x110``, ``272``)
+    of any frame, this DBC's or not, 29-bit where written with 8 hex digits as candump writes
+    one (``0x00000110``) or above 0x7FF. None for no ``--message``."""
     if not names:
         return None
     ids = set()
@@ -102,14 +104,14 @@ def message_ids(codec: C.Codec, names: list[str]) -> Optional[frozenset[int]]:
             value = int(text, 0) if text[:2].lower() == "0x" else int(text)
             if value > 0x1FFFFFFF:
                 raise UserError(f"--message {text}: not a CAN id (at most 0x1FFFFFFF)")
-            ids.add(value)
+            ids.add((value, value > 0x7FF or len(text) == 10 and text[:2].lower() == "0x"))
             continue
         if text not in codec.ids:
             close = difflib.get_close_matches(text.upper(), list(codec.ids), n=1)
             hint = f"did you mean {close[0]}? " if close else ""
             raise UserError(f"--message {text}: no such message in the DBC ({hint}its "
                             f"messages: {', '.join(codec.ids)}; or give an id, e.g. 0x110)")
-        ids.add(codec.ids[text])
+        ids.add((codec.ids[text], bool(codec.messages[text].is_extended_frame)))
     return frozenset(ids)
 
 
@@ -181,7 +183,7 @@ def inspect(path: Path, codec: C.Codec, t0: float) -> Iterator[Inspected]:
 
 
 def shown(frame: Inspected, selection: Selection) -> bool:
-    return ((selection.ids is None or frame.frame_id in selection.ids)
+    return ((selection.ids is None or (frame.frame_id, frame.extended) in selection.ids)
             and selection.start_s <= frame.t_s <= selection.end_s
             and (selection.channel is None or frame.channel == selection.channel)
             and (not selection.errors_only or frame.error != ""))
@@ -327,7 +329,8 @@ def stats(path: Path, codec: C.Codec, selection: Selection = Selection()) -> lis
                 if selection.channel in (None, c)]  # "": an empty log's messages, all 0
     for channel in channels:
         for name, message in codec.messages.items():
-            if selection.ids is None or message.frame_id in selection.ids:
+            if (selection.ids is None
+                    or (message.frame_id, bool(message.is_extended_frame)) in selection.ids):
                 rows[(channel, message.frame_id, bool(message.is_extended_frame),
                       bool(message.is_fd))] = StatsRow(channel, name, message.frame_id,
                                                     bool(message.is_extended_frame),

@@ -396,3 +396,16 @@ def test_help_explains_the_line_and_gives_examples(capsys):
     assert done.value.code == 0
     assert "usage: regen-hil dbc frames" in text and "examples:" in text
     assert "regen-hil dbc frames capture.blf --stats" in text
+
+
+def test_a_message_name_or_3_digit_id_picks_no_29_bit_frame_of_that_id(log, tmp_path, capsys):
+    """A J1939 node's 29-bit 0x00000110 is not SENSOR_ADC; 8 hex digits pick it, as candump."""
+    path = copy_with(log, tmp_path, lambda lines: lines.insert(
+        3, f"({candump_line(lines[2])[0]:.6f}) can0 00000110#0102030405060708 R"))
+    for pick in ("SENSOR_ADC", "0x110", "272"):
+        _, lines, _ = frames(capsys, path, "--message", pick)
+        assert lines and {r["id"] for r in parsed(lines)} == {"110"}, pick
+        _, stats, _ = frames(capsys, path, "--message", pick, "--stats")
+        assert [line.split()[0] for line in stats[1:]] == ["SENSOR_ADC", "total"], pick
+    _, lines, _ = frames(capsys, path, "--message", "0x00000110")
+    assert [r["id"] for r in parsed(lines)] == ["00000110"]
