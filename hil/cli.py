@@ -874,11 +874,19 @@ def cmd_dbc_frames(args: argparse.Namespace) -> int:
         frames.message_ids(codec, args.message),
         args.start if args.start is not None else 0.0,
         args.end if args.end is not None else math.inf, args.log_channel, args.errors)
+    shape = frames.begin(args.log, codec, selection)
+    note = frames.period_note(codec, shape)
     if args.stats:
-        print(frames.format_stats(frames.stats(args.log, codec, selection)))
+        rows = frames.stats(args.log, codec, selection, shape)
+        print(frames.format_stats(rows))
+        note = note or frames.late_note(shape, rows)
+        if note:
+            print(f"note: {note}")
         return 0
+    if note:
+        print(f"regen-hil: {note}", file=sys.stderr)
     write = sys.stdout.write
-    for line in frames.frame_lines(args.log, codec, selection):
+    for line in frames.frame_lines(args.log, codec, selection, shape):
         write(line + "\n")
     return 0
 

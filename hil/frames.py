@@ -20,6 +20,7 @@ from typing import Any, Iterator, NamedTuple, Optional
 from firmware import e2e
 
 from . import codec as C
+from . import schedule
 from .errors import UserError
 from .recordings import LOG_SUFFIXES, OTHER_LOG_SUFFIXES, read_log_frames
 
@@ -69,11 +70,13 @@ class Inspected(NamedTuple):
 
 class LogShape(NamedTuple):
     """What the checking pass finds: the first frame's time stamp, the channels in order of
-    their first frame, and those that carry this DBC's frames."""
+    their first frame, those that carry this DBC's frames, and the control period the first
+    HIL_CTRL START states (None: no START states one, as in a ``sil --bus-log`` log)."""
 
     t0: Optional[float]
     channels: list[str]
     dbc_channels: list[str]
+    period_s: Optional[float] = None
 
 
 def check_log_path(path: Path) -> None:
@@ -116,24 +119,56 @@ def message_ids(codec: C.Codec, names: list[str]) -> Optional[frozenset[tuple[in
 
 
 def scan(path: Path, codec: C.Codec) -> LogShape:
-    """Read and check the whole log (``read_log_frames``): its first time stamp and channels."""
+    """Read and check the whole log (``read_log_frames``): its first time stamp, channels and
+    the control period its first HIL_CTRL START states."""
     t0: Optional[float] = None
+    period_s: Optional[float] = None
     channels: dict[str, bool] = {}  # channel: carries this DBC's frames
     for stamp, channel, msg, _ in read_log_frames(path):
         t0 = stamp if t0 is None else t0
-        ours = codec.frame_of(msg) is not None
-        channels[channel] = channels.get(channel, False) or ours
-    return LogShape(t0, list(channels), [c for c, ours in channels.items() if ours])
+        frame = codec.frame_of(msg)
+        channels[channel] = channels.get(channel, False) or frame is not None
+        if period_s is None and frame is not None and frame[0] == codec.ids[C.HIL_CTRL]:
+            record = codec.decode(*frame)
+            if (isinstance(record, C.HilCtrl) and record.crc_ok
+                    and record.command == C.CMD_START and record.period_us):
+                period_s = record.period_us / 1e6
+    return LogShape(t0, list(channels), [c for c, ours in channels.items() if ours], period_s)
 
 
-def inspect(path: Path, codec: C.Codec, t0: float) -> Iterator[Inspected]:
+def cycle_s(codec: C.Codec, name: str, period_s: Optional[float]) -> float:
+    """The time between two frames of message ``name`` as the nodes send them at the log's
+    control period (``schedule.sent_cycle_s``): ESC_CMD, SENSOR_ADC and WHEEL_SPEED go every
+    period whatever their ``GenMsgCycleTime``. Without a stated period, the DBC's cycle."""
+    if period_s is None:
+        return codec.cycle_s[name]
+    return schedule.sent_cycle_s(name, codec.cycle_s[name], period_s)
+
+
+def period_note(codec: C.Codec, shape: LogShape) -> str:
+    """Say so when the cycles judged are not the DBC's: the log's HIL_CTRL START states
+    another control period."""
+    if shape.period_s is None:
+        return ""
+    off = [n for n in codec.messages if not math.isclose(
+        cycle_s(codec, n, shape.period_s), codec.cycle_s[n], rel_tol=1e-6)]
+    if not off:
+        return ""
+    dbc = ", ".join(f"{n} {codec.cycle_s[n] * 1e3:g} ms" for n in off)
+    return (f"the log's HIL_CTRL START states a {shape.period_s * 1e3:g} ms control period: "
+            f"cycle times (and late frames) are as the nodes send at it, not the DBC's "
+            f"GenMsgCycleTime ({dbc})")
+
+
+def inspect(path: Path, codec: C.Codec, t0: float,
+            period_s: Optional[float] = None) -> Iterator[Inspected]:
     """Every data frame of the log with its E2E verdict and the time since the previous frame
     of its id on its channel. The alive counter is checked with the firmware's
     ``CounterMonitor`` per id, each step of more than 1 a jump (the firmware accepts up to
     ``e2e_max_counter_delta``): only frames of the right length and a good CRC count, a jump
     resynchronises, the first frame of an id is ok. Each error is reported once, at its frame:
     the counter may step over the frames since the last good one that failed their CRC or were
-    malformed (they were there, not lost)."""
+    malformed (they were there, not lost). Cycle times are ``cycle_s`` at ``period_s``."""
     monitors: dict[tuple[str, int, bool, bool], e2e.CounterMonitor] = {}
     bad_since_good: dict[tuple[str, int, bool, bool], int] = {}
     last: dict[tuple[str, int, bool, bool], float] = {}
@@ -149,7 +184,7 @@ def inspect(path: Path, codec: C.Codec, t0: float) -> Iterator[Inspected]:
         cycle = 0.0
         if name is not None:
             message = codec.messages[name]
-            cycle = codec.cycle_s[name]
+            cycle = cycle_s(codec, name, period_s)
             monitor = monitors.setdefault(key, e2e.CounterMonitor())
             bad = bad_since_good.get(key, 0)
             bad_since_good[key] = bad + 1  # until it proves good
@@ -189,7 +224,8 @@ def shown(frame: Inspected, selection: Selection) -> bool:
             and (not selection.errors_only or frame.error != ""))
 
 
-def _begin(path: Path, codec: C.Codec, selection: Selection) -> LogShape:
+def begin(path: Path, codec: C.Codec, selection: Selection = Selection()) -> LogShape:
+    """The checking pass (``scan``), and ``--log-channel`` checked against its channels."""
     shape = scan(path, codec)
     if selection.channel is not None and selection.channel not in shape.channels:
         have = ", ".join(shape.channels) if shape.channels else "none, it has no data frame"
@@ -198,14 +234,16 @@ def _begin(path: Path, codec: C.Codec, selection: Selection) -> LogShape:
     return shape
 
 
-def frame_lines(path: Path, codec: C.Codec, selection: Selection = Selection()) -> Iterator[str]:
-    """One line per frame shown (``format_frame``), after the whole log has been checked."""
-    shape = _begin(path, codec, selection)
+def frame_lines(path: Path, codec: C.Codec, selection: Selection = Selection(),
+                shape: Optional[LogShape] = None) -> Iterator[str]:
+    """One line per frame shown (``format_frame``), after the whole log has been checked
+    (``shape``: by ``begin`` already)."""
+    shape = shape or begin(path, codec, selection)
     if shape.t0 is None:
         return
     several = len(shape.channels) > 1 and selection.channel is None
     width = max(len(c) for c in shape.channels) if several else 0
-    for frame in inspect(path, codec, shape.t0):
+    for frame in inspect(path, codec, shape.t0, shape.period_s):
         if shown(frame, selection):
             yield format_frame(codec, frame, width if several else None)
 
@@ -314,16 +352,20 @@ class StatsRow:
     extended: bool
     cycle_ms: Optional[float]  # None: not this DBC's; 0: an event message
     count: int = 0
-    periods_ms: list[float] = field(default_factory=list)  # since the previous frame of the id
+    periods: int = 0  # gaps since the previous frame of the id: how many, their sum, min, max
+    period_sum_ms: float = 0.0
+    period_min_ms: float = math.inf
+    period_max_ms: float = -math.inf
     errors: dict[str, int] = field(default_factory=lambda: dict.fromkeys(ERRORS, 0))
     late: int = 0
 
 
-def stats(path: Path, codec: C.Codec, selection: Selection = Selection()) -> list[StatsRow]:
+def stats(path: Path, codec: C.Codec, selection: Selection = Selection(),
+          shape: Optional[LogShape] = None) -> list[StatsRow]:
     """Per channel and id, over the frames shown: count, periods, late frames, errors. Every
     DBC message (of ``selection.ids``) gets a row on each channel with this DBC's frames, a
-    message never sent with count 0."""
-    shape = _begin(path, codec, selection)
+    message never sent with count 0. ``shape``: the log checked by ``begin`` already."""
+    shape = shape or begin(path, codec, selection)
     rows: dict[tuple[str, int, bool, bool], StatsRow] = {}
     channels = [c for c in (shape.dbc_channels or shape.channels[:1] or [""])
                 if selection.channel in (None, c)]  # "": an empty log's messages, all 0
@@ -334,9 +376,9 @@ def stats(path: Path, codec: C.Codec, selection: Selection = Selection()) -> lis
                 rows[(channel, message.frame_id, bool(message.is_extended_frame),
                       bool(message.is_fd))] = StatsRow(channel, name, message.frame_id,
                                                     bool(message.is_extended_frame),
-                                                    codec.cycle_s[name] * 1e3)
+                                                    cycle_s(codec, name, shape.period_s) * 1e3)
     if shape.t0 is not None:
-        for frame in inspect(path, codec, shape.t0):
+        for frame in inspect(path, codec, shape.t0, shape.period_s):
             if not shown(frame, selection):
                 continue
             key = (frame.channel, frame.frame_id, frame.extended, frame.fd)
@@ -348,12 +390,32 @@ def stats(path: Path, codec: C.Codec, selection: Selection = Selection()) -> lis
             row.count += 1
             row.late += frame.late
             if frame.gap_s is not None:
-                row.periods_ms.append(frame.gap_s * 1e3)
+                gap_ms = frame.gap_s * 1e3
+                row.periods += 1
+                row.period_sum_ms += gap_ms
+                row.period_min_ms = min(row.period_min_ms, gap_ms)
+                row.period_max_ms = max(row.period_max_ms, gap_ms)
             if frame.error:
                 row.errors[frame.error] += 1
     order = {c: i for i, c in enumerate(shape.channels)}
     return sorted(rows.values(), key=lambda r: (order.get(r.channel, 0), r.name == "unknown",
                                                 r.extended, r.frame_id))
+
+
+def late_note(shape: LogShape, rows: list[StatsRow]) -> str:
+    """Say so when every frame of a message came late in a log that states no control period:
+    more likely a log at another period (``sil --bus-log`` writes no HIL_CTRL START) than a
+    bus that lost every other frame."""
+    if shape.period_s is not None:
+        return ""
+    late = [r for r in rows if r.cycle_ms and r.periods >= 2 and r.late == r.periods]
+    if not late:
+        return ""
+    means = ", ".join(f"{r.name} (mean period {r.period_sum_ms / r.periods:.2f} ms, cycle "
+                      f"{r.cycle_ms:g} ms)" for r in late)
+    return (f"every frame of {means} came late: a log at another control period? It has no "
+            "HIL_CTRL START to state one (sil --bus-log writes none), so its frames are judged "
+            "against the DBC's GenMsgCycleTime")
 
 
 STATS_COLUMNS = ("count", "cycle ms", "mean ms", "min ms", "max ms", "late", "CRC errors",
@@ -368,9 +430,8 @@ def format_stats(rows: list[StatsRow]) -> str:
     table = []
     for r in rows:
         cycle = "-" if r.cycle_ms is None else "event" if r.cycle_ms == 0 else f"{r.cycle_ms:g}"
-        p = r.periods_ms
-        periods = ([f"{sum(p) / len(p):.2f}", f"{min(p):.2f}", f"{max(p):.2f}"] if p
-                   else ["-"] * 3)
+        periods = ([f"{r.period_sum_ms / r.periods:.2f}", f"{r.period_min_ms:.2f}",
+                    f"{r.period_max_ms:.2f}"] if r.periods else ["-"] * 3)
         table.append(([r.channel] if several else [])
                      + [r.name, f"0x{r.frame_id:08X}" if r.extended else f"0x{r.frame_id:03X}",
                         str(r.count), cycle, *periods, str(r.late)]

@@ -409,3 +409,35 @@ def test_a_message_name_or_3_digit_id_picks_no_29_bit_frame_of_that_id(log, tmp_
         assert [line.split()[0] for line in stats[1:]] == ["SENSOR_ADC", "total"], pick
     _, lines, _ = frames(capsys, path, "--message", "0x00000110")
     assert [r["id"] for r in parsed(lines)] == ["00000110"]
+
+
+@pytest.fixture(scope="module")
+def log_5ms(tmp_path_factory):
+    out = tmp_path_factory.mktemp("ride5")
+    assert main(["sil", "--duration", "0.5", "--bus-log", "--out", str(out), "--no-progress",
+                 "--set", "firmware.control_period_s=0.005",
+                 "--set", "firmware.rider_cycle_steps=2"]) == 0
+    return out / "bus.log"
+
+
+def test_a_log_at_another_period_is_timed_by_its_start_or_the_stats_say_why_all_is_late(
+        log_5ms, tmp_path, capsys):
+    """sil --bus-log at 5 ms has no HIL_CTRL START: all every-period frames late against the
+    DBC's 2 ms, and --stats says why. With a START stating 5000 us, as run's log has, they
+    are judged against the 5 ms they are sent at, and the note says so."""
+    _, lines, _ = frames(capsys, log_5ms, "--stats")
+    _, rows = stats_table(lines[:-1])
+    assert rows["ESC_CMD"]["late"] == str(int(rows["ESC_CMD"]["count"]) - 1)
+    assert lines[-1].startswith("note: every frame of ESC_CMD (mean period 5.00 ms, cycle 2 ms)")
+    from hil import codec as C
+    ident, data = C.Codec().hil_ctrl(C.CMD_START, 0, mode="lockstep", period_s=0.005)
+    path = copy_with(log_5ms, tmp_path, lambda lines: lines.insert(0, (
+        f"({candump_line(lines[0])[0] - 1e-4:.6f}) can0 {ident:03X}#{data.hex().upper()} R")))
+    _, lines, err = frames(capsys, path, "--stats")
+    _, rows = stats_table(lines[:-1])
+    assert (rows["ESC_CMD"]["cycle ms"], rows["ESC_CMD"]["late"]) == ("5", "0")
+    assert (rows["RIDER_INPUT"]["cycle ms"], rows["FW_STATUS"]["cycle ms"]) == ("10", "20")
+    assert lines[-1].startswith("note: the log's HIL_CTRL START states a 5 ms control period")
+    _, lines, err = frames(capsys, path)
+    assert not any("late" in line for line in lines)
+    assert err.startswith("regen-hil: the log's HIL_CTRL START states a 5 ms control period")
