@@ -466,7 +466,8 @@ def format_table(summary: dict[str, Any], out_dir: Path) -> str:
     for r in summary["rows"]:
         cells = "  ".join(str(r[n]).ljust(w) for n, w in zip(names, widths))
         lines.append(f"{cells}  " + "  ".join(
-            f"{'-':>{len(k)}}" if r[k] is None else f"{r[k]:>{len(k)}.4g}" for k in shown))
+            f"{'-':>{len(k)}}" if r[k] is None else f"{r[k]:>{len(k)}d}" if isinstance(r[k], int)
+            else f"{r[k]:>{len(k)}.4g}" for k in shown))
     if summary.get("error"):
         lines.append(f"error: {summary['error']}")
     status = summary["status"]

@@ -212,6 +212,16 @@ def test_a_case_that_fails_ends_the_sweep_naming_it_and_keeps_the_rows_before(tm
     assert "error: case 1" in sweep.format_table(summary, tmp_path)
 
 
+def test_the_table_prints_a_count_of_fault_steps_whole():
+    """A low-SOC ride's 85000 fault steps printed as 8.5e+04."""
+    row = dict.fromkeys(("distance_m", "energy_battery_out_wh", "energy_recovered_wh",
+                         "recovered_pct", "battery_peak_a", "battery_rms_a", "final_soc_pct"), 1.0)
+    summary = {"vary": {"plant.battery.initial_soc_pct": [3]}, "finished": 1, "cases": 1,
+               "rows": [{**row, "plant.battery.initial_soc_pct": 3, "fault_steps": 85000}],
+               "status": "completed", "wall_s": 0.5, "jobs": 1, "error": None}
+    assert sweep.format_table(summary, Path("out")).splitlines()[1].split()[-1] == "85000"
+
+
 def test_the_table_of_a_sweep_stopped_before_any_case_finished():
     summary = {"vary": {"firmware.kers_level": ["weak"]}, "rows": [], "finished": 0, "cases": 1,
                "status": "interrupted", "wall_s": 0.5, "jobs": 1, "error": None}
