@@ -30,6 +30,7 @@ from .errors import UserError
 from .nodes import FirmwareNode, Frame, LinkStats, firmware_refusal
 from .interrupts import no_interrupts
 from .recorder import BusLog, SignalRecorder, write_json
+from .report import fault_names
 from .recordings import (BENCH_TARGET, LOG_SUFFIXES, Recorded, Step, bench_unread_columns,
                          count_steps, read_bench_csv, read_bus_log, replay_unread)
 from .params import parse_assignment
@@ -412,7 +413,8 @@ def format_summary(summary: dict[str, Any], out_dir: Path) -> str:
              f"firmware: {summary['status']}",
              f"  firmware  {summary['firmware']}",
              f"  steps     {summary['steps']} ({summary['duration_s']:.1f} s), fault bits seen "
-             f"0x{summary['fault_bits_seen']:03x}"]
+             f"0x{summary['fault_bits_seen']:03x}"
+             + fault_names(summary["fault_bits_seen"], " ({})")]
     inputs = summary.get("inputs_e2e")
     line = (f"  E2E       errors: firmware's frames {summary['link']['crc_errors']} CRC / "
             f"{summary['link']['counter_jumps']} counter; ")

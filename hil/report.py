@@ -8,6 +8,8 @@ import math
 from pathlib import Path
 from typing import Any, Callable, Optional
 
+from firmware import faults
+
 from .errors import UserError
 from .recorder import write_png
 from .scenario import Scenario, scenario_ref
@@ -143,16 +145,18 @@ def format_summary(summary: dict[str, Any], out_dir: Path) -> str:
         value = summary.get(key)
         return "-" if value is None else format(value, fmt)
 
+    fault_steps = (f"{num('faults', 'd')} fault steps"
+                   + fault_names(summary.get("fault_bits_seen"), " ({})"))
     in_process = summary["mode"] == "sil"
     how = ("sil (one process, no bus)" if in_process else
            f"{summary['mode']} over {summary['interface']} ({summary['channel']})")
     if in_process:
         frames = (f"  frames    {summary['frames_sent']} encoded and decoded in process, "
-                  f"{summary['e2e_errors']} E2E errors, {summary['faults']} fault steps")
+                  f"{summary['e2e_errors']} E2E errors, {fault_steps}")
     else:
         frames = (f"  bus       {num('frames_sent', 'd')} frames sent, {num('frames_lost', 'd')} lost, "
                   f"{num('e2e_errors', 'd')} E2E errors, {num('deadline_misses', 'd')} deadline "
-                  f"misses, {num('faults', 'd')} fault steps")
+                  f"misses, {fault_steps}")
     lines = [
         f"{summary['scenario']} on {summary['vehicle']}: {summary['status']}, {how}",
         *([f"  note      {summary['profile_fit']}"] if summary.get("profile_fit") else []),
@@ -185,6 +189,13 @@ def format_summary(summary: dict[str, Any], out_dir: Path) -> str:
         + (f", {summary['bus_log']}" if summary.get("bus_log") else "") + ", run.png)",
     ]
     return "\n".join(lines)
+
+
+def fault_names(bits: Optional[int], form: str = "{}") -> str:
+    """The firmware's names of the fault bits set in ``bits`` (``BATTERY_UNDERVOLTAGE|...``),
+    put in ``form``; "" for none."""
+    names = [name for i, name in enumerate(faults.NAMES) if (bits or 0) >> i & 1]
+    return form.format("|".join(names)) if names else ""
 
 
 def _realtime_note(summary: dict[str, Any]) -> str:

@@ -57,7 +57,8 @@ def test_a_nearly_empty_pack_stops_drive_once_and_for_good_before_it_is_empty(tm
     """Full throttle from 1 % and 5 % SOC: the firmware's 28 V cut-off lay under the empty
     pack's 32 V, so the ride drained it below 0 % (1 %) or never tripped (5 %). Now
     BATTERY_UNDERVOLTAGE trips and stays (no DRIVE/no-drive chatter as the sag comes and
-    goes), the pack never reaches empty, so its BMS never has to open, and the ledger closes."""
+    goes), the pack never reaches empty, so its BMS never has to open, and the ledger closes.
+    The summary names the fault its fault steps were (it gave only their count)."""
     summary, rows = _ride(tmp_path, EMPTY.format(soc=soc_pct))
     assert summary["status"] == "completed"
     assert summary["min_soc_pct"] > 0.0
@@ -67,6 +68,8 @@ def test_a_nearly_empty_pack_stops_drive_once_and_for_good_before_it_is_empty(tm
     assert low[-1]
     assert summary["bms_openings"] == 0
     assert summary["energy_balance_error_pct"] <= 0.1
+    assert (f"{summary['faults']} fault steps (BATTERY_UNDERVOLTAGE)"
+            in format_summary(summary, tmp_path))
 
 
 def test_a_firmware_that_lets_the_pack_go_empty_meets_its_bms(tmp_path):
