@@ -52,9 +52,10 @@ def _rows(kind: str) -> Iterator[tuple[str, str, str]]:
             _, tree = load_vehicle(name)
             mark = " (default)" if name == DEFAULT_VEHICLE else ""
             v = tree.plant.vehicle
-            mass = (f"{v.mass_kg:g} kg + {v.rider_mass_kg:g} kg rider"
-                    if tree.plant.layout == "scooter" else f"{v.mass_kg:g} kg")
-            yield name + mark, f"{tree.plant.layout}, {mass}", _about(kind, name, ".toml")
+            mass = (f"{v.mass_kg:g} kg + {v.rider_mass_kg:g} kg rider" if v.rider_mass_kg
+                    else f"{v.mass_kg:g} kg")  # the go-kart's 150 kg: with its driver
+            about = _about(kind, name, ".toml")
+            yield name + mark, f"{tree.plant.layout}, {mass}", about[:1].upper() + about[1:]
     elif kind == "profiles":
         for name in builtin_names(kind):
             p = load_profile(name)

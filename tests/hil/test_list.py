@@ -46,6 +46,9 @@ def test_the_figures_come_from_the_data(capsys):
         s = load_scenario(name.removesuffix(" (default)"))
         assert rest.startswith(f"{s.vehicle}, {s.duration_s:g} s, "), (name, rest)
     assert scenarios["gokart-coast-brake"].startswith("gokart-regen, 144 s, 4 phases")
+    vehicles = rows(listed(capsys, "vehicles"), "vehicles")
+    assert re.match(r"scooter, 14 kg \+ 75 kg rider\s+The stock scooter", vehicles["m365"])
+    assert re.match(r"scooter, 150 kg\s+Electric go-kart", vehicles["gokart-regen"])  # no "+ 0 kg"
 
 
 def test_one_kind_lists_that_kind_only(capsys):
