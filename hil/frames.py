@@ -414,8 +414,8 @@ def late_note(shape: LogShape, rows: list[StatsRow]) -> str:
     means = ", ".join(f"{r.name} (mean period {r.period_sum_ms / r.periods:.2f} ms, cycle "
                       f"{r.cycle_ms:g} ms)" for r in late)
     return (f"every frame of {means} came late: a log at another control period? It has no "
-            "HIL_CTRL START to state one (sil --bus-log writes none), so its frames are judged "
-            "against the DBC's GenMsgCycleTime")
+            "HIL_CTRL START to state one (sil --bus-log and an in-process replay write none), so "
+            "its frames are judged against the DBC's GenMsgCycleTime")
 
 
 STATS_COLUMNS = ("count", "cycle ms", "mean ms", "min ms", "max ms", "late", "CRC errors",
