@@ -77,6 +77,7 @@ class LogShape(NamedTuple):
     channels: list[str]
     dbc_channels: list[str]
     period_s: Optional[float] = None
+    frames_to_end: Optional[int] = None  # frames up to the last one before scan's end_s
 
 
 def check_log_path(path: Path) -> None:
@@ -118,14 +119,18 @@ def message_ids(codec: C.Codec, names: list[str]) -> Optional[frozenset[tuple[in
     return frozenset(ids)
 
 
-def scan(path: Path, codec: C.Codec) -> LogShape:
-    """Read and check the whole log (``read_log_frames``): its first time stamp, channels and
-    the control period its first HIL_CTRL START states."""
+def scan(path: Path, codec: C.Codec, end_s: float = math.inf) -> LogShape:
+    """Read and check the whole log (``read_log_frames``): its first time stamp, channels,
+    the control period its first HIL_CTRL START states, and how many frames there are up to
+    the last one at most ``end_s`` after the first (the second pass need read no further)."""
     t0: Optional[float] = None
     period_s: Optional[float] = None
     channels: dict[str, bool] = {}  # channel: carries this DBC's frames
-    for stamp, channel, msg, _ in read_log_frames(path):
+    frames_to_end = 0
+    for index, (stamp, channel, msg, _) in enumerate(read_log_frames(path)):
         t0 = stamp if t0 is None else t0
+        if stamp - t0 <= end_s:
+            frames_to_end = index + 1
         frame = codec.frame_of(msg)
         channels[channel] = channels.get(channel, False) or frame is not None
         if period_s is None and frame is not None and frame[0] == codec.ids[C.HIL_CTRL]:
@@ -133,7 +138,8 @@ def scan(path: Path, codec: C.Codec) -> LogShape:
             if (isinstance(record, C.HilCtrl) and record.crc_ok
                     and record.command == C.CMD_START and record.period_us):
                 period_s = record.period_us / 1e6
-    return LogShape(t0, list(channels), [c for c, ours in channels.items() if ours], period_s)
+    return LogShape(t0, list(channels), [c for c, ours in channels.items() if ours], period_s,
+                    frames_to_end)
 
 
 def cycle_s(codec: C.Codec, name: str, period_s: Optional[float]) -> float:
@@ -160,19 +166,22 @@ def period_note(codec: C.Codec, shape: LogShape) -> str:
             f"GenMsgCycleTime ({dbc})")
 
 
-def inspect(path: Path, codec: C.Codec, t0: float,
-            period_s: Optional[float] = None) -> Iterator[Inspected]:
+def inspect(path: Path, codec: C.Codec, t0: float, period_s: Optional[float] = None,
+            frames: Optional[int] = None) -> Iterator[Inspected]:
     """Every data frame of the log with its E2E verdict and the time since the previous frame
     of its id on its channel. The alive counter is checked with the firmware's
     ``CounterMonitor`` per id, each step of more than 1 a jump (the firmware accepts up to
     ``e2e_max_counter_delta``): only frames of the right length and a good CRC count, a jump
     resynchronises, the first frame of an id is ok. Each error is reported once, at its frame:
     the counter may step over the frames since the last good one that failed their CRC or were
-    malformed (they were there, not lost). Cycle times are ``cycle_s`` at ``period_s``."""
+    malformed (they were there, not lost). Cycle times are ``cycle_s`` at ``period_s``. Only
+    the first ``frames`` (None: all) are read."""
     monitors: dict[tuple[str, int, bool, bool], e2e.CounterMonitor] = {}
     bad_since_good: dict[tuple[str, int, bool, bool], int] = {}
     last: dict[tuple[str, int, bool, bool], float] = {}
-    for stamp, channel, msg, _ in read_log_frames(path):
+    for index, (stamp, channel, msg, _) in enumerate(read_log_frames(path)):
+        if frames is not None and index >= frames:
+            return
         key = (channel, msg.arbitration_id, bool(msg.is_extended_id), bool(msg.is_fd))
         before = last.get(key)
         last[key] = stamp
@@ -226,7 +235,7 @@ def shown(frame: Inspected, selection: Selection) -> bool:
 
 def begin(path: Path, codec: C.Codec, selection: Selection = Selection()) -> LogShape:
     """The checking pass (``scan``), and ``--log-channel`` checked against its channels."""
-    shape = scan(path, codec)
+    shape = scan(path, codec, selection.end_s)
     if selection.channel is not None and selection.channel not in shape.channels:
         have = ", ".join(shape.channels) if shape.channels else "none, it has no data frame"
         raise UserError(f"no frame on channel {selection.channel} (--log-channel); its "
@@ -243,7 +252,7 @@ def frame_lines(path: Path, codec: C.Codec, selection: Selection = Selection(),
         return
     several = len(shape.channels) > 1 and selection.channel is None
     width = max(len(c) for c in shape.channels) if several else 0
-    for frame in inspect(path, codec, shape.t0, shape.period_s):
+    for frame in inspect(path, codec, shape.t0, shape.period_s, shape.frames_to_end):
         if shown(frame, selection):
             yield format_frame(codec, frame, width if several else None)
 
@@ -378,7 +387,7 @@ def stats(path: Path, codec: C.Codec, selection: Selection = Selection(),
                                                     bool(message.is_extended_frame),
                                                     cycle_s(codec, name, shape.period_s) * 1e3)
     if shape.t0 is not None:
-        for frame in inspect(path, codec, shape.t0, shape.period_s):
+        for frame in inspect(path, codec, shape.t0, shape.period_s, shape.frames_to_end):
             if not shown(frame, selection):
                 continue
             key = (frame.channel, frame.frame_id, frame.extended, frame.fd)
