@@ -245,6 +245,10 @@ def bms_note(summary: dict[str, Any]) -> str:
     if not summary.get("bms_openings"):
         return ""
     n = summary["bms_openings"]
+    if summary.get("bms_first_open_t_s") == 0.0:  # open from the first step: nothing to blame
+        return (f"the pack started empty: its BMS cut it off {n} time{'' if n == 1 else 's'}, "
+                f"from the start, for {summary.get('bms_discharge_open_s') or 0.0:.2f} s in all "
+                "(plant.battery.initial_soc_pct 0)")
     return (f"the pack's BMS cut it off empty {n} time{'' if n == 1 else 's'}, first at "
             f"{summary.get('bms_first_open_t_s') or 0.0:.2f} s, for "
             f"{summary.get('bms_discharge_open_s') or 0.0:.2f} s in all; the firmware's limit "

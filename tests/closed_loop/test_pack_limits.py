@@ -87,6 +87,15 @@ def test_a_firmware_that_lets_the_pack_go_empty_meets_its_bms(tmp_path):
     assert "SOC went" not in text
 
 
+def test_a_ride_from_an_empty_pack_says_it_started_empty_not_that_the_firmware_failed(tmp_path):
+    summary = run_sil(load_scenario("m365-urban", ("plant.battery.initial_soc_pct=0",),
+                                    duration_s=1.0), tmp_path)
+    assert summary["bms_first_open_t_s"] == 0.0 and summary["energy_battery_out_wh"] < 1e-6
+    text = format_summary(summary, tmp_path)
+    assert "note      the pack started empty: its BMS cut it off 1 time, from the start" in text
+    assert "did not keep the pack from it" not in text
+
+
 @pytest.mark.parametrize("vehicle", ["m365", "m365-bench"])
 def test_a_nearly_full_pack_braking_downhill_is_kept_from_full_by_the_firmware(tmp_path, vehicle):
     """99.98 % SOC down an 8 % grade with strong KERS: the firmware's regen fold-back keeps the
