@@ -262,9 +262,11 @@ def _interlock_note(summary: dict[str, Any]) -> str:
     needed = summary.get("safe_start_zero_s") or 0.0
     if waited <= needed + 1.0 or summary.get("link_problem"):  # (a broken link explains it)
         return ""
+    misses = summary.get("deadline_misses") if summary.get("mode") == "realtime" else 0
+    why = (f"with {misses} deadline misses its RIDER_INPUT frames may have come too late to "
+           "read it" if misses else "start the profile or the phases with a standstill")
     return (f"the firmware waited {waited:.1f} s in INIT: its throttle interlock needs the "
-            f"throttle at zero for {needed:g} s after power-up (start the profile or the "
-            "phases with a standstill)")
+            f"throttle read at zero for {needed:g} s after power-up ({why})")
 
 
 RECOVERED_BASIS = "motor regeneration onto the DC bus"

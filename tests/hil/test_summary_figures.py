@@ -65,6 +65,12 @@ def test_the_interlock_note_allows_a_second_past_the_safe_start_time(scenario):
     long = summarise(scenario, firmware={"interlock_s": needed + 1.5})
     assert (f"  note      the firmware waited {needed + 1.5:.1f} s in INIT: its throttle "
             "interlock") in format_summary(long, "out")
+    assert "(start the profile or the phases with a standstill)" in format_summary(long, "out")
+    late = summarise(scenario, mode="realtime", plant={"deadline_misses": 163},
+                     firmware={"interlock_s": needed + 4.0})  # a profile that starts at rest
+    assert "standstill" not in format_summary(late, "out")
+    assert "(with 163 deadline misses its RIDER_INPUT frames may have come too late to read it)" \
+        in format_summary(late, "out")
 
 
 def test_energy_flows_are_printed_largest_first_by_size_whatever_their_sign(scenario):
