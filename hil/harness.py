@@ -452,7 +452,9 @@ def finish(scenario: Scenario, out_dir: Path, *, mode: str, interface: str, chan
         try:
             write_plot(out_dir / "signals.csv", out_dir / "run.png", title=f"{scenario.name} ({mode})",
                        bank=scenario.tree.plant.bank.enabled,
-                       overvoltage_v=scenario.tree.firmware.battery_overvoltage_v)
+                       overvoltage_v=scenario.tree.firmware.battery_overvoltage_v,
+                       undervoltage_v=(scenario.tree.firmware.battery_undervoltage_v,
+                                       scenario.tree.firmware.battery_undervoltage_recover_v))
         except Exception as exc:  # a plot must never cost the recorded data
             summary["plot_error"] = str(exc)
     return summary

@@ -390,10 +390,12 @@ class TimePlot:
 
 
 def write_plot(signals_csv: Path, png: Path, title: str = "", *, bank: bool = True,
-               overvoltage_v: Optional[float] = None) -> None:
+               overvoltage_v: Optional[float] = None,
+               undervoltage_v: Optional[tuple[float, float]] = None) -> None:
     """Speed (and the profile's target, where it has one), currents, voltages and SOC against
     time, one panel each; the ionistor's traces only with ``bank``, and the firmware's
-    battery over-voltage threshold ``overvoltage_v`` as a line."""
+    battery over-voltage threshold ``overvoltage_v`` as a line, and its under-voltage cut-off
+    (``undervoltage_v``: trip and recovery voltage) where the battery came below recovery."""
     plot = TimePlot.open(signals_csv, 4, 10)
     if plot is None:
         return
@@ -420,6 +422,10 @@ def write_plot(signals_csv: Path, png: Path, title: str = "", *, bank: bool = Tr
     if overvoltage_v is not None:
         ax.axhline(overvoltage_v, color="red", lw=0.6, ls=":",
                    label=f"{overvoltage_v:g} V over-voltage (firmware)")
+    battery_v = [v for v in col("battery_voltage_v") if v == v]
+    if undervoltage_v is not None and battery_v and min(battery_v) < undervoltage_v[1]:
+        ax.axhline(undervoltage_v[0], color="purple", lw=0.6, ls=":",
+                   label=f"{undervoltage_v[0]:g} V under-voltage cut-off (firmware)")
     ax.set_ylabel("voltage (V)")
     ax.legend(loc="upper right")
     ax = axes[3]

@@ -53,13 +53,20 @@ def _ride(tmp_path, text, *overrides):
 
 
 @pytest.mark.parametrize("soc_pct", [1.0, 5.0])
-def test_a_nearly_empty_pack_stops_drive_once_and_for_good_before_it_is_empty(tmp_path, soc_pct):
+def test_a_nearly_empty_pack_stops_drive_once_and_for_good_before_it_is_empty(tmp_path, soc_pct,
+                                                                             monkeypatch):
     """Full throttle from 1 % and 5 % SOC: the firmware's 28 V cut-off lay under the empty
     pack's 32 V, so the ride drained it below 0 % (1 %) or never tripped (5 %). Now
     BATTERY_UNDERVOLTAGE trips and stays (no DRIVE/no-drive chatter as the sag comes and
     goes), the pack never reaches empty, so its BMS never has to open, and the ledger closes.
-    The summary names the fault its fault steps were (it gave only their count)."""
+    The summary names the fault its fault steps were (it gave only their count), and run.png
+    draws the cut-off (it drew only the over-voltage)."""
+    import hil.report
+    drawn = {}
+    monkeypatch.setattr(hil.report, "write_png", lambda fig, png, dpi: drawn.update(fig=fig))
     summary, rows = _ride(tmp_path, EMPTY.format(soc=soc_pct))
+    legend = [t.get_text() for t in drawn["fig"].axes[2].get_legend().get_texts()]
+    assert "33 V under-voltage cut-off (firmware)" in legend
     assert summary["status"] == "completed"
     assert summary["min_soc_pct"] > 0.0
     assert summary["fault_bits_seen"] & faults.BATTERY_UNDERVOLTAGE
