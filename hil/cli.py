@@ -212,8 +212,10 @@ def build_parser() -> argparse.ArgumentParser:
                     "counter jump by N (frames lost before it), repeated counter (a stale\n"
                     "frame);"
                     " and \"; late: ...\" where a frame came more than 1.5 cycle times\n"
-                    "(GenMsgCycleTime) after the previous one of its id. A frame of the wrong\n"
-                    "length is printed raw as malformed, one not in the DBC raw as unknown.\n"
+                    "(GenMsgCycleTime; in a log whose HIL_CTRL START states another control\n"
+                    "period, the cycle the nodes send at it) after the previous one of its id.\n"
+                    "A frame of the wrong length is printed raw as malformed, one not in the\n"
+                    "DBC raw as unknown.\n"
                     "The alive counter is checked per id with the firmware's monitor, any step\n"
                     "over 1 a jump (the firmware accepts up to e2e_max_counter_delta); frames\n"
                     "with a CRC error or the wrong length do not count, and the counter may step\n"
@@ -233,7 +235,7 @@ def build_parser() -> argparse.ArgumentParser:
     frames.add_argument("log", type=Path, metavar="LOG", help="bus log (.log, .asc, .blf)")
     frames.add_argument("--message", action="append", default=[], metavar="NAME",
                         help="only this message (a DBC name, or an id such as 0x110, also one "
-                             "not in the DBC); repeatable")
+                             "not in the DBC; 0x00000110, 8 digits: the 29-bit id); repeatable")
     frames.add_argument("--start", type=float, default=None, metavar="S",
                         help="only frames from S seconds after the log's first frame")
     frames.add_argument("--end", type=float, default=None, metavar="S",
@@ -874,11 +876,19 @@ def cmd_dbc_frames(args: argparse.Namespace) -> int:
         frames.message_ids(codec, args.message),
         args.start if args.start is not None else 0.0,
         args.end if args.end is not None else math.inf, args.log_channel, args.errors)
+    shape = frames.begin(args.log, codec, selection)
+    note = frames.period_note(codec, shape)
     if args.stats:
-        print(frames.format_stats(frames.stats(args.log, codec, selection)))
+        rows = frames.stats(args.log, codec, selection, shape)
+        print(frames.format_stats(rows))
+        note = note or frames.late_note(shape, rows)
+        if note:
+            print(f"note: {note}")
         return 0
+    if note:
+        print(f"regen-hil: {note}", file=sys.stderr)
     write = sys.stdout.write
-    for line in frames.frame_lines(args.log, codec, selection):
+    for line in frames.frame_lines(args.log, codec, selection, shape):
         write(line + "\n")
     return 0
 

@@ -8,6 +8,8 @@ import math
 from pathlib import Path
 from typing import Any, Callable, Optional
 
+from firmware import faults
+
 from .errors import UserError
 from .recorder import write_png
 from .scenario import Scenario, scenario_ref
@@ -143,16 +145,18 @@ def format_summary(summary: dict[str, Any], out_dir: Path) -> str:
         value = summary.get(key)
         return "-" if value is None else format(value, fmt)
 
+    fault_steps = (f"{num('faults', 'd')} fault steps"
+                   + fault_names(summary.get("fault_bits_seen"), " ({})"))
     in_process = summary["mode"] == "sil"
     how = ("sil (one process, no bus)" if in_process else
            f"{summary['mode']} over {summary['interface']} ({summary['channel']})")
     if in_process:
         frames = (f"  frames    {summary['frames_sent']} encoded and decoded in process, "
-                  f"{summary['e2e_errors']} E2E errors, {summary['faults']} fault steps")
+                  f"{summary['e2e_errors']} E2E errors, {fault_steps}")
     else:
         frames = (f"  bus       {num('frames_sent', 'd')} frames sent, {num('frames_lost', 'd')} lost, "
                   f"{num('e2e_errors', 'd')} E2E errors, {num('deadline_misses', 'd')} deadline "
-                  f"misses, {num('faults', 'd')} fault steps")
+                  f"misses, {fault_steps}")
     lines = [
         f"{summary['scenario']} on {summary['vehicle']}: {summary['status']}, {how}",
         *([f"  note      {summary['profile_fit']}"] if summary.get("profile_fit") else []),
@@ -185,6 +189,13 @@ def format_summary(summary: dict[str, Any], out_dir: Path) -> str:
         + (f", {summary['bus_log']}" if summary.get("bus_log") else "") + ", run.png)",
     ]
     return "\n".join(lines)
+
+
+def fault_names(bits: Optional[int], form: str = "{}") -> str:
+    """The firmware's names of the fault bits set in ``bits`` (``BATTERY_UNDERVOLTAGE|...``),
+    put in ``form``; "" for none."""
+    names = [name for i, name in enumerate(faults.NAMES) if (bits or 0) >> i & 1]
+    return form.format("|".join(names)) if names else ""
 
 
 def _realtime_note(summary: dict[str, Any]) -> str:
@@ -238,6 +249,10 @@ def bms_note(summary: dict[str, Any]) -> str:
     if not summary.get("bms_openings"):
         return ""
     n = summary["bms_openings"]
+    if summary.get("bms_first_open_t_s") == 0.0:  # open from the first step: nothing to blame
+        return (f"the pack started empty: its BMS cut it off {n} time{'' if n == 1 else 's'}, "
+                f"from the start, for {summary.get('bms_discharge_open_s') or 0.0:.2f} s in all "
+                "(plant.battery.initial_soc_pct 0)")
     return (f"the pack's BMS cut it off empty {n} time{'' if n == 1 else 's'}, first at "
             f"{summary.get('bms_first_open_t_s') or 0.0:.2f} s, for "
             f"{summary.get('bms_discharge_open_s') or 0.0:.2f} s in all; the firmware's limit "
@@ -251,9 +266,11 @@ def _interlock_note(summary: dict[str, Any]) -> str:
     needed = summary.get("safe_start_zero_s") or 0.0
     if waited <= needed + 1.0 or summary.get("link_problem"):  # (a broken link explains it)
         return ""
+    misses = summary.get("deadline_misses") if summary.get("mode") == "realtime" else 0
+    why = (f"with {misses} deadline misses its RIDER_INPUT frames may have come too late to "
+           "read it" if misses else "start the profile or the phases with a standstill")
     return (f"the firmware waited {waited:.1f} s in INIT: its throttle interlock needs the "
-            f"throttle at zero for {needed:g} s after power-up (start the profile or the "
-            "phases with a standstill)")
+            f"throttle read at zero for {needed:g} s after power-up ({why})")
 
 
 RECOVERED_BASIS = "motor regeneration onto the DC bus"
@@ -377,10 +394,12 @@ class TimePlot:
 
 
 def write_plot(signals_csv: Path, png: Path, title: str = "", *, bank: bool = True,
-               overvoltage_v: Optional[float] = None) -> None:
+               overvoltage_v: Optional[float] = None,
+               undervoltage_v: Optional[tuple[float, float]] = None) -> None:
     """Speed (and the profile's target, where it has one), currents, voltages and SOC against
     time, one panel each; the ionistor's traces only with ``bank``, and the firmware's
-    battery over-voltage threshold ``overvoltage_v`` as a line."""
+    battery over-voltage threshold ``overvoltage_v`` as a line, and its under-voltage cut-off
+    (``undervoltage_v``: trip and recovery voltage) where the battery came below recovery."""
     plot = TimePlot.open(signals_csv, 4, 10)
     if plot is None:
         return
@@ -407,6 +426,10 @@ def write_plot(signals_csv: Path, png: Path, title: str = "", *, bank: bool = Tr
     if overvoltage_v is not None:
         ax.axhline(overvoltage_v, color="red", lw=0.6, ls=":",
                    label=f"{overvoltage_v:g} V over-voltage (firmware)")
+    battery_v = [v for v in col("battery_voltage_v") if v == v]
+    if undervoltage_v is not None and battery_v and min(battery_v) < undervoltage_v[1]:
+        ax.axhline(undervoltage_v[0], color="purple", lw=0.6, ls=":",
+                   label=f"{undervoltage_v[0]:g} V under-voltage cut-off (firmware)")
     ax.set_ylabel("voltage (V)")
     ax.legend(loc="upper right")
     ax = axes[3]

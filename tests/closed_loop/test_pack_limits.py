@@ -53,12 +53,20 @@ def _ride(tmp_path, text, *overrides):
 
 
 @pytest.mark.parametrize("soc_pct", [1.0, 5.0])
-def test_a_nearly_empty_pack_stops_drive_once_and_for_good_before_it_is_empty(tmp_path, soc_pct):
+def test_a_nearly_empty_pack_stops_drive_once_and_for_good_before_it_is_empty(tmp_path, soc_pct,
+                                                                             monkeypatch):
     """Full throttle from 1 % and 5 % SOC: the firmware's 28 V cut-off lay under the empty
     pack's 32 V, so the ride drained it below 0 % (1 %) or never tripped (5 %). Now
     BATTERY_UNDERVOLTAGE trips and stays (no DRIVE/no-drive chatter as the sag comes and
-    goes), the pack never reaches empty, so its BMS never has to open, and the ledger closes."""
+    goes), the pack never reaches empty, so its BMS never has to open, and the ledger closes.
+    The summary names the fault its fault steps were (it gave only their count), and run.png
+    draws the cut-off (it drew only the over-voltage)."""
+    import hil.report
+    drawn = {}
+    monkeypatch.setattr(hil.report, "write_png", lambda fig, png, dpi: drawn.update(fig=fig))
     summary, rows = _ride(tmp_path, EMPTY.format(soc=soc_pct))
+    legend = [t.get_text() for t in drawn["fig"].axes[2].get_legend().get_texts()]
+    assert "33 V under-voltage cut-off (firmware)" in legend
     assert summary["status"] == "completed"
     assert summary["min_soc_pct"] > 0.0
     assert summary["fault_bits_seen"] & faults.BATTERY_UNDERVOLTAGE
@@ -67,6 +75,8 @@ def test_a_nearly_empty_pack_stops_drive_once_and_for_good_before_it_is_empty(tm
     assert low[-1]
     assert summary["bms_openings"] == 0
     assert summary["energy_balance_error_pct"] <= 0.1
+    assert (f"{summary['faults']} fault steps (BATTERY_UNDERVOLTAGE)"
+            in format_summary(summary, tmp_path))
 
 
 def test_a_firmware_that_lets_the_pack_go_empty_meets_its_bms(tmp_path):
@@ -82,6 +92,15 @@ def test_a_firmware_that_lets_the_pack_go_empty_meets_its_bms(tmp_path):
     text = format_summary(summary, tmp_path)
     assert "the pack's BMS cut it off empty 1 time, first at" in text
     assert "SOC went" not in text
+
+
+def test_a_ride_from_an_empty_pack_says_it_started_empty_not_that_the_firmware_failed(tmp_path):
+    summary = run_sil(load_scenario("m365-urban", ("plant.battery.initial_soc_pct=0",),
+                                    duration_s=1.0), tmp_path)
+    assert summary["bms_first_open_t_s"] == 0.0 and summary["energy_battery_out_wh"] < 1e-6
+    text = format_summary(summary, tmp_path)
+    assert "note      the pack started empty: its BMS cut it off 1 time, from the start" in text
+    assert "did not keep the pack from it" not in text
 
 
 @pytest.mark.parametrize("vehicle", ["m365", "m365-bench"])
