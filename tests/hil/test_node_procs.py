@@ -28,9 +28,12 @@ STUBBORN = textwrap.dedent("""
 
 def fake_node(before_ready="pass", wrap_up="pass"):
     """A stand-in node: runs ``before_ready``, prints READY and waits; on Ctrl-C it runs
-    ``wrap_up`` (one line) and exits 1, as a node that has written its report does."""
+    ``wrap_up`` (one line) and exits 1, as a node that has written its report does. Like a
+    real node it takes Ctrl-C back where it started with it ignored (pytest run as a shell's
+    background job, whose children inherit that)."""
     return textwrap.dedent(f"""
-        import sys, time
+        import signal, sys, time
+        signal.signal(signal.SIGINT, signal.default_int_handler)  # as a node takes Ctrl-C back
         {before_ready}
         try:
             print("READY", flush=True)

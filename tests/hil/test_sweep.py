@@ -47,8 +47,11 @@ DURATION_S = 18.0
 
 
 def run_cli(*args, **kw):
+    """The CLI as its own process with Ctrl-C deliverable, as from a terminal: a shell's
+    background job (`pytest &`, nohup) starts with it ignored, and so would its children."""
     return subprocess.Popen([sys.executable, "-m", "hil", *args], stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE, text=True, **kw)
+                            stderr=subprocess.PIPE, text=True,
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL), **kw)
 
 
 @pytest.fixture(scope="module")
