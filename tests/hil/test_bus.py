@@ -53,6 +53,18 @@ def test_udp_buses_get_a_receive_buffer_of_megabytes():
         bus.shutdown()
 
 
+def assert_carries_a_frame(channel):
+    """A frame sent on one bus of ``channel`` comes out of another."""
+    a, b = open_bus("udp_multicast", channel), open_bus("udp_multicast", channel)
+    try:
+        a.send(can.Message(arbitration_id=0x101, data=b"\x02", is_extended_id=False))
+        got = b.recv(timeout=1.0)
+        assert got is not None and got.arbitration_id == 0x101
+    finally:
+        a.shutdown()
+        b.shutdown()
+
+
 def without_ipv6(monkeypatch):
     """This machine as one with no IPv6 multicast (a container with IPv6 switched off)."""
     real = busmod.multicast_problem
@@ -66,14 +78,7 @@ def test_without_ipv6_a_private_udp_channel_is_an_ipv4_group_that_carries_frames
     channel = private_channel("udp_multicast")
     group, port = channel.split("@")
     assert group.startswith("239.255.") and int(port) > 0
-    a, b = open_bus("udp_multicast", channel), open_bus("udp_multicast", channel)
-    try:
-        a.send(can.Message(arbitration_id=0x101, data=b"\x02", is_extended_id=False))
-        got = b.recv(timeout=1.0)
-        assert got is not None and got.arbitration_id == 0x101
-    finally:
-        a.shutdown()
-        b.shutdown()
+    assert_carries_a_frame(channel)
 
 
 def test_a_machine_with_no_working_multicast_gets_one_line_saying_what_to_use(monkeypatch):
@@ -107,14 +112,7 @@ def test_a_node_without_ipv6_meets_the_others_on_python_cans_ipv4_group(monkeypa
     assert group == can.interfaces.udp_multicast.UdpMulticastBus.DEFAULT_GROUP_IPv4
     assert busmod.default_channel("udp_multicast", "ff15::1@46001") == "ff15::1@46001"
     channel = f"{group}@{busmod._free_udp_port()}"  # its group, a port no other test is on
-    a, b = open_bus("udp_multicast", channel), open_bus("udp_multicast", channel)
-    try:
-        a.send(can.Message(arbitration_id=0x102, data=b"\x03", is_extended_id=False))
-        got = b.recv(timeout=1.0)
-        assert got is not None and got.arbitration_id == 0x102
-    finally:
-        a.shutdown()
-        b.shutdown()
+    assert_carries_a_frame(channel)
     monkeypatch.setattr(busmod, "multicast_problem", lambda group, port: "no route")
     with pytest.raises(UserError, match=r"IPv6: no route; IPv4: no route\); use --interface"):
         busmod.default_channel("udp_multicast", None)
