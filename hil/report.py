@@ -433,6 +433,21 @@ def write_plot(signals_csv: Path, png: Path, title: str = "", *, bank: bool = Tr
     ax.set_ylabel("voltage (V)")
     ax.legend(loc="upper right")
     ax = axes[3]
-    ax.plot(t, col("soc_pct"), lw=1.2)
+    soc = col("soc_pct")
+    ax.plot(t, soc, lw=1.2)
     ax.set_ylabel("battery SOC (%)")
+    _at_least(ax, [v for v in soc if v == v], SOC_MIN_SPAN_PCT)
     plot.save(png, title)
+
+
+#: The least SOC range run.png's SOC panel spans: autoscaled, a ride that moved the SOC by
+#: 1e-5 % filled the panel's height as a steep fall, under an axis offset ("1e-5+2.9999").
+SOC_MIN_SPAN_PCT = 1.0
+
+
+def _at_least(ax: Any, values: list[float], span: float) -> None:
+    """Widen the y axis to ``span`` around ``values`` where they cover less, in plain numbers."""
+    ax.ticklabel_format(axis="y", useOffset=False)
+    if values and max(values) - min(values) < span:
+        middle = 0.5 * (max(values) + min(values))
+        ax.set_ylim(middle - 0.5 * span, middle + 0.5 * span)

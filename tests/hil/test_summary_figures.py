@@ -117,3 +117,25 @@ def test_a_ride_past_an_empty_or_full_pack_says_so_and_a_ride_within_does_not(tm
     study = ride(load_scenario(str(tmp_path / "ev.toml")), "study")
     assert 0.0 <= study["min_soc_pct"] <= study["max_soc_pct"] <= 100.0
     assert "SOC went" not in format_study_summary(study, tmp_path)
+
+
+def test_run_png_draws_a_nearly_still_soc_flat_not_as_a_fall(tmp_path, monkeypatch):
+    """A ride that moved the SOC by 1e-5 % filled its panel as a steep fall under an axis
+    offset; a panel spans at least 1 % of SOC now, in plain numbers. A real fall keeps its
+    autoscaled axis."""
+    import hil.report as report
+
+    drawn = []
+    monkeypatch.setattr(report, "write_png", lambda fig, png, dpi: drawn.append(fig))
+    header = ("t_s,speed_mps,target_speed_mps,motor_current_a,battery_current_a,"
+              "supercap_current_a,battery_voltage_v,supercap_voltage_v,soc_pct\n")
+    for name, socs in (("still", (3.0, 2.99999, 2.99998)), ("falls", (80.0, 78.0, 75.5))):
+        rows = "".join(f"{i},1,1,1,1,0,38,38,{soc}\n" for i, soc in enumerate(socs))
+        (tmp_path / f"{name}.csv").write_text(header + rows)
+        report.write_plot(tmp_path / f"{name}.csv", tmp_path / f"{name}.png", bank=False)
+    still, falls = (fig.axes[3] for fig in drawn)
+    low, high = still.get_ylim()
+    assert high - low == pytest.approx(1.0) and low < 2.99998 < 3.0 < high
+    assert not still.yaxis.get_major_formatter().get_useOffset()
+    low, high = falls.get_ylim()
+    assert low <= 75.5 and high >= 80.0 and high - low < 6.0
