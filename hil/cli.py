@@ -651,22 +651,12 @@ def cmd_node(args: argparse.Namespace) -> int:
 
 
 def cmd_replay(args: argparse.Namespace) -> int:
-    from .recordings import LOG_SUFFIXES, OTHER_LOG_SUFFIXES
+    from .recordings import LOG_SUFFIXES, check_recording_path
     from .replay import BusFirmware, format_summary, recorded_scenario, replay, target_column
     from .scenario import load_scenario, require_can_path
 
     recording: Path = args.recording
-    if recording.is_dir():
-        raise UserError("is a folder, not a recording: give a bus log (.log, .asc, .blf) or a "
-                        "bench CSV (.csv)", str(recording))
-    if not recording.is_file():
-        raise UserError(f"no such recording: {recording}")
-    if recording.suffix.lower() not in (*LOG_SUFFIXES, ".csv"):
-        convert = (f"; convert it to a candump log with python -m can.logconvert {recording} "
-                   f"{recording.with_suffix('.log')}"
-                   if recording.suffix.lower() in OTHER_LOG_SUFFIXES else "")
-        raise UserError(f"{recording}: expected a bus log (.log, .asc, .blf) or a bench CSV "
-                        f"(.csv){convert}")
+    check_recording_path(recording, bench_csv=True)
     if args.duration is not None and not (math.isfinite(args.duration) and args.duration > 0):
         raise UserError("--duration must be a positive number of seconds")
     if args.log_channel is not None and recording.suffix.lower() not in LOG_SUFFIXES:
@@ -860,6 +850,7 @@ def cmd_dbc(args: argparse.Namespace) -> int:
 def cmd_dbc_frames(args: argparse.Namespace) -> int:
     from . import frames
     from .codec import Codec
+    from .recordings import check_recording_path
 
     for option in ("start", "end"):
         value = getattr(args, option)
@@ -870,7 +861,7 @@ def cmd_dbc_frames(args: argparse.Namespace) -> int:
     if args.stats and args.errors:
         raise UserError("--errors lists the frames with an error; --stats counts them already: "
                         "give one of the two")
-    frames.check_log_path(args.log)
+    check_recording_path(args.log)
     codec = Codec()
     selection = frames.Selection(
         frames.message_ids(codec, args.message),

@@ -22,7 +22,7 @@ from firmware import e2e
 from . import codec as C
 from . import schedule
 from .errors import UserError
-from .recordings import LOG_SUFFIXES, OTHER_LOG_SUFFIXES, read_log_frames
+from .recordings import read_log_frames
 
 #: A frame is late when it comes more than this many cycle times after the previous frame of
 #: its id: between one period's jitter and a frame missed.
@@ -78,21 +78,6 @@ class LogShape(NamedTuple):
     dbc_channels: list[str]
     period_s: Optional[float] = None
     frames_to_end: Optional[int] = None  # frames up to the last one before scan's end_s
-
-
-def check_log_path(path: Path) -> None:
-    """Refuse what is no bus log before reading it (a folder, a missing file, another
-    format), in one line naming it."""
-    if path.is_dir():
-        raise UserError("is a folder, not a bus log: give a .log (candump -L), .asc or .blf",
-                        str(path))
-    if not path.is_file():
-        raise UserError("no such bus log", str(path))
-    suffix = path.suffix.lower()
-    if suffix not in LOG_SUFFIXES:
-        convert = (f"; convert it to a candump log with python -m can.logconvert {path} "
-                   f"{path.with_suffix('.log')}" if suffix in OTHER_LOG_SUFFIXES else "")
-        raise UserError(f"expected a bus log (.log, .asc, .blf){convert}", str(path))
 
 
 def message_ids(codec: C.Codec, names: list[str]) -> Optional[frozenset[tuple[int, bool]]]:

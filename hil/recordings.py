@@ -408,6 +408,23 @@ def _open_log(path: Path) -> tuple[Any, Optional[_Lines]]:
         raise UserError(f"not a readable bus log ({exc})", str(path)) from None
 
 
+def check_recording_path(path: Path, bench_csv: bool = False) -> None:
+    """Refuse what is no recording before reading it (a folder, a missing file, another
+    format), in one line naming it: a bus log, or with ``bench_csv`` a bench CSV too; another
+    python-can format gets the ``can.logconvert`` command that makes it a candump log."""
+    kinds = "a bus log (.log, .asc, .blf)" + (" or a bench CSV (.csv)" if bench_csv else "")
+    what = "recording" if bench_csv else "bus log"
+    if path.is_dir():
+        raise UserError(f"is a folder, not a {what}: give {kinds}", str(path))
+    if not path.is_file():
+        raise UserError(f"no such {what}", str(path))
+    suffix = path.suffix.lower()
+    if suffix not in (*LOG_SUFFIXES, *((".csv",) if bench_csv else ())):
+        convert = (f"; convert it to a candump log with python -m can.logconvert {path} "
+                   f"{path.with_suffix('.log')}" if suffix in OTHER_LOG_SUFFIXES else "")
+        raise UserError(f"expected {kinds}{convert}", str(path))
+
+
 def _refuse_utf16(path: Path) -> None:
     """UTF-16 text (a spreadsheet's "Unicode text") named as such, not as a bad first field."""
     try:
