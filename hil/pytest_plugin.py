@@ -7,7 +7,8 @@ can ask for:
   marked ``@pytest.mark.regen_vehicle("m365")`` or the ini option ``regen_hil_vehicle`` says);
 - ``controller``: a fresh ``firmware.controller.Controller`` for that config;
 - ``frames``: a :class:`Frames` helper that turns physical values into the controller's input
-  frames (``frames.step(controller, throttle=0.5, speed_mps=4, battery_v=39)``);
+  frames (``frames.run(controller, 0.5, throttle=0.5, speed_mps=4, battery_v=39)``), one
+  ``Frames`` for as many controllers as a test has;
 - ``plant``: the preset's ``plant.scooter.Scooter`` with seed 1;
 - ``sil``: ``sil(scenario, duration_s, overrides) -> RunResult``, a closed loop in one process;
 - ``hil_run``: the same as a real two-process lock-step run over ``udp_multicast``;
@@ -22,6 +23,7 @@ from __future__ import annotations
 
 import csv
 import math
+import weakref
 from pathlib import Path
 from typing import (TYPE_CHECKING, Any, Callable, Collection, Mapping, NamedTuple, Optional,
                     Sequence, Union)
@@ -88,6 +90,21 @@ def _frame_names(names: "str | Collection[str]") -> set[str]:
     return {names} if isinstance(names, str) else set(names)
 
 
+#: The frames the helper builds (``drop`` and ``corrupt`` take these names).
+FRAME_NAMES = ("adc", "wheel", "rider", "target")
+
+
+class _Link:
+    """What a sender keeps for one receiving controller: the periods sent (they schedule
+    RIDER_INPUT and SPEED_TARGET), each message's next alive counter and the Hall edges
+    travelled (fractional)."""
+
+    def __init__(self) -> None:
+        self.steps = 0
+        self.counters = dict.fromkeys(FRAME_NAMES, 0)
+        self.edges = 0.0
+
+
 # --- frames from physical values ----------------------------------------------------------------
 
 class Frames:
@@ -95,25 +112,50 @@ class Frames:
 
     Currents in A (positive = discharging), voltages in V, speed in m/s, throttle and brake as the
     travel fraction 0..1 the controller should read *after* its deadband (a released throttle
-    drives only past ``throttle_drive_hysteresis_counts`` more, about 0.01). Every frame gets the
-    next alive counter of its message (0..14) and a good CRC flag; RIDER_INPUT arrives every
-    ``rider_cycle_steps`` steps, as from the plant. ``drop`` and ``corrupt`` name frames
-    (``"adc"``, ``"wheel"``, ``"rider"``, one or several) to leave out or to flag with a bad CRC.
-    Raw readings (``brake_counts=3475``, ``hall_period_us=900``, ...) may stand in for the
-    physical values, for tests on the counts themselves (see :meth:`inputs`).
+    drives only past ``throttle_drive_hysteresis_counts`` more, about 0.01). A physical value
+    goes out as the nearest whole count, so the controller reads it to within half a count
+    (``battery_volts_per_count``, about 29 mV on the scooters: 34.0 V reads 33.99 V); to be on
+    the right side of a threshold, give half a count more or less, or raw counts. Every frame
+    gets the next alive counter of its message (0..14) and a good CRC flag; RIDER_INPUT
+    arrives only every ``rider_cycle_steps`` periods (its DBC cycle), as from the plant, so
+    lever values reach the controller within that many steps, not always on the first one.
+    ``drop`` and ``corrupt`` name frames (``"adc"``, ``"wheel"``, ``"rider"``, ``"target"``,
+    one or several) to leave out or to flag with a bad CRC. Raw readings
+    (``brake_counts=3475``, ``hall_period_us=900``, ...) may stand in for the physical values,
+    for tests on the counts themselves (see :meth:`inputs`).
 
     ``step(controller, **values)`` runs one period, ``run(controller, seconds, **values)``
-    holds the values for a while, ``power_up(controller)`` steps at rest until the safe-start
-    interlock lets the controller out of INIT.
+    holds the values for a while, ``power_up(controller)`` steps with the throttle at rest
+    until the safe-start interlock lets the controller into a driveable state. One helper may
+    drive several controllers: the periods sent, the alive counters and the Hall edges are
+    kept per controller (``periods(controller)``), so each sees its own unbroken sequence.
     """
 
     def __init__(self, config: "FirmwareConfig", bank_fitted: bool = True) -> None:
         self.config = config
         self.bank_fitted = bank_fitted  # without a bank its divider reads 0 V
-        self.steps = 0
-        self.counters = {"adc": 0, "wheel": 0, "rider": 0, "target": 0}
         self._target_every: Optional[int] = None  # SPEED_TARGET's DBC cycle in periods
-        self._edges = 0.0  # Hall edges travelled, fractional
+        self._own = _Link()  # frames built for no controller in particular
+        self._links: "weakref.WeakKeyDictionary[Controller, _Link]" = weakref.WeakKeyDictionary()
+
+    def _link(self, controller: "Optional[Controller]") -> _Link:
+        if controller is None:
+            return self._own
+        try:
+            return self._links.setdefault(controller, _Link())
+        except TypeError:
+            raise TypeError(f"frames: {controller!r} is not a controller (give the "
+                            "firmware.controller.Controller the frames are for)") from None
+
+    def periods(self, controller: "Optional[Controller]" = None) -> int:
+        """Control periods of frames built for ``controller`` so far (without one: those
+        ``inputs()`` and the frame methods built for no controller)."""
+        return self._link(controller).steps
+
+    @property
+    def battery_volts_per_count(self) -> float:
+        """One count of the battery voltage reading, in V (the resolution of ``battery_v``)."""
+        return self.battery_voltage_v(1)
 
     # -- physical value -> counts (the inverse of firmware.adc with this config) ---------------
     def _ads_counts(self, input_mv: float) -> int:
@@ -175,38 +217,44 @@ class Frames:
         return max(1, min(standstill, round(circumference_um / (edges * speed_mps))))
 
     # -- frames --------------------------------------------------------------------------------
-    def _counter(self, name: str) -> int:
-        value = self.counters[name]
+    def _counter(self, controller: "Optional[Controller]", name: str) -> int:
+        counters = self._link(controller).counters
+        value = counters[name]
         from firmware.e2e import next_counter  # lazy: the plugin loads in every pytest run
 
-        self.counters[name] = next_counter(value)
+        counters[name] = next_counter(value)
         return value
 
-    def adc(self, *, battery_v: float = 38.0, bus_current_a: float = 0.0,
-            bank_v: Optional[float] = None, bank_current_a: float = 0.0,
-            crc_ok: bool = True) -> "AdcFrame":
+    # Each frame method takes the next alive counter of its message for ``controller`` (none
+    # given: for no controller in particular).
+    def adc(self, controller: "Optional[Controller]" = None, /, *, battery_v: float = 38.0,
+            bus_current_a: float = 0.0, bank_v: Optional[float] = None,
+            bank_current_a: float = 0.0, crc_ok: bool = True) -> "AdcFrame":
         """SENSOR_ADC; the bank voltage defaults to the battery's (passive parallel bank)."""
         from firmware.io import AdcFrame
 
         if bank_v is None:
             bank_v = battery_v if self.bank_fitted else 0.0
-        return AdcFrame(self._counter("adc"), crc_ok, self.bus_current_counts(bus_current_a),
+        return AdcFrame(self._counter(controller, "adc"), crc_ok, self.bus_current_counts(bus_current_a),
                         self.battery_voltage_counts(battery_v), self.bank_voltage_counts(bank_v),
                         self.bank_current_counts(bank_current_a))
 
-    def wheel(self, *, speed_mps: float = 0.0, crc_ok: bool = True) -> "WheelFrame":
+    def wheel(self, controller: "Optional[Controller]" = None, /, *, speed_mps: float = 0.0,
+              crc_ok: bool = True) -> "WheelFrame":
         """WHEEL_SPEED, with the rolling edge count advanced by one control period of travel."""
         from firmware.io import WheelFrame
 
         c = self.config
         edges_per_m = (c.motor_pole_pairs * c.hall_edges_per_erev * c.gear_ratio
                        / (2.0 * math.pi * c.wheel_radius_m))
-        self._edges += abs(speed_mps) * c.control_period_s * edges_per_m
-        return WheelFrame(self._counter("wheel"), crc_ok, self.hall_period_us(speed_mps),
-                          int(self._edges) & 0xFF)
+        link = self._link(controller)
+        link.edges += abs(speed_mps) * c.control_period_s * edges_per_m
+        return WheelFrame(self._counter(controller, "wheel"), crc_ok,
+                          self.hall_period_us(speed_mps), int(link.edges) & 0xFF)
 
-    def rider(self, *, throttle: float = 0.0, brake: float = 0.0, cruise: bool = False,
-              kers_level: "int | str" = 0, crc_ok: bool = True) -> "RiderFrame":
+    def rider(self, controller: "Optional[Controller]" = None, /, *, throttle: float = 0.0,
+              brake: float = 0.0, cruise: bool = False, kers_level: "int | str" = 0,
+              crc_ok: bool = True) -> "RiderFrame":
         """RIDER_INPUT; ``kers_level`` 0 means the configured level, 1..3 weak..strong
         (a name such as ``"strong"`` is taken too, as the config spells it)."""
         from firmware.io import RiderFrame
@@ -222,37 +270,43 @@ class Frames:
                 or not 0 <= kers_level <= 3:
             raise ValueError(f"kers_level {kers_level!r}: expected 0..3 or weak, medium, strong")
 
-        return RiderFrame(self._counter("rider"), crc_ok, self.throttle_counts(throttle),
+        return RiderFrame(self._counter(controller, "rider"), crc_ok, self.throttle_counts(throttle),
                           self.brake_counts(brake), cruise, kers_level)
 
-    def target(self, *, target_speed_mps: float, enable: bool = True,
+    def target(self, controller: "Optional[Controller]" = None, /, *,
+               target_speed_mps: float, enable: bool = True,
                crc_ok: bool = True) -> "TargetFrame":
         """SPEED_TARGET: track ``target_speed_mps`` (``enable`` False: back to the rider)."""
         from firmware.io import TargetFrame
 
-        return TargetFrame(self._counter("target"), crc_ok, float(target_speed_mps), enable)
+        return TargetFrame(self._counter(controller, "target"), crc_ok, float(target_speed_mps), enable)
 
-    def _target_due(self) -> bool:
+    def _target_due(self, link: _Link) -> bool:
         if self._target_every is None:
             from hil.codec import Codec  # lazy: cantools and the DBC only for a test that asks
             from hil.schedule import send_every
 
             self._target_every = send_every(Codec(), "SPEED_TARGET",
                                             self.config.control_period_s)
-        return self.steps % self._target_every == 0
+        return link.steps % self._target_every == 0
 
-    def inputs(self, *, throttle: Optional[float] = None, brake: Optional[float] = None,
+    def inputs(self, controller: "Optional[Controller]" = None, /, *,
+               throttle: Optional[float] = None, brake: Optional[float] = None,
                speed_mps: Optional[float] = None, battery_v: Optional[float] = None,
                bus_current_a: Optional[float] = None, bank_v: Optional[float] = None,
                bank_current_a: Optional[float] = None, cruise: bool = False,
                kers_level: "int | str" = 0, target_speed_mps: Optional[float] = None,
                target_enable: bool = True, drop: "str | Collection[str]" = (),
                corrupt: "str | Collection[str]" = (), **fields: Any) -> "Inputs":
-        """One control period's frames (RIDER_INPUT only when due), as the CAN driver gives them.
+        """One control period's frames for ``controller`` (its own periods and alive
+        counters; none given: for no controller in particular), as the CAN driver gives them.
 
-        ``target_speed_mps`` sends SPEED_TARGET at its DBC cycle (20 ms), with its own alive
-        counter, as a dashboard or test rig would (``target_enable=False``: the same frames
-        handing control back to the rider); without it no SPEED_TARGET is sent.
+        RIDER_INPUT is in only when due: every ``rider_cycle_steps`` periods (the first
+        period's frames have it), so a lever value given to a single period may never reach the
+        controller; hold it with ``run``. ``target_speed_mps`` sends SPEED_TARGET at its DBC
+        cycle (20 ms), with its own alive counter, as a dashboard or test rig would
+        (``target_enable=False``: the same frames handing control back to the rider); without
+        it no SPEED_TARGET is sent, and ``drop``/``corrupt`` naming ``"target"`` is an error.
 
         Physical values default to a standing scooter at rest (38 V, no current, levers
         released). A raw reading instead of a physical value, under its bench CSV name
@@ -279,10 +333,14 @@ class Frames:
             if isinstance(reading, bool) or not float(reading).is_integer():
                 raise ValueError(f"{name}={reading!r}: a raw reading is a whole number of counts")
         drop, corrupt = _frame_names(drop), _frame_names(corrupt)
-        bad = (drop | corrupt) - set(self.counters)
+        bad = (drop | corrupt) - set(FRAME_NAMES)
         if bad:
             raise ValueError(f"unknown frame {sorted(bad)[0]!r}: use adc, wheel, rider or "
                              "target")
+        for name, names in (("drop", drop), ("corrupt", corrupt)):
+            if "target" in names and target_speed_mps is None:
+                raise ValueError(f"{name}='target' without target_speed_mps: no SPEED_TARGET "
+                                 f"is sent to {name} (give target_speed_mps)")
         if target_speed_mps is not None and "target" in fields:
             raise ValueError("give target_speed_mps or target, not both")
         v = {name: 0.0 if value is None else value for name, value in given.items()}
@@ -290,20 +348,22 @@ class Frames:
         if "battery_voltage_counts" in raw and bank_v is None:
             # a passive bank sits at the battery's voltage: the one these counts stand for
             v["battery_v"] = self.battery_voltage_v(int(raw["battery_voltage_counts"]))
-        rider_due = self.steps % self.config.rider_cycle_steps == 0
-        if target_speed_mps is not None and self._target_due() and "target" not in drop:
-            fields["target"] = self.target(target_speed_mps=target_speed_mps,
+        link = self._link(controller)
+        rider_due = link.steps % self.config.rider_cycle_steps == 0
+        if target_speed_mps is not None and self._target_due(link) and "target" not in drop:
+            fields["target"] = self.target(controller, target_speed_mps=target_speed_mps,
                                            enable=target_enable,
                                            crc_ok="target" not in corrupt)
-        self.steps += 1
-        wheel = None if "wheel" in drop else self.wheel(speed_mps=v["speed_mps"],
+        link.steps += 1
+        wheel = None if "wheel" in drop else self.wheel(controller, speed_mps=v["speed_mps"],
                                                         crc_ok="wheel" not in corrupt)
         rider = None
         if rider_due and "rider" not in drop:
-            rider = self.rider(throttle=v["throttle"], brake=v["brake"], cruise=cruise,
-                               kers_level=kers_level, crc_ok="rider" not in corrupt)
+            rider = self.rider(controller, throttle=v["throttle"], brake=v["brake"],
+                               cruise=cruise, kers_level=kers_level,
+                               crc_ok="rider" not in corrupt)
         adc = None if "adc" in drop else self.adc(
-            battery_v=v["battery_v"], bus_current_a=v["bus_current_a"], bank_v=bank_v,
+            controller, battery_v=v["battery_v"], bus_current_a=v["bus_current_a"], bank_v=bank_v,
             bank_current_a=v["bank_current_a"], crc_ok="adc" not in corrupt)
         for name, value in raw.items():
             frame, _, field = RAW_COUNTS[name]
@@ -316,39 +376,54 @@ class Frames:
         return Inputs(adc=adc, wheel=wheel, rider=rider, **fields)
 
     def step(self, controller: "Controller", **values: Any) -> "Outputs":
-        """One ``controller.step`` on the frames for these physical values (see :meth:`inputs`)."""
-        return controller.step(self.inputs(**values))
+        """One ``controller.step`` on its next period's frames for these values (see
+        :meth:`inputs`: RIDER_INPUT, and so the levers, only every ``rider_cycle_steps``)."""
+        return controller.step(self.inputs(controller, **values))
+
+    def _periods_in(self, seconds: float, name: str) -> int:
+        """Control periods in a duration: the nearest whole number, at least one."""
+        if isinstance(seconds, bool) or not isinstance(seconds, (int, float)) \
+                or not math.isfinite(seconds) or seconds <= 0:
+            raise ValueError(f"{name}={seconds!r}: a duration in seconds, above zero")
+        return max(1, round(seconds / self.config.control_period_s))
 
     def run(self, controller: "Controller", seconds: float, **values: Any) -> "Outputs":
-        """Hold these values for ``seconds`` of control periods (at least one); the last
-        step's outputs."""
-        steps = max(1, round(seconds / self.config.control_period_s))
+        """Hold these values for ``seconds`` (above zero) of control periods, the nearest
+        whole number of them and at least one; the last step's outputs."""
         out = None
-        for _ in range(steps):
+        for _ in range(self._periods_in(seconds, "seconds")):
             out = self.step(controller, **values)
         assert out is not None
         return out
 
     def power_up(self, controller: "Controller", limit_s: float = 5.0, **values: Any) -> "Outputs":
-        """Step with the levers at rest until the controller leaves INIT (the safe-start
-        interlock); AssertionError if it has not within ``limit_s``."""
-        from firmware import states
+        """Step with the throttle at rest (other values as given: the brake may be held) until
+        the safe-start interlock lets the controller into a driveable state (IDLE, or REGEN
+        with the brake held); its outputs then. AssertionError, naming the state and the
+        active faults, if it is still in INIT or FAULT after ``limit_s`` or comes out with a
+        fault active; ValueError for an open ``throttle``, which the interlock never clears."""
+        from firmware import faults, states
 
-        values = {**values}
-        for lever in ("throttle", "brake"):  # at rest, unless given as raw counts
-            if f"{lever}_counts" not in values:
-                values[lever] = 0.0
-        from firmware import faults
-
-        for _ in range(max(1, round(limit_s / self.config.control_period_s))):
+        throttle = values.get("throttle")
+        if throttle is not None and throttle != 0.0:
+            raise ValueError(f"power_up(throttle={throttle!r}): the safe-start interlock clears "
+                             "only with the throttle at rest; open it after power_up")
+        for _ in range(self._periods_in(limit_s, "limit_s")):
             out = self.step(controller, **values)
-            if out.state != states.INIT:
-                return out
+            if out.state not in (states.INIT, states.FAULT):
+                break
+        state = states.NAMES[out.state]
         active = [name for bit, name in enumerate(faults.NAMES) if out.fault_bits >> bit & 1]
-        why = (f"active faults: {', '.join(active)}" if active else
-               "no fault active: the throttle never read at rest for the safe-start time "
-               "(raw counts given open?)")
-        raise AssertionError(f"controller still in INIT after {limit_s:g} s at rest ({why})")
+        if out.state in (states.INIT, states.FAULT):
+            why = (f"active faults: {', '.join(active)}" if active else
+                   "no fault active: the throttle never read at rest for the safe-start time "
+                   "(raw counts given open?)")
+            raise AssertionError(f"controller still in {state} after {limit_s:g} s at rest "
+                                 f"({why})")
+        if active:
+            raise AssertionError(f"controller powered up into {state} with faults active: "
+                                 f"{', '.join(active)}")
+        return out
 
 
 # --- closed-loop results -------------------------------------------------------------------------
@@ -481,9 +556,11 @@ def controller(fw_config: "FirmwareConfig") -> "Controller":
 @pytest.fixture
 def frames(fw_config: "FirmwareConfig", regen_vehicle: tuple[str, "Tree"]) -> Frames:
     """Input frames from physical values or raw readings for ``fw_config``, alive counters
-    and CRC flags included: ``frames.power_up(controller)``, then ``frames.run(controller,
-    seconds, throttle=0.5, speed_mps=4.0, ...)`` or ``frames.step(controller, brake_counts=3475,
-    ...)`` give the controller's ``Outputs`` (see :class:`hil.pytest_plugin.Frames`)."""
+    and CRC flags included (kept per controller): ``frames.power_up(controller)``, then
+    ``frames.run(controller, seconds, throttle=0.5, speed_mps=4.0, ...)`` or
+    ``frames.step(controller, brake_counts=3475, ...)`` (one period: the levers' RIDER_INPUT
+    goes only every ``rider_cycle_steps``) give the controller's ``Outputs`` (see
+    :class:`hil.pytest_plugin.Frames`)."""
     return Frames(fw_config, bank_fitted=regen_vehicle[1].plant.bank.enabled)
 
 

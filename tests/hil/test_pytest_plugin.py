@@ -167,7 +167,7 @@ def test_raw_readings_are_whole_counts_and_frames_are_not_keywords(controller, f
         frames.inputs(brake_counts=3475.9)
     with pytest.raises(TypeError, match="unexpected keyword argument 'adc'"):
         frames.inputs(adc=None)
-    assert frames.steps == 0  # refused calls take no period
+    assert frames.periods() == 0  # refused calls take no period
     out = frames.power_up(controller, brake_counts=fw_config.brake_idle_counts)
     assert out.fault_bits == 0  # raw lever counts at rest instead of the fractions
 
@@ -178,6 +178,77 @@ def test_raw_readings_are_whole_counts_and_frames_are_not_keywords(controller, f
 def test_a_power_up_that_never_leaves_init_says_why(controller, frames, values, why):
     with pytest.raises(AssertionError, match=f"still in INIT after 1 s at rest \\({why}"):
         frames.power_up(controller, limit_s=1.0, **values)
+
+
+def test_a_power_up_into_a_fault_is_an_assertion_naming_the_state_and_faults(fw_config,
+                                                                            frames):
+    """power_up returned the controller in FAULT (CAN_TIMEOUT) as powered up: it only checked
+    that the state was no longer INIT."""
+    with pytest.raises(AssertionError, match=r"still in FAULT after 1 s at rest "
+                                             r"\(active faults: CAN_TIMEOUT\)"):
+        frames.power_up(Controller(fw_config), limit_s=1.0, drop="rider")
+    with pytest.raises(AssertionError, match=r"still in FAULT after 1 s at rest \(active faults"):
+        frames.power_up(Controller(fw_config), limit_s=1.0, corrupt="adc")
+    with pytest.raises(AssertionError, match="powered up into IDLE with faults active: "
+                                             "BATTERY_UNDERVOLTAGE$"):
+        frames.power_up(Controller(fw_config), battery_v=30.0)
+
+
+def test_power_up_holds_a_given_brake_and_refuses_an_open_throttle(controller, frames):
+    """The brake and throttle given were replaced by 0.0 without a word."""
+    out = frames.power_up(controller, brake=1.0)
+    assert out.state == states.REGEN and out.brake_light and out.fault_bits == 0
+    with pytest.raises(ValueError, match=r"power_up\(throttle=0.5\): the safe-start interlock "
+                                         r"clears only with the throttle at rest"):
+        frames.power_up(controller, throttle=0.5)
+
+
+def test_one_frames_helper_drives_several_controllers(fw_config, frames):
+    """The alive counters and the period count lived in the helper: the second controller
+    powered up moved them on, and the first then saw a jump (E2E_ERROR)."""
+    a, b = Controller(fw_config), Controller(fw_config)
+    frames.power_up(a)
+    frames.power_up(b)
+    assert frames.run(a, 0.1, throttle=0.5, speed_mps=3.0).fault_bits == 0
+    assert frames.run(b, 0.1, speed_mps=3.0).fault_bits == 0
+    assert frames.periods(a) == frames.periods(b) > 50  # its own periods each
+    first = frames.inputs(Controller(fw_config))  # a third starts its own sequence
+    assert first.adc.counter == 0 and first.rider is not None and frames.periods() == 0
+
+
+def test_target_frames_to_drop_or_corrupt_need_a_target_speed(frames):
+    """Without target_speed_mps no SPEED_TARGET is sent: drop="target" did nothing, silently."""
+    for name in ("drop", "corrupt"):
+        with pytest.raises(ValueError, match=f"{name}='target' without target_speed_mps"):
+            frames.inputs(**{name: ("adc", "target")})
+    assert frames.periods() == 0
+
+
+@pytest.mark.parametrize("seconds", [-5, 0, 0.0, math.nan, math.inf])
+def test_a_duration_is_seconds_above_zero(controller, frames, seconds):
+    """frames.run(c, -5) ran one period."""
+    with pytest.raises(ValueError, match=r"seconds=.*: a duration in seconds, above zero"):
+        frames.run(controller, seconds)
+    with pytest.raises(ValueError, match=r"limit_s=.*: a duration in seconds, above zero"):
+        frames.power_up(controller, limit_s=seconds)
+    assert frames.periods(controller) == 0
+    assert frames.run(controller, 0.0001).state == states.INIT  # under a period: one period
+
+
+def test_a_voltage_goes_out_as_the_nearest_count(controller, frames, fw_config):
+    """34.0 V is 1181 counts, read as 33.99 V: a test "at 34 V" never saw the under-voltage
+    recover at 34 V. Half a count more gets there."""
+    c, volt = fw_config, frames.battery_volts_per_count
+    assert frames.battery_voltage_v(1) == volt and 0.02 < volt < 0.04
+    assert abs(frames.battery_voltage_v(frames.battery_voltage_counts(34.0)) - 34.0) <= volt / 2
+    frames.power_up(controller)
+    assert frames.run(controller, 0.5, battery_v=c.battery_undervoltage_v - 1.0).fault_bits \
+        & faults.BATTERY_UNDERVOLTAGE
+    recover_v = c.battery_undervoltage_recover_v
+    assert frames.battery_voltage_v(frames.battery_voltage_counts(recover_v)) < recover_v
+    assert frames.run(controller, 1.0, battery_v=recover_v).fault_bits \
+        & faults.BATTERY_UNDERVOLTAGE
+    assert frames.run(controller, 1.0, battery_v=recover_v + volt / 2).fault_bits == 0
 
 
 def test_the_regen_law_on_raw_counts(controller, frames, fw_config):
