@@ -16,7 +16,8 @@ can ask for:
   log or bench CSV into the firmware (of the run it came from, as ``regen-hil replay``), its
   commands compared with the recorded ones.
 
-Imports of the project are inside the fixtures, so loading the plugin costs nothing.
+Imports of the project are inside the fixtures (and the session-start check of a vehicle the
+ini names), so loading the plugin costs nothing.
 """
 
 from __future__ import annotations
@@ -53,6 +54,32 @@ def pytest_configure(config: pytest.Config) -> None:
     config.addinivalue_line(
         "markers", f"{MARKER}(name): regen-hil vehicle preset (name or TOML path) for this test's "
                    "fw_config, controller, frames and plant fixtures")
+
+
+def pytest_sessionstart(session: pytest.Session) -> None:
+    """A vehicle the ini names that cannot be loaded stops the run once, naming the ini."""
+    if session.config.getini(INI_VEHICLE) not in ("", DEFAULT_VEHICLE):
+        _ini_vehicle(session.config)
+
+
+def _ini_vehicle(config: pytest.Config) -> tuple[str, "Tree"]:
+    """The vehicle of the ini option (a relative path beside the ini file, as pytest's own
+    paths); one it cannot load is a ``pytest.UsageError`` naming the ini file and option."""
+    from hil.errors import UserError
+    from hil.scenario import load_vehicle, ref_beside
+
+    given = str(config.getini(INI_VEHICLE) or DEFAULT_VEHICLE)
+    ref = given
+    if config.inipath is not None:
+        ref = ref_beside(ref, str(config.inipath), "vehicles", ".toml")
+    try:
+        return load_vehicle(ref)
+    except UserError as exc:
+        overridden = any(str(item).split("=", 1)[0].strip() == INI_VEHICLE
+                         for item in config.getoption("override_ini", None) or ())
+        source = (f"-o {INI_VEHICLE}={given}" if overridden or config.inipath is None
+                  else f"{config.inipath}: {INI_VEHICLE} = {given}")
+        raise pytest.UsageError(f"{source}: {exc}") from None
 
 
 #: Raw readings a test may give instead of a physical value, under their bench CSV names:
@@ -525,18 +552,14 @@ def regen_vehicle(request: pytest.FixtureRequest) -> tuple[str, "Tree"]:
     """(name, parameter tree) of the vehicle preset for fw_config, controller, frames and
     plant: ``@pytest.mark.regen_vehicle("m365")``, else the ini option ``regen_hil_vehicle``,
     else m365-bench (sil, hil_run and replay ride their scenario's vehicle instead)."""
-    from hil.scenario import load_vehicle, ref_beside
+    from hil.scenario import load_vehicle
 
     marker = request.node.get_closest_marker(MARKER)
-    if marker is not None:
-        if len(marker.args) != 1:
-            raise pytest.UsageError(f"@pytest.mark.{MARKER} takes one preset name or path")
-        ref = str(marker.args[0])
-    else:
-        ref = str(request.config.getini(INI_VEHICLE) or DEFAULT_VEHICLE)
-        if request.config.inipath is not None:  # a relative path: beside the ini, as pytest's own
-            ref = ref_beside(ref, str(request.config.inipath), "vehicles", ".toml")
-    return load_vehicle(ref)
+    if marker is None:
+        return _ini_vehicle(request.config)
+    if len(marker.args) != 1:
+        raise pytest.UsageError(f"@pytest.mark.{MARKER} takes one preset name or path")
+    return load_vehicle(str(marker.args[0]))
 
 
 @pytest.fixture

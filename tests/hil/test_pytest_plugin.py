@@ -434,6 +434,21 @@ def test_a_vehicle_file_named_in_the_ini_is_read_beside_the_ini(pytester, monkey
     pytester.runpytest("-p", "no:cacheprovider").assert_outcomes(passed=1)
 
 
+def test_a_vehicle_the_ini_names_that_is_not_there_stops_the_run_once(pytester):
+    """Each test errored with "unknown vehicle '/tmp/.../nope.toml'", naming neither the ini
+    file nor its option."""
+    pytester.makeini("[pytest]\nregen_hil_vehicle = vehicles/nope.toml\n")
+    pytester.makepyfile("def test_a(frames):\n    pass\n\ndef test_b(controller):\n    pass\n")
+    result = pytester.runpytest("-p", "no:cacheprovider")
+    assert result.ret == pytest.ExitCode.USAGE_ERROR
+    lines = [line for line in result.stderr.lines if line.strip()]
+    ini = pytester.path / "tox.ini"  # (pytester's makeini)
+    assert lines == [f"ERROR: {ini}: regen_hil_vehicle = vehicles/nope.toml: unknown vehicle "
+                     f"'{pytester.path / 'vehicles' / 'nope.toml'}': not a file, and the "
+                     "built-ins are " + lines[0].split("the built-ins are ", 1)[-1]]
+    assert "passed" not in result.stdout.str() and "error" not in result.stdout.str()
+
+
 def test_a_module_fixture_may_ride_once_for_all_its_tests(pytester):
     """A closed-loop tester rides once per module and checks several things of that ride; as
     function-scoped fixtures sil, hil_run and replay failed such a fixture with ScopeMismatch."""
