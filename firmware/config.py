@@ -175,9 +175,11 @@ DOCS: dict[str, tuple[str, str]] = {
                               "periods: see periods_at_least), the *_steps counts are not"),
     "rider_cycle_steps": ("steps", "RIDER_INPUT arrives once every this many control steps (its "
                                    "DBC cycle over control_period_s: 5 at 2 ms, 10 at 1 ms)"),
-    "adc_timeout_steps": ("steps", "SENSOR_ADC missing this many steps in a row sets "
-                                   "CAN_TIMEOUT (frames: it comes every period, so 4 ms at 2 ms)"),
-    "wheel_timeout_steps": ("steps", "WHEEL_SPEED missing this many steps in a row: CAN_TIMEOUT "
+    "adc_timeout_steps": ("steps", "SENSOR_ADC missing or rejected this many steps in a row "
+                                   "sets CAN_TIMEOUT, or E2E_ERROR if rejected frames caused it "
+                                   "(frames: it comes every period, so 4 ms at 2 ms)"),
+    "wheel_timeout_steps": ("steps", "WHEEL_SPEED missing or rejected this many steps in a row: "
+                                     "CAN_TIMEOUT, or E2E_ERROR if rejected frames caused it "
                                      "(frames: it comes every period)"),
     "rider_timeout_margin_s": (
         "s",
@@ -190,8 +192,9 @@ DOCS: dict[str, tuple[str, str]] = {
                                  "without re-arming the throttle; longer ones need zero throttle"),
     "e2e_error_weight": ("-", "E2E error score added per step with a rejected frame (a clean step "
                               "takes 1 off): sustained errors above 1 in (weight + 1) frames escalate"),
-    "e2e_escalate_score": ("-", "E2E error score at which rejected frames are no blip: the next "
-                                "E2E/timeout fault needs the throttle re-armed (0 = never)"),
+    "e2e_escalate_score": ("-", "E2E error score at which rejected frames are no blip: E2E_ERROR "
+                                "(zero torque) until the score has drained to 0, then the throttle "
+                                "re-armed (0 = never)"),
     "wheel_radius_m": ("m", "effective rolling radius of the front wheel"),
     "motor_pole_pairs": ("-", "hub motor pole pairs (electrical revs per mechanical rev)"),
     "hall_edges_per_erev": ("-", "Hall edges per electrical revolution"),

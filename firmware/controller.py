@@ -114,9 +114,11 @@ class Controller:
         self._was_armed = False  # the throttle interlock has been cleared since power-up
         self._fault_steps = 0  # length of the current zero-torque fault, saturating
         # Leaky bucket of rejected frames: + e2e_error_weight per step with one, - 1 per clean
-        # step; at e2e_escalate_score the errors are no blip (AUTOSAR's E2E state machine
-        # judges a window of frames the same way), saturating.
+        # step, saturating at e2e_escalate_score; there the errors are no blip (AUTOSAR's E2E
+        # state machine judges a window of frames the same way) and E2E_ERROR stays until the
+        # bucket is empty again (a link that proved clean for as long).
         self._e2e_score = 0
+        self._e2e_escalated = False
         # Last fresh measurements (held until their message times out).
         self._battery_voltage_v = 0.0
         self._bank_voltage_v = 0.0
@@ -171,22 +173,27 @@ class Controller:
                                                    t.counter if t is not None else 0)
         detected = 0
         monitors = (self._adc_monitor, self._wheel_monitor, self._rider_monitor)
+        rejected = self._target_monitor.e2e_error
         for monitor in monitors:
             if monitor.timed_out:
-                detected |= faults.CAN_TIMEOUT
-            if monitor.e2e_error:
-                detected |= faults.E2E_ERROR
-        # SPEED_TARGET is optional: its absence is no fault, but losing it while it commands
-        # the speed is, and a corrupt one always is.
-        if self._target_monitor.e2e_error:
-            detected |= faults.E2E_ERROR
-        if detected & faults.E2E_ERROR:
+                detected |= self._timeout_fault(monitor)
+            rejected = rejected or monitor.e2e_error
+        # A rejected frame is discarded as a missing one is (its data held until the timeout,
+        # which then reports E2E_ERROR): one alone chopped the current to 0 for its step, so
+        # one CRC error in ten frames cut the motor every 20 ms for ever. The leaky bucket
+        # judges their rate instead: + e2e_error_weight per step with a rejected frame (the
+        # optional SPEED_TARGET's too), - 1 per clean step; escalated at e2e_escalate_score,
+        # it is the E2E_ERROR fault until it has drained empty.
+        if rejected:
             self._e2e_score = min(c.e2e_escalate_score, self._e2e_score + c.e2e_error_weight)
         elif self._e2e_score > 0:
             self._e2e_score -= 1
-        # Every other frame corrupt kept the scooter driving, its current chopping 0 <-> full
-        # every 2 ms: each error was a blip that resumed at once.
-        e2e_escalated = 0 < c.e2e_escalate_score <= self._e2e_score
+        if 0 < c.e2e_escalate_score <= self._e2e_score:
+            self._e2e_escalated = True
+        elif self._e2e_score == 0:
+            self._e2e_escalated = False
+        if self._e2e_escalated:
+            detected |= faults.E2E_ERROR
         if target_fresh and t is not None:
             if not t.enable:
                 self._target_withheld = False  # the source let go: it may command again
@@ -197,7 +204,7 @@ class Controller:
             # The commanding source is gone: a fault, once, and then the rider's levers again,
             # after the safe-start re-arm (the last frame's enable must not hold for ever: it
             # was a CAN timeout every step, zero torque that CLEAR FAULTS could not lift).
-            detected |= faults.CAN_TIMEOUT
+            detected |= self._timeout_fault(self._target_monitor)
             self._target_enable = False
 
         # 2. Sensor conversion (integer mV / mA, then V / A for the laws).
@@ -316,7 +323,7 @@ class Controller:
             self._drop_speed_loops()
             if self._fault_steps <= self._resume_steps:
                 self._fault_steps += 1
-            if fm.active_bits & ~faults.COMM_MASK or target_lost or e2e_escalated:
+            if fm.active_bits & ~faults.COMM_MASK or target_lost or self._e2e_escalated:
                 self._fault_steps = self._resume_steps + 1  # not a comm blip: re-arm
         elif fm.active_bits & faults.REARM_MASK:
             # A bad throttle (or a stall) must not drive, and once it clears the rider must
@@ -485,6 +492,12 @@ class Controller:
             soc_est_pct=self._soc.soc_pct,
             bank_soe_pct=split.bank_soe_pct(self._bank_voltage_v, c.bank_rated_voltage_v),
         )
+
+    @staticmethod
+    def _timeout_fault(monitor: MessageMonitor) -> int:
+        """The fault of a timed-out message: E2E_ERROR when frames arrived but were rejected
+        (the link delivers garbage), CAN_TIMEOUT when nothing arrived."""
+        return faults.E2E_ERROR if monitor.timed_out_on_rejects() else faults.CAN_TIMEOUT
 
     def _drop_speed_loops(self) -> None:
         """Out of the armed states (FAULT, or INIT on a throttle fault or stall): cruise and target

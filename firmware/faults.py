@@ -9,6 +9,12 @@ excepted: their short blips resume at once, see ``comm_fault_resume_s``), and th
 (power cycle).  Over-temperature derating (:func:`temperature_derate`) reduces the current
 limits before the over-temperature fault itself is reached.
 
+The link faults: CAN_TIMEOUT when a message has not arrived for its timeout; E2E_ERROR when
+it timed out because the frames that did arrive were rejected (CRC, alive counter: the link
+delivers garbage, see ``message_monitor``), or while rejected frames come too often for the
+leaky bucket (``e2e_error_weight``, ``e2e_escalate_score``). A single rejected frame is no
+fault: its data is discarded and the last good data held, as for a missing frame.
+
 FW_STATUS carries the bits in its 12-bit FaultBits signal and the code in LastFaultCode, whose
 value table in the DBC names each code as ``NAMES`` does (a test keeps the two in step).
 """
@@ -43,7 +49,8 @@ NAMES = (
     "MOTOR_STALL",
 )
 
-# Stale or corrupt inputs and over-current leave nothing trustworthy to act on, and a brake
+# Stale inputs (timed out, or garbage past the timeout) and over-current leave nothing
+# trustworthy to act on, and a brake
 # sensor fault means the brake can no longer override the throttle: all force zero torque.
 #: Faults of the link alone (the measurements themselves were fine when last seen).
 COMM_MASK = CAN_TIMEOUT | E2E_ERROR

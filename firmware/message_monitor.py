@@ -1,8 +1,13 @@
 """Per-message receive supervision: E2E verdict plus a missed-frame watchdog.
 
 One monitor per CAN message.  A frame counts as *fresh* only if its CRC is good and its alive
-counter is accepted; anything else is treated as not received (so a frozen sender also times
-out) and, when a frame did arrive but was rejected, raises the E2E error for that step.
+counter is accepted.  A rejected frame is discarded and, for its data, treated exactly as a
+missing one (AUTOSAR E2E practice: the receiver tolerates a few): the last fresh values stay
+in use until the message's timeout, the same one a missing frame has, and a frozen sender
+(a repeated counter) times out too.  ``e2e_error`` says that a frame arrived this step and
+was rejected (the controller's leaky bucket counts these steps).  A timeout is the link's
+garbage rather than its silence (:meth:`timed_out_on_rejects`) while a frame it rejected
+arrived within the timeout: had that frame been good, the message would not have timed out.
 """
 
 from firmware import e2e
@@ -12,14 +17,17 @@ class MessageMonitor:
     """Tracks one message's freshness; read the flags after each :meth:`update`."""
 
     __slots__ = ("counters", "timeout_steps", "missed_steps", "has_data", "e2e_error",
-                 "timed_out")
+                 "reject_steps", "timed_out")
 
     def __init__(self, timeout_steps: int, max_counter_delta: int) -> None:
         self.counters = e2e.CounterMonitor(max_counter_delta)
         self.timeout_steps = timeout_steps
-        self.missed_steps = 0
+        self.missed_steps = 0  # steps since the last fresh frame, saturating at the timeout
         self.has_data = False  # a fresh frame has been seen since reset
         self.e2e_error = False  # a frame arrived this step and was rejected
+        # Steps left before the last rejected frame (since the last fresh one) is older than
+        # the timeout, counting down.
+        self.reject_steps = 0
         self.timed_out = False
 
     def reset(self) -> None:
@@ -28,6 +36,7 @@ class MessageMonitor:
         self.missed_steps = 0
         self.has_data = False
         self.e2e_error = False
+        self.reject_steps = 0
         self.timed_out = False
 
     def update(self, present: bool, crc_ok: bool, counter: int) -> bool:
@@ -46,12 +55,24 @@ class MessageMonitor:
         if fresh:
             self.missed_steps = 0
             self.has_data = True
-        elif self.missed_steps < self.timeout_steps:
-            self.missed_steps += 1  # saturating: an embedded counter must not overflow
+            self.reject_steps = 0
+        else:
+            if self.missed_steps < self.timeout_steps:
+                self.missed_steps += 1  # saturating: an embedded counter must not overflow
+            if self.e2e_error:
+                self.reject_steps = self.timeout_steps
+            elif self.reject_steps > 0:
+                self.reject_steps -= 1
         # Before the first frame, a timeout is what it is: the sender is not there.
         self.timed_out = self.missed_steps >= self.timeout_steps
         return fresh
 
+    def timed_out_on_rejects(self) -> bool:
+        """True while timed out and a frame rejected since the last fresh one arrived within
+        the last ``timeout_steps`` steps (the link delivers garbage, not nothing)."""
+        return self.timed_out and self.reject_steps > 0
+
     def data_valid(self) -> bool:
-        """True while the last fresh frame's values may still be used."""
-        return self.has_data and not self.timed_out and not self.e2e_error
+        """True while the last fresh frame's values may still be used (until the timeout,
+        whether the frames since were missing or rejected)."""
+        return self.has_data and not self.timed_out

@@ -103,36 +103,95 @@ def test_rider_timeout_after_cycle_plus_its_margin(bench: "Bench") -> None:
     assert outs[-1].motor_current_cmd_a == 0.0
 
 
+def steady_twins(bench: "Bench", make_bench: Callable[..., "Bench"]) -> "Bench":
+    """``bench`` driving at a steady current, and a twin driven through the same steps."""
+    twin = make_bench()
+    for b in (bench, twin):
+        brake_and_drive_steps(b)
+        b.run_s(1.0)
+    return twin
+
+
 @pytest.mark.parametrize("message", ["adc", "wheel"])
-def test_crc_error_zeroes_current_in_the_same_step(bench: "Bench", message: str) -> None:
-    brake_and_drive_steps(bench)
+def test_a_rejected_frame_is_held_over_as_a_missing_one_is(
+        bench: "Bench", make_bench: Callable[..., "Bench"], message: str) -> None:
+    """One CRC error zeroed the current for its step (E2E_ERROR at once), where one missing
+    frame did nothing: a link with one bad frame in ten chopped the motor 0 <-> full current
+    every 20 ms. The rejected frame's data is now discarded and the last good data held."""
+    twin = steady_twins(bench, make_bench)
+    before = bench.last
+    assert before is not None and before.motor_current_cmd_a > 5.0
     out = bench.step(corrupt=[message])
-    assert out.motor_current_cmd_a == 0.0
-    assert out.fault_bits & faults.E2E_ERROR
-    assert out.last_fault_code == faults.code_of(faults.E2E_ERROR)
+    assert out == twin.step(drop=[message])
+    assert out.fault_bits == 0 and out.motor_current_cmd_a == before.motor_current_cmd_a
+    after = [bench.step() for _ in range(10)]
+    assert after == [twin.step() for _ in range(10)]  # the next good frame: as after a lost one
 
 
-def test_rider_crc_error_zeroes_current_in_the_same_step(bench: "Bench") -> None:
+def test_a_rejected_frame_past_the_timeout_is_an_e2e_error_not_a_can_timeout(
+        bench: "Bench") -> None:
+    """The link delivers garbage, not nothing: the timeout rejected frames cause reports
+    E2E_ERROR (CAN_TIMEOUT and E2E_ERROR both, before); nothing arriving for as long stays a
+    CAN_TIMEOUT."""
     brake_and_drive_steps(bench)
-    while bench.k % bench.config.rider_cycle_steps != 0:
-        bench.step()
-    out = bench.step(corrupt=["rider"])
-    assert out.motor_current_cmd_a == 0.0 and out.fault_bits & faults.E2E_ERROR
+    first, second = bench.step(corrupt=["adc"]), bench.step(corrupt=["adc"])
+    assert first.motor_current_cmd_a > 0.0 and first.fault_bits == 0
+    assert second.motor_current_cmd_a == 0.0 and second.state == states.FAULT
+    assert second.fault_bits & faults.COMM_MASK == faults.E2E_ERROR
+    assert second.last_fault_code == faults.code_of(faults.E2E_ERROR)
+    # the sender falls silent: once its last rejected frame is older than the timeout
+    bench.step(drop=["adc"])
+    assert bench.step(drop=["adc"]).fault_bits & faults.COMM_MASK == faults.CAN_TIMEOUT
 
 
 @pytest.mark.parametrize("message", ["adc", "wheel"])
-def test_repeated_counter_is_stale_and_zeroes_current_in_the_same_step(bench: "Bench",
+def test_a_run_of_corrupt_frames_past_the_timeout_zeroes_torque_and_then_resumes(
+        bench: "Bench", message: str) -> None:
+    brake_and_drive_steps(bench)
+    bench.throttle(0.6)
+    bench.run_s(0.5)
+    outs = [bench.step(corrupt=[message]) for _ in range(5)]
+    assert outs[0].motor_current_cmd_a > 0.0 and outs[0].fault_bits == 0
+    assert all(o.motor_current_cmd_a == 0.0 and o.fault_bits == faults.E2E_ERROR
+               for o in outs[1:])
+    out = bench.run(2)  # an outage of 5 frames (10 ms): a blip, no re-arm
+    assert out.fault_bits == 0 and out.motor_current_cmd_a > 5.0
+
+
+def test_a_rejected_rider_frame_is_a_lost_one_and_its_timeout_an_e2e_error(
+        bench: "Bench") -> None:
+    """RIDER_INPUT times out on one lost frame (its cycle plus a margin): one rejected frame
+    does the same, as E2E_ERROR, and the blip resumes with the next good frame."""
+    brake_and_drive_steps(bench)
+    c = bench.config
+    while bench.k % c.rider_cycle_steps != 0:
+        bench.step()
+    margin = round(c.rider_timeout_margin_s / c.control_period_s)
+    outs = [bench.step(corrupt=["rider"])] + [bench.step() for _ in range(c.rider_cycle_steps)]
+    assert all(o.fault_bits == 0 and o.motor_current_cmd_a > 0.0 for o in outs[:margin])
+    assert outs[margin].motor_current_cmd_a == 0.0
+    assert outs[margin].fault_bits & faults.COMM_MASK == faults.E2E_ERROR
+    assert outs[-1].fault_bits == 0 and outs[-1].motor_current_cmd_a > 0.0
+
+
+@pytest.mark.parametrize("message", ["adc", "wheel"])
+def test_a_repeated_counter_is_held_and_a_frozen_sender_is_an_e2e_error(bench: "Bench",
                                                                        message: str) -> None:
     brake_and_drive_steps(bench)
-    out = bench.step(repeat=[message])
-    assert out.motor_current_cmd_a == 0.0 and out.fault_bits & faults.E2E_ERROR
+    once = bench.step(repeat=[message])
+    assert once.motor_current_cmd_a > 0.0 and once.fault_bits == 0
+    frozen = bench.step(repeat=[message])
+    assert frozen.motor_current_cmd_a == 0.0
+    assert frozen.fault_bits & faults.COMM_MASK == faults.E2E_ERROR
 
 
-def test_counter_jump_zeroes_current_in_the_same_step(bench: "Bench") -> None:
+def test_a_counter_jump_costs_one_frame_held_over(bench: "Bench") -> None:
     brake_and_drive_steps(bench)
     bench.counters["adc"] = (bench.counters["adc"] + 2) % 15  # two frames lost
     out = bench.step()
-    assert out.motor_current_cmd_a == 0.0 and out.fault_bits & faults.E2E_ERROR
+    assert out.motor_current_cmd_a > 0.0 and out.fault_bits == 0
+    out = bench.run(5)  # the monitor resynchronised on the jump
+    assert out.motor_current_cmd_a > 0.0 and out.fault_bits == 0
 
 
 def test_recovers_when_good_frames_return_with_the_throttle_closed(instant_bench: "Bench") -> None:
@@ -422,29 +481,61 @@ def test_an_empty_pack_stays_empty_until_charged_past_its_recovery_voltage(
 
 
 def test_sustained_e2e_errors_escalate_and_stop_the_chopping(bench: "Bench") -> None:
-    """Every other SENSOR_ADC corrupt: each error was a blip that resumed at once, so the motor
-    current chopped 0 <-> 14 A every 2 ms for as long as it lasted. Now the errors pile up and
-    the next one needs the throttle re-armed: nothing drives while they go on."""
+    """Every other SENSOR_ADC corrupt (above 1 in e2e_error_weight + 1): each rejected frame is
+    held over, so the motor drives on until the leaky bucket fills; then E2E_ERROR is the fault
+    on every step, good frames in between or not, and after the link is clean the throttle
+    must be re-armed. It was E2E_ERROR on the corrupt steps only, the current chopping."""
     bench.start()
     bench.speed_mps = 4.0
     bench.throttle(0.6)
     bench.run_s(1.0)
     steps = round(2.0 / bench.config.control_period_s)
     outs = [bench.step(corrupt=["adc"] if k % 2 else []) for k in range(steps)]
-    assert all(o.motor_current_cmd_a <= 0.0 for o in outs[100:])  # after 0.2 s: escalated
-    assert_rearms_and_drives(bench)  # clean frames again
+    assert all(o.motor_current_cmd_a > 5.0 and o.fault_bits == 0 for o in outs[:50])
+    assert all(o.motor_current_cmd_a == 0.0 and o.fault_bits & faults.E2E_ERROR
+               and o.state == states.FAULT for o in outs[100:])  # after 0.2 s: escalated
+    # clean frames, the throttle still open: the bucket drains, then INIT until re-armed
+    out = bench.run_s(1.0)
+    assert out.fault_bits == 0 and out.state == states.INIT and out.motor_current_cmd_a == 0.0
+    assert_rearms_and_drives(bench)
+
+
+def test_an_escalated_e2e_error_stays_until_the_bucket_has_drained(bench: "Bench") -> None:
+    """Escalated, E2E_ERROR is no blip that the next good frame ends: it stays until the link
+    has been clean for as many steps as the full bucket holds (e2e_escalate_score, 0.5 s)."""
+    c = bench.config
+    bench.start()
+    bench.speed_mps = 4.0
+    bench.run_s(0.5)
+    outs = [bench.step(corrupt=["adc"] if k % 2 else []) for k in range(400)]
+    assert outs[-1].fault_bits & faults.E2E_ERROR
+    clean = [bench.step() for _ in range(c.e2e_escalate_score)]
+    assert all(o.fault_bits == faults.E2E_ERROR for o in clean[:-1])
+    assert clean[-1].fault_bits == 0
 
 
 def test_an_occasional_e2e_error_is_still_a_blip(bench: "Bench") -> None:
-    """One corrupt frame in 20 (5 %, below 1 in e2e_error_weight + 1): each resumes at once."""
+    """One corrupt frame in 20 (5 %, below 1 in e2e_error_weight + 1): each is held over."""
     bench.start()
     bench.speed_mps = 4.0
     bench.throttle(0.6)
     bench.run_s(1.0)
     outs = [bench.step(corrupt=["adc"] if k % 20 == 0 else [])
             for k in range(round(3.0 / bench.config.control_period_s))]
-    assert sum(o.motor_current_cmd_a > 5.0 for o in outs) > 0.9 * len(outs)
+    assert all(o.motor_current_cmd_a > 5.0 and o.fault_bits == 0 for o in outs)
     assert outs[-1].state == states.DRIVE
+
+
+def test_one_corrupt_frame_in_ten_never_cuts_the_motor(controller, frames) -> None:
+    """A user's link with one CRC error in ten frames: each zeroed the current for its step,
+    200 zero-current steps in 2000 (0 <-> full current every 20 ms), and the bucket never
+    escalated at exactly 1 in 10. The rejected frames are held over: none now."""
+    frames.power_up(controller)
+    frames.run(controller, 0.5, throttle=0.5, speed_mps=4)
+    outs = [frames.step(controller, throttle=0.5, speed_mps=4,
+                        corrupt=("adc",) if k % 10 == 0 else ()) for k in range(2000)]
+    assert sum(o.motor_current_cmd_a == 0.0 for o in outs) == 0
+    assert all(o.fault_bits == 0 and o.state == states.DRIVE for o in outs)
 
 
 def test_one_hall_glitch_leaves_the_ride_alone_and_a_run_of_them_is_a_sensor_fault(
@@ -568,13 +659,17 @@ def test_a_temperature_that_is_no_number_is_a_sensor_fault(bench: "Bench") -> No
     assert out.state == states.FAULT
 
 
-def test_a_speed_target_that_is_no_number_fails_its_check(bench: "Bench") -> None:
-    from firmware.io import TargetFrame
-
-    bench.start()
-    bench.speed_mps = 3.0
-    step = bench.controller.step
-    bench.controller.step = lambda inputs: step(  # type: ignore[method-assign]
-        inputs._replace(target=TargetFrame(1, True, float("nan"), True)))
-    out = bench.step()
-    assert out.fault_bits & faults.E2E_ERROR and out.motor_current_cmd_a == 0.0
+def test_a_speed_target_that_is_no_number_fails_its_check(controller, frames) -> None:
+    """A NaN target (only an API caller can send one) is rejected as a corrupt frame: the last
+    good target is held, and NaNs only for its timeout lose it as an E2E_ERROR."""
+    frames.power_up(controller)
+    tracking = frames.run(controller, 1.0, target_speed_mps=4.0, speed_mps=3.0)
+    assert tracking.state == states.CRUISE and tracking.motor_current_cmd_a > 0.0
+    nan = {"target_speed_mps": float("nan"), "speed_mps": 3.0}
+    held = [frames.step(controller, **nan) for _ in range(40)]
+    assert all(o.state == states.CRUISE and o.fault_bits == 0 for o in held)
+    assert held[-1].motor_current_cmd_a == pytest.approx(tracking.motor_current_cmd_a, abs=1.0)
+    outs = [frames.step(controller, **nan) for _ in range(40)]
+    assert any(o.fault_bits & faults.COMM_MASK == faults.E2E_ERROR for o in outs)
+    assert not any(o.fault_bits & faults.CAN_TIMEOUT for o in outs)
+    assert outs[-1].state == states.INIT and outs[-1].motor_current_cmd_a == 0.0

@@ -20,13 +20,44 @@ def test_a_fresh_frame_clears_the_timeout() -> None:
     assert monitor.data_valid()
 
 
-def test_crc_failure_is_an_e2e_error_for_that_step_only() -> None:
+def test_a_crc_failure_is_an_e2e_error_and_the_held_data_stays_valid() -> None:
     monitor = MessageMonitor(2, 1)
     monitor.update(True, True, 0)
     assert not monitor.update(True, False, 1)
-    assert monitor.e2e_error and not monitor.data_valid()
+    assert monitor.e2e_error and monitor.data_valid()  # discarded as a missing frame is
     assert monitor.update(True, True, 1)  # the counter of the rejected frame was not consumed
     assert not monitor.e2e_error
+
+
+def test_rejected_frames_time_out_as_missing_ones_and_say_so() -> None:
+    monitor = MessageMonitor(2, 1)
+    monitor.update(True, True, 0)
+    monitor.update(True, False, 1)
+    assert not monitor.timed_out
+    monitor.update(True, False, 1)
+    assert monitor.timed_out and monitor.timed_out_on_rejects() and not monitor.data_valid()
+
+
+def test_a_timeout_is_silent_once_the_last_rejected_frame_is_older_than_it() -> None:
+    """Had the rejected frame been good, the message would have timed out only now."""
+    monitor = MessageMonitor(3, 1)
+    monitor.update(True, True, 0)
+    monitor.update(True, False, 1)
+    monitor.update(False, False, 0)
+    monitor.update(False, False, 0)
+    assert monitor.timed_out and monitor.timed_out_on_rejects()
+    monitor.update(False, False, 0)
+    assert monitor.timed_out and not monitor.timed_out_on_rejects()
+
+
+def test_a_rejected_frame_before_the_last_fresh_one_does_not_count() -> None:
+    monitor = MessageMonitor(3, 1)
+    monitor.update(True, True, 0)
+    monitor.update(True, False, 1)
+    monitor.update(True, True, 1)
+    for _ in range(3):
+        monitor.update(False, False, 0)
+    assert monitor.timed_out and not monitor.timed_out_on_rejects()
 
 
 def test_a_repeated_counter_is_rejected_and_counts_as_missing() -> None:
