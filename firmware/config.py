@@ -188,8 +188,9 @@ DOCS: dict[str, tuple[str, str]] = {
     ),
     "e2e_max_counter_delta": ("counts", "largest accepted alive-counter step (1 = no frame lost; "
                                         "2 accepts one lost frame, AUTOSAR OK-SOME-LOST)"),
-    "comm_fault_resume_s": ("s", "a CAN timeout/E2E outage at most this long resumes "
-                                 "without re-arming the throttle; longer ones need zero throttle"),
+    "comm_fault_resume_s": ("s", "a CAN timeout/E2E outage at most this long, counted from the "
+                                 "last good frame, resumes without re-arming the throttle; longer "
+                                 "ones need zero throttle"),
     "e2e_error_weight": ("-", "E2E error score added per step with a rejected frame (a clean step "
                               "takes 1 off): sustained errors above 1 in (weight + 1) frames escalate"),
     "e2e_escalate_score": ("-", "E2E error score at which rejected frames are no blip: E2E_ERROR "

@@ -112,7 +112,7 @@ class Controller:
         self._safe_start.reset()
         self._state = states.INIT
         self._was_armed = False  # the throttle interlock has been cleared since power-up
-        self._fault_steps = 0  # length of the current zero-torque fault, saturating
+        self._fault_steps = 0  # periods of the current zero-torque fault or outage, saturating
         # Leaky bucket of rejected frames: + e2e_error_weight per step with one, - 1 per clean
         # step, saturating at e2e_escalate_score; there the errors are no blip (AUTOSAR's E2E
         # state machine judges a window of frames the same way) and E2E_ERROR stays until the
@@ -321,8 +321,14 @@ class Controller:
         if fm.zero_torque():
             self._state = states.FAULT
             self._drop_speed_loops()
-            if self._fault_steps <= self._resume_steps:
-                self._fault_steps += 1
+            # The outage counts from the last good frame, not from the timeout that raised the
+            # fault: 11 missing SENSOR_ADC frames (22 ms) resumed at once, as the fault only
+            # starts on the 2nd.
+            outage_steps = self._fault_steps + 1
+            for monitor in monitors:
+                if monitor.timed_out:
+                    outage_steps = max(outage_steps, monitor.missed_steps)
+            self._fault_steps = min(outage_steps, self._resume_steps + 1)  # saturating
             if fm.active_bits & ~faults.COMM_MASK or target_lost or self._e2e_escalated:
                 self._fault_steps = self._resume_steps + 1  # not a comm blip: re-arm
         elif fm.active_bits & faults.REARM_MASK:

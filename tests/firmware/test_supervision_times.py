@@ -8,7 +8,7 @@ kept driving on a lost SPEED_TARGET for half a second instead of 0.1 s.
 import pytest
 
 from firmware import faults, states
-from firmware.config import FirmwareConfig
+from firmware.config import FirmwareConfig, periods
 from firmware.controller import Controller
 from hil.pytest_plugin import Frames
 
@@ -45,6 +45,22 @@ def test_an_outage_longer_than_comm_fault_resume_s_needs_the_throttle_re_armed(p
     assert out.state == states.INIT and out.motor_current_cmd_a == 0.0
     frames.run(controller, 1.0, throttle=0.0, speed_mps=4.0, battery_v=39.0)
     assert frames.run(controller, 0.3, **RIDE).motor_current_cmd_a > 0.0
+
+
+@pytest.mark.parametrize("period_s,rider_steps", PERIODS)
+def test_the_resume_window_measures_the_outage_from_the_last_good_frame(period_s, rider_steps):
+    """comm_fault_resume_s of missing SENSOR_ADC frames resumes at once, one frame more needs a
+    re-arm. The window was counted from the fault, raised on the 2nd missing frame, so at 2 ms
+    11 missing frames (22 ms) still resumed at once and 12 re-armed."""
+    window = periods(0.02, period_s)  # (comm_fault_resume_s 0.02)
+    for missing, resumes in ((window, True), (window + 1, False)):
+        controller, frames = driving(period_s, rider_steps)
+        outage = [frames.step(controller, drop="adc", **RIDE) for _ in range(missing)]
+        assert outage[-1].fault_bits & faults.CAN_TIMEOUT
+        out = frames.run(controller, 0.02, **RIDE)
+        assert out.fault_bits == 0
+        assert (out.motor_current_cmd_a > 0.0) == resumes
+        assert (out.state == states.INIT) == (not resumes)
 
 
 @pytest.mark.parametrize("period_s,rider_steps", PERIODS)
