@@ -440,7 +440,9 @@ class Controller:
                 if self._slip.anchor_mps >= 0.0:  # the wheel rolls with the vehicle again
                     self._vehicle_speed.anchor(self._slip.anchor_mps)
             # The fade acts on the vehicle speed: a locked wheel must not fade its own regen.
-            command_a = -regen_unfaded_a * regen.fade_factor(
+            # 0.0 - x, not -x: a faded-out command is 0.0, not the -0.0 a C port's printf or a
+            # caller's sign test (math.copysign) would tell from it.
+            command_a = 0.0 - regen_unfaded_a * regen.fade_factor(
                 vehicle_speed_mps, c.regen_fade_start_speed_mps, c.regen_fade_end_speed_mps)
         # Coast regen ramps on from the regen applied now (before the speed fade, which is
         # continuous by itself), so releasing the lever, a lifted allowance or the end of a

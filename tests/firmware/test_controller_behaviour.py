@@ -1,5 +1,6 @@
 """Controller behaviour: cruise, coast regen, fade, fold-back, charge limit, split, outputs."""
 
+import math
 from typing import TYPE_CHECKING, Callable
 
 import pytest
@@ -122,6 +123,7 @@ def test_no_regen_below_the_cutoff_speed(bench: "Bench") -> None:
     bench.brake(1.0)
     out = bench.run(20)
     assert out.motor_current_cmd_a == 0.0
+    assert math.copysign(1.0, out.motor_current_cmd_a) == 1.0  # 0.0, not -0.0
     assert out.brake_light  # the lever still lights it
 
 
