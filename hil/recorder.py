@@ -10,6 +10,8 @@ import contextlib
 import json
 import math
 import os
+import time
+from datetime import datetime
 from pathlib import Path
 from typing import Any, NoReturn, Optional, Sequence
 
@@ -158,6 +160,38 @@ class SignalRecorder(_WholeUpToLastFlush):
 LOG_FILES = {"candump": "bus.log", "asc": "bus.asc", "blf": "bus.blf"}
 
 
+class AscWriter(can.ASCWriter):
+    """python-can's Vector ASC writer with its ``date`` header at the first frame, as its
+    ``Begin Triggerblock`` is: python-can dates the header when it opens the file (after a
+    lock-step log's first stamp, the second the run started) while every event's time is from
+    the first frame, so a reader that adds them to the header's date (can-utils' asc2log)
+    got other times. Both dates have three digits of milliseconds, as Vector writes them
+    (python-can wrote 5 ms as ``.5``)."""
+
+    def __init__(self, path: str) -> None:
+        super().__init__(path)
+        self.file.seek(0)  # its header, dated now: written again at the first frame
+        self.file.truncate()
+
+    def _format_header_datetime(self, dt: datetime) -> str:
+        return (dt.strftime("%a %b %d %H:%M:%S") + f".{dt.microsecond // 1000:03d}"
+                + dt.strftime(" %Y"))
+
+    def _header(self, stamp: float) -> None:
+        self.file.write(f"date {self._format_header_datetime(datetime.fromtimestamp(stamp))}\n"
+                        "base hex  timestamps absolute\ninternal events logged\n")
+
+    def log_event(self, message: str, timestamp: Optional[float] = None) -> None:
+        if not self.header_written:
+            self._header(timestamp or 0.0)
+        super().log_event(message, timestamp)
+
+    def stop(self) -> None:
+        if not self.header_written and not self.file.closed:  # no frame: dated now
+            self._header(time.time())
+        super().stop()
+
+
 class BusLog(_WholeUpToLastFlush):
     """Every frame on the bus into a log file: candump -L (``.log``), Vector ASC or BLF.
 
@@ -185,7 +219,9 @@ class BusLog(_WholeUpToLastFlush):
         if self.path.suffix == ".log":
             self.writer: can.io.generic.MessageWriter = can.CanutilsLogWriter(
                 str(self.path), channel=channel)
-        else:  # .asc, .blf: python-can picks the writer by suffix
+        elif self.path.suffix == ".asc":
+            self.writer = AscWriter(str(self.path))
+        else:  # .blf
             self.writer = can.Logger(str(self.path))
         self.period_s = period_s
         self.start_s = start_s

@@ -1,5 +1,6 @@
 """The lock-step bus log places frames by their own counters, whatever order they arrive in."""
 
+import datetime
 import random
 
 import can
@@ -121,3 +122,22 @@ def test_a_29_bit_frame_takes_its_longer_transmission_time_before_the_next_frame
         (t_ext, _, _), (t_std, _, _) = logged[2 * period:2 * period + 2]
         assert t_ext == pytest.approx(period * PERIOD_S, abs=1e-6)
         assert t_std - t_ext == pytest.approx(gap, abs=1.5e-6)  # candump -L: 1 us
+
+
+def test_an_asc_logs_header_is_dated_at_its_first_frame(tmp_path):
+    """python-can dated the header when it opened the file (later than a lock-step log's first
+    frame, the second the run started) and wrote 5 ms as ".5": a reader adding the events'
+    times to the date (can-utils' asc2log) was off by up to a second."""
+    codec = C.Codec()
+    start_s = 1_000_000_000.005  # long before the file is written
+    stamps = write_log(tmp_path / "bus.asc", sent_frames(codec, 3), codec, start_s)
+    lines = (tmp_path / "bus.asc").read_text().splitlines()
+    date, trigger = lines[0], lines[3]
+    assert date.startswith("date ") and trigger.startswith("Begin Triggerblock ")
+    read = can.ASCReader._datetime_to_timestamp
+    first = datetime.datetime.fromtimestamp(start_s).strftime("%a %b %d %H:%M:%S.005 %Y")
+    assert date == f"date {first}" and trigger == f"Begin Triggerblock {first}"
+    assert read(date.split(None, 2)[2]) == pytest.approx(start_s, abs=1e-6)
+    with can.ASCReader(str(tmp_path / "bus.asc"), relative_timestamp=False) as reader:
+        absolute = [m.timestamp for m in reader]
+    assert absolute == pytest.approx([start_s + s for s, _, _ in stamps], abs=1e-6)  # as sent
