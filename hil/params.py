@@ -221,14 +221,31 @@ def _check_command_range(fw: fw_config.FirmwareConfig, codec: "Codec") -> None:
                             f"clamped to {reach:g} A", field=f"firmware.{name}")
 
 
-def _check_frame_timing(fw: fw_config.FirmwareConfig, codec: "Codec") -> None:
+def _period_settings(tree: Tree, codec: "Codec", period_s: float) -> list[str]:
+    """The settings that make ``period_s`` ride with the other parameters as set: the period
+    and, where it needs another, ``rider_cycle_steps``; [] if it does not ride so (another
+    check refuses it, e.g. ``plant.step_s`` does not divide it)."""
+    rider = max(1, round(codec.cycle_s["RIDER_INPUT"] / period_s))
+    fw = tree.firmware._replace(control_period_s=period_s, rider_cycle_steps=rider)
+    try:
+        validate(Tree(fw, tree.plant))
+    except UserError:
+        return []
+    return [f"firmware.control_period_s={period_s:g}"] + (
+        [f"firmware.rider_cycle_steps={rider}"] if rider != tree.firmware.rider_cycle_steps
+        else [])
+
+
+def _check_frame_timing(tree: Tree, codec: "Codec") -> None:
     """The firmware's supervision counts control periods; the plant sends each cyclic frame at
     its DBC cycle time. Where the two disagree every RIDER_INPUT (or SPEED_TARGET) timed out:
     the scooter never left INIT, and the ride still said completed. A period that does not
     divide a frame's cycle sent it at another rate (RIDER_INPUT every 8 ms at 4 ms), and one
-    whose every-period frames do not fit the bus pushed bus.log's stamps past their period."""
+    whose every-period frames do not fit the bus pushed bus.log's stamps past their period.
+    The periods it suggests instead ride as suggested (``_period_settings``)."""
     from . import schedule
 
+    fw = tree.firmware
     cycles = codec.cycle_s
     period_s = fw.control_period_s
     cyclic = [name for name in ("RIDER_INPUT", "SPEED_TARGET", "FW_STATUS")
@@ -236,14 +253,16 @@ def _check_frame_timing(fw: fw_config.FirmwareConfig, codec: "Codec") -> None:
     if cyclic:
         name = cyclic[0]
         every = schedule.send_every(codec, name, period_s)
-        fits = schedule.fitting_periods_s(
-            (cycles[n] for n in ("RIDER_INPUT", "SPEED_TARGET", "FW_STATUS")), period_s)
+        fits = [" with ".join(settings) for settings in schedule.fitting_periods_s(
+            (cycles[n] for n in ("RIDER_INPUT", "SPEED_TARGET", "FW_STATUS")), period_s,
+            lambda p: _period_settings(tree, codec, p))]
         raise UserError(
             f"firmware.control_period_s {period_s:g} s does not divide {name}'s "
             f"{cycles[name] * 1000:g} ms DBC cycle: it would go every "
             + ("period" if every == 1 else f"{every} periods")
-            + f" ({every * period_s * 1000:g} ms) instead; use a period that divides it, e.g. "
-            + " or ".join(f"{p:g} s" for p in fits), field="firmware.control_period_s")
+            + f" ({every * period_s * 1000:g} ms) instead"
+            + (f"; use a period that divides it, e.g. {' or '.join(fits)}" if fits else ""),
+            field="firmware.control_period_s")
     load = schedule.load_pct(codec.db.messages, period_s)
     if load > 100.0:
         every_period = [codec.messages[n] for n in schedule.EVERY_PERIOD]
@@ -302,7 +321,7 @@ def validate(tree: Tree) -> None:
         from .codec import Codec
 
         codec = Codec()
-        _check_frame_timing(tree.firmware, codec)
+        _check_frame_timing(tree, codec)
         _check_command_range(tree.firmware, codec)
     split, bank = tree.firmware.split_mode, tree.plant.bank
     if bank.enabled and (split in DCDC_MODES) != (bank.coupling == "dcdc"):

@@ -9,7 +9,7 @@ must divide it: ``params`` refuses one that does not).
 from __future__ import annotations
 
 import math
-from typing import Any, Iterable
+from typing import Any, Callable, Iterable, TypeVar
 
 from . import codec as C
 from .recorder import BITRATE_BPS, frame_bits
@@ -36,17 +36,28 @@ def divides(period_s: float, cycle_s: float) -> bool:
     return round(n) >= 1 and abs(n - round(n)) <= 1e-6 * n
 
 
-def fitting_periods_s(cycles_s: Iterable[float], near_s: float) -> list[float]:
-    """The control periods either side of ``near_s`` (whole microseconds) that divide every one
-    of ``cycles_s``."""
+_T = TypeVar("_T")
+
+
+def fitting_periods_s(cycles_s: Iterable[float], near_s: float,
+                      works: Callable[[float], _T]) -> list[_T]:
+    """What ``works`` makes of the control periods nearest ``near_s`` either side (whole
+    microseconds) that divide every one of ``cycles_s`` and for which ``works`` gives
+    something (not empty: the settings that period rides with, say)."""
     common_us = 0
     for cycle in cycles_s:
         common_us = math.gcd(common_us, round(cycle * 1e6))
     divisors = sorted(d for d in range(1, common_us + 1) if common_us % d == 0)
     near_us = near_s * 1e6
-    below = [d for d in divisors if d < near_us][-1:]
-    above = [d for d in divisors if d > near_us][:1]
-    return [d / 1e6 for d in below + above]
+    found = []
+    for side in ([d for d in reversed(divisors) if d < near_us],
+                 [d for d in divisors if d > near_us]):
+        for d in side:
+            result = works(d / 1e6)
+            if result:
+                found.append(result)
+                break
+    return found
 
 
 def sent_cycle_s(name: str, cycle_s: float, period_s: float) -> float:

@@ -23,7 +23,8 @@ def ride(capsys, tmp_path, *args, name="o"):
 
 @pytest.mark.parametrize("period,rider,divides", [
     ("0.004", "2", "does not divide RIDER_INPUT's 10 ms DBC cycle: it would go every 2 periods "
-                   "(8 ms) instead; use a period that divides it, e.g. 0.0025 s or 0.005 s"),
+                   "(8 ms) instead; use a period that divides it, e.g. firmware.control_period_s="
+                   "0.002 with firmware.rider_cycle_steps=5 or firmware.control_period_s=0.005"),
     ("0.02", "1", "does not divide RIDER_INPUT's 10 ms DBC cycle: it would go every period "
                   "(20 ms) instead"),
 ])
@@ -35,6 +36,21 @@ def test_a_period_that_does_not_divide_a_frames_cycle_is_refused(capsys, tmp_pat
     assert code == 2 and len(err.splitlines()) == 1
     assert f"firmware.control_period_s {period} s {divides}" in err
     assert not (tmp_path / "o").exists()
+
+
+@pytest.mark.parametrize("period", ["0.004", "0.003", "0.02"])
+def test_the_periods_a_refusal_suggests_ride_as_suggested(capsys, tmp_path, period):
+    """0.004 s suggested 0.0025 s (plant.step_s 0.001 does not divide it) and 0.005 s (refused
+    until firmware.rider_cycle_steps=2 was given too)."""
+    code, _, err = ride(capsys, tmp_path, "--duration", "0.1", "--set",
+                        f"firmware.control_period_s={period}")
+    assert code == 2
+    suggested = err.split("e.g. ")[1].strip().split(" or ")
+    assert suggested
+    for i, settings in enumerate(suggested):
+        sets = [a for s in settings.split(" with ") for a in ("--set", s)]
+        code, _, err = ride(capsys, tmp_path, "--duration", "0.1", *sets, name=f"s{i}")
+        assert code == 0, (settings, err)
 
 
 def test_a_period_whose_frames_do_not_fit_the_bus_is_refused(capsys, tmp_path):
