@@ -215,13 +215,16 @@ def build_parser() -> argparse.ArgumentParser:
                     "(GenMsgCycleTime; in a log whose HIL_CTRL START states another control\n"
                     "period, the cycle the nodes send at it) after the previous one of its id.\n"
                     "A frame of the wrong length is printed raw as malformed, one not in the\n"
-                    "DBC raw as unknown.\n"
+                    "DBC raw as unknown; a remote frame with its DLC, an error frame with its\n"
+                    "error classes (candump).\n"
                     "The alive counter is checked per id with the firmware's monitor, any step\n"
                     "over 1 a jump (the firmware accepts up to e2e_max_counter_delta); frames\n"
                     "with a CRC error or the wrong length do not count, and the counter may step\n"
                     "over them: each error is reported once, at its frame. Verdicts do not\n"
                     "depend on the filters. The whole log is checked before anything is printed:\n"
-                    "a bad line or a truncated log is one error naming the file and line, exit 2.",
+                    "a bad line or a truncated log is one error naming the file and line, exit 2\n"
+                    "(a log with no frame: exit 2). Where the options pick no frame it says so\n"
+                    "on stderr and exits 1, as grep does.",
         epilog="examples:\n"
                "  regen-hil dbc frames runs/RUN/bus.log --message ESC_CMD --start 10 --end 10.1\n"
                "  regen-hil dbc frames capture.asc --errors      # only the frames with an error\n"
@@ -241,7 +244,8 @@ def build_parser() -> argparse.ArgumentParser:
     frames.add_argument("--end", type=float, default=None, metavar="S",
                         help="only frames up to S seconds after the log's first frame")
     frames.add_argument("--errors", action="store_true",
-                        help="only frames with an E2E error (CRC, counter) or a malformed length")
+                        help="only error frames and frames with an E2E error (CRC, counter) or a "
+                             "malformed length")
     frames.add_argument("--log-channel", metavar="CH",
                         help="only this channel of a log of several buses (candump: the "
                              "interface, e.g. can0; ASC, BLF: its number, 1, 2, ...)")
@@ -869,18 +873,34 @@ def cmd_dbc_frames(args: argparse.Namespace) -> int:
         args.end if args.end is not None else math.inf, args.log_channel, args.errors)
     shape = frames.begin(args.log, codec, selection)
     note = frames.period_note(codec, shape)
+    picked = ([f"--message {m}" for m in args.message]
+              + [f"--{o} {getattr(args, o):g}" for o in ("start", "end")
+                 if getattr(args, o) is not None]
+              + [f"--log-channel {args.log_channel}"] * (args.log_channel is not None)
+              + ["--errors"] * args.errors)
+    # grep's convention: exit 1 when nothing matched (a log with no frame at all is refused).
+    nothing = f"regen-hil: {args.log}: no frame matches {' '.join(picked) or 'the selection'}"
     if args.stats:
         rows = frames.stats(args.log, codec, selection, shape)
         print(frames.format_stats(rows))
         note = note or frames.late_note(shape, rows)
         if note:
             print(f"note: {note}")
+        if not any(r.count for r in rows):
+            sys.stdout.flush()
+            print(nothing, file=sys.stderr)
+            return 1
         return 0
     if note:
         print(f"regen-hil: {note}", file=sys.stderr)
     write = sys.stdout.write
+    shown = 0
     for line in frames.frame_lines(args.log, codec, selection, shape):
         write(line + "\n")
+        shown += 1
+    if not shown:
+        print(nothing, file=sys.stderr)
+        return 1
     return 0
 
 

@@ -34,6 +34,12 @@ BIT_NAMES = {(C.FW_STATUS, "FaultBits"): ("LastFaultCode", 1)}
 # Error kinds, each a column of the --stats table.
 CRC, JUMP, REPEAT, INVALID, MALFORMED = ERRORS = ("crc", "jump", "repeat", "invalid",
                                                   "malformed")
+# Frames that are no data frame (``Inspected.kind``; "" for a data frame).
+REMOTE, ERROR_FRAME = "remote", "error frame"
+#: A candump error frame's class bits (linux/can/error.h), bit 0 first.
+ERROR_CLASSES = ("tx timeout", "lost arbitration", "controller problem", "protocol violation",
+                 "transceiver status", "no ack", "bus off", "bus error", "restarted",
+                 "error counters")
 
 
 class Selection(NamedTuple):
@@ -61,6 +67,8 @@ class Inspected(NamedTuple):
     verdict: str  # "ok", "CRC error ...", "counter jump by N ...", ...; "" if not this DBC's
     gap_s: Optional[float]  # since the previous frame of its id on its channel; None: first
     cycle_s: float  # the DBC's cycle time, 0 for an event message or a foreign frame
+    kind: str = ""  # "" a data frame, REMOTE or ERROR_FRAME (its frame_id: the error class)
+    dlc: int = 0  # a remote frame's DLC
 
     @property
     def late(self) -> bool:
@@ -112,7 +120,7 @@ def scan(path: Path, codec: C.Codec, end_s: float = math.inf) -> LogShape:
     period_s: Optional[float] = None
     channels: dict[str, bool] = {}  # channel: carries this DBC's frames
     frames_to_end = 0
-    for index, (stamp, channel, msg, _) in enumerate(read_log_frames(path)):
+    for index, (stamp, channel, msg, _) in enumerate(read_log_frames(path, special=True)):
         t0 = stamp if t0 is None else t0
         if stamp - t0 <= end_s:
             frames_to_end = index + 1
@@ -153,8 +161,9 @@ def period_note(codec: C.Codec, shape: LogShape) -> str:
 
 def inspect(path: Path, codec: C.Codec, t0: float, period_s: Optional[float] = None,
             frames: Optional[int] = None) -> Iterator[Inspected]:
-    """Every data frame of the log with its E2E verdict and the time since the previous frame
-    of its id on its channel. The alive counter is checked with the firmware's
+    """Every frame of the log, a data frame with its E2E verdict, and the time since the
+    previous frame of its id (and kind) on its channel; remote and error frames as they are,
+    an error frame without a time since the last. The alive counter is checked with the firmware's
     ``CounterMonitor`` per id, each step of more than 1 a jump (the firmware accepts up to
     ``e2e_max_counter_delta``): only frames of the right length and a good CRC count, a jump
     resynchronises, the first frame of an id is ok. Each error is reported once, at its frame:
@@ -164,9 +173,26 @@ def inspect(path: Path, codec: C.Codec, t0: float, period_s: Optional[float] = N
     monitors: dict[tuple[str, int, bool, bool], e2e.CounterMonitor] = {}
     bad_since_good: dict[tuple[str, int, bool, bool], int] = {}
     last: dict[tuple[str, int, bool, bool], float] = {}
-    for index, (stamp, channel, msg, _) in enumerate(read_log_frames(path)):
+    last_remote: dict[tuple[str, int, bool, bool], float] = {}
+    for index, (stamp, channel, msg, _) in enumerate(read_log_frames(path, special=True)):
         if frames is not None and index >= frames:
             return
+        if msg.is_error_frame:
+            yield Inspected(stamp - t0, channel, msg.arbitration_id, False, False,
+                            bytes(msg.data or b""), None, "", "", None, 0.0, ERROR_FRAME)
+            continue
+        if msg.is_remote_frame:
+            remote_key = (channel, msg.arbitration_id, bool(msg.is_extended_id), True)
+            before = last_remote.get(remote_key)
+            last_remote[remote_key] = stamp
+            named = codec.names.get(msg.arbitration_id)
+            if named is not None and (bool(codec.messages[named].is_extended_frame)
+                                      != bool(msg.is_extended_id)):
+                named = None
+            yield Inspected(stamp - t0, channel, msg.arbitration_id, bool(msg.is_extended_id),
+                            False, b"", named, "", "", None if before is None
+                            else stamp - before, 0.0, REMOTE, msg.dlc)
+            continue
         key = (channel, msg.arbitration_id, bool(msg.is_extended_id), bool(msg.is_fd))
         before = last.get(key)
         last[key] = stamp
@@ -212,14 +238,19 @@ def inspect(path: Path, codec: C.Codec, t0: float, period_s: Optional[float] = N
 
 
 def shown(frame: Inspected, selection: Selection) -> bool:
-    return ((selection.ids is None or (frame.frame_id, frame.extended) in selection.ids)
+    """Whether the selection shows the frame: an error frame has no id for ``--message`` to
+    pick, and is one ``--errors`` shows."""
+    error_frame = frame.kind == ERROR_FRAME
+    return ((selection.ids is None
+             or not error_frame and (frame.frame_id, frame.extended) in selection.ids)
             and selection.start_s <= frame.t_s <= selection.end_s
             and (selection.channel is None or frame.channel == selection.channel)
-            and (not selection.errors_only or frame.error != ""))
+            and (not selection.errors_only or frame.error != "" or error_frame))
 
 
 def begin(path: Path, codec: C.Codec, selection: Selection = Selection()) -> LogShape:
-    """The checking pass (``scan``), and ``--log-channel`` checked against its channels."""
+    """The checking pass (``scan``: a log with no frame is refused), and ``--log-channel``
+    checked against its channels."""
     shape = scan(path, codec, selection.end_s)
     if selection.channel is not None and selection.channel not in shape.channels:
         have = ", ".join(shape.channels) if shape.channels else "none, it has no data frame"
@@ -250,15 +281,29 @@ def _raw(frame: Inspected) -> str:
     return f"[{len(frame.data)}]" + "".join(f" {b:02X}" for b in frame.data)
 
 
+def error_classes(bits: int) -> str:
+    """A candump error frame's class bits by name (``bus error|no ack``); "" for none."""
+    names = [name for i, name in enumerate(ERROR_CLASSES) if bits >> i & 1]
+    rest = bits & ~((1 << len(ERROR_CLASSES)) - 1)
+    return "|".join(names + ([f"0x{rest:X}"] if rest else []))
+
+
 def format_frame(codec: C.Codec, frame: Inspected, channel_width: Optional[int] = None) -> str:
     """``TIME [CHANNEL] ID NAME(Signal: value unit, ...)  E2E verdict[; late ...]``; a frame of
     the wrong length ``TIME ID NAME [n] bytes  malformed: ...``, one not of this DBC
-    ``TIME ID unknown [n] bytes``. TIME in seconds from the log's first frame, ID in hex as
-    candump prints it (8 digits for a 29-bit id)."""
+    ``TIME ID unknown [n] bytes``, a remote frame ``TIME ID NAME remote frame [DLC]``, an
+    error frame ``TIME error frame (classes) [n] bytes``. TIME in seconds from the log's first
+    frame, ID in hex as candump prints it (8 digits for a 29-bit id)."""
     head = f"{frame.t_s:10.6f}  "
     if channel_width is not None:
         head += f"{frame.channel:<{channel_width}}  "
+    if frame.kind == ERROR_FRAME:
+        classes = error_classes(frame.frame_id)
+        return (head + "error frame" + (f" ({classes})" if classes else "")
+                + (" " + _raw(frame) if frame.data else ""))
     head += _hex_id(frame) + "  "
+    if frame.kind == REMOTE:
+        return head + f"{frame.name or 'unknown'} remote frame [{frame.dlc}]"
     if frame.name is None:
         return head + "unknown " + ("FD " if frame.fd else "") + _raw(frame)
     if frame.error == MALFORMED:
@@ -321,7 +366,8 @@ def _formats(codec: C.Codec, name: str) -> list[_SignalFormat]:
 def format_signals(codec: C.Codec, name: str, data: bytes) -> str:
     """The message's signals in DBC order as cantools' decode prints them (``Name: value
     unit``, a value-table name for a value it names), values rounded to their scale's step
-    (0.57 A, not 0.5700000000000001 A), bit fields with the names of their set bits."""
+    (0.57 A, not 0.5700000000000001 A), bit fields with the names of their set bits after
+    the unit (``FaultBits: 1026 bitfield (E2eError|SensorFault)``)."""
     raw: Any = codec.messages[name].decode(data, decode_choices=False, scaling=False)
     parts = []
     for f in _formats(codec, name):
@@ -330,7 +376,8 @@ def format_signals(codec: C.Codec, name: str, data: bytes) -> str:
             parts.append(f"{f.name}: {f.choices[value]}")
         elif f.bit_names is not None:
             bits = [b for i, b in enumerate(f.bit_names) if value >> i & 1]
-            parts.append(f"{f.name}: {value}" + (f" ({'|'.join(bits)})" if bits else ""))
+            parts.append(f"{f.name}: {value}" + (f" {f.unit}" if f.unit else "")
+                         + (f" ({'|'.join(bits)})" if bits else ""))
         else:
             text = (str(int(value * f.scale + f.offset)) if f.decimals < 0
                     else f"{value * f.scale + f.offset:.{f.decimals}f}")
@@ -344,7 +391,7 @@ class StatsRow:
     name: str  # "unknown" for a frame not of this DBC
     frame_id: int
     extended: bool
-    cycle_ms: Optional[float]  # None: not this DBC's; 0: an event message
+    cycle_ms: Optional[float]  # None: not this DBC's (or no data frame); 0: an event message
     count: int = 0
     periods: int = 0  # gaps since the previous frame of the id: how many, their sum, min, max
     period_sum_ms: float = 0.0
@@ -352,15 +399,18 @@ class StatsRow:
     period_max_ms: float = -math.inf
     errors: dict[str, int] = field(default_factory=lambda: dict.fromkeys(ERRORS, 0))
     late: int = 0
+    fd: bool = False
+    kind: str = ""  # as Inspected's: a row of remote frames (per id) or of error frames
 
 
 def stats(path: Path, codec: C.Codec, selection: Selection = Selection(),
           shape: Optional[LogShape] = None) -> list[StatsRow]:
     """Per channel and id, over the frames shown: count, periods, late frames, errors. Every
     DBC message (of ``selection.ids``) gets a row on each channel with this DBC's frames, a
-    message never sent with count 0. ``shape``: the log checked by ``begin`` already."""
+    message never sent with count 0; remote frames a row per id, error frames one per channel.
+    ``shape``: the log checked by ``begin`` already."""
     shape = shape or begin(path, codec, selection)
-    rows: dict[tuple[str, int, bool, bool], StatsRow] = {}
+    rows: dict[tuple[str, int, bool, bool, str], StatsRow] = {}
     channels = [c for c in (shape.dbc_channels or shape.channels[:1] or [""])
                 if selection.channel in (None, c)]  # "": an empty log's messages, all 0
     for channel in channels:
@@ -368,18 +418,21 @@ def stats(path: Path, codec: C.Codec, selection: Selection = Selection(),
             if (selection.ids is None
                     or (message.frame_id, bool(message.is_extended_frame)) in selection.ids):
                 rows[(channel, message.frame_id, bool(message.is_extended_frame),
-                      bool(message.is_fd))] = StatsRow(channel, name, message.frame_id,
-                                                    bool(message.is_extended_frame),
-                                                    cycle_s(codec, name, shape.period_s) * 1e3)
+                      bool(message.is_fd), "")] = StatsRow(
+                          channel, name, message.frame_id, bool(message.is_extended_frame),
+                          cycle_s(codec, name, shape.period_s) * 1e3, fd=bool(message.is_fd))
     if shape.t0 is not None:
         for frame in inspect(path, codec, shape.t0, shape.period_s, shape.frames_to_end):
             if not shown(frame, selection):
                 continue
-            key = (frame.channel, frame.frame_id, frame.extended, frame.fd)
+            key = (frame.channel, 0 if frame.kind == ERROR_FRAME else frame.frame_id,
+                   frame.extended, frame.fd, frame.kind)
             if key not in rows:
-                rows[key] = StatsRow(frame.channel, frame.name or "unknown", frame.frame_id,
-                                 frame.extended, None if frame.name is None
-                                 else frame.cycle_s * 1e3)
+                name = {REMOTE: "remote", ERROR_FRAME: "error frames"}.get(
+                    frame.kind, frame.name or "unknown")
+                rows[key] = StatsRow(frame.channel, name, frame.frame_id, frame.extended,
+                                     None if frame.name is None or frame.kind
+                                     else frame.cycle_s * 1e3, fd=frame.fd, kind=frame.kind)
             row = rows[key]
             row.count += 1
             row.late += frame.late
@@ -392,7 +445,8 @@ def stats(path: Path, codec: C.Codec, selection: Selection = Selection(),
             if frame.error:
                 row.errors[frame.error] += 1
     order = {c: i for i, c in enumerate(shape.channels)}
-    return sorted(rows.values(), key=lambda r: (order.get(r.channel, 0), r.name == "unknown",
+    return sorted(rows.values(), key=lambda r: (order.get(r.channel, 0), r.kind != ERROR_FRAME,
+                                                r.name == "unknown", r.kind == REMOTE,
                                                 r.extended, r.frame_id))
 
 
@@ -416,9 +470,18 @@ STATS_COLUMNS = ("count", "cycle ms", "mean ms", "min ms", "max ms", "late", "CR
                  "jumps", "repeats", "malformed")
 
 
+def _stats_id(row: StatsRow) -> str:
+    if row.kind == ERROR_FRAME:
+        return "-"
+    return (f"0x{row.frame_id:08X}" if row.extended else f"0x{row.frame_id:03X}") + (
+        " FD" if row.fd else "")
+
+
 def format_stats(rows: list[StatsRow]) -> str:
     """The --stats table: a row per message (and channel, where there are several), periods
-    against the DBC's cycle time, late frames and E2E errors; then the totals."""
+    against the DBC's cycle time, late frames and E2E errors; first a row of the error frames
+    where there are any, a row per id of remote frames, a CAN FD frame's id marked ``FD``;
+    then the totals."""
     several = len({r.channel for r in rows}) > 1
     left = (["channel"] if several else []) + ["message", "id"]
     table = []
@@ -427,8 +490,7 @@ def format_stats(rows: list[StatsRow]) -> str:
         periods = ([f"{r.period_sum_ms / r.periods:.2f}", f"{r.period_min_ms:.2f}",
                     f"{r.period_max_ms:.2f}"] if r.periods else ["-"] * 3)
         table.append(([r.channel] if several else [])
-                     + [r.name, f"0x{r.frame_id:08X}" if r.extended else f"0x{r.frame_id:03X}",
-                        str(r.count), cycle, *periods, str(r.late)]
+                     + [r.name, _stats_id(r), str(r.count), cycle, *periods, str(r.late)]
                      + [str(r.errors[k]) for k in (CRC, JUMP, REPEAT, MALFORMED)])
     total = {k: sum(r.errors[k] for r in rows) for k in ERRORS}
     table.append((["total"] if several else []) + ["" if several else "total", "",

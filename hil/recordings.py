@@ -102,9 +102,9 @@ class Step(NamedTuple):
 
 
 class LogFrame(NamedTuple):
-    """One data frame of a bus log, checked: its own time stamp (s, the log's clock), its
-    channel as ``log_channel`` names it, the python-can message, and where it is (``file:line``
-    in a text log, ``file: frame n`` in a BLF)."""
+    """One frame of a bus log, checked: its own time stamp (s, the log's clock), its channel as
+    ``log_channel`` names it, the python-can message, and where it is (``file:line`` in a text
+    log, ``file: frame n`` in a BLF)."""
 
     stamp: float
     channel: str
@@ -112,15 +112,33 @@ class LogFrame(NamedTuple):
     where: str
 
 
-def read_log_frames(path: Path) -> Iterator[LogFrame]:
+class _LineInfo(NamedTuple):
+    """What a text log's line check reads from a frame's line: its time stamp in the log's
+    clock (an ASC with relative timestamps: summed up to this event) and, for a candump error
+    frame (``CAN_ERR_FLAG`` in its id), its interface, error class bits and data (python-can
+    drops the data and the interface of one, and reads one of another class than bus error
+    as a 29-bit data frame)."""
+
+    stamp: float
+    channel: Optional[str] = None
+    error_class: Optional[int] = None
+    data: bytes = b""
+
+
+def read_log_frames(path: Path, special: bool = False) -> Iterator[LogFrame]:
     """Every data frame of a candump ``-L`` ``.log``, Vector ``.asc`` or ``.blf`` in the log's
-    order (python-can's readers; error and remote frames are skipped), each checked: a finite
-    timestamp, never before the previous frame of its id on its channel, whole bytes of data
-    (candump), as many as its DLC says (ASC); and the log must be whole: a text log's last line
-    ended, an ASC's trigger block closed, a BLF as long as its header says. Raises
-    ``UserError`` naming the file and line (a BLF: the frame's number) and the field."""
+    order (python-can's readers), each checked: a finite timestamp, never before the previous
+    frame of its id on its channel, an id of its format (candump: 3 hex digits, at most 7FF,
+    or 8, at most 1FFFFFFF), whole bytes of data and a CAN (FD) length (candump), as many as
+    its DLC says (ASC); and the log must be whole: a text log's last line ended, an ASC's
+    trigger block closed, a BLF as long as its header says, and at least one frame in it.
+    Remote and error frames are skipped, or with ``special`` yielded too (``is_remote_frame``,
+    ``is_error_frame``; an error frame's ``arbitration_id`` is its candump error class, 0
+    where the log gives none). Raises ``UserError`` naming the file and line (a BLF: the
+    frame's number) and the field."""
     reader, lines = _open_log(path)
     last_stamp: dict[tuple[Any, int, bool, bool], float] = {}
+    first: Optional[float] = None
     n = 0
 
     def where() -> str:
@@ -128,19 +146,31 @@ def read_log_frames(path: Path) -> Iterator[LogFrame]:
 
     try:
         for n, msg in enumerate(reader, start=1):
+            info = lines.info if lines is not None else None
+            if info is not None:  # the line's own reading: its error class, a summed time
+                msg.timestamp = info.stamp
+                if info.error_class is not None:
+                    msg = can.Message(timestamp=info.stamp, is_error_frame=True,
+                                      arbitration_id=info.error_class, channel=info.channel,
+                                      data=info.data, is_extended_id=False)
             stamp = msg.timestamp
             if not math.isfinite(stamp):
                 raise UserError(f"field timestamp: {stamp!r} is not a finite number of seconds",
                                 where())
+            first = stamp if first is None else first
             if msg.is_error_frame or msg.is_remote_frame:
+                if special:
+                    yield LogFrame(stamp, log_channel(msg, path), msg, where())
                 continue
             key = (msg.channel, msg.arbitration_id, msg.is_extended_id, msg.is_fd)
             before = last_stamp.get(key)
             if before is not None and stamp < before:
                 # Per id: frames of different senders may interleave a few ms out of order in
                 # a real-time capture (each stamped by its sender), one sender's never.
-                raise UserError(f"field timestamp: {stamp:.6f} goes backwards (the previous "
-                                f"frame {msg.arbitration_id:03X} is at {before:.6f})", where())
+                raise UserError(f"field timestamp: {stamp - first:.6f} s goes backwards (the "
+                                f"previous frame {msg.arbitration_id:03X} is at "
+                                f"{before - first:.6f} s; times from the log's first frame)",
+                                where())
             last_stamp[key] = stamp
             yield LogFrame(stamp, log_channel(msg, path), msg, where())
     except UserError:
@@ -152,6 +182,8 @@ def read_log_frames(path: Path) -> Iterator[LogFrame]:
                         where()) from None
     finally:
         reader.stop()
+    if n == 0:
+        raise UserError("no frames", str(path))
 
 
 def read_bus_log(path: Path, codec: C.Codec, with_inputs: bool = True,
@@ -245,13 +277,15 @@ class _Lines:
     ``number`` is the line handed out last, so a reader's frame or failure has its line.
     Read as UTF-8 (a byte-order mark dropped; a stray byte in a comment does not matter, one in
     a frame fails that frame's check). Each line is checked by ``check``; a last line with no
-    end of line, or an ASC trigger block never closed, is a log cut short."""
+    end of line, or an ASC trigger block never closed, is a log cut short. ``info`` is what
+    the check read from the line handed out last (a ``_LineInfo`` for a frame's line)."""
 
-    def __init__(self, path: Path, check: Callable[[str, str], None]) -> None:
+    def __init__(self, path: Path, check: Callable[[str, str], Optional[_LineInfo]]) -> None:
         self.path = path
         self.check = check
         self.file = path.open(encoding="utf-8-sig", errors="replace", newline=None)
         self.number = 0
+        self.info: Optional[_LineInfo] = None
         self.block_open = False  # ASC: inside Begin Triggerblock ... End TriggerBlock
 
     def __iter__(self) -> "_Lines":
@@ -266,6 +300,7 @@ class _Lines:
                                 "TriggerBlock): it was cut short (truncated)", where)
             raise StopIteration
         self.number += 1
+        self.info = None
         where = f"{self.path}:{self.number}"
         text = line.strip()
         lowered = text.lower()
@@ -277,16 +312,26 @@ class _Lines:
             raise UserError("the last line has no end of line: the log was cut short here "
                             "(truncated); if the line is whole, end it with a newline", where)
         if text:
-            self.check(text, where)
+            self.info = self.check(text, where)
         return line
 
     def close(self) -> None:
         self.file.close()
 
 
-def _check_candump(text: str, where: str) -> None:
+#: can-utils' error frame flag in a candump id (8 hex digits), and the error class bits under it.
+CAN_ERR_FLAG = 0x20000000
+CAN_ERR_MASK = 0x1FFFFFFF
+#: The data lengths a CAN FD frame can have (DLC 0 to 15).
+FD_LENGTHS = (0, 1, 2, 3, 4, 5, 6, 7, 8, 12, 16, 20, 24, 32, 48, 64)
+
+
+def _check_candump(text: str, where: str) -> _LineInfo:
     """One candump -L line, each field, with what is wrong with it (python-can's reader takes
-    ``nan`` as a time and an odd hex digit as a byte)."""
+    ``nan`` as a time, an odd hex digit as a byte, any number of id digits, and an error
+    frame of a class other than bus error as a 29-bit data frame). The id is as can-utils'
+    ``parse_canframe`` takes it: 3 hex digits an 11-bit id (at most 7FF), 8 a 29-bit one (at
+    most 1FFFFFFF) or, with ``CAN_ERR_FLAG``, an error frame."""
     m = CANDUMP_LINE.fullmatch(text)
     if m is None:
         raise UserError(f"not a readable bus log: expected a candump -L line, (SECONDS) IFACE "
@@ -298,11 +343,27 @@ def _check_candump(text: str, where: str) -> None:
     if not math.isfinite(stamp):
         raise UserError(f"field timestamp: {m['stamp']!r} is not a finite number of seconds",
                         where)
+    ident = m["id"]
+    value = int(ident, 16)
+    error_class = None
+    if len(ident) not in (3, 8):
+        raise UserError(f"field id: {ident!r} has {len(ident)} hex digits: a candump id has 3 "
+                        "(an 11-bit id) or 8 (a 29-bit id)", where)
+    if len(ident) == 3 and value > 0x7FF:
+        raise UserError(f"field id: {ident} is above 7FF, the largest 11-bit id (a 29-bit id "
+                        "has 8 hex digits)", where)
+    if len(ident) == 8 and value & CAN_ERR_FLAG and value <= CAN_ERR_FLAG | CAN_ERR_MASK:
+        error_class = value & CAN_ERR_MASK
+    elif len(ident) == 8 and value > CAN_ERR_MASK:
+        raise UserError(f"field id: {ident} is above 1FFFFFFF, the largest 29-bit id (an error "
+                        f"frame's is {CAN_ERR_FLAG:08X} plus its class bits)", where)
+    info = _LineInfo(stamp, text.split()[1], error_class)
     data = m["data"]
     if m["fd"] is None and data[:1] in ("R", "r"):
-        if not data[1:].isdigit() and data[1:] != "":
-            raise UserError(f"field data: {data!r} is not a remote frame's R and DLC", where)
-        return
+        if (not data[1:].isdigit() and data[1:] != "") or (data[1:] and int(data[1:]) > 8):
+            raise UserError(f"field data: {data!r} is not a remote frame's R and DLC (0 to 8)",
+                            where)
+        return info
     if not HEX_BYTES.fullmatch(data):
         odd = all(c in "0123456789abcdefABCDEF" for c in data)
         raise UserError(f"field data: {data!r} " + (
@@ -312,6 +373,10 @@ def _check_candump(text: str, where: str) -> None:
     if len(data) // 2 > most:
         raise UserError(f"field data: {len(data) // 2} bytes, more than a CAN"
                         f"{' FD' if m['fd'] else ''} frame holds ({most})", where)
+    if m["fd"] and len(data) // 2 not in FD_LENGTHS:
+        raise UserError(f"field data: {len(data) // 2} bytes, not a CAN FD frame's length "
+                        f"(0 to 8, {', '.join(map(str, FD_LENGTHS[9:]))})", where)
+    return info if error_class is None else info._replace(data=bytes.fromhex(data))
 
 
 #: ASC lines that are not events: the header, comments, the trigger block's bounds.
@@ -326,16 +391,24 @@ class _AscCheck:
     """One ASC line, each field (python-can's reader skips any line it cannot match, so a
     corrupt frame would vanish): an event starts with a finite time; a classic frame has a
     DLC of 0 to 8 and exactly that many bytes, in the header's base. Other events (CAN FD
-    frames, error frames, statistics, status lines) are python-can's to read or skip."""
+    frames, error frames, statistics, status lines) are python-can's to read or skip. Each
+    event's time is returned in the log's clock: with ``timestamps relative`` in the header
+    (python-can's reader takes every time as from the start) each is the time since the
+    previous event, so they are summed."""
 
     def __init__(self) -> None:
         self.base = 16
+        self.relative = False
+        self.clock = 0.0  # a relative log's time of the last event
 
-    def __call__(self, text: str, where: str) -> None:
+    def __call__(self, text: str, where: str) -> Optional[_LineInfo]:
         if ASC_NOT_EVENT.match(text):
-            if re.match(r"base\s+dec\b", text, re.IGNORECASE):
-                self.base = 10
-            return
+            header = re.match(r"base\s+(hex|dec)(?:\s+timestamps\s+(\w+))?", text,
+                              re.IGNORECASE)
+            if header:
+                self.base = 10 if header[1].lower() == "dec" else 16
+                self.relative = (header[2] or "").lower() == "relative"
+            return None
         stamp_text, _, rest = text.partition(" ")
         rest = rest.strip()
         frame = ASC_FRAME.fullmatch(rest)
@@ -350,8 +423,15 @@ class _AscCheck:
         if not math.isfinite(stamp):
             raise UserError(f"field timestamp: {stamp_text!r} is not a finite number of seconds",
                             where)
+        if self.relative:
+            if stamp < 0:
+                raise UserError(f"field timestamp: {stamp_text!r} is negative: with relative "
+                                "timestamps each is the time since the previous event", where)
+            self.clock += stamp
+            stamp = self.clock
+        info = _LineInfo(stamp)
         if frame is None or frame["kind"].lower() == "r":
-            return
+            return info
         fields = (frame["rest"] or "").split()
         if not fields or not fields[0].isdigit() or int(fields[0]) > 8:
             raise UserError(f"field dlc: {fields[0] if fields else ''!r} is not a classic CAN "
@@ -370,6 +450,7 @@ class _AscCheck:
         after = fields[1 + dlc:2 + dlc]
         if after and all(c in digits for c in after[0]) and len(after[0]) <= 3:
             raise UserError(f"field data: more bytes than its DLC ({dlc}) says", where)
+        return info
 
 
 def _open_log(path: Path) -> tuple[Any, Optional[_Lines]]:

@@ -119,8 +119,9 @@ def test_signals_are_the_values_cantools_decodes_with_units_and_value_table_name
                 continue
             number = text.split()[0]
             assert float(number) == pytest.approx(value, abs=signal.scale / 2)
-            if signal.unit and signal.name != "FaultBits":
-                assert text == f"{number} {signal.unit}"
+            if signal.unit:  # FaultBits too ("0 bitfield"), its set bits named after it
+                assert text == f"{number} {signal.unit}" or (
+                    signal.name == "FaultBits" and text.startswith(f"{number} bitfield ("))
         checked[message.name] += 1
     assert set(checked) == {"ESC_CMD", "SENSOR_ADC", "WHEEL_SPEED", "RIDER_INPUT", "FW_STATUS"}
 
@@ -138,7 +139,7 @@ def test_fault_bits_are_named_by_the_fault_code_table(tmp_path, capsys):
     code, lines, _ = frames(capsys, path)
     assert code == 0
     values = signal_values(parsed(lines)[0]["rest"])
-    assert values["FaultBits"] == "1026 (E2eError|SensorFault)"
+    assert values["FaultBits"] == "1026 bitfield (E2eError|SensorFault)"  # the unit as cantools
     assert values["State"] == "Fault" and values["LastFaultCode"] == "SensorFault"
     assert values["SpeedEstimate"] == "0.57 m/s"  # cantools says 0.5700000000000001
 
@@ -441,3 +442,144 @@ def test_a_log_at_another_period_is_timed_by_its_start_or_the_stats_say_why_all_
     _, lines, err = frames(capsys, path)
     assert not any("late" in line for line in lines)
     assert err.startswith("regen-hil: the log's HIL_CTRL START states a 5 ms control period")
+
+
+def cells(line):
+    return re.split(r"\s{2,}", line.strip())
+
+
+def test_remote_and_error_frames_are_printed_counted_and_shown_by_errors(log, tmp_path,
+                                                                         capsys):
+    """They used to be dropped without a word; an error frame is what to look at first."""
+    def add(lines):
+        stamp = candump_line(lines[3])[0]
+        lines[4:4] = [f"({stamp + 1e-5:.6f}) can0 110#R",
+                      f"({stamp + 2e-5:.6f}) can0 20000080#0000000000000000",
+                      f"({stamp + 3e-5:.6f}) can0 20000024#0000100000000000 R"]
+
+    path = copy_with(log, tmp_path, add)
+    code, lines, _ = frames(capsys, path, "--end", "0.01")
+    assert code == 0
+    assert lines[4].endswith("  110  SENSOR_ADC remote frame [0]")
+    assert lines[5].endswith("  error frame (bus error) [8] 00 00 00 00 00 00 00 00")
+    assert lines[6].endswith("  error frame (controller problem|no ack) [8] 00 00 10 00 00 00 "
+                             "00 00")
+    code, errors, _ = frames(capsys, path, "--errors")
+    assert (code, errors) == (0, lines[5:7])
+    _, table, _ = frames(capsys, path, "--stats")
+    rows = [cells(line) for line in table]
+    assert rows[1][:3] == ["error frames", "-", "2"]  # first: what to look at first
+    assert ["remote", "0x110", "1"] == [r for r in rows if r[0] == "remote"][0][:3]
+    msgs, _ = read_back(log)
+    assert rows[-1][:2] == ["total", str(len(msgs) + 3)]
+    _, picked, _ = frames(capsys, path, "--message", "SENSOR_ADC", "--end", "0.01")
+    assert lines[4] in picked and not any("error frame" in line for line in picked)
+
+
+def test_remote_and_error_frames_of_an_asc_log(logs, tmp_path, capsys):
+    text = logs["asc"].read_text().splitlines()
+    end = text.index("End TriggerBlock")
+    text[end:end] = [" 0.999990 1  110             Rx   r 8", " 0.999995 1  ErrorFrame"]
+    path = tmp_path / "special.asc"
+    path.write_text("\n".join(text) + "\n")
+    _, lines, _ = frames(capsys, path)
+    assert lines[-2:] == ["  0.999990  110  SENSOR_ADC remote frame [8]",
+                          "  0.999995  error frame"]
+
+
+@pytest.mark.parametrize("text", ["", "date Thu Dec 24 04:39:31.920 2026\nbase hex  timestamps "
+                                      "absolute\ninternal events logged\nBegin Triggerblock Thu "
+                                      "Dec 24 04:39:31.920 2026\nEnd TriggerBlock\n"])
+@pytest.mark.parametrize("suffix", [".log", ".asc"])
+def test_a_log_with_no_frame_is_refused(tmp_path, capsys, text, suffix):
+    if suffix == ".log" and text:
+        text = "\n"  # a candump log of one empty line
+    path = tmp_path / f"empty{suffix}"
+    path.write_text(text)
+    for args in ([], ["--stats"]):
+        code, lines, err = frames(capsys, path, *args)
+        assert (code, lines, err) == (2, [], f"regen-hil: error: {path}: no frames\n")
+
+
+def test_a_selection_that_matches_nothing_says_so_and_exits_1(log, capsys):
+    code, lines, err = frames(capsys, log, "--message", "SPEED_TARGET", "--start", "0.5")
+    assert (code, lines) == (1, [])
+    assert err == f"regen-hil: {log}: no frame matches --message SPEED_TARGET --start 0.5\n"
+    code, lines, err = frames(capsys, log, "--errors")  # a clean log: grep finds nothing
+    assert (code, lines, err) == (1, [], f"regen-hil: {log}: no frame matches --errors\n")
+    code, lines, err = frames(capsys, log, "--stats", "--message", "0x7AA")
+    assert code == 1 and lines[-1].split()[:2] == ["total", "0"]
+    assert err == f"regen-hil: {log}: no frame matches --message 0x7AA\n"
+
+
+def relative(asc_text):
+    """An ASC log with each event's time since the previous event, as Vector writes
+    ``timestamps relative``."""
+    out, previous = [], 0.0
+    for line in asc_text.splitlines():
+        first, _, rest = line.strip().partition(" ")
+        try:
+            stamp = float(first)
+        except ValueError:
+            out.append(line.replace("timestamps absolute", "timestamps relative"))
+            continue
+        out.append(f" {stamp - previous:.6f} {rest}")
+        previous = stamp
+    return "\n".join(out) + "\n"
+
+
+def test_an_asc_with_relative_timestamps_reads_as_the_same_log_absolute(logs, tmp_path, capsys):
+    """It was refused, its second SENSOR_ADC "going backwards"."""
+    path = tmp_path / "rel.asc"
+    path.write_text(relative(logs["asc"].read_text()))
+    assert "timestamps relative" in path.read_text()
+    code, lines, _ = frames(capsys, path)
+    _, absolute, _ = frames(capsys, logs["asc"])
+    assert code == 0 and lines == absolute
+
+
+@pytest.mark.parametrize("frame, message", [
+    ("800#00", "field id: 800 is above 7FF, the largest 11-bit id"),
+    ("FFFF#00", "field id: 'FFFF' has 4 hex digits: a candump id has 3 (an 11-bit id) or 8"),
+    ("40000110#00", "field id: 40000110 is above 1FFFFFFF, the largest 29-bit id"),
+    ("110##1" + "00" * 19, "field data: 19 bytes, not a CAN FD frame's length (0 to 8, 12, 16, "
+                           "20, 24, 32, 48, 64)"),
+    ("110#R9", "field data: 'R9' is not a remote frame's R and DLC (0 to 8)"),
+])
+def test_a_candump_frame_no_bus_carries_is_refused_at_its_line(log, tmp_path, capsys, frame,
+                                                              message):
+    path = copy_with(log, tmp_path, lambda lines: lines.insert(
+        5, f"({candump_line(lines[4])[0]:.6f}) can0 {frame}"))
+    code, lines, err = frames(capsys, path)
+    assert (code, lines) == (2, [])
+    assert err.startswith(f"regen-hil: error: {path}:6: {message}") and err.count("\n") == 1
+
+
+def test_a_can_fd_frame_is_marked_fd_in_the_stats_too(log, tmp_path, capsys):
+    path = copy_with(log, tmp_path, lambda lines: lines.insert(
+        5, f"({candump_line(lines[4])[0]:.6f}) can0 110##1" + "00" * 12))
+    _, lines, _ = frames(capsys, path, "--end", "0.001")
+    assert any(line.endswith("  110  unknown FD [12] " + " ".join(["00"] * 12))
+               for line in lines)
+    _, table, _ = frames(capsys, path, "--stats")
+    assert [cells(line)[:3] for line in table if line.startswith("unknown")] == [
+        ["unknown", "0x110 FD", "1"]]
+
+
+def test_time_going_backwards_is_named_in_seconds_from_the_first_frame(log, tmp_path, capsys):
+    """The candump error printed the log's epoch stamps (1798088150.000420), an ASC's times
+    from its start."""
+    def back(lines):
+        i = index_of(lines, "SENSOR_ADC", 5)
+        stamp, channel, ident, data = candump_line(lines[index_of(lines, "SENSOR_ADC", 0)])
+        lines.insert(i + 1, f"({stamp:.6f}) {channel} {ident:03X}#{data.hex().upper()}")
+
+    path = copy_with(log, tmp_path, back)
+    _, t0 = read_back(log)
+    adc = [m.timestamp - t0 for m in read_back(log)[0] if m.arbitration_id == 0x110]
+    code, _, err = frames(capsys, path)
+    assert code == 2
+    line = index_of(path.read_text().splitlines(), "SENSOR_ADC", 5) + 2
+    assert err == (f"regen-hil: error: {path}:{line}: field timestamp: {adc[0]:.6f} s goes "
+                   f"backwards (the previous frame 110 is at {adc[5]:.6f} s; times from the "
+                   "log's first frame)\n")

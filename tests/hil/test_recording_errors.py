@@ -72,7 +72,9 @@ ADC_LINE = 2 * 50  # line of the 50th SENSOR_ADC in candump_lines()
 @pytest.mark.parametrize("edit, fragment", [
     # A frame stamped before the previous frame of its id, inserted after line 100.
     (lambda lines: lines[:ADC_LINE] + ["(0.000100) can0 110#5F004133564F1434 R"]
-     + lines[ADC_LINE:], f"bus.log:{ADC_LINE + 1}: field timestamp: 0.000100 goes backwards"),
+     + lines[ADC_LINE:], f"bus.log:{ADC_LINE + 1}: field timestamp: 0.000100 s goes backwards "
+                         "(the previous frame 110 is at 0.098200 s; times from the log's first "
+                         "frame)"),
     (lambda lines: lines[:ADC_LINE - 1] + ["(nan) can0 110#5F004133564F1434 R"]
      + lines[ADC_LINE:], f"bus.log:{ADC_LINE}: field timestamp: 'nan' is not a finite number"),
     (lambda lines: lines[:ADC_LINE - 1] + ["(0.099000) can0 110#5F004133564F143 R"]
@@ -80,6 +82,13 @@ ADC_LINE = 2 * 50  # line of the 50th SENSOR_ADC in candump_lines()
      f"bus.log:{ADC_LINE}: field data: '5F004133564F143' has an odd number of hex digits"),
     (lambda lines: lines[:ADC_LINE - 1] + ["(0.099000) can0 110#5F0041ZZ564F1434 R"]
      + lines[ADC_LINE:], f"bus.log:{ADC_LINE}: field data: '5F0041ZZ564F1434' is not hex"),
+    # Ids and lengths no CAN bus carries, which python-can reads as frames (as dbc frames).
+    (lambda lines: lines[:ADC_LINE] + ["(0.098100) can0 800#00 R"] + lines[ADC_LINE:],
+     f"bus.log:{ADC_LINE + 1}: field id: 800 is above 7FF, the largest 11-bit id"),
+    (lambda lines: lines[:ADC_LINE] + ["(0.098100) can0 0110#00 R"] + lines[ADC_LINE:],
+     f"bus.log:{ADC_LINE + 1}: field id: '0110' has 4 hex digits"),
+    (lambda lines: lines[:ADC_LINE] + ["(0.098100) can0 110##1" + "00" * 19 + " R"]
+     + lines[ADC_LINE:], f"bus.log:{ADC_LINE + 1}: field data: 19 bytes, not a CAN FD frame's"),
 ])
 def test_a_bad_frame_in_a_candump_log_is_named_by_line_and_field(tmp_path, capsys, edit,
                                                                  fragment):
@@ -274,6 +283,8 @@ def replayed(tmp_path, capsys, log, *extra):
     "(0.098100) can0 00000110#0000000000000000 R",  # a 29-bit id 0x00000110: a BMS, J1939
     "(0.098100) can0 110##10000000000000000 R",     # CAN FD with the id of SENSOR_ADC
     "(0.098100) can0 20000080#0000000000000000 R",  # an error frame
+    "(0.098100) can0 20000004#0000100000000000 R",  # one of another class (controller)
+    "(0.098100) can0 110#R",                        # a remote frame of SENSOR_ADC's id
 ])
 def test_29_bit_fd_and_error_frames_are_not_the_dbcs_frames(tmp_path, capsys, frame):
     lines = candump_lines()
@@ -283,7 +294,8 @@ def test_29_bit_fd_and_error_frames_are_not_the_dbcs_frames(tmp_path, capsys, fr
     assert replayed(tmp_path, capsys, log)["steps"] == STEPS
 
     asc, at = asc_lines(tmp_path)
-    asc[at:at] = [" 0.098100 1  110x            Rx   d 8 00 00 00 00 00 00 00 00"]
+    asc[at:at] = [" 0.098100 1  110x            Rx   d 8 00 00 00 00 00 00 00 00",
+                  " 0.098100 1  110             Rx   r 8", " 0.098100 1  ErrorFrame"]
     log = tmp_path / "bus.asc"
     log.write_text("\n".join(asc) + "\n")
     assert replayed(tmp_path, capsys, log)["steps"] == STEPS
@@ -337,3 +349,29 @@ def test_a_log_of_two_buses_is_refused_unless_log_channel_picks_one(tmp_path, ca
     assert_refused(tmp_path, capsys, log, f"bus.asc:{at + 1}: field channel: frame 110 on "
                                           "channel 2, this DBC's frames before it on channel 1")
     assert replayed(tmp_path, capsys, log, "--log-channel", "1")["steps"] == STEPS - 1
+
+
+@pytest.mark.parametrize("name", ["bus.log", "bus.asc"])
+def test_a_log_with_no_frame_is_refused_as_such(tmp_path, capsys, name):
+    log = tmp_path / name
+    log.write_text("")
+    assert_refused(tmp_path, capsys, log, f"{name}: no frames")
+
+
+def test_an_asc_with_relative_timestamps_replays(tmp_path, capsys):
+    """Each time is since the previous event (Vector's timestamps relative): it was refused,
+    its second frame of an id going backwards."""
+    lines, _ = asc_lines(tmp_path)
+    out, previous = [], 0.0
+    for line in lines:
+        first, _, rest = line.strip().partition(" ")
+        try:
+            stamp = float(first)
+        except ValueError:
+            out.append(line.replace("timestamps absolute", "timestamps relative"))
+            continue
+        out.append(f" {stamp - previous:.6f} {rest}")
+        previous = stamp
+    log = tmp_path / "rel.asc"
+    log.write_text("\n".join(out) + "\n")
+    assert replayed(tmp_path, capsys, log)["steps"] == STEPS
