@@ -43,8 +43,8 @@ BLF_HEADER_SIZE = 144
 #: The fixed part of a BLF file header, what any reader needs before anything else.
 BLF_FILE_HEADER_BYTES = 72
 
-#: Bench CSV inputs: (what, counts column, physical column). Each input needs one of the two;
-#: counts win where both are present.
+#: Bench CSV inputs: (what, counts column, physical column). Each input needs exactly one of the
+#: two (a header with both is refused: which one the bench meant is not the replay's to guess).
 BENCH_INPUTS = (
     ("bus current", "bus_current_counts", "bus_current_a"),
     ("battery voltage", "battery_voltage_counts", "battery_voltage_v"),
@@ -657,11 +657,15 @@ def bench_rows(path: Path, target_column: str = BENCH_TARGET,
     for what, counts, physical in BENCH_INPUTS:
         if counts not in header and physical not in header:
             raise UserError(f"no {what} column: give {counts} or {physical}", f"{path}:1")
+        if counts in header and physical in header:
+            raise UserError(f"the {what} twice: columns {counts} and {physical} (raw counts and "
+                            f"physical value); keep one of them", f"{path}:1")
     given = [c for c in BENCH_COMMANDS if c in header]
     if given and len(given) != len(BENCH_COMMANDS):
         missing = [c for c in BENCH_COMMANDS if c not in header]
         raise UserError(f"recorded commands need all of {', '.join(BENCH_COMMANDS)}: "
-                        f"{missing[0]} is missing", f"{path}:1")
+                        f"{' and '.join(missing)} {'is' if len(missing) == 1 else 'are'} "
+                        "missing", f"{path}:1")
     wanted = bench_read_columns(target_column)
     keep = [(j, h) for j, h in enumerate(header) if h in wanted]
     seen: dict[str, int] = {}
@@ -708,13 +712,15 @@ def bench_rows(path: Path, target_column: str = BENCH_TARGET,
     if len(table) < 2:
         raise UserError("no data rows", str(path))
     if period_s is not None and len(table) > 2:
-        steps = sorted((b[1]["t_s"] - a[1]["t_s"], b[0]) for a, b in zip(table[1:], table[2:]))
-        median, line = steps[(len(steps) - 1) // 2]
+        steps = sorted((b[1]["t_s"] - a[1]["t_s"], a, b) for a, b in zip(table[1:], table[2:]))
+        median, (line_a, row_a), (line_b, row_b) = steps[(len(steps) - 1) // 2]
         if median > BENCH_MAX_MEDIAN_STEPS * period_s:
-            raise UserError(f"field t_s: its rows are {median:g} apart (the median step): as "
-                            f"seconds, one row per {median / period_s:.0f} control periods of "
-                            f"{period_s * 1e3:g} ms; t_s looks like milliseconds (or "
-                            "microseconds): give t_s in seconds", f"{path}:{line}")
+            # The unit is the column's, not a row's: the header line, with a step as found.
+            raise UserError(f"field t_s: its rows are {median:g} apart (the median step, e.g. "
+                            f"{row_a['t_s']:g} to {row_b['t_s']:g} on lines {line_a} and "
+                            f"{line_b}): as seconds, one row per {median / period_s:.0f} "
+                            f"control periods of {period_s * 1e3:g} ms; t_s looks like "
+                            "milliseconds (or microseconds): give t_s in seconds", f"{path}:1")
     return table
 
 

@@ -190,9 +190,24 @@ def test_a_whole_asc_and_blf_replay_and_a_truncated_one_is_refused(tmp_path, cap
      "bench.csv:3: field t_s: 2e+07 is 2e+07 s after the row before; rows more than 10 s apart"),
     # A 500 Hz log stamped in ms: rows 2 apart pass the gap check, but would each be held for
     # 1000 control periods (38 ms of bench data replayed as 38 s).
+    # The unit is the column's: the error is at the header, with a step as found.
     (COUNTS_HEADER + "".join(f"\n{12000 + 2 * k},{ROW}" for k in range(20)) + "\n",
-     "field t_s: its rows are 2 apart (the median step): as seconds, one row per 1000 control "
-     "periods of 2 ms; t_s looks like milliseconds"),
+     "bench.csv:1: field t_s: its rows are 2 apart (the median step, e.g. 12018 to 12020 on "
+     "lines 11 and 12): as seconds, one row per 1000 control periods of 2 ms; t_s looks like "
+     "milliseconds"),
+    # Raw counts and a physical value of one input: which one the bench meant is refused,
+    # not guessed (the counts were used and the physical column ignored without a word).
+    (COUNTS_HEADER + f",speed_mps\n0,{ROW},1.5\n0.1,{ROW},1.5\n",
+     "bench.csv:1: the wheel twice: columns hall_period_us and speed_mps (raw counts and "
+     "physical value); keep one of them"),
+    (COUNTS_HEADER.replace("throttle_counts", "throttle") + f",throttle_counts\n0,{ROW},662\n",
+     "bench.csv:1: the throttle twice: columns throttle_counts and throttle"),
+    # Every missing recorded-command column is named, not the first alone.
+    (COUNTS_HEADER + f",motor_current_cmd_a\n0,{ROW},0\n",
+     "bench.csv:1: recorded commands need all of motor_current_cmd_a, supercap_switch, "
+     "supercap_current_cmd_a: supercap_switch and supercap_current_cmd_a are missing"),
+    (COUNTS_HEADER + f",motor_current_cmd_a,supercap_switch\n0,{ROW},0,1\n",
+     "supercap_current_cmd_a is missing"),
     (COUNTS_HEADER + f"\n0,{ROW}\n0.1,{ROW.replace('833', '8_33', 1)}\n",
      "bench.csv:3: field bus_current_counts: '8_33' is not a number"),
     ("t_s,bus_current_a,battery_voltage_v,supercap_voltage_v,supercap_current_a,speed_mps,"

@@ -132,6 +132,7 @@ def test_a_millisecond_clock_with_one_short_step_is_still_refused_by_its_median(
                  [f"{t},833,1390,1111,833,65535,662,662" for t in times])
     with pytest.raises(UserError) as info:
         bench_rows(path, period_s=0.002)
-    assert "its rows are 2 apart (the median step)" in str(info.value)
+    assert "its rows are 2 apart (the median step, e.g. 12000 to 12002 on lines 2 and 3)" \
+        in str(info.value)
     assert "t_s looks like milliseconds" in str(info.value)
-    assert f"{path}:3" in str(info.value)
+    assert str(info.value).startswith(f"{path}:1: field t_s")  # the column's unit: the header
