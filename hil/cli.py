@@ -738,8 +738,8 @@ def cmd_replay(args: argparse.Namespace) -> int:
         print("regen-hil: --check: the recording has no commands to compare with",
               file=sys.stderr)
         return 1
-    return 1 if args.check and (summary["commands_differing"]
-                                or summary["status_differing"]) else 0
+    return 1 if args.check and (summary["commands_differing"] or summary["status_differing"]
+                                or summary["status_unpaired"]) else 0
 
 
 def _case_progress(enabled: bool, cases: int) -> tuple[Any, Any]:

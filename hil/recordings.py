@@ -90,8 +90,15 @@ class Recorded(NamedTuple):
     data: Optional[bytes]  # the recorded ESC_CMD's payload (bus logs only)
     #: The firmware's FW_STATUS of the same period (it comes just before the ESC_CMD), as
     #: (state, fault_bits); None where the period has none (a bus log sends one every few
-    #: periods) or the recording cannot have one (a bench CSV).
+    #: periods), it failed its CRC, or the recording cannot have one (a bench CSV).
     status: Optional[tuple[int, int]] = None
+    #: That FW_STATUS's alive counter: its place in the firmware's own sequence of statuses.
+    status_counter: Optional[int] = None
+    #: False where the recorded ESC_CMD fails its CRC: its fields are nothing trustworthy to
+    #: compare with (``status`` still is, if the period has one that passes its own).
+    crc_ok: bool = True
+    #: The period's recorded FW_STATUS failed its CRC (``status`` is None: not compared).
+    status_crc_failed: bool = False
 
 
 class Step(NamedTuple):
@@ -481,20 +488,24 @@ def _is_clear_faults(codec: C.Codec, frame: Frame) -> bool:
 
 
 def _recorded_cmd(codec: C.Codec, frame: Frame,
-                  status: Optional[tuple[int, int]] = None) -> Recorded:
+                  status: Optional[C.FwStatus] = None) -> Recorded:
+    """A recorded ESC_CMD and the period's FW_STATUS (``_recorded_status``) before it. Either
+    may fail its CRC: it is then marked (``crc_ok``, ``status_crc_failed``), not compared."""
     rec = codec.decode(*frame)
     assert isinstance(rec, C.EscCmd)  # the caller checked its id and length
+    good = status is not None and status.crc_ok
     return Recorded(rec.motor_current_cmd_a, rec.supercap_switch_closed,
-                    rec.supercap_current_cmd_a, frame[1], status)
+                    rec.supercap_current_cmd_a, frame[1],
+                    (status.state, status.fault_bits) if good else None,
+                    status.counter if good else None, rec.crc_ok,
+                    status is not None and not status.crc_ok)
 
 
-def _recorded_status(codec: C.Codec, frame: Frame) -> Optional[tuple[int, int]]:
-    """A recorded FW_STATUS's (state, fault_bits); None if it is malformed or fails its CRC
-    (the replay has nothing trustworthy to compare with)."""
+def _recorded_status(codec: C.Codec, frame: Frame) -> Optional[C.FwStatus]:
+    """A recorded FW_STATUS, decoded; None if it is malformed (its CRC ``_recorded_cmd``
+    judges)."""
     rec = codec.decode(*frame)
-    if not isinstance(rec, C.FwStatus) or not rec.crc_ok:
-        return None
-    return rec.state, rec.fault_bits
+    return rec if isinstance(rec, C.FwStatus) else None
 
 
 #: The plant parameters a replay reads (``_Sensing``: a bench CSV's physical values turned into

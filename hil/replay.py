@@ -24,6 +24,8 @@ from typing import Any, Callable, Iterator, Optional
 
 import can
 
+from firmware import e2e
+
 from . import codec as C
 from . import loops
 from .errors import UserError
@@ -34,6 +36,7 @@ from .report import fault_names
 from .recordings import (BENCH_TARGET, LOG_SUFFIXES, Recorded, Step, bench_unread_columns,
                          count_steps, read_bench_csv, read_bus_log, replay_unread)
 from .params import parse_assignment
+from .schedule import send_every
 from .scenario import Scenario, scenario_ref
 
 COLUMNS = ["t_s", "motor_current_cmd_a", "recorded_motor_current_cmd_a", "supercap_switch",
@@ -47,23 +50,86 @@ CURRENT_TOL_A = 0.051
 #: The fields compared, each counted on its own (summary.json ``fields``), with the name the
 #: one-screen summary gives it. The brake light is compared where the recording has it (a bus
 #: log's ESC_CMD), though ``agree`` leaves it out: it drives no current. State and fault bits
-#: are the firmware's FW_STATUS, compared in the periods a bus log has one (``STATUS_FIELDS``).
+#: are the firmware's FW_STATUS, compared where a bus log has one (``STATUS_FIELDS``), each
+#: with the replayed status of the same place in the firmware's sequence (``StatusPairs``).
 FIELDS = {"motor_current_cmd_a": "motor current", "supercap_switch": "supercap switch",
           "supercap_current_cmd_a": "bank current", "brake_light": "brake light",
           "state": "state", "fault_bits": "fault bits"}
 STATUS_FIELDS = ("state", "fault_bits")
 
 
+def status_place(last: Optional[tuple[int, int, int]], counter: int, period: int,
+                 every: int) -> int:
+    """Where a FW_STATUS stands in its sender's own sequence of statuses (0, 1, 2, ...): the
+    first one seen, in period ``period``, at ``period // every`` (a firmware sends one every
+    ``every`` periods from its first step); each later one as many places on as its alive
+    counter moved since ``last`` (place, counter, period of the one before), laps of the
+    counter told apart by the periods in between. So a status keeps its place whatever the
+    recording lost: a SENSOR_ADC (the firmware's steps and statuses shift by a period
+    against the recording's) or FW_STATUS frames (the counter jumps)."""
+    if last is None:
+        return period // every
+    place, last_counter, last_period = last
+    ahead = (counter - last_counter) % e2e.COUNTER_MODULO
+    laps = max(0, round(((period - last_period) / every - ahead) / e2e.COUNTER_MODULO))
+    return place + ahead + laps * e2e.COUNTER_MODULO
+
+
+class StatusPairs:
+    """Recorded FW_STATUS paired with the replayed firmware's by their place in each
+    firmware's own sequence (``status_place``), not by the period they come in: a capture that
+    lost a SENSOR_ADC has the replayed firmware a step behind from there on, so each of its
+    statuses comes a period after the recorded one, and compared by period every one would
+    differ. Each pair is compared once both are in (``on_pair``)."""
+
+    def __init__(self, every: int,
+                 on_pair: Callable[[float, tuple[int, int], tuple[int, int], int], None]) -> None:
+        self.every = every
+        self.on_pair = on_pair  # (recorded t_s, recorded, replayed, periods apart)
+        self._last: dict[str, Optional[tuple[int, int, int]]] = {"recorded": None,
+                                                                  "replayed": None}
+        self._waiting: dict[int, list[tuple[float, tuple[int, int], int]]] = {}
+        self._replayed: dict[int, tuple[tuple[int, int], int]] = {}
+        self._pruned = 0  # replayed places below this are dropped (no recorded one is left)
+
+    def _place(self, side: str, counter: int, period: int) -> int:
+        place = status_place(self._last[side], counter, period, self.every)
+        self._last[side] = (place, counter, period)
+        return place
+
+    def recorded(self, t_s: float, status: tuple[int, int], counter: int, period: int) -> None:
+        place = self._place("recorded", counter, period)
+        while self._pruned < place:
+            self._replayed.pop(self._pruned, None)
+            self._pruned += 1
+        if place in self._replayed:
+            mine, at = self._replayed[place]
+            self.on_pair(t_s, status, mine, at - period)
+        else:
+            self._waiting.setdefault(place, []).append((t_s, status, period))
+
+    def replayed(self, status: tuple[int, int], counter: int, period: int) -> None:
+        place = self._place("replayed", counter, period)
+        for t_s, theirs, at in self._waiting.pop(place, []):
+            self.on_pair(t_s, theirs, status, period - at)
+        if place >= self._pruned:  # (a recorded one may still come: kept until it does)
+            self._replayed[place] = (status, period)
+
+    def unpaired(self, steps: int) -> tuple[int, int]:
+        """The recorded statuses left without a replayed one: (those the replayed firmware
+        did not send in the replay's time, those whose turn came after its last step, at the
+        pace of one every ``every`` periods from its last status)."""
+        last = self._last["replayed"]
+        place, period = (last[0], last[2]) if last is not None else (-1, -self.every)
+        later = sum(len(v) for k, v in self._waiting.items()
+                    if period + (k - place) * self.every > steps - 1)
+        return sum(len(v) for v in self._waiting.values()) - later, later
+
+
 def differing_fields(cmd: C.EscCmd, recorded: Recorded,
-                     recorded_brake_light: Optional[bool] = None,
-                     status: Optional[tuple[int, int]] = None) -> list[str]:
-    """The ``FIELDS`` in which the replayed command differs from the recorded one; where the
-    recording has the period's FW_STATUS, also state and fault bits against ``status``, the
-    replayed firmware's of that period (None: it sent none, so both differ)."""
+                     recorded_brake_light: Optional[bool] = None) -> list[str]:
+    """The command ``FIELDS`` in which the replayed command differs from the recorded one."""
     out = []
-    if recorded.status is not None:
-        out += [name for name, mine, theirs in zip(STATUS_FIELDS, status or (None, None),
-                                                   recorded.status) if mine != theirs]
     if abs(cmd.motor_current_cmd_a - recorded.motor_current_cmd_a) > CURRENT_TOL_A:
         out.append("motor_current_cmd_a")
     if cmd.supercap_switch_closed != recorded.supercap_switch:
@@ -77,8 +143,7 @@ def differing_fields(cmd: C.EscCmd, recorded: Recorded,
 
 def agree(cmd: C.EscCmd, recorded: Recorded) -> bool:
     """Motor current, switch and bank current equal to the DBC's resolution."""
-    return not [f for f in differing_fields(cmd, recorded._replace(status=None))
-                if f != "brake_light"]
+    return not [f for f in differing_fields(cmd, recorded) if f != "brake_light"]
 
 
 class ReplayNode:
@@ -91,7 +156,7 @@ class ReplayNode:
     trigger = C.ESC_CMD
 
     def __init__(self, steps: Iterator[Step], steps_total: int, codec: C.Codec, period_s: float,
-                 out_dir: Path) -> None:
+                 out_dir: Path, status_every: int = 1) -> None:
         self.codec = codec
         self.period_s = period_s
         self.steps_total = steps_total
@@ -110,8 +175,11 @@ class ReplayNode:
         self.state = 0
         self.fault_bits = 0
         self.fault_bits_seen = 0
-        self._status: Optional[tuple[int, int]] = None  # this period's replayed FW_STATUS
+        self.statuses = StatusPairs(status_every, self._compare_status)
         self.status_compared = self.status_differing = 0
+        self.status_shifted = 0  # pairs whose replayed status came in another period
+        self.status_crc_failed = 0  # recorded FW_STATUS failing their CRC: not compared
+        self.commands_crc_failed = 0  # recorded ESC_CMD failing their CRC: not compared
         self.compared = self.matched = self.identical = 0
         self.first_difference_s: Optional[float] = None
         self.max_difference_a = 0.0
@@ -166,7 +234,9 @@ class ReplayNode:
             if record.crc_ok:
                 self.state, self.fault_bits = record.state, record.fault_bits
                 self.fault_bits_seen |= record.fault_bits
-                self._status = (record.state, record.fault_bits)
+                if self.mode != "realtime":
+                    self.statuses.replayed((record.state, record.fault_bits), record.counter,
+                                           self.step_index)
         elif isinstance(record, C.HilCtrl) and record.crc_ok:
             self.start_requested |= record.command == C.CMD_START
             self.stop_requested |= record.command == C.CMD_STOP
@@ -176,14 +246,44 @@ class ReplayNode:
                 self.refusal = firmware_refusal(record, self.period_s, self.mode, "replay")
         return False
 
+    def _field(self, name: str, differs: bool, t_s: float) -> None:
+        field = self.fields.setdefault(name, {"compared": 0, "differing": 0,
+                                              "first_difference_s": None})
+        field["compared"] += 1
+        if differs:
+            field["differing"] += 1
+            if field["first_difference_s"] is None:
+                field["first_difference_s"] = t_s
+
+    def _compare_status(self, t_s: float, recorded: tuple[int, int],
+                        replayed: tuple[int, int], apart: int) -> None:
+        """A recorded FW_STATUS against the replayed one of its place (``StatusPairs``)."""
+        self.status_compared += 1
+        self.status_differing += recorded != replayed
+        self.status_shifted += apart != 0
+        for name, theirs, mine in zip(STATUS_FIELDS, recorded, replayed):
+            self._field(name, theirs != mine, t_s)
+
     def step(self) -> None:
         """Compare this period's answer with the recorded command, write its row, move on."""
         assert self._step is not None
         rec = self._step.recorded
+        if rec is not None and self.mode != "realtime":
+            # (paced by two clocks, a real-time replay's statuses are not compared: the
+            # commands are, the latest against the recorded)
+            self.status_crc_failed += rec.status_crc_failed
+            if rec.status is not None and rec.status_counter is not None:
+                self.statuses.recorded(self.t_s, rec.status, rec.status_counter,
+                                       self.step_index)
+        if rec is not None and not rec.crc_ok:
+            # a recorded ESC_CMD failing its CRC: nothing trustworthy to compare with
+            self.commands_crc_failed += 1
+            rec = rec._replace(motor_current_cmd_a=math.nan, supercap_current_cmd_a=math.nan,
+                               data=None)
         if self.cmd is None:  # real time: no answer yet, nothing to compare
             self.unanswered += 1
             self.recorder.write([self.t_s, math.nan, rec.motor_current_cmd_a if rec else math.nan,
-                                 "", int(rec.supercap_switch) if rec else "", math.nan,
+                                 "", self._switch_cell(rec), math.nan,
                                  rec.supercap_current_cmd_a if rec else math.nan, self.state,
                                  self.fault_bits, "", "", self._brake_light(rec),
                                  *self._status_cells(rec)])
@@ -192,28 +292,12 @@ class ReplayNode:
         cmd, data = self.cmd
         match: Any = ""
         brake = self._brake_light(rec)
-        if rec is not None and self.mode == "realtime":
-            # paced by two clocks, a period's FW_STATUS may come in the next one: the status
-            # is not compared (the commands are, the latest against the recorded)
-            rec = rec._replace(status=None)
-        if rec is not None:
-            differing = differing_fields(cmd, rec, None if brake == "" else bool(brake),
-                                         self._status)
-            if rec.status is not None:
-                self.status_compared += 1
-                self.status_differing += any(f in differing for f in STATUS_FIELDS)
+        if rec is not None and rec.crc_ok:
+            differing = differing_fields(cmd, rec, None if brake == "" else bool(brake))
             for name in FIELDS:
-                if name == "brake_light" and brake == "":
+                if name in STATUS_FIELDS or (name == "brake_light" and brake == ""):
                     continue
-                if name in STATUS_FIELDS and rec.status is None:
-                    continue
-                field = self.fields.setdefault(name, {"compared": 0, "differing": 0,
-                                                      "first_difference_s": None})
-                field["compared"] += 1
-                if name in differing:
-                    field["differing"] += 1
-                    if field["first_difference_s"] is None:
-                        field["first_difference_s"] = self.t_s
+                self._field(name, name in differing, self.t_s)
             ok = agree(cmd, rec)
             self.compared += 1
             self.matched += ok
@@ -226,16 +310,20 @@ class ReplayNode:
                 self.first_difference_s = self.t_s
         self.recorder.write([
             self.t_s, cmd.motor_current_cmd_a, rec.motor_current_cmd_a if rec else math.nan,
-            int(cmd.supercap_switch_closed), int(rec.supercap_switch) if rec else "",
+            int(cmd.supercap_switch_closed), self._switch_cell(rec),
             cmd.supercap_current_cmd_a, rec.supercap_current_cmd_a if rec else math.nan,
             self.state, self.fault_bits, match, int(cmd.brake_light), brake,
             *self._status_cells(rec)])
         self._next_period()
 
     def _next_period(self) -> None:
-        self._status = None
         self.step_index += 1
         self._advance()
+
+    @staticmethod
+    def _switch_cell(rec: Optional[Recorded]) -> Any:
+        """replay.csv's recorded_supercap_switch: blank where there is none to trust."""
+        return int(rec.supercap_switch) if rec is not None and rec.crc_ok else ""
 
     @staticmethod
     def _status_cells(rec: Optional[Recorded]) -> tuple[Any, Any]:
@@ -328,7 +416,8 @@ def replay(recording: Path, scenario: Scenario, out_dir: Path,
         total = min(total, max(1, round(duration_s / period)))
     steps = (read_bus_log(recording, codec, channel=log_channel) if is_log
              else read_bench_csv(recording, tree, codec, target_column))
-    node = ReplayNode(steps, total, codec, period, out_dir)
+    node = ReplayNode(steps, total, codec, period, out_dir,
+                      send_every(codec, C.FW_STATUS, period))
     firmware: Optional[FirmwareNode] = None
     firmware_report: dict[str, Any] = {}
     status = "failed"  # until the replay ends one of the ways below
@@ -371,6 +460,13 @@ def _summary(status: str, recording: Path, scenario: Scenario, is_log: bool,
     """summary.json's contents; ``node`` None: nothing was replayed (interrupted before)."""
     steps = node.step_index if node else 0
     compared, matched = (node.compared, node.matched) if node else (0, 0)
+    unpaired, later = node.statuses.unpaired(steps) if node else (0, 0)
+
+    def us(t_s: Optional[float]) -> Optional[float]:  # times to the microsecond, as replay.csv
+        return None if t_s is None else round(t_s, 6)
+
+    fields = {name: {**f, "first_difference_s": us(f["first_difference_s"])}
+              for name in FIELDS for f in [node.fields.get(name)] if f} if node else {}
     return {
         "status": status,
         "recording": str(recording),
@@ -385,17 +481,29 @@ def _summary(status: str, recording: Path, scenario: Scenario, is_log: bool,
         "channel": None if bus is None else bus.channel,
         "external_firmware": bus is not None and bus.external,
         "steps": steps,
-        "duration_s": steps * period,
+        "duration_s": us(steps * period),
         "commands_compared": compared,
         "commands_matching": matched,
         "commands_differing": compared - matched,
         "commands_byte_identical": (node.identical if node else 0) if is_log else None,
-        "first_difference_s": node.first_difference_s if node else None,
+        # recorded ESC_CMD failing their CRC, not compared (nothing trustworthy in them)
+        "commands_crc_failed": node.commands_crc_failed if node else 0,
+        "first_difference_s": us(node.first_difference_s if node else None),
         "max_current_difference_a": node.max_difference_a if node else 0.0,
-        "fields": node.fields if node else {},
-        # the periods with a recorded FW_STATUS, and those whose state or fault bits differ
+        "fields": fields,
+        # The recorded FW_STATUS compared, each with the replayed one of its place in the
+        # firmware's sequence (ReplayNode.statuses), and those whose state or fault bits
+        # differ; of them, those whose replayed status came in another period (a recording
+        # that lost a SENSOR_ADC); the recorded ones without a replayed status: that the
+        # firmware did not send in the replay's time (--check fails), or whose turn came after
+        # the replay's last step (it made fewer steps than the recording's firmware);
+        # those failing their CRC, not compared.
         "status_compared": node.status_compared if node else 0,
         "status_differing": node.status_differing if node else 0,
+        "status_shifted": node.status_shifted if node else 0,
+        "status_unpaired": unpaired,
+        "status_after_end": later,
+        "status_crc_failed": node.status_crc_failed if node else 0,
         "steps_unanswered": node.unanswered if node else 0,
         "deadline_misses": bus.deadline_misses if bus is not None else 0,
         "fault_bits_seen": node.fault_bits_seen if node else 0,
@@ -436,11 +544,20 @@ def format_summary(summary: dict[str, Any], out_dir: Path) -> str:
         if summary["first_difference_s"] is not None:
             line += (f"; first difference at {summary['first_difference_s']:.3f} s, largest "
                      f"{summary['max_current_difference_a']:.2f} A")
+        if summary.get("commands_crc_failed"):
+            line += f"; {summary['commands_crc_failed']} failing their CRC, not compared"
         lines.append(line)
-        if summary.get("status_compared"):
-            lines.append(f"  status    {summary['status_compared'] - summary['status_differing']}"
-                         f" of {summary['status_compared']} recorded FW_STATUS agree (state, "
-                         f"fault bits)")
+        status = [f"{summary[key]} {text}" for key, text in (
+            ("status_shifted", "a period or more apart (paired by alive counter)"),
+            ("status_unpaired", "recorded with no replayed one"),
+            ("status_after_end", "recorded after the replayed firmware's last step"),
+            ("status_crc_failed", "recorded failing their CRC, not compared"))
+            if summary.get(key)]
+        if summary.get("status_compared") or status:
+            compared = summary.get("status_compared", 0)
+            lines.append(f"  status    {compared - summary['status_differing']} of {compared} "
+                         f"recorded FW_STATUS agree (state, fault bits)"
+                         + "".join(f"; {item}" for item in status))
         differing = [f"{FIELDS.get(name, name)} {f['differing']} (from "
                      f"{f['first_difference_s']:.3f} s)"
                      for name, f in summary.get("fields", {}).items() if f["differing"]]

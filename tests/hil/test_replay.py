@@ -458,6 +458,8 @@ def test_the_comparison_names_the_field_that_differs(sil_bus_log, tmp_path, caps
     switch = fields["supercap_switch"]
     assert switch["differing"] == s["commands_differing"] > 0
     assert switch["first_difference_s"] == s["first_difference_s"]
+    # times to the microsecond, as replay.csv has them (not 0.0004200935363769531)
+    assert s["first_difference_s"] == round(s["first_difference_s"], 6) > 0
     assert all(fields[n]["differing"] == 0 and fields[n]["first_difference_s"] is None
                for n in ("motor_current_cmd_a", "supercap_current_cmd_a", "brake_light",
                          "state", "fault_bits"))
@@ -667,3 +669,105 @@ def test_a_second_ctrl_c_while_the_replay_wraps_up_still_writes_its_summary(sil_
     s = replay_module.replay(sil_bus_log, load_scenario("m365-urban"), out, progress)
     assert s["status"] == "interrupted"
     assert summary(out)["status"] == "interrupted" and summary(out)["steps"] == s["steps"]
+
+
+def edited_log(log, tmp_path, drop=(), flip=()):
+    """``log`` without the lines at ``drop`` and with the last data byte of those at ``flip``
+    inverted, as ``edited.log`` (a capture that lost or garbled those frames)."""
+    lines = log.read_text().splitlines()
+    for i in flip:
+        head, data = lines[i].rsplit("#", 1)
+        payload, _, rest = data.partition(" ")
+        lines[i] = f"{head}#{payload[:-2]}{int(payload[-2:], 16) ^ 0xFF:02X} {rest}".rstrip()
+    out = tmp_path / "edited.log"
+    out.write_text("\n".join(ln for i, ln in enumerate(lines) if i not in set(drop)) + "\n")
+    return out
+
+
+def frame_lines(log, name):
+    from hil import codec as C
+
+    frame_id = C.Codec().ids[name]
+    return [i for i, ln in enumerate(log.read_text().splitlines()) if f" {frame_id:03X}#" in ln]
+
+
+def test_a_capture_that_lost_frames_pairs_each_status_with_the_replayed_one_of_its_place(
+        sil_bus_log, tmp_path, capsys):
+    """One SENSOR_ADC lost: the replayed firmware makes one step fewer, so from there on each
+    of its FW_STATUS comes a period after the recorded one. Compared by period, every one of
+    those differed in state and fault bits ("status 11 of 100 agree") though they are the same
+    frames; paired by alive counter they agree. FW_STATUS frames lost too (one, and then 20 in
+    a row: the 4-bit counter laps) leave the others in their places. Twelve SENSOR_ADC lost
+    near the end put the last recorded status after the replayed firmware's last step:
+    said so, and no failure of --check (the firmware made fewer steps, it did not go quiet)."""
+    from hil import codec as C
+
+    adc, status = frame_lines(sil_bus_log, C.SENSOR_ADC), frame_lines(sil_bus_log, C.FW_STATUS)
+    # period 103 sends no status; the 20 lost statuses are periods 400..590
+    drop = [adc[103], status[30], *status[40:60]]
+    out = tmp_path / "replay"
+    assert main(["replay", str(edited_log(sil_bus_log, tmp_path, drop)), "--check", "--out",
+                 str(out), "--no-progress"]) == 0
+    s = summary(out)
+    assert s["steps"] == 999 and s["commands_differing"] == 0
+    assert (s["status_compared"], s["status_differing"]) == (100 - 21, 0)
+    assert s["status_shifted"] == 100 - 21 - 11  # all after period 103: statuses 11..99
+    assert s["status_unpaired"] == s["status_after_end"] == 0
+    assert s["fields"]["state"]["differing"] == s["fields"]["fault_bits"]["differing"] == 0
+    assert "status    79 of 79 recorded FW_STATUS agree (state, fault bits); 68 a period " \
+        "or more apart (paired by alive counter)" in capsys.readouterr().out
+    out = tmp_path / "tail"
+    # (every 8th period from 901: none of them one that sends a status)
+    assert main(["replay", str(edited_log(sil_bus_log, tmp_path, adc[901:997:8])), "--check",
+                 "--out", str(out), "--no-progress"]) == 0
+    s = summary(out)
+    assert s["steps"] == 988 and s["status_after_end"] == 1 and s["status_unpaired"] == 0
+    assert s["status_compared"] == 99 and s["status_differing"] == 0
+    assert "1 recorded after the replayed firmware's last step" in capsys.readouterr().out
+
+
+def test_a_firmware_that_stops_sending_status_fails_the_check(sil_bus_log, tmp_path, capsys,
+                                                              monkeypatch):
+    """The recorded statuses a firmware no longer sends have no replayed one to pair with:
+    named as such (not as a state difference), and --check fails."""
+    from hil import codec as C
+    from hil.nodes import FirmwareNode
+
+    status_id = C.Codec().ids[C.FW_STATUS]
+    step = FirmwareNode.step
+
+    def quiet_after_half(self):
+        frames = step(self)
+        return [f for f in frames if f[0] != status_id or self.step_index <= 500]
+
+    monkeypatch.setattr(FirmwareNode, "step", quiet_after_half)
+    out = tmp_path / "replay"
+    assert main(["replay", str(sil_bus_log), "--check", "--out", str(out),
+                 "--no-progress"]) == 1
+    s = summary(out)
+    assert s["commands_differing"] == 0
+    assert (s["status_compared"], s["status_differing"], s["status_unpaired"]) == (50, 0, 50)
+    assert "50 of 50 recorded FW_STATUS agree (state, fault bits); 50 recorded with no " \
+        "replayed one" in capsys.readouterr().out
+
+
+def test_a_recorded_command_failing_its_crc_is_not_compared(sil_bus_log, tmp_path, capsys):
+    """A garbled ESC_CMD in a capture: nothing trustworthy to compare with (as a garbled
+    FW_STATUS), so it is counted as such, not as a command the firmware no longer gives."""
+    from hil import codec as C
+
+    cmds, status = frame_lines(sil_bus_log, C.ESC_CMD), frame_lines(sil_bus_log, C.FW_STATUS)
+    log = edited_log(sil_bus_log, tmp_path, flip=[cmds[500], status[7]])
+    out = tmp_path / "replay"
+    assert main(["replay", str(log), "--check", "--out", str(out), "--no-progress"]) == 0
+    s = summary(out)
+    assert s["steps"] == 1000 and s["commands_crc_failed"] == 1
+    assert s["commands_compared"] == s["commands_matching"] == 999
+    assert s["status_crc_failed"] == 1 and s["status_compared"] == 99
+    printed = capsys.readouterr().out
+    assert "999 of 999 recorded ESC_CMD agree (999 byte for byte); 1 failing their CRC, " \
+        "not compared" in printed
+    assert "1 recorded failing their CRC, not compared" in printed
+    with (out / "replay.csv").open() as f:
+        row = list(csv.DictReader(f))[500]
+    assert row["match"] == "" and row["recorded_motor_current_cmd_a"] in ("", "nan")
