@@ -10,15 +10,15 @@ import pytest
 
 from hil.cli import main
 from hil.recordings import BENCH_INPUTS
-from hil.scenario import load_vehicle
 
 COUNTS_HEADER = "t_s," + ",".join(c for _, c, _p in BENCH_INPUTS)
 
 
 @pytest.fixture(scope="module")
 def sil_ride(tmp_path_factory):
+    """The default ride's first 20 s: standstill, the drive to 4.1 m/s, cruise from 14.46 s."""
     out = tmp_path_factory.mktemp("ride") / "run"
-    assert main(["sil", "--duration", "8", "--out", str(out), "--no-progress"]) == 0
+    assert main(["sil", "--duration", "20", "--out", str(out), "--no-progress"]) == 0
     return out
 
 
@@ -26,23 +26,48 @@ def summary(out):
     return json.loads((out / "summary.json").read_text())
 
 
-def test_a_runs_signals_csv_replays_close_to_its_commands(sil_ride, tmp_path):
-    """signals.csv is a bench CSV in physical units; without the ride's sensor noise and ADC
-    timing the replayed commands are close to the recorded ones, not equal."""
+def test_a_runs_signals_csv_replays_close_to_its_commands_until_cruise(sil_ride, tmp_path):
+    """signals.csv is a bench CSV in physical units at 100 Hz, each row held for five control
+    periods. Until cruise engages, the replayed firmware follows the recorded inputs: each
+    replayed command lies between the recorded commands of its row and the next (the replayed
+    current ramps from period to period where the recorded one is a sample every 10 ms), to
+    the DBC's resolution, for there is no sensor noise in the rows. Cruise then holds the
+    speed with a PI on the measured speed, a loop the ride closed through the plant and a
+    replay cannot (the recorded speed goes on as ridden): cruise engages at another moment and
+    set speed in the replay, its integral runs the difference up, and that is where the
+    commands part most."""
+    from firmware import states
+    from hil.replay import CURRENT_TOL_A
+
     out = tmp_path / "replay"
     assert main(["replay", str(sil_ride / "signals.csv"), "--out", str(out),
                  "--no-progress"]) == 0
     s = summary(out)
-    assert s["kind"] == "bench CSV" and s["commands_compared"] == s["steps"] > 3900
-    assert s["commands_matching"] >= 0.8 * s["commands_compared"]
-    # A bench CSV holds each 10 ms sample for five control periods: while the throttle's ramp
-    # limit raises the current (the rider opening the throttle at 3.1 s) the replayed command
-    # runs up to four periods ahead of the sample; sensing without noise differs by less.
-    fw = load_vehicle("m365-bench")[1].firmware
-    ramp_a = (fw.max_drive_current_a / fw.throttle_ramp_up_s * fw.control_period_s
-              * (round(0.01 / fw.control_period_s) - 1))
-    assert 0.0 < s["max_current_difference_a"] <= ramp_a + 0.01 + 1e-9  # + ESC_CMD's 0.01 A
+    assert s["kind"] == "bench CSV" and s["commands_compared"] == s["steps"] > 9900
     assert s["fault_bits_seen"] == 0 and s["unread_columns"] == []  # its columns: no typos
+    with (sil_ride / "signals.csv").open() as f:
+        ride_cruise_s = next(float(r["t_s"]) for r in csv.DictReader(f)
+                             if int(r["state"]) == states.CRUISE)
+    with (out / "replay.csv").open() as f:
+        rows = list(csv.DictReader(f))
+    replay_cruise_s = next(float(r["t_s"]) for r in rows if int(r["state"]) == states.CRUISE)
+    cruise_s = min(ride_cruise_s, replay_cruise_s)
+    assert 10.0 < cruise_s < 19.0  # the ride reaches cruise, and both sides get there
+    before = after = 0.0
+    for k, row in enumerate(rows):
+        t = float(row["t_s"])
+        later = rows[min(len(rows) - 1, (k // 5 + 1) * 5)]  # the next row of signals.csv
+        for name in ("motor_current_cmd_a", "supercap_current_cmd_a"):
+            replayed = float(row[name])
+            recorded = (float(row[f"recorded_{name}"]), float(later[f"recorded_{name}"]))
+            if t < cruise_s:
+                assert min(recorded) - CURRENT_TOL_A <= replayed <= max(recorded) \
+                    + CURRENT_TOL_A, (t, name, replayed, recorded)
+                before = max(before, abs(replayed - recorded[0]))
+            else:
+                after = max(after, abs(replayed - recorded[0]))
+    assert s["max_current_difference_a"] == pytest.approx(max(before, after))
+    assert after > before
     for name in ("replay.csv", "bus.log", "replay.png"):
         assert (out / name).stat().st_size > 0
 
