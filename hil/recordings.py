@@ -43,8 +43,8 @@ BLF_HEADER_SIZE = 144
 #: The fixed part of a BLF file header, what any reader needs before anything else.
 BLF_FILE_HEADER_BYTES = 72
 
-#: Bench CSV inputs: (what, counts column, physical column). Each input needs one of the two;
-#: counts win where both are present.
+#: Bench CSV inputs: (what, counts column, physical column). Each input needs exactly one of the
+#: two (a header with both is refused: which one the bench meant is not the replay's to guess).
 BENCH_INPUTS = (
     ("bus current", "bus_current_counts", "bus_current_a"),
     ("battery voltage", "battery_voltage_counts", "battery_voltage_v"),
@@ -90,8 +90,15 @@ class Recorded(NamedTuple):
     data: Optional[bytes]  # the recorded ESC_CMD's payload (bus logs only)
     #: The firmware's FW_STATUS of the same period (it comes just before the ESC_CMD), as
     #: (state, fault_bits); None where the period has none (a bus log sends one every few
-    #: periods) or the recording cannot have one (a bench CSV).
+    #: periods), it failed its CRC, or the recording cannot have one (a bench CSV).
     status: Optional[tuple[int, int]] = None
+    #: That FW_STATUS's alive counter: its place in the firmware's own sequence of statuses.
+    status_counter: Optional[int] = None
+    #: False where the recorded ESC_CMD fails its CRC: its fields are nothing trustworthy to
+    #: compare with (``status`` still is, if the period has one that passes its own).
+    crc_ok: bool = True
+    #: The period's recorded FW_STATUS failed its CRC (``status`` is None: not compared).
+    status_crc_failed: bool = False
 
 
 class Step(NamedTuple):
@@ -562,20 +569,24 @@ def _is_clear_faults(codec: C.Codec, frame: Frame) -> bool:
 
 
 def _recorded_cmd(codec: C.Codec, frame: Frame,
-                  status: Optional[tuple[int, int]] = None) -> Recorded:
+                  status: Optional[C.FwStatus] = None) -> Recorded:
+    """A recorded ESC_CMD and the period's FW_STATUS (``_recorded_status``) before it. Either
+    may fail its CRC: it is then marked (``crc_ok``, ``status_crc_failed``), not compared."""
     rec = codec.decode(*frame)
     assert isinstance(rec, C.EscCmd)  # the caller checked its id and length
+    good = status is not None and status.crc_ok
     return Recorded(rec.motor_current_cmd_a, rec.supercap_switch_closed,
-                    rec.supercap_current_cmd_a, frame[1], status)
+                    rec.supercap_current_cmd_a, frame[1],
+                    (status.state, status.fault_bits) if good else None,
+                    status.counter if good else None, rec.crc_ok,
+                    status is not None and not status.crc_ok)
 
 
-def _recorded_status(codec: C.Codec, frame: Frame) -> Optional[tuple[int, int]]:
-    """A recorded FW_STATUS's (state, fault_bits); None if it is malformed or fails its CRC
-    (the replay has nothing trustworthy to compare with)."""
+def _recorded_status(codec: C.Codec, frame: Frame) -> Optional[C.FwStatus]:
+    """A recorded FW_STATUS, decoded; None if it is malformed (its CRC ``_recorded_cmd``
+    judges)."""
     rec = codec.decode(*frame)
-    if not isinstance(rec, C.FwStatus) or not rec.crc_ok:
-        return None
-    return rec.state, rec.fault_bits
+    return rec if isinstance(rec, C.FwStatus) else None
 
 
 #: The plant parameters a replay reads (``_Sensing``: a bench CSV's physical values turned into
@@ -738,11 +749,15 @@ def bench_rows(path: Path, target_column: str = BENCH_TARGET,
     for what, counts, physical in BENCH_INPUTS:
         if counts not in header and physical not in header:
             raise UserError(f"no {what} column: give {counts} or {physical}", f"{path}:1")
+        if counts in header and physical in header:
+            raise UserError(f"the {what} twice: columns {counts} and {physical} (raw counts and "
+                            f"physical value); keep one of them", f"{path}:1")
     given = [c for c in BENCH_COMMANDS if c in header]
     if given and len(given) != len(BENCH_COMMANDS):
         missing = [c for c in BENCH_COMMANDS if c not in header]
         raise UserError(f"recorded commands need all of {', '.join(BENCH_COMMANDS)}: "
-                        f"{missing[0]} is missing", f"{path}:1")
+                        f"{' and '.join(missing)} {'is' if len(missing) == 1 else 'are'} "
+                        "missing", f"{path}:1")
     wanted = bench_read_columns(target_column)
     keep = [(j, h) for j, h in enumerate(header) if h in wanted]
     seen: dict[str, int] = {}
@@ -789,13 +804,15 @@ def bench_rows(path: Path, target_column: str = BENCH_TARGET,
     if len(table) < 2:
         raise UserError("no data rows", str(path))
     if period_s is not None and len(table) > 2:
-        steps = sorted((b[1]["t_s"] - a[1]["t_s"], b[0]) for a, b in zip(table[1:], table[2:]))
-        median, line = steps[(len(steps) - 1) // 2]
+        steps = sorted((b[1]["t_s"] - a[1]["t_s"], a, b) for a, b in zip(table[1:], table[2:]))
+        median, (line_a, row_a), (line_b, row_b) = steps[(len(steps) - 1) // 2]
         if median > BENCH_MAX_MEDIAN_STEPS * period_s:
-            raise UserError(f"field t_s: its rows are {median:g} apart (the median step): as "
-                            f"seconds, one row per {median / period_s:.0f} control periods of "
-                            f"{period_s * 1e3:g} ms; t_s looks like milliseconds (or "
-                            "microseconds): give t_s in seconds", f"{path}:{line}")
+            # The unit is the column's, not a row's: the header line, with a step as found.
+            raise UserError(f"field t_s: its rows are {median:g} apart (the median step, e.g. "
+                            f"{row_a['t_s']:g} to {row_b['t_s']:g} on lines {line_a} and "
+                            f"{line_b}): as seconds, one row per {median / period_s:.0f} "
+                            f"control periods of {period_s * 1e3:g} ms; t_s looks like "
+                            "milliseconds (or microseconds): give t_s in seconds", f"{path}:1")
     return table
 
 
