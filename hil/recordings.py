@@ -212,7 +212,7 @@ def read_bus_log(path: Path, codec: C.Codec, with_inputs: bool = True,
                                                C.SPEED_TARGET, C.HIL_CTRL)}
     adc_id, cmd_id, ctrl_id, status_id = (codec.ids[C.SENSOR_ADC], codec.ids[C.ESC_CMD],
                                           codec.ids[C.HIL_CTRL], codec.ids[C.FW_STATUS])
-    status: Optional[tuple[int, int]] = None  # the period's recorded FW_STATUS, if any
+    status: Optional[C.FwStatus] = None  # the period's recorded FW_STATUS, if any
     length = {codec.ids[name]: m.length for name, m in codec.messages.items()}
     first_on: dict[str, str] = {}  # channel: where its first DBC frame is
     for stamp, on, msg, where in read_log_frames(path):
