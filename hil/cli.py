@@ -13,7 +13,7 @@ from pathlib import Path
 from typing import Any, NoReturn, Optional, Sequence
 
 from . import bus as busmod
-from . import catalogue, reproduce
+from . import catalogue, outdir, reproduce
 from .errors import UserError
 from .outdir import check_can_create, choose_out_dir
 from .interrupts import hang_up_on_broken_pipe, signals_request_stop, terminate_as_interrupt
@@ -431,7 +431,6 @@ def cmd_run(args: argparse.Namespace, sil: bool) -> int:
         channel = args.channel or busmod.private_channel(args.interface)
         busmod.open_bus(args.interface, channel).shutdown()  # fail before any output exists
     out = choose_out_dir(args.out, scenario.name)
-    out.mkdir(parents=True, exist_ok=True)
     if not sil:
         print(f"regen-hil: {scenario.name} on {args.interface} channel {channel}, "
               f"mode {args.mode}, writing {out}/", file=sys.stderr)
@@ -458,7 +457,6 @@ def _study_ride(args: argparse.Namespace, scenario: Any, plan: Any) -> int:
     if scenario.profile_fit:
         print(f"regen-hil: {scenario.profile_fit}", file=sys.stderr)
     out = choose_out_dir(args.out, scenario.name)
-    out.mkdir(parents=True, exist_ok=True)
     bar, update = _progress(not args.no_progress, scenario.duration_s)
     try:
         summary = ride_sil(scenario, plan, out, update)
@@ -688,8 +686,6 @@ def cmd_replay(args: argparse.Namespace) -> int:
         raise UserError("--external-firmware, --mode and --channel need --interface (the bus "
                         "to replay on)")
     out = choose_out_dir(args.out, f"replay-{recording.stem}")
-    created = [d for d in (out, *out.parents) if not d.exists()]  # runs/ too, where it was new
-    out.mkdir(parents=True, exist_ok=True)
     bus = None
     if args.interface is not None:
         scenario_ref = ref if not Path(ref).is_file() else str(Path(ref).resolve())
@@ -715,17 +711,10 @@ def cmd_replay(args: argparse.Namespace) -> int:
     except UserError:
         import shutil
 
-        # A bad recording leaves no partial output (an empty --out given in advance stays),
-        # nor the folders made for it (runs/ where this made it; one since filled stays).
-        if created:
-            shutil.rmtree(out, ignore_errors=True)
-            for folder in created[1:]:
-                try:
-                    folder.rmdir()
-                except OSError:
-                    break
-        else:
-            for item in out.iterdir():
+        # A bad recording leaves no partial output (an empty --out given in advance stays), nor
+        # the folders made for it (outdir.release: runs/ where this made it).
+        for item in out.iterdir():
+            if item.name != outdir.CLAIM_FILE:
                 shutil.rmtree(item) if item.is_dir() else item.unlink()
         raise
     finally:
@@ -945,8 +934,10 @@ def _command(parser: argparse.ArgumentParser, args: argparse.Namespace) -> int:
 
 
 def _dispatch(parser: argparse.ArgumentParser, args: argparse.Namespace) -> int:
+    failed = True  # a command's output folder, left empty by an error, is removed
     try:
         status = _command(parser, args)
+        failed = False
         # Output still buffered when the reader has gone (| head, | true) fails here, where it
         # is handled, not in the interpreter's last flush ("Exception ignored", status 120).
         sys.stdout.flush()
@@ -967,6 +958,8 @@ def _dispatch(parser: argparse.ArgumentParser, args: argparse.Namespace) -> int:
     except KeyboardInterrupt:  # where a command had nothing of its own to close
         print("regen-hil: interrupted", file=sys.stderr)
         return 130
+    finally:
+        outdir.release(failed)
 
 
 def _silence_stdout() -> None:

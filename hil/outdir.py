@@ -1,5 +1,11 @@
 """Where a command writes: ``--out DIR`` (new or empty) or ``runs/<name>-<timestamp>/``,
-checked before anything runs so that bad input leaves no output behind."""
+checked and claimed before anything runs, so that bad input leaves no output behind and two
+commands never write into one folder.
+
+The claim is atomic: the folder is made (or found empty) and a marker file in it is created
+with ``O_EXCL``, which only one process can do; the folder must then hold nothing else. The
+marker stays while the command writes and is removed as the command ends (``release``), with
+the folders the claim made where the command left them empty (bad input)."""
 
 from __future__ import annotations
 
@@ -10,27 +16,114 @@ from typing import Optional
 
 from .errors import UserError
 
+#: The marker file a command holds in the folder it writes, while it writes.
+CLAIM_FILE = ".regen-hil-writing"
+
+#: The folders claimed by this process: (folder, the folders its claim made, deepest first).
+_claims: list[tuple[Path, list[Path]]] = []
+
 
 def choose_out_dir(given: Optional[Path], scenario_name: str) -> Path:
-    """The output folder to write (not yet created): ``given`` if it is new or empty, else
-    ``runs/<name>-<timestamp>``; checked that it can be created there."""
+    """The output folder to write, claimed for this process (made where it was new):
+    ``given`` if it is new or empty, else ``runs/<name>-<timestamp>``, or with ``-2``, ``-3``
+    ... where that is taken. UserError where ``given`` is not empty, is in use by another
+    command, or no folder can be made there."""
     if given is not None:
         if given.is_symlink() and not given.exists():
             raise UserError(f"--out {given}: a link to nothing ({os.readlink(given)})")
         if given.exists() and not given.is_dir():
             raise UserError(f"--out {given}: exists and is a file; choose a folder")
-        if given.is_dir() and any(given.iterdir()):
-            raise UserError(f"output folder {given} exists and is not empty; choose another --out")
+        _refuse_not_empty(given)
         check_can_create(given)
+        made = _make(given)
+        holder = _claim(given, made)
+        if holder is not None:
+            raise UserError(f"output folder {given} is being written by another command "
+                            f"({holder}); choose another --out")
+        try:  # written into between the first look and the claim
+            _refuse_not_empty(given)
+        except UserError:
+            _release_last(failed=True)
+            raise
         return given
     stamp = time.strftime("%Y%m%d-%H%M%S")
-    path = Path("runs") / f"{scenario_name}-{stamp}"
+    base = Path("runs") / f"{scenario_name}-{stamp}"
+    check_can_create(base)
     n = 1
-    while path.exists():
+    while True:
+        path = base if n == 1 else base.with_name(f"{base.name}-{n}")
         n += 1
-        path = Path("runs") / f"{scenario_name}-{stamp}-{n}"
-    check_can_create(path)
-    return path
+        try:
+            made = _make(path, new=True)
+        except FileExistsError:
+            continue
+        if _claim(path, made) is None:  # (else another command's --out named it meanwhile)
+            if not _others(path):
+                return path
+            _release_last(failed=False)
+
+
+def release(failed: bool = False) -> None:
+    """End this process's claims: remove each marker and, ``failed`` (the command ended on
+    bad input), the folders the claim made that hold nothing."""
+    while _claims:
+        _release_last(failed)
+
+
+def _release_last(failed: bool) -> None:
+    folder, made = _claims.pop()
+    try:
+        (folder / CLAIM_FILE).unlink()
+    except OSError:
+        pass
+    if failed:
+        for path in made:
+            try:
+                path.rmdir()  # only where empty
+            except OSError:
+                break
+
+
+def _others(folder: Path) -> list[Path]:
+    return [p for p in folder.iterdir() if p.name != CLAIM_FILE]
+
+
+def _refuse_not_empty(folder: Path) -> None:
+    if folder.is_dir() and _others(folder):
+        raise UserError(f"output folder {folder} exists and is not empty; choose another --out")
+
+
+def _make(folder: Path, new: bool = False) -> list[Path]:
+    """Make ``folder`` and its missing parents; the ones made, deepest first. ``new``: the
+    folder itself must not exist (FileExistsError)."""
+    missing = [d for d in (folder, *folder.parents) if not d.exists()]
+    folder.parent.mkdir(parents=True, exist_ok=True)
+    try:
+        folder.mkdir()
+    except FileExistsError:
+        if new or not folder.is_dir():
+            raise
+        missing = [d for d in missing if d != folder]  # made meanwhile: not this one's
+    return missing
+
+
+def _claim(folder: Path, made: list[Path]) -> Optional[str]:
+    """Create ``folder``'s marker, exclusively; None where this process now holds it, else who
+    does (as the marker says)."""
+    marker = folder / CLAIM_FILE
+    try:
+        fd = os.open(marker, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o644)
+    except FileExistsError:
+        try:
+            return marker.read_text().strip() or "a marker without a process id"
+        except OSError:
+            return "its marker cannot be read"
+    try:
+        os.write(fd, f"pid {os.getpid()}\n".encode())
+    finally:
+        os.close(fd)
+    _claims.append((folder, made))
+    return None
 
 
 def check_can_create(path: Path) -> None:

@@ -1,0 +1,61 @@
+"""The output folder a command writes is claimed atomically: two commands started together
+never write into one folder and both say they wrote it."""
+
+import subprocess
+import sys
+
+import pytest
+
+from hil import outdir
+from hil.errors import UserError
+from hil.outdir import choose_out_dir
+
+
+@pytest.fixture(autouse=True)
+def released():
+    yield
+    outdir.release()
+
+
+def sil(*args, cwd=None):
+    return subprocess.run([sys.executable, "-m", "hil", "sil", "--duration", "0.05",
+                           "--no-progress", *args], capture_output=True, text=True,
+                          timeout=120, cwd=cwd)
+
+
+@pytest.mark.parametrize("exists", [False, True])
+def test_a_folder_claimed_by_one_command_is_refused_to_the_next(tmp_path, exists):
+    """The race of two rides into one --out: each looked, saw nothing, and both wrote (the
+    second's summary.json won); the first to claim it now has it, the other gets one line."""
+    out = tmp_path / "same"
+    if exists:
+        out.mkdir()
+    assert choose_out_dir(out, "x") == out  # the first command, still writing
+    with pytest.raises(UserError, match="being written by another command"):
+        choose_out_dir(out, "x")
+    done = sil("--out", str(out))
+    assert done.returncode == 2 and "being written by another command" in done.stderr
+    assert not (out / "summary.json").exists()
+
+
+def test_two_automatic_folders_in_one_second_are_two_folders(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    monkeypatch.setattr(outdir.time, "strftime", lambda fmt: "20260101-000000")
+    first, second = choose_out_dir(None, "ride"), choose_out_dir(None, "ride")
+    assert (first, second) == (tmp_path.joinpath("runs/ride-20260101-000000").relative_to(
+        tmp_path), tmp_path.joinpath("runs/ride-20260101-000000-2").relative_to(tmp_path))
+    assert first.is_dir() and second.is_dir()
+
+
+def test_a_finished_ride_leaves_no_claim_behind_and_a_refused_one_no_folder(tmp_path):
+    out = tmp_path / "a"
+    assert sil("--out", str(out)).returncode == 0
+    assert sorted(p.name for p in out.iterdir()) == ["run.png", "signals.csv", "summary.json"]
+    done = sil("--out", str(out))
+    assert done.returncode == 2 and "is not empty" in done.stderr
+    done = sil("--set", "firmware.no_such=1", cwd=tmp_path)  # refused after the claim? none
+    assert done.returncode == 2 and not (tmp_path / "runs").exists()
+    done = subprocess.run([sys.executable, "-m", "hil", "sweep", "--duration", "0.05",
+                           "--vary", "firmware.max_regen_current_a=1,nan", "--no-progress"],
+                          capture_output=True, text=True, timeout=120, cwd=tmp_path)
+    assert done.returncode == 2 and not (tmp_path / "runs").exists(), done.stderr
