@@ -2,6 +2,11 @@
 
 import sys
 
-from hil.cli import main
+if sys.argv[1:2] == ["node"]:  # as a harness starts a node: a stop request from the start
+    from hil.interrupts import take_stop_signals_early
+
+    take_stop_signals_early()
+
+from hil.cli import main  # noqa: E402  (after the line above: it imports for a second)
 
 sys.exit(main())

@@ -29,12 +29,48 @@ def _main_thread() -> bool:
     return threading.current_thread() is threading.main_thread()
 
 
+#: The stop signals a node took before its loops could (``take_stop_signals_early``), passed
+#: on by ``signals_request_stop``; None where this process does not take them early.
+_early: Optional[list[str]] = None
+
+
+def take_stop_signals_early() -> None:
+    """The first thing a node process does, before its heavy imports (``python -m hil node``):
+    Ctrl-C, SIGTERM and SIGHUP from here on are a stop request kept for its loops
+    (``signals_request_stop`` passes it on), never a KeyboardInterrupt in the middle of an
+    import. Then the signals its harness held back while starting it (``held_back``) come
+    through, to be kept alike."""
+    global _early
+    _early = []
+
+    def keep(signum: int, frame: Any) -> None:
+        assert _early is not None
+        _early.append(signal.Signals(signum).name)
+
+    for sig in STOP_SIGNALS:
+        signal.signal(sig, keep)
+    signal.pthread_sigmask(signal.SIG_UNBLOCK, STOP_SIGNALS)
+
+
+@contextlib.contextmanager
+def held_back() -> Iterator[None]:
+    """The stop signals blocked in this thread meanwhile (a signal that comes is delivered
+    after): a process started here inherits the block, so a signal sent to it before it can
+    take one waits until it can (``take_stop_signals_early``)."""
+    previous = signal.pthread_sigmask(signal.SIG_BLOCK, STOP_SIGNALS)
+    try:
+        yield
+    finally:
+        signal.pthread_sigmask(signal.SIG_SETMASK, previous)
+
+
 @contextlib.contextmanager
 def terminate_as_interrupt() -> Iterator[None]:
     """SIGTERM (a CI runner's timeout, ``kill``) and SIGHUP (the terminal closed) stop a
     command as Ctrl-C does: runs and replays close their files and write their summary. The
-    previous handlers come back after."""
-    if not _main_thread():
+    previous handlers come back after. A node that takes them early keeps taking them as a
+    stop request (``take_stop_signals_early``)."""
+    if not _main_thread() or _early is not None:
         yield
         return
 
@@ -70,7 +106,8 @@ def signals_request_stop(request: Callable[[str], None]) -> Iterator[None]:
     for a loop that checks a stop flag every so often (a node: every bus wait is at most half a
     second). Nothing is raised, so no signal can land between the loop's end and its wrap-up
     and cut that short; a signal during the wrap-up only asks again. This also takes Ctrl-C
-    back where a parent started the process with it ignored. The previous handlers come back
+    back where a parent started the process with it ignored. The signals a node took before
+    (``take_stop_signals_early``) are requested first. The previous handlers come back
     after."""
     if not _main_thread():
         yield
@@ -80,6 +117,8 @@ def signals_request_stop(request: Callable[[str], None]) -> Iterator[None]:
         request(signal.Signals(signum).name)
 
     previous = {sig: signal.signal(sig, handler) for sig in STOP_SIGNALS}
+    while _early:  # what came before, as a node started
+        request(_early.pop(0))
     try:
         yield
     finally:

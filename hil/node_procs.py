@@ -14,6 +14,7 @@ report), then SIGTERM, then SIGUSR1 (the node prints every thread's stack to std
 from __future__ import annotations
 
 import collections
+import contextlib
 import os
 import queue
 import signal
@@ -23,7 +24,7 @@ import threading
 import time
 from typing import Any, Optional
 
-from .interrupts import no_interrupts
+from .interrupts import held_back, no_interrupts
 from .loops import HARNESS_PID_ENV
 
 READY = "READY"
@@ -48,19 +49,25 @@ class NodeProcesses:
         """``regen-hil node ROLE ARGS...`` as a child process."""
         # -P: the working directory is not put on sys.path, so a folder there named like one
         # of the project's packages (dbc/, plant/) cannot stand in for it.
-        return self.start(role, [sys.executable, "-P", "-m", "hil", "node", role, *args])
+        return self.start(role, [sys.executable, "-P", "-m", "hil", "node", role, *args],
+                          held=True)
 
-    def start(self, role: str, cmd: list[str]) -> subprocess.Popen[str]:
-        """Any command as the node ``role`` (``spawn`` is the usual way)."""
+    def start(self, role: str, cmd: list[str], held: bool = False) -> subprocess.Popen[str]:
+        """Any command as the node ``role`` (``spawn`` is the usual way); ``held``: a node that
+        unblocks the stop signals itself, once it can take them."""
         # Text that is not UTF-8 (a C driver's message) must not stop a reader: a pipe nobody
         # drains would block the node.
         # Its own session (a Ctrl-C reaches it through the harness, in order), so it learns
         # of a harness that died by its parent pid (loops.harness_gone).
         env = {**os.environ, HARNESS_PID_ENV: str(os.getpid())}
-        proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                                encoding="utf-8", errors="replace", bufsize=1,
-                                start_new_session=True, env=env)
-        self.procs[role] = proc
+        # A node starts with the stop signals blocked: one sent before it can take it as a stop
+        # request waits until it can (interrupts.take_stop_signals_early), rather than end it
+        # with a KeyboardInterrupt traceback from whatever it was importing.
+        with held_back() if held else contextlib.nullcontext():
+            proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                                    encoding="utf-8", errors="replace", bufsize=1,
+                                    start_new_session=True, env=env)
+            self.procs[role] = proc
         self._stderr[role] = collections.deque(maxlen=STDERR_LINES_KEPT)
         threading.Thread(target=self._read_stdout, args=(role, proc), daemon=True).start()
         reader = threading.Thread(target=self._read_stderr, args=(role, proc), daemon=True)

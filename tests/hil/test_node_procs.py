@@ -1,6 +1,7 @@
 """How the harness stops node processes: it asks (SIGINT), then insists, and says how each
 one ended, with the stack of one it had to kill."""
 
+import json
 import os
 import signal
 import sys
@@ -109,3 +110,24 @@ def test_a_node_killed_by_a_signal_is_said_to_be_so():
     nodes.procs["plant"].kill()
     nodes.procs["plant"].wait(timeout=10)
     assert nodes.last_error("plant") == "killed by SIGKILL"  # was "exit status -9" (or the warning)
+
+
+@pytest.mark.parametrize("after_s", [0.0, 0.3, 1.0])
+def test_a_node_stopped_while_it_starts_up_stops_quietly_with_its_report(tmp_path, after_s):
+    """A Ctrl-C of `regen-hil run` in its first second reached its nodes while they were still
+    importing: each ended with a KeyboardInterrupt traceback and no report. Sent at once after
+    the start (before the node's first line of Python), or while it imports, the SIGINT is a
+    stop request: no traceback, the report says interrupted."""
+    from hil.bus import private_channel
+
+    report = tmp_path / "firmware.json"
+    nodes = NodeProcesses()
+    proc = nodes.spawn("firmware", ["--interface", "udp_multicast", "--channel",
+                                    private_channel("udp_multicast"), "--wait-start",
+                                    "--duration", "1", "--report", str(report)])
+    time.sleep(after_s)
+    proc.send_signal(signal.SIGINT)
+    assert proc.wait(timeout=60) == 1
+    stderr = "\n".join(nodes.stderr_lines("firmware"))
+    assert "Traceback" not in stderr and "KeyboardInterrupt" not in stderr, stderr
+    assert json.loads(report.read_text())["status"] == "interrupted"
