@@ -521,8 +521,10 @@ def _node_timeout_hint(args: argparse.Namespace, node: Any, channel: str) -> str
 
 def _firmware_end(firmware: Any) -> tuple[str, str]:
     """A firmware node's status and end-line note once HIL_CTRL STOP ended its loop: the
-    plant's ride's outcome, as the STOP states it."""
+    plant's ride's outcome, as the STOP states it (none came: completed, no note)."""
     outcome = firmware.stop_outcome
+    if outcome is None:
+        return "completed", ""
     if outcome == "completed":
         return "completed", " (HIL_CTRL STOP)"
     if outcome == "interrupted":

@@ -147,8 +147,8 @@ class FirmwareNode:
         self.mode = mode
         self.refusal: Optional[str] = None
         self.reply: list[Frame] = []
-        #: How the plant's ride ended, as its HIL_CTRL STOP states it.
-        self.stop_outcome = "completed"
+        #: How the plant's ride ended, as its HIL_CTRL STOP states it (None: no STOP came).
+        self.stop_outcome: Optional[str] = None
         #: Called with the steps ridden so far when a START comes mid-ride (a plant restarted)
         #: and the firmware starts afresh.
         self.on_restart: Optional[Callable[[int], None]] = None

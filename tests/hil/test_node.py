@@ -217,3 +217,19 @@ def test_a_leading_plant_whose_stop_cannot_be_sent_still_writes_its_report(monke
     assert written["status"].startswith("failed: Failed to transmit")
     assert written["stop_error"].startswith("HIL_CTRL STOP not sent: Failed to transmit")
     assert "warning: HIL_CTRL STOP not sent" in capfd.readouterr().err
+
+
+def test_the_firmware_reports_no_stop_outcome_until_a_stop_comes():
+    """firmware.json said "stop_outcome": "completed" for a ride interrupted before any STOP
+    (the START its only HIL_CTRL frame): it is null until a STOP states how the ride ended."""
+    from hil.codec import CMD_START, CMD_STOP, Codec
+    from hil.nodes import FirmwareNode
+    from hil.scenario import load_scenario
+
+    codec = Codec()
+    firmware = FirmwareNode(load_scenario("m365-urban", duration_s=1.0), codec)
+    assert firmware.report()["stop_outcome"] is None
+    firmware.receive(*codec.hil_ctrl(CMD_START, 0, mode="lockstep", period_s=0.002))
+    assert firmware.report()["stop_outcome"] is None and not firmware.stop_requested
+    firmware.receive(*codec.hil_ctrl(CMD_STOP, 1, outcome="interrupted"))
+    assert firmware.report()["stop_outcome"] == "interrupted"
