@@ -281,6 +281,12 @@ class FirmwareNode:
                 "interlock_s": self.init_steps * self.config.control_period_s}
 
 
+def ride_steps(duration_s: float, period_s: float) -> int:
+    """The control periods a ride of ``duration_s`` takes: the nearest whole number, one at
+    least."""
+    return max(1, round(duration_s / period_s))
+
+
 class PlantNode:
     """The scooter, its bench and its rider on the bus: sensor frames out, ESC_CMD in."""
 
@@ -302,7 +308,7 @@ class PlantNode:
         else:
             self.profile = None
             self.rider = PhaseRider(scenario.phases)
-        self.steps_total = max(1, round(scenario.duration_s / self.period_s))
+        self.steps_total = ride_steps(scenario.duration_s, self.period_s)
         self.step_index = 0
         self.stats = LinkStats()
         self.recorder = recorder

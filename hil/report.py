@@ -48,6 +48,7 @@ def build_summary(scenario: Scenario, *, mode: str, interface: str, channel: str
         if link_problem is not None and status == "completed":
             status = f"failed: {link_problem}"
     duration_s = plant.get("duration_s", 0.0) if plant else recorded_s
+    duration_s = None if duration_s is None else round(duration_s, TIME_DIGITS)
     summary: dict[str, Any] = {
         "status": status,
         "scenario": scenario.name,
@@ -61,8 +62,11 @@ def build_summary(scenario: Scenario, *, mode: str, interface: str, channel: str
         "overrides": list(scenario.overrides),
         "profile_fit": scenario.profile_fit or None,
         "duration_s": duration_s,
+        "duration_note": duration_note(scenario.duration_s,
+                                       scenario.tree.firmware.control_period_s),
         "steps": plant.get("steps", 0),
         **frame_rates(scenario.tree.firmware.control_period_s),
+        "bank_enabled": scenario.tree.plant.bank.enabled,
     }
     for key in ("distance_m", "energy_battery_out_wh", "energy_battery_in_wh",
                 "energy_supercap_in_wh", "energy_supercap_out_wh", "energy_recovered_wh",
@@ -103,7 +107,39 @@ def build_summary(scenario: Scenario, *, mode: str, interface: str, channel: str
         if not firmware:
             summary.update({key: None for key in ("faults", "shutdown_timeout_steps",
                                                   "interlock_s", "fault_bits_seen")})
+    for key in TIME_KEYS:  # sums of control periods: 7.3580000000000005 is 7.358
+        if isinstance(summary.get(key), float):
+            summary[key] = round(summary[key], TIME_DIGITS)
+    summary["notes"] = summary_notes(summary)
     return summary
+
+
+#: summary.json's times (s), rounded to ``TIME_DIGITS`` decimals (microseconds): sums of
+#: control periods carry the float's last-digit noise.
+TIME_KEYS = ("duration_s", "interlock_s", "bms_discharge_open_s", "bms_first_open_t_s")
+TIME_DIGITS = 6
+
+
+def duration_note(duration_s: float, period_s: float) -> Optional[str]:
+    """Say so where a ride's length is no whole number of control periods: it rides the
+    nearest (``nodes.ride_steps``)."""
+    from .nodes import ride_steps
+
+    steps = ride_steps(duration_s, period_s)
+    ridden_s = round(steps * period_s, TIME_DIGITS)
+    if abs(ridden_s - duration_s) <= 1e-9 * max(1.0, duration_s):
+        return None
+    return (f"duration {_plain(duration_s)} s is no whole number of control periods "
+            f"({period_s:g} s): the ride is {steps} period{'' if steps == 1 else 's'}, "
+            f"{_plain(ridden_s)} s")
+
+
+def summary_notes(summary: dict[str, Any]) -> list[str]:
+    """Every note the printed summary shows, in its order (summary.json's ``notes``)."""
+    return [note for note in (summary.get("profile_fit"), summary.get("duration_note"),
+                              summary.get("link_problem"), summary.get("frame_rate_note"),
+                              _interlock_note(summary), _realtime_note(summary),
+                              soc_note(summary), bms_note(summary)) if note]
 
 
 def frame_rates(period_s: float) -> dict[str, Any]:
@@ -145,28 +181,25 @@ def format_summary(summary: dict[str, Any], out_dir: Path) -> str:
         value = summary.get(key)
         return "-" if value is None else format(value, fmt)
 
+    def seconds(key: str) -> str:
+        return format_seconds(summary.get(key))
+
     fault_steps = (f"{num('faults', 'd')} fault steps"
                    + fault_names(summary.get("fault_bits_seen"), " ({})"))
     in_process = summary["mode"] == "sil"
     how = ("sil (one process, no bus)" if in_process else
            f"{summary['mode']} over {summary['interface']} ({summary['channel']})")
     if in_process:
-        frames = (f"  frames    {summary['frames_sent']} encoded and decoded in process, "
-                  f"{summary['e2e_errors']} E2E errors, {fault_steps}")
+        frames = (f"  frames    {num('frames_sent', 'd')} encoded and decoded in process, "
+                  f"{num('e2e_errors', 'd')} E2E errors, {fault_steps}")
     else:
         frames = (f"  bus       {num('frames_sent', 'd')} frames sent, {num('frames_lost', 'd')} lost, "
                   f"{num('e2e_errors', 'd')} E2E errors, {num('deadline_misses', 'd')} deadline "
                   f"misses, {fault_steps}")
     lines = [
         f"{summary['scenario']} on {summary['vehicle']}: {summary['status']}, {how}",
-        *([f"  note      {summary['profile_fit']}"] if summary.get("profile_fit") else []),
-        *([f"  note      {summary['link_problem']}"] if summary.get("link_problem") else []),
-        *([f"  note      {summary['frame_rate_note']}"] if summary.get("frame_rate_note") else []),
-        *([f"  note      {_interlock_note(summary)}"] if _interlock_note(summary) else []),
-        *([f"  note      {_realtime_note(summary)}"] if _realtime_note(summary) else []),
-        *([f"  note      {soc_note(summary)}"] if soc_note(summary) else []),
-        *([f"  note      {bms_note(summary)}"] if bms_note(summary) else []),
-        f"  ride      {num('duration_s', '.1f')} s, {num('distance_m', '.0f')} m, "
+        *(f"  note      {note}" for note in summary_notes(summary)),
+        f"  ride      {seconds('duration_s')} s, {num('distance_m', '.0f')} m, "
         + (f"speed error mean {num('speed_mean_abs_err_mps', '.3f')} m/s, "
            f"rms {num('speed_rmse_mps', '.3f')} m/s"
            if summary.get("speed_mean_abs_err_mps") is not None else  # [[phase]]: no target
@@ -175,20 +208,43 @@ def format_summary(summary: dict[str, Any], out_dir: Path) -> str:
         f"  battery   out {num('energy_battery_out_wh', '.3f')} Wh, in {num('energy_battery_in_wh', '.3f')} Wh, "
         f"max {num('max_battery_voltage_v')} V, max charge {num('max_battery_charge_current_a')} A, "
         f"SOC at end {num('final_soc_pct', '.1f')} %",
-        f"  ionistor  in {num('energy_supercap_in_wh', '.3f')} Wh, out {num('energy_supercap_out_wh', '.3f')} Wh, "
-        f"max {num('max_supercap_voltage_v')} V",
+        *([f"  ionistor  in {num('energy_supercap_in_wh', '.3f')} Wh, "
+           f"out {num('energy_supercap_out_wh', '.3f')} Wh, max {num('max_supercap_voltage_v')} V"]
+          if summary.get("bank_enabled", True) else []),  # (a vehicle without a bank: none)
         f"  recovered {num('energy_recovered_wh', '.3f')} Wh; energy balance error "
         f"{num('energy_balance_error_pct', '.4f')} %",
         *([f"  flows     {format_flows(summary['energy_flows_wh'])}"]
           if any(abs(v) >= FLOW_SHOWN_WH for v in (summary.get("energy_flows_wh") or {}).values())
           else []),
         frames,
-        f"  wall      {summary['wall_s']} s for {num('duration_s', '.1f')} s simulated "
-        f"({summary['realtime_factor']} x real time)",
-        f"  wrote     {out_dir}/ (summary.json, signals.csv"
-        + (f", {summary['bus_log']}" if summary.get("bus_log") else "") + ", run.png)",
+        f"  wall      {summary['wall_s']} s for {seconds('duration_s')} s simulated"
+        + (f" ({summary['realtime_factor']} x real time)"
+           if summary.get("realtime_factor") is not None else ""),
+        f"  wrote     {out_dir}/ ({', '.join(written(summary, Path(out_dir))) or 'nothing'})",
     ]
     return "\n".join(lines)
+
+
+def written(summary: dict[str, Any], out_dir: Path) -> list[str]:
+    """The files of a run folder that are there, in the order a run writes them."""
+    names = ("summary.json", "signals.csv", summary.get("bus_log") or "", "run.png",
+             "plant.json", "firmware.json")
+    return [name for name in names if name and (out_dir / name).is_file()]
+
+
+def format_seconds(value: Optional[float]) -> str:
+    """A time as the summary shows it: to a tenth of a second, or with the digits that a
+    shorter or finer one needs (0.004, 7.358); "-" for None."""
+    if value is None:
+        return "-"
+    if abs(value - round(value, 1)) < 1e-9:
+        return f"{value:.1f}"
+    return _plain(value)
+
+
+def _plain(seconds: float) -> str:
+    """To the microsecond, with no trailing zeros (0.0031, 1234.5671)."""
+    return f"{seconds:.{TIME_DIGITS}f}".rstrip("0").rstrip(".")
 
 
 def fault_names(bits: Optional[int], form: str = "{}") -> str:

@@ -220,6 +220,7 @@ def record_ride(scenario: Any, out_dir: Optional[Path], record_hz: float, car: A
             summary["min_soc_pct"], summary["max_soc_pct"] = soc_low, soc_high
         if extra is not None:
             summary.update(extra())
+        summary["notes"] = study_notes(summary)
         if out_dir is not None:
             write_json(out_dir / "summary.json", summary)
     if signals is not None and out_dir is not None:
@@ -258,8 +259,15 @@ def _summary(scenario: Any, ledger: Ledger, status: str, duration_s: float, dist
     }
 
 
+def study_notes(summary: dict[str, Any]) -> list[str]:
+    """The notes a study ride's printed summary shows (summary.json's ``notes``)."""
+    from hil.report import soc_note
+
+    return [note for note in [soc_note(summary, study=True)] if note]
+
+
 def format_study_summary(summary: dict[str, Any], out_dir: Path) -> str:
-    from hil.report import format_flows, soc_note
+    from hil.report import format_flows
 
     return "\n".join([
         f"{summary['scenario']} on {summary['vehicle']} ({summary['layout']}): "
@@ -272,7 +280,7 @@ def format_study_summary(summary: dict[str, Any], out_dir: Path) -> str:
         + ("-" if summary["final_soc_pct"] is None else f"{summary['final_soc_pct']:.2f} %"),
         f"  current   battery peak {summary['battery_peak_a']:.1f} A, "
         f"RMS {summary['battery_rms_a']:.1f} A",
-        *(f"  note      {note}" for note in [soc_note(summary, study=True)] if note),
+        *(f"  note      {note}" for note in study_notes(summary)),
         *([f"  profile   {summary['profile']} ({summary['controller']}): speed error mean "
            f"{summary['speed_mean_abs_err_mps']:.3f} m/s, rms {summary['speed_rmse_mps']:.3f} m/s"]
           if "profile" in summary else []),

@@ -139,3 +139,81 @@ def test_run_png_draws_a_nearly_still_soc_flat_not_as_a_fall(tmp_path, monkeypat
     assert not still.yaxis.get_major_formatter().get_useOffset()
     low, high = falls.get_ylim()
     assert low <= 75.5 and high >= 80.0 and high - low < 6.0
+
+
+def test_every_printed_note_is_in_summary_json_too(scenario):
+    """The interlock, deadline-miss, SOC and BMS notes were printed only: a CI script reading
+    summary.json never saw them. ``notes`` holds the same text, in the printout's order."""
+    needed = scenario.tree.firmware.safe_start_zero_s
+    s = summarise(scenario, mode="realtime", plant={"deadline_misses": 4, "max_soc_pct": 100.5,
+                                                    "min_soc_pct": 90.0, "bms_openings": 1,
+                                                    "bms_first_open_t_s": 2.0},
+                  firmware={"interlock_s": needed + 3.0})
+    assert len(s["notes"]) == 4
+    printed = [line.removeprefix("  note      ") for line in format_summary(s, "out").splitlines()
+               if line.startswith("  note      ")]
+    assert printed == s["notes"]
+    assert [n.split()[:3] for n in s["notes"]] == [
+        ["the", "firmware", "waited"], ["4", "deadline", "misses:"], ["the", "battery's", "SOC"],
+        ["the", "pack's", "BMS"]]
+    assert summarise(scenario)["notes"] == []
+
+
+def test_summary_times_carry_no_float_noise(scenario):
+    """An interrupted sil wrote "duration_s": 7.3580000000000005 (a sum of 2 ms periods)."""
+    s = summarise(scenario, plant={"duration_s": 7.3580000000000005, "bms_discharge_open_s":
+                                   0.30000000000000004}, firmware={"interlock_s": 0.1 + 0.2})
+    assert (s["duration_s"], s["bms_discharge_open_s"], s["interlock_s"]) == (7.358, 0.3, 0.3)
+    assert "  ride      7.358 s," in format_summary(s, "out")
+
+
+def test_a_ride_shorter_than_its_periods_add_up_to_says_so_with_its_digits():
+    """--duration 0.0031 rode 0.004 s (two 2 ms periods) without a word, printed as 0.0 s."""
+    short = load_scenario("m365-urban", duration_s=0.0031)
+    s = summarise(short, plant={"duration_s": 0.004, "steps": 2})
+    note = ("duration 0.0031 s is no whole number of control periods (0.002 s): the ride is "
+            "2 periods, 0.004 s")
+    assert s["notes"] == [note]
+    text = format_summary(s, "out")
+    assert f"  note      {note}" in text and "  ride      0.004 s," in text
+    assert "for 0.004 s simulated" in text
+    assert summarise(load_scenario("m365-urban", duration_s=0.004))["notes"] == []
+
+
+def test_a_vehicle_without_a_bank_shows_no_ionistor_line(scenario):
+    nobank = summarise(load_scenario("m365-urban-nobank"))
+    assert nobank["bank_enabled"] is False
+    assert "ionistor" not in format_summary(nobank, "out")
+    assert "  ionistor  in " in format_summary(summarise(scenario), "out")
+
+
+def test_a_ride_without_the_plants_report_prints_no_none_and_only_the_files_it_wrote(
+        scenario, tmp_path):
+    """A Ctrl-C before the plant wrote its report: the summary said "(None x real time)" and
+    listed signals.csv and run.png, which were not there."""
+    s = build_summary(scenario, mode="lockstep", interface="udp_multicast", channel="c",
+                      plant={}, firmware={}, bus_frames={"logged": 0, "log_file": "bus.log"},
+                      wall_s=0.355, processes={}, status="interrupted")
+    for name in ("summary.json", "bus.log"):
+        (tmp_path / name).write_text("")
+    text = format_summary(s, tmp_path)
+    assert "None" not in text, text
+    assert text.splitlines()[-1] == f"  wrote     {tmp_path}/ (summary.json, bus.log)"
+    assert "  wall      0.355 s for - s simulated\n" in text + "\n"
+    for name in ("signals.csv", "run.png", "plant.json", "firmware.json"):
+        (tmp_path / name).write_text("")
+    assert format_summary(s, tmp_path).splitlines()[-1] == (
+        f"  wrote     {tmp_path}/ (summary.json, signals.csv, bus.log, run.png, plant.json, "
+        "firmware.json)")
+
+
+def test_a_study_rides_summary_json_has_its_notes_too(tmp_path):
+    from hil import harness
+    from hil.studies.phase_ride import format_study_summary, study_notes
+
+    ride = load_scenario("ev-throttle-brake", duration_s=1.0)
+    summary = harness.ride_sil(ride, harness.plan_sil(ride, None), tmp_path)
+    assert summary["notes"] == []
+    past = {**summary, "min_soc_pct": 50.0, "max_soc_pct": 100.5}
+    assert study_notes(past)[0].startswith("the battery's SOC went past full (max 100.50 %)")
+    assert f"  note      {study_notes(past)[0]}" in format_study_summary(past, tmp_path)
