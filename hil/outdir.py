@@ -19,6 +19,8 @@ from .errors import UserError
 #: The marker file a command holds in the folder it writes, while it writes.
 CLAIM_FILE = ".regen-hil-writing"
 
+PROBE_PREFIX = ".regen-hil-probe-"
+
 #: The folders claimed by this process: (folder, the folders its claim made, deepest first).
 _claims: list[tuple[Path, list[Path]]] = []
 
@@ -85,7 +87,10 @@ def _release_last(failed: bool) -> None:
 
 
 def _others(folder: Path) -> list[Path]:
-    return [p for p in folder.iterdir() if p.name != CLAIM_FILE]
+    """What ``folder`` holds but this mechanism's own marker and another command's passing
+    probe (``check_can_create``)."""
+    return [p for p in folder.iterdir()
+            if p.name != CLAIM_FILE and not p.name.startswith(PROBE_PREFIX)]
 
 
 def _refuse_not_empty(folder: Path) -> None:
@@ -136,7 +141,7 @@ def check_can_create(path: Path) -> None:
         raise UserError(f"--out {path}: {here} is a file, so no folder can be made below it")
     if not os.access(here, os.W_OK | os.X_OK):
         raise UserError(f"--out {path}: {here} is not writable")
-    probe = here / f".regen-hil-probe-{os.getpid()}"
+    probe = here / f"{PROBE_PREFIX}{os.getpid()}"
     try:  # access() says yes to root anywhere, and to /proc or a full inode table
         probe.mkdir()
     except OSError as exc:
