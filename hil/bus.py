@@ -9,6 +9,7 @@ devices, ``virtual`` inside one process.
 from __future__ import annotations
 
 import gc
+import ipaddress
 import logging
 import os
 import secrets
@@ -116,6 +117,35 @@ def private_channel(interface: str) -> str:
     raise UserError("socketcan needs --channel (a device such as vcan0 or can0)")
 
 
+def own_channel(interface: str, channel: Optional[str]) -> str:
+    """The channel of a ``run`` (or of a replay that starts its own firmware node): ``channel``
+    as given, with a free port of its own where a udp_multicast ``GROUP`` names none (python-
+    can's port 43113 is where separately started nodes meet: the port, not the group, isolates
+    a bus), else a private one (:func:`private_channel`)."""
+    if not channel:
+        return private_channel(interface)
+    if interface == "udp_multicast" and "@" not in channel:
+        _check_group(channel, channel)
+        return f"{channel}@{_free_udp_port()}"
+    return channel
+
+
+def _check_group(group: str, given: str) -> None:
+    """Refuse a udp_multicast group that is no multicast address, before a socket says only
+    that it could not be configured."""
+    try:
+        address = ipaddress.ip_address(group)
+    except ValueError:
+        raise UserError(f"udp_multicast channel {given}: {group!r} is not an IP address of a "
+                        f"multicast group ({MULTICAST_RANGES})") from None
+    if not address.is_multicast:
+        raise UserError(f"udp_multicast channel {given}: {group} is not a multicast group "
+                        f"({MULTICAST_RANGES})")
+
+
+MULTICAST_RANGES = "IPv4 224.0.0.0/4, IPv6 ff00::/8; e.g. ff15::1@46001"
+
+
 def open_bus(interface: str, channel: str, receive_own_messages: bool = False) -> can.BusABC:
     """Open a python-can bus, with errors a user can act on.
 
@@ -137,6 +167,8 @@ def open_bus(interface: str, channel: str, receive_own_messages: bool = False) -
             raise UserError(f"udp_multicast channel {given}: port must be a number") from None
         if not 1 <= kwargs["port"] <= 65535:
             raise UserError(f"udp_multicast channel {given}: port must be 1 to 65535")
+    if interface == "udp_multicast":
+        _check_group(channel, given)
     failure = ""
     bus_log = logging.getLogger("can.bus")
     level = bus_log.level

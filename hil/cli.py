@@ -25,10 +25,15 @@ EPILOG_BUS = """bus options:
   virtual        python-can's in-process bus; `run` then runs both nodes as threads"""
 
 
+VEHICLE_HELP = ("ride this vehicle in place of the scenario's own: a built-in's name "
+                "(`regen-hil list vehicles`) or a vehicle TOML path, from the working folder")
+
+
 def _scenario_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--scenario", default="m365-urban", metavar="S",
                    help="built-in scenario name (`regen-hil list` shows them) or path to a "
                         "scenario TOML (default: m365-urban)")
+    p.add_argument("--vehicle", default=None, metavar="NAME|PATH", help=VEHICLE_HELP)
     p.add_argument("--duration", type=float, default=None, metavar="S",
                    help="simulated seconds to run (default: the scenario's length)")
     p.add_argument("--seed", type=int, default=None, help="sensor-noise seed (default: the scenario's)")
@@ -61,7 +66,8 @@ def _bus_options(p: argparse.ArgumentParser, node: bool) -> None:
                          "pair its own, e.g. --channel ff15::1@46001 on both sides")
                    if node else
                    "bus channel; for udp_multicast GROUP or GROUP@PORT (default: a private group and "
-                   "port per run, printed at start)")
+                   "port per run, printed at start; a GROUP without @PORT gets a free port of "
+                   "the run's own, not the node default 43113)")
     p.add_argument("--mode", choices=("lockstep", "realtime"), default="lockstep",
                    help="lockstep: one control period at a time as fast as the bus allows, no "
                         "frame lost (default); realtime: paced to the wall clock")
@@ -301,6 +307,9 @@ def build_parser() -> argparse.ArgumentParser:
     rep.add_argument("--scenario", default=None, metavar="S",
                      help="scenario whose vehicle's firmware is replayed (default: the one named "
                           "in a summary.json beside the recording, else m365-urban)")
+    rep.add_argument("--vehicle", default=None, metavar="NAME|PATH",
+                     help=VEHICLE_HELP + " (default: the one a summary.json beside the "
+                          "recording names, else the scenario's)")
     rep.add_argument("--set", action="append", default=[], metavar="NAME=VALUE", dest="overrides",
                      help="override a firmware parameter for the replay (repeatable; of "
                           "the plant only a bench CSV's sensor chain, plant.sensors.* and the "
@@ -414,7 +423,8 @@ def cmd_run(args: argparse.Namespace, sil: bool) -> int:
     from .report import format_summary
     from .scenario import load_scenario, require_can_path
 
-    scenario = load_scenario(args.scenario, tuple(args.overrides), args.duration, args.seed)
+    scenario = load_scenario(args.scenario, tuple(args.overrides), args.duration, args.seed,
+                             args.vehicle)
     if sil:
         plan = plan_sil(scenario, args.record_hz, bus_log=args.bus_log)
         if plan.study:
@@ -428,7 +438,7 @@ def cmd_run(args: argparse.Namespace, sil: bool) -> int:
         print(f"regen-hil: {scenario.profile_fit}", file=sys.stderr)
     if not sil:
         busmod.check_interface(args.interface)
-        channel = args.channel or busmod.private_channel(args.interface)
+        channel = busmod.own_channel(args.interface, args.channel)
         busmod.open_bus(args.interface, channel).shutdown()  # fail before any output exists
     out = choose_out_dir(args.out, scenario.name)
     out.mkdir(parents=True, exist_ok=True)
@@ -539,7 +549,8 @@ def cmd_node(args: argparse.Namespace) -> int:
     from .harness import make_nodes
     from .scenario import load_scenario, require_can_path
 
-    scenario = load_scenario(args.scenario, tuple(args.overrides), args.duration, args.seed)
+    scenario = load_scenario(args.scenario, tuple(args.overrides), args.duration, args.seed,
+                             args.vehicle)
     require_can_path(scenario)
     busmod.check_interface(args.interface)
     _node_refusals(args)
@@ -652,7 +663,8 @@ def cmd_node(args: argparse.Namespace) -> int:
 
 def cmd_replay(args: argparse.Namespace) -> int:
     from .recordings import LOG_SUFFIXES, check_recording_path
-    from .replay import BusFirmware, format_summary, recorded_scenario, replay, target_column
+    from .replay import (BusFirmware, format_summary, recorded_scenario, recorded_vehicle,
+                         replay, target_column)
     from .scenario import load_scenario, require_can_path
 
     recording: Path = args.recording
@@ -662,11 +674,13 @@ def cmd_replay(args: argparse.Namespace) -> int:
     if args.log_channel is not None and recording.suffix.lower() not in LOG_SUFFIXES:
         raise UserError("--log-channel picks a bus log's channel: a bench CSV has none")
     ref, overrides, beside = recorded_scenario(recording, args.scenario, tuple(args.overrides))
+    vehicle = args.vehicle or (recorded_vehicle(beside) if beside is not None else None)
     try:
-        scenario = load_scenario(ref, overrides)
+        scenario = load_scenario(ref, overrides, vehicle=vehicle)
     except UserError as exc:
-        if beside is None or any(str(exc).startswith(f"--set {a}:") for a in args.overrides):
-            raise  # the user's own --set: no hint about the recorded scenario
+        if beside is None or any(str(exc).startswith(f"--set {a}:") for a in args.overrides) \
+                or args.vehicle and str(exc).startswith(f"--vehicle {args.vehicle}:"):
+            raise  # the user's own --set or --vehicle: no hint about the recorded scenario
         raise UserError(f"{exc} (the scenario {beside} names; give another with --scenario)",
                         field=exc.field) from None
     if beside is not None:
@@ -680,9 +694,8 @@ def cmd_replay(args: argparse.Namespace) -> int:
         if args.interface == "virtual" and args.external_firmware:
             raise UserError("--external-firmware on the virtual interface: nothing outside this "
                             "process can be on it; use udp_multicast or socketcan")
-        channel = args.channel or (busmod.default_channel(args.interface, None)
-                                   if args.external_firmware
-                                   else busmod.private_channel(args.interface))
+        channel = (busmod.default_channel(args.interface, args.channel)
+                   if args.external_firmware else busmod.own_channel(args.interface, args.channel))
         busmod.open_bus(args.interface, channel).shutdown()  # fail before any output exists
     elif args.external_firmware or args.mode != "lockstep" or args.channel is not None:
         raise UserError("--external-firmware, --mode and --channel need --interface (the bus "
@@ -774,7 +787,8 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     varies = parse_vary(args.vary, args.overrides)
     if args.jobs is not None and args.jobs < 1:
         raise UserError(f"--jobs {args.jobs}: must be 1 or more")
-    base = load_scenario(args.scenario, tuple(args.overrides), args.duration, args.seed)
+    base = load_scenario(args.scenario, tuple(args.overrides), args.duration, args.seed,
+                         args.vehicle)
     out = choose_out_dir(args.out, f"sweep-{base.name}")
     bar, update = _case_progress(not args.no_progress, math.prod(len(v.values) for v in varies))
 
@@ -783,7 +797,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
 
     try:
         summary = sweep(args.scenario, varies, out, tuple(args.overrides), args.duration,
-                        args.seed, args.jobs, update, note)
+                        args.seed, args.jobs, update, note, args.vehicle)
     finally:
         if bar is not None:
             bar.close()

@@ -1,6 +1,8 @@
 """The one error type users see: a one-line message, exit status 2."""
 
+import difflib
 import re
+from typing import Iterable, Optional
 
 
 class UserError(Exception):
@@ -31,3 +33,14 @@ def line_of(text: str, needle: str) -> int:
         if needle in line:
             return number
     return 0
+
+
+def close_match(word: str, known: Iterable[str], cutoff: float = 0.8,
+                fold_case: bool = False) -> Optional[str]:
+    """The one of ``known`` that ``word`` most likely misspells (difflib's similarity at least
+    ``cutoff``; with ``fold_case`` letters' case is ignored), None if none is that close: for
+    an error's or a note's "did you mean ...?"."""
+    by_key = {(k.lower() if fold_case else k): k for k in known}
+    near = difflib.get_close_matches(word.lower() if fold_case else word, list(by_key), n=1,
+                                     cutoff=cutoff)
+    return by_key[near[0]] if near else None

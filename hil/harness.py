@@ -144,7 +144,8 @@ def ride_study(scenario: Scenario, out_dir: Optional[Path], record_hz: float,
 
 
 def scenario_args(scenario: Scenario, ref: str) -> list[str]:
-    args = ["--scenario", ref, "--duration", repr(scenario.duration_s), "--seed", str(scenario.seed)]
+    args = ["--scenario", ref, "--vehicle", scenario.vehicle_ref,
+            "--duration", repr(scenario.duration_s), "--seed", str(scenario.seed)]
     for item in scenario.overrides:
         args += ["--set", item]
     return args

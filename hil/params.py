@@ -18,7 +18,7 @@ from firmware import config as fw_config
 from firmware.split import DCDC_MODES
 from plant import config as plant_config
 
-from .errors import UserError
+from .errors import UserError, close_match
 
 if typing.TYPE_CHECKING:
     from .codec import Codec
@@ -148,20 +148,28 @@ RENAMED = {"firmware.comm_fault_resume_steps": "firmware.comm_fault_resume_s",
            "firmware.rider_timeout_margin_steps": "firmware.rider_timeout_margin_s"}
 
 
-def _set_in(record: Any, path: list[str], full: str, value: Any, parse_text: bool) -> Any:
+def _unknown(tree: Tree, name: str, where: str) -> UserError:
+    """An unknown parameter's error, with the known name it most likely misspells."""
+    near = close_match(name, (p.name for p in iter_params(tree)))
+    hint = f"did you mean {near}? " if near else ""
+    return UserError(f"unknown parameter {name!r} ({hint}{where})", field=name)
+
+
+def _set_in(record: Any, path: list[str], full: str, value: Any, parse_text: bool,
+            tree: Tree) -> Any:
     field = path[0]
     if full in RENAMED:
         raise UserError(f"unknown parameter {full!r}: it is {RENAMED[full]} now, in seconds "
                         f"(steps x firmware.control_period_s, 0.002 s by default)", field=full)
     if not _is_record(record) or field not in record._fields:
-        raise UserError(f"unknown parameter {full!r} (see `regen-hil params`)", field=full)
+        raise _unknown(tree, full, "see `regen-hil params`")
     current = getattr(record, field)
     if len(path) == 1:
         if _is_record(current):
             raise UserError(f"{full!r} is a section, not a parameter", field=full)
         new = _convert(full, _hints(record)[field], value, parse_text)
     else:
-        new = _set_in(current, path[1:], full, value, parse_text)
+        new = _set_in(current, path[1:], full, value, parse_text, tree)
     return record._replace(**{field: new})
 
 
@@ -170,9 +178,8 @@ def set_param(tree: Tree, name: str, value: Any, parse_text: bool = True) -> Tre
     string is parsed as the parameter's type unless ``parse_text`` is false, as for TOML)."""
     parts = name.split(".")
     if parts[0] not in Tree._fields or len(parts) < 2:
-        raise UserError(f"unknown parameter {name!r} (names start with firmware. or plant.)",
-                        field=name)
-    return _set_in(tree, parts, name, value, parse_text)
+        raise _unknown(tree, name, "names start with firmware. or plant.")
+    return _set_in(tree, parts, name, value, parse_text, tree)
 
 
 def leaves(table: dict[str, Any], prefix: str = "") -> Iterator[tuple[str, Any]]:

@@ -16,7 +16,6 @@ readers check every field and raise ``UserError`` naming the file, line and fiel
 from __future__ import annotations
 
 import csv
-import difflib
 import io
 import math
 import re
@@ -29,7 +28,7 @@ from firmware import e2e
 from plant import sensors as S
 
 from . import codec as C
-from .errors import UserError
+from .errors import UserError, close_match
 from .nodes import COLUMNS as SIGNALS_COLUMNS, Frame
 from .schedule import send_every
 
@@ -616,14 +615,13 @@ def bench_unread_columns(path: Path, target_column: str = BENCH_TARGET) -> list[
     with path.open(newline="", encoding="utf-8-sig") as f:
         header = [h.strip() for h in next(csv.reader(f), [])]
     absent = sorted(bench_read_columns(target_column) - set(header))
-    by_lower = {a.lower(): a for a in absent}
     found = []
     for column in header:
         if column in bench_read_columns(target_column) or column in SIGNALS_COLUMNS:
             continue
-        close = difflib.get_close_matches(column.lower(), list(by_lower), n=1, cutoff=0.85)
+        close = close_match(column, absent, cutoff=0.85, fold_case=True)
         if close:
-            found.append(f"{column} (did you mean {by_lower[close[0]]}?)")
+            found.append(f"{column} (did you mean {close}?)")
     return found
 
 

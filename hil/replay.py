@@ -287,6 +287,17 @@ def recorded_scenario(recording: Path, scenario: Optional[str], overrides: tuple
                         f"name it with {flag}", str(beside)) from None
 
 
+def recorded_vehicle(summary: Path) -> Optional[str]:
+    """The vehicle the run of ``summary`` (its summary.json, as :func:`recorded_scenario`
+    chose) rode: its ``vehicle_ref`` (the scenario's own, or a --vehicle), None in a summary
+    from before it was kept (the scenario's vehicle then)."""
+    ref = json.loads(summary.read_text(encoding="utf-8-sig")).get("vehicle_ref")
+    if ref is not None and not isinstance(ref, str):
+        raise UserError(f"cannot read the run's vehicle (vehicle_ref {ref!r} is no name or "
+                        "path); name one with --vehicle", str(summary))
+    return ref
+
+
 def target_column(recording: Path, scenario: Scenario) -> str:
     """The CSV column holding the speed target to send: the bench CSV's, except for a
     target-speed scenario's own signals.csv, which has the SPEED_TARGET it sent as
@@ -379,6 +390,7 @@ def _summary(status: str, recording: Path, scenario: Scenario, is_log: bool,
         "scenario": scenario.name,
         "scenario_ref": scenario_ref(scenario),
         "vehicle": scenario.vehicle,
+        "vehicle_ref": scenario.vehicle_ref,
         "overrides": list(scenario.overrides),
         "firmware": "this process" if bus is None else bus.describe(),
         "interface": None if bus is None else bus.interface,

@@ -54,6 +54,7 @@ def build_summary(scenario: Scenario, *, mode: str, interface: str, channel: str
         "scenario_ref": scenario_ref(scenario),
         "target_speed": scenario.target_speed,
         "vehicle": scenario.vehicle,
+        "vehicle_ref": scenario.vehicle_ref,
         "mode": mode,
         "interface": interface,
         "channel": channel,

@@ -9,6 +9,7 @@ from __future__ import annotations
 import csv
 import io
 import math
+import os
 import re
 import tomllib
 from importlib import resources
@@ -43,7 +44,7 @@ class Profile(NamedTuple):
 class Scenario(NamedTuple):
     name: str
     source: str  # where it came from: a path, or "built-in:NAME"
-    vehicle: str
+    vehicle: str  # the vehicle's own name (its file's name field)
     seed: int
     tree: Tree
     profile: Optional[Profile]
@@ -52,6 +53,7 @@ class Scenario(NamedTuple):
     overrides: tuple[str, ...]  # the --set arguments, as given, for the record
     target_speed: bool = False  # send the profile as SPEED_TARGET instead of a rider following it
     profile_fit: str = ""  # what was done to a profile faster than the vehicle, for the user
+    vehicle_ref: str = "m365-bench"  # what loads the vehicle from anywhere (:func:`pinned_ref`)
 
 
 def builtin_names(kind: str) -> list[str]:
@@ -60,13 +62,34 @@ def builtin_names(kind: str) -> list[str]:
     return sorted(p.name.rsplit(".", 1)[0] for p in folder.iterdir() if p.name[0] not in "._")
 
 
+def is_builtin(kind: str, ref: str) -> bool:
+    """True when ``ref`` names one of the built-in ``kind`` (``scenarios``, ...): a bare name
+    such as ``m365`` (``regen-hil list`` shows them), never a path."""
+    suffix = SUFFIX[kind]
+    return "/" not in ref and "\\" not in ref and not ref.endswith(suffix) and \
+        (DATA / kind / f"{ref}{suffix}").is_file()
+
+
+#: What each kind of file is, for the errors that refuse a file of another kind.
+SUFFIX = {"scenarios": ".toml", "vehicles": ".toml", "profiles": ".csv"}
+_WHAT = {"scenarios": "a scenario is a TOML file (`regen-hil list scenarios`)",
+         "vehicles": "a vehicle is a TOML file (name, [firmware] and [plant] tables; see "
+                     "`regen-hil list vehicles`)",
+         "profiles": "a profile is a CSV file (t_s,speed_mps[,grade_pct or altitude_m])"}
+_OTHER = {".csv": "a CSV file (a speed profile goes in a scenario's profile field)",
+          ".toml": "a TOML file (a vehicle or a scenario, not a profile)"}
+
+
 def _read(kind: str, ref: str, suffix: str) -> tuple[str, str]:
-    """(text, where) for a built-in name or a path."""
-    builtin = DATA / kind / f"{ref}{suffix}"
-    if "/" not in ref and not ref.endswith(suffix) and builtin.is_file():
-        return builtin.read_text(encoding="utf-8"), f"{ref}{suffix}"
+    """(text, where) for a built-in name or a path (relative to the working folder: a
+    scenario's own references come here through :func:`ref_beside`)."""
+    if is_builtin(kind, ref):
+        return (DATA / kind / f"{ref}{suffix}").read_text(encoding="utf-8"), f"{ref}{suffix}"
     path = Path(ref)
     if path.is_file():
+        other = path.suffix.lower()
+        if other in _OTHER and other != suffix:  # a profile named as the vehicle, ...
+            raise UserError(f"{ref} is {_OTHER[other]}: {_WHAT[kind]}")
         try:
             data = path.read_bytes()
         except OSError as exc:
@@ -78,8 +101,29 @@ def _read(kind: str, ref: str, suffix: str) -> tuple[str, str]:
             line = data.count(b"\n", 0, exc.start) + 1
             raise UserError(f"not UTF-8 text: byte 0x{data[exc.start]:02x} at column "
                             f"{exc.start - line_start + 1}", f"{path}:{line}") from None
+    if path.exists():
+        raise UserError(f"{kind[:-1]} {ref}: a folder, not a file ({_WHAT[kind]})")
+    raise NoSuchFile(kind, ref)
+
+
+class NoSuchFile(UserError):
+    """A reference that names no built-in and no file: ``path``, as looked for."""
+
+    def __init__(self, kind: str, path: str) -> None:
+        self.kind, self.path = kind, path
+        super().__init__(unknown_ref(kind, path, path))
+
+
+def unknown_ref(kind: str, said: str, path: str) -> str:
+    """Why ``said`` (as a scenario or the command line gave it) names nothing: no built-in
+    ``kind`` of that name and no file at ``path`` (where it was looked for)."""
     names = ", ".join(builtin_names(kind))
-    raise UserError(f"unknown {kind[:-1]} {ref!r}: not a file, and the built-ins are {names}")
+    file = "no such file" if said == path else f"no file {path}"
+    if "/" in said or "\\" in said or Path(said).suffix:
+        return (f"unknown {kind[:-1]} {said!r}: {file} (the built-ins, named without a path "
+                f"or {SUFFIX[kind]}, are {names})")
+    return (f"unknown {kind[:-1]} {said!r}: no built-in of that name and {file} (the "
+            f"built-ins are {names})")
 
 
 def _toml(text: str, where: str) -> dict[str, Any]:
@@ -190,13 +234,16 @@ def load_vehicle(ref: str, origin: Optional[dict[str, str]] = None) -> tuple[str
     learns the file and line of each parameter it sets."""
     text, where = _read("vehicles", ref, ".toml")
     data = _toml(text, where)
-    name = data.pop("name", ref)
+    name = data.pop("name", Path(ref).stem)  # a file's own name, else its file name's stem
+    if not isinstance(name, str) or not name.strip():
+        raise UserError(f"field name must be the vehicle's name (text), got {name!r}",
+                        f"{where}:{line_of(text, 'name')}")
     data.pop("description", None)
     unknown = [k for k in data if k not in Tree._fields]
     if unknown:
         raise UserError(f"unknown section {unknown[0]!r} (expected firmware, plant)",
                         f"{where}:{line_of(text, unknown[0])}")
-    return str(name), _apply(default_tree(), data, text, where, False,
+    return name, _apply(default_tree(), data, text, where, False,
                              origin if origin is not None else {})
 
 
@@ -349,16 +396,17 @@ def _phase_line(text: str, index: int) -> int:
 
 
 def ref_beside(ref: str, where: str, kind: str, suffix: str) -> str:
-    """A relative path in a scenario file means beside that file, never the working folder
-    (built-in names win): the scenario means the same wherever it is run from."""
-    if (DATA / kind / f"{ref}{suffix}").is_file() or Path(ref).is_absolute():
+    """What a reference in the file ``where`` (a scenario, the pytest ini) means: a built-in's
+    name when it names one, else a path, and a relative path is beside that file, never in the
+    working folder, so the file means the same ride wherever it is run from. A built-in
+    scenario's references are built-ins (nothing is beside it)."""
+    if is_builtin(kind, ref) or Path(ref).is_absolute():
         return ref
-    if "/" not in ref and not ref.endswith(suffix):
-        return ref  # a name: a built-in or nothing (the error lists the built-ins)
-    builtin = "/" not in where and (DATA / "scenarios" / where).is_file()
-    if not builtin and Path(where).is_file():
-        return str(Path(where).parent / ref)
-    return ref
+    if "/" not in where and (DATA / "scenarios" / where).is_file():
+        raise UserError(f"unknown {kind[:-1]} {ref!r}: a built-in scenario names built-ins "
+                        f"only ({', '.join(builtin_names(kind))})")
+    # "./x": with a "/", so that _read never takes it for a built-in's name
+    return f"{os.path.dirname(where) or '.'}/{ref}"
 
 
 def fit_profile(profile: Profile, top_mps: float, how: str,
@@ -428,9 +476,16 @@ def profile_limit(tree: Tree) -> tuple[float, str]:
     return top, physical
 
 
+def pinned_ref(kind: str, ref: str) -> str:
+    """What loads ``ref`` (read as :func:`_read` reads it) again from anywhere: a built-in's
+    name, else the file's absolute path."""
+    return ref if is_builtin(kind, ref) else str(Path(ref).resolve())
+
+
 def scenario_ref(scenario: Scenario) -> str:
     """What loads ``scenario`` again from anywhere: a built-in's name, else its file's
-    absolute path (kept in a run's summary.json, so a replay of its log finds it)."""
+    absolute path (kept in a run's summary.json, so a replay of its log finds it; the vehicle
+    it rode is ``scenario.vehicle_ref``, kept beside it)."""
     where = scenario.source
     if "/" not in where and (DATA / "scenarios" / where).is_file():
         return where[:-len(".toml")] if where.endswith(".toml") else where
@@ -483,7 +538,7 @@ def _refuse_at(at: str, message: str, field: str) -> None:
     raise UserError(message, at, field) from None
 
 
-def _refuse_layout_change(tree: Tree, vehicle_ref: str, layout: str,
+def _refuse_layout_change(tree: Tree, vehicle: str, layout: str,
                           origin: dict[str, str]) -> None:
     """plant.layout belongs to the vehicle: its parts and laws (the scooter's firmware and
     bank, a study car's wheel, tyre and loops) come with it, so a scenario cannot switch it
@@ -494,7 +549,7 @@ def _refuse_layout_change(tree: Tree, vehicle_ref: str, layout: str,
     fits = [name for name in builtin_names("vehicles")
             if load_vehicle(name)[1].plant.layout == wanted]
     _refuse_at(origin["plant.layout"],
-               f"plant.layout: the vehicle's own ({Path(vehicle_ref).stem} is a {layout!r} "
+               f"plant.layout: the vehicle's own ({vehicle} is a {layout!r} "
                "vehicle; a layout's parts and laws come with its vehicle): choose a "
                f"{wanted!r} vehicle with the scenario's vehicle field "
                f"({', '.join(fits) or 'none is built in'})", "plant.layout")
@@ -631,27 +686,36 @@ def _single_wheel_unread(tree: Tree, parts: list[str], profile_ride: bool) -> Op
 
 
 def load_scenario(ref: str, overrides: tuple[str, ...] = (), duration_s: Optional[float] = None,
-                  seed: Optional[int] = None) -> Scenario:
-    """Load a scenario and apply ``--set`` overrides; raises UserError on any bad input."""
+                  seed: Optional[int] = None, vehicle: Optional[str] = None) -> Scenario:
+    """Load a scenario and apply ``--set`` overrides; raises UserError on any bad input.
+    ``vehicle`` (``--vehicle``: a built-in's name or a path from the working folder) rides in
+    place of the scenario's own vehicle, checked as the scenario's own would be."""
     text, where = _read("scenarios", ref, ".toml")
     data = _toml(text, where)
     unknown = sorted(set(data) - SCENARIO_KEYS)
     if unknown:
         raise UserError(f"unknown field {unknown[0]!r} (expected one of "
                         f"{', '.join(sorted(SCENARIO_KEYS))})", f"{where}:{line_of(text, unknown[0])}")
-    vehicle_ref = data.get("vehicle", "m365-bench")
+    vehicle_ref = said_vehicle = data.get("vehicle", "m365-bench")
     if not isinstance(vehicle_ref, str):
         raise UserError("field vehicle must be a preset name or a path",
                         f"{where}:{line_of(text, 'vehicle')}")
-    vehicle_ref = ref_beside(vehicle_ref, where, "vehicles", ".toml")
+    # a file in the working folder is "./s.toml" here: "s.toml" alone may name a built-in's
+    beside = where if is_builtin("scenarios", ref) or "/" in where else f"./{where}"
+    vehicle_ref = (vehicle if vehicle is not None else
+                   ref_beside(vehicle_ref, beside, "vehicles", ".toml"))
     origin: dict[str, str] = {}
     try:
-        _, tree = load_vehicle(vehicle_ref, origin)
+        vehicle_name, tree = load_vehicle(vehicle_ref, origin)
         from_vehicle = dict(origin)
         from_layout = tree.plant.layout
     except UserError as exc:
         if exc.where:
             raise
+        if vehicle is not None:
+            raise UserError(f"--vehicle {vehicle}: {exc}") from None
+        if isinstance(exc, NoSuchFile):  # named as the scenario says it, and where looked for
+            exc = UserError(unknown_ref("vehicles", said_vehicle, exc.path))
         raise UserError(f"field vehicle: {exc}", f"{where}:{line_of(text, 'vehicle')}") from None
     table = data.get("set", {})
     if not isinstance(table, dict):
@@ -665,7 +729,7 @@ def load_scenario(ref: str, overrides: tuple[str, ...] = (), duration_s: Optiona
             raise UserError(f"--set {assignment}: {exc}") from None
         origin.pop(name, None)
         origin[name] = f"--set {assignment}"
-    _refuse_layout_change(tree, vehicle_ref, from_layout, origin)
+    _refuse_layout_change(tree, vehicle_name, from_layout, origin)
     validate_where(tree, origin)
     _refuse_unread(tree, [n for n in origin if from_vehicle.get(n) != origin[n]], origin,
                    "profile" in data)
@@ -682,12 +746,14 @@ def load_scenario(ref: str, overrides: tuple[str, ...] = (), duration_s: Optiona
         if not isinstance(prof_ref, str):
             raise UserError("field profile must be a name or a CSV path",
                             f"{where}:{line_of(text, 'profile')}")
-        prof_ref = ref_beside(prof_ref, where, "profiles", ".csv")
+        said_profile, prof_ref = prof_ref, ref_beside(prof_ref, beside, "profiles", ".csv")
         try:
             profile = load_profile(prof_ref)
         except UserError as exc:
             if exc.where:
                 raise
+            if isinstance(exc, NoSuchFile):
+                exc = UserError(unknown_ref("profiles", said_profile, exc.path))
             raise UserError(f"field profile: {exc}", f"{where}:{line_of(text, 'profile')}") from None
         natural = profile.duration_s
         fit = data.get("cycle_fit", "clip")
@@ -757,7 +823,8 @@ def load_scenario(ref: str, overrides: tuple[str, ...] = (), duration_s: Optiona
     return Scenario(
         name=name,
         source=where,
-        vehicle=str(data.get("vehicle", "m365-bench")),
+        vehicle=vehicle_name,
+        vehicle_ref=pinned_ref("vehicles", vehicle_ref),
         seed=seed if seed is not None else scenario_seed,
         tree=tree,
         profile=profile,

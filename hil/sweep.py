@@ -116,7 +116,8 @@ def _check_ride(sc: Scenario) -> None:
 
 
 def check_cases(scenario: str, cases: Sequence[Case], varies: Sequence[Vary],
-                duration_s: Optional[float], seed: Optional[int]) -> list[Scenario]:
+                duration_s: Optional[float], seed: Optional[int],
+                vehicle: Optional[str] = None) -> list[Scenario]:
     """Load every case's scenario and build its nodes before anything runs: a bad name, value
     or combination is a one-line error (naming the --vary it came from) with no output.
     Returns the loaded scenarios, one per case: the cases ride these (the workers do not read
@@ -129,7 +130,7 @@ def check_cases(scenario: str, cases: Sequence[Case], varies: Sequence[Vary],
         case (checked only once a case failed: a varied value may be what makes the base
         ride, as brake_slip_control=false makes a profile ride on hev-brake)."""
         try:
-            _check_ride(load_scenario(scenario, base, duration_s, seed))
+            _check_ride(load_scenario(scenario, base, duration_s, seed, vehicle))
         except UserError as exc:
             return str(exc) == text
         return False
@@ -137,7 +138,7 @@ def check_cases(scenario: str, cases: Sequence[Case], varies: Sequence[Vary],
     loaded = []
     for case in cases:
         try:
-            sc = load_scenario(scenario, case.overrides, duration_s, seed)
+            sc = load_scenario(scenario, case.overrides, duration_s, seed, vehicle)
             _check_ride(sc)
             loaded.append(sc)
         except UserError as exc:
@@ -299,16 +300,18 @@ def sweep(scenario: str, varies: Sequence[Vary], out_dir: Path, base: tuple[str,
           duration_s: Optional[float] = None, seed: Optional[int] = None,
           jobs: Optional[int] = None,
           progress: Optional[Callable[[int, int], None]] = None,
-          note: Optional[Callable[[str], None]] = None) -> dict[str, Any]:
+          note: Optional[Callable[[str], None]] = None,
+          vehicle: Optional[str] = None) -> dict[str, Any]:
     """Ride every case into ``out_dir`` (sweep.csv as they finish, then summary.json and
     sweep.png); returns the summary. Ctrl-C keeps the finished rows (status "interrupted"); a
     case that fails ends the sweep with status "failed" and the error in the summary.
     ``note(text)`` hears, once the cases are checked and before any rides, how their profile
-    was fitted to the vehicle (``fit_notes``)."""
+    was fitted to the vehicle (``fit_notes``). ``vehicle`` (``--vehicle``) rides in place of
+    the scenario's own."""
     from .recorder import write_json
 
     cases = make_cases(varies, base)
-    scenarios = check_cases(scenario, cases, varies, duration_s, seed)
+    scenarios = check_cases(scenario, cases, varies, duration_s, seed, vehicle)
     if note is not None:
         for text in fit_notes(varies, cases, scenarios):
             note(text)
@@ -345,6 +348,8 @@ def sweep(scenario: str, varies: Sequence[Vary], out_dir: Path, base: tuple[str,
     with no_interrupts():
         ordered = [rows[i] for i in sorted(rows)]
         summary = {"scenario": scenario, "status": status, "error": error,
+                   "vehicle": scenarios[0].vehicle if scenarios else None,
+                   "vehicle_ref": scenarios[0].vehicle_ref if scenarios else None,
                    "duration_s": duration_s, "seed": seed, "set": list(base),
                    # the fit every case shares; where they differ, each row's own
                    "profile_fit": _common_fit(scenarios),

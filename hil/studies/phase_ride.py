@@ -238,6 +238,7 @@ def _summary(scenario: Any, ledger: Ledger, status: str, duration_s: float, dist
         "status": status,
         "scenario": scenario.name,
         "vehicle": scenario.vehicle,
+        "vehicle_ref": scenario.vehicle_ref,
         "layout": scenario.tree.plant.layout,
         "mode": "sil (study plant, no bus)",
         "seed": scenario.seed,

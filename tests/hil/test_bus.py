@@ -116,3 +116,36 @@ def test_a_node_without_ipv6_meets_the_others_on_python_cans_ipv4_group(monkeypa
     monkeypatch.setattr(busmod, "multicast_problem", lambda group, port: "no route")
     with pytest.raises(UserError, match=r"IPv6: no route; IPv4: no route\); use --interface"):
         busmod.default_channel("udp_multicast", None)
+
+
+def test_a_run_given_a_group_without_a_port_rides_a_port_of_its_own(tmp_path):
+    """`run --channel ff15::1` rode python-can's port 43113, the node default, so a node pair
+    started by hand on the default channel shared its bus."""
+    out = tmp_path / "run"
+    result = subprocess.run([sys.executable, "-m", "hil", "run", "--channel", "ff15::1",
+                             "--duration", "0.5", "--no-progress", "--out", str(out)],
+                            capture_output=True, text=True, timeout=300)
+    assert result.returncode == 0, result.stderr
+    channel = json.loads((out / "summary.json").read_text())["channel"]
+    group, port = channel.rsplit("@", 1)
+    assert group == "ff15::1" and int(port) != 43113
+    assert f"channel {channel}," in result.stderr  # said on the run's first line
+
+
+@pytest.mark.parametrize("channel,group", [("127.0.0.1@46013", "127.0.0.1"),
+                                           ("::1@46013", "::1"), ("127.0.0.1", "127.0.0.1")])
+def test_a_unicast_address_is_refused_as_no_multicast_group_before_a_socket_opens(
+        tmp_path, monkeypatch, channel, group):
+    def no_socket(*args, **kwargs):
+        raise AssertionError("a bus was opened")
+
+    with pytest.raises(UserError, match=rf"channel {channel}: {group} is not a multicast group "
+                                        r"\(IPv4 224.0.0.0/4, IPv6 ff00::/8"):
+        monkeypatch.setattr(can, "Bus", no_socket)
+        busmod.open_bus("udp_multicast", busmod.own_channel("udp_multicast", channel))
+    monkeypatch.undo()
+    result = subprocess.run([sys.executable, "-m", "hil", "run", "--channel", channel,
+                             "--out", str(tmp_path / "o")], capture_output=True, text=True,
+                            timeout=120)
+    assert result.returncode == 2 and "is not a multicast group" in result.stderr
+    assert not (tmp_path / "o").exists()

@@ -1,5 +1,6 @@
 """Scenarios, vehicles, profiles and the parameter tree: loading, overrides and their errors."""
 
+import re
 from pathlib import Path
 
 import pytest
@@ -727,3 +728,72 @@ def test_a_files_duration_longer_than_its_phases_is_said_as_the_options_is(tmp_p
     assert s.profile_fit == ("duration_s 30 s is longer than the phases' 2 s: after its end "
                              "the rider releases both levers"), s.profile_fit
     assert load_scenario(str(path), duration_s=1.0).profile_fit == ""
+
+
+def test_a_reference_not_spelt_as_a_file_is_still_read_beside_the_scenario(tmp_path,
+                                                                          monkeypatch):
+    """`profile = "ride.CSV"` and `vehicle = "bike.cfg"` (neither ending in .csv or .toml
+    exactly) were read from the working folder: a file there rode in place of the one beside
+    the scenario. Its scenario_ref loads the same ride again from anywhere (replay)."""
+    from hil.scenario import scenario_ref
+
+    for folder, speed, mass in (("sc", 5, 110.0), ("cwd", 9, 60.0), ("other", 7, 70.0)):
+        (tmp_path / folder).mkdir()
+        (tmp_path / folder / "ride.CSV").write_text(f"t_s,speed_mps\n0,0\n2,0\n8,{speed}\n20,0\n")
+        (tmp_path / folder / "bike.cfg").write_text(f"[plant.vehicle]\nrider_mass_kg = {mass}\n")
+    (tmp_path / "sc" / "c.toml").write_text('name = "c"\nvehicle = "bike.cfg"\n'
+                                            'profile = "ride.CSV"\n')
+    monkeypatch.chdir(tmp_path / "cwd")
+    s = load_scenario("../sc/c.toml")
+    assert max(s.profile.speed_mps) == 5.0 and s.tree.plant.vehicle.rider_mass_kg == 110.0
+    assert s.vehicle == "bike" and s.vehicle_ref == str(tmp_path / "sc" / "bike.cfg")
+    monkeypatch.chdir(tmp_path / "other")
+    again = load_scenario(scenario_ref(s))
+    assert again.profile == s.profile and again.tree == s.tree
+
+
+def test_a_missing_reference_names_what_the_scenario_says_and_where_it_was_looked_for(tmp_path,
+                                                                                      monkeypatch):
+    (tmp_path / "sc").mkdir()
+    (tmp_path / "ride.CSV").write_text("t_s,speed_mps\n0,0\n5,2\n")  # in the working folder
+    (tmp_path / "sc" / "c.toml").write_text('name = "c"\nprofile = "ride.CSV"\n')
+    monkeypatch.chdir(tmp_path)
+    with pytest.raises(UserError, match=r"c.toml:2: field profile: unknown profile 'ride.CSV': "
+                                        r"no file sc/ride.CSV \(the built-ins"):
+        load_scenario("sc/c.toml")
+
+
+@pytest.mark.parametrize("field,file,text,says", [
+    ("vehicle", "prof.csv", "t_s,speed_mps\n0,0\n5,2\n",
+     "prof.csv is a CSV file (a speed profile goes in a scenario's profile field): a vehicle "
+     "is a TOML file"),
+    ("profile", "my.toml", 'name = "v"\n', "my.toml is a TOML file (a vehicle or a scenario, "
+                                          "not a profile): a profile is a CSV file")])
+def test_a_file_of_the_wrong_kind_is_refused_as_such_not_as_missing(tmp_path, field, file,
+                                                                    text, says):
+    (tmp_path / file).write_text(text)
+    other = 'profile = "m365-urban"' if field == "vehicle" else 'vehicle = "m365"'
+    (tmp_path / "s.toml").write_text(f'name = "s"\n{field} = "{file}"\n{other}\n')
+    with pytest.raises(UserError, match=r"s.toml:2: field %s: " % field) as err:
+        load_scenario(str(tmp_path / "s.toml"))
+    assert says in str(err.value) and "not a file" not in str(err.value)
+
+
+@pytest.mark.parametrize("where,setting,near", [
+    ("--set", "firmware.kers_levle=strong", "firmware.kers_level"),
+    ("--set", "firmwre.kers_level=strong", "firmware.kers_level"),
+    ("[set]", '"plant.battery.capacity_a" = 3.0', "plant.battery.capacity_ah")])
+def test_a_misspelt_parameter_is_refused_with_the_nearest_name(tmp_path, where, setting, near):
+    path = tmp_path / "s.toml"
+    body = 'name = "s"\nprofile = "m365-urban"\n'
+    path.write_text(body + (f"[set]\n{setting}\n" if where == "[set]" else ""))
+    overrides = (setting,) if where == "--set" else ()
+    with pytest.raises(UserError, match=r"unknown parameter .*\(did you mean %s\? "
+                                        % re.escape(near)):
+        load_scenario(str(path), overrides)
+
+
+def test_a_parameter_like_no_other_gets_no_suggestion():
+    with pytest.raises(UserError) as err:
+        load_scenario("m365-urban", ("plant.zzz=1",))
+    assert "did you mean" not in str(err.value)
