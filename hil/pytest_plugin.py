@@ -656,22 +656,25 @@ def hil_run(tmp_path_factory: pytest.TempPathFactory) -> RunFn:
 
 @pytest.fixture(scope="session")  # stateless: a module fixture may ride once
 def replay(tmp_path_factory: pytest.TempPathFactory) -> Callable[..., ReplayResult]:
-    """``replay(recording, scenario=None, overrides=(), duration_s=None) -> ReplayResult``: a
-    bus log (candump, ASC, BLF) or bench CSV fed to the firmware in this process, each ESC_CMD
-    compared with the recorded one, as `regen-hil replay`: without ``scenario``, a run
-    folder's summary.json beside the recording names the scenario and overrides (``overrides``
-    apply on top), else m365-urban. The result has ``.summary`` (``commands_compared``,
+    """``replay(recording, scenario=None, overrides=(), duration_s=None, vehicle=None) ->
+    ReplayResult``: a bus log (candump, ASC, BLF) or bench CSV fed to the firmware in this
+    process, each ESC_CMD compared with the recorded one, as `regen-hil replay`: without
+    ``scenario``, a run folder's summary.json beside the recording names the scenario, its
+    vehicle (a ``--vehicle`` the run rode) and overrides (``overrides`` apply on top), else
+    m365-urban; ``vehicle`` (a built-in's name or a vehicle TOML path) rides another. The result has ``.summary`` (``commands_compared``,
     ``commands_differing``, ...), ``.rows`` (replay.csv columns), ``.status``, ``.out_dir``."""
-    from hil.replay import recorded_scenario, target_column
+    from hil.replay import recorded_scenario, recorded_vehicle, target_column
     from hil.replay import replay as run_replay
     from hil.scenario import load_scenario, require_can_path
 
     def run(recording: "str | Path", scenario: Optional[str] = None, overrides: Overrides = (),
-            duration_s: Optional[float] = None) -> ReplayResult:
+            duration_s: Optional[float] = None, vehicle: Optional[str] = None) -> ReplayResult:
         recording = Path(recording)
-        ref, items, _ = recorded_scenario(recording, scenario, _override_list(overrides),
-                                          flag="scenario=")
-        loaded = load_scenario(ref, items)
+        ref, items, beside = recorded_scenario(recording, scenario, _override_list(overrides),
+                                               flag="scenario=")
+        if vehicle is None and beside is not None:
+            vehicle = recorded_vehicle(beside)
+        loaded = load_scenario(ref, items, vehicle=vehicle)
         require_can_path(loaded)
         target = target_column(recording, loaded)
         out = tmp_path_factory.mktemp("replay")

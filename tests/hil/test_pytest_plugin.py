@@ -401,6 +401,20 @@ def test_replay_uses_the_scenario_and_overrides_of_the_run_beside_the_recording(
     assert named.summary["vehicle"] == "m365-bench" and named.summary["overrides"] == []
 
 
+def test_replay_rides_the_vehicle_the_run_beside_the_recording_rode(replay, tmp_path):
+    """A run ridden with --vehicle keeps it as vehicle_ref: its recording replays into that
+    vehicle's firmware, as `regen-hil replay` does; vehicle= rides another."""
+    import json
+
+    (tmp_path / "bench.csv").write_text(BENCH_ROWS)
+    (tmp_path / "summary.json").write_text(json.dumps({
+        "scenario_ref": "m365-urban", "vehicle_ref": "m365", "overrides": []}))
+    got = replay(tmp_path / "bench.csv")
+    assert got.summary["scenario"] == "m365-urban" and got.summary["vehicle_ref"] == "m365"
+    other = replay(tmp_path / "bench.csv", vehicle="m365-bench")
+    assert other.summary["vehicle_ref"] == "m365-bench"
+
+
 # --- as a user's own project would: pytester, the ini option, the README's examples -----------
 
 def test_the_ini_option_chooses_the_preset_and_the_marker_wins(pytester):
