@@ -261,17 +261,18 @@ def load_profile(ref: str) -> Profile:
         raise UserError(f"a profile needs at least two points (rows of {', '.join(columns)}), "
                         f"got {len(t_s)}", f"{where}:{rows[-1][0]}")
     if columns[2:] == ["altitude_m"]:
-        grade = grades_from_altitude(t_s, speed, grade, [n for n, _ in rows[1:]], where)
+        segments = grades_from_altitude(t_s, speed, grade, [n for n, _ in rows[1:]], where)
+        t_s, speed, grade = _held_grades(t_s, speed, segments)
     name = Path(ref).stem
     return Profile(name, tuple(t_s), tuple(speed), tuple(grade))
 
 
 def grades_from_altitude(t_s: list[float], speed_mps: list[float], altitude_m: list[float],
                          lines: list[int], where: str) -> list[float]:
-    """Grade (%) at each point of a profile given altitudes: the road climbs dz over the
-    distance ds = (v0 + v1) dt / 2 the profile covers between two points, so its grade is
-    dz / sqrt(ds^2 - dz^2) there; a point takes the grade over its two neighbouring segments
-    together (the plant interpolates grades linearly between points)."""
+    """Grade (%) of each segment between two points of a profile given altitudes: the road
+    climbs dz over the distance ds = (v0 + v1) dt / 2 the profile covers there, so its grade is
+    dz / sqrt(ds^2 - dz^2). A segment that covers no distance takes the grade of the road the
+    rider stands on: the last segment that moved, or before any, the first that will."""
     n = len(t_s)
     ds = [0.5 * (speed_mps[i] + speed_mps[i + 1]) * (t_s[i + 1] - t_s[i]) for i in range(n - 1)]
     dz = [altitude_m[i + 1] - altitude_m[i] for i in range(n - 1)]
@@ -280,16 +281,37 @@ def grades_from_altitude(t_s: list[float], speed_mps: list[float], altitude_m: l
             what = "while standing still" if ds[i] <= 0.0 else f"by {dz[i]:g} m over {ds[i]:.3g} m"
             raise UserError(f"field altitude_m: the road climbs {what} (from t_s {t_s[i]:g})",
                             f"{where}:{lines[i + 1]}")
-    grades = []
-    for i in range(n):
-        segs = [j for j in (i - 1, i) if 0 <= j < n - 1]
-        run = sum(ds[j] for j in segs)
-        rise = sum(dz[j] for j in segs)
-        grades.append(0.0 if run <= 0.0 else 100.0 * rise / (run * run - rise * rise) ** 0.5)
-        if abs(grades[-1]) > MAX_GRADE_PCT:
-            raise UserError(f"field altitude_m: a grade of {grades[-1]:.0f} % at t_s {t_s[i]:g} "
-                            f"{_STEEP}", f"{where}:{lines[i]}")
-    return grades
+    grades: list[Optional[float]] = []
+    for i in range(n - 1):
+        grades.append(None if ds[i] <= 0.0 else
+                      100.0 * dz[i] / (ds[i] * ds[i] - dz[i] * dz[i]) ** 0.5)
+        if grades[-1] is not None and abs(grades[-1]) > MAX_GRADE_PCT:
+            raise UserError(f"field altitude_m: a grade of {grades[-1]:.0f} % from t_s "
+                            f"{t_s[i]:g} {_STEEP}", f"{where}:{lines[i + 1]}")
+    moved = [g for g in grades if g is not None]
+    held = moved[0] if moved else 0.0
+    out = []
+    for g in grades:
+        held = held if g is None else g
+        out.append(held)
+    return out
+
+
+def _held_grades(t_s: list[float], speed_mps: list[float],
+                 segment_grades: list[float]) -> tuple[list[float], list[float], list[float]]:
+    """Points that hold each segment's grade across it (the plant interpolates linearly
+    between points, by time): every inner point given twice at its time, with the grade before
+    it and after it, so the road climbs what the altitudes say over the distance ridden."""
+    times, speeds, grades = [t_s[0]], [speed_mps[0]], [segment_grades[0]]
+    for i, g in enumerate(segment_grades):
+        if i > 0 and g != segment_grades[i - 1]:
+            times.append(t_s[i])
+            speeds.append(speed_mps[i])
+            grades.append(g)
+        times.append(t_s[i + 1])
+        speeds.append(speed_mps[i + 1])
+        grades.append(g)
+    return times, speeds, grades
 
 
 def _phases(data: Any, text: str, where: str) -> tuple[Phase, ...]:

@@ -15,7 +15,8 @@ rides its cycles.
 * A ``single_wheel`` preset with ``study.brake_slip_control`` (``hev-brake``) has no speed loop:
   refused (``require_profile_ride``).
 
-The profile's grade (a CSV's grade_pct or altitude_m column, linear between rows) reaches the
+The profile's grade (a CSV's grade_pct column, linear between rows, or the grade of each
+segment of its altitude_m column) reaches the
 plant every step. The run folder is the phase ride's (``phase_ride.record_ride``), with a
 ``target_speed_mps`` column; ``throttle`` and ``brake`` record the loop's command as the phase
 ride's lever fractions (single_wheel: drive over the machine's limit, braking over the friction

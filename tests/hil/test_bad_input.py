@@ -389,7 +389,7 @@ def test_a_parameter_set_twice_in_set_is_refused_not_silently_one_of_them(tmp_pa
     ('profile = "p.csv"\n', "t_s,speed_mps,grade_pct\n0,0,0\n10,5,5000\n20,0,0\n",
      "p.csv:3: field grade_pct: 5000 % is steeper than 100 %"),
     ('profile = "p.csv"\n', "t_s,speed_mps,altitude_m\n0,1,0\n1,1,0.8\n2,1,1.6\n3,1,1.6\n",
-     "p.csv:2: field altitude_m: a grade of 133 % at t_s 0 is steeper than 100 %")])
+     "p.csv:3: field altitude_m: a grade of 133 % from t_s 0 is steeper than 100 %")])
 def test_a_grade_steeper_than_45_degrees_is_refused_at_its_line(tmp_path, text, csv_text,
                                                                fragment):
     """5000 % in a profile rode the scooter backwards into a firmware restart that the summary

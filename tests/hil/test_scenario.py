@@ -227,7 +227,8 @@ def test_profile_csv_with_altitude_becomes_the_grade_of_the_road_it_covers(tmp_p
     prof = load_profile(str(_hill_csv(tmp_path)))
     assert max(prof.grade_pct) == pytest.approx(4.0, rel=0.01)  # 20 m over 500 m
     assert prof.grade_pct[0] == 0.0 and prof.grade_pct[-1] == 0.0
-    # climbing the profile's road (grade interpolated linearly, as the plant does) rises 20 m
+    # climbing the profile's road (grade interpolated linearly between points, as the plant
+    # does; an altitude profile's grade is held over each segment) rises 20 m
     rise = 0.0
     for i in range(len(prof.t_s) - 1):
         ds = 0.5 * (prof.speed_mps[i] + prof.speed_mps[i + 1]) * (prof.t_s[i + 1] - prof.t_s[i])
@@ -267,6 +268,56 @@ def test_a_ride_on_an_altitude_profile_books_the_climb_as_potential_energy(tmp_p
     assert summary["energy_flows_wh"]["potential_gain"] == pytest.approx(climbed_wh, rel=0.05)
     assert summary["energy_balance_error_pct"] <= 0.1
     assert "potential gain" in capsys.readouterr().out
+
+
+def _road_altitudes(prof, start_m):
+    """The road's altitude at each of ``prof``'s times: the plant's grade (``SpeedProfile``,
+    looked up by time as the plant does) climbed along the distance the profile travels."""
+    import math
+
+    from plant.profile import SpeedProfile
+
+    road = SpeedProfile(prof.t_s, prof.speed_mps, prof.grade_pct)
+    z, t, dt, out = start_m, 0.0, 1e-3, {0.0: start_m}
+    while t < prof.duration_s - 1e-9:
+        v, g = road.at(t + 0.5 * dt)
+        z += v * dt * math.sin(math.atan(g / 100.0))
+        t += dt
+        out[round(t, 6)] = z
+    return out
+
+
+# A user's ride: flat until 14 s, then up 2 m and down 1 m; the climb came out 1.2 m, the road
+# rising from 8 s (each point had the grade of both its segments, interpolated between points).
+_ALTITUDES = "t_s,speed_mps,altitude_m\n0,0,100\n2,0,100\n8,5,100\n14,5,100\n24,5,102\n30,0,101\n"
+
+
+def test_an_altitude_profile_reproduces_its_altitudes_at_every_row(tmp_path):
+    path = tmp_path / "alt.csv"
+    path.write_text(_ALTITUDES)
+    road = _road_altitudes(load_profile(str(path)), 100.0)
+    for row in _ALTITUDES.splitlines()[1:]:
+        t, _, z = (float(x) for x in row.split(","))
+        assert road[t] == pytest.approx(z, abs=1e-6), t
+
+
+def test_a_ride_on_an_altitude_profile_gains_m_g_delta_h(tmp_path):
+    import json
+
+    from hil.cli import main
+
+    # Down 1 m while slowing from 5 m/s to a stop over 20 s (a rider that follows it closely):
+    # the climb came out 1.25 m, 25 % too much potential energy.
+    (tmp_path / "alt.csv").write_text("t_s,speed_mps,altitude_m\n0,0,100\n3,0,100\n13,5,100\n"
+                                      "23,5,100\n33,5,102\n53,0,101\n")
+    (tmp_path / "alt.toml").write_text('name = "alt"\nprofile = "alt.csv"\n')
+    out = tmp_path / "out"
+    assert main(["sil", "--scenario", str(tmp_path / "alt.toml"), "--out", str(out),
+                 "--no-progress"]) == 0
+    summary = json.loads((out / "summary.json").read_text())
+    mass = 14.0 + 75.0  # m365-bench with its rider
+    assert summary["energy_flows_wh"]["potential_gain"] == pytest.approx(
+        mass * 9.81 * 1.0 / 3600.0, rel=0.05)
 
 
 def test_the_readme_scenario_example_loads_as_documented(tmp_path):
