@@ -30,6 +30,7 @@ from plant import sensors as S
 
 from . import codec as C
 from .errors import UserError
+from .numbers import written_number
 from .nodes import COLUMNS as SIGNALS_COLUMNS, Frame
 from .schedule import send_every
 
@@ -684,9 +685,7 @@ def bench_rows(path: Path, target_column: str = BENCH_TARGET,
             if text == "" and name in optional_blank:
                 continue  # a blank target or command: none at this row
             try:
-                if "_" in text:  # Python's float() reads 1_0 as 10; no logger writes that
-                    raise ValueError(text)
-                value = float(text)
+                value = written_number(text)
             except ValueError:
                 raise UserError(f"field {name}: {text!r} is not a number", f"{path}:{n}") from None
             if not math.isfinite(value):

@@ -21,6 +21,7 @@ from plant.config import (BATTERY_FIELDS, REPRODUCE_ONLY, SCOOTER_UNUSED, SCOOTE
 from plant.rider import Phase
 
 from .errors import UserError, line_of
+from .numbers import written_number
 from .params import (Tree, default_tree, iter_params, leaves, parse_assignment, set_param,
                      validate)
 
@@ -236,7 +237,7 @@ def load_profile(ref: str) -> Profile:
         values = []
         for column, cell in zip(columns, cells):
             try:
-                value = float(cell)
+                value = written_number(cell)
             except ValueError:
                 raise UserError(f"field {column}: not a number: {cell!r}",
                                 f"{where}:{number}") from None

@@ -114,6 +114,14 @@ def test_profile_csv_errors_name_line_and_field(tmp_path):
         load_profile(str(path))
 
 
+def test_a_profile_number_with_an_underscore_is_refused_as_recordings_refuse_it(tmp_path):
+    # float() reads 1_0 as 10; no program writes it, and a recording refuses it
+    path = tmp_path / "p.csv"
+    path.write_text("t_s,speed_mps\n0,0\n20,1_0\n")
+    with pytest.raises(UserError, match=r"p.csv:3: field speed_mps: not a number: '1_0'"):
+        load_profile(str(path))
+
+
 def test_profile_csv_with_grade_loads(tmp_path):
     path = tmp_path / "p.csv"
     path.write_text("# comment\nt_s,speed_mps,grade_pct\n0,0,0\n10,5,2.5\n")
