@@ -385,10 +385,12 @@ def ref_beside(ref: str, where: str, kind: str, suffix: str) -> str:
 
 
 def fit_profile(profile: Profile, top_mps: float, how: str,
-                limit: str = "the vehicle's top speed") -> tuple[Profile, str]:
+                limit: str = "the vehicle's top speed",
+                ride_s: Optional[float] = None) -> tuple[Profile, str]:
     """A profile the vehicle can follow: speeds above ``top_mps`` clipped to it (``clip``) or
     the whole profile scaled down so its peak is ``top_mps`` (``scale``); and a sentence saying
-    what was done, naming the ``limit`` ("" when nothing had to be)."""
+    what was done, naming the ``limit`` ("" when nothing had to be), and for a clip how long
+    the ride (``ride_s``, default the profile's length) is clipped."""
     peak = max(profile.speed_mps)
     if peak <= top_mps:
         return profile, ""
@@ -413,14 +415,31 @@ def fit_profile(profile: Profile, top_mps: float, how: str,
             t_s.append(b)
             speeds.append(min(w, top_mps))
             grades.append(h)
-        above = sum(_time_above(b - a, v, w, top_mps) for a, b, v, w in zip(
-            profile.t_s, profile.t_s[1:], profile.speed_mps, profile.speed_mps[1:]))
-        note = (f"profile {profile.name} peaks at {peak * 3.6:.1f} km/h, above {limit}, "
-                f"{top_mps * 3.6:.1f} km/h: clipped to it for about {above:.0f} s of "
-                f"{profile.duration_s:.0f} s")
+        ride = profile.duration_s if ride_s is None else ride_s
+        above = _ridden_above(profile, top_mps, ride)
+        note = "" if above == 0.0 else (  # the ride ends before the profile is too fast
+            f"profile {profile.name} peaks at {peak * 3.6:.1f} km/h, above {limit}, "
+            f"{top_mps * 3.6:.1f} km/h: clipped to it for about {above:.0f} s of "
+            f"{ride:.0f} s ridden")
         return profile._replace(t_s=tuple(t_s), speed_mps=tuple(speeds),
                                 grade_pct=tuple(grades)), note
     return profile._replace(speed_mps=speeds), note
+
+
+def _ridden_above(profile: Profile, top: float, ride_s: float) -> float:
+    """How long the first ``ride_s`` of ``profile`` (its last speed held after its end) are
+    above ``top``."""
+    above = 0.0
+    for a, b, v, w in zip(profile.t_s, profile.t_s[1:], profile.speed_mps, profile.speed_mps[1:]):
+        if a >= ride_s:
+            break
+        if b > ride_s:  # the ride ends inside this segment: up to where it ends
+            w = v + (w - v) * (ride_s - a) / (b - a)
+            b = ride_s
+        above += _time_above(b - a, v, w, top)
+    if ride_s > profile.duration_s and profile.speed_mps[-1] > top:
+        above += ride_s - profile.duration_s
+    return above
 
 
 def _time_above(dt: float, v0: float, v1: float, top: float) -> float:
@@ -717,8 +736,7 @@ def load_scenario(ref: str, overrides: tuple[str, ...] = (), duration_s: Optiona
         if fit not in ("clip", "scale"):
             raise UserError("field cycle_fit must be \"clip\" or \"scale\"",
                             f"{where}:{line_of(text, 'cycle_fit')}")
-        top, limit = profile_limit(tree)
-        profile, fitted = fit_profile(profile, top, fit, limit)
+        top, limit = profile_limit(tree)  # the fit follows, once the ride's length is known
     elif "phase" in data:
         if "cycle_fit" in data:  # it fits a profile; on [[phase]] levers it did nothing
             raise UserError("field cycle_fit needs a profile (it fits a profile to the vehicle; "
@@ -762,6 +780,8 @@ def load_scenario(ref: str, overrides: tuple[str, ...] = (), duration_s: Optiona
         if length < step_s:  # it rode no step, and said "completed"
             raise UserError(f"--duration {duration_s!r}: shorter than one step of this ride "
                             f"({step_s:g} s, {step})")
+    if profile is not None:
+        profile, fitted = fit_profile(profile, top, fit, limit, float(length))
     if length > natural:  # --duration's, or the file's own duration_s (said as --duration's)
         after = ("the rider releases both levers" if phases else
                  "the profile holds its last speed and grade")

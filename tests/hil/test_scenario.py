@@ -723,6 +723,22 @@ def test_a_clip_note_counts_the_time_above_the_top_speed_not_whole_segments(tmp_
     assert f"clipped to it for about {above:.0f} s of 40 s" in s.profile_fit, s.profile_fit
 
 
+def test_a_clip_note_counts_the_time_above_within_the_ride(tmp_path):
+    """The same profile ridden for 20 s is above the top speed from 20 x 32.48 / 40 = 16.2 s
+    to 20 s: about 4 s of 20 s (the note said the whole profile's 8 s of 40 s); ridden 60 s,
+    the last speed (0) held adds nothing; ridden 10 s it is never clipped."""
+    from plant.top_speed import flat_top_speed_mps
+
+    (tmp_path / "p.csv").write_text("t_s,speed_mps\n0,0\n20,40\n40,0\n")
+    (tmp_path / "p.toml").write_text('name = "p"\nvehicle = "ev-speed-pi"\nprofile = "p.csv"\n')
+    s = load_scenario(str(tmp_path / "p.toml"), duration_s=20.0)
+    above = 20.0 * (40.0 - flat_top_speed_mps(s.tree)) / 40.0
+    assert f"clipped to it for about {above:.0f} s of 20 s ridden" in s.profile_fit, s.profile_fit
+    s = load_scenario(str(tmp_path / "p.toml"), duration_s=60.0)
+    assert f"for about {2 * above:.0f} s of 60 s ridden" in s.profile_fit, s.profile_fit
+    assert load_scenario(str(tmp_path / "p.toml"), duration_s=10.0).profile_fit == ""
+
+
 @pytest.mark.parametrize("scenario, assignment, fragment", [
     ("hev-coast-brake", "plant.study.target_slip=2", "plant.study.target_slip must be in (0, 1)"),
     ("hev-coast-brake", "plant.study.target_slip=0", "plant.study.target_slip must be in (0, 1)"),
