@@ -15,6 +15,7 @@ depend on the number of workers.
 from __future__ import annotations
 
 import csv
+import functools
 import itertools
 import math
 import multiprocessing
@@ -31,6 +32,7 @@ from . import codec as C
 from . import loops
 from .errors import UserError
 from .interrupts import no_interrupts
+from .params import default_tree, set_param
 from .recorder import write_png
 from .harness import make_nodes, plan_sil, ride_study
 from .scenario import Scenario, load_scenario
@@ -59,7 +61,8 @@ NEGLIGIBLE_WH = 1e-9
 
 class Vary(NamedTuple):
     name: str
-    values: tuple[str, ...]
+    values: tuple[str, ...]  # as given
+    parsed: tuple[Any, ...] = ()  # as the parameter takes them (numbers as numbers)
 
 
 Figures = dict[str, Optional[float]]
@@ -84,20 +87,41 @@ def parse_vary(items: Sequence[str], base: Sequence[str] = ()) -> list[Vary]:
             raise UserError(f"--vary {item!r}: expected NAME=V1,V2,... (comma-separated values)")
         if name in {v.name for v in out}:
             raise UserError(f"--vary {item!r}: {name} is varied twice")
-        if len(set(values)) != len(values):
-            raise UserError(f"--vary {item!r}: a value is given twice")
+        parsed = tuple(parsed_value(name, v) for v in values)
+        for i, value in enumerate(parsed):  # 1800 and 1.8e3 are one value given twice
+            if value in parsed[:i]:
+                first = values[parsed.index(value)]
+                same = "" if first == values[i] else f" ({values[i]} is {first})"
+                raise UserError(f"--vary {item!r}: a value is given twice{same}")
         if name in set_names:
             raise UserError(f"--vary {item!r}: {name} is also given with --set; vary it or set it")
-        out.append(Vary(name, values))
+        out.append(Vary(name, values, parsed))
     if not out:
         raise UserError("sweep: give at least one --vary NAME=V1,V2,...")
     return out
+
+
+def parsed_value(name: str, text: str) -> Any:
+    """``text`` as parameter ``name`` takes it (``set_param``: 1.8e3 and 1800.0 the same
+    number, a tuple as a list), or the text itself where ``name`` is no parameter or refuses it
+    (the cases' check names that)."""
+    try:
+        value: Any = functools.reduce(getattr, name.split("."), set_param(default_tree(), name,
+                                                                          text))
+    except (UserError, AttributeError, ValueError, OverflowError):
+        return text
+    return list(value) if isinstance(value, tuple) else value
 
 
 def make_cases(varies: Sequence[Vary], base: tuple[str, ...] = ()) -> list[Case]:
     combos = itertools.product(*(v.values for v in varies))
     return [Case(i, values, base + tuple(f"{v.name}={x}" for v, x in zip(varies, values)))
             for i, values in enumerate(combos)]
+
+
+def _parsed(varies: Sequence[Vary], case: Case) -> list[Any]:
+    """``case``'s varied values as the parameters take them (:func:`parsed_value`)."""
+    return [v.parsed[v.values.index(x)] if v.parsed else x for v, x in zip(varies, case.values)]
 
 
 def describe(varies: Sequence[Vary], case: Case) -> str:
@@ -291,6 +315,26 @@ def run_cases(cases: Sequence[Case], scenarios: Sequence[Scenario], jobs: int = 
             proc.join(timeout=5.0)
 
 
+def ride_cases(cases: Sequence[Case], scenarios: Sequence[Scenario], jobs: int,
+               on_row: Callable[[int, Figures], None]) -> tuple[str, Optional[CaseFailed]]:
+    """Ride the cases (:func:`run_cases`), calling ``on_row(index, figures)`` as each one
+    finishes; returns the status, "completed", "interrupted" (Ctrl-C, or SIGTERM or SIGHUP
+    taken as it: the rows finished so far are kept) or "failed", with the case that failed.
+    The workers are stopped before it returns, whatever the status."""
+    results = run_cases(cases, scenarios, jobs)
+    try:
+        for index, figures in results:
+            on_row(index, figures)
+        return "completed", None
+    except KeyboardInterrupt:
+        return "interrupted", None
+    except CaseFailed as exc:
+        return "failed", exc
+    finally:
+        with no_interrupts():
+            results.close()  # stops the workers
+
+
 def default_jobs(n_cases: int) -> int:
     return max(1, min(n_cases, os.cpu_count() or 1))
 
@@ -315,40 +359,35 @@ def sweep(scenario: str, varies: Sequence[Vary], out_dir: Path, base: tuple[str,
     jobs = min(jobs or default_jobs(len(cases)), len(cases))
     names = [v.name for v in varies]
     rows: dict[int, dict[str, Any]] = {}
-    status = "completed"
-    error = None
     wall = time.perf_counter()
     out_dir.mkdir(parents=True, exist_ok=True)
     with open(out_dir / "sweep.csv", "w", newline="") as f:
         writer = csv.writer(f)
         writer.writerow(["case", *names, *KEYS])
         f.flush()
-        results = run_cases(cases, scenarios, jobs)
-        try:
-            for index, figures in results:
-                case = cases[index]
-                writer.writerow([index, *case.values,
-                                 *("" if figures[k] is None else repr(figures[k]) for k in KEYS)])
-                f.flush()
-                rows[index] = {"case": index, **dict(zip(names, case.values)), **figures,
-                               "profile_fit": scenarios[index].profile_fit or None}
-                if progress is not None:
-                    progress(len(rows), len(cases))
-        except KeyboardInterrupt:
-            status = "interrupted"
-        except CaseFailed as exc:
-            status = "failed"
-            error = f"case {exc.index} ({describe(varies, cases[exc.index])}) failed: {exc}"
-        finally:
-            with no_interrupts():
-                results.close()  # stops the workers
+
+        def on_row(index: int, figures: Figures) -> None:
+            case = cases[index]
+            writer.writerow([index, *case.values,
+                             *("" if figures[k] is None else repr(figures[k]) for k in KEYS)])
+            f.flush()
+            rows[index] = {"case": index, **dict(zip(names, _parsed(varies, case))), **figures,
+                           "profile_fit": scenarios[index].profile_fit or None}
+            if progress is not None:
+                progress(len(rows), len(cases))
+
+        status, failed = ride_cases(cases, scenarios, jobs, on_row)
+    error = (None if failed is None else
+             f"case {failed.index} ({describe(varies, cases[failed.index])}) failed: {failed}")
     with no_interrupts():
         ordered = [rows[i] for i in sorted(rows)]
         summary = {"scenario": scenario, "status": status, "error": error,
-                   "duration_s": duration_s, "seed": seed, "set": list(base),
+                   # what the cases rode: the scenario's own where none was given
+                   "duration_s": scenarios[0].duration_s, "seed": scenarios[0].seed,
+                   "set": list(base),
                    # the fit every case shares; where they differ, each row's own
                    "profile_fit": _common_fit(scenarios),
-                   "vary": {v.name: list(v.values) for v in varies},
+                   "vary": {v.name: list(v.parsed or v.values) for v in varies},
                    "cases": len(cases), "finished": len(rows), "jobs": jobs,
                    "wall_s": round(time.perf_counter() - wall, 3),
                    "metrics": {k: {"unit": u, "meaning": m} for k, u, m in METRICS},
@@ -389,6 +428,20 @@ def _number(text: str) -> Optional[float]:
         return None
 
 
+def _key(value: Any) -> Any:
+    """A varied value as a dict key (a tuple parameter's list as a tuple)."""
+    return tuple(value) if isinstance(value, list) else value
+
+
+def _shown(value: Any) -> str:
+    """A varied value as the table and the plot's legend show it: 60, not 60.0."""
+    if isinstance(value, float) and value.is_integer() and abs(value) < 1e15:
+        return str(int(value))
+    if isinstance(value, (list, tuple)):
+        return ",".join(map(_shown, value))
+    return str(value).lower() if isinstance(value, bool) else str(value)
+
+
 #: Figures that differ by less than this share of their size are the same ride's figure up to
 #: floating-point rounding: drawn flat, not magnified by the axis into a step.
 FLAT_RELATIVE = 1e-6
@@ -427,25 +480,28 @@ def write_plot(varies: Sequence[Vary], rows: Sequence[dict[str, Any]], png: Path
     import matplotlib.pyplot as plt
 
     first, rest = varies[0], varies[1:]
+    values = list(first.parsed or first.values)  # as the rows hold them
     numeric = all(_number(v) is not None for v in first.values)
-    pos = {v: (_number(v) if numeric else float(i)) for i, v in enumerate(first.values)}
+    pos = {_key(v): (_number(x) if numeric else float(i))
+           for i, (v, x) in enumerate(zip(values, first.values))}
+    labels = dict(zip(map(_key, values), first.values))
     units = {k: u for k, u, _ in METRICS}
     fig, axes = plt.subplots(2, 2, figsize=(11, 7), constrained_layout=True)
     groups: dict[tuple[str, ...], list[dict[str, Any]]] = {}
     for row in rows:
-        groups.setdefault(tuple(row[v.name] for v in rest), []).append(row)
+        groups.setdefault(tuple(_key(row[v.name]) for v in rest), []).append(row)
     for ax, key in zip(axes.flat, PLOTTED):
         for group, members in groups.items():
-            members = sorted(members, key=lambda r: pos[r[first.name]])
-            label = ", ".join(f"{v.name}={x}" for v, x in zip(rest, group)) or None
+            members = sorted(members, key=lambda r: pos[_key(r[first.name])])
+            label = ", ".join(f"{v.name}={_shown(x)}" for v, x in zip(rest, group)) or None
             members = [r for r in members if r[key] is not None]
-            ax.plot([pos[r[first.name]] for r in members], [r[key] for r in members], "o-",
-                    label=label)
+            ax.plot([pos[_key(r[first.name])] for r in members], [r[key] for r in members],
+                    "o-", label=label)
         _hold_flat(ax, [r[key] for r in rows if r[key] is not None])
         ax.set_xlabel(first.name)
         ax.set_ylabel(f"{key} ({units[key]})" if units[key] else key)
         if not numeric:
-            ax.set_xticks(list(pos.values()), list(pos))
+            ax.set_xticks(list(pos.values()), [labels[k] for k in pos])
         ax.ticklabel_format(axis="y", useOffset=False)
         ax.grid(alpha=0.3)
         if rest:
@@ -455,19 +511,27 @@ def write_plot(varies: Sequence[Vary], rows: Sequence[dict[str, Any]], png: Path
     write_png(fig, png, dpi=90)
 
 
+#: The table's columns (sweep.csv has every figure, :data:`METRICS`): key, heading with unit.
+#: Short headings, so that a row with a varied name fits a 120-column terminal.
+TABLE = (("distance_m", "dist m"), ("energy_battery_out_wh", "out Wh"),
+         ("energy_recovered_wh", "regen Wh"), ("recovered_pct", "regen %"),
+         ("battery_peak_a", "peak A"), ("battery_rms_a", "RMS A"),
+         ("speed_mean_abs_err_mps", "v err m/s"), ("final_soc_pct", "SOC %"),
+         ("fault_steps", "faults"))
+TABLE_WIDTH = 9  # "-1.23e-05", a figure's .4g at its widest but for a minus exponent past 99
+
+
 def format_table(summary: dict[str, Any], out_dir: Path) -> str:
     names = list(summary["vary"])
-    shown = ("distance_m", "energy_battery_out_wh", "energy_recovered_wh", "recovered_pct",
-             "battery_peak_a", "battery_rms_a",
-             "final_soc_pct", "fault_steps")
-    widths = [max([len(n)] + [len(str(r[n])) for r in summary["rows"]]) for n in names]
+    widths = [max([len(n)] + [len(_shown(r[n])) for r in summary["rows"]]) for n in names]
+    cols = [(k, max(TABLE_WIDTH, len(h))) for k, h in TABLE]
     head = "  ".join(n.ljust(w) for n, w in zip(names, widths))
-    lines = [f"{head}  " + "  ".join(f"{k:>{len(k)}}" for k in shown)]
+    lines = [f"{head}  " + " ".join(f"{h:>{w}}" for (_, h), (_, w) in zip(TABLE, cols))]
     for r in summary["rows"]:
-        cells = "  ".join(str(r[n]).ljust(w) for n, w in zip(names, widths))
-        lines.append(f"{cells}  " + "  ".join(
-            f"{'-':>{len(k)}}" if r[k] is None else f"{r[k]:>{len(k)}d}" if isinstance(r[k], int)
-            else f"{r[k]:>{len(k)}.4g}" for k in shown))
+        cells = "  ".join(_shown(r[n]).ljust(w) for n, w in zip(names, widths))
+        lines.append(f"{cells}  " + " ".join(
+            f"{'-':>{w}}" if r[k] is None else f"{r[k]:>{w}d}" if isinstance(r[k], int)
+            else f"{r[k]:>{w}.4g}" for k, w in cols))
     if summary.get("error"):
         lines.append(f"error: {summary['error']}")
     status = summary["status"]

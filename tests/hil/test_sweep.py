@@ -70,7 +70,7 @@ def test_every_combination_is_a_row_in_case_order(swept):
     out, summary, _ = swept
     assert summary["status"] == "completed" and summary["finished"] == summary["cases"] == 4
     got = [(r["firmware.kers_level"], r["plant.vehicle.rider_mass_kg"]) for r in summary["rows"]]
-    assert got == [("weak", "60"), ("weak", "100"), ("strong", "60"), ("strong", "100")]
+    assert got == [("weak", 60.0), ("weak", 100.0), ("strong", 60.0), ("strong", 100.0)]
     with (out / "sweep.csv").open() as f:
         rows = list(csv.DictReader(f))
     assert sorted(int(r["case"]) for r in rows) == [0, 1, 2, 3]
@@ -79,6 +79,26 @@ def test_every_combination_is_a_row_in_case_order(swept):
         assert float(by_case[r["case"]]["energy_recovered_wh"]) == r["energy_recovered_wh"]
     assert json.loads((out / "summary.json").read_text())["rows"] == summary["rows"]
     assert (out / "sweep.png").read_bytes()[:4] == b"\x89PNG"
+
+
+def test_the_summary_records_the_values_the_cases_rode(swept):
+    """No --seed: "seed": null; the varied masses as the strings "60" and "100"."""
+    out, _, _ = swept
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["seed"] == 1 and summary["duration_s"] == DURATION_S
+    assert summary["vary"] == {"firmware.kers_level": ["weak", "strong"],
+                               "plant.vehicle.rider_mass_kg": [60.0, 100.0]}
+    assert summary["rows"][1]["plant.vehicle.rider_mass_kg"] == 100.0
+
+
+def test_the_table_shows_a_profile_ride_s_speed_error_within_120_columns():
+    row = {**dict.fromkeys(sweep.KEYS, 1.0), "speed_mean_abs_err_mps": 0.1234,
+           "plant.vehicle.rider_mass_kg": 100.0}
+    summary = {"vary": {"plant.vehicle.rider_mass_kg": [100.0]}, "finished": 1, "cases": 1,
+               "rows": [row], "status": "completed", "wall_s": 0.5, "jobs": 1, "error": None}
+    head, line = sweep.format_table(summary, Path("out")).splitlines()[:2]
+    assert "v err m/s" in head and "0.1234" in line and line.split()[0] == "100"
+    assert len(head) <= 120 and len(line) <= 120
 
 
 def test_a_worker_rides_a_case_exactly_as_this_process_does(swept):
@@ -93,12 +113,12 @@ def test_stronger_kers_and_a_heavier_rider_recover_more(swept):
     _, summary, _ = swept
     rec = {(r["firmware.kers_level"], r["plant.vehicle.rider_mass_kg"]): r["energy_recovered_wh"]
            for r in summary["rows"]}
-    for mass in ("60", "100"):
+    for mass in (60.0, 100.0):
         assert rec[("strong", mass)] > rec[("weak", mass)] > 0
     dist = {(r["firmware.kers_level"], r["plant.vehicle.rider_mass_kg"]): r["distance_m"]
             for r in summary["rows"]}
     for level in ("weak", "strong"):  # the same current-limited throttle moves less mass further
-        assert dist[(level, "60")] > dist[(level, "100")]
+        assert dist[(level, 60.0)] > dist[(level, 100.0)]
     assert all(r["energy_balance_error_pct"] <= 0.1 and r["fault_steps"] == 0
                for r in summary["rows"])
 
@@ -148,7 +168,7 @@ def set_and_vary(tmp_path_factory):
 def test_a_sweep_rides_each_case_with_the_set_and_its_varied_value(set_and_vary):
     summary, rep, fw, _ = set_and_vary
     assert summary["status"] == "completed" and summary["set"] == [SET]
-    assert [r[VARY] for r in summary["rows"]] == ["60", "100"]
+    assert [r[VARY] for r in summary["rows"]] == [60.0, 100.0]
     row = summary["rows"][0]
     for key in ("distance_m", "energy_battery_out_wh", "energy_recovered_wh",
                 "max_battery_voltage_v", "final_soc_pct", "energy_balance_error_pct"):
@@ -178,6 +198,8 @@ def test_battery_peak_rms_and_recovered_pct_follow_from_the_ride(set_and_vary):
     (["--vary", "plant.vehicle.rider_mass_kg=60,heavy"],
      "--vary plant.vehicle.rider_mass_kg=heavy: wrong type"),
     (["--vary", "firmware.kers_level=weak,weak"], "a value is given twice"),
+    (["--vary", "plant.vehicle.mass_kg=1800,1800.0,1.8e3"],
+     "a value is given twice (1800.0 is 1800)"),
     (["--vary", "firmware.kers_level=weak", "--set", "firmware.kers_level=strong"],
      "also given with --set"),
     (["--vary", "firmware.kers_level=weak,WEAK"],
@@ -217,8 +239,7 @@ def test_a_case_that_fails_ends_the_sweep_naming_it_and_keeps_the_rows_before(tm
 
 def test_the_table_prints_a_count_of_fault_steps_whole():
     """A low-SOC ride's 85000 fault steps printed as 8.5e+04."""
-    row = dict.fromkeys(("distance_m", "energy_battery_out_wh", "energy_recovered_wh",
-                         "recovered_pct", "battery_peak_a", "battery_rms_a", "final_soc_pct"), 1.0)
+    row = dict.fromkeys(sweep.KEYS, 1.0)
     summary = {"vary": {"plant.battery.initial_soc_pct": [3]}, "finished": 1, "cases": 1,
                "rows": [{**row, "plant.battery.initial_soc_pct": 3, "fault_steps": 85000}],
                "status": "completed", "wall_s": 0.5, "jobs": 1, "error": None}
@@ -289,11 +310,12 @@ def test_the_cases_ride_the_scenario_as_checked_not_as_the_file_is_later(tmp_pat
 
 
 def test_a_sweep_says_when_its_profile_was_fitted_to_the_vehicle(tmp_path, capsys):
-    """UDDS on the scooter is clipped to its 25 km/h, as run and sil say; the sweep said
-    nothing of it."""
-    (tmp_path / "udds.toml").write_text('name = "udds-scooter"\nprofile = "udds"\n')
+    """A profile faster than the scooter (to 12 m/s in 3 s, from 3 s) is clipped to its 25 km/h,
+    as run and sil say (once the ride gets there, from 4.7 s); the sweep said nothing of it."""
+    (tmp_path / "fast.csv").write_text("t_s,speed_mps\n0,0\n3,0\n6,12\n9,0\n")
+    (tmp_path / "udds.toml").write_text('name = "fast-scooter"\nprofile = "fast.csv"\n')
     out = tmp_path / "out"
-    assert main(["sweep", "--scenario", str(tmp_path / "udds.toml"), "--duration", "1",
+    assert main(["sweep", "--scenario", str(tmp_path / "udds.toml"), "--duration", "6",
                  "--vary", "firmware.kers_level=weak,strong", "--jobs", "1", "--out", str(out),
                  "--no-progress"]) == 0
     note = json.loads((out / "summary.json").read_text())["profile_fit"]
@@ -492,7 +514,7 @@ def test_cases_whose_profile_is_fitted_differently_are_named_with_their_fit(tmp_
     (tmp_path / "f.csv").write_text("t_s,speed_mps\n0,0\n20,30\n40,0\n")
     (tmp_path / "f.toml").write_text('name = "f"\nvehicle = "ev-speed-pi"\nprofile = "f.csv"\n')
     out = tmp_path / "out"
-    assert main(["sweep", "--scenario", str(tmp_path / "f.toml"), "--duration", "1",
+    assert main(["sweep", "--scenario", str(tmp_path / "f.toml"), "--duration", "9",
                  "--vary", "plant.battery.constant_ocv_v=400,150", "--jobs", "1",
                  "--out", str(out), "--no-progress"]) == 0
     summary = json.loads((out / "summary.json").read_text())
