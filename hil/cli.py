@@ -742,32 +742,8 @@ def cmd_replay(args: argparse.Namespace) -> int:
                                 or summary["status_differing"]) else 0
 
 
-def _case_progress(enabled: bool, cases: int) -> tuple[Any, Any]:
-    """A progress bar over the cases and its update function; where stderr is no terminal
-    (nohup, a log file, CI), where a bar would show nothing, a plain line per finished case
-    (per 5 % of the cases, for more than 20)."""
-    if not enabled:
-        return None, None
-    if not sys.stderr.isatty():
-        every = max(1, cases // 20)
-
-        def line(done: int, total: int) -> None:
-            if done % every == 0 or done == total:
-                print(f"regen-hil: {done} of {total} cases finished", file=sys.stderr,
-                      flush=True)
-
-        return None, line
-    from tqdm import tqdm
-
-    bar = tqdm(total=cases, unit="case", desc="riding cases", disable=None)
-
-    def update(done: int, total: int) -> None:
-        bar.update(done - bar.n)
-
-    return bar, update
-
-
 def cmd_sweep(args: argparse.Namespace) -> int:
+    from .progress import case_progress
     from .scenario import load_scenario
     from .sweep import format_table, parse_vary, sweep
 
@@ -776,7 +752,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
         raise UserError(f"--jobs {args.jobs}: must be 1 or more")
     base = load_scenario(args.scenario, tuple(args.overrides), args.duration, args.seed)
     out = choose_out_dir(args.out, f"sweep-{base.name}")
-    bar, update = _case_progress(not args.no_progress, math.prod(len(v.values) for v in varies))
+    bar, update = case_progress(not args.no_progress, math.prod(len(v.values) for v in varies))
 
     def note(text: str) -> None:  # as run and sil say it, for the cases it applies to
         print(f"regen-hil: {text}", file=sys.stderr)
@@ -804,10 +780,11 @@ def cmd_compare(args: argparse.Namespace) -> int:
 
 
 def cmd_split_report(args: argparse.Namespace) -> int:
+    from .progress import case_progress
     from .split_report import SPLIT_MODES, format_table, split_report
     from .sweep import CaseFailed
 
-    bar, update = _case_progress(not args.no_progress, 1 + len(SPLIT_MODES))
+    bar, update = case_progress(not args.no_progress, 1 + len(SPLIT_MODES))
     try:  # every case checked before any rides (bad input: one line, exit 2)
         rows = split_report(args.duration, args.scenario, progress=update)
     except CaseFailed as exc:

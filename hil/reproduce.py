@@ -22,11 +22,13 @@ import argparse
 import csv
 import importlib
 import json
+import sys
 import time
 from pathlib import Path
-from typing import Any, Optional
+from typing import Any, Callable, Optional
 
 from .interrupts import no_interrupts
+from .progress import progress_lines
 from .studies import PRESETS, STUDIES
 from .studies.common import Row
 
@@ -50,12 +52,23 @@ def reproduce(study: str = "all", out_dir: Optional[Path] = None, progress: bool
     names = list(STUDIES) if study == "all" else [study_name(study)]
     if out_dir is None:
         out_dir = Path("runs") / f"reproduce-{time.strftime('%Y%m%d-%H%M%S')}"
-    bar = None
-    if progress:
+    bar = lines = None
+    if progress and sys.stderr.isatty():
         from tqdm import tqdm
 
-        bar = tqdm(total=len(names), unit="study", desc="reproducing", disable=None)
+        bar = tqdm(total=len(names), unit="study", desc="reproducing")
+    elif progress:  # no terminal (a log file, CI): sweep's plain lines, and each case's
+        lines = progress_lines("studies")
     say = bar.write if bar is not None else print
+
+    def case_done(name: str) -> Optional[Callable[[str], None]]:
+        if bar is not None:
+            return lambda case: bar.set_postfix_str(f"{name}: {case}")
+        if lines is not None:
+            return lambda case: print(f"regen-hil: {name}: {case} finished", file=sys.stderr,
+                                      flush=True)
+        return None
+
     out_dir.mkdir(parents=True, exist_ok=True)
     rows: list[Row] = []
     done = written = 0
@@ -66,9 +79,7 @@ def reproduce(study: str = "all", out_dir: Optional[Path] = None, progress: bool
                 if bar is not None:
                     bar.set_postfix_str(name)
                 traces: dict[str, Any] = {}
-                study_rows = module.run(
-                    None, (lambda case: bar.set_postfix_str(f"{name}: {case}"))
-                    if bar is not None else None, traces=traces)
+                study_rows = module.run(None, case_done(name), traces=traces)
                 rows += study_rows
                 with no_interrupts():  # both files of the same studies, or neither replaced
                     write_tables(out_dir, rows)
@@ -79,6 +90,8 @@ def reproduce(study: str = "all", out_dir: Optional[Path] = None, progress: bool
                     say(format_tables(study_rows))
                 if bar is not None:
                     bar.update(1)
+                elif lines is not None:
+                    lines(done, len(names))
             if bar is not None:
                 bar.close()
             pngs = figures.finish()

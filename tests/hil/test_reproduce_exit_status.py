@@ -41,3 +41,19 @@ def test_reproduce_exits_1_when_a_row_is_out_of_tolerance(tmp_path, monkeypatch,
     fail_lines = [line for line in out.splitlines() if line.rstrip().endswith("FAIL")]
     assert len(fail_lines) == len(failed)
     assert f"4 rows, {len(failed)} out of tolerance" in out
+
+
+def test_reproduce_without_a_terminal_says_how_far_it_is_on_plain_lines(tmp_path, monkeypatch,
+                                                                       capsys):
+    """Its bar (tqdm, disabled without a terminal) left stderr empty for a study's minute and
+    more; now each case and study that finishes is a line, as a sweep's cases are."""
+    def run(tree=None, progress=None, traces=None):
+        for case in ("dry, 60 km/h", "wet, 60 km/h"):
+            progress(case)
+        return rows(20.0, 0.0, True)
+
+    monkeypatch.setattr(hev, "run", run)
+    assert main(["reproduce", "hev", "--out", str(tmp_path)]) == 0  # capsys: no terminal
+    assert capsys.readouterr().err.splitlines() == [
+        "regen-hil: hev: dry, 60 km/h finished", "regen-hil: hev: wet, 60 km/h finished",
+        "regen-hil: 1 of 1 studies finished"]

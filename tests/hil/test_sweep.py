@@ -376,19 +376,20 @@ def test_a_ctrl_c_while_the_workers_start_prints_no_traceback_from_them(tmp_path
 
 
 def test_a_sweep_without_a_terminal_says_how_far_it_is_on_plain_lines(capsys):
-    from hil import cli
+    from hil.progress import case_progress
 
-    bar, update = cli._case_progress(True, 3)  # capsys: stderr is no terminal
+    bar, update = case_progress(True, 3)  # capsys: stderr is no terminal
     for done in (1, 2, 3):
         update(done, 3)
     assert capsys.readouterr().err.splitlines() == [
         f"regen-hil: {n} of 3 cases finished" for n in (1, 2, 3)]
-    bar, update = cli._case_progress(True, 100)
-    for done in range(1, 101):
-        update(done, 100)
-    lines = capsys.readouterr().err.splitlines()
-    assert len(lines) == 20 and lines[-1] == "regen-hil: 100 of 100 cases finished"
-    assert cli._case_progress(False, 3) == (None, None)
+    for total in (100, 28, 21):  # a line per 5 %: 28 cases printed 28 lines
+        bar, update = case_progress(True, total)
+        for done in range(1, total + 1):
+            update(done, total)
+        lines = capsys.readouterr().err.splitlines()
+        assert len(lines) == 20 and lines[-1] == f"regen-hil: {total} of {total} cases finished"
+    assert case_progress(False, 3) == (None, None)
 
 
 # --- study presets: the cases ride the study plant, as `sil` does -------------------------------
