@@ -786,14 +786,18 @@ def cmd_split_report(args: argparse.Namespace) -> int:
 
     bar, update = case_progress(not args.no_progress, 1 + len(SPLIT_MODES))
     try:  # every case checked before any rides (bad input: one line, exit 2)
-        rows = split_report(args.duration, args.scenario, progress=update)
+        report = split_report(args.duration, args.scenario, progress=update)
     except CaseFailed as exc:
         print(f"regen-hil: split-report: a ride failed: {exc}", file=sys.stderr)
         return 1
     finally:
         if bar is not None:
             bar.close()
-    print(format_table(rows))
+    print(format_table(report.rows))
+    if report.status != "completed":  # the rides that finished, as a stopped sweep keeps them
+        print(f"regen-hil: split-report {report.status}: {len(report.rows)} of "
+              f"{1 + len(SPLIT_MODES)} rides finished", file=sys.stderr)
+        return 1
     return 0
 
 

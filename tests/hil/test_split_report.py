@@ -1,12 +1,18 @@
 """The split report: one row per strategy against the no-bank ride."""
 
+import signal
+import subprocess
+import sys
+
 import pytest
 
 from hil.split_report import format_table, split_report
 
 
 def test_split_report_rows_and_the_bank_cuts_rms_current() -> None:
-    rows = split_report(6.0, modes=("passive", "soe_target"))
+    report = split_report(6.0, modes=("passive", "soe_target"))
+    assert report.status == "completed"
+    rows = report.rows
     assert [(r.case, r.coupling) for r in rows] == [
         ("no bank", "none"), ("passive", "passive"), ("soe_target", "dcdc")]
     assert all(r.faults == 0 for r in rows)
@@ -29,7 +35,7 @@ def test_split_report_rows_and_the_bank_cuts_rms_current() -> None:
 def test_a_vehicle_without_a_bank_gets_one_for_the_strategies() -> None:
     """m365-urban-nobank: the strategy rows ride with the bank switched on (they were the
     no-bank ride again, every step a fault for the DC/DC ones)."""
-    rows = split_report(6.0, "m365-urban-nobank", modes=("soe_target",))
+    rows = split_report(6.0, "m365-urban-nobank", modes=("soe_target",)).rows
     assert all(r.faults == 0 for r in rows)
     assert rows[1].rms_a < rows[0].rms_a
 
@@ -50,3 +56,21 @@ def test_bad_input_is_one_line_exit_2_before_any_ride(argv, fragment, capsys) ->
     err = captured.err.strip().splitlines()
     assert len(err) == 1 and fragment in err[0] and "sweep case" not in err[0], err
     assert captured.out == ""
+
+
+@pytest.mark.parametrize("signum", [signal.SIGINT, signal.SIGTERM])
+def test_a_stopped_split_report_prints_the_rides_that_finished(signum):
+    """It printed "regen-hil: interrupted" alone, every finished ride lost."""
+    proc = subprocess.Popen([sys.executable, "-m", "hil", "split-report", "--duration", "4"],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
+    first = proc.stderr.readline()  # no terminal: a plain line per finished ride
+    assert first.startswith("regen-hil: 1 of ") and "cases finished" in first, first
+    proc.send_signal(signum)
+    out, err = proc.communicate(timeout=120)
+    assert proc.returncode == 1, err
+    table = out.strip().splitlines()
+    assert table[0].startswith("strategy") and 2 <= len(table) < 7, out
+    finished = int(err.split(" rides finished")[0].rsplit(" of ", 1)[0].rsplit(" ", 1)[1])
+    assert "split-report interrupted" in err and finished == len(table) - 1, err
+    assert "Traceback" not in err
