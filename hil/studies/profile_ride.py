@@ -29,7 +29,7 @@ from pathlib import Path
 from typing import Any, Callable, Optional
 
 from firmware.speed_loop import PiState
-from hil.errors import UserError
+from hil.errors import UserError, line_of
 from plant import longitudinal
 from plant.profile import SpeedProfile
 
@@ -43,11 +43,27 @@ def require_profile_ride(scenario: Any) -> None:
     """Refuse a profile on a study plant with no loop to follow it (the HEV braking study)."""
     tree = scenario.tree
     if tree.plant.layout == "single_wheel" and tree.plant.study.brake_slip_control:
-        raise UserError(f"vehicle {scenario.vehicle!r} rides as a braking study (plant.study."
-                        "brake_slip_control = true) with no speed loop to follow a profile: ride "
-                        "it with [[phase]] (throttle, brake; from plant.vehicle.initial_speed_mps),"
-                        " or set plant.study.brake_slip_control = false for the EV study's PI "
-                        "speed loop", scenario.source)
+        raise UserError(f"field profile: vehicle {scenario.vehicle!r} rides as a braking study "
+                        "(plant.study.brake_slip_control = true) with no speed loop to follow a "
+                        "profile: ride it with [[phase]] (throttle, brake; from "
+                        "plant.vehicle.initial_speed_mps), or set "
+                        "plant.study.brake_slip_control = false for the EV study's PI speed loop",
+                        _profile_line(scenario), field="profile")
+
+
+def _profile_line(scenario: Any) -> str:
+    """``FILE:LINE`` of the scenario's ``profile`` key (the file alone where it cannot be read
+    again)."""
+    from hil.scenario import DATA, scenario_ref
+
+    ref = scenario_ref(scenario)
+    try:
+        text = (Path(ref) if "/" in ref else DATA / "scenarios" / f"{ref}.toml").read_text(
+            encoding="utf-8-sig")
+    except (OSError, UnicodeDecodeError):
+        return str(scenario.source)
+    line = line_of(text, "profile")
+    return f"{scenario.source}:{line}" if line else str(scenario.source)
 
 
 class _PiFollower:

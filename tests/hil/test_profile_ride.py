@@ -94,12 +94,12 @@ def test_a_csv_grade_reaches_the_ev_plant_as_potential_energy_of_its_sign(tmp_pa
 
 def test_a_profile_on_hev_brake_exits_2_with_one_line_saying_why(tmp_path):
     toml = tmp_path / "cycle.toml"
-    toml.write_text('name = "cycle"\nvehicle = "hev-brake"\nprofile = "udds"\n')
+    toml.write_text('name = "cycle"\nvehicle = "hev-brake"\n\nprofile = "udds"\n')
     out = tmp_path / "out"
     result = run_cli("sil", "--scenario", str(toml), "--out", str(out), "--no-progress")
     assert result.returncode == 2
     lines = result.stderr.strip().splitlines()
-    assert len(lines) == 1 and str(toml) in lines[0]
+    assert len(lines) == 1 and f"{toml}:4: field profile: vehicle 'hev-brake'" in lines[0]
     assert "no speed loop" in lines[0] and "[[phase]]" in lines[0]
     assert "or set plant.study.brake_slip_control = false" in lines[0]  # what would ride it
     assert not out.exists()
