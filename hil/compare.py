@@ -52,6 +52,10 @@ PANELS = (
 )
 
 
+#: The bank's panel, drawn only where a ride has a bank (a go-kart's column is 0 throughout).
+BANK_COLUMN = "supercap_voltage_v"
+
+
 class Ride(NamedTuple):
     folder: Path
     summary: dict[str, Any]
@@ -163,6 +167,14 @@ def compare_rows(a: Ride, b: Ride) -> list[dict[str, Any]]:
     return rows
 
 
+def _has_bank(ride: "Ride") -> bool:
+    """True where ``ride``'s bank voltage is anything but 0 or blank: a vehicle with no bank
+    (or one switched off) records 0 throughout."""
+    if ride.col is None:
+        return False
+    return any(v == v and v != 0.0 for v in ride.col(BANK_COLUMN))
+
+
 def _basis(basis: Any) -> str:
     return str(basis) if basis else "battery and bank inputs (a run from before the bus basis)"
 
@@ -178,7 +190,8 @@ def compare(a: Ride, b: Ride, out_dir: Path) -> dict[str, Any]:
         result["notes"] = [f"energy_recovered_wh is counted differently: A as {_basis(bases[0])}, "
                            f"B as {_basis(bases[1])} (compare energy_battery_in_wh instead)"]
     out_dir.mkdir(parents=True, exist_ok=True)
-    panels = [p for p in PANELS if p[0] in a.columns and p[0] in b.columns]
+    panels = [p for p in PANELS if p[0] in a.columns and p[0] in b.columns
+              and (p[0] != BANK_COLUMN or _has_bank(a) or _has_bank(b))]
     result["plot"] = None
     if a.signals is not None and b.signals is not None and panels:
         try:

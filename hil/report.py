@@ -371,7 +371,11 @@ class TimePlot:
         self.t = col("t_s")
 
     @classmethod
-    def open(cls, csv_path: Path, panels: int, height_in: float) -> Optional["TimePlot"]:
+    def open(cls, csv_path: Path, panels: int, height_in: float,
+             extra: Optional[Callable[[Callable[[str], list[float]]], bool]] = None
+             ) -> Optional["TimePlot"]:
+        """``extra(col)`` True: one more panel below the ``panels`` (``height_in`` grows by
+        a quarter), as the road's grade where a ride has one (``has_grade``)."""
         import matplotlib
 
         matplotlib.use("Agg")
@@ -380,6 +384,8 @@ class TimePlot:
         col = read_columns(csv_path)
         if col is None:
             return None
+        if extra is not None and extra(col):
+            panels, height_in = panels + 1, height_in * (panels + 1) / panels
         # Fixed margins, not constrained_layout: the panels are alike, and the layout solver
         # took a third to a half of the drawing time (a 30 s ride's run.png: 1.14 s -> 0.69 s).
         fig, axes = plt.subplots(panels, 1, sharex=True, figsize=(11, height_in))
@@ -400,7 +406,7 @@ def write_plot(signals_csv: Path, png: Path, title: str = "", *, bank: bool = Tr
     time, one panel each; the ionistor's traces only with ``bank``, and the firmware's
     battery over-voltage threshold ``overvoltage_v`` as a line, and its under-voltage cut-off
     (``undervoltage_v``: trip and recovery voltage) where the battery came below recovery."""
-    plot = TimePlot.open(signals_csv, 4, 10)
+    plot = TimePlot.open(signals_csv, 4, 10, has_grade)
     if plot is None:
         return
     t, col, axes = plot.t, plot.col, plot.axes
@@ -437,7 +443,40 @@ def write_plot(signals_csv: Path, png: Path, title: str = "", *, bank: bool = Tr
     ax.plot(t, soc, lw=1.2)
     ax.set_ylabel("battery SOC (%)")
     _at_least(ax, [v for v in soc if v == v], SOC_MIN_SPAN_PCT)
+    if len(axes) > 4:
+        plot_grade(axes[4], t, col)
     plot.save(png, title)
+
+
+def has_grade(col: Callable[[str], list[float]]) -> bool:
+    """True where a ride's ``grade_pct`` column is not flat ground throughout (a profile's
+    grade_pct or altitude_m column, a [[phase]]'s grade_pct): run.png draws it."""
+    try:
+        return any(g == g and g != 0.0 for g in col("grade_pct"))
+    except KeyError:  # a ride from before the column
+        return False
+
+
+def plot_grade(ax: Any, t: list[float], col: Callable[[str], list[float]]) -> None:
+    """The road's grade under the rider, and how high the ride has climbed on it (the grade's
+    rise over each sample's distance ridden, sin(atan(grade)) dx: altitude relative to the
+    start)."""
+    import math
+
+    grade, x = col("grade_pct"), col("distance_m")
+    ax.plot(t, grade, lw=1, color="tab:brown")
+    ax.axhline(0, color="black", lw=0.5)
+    ax.set_ylabel("road grade (%)\n+ = uphill")
+    climbed, z = [], 0.0
+    for i, g in enumerate(grade):
+        if i and g == g and x[i] == x[i] and x[i - 1] == x[i - 1]:
+            z += math.sin(math.atan(g / 100.0)) * (x[i] - x[i - 1])
+        climbed.append(z)
+    twin = ax.twinx()
+    twin.plot(t, climbed, lw=1, ls="--", color="tab:green")
+    twin.set_ylabel("climbed (m)", color="tab:green")
+    twin.ticklabel_format(axis="y", useOffset=False)
+    ax.figure.subplots_adjust(right=0.93)  # room for the twin axis's labels
 
 
 #: The least SOC range run.png's SOC panel spans: autoscaled, a ride that moved the SOC by

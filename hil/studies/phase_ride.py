@@ -289,10 +289,11 @@ def columns_of(signals_csv: Path) -> list[str]:
 
 
 def write_plot_study(signals_csv: Path, png: Path, title: str) -> None:
-    """Speed, levers, forces at the tyre and SOC against time."""
-    from hil.report import TimePlot
+    """Speed, levers, forces at the tyre and SOC against time; the road's grade too where the
+    ride has one."""
+    from hil.report import TimePlot, has_grade, plot_grade
 
-    plot = TimePlot.open(signals_csv, 4, 9)
+    plot = TimePlot.open(signals_csv, 4, 9, has_grade)
     if plot is None:
         return
     t, col, axes = plot.t, plot.col, plot.axes
@@ -313,4 +314,6 @@ def write_plot_study(signals_csv: Path, png: Path, title: str) -> None:
     axes[2].legend(loc="upper right")
     axes[3].plot(t, col("soc_pct"), lw=1.2)
     axes[3].set_ylabel("battery SOC (%)")
+    if len(axes) > 4:
+        plot_grade(axes[4], t, col)
     plot.save(png, title)

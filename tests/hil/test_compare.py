@@ -300,3 +300,21 @@ def test_two_study_rides_compare_their_battery_current_and_speeds(tmp_path):
     for key in ("battery_peak_a", "battery_rms_a", "max_speed_mps", "final_speed_mps"):
         assert rows[key]["a"] == a.summary[key] and rows[key]["b"] == b.summary[key], key
     assert rows["final_speed_mps"]["change"] < 0  # HIGH coasts down harder
+
+
+@pytest.mark.parametrize("bank_b, shown", [("0", False), ("40", True)])
+def test_the_bank_panel_is_left_out_where_neither_ride_has_a_bank(tmp_path, capsys, monkeypatch,
+                                                                   bank_b, shown):
+    """Two go-kart rides (no bank: its voltage 0 throughout) drew an empty bank-voltage panel;
+    one ride with a bank keeps it."""
+    from hil.cli import main
+
+    drawn = []
+    monkeypatch.setattr("hil.compare.write_plot",
+                        lambda a, b, panels, png: drawn.append([p[0] for p in panels]))
+    head = "t_s,speed_mps,motor_current_a,battery_current_a,supercap_voltage_v,soc_pct\n"
+    a = folder(tmp_path, "a", SUMMARY, head + "0,1,2,3,0,95\n0.01,2,3,4,0,95\n")
+    b = folder(tmp_path, "b", SUMMARY, head + f"0,1,2,3,{bank_b},95\n0.01,2,3,4,{bank_b},95\n")
+    assert main(["compare", str(a), str(b), "--out", str(tmp_path / "cmp")]) == 0
+    assert ("supercap_voltage_v" in drawn[0]) == shown
+    assert drawn[0][-1] == "soc_pct" and len(drawn[0]) == 4 + shown

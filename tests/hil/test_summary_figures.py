@@ -139,3 +139,25 @@ def test_run_png_draws_a_nearly_still_soc_flat_not_as_a_fall(tmp_path, monkeypat
     assert not still.yaxis.get_major_formatter().get_useOffset()
     low, high = falls.get_ylim()
     assert low <= 75.5 and high >= 80.0 and high - low < 6.0
+
+
+def test_run_png_draws_the_road_grade_where_the_ride_has_one(tmp_path, monkeypatch):
+    """A grade or altitude profile's ride drew no road at all: a fifth panel has its grade and
+    the height climbed on it (sin(atan(grade)) over the distance ridden); flat rides keep four."""
+    import math
+
+    import hil.report as report
+
+    drawn = []
+    monkeypatch.setattr(report, "write_png", lambda fig, png, dpi: drawn.append(fig))
+    header = ("t_s,speed_mps,distance_m,target_speed_mps,motor_current_a,battery_current_a,"
+              "supercap_current_a,battery_voltage_v,supercap_voltage_v,soc_pct,grade_pct\n")
+    for name, grade in (("flat", 0.0), ("hill", 5.0)):
+        rows = "".join(f"{i},5,{5 * i},5,1,1,0,38,38,80,{grade if i else 0}\n" for i in range(5))
+        (tmp_path / f"{name}.csv").write_text(header + rows)
+        report.write_plot(tmp_path / f"{name}.csv", tmp_path / f"{name}.png", bank=False)
+    flat, hill = drawn
+    assert len(flat.axes) == 4
+    grade_ax, climbed_ax = hill.axes[4], hill.axes[5]  # the grade panel and its twin
+    assert list(grade_ax.lines[0].get_ydata()) == [0.0, 5.0, 5.0, 5.0, 5.0]
+    assert climbed_ax.lines[0].get_ydata()[-1] == pytest.approx(20.0 * math.sin(math.atan(0.05)))
