@@ -22,6 +22,7 @@ from plant.config import (BATTERY_FIELDS, REPRODUCE_ONLY, SCOOTER_UNUSED, SCOOTE
 from plant.rider import Phase
 
 from .errors import UserError, line_of
+from .numbers import written_number
 from .params import (Tree, default_tree, iter_params, leaves, parse_assignment, set_param,
                      validate)
 
@@ -283,7 +284,7 @@ def load_profile(ref: str) -> Profile:
         values = []
         for column, cell in zip(columns, cells):
             try:
-                value = float(cell)
+                value = written_number(cell)
             except ValueError:
                 raise UserError(f"field {column}: not a number: {cell!r}",
                                 f"{where}:{number}") from None
@@ -308,17 +309,18 @@ def load_profile(ref: str) -> Profile:
         raise UserError(f"a profile needs at least two points (rows of {', '.join(columns)}), "
                         f"got {len(t_s)}", f"{where}:{rows[-1][0]}")
     if columns[2:] == ["altitude_m"]:
-        grade = grades_from_altitude(t_s, speed, grade, [n for n, _ in rows[1:]], where)
+        segments = grades_from_altitude(t_s, speed, grade, [n for n, _ in rows[1:]], where)
+        t_s, speed, grade = _held_grades(t_s, speed, segments)
     name = Path(ref).stem
     return Profile(name, tuple(t_s), tuple(speed), tuple(grade))
 
 
 def grades_from_altitude(t_s: list[float], speed_mps: list[float], altitude_m: list[float],
                          lines: list[int], where: str) -> list[float]:
-    """Grade (%) at each point of a profile given altitudes: the road climbs dz over the
-    distance ds = (v0 + v1) dt / 2 the profile covers between two points, so its grade is
-    dz / sqrt(ds^2 - dz^2) there; a point takes the grade over its two neighbouring segments
-    together (the plant interpolates grades linearly between points)."""
+    """Grade (%) of each segment between two points of a profile given altitudes: the road
+    climbs dz over the distance ds = (v0 + v1) dt / 2 the profile covers there, so its grade is
+    dz / sqrt(ds^2 - dz^2). A segment that covers no distance takes the grade of the road the
+    rider stands on: the last segment that moved, or before any, the first that will."""
     n = len(t_s)
     ds = [0.5 * (speed_mps[i] + speed_mps[i + 1]) * (t_s[i + 1] - t_s[i]) for i in range(n - 1)]
     dz = [altitude_m[i + 1] - altitude_m[i] for i in range(n - 1)]
@@ -327,16 +329,37 @@ def grades_from_altitude(t_s: list[float], speed_mps: list[float], altitude_m: l
             what = "while standing still" if ds[i] <= 0.0 else f"by {dz[i]:g} m over {ds[i]:.3g} m"
             raise UserError(f"field altitude_m: the road climbs {what} (from t_s {t_s[i]:g})",
                             f"{where}:{lines[i + 1]}")
-    grades = []
-    for i in range(n):
-        segs = [j for j in (i - 1, i) if 0 <= j < n - 1]
-        run = sum(ds[j] for j in segs)
-        rise = sum(dz[j] for j in segs)
-        grades.append(0.0 if run <= 0.0 else 100.0 * rise / (run * run - rise * rise) ** 0.5)
-        if abs(grades[-1]) > MAX_GRADE_PCT:
-            raise UserError(f"field altitude_m: a grade of {grades[-1]:.0f} % at t_s {t_s[i]:g} "
-                            f"{_STEEP}", f"{where}:{lines[i]}")
-    return grades
+    grades: list[Optional[float]] = []
+    for i in range(n - 1):
+        grades.append(None if ds[i] <= 0.0 else
+                      100.0 * dz[i] / (ds[i] * ds[i] - dz[i] * dz[i]) ** 0.5)
+        if grades[-1] is not None and abs(grades[-1]) > MAX_GRADE_PCT:
+            raise UserError(f"field altitude_m: a grade of {grades[-1]:.0f} % from t_s "
+                            f"{t_s[i]:g} {_STEEP}", f"{where}:{lines[i + 1]}")
+    moved = [g for g in grades if g is not None]
+    held = moved[0] if moved else 0.0
+    out = []
+    for g in grades:
+        held = held if g is None else g
+        out.append(held)
+    return out
+
+
+def _held_grades(t_s: list[float], speed_mps: list[float],
+                 segment_grades: list[float]) -> tuple[list[float], list[float], list[float]]:
+    """Points that hold each segment's grade across it (the plant interpolates linearly
+    between points, by time): every inner point given twice at its time, with the grade before
+    it and after it, so the road climbs what the altitudes say over the distance ridden."""
+    times, speeds, grades = [t_s[0]], [speed_mps[0]], [segment_grades[0]]
+    for i, g in enumerate(segment_grades):
+        if i > 0 and g != segment_grades[i - 1]:
+            times.append(t_s[i])
+            speeds.append(speed_mps[i])
+            grades.append(g)
+        times.append(t_s[i + 1])
+        speeds.append(speed_mps[i + 1])
+        grades.append(g)
+    return times, speeds, grades
 
 
 def _phases(data: Any, text: str, where: str) -> tuple[Phase, ...]:
@@ -410,10 +433,12 @@ def ref_beside(ref: str, where: str, kind: str, suffix: str) -> str:
 
 
 def fit_profile(profile: Profile, top_mps: float, how: str,
-                limit: str = "the vehicle's top speed") -> tuple[Profile, str]:
+                limit: str = "the vehicle's top speed",
+                ride_s: Optional[float] = None) -> tuple[Profile, str]:
     """A profile the vehicle can follow: speeds above ``top_mps`` clipped to it (``clip``) or
     the whole profile scaled down so its peak is ``top_mps`` (``scale``); and a sentence saying
-    what was done, naming the ``limit`` ("" when nothing had to be)."""
+    what was done, naming the ``limit`` ("" when nothing had to be), and for a clip how long
+    the ride (``ride_s``, default the profile's length) is clipped."""
     peak = max(profile.speed_mps)
     if peak <= top_mps:
         return profile, ""
@@ -438,14 +463,31 @@ def fit_profile(profile: Profile, top_mps: float, how: str,
             t_s.append(b)
             speeds.append(min(w, top_mps))
             grades.append(h)
-        above = sum(_time_above(b - a, v, w, top_mps) for a, b, v, w in zip(
-            profile.t_s, profile.t_s[1:], profile.speed_mps, profile.speed_mps[1:]))
-        note = (f"profile {profile.name} peaks at {peak * 3.6:.1f} km/h, above {limit}, "
-                f"{top_mps * 3.6:.1f} km/h: clipped to it for about {above:.0f} s of "
-                f"{profile.duration_s:.0f} s")
+        ride = profile.duration_s if ride_s is None else ride_s
+        above = _ridden_above(profile, top_mps, ride)
+        note = "" if above == 0.0 else (  # the ride ends before the profile is too fast
+            f"profile {profile.name} peaks at {peak * 3.6:.1f} km/h, above {limit}, "
+            f"{top_mps * 3.6:.1f} km/h: clipped to it for about {above:.0f} s of "
+            f"{ride:.0f} s ridden")
         return profile._replace(t_s=tuple(t_s), speed_mps=tuple(speeds),
                                 grade_pct=tuple(grades)), note
     return profile._replace(speed_mps=speeds), note
+
+
+def _ridden_above(profile: Profile, top: float, ride_s: float) -> float:
+    """How long the first ``ride_s`` of ``profile`` (its last speed held after its end) are
+    above ``top``."""
+    above = 0.0
+    for a, b, v, w in zip(profile.t_s, profile.t_s[1:], profile.speed_mps, profile.speed_mps[1:]):
+        if a >= ride_s:
+            break
+        if b > ride_s:  # the ride ends inside this segment: up to where it ends
+            w = v + (w - v) * (ride_s - a) / (b - a)
+            b = ride_s
+        above += _time_above(b - a, v, w, top)
+    if ride_s > profile.duration_s and profile.speed_mps[-1] > top:
+        above += ride_s - profile.duration_s
+    return above
 
 
 def _time_above(dt: float, v0: float, v1: float, top: float) -> float:
@@ -760,8 +802,7 @@ def load_scenario(ref: str, overrides: tuple[str, ...] = (), duration_s: Optiona
         if fit not in ("clip", "scale"):
             raise UserError("field cycle_fit must be \"clip\" or \"scale\"",
                             f"{where}:{line_of(text, 'cycle_fit')}")
-        top, limit = profile_limit(tree)
-        profile, fitted = fit_profile(profile, top, fit, limit)
+        top, limit = profile_limit(tree)  # the fit follows, once the ride's length is known
     elif "phase" in data:
         if "cycle_fit" in data:  # it fits a profile; on [[phase]] levers it did nothing
             raise UserError("field cycle_fit needs a profile (it fits a profile to the vehicle; "
@@ -805,6 +846,8 @@ def load_scenario(ref: str, overrides: tuple[str, ...] = (), duration_s: Optiona
         if length < step_s:  # it rode no step, and said "completed"
             raise UserError(f"--duration {duration_s!r}: shorter than one step of this ride "
                             f"({step_s:g} s, {step})")
+    if profile is not None:
+        profile, fitted = fit_profile(profile, top, fit, limit, float(length))
     if length > natural:  # --duration's, or the file's own duration_s (said as --duration's)
         after = ("the rider releases both levers" if phases else
                  "the profile holds its last speed and grade")

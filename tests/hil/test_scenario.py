@@ -115,6 +115,14 @@ def test_profile_csv_errors_name_line_and_field(tmp_path):
         load_profile(str(path))
 
 
+def test_a_profile_number_with_an_underscore_is_refused_as_recordings_refuse_it(tmp_path):
+    # float() reads 1_0 as 10; no program writes it, and a recording refuses it
+    path = tmp_path / "p.csv"
+    path.write_text("t_s,speed_mps\n0,0\n20,1_0\n")
+    with pytest.raises(UserError, match=r"p.csv:3: field speed_mps: not a number: '1_0'"):
+        load_profile(str(path))
+
+
 def test_profile_csv_with_grade_loads(tmp_path):
     path = tmp_path / "p.csv"
     path.write_text("# comment\nt_s,speed_mps,grade_pct\n0,0,0\n10,5,2.5\n")
@@ -228,7 +236,8 @@ def test_profile_csv_with_altitude_becomes_the_grade_of_the_road_it_covers(tmp_p
     prof = load_profile(str(_hill_csv(tmp_path)))
     assert max(prof.grade_pct) == pytest.approx(4.0, rel=0.01)  # 20 m over 500 m
     assert prof.grade_pct[0] == 0.0 and prof.grade_pct[-1] == 0.0
-    # climbing the profile's road (grade interpolated linearly, as the plant does) rises 20 m
+    # climbing the profile's road (grade interpolated linearly between points, as the plant
+    # does; an altitude profile's grade is held over each segment) rises 20 m
     rise = 0.0
     for i in range(len(prof.t_s) - 1):
         ds = 0.5 * (prof.speed_mps[i] + prof.speed_mps[i + 1]) * (prof.t_s[i + 1] - prof.t_s[i])
@@ -268,6 +277,56 @@ def test_a_ride_on_an_altitude_profile_books_the_climb_as_potential_energy(tmp_p
     assert summary["energy_flows_wh"]["potential_gain"] == pytest.approx(climbed_wh, rel=0.05)
     assert summary["energy_balance_error_pct"] <= 0.1
     assert "potential gain" in capsys.readouterr().out
+
+
+def _road_altitudes(prof, start_m):
+    """The road's altitude at each of ``prof``'s times: the plant's grade (``SpeedProfile``,
+    looked up by time as the plant does) climbed along the distance the profile travels."""
+    import math
+
+    from plant.profile import SpeedProfile
+
+    road = SpeedProfile(prof.t_s, prof.speed_mps, prof.grade_pct)
+    z, t, dt, out = start_m, 0.0, 1e-3, {0.0: start_m}
+    while t < prof.duration_s - 1e-9:
+        v, g = road.at(t + 0.5 * dt)
+        z += v * dt * math.sin(math.atan(g / 100.0))
+        t += dt
+        out[round(t, 6)] = z
+    return out
+
+
+# A user's ride: flat until 14 s, then up 2 m and down 1 m; the climb came out 1.2 m, the road
+# rising from 8 s (each point had the grade of both its segments, interpolated between points).
+_ALTITUDES = "t_s,speed_mps,altitude_m\n0,0,100\n2,0,100\n8,5,100\n14,5,100\n24,5,102\n30,0,101\n"
+
+
+def test_an_altitude_profile_reproduces_its_altitudes_at_every_row(tmp_path):
+    path = tmp_path / "alt.csv"
+    path.write_text(_ALTITUDES)
+    road = _road_altitudes(load_profile(str(path)), 100.0)
+    for row in _ALTITUDES.splitlines()[1:]:
+        t, _, z = (float(x) for x in row.split(","))
+        assert road[t] == pytest.approx(z, abs=1e-6), t
+
+
+def test_a_ride_on_an_altitude_profile_gains_m_g_delta_h(tmp_path):
+    import json
+
+    from hil.cli import main
+
+    # Down 1 m while slowing from 5 m/s to a stop over 20 s (a rider that follows it closely):
+    # the climb came out 1.25 m, 25 % too much potential energy.
+    (tmp_path / "alt.csv").write_text("t_s,speed_mps,altitude_m\n0,0,100\n3,0,100\n13,5,100\n"
+                                      "23,5,100\n33,5,102\n53,0,101\n")
+    (tmp_path / "alt.toml").write_text('name = "alt"\nprofile = "alt.csv"\n')
+    out = tmp_path / "out"
+    assert main(["sil", "--scenario", str(tmp_path / "alt.toml"), "--out", str(out),
+                 "--no-progress"]) == 0
+    summary = json.loads((out / "summary.json").read_text())
+    mass = 14.0 + 75.0  # m365-bench with its rider
+    assert summary["energy_flows_wh"]["potential_gain"] == pytest.approx(
+        mass * 9.81 * 1.0 / 3600.0, rel=0.05)
 
 
 def test_the_readme_scenario_example_loads_as_documented(tmp_path):
@@ -663,6 +722,22 @@ def test_a_clip_note_counts_the_time_above_the_top_speed_not_whole_segments(tmp_
     top = flat_top_speed_mps(s.tree)
     above = 2 * 20.0 * (40.0 - top) / 40.0
     assert f"clipped to it for about {above:.0f} s of 40 s" in s.profile_fit, s.profile_fit
+
+
+def test_a_clip_note_counts_the_time_above_within_the_ride(tmp_path):
+    """The same profile ridden for 20 s is above the top speed from 20 x 32.48 / 40 = 16.2 s
+    to 20 s: about 4 s of 20 s (the note said the whole profile's 8 s of 40 s); ridden 60 s,
+    the last speed (0) held adds nothing; ridden 10 s it is never clipped."""
+    from plant.top_speed import flat_top_speed_mps
+
+    (tmp_path / "p.csv").write_text("t_s,speed_mps\n0,0\n20,40\n40,0\n")
+    (tmp_path / "p.toml").write_text('name = "p"\nvehicle = "ev-speed-pi"\nprofile = "p.csv"\n')
+    s = load_scenario(str(tmp_path / "p.toml"), duration_s=20.0)
+    above = 20.0 * (40.0 - flat_top_speed_mps(s.tree)) / 40.0
+    assert f"clipped to it for about {above:.0f} s of 20 s ridden" in s.profile_fit, s.profile_fit
+    s = load_scenario(str(tmp_path / "p.toml"), duration_s=60.0)
+    assert f"for about {2 * above:.0f} s of 60 s ridden" in s.profile_fit, s.profile_fit
+    assert load_scenario(str(tmp_path / "p.toml"), duration_s=10.0).profile_fit == ""
 
 
 @pytest.mark.parametrize("scenario, assignment, fragment", [
