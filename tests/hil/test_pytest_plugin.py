@@ -457,9 +457,10 @@ def test_a_vehicle_the_ini_names_that_is_not_there_stops_the_run_once(pytester):
     assert result.ret == pytest.ExitCode.USAGE_ERROR
     lines = [line for line in result.stderr.lines if line.strip()]
     ini = pytester.path / "tox.ini"  # (pytester's makeini)
-    assert lines == [f"ERROR: {ini}: regen_hil_vehicle = vehicles/nope.toml: unknown vehicle "
-                     f"'{pytester.path / 'vehicles' / 'nope.toml'}': not a file, and the "
-                     "built-ins are " + lines[0].split("the built-ins are ", 1)[-1]]
+    assert len(lines) == 1, lines
+    assert lines[0].startswith(f"ERROR: {ini}: regen_hil_vehicle = vehicles/nope.toml: unknown "
+                               f"vehicle '{pytester.path / 'vehicles' / 'nope.toml'}': no such "
+                               "file (the built-ins"), lines[0]
     assert "passed" not in result.stdout.str() and "error" not in result.stdout.str()
 
 
