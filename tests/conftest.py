@@ -26,3 +26,25 @@ def udp_multicast_channel():
     except UserError as exc:
         pytest.skip(f"no udp_multicast bus here: {exc}")
     return channel
+
+
+def _asc_relative(asc_text: str) -> str:
+    """An ASC log's text with each event's time since the previous event, as Vector writes
+    ``timestamps relative`` (the header says so)."""
+    out, previous = [], 0.0
+    for line in asc_text.splitlines():
+        first, _, rest = line.strip().partition(" ")
+        try:
+            stamp = float(first)
+        except ValueError:
+            out.append(line.replace("timestamps absolute", "timestamps relative"))
+            continue
+        out.append(f" {stamp - previous:.6f} {rest}")
+        previous = stamp
+    return "\n".join(out) + "\n"
+
+
+@pytest.fixture(scope="session")
+def asc_relative():
+    """``asc_relative(text) -> text``: an absolute-time ASC log rewritten with relative times."""
+    return _asc_relative

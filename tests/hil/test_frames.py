@@ -512,26 +512,11 @@ def test_a_selection_that_matches_nothing_says_so_and_exits_1(log, capsys):
     assert err == f"regen-hil: {log}: no frame matches --message 0x7AA\n"
 
 
-def relative(asc_text):
-    """An ASC log with each event's time since the previous event, as Vector writes
-    ``timestamps relative``."""
-    out, previous = [], 0.0
-    for line in asc_text.splitlines():
-        first, _, rest = line.strip().partition(" ")
-        try:
-            stamp = float(first)
-        except ValueError:
-            out.append(line.replace("timestamps absolute", "timestamps relative"))
-            continue
-        out.append(f" {stamp - previous:.6f} {rest}")
-        previous = stamp
-    return "\n".join(out) + "\n"
-
-
-def test_an_asc_with_relative_timestamps_reads_as_the_same_log_absolute(logs, tmp_path, capsys):
+def test_an_asc_with_relative_timestamps_reads_as_the_same_log_absolute(logs, tmp_path, capsys,
+                                                                         asc_relative):
     """It was refused, its second SENSOR_ADC "going backwards"."""
     path = tmp_path / "rel.asc"
-    path.write_text(relative(logs["asc"].read_text()))
+    path.write_text(asc_relative(logs["asc"].read_text()))
     assert "timestamps relative" in path.read_text()
     code, lines, _ = frames(capsys, path)
     _, absolute, _ = frames(capsys, logs["asc"])

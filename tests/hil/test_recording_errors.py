@@ -373,20 +373,10 @@ def test_a_log_with_no_frame_is_refused_as_such(tmp_path, capsys, name):
     assert_refused(tmp_path, capsys, log, f"{name}: no frames")
 
 
-def test_an_asc_with_relative_timestamps_replays(tmp_path, capsys):
+def test_an_asc_with_relative_timestamps_replays(tmp_path, capsys, asc_relative):
     """Each time is since the previous event (Vector's timestamps relative): it was refused,
     its second frame of an id going backwards."""
     lines, _ = asc_lines(tmp_path)
-    out, previous = [], 0.0
-    for line in lines:
-        first, _, rest = line.strip().partition(" ")
-        try:
-            stamp = float(first)
-        except ValueError:
-            out.append(line.replace("timestamps absolute", "timestamps relative"))
-            continue
-        out.append(f" {stamp - previous:.6f} {rest}")
-        previous = stamp
     log = tmp_path / "rel.asc"
-    log.write_text("\n".join(out) + "\n")
+    log.write_text(asc_relative("\n".join(lines)))
     assert replayed(tmp_path, capsys, log)["steps"] == STEPS
