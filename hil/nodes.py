@@ -356,7 +356,7 @@ class PlantNode:
 
     def _update_rider(self) -> None:
         s = self.scooter
-        cmd = self.rider.command(self.t_s, s.speed_mps, self.period_s)
+        cmd = self.rider.command(self.t_s, s.speed_mps, self.period_s, s.distance_m)
         self.throttle, self.brake, self.grade_pct = cmd.throttle, cmd.brake, cmd.grade_pct
         if self.target_speed:
             self.throttle = 0.0  # the speed loop drives; the rider only brakes where regen can't
@@ -371,7 +371,7 @@ class PlantNode:
                                                  self._next(C.RIDER_INPUT)))
         if self.target_speed and self.step_index % self.target_every == 0:
             assert self.profile is not None
-            frames.append(self.codec.speed_target(self.profile.at(self.t_s)[0], True,
+            frames.append(self.codec.speed_target(self.profile.speed_at(self.t_s), True,
                                                   self._next(C.SPEED_TARGET)))
         frames.append(self.codec.sensor_adc((r.bus_current_counts, r.battery_voltage_counts,
                                              r.supercap_voltage_counts, r.supercap_current_counts),
@@ -423,7 +423,7 @@ class PlantNode:
     def _track(self) -> None:
         s = self.scooter
         if self.profile is not None:
-            err = s.speed_mps - self.profile.at(self.t_s)[0]
+            err = s.speed_mps - self.profile.speed_at(self.t_s)
             self._err_abs_sum += abs(err)
             self._err_sq_sum += err * err
             self._err_n += 1
@@ -443,7 +443,7 @@ class PlantNode:
                 s.battery_voltage_v, s.supercap_voltage_v, s.soc_pct, self.fw_state,
                 self.fw_faults, self.cmd.motor_current_cmd_a, int(self.cmd.supercap_switch_closed),
                 self.cmd.supercap_current_cmd_a,
-                self.profile.at(self.t_s)[0] if self.profile is not None else math.nan,
+                self.profile.speed_at(self.t_s) if self.profile is not None else math.nan,
                 self.grade_pct, s.bus_current_a]
 
     def _next(self, name: str) -> int:

@@ -347,9 +347,10 @@ def grades_from_altitude(t_s: list[float], speed_mps: list[float], altitude_m: l
 
 def _held_grades(t_s: list[float], speed_mps: list[float],
                  segment_grades: list[float]) -> tuple[list[float], list[float], list[float]]:
-    """Points that hold each segment's grade across it (the plant interpolates linearly
-    between points, by time): every inner point given twice at its time, with the grade before
-    it and after it, so the road climbs what the altitudes say over the distance ridden."""
+    """Points that hold each segment's grade across it (the plant interpolates grades
+    linearly between points, by the distance the profile covers to them): every inner point
+    given twice at its time, so at one distance, with the grade before it and after it, so the
+    road climbs what the altitudes say over the distance ridden."""
     times, speeds, grades = [t_s[0]], [speed_mps[0]], [segment_grades[0]]
     for i, g in enumerate(segment_grades):
         if i > 0 and g != segment_grades[i - 1]:

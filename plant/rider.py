@@ -6,7 +6,10 @@ brake lever (0..1), with a dead zone between them so it does not dither, and the
 released fully for one step before the lever moves.  Like a human rider it corrects a speed
 error only once it notices it (``notice_speed_error_mps``), until the speed looks right again
 (``settle_speed_error_mps``), and holds the levers still in between. ``PhaseRider`` plays open-loop phases.
-Both answer ``command(t_s, speed_mps, step_s) -> RiderCommand``.
+Both answer ``command(t_s, speed_mps, step_s, distance_m) -> RiderCommand``: ``distance_m`` is
+the vehicle's distance along the road, where ``SpeedFollower`` looks up the profile's grade (the
+road is a place: a rider who lags the profile still rides the road the file gives); a phase is
+a time span, so ``PhaseRider``'s grade goes by time and it ignores the distance.
 """
 
 from __future__ import annotations
@@ -39,9 +42,11 @@ class SpeedFollower:
     def duration_s(self) -> float:
         return self.profile.duration_s
 
-    def command(self, t_s: float, speed_mps: float, step_s: float) -> RiderCommand:
+    def command(self, t_s: float, speed_mps: float, step_s: float,
+                distance_m: float) -> RiderCommand:
         cfg = self.config
-        target_mps, grade_pct = self.profile.at(t_s)
+        target_mps = self.profile.speed_at(t_s)
+        grade_pct = self.profile.grade_at(distance_m)
         error = target_mps - speed_mps
         # A rider corrects a speed error once it is noticed, until the speed looks right again,
         # and holds the levers still in between. One reacting to every mm/s held the throttle on
@@ -105,7 +110,8 @@ class PhaseRider:
     #: 1450 x 2 ms, 2.9 s, would still be in the second phase).
     END_TOLERANCE_S = 1e-9
 
-    def command(self, t_s: float, speed_mps: float, step_s: float) -> RiderCommand:
+    def command(self, t_s: float, speed_mps: float, step_s: float,
+                distance_m: float) -> RiderCommand:
         for end, p in zip(self.ends_s, self.phases):
             if t_s < end - self.END_TOLERANCE_S:
                 return RiderCommand(p.throttle, p.brake, p.grade_pct)

@@ -153,7 +153,7 @@ def ride(scenario: Any, out_dir: Optional[Path], record_hz: float,
     rider = PhaseRider(scenario.phases)
 
     def step(t: float) -> dict[str, float]:
-        cmd = rider.command(t, car.speed_mps, car.step_s)
+        cmd = rider.command(t, car.speed_mps, car.step_s, 0.0)  # phases go by time alone
         s = car.step(cmd.throttle, cmd.brake, cmd.grade_pct)
         return {"throttle": cmd.throttle, "brake": cmd.brake, "grade_pct": cmd.grade_pct, **s}
 

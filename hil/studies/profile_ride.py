@@ -17,7 +17,9 @@ rides its cycles.
 
 The profile's grade (a CSV's grade_pct column, linear between rows, or the grade of each
 segment of its altitude_m column) reaches the
-plant every step. The run folder is the phase ride's (``phase_ride.record_ride``), with a
+plant every step, looked up at the car's distance along the road the profile's target covers
+(``SpeedProfile.grade_at``), so a car that lags the target still climbs what the file gives.
+The run folder is the phase ride's (``phase_ride.record_ride``), with a
 ``target_speed_mps`` column; ``throttle`` and ``brake`` record the loop's command as the phase
 ride's lever fractions (single_wheel: drive over the machine's limit, braking over the friction
 brake's full torque; two_axle: drive over both motors' capacity, braking over M g).
@@ -142,12 +144,14 @@ def ride(scenario: Any, out_dir: Optional[Path], record_hz: float,
     profile = SpeedProfile(prof.t_s, prof.speed_mps, prof.grade_pct)
     h = follower.step_s
     err = {"abs": 0.0, "sq": 0.0, "n": 0}
+    road = {"distance_m": 0.0}  # the car's distance along the profile's road
 
     def step(t: float) -> dict[str, float]:
-        target = profile.at(t + follower.lead_s)[0]
-        grade = profile.at(t)[1]
+        target = profile.speed_at(t + follower.lead_s)
+        grade = profile.grade_at(road["distance_m"])
         s = follower.step(target, grade)
-        e = s["speed_mps"] - profile.at(t + h)[0]
+        road["distance_m"] += s["distance_m"]
+        e = s["speed_mps"] - profile.speed_at(t + h)
         err["abs"] += abs(e)
         err["sq"] += e * e
         err["n"] += 1
@@ -163,6 +167,6 @@ def ride(scenario: Any, out_dir: Optional[Path], record_hz: float,
                 "speed_mean_abs_err_mps": err["abs"] / n,
                 "speed_rmse_mps": (err["sq"] / n) ** 0.5}
 
-    v0, g0 = profile.at(0.0)
+    v0, g0 = profile.speed_at(0.0), profile.grade_at(0.0)
     return record_ride(scenario, out_dir, record_hz, follower, step, progress, COLUMNS,
                        {"grade_pct": g0, "target_speed_mps": v0}, extra)

@@ -193,9 +193,10 @@ def test_a_sparse_profile_is_clipped_between_its_rows_not_only_at_them(tmp_path)
     ride = SpeedProfile(s.profile.t_s, s.profile.speed_mps, s.profile.grade_pct)
     for k in range(401):
         t = k * 0.1
-        assert ride.at(t)[0] == pytest.approx(min(raw.at(t)[0], top), abs=1e-9), t
-        assert ride.at(t)[1] == pytest.approx(raw.at(t)[1], abs=1e-9), t
-    held = sum(0.1 for k in range(400) if ride.at(k * 0.1)[0] >= top - 1e-9)
+        assert ride.speed_at(t) == pytest.approx(min(raw.speed_at(t), top), abs=1e-9), t
+    for t, g in zip(raw.t_s, raw.grade_pct):  # each row's grade where the clipped ride has it
+        assert ride.grade_at(ride.distance_m[ride.t_s.index(t)]) == pytest.approx(g), t
+    held = sum(0.1 for k in range(400) if ride.speed_at(k * 0.1) >= top - 1e-9)
     assert f"for about {held:.0f} s of 40 s" in s.profile_fit, s.profile_fit
 
 
@@ -281,19 +282,21 @@ def test_a_ride_on_an_altitude_profile_books_the_climb_as_potential_energy(tmp_p
 
 def _road_altitudes(prof, start_m):
     """The road's altitude at each of ``prof``'s times: the plant's grade (``SpeedProfile``,
-    looked up by time as the plant does) climbed along the distance the profile travels."""
+    looked up by distance as the plant does) climbed along the road up to the distance the
+    profile travels to that time."""
     import math
 
     from plant.profile import SpeedProfile
 
     road = SpeedProfile(prof.t_s, prof.speed_mps, prof.grade_pct)
-    z, t, dt, out = start_m, 0.0, 1e-3, {0.0: start_m}
-    while t < prof.duration_s - 1e-9:
-        v, g = road.at(t + 0.5 * dt)
-        z += v * dt * math.sin(math.atan(g / 100.0))
-        t += dt
-        out[round(t, 6)] = z
-    return out
+    z, x, dx, heights = start_m, 0.0, 1e-3, [start_m]
+    for end in road.distance_m[1:]:
+        while x < end - 1e-9:
+            step = min(dx, end - x)
+            z += step * math.sin(math.atan(road.grade_at(x + 0.5 * step) / 100.0))
+            x += step
+        heights.append(z)
+    return dict(zip(road.t_s, heights))
 
 
 # A user's ride: flat until 14 s, then up 2 m and down 1 m; the climb came out 1.2 m, the road
@@ -308,6 +311,29 @@ def test_an_altitude_profile_reproduces_its_altitudes_at_every_row(tmp_path):
     for row in _ALTITUDES.splitlines()[1:]:
         t, _, z = (float(x) for x in row.split(","))
         assert road[t] == pytest.approx(z, abs=1e-6), t
+
+
+def test_a_rider_lagging_an_altitude_profile_still_ends_at_its_altitude(tmp_path):
+    import json
+
+    from hil.cli import main
+
+    # Up 1 m over 100 m at 5 m/s, flat before and after; a slack rider (low gains) trails the
+    # target by metres. Looked up by time, the grade put the climb where the target was: 9 %
+    # too much potential energy.
+    (tmp_path / "alt.csv").write_text("t_s,speed_mps,altitude_m\n0,0,100\n3,0,100\n13,5,100\n"
+                                      "23,5,100\n43,5,101\n63,5,101\n73,0,101\n")
+    (tmp_path / "alt.toml").write_text('name = "alt"\nprofile = "alt.csv"\n')
+    out = tmp_path / "out"
+    assert main(["sil", "--scenario", str(tmp_path / "alt.toml"), "--out", str(out),
+                 "--no-progress", "--set", "plant.rider.kp_per_mps=0.1",
+                 "--set", "plant.rider.ki_per_m=0.02"]) == 0
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["speed_mean_abs_err_mps"] > 0.5  # it did lag
+    assert summary["distance_m"] > 175.0  # past the climb's end
+    mass = 14.0 + 75.0  # m365-bench with its rider
+    assert summary["energy_flows_wh"]["potential_gain"] == pytest.approx(
+        mass * 9.81 * 1.0 / 3600.0, rel=0.01)
 
 
 def test_a_ride_on_an_altitude_profile_gains_m_g_delta_h(tmp_path):

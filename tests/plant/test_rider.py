@@ -1,3 +1,5 @@
+import pytest
+
 from plant.config import RiderConfig
 from plant.profile import SpeedProfile
 from plant.rider import PhaseRider, SpeedFollower
@@ -10,17 +12,17 @@ def _flat(speed_mps):
 
 
 def test_speed_below_target_opens_the_throttle():
-    cmd = SpeedFollower(RiderConfig(), _flat(5.0)).command(0.0, 3.0, H)
+    cmd = SpeedFollower(RiderConfig(), _flat(5.0)).command(0.0, 3.0, H, 0.0)
     assert cmd.throttle > 0.0 and cmd.brake == 0.0
 
 
 def test_speed_above_target_pulls_the_brake_lever():
-    cmd = SpeedFollower(RiderConfig(), _flat(2.0)).command(0.0, 4.0, H)
+    cmd = SpeedFollower(RiderConfig(), _flat(2.0)).command(0.0, 4.0, H, 0.0)
     assert cmd.brake > 0.0 and cmd.throttle == 0.0
 
 
 def test_small_errors_inside_the_dead_zone_touch_neither():
-    cmd = SpeedFollower(RiderConfig(dead_zone=0.05), _flat(5.0)).command(0.0, 4.99, H)
+    cmd = SpeedFollower(RiderConfig(dead_zone=0.05), _flat(5.0)).command(0.0, 4.99, H, 0.0)
     assert cmd.throttle == 0.0 and cmd.brake == 0.0
 
 
@@ -29,43 +31,43 @@ def test_a_speed_error_too_small_to_notice_leaves_the_levers_where_they_are():
     where a PI reacting to every mm/s moved them (and hunted on the firmware's drive/coast
     edge down a slope)."""
     rider = SpeedFollower(RiderConfig(), _flat(5.0))
-    held = rider.command(0.0, 3.0, H).throttle  # a noticed 2 m/s: the throttle opens
+    held = rider.command(0.0, 3.0, H, 0.0).throttle  # a noticed 2 m/s: the throttle opens
     while rider.correcting:  # until the speed looks right again
-        held = rider.command(0.0, 5.0 - 0.5 * RiderConfig().settle_speed_error_mps, H).throttle
+        held = rider.command(0.0, 5.0 - 0.5 * RiderConfig().settle_speed_error_mps, H, 0.0).throttle
     for k, speed_mps in enumerate((4.9, 5.1, 4.87, 5.13, 5.0)):
-        assert rider.command(k * H, speed_mps, H).throttle == held > 0.0
+        assert rider.command(k * H, speed_mps, H, 0.0).throttle == held > 0.0
 
 
 def test_a_noticed_error_is_corrected_until_the_speed_looks_right_again():
     cfg = RiderConfig()
     rider = SpeedFollower(cfg, _flat(5.0))
-    assert rider.command(0.0, 5.0 - 0.9 * cfg.notice_speed_error_mps, H).throttle == 0.0
-    assert rider.command(0.0, 5.0 - 1.1 * cfg.notice_speed_error_mps, H).throttle > 0.0
+    assert rider.command(0.0, 5.0 - 0.9 * cfg.notice_speed_error_mps, H, 0.0).throttle == 0.0
+    assert rider.command(0.0, 5.0 - 1.1 * cfg.notice_speed_error_mps, H, 0.0).throttle > 0.0
     # Once noticed, a smaller error is still corrected: the throttle keeps opening.
-    t1 = rider.command(H, 5.0 - 0.9 * cfg.notice_speed_error_mps, H).throttle
-    t2 = rider.command(2 * H, 5.0 - 0.9 * cfg.notice_speed_error_mps, H).throttle
+    t1 = rider.command(H, 5.0 - 0.9 * cfg.notice_speed_error_mps, H, 0.0).throttle
+    t2 = rider.command(2 * H, 5.0 - 0.9 * cfg.notice_speed_error_mps, H, 0.0).throttle
     assert 0.0 < t1 < t2
     # Back within the settle threshold, the throttle stays where the correction left it.
-    t3 = rider.command(3 * H, 5.0 - 0.9 * cfg.settle_speed_error_mps, H).throttle
-    assert rider.command(4 * H, 5.0 - 0.5 * cfg.notice_speed_error_mps, H).throttle == t3
+    t3 = rider.command(3 * H, 5.0 - 0.9 * cfg.settle_speed_error_mps, H, 0.0).throttle
+    assert rider.command(4 * H, 5.0 - 0.5 * cfg.notice_speed_error_mps, H, 0.0).throttle == t3
 
 
 def test_throttle_is_released_for_a_step_before_braking():
     rider = SpeedFollower(RiderConfig(), SpeedProfile([0.0, 1.0, 1.001, 9.0], [5.0, 5.0, 0.0, 0.0]))
-    assert rider.command(0.5, 3.0, H).throttle > 0.0
-    released = rider.command(1.0015, 3.0, H)
+    assert rider.command(0.5, 3.0, H, 0.0).throttle > 0.0
+    released = rider.command(1.0015, 3.0, H, 0.0)
     assert released.throttle == 0.0 and released.brake == 0.0
-    assert rider.command(1.0025, 3.0, H).brake > 0.0
+    assert rider.command(1.0025, 3.0, H, 0.0).brake > 0.0
 
 
 def test_integral_does_not_wind_up_while_saturated():
     rider = SpeedFollower(RiderConfig(), _flat(10.0))
     for k in range(20000):
-        rider.command(k * H, 0.0, H)
+        rider.command(k * H, 0.0, H, 0.0)
     assert rider.integral <= 1.0
     # Once past the target the output reverses within a short time.
     steps = 0
-    while rider.command(20.0 + steps * H, 11.0, H).brake == 0.0:
+    while rider.command(20.0 + steps * H, 11.0, H, 0.0).brake == 0.0:
         steps += 1
     assert steps * H < 1.5
 
@@ -73,20 +75,22 @@ def test_integral_does_not_wind_up_while_saturated():
 def test_output_stays_within_zero_and_one():
     rider = SpeedFollower(RiderConfig(kp_per_mps=50.0), _flat(5.0))
     for v in (0.0, 2.0, 8.0, 20.0):
-        cmd = rider.command(0.0, v, H)
+        cmd = rider.command(0.0, v, H, 0.0)
         assert 0.0 <= cmd.throttle <= 1.0 and 0.0 <= cmd.brake <= 1.0
 
 
-def test_speed_follower_passes_the_profile_grade_through():
+def test_speed_follower_gives_the_grade_of_the_road_where_the_vehicle_is():
+    # A 10 m road rising from 0 to 4 %: at 5 s a rider 2.5 m along it (lagging) is on 1 %.
     rider = SpeedFollower(RiderConfig(), SpeedProfile([0.0, 10.0], [1.0, 1.0], [0.0, 4.0]))
-    assert rider.command(5.0, 1.0, H).grade_pct == 2.0
+    assert rider.command(5.0, 1.0, H, 2.5).grade_pct == pytest.approx(1.0)
+    assert rider.command(5.0, 1.0, H, 5.0).grade_pct == pytest.approx(2.0)
 
 
 def test_phase_rider_plays_its_phases_in_order_then_idles():
     rider = PhaseRider([(2.0, 0.5, 0.0), (1.0, 0.0, 0.8, 3.0)])
-    assert rider.command(1.0, 0.0, H)[:2] == (0.5, 0.0)
-    assert rider.command(2.5, 0.0, H) == (0.0, 0.8, 3.0)
-    assert rider.command(3.5, 0.0, H)[:2] == (0.0, 0.0)
+    assert rider.command(1.0, 0.0, H, 0.0)[:2] == (0.5, 0.0)
+    assert rider.command(2.5, 0.0, H, 0.0) == (0.0, 0.8, 3.0)
+    assert rider.command(3.5, 0.0, H, 0.0)[:2] == (0.0, 0.0)
     assert rider.duration_s == 3.0
 
 
@@ -103,6 +107,6 @@ def test_a_phase_boundary_on_a_control_period_switches_at_that_period():
         boundary_step = 0
         for i, d in enumerate(durations[:-1]):
             boundary_step += round(d / period_s)
-            before = rider.command((boundary_step - 1) * period_s, 0.0, period_s)
-            at = rider.command(boundary_step * period_s, 0.0, period_s)
+            before = rider.command((boundary_step - 1) * period_s, 0.0, period_s, 0.0)
+            at = rider.command(boundary_step * period_s, 0.0, period_s, 0.0)
             assert (before.grade_pct, at.grade_pct) == (float(i), float(i + 1)), durations

@@ -176,11 +176,11 @@ def test_rider_follows_a_step_profile_within_a_few_tenths_of_a_mps():
     worst = 0.0
     for k in range(35000):
         t = k * cfg.step_s
-        cmd = rider.command(t, s.speed_mps, cfg.step_s)
+        cmd = rider.command(t, s.speed_mps, cfg.step_s, s.distance_m)
         # A stand-in for the firmware: throttle to motor current, lever to the mechanical brake.
         s.step(cmd.throttle * PHASE_LIMIT_A, True, 0.0, cmd.throttle, cmd.brake, cmd.grade_pct)
         if 12.0 <= t < 20.0 or 28.0 <= t < 35.0:
-            worst = max(worst, abs(s.speed_mps - profile.at(t)[0]))
+            worst = max(worst, abs(s.speed_mps - profile.speed_at(t)))
     assert worst < 0.3
 
 
