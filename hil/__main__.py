@@ -7,6 +7,6 @@ if sys.argv[1:2] == ["node"]:  # as a harness starts a node: a stop request from
 
     take_stop_signals_early()
 
-from hil.cli import main  # noqa: E402  (after the line above: it imports for a second)
+from hil.entry import main  # noqa: E402  (after the line above: hil.cli imports for a second)
 
 sys.exit(main())

@@ -222,3 +222,21 @@ def test_the_nodes_of_a_harness_killed_outright_do_not_outlive_it(tmp_path):
     while time.monotonic() < deadline and not all(gone(pid) for pid in nodes):
         time.sleep(0.2)
     assert all(gone(pid) for pid in nodes), nodes
+
+
+def test_a_ctrl_c_while_the_command_loads_ends_it_in_one_line():
+    """A Ctrl-C in regen-hil's first second, while hil.cli imports python-can, cantools and
+    numpy, printed a KeyboardInterrupt traceback out of an import. Here the import of hil.cli
+    itself is interrupted (a meta-path finder raises it), which no timing can miss."""
+    code = (
+        "import sys\n"
+        "class Interrupt:\n"
+        "    def find_spec(self, name, path=None, target=None):\n"
+        "        if name == 'hil.cli':\n"
+        "            raise KeyboardInterrupt\n"
+        "sys.meta_path.insert(0, Interrupt())\n"
+        "from hil.entry import main\n"
+        "sys.exit(main())\n")
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                          timeout=60)
+    assert (done.returncode, done.stdout, done.stderr) == (130, "", "regen-hil: interrupted\n")
