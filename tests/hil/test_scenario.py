@@ -313,22 +313,30 @@ def test_an_altitude_profile_reproduces_its_altitudes_at_every_row(tmp_path):
         assert road[t] == pytest.approx(z, abs=1e-6), t
 
 
-def test_a_rider_lagging_an_altitude_profile_still_ends_at_its_altitude(tmp_path):
+def _ride_profile(tmp_path, rows, *sets):
+    """The summary of a sil ride on m365-bench along a profile CSV of ``rows``, with ``sets``
+    (``NAME=VALUE``) as --set."""
     import json
 
     from hil.cli import main
 
+    (tmp_path / "alt.csv").write_text(rows)
+    (tmp_path / "alt.toml").write_text('name = "alt"\nprofile = "alt.csv"\n')
+    out = tmp_path / "out"
+    args = ["sil", "--scenario", str(tmp_path / "alt.toml"), "--out", str(out), "--no-progress"]
+    for assignment in sets:
+        args += ["--set", assignment]
+    assert main(args) == 0
+    return json.loads((out / "summary.json").read_text())
+
+
+def test_a_rider_lagging_an_altitude_profile_still_ends_at_its_altitude(tmp_path):
     # Up 1 m over 100 m at 5 m/s, flat before and after; a slack rider (low gains) trails the
     # target by metres. Looked up by time, the grade put the climb where the target was: 9 %
     # too much potential energy.
-    (tmp_path / "alt.csv").write_text("t_s,speed_mps,altitude_m\n0,0,100\n3,0,100\n13,5,100\n"
-                                      "23,5,100\n43,5,101\n63,5,101\n73,0,101\n")
-    (tmp_path / "alt.toml").write_text('name = "alt"\nprofile = "alt.csv"\n')
-    out = tmp_path / "out"
-    assert main(["sil", "--scenario", str(tmp_path / "alt.toml"), "--out", str(out),
-                 "--no-progress", "--set", "plant.rider.kp_per_mps=0.1",
-                 "--set", "plant.rider.ki_per_m=0.02"]) == 0
-    summary = json.loads((out / "summary.json").read_text())
+    summary = _ride_profile(tmp_path, "t_s,speed_mps,altitude_m\n0,0,100\n3,0,100\n13,5,100\n"
+                                      "23,5,100\n43,5,101\n63,5,101\n73,0,101\n",
+                            "plant.rider.kp_per_mps=0.1", "plant.rider.ki_per_m=0.02")
     assert summary["speed_mean_abs_err_mps"] > 0.5  # it did lag
     assert summary["distance_m"] > 175.0  # past the climb's end
     mass = 14.0 + 75.0  # m365-bench with its rider
@@ -337,19 +345,10 @@ def test_a_rider_lagging_an_altitude_profile_still_ends_at_its_altitude(tmp_path
 
 
 def test_a_ride_on_an_altitude_profile_gains_m_g_delta_h(tmp_path):
-    import json
-
-    from hil.cli import main
-
     # Down 1 m while slowing from 5 m/s to a stop over 20 s (a rider that follows it closely):
     # the climb came out 1.25 m, 25 % too much potential energy.
-    (tmp_path / "alt.csv").write_text("t_s,speed_mps,altitude_m\n0,0,100\n3,0,100\n13,5,100\n"
+    summary = _ride_profile(tmp_path, "t_s,speed_mps,altitude_m\n0,0,100\n3,0,100\n13,5,100\n"
                                       "23,5,100\n33,5,102\n53,0,101\n")
-    (tmp_path / "alt.toml").write_text('name = "alt"\nprofile = "alt.csv"\n')
-    out = tmp_path / "out"
-    assert main(["sil", "--scenario", str(tmp_path / "alt.toml"), "--out", str(out),
-                 "--no-progress"]) == 0
-    summary = json.loads((out / "summary.json").read_text())
     mass = 14.0 + 75.0  # m365-bench with its rider
     assert summary["energy_flows_wh"]["potential_gain"] == pytest.approx(
         mass * 9.81 * 1.0 / 3600.0, rel=0.05)
