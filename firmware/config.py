@@ -29,7 +29,7 @@ class FirmwareConfig(NamedTuple):
     rider_cycle_steps: int = 5
     adc_timeout_steps: int = 2
     wheel_timeout_steps: int = 2
-    rider_timeout_margin_s: float = 0.004
+    rider_timeout_margin_s: float = 0.014
     e2e_max_counter_delta: int = 2
     comm_fault_resume_s: float = 0.02
     e2e_error_weight: int = 9
@@ -184,7 +184,7 @@ DOCS: dict[str, tuple[str, str]] = {
     "rider_timeout_margin_s": (
         "s",
         "RIDER_INPUT times out this long after its cycle (rider_cycle_steps periods) without a "
-        "frame",
+        "frame (14 ms: one lost frame and 4 ms of jitter, as SENSOR_ADC's two frames)",
     ),
     "e2e_max_counter_delta": ("counts", "largest accepted alive-counter step (1 = no frame lost; "
                                         "2 accepts one lost frame, AUTOSAR OK-SOME-LOST)"),

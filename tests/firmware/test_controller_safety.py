@@ -160,18 +160,24 @@ def test_a_run_of_corrupt_frames_past_the_timeout_zeroes_torque_and_then_resumes
 
 def test_a_rejected_rider_frame_is_a_lost_one_and_its_timeout_an_e2e_error(
         bench: "Bench") -> None:
-    """RIDER_INPUT times out on one lost frame (its cycle plus a margin): one rejected frame
-    does the same, as E2E_ERROR, and the blip resumes with the next good frame."""
+    """RIDER_INPUT rides through one lost frame (its timeout is its cycle plus one more and
+    4 ms of jitter): one rejected frame is held the same (it cut the motor for 3 steps), and two
+    in a row time out, as E2E_ERROR, when the timeout after the last good frame runs out."""
     brake_and_drive_steps(bench)
     c = bench.config
     while bench.k % c.rider_cycle_steps != 0:
         bench.step()
-    margin = round(c.rider_timeout_margin_s / c.control_period_s)
-    outs = [bench.step(corrupt=["rider"])] + [bench.step() for _ in range(c.rider_cycle_steps)]
-    assert all(o.fault_bits == 0 and o.motor_current_cmd_a > 0.0 for o in outs[:margin])
-    assert outs[margin].motor_current_cmd_a == 0.0
-    assert outs[margin].fault_bits & faults.COMM_MASK == faults.E2E_ERROR
-    assert outs[-1].fault_bits == 0 and outs[-1].motor_current_cmd_a > 0.0
+    one = [bench.step(corrupt=["rider"])] + [bench.step() for _ in range(2 * c.rider_cycle_steps)]
+    assert all(o.fault_bits == 0 and o.motor_current_cmd_a > 0.0 for o in one)
+    limit = c.rider_cycle_steps + round(c.rider_timeout_margin_s / c.control_period_s)
+    while bench.k % c.rider_cycle_steps != 0:
+        bench.step()
+    # The last good frame came one cycle before the first of these steps.
+    two = [bench.step(corrupt=["rider"]) for _ in range(c.rider_cycle_steps + 1)]
+    two += [bench.step() for _ in range(limit)]
+    cut = [i for i, o in enumerate(two) if o.motor_current_cmd_a == 0.0]
+    assert cut and cut[0] == limit - c.rider_cycle_steps
+    assert two[cut[0]].fault_bits & faults.COMM_MASK == faults.E2E_ERROR
 
 
 @pytest.mark.parametrize("message", ["adc", "wheel"])
