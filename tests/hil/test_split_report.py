@@ -72,5 +72,5 @@ def test_a_stopped_split_report_prints_the_rides_that_finished(signum):
     table = out.strip().splitlines()
     assert table[0].startswith("strategy") and 2 <= len(table) < 7, out
     finished = int(err.split(" rides finished")[0].rsplit(" of ", 1)[0].rsplit(" ", 1)[1])
-    assert "split-report interrupted" in err and finished == len(table) - 1, err
+    assert "split-report interrupted" in err and finished == len(table) - 1, (out, err)
     assert "Traceback" not in err
