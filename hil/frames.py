@@ -10,7 +10,6 @@ so a frame has the same verdict with or without ``--message``, ``--start`` or ``
 
 from __future__ import annotations
 
-import difflib
 import math
 import re
 from dataclasses import dataclass, field
@@ -21,7 +20,7 @@ from firmware import e2e
 
 from . import codec as C
 from . import schedule
-from .errors import UserError
+from .errors import UserError, close_match
 from .recordings import read_log_frames
 
 #: A frame is late when it comes more than this many cycle times after the previous frame of
@@ -104,8 +103,8 @@ def message_ids(codec: C.Codec, names: list[str]) -> Optional[frozenset[tuple[in
             ids.add((value, value > 0x7FF or len(text) == 10 and text[:2].lower() == "0x"))
             continue
         if text not in codec.ids:
-            close = difflib.get_close_matches(text.upper(), list(codec.ids), n=1)
-            hint = f"did you mean {close[0]}? " if close else ""
+            close = close_match(text.upper(), codec.ids, cutoff=0.6)
+            hint = f"did you mean {close}? " if close else ""
             raise UserError(f"--message {text}: no such message in the DBC ({hint}its "
                             f"messages: {', '.join(codec.ids)}; or give an id, e.g. 0x110)")
         ids.add((codec.ids[text], bool(codec.messages[text].is_extended_frame)))

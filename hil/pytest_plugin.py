@@ -101,14 +101,13 @@ _VALUES = ("throttle", "brake", "speed_mps", "battery_v", "bus_current_a", "bank
 
 def _unexpected(name: str) -> str:
     """A TypeError's text for a keyword the frames helper does not take, with the nearest."""
-    import difflib
-
     from firmware.io import Inputs
+    from hil.errors import close_match
 
     known = [*_VALUES, *RAW_COUNTS, *(f for f in Inputs._fields if f not in ("adc", "wheel",
                                                                             "rider"))]
-    near = difflib.get_close_matches(name, known, n=1)
-    hint = f"did you mean {near[0]!r}? " if near else ""
+    near = close_match(name, known, cutoff=0.6)
+    hint = f"did you mean {near!r}? " if near else ""
     return (f"frames: unexpected keyword argument {name!r} ({hint}values: {', '.join(_VALUES)}; "
             f"raw readings: {', '.join(RAW_COUNTS)}; or a firmware.io.Inputs field)")
 
