@@ -209,7 +209,7 @@ def write_plot(a: Ride, b: Ride, panels: list[tuple[str, str, float]], png: Path
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from .report import read_columns
+    from .report import legend_beside, read_columns
 
     fig, axes = plt.subplots(len(panels), 1, sharex=True, figsize=(11, 2.2 * len(panels) + 1),
                              constrained_layout=True, squeeze=False)
@@ -224,7 +224,7 @@ def write_plot(a: Ride, b: Ride, panels: list[tuple[str, str, float]], png: Path
                     label=f"{label}: {ride.folder.name}")
     for ax, (_name, ylabel, _scale) in zip(axes[:, 0], panels):
         ax.set_ylabel(ylabel)
-        ax.legend(loc="upper right", fontsize="small")
+        legend_beside(ax, fontsize="small")
     axes[-1, 0].set_xlabel("time (s)")
     fig.suptitle(f"A: {_describe(a)}\nB: {_describe(b)}", fontsize="medium")
     write_png(fig, png, dpi=90)

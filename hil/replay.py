@@ -603,7 +603,7 @@ def write_plot(replay_csv: Path, png: Path, title: str) -> None:
     """Replayed against recorded commands, and the firmware's state, against time."""
     from firmware.states import NAMES
 
-    from .report import TimePlot
+    from .report import TimePlot, legend_beside
 
     plot = TimePlot.open(replay_csv, 4, 10)
     if plot is None:
@@ -623,7 +623,7 @@ def write_plot(replay_csv: Path, png: Path, title: str) -> None:
             ax.fill_between(t, 0, 1, where=differ, transform=ax.get_xaxis_transform(),
                             color="tab:red", alpha=0.12, lw=0, label="differs")
         ax.set_ylabel(label)
-        ax.legend(loc="upper right")
+        legend_beside(ax)
     axes[3].step(t, col("state"), where="post", lw=1)
     axes[3].set_yticks(range(len(NAMES)), NAMES)
     axes[3].set_ylabel("firmware state")

@@ -418,6 +418,18 @@ def steady_tracking_errors(target_mps: list[float], speed_mps: list[float], sett
             and max(target_mps[i - n:i + 1]) == min(target_mps[i - n:i + 1])]
 
 
+#: A time plot's width and where its panels end (a fraction of it): the margin beyond holds
+#: each panel's legend (``legend_beside``) and a twin axis's labels.
+FIG_WIDTH_IN = 12.5
+PANEL_RIGHT = 0.825
+
+
+def legend_beside(ax: Any, **kwargs: Any) -> None:
+    """``ax``'s legend outside it, right of its top corner, so that it hides no trace: inside
+    the panel's upper right it covered a ride's last stop."""
+    ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0.0, **kwargs)
+
+
 class TimePlot:
     """Panels against time from one CSV of a run folder (``run.png``, ``replay.png``): the
     figure, its axes and a column getter; ``save`` writes the PNG and frees the figure. ``None``
@@ -445,8 +457,8 @@ class TimePlot:
             panels, height_in = panels + 1, height_in * (panels + 1) / panels
         # Fixed margins, not constrained_layout: the panels are alike, and the layout solver
         # took a third to a half of the drawing time (a 30 s ride's run.png: 1.14 s -> 0.69 s).
-        fig, axes = plt.subplots(panels, 1, sharex=True, figsize=(11, height_in))
-        fig.subplots_adjust(left=0.095, right=0.985, bottom=0.055, top=0.95, hspace=0.1)
+        fig, axes = plt.subplots(panels, 1, sharex=True, figsize=(FIG_WIDTH_IN, height_in))
+        fig.subplots_adjust(left=0.08, right=PANEL_RIGHT, bottom=0.055, top=0.95, hspace=0.1)
         return cls(fig, axes, col)
 
     def save(self, png: Path, title: str = "") -> None:
@@ -473,7 +485,7 @@ def write_plot(signals_csv: Path, png: Path, title: str = "", *, bank: bool = Tr
         ax.plot(t, [v * 3.6 for v in target], "--", color="grey", lw=1, label="target")
     ax.plot(t, [v * 3.6 for v in col("speed_mps")], lw=1.3, label="speed")
     ax.set_ylabel("speed (km/h)")
-    ax.legend(loc="upper right")
+    legend_beside(ax)
     ax = axes[1]
     ax.plot(t, col("motor_current_a"), lw=1, label="motor")
     ax.plot(t, col("battery_current_a"), lw=1, label="battery")
@@ -481,20 +493,20 @@ def write_plot(signals_csv: Path, png: Path, title: str = "", *, bank: bool = Tr
         ax.plot(t, col("supercap_current_a"), lw=1, label="ionistor")
     ax.axhline(0, color="black", lw=0.5)
     ax.set_ylabel("current (A)\n+ = discharging")
-    ax.legend(loc="upper right")
+    legend_beside(ax)
     ax = axes[2]
     ax.plot(t, col("battery_voltage_v"), lw=1, label="battery")
     if bank:
         ax.plot(t, col("supercap_voltage_v"), lw=1, label="ionistor")
     if overvoltage_v is not None:
         ax.axhline(overvoltage_v, color="red", lw=0.6, ls=":",
-                   label=f"{overvoltage_v:g} V over-voltage (firmware)")
+                   label=f"{overvoltage_v:g} V over-voltage\n(firmware)")
     battery_v = [v for v in col("battery_voltage_v") if v == v]
     if undervoltage_v is not None and battery_v and min(battery_v) < undervoltage_v[1]:
         ax.axhline(undervoltage_v[0], color="purple", lw=0.6, ls=":",
-                   label=f"{undervoltage_v[0]:g} V under-voltage cut-off (firmware)")
+                   label=f"{undervoltage_v[0]:g} V under-voltage\ncut-off (firmware)")
     ax.set_ylabel("voltage (V)")
-    ax.legend(loc="upper right")
+    legend_beside(ax)
     ax = axes[3]
     soc = col("soc_pct")
     ax.plot(t, soc, lw=1.2)
@@ -523,7 +535,7 @@ def plot_grade(ax: Any, t: list[float], col: Callable[[str], list[float]]) -> No
     grade, x = col("grade_pct"), col("distance_m")
     ax.plot(t, grade, lw=1, color="tab:brown")
     ax.axhline(0, color="black", lw=0.5)
-    ax.set_ylabel("road grade (%)\n+ = uphill")
+    ax.set_ylabel("road grade (%)\n+ = uphill", color="tab:brown")
     climbed, z = [], 0.0
     for i, g in enumerate(grade):
         if i and g == g and x[i] == x[i] and x[i - 1] == x[i - 1]:
@@ -533,7 +545,6 @@ def plot_grade(ax: Any, t: list[float], col: Callable[[str], list[float]]) -> No
     twin.plot(t, climbed, lw=1, ls="--", color="tab:green")
     twin.set_ylabel("climbed (m)", color="tab:green")
     twin.ticklabel_format(axis="y", useOffset=False)
-    ax.figure.subplots_adjust(right=0.93)  # room for the twin axis's labels
 
 
 #: The least SOC range run.png's SOC panel spans: autoscaled, a ride that moved the SOC by

@@ -300,7 +300,7 @@ def columns_of(signals_csv: Path) -> list[str]:
 def write_plot_study(signals_csv: Path, png: Path, title: str) -> None:
     """Speed, levers, forces at the tyre and SOC against time; the road's grade too where the
     ride has one."""
-    from hil.report import TimePlot, has_grade, plot_grade
+    from hil.report import TimePlot, has_grade, legend_beside, plot_grade
 
     plot = TimePlot.open(signals_csv, 4, 9, has_grade)
     if plot is None:
@@ -310,17 +310,17 @@ def write_plot_study(signals_csv: Path, png: Path, title: str) -> None:
     if "target_speed_mps" in columns_of(signals_csv):  # a profile ride: its target too
         axes[0].plot(t, [v * 3.6 for v in col("target_speed_mps")], "--", color="grey", lw=1,
                      label="profile (target)")
-        axes[0].legend(loc="upper right")
+        legend_beside(axes[0])
     axes[0].set_ylabel("speed (km/h)")
     axes[1].plot(t, col("throttle"), lw=1, label="throttle")
     axes[1].plot(t, col("brake"), lw=1, label="brake")
     axes[1].set_ylabel("lever (0..1)")
-    axes[1].legend(loc="upper right")
-    axes[2].plot(t, col("drive_force_n"), lw=1, label="motor (+ drive, - regen)")
+    legend_beside(axes[1])
+    axes[2].plot(t, col("drive_force_n"), lw=1, label="motor\n(+ drive, - regen)")
     axes[2].plot(t, [-x for x in col("friction_force_n")], lw=1, label="friction brake")
     axes[2].axhline(0, color="black", lw=0.5)
     axes[2].set_ylabel("force at the tyre (N)")
-    axes[2].legend(loc="upper right")
+    legend_beside(axes[2])
     axes[3].plot(t, col("soc_pct"), lw=1.2)
     axes[3].set_ylabel("battery SOC (%)")
     if len(axes) > 4:

@@ -239,3 +239,39 @@ def test_run_png_draws_the_road_grade_where_the_ride_has_one(tmp_path, monkeypat
     grade_ax, climbed_ax = hill.axes[4], hill.axes[5]  # the grade panel and its twin
     assert list(grade_ax.lines[0].get_ydata()) == [0.0, 5.0, 5.0, 5.0, 5.0]
     assert climbed_ax.lines[0].get_ydata()[-1] == pytest.approx(20.0 * math.sin(math.atan(0.05)))
+
+
+def _legends_clear_of_their_panels(fig):
+    """Each legend's box and its panel's, in pixels, once drawn: (legends, overlapping,
+    outside the figure)."""
+    fig.canvas.draw()
+    renderer = fig.canvas.get_renderer()
+    page = fig.bbox
+    legends = overlapping = outside = 0
+    for ax in fig.axes:
+        legend = ax.get_legend()
+        if legend is None:
+            continue
+        legends += 1
+        box = legend.get_window_extent(renderer)
+        overlapping += box.overlaps(ax.bbox)
+        outside += not (page.x0 <= box.x0 and box.x1 <= page.x1
+                        and page.y0 <= box.y0 and box.y1 <= page.y1)
+    return legends, overlapping, outside
+
+
+def test_no_legend_of_run_png_covers_a_trace_or_leaves_the_page(tmp_path, monkeypatch):
+    """The legends sat in each panel's upper right, over the traces' right end: a ride's last
+    stop was hidden behind the speed panel's. Each stands beside its panel now, whole, even
+    the voltage panel's with both firmware thresholds."""
+    import hil.report as report
+
+    drawn = []
+    monkeypatch.setattr(report, "write_png", lambda fig, png, dpi: drawn.append(fig))
+    header = ("t_s,speed_mps,distance_m,target_speed_mps,motor_current_a,battery_current_a,"
+              "supercap_current_a,battery_voltage_v,supercap_voltage_v,soc_pct,grade_pct\n")
+    rows = "".join(f"{i},5,{5 * i},5,1,1,0,{38 - i},38,80,{2 if i else 0}\n" for i in range(5))
+    (tmp_path / "ride.csv").write_text(header + rows)
+    report.write_plot(tmp_path / "ride.csv", tmp_path / "run.png", overvoltage_v=43.0,
+                      undervoltage_v=(31.0, 36.0))
+    assert _legends_clear_of_their_panels(drawn[0]) == (3, 0, 0)
