@@ -378,9 +378,38 @@ def periods(seconds: float, period_s: float) -> int:
     return int(math.floor(seconds / period_s + 0.5))
 
 
+class _Invalid(ValueError):
+    """A field that cannot work: its name and what is wrong (``validate`` adds the values)."""
+
+    def __init__(self, field: str, message: str) -> None:
+        super().__init__(f"FirmwareConfig.{field}: {message}")
+        self.field, self.message = field, message
+
+
 def _require(ok: bool, field: str, message: str) -> None:
     if not ok:
-        raise ValueError(f"FirmwareConfig.{field}: {message}")
+        raise _Invalid(field, message)
+
+
+def _with_values(c: FirmwareConfig, invalid: _Invalid) -> str:
+    """``invalid``'s message with the values it is about: the field's own (unless the message
+    shows it) and each other field it names, so that ``must be in [0, max_regen_current_a]``
+    says what both are."""
+    value = getattr(c, invalid.field)
+    head = invalid.field if repr(value) in invalid.message else f"{invalid.field} = {value!r}"
+    words: list[str] = []
+    word = ""
+    for ch in invalid.message + " ":
+        if ch.isalnum() or ch == "_":
+            word += ch
+        elif word:
+            words.append(word)
+            word = ""
+    others = [w for w in dict.fromkeys(words) if w in FirmwareConfig._fields
+              and w != invalid.field]
+    tail = (" (" + ", ".join(f"{name} = {getattr(c, name)!r}" for name in others) + ")"
+            if others else "")
+    return f"FirmwareConfig.{head}: {invalid.message}{tail}"
 
 
 _KINDS = {float: "a number", int: "an integer", bool: "true or false", str: "a string"}
@@ -408,11 +437,18 @@ def _require_types(c: FirmwareConfig) -> None:
 
 
 def validate(config: FirmwareConfig) -> None:
-    """Raise ValueError naming the first field whose value cannot work."""
-    c = config
-    if not isinstance(c, FirmwareConfig):
-        raise TypeError(f"expected a FirmwareConfig, got {type(c).__name__}")
-    _require_types(c)
+    """Raise ValueError naming the first field whose value cannot work, with its value and
+    those of the fields its rule names."""
+    if not isinstance(config, FirmwareConfig):
+        raise TypeError(f"expected a FirmwareConfig, got {type(config).__name__}")
+    try:
+        _require_types(config)
+        _require_values(config)
+    except _Invalid as invalid:
+        raise ValueError(_with_values(config, invalid)) from None
+
+
+def _require_values(c: FirmwareConfig) -> None:
     _require(c.kers_level in KERS_LEVELS, "kers_level",
              f"{c.kers_level!r} is not one of {'|'.join(KERS_LEVELS)}")
     _require(c.split_mode in SPLIT_MODES, "split_mode",

@@ -175,7 +175,7 @@ def test_the_largest_wheel_the_bound_allows_fits_int32(fixed: dict[str, Any]) ->
 )
 def test_validate_refuses_hall_constants_beyond_int32(overrides: dict[str, Any],
                                                       field: str) -> None:
-    with pytest.raises(ValueError, match=f"FirmwareConfig.{field}: .*32-bit"):
+    with pytest.raises(ValueError, match=f"FirmwareConfig.{field} = [^:]*: .*32-bit"):
         validate(FirmwareConfig()._replace(**overrides))
 
 
@@ -220,5 +220,5 @@ def test_validate_refuses_a_divider_whose_arithmetic_leaves_int32(store: str) ->
     3.0e9: a C port read -25 V at 42 V, where the over-voltage checks must act."""
     config = FirmwareConfig()._replace(**{f"{store}_divider_top_ohm": 220_000,
                                           f"{store}_divider_bottom_ohm": 25_600})
-    with pytest.raises(ValueError, match=f"FirmwareConfig.{store}_divider_top_ohm: .*32-bit"):
+    with pytest.raises(ValueError, match=f"FirmwareConfig.{store}_divider_top_ohm = [^:]*: .*32-bit"):
         validate(config)

@@ -95,6 +95,18 @@ def test_validate_refuses_a_value_of_the_wrong_kind(field: str, value: Any, says
         validate(FirmwareConfig()._replace(**{field: value}))
 
 
+def test_a_refused_value_is_shown_with_the_values_of_the_fields_its_rule_names() -> None:
+    """Lowering max_regen_current_a to 8 A was refused as ``target_max_regen_a: must be in
+    [0, max_regen_current_a]``, which left the user to look up that field's default (10 A)."""
+    with pytest.raises(ValueError) as refused:
+        validate(FirmwareConfig()._replace(max_regen_current_a=8.0, coast_regen_strong_a=7.0))
+    assert str(refused.value) == ("FirmwareConfig.target_max_regen_a = 10.0: must be in "
+                                  "[0, max_regen_current_a] (max_regen_current_a = 8.0)")
+    with pytest.raises(ValueError) as refused:  # a value the message shows is not repeated
+        validate(FirmwareConfig()._replace(kers_level="max"))
+    assert str(refused.value).startswith("FirmwareConfig.kers_level: 'max' is not one of")
+
+
 def test_the_current_sensors_arithmetic_stays_in_32_bits() -> None:
     """The ACS712 conversion forms (output - zero) x 1000 x 2: a full scale the dividers and
     the ADS1015 chain allow can still take it past int32."""

@@ -132,7 +132,7 @@ def test_a_range_error_names_the_field_the_user_wrote(tmp_path):
     ("plant.bank.initial_voltage_v=-10", "initial_voltage_v must be >= 0"),
     ("plant.bank.initial_voltage_v=60", "at most the bank's rated 54 V"),
     ("plant.vehicle.initial_speed_mps=-5", "initial_speed_mps must be >= 0"),
-    ("firmware.rider_cycle_steps=0", "firmware.rider_cycle_steps: must be >= 1"),
+    ("firmware.rider_cycle_steps=0", "firmware.rider_cycle_steps = 0: must be >= 1"),
     # RIDER_INPUT then timed out every cycle: the scooter never left INIT, "completed"
     ("firmware.rider_cycle_steps=2", "does not match RIDER_INPUT's 10 ms DBC cycle at "
      "firmware.control_period_s 0.002 s (5 periods)"),
