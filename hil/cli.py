@@ -653,9 +653,8 @@ def cmd_node(args: argparse.Namespace) -> int:
                           "pid": os.getpid(),
                           **({"stop_error": stop_error} if stop_error else {})}
                 write_json(args.report, report)
-    if timed_out is not None:
-        print(f"regen-hil: error: {timed_out}", file=sys.stderr)
-        return 1
+    if timed_out is not None:  # the error, then the end line every node prints
+        print(f"regen-hil: error: {timed_out}", file=sys.stderr, flush=True)
     written = [str(p) for p in ((out / "signals.csv") if out is not None else None, args.report)
                if p is not None]
     steps = node.step_index

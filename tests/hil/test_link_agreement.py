@@ -59,6 +59,9 @@ def test_a_firmware_with_another_control_period_refuses_the_start_and_the_plant_
         "firmware.control_period_s)"]
     fw = json.loads(report.read_text())
     assert fw["steps"] == 0 and fw["status"].startswith("failed: HIL_CTRL START asks for")
+    # after its error, each node's end line, as every node prints (a refusal printed none)
+    assert out.splitlines()[-1] == f"regen-hil node firmware: failed, 0 steps (0 s); wrote {report}"
+    assert plant.stdout.splitlines()[-1].startswith("regen-hil node plant: failed, ")
 
 
 def test_a_realtime_firmware_refuses_a_lockstep_plant():
