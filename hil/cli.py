@@ -6,6 +6,7 @@ import argparse
 import faulthandler
 import math
 import os
+import re
 import signal
 import sys
 import textwrap
@@ -14,7 +15,7 @@ from typing import Any, NoReturn, Optional, Sequence
 
 from . import bus as busmod
 from . import catalogue, outdir, reproduce
-from .errors import UserError
+from .errors import UserError, close_match
 from .outdir import check_can_create, choose_out_dir
 from .interrupts import hang_up_on_broken_pipe, signals_request_stop, terminate_as_interrupt
 from .recorder import record_rate_hz, write_json
@@ -86,7 +87,40 @@ class Parser(argparse.ArgumentParser):
     """argparse with its errors on one line (the usage is one `--help` away), exit status 2."""
 
     def error(self, message: str) -> NoReturn:
+        chose = re.match(r"argument \S+: invalid choice: '([^']*)' \(choose from (.*)\)$",
+                         message)
+        if chose is not None:  # a misspelt command or choice: the one meant, where clear
+            near = close_match(chose.group(1), re.findall(r"'([^']*)'", chose.group(2)),
+                               cutoff=0.6)
+            if near is not None:
+                message += f"; did you mean {near}?"
         self.exit(2, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
+
+    def parse_args(self, args: Optional[Sequence[str]] = None,  # type: ignore[override]
+                   namespace: Optional[argparse.Namespace] = None) -> argparse.Namespace:
+        """As argparse's, but an option no parser knows is refused by the (sub)command it was
+        given to, with the option meant where one is close: argparse's top parser said
+        ``regen-hil: error: unrecognized arguments: --duraton`` for ``regen-hil run
+        --duraton``, pointing at the wrong help."""
+        parsed, extras = self.parse_known_args(args, namespace)
+        if extras:
+            command = self._command_of(parsed)
+            message = f"unrecognized arguments: {' '.join(extras)}"
+            options = list(command._option_string_actions)
+            near = close_match(extras[0].split("=", 1)[0], options, cutoff=0.6) \
+                if extras[0].startswith("--") else None
+            command.error(message + (f"; did you mean {near}?" if near else ""))
+        return parsed
+
+    def _command_of(self, parsed: argparse.Namespace) -> argparse.ArgumentParser:
+        """The deepest (sub)command ``parsed`` was given: ``regen-hil dbc frames``'s parser."""
+        parser: argparse.ArgumentParser = self
+        while True:
+            actions = [a for a in parser._actions if isinstance(a, argparse._SubParsersAction)]
+            chosen = getattr(parsed, actions[0].dest, None) if actions else None
+            if chosen is None:
+                return parser
+            parser = actions[0].choices[chosen]
 
 
 def build_parser() -> argparse.ArgumentParser:

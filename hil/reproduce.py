@@ -41,7 +41,13 @@ def study_name(name: str) -> str:
     by_preset = {preset: study for study, preset in PRESETS.items()}
     found = by_preset.get(name, name.replace("-", "_"))
     if found not in STUDIES:
-        raise UserError(f"unknown study {name!r}: choose one of {', '.join(STUDIES)} or all")
+        from .errors import close_match
+
+        spelt = [*STUDIES, *(s.replace("_", "-") for s in STUDIES), *by_preset]
+        near = close_match(name, spelt, cutoff=0.7)
+        hint = "" if near is None else f"did you mean {near}? "
+        raise UserError(f"unknown study {name!r}: {hint}choose one of {', '.join(STUDIES)}, "
+                        f"a study's vehicle preset ({', '.join(by_preset)}) or all")
     return found
 
 

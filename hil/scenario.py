@@ -21,7 +21,7 @@ from plant.config import (BATTERY_FIELDS, REPRODUCE_ONLY, SCOOTER_UNUSED, SCOOTE
                           STUDY_UNUSED_FIELDS)
 from plant.rider import Phase
 
-from .errors import UserError, line_of
+from .errors import UserError, close_match, line_of
 from .numbers import written_number
 from .params import (Tree, default_tree, iter_params, leaves, parse_assignment, set_param,
                      validate)
@@ -118,12 +118,15 @@ class NoSuchFile(UserError):
 def unknown_ref(kind: str, said: str, path: str) -> str:
     """Why ``said`` (as a scenario or the command line gave it) names nothing: no built-in
     ``kind`` of that name and no file at ``path`` (where it was looked for)."""
-    names = ", ".join(builtin_names(kind))
+    builtins = builtin_names(kind)
+    names = ", ".join(builtins)
     file = "no such file" if said == path else f"no file {path}"
     if "/" in said or "\\" in said or Path(said).suffix:
         return (f"unknown {kind[:-1]} {said!r}: {file} (the built-ins, named without a path "
                 f"or {SUFFIX[kind]}, are {names})")
-    return (f"unknown {kind[:-1]} {said!r}: no built-in of that name and {file} (the "
+    near = close_match(said, builtins, cutoff=0.7)
+    hint = "" if near is None else f"did you mean {near}? "
+    return (f"unknown {kind[:-1]} {said!r}: no built-in of that name and {file} ({hint}the "
             f"built-ins are {names})")
 
 
@@ -241,6 +244,10 @@ def load_vehicle(ref: str, origin: Optional[dict[str, str]] = None) -> tuple[str
                         f"{where}:{line_of(text, 'name')}")
     data.pop("description", None)
     unknown = [k for k in data if k not in Tree._fields]
+    if unknown and set(unknown) <= SCENARIO_KEYS:
+        raise UserError(f"a scenario file, not a vehicle file (it has {unknown[0]!r}; a vehicle "
+                        "file has [firmware] and [plant] sections): rides take it as --scenario",
+                        f"{where}:{line_of(text, unknown[0])}")
     if unknown:
         raise UserError(f"unknown section {unknown[0]!r} (expected firmware, plant)",
                         f"{where}:{line_of(text, unknown[0])}")
@@ -736,6 +743,11 @@ def load_scenario(ref: str, overrides: tuple[str, ...] = (), duration_s: Optiona
     text, where = _read("scenarios", ref, ".toml")
     data = _toml(text, where)
     unknown = sorted(set(data) - SCENARIO_KEYS)
+    if unknown and set(unknown) <= set(Tree._fields):
+        raise UserError(f"a vehicle file, not a scenario (it has [{unknown[0]}]; a scenario names "
+                        "its vehicle and a profile or [[phase]] rows): give it as --vehicle, or "
+                        "name it in a scenario's vehicle = ...",
+                        f"{where}:{line_of(text, unknown[0])}")
     if unknown:
         raise UserError(f"unknown field {unknown[0]!r} (expected one of "
                         f"{', '.join(sorted(SCENARIO_KEYS))})", f"{where}:{line_of(text, unknown[0])}")

@@ -4,6 +4,7 @@ Values in TOML files are typed (a string is not a number there), floats must be 
 the cross-field checks name where the offending value was set."""
 
 import os
+import re
 import subprocess
 import sys
 
@@ -415,3 +416,70 @@ def test_a_negative_seed_is_refused_in_a_file_and_on_the_command_line(tmp_path, 
     with pytest.raises(UserError, match=r"^--seed -4: must be 0 or more"):
         load_scenario("m365-urban", seed=-4)
     assert load_scenario("m365-urban", seed=0).seed == 0
+
+
+@pytest.mark.parametrize(("args", "line"), [
+    # an option of the command, misspelt: argparse's top parser refused it as its own
+    (("run", "--duraton", "20"), "regen-hil run: error: unrecognized arguments: --duraton 20; "
+                                 "did you mean --duration? (see regen-hil run --help)"),
+    (("dbc", "frames", "x.log", "--mesage", "ESC_CMD"),
+     "regen-hil dbc frames: error: unrecognized arguments: --mesage ESC_CMD; did you mean "
+     "--message? (see regen-hil dbc frames --help)"),
+    (("sil", "extra"), "regen-hil sil: error: unrecognized arguments: extra "
+                       "(see regen-hil sil --help)"),
+    (("rn",), "regen-hil: error: argument COMMAND: invalid choice: 'rn' (choose from 'run', "
+              "'sil', 'node', 'dbc', 'params', 'list', 'reproduce', 'replay', 'sweep', "
+              "'split-report', 'compare'); did you mean run? (see regen-hil --help)"),
+    (("run", "--mode", "lockstp"), "regen-hil run: error: argument --mode: invalid choice: "
+                                   "'lockstp' (choose from 'lockstep', 'realtime'); did you "
+                                   "mean lockstep? (see regen-hil run --help)"),
+])
+def test_a_misspelt_option_or_command_is_refused_by_its_command_with_the_one_meant(
+        args, line, capsys):
+    from hil.cli import main
+
+    with pytest.raises(SystemExit) as ended:
+        main(list(args))
+    assert ended.value.code == 2
+    assert capsys.readouterr().err.splitlines() == [line]
+
+
+@pytest.mark.parametrize(("call", "meant"), [
+    (lambda: load_scenario("m365-urbn"), "did you mean m365-urban? the built-ins are "),
+    (lambda: load_vehicle("m365-bnch"), "did you mean m365-bench? the built-ins are "),
+    (lambda: load_scenario("m365-urban", vehicle="gokart-regn"), "did you mean gokart-regen?"),
+])
+def test_a_misspelt_built_in_is_refused_with_the_one_meant(call, meant):
+    with pytest.raises(UserError, match=re.escape(meant)):
+        call()
+
+
+def test_a_misspelt_study_is_refused_with_the_one_meant():
+    from hil.reproduce import study_name
+
+    assert study_name("ev-speed-pi") == study_name("ev_speed_pi") == "ev_speed_pi"
+    with pytest.raises(UserError, match=r"unknown study 'gokartt': did you mean gokart\? "
+                                        r"choose one of .*vehicle preset \(m365-bench, "):
+        study_name("gokartt")
+    with pytest.raises(UserError) as refused:
+        study_name("xyz")
+    assert "did you mean" not in str(refused.value)
+
+
+def test_a_vehicle_file_given_as_a_scenario_or_the_reverse_is_named_as_the_other_kind(tmp_path):
+    """A scenario given as --vehicle was 'unknown section 'vehicle' (expected firmware,
+    plant)' (vehicle is a plain key), and a vehicle given as --scenario 'unknown field 'plant''."""
+    vehicle, scenario = tmp_path / "veh.toml", tmp_path / "scen.toml"
+    vehicle.write_text('name = "v"\n[plant.battery]\ncapacity_ah = 8.0\n')
+    scenario.write_text('name = "s"\nvehicle = "m365"\nprofile = "udds"\n')
+    with pytest.raises(UserError) as refused:
+        load_scenario(str(vehicle))
+    assert str(refused.value).startswith(f"{vehicle}:2: a vehicle file, not a scenario (it has "
+                                         "[plant]; ") and "give it as --vehicle" in str(refused.value)
+    with pytest.raises(UserError) as refused:
+        load_vehicle(str(scenario))
+    assert str(refused.value).startswith(f"{scenario}:2: a scenario file, not a vehicle file "
+                                         "(it has 'vehicle'; ")
+    run = cli("sil", "--vehicle", str(scenario), "--out", str(tmp_path / "out"))
+    assert run.returncode == 2 and "a scenario file, not a vehicle file" in run.stderr
+    assert not (tmp_path / "out").exists()
