@@ -30,7 +30,7 @@ from typing import Any, Callable, Optional
 from .interrupts import no_interrupts
 from .progress import progress_lines
 from .studies import PRESETS, STUDIES
-from .studies.common import Row
+from .studies.common import BALANCE_QUANTITY, Row
 
 
 def study_name(name: str) -> str:
@@ -221,11 +221,10 @@ def format_tables(rows: list[Row]) -> str:
             if r.study != study:
                 continue
             rel = "-" if r.relative_error is None else f"{100 * r.relative_error:+.2f}%"
-            tol = ("<= 0.1" if r.quantity == "energy_balance_error_pct" else
+            tol = (f"<= {r.tolerance:g}" if r.quantity == BALANCE_QUANTITY else
                    "-" if r.published is None else f"{100 * r.tolerance:g}%")
             table.append((r.case, r.quantity, _fmt(r.published), _fmt(r.simulated), r.unit,
-                          rel if r.quantity != "energy_balance_error_pct" else "-", tol,
-                          _status(r)))
+                          rel, tol, _status(r)))
         widths = [max(len(row[i]) for row in table) for i in range(len(head))]
         out += ["  ".join(c.ljust(w) for c, w in zip(row, widths)).rstrip() for row in table]
     return "\n".join(out)

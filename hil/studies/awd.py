@@ -63,9 +63,10 @@ from typing import Any, Callable, NamedTuple, Optional, Sequence
 
 from firmware.brake_distribution import distribute
 from plant import longitudinal
+from plant.ledger import Ledger
 from plant.two_axle import motor_force_capacity_n, road_load_n
 
-from .common import Ledger, Row, add_panel, add_trace, balance_row, check, tree_for
+from .common import Row, add_panel, add_trace, balance_row, check, tree_for
 
 STUDY = "awd"
 PRESET = "awd-regen"
@@ -280,7 +281,8 @@ def run(tree: Any = None, progress: Optional[Callable[[str], None]] = None,
                             res["regen_wheel_j"] / res["braking_j"] if res["braking_j"] > 0.0
                             else 0.0, "1", 0.0,
                             "the rest is friction (the mode's budget is used)"))
-            rows.append(balance_row(STUDY, case, res["ledger"], BOOKKEEPING_NOTE))
+            rows.append(balance_row(STUDY, case, res["ledger"].balance_error_pct(),
+                                    BOOKKEEPING_NOTE))
         if progress:
             progress(cycle)
     low, high = per_cycle["wltc-class3/LOW"], per_cycle["wltc-class3/HIGH"]

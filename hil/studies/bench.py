@@ -22,7 +22,7 @@ from typing import Any, Callable, Optional
 
 from hil.report import steady_tracking_errors
 
-from .common import BALANCE_TOL_PCT, Row, add_published, add_trace, check, ride_sil, tree_for
+from .common import Row, add_published, add_trace, balance_row, check, ride_sil, tree_for
 
 STUDY = "bench"
 RIDE = "m365-target-speed"
@@ -112,8 +112,7 @@ def ride_rows(traces: Optional[dict] = None) -> list[Row]:
     rows.append(Row(STUDY, case, "energy recovered / energy drawn from the battery", None,
                     100.0 * summary["energy_recovered_wh"] / out_wh, "%", 0.0,
                     "REFERENCE: about 15 % on the study's bench ride, not described; not judged"))
-    rows.append(Row(STUDY, case, "energy_balance_error_pct", BALANCE_TOL_PCT,
-                    summary["energy_balance_error_pct"], "%", 0.0, "the ride's summary"))
+    rows.append(balance_row(STUDY, case, summary["energy_balance_error_pct"], "the ride's summary"))
     if traces is not None:
         panel = f"{RIDE}: speed and the CAN speed target (firmware speed loop)"
         add_trace(traces, panel, "target (SPEED_TARGET)", t, target, "time (s)", "speed (m/s)",

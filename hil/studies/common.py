@@ -1,16 +1,17 @@
-"""Rows of a reproduction table (``Row``, ``check``, ``balance_row`` over a ``plant.ledger.Ledger``)
-and the series a run records for its figure (``add_trace``)."""
+"""Rows of a reproduction table (``Row``, ``check``, ``balance_row`` for a ride's energy balance
+error, as ``plant.ledger.Ledger`` gives it) and the series a run records for its figure
+(``add_trace``). ``Ledger`` is re-exported for the studies' runs."""
 
 from __future__ import annotations
 
 import math
 from typing import Any, NamedTuple, Optional, Sequence
 
-from plant.ledger import Ledger
 
 # Tolerance for a figure REFERENCE.md gives (relative).
 REFERENCE_TOL = 0.03
 BALANCE_TOL_PCT = 0.1
+BALANCE_QUANTITY = "energy_balance_error_pct"
 
 
 class Row(NamedTuple):
@@ -20,7 +21,7 @@ class Row(NamedTuple):
     published: Optional[float]
     simulated: float
     unit: str
-    tolerance: float  # relative; for checks (published 1 = "true") 0
+    tolerance: float  # relative; for checks (published 1 = "true") 0; the balance's limit in %
     note: str = ""
     # The published figure was used to fix a model input, so agreeing with it is a consistency
     # check of that derivation, not an independent reproduction.
@@ -36,10 +37,10 @@ class Row(NamedTuple):
 
     @property
     def ok(self) -> bool:
+        if self.quantity == BALANCE_QUANTITY:  # a limit of ours, not a published figure
+            return math.isfinite(self.simulated) and self.simulated <= self.tolerance
         if self.published is None:
             return math.isfinite(self.simulated)
-        if self.quantity == "energy_balance_error_pct":
-            return self.simulated <= self.published
         err = self.relative_error
         return err is not None and abs(err) <= self.tolerance + 1e-12
 
@@ -53,9 +54,10 @@ BALANCE_NOTE = ("must be <= 0.1 (kinetic, potential, battery, bank, copper, inve
                 "friction brake, rolling, aero, tyre slip)")
 
 
-def balance_row(study: str, case: str, ledger: Ledger, note: str = BALANCE_NOTE) -> Row:
-    return Row(study, case, "energy_balance_error_pct", BALANCE_TOL_PCT, ledger.balance_error_pct(),
-               "%", 0.0, note)
+def balance_row(study: str, case: str, error_pct: float, note: str = BALANCE_NOTE) -> Row:
+    """A ride's energy balance error, judged against this project's limit (``tolerance``,
+    in %): no study publishes one, so its published figure is None."""
+    return Row(study, case, BALANCE_QUANTITY, None, error_pct, "%", BALANCE_TOL_PCT, note)
 
 
 def ride_sil(scenario: Any, out_dir: Any, record_hz: float) -> dict[str, Any]:

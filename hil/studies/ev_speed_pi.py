@@ -170,7 +170,7 @@ def run(tree: Any = None, progress: Optional[Callable[[str], None]] = None,
                         notes[kmh], derived=kmh == 40.0))
         rows.append(Row(STUDY, case, "energy regenerated into the battery", None,
                         res["recovered_j"], "J", 0.0))
-        rows.append(balance_row(STUDY, case, res["ledger"]))
+        rows.append(balance_row(STUDY, case, res["ledger"].balance_error_pct()))
         if progress:
             progress(case)
     udds = load_profile("udds")
@@ -193,7 +193,7 @@ def run(tree: Any = None, progress: Optional[Callable[[str], None]] = None,
                     "m/s", 0.0))
     rows.append(Row(STUDY, case, "energy regenerated into the battery", None,
                     res["recovered_j"], "J", 0.0))
-    rows.append(balance_row(STUDY, case, res["ledger"]))
+    rows.append(balance_row(STUDY, case, res["ledger"].balance_error_pct()))
     if progress:
         progress(case)
     _, iswara = load_vehicle("ev-iswara")
@@ -204,7 +204,7 @@ def run(tree: Any = None, progress: Optional[Callable[[str], None]] = None,
     add_trace(traces, _constant_panel(40.0), "validation car (ev-iswara, 920 kg)", t, v,
               kind="alt")
     rows.append(Row(STUDY, case, "distance in the run", None, res["distance_m"], "m", 0.0))
-    rows.append(balance_row(STUDY, case, res["ledger"]))
+    rows.append(balance_row(STUDY, case, res["ledger"].balance_error_pct()))
     return rows
 
 

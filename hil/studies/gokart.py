@@ -27,9 +27,10 @@ from typing import Any, Callable, NamedTuple, Optional, Sequence
 from plant import longitudinal
 from plant import vehicle as vehicle_model
 from plant.battery import ConstantVoltageBattery
+from plant.ledger import Ledger
 from plant.rider import Phase
 
-from .common import (BALANCE_TOL_PCT, Ledger, Row, add_published, add_trace, balance_row, check,
+from .common import (Row, add_published, add_trace, balance_row, check,
                      columns, ride_sil, tree_for)
 
 STUDY = "gokart"
@@ -198,8 +199,7 @@ def can_rows(tree: Any, progress: Optional[Callable[[str], None]] = None,
         rows.append(Row(STUDY, case, "speed at 100 s", published, res.speed_mps, "m/s", 0.03,
                         CAN_NOTE))
         rows.append(Row(STUDY, case, "SOC at 100 s", None, res.soc_pct, "%", 0.0))
-        rows.append(Row(STUDY, case, "energy_balance_error_pct", BALANCE_TOL_PCT,
-                        s["energy_balance_error_pct"], "%", 0.0, "the run's summary"))
+        rows.append(balance_row(STUDY, case, s["energy_balance_error_pct"], "the run's summary"))
         rows.append(check(STUDY, case, "ride completed without faults or lost frames",
                           s["status"] == "completed" and s["faults"] == 0
                           and s["frames_lost"] == 0))
@@ -231,7 +231,7 @@ def run(tree: Any = None, progress: Optional[Callable[[str], None]] = None,
         rows.append(Row(STUDY, case, "speed at 100 s", published, res.speed_mps, "m/s", 0.03))
         rows.append(Row(STUDY, case, "SOC at 100 s", None, res.soc_pct, "%", 0.0,
                         "the study tabulates SOC depletion; its figures are not in REFERENCE"))
-        rows.append(balance_row(STUDY, case, res.ledger))
+        rows.append(balance_row(STUDY, case, res.ledger.balance_error_pct()))
         if progress:
             progress(case)
     rows.extend(can_rows(tree, progress, traces))
@@ -246,7 +246,7 @@ def run(tree: Any = None, progress: Optional[Callable[[str], None]] = None,
         rows.append(Row(STUDY, f"{case} ({label})", "time to rest after release",
                         None, (res.stop_time_s or res.t_s) - 100.0, "s", 0.0))
         rows.append(Row(STUDY, f"{case} ({label})", "SOC at rest", None, res.soc_pct, "%", 0.0))
-        rows.append(balance_row(STUDY, f"{case} ({label})", res.ledger))
+        rows.append(balance_row(STUDY, f"{case} ({label})", res.ledger.balance_error_pct()))
     rows.append(check(STUDY, case, "regen stops sooner",
                       (on.stop_time_s or 1e9) < (off.stop_time_s or 1e9)))
     rows.append(check(STUDY, case, "regen ends with more SOC", on.soc_pct > off.soc_pct))
@@ -259,7 +259,7 @@ def run(tree: Any = None, progress: Optional[Callable[[str], None]] = None,
         _record_after_release(traces, BRAKE_PANEL, f"brake pedal {pedal:.0%}", res, "speed (m/s)")
         rows.append(Row(STUDY, case, "stopping distance", None,
                         res.distance_m - released_at_m, "m", 0.0))
-        rows.append(balance_row(STUDY, case, res.ledger))
+        rows.append(balance_row(STUDY, case, res.ledger.balance_error_pct()))
     rows.extend(coast_then_brake_rows(tree, released_at_m, traces, trace_s))
     if progress:
         progress("coast and brake")
@@ -288,7 +288,7 @@ def coast_then_brake_rows(tree: Any, released_at_m: float, traces: Optional[dict
         rows.append(Row(STUDY, case, "time to rest after release", None,
                         (res.stop_time_s or res.t_s) - RELEASE_S, "s", 0.0))
         rows.append(Row(STUDY, case, "SOC at rest", None, res.soc_pct, "%", 0.0))
-        rows.append(balance_row(STUDY, case, res.ledger))
+        rows.append(balance_row(STUDY, case, res.ledger.balance_error_pct()))
     return rows
 
 

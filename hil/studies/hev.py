@@ -18,9 +18,10 @@ from typing import Any, Callable, Optional
 from firmware.slip_control import SlipController
 from plant import tyre
 from plant.dc_machine import DcMachine
+from plant.ledger import Ledger
 from plant.wheel import Wheel, slip_ratio
 
-from .common import (Ledger, Row, add_panel, add_published, add_trace, balance_row, columns,
+from .common import (Row, add_panel, add_published, add_trace, balance_row, columns,
                      tree_for)
 
 STUDY = "hev"
@@ -112,7 +113,7 @@ def run(tree: Any = None, progress: Optional[Callable[[str], None]] = None,
                 rows.append(Row(STUDY, case, "peak generated current", None,
                                 res["peak_current_a"], "A", 0.0))
                 rows.append(Row(STUDY, case, "energy into Vin", None, res["recovered_j"], "J", 0.0))
-                rows.append(balance_row(STUDY, case, res["ledger"]))
+                rows.append(balance_row(STUDY, case, res["ledger"].balance_error_pct()))
                 _record(traces, tree, v0, published, target, surface, res["trace"])
                 if progress:
                     progress(case)

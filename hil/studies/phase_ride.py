@@ -29,9 +29,9 @@ from typing import Any, Callable, Optional
 
 from firmware.slip_control import SlipController
 from hil.recorder import write_json
+from plant.ledger import Ledger
 from plant.rider import PhaseRider
 
-from .common import Ledger
 
 LAYOUTS = ("single_wheel", "two_axle")
 

@@ -12,13 +12,12 @@ import pytest
 
 from hil.cli import main
 from hil.studies import hev
-from hil.studies.common import BALANCE_TOL_PCT, REFERENCE_TOL, Row, check
+from hil.studies.common import REFERENCE_TOL, Row, balance_row, check
 
 
 def rows(figure: float, balance_pct: float, holds: bool) -> list[Row]:
     return [Row("hev", "dry, 60 km/h", "stopping distance", 20.0, figure, "m", REFERENCE_TOL),
-            Row("hev", "dry, 60 km/h", "energy_balance_error_pct", BALANCE_TOL_PCT, balance_pct,
-                "%", 0.0),
+            balance_row("hev", "dry, 60 km/h", balance_pct),
             check("hev", "dry, 60 km/h", "the wheel never locks", holds),
             Row("hev", "dry, 60 km/h", "peak slip", None, 0.12, "-", 0.0)]  # reported only
 
@@ -41,6 +40,11 @@ def test_reproduce_exits_1_when_a_row_is_out_of_tolerance(tmp_path, monkeypatch,
     fail_lines = [line for line in out.splitlines() if line.rstrip().endswith("FAIL")]
     assert len(fail_lines) == len(failed)
     assert f"4 rows, {len(failed)} out of tolerance" in out
+    # the balance's limit is ours, not a study's: no published figure (it showed 0.1)
+    balance = next(r for r in records if r["quantity"] == "energy_balance_error_pct")
+    assert balance["published"] is None and balance["tolerance"] == 0.1
+    line = next(line for line in out.splitlines() if "energy_balance_error_pct" in line)
+    assert line.split("energy_balance_error_pct")[1].split()[:3] == ["-", f"{balance_pct:.6g}", "%"]
 
 
 def test_reproduce_without_a_terminal_says_how_far_it_is_on_plain_lines(tmp_path, monkeypatch,
