@@ -77,6 +77,10 @@ class Codec:
             name: {s.name: (s.minimum, s.maximum) for s in m.signals}
             for name, m in self.messages.items()
         }
+        # A NaN goes out as raw 0, as the generated C encoders send it: the value whose raw
+        # field is 0 (cantools raised on it: "cannot convert float NaN to integer").
+        self._raw_zero = {name: {s.name: s.offset for s in m.signals}
+                          for name, m in self.messages.items()}
         self._e2e_keys = {name: (f"{name}_CRC", f"{name}_Counter") for name in self.messages}
 
     def signal_range(self, message: str, signal: str) -> tuple[float, float]:
@@ -87,13 +91,17 @@ class Codec:
 
     # -- generic -------------------------------------------------------------------------------
     def encode(self, name: str, signals: dict[str, Any], counter: int) -> tuple[int, bytes]:
-        """(frame id, payload) for message ``name``, signals clamped to their DBC range."""
+        """(frame id, payload) for message ``name``, signals clamped to their DBC range and a
+        NaN sent as raw 0 (as the C encoders do)."""
         message = self.messages[name]
         limits = self._limits[name]
         crc_key, counter_key = self._e2e_keys[name]
         counter %= e2e.COUNTER_MODULO
         values: dict[str, Any] = {crc_key: 0, counter_key: counter}
         for key, value in signals.items():
+            if value != value:  # NaN
+                values[key] = self._raw_zero[name][key]
+                continue
             low, high = limits[key]
             if low is not None and value < low:
                 value = low
