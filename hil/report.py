@@ -5,6 +5,7 @@ from __future__ import annotations
 import csv
 import io
 import math
+from array import array
 from pathlib import Path
 from typing import Any, Callable, Optional
 
@@ -362,7 +363,11 @@ def read_table(signals_csv: Path) -> tuple[tuple[str, ...], Optional[Columns]]:
     NaN; None when it has no whole rows). A last row cut short (a run killed mid-write) is left
     out. ``UserError`` naming the file, line and column for text that is not UTF-8 (a UTF-8
     byte-order mark is dropped), a row of the wrong length before the last, a column named
-    twice or a cell that is not a number."""
+    twice or a cell that is not a number (raised when that column is asked for).
+
+    The cells are parsed in one pass into a packed array of doubles per column, 8 bytes a
+    value: rows of cell strings held the whole file as some 60 Python objects a row (a 600 s
+    ride's plot took 200 MB; ``tests/benchmarks/bench_memory.py``)."""
     data = signals_csv.read_bytes()
     try:
         text = data.decode("utf-8-sig")
@@ -370,40 +375,67 @@ def read_table(signals_csv: Path) -> tuple[tuple[str, ...], Optional[Columns]]:
         line = data.count(b"\n", 0, exc.start) + 1
         raise UserError(f"cannot read: not UTF-8 text (byte 0x{data[exc.start]:02x})",
                         f"{signals_csv}:{line}") from None
+    del data
+    reader = csv.reader(io.StringIO(text, newline=""))
     try:
-        reader = csv.reader(io.StringIO(text, newline=""))
         header = tuple(h.strip() for h in next(reader, []))
-        rows = [(reader.line_num, cells) for cells in reader if cells]
     except csv.Error as exc:
         raise UserError(f"cannot read: {exc}", f"{signals_csv}:{reader.line_num}") from None
-    for number, cells in rows[:-1]:
-        if len(cells) != len(header):
-            raise UserError(f"{len(cells)} fields, the header has {len(header)}",
-                            f"{signals_csv}:{number}")
-    whole = [(n, cells) for n, cells in rows if len(cells) == len(header)]
-    if not header or not whole:
+    width = len(header)
+    columns = [array("d") for _ in header]
+    bad: dict[int, tuple[int, str]] = {}  # column -> its first cell that is no number
+    short: Optional[tuple[int, int]] = None  # a row of the wrong length: (line, fields)
+    rows = 0
+    chunk: list[list[str]] = []
+    lines: list[int] = []
+
+    def parse() -> None:  # a few thousand rows at a time, column by column (C speed)
+        for j, cells in enumerate(zip(*chunk)):
+            try:
+                columns[j].extend(array("d", map(float, cells)))
+            except ValueError:  # a blank cell (NaN) or one that is no number
+                for number, cell in zip(lines, cells):
+                    cell = cell.strip()
+                    try:
+                        columns[j].append(float(cell) if cell else math.nan)
+                    except ValueError:
+                        columns[j].append(math.nan)
+                        bad.setdefault(j, (number, cell))
+        chunk.clear()
+        lines.clear()
+
+    try:
+        for cells in reader:
+            if not cells:
+                continue
+            if short is not None:  # it was not the last row
+                raise UserError(f"{short[1]} fields, the header has {width}",
+                                f"{signals_csv}:{short[0]}")
+            if len(cells) != width:
+                short = (reader.line_num, len(cells))
+                continue
+            rows += 1
+            chunk.append(cells)
+            lines.append(reader.line_num)
+            if len(chunk) == 4096:
+                parse()
+    except csv.Error as exc:
+        raise UserError(f"cannot read: {exc}", f"{signals_csv}:{reader.line_num}") from None
+    parse()
+    del text, reader
+    if not header or not rows:
         return header, None
 
-    read: dict[str, list[float]] = {}
-
     def col(name: str) -> list[float]:
-        if name in read:
-            return list(read[name])
         if header.count(name) > 1:
             raise UserError(f"field {name}: the header names it twice", f"{signals_csv}:1")
-        j = header.index(name) if name in header else None
-        if j is None:
+        if name not in header:
             raise KeyError(name)
-        values = []
-        for number, cells in whole:
-            cell = cells[j].strip()
-            try:
-                values.append(float(cell) if cell else math.nan)
-            except ValueError:
-                raise UserError(f"field {name}: {cell!r} is not a number",
-                                f"{signals_csv}:{number}") from None
-        read[name] = values
-        return list(values)
+        j = header.index(name)
+        if j in bad:
+            number, cell = bad[j]
+            raise UserError(f"field {name}: {cell!r} is not a number", f"{signals_csv}:{number}")
+        return columns[j].tolist()
 
     return header, col
 
