@@ -3,7 +3,8 @@
     python tests/benchmarks/bench_loop.py [--duration S]
 
 Prints the cost of one control step in SIL (plant + firmware + DBC codec, no bus) and over each
-bus, each as a ratio to SIL, and the codec's encode cost with cantools' own range check against
+bus, each as a ratio to SIL (whole ride, then past its start and stop: a ride of one step gives
+those, node processes starting and the bus probed and drained), and the codec's encode cost with cantools' own range check against
 the clamp-then-encode the codec uses. Figures, not assertions: compare them between commits.
 """
 
@@ -52,14 +53,23 @@ def main() -> None:
     loops.run_sil(plant, firmware)
     sil_us = per_step_us(time.perf_counter() - t, plant.steps_total)
     print(f"{'SIL (no bus)':<42}{sil_us:9.1f} us/step   1.00 x")
+    one_step = load_scenario("m365-urban",
+                             duration_s=scenario.tree.firmware.control_period_s)
     for interface in ("virtual", "udp_multicast"):
         with tempfile.TemporaryDirectory() as tmp:
             summary = run_hil(scenario, "m365-urban", interface, private_channel(interface),
                               "lockstep", Path(tmp))
+        with tempfile.TemporaryDirectory() as tmp:  # the ride's start and stop alone
+            overhead_s = run_hil(one_step, "m365-urban", interface, private_channel(interface),
+                                 "lockstep", Path(tmp))["wall_s"]
         us = per_step_us(summary["wall_s"], summary["steps"])
+        steps_us = per_step_us(max(0.0, summary["wall_s"] - overhead_s), summary["steps"] - 1)
         where = "threads" if interface == "virtual" else "two processes"
         print(f"{'lock-step ' + interface + ' (' + where + ')':<42}{us:9.1f} us/step "
               f"{us / sil_us:6.2f} x   ({summary['realtime_factor']} x real time)")
+        print(f"{'  its steps, past start and stop':<42}{steps_us:9.1f} us/step "
+              f"{steps_us / sil_us:6.2f} x   (start and stop: a 1-step ride, "
+              f"{overhead_s:.2f} s)")
     strict, ours = bench_codec()
     print(f"{'encode SENSOR_ADC, cantools strict':<42}{strict:9.1f} us       1.00 x")
     print(f"{'encode SENSOR_ADC, clamp + E2E':<42}{ours:9.1f} us   {ours / strict:6.2f} x")
