@@ -32,7 +32,7 @@ from .errors import UserError
 from .nodes import FirmwareNode, Frame, LinkStats, firmware_refusal
 from .interrupts import no_interrupts
 from .recorder import BusLog, SignalRecorder, write_json
-from .report import fault_names
+from .report import fault_list, fault_names
 from .recordings import (BENCH_TARGET, LOG_SUFFIXES, Recorded, Step, bench_unread_columns,
                          count_steps, read_bench_csv, read_bus_log, replay_unread)
 from .params import parse_assignment
@@ -519,6 +519,7 @@ def _summary(status: str, recording: Path, scenario: Scenario, is_log: bool,
         "steps_unanswered": node.unanswered if node else 0,
         "deadline_misses": bus.deadline_misses if bus is not None else 0,
         "fault_bits_seen": node.fault_bits_seen if node else 0,
+        "faults_seen": fault_list(node.fault_bits_seen if node else 0),
         "link": (node.stats if node else LinkStats()).as_dict(),
         # What the firmware found in the recorded frames it took (its own link counters).
         "inputs_e2e": ({k: firmware_report["link"][k]

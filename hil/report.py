@@ -97,6 +97,7 @@ def build_summary(scenario: Scenario, *, mode: str, interface: str, channel: str
         "interlock_s": firmware.get("interlock_s", 0.0),
         "safe_start_zero_s": scenario.tree.firmware.safe_start_zero_s,
         "fault_bits_seen": firmware.get("fault_bits_seen", 0),
+        "faults_seen": fault_list(firmware.get("fault_bits_seen", 0)),
         "wall_s": round(wall_s, 3),
         "realtime_factor": (round(duration_s / wall_s, 3)
                             if wall_s > 0 and duration_s is not None else None),
@@ -108,7 +109,8 @@ def build_summary(scenario: Scenario, *, mode: str, interface: str, channel: str
             summary["steps"] = None
         if not firmware:
             summary.update({key: None for key in ("faults", "shutdown_timeout_steps",
-                                                  "interlock_s", "fault_bits_seen")})
+                                                  "interlock_s", "fault_bits_seen",
+                                                  "faults_seen")})
     for key in TIME_KEYS:  # sums of control periods: 7.3580000000000005 is 7.358
         if isinstance(summary.get(key), float):
             summary[key] = round(summary[key], TIME_DIGITS)
@@ -249,10 +251,18 @@ def _plain(seconds: float) -> str:
     return f"{seconds:.{TIME_DIGITS}f}".rstrip("0").rstrip(".")
 
 
+def fault_list(bits: Optional[int]) -> Optional[list[str]]:
+    """The firmware's names of the fault bits set in ``bits``, lowest bit first (summary.json's
+    ``faults_seen``); None where ``bits`` is None (no firmware report)."""
+    if bits is None:
+        return None
+    return [name for i, name in enumerate(faults.NAMES) if bits >> i & 1]
+
+
 def fault_names(bits: Optional[int], form: str = "{}") -> str:
     """The firmware's names of the fault bits set in ``bits`` (``BATTERY_UNDERVOLTAGE|...``),
     put in ``form``; "" for none."""
-    names = [name for i, name in enumerate(faults.NAMES) if (bits or 0) >> i & 1]
+    names = fault_list(bits or 0)
     return form.format("|".join(names)) if names else ""
 
 

@@ -66,10 +66,12 @@ def test_a_nearly_empty_pack_stops_drive_once_and_for_good_before_it_is_empty(tm
     monkeypatch.setattr(hil.report, "write_png", lambda fig, png, dpi: drawn.update(fig=fig))
     summary, rows = _ride(tmp_path, EMPTY.format(soc=soc_pct))
     legend = [t.get_text() for t in drawn["fig"].axes[2].get_legend().get_texts()]
-    assert "33 V under-voltage cut-off (firmware)" in legend
+    assert "33 V under-voltage\ncut-off (firmware)" in legend
     assert summary["status"] == "completed"
     assert summary["min_soc_pct"] > 0.0
     assert summary["fault_bits_seen"] & faults.BATTERY_UNDERVOLTAGE
+    # the bitmask's names too, so a script need not decode it (it had only the number)
+    assert "BATTERY_UNDERVOLTAGE" in summary["faults_seen"]
     low = [int(float(r["fault_bits"])) & faults.BATTERY_UNDERVOLTAGE != 0 for r in rows]
     assert sum(1 for a, b in zip(low, low[1:]) if a != b) <= 1  # raised once, never cleared
     assert low[-1]

@@ -44,7 +44,7 @@ def test_a_runs_signals_csv_replays_close_to_its_commands_until_cruise(sil_ride,
                  "--no-progress"]) == 0
     s = summary(out)
     assert s["kind"] == "bench CSV" and s["commands_compared"] == s["steps"] > 9900
-    assert s["fault_bits_seen"] == 0 and s["unread_columns"] == []  # its columns: no typos
+    assert s["fault_bits_seen"] == 0 and s["faults_seen"] == [] and s["unread_columns"] == []
     with (sil_ride / "signals.csv").open() as f:
         ride_cruise_s = next(float(r["t_s"]) for r in csv.DictReader(f)
                              if int(r["state"]) == states.CRUISE)
