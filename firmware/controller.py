@@ -1,7 +1,8 @@
 """The control step: composes the firmware's laws, and is the only place that knows their order.
 
 One :meth:`Controller.step` call is one control period (``control_period_s``).  Order:
-1. receive supervision (E2E verdict and timeout per message);
+1. receive supervision (the E2E verdict of every frame that arrived, in arrival order, and the
+   timeout per message; of several frames of one message the newest accepted one is used);
 2. sensor conversion of fresh frames (held values otherwise, until the timeout);
 3. input mapping (throttle, brake lever, cruise button, KERS level);
 4. safety: fault detection and the fault manager, the INIT interlock, brake over throttle;
@@ -20,6 +21,7 @@ Sign conventions (all currents in A):
 """
 
 import math
+from typing import Optional, Protocol, TypeVar
 
 from firmware import adc, faults, input_mapping, regen, slip_control, speed_loop, split, states
 from firmware.config import FirmwareConfig, periods, validate
@@ -27,6 +29,18 @@ from firmware.io import Inputs, Outputs
 from firmware.message_monitor import MessageMonitor
 from firmware.soc import SocFilter, soc_from_pack_pct
 
+
+class _Protected(Protocol):
+    """What the E2E check reads of a frame (every ``firmware.io`` frame has both)."""
+
+    @property
+    def counter(self) -> int: ...
+
+    @property
+    def crc_ok(self) -> bool: ...
+
+
+_Frame = TypeVar("_Frame", bound=_Protected)
 
 #: A Hall reading faster than this many times the speed limit is no ride (a glitch).
 HALL_PLAUSIBLE_SPEED_FACTOR = 3.0
@@ -157,20 +171,22 @@ class Controller:
         c = self.config
         dt_s = c.control_period_s
 
-        # 1. Receive supervision.
-        a, w, r = inputs.adc, inputs.wheel, inputs.rider
-        adc_fresh = self._adc_monitor.update(a is not None, a is not None and a.crc_ok,
-                                             a.counter if a is not None else 0)
-        wheel_fresh = self._wheel_monitor.update(w is not None, w is not None and w.crc_ok,
-                                                 w.counter if w is not None else 0)
-        rider_fresh = self._rider_monitor.update(r is not None, r is not None and r.crc_ok,
-                                                 r.counter if r is not None else 0)
-        t = inputs.target
-        # A target that is no number (only an API caller can send one: the DBC's is a 16-bit
-        # raw value) fails its check like a corrupt frame.
-        target_ok = t is not None and t.crc_ok and math.isfinite(t.target_speed_mps)
-        target_fresh = self._target_monitor.update(t is not None, target_ok,
-                                                   t.counter if t is not None else 0)
+        # 1. Receive supervision: every frame that arrived gets its E2E check, in arrival
+        # order; the laws use the newest accepted one's data.
+        a = self._receive(self._adc_monitor, inputs.adc_earlier, inputs.adc)
+        w = self._receive(self._wheel_monitor, inputs.wheel_earlier, inputs.wheel)
+        r = self._receive(self._rider_monitor, inputs.rider_earlier, inputs.rider)
+        t = None
+        for frame in (*inputs.target_earlier, inputs.target):
+            # A target that is no number (only an API caller can send one: the DBC's is a
+            # 16-bit raw value) fails its check like a corrupt frame.
+            if frame is not None and self._target_monitor.check_frame(
+                    frame.crc_ok and math.isfinite(frame.target_speed_mps), frame.counter):
+                t = frame
+        adc_fresh = self._adc_monitor.end_step()
+        wheel_fresh = self._wheel_monitor.end_step()
+        rider_fresh = self._rider_monitor.end_step()
+        target_fresh = self._target_monitor.end_step()
         detected = 0
         monitors = (self._adc_monitor, self._wheel_monitor, self._rider_monitor)
         rejected = self._target_monitor.e2e_error
@@ -500,6 +516,19 @@ class Controller:
             soc_est_pct=self._soc.soc_pct,
             bank_soe_pct=split.bank_soe_pct(self._bank_voltage_v, c.bank_rated_voltage_v),
         )
+
+    @staticmethod
+    def _receive(monitor: MessageMonitor, earlier: tuple[_Frame, ...],
+                 newest: Optional[_Frame]) -> Optional[_Frame]:
+        """E2E-check ``earlier`` then ``newest`` (None: none arrived last); the newest frame
+        accepted, or None (close the step with ``monitor.end_step()``)."""
+        accepted = None
+        for frame in earlier:
+            if monitor.check_frame(frame.crc_ok, frame.counter):
+                accepted = frame
+        if newest is not None and monitor.check_frame(newest.crc_ok, newest.counter):
+            accepted = newest
+        return accepted
 
     @staticmethod
     def _timeout_fault(monitor: MessageMonitor) -> int:

@@ -2,7 +2,15 @@
 
 These are what the CAN driver and the generated unpack code hand the control core on a real
 controller: raw ADC counts, Hall timer periods and flags, plus each frame's E2E status.  A field
-is ``None`` when that message did not arrive during the step.  Sensor readings stay integers
+is ``None`` when that message did not arrive during the step.
+
+A controller that steps late (a stalled task) finds two or more frames of one message queued in
+its CAN driver's RX FIFO.  The last to arrive goes in the message's field (``adc``), the ones
+before it, oldest first, in its ``_earlier`` field (``adc_earlier``); the step runs the E2E check
+(CRC, alive counter) on each of them in that order, then on the last, and the laws use the
+newest frame it accepted.  A rejected one among them is this step's E2E error, as a lone
+rejected frame is; counters consecutive across the queue are no jump.  ``Inputs(adc=frame)``
+is the usual step of one frame per message.  Sensor readings stay integers
 (ADC counts, timer periods, edge counts); the only floats are values a frame carries scaled
 (SPEED_TARGET's speed, decoded as the generated unpack code does) and the temperature.
 """
@@ -52,13 +60,20 @@ class TargetFrame(NamedTuple):
 
 
 class Inputs(NamedTuple):
-    """Everything that arrived for one control step; ``None`` means the frame did not arrive."""
+    """Everything that arrived for one control step; ``None`` means the frame did not arrive.
+
+    Each message's field holds its last frame; ``*_earlier`` the ones that arrived before it in
+    the same step, oldest first (empty: at most one arrived), checked before it."""
 
     adc: Optional[AdcFrame] = None
     wheel: Optional[WheelFrame] = None
     rider: Optional[RiderFrame] = None
     target: Optional[TargetFrame] = None  # optional message: absent senders are no fault
     temperature_c: Optional[float] = None  # controller temperature, if a sensor reports one
+    adc_earlier: tuple[AdcFrame, ...] = ()
+    wheel_earlier: tuple[WheelFrame, ...] = ()
+    rider_earlier: tuple[RiderFrame, ...] = ()
+    target_earlier: tuple[TargetFrame, ...] = ()
 
 
 class Outputs(NamedTuple):

@@ -5,7 +5,13 @@ counter is accepted.  A rejected frame is discarded and, for its data, treated e
 missing one (AUTOSAR E2E practice: the receiver tolerates a few): the last fresh values stay
 in use until the message's timeout, the same one a missing frame has, and a frozen sender
 (a repeated counter) times out too.  ``e2e_error`` says that a frame arrived this step and
-was rejected (the controller's leaky bucket counts these steps).  A timeout is the link's
+was rejected (the controller's leaky bucket counts these steps).
+
+Several frames of one message may arrive in one step (a controller that stepped late finds
+them queued in its CAN driver's RX FIFO): each gets its own check, in arrival order
+(:meth:`check_frame`, one E2E check per frame as AUTOSAR's), and :meth:`end_step` then accounts
+for the step as a whole: fresh if any was accepted, ``e2e_error`` if any was rejected.
+:meth:`update` is the step of at most one frame.  A timeout is the link's
 garbage rather than its silence (:meth:`timed_out_on_rejects`) while a frame it rejected
 arrived within the timeout: had that frame been good, the message would not have timed out.
 """
@@ -17,7 +23,7 @@ class MessageMonitor:
     """Tracks one message's freshness; read the flags after each :meth:`update`."""
 
     __slots__ = ("counters", "timeout_steps", "missed_steps", "has_data", "e2e_error",
-                 "reject_steps", "timed_out")
+                 "reject_steps", "timed_out", "_accepted", "_rejected")
 
     def __init__(self, timeout_steps: int, max_counter_delta: int) -> None:
         self.counters = e2e.CounterMonitor(max_counter_delta)
@@ -29,6 +35,8 @@ class MessageMonitor:
         # the timeout, counting down.
         self.reject_steps = 0
         self.timed_out = False
+        self._accepted = False  # a frame checked this step was accepted
+        self._rejected = False  # a frame checked this step was rejected
 
     def reset(self) -> None:
         """Power-up state: nothing received yet."""
@@ -38,20 +46,36 @@ class MessageMonitor:
         self.e2e_error = False
         self.reject_steps = 0
         self.timed_out = False
+        self._accepted = False
+        self._rejected = False
 
     def update(self, present: bool, crc_ok: bool, counter: int) -> bool:
-        """Account for one step; return True when a fresh frame arrived and may be used.
+        """Account for one step of at most one frame; return True when a fresh frame arrived
+        and may be used.
 
         ``present`` says whether the message arrived this step; ``crc_ok`` and ``counter`` are
         ignored when it did not.
         """
-        fresh = False
-        self.e2e_error = False
         if present:
-            if crc_ok and e2e.status_accepted(self.counters.check(counter)):
-                fresh = True
-            else:
-                self.e2e_error = True
+            self.check_frame(crc_ok, counter)
+        return self.end_step()
+
+    def check_frame(self, crc_ok: bool, counter: int) -> bool:
+        """E2E check of one frame received this step (call once per frame, in arrival order,
+        then :meth:`end_step`); True when it is accepted and its data may be used."""
+        if crc_ok and e2e.status_accepted(self.counters.check(counter)):
+            self._accepted = True
+            return True
+        self._rejected = True
+        return False
+
+    def end_step(self) -> bool:
+        """Account for the step whose frames :meth:`check_frame` has checked (none: the
+        message did not arrive); True when one of them was accepted."""
+        fresh = self._accepted
+        self.e2e_error = self._rejected
+        self._accepted = False
+        self._rejected = False
         if fresh:
             self.missed_steps = 0
             self.has_data = True

@@ -340,7 +340,9 @@ class Frames:
         ``supercap_current_counts``, ``hall_period_us``, ``hall_edges``, ``throttle_counts``,
         ``brake_counts``), goes into its frame as given, alive counter and CRC flag kept; a
         value and its raw reading together are an error. Any other keyword that is an
-        ``Inputs`` field is passed on as it is (e.g. ``temperature_c=60.0``), so inputs the
+        ``Inputs`` field is passed on as it is (e.g. ``temperature_c=60.0``, or
+        ``adc_earlier=(self.adc(c), self.adc(c))``: frames a late step found queued before
+        this step's own, built first so their counters come just before its), so inputs the
         core gains later are usable before this helper knows them."""
         from firmware.io import Inputs
 

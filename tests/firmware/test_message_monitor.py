@@ -74,3 +74,23 @@ def test_one_missed_step_keeps_the_held_data_valid() -> None:
     monitor.update(True, True, 0)
     monitor.update(False, False, 0)
     assert monitor.data_valid()
+
+
+def test_frames_queued_in_one_step_are_checked_one_by_one_in_arrival_order() -> None:
+    """A late step finds two frames with consecutive counters: each gets its own check, so
+    neither is a jump (checking only the newest saw 0 -> 2 and rejected it)."""
+    monitor = MessageMonitor(2, 1)
+    monitor.update(True, True, 0)
+    assert monitor.check_frame(True, 1) and monitor.check_frame(True, 2)
+    assert monitor.end_step() and not monitor.e2e_error
+    assert monitor.update(True, True, 3) and not monitor.e2e_error  # the sequence goes on
+
+
+def test_a_jump_or_a_bad_crc_among_queued_frames_is_the_steps_e2e_error() -> None:
+    monitor = MessageMonitor(2, 1)
+    monitor.update(True, True, 0)
+    assert monitor.check_frame(True, 1) and not monitor.check_frame(True, 3)  # 1 -> 3: a jump
+    assert monitor.end_step() and monitor.e2e_error  # the accepted one is fresh data
+    assert not monitor.check_frame(False, 4) and monitor.check_frame(True, 4)
+    assert monitor.end_step() and monitor.e2e_error
+    assert monitor.update(True, True, 5) and not monitor.e2e_error

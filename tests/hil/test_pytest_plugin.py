@@ -99,10 +99,14 @@ def test_corrupt_and_dropped_frames_reach_the_controller_as_such(controller, fra
 
 
 def test_other_input_fields_pass_through_to_inputs(frames):
-    from firmware.io import Inputs, TargetFrame
+    from firmware.io import AdcFrame, Inputs, RiderFrame, TargetFrame, WheelFrame
 
-    values = {"target": TargetFrame(counter=7, crc_ok=False, target_speed_mps=3.5, enable=True),
-              "temperature_c": 61.5}
+    target = TargetFrame(counter=7, crc_ok=False, target_speed_mps=3.5, enable=True)
+    values = {"target": target, "temperature_c": 61.5,
+              "adc_earlier": (AdcFrame(3, True, 1000, 1000, 1000, 1000),),
+              "wheel_earlier": (WheelFrame(3, True, 900, 12),),
+              "rider_earlier": (RiderFrame(3, True, 662, 662, False, 0),),
+              "target_earlier": (target._replace(counter=6),)}
     # every field beyond the three frames the helper builds (a new one needs a value here)
     assert set(values) == set(Inputs._fields) - {"adc", "wheel", "rider"}
     assert all(v != Inputs._field_defaults[f] for f, v in values.items())
@@ -111,6 +115,20 @@ def test_other_input_fields_pass_through_to_inputs(frames):
     assert got.adc is not None and got.wheel is not None  # the frames are still built
     with pytest.raises(TypeError):
         frames.inputs(no_such_input=1)
+
+
+def test_frames_built_before_a_step_go_in_as_those_a_late_step_found_queued(controller,
+                                                                           frames):
+    """Three SENSOR_ADC and WHEEL_SPEED frames in one step, each with the next counter: a clean
+    link (the newest alone jumped by 3 and was rejected at every such step: E2E_ERROR)."""
+    frames.power_up(controller)
+    ride = {"throttle": 0.5, "speed_mps": 4.0}
+    for _ in range(100):
+        out = frames.step(controller, adc_earlier=(frames.adc(controller), frames.adc(controller)),
+                          wheel_earlier=(frames.wheel(controller, speed_mps=4.0),
+                                         frames.wheel(controller, speed_mps=4.0)), **ride)
+        assert out.fault_bits == 0
+    assert out.motor_current_cmd_a > 5.0
 
 
 def test_target_speed_goes_out_as_speed_target_at_its_dbc_cycle(controller, frames):
