@@ -12,7 +12,7 @@ from typing import Any, Callable, Optional
 
 from firmware import e2e, faults, states
 from firmware.controller import Controller
-from firmware.io import AdcFrame, Inputs, Outputs, RiderFrame, TargetFrame, WheelFrame
+from firmware.io import Inputs, Outputs
 from plant.profile import SpeedProfile
 from plant.rider import PhaseRider, SpeedFollower
 from plant.scooter import Scooter
@@ -32,6 +32,9 @@ SEND_ORDER = (C.WHEEL_SPEED, C.RIDER_INPUT, C.SPEED_TARGET, C.SENSOR_ADC, C.FW_S
 #: What each node acts on (the DBC's receivers); anything else it hears is skipped undecoded.
 FIRMWARE_RECEIVES = (C.SENSOR_ADC, C.WHEEL_SPEED, C.RIDER_INPUT, C.SPEED_TARGET, C.HIL_CTRL)
 PLANT_RECEIVES = (C.ESC_CMD, C.FW_STATUS, C.HIL_CTRL)
+#: The firmware's input messages and the ``firmware.io.Inputs`` field each goes into.
+RX_FIELDS = {C.SENSOR_ADC: "adc", C.WHEEL_SPEED: "wheel", C.RIDER_INPUT: "rider",
+             C.SPEED_TARGET: "target"}
 
 
 def _ids(codec: C.Codec, names: tuple[str, ...]) -> frozenset[int]:
@@ -165,10 +168,12 @@ class FirmwareNode:
         self.stats = LinkStats()
         self.step_index = 0
         self.status_every = send_every(codec, C.FW_STATUS, self.config.control_period_s)
-        self._adc: Optional[AdcFrame] = None
-        self._wheel: Optional[WheelFrame] = None
-        self._rider: Optional[RiderFrame] = None
-        self._target: Optional[TargetFrame] = None
+        # Frames received since the last step, per Inputs field, in arrival order: the
+        # controller's RX FIFO (in real time a late step finds two or more of one message).
+        self._rx: dict[str, list[Any]] = {name: [] for name in RX_FIELDS.values()}
+        #: Steps that found two or more frames of one message waiting (real time: the node
+        #: stepped late, or the two clocks slipped; every frame still had its E2E check).
+        self.queued_frame_steps = 0
         self._tx_counter = {C.ESC_CMD: 0, C.FW_STATUS: 0}
         self._bits_committed = 0  # fault bits seen, but for a run of timeouts still going on
         self.fault_steps = 0
@@ -184,20 +189,15 @@ class FirmwareNode:
         if frame_id not in self._listens:
             return False  # its own frames heard back, or another node's traffic
         record = self.codec.decode(frame_id, data)
-        if isinstance(record, AdcFrame):
-            self.stats.seen(frame_id, C.SENSOR_ADC, record)
-            self._adc = record
-            return True
-        if isinstance(record, WheelFrame):
-            self.stats.seen(frame_id, C.WHEEL_SPEED, record)
-            self._wheel = record
-        elif isinstance(record, RiderFrame):
-            self.stats.seen(frame_id, C.RIDER_INPUT, record)
-            self._rider = record
-        elif isinstance(record, TargetFrame):
-            self.stats.seen(frame_id, C.SPEED_TARGET, record)
-            self._target = record
-        elif isinstance(record, C.HilCtrl):
+        if record is None:
+            return False  # malformed (a wrong length): no frame of the DBC's
+        name = self.codec.names[frame_id]
+        field = RX_FIELDS.get(name)
+        if field is not None:
+            self.stats.seen(frame_id, name, record)
+            self._rx[field].append(record)
+            return name == self.trigger
+        if isinstance(record, C.HilCtrl):
             if record.crc_ok and record.command == C.CMD_START:
                 self._start(record)
             self.stats.seen(frame_id, C.HIL_CTRL, record, sequence=False)
@@ -228,8 +228,17 @@ class FirmwareNode:
 
     def step(self) -> list[Frame]:
         """One control period with what arrived since the last one; FW_STATUS then ESC_CMD."""
-        inputs = Inputs(adc=self._adc, wheel=self._wheel, rider=self._rider, target=self._target)
-        self._adc = self._wheel = self._rider = self._target = None
+        fields: dict[str, Any] = {}
+        queued = False
+        for field, frames in self._rx.items():
+            if frames:
+                fields[field] = frames[-1]
+                if len(frames) > 1:
+                    fields[field + "_earlier"] = tuple(frames[:-1])
+                    queued = True
+                frames.clear()
+        self.queued_frame_steps += queued
+        inputs = Inputs(**fields)
         if not self.inputs_seen:
             self._seen |= {name for name, frame in zip(("adc", "wheel", "rider"), inputs[:3])
                            if frame is not None}
@@ -278,6 +287,7 @@ class FirmwareNode:
                 "fault_bits_seen": self.fault_bits_seen,
                 "fault_steps": self.fault_steps - self._shutdown_steps(),
                 "shutdown_timeout_steps": self._shutdown_steps(),
+                "queued_frame_steps": self.queued_frame_steps,
                 "interlock_s": self.init_steps * self.config.control_period_s}
 
 

@@ -93,6 +93,7 @@ def build_summary(scenario: Scenario, *, mode: str, interface: str, channel: str
         "deadline_misses": plant.get("deadline_misses", 0) + firmware.get("deadline_misses", 0),
         "faults": firmware.get("fault_steps", 0),
         "shutdown_timeout_steps": firmware.get("shutdown_timeout_steps", 0),
+        "queued_frame_steps": firmware.get("queued_frame_steps", 0),
         "interlock_s": firmware.get("interlock_s", 0.0),
         "safe_start_zero_s": scenario.tree.firmware.safe_start_zero_s,
         "fault_bits_seen": firmware.get("fault_bits_seen", 0),
@@ -107,7 +108,8 @@ def build_summary(scenario: Scenario, *, mode: str, interface: str, channel: str
             summary["steps"] = None
         if not firmware:
             summary.update({key: None for key in ("faults", "shutdown_timeout_steps",
-                                                  "interlock_s", "fault_bits_seen")})
+                                                  "queued_frame_steps", "interlock_s",
+                                                  "fault_bits_seen")})
     for key in TIME_KEYS:  # sums of control periods: 7.3580000000000005 is 7.358
         if isinstance(summary.get(key), float):
             summary[key] = round(summary[key], TIME_DIGITS)
@@ -262,6 +264,10 @@ def _realtime_note(summary: dict[str, Any]) -> str:
         return ""
     note = (f"{misses} deadline misses: this machine did not keep real time throughout (other "
             "load?), so this ride's figures depend on it; --mode lockstep does not")
+    queued = summary.get("queued_frame_steps") or 0
+    if queued:
+        note += (f". {queued} firmware steps came late and found two or more frames of one "
+                 "message waiting (each had its E2E check, the newest good one was used)")
     if summary.get("faults"):
         note += (f". Its {summary['faults']} fault steps may be the firmware's input timeouts "
                  "(a few periods) tripping on those stalls: README \"Bus options\" says how "

@@ -233,3 +233,34 @@ def test_the_firmware_reports_no_stop_outcome_until_a_stop_comes():
     assert firmware.report()["stop_outcome"] is None and not firmware.stop_requested
     firmware.receive(*codec.hil_ctrl(CMD_STOP, 1, outcome="interrupted"))
     assert firmware.report()["stop_outcome"] == "interrupted"
+
+
+def test_a_firmware_that_steps_late_checks_every_queued_frame_and_reports_no_fault():
+    """Real time on a loaded machine: the firmware skips two steps now and then and finds
+    three frames of each message queued. It kept only the newest, whose alive counter then
+    jumped by 3 (more than the 2 accepted), so a clean link (crc_errors 0, counter_jumps 0)
+    ended in E2E_ERROR; each frame now gets its own check, as on a real controller's RX FIFO,
+    and the report counts the steps that found frames queued."""
+    from hil.codec import Codec
+    from hil.nodes import FirmwareNode, PlantNode
+
+    codec = Codec()
+    scenario = load_scenario("m365-urban", duration_s=4.0)
+    plant = PlantNode(scenario, codec)
+    firmware = FirmwareNode(scenario, codec, mode="realtime")
+    stalls = 0
+    while not plant.done:
+        for frame in plant.frames():
+            firmware.receive(*frame)
+        k = plant.step_index
+        if k < 500 or k % 8 not in (2, 3):  # from 1 s on, two periods of eight stalled
+            for frame in firmware.step():
+                plant.receive(*frame)
+        elif k % 8 == 3:
+            stalls += 1
+        plant.step()
+    report = firmware.report()
+    assert report["link"]["crc_errors"] == 0 and report["link"]["counter_jumps"] == 0
+    assert report["fault_bits_seen"] == 0 and report["fault_steps"] == 0, report
+    assert report["queued_frame_steps"] == stalls > 0
+    assert plant.max_motor_current_a > 5.0  # it rode through them
