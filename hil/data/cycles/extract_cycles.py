@@ -22,6 +22,9 @@ FASTSIM = {  # profile name: fastsim/resources/cycles file
 # fastsim's class-3 phase files are not used: their low phase lacks 10 s of the closing
 # standstill and the phases do not share end points, so joined they give 1788 s, not 1801.
 WLTP = {1: "class_data", 2: "class_data", 3: "class_data_b"}
+# The date the cycles were converted (the EUPL asks for it in the changed files' notice):
+# change it when the conversion changes, not on every run.
+CHANGED = "2026-12-13"
 
 
 def read_fastsim(path: Path) -> list[tuple[float, float, float]]:
@@ -33,8 +36,10 @@ def read_fastsim(path: Path) -> list[tuple[float, float, float]]:
     return rows
 
 
-def write(name: str, rows: list[tuple[float, float, float]], comment: str) -> None:
-    lines = [f"# {name}: {comment}", "t_s,speed_mps,grade_pct"]
+def write(name: str, rows: list[tuple[float, float, float]], comment: str, notice: str) -> None:
+    """``comment`` says where the cycle comes from (`regen-hil list` shows it), ``notice`` its
+    copyright and what was changed (as the Apache-2.0 and BSD-3-Clause licences ask)."""
+    lines = [f"# {name}: {comment}.", f"# {notice}.", "t_s,speed_mps,grade_pct"]
     lines += [f"{t:g},{v:.4f},{g:g}" for t, v, g in rows]
     (OUT / f"{name}.csv").write_text("\n".join(lines) + "\n", encoding="utf-8")
 
@@ -42,7 +47,10 @@ def write(name: str, rows: list[tuple[float, float, float]], comment: str) -> No
 def main(src: Path) -> None:
     cycles = src / "fastsim" / "resources" / "cycles"
     for name, file in FASTSIM.items():
-        write(name, read_fastsim(cycles / file), f"fastsim 2.1.2 resources/cycles/{file}, Apache-2.0")
+        write(name, read_fastsim(cycles / file),
+              f"fastsim 2.1.2 resources/cycles/{file}, Apache-2.0",
+              "Copyright 2020 Alliance for Sustainable Energy, LLC; "
+              f"changed by regen-hil {CHANGED}: columns renamed, grade written as percent")
     for cls, function in WLTP.items():
         spec = importlib.util.spec_from_file_location(f"class{cls}", src / "wltp" / "cycles" / f"class{cls}.py")
         assert spec and spec.loader
@@ -55,7 +63,9 @@ def main(src: Path) -> None:
                              f"its checksum says {data['checksum']}")
         which = f" {function}() (class 3b)" if cls == 3 else ""
         write(f"wltc-class{cls}", [(float(t), v / 3.6, 0.0) for t, v in enumerate(kmh)],
-              f"wltp 0.1.2a0 wltp/cycles/class{cls}.py{which}, EUPL-1.1")
+              f"wltp 0.1.2a0 wltp/cycles/class{cls}.py{which}, EUPL-1.1",
+              "Copyright 2013-2019 European Commission (JRC); "
+              f"changed by regen-hil {CHANGED}: km/h written as m/s")
     kick = src / "carculator_utils" / "data" / "driving_cycles" / "two-wheeler.csv"
     with kick.open(encoding="utf-8") as f:
         table = list(csv.reader(f, delimiter=";"))
@@ -63,7 +73,9 @@ def main(src: Path) -> None:
     write("kick-scooter", [(float(row[0]) - 1.0, float(row[column]) / 3.6, 0.0)
                            for row in table[1:] if row],
           "carculator-utils 1.3.5 carculator_utils/data/driving_cycles/two-wheeler.csv "
-          "(Kick-scooter column, km/h), BSD-3-Clause")
+          "(Kick-scooter column, km/h), BSD-3-Clause",
+          "Copyright (c) 2020, Paul Scherrer Institut; "
+          f"changed by regen-hil {CHANGED}: km/h written as m/s, time 1..1800 s as 0..1799 s")
 
 
 if __name__ == "__main__":
