@@ -5,9 +5,12 @@ from __future__ import annotations
 
 import importlib
 import re
+from pathlib import Path
 from typing import Iterator
 
-from .scenario import DATA, builtin_names, load_profile, load_scenario, load_vehicle
+from .errors import UserError
+from .scenario import (DATA, SUFFIX, builtin_names, load_profile, load_scenario,
+                       load_vehicle)
 from .studies import PRESETS, STUDIES
 
 KINDS = ("scenarios", "vehicles", "profiles", "studies")
@@ -69,6 +72,16 @@ def _rows(kind: str) -> Iterator[tuple[str, str, str]]:
             about = first_sentence(doc.split("\n\n")[0]).removeprefix(f"`{PRESETS[study]}`: ")
             about = re.sub(r" \(REFERENCE section \d+\)", "", about)  # the study's, not shipped
             yield study, f"vehicle {PRESETS[study]}", about[0].upper() + about[1:]
+
+
+def format_paths(kinds: tuple[str, ...]) -> str:
+    """The installed file of each built-in of ``kinds``, one absolute path a line (to copy
+    one and edit it); studies are code, with no file to list."""
+    if kinds == ("studies",):
+        raise UserError("list studies --path: a study is code, not a file (its vehicle preset "
+                        "is: `regen-hil list vehicles --path`)")
+    return "\n".join(str(Path(str(DATA / kind / f"{name}{SUFFIX[kind]}")).resolve())
+                     for kind in kinds if kind in SUFFIX for name in builtin_names(kind))
 
 
 def format_list(kinds: tuple[str, ...]) -> str:

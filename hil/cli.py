@@ -283,6 +283,9 @@ def build_parser() -> argparse.ArgumentParser:
                     "studies, each with what it is.")
     lst.add_argument("kind", nargs="?", choices=catalogue.KINDS, metavar="KIND",
                      help=f"one of {', '.join(catalogue.KINDS)} (default: all four)")
+    lst.add_argument("--path", action="store_true",
+                     help="print each built-in scenario's, vehicle's or profile's installed "
+                          "file instead, one path a line (to copy one and edit it)")
     reproduce.add_parser(sub)
 
     rep = sub.add_parser(
@@ -933,7 +936,8 @@ def _command(parser: argparse.ArgumentParser, args: argparse.Namespace) -> int:
     if args.command == "params":
         return cmd_params(args)
     if args.command == "list":
-        print(catalogue.format_list((args.kind,) if args.kind else catalogue.KINDS))
+        kinds = (args.kind,) if args.kind else catalogue.KINDS
+        print((catalogue.format_paths if args.path else catalogue.format_list)(kinds))
         return 0
     if args.command == "reproduce":
         return reproduce.main(args)
@@ -945,7 +949,7 @@ def _command(parser: argparse.ArgumentParser, args: argparse.Namespace) -> int:
         return cmd_split_report(args)
     if args.command == "compare":
         return cmd_compare(args)
-    parser.print_help()
+    parser.print_help(sys.stderr)  # no command: a usage error, so not on stdout
     return 2
 
 

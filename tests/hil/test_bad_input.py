@@ -415,3 +415,14 @@ def test_a_negative_seed_is_refused_in_a_file_and_on_the_command_line(tmp_path, 
     with pytest.raises(UserError, match=r"^--seed -4: must be 0 or more"):
         load_scenario("m365-urban", seed=-4)
     assert load_scenario("m365-urban", seed=0).seed == 0
+
+
+def test_no_command_is_a_usage_error_with_the_help_on_stderr(capsys):
+    """It printed the whole help to stdout and exited 2: a script piping regen-hil's output
+    read the help as if it were a command's."""
+    from hil.cli import main
+
+    assert main([]) == 2
+    out, err = capsys.readouterr()
+    assert out == ""
+    assert err.startswith("usage: regen-hil") and "reproduce" in err and "split-report" in err

@@ -1,11 +1,13 @@
 """`regen-hil list`: every built-in, once, with figures worked out from its data."""
 
 import re
+import shutil
+from pathlib import Path
 
 import pytest
 
 from hil.cli import main
-from hil.scenario import builtin_names, load_scenario
+from hil.scenario import builtin_names, load_scenario, load_vehicle
 from hil.studies import STUDIES
 
 
@@ -61,3 +63,25 @@ def test_an_unknown_kind_is_a_usage_error(capsys):
         main(["list", "cars"])
     assert exc.value.code == 2
     assert "invalid choice: 'cars'" in capsys.readouterr().err
+
+
+def test_path_prints_each_built_ins_installed_file_to_copy_and_edit(capsys, tmp_path):
+    """The README's way to change a preset is to copy its file, which after a plain install
+    is somewhere in site-packages."""
+    assert main(["list", "vehicles", "--path"]) == 0
+    paths = [Path(line) for line in capsys.readouterr().out.splitlines()]
+    assert sorted(p.stem for p in paths) == sorted(builtin_names("vehicles"))
+    assert all(p.is_absolute() and p.suffix == ".toml" for p in paths)
+    copy = tmp_path / "mine.toml"
+    shutil.copy(next(p for p in paths if p.stem == "m365"), copy)
+    assert load_vehicle(str(copy))[1] == load_vehicle("m365")[1]
+    assert main(["list", "--path"]) == 0
+    every = capsys.readouterr().out.splitlines()
+    assert len(every) == sum(len(builtin_names(k)) for k in ("scenarios", "vehicles", "profiles"))
+    assert all(Path(line).is_file() for line in every)
+
+
+def test_studies_have_no_file_to_print(capsys):
+    assert main(["list", "studies", "--path"]) == 2
+    out, err = capsys.readouterr()
+    assert out == "" and "a study is code, not a file" in err
