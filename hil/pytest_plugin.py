@@ -62,6 +62,46 @@ def pytest_sessionstart(session: pytest.Session) -> None:
         _ini_vehicle(session.config)
 
 
+#: This package's other top-level packages (``hil`` is the plugin's own: imported to load it),
+#: and the fixtures that import them.
+PACKAGES = ("firmware", "plant", "dbc")
+FIXTURES = ("regen_vehicle", "fw_config", "controller", "frames", "plant", "sil", "hil_run",
+            "replay")
+
+
+def pytest_collection_finish(session: pytest.Session) -> None:
+    """A package of the user's that stands in for one of ours (their ``firmware/`` on
+    ``sys.path`` ahead of site-packages) stops a run that asks for our fixtures, naming it;
+    it failed each such test with an ImportError from inside hil/params.py."""
+    if not any(set(FIXTURES) & set(getattr(item, "fixturenames", ())) for item in session.items):
+        return  # a project that only has the plugin installed beside it
+    for name, folder in _shadowed():
+        raise pytest.UsageError(
+            f"{folder} shadows regen-hil's {name} package ({ROOT / name}): the fixtures cannot "
+            f"import it; run `pytest --import-mode=importlib`, not `python -m pytest` (see "
+            f"regen-hil's README, 'Writing tests with the plugin')")
+
+
+ROOT = Path(__file__).resolve().parents[1]  # the folder that holds hil/ and its siblings
+
+
+def _shadowed() -> list[tuple[str, Path]]:
+    """(name, folder) of each of PACKAGES that imports, or would, from elsewhere than ROOT."""
+    import importlib.util
+    import sys
+
+    found = []
+    for name in PACKAGES:
+        module = sys.modules.get(name)
+        origin = getattr(module, "__file__", None)
+        if module is None:
+            spec = importlib.util.find_spec(name)
+            origin = spec.origin if spec is not None else None
+        if origin is not None and Path(origin).resolve().parent != ROOT / name:
+            found.append((name, Path(origin).parent))
+    return found
+
+
 def _ini_vehicle(config: pytest.Config) -> tuple[str, "Tree"]:
     """The vehicle of the ini option (a relative path beside the ini file, as pytest's own
     paths); one it cannot load is a ``pytest.UsageError`` naming the ini file and option."""

@@ -2,6 +2,8 @@
 
 import math
 import re
+import subprocess
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -462,6 +464,35 @@ def test_a_vehicle_the_ini_names_that_is_not_there_stops_the_run_once(pytester):
                                f"vehicle '{pytester.path / 'vehicles' / 'nope.toml'}': no such "
                                "file (the built-ins"), lines[0]
     assert "passed" not in result.stdout.str() and "error" not in result.stdout.str()
+
+
+def test_a_users_package_that_shadows_ours_stops_the_run_naming_its_folder(pytester):
+    """A project with a firmware/ package of its own, run as `python -m pytest` (the current
+    folder first on sys.path), failed each test with an ImportError from inside hil/params.py;
+    the README's way round it passes, and a project that asks for none of our fixtures is left
+    alone."""
+    pytester.mkpydir("firmware")
+    pytester.makeconftest("")
+    (pytester.path / "tests").mkdir()
+    test = pytester.path / "tests" / "test_y.py"
+    test.write_text("def test_y(controller, frames):\n    frames.power_up(controller)\n")
+
+    def run(*args):  # not pytester.run: it puts its folder on PYTHONPATH
+        return subprocess.run([sys.executable, *args, "-p", "no:cacheprovider", "tests"],
+                              cwd=pytester.path, capture_output=True, text=True, timeout=120)
+
+    shadowed = run("-m", "pytest")
+    assert shadowed.returncode == pytest.ExitCode.USAGE_ERROR, shadowed.stdout
+    lines = [line for line in shadowed.stderr.splitlines() if line.strip()]
+    assert len(lines) == 1, lines
+    assert lines[0].startswith(f"ERROR: {pytester.path / 'firmware'} shadows regen-hil's "
+                               "firmware package"), lines[0]
+    assert "--import-mode=importlib" in lines[0]
+    result = run("-P", "-m", "pytest", "--import-mode=importlib")
+    assert result.returncode == 0 and "1 passed" in result.stdout, result.stdout
+    test.write_text("def test_y():\n    pass\n")
+    result = run("-m", "pytest")
+    assert result.returncode == 0 and "1 passed" in result.stdout, result.stdout + result.stderr
 
 
 def test_a_module_fixture_may_ride_once_for_all_its_tests(pytester):
