@@ -483,3 +483,14 @@ def test_a_vehicle_file_given_as_a_scenario_or_the_reverse_is_named_as_the_other
     run = cli("sil", "--vehicle", str(scenario), "--out", str(tmp_path / "out"))
     assert run.returncode == 2 and "a scenario file, not a vehicle file" in run.stderr
     assert not (tmp_path / "out").exists()
+
+
+def test_no_command_is_a_usage_error_with_the_help_on_stderr(capsys):
+    """It printed the whole help to stdout and exited 2: a script piping regen-hil's output
+    read the help as if it were a command's."""
+    from hil.cli import main
+
+    assert main([]) == 2
+    out, err = capsys.readouterr()
+    assert out == ""
+    assert err.startswith("usage: regen-hil") and "reproduce" in err and "split-report" in err
