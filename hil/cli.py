@@ -243,8 +243,9 @@ def build_parser() -> argparse.ArgumentParser:
                "E2E ok")
     frames.add_argument("log", type=Path, metavar="LOG", help="bus log (.log, .asc, .blf)")
     frames.add_argument("--message", action="append", default=[], metavar="NAME",
-                        help="only this message (a DBC name, or an id such as 0x110, also one "
-                             "not in the DBC; 0x00000110, 8 digits: the 29-bit id); repeatable")
+                        help="only this message: a DBC name, or an id in hex as candump "
+                             "writes it, also one not in the DBC (110, or 0x110; 00000110, 8 "
+                             "digits: the 29-bit id); repeatable")
     frames.add_argument("--start", type=float, default=None, metavar="S",
                         help="only frames from S seconds after the log's first frame")
     frames.add_argument("--end", type=float, default=None, metavar="S",

@@ -89,26 +89,52 @@ class LogShape(NamedTuple):
 
 def message_ids(codec: C.Codec, names: list[str]) -> Optional[frozenset[tuple[int, bool]]]:
     """The frames ``--message`` picks, as (id, 29-bit): DBC message names (that message's
-    format: not a 29-bit frame of another node that has its id), or ids (``0x110``, ``272``)
-    of any frame, this DBC's or not, 29-bit where written with 8 hex digits as candump writes
-    one (``0x00000110``) or above 0x7FF. None for no ``--message``."""
+    format: not a 29-bit frame of another node that has its id), or ids in hex as candump
+    writes them, of any frame, this DBC's or not (``_frame_id``). None for no ``--message``."""
     if not names:
         return None
+    by_id = {(m.frame_id, bool(m.is_extended_frame)): name for name, m in codec.messages.items()}
     ids = set()
     for text in names:
-        if re.fullmatch(r"0[xX][0-9A-Fa-f]+|[0-9]+", text):
-            value = int(text, 0) if text[:2].lower() == "0x" else int(text)
-            if value > 0x1FFFFFFF:
-                raise UserError(f"--message {text}: not a CAN id (at most 0x1FFFFFFF)")
-            ids.add((value, value > 0x7FF or len(text) == 10 and text[:2].lower() == "0x"))
-            continue
-        if text not in codec.ids:
-            close = close_match(text.upper(), codec.ids, cutoff=0.6)
-            hint = f"did you mean {close}? " if close else ""
-            raise UserError(f"--message {text}: no such message in the DBC ({hint}its "
-                            f"messages: {', '.join(codec.ids)}; or give an id, e.g. 0x110)")
-        ids.add((codec.ids[text], bool(codec.messages[text].is_extended_frame)))
+        if text in codec.ids:
+            ids.add((codec.ids[text], bool(codec.messages[text].is_extended_frame)))
+        else:
+            ids.add(_frame_id(text, by_id, list(codec.ids)))
     return frozenset(ids)
+
+
+def _frame_id(text: str, by_id: dict[tuple[int, bool], str], names: list[str]
+              ) -> tuple[int, bool]:
+    """(id, 29-bit) of an id ``--message`` gives in hex: 3 digits an 11-bit id (``110``), 8
+    digits a 29-bit one (``00000110``), as candump writes them, or ``0x`` and 1 to 8 digits
+    (``0x110``; 29-bit where written with 8 digits or above 0x7FF). UserError for anything
+    else, and for bare digits that in decimal are another DBC message's id (``272``, as the
+    DBC's ``BO_`` line writes SENSOR_ADC's 0x110): that id's frame or 0x272, which one?"""
+    m = re.fullmatch(r"(0[xX])?([0-9A-Fa-f]+)", text)
+    if m is None:
+        close = close_match(text.upper(), names, cutoff=0.6)
+        hint = f"did you mean {close}? " if close else ""
+        raise UserError(f"--message {text}: no such message in the DBC ({hint}its messages: "
+                        f"{', '.join(names)}; or give an id in hex, e.g. 110)")
+    prefixed, digits = m.group(1) is not None, m.group(2)
+    value = int(digits, 16)
+    extended = len(digits) == 8 or value > 0x7FF
+    decimal = (by_id.get((int(digits), len(digits) == 8))
+               if not prefixed and digits.isdigit() and int(digits) != value else None)
+    as_hex = f"{int(digits):0{8 if len(digits) == 8 else 3}X}" if decimal else ""
+    if len(digits) > 8 or not prefixed and len(digits) not in (3, 8):
+        also = f"; {digits} in decimal is {decimal}'s id, 0x{as_hex}" if decimal else ""
+        raise UserError(f"--message {text}: no message of the DBC, nor an id in hex as "
+                        "candump writes one: 3 digits for an 11-bit id (110), 8 for a 29-bit "
+                        f"one (00000110), or 0x and 1 to 8 digits (0x110){also}")
+    if decimal:
+        raise UserError(f"--message {text}: ids are read in hex, as candump writes them, but "
+                        f"{digits} in decimal is {decimal}'s id (0x{as_hex}): give {decimal} "
+                        f"or {as_hex} for that frame, 0x{digits} for the frame 0x{digits}")
+    if value > 0x1FFFFFFF or not prefixed and len(digits) == 3 and value > 0x7FF:
+        raise UserError(f"--message {text}: not a CAN id (at most 7FF with 3 digits, "
+                        "1FFFFFFF with 8)")
+    return value, extended
 
 
 def scan(path: Path, codec: C.Codec, end_s: float = math.inf) -> LogShape:

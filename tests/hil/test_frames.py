@@ -271,8 +271,8 @@ def test_message_filter_takes_names_and_ids_and_repeats(log, capsys):
     rows = parsed(lines)
     assert len(rows) == sum(m.arbitration_id in (0x200, 0x130) for m in msgs)
     assert {r["id"] for r in rows} == {"200", "130"}
-    _, by_decimal, _ = frames(capsys, log, "--message", "512")
-    assert by_decimal == [line for line in lines if " 200  FW_STATUS(" in line]
+    _, bare_hex, _ = frames(capsys, log, "--message", "200")  # as candump and these lines
+    assert bare_hex == [line for line in lines if " 200  FW_STATUS(" in line]
 
 
 def test_time_window_counts_from_the_first_frame_and_keeps_its_ends(log, capsys):
@@ -403,13 +403,47 @@ def test_a_message_name_or_3_digit_id_picks_no_29_bit_frame_of_that_id(log, tmp_
     """A J1939 node's 29-bit 0x00000110 is not SENSOR_ADC; 8 hex digits pick it, as candump."""
     path = copy_with(log, tmp_path, lambda lines: lines.insert(
         3, f"({candump_line(lines[2])[0]:.6f}) can0 00000110#0102030405060708 R"))
-    for pick in ("SENSOR_ADC", "0x110", "272"):
+    for pick in ("SENSOR_ADC", "0x110", "110"):
         _, lines, _ = frames(capsys, path, "--message", pick)
         assert lines and {r["id"] for r in parsed(lines)} == {"110"}, pick
         _, stats, _ = frames(capsys, path, "--message", pick, "--stats")
         assert [line.split()[0] for line in stats[1:]] == ["SENSOR_ADC", "total"], pick
-    _, lines, _ = frames(capsys, path, "--message", "0x00000110")
-    assert [r["id"] for r in parsed(lines)] == ["00000110"]
+    for pick in ("0x00000110", "00000110"):
+        _, lines, _ = frames(capsys, path, "--message", pick)
+        assert [r["id"] for r in parsed(lines)] == ["00000110"], pick
+
+
+def test_a_bare_id_is_hex_as_candump_writes_it_and_a_foreign_one_is_picked_too(log, tmp_path,
+                                                                               capsys):
+    """110 is SENSOR_ADC's 0x110, not the 0x06E that 110 is in decimal (a frame here too)."""
+    path = copy_with(log, tmp_path, lambda lines: lines.insert(
+        3, f"({candump_line(lines[2])[0]:.6f}) can0 06E#0102 R"))
+    _, lines, _ = frames(capsys, path, "--message", "110")
+    assert lines and {r["id"] for r in parsed(lines)} == {"110"}
+    for pick in ("06E", "0x6E", "0x06e"):
+        _, lines, _ = frames(capsys, path, "--message", pick)
+        assert [r["id"] for r in parsed(lines)] == ["06E"], pick
+
+
+@pytest.mark.parametrize("pick, message", [
+    ("272", "--message 272: ids are read in hex, as candump writes them, but 272 in decimal is "
+            "SENSOR_ADC's id (0x110): give SENSOR_ADC or 110 for that frame, 0x272 for the frame "
+            "0x272"),
+    ("512", "--message 512: ids are read in hex, as candump writes them, but 512 in decimal is "
+            "FW_STATUS's id (0x200)"),
+    ("2032", "--message 2032: no message of the DBC, nor an id in hex as candump writes one: 3 "
+             "digits for an 11-bit id (110), 8 for a 29-bit one (00000110), or 0x and 1 to 8 "
+             "digits (0x110); 2032 in decimal is HIL_CTRL's id, 0x7F0"),
+    ("6E", "--message 6E: no message of the DBC, nor an id in hex as candump writes one"),
+    ("0x123456789", "--message 0x123456789: no message of the DBC, nor an id in hex"),
+    ("800", "--message 800: not a CAN id (at most 7FF with 3 digits, 1FFFFFFF with 8)"),
+    ("20000000", "--message 20000000: not a CAN id"),
+])
+def test_an_id_that_is_ambiguous_or_malformed_is_refused_in_one_line(log, capsys, pick,
+                                                                     message):
+    code, lines, err = frames(capsys, log, "--message", pick)
+    assert code == 2 and lines == []
+    assert err.startswith(f"regen-hil: error: {message}") and err.count("\n") == 1
 
 
 @pytest.fixture(scope="module")
