@@ -29,7 +29,8 @@ class LoadRow(NamedTuple):
     dlc: int
     cycle_ms: float  # as sent: the DBC's GenMsgCycleTime, or what the control period makes it
     bits: int
-    load_pct: float
+    load_pct: float  # 0 for a message sent on event only or one whose cycle is missing
+    cycle_missing: bool = False  # a cyclic message without a cycle time: its load is unknown
 
 
 class CheckResult(NamedTuple):
@@ -281,7 +282,8 @@ def check(path: Path, control_period_s: Optional[float] = None) -> CheckResult:
                                                 control_period_s) * 1000.0, 6)
         bits = frame_bits(msg.length, msg.is_extended_frame)
         load = 100.0 * bits / (cycle / 1000.0) / bitrate if cycle else 0.0
-        rows.append(LoadRow(msg.name, msg.frame_id, msg.length, cycle, bits, load))
+        rows.append(LoadRow(msg.name, msg.frame_id, msg.length, cycle, bits, load,
+                            not cycle and msg.send_type != "Event"))
     total = sum(r.load_pct for r in rows)
     if total > MAX_LOAD_PCT:
         problem(0, f"worst-case bus load {total:.1f} % exceeds {MAX_LOAD_PCT:g} % of "
@@ -324,10 +326,15 @@ def format_result(path: Path, result: CheckResult) -> str:
                 f"{', '.join(schedule.EVERY_PERIOD)} every period)"),
              f"{'message':<14}{'id':>6}{'dlc':>5}{'cycle ms':>10}{'bits':>6}{'load %':>9}"]
     for r in result.rows:
-        lines.append(f"{r.name:<14}{'0x%03X' % r.frame_id:>6}{r.dlc:>5}"
-                     f"{format(r.cycle_ms, 'g') if r.cycle_ms else 'event':>10}{r.bits:>6}"
-                     f"{r.load_pct:>9.2f}")
-    lines.append(f"{'total (worst case, 55 + 10 n bits per frame)':<50}{result.total_load_pct:>9.2f}")
+        cycle = ("missing" if r.cycle_missing else format(r.cycle_ms, 'g') if r.cycle_ms
+                 else "event")
+        load = "-" if r.cycle_missing else f"{r.load_pct:.2f}"
+        lines.append(f"{r.name:<14}{'0x%03X' % r.frame_id:>6}{r.dlc:>5}{cycle:>10}{r.bits:>6}"
+                     f"{load:>9}")
+    missing = [r.name for r in result.rows if r.cycle_missing]
+    lines.append(f"{'total (worst case, 55 + 10 n bits per frame)':<50}{result.total_load_pct:>9.2f}"
+                 + (f"  without {', '.join(missing)} (no cycle time: load unknown)"
+                    if missing else ""))
     if result.problems:
         lines += result.problems
     else:

@@ -74,6 +74,26 @@ def test_an_event_message_needs_no_cycle_time_but_a_cyclic_one_does(tmp_path):
                for p in check(cyclic).problems)
 
 
+def test_a_cyclic_message_without_a_cycle_time_shows_it_missing_and_outside_the_total(
+        tmp_path, capsys):
+    """Not "event" with 0.00 % load: its send type is the default Cyclic, its load unknown."""
+    text = C.DBC_PATH.read_text()
+    assert 'BA_ "GenMsgCycleTime" BO_ 304 10;\n' in text
+    bare = tmp_path / "bare.dbc"
+    bare.write_text(text.replace('BA_ "GenMsgCycleTime" BO_ 304 10;\n', ""))
+    result = check(bare)
+    rider = next(r for r in result.rows if r.name == "RIDER_INPUT")
+    assert rider.cycle_missing and rider.load_pct == 0.0
+    assert result.total_load_pct == pytest.approx(check(C.DBC_PATH).total_load_pct - 2.1)
+    assert main(["dbc", "check", str(bare)]) == 1
+    out = capsys.readouterr().out.splitlines()
+    assert next(line for line in out if line.startswith("RIDER_INPUT")).split() == [
+        "RIDER_INPUT", "0x130", "5", "missing", "105", "-"]
+    assert next(line for line in out if line.startswith("HIL_CTRL")).split()[3] == "event"
+    total = next(line for line in out if line.startswith("total"))
+    assert total.endswith(" 37.80  without RIDER_INPUT (no cycle time: load unknown)")
+
+
 def test_fault_codes_and_states_have_the_firmwares_names():
     """cantools, CANalyzer and the like print LastFaultCode and State by name: the same names,
     in the same order, as the firmware's fault and state tables."""
