@@ -257,9 +257,11 @@ def build_parser() -> argparse.ArgumentParser:
                         help="only this channel of a log of several buses (candump: the "
                              "interface, e.g. can0; ASC, BLF: its number, 1, 2, ...)")
     frames.add_argument("--stats", action="store_true",
-                        help="instead of frames, a table per message: count, mean/min/max period "
-                             "(ms) against the DBC's cycle time, late frames, CRC errors, "
-                             "counter jumps and repeats, malformed frames; and the totals")
+                        help="instead of frames, a table per message: count, the bus load the "
+                             "frames put on the bus over the log's span (dbc check's bit count, at "
+                             "the DBC's Baudrate), mean/min/max period (ms) against the DBC's "
+                             "cycle time, late frames, CRC errors, counter jumps and repeats, "
+                             "malformed frames; and the totals, the load against the DBC's")
     dbc_sub.add_parser(
         "path", help="print where the installed DBC file is",
         description="Print the path of the DBC the harness and the firmware use (inside the "
@@ -868,8 +870,15 @@ def cmd_dbc_frames(args: argparse.Namespace) -> int:
     # grep's convention: exit 1 when nothing matched (a log with no frame at all is refused).
     nothing = f"regen-hil: {args.log}: no frame matches {' '.join(picked) or 'the selection'}"
     if args.stats:
+        from .codec import DBC_PATH
+        from .dbc_check import check
+
         rows = frames.stats(args.log, codec, selection, shape)
         print(frames.format_stats(rows))
+        loads = frames.bus_loads(codec, shape, rows, selection)
+        dbc_pct = check(DBC_PATH, shape.period_s).total_load_pct  # as the nodes send
+        for load in loads:
+            print(frames.format_load(load, dbc_pct, several=len(loads) > 1))
         note = note or frames.late_note(shape, rows)
         if note:
             print(f"note: {note}")

@@ -17,7 +17,7 @@ import cantools
 
 from . import schedule
 from .errors import UserError
-from .recorder import BITRATE_BPS, frame_bits
+from .recorder import BITRATE_BPS, bus_load_pct, frame_bits
 
 MAX_LOAD_PCT = 50.0
 MAX_CONTROL_PERIOD_MS = 2  # the control loop runs at 500 Hz or faster
@@ -231,7 +231,7 @@ def check(path: Path, control_period_s: Optional[float] = None) -> CheckResult:
         strict_db = None
 
     nodes = {n.name for n in db.nodes}
-    bitrate, given = _bitrate_bps(db)
+    bitrate, given = bitrate_bps(db)
     rows: list[LoadRow] = []
     for msg, block in zip(db.messages, blocks):
         where = f"{msg.name} (0x{msg.frame_id:03X})"
@@ -281,7 +281,7 @@ def check(path: Path, control_period_s: Optional[float] = None) -> CheckResult:
             cycle = round(schedule.sent_cycle_s(msg.name, cycle / 1000.0,
                                                 control_period_s) * 1000.0, 6)
         bits = frame_bits(msg.length, msg.is_extended_frame)
-        load = 100.0 * bits / (cycle / 1000.0) / bitrate if cycle else 0.0
+        load = bus_load_pct(bits, cycle / 1000.0, bitrate) if cycle else 0.0
         rows.append(LoadRow(msg.name, msg.frame_id, msg.length, cycle, bits, load,
                             not cycle and msg.send_type != "Event"))
     total = sum(r.load_pct for r in rows)
@@ -301,9 +301,9 @@ def check(path: Path, control_period_s: Optional[float] = None) -> CheckResult:
                        control_period_s)
 
 
-def _bitrate_bps(db: cantools.database.can.Database) -> tuple[int, bool]:
+def bitrate_bps(db: cantools.database.can.Database) -> tuple[int, bool]:
     """The bus bitrate the DBC gives (its ``Baudrate`` attribute, or that attribute's default),
-    else this bus's 500 kbit/s."""
+    else this bus's 500 kbit/s; and whether the DBC gives it."""
     value = 0
     if db.dbc is not None:
         attribute = db.dbc.attributes.get("Baudrate")

@@ -20,7 +20,9 @@ from firmware import e2e
 
 from . import codec as C
 from . import schedule
+from .dbc_check import bitrate_bps
 from .errors import UserError, close_match
+from .recorder import bus_load_pct, frame_bits
 from .recordings import read_log_frames
 
 #: A frame is late when it comes more than this many cycle times after the previous frame of
@@ -85,6 +87,7 @@ class LogShape(NamedTuple):
     dbc_channels: list[str]
     period_s: Optional[float] = None
     frames_to_end: Optional[int] = None  # frames up to the last one before scan's end_s
+    last_s: float = 0.0  # that last frame's time from the first
 
 
 def message_ids(codec: C.Codec, names: list[str]) -> Optional[frozenset[tuple[int, bool]]]:
@@ -145,10 +148,12 @@ def scan(path: Path, codec: C.Codec, end_s: float = math.inf) -> LogShape:
     period_s: Optional[float] = None
     channels: dict[str, bool] = {}  # channel: carries this DBC's frames
     frames_to_end = 0
+    last_s = 0.0
     for index, (stamp, channel, msg, _) in enumerate(read_log_frames(path, special=True)):
         t0 = stamp if t0 is None else t0
         if stamp - t0 <= end_s:
             frames_to_end = index + 1
+            last_s = stamp - t0
         frame = codec.frame_of(msg)
         channels[channel] = channels.get(channel, False) or frame is not None
         if period_s is None and frame is not None and frame[0] == codec.ids[C.HIL_CTRL]:
@@ -157,7 +162,7 @@ def scan(path: Path, codec: C.Codec, end_s: float = math.inf) -> LogShape:
                     and record.command == C.CMD_START and record.period_us):
                 period_s = record.period_us / 1e6
     return LogShape(t0, list(channels), [c for c, ours in channels.items() if ours], period_s,
-                    frames_to_end)
+                    frames_to_end, last_s)
 
 
 def cycle_s(codec: C.Codec, name: str, period_s: Optional[float]) -> float:
@@ -426,6 +431,28 @@ class StatsRow:
     late: int = 0
     fd: bool = False
     kind: str = ""  # as Inspected's: a row of remote frames (per id) or of error frames
+    bits: int = 0  # on the bus, worst case (``frame_bits``); 0 for error frames and CAN FD
+    load_pct: Optional[float] = None  # bits over the span (``span_s``); None: not known
+
+
+class BusLoad(NamedTuple):
+    """What the frames shown put on one channel's bus over the span: the measured load, to
+    set against the DBC's worst case (``dbc check``'s, at the log's control period)."""
+
+    channel: str
+    bits: int
+    span_s: float
+    load_pct: Optional[float]  # None: a span of 0 (one frame)
+    bitrate_bps: int
+    bitrate_given: bool  # whether the DBC gives a Baudrate (else 500 kbit/s assumed)
+    error_frames: int  # left out: their bits are not known (an error flag cuts a frame short)
+    fd_frames: int  # left out: a CAN FD frame's data goes at another bitrate
+
+
+def span_s(shape: LogShape, selection: Selection = Selection()) -> float:
+    """The time the measured load is over: from the log's first frame (or ``--start``) to its
+    last (or the last up to ``--end``)."""
+    return max(0.0, shape.last_s - selection.start_s)
 
 
 def stats(path: Path, codec: C.Codec, selection: Selection = Selection(),
@@ -435,6 +462,8 @@ def stats(path: Path, codec: C.Codec, selection: Selection = Selection(),
     message never sent with count 0; remote frames a row per id, error frames one per channel.
     ``shape``: the log checked by ``begin`` already."""
     shape = shape or begin(path, codec, selection)
+    bitrate, _ = bitrate_bps(codec.db)
+    span = span_s(shape, selection)
     rows: dict[tuple[str, int, bool, bool, str], StatsRow] = {}
     channels = [c for c in (shape.dbc_channels or shape.channels[:1] or [""])
                 if selection.channel in (None, c)]  # "": an empty log's messages, all 0
@@ -461,6 +490,9 @@ def stats(path: Path, codec: C.Codec, selection: Selection = Selection(),
             row = rows[key]
             row.count += 1
             row.late += frame.late
+            if frame.kind != ERROR_FRAME and not frame.fd:
+                row.bits += frame_bits(0 if frame.kind == REMOTE else len(frame.data),
+                                       frame.extended)  # a remote frame has no data field
             if frame.gap_s is not None:
                 gap_ms = frame.gap_s * 1e3
                 row.periods += 1
@@ -469,10 +501,44 @@ def stats(path: Path, codec: C.Codec, selection: Selection = Selection(),
                 row.period_max_ms = max(row.period_max_ms, gap_ms)
             if frame.error:
                 row.errors[frame.error] += 1
+    for row in rows.values():
+        if span > 0 and row.kind != ERROR_FRAME and not row.fd:
+            row.load_pct = bus_load_pct(row.bits, span, bitrate)
     order = {c: i for i, c in enumerate(shape.channels)}
     return sorted(rows.values(), key=lambda r: (order.get(r.channel, 0), r.kind != ERROR_FRAME,
                                                 r.name == "unknown", r.kind == REMOTE,
                                                 r.extended, r.frame_id))
+
+
+def bus_loads(codec: C.Codec, shape: LogShape, rows: list[StatsRow],
+              selection: Selection = Selection()) -> list[BusLoad]:
+    """The measured load of each channel's rows (``stats``), at the DBC's Baudrate."""
+    bitrate, given = bitrate_bps(codec.db)
+    span = span_s(shape, selection)
+    loads = []
+    for channel in dict.fromkeys(r.channel for r in rows):
+        mine = [r for r in rows if r.channel == channel]
+        bits = sum(r.bits for r in mine)
+        loads.append(BusLoad(channel, bits, span,
+                             bus_load_pct(bits, span, bitrate) if span > 0 else None, bitrate,
+                             given, sum(r.count for r in mine if r.kind == ERROR_FRAME),
+                             sum(r.count for r in mine if r.fd)))
+    return loads
+
+
+def format_load(load: BusLoad, dbc_pct: float, several: bool = False) -> str:
+    """``bus load: 38.95 % of 500 kbit/s, ...``: the measured load, the bits and span it is
+    worked out from, and the DBC's worst case (``dbc_pct``) to set it against."""
+    rate = f"{load.bitrate_bps / 1000:g} kbit/s" + (
+        "" if load.bitrate_given else " (the DBC gives no Baudrate; this bus's rate assumed)")
+    figure = "-" if load.load_pct is None else f"{load.load_pct:.2f} %"
+    out = ([f"{load.error_frames} error frames"] * bool(load.error_frames)
+           + [f"{load.fd_frames} CAN FD frames"] * bool(load.fd_frames))
+    left = f"; leaves out {' and '.join(out)}, whose bits it cannot count" if out else ""
+    return (f"bus load{f' on {load.channel}' if several else ''}: {figure} of {rate}, "
+            f"{load.bits} bits (55 + 10 n a frame, as dbc check counts) in the "
+            f"{load.span_s:.3f} s from the first frame to the last{left}; the DBC's worst "
+            f"case: {dbc_pct:.2f} %")
 
 
 def late_note(shape: LogShape, rows: list[StatsRow]) -> str:
@@ -491,7 +557,7 @@ def late_note(shape: LogShape, rows: list[StatsRow]) -> str:
             "its frames are judged against the DBC's GenMsgCycleTime")
 
 
-STATS_COLUMNS = ("count", "cycle ms", "mean ms", "min ms", "max ms", "late", "CRC errors",
+STATS_COLUMNS = ("count", "load %", "cycle ms", "mean ms", "min ms", "max ms", "late", "CRC errors",
                  "jumps", "repeats", "malformed")
 
 
@@ -506,7 +572,7 @@ def format_stats(rows: list[StatsRow]) -> str:
     """The --stats table: a row per message (and channel, where there are several), periods
     against the DBC's cycle time, late frames and E2E errors; first a row of the error frames
     where there are any, a row per id of remote frames, a CAN FD frame's id marked ``FD``;
-    then the totals."""
+    each row's measured load (``StatsRow.load_pct``); then the totals."""
     several = len({r.channel for r in rows}) > 1
     left = (["channel"] if several else []) + ["message", "id"]
     table = []
@@ -514,12 +580,16 @@ def format_stats(rows: list[StatsRow]) -> str:
         cycle = "-" if r.cycle_ms is None else "event" if r.cycle_ms == 0 else f"{r.cycle_ms:g}"
         periods = ([f"{r.period_sum_ms / r.periods:.2f}", f"{r.period_min_ms:.2f}",
                     f"{r.period_max_ms:.2f}"] if r.periods else ["-"] * 3)
+        load = "-" if r.load_pct is None else f"{r.load_pct:.2f}"
         table.append(([r.channel] if several else [])
-                     + [r.name, _stats_id(r), str(r.count), cycle, *periods, str(r.late)]
+                     + [r.name, _stats_id(r), str(r.count), load, cycle, *periods, str(r.late)]
                      + [str(r.errors[k]) for k in (CRC, JUMP, REPEAT, MALFORMED)])
     total = {k: sum(r.errors[k] for r in rows) for k in ERRORS}
+    loads = [r.load_pct for r in rows if r.load_pct is not None]
+    load = "" if several or not loads else f"{sum(loads):.2f}"
     table.append((["total"] if several else []) + ["" if several else "total", "",
-                 str(sum(r.count for r in rows)), "", "", "", "", str(sum(r.late for r in rows))]
+                 str(sum(r.count for r in rows)), load, "", "", "", "",
+                 str(sum(r.late for r in rows))]
                  + [str(total[k]) for k in (CRC, JUMP, REPEAT, MALFORMED)])
     titles = left + list(STATS_COLUMNS)
     widths = [max(len(t), *(len(row[i]) for row in table)) for i, t in enumerate(titles)]

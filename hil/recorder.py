@@ -85,6 +85,13 @@ def frame_bits(dlc: int, extended: bool = False) -> int:
     return (80 if extended else 55) + 10 * dlc
 
 
+def bus_load_pct(bits: float, seconds: float, bitrate_bps: int = BITRATE_BPS) -> float:
+    """The share of a bus at ``bitrate_bps`` that ``bits`` (``frame_bits`` summed) take in
+    ``seconds``, in %: ``dbc check``'s worst case over one cycle, ``dbc frames --stats``'s
+    measured load over a log's span."""
+    return 100.0 * bits / seconds / bitrate_bps
+
+
 def _fmt(value: Any) -> str:
     if isinstance(value, bool):
         return str(int(value))

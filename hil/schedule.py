@@ -12,7 +12,7 @@ import math
 from typing import Any, Callable, Iterable, TypeVar
 
 from . import codec as C
-from .recorder import BITRATE_BPS, frame_bits
+from .recorder import BITRATE_BPS, bus_load_pct, frame_bits
 
 #: The frames sent every control period, at whatever rate that is.
 EVERY_PERIOD = (C.WHEEL_SPEED, C.SENSOR_ADC, C.ESC_CMD)
@@ -76,8 +76,9 @@ def load_pct(messages: Iterable[Any], period_s: float, bitrate_bps: int = BITRAT
     for m in messages:
         every_s = sent_cycle_s(m.name, (m.cycle_time or 0) / 1000.0, period_s)
         if every_s > 0.0:
-            total += frame_bits(m.length, m.is_extended_frame) / every_s
-    return 100.0 * total / bitrate_bps
+            total += bus_load_pct(frame_bits(m.length, m.is_extended_frame), every_s,
+                                  bitrate_bps)
+    return total
 
 
 def rate_note(codec: C.Codec, period_s: float) -> str:

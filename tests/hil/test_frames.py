@@ -224,20 +224,27 @@ def test_errors_lists_exactly_the_damaged_frames_and_stats_counts_them(log, tmp_
     kinds = Counter(damaged.values())
     code, lines, _ = frames(capsys, path, "--stats")
     assert code == 0
-    total = lines[-1].split()
-    assert total[0] == "total"
-    late, crc, jumps, repeats, malformed = map(int, total[2:])
+    total = total_row(lines)
+    late, crc, jumps, repeats, malformed = map(int, total[3:])
     assert (crc, jumps, repeats, malformed) == (kinds["crc"], kinds["drop"], 0, kinds["short"])
     assert late == 1  # the SENSOR_ADC after the one left out
 
 
 def stats_table(lines):
+    """The --stats table's header and rows by message, up to its total row."""
     header = re.split(r"\s{2,}", lines[0].strip())
     rows = {}
-    for line in lines[1:-1]:
+    for line in lines[1:]:
         cells = line.split()
+        if cells[0] == "total":
+            break
         rows[cells[0]] = dict(zip(header, cells))
     return header, rows
+
+
+def total_row(lines):
+    """The cells of the --stats table's total row (the bus load lines follow it)."""
+    return next(line.split() for line in lines if line.startswith("total"))
 
 
 @pytest.mark.parametrize("fmt", ["candump", "blf"])
@@ -245,8 +252,8 @@ def test_stats_periods_are_the_dbcs_cycle_times_on_a_lock_step_log(logs, capsys,
     code, lines, err = frames(capsys, logs[fmt], "--stats")
     assert code == 0 and err == ""
     header, rows = stats_table(lines)
-    assert header == ["message", "id", "count", "cycle ms", "mean ms", "min ms", "max ms",
-                      "late", "CRC errors", "jumps", "repeats", "malformed"]
+    assert header == ["message", "id", "count", "load %", "cycle ms", "mean ms", "min ms",
+                      "max ms", "late", "CRC errors", "jumps", "repeats", "malformed"]
     msgs, _ = read_back(logs[fmt])
     counts = Counter(NAMES[m.arbitration_id] for m in msgs)
     assert set(rows) == {m.name for m in DB.messages}  # SPEED_TARGET, HIL_CTRL: none sent
@@ -262,7 +269,37 @@ def test_stats_periods_are_the_dbcs_cycle_times_on_a_lock_step_log(logs, capsys,
             assert message.cycle_time - 0.5 < float(row["min ms"]) <= message.cycle_time
             assert message.cycle_time <= float(row["max ms"]) < message.cycle_time + 0.5
     assert rows["HIL_CTRL"]["cycle ms"] == "event" and rows["SPEED_TARGET"]["mean ms"] == "-"
-    assert lines[-1].split()[:2] == ["total", str(len(msgs))]
+    assert total_row(lines)[:2] == ["total", str(len(msgs))]
+
+
+def test_stats_give_the_bus_load_the_frames_put_on_the_bus_over_the_logs_span(log, capsys):
+    """Counted by hand: 55 + 10 n bits a standard frame (dbc check's worst case) over the time
+    from the first frame to the last, at the DBC's 500 kbit/s; set against dbc check's figure."""
+    from hil.dbc_check import check
+
+    msgs, t0 = read_back(log)
+    span = msgs[-1].timestamp - t0
+    bits = Counter()
+    for m in msgs:
+        bits[NAMES[m.arbitration_id]] += 55 + 10 * len(m.data)
+    code, lines, _ = frames(capsys, log, "--stats")
+    _, rows = stats_table(lines)
+    for name, row in rows.items():
+        assert float(row["load %"]) == pytest.approx(100 * bits[name] / span / 500e3,
+                                                     abs=0.005), name
+    whole = 100 * sum(bits.values()) / span / 500e3
+    assert 30 < whole < check(DBC_PATH).total_load_pct  # no SPEED_TARGET, HIL_CTRL sent
+    assert float(total_row(lines)[2]) == pytest.approx(whole, abs=0.01)
+    assert lines[-1] == (f"bus load: {whole:.2f} % of 500 kbit/s, {sum(bits.values())} bits "
+                         f"(55 + 10 n a frame, as dbc check counts) in the {span:.3f} s from "
+                         f"the first frame to the last; the DBC's worst case: "
+                         f"{check(DBC_PATH).total_load_pct:.2f} %")
+    # over a window: --start to the last frame up to --end, the frames --message picks
+    _, lines, _ = frames(capsys, log, "--stats", "--start", "0.5", "--end", "0.6",
+                         "--message", "WHEEL_SPEED")
+    _, rows = stats_table(lines)
+    assert rows["WHEEL_SPEED"]["load %"] == f"{100 * 51 * 105 / 0.1 / 500e3:.2f}"
+    assert " 5355 bits " in lines[-1] and " in the 0.100 s " in lines[-1]
 
 
 def test_message_filter_takes_names_and_ids_and_repeats(log, capsys):
@@ -307,7 +344,8 @@ def test_a_log_of_two_buses_shows_channels_and_log_channel_picks_one(log, tmp_pa
     _, only, _ = frames(capsys, path, "--log-channel", "can1")
     assert only == [line.replace("can1  ", "") for line in lines if "  can1  " in line]
     _, stats, _ = frames(capsys, path, "--stats")
-    assert [line.split()[:2] for line in stats[-3:-1]] == [["can1", "HIL_CTRL"],
+    table = stats[:next(i for i, line in enumerate(stats) if line.startswith("total"))]
+    assert [line.split()[:2] for line in table[-2:]] == [["can1", "HIL_CTRL"],
                                                            ["can1", "unknown"]]
 
 
@@ -407,7 +445,7 @@ def test_a_message_name_or_3_digit_id_picks_no_29_bit_frame_of_that_id(log, tmp_
         _, lines, _ = frames(capsys, path, "--message", pick)
         assert lines and {r["id"] for r in parsed(lines)} == {"110"}, pick
         _, stats, _ = frames(capsys, path, "--message", pick, "--stats")
-        assert [line.split()[0] for line in stats[1:]] == ["SENSOR_ADC", "total"], pick
+        assert [line.split()[0] for line in stats[1:]] == ["SENSOR_ADC", "total", "bus"], pick
     for pick in ("0x00000110", "00000110"):
         _, lines, _ = frames(capsys, path, "--message", pick)
         assert [r["id"] for r in parsed(lines)] == ["00000110"], pick
@@ -505,7 +543,9 @@ def test_remote_and_error_frames_are_printed_counted_and_shown_by_errors(log, tm
     assert rows[1][:3] == ["error frames", "-", "2"]  # first: what to look at first
     assert ["remote", "0x110", "1"] == [r for r in rows if r[0] == "remote"][0][:3]
     msgs, _ = read_back(log)
-    assert rows[-1][:2] == ["total", str(len(msgs) + 3)]
+    assert rows[-2][:2] == ["total", str(len(msgs) + 3)]
+    assert rows[1][3] == "-"  # no load figure for error frames: their bits are not known
+    assert "; leaves out 2 error frames, whose bits it cannot count;" in table[-1]
     _, picked, _ = frames(capsys, path, "--message", "SENSOR_ADC", "--end", "0.01")
     assert lines[4] in picked and not any("error frame" in line for line in picked)
 
@@ -542,7 +582,7 @@ def test_a_selection_that_matches_nothing_says_so_and_exits_1(log, capsys):
     code, lines, err = frames(capsys, log, "--errors")  # a clean log: grep finds nothing
     assert (code, lines, err) == (1, [], f"regen-hil: {log}: no frame matches --errors\n")
     code, lines, err = frames(capsys, log, "--stats", "--message", "0x7AA")
-    assert code == 1 and lines[-1].split()[:2] == ["total", "0"]
+    assert code == 1 and total_row(lines)[:2] == ["total", "0"]
     assert err == f"regen-hil: {log}: no frame matches --message 0x7AA\n"
 
 
