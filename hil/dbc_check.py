@@ -74,11 +74,13 @@ class _Lines:
     _BO = re.compile(r"^BO_\s+(\d+)\s+(\w+)")
     _SG = re.compile(r"^\s+SG_\s+(\w+)")
     _CYCLE = re.compile(r'^BA_\s+"GenMsgCycleTime"\s+BO_\s+(\d+)\s')
+    _START = re.compile(r'^BA_\s+"GenSigStartValue"\s+SG_\s+(\d+)\s+(\w+)\s')
     _KEYWORD = re.compile(r"^[A-Z][A-Z_]*\b")  # a top-level DBC section ends a message block
 
     def __init__(self, text: str) -> None:
         self.blocks: list[_Block] = []
         self.cycle: dict[int, int] = {}
+        self.start: dict[tuple[int, str], int] = {}  # (id, signal): its GenSigStartValue line
         current: Optional[_Block] = None
         for number, line in enumerate(text.split("\n"), 1):
             if m := self._BO.match(line):
@@ -88,6 +90,8 @@ class _Lines:
                 current.signals.setdefault(m.group(1), []).append(number)
             elif m := self._CYCLE.match(line):
                 self.cycle.setdefault(int(m.group(1)), number)
+            elif m := self._START.match(line):
+                self.start.setdefault((int(m.group(1)), m.group(2)), number)
             elif self._KEYWORD.match(line):
                 current = None
 
@@ -265,6 +269,13 @@ def check(path: Path, control_period_s: Optional[float] = None) -> CheckResult:
                               f"{sig.length} bits (raw covers {low:g}..{high:g})")
             if sig.minimum > sig.maximum:
                 problem(line, f"{at}: minimum above maximum")
+            once = sum(s.name == sig.name for s in msg.signals) == 1  # else reported above
+            start = (None if sig.raw_initial is None or not once
+                     else sig.raw_initial * sig.scale + sig.offset)  # physical
+            if start is not None and not sig.minimum - 1e-9 <= start <= sig.maximum + 1e-9:
+                problem(lines.start.get((dbc_id(msg), sig.name), line),
+                        f"{at}: GenSigStartValue {sig.raw_initial:g} (raw) is {start:g}, "
+                        f"outside [{sig.minimum:g}|{sig.maximum:g}]")
             if not sig.unit and not sig.choices and not sig.name.endswith(("_CRC", "_Counter")) \
                     and sig.length > 1:
                 problem(line, f"{at}: no unit and no value table")
@@ -338,6 +349,6 @@ def format_result(path: Path, result: CheckResult) -> str:
     if result.problems:
         lines += result.problems
     else:
-        lines.append("ok: strict load, no overlaps, ranges fit, cycle times set, "
+        lines.append("ok: strict load, no overlaps, ranges and start values fit, cycle times set, "
                      f"load <= {MAX_LOAD_PCT:g} %")
     return "\n".join(lines)

@@ -141,6 +141,55 @@ def test_esc_cmd_packed_in_c_round_trips_and_matches_cantools_in_python(tmp_path
     assert bytes.fromhex(payload_hex) == expected
 
 
+# Prints each struct's fields after its _init: the DBC's GenSigStartValue, raw.
+INIT_C = r"""
+#include <stdio.h>
+#include "scooter.h"
+
+int main(void)
+{
+    struct scooter_sensor_adc_t adc;
+    struct scooter_wheel_speed_t wheel;
+    struct scooter_rider_input_t rider;
+    struct scooter_fw_status_t status;
+
+    scooter_sensor_adc_init(&adc);
+    scooter_wheel_speed_init(&wheel);
+    scooter_rider_input_init(&rider);
+    scooter_fw_status_init(&status);
+    printf("%u %u %u %u\n", adc.bus_current_raw, adc.battery_voltage_raw,
+           adc.supercap_voltage_raw, adc.supercap_current_raw);
+    printf("%u %u\n", wheel.hall_period, wheel.hall_edges);
+    printf("%u %u %u %u\n", rider.throttle_raw, rider.brake_raw, rider.cruise_button,
+           rider.kers_level);
+    printf("%u %u %u\n", status.state, status.fault_bits, status.soc_estimate);
+    return 0;
+}
+"""
+
+
+@needs_gcc
+def test_the_c_init_functions_set_the_dbcs_start_values(tmp_path):
+    write_c_source(tmp_path)
+    (tmp_path / "init.c").write_text(INIT_C)
+    gcc("init.c", "scooter.c", "-o", "init", cwd=tmp_path)
+    run = subprocess.run([str(tmp_path / "init")], capture_output=True, text=True, timeout=10)
+    assert run.returncode == 0
+    db = cantools.database.load_file(str(C.DBC_PATH), strict=True)
+
+    def starts(name, *signals):
+        message = db.get_message_by_name(name)
+        return " ".join(str(message.get_signal_by_name(s).raw_initial) for s in signals)
+
+    assert run.stdout.splitlines() == [
+        starts("SENSOR_ADC", "BusCurrentRaw", "BatteryVoltageRaw", "SupercapVoltageRaw",
+               "SupercapCurrentRaw"),
+        starts("WHEEL_SPEED", "HallPeriod", "HallEdges"),
+        starts("RIDER_INPUT", "ThrottleRaw", "BrakeRaw", "CruiseButton", "KersLevel"),
+        starts("FW_STATUS", "State", "FaultBits", "SocEstimate")]
+    assert run.stdout.splitlines()[:3] == ["833 0 0 833", "65535 0", "662 662 0 0"]
+
+
 @needs_gcc
 def test_c_encoders_round_as_cantools_does(tmp_path):
     """Scaled values that do not fall on a raw step (4.18 A is 417.99999 counts of 0.01 A in

@@ -94,6 +94,53 @@ def test_a_cyclic_message_without_a_cycle_time_shows_it_missing_and_outside_the_
     assert total.endswith(" 37.80  without RIDER_INPUT (no cycle time: load unknown)")
 
 
+def test_the_dbc_has_the_attributes_vector_tools_expect():
+    """DBName (the C prefix `dbc c-header` uses), VFrameFormat StandardCAN for every message,
+    as its 11-bit id is, and a GenSigStartValue for every signal."""
+    from hil.c_header import database_name
+
+    assert DB.dbc.attributes["DBName"].value == "scooter" == database_name(C.DBC_PATH)
+    assert [b.name for b in DB.buses] == ["scooter"]
+    formats = DB.dbc.attribute_definitions["VFrameFormat"].choices
+    for message in DB.messages:
+        assert formats[message.dbc.attributes["VFrameFormat"].value] == "StandardCAN"
+        assert not message.is_extended_frame and not message.is_fd
+        for signal in message.signals:
+            assert "GenSigStartValue" in signal.dbc.attributes, signal.name
+
+
+def test_start_values_are_what_the_sensors_give_at_rest_and_zero_elsewhere():
+    """The raw value a receiver assumes before the first frame: the plant's ACS712s at 0 A,
+    its throttle and brake released, a wheel at standstill; 0 (none, off, Init) otherwise."""
+    from plant.config import SensorConfig
+    from plant.sensors import (HALL_PERIOD_MAX_US, acs712_output_v, ads1015_counts,
+                               handlebar_counts)
+
+    sensors = SensorConfig()
+    zero_a = ads1015_counts(acs712_output_v(0.0, sensors), sensors)
+    released = handlebar_counts(0.0, sensors)
+    at_rest = {("SENSOR_ADC", "BusCurrentRaw"): zero_a,
+               ("SENSOR_ADC", "SupercapCurrentRaw"): zero_a,
+               ("RIDER_INPUT", "ThrottleRaw"): released, ("RIDER_INPUT", "BrakeRaw"): released,
+               ("WHEEL_SPEED", "HallPeriod"): HALL_PERIOD_MAX_US}
+    assert (zero_a, released) == (833, 662)
+    for message in DB.messages:
+        for signal in message.signals:
+            assert signal.raw_initial == at_rest.get((message.name, signal.name), 0), signal.name
+
+
+def test_a_start_value_outside_its_signals_range_is_a_problem_at_its_line(tmp_path):
+    text = C.DBC_PATH.read_text()
+    line = 'BA_ "GenSigStartValue" SG_ 512 SocEstimate 0;'
+    assert line in text
+    bad = tmp_path / "bad.dbc"
+    bad.write_text(text.replace(line, line.replace(" 0;", " 250;")))
+    at = text.splitlines().index(line) + 1
+    assert check(bad).problems == [
+        f"{bad}:{at}: FW_STATUS (0x200) signal SocEstimate: GenSigStartValue 250 (raw) is 125, "
+        "outside [0|100]"]
+
+
 def test_fault_codes_and_states_have_the_firmwares_names():
     """cantools, CANalyzer and the like print LastFaultCode and State by name: the same names,
     in the same order, as the firmware's fault and state tables."""
