@@ -17,7 +17,7 @@ import cantools
 
 from . import schedule
 from .errors import UserError
-from .recorder import BITRATE_BPS, frame_bits
+from .recorder import BITRATE_BPS, bus_load_pct, frame_bits
 
 MAX_LOAD_PCT = 50.0
 MAX_CONTROL_PERIOD_MS = 2  # the control loop runs at 500 Hz or faster
@@ -29,7 +29,8 @@ class LoadRow(NamedTuple):
     dlc: int
     cycle_ms: float  # as sent: the DBC's GenMsgCycleTime, or what the control period makes it
     bits: int
-    load_pct: float
+    load_pct: float  # 0 for a message sent on event only or one whose cycle is missing
+    cycle_missing: bool = False  # a cyclic message without a cycle time: its load is unknown
 
 
 class CheckResult(NamedTuple):
@@ -73,11 +74,13 @@ class _Lines:
     _BO = re.compile(r"^BO_\s+(\d+)\s+(\w+)")
     _SG = re.compile(r"^\s+SG_\s+(\w+)")
     _CYCLE = re.compile(r'^BA_\s+"GenMsgCycleTime"\s+BO_\s+(\d+)\s')
+    _START = re.compile(r'^BA_\s+"GenSigStartValue"\s+SG_\s+(\d+)\s+(\w+)\s')
     _KEYWORD = re.compile(r"^[A-Z][A-Z_]*\b")  # a top-level DBC section ends a message block
 
     def __init__(self, text: str) -> None:
         self.blocks: list[_Block] = []
         self.cycle: dict[int, int] = {}
+        self.start: dict[tuple[int, str], int] = {}  # (id, signal): its GenSigStartValue line
         current: Optional[_Block] = None
         for number, line in enumerate(text.split("\n"), 1):
             if m := self._BO.match(line):
@@ -87,6 +90,8 @@ class _Lines:
                 current.signals.setdefault(m.group(1), []).append(number)
             elif m := self._CYCLE.match(line):
                 self.cycle.setdefault(int(m.group(1)), number)
+            elif m := self._START.match(line):
+                self.start.setdefault((int(m.group(1)), m.group(2)), number)
             elif self._KEYWORD.match(line):
                 current = None
 
@@ -230,7 +235,7 @@ def check(path: Path, control_period_s: Optional[float] = None) -> CheckResult:
         strict_db = None
 
     nodes = {n.name for n in db.nodes}
-    bitrate, given = _bitrate_bps(db)
+    bitrate, given = bitrate_bps(db)
     rows: list[LoadRow] = []
     for msg, block in zip(db.messages, blocks):
         where = f"{msg.name} (0x{msg.frame_id:03X})"
@@ -264,6 +269,13 @@ def check(path: Path, control_period_s: Optional[float] = None) -> CheckResult:
                               f"{sig.length} bits (raw covers {low:g}..{high:g})")
             if sig.minimum > sig.maximum:
                 problem(line, f"{at}: minimum above maximum")
+            once = sum(s.name == sig.name for s in msg.signals) == 1  # else reported above
+            start = (None if sig.raw_initial is None or not once
+                     else sig.raw_initial * sig.scale + sig.offset)  # physical
+            if start is not None and not sig.minimum - 1e-9 <= start <= sig.maximum + 1e-9:
+                problem(lines.start.get((dbc_id(msg), sig.name), line),
+                        f"{at}: GenSigStartValue {sig.raw_initial:g} (raw) is {start:g}, "
+                        f"outside [{sig.minimum:g}|{sig.maximum:g}]")
             if not sig.unit and not sig.choices and not sig.name.endswith(("_CRC", "_Counter")) \
                     and sig.length > 1:
                 problem(line, f"{at}: no unit and no value table")
@@ -280,8 +292,9 @@ def check(path: Path, control_period_s: Optional[float] = None) -> CheckResult:
             cycle = round(schedule.sent_cycle_s(msg.name, cycle / 1000.0,
                                                 control_period_s) * 1000.0, 6)
         bits = frame_bits(msg.length, msg.is_extended_frame)
-        load = 100.0 * bits / (cycle / 1000.0) / bitrate if cycle else 0.0
-        rows.append(LoadRow(msg.name, msg.frame_id, msg.length, cycle, bits, load))
+        load = bus_load_pct(bits, cycle / 1000.0, bitrate) if cycle else 0.0
+        rows.append(LoadRow(msg.name, msg.frame_id, msg.length, cycle, bits, load,
+                            not cycle and msg.send_type != "Event"))
     total = sum(r.load_pct for r in rows)
     if total > MAX_LOAD_PCT:
         problem(0, f"worst-case bus load {total:.1f} % exceeds {MAX_LOAD_PCT:g} % of "
@@ -299,9 +312,9 @@ def check(path: Path, control_period_s: Optional[float] = None) -> CheckResult:
                        control_period_s)
 
 
-def _bitrate_bps(db: cantools.database.can.Database) -> tuple[int, bool]:
+def bitrate_bps(db: cantools.database.can.Database) -> tuple[int, bool]:
     """The bus bitrate the DBC gives (its ``Baudrate`` attribute, or that attribute's default),
-    else this bus's 500 kbit/s."""
+    else this bus's 500 kbit/s; and whether the DBC gives it."""
     value = 0
     if db.dbc is not None:
         attribute = db.dbc.attributes.get("Baudrate")
@@ -324,13 +337,18 @@ def format_result(path: Path, result: CheckResult) -> str:
                 f"{', '.join(schedule.EVERY_PERIOD)} every period)"),
              f"{'message':<14}{'id':>6}{'dlc':>5}{'cycle ms':>10}{'bits':>6}{'load %':>9}"]
     for r in result.rows:
-        lines.append(f"{r.name:<14}{'0x%03X' % r.frame_id:>6}{r.dlc:>5}"
-                     f"{format(r.cycle_ms, 'g') if r.cycle_ms else 'event':>10}{r.bits:>6}"
-                     f"{r.load_pct:>9.2f}")
-    lines.append(f"{'total (worst case, 55 + 10 n bits per frame)':<50}{result.total_load_pct:>9.2f}")
+        cycle = ("missing" if r.cycle_missing else format(r.cycle_ms, 'g') if r.cycle_ms
+                 else "event")
+        load = "-" if r.cycle_missing else f"{r.load_pct:.2f}"
+        lines.append(f"{r.name:<14}{'0x%03X' % r.frame_id:>6}{r.dlc:>5}{cycle:>10}{r.bits:>6}"
+                     f"{load:>9}")
+    missing = [r.name for r in result.rows if r.cycle_missing]
+    lines.append(f"{'total (worst case, 55 + 10 n bits per frame)':<50}{result.total_load_pct:>9.2f}"
+                 + (f"  without {', '.join(missing)} (no cycle time: load unknown)"
+                    if missing else ""))
     if result.problems:
         lines += result.problems
     else:
-        lines.append("ok: strict load, no overlaps, ranges fit, cycle times set, "
+        lines.append("ok: strict load, no overlaps, ranges and start values fit, cycle times set, "
                      f"load <= {MAX_LOAD_PCT:g} %")
     return "\n".join(lines)
