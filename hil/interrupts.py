@@ -195,6 +195,32 @@ class _HangUpOnBrokenPipe:
         return getattr(self._stream, name)
 
 
+def parent_gone(parent_pid: int) -> bool:
+    """True once this process's parent is no longer ``parent_pid`` (it died, and this process
+    was handed to init): what a child in its own session, or one that reads a pipe its parent's
+    death never closes, has to go by."""
+    return os.getppid() != parent_pid
+
+
+#: How often ``end_with_parent``'s watcher looks at the parent pid.
+PARENT_CHECK_S = 0.5
+
+
+def end_with_parent(parent_pid: int) -> None:
+    """A process-pool worker's initializer (``sweep.run_cases``, ``reproduce``'s figure
+    writer): a daemon thread that ends this process within half a second of ``parent_pid``
+    dying. A SIGKILLed parent runs no clean-up, and its spawned workers wait on their call
+    queue's pipe for ever (each holds that pipe's write end too, so it never closes); once they
+    are gone multiprocessing's resource tracker sees its own pipe close and ends as well."""
+
+    def watch() -> None:
+        while not parent_gone(parent_pid):
+            time.sleep(PARENT_CHECK_S)
+        os._exit(1)
+
+    threading.Thread(target=watch, name="end-with-parent", daemon=True).start()
+
+
 def hang_up_on_broken_pipe() -> None:
     """stdout and stderr as ``_HangUpOnBrokenPipe``: for a node, whose stdout (READY, PROGRESS)
     and stderr are pipes to the harness that started it. If that harness dies, the node takes

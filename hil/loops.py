@@ -9,6 +9,7 @@ from typing import Callable, Optional
 import can
 
 from . import codec as C
+from .interrupts import parent_gone
 from .nodes import FirmwareNode, Frame, PlantNode
 
 ProgressFn = Callable[[int, int], None]
@@ -82,7 +83,7 @@ HARNESS_PID_ENV = "REGEN_HIL_HARNESS_PID"
 def harness_gone() -> bool:
     """True in a node started by a harness that is no longer its parent (it died)."""
     pid = os.environ.get(HARNESS_PID_ENV)
-    return pid is not None and pid.isdigit() and os.getppid() != int(pid)
+    return pid is not None and pid.isdigit() and parent_gone(int(pid))
 
 
 def _receive(node: PlantNode | FirmwareNode, msg: Optional[can.Message]) -> bool:

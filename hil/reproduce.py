@@ -157,10 +157,15 @@ class FigureWriter:
             try:
                 if self._pool is None:
                     import multiprocessing
+                    import os
                     from concurrent.futures import ProcessPoolExecutor
 
+                    from .interrupts import end_with_parent
+
+                    # Ends with this process, one SIGKILLed included.
                     self._pool = ProcessPoolExecutor(
-                        max_workers=1, mp_context=multiprocessing.get_context("spawn"))
+                        max_workers=1, mp_context=multiprocessing.get_context("spawn"),
+                        initializer=end_with_parent, initargs=(os.getpid(),))
                 self._pending.append((png, self._pool.submit(write_study_figure, traces, png,
                                                              title)))
                 return

@@ -31,7 +31,7 @@ from typing import Any, Callable, Iterator, NamedTuple, Optional, Sequence
 from . import codec as C
 from . import loops
 from .errors import UserError
-from .interrupts import no_interrupts
+from .interrupts import end_with_parent, no_interrupts
 from .params import default_tree, set_param
 from .recorder import write_png
 from .harness import make_nodes, plan_sil, ride_study
@@ -263,9 +263,11 @@ def _ride_case(job: tuple[int, Scenario]) -> tuple[int, Figures]:
 WORKER_IGNORES = frozenset({signal.SIGINT, signal.SIGHUP})
 
 
-def _quiet_worker() -> None:
+def _quiet_worker(parent_pid: int) -> None:
     # A worker starts with these blocked (``run_cases``): ignored from here on, and one that
-    # came meanwhile, pending, is dropped with them.
+    # came meanwhile, pending, is dropped with them. It ends with its parent, one SIGKILLed
+    # included (``interrupts.end_with_parent``).
+    end_with_parent(parent_pid)
     for sig in WORKER_IGNORES:
         signal.signal(sig, signal.SIG_IGN)
     signal.pthread_sigmask(signal.SIG_UNBLOCK, WORKER_IGNORES)
@@ -295,7 +297,8 @@ def run_cases(cases: Sequence[Case], scenarios: Sequence[Scenario], jobs: int = 
     try:
         try:
             pool = ProcessPoolExecutor(min(jobs, len(work)), mp_context=ctx,
-                                       initializer=_quiet_worker)
+                                       initializer=_quiet_worker,
+                                       initargs=(os.getpid(),))
             futures = {pool.submit(_ride_case, job): job[0] for job in work}
         finally:
             signal.pthread_sigmask(signal.SIG_SETMASK, held)

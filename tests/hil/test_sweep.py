@@ -375,6 +375,38 @@ def test_a_ctrl_c_while_the_workers_start_prints_no_traceback_from_them(tmp_path
     assert summary["status"] == "interrupted", summary["error"]  # no worker died
 
 
+def _gone(pid):
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return True
+    return False
+
+
+def test_the_workers_of_a_sweep_killed_outright_do_not_outlive_it(tmp_path):
+    """SIGKILL to the sweep (no clean-up runs): its spawned workers waited on their call queue's
+    pipe for ever, and multiprocessing's resource tracker on its own, reparented to init."""
+    out = tmp_path / "out"
+    proc = run_cli("sweep", "--scenario", SCENARIO, "--duration", "60", "--jobs", "2",
+                   "--vary", "firmware.kers_level=weak,medium,strong", "--out", str(out),
+                   "--no-progress")
+    deadline = time.monotonic() + 120
+    while not (out / "sweep.csv").is_file() or len(_children(proc.pid)) < 3:
+        assert proc.poll() is None and time.monotonic() < deadline, proc.communicate()
+        time.sleep(0.2)
+    time.sleep(1.0)  # the workers past their initializer, riding
+    children = _children(proc.pid)  # two workers and the resource tracker
+    proc.kill()
+    proc.communicate(timeout=30)
+    deadline = time.monotonic() + 20.0
+    while time.monotonic() < deadline and not all(_gone(pid) for pid in children):
+        time.sleep(0.2)
+    left = [pid for pid in children if not _gone(pid)]
+    for pid in left:  # not to leave them behind on the old code
+        os.kill(pid, signal.SIGKILL)
+    assert not left, children
+
+
 def test_a_sweep_without_a_terminal_says_how_far_it_is_on_plain_lines(capsys):
     from hil.progress import case_progress
 
