@@ -973,7 +973,7 @@ def _dispatch(parser: argparse.ArgumentParser, args: argparse.Namespace) -> int:
         return 1
     except KeyboardInterrupt:  # where a command had nothing of its own to close
         print("regen-hil: interrupted", file=sys.stderr)
-        return 130
+        return 1  # as an interrupted ride's, whenever it comes (README "Commands")
     finally:
         outdir.release(failed)
 

@@ -239,4 +239,39 @@ def test_a_ctrl_c_while_the_command_loads_ends_it_in_one_line():
         "sys.exit(main())\n")
     done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                           timeout=60)
-    assert (done.returncode, done.stdout, done.stderr) == (130, "", "regen-hil: interrupted\n")
+    assert (done.returncode, done.stdout, done.stderr) == (1, "", "regen-hil: interrupted\n")
+
+
+@pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGHUP])
+def test_a_sigterm_while_the_command_loads_ends_it_as_a_ctrl_c_does(sig):
+    """SIGTERM (or SIGHUP) in regen-hil's first second killed it on the spot: exit 143, no word.
+    Here it comes while hil.cli is imported (a meta-path finder sends it), which no timing can
+    miss: one line and the exit status of any interrupted command, 1."""
+    code = (
+        "import os, signal, sys\n"
+        "class Signal:\n"
+        "    def find_spec(self, name, path=None, target=None):\n"
+        "        if name == 'hil.cli':\n"
+        f"            os.kill(os.getpid(), {int(sig)})\n"
+        "sys.meta_path.insert(0, Signal())\n"
+        "from hil.entry import main\n"
+        "sys.exit(main())\n")
+    done = subprocess.run([sys.executable, "-c", code, "sil"], capture_output=True, text=True,
+                          timeout=60)
+    assert (done.returncode, done.stdout, done.stderr) == (1, "", "regen-hil: interrupted\n")
+
+
+def test_an_interrupt_before_the_ride_starts_exits_as_an_interrupted_ride(tmp_path,
+                                                                         monkeypatch, capsys):
+    """Ctrl-C while `sil` loads its scenario (before any ride, nothing written): the one line,
+    no output folder, and exit status 1 as for a ride interrupted later (it was 130)."""
+    from hil import cli
+
+    def interrupted(*args, **kwargs):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr("hil.scenario.load_scenario", interrupted)
+    out = tmp_path / "sil"
+    assert cli.main(["sil", "--out", str(out), "--no-progress"]) == 1
+    assert capsys.readouterr().err == "regen-hil: interrupted\n"
+    assert not out.exists()
