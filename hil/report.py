@@ -35,8 +35,13 @@ def build_summary(scenario: Scenario, *, mode: str, interface: str, channel: str
     # Lost: sent but never heard. The harness listens for the whole run, so its log is the
     # reference; in lock-step both nodes also listen for the whole run, so each link counts too.
     # (In real time each node sends before its peer starts and after it ends, by design.)
+    # A ride stopped mid-period (interrupted, failed) is the exception: the side that stopped
+    # first never heard its peer's last frames (the firmware's reply to the plant's last
+    # period, which came after the plant stopped; the plant's frames of a period the firmware
+    # never stepped), and those were not lost: the harness's log, which listened to the end,
+    # alone says what the bus lost there.
     lost = 0
-    if mode != "realtime":
+    if mode != "realtime" and (status == "completed" or bus_frames is None):
         lost = max(0, plant_sent - fw_got) + max(0, fw_sent - plant_got)
     if bus_frames is not None:
         lost = max(lost, frames_sent - int(bus_frames["logged"]))

@@ -49,6 +49,28 @@ def test_lost_frames_break_a_completed_lockstep_ride_but_not_one_stopped_mid_per
     assert realtime["link_problem"] is None and realtime["status"] == "completed"
 
 
+def test_the_firmwares_reply_after_an_interrupted_plant_stopped_is_not_lost(scenario):
+    """SIGTERM at 15 s to a lock-step run: the plant stopped after sending its period 293's
+    frames, the firmware stepped on them and replied, and the harness logged every frame; the
+    plant, gone, heard 322 of the firmware's 323. That reply was not lost (`frames_lost` was 1
+    with no link problem and no note)."""
+    plant = {"steps": 292, "link": {"sent": 645, "received_by_message": {
+        "HIL_CTRL": 1, "FW_STATUS": 30, "ESC_CMD": 292}}}
+    firmware = {"steps": 293, "link": {"sent": 323, "received_by_message": {
+        "HIL_CTRL": 1, "WHEEL_SPEED": 293, "RIDER_INPUT": 59, "SENSOR_ADC": 293}}}
+    kw = dict(mode="lockstep", interface="udp_multicast", channel="c", plant=plant,
+              firmware=firmware, wall_s=1.7, processes={})
+    logged = {"logged": 969, "log_file": "bus.log", "harness_sent": 1}
+    s = build_summary(scenario, bus_frames=logged, status="interrupted", **kw)
+    assert (s["frames_sent"], s["frames_lost"], s["link_problem"]) == (969, 0, None)
+    short = build_summary(scenario, bus_frames={**logged, "logged": 967}, status="interrupted",
+                          **kw)
+    assert short["frames_lost"] == 2  # what the harness's log missed still is
+    # A completed ride's nodes listen to its end: a reply the plant missed there is lost.
+    completed = build_summary(scenario, bus_frames=logged, status="completed", **kw)
+    assert completed["frames_lost"] == 1 and completed["link_problem"] is not None
+
+
 def test_realtime_factor_is_simulated_over_wall_time_and_both_nodes_misses_count(scenario):
     s = summarise(scenario, mode="realtime", plant={"deadline_misses": 2},
                   firmware={"deadline_misses": 3}, wall_s=5.0)
