@@ -435,7 +435,7 @@ def finish(scenario: Scenario, out_dir: Path, *, mode: str, interface: str, chan
            status: str, node_exits: Optional[dict[str, Any]] = None) -> dict[str, Any]:
     """Build summary.json (atomically) and run.png from the node reports; ``node_exits``
     (two-process runs) says how each node process ended."""
-    from .report import build_summary, write_plot
+    from .report import build_summary, plot_after, summary_notes, write_plot
 
     recorded_s = None if plant_report else _recorded_duration_s(out_dir / "signals.csv")
     summary = build_summary(scenario, mode=mode, interface=interface, channel=channel,
@@ -450,14 +450,12 @@ def finish(scenario: Scenario, out_dir: Path, *, mode: str, interface: str, chan
         raise OSError(exc.errno, f"{exc.strerror}; the run {status}"
                       if status != "completed" else exc.strerror, exc.filename) from None
     if (out_dir / "signals.csv").is_file():
-        try:
-            write_plot(out_dir / "signals.csv", out_dir / "run.png", title=f"{scenario.name} ({mode})",
-                       bank=scenario.tree.plant.bank.enabled,
-                       overvoltage_v=scenario.tree.firmware.battery_overvoltage_v,
-                       undervoltage_v=(scenario.tree.firmware.battery_undervoltage_v,
-                                       scenario.tree.firmware.battery_undervoltage_recover_v))
-        except Exception as exc:  # a plot must never cost the recorded data
-            summary["plot_error"] = str(exc)
+        fw = scenario.tree.firmware
+        plot_after(summary, out_dir / "summary.json", out_dir / "run.png", lambda: write_plot(
+            out_dir / "signals.csv", out_dir / "run.png", title=f"{scenario.name} ({mode})",
+            bank=scenario.tree.plant.bank.enabled, overvoltage_v=fw.battery_overvoltage_v,
+            undervoltage_v=(fw.battery_undervoltage_v, fw.battery_undervoltage_recover_v)),
+            summary_notes)
     return summary
 
 

@@ -11,7 +11,7 @@ from typing import Any, Callable, Optional
 from firmware import faults
 
 from .errors import UserError
-from .recorder import write_png
+from .recorder import write_json, write_png
 from .scenario import Scenario, scenario_ref
 
 
@@ -145,7 +145,32 @@ def summary_notes(summary: dict[str, Any]) -> list[str]:
     return [note for note in (summary.get("profile_fit"), summary.get("duration_note"),
                               summary.get("link_problem"), summary.get("frame_rate_note"),
                               _interlock_note(summary), _realtime_note(summary),
-                              soc_note(summary), bms_note(summary)) if note]
+                              soc_note(summary), bms_note(summary), plot_note(summary)) if note]
+
+
+def plot_note(summary: dict[str, Any]) -> Optional[str]:
+    """``run.png not written: FILE: error`` where the ride's plot failed (``plot_after``)."""
+    error = summary.get("plot_error")
+    return f"run.png not written: {error}" if error else None
+
+
+def plot_after(summary: dict[str, Any], summary_json: Path, png: Path, draw: Callable[[], Any],
+               notes: Callable[[dict[str, Any]], list[str]]) -> None:
+    """Draw a ride's run.png (``draw()``) once its ``summary_json`` is written: the plot is
+    drawn from the recordings, which are whole, so one that cannot be written (a full disk)
+    costs neither them nor the summary, and the ride's status stands. Its error goes into the
+    summary (``plot_error``, and ``notes(summary)`` as ``notes``), which is written again; where
+    not even that fits, the one written before stays, and the printout still says it."""
+    try:
+        draw()
+    except Exception as exc:  # a plot must never cost the recorded data
+        reason = exc.strerror if isinstance(exc, OSError) and exc.strerror else str(exc)
+        summary["plot_error"] = f"{png}: {reason}"
+        summary["notes"] = notes(summary)
+        try:
+            write_json(summary_json, summary)
+        except OSError:
+            pass
 
 
 def frame_rates(period_s: float) -> dict[str, Any]:

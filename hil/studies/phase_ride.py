@@ -224,7 +224,12 @@ def record_ride(scenario: Any, out_dir: Optional[Path], record_hz: float, car: A
         if out_dir is not None:
             write_json(out_dir / "summary.json", summary)
     if signals is not None and out_dir is not None:
-        write_plot_study(signals, out_dir / "run.png", f"{scenario.name} on {scenario.vehicle}")
+        from hil.report import plot_after
+
+        plot_after(summary, out_dir / "summary.json", out_dir / "run.png",
+                   lambda: write_plot_study(signals, out_dir / "run.png",
+                                            f"{scenario.name} on {scenario.vehicle}"),
+                   study_notes)
     return summary
 
 
@@ -262,13 +267,13 @@ def _summary(scenario: Any, ledger: Ledger, status: str, duration_s: float, dist
 
 def study_notes(summary: dict[str, Any]) -> list[str]:
     """The notes a study ride's printed summary shows (summary.json's ``notes``)."""
-    from hil.report import soc_note
+    from hil.report import plot_note, soc_note
 
-    return [note for note in [soc_note(summary, study=True)] if note]
+    return [note for note in [soc_note(summary, study=True), plot_note(summary)] if note]
 
 
 def format_study_summary(summary: dict[str, Any], out_dir: Path) -> str:
-    from hil.report import format_flows
+    from hil.report import format_flows, written
 
     return "\n".join([
         f"{summary['scenario']} on {summary['vehicle']} ({summary['layout']}): "
@@ -288,7 +293,7 @@ def format_study_summary(summary: dict[str, Any], out_dir: Path) -> str:
         f"  flows     {format_flows(summary['energy_flows_wh'])}",
         f"  energy balance error {summary['energy_balance_error_pct']:.6f} %",
         f"  wall      {summary['wall_s']} s",
-        f"  wrote     {out_dir}/ (summary.json, signals.csv, run.png)",
+        f"  wrote     {out_dir}/ ({', '.join(written(summary, Path(out_dir))) or 'nothing'})",
     ])
 
 

@@ -143,3 +143,28 @@ def test_a_write_error_naming_no_file_names_the_output_folder(tmp_path, monkeypa
     assert main(["sil", "--duration", "1", "--out", str(out), "--no-progress"]) == 1
     assert capsys.readouterr().err.strip().splitlines() == [
         f"regen-hil: error: writing into {out}/: No space left on device (OSError)"]
+
+
+@pytest.mark.parametrize("scenario, plot", [("m365-urban", "hil.report.write_plot"),
+                                            ("ev-throttle-brake",
+                                             "hil.studies.phase_ride.write_plot_study")],
+                         ids=["can-path", "study-plant"])
+def test_a_run_png_that_cannot_be_written_is_said_in_the_summary_and_the_printout(
+        tmp_path, monkeypatch, capsys, scenario, plot):
+    """A disk that fills up with run.png, the last file written: it was dropped without a word
+    (exit 0, no note, nothing in summary.json) or, on a study plant, failed the command after
+    its summary said completed. The ride and its recordings are whole, so it stays completed
+    (exit 0), and summary.json's notes and the printout say which file failed and why."""
+    def full(*args, **kwargs):
+        raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC), str(tmp_path / "x.tmp"))
+
+    monkeypatch.setattr(plot, full)
+    out = tmp_path / "sil"
+    assert main(["sil", "--scenario", scenario, "--duration", "1", "--out", str(out),
+                 "--no-progress"]) == 0
+    note = f"run.png not written: {out / 'run.png'}: No space left on device"
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["status"] == "completed" and summary["notes"][-1] == note
+    printed = capsys.readouterr().out.splitlines()
+    assert f"  note      {note}" in printed
+    assert "run.png" not in printed[-1]  # the wrote line
