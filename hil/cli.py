@@ -968,7 +968,7 @@ def _dispatch(parser: argparse.ArgumentParser, args: argparse.Namespace) -> int:
         out = getattr(args, "out", None)  # a write() names no file: then at least the folder
         where = (f"{exc.filename}: " if exc.filename else
                  f"writing into {out}/: " if out is not None else "")
-        print(f"regen-hil: error: {where}{exc.strerror or exc} ({type(exc).__name__})",
+        print(f"regen-hil: error: {where}{exc.strerror or exc}{_ride_recorded(args, out)}",
               file=sys.stderr)
         return 1
     except KeyboardInterrupt:  # where a command had nothing of its own to close
@@ -976,6 +976,16 @@ def _dispatch(parser: argparse.ArgumentParser, args: argparse.Namespace) -> int:
         return 1  # as an interrupted ride's, whenever it comes (README "Commands")
     finally:
         outdir.release(failed)
+
+
+def _ride_recorded(args: argparse.Namespace, out: Optional[Path]) -> str:
+    """For a ride's error line (run, sil, a plant node): how far its signals.csv got, from its
+    last whole row, where the folder has one."""
+    if args.command not in ("run", "sil", "node") or out is None:
+        return ""
+    from .harness import recorded_to
+
+    return recorded_to(Path(out))
 
 
 def _silence_stdout() -> None:

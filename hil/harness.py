@@ -410,10 +410,12 @@ def _run_threads(scenario: Scenario, codec: C.Codec, interface: str, channel: st
         control(C.CMD_STOP)
         threads["firmware"].join(timeout=10.0)
     finally:  # (run_hil takes signals as a stop request meanwhile: nothing cuts this short)
-        if recorder is not None:
-            recorder.close()
-        plant_bus.shutdown()
-        fw_bus.shutdown()
+        # all of them, whatever raised: a signals.csv that cannot be closed (a full disk) left
+        # both buses open ("VirtualBus was not properly shut down")
+        problem = _shut_down(*(f.close for f in (recorder,) if f is not None),
+                             plant_bus.shutdown, fw_bus.shutdown)
+    if problem is not None:
+        raise problem
     interrupted = bool(stop) and not plant.done
     reports = {}
     for role, node in (("plant", plant), ("firmware", firmware)):
@@ -458,6 +460,20 @@ def finish(scenario: Scenario, out_dir: Path, *, mode: str, interface: str, chan
             summary_notes)
     return summary
 
+
+
+def recorded_to(out_dir: Path) -> str:
+    """What a ride's error line adds on where it stopped (a full disk): ``; recorded up to 12.34 s
+    of the ride``, the time of ``out_dir``'s signals.csv's last whole row (what stays readable),
+    or ``; no row recorded``; nothing where the folder has no signals.csv."""
+    signals = out_dir / "signals.csv"
+    if not signals.is_file():
+        return ""
+    from .report import format_seconds
+
+    t_s = _recorded_duration_s(signals)
+    return "; no row recorded" if t_s is None else (
+        f"; recorded up to {format_seconds(t_s)} s of the ride")
 
 
 def _recorded_duration_s(signals_csv: Path) -> Optional[float]:

@@ -14,7 +14,7 @@ from hil import harness
 from hil.cli import main
 from hil.nodes import COLUMNS
 from hil.recorder import BusLog, SignalRecorder
-from hil.report import read_table
+from hil.report import format_seconds, read_table
 
 
 class FullAfter:
@@ -142,7 +142,53 @@ def test_a_write_error_naming_no_file_names_the_output_folder(tmp_path, monkeypa
     out = tmp_path / "run"
     assert main(["sil", "--duration", "1", "--out", str(out), "--no-progress"]) == 1
     assert capsys.readouterr().err.strip().splitlines() == [
-        f"regen-hil: error: writing into {out}/: No space left on device (OSError)"]
+        f"regen-hil: error: writing into {out}/: No space left on device"]
+
+
+def test_a_rides_disk_full_line_says_how_far_it_recorded_and_no_python_class(
+        tmp_path, monkeypatch, capsys):
+    """`sil --bus-log` on a disk that fills: the line was `...bus.log: No space left on
+    device (OSError)`, which said nothing of what was kept. It gives the ride time of
+    signals.csv's last whole row."""
+    monkeypatch.setattr(harness, "BusLog", _bus_log_full_after(100_000))
+    out = tmp_path / "sil"
+    assert main(["sil", "--duration", "30", "--bus-log", "--out", str(out),
+                 "--no-progress"]) == 1
+    last_s = read_table(out / "signals.csv")[1]("t_s")[-1]
+    assert 0 < last_s < 10
+    assert capsys.readouterr().err.splitlines() == [
+        f"regen-hil: error: {out / 'bus.log'}: No space left on device; recorded up to "
+        f"{format_seconds(last_s)} s of the ride"]
+
+
+def test_a_signals_csv_that_cannot_be_closed_still_shuts_both_node_buses(tmp_path,
+                                                                         monkeypatch, capsys):
+    """`run --interface virtual`: the nodes' buses were shut down only after signals.csv had
+    closed, so a full disk there left them open (python-can: 'VirtualBus was not properly shut
+    down')."""
+    from hil.recorder import SignalRecorder
+
+    class Unclosable(SignalRecorder):
+        def close(self):
+            super().close()
+            raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC), str(self.path))
+
+    buses = []
+
+    def open_bus(*args):
+        buses.append(can.Bus(interface="virtual", channel=args[1]))
+        return buses[-1]
+
+    monkeypatch.setattr(harness, "SignalRecorder", Unclosable)
+    monkeypatch.setattr(harness, "open_bus", open_bus)
+    out = tmp_path / "run"
+    assert main(["run", "--interface", "virtual", "--duration", "1", "--out", str(out),
+                 "--no-progress"]) == 1
+    assert len(buses) == 4 and all(bus._is_shutdown for bus in buses)
+    last_s = read_table(out / "signals.csv")[1]("t_s")[-1]
+    assert capsys.readouterr().err.splitlines()[-1] == (
+        f"regen-hil: error: {out / 'signals.csv'}: No space left on device; recorded up to "
+        f"{format_seconds(last_s)} s of the ride")
 
 
 @pytest.mark.parametrize("scenario, plot", [("m365-urban", "hil.report.write_plot"),
