@@ -94,7 +94,11 @@ def read_ride(folder: Path) -> Ride:
         raise UserError(f"no such run folder: {folder}")
     path = folder / "summary.json"
     if not path.is_file():
-        raise UserError("no summary.json in it: not a run folder", str(folder))
+        from .outdir import killed_writer
+
+        killed = killed_writer(folder)
+        raise UserError(f"no summary.json in it: {killed}" if killed else
+                        "no summary.json in it: not a run folder", str(folder))
     try:
         text = path.read_text(encoding="utf-8-sig")  # a UTF-8 byte-order mark is dropped
         summary = json.loads(text, object_pairs_hook=_no_duplicates)

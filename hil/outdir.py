@@ -86,6 +86,34 @@ def _release_last(failed: bool) -> None:
                 break
 
 
+def killed_writer(folder: Path) -> Optional[str]:
+    """Where ``folder`` holds the marker of a command that no longer runs (killed outright:
+    SIGKILL, the OOM killer, a power cut; it removes its marker however else it ends), one
+    clause saying so and what it left, which is whole up to the kill (every file is flushed as it
+    goes; a row the kill cut short is the last, and readers leave it out); else None."""
+    try:
+        text = (folder / CLAIM_FILE).read_text(encoding="utf-8").strip()
+    except (OSError, UnicodeDecodeError):
+        return None
+    if not (text.startswith("pid ") and text[4:].isdigit()) or _alive(int(text[4:])):
+        return None
+    left = sorted(p.name for p in _others(folder))
+    what = (f"what it recorded until then is whole in {', '.join(left)}" if left
+            else "before it wrote anything")
+    return (f"the command that wrote it was killed ({CLAIM_FILE} left, its {text} no longer "
+            f"runs), {what}")
+
+
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:  # another user's
+        return True
+    return True
+
+
 def _others(folder: Path) -> list[Path]:
     """What ``folder`` holds but this mechanism's own marker and another command's passing
     probe (``check_can_create``)."""
@@ -94,7 +122,12 @@ def _others(folder: Path) -> list[Path]:
 
 
 def _refuse_not_empty(folder: Path) -> None:
-    if folder.is_dir() and _others(folder):
+    if not folder.is_dir():
+        return
+    killed = killed_writer(folder)
+    if killed is not None:
+        raise UserError(f"output folder {folder}: {killed}; choose another --out")
+    if _others(folder):
         raise UserError(f"output folder {folder} exists and is not empty; choose another --out")
 
 

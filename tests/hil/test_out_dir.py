@@ -59,3 +59,38 @@ def test_a_finished_ride_leaves_no_claim_behind_and_a_refused_one_no_folder(tmp_
                            "--vary", "firmware.max_regen_current_a=1,nan", "--no-progress"],
                           capture_output=True, text=True, timeout=120, cwd=tmp_path)
     assert done.returncode == 2 and not (tmp_path / "runs").exists(), done.stderr
+
+
+def _dead_pid():
+    proc = subprocess.Popen([sys.executable, "-c", "pass"])
+    proc.wait()
+    return proc.pid
+
+
+def test_a_folder_left_by_a_killed_run_is_named_so_by_compare_and_by_out(tmp_path, capsys):
+    """A run SIGKILLed mid-ride leaves its recordings and its claim marker, no summary.json:
+    `compare` called it `not a run folder` and `--out` `not empty` (or, marker alone, `being
+    written by another command`). Both now say its run was killed and what it left."""
+    from hil.cli import main
+
+    left = tmp_path / "killed"
+    left.mkdir()
+    (left / "signals.csv").write_text("t_s,speed_mps\n0.01,1\n0.02,1.1\n")
+    (left / "bus.log").write_text("(1.000000) can0 110#00\n")
+    pid = _dead_pid()
+    (left / outdir.CLAIM_FILE).write_text(f"pid {pid}\n")
+    killed = (f"the command that wrote it was killed (.regen-hil-writing left, its pid {pid} "
+              "no longer runs), what it recorded until then is whole in bus.log, signals.csv")
+    assert main(["compare", str(left), str(left), "--out", str(tmp_path / "cmp")]) == 2
+    assert capsys.readouterr().err == (
+        f"regen-hil: error: {left}: no summary.json in it: {killed}\n")
+    done = sil("--out", str(left))
+    assert done.returncode == 2
+    assert done.stderr == f"regen-hil: error: output folder {left}: {killed}; choose another --out\n"
+    empty = tmp_path / "marker-only"
+    empty.mkdir()
+    (empty / outdir.CLAIM_FILE).write_text(f"pid {pid}\n")
+    done = sil("--out", str(empty))
+    assert done.returncode == 2 and done.stderr.endswith(
+        f"its pid {pid} no longer runs), before it wrote anything; choose another --out\n")
+    assert sorted(p.name for p in empty.iterdir()) == [outdir.CLAIM_FILE]
