@@ -857,6 +857,8 @@ def cmd_dbc_frames(args: argparse.Namespace) -> int:
         args.start if args.start is not None else 0.0,
         args.end if args.end is not None else math.inf, args.log_channel, args.errors)
     shape = frames.begin(args.log, codec, selection)
+    if shape.truncated:  # what a crashed rig recorded is still read: said first, on stderr
+        print(f"regen-hil: {args.log}: {shape.truncated}", file=sys.stderr, flush=True)
     note = frames.period_note(codec, shape)
     picked = ([f"--message {m}" for m in args.message]
               + [f"--{o} {getattr(args, o):g}" for o in ("start", "end")

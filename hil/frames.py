@@ -85,6 +85,9 @@ class LogShape(NamedTuple):
     dbc_channels: list[str]
     period_s: Optional[float] = None
     frames_to_end: Optional[int] = None  # frames up to the last one before scan's end_s
+    #: A log cut short (a writer killed, a full disk), read as far as it is whole: the one
+    #: line that says so (``recordings.truncation``); None for a whole log.
+    truncated: Optional[str] = None
 
 
 def message_ids(codec: C.Codec, names: list[str]) -> Optional[frozenset[tuple[int, bool]]]:
@@ -119,7 +122,9 @@ def scan(path: Path, codec: C.Codec, end_s: float = math.inf) -> LogShape:
     period_s: Optional[float] = None
     channels: dict[str, bool] = {}  # channel: carries this DBC's frames
     frames_to_end = 0
-    for index, (stamp, channel, msg, _) in enumerate(read_log_frames(path, special=True)):
+    cut: list[str] = []
+    for index, (stamp, channel, msg, _) in enumerate(read_log_frames(path, special=True,
+                                                                     cut=cut)):
         t0 = stamp if t0 is None else t0
         if stamp - t0 <= end_s:
             frames_to_end = index + 1
@@ -131,7 +136,7 @@ def scan(path: Path, codec: C.Codec, end_s: float = math.inf) -> LogShape:
                     and record.command == C.CMD_START and record.period_us):
                 period_s = record.period_us / 1e6
     return LogShape(t0, list(channels), [c for c, ours in channels.items() if ours], period_s,
-                    frames_to_end)
+                    frames_to_end, cut[0] if cut else None)
 
 
 def cycle_s(codec: C.Codec, name: str, period_s: Optional[float]) -> float:
@@ -173,7 +178,9 @@ def inspect(path: Path, codec: C.Codec, t0: float, period_s: Optional[float] = N
     bad_since_good: dict[tuple[str, int, bool, bool], int] = {}
     last: dict[tuple[str, int, bool, bool], float] = {}
     last_remote: dict[tuple[str, int, bool, bool], float] = {}
-    for index, (stamp, channel, msg, _) in enumerate(read_log_frames(path, special=True)):
+    # (a log cut short as scan read it: scan has said so)
+    for index, (stamp, channel, msg, _) in enumerate(read_log_frames(path, special=True,
+                                                                     cut=[])):
         if frames is not None and index >= frames:
             return
         if msg.is_error_frame:

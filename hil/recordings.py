@@ -132,7 +132,8 @@ class _LineInfo(NamedTuple):
     data: bytes = b""
 
 
-def read_log_frames(path: Path, special: bool = False) -> Iterator[LogFrame]:
+def read_log_frames(path: Path, special: bool = False,
+                    cut: Optional[list[str]] = None) -> Iterator[LogFrame]:
     """Every data frame of a candump ``-L`` ``.log``, Vector ``.asc`` or ``.blf`` in the log's
     order (python-can's readers), each checked: a finite timestamp, never before the previous
     frame of its id on its channel, an id of its format (candump: 3 hex digits, at most 7FF,
@@ -142,8 +143,15 @@ def read_log_frames(path: Path, special: bool = False) -> Iterator[LogFrame]:
     Remote and error frames are skipped, or with ``special`` yielded too (``is_remote_frame``,
     ``is_error_frame``; an error frame's ``arbitration_id`` is its candump error class, 0
     where the log gives none). Raises ``UserError`` naming the file and line (a BLF: the
-    frame's number) and the field."""
-    reader, lines = _open_log(path)
+    frame's number) and the field.
+
+    With ``cut`` (a list), a log cut short (a writer SIGKILLed, a full disk) is read as far as
+    it is whole instead, and ``cut`` gets one sentence saying so, where it ends and how many
+    frames it holds (``truncation``): a text log's last line without an end of line is left
+    out (it may be a frame cut in half), an ASC's unclosed trigger block read to its end, a
+    BLF read to where its file ends (python-can reads whole objects only)."""
+    reader, lines, blf_cut = _open_log(path, lenient=cut is not None)
+    last = math.nan
     last_stamp: dict[tuple[Any, int, bool, bool], float] = {}
     first: Optional[float] = None
     n = 0
@@ -166,6 +174,7 @@ def read_log_frames(path: Path, special: bool = False) -> Iterator[LogFrame]:
                                 where())
             first = stamp if first is None else first
             if msg.is_error_frame or msg.is_remote_frame:
+                last = stamp
                 if special:
                     yield LogFrame(stamp, log_channel(msg, path), msg, where())
                 continue
@@ -179,6 +188,7 @@ def read_log_frames(path: Path, special: bool = False) -> Iterator[LogFrame]:
                                 f"{before - first:.6f} s; times from the log's first frame)",
                                 where())
             last_stamp[key] = stamp
+            last = stamp
             yield LogFrame(stamp, log_channel(msg, path), msg, where())
     except UserError:
         raise
@@ -191,11 +201,23 @@ def read_log_frames(path: Path, special: bool = False) -> Iterator[LogFrame]:
         reader.stop()
     if n == 0:
         raise UserError("no frames", str(path))
+    reason = blf_cut or (lines.cut if lines is not None else None)
+    if cut is not None and reason is not None:
+        cut.append(truncation(reason, n, last - (first or 0.0), blf_cut is not None))
+
+
+def truncation(reason: str, frames: int, last_s: float, blf: bool) -> str:
+    """The one line that says a log was cut short: why it is taken so, what was read of it."""
+    times = (" (with no header, python-can gives its times from 0, the log's start, not "
+             "from a date)" if blf and reason.startswith("its header") else "")
+    return (f"truncated: {reason}; read up to there, {frames} frame{'s' * (frames != 1)}, the "
+            f"last at {last_s:.6f} s from the first{times}")
 
 
 def read_bus_log(path: Path, codec: C.Codec, with_inputs: bool = True,
                  channel: Optional[str] = None,
-                 period_s: Optional[float] = None) -> Iterator[Step]:
+                 period_s: Optional[float] = None,
+                 cut: Optional[list[str]] = None) -> Iterator[Step]:
     """A bus log's control periods: the plant-side frames up to each SENSOR_ADC and the first
     recorded ESC_CMD after it (``with_inputs=False``: only the periods, for counting).
 
@@ -215,7 +237,7 @@ def read_bus_log(path: Path, codec: C.Codec, with_inputs: bool = True,
     status: Optional[C.FwStatus] = None  # the period's recorded FW_STATUS, if any
     length = {codec.ids[name]: m.length for name, m in codec.messages.items()}
     first_on: dict[str, str] = {}  # channel: where its first DBC frame is
-    for stamp, on, msg, where in read_log_frames(path):
+    for stamp, on, msg, where in read_log_frames(path, cut=cut):
         frame = codec.frame_of(msg)
         if frame is None:
             continue  # not this DBC's: another node's 29-bit, CAN FD or unknown id
@@ -287,9 +309,13 @@ class _Lines:
     end of line, or an ASC trigger block never closed, is a log cut short. ``info`` is what
     the check read from the line handed out last (a ``_LineInfo`` for a frame's line)."""
 
-    def __init__(self, path: Path, check: Callable[[str, str], Optional[_LineInfo]]) -> None:
+    def __init__(self, path: Path, check: Callable[[str, str], Optional[_LineInfo]],
+                 lenient: bool = False) -> None:
         self.path = path
         self.check = check
+        #: ``lenient``: a log cut short ends where it is whole, ``cut`` saying why (None: whole).
+        self.lenient = lenient
+        self.cut: Optional[str] = None
         self.file = path.open(encoding="utf-8-sig", errors="replace", newline=None)
         self.number = 0
         self.info: Optional[_LineInfo] = None
@@ -301,8 +327,14 @@ class _Lines:
     def __next__(self) -> str:
         line = self.file.readline()
         where = f"{self.path}:{self.number}"
-        if not line:
+        if not line or self.cut is not None:
             if self.block_open:
+                if self.lenient:
+                    self.cut = (f"{self.cut}, and it ends" if self.cut else
+                                f"it ends at line {self.number}") + " inside its trigger "\
+                        "block (no End TriggerBlock)"
+                    self.block_open = False
+                    raise StopIteration
                 raise UserError("the log ends here inside its trigger block (no End "
                                 "TriggerBlock): it was cut short (truncated)", where)
             raise StopIteration
@@ -316,6 +348,11 @@ class _Lines:
         elif re.match(r"end\s+triggerblock\b", lowered):
             self.block_open = False
         elif text and not line.endswith("\n"):
+            if self.lenient:  # perhaps a frame cut in half: never read as one
+                self.cut = (f"its last line {self.number} has no end of line, so it is left "
+                            "out (it may be a frame cut in half)")
+                self.number -= 1
+                return next(self)
             raise UserError("the last line has no end of line: the log was cut short here "
                             "(truncated); if the line is whole, end it with a newline", where)
         if text:
@@ -460,9 +497,10 @@ class _AscCheck:
         return info
 
 
-def _open_log(path: Path) -> tuple[Any, Optional[_Lines]]:
-    """python-can's reader for the log and, for a text log, its counted lines. A BLF must be
-    as long as its header says: python-can's reader stops quietly where the file does."""
+def _open_log(path: Path, lenient: bool = False) -> tuple[Any, Optional[_Lines], Optional[str]]:
+    """python-can's reader for the log, for a text log its counted lines, and why a BLF is
+    taken as cut short (None: it is whole). A BLF must be as long as its header says:
+    python-can's reader stops quietly where the file does; refused unless ``lenient``."""
     suffix = path.suffix.lower()
     _refuse_utf16(path)
     try:
@@ -474,19 +512,19 @@ def _open_log(path: Path) -> tuple[Any, Optional[_Lines]]:
                                 "file", str(path))
             reader = can.BLFReader(str(path))
             size, declared = path.stat().st_size, reader.file_size
+            cut = None
             if declared <= BLF_HEADER_SIZE < size:
+                cut = "its header was never completed (the writer did not close the file)"
+            elif size < declared:
+                cut = f"{size} bytes of the {declared} its header gives"
+            if cut is not None and not lenient:
                 reader.stop()
-                raise UserError("truncated: its header was never completed (the writer did not "
-                                "close the file)", str(path))
-            if size < declared:
-                reader.stop()
-                raise UserError(f"truncated: {size} bytes of the {declared} its header gives",
-                                str(path))
-            return reader, None
-        lines = _Lines(path, _check_candump if suffix == ".log" else _AscCheck())
+                raise UserError(f"truncated: {cut}", str(path))
+            return reader, None, cut
+        lines = _Lines(path, _check_candump if suffix == ".log" else _AscCheck(), lenient)
         try:
             text_reader = can.CanutilsLogReader if suffix == ".log" else can.ASCReader
-            return text_reader(lines), lines  # type: ignore[arg-type]  # any iterable of lines
+            return text_reader(lines), lines, None  # type: ignore[arg-type]  # any iterable
         except BaseException:
             lines.close()
             raise
@@ -814,12 +852,14 @@ def bench_rows(path: Path, target_column: str = BENCH_TARGET,
 
 
 def count_steps(recording: Path, tree: Any, codec: C.Codec,
-                channel: Optional[str] = None) -> int:
-    """How many control periods the recording holds; reads (and so checks) all of it."""
+                channel: Optional[str] = None, cut: Optional[list[str]] = None) -> int:
+    """How many control periods the recording holds; reads (and so checks) all of it. With
+    ``cut``, a bus log cut short is read as far as it is whole (``read_log_frames``)."""
     if recording.suffix.lower() in LOG_SUFFIXES:
         period_s = tree.firmware.control_period_s
         stamps = [step.t_s for step in read_bus_log(recording, codec, with_inputs=False,
-                                                    channel=channel, period_s=period_s)]
+                                                    channel=channel, period_s=period_s,
+                                                    cut=cut)]
         steps = len(stamps)
         check_spacing(recording, stamps, period_s)
         if steps == 0:

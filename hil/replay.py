@@ -412,8 +412,9 @@ def replay(recording: Path, scenario: Scenario, out_dir: Path,
     tree = scenario.tree
     period = tree.firmware.control_period_s
     is_log = recording.suffix.lower() in LOG_SUFFIXES
+    cut: list[str] = []  # a bus log cut short (its writer killed): read as far as it is whole
     try:
-        total = count_steps(recording, tree, codec, log_channel)
+        total = count_steps(recording, tree, codec, log_channel, cut=cut)
     except KeyboardInterrupt:
         # Ctrl-C while the recording is still being checked (a long log takes seconds): it
         # ends as any interrupted replay does, status "interrupted" and exit 1, with nothing
@@ -425,7 +426,7 @@ def replay(recording: Path, scenario: Scenario, out_dir: Path,
         return summary
     if duration_s is not None:
         total = min(total, max(1, round(duration_s / period)))
-    steps = (read_bus_log(recording, codec, channel=log_channel) if is_log
+    steps = (read_bus_log(recording, codec, channel=log_channel, cut=[]) if is_log
              else read_bench_csv(recording, tree, codec, target_column))
     node = ReplayNode(steps, total, codec, period, out_dir,
                       send_every(codec, C.FW_STATUS, period))
@@ -453,6 +454,7 @@ def replay(recording: Path, scenario: Scenario, out_dir: Path,
                 firmware_report = bus.firmware_report()
             summary = _summary(status, recording, scenario, is_log, log_channel, bus, period,
                                node, firmware_report)
+            summary["recording_truncated"] = cut[0] if cut else None
             if bus is not None and bus.node_exits:
                 summary["node_exits"] = bus.node_exits
             if not is_log:
@@ -532,6 +534,8 @@ def format_summary(summary: dict[str, Any], out_dir: Path) -> str:
     lines = [f"replay of {summary['recording']} ({summary['kind']}) into the {summary['vehicle']} "
              f"firmware: {summary['status']}",
              f"  firmware  {summary['firmware']}",
+             *([f"  note      the recording is {summary['recording_truncated']}"]
+               if summary.get("recording_truncated") else []),
              f"  steps     {summary['steps']} ({summary['duration_s']:.1f} s), fault bits seen "
              f"0x{summary['fault_bits_seen']:03x}"
              + fault_names(summary["fault_bits_seen"], " ({})")]

@@ -316,7 +316,6 @@ def test_a_log_of_two_buses_shows_channels_and_log_channel_picks_one(log, tmp_pa
     ("folder", ["dir.log"], "dir.log: is a folder, not a bus log"),
     ("cap.trc", ["cap.trc"], "cap.trc: expected a bus log (.log, .asc, .blf); convert it to a "
                              "candump log with python -m can.logconvert"),
-    ("cut", ["cut.log"], "cut.log:3: the last line has no end of line: the log was cut short"),
     ("bad", ["bad.log"], "bad.log:2: field data: '0102F' has an odd number of hex digits"),
     ("good", ["good.log", "--message", "ESC_CDM"],
      "--message ESC_CDM: no such message in the DBC (did you mean ESC_CMD?"),
@@ -333,8 +332,6 @@ def test_bad_input_is_one_line_naming_file_and_line_and_exit_2(tmp_path, capsys,
         (tmp_path / "dir.log").mkdir()
     elif make == "cap.trc":
         (tmp_path / "cap.trc").write_text("")
-    elif make == "cut":
-        (tmp_path / "cut.log").write_text(f"{frame}\n{frame}\n(1.002000) can0 7FF#01")
     elif make == "bad":
         (tmp_path / "bad.log").write_text(f"{frame}\n(1.002000) can0 7FF#0102F\n")
     elif make == "good":
@@ -344,21 +341,71 @@ def test_bad_input_is_one_line_naming_file_and_line_and_exit_2(tmp_path, capsys,
     assert err.startswith(f"regen-hil: error: {message}") and err.count("\n") == 1
 
 
-def test_a_truncated_asc_or_blf_is_refused_before_any_frame_is_printed(logs, tmp_path, capsys):
-    blf = logs["blf"].read_bytes()
-    cut = tmp_path / "cut.blf"
-    cut.write_bytes(blf[:len(blf) // 2])
-    code, lines, err = frames(capsys, cut)
-    assert (code, lines) == (2, [])
-    assert err == f"regen-hil: error: {cut}: truncated: {len(blf) // 2} bytes of the {len(blf)} " \
-                  "its header gives\n"
+def _cut_logs(logs, tmp_path):
+    """(name, the whole log, a copy cut short as a crash or a full disk leaves it, what the line
+    says of it, how many of the whole log's frames it still holds whole)."""
+    out = []
+    text = logs["candump"].read_text()
+    lines = text.splitlines(keepends=True)
+    cut = tmp_path / "cut.log"  # the writer killed mid-line: a frame cut in half
+    cut.write_text("".join(lines[:300]) + lines[300][:30])
+    out.append(("candump", logs["candump"], cut, "its last line 301 has no end of line, so it is "
+                "left out (it may be a frame cut in half); read up to there, 300 frames", 300))
     asc = logs["asc"].read_text().splitlines(keepends=True)
-    cut = tmp_path / "cut.asc"
-    cut.write_text("".join(asc[:len(asc) // 2]))  # whole lines, no End TriggerBlock
-    code, lines, err = frames(capsys, cut, "--stats")
-    assert (code, lines) == (2, [])
-    assert err.startswith(f"regen-hil: error: {cut}:{len(asc) // 2}: the log ends here inside "
-                          "its trigger block")
+    events = [i for i, line in enumerate(asc) if " Rx " in line]
+    at = events[len(events) // 2]
+    cut = tmp_path / "cut.asc"  # mid-line, no End TriggerBlock
+    cut.write_text("".join(asc[:at]) + asc[at][:len(asc[at]) // 2])
+    kept = len(events) // 2
+    out.append(("asc", logs["asc"], cut, f"its last line {at + 1} has no end of line, so it is "
+                "left out (it may be a frame cut in half), and it ends inside its trigger block "
+                f"(no End TriggerBlock); read up to there, {kept} frames", kept))
+    blf = logs["blf"].read_bytes()
+    cut = tmp_path / "cut.blf"  # head -c: a full disk, the header written when it was closed
+    cut.write_bytes(blf[:len(blf) // 2])
+    whole = len(list(can.BLFReader(str(cut))))
+    out.append(("blf", logs["blf"], cut, f"{len(blf) // 2} bytes of the {len(blf)} its header "
+                f"gives; read up to there, {whole} frames", whole))
+    return out
+
+
+def test_a_log_cut_short_is_read_as_far_as_it_is_whole_and_said_so(logs, tmp_path, capsys):
+    """A rig that crashed (SIGKILL, a full disk) leaves its log cut short: it was refused (exit
+    2), while python-can reads its frames. It is read as far as it is whole, each frame as the
+    whole log's (a frame cut in half is left out), exit 0, with one line on stderr first
+    saying so, where it ends and how many frames it holds; --stats too."""
+    for name, whole, cut, said, kept in _cut_logs(logs, tmp_path):
+        _, all_lines, _ = frames(capsys, whole)
+        code, lines, err = frames(capsys, cut)
+        assert code == 0, (name, err)
+        assert lines == all_lines[:kept], name  # never misread, none made up
+        last_s = parsed(lines)[-1]["t"]
+        assert err == (f"regen-hil: {cut}: truncated: {said}, the last at {last_s} s from the "
+                       "first\n"), name
+        code, stats, err = frames(capsys, cut, "--stats")
+        assert code == 0 and stats[-1].split()[:2] == ["total", str(kept)], (name, stats)
+        assert err.startswith(f"regen-hil: {cut}: truncated: "), name
+
+
+def test_a_blf_whose_writer_was_killed_is_read_with_its_times_from_0_and_said_so(logs,
+                                                                                tmp_path,
+                                                                                capsys):
+    """A BLF writer killed before it closed its file leaves the header's size and start time
+    unwritten: python-can reads its frames with times from 0. Its frames are the whole log's."""
+    data = logs["blf"].read_bytes()
+    header = can.BLFReader(str(logs["blf"]))
+    header.stop()
+    left = tmp_path / "open.blf"  # as BLFWriter leaves it: header size, no start time
+    left.write_bytes(data[:16] + (144).to_bytes(8, "little") + data[24:40] + bytes(32)
+                     + data[72:])
+    assert can.BLFReader(str(left)).start_timestamp == 0
+    _, all_lines, _ = frames(capsys, logs["blf"])
+    code, lines, err = frames(capsys, left)
+    assert code == 0 and lines == all_lines
+    assert err == (f"regen-hil: {left}: truncated: its header was never completed (the writer "
+                   f"did not close the file); read up to there, {len(lines)} frames, the last "
+                   f"at {parsed(lines)[-1]['t']} s from the first (with no header, python-can "
+                   "gives its times from 0, the log's start, not from a date)\n")
 
 
 def command(*args):

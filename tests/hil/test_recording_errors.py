@@ -1,5 +1,6 @@
 """Bad recordings for `regen-hil replay`: each a one-line error naming the file, line and field,
-exit status 2 and no output folder; logs cut short are refused, not replayed in part. The logs
+exit status 2 and no output folder; logs cut short (a logger killed) replay as far as they are
+whole, and say so; a bench CSV cut short is refused. The logs
 here are small and written on the spot (no ride): the recording is read and checked in full
 before the firmware takes a step."""
 
@@ -97,13 +98,31 @@ def test_a_bad_frame_in_a_candump_log_is_named_by_line_and_field(tmp_path, capsy
     assert_refused(tmp_path, capsys, log, fragment)
 
 
-def test_a_candump_log_cut_mid_line_is_refused_naming_its_last_line(tmp_path, capsys):
+def replayed_cut(tmp_path, capsys, recording, said, steps):
+    """A log cut short replays as far as it is whole: exit 0, ``steps`` steps, and its summary
+    and printout say it is truncated (``said`` begins what they say)."""
+    code, out = replay(tmp_path, recording)
+    printed = capsys.readouterr().out
+    assert code == 0, printed
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["steps"] == steps and summary["status"] == "completed"
+    assert summary["recording_truncated"].startswith(f"truncated: {said}")
+    assert f"  note      the recording is {summary['recording_truncated']}" in printed
+    for item in out.iterdir():
+        item.unlink()
+    out.rmdir()
+    return summary
+
+
+def test_a_candump_log_cut_mid_line_replays_up_to_its_last_whole_line(tmp_path, capsys):
+    """A logger killed mid-line: the log was refused; its whole lines replay, the cut one is
+    left out (`(0.118200) can0 110#5F00413356` would be a 5-byte SENSOR_ADC)."""
     lines = candump_lines()
     log = tmp_path / "bus.log"
     log.write_text("\n".join(lines) + "\n" + lines[-1][:30])  # cut at an even hex digit
-    assert_refused(tmp_path, capsys, log,
-                   f"bus.log:{len(lines) + 1}: the last line has no end of line: the log was "
-                   "cut short here (truncated)")
+    summary = replayed_cut(tmp_path, capsys, log, f"its last line {len(lines) + 1} has no end "
+                           "of line, so it is left out", STEPS)
+    assert f"{len(lines)} frames, the last at 0.118200 s" in summary["recording_truncated"]
 
 
 def test_a_bench_csv_cut_mid_row_is_refused_naming_its_last_line(tmp_path, capsys):
@@ -152,7 +171,8 @@ def test_senders_interleaved_a_few_ms_out_of_order_still_replay(tmp_path, capsys
     assert json.loads((out / "summary.json").read_text())["steps"] == STEPS
 
 
-def test_a_whole_asc_and_blf_replay_and_a_truncated_one_is_refused(tmp_path, capsys):
+def test_a_whole_asc_and_blf_replay_and_a_truncated_one_as_far_as_it_is_whole(tmp_path,
+                                                                              capsys):
     for suffix in (".asc", ".blf"):
         whole = tmp_path / f"bus{suffix}"
         write_log(whole, messages())
@@ -166,13 +186,14 @@ def test_a_whole_asc_and_blf_replay_and_a_truncated_one_is_refused(tmp_path, cap
     data = (tmp_path / "bus.blf").read_bytes()
     cut = tmp_path / "cut.blf"
     cut.write_bytes(data[:len(data) // 2])  # head -c: python-can reads what there is, quietly
-    assert_refused(tmp_path, capsys, cut, f"cut.blf: truncated: {len(data) // 2} bytes of the "
-                                          f"{len(data)} its header gives")
+    kept = sum(m.arbitration_id == 0x110 for m in can.BLFReader(str(cut)))
+    assert 0 < kept < STEPS
+    replayed_cut(tmp_path, capsys, cut, f"{len(data) // 2} bytes of the {len(data)} its header "
+                 "gives", kept)
     # A writer killed before it closed the file: its header still gives the header's size.
     open_blf = tmp_path / "open.blf"
     open_blf.write_bytes(data[:16] + (144).to_bytes(8, "little") + data[24:])  # file size
-    assert_refused(tmp_path, capsys, open_blf, "open.blf: truncated: its header was never "
-                                               "completed")
+    replayed_cut(tmp_path, capsys, open_blf, "its header was never completed", STEPS)
     # empty, or cut inside the file header: python-can's "unpack requires a buffer of 72 bytes"
     for size in (0, 50):
         stub = tmp_path / f"stub{size}.blf"
@@ -188,8 +209,9 @@ def test_a_whole_asc_and_blf_replay_and_a_truncated_one_is_refused(tmp_path, cap
     assert_refused(tmp_path, capsys, mid, f"mid.asc:{at + 1}: field data: 1 bytes, its DLC says 8")
     end = tmp_path / "end.asc"  # cut between two lines: no End TriggerBlock
     end.write_text("\n".join(lines[:at]) + "\n")
-    assert_refused(tmp_path, capsys, end, f"end.asc:{at}: the log ends here inside its trigger "
-                                          "block (no End TriggerBlock)")
+    kept = sum(" 110 " in line for line in lines[:at])
+    replayed_cut(tmp_path, capsys, end, f"it ends at line {at} inside its trigger block (no End "
+                 "TriggerBlock)", kept)
 
 
 @pytest.mark.parametrize("text, fragment", [
