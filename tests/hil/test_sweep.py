@@ -397,13 +397,18 @@ def test_the_workers_of_a_sweep_killed_outright_do_not_outlive_it(tmp_path):
     time.sleep(1.0)  # the workers past their initializer, riding
     children = _children(proc.pid)  # two workers and the resource tracker
     proc.kill()
-    proc.communicate(timeout=30)
-    deadline = time.monotonic() + 20.0
-    while time.monotonic() < deadline and not all(_gone(pid) for pid in children):
-        time.sleep(0.2)
-    left = [pid for pid in children if not _gone(pid)]
-    for pid in left:  # not to leave them behind on the old code
-        os.kill(pid, signal.SIGKILL)
+    proc.wait(timeout=30)  # (not its pipes' end: a worker left behind holds them open)
+    try:
+        deadline = time.monotonic() + 20.0
+        while time.monotonic() < deadline and not all(_gone(pid) for pid in children):
+            time.sleep(0.2)
+        left = [pid for pid in children if not _gone(pid)]
+    finally:
+        for pid in children:  # none left behind, whatever failed
+            if not _gone(pid):
+                os.kill(pid, signal.SIGKILL)
+        proc.stdout.close()
+        proc.stderr.close()
     assert not left, children
 
 
