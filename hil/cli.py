@@ -897,6 +897,8 @@ def cmd_dbc_frames(args: argparse.Namespace) -> int:
         args.start if args.start is not None else 0.0,
         args.end if args.end is not None else math.inf, args.log_channel, args.errors)
     shape = frames.begin(args.log, codec, selection)
+    if shape.truncated:  # what a crashed rig recorded is still read: said first, on stderr
+        print(f"regen-hil: {args.log}: {shape.truncated}", file=sys.stderr, flush=True)
     note = frames.period_note(codec, shape)
     picked = ([f"--message {m}" for m in args.message]
               + [f"--{o} {getattr(args, o):g}" for o in ("start", "end")
@@ -1016,14 +1018,24 @@ def _dispatch(parser: argparse.ArgumentParser, args: argparse.Namespace) -> int:
         out = getattr(args, "out", None)  # a write() names no file: then at least the folder
         where = (f"{exc.filename}: " if exc.filename else
                  f"writing into {out}/: " if out is not None else "")
-        print(f"regen-hil: error: {where}{exc.strerror or exc} ({type(exc).__name__})",
+        print(f"regen-hil: error: {where}{exc.strerror or exc}{_ride_recorded(args, out)}",
               file=sys.stderr)
         return 1
     except KeyboardInterrupt:  # where a command had nothing of its own to close
         print("regen-hil: interrupted", file=sys.stderr)
-        return 130
+        return 1  # as an interrupted ride's, whenever it comes (README "Commands")
     finally:
         outdir.release(failed)
+
+
+def _ride_recorded(args: argparse.Namespace, out: Optional[Path]) -> str:
+    """For a ride's error line (run, sil, a plant node): how far its signals.csv got, from its
+    last whole row, where the folder has one."""
+    if args.command not in ("run", "sil", "node") or out is None:
+        return ""
+    from .harness import recorded_to
+
+    return recorded_to(Path(out))
 
 
 def _silence_stdout() -> None:

@@ -410,10 +410,12 @@ def _run_threads(scenario: Scenario, codec: C.Codec, interface: str, channel: st
         control(C.CMD_STOP)
         threads["firmware"].join(timeout=10.0)
     finally:  # (run_hil takes signals as a stop request meanwhile: nothing cuts this short)
-        if recorder is not None:
-            recorder.close()
-        plant_bus.shutdown()
-        fw_bus.shutdown()
+        # all of them, whatever raised: a signals.csv that cannot be closed (a full disk) left
+        # both buses open ("VirtualBus was not properly shut down")
+        problem = _shut_down(*(f.close for f in (recorder,) if f is not None),
+                             plant_bus.shutdown, fw_bus.shutdown)
+    if problem is not None:
+        raise problem
     interrupted = bool(stop) and not plant.done
     reports = {}
     for role, node in (("plant", plant), ("firmware", firmware)):
@@ -435,7 +437,7 @@ def finish(scenario: Scenario, out_dir: Path, *, mode: str, interface: str, chan
            status: str, node_exits: Optional[dict[str, Any]] = None) -> dict[str, Any]:
     """Build summary.json (atomically) and run.png from the node reports; ``node_exits``
     (two-process runs) says how each node process ended."""
-    from .report import build_summary, write_plot
+    from .report import build_summary, plot_after, summary_notes, write_plot
 
     recorded_s = None if plant_report else _recorded_duration_s(out_dir / "signals.csv")
     summary = build_summary(scenario, mode=mode, interface=interface, channel=channel,
@@ -450,16 +452,28 @@ def finish(scenario: Scenario, out_dir: Path, *, mode: str, interface: str, chan
         raise OSError(exc.errno, f"{exc.strerror}; the run {status}"
                       if status != "completed" else exc.strerror, exc.filename) from None
     if (out_dir / "signals.csv").is_file():
-        try:
-            write_plot(out_dir / "signals.csv", out_dir / "run.png", title=f"{scenario.name} ({mode})",
-                       bank=scenario.tree.plant.bank.enabled,
-                       overvoltage_v=scenario.tree.firmware.battery_overvoltage_v,
-                       undervoltage_v=(scenario.tree.firmware.battery_undervoltage_v,
-                                       scenario.tree.firmware.battery_undervoltage_recover_v))
-        except Exception as exc:  # a plot must never cost the recorded data
-            summary["plot_error"] = str(exc)
+        fw = scenario.tree.firmware
+        plot_after(summary, out_dir / "summary.json", out_dir / "run.png", lambda: write_plot(
+            out_dir / "signals.csv", out_dir / "run.png", title=f"{scenario.name} ({mode})",
+            bank=scenario.tree.plant.bank.enabled, overvoltage_v=fw.battery_overvoltage_v,
+            undervoltage_v=(fw.battery_undervoltage_v, fw.battery_undervoltage_recover_v)),
+            summary_notes)
     return summary
 
+
+
+def recorded_to(out_dir: Path) -> str:
+    """What a ride's error line adds on where it stopped (a full disk): ``; recorded up to 12.34 s
+    of the ride``, the time of ``out_dir``'s signals.csv's last whole row (what stays readable),
+    or ``; no row recorded``; nothing where the folder has no signals.csv."""
+    signals = out_dir / "signals.csv"
+    if not signals.is_file():
+        return ""
+    from .report import format_seconds
+
+    t_s = _recorded_duration_s(signals)
+    return "; no row recorded" if t_s is None else (
+        f"; recorded up to {format_seconds(t_s)} s of the ride")
 
 
 def _recorded_duration_s(signals_csv: Path) -> Optional[float]:
