@@ -421,7 +421,8 @@ def test_a_log_cut_short_is_read_as_far_as_it_is_whole_and_said_so(logs, tmp_pat
         assert err == (f"regen-hil: {cut}: truncated: {said}, the last at {last_s} s from the "
                        "first\n"), name
         code, stats, err = frames(capsys, cut, "--stats")
-        assert code == 0 and stats[-1].split()[:2] == ["total", str(kept)], (name, stats)
+        total = next(line for line in stats if line.startswith("total"))
+        assert code == 0 and total.split()[:2] == ["total", str(kept)], (name, stats)
         assert err.startswith(f"regen-hil: {cut}: truncated: "), name
 
 

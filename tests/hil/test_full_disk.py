@@ -110,21 +110,32 @@ def test_a_full_disk_stops_the_run_at_once_naming_the_file(tmp_path, monkeypatch
     read_table(out / "signals.csv")
 
 
-def test_a_log_that_cannot_be_closed_still_shuts_the_buses_and_writes_the_summary(
-        tmp_path, monkeypatch):
-    class Unclosable(BusLog):
+def unclosable(recorder):
+    """``recorder`` (a class writing ``self.path``) whose close() finds the disk full."""
+    class Unclosable(recorder):
         def close(self):
             super().close()
             raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC), str(self.path))
 
+    return Unclosable
+
+
+def kept_buses(monkeypatch):
+    """The harness's buses, opened as virtual ones and kept to check they were shut down."""
     buses = []
 
     def open_bus(*args):
         buses.append(can.Bus(interface="virtual", channel=args[1]))
         return buses[-1]
 
-    monkeypatch.setattr(harness, "BusLog", Unclosable)
     monkeypatch.setattr(harness, "open_bus", open_bus)
+    return buses
+
+
+def test_a_log_that_cannot_be_closed_still_shuts_the_buses_and_writes_the_summary(
+        tmp_path, monkeypatch):
+    monkeypatch.setattr(harness, "BusLog", unclosable(BusLog))
+    buses = kept_buses(monkeypatch)
     out = tmp_path / "run"
     assert main(["run", "--interface", "virtual", "--duration", "1", "--out", str(out),
                  "--no-progress"]) == 1
@@ -166,21 +177,8 @@ def test_a_signals_csv_that_cannot_be_closed_still_shuts_both_node_buses(tmp_pat
     """`run --interface virtual`: the nodes' buses were shut down only after signals.csv had
     closed, so a full disk there left them open (python-can: 'VirtualBus was not properly shut
     down')."""
-    from hil.recorder import SignalRecorder
-
-    class Unclosable(SignalRecorder):
-        def close(self):
-            super().close()
-            raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC), str(self.path))
-
-    buses = []
-
-    def open_bus(*args):
-        buses.append(can.Bus(interface="virtual", channel=args[1]))
-        return buses[-1]
-
-    monkeypatch.setattr(harness, "SignalRecorder", Unclosable)
-    monkeypatch.setattr(harness, "open_bus", open_bus)
+    monkeypatch.setattr(harness, "SignalRecorder", unclosable(SignalRecorder))
+    buses = kept_buses(monkeypatch)
     out = tmp_path / "run"
     assert main(["run", "--interface", "virtual", "--duration", "1", "--out", str(out),
                  "--no-progress"]) == 1
