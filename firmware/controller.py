@@ -347,12 +347,19 @@ class Controller:
             self._fault_steps = min(outage_steps, self._resume_steps + 1)  # saturating
             if fm.active_bits & ~faults.COMM_MASK or target_lost or self._e2e_escalated:
                 self._fault_steps = self._resume_steps + 1  # not a comm blip: re-arm
+            # The safe-start count pauses through a blip short enough to resume by itself (it
+            # restarted on every one: blips every 0.03-0.6 s on a loaded machine kept real-time
+            # rides in INIT for good); an outage past the resume window, another fault, or a
+            # throttle read open (or unreadable) meanwhile starts it over.
+            if self._fault_steps > self._resume_steps or not self._throttle_at_rest():
+                self._safe_start.reset()
         elif fm.active_bits & faults.REARM_MASK:
             # A bad throttle (or a stall) must not drive, and once it clears the rider must
             # show zero throttle before anything drives (the interlock below); the lever still
             # brakes. A stalled CAN target also stays off until its source withdraws it.
             self._state = states.INIT
             self._drop_speed_loops()
+            self._safe_start.reset()
             self._was_armed = False
             self._fault_steps = 0
         elif (self._state == states.FAULT and self._was_armed
@@ -364,9 +371,8 @@ class Controller:
             self._fault_steps = 0
         elif self._state in (states.INIT, states.FAULT):
             # Throttle must read zero (and be readable) before anything may move the motor.
-            interlock_clear = self._safe_start.update(
-                self._rider_monitor.data_valid() and self._throttle_target <= 0.0
-                and not self._throttle_fault, c.safe_start_zero_s, dt_s)
+            interlock_clear = self._safe_start.update(self._throttle_at_rest(),
+                                                      c.safe_start_zero_s, dt_s)
             self._state = states.IDLE if interlock_clear else states.INIT
             self._was_armed = interlock_clear
             self._fault_steps = 0
@@ -536,12 +542,17 @@ class Controller:
         (the link delivers garbage), CAN_TIMEOUT when nothing arrived."""
         return faults.E2E_ERROR if monitor.timed_out_on_rejects() else faults.CAN_TIMEOUT
 
+    def _throttle_at_rest(self) -> bool:
+        """What the safe-start interlock counts: the throttle readable (RIDER_INPUT within its
+        timeout, no throttle fault) and at zero."""
+        return (self._rider_monitor.data_valid() and self._throttle_target <= 0.0
+                and not self._throttle_fault)
+
     def _drop_speed_loops(self) -> None:
         """Out of the armed states (FAULT, or INIT on a throttle fault or stall): cruise and target
-        tracking let go and the safe-start interlock starts over."""
+        tracking let go."""
         self._cruise.reset()
         self._target.reset()
-        self._safe_start.reset()
         # Track the button so that one held through the fault is not a press afterwards.
         self._cruise.button_was_pressed = self._cruise_button
 

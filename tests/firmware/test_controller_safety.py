@@ -679,3 +679,60 @@ def test_a_speed_target_that_is_no_number_fails_its_check(controller, frames) ->
     assert any(o.fault_bits & faults.COMM_MASK == faults.E2E_ERROR for o in outs)
     assert not any(o.fault_bits & faults.CAN_TIMEOUT for o in outs)
     assert outs[-1].state == states.INIT and outs[-1].motor_current_cmd_a == 0.0
+
+
+def _first_armed_s(bench: "Bench", seconds: float, drop_every: int = 0, drop: int = 0,
+                   name: str = "wheel") -> float:
+    """Ride ``seconds`` at rest, dropping ``drop`` consecutive ``name`` frames every
+    ``drop_every`` steps; the time the state first leaves INIT and FAULT (inf: never)."""
+    period = bench.config.control_period_s
+    for k in range(round(seconds / period)):
+        dropped = drop_every and 0 < k % drop_every <= drop
+        out = bench.step(drop=[name] if dropped else ())
+        if out.state not in (states.INIT, states.FAULT):
+            return k * period
+    return float("inf")
+
+
+def test_input_blips_that_resume_by_themselves_do_not_restart_the_safe_start_count(
+        bench: "Bench") -> None:
+    """Three WHEEL_SPEED frames lost every 0.3 s (a CAN timeout that resumes at once) kept a
+    real-time ride in INIT for good: each restarted the 0.5 s throttle-at-zero count. The count
+    pauses through such a blip instead (its 2 fault steps do not count as seen at rest)."""
+    c = bench.config
+    steps = round(0.3 / c.control_period_s)
+    armed_s = _first_armed_s(bench, 3.0, drop_every=steps, drop=3)
+    assert c.safe_start_zero_s <= armed_s <= c.safe_start_zero_s + 0.02
+    bench.throttle(0.5)
+    assert bench.run_s(0.5).motor_current_cmd_a > 0.0
+
+
+def test_an_outage_past_the_resume_window_still_restarts_the_safe_start_count(
+        bench: "Bench") -> None:
+    c = bench.config
+    period = c.control_period_s
+    resume = round(c.comm_fault_resume_s / period)
+    bench.run_s(0.4)  # 0.4 s of the 0.5 s seen at rest
+    bench.run(resume + 2, drop=["wheel"])  # an outage of 22 ms from the last good frame
+    armed_s = _first_armed_s(bench, 1.0)
+    assert c.safe_start_zero_s - 0.01 <= armed_s <= c.safe_start_zero_s + 0.01
+
+
+def test_a_throttle_read_open_during_a_blip_restarts_the_safe_start_count(
+        make_bench: Callable[..., "Bench"]) -> None:
+    """The count pauses through a SENSOR_ADC blip, but RIDER_INPUT still comes: a throttle
+    opened then is no throttle at rest, though it closed again by the time the blip ended."""
+    bench = make_bench(throttle_filter_length=1, throttle_ramp_up_s=0.0)
+    c = bench.config
+    assert c.rider_cycle_steps == 5 and c.adc_timeout_steps == 2  # the steps below
+    bench.run_s(0.4)  # 0.4 s of the 0.5 s seen at rest; k = 200
+    bench.run(2)
+    out = bench.run(3, drop=["adc"])  # k = 202..204: CAN_TIMEOUT from k = 203
+    assert out.fault_bits & faults.CAN_TIMEOUT
+    bench.throttle(0.5)
+    bench.step(drop=["adc"])  # k = 205: RIDER_INPUT reads the throttle open
+    bench.throttle(0.0)
+    out = bench.run(4, drop=["adc"])  # k = 206..209: 8 frames lost in all, a blip
+    assert out.fault_bits & faults.CAN_TIMEOUT
+    armed_s = _first_armed_s(bench, 1.0)  # from k = 210, RIDER_INPUT reading it closed again
+    assert armed_s >= c.safe_start_zero_s - 0.01  # counted afresh, not 0.1 s more
