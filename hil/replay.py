@@ -25,6 +25,7 @@ from typing import Any, Callable, Iterator, Optional
 import can
 
 from firmware import e2e
+from firmware.io import Outputs
 
 from . import codec as C
 from . import loops
@@ -151,12 +152,15 @@ class ReplayNode:
     ``loops.run_sil`` and ``loops.plant_lockstep`` drive it): each step sends a recorded
     period's plant frames, takes the firmware's ESC_CMD as its trigger, compares it with the
     recorded one and writes a row of ``replay.csv``. Every frame it sends or receives goes into
-    ``bus.log``. State and fault bits come from the firmware's FW_STATUS frames."""
+    ``bus.log``. State and fault bits come from the firmware's FW_STATUS frames (one every 10
+    periods, held between), or, with ``outputs`` (the in-process firmware's last ``Outputs``),
+    from the controller's every step."""
 
     trigger = C.ESC_CMD
 
     def __init__(self, steps: Iterator[Step], steps_total: int, codec: C.Codec, period_s: float,
-                 out_dir: Path, status_every: int = 1) -> None:
+                 out_dir: Path, status_every: int = 1,
+                 outputs: Optional[Callable[[], Optional[Outputs]]] = None) -> None:
         self.codec = codec
         self.period_s = period_s
         self.steps_total = steps_total
@@ -174,7 +178,8 @@ class ReplayNode:
         self.cmd: Optional[tuple[C.EscCmd, bytes]] = None
         self.state = 0
         self.fault_bits = 0
-        self.fault_bits_seen = 0
+        self.fault_bits_seen = 0  # in the FW_STATUS received
+        self._outputs = outputs
         self.statuses = StatusPairs(status_every, self._compare_status)
         self.status_compared = self.status_differing = 0
         self.status_shifted = 0  # pairs whose replayed status came in another period
@@ -267,6 +272,9 @@ class ReplayNode:
     def step(self) -> None:
         """Compare this period's answer with the recorded command, write its row, move on."""
         assert self._step is not None
+        out = self._outputs() if self._outputs is not None else None
+        if out is not None:  # this step's, not the last FW_STATUS's
+            self.state, self.fault_bits = out.state, out.fault_bits
         rec = self._step.recorded
         if rec is not None and self.mode != "realtime":
             # (paced by two clocks, a real-time replay's statuses are not compared: the
@@ -428,14 +436,15 @@ def replay(recording: Path, scenario: Scenario, out_dir: Path,
         total = min(total, max(1, round(duration_s / period)))
     steps = (read_bus_log(recording, codec, channel=log_channel, cut=[]) if is_log
              else read_bench_csv(recording, tree, codec, target_column))
+    # In process, replay.csv's state and fault bits are the controller's of every step.
+    firmware = FirmwareNode(scenario, codec) if bus is None else None
     node = ReplayNode(steps, total, codec, period, out_dir,
-                      send_every(codec, C.FW_STATUS, period))
-    firmware: Optional[FirmwareNode] = None
+                      send_every(codec, C.FW_STATUS, period),
+                      outputs=None if firmware is None else lambda: firmware.last_output)
     firmware_report: dict[str, Any] = {}
     status = "failed"  # until the replay ends one of the ways below
     try:
-        if bus is None:
-            firmware = FirmwareNode(scenario, codec)
+        if firmware is not None:
             loops.run_sil(node, firmware, progress)  # type: ignore[arg-type]
             firmware_report = firmware.report()
         else:
@@ -472,6 +481,11 @@ def _summary(status: str, recording: Path, scenario: Scenario, is_log: bool,
              node: Optional[ReplayNode], firmware_report: dict[str, Any]) -> dict[str, Any]:
     """summary.json's contents; ``node`` None: nothing was replayed (interrupted before)."""
     steps = node.step_index if node else 0
+    external = bus is not None and bus.external
+    faults_from = ("report" if "fault_bits_seen" in firmware_report and not external
+                   else "FW_STATUS")
+    bits = (firmware_report["fault_bits_seen"] if faults_from == "report"
+            else node.fault_bits_seen if node else 0)
     compared, matched = (node.compared, node.matched) if node else (0, 0)
     unpaired, later = node.statuses.unpaired(steps) if node else (0, 0)
 
@@ -520,8 +534,12 @@ def _summary(status: str, recording: Path, scenario: Scenario, is_log: bool,
         "status_crc_failed": node.status_crc_failed if node else 0,
         "steps_unanswered": node.unanswered if node else 0,
         "deadline_misses": bus.deadline_misses if bus is not None else 0,
-        "fault_bits_seen": node.fault_bits_seen if node else 0,
-        "faults_seen": fault_list(node.fault_bits_seen if node else 0),
+        # Our own firmware node counts every step's faults (its report); an external firmware
+        # says only what its FW_STATUS frames say, one every 10 periods.
+        "faults_from": faults_from,
+        "fault_bits_seen": bits,
+        "fault_steps": firmware_report.get("fault_steps", 0) if faults_from == "report" else None,
+        "faults_seen": fault_list(bits),
         "link": (node.stats if node else LinkStats()).as_dict(),
         # What the firmware found in the recorded frames it took (its own link counters).
         "inputs_e2e": ({k: firmware_report["link"][k]
@@ -539,7 +557,7 @@ def format_summary(summary: dict[str, Any], out_dir: Path) -> str:
                if summary.get("recording_truncated") else []),
              f"  steps     {summary['steps']} ({summary['duration_s']:.1f} s), fault bits seen "
              f"0x{summary['fault_bits_seen']:03x}"
-             + fault_names(summary["fault_bits_seen"], " ({})")]
+             + fault_names(summary["fault_bits_seen"], " ({})") + _fault_steps(summary)]
     inputs = summary.get("inputs_e2e")
     line = (f"  E2E       errors: firmware's frames {summary['link']['crc_errors']} CRC / "
             f"{summary['link']['counter_jumps']} counter; ")
@@ -602,6 +620,17 @@ def format_summary(summary: dict[str, Any], out_dir: Path) -> str:
                if (out_dir / n).is_file()]
     lines.append(f"  wrote     {out_dir}/ ({', '.join(written) or 'nothing'})")
     return "\n".join(lines)
+
+
+def _fault_steps(summary: dict[str, Any]) -> str:
+    """The ``steps`` line's end: our firmware node's fault steps, or what an external
+    firmware's fault bits come from."""
+    if summary.get("faults_from") == "report":
+        return f" in {summary['fault_steps']} fault steps"
+    if summary.get("external_firmware"):
+        return (" in its FW_STATUS (an external firmware's only report, every 10 periods: a fault "
+                "between two need not show)")
+    return ""
 
 
 def write_plot(replay_csv: Path, png: Path, title: str) -> None:

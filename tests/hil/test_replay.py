@@ -148,7 +148,7 @@ def test_a_bus_log_replays_over_udp_multicast_to_a_firmware_process(virtual_run,
 
 
 def test_a_bus_log_replays_to_a_firmware_already_on_the_bus(virtual_run, tmp_path,
-                                                           udp_multicast_channel):
+                                                           udp_multicast_channel, capsys):
     """--external-firmware: a firmware node started on its own (as another tool or a real
     controller would be) answers the replay byte for byte, and the replay's STOP ends it."""
     import subprocess
@@ -167,6 +167,10 @@ def test_a_bus_log_replays_to_a_firmware_already_on_the_bus(virtual_run, tmp_pat
         s = summary(out)
         assert s["firmware"].startswith("on the bus already") and s["status"] == "completed"
         assert s["steps"] == s["commands_byte_identical"] == 2500
+        # its fault bits are only what its FW_STATUS say: the printout says so
+        assert s["faults_from"] == "FW_STATUS" and s["fault_steps"] is None
+        assert ("fault bits seen 0x000 in its FW_STATUS (an external firmware's only report"
+                in capsys.readouterr().out)
         assert node.wait(timeout=30) == 0  # HIL_CTRL STOP ended the node
     finally:
         if node.poll() is None:
@@ -796,3 +800,55 @@ def test_a_recorded_command_failing_its_crc_is_not_compared(sil_bus_log, tmp_pat
     with (out / "replay.csv").open() as f:
         row = list(csv.DictReader(f))[500]
     assert row["match"] == "" and row["recorded_motor_current_cmd_a"] in ("", "nan")
+
+
+def test_fault_steps_between_two_statuses_are_counted_and_shown(sil_bus_log, tmp_path, capsys):
+    """Two WHEEL_SPEED frames lost: CAN_TIMEOUT for 2 steps, neither one with a FW_STATUS
+    (every 10th step). The in-process replay said "fault bits seen 0x000" (it read FW_STATUS
+    alone) while the firmware's own report counted them; now the fault bits and steps are the
+    firmware node's, and replay.csv has the controller's state and fault bits of every step.
+    (A lock-step bus node fails on a lost frame: the test below is the bus's.)"""
+    from firmware import faults
+
+    wheel = frame_lines(sil_bus_log, "WHEEL_SPEED")
+    log = edited_log(sil_bus_log, tmp_path, drop=wheel[701:703])  # faults at steps 702, 703
+    out = tmp_path / "replay"
+    assert main(["replay", str(log), "--out", str(out), "--no-progress"]) == 0
+    s = summary(out)
+    steps = s["firmware_report"]["fault_steps"]
+    assert steps == s["fault_steps"] == 2 and s["fault_bits_seen"] & faults.CAN_TIMEOUT
+    assert f"{s['fault_bits_seen']:03x} ({'|'.join(s['faults_seen'])}) in 2 fault steps" \
+        in capsys.readouterr().out
+    with open(out / "replay.csv", newline="") as f:
+        faulty = [r for r in csv.DictReader(f) if r["fault_bits"] != "0"]
+    assert len(faulty) == 2 and int(faulty[0]["fault_bits"]) == faults.CAN_TIMEOUT
+
+
+def test_over_a_bus_the_fault_steps_are_the_firmware_nodes_own(sil_bus_log, tmp_path, capsys):
+    """One RIDER_INPUT with the brake lever out of its window: BRAKE_SENSOR_FAULT for its 5
+    steps (no hold-off), between two FW_STATUS. The replay over a lock-step bus printed "fault
+    bits seen 0x000" while its own firmware.json counted the fault: it shows the node's now."""
+    from firmware import faults
+    from hil import codec as C
+
+    codec = C.Codec()
+    lines = sil_bus_log.read_text().splitlines()
+    i = frame_lines(sil_bus_log, "RIDER_INPUT")[141]  # the step 705 one: faults at 705..709
+    head, data = lines[i].rsplit("#", 1)
+    payload, _, rest = data.partition(" ")
+    frame_id = int(head.split()[-1], 16)
+    name, signals, _ok = codec.decode_signals(frame_id, bytes.fromhex(payload))
+    counter = signals.pop("RIDER_INPUT_Counter")
+    signals.pop("RIDER_INPUT_CRC")
+    signals["BrakeRaw"] = 4095
+    lines[i] = f"{head}#{codec.encode(name, signals, counter)[1].hex().upper()} {rest}".rstrip()
+    log = tmp_path / "edited.log"
+    log.write_text("\n".join(lines) + "\n")
+    out = tmp_path / "replay"
+    assert main(["replay", str(log), "--interface", "udp_multicast", "--set",
+                 "firmware.fault_holdoff_s=0", "--out", str(out), "--no-progress"]) == 0
+    s = summary(out)
+    fw = json.loads((out / "firmware.json").read_text())
+    assert fw["fault_steps"] == s["fault_steps"] == 5
+    assert s["fault_bits_seen"] == fw["fault_bits_seen"] == faults.BRAKE_SENSOR_FAULT
+    assert "fault bits seen 0x008 (BRAKE_SENSOR_FAULT) in 5 fault steps" in capsys.readouterr().out
