@@ -369,9 +369,17 @@ def _interlock_note(summary: dict[str, Any]) -> str:
     needed = summary.get("safe_start_zero_s") or 0.0
     if waited <= needed + 1.0 or summary.get("link_problem"):  # (a broken link explains it)
         return ""
-    misses = summary.get("deadline_misses") if summary.get("mode") == "realtime" else 0
-    why = (f"with {misses} deadline misses its RIDER_INPUT frames may have come too late to "
-           "read it" if misses else "start the profile or the phases with a standstill")
+    # The counts say whether inputs timed out (the fault steps' CAN_TIMEOUT/E2E_ERROR), not
+    # which input: no input is named. Without such a fault the throttle was read, and open.
+    faults_seen = summary.get("faults_seen") or []
+    link = [name for name in faults_seen if name in ("CAN_TIMEOUT", "E2E_ERROR")]
+    if summary.get("faults") and link:
+        misses = summary.get("deadline_misses") if summary.get("mode") == "realtime" else 0
+        why = (f"its inputs timed out: {summary['faults']} fault steps "
+               f"({'|'.join(faults_seen)}){f' with {misses} deadline misses' if misses else ''}"
+               ", and an outage past comm_fault_resume_s starts that count over")
+    else:
+        why = "start the profile or the phases with a standstill"
     return (f"the firmware waited {waited:.1f} s in INIT: its throttle interlock needs the "
             f"throttle read at zero for {needed:g} s after power-up ({why})")
 

@@ -88,11 +88,23 @@ def test_the_interlock_note_allows_a_second_past_the_safe_start_time(scenario):
     assert (f"  note      the firmware waited {needed + 1.5:.1f} s in INIT: its throttle "
             "interlock") in format_summary(long, "out")
     assert "(start the profile or the phases with a standstill)" in format_summary(long, "out")
+
+def test_the_interlock_note_says_what_timed_out_as_far_as_the_counts_show(scenario):
+    """A real-time ride held in INIT by SENSOR_ADC/WHEEL_SPEED timeouts was told "its
+    RIDER_INPUT frames may have come too late": the report counts fault steps and their bits,
+    not which input timed out, so the note names none; deadline misses without a timeout
+    leave the throttle read, and open."""
+    needed = scenario.tree.firmware.safe_start_zero_s
     late = summarise(scenario, mode="realtime", plant={"deadline_misses": 163},
-                     firmware={"interlock_s": needed + 4.0})  # a profile that starts at rest
-    assert "standstill" not in format_summary(late, "out")
-    assert "(with 163 deadline misses its RIDER_INPUT frames may have come too late to read it)" \
-        in format_summary(late, "out")
+                     firmware={"interlock_s": needed + 4.0, "fault_steps": 379,
+                               "fault_bits_seen": 1})  # a profile that starts at rest
+    text = format_summary(late, "out")
+    assert "RIDER_INPUT" not in text and "standstill" not in text
+    assert ("(its inputs timed out: 379 fault steps (CAN_TIMEOUT) with 163 deadline misses, "
+            "and an outage past comm_fault_resume_s starts that count over)") in text
+    missed = summarise(scenario, mode="realtime", plant={"deadline_misses": 163},
+                       firmware={"interlock_s": needed + 4.0})
+    assert "(start the profile or the phases with a standstill)" in format_summary(missed, "out")
 
 
 def test_energy_flows_are_printed_largest_first_by_size_whatever_their_sign(scenario):
