@@ -171,12 +171,16 @@ class Pacer:
         return self.t0 + (self.k + 1) * self.period_s
 
     def receive_until_deadline(self, bus: can.BusABC, node: PlantNode | FirmwareNode) -> None:
+        """Hand ``node`` what arrives until this period's deadline; with ``catch_up``, past
+        it, what arrived meanwhile too (a plant catching up steps on the commands that came)."""
         deadline = self.deadline()
         while True:
             left = deadline - time.perf_counter()
-            if left <= 0:
+            if left <= 0 and not self.catch_up:
                 break
-            msg = bus.recv(timeout=left)
+            msg = bus.recv(timeout=max(0.0, left))
+            if msg is None and left <= 0:
+                break
             if msg is not None:
                 _receive(node, msg)
 
@@ -189,15 +193,24 @@ class Pacer:
             self.k = max(self.k, int((now - self.t0) / self.period_s))
 
 
-def plant_realtime(bus: can.BusABC, plant: PlantNode,
+def plant_realtime(bus: can.BusABC, plant: PlantNode, timeout_s: float = 10.0,
                    progress: Optional[ProgressFn] = None) -> int:
-    """Paced to the wall clock: cyclic sensor frames whatever arrives; returns deadline misses."""
+    """Paced to the wall clock: cyclic sensor frames whatever arrives; returns deadline misses.
+    Without an ESC_CMD for a few periods the plant applies zero current
+    (``PlantNode.command_timeout_periods``); without one for ``timeout_s`` it gives up, as in
+    lock-step."""
     pacer = Pacer(plant.period_s)
     every = max(1, plant.steps_total // 200)
+    last_command = time.monotonic()
     while not plant.done and not plant.stop_requested:
         _send(bus, plant.frames())
         pacer.receive_until_deadline(bus, plant)
         _refused(bus, plant)
+        if getattr(plant, "command_age_steps", 0) == 0:  # (a replay's node has no timeout)
+            last_command = time.monotonic()
+        elif time.monotonic() - last_command > timeout_s:
+            raise LinkTimeout(f"no ESC_CMD from the firmware within {timeout_s:g} s "
+                              f"at step {plant.step_index}")
         plant.step()
         pacer.tick()
         if progress is not None and plant.step_index % every == 0:

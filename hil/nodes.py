@@ -288,7 +288,7 @@ class FirmwareNode:
                 "fault_steps": self.fault_steps - self._shutdown_steps(),
                 "shutdown_timeout_steps": self._shutdown_steps(),
                 "queued_frame_steps": self.queued_frame_steps,
-                "interlock_s": self.init_steps * self.config.control_period_s}
+                "interlock_s": round(self.init_steps * self.config.control_period_s, 6)}
 
 
 def ride_steps(duration_s: float, period_s: float) -> int:
@@ -344,6 +344,13 @@ class PlantNode:
         self.refusal: Optional[str] = None  # a START it cannot ride, or the firmware's REFUSE
         self.reply: list[Frame] = []
         self.invalid_commands = 0
+        # An inverter's command timeout: with no fresh ESC_CMD for this many periods it applies
+        # zero current until the next one (only in real time: lock-step and SIL step on one).
+        self.command_timeout_periods = max(1, round(cfg.inverter.command_timeout_s
+                                                    / self.period_s))
+        self.command_age_steps = 0  # periods since the last good ESC_CMD arrived
+        self.command_timeout_steps = 0
+        self.longest_command_gap_steps = 0
         self._err_abs_sum = 0.0
         self._err_sq_sum = 0.0
         self._err_n = 0
@@ -397,6 +404,7 @@ class PlantNode:
             self.stats.seen(frame_id, C.ESC_CMD, record)
             if record.crc_ok:
                 self.cmd = record
+                self.command_age_steps = 0
             else:  # an inverter ignores a corrupt command and falls back to zero torque
                 self.invalid_commands += 1
                 self.cmd = self.cmd._replace(motor_current_cmd_a=0.0, supercap_current_cmd_a=0.0)
@@ -418,8 +426,15 @@ class PlantNode:
         return False
 
     def step(self) -> None:
-        """Record this instant, then advance one control period under the held command."""
+        """Record this instant, then advance one control period under the held command (zero
+        current once it is ``command_timeout_periods`` old, as an inverter's command timeout)."""
         s = self.scooter
+        age = self.command_age_steps
+        self.longest_command_gap_steps = max(self.longest_command_gap_steps, age)
+        if age >= self.command_timeout_periods:
+            self.command_timeout_steps += 1
+            self.cmd = self.cmd._replace(motor_current_cmd_a=0.0, supercap_current_cmd_a=0.0)
+        self.command_age_steps = age + 1
         if self.recorder is not None and self.step_index % self.record_every == 0:
             self.recorder.write(self.row())
         self._track()
@@ -490,6 +505,8 @@ class PlantNode:
             "max_soc_pct": max(self.max_soc_pct, s.soc_pct),
             **s.bms.report(),
             "invalid_commands": self.invalid_commands,
+            "command_timeout_steps": self.command_timeout_steps,
+            "longest_command_gap_s": round(self.longest_command_gap_steps * self.period_s, 6),
             "link": self.stats.as_dict(),
         }
 

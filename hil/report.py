@@ -100,6 +100,9 @@ def build_summary(scenario: Scenario, *, mode: str, interface: str, channel: str
         "faults": firmware.get("fault_steps", 0),
         "shutdown_timeout_steps": firmware.get("shutdown_timeout_steps", 0),
         "queued_frame_steps": firmware.get("queued_frame_steps", 0),
+        "command_timeout_steps": plant.get("command_timeout_steps", 0),
+        "longest_command_gap_s": plant.get("longest_command_gap_s", 0.0),
+        "command_timeout_s": scenario.tree.plant.inverter.command_timeout_s,
         "interlock_s": firmware.get("interlock_s", 0.0),
         "safe_start_zero_s": scenario.tree.firmware.safe_start_zero_s,
         "fault_bits_seen": firmware.get("fault_bits_seen", 0),
@@ -112,7 +115,8 @@ def build_summary(scenario: Scenario, *, mode: str, interface: str, channel: str
     if not plant or not firmware:  # no counts of a node that left no report, not 0
         summary.update({key: None for key in UNKNOWN_WITHOUT_A_REPORT})
         if not plant:
-            summary["steps"] = None
+            summary.update({key: None for key in ("steps", "command_timeout_steps",
+                                                  "longest_command_gap_s")})
         if not firmware:
             summary.update({key: None for key in ("faults", "shutdown_timeout_steps",
                                                   "queued_frame_steps", "interlock_s",
@@ -149,6 +153,7 @@ def summary_notes(summary: dict[str, Any]) -> list[str]:
     return [note for note in (summary.get("profile_fit"), summary.get("duration_note"),
                               summary.get("link_problem"), summary.get("frame_rate_note"),
                               _interlock_note(summary), _realtime_note(summary),
+                              command_timeout_note(summary),
                               soc_note(summary), bms_note(summary), plot_note(summary)) if note]
 
 
@@ -313,6 +318,26 @@ def _realtime_note(summary: dict[str, Any]) -> str:
                  "(a few periods) tripping on those stalls: README \"Bus options\" says how "
                  "to widen them for such a machine")
     return note
+
+
+def command_timeout_note(summary: dict[str, Any]) -> str:
+    """Say so when the plant's inverter timed out on ESC_CMD (real time): it applied zero
+    current meanwhile, as an inverter does, so the ride coasted there."""
+    steps = summary.get("command_timeout_steps") or 0
+    if not steps:
+        return ""
+    return (f"{plural(steps, 'command timeout step')}: the plant went up to "
+            f"{format_seconds(summary.get('longest_command_gap_s'))} s without an ESC_CMD and, "
+            f"once one was {summary.get('command_timeout_s'):g} s old "
+            "(plant.inverter.command_timeout_s), applied zero current (motor and bank) until "
+            "the next")
+
+
+def plural(n: int, thing: str) -> str:
+    """``1 deadline miss``, ``2 deadline misses``: ``n`` and ``thing``, plural where n != 1."""
+    if n == 1:
+        return f"{n} {thing}"
+    return f"{n} {thing}es" if thing.endswith(("s", "sh", "ch", "x")) else f"{n} {thing}s"
 
 
 def soc_note(summary: dict[str, Any], study: bool = False) -> str:

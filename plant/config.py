@@ -36,6 +36,7 @@ class InverterConfig(NamedTuple):
     phase_current_limit_a: float = 32.0
     battery_current_limit_a: float = 17.0
     conduction_resistance_ohm: float = 0.02
+    command_timeout_s: float = 0.01
 
 
 # 10S Li-ion cell open-circuit voltage at SOC 0, 10, ..., 100 %: 3.20 V (32 V pack) .. 4.20 V (42 V).
@@ -316,6 +317,8 @@ DOCS: dict[str, tuple[str, str]] = {
     "inverter.phase_current_limit_a": ("A", "motor (phase, DC-equivalent) current limit, both signs"),
     "inverter.battery_current_limit_a": ("A", "bus-side current limit while driving"),
     "inverter.conduction_resistance_ohm": ("ohm", "inverter conduction loss resistance in the motor path"),
+    "inverter.command_timeout_s": ("s", "real time: with no ESC_CMD for this long the inverter "
+                                   "applies zero current (motor and bank) until the next one"),
     "battery.series_cells": ("1", "cells in series"),
     "battery.cell_ocv_v": ("V", "table: cell open-circuit voltage at SOC evenly spaced 0..100 %"),
     "battery.capacity_ah": ("A h", "capacity for coulomb counting"),
@@ -469,6 +472,9 @@ def validate(config: PlantConfig) -> None:
     """Cross-field checks; raises ValueError naming the parameter."""
     if config.step_s <= 0.0:
         raise ValueError(f"plant.step_s must be > 0, got {config.step_s}")
+    if config.inverter.command_timeout_s <= 0.0:
+        raise ValueError("plant.inverter.command_timeout_s must be > 0, got "
+                         f"{config.inverter.command_timeout_s}")
     if config.bank.coupling not in COUPLINGS:
         raise ValueError(f"plant.bank.coupling must be one of {', '.join(COUPLINGS)}, "
                          f"got {config.bank.coupling!r}")

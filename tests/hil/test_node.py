@@ -264,3 +264,63 @@ def test_a_firmware_that_steps_late_checks_every_queued_frame_and_reports_no_fau
     assert report["fault_bits_seen"] == 0 and report["fault_steps"] == 0, report
     assert report["queued_frame_steps"] == stalls > 0
     assert plant.max_motor_current_a > 5.0  # it rode through them
+
+
+def test_a_plant_without_a_fresh_esc_cmd_applies_zero_current_until_the_next_one():
+    """An inverter's command timeout: a firmware that stalls for 1 s mid-drive left the real-time
+    plant driving on its last command (8.5 A with the throttle closed, the speed rising); now,
+    once the command is ``plant.inverter.command_timeout_s`` old, the plant applies zero
+    current (motor and bank) until a fresh ESC_CMD comes, and counts those steps."""
+    from hil.codec import Codec
+    from hil.nodes import FirmwareNode, PlantNode
+
+    codec = Codec()
+    scenario = load_scenario("m365-urban", duration_s=8.0)
+    plant = PlantNode(scenario, codec)
+    firmware = FirmwareNode(scenario, codec, mode="realtime")
+    limit = plant.command_timeout_periods
+    assert limit == round(scenario.tree.plant.inverter.command_timeout_s / plant.period_s) > 1
+    gap = range(2500, 3000)  # 1 s without an ESC_CMD, from 5 s on
+    held = []
+    while not plant.done:
+        for frame in plant.frames():
+            firmware.receive(*frame)
+        k = plant.step_index
+        if k not in gap:
+            for frame in firmware.step():
+                plant.receive(*frame)
+        elif k >= gap.start + limit:
+            held.append((plant.cmd.motor_current_cmd_a, plant.cmd.supercap_current_cmd_a))
+        plant.step()
+        if k >= gap.start + limit + 50 and k in gap:  # the motor's current has died away
+            assert abs(plant.scooter.motor_current_a) < 0.05, (k, plant.scooter.motor_current_a)
+    assert set(held) == {(0.0, 0.0)}
+    report = plant.report()
+    assert report["command_timeout_steps"] == len(gap) - limit + 1
+    assert report["longest_command_gap_s"] == pytest.approx(len(gap) * plant.period_s)
+
+
+def test_a_lockstep_and_sil_plant_never_times_out_on_its_command():
+    from hil.codec import Codec
+    from hil.nodes import FirmwareNode, PlantNode
+
+    codec = Codec()
+    scenario = load_scenario("m365-urban", duration_s=2.0)
+    plant, firmware = PlantNode(scenario, codec), FirmwareNode(scenario, codec)
+    loops.run_sil(plant, firmware)
+    assert plant.report()["command_timeout_steps"] == 0
+    assert plant.report()["longest_command_gap_s"] == 0.0
+
+
+def test_a_realtime_plant_whose_firmware_is_silent_gives_up_naming_the_step():
+    """As in lock-step: no ESC_CMD at all for ``timeout_s`` fails the ride (it used to ride to
+    its end and complete), and meanwhile the plant applied zero current."""
+    plant, _, _ = make_nodes(load_scenario("m365-urban", (), 5.0, 1), C.Codec(), None, 100.0)
+    bus = open_bus("virtual", private_channel("virtual"))
+    try:
+        with pytest.raises(loops.LinkTimeout,
+                           match=r"no ESC_CMD from the firmware within 0.5 s at step \d+"):
+            loops.plant_realtime(bus, plant, timeout_s=0.5)
+    finally:
+        bus.shutdown()
+    assert not plant.done and plant.command_timeout_steps > 0

@@ -297,3 +297,18 @@ def test_no_legend_of_run_png_covers_a_trace_or_leaves_the_page(tmp_path, monkey
     report.write_plot(tmp_path / "ride.csv", tmp_path / "run.png", overvoltage_v=43.0,
                       undervoltage_v=(31.0, 36.0))
     assert _legends_clear_of_their_panels(drawn[0]) == (3, 0, 0)
+
+
+def test_a_realtime_summary_counts_the_plants_command_timeouts_and_names_the_longest_gap(
+        scenario):
+    s = summarise(scenario, mode="realtime",
+                  plant={"command_timeout_steps": 1496, "longest_command_gap_s": 3.002})
+    assert (s["command_timeout_steps"], s["longest_command_gap_s"]) == (1496, 3.002)
+    timeout = scenario.tree.plant.inverter.command_timeout_s
+    assert ("  note      1496 command timeout steps: the plant went up to 3.002 s without an "
+            f"ESC_CMD and, once one was {timeout:g} s old (plant.inverter.command_timeout_s), "
+            "applied zero current") in format_summary(s, "out")
+    one = summarise(scenario, mode="realtime", plant={"command_timeout_steps": 1,
+                                                      "longest_command_gap_s": 0.01})
+    assert "note      1 command timeout step: " in format_summary(one, "out")
+    assert "command timeout" not in format_summary(summarise(scenario), "out")
