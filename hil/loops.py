@@ -152,7 +152,7 @@ def firmware_lockstep(bus: can.BusABC, firmware: FirmwareNode, idle_timeout_s: f
 
 
 class Pacer:
-    """Fixed-period wall-clock pacing; counts the periods whose work ended past their deadline.
+    """Fixed-period wall-clock pacing; counts the periods missed (``tick``).
 
     ``catch_up`` (the plant): after a stall, run the missed periods back to back, so simulated
     time keeps up with the wall clock. Without it (the firmware): skip them, as a controller's
@@ -185,12 +185,19 @@ class Pacer:
                 _receive(node, msg)
 
     def tick(self) -> None:
+        """End this period. A miss is a period gone by before its work could start: with
+        ``catch_up`` each late period of the burst counts one, without it each skipped
+        period, so a stall counts alike in both nodes (``deadline_misses``)."""
         now = time.perf_counter()
-        if now > self.deadline() + self.period_s:
-            self.deadline_misses += 1
+        late = now > self.deadline() + self.period_s
         self.k += 1
-        if not self.catch_up:
-            self.k = max(self.k, int((now - self.t0) / self.period_s))
+        if self.catch_up:
+            self.deadline_misses += late
+            return
+        behind = int((now - self.t0) / self.period_s)
+        if behind > self.k:
+            self.deadline_misses += behind - self.k
+            self.k = behind
 
 
 def plant_realtime(bus: can.BusABC, plant: PlantNode, timeout_s: float = 10.0,

@@ -324,3 +324,26 @@ def test_a_realtime_plant_whose_firmware_is_silent_gives_up_naming_the_step():
     finally:
         bus.shutdown()
     assert not plant.done and plant.command_timeout_steps > 0
+
+
+@pytest.mark.parametrize("stall_periods", [3, 10, 250])
+def test_a_stall_counts_as_many_deadline_misses_in_the_firmware_as_in_the_plant(monkeypatch,
+                                                                              stall_periods):
+    """The firmware skips the periods a stall cost, the plant runs them back to back: each
+    counted a missed period as one miss for the plant but a whole stall as one for the
+    firmware, and the summary added the two."""
+    clock = [0.0]
+    monkeypatch.setattr(loops.time, "perf_counter", lambda: clock[0])
+    period = 0.002
+    counts = {}
+    for catch_up in (True, False):
+        clock[0] = 0.0
+        pacer = loops.Pacer(period, catch_up=catch_up)
+        clock[0] = 0.5 * period
+        pacer.tick()  # on time
+        clock[0] = pacer.deadline() + (stall_periods + 0.25) * period
+        pacer.tick()  # a stall
+        while pacer.deadline() <= clock[0]:  # the periods it runs at once (the plant's burst)
+            pacer.tick()
+        counts[catch_up] = pacer.deadline_misses
+    assert counts[True] == counts[False] == stall_periods
