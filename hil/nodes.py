@@ -171,8 +171,8 @@ class FirmwareNode:
         # Frames received since the last step, per Inputs field, in arrival order: the
         # controller's RX FIFO (in real time a late step finds two or more of one message).
         self._rx: dict[str, list[Any]] = {name: [] for name in RX_FIELDS.values()}
-        #: Steps that found two or more frames of one message waiting (real time: the node
-        #: stepped late, or the two clocks slipped; every frame still had its E2E check).
+        #: Steps that found two or more frames of one message waiting (real time: a burst
+        #: from the plant, a late step, the two clocks sliding; each frame had its E2E check).
         self.queued_frame_steps = 0
         self._tx_counter = {C.ESC_CMD: 0, C.FW_STATUS: 0}
         self._bits_committed = 0  # fault bits seen, but for a run of timeouts still going on

@@ -307,16 +307,17 @@ def _realtime_note(summary: dict[str, Any]) -> str:
     misses = summary.get("deadline_misses") or 0
     if summary.get("mode") != "realtime" or misses == 0:
         return ""
-    note = (f"{misses} deadline misses: this machine did not keep real time throughout (other "
+    note = (f"{plural(misses, 'deadline miss')}: this machine did not keep real time throughout (other "
             "load?), so this ride's figures depend on it; --mode lockstep does not")
     queued = summary.get("queued_frame_steps") or 0
     if queued:
-        note += (f". {queued} firmware steps came late and found two or more frames of one "
-                 "message waiting (each had its E2E check, the newest good one was used)")
+        note += (f". {plural(queued, 'firmware step')} found two or more frames of one "
+                 "message queued (a burst from the plant or a late firmware step; each had "
+                 "its E2E check, the newest good one was used)")
     if summary.get("faults"):
-        note += (f". Its {summary['faults']} fault steps may be the firmware's input timeouts "
-                 "(a few periods) tripping on those stalls: README \"Bus options\" says how "
-                 "to widen them for such a machine")
+        note += (f". Its {plural(summary['faults'], 'fault step')} may be the firmware's input "
+                 "timeouts (a few periods) tripping on those stalls: README \"Bus options\" "
+                 "says how to widen them for such a machine")
     return note
 
 

@@ -153,7 +153,7 @@ def test_realtime_mode_paces_to_the_wall_clock(tmp_path):
     # Missed deadlines make the figures load-dependent: the summary says so exactly then.
     noted = "deadline misses: this machine did not keep real time" in result.stdout
     assert noted == (s["deadline_misses"] > 0), result.stdout
-    queued = "firmware steps came late and found two or more frames" in result.stdout
+    queued = "found two or more frames of one message queued" in result.stdout
     assert queued == (noted and s["queued_frame_steps"] > 0), result.stdout
     decode_log(out / "bus.log")
 
@@ -174,15 +174,22 @@ def test_a_realtime_summary_points_at_the_supervision_only_when_stalls_went_with
 
 
 def test_a_realtime_summary_counts_the_firmware_steps_that_found_frames_queued(sil_run):
-    """A firmware that stepped late found two or more frames of one message: the deadline
-    misses' note says how often (its firmware.json's queued_frame_steps)."""
+    """A firmware step that found two or more frames of one message queued: the deadline
+    misses' note says how often (its firmware.json's queued_frame_steps), and plurals agree."""
     from hil.report import format_summary
 
     base = {**read_summary(sil_run), "mode": "realtime", "interface": "udp_multicast",
             "channel": "x", "deadline_misses": 12}
-    assert "frames of one message waiting" not in format_summary(base, sil_run)
+    assert "frames of one message queued" not in format_summary(base, sil_run)
     text = format_summary({**base, "queued_frame_steps": 40}, sil_run)
-    assert "40 firmware steps came late and found two or more frames of one message" in text
+    # It counts frames that arrived queued, not why: no claim that the firmware stepped late.
+    assert ("40 firmware steps found two or more frames of one message queued (a burst from "
+            "the plant or a late firmware step;") in text
+    assert "came late" not in text
+    one = format_summary({**base, "deadline_misses": 1, "queued_frame_steps": 1, "faults": 1},
+                         sil_run)
+    assert "1 deadline miss: " in one and "1 firmware step found" in one
+    assert "Its 1 fault step may be" in one
 
 
 @pytest.mark.parametrize("args,fragment", [
