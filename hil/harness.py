@@ -278,6 +278,9 @@ def _run_hil(scenario: Scenario, scenario_ref: str, interface: str, channel: str
     except KeyboardInterrupt:
         status = "interrupted"
         reports = _read_reports(out_dir)
+    except NodeInterrupted as exc:
+        status = f"interrupted: {exc}"
+        reports = _read_reports(out_dir)
     except RuntimeError as exc:  # a node failed: keep what was recorded, say what happened
         status = f"failed: {exc}"
         reports = _read_reports(out_dir)
@@ -331,8 +334,7 @@ def _run_processes(scenario: Scenario, ref: str, interface: str, channel: str, m
             # Either side may die mid-ride: a firmware gone is named at once, not by the plant
             # 10 s later as a missing ESC_CMD; the plant then stops as on Ctrl-C.
             if plant.poll() is None and firmware.poll() is not None:
-                raise RuntimeError("firmware node failed before the plant's end: "
-                                   f"{nodes.last_error('firmware')}")
+                raise _node_ended(nodes, "firmware", out_dir, " before the plant's end")
             try:
                 role, line = nodes.lines.get(timeout=0.2)
             except queue.Empty:
@@ -341,18 +343,34 @@ def _run_processes(scenario: Scenario, ref: str, interface: str, channel: str, m
                 _, done, total = line.split()
                 progress(int(done), int(total))
         if plant.returncode != 0:
-            raise RuntimeError(f"plant node failed: {nodes.last_error('plant')}")
+            raise _node_ended(nodes, "plant", out_dir)
         control(C.CMD_STOP)
         try:
             firmware.wait(timeout=10.0)
         except subprocess.TimeoutExpired:
             raise RuntimeError("firmware node did not stop after HIL_CTRL STOP") from None
         if firmware.returncode != 0:
-            raise RuntimeError(f"firmware node failed: {nodes.last_error('firmware')}")
+            raise _node_ended(nodes, "firmware", out_dir)
     except BaseException:
         nodes.stop()
         raise
     return _read_reports(out_dir)
+
+
+class NodeInterrupted(RuntimeError):
+    """A node stopped by a signal of its own (Ctrl-C or SIGTERM to it, not to the run)."""
+
+
+def _node_ended(nodes: NodeProcesses, role: str, out_dir: Path, when: str = "") -> RuntimeError:
+    """Why a node exited non-zero: interrupted where its report says so (a signal to it
+    alone), else failed, with its error line."""
+    try:
+        status = json.loads((out_dir / f"{role}.json").read_text()).get("status")
+    except (OSError, ValueError, AttributeError):
+        status = None
+    if status == "interrupted" and (nodes.procs[role].returncode or 0) > 0:
+        return NodeInterrupted(f"the {role} node was interrupted{when} (a signal to it)")
+    return RuntimeError(f"{role} node failed{when}: {nodes.last_error(role)}")
 
 
 #: Seconds the plant thread gets to end its loop after a stop request (it looks at least

@@ -5,6 +5,7 @@ import ast
 import json
 import os
 import re
+import signal
 import subprocess
 import sys
 import time
@@ -460,3 +461,47 @@ def test_a_summary_missing_a_node_report_leaves_its_counts_unknown(tmp_path):
     assert "- frames sent, - lost" in format_summary(no_plant, ride)
     whole = build_summary(sc, plant=plant, firmware=firmware, **common)
     assert whole["frames_lost"] == 0 and whole["frames_sent"] == summary["frames_sent"]
+
+
+def _node_pid(parent, role, timeout_s=60.0):
+    """The pid of ``parent``'s ``regen-hil node ROLE`` child, once it is there."""
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline:
+        children = Path(f"/proc/{parent}/task/{parent}/children").read_text().split()
+        for pid in children:
+            try:
+                cmd = Path(f"/proc/{pid}/cmdline").read_bytes().split(b"\0")
+            except OSError:
+                continue
+            if b"node" in cmd and role.encode() in cmd:
+                return int(pid)
+        time.sleep(0.1)
+    raise AssertionError(f"no {role} node started")
+
+
+def test_a_run_whose_firmware_node_alone_is_interrupted_says_interrupted(tmp_path):
+    """A Ctrl-C to the firmware node alone: the node says `interrupted (SIGINT)`, and so does
+    the run (it said `failed: firmware node failed ... exit status 1`); exit 1 either way."""
+    out = tmp_path / "run"
+    env = {**os.environ, "PYTHONPATH": str(Path(__file__).resolve().parents[2])}
+    run = subprocess.Popen([sys.executable, "-m", "hil", "run", "--duration", "600",
+                            "--no-progress", "--out", str(out)], env=env, text=True,
+                           stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    try:
+        firmware = _node_pid(run.pid, "firmware")
+        deadline = time.monotonic() + 60.0
+        while not (out / "signals.csv").is_file() or (out / "signals.csv").stat().st_size < 2000:
+            assert time.monotonic() < deadline and run.poll() is None
+            time.sleep(0.1)
+        os.kill(firmware, signal.SIGINT)
+        stdout, stderr = run.communicate(timeout=60)
+    finally:
+        if run.poll() is None:
+            run.kill()
+            run.wait()
+    assert run.returncode == 1, stderr
+    s = read_summary(out)
+    assert s["status"] == ("interrupted: the firmware node was interrupted before the plant's "
+                           "end (a signal to it)"), s["status"]
+    assert json.loads((out / "firmware.json").read_text())["status"] == "interrupted"
+    assert "exit status 1" not in stdout + stderr
