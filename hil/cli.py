@@ -587,6 +587,18 @@ def _firmware_end(firmware: Any) -> tuple[str, str]:
             " (HIL_CTRL STOP: the plant's ride failed)")
 
 
+def _realtime_counts(role: str, node: Any, misses: int) -> str:
+    """What a real-time node's end line adds: its deadline misses, and the plant's command
+    timeout steps or the firmware's fault steps (as summary.json counts them)."""
+    from .report import plural
+
+    if role == "plant":
+        other = plural(node.command_timeout_steps, "command timeout step")
+    else:
+        other = plural(node.report()["fault_steps"], "fault step")
+    return f", {plural(misses, 'deadline miss')}, {other}"
+
+
 def cmd_node(args: argparse.Namespace) -> int:
     from . import codec as C
     from . import loops
@@ -700,6 +712,7 @@ def cmd_node(args: argparse.Namespace) -> int:
     steps = node.step_index
     print(f"regen-hil node {args.role}: {status.split(':')[0]}{how}, {steps} steps "
           f"({steps * scenario.tree.firmware.control_period_s:g} s)"
+          f"{_realtime_counts(args.role, node, misses) if args.mode == 'realtime' else ''}"
           f"{'; wrote ' + ', '.join(written) if written else ''}", flush=True)
     return 0 if status == "completed" else 1
 

@@ -347,3 +347,48 @@ def test_a_stall_counts_as_many_deadline_misses_in_the_firmware_as_in_the_plant(
             pacer.tick()
         counts[catch_up] = pacer.deadline_misses
     assert counts[True] == counts[False] == stall_periods
+
+
+def test_realtime_nodes_end_lines_give_their_deadline_misses_and_timeouts_or_faults(tmp_path):
+    """In real time each node's one end line also says what the summary would count: its
+    deadline misses, and the plant's command timeout steps or the firmware's fault steps,
+    the same figures as its report."""
+    channel = private_channel("udp_multicast")
+    fw_report, plant_report = tmp_path / "fw.json", tmp_path / "plant.json"
+    firmware = start_node("firmware", channel, "--mode", "realtime", "--report", str(fw_report))
+    try:
+        plant = subprocess.run(
+            [sys.executable, "-m", "hil", "node", "plant", "--channel", channel, "--duration", "2",
+             "--mode", "realtime", "--report", str(plant_report), "--out", str(tmp_path)],
+            capture_output=True, text=True, timeout=120)
+        assert plant.returncode == 0, plant.stderr
+        out, err = firmware.communicate(timeout=30)
+        assert firmware.returncode == 0, err
+    finally:
+        if firmware.poll() is None:
+            firmware.kill()
+    p, f = json.loads(plant_report.read_text()), json.loads(fw_report.read_text())
+
+    def counted(n, thing):
+        return f"{n} {thing}" + ("" if n == 1 else "es" if thing.endswith("miss") else "s")
+
+    assert len(plant.stdout.splitlines()) == 2  # READY and the end line
+    assert plant.stdout.splitlines()[-1] == (
+        f"regen-hil node plant: completed, 1000 steps (2 s), "
+        f"{counted(p['deadline_misses'], 'deadline miss')}, "
+        f"{counted(p['command_timeout_steps'], 'command timeout step')}; wrote "
+        f"{tmp_path}/signals.csv, {plant_report}")
+    assert out.splitlines()[-1] == (
+        f"regen-hil node firmware: completed (HIL_CTRL STOP), {f['steps']} steps "
+        f"({f['steps'] * 0.002:g} s), {counted(f['deadline_misses'], 'deadline miss')}, "
+        f"{counted(f['fault_steps'], 'fault step')}; wrote {fw_report}")
+
+
+def test_the_firmwares_report_gives_its_interlock_time_to_the_microsecond():
+    """287 periods of 2 ms in INIT: 0.574 s, not 0.5740000000000001."""
+    from hil.codec import Codec
+    from hil.nodes import FirmwareNode
+
+    firmware = FirmwareNode(load_scenario("m365-urban"), Codec())
+    firmware.init_steps = 287
+    assert repr(firmware.report()["interlock_s"]) == "0.574"
