@@ -224,7 +224,11 @@ def format_summary(summary: dict[str, Any], out_dir: Path) -> str:
     def seconds(key: str) -> str:
         return format_seconds(summary.get(key))
 
-    fault_steps = (f"{num('faults', 'd')} fault steps"
+    def count(key: str, thing: str) -> str:  # "1 fault step", "2 fault steps", "- fault steps"
+        value = summary.get(key)
+        return plural(value, thing) if isinstance(value, int) else f"- {plural(2, thing)[2:]}"
+
+    fault_steps = (count("faults", "fault step")
                    + fault_names(summary.get("fault_bits_seen"), " ({})"))
     in_process = summary["mode"] == "sil"
     how = ("sil (one process, no bus)" if in_process else
@@ -234,8 +238,8 @@ def format_summary(summary: dict[str, Any], out_dir: Path) -> str:
                   f"{num('e2e_errors', 'd')} E2E errors, {fault_steps}")
     else:
         frames = (f"  bus       {num('frames_sent', 'd')} frames sent, {num('frames_lost', 'd')} lost, "
-                  f"{num('e2e_errors', 'd')} E2E errors, {num('deadline_misses', 'd')} deadline "
-                  f"misses, {fault_steps}")
+                  f"{num('e2e_errors', 'd')} E2E errors, {count('deadline_misses', 'deadline miss')}, "
+                  f"{fault_steps}")
     lines = [
         f"{summary['scenario']} on {summary['vehicle']}: {summary['status']}, {how}",
         *(f"  note      {note}" for note in summary_notes(summary)),

@@ -312,3 +312,15 @@ def test_a_realtime_summary_counts_the_plants_command_timeouts_and_names_the_lon
                                                       "longest_command_gap_s": 0.01})
     assert "note      1 command timeout step: " in format_summary(one, "out")
     assert "command timeout" not in format_summary(summarise(scenario), "out")
+
+
+def test_the_bus_line_counts_in_the_singular_where_there_is_one(scenario):
+    one = summarise(scenario, mode="realtime", plant={"deadline_misses": 1},
+                    firmware={"fault_steps": 1})
+    assert ", 1 deadline miss, 1 fault step\n" in format_summary(one, "out")
+    two = summarise(scenario, mode="realtime", plant={"deadline_misses": 2},
+                    firmware={"fault_steps": 0})
+    assert ", 2 deadline misses, 0 fault steps\n" in format_summary(two, "out")
+    unknown = summarise(scenario, mode="realtime", plant={"deadline_misses": 2}, firmware={})
+    unknown.update(deadline_misses=None, faults=None)  # (a node that left no report)
+    assert ", - deadline misses, - fault steps\n" in format_summary(unknown, "out")
