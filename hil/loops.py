@@ -152,7 +152,7 @@ def firmware_lockstep(bus: can.BusABC, firmware: FirmwareNode, idle_timeout_s: f
 
 
 class Pacer:
-    """Fixed-period wall-clock pacing; counts the periods whose work ended past their deadline.
+    """Fixed-period wall-clock pacing; counts the periods missed (``tick``).
 
     ``catch_up`` (the plant): after a stall, run the missed periods back to back, so simulated
     time keeps up with the wall clock. Without it (the firmware): skip them, as a controller's
@@ -171,33 +171,53 @@ class Pacer:
         return self.t0 + (self.k + 1) * self.period_s
 
     def receive_until_deadline(self, bus: can.BusABC, node: PlantNode | FirmwareNode) -> None:
+        """Hand ``node`` what arrives until this period's deadline; with ``catch_up``, past
+        it, what arrived meanwhile too (a plant catching up steps on the commands that came)."""
         deadline = self.deadline()
         while True:
             left = deadline - time.perf_counter()
-            if left <= 0:
+            if left <= 0 and not self.catch_up:
                 break
-            msg = bus.recv(timeout=left)
+            msg = bus.recv(timeout=max(0.0, left))
+            if msg is None and left <= 0:
+                break
             if msg is not None:
                 _receive(node, msg)
 
     def tick(self) -> None:
+        """End this period. A miss is a period gone by before its work could start: with
+        ``catch_up`` each late period of the burst counts one, without it each skipped
+        period, so a stall counts alike in both nodes (``deadline_misses``)."""
         now = time.perf_counter()
-        if now > self.deadline() + self.period_s:
-            self.deadline_misses += 1
+        late = now > self.deadline() + self.period_s
         self.k += 1
-        if not self.catch_up:
-            self.k = max(self.k, int((now - self.t0) / self.period_s))
+        if self.catch_up:
+            self.deadline_misses += late
+            return
+        behind = int((now - self.t0) / self.period_s)
+        if behind > self.k:
+            self.deadline_misses += behind - self.k
+            self.k = behind
 
 
-def plant_realtime(bus: can.BusABC, plant: PlantNode,
+def plant_realtime(bus: can.BusABC, plant: PlantNode, timeout_s: float = 10.0,
                    progress: Optional[ProgressFn] = None) -> int:
-    """Paced to the wall clock: cyclic sensor frames whatever arrives; returns deadline misses."""
+    """Paced to the wall clock: cyclic sensor frames whatever arrives; returns deadline misses.
+    Without an ESC_CMD for a few periods the plant applies zero current
+    (``PlantNode.command_timeout_periods``); without one for ``timeout_s`` it gives up, as in
+    lock-step."""
     pacer = Pacer(plant.period_s)
     every = max(1, plant.steps_total // 200)
+    last_command = time.monotonic()
     while not plant.done and not plant.stop_requested:
         _send(bus, plant.frames())
         pacer.receive_until_deadline(bus, plant)
         _refused(bus, plant)
+        if getattr(plant, "command_age_steps", 0) == 0:  # (a replay's node has no timeout)
+            last_command = time.monotonic()
+        elif time.monotonic() - last_command > timeout_s:
+            raise LinkTimeout(f"no ESC_CMD from the firmware within {timeout_s:g} s "
+                              f"at step {plant.step_index}")
         plant.step()
         pacer.tick()
         if progress is not None and plant.step_index % every == 0:

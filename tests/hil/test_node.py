@@ -264,3 +264,131 @@ def test_a_firmware_that_steps_late_checks_every_queued_frame_and_reports_no_fau
     assert report["fault_bits_seen"] == 0 and report["fault_steps"] == 0, report
     assert report["queued_frame_steps"] == stalls > 0
     assert plant.max_motor_current_a > 5.0  # it rode through them
+
+
+def test_a_plant_without_a_fresh_esc_cmd_applies_zero_current_until_the_next_one():
+    """An inverter's command timeout: a firmware that stalls for 1 s mid-drive left the real-time
+    plant driving on its last command (8.5 A with the throttle closed, the speed rising); now,
+    once the command is ``plant.inverter.command_timeout_s`` old, the plant applies zero
+    current (motor and bank) until a fresh ESC_CMD comes, and counts those steps."""
+    from hil.codec import Codec
+    from hil.nodes import FirmwareNode, PlantNode
+
+    codec = Codec()
+    scenario = load_scenario("m365-urban", duration_s=8.0)
+    plant = PlantNode(scenario, codec)
+    firmware = FirmwareNode(scenario, codec, mode="realtime")
+    limit = plant.command_timeout_periods
+    assert limit == round(scenario.tree.plant.inverter.command_timeout_s / plant.period_s) > 1
+    gap = range(2500, 3000)  # 1 s without an ESC_CMD, from 5 s on
+    held = []
+    while not plant.done:
+        for frame in plant.frames():
+            firmware.receive(*frame)
+        k = plant.step_index
+        if k not in gap:
+            for frame in firmware.step():
+                plant.receive(*frame)
+        elif k >= gap.start + limit:
+            held.append((plant.cmd.motor_current_cmd_a, plant.cmd.supercap_current_cmd_a))
+        plant.step()
+        if k >= gap.start + limit + 50 and k in gap:  # the motor's current has died away
+            assert abs(plant.scooter.motor_current_a) < 0.05, (k, plant.scooter.motor_current_a)
+    assert set(held) == {(0.0, 0.0)}
+    report = plant.report()
+    assert report["command_timeout_steps"] == len(gap) - limit + 1
+    assert report["longest_command_gap_s"] == pytest.approx(len(gap) * plant.period_s)
+
+
+def test_a_lockstep_and_sil_plant_never_times_out_on_its_command():
+    from hil.codec import Codec
+    from hil.nodes import FirmwareNode, PlantNode
+
+    codec = Codec()
+    scenario = load_scenario("m365-urban", duration_s=2.0)
+    plant, firmware = PlantNode(scenario, codec), FirmwareNode(scenario, codec)
+    loops.run_sil(plant, firmware)
+    assert plant.report()["command_timeout_steps"] == 0
+    assert plant.report()["longest_command_gap_s"] == 0.0
+
+
+def test_a_realtime_plant_whose_firmware_is_silent_gives_up_naming_the_step():
+    """As in lock-step: no ESC_CMD at all for ``timeout_s`` fails the ride (it used to ride to
+    its end and complete), and meanwhile the plant applied zero current."""
+    plant, _, _ = make_nodes(load_scenario("m365-urban", (), 5.0, 1), C.Codec(), None, 100.0)
+    bus = open_bus("virtual", private_channel("virtual"))
+    try:
+        with pytest.raises(loops.LinkTimeout,
+                           match=r"no ESC_CMD from the firmware within 0.5 s at step \d+"):
+            loops.plant_realtime(bus, plant, timeout_s=0.5)
+    finally:
+        bus.shutdown()
+    assert not plant.done and plant.command_timeout_steps > 0
+
+
+@pytest.mark.parametrize("stall_periods", [3, 10, 250])
+def test_a_stall_counts_as_many_deadline_misses_in_the_firmware_as_in_the_plant(monkeypatch,
+                                                                              stall_periods):
+    """The firmware skips the periods a stall cost, the plant runs them back to back: each
+    counted a missed period as one miss for the plant but a whole stall as one for the
+    firmware, and the summary added the two."""
+    clock = [0.0]
+    monkeypatch.setattr(loops.time, "perf_counter", lambda: clock[0])
+    period = 0.002
+    counts = {}
+    for catch_up in (True, False):
+        clock[0] = 0.0
+        pacer = loops.Pacer(period, catch_up=catch_up)
+        clock[0] = 0.5 * period
+        pacer.tick()  # on time
+        clock[0] = pacer.deadline() + (stall_periods + 0.25) * period
+        pacer.tick()  # a stall
+        while pacer.deadline() <= clock[0]:  # the periods it runs at once (the plant's burst)
+            pacer.tick()
+        counts[catch_up] = pacer.deadline_misses
+    assert counts[True] == counts[False] == stall_periods
+
+
+def test_realtime_nodes_end_lines_give_their_deadline_misses_and_timeouts_or_faults(tmp_path):
+    """In real time each node's one end line also says what the summary would count: its
+    deadline misses, and the plant's command timeout steps or the firmware's fault steps,
+    the same figures as its report."""
+    channel = private_channel("udp_multicast")
+    fw_report, plant_report = tmp_path / "fw.json", tmp_path / "plant.json"
+    firmware = start_node("firmware", channel, "--mode", "realtime", "--report", str(fw_report))
+    try:
+        plant = subprocess.run(
+            [sys.executable, "-m", "hil", "node", "plant", "--channel", channel, "--duration", "2",
+             "--mode", "realtime", "--report", str(plant_report), "--out", str(tmp_path)],
+            capture_output=True, text=True, timeout=120)
+        assert plant.returncode == 0, plant.stderr
+        out, err = firmware.communicate(timeout=30)
+        assert firmware.returncode == 0, err
+    finally:
+        if firmware.poll() is None:
+            firmware.kill()
+    p, f = json.loads(plant_report.read_text()), json.loads(fw_report.read_text())
+
+    def counted(n, thing):
+        return f"{n} {thing}" + ("" if n == 1 else "es" if thing.endswith("miss") else "s")
+
+    assert len(plant.stdout.splitlines()) == 2  # READY and the end line
+    assert plant.stdout.splitlines()[-1] == (
+        f"regen-hil node plant: completed, 1000 steps (2 s), "
+        f"{counted(p['deadline_misses'], 'deadline miss')}, "
+        f"{counted(p['command_timeout_steps'], 'command timeout step')}; wrote "
+        f"{tmp_path}/signals.csv, {plant_report}")
+    assert out.splitlines()[-1] == (
+        f"regen-hil node firmware: completed (HIL_CTRL STOP), {f['steps']} steps "
+        f"({f['steps'] * 0.002:g} s), {counted(f['deadline_misses'], 'deadline miss')}, "
+        f"{counted(f['fault_steps'], 'fault step')}; wrote {fw_report}")
+
+
+def test_the_firmwares_report_gives_its_interlock_time_to_the_microsecond():
+    """287 periods of 2 ms in INIT: 0.574 s, not 0.5740000000000001."""
+    from hil.codec import Codec
+    from hil.nodes import FirmwareNode
+
+    firmware = FirmwareNode(load_scenario("m365-urban"), Codec())
+    firmware.init_steps = 287
+    assert repr(firmware.report()["interlock_s"]) == "0.574"
