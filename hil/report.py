@@ -311,8 +311,8 @@ def _realtime_note(summary: dict[str, Any]) -> str:
     misses = summary.get("deadline_misses") or 0
     if summary.get("mode") != "realtime" or misses == 0:
         return ""
-    note = (f"{plural(misses, 'deadline miss')}: this machine did not keep real time throughout (other "
-            "load?), so this ride's figures depend on it; --mode lockstep does not")
+    note = (f"{plural(misses, 'deadline miss')}: this machine did not keep real time throughout "
+            "(other load?), so this ride's figures depend on it; --mode lockstep does not")
     queued = summary.get("queued_frame_steps") or 0
     if queued:
         note += (f". {plural(queued, 'firmware step')} found two or more frames of one "

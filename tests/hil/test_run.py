@@ -152,7 +152,9 @@ def test_realtime_mode_paces_to_the_wall_clock(tmp_path):
     assert s["wall_s"] >= 3.0
     assert s["status"] == "completed"
     # Missed deadlines make the figures load-dependent: the summary says so exactly then.
-    noted = "deadline misses: this machine did not keep real time" in result.stdout
+    misses = s["deadline_misses"]
+    noted = (f"{misses} deadline miss{'es' if misses != 1 else ''}: this machine did not keep "
+             "real time") in result.stdout
     assert noted == (s["deadline_misses"] > 0), result.stdout
     queued = "found two or more frames of one message queued" in result.stdout
     assert queued == (noted and s["queued_frame_steps"] > 0), result.stdout
