@@ -27,6 +27,22 @@ def start_node(role, channel, *args):
     return proc
 
 
+def ride_beside(firmware, channel, *args, wait_s=10):
+    """A 2 s plant node ride (``args`` added) beside the started ``firmware`` node: (the plant's
+    finished process, the firmware's stdout); both must end with exit status 0."""
+    try:
+        plant = subprocess.run(
+            [sys.executable, "-m", "hil", "node", "plant", "--channel", channel, "--duration", "2",
+             *args], capture_output=True, text=True, timeout=120)
+        assert plant.returncode == 0, plant.stderr
+        out, err = firmware.communicate(timeout=wait_s)
+        assert firmware.returncode == 0, err
+    finally:
+        if firmware.poll() is None:
+            firmware.kill()
+    return plant, out
+
+
 @pytest.mark.parametrize("firmware_args", [["--wait-start"], []],
                          ids=["firmware-waits-for-start", "firmware-as-in-the-readme"])
 def test_separately_started_nodes_ride_and_the_plant_stops_the_firmware_at_its_end(
@@ -38,17 +54,8 @@ def test_separately_started_nodes_ride_and_the_plant_stops_the_firmware_at_its_e
     channel = private_channel("udp_multicast")
     fw_report = tmp_path / "reports" / "fw.json"
     firmware = start_node("firmware", channel, *firmware_args, "--report", str(fw_report))
-    try:
-        plant = subprocess.run(
-            [sys.executable, "-m", "hil", "node", "plant", "--channel", channel, "--duration", "2",
-             "--report", str(tmp_path / "plant.json"), "--out", str(tmp_path)],
-            capture_output=True, text=True, timeout=120)
-        assert plant.returncode == 0, plant.stderr
-        out, err = firmware.communicate(timeout=10)
-        assert firmware.returncode == 0, err
-    finally:
-        if firmware.poll() is None:
-            firmware.kill()
+    plant, out = ride_beside(firmware, channel, "--report", str(tmp_path / "plant.json"),
+                             "--out", str(tmp_path))
     assert plant.stdout.splitlines()[-1] == (
         f"regen-hil node plant: completed, 1000 steps (2 s); wrote {tmp_path}/signals.csv, "
         f"{tmp_path}/plant.json")
@@ -356,17 +363,8 @@ def test_realtime_nodes_end_lines_give_their_deadline_misses_and_timeouts_or_fau
     channel = private_channel("udp_multicast")
     fw_report, plant_report = tmp_path / "fw.json", tmp_path / "plant.json"
     firmware = start_node("firmware", channel, "--mode", "realtime", "--report", str(fw_report))
-    try:
-        plant = subprocess.run(
-            [sys.executable, "-m", "hil", "node", "plant", "--channel", channel, "--duration", "2",
-             "--mode", "realtime", "--report", str(plant_report), "--out", str(tmp_path)],
-            capture_output=True, text=True, timeout=120)
-        assert plant.returncode == 0, plant.stderr
-        out, err = firmware.communicate(timeout=30)
-        assert firmware.returncode == 0, err
-    finally:
-        if firmware.poll() is None:
-            firmware.kill()
+    plant, out = ride_beside(firmware, channel, "--mode", "realtime", "--report",
+                             str(plant_report), "--out", str(tmp_path), wait_s=30)
     p, f = json.loads(plant_report.read_text()), json.loads(fw_report.read_text())
 
     def counted(n, thing):
