@@ -672,6 +672,7 @@ def cmd_node(args: argparse.Namespace) -> int:
             else:
                 misses = loops.firmware_realtime(bus, firmware)
         except loops.LinkTimeout as exc:  # the other side never came, or went quiet: one line
+            misses = exc.deadline_misses  # a real-time loop's, up to there
             failure = f"failed: {exc}"
             timed_out = f"{exc}{_node_timeout_hint(args, node, channel)}"
         except loops.StartRefused as exc:  # the sides disagree: one line naming both values

@@ -18,7 +18,12 @@ WAIT_SLICE_S = 0.5
 
 
 class LinkTimeout(RuntimeError):
-    """The other node went quiet in lock-step mode."""
+    """The other node went quiet (or never came); ``deadline_misses``: a real-time loop's
+    count up to there, which its report keeps."""
+
+    def __init__(self, message: str, deadline_misses: int = 0) -> None:
+        super().__init__(message)
+        self.deadline_misses = deadline_misses
 
 
 class StartRefused(RuntimeError):
@@ -217,7 +222,7 @@ def plant_realtime(bus: can.BusABC, plant: PlantNode, timeout_s: float = 10.0,
             last_command = time.monotonic()
         elif time.monotonic() - last_command > timeout_s:
             raise LinkTimeout(f"no ESC_CMD from the firmware within {timeout_s:g} s "
-                              f"at step {plant.step_index}")
+                              f"at step {plant.step_index}", pacer.deadline_misses)
         plant.step()
         pacer.tick()
         if progress is not None and plant.step_index % every == 0:
@@ -235,5 +240,6 @@ def firmware_realtime(bus: can.BusABC, firmware: FirmwareNode) -> int:
         _refused(bus, firmware)
         pacer.tick()
         if pacer.k % check_every == 0 and harness_gone():
-            raise LinkTimeout("the harness that started this node is gone")
+            raise LinkTimeout("the harness that started this node is gone",
+                              pacer.deadline_misses)
     return pacer.deadline_misses

@@ -319,18 +319,27 @@ def test_a_lockstep_and_sil_plant_never_times_out_on_its_command():
     assert plant.report()["longest_command_gap_s"] == 0.0
 
 
-def test_a_realtime_plant_whose_firmware_is_silent_gives_up_naming_the_step():
+def test_a_realtime_plant_whose_firmware_is_silent_gives_up_naming_the_step(monkeypatch):
     """As in lock-step: no ESC_CMD at all for ``timeout_s`` fails the ride (it used to ride to
     its end and complete), and meanwhile the plant applied zero current."""
     plant, _, _ = make_nodes(load_scenario("m365-urban", (), 5.0, 1), C.Codec(), None, 100.0)
     bus = open_bus("virtual", private_channel("virtual"))
+    tick = loops.Pacer.tick
+
+    def late_tick(pacer):  # every period a miss: the count the plant's report must keep
+        tick(pacer)
+        pacer.deadline_misses += 1
+
+    monkeypatch.setattr(loops.Pacer, "tick", late_tick)
     try:
-        with pytest.raises(loops.LinkTimeout,
-                           match=r"no ESC_CMD from the firmware within 0.5 s at step \d+"):
+        with pytest.raises(loops.LinkTimeout, match=r"no ESC_CMD from the firmware within "
+                                                    r"0.5 s at step \d+") as gave_up:
             loops.plant_realtime(bus, plant, timeout_s=0.5)
     finally:
         bus.shutdown()
     assert not plant.done and plant.command_timeout_steps > 0
+    # its misses up to there go with it (a plant that gave up reported 0)
+    assert gave_up.value.deadline_misses >= plant.step_index > 0
 
 
 @pytest.mark.parametrize("stall_periods", [3, 10, 250])
