@@ -730,6 +730,10 @@ def cmd_replay(args: argparse.Namespace) -> int:
         raise UserError("--duration must be a positive number of seconds")
     if args.log_channel is not None and recording.suffix.lower() not in LOG_SUFFIXES:
         raise UserError("--log-channel picks a bus log's channel: a bench CSV has none")
+    if args.interface is None and (args.external_firmware or args.mode != "lockstep"
+                                   or args.channel is not None):
+        raise UserError("--external-firmware, --mode and --channel need --interface (the bus "
+                        "to replay on)")
     ref, overrides, beside = recorded_scenario(recording, args.scenario, tuple(args.overrides))
     vehicle = args.vehicle or (recorded_vehicle(beside) if beside is not None else None)
     try:
@@ -754,9 +758,6 @@ def cmd_replay(args: argparse.Namespace) -> int:
         channel = (busmod.default_channel(args.interface, args.channel)
                    if args.external_firmware else busmod.own_channel(args.interface, args.channel))
         busmod.open_bus(args.interface, channel).shutdown()  # fail before any output exists
-    elif args.external_firmware or args.mode != "lockstep" or args.channel is not None:
-        raise UserError("--external-firmware, --mode and --channel need --interface (the bus "
-                        "to replay on)")
     out = choose_out_dir(args.out, f"replay-{recording.stem}")
     bus = None
     if args.interface is not None:

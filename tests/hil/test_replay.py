@@ -343,11 +343,16 @@ def test_a_realtime_replay_paces_the_recording_and_compares_the_latest_command(v
 
 
 def test_bus_options_need_an_interface(tmp_path, capsys):
+    """Refused before anything else is said: in a run folder it first printed "replaying into
+    the firmware of scenario ..." as if it would."""
     csv_path = tmp_path / "bench.csv"
     csv_path.write_text(COUNTS_HEADER + "\n0,833,1390,1111,833,65535,662,662\n")
+    (tmp_path / "summary.json").write_text('{"scenario": "m365-urban"}')
     assert main(["replay", str(csv_path), "--mode", "realtime", "--out",
                  str(tmp_path / "r")]) == 2
-    assert "need --interface" in capsys.readouterr().err
+    assert capsys.readouterr().err.splitlines() == [
+        "regen-hil: error: --external-firmware, --mode and --channel need --interface (the bus "
+        "to replay on)"]
     assert not (tmp_path / "r").exists()
 
 
