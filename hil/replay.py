@@ -33,7 +33,7 @@ from .errors import UserError
 from .nodes import FirmwareNode, Frame, LinkStats, firmware_refusal
 from .interrupts import no_interrupts
 from .recorder import BusLog, SignalRecorder, write_json
-from .report import fault_list, fault_names
+from .report import fault_list, fault_names, plot_after
 from .recordings import (BENCH_TARGET, LOG_SUFFIXES, Recorded, Step, bench_unread_columns,
                          count_steps, read_bench_csv, read_bus_log, replay_unread)
 from .params import parse_assignment
@@ -468,12 +468,19 @@ def replay(recording: Path, scenario: Scenario, out_dir: Path,
                 summary["node_exits"] = bus.node_exits
             if not is_log:
                 summary["unread_columns"] = bench_unread_columns(recording, target_column)
+            summary["notes"] = replay_notes(summary)
             write_json(out_dir / "summary.json", summary)
-    try:
-        write_plot(out_dir / "replay.csv", out_dir / "replay.png", f"replay of {recording.name}")
-    except Exception as exc:  # a plot must never cost the recorded data
-        summary["plot_error"] = str(exc)
+    plot_after(summary, out_dir / "summary.json", out_dir / "replay.png",
+               lambda: write_plot(out_dir / "replay.csv", out_dir / "replay.png",
+                                  f"replay of {recording.name}"), replay_notes)
     return summary
+
+
+def replay_notes(summary: dict[str, Any]) -> list[str]:
+    """summary.json's ``notes`` of a replay: only a replay.png that could not be written (every
+    other figure has its own field and printed line)."""
+    error = summary.get("plot_error")
+    return [f"replay.png not written: {error}"] if error else []
 
 
 def _summary(status: str, recording: Path, scenario: Scenario, is_log: bool,
@@ -616,6 +623,7 @@ def format_summary(summary: dict[str, Any], out_dir: Path) -> str:
     if summary["steps_unanswered"] or summary["deadline_misses"]:
         lines.append(f"  realtime  {summary['steps_unanswered']} periods before the first answer, "
                      f"{summary['deadline_misses']} deadline misses")
+    lines += [f"  note      {note}" for note in summary.get("notes", [])]
     written = [n for n in ("summary.json", "replay.csv", "bus.log", "replay.png", "firmware.json")
                if (out_dir / n).is_file()]
     lines.append(f"  wrote     {out_dir}/ ({', '.join(written) or 'nothing'})")

@@ -72,6 +72,28 @@ def test_a_runs_signals_csv_replays_close_to_its_commands_until_cruise(sil_ride,
         assert (out / name).stat().st_size > 0
 
 
+def test_a_replay_png_that_cannot_be_written_is_said_in_the_summary_and_the_printout(
+        sil_ride, tmp_path, monkeypatch, capsys):
+    """A disk that fills up with replay.png, the last file written: the error was kept only in
+    the returned summary (summary.json and the printout said nothing; the wrote line just left
+    replay.png out). The replay and its recordings are whole, so it stays completed (exit 0)
+    and summary.json's notes and the printout say which file failed and why."""
+    import errno
+
+    def full(*args, **kwargs):
+        raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC), str(tmp_path / "x.tmp"))
+
+    monkeypatch.setattr("hil.replay.write_plot", full)
+    out = tmp_path / "replay"
+    assert main(["replay", str(sil_ride / "signals.csv"), "--out", str(out),
+                 "--no-progress"]) == 0
+    note = f"replay.png not written: {out / 'replay.png'}: No space left on device"
+    s = summary(out)
+    assert s["status"] == "completed" and s["notes"] == [note]
+    printed = capsys.readouterr().out.splitlines()
+    assert f"  note      {note}" in printed and "replay.png" not in printed[-1]
+
+
 def test_raw_counts_go_to_the_firmware_as_they_are(tmp_path):
     """A bench log in ADC counts at 6.144 V full scale: 0 A on both ACS712s (2.5 V: 833),
     40 V on both dividers (battery 256/2456: 1390; bank 200/2400: 1111), a stopped wheel and
