@@ -1,7 +1,7 @@
 """Every firmware tunable in one record, with its default, unit and meaning.
 
 Like VESC's ``mcconf_default.h``: one place holds what the controller may be tuned by.  Field
-types are exactly ``int``, ``float``, ``bool`` or ``str`` because the harness's ``--set NAME=VALUE``
+types are exactly ``int``, ``float``, ``bool``, ``str`` or a table ``tuple[int, ...]`` because the harness's ``--set NAME=VALUE``
 layer type-checks overrides against these annotations (this module therefore does not use
 ``from __future__ import annotations``: the annotations must stay real types).  Enumerated
 options are strings checked by :func:`validate`.
@@ -138,6 +138,7 @@ class FirmwareConfig(NamedTuple):
     target_ki_a_per_m: float = 200.0
     # --- battery ---
     cell_count: int = 10
+    cell_ocv_mv: tuple[int, ...] = soc.M365_CELL_OCV_MV
     battery_internal_resistance_ohm: float = 0.15
     soc_filter_tau_s: float = 5.0
     battery_overvoltage_v: float = 43.0
@@ -322,6 +323,10 @@ DOCS: dict[str, tuple[str, str]] = {
     "target_kp_a_per_mps": ("A/(m/s)", "target-speed tracking PI proportional gain"),
     "target_ki_a_per_m": ("A/m", "target-speed tracking PI integral gain (A per m/s per s)"),
     "cell_count": ("-", "Li-ion cells in series in the battery"),
+    "cell_ocv_mv": ("mV", "table: a cell's open-circuit voltage at SOC evenly spaced 0..100 %, "
+                          "the SOC estimate's curve (the M365 pack's cells, the curve the "
+                          "plant's plant.battery.cell_ocv_v models; its first point is the "
+                          "empty cell)"),
     "battery_internal_resistance_ohm": ("ohm", "pack resistance used to correct OCV for SOC"),
     "soc_filter_tau_s": ("s", "first-order filter time constant of the SOC estimate"),
     "battery_overvoltage_v": ("V", "battery voltage above which BATTERY_OVERVOLTAGE is set"),
@@ -334,7 +339,7 @@ DOCS: dict[str, tuple[str, str]] = {
                                     "empty even with the RC-pair polarisation the firmware's R0 "
                                     "does not see (at most 0.085 V a cell at the 17 A limit); "
                                     "at least cell_count x 3.20 V, the empty cell of the "
-                                    "firmware's own SOC table"),
+                                    "firmware's own SOC table (cell_ocv_mv's first point)"),
     "battery_undervoltage_recover_v": ("V", "once under-voltage, drive comes back only when the "
                                             "terminal voltage plus I R (either sign) reaches "
                                             "this: 3.40 V a cell (34 V, about 8 % SOC) is above "
@@ -412,7 +417,8 @@ def _with_values(c: FirmwareConfig, invalid: _Invalid) -> str:
     return f"FirmwareConfig.{head}: {invalid.message}{tail}"
 
 
-_KINDS = {float: "a number", int: "an integer", bool: "true or false", str: "a string"}
+_KINDS = {float: "a number", int: "an integer", bool: "true or false", str: "a string",
+          tuple[int, ...]: "a list of integers"}
 
 
 def _require_types(c: FirmwareConfig) -> None:
@@ -431,6 +437,9 @@ def _require_types(c: FirmwareConfig) -> None:
                 _require(False, name, f"{value!r} is not a finite number")
         elif kind is int:
             ok = isinstance(value, int) and not isinstance(value, bool)
+        elif kind == tuple[int, ...]:
+            ok = isinstance(value, tuple) and all(
+                isinstance(v, int) and not isinstance(v, bool) for v in value)
         else:
             ok = isinstance(value, kind)
         _require(ok, name, f"must be {_KINDS[kind]}, got {value!r} ({type(value).__name__})")
@@ -605,10 +614,16 @@ def _require_values(c: FirmwareConfig) -> None:
     _require(c.soc_filter_tau_s >= 0.0, "soc_filter_tau_s", "must be >= 0")
     _require(c.battery_undervoltage_v < c.battery_overvoltage_v, "battery_overvoltage_v",
              "must be above battery_undervoltage_v")
-    empty_v = c.cell_count * soc.EMPTY_CELL_MV / 1000.0
+    table = c.cell_ocv_mv
+    _require(len(table) >= 2 and all(mv > 0 for mv in table), "cell_ocv_mv",
+             "must be at least 2 points, each above 0 mV")
+    _require(all(b >= a for a, b in zip(table, table[1:])) and table[-1] > table[0],
+             "cell_ocv_mv", "must not decrease with SOC, and rise from its first point to its "
+                            "last")
+    empty_v = c.cell_count * table[0] / 1000.0
     _require(c.battery_undervoltage_v >= empty_v, "battery_undervoltage_v",
-             f"must be at least cell_count x {soc.EMPTY_CELL_MV / 1000.0:.2f} V = {empty_v:g} V "
-             "(an empty Li-ion cell, firmware/soc.py): below it the pack is empty before "
+             f"must be at least cell_count x {table[0] / 1000.0:.2f} V = {empty_v:g} V "
+             "(an empty cell, cell_ocv_mv's first point): below it the pack is empty before "
              "drive stops")
     _require(c.battery_undervoltage_v <= c.battery_undervoltage_recover_v
              < c.battery_overvoltage_v, "battery_undervoltage_recover_v",

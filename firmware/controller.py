@@ -504,7 +504,8 @@ class Controller:
             self._brake_light = braking or regen_now_a > c.brake_light_regen_on_a
         if adc_fresh:
             self._soc.update(soc_from_pack_pct(self._battery_voltage_v, battery_current_a,
-                                               c.cell_count, c.battery_internal_resistance_ohm),
+                                               c.cell_count, c.battery_internal_resistance_ohm,
+                                               c.cell_ocv_mv),
                              c.soc_filter_tau_s, dt_s)
         command_a = max(-c.max_regen_current_a, min(c.max_drive_current_a, command_a)) * derate
         self._last_command_a = command_a

@@ -1,47 +1,40 @@
 """Battery state-of-charge estimate from the open-circuit voltage.
 
-The terminal voltage is corrected by the internal-resistance drop, looked up in a per-cell
-Li-ion OCV table (3.2 V empty, 4.2 V full: 32 V / 42 V for 10S) and low-pass filtered, because
-load steps move the terminal voltage much faster than the charge changes.
+The terminal voltage is corrected by the internal-resistance drop, looked up in the pack's
+per-cell OCV table (``FirmwareConfig.cell_ocv_mv``: mV at SOC evenly spaced 0..100 %) and
+low-pass filtered, because load steps move the terminal voltage much faster than the charge
+changes.
 """
 
-#: An empty Li-ion cell's open-circuit voltage (mV): the table's 0 %.
-EMPTY_CELL_MV = 3200
+from typing import Sequence
 
-# (cell open-circuit voltage mV, SOC %): a generic NMC 18650 curve.
-_OCV_TABLE_MV_PCT = (
-    (EMPTY_CELL_MV, 0.0),
-    (3400, 5.0),
-    (3500, 10.0),
-    (3600, 20.0),
-    (3700, 40.0),
-    (3800, 55.0),
-    (3900, 70.0),
-    (4000, 80.0),
-    (4100, 90.0),
-    (4200, 100.0),
-)
+#: The M365 pack's cells (3.20 V empty, 4.20 V full: 32 V / 42 V for 10S), mV at SOC 0, 10,
+#: ..., 100 %: the curve the plant's pack models (``plant.battery.cell_ocv_v``), as a firmware
+#: is calibrated to its pack's cells.
+M365_CELL_OCV_MV = (3200, 3460, 3550, 3620, 3680, 3740, 3810, 3890, 3970, 4070, 4200)
 
 
-def soc_from_cell_ocv_pct(cell_ocv_mv: float) -> float:
-    """SOC (%) from a cell's open-circuit voltage (mV), linear between table points."""
-    first_mv, first_pct = _OCV_TABLE_MV_PCT[0]
-    if cell_ocv_mv <= first_mv:
-        return first_pct
-    prev_mv, prev_pct = first_mv, first_pct
-    for point_mv, point_pct in _OCV_TABLE_MV_PCT[1:]:
+def soc_from_cell_ocv_pct(cell_ocv_mv: float, table_mv: Sequence[int]) -> float:
+    """SOC (%) from a cell's open-circuit voltage (mV): linear between the points of
+    ``table_mv`` (non-decreasing, at SOC evenly spaced 0..100 %), 0 % and 100 % beyond its
+    ends; where the table is flat, the lowest SOC of that voltage."""
+    last = len(table_mv) - 1
+    if cell_ocv_mv <= table_mv[0]:
+        return 0.0
+    for k in range(1, last + 1):
+        point_mv = table_mv[k]
         if cell_ocv_mv <= point_mv:
-            slope_pct_per_mv = (point_pct - prev_pct) / (point_mv - prev_mv)
-            return prev_pct + slope_pct_per_mv * (cell_ocv_mv - prev_mv)
-        prev_mv, prev_pct = point_mv, point_pct
-    return prev_pct
+            prev_mv = table_mv[k - 1]
+            fraction = (cell_ocv_mv - prev_mv) / (point_mv - prev_mv)
+            return (k - 1 + fraction) * 100.0 / last
+    return 100.0
 
 
 def soc_from_pack_pct(battery_voltage_v: float, battery_current_a: float, cell_count: int,
-                      internal_resistance_ohm: float) -> float:
+                      internal_resistance_ohm: float, table_mv: Sequence[int]) -> float:
     """Unfiltered SOC (%) from pack voltage (V) and battery current (A, + = discharging)."""
     ocv_v = battery_voltage_v + battery_current_a * internal_resistance_ohm
-    return soc_from_cell_ocv_pct(ocv_v * 1000.0 / cell_count)
+    return soc_from_cell_ocv_pct(ocv_v * 1000.0 / cell_count, table_mv)
 
 
 class SocFilter:

@@ -7,7 +7,7 @@ import pytest
 
 from firmware.config import DOCS, FirmwareConfig, validate
 
-ALLOWED_TYPES = (int, float, bool, str)
+ALLOWED_TYPES = (int, float, bool, str, tuple[int, ...])
 
 
 def test_every_field_has_docs() -> None:
@@ -23,13 +23,16 @@ def test_field_types_are_plain_scalars_the_set_layer_can_parse() -> None:
     hints = typing.get_type_hints(FirmwareConfig)
     for name in FirmwareConfig._fields:
         assert hints[name] in ALLOWED_TYPES, name
-        assert FirmwareConfig.__annotations__[name] is hints[name], name  # real types, not strings
+        assert FirmwareConfig.__annotations__[name] == hints[name], name  # real types, not strings
 
 
 def test_defaults_have_exactly_the_annotated_type() -> None:
     hints = typing.get_type_hints(FirmwareConfig)
     for name, value in FirmwareConfig()._asdict().items():
-        assert type(value) is hints[name], name
+        if hints[name] == tuple[int, ...]:
+            assert type(value) is tuple and all(type(v) is int for v in value), name
+        else:
+            assert type(value) is hints[name], name
 
 
 def test_defaults_are_valid() -> None:
@@ -68,6 +71,13 @@ def test_defaults_are_valid() -> None:
         ("throttle_drive_hysteresis_counts", -1),
         # the drive point past full travel (5 % deadband + 2700 counts of 2813): no drive at all
         ("throttle_drive_hysteresis_counts", 2700),
+        ("cell_ocv_mv", (3200,)),  # one point is no curve
+        ("cell_ocv_mv", (3200, 3700, 3600, 4200)),  # falls: two SOCs for one voltage
+        ("cell_ocv_mv", (3700, 3700)),  # flat: no voltage tells SOC
+        ("cell_ocv_mv", (0, 4200)),
+        # an empty cell above the under-voltage trip (33 V for 10S): the pack reads 0 % while
+        # it still drives
+        ("cell_ocv_mv", (3400, 3700, 4200)),
     ],
 )
 def test_validate_names_the_bad_field(field: str, value: Any) -> None:
@@ -82,6 +92,8 @@ def test_validate_names_the_bad_field(field: str, value: Any) -> None:
     ("cruise_enabled", 1, "must be true or false"),
     ("motor_pole_pairs", True, "must be an integer"),
     ("split_mode", None, "must be a string"),
+    ("cell_ocv_mv", (3200, 3700.5, 4200), "must be a list of integers"),
+    ("cell_ocv_mv", 3700, "must be a list of integers"),
     ("ambient_temperature_c", float("nan"), "nan is not a finite number"),
     ("wheel_radius_m", float("inf"), "inf is not a finite number"),
     # an int no float can hold: validate raised math's bare OverflowError, naming no field

@@ -352,9 +352,9 @@ def test_speed_estimate_from_the_hall_period(bench: "Bench") -> None:
 
 
 def test_soc_estimate_of_a_resting_pack(bench: "Bench") -> None:
-    bench.battery_v = 37.0
+    bench.battery_v = 37.4  # 3.74 V a cell: 50 % on the M365 cells' curve
     out = bench.run(10)
-    assert out.soc_est_pct == pytest.approx(40.0, abs=1.0)
+    assert out.soc_est_pct == pytest.approx(50.0, abs=1.0)
 
 
 def test_bank_soe_output(bench: "Bench") -> None:

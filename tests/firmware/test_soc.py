@@ -4,24 +4,36 @@ import pytest
 
 from firmware import soc
 
+TABLE = soc.M365_CELL_OCV_MV
+
 
 @pytest.mark.parametrize(
     ("pack_v", "soc_pct"),
-    [(30.0, 0.0), (32.0, 0.0), (36.5, 30.0), (42.0, 100.0), (43.0, 100.0)],
+    # the table's points (3.62 V a cell at 30 %, 3.97 V at 80 %), half way between two
+    # (3.65 V: 35 %), and its ends held beyond them
+    [(30.0, 0.0), (32.0, 0.0), (36.2, 30.0), (36.5, 35.0), (39.7, 80.0), (42.0, 100.0),
+     (43.0, 100.0)],
 )
 def test_soc_from_resting_pack_voltage(pack_v: float, soc_pct: float) -> None:
-    assert soc.soc_from_pack_pct(pack_v, 0.0, 10, 0.15) == pytest.approx(soc_pct)
+    assert soc.soc_from_pack_pct(pack_v, 0.0, 10, 0.15, TABLE) == pytest.approx(soc_pct)
+
+
+def test_a_table_of_any_length_spans_0_to_100_pct() -> None:
+    """Three points are 0, 50 and 100 %; a flat stretch reads as its lowest SOC."""
+    assert soc.soc_from_cell_ocv_pct(3600, (3200, 3600, 4200)) == pytest.approx(50.0)
+    assert soc.soc_from_cell_ocv_pct(3900, (3200, 3600, 4200)) == pytest.approx(75.0)
+    assert soc.soc_from_cell_ocv_pct(3600, (3200, 3600, 3600, 4200)) == pytest.approx(100 / 3)
 
 
 def test_soc_table_is_monotone() -> None:
-    values = [soc.soc_from_cell_ocv_pct(3000 + i) for i in range(1400)]
+    values = [soc.soc_from_cell_ocv_pct(3000 + i, TABLE) for i in range(1400)]
     assert all(b >= a for a, b in zip(values, values[1:]))
 
 
 def test_load_sag_is_corrected_by_the_internal_resistance() -> None:
     # 10 A through 0.15 ohm sags 1.5 V: the estimate is that of the resting voltage.
-    assert soc.soc_from_pack_pct(35.0, 10.0, 10, 0.15) == pytest.approx(
-        soc.soc_from_pack_pct(36.5, 0.0, 10, 0.15))
+    assert soc.soc_from_pack_pct(35.0, 10.0, 10, 0.15, TABLE) == pytest.approx(
+        soc.soc_from_pack_pct(36.5, 0.0, 10, 0.15, TABLE))
 
 
 def test_soc_filter_starts_at_the_first_sample_then_follows_slowly() -> None:
