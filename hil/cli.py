@@ -955,11 +955,9 @@ def cmd_dbc_frames(args: argparse.Namespace) -> int:
 
 def cmd_params(args: argparse.Namespace) -> int:
     from .params import iter_params
-    from .scenario import load_vehicle, refused_as_is, validate_where
+    from .scenario import load_checked_vehicle, refused_as_is
 
-    origin: dict[str, str] = {}
-    name, tree = load_vehicle(args.vehicle, origin)
-    validate_where(tree, origin)  # a vehicle no ride would accept is refused here too
+    name, tree = load_checked_vehicle(args.vehicle)  # one no ride accepts: refused here too
     read, refused = [], []
     for p in iter_params(tree):
         reason = refused_as_is(tree, p.name)

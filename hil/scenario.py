@@ -255,6 +255,16 @@ def load_vehicle(ref: str, origin: Optional[dict[str, str]] = None) -> tuple[str
                              origin if origin is not None else {})
 
 
+def load_checked_vehicle(ref: str) -> tuple[str, Tree]:
+    """A vehicle preset as :func:`load_vehicle`, refused as every ride refuses it
+    (:func:`validate_where`: a value out of range names the file, line and field) when it
+    rides as it stands: ``regen-hil params`` and the pytest plugin's fixtures."""
+    origin: dict[str, str] = {}
+    name, tree = load_vehicle(ref, origin)
+    validate_where(tree, origin)
+    return name, tree
+
+
 #: The steepest road grade a scenario may give (45 degrees): the steepest streets are under
 #: 40 %; 5000 % rode the scooter backwards into a firmware restart blamed on the throttle.
 MAX_GRADE_PCT = 100.0
