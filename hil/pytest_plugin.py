@@ -62,8 +62,8 @@ def pytest_sessionstart(session: pytest.Session) -> None:
         _ini_vehicle(session.config)
 
 
-#: This package's other top-level packages (``hil`` is the plugin's own: imported to load it),
-#: and the fixtures that import them.
+#: This package's top-level packages but ``hil`` (the plugin's own: it is imported to load it,
+#: so only ``sys.modules`` tells whose it is), and the fixtures that import them.
 PACKAGES = ("firmware", "plant", "dbc")
 FIXTURES = ("regen_vehicle", "fw_config", "controller", "frames", "plant", "sil", "hil_run",
             "replay")
@@ -71,27 +71,32 @@ FIXTURES = ("regen_vehicle", "fw_config", "controller", "frames", "plant", "sil"
 
 def pytest_collection_finish(session: pytest.Session) -> None:
     """A package of the user's that stands in for one of ours (their ``firmware/`` on
-    ``sys.path`` ahead of site-packages) stops a run that asks for our fixtures, naming it;
-    it failed each such test with an ImportError from inside hil/params.py."""
+    ``sys.path`` ahead of site-packages) stops a run that asks for our fixtures, naming it
+    and what to change; it failed each such test with an ImportError from inside
+    hil/params.py (and a ``hil/`` of theirs, in an editable install, mixed their ``hil`` with
+    our modules without a word)."""
     if not any(set(FIXTURES) & set(getattr(item, "fixturenames", ())) for item in session.items):
         return  # a project that only has the plugin installed beside it
     for name, folder in _shadowed():
+        what = ("`import hil` gives yours while the plugin's modules are ours" if name == "hil"
+                else "the fixtures cannot import it")
         raise pytest.UsageError(
-            f"{folder} shadows regen-hil's {name} package ({ROOT / name}): the fixtures cannot "
-            f"import it; run `pytest --import-mode=importlib`, not `python -m pytest` (see "
-            f"regen-hil's README, 'Writing tests with the plugin')")
+            f"{folder} shadows regen-hil's {name} package ({ROOT / name}): {what}; "
+            f"{_first_fix(session.config, folder.parent, name != 'hil')} (see regen-hil's README, 'Writing "
+            f"tests with the plugin')")
 
 
 ROOT = Path(__file__).resolve().parents[1]  # the folder that holds hil/ and its siblings
 
 
 def _shadowed() -> list[tuple[str, Path]]:
-    """(name, folder) of each of PACKAGES that imports, or would, from elsewhere than ROOT."""
+    """(name, folder) of each of our packages that imports, or would, from elsewhere than
+    ROOT."""
     import importlib.util
     import sys
 
     found = []
-    for name in PACKAGES:
+    for name in ("hil", *PACKAGES):
         module = sys.modules.get(name)
         origin = getattr(module, "__file__", None)
         if module is None:
@@ -102,18 +107,62 @@ def _shadowed() -> list[tuple[str, Path]]:
     return found
 
 
+def _first_fix(config: pytest.Config, where: Path, import_mode: bool = True) -> str:
+    """What to change so that ``where`` (the folder holding a package of the user's) no longer
+    comes first on ``sys.path``: whatever of the ini's ``pythonpath``, PYTHONPATH,
+    ``python -m`` and (``import_mode``: for a package imported after the plugin) pytest's
+    import mode puts it there."""
+    import os
+    import sys
+
+    def same(paths: Any) -> bool:
+        return any(str(p) and Path(p).resolve() == where.resolve() for p in paths)
+
+    fixes = []
+    if same(config.getini("pythonpath") or ()):
+        fixes.append(f"take {where} out of the pythonpath in {config.inipath}")
+    if same(os.environ.get("PYTHONPATH", "").split(os.pathsep)):
+        fixes.append(f"take {where} out of PYTHONPATH")
+    python_m = not sys.flags.safe_path and Path(sys.argv[0]).name == "__main__.py" \
+        and where.resolve() == Path.cwd().resolve()
+    if import_mode and config.getoption("importmode", None) != "importlib":
+        fixes.append("run `pytest --import-mode=importlib`" +
+                     (", not `python -m pytest`" if python_m else ""))
+    elif python_m:
+        fixes.append("`python -m pytest` puts the current folder first: run plain `pytest` or "
+                     "`python -P -m pytest`")
+    return "; ".join(fixes) or f"take {where} off sys.path"
+
+
+_VEHICLES = pytest.StashKey[dict]()
+
+
+def _checked_vehicle(config: pytest.Config, ref: str) -> tuple[str, "Tree"]:
+    """``hil.scenario.load_checked_vehicle``, once a session per vehicle file as it stands
+    (its checks load the DBC: 11 ms a test)."""
+    from hil.scenario import load_checked_vehicle
+
+    path = Path(ref)
+    stat = path.stat() if path.is_file() else None
+    key = (ref, stat and (stat.st_mtime_ns, stat.st_size))
+    cache = config.stash.setdefault(_VEHICLES, {})
+    if key not in cache:
+        cache[key] = load_checked_vehicle(ref)
+    return cache[key]
+
+
 def _ini_vehicle(config: pytest.Config) -> tuple[str, "Tree"]:
     """The vehicle of the ini option (a relative path beside the ini file, as pytest's own
     paths); one it cannot load is a ``pytest.UsageError`` naming the ini file and option."""
     from hil.errors import UserError
-    from hil.scenario import load_vehicle, ref_beside
+    from hil.scenario import ref_beside
 
     given = str(config.getini(INI_VEHICLE) or DEFAULT_VEHICLE)
     ref = given
     if config.inipath is not None:
         ref = ref_beside(ref, str(config.inipath), "vehicles", ".toml")
     try:
-        return load_vehicle(ref)
+        return _checked_vehicle(config, ref)
     except UserError as exc:
         overridden = any(str(item).split("=", 1)[0].strip() == INI_VEHICLE
                          for item in config.getoption("override_ini", None) or ())
@@ -208,6 +257,8 @@ class Frames:
         if controller is None:
             return self._own
         try:
+            if not callable(getattr(controller, "step", None)):
+                raise TypeError
             return self._links.setdefault(controller, _Link())
         except TypeError:
             raise TypeError(f"frames: {controller!r} is not a controller (give the "
@@ -446,18 +497,21 @@ class Frames:
     def step(self, controller: "Controller", **values: Any) -> "Outputs":
         """One ``controller.step`` on its next period's frames for these values (see
         :meth:`inputs`: RIDER_INPUT, and so the levers, only every ``rider_cycle_steps``)."""
-        return controller.step(self.inputs(controller, **values))
+        inputs = self.inputs(controller, **values)  # first: it refuses a non-controller
+        return controller.step(inputs)
 
     def _periods_in(self, seconds: float, name: str) -> int:
-        """Control periods in a duration: the nearest whole number, at least one."""
+        """Control periods in a duration: the nearest whole number (a half rounded up, not to
+        even as ``round`` does), at least one."""
         if isinstance(seconds, bool) or not isinstance(seconds, (int, float)) \
                 or not math.isfinite(seconds) or seconds <= 0:
             raise ValueError(f"{name}={seconds!r}: a duration in seconds, above zero")
-        return max(1, round(seconds / self.config.control_period_s))
+        periods = seconds / self.config.control_period_s
+        return max(1, math.floor(periods + 0.5 + 1e-9 * periods))  # 0.005 / 0.002: 2.5
 
     def run(self, controller: "Controller", seconds: float, **values: Any) -> "Outputs":
         """Hold these values for ``seconds`` (above zero) of control periods, the nearest
-        whole number of them and at least one; the last step's outputs."""
+        whole number of them (a half rounded up) and at least one; the last step's outputs."""
         out = None
         for _ in range(self._periods_in(seconds, "seconds")):
             out = self.step(controller, **values)
@@ -469,14 +523,21 @@ class Frames:
         the safe-start interlock lets the controller into a driveable state (IDLE, or REGEN
         with the brake held); its outputs then. AssertionError, naming the state and the
         active faults, if it is still in INIT or FAULT after ``limit_s`` or comes out with a
-        fault active; ValueError for an open ``throttle``, which the interlock never clears."""
+        fault active; ValueError for an open ``throttle``, which the interlock never clears,
+        and for a ``limit_s`` shorter than the interlock's ``safe_start_zero_s``."""
         from firmware import faults, states
 
         throttle = values.get("throttle")
         if throttle is not None and throttle != 0.0:
             raise ValueError(f"power_up(throttle={throttle!r}): the safe-start interlock clears "
                              "only with the throttle at rest; open it after power_up")
-        for _ in range(self._periods_in(limit_s, "limit_s")):
+        periods = self._periods_in(limit_s, "limit_s")
+        zero_s = self.config.safe_start_zero_s
+        if limit_s < zero_s:
+            raise ValueError(f"power_up(limit_s={limit_s!r}): shorter than the firmware's "
+                             f"safe_start_zero_s ({zero_s:g} s), the time the throttle must read "
+                             "at rest before the controller leaves INIT")
+        for _ in range(periods):
             out = self.step(controller, **values)
             if out.state not in (states.INIT, states.FAULT):
                 break
@@ -593,14 +654,33 @@ def regen_vehicle(request: pytest.FixtureRequest) -> tuple[str, "Tree"]:
     """(name, parameter tree) of the vehicle preset for fw_config, controller, frames and
     plant: ``@pytest.mark.regen_vehicle("m365")``, else the ini option ``regen_hil_vehicle``,
     else m365-bench (sil, hil_run and replay ride their scenario's vehicle instead)."""
-    from hil.scenario import load_vehicle
-
     marker = request.node.get_closest_marker(MARKER)
     if marker is None:
         return _ini_vehicle(request.config)
-    if len(marker.args) != 1:
-        raise pytest.UsageError(f"@pytest.mark.{MARKER} takes one preset name or path")
-    return load_vehicle(str(marker.args[0]))
+    return _marker_vehicle(marker, request.node)
+
+
+def _marker_vehicle(marker: pytest.Mark, item: pytest.Item) -> tuple[str, "Tree"]:
+    """The vehicle of a test's marker (a relative path beside the test's file, as the ini's
+    is beside the ini); one it cannot load fails the test's setup in one line naming the
+    marker and the test."""
+    from hil.errors import UserError
+    from hil.scenario import NoSuchFile, ref_beside, unknown_ref
+
+    said = ", ".join([*map(repr, marker.args), *(f"{k}={v!r}" for k, v in marker.kwargs.items())])
+    source = f"@pytest.mark.{MARKER}({said}) on {item.nodeid}"
+    if len(marker.args) != 1 or marker.kwargs:
+        pytest.fail(f"{source}: takes one vehicle, a preset's name or a TOML path",
+                    pytrace=False)
+    given = str(marker.args[0])
+    try:
+        return _checked_vehicle(item.config, ref_beside(given, str(item.path), "vehicles",
+                                                        ".toml"))
+    except NoSuchFile as exc:  # said as the marker says it, with where it was looked for
+        why = unknown_ref("vehicles", given, exc.path)
+    except UserError as exc:
+        why = str(exc)
+    pytest.fail(f"{source}: {why}", pytrace=False)  # out of the except: no chained report
 
 
 @pytest.fixture

@@ -255,6 +255,37 @@ def test_a_duration_is_seconds_above_zero(controller, frames, seconds):
     assert frames.run(controller, 0.0001).state == states.INIT  # under a period: one period
 
 
+@pytest.mark.parametrize("seconds,periods", [(0.003, 2), (0.005, 3), (0.007, 4), (0.009, 5),
+                                             (0.001, 1)])
+def test_a_duration_is_the_nearest_whole_number_of_periods_a_half_rounded_up(controller, frames,
+                                                                              seconds, periods):
+    """round() took halves to even: 0.005 s at 2 ms was 2 periods and 0.007 s 4."""
+    assert frames.config.control_period_s == 0.002
+    frames.run(controller, seconds)
+    assert frames.periods(controller) == periods
+
+
+def test_something_that_is_not_a_controller_is_a_type_error_saying_so(frames):
+    """frames.step("x") was AttributeError: 'str' object has no attribute 'step' (looked up
+    before the frames were built, where the helper's TypeError is)."""
+    for call in (lambda: frames.step("x"), lambda: frames.run("x", 0.1),
+                 lambda: frames.power_up("x")):
+        with pytest.raises(TypeError, match=r"^frames: 'x' is not a controller"):
+            call()
+
+
+def test_a_power_up_limit_shorter_than_the_safe_start_time_is_refused_naming_both(controller,
+                                                                                  frames):
+    """limit_s=0.1 said "the throttle never read at rest for the safe-start time (raw counts
+    given open?)": the limit, not the throttle, was the cause."""
+    assert frames.config.safe_start_zero_s == 0.5
+    with pytest.raises(ValueError, match=r"power_up\(limit_s=0.1\): shorter than the "
+                                         r"firmware's safe_start_zero_s \(0.5 s\)"):
+        frames.power_up(controller, limit_s=0.1)
+    assert frames.periods(controller) == 0
+    assert frames.power_up(controller, limit_s=0.5).state == states.IDLE  # it is enough
+
+
 def test_a_voltage_goes_out_as_the_nearest_count(controller, frames, fw_config):
     """34.0 V is 1181 counts, read as 33.99 V: a test "at 34 V" never saw the under-voltage
     recover at 34 V. Half a count more gets there."""
@@ -484,6 +515,155 @@ def test_a_vehicle_the_ini_names_that_is_not_there_stops_the_run_once(pytester):
     assert "passed" not in result.stdout.str() and "error" not in result.stdout.str()
 
 
+BAD_FIRMWARE = ('name = "bad"\n\n[firmware]\nkers_level = "strong"\n'
+                'battery_undervoltage_recover_v = 50.0\n')
+BAD_PLANT = 'name = "bad-plant"\n\n[plant.battery]\ncapacity_ah = -4.0\n'
+
+
+def _cli_refusal(path):
+    """What `regen-hil sil --vehicle PATH` says of a vehicle file (its one-line error)."""
+    from hil.errors import UserError
+    from hil.scenario import load_scenario
+
+    with pytest.raises(UserError) as refused:
+        load_scenario("m365-urban", vehicle=str(path))
+    return str(refused.value)
+
+
+def _setup_errors(result):
+    """{test name: the lines of its "ERROR at setup of" section} of a pytest run's report."""
+    sections, name = {}, None
+    for line in result.stdout.lines:
+        header = re.match(r"^_+ ERROR at setup of (\w+) _+$", line)
+        if header:
+            name = header.group(1)
+            sections[name] = []
+        elif re.match(r"^(=+|_+) ", line):
+            name = None
+        elif name is not None and line.strip():
+            sections[name].append(line)
+    return sections
+
+
+def test_a_vehicle_the_ini_names_with_a_value_out_of_range_stops_the_run_as_the_cli_does(
+        pytester):
+    """Only the CLI checked a vehicle file's values: fw_config handed out recover_v = 50 V and
+    the controller failed with a traceback ending in firmware/config.py's bare ValueError."""
+    (pytester.path / "bad.toml").write_text(BAD_FIRMWARE)
+    pytester.makeini("[pytest]\nregen_hil_vehicle = bad.toml\n")
+    pytester.makepyfile("def test_a(fw_config):\n    pass\n\ndef test_b(controller):\n    pass\n")
+    result = pytester.runpytest("-p", "no:cacheprovider")
+    assert result.ret == pytest.ExitCode.USAGE_ERROR
+    lines = [line for line in result.stderr.lines if line.strip()]
+    refusal = _cli_refusal(pytester.path / "bad.toml")
+    assert refusal.startswith(f"{pytester.path / 'bad.toml'}:5: firmware."
+                              "battery_undervoltage_recover_v = 50.0: must be in")
+    assert lines == [f"ERROR: {pytester.path / 'tox.ini'}: regen_hil_vehicle = bad.toml: "
+                     f"{refusal}"]
+
+
+def test_a_markers_vehicle_that_cannot_be_ridden_fails_that_tests_setup_in_one_line(pytester):
+    """A bad plant value failed inside the plant fixture with a bare ValueError; an unknown
+    vehicle or a marker without one gave a setup traceback; each now one line naming the
+    marker and the test, the others tests unharmed."""
+    (pytester.path / "tests").mkdir()
+    (pytester.path / "tests" / "bad_plant.toml").write_text(BAD_PLANT)
+    (pytester.path / "tests" / "bad.toml").write_text(BAD_FIRMWARE)
+    (pytester.path / "tests" / "test_v.py").write_text(
+        "import pytest\n\n"
+        "@pytest.mark.regen_vehicle('bad_plant.toml')\ndef test_plant(plant):\n    pass\n\n"
+        "@pytest.mark.regen_vehicle('bad.toml')\ndef test_firmware(controller):\n    pass\n\n"
+        "@pytest.mark.regen_vehicle('nosuch')\ndef test_unknown(fw_config):\n    pass\n\n"
+        "@pytest.mark.regen_vehicle()\ndef test_none(frames):\n    pass\n\n"
+        "def test_fine(controller):\n    pass\n")
+    result = pytester.runpytest("-p", "no:cacheprovider")
+    result.assert_outcomes(passed=1, errors=4)
+    tests = pytester.path / "tests"
+    on = "@pytest.mark.regen_vehicle({}) on tests/test_v.py::{}: "
+    assert _setup_errors(result) == {
+        "test_plant": [on.format("'bad_plant.toml'", "test_plant")
+                       + _cli_refusal(tests / "bad_plant.toml")],
+        "test_firmware": [on.format("'bad.toml'", "test_firmware")
+                          + _cli_refusal(tests / "bad.toml")],
+        "test_unknown": [on.format("'nosuch'", "test_unknown") + "unknown vehicle 'nosuch': no "
+                         f"built-in of that name and no file {tests / 'nosuch'} (the built-ins "
+                         "are awd-regen, ev-iswara, ev-speed-pi, gokart-regen, hev-brake, m365, "
+                         "m365-bench)"],
+        "test_none": [on.format("", "test_none") + "takes one vehicle, a preset's name or a "
+                      "TOML path"]}
+    assert _cli_refusal(tests / "bad_plant.toml").endswith(
+        "bad_plant.toml:4: plant.battery.capacity_ah must be > 0, got -4.0")
+
+
+def test_a_markers_vehicle_file_is_read_beside_the_test_file(pytester, monkeypatch):
+    """It was read from the working folder (the ini's beside the ini): the test passed from
+    one folder and failed from another."""
+    from hil.scenario import DATA
+
+    (pytester.path / "tests" / "vehicles").mkdir(parents=True)
+    (pytester.path / "tests" / "vehicles" / "mine.toml").write_text(
+        (DATA / "vehicles" / "m365.toml").read_text(encoding="utf-8"))
+    (pytester.path / "tests" / "test_mine.py").write_text(
+        "import pytest\n\n@pytest.mark.regen_vehicle('vehicles/mine.toml')\n"
+        "def test_mine(frames):\n    assert not frames.bank_fitted\n")
+    for folder in (pytester.path, pytester.path / "tests"):
+        monkeypatch.chdir(folder)
+        pytester.runpytest("-p", "no:cacheprovider", pytester.path).assert_outcomes(passed=1)
+
+
+def _pytest_in(folder, *args):
+    """pytest on ``folder``'s tests, as a user runs it (not pytester.run: it puts its folder
+    on PYTHONPATH)."""
+    return subprocess.run([sys.executable, *args, "-p", "no:cacheprovider", "tests"],
+                          cwd=folder, capture_output=True, text=True, timeout=120)
+
+
+def _one_line(run):
+    lines = [line for line in run.stderr.splitlines() if line.strip()]
+    assert run.returncode == pytest.ExitCode.USAGE_ERROR and len(lines) == 1, run.stderr
+    return lines[0]
+
+
+def test_the_shadowing_error_gives_the_fix_that_applies_under_importlib(pytester):
+    """It always said "run pytest --import-mode=importlib, not python -m pytest", also to a
+    run in that mode already, where the ini's pythonpath or `python -m` put the folder first."""
+    pytester.mkpydir("firmware")
+    (pytester.path / "tests").mkdir()
+    (pytester.path / "tests" / "test_y.py").write_text("def test_y(controller):\n    pass\n")
+    shadows = f"ERROR: {pytester.path / 'firmware'} shadows regen-hil's firmware package"
+
+    line = _one_line(_pytest_in(pytester.path, "-m", "pytest", "--import-mode=importlib"))
+    assert line.startswith(shadows), line
+    assert "`python -m pytest` puts the current folder first: run plain `pytest` or " \
+           "`python -P -m pytest`" in line and "--import-mode" not in line, line
+    ini = pytester.makeini("[pytest]\npythonpath = .\n")
+    line = _one_line(_pytest_in(pytester.path, "-P", "-m", "pytest", "--import-mode=importlib"))
+    assert line.startswith(shadows), line
+    assert f"take {pytester.path} out of the pythonpath in {ini} (see" in line, line
+
+
+def test_a_users_hil_package_mixed_with_our_modules_stops_the_run(pytester):
+    """An editable install's finder loads hil.pytest_plugin from ours under a user's `hil`
+    (`python -m pytest`: the current folder first): `import hil` gave theirs, the plugin's
+    modules ours, without a word. Their package's __path__ leading on to ours mixes the two
+    the same way (installed normally, pytest finds no hil.pytest_plugin there at all)."""
+    import hil.pytest_plugin
+
+    ours = Path(hil.pytest_plugin.__file__).parent
+    (pytester.path / "hil").mkdir()
+    (pytester.path / "hil" / "__init__.py").write_text(f"__path__.append({str(ours)!r})\n")
+    (pytester.path / "tests").mkdir()
+    (pytester.path / "tests" / "test_y.py").write_text(
+        "def test_y(controller, frames):\n    frames.power_up(controller)\n")
+    line = _one_line(_pytest_in(pytester.path, "-m", "pytest"))
+    assert line == (f"ERROR: {pytester.path / 'hil'} shadows regen-hil's hil package ({ours}): "
+                    "`import hil` gives yours while the plugin's modules are ours; `python -m "
+                    "pytest` puts the current folder first: run plain `pytest` or `python -P -m "
+                    "pytest` (see regen-hil's README, 'Writing tests with the plugin')"), line
+    result = _pytest_in(pytester.path, "-P", "-m", "pytest")
+    assert result.returncode == 0 and "1 passed" in result.stdout, result.stdout + result.stderr
+
+
 def test_a_users_package_that_shadows_ours_stops_the_run_naming_its_folder(pytester):
     """A project with a firmware/ package of its own, run as `python -m pytest` (the current
     folder first on sys.path), failed each test with an ImportError from inside hil/params.py;
@@ -495,9 +675,8 @@ def test_a_users_package_that_shadows_ours_stops_the_run_naming_its_folder(pytes
     test = pytester.path / "tests" / "test_y.py"
     test.write_text("def test_y(controller, frames):\n    frames.power_up(controller)\n")
 
-    def run(*args):  # not pytester.run: it puts its folder on PYTHONPATH
-        return subprocess.run([sys.executable, *args, "-p", "no:cacheprovider", "tests"],
-                              cwd=pytester.path, capture_output=True, text=True, timeout=120)
+    def run(*args):
+        return _pytest_in(pytester.path, *args)
 
     shadowed = run("-m", "pytest")
     assert shadowed.returncode == pytest.ExitCode.USAGE_ERROR, shadowed.stdout
