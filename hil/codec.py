@@ -89,6 +89,17 @@ class Codec:
         assert low is not None and high is not None, f"{message}.{signal} has no DBC range"
         return float(low), float(high)
 
+    def raw_value(self, message: str, signal: str, value: float) -> int:
+        """A physical value as the signal's raw field holds it (the DBC's scale and offset,
+        rounded as ``encode`` rounds it, not clamped): two values with one raw value are equal
+        to the DBC's resolution."""
+        conversion = self.messages[message].get_signal_by_name(signal).conversion
+        return round(conversion.numeric_scaled_to_raw(value))
+
+    def resolution(self, message: str, signal: str) -> float:
+        """A signal's DBC scale: one step of its raw value, in physical units."""
+        return float(self.messages[message].get_signal_by_name(signal).scale)
+
     # -- generic -------------------------------------------------------------------------------
     def encode(self, name: str, signals: dict[str, Any], counter: int) -> tuple[int, bytes]:
         """(frame id, payload) for message ``name``, signals clamped to their DBC range and a

@@ -45,8 +45,11 @@ COLUMNS = ["t_s", "motor_current_cmd_a", "recorded_motor_current_cmd_a", "superc
            "state", "fault_bits", "match", "brake_light", "recorded_brake_light",
            "recorded_state", "recorded_fault_bits"]
 
-# Two commands agree when each field is equal to the DBC's resolution.
-CURRENT_TOL_A = 0.051
+#: The current fields of ESC_CMD and their DBC signals. Two currents agree when their raw
+#: values at the DBC's scale are equal (``same_current``): a bus log's recorded command is a
+#: raw value already, a bench CSV's physical value is quantised as the encoder would send it.
+CURRENT_SIGNALS = {"motor_current_cmd_a": "MotorCurrentCmd",
+                   "supercap_current_cmd_a": "SupercapCurrentCmd"}
 
 #: The fields compared, each counted on its own (summary.json ``fields``), with the name the
 #: one-screen summary gives it. The brake light is compared where the recording has it (a bus
@@ -127,24 +130,41 @@ class StatusPairs:
         return sum(len(v) for v in self._waiting.values()) - later, later
 
 
-def differing_fields(cmd: C.EscCmd, recorded: Recorded,
+def same_current(codec: C.Codec, name: str, a: float, b: float) -> bool:
+    """Two values of current field ``name`` (``CURRENT_SIGNALS``) equal to the DBC's
+    resolution: the same raw value at its scale (NaN, nothing to compare with: never)."""
+    if math.isnan(a) or math.isnan(b):
+        return False
+    signal = CURRENT_SIGNALS[name]
+    return codec.raw_value(C.ESC_CMD, signal, a) == codec.raw_value(C.ESC_CMD, signal, b)
+
+
+def resolution_digits(codec: C.Codec) -> int:
+    """The decimals of the current fields' DBC resolution (0.01 A: 2), for their differences."""
+    scale = min(codec.resolution(C.ESC_CMD, s) for s in CURRENT_SIGNALS.values())
+    return max(0, math.ceil(-math.log10(scale) - 1e-9))
+
+
+def differing_fields(codec: C.Codec, cmd: C.EscCmd, recorded: Recorded,
                      recorded_brake_light: Optional[bool] = None) -> list[str]:
     """The command ``FIELDS`` in which the replayed command differs from the recorded one."""
     out = []
-    if abs(cmd.motor_current_cmd_a - recorded.motor_current_cmd_a) > CURRENT_TOL_A:
+    if not same_current(codec, "motor_current_cmd_a", cmd.motor_current_cmd_a,
+                        recorded.motor_current_cmd_a):
         out.append("motor_current_cmd_a")
     if cmd.supercap_switch_closed != recorded.supercap_switch:
         out.append("supercap_switch")
-    if abs(cmd.supercap_current_cmd_a - recorded.supercap_current_cmd_a) > CURRENT_TOL_A:
+    if not same_current(codec, "supercap_current_cmd_a", cmd.supercap_current_cmd_a,
+                        recorded.supercap_current_cmd_a):
         out.append("supercap_current_cmd_a")
     if recorded_brake_light is not None and cmd.brake_light != recorded_brake_light:
         out.append("brake_light")
     return out
 
 
-def agree(cmd: C.EscCmd, recorded: Recorded) -> bool:
+def agree(codec: C.Codec, cmd: C.EscCmd, recorded: Recorded) -> bool:
     """Motor current, switch and bank current equal to the DBC's resolution."""
-    return not [f for f in differing_fields(cmd, recorded) if f != "brake_light"]
+    return not [f for f in differing_fields(codec, cmd, recorded) if f != "brake_light"]
 
 
 class ReplayNode:
@@ -188,6 +208,7 @@ class ReplayNode:
         self.compared = self.matched = self.identical = 0
         self.first_difference_s: Optional[float] = None
         self.max_difference_a = 0.0
+        self._digits = resolution_digits(codec)
         #: Per field of ``FIELDS`` compared: {"compared", "differing", "first_difference_s"}.
         self.fields: dict[str, dict[str, Any]] = {}
         self.unanswered = 0  # real time: periods that ended before the firmware's first answer
@@ -301,19 +322,21 @@ class ReplayNode:
         match: Any = ""
         brake = self._brake_light(rec)
         if rec is not None and rec.crc_ok:
-            differing = differing_fields(cmd, rec, None if brake == "" else bool(brake))
+            differing = differing_fields(self.codec, cmd, rec,
+                                         None if brake == "" else bool(brake))
             for name in FIELDS:
                 if name in STATUS_FIELDS or (name == "brake_light" and brake == ""):
                     continue
                 self._field(name, name in differing, self.t_s)
-            ok = agree(cmd, rec)
+            ok = not [f for f in differing if f != "brake_light"]
             self.compared += 1
             self.matched += ok
             self.identical += rec.data is not None and rec.data == data
             match = int(ok)
-            self.max_difference_a = max(
-                self.max_difference_a, abs(cmd.motor_current_cmd_a - rec.motor_current_cmd_a),
-                abs(cmd.supercap_current_cmd_a - rec.supercap_current_cmd_a))
+            self.max_difference_a = max(  # to the DBC's resolution, not the float's noise
+                self.max_difference_a,
+                round(abs(cmd.motor_current_cmd_a - rec.motor_current_cmd_a), self._digits),
+                round(abs(cmd.supercap_current_cmd_a - rec.supercap_current_cmd_a), self._digits))
             if not ok and self.first_difference_s is None:
                 self.first_difference_s = self.t_s
         self.recorder.write([
@@ -584,7 +607,7 @@ def format_summary(summary: dict[str, Any], out_dir: Path) -> str:
         if summary["commands_byte_identical"] is not None:
             line += f" ({summary['commands_byte_identical']} byte for byte)"
         if summary["first_difference_s"] is not None:
-            line += (f"; first difference at {summary['first_difference_s']:.3f} s, largest "
+            line += (f"; first difference at {_at(summary['first_difference_s'])}, largest "
                      f"{summary['max_current_difference_a']:.2f} A")
         if summary.get("commands_crc_failed"):
             line += f"; {summary['commands_crc_failed']} failing their CRC, not compared"
@@ -601,7 +624,7 @@ def format_summary(summary: dict[str, Any], out_dir: Path) -> str:
                          f"recorded FW_STATUS agree (state, fault bits)"
                          + "".join(f"; {item}" for item in status))
         differing = [f"{FIELDS.get(name, name)} {f['differing']} (from "
-                     f"{f['first_difference_s']:.3f} s)"
+                     f"{_at(f['first_difference_s'])})"
                      for name, f in summary.get("fields", {}).items() if f["differing"]]
         if differing:
             lines.append(f"  differ    {', '.join(differing)}")
@@ -630,6 +653,12 @@ def format_summary(summary: dict[str, Any], out_dir: Path) -> str:
     return "\n".join(lines)
 
 
+def _at(t_s: float) -> str:
+    """A time in the printout to 0.1 ms: a difference in the first period (at 0.00042 s)
+    must not read as one from the start, 0.000 s."""
+    return f"{t_s:.4f} s"
+
+
 def _fault_steps(summary: dict[str, Any]) -> str:
     """The ``steps`` line's end: our firmware node's fault steps, or what an external
     firmware's fault bits come from."""
@@ -650,17 +679,21 @@ def write_plot(replay_csv: Path, png: Path, title: str) -> None:
     plot = TimePlot.open(replay_csv, 4, 10)
     if plot is None:
         return
+    codec = C.Codec()
     t, col, axes = plot.t, plot.col, plot.axes
-    for ax, name, label, tol in (
-            (axes[0], "motor_current_cmd_a", "motor current command (A)", CURRENT_TOL_A),
-            (axes[1], "supercap_current_cmd_a", "bank current command (A)", CURRENT_TOL_A),
-            (axes[2], "supercap_switch", "supercap switch (closed 1)", 0.5)):
+    for ax, name, label in (
+            (axes[0], "motor_current_cmd_a", "motor current command (A)"),
+            (axes[1], "supercap_current_cmd_a", "bank current command (A)"),
+            (axes[2], "supercap_switch", "supercap switch (closed 1)")):
         replayed, recorded = col(name), col(f"recorded_{name}")
         draw = ax.step if name == "supercap_switch" else ax.plot
         kwargs = {"where": "post"} if name == "supercap_switch" else {}
         draw(t, recorded, lw=2.2, color="0.7", label="recorded", **kwargs)
         draw(t, replayed, lw=1.0, label="replayed", **kwargs)
-        differ = [abs(a - b) > tol for a, b in zip(replayed, recorded)]  # NaN: not compared
+        differ = [not (math.isnan(a) or math.isnan(b))  # NaN: not compared
+                  and (a != b if name == "supercap_switch"
+                       else not same_current(codec, name, a, b))
+                  for a, b in zip(replayed, recorded)]
         if any(differ):  # each panel shaded where its own field differs
             ax.fill_between(t, 0, 1, where=differ, transform=ax.get_xaxis_transform(),
                             color="tab:red", alpha=0.12, lw=0, label="differs")

@@ -30,15 +30,17 @@ def test_a_runs_signals_csv_replays_close_to_its_commands_until_cruise(sil_ride,
     """signals.csv is a bench CSV in physical units at 100 Hz, each row held for five control
     periods. Until cruise engages, the replayed firmware follows the recorded inputs: each
     replayed command lies between the recorded commands of its row and the next (the replayed
-    current ramps from period to period where the recorded one is a sample every 10 ms), to
-    the DBC's resolution, for there is no sensor noise in the rows. Cruise then holds the
+    current ramps from period to period where the recorded one is a sample every 10 ms), within
+    0.05 A: the ride's firmware read noisy counts, the replay the rows' noise-free ones,
+    and that moves a current by a few of the DBC's 0.01 A steps (3 at most, measured on this
+    ride; ``--check`` itself asks equal raw values). Cruise then holds the
     speed with a PI on the measured speed, a loop the ride closed through the plant and a
     replay cannot (the recorded speed goes on as ridden): cruise engages at another moment and
     set speed in the replay, its integral runs the difference up, and that is where the
     commands part most."""
     from firmware import states
-    from hil.replay import CURRENT_TOL_A
 
+    noise_a = 0.05
     out = tmp_path / "replay"
     assert main(["replay", str(sil_ride / "signals.csv"), "--out", str(out),
                  "--no-progress"]) == 0
@@ -61,8 +63,8 @@ def test_a_runs_signals_csv_replays_close_to_its_commands_until_cruise(sil_ride,
             replayed = float(row[name])
             recorded = (float(row[f"recorded_{name}"]), float(later[f"recorded_{name}"]))
             if t < cruise_s:
-                assert min(recorded) - CURRENT_TOL_A <= replayed <= max(recorded) \
-                    + CURRENT_TOL_A, (t, name, replayed, recorded)
+                assert min(recorded) - noise_a <= replayed <= max(recorded) + noise_a, \
+                    (t, name, replayed, recorded)
                 before = max(before, abs(replayed - recorded[0]))
             else:
                 after = max(after, abs(replayed - recorded[0]))
@@ -583,11 +585,13 @@ def test_ctrl_c_while_the_recording_is_checked_ends_as_an_interrupted_replay(tmp
 
 def test_each_command_field_is_compared_to_the_dbc_resolution(tmp_path, monkeypatch, capsys):
     """A bench CSV's recorded commands against a firmware that, armed at a standstill, commands
-    0 A and 0 A with the bank switch closed: 0.05 A off agrees (the DBC's resolution), 0.1 A
-    off does not; a bank current 1 A off differs on its own, and is the largest difference."""
+    0 A and 0 A with the bank switch closed: 0.004 A off agrees (quantised to the DBC's 0.01 A,
+    as the encoder would send it, it is 0 A), 0.01 A off does not (one raw step; it agreed while
+    the tolerance was 0.051 A); a bank current 1 A off differs on its own, and is the largest
+    difference."""
     monkeypatch.setattr("hil.replay.write_plot", lambda *args, **kwargs: None)
     header = COUNTS_HEADER + ",motor_current_cmd_a,supercap_switch,supercap_current_cmd_a"
-    recorded = ["0.05,1,0"] * 3 + ["0.1,1,0"] * 3 + ["0,1,1.0"] * 4
+    recorded = ["0.004,1,0"] * 3 + ["0.01,1,0"] * 3 + ["0,1,1.0"] * 4
     rows = [header] + [f"{k * 0.002:.3f},833,1390,1111,833,65535,662,662,{cmd}"
                        for k, cmd in enumerate(recorded)]
     csv_path = tmp_path / "bench.csv"
@@ -609,7 +613,42 @@ def test_each_command_field_is_compared_to_the_dbc_resolution(tmp_path, monkeypa
     assert fields["supercap_switch"]["differing"] == 0
     assert s["first_difference_s"] == pytest.approx(0.006)
     assert s["max_current_difference_a"] == pytest.approx(1.0)
-    assert "largest 1.00 A" in printed and "bank current 4 (from 0.012 s)" in printed
+    assert "largest 1.00 A" in printed and "bank current 4 (from 0.0120 s)" in printed
+
+
+def test_a_command_one_raw_step_off_differs_and_fails_the_check(sil_bus_log, tmp_path, capsys):
+    """A recorded ESC_CMD whose motor current is one of the DBC's 0.01 A steps above the
+    firmware's: --check passed it while commands agreed within 0.051 A (a firmware's 25.04 A
+    limit in place of 25 A agreed on every command, 5498 of them up to 0.04 A off). Equal means
+    equal raw values: it differs, --check exits 1, and the largest difference is 0.01 A, not
+    0.010000000000000009."""
+    from hil import codec as C
+
+    codec = C.Codec()
+    lines = sil_bus_log.read_text().splitlines()
+    i = frame_lines(sil_bus_log, C.ESC_CMD)[600]
+    head, data = lines[i].rsplit("#", 1)
+    payload, _, rest = data.partition(" ")
+    frame_id = int(head.split()[-1], 16)
+    name, signals, _ok = codec.decode_signals(frame_id, bytes.fromhex(payload))
+    counter = signals.pop("ESC_CMD_Counter")
+    signals.pop("ESC_CMD_CRC")
+    signals["MotorCurrentCmd"] += 0.01
+    lines[i] = f"{head}#{codec.encode(name, signals, counter)[1].hex().upper()} {rest}".rstrip()
+    log = tmp_path / "edited.log"
+    log.write_text("\n".join(lines) + "\n")
+    out = tmp_path / "replay"
+    assert main(["replay", str(log), "--check", "--out", str(out), "--no-progress"]) == 1
+    s = summary(out)
+    assert (s["commands_compared"], s["commands_matching"], s["commands_byte_identical"]) \
+        == (1000, 999, 999)
+    assert s["fields"]["motor_current_cmd_a"]["differing"] == 1
+    assert s["max_current_difference_a"] == 0.01
+    with (out / "replay.csv").open() as f:
+        row = list(csv.DictReader(f))[600]
+    assert row["match"] == "0"
+    assert f"first difference at {float(row['t_s']):.4f} s, largest 0.01 A" \
+        in capsys.readouterr().out
 
 
 def test_ctrl_c_mid_replay_keeps_the_firmwares_counts(sil_bus_log, tmp_path):
