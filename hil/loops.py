@@ -45,10 +45,12 @@ def _send(bus: can.BusABC, frames: list[Frame]) -> None:
 
 
 def send_control(bus: can.BusABC, codec: "C.Codec", command: int, counter: int,
-                 **fields: object) -> None:
+                 **fields: object) -> Frame:
     """One HIL_CTRL frame (``codec.CMD_START``, ``CMD_STOP``, ...) with its alive counter and
-    ``codec.hil_ctrl``'s fields (START: mode, period_s; STOP: outcome)."""
-    _send(bus, [codec.hil_ctrl(command, counter, **fields)])  # type: ignore[arg-type]
+    ``codec.hil_ctrl``'s fields (START: mode, period_s; STOP: outcome); returns it."""
+    frame = codec.hil_ctrl(command, counter, **fields)  # type: ignore[arg-type]
+    _send(bus, [frame])
+    return frame
 
 
 def run_sil(plant: PlantNode, firmware: FirmwareNode,

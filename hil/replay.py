@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import json
 import math
+import os
 import threading
 import time
 from pathlib import Path
@@ -194,6 +195,7 @@ class ReplayNode:
         # The replayed session's times are the recording's, from its first frame, counted from
         # the whole wall-clock second the replay starts at (a date for log2asc and the like).
         self.log_start_s = float(int(time.time()))
+        self._last_stamp: Optional[float] = None  # of the last frame into bus.log
         self.start_requested = self.stop_requested = False
         self.cmd: Optional[tuple[C.EscCmd, bytes]] = None
         self.state = 0
@@ -232,18 +234,31 @@ class ReplayNode:
     def t_s(self) -> float:
         return self._step.t_s if self._step is not None else self.step_index * self.period_s
 
+    def _write(self, stamp: float, frame_id: int, data: bytes) -> None:
+        self._last_stamp = stamp
+        self.log.add(can.Message(timestamp=stamp, arbitration_id=frame_id, data=data,
+                                 is_extended_id=False))
+
     def _log(self, frame_id: int, data: bytes) -> None:
         self._answers += 1
-        self.log.add(can.Message(timestamp=self.log_start_s + self.t_s + self._answers * 1e-6,
-                                 arbitration_id=frame_id, data=data, is_extended_id=False))
+        self._write(self.log_start_s + self.t_s + self._answers * 1e-6, frame_id, data)
+
+    def sent(self, frame_id: int, data: bytes) -> None:
+        """A frame of the replay's own (its HIL_CTRL START and STOP over a bus) into bus.log,
+        the session on the bus: START at the first step's time, before its frames, STOP a
+        microsecond after the last frame; counted as sent (``link.sent``), as the firmware
+        counts it received."""
+        stamp = self.log_start_s + self.t_s
+        if self._last_stamp is not None:
+            stamp = max(stamp, self._last_stamp + 1e-6)
+        self._write(stamp, frame_id, data)
+        self.stats.sent += 1
 
     def frames(self) -> list[Frame]:
         assert self._step is not None
         self._answers = 0
         for frame_id, data in self._step.inputs:
-            self.log.add(can.Message(timestamp=self.log_start_s + self.t_s,
-                                     arbitration_id=frame_id, data=data,
-                                     is_extended_id=False))
+            self._write(self.log_start_s + self.t_s, frame_id, data)
         self.stats.sent += len(self._step.inputs)
         return self._step.inputs
 
@@ -745,7 +760,8 @@ class BusFirmware:
         thread: Optional[_FirmwareThread] = None
 
         def control(command: int, counter: int, **fields: Any) -> None:
-            loops.send_control(bus, codec, command, counter, **fields)
+            # the replayed session's: bus.log and link.sent have it
+            node.sent(*loops.send_control(bus, codec, command, counter, **fields))
 
         try:
             if self.interface == "virtual" and not self.external:
@@ -790,7 +806,7 @@ class BusFirmware:
             self.node_exits = nodes.exits()
             try:
                 if thread is not None:
-                    thread.finish()
+                    thread.finish(report)
             finally:
                 bus.shutdown()
         return self.firmware_report()
@@ -819,14 +835,25 @@ class _FirmwareThread(threading.Thread):
             if self.mode == "lockstep":
                 loops.firmware_lockstep(self.bus, self.firmware)
             else:
-                loops.firmware_realtime(self.bus, self.firmware)
+                self.deadline_misses = loops.firmware_realtime(self.bus, self.firmware)
         except BaseException as exc:  # reported by finish()
             self.error = exc
 
-    def finish(self) -> None:
-        """Stop the thread; a failure inside it becomes the replay's failure."""
+    deadline_misses = 0
+
+    def finish(self, report: Path) -> None:
+        """Stop the thread and write its ``report`` (firmware.json, as a node process writes
+        its --report: also when it failed); a failure inside it becomes the replay's."""
+        self.join(timeout=2.0)  # the replay's STOP ends its loop (it is sent however it ended)
         self.firmware.stop_requested = True
         self.join(timeout=10.0)
         self.bus.shutdown()
+        outcome = self.firmware.stop_outcome  # the STOP's, as a node process reports it
+        status = (f"failed: {self.error}" if self.error is not None
+                  else "interrupted" if outcome in (None, "interrupted")
+                  else "completed" if outcome == "completed"
+                  else "failed: the replay failed (HIL_CTRL STOP)")
+        write_json(report, {**self.firmware.report(), "deadline_misses": self.deadline_misses,
+                            "status": status, "pid": os.getpid()})
         if self.error is not None and not isinstance(self.error, KeyboardInterrupt):
             raise RuntimeError(f"firmware node failed: {self.error}") from self.error

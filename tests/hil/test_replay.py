@@ -168,6 +168,7 @@ def test_a_bus_log_replays_over_udp_multicast_to_a_firmware_process(virtual_run,
     assert s["status_compared"] == 250 and s["status_differing"] == 0
     fw = s["firmware_report"]
     assert fw["pid"] != os.getpid() and fw["link"]["crc_errors"] == 0 and fw["steps"] == 2500
+    assert s["link"]["sent"] == fw["link"]["received"]  # the replay's START and STOP in both
     assert (out / "firmware.json").is_file()
 
 
@@ -918,3 +919,36 @@ def test_over_a_bus_the_fault_steps_are_the_firmware_nodes_own(sil_bus_log, tmp_
     assert fw["fault_steps"] == s["fault_steps"] == 5
     assert s["fault_bits_seen"] == fw["fault_bits_seen"] == faults.BRAKE_SENSOR_FAULT
     assert "fault bits seen 0x008 (BRAKE_SENSOR_FAULT) in 5 fault steps" in capsys.readouterr().out
+
+
+def test_a_virtual_replay_writes_the_firmware_report_and_logs_its_start_and_stop(
+        sil_bus_log, tmp_path, capsys):
+    """Over virtual the firmware node is a thread: it wrote no firmware.json (a node process
+    does, and README says every --interface without --external-firmware writes it). Over any
+    bus the replay's own HIL_CTRL START and STOP are on it: the firmware counted them among the
+    recorded inputs it received (2002 of 2000 sent), bus.log, the replayed session, had
+    neither. Now bus.log has both, and link.sent counts them as the firmware does."""
+    from hil import codec as C
+
+    out = tmp_path / "replay"
+    assert main(["replay", str(sil_bus_log), "--interface", "virtual", "--check", "--out",
+                 str(out), "--no-progress"]) == 0
+    assert "bus.log, replay.png, firmware.json)" in capsys.readouterr().out
+    s = summary(out)
+    fw = json.loads((out / "firmware.json").read_text())
+    assert fw["status"] == "completed" and fw["steps"] == s["steps"] == 1000
+    assert fw["link"]["received"] == s["inputs_e2e"]["received"] == s["link"]["sent"]
+    codec = C.Codec()
+    ctrl = [codec.decode(*frame) for frame in
+            ((int(ln.split()[2].split("#")[0], 16), bytes.fromhex(ln.split("#")[1].split()[0]))
+             for ln in (out / "bus.log").read_text().splitlines()
+             if f" {codec.ids[C.HIL_CTRL]:03X}#" in ln)]
+    assert [c.command for c in ctrl] == [C.CMD_START, C.CMD_STOP]
+    sent = sum(1 for ln in (out / "bus.log").read_text().splitlines()
+               if int(ln.split()[2].split("#")[0], 16) not in
+               (codec.ids[C.ESC_CMD], codec.ids[C.FW_STATUS]))
+    assert sent == s["link"]["sent"]
+    # the replayed session replays as the recording did
+    again = tmp_path / "again"
+    assert main(["replay", str(out / "bus.log"), "--check", "--out", str(again),
+                 "--no-progress"]) == 0
