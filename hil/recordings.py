@@ -105,6 +105,7 @@ class Step(NamedTuple):
     t_s: float
     inputs: list[Frame]  # what the firmware received before stepping, trigger last
     recorded: Optional[Recorded]
+    where: str = ""  # a bus log's: where its SENSOR_ADC is (``file:line``, ``file: frame n``)
 
 
 
@@ -228,7 +229,7 @@ def read_bus_log(path: Path, codec: C.Codec, with_inputs: bool = True,
     them. With ``period_s`` (the replaying firmware's control period) a recorded HIL_CTRL
     START stating another period is refused at its line."""
     inputs: list[Frame] = []
-    pending: Optional[tuple[float, list[Frame]]] = None
+    pending: Optional[tuple[float, list[Frame], str]] = None
     t0: Optional[float] = None
     plant_side = {codec.ids[name] for name in (C.SENSOR_ADC, C.WHEEL_SPEED, C.RIDER_INPUT,
                                                C.SPEED_TARGET, C.HIL_CTRL)}
@@ -258,7 +259,7 @@ def read_bus_log(path: Path, codec: C.Codec, with_inputs: bool = True,
         if msg.arbitration_id == cmd_id:
             if pending is not None and well_formed:  # a malformed one answers nothing
                 yield Step(pending[0], pending[1], _recorded_cmd(codec, frame, status)
-                           if with_inputs else None)
+                           if with_inputs else None, pending[2])
                 pending = None
             status = None
             continue
@@ -278,12 +279,12 @@ def read_bus_log(path: Path, codec: C.Codec, with_inputs: bool = True,
             # A malformed SENSOR_ADC goes to the firmware as recorded (it ignores it, as
             # on the bus) but triggers no step: the firmware would not answer it.
             if pending is not None:  # the previous step had no recorded answer
-                yield Step(pending[0], pending[1], None)
-            pending = (stamp - t0, inputs)
+                yield Step(pending[0], pending[1], None, pending[2])
+            pending = (stamp - t0, inputs, where)
             status = None
             inputs = []
     if pending is not None:
-        yield Step(pending[0], pending[1], None)
+        yield Step(pending[0], pending[1], None, pending[2])
 
 
 def log_channel(msg: can.Message, path: Path) -> str:
@@ -586,17 +587,55 @@ def _check_start_period(codec: C.Codec, frame: Frame, period_s: float, where: st
                         + _period_hint(record.period_us, period_s), where)
 
 
-def check_spacing(path: Path, stamps_s: list[float], period_s: float) -> None:
-    """A bus log's SENSOR_ADC frames (one per control period as recorded) must come about one
-    control period apart: the recording's time over its periods, within ``PERIOD_TOLERANCE``
-    (a mean, not a median: the frames sit at varying offsets within their periods)."""
-    if len(stamps_s) < 2:
-        return
-    mean = (stamps_s[-1] - stamps_s[0]) / (len(stamps_s) - 1)
-    if abs(mean - period_s) > PERIOD_TOLERANCE * period_s:
-        mean_us = 10 * round(mean * 1e5)  # (to 10 us: the frames' offsets within a period)
-        raise UserError(f"field timestamp: its SENSOR_ADC frames are {mean_us} us apart (on "
-                        f"average); " + _period_hint(mean_us, period_s), str(path))
+#: A bus log's SENSOR_ADC frames further apart than this many control periods are a hole in
+#: the log (a capture that stopped a while): the replay steps once per SENSOR_ADC, so the
+#: firmware sees none of it, the frames either side one period apart; the summary notes it.
+LOG_HOLE_PERIODS = 50
+#: The SENSOR_ADC spacings averaged per stretch for the period check: enough to smooth the
+#: frames' varying offsets within their periods (a real-time capture's jitter, a driver that
+#: stamps frames in bursts), few enough that one hole spoils one stretch, not the estimate.
+SPACING_STRETCH = 50
+
+
+def check_spacing(path: Path, steps: list[tuple[float, str]], period_s: float) -> Optional[str]:
+    """A bus log's SENSOR_ADC frames (``steps``: their times and where each is) must come about
+    one control period apart. Two more than ``BENCH_MAX_GAP_S`` apart (the bench CSV's limit)
+    are refused at the second's line: a hole in the log, or a clock in other units. The period
+    is the median over stretches of ``SPACING_STRETCH`` spacings of their mean (a median, so a
+    hole does not read as another period; of means, as the frames sit at varying offsets within
+    their periods), holes left out, within ``PERIOD_TOLERANCE``. Returns a note on the holes
+    longer than ``LOG_HOLE_PERIODS`` periods (None: none), which replay as one period each."""
+    if len(steps) < 2:
+        return None
+    gaps = [(b[0] - a[0], a, b) for a, b in zip(steps, steps[1:])]
+    for gap, (t_a, where_a), (t_b, where_b) in gaps:
+        if gap > BENCH_MAX_GAP_S:
+            raise UserError(f"field timestamp: this SENSOR_ADC is {gap:g} s after the one before "
+                            f"({where_a}, at {t_a:.6f} s from the log's first frame); frames "
+                            f"more than {BENCH_MAX_GAP_S:g} s apart are a hole in the log (or a "
+                            "clock not in seconds): replay the parts either side on their own",
+                            where_b)
+    holes = [(gap, a) for gap, a, _b in gaps if gap > LOG_HOLE_PERIODS * period_s]
+    spacings = [gap for gap, _a, _b in gaps if gap <= LOG_HOLE_PERIODS * period_s] \
+        or [gap for gap, _a, _b in gaps]
+    means = sorted(math.fsum(spacings[k:k + SPACING_STRETCH]) / len(spacings[k:k + SPACING_STRETCH])
+                   for k in range(0, len(spacings), SPACING_STRETCH))
+    spacing = means[(len(means) - 1) // 2]
+    if abs(spacing - period_s) > PERIOD_TOLERANCE * period_s:
+        spacing_us = 10 * round(spacing * 1e5)  # (to 10 us: the frames' offsets within a period)
+        raise UserError(f"field timestamp: its SENSOR_ADC frames are {spacing_us} us apart (the "
+                        f"median of their mean spacing over stretches of {SPACING_STRETCH}); "
+                        + _period_hint(spacing_us, period_s), str(path))
+    if not holes:
+        return None
+    gap, (t_s, where) = max(holes, key=lambda h: h[0])
+    first = holes[0][1]
+    many = (f"{len(holes)} holes, the first at {first[0]:.6f} s ({first[1]}), the longest "
+            if len(holes) > 1 else "a hole: ")
+    return (f"the recording's SENSOR_ADC frames have {many}{gap:.6f} s between two, from "
+            f"{t_s:.6f} s after the log's first frame ({where}); the firmware steps once per "
+            "SENSOR_ADC, so in the replay the frames either side of a hole are one control "
+            "period apart")
 
 
 def _is_clear_faults(codec: C.Codec, frame: Frame) -> bool:
@@ -852,16 +891,19 @@ def bench_rows(path: Path, target_column: str = BENCH_TARGET,
 
 
 def count_steps(recording: Path, tree: Any, codec: C.Codec,
-                channel: Optional[str] = None, cut: Optional[list[str]] = None) -> int:
+                channel: Optional[str] = None, cut: Optional[list[str]] = None,
+                holes: Optional[list[str]] = None) -> int:
     """How many control periods the recording holds; reads (and so checks) all of it. With
-    ``cut``, a bus log cut short is read as far as it is whole (``read_log_frames``)."""
+    ``cut``, a bus log cut short is read as far as it is whole (``read_log_frames``); with
+    ``holes`` (a list), it gets ``check_spacing``'s note on a bus log's holes, if any."""
     if recording.suffix.lower() in LOG_SUFFIXES:
         period_s = tree.firmware.control_period_s
-        stamps = [step.t_s for step in read_bus_log(recording, codec, with_inputs=False,
-                                                    channel=channel, period_s=period_s,
-                                                    cut=cut)]
+        stamps = [(step.t_s, step.where) for step in read_bus_log(
+            recording, codec, with_inputs=False, channel=channel, period_s=period_s, cut=cut)]
         steps = len(stamps)
-        check_spacing(recording, stamps, period_s)
+        note = check_spacing(recording, stamps, period_s)
+        if note is not None and holes is not None:
+            holes.append(note)
         if steps == 0:
             on = f" on channel {channel} (--log-channel)" if channel is not None else ""
             raise UserError(f"no SENSOR_ADC frame{on} in it: nothing to replay", str(recording))

@@ -459,8 +459,9 @@ def replay(recording: Path, scenario: Scenario, out_dir: Path,
     period = tree.firmware.control_period_s
     is_log = recording.suffix.lower() in LOG_SUFFIXES
     cut: list[str] = []  # a bus log cut short (its writer killed): read as far as it is whole
+    holes: list[str] = []  # a bus log's holes (check_spacing's note)
     try:
-        total = count_steps(recording, tree, codec, log_channel, cut=cut)
+        total = count_steps(recording, tree, codec, log_channel, cut=cut, holes=holes)
     except KeyboardInterrupt:
         # Ctrl-C while the recording is still being checked (a long log takes seconds): it
         # ends as any interrupted replay does, status "interrupted" and exit 1, with nothing
@@ -470,7 +471,11 @@ def replay(recording: Path, scenario: Scenario, out_dir: Path,
         summary["note"] = "interrupted while checking the recording, before the first step"
         write_json(out_dir / "summary.json", summary)
         return summary
+    duration_note = None
     if duration_s is not None:
+        if round(duration_s / period) > total:  # as run and sil say a --duration past a ride's
+            duration_note = (f"--duration {duration_s:g} s is longer than the recording's "
+                             f"{round(total * period, 6):g} s: it replays all of it")
         total = min(total, max(1, round(duration_s / period)))
     steps = (read_bus_log(recording, codec, channel=log_channel, cut=[]) if is_log
              else read_bench_csv(recording, tree, codec, target_column))
@@ -502,6 +507,8 @@ def replay(recording: Path, scenario: Scenario, out_dir: Path,
             summary = _summary(status, recording, scenario, is_log, log_channel, bus, period,
                                node, firmware_report)
             summary["recording_truncated"] = cut[0] if cut else None
+            summary["recording_holes"] = holes[0] if holes else None
+            summary["duration_note"] = duration_note
             if bus is not None and bus.node_exits:
                 summary["node_exits"] = bus.node_exits
             if not is_log:
@@ -515,10 +522,12 @@ def replay(recording: Path, scenario: Scenario, out_dir: Path,
 
 
 def replay_notes(summary: dict[str, Any]) -> list[str]:
-    """summary.json's ``notes`` of a replay: only a replay.png that could not be written (every
-    other figure has its own field and printed line)."""
+    """summary.json's ``notes`` of a replay: a --duration longer than the recording, a bus
+    log's holes, a replay.png that could not be written (every other figure has its own field
+    and printed line)."""
     error = summary.get("plot_error")
-    return [f"replay.png not written: {error}"] if error else []
+    return [note for note in (summary.get("duration_note"), summary.get("recording_holes"),
+                              f"replay.png not written: {error}" if error else None) if note]
 
 
 def _summary(status: str, recording: Path, scenario: Scenario, is_log: bool,

@@ -952,3 +952,62 @@ def test_a_virtual_replay_writes_the_firmware_report_and_logs_its_start_and_stop
     again = tmp_path / "again"
     assert main(["replay", str(out / "bus.log"), "--check", "--out", str(again),
                  "--no-progress"]) == 0
+
+
+def shifted_log(log, tmp_path, after_line, shift_s):
+    """``log`` with every frame after line ``after_line`` (1-based) ``shift_s`` later."""
+    lines = log.read_text().splitlines()
+    for i in range(after_line, len(lines)):
+        stamp, rest = lines[i].split(") ", 1)
+        lines[i] = f"({float(stamp[1:]) + shift_s:.6f}) {rest}"
+    out = tmp_path / f"shifted{shift_s:g}.log"
+    out.write_text("\n".join(lines) + "\n")
+    return out
+
+
+def test_a_bus_log_with_an_hour_long_hole_is_refused_at_the_line_after_it(sil_bus_log, tmp_path,
+                                                                          capsys):
+    """Every frame after line 1500 an hour later: the mean spacing of the SENSOR_ADC frames
+    made that a 3.6 s control period ("replay with --set firmware.control_period_s=3.6"), for
+    a 2 ms log with one hole, and no line. Refused as the bench CSV's 10 s row gap is: at the
+    line where the frames resume, naming the SENSOR_ADC before the hole."""
+    from hil import codec as C
+
+    adc = frame_lines(sil_bus_log, C.SENSOR_ADC)
+    after = next(i for i in adc if i >= 1500) + 1  # the first SENSOR_ADC after the hole
+    before = max(i for i in adc if i < 1500) + 1
+    log = shifted_log(sil_bus_log, tmp_path, 1500, 3600.0)
+    out = tmp_path / "replay"
+    assert main(["replay", str(log), "--out", str(out), "--no-progress"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()[-1]
+    assert f"{log}:{after}: field timestamp: this SENSOR_ADC is 3600 s after the one before " \
+        f"({log}:{before}, at " in err
+    assert "control_period_s" not in err and not out.exists()
+
+
+def test_a_half_second_hole_in_a_bus_log_replays_with_a_note_saying_where(sil_bus_log,
+                                                                          tmp_path, capsys):
+    """A capture that stopped for half a second (within the bench CSV's 10 s, which a row gap
+    may be): it was refused as a 2.5 ms control period. The firmware steps once per
+    SENSOR_ADC, so it sees no hole: every command agrees, and a note says where it was."""
+    log = shifted_log(sil_bus_log, tmp_path, 1500, 0.5)
+    out = tmp_path / "replay"
+    assert main(["replay", str(log), "--check", "--out", str(out), "--no-progress"]) == 0
+    s = summary(out)
+    assert s["commands_byte_identical"] == s["steps"] == 1000
+    note = s["recording_holes"]
+    assert note.startswith("the recording's SENSOR_ADC frames have a hole: 0.50") and \
+        f"({log}:" in note and s["notes"] == [note]
+    assert f"  note      {note}" in capsys.readouterr().out
+
+
+def test_a_duration_longer_than_the_recording_is_noted(sil_bus_log, tmp_path, capsys):
+    """--duration 50 on a 2 s log replays the 2 s; it said nothing (run and sil note a
+    --duration past their ride's end)."""
+    out = tmp_path / "replay"
+    assert main(["replay", str(sil_bus_log), "--duration", "50", "--out", str(out),
+                 "--no-progress"]) == 0
+    s = summary(out)
+    note = "--duration 50 s is longer than the recording's 2 s: it replays all of it"
+    assert s["steps"] == 1000 and s["notes"] == [note]
+    assert f"  note      {note}" in capsys.readouterr().out
