@@ -200,9 +200,15 @@ def read_log_frames(path: Path, special: bool = False,
                         where()) from None
     finally:
         reader.stop()
+    reason = blf_cut or (lines.cut if lines is not None else None)
+    if n == 0 and reason is not None:  # not an empty log: one cut before its first frame ended
+        size = path.stat().st_size
+        inside = (f"it ends inside its header ({size} of its {BLF_HEADER_SIZE} bytes), "
+                  if blf_cut is not None and size < BLF_HEADER_SIZE else "")
+        raise UserError(f"cut short (truncated): {inside}{reason}; no frame in it is whole",
+                        str(path))
     if n == 0:
         raise UserError("no frames", str(path))
-    reason = blf_cut or (lines.cut if lines is not None else None)
     if cut is not None and reason is not None:
         cut.append(truncation(reason, n, last - (first or 0.0), blf_cut is not None))
 

@@ -200,6 +200,15 @@ def test_a_whole_asc_and_blf_replay_and_a_truncated_one_as_far_as_it_is_whole(tm
         stub.write_bytes(data[:size])
         assert_refused(tmp_path, capsys, stub, f"stub{size}.blf: not a readable bus log: {size} "
                                                "bytes, shorter than a BLF file header (72 bytes)")
+    # cut inside the rest of its header (head -c 100), or before its first object ends: it
+    # was refused as "no frames", as an empty log is; it is a log cut short
+    for size in (100, 200):
+        stub = tmp_path / f"head{size}.blf"
+        stub.write_bytes(data[:size])
+        inside = f"it ends inside its header ({size} of its 144 bytes), " if size < 144 else ""
+        assert_refused(tmp_path, capsys, stub, f"head{size}.blf: cut short (truncated): {inside}"
+                       f"{size} bytes of the {len(data)} its header gives; no frame in it is "
+                       "whole")
 
     text = (tmp_path / "bus.asc").read_text()
     lines = text.splitlines()
