@@ -318,7 +318,8 @@ def test_a_realtime_replay_paces_the_recording_and_compares_the_latest_command(v
 
     Measured, 29 runs on this 2-core machine loaded by other suites (load 1.8..4.5): a correct
     replay 78..100 % (less where a stall of the firmware node lets it lag 0.1..0.2 s for a
-    while; exact agreement to the DBC's 0.05 A only 47..99 %: the firmware's clock floats
+    while; agreement within 0.051 A, as replay then compared, only 47..99 %, and equal raw
+    values at the DBC's 0.01 A can only be fewer: the firmware's clock floats
     against the replay's by a few periods, and one period of the throttle ramp is 0.06 A).
     Broken replays (scratch breaks of hil/replay.py and hil/loops.py): the first answer kept
     instead of the latest, 1 %; each period paired with the recorded command 50 periods
@@ -522,7 +523,9 @@ def test_the_comparison_names_the_field_that_differs(sil_bus_log, tmp_path, caps
     assert all(fields[n]["differing"] == 0 and fields[n]["first_difference_s"] is None
                for n in ("motor_current_cmd_a", "supercap_current_cmd_a", "brake_light",
                          "state", "fault_bits"))
-    assert f"  differ    supercap switch {switch['differing']} (from " in printed
+    # printed to 0.1 ms: a difference in the first period read "from 0.000 s", the start
+    assert switch["first_difference_s"] == 0.00042
+    assert f"  differ    supercap switch {switch['differing']} (from 0.0004 s)" in printed
     assert "motor current" not in printed.split("  differ")[1]
     with (out / "replay.csv").open() as f:
         rows = list(csv.DictReader(f))
