@@ -630,7 +630,7 @@ def check_spacing(path: Path, steps: list[tuple[float, str]], period_s: float) -
     if abs(spacing - period_s) > PERIOD_TOLERANCE * period_s:
         spacing_us = 10 * round(spacing * 1e5)  # (to 10 us: the frames' offsets within a period)
         raise UserError(f"field timestamp: its SENSOR_ADC frames are {spacing_us} us apart (the "
-                        f"median of their mean spacing over stretches of {SPACING_STRETCH}); "
+                        f"median of their spacing over stretches of {SPACING_STRETCH} frames); "
                         + _period_hint(spacing_us, period_s), str(path))
     if not holes:
         return None

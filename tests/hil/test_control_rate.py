@@ -132,8 +132,8 @@ def test_a_bus_log_at_another_period_is_refused_by_its_frame_spacing(capsys, log
                  "--out", str(tmp_path / "r")])
     err = capsys.readouterr().err
     assert code == 2 and len(err.splitlines()) == 1
-    assert ("field timestamp: its SENSOR_ADC frames are 5000 us apart (on average); this "
-            "firmware runs 2000 us") in err
+    assert ("field timestamp: its SENSOR_ADC frames are 5000 us apart (the median of their "
+            "spacing over stretches of 50 frames); this firmware runs 2000 us") in err
     assert "--set firmware.control_period_s=0.005" in err and not (tmp_path / "r").exists()
 
 
