@@ -163,11 +163,6 @@ def differing_fields(codec: C.Codec, cmd: C.EscCmd, recorded: Recorded,
     return out
 
 
-def agree(codec: C.Codec, cmd: C.EscCmd, recorded: Recorded) -> bool:
-    """Motor current, switch and bank current equal to the DBC's resolution."""
-    return not [f for f in differing_fields(codec, cmd, recorded) if f != "brake_light"]
-
-
 class ReplayNode:
     """The recording on the bus in the plant's place (the ``PlantNode`` loop contract, so
     ``loops.run_sil`` and ``loops.plant_lockstep`` drive it): each step sends a recorded
@@ -343,6 +338,7 @@ class ReplayNode:
                 if name in STATUS_FIELDS or (name == "brake_light" and brake == ""):
                     continue
                 self._field(name, name in differing, self.t_s)
+            # agree: motor current, switch and bank current (the brake light drives no current)
             ok = not [f for f in differing if f != "brake_light"]
             self.compared += 1
             self.matched += ok
