@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import json
 import math
+import os
 import threading
 import time
 from pathlib import Path
@@ -45,8 +46,11 @@ COLUMNS = ["t_s", "motor_current_cmd_a", "recorded_motor_current_cmd_a", "superc
            "state", "fault_bits", "match", "brake_light", "recorded_brake_light",
            "recorded_state", "recorded_fault_bits"]
 
-# Two commands agree when each field is equal to the DBC's resolution.
-CURRENT_TOL_A = 0.051
+#: The current fields of ESC_CMD and their DBC signals. Two currents agree when their raw
+#: values at the DBC's scale are equal (``same_current``): a bus log's recorded command is a
+#: raw value already, a bench CSV's physical value is quantised as the encoder would send it.
+CURRENT_SIGNALS = {"motor_current_cmd_a": "MotorCurrentCmd",
+                   "supercap_current_cmd_a": "SupercapCurrentCmd"}
 
 #: The fields compared, each counted on its own (summary.json ``fields``), with the name the
 #: one-screen summary gives it. The brake light is compared where the recording has it (a bus
@@ -127,24 +131,36 @@ class StatusPairs:
         return sum(len(v) for v in self._waiting.values()) - later, later
 
 
-def differing_fields(cmd: C.EscCmd, recorded: Recorded,
+def same_current(codec: C.Codec, name: str, a: float, b: float) -> bool:
+    """Two values of current field ``name`` (``CURRENT_SIGNALS``) equal to the DBC's
+    resolution: the same raw value at its scale (NaN, nothing to compare with: never)."""
+    if math.isnan(a) or math.isnan(b):
+        return False
+    signal = CURRENT_SIGNALS[name]
+    return codec.raw_value(C.ESC_CMD, signal, a) == codec.raw_value(C.ESC_CMD, signal, b)
+
+
+def resolution_digits(codec: C.Codec) -> int:
+    """The decimals of the current fields' DBC resolution (0.01 A: 2), for their differences."""
+    scale = min(codec.resolution(C.ESC_CMD, s) for s in CURRENT_SIGNALS.values())
+    return max(0, math.ceil(-math.log10(scale) - 1e-9))
+
+
+def differing_fields(codec: C.Codec, cmd: C.EscCmd, recorded: Recorded,
                      recorded_brake_light: Optional[bool] = None) -> list[str]:
     """The command ``FIELDS`` in which the replayed command differs from the recorded one."""
     out = []
-    if abs(cmd.motor_current_cmd_a - recorded.motor_current_cmd_a) > CURRENT_TOL_A:
+    if not same_current(codec, "motor_current_cmd_a", cmd.motor_current_cmd_a,
+                        recorded.motor_current_cmd_a):
         out.append("motor_current_cmd_a")
     if cmd.supercap_switch_closed != recorded.supercap_switch:
         out.append("supercap_switch")
-    if abs(cmd.supercap_current_cmd_a - recorded.supercap_current_cmd_a) > CURRENT_TOL_A:
+    if not same_current(codec, "supercap_current_cmd_a", cmd.supercap_current_cmd_a,
+                        recorded.supercap_current_cmd_a):
         out.append("supercap_current_cmd_a")
     if recorded_brake_light is not None and cmd.brake_light != recorded_brake_light:
         out.append("brake_light")
     return out
-
-
-def agree(cmd: C.EscCmd, recorded: Recorded) -> bool:
-    """Motor current, switch and bank current equal to the DBC's resolution."""
-    return not [f for f in differing_fields(cmd, recorded) if f != "brake_light"]
 
 
 class ReplayNode:
@@ -174,6 +190,7 @@ class ReplayNode:
         # The replayed session's times are the recording's, from its first frame, counted from
         # the whole wall-clock second the replay starts at (a date for log2asc and the like).
         self.log_start_s = float(int(time.time()))
+        self._last_stamp: Optional[float] = None  # of the last frame into bus.log
         self.start_requested = self.stop_requested = False
         self.cmd: Optional[tuple[C.EscCmd, bytes]] = None
         self.state = 0
@@ -188,6 +205,7 @@ class ReplayNode:
         self.compared = self.matched = self.identical = 0
         self.first_difference_s: Optional[float] = None
         self.max_difference_a = 0.0
+        self._digits = resolution_digits(codec)
         #: Per field of ``FIELDS`` compared: {"compared", "differing", "first_difference_s"}.
         self.fields: dict[str, dict[str, Any]] = {}
         self.unanswered = 0  # real time: periods that ended before the firmware's first answer
@@ -211,18 +229,31 @@ class ReplayNode:
     def t_s(self) -> float:
         return self._step.t_s if self._step is not None else self.step_index * self.period_s
 
+    def _write(self, stamp: float, frame_id: int, data: bytes) -> None:
+        self._last_stamp = stamp
+        self.log.add(can.Message(timestamp=stamp, arbitration_id=frame_id, data=data,
+                                 is_extended_id=False))
+
     def _log(self, frame_id: int, data: bytes) -> None:
         self._answers += 1
-        self.log.add(can.Message(timestamp=self.log_start_s + self.t_s + self._answers * 1e-6,
-                                 arbitration_id=frame_id, data=data, is_extended_id=False))
+        self._write(self.log_start_s + self.t_s + self._answers * 1e-6, frame_id, data)
+
+    def sent(self, frame_id: int, data: bytes) -> None:
+        """A frame of the replay's own (its HIL_CTRL START and STOP over a bus) into bus.log,
+        the session on the bus: START at the first step's time, before its frames, STOP a
+        microsecond after the last frame; counted as sent (``link.sent``), as the firmware
+        counts it received."""
+        stamp = self.log_start_s + self.t_s
+        if self._last_stamp is not None:
+            stamp = max(stamp, self._last_stamp + 1e-6)
+        self._write(stamp, frame_id, data)
+        self.stats.sent += 1
 
     def frames(self) -> list[Frame]:
         assert self._step is not None
         self._answers = 0
         for frame_id, data in self._step.inputs:
-            self.log.add(can.Message(timestamp=self.log_start_s + self.t_s,
-                                     arbitration_id=frame_id, data=data,
-                                     is_extended_id=False))
+            self._write(self.log_start_s + self.t_s, frame_id, data)
         self.stats.sent += len(self._step.inputs)
         return self._step.inputs
 
@@ -301,19 +332,22 @@ class ReplayNode:
         match: Any = ""
         brake = self._brake_light(rec)
         if rec is not None and rec.crc_ok:
-            differing = differing_fields(cmd, rec, None if brake == "" else bool(brake))
+            differing = differing_fields(self.codec, cmd, rec,
+                                         None if brake == "" else bool(brake))
             for name in FIELDS:
                 if name in STATUS_FIELDS or (name == "brake_light" and brake == ""):
                     continue
                 self._field(name, name in differing, self.t_s)
-            ok = agree(cmd, rec)
+            # agree: motor current, switch and bank current (the brake light drives no current)
+            ok = not [f for f in differing if f != "brake_light"]
             self.compared += 1
             self.matched += ok
             self.identical += rec.data is not None and rec.data == data
             match = int(ok)
-            self.max_difference_a = max(
-                self.max_difference_a, abs(cmd.motor_current_cmd_a - rec.motor_current_cmd_a),
-                abs(cmd.supercap_current_cmd_a - rec.supercap_current_cmd_a))
+            self.max_difference_a = max(  # to the DBC's resolution, not the float's noise
+                self.max_difference_a,
+                round(abs(cmd.motor_current_cmd_a - rec.motor_current_cmd_a), self._digits),
+                round(abs(cmd.supercap_current_cmd_a - rec.supercap_current_cmd_a), self._digits))
             if not ok and self.first_difference_s is None:
                 self.first_difference_s = self.t_s
         self.recorder.write([
@@ -421,8 +455,9 @@ def replay(recording: Path, scenario: Scenario, out_dir: Path,
     period = tree.firmware.control_period_s
     is_log = recording.suffix.lower() in LOG_SUFFIXES
     cut: list[str] = []  # a bus log cut short (its writer killed): read as far as it is whole
+    holes: list[str] = []  # a bus log's holes (check_spacing's note)
     try:
-        total = count_steps(recording, tree, codec, log_channel, cut=cut)
+        total = count_steps(recording, tree, codec, log_channel, cut=cut, holes=holes)
     except KeyboardInterrupt:
         # Ctrl-C while the recording is still being checked (a long log takes seconds): it
         # ends as any interrupted replay does, status "interrupted" and exit 1, with nothing
@@ -432,7 +467,11 @@ def replay(recording: Path, scenario: Scenario, out_dir: Path,
         summary["note"] = "interrupted while checking the recording, before the first step"
         write_json(out_dir / "summary.json", summary)
         return summary
+    duration_note = None
     if duration_s is not None:
+        if round(duration_s / period) > total:  # as run and sil say a --duration past a ride's
+            duration_note = (f"--duration {duration_s:g} s is longer than the recording's "
+                             f"{round(total * period, 6):g} s: it replays all of it")
         total = min(total, max(1, round(duration_s / period)))
     steps = (read_bus_log(recording, codec, channel=log_channel, cut=[]) if is_log
              else read_bench_csv(recording, tree, codec, target_column))
@@ -464,6 +503,8 @@ def replay(recording: Path, scenario: Scenario, out_dir: Path,
             summary = _summary(status, recording, scenario, is_log, log_channel, bus, period,
                                node, firmware_report)
             summary["recording_truncated"] = cut[0] if cut else None
+            summary["recording_holes"] = holes[0] if holes else None
+            summary["duration_note"] = duration_note
             if bus is not None and bus.node_exits:
                 summary["node_exits"] = bus.node_exits
             if not is_log:
@@ -477,10 +518,12 @@ def replay(recording: Path, scenario: Scenario, out_dir: Path,
 
 
 def replay_notes(summary: dict[str, Any]) -> list[str]:
-    """summary.json's ``notes`` of a replay: only a replay.png that could not be written (every
-    other figure has its own field and printed line)."""
+    """summary.json's ``notes`` of a replay: a --duration longer than the recording, a bus
+    log's holes, a replay.png that could not be written (every other figure has its own field
+    and printed line)."""
     error = summary.get("plot_error")
-    return [f"replay.png not written: {error}"] if error else []
+    return [note for note in (summary.get("duration_note"), summary.get("recording_holes"),
+                              f"replay.png not written: {error}" if error else None) if note]
 
 
 def _summary(status: str, recording: Path, scenario: Scenario, is_log: bool,
@@ -584,7 +627,7 @@ def format_summary(summary: dict[str, Any], out_dir: Path) -> str:
         if summary["commands_byte_identical"] is not None:
             line += f" ({summary['commands_byte_identical']} byte for byte)"
         if summary["first_difference_s"] is not None:
-            line += (f"; first difference at {summary['first_difference_s']:.3f} s, largest "
+            line += (f"; first difference at {_at(summary['first_difference_s'])}, largest "
                      f"{summary['max_current_difference_a']:.2f} A")
         if summary.get("commands_crc_failed"):
             line += f"; {summary['commands_crc_failed']} failing their CRC, not compared"
@@ -601,7 +644,7 @@ def format_summary(summary: dict[str, Any], out_dir: Path) -> str:
                          f"recorded FW_STATUS agree (state, fault bits)"
                          + "".join(f"; {item}" for item in status))
         differing = [f"{FIELDS.get(name, name)} {f['differing']} (from "
-                     f"{f['first_difference_s']:.3f} s)"
+                     f"{_at(f['first_difference_s'])})"
                      for name, f in summary.get("fields", {}).items() if f["differing"]]
         if differing:
             lines.append(f"  differ    {', '.join(differing)}")
@@ -630,6 +673,12 @@ def format_summary(summary: dict[str, Any], out_dir: Path) -> str:
     return "\n".join(lines)
 
 
+def _at(t_s: float) -> str:
+    """A time in the printout to 0.1 ms: a difference in the first period (at 0.00042 s)
+    must not read as one from the start, 0.000 s."""
+    return f"{t_s:.4f} s"
+
+
 def _fault_steps(summary: dict[str, Any]) -> str:
     """The ``steps`` line's end: our firmware node's fault steps, or what an external
     firmware's fault bits come from."""
@@ -650,17 +699,21 @@ def write_plot(replay_csv: Path, png: Path, title: str) -> None:
     plot = TimePlot.open(replay_csv, 4, 10)
     if plot is None:
         return
+    codec = C.Codec()
     t, col, axes = plot.t, plot.col, plot.axes
-    for ax, name, label, tol in (
-            (axes[0], "motor_current_cmd_a", "motor current command (A)", CURRENT_TOL_A),
-            (axes[1], "supercap_current_cmd_a", "bank current command (A)", CURRENT_TOL_A),
-            (axes[2], "supercap_switch", "supercap switch (closed 1)", 0.5)):
+    for ax, name, label in (
+            (axes[0], "motor_current_cmd_a", "motor current command (A)"),
+            (axes[1], "supercap_current_cmd_a", "bank current command (A)"),
+            (axes[2], "supercap_switch", "supercap switch (closed 1)")):
         replayed, recorded = col(name), col(f"recorded_{name}")
         draw = ax.step if name == "supercap_switch" else ax.plot
         kwargs = {"where": "post"} if name == "supercap_switch" else {}
         draw(t, recorded, lw=2.2, color="0.7", label="recorded", **kwargs)
         draw(t, replayed, lw=1.0, label="replayed", **kwargs)
-        differ = [abs(a - b) > tol for a, b in zip(replayed, recorded)]  # NaN: not compared
+        differ = [not (math.isnan(a) or math.isnan(b))  # NaN: not compared
+                  and (a != b if name == "supercap_switch"
+                       else not same_current(codec, name, a, b))
+                  for a, b in zip(replayed, recorded)]
         if any(differ):  # each panel shaded where its own field differs
             ax.fill_between(t, 0, 1, where=differ, transform=ax.get_xaxis_transform(),
                             color="tab:red", alpha=0.12, lw=0, label="differs")
@@ -712,7 +765,8 @@ class BusFirmware:
         thread: Optional[_FirmwareThread] = None
 
         def control(command: int, counter: int, **fields: Any) -> None:
-            loops.send_control(bus, codec, command, counter, **fields)
+            # the replayed session's: bus.log and link.sent have it
+            node.sent(*loops.send_control(bus, codec, command, counter, **fields))
 
         try:
             if self.interface == "virtual" and not self.external:
@@ -757,7 +811,7 @@ class BusFirmware:
             self.node_exits = nodes.exits()
             try:
                 if thread is not None:
-                    thread.finish()
+                    thread.finish(report)
             finally:
                 bus.shutdown()
         return self.firmware_report()
@@ -786,14 +840,25 @@ class _FirmwareThread(threading.Thread):
             if self.mode == "lockstep":
                 loops.firmware_lockstep(self.bus, self.firmware)
             else:
-                loops.firmware_realtime(self.bus, self.firmware)
+                self.deadline_misses = loops.firmware_realtime(self.bus, self.firmware)
         except BaseException as exc:  # reported by finish()
             self.error = exc
 
-    def finish(self) -> None:
-        """Stop the thread; a failure inside it becomes the replay's failure."""
+    deadline_misses = 0
+
+    def finish(self, report: Path) -> None:
+        """Stop the thread and write its ``report`` (firmware.json, as a node process writes
+        its --report: also when it failed); a failure inside it becomes the replay's."""
+        self.join(timeout=2.0)  # the replay's STOP ends its loop (it is sent however it ended)
         self.firmware.stop_requested = True
         self.join(timeout=10.0)
         self.bus.shutdown()
+        outcome = self.firmware.stop_outcome  # the STOP's, as a node process reports it
+        status = (f"failed: {self.error}" if self.error is not None
+                  else "interrupted" if outcome in (None, "interrupted")
+                  else "completed" if outcome == "completed"
+                  else "failed: the replay failed (HIL_CTRL STOP)")
+        write_json(report, {**self.firmware.report(), "deadline_misses": self.deadline_misses,
+                            "status": status, "pid": os.getpid()})
         if self.error is not None and not isinstance(self.error, KeyboardInterrupt):
             raise RuntimeError(f"firmware node failed: {self.error}") from self.error

@@ -30,15 +30,17 @@ def test_a_runs_signals_csv_replays_close_to_its_commands_until_cruise(sil_ride,
     """signals.csv is a bench CSV in physical units at 100 Hz, each row held for five control
     periods. Until cruise engages, the replayed firmware follows the recorded inputs: each
     replayed command lies between the recorded commands of its row and the next (the replayed
-    current ramps from period to period where the recorded one is a sample every 10 ms), to
-    the DBC's resolution, for there is no sensor noise in the rows. Cruise then holds the
+    current ramps from period to period where the recorded one is a sample every 10 ms), within
+    0.05 A: the ride's firmware read noisy counts, the replay the rows' noise-free ones,
+    and that moves a current by a few of the DBC's 0.01 A steps (3 at most, measured on this
+    ride; ``--check`` itself asks equal raw values). Cruise then holds the
     speed with a PI on the measured speed, a loop the ride closed through the plant and a
     replay cannot (the recorded speed goes on as ridden): cruise engages at another moment and
     set speed in the replay, its integral runs the difference up, and that is where the
     commands part most."""
     from firmware import states
-    from hil.replay import CURRENT_TOL_A
 
+    noise_a = 0.05
     out = tmp_path / "replay"
     assert main(["replay", str(sil_ride / "signals.csv"), "--out", str(out),
                  "--no-progress"]) == 0
@@ -61,8 +63,8 @@ def test_a_runs_signals_csv_replays_close_to_its_commands_until_cruise(sil_ride,
             replayed = float(row[name])
             recorded = (float(row[f"recorded_{name}"]), float(later[f"recorded_{name}"]))
             if t < cruise_s:
-                assert min(recorded) - CURRENT_TOL_A <= replayed <= max(recorded) \
-                    + CURRENT_TOL_A, (t, name, replayed, recorded)
+                assert min(recorded) - noise_a <= replayed <= max(recorded) + noise_a, \
+                    (t, name, replayed, recorded)
                 before = max(before, abs(replayed - recorded[0]))
             else:
                 after = max(after, abs(replayed - recorded[0]))
@@ -166,6 +168,7 @@ def test_a_bus_log_replays_over_udp_multicast_to_a_firmware_process(virtual_run,
     assert s["status_compared"] == 250 and s["status_differing"] == 0
     fw = s["firmware_report"]
     assert fw["pid"] != os.getpid() and fw["link"]["crc_errors"] == 0 and fw["steps"] == 2500
+    assert s["link"]["sent"] == fw["link"]["received"]  # the replay's START and STOP in both
     assert (out / "firmware.json").is_file()
 
 
@@ -315,7 +318,8 @@ def test_a_realtime_replay_paces_the_recording_and_compares_the_latest_command(v
 
     Measured, 29 runs on this 2-core machine loaded by other suites (load 1.8..4.5): a correct
     replay 78..100 % (less where a stall of the firmware node lets it lag 0.1..0.2 s for a
-    while; exact agreement to the DBC's 0.05 A only 47..99 %: the firmware's clock floats
+    while; agreement within 0.051 A, as replay then compared, only 47..99 %, and equal raw
+    values at the DBC's 0.01 A can only be fewer: the firmware's clock floats
     against the replay's by a few periods, and one period of the throttle ramp is 0.06 A).
     Broken replays (scratch breaks of hil/replay.py and hil/loops.py): the first answer kept
     instead of the latest, 1 %; each period paired with the recorded command 50 periods
@@ -519,7 +523,9 @@ def test_the_comparison_names_the_field_that_differs(sil_bus_log, tmp_path, caps
     assert all(fields[n]["differing"] == 0 and fields[n]["first_difference_s"] is None
                for n in ("motor_current_cmd_a", "supercap_current_cmd_a", "brake_light",
                          "state", "fault_bits"))
-    assert f"  differ    supercap switch {switch['differing']} (from " in printed
+    # printed to 0.1 ms: a difference in the first period read "from 0.000 s", the start
+    assert switch["first_difference_s"] == 0.00042
+    assert f"  differ    supercap switch {switch['differing']} (from 0.0004 s)" in printed
     assert "motor current" not in printed.split("  differ")[1]
     with (out / "replay.csv").open() as f:
         rows = list(csv.DictReader(f))
@@ -583,11 +589,13 @@ def test_ctrl_c_while_the_recording_is_checked_ends_as_an_interrupted_replay(tmp
 
 def test_each_command_field_is_compared_to_the_dbc_resolution(tmp_path, monkeypatch, capsys):
     """A bench CSV's recorded commands against a firmware that, armed at a standstill, commands
-    0 A and 0 A with the bank switch closed: 0.05 A off agrees (the DBC's resolution), 0.1 A
-    off does not; a bank current 1 A off differs on its own, and is the largest difference."""
+    0 A and 0 A with the bank switch closed: 0.004 A off agrees (quantised to the DBC's 0.01 A,
+    as the encoder would send it, it is 0 A), 0.01 A off does not (one raw step; it agreed while
+    the tolerance was 0.051 A); a bank current 1 A off differs on its own, and is the largest
+    difference."""
     monkeypatch.setattr("hil.replay.write_plot", lambda *args, **kwargs: None)
     header = COUNTS_HEADER + ",motor_current_cmd_a,supercap_switch,supercap_current_cmd_a"
-    recorded = ["0.05,1,0"] * 3 + ["0.1,1,0"] * 3 + ["0,1,1.0"] * 4
+    recorded = ["0.004,1,0"] * 3 + ["0.01,1,0"] * 3 + ["0,1,1.0"] * 4
     rows = [header] + [f"{k * 0.002:.3f},833,1390,1111,833,65535,662,662,{cmd}"
                        for k, cmd in enumerate(recorded)]
     csv_path = tmp_path / "bench.csv"
@@ -609,7 +617,42 @@ def test_each_command_field_is_compared_to_the_dbc_resolution(tmp_path, monkeypa
     assert fields["supercap_switch"]["differing"] == 0
     assert s["first_difference_s"] == pytest.approx(0.006)
     assert s["max_current_difference_a"] == pytest.approx(1.0)
-    assert "largest 1.00 A" in printed and "bank current 4 (from 0.012 s)" in printed
+    assert "largest 1.00 A" in printed and "bank current 4 (from 0.0120 s)" in printed
+
+
+def test_a_command_one_raw_step_off_differs_and_fails_the_check(sil_bus_log, tmp_path, capsys):
+    """A recorded ESC_CMD whose motor current is one of the DBC's 0.01 A steps above the
+    firmware's: --check passed it while commands agreed within 0.051 A (a firmware's 25.04 A
+    limit in place of 25 A agreed on every command, 5498 of them up to 0.04 A off). Equal means
+    equal raw values: it differs, --check exits 1, and the largest difference is 0.01 A, not
+    0.010000000000000009."""
+    from hil import codec as C
+
+    codec = C.Codec()
+    lines = sil_bus_log.read_text().splitlines()
+    i = frame_lines(sil_bus_log, C.ESC_CMD)[600]
+    head, data = lines[i].rsplit("#", 1)
+    payload, _, rest = data.partition(" ")
+    frame_id = int(head.split()[-1], 16)
+    name, signals, _ok = codec.decode_signals(frame_id, bytes.fromhex(payload))
+    counter = signals.pop("ESC_CMD_Counter")
+    signals.pop("ESC_CMD_CRC")
+    signals["MotorCurrentCmd"] += 0.01
+    lines[i] = f"{head}#{codec.encode(name, signals, counter)[1].hex().upper()} {rest}".rstrip()
+    log = tmp_path / "edited.log"
+    log.write_text("\n".join(lines) + "\n")
+    out = tmp_path / "replay"
+    assert main(["replay", str(log), "--check", "--out", str(out), "--no-progress"]) == 1
+    s = summary(out)
+    assert (s["commands_compared"], s["commands_matching"], s["commands_byte_identical"]) \
+        == (1000, 999, 999)
+    assert s["fields"]["motor_current_cmd_a"]["differing"] == 1
+    assert s["max_current_difference_a"] == 0.01
+    with (out / "replay.csv").open() as f:
+        row = list(csv.DictReader(f))[600]
+    assert row["match"] == "0"
+    assert f"first difference at {float(row['t_s']):.4f} s, largest 0.01 A" \
+        in capsys.readouterr().out
 
 
 def test_ctrl_c_mid_replay_keeps_the_firmwares_counts(sil_bus_log, tmp_path):
@@ -879,3 +922,95 @@ def test_over_a_bus_the_fault_steps_are_the_firmware_nodes_own(sil_bus_log, tmp_
     assert fw["fault_steps"] == s["fault_steps"] == 5
     assert s["fault_bits_seen"] == fw["fault_bits_seen"] == faults.BRAKE_SENSOR_FAULT
     assert "fault bits seen 0x008 (BRAKE_SENSOR_FAULT) in 5 fault steps" in capsys.readouterr().out
+
+
+def test_a_virtual_replay_writes_the_firmware_report_and_logs_its_start_and_stop(
+        sil_bus_log, tmp_path, capsys):
+    """Over virtual the firmware node is a thread: it wrote no firmware.json (a node process
+    does, and README says every --interface without --external-firmware writes it). Over any
+    bus the replay's own HIL_CTRL START and STOP are on it: the firmware counted them among the
+    recorded inputs it received (2002 of 2000 sent), bus.log, the replayed session, had
+    neither. Now bus.log has both, and link.sent counts them as the firmware does."""
+    from hil import codec as C
+
+    out = tmp_path / "replay"
+    assert main(["replay", str(sil_bus_log), "--interface", "virtual", "--check", "--out",
+                 str(out), "--no-progress"]) == 0
+    assert "bus.log, replay.png, firmware.json)" in capsys.readouterr().out
+    s = summary(out)
+    fw = json.loads((out / "firmware.json").read_text())
+    assert fw["status"] == "completed" and fw["steps"] == s["steps"] == 1000
+    assert fw["link"]["received"] == s["inputs_e2e"]["received"] == s["link"]["sent"]
+    codec = C.Codec()
+    ctrl = [codec.decode(*frame) for frame in
+            ((int(ln.split()[2].split("#")[0], 16), bytes.fromhex(ln.split("#")[1].split()[0]))
+             for ln in (out / "bus.log").read_text().splitlines()
+             if f" {codec.ids[C.HIL_CTRL]:03X}#" in ln)]
+    assert [c.command for c in ctrl] == [C.CMD_START, C.CMD_STOP]
+    sent = sum(1 for ln in (out / "bus.log").read_text().splitlines()
+               if int(ln.split()[2].split("#")[0], 16) not in
+               (codec.ids[C.ESC_CMD], codec.ids[C.FW_STATUS]))
+    assert sent == s["link"]["sent"]
+    # the replayed session replays as the recording did
+    again = tmp_path / "again"
+    assert main(["replay", str(out / "bus.log"), "--check", "--out", str(again),
+                 "--no-progress"]) == 0
+
+
+def shifted_log(log, tmp_path, after_line, shift_s):
+    """``log`` with every frame after line ``after_line`` (1-based) ``shift_s`` later."""
+    lines = log.read_text().splitlines()
+    for i in range(after_line, len(lines)):
+        stamp, rest = lines[i].split(") ", 1)
+        lines[i] = f"({float(stamp[1:]) + shift_s:.6f}) {rest}"
+    out = tmp_path / f"shifted{shift_s:g}.log"
+    out.write_text("\n".join(lines) + "\n")
+    return out
+
+
+def test_a_bus_log_with_an_hour_long_hole_is_refused_at_the_line_after_it(sil_bus_log, tmp_path,
+                                                                          capsys):
+    """Every frame after line 1500 an hour later: the mean spacing of the SENSOR_ADC frames
+    made that a 3.6 s control period ("replay with --set firmware.control_period_s=3.6"), for
+    a 2 ms log with one hole, and no line. Refused as the bench CSV's 10 s row gap is: at the
+    line where the frames resume, naming the SENSOR_ADC before the hole."""
+    from hil import codec as C
+
+    adc = frame_lines(sil_bus_log, C.SENSOR_ADC)
+    after = next(i for i in adc if i >= 1500) + 1  # the first SENSOR_ADC after the hole
+    before = max(i for i in adc if i < 1500) + 1
+    log = shifted_log(sil_bus_log, tmp_path, 1500, 3600.0)
+    out = tmp_path / "replay"
+    assert main(["replay", str(log), "--out", str(out), "--no-progress"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()[-1]
+    assert f"{log}:{after}: field timestamp: this SENSOR_ADC is 3600 s after the one before " \
+        f"({log}:{before}, at " in err
+    assert "control_period_s" not in err and not out.exists()
+
+
+def test_a_half_second_hole_in_a_bus_log_replays_with_a_note_saying_where(sil_bus_log,
+                                                                          tmp_path, capsys):
+    """A capture that stopped for half a second (within the bench CSV's 10 s, which a row gap
+    may be): it was refused as a 2.5 ms control period. The firmware steps once per
+    SENSOR_ADC, so it sees no hole: every command agrees, and a note says where it was."""
+    log = shifted_log(sil_bus_log, tmp_path, 1500, 0.5)
+    out = tmp_path / "replay"
+    assert main(["replay", str(log), "--check", "--out", str(out), "--no-progress"]) == 0
+    s = summary(out)
+    assert s["commands_byte_identical"] == s["steps"] == 1000
+    note = s["recording_holes"]
+    assert note.startswith("the recording's SENSOR_ADC frames have a hole: 0.50") and \
+        f"({log}:" in note and s["notes"] == [note]
+    assert f"  note      {note}" in capsys.readouterr().out
+
+
+def test_a_duration_longer_than_the_recording_is_noted(sil_bus_log, tmp_path, capsys):
+    """--duration 50 on a 2 s log replays the 2 s; it said nothing (run and sil note a
+    --duration past their ride's end)."""
+    out = tmp_path / "replay"
+    assert main(["replay", str(sil_bus_log), "--duration", "50", "--out", str(out),
+                 "--no-progress"]) == 0
+    s = summary(out)
+    note = "--duration 50 s is longer than the recording's 2 s: it replays all of it"
+    assert s["steps"] == 1000 and s["notes"] == [note]
+    assert f"  note      {note}" in capsys.readouterr().out
