@@ -632,7 +632,8 @@ def _unread(tree: Tree, parts: list[str], profile_ride: bool) -> Optional[str]:
     """Why a ride of ``tree`` (a profile ride if ``profile_ride``, else a [[phase]] ride) never
     reads the parameter ``parts`` (dotted name split); None if it may (``plant.config.
     SCOOTER_UNUSED(_FIELDS)``, ``STUDY_UNUSED(_FIELDS)``, ``BATTERY_FIELDS``, and the
-    conditions below on the final tree)."""
+    conditions below on the final tree and the ride's kind: a scooter's ``plant.rider`` is the
+    profile follower's, a single_wheel car's speed loop and slip controller likewise)."""
     layout = tree.plant.layout
     section = parts[1] if len(parts) > 2 else ""
     if layout != "scooter":
@@ -684,6 +685,9 @@ def _unread(tree: Tree, parts: list[str], profile_ride: bool) -> Optional[str]:
     whose = SCOOTER_UNUSED_FIELDS.get(".".join(parts[1:]))
     if whose is not None:
         return f"a scooter-layout ride does not read it ({whose})"
+    if section == "rider" and not profile_ride:  # plant.rider.SpeedFollower's, not PhaseRider's
+        return ("read only on a profile ride (the rider who follows the profile, on a "
+                "target_speed ride too): a [[phase]] ride's levers are open-loop")
     if section == "tyre_slip" and parts[2] != "enabled" and not tree.plant.tyre_slip.enabled:
         return ("has no effect while plant.tyre_slip.enabled is false (set "
                 "plant.tyre_slip.enabled=true too)")

@@ -530,6 +530,8 @@ AWD_ALWAYS = {"plant.vehicle.wheel_inertia_kgm2", "plant.axles.track_m", "plant.
               "plant.study.brake_slip_control"} | SLIP | SPEED_LOOP
 
 SCOOTER_ALWAYS = {"plant.drivetrain.max_torque_nm", "plant.drivetrain.boost_max_ratio"}
+RIDER = {f"plant.rider.{f}" for f in ("kp_per_mps", "ki_per_m", "dead_zone",
+                                      "notice_speed_error_mps", "settle_speed_error_mps")}
 
 
 @pytest.mark.parametrize("ref,overrides,duration_s,refused_too,read_too", [
@@ -558,8 +560,10 @@ SCOOTER_ALWAYS = {"plant.drivetrain.max_torque_nm", "plant.drivetrain.boost_max_
      SPEED_LOOP | {"plant.dc_machine.supply_v"}),
     ("profile:awd-regen", (), 24.0, AWD_ALWAYS | {"plant.study.coast_low_decel_mps2"},
      {"plant.study.coast_high_decel_mps2", "plant.axles.cg_to_front_m"}),
-    ("gokart-coast-brake", (), 4.0, SCOOTER_ALWAYS, {"plant.drivetrain.max_power_w"}),
-    ("m365-urban", (), 4.0, SCOOTER_ALWAYS, {"plant.drivetrain.gear_ratio"})])
+    ("gokart-coast-brake", (), 4.0, SCOOTER_ALWAYS | RIDER, {"plant.drivetrain.max_power_w"}),
+    ("m365-coast", (), 4.0, SCOOTER_ALWAYS | RIDER, set()),
+    ("m365-urban", (), 4.0, SCOOTER_ALWAYS, {"plant.drivetrain.gear_ratio"} | RIDER),
+    ("m365-target-speed", (), 4.0, SCOOTER_ALWAYS, RIDER)])
 def test_no_ride_reads_a_parameter_its_overrides_refuse(monkeypatch, tmp_path, ref, overrides,
                                                         duration_s, refused_too, read_too):
     """What `--set` refuses as unread (hil.scenario._unread: firmware.* and the scooter's parts
@@ -674,6 +678,26 @@ def test_a_study_parameter_its_ride_never_reads_is_a_one_line_error(tmp_path, re
         load_scenario(ref, (assignment,))
     text = str(err.value)
     assert text.startswith(f"--set {assignment}: {name}: {message}") and "\n" not in text, text
+
+
+RIDER_OFF = ("read only on a profile ride (the rider who follows the profile, on a target_speed "
+             "ride too): a [[phase]] ride's levers are open-loop")
+
+
+def test_a_scooter_phase_ride_refuses_the_profile_riders_parameters(tmp_path):
+    """A [[phase]] ride plays its levers (PhaseRider); plant.rider is the profile follower's
+    (SpeedFollower): set on a phase ride it rode with exit 0, as if applied."""
+    path = tmp_path / "s.toml"
+    path.write_text('[[phase]]\nduration_s = 2\n[set]\n"plant.rider.notice_speed_error_mps" = 0.2\n')
+    with pytest.raises(UserError) as err:
+        load_scenario(str(path))
+    assert str(err.value) == f"{path}:4: plant.rider.notice_speed_error_mps: {RIDER_OFF}"
+    with pytest.raises(UserError) as err:
+        load_scenario("m365-coast", ("plant.rider.kp_per_mps=2",))
+    assert str(err.value) == f"--set plant.rider.kp_per_mps=2: plant.rider.kp_per_mps: {RIDER_OFF}"
+    # a profile ride reads them, a target_speed one too (its rider brakes where regen cannot)
+    for ref in ("m365-urban", "m365-target-speed", "m365-kick-scooter"):
+        assert load_scenario(ref, ("plant.rider.kp_per_mps=2",)).tree.plant.rider.kp_per_mps == 2
 
 
 @pytest.mark.parametrize("ref,overrides", [

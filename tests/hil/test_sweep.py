@@ -205,6 +205,8 @@ def test_battery_peak_rms_and_recovered_pct_follow_from_the_ride(set_and_vary):
     (["--vary", "firmware.kers_level=weak,WEAK"],
      "--vary firmware.kers_level=WEAK: firmware.kers_level: 'WEAK' is not one of"),
     (["--vary", "firmware.kers_level=weak", "--jobs", "0"], "--jobs 0: must be 1 or more"),
+    (["--vary", "plant.rider.kp_per_mps=1,2"],  # a [[phase]] ride's levers are open-loop
+     "--vary plant.rider.kp_per_mps=1: plant.rider.kp_per_mps: read only on a profile ride"),
     ([], "give at least one --vary"),
 ])
 def test_bad_input_exits_2_with_one_line_and_no_output(tmp_path, args, fragment):
