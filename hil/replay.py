@@ -38,7 +38,7 @@ from .recordings import (BENCH_TARGET, LOG_SUFFIXES, Recorded, Step, bench_unrea
                          count_steps, read_bench_csv, read_bus_log, replay_unread)
 from .params import parse_assignment
 from .schedule import send_every
-from .scenario import Scenario, scenario_ref
+from .scenario import Scenario, ride_record, scenario_ref
 
 COLUMNS = ["t_s", "motor_current_cmd_a", "recorded_motor_current_cmd_a", "supercap_switch",
            "recorded_supercap_switch", "supercap_current_cmd_a", "recorded_supercap_current_cmd_a",
@@ -510,7 +510,7 @@ def _summary(status: str, recording: Path, scenario: Scenario, is_log: bool,
         "scenario_ref": scenario_ref(scenario),
         "vehicle": scenario.vehicle,
         "vehicle_ref": scenario.vehicle_ref,
-        "overrides": list(scenario.overrides),
+        **ride_record(scenario),
         "firmware": "this process" if bus is None else bus.describe(),
         "interface": None if bus is None else bus.interface,
         "channel": None if bus is None else bus.channel,

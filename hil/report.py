@@ -13,7 +13,7 @@ from firmware import faults
 
 from .errors import UserError
 from .recorder import write_json, write_png
-from .scenario import Scenario, scenario_ref
+from .scenario import Scenario, ride_record, scenario_ref
 
 
 def build_summary(scenario: Scenario, *, mode: str, interface: str, channel: str,
@@ -66,7 +66,7 @@ def build_summary(scenario: Scenario, *, mode: str, interface: str, channel: str
         "interface": interface,
         "channel": channel,
         "seed": scenario.seed,
-        "overrides": list(scenario.overrides),
+        **ride_record(scenario),
         "profile_fit": scenario.profile_fit or None,
         "duration_s": duration_s,
         "duration_note": duration_note(scenario.duration_s,

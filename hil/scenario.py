@@ -55,6 +55,7 @@ class Scenario(NamedTuple):
     target_speed: bool = False  # send the profile as SPEED_TARGET instead of a rider following it
     profile_fit: str = ""  # what was done to a profile faster than the vehicle, for the user
     vehicle_ref: str = "m365-bench"  # what loads the vehicle from anywhere (:func:`pinned_ref`)
+    scenario_set: tuple[str, ...] = ()  # the scenario's own [set], NAME=VALUE in file order
 
 
 def builtin_names(kind: str) -> list[str]:
@@ -199,9 +200,10 @@ def _empty_tables(table: dict[str, Any], prefix: str = "") -> Iterator[str]:
 
 
 def _apply(tree: Tree, table: dict[str, Any], text: str, where: str, flat: bool,
-           origin: dict[str, str]) -> Tree:
+           origin: dict[str, str], assigned: Optional[list[tuple[int, str]]] = None) -> Tree:
     """Apply a TOML table's values (typed, not parsed); errors name the file and line.
-    ``origin`` learns where each parameter was set, for the cross-field checks' errors.
+    ``origin`` learns where each parameter was set, for the cross-field checks' errors;
+    ``assigned``, each (line, ``NAME=VALUE``) as ``--set`` would give it, for the record.
     ``flat``: the scenario's ``[set]``, whose names are quoted dotted keys (``"plant.step_s" =``),
     bare dotted keys (``plant.step_s =``, nested by TOML) or keys in ``[set.plant]`` tables."""
     for section in _empty_tables(table):  # a misspelled [plant.batery] sets nothing: say so
@@ -230,7 +232,24 @@ def _apply(tree: Tree, table: dict[str, Any], text: str, where: str, flat: bool,
             raise UserError(exc.message, at, exc.field) from None
         origin.pop(name, None)  # set again: now the latest (``_where_set`` blames the latest)
         origin[name] = at
+        if assigned is not None:
+            assigned.append((line, f"{name}={_as_set_value(value)}"))
     return tree
+
+
+def _as_set_value(value: Any) -> str:
+    """A TOML value as ``--set NAME=VALUE`` takes it: ``true``, ``strong``, ``4.4``, ``1,2``."""
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, (list, tuple)):
+        return ",".join(_as_set_value(v) for v in value)
+    return str(value)
+
+
+def ride_record(scenario: Scenario) -> dict[str, list[str]]:
+    """The parameters a ride was given beyond its vehicle's, for its summary.json: ``--set``'s
+    (``overrides``) and the scenario's own ``[set]`` (``scenario_set``), NAME=VALUE each."""
+    return {"overrides": list(scenario.overrides), "scenario_set": list(scenario.scenario_set)}
 
 
 def load_vehicle(ref: str, origin: Optional[dict[str, str]] = None) -> tuple[str, Tree]:
@@ -779,7 +798,8 @@ def load_scenario(ref: str, overrides: tuple[str, ...] = (), duration_s: Optiona
     table = data.get("set", {})
     if not isinstance(table, dict):
         raise UserError("[set] must be a table", f"{where}:{line_of(text, 'set')}")
-    tree = _apply(tree, table, text, where, True, origin)
+    assigned: list[tuple[int, str]] = []
+    tree = _apply(tree, table, text, where, True, origin, assigned)
     for assignment in overrides:
         name, value = parse_assignment(assignment)
         try:
@@ -893,4 +913,5 @@ def load_scenario(ref: str, overrides: tuple[str, ...] = (), duration_s: Optiona
         overrides=tuple(overrides),
         target_speed=target_speed,
         profile_fit=fitted,
+        scenario_set=tuple(a for _, a in sorted(assigned, key=lambda la: la[0])),
     )

@@ -29,6 +29,7 @@ from typing import Any, Callable, Optional
 
 from firmware.slip_control import SlipController
 from hil.recorder import write_json
+from hil.scenario import ride_record
 from plant.ledger import Ledger
 from plant.rider import PhaseRider
 
@@ -248,7 +249,7 @@ def _summary(scenario: Any, ledger: Ledger, status: str, duration_s: float, dist
         "layout": scenario.tree.plant.layout,
         "mode": "sil (study plant, no bus)",
         "seed": scenario.seed,
-        "overrides": list(scenario.overrides),
+        **ride_record(scenario),
         "duration_s": duration_s,
         "distance_m": distance_m,
         "max_speed_mps": peak_speed_mps,

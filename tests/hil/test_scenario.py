@@ -921,3 +921,32 @@ def test_a_parameter_like_no_other_gets_no_suggestion():
     with pytest.raises(UserError) as err:
         load_scenario("m365-urban", ("plant.zzz=1",))
     assert "did you mean" not in str(err.value)
+
+
+@pytest.mark.parametrize("vehicle,ride", [
+    ("m365-bench", 'profile = "m365-urban"'),
+    ("ev-speed-pi", "[[phase]]\nduration_s = 1\nthrottle = 0.5")])
+def test_summary_json_records_the_scenarios_own_set_beside_the_command_lines(tmp_path, capsys,
+                                                                            vehicle, ride):
+    """`overrides` held --set's values alone: the parameters a scenario's [set] gave the ride
+    were in no summary. `scenario_set` has them, NAME=VALUE in file order (a bare dotted key
+    between two quoted ones, a [set.a] table last), on the scooter and the study layouts."""
+    import json
+
+    from hil.cli import main
+
+    first, dotted = (("firmware.kers_level", '"strong"') if vehicle == "m365-bench" else
+                     ("plant.tyre.surface", '"wet"'))
+    (tmp_path / "s.toml").write_text(
+        f'vehicle = "{vehicle}"\n{ride}\n[set]\n"plant.vehicle.rider_mass_kg" = 90\n'
+        f'{first} = {dotted}\n"plant.vehicle.initial_speed_mps" = 1.5\n'
+        '[set.plant.battery]\ninitial_soc_pct = 70\n')
+    out = tmp_path / "out"
+    assert main(["sil", "--scenario", str(tmp_path / "s.toml"), "--duration", "0.5",
+                 "--set", "plant.vehicle.mass_kg=80", "--out", str(out), "--no-progress"]) == 0
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["overrides"] == ["plant.vehicle.mass_kg=80"]
+    assert summary["scenario_set"] == ["plant.vehicle.rider_mass_kg=90",
+                                       f"{first}={dotted.strip(chr(34))}",
+                                       "plant.vehicle.initial_speed_mps=1.5",
+                                       "plant.battery.initial_soc_pct=70"]
