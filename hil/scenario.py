@@ -268,8 +268,8 @@ def load_vehicle(ref: str, origin: Optional[dict[str, str]] = None) -> tuple[str
                         "file has [firmware] and [plant] sections): rides take it as --scenario",
                         f"{where}:{line_of(text, unknown[0])}")
     if unknown:
-        raise UserError(f"unknown section {unknown[0]!r} (expected firmware, plant)",
-                        f"{where}:{line_of(text, unknown[0])}")
+        raise _unknown_key(data, unknown[0], VEHICLE_KEYS, "a vehicle file has",
+                           f"{where}:{line_of(text, unknown[0])}")
     return name, _apply(default_tree(), data, text, where, False,
                              origin if origin is not None else {})
 
@@ -576,8 +576,29 @@ def _negative_seed(seed: int) -> str:
     return f"Python's random seeds with its absolute value: {seed} would ride seed {-seed}'s noise"
 
 
-SCENARIO_KEYS = {"name", "vehicle", "seed", "profile", "phase", "set", "duration_s", "description",
-                 "target_speed", "cycle_fit"}
+#: A scenario's top-level keys, as README's example gives them (``[[phase]]`` and ``[set]`` are
+#: tables), and a vehicle file's.
+SCENARIO_ORDER = {"name": "", "description": "", "vehicle": "", "seed": "", "duration_s": "",
+                  "profile": "", "target_speed": "", "cycle_fit": "", "phase": "[[phase]]",
+                  "set": "[set]"}
+SCENARIO_KEYS = set(SCENARIO_ORDER)
+VEHICLE_KEYS = {"name": "", "description": "", "firmware": "[firmware]", "plant": "[plant]"}
+
+
+def _unknown_key(data: dict[str, Any], key: str, known: dict[str, str], has: str, at: str,
+                 plain: str = "key") -> UserError:
+    """A misspelt top-level key of a scenario or vehicle file (``known``: each key and how a
+    table is written, "" for a plain key): a table is a section, anything else a ``plain``
+    (key, or a scenario's field), with the known one it most likely misspells and every one
+    there is."""
+    value = data[key]
+    array = isinstance(value, list) and bool(value) and all(isinstance(v, dict) for v in value)
+    what = (f"section [[{key}]]" if array else f"section [{key}]" if isinstance(value, dict)
+            else f"{plain} {key!r}")
+    near = close_match(key, known, cutoff=0.7)
+    hint = "" if near is None else f"did you mean {known[near] or near}? "
+    keys = [spelt or name for name, spelt in known.items()]
+    return UserError(f"unknown {what} ({hint}{has} {', '.join(keys[:-1])} and {keys[-1]})", at)
 
 
 def _where_set(origin: dict[str, str], field: str, message: str) -> str:
@@ -772,8 +793,8 @@ def load_scenario(ref: str, overrides: tuple[str, ...] = (), duration_s: Optiona
                         "name it in a scenario's vehicle = ...",
                         f"{where}:{line_of(text, unknown[0])}")
     if unknown:
-        raise UserError(f"unknown field {unknown[0]!r} (expected one of "
-                        f"{', '.join(sorted(SCENARIO_KEYS))})", f"{where}:{line_of(text, unknown[0])}")
+        raise _unknown_key(data, unknown[0], SCENARIO_ORDER, "a scenario has",
+                           f"{where}:{line_of(text, unknown[0])}", "field")
     vehicle_ref = said_vehicle = data.get("vehicle", "m365-bench")
     if not isinstance(vehicle_ref, str):
         raise UserError("field vehicle must be a preset name or a path",

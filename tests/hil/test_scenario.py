@@ -950,3 +950,31 @@ def test_summary_json_records_the_scenarios_own_set_beside_the_command_lines(tmp
                                        f"{first}={dotted.strip(chr(34))}",
                                        "plant.vehicle.initial_speed_mps=1.5",
                                        "plant.battery.initial_soc_pct=70"]
+
+
+VEHICLE_HAS = "a vehicle file has name, description, [firmware] and [plant]"
+SCENARIO_HAS = ("a scenario has name, description, vehicle, seed, duration_s, profile, "
+                "target_speed, cycle_fit, [[phase]] and [set]")
+
+
+@pytest.mark.parametrize("kind,body,says", [
+    ("vehicle", 'nmae = "x"\n[firmware]\nkers_level = "strong"\n',
+     f"1: unknown key 'nmae' (did you mean name? {VEHICLE_HAS})"),
+    ("vehicle", 'name = "x"\n[firmwar]\nkers_level = "strong"\n',
+     f"2: unknown section [firmwar] (did you mean [firmware]? {VEHICLE_HAS})"),
+    ("vehicle", 'colour = "red"\n', f"1: unknown key 'colour' ({VEHICLE_HAS})"),
+    ("scenario", 'profle = "m365-urban"\n',
+     f"1: unknown field 'profle' (did you mean profile? {SCENARIO_HAS})"),
+    ("scenario", 'profile = "m365-urban"\n[sett]\n"firmware.kers_level" = "strong"\n',
+     f"2: unknown section [sett] (did you mean [set]? {SCENARIO_HAS})"),
+    ("scenario", '[[phses]]\nduration_s = 1\n',
+     f"1: unknown section [[phses]] (did you mean [[phase]]? {SCENARIO_HAS})")])
+def test_a_misspelt_top_level_key_is_named_as_a_key_or_a_table_with_the_nearest(
+        tmp_path, kind, body, says):
+    """`nmae = "x"` in a vehicle file was "unknown section 'nmae' (expected firmware, plant)":
+    no section, and name and description, which it may give too, unlisted."""
+    path = tmp_path / "x.toml"
+    path.write_text(body)
+    with pytest.raises(UserError) as err:
+        load_vehicle(str(path)) if kind == "vehicle" else load_scenario(str(path))
+    assert str(err.value) == f"{path}:{says}"
