@@ -888,7 +888,7 @@ def load_scenario(ref: str, overrides: tuple[str, ...] = (), duration_s: Optiona
     length = data.get("duration_s", natural)
     if not isinstance(length, (int, float)) or isinstance(length, bool) or \
             not 0 < length < math.inf:  # the file's own, checked even when --duration overrides it
-        raise UserError("duration must be a positive number of seconds",
+        raise UserError(f"field duration_s must be a positive number of seconds, got {length!r}",
                         f"{where}:{line_of(text, 'duration_s')}" if "duration_s" in data else where)
     step_s, step = ((tree.firmware.control_period_s, "the firmware's control_period_s")
                     if tree.plant.layout == "scooter" else

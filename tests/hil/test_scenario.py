@@ -1,6 +1,7 @@
 """Scenarios, vehicles, profiles and the parameter tree: loading, overrides and their errors."""
 
 import re
+import tomllib
 from pathlib import Path
 
 import pytest
@@ -978,3 +979,15 @@ def test_a_misspelt_top_level_key_is_named_as_a_key_or_a_table_with_the_nearest(
     with pytest.raises(UserError) as err:
         load_vehicle(str(path)) if kind == "vehicle" else load_scenario(str(path))
     assert str(err.value) == f"{path}:{says}"
+
+
+@pytest.mark.parametrize("value", ["-5", '"10"', "0", "true", "nan"])
+def test_a_bad_duration_in_a_scenario_names_the_field_duration_s(tmp_path, value):
+    """Every other field's error reads `field NAME ...`; this one said 'duration must be ...'."""
+    path = tmp_path / "x.toml"
+    path.write_text(f'profile = "m365-urban"\nduration_s = {value}\n')
+    with pytest.raises(UserError) as err:
+        load_scenario(str(path))
+    got = repr(tomllib.loads(f"v = {value}")["v"])
+    assert str(err.value) == (f"{path}:2: field duration_s must be a positive number of "
+                              f"seconds, got {got}")
