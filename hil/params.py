@@ -301,6 +301,27 @@ def _check_frame_timing(tree: Tree, codec: "Codec") -> None:
             field="firmware.target_timeout_s")
 
 
+def _dividing_step_s(plant: plant_config.PlantConfig, period_s: float) -> float:
+    """A plant step to suggest for ``period_s``: the largest round one (1, 2, 2.5 or 5 times a
+    power of ten) no longer than ``plant.step_s`` that divides the period and that the plant's
+    checks accept (0.5 ms at 2.5 ms, not 0.833333 ms); else the longest whole share of the
+    period no longer than ``plant.step_s``."""
+    top = math.floor(math.log10(plant.step_s))
+    for exponent in range(top, top - 8, -1):
+        for mantissa in ("5", "2.5", "2", "1"):
+            step_s = float(f"{mantissa}e{exponent}")
+            steps = period_s / step_s
+            if step_s > plant.step_s * (1.0 + 1e-9) or round(steps) < 1 or \
+                    abs(steps - round(steps)) > 1e-6 * steps:
+                continue
+            try:
+                plant_config.validate(plant._replace(step_s=step_s))
+            except ValueError:
+                continue
+            return step_s
+    return period_s / max(1, math.ceil(period_s / plant.step_s - 1e-6))
+
+
 def validate(tree: Tree) -> None:
     """Cross-field checks of both records; raises UserError naming the parameter (its
     ``field``: the first dotted name in the message)."""
@@ -319,11 +340,10 @@ def validate(tree: Tree) -> None:
     steps = period_s / step_s  # both > 0: checked above
     if tree.plant.layout == "scooter" and (
             round(steps) < 1 or abs(steps - round(steps)) > 1e-6 * steps):
-        whole = period_s / max(1, math.ceil(steps - 1e-6))
         raise UserError(f"plant.step_s {step_s:g} s does not divide firmware.control_period_s "
                         f"{period_s:g} s: each control period runs a whole number of plant steps "
-                        f"(else the plant's clock runs fast or slow); use e.g. {whole:g} s",
-                        field="plant.step_s")
+                        f"(else the plant's clock runs fast or slow); use e.g. "
+                        f"{_dividing_step_s(tree.plant, period_s):g} s", field="plant.step_s")
     if tree.plant.layout == "scooter":  # the bus nodes' frames (cantools: loaded only here)
         from .codec import Codec
 

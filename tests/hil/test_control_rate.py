@@ -53,6 +53,28 @@ def test_the_periods_a_refusal_suggests_ride_as_suggested(capsys, tmp_path, peri
         assert code == 0, (settings, err)
 
 
+@pytest.mark.parametrize("sets,step,suggested", [
+    (("firmware.control_period_s=0.0025", "firmware.rider_cycle_steps=4"), "0.001", "0.0005"),
+    (("plant.step_s=0.0003",), "0.0003", "0.00025"),
+    (("plant.step_s=0.0015",), "0.0015", "0.001"),
+    (("firmware.control_period_s=0.005", "firmware.rider_cycle_steps=2", "plant.step_s=0.0015"),
+     "0.0015", "0.001"),
+    (("plant.step_s=0.003",), "0.003", "0.002")])
+def test_a_step_that_does_not_divide_the_period_suggests_the_longest_round_one_that_rides(
+        capsys, tmp_path, sets, step, suggested):
+    """At 2.5 ms the 1 ms step's hint was 0.000833333 s (the period in three): the longest
+    round step (1, 2, 2.5 or 5 times a power of ten) no longer than the one given that divides
+    the period is what a user writes, and it rides."""
+    args = [a for s in sets for a in ("--set", s)]
+    code, _, err = ride(capsys, tmp_path, "--duration", "0.1", *args)
+    assert code == 2 and len(err.splitlines()) == 1
+    assert f"plant.step_s {step} s does not divide" in err
+    assert err.rstrip().endswith(f"use e.g. {suggested} s"), err
+    code, _, err = ride(capsys, tmp_path, "--duration", "0.1", *args,
+                        "--set", f"plant.step_s={suggested}", name="again")
+    assert code == 0, err
+
+
 def test_a_period_whose_frames_do_not_fit_the_bus_is_refused(capsys, tmp_path):
     code, _, err = ride(capsys, tmp_path, "--duration", "0.1",
                         "--set", "firmware.control_period_s=0.0005", "--set", "plant.step_s=0.0005",
