@@ -8,7 +8,7 @@ import pytest
 
 from hil.errors import UserError
 from hil.params import default_tree, iter_params, set_param
-from hil.scenario import builtin_names, load_profile, load_scenario, load_vehicle
+from hil.scenario import DATA, builtin_names, load_profile, load_scenario, load_vehicle
 
 
 def test_default_scenario_loads_with_its_profile():
@@ -991,3 +991,17 @@ def test_a_bad_duration_in_a_scenario_names_the_field_duration_s(tmp_path, value
     got = repr(tomllib.loads(f"v = {value}")["v"])
     assert str(err.value) == (f"{path}:2: field duration_s must be a positive number of "
                               f"seconds, got {got}")
+
+
+def test_profile_comment_lines_are_skipped_anywhere_but_not_after_a_value(tmp_path):
+    """As README says: the shipped profiles open with `#` lines; a comment or blank line
+    between rows is skipped too (errors keep the file's line numbers); `5,2 # x` is no row."""
+    path = tmp_path / "p.csv"
+    path.write_text("# from somewhere\n  # licence\n\nt_s,speed_mps\n0,0\n  # a pause\n\n5,2\n")
+    assert load_profile(str(path)).speed_mps == (0.0, 2.0)
+    path.write_text("# from somewhere\nt_s,speed_mps\n0,0\n# a pause\n5,2 # x\n")
+    with pytest.raises(UserError) as err:
+        load_profile(str(path))
+    assert str(err.value) == f"{path}:5: field speed_mps: not a number: '2 # x'"
+    for name in builtin_names("profiles"):
+        assert (DATA / "profiles" / f"{name}.csv").read_text().startswith("# ")
