@@ -55,6 +55,7 @@ class Scenario(NamedTuple):
     target_speed: bool = False  # send the profile as SPEED_TARGET instead of a rider following it
     profile_fit: str = ""  # what was done to a profile faster than the vehicle, for the user
     vehicle_ref: str = "m365-bench"  # what loads the vehicle from anywhere (:func:`pinned_ref`)
+    scenario_set: tuple[str, ...] = ()  # the scenario's own [set], NAME=VALUE in file order
 
 
 def builtin_names(kind: str) -> list[str]:
@@ -199,9 +200,10 @@ def _empty_tables(table: dict[str, Any], prefix: str = "") -> Iterator[str]:
 
 
 def _apply(tree: Tree, table: dict[str, Any], text: str, where: str, flat: bool,
-           origin: dict[str, str]) -> Tree:
+           origin: dict[str, str], assigned: Optional[list[tuple[int, str]]] = None) -> Tree:
     """Apply a TOML table's values (typed, not parsed); errors name the file and line.
-    ``origin`` learns where each parameter was set, for the cross-field checks' errors.
+    ``origin`` learns where each parameter was set, for the cross-field checks' errors;
+    ``assigned``, each (line, ``NAME=VALUE``) as ``--set`` would give it, for the record.
     ``flat``: the scenario's ``[set]``, whose names are quoted dotted keys (``"plant.step_s" =``),
     bare dotted keys (``plant.step_s =``, nested by TOML) or keys in ``[set.plant]`` tables."""
     for section in _empty_tables(table):  # a misspelled [plant.batery] sets nothing: say so
@@ -230,7 +232,24 @@ def _apply(tree: Tree, table: dict[str, Any], text: str, where: str, flat: bool,
             raise UserError(exc.message, at, exc.field) from None
         origin.pop(name, None)  # set again: now the latest (``_where_set`` blames the latest)
         origin[name] = at
+        if assigned is not None:
+            assigned.append((line, f"{name}={_as_set_value(value)}"))
     return tree
+
+
+def _as_set_value(value: Any) -> str:
+    """A TOML value as ``--set NAME=VALUE`` takes it: ``true``, ``strong``, ``4.4``, ``1,2``."""
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, (list, tuple)):
+        return ",".join(_as_set_value(v) for v in value)
+    return str(value)
+
+
+def ride_record(scenario: Scenario) -> dict[str, list[str]]:
+    """The parameters a ride was given beyond its vehicle's, for its summary.json: ``--set``'s
+    (``overrides``) and the scenario's own ``[set]`` (``scenario_set``), NAME=VALUE each."""
+    return {"overrides": list(scenario.overrides), "scenario_set": list(scenario.scenario_set)}
 
 
 def load_vehicle(ref: str, origin: Optional[dict[str, str]] = None) -> tuple[str, Tree]:
@@ -249,8 +268,8 @@ def load_vehicle(ref: str, origin: Optional[dict[str, str]] = None) -> tuple[str
                         "file has [firmware] and [plant] sections): rides take it as --scenario",
                         f"{where}:{line_of(text, unknown[0])}")
     if unknown:
-        raise UserError(f"unknown section {unknown[0]!r} (expected firmware, plant)",
-                        f"{where}:{line_of(text, unknown[0])}")
+        raise _unknown_key(data, unknown[0], VEHICLE_KEYS, "a vehicle file has",
+                           f"{where}:{line_of(text, unknown[0])}")
     return name, _apply(default_tree(), data, text, where, False,
                              origin if origin is not None else {})
 
@@ -567,8 +586,29 @@ def _negative_seed(seed: int) -> str:
     return f"Python's random seeds with its absolute value: {seed} would ride seed {-seed}'s noise"
 
 
-SCENARIO_KEYS = {"name", "vehicle", "seed", "profile", "phase", "set", "duration_s", "description",
-                 "target_speed", "cycle_fit"}
+#: A scenario's top-level keys, as README's example gives them (``[[phase]]`` and ``[set]`` are
+#: tables), and a vehicle file's.
+SCENARIO_ORDER = {"name": "", "description": "", "vehicle": "", "seed": "", "duration_s": "",
+                  "profile": "", "target_speed": "", "cycle_fit": "", "phase": "[[phase]]",
+                  "set": "[set]"}
+SCENARIO_KEYS = set(SCENARIO_ORDER)
+VEHICLE_KEYS = {"name": "", "description": "", "firmware": "[firmware]", "plant": "[plant]"}
+
+
+def _unknown_key(data: dict[str, Any], key: str, known: dict[str, str], has: str, at: str,
+                 plain: str = "key") -> UserError:
+    """A misspelt top-level key of a scenario or vehicle file (``known``: each key and how a
+    table is written, "" for a plain key): a table is a section, anything else a ``plain``
+    (key, or a scenario's field), with the known one it most likely misspells and every one
+    there is."""
+    value = data[key]
+    array = isinstance(value, list) and bool(value) and all(isinstance(v, dict) for v in value)
+    what = (f"section [[{key}]]" if array else f"section [{key}]" if isinstance(value, dict)
+            else f"{plain} {key!r}")
+    near = close_match(key, known, cutoff=0.7)
+    hint = "" if near is None else f"did you mean {known[near] or near}? "
+    keys = [spelt or name for name, spelt in known.items()]
+    return UserError(f"unknown {what} ({hint}{has} {', '.join(keys[:-1])} and {keys[-1]})", at)
 
 
 def _where_set(origin: dict[str, str], field: str, message: str) -> str:
@@ -642,7 +682,8 @@ def _unread(tree: Tree, parts: list[str], profile_ride: bool) -> Optional[str]:
     """Why a ride of ``tree`` (a profile ride if ``profile_ride``, else a [[phase]] ride) never
     reads the parameter ``parts`` (dotted name split); None if it may (``plant.config.
     SCOOTER_UNUSED(_FIELDS)``, ``STUDY_UNUSED(_FIELDS)``, ``BATTERY_FIELDS``, and the
-    conditions below on the final tree)."""
+    conditions below on the final tree and the ride's kind: a scooter's ``plant.rider`` is the
+    profile follower's, a single_wheel car's speed loop and slip controller likewise)."""
     layout = tree.plant.layout
     section = parts[1] if len(parts) > 2 else ""
     if layout != "scooter":
@@ -694,6 +735,9 @@ def _unread(tree: Tree, parts: list[str], profile_ride: bool) -> Optional[str]:
     whose = SCOOTER_UNUSED_FIELDS.get(".".join(parts[1:]))
     if whose is not None:
         return f"a scooter-layout ride does not read it ({whose})"
+    if section == "rider" and not profile_ride:  # plant.rider.SpeedFollower's, not PhaseRider's
+        return ("read only on a profile ride (the rider who follows the profile, on a "
+                "target_speed ride too): a [[phase]] ride's levers are open-loop")
     if section == "tyre_slip" and parts[2] != "enabled" and not tree.plant.tyre_slip.enabled:
         return ("has no effect while plant.tyre_slip.enabled is false (set "
                 "plant.tyre_slip.enabled=true too)")
@@ -759,8 +803,8 @@ def load_scenario(ref: str, overrides: tuple[str, ...] = (), duration_s: Optiona
                         "name it in a scenario's vehicle = ...",
                         f"{where}:{line_of(text, unknown[0])}")
     if unknown:
-        raise UserError(f"unknown field {unknown[0]!r} (expected one of "
-                        f"{', '.join(sorted(SCENARIO_KEYS))})", f"{where}:{line_of(text, unknown[0])}")
+        raise _unknown_key(data, unknown[0], SCENARIO_ORDER, "a scenario has",
+                           f"{where}:{line_of(text, unknown[0])}", "field")
     vehicle_ref = said_vehicle = data.get("vehicle", "m365-bench")
     if not isinstance(vehicle_ref, str):
         raise UserError("field vehicle must be a preset name or a path",
@@ -785,7 +829,8 @@ def load_scenario(ref: str, overrides: tuple[str, ...] = (), duration_s: Optiona
     table = data.get("set", {})
     if not isinstance(table, dict):
         raise UserError("[set] must be a table", f"{where}:{line_of(text, 'set')}")
-    tree = _apply(tree, table, text, where, True, origin)
+    assigned: list[tuple[int, str]] = []
+    tree = _apply(tree, table, text, where, True, origin, assigned)
     for assignment in overrides:
         name, value = parse_assignment(assignment)
         try:
@@ -853,7 +898,7 @@ def load_scenario(ref: str, overrides: tuple[str, ...] = (), duration_s: Optiona
     length = data.get("duration_s", natural)
     if not isinstance(length, (int, float)) or isinstance(length, bool) or \
             not 0 < length < math.inf:  # the file's own, checked even when --duration overrides it
-        raise UserError("duration must be a positive number of seconds",
+        raise UserError(f"field duration_s must be a positive number of seconds, got {length!r}",
                         f"{where}:{line_of(text, 'duration_s')}" if "duration_s" in data else where)
     step_s, step = ((tree.firmware.control_period_s, "the firmware's control_period_s")
                     if tree.plant.layout == "scooter" else
@@ -899,4 +944,5 @@ def load_scenario(ref: str, overrides: tuple[str, ...] = (), duration_s: Optiona
         overrides=tuple(overrides),
         target_speed=target_speed,
         profile_fit=fitted,
+        scenario_set=tuple(a for _, a in sorted(assigned, key=lambda la: la[0])),
     )

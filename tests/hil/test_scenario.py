@@ -1,13 +1,14 @@
 """Scenarios, vehicles, profiles and the parameter tree: loading, overrides and their errors."""
 
 import re
+import tomllib
 from pathlib import Path
 
 import pytest
 
 from hil.errors import UserError
 from hil.params import default_tree, iter_params, set_param
-from hil.scenario import builtin_names, load_profile, load_scenario, load_vehicle
+from hil.scenario import DATA, builtin_names, load_profile, load_scenario, load_vehicle
 
 
 def test_default_scenario_loads_with_its_profile():
@@ -530,6 +531,8 @@ AWD_ALWAYS = {"plant.vehicle.wheel_inertia_kgm2", "plant.axles.track_m", "plant.
               "plant.study.brake_slip_control"} | SLIP | SPEED_LOOP
 
 SCOOTER_ALWAYS = {"plant.drivetrain.max_torque_nm", "plant.drivetrain.boost_max_ratio"}
+RIDER = {f"plant.rider.{f}" for f in ("kp_per_mps", "ki_per_m", "dead_zone",
+                                      "notice_speed_error_mps", "settle_speed_error_mps")}
 
 
 @pytest.mark.parametrize("ref,overrides,duration_s,refused_too,read_too", [
@@ -558,8 +561,10 @@ SCOOTER_ALWAYS = {"plant.drivetrain.max_torque_nm", "plant.drivetrain.boost_max_
      SPEED_LOOP | {"plant.dc_machine.supply_v"}),
     ("profile:awd-regen", (), 24.0, AWD_ALWAYS | {"plant.study.coast_low_decel_mps2"},
      {"plant.study.coast_high_decel_mps2", "plant.axles.cg_to_front_m"}),
-    ("gokart-coast-brake", (), 4.0, SCOOTER_ALWAYS, {"plant.drivetrain.max_power_w"}),
-    ("m365-urban", (), 4.0, SCOOTER_ALWAYS, {"plant.drivetrain.gear_ratio"})])
+    ("gokart-coast-brake", (), 4.0, SCOOTER_ALWAYS | RIDER, {"plant.drivetrain.max_power_w"}),
+    ("m365-coast", (), 4.0, SCOOTER_ALWAYS | RIDER, set()),
+    ("m365-urban", (), 4.0, SCOOTER_ALWAYS, {"plant.drivetrain.gear_ratio"} | RIDER),
+    ("m365-target-speed", (), 4.0, SCOOTER_ALWAYS, RIDER)])
 def test_no_ride_reads_a_parameter_its_overrides_refuse(monkeypatch, tmp_path, ref, overrides,
                                                         duration_s, refused_too, read_too):
     """What `--set` refuses as unread (hil.scenario._unread: firmware.* and the scooter's parts
@@ -674,6 +679,26 @@ def test_a_study_parameter_its_ride_never_reads_is_a_one_line_error(tmp_path, re
         load_scenario(ref, (assignment,))
     text = str(err.value)
     assert text.startswith(f"--set {assignment}: {name}: {message}") and "\n" not in text, text
+
+
+RIDER_OFF = ("read only on a profile ride (the rider who follows the profile, on a target_speed "
+             "ride too): a [[phase]] ride's levers are open-loop")
+
+
+def test_a_scooter_phase_ride_refuses_the_profile_riders_parameters(tmp_path):
+    """A [[phase]] ride plays its levers (PhaseRider); plant.rider is the profile follower's
+    (SpeedFollower): set on a phase ride it rode with exit 0, as if applied."""
+    path = tmp_path / "s.toml"
+    path.write_text('[[phase]]\nduration_s = 2\n[set]\n"plant.rider.notice_speed_error_mps" = 0.2\n')
+    with pytest.raises(UserError) as err:
+        load_scenario(str(path))
+    assert str(err.value) == f"{path}:4: plant.rider.notice_speed_error_mps: {RIDER_OFF}"
+    with pytest.raises(UserError) as err:
+        load_scenario("m365-coast", ("plant.rider.kp_per_mps=2",))
+    assert str(err.value) == f"--set plant.rider.kp_per_mps=2: plant.rider.kp_per_mps: {RIDER_OFF}"
+    # a profile ride reads them, a target_speed one too (its rider brakes where regen cannot)
+    for ref in ("m365-urban", "m365-target-speed", "m365-kick-scooter"):
+        assert load_scenario(ref, ("plant.rider.kp_per_mps=2",)).tree.plant.rider.kp_per_mps == 2
 
 
 @pytest.mark.parametrize("ref,overrides", [
@@ -897,3 +922,86 @@ def test_a_parameter_like_no_other_gets_no_suggestion():
     with pytest.raises(UserError) as err:
         load_scenario("m365-urban", ("plant.zzz=1",))
     assert "did you mean" not in str(err.value)
+
+
+@pytest.mark.parametrize("vehicle,ride", [
+    ("m365-bench", 'profile = "m365-urban"'),
+    ("ev-speed-pi", "[[phase]]\nduration_s = 1\nthrottle = 0.5")])
+def test_summary_json_records_the_scenarios_own_set_beside_the_command_lines(tmp_path, capsys,
+                                                                            vehicle, ride):
+    """`overrides` held --set's values alone: the parameters a scenario's [set] gave the ride
+    were in no summary. `scenario_set` has them, NAME=VALUE in file order (a bare dotted key
+    between two quoted ones, a [set.a] table last), on the scooter and the study layouts."""
+    import json
+
+    from hil.cli import main
+
+    first, dotted = (("firmware.kers_level", '"strong"') if vehicle == "m365-bench" else
+                     ("plant.tyre.surface", '"wet"'))
+    (tmp_path / "s.toml").write_text(
+        f'vehicle = "{vehicle}"\n{ride}\n[set]\n"plant.vehicle.rider_mass_kg" = 90\n'
+        f'{first} = {dotted}\n"plant.vehicle.initial_speed_mps" = 1.5\n'
+        '[set.plant.battery]\ninitial_soc_pct = 70\n')
+    out = tmp_path / "out"
+    assert main(["sil", "--scenario", str(tmp_path / "s.toml"), "--duration", "0.5",
+                 "--set", "plant.vehicle.mass_kg=80", "--out", str(out), "--no-progress"]) == 0
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["overrides"] == ["plant.vehicle.mass_kg=80"]
+    assert summary["scenario_set"] == ["plant.vehicle.rider_mass_kg=90",
+                                       f"{first}={dotted.strip(chr(34))}",
+                                       "plant.vehicle.initial_speed_mps=1.5",
+                                       "plant.battery.initial_soc_pct=70"]
+
+
+VEHICLE_HAS = "a vehicle file has name, description, [firmware] and [plant]"
+SCENARIO_HAS = ("a scenario has name, description, vehicle, seed, duration_s, profile, "
+                "target_speed, cycle_fit, [[phase]] and [set]")
+
+
+@pytest.mark.parametrize("kind,body,says", [
+    ("vehicle", 'nmae = "x"\n[firmware]\nkers_level = "strong"\n',
+     f"1: unknown key 'nmae' (did you mean name? {VEHICLE_HAS})"),
+    ("vehicle", 'name = "x"\n[firmwar]\nkers_level = "strong"\n',
+     f"2: unknown section [firmwar] (did you mean [firmware]? {VEHICLE_HAS})"),
+    ("vehicle", 'colour = "red"\n', f"1: unknown key 'colour' ({VEHICLE_HAS})"),
+    ("scenario", 'profle = "m365-urban"\n',
+     f"1: unknown field 'profle' (did you mean profile? {SCENARIO_HAS})"),
+    ("scenario", 'profile = "m365-urban"\n[sett]\n"firmware.kers_level" = "strong"\n',
+     f"2: unknown section [sett] (did you mean [set]? {SCENARIO_HAS})"),
+    ("scenario", '[[phses]]\nduration_s = 1\n',
+     f"1: unknown section [[phses]] (did you mean [[phase]]? {SCENARIO_HAS})")])
+def test_a_misspelt_top_level_key_is_named_as_a_key_or_a_table_with_the_nearest(
+        tmp_path, kind, body, says):
+    """`nmae = "x"` in a vehicle file was "unknown section 'nmae' (expected firmware, plant)":
+    no section, and name and description, which it may give too, unlisted."""
+    path = tmp_path / "x.toml"
+    path.write_text(body)
+    with pytest.raises(UserError) as err:
+        load_vehicle(str(path)) if kind == "vehicle" else load_scenario(str(path))
+    assert str(err.value) == f"{path}:{says}"
+
+
+@pytest.mark.parametrize("value", ["-5", '"10"', "0", "true", "nan"])
+def test_a_bad_duration_in_a_scenario_names_the_field_duration_s(tmp_path, value):
+    """Every other field's error reads `field NAME ...`; this one said 'duration must be ...'."""
+    path = tmp_path / "x.toml"
+    path.write_text(f'profile = "m365-urban"\nduration_s = {value}\n')
+    with pytest.raises(UserError) as err:
+        load_scenario(str(path))
+    got = repr(tomllib.loads(f"v = {value}")["v"])
+    assert str(err.value) == (f"{path}:2: field duration_s must be a positive number of "
+                              f"seconds, got {got}")
+
+
+def test_profile_comment_lines_are_skipped_anywhere_but_not_after_a_value(tmp_path):
+    """As README says: the shipped profiles open with `#` lines; a comment or blank line
+    between rows is skipped too (errors keep the file's line numbers); `5,2 # x` is no row."""
+    path = tmp_path / "p.csv"
+    path.write_text("# from somewhere\n  # licence\n\nt_s,speed_mps\n0,0\n  # a pause\n\n5,2\n")
+    assert load_profile(str(path)).speed_mps == (0.0, 2.0)
+    path.write_text("# from somewhere\nt_s,speed_mps\n0,0\n# a pause\n5,2 # x\n")
+    with pytest.raises(UserError) as err:
+        load_profile(str(path))
+    assert str(err.value) == f"{path}:5: field speed_mps: not a number: '2 # x'"
+    for name in builtin_names("profiles"):
+        assert (DATA / "profiles" / f"{name}.csv").read_text().startswith("# ")
