@@ -471,15 +471,15 @@ def cmd_run(args: argparse.Namespace, sil: bool) -> int:
                              args.vehicle)
     if sil:
         plan = plan_sil(scenario, args.record_hz, bus_log=args.bus_log)
-        if plan.study:
-            return _study_ride(args, scenario, plan)
     else:
         require_can_path(scenario)
         plan = SilPlan(False, record_rate_hz(args.record_hz,
                                              scenario.tree.firmware.control_period_s))
-    args.record_hz = plan.record_hz
-    if scenario.profile_fit:
+    if scenario.profile_fit:  # said before the ride, and again in its summary's notes
         print(f"regen-hil: {scenario.profile_fit}", file=sys.stderr)
+    if plan.study:
+        return _study_ride(args, scenario, plan)
+    args.record_hz = plan.record_hz
     if not sil:
         busmod.check_interface(args.interface)
         channel = busmod.own_channel(args.interface, args.channel)
@@ -508,8 +508,6 @@ def _study_ride(args: argparse.Namespace, scenario: Any, plan: Any) -> int:
     from .harness import ride_sil
     from .studies.phase_ride import format_study_summary
 
-    if scenario.profile_fit:
-        print(f"regen-hil: {scenario.profile_fit}", file=sys.stderr)
     out = choose_out_dir(args.out, scenario.name)
     bar, update = _progress(not args.no_progress, scenario.duration_s)
     try:

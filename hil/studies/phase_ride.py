@@ -266,10 +266,14 @@ def _summary(scenario: Any, ledger: Ledger, status: str, duration_s: float, dist
 
 
 def study_notes(summary: dict[str, Any]) -> list[str]:
-    """The notes a study ride's printed summary shows (summary.json's ``notes``)."""
+    """The notes a study ride's printed summary shows, in its order (summary.json's ``notes``):
+    a profile fitted to the vehicle (``profile_fit``, a profile ride's), a SOC past full or below
+    empty, a ``run.png`` not written; the scooter ride's (``report.summary_notes``) in the same
+    order, minus those of the bus and the firmware node the study plants have not."""
     from hil.report import plot_note, soc_note
 
-    return [note for note in [soc_note(summary, study=True), plot_note(summary)] if note]
+    return [note for note in [summary.get("profile_fit"), soc_note(summary, study=True),
+                              plot_note(summary)] if note]
 
 
 def format_study_summary(summary: dict[str, Any], out_dir: Path) -> str:
@@ -278,6 +282,7 @@ def format_study_summary(summary: dict[str, Any], out_dir: Path) -> str:
     return "\n".join([
         f"{summary['scenario']} on {summary['vehicle']} ({summary['layout']}): "
         f"{summary['status']}, {summary['mode']}",
+        *(f"  note      {note}" for note in study_notes(summary)),
         f"  ride      {summary['duration_s']:.1f} s, {summary['distance_m']:.0f} m, "
         f"top {summary['max_speed_mps'] * 3.6:.1f} km/h ({summary['max_speed_mps']:.2f} m/s), "
         f"end {summary['final_speed_mps'] * 3.6:.1f} km/h ({summary['final_speed_mps']:.2f} m/s)",
@@ -286,7 +291,6 @@ def format_study_summary(summary: dict[str, Any], out_dir: Path) -> str:
         + ("-" if summary["final_soc_pct"] is None else f"{summary['final_soc_pct']:.2f} %"),
         f"  current   battery peak {summary['battery_peak_a']:.1f} A, "
         f"RMS {summary['battery_rms_a']:.1f} A",
-        *(f"  note      {note}" for note in study_notes(summary)),
         *([f"  profile   {summary['profile']} ({summary['controller']}): speed error mean "
            f"{summary['speed_mean_abs_err_mps']:.3f} m/s, rms {summary['speed_rmse_mps']:.3f} m/s"]
           if "profile" in summary else []),

@@ -115,3 +115,27 @@ def test_the_ev_speed_pi_udds_profile_is_not_clipped_to_a_firmware_limit(tmp_pat
     toml.write_text('name = "u"\nvehicle = "ev-speed-pi"\nprofile = "udds"\n')
     s = load_scenario(str(toml))
     assert s.profile_fit == "" and max(s.profile.speed_mps) * 3.6 == pytest.approx(91.25, rel=1e-3)
+
+
+@pytest.mark.parametrize("vehicle, peak_mps", [("ev-speed-pi", 45.0), ("awd-regen", 90.0)])
+@pytest.mark.parametrize("fit", ["clip", "scale"])
+def test_a_fitted_profile_on_a_study_plant_is_a_note_of_its_summary_and_summary_json(
+        tmp_path, vehicle, peak_mps, fit):
+    """The study rides said a clipped or scaled profile on stderr alone: the printed summary had
+    no note and summary.json's notes were [] (as the scooter ride: its second line and notes)."""
+    import json
+
+    (tmp_path / "fast.csv").write_text(f"t_s,speed_mps\n0,0\n8,{peak_mps}\n10,0\n")
+    toml = tmp_path / "fast.toml"
+    toml.write_text(f'name = "fast"\nvehicle = "{vehicle}"\nprofile = "fast.csv"\n'
+                    f'cycle_fit = "{fit}"\n')
+    fitted = load_scenario(str(toml)).profile_fit
+    assert fitted.startswith("profile fast peaks at") and ("scaled by" in fitted) == (fit == "scale")
+    out = tmp_path / "out"
+    result = run_cli("sil", "--scenario", str(toml), "--out", str(out), "--no-progress")
+    assert result.returncode == 0, result.stderr
+    assert result.stdout.splitlines()[1] == f"  note      {fitted}"
+    assert result.stdout.count(fitted) == 1
+    assert result.stderr.splitlines() == [f"regen-hil: {fitted}"]  # said once before the ride
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["notes"] == [fitted] and summary["profile_fit"] == fitted
