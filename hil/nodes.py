@@ -469,7 +469,7 @@ class PlantNode:
                 self.fw_faults, self.cmd.motor_current_cmd_a, int(self.cmd.supercap_switch_closed),
                 self.cmd.supercap_current_cmd_a,
                 self.profile.speed_at(self.t_s) if self.profile is not None else math.nan,
-                self.grade_pct, s.bus_current_a]
+                self.grade_pct, s.bus_current_a, s.friction_brake_force_n]
 
     def _next(self, name: str) -> int:
         value = self._tx_counter[name]
@@ -515,4 +515,4 @@ COLUMNS = ["t_s", "speed_mps", "distance_m", "accel_mps2", "throttle", "brake",
            "motor_current_a", "motor_torque_nm", "battery_current_a", "supercap_current_a",
            "battery_voltage_v", "supercap_voltage_v", "soc_pct", "state", "fault_bits",
            "motor_current_cmd_a", "supercap_switch", "supercap_current_cmd_a", "target_speed_mps",
-           "grade_pct", "bus_current_a"]
+           "grade_pct", "bus_current_a", "friction_brake_force_n"]

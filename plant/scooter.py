@@ -131,6 +131,12 @@ class Scooter:
         self.supercap_internal_voltage_v = self.supercap_voltage_v
         self.throttle = 0.0
         self.brake = 0.0
+        # The rear friction brake's force on the vehicle over the last step (N, >= 0, opposing
+        # the motion): its work there (``energy.brake_j``) over the distance covered, so the
+        # lever's brake * plant.brake.max_force_n while moving (less in the slip model's step
+        # that stops the vehicle: the friction scaled to what that took); 0 at rest, where it
+        # holds with the rolling resistance and does no work.
+        self.friction_brake_force_n = 0.0
 
         # Optional front tyre slip: the front wheel's own state (see the module docstring).
         ts = config.tyre_slip
@@ -371,6 +377,7 @@ class Scooter:
                 ledger.drivetrain_loss_j += damping_n * adx
             ledger.rolling_j += load.rolling_n * adx
             ledger.brake_j += brake_n * adx
+            self.friction_brake_force_n = brake_n if adx > 0.0 else 0.0
             ledger.aero_j += aero_n * adx
             ledger.potential_j += load.grade_n * dx
             ledger.motor_work_j += drive_n * dx
@@ -546,6 +553,7 @@ class Scooter:
         adx = dx if dx >= 0.0 else -dx
         ledger.rolling_j += scale * load.rolling_n * adx
         ledger.brake_j += scale * brake_n * adx
+        self.friction_brake_force_n = scale * brake_n if adx > 0.0 else 0.0
         ledger.aero_j += scale * aero_n * adx
         ledger.potential_j += grade_n * dx
         ledger.motor_work_j += motor_nm * dth
