@@ -74,9 +74,10 @@ def test_run_over_the_bus_with_the_same_seed_writes_the_same_signals(seeded_run)
         (tmp / "sil3" / "signals.csv").read_bytes()
 
 
-#: What the seed must not touch: the clock, the scenario, the firmware's state and faults.
+#: What the seed must not touch: the clock, the scenario, the firmware's state and faults, and
+#: the friction brake's force (the lever's, while the scooter moves: this ride never stops).
 UNMOVED = ("t_s", "throttle", "brake", "state", "fault_bits", "supercap_switch", "target_speed_mps",
-           "grade_pct")
+           "grade_pct", "friction_brake_force_n")
 
 
 def test_another_seed_moves_only_what_sensor_noise_moves(seeded):
