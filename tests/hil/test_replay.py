@@ -628,19 +628,8 @@ def test_a_command_one_raw_step_off_differs_and_fails_the_check(sil_bus_log, tmp
     0.010000000000000009."""
     from hil import codec as C
 
-    codec = C.Codec()
-    lines = sil_bus_log.read_text().splitlines()
-    i = frame_lines(sil_bus_log, C.ESC_CMD)[600]
-    head, data = lines[i].rsplit("#", 1)
-    payload, _, rest = data.partition(" ")
-    frame_id = int(head.split()[-1], 16)
-    name, signals, _ok = codec.decode_signals(frame_id, bytes.fromhex(payload))
-    counter = signals.pop("ESC_CMD_Counter")
-    signals.pop("ESC_CMD_CRC")
-    signals["MotorCurrentCmd"] += 0.01
-    lines[i] = f"{head}#{codec.encode(name, signals, counter)[1].hex().upper()} {rest}".rstrip()
-    log = tmp_path / "edited.log"
-    log.write_text("\n".join(lines) + "\n")
+    log = signal_edited_log(sil_bus_log, tmp_path, C.ESC_CMD, 600, "MotorCurrentCmd",
+                            lambda amps: amps + 0.01)
     out = tmp_path / "replay"
     assert main(["replay", str(log), "--check", "--out", str(out), "--no-progress"]) == 1
     s = summary(out)
@@ -790,6 +779,26 @@ def frame_lines(log, name):
     return [i for i, ln in enumerate(log.read_text().splitlines()) if f" {frame_id:03X}#" in ln]
 
 
+def signal_edited_log(log, tmp_path, message, k, signal, change):
+    """A copy of candump ``log`` (tmp_path/edited.log) whose ``k``-th ``message`` frame has
+    ``signal`` changed by ``change`` and its counter kept, re-encoded with a valid CRC."""
+    from hil import codec as C
+
+    codec = C.Codec()
+    lines = log.read_text().splitlines()
+    i = frame_lines(log, message)[k]
+    head, data = lines[i].rsplit("#", 1)
+    payload, _, rest = data.partition(" ")
+    name, signals, _ok = codec.decode_signals(int(head.split()[-1], 16), bytes.fromhex(payload))
+    counter = signals.pop(f"{message}_Counter")
+    signals.pop(f"{message}_CRC")
+    signals[signal] = change(signals[signal])
+    lines[i] = f"{head}#{codec.encode(name, signals, counter)[1].hex().upper()} {rest}".rstrip()
+    edited = tmp_path / "edited.log"
+    edited.write_text("\n".join(lines) + "\n")
+    return edited
+
+
 def test_a_capture_that_lost_frames_pairs_each_status_with_the_replayed_one_of_its_place(
         sil_bus_log, tmp_path, capsys):
     """One SENSOR_ADC lost: the replayed firmware makes one step fewer, so from there on each
@@ -899,21 +908,10 @@ def test_over_a_bus_the_fault_steps_are_the_firmware_nodes_own(sil_bus_log, tmp_
     steps (no hold-off), between two FW_STATUS. The replay over a lock-step bus printed "fault
     bits seen 0x000" while its own firmware.json counted the fault: it shows the node's now."""
     from firmware import faults
-    from hil import codec as C
 
-    codec = C.Codec()
-    lines = sil_bus_log.read_text().splitlines()
-    i = frame_lines(sil_bus_log, "RIDER_INPUT")[141]  # the step 705 one: faults at 705..709
-    head, data = lines[i].rsplit("#", 1)
-    payload, _, rest = data.partition(" ")
-    frame_id = int(head.split()[-1], 16)
-    name, signals, _ok = codec.decode_signals(frame_id, bytes.fromhex(payload))
-    counter = signals.pop("RIDER_INPUT_Counter")
-    signals.pop("RIDER_INPUT_CRC")
-    signals["BrakeRaw"] = 4095
-    lines[i] = f"{head}#{codec.encode(name, signals, counter)[1].hex().upper()} {rest}".rstrip()
-    log = tmp_path / "edited.log"
-    log.write_text("\n".join(lines) + "\n")
+    # the step 705 one: faults at 705..709
+    log = signal_edited_log(sil_bus_log, tmp_path, "RIDER_INPUT", 141, "BrakeRaw",
+                            lambda raw: 4095)
     out = tmp_path / "replay"
     assert main(["replay", str(log), "--interface", "udp_multicast", "--set",
                  "firmware.fault_holdoff_s=0", "--out", str(out), "--no-progress"]) == 0
