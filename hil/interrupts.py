@@ -221,6 +221,25 @@ def end_with_parent(parent_pid: int) -> None:
     threading.Thread(target=watch, name="end-with-parent", daemon=True).start()
 
 
+def start_resource_tracker() -> Any:
+    """Start multiprocessing's resource tracker (if it is not running) with SIGHUP blocked, and
+    return the signal mask as it was, SIGHUP still blocked: the caller restores it once its
+    workers are spawned. The tracker ignores Ctrl-C and SIGTERM but not SIGHUP, which a closing
+    terminal sends the whole process group: started with it blocked (the mask is inherited
+    across exec, and the tracker unblocks only SIGINT and SIGTERM), a hangup never reaches it
+    (one killed mid-pool was relaunched with a warning and a KeyError traceback per lock). It
+    unblocks SIGINT and SIGTERM after starting, so it is started before the caller blocks them."""
+    from multiprocessing import resource_tracker
+
+    held = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGHUP})
+    try:
+        resource_tracker.ensure_running()
+    except BaseException:
+        signal.pthread_sigmask(signal.SIG_SETMASK, held)
+        raise
+    return held
+
+
 def hang_up_on_broken_pipe() -> None:
     """stdout and stderr as ``_HangUpOnBrokenPipe``: for a node, whose stdout (READY, PROGRESS)
     and stderr are pipes to the harness that started it. If that harness dies, the node takes

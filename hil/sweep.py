@@ -24,14 +24,13 @@ import signal
 import time
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from concurrent.futures.process import BrokenProcessPool
-from multiprocessing import resource_tracker
 from pathlib import Path
 from typing import Any, Callable, Iterator, NamedTuple, Optional, Sequence
 
 from . import codec as C
 from . import loops
 from .errors import UserError
-from .interrupts import end_with_parent, no_interrupts
+from .interrupts import end_with_parent, no_interrupts, start_resource_tracker
 from .params import default_tree, set_param
 from .recorder import write_png
 from .harness import make_nodes, plan_sil, ride_study
@@ -289,13 +288,13 @@ def run_cases(cases: Sequence[Case], scenarios: Sequence[Scenario], jobs: int = 
     # is inherited across exec: a Ctrl-C while one is still starting, before its initializer
     # ignores it, used to print a KeyboardInterrupt traceback from every worker. One that
     # reaches the parent meanwhile waits until its mask is restored, and is raised there.
-    # (multiprocessing's resource tracker, started with the pool's first lock, unblocks
-    # SIGINT after starting: started first, it leaves the mask alone.)
-    resource_tracker.ensure_running()
+    # multiprocessing's resource tracker is started first, with SIGHUP blocked for good
+    # (``interrupts.start_resource_tracker``).
     pool: Optional[ProcessPoolExecutor] = None
-    held = signal.pthread_sigmask(signal.SIG_BLOCK, WORKER_IGNORES)
     try:
+        held = start_resource_tracker()
         try:
+            signal.pthread_sigmask(signal.SIG_BLOCK, WORKER_IGNORES)
             pool = ProcessPoolExecutor(min(jobs, len(work)), mp_context=ctx,
                                        initializer=_quiet_worker,
                                        initargs=(os.getpid(),))

@@ -600,3 +600,25 @@ def test_a_small_spread_keeps_its_magnified_axis_and_says_how_small(monkeypatch,
     low, high = axes["energy_recovered_wh"].get_ylim()
     assert high - low < 0.0001  # still magnified: the difference is shown, and labelled
     assert not axes["recovered_pct"].texts  # 12.5 %: a plain autoscaled panel
+
+
+def test_a_hangup_to_the_process_group_mid_sweep_prints_no_traceback(tmp_path):
+    """A closing terminal sends SIGHUP to the whole group: the sweep keeps its finished rows
+    and says it was interrupted, but multiprocessing's resource tracker, which ignores Ctrl-C
+    and SIGTERM but not SIGHUP, died of it and was relaunched (a warning and a KeyError
+    traceback per lock on stderr)."""
+    out = tmp_path / "out"
+    proc = run_cli("sweep", "--scenario", SCENARIO, "--duration", "30", "--jobs", "2",
+                   "--vary", "plant.vehicle.rider_mass_kg=60,70,80,90", "--out", str(out),
+                   "--no-progress", start_new_session=True)
+    csv_path = out / "sweep.csv"
+    deadline = time.monotonic() + 180
+    while not (csv_path.exists() and len(csv_path.read_text().splitlines()) >= 2):
+        assert proc.poll() is None and time.monotonic() < deadline, proc.communicate()
+        time.sleep(0.1)
+    os.killpg(proc.pid, signal.SIGHUP)
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == 1, err
+    assert "Traceback" not in err and "resource_tracker" not in err, err
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["status"] == "interrupted" and summary["finished"] >= 1
