@@ -6,6 +6,8 @@ frame is E2E protected by ``firmware.e2e`` (counter in byte 1, CRC8 in byte 0, d
 
 from __future__ import annotations
 
+import functools
+import os
 from importlib import resources
 from pathlib import Path
 from typing import Any, NamedTuple, Optional, Union
@@ -64,11 +66,21 @@ class HilCtrl(NamedTuple):
 Decoded = Union[AdcFrame, WheelFrame, RiderFrame, TargetFrame, EscCmd, FwStatus, HilCtrl]
 
 
+@functools.lru_cache(maxsize=8)
+def _load_database(path: str, mtime_ns: int, size: int) -> Any:
+    """The DBC at ``path`` parsed once per process while the file stays as it was (its
+    modification time and size are in the key): parsing it took 75 ms, a sweep's check of 2000
+    cases 2.5 min of it, as every case built a codec and validated against one. Nothing
+    changes a loaded database."""
+    return cantools.database.load_file(path, strict=True)
+
+
 class Codec:
     """Encode and decode the project's messages with a cantools database."""
 
     def __init__(self, path: Union[str, Path] = DBC_PATH) -> None:
-        self.db = cantools.database.load_file(str(path), strict=True)
+        stat = os.stat(path)
+        self.db = _load_database(str(path), stat.st_mtime_ns, stat.st_size)
         self.messages = {m.name: m for m in self.db.messages}
         self.ids = {name: m.frame_id for name, m in self.messages.items()}
         self.names = {m.frame_id: m.name for m in self.db.messages}

@@ -51,7 +51,14 @@ def _is_record(value: Any) -> bool:
 
 
 def _hints(record: Any) -> dict[str, Any]:
-    return typing.get_type_hints(type(record))
+    return _type_hints(type(record))
+
+
+@functools.lru_cache(maxsize=None)
+def _type_hints(record_type: type) -> dict[str, Any]:
+    """A record type's field types, resolved once (a sweep's check set 10 parameters per case,
+    and resolving them was a third of its time). Read, never changed."""
+    return typing.get_type_hints(record_type)
 
 
 def _type_name(hint: Any) -> str:
