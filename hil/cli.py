@@ -805,7 +805,7 @@ def cmd_replay(args: argparse.Namespace) -> int:
 
 
 def cmd_sweep(args: argparse.Namespace) -> int:
-    from .progress import case_progress
+    from .progress import Stage
     from .scenario import load_scenario
     from .sweep import format_table, parse_vary, sweep
 
@@ -815,17 +815,18 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     base = load_scenario(args.scenario, tuple(args.overrides), args.duration, args.seed,
                          args.vehicle)
     out = choose_out_dir(args.out, f"sweep-{base.name}")
-    bar, update = case_progress(not args.no_progress, math.prod(len(v.values) for v in varies))
+    checking = Stage(not args.no_progress, "checking cases", "checked")
+    riding = Stage(not args.no_progress)
 
     def note(text: str) -> None:  # as run and sil say it, for the cases it applies to
         print(f"regen-hil: {text}", file=sys.stderr)
 
     try:
         summary = sweep(args.scenario, varies, out, tuple(args.overrides), args.duration,
-                        args.seed, args.jobs, update, note, args.vehicle)
+                        args.seed, args.jobs, riding, note, args.vehicle, checking)
     finally:
-        if bar is not None:
-            bar.close()
+        checking.close()
+        riding.close()
     print(format_table(summary, out))
     if summary["error"]:
         print(f"regen-hil: {summary['error']}", file=sys.stderr)

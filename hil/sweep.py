@@ -140,11 +140,13 @@ def _check_ride(sc: Scenario) -> None:
 
 def check_cases(scenario: str, cases: Sequence[Case], varies: Sequence[Vary],
                 duration_s: Optional[float], seed: Optional[int],
-                vehicle: Optional[str] = None) -> list[Scenario]:
+                vehicle: Optional[str] = None,
+                progress: Optional[Callable[[int, int], None]] = None) -> list[Scenario]:
     """Load every case's scenario and build its nodes before anything runs: a bad name, value
     or combination is a one-line error (naming the --vary it came from) with no output.
     Returns the loaded scenarios, one per case: the cases ride these (the workers do not read
-    the scenario file again, so every row is of the file as it was checked)."""
+    the scenario file again, so every row is of the file as it was checked).
+    ``progress(done, total)`` after each case checked (about 5 ms a case)."""
     n_base = len(cases[0].overrides) - len(varies) if cases else 0
     base = cases[0].overrides[:n_base] if cases and varies else ()
 
@@ -174,6 +176,8 @@ def check_cases(scenario: str, cases: Sequence[Case], varies: Sequence[Vary],
             raise UserError(f"{text} (sweep case {describe(varies, case)})") from None
         except (ValueError, OverflowError, ArithmeticError) as exc:
             raise UserError(f"sweep case {describe(varies, case)}: {exc}") from None
+        if progress is not None:
+            progress(len(loaded), len(cases))
     return loaded
 
 
@@ -338,6 +342,11 @@ def ride_cases(cases: Sequence[Case], scenarios: Sequence[Scenario], jobs: int,
             results.close()  # stops the workers
 
 
+#: A sweep of this many cases or more shows its check's progress (at about 5 ms a case, the
+#: check of 10,000 takes a minute; of a few cases, a blink not worth a bar).
+CHECK_PROGRESS_FROM = 100
+
+
 def default_jobs(n_cases: int) -> int:
     return max(1, min(n_cases, os.cpu_count() or 1))
 
@@ -347,24 +356,32 @@ def sweep(scenario: str, varies: Sequence[Vary], out_dir: Path, base: tuple[str,
           jobs: Optional[int] = None,
           progress: Optional[Callable[[int, int], None]] = None,
           note: Optional[Callable[[str], None]] = None,
-          vehicle: Optional[str] = None) -> dict[str, Any]:
+          vehicle: Optional[str] = None,
+          check_progress: Optional[Callable[[int, int], None]] = None) -> dict[str, Any]:
     """Ride every case into ``out_dir`` (sweep.csv as they finish, then summary.json and
     sweep.png); returns the summary. Ctrl-C keeps the finished rows (status "interrupted"); a
     case that fails ends the sweep with status "failed" and the error in the summary.
     ``note(text)`` hears, once the cases are checked and before any rides, how their profile
     was fitted to the vehicle (``fit_notes``). ``vehicle`` (``--vehicle``) rides in place of
-    the scenario's own."""
+    the scenario's own. ``check_progress(done, total)`` hears the check of a sweep of
+    ``CHECK_PROGRESS_FROM`` cases or more, case by case; ``progress(done, total)`` the rides,
+    from ``(0, total)`` as they start. The summary's ``wall_s`` counts both, ``check_s`` the
+    check alone."""
     from .recorder import write_json
 
+    wall = time.perf_counter()
     cases = make_cases(varies, base)
-    scenarios = check_cases(scenario, cases, varies, duration_s, seed, vehicle)
+    scenarios = check_cases(scenario, cases, varies, duration_s, seed, vehicle,
+                            check_progress if len(cases) >= CHECK_PROGRESS_FROM else None)
+    check_s = time.perf_counter() - wall
     if note is not None:
         for text in fit_notes(varies, cases, scenarios):
             note(text)
     jobs = min(jobs or default_jobs(len(cases)), len(cases))
     names = [v.name for v in varies]
     rows: dict[int, dict[str, Any]] = {}
-    wall = time.perf_counter()
+    if progress is not None:
+        progress(0, len(cases))
     out_dir.mkdir(parents=True, exist_ok=True)
     with open(out_dir / "sweep.csv", "w", newline="") as f:
         writer = csv.writer(f)
@@ -398,6 +415,7 @@ def sweep(scenario: str, varies: Sequence[Vary], out_dir: Path, base: tuple[str,
                    "vary": {v.name: list(v.parsed or v.values) for v in varies},
                    "cases": len(cases), "finished": len(rows), "jobs": jobs,
                    "wall_s": round(time.perf_counter() - wall, 3),
+                   "check_s": round(check_s, 3),
                    "metrics": {k: {"unit": u, "meaning": m} for k, u, m in METRICS},
                    "rows": ordered}
         write_json(out_dir / "summary.json", summary)
@@ -478,6 +496,11 @@ def _hold_flat(ax: Any, values: list[float]) -> None:
             fontsize=8, color="0.4")
 
 
+#: Lines per panel up to which sweep.png labels them in a legend: a 2000-case sweep's 100
+#: lines took a 12 s legend that squeezed the panels to nothing.
+LEGEND_UP_TO = 12
+
+
 def write_plot(varies: Sequence[Vary], rows: Sequence[dict[str, Any]], png: Path,
                title: str = "") -> None:
     """The plotted figures against the first varied parameter, a line per combination of the
@@ -512,8 +535,11 @@ def write_plot(varies: Sequence[Vary], rows: Sequence[dict[str, Any]], png: Path
             ax.set_xticks(list(pos.values()), [labels[k] for k in pos])
         ax.ticklabel_format(axis="y", useOffset=False)
         ax.grid(alpha=0.3)
-        if rest:
+        if rest and len(groups) <= LEGEND_UP_TO:
             ax.legend(fontsize=7)
+        elif rest:
+            ax.set_title(f"{len(groups)} lines, one per {', '.join(v.name for v in rest)} "
+                         "(too many to label: sweep.csv has them)", fontsize=8)
     if title:
         fig.suptitle(title)
     write_png(fig, png, dpi=90)

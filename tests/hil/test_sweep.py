@@ -622,3 +622,45 @@ def test_a_hangup_to_the_process_group_mid_sweep_prints_no_traceback(tmp_path):
     assert "Traceback" not in err and "resource_tracker" not in err, err
     summary = json.loads((out / "summary.json").read_text())
     assert summary["status"] == "interrupted" and summary["finished"] >= 1
+
+
+def test_a_long_check_says_how_far_it_is_and_counts_in_wall_s(tmp_path, capsys):
+    """A sweep of many cases checked them all (about 5 ms each, 75 ms each before the DBC was
+    parsed once) without a word: 10,000 cases were four silent minutes, and the summary's
+    wall_s left the check out."""
+    out = tmp_path / "out"
+    masses = ",".join(str(m) for m in range(40, 40 + sweep.CHECK_PROGRESS_FROM))
+    assert main(["sweep", "--scenario", SCENARIO, "--duration", "0.002", "--jobs", "1",
+                 "--vary", f"plant.vehicle.rider_mass_kg={masses}", "--out", str(out)]) == 0
+    n = sweep.CHECK_PROGRESS_FROM
+    lines = [line for line in capsys.readouterr().err.splitlines() if " of " in line]
+    assert len(lines) == 40  # a line per 5 % of the check, then of the rides
+    assert lines[19] == f"regen-hil: {n} of {n} cases checked"
+    assert lines[-1] == f"regen-hil: {n} of {n} cases finished"
+    summary = json.loads((out / "summary.json").read_text())
+    assert 0 < summary["check_s"] <= summary["wall_s"]
+    assert main(["sweep", "--scenario", SCENARIO, "--duration", "0.002", "--jobs", "1",
+                 "--vary", f"plant.vehicle.rider_mass_kg={masses}", "--out", str(tmp_path / "2"),
+                 "--no-progress"]) == 0
+    assert " of " not in capsys.readouterr().err
+
+
+def test_a_plot_of_too_many_lines_to_label_says_so_instead_of_a_legend(monkeypatch, tmp_path):
+    """100 combinations of the other parameters drew a 100-entry legend per panel (12 s, and
+    the panels squeezed to nothing)."""
+    drawn = {}
+    monkeypatch.setattr(sweep, "write_png", lambda fig, png, dpi: drawn.update(fig=fig))
+    n = sweep.LEGEND_UP_TO + 1
+    varies = [sweep.Vary("plant.vehicle.rider_mass_kg", ("60", "80"), (60.0, 80.0)),
+              sweep.Vary("firmware.max_regen_current_a", tuple(str(10 + i) for i in range(n)),
+                         tuple(10.0 + i for i in range(n)))]
+    rows = [{"plant.vehicle.rider_mass_kg": m, "firmware.max_regen_current_a": 10.0 + i,
+             **{k: m + i for k in sweep.PLOTTED}} for m in (60.0, 80.0) for i in range(n)]
+    sweep.write_plot(varies, rows, tmp_path / "sweep.png")
+    for ax in drawn["fig"].axes:
+        assert ax.get_legend() is None and len(ax.lines) == n
+        assert ax.get_title().startswith(f"{n} lines, one per firmware.max_regen_current_a")
+    sweep.write_plot(varies[:1] + [varies[1]._replace(values=("10",), parsed=(10.0,))],
+                     [r for r in rows if r["firmware.max_regen_current_a"] == 10.0],
+                     tmp_path / "sweep.png")
+    assert all(ax.get_legend() is not None for ax in drawn["fig"].axes)
