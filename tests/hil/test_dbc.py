@@ -506,3 +506,16 @@ def test_receive_filters_of_an_extended_message_pass_only_its_own_29_bit_id(tmp_
         got = rx.recv(timeout=1.0)
         assert got is not None and got.arbitration_id == 0x120 and got.is_extended_id
         assert rx.recv(timeout=0.05) is None
+
+
+def test_a_codec_reads_a_dbc_rewritten_since_it_was_last_loaded(tmp_path):
+    """The parsed DBC is kept per process (a sweep built thousands of codecs): a file changed
+    since is read again, not answered from what was kept."""
+    path = tmp_path / "scooter.dbc"
+    text = C.DBC_PATH.read_text()
+    path.write_text(text)
+    assert C.Codec(path).cycle_s["ESC_CMD"] == 0.002
+    path.write_text(text.replace('BA_ "GenMsgCycleTime" BO_ 256 2;',
+                                 'BA_ "GenMsgCycleTime" BO_ 256 4;'))
+    assert C.Codec(path).cycle_s["ESC_CMD"] == 0.004
+    assert C.Codec().db is C.Codec().db  # the package's DBC, parsed once
