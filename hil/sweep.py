@@ -82,8 +82,12 @@ def parse_vary(items: Sequence[str], base: Sequence[str] = ()) -> list[Vary]:
         name, eq, rest = item.partition("=")
         name = name.strip()
         values = tuple(v.strip() for v in rest.split(","))
-        if not eq or not name or not rest.strip() or any(not v for v in values):
+        if not eq or not name or not rest.strip():
             raise UserError(f"--vary {item!r}: expected NAME=V1,V2,... (comma-separated values)")
+        empty = [i for i, v in enumerate(values, 1) if not v]
+        if empty:
+            raise UserError(f"--vary {item!r}: value {empty[0]} of {len(values)} is empty "
+                            "(a comma too many?)")
         if name in {v.name for v in out}:
             raise UserError(f"--vary {item!r}: {name} is varied twice")
         parsed = tuple(parsed_value(name, v) for v in values)

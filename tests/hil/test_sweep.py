@@ -193,7 +193,8 @@ def test_battery_peak_rms_and_recovered_pct_follow_from_the_ride(set_and_vary):
 
 @pytest.mark.parametrize("args,fragment", [
     (["--vary", "firmware.kers_level"], "expected NAME=V1,V2"),
-    (["--vary", "firmware.kers_level=weak,"], "expected NAME=V1,V2"),
+    (["--vary", "firmware.kers_level=weak,"], "value 2 of 2 is empty"),
+    (["--vary", "plant.vehicle.rider_mass_kg=60,,100"], "value 2 of 3 is empty"),
     (["--vary", "firmware.no_such=1,2"], "--vary firmware.no_such=1: unknown parameter"),
     (["--vary", "plant.vehicle.rider_mass_kg=60,heavy"],
      "--vary plant.vehicle.rider_mass_kg=heavy: wrong type"),
