@@ -54,6 +54,12 @@ PANELS = (
 
 #: The bank's panel, drawn only where a ride has a bank (a go-kart's column is 0 throughout).
 BANK_COLUMN = "supercap_voltage_v"
+#: The figures of the bank: none (``-``) for a ride whose summary says it had none
+#: (``bank_enabled`` false; its summary holds them as 0).
+BANK_FIGURES = ("energy_supercap_in_wh", "energy_supercap_out_wh", "max_supercap_voltage_v")
+#: What the two rides are that makes their figures differ for that alone: (summary key, what).
+RIDE_FIELDS = (("scenario_ref", "scenario"), ("vehicle_ref", "vehicle"),
+               ("duration_s", "length"), ("seed", "seed"))
 
 
 class Ride(NamedTuple):
@@ -62,6 +68,7 @@ class Ride(NamedTuple):
     signals: Optional[Path]  # None when the folder has no signals.csv
     columns: tuple[str, ...]
     col: Optional[Callable[[str], list[float]]] = None  # signals.csv's columns, read and checked
+    cut: Optional[str] = None  # the line saying signals.csv was cut short (read_table)
 
 
 class _Duplicate(Exception):
@@ -117,6 +124,9 @@ def read_ride(folder: Path) -> Ride:
                 else "no mode field")
         raise UserError(f"not the summary of a ride ({kind}): give a folder run or sil wrote",
                         str(path))
+    if summary.get("bank_enabled") is False:  # no bank: its figures are none, not 0
+        for key in BANK_FIGURES:
+            summary[key] = None
     for key, _unit, _meaning in FIGURES:
         value = summary.get(key)
         if value is not None and (isinstance(value, bool) or not isinstance(value, (int, float))):
@@ -127,12 +137,13 @@ def read_ride(folder: Path) -> Ride:
     signals: Optional[Path] = None  # None: no signals.csv, or one stopped before its header
     columns: tuple[str, ...] = ()
     col = None
+    cut: list[str] = []
     if (folder / "signals.csv").is_file():
         from .report import read_table
 
         csv_path = folder / "signals.csv"
         try:
-            columns, col = read_table(csv_path)
+            columns, col = read_table(csv_path, cut)
         except OSError as exc:
             raise UserError(f"cannot read: {exc}", str(csv_path)) from None
         if columns and "t_s" not in columns:
@@ -142,7 +153,20 @@ def read_ride(folder: Path) -> Ride:
         if col is not None:
             for name in ("t_s", *(p[0] for p in PANELS if p[0] in columns)):
                 col(name)  # every cell plotted is a number, checked before anything is written
-    return Ride(folder, summary, signals, columns, col)
+    return Ride(folder, summary, signals, columns, col, _cut_note(summary, col, cut))
+
+
+def _cut_note(summary: dict[str, Any], col: Optional[Callable[[str], list[float]]],
+              cut: list[str]) -> Optional[str]:
+    """The line saying a ride's signals.csv was cut short, with where its curves end against
+    the ride's length (None: it is whole)."""
+    if not cut:
+        return None
+    if col is None:
+        return f"{cut[0]}: no curves"
+    ride_s = summary.get("duration_s")
+    of = f" of the ride's {ride_s:g} s" if isinstance(ride_s, (int, float)) else ""
+    return f"{cut[0]}: its curves stop at {col('t_s')[-1]:.1f} s{of}"
 
 
 def _describe(ride: Ride) -> str:
@@ -179,6 +203,23 @@ def _has_bank(ride: "Ride") -> bool:
     return any(v == v and v != 0.0 for v in ride.col(BANK_COLUMN))
 
 
+def differences(a: Ride, b: Ride) -> list[str]:
+    """A line per way the two rides differ beyond what is compared (:data:`RIDE_FIELDS`):
+    another scenario, vehicle, length or seed moves every figure on its own."""
+    out = []
+    for key, what in RIDE_FIELDS:
+        va, vb = a.summary.get(key), b.summary.get(key)
+        if key.endswith("_ref"):  # a run from before the _ref fields: the name
+            va = va if va is not None else a.summary.get(key[:-4])
+            vb = vb if vb is not None else b.summary.get(key[:-4])
+        if va is not None and vb is not None and va != vb:
+            unit = " s" if key == "duration_s" else ""
+            out.append(f"the rides differ in {what}: A {va:{'g' if unit else ''}}{unit}, "
+                       f"B {vb:{'g' if unit else ''}}{unit} (every figure moves with it, not "
+                       "only with what was changed)")
+    return out
+
+
 def _basis(basis: Any) -> str:
     return str(basis) if basis else "battery and bank inputs (a run from before the bus basis)"
 
@@ -189,14 +230,23 @@ def compare(a: Ride, b: Ride, out_dir: Path) -> dict[str, Any]:
     result = {"a": {"folder": str(a.folder), "ride": _describe(a)},
               "b": {"folder": str(b.folder), "ride": _describe(b)},
               "rows": compare_rows(a, b)}
+    notes = differences(a, b)
     bases = [r.summary.get("energy_recovered_basis") for r in (a, b)]
     if bases[0] != bases[1]:
-        result["notes"] = [f"energy_recovered_wh is counted differently: A as {_basis(bases[0])}, "
-                           f"B as {_basis(bases[1])} (compare energy_battery_in_wh instead)"]
+        notes.append(f"energy_recovered_wh is counted differently: A as {_basis(bases[0])}, "
+                     f"B as {_basis(bases[1])} (compare energy_battery_in_wh instead)")
+    notes += [ride.cut for ride in (a, b) if ride.cut]
     out_dir.mkdir(parents=True, exist_ok=True)
     panels = [p for p in PANELS if p[0] in a.columns and p[0] in b.columns
               and (p[0] != BANK_COLUMN or _has_bank(a) or _has_bank(b))]
     result["plot"] = None
+    for label, ride in (("A", a), ("B", b)):
+        if ride.signals is None:
+            csv_path = ride.folder / "signals.csv"
+            notes.append(f"compare.png not written: {label}'s {csv_path} "
+                         f"{'has no header' if csv_path.is_file() else 'is missing'}")
+    if notes:
+        result["notes"] = notes
     if a.signals is not None and b.signals is not None and panels:
         try:
             write_plot(a, b, panels, out_dir / "compare.png")

@@ -441,10 +441,12 @@ def read_columns(signals_csv: Path) -> Optional[Callable[[str], list[float]]]:
 Columns = Callable[[str], list[float]]
 
 
-def read_table(signals_csv: Path) -> tuple[tuple[str, ...], Optional[Columns]]:
+def read_table(signals_csv: Path, cut: Optional[list[str]] = None
+               ) -> tuple[tuple[str, ...], Optional[Columns]]:
     """A run's CSV (signals.csv, replay.csv): its header and a column getter (blank cells are
     NaN; None when it has no whole rows). A last row cut short (a run killed mid-write) is left
-    out. ``UserError`` naming the file, line and column for text that is not UTF-8 (a UTF-8
+    out; with ``cut`` (a list), the one line that says so is appended to it (a last line with
+    every field but no end of line, its last cell maybe cut, is kept and said too). ``UserError`` naming the file, line and column for text that is not UTF-8 (a UTF-8
     byte-order mark is dropped), a row of the wrong length before the last, a column named
     twice or a cell that is not a number (raised when that column is asked for).
 
@@ -471,6 +473,7 @@ def read_table(signals_csv: Path) -> tuple[tuple[str, ...], Optional[Columns]]:
     rows = 0
     chunk: list[list[str]] = []
     lines: list[int] = []
+    lines_read = [0]  # the line of the last whole row
 
     def parse() -> None:  # a few thousand rows at a time, column by column (C speed)
         for j, cells in enumerate(zip(*chunk)):
@@ -500,12 +503,20 @@ def read_table(signals_csv: Path) -> tuple[tuple[str, ...], Optional[Columns]]:
             rows += 1
             chunk.append(cells)
             lines.append(reader.line_num)
+            lines_read[0] = reader.line_num
             if len(chunk) == 4096:
                 parse()
     except csv.Error as exc:
         raise UserError(f"cannot read: {exc}", f"{signals_csv}:{reader.line_num}") from None
     parse()
+    ended = text.endswith(("\n", "\r"))
     del text, reader
+    if cut is not None and short is not None:
+        cut.append(f"{signals_csv} is cut short: its last line, {short[0]}, has {short[1]} of "
+                   f"{width} fields (left out); read up to line {short[0] - 1}")
+    elif cut is not None and rows and not ended:
+        cut.append(f"{signals_csv} is cut short: its last line, {lines_read[0]}, has no end of "
+                   "line (its last cell may be cut)")
     if not header or not rows:
         return header, None
 

@@ -318,3 +318,95 @@ def test_the_bank_panel_is_left_out_where_neither_ride_has_a_bank(tmp_path, caps
     assert main(["compare", str(a), str(b), "--out", str(tmp_path / "cmp")]) == 0
     assert ("supercap_voltage_v" in drawn[0]) == shown
     assert drawn[0][-1] == "soc_pct" and len(drawn[0]) == 4 + shown
+
+
+def test_a_ride_without_signals_csv_is_said_to_cost_the_plot(rides, tmp_path, capsys):
+    """compare.png was skipped without a word (exit 0, compare.json only)."""
+    import shutil
+
+    from hil.cli import main
+
+    bare = tmp_path / "bare"
+    shutil.copytree(rides / "b", bare)
+    (bare / "signals.csv").unlink()
+    capsys.readouterr()
+    assert main(["compare", str(rides / "a"), str(bare), "--out", str(tmp_path / "cmp")]) == 0
+    line = f"compare.png not written: B's {bare / 'signals.csv'} is missing"
+    assert f"note: {line}" in capsys.readouterr().out.splitlines()
+    assert json.loads((tmp_path / "cmp" / "compare.json").read_text())["notes"] == [line]
+
+
+@pytest.mark.parametrize("tail", ["half", "last cell"])
+def test_a_signals_csv_cut_short_is_said_with_where_its_curves_stop(rides, tmp_path, capsys,
+                                                                   tail):
+    """`head -c` of a signals.csv plotted B's curves to 8.9 s of a 40 s ride, nothing said."""
+    from hil.cli import main
+
+    cut = tmp_path / "cut"
+    cut.mkdir()
+    (cut / "summary.json").write_text((rides / "b" / "summary.json").read_text())
+    lines = (rides / "b" / "signals.csv").read_text().splitlines()[:501]  # to 4.99 s
+    last = lines[-1][:lines[-1].index(",") + 3] if tail == "half" else lines[-1][:-1]
+    (cut / "signals.csv").write_text("\n".join(lines[:-1] + [last]))
+    capsys.readouterr()
+    assert main(["compare", str(rides / "a"), str(cut), "--out", str(tmp_path / "cmp")]) == 0
+    out = capsys.readouterr().out
+    notes = json.loads((tmp_path / "cmp" / "compare.json").read_text())["notes"]
+    assert len(notes) == 1 and f"note: {notes[0]}" in out.splitlines()
+    path = cut / "signals.csv"
+    if tail == "half":
+        assert notes[0].startswith(f"{path} is cut short: its last line, 501, has 2 of ")
+        assert notes[0].endswith("read up to line 500: its curves stop at 5.0 s of the "
+                                 "ride's 26 s")
+    else:
+        assert notes[0] == (f"{path} is cut short: its last line, 501, has no end of line "
+                            "(its last cell may be cut): its curves stop at 5.0 s of the "
+                            "ride's 26 s")
+
+
+def test_rides_of_another_length_scenario_vehicle_or_seed_are_said_to_differ(tmp_path, capsys):
+    """sil --duration 40 against --duration 30 showed -59.5 % battery energy as if it were
+    the change's."""
+    from hil.cli import main
+
+    base = {"mode": "sil", "scenario": "m365-urban", "scenario_ref": "m365-urban",
+            "vehicle": "m365-bench", "vehicle_ref": "m365-bench", "seed": 1,
+            "duration_s": 40.0, "distance_m": 10.0}
+    a = folder(tmp_path, "a", json.dumps(base))
+    b = folder(tmp_path, "b", json.dumps({**base, "duration_s": 30.0}))
+    c = folder(tmp_path, "c", json.dumps({**base, "scenario": "m365-urban-nobank",
+                                          "scenario_ref": "m365-urban-nobank",
+                                          "vehicle": "m365", "vehicle_ref": "m365", "seed": 2}))
+    capsys.readouterr()
+    assert main(["compare", str(a), str(b), "--out", str(tmp_path / "ab")]) == 0
+    assert "note: the rides differ in length: A 40 s, B 30 s" in capsys.readouterr().out
+    assert main(["compare", str(a), str(c), "--out", str(tmp_path / "ac")]) == 0
+    notes = json.loads((tmp_path / "ac" / "compare.json").read_text())["notes"]
+    assert [n.split(" (")[0] for n in notes] == [
+        "the rides differ in scenario: A m365-urban, B m365-urban-nobank",
+        "the rides differ in vehicle: A m365-bench, B m365", "the rides differ in seed: A 1, B 2"]
+    assert main(["compare", str(a), str(a), "--out", str(tmp_path / "aa")]) == 0
+    assert "notes" not in json.loads((tmp_path / "aa" / "compare.json").read_text())
+
+
+def test_a_ride_without_a_bank_has_no_bank_figures_not_zeros(tmp_path, capsys):
+    """A bankless ride's summary holds its bank figures as 0 (bank_enabled false): shown as 0
+    and -100 % against a bank ride, where a figure one ride lacks is `-`."""
+    from hil.cli import main
+
+    bank = {"mode": "sil", "distance_m": 10.0, "energy_supercap_in_wh": 0.5,
+            "energy_supercap_out_wh": 0.4, "max_supercap_voltage_v": 39.7}
+    a = folder(tmp_path, "a", json.dumps({**bank, "bank_enabled": True}))
+    b = folder(tmp_path, "b", json.dumps({**bank, "bank_enabled": False,
+                                          "energy_supercap_in_wh": 0.0,
+                                          "energy_supercap_out_wh": 0.0,
+                                          "max_supercap_voltage_v": 0.0}))
+    assert main(["compare", str(a), str(b), "--out", str(tmp_path / "cmp")]) == 0
+    rows = {r["key"]: r for r in json.loads((tmp_path / "cmp" / "compare.json").read_text())[
+        "rows"]}
+    for key in ("energy_supercap_in_wh", "energy_supercap_out_wh", "max_supercap_voltage_v"):
+        assert rows[key]["a"] == bank[key] and rows[key]["b"] is None, key
+        assert rows[key]["change"] is None and rows[key]["change_pct"] is None
+    line = next(x for x in capsys.readouterr().out.splitlines()
+                if x.startswith("max_supercap_voltage_v"))
+    assert line.split()[-3:] == ["-", "-", "-"]
