@@ -421,12 +421,20 @@ def build_parser() -> argparse.ArgumentParser:
         description="Ride a scenario in SIL once without the bank and once per "
                     "firmware.split_mode (the DC/DC ones with plant.bank.coupling=dcdc) and print "
                     "the battery's peak and RMS current and how much each strategy cuts them "
-                    "against the no-bank case. Writes nothing. Scooter-layout scenarios only "
-                    "(the study presets have no bank).")
-    split.add_argument("--scenario", default="m365-urban", metavar="S",
-                       help="built-in scenario name (`regen-hil list`) or path (default: m365-urban)")
-    split.add_argument("--duration", type=float, default=None, metavar="S",
-                       help="simulated seconds per ride (default: the scenario's length)")
+                    "against the no-bank case. With --out, writes split.csv (a row per ride "
+                    "as it finishes, sweep.csv's columns) and summary.json (the rows with the "
+                    "cuts, units). Scooter-layout scenarios only (the study presets have no "
+                    "bank). --set applies to every ride (another bank size, "
+                    "firmware.lowpass_tau_s, ...), as in a sweep; the cases set "
+                    "plant.bank.enabled, firmware.split_mode and plant.bank.coupling.",
+        epilog="example: regen-hil split-report --duration 60 --set firmware.lowpass_tau_s=1 "
+               "--set plant.bank.cell_capacitance_f=80 --out runs/split")
+    _scenario_options(split)
+    split.add_argument("--jobs", type=int, default=None, metavar="N",
+                       help="worker processes (default: one per core, at most one per ride)")
+    split.add_argument("--out", type=Path, default=None, metavar="DIR",
+                       help="output folder for split.csv and summary.json (default: none, the "
+                            "table only)")
     split.add_argument("--no-progress", action="store_true", help="no progress bar")
 
     cmp_ = sub.add_parser(
@@ -848,9 +856,14 @@ def cmd_split_report(args: argparse.Namespace) -> int:
     from .split_report import SPLIT_MODES, format_table, split_report
     from .sweep import CaseFailed
 
+    if args.jobs is not None and args.jobs < 1:
+        raise UserError(f"--jobs {args.jobs}: must be 1 or more")
+    out = None if args.out is None else choose_out_dir(args.out, "split")
     bar, update = case_progress(not args.no_progress, 1 + len(SPLIT_MODES))
     try:  # every case checked before any rides (bad input: one line, exit 2)
-        report = split_report(args.duration, args.scenario, progress=update)
+        report = split_report(args.duration, args.scenario, jobs=args.jobs, progress=update,
+                              overrides=args.overrides, seed=args.seed, vehicle=args.vehicle,
+                              out_dir=out)
     except CaseFailed as exc:
         print(f"regen-hil: split-report: a ride failed: {exc}", file=sys.stderr)
         return 1
@@ -858,6 +871,8 @@ def cmd_split_report(args: argparse.Namespace) -> int:
         if bar is not None:
             bar.close()
     print(format_table(report.rows))
+    if out is not None:
+        print(f"wrote {out}/ (split.csv, summary.json)")
     if report.status != "completed":  # the rides that finished, as a stopped sweep keeps them
         print(f"regen-hil: split-report {report.status}: {len(report.rows)} of "
               f"{1 + len(SPLIT_MODES)} rides finished", file=sys.stderr)

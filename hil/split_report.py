@@ -5,19 +5,27 @@ once per ``firmware.split_mode`` with it (the DC/DC strategies with ``plant.bank
 returns one row per case; ``main()`` prints them as a table. The rides are a sweep's cases
 (``hil.sweep.run_cases``: one worker process each, the same figures); the battery current is
 sampled every control period (positive = discharging; the peak is of its magnitude). Stopped
-(Ctrl-C, SIGTERM), it keeps the rides that finished, as a sweep does.
+(Ctrl-C, SIGTERM), it keeps the rides that finished, as a sweep does. ``--set``, ``--vehicle``,
+``--seed`` and ``--jobs`` mean what they mean to a sweep; ``--out`` writes a sweep's files
+(split.csv a row per ride as it finishes, then summary.json).
 """
 
 from __future__ import annotations
 
 import argparse
-from typing import Callable, NamedTuple, Optional
+import contextlib
+import time
+from pathlib import Path
+from typing import Callable, NamedTuple, Optional, Sequence
 
 from firmware.config import SPLIT_MODES
 from firmware.split import DCDC_MODES
 
+from .errors import UserError
+from .interrupts import no_interrupts
 from .scenario import load_scenario, require_can_path
-from .sweep import Case, Figures, check_cases, default_jobs, ride_cases
+from .sweep import (Case, Figures, RowFile, check_cases, default_jobs, ride_cases,
+                    summary_of)
 
 DEFAULT_SCENARIO = "m365-urban"
 
@@ -38,41 +46,64 @@ class SplitReport(NamedTuple):
     status: str  # "completed", or "interrupted" (Ctrl-C, SIGTERM, SIGHUP: the rows so far)
 
 
+#: The parameters split-report's cases set: a --set of one is refused (the cases would
+#: override it, or it would undo what a case compares).
+CASE_PARAMS = ("plant.bank.enabled", "firmware.split_mode", "plant.bank.coupling")
+
+
 def split_report(duration_s: Optional[float] = 60.0, scenario: str = DEFAULT_SCENARIO,
                  modes: Optional[tuple[str, ...]] = None,
                  jobs: Optional[int] = None,
-                 progress: Optional[Callable[[int, int], None]] = None) -> SplitReport:
+                 progress: Optional[Callable[[int, int], None]] = None,
+                 overrides: Sequence[str] = (), seed: Optional[int] = None,
+                 vehicle: Optional[str] = None,
+                 out_dir: Optional[Path] = None) -> SplitReport:
     """One row for the no-bank case, then one per split mode with the vehicle's bank switched
     on (``duration_s`` None: the scenario's own length); ``progress(done, total)`` after each
-    ride. Every case is checked first (UserError: an unknown scenario, a bad duration, a study
-    layout that has no scooter bank to split with). Stopped, it keeps the rows that finished
-    (``sweep.ride_cases``, as a sweep does); a ride that fails raises its CaseFailed."""
+    ride. ``overrides`` (``--set``), ``seed`` and ``vehicle`` apply to every case, as in a
+    sweep. Every case is checked first (UserError: an unknown scenario, a bad duration or
+    --set, a study layout that has no scooter bank to split with). With ``out_dir``, split.csv
+    gets a row as each ride finishes and summary.json follows (a sweep's writers). Stopped, it
+    keeps the rows that finished (``sweep.ride_cases``, as a sweep does); a ride that fails
+    raises its CaseFailed (after summary.json, status "failed", with ``out_dir``)."""
     modes = modes if modes is not None else SPLIT_MODES
+    base = tuple(overrides)
+    for item in base:
+        name = item.partition("=")[0].strip()
+        if name in CASE_PARAMS:
+            raise UserError(f"--set {item}: split-report sets {name} in its cases (no bank, then "
+                            "each strategy); leave it out")
     couplings = ["none"] + ["dcdc" if mode in DCDC_MODES else "passive" for mode in modes]
-    cases = [Case(0, ("no bank",), ("plant.bank.enabled=false",))] + [
-        Case(i, (mode,), ("plant.bank.enabled=true", f"firmware.split_mode={mode}",
-                          f"plant.bank.coupling={coupling}"))
+    cases = [Case(0, ("no bank",), base + ("plant.bank.enabled=false",))] + [
+        Case(i, (mode,), base + ("plant.bank.enabled=true", f"firmware.split_mode={mode}",
+                                 f"plant.bank.coupling={coupling}"))
         for i, (mode, coupling) in enumerate(zip(modes, couplings[1:]), 1)]
     # the layout first: a study plant would refuse the cases' plant.bank settings as unread
-    require_can_path(load_scenario(scenario, (), duration_s),
+    require_can_path(load_scenario(scenario, base, duration_s, seed, vehicle),
                      "in split-report (its cases switch the scooter's ionistor bank on and off)")
-    scenarios = check_cases(scenario, cases, (), duration_s, None)
+    wall = time.perf_counter()
+    scenarios = check_cases(scenario, cases, (), duration_s, seed, vehicle)
+    jobs = min(jobs or default_jobs(len(cases)), len(cases))
     figures: dict[int, Figures] = {}
+    if out_dir is not None:
+        out_dir.mkdir(parents=True, exist_ok=True)
+    with (RowFile(out_dir / "split.csv", ("strategy", "coupling")) if out_dir is not None
+          else contextlib.nullcontext()) as table:
 
-    def on_row(index: int, result: Figures) -> None:
-        figures[index] = result
-        if progress is not None:
-            progress(len(figures), len(cases))
+        def on_row(index: int, result: Figures) -> None:
+            figures[index] = result
+            if table is not None:
+                table.write(index, (cases[index].values[0], couplings[index]), result)
+            if progress is not None:
+                progress(len(figures), len(cases))
 
-    status, failed = ride_cases(cases, scenarios, jobs or default_jobs(len(cases)), on_row)
-    if failed is not None:
-        raise failed
-    base = figures.get(0)
+        status, failed = ride_cases(cases, scenarios, jobs, on_row)
+    base_figures = figures.get(0)
 
     def cut(key: str, f: Figures) -> Optional[float]:
-        if base is None:
+        if base_figures is None:
             return None
-        return 100.0 * (1.0 - f[key] / base[key]) if base[key] > 0 else 0.0
+        return 100.0 * (1.0 - f[key] / base_figures[key]) if base_figures[key] > 0 else 0.0
 
     rows = []
     for case, coupling in zip(cases, couplings):
@@ -82,6 +113,20 @@ def split_report(duration_s: Optional[float] = 60.0, scenario: str = DEFAULT_SCE
         rows.append(SplitRow(case.values[0], coupling, f["battery_peak_a"], f["battery_rms_a"],
                              cut("battery_peak_a", f), cut("battery_rms_a", f),
                              int(f["fault_steps"])))
+    if out_dir is not None:
+        from .recorder import write_json
+
+        error = None if failed is None else (
+            f"case {failed.index} ({cases[failed.index].values[0]}) failed: {failed}")
+        with no_interrupts():
+            ordered = [{"case": i, "strategy": cases[i].values[0], "coupling": couplings[i],
+                        **figures[i], "peak_cut_pct": cut("battery_peak_a", figures[i]),
+                        "rms_cut_pct": cut("battery_rms_a", figures[i])} for i in sorted(figures)]
+            write_json(out_dir / "summary.json", summary_of(
+                scenario, scenarios, "failed" if failed else status, error, duration_s, seed,
+                base, len(cases), jobs, time.perf_counter() - wall, ordered))
+    if failed is not None:
+        raise failed
     return SplitReport(rows, status)
 
 

@@ -387,16 +387,11 @@ def sweep(scenario: str, varies: Sequence[Vary], out_dir: Path, base: tuple[str,
     if progress is not None:
         progress(0, len(cases))
     out_dir.mkdir(parents=True, exist_ok=True)
-    with open(out_dir / "sweep.csv", "w", newline="") as f:
-        writer = csv.writer(f)
-        writer.writerow(["case", *names, *KEYS])
-        f.flush()
+    with RowFile(out_dir / "sweep.csv", names) as table:
 
         def on_row(index: int, figures: Figures) -> None:
             case = cases[index]
-            writer.writerow([index, *case.values,
-                             *("" if figures[k] is None else repr(figures[k]) for k in KEYS)])
-            f.flush()
+            table.write(index, case.values, figures)
             rows[index] = {"case": index, **dict(zip(names, _parsed(varies, case))), **figures,
                            "profile_fit": scenarios[index].profile_fit or None}
             if progress is not None:
@@ -407,25 +402,58 @@ def sweep(scenario: str, varies: Sequence[Vary], out_dir: Path, base: tuple[str,
              f"case {failed.index} ({describe(varies, cases[failed.index])}) failed: {failed}")
     with no_interrupts():
         ordered = [rows[i] for i in sorted(rows)]
-        summary = {"scenario": scenario, "status": status, "error": error,
-                   "vehicle": scenarios[0].vehicle if scenarios else None,
-                   "vehicle_ref": scenarios[0].vehicle_ref if scenarios else None,
-                   # what the cases rode: the scenario's own where none was given
-                   "duration_s": scenarios[0].duration_s if scenarios else duration_s,
-                   "seed": scenarios[0].seed if scenarios else seed,
-                   "set": list(base),
-                   # the fit every case shares; where they differ, each row's own
-                   "profile_fit": _common_fit(scenarios),
-                   "vary": {v.name: list(v.parsed or v.values) for v in varies},
-                   "cases": len(cases), "finished": len(rows), "jobs": jobs,
-                   "wall_s": round(time.perf_counter() - wall, 3),
-                   "check_s": round(check_s, 3),
-                   "metrics": {k: {"unit": u, "meaning": m} for k, u, m in METRICS},
-                   "rows": ordered}
+        summary = summary_of(scenario, scenarios, status, error, duration_s, seed, base,
+                             len(cases), jobs, time.perf_counter() - wall, ordered,
+                             # the fit every case shares; where they differ, each row's own
+                             profile_fit=_common_fit(scenarios),
+                             vary={v.name: list(v.parsed or v.values) for v in varies},
+                             check_s=round(check_s, 3))
         write_json(out_dir / "summary.json", summary)
         if ordered:
             write_plot(varies, ordered, out_dir / "sweep.png", f"sweep of {scenario}")
     return summary
+
+
+class RowFile:
+    """A CSV of a row per case as each finishes, flushed at once (a stopped run keeps its
+    finished cases): ``case``, the case's ``names`` (its varied values, or split-report's
+    strategy and coupling), then every figure (:data:`KEYS`; blank where it is None)."""
+
+    def __init__(self, path: Path, names: Sequence[str]) -> None:
+        self._file = open(path, "w", newline="")
+        self._writer = csv.writer(self._file)
+        self._writer.writerow(["case", *names, *KEYS])
+        self._file.flush()
+
+    def write(self, index: int, values: Sequence[Any], figures: Figures) -> None:
+        self._writer.writerow([index, *values, *("" if figures[k] is None else repr(figures[k])
+                                                 for k in KEYS)])
+        self._file.flush()
+
+    def __enter__(self) -> "RowFile":
+        return self
+
+    def __exit__(self, *exc: Any) -> None:
+        self._file.close()
+
+
+def summary_of(scenario: str, scenarios: Sequence[Scenario], status: str, error: Optional[str],
+               duration_s: Optional[float], seed: Optional[int], base: Sequence[str],
+               cases: int, jobs: int, wall_s: float, rows: list[dict[str, Any]],
+               **extra: Any) -> dict[str, Any]:
+    """summary.json of a run of cases (a sweep's, split-report's): what they rode (the
+    scenario's own duration and seed where none was given), how far they got, every figure's
+    unit and meaning, the rows in case order; ``extra`` keys before the counts."""
+    return {"scenario": scenario, "status": status, "error": error,
+            "vehicle": scenarios[0].vehicle if scenarios else None,
+            "vehicle_ref": scenarios[0].vehicle_ref if scenarios else None,
+            "duration_s": scenarios[0].duration_s if scenarios else duration_s,
+            "seed": scenarios[0].seed if scenarios else seed,
+            "set": list(base), **extra,
+            "cases": cases, "finished": len(rows), "jobs": jobs,
+            "wall_s": round(wall_s, 3),
+            "metrics": {k: {"unit": u, "meaning": m} for k, u, m in METRICS},
+            "rows": rows}
 
 
 def _common_fit(scenarios: Sequence[Scenario]) -> Optional[str]:

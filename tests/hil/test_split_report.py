@@ -47,11 +47,17 @@ def test_a_vehicle_without_a_bank_gets_one_for_the_strategies() -> None:
     (["--scenario", "hev-coast-brake", "--duration", "2"], "only 'scooter' layouts ride in "
                                                           "split-report (its cases switch the "
                                                           "scooter's ionistor bank"),
+    (["--set", "firmware.split_mode=dcdc"], "--set firmware.split_mode=dcdc: split-report sets "
+                                            "firmware.split_mode in its cases"),
+    (["--set", "firmware.lowpass_tau_s=-1"], "--set firmware.lowpass_tau_s=-1"),
+    (["--jobs", "0"], "--jobs 0: must be 1 or more"),
 ])
-def test_bad_input_is_one_line_exit_2_before_any_ride(argv, fragment, capsys) -> None:
+def test_bad_input_is_one_line_exit_2_before_any_ride(argv, fragment, capsys, tmp_path) -> None:
     from hil.cli import main
 
-    assert main(["split-report", *argv, "--no-progress"]) == 2
+    out = tmp_path / "out"
+    assert main(["split-report", *argv, "--no-progress", "--out", str(out)]) == 2
+    assert not out.exists()
     captured = capsys.readouterr()
     err = captured.err.strip().splitlines()
     assert len(err) == 1 and fragment in err[0] and "sweep case" not in err[0], err
@@ -74,3 +80,39 @@ def test_a_stopped_split_report_prints_the_rides_that_finished(signum):
     finished = int(err.split(" rides finished")[0].rsplit(" of ", 1)[0].rsplit(" ", 1)[1])
     assert "split-report interrupted" in err and finished == len(table) - 1, (out, err)
     assert "Traceback" not in err
+
+
+def test_set_seed_vehicle_and_out_ride_every_case_and_write_a_sweeps_files(tmp_path, capsys):
+    """split-report had no --set, --vehicle, --seed, --jobs or --out: another bank size or
+    low-pass constant could not be tried, nor the table kept."""
+    import csv
+    import json
+
+    from hil.cli import main
+
+    quick = split_report(3.0, modes=("lowpass",), overrides=("firmware.lowpass_tau_s=0.5",))
+    slow = split_report(3.0, modes=("lowpass",))
+    assert quick.rows[0] == slow.rows[0]  # no bank: the low-pass is not ridden
+    assert quick.rows[1].rms_a != slow.rows[1].rms_a
+    out = tmp_path / "out"
+    assert main(["split-report", "--duration", "3", "--set", "firmware.lowpass_tau_s=0.5",
+                 "--seed", "4", "--vehicle", "m365-bench", "--jobs", "2", "--out", str(out),
+                 "--no-progress"]) == 0
+    printed = capsys.readouterr().out.splitlines()
+    assert printed[-1] == f"wrote {out}/ (split.csv, summary.json)"
+    with (out / "split.csv").open() as f:
+        rows = list(csv.DictReader(f))
+    assert [r["strategy"] for r in sorted(rows, key=lambda r: int(r["case"]))] == [
+        "no bank", "passive", "switched", "dcdc", "lowpass", "soe_target"]
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["status"] == "completed" and summary["seed"] == 4
+    assert summary["set"] == ["firmware.lowpass_tau_s=0.5"] and summary["finished"] == 6
+    assert summary["vehicle"] == "m365-bench"
+    by_case = {r["case"]: r for r in summary["rows"]}
+    for r in rows:  # split.csv's figures are summary.json's, which the table prints
+        assert float(r["battery_rms_a"]) == by_case[int(r["case"])]["battery_rms_a"]
+    table = {line.split()[0]: line for line in printed[1:7]}
+    lowpass = by_case[4]
+    assert lowpass["strategy"] == "lowpass"
+    assert f"{lowpass['battery_rms_a']:8.2f}" in table["lowpass"]
+    assert f"{lowpass['rms_cut_pct']:7.1f}%" in table["lowpass"]
