@@ -24,14 +24,13 @@ import signal
 import time
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from concurrent.futures.process import BrokenProcessPool
-from multiprocessing import resource_tracker
 from pathlib import Path
 from typing import Any, Callable, Iterator, NamedTuple, Optional, Sequence
 
 from . import codec as C
 from . import loops
 from .errors import UserError
-from .interrupts import end_with_parent, no_interrupts
+from .interrupts import end_with_parent, no_interrupts, start_resource_tracker
 from .params import default_tree, set_param
 from .recorder import write_png
 from .harness import make_nodes, plan_sil, ride_study
@@ -83,8 +82,12 @@ def parse_vary(items: Sequence[str], base: Sequence[str] = ()) -> list[Vary]:
         name, eq, rest = item.partition("=")
         name = name.strip()
         values = tuple(v.strip() for v in rest.split(","))
-        if not eq or not name or not rest.strip() or any(not v for v in values):
+        if not eq or not name or not rest.strip():
             raise UserError(f"--vary {item!r}: expected NAME=V1,V2,... (comma-separated values)")
+        empty = [i for i, v in enumerate(values, 1) if not v]
+        if empty:
+            raise UserError(f"--vary {item!r}: value {empty[0]} of {len(values)} is empty "
+                            "(a comma too many?)")
         if name in {v.name for v in out}:
             raise UserError(f"--vary {item!r}: {name} is varied twice")
         parsed = tuple(parsed_value(name, v) for v in values)
@@ -141,11 +144,13 @@ def _check_ride(sc: Scenario) -> None:
 
 def check_cases(scenario: str, cases: Sequence[Case], varies: Sequence[Vary],
                 duration_s: Optional[float], seed: Optional[int],
-                vehicle: Optional[str] = None) -> list[Scenario]:
+                vehicle: Optional[str] = None,
+                progress: Optional[Callable[[int, int], None]] = None) -> list[Scenario]:
     """Load every case's scenario and build its nodes before anything runs: a bad name, value
     or combination is a one-line error (naming the --vary it came from) with no output.
     Returns the loaded scenarios, one per case: the cases ride these (the workers do not read
-    the scenario file again, so every row is of the file as it was checked)."""
+    the scenario file again, so every row is of the file as it was checked).
+    ``progress(done, total)`` after each case checked (about 5 ms a case)."""
     n_base = len(cases[0].overrides) - len(varies) if cases else 0
     base = cases[0].overrides[:n_base] if cases and varies else ()
 
@@ -175,6 +180,8 @@ def check_cases(scenario: str, cases: Sequence[Case], varies: Sequence[Vary],
             raise UserError(f"{text} (sweep case {describe(varies, case)})") from None
         except (ValueError, OverflowError, ArithmeticError) as exc:
             raise UserError(f"sweep case {describe(varies, case)}: {exc}") from None
+        if progress is not None:
+            progress(len(loaded), len(cases))
     return loaded
 
 
@@ -289,13 +296,13 @@ def run_cases(cases: Sequence[Case], scenarios: Sequence[Scenario], jobs: int = 
     # is inherited across exec: a Ctrl-C while one is still starting, before its initializer
     # ignores it, used to print a KeyboardInterrupt traceback from every worker. One that
     # reaches the parent meanwhile waits until its mask is restored, and is raised there.
-    # (multiprocessing's resource tracker, started with the pool's first lock, unblocks
-    # SIGINT after starting: started first, it leaves the mask alone.)
-    resource_tracker.ensure_running()
+    # multiprocessing's resource tracker is started first, with SIGHUP blocked for good
+    # (``interrupts.start_resource_tracker``).
     pool: Optional[ProcessPoolExecutor] = None
-    held = signal.pthread_sigmask(signal.SIG_BLOCK, WORKER_IGNORES)
     try:
+        held = start_resource_tracker()
         try:
+            signal.pthread_sigmask(signal.SIG_BLOCK, WORKER_IGNORES)
             pool = ProcessPoolExecutor(min(jobs, len(work)), mp_context=ctx,
                                        initializer=_quiet_worker,
                                        initargs=(os.getpid(),))
@@ -339,6 +346,11 @@ def ride_cases(cases: Sequence[Case], scenarios: Sequence[Scenario], jobs: int,
             results.close()  # stops the workers
 
 
+#: A sweep of this many cases or more shows its check's progress (at about 5 ms a case, the
+#: check of 10,000 takes a minute; of a few cases, a blink not worth a bar).
+CHECK_PROGRESS_FROM = 100
+
+
 def default_jobs(n_cases: int) -> int:
     return max(1, min(n_cases, os.cpu_count() or 1))
 
@@ -348,35 +360,38 @@ def sweep(scenario: str, varies: Sequence[Vary], out_dir: Path, base: tuple[str,
           jobs: Optional[int] = None,
           progress: Optional[Callable[[int, int], None]] = None,
           note: Optional[Callable[[str], None]] = None,
-          vehicle: Optional[str] = None) -> dict[str, Any]:
+          vehicle: Optional[str] = None,
+          check_progress: Optional[Callable[[int, int], None]] = None) -> dict[str, Any]:
     """Ride every case into ``out_dir`` (sweep.csv as they finish, then summary.json and
     sweep.png); returns the summary. Ctrl-C keeps the finished rows (status "interrupted"); a
     case that fails ends the sweep with status "failed" and the error in the summary.
     ``note(text)`` hears, once the cases are checked and before any rides, how their profile
     was fitted to the vehicle (``fit_notes``). ``vehicle`` (``--vehicle``) rides in place of
-    the scenario's own."""
+    the scenario's own. ``check_progress(done, total)`` hears the check of a sweep of
+    ``CHECK_PROGRESS_FROM`` cases or more, case by case; ``progress(done, total)`` the rides,
+    from ``(0, total)`` as they start. The summary's ``wall_s`` counts both, ``check_s`` the
+    check alone."""
     from .recorder import write_json
 
+    wall = time.perf_counter()
     cases = make_cases(varies, base)
-    scenarios = check_cases(scenario, cases, varies, duration_s, seed, vehicle)
+    scenarios = check_cases(scenario, cases, varies, duration_s, seed, vehicle,
+                            check_progress if len(cases) >= CHECK_PROGRESS_FROM else None)
+    check_s = time.perf_counter() - wall
     if note is not None:
         for text in fit_notes(varies, cases, scenarios):
             note(text)
     jobs = min(jobs or default_jobs(len(cases)), len(cases))
     names = [v.name for v in varies]
     rows: dict[int, dict[str, Any]] = {}
-    wall = time.perf_counter()
+    if progress is not None:
+        progress(0, len(cases))
     out_dir.mkdir(parents=True, exist_ok=True)
-    with open(out_dir / "sweep.csv", "w", newline="") as f:
-        writer = csv.writer(f)
-        writer.writerow(["case", *names, *KEYS])
-        f.flush()
+    with RowFile(out_dir / "sweep.csv", names) as table:
 
         def on_row(index: int, figures: Figures) -> None:
             case = cases[index]
-            writer.writerow([index, *case.values,
-                             *("" if figures[k] is None else repr(figures[k]) for k in KEYS)])
-            f.flush()
+            table.write(index, case.values, figures)
             rows[index] = {"case": index, **dict(zip(names, _parsed(varies, case))), **figures,
                            "profile_fit": scenarios[index].profile_fit or None}
             if progress is not None:
@@ -387,24 +402,58 @@ def sweep(scenario: str, varies: Sequence[Vary], out_dir: Path, base: tuple[str,
              f"case {failed.index} ({describe(varies, cases[failed.index])}) failed: {failed}")
     with no_interrupts():
         ordered = [rows[i] for i in sorted(rows)]
-        summary = {"scenario": scenario, "status": status, "error": error,
-                   "vehicle": scenarios[0].vehicle if scenarios else None,
-                   "vehicle_ref": scenarios[0].vehicle_ref if scenarios else None,
-                   # what the cases rode: the scenario's own where none was given
-                   "duration_s": scenarios[0].duration_s if scenarios else duration_s,
-                   "seed": scenarios[0].seed if scenarios else seed,
-                   "set": list(base),
-                   # the fit every case shares; where they differ, each row's own
-                   "profile_fit": _common_fit(scenarios),
-                   "vary": {v.name: list(v.parsed or v.values) for v in varies},
-                   "cases": len(cases), "finished": len(rows), "jobs": jobs,
-                   "wall_s": round(time.perf_counter() - wall, 3),
-                   "metrics": {k: {"unit": u, "meaning": m} for k, u, m in METRICS},
-                   "rows": ordered}
+        summary = summary_of(scenario, scenarios, status, error, duration_s, seed, base,
+                             len(cases), jobs, time.perf_counter() - wall, ordered,
+                             # the fit every case shares; where they differ, each row's own
+                             profile_fit=_common_fit(scenarios),
+                             vary={v.name: list(v.parsed or v.values) for v in varies},
+                             check_s=round(check_s, 3))
         write_json(out_dir / "summary.json", summary)
         if ordered:
             write_plot(varies, ordered, out_dir / "sweep.png", f"sweep of {scenario}")
     return summary
+
+
+class RowFile:
+    """A CSV of a row per case as each finishes, flushed at once (a stopped run keeps its
+    finished cases): ``case``, the case's ``names`` (its varied values, or split-report's
+    strategy and coupling), then every figure (:data:`KEYS`; blank where it is None)."""
+
+    def __init__(self, path: Path, names: Sequence[str]) -> None:
+        self._file = open(path, "w", newline="")
+        self._writer = csv.writer(self._file)
+        self._writer.writerow(["case", *names, *KEYS])
+        self._file.flush()
+
+    def write(self, index: int, values: Sequence[Any], figures: Figures) -> None:
+        self._writer.writerow([index, *values, *("" if figures[k] is None else repr(figures[k])
+                                                 for k in KEYS)])
+        self._file.flush()
+
+    def __enter__(self) -> "RowFile":
+        return self
+
+    def __exit__(self, *exc: Any) -> None:
+        self._file.close()
+
+
+def summary_of(scenario: str, scenarios: Sequence[Scenario], status: str, error: Optional[str],
+               duration_s: Optional[float], seed: Optional[int], base: Sequence[str],
+               cases: int, jobs: int, wall_s: float, rows: list[dict[str, Any]],
+               **extra: Any) -> dict[str, Any]:
+    """summary.json of a run of cases (a sweep's, split-report's): what they rode (the
+    scenario's own duration and seed where none was given), how far they got, every figure's
+    unit and meaning, the rows in case order; ``extra`` keys before the counts."""
+    return {"scenario": scenario, "status": status, "error": error,
+            "vehicle": scenarios[0].vehicle if scenarios else None,
+            "vehicle_ref": scenarios[0].vehicle_ref if scenarios else None,
+            "duration_s": scenarios[0].duration_s if scenarios else duration_s,
+            "seed": scenarios[0].seed if scenarios else seed,
+            "set": list(base), **extra,
+            "cases": cases, "finished": len(rows), "jobs": jobs,
+            "wall_s": round(wall_s, 3),
+            "metrics": {k: {"unit": u, "meaning": m} for k, u, m in METRICS},
+            "rows": rows}
 
 
 def _common_fit(scenarios: Sequence[Scenario]) -> Optional[str]:
@@ -479,6 +528,11 @@ def _hold_flat(ax: Any, values: list[float]) -> None:
             fontsize=8, color="0.4")
 
 
+#: Lines per panel up to which sweep.png labels them in a legend: a 2000-case sweep's 100
+#: lines took a 12 s legend that squeezed the panels to nothing.
+LEGEND_UP_TO = 12
+
+
 def write_plot(varies: Sequence[Vary], rows: Sequence[dict[str, Any]], png: Path,
                title: str = "") -> None:
     """The plotted figures against the first varied parameter, a line per combination of the
@@ -513,8 +567,11 @@ def write_plot(varies: Sequence[Vary], rows: Sequence[dict[str, Any]], png: Path
             ax.set_xticks(list(pos.values()), [labels[k] for k in pos])
         ax.ticklabel_format(axis="y", useOffset=False)
         ax.grid(alpha=0.3)
-        if rest:
+        if rest and len(groups) <= LEGEND_UP_TO:
             ax.legend(fontsize=7)
+        elif rest:
+            ax.set_title(f"{len(groups)} lines, one per {', '.join(v.name for v in rest)} "
+                         "(too many to label: sweep.csv has them)", fontsize=8)
     if title:
         fig.suptitle(title)
     write_png(fig, png, dpi=90)
