@@ -135,7 +135,7 @@ def _convert(name: str, hint: Any, value: Any, parse_text: bool = True) -> Any:
             return value
     elif typing.get_origin(hint) is tuple:
         (elem,) = typing.get_args(hint)[:1]
-        items = value.split(",") if text else value
+        items = _table_items(value) if text else value
         if isinstance(items, (list, tuple)):
             try:
                 return tuple(_convert(name, elem, item.strip() if isinstance(item, str) else item,
@@ -144,8 +144,20 @@ def _convert(name: str, hint: Any, value: Any, parse_text: bool = True) -> Any:
                 raise
             except UserError:
                 pass  # an element of the wrong type: the tuple's type is what to name
-    raise UserError(f"wrong type for {name}: expected {_type_name(hint)}, got {value!r}",
+    form = " (values separated by commas, e.g. 1,2,3)" if typing.get_origin(hint) is tuple else ""
+    raise UserError(f"wrong type for {name}: expected {_type_name(hint)}{form}, got {value!r}",
                     field=name)
+
+
+def _table_items(text: str) -> list[str]:
+    """A table's values from ``--set`` text: ``3200,3460`` as it is written there, or
+    ``(3200, 3460)`` / ``[3200, 3460]`` as ``regen-hil params`` prints it (and TOML writes it)."""
+    text = text.strip()
+    for start, end in ("()", "[]"):
+        if text.startswith(start) and text.endswith(end):
+            text = text[1:-1]
+            break
+    return text.split(",")
 
 
 #: Supervision times once counted in control periods, now in seconds (a count meant another

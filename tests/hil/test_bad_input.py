@@ -494,3 +494,19 @@ def test_no_command_is_a_usage_error_with_the_help_on_stderr(capsys):
     out, err = capsys.readouterr()
     assert out == ""
     assert err.startswith("usage: regen-hil") and "reproduce" in err and "split-report" in err
+
+
+@pytest.mark.parametrize("text", ["3200,3460,4200", "(3200, 3460, 4200)", "[3200,3460,4200]",
+                                  " 3200, 3460, 4200 "])
+def test_a_table_is_set_as_params_prints_it_or_as_bare_commas(text):
+    """``regen-hil params`` prints a table as ``(3200, 3460, ...)``: given back to --set in
+    that form it was a wrong type (only the bare ``3200,3460,...`` was read)."""
+    tree = load_scenario("m365-urban", (f"firmware.cell_ocv_mv={text}",)).tree
+    assert tree.firmware.cell_ocv_mv == (3200, 3460, 4200)
+
+
+def test_a_table_of_the_wrong_type_says_how_a_table_is_written():
+    with pytest.raises(UserError, match=r"^--set firmware.cell_ocv_mv=3200,3460.5: wrong type "
+                                        r"for firmware.cell_ocv_mv: expected tuple\[int, \.\.\.\] "
+                                        r"\(values separated by commas, e.g. 1,2,3\), got "):
+        load_scenario("m365-urban", ("firmware.cell_ocv_mv=3200,3460.5",))
