@@ -42,6 +42,8 @@ PYTHON_CAN_CSV = ("timestamp", "arbitration_id", "extended")
 BLF_HEADER_SIZE = 144
 #: The fixed part of a BLF file header, what any reader needs before anything else.
 BLF_FILE_HEADER_BYTES = 72
+#: The bytes a BLF file starts with.
+BLF_SIGNATURE = b"LOGG"
 
 #: Bench CSV inputs: (what, counts column, physical column). Each input needs exactly one of the
 #: two (a header with both is refused: which one the bench meant is not the replay's to guess).
@@ -513,10 +515,19 @@ def _open_log(path: Path, lenient: bool = False) -> tuple[Any, Optional[_Lines],
     try:
         if suffix == ".blf":
             size = path.stat().st_size
+            if size == 0:  # an empty log, as an empty candump or ASC file
+                raise UserError("no frames", str(path))
             if size < BLF_FILE_HEADER_BYTES:  # python-can: "unpack requires a buffer of 72 bytes"
-                raise UserError(f"not a readable bus log: {size} bytes, shorter than a BLF file "
-                                f"header ({BLF_FILE_HEADER_BYTES} bytes): an empty or cut-off "
-                                "file", str(path))
+                data = path.read_bytes()
+                if not BLF_SIGNATURE.startswith(data[:4]):
+                    raise UserError(f"not a readable bus log: {size} bytes, and not a BLF file "
+                                    f"(it starts {data[:4]!r}, not {BLF_SIGNATURE!r})", str(path))
+                declared = int.from_bytes(data[16:24], "little") if size >= 24 else 0
+                given = (f", {size} bytes of the {declared} its header gives"
+                         if declared > BLF_HEADER_SIZE else "")
+                raise UserError(f"cut short (truncated): it ends inside its header ({size} of "
+                                f"its {BLF_HEADER_SIZE} bytes){given}; no frame in it is whole",
+                                str(path))
             reader = can.BLFReader(str(path))
             size, declared = path.stat().st_size, reader.file_size
             cut = None

@@ -194,12 +194,22 @@ def test_a_whole_asc_and_blf_replay_and_a_truncated_one_as_far_as_it_is_whole(tm
     open_blf = tmp_path / "open.blf"
     open_blf.write_bytes(data[:16] + (144).to_bytes(8, "little") + data[24:])  # file size
     replayed_cut(tmp_path, capsys, open_blf, "its header was never completed", STEPS)
-    # empty, or cut inside the file header: python-can's "unpack requires a buffer of 72 bytes"
-    for size in (0, 50):
+    # empty, or cut inside the file header's fixed part (python-can: "unpack requires a buffer
+    # of 72 bytes"): both were "shorter than a BLF file header (72 bytes)", though an empty log
+    # is "no frames" as an empty candump or ASC file is, and a cut one is cut short
+    stub = tmp_path / "stub0.blf"
+    stub.write_bytes(b"")
+    assert_refused(tmp_path, capsys, stub, "stub0.blf: no frames")
+    for size, given in ((10, ""), (50, f", 50 bytes of the {len(data)} its header gives")):
         stub = tmp_path / f"stub{size}.blf"
         stub.write_bytes(data[:size])
-        assert_refused(tmp_path, capsys, stub, f"stub{size}.blf: not a readable bus log: {size} "
-                                               "bytes, shorter than a BLF file header (72 bytes)")
+        assert_refused(tmp_path, capsys, stub, f"stub{size}.blf: cut short (truncated): it ends "
+                       f"inside its header ({size} of its 144 bytes){given}; no frame in it is "
+                       "whole")
+    other = tmp_path / "other.blf"  # not a BLF at all
+    other.write_bytes(b"1234567890")
+    assert_refused(tmp_path, capsys, other, "other.blf: not a readable bus log: 10 bytes, and "
+                   "not a BLF file (it starts b'1234', not b'LOGG')")
     # cut inside the rest of its header (head -c 100), or before its first object ends: it
     # was refused as "no frames", as an empty log is; it is a log cut short
     for size in (100, 200):
