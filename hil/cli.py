@@ -480,7 +480,7 @@ def cmd_run(args: argparse.Namespace, sil: bool) -> int:
     if sil:
         plan = plan_sil(scenario, args.record_hz, bus_log=args.bus_log)
     else:
-        require_can_path(scenario)
+        require_can_path(scenario, vehicle_option=args.vehicle)
         plan = SilPlan(False, record_rate_hz(args.record_hz,
                                              scenario.tree.firmware.control_period_s))
     if scenario.profile_fit:  # said before the ride, and again in its summary's notes
@@ -613,7 +613,7 @@ def cmd_node(args: argparse.Namespace) -> int:
 
     scenario = load_scenario(args.scenario, tuple(args.overrides), args.duration, args.seed,
                              args.vehicle)
-    require_can_path(scenario)
+    require_can_path(scenario, vehicle_option=args.vehicle)
     busmod.check_interface(args.interface)
     _node_refusals(args)
     args.record_hz = record_rate_hz(args.record_hz, scenario.tree.firmware.control_period_s)
@@ -753,7 +753,7 @@ def cmd_replay(args: argparse.Namespace) -> int:
     if beside is not None:
         print(f"regen-hil: replaying into the firmware of scenario {ref} (from {beside})",
               file=sys.stderr)
-    require_can_path(scenario)
+    require_can_path(scenario, vehicle_option=args.vehicle)
     column = target_column(recording, scenario)
     channel = ""
     if args.interface is not None:

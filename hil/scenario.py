@@ -571,15 +571,17 @@ def scenario_ref(scenario: Scenario) -> str:
     return str(Path(where).resolve())
 
 
-def require_can_path(scenario: Scenario, where: str = "over CAN (run, node)") -> None:
+def require_can_path(scenario: Scenario, where: str = "over CAN (run, node)",
+                     vehicle_option: Optional[str] = None) -> None:
     """Refuse a vehicle whose plant the bus nodes cannot build (a study-only layout);
-    ``where`` says what needs them."""
+    ``where`` says what needs them. The error names ``--vehicle`` where the vehicle came from
+    it (``vehicle_option``, the option's value), else the scenario that names it."""
     layout = scenario.tree.plant.layout
     if layout != "scooter":
         raise UserError(f"vehicle {scenario.vehicle!r} has plant.layout = {layout!r}: only "
                         f"'scooter' layouts ride {where}; ride its [[phase]] or profile "
                         "scenarios with `regen-hil sil`, its studies with `regen-hil reproduce`",
-                        scenario.source)
+                        f"--vehicle {vehicle_option}" if vehicle_option else scenario.source)
 
 
 def _negative_seed(seed: int) -> str:

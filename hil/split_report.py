@@ -80,7 +80,8 @@ def split_report(duration_s: Optional[float] = 60.0, scenario: str = DEFAULT_SCE
         for i, (mode, coupling) in enumerate(zip(modes, couplings[1:]), 1)]
     # the layout first: a study plant would refuse the cases' plant.bank settings as unread
     require_can_path(load_scenario(scenario, base, duration_s, seed, vehicle),
-                     "in split-report (its cases switch the scooter's ionistor bank on and off)")
+                     "in split-report (its cases switch the scooter's ionistor bank on and off)",
+                     vehicle)
     wall = time.perf_counter()
     scenarios = check_cases(scenario, cases, (), duration_s, seed, vehicle)
     jobs = min(jobs or default_jobs(len(cases)), len(cases))

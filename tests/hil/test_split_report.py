@@ -51,6 +51,9 @@ def test_a_vehicle_without_a_bank_gets_one_for_the_strategies() -> None:
                                             "firmware.split_mode in its cases"),
     (["--set", "firmware.lowpass_tau_s=-1"], "--set firmware.lowpass_tau_s=-1"),
     (["--jobs", "0"], "--jobs 0: must be 1 or more"),
+    # the study vehicle came from --vehicle: the error blamed the default scenario's file
+    (["--vehicle", "ev-speed-pi", "--duration", "1"], "error: --vehicle ev-speed-pi: vehicle "
+                                                      "'ev-speed-pi' has plant.layout"),
 ])
 def test_bad_input_is_one_line_exit_2_before_any_ride(argv, fragment, capsys, tmp_path) -> None:
     from hil.cli import main

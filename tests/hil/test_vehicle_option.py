@@ -74,8 +74,8 @@ def test_a_vehicle_is_refused_as_the_scenarios_own_field_would_be(tmp_path, caps
     assert f"{scenario}:5: firmware.kers_level: a single_wheel-layout ride" in given
     assert not (tmp_path / "a").exists()
     assert main(["run", "--vehicle", "ev-iswara", "--out", str(tmp_path / "c")]) == 2
-    assert "vehicle 'ev-iswara' has plant.layout = 'single_wheel': only 'scooter' layouts " \
-        "ride over CAN" in capsys.readouterr().err
+    assert "error: --vehicle ev-iswara: vehicle 'ev-iswara' has plant.layout = 'single_wheel': " \
+        "only 'scooter' layouts ride over CAN" in capsys.readouterr().err  # not m365-urban.toml's
 
 
 def test_a_sweep_rides_the_vehicle_given(tmp_path):
