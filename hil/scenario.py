@@ -424,25 +424,39 @@ def _phases(data: Any, text: str, where: str) -> tuple[Phase, ...]:
             field = sorted(unknown)[0]
             raise UserError(f"[[phase]] {index + 1}: unknown field {field!r}", at_field(field))
         for field, value in table.items():
-            if isinstance(value, bool) or not isinstance(value, (int, float)) or \
-                    not math.isfinite(value):
+            if isinstance(value, bool) or not isinstance(value, (int, float)):
+                raise UserError(f"[[phase]] {index + 1}: field {field} must be a number, got "
+                                f"{toml_value(value)}", at_field(field))
+            if not math.isfinite(value):
                 raise UserError(f"[[phase]] {index + 1}: field {field} must be a finite number, "
-                                f"got {value!r}", at_field(field))
+                                f"got {toml_value(value)}", at_field(field))
         if "duration_s" not in table:
             raise UserError(f"[[phase]] {index + 1}: field duration_s is required", at)
         phase = Phase(**{k: float(v) for k, v in table.items()})
         for field in ("throttle", "brake"):
             if not 0.0 <= getattr(phase, field) <= 1.0:
-                raise UserError(f"[[phase]] {index + 1}: field {field} must be within 0..1",
-                                at_field(field))
+                raise UserError(f"[[phase]] {index + 1}: field {field} must be within 0..1, got "
+                                f"{toml_value(table[field])}", at_field(field))
         if not 0 < phase.duration_s < math.inf:
-            raise UserError(f"[[phase]] {index + 1}: field duration_s must be positive",
+            raise UserError(f"[[phase]] {index + 1}: field duration_s must be a positive number "
+                            f"of seconds, got {toml_value(table['duration_s'])}",
                             at_field("duration_s"))
         if abs(phase.grade_pct) > MAX_GRADE_PCT:
             raise UserError(f"[[phase]] {index + 1}: field grade_pct {phase.grade_pct:g} % "
                             f"{_STEEP}", at_field("grade_pct"))
         phases.append(phase)
     return tuple(phases)
+
+
+def toml_value(value: Any) -> str:
+    """``value`` as the TOML file wrote it, for an error: ``true``, ``"10"``, ``-5``, ``nan``."""
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, str):
+        return '"' + value.replace("\\", "\\\\").replace('"', '\\"') + '"'
+    if isinstance(value, float) and not math.isfinite(value):
+        return "nan" if value != value else ("inf" if value > 0 else "-inf")
+    return repr(value)
 
 
 _PHASE_HEADER = re.compile(r"^\s*\[\[\s*phase\s*\]\]")
@@ -900,7 +914,8 @@ def load_scenario(ref: str, overrides: tuple[str, ...] = (), duration_s: Optiona
     length = data.get("duration_s", natural)
     if not isinstance(length, (int, float)) or isinstance(length, bool) or \
             not 0 < length < math.inf:  # the file's own, checked even when --duration overrides it
-        raise UserError(f"field duration_s must be a positive number of seconds, got {length!r}",
+        raise UserError(f"field duration_s must be a positive number of seconds, got "
+                        f"{toml_value(length)}",
                         f"{where}:{line_of(text, 'duration_s')}" if "duration_s" in data else where)
     step_s, step = ((tree.firmware.control_period_s, "the firmware's control_period_s")
                     if tree.plant.layout == "scooter" else

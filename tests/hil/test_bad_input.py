@@ -167,7 +167,8 @@ def test_a_phase_field_must_be_a_finite_number_at_its_line(tmp_path, field, valu
     text = (f'vehicle = "gokart-regen"\n[[phase]]\nduration_s = 5\n\n[[phase]]\n'
             f'duration_s = 2\n{field} = {value}\n')
     msg = scenario_error(tmp_path, text)
-    assert msg.startswith(f"{tmp_path / 's.toml'}:7: [[phase]] 2: field {field} must be a finite")
+    kind = "a finite number" if value in ("nan", "inf") else "a number"
+    assert msg == f"{tmp_path / 's.toml'}:7: [[phase]] 2: field {field} must be {kind}, got {value}"
 
 
 @pytest.mark.parametrize("line", ["seed = true", "duration_s = true"])

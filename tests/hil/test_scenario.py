@@ -1,7 +1,6 @@
 """Scenarios, vehicles, profiles and the parameter tree: loading, overrides and their errors."""
 
 import re
-import tomllib
 from pathlib import Path
 
 import pytest
@@ -983,14 +982,32 @@ def test_a_misspelt_top_level_key_is_named_as_a_key_or_a_table_with_the_nearest(
 
 @pytest.mark.parametrize("value", ["-5", '"10"', "0", "true", "nan"])
 def test_a_bad_duration_in_a_scenario_names_the_field_duration_s(tmp_path, value):
-    """Every other field's error reads `field NAME ...`; this one said 'duration must be ...'."""
+    """Every other field's error reads `field NAME ...`; this one said 'duration must be ...'.
+    The value is shown as the file wrote it (`true`, not Python's `True`)."""
     path = tmp_path / "x.toml"
     path.write_text(f'profile = "m365-urban"\nduration_s = {value}\n')
     with pytest.raises(UserError) as err:
         load_scenario(str(path))
-    got = repr(tomllib.loads(f"v = {value}")["v"])
     assert str(err.value) == (f"{path}:2: field duration_s must be a positive number of "
-                              f"seconds, got {got}")
+                              f"seconds, got {value}")
+
+
+@pytest.mark.parametrize("line, says", [
+    ("duration_s = -5", "duration_s must be a positive number of seconds, got -5"),
+    ('duration_s = "2"', 'duration_s must be a number, got "2"'),
+    ("throttle = true", "throttle must be a number, got true"),
+    ("brake = nan", "brake must be a finite number, got nan"),
+    ("throttle = 1.5", "throttle must be within 0..1, got 1.5")])
+def test_a_bad_phase_field_is_said_as_the_scenarios_own_fields_are(tmp_path, line, says):
+    """A phase's duration_s said 'must be positive' (no value), a quoted one 'must be a finite
+    number' (it was no number at all), a lever out of range gave no value."""
+    path = tmp_path / "x.toml"
+    body = "duration_s = 2\n" if line.startswith("duration_s") is False else ""
+    path.write_text(f"[[phase]]\n{body}{line}\n")
+    with pytest.raises(UserError) as err:
+        load_scenario(str(path))
+    at = 3 if body else 2
+    assert str(err.value) == f"{path}:{at}: [[phase]] 1: field {says}"
 
 
 def test_profile_comment_lines_are_skipped_anywhere_but_not_after_a_value(tmp_path):
