@@ -89,6 +89,9 @@ def test_the_summary_records_the_values_the_cases_rode(swept):
     assert summary["vary"] == {"firmware.kers_level": ["weak", "strong"],
                                "plant.vehicle.rider_mass_kg": [60.0, 100.0]}
     assert summary["rows"][1]["plant.vehicle.rider_mass_kg"] == 100.0
+    # the scenario's own [set], which only run/sil's summaries named (a --vary overrides it)
+    assert summary["scenario_set"] == ["firmware.kers_level=strong",
+                                       "firmware.cruise_enabled=false"]
 
 
 def test_the_table_shows_a_profile_ride_s_speed_error_within_120_columns():
