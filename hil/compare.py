@@ -153,19 +153,27 @@ def read_ride(folder: Path) -> Ride:
         if col is not None:
             for name in ("t_s", *(p[0] for p in PANELS if p[0] in columns)):
                 col(name)  # every cell plotted is a number, checked before anything is written
-    return Ride(folder, summary, signals, columns, col, _cut_note(summary, col, cut))
+    return Ride(folder, summary, signals, columns, col,
+                _cut_note(summary, col, cut, folder / "signals.csv"))
 
 
 def _cut_note(summary: dict[str, Any], col: Optional[Callable[[str], list[float]]],
-              cut: list[str]) -> Optional[str]:
+              cut: list[str], csv_path: Path) -> Optional[str]:
     """The line saying a ride's signals.csv was cut short, with where its curves end against
     the ride's length (None: it is whole)."""
+    ride_s = summary.get("duration_s")
+    of = f" of the ride's {ride_s:g} s" if isinstance(ride_s, (int, float)) else ""
     if not cut:
+        # whole rows, but fewer than the ride had (cut at a line's end, head -n): its last row
+        # is more than two rows' spacing short of the ride's end
+        times = col("t_s") if col is not None else []
+        if len(times) >= 2 and isinstance(ride_s, (int, float)) \
+                and ride_s - times[-1] > 2 * (times[-1] - times[-2]) + 1e-9:
+            return (f"{csv_path} ends early: its curves stop at {times[-1]:.1f} s{of} (rows "
+                    "missing at its end: cut short?)")
         return None
     if col is None:
         return f"{cut[0]}: no curves"
-    ride_s = summary.get("duration_s")
-    of = f" of the ride's {ride_s:g} s" if isinstance(ride_s, (int, float)) else ""
     return f"{cut[0]}: its curves stop at {col('t_s')[-1]:.1f} s{of}"
 
 

@@ -364,6 +364,29 @@ def test_a_signals_csv_cut_short_is_said_with_where_its_curves_stop(rides, tmp_p
                             "ride's 26 s")
 
 
+def test_a_signals_csv_cut_at_a_lines_end_is_said_with_where_its_curves_stop(rides, tmp_path,
+                                                                           capsys):
+    """`head -n 500` of a signals.csv: whole rows, so nothing read as cut, and B's curves
+    stopped at 5 s of a 26 s ride without a word. A whole ride's file is not flagged (the
+    ride compared with itself has no note)."""
+    from hil.cli import main
+
+    cut = tmp_path / "cut"
+    cut.mkdir()
+    (cut / "summary.json").write_text((rides / "b" / "summary.json").read_text())
+    lines = (rides / "b" / "signals.csv").read_text().splitlines(keepends=True)[:501]
+    (cut / "signals.csv").write_text("".join(lines))
+    capsys.readouterr()
+    assert main(["compare", str(rides / "a"), str(cut), "--out", str(tmp_path / "cmp")]) == 0
+    notes = json.loads((tmp_path / "cmp" / "compare.json").read_text())["notes"]
+    assert notes == [f"{cut / 'signals.csv'} ends early: its curves stop at 5.0 s of the ride's "
+                     "26 s (rows missing at its end: cut short?)"]
+    assert f"note: {notes[0]}" in capsys.readouterr().out.splitlines()
+    assert main(["compare", str(rides / "b"), str(rides / "b"), "--out",
+                 str(tmp_path / "same")]) == 0
+    assert "notes" not in json.loads((tmp_path / "same" / "compare.json").read_text())
+
+
 def test_rides_of_another_length_scenario_vehicle_or_seed_are_said_to_differ(tmp_path, capsys):
     """sil --duration 40 against --duration 30 showed -59.5 % battery energy as if it were
     the change's."""
@@ -372,11 +395,13 @@ def test_rides_of_another_length_scenario_vehicle_or_seed_are_said_to_differ(tmp
     base = {"mode": "sil", "scenario": "m365-urban", "scenario_ref": "m365-urban",
             "vehicle": "m365-bench", "vehicle_ref": "m365-bench", "seed": 1,
             "duration_s": 40.0, "distance_m": 10.0}
-    a = folder(tmp_path, "a", json.dumps(base))
-    b = folder(tmp_path, "b", json.dumps({**base, "duration_s": 30.0}))
+    rows = "t_s,speed_mps\n0,1\n{0:g},2\n{1:g},2\n"  # to the ride's end: whole files
+    a = folder(tmp_path, "a", json.dumps(base), rows.format(39.99, 40))
+    b = folder(tmp_path, "b", json.dumps({**base, "duration_s": 30.0}), rows.format(29.99, 30))
     c = folder(tmp_path, "c", json.dumps({**base, "scenario": "m365-urban-nobank",
                                           "scenario_ref": "m365-urban-nobank",
-                                          "vehicle": "m365", "vehicle_ref": "m365", "seed": 2}))
+                                          "vehicle": "m365", "vehicle_ref": "m365", "seed": 2}),
+               rows.format(39.99, 40))
     capsys.readouterr()
     assert main(["compare", str(a), str(b), "--out", str(tmp_path / "ab")]) == 0
     assert "note: the rides differ in length: A 40 s, B 30 s" in capsys.readouterr().out
