@@ -41,6 +41,11 @@ def close_match(word: str, known: Iterable[str], cutoff: float = 0.8,
     ``cutoff``; with ``fold_case`` letters' case is ignored), None if none is that close: for
     an error's or a note's "did you mean ...?"."""
     by_key = {(k.lower() if fold_case else k): k for k in known}
-    near = difflib.get_close_matches(word.lower() if fold_case else word, list(by_key), n=1,
-                                     cutoff=cutoff)
+    said = word.lower() if fold_case else word
+    # a name with its unit left out (plant.rider.kp for kp_per_mps: names carry their units)
+    # is that name, however unlike the rest of it looks to difflib (it offered ki_per_m)
+    stems = [k for k in by_key if k.startswith(said + "_")]
+    if stems:
+        return by_key[min(stems, key=lambda k: (len(k), k))]
+    near = difflib.get_close_matches(said, list(by_key), n=1, cutoff=cutoff)
     return by_key[near[0]] if near else None

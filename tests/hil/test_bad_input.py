@@ -455,6 +455,16 @@ def test_a_misspelt_built_in_is_refused_with_the_one_meant(call, meant):
         call()
 
 
+@pytest.mark.parametrize("said, meant", [("plant.rider.kp", "plant.rider.kp_per_mps"),
+                                         ("firmware.max_regen_current",
+                                          "firmware.max_regen_current_a")])
+def test_a_parameter_without_its_unit_is_taken_for_the_one_with_it(said, meant):
+    """Names carry their units; one given without it got difflib's nearest whole name
+    (plant.rider.kp offered plant.rider.ki_per_m)."""
+    with pytest.raises(UserError, match=re.escape(f"did you mean {meant}?")):
+        load_scenario("m365-urban", (f"{said}=1",))
+
+
 def test_a_misspelt_study_is_refused_with_the_one_meant():
     from hil.reproduce import study_name
 
