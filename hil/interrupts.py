@@ -207,8 +207,8 @@ PARENT_CHECK_S = 0.5
 
 
 def end_with_parent(parent_pid: int) -> None:
-    """A process-pool worker's initializer (``sweep.run_cases``, ``reproduce``'s figure
-    writer): a daemon thread that ends this process within half a second of ``parent_pid``
+    """For a process-pool worker's initializer (``quiet_worker``: ``sweep.run_cases``,
+    ``reproduce``'s figure writer): a daemon thread that ends this process within half a second of ``parent_pid``
     dying. A SIGKILLed parent runs no clean-up, and its spawned workers wait on their call
     queue's pipe for ever (each holds that pipe's write end too, so it never closes); once they
     are gone multiprocessing's resource tracker sees its own pipe close and ends as well."""
@@ -238,6 +238,38 @@ def start_resource_tracker() -> Any:
         signal.pthread_sigmask(signal.SIG_SETMASK, held)
         raise
     return held
+
+
+#: The stop signals a process-pool worker ignores (``quiet_worker``): the parent takes Ctrl-C and
+#: SIGHUP, which reach the whole process group, and stops its workers itself.
+WORKER_IGNORES = frozenset({signal.SIGINT, signal.SIGHUP})
+
+
+@contextlib.contextmanager
+def spawning_workers() -> Iterator[None]:
+    """Around creating a process pool and submitting to it (its workers are spawned there):
+    multiprocessing's resource tracker is started first, with SIGHUP blocked for good
+    (``start_resource_tracker``), and the workers are spawned with Ctrl-C and SIGHUP blocked,
+    as the signal mask is inherited across exec, until their initializer (``quiet_worker``)
+    ignores them: one that came to a worker still starting printed a KeyboardInterrupt
+    traceback, or ended it. One that reaches this process meanwhile waits until the mask is
+    restored, and is taken then."""
+    held = start_resource_tracker()
+    try:
+        signal.pthread_sigmask(signal.SIG_BLOCK, WORKER_IGNORES)
+        yield
+    finally:
+        signal.pthread_sigmask(signal.SIG_SETMASK, held)
+
+
+def quiet_worker(parent_pid: int) -> None:
+    """A process-pool worker's initializer, for a pool spawned in ``spawning_workers``: Ctrl-C
+    and SIGHUP ignored from here on (one that came meanwhile, pending, is dropped with them),
+    and the worker ends with its parent, one SIGKILLed included (``end_with_parent``)."""
+    end_with_parent(parent_pid)
+    for sig in WORKER_IGNORES:
+        signal.signal(sig, signal.SIG_IGN)
+    signal.pthread_sigmask(signal.SIG_UNBLOCK, WORKER_IGNORES)
 
 
 def hang_up_on_broken_pipe() -> None:

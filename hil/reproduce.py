@@ -27,7 +27,7 @@ import time
 from pathlib import Path
 from typing import Any, Callable, Optional
 
-from .interrupts import no_interrupts
+from .interrupts import no_interrupts, quiet_worker, spawning_workers
 from .progress import progress_lines
 from .studies import PRESETS, STUDIES
 from .studies.common import BALANCE_QUANTITY, Row
@@ -161,19 +161,20 @@ class FigureWriter:
         title = f"{study} ({PRESETS.get(study, study)}): simulated vs published"
         if self.background:
             try:
-                if self._pool is None:
-                    import multiprocessing
-                    import os
-                    from concurrent.futures import ProcessPoolExecutor
+                # The worker is spawned at submit; it ignores Ctrl-C and a closing terminal's
+                # SIGHUP (this process stops it), as does the resource tracker its pool
+                # starts, and it ends with this process, one SIGKILLed included.
+                with spawning_workers():
+                    if self._pool is None:
+                        import multiprocessing
+                        import os
+                        from concurrent.futures import ProcessPoolExecutor
 
-                    from .interrupts import end_with_parent
-
-                    # Ends with this process, one SIGKILLed included.
-                    self._pool = ProcessPoolExecutor(
-                        max_workers=1, mp_context=multiprocessing.get_context("spawn"),
-                        initializer=end_with_parent, initargs=(os.getpid(),))
-                self._pending.append((png, self._pool.submit(write_study_figure, traces, png,
-                                                             title)))
+                        self._pool = ProcessPoolExecutor(
+                            max_workers=1, mp_context=multiprocessing.get_context("spawn"),
+                            initializer=quiet_worker, initargs=(os.getpid(),))
+                    self._pending.append((png, self._pool.submit(write_study_figure, traces,
+                                                                 png, title)))
                 return
             except (ImportError, OSError, NotImplementedError, RuntimeError):
                 self.background = False  # no worker process here: draw inline from now on

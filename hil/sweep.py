@@ -20,7 +20,6 @@ import itertools
 import math
 import multiprocessing
 import os
-import signal
 import time
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from concurrent.futures.process import BrokenProcessPool
@@ -30,7 +29,7 @@ from typing import Any, Callable, Iterator, NamedTuple, Optional, Sequence
 from . import codec as C
 from . import loops
 from .errors import UserError
-from .interrupts import end_with_parent, no_interrupts, start_resource_tracker
+from .interrupts import no_interrupts, quiet_worker, spawning_workers
 from .params import default_tree, set_param
 from .recorder import write_png
 from .harness import make_nodes, plan_sil, ride_study
@@ -267,19 +266,6 @@ def _ride_case(job: tuple[int, Scenario]) -> tuple[int, Figures]:
 
 #: What a worker ignores: Ctrl-C and a hangup reach the whole process group, and the parent
 #: alone acts on them (it ends the pool); a worker never dies half-way through reporting a row.
-WORKER_IGNORES = frozenset({signal.SIGINT, signal.SIGHUP})
-
-
-def _quiet_worker(parent_pid: int) -> None:
-    # A worker starts with these blocked (``run_cases``): ignored from here on, and one that
-    # came meanwhile, pending, is dropped with them. It ends with its parent, one SIGKILLed
-    # included (``interrupts.end_with_parent``).
-    end_with_parent(parent_pid)
-    for sig in WORKER_IGNORES:
-        signal.signal(sig, signal.SIG_IGN)
-    signal.pthread_sigmask(signal.SIG_UNBLOCK, WORKER_IGNORES)
-
-
 def run_cases(cases: Sequence[Case], scenarios: Sequence[Scenario], jobs: int = 1
               ) -> Iterator[tuple[int, Figures]]:
     """(case index, figures) as the cases finish, each case riding its loaded scenario (from
@@ -292,23 +278,14 @@ def run_cases(cases: Sequence[Case], scenarios: Sequence[Scenario], jobs: int = 
             yield _ride_case(job)
         return
     ctx = multiprocessing.get_context("spawn")
-    # The workers are spawned (at submit) with Ctrl-C and SIGHUP blocked, as the signal mask
-    # is inherited across exec: a Ctrl-C while one is still starting, before its initializer
-    # ignores it, used to print a KeyboardInterrupt traceback from every worker. One that
-    # reaches the parent meanwhile waits until its mask is restored, and is raised there.
-    # multiprocessing's resource tracker is started first, with SIGHUP blocked for good
-    # (``interrupts.start_resource_tracker``).
+    # The workers are spawned (at submit) with Ctrl-C and SIGHUP blocked, and the resource
+    # tracker started with SIGHUP blocked for good (``interrupts.spawning_workers``).
     pool: Optional[ProcessPoolExecutor] = None
     try:
-        held = start_resource_tracker()
-        try:
-            signal.pthread_sigmask(signal.SIG_BLOCK, WORKER_IGNORES)
+        with spawning_workers():
             pool = ProcessPoolExecutor(min(jobs, len(work)), mp_context=ctx,
-                                       initializer=_quiet_worker,
-                                       initargs=(os.getpid(),))
+                                       initializer=quiet_worker, initargs=(os.getpid(),))
             futures = {pool.submit(_ride_case, job): job[0] for job in work}
-        finally:
-            signal.pthread_sigmask(signal.SIG_SETMASK, held)
         for future in as_completed(futures):
             try:
                 yield future.result()
