@@ -364,7 +364,8 @@ DOCS: dict[str, tuple[str, str]] = {
     "bank_overvoltage_v": ("V", "bank voltage above which BANK_OVERVOLTAGE is set"),
     "split_mode": ("passive|switched|dcdc|lowpass|soe_target",
                    "battery/bank current split strategy (the last three need a DC/DC plant)"),
-    "lowpass_tau_s": ("s", "lowpass split: battery share = first-order low-pass of the demand"),
+    "lowpass_tau_s": ("s", "lowpass split: battery share = first-order low-pass of the "
+                           "measured bus current"),
     "soe_gain_a_per_v": ("A/V", "soe_target split: bank current per volt off its target"),
     "soe_recharge_a": ("A", "soe_target split: largest bank charge current taken from the battery"),
     "soe_regen_efficiency": ("fraction", "soe_target split: share of kinetic energy expected "

@@ -482,7 +482,7 @@ class Controller:
             c.dcdc_current_limit_a, c.dcdc_charge_taper_v, c.dcdc_discharge_taper_v,
             c.dcdc_assist_threshold_a, speed_mps, c.vehicle_mass_kg, c.bank_capacitance_f,
             self._lowpass_alpha, c.soe_gain_a_per_v, c.soe_regen_efficiency,
-            c.soe_recharge_a),
+            c.soe_recharge_a, self._bus_current_a),
             self._split_state)
         switch_closed = split_command.switch_closed and fm.bank_switch_allowed()
         bank_command_a = split_command.bank_current_a if fm.bank_current_allowed() else 0.0

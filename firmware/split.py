@@ -16,8 +16,12 @@ from the bus.  With the switch open and the DC/DC carrying ``bank_a``, the batte
   (charge-current limit and voltage fold-back), and gives it back on the next acceleration by
   covering drive current above a threshold while the bank is above half its rated voltage.
 - ``lowpass`` (semi-active, DC/DC): the battery supplies a first-order low-pass of the bus
-  demand (time constant ``lowpass_tau_s``), the bank the fast rest; regen the battery may not
-  take goes to the bank whatever the filter says.
+  current drawn (time constant ``lowpass_tau_s``), the bank the fast rest of the demand; regen
+  the battery may not take goes to the bank whatever the filter says. The filter follows the
+  measured bus current, not the demand: the demand's estimate from the motor command
+  overstates the bus current where the inverter holds the motor below its command (the
+  stock controller's input-current limit), and a filter wound up on it charged the bank from
+  the battery on top of that limit as the demand fell.
 - ``soe_target`` (semi-active, DC/DC): the bank is steered toward a state-of-energy target that
   falls with speed, so there is room for the kinetic energy of the next stop and the bank is
   full again at standstill for the next start: V_target^2 = V_rated^2 - 2 eta E_kin / C,
@@ -80,6 +84,7 @@ class SplitInputs(NamedTuple):
     soe_gain_a_per_v: float = 2.0
     soe_efficiency: float = 0.7  # share of the kinetic energy expected to reach the bank
     soe_recharge_a: float = 1.0  # largest bank charge current drawn from the battery
+    measured_bus_current_a: Optional[float] = None  # what the low-pass follows (None: bus)
 
 
 class SplitState:
@@ -144,11 +149,14 @@ def _bounded(i: SplitInputs, bank_a: float) -> SplitCommand:
 
 
 def lowpass_split(inputs: SplitInputs, state: Optional[SplitState] = None) -> SplitCommand:
-    """Battery takes the low-pass of the demand, the bank the fast part."""
+    """Battery takes the low-pass of the bus current drawn, the bank the fast rest of the
+    demand."""
     i = inputs
     slow_a = i.bus_current_a
     if state is not None:
-        state.battery_share_a += (i.bus_current_a - state.battery_share_a) * i.lowpass_alpha
+        drawn_a = i.bus_current_a if i.measured_bus_current_a is None else \
+            i.measured_bus_current_a
+        state.battery_share_a += (drawn_a - state.battery_share_a) * i.lowpass_alpha
         slow_a = state.battery_share_a
     return _bounded(i, i.bus_current_a - slow_a)
 

@@ -369,3 +369,24 @@ def test_reset_returns_to_power_up(bench: "Bench") -> None:
     assert bench.controller.state == states.INIT
     out = bench.step()  # one frame is not yet a timeout; throttle open keeps INIT
     assert out.state == states.INIT and out.motor_current_cmd_a == 0.0
+
+
+def test_lowpass_never_charges_the_bank_from_a_battery_at_the_bus_current_limit(
+        make_bench: Callable[..., "Bench"]) -> None:
+    """A full-throttle start on the stock controller's 17 A input limit: the motor gets less
+    than its command, so the command's bus-current estimate (18.8 A here) overstates what the
+    bus draws. The low-pass followed that estimate up to 18.7 A; when the throttle eased
+    (estimate below 17 A) with the bus still at its 17 A limit, the filter's tail, above the
+    demand, charged the bank from the battery: 17 + 1.4 A out of the battery (17.7 A on the
+    first 60 s of m365-urban with lowpass_tau_s = 0.5)."""
+    bench = make_bench(split_mode="lowpass", lowpass_tau_s=0.5)
+    bench.bank_v = 45.0
+    rolling(bench, speed_mps=6.0)
+    bench.bus_a = 17.0  # what the inverter's limit lets through, at any throttle here
+    bench.throttle(1.0)
+    bench.run_s(3.0)  # six filter time constants: the battery's share has settled
+    bench.throttle(0.85)
+    for _ in range(500):
+        out = bench.run(1)
+        battery_a = bench.bus_a - out.supercap_current_cmd_a
+        assert battery_a <= 17.0 + 0.05, battery_a
