@@ -1,10 +1,10 @@
 """Every firmware tunable in one record, with its default, unit and meaning.
 
 Like VESC's ``mcconf_default.h``: one place holds what the controller may be tuned by.  Field
-types are exactly ``int``, ``float``, ``bool``, ``str`` or a table ``tuple[int, ...]`` because the harness's ``--set NAME=VALUE``
-layer type-checks overrides against these annotations (this module therefore does not use
-``from __future__ import annotations``: the annotations must stay real types).  Enumerated
-options are strings checked by :func:`validate`.
+types are exactly ``int``, ``float``, ``bool``, ``str`` or a table ``tuple[int, ...]`` because
+the harness's ``--set NAME=VALUE`` layer type-checks overrides against these annotations (this
+module therefore does not use ``from __future__ import annotations``: the annotations must stay
+real types).  Enumerated options are strings checked by :func:`validate`.
 """
 
 import math
