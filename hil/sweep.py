@@ -264,8 +264,6 @@ def _ride_case(job: tuple[int, Scenario]) -> tuple[int, Figures]:
         raise CaseFailed(index, f"{type(exc).__name__}: {exc}") from None
 
 
-#: What a worker ignores: Ctrl-C and a hangup reach the whole process group, and the parent
-#: alone acts on them (it ends the pool); a worker never dies half-way through reporting a row.
 def run_cases(cases: Sequence[Case], scenarios: Sequence[Scenario], jobs: int = 1
               ) -> Iterator[tuple[int, Figures]]:
     """(case index, figures) as the cases finish, each case riding its loaded scenario (from
