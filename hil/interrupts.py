@@ -209,9 +209,10 @@ PARENT_CHECK_S = 0.5
 def end_with_parent(parent_pid: int) -> None:
     """For a process-pool worker's initializer (``quiet_worker``: ``sweep.run_cases``,
     ``reproduce``'s figure writer): a daemon thread that ends this process within half a
-    second of ``parent_pid`` dying. A SIGKILLed parent runs no clean-up, and its spawned workers wait on their call
-    queue's pipe for ever (each holds that pipe's write end too, so it never closes); once they
-    are gone multiprocessing's resource tracker sees its own pipe close and ends as well."""
+    second of ``parent_pid`` dying. A SIGKILLed parent runs no clean-up, and its spawned
+    workers wait on their call queue's pipe for ever (each holds that pipe's write end too, so
+    it never closes); once they are gone multiprocessing's resource tracker sees its own pipe
+    close and ends as well."""
 
     def watch() -> None:
         while not parent_gone(parent_pid):
