@@ -446,7 +446,8 @@ def read_table(signals_csv: Path, cut: Optional[list[str]] = None
     """A run's CSV (signals.csv, replay.csv): its header and a column getter (blank cells are
     NaN; None when it has no whole rows). A last row cut short (a run killed mid-write) is left
     out; with ``cut`` (a list), the one line that says so is appended to it (a last line with
-    every field but no end of line, its last cell maybe cut, is kept and said too). ``UserError`` naming the file, line and column for text that is not UTF-8 (a UTF-8
+    every field but no end of line, its last cell maybe cut, is kept and said too).
+    ``UserError`` naming the file, line and column for text that is not UTF-8 (a UTF-8
     byte-order mark is dropped), a row of the wrong length before the last, a column named
     twice or a cell that is not a number (raised when that column is asked for).
 
