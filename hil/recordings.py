@@ -614,14 +614,26 @@ LOG_HOLE_PERIODS = 50
 SPACING_STRETCH = 50
 
 
-def check_spacing(path: Path, steps: list[tuple[float, str]], period_s: float) -> Optional[str]:
+class Holes(NamedTuple):
+    """A bus log's holes (``check_spacing``): how many, the longest and where it starts (s from
+    the log's first frame; its file and line), and the note that says so."""
+    hole_count: int
+    longest_s: float
+    longest_from_s: float
+    longest_where: str
+    note: str
+
+
+def check_spacing(path: Path, steps: list[tuple[float, str]], period_s: float
+                  ) -> Optional[Holes]:
     """A bus log's SENSOR_ADC frames (``steps``: their times and where each is) must come about
     one control period apart. Two more than ``BENCH_MAX_GAP_S`` apart (the bench CSV's limit)
     are refused at the second's line: a hole in the log, or a clock in other units. The period
     is the median over stretches of ``SPACING_STRETCH`` spacings of their mean (a median, so a
     hole does not read as another period; of means, as the frames sit at varying offsets within
     their periods), holes left out, within ``PERIOD_TOLERANCE``. Returns a note on the holes
-    longer than ``LOG_HOLE_PERIODS`` periods (None: none), which replay as one period each."""
+    longer than ``LOG_HOLE_PERIODS`` periods (None: none), which replay as one period each, as
+    :class:`Holes`."""
     if len(steps) < 2:
         return None
     gaps = [(b[0] - a[0], a, b) for a, b in zip(steps, steps[1:])]
@@ -649,10 +661,11 @@ def check_spacing(path: Path, steps: list[tuple[float, str]], period_s: float) -
     first = holes[0][1]
     many = (f"{len(holes)} holes, the first at {first[0]:.6f} s ({first[1]}), the longest "
             if len(holes) > 1 else "a hole: ")
-    return (f"the recording's SENSOR_ADC frames have {many}{gap:.6f} s between two, from "
+    note = (f"the recording's SENSOR_ADC frames have {many}{gap:.6f} s between two, from "
             f"{t_s:.6f} s after the log's first frame ({where}); the firmware steps once per "
             "SENSOR_ADC, so in the replay the frames either side of a hole are one control "
             "period apart")
+    return Holes(len(holes), round(gap, 6), round(t_s, 6), where, note)
 
 
 def _is_clear_faults(codec: C.Codec, frame: Frame) -> bool:
@@ -909,18 +922,18 @@ def bench_rows(path: Path, target_column: str = BENCH_TARGET,
 
 def count_steps(recording: Path, tree: Any, codec: C.Codec,
                 channel: Optional[str] = None, cut: Optional[list[str]] = None,
-                holes: Optional[list[str]] = None) -> int:
+                holes: Optional[list[Holes]] = None) -> int:
     """How many control periods the recording holds; reads (and so checks) all of it. With
     ``cut``, a bus log cut short is read as far as it is whole (``read_log_frames``); with
-    ``holes`` (a list), it gets ``check_spacing``'s note on a bus log's holes, if any."""
+    ``holes`` (a list), it gets a bus log's :class:`Holes` (``check_spacing``), if any."""
     if recording.suffix.lower() in LOG_SUFFIXES:
         period_s = tree.firmware.control_period_s
         stamps = [(step.t_s, step.where) for step in read_bus_log(
             recording, codec, with_inputs=False, channel=channel, period_s=period_s, cut=cut)]
         steps = len(stamps)
-        note = check_spacing(recording, stamps, period_s)
-        if note is not None and holes is not None:
-            holes.append(note)
+        found = check_spacing(recording, stamps, period_s)
+        if found is not None and holes is not None:
+            holes.append(found)
         if steps == 0:
             on = f" on channel {channel} (--log-channel)" if channel is not None else ""
             raise UserError(f"no SENSOR_ADC frame{on} in it: nothing to replay", str(recording))

@@ -35,8 +35,9 @@ from .nodes import FirmwareNode, Frame, LinkStats, firmware_refusal
 from .interrupts import no_interrupts
 from .recorder import BusLog, SignalRecorder, write_json
 from .report import fault_list, fault_names, plot_after
-from .recordings import (BENCH_TARGET, LOG_SUFFIXES, Recorded, Step, bench_unread_columns,
-                         count_steps, read_bench_csv, read_bus_log, replay_unread)
+from .recordings import (BENCH_TARGET, LOG_SUFFIXES, Holes, Recorded, Step,
+                         bench_unread_columns, count_steps, read_bench_csv, read_bus_log,
+                         replay_unread)
 from .params import parse_assignment
 from .schedule import send_every
 from .scenario import Scenario, ride_record, scenario_ref
@@ -455,7 +456,7 @@ def replay(recording: Path, scenario: Scenario, out_dir: Path,
     period = tree.firmware.control_period_s
     is_log = recording.suffix.lower() in LOG_SUFFIXES
     cut: list[str] = []  # a bus log cut short (its writer killed): read as far as it is whole
-    holes: list[str] = []  # a bus log's holes (check_spacing's note)
+    holes: list[Holes] = []  # a bus log's holes (check_spacing)
     try:
         total = count_steps(recording, tree, codec, log_channel, cut=cut, holes=holes)
     except KeyboardInterrupt:
@@ -503,7 +504,10 @@ def replay(recording: Path, scenario: Scenario, out_dir: Path,
             summary = _summary(status, recording, scenario, is_log, log_channel, bus, period,
                                node, firmware_report)
             summary["recording_truncated"] = cut[0] if cut else None
-            summary["recording_holes"] = holes[0] if holes else None
+            summary["recording_holes"] = holes[0].note if holes else None
+            summary["recording_hole_count"] = holes[0].hole_count if holes else 0
+            summary["longest_recording_hole_s"] = holes[0].longest_s if holes else None
+            summary["longest_recording_hole_from_s"] = holes[0].longest_from_s if holes else None
             summary["duration_note"] = duration_note
             if bus is not None and bus.node_exits:
                 summary["node_exits"] = bus.node_exits

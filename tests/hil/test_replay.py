@@ -999,6 +999,9 @@ def test_a_half_second_hole_in_a_bus_log_replays_with_a_note_saying_where(sil_bu
     note = s["recording_holes"]
     assert note.startswith("the recording's SENSOR_ADC frames have a hole: 0.50") and \
         f"({log}:" in note and s["notes"] == [note]
+    # and as figures, for a script (it had the sentence alone)
+    assert s["recording_hole_count"] == 1 and 0.5 < s["longest_recording_hole_s"] < 0.503
+    assert f"from {s['longest_recording_hole_from_s']:.6f} s after" in note
     assert f"  note      {note}" in capsys.readouterr().out
 
 
