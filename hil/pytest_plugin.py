@@ -80,10 +80,10 @@ def pytest_collection_finish(session: pytest.Session) -> None:
     for name, folder in _shadowed():
         what = ("`import hil` gives yours while the plugin's modules are ours" if name == "hil"
                 else "the fixtures cannot import it")
+        fix = _first_fix(session.config, folder.parent, name != "hil")
         raise pytest.UsageError(
-            f"{folder} shadows regen-hil's {name} package ({ROOT / name}): {what}; "
-            f"{_first_fix(session.config, folder.parent, name != 'hil')} (see regen-hil's README, 'Writing "
-            f"tests with the plugin')")
+            f"{folder} shadows regen-hil's {name} package ({ROOT / name}): {what}; {fix} (see "
+            "regen-hil's README, 'Writing tests with the plugin')")
 
 
 ROOT = Path(__file__).resolve().parents[1]  # the folder that holds hil/ and its siblings

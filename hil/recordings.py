@@ -204,15 +204,22 @@ def read_log_frames(path: Path, special: bool = False,
         reader.stop()
     reason = blf_cut or (lines.cut if lines is not None else None)
     if n == 0 and reason is not None:  # not an empty log: one cut before its first frame ended
-        size = path.stat().st_size
-        inside = (f"it ends inside its header ({size} of its {BLF_HEADER_SIZE} bytes), "
-                  if blf_cut is not None and size < BLF_HEADER_SIZE else "")
-        raise UserError(f"cut short (truncated): {inside}{reason}; no frame in it is whole",
-                        str(path))
+        raise _cut_before_first_frame(path, reason, blf_cut is not None)
     if n == 0:
         raise UserError("no frames", str(path))
     if cut is not None and reason is not None:
         cut.append(truncation(reason, n, last - (first or 0.0), blf_cut is not None))
+
+
+def _cut_before_first_frame(path: Path, reason: Optional[str], blf: bool) -> UserError:
+    """The error of a log cut short before its first frame is whole: why it is taken so
+    (``reason``), and for a BLF shorter than its header, that it ends inside it."""
+    size = path.stat().st_size
+    said = [f"it ends inside its header ({size} of its {BLF_HEADER_SIZE} bytes)"] \
+        if blf and size < BLF_HEADER_SIZE else []
+    said += [reason] if reason else []
+    return UserError(f"cut short (truncated): {', '.join(said)}; no frame in it is whole",
+                     str(path))
 
 
 def truncation(reason: str, frames: int, last_s: float, blf: bool) -> str:
@@ -523,11 +530,9 @@ def _open_log(path: Path, lenient: bool = False) -> tuple[Any, Optional[_Lines],
                     raise UserError(f"not a readable bus log: {size} bytes, and not a BLF file "
                                     f"(it starts {data[:4]!r}, not {BLF_SIGNATURE!r})", str(path))
                 declared = int.from_bytes(data[16:24], "little") if size >= 24 else 0
-                given = (f", {size} bytes of the {declared} its header gives"
-                         if declared > BLF_HEADER_SIZE else "")
-                raise UserError(f"cut short (truncated): it ends inside its header ({size} of "
-                                f"its {BLF_HEADER_SIZE} bytes){given}; no frame in it is whole",
-                                str(path))
+                raise _cut_before_first_frame(
+                    path, f"{size} bytes of the {declared} its header gives"
+                    if declared > BLF_HEADER_SIZE else None, True)
             reader = can.BLFReader(str(path))
             size, declared = path.stat().st_size, reader.file_size
             cut = None

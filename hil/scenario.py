@@ -449,14 +449,13 @@ def _phases(data: Any, text: str, where: str) -> tuple[Phase, ...]:
 
 
 def toml_value(value: Any) -> str:
-    """``value`` as the TOML file wrote it, for an error: ``true``, ``"10"``, ``-5``, ``nan``."""
-    if isinstance(value, bool):
-        return "true" if value else "false"
+    """``value`` as the TOML file wrote it, for an error: ``true``, ``"10"``, ``-5``, ``nan``
+    (a string quoted, an array as Python writes it, the rest as ``--set`` takes it)."""
     if isinstance(value, str):
         return '"' + value.replace("\\", "\\\\").replace('"', '\\"') + '"'
-    if isinstance(value, float) and not math.isfinite(value):
-        return "nan" if value != value else ("inf" if value > 0 else "-inf")
-    return repr(value)
+    if isinstance(value, (list, tuple)):
+        return repr(value)
+    return _as_set_value(value)
 
 
 _PHASE_HEADER = re.compile(r"^\s*\[\[\s*phase\s*\]\]")
