@@ -741,6 +741,30 @@ def sil(tmp_path_factory: pytest.TempPathFactory) -> RunFn:
 
 MODES = ("lockstep", "realtime")
 
+#: Set to 1, a machine without working multicast fails the tests that need the bus, with the
+#: reason they would have been skipped for (CI sets it: a suite that skipped every HIL test
+#: must not pass).
+REQUIRE_BUS = "REGEN_HIL_REQUIRE_BUS"
+
+
+def udp_multicast_channel() -> str:
+    """A private udp_multicast channel that works here; where the machine has no multicast at
+    all (a container without it), skips the test, or with ``REGEN_HIL_REQUIRE_BUS=1`` fails it."""
+    import os
+
+    from hil import bus
+    from hil.errors import UserError
+
+    try:
+        channel = bus.private_channel("udp_multicast")
+        bus.open_bus("udp_multicast", channel).shutdown()
+    except UserError as exc:
+        reason = f"no udp_multicast bus here: {exc}"
+        if os.environ.get(REQUIRE_BUS) == "1":
+            pytest.fail(f"{reason} ({REQUIRE_BUS}=1)", pytrace=False)
+        pytest.skip(reason)
+    return channel
+
 
 @pytest.fixture(scope="session")  # stateless: a module fixture may ride once
 def hil_run(tmp_path_factory: pytest.TempPathFactory) -> RunFn:
@@ -748,8 +772,7 @@ def hil_run(tmp_path_factory: pytest.TempPathFactory) -> RunFn:
     mode="lockstep") -> RunResult``: as ``sil`` (scooter presets only), but plant and firmware
     as two OS processes over python-can's ``udp_multicast`` (`regen-hil run`), on a private
     multicast group (IPv6, else IPv4); ``.out_dir`` holds its bus.log. Skips the test where
-    this machine has no working multicast."""
-    from hil import bus
+    this machine has no working multicast (fails it with ``REGEN_HIL_REQUIRE_BUS=1``)."""
     from hil import harness
     from hil.errors import UserError
     from hil.recorder import record_rate_hz
@@ -763,11 +786,7 @@ def hil_run(tmp_path_factory: pytest.TempPathFactory) -> RunFn:
         loaded, ref = _scenario(scenario, duration_s, overrides, seed)
         require_can_path(loaded)
         hz = record_rate_hz(record_hz, loaded.tree.firmware.control_period_s, RECORD_HZ)
-        try:
-            channel = bus.private_channel("udp_multicast")
-            bus.open_bus("udp_multicast", channel).shutdown()
-        except UserError as exc:
-            pytest.skip(f"no udp_multicast bus here: {exc}")
+        channel = udp_multicast_channel()
         out = tmp_path_factory.mktemp("hil")
         summary = harness.run_hil(loaded, ref, "udp_multicast", channel, mode, out, hz)
         return RunResult(summary, _read_table(out / "signals.csv", summary), out)

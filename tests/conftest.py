@@ -16,16 +16,11 @@ import pytest  # noqa: E402
 @pytest.fixture(scope="session")
 def udp_multicast_channel():
     """A private udp_multicast channel that works here; skips the test where the machine has
-    no multicast at all (a container without it), as the plugin's hil_run does."""
-    from hil import bus
-    from hil.errors import UserError
+    no multicast at all, or fails it under ``REGEN_HIL_REQUIRE_BUS=1``, as the plugin's
+    hil_run does."""
+    from hil.pytest_plugin import udp_multicast_channel
 
-    try:
-        channel = bus.private_channel("udp_multicast")
-        bus.open_bus("udp_multicast", channel).shutdown()
-    except UserError as exc:
-        pytest.skip(f"no udp_multicast bus here: {exc}")
-    return channel
+    return udp_multicast_channel()
 
 
 def _asc_relative(asc_text: str) -> str:

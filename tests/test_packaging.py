@@ -24,9 +24,11 @@ BUILD = ("import sys\nfrom setuptools import build_meta as b\n"
          "out = sys.argv[1]  # (build_meta rewrites sys.argv)\n"
          "print('BUILT', b.build_sdist(out), b.build_wheel(out))\n")
 
-pytestmark = pytest.mark.skipif(
-    int(version("setuptools").split(".")[0]) < 77,
-    reason="needs setuptools 77 or newer (pip install -e '.[test]' brings it)")
+def test_the_setuptools_here_is_the_test_extras():
+    """It skipped the build below with an older setuptools, though `[test]` asks for 77 or
+    newer: a machine set up without the extra passed without building."""
+    assert int(version("setuptools").split(".")[0]) >= 77, (
+        f"setuptools {version('setuptools')}: needs 77 or newer (pip install -e '.[test]')")
 
 
 @pytest.fixture(scope="module")

@@ -387,6 +387,19 @@ def test_hil_run_skips_where_no_multicast_works(hil_run, monkeypatch):
         hil_run("m365-urban", duration_s=1)
 
 
+def test_hil_run_fails_where_no_multicast_works_and_the_bus_is_required(hil_run, monkeypatch):
+    """CI sets REGEN_HIL_REQUIRE_BUS=1: on a machine without multicast every HIL test was
+    skipped, and the suite passed without one."""
+    from hil import bus
+
+    monkeypatch.setattr(bus, "multicast_problem", lambda *args, **kwargs: "no route to host")
+    monkeypatch.setenv("REGEN_HIL_REQUIRE_BUS", "1")
+    with pytest.raises(BaseException) as raised:  # (a skip too: it must not be one)
+        hil_run("m365-urban", duration_s=1)
+    assert raised.type is pytest.fail.Exception
+    assert raised.match(r"no udp_multicast bus here: .*no route to host.*REGEN_HIL_REQUIRE_BUS=1")
+
+
 def test_bad_arguments_are_refused_before_riding(sil, hil_run, replay):
     from hil.errors import UserError
 

@@ -356,7 +356,9 @@ def test_a_realtime_replay_paces_the_recording_and_compares_the_latest_command(v
     # the firmware could answer them: they count as unanswered.
     if (unheard > 100 or s["deadline_misses"] > 0.2 * s["steps"]
             or s["steps_unanswered"] > 100):
-        pytest.skip(f"the replay missed {s['deadline_misses']} of {s['steps']} deadlines, "
+        # Reported as an expected failure, not a skip: the ride and its bookkeeping above were
+        # checked, only the commands' agreement cannot be judged.
+        pytest.xfail(f"the replay missed {s['deadline_misses']} of {s['steps']} deadlines, "
                     f"{s['steps_unanswered']} periods went unanswered and the firmware node ran "
                     f"behind the wall clock ({unheard} of its frames came after the replay "
                     "ended): too loaded a machine to compare commands")
