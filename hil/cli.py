@@ -863,6 +863,8 @@ def cmd_split_report(args: argparse.Namespace) -> int:
                               overrides=args.overrides, seed=args.seed, vehicle=args.vehicle,
                               out_dir=out)
     except CaseFailed as exc:
+        if exc.traceback is not None and out is None:  # no folder to keep it in
+            print(exc.traceback, end="", file=sys.stderr)
         print(f"regen-hil: split-report: a ride failed: {exc}", file=sys.stderr)
         return 1
     finally:

@@ -99,6 +99,8 @@ def split_report(duration_s: Optional[float] = 60.0, scenario: str = DEFAULT_SCE
                 progress(len(figures), len(cases))
 
         status, failed = ride_cases(cases, scenarios, jobs, on_row)
+    if failed is not None:
+        failed.keep_traceback(out_dir)
     base_figures = figures.get(0)
 
     def cut(key: str, f: Figures) -> Optional[float]:

@@ -21,6 +21,7 @@ import math
 import multiprocessing
 import os
 import time
+from traceback import format_exc
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from concurrent.futures.process import BrokenProcessPool
 from pathlib import Path
@@ -243,25 +244,41 @@ def _figures(rep: dict[str, Any], peak_a: float, rms_a: float,
 
 
 class CaseFailed(RuntimeError):
-    """A case raised while riding (not bad input: that is caught before any case runs)."""
+    """A case raised while riding (not bad input: that is caught before any case runs).
+    ``traceback`` is the text of a programming error's traceback (None for a UserError, which
+    says all in its line, and for a worker that died)."""
 
-    def __init__(self, index: int, error: str) -> None:
-        # Both in args: a worker's exception reaches the parent pickled, rebuilt from its args
+    def __init__(self, index: int, error: str, traceback: Optional[str] = None) -> None:
+        # All in args: a worker's exception reaches the parent pickled, rebuilt from its args
         # (with the error alone it could not be rebuilt, and the pool called it a dead worker).
-        super().__init__(index, error)
+        super().__init__(index, error, traceback)
         self.index = index
         self.error = error
+        self.traceback = traceback
 
     def __str__(self) -> str:
         return self.error
+
+    def keep_traceback(self, out_dir: Optional[Path]) -> None:
+        """Write the traceback (if any) to ``case-<index>-traceback.txt`` in ``out_dir`` and name
+        that file in the error: the one line stays one line, and the bug report has its
+        traceback. Without ``out_dir`` the caller prints ``traceback`` itself."""
+        if self.traceback is None or out_dir is None:
+            return
+        path = out_dir / f"case-{self.index}-traceback.txt"
+        path.write_text(self.traceback)
+        self.error = f"{self.error} (traceback in {path})"
 
 
 def _ride_case(job: tuple[int, Scenario]) -> tuple[int, Figures]:
     index, sc = job
     try:
         return index, ride_scenario(sc)
-    except Exception as exc:  # reported by the parent as one line naming the case
+    except UserError as exc:  # reported by the parent as one line naming the case
         raise CaseFailed(index, f"{type(exc).__name__}: {exc}") from None
+    except Exception as exc:  # a bug: the same line, and its traceback kept
+        raise CaseFailed(index, f"{type(exc).__name__}: {exc}",
+                         format_exc()) from None
 
 
 def run_cases(cases: Sequence[Case], scenarios: Sequence[Scenario], jobs: int = 1
@@ -373,6 +390,8 @@ def sweep(scenario: str, varies: Sequence[Vary], out_dir: Path, base: tuple[str,
                 progress(len(rows), len(cases))
 
         status, failed = ride_cases(cases, scenarios, jobs, on_row)
+    if failed is not None:
+        failed.keep_traceback(out_dir)
     error = (None if failed is None else
              f"case {failed.index} ({describe(varies, cases[failed.index])}) failed: {failed}")
     with no_interrupts():

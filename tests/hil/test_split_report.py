@@ -119,3 +119,25 @@ def test_set_seed_vehicle_and_out_ride_every_case_and_write_a_sweeps_files(tmp_p
     assert lowpass["strategy"] == "lowpass"
     assert f"{lowpass['battery_rms_a']:8.2f}" in table["lowpass"]
     assert f"{lowpass['rms_cut_pct']:7.1f}%" in table["lowpass"]
+
+
+@pytest.mark.parametrize("out", [False, True], ids=["printed", "kept in --out"])
+def test_a_ride_that_hits_a_bug_keeps_its_traceback(out, tmp_path, monkeypatch, capsys) -> None:
+    """A bug in a ride was one line, `ZeroDivisionError: division by zero`, and nothing else."""
+    from hil import sweep
+    from hil.cli import main
+
+    def ride(sc):
+        return 1 / 0
+
+    monkeypatch.setattr(sweep, "ride_scenario", ride)
+    folder = tmp_path / "split"
+    assert main(["split-report", "--duration", "1", "--jobs", "1", "--no-progress",
+                 *(["--out", str(folder)] if out else [])]) == 1
+    err = capsys.readouterr().err
+    line = ("regen-hil: split-report: a ride failed: ZeroDivisionError: division by zero"
+            + (f" (traceback in {folder / 'case-0-traceback.txt'})" if out else ""))
+    assert err.splitlines()[-1] == line
+    traceback = (folder / "case-0-traceback.txt").read_text() if out else err
+    assert traceback.startswith("Traceback (most recent call last):\n")
+    assert "return 1 / 0" in traceback

@@ -236,11 +236,28 @@ def test_a_case_that_fails_ends_the_sweep_naming_it_and_keeps_the_rows_before(tm
     varies = sweep.parse_vary(["plant.vehicle.rider_mass_kg=60,80,100"])
     summary = sweep.sweep(SCENARIO, varies, tmp_path, duration_s=3.0, jobs=1)
     assert summary["status"] == "failed" and summary["finished"] == 1
+    # A bug's traceback is kept beside the rows (it was one line, with nothing to debug it by).
+    kept = tmp_path / "case-1-traceback.txt"
     assert summary["error"] == ("case 1 (plant.vehicle.rider_mass_kg=80) failed: "
-                                "ZeroDivisionError: float division by zero")
+                                f"ZeroDivisionError: float division by zero (traceback in {kept})")
     assert json.loads((tmp_path / "summary.json").read_text())["error"] == summary["error"]
+    text = kept.read_text()
+    assert text.startswith("Traceback (most recent call last):\n") and "in ride\n" in text
+    assert text.endswith("ZeroDivisionError: float division by zero\n")
     assert len((tmp_path / "sweep.csv").read_text().splitlines()) == 2  # header + case 0
     assert "error: case 1" in sweep.format_table(summary, tmp_path)
+
+
+def test_a_case_refused_as_bad_input_is_one_line_and_keeps_no_traceback(tmp_path, monkeypatch):
+    def ride(sc):
+        raise UserError("no such gear", "gears.toml:3", "gear")
+
+    monkeypatch.setattr(sweep, "ride_scenario", ride)
+    varies = sweep.parse_vary(["plant.vehicle.rider_mass_kg=60,80"])
+    summary = sweep.sweep(SCENARIO, varies, tmp_path, duration_s=3.0, jobs=1)
+    assert summary["error"] == ("case 0 (plant.vehicle.rider_mass_kg=60) failed: "
+                                "UserError: gears.toml:3: no such gear")
+    assert not list(tmp_path.glob("*traceback*"))
 
 
 def test_the_table_prints_a_count_of_fault_steps_whole():
@@ -289,8 +306,8 @@ def test_a_case_failing_in_a_worker_process_is_reported_by_its_own_error(tmp_pat
     process died" (CaseFailed could not be rebuilt from its args)."""
     import pickle
 
-    again = pickle.loads(pickle.dumps(sweep.CaseFailed(3, "ValueError: no")))
-    assert (again.index, str(again)) == (3, "ValueError: no")
+    again = pickle.loads(pickle.dumps(sweep.CaseFailed(3, "ValueError: no", "Traceback ...")))
+    assert (again.index, str(again), again.traceback) == (3, "ValueError: no", "Traceback ...")
     varies = sweep.parse_vary(["firmware.kers_level=weak,strong"])
     cases = sweep.make_cases(varies)
     good = load_scenario(SCENARIO, cases[0].overrides, 1.0)
@@ -301,6 +318,7 @@ def test_a_case_failing_in_a_worker_process_is_reported_by_its_own_error(tmp_pat
         list(sweep.run_cases(cases, [good, bad], jobs=2))
     assert failed.value.index == 1
     assert "step_s" in str(failed.value) and "worker process died" not in str(failed.value)
+    assert failed.value.traceback.startswith("Traceback (most recent call last):")
 
 
 def test_the_cases_ride_the_scenario_as_checked_not_as_the_file_is_later(tmp_path):
