@@ -162,8 +162,27 @@ def read_log_frames(path: Path, special: bool = False,
     def where() -> str:
         return f"{path}:{lines.number}" if lines is not None else f"{path}: frame {n}"
 
+    messages = iter(reader)
+
+    def next_message() -> Optional[can.Message]:
+        """The reader's next message, None at the end; what it cannot parse is a UserError (and
+        only that: a bug of the checks below must not read as an unreadable log)."""
+        nonlocal n
+        try:
+            return next(messages)
+        except StopIteration:
+            return None
+        except UserError:
+            raise
+        except Exception as exc:  # a line or block python-can cannot parse
+            if lines is None:
+                n += 1  # the frame after the last one read
+            raise UserError(f"not a readable bus log ({type(exc).__name__}: {exc})",
+                            where()) from None
+
     try:
-        for n, msg in enumerate(reader, start=1):
+        while (msg := next_message()) is not None:
+            n += 1
             info = lines.info if lines is not None else None
             if info is not None:  # the line's own reading: its error class, a summed time
                 msg.timestamp = info.stamp
@@ -193,13 +212,6 @@ def read_log_frames(path: Path, special: bool = False,
             last_stamp[key] = stamp
             last = stamp
             yield LogFrame(stamp, log_channel(msg, path), msg, where())
-    except UserError:
-        raise
-    except Exception as exc:  # a line or block python-can cannot parse
-        if lines is None:
-            n += 1  # the frame after the last one read
-        raise UserError(f"not a readable bus log ({type(exc).__name__}: {exc})",
-                        where()) from None
     finally:
         reader.stop()
     reason = blf_cut or (lines.cut if lines is not None else None)

@@ -421,3 +421,18 @@ def test_an_asc_with_relative_timestamps_replays(tmp_path, capsys, asc_relative)
     log = tmp_path / "rel.asc"
     log.write_text(asc_relative("\n".join(lines)))
     assert replayed(tmp_path, capsys, log)["steps"] == STEPS
+
+
+@pytest.mark.parametrize("name", ["bus.log", "bus.asc", "bus.blf"])
+def test_a_bug_in_the_frame_checks_is_no_unreadable_log(tmp_path, monkeypatch, name):
+    """Only the reader's own parsing is "not a readable bus log": a bug in the project's code
+    that takes its frames (here the channel's) read as one, and lost its traceback."""
+    from hil import recordings
+
+    def broken(msg, path):
+        raise ZeroDivisionError("a bug")
+
+    write_log(tmp_path / name, messages(2))
+    monkeypatch.setattr(recordings, "log_channel", broken)
+    with pytest.raises(ZeroDivisionError, match="a bug"):
+        list(recordings.read_log_frames(tmp_path / name))
