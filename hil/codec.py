@@ -19,6 +19,8 @@ import cantools
 from firmware import e2e
 from firmware.io import AdcFrame, Outputs, RiderFrame, TargetFrame, WheelFrame
 
+from .errors import UserError
+
 DBC_PATH = Path(str(resources.files("dbc") / "scooter.dbc"))
 
 #: Message names the project relies on, by role.
@@ -79,6 +81,7 @@ class Codec:
     """Encode and decode the project's messages with a cantools database."""
 
     def __init__(self, path: Union[str, Path] = DBC_PATH) -> None:
+        self.path = Path(path)
         stat = os.stat(path)
         self.db = _load_database(str(path), stat.st_mtime_ns, stat.st_size)
         self.messages = {m.name: m for m in self.db.messages}
@@ -98,7 +101,14 @@ class Codec:
     def signal_range(self, message: str, signal: str) -> tuple[float, float]:
         """The DBC's [minimum|maximum] of a signal (physical units), what ``encode`` clamps to."""
         low, high = self._limits[message][signal]
-        assert low is not None and high is not None, f"{message}.{signal} has no DBC range"
+        if low is None or high is None:  # [0|0]: cantools reads no range
+            from .dbc_check import signal_line
+
+            line = signal_line(self.path.read_text(encoding="utf-8", errors="replace"),
+                               message, signal)
+            raise UserError(f"field {message}.{signal}: has no [minimum|maximum] range, which "
+                            "the codec clamps to",
+                            f"{self.path}:{line}" if line else str(self.path))
         return float(low), float(high)
 
     def raw_value(self, message: str, signal: str, value: float) -> int:

@@ -177,6 +177,13 @@ def _signal_line(block: Optional[_Block], name: str, default: int) -> int:
     return at[0] if at else default
 
 
+def signal_line(text: str, message: str, signal: str) -> int:
+    """The line of ``signal``'s ``SG_`` in the first ``BO_`` block named ``message`` of the DBC
+    ``text``, else that block's line, else 0."""
+    block = next((b for b in _Lines(text).blocks if b.name == message), None)
+    return _signal_line(block, signal, block.line if block else 0)
+
+
 def check(path: Path, control_period_s: Optional[float] = None) -> CheckResult:
     """All problems found in the file (empty when clean), each ``FILE:LINE: text`` or
     ``FILE: text``, and the load table: at the DBC's cycle times, or with ``control_period_s``

@@ -519,3 +519,18 @@ def test_a_codec_reads_a_dbc_rewritten_since_it_was_last_loaded(tmp_path):
                                  'BA_ "GenMsgCycleTime" BO_ 256 4;'))
     assert C.Codec(path).cycle_s["ESC_CMD"] == 0.004
     assert C.Codec().db is C.Codec().db  # the package's DBC, parsed once
+
+
+def test_a_signal_without_a_range_is_a_one_line_error_naming_the_dbc_line(tmp_path):
+    """It was an assert, which python -O drops: the check then compared None with a float."""
+    from hil.errors import UserError
+
+    text = C.DBC_PATH.read_text()
+    line = next(i for i, row in enumerate(text.splitlines(), 1) if "SG_ MotorCurrentCmd " in row)
+    path = tmp_path / "no-range.dbc"
+    path.write_text(text.replace("(0.01,0) [-300|300]", "(0.01,0) [0|0]", 1))
+    with pytest.raises(UserError) as refused:
+        C.Codec(path).signal_range("ESC_CMD", "MotorCurrentCmd")
+    assert str(refused.value) == (f"{path}:{line}: field ESC_CMD.MotorCurrentCmd: has no "
+                                  "[minimum|maximum] range, which the codec clamps to")
+    assert C.Codec(path).signal_range("ESC_CMD", "SupercapCurrentCmd") == (-60.0, 60.0)
