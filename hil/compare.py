@@ -260,7 +260,9 @@ def compare(a: Ride, b: Ride, out_dir: Path) -> dict[str, Any]:
             write_plot(a, b, panels, out_dir / "compare.png")
             result["plot"] = "compare.png"
         except Exception as exc:  # a plot must never cost the table
-            result["plot_error"] = str(exc)
+            from .report import plot_failure
+
+            result["plot_error"] = plot_failure(exc)
     write_json(out_dir / "compare.json", result)
     return result
 

@@ -163,6 +163,14 @@ def plot_note(summary: dict[str, Any]) -> Optional[str]:
     return f"run.png not written: {error}" if error else None
 
 
+def plot_failure(exc: Exception) -> str:
+    """Why a plot was not written: a file error's reason (``No space left on device``), else
+    the exception's type and message (a bug's ``ValueError: ...``, not its message alone)."""
+    if isinstance(exc, OSError) and exc.strerror:
+        return exc.strerror
+    return f"{type(exc).__name__}: {exc}"
+
+
 def plot_after(summary: dict[str, Any], summary_json: Path, png: Path, draw: Callable[[], Any],
                notes: Callable[[dict[str, Any]], list[str]]) -> None:
     """Draw a ride's run.png (``draw()``) once its ``summary_json`` is written: the plot is
@@ -173,8 +181,7 @@ def plot_after(summary: dict[str, Any], summary_json: Path, png: Path, draw: Cal
     try:
         draw()
     except Exception as exc:  # a plot must never cost the recorded data
-        reason = exc.strerror if isinstance(exc, OSError) and exc.strerror else str(exc)
-        summary["plot_error"] = f"{png}: {reason}"
+        summary["plot_error"] = f"{png}: {plot_failure(exc)}"
         summary["notes"] = notes(summary)
         try:
             write_json(summary_json, summary)

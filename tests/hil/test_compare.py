@@ -435,3 +435,18 @@ def test_a_ride_without_a_bank_has_no_bank_figures_not_zeros(tmp_path, capsys):
     line = next(x for x in capsys.readouterr().out.splitlines()
                 if x.startswith("max_supercap_voltage_v"))
     assert line.split()[-3:] == ["-", "-", "-"]
+
+
+def test_a_plot_that_fails_on_a_bug_names_the_exceptions_type(tmp_path, capsys, monkeypatch):
+    """The note said "compare.png not written: bad panel", with nothing to say it was a bug."""
+    from hil.cli import main
+
+    def draw(a, b, panels, png):
+        raise ValueError("bad panel")
+
+    monkeypatch.setattr("hil.compare.write_plot", draw)
+    a, b = folder(tmp_path, "a", SUMMARY), folder(tmp_path, "b", SUMMARY)
+    out = tmp_path / "cmp"
+    assert main(["compare", str(a), str(b), "--out", str(out)]) == 0
+    assert json.loads((out / "compare.json").read_text())["plot_error"] == "ValueError: bad panel"
+    assert "compare.png not written: ValueError: bad panel" in capsys.readouterr().out

@@ -212,3 +212,15 @@ def test_a_run_png_that_cannot_be_written_is_said_in_the_summary_and_the_printou
     printed = capsys.readouterr().out.splitlines()
     assert f"  note      {note}" in printed
     assert "run.png" not in printed[-1]  # the wrote line
+
+
+def test_a_run_png_that_fails_on_a_bug_says_the_exceptions_type(tmp_path, monkeypatch):
+    """Only the message was kept: `run.png not written: ...: bad axis`, no word of a bug."""
+    def broken(*args, **kwargs):
+        raise ValueError("bad axis")
+
+    monkeypatch.setattr("hil.report.write_plot", broken)
+    out = tmp_path / "sil"
+    assert main(["sil", "--duration", "1", "--out", str(out), "--no-progress"]) == 0
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["notes"][-1] == f"run.png not written: {out / 'run.png'}: ValueError: bad axis"
