@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import errno
 import faulthandler
 import math
 import os
@@ -12,6 +13,8 @@ import sys
 import textwrap
 from pathlib import Path
 from typing import Any, NoReturn, Optional, Sequence
+
+import can
 
 from . import bus as busmod
 from . import catalogue, outdir, reproduce
@@ -1045,9 +1048,18 @@ def _dispatch(parser: argparse.ArgumentParser, args: argparse.Namespace) -> int:
         return 1
     except OSError as exc:  # a file or folder that cannot be written (a full disk, /proc): one line
         out = getattr(args, "out", None)  # a write() names no file: then at least the folder
-        where = (f"{exc.filename}: " if exc.filename else
-                 f"writing into {out}/: " if out is not None else "")
-        print(f"regen-hil: error: {where}{exc.strerror or exc}{_ride_recorded(args, out)}",
+        if exc.filename or exc.errno in WRITE_ERRNOS:
+            where = (f"{exc.filename}: " if exc.filename else
+                     f"writing into {out}/: " if out is not None else "")
+            said = f"{where}{exc.strerror or exc}"
+        else:  # no file's error (a socket's, an interface passing it on): as the OS says it
+            said = str(exc)
+        print(f"regen-hil: error: {said}{_ride_recorded(args, out)}", file=sys.stderr)
+        return 1
+    except can.CanError as exc:  # the bus failed (python-can's errors, a socket's among them)
+        interface = getattr(args, "interface", None)
+        bus = f"the {interface} bus" if interface else "the bus"
+        print(f"regen-hil: error: {bus}: {exc}{_ride_recorded(args, getattr(args, 'out', None))}",
               file=sys.stderr)
         return 1
     except KeyboardInterrupt:  # where a command had nothing of its own to close
@@ -1055,6 +1067,11 @@ def _dispatch(parser: argparse.ArgumentParser, args: argparse.Namespace) -> int:
         return 1  # as an interrupted ride's, whenever it comes (README "Commands")
     finally:
         outdir.release(failed)
+
+
+#: What a write into a file gives that names no file (a write() on an open file): the output
+#: folder is then named instead. Any other error without a file name is no file's.
+WRITE_ERRNOS = frozenset({errno.ENOSPC, errno.EDQUOT, errno.EFBIG, errno.EIO, errno.EROFS})
 
 
 def _ride_recorded(args: argparse.Namespace, out: Optional[Path]) -> str:

@@ -153,8 +153,9 @@ def scenario_args(scenario: Scenario, ref: str) -> list[str]:
 
 class _Recorder(threading.Thread):
     """Reads the harness's own bus connection into bus.log until told to stop. A write that
-    fails (a full disk) ends the ride at once, as a signal would, rather than let it go on
-    unrecorded; ``drain_and_stop`` then raises it (an OSError naming the log)."""
+    fails (a full disk) or a bus that cannot be read ends the ride at once, as a signal would,
+    rather than let it go on unrecorded; ``drain_and_stop`` then raises it (an OSError naming
+    the log, or python-can's CanError)."""
 
     def __init__(self, bus: can.BusABC, log: BusLog) -> None:
         super().__init__(daemon=True, name="bus-recorder")
@@ -162,7 +163,7 @@ class _Recorder(threading.Thread):
         self.log = log
         self.stop_event = threading.Event()
         self.last_frame = time.monotonic()
-        self.error: Optional[OSError] = None
+        self.error: Optional[Exception] = None
 
     def run(self) -> None:
         try:
@@ -171,7 +172,7 @@ class _Recorder(threading.Thread):
                 if msg is not None:
                     self.log.add(msg)
                     self.last_frame = time.monotonic()
-        except OSError as exc:
+        except (OSError, can.CanError) as exc:  # (the thread died alone on a CanError)
             self.error = exc
             _stop_the_ride()
 
@@ -195,16 +196,16 @@ def _stop_the_ride() -> None:
     _thread.interrupt_main(signal.SIGTERM if handled else signal.SIGINT)
 
 
-def _shut_down(*steps: Callable[[], Any]) -> Optional[OSError]:
+def _shut_down(*steps: Callable[[], Any]) -> Optional[Exception]:
     """Run every step whatever an earlier one raised (a log that cannot be closed must not
-    leave the buses open); the first OSError (a file that could not be written) is returned,
-    anything else raised once all have run."""
-    problem: Optional[OSError] = None
+    leave the buses open); the first OSError (a file that could not be written) or CanError (a
+    bus that could not be read) is returned, anything else raised once all have run."""
+    problem: Optional[Exception] = None
     other: Optional[BaseException] = None
     for step in steps:
         try:
             step()
-        except OSError as exc:
+        except (OSError, can.CanError) as exc:
             problem = problem or exc
         except BaseException as exc:
             other = other or exc
@@ -213,8 +214,11 @@ def _shut_down(*steps: Callable[[], Any]) -> Optional[OSError]:
     return problem
 
 
-def _failure(exc: OSError) -> str:
-    """A write error as a status names the file: ``failed: FILE: No space left on device``."""
+def _failure(exc: Exception) -> str:
+    """A write error as a status names the file: ``failed: FILE: No space left on device``; a
+    bus error says it is one: ``failed: the bus: ...``."""
+    if not isinstance(exc, OSError):
+        return f"failed: the bus: {exc}"
     where = f"{exc.filename}: " if exc.filename else ""
     return f"failed: {where}{exc.strerror or exc}"
 

@@ -149,3 +149,54 @@ def test_a_unicast_address_is_refused_as_no_multicast_group_before_a_socket_open
                             timeout=120)
     assert result.returncode == 2 and "is not a multicast group" in result.stderr
     assert not (tmp_path / "o").exists()
+
+
+def failing_bus(monkeypatch, which, method, error):
+    """The harness's buses opened as virtual ones, the ``which``-th (0: the recorder's, 1: the
+    harness's sender) raising ``error`` from its ``method`` (send or recv)."""
+    from hil import harness
+
+    opened = []
+
+    def open_bus(interface, channel):
+        bus = can.Bus(interface="virtual", channel=channel)
+        if len(opened) == which:
+            def fail(*args, **kwargs):
+                raise error
+            setattr(bus, method, fail)
+        opened.append(bus)
+        return bus
+
+    monkeypatch.setattr(harness, "open_bus", open_bus)
+
+
+@pytest.mark.parametrize("error, said", [
+    (OSError(101, os.strerror(101)), f"[Errno 101] {os.strerror(101)}"),
+    (can.CanOperationError("failed to send via socket", error_code=101),
+     "the virtual bus: failed to send via socket [Error Code 101]"),
+], ids=["socket-error", "python-can-error"])
+def test_a_bus_that_cannot_send_is_said_to_be_the_bus_not_the_output_folder(
+        tmp_path, monkeypatch, capsys, error, said):
+    """A socket's error (no file name) read "writing into OUT/: Network is unreachable", and
+    python-can's own (it wraps its sockets' errors) ended in a traceback."""
+    from hil.cli import main
+
+    failing_bus(monkeypatch, 1, "send", error)
+    out = tmp_path / "run"
+    assert main(["run", "--interface", "virtual", "--duration", "1", "--out", str(out),
+                 "--no-progress"]) == 1
+    assert capsys.readouterr().err.splitlines()[-1] == f"regen-hil: error: {said}; no row recorded"
+
+
+def test_a_bus_the_recorder_cannot_read_fails_the_run_saying_so(tmp_path, monkeypatch, capsys):
+    """The recorder's thread died alone (a traceback on stderr), and the ride went on with no
+    bus.log, its status completed."""
+    from hil.cli import main
+
+    failing_bus(monkeypatch, 0, "recv", can.CanOperationError("failed to receive"))
+    out = tmp_path / "run"
+    assert main(["run", "--interface", "virtual", "--duration", "1", "--out", str(out),
+                 "--no-progress"]) == 1
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["status"] == "failed: the bus: failed to receive"
+    assert "Traceback" not in capsys.readouterr().err
