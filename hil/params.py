@@ -212,13 +212,6 @@ def leaves(table: dict[str, Any], prefix: str = "") -> Iterator[tuple[str, Any]]
             yield name, value
 
 
-def apply_table(tree: Tree, table: dict[str, Any], prefix: str = "") -> Tree:
-    """Apply nested TOML tables to the tree (values checked, not parsed)."""
-    for name, value in leaves(table, prefix):
-        tree = set_param(tree, name, value, parse_text=False)
-    return tree
-
-
 def parse_assignment(text: str) -> tuple[str, str]:
     """Split a ``--set NAME=VALUE`` argument."""
     if "=" not in text:

@@ -160,7 +160,7 @@ def _ini_vehicle(config: pytest.Config) -> tuple[str, "Tree"]:
     given = str(config.getini(INI_VEHICLE) or DEFAULT_VEHICLE)
     ref = given
     if config.inipath is not None:
-        ref = ref_beside(ref, str(config.inipath), "vehicles", ".toml")
+        ref = ref_beside(ref, str(config.inipath), "vehicles")
     try:
         return _checked_vehicle(config, ref)
     except UserError as exc:
@@ -674,8 +674,7 @@ def _marker_vehicle(marker: pytest.Mark, item: pytest.Item) -> tuple[str, "Tree"
                     pytrace=False)
     given = str(marker.args[0])
     try:
-        return _checked_vehicle(item.config, ref_beside(given, str(item.path), "vehicles",
-                                                        ".toml"))
+        return _checked_vehicle(item.config, ref_beside(given, str(item.path), "vehicles"))
     except NoSuchFile as exc:  # said as the marker says it, with where it was looked for
         why = unknown_ref("vehicles", given, exc.path)
     except UserError as exc:

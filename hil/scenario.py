@@ -468,7 +468,7 @@ def _phase_line(text: str, index: int) -> int:
     return hits[index] if index < len(hits) else 0
 
 
-def ref_beside(ref: str, where: str, kind: str, suffix: str) -> str:
+def ref_beside(ref: str, where: str, kind: str) -> str:
     """What a reference in the file ``where`` (a scenario, the pytest ini) means: a built-in's
     name when it names one, else a path, and a relative path is beside that file, never in the
     working folder, so the file means the same ride wherever it is run from. A built-in
@@ -827,7 +827,7 @@ def load_scenario(ref: str, overrides: tuple[str, ...] = (), duration_s: Optiona
     # a file in the working folder is "./s.toml" here: "s.toml" alone may name a built-in's
     beside = where if is_builtin("scenarios", ref) or "/" in where else f"./{where}"
     vehicle_ref = (vehicle if vehicle is not None else
-                   ref_beside(vehicle_ref, beside, "vehicles", ".toml"))
+                   ref_beside(vehicle_ref, beside, "vehicles"))
     origin: dict[str, str] = {}
     try:
         vehicle_name, tree = load_vehicle(vehicle_ref, origin)
@@ -871,7 +871,7 @@ def load_scenario(ref: str, overrides: tuple[str, ...] = (), duration_s: Optiona
         if not isinstance(prof_ref, str):
             raise UserError("field profile must be a name or a CSV path",
                             f"{where}:{line_of(text, 'profile')}")
-        said_profile, prof_ref = prof_ref, ref_beside(prof_ref, beside, "profiles", ".csv")
+        said_profile, prof_ref = prof_ref, ref_beside(prof_ref, beside, "profiles")
         try:
             profile = load_profile(prof_ref)
         except UserError as exc:

@@ -45,8 +45,3 @@ def mean_value(x0: float, x_ss: float, k: StepCoefficients) -> float:
     """Mean of x over the step."""
     return x_ss + (x0 - x_ss) * k.mean_weight
 
-
-def square_integral(x0: float, x_ss: float, k: StepCoefficients) -> float:
-    """Integral of x(t)^2 over the step (units of x^2 times seconds)."""
-    d = x0 - x_ss
-    return x_ss * x_ss * k.step_s + 2.0 * x_ss * d * k.cross_s + d * d * k.square_s

@@ -53,11 +53,6 @@ class SpeedProfile:
     def duration_s(self) -> float:
         return self.t_s[-1]
 
-    @property
-    def length_m(self) -> float:
-        """The road's length: the distance the target covers over the profile."""
-        return self.distance_m[-1]
-
     def speed_at(self, t_s: float) -> float:
         """Target speed at ``t_s``; the end values hold outside the profile."""
         ts = self.t_s

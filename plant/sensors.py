@@ -31,18 +31,6 @@ class SensorReadings(NamedTuple):
     brake_counts: int  # ESP32 ADC, 0..4095
 
 
-def acs712_output_v(current_a: float, config: SensorConfig) -> float:
-    """ACS712 output: ratiometric to its supply, clipped to the rails (noise not included)."""
-    ratio = config.supply_v / 5.0
-    v = ratio * (config.acs712_zero_v + config.acs712_sensitivity_vpa * current_a)
-    return 0.0 if v < 0.0 else (config.supply_v if v > config.supply_v else v)
-
-
-def divider_output_v(voltage_v: float, top_ohm: float, bottom_ohm: float) -> float:
-    """Unloaded resistive divider output."""
-    return voltage_v * bottom_ohm / (top_ohm + bottom_ohm)
-
-
 def ads1015_counts(input_v: float, config: SensorConfig) -> int:
     """Single-ended ADS1015 result: input clipped to 0..VDD, code clipped to 0..full-1."""
     vdd = config.supply_v

@@ -112,12 +112,14 @@ def test_the_dbc_has_the_attributes_vector_tools_expect():
 def test_start_values_are_what_the_sensors_give_at_rest_and_zero_elsewhere():
     """The raw value a receiver assumes before the first frame: the plant's ACS712s at 0 A,
     its throttle and brake released, a wheel at standstill; 0 (none, off, Init) otherwise."""
+    import random
+
     from plant.config import SensorConfig
-    from plant.sensors import (HALL_PERIOD_MAX_US, acs712_output_v, ads1015_counts,
-                               handlebar_counts)
+    from plant.sensors import HALL_PERIOD_MAX_US, Ads1015, acs712_front_end, handlebar_counts
 
     sensors = SensorConfig()
-    zero_a = ads1015_counts(acs712_output_v(0.0, sensors), sensors)
+    zero_a = Ads1015(sensors, (acs712_front_end(sensors),) * 4, (0.0,) * 4, random.Random(0),
+                     (0.0,) * 4).counts[0]  # what the plant's converter reads at 0 A
     released = handlebar_counts(0.0, sensors)
     at_rest = {("SENSOR_ADC", "BusCurrentRaw"): zero_a,
                ("SENSOR_ADC", "SupercapCurrentRaw"): zero_a,

@@ -10,44 +10,54 @@ from plant.sensors import Ads1015, HallTimer
 CFG = SensorConfig()
 
 
-def _ads_counts_for_current(current_a):
-    return sensors.ads1015_counts(sensors.acs712_output_v(current_a, CFG), CFG)
+def _counts(front_end, value, config=CFG):
+    """What the plant's ADS1015 reads on a channel at ``value`` (A or V) through ``front_end``
+    (the plant's acs712_front_end or divider_front_end), noise aside."""
+    return Ads1015(config, (front_end,) * 4, (0.0,) * 4, random.Random(0), (value,) * 4).counts[0]
+
+
+def _input_v(front_end, value):
+    gain, offset = front_end
+    return gain * value + offset
+
+
+ACS712 = sensors.acs712_front_end(CFG)
 
 
 def test_zero_current_reads_2500_mv_and_833_counts():
-    assert sensors.acs712_output_v(0.0, CFG) == pytest.approx(2.5)
-    assert _ads_counts_for_current(0.0) == 833
+    assert _input_v(ACS712, 0.0) == pytest.approx(2.5)
+    assert _counts(ACS712, 0.0) == 833
 
 
 def test_ten_amps_reads_3160_mv_and_1053_counts():
-    assert sensors.acs712_output_v(10.0, CFG) == pytest.approx(3.16)
-    assert _ads_counts_for_current(10.0) == 1053
+    assert _input_v(ACS712, 10.0) == pytest.approx(3.16)
+    assert _counts(ACS712, 10.0) == 1053
 
 
 def test_regen_current_reads_below_the_zero_point():
-    assert _ads_counts_for_current(-10.0) == round((2.5 - 0.66) / 0.003)
+    assert _counts(ACS712, -10.0) == round((2.5 - 0.66) / 0.003)
 
 
 def test_acs712_is_ratiometric_to_its_supply():
     low = CFG._replace(supply_v=4.8)
-    assert sensors.acs712_output_v(10.0, low) == pytest.approx(3.16 * 4.8 / 5.0)
+    assert _input_v(sensors.acs712_front_end(low), 10.0) == pytest.approx(3.16 * 4.8 / 5.0)
 
 
 def test_acs712_output_clips_at_the_rails():
-    assert sensors.acs712_output_v(100.0, CFG) == 5.0
-    assert sensors.acs712_output_v(-100.0, CFG) == 0.0
+    assert _counts(ACS712, 100.0) == sensors.ads1015_counts(5.0, CFG) == round(5.0 / 0.003)
+    assert _counts(ACS712, -100.0) == 0
 
 
 def test_42_volt_battery_divider_reads_1459_counts():
-    v = sensors.divider_output_v(42.0, CFG.battery_divider_top_ohm, CFG.battery_divider_bottom_ohm)
-    assert v == pytest.approx(42.0 * 256.0 / 2456.0)
-    assert sensors.ads1015_counts(v, CFG) == 1459
+    divider = sensors.divider_front_end(CFG.battery_divider_top_ohm, CFG.battery_divider_bottom_ohm)
+    assert _input_v(divider, 42.0) == pytest.approx(42.0 * 256.0 / 2456.0)
+    assert _counts(divider, 42.0) == 1459
 
 
 def test_54_volt_bank_divider_stays_under_5_volts():
-    v = sensors.divider_output_v(54.0, CFG.bank_divider_top_ohm, CFG.bank_divider_bottom_ohm)
-    assert v == pytest.approx(4.5)
-    assert sensors.ads1015_counts(v, CFG) == 1500
+    divider = sensors.divider_front_end(CFG.bank_divider_top_ohm, CFG.bank_divider_bottom_ohm)
+    assert _input_v(divider, 54.0) == pytest.approx(4.5)
+    assert _counts(divider, 54.0) == 1500
 
 
 def test_ads1015_clips_inputs_to_vdd_and_zero():
@@ -133,8 +143,3 @@ def test_hall_period_saturates_when_the_wheel_stops():
     timer = HallTimer(15, 6)
     _spin(timer, 10.0, 0.2)
     assert timer.period_us(0.2 + 0.1) == 65535
-
-
-def test_acs712_front_end_matches_the_transfer_function():
-    gain, offset = sensors.acs712_front_end(CFG)
-    assert gain * 7.0 + offset == pytest.approx(sensors.acs712_output_v(7.0, CFG))
