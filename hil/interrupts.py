@@ -19,7 +19,7 @@ import signal
 import sys
 import threading
 import time
-from typing import Any, Callable, Iterator, Optional
+from typing import Any, Callable, Iterator, Optional, Sequence
 
 #: The signals that stop a command as Ctrl-C does (SIGINT itself included).
 STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
@@ -65,6 +65,18 @@ def held_back() -> Iterator[None]:
 
 
 @contextlib.contextmanager
+def _handled(signals: Sequence[int], handler: Any) -> Iterator[None]:
+    """``handler`` (a function, SIG_IGN) takes ``signals`` in the block; the previous handlers
+    come back after, whatever it raised."""
+    previous = {sig: signal.signal(sig, handler) for sig in signals}
+    try:
+        yield
+    finally:
+        for sig, old in previous.items():
+            signal.signal(sig, old)
+
+
+@contextlib.contextmanager
 def terminate_as_interrupt() -> Iterator[None]:
     """SIGTERM (a CI runner's timeout, ``kill``) and SIGHUP (the terminal closed) stop a
     command as Ctrl-C does: runs and replays close their files and write their summary. The
@@ -77,12 +89,8 @@ def terminate_as_interrupt() -> Iterator[None]:
     def stop(signum: int, frame: Any) -> None:
         raise KeyboardInterrupt
 
-    previous = {sig: signal.signal(sig, stop) for sig in STOP_SIGNALS[1:]}
-    try:
+    with _handled(STOP_SIGNALS[1:], stop):
         yield
-    finally:
-        for sig, handler in previous.items():
-            signal.signal(sig, handler)
 
 
 @contextlib.contextmanager
@@ -92,12 +100,8 @@ def no_interrupts() -> Iterator[None]:
     if not _main_thread():
         yield
         return
-    previous = {sig: signal.signal(sig, signal.SIG_IGN) for sig in STOP_SIGNALS}
-    try:
+    with _handled(STOP_SIGNALS, signal.SIG_IGN):
         yield
-    finally:
-        for sig, handler in previous.items():
-            signal.signal(sig, handler)
 
 
 @contextlib.contextmanager
@@ -116,14 +120,10 @@ def signals_request_stop(request: Callable[[str], None]) -> Iterator[None]:
     def handler(signum: int, frame: Any) -> None:
         request(signal.Signals(signum).name)
 
-    previous = {sig: signal.signal(sig, handler) for sig in STOP_SIGNALS}
-    while _early:  # what came before, as a node started
-        request(_early.pop(0))
-    try:
+    with _handled(STOP_SIGNALS, handler):
+        while _early:  # what came before, as a node started
+            request(_early.pop(0))
         yield
-    finally:
-        for sig, old in previous.items():
-            signal.signal(sig, old)
 
 
 class StopRequest:

@@ -43,3 +43,25 @@ def _asc_relative(asc_text: str) -> str:
 def asc_relative():
     """``asc_relative(text) -> text``: an absolute-time ASC log rewritten with relative times."""
     return _asc_relative
+
+
+def _phase_scenario(folder, name, phases, settings=None):
+    """``folder/<name>.toml``, a ``[[phase]]`` ride of m365-bench with seed 1: each of
+    ``phases`` (dicts) a ``[[phase]]`` table, ``settings`` its ``[set]``; returns its path."""
+    import json
+
+    lines = [f"name = {json.dumps(name)}", 'vehicle = "m365-bench"', "seed = 1"]
+    for phase in phases:
+        lines += ["[[phase]]", *(f"{key} = {json.dumps(value)}" for key, value in phase.items())]
+    lines += ["[set]", *(f"{json.dumps(key)} = {json.dumps(value)}"
+                         for key, value in (settings or {}).items())]
+    path = folder / f"{name}.toml"
+    path.write_text("\n".join(lines) + "\n")
+    return path
+
+
+@pytest.fixture(scope="session")
+def phase_scenario():
+    """``phase_scenario(folder, name, phases, settings=None) -> Path``: a [[phase]] scenario
+    TOML of m365-bench (seed 1) written into ``folder``."""
+    return _phase_scenario

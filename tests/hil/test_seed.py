@@ -15,23 +15,9 @@ from hil.scenario import load_vehicle
 # Pull away and brake on a full battery with no bank: the firmware's charge limiter then works
 # on the measured (noisy) battery current, so both noise sources reach the loop, the current
 # sensors' and the handlebar's.
-SCENARIO = """name = "full-battery-brake"
-vehicle = "m365-bench"
-seed = 1
-[[phase]]
-duration_s = 0.5
-throttle = 0.0
-[[phase]]
-duration_s = 1.5
-throttle = 1.0
-[[phase]]
-duration_s = 1.0
-throttle = 0.0
-brake = 0.6
-[set]
-"plant.battery.initial_soc_pct" = 100
-"plant.bank.enabled" = false
-"""
+PHASES = [{"duration_s": 0.5, "throttle": 0.0}, {"duration_s": 1.5, "throttle": 1.0},
+          {"duration_s": 1.0, "throttle": 0.0, "brake": 0.6}]
+SETTINGS = {"plant.battery.initial_soc_pct": 100, "plant.bank.enabled": False}
 
 
 def signals(out):
@@ -44,10 +30,9 @@ def summary(out):
 
 
 @pytest.fixture(scope="module")
-def seeded(tmp_path_factory):
+def seeded(tmp_path_factory, phase_scenario):
     tmp = tmp_path_factory.mktemp("seed")
-    scenario = tmp / "full-battery-brake.toml"
-    scenario.write_text(SCENARIO)
+    scenario = phase_scenario(tmp, "full-battery-brake", PHASES, SETTINGS)
     ride = ["--scenario", str(scenario), "--no-progress"]
     for seed in (2, 3):
         assert main(["sil", "--seed", str(seed), "--out", str(tmp / f"sil{seed}"), *ride]) == 0

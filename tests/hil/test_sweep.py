@@ -27,22 +27,9 @@ SCENARIO = "m365-coast"
 # coasting (the 26 s the sweep used to ride of it). A 100 kg rider reaches the 25 km/h limit
 # after 11 s of throttle, so every case still coasts from top speed; m365-coast then only holds
 # that speed for longer.
-COAST_TOML = """name = "m365-coast-short"
-vehicle = "m365-bench"
-seed = 1
-[[phase]]
-duration_s = 2
-throttle = 0.0
-[[phase]]
-duration_s = 12
-throttle = 1.0
-[[phase]]
-duration_s = 4
-throttle = 0.0
-[set]
-"firmware.kers_level" = "strong"
-"firmware.cruise_enabled" = false
-"""
+COAST_PHASES = [{"duration_s": 2, "throttle": 0.0}, {"duration_s": 12, "throttle": 1.0},
+                {"duration_s": 4, "throttle": 0.0}]
+COAST_SETTINGS = {"firmware.kers_level": "strong", "firmware.cruise_enabled": False}
 DURATION_S = 18.0
 
 
@@ -55,10 +42,9 @@ def run_cli(*args, **kw):
 
 
 @pytest.fixture(scope="module")
-def swept(tmp_path_factory):
+def swept(tmp_path_factory, phase_scenario):
     tmp = tmp_path_factory.mktemp("sweep")
-    scenario = tmp / "m365-coast-short.toml"
-    scenario.write_text(COAST_TOML)
+    scenario = phase_scenario(tmp, "m365-coast-short", COAST_PHASES, COAST_SETTINGS)
     out = tmp / "out"
     varies = sweep.parse_vary(["firmware.kers_level=weak,strong",
                                "plant.vehicle.rider_mass_kg=60,100"])
@@ -321,9 +307,9 @@ def test_a_case_failing_in_a_worker_process_is_reported_by_its_own_error(tmp_pat
     assert failed.value.traceback.startswith("Traceback (most recent call last):")
 
 
-def test_the_cases_ride_the_scenario_as_checked_not_as_the_file_is_later(tmp_path):
-    scenario = tmp_path / "s.toml"
-    scenario.write_text(COAST_TOML)
+def test_the_cases_ride_the_scenario_as_checked_not_as_the_file_is_later(tmp_path,
+                                                                         phase_scenario):
+    scenario = phase_scenario(tmp_path, "s", COAST_PHASES, COAST_SETTINGS)
     varies = sweep.parse_vary(["firmware.kers_level=weak,strong"])
     cases = sweep.make_cases(varies)
     checked = sweep.check_cases(str(scenario), cases, varies, 3.0, None)
