@@ -66,6 +66,7 @@ class Controller:
         self._coast_decel_mps2 = (c.coast_decel_high_mps2 if c.coast_decel_level == "high"
                                   else c.coast_decel_low_mps2)
         self._bank_faults_apply = c.split_mode != "passive"
+        self._bank_dcdc = c.split_mode in split.DCDC_MODES  # the bank's DC/DC is commanded
         tau_s = c.speed_filter_tau_s
         period_s = c.control_period_s
         self._speed_alpha = 1.0 if tau_s <= 0.0 else period_s / (tau_s + period_s)
@@ -322,7 +323,7 @@ class Controller:
         bank_allow_a = 0.0
         if fm.bank_current_allowed():
             bank_allow_a = split.bank_regen_allowance_a(
-                c.split_mode, self._bank_voltage_v, c.bank_rated_voltage_v,
+                self._bank_dcdc, self._bank_voltage_v, c.bank_rated_voltage_v,
                 c.dcdc_current_limit_a, c.dcdc_charge_taper_v)
         # The limiter integrates every step so that it unwinds while there is no regen.
         allowed_bus_a = self._charge_limiter.update(

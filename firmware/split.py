@@ -102,13 +102,15 @@ class SplitState:
 DCDC_MODES = ("dcdc", "lowpass", "soe_target")
 
 
-def bank_regen_allowance_a(mode: str, bank_voltage_v: float, rated_voltage_v: float,
+def bank_regen_allowance_a(dcdc: bool, bank_voltage_v: float, rated_voltage_v: float,
                            dcdc_limit_a: float, charge_taper_v: float) -> float:
-    """Extra bus-side regen charge current (A) the bank can take under ``mode``.
+    """Extra bus-side regen charge current (A) the bank can take; ``dcdc`` says that the split
+    mode commands the bank's DC/DC (one of ``DCDC_MODES``, decided once at configuration).
 
-    Passive: 0 (the bank's share is not commanded; the measured-current limiter sees it).
+    Without a DC/DC (passive, switched): 0 (the bank's share is not commanded; the
+    measured-current limiter sees it).
     """
-    if mode not in DCDC_MODES:
+    if not dcdc:
         return 0.0
     return dcdc_limit_a * charge_headroom(bank_voltage_v, rated_voltage_v, charge_taper_v)
 

@@ -65,9 +65,9 @@ def test_dcdc_does_not_discharge_below_half_rated_voltage() -> None:
 
 
 def test_bank_regen_allowance_only_in_dcdc_mode() -> None:
-    assert split.bank_regen_allowance_a("passive", 40.0, 54.0, 10.0, 2.0) == 0.0
-    assert split.bank_regen_allowance_a("dcdc", 40.0, 54.0, 10.0, 2.0) == 10.0
-    assert split.bank_regen_allowance_a("dcdc", 53.0, 54.0, 10.0, 2.0) == pytest.approx(5.0)
+    assert split.bank_regen_allowance_a(False, 40.0, 54.0, 10.0, 2.0) == 0.0
+    assert split.bank_regen_allowance_a(True, 40.0, 54.0, 10.0, 2.0) == 10.0
+    assert split.bank_regen_allowance_a(True, 53.0, 54.0, 10.0, 2.0) == pytest.approx(5.0)
 
 
 def test_every_split_mode_has_a_strategy() -> None:

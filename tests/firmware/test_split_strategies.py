@@ -82,6 +82,6 @@ def test_soe_target_refill_from_the_battery_stays_gentle_around_zero_bus_current
 
 
 def test_every_mode_has_a_strategy_and_dcdc_modes_an_allowance() -> None:
-    for mode in split.DCDC_MODES:
-        assert split.bank_regen_allowance_a(mode, 40.0, 54.0, 10.0, 2.0) == 10.0
-    assert split.bank_regen_allowance_a("switched", 40.0, 54.0, 10.0, 2.0) == 0.0
+    assert "switched" not in split.DCDC_MODES and "passive" not in split.DCDC_MODES
+    assert split.bank_regen_allowance_a(True, 40.0, 54.0, 10.0, 2.0) == 10.0
+    assert split.bank_regen_allowance_a(False, 40.0, 54.0, 10.0, 2.0) == 0.0
