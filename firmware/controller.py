@@ -52,7 +52,7 @@ class Controller:
     def __init__(self, config: FirmwareConfig) -> None:
         validate(config)
         c = config
-        self.config = config
+        self._config = config
         # Derived constants, computed once (they would be const on the target).
         # The Hall sensors sit on the motor shaft: one shaft revolution (pole pairs x edges per
         # electrical revolution) is the wheel circumference over the gear ratio of travel.
@@ -161,6 +161,12 @@ class Controller:
     def clear_faults(self) -> None:
         """The clear-faults command: release latched faults (their causes must be gone)."""
         self._faults.clear()
+
+    @property
+    def config(self) -> FirmwareConfig:
+        """The configuration (read-only: the constants derived from it are computed once, in
+        ``__init__``; a new configuration needs a new ``Controller``)."""
+        return self._config
 
     @property
     def state(self) -> int:

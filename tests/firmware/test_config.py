@@ -140,6 +140,18 @@ def test_a_controller_needs_a_config() -> None:
         Controller(None)  # type: ignore[arg-type]
 
 
+def test_a_controllers_config_cannot_be_replaced() -> None:
+    """The constants derived from the config are computed once: a new config would have run
+    with the old ones, so it needs a new Controller."""
+    from firmware.controller import Controller
+
+    config = FirmwareConfig()
+    controller = Controller(config)
+    with pytest.raises(AttributeError):
+        controller.config = config._replace(wheel_radius_m=0.2)  # type: ignore[misc]
+    assert controller.config is config
+
+
 @pytest.mark.parametrize(
     ("field", "value"),
     [
