@@ -5,6 +5,7 @@ Every division rounds to nearest with halves away from zero (:func:`div_round`),
 does not depend on the sign and is bit-exact on any port.
 """
 
+import math
 from typing import NamedTuple
 
 
@@ -13,6 +14,17 @@ def div_round(numerator: int, denominator: int) -> int:
     if numerator >= 0:
         return (2 * numerator + denominator) // (2 * denominator)
     return -((-2 * numerator + denominator) // (2 * denominator))
+
+
+def round_half_away(x: float) -> int:
+    """``x`` (finite) to the nearest integer, halves away from zero: what C's ``lround(x)``
+    returns, and the rule of :func:`div_round` (Python's ``round`` takes halves to even).
+    ``m - floor(m)`` is exact for a double, so the half-way test is too (``floor(m + 0.5)``
+    would round 0.49999999999999994 up)."""
+    magnitude = abs(x)
+    whole = math.floor(magnitude)
+    rounded = whole + 1 if magnitude - whole >= 0.5 else whole
+    return rounded if x >= 0.0 else -rounded
 
 
 def ads1015_counts_to_mv(counts: int, full_scale_mv: int = 6144,
@@ -57,12 +69,13 @@ def hall_shaft_travel_um(wheel_radius_m: float, gear_ratio: float = 1.0) -> floa
     """Wheel travel (um) per revolution of the Hall sensors' shaft: the wheel circumference
     divided by the gear ratio (motor revolutions per wheel revolution; 1 for a hub motor, whose
     shaft is the wheel). Not rounded: configuration checks bound it before it is."""
-    return 2.0 * 3.141592653589793 * wheel_radius_m * 1_000_000.0 / gear_ratio
+    return 2.0 * math.pi * wheel_radius_m * 1_000_000.0 / gear_ratio
 
 
 def hall_circumference_um(wheel_radius_m: float, gear_ratio: float = 1.0) -> int:
-    """:func:`hall_shaft_travel_um` in whole um, computed once at configuration time."""
-    return round(hall_shaft_travel_um(wheel_radius_m, gear_ratio))
+    """:func:`hall_shaft_travel_um` in whole um (to nearest, halves up: :func:`round_half_away`),
+    computed once at configuration time."""
+    return round_half_away(hall_shaft_travel_um(wheel_radius_m, gear_ratio))
 
 
 def hall_period_to_speed_mmps(period_us: int, circumference_um: int, edges_per_wheel_rev: int,

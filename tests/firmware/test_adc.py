@@ -1,5 +1,7 @@
 """Sensor conversions: integer counts -> mV -> mA / mV, Hall period -> speed, lever travel."""
 
+import math
+
 import pytest
 
 from firmware import adc
@@ -65,6 +67,22 @@ def test_acs712_polarity_flips_a_reversed_sensor() -> None:
 )
 def test_divider_mv_to_bus_mv(tap_mv: int, top: int, bottom: int, bus_mv: int) -> None:
     assert adc.divider_mv_to_bus_mv(tap_mv, top, bottom) == bus_mv
+
+
+@pytest.mark.parametrize(("x", "n"), [
+    (2.5, 3), (3.5, 4), (-2.5, -3), (0.5, 1), (-0.5, -1), (2.4999999999999996, 2),
+    (0.49999999999999994, 0), (1e15 + 0.5, 1_000_000_000_000_001), (0.0, 0), (-0.0, 0),
+])
+def test_round_half_away_rounds_halves_away_from_zero_as_c_lround(x: float, n: int) -> None:
+    assert adc.round_half_away(x) == n
+
+
+def test_a_half_way_hall_travel_rounds_up_as_a_c_port_would() -> None:
+    # A gear that puts the travel per shaft revolution exactly half-way between two whole um,
+    # the lower one even: Python's round() took it down to 100000.
+    gear = 2.0 * math.pi * 0.1e6 / 100000.5
+    assert adc.hall_shaft_travel_um(0.1, gear) == 100000.5
+    assert adc.hall_circumference_um(0.1, gear) == 100001
 
 
 def test_circumference_of_the_m365_wheel() -> None:
