@@ -6,7 +6,6 @@ does not depend on the sign and is bit-exact on any port.
 """
 
 import math
-from typing import NamedTuple
 
 
 def div_round(numerator: int, denominator: int) -> int:
@@ -125,28 +124,24 @@ def hall_speed_intermediate_bound(circumference_um: int, edges_per_wheel_rev: in
                                          standstill_period_us))
 
 
-class LeverReading(NamedTuple):
-    """A throttle or brake lever reading mapped to travel."""
-
-    fraction: float  # 0..1 beyond the deadband, 0 when faulty
-    fault: bool  # reading outside the valid window (open or shorted sensor)
+def lever_fault(counts: int, valid_min_counts: int, valid_max_counts: int) -> bool:
+    """True for a Hall lever reading (counts) outside its valid window: an open or shorted
+    sensor.  The controller tests the raw reading, so a fault is never averaged away."""
+    return counts < valid_min_counts or counts > valid_max_counts
 
 
 def lever_counts_to_fraction(counts: int, idle_counts: int, full_counts: int,
-                             valid_min_counts: int, valid_max_counts: int,
-                             deadband: float) -> LeverReading:
-    """Hall lever reading (counts) to travel 0..1.
+                             deadband: float) -> float:
+    """Hall lever reading (counts, inside its valid window: see :func:`lever_fault`) to
+    travel 0..1.
 
     Travel below ``deadband`` reads 0 and the rest is rescaled so the map stays continuous
-    (just past the deadband the fraction starts at 0, not at ``deadband``).  Outside the valid
-    window the sensor is broken: fraction 0 and the fault flag.
+    (just past the deadband the fraction starts at 0, not at ``deadband``).
     """
-    if counts < valid_min_counts or counts > valid_max_counts:
-        return LeverReading(0.0, True)
     # Clamp to the calibrated span: a lever a little past its end stops is not a fault.
     span = full_counts - idle_counts
     travel = max(0, min(span, counts - idle_counts))
     raw = travel / span
     if raw <= deadband:
-        return LeverReading(0.0, False)
-    return LeverReading(min(1.0, (raw - deadband) / (1.0 - deadband)), False)
+        return 0.0
+    return min(1.0, (raw - deadband) / (1.0 - deadband))

@@ -617,8 +617,8 @@ class Controller:
         c = self.config
         # The window check sees the raw reading (a fault is never averaged away); the travel
         # comes from the filtered counts.  A faulty reading restarts its filter.
-        throttle_lo, throttle_hi = c.throttle_valid_min_counts, c.throttle_valid_max_counts
-        self._throttle_fault = not throttle_lo <= throttle_counts <= throttle_hi
+        self._throttle_fault = adc.lever_fault(throttle_counts, c.throttle_valid_min_counts,
+                                               c.throttle_valid_max_counts)
         if self._throttle_fault:
             self._throttle_filter.reset()
             self._throttle_engaged = False
@@ -633,16 +633,16 @@ class Controller:
             if self._throttle_engaged:
                 self._throttle_target = adc.lever_counts_to_fraction(
                     filtered_counts, c.throttle_idle_counts, c.throttle_full_counts,
-                    throttle_lo, throttle_hi, c.throttle_deadband).fraction
-        brake_lo, brake_hi = c.brake_valid_min_counts, c.brake_valid_max_counts
-        self._brake_fault = not brake_lo <= brake_counts <= brake_hi
+                    c.throttle_deadband)
+        self._brake_fault = adc.lever_fault(brake_counts, c.brake_valid_min_counts,
+                                            c.brake_valid_max_counts)
         if self._brake_fault:
             self._brake_filter.reset()
             self._brake = 0.0
         else:
             self._brake = adc.lever_counts_to_fraction(
                 self._brake_filter.update(brake_counts), c.brake_idle_counts,
-                c.brake_full_counts, brake_lo, brake_hi, c.brake_deadband).fraction
+                c.brake_full_counts, c.brake_deadband)
         self._cruise_button = cruise_button
         # 0 (or anything unknown) means "use the configured level".
         self._kers_level = kers_level if 1 <= kers_level <= 3 else self._default_kers

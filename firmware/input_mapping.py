@@ -1,7 +1,7 @@
 """Throttle and brake mapping: moving-average filter, ramps and the safe-start interlock.
 
-The Hall voltage window, deadband and counts-to-travel map are :func:`firmware.adc.
-lever_counts_to_fraction`; this module adds what happens over time:
+The Hall voltage window is :func:`firmware.adc.lever_fault`, the deadband and counts-to-travel
+map :func:`firmware.adc.lever_counts_to_fraction`; this module adds what happens over time:
 
 - :class:`MovingAverage`: a fixed-size ring buffer of raw counts (``MAX_FILTER_LENGTH`` slots,
   a settable number of them in use), averaged with integer arithmetic;

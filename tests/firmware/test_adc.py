@@ -105,10 +105,9 @@ def test_hall_period_to_speed_mmps(period_us: int, mmps: int) -> None:
     assert adc.hall_period_to_speed_mmps(period_us, 684867, 90) == mmps
 
 
-def lever(counts: int) -> adc.LeverReading:
-    """The bench lever: idle 662, full 3475, valid 250..3900 counts, 5 % deadband."""
+def lever(counts: int) -> float:
+    """The bench lever: idle 662, full 3475, 5 % deadband."""
     return adc.lever_counts_to_fraction(counts, idle_counts=662, full_counts=3475,
-                                        valid_min_counts=250, valid_max_counts=3900,
                                         deadband=0.05)
 
 
@@ -124,24 +123,20 @@ def lever(counts: int) -> adc.LeverReading:
     ],
 )
 def test_lever_fraction_with_deadband(counts: int, fraction: float) -> None:
-    reading = lever(counts)
-    assert reading.fault is False
-    assert reading.fraction == pytest.approx(fraction)
+    assert not adc.lever_fault(counts, 250, 3900)
+    assert lever(counts) == pytest.approx(fraction)
 
 
 @pytest.mark.parametrize("counts", [0, 249, 3901, 4095])
-def test_lever_outside_window_is_a_fault_reading_zero(counts: int) -> None:
-    reading = lever(counts)
-    assert reading == (0.0, True)
+def test_lever_outside_window_is_a_fault(counts: int) -> None:
+    assert adc.lever_fault(counts, 250, 3900)
 
 
 def test_lever_map_is_continuous_at_the_deadband_edge() -> None:
     edge = 662 + 0.05 * 2813  # 802.65 counts
-    just_past = lever(int(edge) + 1)
-    assert 0.0 < just_past.fraction < 0.001
+    assert 0.0 < lever(int(edge) + 1) < 0.001
 
 
 def test_lever_map_is_monotone() -> None:
-    fractions = [lever(n).fraction
-                 for n in range(250, 3901)]
+    fractions = [lever(n) for n in range(250, 3901)]
     assert all(b >= a for a, b in zip(fractions, fractions[1:]))

@@ -46,11 +46,11 @@ def test_plant_is_the_preset_scooter_at_rest_with_seed_1(plant):
 @pytest.mark.parametrize("fraction", [0.0, 0.1, 0.25, 0.5, 0.9, 1.0])
 def test_lever_fractions_read_back_as_given_after_the_deadband(frames, fw_config, fraction):
     c = fw_config
-    reading = adc.lever_counts_to_fraction(
-        frames.throttle_counts(fraction), c.throttle_idle_counts, c.throttle_full_counts,
-        c.throttle_valid_min_counts, c.throttle_valid_max_counts, c.throttle_deadband)
-    assert not reading.fault
-    assert reading.fraction == pytest.approx(fraction, abs=1e-3)
+    counts = frames.throttle_counts(fraction)
+    assert not adc.lever_fault(counts, c.throttle_valid_min_counts, c.throttle_valid_max_counts)
+    reading = adc.lever_counts_to_fraction(counts, c.throttle_idle_counts,
+                                           c.throttle_full_counts, c.throttle_deadband)
+    assert reading == pytest.approx(fraction, abs=1e-3)
 
 
 @pytest.mark.parametrize("current_a", [-20.0, -1.5, 0.0, 3.0, 25.0])
