@@ -21,11 +21,11 @@ Sign conventions (all currents in A):
 """
 
 import math
-from typing import Optional, Protocol, TypeVar
+from typing import NamedTuple, Optional, Protocol, TypeVar
 
 from firmware import adc, faults, input_mapping, regen, slip_control, speed_loop, split, states
 from firmware.config import FirmwareConfig, periods, validate
-from firmware.io import Inputs, Outputs
+from firmware.io import AdcFrame, Inputs, Outputs, RiderFrame, TargetFrame, WheelFrame
 from firmware.message_monitor import MessageMonitor
 from firmware.soc import SocFilter, soc_from_pack_pct
 
@@ -41,6 +41,17 @@ class _Protected(Protocol):
 
 
 _Frame = TypeVar("_Frame", bound=_Protected)
+
+class _Received(NamedTuple):
+    """What receive supervision hands the later phases: the newest accepted frame of each
+    message (None: none accepted this step, the message is not fresh) and the link faults."""
+
+    adc: Optional[AdcFrame]
+    wheel: Optional[WheelFrame]
+    rider: Optional[RiderFrame]
+    detected: int  # fault bits of the link: timeouts, E2E errors
+    target_lost: bool  # SPEED_TARGET timed out while it commanded
+
 
 #: A Hall reading faster than this many times the speed limit is no ride (a glitch).
 HALL_PLAUSIBLE_SPEED_FACTOR = 3.0
@@ -81,6 +92,7 @@ class Controller:
             c.e2e_max_counter_delta)
         self._target_monitor = MessageMonitor(periods(c.target_timeout_s, period_s),
                                               c.e2e_max_counter_delta)
+        self._link_monitors = (self._adc_monitor, self._wheel_monitor, self._rider_monitor)
         # Outages up to this many periods are a blip that resumes without a re-arm.
         self._resume_steps = periods(c.comm_fault_resume_s, period_s)
         self._faults = faults.FaultManager()
@@ -174,12 +186,25 @@ class Controller:
         return self._state
 
     def step(self, inputs: Inputs) -> Outputs:
-        """Run one control period on the frames that arrived during it."""
-        c = self.config
-        dt_s = c.control_period_s
+        """Run one control period on the frames that arrived during it: the phases in order."""
+        received = self._supervise(inputs)                                    # 1.
+        vehicle_speed_mps = self._convert(received.adc, received.wheel)       # 2.
+        self._map_inputs(received.rider)                                      # 3.
+        derate = self._safety(received.detected, received.target_lost,        # 4.
+                              inputs.temperature_c)
+        braking = self._brake > 0.0
+        demand_a, cruising = self._demand(braking)                            # 5.
+        command_a, battery_allow_a = self._limits(demand_a, vehicle_speed_mps)  # 6.
+        switch_closed, bank_command_a = self._split_currents(command_a,       # 7.
+                                                             battery_allow_a)
+        return self._outputs(command_a, braking, cruising, derate,            # 8.
+                             received.adc is not None, switch_closed, bank_command_a)
 
-        # 1. Receive supervision: every frame that arrived gets its E2E check, in arrival
-        # order; the laws use the newest accepted one's data.
+    # 1. Receive supervision.
+
+    def _supervise(self, inputs: Inputs) -> _Received:
+        """Every frame that arrived gets its E2E check, in arrival order; the laws use the
+        newest accepted one's data (None: none was accepted, the message is not fresh)."""
         a = self._receive(self._adc_monitor, inputs.adc_earlier, inputs.adc)
         w = self._receive(self._wheel_monitor, inputs.wheel_earlier, inputs.wheel)
         r = self._receive(self._rider_monitor, inputs.rider_earlier, inputs.rider)
@@ -190,23 +215,33 @@ class Controller:
             if frame is not None and self._target_monitor.check_frame(
                     frame.crc_ok and math.isfinite(frame.target_speed_mps), frame.counter):
                 t = frame
-        adc_fresh = self._adc_monitor.end_step()
-        wheel_fresh = self._wheel_monitor.end_step()
-        rider_fresh = self._rider_monitor.end_step()
-        target_fresh = self._target_monitor.end_step()
+        self._adc_monitor.end_step()
+        self._wheel_monitor.end_step()
+        self._rider_monitor.end_step()
+        self._target_monitor.end_step()
         detected = 0
-        monitors = (self._adc_monitor, self._wheel_monitor, self._rider_monitor)
         rejected = self._target_monitor.e2e_error
-        for monitor in monitors:
+        for monitor in self._link_monitors:
             if monitor.timed_out:
                 detected |= self._timeout_fault(monitor)
             rejected = rejected or monitor.e2e_error
-        # A rejected frame is discarded as a missing one is (its data held until the timeout,
-        # which then reports E2E_ERROR): one alone chopped the current to 0 for its step, so
-        # one CRC error in ten frames cut the motor every 20 ms for ever. The leaky bucket
-        # judges their rate instead: + e2e_error_weight per step with a rejected frame (the
-        # optional SPEED_TARGET's too), - 1 per clean step; escalated at e2e_escalate_score,
-        # it is the E2E_ERROR fault until it has drained empty.
+        if self._e2e_bucket(rejected):
+            detected |= faults.E2E_ERROR
+        target_lost = self._take_target(t)
+        if target_lost:
+            detected |= self._timeout_fault(self._target_monitor)
+        return _Received(a, w, r, detected, target_lost)
+
+    def _e2e_bucket(self, rejected: bool) -> bool:
+        """The leaky bucket of rejected frames; True while escalated (the E2E_ERROR fault).
+
+        A rejected frame is discarded as a missing one is (its data held until the timeout,
+        which then reports E2E_ERROR): one alone chopped the current to 0 for its step, so
+        one CRC error in ten frames cut the motor every 20 ms for ever. The bucket judges their
+        rate instead: + e2e_error_weight per step with a rejected frame (the optional
+        SPEED_TARGET's too), - 1 per clean step; escalated at e2e_escalate_score, it is the
+        E2E_ERROR fault until it has drained empty."""
+        c = self._config
         if rejected:
             self._e2e_score = min(c.e2e_escalate_score, self._e2e_score + c.e2e_error_weight)
         elif self._e2e_score > 0:
@@ -215,9 +250,12 @@ class Controller:
             self._e2e_escalated = True
         elif self._e2e_score == 0:
             self._e2e_escalated = False
-        if self._e2e_escalated:
-            detected |= faults.E2E_ERROR
-        if target_fresh and t is not None:
+        return self._e2e_escalated
+
+    def _take_target(self, t: Optional[TargetFrame]) -> bool:
+        """Take a fresh SPEED_TARGET frame ``t`` (None: none); True when the commanding source
+        was lost this step (its timeout while enabled)."""
+        if t is not None:
             if not t.enable:
                 self._target_withheld = False  # the source let go: it may command again
             self._target_enable = t.enable and not self._target_withheld
@@ -227,92 +265,100 @@ class Controller:
             # The commanding source is gone: a fault, once, and then the rider's levers again,
             # after the safe-start re-arm (the last frame's enable must not hold for ever: it
             # was a CAN timeout every step, zero torque that CLEAR FAULTS could not lift).
-            detected |= self._timeout_fault(self._target_monitor)
             self._target_enable = False
+        return target_lost
 
-        # 2. Sensor conversion (integer mV / mA, then V / A for the laws).
-        if adc_fresh and a is not None:
-            self._convert_adc(a.bus_current_counts, a.battery_voltage_counts,
-                              a.supercap_voltage_counts, a.supercap_current_counts)
-            fsc = c.ads1015_full_scale_counts
-            self._sensor_range_fault = (faults.adc_range_fault(a.bus_current_counts, fsc)
-                                        or faults.adc_range_fault(a.supercap_current_counts, fsc)
-                                        or faults.adc_range_fault(a.battery_voltage_counts, fsc))
-            if (a.bus_current_counts == self._last_bus_counts
-                    and abs(self._last_command_a) > c.sensor_stuck_min_current_a):
-                if self._stuck_steps < c.sensor_stuck_steps:
-                    self._stuck_steps += 1
-            else:
-                self._stuck_steps = 0
-            self._last_bus_counts = a.bus_current_counts
-        if wheel_fresh and w is not None:
-            speed_mmps = adc.hall_period_to_speed_mmps(
-                w.hall_period_us, self._circumference_um, self._edges_per_wheel_rev,
-                c.hall_standstill_period_us)
-            # A period too short for any real ride (a 20 us glitch read 380 m/s and took the
-            # filtered speed to 66 m/s, the limiter then braking) is held at the last reading;
-            # a run of them is a sensor fault.
-            if speed_mmps <= HALL_PLAUSIBLE_SPEED_FACTOR * c.speed_limit_mps * 1000.0:
-                self._raw_speed_mps = speed_mmps / 1000.0
-                self._implausible_wheel_steps = 0
-            elif self._implausible_wheel_steps < c.wheel_timeout_steps:
-                self._implausible_wheel_steps += 1
+    # 2. Sensor conversion.
+
+    def _convert(self, a: Optional[AdcFrame], w: Optional[WheelFrame]) -> float:
+        """Convert the fresh frames (held values otherwise); return the vehicle speed (m/s)."""
+        if a is not None:
+            self._convert_adc(a)
+        if w is not None:
+            self._convert_wheel(w)
+        c = self._config
         self._speed_mps += (self._raw_speed_mps - self._speed_mps) * self._speed_alpha
-        speed_mps = self._speed_mps
         # The reference may fall only as fast as the brakes applied in the last period can
         # slow the vehicle (regen torque at the wheel, the rear brake at the lever's travel, or
         # only the road's grip once e-ABS limits); a wheel slowing faster is slipping.
         decel_bound_mps2 = slip_control.plausible_decel_mps2(
-            self._regen_torque_nm, c.wheel_radius_m, c.vehicle_mass_kg,
-            c.abs_rear_brake_decel_mps2 * self._brake, c.abs_road_decel_mps2,
-            c.abs_decel_margin_mps2, c.abs_front_load_fraction,
-            c.abs_enabled and self._slip.limiting, c.vehicle_max_decel_mps2)
-        vehicle_speed_mps = self._vehicle_speed.update(self._raw_speed_mps, dt_s,
-                                                       decel_bound_mps2)
+            regen_torque_nm=self._regen_torque_nm, wheel_radius_m=c.wheel_radius_m,
+            mass_kg=c.vehicle_mass_kg,
+            rear_brake_decel_mps2=c.abs_rear_brake_decel_mps2 * self._brake,
+            road_decel_mps2=c.abs_road_decel_mps2, margin_mps2=c.abs_decel_margin_mps2,
+            front_load_fraction=c.abs_front_load_fraction,
+            slip_control_active=c.abs_enabled and self._slip.limiting,
+            max_decel_mps2=c.vehicle_max_decel_mps2)
+        return self._vehicle_speed.update(self._raw_speed_mps, c.control_period_s,
+                                          decel_bound_mps2)
 
-        # 3. Input mapping.
-        if rider_fresh and r is not None:
+    def _convert_adc(self, a: AdcFrame) -> None:
+        """Integer mV / mA, then V / A for the laws; the range and stuck-sensor checks."""
+        c = self._config
+        fs_mv, fs_counts = c.ads1015_full_scale_mv, c.ads1015_full_scale_counts
+        bus_ma = adc.acs712_mv_to_ma(
+            adc.ads1015_counts_to_mv(a.bus_current_counts, fs_mv, fs_counts),
+            c.bus_current_zero_mv, c.bus_current_sensitivity_mv_per_a, c.bus_current_polarity)
+        bank_ma = adc.acs712_mv_to_ma(
+            adc.ads1015_counts_to_mv(a.supercap_current_counts, fs_mv, fs_counts),
+            c.bank_current_zero_mv, c.bank_current_sensitivity_mv_per_a, c.bank_current_polarity)
+        battery_mv = adc.divider_mv_to_bus_mv(
+            adc.ads1015_counts_to_mv(a.battery_voltage_counts, fs_mv, fs_counts),
+            c.battery_divider_top_ohm, c.battery_divider_bottom_ohm)
+        bank_mv = adc.divider_mv_to_bus_mv(
+            adc.ads1015_counts_to_mv(a.supercap_voltage_counts, fs_mv, fs_counts),
+            c.bank_divider_top_ohm, c.bank_divider_bottom_ohm)
+        self._bus_current_a = bus_ma / 1000.0
+        self._bank_current_a = bank_ma / 1000.0
+        self._battery_voltage_v = battery_mv / 1000.0
+        self._bank_voltage_v = bank_mv / 1000.0
+        self._sensor_range_fault = (faults.adc_range_fault(a.bus_current_counts, fs_counts)
+                                    or faults.adc_range_fault(a.supercap_current_counts, fs_counts)
+                                    or faults.adc_range_fault(a.battery_voltage_counts, fs_counts))
+        if (a.bus_current_counts == self._last_bus_counts
+                and abs(self._last_command_a) > c.sensor_stuck_min_current_a):
+            if self._stuck_steps < c.sensor_stuck_steps:
+                self._stuck_steps += 1
+        else:
+            self._stuck_steps = 0
+        self._last_bus_counts = a.bus_current_counts
+
+    def _convert_wheel(self, w: WheelFrame) -> None:
+        """The Hall period to the raw wheel speed, glitches held."""
+        c = self._config
+        speed_mmps = adc.hall_period_to_speed_mmps(
+            w.hall_period_us, self._circumference_um, self._edges_per_wheel_rev,
+            c.hall_standstill_period_us)
+        # A period too short for any real ride (a 20 us glitch read 380 m/s and took the
+        # filtered speed to 66 m/s, the limiter then braking) is held at the last reading;
+        # a run of them is a sensor fault.
+        if speed_mmps <= HALL_PLAUSIBLE_SPEED_FACTOR * c.speed_limit_mps * 1000.0:
+            self._raw_speed_mps = speed_mmps / 1000.0
+            self._implausible_wheel_steps = 0
+        elif self._implausible_wheel_steps < c.wheel_timeout_steps:
+            self._implausible_wheel_steps += 1
+
+    # 3. Input mapping.
+
+    def _map_inputs(self, r: Optional[RiderFrame]) -> None:
+        """Map a fresh RIDER_INPUT frame (None: none); the throttle ramps every step."""
+        c = self._config
+        if r is not None:
             self._map_rider(r.throttle_counts, r.brake_counts, r.cruise_button, r.kers_level)
         self._throttle = input_mapping.ramp(self._throttle, self._throttle_target,
-                                            c.throttle_ramp_up_s, c.throttle_ramp_down_s, dt_s)
+                                            c.throttle_ramp_up_s, c.throttle_ramp_down_s,
+                                            c.control_period_s)
 
-        # 4. Safety: detect, manage, interlock.
-        if self._rider_monitor.has_data:
-            if self._throttle_fault:
-                detected |= faults.THROTTLE_FAULT
-            if self._brake_fault:
-                detected |= faults.BRAKE_SENSOR_FAULT
-        battery_current_a = self._bus_current_a - self._bank_current_a
-        if self._adc_monitor.has_data:
-            detected |= faults.measurement_faults(
-                self._battery_voltage_v, self._bank_voltage_v, self._bus_current_a,
-                self._bank_current_a, c.battery_overvoltage_v, c.battery_undervoltage_v,
-                c.bank_overvoltage_v, c.overcurrent_a,
-                battery_sag_v=battery_current_a * c.battery_internal_resistance_ohm,
-                battery_low=self._battery_low,
-                battery_undervoltage_recover_v=c.battery_undervoltage_recover_v)
-            self._battery_low = (detected & faults.BATTERY_UNDERVOLTAGE) != 0
-        if self._adc_monitor.has_data:
-            if self._sensor_range_fault or (
-                    c.sensor_stuck_steps > 0 and self._stuck_steps >= c.sensor_stuck_steps):
-                detected |= faults.SENSOR_FAULT
-            if self._bank_voltage_v < c.bank_undervoltage_v and self._bank_faults_apply:
-                detected |= faults.BANK_UNDERVOLTAGE
-        if self._implausible_wheel_steps >= c.wheel_timeout_steps:
-            detected |= faults.SENSOR_FAULT
-        # Full drive into a wheel that does not turn (a kerb, a locked wheel, a hill too steep,
-        # or a speed reading lost to zero) heats the motor and goes nowhere: cruise lets go by
-        # itself below its minimum speed, the throttle and a CAN target need this.
-        if c.stall_time_s > 0.0:
-            self._stall_s = faults.stall_time_s(self._stall_s, self._last_command_a, speed_mps,
-                                                c.stall_current_a, c.stall_speed_mps, dt_s)
-            if self._stall_s >= c.stall_time_s - 0.5 * dt_s:  # half a period absorbs float sums
-                detected |= faults.MOTOR_STALL
-                if self._target_enable:
-                    self._target_withheld = True  # until SPEED_TARGET reads disabled
-                    self._target_enable = False
-        temperature_c = (inputs.temperature_c if inputs.temperature_c is not None
-                         else c.ambient_temperature_c)
+    # 4. Safety: detect, manage, interlock.
+
+    def _safety(self, detected: int, target_lost: bool,
+                temperature_c: Optional[float]) -> float:
+        """Detect this step's faults (``detected``: the link's), update the fault manager and
+        the state machine; return the temperature derating factor 0..1."""
+        c = self._config
+        detected |= self._sensor_faults()
+        detected |= self._stall_fault()
+        temperature_c = temperature_c if temperature_c is not None else c.ambient_temperature_c
         if math.isfinite(temperature_c):
             derate = faults.temperature_derate(temperature_c, c.temperature_derate_start_c,
                                                c.temperature_derate_end_c)
@@ -321,26 +367,64 @@ class Controller:
         else:  # a NaN reading compares false with everything: it went out as a NaN command
             derate = 0.0
             detected |= faults.SENSOR_FAULT
+        self._faults.update(detected, c.fault_holdoff_s, c.control_period_s)
+        self._update_state(target_lost)
+        return derate
+
+    def _battery_current_a(self) -> float:
+        """Battery current (A), positive = the battery discharges."""
+        return self._bus_current_a - self._bank_current_a
+
+    def _sensor_faults(self) -> int:
+        """Fault bits of the levers, the measurements and the Hall sensor."""
+        c = self._config
+        detected = 0
+        if self._rider_monitor.has_data:
+            if self._throttle_fault:
+                detected |= faults.THROTTLE_FAULT
+            if self._brake_fault:
+                detected |= faults.BRAKE_SENSOR_FAULT
+        if self._adc_monitor.has_data:
+            measured = faults.measurement_faults(
+                self._battery_voltage_v, self._bank_voltage_v, self._bus_current_a,
+                self._bank_current_a, c.battery_overvoltage_v, c.battery_undervoltage_v,
+                c.bank_overvoltage_v, c.overcurrent_a,
+                battery_sag_v=self._battery_current_a() * c.battery_internal_resistance_ohm,
+                battery_low=self._battery_low,
+                battery_undervoltage_recover_v=c.battery_undervoltage_recover_v)
+            self._battery_low = (measured & faults.BATTERY_UNDERVOLTAGE) != 0
+            detected |= measured
+            if self._sensor_range_fault or (
+                    c.sensor_stuck_steps > 0 and self._stuck_steps >= c.sensor_stuck_steps):
+                detected |= faults.SENSOR_FAULT
+            if self._bank_voltage_v < c.bank_undervoltage_v and self._bank_faults_apply:
+                detected |= faults.BANK_UNDERVOLTAGE
+        if self._implausible_wheel_steps >= c.wheel_timeout_steps:
+            detected |= faults.SENSOR_FAULT
+        return detected
+
+    def _stall_fault(self) -> int:
+        """MOTOR_STALL while full drive pushes a wheel that does not turn (a kerb, a locked
+        wheel, a hill too steep, or a speed reading lost to zero) and goes nowhere: cruise
+        lets go by itself below its minimum speed, the throttle and a CAN target need this."""
+        c = self._config
+        if c.stall_time_s <= 0.0:
+            return 0
+        self._stall_s = faults.stall_time_s(self._stall_s, self._last_command_a,
+                                            self._speed_mps, c.stall_current_a,
+                                            c.stall_speed_mps, c.control_period_s)
+        if self._stall_s < c.stall_time_s - 0.5 * c.control_period_s:  # half a period
+            return 0  # absorbs float sums
+        if self._target_enable:
+            self._target_withheld = True  # until SPEED_TARGET reads disabled
+            self._target_enable = False
+        return faults.MOTOR_STALL
+
+    def _update_state(self, target_lost: bool) -> None:
+        """The state machine: FAULT while torque must be zero, INIT until the throttle
+        interlock clears (again after a re-arming fault), a short link blip resumed at once."""
+        c = self._config
         fm = self._faults
-        fm.update(detected, c.fault_holdoff_s, dt_s)
-
-        battery_allow_a = c.battery_charge_current_limit_a * regen.voltage_foldback(
-            self._battery_voltage_v, c.battery_regen_cut_start_v, c.battery_regen_cut_end_v)
-        bank_allow_a = 0.0
-        if fm.bank_current_allowed():
-            bank_allow_a = split.bank_regen_allowance_a(
-                self._bank_dcdc, self._bank_voltage_v, c.bank_rated_voltage_v,
-                c.dcdc_current_limit_a, c.dcdc_charge_taper_v)
-        # The limiter integrates every step so that it unwinds while there is no regen.
-        allowed_bus_a = self._charge_limiter.update(
-            max(0.0, -battery_current_a), battery_allow_a, battery_allow_a + bank_allow_a,
-            c.charge_limiter_gain_per_s, dt_s)
-        self._coast_enabled = regen.coast_enabled(self._coast_enabled, speed_mps,
-                                                  c.coast_regen_on_speed_mps,
-                                                  c.coast_regen_off_speed_mps)
-
-        braking = self._brake > 0.0
-        cruising = False
         if fm.zero_torque():
             self._state = states.FAULT
             self._drop_speed_loops()
@@ -348,7 +432,7 @@ class Controller:
             # fault: 11 missing SENSOR_ADC frames (22 ms) resumed at once, as the fault only
             # starts on the 2nd.
             outage_steps = self._fault_steps + 1
-            for monitor in monitors:
+            for monitor in self._link_monitors:
                 if monitor.timed_out:
                     outage_steps = max(outage_steps, monitor.missed_steps)
             self._fault_steps = min(outage_steps, self._resume_steps + 1)  # saturating
@@ -379,93 +463,137 @@ class Controller:
         elif self._state in (states.INIT, states.FAULT):
             # Throttle must read zero (and be readable) before anything may move the motor.
             interlock_clear = self._safe_start.update(self._throttle_at_rest(),
-                                                      c.safe_start_zero_s, dt_s)
+                                                      c.safe_start_zero_s, c.control_period_s)
             self._state = states.IDLE if interlock_clear else states.INIT
             self._was_armed = interlock_clear
             self._fault_steps = 0
 
-        # 5. Demand.
-        demand_a = 0.0
-        if self._state != states.FAULT and self._state != states.INIT:
-            throttle_current_a = 0.0
-            if fm.drive_allowed():
-                throttle_current_a = self._throttle_current_a(speed_mps)
-            tracking = (self._target_enable and self._target_monitor.data_valid()
-                        and fm.drive_allowed() and not braking)
-            # Cruise starts from the current last commanded (after the limiter's taper), so
-            # engaging it never steps the current.
-            cruising = speed_loop.cruise_update(
-                self._cruise, c.cruise_enabled and fm.drive_allowed() and not tracking,
-                self._throttle_target, braking, self._cruise_button, speed_mps,
-                self._last_command_a, c.cruise_engage_delay_s,
-                c.cruise_throttle_tolerance, c.cruise_min_speed_mps, c.speed_limit_mps, dt_s)
-            target_demand_a = speed_loop.target_current_a(
-                self._target, tracking, self._target_speed_mps, speed_mps, self._last_command_a,
-                c.target_kp_a_per_mps, c.target_ki_a_per_m, dt_s, c.max_drive_current_a,
-                c.target_max_regen_a, c.speed_loop_rate_a_per_s, c.speed_limit_mps,
-                c.target_limit_margin_mps)
-            if braking:  # brake overrides throttle, cruise and the CAN target
-                # The lever never regenerates less than letting it go would: a coast law
-                # stronger than a light lever (the go-kart's half torque, KERS strong) stays,
-                # reached at its own attack rate.
-                coast_a = 0.0
-                if self._coast_enabled:
-                    target_a = self._coast_target_a(speed_mps)
-                    coast_a = regen.ramp_toward(
-                        min(self._coast_regen_a, target_a), target_a,
-                        c.coast_regen_attack_a_per_s, c.coast_regen_release_a_per_s, dt_s)
-                lever_a = 0.0
-                if c.lever_regen:
-                    lever_a = regen.lever_regen_a(self._brake, c.min_regen_current_a,
-                                                  c.max_regen_current_a)
-                demand_a = -max(coast_a, lever_a)
-            elif tracking:
-                demand_a = target_demand_a
-                cruising = True  # reported as CRUISE: the speed loop holds the speed
-            elif cruising:
-                demand_a = speed_loop.cruise_current_a(
-                    self._cruise, speed_mps, c.cruise_kp_a_per_mps, c.cruise_ki_a_per_m, dt_s,
-                    c.max_drive_current_a, c.cruise_max_regen_a, c.speed_loop_rate_a_per_s)
-            elif throttle_current_a > 0.0:
-                demand_a = throttle_current_a
-            elif self._throttle_target > 0.0 and not fm.drive_allowed():
-                # Drive blocked (an empty pack) with the throttle held open: freewheel; coast
-                # regen would brake a rider who is asking to go.
-                demand_a = 0.0
-            else:
-                target_a = 0.0
-                if self._coast_enabled:
-                    target_a = self._coast_target_a(speed_mps)
-                self._coast_regen_a = regen.ramp_toward(
-                    self._coast_regen_a, target_a, c.coast_regen_attack_a_per_s,
-                    c.coast_regen_release_a_per_s, dt_s)
-                demand_a = -self._coast_regen_a
-            # The taper softens a throttle's approach to the limit; the speed loops (CAN target,
-            # cruise) approach their clamped target smoothly by themselves.
-            taper_mps = 0.0 if (tracking or cruising) and not braking else c.speed_limit_taper_mps
-            demand_a = speed_loop.speed_limit_current_a(
-                demand_a, speed_mps, c.speed_limit_mps, taper_mps,
-                c.speed_limit_regen_gain_a_per_mps, c.speed_limit_regen_max_a)
+    # 5. Demand.
 
-        elif self._state == states.INIT and braking and c.lever_regen:
+    def _demand(self, braking: bool) -> tuple[float, bool]:
+        """The motor current demand (A; < 0 regenerates) and whether a speed loop holds the
+        speed (reported as CRUISE)."""
+        c = self._config
+        self._coast_enabled = regen.coast_enabled(self._coast_enabled, self._speed_mps,
+                                                  c.coast_regen_on_speed_mps,
+                                                  c.coast_regen_off_speed_mps)
+        if self._state == states.INIT and braking and c.lever_regen:
             # Not armed for drive (safe start pending, or a throttle fault), but braking needs no
             # throttle interlock: the lever regenerates as in any other state.
-            demand_a = -regen.lever_regen_a(self._brake, c.min_regen_current_a,
-                                            c.max_regen_current_a)
+            return -regen.lever_regen_a(self._brake, c.min_regen_current_a,
+                                        c.max_regen_current_a), False
+        if self._state == states.FAULT or self._state == states.INIT:
+            return 0.0, False
+        speed_mps = self._speed_mps
+        fm = self._faults
+        dt_s = c.control_period_s
+        throttle_current_a = 0.0
+        if fm.drive_allowed():
+            throttle_current_a = self._throttle_current_a(speed_mps)
+        tracking, cruising, target_demand_a = self._speed_loops(braking)
+        if braking:  # brake overrides throttle, cruise and the CAN target
+            demand_a = self._lever_demand_a()
+        elif tracking:
+            demand_a = target_demand_a
+            cruising = True  # reported as CRUISE: the speed loop holds the speed
+        elif cruising:
+            demand_a = speed_loop.cruise_current_a(
+                self._cruise, speed_mps, c.cruise_kp_a_per_mps, c.cruise_ki_a_per_m, dt_s,
+                c.max_drive_current_a, c.cruise_max_regen_a, c.speed_loop_rate_a_per_s)
+        elif throttle_current_a > 0.0:
+            demand_a = throttle_current_a
+        elif self._throttle_target > 0.0 and not fm.drive_allowed():
+            # Drive blocked (an empty pack) with the throttle held open: freewheel; coast
+            # regen would brake a rider who is asking to go.
+            demand_a = 0.0
+        else:
+            target_a = 0.0
+            if self._coast_enabled:
+                target_a = self._coast_target_a(speed_mps)
+            self._coast_regen_a = regen.ramp_toward(
+                self._coast_regen_a, target_a, c.coast_regen_attack_a_per_s,
+                c.coast_regen_release_a_per_s, dt_s)
+            demand_a = -self._coast_regen_a
+        # The taper softens a throttle's approach to the limit; the speed loops (CAN target,
+        # cruise) approach their clamped target smoothly by themselves.
+        taper_mps = 0.0 if (tracking or cruising) and not braking else c.speed_limit_taper_mps
+        demand_a = speed_loop.speed_limit_current_a(
+            demand_a, speed_mps, c.speed_limit_mps, taper_mps,
+            c.speed_limit_regen_gain_a_per_mps, c.speed_limit_regen_max_a)
+        return demand_a, cruising
 
-        # 6. Limits.
-        bemf_v = self._bemf_v_per_mps * speed_mps
+    def _speed_loops(self, braking: bool) -> tuple[bool, bool, float]:
+        """Advance the speed loops: whether the CAN target is tracked, whether cruise is
+        engaged, and the target loop's demand (A; 0 when not tracking)."""
+        c = self._config
+        drive_allowed = self._faults.drive_allowed()
+        tracking = (self._target_enable and self._target_monitor.data_valid()
+                    and drive_allowed and not braking)
+        # Cruise starts from the current last commanded (after the limiter's taper), so
+        # engaging it never steps the current.
+        cruising = speed_loop.cruise_update(
+            self._cruise, c.cruise_enabled and drive_allowed and not tracking,
+            self._throttle_target, braking, self._cruise_button, self._speed_mps,
+            self._last_command_a, c.cruise_engage_delay_s,
+            c.cruise_throttle_tolerance, c.cruise_min_speed_mps, c.speed_limit_mps,
+            c.control_period_s)
+        target_demand_a = speed_loop.target_current_a(
+            self._target, tracking, self._target_speed_mps, self._speed_mps,
+            self._last_command_a, c.target_kp_a_per_mps, c.target_ki_a_per_m,
+            c.control_period_s, c.max_drive_current_a, c.target_max_regen_a,
+            c.speed_loop_rate_a_per_s, c.speed_limit_mps, c.target_limit_margin_mps)
+        return tracking, cruising, target_demand_a
+
+    def _lever_demand_a(self) -> float:
+        """The braking demand (A, <= 0) of the lever in an armed state.
+
+        The lever never regenerates less than letting it go would: a coast law stronger than a
+        light lever (the go-kart's half torque, KERS strong) stays, reached at its own attack
+        rate."""
+        c = self._config
+        coast_a = 0.0
+        if self._coast_enabled:
+            target_a = self._coast_target_a(self._speed_mps)
+            coast_a = regen.ramp_toward(
+                min(self._coast_regen_a, target_a), target_a,
+                c.coast_regen_attack_a_per_s, c.coast_regen_release_a_per_s,
+                c.control_period_s)
+        lever_a = 0.0
+        if c.lever_regen:
+            lever_a = regen.lever_regen_a(self._brake, c.min_regen_current_a,
+                                          c.max_regen_current_a)
+        return -max(coast_a, lever_a)
+
+    # 6. Limits.
+
+    def _limits(self, demand_a: float, vehicle_speed_mps: float) -> tuple[float, float]:
+        """The motor current command (A) within the drive and regen limits, and the charge
+        current (A) the battery may take now (after its voltage fold-back)."""
+        c = self._config
+        fm = self._faults
+        battery_allow_a = c.battery_charge_current_limit_a * regen.voltage_foldback(
+            self._battery_voltage_v, c.battery_regen_cut_start_v, c.battery_regen_cut_end_v)
+        bank_allow_a = 0.0
+        if fm.bank_current_allowed():
+            bank_allow_a = split.bank_regen_allowance_a(
+                self._bank_dcdc, self._bank_voltage_v, c.bank_rated_voltage_v,
+                c.dcdc_current_limit_a, c.dcdc_charge_taper_v)
+        # The limiter integrates every step so that it unwinds while there is no regen.
+        allowed_bus_a = self._charge_limiter.update(
+            max(0.0, -self._battery_current_a()), battery_allow_a,
+            battery_allow_a + bank_allow_a, c.charge_limiter_gain_per_s, c.control_period_s)
         command_a = 0.0
         regen_unfaded_a = 0.0
         if demand_a > 0.0 and fm.drive_allowed():
             command_a = min(demand_a, c.max_drive_current_a)
         elif demand_a < 0.0 and fm.regen_allowed():
             allowed_motor_a = regen.bus_to_motor_current_a(
-                allowed_bus_a, self._battery_voltage_v, bemf_v, c.max_regen_current_a)
+                allowed_bus_a, self._battery_voltage_v, self._bemf_v_per_mps * self._speed_mps,
+                c.max_regen_current_a)
             regen_unfaded_a = min(-demand_a, allowed_motor_a)
             if c.abs_enabled:
                 regen_unfaded_a = self._slip.update(self._raw_speed_mps, vehicle_speed_mps,
-                                                    regen_unfaded_a, dt_s)
+                                                    regen_unfaded_a, c.control_period_s)
                 if self._slip.anchor_mps >= 0.0:  # the wheel rolls with the vehicle again
                     self._vehicle_speed.anchor(self._slip.anchor_mps)
             # The fade acts on the vehicle speed: a locked wheel must not fade its own regen.
@@ -477,24 +605,41 @@ class Controller:
         # continuous by itself), so releasing the lever, a lifted allowance or the end of a
         # cruise/limiter regen never steps the current; driving leaves it at 0.
         self._coast_regen_a = regen_unfaded_a
+        return command_a, battery_allow_a
 
-        # 7. Split.
+    # 7. Split.
+
+    def _split_currents(self, command_a: float, battery_allow_a: float) -> tuple[bool, float]:
+        """The bank's switch and DC/DC current (A, bus side, + = the bank discharges)."""
+        c = self._config
+        bemf_v = self._bemf_v_per_mps * self._speed_mps
         estimate_bus_a = regen.motor_to_bus_current_a(command_a, self._battery_voltage_v, bemf_v)
         if command_a < 0.0:
             bus_a = min(self._bus_current_a, estimate_bus_a)
         else:
             bus_a = max(self._bus_current_a, estimate_bus_a)
         split_command = self._split(split.SplitInputs(
-            bus_a, battery_allow_a, self._bank_voltage_v, c.bank_rated_voltage_v,
-            c.dcdc_current_limit_a, c.dcdc_charge_taper_v, c.dcdc_discharge_taper_v,
-            c.dcdc_assist_threshold_a, speed_mps, c.vehicle_mass_kg, c.bank_capacitance_f,
-            self._lowpass_alpha, c.soe_gain_a_per_v, c.soe_regen_efficiency,
-            c.soe_recharge_a, self._bus_current_a),
+            bus_current_a=bus_a, battery_charge_allow_a=battery_allow_a,
+            bank_voltage_v=self._bank_voltage_v, rated_voltage_v=c.bank_rated_voltage_v,
+            dcdc_limit_a=c.dcdc_current_limit_a, charge_taper_v=c.dcdc_charge_taper_v,
+            discharge_taper_v=c.dcdc_discharge_taper_v,
+            assist_threshold_a=c.dcdc_assist_threshold_a, speed_mps=self._speed_mps,
+            mass_kg=c.vehicle_mass_kg, capacitance_f=c.bank_capacitance_f,
+            lowpass_alpha=self._lowpass_alpha, soe_gain_a_per_v=c.soe_gain_a_per_v,
+            soe_efficiency=c.soe_regen_efficiency, soe_recharge_a=c.soe_recharge_a,
+            measured_bus_current_a=self._bus_current_a),
             self._split_state)
-        switch_closed = split_command.switch_closed and fm.bank_switch_allowed()
-        bank_command_a = split_command.bank_current_a if fm.bank_current_allowed() else 0.0
+        switch_closed = split_command.switch_closed and self._faults.bank_switch_allowed()
+        bank_command_a = (split_command.bank_current_a if self._faults.bank_current_allowed()
+                          else 0.0)
+        return switch_closed, bank_command_a
 
-        # 8. Outputs.
+    # 8. Outputs.
+
+    def _outputs(self, command_a: float, braking: bool, cruising: bool, derate: float,
+                 adc_fresh: bool, switch_closed: bool, bank_command_a: float) -> Outputs:
+        """State, brake light, SOC; the command derated and remembered for the next step."""
+        c = self._config
         if self._state != states.FAULT and self._state != states.INIT:
             if cruising:
                 self._state = states.CRUISE
@@ -510,10 +655,10 @@ class Controller:
         else:
             self._brake_light = braking or regen_now_a > c.brake_light_regen_on_a
         if adc_fresh:
-            self._soc.update(soc_from_pack_pct(self._battery_voltage_v, battery_current_a,
+            self._soc.update(soc_from_pack_pct(self._battery_voltage_v, self._battery_current_a(),
                                                c.cell_count, c.battery_internal_resistance_ohm,
                                                c.cell_ocv_mv),
-                             c.soc_filter_tau_s, dt_s)
+                             c.soc_filter_tau_s, c.control_period_s)
         command_a = max(-c.max_regen_current_a, min(c.max_drive_current_a, command_a)) * derate
         self._last_command_a = command_a
         self._regen_torque_nm = (max(0.0, -command_a) * c.motor_torque_constant_nm_per_a
@@ -524,9 +669,9 @@ class Controller:
             supercap_current_cmd_a=bank_command_a,
             brake_light=self._brake_light,
             state=self._state,
-            fault_bits=fm.active_bits,
-            last_fault_code=fm.last_code,
-            speed_est_mps=speed_mps,
+            fault_bits=self._faults.active_bits,
+            last_fault_code=self._faults.last_code,
+            speed_est_mps=self._speed_mps,
             soc_est_pct=self._soc.soc_pct,
             bank_soe_pct=split.bank_soe_pct(self._bank_voltage_v, c.bank_rated_voltage_v),
         )
@@ -590,27 +735,6 @@ class Controller:
                 self._kers_level, c.coast_regen_weak_a, c.coast_regen_medium_a,
                 c.coast_regen_strong_a)
         return min(target_a, c.max_regen_current_a)
-
-    def _convert_adc(self, bus_current_counts: int, battery_voltage_counts: int,
-                     bank_voltage_counts: int, bank_current_counts: int) -> None:
-        c = self.config
-        fs_mv, fs_counts = c.ads1015_full_scale_mv, c.ads1015_full_scale_counts
-        bus_ma = adc.acs712_mv_to_ma(
-            adc.ads1015_counts_to_mv(bus_current_counts, fs_mv, fs_counts),
-            c.bus_current_zero_mv, c.bus_current_sensitivity_mv_per_a, c.bus_current_polarity)
-        bank_ma = adc.acs712_mv_to_ma(
-            adc.ads1015_counts_to_mv(bank_current_counts, fs_mv, fs_counts),
-            c.bank_current_zero_mv, c.bank_current_sensitivity_mv_per_a, c.bank_current_polarity)
-        battery_mv = adc.divider_mv_to_bus_mv(
-            adc.ads1015_counts_to_mv(battery_voltage_counts, fs_mv, fs_counts),
-            c.battery_divider_top_ohm, c.battery_divider_bottom_ohm)
-        bank_mv = adc.divider_mv_to_bus_mv(
-            adc.ads1015_counts_to_mv(bank_voltage_counts, fs_mv, fs_counts),
-            c.bank_divider_top_ohm, c.bank_divider_bottom_ohm)
-        self._bus_current_a = bus_ma / 1000.0
-        self._bank_current_a = bank_ma / 1000.0
-        self._battery_voltage_v = battery_mv / 1000.0
-        self._bank_voltage_v = bank_mv / 1000.0
 
     def _map_rider(self, throttle_counts: int, brake_counts: int, cruise_button: bool,
                    kers_level: int) -> None:
