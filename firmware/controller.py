@@ -93,6 +93,12 @@ class Controller:
         self._target_monitor = MessageMonitor(periods(c.target_timeout_s, period_s),
                                               c.e2e_max_counter_delta)
         self._link_monitors = (self._adc_monitor, self._wheel_monitor, self._rider_monitor)
+        # The times in whole control periods (config.periods, as the message timeouts).
+        self._safe_start_steps = periods(c.safe_start_zero_s, period_s)
+        self._cruise_engage_steps = periods(c.cruise_engage_delay_s, period_s)
+        self._stall_check = c.stall_time_s > 0.0  # 0 s: no stall check
+        self._stall_limit_steps = periods(c.stall_time_s, period_s)
+        self._holdoff_steps = periods(c.fault_holdoff_s, period_s)
         # Outages up to this many periods are a blip that resumes without a re-arm.
         self._resume_steps = periods(c.comm_fault_resume_s, period_s)
         self._faults = faults.FaultManager()
@@ -122,7 +128,7 @@ class Controller:
         self._target_enable = False
         self._target_withheld = False  # a stall dropped the target: wait for enable = 0
         self._target_speed_mps = 0.0
-        self._stall_s = 0.0  # how long drive current has pushed a wheel that does not turn
+        self._stall_steps = 0  # periods drive current has pushed a wheel that does not turn
         self._last_command_a = 0.0
         self._regen_torque_nm = 0.0  # regen torque at the wheel last period (N m)
         self._sensor_range_fault = False
@@ -367,7 +373,7 @@ class Controller:
         else:  # a NaN reading compares false with everything: it went out as a NaN command
             derate = 0.0
             detected |= faults.SENSOR_FAULT
-        self._faults.update(detected, c.fault_holdoff_s, c.control_period_s)
+        self._faults.update(detected, self._holdoff_steps)
         self._update_state(target_lost)
         return derate
 
@@ -408,13 +414,13 @@ class Controller:
         wheel, a hill too steep, or a speed reading lost to zero) and goes nowhere: cruise
         lets go by itself below its minimum speed, the throttle and a CAN target need this."""
         c = self._config
-        if c.stall_time_s <= 0.0:
+        if not self._stall_check:
             return 0
-        self._stall_s = faults.stall_time_s(self._stall_s, self._last_command_a,
-                                            self._speed_mps, c.stall_current_a,
-                                            c.stall_speed_mps, c.control_period_s)
-        if self._stall_s < c.stall_time_s - 0.5 * c.control_period_s:  # half a period
-            return 0  # absorbs float sums
+        self._stall_steps = faults.stall_steps(self._stall_steps, self._last_command_a,
+                                               self._speed_mps, c.stall_current_a,
+                                               c.stall_speed_mps, self._stall_limit_steps)
+        if self._stall_steps < self._stall_limit_steps:
+            return 0
         if self._target_enable:
             self._target_withheld = True  # until SPEED_TARGET reads disabled
             self._target_enable = False
@@ -423,7 +429,6 @@ class Controller:
     def _update_state(self, target_lost: bool) -> None:
         """The state machine: FAULT while torque must be zero, INIT until the throttle
         interlock clears (again after a re-arming fault), a short link blip resumed at once."""
-        c = self._config
         fm = self._faults
         if fm.zero_torque():
             self._state = states.FAULT
@@ -463,7 +468,7 @@ class Controller:
         elif self._state in (states.INIT, states.FAULT):
             # Throttle must read zero (and be readable) before anything may move the motor.
             interlock_clear = self._safe_start.update(self._throttle_at_rest(),
-                                                      c.safe_start_zero_s, c.control_period_s)
+                                                      self._safe_start_steps)
             self._state = states.IDLE if interlock_clear else states.INIT
             self._was_armed = interlock_clear
             self._fault_steps = 0
@@ -534,9 +539,8 @@ class Controller:
         cruising = speed_loop.cruise_update(
             self._cruise, c.cruise_enabled and drive_allowed and not tracking,
             self._throttle_target, braking, self._cruise_button, self._speed_mps,
-            self._last_command_a, c.cruise_engage_delay_s,
-            c.cruise_throttle_tolerance, c.cruise_min_speed_mps, c.speed_limit_mps,
-            c.control_period_s)
+            self._last_command_a, self._cruise_engage_steps,
+            c.cruise_throttle_tolerance, c.cruise_min_speed_mps, c.speed_limit_mps)
         target_demand_a = speed_loop.target_current_a(
             self._target, tracking, self._target_speed_mps, self._speed_mps,
             self._last_command_a, c.target_kp_a_per_mps, c.target_ki_a_per_m,

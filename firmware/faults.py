@@ -94,14 +94,15 @@ def adc_range_fault(counts: int, full_scale_counts: int) -> bool:
     return counts <= 0 or counts >= full_scale_counts - 1
 
 
-def stall_time_s(timer_s: float, command_a: float, speed_mps: float, stall_current_a: float,
-                 stall_speed_mps: float, period_s: float) -> float:
-    """Advance the stall timer (s): it counts while the drive current commanded last period
-    (A) is at least ``stall_current_a`` and the wheel reads below ``stall_speed_mps``, and
-    restarts from 0 otherwise.  The caller raises MOTOR_STALL when it reaches its limit."""
+def stall_steps(steps: int, command_a: float, speed_mps: float, stall_current_a: float,
+                stall_speed_mps: float, limit_steps: int) -> int:
+    """Advance the stall count (control periods): it counts while the drive current commanded
+    last period (A) is at least ``stall_current_a`` and the wheel reads below
+    ``stall_speed_mps``, saturating at ``limit_steps``, and restarts from 0 otherwise.  The
+    caller raises MOTOR_STALL when it reaches ``limit_steps``."""
     if command_a >= stall_current_a and speed_mps < stall_speed_mps:
-        return timer_s + period_s
-    return 0.0
+        return min(steps + 1, limit_steps)
+    return 0
 
 
 def measurement_faults(
@@ -147,19 +148,19 @@ def measurement_faults(
 class FaultManager:
     """Holds the active fault bits, the latched and held-off ones, and the last fault code.
 
-    Each non-link fault bit has its own hold-off timer (``hold_s[i]`` for bit ``1 << i``, a
-    fixed array of ``FAULT_COUNT`` on the target): a bit is held ``holdoff_s`` after *its own*
-    last detection, whatever the other faults do.
+    Each non-link fault bit has its own hold-off count (``hold_steps[i]`` for bit ``1 << i``, a
+    fixed array of ``FAULT_COUNT`` on the target): a bit is held ``holdoff_steps`` control
+    periods after *its own* last detection, whatever the other faults do.
     """
 
-    __slots__ = ("active_bits", "last_code", "latched_bits", "held_bits", "hold_s")
+    __slots__ = ("active_bits", "last_code", "latched_bits", "held_bits", "hold_steps")
 
     def __init__(self) -> None:
         self.active_bits = 0
         self.last_code = CODE_NONE
         self.latched_bits = 0
         self.held_bits = 0
-        self.hold_s = [0.0] * FAULT_COUNT
+        self.hold_steps = [0] * FAULT_COUNT
 
     def reset(self) -> None:
         """Forget all faults (power-up)."""
@@ -173,13 +174,14 @@ class FaultManager:
         self.latched_bits = 0
         self.held_bits = 0
         for i in range(FAULT_COUNT):
-            self.hold_s[i] = 0.0
+            self.hold_steps[i] = 0
 
-    def update(self, detected_bits: int, holdoff_s: float = 0.0, period_s: float = 0.0) -> int:
+    def update(self, detected_bits: int, holdoff_steps: int = 0) -> int:
         """Take this step's detected faults; return the active bits.
 
-        Active = detected | latched | held: a non-link fault stays active ``holdoff_s`` after
-        its own last detection (one timer per bit, so a persistent fault does not keep another,
+        Active = detected | latched | held: a non-link fault stays active for
+        ``holdoff_steps`` updates (``fault_holdoff_s`` in whole periods) after its own last
+        detection (one timer per bit, so a persistent fault does not keep another,
         long gone, alive).  The last code names the highest newly raised bit, so a new fault
         is reported even while older ones stay active.
         """
@@ -188,14 +190,12 @@ class FaultManager:
         for i in range(FAULT_COUNT):
             bit = 1 << i
             if non_comm & bit:
-                self.hold_s[i] = holdoff_s
+                self.hold_steps[i] = holdoff_steps
                 held |= bit
             elif self.held_bits & bit:
-                if self.hold_s[i] > 0.5 * period_s:
-                    self.hold_s[i] -= period_s
+                if self.hold_steps[i] > 0:
+                    self.hold_steps[i] -= 1
                     held |= bit
-                else:
-                    self.hold_s[i] = 0.0
         self.held_bits = held
         self.latched_bits |= detected_bits & LATCHED_MASK
         active = detected_bits | self.latched_bits | self.held_bits

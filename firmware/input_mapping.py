@@ -9,7 +9,7 @@ map :func:`firmware.adc.lever_counts_to_fraction`; this module adds what happens
   fall (0 s = no limit);
 - :func:`throttle_engaged`: the drive/coast decision, with hysteresis on the deadband's edge;
 - :class:`SafeStart`: after power-up (and after a fault that needs re-arming) the throttle must
-  read zero continuously for a settable time before drive is allowed.
+  read zero continuously for a settable number of control periods before drive is allowed.
 """
 
 from firmware.adc import div_round
@@ -85,27 +85,28 @@ def throttle_engaged(was_engaged: bool, counts: int, idle_counts: int, full_coun
 
 
 class SafeStart:
-    """Throttle-zero interlock: armed once the throttle has read zero for ``zero_time_s``."""
+    """Throttle-zero interlock: armed once the throttle has read zero for ``zero_steps``
+    control periods in a row (``safe_start_zero_s`` in whole periods, ``config.periods``)."""
 
-    __slots__ = ("zero_s", "armed")
+    __slots__ = ("zero_steps", "armed")
 
     def __init__(self) -> None:
-        self.zero_s = 0.0
+        self.zero_steps = 0  # consecutive zero readings, saturating at the steps needed
         self.armed = False
 
     def reset(self) -> None:
         """Disarm (power-up, or a fault that needs the rider to let go)."""
-        self.zero_s = 0.0
+        self.zero_steps = 0
         self.armed = False
 
-    def update(self, throttle_zero_and_valid: bool, zero_time_s: float, period_s: float) -> bool:
-        """Advance one period; return True once armed (stays armed until :meth:`reset`)."""
+    def update(self, throttle_zero_and_valid: bool, zero_steps: int) -> bool:
+        """Advance one period; return True once armed (stays armed until :meth:`reset`).
+        ``zero_steps`` 0 arms on the first zero reading."""
         if self.armed:
             return True
-        if throttle_zero_and_valid:
-            self.zero_s += period_s
-        else:
-            self.zero_s = 0.0
-        # Half a period absorbs the float sum; a zero time arms on the first zero reading.
-        self.armed = throttle_zero_and_valid and self.zero_s >= zero_time_s - 0.5 * period_s
+        if not throttle_zero_and_valid:
+            self.zero_steps = 0
+        elif self.zero_steps < zero_steps:
+            self.zero_steps += 1
+        self.armed = throttle_zero_and_valid and self.zero_steps >= zero_steps
         return self.armed

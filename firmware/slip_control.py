@@ -223,6 +223,12 @@ class ReleaseReapply:
     vehicle speed), for the caller to re-anchor its reference on; otherwise it is -1.  The
     cycle hands back to the request once the ramp reaches it without a new lock.  Any torque
     unit works (the scooter uses regen current in A).
+
+    ``release_s`` and ``since_peak_s`` stay sums of ``dt_s`` in seconds, compared with their
+    times as they are, without the half-period allowance the other timers had: no step count
+    fixed at configuration matches them exactly (they round a time up to whole periods, not to
+    the nearest, and a time the period divides now and then one period late: 0.05 s at 5 ms
+    took 11 periods), and the law takes any ``dt_s``.
     """
 
     __slots__ = ("target_slip", "reapply_fraction", "reapply_rate", "settle_s", "max_release_s",

@@ -66,16 +66,16 @@ def pi_step(state: PiState, error_mps: float, kp_a_per_mps: float, ki_a_per_m: f
 
 
 class CruiseState:
-    """Cruise control memory: engagement, target and the steadiness timer."""
+    """Cruise control memory: engagement, target and the steadiness count (periods)."""
 
-    __slots__ = ("engaged", "target_speed_mps", "steady_s", "steady_ref_throttle",
+    __slots__ = ("engaged", "target_speed_mps", "steady_steps", "steady_ref_throttle",
                  "min_throttle_since_engage", "button_was_pressed", "pi")
 
     def __init__(self) -> None:
         self.pi = PiState()
         self.engaged = False
         self.target_speed_mps = 0.0
-        self.steady_s = 0.0
+        self.steady_steps = 0
         self.steady_ref_throttle = 0.0
         self.min_throttle_since_engage = 0.0
         self.button_was_pressed = False
@@ -84,7 +84,7 @@ class CruiseState:
         """Disengage and forget the steadiness timer."""
         self.engaged = False
         self.target_speed_mps = 0.0
-        self.steady_s = 0.0
+        self.steady_steps = 0
         self.steady_ref_throttle = 0.0
         self.min_throttle_since_engage = 0.0
         self.pi.integral_a = 0.0
@@ -104,12 +104,13 @@ def _engage(state: CruiseState, speed_mps: float, throttle: float, present_comma
 
 def cruise_update(state: CruiseState, enabled: bool, throttle: float, braking: bool,
                   button_pressed: bool, speed_mps: float, present_command_a: float,
-                  engage_delay_s: float, tolerance: float, min_speed_mps: float,
-                  speed_limit_mps: float, period_s: float) -> bool:
+                  engage_steps: int, tolerance: float, min_speed_mps: float,
+                  speed_limit_mps: float) -> bool:
     """Advance cruise engagement by one step; return True while cruise is engaged.
 
     Engages when the throttle (fraction, > 0) has stayed within ``tolerance`` of one value for
-    ``engage_delay_s`` above ``min_speed_mps``, or on a cruise-button press while moving above
+    ``engage_steps`` control periods (``cruise_engage_delay_s`` in whole periods) above
+    ``min_speed_mps``, or on a cruise-button press while moving above
     ``min_speed_mps``; the PI starts from ``present_command_a`` (the last motor command).
     Releases on the brake, on a second button press, when the throttle rises by more than
     ``tolerance`` above the lowest it has been since engaging (so letting go of the throttle
@@ -135,11 +136,12 @@ def cruise_update(state: CruiseState, enabled: bool, throttle: float, braking: b
         _engage(state, speed_mps, throttle, present_command_a, speed_limit_mps)
         return True
     if throttle > 0.0 and moving and abs(throttle - state.steady_ref_throttle) <= tolerance:
-        state.steady_s += period_s
+        if state.steady_steps < engage_steps:  # saturating
+            state.steady_steps += 1
     else:
-        state.steady_s = 0.0
+        state.steady_steps = 0
         state.steady_ref_throttle = throttle
-    if state.steady_s >= engage_delay_s - 0.5 * period_s:  # half a period absorbs float sums
+    if state.steady_steps >= engage_steps:
         _engage(state, speed_mps, throttle, present_command_a, speed_limit_mps)
         return True
     return False

@@ -10,7 +10,7 @@ from firmware.faults import FaultManager
 if TYPE_CHECKING:
     from conftest import Bench
 
-DT = 0.002
+HOLD_STEPS = 250  # fault_holdoff_s = 0.5 s at 2 ms
 
 
 @pytest.mark.parametrize("temperature, factor", [
@@ -31,33 +31,33 @@ def test_adc_range_fault_table(counts: int, fault: bool) -> None:
     (faults.THROTTLE_FAULT, False)])
 def test_which_faults_latch(bit: int, latched: bool) -> None:
     fm = FaultManager()
-    fm.update(bit, 0.0, DT)
+    fm.update(bit, 0)
     for _ in range(10):
-        fm.update(0, 0.0, DT)
+        fm.update(0, 0)
     assert bool(fm.active_bits & bit) is latched
 
 
 def test_latched_fault_clears_on_command() -> None:
     fm = FaultManager()
-    fm.update(faults.OVERCURRENT, 0.0, DT)
-    fm.update(0, 0.0, DT)
+    fm.update(faults.OVERCURRENT, 0)
+    fm.update(0, 0)
     fm.clear()
-    assert fm.update(0, 0.0, DT) == 0
+    assert fm.update(0, 0) == 0
 
 
 def test_latched_fault_clears_on_power_cycle() -> None:
     fm = FaultManager()
-    fm.update(faults.OVERCURRENT, 0.0, DT)
+    fm.update(faults.OVERCURRENT, 0)
     fm.reset()
-    assert fm.update(0, 0.0, DT) == 0
+    assert fm.update(0, 0) == 0
 
 
 @pytest.mark.parametrize("steps_after, active", [(1, True), (249, True), (251, False)])
 def test_non_link_fault_is_held_for_the_holdoff_time(steps_after: int, active: bool) -> None:
     fm = FaultManager()
-    fm.update(faults.BATTERY_OVERVOLTAGE, 0.5, DT)
+    fm.update(faults.BATTERY_OVERVOLTAGE, HOLD_STEPS)
     for _ in range(steps_after):
-        fm.update(0, 0.5, DT)
+        fm.update(0, HOLD_STEPS)
     assert bool(fm.active_bits & faults.BATTERY_OVERVOLTAGE) is active
 
 
@@ -71,18 +71,18 @@ def test_each_fault_is_held_on_its_own_timer(gone: int, persistent: int, steps_a
                                              active: bool) -> None:
     """Another fault that stays detected does not extend the hold-off of one whose cause went."""
     fm = FaultManager()
-    fm.update(gone, 0.5, DT)
+    fm.update(gone, HOLD_STEPS)
     for _ in range(steps_after):
-        fm.update(persistent, 0.5, DT)
+        fm.update(persistent, HOLD_STEPS)
     assert bool(fm.active_bits & gone) is active
     assert fm.active_bits & persistent
 
 
 def test_one_overvoltage_step_does_not_block_regen_behind_a_persistent_bank_fault() -> None:
     fm = FaultManager()
-    fm.update(faults.BATTERY_OVERVOLTAGE, 0.5, DT)  # one step over the limit (a regen spike)
+    fm.update(faults.BATTERY_OVERVOLTAGE, HOLD_STEPS)  # one step over the limit (a regen spike)
     for _ in range(50_000):  # 100 s of an empty bank
-        fm.update(faults.BANK_UNDERVOLTAGE, 0.5, DT)
+        fm.update(faults.BANK_UNDERVOLTAGE, HOLD_STEPS)
     assert fm.active_bits == faults.BANK_UNDERVOLTAGE
     assert fm.regen_allowed() and not fm.bank_switch_allowed()
 
@@ -92,9 +92,9 @@ def test_one_overvoltage_step_does_not_block_regen_behind_a_persistent_bank_faul
 def test_a_later_fault_does_not_extend_an_earlier_ones_hold(
         steps: int, first_active: bool, second_active: bool) -> None:
     fm = FaultManager()
-    fm.update(faults.BATTERY_OVERVOLTAGE, 0.5, DT)  # step 0
+    fm.update(faults.BATTERY_OVERVOLTAGE, HOLD_STEPS)  # step 0
     for k in range(1, steps + 1):
-        fm.update(faults.THROTTLE_FAULT if k == 100 else 0, 0.5, DT)
+        fm.update(faults.THROTTLE_FAULT if k == 100 else 0, HOLD_STEPS)
     assert bool(fm.active_bits & faults.BATTERY_OVERVOLTAGE) is first_active
     assert bool(fm.active_bits & faults.THROTTLE_FAULT) is second_active
 
@@ -117,13 +117,13 @@ def test_controller_regen_resumes_after_an_overvoltage_blip_while_the_bank_stays
 
 def test_link_faults_are_not_held() -> None:
     fm = FaultManager()
-    fm.update(faults.CAN_TIMEOUT, 0.5, DT)
-    assert fm.update(0, 0.5, DT) == 0
+    fm.update(faults.CAN_TIMEOUT, HOLD_STEPS)
+    assert fm.update(0, HOLD_STEPS) == 0
 
 
 def test_last_code_names_the_newest_fault() -> None:
     fm = FaultManager()
-    fm.update(faults.OVER_TEMPERATURE, 0.0, DT)
+    fm.update(faults.OVER_TEMPERATURE, 0)
     assert fm.last_code == faults.code_of(faults.OVER_TEMPERATURE) == 10
 
 

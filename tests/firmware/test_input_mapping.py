@@ -60,17 +60,17 @@ def test_safe_start_needs_the_throttle_zero_for_the_whole_time(zero_steps: int,
     s = SafeStart()
     out = False
     for _ in range(zero_steps):
-        out = s.update(True, 0.5, 0.002)
+        out = s.update(True, 250)
     assert out == armed
 
 
 def test_safe_start_timer_restarts_when_the_throttle_opens() -> None:
     s = SafeStart()
     for _ in range(200):
-        s.update(True, 0.5, 0.002)
-    s.update(False, 0.5, 0.002)
+        s.update(True, 250)
+    s.update(False, 250)
     for _ in range(200):
-        assert not s.update(True, 0.5, 0.002)
+        assert not s.update(True, 250)
 
 
 def test_controller_stays_in_init_until_half_a_second_of_zero_throttle(bench: "Bench") -> None:

@@ -48,8 +48,8 @@ def test_pi_integrates_toward_the_limit_then_stops() -> None:
 def engage_args(throttle: float = 0.4, braking: bool = False, button: bool = False,
                 speed_mps: float = 5.0) -> dict[str, Any]:
     return dict(enabled=True, throttle=throttle, braking=braking, button_pressed=button,
-                speed_mps=speed_mps, present_command_a=throttle * 25.0, engage_delay_s=5.0,
-                tolerance=0.03, min_speed_mps=1.667, speed_limit_mps=6.944, period_s=DT)
+                speed_mps=speed_mps, present_command_a=throttle * 25.0, engage_steps=2500,
+                tolerance=0.03, min_speed_mps=1.667, speed_limit_mps=6.944)  # 5 s at DT
 
 
 def run_cruise(state: CruiseState, seconds: float, **kwargs: Any) -> bool:

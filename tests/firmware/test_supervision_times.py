@@ -75,3 +75,31 @@ def test_a_lost_speed_target_times_out_after_target_timeout_s_at_any_period(peri
     assert held.fault_bits == 0 and held.state == states.CRUISE
     lost = frames.run(controller, 0.02 + period_s, **ride)
     assert lost.fault_bits & faults.CAN_TIMEOUT or lost.state == states.INIT
+
+
+def _steps_to_arm(make_bench, safe_start_zero_s: float) -> int:
+    bench = make_bench(safe_start_zero_s=safe_start_zero_s)
+    for k in range(1, 100):
+        if bench.step().state != states.INIT:
+            return k
+    raise AssertionError("never armed")
+
+
+def _steps_held(make_bench, fault_holdoff_s: float) -> int:
+    bench = make_bench(fault_holdoff_s=fault_holdoff_s)
+    bench.start()
+    bench.battery_v = 43.5  # one step over battery_overvoltage_v
+    assert bench.step().fault_bits & faults.BATTERY_OVERVOLTAGE
+    bench.battery_v = 38.0
+    for k in range(100):
+        if not bench.step().fault_bits & faults.BATTERY_OVERVOLTAGE:
+            return k
+    raise AssertionError("held for ever")
+
+
+@pytest.mark.parametrize("count", [_steps_to_arm, _steps_held])
+def test_a_time_half_way_between_two_periods_counts_the_later_one(make_bench, count):
+    """The timers count whole periods, config.periods of their time (halves up, as the message
+    timeouts): 5 ms at 2 ms is 3 periods. The float sums they were decided by a rounding error
+    there (0.004 >= 0.005 - 0.001 held: 2 periods), one way or the other at random."""
+    assert count(make_bench, 0.005) == count(make_bench, 0.006) == count(make_bench, 0.004) + 1
