@@ -5,7 +5,7 @@ Every division rounds to nearest with halves away from zero (:func:`div_round`),
 does not depend on the sign and is bit-exact on any port.
 """
 
-from typing import NamedTuple
+import math
 
 
 def div_round(numerator: int, denominator: int) -> int:
@@ -13,6 +13,17 @@ def div_round(numerator: int, denominator: int) -> int:
     if numerator >= 0:
         return (2 * numerator + denominator) // (2 * denominator)
     return -((-2 * numerator + denominator) // (2 * denominator))
+
+
+def round_half_away(x: float) -> int:
+    """``x`` (finite) to the nearest integer, halves away from zero: what C's ``lround(x)``
+    returns, and the rule of :func:`div_round` (Python's ``round`` takes halves to even).
+    ``m - floor(m)`` is exact for a double, so the half-way test is too (``floor(m + 0.5)``
+    would round 0.49999999999999994 up)."""
+    magnitude = abs(x)
+    whole = math.floor(magnitude)
+    rounded = whole + 1 if magnitude - whole >= 0.5 else whole
+    return rounded if x >= 0.0 else -rounded
 
 
 def ads1015_counts_to_mv(counts: int, full_scale_mv: int = 6144,
@@ -57,12 +68,13 @@ def hall_shaft_travel_um(wheel_radius_m: float, gear_ratio: float = 1.0) -> floa
     """Wheel travel (um) per revolution of the Hall sensors' shaft: the wheel circumference
     divided by the gear ratio (motor revolutions per wheel revolution; 1 for a hub motor, whose
     shaft is the wheel). Not rounded: configuration checks bound it before it is."""
-    return 2.0 * 3.141592653589793 * wheel_radius_m * 1_000_000.0 / gear_ratio
+    return 2.0 * math.pi * wheel_radius_m * 1_000_000.0 / gear_ratio
 
 
 def hall_circumference_um(wheel_radius_m: float, gear_ratio: float = 1.0) -> int:
-    """:func:`hall_shaft_travel_um` in whole um, computed once at configuration time."""
-    return round(hall_shaft_travel_um(wheel_radius_m, gear_ratio))
+    """:func:`hall_shaft_travel_um` in whole um (to nearest, halves up: :func:`round_half_away`),
+    computed once at configuration time."""
+    return round_half_away(hall_shaft_travel_um(wheel_radius_m, gear_ratio))
 
 
 def hall_period_to_speed_mmps(period_us: int, circumference_um: int, edges_per_wheel_rev: int,
@@ -112,28 +124,24 @@ def hall_speed_intermediate_bound(circumference_um: int, edges_per_wheel_rev: in
                                          standstill_period_us))
 
 
-class LeverReading(NamedTuple):
-    """A throttle or brake lever reading mapped to travel."""
-
-    fraction: float  # 0..1 beyond the deadband, 0 when faulty
-    fault: bool  # reading outside the valid window (open or shorted sensor)
+def lever_fault(counts: int, valid_min_counts: int, valid_max_counts: int) -> bool:
+    """True for a Hall lever reading (counts) outside its valid window: an open or shorted
+    sensor.  The controller tests the raw reading, so a fault is never averaged away."""
+    return counts < valid_min_counts or counts > valid_max_counts
 
 
 def lever_counts_to_fraction(counts: int, idle_counts: int, full_counts: int,
-                             valid_min_counts: int, valid_max_counts: int,
-                             deadband: float) -> LeverReading:
-    """Hall lever reading (counts) to travel 0..1.
+                             deadband: float) -> float:
+    """Hall lever reading (counts, inside its valid window: see :func:`lever_fault`) to
+    travel 0..1.
 
     Travel below ``deadband`` reads 0 and the rest is rescaled so the map stays continuous
-    (just past the deadband the fraction starts at 0, not at ``deadband``).  Outside the valid
-    window the sensor is broken: fraction 0 and the fault flag.
+    (just past the deadband the fraction starts at 0, not at ``deadband``).
     """
-    if counts < valid_min_counts or counts > valid_max_counts:
-        return LeverReading(0.0, True)
     # Clamp to the calibrated span: a lever a little past its end stops is not a fault.
     span = full_counts - idle_counts
     travel = max(0, min(span, counts - idle_counts))
     raw = travel / span
     if raw <= deadband:
-        return LeverReading(0.0, False)
-    return LeverReading(min(1.0, (raw - deadband) / (1.0 - deadband)), False)
+        return 0.0
+    return min(1.0, (raw - deadband) / (1.0 - deadband))
