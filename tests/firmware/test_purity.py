@@ -347,7 +347,5 @@ def test_the_step_path_has_no_recursion() -> None:
     assert cycles(step_path(_firmware())[0]) == []
 
 
-@pytest.mark.xfail(strict=True, reason="split.bank_regen_allowance_a tests `mode not in "
-                   "DCDC_MODES` every step; the fix decides it once, in Controller.__init__")
 def test_the_step_path_compares_no_strings() -> None:
     assert string_comparisons(*step_path(_firmware())) == []
