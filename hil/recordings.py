@@ -442,19 +442,38 @@ def _check_candump(text: str, where: str) -> _LineInfo:
 #: ASC lines that are not events: the header, comments, the trigger block's bounds.
 ASC_NOT_EVENT = re.compile(r"(?:date\b|base\s|(?:no\s+)?internal\s+events\s+logged|//|"
                            r"begin\s+triggerblock\b|end\s+triggerblock\b)", re.IGNORECASE)
-#: A classic CAN frame's event after its time: channel, id (``x``: 29-bit), direction, d|r.
-ASC_FRAME = re.compile(r"(?P<chan>\d+)\s+(?P<id>[0-9A-Fa-f]+x?)\s+(?P<dir>Rx|Tx)\s+"
-                       r"(?P<kind>[dr])(?:\s+(?P<rest>.*))?", re.IGNORECASE)
+#: An ASC frame's id, in the header's base (``x`` after it: a 29-bit id).
+ASC_ID = {16: re.compile(r"[0-9A-Fa-f]+x?", re.IGNORECASE), 10: re.compile(r"\d+x?", re.IGNORECASE)}
+#: A frame's direction: python-can reads as a frame any event whose third field starts so.
+ASC_DIRECTION = re.compile(r"(?:Rx|Tx)", re.IGNORECASE)
+#: The directions Vector writes: received, sent, a transmit request.
+ASC_DIRECTIONS = ("rx", "tx", "txrq")
+
+
+def _asc_frame_like(fields: list[str], base: int) -> bool:
+    """Whether an ASC event (its fields after the time) is a classic CAN frame's line, whole or
+    not: a CAN channel's number with an id or a direction after it (or nothing), or an id, a
+    direction and d|r in their places. Vector's other events are no frame: ``Start of
+    measurement``, ``CAN 1 Status:...``, ``1 Statistic: ...``, ``1 ErrorFrame ...``,
+    ``1 J1939TP ...``, a ``CANFD`` line (python-can reads those two), other buses' events."""
+    if not fields or fields[0].lower() == "canfd":
+        return not fields
+    channel = fields[0].isdigit()
+    ident = len(fields) > 1 and ASC_ID[base].fullmatch(fields[1]) is not None
+    direction = len(fields) > 2 and ASC_DIRECTION.match(fields[2]) is not None
+    kind = len(fields) > 3 and fields[3].lower() in ("d", "r")
+    return (channel and (len(fields) == 1 or ident or direction)) or (ident and direction and kind)
 
 
 class _AscCheck:
     """One ASC line, each field (python-can's reader skips any line it cannot match, so a
-    corrupt frame would vanish): an event starts with a finite time; a classic frame has a
-    DLC of 0 to 8 and exactly that many bytes, in the header's base. Other events (CAN FD
-    frames, error frames, statistics, status lines) are python-can's to read or skip. Each
-    event's time is returned in the log's clock: with ``timestamps relative`` in the header
-    (python-can's reader takes every time as from the start) each is the time since the
-    previous event, so they are summed."""
+    corrupt frame would vanish): an event starts with a finite time; a line that is a classic
+    frame's (``_asc_frame_like``) has a channel number, an id of its format (at most 7FF, with
+    ``x`` 1FFFFFFF), Rx or Tx, d or r, and a data frame a DLC of 0 to 8 and exactly that many
+    bytes, in the header's base. Other events (CAN FD frames, error frames, statistics, status
+    lines) are python-can's to read or skip. Each event's time is returned in the log's clock:
+    with ``timestamps relative`` in the header (python-can's reader takes every time as from
+    the start) each is the time since the previous event, so they are summed."""
 
     def __init__(self) -> None:
         self.base = 16
@@ -470,12 +489,12 @@ class _AscCheck:
                 self.relative = (header[2] or "").lower() == "relative"
             return None
         stamp_text, _, rest = text.partition(" ")
-        rest = rest.strip()
-        frame = ASC_FRAME.fullmatch(rest)
+        fields = rest.split()
+        frame = _asc_frame_like(fields, self.base)
         try:
             stamp = float(stamp_text)
         except ValueError:
-            if frame is None:
+            if not frame or not fields:
                 raise UserError(f"not a readable bus log: expected an ASC event line, SECONDS "
                                 f"CHANNEL ID Rx|Tx d DLC BYTES..., got {text[:60]!r}",
                                 where) from None
@@ -490,9 +509,12 @@ class _AscCheck:
             self.clock += stamp
             stamp = self.clock
         info = _LineInfo(stamp)
-        if frame is None or frame["kind"].lower() == "r":
+        if not frame:
             return info
-        fields = (frame["rest"] or "").split()
+        self._check_frame_head(fields, where)
+        if fields[3].lower() == "r":
+            return info
+        fields = fields[4:]
         if not fields or not fields[0].isdigit() or int(fields[0]) > 8:
             raise UserError(f"field dlc: {fields[0] if fields else ''!r} is not a classic CAN "
                             "frame's DLC (0 to 8)", where)
@@ -511,6 +533,34 @@ class _AscCheck:
         if after and all(c in digits for c in after[0]) and len(after[0]) <= 3:
             raise UserError(f"field data: more bytes than its DLC ({dlc}) says", where)
         return info
+
+    def _check_frame_head(self, fields: list[str], where: str) -> None:
+        """A classic frame line's channel, id, direction and d|r (``fields``: after its time)."""
+        names = ("channel", "id", "direction", "type")
+        if len(fields) < len(names):
+            last = ("time", *names)[len(fields)]
+            raise UserError(f"field {names[len(fields)]}: missing, the line ends after its "
+                            f"{last} (a frame line is SECONDS CHANNEL ID Rx|Tx d DLC "
+                            "BYTES...): cut short?", where)
+        channel, ident, direction, kind = fields[:4]
+        if not channel.isdigit():
+            raise UserError(f"field channel: {channel!r} is not a channel number (1, 2, ...)",
+                            where)
+        extended = ident[-1:].lower() == "x"
+        in_base = "hex" if self.base == 16 else "decimal"
+        if ASC_ID[self.base].fullmatch(ident) is None:
+            raise UserError(f"field id: {ident!r} is not a CAN id in {in_base} (a 29-bit id "
+                            "has x after it)", where)
+        value = int(ident[:-1] if extended else ident, self.base)
+        if value > (CAN_ERR_MASK if extended else 0x7FF):
+            raise UserError(f"field id: {ident} is above {'1FFFFFFF' if extended else '7FF'}, "
+                            f"the largest {'29' if extended else '11'}-bit id"
+                            + ("" if extended else " (a 29-bit id has x after it)"), where)
+        if direction.lower() not in ASC_DIRECTIONS:
+            raise UserError(f"field direction: {direction!r} is not Rx or Tx", where)
+        if kind.lower() not in ("d", "r"):
+            raise UserError(f"field type: {kind!r} is not d (a data frame) or r (a remote "
+                            "frame)", where)
 
 
 def _open_log(path: Path, lenient: bool = False) -> tuple[Any, Optional[_Lines], Optional[str]]:

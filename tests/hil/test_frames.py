@@ -609,6 +609,26 @@ def test_remote_and_error_frames_of_an_asc_log(logs, tmp_path, capsys):
                           "  0.999995  error frame"]
 
 
+def test_vectors_other_asc_events_are_no_frames_and_not_refused(logs, tmp_path, capsys):
+    """Status, statistics, error frames, J1939 transport and CAN FD lines (as CANoe writes
+    them) are no classic frame's line: the frame check passes them to python-can's reader."""
+    text = logs["asc"].read_text().splitlines()
+    end = text.index("End TriggerBlock")
+    text[end:end] = [
+        " 0.999900 CAN 1 Status:chip status error passive - TxErr: 132 RxErr: 0",
+        " 0.999910 1  Statistic: D 0 R 0 XD 0 XR 0 E 0 O 0 B 0.00%",
+        " 0.999920 1 ErrorFrame Flags = 0xe CodeExt = 0x20a2 Code = 0x82 ID = 0 DLC = 0",
+        " 0.999930 1  J1939TP FEE3p        6    0  0   -   Rx   d 9 A0 0F A6 60 3B D1 40 1F DE",
+        " 0.999940 CANFD   1 Rx        300      Name_1 1 0 8  8 01 02 03 04 05 06 07 08   1 2",
+        " 0.999950 1  6F9             Rx   d 2 05 0C  Length = 240015 BitCount = 124 ID = 1785"]
+    path = tmp_path / "events.asc"
+    path.write_text("\n".join(text) + "\n")
+    code, lines, err = frames(capsys, path)
+    assert (code, err) == (0, "")
+    assert lines[-3:] == ["  0.999920  error frame", "  0.999940  300  unknown FD [8] 01 02 03 "
+                          "04 05 06 07 08", "  0.999950  6F9  unknown [2] 05 0C"]
+
+
 @pytest.mark.parametrize("text", ["", "date Thu Dec 24 04:39:31.920 2026\nbase hex  timestamps "
                                       "absolute\ninternal events logged\nBegin Triggerblock Thu "
                                       "Dec 24 04:39:31.920 2026\nEnd TriggerBlock\n"])

@@ -314,6 +314,14 @@ def asc_lines(tmp_path):
     (lambda ln: ln.replace(" d 8 ", " d 9 "), "field dlc: '9' is not a classic CAN frame's DLC"),
     (lambda ln: ln[:-2] + "ZZ", "field data: 'ZZ' is not a byte in hex"),
     (lambda ln: ln + " 00", "field data: more bytes than its DLC (8) says"),
+    # Lines python-can's reader skipped, or failed on with its own exception: each is a frame's.
+    (lambda ln: ln.replace(" Rx ", " Qx "), "field direction: 'Qx' is not Rx or Tx"),
+    (lambda ln: ln.replace(" 1  110 ", " X  110 "), "field channel: 'X' is not a channel number"),
+    (lambda ln: ln[:ln.index(" 110") + 4], "field direction: missing, the line ends after its id"),
+    (lambda ln: ln.split()[0], "field channel: missing, the line ends after its time"),
+    (lambda ln: ln.replace(" 110 ", " 1G0 "), "field id: '1G0' is not a CAN id in hex"),
+    (lambda ln: ln.replace(" 110 ", " 810 "), "field id: 810 is above 7FF, the largest 11-bit id"),
+    (lambda ln: ln.replace(" d 8 ", " q 8 "), "field type: 'q' is not d (a data frame) or r"),
 ])
 def test_a_bad_line_in_an_asc_log_is_named_by_line_and_field(tmp_path, capsys, edit, fragment):
     """python-can's ASC reader skips a line it cannot match: without a check of its own the
