@@ -569,6 +569,7 @@ def _open_log(path: Path, lenient: bool = False) -> tuple[Any, Optional[_Lines],
     python-can's reader stops quietly where the file does; refused unless ``lenient``."""
     suffix = path.suffix.lower()
     _refuse_utf16(path)
+    _refuse_misnamed(path)
     try:
         if suffix == ".blf":
             size = path.stat().st_size
@@ -622,6 +623,38 @@ def check_recording_path(path: Path, bench_csv: bool = False) -> None:
         convert = (f"; convert it to a candump log with python -m can.logconvert {path} "
                    f"{path.with_suffix('.log')}" if suffix in OTHER_LOG_SUFFIXES else "")
         raise UserError(f"expected {kinds}{convert}", str(path))
+
+
+#: What the first line of an ASC log starts with (its header, or a comment).
+ASC_FIRST_LINE = re.compile(r"(?:date\s|base\s+(?:hex|dec)\b|begin\s+triggerblock\b)",
+                            re.IGNORECASE)
+
+
+def _refuse_misnamed(path: Path) -> None:
+    """A bus log of one format named as another (a BLF copied to ``.log``, a candump log saved
+    as ``.asc``), said so with the name it needs, not as its first line or block unreadable."""
+    suffix = path.suffix.lower()
+    try:
+        with path.open("rb") as f:
+            start = f.read(4096)
+    except OSError as exc:
+        raise UserError(f"cannot read: {exc.strerror or exc}", str(path)) from None
+    first = next((line.strip() for line in start.decode("utf-8", "replace").splitlines()
+                  if line.strip()), "")
+    if start.startswith(BLF_SIGNATURE):
+        kind = ".blf"
+    elif ASC_FIRST_LINE.match(first):
+        kind = ".asc"
+    elif CANDUMP_LINE.fullmatch(first):
+        kind = ".log"
+    else:
+        return
+    if kind != suffix:
+        names = {".blf": "a BLF file (it starts with LOGG)", ".asc": "a Vector ASC log (its "
+                 "first line is an ASC header's)", ".log": "a candump -L log (its first line "
+                 "is a candump frame's)"}
+        raise UserError(f"not a readable bus log: {names[kind]} named {suffix}: rename it "
+                        f"{path.with_suffix(kind).name}", str(path))
 
 
 def _refuse_utf16(path: Path) -> None:

@@ -379,6 +379,26 @@ def test_bad_input_is_one_line_naming_file_and_line_and_exit_2(tmp_path, capsys,
     assert err.startswith(f"regen-hil: error: {message}") and err.count("\n") == 1
 
 
+@pytest.mark.parametrize("fmt, name, kind", [
+    ("blf", "copy.log", "a BLF file (it starts with LOGG) named .log: rename it copy.blf"),
+    ("asc", "copy.log", "a Vector ASC log (its first line is an ASC header's) named .log: "
+                        "rename it copy.asc"),
+    ("candump", "copy.asc", "a candump -L log (its first line is a candump frame's) named "
+                            ".asc: rename it copy.log"),
+    ("asc", "copy.blf", "a Vector ASC log (its first line is an ASC header's) named .blf: "
+                        "rename it copy.asc"),
+])
+def test_a_log_under_another_formats_suffix_is_named_as_what_it_is(logs, tmp_path, capsys, fmt,
+                                                                     name, kind):
+    """A BLF copied to .log was "not a readable bus log ... got 'LOGG\\x00...'"."""
+    path = tmp_path / name
+    path.write_bytes(logs[fmt].read_bytes())
+    for args in ([], ["--stats"]):
+        code, lines, err = frames(capsys, path, *args)
+        assert (code, lines, err) == (2, [], f"regen-hil: error: {path}: not a readable bus "
+                                             f"log: {kind}\n")
+
+
 def _cut_logs(logs, tmp_path):
     """(name, the whole log, a copy cut short as a crash or a full disk leaves it, what the line
     says of it, how many of the whole log's frames it still holds whole)."""
