@@ -47,7 +47,10 @@ def send_schedule(codec: C.Codec, period_s: float) -> dict[int, int]:
 
 
 class LinkStats:
-    """What a node saw of the frames it acts on: counts, CRC failures and counter jumps."""
+    """What a node saw of the frames it acts on: counts, CRC failures and counter jumps, each
+    error counted once, at its frame, as ``dbc frames`` counts them: the alive counter may step
+    over the frames since the last good one of its id that failed their CRC (they were there,
+    not lost), so a corrupt frame is one CRC failure, not a jump at the next frame too."""
 
     def __init__(self) -> None:
         self.received = 0
@@ -55,7 +58,8 @@ class LinkStats:
         self.crc_errors = 0
         self.counter_jumps = 0
         self.by_message: dict[str, int] = {}
-        self._last: dict[int, int] = {}
+        self._monitors: dict[int, e2e.CounterMonitor] = {}
+        self._bad_since_good: dict[int, int] = {}
 
     def seen(self, frame_id: int, name: str, record: Any, sequence: bool = True) -> None:
         """Count a frame; ``sequence=False`` for one whose alive counter is no one sender's
@@ -64,13 +68,15 @@ class LinkStats:
         self.by_message[name] = self.by_message.get(name, 0) + 1
         if not record.crc_ok:
             self.crc_errors += 1
+            self._bad_since_good[frame_id] = self._bad_since_good.get(frame_id, 0) + 1
             return
         if not sequence:
             return
-        last = self._last.get(frame_id)
-        if last is not None and record.counter != e2e.next_counter(last):
+        monitor = self._monitors.setdefault(frame_id, e2e.CounterMonitor())
+        bad = self._bad_since_good.pop(frame_id, 0)
+        monitor.max_delta = 1 + min(bad, e2e.COUNTER_MODULO - 2)
+        if not e2e.status_accepted(monitor.check(record.counter)):
             self.counter_jumps += 1
-        self._last[frame_id] = record.counter
 
     @property
     def e2e_errors(self) -> int:
