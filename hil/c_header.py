@@ -106,7 +106,7 @@ def write_c_source(out_dir: Union[str, Path], dbc_path: Optional[Union[str, Path
     would be replaced without ``force``, or the DBC has a problem (the first one, ``FILE:LINE:
     text``, and how many more ``regen-hil dbc check`` lists).
     """
-    from .dbc_check import check
+    from .dbc_check import usable_database
 
     path = Path(dbc_path) if dbc_path is not None else DBC_PATH
     out = Path(out_dir)
@@ -122,14 +122,7 @@ def write_c_source(out_dir: Union[str, Path], dbc_path: Optional[Union[str, Path
         for existing in (out / n for n in names):
             if existing.exists() or existing.is_symlink():
                 raise UserError("already exists; give --force to replace it", str(existing))
-    result = check(path)  # only what makes it no CAN database: the project's conventions
-    if result.structural or result.database is None:  # (cycle times, E2E) are not the C's
-        problems = list(result.structural) or result.problems
-        more = len(problems) - 1
-        raise UserError(problems[0] + (
-            f" (and {more} more: regen-hil dbc check {path})" if more else "")
-            + "; no C files written")
-    db = result.database
+    db = usable_database(path, "; no C files written")
     # Floating point on (signals are scaled), bit fields off, double, packers and unpackers for
     # every message (no node filter), as `cantools generate_c_source` defaults to; but encoders
     # that round (`--use-round`): its default truncates, so 4.18 A became 417 counts of 0.01 A

@@ -246,7 +246,7 @@ def build_parser() -> argparse.ArgumentParser:
         help="print a bus log's frames decoded, with their E2E verdicts, or --stats per message",
         description="Print each frame of a bus log (candump -L .log, Vector .asc or .blf: a\n"
                     "run's bus.log or a bench capture) on one line, decoded with the project's\n"
-                    "DBC: time in seconds from the log's first frame, the channel where the log\n"
+                    "DBC (or --dbc FILE's): time in seconds from the log's first frame, the channel where the log\n"
                     "has several, the id in hex, the message and its signals (units, value-table\n"
                     "names, FaultBits' set bits by name), then the E2E verdict: ok, CRC error,\n"
                     "counter jump by N (frames lost before it), repeated counter (a stale\n"
@@ -290,6 +290,10 @@ def build_parser() -> argparse.ArgumentParser:
     frames.add_argument("--log-channel", metavar="CH",
                         help="only this channel of a log of several buses (candump: the "
                              "interface, e.g. can0; ASC, BLF: its number, 1, 2, ...)")
+    frames.add_argument("--dbc", type=Path, default=None, metavar="FILE",
+                        help="DBC file to decode with (default: the project's dbc/scooter.dbc), "
+                             "e.g. the one a bench capture was made with; E2E verdicts for its "
+                             "messages with <NAME>_CRC and <NAME>_Counter signals")
     frames.add_argument("--stats", action="store_true",
                         help="instead of frames, a table per message: count, the bus load the "
                              "frames put on the bus over the log's span (dbc check's bit count, at "
@@ -920,7 +924,11 @@ def cmd_dbc_frames(args: argparse.Namespace) -> int:
         raise UserError("--errors lists the frames with an error; --stats counts them already: "
                         "give one of the two")
     check_recording_path(args.log)
-    codec = Codec()
+    if args.dbc is not None:
+        from .dbc_check import usable_database
+
+        usable_database(args.dbc)  # a bad DBC is one line naming it, as c-header says it
+    codec = Codec(args.dbc) if args.dbc is not None else Codec()
     selection = frames.Selection(
         frames.message_ids(codec, args.message),
         args.start if args.start is not None else 0.0,
@@ -943,7 +951,7 @@ def cmd_dbc_frames(args: argparse.Namespace) -> int:
         rows = frames.stats(args.log, codec, selection, shape)
         print(frames.format_stats(rows))
         loads = frames.bus_loads(codec, shape, rows, selection)
-        dbc_pct = check(DBC_PATH, shape.period_s).total_load_pct  # as the nodes send
+        dbc_pct = check(args.dbc or DBC_PATH, shape.period_s).total_load_pct  # as nodes send
         for load in loads:
             print(frames.format_load(load, dbc_pct, several=len(loads) > 1))
         note = note or frames.late_note(shape, rows)

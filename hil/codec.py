@@ -66,6 +66,18 @@ class HilCtrl(NamedTuple):
 Decoded = Union[AdcFrame, WheelFrame, RiderFrame, TargetFrame, EscCmd, FwStatus, HilCtrl]
 
 
+#: The signals ``Codec.decode`` reads of each of the project's messages.
+PROJECT_SIGNALS = {
+    SENSOR_ADC: {"BusCurrentRaw", "BatteryVoltageRaw", "SupercapVoltageRaw", "SupercapCurrentRaw"},
+    WHEEL_SPEED: {"HallPeriod", "HallEdges"},
+    RIDER_INPUT: {"ThrottleRaw", "BrakeRaw", "CruiseButton", "KersLevel"},
+    SPEED_TARGET: {"TargetSpeed", "TargetEnable"},
+    ESC_CMD: {"MotorCurrentCmd", "SupercapSwitch", "SupercapCurrentCmd", "BrakeLight"},
+    FW_STATUS: {"State", "FaultBits", "LastFaultCode", "SpeedEstimate", "SocEstimate", "BankSoe"},
+    HIL_CTRL: {"Command", "Mode", "ControlPeriod", "Outcome"},
+}
+
+
 @functools.lru_cache(maxsize=8)
 def _load_database(path: str, mtime_ns: int, size: int) -> Any:
     """The DBC at ``path`` parsed once per process while the file stays as it was (its
@@ -94,6 +106,21 @@ class Codec:
         self._raw_zero = {name: {s.name: s.offset for s in m.signals}
                           for name, m in self.messages.items()}
         self._e2e_keys = {name: (f"{name}_CRC", f"{name}_Counter") for name in self.messages}
+
+    def has_e2e(self, name: str) -> bool:
+        """Whether message ``name`` carries E2E profile 1 as this project lays it out:
+        ``<NAME>_CRC`` in byte 0, ``<NAME>_Counter`` in the low nibble of byte 1 (another DBC's
+        message, read with ``dbc frames --dbc``, may not)."""
+        by_name = {s.name: s for s in self.messages[name].signals}
+        crc, counter = (by_name.get(key) for key in self._e2e_keys[name])
+        return (crc is not None and counter is not None and (crc.start, crc.length) == (0, 8)
+                and (counter.start, counter.length) == (8, 4))
+
+    def is_projects(self, name: str) -> bool:
+        """Whether message ``name`` has every signal ``decode`` reads of it (a DBC of another
+        project may have a message of that name laid out otherwise)."""
+        have = {s.name for s in self.messages[name].signals}
+        return self.has_e2e(name) and PROJECT_SIGNALS.get(name, set()) <= have
 
     def signal_range(self, message: str, signal: str) -> tuple[float, float]:
         """The DBC's [minimum|maximum] of a signal (physical units), what ``encode`` clamps to."""

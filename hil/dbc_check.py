@@ -177,6 +177,20 @@ def _signal_line(block: Optional[_Block], name: str, default: int) -> int:
     return at[0] if at else default
 
 
+def usable_database(path: Path, consequence: str = "") -> cantools.database.can.Database:
+    """The DBC's strict load, if it is a usable CAN database (``check``'s structural problems:
+    the project's conventions, cycle times, E2E layout, are not asked); else UserError with the
+    first problem (``FILE:LINE: text``), how many more ``regen-hil dbc check`` lists, and
+    ``consequence`` ("; no C files written")."""
+    result = check(path)
+    if result.structural or result.database is None:
+        problems = list(result.structural) or result.problems
+        more = len(problems) - 1
+        raise UserError(problems[0] + (
+            f" (and {more} more: regen-hil dbc check {path})" if more else "") + consequence)
+    return result.database
+
+
 def check(path: Path, control_period_s: Optional[float] = None) -> CheckResult:
     """All problems found in the file (empty when clean), each ``FILE:LINE: text`` or
     ``FILE: text``, and the load table: at the DBC's cycle times, or with ``control_period_s``

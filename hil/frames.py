@@ -66,6 +66,7 @@ class Inspected(NamedTuple):
     name: Optional[str]  # the DBC message; None for a frame not of this DBC
     error: str  # "" (ok, or not this DBC's), CRC, JUMP, REPEAT, INVALID or MALFORMED
     verdict: str  # "ok", "CRC error ...", "counter jump by N ...", ...; "" if not this DBC's
+    #  or a message without the E2E signals (``Codec.has_e2e``)
     gap_s: Optional[float]  # since the previous frame of its id on its channel; None: first
     cycle_s: float  # the DBC's cycle time, 0 for an event message or a foreign frame
     kind: str = ""  # "" a data frame, REMOTE or ERROR_FRAME (its frame_id: the error class)
@@ -161,7 +162,8 @@ def scan(path: Path, codec: C.Codec, end_s: float = math.inf) -> LogShape:
             last_s = stamp - t0
         frame = codec.frame_of(msg)
         channels[channel] = channels.get(channel, False) or frame is not None
-        if period_s is None and frame is not None and frame[0] == codec.ids[C.HIL_CTRL]:
+        if (period_s is None and frame is not None and frame[0] == codec.ids.get(C.HIL_CTRL)
+                and codec.is_projects(C.HIL_CTRL)):
             record = codec.decode(*frame)
             if (isinstance(record, C.HilCtrl) and record.crc_ok
                     and record.command == C.CMD_START and record.period_us):
@@ -248,6 +250,8 @@ def inspect(path: Path, codec: C.Codec, t0: float, period_s: Optional[float] = N
             if len(data) != message.length:
                 error = MALFORMED
                 verdict = f"malformed: {len(data)} bytes, the DBC's {name} has {message.length}"
+            elif not codec.has_e2e(name):
+                pass  # another DBC's message without the E2E signals: no verdict
             elif not e2e.check(msg.arbitration_id, data):
                 error = CRC
                 expected = e2e.profile1_crc(msg.arbitration_id, data[1:])
@@ -346,8 +350,8 @@ def format_frame(codec: C.Codec, frame: Inspected, channel_width: Optional[int] 
     if frame.error == MALFORMED:
         line = f"{head}{frame.name} {_raw(frame)}  {frame.verdict}"
     else:
-        line = f"{head}{frame.name}({format_signals(codec, frame.name, frame.data)})  E2E " \
-               f"{frame.verdict}"
+        line = f"{head}{frame.name}({format_signals(codec, frame.name, frame.data)})" \
+               + (f"  E2E {frame.verdict}" if frame.verdict else "")
     if frame.late:
         assert frame.gap_s is not None
         line += (f"; late: {frame.gap_s * 1e3:.2f} ms after the previous "
@@ -387,7 +391,7 @@ def _formats(codec: C.Codec, name: str) -> list[_SignalFormat]:
             bit_names = None
             if (name, signal.name) in BIT_NAMES:
                 table, first = BIT_NAMES[(name, signal.name)]
-                choices: Any = by_name[table].choices or {}
+                choices: Any = by_name[table].choices or {} if table in by_name else {}
                 bit_names = tuple(str(choices.get(bit + first, f"bit{bit}"))
                                   for bit in range(signal.length))
             scale, offset = float(signal.scale), float(signal.offset)

@@ -730,3 +730,57 @@ def test_time_going_backwards_is_named_in_seconds_from_the_first_frame(log, tmp_
     assert err == (f"regen-hil: error: {path}:{line}: field timestamp: {adc[0]:.6f} s goes "
                    f"backwards (the previous frame 110 is at {adc[5]:.6f} s; times from the "
                    "log's first frame)\n")
+
+
+BENCH_DBC = """VERSION ""
+
+NS_ :
+
+BS_:
+
+BU_: BMS
+
+BO_ 256 PACK: 6 BMS
+ SG_ Voltage : 0|16@1+ (0.01,0) [0|100] "V" Vector__XXX
+ SG_ Current : 16|16@1- (0.01,0) [-300|300] "A" Vector__XXX
+
+BA_DEF_ BO_ "GenMsgCycleTime" INT 0 10000;
+BA_ "GenMsgCycleTime" BO_ 256 2;
+"""
+
+
+def test_dbc_decodes_with_another_dbc_and_gives_no_e2e_verdict_where_it_has_none(log, tmp_path,
+                                                                                capsys):
+    """A bench capture made with another DBC: its messages by its names, no E2E verdict for a
+    message without <NAME>_CRC and <NAME>_Counter, the project's ids unknown."""
+    dbc = tmp_path / "bench.dbc"
+    dbc.write_text(BENCH_DBC)
+    msgs, t0 = read_back(log)
+    pack = next(m for m in msgs if m.arbitration_id == 0x100)
+    volts = int.from_bytes(pack.data[:2], "little") * 0.01
+    code, lines, err = frames(capsys, log, "--dbc", dbc, "--message", "PACK", "--end", "0.01")
+    assert (code, err) == (0, "")
+    assert lines[0] == f"{pack.timestamp - t0:10.6f}  100  PACK(Voltage: {volts:.2f} V, Current: " \
+                       f"{int.from_bytes(pack.data[2:4], 'little', signed=True) * 0.01:.2f} A)"
+    _, lines, _ = frames(capsys, log, "--dbc", dbc, "--message", "110", "--end", "0.01")
+    assert lines and all(" 110  unknown [8] " in line for line in lines)
+    _, lines, _ = frames(capsys, log, "--dbc", dbc, "--stats")
+    assert stats_table(lines)[1]["PACK"]["count"] == str(sum(m.arbitration_id == 0x100
+                                                             for m in msgs))
+
+
+@pytest.mark.parametrize("text, message", [
+    (None, ": no such file"),
+    (BENCH_DBC + "\nBO_ 256 AGAIN: 2 BMS\n SG_ X : 0|8@1+ (1,0) [0|255] \"\" Vector__XXX\n",
+     ":16: AGAIN (0x100): frame id 0x100 already belongs to PACK (line 9)"),
+    ("BO_ 256 PACK: 6 BMS\n SG_ Voltage : 0|16@1+ >>garbage\n", ":2: cantools cannot parse it"),
+])
+def test_a_bad_dbc_is_one_line_naming_it_and_nothing_is_printed(log, tmp_path, capsys, text,
+                                                                message):
+    dbc = tmp_path / "bad.dbc"
+    if text is not None:
+        dbc.write_text(text)
+    for args in ([], ["--stats"]):
+        code, lines, err = frames(capsys, log, "--dbc", dbc, *args)
+        assert (code, lines) == (2, [])
+        assert err.startswith(f"regen-hil: error: {dbc}{message}") and err.count("\n") == 1
