@@ -441,7 +441,8 @@ class StatsRow:
     errors: dict[str, int] = field(default_factory=lambda: dict.fromkeys(ERRORS, 0))
     late: int = 0
     fd: bool = False
-    kind: str = ""  # as Inspected's: a row of remote frames (per id) or of error frames
+    kind: str = ""  # as Inspected's: a row of remote frames (per id) or of error frames, or
+    #  MALFORMED: a row of one id's frames of another length than the DBC's
     bits: int = 0  # on the bus, worst case (``frame_bits``); 0 for error frames and CAN FD
     load_pct: Optional[float] = None  # bits over the span (``span_s``); None: not known
 
@@ -468,57 +469,73 @@ def span_s(shape: LogShape, selection: Selection = Selection()) -> float:
 
 def stats(path: Path, codec: C.Codec, selection: Selection = Selection(),
           shape: Optional[LogShape] = None) -> list[StatsRow]:
-    """Per channel and id, over the frames shown: count, periods, late frames, errors. Every
-    DBC message (of ``selection.ids``) gets a row on each channel with this DBC's frames, a
-    message never sent with count 0; remote frames a row per id, error frames one per channel.
+    """Per channel and id, over the frames shown: count, periods, late frames, errors. A
+    message's row is its frames of the DBC's length; its malformed frames (another length)
+    are a row of their own per id, as its remote frames are, so they are in neither its count
+    nor its periods nor its load; error frames are one row per channel. An event message
+    (no ``GenMsgCycleTime``: HIL_CTRL) has no periods: the time between two is no cycle. A
+    cyclic DBC message (of ``selection.ids``) that never came gets a row with count 0 on the
+    channel with most of the DBC's frames (a silent sender is what to look for first on a
+    bench capture); an event message never sent, or one on another channel, gets none.
     ``shape``: the log checked by ``begin`` already."""
     shape = shape or begin(path, codec, selection)
     bitrate, _ = bitrate_bps(codec.db)
     span = span_s(shape, selection)
     rows: dict[tuple[str, int, bool, bool, str], StatsRow] = {}
-    channels = [c for c in (shape.dbc_channels or shape.channels[:1] or [""])
-                if selection.channel in (None, c)]  # "": an empty log's messages, all 0
-    for channel in channels:
-        for name, message in codec.messages.items():
-            if (selection.ids is None
-                    or (message.frame_id, bool(message.is_extended_frame)) in selection.ids):
-                rows[(channel, message.frame_id, bool(message.is_extended_frame),
-                      bool(message.is_fd), "")] = StatsRow(
-                          channel, name, message.frame_id, bool(message.is_extended_frame),
-                          cycle_s(codec, name, shape.period_s) * 1e3, fd=bool(message.is_fd))
+    last: dict[tuple[str, int, bool, bool, str], float] = {}
+    dbc_frames: dict[str, int] = {}  # channel: how many of this DBC's frames it has
     if shape.t0 is not None:
         for frame in inspect(path, codec, shape.t0, shape.period_s, shape.frames_to_end):
             if not shown(frame, selection):
                 continue
-            key = (frame.channel, 0 if frame.kind == ERROR_FRAME else frame.frame_id,
-                   frame.extended, frame.fd, frame.kind)
+            kind = MALFORMED if frame.error == MALFORMED else frame.kind
+            key = (frame.channel, 0 if kind == ERROR_FRAME else frame.frame_id,
+                   frame.extended, frame.fd, kind)
             if key not in rows:
-                name = {REMOTE: "remote", ERROR_FRAME: "error frames"}.get(
-                    frame.kind, frame.name or "unknown")
+                name = {REMOTE: "remote", ERROR_FRAME: "error frames", MALFORMED: "malformed"}\
+                    .get(kind, frame.name or "unknown")
                 rows[key] = StatsRow(frame.channel, name, frame.frame_id, frame.extended,
-                                     None if frame.name is None or frame.kind
-                                     else frame.cycle_s * 1e3, fd=frame.fd, kind=frame.kind)
+                                     None if frame.name is None or kind
+                                     else frame.cycle_s * 1e3, fd=frame.fd, kind=kind)
             row = rows[key]
             row.count += 1
             row.late += frame.late
-            if frame.kind != ERROR_FRAME and not frame.fd:
-                row.bits += frame_bits(0 if frame.kind == REMOTE else len(frame.data),
+            if frame.name is not None and not kind:
+                dbc_frames[frame.channel] = dbc_frames.get(frame.channel, 0) + 1
+            if kind != ERROR_FRAME and not frame.fd:
+                row.bits += frame_bits(0 if kind == REMOTE else len(frame.data),
                                        frame.extended)  # a remote frame has no data field
-            if frame.gap_s is not None:
-                gap_ms = frame.gap_s * 1e3
+            before = last.get(key)
+            last[key] = frame.t_s
+            if (before is not None and kind not in (ERROR_FRAME, MALFORMED)
+                    and row.cycle_ms != 0):
+                gap_ms = (frame.t_s - before) * 1e3
                 row.periods += 1
                 row.period_sum_ms += gap_ms
                 row.period_min_ms = min(row.period_min_ms, gap_ms)
                 row.period_max_ms = max(row.period_max_ms, gap_ms)
             if frame.error:
                 row.errors[frame.error] += 1
+    home = (max(dbc_frames, key=lambda c: dbc_frames[c]) if dbc_frames
+            else (shape.dbc_channels or shape.channels[:1] or [""])[0])  # "": an empty log
+    if selection.channel in (None, home):
+        for name, message in codec.messages.items():
+            key = (home, message.frame_id, bool(message.is_extended_frame),
+                   bool(message.is_fd), "")
+            cycle_ms = cycle_s(codec, name, shape.period_s) * 1e3
+            if key not in rows and cycle_ms > 0 and (
+                    selection.ids is None
+                    or (message.frame_id, bool(message.is_extended_frame)) in selection.ids):
+                rows[key] = StatsRow(home, name, message.frame_id,
+                                     bool(message.is_extended_frame), cycle_ms,
+                                     fd=bool(message.is_fd))
     for row in rows.values():
         if span > 0 and row.kind != ERROR_FRAME and not row.fd:
             row.load_pct = bus_load_pct(row.bits, span, bitrate)
     order = {c: i for i, c in enumerate(shape.channels)}
     return sorted(rows.values(), key=lambda r: (order.get(r.channel, 0), r.kind != ERROR_FRAME,
                                                 r.name == "unknown", r.kind == REMOTE,
-                                                r.extended, r.frame_id))
+                                                r.kind == MALFORMED, r.extended, r.frame_id))
 
 
 def bus_loads(codec: C.Codec, shape: LogShape, rows: list[StatsRow],

@@ -256,8 +256,9 @@ def test_stats_periods_are_the_dbcs_cycle_times_on_a_lock_step_log(logs, capsys,
                       "max ms", "late", "CRC errors", "jumps", "repeats", "malformed"]
     msgs, _ = read_back(logs[fmt])
     counts = Counter(NAMES[m.arbitration_id] for m in msgs)
-    assert set(rows) == {m.name for m in DB.messages}  # SPEED_TARGET, HIL_CTRL: none sent
-    for message in DB.messages:
+    # SPEED_TARGET, a cyclic message, none sent: a row of 0; HIL_CTRL, an event one: no row
+    assert set(rows) == {m.name for m in DB.messages} - {"HIL_CTRL"}
+    for message in (m for m in DB.messages if m.name in rows):
         row = rows[message.name]
         assert int(row["count"]) == counts[message.name]
         assert row["id"] == f"0x{message.frame_id:03X}"
@@ -268,7 +269,7 @@ def test_stats_periods_are_the_dbcs_cycle_times_on_a_lock_step_log(logs, capsys,
             # each frame stamped within its period, after those sent before it
             assert message.cycle_time - 0.5 < float(row["min ms"]) <= message.cycle_time
             assert message.cycle_time <= float(row["max ms"]) < message.cycle_time + 0.5
-    assert rows["HIL_CTRL"]["cycle ms"] == "event" and rows["SPEED_TARGET"]["mean ms"] == "-"
+    assert rows["SPEED_TARGET"]["count"] == "0" and rows["SPEED_TARGET"]["mean ms"] == "-"
     assert total_row(lines)[:2] == ["total", str(len(msgs))]
 
 
@@ -345,8 +346,14 @@ def test_a_log_of_two_buses_shows_channels_and_log_channel_picks_one(log, tmp_pa
     assert only == [line.replace("can1  ", "") for line in lines if "  can1  " in line]
     _, stats, _ = frames(capsys, path, "--stats")
     table = stats[:next(i for i, line in enumerate(stats) if line.startswith("total"))]
-    assert [line.split()[:2] for line in table[-2:]] == [["can1", "HIL_CTRL"],
+    on = Counter(line.split()[0] for line in table[1:])
+    assert [line.split()[:2] for line in table[-2:]] == [["can1", "FW_STATUS"],
                                                            ["can1", "unknown"]]
+    # SPEED_TARGET, never sent, has its row of 0 on one channel (the first of the most DBC
+    # frames), not on every channel of the log
+    assert [line.split()[:4] for line in table if "SPEED_TARGET" in line] == [
+        ["can0", "SPEED_TARGET", "0x140", "0"]]
+    assert on == {"can0": 6, "can1": 6}
 
 
 @pytest.mark.parametrize("make, args, message", [
@@ -784,3 +791,50 @@ def test_a_bad_dbc_is_one_line_naming_it_and_nothing_is_printed(log, tmp_path, c
         code, lines, err = frames(capsys, log, "--dbc", dbc, *args)
         assert (code, lines) == (2, [])
         assert err.startswith(f"regen-hil: error: {dbc}{message}") and err.count("\n") == 1
+
+
+def test_stats_give_an_event_message_no_period_count_malformed_frames_apart_and_list_the_seen(
+        log, tmp_path, capsys):
+    """HIL_CTRL's START and STOP 2 s apart were its "period"; a malformed SENSOR_ADC was in
+    SENSOR_ADC's count, periods and load; one frame on can1 listed every DBC message there."""
+    from hil import codec as C
+
+    codec = C.Codec()
+    at = {}
+
+    def edit(lines):
+        first, _, _, _ = candump_line(lines[0])
+        last, _, _, _ = candump_line(lines[-1])
+        i = at["i"] = index_of(lines, "SENSOR_ADC", 10)
+        stamp, channel, ident, data = candump_line(lines[i])
+        lines[i] = f"({stamp:.6f}) {channel} {ident:03X}#{data[:7].hex().upper()} R"
+        start, stop = (codec.hil_ctrl(command, k, period_s=0.002 if k == 0 else None)
+                       for k, command in enumerate((C.CMD_START, C.CMD_STOP)))
+        lines[:0] = [f"({first:.6f}) can0 7F0#{start[1].hex().upper()} R"]
+        lines += [f"({last:.6f}) can0 7F0#{stop[1].hex().upper()} R",
+                  f"({last:.6f}) can1 110#{data.hex().upper()} R"]
+
+    path = copy_with(log, tmp_path, edit)
+    msgs, t0 = read_back(log)
+    span = msgs[-1].timestamp - t0
+    adc = [m for m in msgs if m.arbitration_id == 0x110]
+    code, lines, err = frames(capsys, path, "--stats")
+    assert (code, err) == (0, "")
+    table = lines[:next(i for i, line in enumerate(lines) if line.startswith("total"))]
+    header = re.split(r"\s{2,}", table[0].strip())
+    rows = [dict(zip(header, line.split())) for line in table[1:]]
+    by = {(r["channel"], r["message"], r["id"]): r for r in rows}
+    assert by[("can0", "HIL_CTRL", "0x7F0")] | {"load %": ""} == {
+        "channel": "can0", "message": "HIL_CTRL", "id": "0x7F0", "count": "2", "load %": "",
+        "cycle ms": "event", "mean ms": "-", "min ms": "-", "max ms": "-", "late": "0",
+        "CRC errors": "0", "jumps": "0", "repeats": "0", "malformed": "0"}
+    sensor, malformed = by[("can0", "SENSOR_ADC", "0x110")], by[("can0", "malformed", "0x110")]
+    assert (sensor["count"], sensor["malformed"]) == (str(len(adc) - 1), "0")
+    assert float(sensor["max ms"]) == pytest.approx(4.0, abs=0.5)  # over the malformed one
+    assert float(sensor["load %"]) == pytest.approx(
+        100 * (len(adc) - 1) * (55 + 80) / span / 500e3, abs=0.005)
+    assert (malformed["count"], malformed["malformed"], malformed["mean ms"]) == ("1", "1", "-")
+    assert float(malformed["load %"]) == pytest.approx(100 * (55 + 70) / span / 500e3, abs=0.005)
+    assert [(r["message"], r["count"]) for r in rows if r["channel"] == "can1"] == [
+        ("SENSOR_ADC", "1")]
+    assert total_row(lines)[1] == str(len(msgs) + 3)
