@@ -177,7 +177,17 @@ class FirmwareNode:
         self._tx_counter = {C.ESC_CMD: 0, C.FW_STATUS: 0}
         self._bits_committed = 0  # fault bits seen, but for a run of timeouts still going on
         self.fault_steps = 0
-        self.init_steps = 0  # periods spent waiting on the throttle interlock (state INIT)
+        # Periods in INIT: before the first arm (the power-up interlock), and after it (a fault
+        # such as MOTOR_STALL or THROTTLE_FAULT, or a long outage, asked for a re-arm: the
+        # throttle released to zero), with the faults that led to those re-arms and when the
+        # first of them came.
+        self.init_steps = 0
+        self.rearm_steps = 0
+        self._armed_once = False
+        self._cause_bits = 0  # fault bits since the scooter last was armed
+        self._cause_t_s: Optional[float] = None
+        self.rearm_bits = 0
+        self.first_rearm_fault_t_s: Optional[float] = None
         self._trailing_comm_steps = 0
         self._trailing_bits = 0
         self.last_output: Optional[Outputs] = None
@@ -247,8 +257,22 @@ class FirmwareNode:
         self.last_output = out
         # Faults count once every input has been heard: before that, in real time, the plant
         # may simply not have started yet.
+        if out.state not in (states.INIT, states.FAULT):
+            self._armed_once = True
+            self._cause_bits = 0
+            self._cause_t_s = None
+        elif self._armed_once and out.fault_bits:
+            if self._cause_t_s is None:  # (the t_s signals.csv gives this step)
+                self._cause_t_s = round((self.step_index + 1) * self.config.control_period_s, 6)
+            self._cause_bits |= out.fault_bits
         if out.state == states.INIT and self.inputs_seen:
-            self.init_steps += 1
+            if not self._armed_once:
+                self.init_steps += 1
+            else:
+                self.rearm_steps += 1
+                self.rearm_bits |= self._cause_bits
+                if self.first_rearm_fault_t_s is None:
+                    self.first_rearm_fault_t_s = self._cause_t_s
         # A run of input timeouts still going on when STOP arrives is the plant having finished
         # first (in real time the firmware keeps stepping until told): counted apart.
         counted = bool(out.fault_bits) and self.inputs_seen
@@ -288,7 +312,10 @@ class FirmwareNode:
                 "fault_steps": self.fault_steps - self._shutdown_steps(),
                 "shutdown_timeout_steps": self._shutdown_steps(),
                 "queued_frame_steps": self.queued_frame_steps,
-                "interlock_s": round(self.init_steps * self.config.control_period_s, 6)}
+                "interlock_s": round(self.init_steps * self.config.control_period_s, 6),
+                "rearm_s": round(self.rearm_steps * self.config.control_period_s, 6),
+                "rearm_fault_bits": self.rearm_bits,
+                "first_rearm_fault_t_s": self.first_rearm_fault_t_s}
 
 
 def ride_steps(duration_s: float, period_s: float) -> int:

@@ -104,6 +104,9 @@ def build_summary(scenario: Scenario, *, mode: str, interface: str, channel: str
         "longest_command_gap_s": plant.get("longest_command_gap_s", 0.0),
         "command_timeout_s": scenario.tree.plant.inverter.command_timeout_s,
         "interlock_s": firmware.get("interlock_s", 0.0),
+        "rearm_s": firmware.get("rearm_s", 0.0),
+        "rearm_faults": fault_list(firmware.get("rearm_fault_bits", 0)),
+        "first_rearm_fault_t_s": firmware.get("first_rearm_fault_t_s"),
         "safe_start_zero_s": scenario.tree.firmware.safe_start_zero_s,
         "fault_bits_seen": firmware.get("fault_bits_seen", 0),
         "faults_seen": fault_list(firmware.get("fault_bits_seen", 0)),
@@ -120,6 +123,7 @@ def build_summary(scenario: Scenario, *, mode: str, interface: str, channel: str
         if not firmware:
             summary.update({key: None for key in ("faults", "shutdown_timeout_steps",
                                                   "queued_frame_steps", "interlock_s",
+                                                  "rearm_s", "rearm_faults",
                                                   "fault_bits_seen", "faults_seen")})
     for key in TIME_KEYS:  # sums of control periods: 7.3580000000000005 is 7.358
         if isinstance(summary.get(key), float):
@@ -130,7 +134,8 @@ def build_summary(scenario: Scenario, *, mode: str, interface: str, channel: str
 
 #: summary.json's times (s), rounded to ``TIME_DIGITS`` decimals (microseconds): sums of
 #: control periods carry the float's last-digit noise.
-TIME_KEYS = ("duration_s", "interlock_s", "bms_discharge_open_s", "bms_first_open_t_s")
+TIME_KEYS = ("duration_s", "interlock_s", "rearm_s", "bms_discharge_open_s",
+             "bms_first_open_t_s")
 TIME_DIGITS = 6
 
 
@@ -394,10 +399,19 @@ def bms_note(summary: dict[str, Any]) -> str:
 
 def _interlock_note(summary: dict[str, Any]) -> str:
     """Say so when the firmware sat in INIT well past power-up: a scenario that opens the
-    throttle at once never clears the safe-start interlock, and the ride goes nowhere."""
-    waited = summary.get("interlock_s") or 0.0
+    throttle at once never clears the safe-start interlock, and the ride goes nowhere; or, once
+    armed, a fault (a stall, a throttle fault, a long outage) asked for a re-arm that a throttle
+    held open never gave."""
     needed = summary.get("safe_start_zero_s") or 0.0
-    if waited <= needed + 1.0 or summary.get("link_problem"):  # (a broken link explains it)
+    if summary.get("link_problem"):  # (a broken link explains it)
+        return ""
+    return "; ".join(note for note in (_power_up_note(summary, needed),
+                                       _rearm_note(summary, needed)) if note)
+
+
+def _power_up_note(summary: dict[str, Any], needed: float) -> str:
+    waited = summary.get("interlock_s") or 0.0
+    if waited <= needed + 1.0:
         return ""
     # The counts say whether inputs timed out (the fault steps' CAN_TIMEOUT/E2E_ERROR), not
     # which input: no input is named. Without such a fault the throttle was read, and open.
@@ -412,6 +426,19 @@ def _interlock_note(summary: dict[str, Any]) -> str:
         why = "start the profile or the phases with a standstill"
     return (f"the firmware waited {waited:.1f} s in INIT: its throttle interlock needs the "
             f"throttle read at zero for {needed:g} s after power-up ({why})")
+
+
+def _rearm_note(summary: dict[str, Any], needed: float) -> str:
+    waited = summary.get("rearm_s") or 0.0
+    if waited <= needed + 1.0:
+        return ""
+    names = summary.get("rearm_faults") or []
+    cause = "|".join(names) if names else "a fault"
+    at = summary.get("first_rearm_fault_t_s")
+    when = "" if at is None else f" at {at:.2f} s"
+    return (f"the firmware waited {waited:.1f} s in INIT after {cause}{when}: once it clears, "
+            f"the firmware drives again only after the throttle is released to zero for "
+            f"{needed:g} s (re-arm)")
 
 
 RECOVERED_BASIS = "motor regeneration onto the DC bus"

@@ -33,3 +33,23 @@ def test_coast_regen_does_not_chatter_rolling_down_a_slope_near_the_cutoff(tmp_p
     jerks = [abs(float(b["accel_mps2"]) - float(a["accel_mps2"])) / 0.01
              for a, b in zip(rows, rows[1:])]
     assert max(jerks) <= 2.0
+
+
+def test_a_stall_on_a_steep_hill_is_reported_as_the_stall_and_its_re_arm(tmp_path):
+    """Full throttle up 20 % on the bench scooter stalls the motor; the throttle held open
+    then keeps the firmware in INIT. The summary blamed the power-up interlock ("start the
+    profile with a standstill") for all of it, though the ride did start standing; now the
+    power-up wait is the INIT time before the first arm, and the rest is the stall's re-arm."""
+    (tmp_path / "hill.toml").write_text(
+        'name = "hill"\nvehicle = "m365-bench"\n[[phase]]\nduration_s = 1\n'
+        '[[phase]]\nduration_s = 8\nthrottle = 1.0\ngrade_pct = 20\n')
+    summary = run_sil(load_scenario(str(tmp_path / "hill.toml")), tmp_path)
+    assert abs(summary["interlock_s"] - summary["safe_start_zero_s"]) < 0.01  # armed at once
+    assert summary["rearm_faults"] == ["MOTOR_STALL"]
+    assert 1.0 < summary["first_rearm_fault_t_s"] < 9.0 - 1.5
+    assert summary["rearm_s"] > 1.5
+    note = [n for n in summary["notes"] if "INIT" in n]
+    assert note == [f"the firmware waited {summary['rearm_s']:.1f} s in INIT after MOTOR_STALL at "
+                    f"{summary['first_rearm_fault_t_s']:.2f} s: once it clears, the firmware "
+                    "drives again only after the throttle is released to zero for 0.5 s "
+                    "(re-arm)"]

@@ -3,6 +3,7 @@ node reports (``build_summary``): what the ride tests only see end to end."""
 
 import pytest
 
+from firmware import faults
 from hil.report import build_summary, format_flows, format_summary
 from hil.scenario import load_scenario
 
@@ -105,6 +106,22 @@ def test_the_interlock_note_says_what_timed_out_as_far_as_the_counts_show(scenar
     missed = summarise(scenario, mode="realtime", plant={"deadline_misses": 163},
                        firmware={"interlock_s": needed + 4.0})
     assert "(start the profile or the phases with a standstill)" in format_summary(missed, "out")
+
+
+def test_init_time_after_the_first_arm_is_blamed_on_its_fault_not_the_power_up(scenario):
+    """A ride armed at 0.5 s, stalled at 6.04 s and held in INIT for 14.8 s with the throttle
+    open was told its power-up interlock had waited 15.3 s; the two waits are apart now."""
+    needed = scenario.tree.firmware.safe_start_zero_s
+    s = summarise(scenario, firmware={"interlock_s": needed, "rearm_s": 14.8,
+                                      "rearm_fault_bits": faults.MOTOR_STALL,
+                                      "first_rearm_fault_t_s": 6.04, "fault_steps": 251,
+                                      "fault_bits_seen": faults.MOTOR_STALL})
+    text = format_summary(s, "out")
+    assert "after power-up" not in text and "standstill" not in text
+    assert ("  note      the firmware waited 14.8 s in INIT after MOTOR_STALL at 6.04 s: once it "
+            "clears, the firmware drives again only after the throttle is released to zero for "
+            f"{needed:g} s (re-arm)") in text
+    assert s["rearm_faults"] == ["MOTOR_STALL"]
 
 
 def test_energy_flows_are_printed_largest_first_by_size_whatever_their_sign(scenario):
