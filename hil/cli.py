@@ -262,9 +262,11 @@ def build_parser() -> argparse.ArgumentParser:
                     "with a CRC error or the wrong length do not count, and the counter may step\n"
                     "over them: each error is reported once, at its frame. Verdicts do not\n"
                     "depend on the filters. The whole log is checked before anything is printed:\n"
-                    "a bad line or a truncated log is one error naming the file and line, exit 2\n"
-                    "(a log with no frame: exit 2). Where the options pick no frame it says so\n"
-                    "on stderr and exits 1, as grep does.",
+                    "a bad line is one error naming the file and line, exit 2 (a log with no\n"
+                    "whole frame: exit 2). A truncated log (its writer killed) is read as far as\n"
+                    "it is whole, with one line on stderr saying where it ends; the exit status\n"
+                    "is then as for a whole log. Where the options pick no frame it says so on\n"
+                    "stderr and exits 1, as grep does.",
         epilog="examples:\n"
                "  regen-hil dbc frames runs/RUN/bus.log --message ESC_CMD --start 10 --end 10.1\n"
                "  regen-hil dbc frames capture.asc --errors      # only the frames with an error\n"

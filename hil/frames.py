@@ -2,7 +2,7 @@
 E2E verdict of each (profile 1 CRC in byte 0, alive counter in byte 1) and its timing against
 the DBC's ``GenMsgCycleTime``; or, with ``--stats``, a table per message.
 
-The log is read twice: once to check all of it (a bad or truncated log is refused before a
+The log is read twice: once to check all of it (a bad log refused, a cut-short one noted, before a
 line is printed) and find its first frame and channels, then to print. E2E verdicts and
 periods are worked out over every frame of an id on its channel, whatever the filters show,
 so a frame has the same verdict with or without ``--message``, ``--start`` or ``--end``.
