@@ -485,8 +485,6 @@ def cmd_run(args: argparse.Namespace, sil: bool) -> int:
         require_can_path(scenario, vehicle_option=args.vehicle)
         plan = SilPlan(False, record_rate_hz(args.record_hz,
                                              scenario.tree.firmware.control_period_s))
-    if scenario.profile_fit:  # said before the ride, and again in its summary's notes
-        print(f"regen-hil: {scenario.profile_fit}", file=sys.stderr)
     if plan.study:
         return _study_ride(args, scenario, plan)
     args.record_hz = plan.record_hz
@@ -495,6 +493,7 @@ def cmd_run(args: argparse.Namespace, sil: bool) -> int:
         channel = busmod.own_channel(args.interface, args.channel)
         busmod.open_bus(args.interface, channel).shutdown()  # fail before any output exists
     out = choose_out_dir(args.out, scenario.name)
+    _say_profile_fit(scenario)
     if not sil:
         print(f"regen-hil: {scenario.name} on {args.interface} channel {channel}, "
               f"mode {args.mode}, writing {out}/", file=sys.stderr)
@@ -513,12 +512,20 @@ def cmd_run(args: argparse.Namespace, sil: bool) -> int:
     return 0 if summary["status"] == "completed" else 1
 
 
+def _say_profile_fit(scenario: Any) -> None:
+    """A fitted profile, said before the ride (and again in its summary's notes): once the
+    input, --out included, has been checked, so no note comes before an input error."""
+    if scenario.profile_fit:
+        print(f"regen-hil: {scenario.profile_fit}", file=sys.stderr)
+
+
 def _study_ride(args: argparse.Namespace, scenario: Any, plan: Any) -> int:
     """``sil`` on a study plant (single_wheel, two_axle): an open-loop phase ride, no bus."""
     from .harness import ride_sil
     from .studies.phase_ride import format_study_summary
 
     out = choose_out_dir(args.out, scenario.name)
+    _say_profile_fit(scenario)
     bar, update = _progress(not args.no_progress, scenario.duration_s)
     try:
         summary = ride_sil(scenario, plan, out, update)

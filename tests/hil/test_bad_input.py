@@ -521,3 +521,20 @@ def test_a_table_of_the_wrong_type_says_how_a_table_is_written():
                                         r"for firmware.cell_ocv_mv: expected tuple\[int, \.\.\.\] "
                                         r"\(values separated by commas, e.g. 1,2,3\), got "):
         load_scenario("m365-urban", ("firmware.cell_ocv_mv=3200,3460.5",))
+
+
+@pytest.mark.parametrize("command, vehicle, duration", [("sil", "m365", "60"),
+                                                        ("run", "m365", "60"),
+                                                        ("sil", "ev-speed-pi", "700")])
+def test_a_not_empty_out_is_refused_before_the_profiles_note(tmp_path, command, vehicle,
+                                                            duration):
+    """The "profile us06 ... clipped" note came first, then the --out error: the input,
+    --out included, is checked before any note (sil, run and a study ride)."""
+    (tmp_path / "u.toml").write_text(f'name = "u"\nprofile = "us06"\nvehicle = "{vehicle}"\n')
+    (tmp_path / "full").mkdir()
+    (tmp_path / "full" / "x").write_text("")
+    done = cli(command, "--scenario", "u.toml", "--duration", duration, "--out", "full",
+               "--no-progress", cwd=tmp_path)
+    assert done.returncode == 2
+    assert done.stderr.splitlines() == ["regen-hil: error: output folder full exists and is not "
+                                        "empty; choose another --out"]
