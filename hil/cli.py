@@ -47,8 +47,9 @@ def _output_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--out", type=Path, default=None, metavar="DIR",
                    help="output folder (default: runs/<scenario>-<timestamp>/)")
     p.add_argument("--record-hz", type=float, default=None, metavar="N",
-                   help="signals.csv sample rate in Hz, the control rate divided by a whole "
-                        "number (default: 100, or the nearest such rate below it)")
+                   help="signals.csv sample rate in Hz: the control rate divided by a whole "
+                        "number, any other is refused (default: 100 Hz, or where the control "
+                        "rate is no multiple of 100, the highest such rate below 100)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
 
 
@@ -198,8 +199,10 @@ def build_parser() -> argparse.ArgumentParser:
     node.add_argument("--out", type=Path, default=None, metavar="DIR",
                       help="plant only: write signals.csv into DIR")
     node.add_argument("--record-hz", type=float, default=None, metavar="N",
-                      help="plant only: signals.csv sample rate in Hz, the control rate divided "
-                           "by a whole number (default: 100, or the nearest such rate below)")
+                      help="plant only: signals.csv sample rate in Hz: the control rate divided "
+                           "by a whole number, any other is refused (default: 100 Hz, or where "
+                           "the control rate is no multiple of 100, the highest such rate below "
+                           "100)")
     node.add_argument("--report", type=Path, default=None, metavar="FILE",
                       help="write the node's counters and status as JSON to FILE (at the end, "
                            "also when it failed or was interrupted)")
@@ -409,7 +412,7 @@ def build_parser() -> argparse.ArgumentParser:
                "  regen-hil sweep --scenario awd-throttle-coast "
                "--vary plant.study.coast_mode=LOW,HIGH")
     _scenario_options(sw)
-    sw.add_argument("--vary", action="append", default=[], metavar="NAME=V1,V2,...",
+    sw.add_argument("--vary", action="append", required=True, metavar="NAME=V1,V2,...",
                     help="a parameter and the values to ride it at (repeatable; the sweep rides "
                          "every combination; `regen-hil params` lists the names)")
     sw.add_argument("--jobs", type=int, default=None, metavar="N",

@@ -53,7 +53,8 @@ def peak_alloc_mb(work) -> tuple[float, float]:
 
 
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0],
+                                     formatter_class=argparse.ArgumentDefaultsHelpFormatter)
     parser.add_argument("--duration", type=float, default=30.0,
                         help="simulated seconds of the shorter ride (the longer: four times)")
     args = parser.parse_args()

@@ -211,7 +211,7 @@ def test_battery_peak_rms_and_recovered_pct_follow_from_the_ride(set_and_vary):
     (["--vary", "firmware.kers_level=weak", "--jobs", "0"], "--jobs 0: must be 1 or more"),
     (["--vary", "plant.rider.kp_per_mps=1,2"],  # a [[phase]] ride's levers are open-loop
      "--vary plant.rider.kp_per_mps=1: plant.rider.kp_per_mps: read only on a profile ride"),
-    ([], "give at least one --vary"),
+    ([], "the following arguments are required: --vary"),
 ])
 def test_bad_input_exits_2_with_one_line_and_no_output(tmp_path, args, fragment):
     out = tmp_path / "out"
@@ -670,3 +670,11 @@ def test_a_plot_of_too_many_lines_to_label_says_so_instead_of_a_legend(monkeypat
                      [r for r in rows if r["firmware.max_regen_current_a"] == 10.0],
                      tmp_path / "sweep.png")
     assert all(ax.get_legend() is not None for ax in drawn["fig"].axes)
+
+
+def test_the_usage_shows_vary_as_required():
+    """`sweep --help` showed ``[--vary ...]``, optional, though a sweep without one is refused."""
+    proc = run_cli("sweep", "--help")
+    out, _ = proc.communicate(timeout=120)
+    usage = " ".join(out.split("\n\n", 1)[0].split())
+    assert " --vary NAME=V1,V2,..." in usage and "[--vary" not in usage
