@@ -145,10 +145,15 @@ def build_parser() -> argparse.ArgumentParser:
     _scenario_options(run)
     _bus_options(run, node=False)
     _output_options(run)
-    run.add_argument("--log-format", choices=("candump", "asc", "blf"), default="candump",
-                     help="bus log format: candump -L text (bus.log, default), Vector ASC "
-                          "(bus.asc) or Vector BLF (bus.blf); python-can reads all three, can-utils "
-                          "the candump log (and ASC through asc2log), Vector tools ASC and BLF")
+    run.add_argument("--bus-log", nargs="?", const="candump", default="candump",
+                     choices=("candump", "asc", "blf"), metavar="FORMAT", dest="log_format",
+                     help="bus log format (a run always writes one; sil's option of the same "
+                          "name): candump -L text (bus.log, default), Vector ASC (bus.asc) or "
+                          "Vector BLF (bus.blf); python-can reads all three, can-utils the "
+                          "candump log (and ASC through asc2log), Vector tools ASC and BLF")
+    # The option's name before it was sil's --bus-log's too: kept, unlisted, for scripts.
+    run.add_argument("--log-format", choices=("candump", "asc", "blf"), dest="log_format",
+                     default=argparse.SUPPRESS, help=argparse.SUPPRESS)
 
     sil = sub.add_parser(
         "sil", help="the same closed loop in one process, no bus",

@@ -339,10 +339,12 @@ def test_two_process_socketcan_run_matches_sil(tmp_path, sil_run):
     assert {m.channel for m in can.LogReader(str(out / "bus.log"))} == {VCAN}
 
 
-@pytest.mark.parametrize("fmt,name", [("asc", "bus.asc"), ("blf", "bus.blf")])
-def test_vector_log_formats_are_read_back_whole(tmp_path, fmt, name):
+@pytest.mark.parametrize("fmt,name,option", [("asc", "bus.asc", "--bus-log"),
+                                             ("blf", "bus.blf", "--log-format")])
+def test_vector_log_formats_are_read_back_whole(tmp_path, fmt, name, option):
+    """run's option is spelt as sil's, --bus-log; its old name, --log-format, still works."""
     out = tmp_path / fmt
-    assert main(["run", "--interface", "virtual", "--duration", "2", "--log-format", fmt,
+    assert main(["run", "--interface", "virtual", "--duration", "2", option, fmt,
                  "--out", str(out), "--no-progress"]) == 0
     s = read_summary(out)
     frames = decode_log(out / name)
