@@ -9,6 +9,7 @@ devices, ``virtual`` inside one process.
 from __future__ import annotations
 
 import gc
+import inspect
 import ipaddress
 import logging
 import os
@@ -25,6 +26,8 @@ from .errors import UserError
 INTERFACES = ("udp_multicast", "socketcan", "virtual")
 DEFAULT_INTERFACE = "udp_multicast"
 #: Where separately started nodes and tools meet by default (python-can's own default group).
+#: python-can's udp_multicast port, where a channel names none.
+NODE_PORT = inspect.signature(UdpMulticastBus.__init__).parameters["port"].default
 DEFAULT_NODE_CHANNEL = {
     "udp_multicast": UdpMulticastBus.DEFAULT_GROUP_IPv6,
     "socketcan": "vcan0",
@@ -214,9 +217,15 @@ def default_channel(interface: str, channel: Optional[str]) -> str:
     """``channel``, or where separately started nodes meet: for udp_multicast python-can's
     IPv6 default group, or its IPv4 one (239.74.163.2) on a machine where IPv6 multicast does
     not work (a container with IPv6 off), so that every node there makes the same choice. The
-    check rides a random group on a free port, never the meeting place itself."""
-    if channel:
-        return channel
-    if interface == "udp_multicast" and working_family(_free_udp_port()) == "IPv4":
-        return UdpMulticastBus.DEFAULT_GROUP_IPv4
-    return DEFAULT_NODE_CHANNEL[interface]
+    check rides a random group on a free port, never the meeting place itself. A udp_multicast
+    channel is written with its port, python-can's 43113 where none was given
+    (``GROUP@43113``), so a READY line or a report says the whole address."""
+    if not channel:
+        if interface == "udp_multicast" and working_family(_free_udp_port()) == "IPv4":
+            channel = UdpMulticastBus.DEFAULT_GROUP_IPv4
+        else:
+            channel = DEFAULT_NODE_CHANNEL[interface]
+    if interface == "udp_multicast" and "@" not in channel:
+        _check_group(channel, channel)
+        return f"{channel}@{NODE_PORT}"
+    return channel

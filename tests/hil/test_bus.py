@@ -108,8 +108,9 @@ def test_a_node_without_ipv6_meets_the_others_on_python_cans_ipv4_group(monkeypa
     opened where IPv6 is off: each node there now takes python-can's IPv4 group instead, the
     same choice on every node of the machine, and a frame crosses it."""
     without_ipv6(monkeypatch)
-    group = busmod.default_channel("udp_multicast", None)
+    group, port = busmod.default_channel("udp_multicast", None).rsplit("@", 1)
     assert group == can.interfaces.udp_multicast.UdpMulticastBus.DEFAULT_GROUP_IPv4
+    assert port == "43113"
     assert busmod.default_channel("udp_multicast", "ff15::1@46001") == "ff15::1@46001"
     channel = f"{group}@{busmod._free_udp_port()}"  # its group, a port no other test is on
     assert_carries_a_frame(channel)
@@ -149,3 +150,14 @@ def test_a_unicast_address_is_refused_as_no_multicast_group_before_a_socket_open
                             timeout=120)
     assert result.returncode == 2 and "is not a multicast group" in result.stderr
     assert not (tmp_path / "o").exists()
+
+
+@pytest.mark.parametrize("given,shown", [("ff15::1", "ff15::1@43113"),
+                                         ("ff15::1@46771", "ff15::1@46771"),
+                                         ("239.74.163.2", "239.74.163.2@43113")])
+def test_a_nodes_udp_multicast_channel_always_names_its_port(given, shown):
+    """A node's READY line gave the default channel as GROUP only, an explicit GROUP@PORT with
+    its port: the port (python-can's 43113 unless given) is now always said."""
+    assert busmod.default_channel("udp_multicast", given) == shown
+    assert busmod.default_channel("udp_multicast", None).endswith("@43113")
+    assert busmod.default_channel("virtual", None) == "regen-hil"
