@@ -28,3 +28,29 @@ def test_a_length_shorter_than_one_step_is_refused_as_the_readme_says(tmp_path):
     assert "one shorter than a single step, e.g. `--duration 0.0019` at 2 ms, is refused" in text
     with pytest.raises(UserError, match="shorter than one step"):
         load_scenario("m365-urban", duration_s=0.0019)
+
+
+def _section(text, heading):
+    return text.split(f"\n## {heading}\n", 1)[1].split("\n## ", 1)[0]
+
+
+def test_tests_and_benchmarks_names_every_top_level_test_file_and_folder():
+    """The section did not name tests/test_readme.py."""
+    text = _section(README.read_text(encoding="utf-8"), "Tests and benchmarks")
+    tests = README.parent / "tests"
+    named = [f"tests/{p.name}" + ("/" if p.is_dir() else "") for p in sorted(tests.iterdir())
+             if (p.is_dir() and any(p.glob("test_*.py"))) or p.name.startswith("test_")]
+    named += [f"tests/benchmarks/{p.name}" for p in sorted(tests.glob("benchmarks/bench_*.py"))]
+    assert [n for n in named if f"`{n}`" not in text and f"`python {n}" not in text] == []
+
+
+def test_the_signals_row_points_to_where_a_study_rides_columns_are():
+    """What a run writes gave only the scooter's columns for signals.csv, with no word that a
+    study ride writes others."""
+    text = README.read_text(encoding="utf-8")
+    row = [line for line in _section(text, "What a run writes").splitlines()
+           if line.startswith("| `signals.csv` |")][0]
+    assert ("listed under \"Reproducing the published studies\" (\"A study layout's "
+            "`signals.csv` has these columns\")") in row
+    assert "A study layout's `signals.csv` has these columns" in _section(
+        text, "Reproducing the published studies")
