@@ -7,7 +7,11 @@ behind the rows (recorded by the run itself, ``run(..., traces=...)``; nothing i
 twice) with the published figures marked, to compare with the papers' figures. The exit status
 is 1 when any figure is out of tolerance.
 Tolerances: 3 % relative for every figure REFERENCE.md gives; ``energy_balance_error_pct`` must
-be <= 0.1; yes/no checks must hold; rows without a published figure are reported, not judged.
+be <= 0.1 (absolute, in %); yes/no checks must hold; rows without a published figure, or with
+an approximate one, are reported, not judged (their tolerance is null; ``tolerance_kind`` says
+"relative" or "absolute" for the others). A row's note is a numbered footnote under its study's
+table; a reference value this project computed is marked "c", an approximate one "~"
+(``reference`` in the records: "published", "computed" or "approximate").
 
 A row is *derived* (``Row.derived``) when its published figure was used to fix a model input
 (e.g. a mass or gear ratio worked out from that very figure): agreeing with it checks the
@@ -204,11 +208,24 @@ def _status(r: Row) -> str:
     return "derived" if r.derived else "ok"
 
 
+def tolerance_of(r: Row) -> tuple[Optional[float], Optional[str]]:
+    """A row's tolerance and its kind: "relative" (a fraction of the published figure),
+    "absolute" (in the row's unit: the energy balance's limit, in %), or (None, None) for a
+    row that is not judged (no published figure, or an approximate one)."""
+    if r.quantity == BALANCE_QUANTITY:
+        return r.tolerance, "absolute"
+    if not r.judged:
+        return None, None
+    return r.tolerance, "relative"
+
+
 def _record(r: Row) -> dict[str, Any]:
+    tolerance, kind = tolerance_of(r)
     return {"study": r.study, "preset": PRESETS[r.study], "case": r.case, "quantity": r.quantity,
-            "published": r.published, "simulated": r.simulated, "unit": r.unit,
-            "relative_error": r.relative_error, "tolerance": r.tolerance, "ok": r.ok,
-            "derived": r.derived, "note": r.note}
+            "published": r.published, "reference": None if r.published is None else r.reference,
+            "simulated": r.simulated, "unit": r.unit, "relative_error": r.relative_error,
+            "tolerance": tolerance, "tolerance_kind": kind, "ok": r.ok, "derived": r.derived,
+            "note": r.note}
 
 
 def _fmt(x: Optional[float]) -> str:
@@ -217,22 +234,42 @@ def _fmt(x: Optional[float]) -> str:
     return f"{x:.6g}"
 
 
+#: How the printed table marks a reference value that is no published figure, and the line
+#: under the table that says so.
+MARKS = {"computed": ("{} c", "c: computed here (e.g. a cycle's length), not a published figure"),
+         "approximate": ("~{}", "~: an approximate published figure, shown, not judged")}
+
+
 def format_tables(rows: list[Row]) -> str:
+    """Per study, a table of its rows, with each row's note as a numbered footnote under it
+    (a note shared by several rows numbered once) and what the marks on a reference mean."""
     out = []
     for study in dict.fromkeys(r.study for r in rows):
         out.append(f"\n== {study} ({PRESETS[study]}) ==")
-        head = ("case", "quantity", "published", "simulated", "unit", "rel.err", "tol", "ok")
+        head = ("case", "quantity", "published", "simulated", "unit", "rel.err", "tol", "note",
+                "ok")
         table = [head]
+        notes: dict[str, int] = {}
+        marks: dict[str, str] = {}
         for r in rows:
             if r.study != study:
                 continue
             rel = "-" if r.relative_error is None else f"{100 * r.relative_error:+.2f}%"
-            tol = (f"<= {r.tolerance:g}" if r.quantity == BALANCE_QUANTITY else
-                   "-" if r.published is None else f"{100 * r.tolerance:g}%")
-            table.append((r.case, r.quantity, _fmt(r.published), _fmt(r.simulated), r.unit,
-                          rel, tol, _status(r)))
+            tolerance, kind = tolerance_of(r)
+            tol = ("-" if tolerance is None else f"<= {tolerance:g}" if kind == "absolute" else
+                   f"{100 * tolerance:g}%")
+            published = _fmt(r.published)
+            if r.published is not None and r.reference in MARKS:
+                form, legend = MARKS[r.reference]
+                published = form.format(published)
+                marks[r.reference] = legend
+            note = f"[{notes.setdefault(r.note, len(notes) + 1)}]" if r.note else ""
+            table.append((r.case, r.quantity, published, _fmt(r.simulated), r.unit, rel, tol,
+                          note, _status(r)))
         widths = [max(len(row[i]) for row in table) for i in range(len(head))]
         out += ["  ".join(c.ljust(w) for c, w in zip(row, widths)).rstrip() for row in table]
+        out += [f"  [{n}] {note}" for note, n in notes.items()]
+        out += [f"  {legend}" for legend in marks.values()]
     return "\n".join(out)
 
 

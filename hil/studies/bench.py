@@ -59,7 +59,8 @@ def run(tree: Any = None, progress: Optional[Callable[[str], None]] = None,
     vc = tree.plant.vehicle
     m = vc.mass_kg + vc.rider_mass_kg
     rows.append(Row(STUDY, f"scooter and rider ({m:g} kg) at 25 km/h", "kinetic energy", 2170.0,
-                    0.5 * m * (25 / 3.6) ** 2, "J", 0.03, "REFERENCE quotes a 90 kg total"))
+                    0.5 * m * (25 / 3.6) ** 2, "J", 0.03,
+                    f"REFERENCE's 2170 J is for a 90 kg total; this preset's is {m:g} kg"))
     if progress is not None:
         progress(f"{RIDE} ride")
     rows += ride_rows(traces)
@@ -109,9 +110,10 @@ def ride_rows(traces: Optional[dict] = None) -> list[Row]:
                     1.0, sum(ends) / len(ends), "m/s", 0.03,
                     "the firmware's regen_fade_end_speed_mps is the study's 1 m/s", derived=True))
     out_wh = summary["energy_battery_out_wh"]
-    rows.append(Row(STUDY, case, "energy recovered / energy drawn from the battery", None,
+    rows.append(Row(STUDY, case, "energy recovered / energy drawn from the battery", 15.0,
                     100.0 * summary["energy_recovered_wh"] / out_wh, "%", 0.0,
-                    "REFERENCE: about 15 % on the study's bench ride, not described; not judged"))
+                    "REFERENCE: about 15 % on the study's bench ride, not described; not judged",
+                    reference="approximate"))
     rows.append(balance_row(STUDY, case, summary["energy_balance_error_pct"], "the ride's summary"))
     if traces is not None:
         panel = f"{RIDE}: speed and the CAN speed target (firmware speed loop)"

@@ -26,6 +26,10 @@ class Row(NamedTuple):
     # The published figure was used to fix a model input, so agreeing with it is a consistency
     # check of that derivation, not an independent reproduction.
     derived: bool = False
+    # What ``published`` is: "published" (REFERENCE's figure), "computed" (a reference value
+    # this project works out, e.g. a drive cycle's length from its samples: no one published
+    # it) or "approximate" (REFERENCE's rough figure, "about 15 %": shown, not judged).
+    reference: str = "published"
 
     @property
     def relative_error(self) -> Optional[float]:
@@ -36,10 +40,16 @@ class Row(NamedTuple):
         return (self.simulated - self.published) / abs(self.published)
 
     @property
+    def judged(self) -> bool:
+        """Whether the row is held to a tolerance (the balance to this project's limit)."""
+        return self.quantity == BALANCE_QUANTITY or (self.published is not None
+                                                     and self.reference != "approximate")
+
+    @property
     def ok(self) -> bool:
         if self.quantity == BALANCE_QUANTITY:  # a limit of ours, not a published figure
             return math.isfinite(self.simulated) and self.simulated <= self.tolerance
-        if self.published is None:
+        if not self.judged:
             return math.isfinite(self.simulated)
         err = self.relative_error
         return err is not None and abs(err) <= self.tolerance + 1e-12

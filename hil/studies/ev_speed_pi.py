@@ -188,7 +188,8 @@ def run(tree: Any = None, progress: Optional[Callable[[str], None]] = None,
     _record_udds(traces, udds_ref, res, scale)
     case = "UDDS driven with the PI" + (f" (speeds scaled x{scale})" if scale != 1.0 else "")
     rows.append(Row(STUDY, case, "distance driven", length_km * 1000.0 * scale, res["distance_m"],
-                    "m", 0.03, "the cycle's own length: the PI must follow it"))
+                    "m", 0.03, "the cycle's own length (computed from its samples): the PI must "
+                               "follow it", reference="computed"))
     rows.append(Row(STUDY, case, "mean speed tracking error", None, res["mean_abs_error_mps"],
                     "m/s", 0.0))
     rows.append(Row(STUDY, case, "energy regenerated into the battery", None,

@@ -7,12 +7,13 @@ the energy balance (<= 0.1 %) and a yes/no check. A real study takes seconds to 
 """
 
 import json
+import re
 
 import pytest
 
 from hil.cli import main
 from hil.studies import hev
-from hil.studies.common import REFERENCE_TOL, Row, balance_row, check
+from hil.studies.common import BALANCE_NOTE, REFERENCE_TOL, Row, balance_row, check
 
 
 def rows(figure: float, balance_pct: float, holds: bool) -> list[Row]:
@@ -61,3 +62,40 @@ def test_reproduce_without_a_terminal_says_how_far_it_is_on_plain_lines(tmp_path
     assert capsys.readouterr().err.splitlines() == [
         "regen-hil: hev: dry, 60 km/h finished", "regen-hil: hev: wet, 60 km/h finished",
         "regen-hil: 1 of 1 studies finished"]
+
+
+def test_the_records_say_which_rows_are_judged_how_and_the_table_shows_notes_and_marks(
+        tmp_path, monkeypatch, capsys):
+    """A row without a published figure carried tolerance 0.0 where the table printed "-"; the
+    balance's absolute 0.1 (%) sat in the column of the relative 0.03s with nothing to tell
+    them apart; a computed reference (a cycle's length) and an approximate one ("about 15 %",
+    shown as "-") looked like published figures, and the notes were in the CSV only."""
+    given = [Row("hev", "c", "cycle length driven", 11990.4, 11990.0, "m", REFERENCE_TOL,
+                 "the cycle's own length", reference="computed"),
+             Row("hev", "c", "recovery", 15.0, 5.2, "%", 0.0, "about 15 %",
+                 reference="approximate"),
+             *rows(20.0, 0.0, True)]
+    monkeypatch.setattr(hev, "run", lambda *a, **k: given)
+    assert main(["reproduce", "hev", "--out", str(tmp_path), "--no-progress"]) == 0
+    records = {r["quantity"]: r for r in json.loads((tmp_path / "reproduce.json").read_text())}
+    assert [(q, r["tolerance"], r["tolerance_kind"], r["reference"], r["ok"])
+            for q, r in records.items()] == [
+        ("cycle length driven", 0.03, "relative", "computed", True),
+        ("recovery", None, None, "approximate", True),
+        ("stopping distance", 0.03, "relative", "published", True),
+        ("energy_balance_error_pct", 0.1, "absolute", None, True),
+        ("the wheel never locks", 0.0, "relative", "published", True),
+        ("peak slip", None, None, None, True)]
+    csv_lines = (tmp_path / "reproduce.csv").read_text().splitlines()
+    assert csv_lines[0].split(",")[9:11] == ["tolerance", "tolerance_kind"]
+    assert csv_lines[-1].split(",")[9:11] == ["", ""]  # peak slip: not judged
+    out = capsys.readouterr().out
+    table = out.split("== hev (hev-brake) ==\n", 1)[1].split("\n\n", 1)[0].splitlines()
+    cells = {c[1]: c for c in (re.split(r"\s{2,}", line) for line in table[1:7])}
+    assert cells["cycle length driven"][2] == "11990.4 c"
+    assert cells["recovery"][2:4] == ["~15", "5.2"]
+    assert cells["recovery"][-3:] == ["-", "[2]", "ok"]  # tolerance: none, not judged
+    assert table[7:] == ["  [1] the cycle's own length", "  [2] about 15 %",
+                         "  [3] " + BALANCE_NOTE,
+                         "  c: computed here (e.g. a cycle's length), not a published figure",
+                         "  ~: an approximate published figure, shown, not judged"]
