@@ -319,8 +319,10 @@ def build_parser() -> argparse.ArgumentParser:
                     "The others (another layout's parts, another battery or tyre model's "
                     "constants, ...) are refused there as the vehicle stands; --all lists them "
                     "too, each with the reason it is refused.")
-    params.add_argument("vehicle", nargs="?", default="m365-bench",
+    params.add_argument("vehicle", nargs="?", default=None,
                         help="preset name or vehicle TOML path (default: m365-bench)")
+    params.add_argument("--vehicle", dest="vehicle_option", default=None, metavar="NAME|PATH",
+                        help="the same as VEHICLE, spelt as the other commands take it")
     params.add_argument("--all", action="store_true",
                         help="also list the parameters refused as the vehicle stands, with why")
     lst = sub.add_parser(
@@ -988,7 +990,11 @@ def cmd_params(args: argparse.Namespace) -> int:
     from .params import iter_params
     from .scenario import load_checked_vehicle, refused_as_is
 
-    name, tree = load_checked_vehicle(args.vehicle)  # one no ride accepts: refused here too
+    if args.vehicle and args.vehicle_option and args.vehicle != args.vehicle_option:
+        raise UserError(f"params: vehicle given twice, {args.vehicle} and --vehicle "
+                        f"{args.vehicle_option}; give one")
+    vehicle = args.vehicle_option or args.vehicle or "m365-bench"
+    name, tree = load_checked_vehicle(vehicle)  # one no ride accepts: refused here too
     read, refused = [], []
     for p in iter_params(tree):
         reason = refused_as_is(tree, p.name)

@@ -690,7 +690,18 @@ def refused_as_is(tree: Tree, name: str) -> Optional[str]:
         return "the vehicle's own: a scenario picks another layout by its vehicle field"
     parts = name.split(".")
     reason = _unread(tree, parts, False)
-    return None if reason is None or _unread(tree, parts, True) is None else reason
+    if reason is None or _unread(tree, parts, True) is not None:
+        return reason
+    if rides_no_profile(tree):  # read on a profile ride, which this vehicle never rides
+        return (f"{reason}; and this vehicle rides no profile (plant.study.brake_slip_control "
+                "= true: set it false too)")
+    return None
+
+
+def rides_no_profile(tree: Tree) -> bool:
+    """A study plant with no loop to follow a profile (the HEV braking study's slip control):
+    it rides [[phase]] levers only (``studies.profile_ride.require_profile_ride``)."""
+    return tree.plant.layout == "single_wheel" and tree.plant.study.brake_slip_control
 
 
 def _unread(tree: Tree, parts: list[str], profile_ride: bool) -> Optional[str]:

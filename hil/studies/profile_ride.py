@@ -43,8 +43,9 @@ COLUMNS = PHASE_COLUMNS + ("target_speed_mps",)
 
 def require_profile_ride(scenario: Any) -> None:
     """Refuse a profile on a study plant with no loop to follow it (the HEV braking study)."""
-    tree = scenario.tree
-    if tree.plant.layout == "single_wheel" and tree.plant.study.brake_slip_control:
+    from hil.scenario import rides_no_profile
+
+    if rides_no_profile(scenario.tree):
         raise UserError(f"field profile: vehicle {scenario.vehicle!r} rides as a braking study "
                         "(plant.study.brake_slip_control = true) with no speed loop to follow a "
                         "profile: ride it with [[phase]] (throttle, brake; from "

@@ -307,6 +307,27 @@ def test_params_of_a_study_vehicle_lists_what_its_rides_read():
     assert "plant.study.target_slip" not in names  # only with study.brake_slip_control = true
 
 
+def test_params_of_the_hev_lists_no_speed_loop_gain_it_never_reads():
+    """`params hev-brake` listed the EV speed loop's gains, which only a profile ride reads and
+    the HEV (slip control) rides no profile: --set refused them on every ride it allows."""
+    names = [line.split()[0] for line in run_cli("params", "hev-brake").stdout.splitlines()[1:]]
+    assert "plant.study.target_slip" in names
+    assert not [n for n in names if n.startswith("plant.study.speed_k")]
+    refused = [line for line in run_cli("params", "hev-brake", "--all").stdout.splitlines()
+               if line.startswith("plant.study.speed_kp_nm_per_mps ")]
+    assert len(refused) == 1 and "this vehicle rides no profile" in refused[0]
+
+
+def test_params_takes_the_vehicle_as_option_too():
+    """Every other command takes --vehicle; `params --vehicle X` was "unrecognized"."""
+    by_option = run_cli("params", "--vehicle", "ev-speed-pi")
+    assert by_option.returncode == 0, by_option.stderr
+    assert by_option.stdout == run_cli("params", "ev-speed-pi").stdout
+    both = run_cli("params", "m365", "--vehicle", "ev-speed-pi")
+    assert both.returncode == 2 and both.stderr.splitlines() == [
+        "regen-hil: error: params: vehicle given twice, m365 and --vehicle ev-speed-pi; give one"]
+
+
 def test_dbc_check_prints_the_load_and_passes():
     result = run_cli("dbc", "check")
     assert result.returncode == 0, result.stdout
