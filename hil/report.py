@@ -256,7 +256,7 @@ def format_summary(summary: dict[str, Any], out_dir: Path) -> str:
            f"{num('final_speed_mps', '.3f')} m/s"),
         f"  battery   out {num('energy_battery_out_wh', '.3f')} Wh, in {num('energy_battery_in_wh', '.3f')} Wh, "
         f"max {num('max_battery_voltage_v')} V, max charge {num('max_battery_charge_current_a')} A, "
-        f"SOC at end {num('final_soc_pct', '.1f')} %",
+        f"SOC at end {num('final_soc_pct', '.2f')} %",
         *([f"  ionistor  in {num('energy_supercap_in_wh', '.3f')} Wh, "
            f"out {num('energy_supercap_out_wh', '.3f')} Wh, max {num('max_supercap_voltage_v')} V"]
           if summary.get("bank_enabled", True) else []),  # (a vehicle without a bank: none)

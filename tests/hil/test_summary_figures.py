@@ -124,6 +124,14 @@ def test_init_time_after_the_first_arm_is_blamed_on_its_fault_not_the_power_up(s
     assert s["rearm_faults"] == ["MOTOR_STALL"]
 
 
+def test_the_end_soc_is_printed_to_a_hundredth_of_a_percent(scenario):
+    """Regen-on and regen-off go-kart rides (93.631 % and 93.601 %) both printed "SOC at end
+    93.6 %": a 0.03 % difference shows now."""
+    on, off = (format_summary(summarise(scenario, plant={"final_soc_pct": soc}), "out")
+               for soc in (93.631, 93.601))
+    assert "SOC at end 93.63 %" in on and "SOC at end 93.60 %" in off
+
+
 def test_energy_flows_are_printed_largest_first_by_size_whatever_their_sign(scenario):
     """A ride downhill gains a large negative flow (potential gain): it comes first."""
     assert format_flows({"friction_brake": 2.0, "potential_gain": -3.0, "bank_loss": 0.5}) == (
