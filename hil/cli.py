@@ -50,8 +50,9 @@ def _output_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--out", type=Path, default=None, metavar="DIR",
                    help="output folder (default: runs/<scenario>-<timestamp>/)")
     p.add_argument("--record-hz", type=float, default=None, metavar="N",
-                   help="signals.csv sample rate in Hz, the control rate divided by a whole "
-                        "number (default: 100, or the nearest such rate below it)")
+                   help="signals.csv sample rate in Hz: the control rate divided by a whole "
+                        "number, any other is refused (default: 100 Hz, or where the control "
+                        "rate is no multiple of 100, the highest such rate below 100)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
 
 
@@ -147,10 +148,15 @@ def build_parser() -> argparse.ArgumentParser:
     _scenario_options(run)
     _bus_options(run, node=False)
     _output_options(run)
-    run.add_argument("--log-format", choices=("candump", "asc", "blf"), default="candump",
-                     help="bus log format: candump -L text (bus.log, default), Vector ASC "
-                          "(bus.asc) or Vector BLF (bus.blf); python-can reads all three, can-utils "
-                          "the candump log (and ASC through asc2log), Vector tools ASC and BLF")
+    run.add_argument("--bus-log", nargs="?", const="candump", default="candump",
+                     choices=("candump", "asc", "blf"), metavar="FORMAT", dest="log_format",
+                     help="bus log format (a run always writes one; sil's option of the same "
+                          "name): candump -L text (bus.log, default), Vector ASC (bus.asc) or "
+                          "Vector BLF (bus.blf); python-can reads all three, can-utils the "
+                          "candump log (and ASC through asc2log), Vector tools ASC and BLF")
+    # The option's name before it was sil's --bus-log's too: kept, unlisted, for scripts.
+    run.add_argument("--log-format", choices=("candump", "asc", "blf"), dest="log_format",
+                     default=argparse.SUPPRESS, help=argparse.SUPPRESS)
 
     sil = sub.add_parser(
         "sil", help="the same closed loop in one process, no bus",
@@ -201,8 +207,10 @@ def build_parser() -> argparse.ArgumentParser:
     node.add_argument("--out", type=Path, default=None, metavar="DIR",
                       help="plant only: write signals.csv into DIR")
     node.add_argument("--record-hz", type=float, default=None, metavar="N",
-                      help="plant only: signals.csv sample rate in Hz, the control rate divided "
-                           "by a whole number (default: 100, or the nearest such rate below)")
+                      help="plant only: signals.csv sample rate in Hz: the control rate divided "
+                           "by a whole number, any other is refused (default: 100 Hz, or where "
+                           "the control rate is no multiple of 100, the highest such rate below "
+                           "100)")
     node.add_argument("--report", type=Path, default=None, metavar="FILE",
                       help="write the node's counters and status as JSON to FILE (at the end, "
                            "also when it failed or was interrupted)")
@@ -265,9 +273,11 @@ def build_parser() -> argparse.ArgumentParser:
                     "with a CRC error or the wrong length do not count, and the counter may step\n"
                     "over them: each error is reported once, at its frame. Verdicts do not\n"
                     "depend on the filters. The whole log is checked before anything is printed:\n"
-                    "a bad line or a truncated log is one error naming the file and line, exit 2\n"
-                    "(a log with no frame: exit 2). Where the options pick no frame it says so\n"
-                    "on stderr and exits 1, as grep does.",
+                    "a bad line is one error naming the file and line, exit 2 (a log with no\n"
+                    "whole frame: exit 2). A truncated log (its writer killed) is read as far as\n"
+                    "it is whole, with one line on stderr saying where it ends; the exit status\n"
+                    "is then as for a whole log. Where the options pick no frame it says so on\n"
+                    "stderr and exits 1, as grep does.",
         epilog="examples:\n"
                "  regen-hil dbc frames runs/RUN/bus.log --message ESC_CMD --start 10 --end 10.1\n"
                "  regen-hil dbc frames capture.asc --errors      # only the frames with an error\n"
@@ -316,8 +326,10 @@ def build_parser() -> argparse.ArgumentParser:
                     "The others (another layout's parts, another battery or tyre model's "
                     "constants, ...) are refused there as the vehicle stands; --all lists them "
                     "too, each with the reason it is refused.")
-    params.add_argument("vehicle", nargs="?", default="m365-bench",
+    params.add_argument("vehicle", nargs="?", default=None,
                         help="preset name or vehicle TOML path (default: m365-bench)")
+    params.add_argument("--vehicle", dest="vehicle_option", default=None, metavar="NAME|PATH",
+                        help="the same as VEHICLE, spelt as the other commands take it")
     params.add_argument("--all", action="store_true",
                         help="also list the parameters refused as the vehicle stands, with why")
     lst = sub.add_parser(
@@ -414,7 +426,7 @@ def build_parser() -> argparse.ArgumentParser:
                "  regen-hil sweep --scenario awd-throttle-coast "
                "--vary plant.study.coast_mode=LOW,HIGH")
     _scenario_options(sw)
-    sw.add_argument("--vary", action="append", default=[], metavar="NAME=V1,V2,...",
+    sw.add_argument("--vary", action="append", required=True, metavar="NAME=V1,V2,...",
                     help="a parameter and the values to ride it at (repeatable; the sweep rides "
                          "every combination; `regen-hil params` lists the names)")
     sw.add_argument("--jobs", type=int, default=None, metavar="N",
@@ -490,8 +502,6 @@ def cmd_run(args: argparse.Namespace, sil: bool) -> int:
         require_can_path(scenario, vehicle_option=args.vehicle)
         plan = SilPlan(False, record_rate_hz(args.record_hz,
                                              scenario.tree.firmware.control_period_s))
-    if scenario.profile_fit:  # said before the ride, and again in its summary's notes
-        print(f"regen-hil: {scenario.profile_fit}", file=sys.stderr)
     if plan.study:
         return _study_ride(args, scenario, plan)
     args.record_hz = plan.record_hz
@@ -500,6 +510,7 @@ def cmd_run(args: argparse.Namespace, sil: bool) -> int:
         channel = busmod.own_channel(args.interface, args.channel)
         busmod.open_bus(args.interface, channel).shutdown()  # fail before any output exists
     out = choose_out_dir(args.out, scenario.name)
+    _say_profile_fit(scenario)
     if not sil:
         print(f"regen-hil: {scenario.name} on {args.interface} channel {channel}, "
               f"mode {args.mode}, writing {out}/", file=sys.stderr)
@@ -518,12 +529,20 @@ def cmd_run(args: argparse.Namespace, sil: bool) -> int:
     return 0 if summary["status"] == "completed" else 1
 
 
+def _say_profile_fit(scenario: Any) -> None:
+    """A fitted profile, said before the ride (and again in its summary's notes): once the
+    input, --out included, has been checked, so no note comes before an input error."""
+    if scenario.profile_fit:
+        print(f"regen-hil: {scenario.profile_fit}", file=sys.stderr)
+
+
 def _study_ride(args: argparse.Namespace, scenario: Any, plan: Any) -> int:
     """``sil`` on a study plant (single_wheel, two_axle): an open-loop phase ride, no bus."""
     from .harness import ride_sil
     from .studies.phase_ride import format_study_summary
 
     out = choose_out_dir(args.out, scenario.name)
+    _say_profile_fit(scenario)
     bar, update = _progress(not args.no_progress, scenario.duration_s)
     try:
         summary = ride_sil(scenario, plan, out, update)
@@ -984,7 +1003,11 @@ def cmd_params(args: argparse.Namespace) -> int:
     from .params import iter_params
     from .scenario import load_checked_vehicle, refused_as_is
 
-    name, tree = load_checked_vehicle(args.vehicle)  # one no ride accepts: refused here too
+    if args.vehicle and args.vehicle_option and args.vehicle != args.vehicle_option:
+        raise UserError(f"params: vehicle given twice, {args.vehicle} and --vehicle "
+                        f"{args.vehicle_option}; give one")
+    vehicle = args.vehicle_option or args.vehicle or "m365-bench"
+    name, tree = load_checked_vehicle(vehicle)  # one no ride accepts: refused here too
     read, refused = [], []
     for p in iter_params(tree):
         reason = refused_as_is(tree, p.name)
