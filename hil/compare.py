@@ -99,13 +99,18 @@ def read_ride(folder: Path) -> Ride:
                         f"({folder.parent}?)", str(folder))
     if not folder.is_dir():
         raise UserError(f"no such run folder: {folder}")
-    path = folder / "summary.json"
-    if not path.is_file():
-        from .outdir import killed_writer
+    from .outdir import being_written, killed_writer
 
-        killed = killed_writer(folder)
-        raise UserError(f"no summary.json in it: {killed}" if killed else
-                        "no summary.json in it: not a run folder", str(folder))
+    path = folder / "summary.json"
+    # Its writer's marker first, whatever else is there: a command killed while it drew run.png
+    # left a summary.json, and one still writing may have written it already.
+    killed, busy = killed_writer(folder), being_written(folder)
+    if killed is not None or busy is not None:
+        has = "" if path.is_file() else "no summary.json in it: "
+        raise UserError(f"{has}{killed}" if killed else
+                        f"{busy}: compare it once that command has ended", str(folder))
+    if not path.is_file():
+        raise UserError("no summary.json in it: not a run folder", str(folder))
     try:
         text = path.read_text(encoding="utf-8-sig")  # a UTF-8 byte-order mark is dropped
         summary = json.loads(text, object_pairs_hook=_no_duplicates)

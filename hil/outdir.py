@@ -43,7 +43,7 @@ def choose_out_dir(given: Optional[Path], scenario_name: str) -> Path:
             raise UserError(f"output folder {given} is being written by another command "
                             f"({holder}); choose another --out")
         try:  # written into between the first look and the claim
-            _refuse_not_empty(given)
+            _refuse_not_empty(given, claimed=True)
         except UserError:
             _release_last(failed=True)
             raise
@@ -86,20 +86,50 @@ def _release_last(failed: bool) -> None:
                 break
 
 
-def killed_writer(folder: Path) -> Optional[str]:
-    """Where ``folder`` holds the marker of a command that no longer runs (killed outright:
-    SIGKILL, the OOM killer, a power cut; it removes its marker however else it ends), one
-    clause saying so and what it left, which is whole up to the kill (every file is flushed as it
-    goes; a row the kill cut short is the last, and readers leave it out); else None."""
+def writer_of(folder: Path) -> Optional[tuple[str, bool]]:
+    """Who holds ``folder``'s marker, as the marker says (``pid N``), and whether that command
+    still runs; None where the folder has no readable marker."""
     try:
         text = (folder / CLAIM_FILE).read_text(encoding="utf-8").strip()
     except (OSError, UnicodeDecodeError):
         return None
-    if not (text.startswith("pid ") and text[4:].isdigit()) or _alive(int(text[4:])):
+    if not (text.startswith("pid ") and text[4:].isdigit()):
+        return (text or "a marker without a process id"), True
+    return text, _alive(int(text[4:]))
+
+
+def being_written(folder: Path) -> Optional[str]:
+    """Where a command that still runs holds ``folder``'s marker, the error's clause saying so
+    (``is being written by another command (pid N)``); else None."""
+    writer = writer_of(folder)
+    if writer is None or not writer[1]:
         return None
+    return f"is being written by another command ({writer[0]})"
+
+
+#: How the files a command writes under a temporary name end (``recorder.write_json``,
+#: ``report``'s plots): one such left by a kill is unfinished, never part of what it recorded.
+TEMP_SUFFIX = ".tmp"
+
+
+def killed_writer(folder: Path) -> Optional[str]:
+    """Where ``folder`` holds the marker of a command that no longer runs (killed outright:
+    SIGKILL, the OOM killer, a power cut; it removes its marker however else it ends), one
+    clause saying so and what it left, which is whole up to the kill (every file is flushed as it
+    goes; a row the kill cut short is the last, and readers leave it out), and the temporary
+    files it was writing when killed, which are not; else None."""
+    writer = writer_of(folder)
+    if writer is None or writer[1]:
+        return None
+    text = writer[0]
     left = sorted(p.name for p in _others(folder))
-    what = (f"what it recorded until then is whole in {', '.join(left)}" if left
+    temps = [name for name in left if name.endswith(TEMP_SUFFIX)]
+    whole = [name for name in left if not name.endswith(TEMP_SUFFIX)]
+    what = (f"what it recorded until then is whole in {', '.join(whole)}" if whole
             else "before it wrote anything")
+    if temps:
+        what += (f" ({', '.join(temps)}: {'a file' if len(temps) == 1 else 'files'} it was "
+                 "still writing, unfinished)")
     return (f"the command that wrote it was killed ({CLAIM_FILE} left, its {text} no longer "
             f"runs), {what}")
 
@@ -121,12 +151,16 @@ def _others(folder: Path) -> list[Path]:
             if p.name != CLAIM_FILE and not p.name.startswith(PROBE_PREFIX)]
 
 
-def _refuse_not_empty(folder: Path) -> None:
+def _refuse_not_empty(folder: Path, claimed: bool = False) -> None:
+    """UserError where ``folder`` holds anything (``claimed``: the marker is this process's)."""
     if not folder.is_dir():
         return
     killed = killed_writer(folder)
     if killed is not None:
         raise UserError(f"output folder {folder}: {killed}; choose another --out")
+    busy = None if claimed else being_written(folder)
+    if busy is not None:
+        raise UserError(f"output folder {folder} {busy}; choose another --out")
     if _others(folder):
         raise UserError(f"output folder {folder} exists and is not empty; choose another --out")
 

@@ -94,3 +94,44 @@ def test_a_folder_left_by_a_killed_run_is_named_so_by_compare_and_by_out(tmp_pat
     assert done.returncode == 2 and done.stderr.endswith(
         f"its pid {pid} no longer runs), before it wrote anything; choose another --out\n")
     assert sorted(p.name for p in empty.iterdir()) == [outdir.CLAIM_FILE]
+
+
+def test_a_run_killed_while_drawing_its_plot_is_refused_with_its_temporary_file_unfinished(
+        tmp_path, capsys):
+    """A run SIGKILLed while it wrote run.png left summary.json and a 0-byte run.png.tmp: the
+    rerun called the .tmp whole, and compare took the folder with no word of the kill."""
+    from hil.cli import main
+
+    left = tmp_path / "killed"
+    left.mkdir()
+    for name in ("signals.csv", "summary.json", "bus.log"):
+        (left / name).write_text("{}\n" if name == "summary.json" else "t_s\n0.01\n")
+    (left / "run.png.tmp").write_bytes(b"")
+    pid = _dead_pid()
+    (left / outdir.CLAIM_FILE).write_text(f"pid {pid}\n")
+    killed = (f"the command that wrote it was killed (.regen-hil-writing left, its pid {pid} "
+              "no longer runs), what it recorded until then is whole in bus.log, signals.csv, "
+              "summary.json (run.png.tmp: a file it was still writing, unfinished)")
+    assert main(["compare", str(left), str(left), "--out", str(tmp_path / "cmp")]) == 2
+    assert capsys.readouterr().err == f"regen-hil: error: {left}: {killed}\n"
+    done = sil("--out", str(left))
+    assert done.returncode == 2
+    assert done.stderr == f"regen-hil: error: output folder {left}: {killed}; choose another --out\n"
+
+
+def test_a_folder_another_live_command_writes_is_named_busy_not_merely_not_empty(tmp_path,
+                                                                                   capsys):
+    """While a live run wrote DIR (its marker and files there), `--out DIR` said `exists and
+    is not empty` and compare read the half-written folder."""
+    from hil.cli import main
+
+    busy = tmp_path / "busy"
+    assert choose_out_dir(busy, "x") == busy  # this process: still writing
+    (busy / "signals.csv").write_text("t_s\n0.01\n")
+    (busy / "summary.json").write_text("{}\n")
+    done = sil("--out", str(busy))
+    assert done.returncode == 2
+    assert done.stderr == (f"regen-hil: error: output folder {busy} is being written by another "
+                           f"command (pid {__import__('os').getpid()}); choose another --out\n")
+    assert main(["compare", str(busy), str(busy), "--out", str(tmp_path / "cmp")]) == 2
+    assert "is being written by another command" in capsys.readouterr().err
