@@ -750,9 +750,6 @@ def cmd_replay(args: argparse.Namespace) -> int:
             raise  # the user's own --set or --vehicle: no hint about the recorded scenario
         raise UserError(f"{exc} (the scenario {beside} names; give another with --scenario)",
                         field=exc.field) from None
-    if beside is not None:
-        print(f"regen-hil: replaying into the firmware of scenario {ref} (from {beside})",
-              file=sys.stderr)
     require_can_path(scenario, vehicle_option=args.vehicle)
     column = target_column(recording, scenario)
     channel = ""
@@ -765,6 +762,9 @@ def cmd_replay(args: argparse.Namespace) -> int:
                    if args.external_firmware else busmod.own_channel(args.interface, args.channel))
         busmod.open_bus(args.interface, channel).shutdown()  # fail before any output exists
     out = choose_out_dir(args.out, f"replay-{recording.stem}")
+    if beside is not None:  # once nothing can be refused: a refusal is its one line
+        print(f"regen-hil: replaying into the firmware of scenario {ref} (from {beside})",
+              file=sys.stderr)
     bus = None
     if args.interface is not None:
         scenario_ref = ref if not Path(ref).is_file() else str(Path(ref).resolve())

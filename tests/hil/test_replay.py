@@ -1015,3 +1015,16 @@ def test_a_duration_longer_than_the_recording_is_noted(sil_bus_log, tmp_path, ca
     note = "--duration 50 s is longer than the recording's 2 s: it replays all of it"
     assert s["steps"] == 1000 and s["notes"] == [note]
     assert f"  note      {note}" in capsys.readouterr().out
+
+
+def test_a_refused_out_is_the_only_line_even_for_a_run_folders_recording(sil_ride, tmp_path,
+                                                                         capsys):
+    """`replay REC/bus.log --out X` with X not empty printed `replaying into the firmware of
+    scenario ...` before its --out error: a refusal is one line, nothing before it."""
+    taken = tmp_path / "taken"
+    taken.mkdir()
+    (taken / "x").write_text("")
+    assert main(["replay", str(sil_ride / "signals.csv"), "--out", str(taken),
+                 "--no-progress"]) == 2
+    assert capsys.readouterr().err == (f"regen-hil: error: output folder {taken} exists and "
+                                       "is not empty; choose another --out\n")
