@@ -132,15 +132,49 @@ def unknown_ref(kind: str, said: str, path: str) -> str:
 
 
 def _toml(text: str, where: str) -> dict[str, Any]:
+    """A scenario's or vehicle's TOML (every TOML this reads); a syntax error is one line
+    naming the file, the line and, where that line sets one, the key (``field firmware.brake:
+    malformed TOML: Invalid value``): tomllib names the line only."""
     try:
         return tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         msg = str(exc)
         line = ""
+        field = ""
         if "(at line " in msg:
-            line = ":" + msg.split("(at line ", 1)[1].split(",", 1)[0].rstrip(")")
+            number = msg.split("(at line ", 1)[1].split(",", 1)[0].rstrip(")")
+            line = ":" + number
             msg = msg.split(" (at line", 1)[0]
-        raise UserError(f"malformed TOML: {msg}", f"{where}{line}") from None
+            if number.isdigit():
+                field = _key_on_line(text, int(number))
+        named = f"field {field}: " if field else ""
+        raise UserError(f"{named}malformed TOML: {msg}", f"{where}{line}", field=field) from None
+
+
+#: A TOML key at a line's start, bare or quoted, dotted or not, up to its ``=``.
+_KEY = re.compile(r"""^\s*((?:[A-Za-z0-9_-]+|"[^"\n]*"|'[^'\n]*')"""
+                  r"""(?:\s*\.\s*(?:[A-Za-z0-9_-]+|"[^"\n]*"|'[^'\n]*'))*)\s*=""")
+_KEY_PART = re.compile(r"""[A-Za-z0-9_-]+|"([^"\n]*)"|'([^'\n]*)'""")
+
+
+def _key_on_line(text: str, number: int) -> str:
+    """The dotted key line ``number`` (1-based) of ``text`` sets (``key = ...``), under the
+    table a header above it opens (``[firmware]``: ``firmware.brake``); "" where that line
+    sets none (a header, a value's continuation)."""
+    lines = text.split("\n")
+    if not 0 < number <= len(lines):
+        return ""
+    found = _KEY.match(lines[number - 1])
+    if found is None:
+        return ""
+    parts = [m.group(1) if m.group(1) is not None else m.group(2) if m.group(2) is not None
+             else m.group(0) for m in _KEY_PART.finditer(found.group(1))]
+    key = ".".join(parts)
+    for above in reversed(lines[:number - 1]):
+        header = _HEADER.match(above)
+        if header is not None:
+            return f"{header.group(1).strip()}.{key}"
+    return key
 
 
 _HEADER = re.compile(r"^\s*\[\[?\s*([^\]]+?)\s*\]\]?")

@@ -75,8 +75,27 @@ def test_invalid_enum_value_is_an_error_naming_the_field():
 def test_malformed_toml_names_file_and_line(tmp_path):
     path = tmp_path / "bad.toml"
     path.write_text('name = "x"\nprofile = "m365-urban"\nseed = = 3\n')
-    with pytest.raises(UserError, match=r"bad.toml:3: malformed TOML"):
+    with pytest.raises(UserError, match=r"bad.toml:3: field seed: malformed TOML"):
         load_scenario(str(path))
+
+
+@pytest.mark.parametrize("kind, text, where", [
+    ("scenario", 'name = "x"\nseed = 1\nseed = 2\n',
+     "s.toml:3: field seed: malformed TOML: Cannot overwrite a value"),
+    ("scenario", 'name = "x"\n\n[set]\n"firmware.max_regen_current_a" = \n',
+     "s.toml:4: field set.firmware.max_regen_current_a: malformed TOML: Invalid value"),
+    ("vehicle", '[firmware]\n# the brake\nbrake_hysteresis_counts = \n',
+     "s.toml:3: field firmware.brake_hysteresis_counts: malformed TOML: Invalid value"),
+    ("vehicle", '[firmware\nx = 1\n', "s.toml:1: malformed TOML: "),  # no key on the line
+], ids=["key-twice", "no-value-in-set", "vehicle-no-value", "header"])
+def test_a_toml_syntax_error_names_the_key_its_line_sets(tmp_path, kind, text, where):
+    """tomllib names the line only (`syntax.toml:8: malformed TOML: Invalid value`): the key
+    that line sets is read from its text, under the table a header above it opens."""
+    path = tmp_path / "s.toml"
+    path.write_text(text)
+    with pytest.raises(UserError) as raised:
+        (load_scenario if kind == "scenario" else load_vehicle)(str(path))
+    assert str(raised.value).startswith(str(tmp_path / where)), raised.value
 
 
 def test_unknown_set_name_in_a_file_names_its_line(tmp_path):
