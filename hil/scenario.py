@@ -325,6 +325,28 @@ _STEEP = (f"is steeper than {MAX_GRADE_PCT:g} % (45 degrees, rise over run): a w
           "(the steepest streets are under 40 %)")
 
 
+def _unclosed_quote(line: str) -> Optional[int]:
+    """The 0-based field of a CSV ``line`` whose opening quote is never closed (the csv module
+    then runs that field to the line's end, commas and all), None where none is: a quote opens
+    a field only at its start, and ``""`` inside a quoted one is a quote."""
+    field, opened = 0, 0
+    quoted = closed = False
+    start = True
+    for char in line:
+        if quoted:
+            if char == '"':
+                quoted, closed = False, True
+            continue
+        if char == '"' and (start or closed):  # opens the field, or is a "" pair's second
+            quoted, opened = True, field
+        elif char == ",":
+            field, start = field + 1, True
+        elif not char.isspace():
+            start = False
+        closed = False
+    return opened if quoted else None
+
+
 def load_profile(ref: str) -> Profile:
     """A speed profile: built-in name or CSV with columns t_s, speed_mps[, grade_pct or
     altitude_m]. An altitude column is turned into the grade of the road the profile covers
@@ -345,6 +367,13 @@ def load_profile(ref: str) -> Profile:
     grade: list[float] = []
     for number, line in rows[1:]:
         cells = [c.strip() for c in next(csv.reader(io.StringIO(line)))]
+        open_at = _unclosed_quote(line)
+        if open_at is not None:  # csv ran its field to the line's end, commas and all
+            column = columns[open_at] if open_at < len(columns) else f"field {open_at + 1}"
+            raise UserError(f"field {column}: a quote opened and not closed ("
+                            f"{line.strip()!r}): its field runs to the line's end, so the row "
+                            f"has {len(cells)} of {len(columns)} fields "
+                            f"({', '.join(columns)})", f"{where}:{number}")
         if len(cells) != len(columns):
             what = (f"no field {', '.join(columns[len(cells):])}" if len(cells) < len(columns)
                     else f"{len(cells) - len(columns)} field(s) past the header's last, "

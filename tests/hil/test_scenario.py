@@ -134,6 +134,23 @@ def test_profile_csv_errors_name_line_and_field(tmp_path):
         load_profile(str(path))
 
 
+@pytest.mark.parametrize("row, field", [('2,"1,0', "speed_mps"), ('"2,1,0', "t_s"),
+                                        ('2,1,"0', "grade_pct")])
+def test_a_profile_row_with_an_unclosed_quote_is_named_with_its_field_and_the_quote(
+        tmp_path, row, field):
+    """`2,"1,0` was `expected 3 fields ..., got 2: no field grade_pct`: the quote that ran its
+    field to the line's end is the cause, and the field it opened is named."""
+    path = tmp_path / "p.csv"
+    path.write_text(f"t_s,speed_mps,grade_pct\n0,0,0\n1,1,0\n{row}\n3,1,0\n")
+    with pytest.raises(UserError) as raised:
+        load_profile(str(path))
+    assert str(raised.value).startswith(f"{path}:4: field {field}: a quote opened and not "
+                                        f"closed ({row!r})"), raised.value
+    path.write_text('t_s,speed_mps,grade_pct\n0,"0",0\n1,"1""",0\n')  # balanced: read
+    with pytest.raises(UserError, match=r"p.csv:3: field speed_mps: not a number: '1\"'"):
+        load_profile(str(path))
+
+
 def test_a_profile_number_with_an_underscore_is_refused_as_recordings_refuse_it(tmp_path):
     # float() reads 1_0 as 10; no program writes it, and a recording refuses it
     path = tmp_path / "p.csv"
