@@ -17,7 +17,9 @@ from . import bus as busmod
 from . import catalogue, outdir, reproduce
 from .errors import UserError, close_match
 from .outdir import check_can_create, choose_out_dir
-from .interrupts import hang_up_on_broken_pipe, signals_request_stop, terminate_as_interrupt
+from . import interrupts
+from .interrupts import (exit_status, hang_up_on_broken_pipe, interrupted_status,
+                         signals_request_stop, terminate_as_interrupt)
 from .recorder import record_rate_hz, write_json
 
 EPILOG_BUS = """bus options:
@@ -188,7 +190,9 @@ def build_parser() -> argparse.ArgumentParser:
             "Each node prints READY <pid> <role> <interface> <channel> once it listens, and one\n"
             "line at the end: how it ended, its steps, what it wrote. It writes nothing unless\n"
             "asked: the plant signals.csv into --out, either node its report to --report (folders\n"
-            "made as needed). Exit status 0 completed, 1 failed or interrupted, 2 bad input."))
+            "made as needed). Exit status 0 completed, 1 failed (or the plant's ride, its STOP\n"
+            "says, interrupted), 2 bad input, 128 + the signal's number when a signal to it\n"
+            "stopped it (130 Ctrl-C, 143 SIGTERM, 129 SIGHUP)."))
     node.add_argument("role", choices=("firmware", "plant"), help="the side to run")
     _scenario_options(node)
     _bus_options(node, node=True)
@@ -508,7 +512,7 @@ def cmd_run(args: argparse.Namespace, sil: bool) -> int:
         if bar is not None:
             bar.close()
     print(format_summary(summary, out))
-    return 0 if summary["status"] == "completed" else 1
+    return exit_status(summary["status"])
 
 
 def _study_ride(args: argparse.Namespace, scenario: Any, plan: Any) -> int:
@@ -524,7 +528,7 @@ def _study_ride(args: argparse.Namespace, scenario: Any, plan: Any) -> int:
         if bar is not None:
             bar.close()
     print(format_study_summary(summary, out))
-    return 0 if summary["status"] == "completed" else 1
+    return exit_status(summary["status"])
 
 
 def _node_refusals(args: argparse.Namespace) -> None:
@@ -721,6 +725,8 @@ def cmd_node(args: argparse.Namespace) -> int:
           f"({steps * scenario.tree.firmware.control_period_s:g} s)"
           f"{_realtime_counts(args.role, node, misses) if args.mode == 'realtime' else ''}"
           f"{'; wrote ' + ', '.join(written) if written else ''}", flush=True)
+    if stopped_by:  # a signal to this node: 128 + its number, as any command's
+        return interrupted_status(stopped_by[0])
     return 0 if status == "completed" else 1
 
 
@@ -801,7 +807,7 @@ def cmd_replay(args: argparse.Namespace) -> int:
             bar.close()
     print(format_summary(summary, out))
     if summary["status"] != "completed":
-        return 1
+        return exit_status(summary["status"])
     if args.check and not summary["commands_compared"]:
         print("regen-hil: --check: the recording has no commands to compare with",
               file=sys.stderr)
@@ -836,7 +842,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     print(format_table(summary, out))
     if summary["error"]:
         print(f"regen-hil: {summary['error']}", file=sys.stderr)
-    return 0 if summary["status"] == "completed" else 1
+    return exit_status(summary["status"])
 
 
 def cmd_compare(args: argparse.Namespace) -> int:
@@ -874,7 +880,7 @@ def cmd_split_report(args: argparse.Namespace) -> int:
     if report.status != "completed":  # the rides that finished, as a stopped sweep keeps them
         print(f"regen-hil: split-report {report.status}: {len(report.rows)} of "
               f"{1 + len(SPLIT_MODES)} rides finished", file=sys.stderr)
-        return 1
+        return exit_status(report.status)
     return 0
 
 
@@ -995,8 +1001,12 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     args = parser.parse_args(argv)
     if args.command == "node" and argv is None:  # its stdout and stderr: pipes to a harness
         hang_up_on_broken_pipe()
+    interrupts.taken.clear()  # (a test's earlier call in this process)
     with terminate_as_interrupt():
-        return _dispatch(parser, args)
+        status = _dispatch(parser, args)
+        if argv is None:  # the process's own command, ended: no signal cuts its exit short
+            interrupts.done_with_signals()
+        return status
 
 
 def _command(parser: argparse.ArgumentParser, args: argparse.Namespace) -> int:
@@ -1050,7 +1060,7 @@ def _dispatch(parser: argparse.ArgumentParser, args: argparse.Namespace) -> int:
         return 1
     except KeyboardInterrupt:  # where a command had nothing of its own to close
         print("regen-hil: interrupted", file=sys.stderr)
-        return 1  # as an interrupted ride's, whenever it comes (README "Commands")
+        return interrupted_status()  # as an interrupted ride's, whenever it comes
     finally:
         outdir.release(failed)
 

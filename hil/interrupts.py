@@ -29,6 +29,53 @@ def _main_thread() -> bool:
     return threading.current_thread() is threading.main_thread()
 
 
+#: The stop signals this process took while its command ran, first first (every handler here
+#: notes them): an interrupted command exits with the shell's 128 + the first one's number.
+taken: list[int] = []
+
+
+def _note(signum: int) -> None:
+    taken.append(signum)
+
+
+def interrupted_status(signal_name: Optional[str] = None) -> int:
+    """The exit status of a command a stop signal ended: 128 + its number, as a shell reports
+    a process that signal killed (130 Ctrl-C, 143 SIGTERM, 129 SIGHUP), so a script tells a
+    user's abort from a failure (1). ``signal_name``: that signal (a node's, as it took it);
+    else the first this process took, else SIGINT (a KeyboardInterrupt no handler here
+    noted)."""
+    if signal_name is not None:
+        return 128 + signal.Signals[signal_name].value
+    return 128 + (taken[0] if taken else signal.SIGINT.value)
+
+
+def exit_status(status: str) -> int:
+    """A ride's or replay's exit status from its summary's status: 0 completed, 128 + the
+    signal for "interrupted" (``interrupted_status``), else 1 (failed)."""
+    if status == "completed":
+        return 0
+    return interrupted_status() if status == "interrupted" else 1
+
+
+#: Set once the command's exit status is known (``done_with_signals``): nothing restores a
+#: handler after that.
+_done = False
+
+
+def done_with_signals() -> None:
+    """The process's command has ended and its exit status is known: the stop signals are
+    ignored from here to the exit. Python restores the default actions as the interpreter
+    shuts down, so a SIGTERM then killed the process (status -15 after it had printed its
+    result), and a KeyboardInterrupt meanwhile printed a traceback. For the process's own
+    entry only (``cli.main`` of the console script, not a call from a test)."""
+    global _done
+    if not _main_thread():
+        return
+    _done = True
+    for sig in STOP_SIGNALS:
+        signal.signal(sig, signal.SIG_IGN)
+
+
 #: The stop signals a node took before its loops could (``take_stop_signals_early``), passed
 #: on by ``signals_request_stop``; None where this process does not take them early.
 _early: Optional[list[str]] = None
@@ -45,6 +92,7 @@ def take_stop_signals_early() -> None:
 
     def keep(signum: int, frame: Any) -> None:
         assert _early is not None
+        _note(signum)
         _early.append(signal.Signals(signum).name)
 
     for sig in STOP_SIGNALS:
@@ -75,14 +123,20 @@ def terminate_as_interrupt() -> Iterator[None]:
         return
 
     def stop(signum: int, frame: Any) -> None:
+        _note(signum)
         raise KeyboardInterrupt
 
-    previous = {sig: signal.signal(sig, stop) for sig in STOP_SIGNALS[1:]}
+    # Ctrl-C too, where Python's own handler takes it (not where it is ignored: a background
+    # job of a script), so the exit status can say which signal it was.
+    takes = [sig for sig in STOP_SIGNALS
+             if sig != signal.SIGINT or signal.getsignal(sig) is signal.default_int_handler]
+    previous = {sig: signal.signal(sig, stop) for sig in takes}
     try:
         yield
     finally:
-        for sig, handler in previous.items():
-            signal.signal(sig, handler)
+        if not _done:
+            for sig, handler in previous.items():
+                signal.signal(sig, handler)
 
 
 @contextlib.contextmanager
@@ -114,6 +168,7 @@ def signals_request_stop(request: Callable[[str], None]) -> Iterator[None]:
         return
 
     def handler(signum: int, frame: Any) -> None:
+        _note(signum)
         request(signal.Signals(signum).name)
 
     previous = {sig: signal.signal(sig, handler) for sig in STOP_SIGNALS}
@@ -229,16 +284,31 @@ def start_resource_tracker() -> Any:
     terminal sends the whole process group: started with it blocked (the mask is inherited
     across exec, and the tracker unblocks only SIGINT and SIGTERM), a hangup never reaches it
     (one killed mid-pool was relaunched with a warning and a KeyError traceback per lock). It
-    unblocks SIGINT and SIGTERM after starting, so it is started before the caller blocks them."""
+    unblocks SIGINT and SIGTERM after starting, so it is started before the caller blocks them.
+
+    The tracker is started with its own warnings about what it cleans up silenced
+    (``TRACKER_QUIET``, passed as ``-W``, which it takes from this process's ``sys.warnoptions``):
+    it only has any when this process was killed outright (SIGKILL: no clean-up ran), and it
+    then printed ``resource_tracker: There appear to be N leaked semaphore objects to clean up
+    at shutdown`` after the death, on the terminal of a user who already knew; it still cleans
+    them up."""
     from multiprocessing import resource_tracker
 
     held = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGHUP})
+    sys.warnoptions.append(TRACKER_QUIET)
     try:
         resource_tracker.ensure_running()
     except BaseException:
         signal.pthread_sigmask(signal.SIG_SETMASK, held)
         raise
+    finally:
+        sys.warnoptions.remove(TRACKER_QUIET)
     return held
+
+
+#: The ``-W`` option the resource tracker is started with: its UserWarnings (``resource_tracker:
+#: ...``) ignored, in its own module only.
+TRACKER_QUIET = "ignore:resource_tracker:UserWarning:multiprocessing.resource_tracker"
 
 
 #: The stop signals a process-pool worker ignores (``quiet_worker``): the parent takes Ctrl-C and

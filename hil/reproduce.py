@@ -5,7 +5,7 @@ Writes reproduce.json and reproduce.csv into the output folder (default
 runs/reproduce-<timestamp>/), and one figure per study, <study>.png, beside them: the curves
 behind the rows (recorded by the run itself, ``run(..., traces=...)``; nothing is simulated
 twice) with the published figures marked, to compare with the papers' figures. The exit status
-is 1 when any figure is out of tolerance.
+is 1 when any figure is out of tolerance, 128 + the signal's number when interrupted.
 Tolerances: 3 % relative for every figure REFERENCE.md gives; ``energy_balance_error_pct`` must
 be <= 0.1; yes/no checks must hold; rows without a published figure are reported, not judged.
 
@@ -88,7 +88,7 @@ def reproduce(study: str = "all", out_dir: Optional[Path] = None, progress: bool
                 study_rows = module.run(None, case_done(name), traces=traces)
                 rows += study_rows
                 with no_interrupts():  # both files of the same studies, or neither replaced
-                    write_tables(out_dir, rows)
+                    write_tables(out_dir, rows, names[:done + 1], names)
                     written = len(rows)
                 done += 1
                 figures.submit(name, traces)
@@ -115,12 +115,17 @@ def reproduce(study: str = "all", out_dir: Optional[Path] = None, progress: bool
     return rows
 
 
-def write_tables(out_dir: Path, rows: list[Row]) -> None:
+def write_tables(out_dir: Path, rows: list[Row], studies_done: list[str],
+                 studies: list[str]) -> None:
     """reproduce.json and reproduce.csv of ``rows``, each replaced whole (written beside under
-    a temporary name, then renamed), so a stop never leaves half a file."""
+    a temporary name, then renamed), so a stop never leaves half a file. reproduce.json says
+    which ``studies`` were asked for, which are done and whether that is all of them
+    (``complete``): a reproduce interrupted, or killed, between two studies left a file that
+    looked like a finished one."""
     records = [_record(r) for r in rows]
     json_tmp = out_dir / ".reproduce.json.tmp"
-    json_tmp.write_text(json.dumps(records, indent=2))
+    json_tmp.write_text(json.dumps({"complete": studies_done == studies, "studies": studies,
+                                    "studies_done": studies_done, "rows": records}, indent=2))
     csv_tmp = out_dir / ".reproduce.csv.tmp"
     with csv_tmp.open("w", newline="") as f:
         writer = csv.DictWriter(f, fieldnames=list(records[0]))
@@ -253,8 +258,15 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
 
 
 def main(args: argparse.Namespace) -> int:
-    from .outdir import choose_out_dir
+    from . import outdir
+    from .interrupts import interrupted_status
 
     study = args.study if args.study == "all" else study_name(args.study)
-    rows = reproduce(study, choose_out_dir(args.out, "reproduce"), progress=not args.no_progress)
+    out = outdir.choose_out_dir(args.out, "reproduce")
+    try:
+        rows = reproduce(study, out, progress=not args.no_progress)
+    except KeyboardInterrupt:  # said on stdout ("interrupted after ..."): one message, as run's
+        if not (out / "reproduce.json").is_file():
+            outdir.release(failed=True)  # no study done: the folder made for it goes
+        return interrupted_status()
     return 0 if all(r.ok for r in rows) else 1

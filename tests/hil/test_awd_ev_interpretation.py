@@ -80,7 +80,7 @@ def test_a_derived_row_prints_derived_and_is_recorded_as_derived(tmp_path):
     lines = format_tables([ok, off]).splitlines()
     assert lines[-2].endswith("derived") and lines[-1].endswith("FAIL")
     rows = reproduce("awd", tmp_path, progress=False, echo=False)
-    data = json.loads((tmp_path / "reproduce.json").read_text())
+    data = json.loads((tmp_path / "reproduce.json").read_text())["rows"]
     marked = [d for d in data if d["derived"]]
     assert len(marked) == sum(r.derived for r in rows) == 4
     assert {d["quantity"] for d in marked} == {"front-axle coast force",

@@ -1,5 +1,6 @@
 """Ctrl-C (SIGINT), SIGTERM and SIGHUP stop a run, a node or a replay cleanly: what was recorded is kept and
-readable, the summary says "interrupted", the exit status is 1 and no node is left running."""
+readable, the summary says "interrupted", the exit status is 128 + the signal's number (130 for
+Ctrl-C) and no node is left running."""
 
 import json
 import os
@@ -51,7 +52,7 @@ def test_an_interrupted_two_process_run_keeps_what_it_recorded(tmp_path, sig, ct
     wait_for(out / "bus.log", 200_000, proc)  # riding: the bus log is being written
     proc.send_signal(sig)
     _, err = proc.communicate(timeout=60)
-    assert proc.returncode == 1, err
+    assert proc.returncode == 128 + sig, err  # as a shell says a process the signal ended
     summary = json.loads((out / "summary.json").read_text())
     assert summary["status"] == "interrupted"
     frames = list(can.LogReader(str(out / "bus.log")))
@@ -60,7 +61,7 @@ def test_an_interrupted_two_process_run_keeps_what_it_recorded(tmp_path, sig, ct
     assert len(rows) > 50 and len(rows[-1].split(",")) == len(rows[0].split(","))
     for role in ("plant", "firmware"):
         exit = summary["node_exits"][role]  # asked to stop with Ctrl-C, and it did
-        assert exit["stopped_by"] == "SIGINT" and exit["exit_status"] == 1, exit
+        assert exit["stopped_by"] == "SIGINT" and exit["exit_status"] == 130, exit
         report = json.loads((out / f"{role}.json").read_text())
         assert report["status"] == "interrupted" and gone(report["pid"])
 
@@ -77,7 +78,7 @@ def test_an_interrupted_in_process_run_sums_up_the_part_ridden(tmp_path, command
     wait_for(out / "signals.csv", 60_000, proc)  # a few seconds into the ride
     proc.send_signal(sig)
     _, err = proc.communicate(timeout=60)
-    assert proc.returncode == 1, err
+    assert proc.returncode == 128 + sig, err
     summary = json.loads((out / "summary.json").read_text())
     assert summary["status"] == "interrupted"
     assert 0 < summary["duration_s"] < 120 and summary["distance_m"] > 0
@@ -102,7 +103,7 @@ def test_an_interrupted_replay_keeps_its_rows_and_says_so(tmp_path):
     wait_for(out / "replay.csv", 20_000, proc)
     proc.send_signal(signal.SIGINT)
     _, err = proc.communicate(timeout=60)
-    assert proc.returncode == 1, err
+    assert proc.returncode == 130, err
     summary = json.loads((out / "summary.json").read_text())
     assert summary["status"] == "interrupted" and 0 < summary["steps"] < 6000
     assert summary["commands_differing"] == 0  # what was replayed before the stop still agrees
@@ -144,7 +145,7 @@ def test_a_hand_started_plant_hung_up_finishes_its_files_and_stops_its_firmware(
             plant.stdout.close()  # the next PROGRESS line finds the pipe broken
             err = plant.stderr.read()
             plant.wait(timeout=60)
-        assert plant.returncode == 1, err
+        assert plant.returncode == 128 + signal.SIGHUP, err  # a hangup either way
         assert "Traceback" not in err and "Broken pipe" not in err, err
         _, fw_err = firmware.communicate(timeout=30)  # ended by the plant's HIL_CTRL STOP,
         assert firmware.returncode == 1, fw_err  # which says the plant's ride was interrupted
@@ -239,14 +240,14 @@ def test_a_ctrl_c_while_the_command_loads_ends_it_in_one_line():
         "sys.exit(main())\n")
     done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                           timeout=60)
-    assert (done.returncode, done.stdout, done.stderr) == (1, "", "regen-hil: interrupted\n")
+    assert (done.returncode, done.stdout, done.stderr) == (130, "", "regen-hil: interrupted\n")
 
 
 @pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGHUP])
 def test_a_sigterm_while_the_command_loads_ends_it_as_a_ctrl_c_does(sig):
     """SIGTERM (or SIGHUP) in regen-hil's first second killed it on the spot: exit 143, no word.
     Here it comes while hil.cli is imported (a meta-path finder sends it), which no timing can
-    miss: one line and the exit status of any interrupted command, 1."""
+    miss: one line and the exit status of any command that signal interrupted, 128 + it."""
     code = (
         "import os, signal, sys\n"
         "class Signal:\n"
@@ -258,13 +259,14 @@ def test_a_sigterm_while_the_command_loads_ends_it_as_a_ctrl_c_does(sig):
         "sys.exit(main())\n")
     done = subprocess.run([sys.executable, "-c", code, "sil"], capture_output=True, text=True,
                           timeout=60)
-    assert (done.returncode, done.stdout, done.stderr) == (1, "", "regen-hil: interrupted\n")
+    assert (done.returncode, done.stdout, done.stderr) == (128 + sig, "",
+                                                           "regen-hil: interrupted\n")
 
 
 def test_an_interrupt_before_the_ride_starts_exits_as_an_interrupted_ride(tmp_path,
                                                                          monkeypatch, capsys):
     """Ctrl-C while `sil` loads its scenario (before any ride, nothing written): the one line,
-    no output folder, and exit status 1 as for a ride interrupted later (it was 130)."""
+    no output folder, and exit status 130 as for a ride interrupted later."""
     from hil import cli
 
     def interrupted(*args, **kwargs):
@@ -272,6 +274,72 @@ def test_an_interrupt_before_the_ride_starts_exits_as_an_interrupted_ride(tmp_pa
 
     monkeypatch.setattr("hil.scenario.load_scenario", interrupted)
     out = tmp_path / "sil"
-    assert cli.main(["sil", "--out", str(out), "--no-progress"]) == 1
+    assert cli.main(["sil", "--out", str(out), "--no-progress"]) == 130
     assert capsys.readouterr().err == "regen-hil: interrupted\n"
     assert not out.exists()
+
+
+# The console script (as pip writes it: hil.entry's main) for a node started by hand as a
+# script's background job (`regen-hil node firmware ... &`: SIGINT ignored, as POSIX has it),
+# with Ctrl-C sent to it while it still loads its scenario, before READY.
+HAND_STARTED_NODE = """
+import os, signal, sys
+signal.signal(signal.SIGINT, signal.SIG_IGN)
+import hil.scenario
+load = hil.scenario.load_scenario
+def interrupted_while_loading(*args, **kwargs):
+    os.kill(os.getpid(), signal.SIGINT)
+    return load(*args, **kwargs)
+hil.scenario.load_scenario = interrupted_while_loading
+sys.argv = ["regen-hil", "node", "firmware", "--interface", "udp_multicast", "--channel",
+            sys.argv[1]]
+from hil.entry import main
+sys.exit(main())
+"""
+
+
+def test_a_hand_started_node_takes_a_ctrl_c_that_comes_before_it_is_ready():
+    """SIGINT to `regen-hil node firmware ... &` within 0.3 s was lost (the job's SIGINT is
+    ignored until the node's loop took it back): it ran on and failed 60 s later with `no
+    frame from the plant for 60 s`. A node takes Ctrl-C from its first line, as SIGTERM."""
+    proc = subprocess.Popen([sys.executable, "-c", HAND_STARTED_NODE,
+                             private_channel("udp_multicast")], stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True)
+    try:
+        out, err = proc.communicate(timeout=40)
+    finally:
+        proc.kill()
+    assert proc.returncode == 128 + signal.SIGINT, err
+    assert "regen-hil node firmware: interrupted (SIGINT), 0 steps" in out, out
+
+
+def test_a_signal_after_the_command_has_ended_does_not_change_its_exit():
+    """SIGTERM as `compare` exited, after it had printed `wrote X/`, ended it with -15 (Python
+    puts the default action back as it shuts down) or a KeyboardInterrupt traceback. Once a
+    command's status is known, the stop signals are ignored to the exit."""
+    script = ("import os, signal, sys\n"
+              "sys.argv = ['regen-hil', 'list', 'vehicles']\n"
+              "from hil.entry import main\n"
+              "status = main()\n"
+              "for sig in (signal.SIGTERM, signal.SIGINT, signal.SIGHUP):\n"
+              "    os.kill(os.getpid(), sig)\n"
+              "sys.exit(status)\n")
+    done = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True,
+                          timeout=60)
+    assert done.returncode == 0 and done.stderr == "", done.stderr
+    assert "m365-bench" in done.stdout
+
+
+def test_a_process_with_workers_killed_outright_leaves_no_resource_tracker_warning():
+    """A sweep or split-report SIGKILLed printed `resource_tracker: There appear to be N leaked
+    semaphore objects to clean up at shutdown` after its death (the tracker outlives it, cleans
+    up and said so); the tracker it starts keeps that to itself, and still cleans up."""
+    script = ("import multiprocessing, os, signal\n"
+              "from hil import interrupts\n"
+              "interrupts.start_resource_tracker()\n"
+              "lock = multiprocessing.get_context('spawn').Lock()  # a semaphore it tracks\n"
+              "os.kill(os.getpid(), signal.SIGKILL)\n")
+    done = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True,
+                          timeout=60)  # (until the tracker, which shares stderr, has ended)
+    assert done.returncode == -signal.SIGKILL
+    assert done.stderr == "", done.stderr

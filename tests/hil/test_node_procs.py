@@ -127,7 +127,7 @@ def test_a_node_stopped_while_it_starts_up_stops_quietly_with_its_report(tmp_pat
                                     "--duration", "1", "--report", str(report)])
     time.sleep(after_s)
     proc.send_signal(signal.SIGINT)
-    assert proc.wait(timeout=60) == 1
+    assert proc.wait(timeout=60) == 130  # 128 + SIGINT
     stderr = "\n".join(nodes.stderr_lines("firmware"))
     assert "Traceback" not in stderr and "KeyboardInterrupt" not in stderr, stderr
     assert json.loads(report.read_text())["status"] == "interrupted"

@@ -580,7 +580,7 @@ def test_ctrl_c_while_the_recording_is_checked_ends_as_an_interrupted_replay(tmp
     time.sleep(1.0)
     proc.send_signal(signal.SIGINT)
     printed, err = proc.communicate(timeout=60)
-    assert proc.returncode == 1, err
+    assert proc.returncode == 130, err
     s = summary(out)
     assert s["status"] == "interrupted" and s["steps"] == 0
     assert "interrupted while checking the recording" in printed
@@ -1028,3 +1028,4 @@ def test_a_refused_out_is_the_only_line_even_for_a_run_folders_recording(sil_rid
                  "--no-progress"]) == 2
     assert capsys.readouterr().err == (f"regen-hil: error: output folder {taken} exists and "
                                        "is not empty; choose another --out\n")
+

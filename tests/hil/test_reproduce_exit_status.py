@@ -34,7 +34,7 @@ def test_reproduce_exits_1_when_a_row_is_out_of_tolerance(tmp_path, monkeypatch,
                                                           balance_pct, holds, status, failed):
     monkeypatch.setattr(hev, "run", lambda *a, **k: rows(figure, balance_pct, holds))
     assert main(["reproduce", "hev", "--out", str(tmp_path), "--no-progress"]) == status
-    records = json.loads((tmp_path / "reproduce.json").read_text())
+    records = json.loads((tmp_path / "reproduce.json").read_text())["rows"]
     assert [r["quantity"] for r in records if not r["ok"]] == failed
     out = capsys.readouterr().out
     fail_lines = [line for line in out.splitlines() if line.rstrip().endswith("FAIL")]

@@ -59,7 +59,8 @@ def test_a_signal_to_the_process_group_mid_reproduce_prints_no_traceback(tmp_pat
     time.sleep(1.0)  # the figure worker's interpreter up and waiting for work
     os.killpg(proc.pid, sig)
     stdout, err = proc.communicate(timeout=60)
-    assert proc.returncode == 1, err  # interrupted (README "Commands")
+    assert proc.returncode == 128 + sig, err  # interrupted (README "Commands")
     assert "Traceback" not in err and "resource_tracker" not in err, err
     assert "interrupted after 1 of 5 studies" in stdout
-    assert len(json.loads((out / "reproduce.json").read_text())) == 1  # the study done, kept
+    kept = json.loads((out / "reproduce.json").read_text())
+    assert len(kept["rows"]) == 1 and not kept["complete"]  # the study done, kept

@@ -77,7 +77,7 @@ def test_a_stopped_split_report_prints_the_rides_that_finished(signum):
     assert first.startswith("regen-hil: 1 of ") and "cases finished" in first, first
     proc.send_signal(signum)
     out, err = proc.communicate(timeout=120)
-    assert proc.returncode == 1, err
+    assert proc.returncode == 128 + signum, err
     table = out.strip().splitlines()
     assert table[0].startswith("strategy") and 2 <= len(table) < 7, out
     finished = int(err.split(" rides finished")[0].rsplit(" of ", 1)[0].rsplit(" ", 1)[1])

@@ -128,7 +128,8 @@ def test_reproduce_bench_writes_json_and_csv_and_passes(reproduced_bench):
     out, rows, _ = reproduced_bench
     assert rows and all(r.ok for r in rows)
     data = json.loads((out / "reproduce.json").read_text())
-    assert {"case", "quantity", "published", "simulated", "relative_error", "tolerance", "ok"} <= set(data[0])
+    assert data["complete"] and data["studies"] == data["studies_done"] == ["bench"]
+    assert {"case", "quantity", "published", "simulated", "relative_error", "tolerance", "ok"} <= set(data["rows"][0])
     assert (out / "reproduce.csv").read_text().startswith("study,")
 
 
@@ -212,9 +213,27 @@ def test_an_interrupted_reproduce_keeps_the_studies_done(tmp_path, monkeypatch, 
     with pytest.raises(KeyboardInterrupt):
         reproduce("all", tmp_path, progress=False, echo=True)
     data = json.loads((tmp_path / "reproduce.json").read_text())
-    assert [(r["quantity"], r["ok"]) for r in data] == [("q", True), ("r", False)]
+    assert not data["complete"] and data["studies_done"] == ["bench"]  # (was a bare list)
+    assert [(r["quantity"], r["ok"]) for r in data["rows"]] == [("q", True), ("r", False)]
     assert len((tmp_path / "reproduce.csv").read_text().splitlines()) == 3
     assert not list(tmp_path.glob(".*.tmp"))
     out = capsys.readouterr().out
     assert "== bench (m365-bench) ==" in out  # its table was printed as it finished
     assert "interrupted after 1 of 5 studies; 2 rows, 1 out of tolerance" in out
+
+
+def test_a_reproduce_interrupted_before_its_first_study_says_so_once_and_leaves_no_folder(
+        tmp_path, monkeypatch, capsys):
+    """Interrupted with no study done, reproduce printed its `interrupted after 0 of 5
+    studies` line and then `regen-hil: interrupted` as well, and exited 1 as a failure."""
+    from hil.cli import main
+
+    def interrupted(*args, **kwargs):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(bench, "run", interrupted)
+    out = tmp_path / "out"
+    assert main(["reproduce", "all", "--out", str(out), "--no-progress"]) == 130
+    printed = capsys.readouterr()
+    assert printed.out.strip() == "interrupted after 0 of 5 studies" and printed.err == ""
+    assert not out.exists()

@@ -273,7 +273,7 @@ def test_a_stop_keeps_the_finished_cases(tmp_path, jobs, signum):
         time.sleep(0.1)
     proc.send_signal(signum)
     _, err = proc.communicate(timeout=60)
-    assert proc.returncode == 1, err
+    assert proc.returncode == 128 + signum, err
     summary = json.loads((out / "summary.json").read_text())
     assert summary["status"] == "interrupted"
     assert 1 <= summary["finished"] < summary["cases"] == 8
@@ -375,7 +375,7 @@ def test_a_ctrl_c_while_the_workers_start_prints_no_traceback_from_them(tmp_path
         time.sleep(0.01)
     os.killpg(proc.pid, signal.SIGINT)  # as a terminal's Ctrl-C does
     _, err = proc.communicate(timeout=60)
-    assert proc.returncode == 1, err
+    assert proc.returncode == 130, err
     assert "Traceback" not in err and "KeyboardInterrupt" not in err, err
     summary = json.loads((out / "summary.json").read_text())
     assert summary["status"] == "interrupted", summary["error"]  # no worker died
@@ -624,7 +624,7 @@ def test_a_hangup_to_the_process_group_mid_sweep_prints_no_traceback(tmp_path):
         time.sleep(0.1)
     os.killpg(proc.pid, signal.SIGHUP)
     _, err = proc.communicate(timeout=60)
-    assert proc.returncode == 1, err
+    assert proc.returncode == 129, err
     assert "Traceback" not in err and "resource_tracker" not in err, err
     summary = json.loads((out / "summary.json").read_text())
     assert summary["status"] == "interrupted" and summary["finished"] >= 1
