@@ -32,7 +32,8 @@ from . import loops
 from .bus import open_bus
 from .errors import UserError
 from .interrupts import StopRequest, no_interrupts, signals_request_stop
-from .node_procs import NodeProcesses
+from .node_procs import NodeInterrupted, NodeProcesses
+from .outdir import CLAIM_FILE
 from .nodes import COLUMNS, SEND_ORDER, FirmwareNode, PlantNode, send_schedule
 from .recorder import LOG_FILES, BusLog, SignalRecorder, record_rate_hz, write_json
 from .scenario import Scenario
@@ -256,17 +257,19 @@ def _run_hil(scenario: Scenario, scenario_ref: str, interface: str, channel: str
     harness_sent = 0
     ctrl_counter = 0
 
-    def control(command: int) -> None:
+    def control(command: int, outcome: str = "completed") -> None:
         nonlocal harness_sent, ctrl_counter
-        # START states what both nodes must agree on; the harness sends STOP only after a
-        # ride it has nothing against (the default outcome, completed).
-        fields = {"mode": mode, "period_s": period_s} if command == C.CMD_START else {}
+        # START states what both nodes must agree on; the harness sends STOP after a ride it
+        # has nothing against (completed) and after one it was interrupted in (interrupted).
+        fields: dict[str, Any] = ({"mode": mode, "period_s": period_s}
+                                  if command == C.CMD_START else {"outcome": outcome})
         loops.send_control(ctrl_bus, codec, command, ctrl_counter, **fields)
         ctrl_counter = e2e.next_counter(ctrl_counter)
         harness_sent += 1
 
     wall = time.perf_counter()
     status = "completed"
+    not_started: Optional[NodesNotStarted] = None
     nodes = NodeProcesses()
     try:
         if interface == "virtual":
@@ -275,6 +278,8 @@ def _run_hil(scenario: Scenario, scenario_ref: str, interface: str, channel: str
         else:
             reports = _run_processes(scenario, scenario_ref, interface, channel, mode,
                                      out_dir, record_hz, control, progress, nodes)
+    except NodesNotStarted as exc:
+        not_started = exc
     except KeyboardInterrupt:
         status = "interrupted"
         reports = _read_reports(out_dir)
@@ -290,6 +295,11 @@ def _run_hil(scenario: Scenario, scenario_ref: str, interface: str, channel: str
                                  ctrl_bus.shutdown)
             if problem is not None and not status.startswith("failed"):
                 status = _failure(problem)
+    if not_started is not None:  # nothing ridden: no partial output, the folder as given
+        for item in out_dir.iterdir():
+            if item.is_file() and item.name != CLAIM_FILE:
+                item.unlink()
+        raise not_started
     with no_interrupts():
         wall = time.perf_counter() - wall
         plant_report = reports.get("plant", {})
@@ -319,22 +329,29 @@ def _read_reports(out_dir: Path) -> dict[str, Any]:
 
 
 def _run_processes(scenario: Scenario, ref: str, interface: str, channel: str, mode: str,
-                   out_dir: Path, record_hz: float, control: Callable[[int], None],
+                   out_dir: Path, record_hz: float, control: Callable[..., None],
                    progress: Optional[loops.ProgressFn], nodes: NodeProcesses) -> dict[str, Any]:
     common = ["--interface", interface, "--channel", channel, "--mode", mode, "--wait-start",
               *scenario_args(scenario, ref)]
+    started = False
     try:  # a Ctrl-C between the two starts stops the first one too
-        firmware = nodes.spawn("firmware", [*common, "--report", str(out_dir / "firmware.json")])
-        plant = nodes.spawn("plant", [*common, "--report", str(out_dir / "plant.json"),
-                                      "--out", str(out_dir), "--record-hz", repr(record_hz),
-                                      "--progress"])
+        try:
+            firmware = nodes.spawn("firmware", [*common, "--report",
+                                                str(out_dir / "firmware.json")])
+            plant = nodes.spawn("plant", [*common, "--report", str(out_dir / "plant.json"),
+                                          "--out", str(out_dir), "--record-hz", repr(record_hz),
+                                          "--progress"])
+        except OSError as exc:  # (an executable that cannot be run, no memory for a fork)
+            raise NodesNotStarted(exc.errno, f"cannot start a node process: "
+                                  f"{exc.strerror or exc}", exc.filename) from exc
         nodes.await_ready()
         control(C.CMD_START)
+        started = True
         while plant.poll() is None or not nodes.lines.empty():
             # Either side may die mid-ride: a firmware gone is named at once, not by the plant
             # 10 s later as a missing ESC_CMD; the plant then stops as on Ctrl-C.
-            if plant.poll() is None and firmware.poll() is not None:
-                raise _node_ended(nodes, "firmware", out_dir, " before the plant's end")
+            if plant.poll() is None:
+                nodes.check("firmware", out_dir, " before the plant's end")
             try:
                 role, line = nodes.lines.get(timeout=0.2)
             except queue.Empty:
@@ -343,34 +360,37 @@ def _run_processes(scenario: Scenario, ref: str, interface: str, channel: str, m
                 _, done, total = line.split()
                 progress(int(done), int(total))
         if plant.returncode != 0:
-            raise _node_ended(nodes, "plant", out_dir)
+            raise nodes.ended("plant", out_dir)
         control(C.CMD_STOP)
         try:
             firmware.wait(timeout=10.0)
         except subprocess.TimeoutExpired:
             raise RuntimeError("firmware node did not stop after HIL_CTRL STOP") from None
         if firmware.returncode != 0:
-            raise _node_ended(nodes, "firmware", out_dir)
+            raise nodes.ended("firmware", out_dir)
+    except KeyboardInterrupt:
+        # The nodes are asked to stop (SIGINT: each says it was interrupted by it), and bus.log
+        # gets the STOP stating the ride's outcome, as after a whole ride.
+        nodes.stop(then=(lambda: _stop_interrupted(control)) if started else None)
+        raise
     except BaseException:
         nodes.stop()
         raise
     return _read_reports(out_dir)
 
 
-class NodeInterrupted(RuntimeError):
-    """A node stopped by a signal of its own (Ctrl-C or SIGTERM to it, not to the run)."""
+class NodesNotStarted(OSError):
+    """The node processes could not be started: the run has ridden nothing, and leaves no
+    output (``run_hil`` removes the empty bus.log; the CLI's error line names the cause)."""
 
 
-def _node_ended(nodes: NodeProcesses, role: str, out_dir: Path, when: str = "") -> RuntimeError:
-    """Why a node exited non-zero: interrupted where its report says so (a signal to it
-    alone), else failed, with its error line."""
+def _stop_interrupted(control: Callable[..., None]) -> None:
+    """HIL_CTRL STOP, outcome interrupted, where the bus still takes it (a bus that failed is
+    what ended the ride then: the run says that)."""
     try:
-        status = json.loads((out_dir / f"{role}.json").read_text()).get("status")
-    except (OSError, ValueError, AttributeError):
-        status = None
-    if status == "interrupted" and (nodes.procs[role].returncode or 0) > 0:
-        return NodeInterrupted(f"the {role} node was interrupted{when} (a signal to it)")
-    return RuntimeError(f"{role} node failed{when}: {nodes.last_error(role)}")
+        control(C.CMD_STOP, outcome="interrupted")
+    except Exception:
+        pass
 
 
 #: Seconds the plant thread gets to end its loop after a stop request (it looks at least
@@ -379,7 +399,7 @@ THREAD_STOP_GRACE_S = 10.0
 
 
 def _run_threads(scenario: Scenario, codec: C.Codec, interface: str, channel: str, mode: str,
-                 out_dir: Path, record_hz: float, control: Callable[[int], None],
+                 out_dir: Path, record_hz: float, control: Callable[..., None],
                  progress: Optional[loops.ProgressFn],
                  stop: StopRequest) -> tuple[dict[str, Any], str]:
     """Both nodes as threads of this process; their reports (written as a node process
@@ -425,7 +445,7 @@ def _run_threads(scenario: Scenario, codec: C.Codec, interface: str, channel: st
                 errors.setdefault("plant", RuntimeError(
                     f"the plant did not stop within {THREAD_STOP_GRACE_S:g} s of a signal"))
                 break
-        control(C.CMD_STOP)
+        control(C.CMD_STOP, outcome="interrupted" if stop and not plant.done else "completed")
         threads["firmware"].join(timeout=10.0)
     finally:  # (run_hil takes signals as a stop request meanwhile: nothing cuts this short)
         # all of them, whatever raised: a signals.csv that cannot be closed (a full disk) left
@@ -457,11 +477,11 @@ def finish(scenario: Scenario, out_dir: Path, *, mode: str, interface: str, chan
     (two-process runs) says how each node process ended."""
     from .report import build_summary, plot_after, summary_notes, write_plot
 
-    recorded_s = None if plant_report else _recorded_duration_s(out_dir / "signals.csv")
+    recorded = {} if plant_report else recorded_figures(out_dir / "signals.csv")
     summary = build_summary(scenario, mode=mode, interface=interface, channel=channel,
                             plant=plant_report, firmware=firmware_report, bus_frames=bus_frames,
                             wall_s=wall_s, processes=processes, status=status,
-                            recorded_s=recorded_s)
+                            recorded_s=recorded.pop("t_s", None), recorded=recorded)
     if node_exits is not None:
         summary["node_exits"] = node_exits
     try:
@@ -495,12 +515,44 @@ def recorded_to(out_dir: Path) -> str:
 
 
 def _recorded_duration_s(signals_csv: Path) -> Optional[float]:
-    """The time of the last whole row of ``signals_csv``, for a summary whose plant report is
-    missing (its node died); None without one."""
+    """The time of the last whole row of ``signals_csv``; None without one."""
+    return recorded_figures(signals_csv).get("t_s")
+
+
+#: The ride's figures signals.csv holds as the plant's report gives them: its last row's
+#: values, and extremes over its rows (which, sampled at the record rate, can miss a peak
+#: between two rows by a step or so). The energies, the speed errors and the current maxima are
+#: the plant's integrals and maxima over every step, which the rows do not hold: they stay
+#: unknown.
+FROM_ROWS = {"distance_m": ("distance_m", "last"), "final_speed_mps": ("speed_mps", "last"),
+             "final_soc_pct": ("soc_pct", "last"), "max_speed_mps": ("speed_mps", "max"),
+             "min_soc_pct": ("soc_pct", "min"), "max_soc_pct": ("soc_pct", "max"),
+             "max_battery_voltage_v": ("battery_voltage_v", "max"),
+             "max_supercap_voltage_v": ("supercap_voltage_v", "max")}
+
+
+def recorded_figures(signals_csv: Path) -> dict[str, Any]:
+    """For a summary whose plant report is missing (its node died): ``t_s``, the time of
+    ``signals_csv``'s last whole row, and the figures its rows hold (``FROM_ROWS``); {}
+    without a row."""
     from .report import read_columns
 
     try:
         col = read_columns(signals_csv) if signals_csv.is_file() else None
-        return col("t_s")[-1] if col is not None else None
+        t_s = col("t_s") if col is not None else []
     except (UserError, KeyError, OSError):
-        return None
+        return {}
+    if not len(t_s):
+        return {}
+    figures: dict[str, Any] = {"t_s": t_s[-1]}
+    for key, (column, how) in FROM_ROWS.items():
+        try:
+            cells = col(column)
+        except (UserError, KeyError):
+            continue
+        values = cells[-1:] if how == "last" else cells
+        values = [v for v in values if v == v]  # a blank cell (NaN) holds no figure
+        if values:
+            figures[key] = float({"last": values[-1], "max": max(values),
+                                  "min": min(values)}[how])
+    return figures

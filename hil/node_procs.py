@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import collections
 import contextlib
+import json
 import os
 import queue
 import signal
@@ -22,7 +23,8 @@ import subprocess
 import sys
 import threading
 import time
-from typing import Any, Optional
+from pathlib import Path
+from typing import Any, Callable, Optional
 
 from .interrupts import held_back, no_interrupts
 from .loops import HARNESS_PID_ENV
@@ -32,6 +34,10 @@ READY = "READY"
 #: report within a tenth of a second; the rest is room for a machine that is busy.
 STOP_GRACE_S = (10.0, 5.0)
 STDERR_LINES_KEPT = 40
+
+
+class NodeInterrupted(RuntimeError):
+    """A node stopped by a signal of its own (Ctrl-C or SIGTERM to it, not to the run)."""
 
 
 class NodeProcesses:
@@ -108,13 +114,16 @@ class NodeProcesses:
             elif time.monotonic() > deadline:
                 raise RuntimeError(f"the nodes did not become ready within {limit_s:g} s")
 
-    def stop(self) -> None:
+    def stop(self, then: Optional[Callable[[], None]] = None) -> None:
         """Ask each running node to stop as on Ctrl-C (it then writes its files), then insist:
         SIGTERM to those still running ``grace_s[0]`` later, a stack dump and SIGKILL
         ``grace_s[1]`` after that. The deadlines are shared, so a stuck node does not delay
-        another's; a second Ctrl-C meanwhile does not cut this short (a node would be left)."""
+        another's; a second Ctrl-C meanwhile does not cut this short (a node would be left).
+        ``then`` is called once the first request is sent (the harness's HIL_CTRL STOP)."""
         with no_interrupts():
             self._signal_running(signal.SIGINT)
+            if then is not None:
+                then()
             if self._still_running_after(self.grace_s[0]):
                 self._signal_running(signal.SIGTERM)
                 if self._still_running_after(self.grace_s[1]):
@@ -139,6 +148,26 @@ class NodeProcesses:
     def _signal(self, role: str, sig: signal.Signals) -> None:
         self.procs[role].send_signal(sig)
         self._stopped_by[role] = sig.name
+
+    def check(self, role: str, report_dir: Path, when: str = "") -> None:
+        """Raise ``ended`` at once where the node ``role`` has exited meanwhile: what a loop
+        that waits for that node's frames calls every so often (the harness's ride, replay's
+        link loop), so a node that died (SIGKILL, the OOM killer) is named then, not by a
+        link timeout 10 s later."""
+        if self.procs[role].poll() is not None:
+            raise self.ended(role, report_dir, when)
+
+    def ended(self, role: str, report_dir: Path, when: str = "") -> RuntimeError:
+        """Why the node ``role`` exited non-zero: interrupted where its report (``role``.json
+        in ``report_dir``) says so and it exited as a node a signal stopped does (a signal to
+        it alone), else failed, with its error line (``last_error``)."""
+        try:
+            status = json.loads((report_dir / f"{role}.json").read_text()).get("status")
+        except (OSError, ValueError, AttributeError):
+            status = None
+        if status == "interrupted" and (self.procs[role].returncode or 0) > 0:
+            return NodeInterrupted(f"the {role} node was interrupted{when} (a signal to it)")
+        return RuntimeError(f"{role} node failed{when}: {self.last_error(role)}")
 
     def stderr_lines(self, role: str) -> list[str]:
         """The last lines the node wrote to stderr (all of them once it has exited)."""

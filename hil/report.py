@@ -20,10 +20,12 @@ def build_summary(scenario: Scenario, *, mode: str, interface: str, channel: str
                   plant: dict[str, Any], firmware: dict[str, Any],
                   bus_frames: Optional[dict[str, Any]], wall_s: float,
                   processes: dict[str, int], status: str,
-                  recorded_s: Optional[float] = None) -> dict[str, Any]:
+                  recorded_s: Optional[float] = None,
+                  recorded: Optional[dict[str, Any]] = None) -> dict[str, Any]:
     """summary.json's figures. A node report that is missing (its node died) leaves the
-    counts that need it unknown (None), and the duration ``recorded_s``: what signals.csv
-    holds, where the plant's report is the missing one."""
+    counts that need it unknown (None), and the duration ``recorded_s`` and the figures
+    ``recorded`` (``harness.recorded_figures``): what signals.csv holds, where the plant's
+    report is the missing one (``figures_note`` says so)."""
     plant_link = plant.get("link", {})
     fw_link = firmware.get("link", {})
     plant_sent = plant_link.get("sent", 0)
@@ -82,6 +84,13 @@ def build_summary(scenario: Scenario, *, mode: str, interface: str, channel: str
                 "max_motor_current_a", "max_speed_mps", "final_speed_mps", "final_soc_pct",
                 "min_soc_pct", "max_soc_pct", *BMS_KEYS):
         summary[key] = plant.get(key)
+    summary["figures_note"] = None
+    if not plant and recorded:
+        summary.update(recorded)
+        summary["figures_note"] = (
+            f"no plant report: {', '.join(recorded)} are from signals.csv's rows up to "
+            f"{format_seconds(recorded_s or 0.0)} s; the energies, speed errors and current "
+            "maxima need the plant's report")
     # Since regen-hil 0.1.0's recovered-energy fix: what the motor regenerated onto the bus (a
     # summary without this key counted the battery's and the bank's inputs, bank top-ups too).
     summary["energy_recovered_basis"] = RECOVERED_BASIS
@@ -153,7 +162,7 @@ def summary_notes(summary: dict[str, Any]) -> list[str]:
     return [note for note in (summary.get("profile_fit"), summary.get("duration_note"),
                               summary.get("link_problem"), summary.get("frame_rate_note"),
                               _interlock_note(summary), _realtime_note(summary),
-                              command_timeout_note(summary),
+                              command_timeout_note(summary), summary.get("figures_note"),
                               soc_note(summary), bms_note(summary), plot_note(summary)) if note]
 
 

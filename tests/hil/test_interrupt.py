@@ -12,6 +12,7 @@ import time
 import can
 import pytest
 
+from hil import codec as C
 from hil.bus import private_channel
 
 
@@ -57,6 +58,12 @@ def test_an_interrupted_two_process_run_keeps_what_it_recorded(tmp_path, sig, ct
     assert summary["status"] == "interrupted"
     frames = list(can.LogReader(str(out / "bus.log")))
     assert len(frames) > 2000 and frames[-1].timestamp - summary["bus_log_start_s"] < 120.0
+    # the harness's STOP states the outcome in bus.log, as after a whole ride (there was none)
+    codec = C.Codec()
+    ctrl = [codec.decode(f.arbitration_id, bytes(f.data)) for f in frames
+            if f.arbitration_id == codec.ids[C.HIL_CTRL]]
+    stops = [c for c in ctrl if c.command == C.CMD_STOP]
+    assert [s.outcome for s in stops] == ["interrupted"], ctrl
     rows = (out / "signals.csv").read_text().splitlines()
     assert len(rows) > 50 and len(rows[-1].split(",")) == len(rows[0].split(","))
     for role in ("plant", "firmware"):
@@ -199,6 +206,14 @@ def test_a_node_killed_mid_run_is_named_at_once_and_the_summary_invents_no_count
     assert recorded_s > 0.5
     if role == "plant":  # its report is missing: the ride is what signals.csv holds
         assert summary["duration_s"] == recorded_s and summary["steps"] is None
+        # the figures its rows hold are filled from them (they were all `-`), and said so
+        header, last = rows[0].split(","), rows[-1].split(",")
+        for key, column in (("distance_m", "distance_m"), ("final_speed_mps", "speed_mps"),
+                            ("final_soc_pct", "soc_pct")):
+            assert summary[key] == float(last[header.index(column)]), key
+        assert summary["max_speed_mps"] >= summary["final_speed_mps"] > 0
+        assert summary["energy_battery_out_wh"] is None  # an integral over every step: unknown
+        assert f"from signals.csv's rows up to {recorded_s:g} s" in printed, printed
     else:  # the plant stopped as on Ctrl-C and reported the part ridden
         plant = json.loads((out / "plant.json").read_text())
         assert plant["status"] == "interrupted" and summary["faults"] is None

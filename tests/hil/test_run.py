@@ -507,3 +507,20 @@ def test_a_run_whose_firmware_node_alone_is_interrupted_says_interrupted(tmp_pat
                            "end (a signal to it)"), s["status"]
     assert json.loads((out / "firmware.json").read_text())["status"] == "interrupted"
     assert "exit status 1" not in stdout + stderr
+
+
+def test_nodes_that_cannot_be_started_leave_no_partial_folder(tmp_path, monkeypatch, capsys):
+    """A node's python that cannot be run (permission denied) left a folder with an empty
+    bus.log, no summary.json and no marker: a failed start is now one line and no output."""
+    from hil import node_procs
+
+    python = tmp_path / "python"
+    python.write_text("not an executable\n")
+    python.chmod(0o644)
+    monkeypatch.setattr(node_procs.sys, "executable", str(python))
+    out = tmp_path / "run"
+    assert main(["run", "--duration", "1", "--out", str(out), "--no-progress"]) == 1
+    err = capsys.readouterr().err.splitlines()
+    assert err[-1] == (f"regen-hil: error: {python}: cannot start a node process: "
+                       "Permission denied"), err
+    assert not out.exists()
