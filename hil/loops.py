@@ -115,8 +115,11 @@ def wait_for_start(bus: can.BusABC, node: PlantNode | FirmwareNode,
 
 
 def plant_lockstep(bus: can.BusABC, plant: PlantNode, timeout_s: float = 10.0,
-                   progress: Optional[ProgressFn] = None) -> None:
-    """Advance one control period at a time: send sensor frames, wait for ESC_CMD, step."""
+                   progress: Optional[ProgressFn] = None,
+                   watch: Optional[Callable[[], None]] = None) -> None:
+    """Advance one control period at a time: send sensor frames, wait for ESC_CMD, step.
+    ``watch`` is called whenever a wait slice passes with nothing heard: it raises where the
+    firmware can no longer answer (``NodeProcesses.check``: its process died)."""
     every = max(1, plant.steps_total // 200)
     while not plant.done and not plant.stop_requested:
         _send(bus, plant.frames())
@@ -129,6 +132,8 @@ def plant_lockstep(bus: can.BusABC, plant: PlantNode, timeout_s: float = 10.0,
             # In slices: a stop request is seen within one, and so is a signal the kernel
             # hands to another thread of this process (replay's progress bar or firmware).
             msg = bus.recv(timeout=min(WAIT_SLICE_S, left))
+            if msg is None and watch is not None:
+                watch()
             answered = _receive(plant, msg)
             _refused(bus, plant)  # the firmware's REFUSE of this plant's START
             if answered:
@@ -208,12 +213,14 @@ class Pacer:
 
 
 def plant_realtime(bus: can.BusABC, plant: PlantNode, timeout_s: float = 10.0,
-                   progress: Optional[ProgressFn] = None) -> int:
+                   progress: Optional[ProgressFn] = None,
+                   watch: Optional[Callable[[], None]] = None) -> int:
     """Paced to the wall clock: cyclic sensor frames whatever arrives; returns deadline misses.
     Without an ESC_CMD for a few periods the plant applies zero current
     (``PlantNode.command_timeout_periods``); without one for ``timeout_s`` it gives up, as in
-    lock-step."""
+    lock-step. ``watch`` is called every ``WAIT_SLICE_S`` or so, as in lock-step."""
     pacer = Pacer(plant.period_s)
+    check_every = max(1, round(WAIT_SLICE_S / plant.period_s))
     every = max(1, plant.steps_total // 200)
     last_command = time.monotonic()
     while not plant.done and not plant.stop_requested:
@@ -227,6 +234,8 @@ def plant_realtime(bus: can.BusABC, plant: PlantNode, timeout_s: float = 10.0,
                               f"at step {plant.step_index}", pacer.deadline_misses)
         plant.step()
         pacer.tick()
+        if watch is not None and pacer.k % check_every == 0:
+            watch()
         if progress is not None and plant.step_index % every == 0:
             progress(plant.step_index, plant.steps_total)
     return pacer.deadline_misses

@@ -788,12 +788,16 @@ class BusFirmware:
             control(C.CMD_START, 0, mode=self.mode,
                     period_s=self.scenario.tree.firmware.control_period_s)
             outcome = "failed"
+            # a firmware node process that dies is named at once, as `run` names it
+            watch = (None if proc is None else
+                     lambda: nodes.check("firmware", self.out_dir, " before the replay's end"))
             try:
                 if self.mode == "lockstep":
-                    loops.plant_lockstep(bus, node, progress=progress)  # type: ignore[arg-type]
+                    loops.plant_lockstep(bus, node, progress=progress,  # type: ignore[arg-type]
+                                         watch=watch)
                 else:
                     self.deadline_misses = loops.plant_realtime(
-                        bus, node, progress=progress)  # type: ignore[arg-type]
+                        bus, node, progress=progress, watch=watch)  # type: ignore[arg-type]
                 outcome = "interrupted" if node.stop_requested and not node.done else "completed"
             except KeyboardInterrupt:
                 outcome = "interrupted"

@@ -1029,3 +1029,29 @@ def test_a_refused_out_is_the_only_line_even_for_a_run_folders_recording(sil_rid
     assert capsys.readouterr().err == (f"regen-hil: error: output folder {taken} exists and "
                                        "is not empty; choose another --out\n")
 
+
+@pytest.mark.parametrize("mode", ["lockstep", "realtime"])
+def test_a_firmware_node_killed_mid_replay_is_named_at_once(virtual_run, tmp_path, monkeypatch,
+                                                            mode):
+    """kill -9 of replay's firmware node went unnoticed until the link timed out: `failed: no
+    ESC_CMD from the firmware within 10 s at step N`, the kill only in node_exits. Replay now
+    polls the node as `run` does and names its death."""
+    import signal
+
+    from hil.node_procs import NodeProcesses
+
+    ready = NodeProcesses.await_ready
+
+    def ready_then_killed(self, *args, **kwargs):
+        ready(self, *args, **kwargs)
+        os.kill(self.procs["firmware"].pid, signal.SIGKILL)
+        self.procs["firmware"].wait()
+
+    monkeypatch.setattr(NodeProcesses, "await_ready", ready_then_killed)
+    out = tmp_path / "replay"
+    assert main(["replay", str(virtual_run / "bus.log"), "--interface", "udp_multicast",
+                 "--mode", mode, "--out", str(out), "--no-progress"]) == 1
+    s = summary(out)
+    assert s["status"] == ("failed: firmware node failed before the replay's end: "
+                           "killed by SIGKILL"), s["status"]
+    assert s["node_exits"]["firmware"]["exit_status"] == -9
