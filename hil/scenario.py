@@ -132,15 +132,49 @@ def unknown_ref(kind: str, said: str, path: str) -> str:
 
 
 def _toml(text: str, where: str) -> dict[str, Any]:
+    """A scenario's or vehicle's TOML (every TOML this reads); a syntax error is one line
+    naming the file, the line and, where that line sets one, the key (``field firmware.brake:
+    malformed TOML: Invalid value``): tomllib names the line only."""
     try:
         return tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         msg = str(exc)
         line = ""
+        field = ""
         if "(at line " in msg:
-            line = ":" + msg.split("(at line ", 1)[1].split(",", 1)[0].rstrip(")")
+            number = msg.split("(at line ", 1)[1].split(",", 1)[0].rstrip(")")
+            line = ":" + number
             msg = msg.split(" (at line", 1)[0]
-        raise UserError(f"malformed TOML: {msg}", f"{where}{line}") from None
+            if number.isdigit():
+                field = _key_on_line(text, int(number))
+        named = f"field {field}: " if field else ""
+        raise UserError(f"{named}malformed TOML: {msg}", f"{where}{line}", field=field) from None
+
+
+#: A TOML key at a line's start, bare or quoted, dotted or not, up to its ``=``.
+_KEY = re.compile(r"""^\s*((?:[A-Za-z0-9_-]+|"[^"\n]*"|'[^'\n]*')"""
+                  r"""(?:\s*\.\s*(?:[A-Za-z0-9_-]+|"[^"\n]*"|'[^'\n]*'))*)\s*=""")
+_KEY_PART = re.compile(r"""[A-Za-z0-9_-]+|"([^"\n]*)"|'([^'\n]*)'""")
+
+
+def _key_on_line(text: str, number: int) -> str:
+    """The dotted key line ``number`` (1-based) of ``text`` sets (``key = ...``), under the
+    table a header above it opens (``[firmware]``: ``firmware.brake``); "" where that line
+    sets none (a header, a value's continuation)."""
+    lines = text.split("\n")
+    if not 0 < number <= len(lines):
+        return ""
+    found = _KEY.match(lines[number - 1])
+    if found is None:
+        return ""
+    parts = [m.group(1) if m.group(1) is not None else m.group(2) if m.group(2) is not None
+             else m.group(0) for m in _KEY_PART.finditer(found.group(1))]
+    key = ".".join(parts)
+    for above in reversed(lines[:number - 1]):
+        header = _HEADER.match(above)
+        if header is not None:
+            return f"{header.group(1).strip()}.{key}"
+    return key
 
 
 _HEADER = re.compile(r"^\s*\[\[?\s*([^\]]+?)\s*\]\]?")
@@ -291,6 +325,28 @@ _STEEP = (f"is steeper than {MAX_GRADE_PCT:g} % (45 degrees, rise over run): a w
           "(the steepest streets are under 40 %)")
 
 
+def _unclosed_quote(line: str) -> Optional[int]:
+    """The 0-based field of a CSV ``line`` whose opening quote is never closed (the csv module
+    then runs that field to the line's end, commas and all), None where none is: a quote opens
+    a field only at its start, and ``""`` inside a quoted one is a quote."""
+    field, opened = 0, 0
+    quoted = closed = False
+    start = True
+    for char in line:
+        if quoted:
+            if char == '"':
+                quoted, closed = False, True
+            continue
+        if char == '"' and (start or closed):  # opens the field, or is a "" pair's second
+            quoted, opened = True, field
+        elif char == ",":
+            field, start = field + 1, True
+        elif not char.isspace():
+            start = False
+        closed = False
+    return opened if quoted else None
+
+
 def load_profile(ref: str) -> Profile:
     """A speed profile: built-in name or CSV with columns t_s, speed_mps[, grade_pct or
     altitude_m]. An altitude column is turned into the grade of the road the profile covers
@@ -311,6 +367,13 @@ def load_profile(ref: str) -> Profile:
     grade: list[float] = []
     for number, line in rows[1:]:
         cells = [c.strip() for c in next(csv.reader(io.StringIO(line)))]
+        open_at = _unclosed_quote(line)
+        if open_at is not None:  # csv ran its field to the line's end, commas and all
+            column = columns[open_at] if open_at < len(columns) else f"field {open_at + 1}"
+            raise UserError(f"field {column}: a quote opened and not closed ("
+                            f"{line.strip()!r}): its field runs to the line's end, so the row "
+                            f"has {len(cells)} of {len(columns)} fields "
+                            f"({', '.join(columns)})", f"{where}:{number}")
         if len(cells) != len(columns):
             what = (f"no field {', '.join(columns[len(cells):])}" if len(cells) < len(columns)
                     else f"{len(cells) - len(columns)} field(s) past the header's last, "

@@ -582,7 +582,7 @@ def test_ctrl_c_while_the_recording_is_checked_ends_as_an_interrupted_replay(tmp
     time.sleep(1.0)
     proc.send_signal(signal.SIGINT)
     printed, err = proc.communicate(timeout=60)
-    assert proc.returncode == 1, err
+    assert proc.returncode == 130, err
     s = summary(out)
     assert s["status"] == "interrupted" and s["steps"] == 0
     assert "interrupted while checking the recording" in printed
@@ -1017,3 +1017,43 @@ def test_a_duration_longer_than_the_recording_is_noted(sil_bus_log, tmp_path, ca
     note = "--duration 50 s is longer than the recording's 2 s: it replays all of it"
     assert s["steps"] == 1000 and s["notes"] == [note]
     assert f"  note      {note}" in capsys.readouterr().out
+
+
+def test_a_refused_out_is_the_only_line_even_for_a_run_folders_recording(sil_ride, tmp_path,
+                                                                         capsys):
+    """`replay REC/bus.log --out X` with X not empty printed `replaying into the firmware of
+    scenario ...` before its --out error: a refusal is one line, nothing before it."""
+    taken = tmp_path / "taken"
+    taken.mkdir()
+    (taken / "x").write_text("")
+    assert main(["replay", str(sil_ride / "signals.csv"), "--out", str(taken),
+                 "--no-progress"]) == 2
+    assert capsys.readouterr().err == (f"regen-hil: error: output folder {taken} exists and "
+                                       "is not empty; choose another --out\n")
+
+
+@pytest.mark.parametrize("mode", ["lockstep", "realtime"])
+def test_a_firmware_node_killed_mid_replay_is_named_at_once(virtual_run, tmp_path, monkeypatch,
+                                                            mode):
+    """kill -9 of replay's firmware node went unnoticed until the link timed out: `failed: no
+    ESC_CMD from the firmware within 10 s at step N`, the kill only in node_exits. Replay now
+    polls the node as `run` does and names its death."""
+    import signal
+
+    from hil.node_procs import NodeProcesses
+
+    ready = NodeProcesses.await_ready
+
+    def ready_then_killed(self, *args, **kwargs):
+        ready(self, *args, **kwargs)
+        os.kill(self.procs["firmware"].pid, signal.SIGKILL)
+        self.procs["firmware"].wait()
+
+    monkeypatch.setattr(NodeProcesses, "await_ready", ready_then_killed)
+    out = tmp_path / "replay"
+    assert main(["replay", str(virtual_run / "bus.log"), "--interface", "udp_multicast",
+                 "--mode", mode, "--out", str(out), "--no-progress"]) == 1
+    s = summary(out)
+    assert s["status"] == ("failed: firmware node failed before the replay's end: "
+                           "killed by SIGKILL"), s["status"]
+    assert s["node_exits"]["firmware"]["exit_status"] == -9

@@ -75,8 +75,27 @@ def test_invalid_enum_value_is_an_error_naming_the_field():
 def test_malformed_toml_names_file_and_line(tmp_path):
     path = tmp_path / "bad.toml"
     path.write_text('name = "x"\nprofile = "m365-urban"\nseed = = 3\n')
-    with pytest.raises(UserError, match=r"bad.toml:3: malformed TOML"):
+    with pytest.raises(UserError, match=r"bad.toml:3: field seed: malformed TOML"):
         load_scenario(str(path))
+
+
+@pytest.mark.parametrize("kind, text, where", [
+    ("scenario", 'name = "x"\nseed = 1\nseed = 2\n',
+     "s.toml:3: field seed: malformed TOML: Cannot overwrite a value"),
+    ("scenario", 'name = "x"\n\n[set]\n"firmware.max_regen_current_a" = \n',
+     "s.toml:4: field set.firmware.max_regen_current_a: malformed TOML: Invalid value"),
+    ("vehicle", '[firmware]\n# the brake\nbrake_hysteresis_counts = \n',
+     "s.toml:3: field firmware.brake_hysteresis_counts: malformed TOML: Invalid value"),
+    ("vehicle", '[firmware\nx = 1\n', "s.toml:1: malformed TOML: "),  # no key on the line
+], ids=["key-twice", "no-value-in-set", "vehicle-no-value", "header"])
+def test_a_toml_syntax_error_names_the_key_its_line_sets(tmp_path, kind, text, where):
+    """tomllib names the line only (`syntax.toml:8: malformed TOML: Invalid value`): the key
+    that line sets is read from its text, under the table a header above it opens."""
+    path = tmp_path / "s.toml"
+    path.write_text(text)
+    with pytest.raises(UserError) as raised:
+        (load_scenario if kind == "scenario" else load_vehicle)(str(path))
+    assert str(raised.value).startswith(str(tmp_path / where)), raised.value
 
 
 def test_unknown_set_name_in_a_file_names_its_line(tmp_path):
@@ -112,6 +131,23 @@ def test_profile_csv_errors_name_line_and_field(tmp_path):
         load_profile(str(path))
     path.write_text("t_s,speed_mps\n0,0\n0,1\n")
     with pytest.raises(UserError, match=r"p.csv:3: field t_s: time must increase"):
+        load_profile(str(path))
+
+
+@pytest.mark.parametrize("row, field", [('2,"1,0', "speed_mps"), ('"2,1,0', "t_s"),
+                                        ('2,1,"0', "grade_pct")])
+def test_a_profile_row_with_an_unclosed_quote_is_named_with_its_field_and_the_quote(
+        tmp_path, row, field):
+    """`2,"1,0` was `expected 3 fields ..., got 2: no field grade_pct`: the quote that ran its
+    field to the line's end is the cause, and the field it opened is named."""
+    path = tmp_path / "p.csv"
+    path.write_text(f"t_s,speed_mps,grade_pct\n0,0,0\n1,1,0\n{row}\n3,1,0\n")
+    with pytest.raises(UserError) as raised:
+        load_profile(str(path))
+    assert str(raised.value).startswith(f"{path}:4: field {field}: a quote opened and not "
+                                        f"closed ({row!r})"), raised.value
+    path.write_text('t_s,speed_mps,grade_pct\n0,"0",0\n1,"1""",0\n')  # balanced: read
+    with pytest.raises(UserError, match=r"p.csv:3: field speed_mps: not a number: '1\"'"):
         load_profile(str(path))
 
 
