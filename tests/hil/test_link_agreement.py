@@ -94,7 +94,9 @@ def test_the_firmware_node_ends_as_the_plants_ride_did(tmp_path):
         if plant.poll() is None:
             plant.kill()
     out, err = finish(firmware)
-    assert plant.returncode == 1 and "interrupted (SIGINT)" in plant_out
+    # the plant stopped by the signal exits 128 + SIGINT; the firmware, ended by the plant's
+    # STOP, exits 1 (nothing signalled it)
+    assert plant.returncode == 130 and "interrupted (SIGINT)" in plant_out
     assert firmware.returncode == 1, err
     assert out.splitlines()[-1].startswith(
         "regen-hil node firmware: interrupted (HIL_CTRL STOP: the plant's ride was "

@@ -199,7 +199,8 @@ def test_a_plant_waiting_for_a_start_nobody_sends_says_who_sends_it(monkeypatch,
 
 def test_a_leading_plant_whose_stop_cannot_be_sent_still_writes_its_report(monkeypatch, tmp_path,
                                                                           capfd):
-    """The bus failing is often what ended the ride; the report is written all the same."""
+    """The bus failing is often what ended the ride; the report is written all the same, and
+    the error is one line naming the bus, not a traceback."""
     real_open = cli.busmod.open_bus
 
     def failing_after_start(*args, **kwargs):
@@ -217,13 +218,15 @@ def test_a_leading_plant_whose_stop_cannot_be_sent_still_writes_its_report(monke
 
     monkeypatch.setattr(cli.busmod, "open_bus", failing_after_start)
     report = tmp_path / "plant.json"
-    with pytest.raises(can.CanOperationError):
-        main(["node", "plant", "--channel", private_channel("udp_multicast"), "--duration", "1",
-              "--report", str(report)])
+    assert main(["node", "plant", "--channel", private_channel("udp_multicast"), "--duration",
+                 "1", "--report", str(report)]) == 1
     written = json.loads(report.read_text())
     assert written["status"].startswith("failed: Failed to transmit")
     assert written["stop_error"].startswith("HIL_CTRL STOP not sent: Failed to transmit")
-    assert "warning: HIL_CTRL STOP not sent" in capfd.readouterr().err
+    err = capfd.readouterr().err
+    assert "warning: HIL_CTRL STOP not sent" in err and "Traceback" not in err
+    assert err.splitlines()[-1].startswith("regen-hil: error: ")
+    assert "Failed to transmit" in err.splitlines()[-1]
 
 
 def test_the_firmware_reports_no_stop_outcome_until_a_stop_comes():
