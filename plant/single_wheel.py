@@ -4,7 +4,10 @@ All wheels lumped into one (Fz = M g, their inertia), on the preset's tyre curve
 and grade forces oppose the motion. A DC machine (``plant.dc_machine``) drives the wheel through
 the gear, fed by the ideal ratio-K controller (``plant.boost``: VH = K VL, IH = IL / K, no loss)
 from a constant-voltage battery (``plant.battery`` with ``model = "constant_voltage"``; any
-other battery model is read as a stiff supply at ``dc_machine.supply_v``). A wheel-torque
+other battery model is read as a stiff supply at ``dc_machine.supply_v``); VL is the battery's
+terminal voltage, which sags with the current drawn, so |K| <= ``boost_max_ratio`` bounds the
+machine's voltage by K_max (V_oc - R_int I) and the battery's current by K_max times the
+machine's (``_within_ratio_v``). A wheel-torque
 demand drives when positive; negative regenerates first, within what the machine can generate
 (its current limit, its back-EMF and the battery's charge headroom: the battery never feeds a
 braking machine, and it never takes a charge that would lift its SOC above 100 %, counting what
@@ -116,9 +119,7 @@ class SingleWheelCar:
         braking = want_a < 0.0
         if braking and w_m <= 0.0:
             want_a = 0.0  # nothing turns the machine forwards: it cannot generate
-        volts = machine.voltage_for_current(want_a, w_m)
-        k_ratio = boost.ratio_for(volts, battery.ocv_v, self.boost_max_ratio)
-        volts = k_ratio * battery.ocv_v
+        volts = self._within_ratio_v(machine.voltage_for_current(want_a, w_m), w_m)
         held_v = (self._generating_voltage_v(volts, w_m) if braking
                   else self._within_headroom_v(volts, w_m))
         if held_v is not None:
@@ -157,6 +158,24 @@ class SingleWheelCar:
         return CarStep(self.v, self.w, st.distance_m, st.slip, mot.mean_current_a,
                        motor_nm, st.brake_torque_nm, bat.current_a, bat.terminal_j / h,
                        battery.soc_frac * 100.0)
+
+    def _within_ratio_v(self, volts: float, w_m: float) -> float:
+        """``volts`` within what the controller's ratio |K| <= K_max makes of the battery's
+        terminal voltage (``boost.top_voltage_v``: it sags with the current the machine
+        draws through the ratio, V = V_oc - R_int K I), so the battery's current K I is never
+        more than K_max times the machine's; 0 from an empty source (V_oc <= 0). Charging,
+        the terminal voltage rises above V_oc; there the controller still holds at most
+        K_max V_oc, the top voltage its braking and headroom limits plan with
+        (``_generating_voltage_v``, ``_within_headroom_v``)."""
+        battery = self.battery
+        v_oc = battery.ocv_v
+        if v_oc <= 0.0:
+            return 0.0
+        slope, zero_v = self.machine.mean_current_line(w_m)
+        k_max, r = self.boost_max_ratio, battery.r_int_ohm
+        top = min(k_max * v_oc, boost.top_voltage_v(k_max, v_oc, r, slope, zero_v))
+        bottom = max(-k_max * v_oc, boost.top_voltage_v(-k_max, v_oc, r, slope, zero_v))
+        return max(bottom, min(top, volts))
 
     def _charge_roots_v(self, w_m: float, headroom_j: float) -> tuple[float, float]:
         """(low, high): this step's charge into the battery at a held voltage V is

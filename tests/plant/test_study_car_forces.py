@@ -123,3 +123,17 @@ def test_two_axle_net_tyre_force_is_drive_less_regen():
     out = car.step(0.0, 500.0, 0.0, 0.0, rear_regen_n=200.0)
     assert out["drive_force_n"] == -700.0
     assert car.step(300.0, 0.0, 0.0, 0.0)["drive_force_n"] == 300.0
+
+
+@pytest.mark.parametrize("k_max", [1.0, 0.6])
+def test_controller_ratio_is_limited_against_the_sagging_terminal_voltage(k_max):
+    # Full throttle up 30 % from rest on ev-speed-pi (2000 A limit, 0.05 ohm battery): the
+    # terminal voltage sags far below the OCV, and the ratio K = VH / VL <= K_max holds
+    # against it, so the battery never carries more than K_max times the machine's current
+    # (limited against the OCV it carried up to 1.9 times it at K_max = 1).
+    car = SingleWheelCar(_tree("ev-speed-pi", plant__drivetrain__boost_max_ratio=k_max))
+    for _ in range(int(3.0 / car.step_s)):
+        s = car.step(car.motor_max_wheel_nm, grade_pct=30.0)
+        assert abs(s.battery_current_a) <= k_max * abs(s.motor_current_a) * (1.0 + 1e-9) + 1e-9
+    assert s.motor_current_a > 0.0 and s.speed_mps > 5.0
+    assert abs(car.ledger.balance_error_pct()) < 1e-2  # the wheel spinning up: ~1e-3 %
