@@ -455,6 +455,20 @@ SIGNED = frozenset({"tyre.pacejka_e"})
 WHEEL_TAU_STEPS = 0.2
 
 
+def _at_most_3g(limit: float) -> str:
+    """``limit`` (> 0) rounded down to 3 significant figures, as text: a value the limit
+    accepts (``:.3g`` rounds to nearest, and 0.01248 printed as 0.0125, which it refuses)."""
+    text = f"{limit:.3g}"
+    if float(text) <= limit:
+        return text
+    unit = 10.0 ** (math.floor(math.log10(limit)) - 2)
+    for k in (0, 1, 2):  # the digit below, once the text's rounding is accounted for
+        text = f"{(math.floor(limit / unit) - k) * unit:.3g}"
+        if float(text) <= limit:
+            return text
+    return f"{limit:.6g}"
+
+
 def _numbers(record: Any, prefix: str = "") -> Iterator[tuple[str, float]]:
     """(dotted name below plant., value) of every number in the record, tuples' items too."""
     for field in record._fields:
@@ -616,8 +630,26 @@ def validate(config: PlantConfig) -> None:
                 "plant.vehicle.wheel_inertia_kgm2 x plant.dc_machine.resistance_ohm / "
                 "(plant.dc_machine.k_nm_per_a x plant.drivetrain.gear_ratio)^2 = "
                 f"{wheel_tau_s:.3g} s, stepped explicitly; use plant.step_s at most "
-                f"{WHEEL_TAU_STEPS * wheel_tau_s:.3g} s ({WHEEL_TAU_STEPS:g} x the time "
-                "constant)")
+                f"{_at_most_3g(WHEEL_TAU_STEPS * wheel_tau_s)} s ({WHEEL_TAU_STEPS:g} x the "
+                "time constant)")
+    if config.layout == "two_axle" and config.drivetrain.max_power_w > 0.0:
+        # Above the base speed the motors' drive force is constant power, 2 P / v, held over a
+        # step at its start speed: the speed relaxes towards where it balances with the time
+        # constant M v^2 / (2 P), shortest at the base speed v_b, which the step must resolve.
+        dt, vc = config.drivetrain, config.vehicle
+        base_mps = dt.max_power_w / dt.max_torque_nm * vc.wheel_radius_m / dt.gear_ratio \
+            if dt.max_torque_nm > 0.0 else 0.0
+        power_tau_s = total_mass_kg(vc) * base_mps ** 2 / (2.0 * dt.max_power_w)
+        if power_tau_s > 0.0 and config.step_s > WHEEL_TAU_STEPS * power_tau_s:
+            raise ValueError(
+                f"plant.step_s {config.step_s:g} s is too long for this two_axle car: above "
+                "the base speed v_b (plant.drivetrain.max_power_w / max_torque_nm x "
+                "vehicle.wheel_radius_m / drivetrain.gear_ratio) its motors' constant-power "
+                "force 2 P / v, stepped explicitly, settles the speed with the time constant "
+                "M v_b^2 / (2 P) = "
+                f"{power_tau_s:.3g} s; use plant.step_s at most "
+                f"{_at_most_3g(WHEEL_TAU_STEPS * power_tau_s)} s ({WHEEL_TAU_STEPS:g} x the "
+                "time constant)")
     if config.rider.settle_speed_error_mps > config.rider.notice_speed_error_mps:
         raise ValueError("plant.rider.settle_speed_error_mps must be at most "
                          "plant.rider.notice_speed_error_mps (a correction ends no later than "

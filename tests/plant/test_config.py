@@ -164,3 +164,42 @@ def test_a_single_wheel_step_too_long_for_the_wheels_back_emf_time_constant_is_r
     config.validate(bad._replace(step_s=0.0004))
     for preset in ("ev-speed-pi", "ev-iswara", "hev-brake"):
         config.validate(load_vehicle(preset)[1].plant)
+
+
+def _suggested_step_s(message):
+    import re
+
+    return float(re.search(r"use plant\.step_s at most (\S+) s", message).group(1))
+
+
+@pytest.mark.parametrize("preset, step_s", [("ev-speed-pi", 0.0125), ("ev-speed-pi", 0.02),
+                                            ("awd-regen", 5.0), ("awd-regen", 0.49)])
+def test_a_refused_plant_step_suggests_one_that_is_accepted(preset, step_s):
+    """The limit rounded down to 3 significant figures, not to nearest: ev-speed-pi's is
+    0.01248 s, and 0.0125 s, which it refused, was suggested."""
+    from hil.scenario import load_vehicle
+
+    plant = load_vehicle(preset)[1].plant._replace(step_s=step_s)
+    with pytest.raises(ValueError, match=r"plant\.step_s .* too long") as err:
+        config.validate(plant)
+    suggested = _suggested_step_s(str(err.value))
+    assert suggested < step_s
+    config.validate(plant._replace(step_s=suggested))
+
+
+def test_a_two_axle_step_too_long_for_its_constant_power_drive_is_refused():
+    """Above the base speed the motors' constant-power force 2 P / v is held over a step at its
+    start speed: the speed settles with tau = M v_b^2 / (2 P) (awd-regen: 2.43 s), and a 5 s step
+    rode awd-throttle-coast 648 m for the 610 m of the preset's 10 ms step. A car without a
+    power limit (max_power_w 0) has no constant-power region to resolve."""
+    from hil.scenario import load_vehicle
+
+    plant = load_vehicle("awd-regen")[1].plant
+    dt, vc = plant.drivetrain, plant.vehicle
+    base_mps = dt.max_power_w / dt.max_torque_nm * vc.wheel_radius_m / dt.gear_ratio
+    tau = (vc.mass_kg + vc.rider_mass_kg) * base_mps ** 2 / (2.0 * dt.max_power_w)
+    with pytest.raises(ValueError, match=rf"plant\.step_s 5 s is too long for this two_axle car"
+                                         rf".* = {tau:.3g} s; use plant\.step_s at most"):
+        config.validate(plant._replace(step_s=5.0))
+    config.validate(plant)
+    config.validate(plant._replace(step_s=5.0, drivetrain=dt._replace(max_power_w=0.0)))
