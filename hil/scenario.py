@@ -448,6 +448,70 @@ def _phases(data: Any, text: str, where: str) -> tuple[Phase, ...]:
     return tuple(phases)
 
 
+#: A ride of more plant steps than this is refused (``_refuse_step_count``): the longest real
+#: ride, a 1800 s drive cycle at the scooter's 1 ms plant step, is 1.8 million; 1e8 would run
+#: for hours (the study plants step some 50 000 times a second, the scooter slower).
+MAX_RIDE_STEPS = 100_000_000
+
+
+def _whole_steps(length_s: float, step_s: float) -> bool:
+    """``length_s`` is a whole number (>= 1) of ``step_s``, to float rounding."""
+    n = round(length_s / step_s)
+    return n >= 1 and abs(n * step_s - length_s) <= 1e-9 * length_s
+
+
+def _refuse_part_steps(phases: tuple[Phase, ...], text: str, where: str, length_s: float,
+                       step_s: float, step: str, given: str) -> None:
+    """A ride goes in whole steps (``step``: the scooter's control period, a study plant's
+    ``plant.step_s``), and a phase or a ride length that is not a whole number of them ends at
+    the step after it: awd-throttle-coast at 0.3 s steps rode 50.1 s for its 50 s. Such a
+    length is refused (a phase only where the ride reaches its end), naming it (a phase's
+    field at its line; ``given``, the ride's length,
+    "--duration" or the file's "duration_s"), and the whole-step lengths either side."""
+    def either_side(x: float) -> str:
+        below = math.floor(x / step_s + 1e-9) * step_s
+        return (f"{below:.6g} or {below + step_s:.6g} s" if below > 0.0
+                else f"{step_s:.6g} s")
+
+    end_s = 0.0
+    for index, phase in enumerate(phases):
+        end_s += phase.duration_s
+        if end_s > length_s * (1.0 + 1e-9):
+            break  # the ride ends first: this phase's end is never ridden
+        if not _whole_steps(phase.duration_s, step_s):
+            line = 0
+            start = _phase_line(text, index)
+            for number, row in enumerate(text.split("\n")[start:], start=start + 1):
+                if start and _HEADER.match(row):
+                    break
+                if re.match(r'^\s*"?duration_s"?\s*=', row):
+                    line = number
+                    break
+            raise UserError(f"[[phase]] {index + 1}: field duration_s {phase.duration_s:g} s is "
+                            f"not a whole number of this ride's steps ({step_s:g} s, {step}), "
+                            f"so the phase would end late: give {either_side(phase.duration_s)}, "
+                            "or a step that divides it", f"{where}:{line}" if line else where)
+    if given and not _whole_steps(length_s, step_s):
+        message = (f"{length_s:g} s is not a whole number of this ride's steps ({step_s:g} s, "
+                   f"{step}), so the ride would end late: give {either_side(length_s)}, or a "
+                   "step that divides it")
+        if given == "--duration":
+            raise UserError(f"--duration {length_s:g}: {message}")
+        raise UserError(f"field duration_s: {message}", f"{where}:{line_of(text, 'duration_s')}")
+
+
+def _refuse_step_count(length_s: float, plant_step_s: float, origin: dict[str, str]) -> None:
+    """A ride of more than ``MAX_RIDE_STEPS`` plant steps would run for hours or days without a
+    word (plant.step_s = 1e-9 s: 5e10 steps in 50 s); refused where plant.step_s was set."""
+    count = length_s / plant_step_s
+    if count > MAX_RIDE_STEPS:
+        _refuse_at(origin.get("plant.step_s", ""),
+                   f"plant.step_s {plant_step_s:g} s makes this {length_s:g} s ride "
+                   f"{count:.3g} plant steps, more than the {MAX_RIDE_STEPS:.0e} any real ride "
+                   "needs (an 1800 s cycle at 1 ms is 1.8e+06): use a longer step",
+                   "plant.step_s")
+
+
 def toml_value(value: Any) -> str:
     """``value`` as the TOML file wrote it, for an error: ``true``, ``"10"``, ``-5``, ``nan``
     (a string quoted, an array as Python writes it, the rest as ``--set`` takes it)."""
@@ -930,6 +994,11 @@ def load_scenario(ref: str, overrides: tuple[str, ...] = (), duration_s: Optiona
         if length < step_s:  # it rode no step, and said "completed"
             raise UserError(f"--duration {duration_s!r}: shorter than one step of this ride "
                             f"({step_s:g} s, {step})")
+    if phases or "duration_s" in data or duration_s is not None:
+        _refuse_part_steps(phases, text, where, float(length), step_s, step,
+                           "--duration" if duration_s is not None else "duration_s"
+                           if "duration_s" in data else "")
+    _refuse_step_count(float(length), tree.plant.step_s, origin)
     if profile is not None:
         profile, fitted = fit_profile(profile, top, fit, limit, float(length))
     if length > natural:  # --duration's, or the file's own duration_s (said as --duration's)

@@ -1022,3 +1022,39 @@ def test_profile_comment_lines_are_skipped_anywhere_but_not_after_a_value(tmp_pa
     assert str(err.value) == f"{path}:5: field speed_mps: not a number: '2 # x'"
     for name in builtin_names("profiles"):
         assert (DATA / "profiles" / f"{name}.csv").read_text().startswith("# ")
+
+
+def test_a_phase_or_ride_length_that_is_no_whole_number_of_steps_is_refused(tmp_path):
+    """A ride goes in whole steps and ended a phase at the step after its end:
+    awd-throttle-coast at 0.3 s plant steps rode 50.1 s for its 50 s (20.1 s for
+    --duration 20). The phase's field is named at its line; the scooter's step is its control
+    period (2 ms: a 1.001 s phase is refused, a 1.002 s one rides)."""
+    with pytest.raises(UserError, match=r"\[\[phase\]\] 1: field duration_s 20 s is not a whole "
+                                        r"number of this ride's steps \(0\.3 s.* 19\.8 or 20\.1 s"
+                       ) as err:
+        load_scenario("awd-throttle-coast", ("plant.step_s=0.3",))
+    assert err.value.where.endswith("awd-throttle-coast.toml:6")
+    with pytest.raises(UserError, match=r"--duration 20\.1: .* not a whole number.* 20 or "
+                                        r"20\.25 s"):
+        load_scenario("awd-throttle-coast", ("plant.step_s=0.25",), duration_s=20.1)
+    # a phase the ride never reaches the end of is not refused
+    assert load_scenario("awd-throttle-coast", ("plant.step_s=0.3",), duration_s=15.0)
+    assert load_scenario("awd-throttle-coast", ("plant.step_s=0.25",)).duration_s == 50.0
+    path = tmp_path / "s.toml"
+    path.write_text('vehicle = "m365"\n[[phase]]\nduration_s = 1\n[[phase]]\nthrottle = 0.5\n'
+                    'duration_s = 1.001\n')
+    with pytest.raises(UserError, match=r"\[\[phase\]\] 2: field duration_s 1\.001 s .*0\.002 s, "
+                                        r"the firmware's control_period_s") as err:
+        load_scenario(str(path))
+    assert err.value.where == f"{path}:6"
+    path.write_text(path.read_text().replace("1.001", "1.002"))
+    assert load_scenario(str(path)).duration_s == pytest.approx(2.002)
+
+
+def test_a_ride_of_an_absurd_number_of_plant_steps_is_refused():
+    """plant.step_s = 1e-9 s made awd-throttle-coast 5e10 steps, run until killed."""
+    with pytest.raises(UserError, match=r"--set plant\.step_s=1e-9: plant\.step_s 1e-09 s makes "
+                                        r"this 50 s ride 5e\+10 plant steps"):
+        load_scenario("awd-throttle-coast", ("plant.step_s=1e-9",))
+    with pytest.raises(UserError, match=r"plant\.step_s .* plant steps"):
+        load_scenario("m365-coast", ("plant.step_s=1e-9",))
