@@ -51,7 +51,7 @@ class CarStep(NamedTuple):
     slip: float  # at the start of the step
     motor_current_a: float  # step mean, positive driving
     motor_wheel_torque_nm: float  # the machine's torque at the wheel, positive driving
-    friction_torque_nm: float  # held friction brake torque at the wheel (>= 0)
+    friction_torque_nm: float  # held friction brake torque at the wheel, against its turning
     battery_current_a: float  # positive discharging
     battery_power_w: float  # at the terminals, positive discharging
     soc_pct: float

@@ -57,6 +57,19 @@ def _brake(wheel_speed_radps: float, max_nm: float, theta_radps: float) -> float
     return max_nm * x
 
 
+def _against_turning(brake_nm: float, angle_rad: float) -> float:
+    """A friction brake's torque opposes the wheel's turning (T_b max min(1, w / theta) has the
+    sign of w, which a step never reverses): the residual that closes the wheel's equation,
+    ``brake_nm``, crosses zero the wrong way only by rounding (-1.8e-12 N m with no brake,
+    -2.5e-274 under a decayed pressure), and is held at zero there, which moves the ledger
+    by that rounding times the step's angle."""
+    if angle_rad > 0.0:
+        return max(0.0, brake_nm)
+    if angle_rad < 0.0:
+        return min(0.0, brake_nm)
+    return brake_nm
+
+
 class Wheel:
     """Wheel + vehicle mass pair on one tyre curve (mu as a function of slip)."""
 
@@ -135,6 +148,7 @@ class Wheel:
             fx = f0 + a * dw
             tb = drive_nm - r * fx - jw * dw / h
             dth = 0.5 * (w0 + w1) * h
+            tb = _against_turning(tb, dth)
             return WheelStep(w1, v0, fx, tb, slip_ratio(w0, v0, r, self.eps_mps), 0.0, dth,
                              fx * r * dth, tb * dth, drive_nm * dth, 0.0)
         v1 = v0 + dv
@@ -144,6 +158,7 @@ class Wheel:
         tb = drive_nm - r * fx - jw * dw / h
         dx = 0.5 * (v0 + v1) * h
         dth = 0.5 * (w0 + w1) * h
+        tb = _against_turning(tb, dth)
         return WheelStep(w1, v1, fx, tb, slip_ratio(w0, v0, r, self.eps_mps), dx, dth,
                          fx * (r * dth - dx),
                          tb * dth, drive_nm * dth, resist_n * dx)

@@ -87,7 +87,7 @@ def single_wheel_row(s: Any, radius_m: float) -> dict[str, float]:
     slip as the studies define it, (v - w r) / max(v, w r), positive while braking."""
     return {"speed_mps": s.speed_mps, "distance_m": s.distance_m,
             "drive_force_n": s.motor_wheel_torque_nm / radius_m,
-            "friction_force_n": s.friction_torque_nm / radius_m,
+            "friction_force_n": abs(s.friction_torque_nm) / radius_m,  # against the turning
             "battery_current_a": s.battery_current_a, "battery_power_w": s.battery_power_w,
             "soc_pct": s.soc_pct, "wheel_speed_radps": s.wheel_speed_radps,
             "slip": 0.0 - s.slip, "machine_current_a": s.motor_current_a}

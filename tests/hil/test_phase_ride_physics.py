@@ -170,3 +170,21 @@ def test_a_stopped_study_car_is_at_exact_zero_and_slip_is_positive_braking(tmp_p
     # the machine's generated current (the HEV study's figure of interest) is recorded
     assert min(r["machine_current_a"] for r in braking) < -10.0
     assert all(r["battery_power_w"] <= 0.0 for r in braking)
+
+
+@pytest.mark.parametrize("vehicle, rollback", [("ev-speed-pi", "false"), ("ev-iswara", "true"),
+                                               ("hev-brake", "false"), ("awd-regen", "true")])
+def test_documented_signs_hold_exactly(tmp_path, vehicle, rollback):
+    # Throttle, coast, pedal, then up a grade the car rolls back down (with rollback): the
+    # friction force is >= 0 and the SOC <= 100 % in every row, not only to rounding
+    # (friction_force_n was -1.8e-12 with no brake at all, -2.5e-274 under a decayed pressure).
+    text = (f'vehicle = "{vehicle}"\n[[phase]]\nduration_s = 5\nthrottle = 0.5\n'
+            '[[phase]]\nduration_s = 3\n[[phase]]\nduration_s = 4\nbrake = 0.3\n'
+            '[[phase]]\nduration_s = 4\nthrottle = 0.2\ngrade_pct = 20\n'
+            f'[[phase]]\nduration_s = 4\nbrake = 0.02\ngrade_pct = 20\n'
+            f'[set]\n"plant.vehicle.allow_rollback" = {rollback}\n')
+    _, rows, _ = _ride(tmp_path, text)
+    rows = rows[1:]  # the t = 0 row has no forces yet
+    assert min(r["friction_force_n"] for r in rows) >= 0.0
+    assert max(r["soc_pct"] for r in rows) <= 100.0
+    assert max(r["friction_force_n"] for r in rows) > 0.0
