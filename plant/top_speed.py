@@ -10,8 +10,9 @@ transient, the battery at its starting charge (an ECM pack's RC pair charged), n
   drive: terminal voltage R i + Ke w within the bus voltage, bus power within the battery
   current limit and the node's power margin (``plant.scooter``'s limits, held steady);
   drive force Kt i / r_m less the shaft damping.
-* ``single_wheel``: the DC machine's steady current (K_max V_batt - Kv w) / R within its
-  current limit (``plant.single_wheel``).
+* ``single_wheel``: the DC machine's steady current (K_max V_oc - Kv w) / (R + K_max^2 R_int)
+  within its current limit (``plant.single_wheel``: K_max times the battery's terminal
+  voltage, which sags by R_int K I).
 * ``two_axle``: both motors' force capacity (constant torque, then constant power).
 """
 
@@ -60,15 +61,18 @@ def _crossing(excess_n: Callable[[float], float], no_load_mps: float) -> float:
 
 def _single_wheel(p: Any) -> tuple[Callable[[float], float], float]:
     vc, ax, dc, dt = p.vehicle, p.axles, p.dc_machine, p.drivetrain
-    volts = dt.boost_max_ratio * (p.battery.constant_ocv_v if p.battery.model == "constant_voltage"
-                                  else dc.supply_v)
+    stiff = p.battery.model != "constant_voltage"
+    volts = dt.boost_max_ratio * (dc.supply_v if stiff else p.battery.constant_ocv_v)
+    # the battery's terminal voltage sags by R_int K I under the battery current K I
+    loop_ohm = dc.resistance_ohm + (0.0 if stiff else
+                                    dt.boost_max_ratio ** 2 * p.battery.internal_resistance_ohm)
     m = vc.mass_kg + vc.rider_mass_kg
     rolling = longitudinal.rolling_n(m, vc.rolling_resistance, vc.gravity_mps2, 0.0)
     per_mps = dt.gear_ratio / vc.wheel_radius_m  # motor rad/s per m/s
 
     def excess(v: float) -> float:
         current = min(dc.current_limit_a, (volts - dc.kv_vs_per_rad * v * per_mps)
-                      / dc.resistance_ohm)
+                      / loop_ohm)
         return (dc.k_nm_per_a * current * per_mps - rolling
                 - longitudinal.aero_n(v, vc.air_density_kgpm3, ax.drag_coefficient,
                                       ax.frontal_area_m2))

@@ -47,3 +47,20 @@ def test_udds_on_the_m365_is_clipped_to_the_firmware_limit_below_its_top_speed(t
     assert limit < flat_top_speed_mps(s.tree)
     assert max(s.profile.speed_mps) == pytest.approx(limit)
     assert "the firmware's speed limit" in s.profile_fit
+
+
+@pytest.mark.parametrize("preset", ["ev-speed-pi", "ev-iswara"])
+def test_the_single_wheel_car_at_full_throttle_settles_at_the_computed_top_speed(preset):
+    # The battery's terminal voltage sags under the drive current (R_int K I), which the
+    # controller's K_max applies to: ev-speed-pi settles at 116.1 km/h, not the 116.9 km/h of
+    # K_max times the OCV. (The ride settles 0.2 % lower: its tyre slips, so its motor turns
+    # faster than v G / r, which the computation leaves out.)
+    from hil.params import set_param
+    from plant.single_wheel import SingleWheelCar
+
+    _, tree = load_vehicle(preset)
+    top = flat_top_speed_mps(tree)
+    car = SingleWheelCar(set_param(tree, "plant.vehicle.initial_speed_mps", 0.99 * top))
+    for _ in range(int(30.0 / car.step_s)):
+        car.step(car.motor_max_wheel_nm)
+    assert car.v == pytest.approx(top, rel=3e-3)
