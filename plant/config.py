@@ -398,7 +398,7 @@ DOCS: dict[str, tuple[str, str]] = {
     "dc_machine.kv_vs_per_rad": ("V s/rad", "back-EMF constant Kv (motor shaft) (study layouts)"),
     "dc_machine.k_nm_per_a": ("N m/A", "torque constant k (motor shaft) (study layouts)"),
     "dc_machine.supply_v": ("V", "supply voltage on the machine side of the controller (study layouts)"),
-    "dc_machine.current_limit_a": ("A", "armature current limit, both signs (study layouts)"),
+    "dc_machine.current_limit_a": ("A", "armature current limit, both signs: the machine's only limit, no power or rated limit (ev-speed-pi: 2000 A = V / R, not its 5 kW rating) (study layouts)"),
     "drivetrain.gear_ratio": ("1", "motor revolutions per wheel revolution"),
     "drivetrain.damping_nm_per_radps": ("N m s/rad", "motor-side viscous loss b (T_loss = b w)"),
     "drivetrain.max_torque_nm": ("N m", "motor torque limit (0 = not used)"),
