@@ -90,6 +90,7 @@ class FirmwareConfig(NamedTuple):
     regen_law: str = "kers"
     coast_fraction: float = 0.5
     coast_fraction_min_speed_mps: float = 2.5
+    coast_fraction_resume_band_mps: float = 0.5
     coast_decel_level: str = "low"
     coast_decel_low_mps2: float = 0.5
     coast_decel_high_mps2: float = 1.0
@@ -268,6 +269,7 @@ DOCS: dict[str, tuple[str, str]] = {
     "regen_law": ("kers|constant_fraction|target_decel", "coast-regen law (with throttle released)"),
     "coast_fraction": ("fraction", "constant_fraction law: share of the available torque T_max(w)"),
     "coast_fraction_min_speed_mps": ("m/s", "constant_fraction law acts only above this speed"),
+    "coast_fraction_resume_band_mps": ("m/s", "constant_fraction law: once faded out at coast_fraction_min_speed_mps, it resumes only above that speed plus this band (hysteresis)"),
     "coast_decel_level": ("low|high", "target_decel law: which deceleration to coast at"),
     "coast_decel_low_mps2": ("m/s^2", "target_decel law: LOW mode deceleration"),
     "coast_decel_high_mps2": ("m/s^2", "target_decel law: HIGH mode deceleration"),
@@ -564,6 +566,8 @@ def _require_values(c: FirmwareConfig) -> None:
              f"{c.coast_decel_level!r} is not one of {'|'.join(DECEL_LEVELS)}")
     _require(0.0 <= c.coast_fraction <= 1.0, "coast_fraction", "must be in [0, 1]")
     _require(c.coast_fraction_min_speed_mps >= 0.0, "coast_fraction_min_speed_mps", "must be >= 0")
+    _require(c.coast_fraction_resume_band_mps >= 0.0, "coast_fraction_resume_band_mps",
+             "must be >= 0")
     _require(0.0 <= c.coast_decel_low_mps2 <= c.coast_decel_high_mps2, "coast_decel_high_mps2",
              "must be >= coast_decel_low_mps2 >= 0")
     for name in ("vehicle_mass_kg", "motor_torque_constant_nm_per_a", "motor_max_torque_nm",

@@ -62,6 +62,8 @@ class Controller:
         # The laws chosen by name, decided once (a C port compares no strings per step).
         self._envelope_drive = c.drive_law == "torque_envelope"
         self._fraction_coast = c.regen_law == "constant_fraction"
+        self._fraction_gate = regen.FractionResumeGate(c.coast_fraction_min_speed_mps,
+                                                       c.coast_fraction_resume_band_mps)
         self._decel_coast = c.regen_law == "target_decel"
         self._coast_decel_mps2 = (c.coast_decel_high_mps2 if c.coast_decel_level == "high"
                                   else c.coast_decel_low_mps2)
@@ -573,7 +575,7 @@ class Controller:
             target_a = regen.constant_fraction_regen_a(
                 speed_mps, c.coast_fraction, c.coast_fraction_min_speed_mps, c.wheel_radius_m,
                 c.motor_max_torque_nm, c.motor_max_power_w, c.motor_torque_constant_nm_per_a,
-                c.gear_ratio)
+                c.gear_ratio) if self._fraction_gate.allows(speed_mps) else 0.0
         elif self._decel_coast:
             decel = self._coast_decel_mps2
             target_a = regen.target_decel_regen_a(decel, c.vehicle_mass_kg, c.wheel_radius_m,

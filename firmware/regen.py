@@ -185,6 +185,27 @@ def constant_fraction_regen_a(speed_mps: float, fraction: float, min_speed_mps: 
     return torque_nm / torque_constant_nm_per_a
 
 
+class FractionResumeGate:
+    """The constant_fraction law's hysteresis: once its regeneration has faded out at or below
+    ``min_speed_mps`` it resumes only above ``min_speed_mps + band_mps``. Without it a kart
+    coasting down a hill the law outbrakes held that speed with the law switching on and off
+    every ~0.1 s (0 <-> -40 A at 2.51 m/s on -10 %). On at the start (nothing has faded out);
+    a band of 0 is the bare threshold."""
+
+    def __init__(self, min_speed_mps: float, band_mps: float) -> None:
+        self.min_speed_mps = min_speed_mps
+        self.band_mps = band_mps
+        self.on = True
+
+    def allows(self, speed_mps: float) -> bool:
+        """Whether the law may regenerate at ``speed_mps`` (called each step it is evaluated)."""
+        if speed_mps <= self.min_speed_mps:
+            self.on = False
+        elif speed_mps > self.min_speed_mps + self.band_mps:
+            self.on = True
+        return self.on
+
+
 def target_decel_regen_a(decel_mps2: float, mass_kg: float, wheel_radius_m: float,
                          torque_constant_nm_per_a: float, gear_ratio: float = 1.0) -> float:
     """AWD-study law: the motor current whose torque alone decelerates ``mass_kg`` at

@@ -112,3 +112,9 @@ def test_a_locked_wheel_does_not_fade_its_own_regen(make_bench: Callable[..., "B
         assert min(outs) == pytest.approx(0.0, abs=0.01)
     else:
         assert min(outs) == pytest.approx(20.0, abs=0.1)
+
+
+def test_a_negative_constant_fraction_resume_band_is_refused() -> None:
+    with pytest.raises(ValueError, match=r"coast_fraction_resume_band_mps.*must be >= 0"):
+        validate(FirmwareConfig()._replace(coast_fraction_resume_band_mps=-0.1))
+    validate(FirmwareConfig()._replace(coast_fraction_resume_band_mps=0.0))

@@ -210,3 +210,36 @@ def test_thirty_percent_throttle_reaches_the_published_speed_on_the_can_path(tre
     assert res.speed_mps < study
     assert res.speed_mps == pytest.approx(study, rel=0.02)
     assert 90.0 < res.soc_pct < 95.0
+
+
+HILL = """
+name = "gokart-downhill"
+vehicle = "gokart-regen"
+
+[[phase]]
+duration_s = 10
+grade_pct = -10.0
+
+[set]
+"plant.vehicle.initial_speed_mps" = 3.5
+{extra}
+"""
+
+
+def test_coast_regen_on_a_downhill_resumes_only_above_its_band(sil, tmp_path):
+    """Down -10 % the law's -0.5 T_max(w) outbrakes the grade: at its 2.5 m/s threshold it
+    switched off and on every ~0.1 s (state 1 <-> 3, 0 <-> -40 A at 2.51 m/s). With the
+    0.5 m/s re-enable band (``coast_fraction_resume_band_mps``) it resumes only above 3.0 m/s:
+    a few slow cycles between 2.5 and 3.0 m/s; a band of 0 is the bare threshold's chatter."""
+    runs = {}
+    for band in ("", '"firmware.coast_fraction_resume_band_mps" = 0.0'):
+        path = tmp_path / f"hill{len(runs)}.toml"
+        path.write_text(HILL.format(extra=band))
+        run = sil(str(path), duration_s=None, record_hz=100)
+        assert run.summary["status"] == "completed" and run.summary["faults"] == 0
+        state = run.signals["state"]
+        runs[band] = (int((state[1:] != state[:-1]).sum()), run.signals)
+    (banded, signals), (bare, _) = runs[""], runs[next(k for k in runs if k)]
+    assert bare > 40 and banded <= 12
+    late = signals["t_s"] > 3.0  # past the first slow-down to the threshold
+    assert 2.4 < signals["speed_mps"][late].min() and signals["speed_mps"][late].max() < 3.1
