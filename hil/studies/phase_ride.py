@@ -268,13 +268,14 @@ def _summary(scenario: Any, ledger: Ledger, status: str, duration_s: float, dist
 
 def study_notes(summary: dict[str, Any]) -> list[str]:
     """The notes a study ride's printed summary shows, in its order (summary.json's ``notes``):
-    a profile fitted to the vehicle (``profile_fit``, a profile ride's), a SOC past full or below
+    a profile fitted to the vehicle (``profile_fit``, a profile ride's), an AWD profile ride's
+    braking reading (``braking_note``), a SOC past full or below
     empty, a ``run.png`` not written; the scooter ride's (``report.summary_notes``) in the same
     order, minus those of the bus and the firmware node the study plants have not."""
     from hil.report import plot_note, soc_note
 
-    return [note for note in [summary.get("profile_fit"), soc_note(summary, study=True),
-                              plot_note(summary)] if note]
+    return [note for note in [summary.get("profile_fit"), summary.get("braking_note"),
+                              soc_note(summary, study=True), plot_note(summary)] if note]
 
 
 def format_study_summary(summary: dict[str, Any], out_dir: Path) -> str:

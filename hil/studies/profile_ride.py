@@ -96,6 +96,14 @@ class _PiFollower:
                 **single_wheel_row(s, self.radius_m)}
 
 
+#: A profile ride on the two_axle car brakes as the AWD study's drive cycles do, not by the
+#: series strategy of a [[phase]] ride's pedal (summary.json's ``braking_note``).
+AWD_BRAKING = ("braking follows the AWD study's drive-cycle reading, the coast mode's "
+               "regeneration first and friction beyond it (awd.brake_split), not the series "
+               "strategy of a [[phase]] ride's pedal: with full motor capacity behind the "
+               "brake, LOW and HIGH would regenerate alike (hil/studies/awd.py notes)")
+
+
 class _TraceFollower:
     """The AWD study's driver on ``TwoAxleCar``: aims at the profile's speed one step ahead."""
 
@@ -165,7 +173,8 @@ def ride(scenario: Any, out_dir: Optional[Path], record_hz: float,
                                "the AWD study's trace follower, coast mode "
                                f"{follower.mode} (awd.trace_force, awd.brake_split)"),
                 "speed_mean_abs_err_mps": err["abs"] / n,
-                "speed_rmse_mps": (err["sq"] / n) ** 0.5}
+                "speed_rmse_mps": (err["sq"] / n) ** 0.5,
+                **({} if tree.plant.layout == "single_wheel" else {"braking_note": AWD_BRAKING})}
 
     v0, g0 = profile.speed_at(0.0), profile.grade_at(0.0)
     return record_ride(scenario, out_dir, record_hz, follower, step, progress, COLUMNS,

@@ -139,3 +139,22 @@ def test_a_fitted_profile_on_a_study_plant_is_a_note_of_its_summary_and_summary_
     assert result.stderr.splitlines() == [f"regen-hil: {fitted}"]  # said once before the ride
     summary = json.loads((out / "summary.json").read_text())
     assert summary["notes"] == [fitted] and summary["profile_fit"] == fitted
+
+
+def test_an_awd_profile_ride_says_it_brakes_by_the_coast_mode_not_the_series_strategy(tmp_path):
+    """A profile ride on awd-regen is the AWD study's driver: the coast mode's regeneration
+    first, friction beyond it, even where a motor could take far more (-20 % at 10 m/s:
+    ~1650 N regenerated, ~1750 N friction, 7104 N per motor), unlike a [[phase]] ride's pedal. The
+    summary's notes say so; the EV's PI loop, which regenerates first, has no such note."""
+    (tmp_path / "alt.csv").write_text("t_s,speed_mps,grade_pct\n0,0,0\n10,10,0\n20,10,-20\n"
+                                      "40,10,-20\n")
+    (tmp_path / "a.toml").write_text('name = "a"\nvehicle = "awd-regen"\nprofile = "alt.csv"\n')
+    _, summary = sil(tmp_path / "a.toml", tmp_path / "out")
+    assert any("not the series strategy" in note for note in summary["notes"])
+    rows = [r for r in signals(tmp_path / "out") if r["t_s"] > 25.0]
+    # the HIGH mode's ~1650 N at 10 m/s, a quarter of one motor's 7104 N
+    assert all(r["friction_force_n"] > -r["drive_force_n"] > 0.0 for r in rows)
+    assert all(-r["drive_force_n"] < 0.25 * 7104.0 for r in rows)
+    (tmp_path / "e.toml").write_text('name = "e"\nvehicle = "ev-speed-pi"\nprofile = "alt.csv"\n')
+    _, summary = sil(tmp_path / "e.toml", tmp_path / "out_ev")
+    assert not any("series strategy" in note for note in summary["notes"])
