@@ -994,10 +994,11 @@ def load_scenario(ref: str, overrides: tuple[str, ...] = (), duration_s: Optiona
         if length < step_s:  # it rode no step, and said "completed"
             raise UserError(f"--duration {duration_s!r}: shorter than one step of this ride "
                             f"({step_s:g} s, {step})")
-    if phases or "duration_s" in data or duration_s is not None:
-        _refuse_part_steps(phases, text, where, float(length), step_s, step,
-                           "--duration" if duration_s is not None else "duration_s"
-                           if "duration_s" in data else "")
+    # A scooter ride's length of no whole number of periods rides the whole periods with a
+    # note saying so (``hil.report``); a study ride's is refused, as is a phase on either.
+    given = "" if tree.plant.layout == "scooter" else (
+        "--duration" if duration_s is not None else "duration_s" if "duration_s" in data else "")
+    _refuse_part_steps(phases, text, where, float(length), step_s, step, given)
     _refuse_step_count(float(length), tree.plant.step_s, origin)
     if profile is not None:
         profile, fitted = fit_profile(profile, top, fit, limit, float(length))

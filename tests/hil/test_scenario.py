@@ -1049,6 +1049,8 @@ def test_a_phase_or_ride_length_that_is_no_whole_number_of_steps_is_refused(tmp_
     assert err.value.where == f"{path}:6"
     path.write_text(path.read_text().replace("1.001", "1.002"))
     assert load_scenario(str(path)).duration_s == pytest.approx(2.002)
+    # a scooter ride's own length rides its whole periods with a note (hil.report), as before
+    assert load_scenario(str(path), duration_s=1.5005).duration_s == 1.5005
 
 
 def test_a_ride_of_an_absurd_number_of_plant_steps_is_refused():
