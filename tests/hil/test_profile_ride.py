@@ -138,7 +138,8 @@ def test_a_fitted_profile_on_a_study_plant_is_a_note_of_its_summary_and_summary_
     assert result.stdout.count(fitted) == 1
     assert result.stderr.splitlines() == [f"regen-hil: {fitted}"]  # said once before the ride
     summary = json.loads((out / "summary.json").read_text())
-    assert summary["notes"] == [fitted] and summary["profile_fit"] == fitted
+    assert summary["notes"][0] == fitted and summary["profile_fit"] == fitted
+    assert summary["notes"][1:] == ([] if vehicle != "awd-regen" else [summary["braking_note"]])
 
 
 def test_an_awd_profile_ride_says_it_brakes_by_the_coast_mode_not_the_series_strategy(tmp_path):
