@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import errno
 import faulthandler
 import math
 import os
@@ -13,11 +14,15 @@ import textwrap
 from pathlib import Path
 from typing import Any, NoReturn, Optional, Sequence
 
+import can
+
 from . import bus as busmod
 from . import catalogue, outdir, reproduce
 from .errors import UserError, close_match
 from .outdir import check_can_create, choose_out_dir
-from .interrupts import hang_up_on_broken_pipe, signals_request_stop, terminate_as_interrupt
+from . import interrupts
+from .interrupts import (exit_status, hang_up_on_broken_pipe, interrupted_status,
+                         signals_request_stop, terminate_as_interrupt)
 from .recorder import record_rate_hz, write_json
 
 EPILOG_BUS = """bus options:
@@ -47,8 +52,9 @@ def _output_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--out", type=Path, default=None, metavar="DIR",
                    help="output folder (default: runs/<scenario>-<timestamp>/)")
     p.add_argument("--record-hz", type=float, default=None, metavar="N",
-                   help="signals.csv sample rate in Hz, the control rate divided by a whole "
-                        "number (default: 100, or the nearest such rate below it)")
+                   help="signals.csv sample rate in Hz: the control rate divided by a whole "
+                        "number, any other is refused (default: 100 Hz, or where the control "
+                        "rate is no multiple of 100, the highest such rate below 100)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
 
 
@@ -144,10 +150,15 @@ def build_parser() -> argparse.ArgumentParser:
     _scenario_options(run)
     _bus_options(run, node=False)
     _output_options(run)
-    run.add_argument("--log-format", choices=("candump", "asc", "blf"), default="candump",
-                     help="bus log format: candump -L text (bus.log, default), Vector ASC "
-                          "(bus.asc) or Vector BLF (bus.blf); python-can reads all three, can-utils "
-                          "the candump log (and ASC through asc2log), Vector tools ASC and BLF")
+    run.add_argument("--bus-log", nargs="?", const="candump", default="candump",
+                     choices=("candump", "asc", "blf"), metavar="FORMAT", dest="log_format",
+                     help="bus log format (a run always writes one; sil's option of the same "
+                          "name): candump -L text (bus.log, default), Vector ASC (bus.asc) or "
+                          "Vector BLF (bus.blf); python-can reads all three, can-utils the "
+                          "candump log (and ASC through asc2log), Vector tools ASC and BLF")
+    # The option's name before it was sil's --bus-log's too: kept, unlisted, for scripts.
+    run.add_argument("--log-format", choices=("candump", "asc", "blf"), dest="log_format",
+                     default=argparse.SUPPRESS, help=argparse.SUPPRESS)
 
     sil = sub.add_parser(
         "sil", help="the same closed loop in one process, no bus",
@@ -188,7 +199,9 @@ def build_parser() -> argparse.ArgumentParser:
             "Each node prints READY <pid> <role> <interface> <channel> once it listens, and one\n"
             "line at the end: how it ended, its steps, what it wrote. It writes nothing unless\n"
             "asked: the plant signals.csv into --out, either node its report to --report (folders\n"
-            "made as needed). Exit status 0 completed, 1 failed or interrupted, 2 bad input."))
+            "made as needed). Exit status 0 completed, 1 failed (or the plant's ride, its STOP\n"
+            "says, interrupted), 2 bad input, 128 + the signal's number when a signal to it\n"
+            "stopped it (130 Ctrl-C, 143 SIGTERM, 129 SIGHUP)."))
     node.add_argument("role", choices=("firmware", "plant"), help="the side to run")
     _scenario_options(node)
     _bus_options(node, node=True)
@@ -198,8 +211,10 @@ def build_parser() -> argparse.ArgumentParser:
     node.add_argument("--out", type=Path, default=None, metavar="DIR",
                       help="plant only: write signals.csv into DIR")
     node.add_argument("--record-hz", type=float, default=None, metavar="N",
-                      help="plant only: signals.csv sample rate in Hz, the control rate divided "
-                           "by a whole number (default: 100, or the nearest such rate below)")
+                      help="plant only: signals.csv sample rate in Hz: the control rate divided "
+                           "by a whole number, any other is refused (default: 100 Hz, or where "
+                           "the control rate is no multiple of 100, the highest such rate below "
+                           "100)")
     node.add_argument("--report", type=Path, default=None, metavar="FILE",
                       help="write the node's counters and status as JSON to FILE (at the end, "
                            "also when it failed or was interrupted)")
@@ -246,7 +261,7 @@ def build_parser() -> argparse.ArgumentParser:
         help="print a bus log's frames decoded, with their E2E verdicts, or --stats per message",
         description="Print each frame of a bus log (candump -L .log, Vector .asc or .blf: a\n"
                     "run's bus.log or a bench capture) on one line, decoded with the project's\n"
-                    "DBC: time in seconds from the log's first frame, the channel where the log\n"
+                    "DBC (or --dbc FILE's): time in seconds from the log's first frame, the channel where the log\n"
                     "has several, the id in hex, the message and its signals (units, value-table\n"
                     "names, FaultBits' set bits by name), then the E2E verdict: ok, CRC error,\n"
                     "counter jump by N (frames lost before it), repeated counter (a stale\n"
@@ -262,9 +277,11 @@ def build_parser() -> argparse.ArgumentParser:
                     "with a CRC error or the wrong length do not count, and the counter may step\n"
                     "over them: each error is reported once, at its frame. Verdicts do not\n"
                     "depend on the filters. The whole log is checked before anything is printed:\n"
-                    "a bad line or a truncated log is one error naming the file and line, exit 2\n"
-                    "(a log with no frame: exit 2). Where the options pick no frame it says so\n"
-                    "on stderr and exits 1, as grep does.",
+                    "a bad line is one error naming the file and line, exit 2 (a log with no\n"
+                    "whole frame: exit 2). A truncated log (its writer killed) is read as far as\n"
+                    "it is whole, with one line on stderr saying where it ends; the exit status\n"
+                    "is then as for a whole log. Where the options pick no frame it says so on\n"
+                    "stderr and exits 1, as grep does.",
         epilog="examples:\n"
                "  regen-hil dbc frames runs/RUN/bus.log --message ESC_CMD --start 10 --end 10.1\n"
                "  regen-hil dbc frames capture.asc --errors      # only the frames with an error\n"
@@ -290,6 +307,10 @@ def build_parser() -> argparse.ArgumentParser:
     frames.add_argument("--log-channel", metavar="CH",
                         help="only this channel of a log of several buses (candump: the "
                              "interface, e.g. can0; ASC, BLF: its number, 1, 2, ...)")
+    frames.add_argument("--dbc", type=Path, default=None, metavar="FILE",
+                        help="DBC file to decode with (default: the project's dbc/scooter.dbc), "
+                             "e.g. the one a bench capture was made with; E2E verdicts for its "
+                             "messages with <NAME>_CRC and <NAME>_Counter signals")
     frames.add_argument("--stats", action="store_true",
                         help="instead of frames, a table per message: count, the bus load the "
                              "frames put on the bus over the log's span (dbc check's bit count, at "
@@ -309,8 +330,10 @@ def build_parser() -> argparse.ArgumentParser:
                     "The others (another layout's parts, another battery or tyre model's "
                     "constants, ...) are refused there as the vehicle stands; --all lists them "
                     "too, each with the reason it is refused.")
-    params.add_argument("vehicle", nargs="?", default="m365-bench",
+    params.add_argument("vehicle", nargs="?", default=None,
                         help="preset name or vehicle TOML path (default: m365-bench)")
+    params.add_argument("--vehicle", dest="vehicle_option", default=None, metavar="NAME|PATH",
+                        help="the same as VEHICLE, spelt as the other commands take it")
     params.add_argument("--all", action="store_true",
                         help="also list the parameters refused as the vehicle stands, with why")
     lst = sub.add_parser(
@@ -407,7 +430,7 @@ def build_parser() -> argparse.ArgumentParser:
                "  regen-hil sweep --scenario awd-throttle-coast "
                "--vary plant.study.coast_mode=LOW,HIGH")
     _scenario_options(sw)
-    sw.add_argument("--vary", action="append", default=[], metavar="NAME=V1,V2,...",
+    sw.add_argument("--vary", action="append", required=True, metavar="NAME=V1,V2,...",
                     help="a parameter and the values to ride it at (repeatable; the sweep rides "
                          "every combination; `regen-hil params` lists the names)")
     sw.add_argument("--jobs", type=int, default=None, metavar="N",
@@ -483,8 +506,6 @@ def cmd_run(args: argparse.Namespace, sil: bool) -> int:
         require_can_path(scenario, vehicle_option=args.vehicle)
         plan = SilPlan(False, record_rate_hz(args.record_hz,
                                              scenario.tree.firmware.control_period_s))
-    if scenario.profile_fit:  # said before the ride, and again in its summary's notes
-        print(f"regen-hil: {scenario.profile_fit}", file=sys.stderr)
     if plan.study:
         return _study_ride(args, scenario, plan)
     args.record_hz = plan.record_hz
@@ -493,6 +514,7 @@ def cmd_run(args: argparse.Namespace, sil: bool) -> int:
         channel = busmod.own_channel(args.interface, args.channel)
         busmod.open_bus(args.interface, channel).shutdown()  # fail before any output exists
     out = choose_out_dir(args.out, scenario.name)
+    _say_profile_fit(scenario)
     if not sil:
         print(f"regen-hil: {scenario.name} on {args.interface} channel {channel}, "
               f"mode {args.mode}, writing {out}/", file=sys.stderr)
@@ -508,7 +530,14 @@ def cmd_run(args: argparse.Namespace, sil: bool) -> int:
         if bar is not None:
             bar.close()
     print(format_summary(summary, out))
-    return 0 if summary["status"] == "completed" else 1
+    return exit_status(summary["status"])
+
+
+def _say_profile_fit(scenario: Any) -> None:
+    """A fitted profile, said before the ride (and again in its summary's notes): once the
+    input, --out included, has been checked, so no note comes before an input error."""
+    if scenario.profile_fit:
+        print(f"regen-hil: {scenario.profile_fit}", file=sys.stderr)
 
 
 def _study_ride(args: argparse.Namespace, scenario: Any, plan: Any) -> int:
@@ -517,6 +546,7 @@ def _study_ride(args: argparse.Namespace, scenario: Any, plan: Any) -> int:
     from .studies.phase_ride import format_study_summary
 
     out = choose_out_dir(args.out, scenario.name)
+    _say_profile_fit(scenario)
     bar, update = _progress(not args.no_progress, scenario.duration_s)
     try:
         summary = ride_sil(scenario, plan, out, update)
@@ -524,7 +554,7 @@ def _study_ride(args: argparse.Namespace, scenario: Any, plan: Any) -> int:
         if bar is not None:
             bar.close()
     print(format_study_summary(summary, out))
-    return 0 if summary["status"] == "completed" else 1
+    return exit_status(summary["status"])
 
 
 def _node_refusals(args: argparse.Namespace) -> None:
@@ -721,6 +751,8 @@ def cmd_node(args: argparse.Namespace) -> int:
           f"({steps * scenario.tree.firmware.control_period_s:g} s)"
           f"{_realtime_counts(args.role, node, misses) if args.mode == 'realtime' else ''}"
           f"{'; wrote ' + ', '.join(written) if written else ''}", flush=True)
+    if stopped_by:  # a signal to this node: 128 + its number, as any command's
+        return interrupted_status(stopped_by[0])
     return 0 if status == "completed" else 1
 
 
@@ -750,9 +782,6 @@ def cmd_replay(args: argparse.Namespace) -> int:
             raise  # the user's own --set or --vehicle: no hint about the recorded scenario
         raise UserError(f"{exc} (the scenario {beside} names; give another with --scenario)",
                         field=exc.field) from None
-    if beside is not None:
-        print(f"regen-hil: replaying into the firmware of scenario {ref} (from {beside})",
-              file=sys.stderr)
     require_can_path(scenario, vehicle_option=args.vehicle)
     column = target_column(recording, scenario)
     channel = ""
@@ -765,6 +794,9 @@ def cmd_replay(args: argparse.Namespace) -> int:
                    if args.external_firmware else busmod.own_channel(args.interface, args.channel))
         busmod.open_bus(args.interface, channel).shutdown()  # fail before any output exists
     out = choose_out_dir(args.out, f"replay-{recording.stem}")
+    if beside is not None:  # once nothing can be refused: a refusal is its one line
+        print(f"regen-hil: replaying into the firmware of scenario {ref} (from {beside})",
+              file=sys.stderr)
     bus = None
     if args.interface is not None:
         scenario_ref = ref if not Path(ref).is_file() else str(Path(ref).resolve())
@@ -801,7 +833,7 @@ def cmd_replay(args: argparse.Namespace) -> int:
             bar.close()
     print(format_summary(summary, out))
     if summary["status"] != "completed":
-        return 1
+        return exit_status(summary["status"])
     if args.check and not summary["commands_compared"]:
         print("regen-hil: --check: the recording has no commands to compare with",
               file=sys.stderr)
@@ -836,7 +868,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     print(format_table(summary, out))
     if summary["error"]:
         print(f"regen-hil: {summary['error']}", file=sys.stderr)
-    return 0 if summary["status"] == "completed" else 1
+    return exit_status(summary["status"])
 
 
 def cmd_compare(args: argparse.Namespace) -> int:
@@ -863,6 +895,8 @@ def cmd_split_report(args: argparse.Namespace) -> int:
                               overrides=args.overrides, seed=args.seed, vehicle=args.vehicle,
                               out_dir=out)
     except CaseFailed as exc:
+        if exc.traceback is not None and out is None:  # no folder to keep it in
+            print(exc.traceback, end="", file=sys.stderr)
         print(f"regen-hil: split-report: a ride failed: {exc}", file=sys.stderr)
         return 1
     finally:
@@ -874,7 +908,7 @@ def cmd_split_report(args: argparse.Namespace) -> int:
     if report.status != "completed":  # the rides that finished, as a stopped sweep keeps them
         print(f"regen-hil: split-report {report.status}: {len(report.rows)} of "
               f"{1 + len(SPLIT_MODES)} rides finished", file=sys.stderr)
-        return 1
+        return exit_status(report.status)
     return 0
 
 
@@ -920,7 +954,11 @@ def cmd_dbc_frames(args: argparse.Namespace) -> int:
         raise UserError("--errors lists the frames with an error; --stats counts them already: "
                         "give one of the two")
     check_recording_path(args.log)
-    codec = Codec()
+    if args.dbc is not None:
+        from .dbc_check import usable_database
+
+        usable_database(args.dbc)  # a bad DBC is one line naming it, as c-header says it
+    codec = Codec(args.dbc) if args.dbc is not None else Codec()
     selection = frames.Selection(
         frames.message_ids(codec, args.message),
         args.start if args.start is not None else 0.0,
@@ -943,7 +981,7 @@ def cmd_dbc_frames(args: argparse.Namespace) -> int:
         rows = frames.stats(args.log, codec, selection, shape)
         print(frames.format_stats(rows))
         loads = frames.bus_loads(codec, shape, rows, selection)
-        dbc_pct = check(DBC_PATH, shape.period_s).total_load_pct  # as the nodes send
+        dbc_pct = check(args.dbc or DBC_PATH, shape.period_s).total_load_pct  # as nodes send
         for load in loads:
             print(frames.format_load(load, dbc_pct, several=len(loads) > 1))
         note = note or frames.late_note(shape, rows)
@@ -971,7 +1009,11 @@ def cmd_params(args: argparse.Namespace) -> int:
     from .params import iter_params
     from .scenario import load_checked_vehicle, refused_as_is
 
-    name, tree = load_checked_vehicle(args.vehicle)  # one no ride accepts: refused here too
+    if args.vehicle and args.vehicle_option and args.vehicle != args.vehicle_option:
+        raise UserError(f"params: vehicle given twice, {args.vehicle} and --vehicle "
+                        f"{args.vehicle_option}; give one")
+    vehicle = args.vehicle_option or args.vehicle or "m365-bench"
+    name, tree = load_checked_vehicle(vehicle)  # one no ride accepts: refused here too
     read, refused = [], []
     for p in iter_params(tree):
         reason = refused_as_is(tree, p.name)
@@ -995,8 +1037,12 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     args = parser.parse_args(argv)
     if args.command == "node" and argv is None:  # its stdout and stderr: pipes to a harness
         hang_up_on_broken_pipe()
+    interrupts.taken.clear()  # (a test's earlier call in this process)
     with terminate_as_interrupt():
-        return _dispatch(parser, args)
+        status = _dispatch(parser, args)
+        if argv is None:  # the process's own command, ended: no signal cuts its exit short
+            interrupts.done_with_signals()
+        return status
 
 
 def _command(parser: argparse.ArgumentParser, args: argparse.Namespace) -> int:
@@ -1043,16 +1089,30 @@ def _dispatch(parser: argparse.ArgumentParser, args: argparse.Namespace) -> int:
         return 1
     except OSError as exc:  # a file or folder that cannot be written (a full disk, /proc): one line
         out = getattr(args, "out", None)  # a write() names no file: then at least the folder
-        where = (f"{exc.filename}: " if exc.filename else
-                 f"writing into {out}/: " if out is not None else "")
-        print(f"regen-hil: error: {where}{exc.strerror or exc}{_ride_recorded(args, out)}",
+        if exc.filename or exc.errno in WRITE_ERRNOS:
+            where = (f"{exc.filename}: " if exc.filename else
+                     f"writing into {out}/: " if out is not None else "")
+            said = f"{where}{exc.strerror or exc}"
+        else:  # no file's error (a socket's, an interface passing it on): as the OS says it
+            said = str(exc)
+        print(f"regen-hil: error: {said}{_ride_recorded(args, out)}", file=sys.stderr)
+        return 1
+    except can.CanError as exc:  # the bus failed (python-can's errors, a socket's among them)
+        interface = getattr(args, "interface", None)
+        bus = f"the {interface} bus" if interface else "the bus"
+        print(f"regen-hil: error: {bus}: {exc}{_ride_recorded(args, getattr(args, 'out', None))}",
               file=sys.stderr)
         return 1
     except KeyboardInterrupt:  # where a command had nothing of its own to close
         print("regen-hil: interrupted", file=sys.stderr)
-        return 1  # as an interrupted ride's, whenever it comes (README "Commands")
+        return interrupted_status()  # as an interrupted ride's, whenever it comes
     finally:
         outdir.release(failed)
+
+
+#: What a write into a file gives that names no file (a write() on an open file): the output
+#: folder is then named instead. Any other error without a file name is no file's.
+WRITE_ERRNOS = frozenset({errno.ENOSPC, errno.EDQUOT, errno.EFBIG, errno.EIO, errno.EROFS})
 
 
 def _ride_recorded(args: argparse.Namespace, out: Optional[Path]) -> str:

@@ -47,7 +47,10 @@ def send_schedule(codec: C.Codec, period_s: float) -> dict[int, int]:
 
 
 class LinkStats:
-    """What a node saw of the frames it acts on: counts, CRC failures and counter jumps."""
+    """What a node saw of the frames it acts on: counts, CRC failures and counter jumps, each
+    error counted once, at its frame, as ``dbc frames`` counts them: the alive counter may step
+    over the frames since the last good one of its id that failed their CRC (they were there,
+    not lost), so a corrupt frame is one CRC failure, not a jump at the next frame too."""
 
     def __init__(self) -> None:
         self.received = 0
@@ -55,7 +58,8 @@ class LinkStats:
         self.crc_errors = 0
         self.counter_jumps = 0
         self.by_message: dict[str, int] = {}
-        self._last: dict[int, int] = {}
+        self._monitors: dict[int, e2e.CounterMonitor] = {}
+        self._bad_since_good: dict[int, int] = {}
 
     def seen(self, frame_id: int, name: str, record: Any, sequence: bool = True) -> None:
         """Count a frame; ``sequence=False`` for one whose alive counter is no one sender's
@@ -64,13 +68,15 @@ class LinkStats:
         self.by_message[name] = self.by_message.get(name, 0) + 1
         if not record.crc_ok:
             self.crc_errors += 1
+            self._bad_since_good[frame_id] = self._bad_since_good.get(frame_id, 0) + 1
             return
         if not sequence:
             return
-        last = self._last.get(frame_id)
-        if last is not None and record.counter != e2e.next_counter(last):
+        monitor = self._monitors.setdefault(frame_id, e2e.CounterMonitor())
+        bad = self._bad_since_good.pop(frame_id, 0)
+        monitor.max_delta = 1 + min(bad, e2e.COUNTER_MODULO - 2)
+        if not e2e.status_accepted(monitor.check(record.counter)):
             self.counter_jumps += 1
-        self._last[frame_id] = record.counter
 
     @property
     def e2e_errors(self) -> int:
@@ -177,7 +183,17 @@ class FirmwareNode:
         self._tx_counter = {C.ESC_CMD: 0, C.FW_STATUS: 0}
         self._bits_committed = 0  # fault bits seen, but for a run of timeouts still going on
         self.fault_steps = 0
-        self.init_steps = 0  # periods spent waiting on the throttle interlock (state INIT)
+        # Periods in INIT: before the first arm (the power-up interlock), and after it (a fault
+        # such as MOTOR_STALL or THROTTLE_FAULT, or a long outage, asked for a re-arm: the
+        # throttle released to zero), with the faults that led to those re-arms and when the
+        # first of them came.
+        self.init_steps = 0
+        self.rearm_steps = 0
+        self._armed_once = False
+        self._cause_bits = 0  # fault bits since the scooter last was armed
+        self._cause_t_s: Optional[float] = None
+        self.rearm_bits = 0
+        self.first_rearm_fault_t_s: Optional[float] = None
         self._trailing_comm_steps = 0
         self._trailing_bits = 0
         self.last_output: Optional[Outputs] = None
@@ -247,8 +263,22 @@ class FirmwareNode:
         self.last_output = out
         # Faults count once every input has been heard: before that, in real time, the plant
         # may simply not have started yet.
+        if out.state not in (states.INIT, states.FAULT):
+            self._armed_once = True
+            self._cause_bits = 0
+            self._cause_t_s = None
+        elif self._armed_once and out.fault_bits:
+            if self._cause_t_s is None:  # (the t_s signals.csv gives this step)
+                self._cause_t_s = round((self.step_index + 1) * self.config.control_period_s, 6)
+            self._cause_bits |= out.fault_bits
         if out.state == states.INIT and self.inputs_seen:
-            self.init_steps += 1
+            if not self._armed_once:
+                self.init_steps += 1
+            else:
+                self.rearm_steps += 1
+                self.rearm_bits |= self._cause_bits
+                if self.first_rearm_fault_t_s is None:
+                    self.first_rearm_fault_t_s = self._cause_t_s
         # A run of input timeouts still going on when STOP arrives is the plant having finished
         # first (in real time the firmware keeps stepping until told): counted apart.
         counted = bool(out.fault_bits) and self.inputs_seen
@@ -288,7 +318,10 @@ class FirmwareNode:
                 "fault_steps": self.fault_steps - self._shutdown_steps(),
                 "shutdown_timeout_steps": self._shutdown_steps(),
                 "queued_frame_steps": self.queued_frame_steps,
-                "interlock_s": round(self.init_steps * self.config.control_period_s, 6)}
+                "interlock_s": round(self.init_steps * self.config.control_period_s, 6),
+                "rearm_s": round(self.rearm_steps * self.config.control_period_s, 6),
+                "rearm_fault_bits": self.rearm_bits,
+                "first_rearm_fault_t_s": self.first_rearm_fault_t_s}
 
 
 def ride_steps(duration_s: float, period_s: float) -> int:

@@ -5,9 +5,13 @@ Writes reproduce.json and reproduce.csv into the output folder (default
 runs/reproduce-<timestamp>/), and one figure per study, <study>.png, beside them: the curves
 behind the rows (recorded by the run itself, ``run(..., traces=...)``; nothing is simulated
 twice) with the published figures marked, to compare with the papers' figures. The exit status
-is 1 when any figure is out of tolerance.
+is 1 when any figure is out of tolerance, 128 + the signal's number when interrupted.
 Tolerances: 3 % relative for every figure REFERENCE.md gives; ``energy_balance_error_pct`` must
-be <= 0.1; yes/no checks must hold; rows without a published figure are reported, not judged.
+be <= 0.1 (absolute, in %); yes/no checks must hold; rows without a published figure, or with
+an approximate one, are reported, not judged (their tolerance is null; ``tolerance_kind`` says
+"relative" or "absolute" for the others). A row's note is a numbered footnote under its study's
+table; a reference value this project computed is marked "c", an approximate one "~"
+(``reference`` in the records: "published", "computed" or "approximate").
 
 A row is *derived* (``Row.derived``) when its published figure was used to fix a model input
 (e.g. a mass or gear ratio worked out from that very figure): agreeing with it checks the
@@ -88,7 +92,7 @@ def reproduce(study: str = "all", out_dir: Optional[Path] = None, progress: bool
                 study_rows = module.run(None, case_done(name), traces=traces)
                 rows += study_rows
                 with no_interrupts():  # both files of the same studies, or neither replaced
-                    write_tables(out_dir, rows)
+                    write_tables(out_dir, rows, names[:done + 1], names)
                     written = len(rows)
                 done += 1
                 figures.submit(name, traces)
@@ -115,12 +119,17 @@ def reproduce(study: str = "all", out_dir: Optional[Path] = None, progress: bool
     return rows
 
 
-def write_tables(out_dir: Path, rows: list[Row]) -> None:
+def write_tables(out_dir: Path, rows: list[Row], studies_done: list[str],
+                 studies: list[str]) -> None:
     """reproduce.json and reproduce.csv of ``rows``, each replaced whole (written beside under
-    a temporary name, then renamed), so a stop never leaves half a file."""
+    a temporary name, then renamed), so a stop never leaves half a file. reproduce.json says
+    which ``studies`` were asked for, which are done and whether that is all of them
+    (``complete``): a reproduce interrupted, or killed, between two studies left a file that
+    looked like a finished one."""
     records = [_record(r) for r in rows]
     json_tmp = out_dir / ".reproduce.json.tmp"
-    json_tmp.write_text(json.dumps(records, indent=2))
+    json_tmp.write_text(json.dumps({"complete": studies_done == studies, "studies": studies,
+                                    "studies_done": studies_done, "rows": records}, indent=2))
     csv_tmp = out_dir / ".reproduce.csv.tmp"
     with csv_tmp.open("w", newline="") as f:
         writer = csv.DictWriter(f, fieldnames=list(records[0]))
@@ -204,11 +213,24 @@ def _status(r: Row) -> str:
     return "derived" if r.derived else "ok"
 
 
+def tolerance_of(r: Row) -> tuple[Optional[float], Optional[str]]:
+    """A row's tolerance and its kind: "relative" (a fraction of the published figure),
+    "absolute" (in the row's unit: the energy balance's limit, in %), or (None, None) for a
+    row that is not judged (no published figure, or an approximate one)."""
+    if r.quantity == BALANCE_QUANTITY:
+        return r.tolerance, "absolute"
+    if not r.judged:
+        return None, None
+    return r.tolerance, "relative"
+
+
 def _record(r: Row) -> dict[str, Any]:
+    tolerance, kind = tolerance_of(r)
     return {"study": r.study, "preset": PRESETS[r.study], "case": r.case, "quantity": r.quantity,
-            "published": r.published, "simulated": r.simulated, "unit": r.unit,
-            "relative_error": r.relative_error, "tolerance": r.tolerance, "ok": r.ok,
-            "derived": r.derived, "note": r.note}
+            "published": r.published, "reference": None if r.published is None else r.reference,
+            "simulated": r.simulated, "unit": r.unit, "relative_error": r.relative_error,
+            "tolerance": tolerance, "tolerance_kind": kind, "ok": r.ok, "derived": r.derived,
+            "note": r.note}
 
 
 def _fmt(x: Optional[float]) -> str:
@@ -217,22 +239,42 @@ def _fmt(x: Optional[float]) -> str:
     return f"{x:.6g}"
 
 
+#: How the printed table marks a reference value that is no published figure, and the line
+#: under the table that says so.
+MARKS = {"computed": ("{} c", "c: computed here (e.g. a cycle's length), not a published figure"),
+         "approximate": ("~{}", "~: an approximate published figure, shown, not judged")}
+
+
 def format_tables(rows: list[Row]) -> str:
+    """Per study, a table of its rows, with each row's note as a numbered footnote under it
+    (a note shared by several rows numbered once) and what the marks on a reference mean."""
     out = []
     for study in dict.fromkeys(r.study for r in rows):
         out.append(f"\n== {study} ({PRESETS[study]}) ==")
-        head = ("case", "quantity", "published", "simulated", "unit", "rel.err", "tol", "ok")
+        head = ("case", "quantity", "published", "simulated", "unit", "rel.err", "tol", "note",
+                "ok")
         table = [head]
+        notes: dict[str, int] = {}
+        marks: dict[str, str] = {}
         for r in rows:
             if r.study != study:
                 continue
             rel = "-" if r.relative_error is None else f"{100 * r.relative_error:+.2f}%"
-            tol = (f"<= {r.tolerance:g}" if r.quantity == BALANCE_QUANTITY else
-                   "-" if r.published is None else f"{100 * r.tolerance:g}%")
-            table.append((r.case, r.quantity, _fmt(r.published), _fmt(r.simulated), r.unit,
-                          rel, tol, _status(r)))
+            tolerance, kind = tolerance_of(r)
+            tol = ("-" if tolerance is None else f"<= {tolerance:g}" if kind == "absolute" else
+                   f"{100 * tolerance:g}%")
+            published = _fmt(r.published)
+            if r.published is not None and r.reference in MARKS:
+                form, legend = MARKS[r.reference]
+                published = form.format(published)
+                marks[r.reference] = legend
+            note = f"[{notes.setdefault(r.note, len(notes) + 1)}]" if r.note else ""
+            table.append((r.case, r.quantity, published, _fmt(r.simulated), r.unit, rel, tol,
+                          note, _status(r)))
         widths = [max(len(row[i]) for row in table) for i in range(len(head))]
         out += ["  ".join(c.ljust(w) for c, w in zip(row, widths)).rstrip() for row in table]
+        out += [f"  [{n}] {note}" for note, n in notes.items()]
+        out += [f"  {legend}" for legend in marks.values()]
     return "\n".join(out)
 
 
@@ -253,8 +295,15 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
 
 
 def main(args: argparse.Namespace) -> int:
-    from .outdir import choose_out_dir
+    from . import outdir
+    from .interrupts import interrupted_status
 
     study = args.study if args.study == "all" else study_name(args.study)
-    rows = reproduce(study, choose_out_dir(args.out, "reproduce"), progress=not args.no_progress)
+    out = outdir.choose_out_dir(args.out, "reproduce")
+    try:
+        rows = reproduce(study, out, progress=not args.no_progress)
+    except KeyboardInterrupt:  # said on stdout ("interrupted after ..."): one message, as run's
+        if not (out / "reproduce.json").is_file():
+            outdir.release(failed=True)  # no study done: the folder made for it goes
+        return interrupted_status()
     return 0 if all(r.ok for r in rows) else 1

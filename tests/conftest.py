@@ -16,16 +16,11 @@ import pytest  # noqa: E402
 @pytest.fixture(scope="session")
 def udp_multicast_channel():
     """A private udp_multicast channel that works here; skips the test where the machine has
-    no multicast at all (a container without it), as the plugin's hil_run does."""
-    from hil import bus
-    from hil.errors import UserError
+    no multicast at all, or fails it under ``REGEN_HIL_REQUIRE_BUS=1``, as the plugin's
+    hil_run does."""
+    from hil.pytest_plugin import udp_multicast_channel
 
-    try:
-        channel = bus.private_channel("udp_multicast")
-        bus.open_bus("udp_multicast", channel).shutdown()
-    except UserError as exc:
-        pytest.skip(f"no udp_multicast bus here: {exc}")
-    return channel
+    return udp_multicast_channel()
 
 
 def _asc_relative(asc_text: str) -> str:
@@ -48,3 +43,25 @@ def _asc_relative(asc_text: str) -> str:
 def asc_relative():
     """``asc_relative(text) -> text``: an absolute-time ASC log rewritten with relative times."""
     return _asc_relative
+
+
+def _phase_scenario(folder, name, phases, settings=None):
+    """``folder/<name>.toml``, a ``[[phase]]`` ride of m365-bench with seed 1: each of
+    ``phases`` (dicts) a ``[[phase]]`` table, ``settings`` its ``[set]``; returns its path."""
+    import json
+
+    lines = [f"name = {json.dumps(name)}", 'vehicle = "m365-bench"', "seed = 1"]
+    for phase in phases:
+        lines += ["[[phase]]", *(f"{key} = {json.dumps(value)}" for key, value in phase.items())]
+    lines += ["[set]", *(f"{json.dumps(key)} = {json.dumps(value)}"
+                         for key, value in (settings or {}).items())]
+    path = folder / f"{name}.toml"
+    path.write_text("\n".join(lines) + "\n")
+    return path
+
+
+@pytest.fixture(scope="session")
+def phase_scenario():
+    """``phase_scenario(folder, name, phases, settings=None) -> Path``: a [[phase]] scenario
+    TOML of m365-bench (seed 1) written into ``folder``."""
+    return _phase_scenario

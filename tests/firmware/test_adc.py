@@ -1,5 +1,7 @@
 """Sensor conversions: integer counts -> mV -> mA / mV, Hall period -> speed, lever travel."""
 
+import math
+
 import pytest
 
 from firmware import adc
@@ -67,6 +69,22 @@ def test_divider_mv_to_bus_mv(tap_mv: int, top: int, bottom: int, bus_mv: int) -
     assert adc.divider_mv_to_bus_mv(tap_mv, top, bottom) == bus_mv
 
 
+@pytest.mark.parametrize(("x", "n"), [
+    (2.5, 3), (3.5, 4), (-2.5, -3), (0.5, 1), (-0.5, -1), (2.4999999999999996, 2),
+    (0.49999999999999994, 0), (1e15 + 0.5, 1_000_000_000_000_001), (0.0, 0), (-0.0, 0),
+])
+def test_round_half_away_rounds_halves_away_from_zero_as_c_lround(x: float, n: int) -> None:
+    assert adc.round_half_away(x) == n
+
+
+def test_a_half_way_hall_travel_rounds_up_as_a_c_port_would() -> None:
+    # A gear that puts the travel per shaft revolution exactly half-way between two whole um,
+    # the lower one even: Python's round() took it down to 100000.
+    gear = 2.0 * math.pi * 0.1e6 / 100000.5
+    assert adc.hall_shaft_travel_um(0.1, gear) == 100000.5
+    assert adc.hall_circumference_um(0.1, gear) == 100001
+
+
 def test_circumference_of_the_m365_wheel() -> None:
     assert adc.hall_circumference_um(0.109) == 684867  # 2 pi 0.109 m = 0.6848672 m
 
@@ -87,10 +105,9 @@ def test_hall_period_to_speed_mmps(period_us: int, mmps: int) -> None:
     assert adc.hall_period_to_speed_mmps(period_us, 684867, 90) == mmps
 
 
-def lever(counts: int) -> adc.LeverReading:
-    """The bench lever: idle 662, full 3475, valid 250..3900 counts, 5 % deadband."""
+def lever(counts: int) -> float:
+    """The bench lever: idle 662, full 3475, 5 % deadband."""
     return adc.lever_counts_to_fraction(counts, idle_counts=662, full_counts=3475,
-                                        valid_min_counts=250, valid_max_counts=3900,
                                         deadband=0.05)
 
 
@@ -106,24 +123,20 @@ def lever(counts: int) -> adc.LeverReading:
     ],
 )
 def test_lever_fraction_with_deadband(counts: int, fraction: float) -> None:
-    reading = lever(counts)
-    assert reading.fault is False
-    assert reading.fraction == pytest.approx(fraction)
+    assert not adc.lever_fault(counts, 250, 3900)
+    assert lever(counts) == pytest.approx(fraction)
 
 
 @pytest.mark.parametrize("counts", [0, 249, 3901, 4095])
-def test_lever_outside_window_is_a_fault_reading_zero(counts: int) -> None:
-    reading = lever(counts)
-    assert reading == (0.0, True)
+def test_lever_outside_window_is_a_fault(counts: int) -> None:
+    assert adc.lever_fault(counts, 250, 3900)
 
 
 def test_lever_map_is_continuous_at_the_deadband_edge() -> None:
     edge = 662 + 0.05 * 2813  # 802.65 counts
-    just_past = lever(int(edge) + 1)
-    assert 0.0 < just_past.fraction < 0.001
+    assert 0.0 < lever(int(edge) + 1) < 0.001
 
 
 def test_lever_map_is_monotone() -> None:
-    fractions = [lever(n).fraction
-                 for n in range(250, 3901)]
+    fractions = [lever(n) for n in range(250, 3901)]
     assert all(b >= a for a, b in zip(fractions, fractions[1:]))

@@ -112,12 +112,14 @@ def test_the_dbc_has_the_attributes_vector_tools_expect():
 def test_start_values_are_what_the_sensors_give_at_rest_and_zero_elsewhere():
     """The raw value a receiver assumes before the first frame: the plant's ACS712s at 0 A,
     its throttle and brake released, a wheel at standstill; 0 (none, off, Init) otherwise."""
+    import random
+
     from plant.config import SensorConfig
-    from plant.sensors import (HALL_PERIOD_MAX_US, acs712_output_v, ads1015_counts,
-                               handlebar_counts)
+    from plant.sensors import HALL_PERIOD_MAX_US, Ads1015, acs712_front_end, handlebar_counts
 
     sensors = SensorConfig()
-    zero_a = ads1015_counts(acs712_output_v(0.0, sensors), sensors)
+    zero_a = Ads1015(sensors, (acs712_front_end(sensors),) * 4, (0.0,) * 4, random.Random(0),
+                     (0.0,) * 4).counts[0]  # what the plant's converter reads at 0 A
     released = handlebar_counts(0.0, sensors)
     at_rest = {("SENSOR_ADC", "BusCurrentRaw"): zero_a,
                ("SENSOR_ADC", "SupercapCurrentRaw"): zero_a,
@@ -519,3 +521,18 @@ def test_a_codec_reads_a_dbc_rewritten_since_it_was_last_loaded(tmp_path):
                                  'BA_ "GenMsgCycleTime" BO_ 256 4;'))
     assert C.Codec(path).cycle_s["ESC_CMD"] == 0.004
     assert C.Codec().db is C.Codec().db  # the package's DBC, parsed once
+
+
+def test_a_signal_without_a_range_is_a_one_line_error_naming_the_dbc_line(tmp_path):
+    """It was an assert, which python -O drops: the check then compared None with a float."""
+    from hil.errors import UserError
+
+    text = C.DBC_PATH.read_text()
+    line = next(i for i, row in enumerate(text.splitlines(), 1) if "SG_ MotorCurrentCmd " in row)
+    path = tmp_path / "no-range.dbc"
+    path.write_text(text.replace("(0.01,0) [-300|300]", "(0.01,0) [0|0]", 1))
+    with pytest.raises(UserError) as refused:
+        C.Codec(path).signal_range("ESC_CMD", "MotorCurrentCmd")
+    assert str(refused.value) == (f"{path}:{line}: field ESC_CMD.MotorCurrentCmd: has no "
+                                  "[minimum|maximum] range, which the codec clamps to")
+    assert C.Codec(path).signal_range("ESC_CMD", "SupercapCurrentCmd") == (-60.0, 60.0)

@@ -256,8 +256,9 @@ def test_stats_periods_are_the_dbcs_cycle_times_on_a_lock_step_log(logs, capsys,
                       "max ms", "late", "CRC errors", "jumps", "repeats", "malformed"]
     msgs, _ = read_back(logs[fmt])
     counts = Counter(NAMES[m.arbitration_id] for m in msgs)
-    assert set(rows) == {m.name for m in DB.messages}  # SPEED_TARGET, HIL_CTRL: none sent
-    for message in DB.messages:
+    # SPEED_TARGET, a cyclic message, none sent: a row of 0; HIL_CTRL, an event one: no row
+    assert set(rows) == {m.name for m in DB.messages} - {"HIL_CTRL"}
+    for message in (m for m in DB.messages if m.name in rows):
         row = rows[message.name]
         assert int(row["count"]) == counts[message.name]
         assert row["id"] == f"0x{message.frame_id:03X}"
@@ -268,7 +269,7 @@ def test_stats_periods_are_the_dbcs_cycle_times_on_a_lock_step_log(logs, capsys,
             # each frame stamped within its period, after those sent before it
             assert message.cycle_time - 0.5 < float(row["min ms"]) <= message.cycle_time
             assert message.cycle_time <= float(row["max ms"]) < message.cycle_time + 0.5
-    assert rows["HIL_CTRL"]["cycle ms"] == "event" and rows["SPEED_TARGET"]["mean ms"] == "-"
+    assert rows["SPEED_TARGET"]["count"] == "0" and rows["SPEED_TARGET"]["mean ms"] == "-"
     assert total_row(lines)[:2] == ["total", str(len(msgs))]
 
 
@@ -345,8 +346,14 @@ def test_a_log_of_two_buses_shows_channels_and_log_channel_picks_one(log, tmp_pa
     assert only == [line.replace("can1  ", "") for line in lines if "  can1  " in line]
     _, stats, _ = frames(capsys, path, "--stats")
     table = stats[:next(i for i, line in enumerate(stats) if line.startswith("total"))]
-    assert [line.split()[:2] for line in table[-2:]] == [["can1", "HIL_CTRL"],
+    on = Counter(line.split()[0] for line in table[1:])
+    assert [line.split()[:2] for line in table[-2:]] == [["can1", "FW_STATUS"],
                                                            ["can1", "unknown"]]
+    # SPEED_TARGET, never sent, has its row of 0 on one channel (the first of the most DBC
+    # frames), not on every channel of the log
+    assert [line.split()[:4] for line in table if "SPEED_TARGET" in line] == [
+        ["can0", "SPEED_TARGET", "0x140", "0"]]
+    assert on == {"can0": 6, "can1": 6}
 
 
 @pytest.mark.parametrize("make, args, message", [
@@ -377,6 +384,26 @@ def test_bad_input_is_one_line_naming_file_and_line_and_exit_2(tmp_path, capsys,
     code, lines, err = frames(capsys, *args)
     assert code == 2 and lines == []
     assert err.startswith(f"regen-hil: error: {message}") and err.count("\n") == 1
+
+
+@pytest.mark.parametrize("fmt, name, kind", [
+    ("blf", "copy.log", "a BLF file (it starts with LOGG) named .log: rename it copy.blf"),
+    ("asc", "copy.log", "a Vector ASC log (its first line is an ASC header's) named .log: "
+                        "rename it copy.asc"),
+    ("candump", "copy.asc", "a candump -L log (its first line is a candump frame's) named "
+                            ".asc: rename it copy.log"),
+    ("asc", "copy.blf", "a Vector ASC log (its first line is an ASC header's) named .blf: "
+                        "rename it copy.asc"),
+])
+def test_a_log_under_another_formats_suffix_is_named_as_what_it_is(logs, tmp_path, capsys, fmt,
+                                                                     name, kind):
+    """A BLF copied to .log was "not a readable bus log ... got 'LOGG\\x00...'"."""
+    path = tmp_path / name
+    path.write_bytes(logs[fmt].read_bytes())
+    for args in ([], ["--stats"]):
+        code, lines, err = frames(capsys, path, *args)
+        assert (code, lines, err) == (2, [], f"regen-hil: error: {path}: not a readable bus "
+                                             f"log: {kind}\n")
 
 
 def _cut_logs(logs, tmp_path):
@@ -609,6 +636,26 @@ def test_remote_and_error_frames_of_an_asc_log(logs, tmp_path, capsys):
                           "  0.999995  error frame"]
 
 
+def test_vectors_other_asc_events_are_no_frames_and_not_refused(logs, tmp_path, capsys):
+    """Status, statistics, error frames, J1939 transport and CAN FD lines (as CANoe writes
+    them) are no classic frame's line: the frame check passes them to python-can's reader."""
+    text = logs["asc"].read_text().splitlines()
+    end = text.index("End TriggerBlock")
+    text[end:end] = [
+        " 0.999900 CAN 1 Status:chip status error passive - TxErr: 132 RxErr: 0",
+        " 0.999910 1  Statistic: D 0 R 0 XD 0 XR 0 E 0 O 0 B 0.00%",
+        " 0.999920 1 ErrorFrame Flags = 0xe CodeExt = 0x20a2 Code = 0x82 ID = 0 DLC = 0",
+        " 0.999930 1  J1939TP FEE3p        6    0  0   -   Rx   d 9 A0 0F A6 60 3B D1 40 1F DE",
+        " 0.999940 CANFD   1 Rx        300      Name_1 1 0 8  8 01 02 03 04 05 06 07 08   1 2",
+        " 0.999950 1  6F9             Rx   d 2 05 0C  Length = 240015 BitCount = 124 ID = 1785"]
+    path = tmp_path / "events.asc"
+    path.write_text("\n".join(text) + "\n")
+    code, lines, err = frames(capsys, path)
+    assert (code, err) == (0, "")
+    assert lines[-3:] == ["  0.999920  error frame", "  0.999940  300  unknown FD [8] 01 02 03 "
+                          "04 05 06 07 08", "  0.999950  6F9  unknown [2] 05 0C"]
+
+
 @pytest.mark.parametrize("text", ["", "date Thu Dec 24 04:39:31.920 2026\nbase hex  timestamps "
                                       "absolute\ninternal events logged\nBegin Triggerblock Thu "
                                       "Dec 24 04:39:31.920 2026\nEnd TriggerBlock\n"])
@@ -690,3 +737,104 @@ def test_time_going_backwards_is_named_in_seconds_from_the_first_frame(log, tmp_
     assert err == (f"regen-hil: error: {path}:{line}: field timestamp: {adc[0]:.6f} s goes "
                    f"backwards (the previous frame 110 is at {adc[5]:.6f} s; times from the "
                    "log's first frame)\n")
+
+
+BENCH_DBC = """VERSION ""
+
+NS_ :
+
+BS_:
+
+BU_: BMS
+
+BO_ 256 PACK: 6 BMS
+ SG_ Voltage : 0|16@1+ (0.01,0) [0|100] "V" Vector__XXX
+ SG_ Current : 16|16@1- (0.01,0) [-300|300] "A" Vector__XXX
+
+BA_DEF_ BO_ "GenMsgCycleTime" INT 0 10000;
+BA_ "GenMsgCycleTime" BO_ 256 2;
+"""
+
+
+def test_dbc_decodes_with_another_dbc_and_gives_no_e2e_verdict_where_it_has_none(log, tmp_path,
+                                                                                capsys):
+    """A bench capture made with another DBC: its messages by its names, no E2E verdict for a
+    message without <NAME>_CRC and <NAME>_Counter, the project's ids unknown."""
+    dbc = tmp_path / "bench.dbc"
+    dbc.write_text(BENCH_DBC)
+    msgs, t0 = read_back(log)
+    pack = next(m for m in msgs if m.arbitration_id == 0x100)
+    volts = int.from_bytes(pack.data[:2], "little") * 0.01
+    code, lines, err = frames(capsys, log, "--dbc", dbc, "--message", "PACK", "--end", "0.01")
+    assert (code, err) == (0, "")
+    assert lines[0] == f"{pack.timestamp - t0:10.6f}  100  PACK(Voltage: {volts:.2f} V, Current: " \
+                       f"{int.from_bytes(pack.data[2:4], 'little', signed=True) * 0.01:.2f} A)"
+    _, lines, _ = frames(capsys, log, "--dbc", dbc, "--message", "110", "--end", "0.01")
+    assert lines and all(" 110  unknown [8] " in line for line in lines)
+    _, lines, _ = frames(capsys, log, "--dbc", dbc, "--stats")
+    assert stats_table(lines)[1]["PACK"]["count"] == str(sum(m.arbitration_id == 0x100
+                                                             for m in msgs))
+
+
+@pytest.mark.parametrize("text, message", [
+    (None, ": no such file"),
+    (BENCH_DBC + "\nBO_ 256 AGAIN: 2 BMS\n SG_ X : 0|8@1+ (1,0) [0|255] \"\" Vector__XXX\n",
+     ":16: AGAIN (0x100): frame id 0x100 already belongs to PACK (line 9)"),
+    ("BO_ 256 PACK: 6 BMS\n SG_ Voltage : 0|16@1+ >>garbage\n", ":2: cantools cannot parse it"),
+])
+def test_a_bad_dbc_is_one_line_naming_it_and_nothing_is_printed(log, tmp_path, capsys, text,
+                                                                message):
+    dbc = tmp_path / "bad.dbc"
+    if text is not None:
+        dbc.write_text(text)
+    for args in ([], ["--stats"]):
+        code, lines, err = frames(capsys, log, "--dbc", dbc, *args)
+        assert (code, lines) == (2, [])
+        assert err.startswith(f"regen-hil: error: {dbc}{message}") and err.count("\n") == 1
+
+
+def test_stats_give_an_event_message_no_period_count_malformed_frames_apart_and_list_the_seen(
+        log, tmp_path, capsys):
+    """HIL_CTRL's START and STOP 2 s apart were its "period"; a malformed SENSOR_ADC was in
+    SENSOR_ADC's count, periods and load; one frame on can1 listed every DBC message there."""
+    from hil import codec as C
+
+    codec = C.Codec()
+    at = {}
+
+    def edit(lines):
+        first, _, _, _ = candump_line(lines[0])
+        last, _, _, _ = candump_line(lines[-1])
+        i = at["i"] = index_of(lines, "SENSOR_ADC", 10)
+        stamp, channel, ident, data = candump_line(lines[i])
+        lines[i] = f"({stamp:.6f}) {channel} {ident:03X}#{data[:7].hex().upper()} R"
+        start, stop = (codec.hil_ctrl(command, k, period_s=0.002 if k == 0 else None)
+                       for k, command in enumerate((C.CMD_START, C.CMD_STOP)))
+        lines[:0] = [f"({first:.6f}) can0 7F0#{start[1].hex().upper()} R"]
+        lines += [f"({last:.6f}) can0 7F0#{stop[1].hex().upper()} R",
+                  f"({last:.6f}) can1 110#{data.hex().upper()} R"]
+
+    path = copy_with(log, tmp_path, edit)
+    msgs, t0 = read_back(log)
+    span = msgs[-1].timestamp - t0
+    adc = [m for m in msgs if m.arbitration_id == 0x110]
+    code, lines, err = frames(capsys, path, "--stats")
+    assert (code, err) == (0, "")
+    table = lines[:next(i for i, line in enumerate(lines) if line.startswith("total"))]
+    header = re.split(r"\s{2,}", table[0].strip())
+    rows = [dict(zip(header, line.split())) for line in table[1:]]
+    by = {(r["channel"], r["message"], r["id"]): r for r in rows}
+    assert by[("can0", "HIL_CTRL", "0x7F0")] | {"load %": ""} == {
+        "channel": "can0", "message": "HIL_CTRL", "id": "0x7F0", "count": "2", "load %": "",
+        "cycle ms": "event", "mean ms": "-", "min ms": "-", "max ms": "-", "late": "0",
+        "CRC errors": "0", "jumps": "0", "repeats": "0", "malformed": "0"}
+    sensor, malformed = by[("can0", "SENSOR_ADC", "0x110")], by[("can0", "malformed", "0x110")]
+    assert (sensor["count"], sensor["malformed"]) == (str(len(adc) - 1), "0")
+    assert float(sensor["max ms"]) == pytest.approx(4.0, abs=0.5)  # over the malformed one
+    assert float(sensor["load %"]) == pytest.approx(
+        100 * (len(adc) - 1) * (55 + 80) / span / 500e3, abs=0.005)
+    assert (malformed["count"], malformed["malformed"], malformed["mean ms"]) == ("1", "1", "-")
+    assert float(malformed["load %"]) == pytest.approx(100 * (55 + 70) / span / 500e3, abs=0.005)
+    assert [(r["message"], r["count"]) for r in rows if r["channel"] == "can1"] == [
+        ("SENSOR_ADC", "1")]
+    assert total_row(lines)[1] == str(len(msgs) + 3)

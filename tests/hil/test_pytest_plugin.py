@@ -46,11 +46,11 @@ def test_plant_is_the_preset_scooter_at_rest_with_seed_1(plant):
 @pytest.mark.parametrize("fraction", [0.0, 0.1, 0.25, 0.5, 0.9, 1.0])
 def test_lever_fractions_read_back_as_given_after_the_deadband(frames, fw_config, fraction):
     c = fw_config
-    reading = adc.lever_counts_to_fraction(
-        frames.throttle_counts(fraction), c.throttle_idle_counts, c.throttle_full_counts,
-        c.throttle_valid_min_counts, c.throttle_valid_max_counts, c.throttle_deadband)
-    assert not reading.fault
-    assert reading.fraction == pytest.approx(fraction, abs=1e-3)
+    counts = frames.throttle_counts(fraction)
+    assert not adc.lever_fault(counts, c.throttle_valid_min_counts, c.throttle_valid_max_counts)
+    reading = adc.lever_counts_to_fraction(counts, c.throttle_idle_counts,
+                                           c.throttle_full_counts, c.throttle_deadband)
+    assert reading == pytest.approx(fraction, abs=1e-3)
 
 
 @pytest.mark.parametrize("current_a", [-20.0, -1.5, 0.0, 3.0, 25.0])
@@ -385,6 +385,19 @@ def test_hil_run_skips_where_no_multicast_works(hil_run, monkeypatch):
     monkeypatch.setattr(bus, "multicast_problem", lambda *args, **kwargs: "no route to host")
     with pytest.raises(pytest.skip.Exception, match="no udp_multicast bus here"):
         hil_run("m365-urban", duration_s=1)
+
+
+def test_hil_run_fails_where_no_multicast_works_and_the_bus_is_required(hil_run, monkeypatch):
+    """CI sets REGEN_HIL_REQUIRE_BUS=1: on a machine without multicast every HIL test was
+    skipped, and the suite passed without one."""
+    from hil import bus
+
+    monkeypatch.setattr(bus, "multicast_problem", lambda *args, **kwargs: "no route to host")
+    monkeypatch.setenv("REGEN_HIL_REQUIRE_BUS", "1")
+    with pytest.raises(BaseException) as raised:  # (a skip too: it must not be one)
+        hil_run("m365-urban", duration_s=1)
+    assert raised.type is pytest.fail.Exception
+    assert raised.match(r"no udp_multicast bus here: .*no route to host.*REGEN_HIL_REQUIRE_BUS=1")
 
 
 def test_bad_arguments_are_refused_before_riding(sil, hil_run, replay):

@@ -307,6 +307,27 @@ def test_params_of_a_study_vehicle_lists_what_its_rides_read():
     assert "plant.study.target_slip" not in names  # only with study.brake_slip_control = true
 
 
+def test_params_of_the_hev_lists_no_speed_loop_gain_it_never_reads():
+    """`params hev-brake` listed the EV speed loop's gains, which only a profile ride reads and
+    the HEV (slip control) rides no profile: --set refused them on every ride it allows."""
+    names = [line.split()[0] for line in run_cli("params", "hev-brake").stdout.splitlines()[1:]]
+    assert "plant.study.target_slip" in names
+    assert not [n for n in names if n.startswith("plant.study.speed_k")]
+    refused = [line for line in run_cli("params", "hev-brake", "--all").stdout.splitlines()
+               if line.startswith("plant.study.speed_kp_nm_per_mps ")]
+    assert len(refused) == 1 and "this vehicle rides no profile" in refused[0]
+
+
+def test_params_takes_the_vehicle_as_option_too():
+    """Every other command takes --vehicle; `params --vehicle X` was "unrecognized"."""
+    by_option = run_cli("params", "--vehicle", "ev-speed-pi")
+    assert by_option.returncode == 0, by_option.stderr
+    assert by_option.stdout == run_cli("params", "ev-speed-pi").stdout
+    both = run_cli("params", "m365", "--vehicle", "ev-speed-pi")
+    assert both.returncode == 2 and both.stderr.splitlines() == [
+        "regen-hil: error: params: vehicle given twice, m365 and --vehicle ev-speed-pi; give one"]
+
+
 def test_dbc_check_prints_the_load_and_passes():
     result = run_cli("dbc", "check")
     assert result.returncode == 0, result.stdout
@@ -339,10 +360,12 @@ def test_two_process_socketcan_run_matches_sil(tmp_path, sil_run):
     assert {m.channel for m in can.LogReader(str(out / "bus.log"))} == {VCAN}
 
 
-@pytest.mark.parametrize("fmt,name", [("asc", "bus.asc"), ("blf", "bus.blf")])
-def test_vector_log_formats_are_read_back_whole(tmp_path, fmt, name):
+@pytest.mark.parametrize("fmt,name,option", [("asc", "bus.asc", "--bus-log"),
+                                             ("blf", "bus.blf", "--log-format")])
+def test_vector_log_formats_are_read_back_whole(tmp_path, fmt, name, option):
+    """run's option is spelt as sil's, --bus-log; its old name, --log-format, still works."""
     out = tmp_path / fmt
-    assert main(["run", "--interface", "virtual", "--duration", "2", "--log-format", fmt,
+    assert main(["run", "--interface", "virtual", "--duration", "2", option, fmt,
                  "--out", str(out), "--no-progress"]) == 0
     s = read_summary(out)
     frames = decode_log(out / name)
@@ -507,3 +530,20 @@ def test_a_run_whose_firmware_node_alone_is_interrupted_says_interrupted(tmp_pat
                            "end (a signal to it)"), s["status"]
     assert json.loads((out / "firmware.json").read_text())["status"] == "interrupted"
     assert "exit status 1" not in stdout + stderr
+
+
+def test_nodes_that_cannot_be_started_leave_no_partial_folder(tmp_path, monkeypatch, capsys):
+    """A node's python that cannot be run (permission denied) left a folder with an empty
+    bus.log, no summary.json and no marker: a failed start is now one line and no output."""
+    from hil import node_procs
+
+    python = tmp_path / "python"
+    python.write_text("not an executable\n")
+    python.chmod(0o644)
+    monkeypatch.setattr(node_procs.sys, "executable", str(python))
+    out = tmp_path / "run"
+    assert main(["run", "--duration", "1", "--out", str(out), "--no-progress"]) == 1
+    err = capsys.readouterr().err.splitlines()
+    assert err[-1] == (f"regen-hil: error: {python}: cannot start a node process: "
+                       "Permission denied"), err
+    assert not out.exists()

@@ -27,22 +27,9 @@ SCENARIO = "m365-coast"
 # coasting (the 26 s the sweep used to ride of it). A 100 kg rider reaches the 25 km/h limit
 # after 11 s of throttle, so every case still coasts from top speed; m365-coast then only holds
 # that speed for longer.
-COAST_TOML = """name = "m365-coast-short"
-vehicle = "m365-bench"
-seed = 1
-[[phase]]
-duration_s = 2
-throttle = 0.0
-[[phase]]
-duration_s = 12
-throttle = 1.0
-[[phase]]
-duration_s = 4
-throttle = 0.0
-[set]
-"firmware.kers_level" = "strong"
-"firmware.cruise_enabled" = false
-"""
+COAST_PHASES = [{"duration_s": 2, "throttle": 0.0}, {"duration_s": 12, "throttle": 1.0},
+                {"duration_s": 4, "throttle": 0.0}]
+COAST_SETTINGS = {"firmware.kers_level": "strong", "firmware.cruise_enabled": False}
 DURATION_S = 18.0
 
 
@@ -55,10 +42,9 @@ def run_cli(*args, **kw):
 
 
 @pytest.fixture(scope="module")
-def swept(tmp_path_factory):
+def swept(tmp_path_factory, phase_scenario):
     tmp = tmp_path_factory.mktemp("sweep")
-    scenario = tmp / "m365-coast-short.toml"
-    scenario.write_text(COAST_TOML)
+    scenario = phase_scenario(tmp, "m365-coast-short", COAST_PHASES, COAST_SETTINGS)
     out = tmp / "out"
     varies = sweep.parse_vary(["firmware.kers_level=weak,strong",
                                "plant.vehicle.rider_mass_kg=60,100"])
@@ -211,7 +197,7 @@ def test_battery_peak_rms_and_recovered_pct_follow_from_the_ride(set_and_vary):
     (["--vary", "firmware.kers_level=weak", "--jobs", "0"], "--jobs 0: must be 1 or more"),
     (["--vary", "plant.rider.kp_per_mps=1,2"],  # a [[phase]] ride's levers are open-loop
      "--vary plant.rider.kp_per_mps=1: plant.rider.kp_per_mps: read only on a profile ride"),
-    ([], "give at least one --vary"),
+    ([], "the following arguments are required: --vary"),
 ])
 def test_bad_input_exits_2_with_one_line_and_no_output(tmp_path, args, fragment):
     out = tmp_path / "out"
@@ -236,11 +222,28 @@ def test_a_case_that_fails_ends_the_sweep_naming_it_and_keeps_the_rows_before(tm
     varies = sweep.parse_vary(["plant.vehicle.rider_mass_kg=60,80,100"])
     summary = sweep.sweep(SCENARIO, varies, tmp_path, duration_s=3.0, jobs=1)
     assert summary["status"] == "failed" and summary["finished"] == 1
+    # A bug's traceback is kept beside the rows (it was one line, with nothing to debug it by).
+    kept = tmp_path / "case-1-traceback.txt"
     assert summary["error"] == ("case 1 (plant.vehicle.rider_mass_kg=80) failed: "
-                                "ZeroDivisionError: float division by zero")
+                                f"ZeroDivisionError: float division by zero (traceback in {kept})")
     assert json.loads((tmp_path / "summary.json").read_text())["error"] == summary["error"]
+    text = kept.read_text()
+    assert text.startswith("Traceback (most recent call last):\n") and "in ride\n" in text
+    assert text.endswith("ZeroDivisionError: float division by zero\n")
     assert len((tmp_path / "sweep.csv").read_text().splitlines()) == 2  # header + case 0
     assert "error: case 1" in sweep.format_table(summary, tmp_path)
+
+
+def test_a_case_refused_as_bad_input_is_one_line_and_keeps_no_traceback(tmp_path, monkeypatch):
+    def ride(sc):
+        raise UserError("no such gear", "gears.toml:3", "gear")
+
+    monkeypatch.setattr(sweep, "ride_scenario", ride)
+    varies = sweep.parse_vary(["plant.vehicle.rider_mass_kg=60,80"])
+    summary = sweep.sweep(SCENARIO, varies, tmp_path, duration_s=3.0, jobs=1)
+    assert summary["error"] == ("case 0 (plant.vehicle.rider_mass_kg=60) failed: "
+                                "UserError: gears.toml:3: no such gear")
+    assert not list(tmp_path.glob("*traceback*"))
 
 
 def test_the_table_prints_a_count_of_fault_steps_whole():
@@ -273,7 +276,7 @@ def test_a_stop_keeps_the_finished_cases(tmp_path, jobs, signum):
         time.sleep(0.1)
     proc.send_signal(signum)
     _, err = proc.communicate(timeout=60)
-    assert proc.returncode == 1, err
+    assert proc.returncode == 128 + signum, err
     summary = json.loads((out / "summary.json").read_text())
     assert summary["status"] == "interrupted"
     assert 1 <= summary["finished"] < summary["cases"] == 8
@@ -289,8 +292,8 @@ def test_a_case_failing_in_a_worker_process_is_reported_by_its_own_error(tmp_pat
     process died" (CaseFailed could not be rebuilt from its args)."""
     import pickle
 
-    again = pickle.loads(pickle.dumps(sweep.CaseFailed(3, "ValueError: no")))
-    assert (again.index, str(again)) == (3, "ValueError: no")
+    again = pickle.loads(pickle.dumps(sweep.CaseFailed(3, "ValueError: no", "Traceback ...")))
+    assert (again.index, str(again), again.traceback) == (3, "ValueError: no", "Traceback ...")
     varies = sweep.parse_vary(["firmware.kers_level=weak,strong"])
     cases = sweep.make_cases(varies)
     good = load_scenario(SCENARIO, cases[0].overrides, 1.0)
@@ -301,11 +304,12 @@ def test_a_case_failing_in_a_worker_process_is_reported_by_its_own_error(tmp_pat
         list(sweep.run_cases(cases, [good, bad], jobs=2))
     assert failed.value.index == 1
     assert "step_s" in str(failed.value) and "worker process died" not in str(failed.value)
+    assert failed.value.traceback.startswith("Traceback (most recent call last):")
 
 
-def test_the_cases_ride_the_scenario_as_checked_not_as_the_file_is_later(tmp_path):
-    scenario = tmp_path / "s.toml"
-    scenario.write_text(COAST_TOML)
+def test_the_cases_ride_the_scenario_as_checked_not_as_the_file_is_later(tmp_path,
+                                                                         phase_scenario):
+    scenario = phase_scenario(tmp_path, "s", COAST_PHASES, COAST_SETTINGS)
     varies = sweep.parse_vary(["firmware.kers_level=weak,strong"])
     cases = sweep.make_cases(varies)
     checked = sweep.check_cases(str(scenario), cases, varies, 3.0, None)
@@ -375,7 +379,7 @@ def test_a_ctrl_c_while_the_workers_start_prints_no_traceback_from_them(tmp_path
         time.sleep(0.01)
     os.killpg(proc.pid, signal.SIGINT)  # as a terminal's Ctrl-C does
     _, err = proc.communicate(timeout=60)
-    assert proc.returncode == 1, err
+    assert proc.returncode == 130, err
     assert "Traceback" not in err and "KeyboardInterrupt" not in err, err
     summary = json.loads((out / "summary.json").read_text())
     assert summary["status"] == "interrupted", summary["error"]  # no worker died
@@ -624,7 +628,7 @@ def test_a_hangup_to_the_process_group_mid_sweep_prints_no_traceback(tmp_path):
         time.sleep(0.1)
     os.killpg(proc.pid, signal.SIGHUP)
     _, err = proc.communicate(timeout=60)
-    assert proc.returncode == 1, err
+    assert proc.returncode == 129, err
     assert "Traceback" not in err and "resource_tracker" not in err, err
     summary = json.loads((out / "summary.json").read_text())
     assert summary["status"] == "interrupted" and summary["finished"] >= 1
@@ -670,3 +674,11 @@ def test_a_plot_of_too_many_lines_to_label_says_so_instead_of_a_legend(monkeypat
                      [r for r in rows if r["firmware.max_regen_current_a"] == 10.0],
                      tmp_path / "sweep.png")
     assert all(ax.get_legend() is not None for ax in drawn["fig"].axes)
+
+
+def test_the_usage_shows_vary_as_required():
+    """`sweep --help` showed ``[--vary ...]``, optional, though a sweep without one is refused."""
+    proc = run_cli("sweep", "--help")
+    out, _ = proc.communicate(timeout=120)
+    usage = " ".join(out.split("\n\n", 1)[0].split())
+    assert " --vary NAME=V1,V2,..." in usage and "[--vary" not in usage
