@@ -127,6 +127,7 @@ class Controller:
         self._target.reset()
         self._slip.reset()
         self._vehicle_speed.reset()
+        self._fraction_gate.rearm()
         self._target_enable = False
         self._target_withheld = False  # a stall dropped the target: wait for enable = 0
         self._target_speed_mps = 0.0
@@ -509,6 +510,7 @@ class Controller:
                 c.max_drive_current_a, c.cruise_max_regen_a, c.speed_loop_rate_a_per_s)
         elif throttle_current_a > 0.0:
             demand_a = throttle_current_a
+            self._fraction_gate.rearm()  # the next release is judged by the law's threshold
         elif self._throttle_target > 0.0 and not fm.drive_allowed():
             # Drive blocked (an empty pack) with the throttle held open: freewheel; coast
             # regen would brake a rider who is asking to go.

@@ -189,8 +189,10 @@ class FractionResumeGate:
     """The constant_fraction law's hysteresis: once its regeneration has faded out at or below
     ``min_speed_mps`` it resumes only above ``min_speed_mps + band_mps``. Without it a kart
     coasting down a hill the law outbrakes held that speed with the law switching on and off
-    every ~0.1 s (0 <-> -40 A at 2.51 m/s on -10 %). On at the start (nothing has faded out);
-    a band of 0 is the bare threshold."""
+    every ~0.1 s (0 <-> -40 A at 2.51 m/s on -10 %). On at the start (nothing has faded out)
+    and again whenever the rider drives (``rearm``): a release is judged by the law's own
+    threshold, as the study words it, and only a coast that has faded out needs the band. A
+    band of 0 is the bare threshold."""
 
     def __init__(self, min_speed_mps: float, band_mps: float) -> None:
         self.min_speed_mps = min_speed_mps
@@ -204,6 +206,10 @@ class FractionResumeGate:
         elif speed_mps > self.min_speed_mps + self.band_mps:
             self.on = True
         return self.on
+
+    def rearm(self) -> None:
+        """The rider drives: the next release regenerates above the law's threshold again."""
+        self.on = True
 
 
 def target_decel_regen_a(decel_mps2: float, mass_kg: float, wheel_radius_m: float,

@@ -118,3 +118,23 @@ def test_a_negative_constant_fraction_resume_band_is_refused() -> None:
     with pytest.raises(ValueError, match=r"coast_fraction_resume_band_mps.*must be >= 0"):
         validate(FirmwareConfig()._replace(coast_fraction_resume_band_mps=-0.1))
     validate(FirmwareConfig()._replace(coast_fraction_resume_band_mps=0.0))
+
+
+def test_a_release_after_driving_regenerates_above_the_fraction_law_threshold(
+        make_bench: Callable[..., "Bench"]) -> None:
+    """The resume band holds a coast that has faded out (a downhill at the threshold); a rider
+    who then drives and lets go at 2.8 m/s, inside the band, gets the study's -0.5 T_max(w)
+    released above 2.5 m/s (the band had kept it off until 3.0 m/s)."""
+    bench = make_bench(regen_law="constant_fraction", battery_charge_current_limit_a=50.0)
+    bench.start()
+    bench.battery_v = 38.0
+    bench.speed_mps = 5.0
+    assert bench.run_s(1.0).motor_current_cmd_a < -1.0  # coasting above the threshold
+    bench.speed_mps = 2.4
+    assert bench.run_s(1.0).motor_current_cmd_a == 0.0  # faded out
+    bench.speed_mps = 2.8
+    assert bench.run_s(1.0).motor_current_cmd_a == 0.0  # inside the band: stays off
+    bench.throttle(0.5)
+    assert bench.run_s(0.5).motor_current_cmd_a > 0.0
+    bench.throttle(0.0)
+    assert bench.run_s(1.0).motor_current_cmd_a < -1.0  # a new release, above 2.5 m/s

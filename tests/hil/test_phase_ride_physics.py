@@ -70,7 +70,11 @@ def test_ev_braking_never_draws_on_the_battery_and_friction_takes_over_at_low_sp
     with (out / "signals.csv").open() as f:
         rows = [{k: float(v) for k, v in r.items() if v != ""} for r in csv.DictReader(f)]
     braking = [r for r in rows if r["brake"] > 0.0 and r["throttle"] == 0.0]
-    assert braking and max(r["battery_power_w"] for r in braking) <= 0.0
+    # At rest under the pedal the brake's w / theta regularisation lets the wheel creep
+    # (-4e-4 rad/s) and the ideal controller brings a -0.01 A leftover winding current to zero
+    # through a slightly negative voltage: 7e-7 W from the battery. Anything a watt-hour meter
+    # could see (1 mW) is a draw.
+    assert braking and max(r["battery_power_w"] for r in braking) <= 1e-3
     assert min(r["battery_power_w"] for r in braking) < -1000.0  # it does regenerate
     # below the speed where the back-EMF can carry the braking current, friction takes over
     slow = [r for r in braking if 0.5 < r["speed_mps"] < 3.0]
