@@ -73,6 +73,8 @@ class Controller:
         # The laws chosen by name, decided once (a C port compares no strings per step).
         self._envelope_drive = c.drive_law == "torque_envelope"
         self._fraction_coast = c.regen_law == "constant_fraction"
+        self._fraction_gate = regen.FractionResumeGate(c.coast_fraction_min_speed_mps,
+                                                       c.coast_fraction_resume_band_mps)
         self._decel_coast = c.regen_law == "target_decel"
         self._coast_decel_mps2 = (c.coast_decel_high_mps2 if c.coast_decel_level == "high"
                                   else c.coast_decel_low_mps2)
@@ -125,6 +127,7 @@ class Controller:
         self._target.reset()
         self._slip.reset()
         self._vehicle_speed.reset()
+        self._fraction_gate.rearm()
         self._target_enable = False
         self._target_withheld = False  # a stall dropped the target: wait for enable = 0
         self._target_speed_mps = 0.0
@@ -507,6 +510,7 @@ class Controller:
                 c.max_drive_current_a, c.cruise_max_regen_a, c.speed_loop_rate_a_per_s)
         elif throttle_current_a > 0.0:
             demand_a = throttle_current_a
+            self._fraction_gate.rearm()  # the next release is judged by the law's threshold
         elif self._throttle_target > 0.0 and not fm.drive_allowed():
             # Drive blocked (an empty pack) with the throttle held open: freewheel; coast
             # regen would brake a rider who is asking to go.
@@ -729,7 +733,7 @@ class Controller:
             target_a = regen.constant_fraction_regen_a(
                 speed_mps, c.coast_fraction, c.coast_fraction_min_speed_mps, c.wheel_radius_m,
                 c.motor_max_torque_nm, c.motor_max_power_w, c.motor_torque_constant_nm_per_a,
-                c.gear_ratio)
+                c.gear_ratio) if self._fraction_gate.allows(speed_mps) else 0.0
         elif self._decel_coast:
             decel = self._coast_decel_mps2
             target_a = regen.target_decel_regen_a(decel, c.vehicle_mass_kg, c.wheel_radius_m,
