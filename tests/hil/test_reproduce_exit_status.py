@@ -77,7 +77,8 @@ def test_the_records_say_which_rows_are_judged_how_and_the_table_shows_notes_and
              *rows(20.0, 0.0, True)]
     monkeypatch.setattr(hev, "run", lambda *a, **k: given)
     assert main(["reproduce", "hev", "--out", str(tmp_path), "--no-progress"]) == 0
-    records = {r["quantity"]: r for r in json.loads((tmp_path / "reproduce.json").read_text())}
+    records = {r["quantity"]: r
+               for r in json.loads((tmp_path / "reproduce.json").read_text())["rows"]}
     assert [(q, r["tolerance"], r["tolerance_kind"], r["reference"], r["ok"])
             for q, r in records.items()] == [
         ("cycle length driven", 0.03, "relative", "computed", True),
