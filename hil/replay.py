@@ -461,8 +461,9 @@ def replay(recording: Path, scenario: Scenario, out_dir: Path,
         total = count_steps(recording, tree, codec, log_channel, cut=cut, holes=holes)
     except KeyboardInterrupt:
         # Ctrl-C while the recording is still being checked (a long log takes seconds): it
-        # ends as any interrupted replay does, status "interrupted" and exit 1, with nothing
-        # replayed and so no replay.csv, bus.log or plot, only summary.json saying so.
+        # ends as any interrupted replay does, status "interrupted" and exit 128 + the signal
+        # (exit_status), with nothing replayed and so no replay.csv, bus.log or plot, only
+        # summary.json saying so.
         summary = _summary("interrupted", recording, scenario, is_log, log_channel, bus, period,
                            None, {})
         summary["note"] = "interrupted while checking the recording, before the first step"

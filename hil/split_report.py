@@ -22,7 +22,7 @@ from firmware.config import SPLIT_MODES
 from firmware.split import DCDC_MODES
 
 from .errors import UserError
-from .interrupts import no_interrupts
+from .interrupts import exit_status, no_interrupts
 from .scenario import load_scenario, require_can_path
 from .sweep import (Case, Figures, RowFile, check_cases, default_jobs, ride_cases,
                     summary_of)
@@ -155,7 +155,7 @@ def main(argv: Optional[list[str]] = None) -> int:
     args = parser.parse_args(argv)
     report = split_report(args.duration, args.scenario)
     print(format_table(report.rows))
-    return 0 if report.status == "completed" else 1
+    return exit_status(report.status)
 
 
 if __name__ == "__main__":

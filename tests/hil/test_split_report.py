@@ -141,3 +141,17 @@ def test_a_ride_that_hits_a_bug_keeps_its_traceback(out, tmp_path, monkeypatch, 
     traceback = (folder / "case-0-traceback.txt").read_text() if out else err
     assert traceback.startswith("Traceback (most recent call last):\n")
     assert "return 1 / 0" in traceback
+
+
+@pytest.mark.parametrize("taken, status", [([], 130), ([signal.SIGTERM], 143)])
+def test_python_m_split_report_exits_as_the_command_does_when_interrupted(
+        monkeypatch, capsys, taken, status) -> None:
+    """`python -m hil.split_report` returned 1 for an interrupted report, `regen-hil
+    split-report` 128 + the signal: one exit status for both."""
+    import hil.split_report as module
+    from hil import interrupts
+
+    monkeypatch.setattr(interrupts, "taken", list(taken))
+    monkeypatch.setattr(module, "split_report",
+                        lambda *a, **k: module.SplitReport([], "interrupted"))
+    assert module.main(["--duration", "1"]) == status
