@@ -499,7 +499,6 @@ def stats(path: Path, codec: C.Codec, selection: Selection = Selection(),
                                      else frame.cycle_s * 1e3, fd=frame.fd, kind=kind)
             row = rows[key]
             row.count += 1
-            row.late += frame.late
             if frame.name is not None and not kind:
                 dbc_frames[frame.channel] = dbc_frames.get(frame.channel, 0) + 1
             if kind != ERROR_FRAME and not frame.fd:
@@ -514,6 +513,9 @@ def stats(path: Path, codec: C.Codec, selection: Selection = Selection(),
                 row.period_sum_ms += gap_ms
                 row.period_min_ms = min(row.period_min_ms, gap_ms)
                 row.period_max_ms = max(row.period_max_ms, gap_ms)
+                # late by the row's own gap, the one its periods count: not inspect()'s, which
+                # a malformed frame of the id (a row of its own) splits
+                row.late += bool(row.cycle_ms) and gap_ms > LATE_CYCLES * row.cycle_ms
             if frame.error:
                 row.errors[frame.error] += 1
     home = (max(dbc_frames, key=lambda c: dbc_frames[c]) if dbc_frames

@@ -227,7 +227,9 @@ def test_errors_lists_exactly_the_damaged_frames_and_stats_counts_them(log, tmp_
     total = total_row(lines)
     late, crc, jumps, repeats, malformed = map(int, total[3:])
     assert (crc, jumps, repeats, malformed) == (kinds["crc"], kinds["drop"], 0, kinds["short"])
-    assert late == 1  # the SENSOR_ADC after the one left out
+    # the SENSOR_ADC after the one left out, and the RIDER_INPUT after the short one: RIDER_INPUT's
+    # periods leave that one out (a row of its own), so its next frame is two cycles after the last
+    assert late == 2
 
 
 def stats_table(lines):
@@ -774,6 +776,26 @@ def test_dbc_decodes_with_another_dbc_and_gives_no_e2e_verdict_where_it_has_none
     _, lines, _ = frames(capsys, log, "--dbc", dbc, "--stats")
     assert stats_table(lines)[1]["PACK"]["count"] == str(sum(m.arbitration_id == 0x100
                                                              for m in msgs))
+
+
+def test_a_messages_late_frames_are_those_its_periods_show_a_malformed_frame_apart(tmp_path,
+                                                                                   capsys):
+    """PACK every 2 ms, with a malformed (short) PACK 4 ms after the second frame and a good one
+    2 ms later: PACK's row, whose periods leave the malformed frame out, showed a 6 ms max and
+    0 late, and the malformed row (no periods) 1 late, by the gap that counted it."""
+    dbc = tmp_path / "bench.dbc"
+    dbc.write_text(BENCH_DBC)
+    log = tmp_path / "cap.log"
+    good, short = "100#010203040506", "100#01020304"
+    log.write_text("".join(f"({t:.6f}) can0 {frame}\n" for t, frame in [
+        (0.0, good), (0.002, good), (0.006, short), (0.008, good)]))
+    code, lines, err = frames(capsys, log, "--dbc", dbc, "--stats")
+    assert (code, err) == (0, "")
+    rows = stats_table(lines)[1]
+    assert (rows["PACK"]["count"], rows["PACK"]["max ms"], rows["PACK"]["late"]) == (
+        "3", "6.00", "1")
+    assert (rows["malformed"]["count"], rows["malformed"]["late"]) == ("1", "0")
+    assert total_row(lines)[3] == "1"
 
 
 @pytest.mark.parametrize("text, message", [
