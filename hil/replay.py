@@ -33,6 +33,7 @@ from . import loops
 from .errors import UserError
 from .nodes import FirmwareNode, Frame, LinkStats, firmware_refusal
 from .interrupts import no_interrupts
+from .node_procs import NodeInterrupted
 from .recorder import BusLog, SignalRecorder, write_json
 from .report import fault_list, fault_names, plot_after
 from .recordings import (BENCH_TARGET, LOG_SUFFIXES, Holes, Recorded, Step,
@@ -493,6 +494,8 @@ def replay(recording: Path, scenario: Scenario, out_dir: Path,
         status = "completed"
     except KeyboardInterrupt:
         status = "interrupted"
+    except NodeInterrupted as exc:  # a signal to the firmware node alone, as `run` says it
+        status = f"interrupted: {exc}"
     except RuntimeError as exc:  # the link timed out, or the firmware node failed
         status = f"failed: {exc}"
     finally:
@@ -810,8 +813,8 @@ class BusFirmware:
                     proc.wait(timeout=10.0)
                 except subprocess.TimeoutExpired:
                     raise RuntimeError("firmware node did not stop after HIL_CTRL STOP") from None
-                if proc.returncode != 0:
-                    raise RuntimeError(f"firmware node failed: {nodes.last_error('firmware')}")
+                if proc.returncode != 0:  # failed, or interrupted by a signal to it alone
+                    raise nodes.ended("firmware", self.out_dir)
         except BaseException:
             nodes.stop()
             raise

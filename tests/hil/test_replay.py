@@ -1057,3 +1057,37 @@ def test_a_firmware_node_killed_mid_replay_is_named_at_once(virtual_run, tmp_pat
     assert s["status"] == ("failed: firmware node failed before the replay's end: "
                            "killed by SIGKILL"), s["status"]
     assert s["node_exits"]["firmware"]["exit_status"] == -9
+
+
+def test_a_firmware_node_interrupted_alone_says_interrupted_as_run_does(virtual_run, tmp_path,
+                                                                        monkeypatch,
+                                                                        udp_multicast_channel):
+    """A firmware node that a signal of its own stopped (its report `interrupted`) and that
+    exited non-zero once the replay's loop was over made the replay `failed: firmware node
+    failed: ...`; `run` says `interrupted: the firmware node was interrupted (a signal to it)`,
+    exit 1 (the replay itself was not)."""
+    import signal
+
+    from hil import loops
+    from hil.node_procs import NodeProcesses
+
+    ready, started = NodeProcesses.await_ready, []
+
+    def ready_and_kept(self, *args, **kwargs):
+        ready(self, *args, **kwargs)
+        started.append(self.procs["firmware"])
+
+    def loop_then_a_signal_to_the_node(*args, **kwargs):
+        time.sleep(1.0)  # the node has START and is riding
+        started[0].send_signal(signal.SIGINT)
+        started[0].wait(timeout=30)
+
+    monkeypatch.setattr(NodeProcesses, "await_ready", ready_and_kept)
+    monkeypatch.setattr(loops, "plant_lockstep", loop_then_a_signal_to_the_node)
+    out = tmp_path / "replay"
+    assert main(["replay", str(virtual_run / "bus.log"), "--interface", "udp_multicast",
+                 "--channel", udp_multicast_channel, "--out", str(out), "--no-progress"]) == 1
+    s = summary(out)
+    assert s["status"] == "interrupted: the firmware node was interrupted (a signal to it)", \
+        s["status"]
+    assert json.loads((out / "firmware.json").read_text())["status"] == "interrupted"
