@@ -178,6 +178,18 @@ class Pacer:
         self.t0 = time.perf_counter()
         self.k = 0
         self.deadline_misses = 0
+        self._check_every = max(1, round(WAIT_SLICE_S / period_s))
+        self._next_check = self._check_every
+
+    def check_due(self) -> bool:
+        """Whether ``WAIT_SLICE_S`` or so of periods has gone by since the last time it said
+        so: when a loop looks at its other side (``watch``, ``harness_gone``). By the period
+        count reaching the next check, not by its being a multiple of it: ``tick`` jumps the
+        count over the periods it skips, which could jump every multiple under load."""
+        if self.k < self._next_check:
+            return False
+        self._next_check = self.k + self._check_every
+        return True
 
     def deadline(self) -> float:
         return self.t0 + (self.k + 1) * self.period_s
@@ -220,7 +232,6 @@ def plant_realtime(bus: can.BusABC, plant: PlantNode, timeout_s: float = 10.0,
     (``PlantNode.command_timeout_periods``); without one for ``timeout_s`` it gives up, as in
     lock-step. ``watch`` is called every ``WAIT_SLICE_S`` or so, as in lock-step."""
     pacer = Pacer(plant.period_s)
-    check_every = max(1, round(WAIT_SLICE_S / plant.period_s))
     every = max(1, plant.steps_total // 200)
     last_command = time.monotonic()
     while not plant.done and not plant.stop_requested:
@@ -234,7 +245,7 @@ def plant_realtime(bus: can.BusABC, plant: PlantNode, timeout_s: float = 10.0,
                               f"at step {plant.step_index}", pacer.deadline_misses)
         plant.step()
         pacer.tick()
-        if watch is not None and pacer.k % check_every == 0:
+        if watch is not None and pacer.check_due():
             watch()
         if progress is not None and plant.step_index % every == 0:
             progress(plant.step_index, plant.steps_total)
@@ -244,13 +255,12 @@ def plant_realtime(bus: can.BusABC, plant: PlantNode, timeout_s: float = 10.0,
 def firmware_realtime(bus: can.BusABC, firmware: FirmwareNode) -> int:
     """Steps every control period with whatever arrived (or nothing: safe outputs, fault bits)."""
     pacer = Pacer(firmware.config.control_period_s, catch_up=False)
-    check_every = max(1, round(WAIT_SLICE_S / firmware.config.control_period_s))
     while not firmware.stop_requested:
         _send(bus, firmware.step())
         pacer.receive_until_deadline(bus, firmware)
         _refused(bus, firmware)
         pacer.tick()
-        if pacer.k % check_every == 0 and harness_gone():
+        if pacer.check_due() and harness_gone():
             raise LinkTimeout("the harness that started this node is gone",
                               pacer.deadline_misses)
     return pacer.deadline_misses

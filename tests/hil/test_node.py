@@ -342,6 +342,50 @@ def test_a_realtime_plant_whose_firmware_is_silent_gives_up_naming_the_step(monk
     assert gave_up.value.deadline_misses >= plant.step_index > 0
 
 
+def jumping_ticks(monkeypatch, ticks, stop):
+    """Pacer.tick as under load: each tick after the first skips n - 1 periods (n: a
+    WAIT_SLICE_S of periods), so the period count runs 1, 1 + n, 1 + 2 n, ..., never a
+    multiple of n; the deadlines stay at the wall clock (t0 moved back). ``stop()`` after
+    ``ticks`` ticks."""
+    tick, count = loops.Pacer.tick, [0]
+
+    def jump(pacer):
+        tick(pacer)
+        count[0] += 1
+        if count[0] > 1:
+            skipped = round(loops.WAIT_SLICE_S / pacer.period_s) - 1
+            pacer.k += skipped
+            pacer.t0 -= skipped * pacer.period_s
+        if count[0] == ticks:
+            stop()
+
+    monkeypatch.setattr(loops.Pacer, "tick", jump)
+
+
+@pytest.mark.parametrize("side", ["plant", "firmware"])
+def test_a_realtime_loop_looks_at_its_other_side_though_its_pacer_skips_periods(monkeypatch,
+                                                                                side):
+    """A loop looked (the plant's ``watch``, the firmware's ``harness_gone``) when the period
+    count was a multiple of a slice's periods: a pacer that skips periods after overruns could
+    skip every multiple, and a dead node or harness went unnoticed for as long."""
+    plant, firmware, _ = make_nodes(load_scenario("m365-urban", (), 5.0, 1), C.Codec(), None,
+                                    100.0)
+    bus = open_bus("virtual", private_channel("virtual"))
+    looked = []
+    ticks = 6
+    try:
+        if side == "plant":
+            jumping_ticks(monkeypatch, ticks, lambda: setattr(plant, "stop_requested", True))
+            loops.plant_realtime(bus, plant, watch=lambda: looked.append(plant.step_index))
+        else:
+            jumping_ticks(monkeypatch, ticks, lambda: setattr(firmware, "stop_requested", True))
+            monkeypatch.setattr(loops, "harness_gone", lambda: looked.append(1) and False)
+            loops.firmware_realtime(bus, firmware)
+    finally:
+        bus.shutdown()
+    assert len(looked) == ticks - 1  # at each tick that passed a slice: all but the first
+
+
 @pytest.mark.parametrize("stall_periods", [3, 10, 250])
 def test_a_stall_counts_as_many_deadline_misses_in_the_firmware_as_in_the_plant(monkeypatch,
                                                                               stall_periods):
