@@ -217,13 +217,14 @@ def test_a_leading_plant_whose_stop_cannot_be_sent_still_writes_its_report(monke
 
     monkeypatch.setattr(cli.busmod, "open_bus", failing_after_start)
     report = tmp_path / "plant.json"
-    with pytest.raises(can.CanOperationError):
-        main(["node", "plant", "--channel", private_channel("udp_multicast"), "--duration", "1",
-              "--report", str(report)])
+    assert main(["node", "plant", "--channel", private_channel("udp_multicast"),
+                 "--duration", "1", "--report", str(report)]) == 1
     written = json.loads(report.read_text())
     assert written["status"].startswith("failed: Failed to transmit")
     assert written["stop_error"].startswith("HIL_CTRL STOP not sent: Failed to transmit")
-    assert "warning: HIL_CTRL STOP not sent" in capfd.readouterr().err
+    err = capfd.readouterr().err
+    assert "warning: HIL_CTRL STOP not sent" in err
+    assert "regen-hil: error: the udp_multicast bus: Failed to transmit" in err  # no traceback
 
 
 def test_the_firmware_reports_no_stop_outcome_until_a_stop_comes():
