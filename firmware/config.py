@@ -384,6 +384,13 @@ def periods(seconds: float, period_s: float) -> int:
     return int(math.floor(seconds / period_s + 0.5))
 
 
+#: The times the controller counts in whole control periods (``periods``, its MessageMonitor
+#: timeouts and step counters); each is checked to be 0 or at least one period as counted.
+PERIOD_COUNTED_TIMES = ("rider_timeout_margin_s", "comm_fault_resume_s", "safe_start_zero_s",
+                        "cruise_engage_delay_s", "target_timeout_s", "fault_holdoff_s",
+                        "stall_time_s")
+
+
 class _Invalid(ValueError):
     """A field that cannot work: its name and what is wrong (``validate`` adds the values)."""
 
@@ -603,8 +610,7 @@ def _require_values(c: FirmwareConfig) -> None:
     _require(c.speed_loop_rate_a_per_s >= 0.0, "speed_loop_rate_a_per_s", "must be >= 0")
     _require(c.target_kp_a_per_mps >= 0.0, "target_kp_a_per_mps", "must be >= 0")
     _require(c.target_ki_a_per_m >= 0.0, "target_ki_a_per_m", "must be >= 0")
-    _require(periods(c.target_timeout_s, c.control_period_s) >= 1, "target_timeout_s",
-             "must be at least one control period (control_period_s)")
+    _require(c.target_timeout_s > 0.0, "target_timeout_s", "must be > 0")
     _require(0.0 <= c.target_limit_margin_mps < c.speed_limit_mps, "target_limit_margin_mps",
              "must be >= 0 and below speed_limit_mps")
     _require(0.0 <= c.target_max_regen_a <= c.max_regen_current_a, "target_max_regen_a",
@@ -652,3 +658,10 @@ def _require_values(c: FirmwareConfig) -> None:
     _require(c.soe_gain_a_per_v >= 0.0, "soe_gain_a_per_v", "must be >= 0")
     _require(0.0 <= c.soe_regen_efficiency <= 1.0, "soe_regen_efficiency", "must be in [0, 1]")
     _require(c.dcdc_assist_threshold_a >= 0.0, "dcdc_assist_threshold_a", "must be >= 0")
+    # A time under half a period rounds to none: a stall time of 0.9 ms at 2 ms was a stall
+    # every step, a cruise delay as short engaged at once.
+    for name in PERIOD_COUNTED_TIMES:
+        seconds = getattr(c, name)
+        _require(seconds == 0.0 or periods(seconds, c.control_period_s) >= 1, name,
+                 "is counted in whole control periods (control_period_s) and rounds to none: "
+                 "give 0 or at least half a period")

@@ -5,7 +5,7 @@ from typing import Any
 
 import pytest
 
-from firmware.config import DOCS, FirmwareConfig, validate
+from firmware.config import DOCS, PERIOD_COUNTED_TIMES, FirmwareConfig, validate
 
 ALLOWED_TYPES = (int, float, bool, str, tuple[int, ...])
 
@@ -61,6 +61,7 @@ def test_defaults_are_valid() -> None:
         ("cruise_min_speed_mps", -5.0),
         ("cruise_min_speed_mps", 0.0),
         ("stall_current_a", 0.0),
+        ("target_timeout_s", 0.0),  # a timeout of no period: always timed out
         # a zero-current output the ADC cannot read: every frame latched OVERCURRENT
         ("bus_current_zero_mv", 25000),
         ("bank_current_zero_mv", -1),
@@ -117,6 +118,21 @@ def test_a_refused_value_is_shown_with_the_values_of_the_fields_its_rule_names()
     with pytest.raises(ValueError) as refused:  # a value the message shows is not repeated
         validate(FirmwareConfig()._replace(kers_level="max"))
     assert str(refused.value).startswith("FirmwareConfig.kers_level: 'max' is not one of")
+
+
+@pytest.mark.parametrize("field", PERIOD_COUNTED_TIMES)
+@pytest.mark.parametrize("period_s", [0.002, 0.005])
+def test_a_time_counted_in_periods_that_rounds_to_none_is_refused(field: str,
+                                                                   period_s: float) -> None:
+    """stall_time_s = 0.0009 at 2 ms rounded to 0 periods: MOTOR_STALL every step; a cruise
+    delay as short engaged at once. Half a period is one, the shortest time there is."""
+    c = FirmwareConfig(control_period_s=period_s)
+    with pytest.raises(ValueError) as refused:
+        validate(c._replace(**{field: 0.45 * period_s}))
+    assert str(refused.value).startswith(f"FirmwareConfig.{field} = {0.45 * period_s!r}: is "
+                                         "counted in whole control periods")
+    assert str(refused.value).endswith(f"(control_period_s = {period_s!r})")
+    validate(c._replace(**{field: 0.5 * period_s}))
 
 
 def test_the_current_sensors_arithmetic_stays_in_32_bits() -> None:
