@@ -69,6 +69,7 @@ class Ride(NamedTuple):
     columns: tuple[str, ...]
     col: Optional[Callable[[str], list[float]]] = None  # signals.csv's columns, read and checked
     cut: Optional[str] = None  # the line saying signals.csv was cut short (read_table)
+    killed: Optional[str] = None  # the note that the command that wrote it was killed
 
 
 class _Duplicate(Exception):
@@ -102,15 +103,15 @@ def read_ride(folder: Path) -> Ride:
     from .outdir import being_written, killed_writer
 
     path = folder / "summary.json"
-    # Its writer's marker first, whatever else is there: a command killed while it drew run.png
-    # left a summary.json, and one still writing may have written it already.
-    killed, busy = killed_writer(folder), being_written(folder)
-    if killed is not None or busy is not None:
-        has = "" if path.is_file() else "no summary.json in it: "
-        raise UserError(f"{has}{killed}" if killed else
-                        f"{busy}: compare it once that command has ended", str(folder))
+    # Its writer's marker first, whatever else is there: one still writing may have written
+    # summary.json already. A command killed after it wrote summary.json (while it drew
+    # run.png) left it whole: it is read, with a note saying so.
+    busy = being_written(folder)
+    if busy is not None:
+        raise UserError(f"{busy}: compare it once that command has ended", str(folder))
+    killed = killed_writer(folder)
     if not path.is_file():
-        raise UserError("no summary.json in it: not a run folder", str(folder))
+        raise UserError(f"no summary.json in it: {killed or 'not a run folder'}", str(folder))
     try:
         text = path.read_text(encoding="utf-8-sig")  # a UTF-8 byte-order mark is dropped
         summary = json.loads(text, object_pairs_hook=_no_duplicates)
@@ -159,7 +160,8 @@ def read_ride(folder: Path) -> Ride:
             for name in ("t_s", *(p[0] for p in PANELS if p[0] in columns)):
                 col(name)  # every cell plotted is a number, checked before anything is written
     return Ride(folder, summary, signals, columns, col,
-                _cut_note(summary, col, cut, folder / "signals.csv"))
+                _cut_note(summary, col, cut, folder / "signals.csv"),
+                None if killed is None else f"{folder}: {killed}")
 
 
 def _cut_note(summary: dict[str, Any], col: Optional[Callable[[str], list[float]]],
@@ -248,7 +250,7 @@ def compare(a: Ride, b: Ride, out_dir: Path) -> dict[str, Any]:
     if bases[0] != bases[1]:
         notes.append(f"energy_recovered_wh is counted differently: A as {_basis(bases[0])}, "
                      f"B as {_basis(bases[1])} (compare energy_battery_in_wh instead)")
-    notes += [ride.cut for ride in (a, b) if ride.cut]
+    notes += dict.fromkeys(note for ride in (a, b) for note in (ride.killed, ride.cut) if note)
     out_dir.mkdir(parents=True, exist_ok=True)
     panels = [p for p in PANELS if p[0] in a.columns and p[0] in b.columns
               and (p[0] != BANK_COLUMN or _has_bank(a) or _has_bank(b))]

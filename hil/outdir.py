@@ -86,16 +86,34 @@ def _release_last(failed: bool) -> None:
                 break
 
 
+#: What a marker that names no process (``pid N``) is called: one a kill cut short between
+#: its creation and its pid, or another program's.
+NO_PID = "a marker without a process id"
+#: A marker that names no process counts as a live writer's for this long after it was made
+#: (its writer may be about to write its pid), then as a killed one's.
+UNNAMED_MARKER_S = 2.0
+#: How much later than its marker a process may seem to have started and still be its
+#: writer: /proc's boot time is in whole seconds, and the wall clock may have been set since.
+START_SLACK_S = 10.0
+
+
 def writer_of(folder: Path) -> Optional[tuple[str, bool]]:
-    """Who holds ``folder``'s marker, as the marker says (``pid N``), and whether that command
-    still runs; None where the folder has no readable marker."""
+    """Who holds ``folder``'s marker, as the marker says (``pid N``, else ``NO_PID``), and
+    whether that command still runs: its pid is alive and that process started before the
+    marker was made (a later one got the pid of a killed writer); a marker naming no process
+    only while it is fresh (``UNNAMED_MARKER_S``). None where the folder has no readable
+    marker."""
+    marker = folder / CLAIM_FILE
     try:
-        text = (folder / CLAIM_FILE).read_text(encoding="utf-8").strip()
+        text = marker.read_text(encoding="utf-8").strip()
+        made_s = marker.stat().st_mtime
     except (OSError, UnicodeDecodeError):
         return None
     if not (text.startswith("pid ") and text[4:].isdigit()):
-        return (text or "a marker without a process id"), True
-    return text, _alive(int(text[4:]))
+        return NO_PID, time.time() - made_s < UNNAMED_MARKER_S
+    pid = int(text[4:])
+    started = _started_s(pid)
+    return text, _alive(pid) and (started is None or started <= made_s + START_SLACK_S)
 
 
 def being_written(folder: Path) -> Optional[str]:
@@ -130,8 +148,21 @@ def killed_writer(folder: Path) -> Optional[str]:
     if temps:
         what += (f" ({', '.join(temps)}: {'a file' if len(temps) == 1 else 'files'} it was "
                  "still writing, unfinished)")
-    return (f"the command that wrote it was killed ({CLAIM_FILE} left, its {text} no longer "
-            f"runs), {what}")
+    who = f"its {text} no longer runs" if text != NO_PID else NO_PID
+    return f"the command that wrote it was killed ({CLAIM_FILE} left, {who}), {what}"
+
+
+def _started_s(pid: int) -> Optional[float]:
+    """When process ``pid`` started, in seconds since the epoch (Linux's /proc: the boot time
+    and the process's start in clock ticks after it); None where that is not known."""
+    try:
+        stat = Path(f"/proc/{pid}/stat").read_text()
+        boot = next(int(line.split()[1]) for line in Path("/proc/stat").read_text().splitlines()
+                    if line.startswith("btime "))
+        ticks = int(stat.rsplit(")", 1)[1].split()[19])  # field 22, starttime
+        return boot + ticks / os.sysconf("SC_CLK_TCK")
+    except (OSError, ValueError, IndexError, StopIteration):
+        return None
 
 
 def _alive(pid: int) -> bool:
@@ -187,7 +218,7 @@ def _claim(folder: Path, made: list[Path]) -> Optional[str]:
         fd = os.open(marker, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o644)
     except FileExistsError:
         try:
-            return marker.read_text().strip() or "a marker without a process id"
+            return marker.read_text().strip() or NO_PID
         except OSError:
             return "its marker cannot be read"
     try:

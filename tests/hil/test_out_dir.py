@@ -96,27 +96,92 @@ def test_a_folder_left_by_a_killed_run_is_named_so_by_compare_and_by_out(tmp_pat
     assert sorted(p.name for p in empty.iterdir()) == [outdir.CLAIM_FILE]
 
 
-def test_a_run_killed_while_drawing_its_plot_is_refused_with_its_temporary_file_unfinished(
-        tmp_path, capsys):
+@pytest.fixture(scope="module")
+def ride(tmp_path_factory):
+    """A whole sil ride's folder (run.png, signals.csv, summary.json)."""
+    out = tmp_path_factory.mktemp("ride") / "ride"
+    assert sil("--out", str(out)).returncode == 0
+    return out
+
+
+def _left_by_a_kill(ride, folder, marker):
+    """``ride``'s files in ``folder`` as a kill while it drew run.png leaves them: its
+    summary.json whole, a 0-byte run.png.tmp, the marker (its text ``marker``) behind."""
+    folder.mkdir()
+    for name in ("signals.csv", "summary.json"):
+        (folder / name).write_bytes((ride / name).read_bytes())
+    (folder / "run.png.tmp").write_bytes(b"")
+    (folder / outdir.CLAIM_FILE).write_text(marker)
+    return folder
+
+
+def test_a_run_killed_while_drawing_its_plot_is_compared_with_a_note_and_refused_as_out(
+        ride, tmp_path, capsys):
     """A run SIGKILLed while it wrote run.png left summary.json and a 0-byte run.png.tmp: the
-    rerun called the .tmp whole, and compare took the folder with no word of the kill."""
+    rerun called the .tmp whole, and compare took the folder with no word of the kill. Then
+    compare refused it for good, though its summary.json is whole: it now reads it, saying
+    the command that wrote it was killed."""
     from hil.cli import main
 
-    left = tmp_path / "killed"
-    left.mkdir()
-    for name in ("signals.csv", "summary.json", "bus.log"):
-        (left / name).write_text("{}\n" if name == "summary.json" else "t_s\n0.01\n")
-    (left / "run.png.tmp").write_bytes(b"")
     pid = _dead_pid()
-    (left / outdir.CLAIM_FILE).write_text(f"pid {pid}\n")
+    left = _left_by_a_kill(ride, tmp_path / "killed", f"pid {pid}\n")
     killed = (f"the command that wrote it was killed (.regen-hil-writing left, its pid {pid} "
-              "no longer runs), what it recorded until then is whole in bus.log, signals.csv, "
+              "no longer runs), what it recorded until then is whole in signals.csv, "
               "summary.json (run.png.tmp: a file it was still writing, unfinished)")
-    assert main(["compare", str(left), str(left), "--out", str(tmp_path / "cmp")]) == 2
-    assert capsys.readouterr().err == f"regen-hil: error: {left}: {killed}\n"
+    assert main(["compare", str(left), str(ride), "--out", str(tmp_path / "cmp")]) == 0
+    assert f"note: {left}: {killed}\n" in capsys.readouterr().out
+    notes = __import__("json").loads((tmp_path / "cmp" / "compare.json").read_text())["notes"]
+    assert f"{left}: {killed}" in notes
     done = sil("--out", str(left))
     assert done.returncode == 2
     assert done.stderr == f"regen-hil: error: output folder {left}: {killed}; choose another --out\n"
+
+
+@pytest.mark.parametrize("marker", ["", "garbage\n", "reused"])
+def test_a_stale_marker_naming_no_live_writer_is_a_killed_ones(ride, tmp_path, capsys, marker):
+    """A marker that does not read ``pid N`` (a kill between its creation and its pid), or
+    names a pid a process started since has taken, counted as a live writer: compare refused
+    a folder with a whole summary.json for good, and --out called it being written."""
+    import os
+    import time
+
+    from hil.cli import main
+
+    sleeper = None
+    if marker == "reused":  # a live process the pid now belongs to, started after the marker
+        sleeper = subprocess.Popen([sys.executable, "-c", "import time; time.sleep(60)"])
+        marker = f"pid {sleeper.pid}\n"
+    try:
+        left = _left_by_a_kill(ride, tmp_path / "killed", marker)
+        an_hour_ago = time.time() - 3600
+        os.utime(left / outdir.CLAIM_FILE, (an_hour_ago, an_hour_ago))
+        who = (f"its pid {sleeper.pid} no longer runs" if sleeper
+               else "a marker without a process id")
+        assert main(["compare", str(left), str(ride), "--out", str(tmp_path / "cmp")]) == 0
+        assert (f"note: {left}: the command that wrote it was killed (.regen-hil-writing left, "
+                f"{who}), what it recorded") in capsys.readouterr().out
+        done = sil("--out", str(left))
+        assert done.returncode == 2 and done.stderr.startswith(
+            f"regen-hil: error: output folder {left}: the command that wrote it was killed "
+            f"(.regen-hil-writing left, {who})"), done.stderr
+    finally:
+        if sleeper is not None:
+            sleeper.kill()
+            sleeper.wait()
+
+
+def test_a_fresh_marker_naming_no_process_is_a_writer_about_to_write_its_pid(ride, tmp_path,
+                                                                          capsys, monkeypatch):
+    """Between the marker's creation and its pid a writer runs: a marker that new (here: any
+    marker of the last 10 minutes) is its."""
+    from hil.cli import main
+
+    monkeypatch.setattr(outdir, "UNNAMED_MARKER_S", 600.0)
+    left = _left_by_a_kill(ride, tmp_path / "new", "")
+    assert main(["compare", str(left), str(ride), "--out", str(tmp_path / "cmp")]) == 2
+    assert capsys.readouterr().err == (
+        f"regen-hil: error: {left}: is being written by another command (a marker without a "
+        "process id): compare it once that command has ended\n")
 
 
 def test_a_folder_another_live_command_writes_is_named_busy_not_merely_not_empty(tmp_path,
