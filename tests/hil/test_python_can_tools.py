@@ -11,7 +11,7 @@ from pathlib import Path
 
 import can
 
-from hil.bus import open_bus, private_channel
+from hil.bus import open_bus
 
 FRAMES = [can.Message(timestamp=k * 0.002, arbitration_id=0x110, is_extended_id=False,
                       data=bytes([k, 0x5A, 0, 0, 0, 0, 0, 0])) for k in range(20)]
@@ -42,9 +42,10 @@ def heard(tool, send):
     return got
 
 
-def test_can_logger_and_can_player_reach_a_pair_on_its_own_port(tmp_path):
-    """``-c GROUP@PORT`` is no channel these tools know; the README's lines are what works."""
-    group, port = private_channel("udp_multicast").rsplit("@", 1)
+def test_can_logger_and_can_player_reach_a_pair_on_its_own_port(tmp_path, udp_multicast_channel):
+    """``-c GROUP@PORT`` is no channel these tools know; the README's lines are what works
+    (skipped where the machine has no multicast, as every bus test is)."""
+    group, port = udp_multicast_channel.rsplit("@", 1)
     tool = ["-i", "udp_multicast", "-c", group, f"--bus-kwargs=port={port}"]
 
     def node_sends():

@@ -532,7 +532,8 @@ def test_a_run_whose_firmware_node_alone_is_interrupted_says_interrupted(tmp_pat
     assert "exit status 1" not in stdout + stderr
 
 
-def test_nodes_that_cannot_be_started_leave_no_partial_folder(tmp_path, monkeypatch, capsys):
+def test_nodes_that_cannot_be_started_leave_no_partial_folder(tmp_path, monkeypatch, capsys,
+                                                             udp_multicast_channel):
     """A node's python that cannot be run (permission denied) left a folder with an empty
     bus.log, no summary.json and no marker: a failed start is now one line and no output."""
     from hil import node_procs
@@ -542,7 +543,8 @@ def test_nodes_that_cannot_be_started_leave_no_partial_folder(tmp_path, monkeypa
     python.chmod(0o644)
     monkeypatch.setattr(node_procs.sys, "executable", str(python))
     out = tmp_path / "run"
-    assert main(["run", "--duration", "1", "--out", str(out), "--no-progress"]) == 1
+    assert main(["run", "--duration", "1", "--channel", udp_multicast_channel, "--out", str(out),
+                 "--no-progress"]) == 1
     err = capsys.readouterr().err.splitlines()
     assert err[-1] == (f"regen-hil: error: {python}: cannot start a node process: "
                        "Permission denied"), err
