@@ -1039,10 +1039,7 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
         hang_up_on_broken_pipe()
     interrupts.taken.clear()  # (a test's earlier call in this process)
     with terminate_as_interrupt():
-        status = _dispatch(parser, args)
-        if argv is None:  # the process's own command, ended: no signal cuts its exit short
-            interrupts.done_with_signals()
-        return status
+        return _dispatch(parser, args, own=argv is None)
 
 
 def _command(parser: argparse.ArgumentParser, args: argparse.Namespace) -> int:
@@ -1072,11 +1069,18 @@ def _command(parser: argparse.ArgumentParser, args: argparse.Namespace) -> int:
     return 2
 
 
-def _dispatch(parser: argparse.ArgumentParser, args: argparse.Namespace) -> int:
+def _dispatch(parser: argparse.ArgumentParser, args: argparse.Namespace,
+              own: bool = False) -> int:
+    """The command's exit status, its errors each one line. ``own``: the process's own
+    command (the console script's), whose stop signals are ignored once its status is known
+    (``done_with_signals``), so none cuts its exit short."""
     failed = True  # a command's output folder, left empty by an error, is removed
+    status: Optional[int] = None
     try:
         status = _command(parser, args)
         failed = False
+        if own:
+            interrupts.done_with_signals()
         # Output still buffered when the reader has gone (| head, | true) fails here, where it
         # is handled, not in the interpreter's last flush ("Exception ignored", status 120).
         sys.stdout.flush()
@@ -1104,6 +1108,11 @@ def _dispatch(parser: argparse.ArgumentParser, args: argparse.Namespace) -> int:
               file=sys.stderr)
         return 1
     except KeyboardInterrupt:  # where a command had nothing of its own to close
+        if status is not None:  # a signal as it ended, after its result: that stands
+            failed = False
+            if own:
+                interrupts.done_with_signals()
+            return status
         print("regen-hil: interrupted", file=sys.stderr)
         return interrupted_status()  # as an interrupted ride's, whenever it comes
     finally:

@@ -25,6 +25,13 @@ def start(*args, ctrl_c=signal.SIG_DFL):
                             preexec_fn=lambda: signal.signal(signal.SIGINT, ctrl_c))
 
 
+def run_script(code, *args):
+    """(exit status, stdout, stderr) of ``python -c CODE ARGS``, run to its end."""
+    done = subprocess.run([sys.executable, "-c", code, *args], capture_output=True, text=True,
+                          timeout=60)
+    return done.returncode, done.stdout, done.stderr
+
+
 def wait_for(path, min_bytes, proc, limit_s=90.0):
     deadline = time.monotonic() + limit_s
     while not (path.is_file() and path.stat().st_size >= min_bytes):
@@ -253,9 +260,7 @@ def test_a_ctrl_c_while_the_command_loads_ends_it_in_one_line():
         "sys.meta_path.insert(0, Interrupt())\n"
         "from hil.entry import main\n"
         "sys.exit(main())\n")
-    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
-                          timeout=60)
-    assert (done.returncode, done.stdout, done.stderr) == (130, "", "regen-hil: interrupted\n")
+    assert run_script(code) == (130, "", "regen-hil: interrupted\n")
 
 
 @pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGHUP])
@@ -272,10 +277,7 @@ def test_a_sigterm_while_the_command_loads_ends_it_as_a_ctrl_c_does(sig):
         "sys.meta_path.insert(0, Signal())\n"
         "from hil.entry import main\n"
         "sys.exit(main())\n")
-    done = subprocess.run([sys.executable, "-c", code, "sil"], capture_output=True, text=True,
-                          timeout=60)
-    assert (done.returncode, done.stdout, done.stderr) == (128 + sig, "",
-                                                           "regen-hil: interrupted\n")
+    assert run_script(code, "sil") == (128 + sig, "", "regen-hil: interrupted\n")
 
 
 def test_an_interrupt_before_the_ride_starts_exits_as_an_interrupted_ride(tmp_path,
@@ -339,10 +341,30 @@ def test_a_signal_after_the_command_has_ended_does_not_change_its_exit():
               "for sig in (signal.SIGTERM, signal.SIGINT, signal.SIGHUP):\n"
               "    os.kill(os.getpid(), sig)\n"
               "sys.exit(status)\n")
-    done = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True,
-                          timeout=60)
-    assert done.returncode == 0 and done.stderr == "", done.stderr
-    assert "m365-bench" in done.stdout
+    status, out, err = run_script(script)
+    assert (status, err) == (0, "")
+    assert "m365-bench" in out
+
+
+def test_a_signal_as_the_command_returns_its_status_does_not_change_it():
+    """A SIGTERM after the command had printed its result and returned, before the stop
+    signals were ignored, printed `regen-hil: interrupted` and exited 143. Here it comes as
+    they are about to be ignored (sent from done_with_signals), which no timing can miss."""
+    script = ("import os, signal, sys\n"
+              "from hil import interrupts\n"
+              "real, sent = interrupts.done_with_signals, []\n"
+              "def signalled_first():\n"
+              "    if not sent:\n"
+              "        sent.append(signal.SIGTERM)\n"
+              "        os.kill(os.getpid(), signal.SIGTERM)\n"
+              "    real()\n"
+              "interrupts.done_with_signals = signalled_first\n"
+              "sys.argv = ['regen-hil', 'list', 'vehicles']\n"
+              "from hil.entry import main\n"
+              "sys.exit(main())\n")
+    status, out, err = run_script(script)
+    assert (status, err) == (0, "")
+    assert "m365-bench" in out
 
 
 def test_a_process_with_workers_killed_outright_leaves_no_resource_tracker_warning():
