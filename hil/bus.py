@@ -25,9 +25,9 @@ from .errors import UserError
 
 INTERFACES = ("udp_multicast", "socketcan", "virtual")
 DEFAULT_INTERFACE = "udp_multicast"
-#: Where separately started nodes and tools meet by default (python-can's own default group).
 #: python-can's udp_multicast port, where a channel names none.
 NODE_PORT = inspect.signature(UdpMulticastBus.__init__).parameters["port"].default
+#: Where separately started nodes and tools meet by default (python-can's own default group).
 DEFAULT_NODE_CHANNEL = {
     "udp_multicast": UdpMulticastBus.DEFAULT_GROUP_IPv6,
     "socketcan": "vcan0",

@@ -156,7 +156,8 @@ def build_parser() -> argparse.ArgumentParser:
                           "name): candump -L text (bus.log, default), Vector ASC (bus.asc) or "
                           "Vector BLF (bus.blf); python-can reads all three, can-utils the "
                           "candump log (and ASC through asc2log), Vector tools ASC and BLF")
-    # The option's name before it was sil's --bus-log's too: kept, unlisted, for scripts.
+    # --log-format: this option's old name (before it was spelt --bus-log, as sil's is), kept
+    # unlisted so that scripts giving it still work.
     run.add_argument("--log-format", choices=("candump", "asc", "blf"), dest="log_format",
                      default=argparse.SUPPRESS, help=argparse.SUPPRESS)
 

@@ -391,7 +391,7 @@ def _formats(codec: C.Codec, name: str) -> list[_SignalFormat]:
             bit_names = None
             if (name, signal.name) in BIT_NAMES:
                 table, first = BIT_NAMES[(name, signal.name)]
-                choices: Any = by_name[table].choices or {} if table in by_name else {}
+                choices: Any = (by_name[table].choices or {}) if table in by_name else {}
                 bit_names = tuple(str(choices.get(bit + first, f"bit{bit}"))
                                   for bit in range(signal.length))
             scale, offset = float(signal.scale), float(signal.offset)
