@@ -376,7 +376,5 @@ def test_a_process_with_workers_killed_outright_leaves_no_resource_tracker_warni
               "interrupts.start_resource_tracker()\n"
               "lock = multiprocessing.get_context('spawn').Lock()  # a semaphore it tracks\n"
               "os.kill(os.getpid(), signal.SIGKILL)\n")
-    done = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True,
-                          timeout=60)  # (until the tracker, which shares stderr, has ended)
-    assert done.returncode == -signal.SIGKILL
-    assert done.stderr == "", done.stderr
+    status, _, err = run_script(script)  # (until the tracker, which shares stderr, has ended)
+    assert (status, err) == (-signal.SIGKILL, "")
