@@ -33,6 +33,7 @@ from . import loops
 from .errors import UserError
 from .nodes import FirmwareNode, Frame, LinkStats, firmware_refusal
 from .interrupts import no_interrupts
+from .node_procs import NodeInterrupted
 from .recorder import BusLog, SignalRecorder, write_json
 from .report import fault_list, fault_names, plot_after
 from .recordings import (BENCH_TARGET, LOG_SUFFIXES, Holes, Recorded, Step,
@@ -461,8 +462,9 @@ def replay(recording: Path, scenario: Scenario, out_dir: Path,
         total = count_steps(recording, tree, codec, log_channel, cut=cut, holes=holes)
     except KeyboardInterrupt:
         # Ctrl-C while the recording is still being checked (a long log takes seconds): it
-        # ends as any interrupted replay does, status "interrupted" and exit 1, with nothing
-        # replayed and so no replay.csv, bus.log or plot, only summary.json saying so.
+        # ends as any interrupted replay does, status "interrupted" and exit 128 + the signal
+        # (exit_status), with nothing replayed and so no replay.csv, bus.log or plot, only
+        # summary.json saying so.
         summary = _summary("interrupted", recording, scenario, is_log, log_channel, bus, period,
                            None, {})
         summary["note"] = "interrupted while checking the recording, before the first step"
@@ -492,6 +494,8 @@ def replay(recording: Path, scenario: Scenario, out_dir: Path,
         status = "completed"
     except KeyboardInterrupt:
         status = "interrupted"
+    except NodeInterrupted as exc:  # a signal to the firmware node alone, as `run` says it
+        status = f"interrupted: {exc}"
     except RuntimeError as exc:  # the link timed out, or the firmware node failed
         status = f"failed: {exc}"
     finally:
@@ -809,8 +813,8 @@ class BusFirmware:
                     proc.wait(timeout=10.0)
                 except subprocess.TimeoutExpired:
                     raise RuntimeError("firmware node did not stop after HIL_CTRL STOP") from None
-                if proc.returncode != 0:
-                    raise RuntimeError(f"firmware node failed: {nodes.last_error('firmware')}")
+                if proc.returncode != 0:  # failed, or interrupted by a signal to it alone
+                    raise nodes.ended("firmware", self.out_dir)
         except BaseException:
             nodes.stop()
             raise
