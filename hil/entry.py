@@ -18,14 +18,8 @@ from __future__ import annotations
 
 import signal
 import sys
-from typing import Any
 
 from hil import interrupts
-
-
-def _interrupt(signum: int, frame: Any) -> None:
-    interrupts.taken.append(signum)
-    raise KeyboardInterrupt
 
 
 def main() -> int:
@@ -35,7 +29,7 @@ def main() -> int:
         # Only where it would kill: a node's early stop requests and a SIGHUP ignored under
         # nohup stay as they are.
         if signal.getsignal(sig) is signal.SIG_DFL:
-            signal.signal(sig, _interrupt)
+            signal.signal(sig, interrupts.raise_interrupt)
     try:
         from hil.cli import main as cli_main
 

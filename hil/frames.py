@@ -28,6 +28,14 @@ from .recordings import read_log_frames
 #: A frame is late when it comes more than this many cycle times after the previous frame of
 #: its id: between one period's jitter and a frame missed.
 LATE_CYCLES = 1.5
+
+
+def is_late(gap: float, cycle: Optional[float]) -> bool:
+    """A gap (in the cycle's unit) over LATE_CYCLES cycles of a cyclic message (cycle > 0;
+    0 or None: an event message, never late)."""
+    return cycle is not None and cycle > 0 and gap > LATE_CYCLES * cycle
+
+
 #: Bit-field signals whose bits a value table names: (message, signal) -> (value-table signal,
 #: the value naming bit 0). FaultBits' bit i is LastFaultCode i + 1 (the DBC's comments).
 BIT_NAMES = {(C.FW_STATUS, "FaultBits"): ("LastFaultCode", 1)}
@@ -74,8 +82,7 @@ class Inspected(NamedTuple):
 
     @property
     def late(self) -> bool:
-        return (self.cycle_s > 0 and self.gap_s is not None
-                and self.gap_s > LATE_CYCLES * self.cycle_s)
+        return self.gap_s is not None and is_late(self.gap_s, self.cycle_s)
 
 
 class LogShape(NamedTuple):
@@ -515,7 +522,7 @@ def stats(path: Path, codec: C.Codec, selection: Selection = Selection(),
                 row.period_max_ms = max(row.period_max_ms, gap_ms)
                 # late by the row's own gap, the one its periods count: not inspect()'s, which
                 # a malformed frame of the id (a row of its own) splits
-                row.late += bool(row.cycle_ms) and gap_ms > LATE_CYCLES * row.cycle_ms
+                row.late += is_late(gap_ms, row.cycle_ms)
             if frame.error:
                 row.errors[frame.error] += 1
     home = (max(dbc_frames, key=lambda c: dbc_frames[c]) if dbc_frames

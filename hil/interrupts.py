@@ -125,6 +125,13 @@ def _handled(signals: Sequence[int], handler: Any) -> Iterator[None]:
                 signal.signal(sig, old)
 
 
+def raise_interrupt(signum: int, frame: Any) -> None:
+    """A stop signal's handler that stops the command as Ctrl-C does (KeyboardInterrupt),
+    noting which signal it was for the exit status."""
+    _note(signum)
+    raise KeyboardInterrupt
+
+
 @contextlib.contextmanager
 def terminate_as_interrupt() -> Iterator[None]:
     """SIGTERM (a CI runner's timeout, ``kill``) and SIGHUP (the terminal closed) stop a
@@ -135,15 +142,11 @@ def terminate_as_interrupt() -> Iterator[None]:
         yield
         return
 
-    def stop(signum: int, frame: Any) -> None:
-        _note(signum)
-        raise KeyboardInterrupt
-
     # Ctrl-C too, where Python's own handler takes it (not where it is ignored: a background
     # job of a script), so the exit status can say which signal it was.
     takes = [sig for sig in STOP_SIGNALS
              if sig != signal.SIGINT or signal.getsignal(sig) is signal.default_int_handler]
-    with _handled(takes, stop):
+    with _handled(takes, raise_interrupt):
         yield
 
 

@@ -469,6 +469,16 @@ def _at_most_3g(limit: float) -> str:
     return f"{limit:.6g}"
 
 
+def _require_step_resolves(step_s: float, tau_s: float, what: str, after: str = "") -> None:
+    """ValueError unless the plant step resolves the time constant ``tau_s`` (at most
+    WHEEL_TAU_STEPS of it): ``what`` says whose it is, up to its value, ``after`` follows it."""
+    if step_s > WHEEL_TAU_STEPS * tau_s:
+        raise ValueError(
+            f"plant.step_s {step_s:g} s is too long for {what}{tau_s:.3g} s{after}; use "
+            f"plant.step_s at most {_at_most_3g(WHEEL_TAU_STEPS * tau_s)} s "
+            f"({WHEEL_TAU_STEPS:g} x the time constant)")
+
+
 def _numbers(record: Any, prefix: str = "") -> Iterator[tuple[str, float]]:
     """(dotted name below plant., value) of every number in the record, tuples' items too."""
     for field in record._fields:
@@ -623,15 +633,12 @@ def validate(config: PlantConfig) -> None:
         # voltage-limited wheel) with tau = J R / (k G)^2, which the step must resolve.
         wheel_tau_s = (config.vehicle.wheel_inertia_kgm2 * config.dc_machine.resistance_ohm
                        / (config.dc_machine.k_nm_per_a * config.drivetrain.gear_ratio) ** 2)
-        if config.step_s > WHEEL_TAU_STEPS * wheel_tau_s:
-            raise ValueError(
-                f"plant.step_s {config.step_s:g} s is too long for this single_wheel car's "
-                "wheel: its DC machine's back-EMF brakes it with the time constant "
-                "plant.vehicle.wheel_inertia_kgm2 x plant.dc_machine.resistance_ohm / "
-                "(plant.dc_machine.k_nm_per_a x plant.drivetrain.gear_ratio)^2 = "
-                f"{wheel_tau_s:.3g} s, stepped explicitly; use plant.step_s at most "
-                f"{_at_most_3g(WHEEL_TAU_STEPS * wheel_tau_s)} s ({WHEEL_TAU_STEPS:g} x the "
-                "time constant)")
+        _require_step_resolves(
+            config.step_s, wheel_tau_s,
+            "this single_wheel car's wheel: its DC machine's back-EMF brakes it with the time "
+            "constant plant.vehicle.wheel_inertia_kgm2 x plant.dc_machine.resistance_ohm / "
+            "(plant.dc_machine.k_nm_per_a x plant.drivetrain.gear_ratio)^2 = ",
+            ", stepped explicitly")
     if config.layout == "two_axle" and config.drivetrain.max_power_w > 0.0:
         # Above the base speed the motors' drive force is constant power, 2 P / v, held over a
         # step at its start speed: the speed relaxes towards where it balances with the time
@@ -640,16 +647,13 @@ def validate(config: PlantConfig) -> None:
         base_mps = dt.max_power_w / dt.max_torque_nm * vc.wheel_radius_m / dt.gear_ratio \
             if dt.max_torque_nm > 0.0 else 0.0
         power_tau_s = total_mass_kg(vc) * base_mps ** 2 / (2.0 * dt.max_power_w)
-        if power_tau_s > 0.0 and config.step_s > WHEEL_TAU_STEPS * power_tau_s:
-            raise ValueError(
-                f"plant.step_s {config.step_s:g} s is too long for this two_axle car: above "
-                "the base speed v_b (plant.drivetrain.max_power_w / max_torque_nm x "
-                "vehicle.wheel_radius_m / drivetrain.gear_ratio) its motors' constant-power "
-                "force 2 P / v, stepped explicitly, settles the speed with the time constant "
-                "M v_b^2 / (2 P) = "
-                f"{power_tau_s:.3g} s; use plant.step_s at most "
-                f"{_at_most_3g(WHEEL_TAU_STEPS * power_tau_s)} s ({WHEEL_TAU_STEPS:g} x the "
-                "time constant)")
+        if power_tau_s > 0.0:
+            _require_step_resolves(
+                config.step_s, power_tau_s,
+                "this two_axle car: above the base speed v_b (plant.drivetrain.max_power_w / "
+                "max_torque_nm x vehicle.wheel_radius_m / drivetrain.gear_ratio) its motors' "
+                "constant-power force 2 P / v, stepped explicitly, settles the speed with the "
+                "time constant M v_b^2 / (2 P) = ")
     if config.rider.settle_speed_error_mps > config.rider.notice_speed_error_mps:
         raise ValueError("plant.rider.settle_speed_error_mps must be at most "
                          "plant.rider.notice_speed_error_mps (a correction ends no later than "
