@@ -978,6 +978,12 @@ def bench_rows(path: Path, target_column: str = BENCH_TARGET,
     for n, fields in enumerate(lines[1:], start=2):
         if not fields or all(not x.strip() for x in fields):
             continue
+        for j, cell in enumerate(fields):
+            if "\n" in cell or "\r" in cell:  # csv ran a quoted field on past its line's end
+                name = header[j] if j < len(header) else f"column {j + 1}"
+                raise UserError(f"field {name}: a quote opened and not closed "
+                                f"({cell.splitlines()[0]!r}...): its field runs on into the "
+                                "lines after", f"{path}:{n}")
         if len(fields) != len(header):
             raise UserError(f"{len(fields)} fields, the header has {len(header)}", f"{path}:{n}")
         row: dict[str, float] = {}

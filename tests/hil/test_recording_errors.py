@@ -260,6 +260,11 @@ def test_a_whole_asc_and_blf_replay_and_a_truncated_one_as_far_as_it_is_whole(tm
      "supercap_current_cmd_a is missing"),
     (COUNTS_HEADER + f"\n0,{ROW}\n0.1,{ROW.replace('833', '8_33', 1)}\n",
      "bench.csv:3: field bus_current_counts: '8_33' is not a number"),
+    # An unclosed quote: csv runs the field on into the next lines ('833\n0.2,...' read as
+    # "not a number"), and every line number after it would be off.
+    (COUNTS_HEADER + f"\n0,{ROW}\n0.1," + ROW.replace("833", '"833', 1) + f"\n0.2,{ROW}\n",
+     "bench.csv:3: field bus_current_counts: a quote opened and not closed ("
+     "'833,1390,1111,833,65535,662,662'...): its field runs on into the lines after"),
     ("t_s,bus_current_a,battery_voltage_v,supercap_voltage_v,supercap_current_a,speed_mps,"
      "throttle,brake\n0,0,40,40,0,1e9,0,0\n",
      "bench.csv:2: field speed_mps: '1e9' is not a number within -100..100"),
