@@ -821,13 +821,9 @@ def cmd_replay(args: argparse.Namespace) -> int:
         summary = replay(recording, scenario, out, progress, args.duration, bus, column,
                          args.log_channel)
     except UserError:
-        import shutil
-
         # A bad recording leaves no partial output (an empty --out given in advance stays), nor
         # the folders made for it (outdir.release: runs/ where this made it).
-        for item in out.iterdir():
-            if item.name != outdir.CLAIM_FILE:
-                shutil.rmtree(item) if item.is_dir() else item.unlink()
+        outdir.clear(out)
         raise
     finally:
         if bar is not None:

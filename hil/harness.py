@@ -33,7 +33,7 @@ from .bus import open_bus
 from .errors import UserError
 from .interrupts import StopRequest, no_interrupts, signals_request_stop
 from .node_procs import NodeInterrupted, NodeProcesses
-from .outdir import CLAIM_FILE
+from .outdir import clear
 from .nodes import COLUMNS, SEND_ORDER, FirmwareNode, PlantNode, send_schedule
 from .recorder import LOG_FILES, BusLog, SignalRecorder, record_rate_hz, write_json
 from .scenario import Scenario
@@ -300,9 +300,7 @@ def _run_hil(scenario: Scenario, scenario_ref: str, interface: str, channel: str
             if problem is not None and not status.startswith("failed"):
                 status = _failure(problem)
     if not_started is not None:  # nothing ridden: no partial output, the folder as given
-        for item in out_dir.iterdir():
-            if item.is_file() and item.name != CLAIM_FILE:
-                item.unlink()
+        clear(out_dir)
         raise not_started
     with no_interrupts():
         wall = time.perf_counter() - wall

@@ -182,6 +182,15 @@ def _others(folder: Path) -> list[Path]:
             if p.name != CLAIM_FILE and not p.name.startswith(PROBE_PREFIX)]
 
 
+def clear(folder: Path) -> None:
+    """Remove what a command wrote into ``folder`` (files and folders), keeping its marker:
+    a command that fails before its output means anything leaves none (the folder as given)."""
+    import shutil
+
+    for item in _others(folder):
+        shutil.rmtree(item) if item.is_dir() else item.unlink()
+
+
 def _refuse_not_empty(folder: Path, claimed: bool = False) -> None:
     """UserError where ``folder`` holds anything (``claimed``: the marker is this process's)."""
     if not folder.is_dir():
