@@ -383,6 +383,7 @@ def test_hil_run_skips_where_no_multicast_works(hil_run, monkeypatch):
     from hil import bus
 
     monkeypatch.setattr(bus, "multicast_problem", lambda *args, **kwargs: "no route to host")
+    monkeypatch.delenv("REGEN_HIL_REQUIRE_BUS", raising=False)  # (.ci/run sets it)
     with pytest.raises(pytest.skip.Exception, match="no udp_multicast bus here"):
         hil_run("m365-urban", duration_s=1)
 
