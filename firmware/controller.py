@@ -73,8 +73,13 @@ class Controller:
         # The laws chosen by name, decided once (a C port compares no strings per step).
         self._envelope_drive = c.drive_law == "torque_envelope"
         self._fraction_coast = c.regen_law == "constant_fraction"
-        self._fraction_gate = regen.FractionResumeGate(c.coast_fraction_min_speed_mps,
-                                                       c.coast_fraction_resume_band_mps)
+        # The laws' speed gates (hysteresis): coast regen as a whole, and the constant_fraction
+        # law's resume band above its threshold.
+        self._coast_gate = regen.SpeedGate(c.coast_regen_off_speed_mps,
+                                           c.coast_regen_on_speed_mps)
+        self._fraction_gate = regen.SpeedGate(
+            c.coast_fraction_min_speed_mps,
+            c.coast_fraction_min_speed_mps + c.coast_fraction_resume_band_mps)
         self._decel_coast = c.regen_law == "target_decel"
         self._coast_decel_mps2 = (c.coast_decel_high_mps2 if c.coast_decel_level == "high"
                                   else c.coast_decel_low_mps2)
@@ -127,7 +132,8 @@ class Controller:
         self._target.reset()
         self._slip.reset()
         self._vehicle_speed.reset()
-        self._fraction_gate.rearm()
+        self._coast_gate.reset()
+        self._fraction_gate.rearm()  # on at the start: nothing has faded out
         self._target_enable = False
         self._target_withheld = False  # a stall dropped the target: wait for enable = 0
         self._target_speed_mps = 0.0
@@ -175,7 +181,6 @@ class Controller:
         self._cruise_button = False
         self._kers_level = self._default_kers
         # Law state.
-        self._coast_enabled = False
         self._coast_regen_a = 0.0
         self._brake_light = False
 
@@ -482,9 +487,7 @@ class Controller:
         """The motor current demand (A; < 0 regenerates) and whether a speed loop holds the
         speed (reported as CRUISE)."""
         c = self._config
-        self._coast_enabled = regen.coast_enabled(self._coast_enabled, self._speed_mps,
-                                                  c.coast_regen_on_speed_mps,
-                                                  c.coast_regen_off_speed_mps)
+        self._coast_gate.update(self._speed_mps)
         if self._state == states.INIT and braking and c.lever_regen:
             # Not armed for drive (safe start pending, or a throttle fault), but braking needs no
             # throttle interlock: the lever regenerates as in any other state.
@@ -517,7 +520,7 @@ class Controller:
             demand_a = 0.0
         else:
             target_a = 0.0
-            if self._coast_enabled:
+            if self._coast_gate.on:
                 target_a = self._coast_target_a(speed_mps)
             self._coast_regen_a = regen.ramp_toward(
                 self._coast_regen_a, target_a, c.coast_regen_attack_a_per_s,
@@ -560,7 +563,7 @@ class Controller:
         rate."""
         c = self._config
         coast_a = 0.0
-        if self._coast_enabled:
+        if self._coast_gate.on:
             target_a = self._coast_target_a(self._speed_mps)
             coast_a = regen.ramp_toward(
                 min(self._coast_regen_a, target_a), target_a,
@@ -733,7 +736,7 @@ class Controller:
             target_a = regen.constant_fraction_regen_a(
                 speed_mps, c.coast_fraction, c.coast_fraction_min_speed_mps, c.wheel_radius_m,
                 c.motor_max_torque_nm, c.motor_max_power_w, c.motor_torque_constant_nm_per_a,
-                c.gear_ratio) if self._fraction_gate.allows(speed_mps) else 0.0
+                c.gear_ratio) if self._fraction_gate.update(speed_mps) else 0.0
         elif self._decel_coast:
             decel = self._coast_decel_mps2
             target_a = regen.target_decel_regen_a(decel, c.vehicle_mass_kg, c.wheel_radius_m,

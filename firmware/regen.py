@@ -48,12 +48,41 @@ def coast_regen_target_a(level: int, weak_a: float, medium_a: float, strong_a: f
     return 0.0
 
 
-def coast_enabled(was_enabled: bool, speed_mps: float, on_speed_mps: float,
-                  off_speed_mps: float) -> bool:
-    """Coast regen speed gate with hysteresis: on above ``on_speed_mps``, off below ``off``."""
-    if was_enabled:
-        return speed_mps >= off_speed_mps
-    return speed_mps > on_speed_mps
+class SpeedGate:
+    """A speed gate with hysteresis, switching a regen law off at a low speed and back on only
+    above a higher one (the coast regen gate; the constant_fraction law's resume band).
+
+    Edge rules, the same on both thresholds: the gate is on exactly while the speed is above its
+    current threshold, ``off_speed_mps`` while on and ``on_speed_mps`` while off. So ``update``
+    switches it off at or below ``off_speed_mps`` and on only above ``on_speed_mps``; a speed
+    in between (``off`` < v <= ``on``) keeps the state, and a sequence of speeds inside the band
+    ``off`` <= v <= ``on`` toggles it at most once (off, at ``off`` exactly). Equal thresholds
+    are a bare threshold: on above it, off at and below it. Off after ``reset``; ``rearm``
+    switches it on whatever the speed (the next ``update`` then judges by ``off_speed_mps``).
+    """
+
+    __slots__ = ("off_speed_mps", "on_speed_mps", "on")
+
+    def __init__(self, off_speed_mps: float, on_speed_mps: float) -> None:
+        self.off_speed_mps = off_speed_mps
+        self.on_speed_mps = on_speed_mps
+        self.on = False
+
+    def update(self, speed_mps: float) -> bool:
+        """Judge ``speed_mps``; return whether the gate is on."""
+        if speed_mps <= self.off_speed_mps:
+            self.on = False
+        elif speed_mps > self.on_speed_mps:
+            self.on = True
+        return self.on
+
+    def reset(self) -> None:
+        """Off (power-up)."""
+        self.on = False
+
+    def rearm(self) -> None:
+        """On, whatever the speed, until a speed at or below ``off_speed_mps``."""
+        self.on = True
 
 
 def ramp_toward(value_a: float, target_a: float, rise_a_per_s: float, fall_a_per_s: float,
@@ -176,40 +205,19 @@ def constant_fraction_regen_a(speed_mps: float, fraction: float, min_speed_mps: 
                               torque_constant_nm_per_a: float, gear_ratio: float = 1.0) -> float:
     """Go-kart law: T_rbs = -fraction x T_max(w), only above ``min_speed_mps`` (2.5 m/s there).
 
-    The caller applies it only with the throttle at zero (it is a coast law).
+    The caller applies it only with the throttle at zero (it is a coast law), through a
+    :class:`SpeedGate` from ``min_speed_mps`` to ``min_speed_mps`` + the resume band: once the
+    law has faded out at or below ``min_speed_mps`` it resumes only above the band. Without it a
+    kart coasting down a hill the law outbrakes held that speed with the law switching on and
+    off every ~0.1 s (0 <-> -40 A at 2.51 m/s on -10 %). The gate is on at the start (nothing
+    has faded out) and rearmed whenever the rider drives: a release is judged by the law's own
+    threshold, as the study words it, and only a coast that has faded out needs the band.
     """
     if speed_mps <= min_speed_mps:
         return 0.0
     torque_nm = fraction * available_torque_nm(speed_mps, wheel_radius_m, max_torque_nm,
                                                max_power_w, gear_ratio)
     return torque_nm / torque_constant_nm_per_a
-
-
-class FractionResumeGate:
-    """The constant_fraction law's hysteresis: once its regeneration has faded out at or below
-    ``min_speed_mps`` it resumes only above ``min_speed_mps + band_mps``. Without it a kart
-    coasting down a hill the law outbrakes held that speed with the law switching on and off
-    every ~0.1 s (0 <-> -40 A at 2.51 m/s on -10 %). On at the start (nothing has faded out)
-    and again whenever the rider drives (``rearm``): a release is judged by the law's own
-    threshold, as the study words it, and only a coast that has faded out needs the band. A
-    band of 0 is the bare threshold."""
-
-    def __init__(self, min_speed_mps: float, band_mps: float) -> None:
-        self.min_speed_mps = min_speed_mps
-        self.band_mps = band_mps
-        self.on = True
-
-    def allows(self, speed_mps: float) -> bool:
-        """Whether the law may regenerate at ``speed_mps`` (called each step it is evaluated)."""
-        if speed_mps <= self.min_speed_mps:
-            self.on = False
-        elif speed_mps > self.min_speed_mps + self.band_mps:
-            self.on = True
-        return self.on
-
-    def rearm(self) -> None:
-        """The rider drives: the next release regenerates above the law's threshold again."""
-        self.on = True
 
 
 def target_decel_regen_a(decel_mps2: float, mass_kg: float, wheel_radius_m: float,

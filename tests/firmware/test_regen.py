@@ -74,10 +74,11 @@ def test_voltage_foldback_is_linear_from_41_to_42_v(voltage_v: float, factor: fl
 
 
 def test_coast_gate_has_hysteresis() -> None:
-    assert not regen.coast_enabled(False, 1.5, 1.667, 1.389)
-    assert regen.coast_enabled(False, 1.7, 1.667, 1.389)
-    assert regen.coast_enabled(True, 1.5, 1.667, 1.389)  # stays on inside the band
-    assert not regen.coast_enabled(True, 1.3, 1.667, 1.389)
+    gate = regen.SpeedGate(1.389, 1.667)
+    assert not gate.update(1.5)
+    assert gate.update(1.7)
+    assert gate.update(1.5)  # stays on inside the band
+    assert not gate.update(1.3)
 
 
 def test_bus_to_motor_current_by_power_balance() -> None:

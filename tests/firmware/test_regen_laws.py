@@ -138,3 +138,41 @@ def test_a_release_after_driving_regenerates_above_the_fraction_law_threshold(
     assert bench.run_s(0.5).motor_current_cmd_a > 0.0
     bench.throttle(0.0)
     assert bench.run_s(1.0).motor_current_cmd_a < -1.0  # a new release, above 2.5 m/s
+
+
+def _measured_speed_mps(make_bench: Callable[..., "Bench"], speed_mps: float) -> float:
+    """The speed the controller reads (unfiltered) for a bench speed: a gate threshold set to it
+    is met exactly."""
+    bench = make_bench(speed_filter_tau_s=0.0)
+    bench.start()
+    bench.speed_mps = speed_mps
+    return bench.run_s(0.1).speed_est_mps
+
+
+@pytest.mark.parametrize("law, off_field, on_field", [
+    ("kers", "coast_regen_off_speed_mps", "coast_regen_on_speed_mps"),
+    ("constant_fraction", "coast_fraction_min_speed_mps", None),
+])
+def test_both_coast_gates_switch_off_at_their_off_speed_exactly(
+        make_bench: Callable[..., "Bench"], law: str, off_field: str,
+        on_field: "str | None") -> None:
+    """One edge rule for the KERS coast gate and the constant_fraction law's resume band: a
+    coast that slows to the off speed exactly is switched off, and back inside the band it stays
+    off (the KERS gate used to stay on at its off speed, the fraction law's switched off)."""
+    off_bench_mps, on_bench_mps = (1.4, 1.7) if law == "kers" else (2.5, 3.0)
+    off_mps = _measured_speed_mps(make_bench, off_bench_mps)
+    on_mps = _measured_speed_mps(make_bench, on_bench_mps)
+    inside_mps = (off_mps + on_mps) / 2.0
+    thresholds = ({off_field: off_mps, on_field: on_mps} if on_field is not None else
+                  {off_field: off_mps, "coast_fraction_resume_band_mps": on_mps - off_mps})
+    bench = make_bench(regen_law=law, speed_filter_tau_s=0.0, battery_charge_current_limit_a=50.0,
+                       kers_level="strong", **thresholds)
+    bench.start()
+    bench.speed_mps = 5.0
+    assert bench.run_s(2.0).motor_current_cmd_a < -1.0  # coasting above the band
+    bench.speed_mps = off_bench_mps
+    assert bench.run_s(0.5).speed_est_mps == off_mps
+    bench.speed_mps = inside_mps
+    out = bench.run_s(1.0)
+    assert off_mps < out.speed_est_mps < on_mps
+    assert out.motor_current_cmd_a == 0.0
