@@ -32,7 +32,7 @@ from . import loops
 from .bus import open_bus
 from .errors import UserError
 from .interrupts import StopRequest, no_interrupts, signals_request_stop
-from .node_procs import NodeInterrupted, NodeProcesses
+from .node_procs import NodeInterrupted, NodeProcesses, NodesNotStarted
 from .outdir import clear
 from .nodes import COLUMNS, SEND_ORDER, FirmwareNode, PlantNode, send_schedule
 from .recorder import LOG_FILES, BusLog, SignalRecorder, record_rate_hz, write_json
@@ -337,15 +337,10 @@ def _run_processes(scenario: Scenario, ref: str, interface: str, channel: str, m
               *scenario_args(scenario, ref)]
     started = False
     try:  # a Ctrl-C between the two starts stops the first one too
-        try:
-            firmware = nodes.spawn("firmware", [*common, "--report",
-                                                str(out_dir / "firmware.json")])
-            plant = nodes.spawn("plant", [*common, "--report", str(out_dir / "plant.json"),
-                                          "--out", str(out_dir), "--record-hz", repr(record_hz),
-                                          "--progress"])
-        except OSError as exc:  # (an executable that cannot be run, no memory for a fork)
-            raise NodesNotStarted(exc.errno, f"cannot start a node process: "
-                                  f"{exc.strerror or exc}", exc.filename) from exc
+        firmware = nodes.spawn("firmware", [*common, "--report", str(out_dir / "firmware.json")])
+        plant = nodes.spawn("plant", [*common, "--report", str(out_dir / "plant.json"),
+                                      "--out", str(out_dir), "--record-hz", repr(record_hz),
+                                      "--progress"])
         nodes.await_ready()
         control(C.CMD_START)
         started = True
@@ -379,11 +374,6 @@ def _run_processes(scenario: Scenario, ref: str, interface: str, channel: str, m
         nodes.stop()
         raise
     return _read_reports(out_dir)
-
-
-class NodesNotStarted(OSError):
-    """The node processes could not be started: the run has ridden nothing, and leaves no
-    output (``run_hil`` removes the empty bus.log; the CLI's error line names the cause)."""
 
 
 def _stop_interrupted(control: Callable[..., None]) -> None:

@@ -40,6 +40,13 @@ class NodeInterrupted(RuntimeError):
     """A node stopped by a signal of its own (Ctrl-C or SIGTERM to it, not to the run)."""
 
 
+class NodesNotStarted(OSError):
+    """A node process could not be started (an executable that cannot be run, no memory for a
+    fork): nothing was ridden or replayed, so the run or replay leaves no output
+    (``harness.run_hil``, ``replay.replay`` clear their folder; the CLI's error line names the
+    cause)."""
+
+
 class NodeProcesses:
     def __init__(self, grace_s: tuple[float, float] = STOP_GRACE_S) -> None:
         self.grace_s = grace_s
@@ -60,7 +67,8 @@ class NodeProcesses:
 
     def start(self, role: str, cmd: list[str], held: bool = False) -> subprocess.Popen[str]:
         """Any command as the node ``role`` (``spawn`` is the usual way); ``held``: a node that
-        unblocks the stop signals itself, once it can take them."""
+        unblocks the stop signals itself, once it can take them. NodesNotStarted where it
+        cannot be started."""
         # Text that is not UTF-8 (a C driver's message) must not stop a reader: a pipe nobody
         # drains would block the node.
         # Its own session (a Ctrl-C reaches it through the harness, in order), so it learns
@@ -70,9 +78,13 @@ class NodeProcesses:
         # request waits until it can (interrupts.take_stop_signals_early), rather than end it
         # with a KeyboardInterrupt traceback from whatever it was importing.
         with held_back() if held else contextlib.nullcontext():
-            proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                                    encoding="utf-8", errors="replace", bufsize=1,
-                                    start_new_session=True, env=env)
+            try:
+                proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                                        encoding="utf-8", errors="replace", bufsize=1,
+                                        start_new_session=True, env=env)
+            except OSError as exc:
+                raise NodesNotStarted(exc.errno, f"cannot start a node process: "
+                                      f"{exc.strerror or exc}", exc.filename) from exc
             self.procs[role] = proc
         self._stderr[role] = collections.deque(maxlen=STDERR_LINES_KEPT)
         threading.Thread(target=self._read_stdout, args=(role, proc), daemon=True).start()

@@ -33,7 +33,8 @@ from . import loops
 from .errors import UserError
 from .nodes import FirmwareNode, Frame, LinkStats, firmware_refusal
 from .interrupts import no_interrupts
-from .node_procs import NodeInterrupted
+from .node_procs import NodeInterrupted, NodesNotStarted
+from .outdir import clear
 from .recorder import BusLog, SignalRecorder, write_json
 from .report import fault_list, fault_names, plot_after
 from .recordings import (BENCH_TARGET, LOG_SUFFIXES, Holes, Recorded, Step,
@@ -485,6 +486,7 @@ def replay(recording: Path, scenario: Scenario, out_dir: Path,
                       outputs=None if firmware is None else lambda: firmware.last_output)
     firmware_report: dict[str, Any] = {}
     status = "failed"  # until the replay ends one of the ways below
+    not_started: Optional[NodesNotStarted] = None
     try:
         if firmware is not None:
             loops.run_sil(node, firmware, progress)  # type: ignore[arg-type]
@@ -492,6 +494,8 @@ def replay(recording: Path, scenario: Scenario, out_dir: Path,
         else:
             firmware_report = bus.run(node, progress)
         status = "completed"
+    except NodesNotStarted as exc:  # nothing replayed: no output, as `run` leaves none
+        not_started = exc
     except KeyboardInterrupt:
         status = "interrupted"
     except NodeInterrupted as exc:  # a signal to the firmware node alone, as `run` says it
@@ -501,6 +505,9 @@ def replay(recording: Path, scenario: Scenario, out_dir: Path,
     finally:
         with no_interrupts():  # a second Ctrl-C must not cut the wrap-up short
             node.close()
+            if not_started is not None:  # the folder as given (outdir.clear)
+                clear(out_dir)
+                raise not_started
             if firmware is not None and not firmware_report:
                 firmware_report = firmware.report()  # interrupted: what it counted until then
             if bus is not None and not firmware_report:

@@ -172,6 +172,33 @@ def test_a_bus_log_replays_over_udp_multicast_to_a_firmware_process(virtual_run,
     assert (out / "firmware.json").is_file()
 
 
+def test_a_firmware_node_that_cannot_be_started_leaves_no_output(virtual_run, tmp_path,
+                                                                 monkeypatch, capsys,
+                                                                 udp_multicast_channel):
+    """A firmware node's python that cannot be run (permission denied) left a failed
+    summary.json, an empty replay.csv and bus.log in --out: as for `run`, a failed start is now
+    one error line, exit 1, and no output (a new folder is not left, an empty one stays empty)."""
+    from hil import node_procs
+
+    python = tmp_path / "python"
+    python.write_text("not an executable\n")
+    python.chmod(0o644)
+    monkeypatch.setattr(node_procs.sys, "executable", str(python))
+    new, empty = tmp_path / "new" / "replay", tmp_path / "empty"
+    empty.mkdir()
+    for out in (new, empty):
+        assert main(["replay", str(virtual_run / "bus.log"), "--interface", "udp_multicast",
+                     "--channel", udp_multicast_channel, "--out", str(out),
+                     "--no-progress"]) == 1
+        captured = capsys.readouterr()
+        assert captured.err.splitlines()[-1] == (
+            f"regen-hil: error: {python}: cannot start a node process: Permission denied"), \
+            captured.err
+        assert captured.out == ""
+    assert not (tmp_path / "new").exists()
+    assert list(empty.iterdir()) == []
+
+
 def test_a_bus_log_replays_to_a_firmware_already_on_the_bus(virtual_run, tmp_path,
                                                            udp_multicast_channel, capsys):
     """--external-firmware: a firmware node started on its own (as another tool or a real
