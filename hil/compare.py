@@ -100,16 +100,15 @@ def read_ride(folder: Path) -> Ride:
                         f"({folder.parent}?)", str(folder))
     if not folder.is_dir():
         raise UserError(f"no such run folder: {folder}")
-    from .outdir import being_written, killed_writer
+    from .outdir import marker_says
 
     path = folder / "summary.json"
     # Its writer's marker first, whatever else is there: one still writing may have written
     # summary.json already. A command killed after it wrote summary.json (while it drew
     # run.png) left it whole: it is read, with a note saying so.
-    busy = being_written(folder)
+    busy, killed = marker_says(folder)  # (one reading: a command may end meanwhile)
     if busy is not None:
         raise UserError(f"{busy}: compare it once that command has ended", str(folder))
-    killed = killed_writer(folder)
     if not path.is_file():
         raise UserError(f"no summary.json in it: {killed or 'not a run folder'}", str(folder))
     try:

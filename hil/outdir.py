@@ -102,27 +102,40 @@ def writer_of(folder: Path) -> Optional[tuple[str, bool]]:
     whether that command still runs: its pid is alive and that process started before the
     marker was made (a later one got the pid of a killed writer); a marker naming no process
     only while it is fresh (``UNNAMED_MARKER_S``). None where the folder has no readable
-    marker."""
-    marker = folder / CLAIM_FILE
+    marker, or its writer removed it while it was read (it ended as a command ends).
+
+    The marker is opened once: its text and time are the same file's, and a writer that ended
+    between the read and the look at its pid is told from a killed one by the marker it
+    removed (no link left to the open file), not by a second read."""
     try:
-        text = marker.read_text(encoding="utf-8").strip()
-        made_s = marker.stat().st_mtime
-    except (OSError, UnicodeDecodeError):
+        with open(folder / CLAIM_FILE, "rb") as f:
+            text = f.read().decode("utf-8").strip()
+            made_s = os.fstat(f.fileno()).st_mtime
+            if not (text.startswith("pid ") and text[4:].isdigit()):
+                writer = NO_PID, time.time() - made_s < UNNAMED_MARKER_S
+            else:
+                pid = int(text[4:])
+                started = _started_s(pid)
+                writer = text, _alive(pid) and (started is None
+                                                or started <= made_s + START_SLACK_S)
+            if not writer[1] and os.fstat(f.fileno()).st_nlink == 0:
+                return None  # removed meanwhile: its writer ended, and was not killed
+            return writer
+    except (OSError, UnicodeDecodeError):  # FileNotFoundError among them: no writer
         return None
-    if not (text.startswith("pid ") and text[4:].isdigit()):
-        return NO_PID, time.time() - made_s < UNNAMED_MARKER_S
-    pid = int(text[4:])
-    started = _started_s(pid)
-    return text, _alive(pid) and (started is None or started <= made_s + START_SLACK_S)
 
 
-def being_written(folder: Path) -> Optional[str]:
-    """Where a command that still runs holds ``folder``'s marker, the error's clause saying so
-    (``is being written by another command (pid N)``); else None."""
+def marker_says(folder: Path) -> tuple[Optional[str], Optional[str]]:
+    """From one reading of ``folder``'s marker (``writer_of``): where a command that still runs
+    holds it, the error's clause saying so (``is being written by another command (pid N)``);
+    where the command that holds it no longer runs, the clause ``killed_writer`` gives. At most
+    one of the two; (None, None) where the folder has no marker."""
     writer = writer_of(folder)
-    if writer is None or not writer[1]:
-        return None
-    return f"is being written by another command ({writer[0]})"
+    if writer is None:
+        return None, None
+    if writer[1]:
+        return f"is being written by another command ({writer[0]})", None
+    return None, killed_writer(folder, writer[0])
 
 
 #: How the files a command writes under a temporary name end (``recorder.write_json``,
@@ -130,16 +143,12 @@ def being_written(folder: Path) -> Optional[str]:
 TEMP_SUFFIX = ".tmp"
 
 
-def killed_writer(folder: Path) -> Optional[str]:
-    """Where ``folder`` holds the marker of a command that no longer runs (killed outright:
-    SIGKILL, the OOM killer, a power cut; it removes its marker however else it ends), one
-    clause saying so and what it left, which is whole up to the kill (every file is flushed as it
-    goes; a row the kill cut short is the last, and readers leave it out), and the temporary
-    files it was writing when killed, which are not; else None."""
-    writer = writer_of(folder)
-    if writer is None or writer[1]:
-        return None
-    text = writer[0]
+def killed_writer(folder: Path, text: str) -> str:
+    """For ``folder`` holding the marker (its text ``text``) of a command that no longer runs
+    (killed outright: SIGKILL, the OOM killer, a power cut; it removes its marker however else
+    it ends), one clause saying so and what it left, which is whole up to the kill (every file
+    is flushed as it goes; a row the kill cut short is the last, and readers leave it out), and
+    the temporary files it was writing when killed, which are not."""
     left = sorted(p.name for p in _others(folder))
     temps = [name for name in left if name.endswith(TEMP_SUFFIX)]
     whole = [name for name in left if not name.endswith(TEMP_SUFFIX)]
@@ -195,11 +204,10 @@ def _refuse_not_empty(folder: Path, claimed: bool = False) -> None:
     """UserError where ``folder`` holds anything (``claimed``: the marker is this process's)."""
     if not folder.is_dir():
         return
-    killed = killed_writer(folder)
+    busy, killed = marker_says(folder)
     if killed is not None:
         raise UserError(f"output folder {folder}: {killed}; choose another --out")
-    busy = None if claimed else being_written(folder)
-    if busy is not None:
+    if busy is not None and not claimed:
         raise UserError(f"output folder {folder} {busy}; choose another --out")
     if _others(folder):
         raise UserError(f"output folder {folder} exists and is not empty; choose another --out")
@@ -223,13 +231,17 @@ def _claim(folder: Path, made: list[Path]) -> Optional[str]:
     """Create ``folder``'s marker, exclusively; None where this process now holds it, else who
     does (as the marker says)."""
     marker = folder / CLAIM_FILE
-    try:
-        fd = os.open(marker, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o644)
-    except FileExistsError:
+    while True:
         try:
-            return marker.read_text().strip() or NO_PID
-        except OSError:
-            return "its marker cannot be read"
+            fd = os.open(marker, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o644)
+            break
+        except FileExistsError:
+            try:
+                return marker.read_text().strip() or NO_PID
+            except FileNotFoundError:  # its command ended meanwhile: not busy, claim again
+                continue
+            except OSError:
+                return "its marker cannot be read"
     try:
         os.write(fd, f"pid {os.getpid()}\n".encode())
     finally:

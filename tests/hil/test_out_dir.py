@@ -200,3 +200,57 @@ def test_a_folder_another_live_command_writes_is_named_busy_not_merely_not_empty
                            f"command (pid {__import__('os').getpid()}); choose another --out\n")
     assert main(["compare", str(busy), str(busy), "--out", str(tmp_path / "cmp")]) == 2
     assert "is being written by another command" in capsys.readouterr().err
+
+
+def _ends_as_looked_at(monkeypatch, marker):
+    """The writer of ``marker`` ends between the marker's read and the look at its pid: it
+    removes its marker, then exits (its pid is dead by the time it is looked at)."""
+    alive = outdir._alive
+
+    def ending(pid):
+        marker.unlink(missing_ok=True)
+        return alive(pid)
+
+    monkeypatch.setattr(outdir, "_alive", ending)
+
+
+def test_a_command_that_ends_while_its_folder_is_looked_at_is_not_called_killed(
+        ride, tmp_path, capsys, monkeypatch):
+    """A run ending just as `--out DIR` read its marker (it removed the marker, then exited):
+    the pid it named was dead, so DIR was refused as a killed command's, though the run
+    ended whole. Both --out and compare now tell it from a kill by the marker it removed: DIR
+    is a finished run's, not empty, and compared without a note of a kill."""
+    from hil.cli import main
+
+    for name in ("out", "compare"):
+        left = _left_by_a_kill(ride, tmp_path / name, f"pid {_dead_pid()}\n")
+        (left / "run.png.tmp").rename(left / "run.png")
+        _ends_as_looked_at(monkeypatch, left / outdir.CLAIM_FILE)
+        if name == "out":
+            with pytest.raises(UserError) as error:
+                choose_out_dir(left, "x")
+            assert str(error.value) == (f"output folder {left} exists and is not empty; "
+                                        "choose another --out")
+        else:
+            assert main(["compare", str(left), str(ride), "--out", str(tmp_path / "cmp")]) == 0
+            assert "killed" not in capsys.readouterr().out
+
+
+def test_a_command_that_ends_between_the_claim_and_the_read_of_its_marker_is_not_busy(
+        tmp_path, monkeypatch):
+    """Another command held the marker as this one tried to claim the folder and ended (its
+    marker removed) before this one read it: --out was refused as being written by another
+    command (`its marker cannot be read`). The folder is free then, and claimed."""
+    real_open = outdir.os.open
+    held = []
+
+    def taken_once(path, flags, *args):
+        if flags & outdir.os.O_EXCL and not held:
+            held.append(path)  # the other command's marker: there now, gone when read
+            raise FileExistsError(17, "File exists", str(path))
+        return real_open(path, flags, *args)
+
+    monkeypatch.setattr(outdir.os, "open", taken_once)
+    out = tmp_path / "out"
+    assert choose_out_dir(out, "x") == out and held
+    assert (out / outdir.CLAIM_FILE).read_text() == f"pid {outdir.os.getpid()}\n"
