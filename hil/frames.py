@@ -14,7 +14,7 @@ import math
 import re
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Iterator, NamedTuple, Optional
+from typing import Any, Hashable, Iterator, NamedTuple, Optional
 
 from firmware import e2e
 
@@ -34,6 +34,24 @@ def is_late(gap: float, cycle: Optional[float]) -> bool:
     """A gap (in the cycle's unit) over LATE_CYCLES cycles of a cyclic message (cycle > 0;
     0 or None: an event message, never late)."""
     return cycle is not None and cycle > 0 and gap > LATE_CYCLES * cycle
+
+
+class Gaps:
+    """The one rule for a frame's gap, the listing's (``inspect``) and ``--stats``': the time
+    since the previous frame of its key (channel, id, format, kind: data or remote frames),
+    whose frames it is given in order. A malformed frame (another length than the DBC's) has
+    none and is not the previous one of the next: it is no period of its message, and would
+    split the one it falls in (a late frame would hide behind it, and it look late itself)."""
+
+    def __init__(self) -> None:
+        self._last: dict[Hashable, float] = {}
+
+    def since(self, key: Hashable, stamp: float, malformed: bool = False) -> Optional[float]:
+        if malformed:
+            return None
+        before = self._last.get(key)
+        self._last[key] = stamp
+        return None if before is None else stamp - before
 
 
 #: Bit-field signals whose bits a value table names: (message, signal) -> (value-table signal,
@@ -75,7 +93,8 @@ class Inspected(NamedTuple):
     error: str  # "" (ok, or not this DBC's), CRC, JUMP, REPEAT, INVALID or MALFORMED
     verdict: str  # "ok", "CRC error ...", "counter jump by N ...", ...; "" if not this DBC's
     #  or a message without the E2E signals (``Codec.has_e2e``)
-    gap_s: Optional[float]  # since the previous frame of its id on its channel; None: first
+    gap_s: Optional[float]  # since the previous frame of its id on its channel (``Gaps``);
+    #  None: the first, or a malformed frame
     cycle_s: float  # the DBC's cycle time, 0 for an event message or a foreign frame
     kind: str = ""  # "" a data frame, REMOTE or ERROR_FRAME (its frame_id: the error class)
     dlc: int = 0  # a remote frame's DLC
@@ -206,18 +225,18 @@ def period_note(codec: C.Codec, shape: LogShape) -> str:
 def inspect(path: Path, codec: C.Codec, t0: float, period_s: Optional[float] = None,
             frames: Optional[int] = None) -> Iterator[Inspected]:
     """Every frame of the log, a data frame with its E2E verdict, and the time since the
-    previous frame of its id (and kind) on its channel; remote and error frames as they are,
-    an error frame without a time since the last. The alive counter is checked with the firmware's
-    ``CounterMonitor`` per id, each step of more than 1 a jump (the firmware accepts up to
-    ``e2e_max_counter_delta``): only frames of the right length and a good CRC count, a jump
+    previous frame of its id (and kind) on its channel (``Gaps``, as ``stats`` measures it:
+    none for a malformed frame, which the next one's spans); remote and error frames as they
+    are, an error frame without a time since the last. The alive counter is checked with the
+    firmware's ``CounterMonitor`` per id, each step of more than 1 a jump (the firmware accepts
+    up to ``e2e_max_counter_delta``): only frames of the right length and a good CRC count, a jump
     resynchronises, the first frame of an id is ok. Each error is reported once, at its frame:
     the counter may step over the frames since the last good one that failed their CRC or were
     malformed (they were there, not lost). Cycle times are ``cycle_s`` at ``period_s``. Only
     the first ``frames`` (None: all) are read."""
     monitors: dict[tuple[str, int, bool, bool], e2e.CounterMonitor] = {}
     bad_since_good: dict[tuple[str, int, bool, bool], int] = {}
-    last: dict[tuple[str, int, bool, bool], float] = {}
-    last_remote: dict[tuple[str, int, bool, bool], float] = {}
+    gaps = Gaps()
     # (a log cut short as scan read it: scan has said so)
     for index, (stamp, channel, msg, _) in enumerate(read_log_frames(path, special=True,
                                                                      cut=[])):
@@ -228,21 +247,16 @@ def inspect(path: Path, codec: C.Codec, t0: float, period_s: Optional[float] = N
                             bytes(msg.data or b""), None, "", "", None, 0.0, ERROR_FRAME)
             continue
         if msg.is_remote_frame:
-            remote_key = (channel, msg.arbitration_id, bool(msg.is_extended_id), True)
-            before = last_remote.get(remote_key)
-            last_remote[remote_key] = stamp
+            gap = gaps.since((channel, msg.arbitration_id, bool(msg.is_extended_id), REMOTE),
+                             stamp)
             named = codec.names.get(msg.arbitration_id)
             if named is not None and (bool(codec.messages[named].is_extended_frame)
                                       != bool(msg.is_extended_id)):
                 named = None
             yield Inspected(stamp - t0, channel, msg.arbitration_id, bool(msg.is_extended_id),
-                            False, b"", named, "", "", None if before is None
-                            else stamp - before, 0.0, REMOTE, msg.dlc)
+                            False, b"", named, "", "", gap, 0.0, REMOTE, msg.dlc)
             continue
         key = (channel, msg.arbitration_id, bool(msg.is_extended_id), bool(msg.is_fd))
-        before = last.get(key)
-        last[key] = stamp
-        gap = None if before is None else stamp - before
         data = bytes(msg.data)
         frame = codec.frame_of(msg)
         name = codec.names[frame[0]] if frame is not None else None
@@ -282,7 +296,8 @@ def inspect(path: Path, codec: C.Codec, t0: float, period_s: Optional[float] = N
                 else:
                     verdict = "ok"
         yield Inspected(stamp - t0, channel, msg.arbitration_id, bool(msg.is_extended_id),
-                        bool(msg.is_fd), data, name, error, verdict, gap, cycle)
+                        bool(msg.is_fd), data, name, error, verdict,
+                        gaps.since((*key, ""), stamp, error == MALFORMED), cycle)
 
 
 def shown(frame: Inspected, selection: Selection) -> bool:
@@ -489,7 +504,7 @@ def stats(path: Path, codec: C.Codec, selection: Selection = Selection(),
     bitrate, _ = bitrate_bps(codec.db)
     span = span_s(shape, selection)
     rows: dict[tuple[str, int, bool, bool, str], StatsRow] = {}
-    last: dict[tuple[str, int, bool, bool, str], float] = {}
+    gaps = Gaps()  # over the frames shown
     dbc_frames: dict[str, int] = {}  # channel: how many of this DBC's frames it has
     if shape.t0 is not None:
         for frame in inspect(path, codec, shape.t0, shape.period_s, shape.frames_to_end):
@@ -511,17 +526,13 @@ def stats(path: Path, codec: C.Codec, selection: Selection = Selection(),
             if kind != ERROR_FRAME and not frame.fd:
                 row.bits += frame_bits(0 if kind == REMOTE else len(frame.data),
                                        frame.extended)  # a remote frame has no data field
-            before = last.get(key)
-            last[key] = frame.t_s
-            if (before is not None and kind not in (ERROR_FRAME, MALFORMED)
-                    and row.cycle_ms != 0):
-                gap_ms = (frame.t_s - before) * 1e3
+            gap = gaps.since(key, frame.t_s, kind == MALFORMED)
+            if gap is not None and kind != ERROR_FRAME and row.cycle_ms != 0:
+                gap_ms = gap * 1e3
                 row.periods += 1
                 row.period_sum_ms += gap_ms
                 row.period_min_ms = min(row.period_min_ms, gap_ms)
                 row.period_max_ms = max(row.period_max_ms, gap_ms)
-                # late by the row's own gap, the one its periods count: not inspect()'s, which
-                # a malformed frame of the id (a row of its own) splits
                 row.late += is_late(gap_ms, row.cycle_ms)
             if frame.error:
                 row.errors[frame.error] += 1

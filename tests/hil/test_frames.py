@@ -798,6 +798,27 @@ def test_a_messages_late_frames_are_those_its_periods_show_a_malformed_frame_apa
     assert total_row(lines)[3] == "1"
 
 
+def test_the_listing_says_late_the_frames_stats_count_late_a_malformed_frame_apart(tmp_path,
+                                                                                   capsys):
+    """The log above listed: the malformed PACK late (4 ms after the previous good one) and the
+    good one after it on time (2 ms after the malformed one), where --stats counts the good one
+    late (6 ms since the last good one) and the malformed one not. The listing now measures
+    as --stats does."""
+    dbc = tmp_path / "bench.dbc"
+    dbc.write_text(BENCH_DBC)
+    log = tmp_path / "cap.log"
+    good, short = "100#010203040506", "100#01020304"
+    log.write_text("".join(f"({t:.6f}) can0 {frame}\n" for t, frame in [
+        (0.0, good), (0.002, good), (0.006, short), (0.008, good)]))
+    code, lines, err = frames(capsys, log, "--dbc", dbc)
+    assert (code, err, len(lines)) == (0, "", 4)
+    assert ["late" in line for line in lines] == [False, False, False, True], lines
+    assert lines[2].endswith("malformed: 4 bytes, the DBC's PACK has 6")
+    assert lines[3].endswith("; late: 6.00 ms after the previous (cycle 2 ms)")
+    code, stat_lines, err = frames(capsys, log, "--dbc", dbc, "--stats")
+    assert stats_table(stat_lines)[1]["PACK"]["late"] == str(sum("late" in ln for ln in lines))
+
+
 @pytest.mark.parametrize("text, message", [
     (None, ": no such file"),
     (BENCH_DBC + "\nBO_ 256 AGAIN: 2 BMS\n SG_ X : 0|8@1+ (1,0) [0|255] \"\" Vector__XXX\n",
