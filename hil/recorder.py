@@ -10,12 +10,14 @@ import contextlib
 import json
 import math
 import os
+import struct
 import time
 from datetime import datetime
 from pathlib import Path
 from typing import Any, NoReturn, Optional, Sequence
 
 import can
+from can.io.blf import timestamp_to_systemtime
 
 from .errors import UserError
 
@@ -199,6 +201,40 @@ class AscWriter(can.ASCWriter):
         super().stop()
 
 
+#: Frames a bus log writes between two flushes of its file.
+FLUSH_FRAMES = 500
+#: The size of a BLF CAN_MESSAGE object (a classic frame): 32 bytes of object header, 16 of
+#: frame.
+BLF_CAN_MESSAGE_BYTES = 48
+#: Where a BLF file header's start time (a Windows SYSTEMTIME, eight 16-bit fields) begins.
+BLF_START_TIME_OFFSET = 40
+
+
+class BlfWriter(can.BLFWriter):
+    """python-can's BLF writer with the file header's start time written at the first frame
+    and a log container written every ``FLUSH_FRAMES`` frames, so a writer killed outright
+    (SIGKILL) leaves every frame up to its last flush, read back with its absolute time.
+    python-can writes the header only when it closes the file (until then its start time is
+    0, and a reader adds each frame's offset from the start to that) and keeps the frames in
+    memory until it has 128 KiB of them (2730 frames, over a second of a ride). The start time
+    is the one python-can writes at the close (its own conversion); the header's file size,
+    object count and stop time are still written only then, so a file left open is still
+    told from a closed one."""
+
+    def __init__(self, path: str) -> None:
+        super().__init__(path, max_container_size=FLUSH_FRAMES * BLF_CAN_MESSAGE_BYTES)
+        self._dated = False
+
+    def on_message_received(self, msg: can.Message) -> None:
+        super().on_message_received(msg)
+        if not self._dated and self.start_timestamp is not None:
+            self._dated = True
+            end = self.file.tell()
+            self.file.seek(BLF_START_TIME_OFFSET)
+            self.file.write(struct.pack("<8H", *timestamp_to_systemtime(self.start_timestamp)))
+            self.file.seek(end)
+
+
 class BusLog(_WholeUpToLastFlush):
     """Every frame on the bus into a log file: candump -L (``.log``), Vector ASC or BLF.
 
@@ -229,7 +265,7 @@ class BusLog(_WholeUpToLastFlush):
         elif self.path.suffix == ".asc":
             self.writer = AscWriter(str(self.path))
         else:  # .blf
-            self.writer = can.Logger(str(self.path))
+            self.writer = BlfWriter(str(self.path))
         self.period_s = period_s
         self.start_s = start_s
         self.lockstep = lockstep
@@ -310,7 +346,7 @@ class BusLog(_WholeUpToLastFlush):
         try:
             self.writer.on_message_received(out)
             self._written += 1
-            if self._written % 500 == 0 and hasattr(self.writer, "file"):
+            if self._written % FLUSH_FRAMES == 0 and hasattr(self.writer, "file"):
                 if self._good is None:
                     self.writer.file.flush()
                 else:

@@ -220,7 +220,8 @@ def read_log_frames(path: Path, special: bool = False,
     if n == 0:
         raise UserError("no frames", str(path))
     if cut is not None and reason is not None:
-        cut.append(truncation(reason, n, last - (first or 0.0), blf_cut is not None))
+        undated = blf_cut is not None and not reader.start_timestamp
+        cut.append(truncation(reason, n, last - (first or 0.0), undated))
 
 
 def _cut_before_first_frame(path: Path, reason: Optional[str], blf: bool) -> UserError:
@@ -234,10 +235,12 @@ def _cut_before_first_frame(path: Path, reason: Optional[str], blf: bool) -> Use
                      str(path))
 
 
-def truncation(reason: str, frames: int, last_s: float, blf: bool) -> str:
-    """The one line that says a log was cut short: why it is taken so, what was read of it."""
-    times = (" (with no header, python-can gives its times from 0, the log's start, not "
-             "from a date)" if blf and reason.startswith("its header") else "")
+def truncation(reason: str, frames: int, last_s: float, undated: bool = False) -> str:
+    """The one line that says a log was cut short: why it is taken so, what was read of it,
+    and for a BLF whose header gives no start time (``undated``: python-can's writer killed
+    before it closed the file; regen-hil's writes it at the first frame) what its times are."""
+    times = (" (its header gives no start time, so python-can gives its times from 0, the "
+             "log's start, not from a date)" if undated else "")
     return (f"truncated: {reason}; read up to there, {frames} frame{'s' * (frames != 1)}, the "
             f"last at {last_s:.6f} s from the first{times}")
 

@@ -141,3 +141,46 @@ def test_an_asc_logs_header_is_dated_at_its_first_frame(tmp_path):
     with can.ASCReader(str(tmp_path / "bus.asc"), relative_timestamp=False) as reader:
         absolute = [m.timestamp for m in reader]
     assert absolute == pytest.approx([start_s + s for s, _, _ in stamps], abs=1e-6)  # as sent
+
+
+KILLED_WRITER = """
+import os, signal, sys
+sys.path.insert(0, sys.argv[1])
+from test_bus_log import PERIOD_S, SEND_ORDER, BusLog, C, send_schedule, sent_frames
+codec = C.Codec()
+log = BusLog(sys.argv[2], PERIOD_S, True, send_schedule(codec, PERIOD_S),
+             [codec.ids[n] for n in SEND_ORDER], start_s=float(sys.argv[3]))
+for _, msg in sent_frames(codec, int(sys.argv[4])):
+    log.add(msg)
+os.kill(os.getpid(), signal.SIGKILL)  # no clean-up, the file never closed
+"""
+
+
+def test_a_blf_whose_writer_is_killed_keeps_every_frame_to_its_last_flush_with_its_date(
+        tmp_path):
+    """A BLF writer SIGKILLed mid-ride: python-can writes the header's start time only when it
+    closes the file, so its frames read back with times from 0, and it keeps 128 KiB of
+    frames (2730) in memory, so the ride's last second or more was lost (here, all of it).
+    Now every frame up to the last flush (every 500 frames, as the text logs flush) is in
+    the file, read by python-can with the time the recorder stamped it, as a candump log of
+    the same frames has it."""
+    import os
+    import signal
+    import subprocess
+    import sys
+
+    codec = C.Codec()
+    periods, start_s = 600, 1_797_480_000.0
+    whole = write_log(tmp_path / "bus.log", sent_frames(codec, periods), codec, start_s)
+    path = tmp_path / "bus.blf"
+    done = subprocess.run([sys.executable, "-c", KILLED_WRITER, os.path.dirname(__file__),
+                           str(path), str(start_s), str(periods)], capture_output=True,
+                          text=True, timeout=120)
+    assert done.returncode == -signal.SIGKILL, done.stderr
+    reader = can.BLFReader(str(path))
+    assert reader.start_timestamp == start_s
+    killed = [(m.timestamp, m.arbitration_id, bytes(m.data)) for m in reader]
+    held = 6 * 5  # the reorder window's 6 periods, at most 5 frames each, never written
+    assert 1000 <= len(whole) - 500 - held < len(killed) <= len(whole)
+    assert [(i, d) for _, i, d in killed] == [(i, d) for _, i, d in whole[:len(killed)]]
+    assert max(abs(t - t0) for (t, _, _), (t0, _, _) in zip(killed, whole)) < 1e-6

@@ -458,8 +458,9 @@ def test_a_log_cut_short_is_read_as_far_as_it_is_whole_and_said_so(logs, tmp_pat
 def test_a_blf_whose_writer_was_killed_is_read_with_its_times_from_0_and_said_so(logs,
                                                                                 tmp_path,
                                                                                 capsys):
-    """A BLF writer killed before it closed its file leaves the header's size and start time
-    unwritten: python-can reads its frames with times from 0. Its frames are the whole log's."""
+    """python-can's BLF writer killed before it closed its file leaves the header's size and
+    start time unwritten: python-can reads its frames with times from 0. Its frames are the
+    whole log's."""
     data = logs["blf"].read_bytes()
     header = can.BLFReader(str(logs["blf"]))
     header.stop()
@@ -472,8 +473,47 @@ def test_a_blf_whose_writer_was_killed_is_read_with_its_times_from_0_and_said_so
     assert code == 0 and lines == all_lines
     assert err == (f"regen-hil: {left}: truncated: its header was never completed (the writer "
                    f"did not close the file); read up to there, {len(lines)} frames, the last "
-                   f"at {parsed(lines)[-1]['t']} s from the first (with no header, python-can "
-                   "gives its times from 0, the log's start, not from a date)\n")
+                   f"at {parsed(lines)[-1]['t']} s from the first (its header gives no start "
+                   "time, so python-can gives its times from 0, the log's start, not from a "
+                   "date)\n")
+
+
+def test_a_blf_ride_killed_outright_reads_back_with_its_absolute_times(logs, tmp_path, capsys):
+    """`sil --bus-log blf` SIGKILLed mid-ride: its BLF's header had no start time (python-can
+    writes the header as it closes the file), so python-can read its frames with times from
+    0, and `dbc frames` said so. Now they read back dated: the first at the whole second the
+    ride started, each at the time a candump log of the ride has for it."""
+    import signal
+    import time
+
+    out = tmp_path / "killed"
+    launched = time.time()
+    proc = subprocess.Popen([sys.executable, "-m", "hil", "sil", "--bus-log", "blf", "--out",
+                             str(out), "--no-progress"], stdout=subprocess.DEVNULL,
+                            stderr=subprocess.DEVNULL)
+    blf = out / "bus.blf"
+    try:
+        deadline = time.monotonic() + 120
+        while not (blf.exists() and blf.stat().st_size > 20_000):  # some 2000 frames
+            assert proc.poll() is None and time.monotonic() < deadline
+            time.sleep(0.05)
+    finally:
+        proc.kill()
+        proc.wait(timeout=30)
+    assert proc.returncode == -signal.SIGKILL
+    killed = [(m.timestamp, m.arbitration_id, bytes(m.data)) for m in can.BLFReader(str(blf))]
+    start = killed[0][0]
+    assert start == int(start) and int(launched) <= start <= time.time()
+    msgs, ride_start = read_back(logs["candump"])  # the same ride's first 2 s, another start
+    ride = [(m.timestamp - ride_start, m.arbitration_id, bytes(m.data)) for m in msgs]
+    n = min(len(killed), len(ride))
+    assert n >= 1000
+    assert [(i, d) for _, i, d in killed[:n]] == [(i, d) for _, i, d in ride[:n]]
+    assert max(abs(t - start - t0) for (t, _, _), (t0, _, _) in zip(killed, ride)) < 1e-6
+    code, lines, err = frames(capsys, blf)
+    assert code == 0 and len(lines) == len(killed)
+    assert err.endswith(f"{len(killed)} frames, the last at {parsed(lines)[-1]['t']} s from "
+                        "the first\n"), err
 
 
 def command(*args):
