@@ -26,7 +26,7 @@ from typing import NamedTuple, Optional, Protocol, TypeVar
 from firmware import adc, faults, input_mapping, regen, slip_control, speed_loop, split, states
 from firmware.config import FirmwareConfig, periods, validate
 from firmware.io import AdcFrame, Inputs, Outputs, RiderFrame, TargetFrame, WheelFrame
-from firmware.message_monitor import MessageMonitor
+from firmware.message_monitor import MessageMonitor, TimeoutRecord
 from firmware.soc import SocFilter, soc_from_pack_pct
 
 
@@ -52,6 +52,10 @@ class _Received(NamedTuple):
     detected: int  # fault bits of the link: timeouts, E2E errors
     target_lost: bool  # SPEED_TARGET timed out while it commanded
 
+
+#: The input messages of :meth:`Controller.input_timeouts`, in its order, by their
+#: ``firmware.io.Inputs`` field (the DBC's names are the harness's to give).
+INPUT_FIELDS = ("adc", "wheel", "rider", "target")
 
 #: A Hall reading faster than this many times the speed limit is no ride (a glitch).
 HALL_PLAUSIBLE_SPEED_FACTOR = 3.0
@@ -182,6 +186,12 @@ class Controller:
     def clear_faults(self) -> None:
         """The clear-faults command: release latched faults (their causes must be gone)."""
         self._faults.clear()
+
+    def input_timeouts(self) -> tuple[TimeoutRecord, ...]:
+        """Each input message's timeout record since reset (``MessageMonitor.record``), in
+        the order of ``INPUT_FIELDS``: diagnostics, read between steps."""
+        return (self._adc_monitor.record(), self._wheel_monitor.record(),
+                self._rider_monitor.record(), self._target_monitor.record())
 
     @property
     def config(self) -> FirmwareConfig:

@@ -14,16 +14,43 @@ for the step as a whole: fresh if any was accepted, ``e2e_error`` if any was rej
 :meth:`update` is the step of at most one frame.  A timeout is the link's
 garbage rather than its silence (:meth:`timed_out_on_rejects`) while a frame it rejected
 arrived within the timeout: had that frame been good, the message would not have timed out.
+
+For the ride's report each monitor also keeps its timeout record (:meth:`record`): how often
+the message timed out, in which step the first and the latest timeout came, and the longest
+gap between two fresh frames, in control periods.  All of it counts from the first fresh
+frame: the silence before it is power-up (the peer not started yet), not a lost message.
+Plain saturating counters, as a target's uint32 would be; no names, no clock.
 """
 
+from typing import NamedTuple
+
 from firmware import e2e
+
+#: Where the record's counters saturate (a target's uint32).
+COUNT_MAX = 0xFFFF_FFFF
+#: A step index that is none (no timeout yet).
+NO_STEP = -1
+
+
+class TimeoutRecord(NamedTuple):
+    """One message's timeouts since reset, counted from its first fresh frame (steps are
+    control periods since reset, 0 the first)."""
+
+    timeouts: int  # how often it timed out (missed or rejected frames reaching the timeout)
+    first_step: int  # the first timed-out step of the first timeout (NO_STEP: none)
+    latest_step: int  # the first timed-out step of the latest timeout (NO_STEP: none)
+    longest_gap_steps: int  # the most periods between two fresh frames, this one included
+    gap_steps: int  # periods since the last fresh frame, now (0 before the first)
+    closed_gap_steps: int  # the most periods between two fresh frames, the gap now left out
 
 
 class MessageMonitor:
     """Tracks one message's freshness; read the flags after each :meth:`update`."""
 
     __slots__ = ("counters", "timeout_steps", "missed_steps", "has_data", "e2e_error",
-                 "reject_steps", "timed_out", "_accepted", "_rejected")
+                 "reject_steps", "timed_out", "_accepted", "_rejected", "_steps",
+                 "_timeouts", "_first_timeout_step", "_latest_timeout_step", "_gap_steps",
+                 "_longest_gap_steps")
 
     def __init__(self, timeout_steps: int, max_counter_delta: int) -> None:
         self.counters = e2e.CounterMonitor(max_counter_delta)
@@ -37,6 +64,12 @@ class MessageMonitor:
         self.timed_out = False
         self._accepted = False  # a frame checked this step was accepted
         self._rejected = False  # a frame checked this step was rejected
+        self._steps = 0  # steps since reset (the index of the next one), saturating
+        self._timeouts = 0
+        self._first_timeout_step = NO_STEP
+        self._latest_timeout_step = NO_STEP
+        self._gap_steps = 0  # periods since the last fresh frame (0 before the first)
+        self._longest_gap_steps = 0  # of the gaps a fresh frame ended
 
     def reset(self) -> None:
         """Power-up state: nothing received yet."""
@@ -48,6 +81,12 @@ class MessageMonitor:
         self.timed_out = False
         self._accepted = False
         self._rejected = False
+        self._steps = 0
+        self._timeouts = 0
+        self._first_timeout_step = NO_STEP
+        self._latest_timeout_step = NO_STEP
+        self._gap_steps = 0
+        self._longest_gap_steps = 0
 
     def update(self, present: bool, crc_ok: bool, counter: int) -> bool:
         """Account for one step of at most one frame; return True when a fresh frame arrived
@@ -76,7 +115,13 @@ class MessageMonitor:
         self.e2e_error = self._rejected
         self._accepted = False
         self._rejected = False
+        heard = self.has_data  # a fresh frame came before this step
+        if heard and self._gap_steps < COUNT_MAX:
+            self._gap_steps += 1
         if fresh:
+            if self._gap_steps > self._longest_gap_steps:
+                self._longest_gap_steps = self._gap_steps
+            self._gap_steps = 0
             self.missed_steps = 0
             self.has_data = True
             self.reject_steps = 0
@@ -88,8 +133,24 @@ class MessageMonitor:
             elif self.reject_steps > 0:
                 self.reject_steps -= 1
         # Before the first frame, a timeout is what it is: the sender is not there.
+        was_timed_out = self.timed_out
         self.timed_out = self.missed_steps >= self.timeout_steps
+        if self.timed_out and not was_timed_out and heard:
+            if self._timeouts < COUNT_MAX:
+                self._timeouts += 1
+            if self._first_timeout_step == NO_STEP:
+                self._first_timeout_step = self._steps
+            self._latest_timeout_step = self._steps
+        if self._steps < COUNT_MAX:
+            self._steps += 1
         return fresh
+
+    def record(self) -> TimeoutRecord:
+        """The timeout record so far (a copy: the report's, read between steps)."""
+        return TimeoutRecord(self._timeouts, self._first_timeout_step,
+                             self._latest_timeout_step,
+                             max(self._longest_gap_steps, self._gap_steps), self._gap_steps,
+                             self._longest_gap_steps)
 
     def timed_out_on_rejects(self) -> bool:
         """True while timed out and a frame rejected since the last fresh one arrived within

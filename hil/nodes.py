@@ -11,7 +11,7 @@ import math
 from typing import Any, Callable, Optional
 
 from firmware import e2e, faults, states
-from firmware.controller import Controller
+from firmware.controller import INPUT_FIELDS, Controller
 from firmware.io import Inputs, Outputs
 from plant.profile import SpeedProfile
 from plant.rider import PhaseRider, SpeedFollower
@@ -35,6 +35,7 @@ PLANT_RECEIVES = (C.ESC_CMD, C.FW_STATUS, C.HIL_CTRL)
 #: The firmware's input messages and the ``firmware.io.Inputs`` field each goes into.
 RX_FIELDS = {C.SENSOR_ADC: "adc", C.WHEEL_SPEED: "wheel", C.RIDER_INPUT: "rider",
              C.SPEED_TARGET: "target"}
+FIELD_MESSAGES = {field: name for name, field in RX_FIELDS.items()}
 
 
 def _ids(codec: C.Codec, names: tuple[str, ...]) -> frozenset[int]:
@@ -321,7 +322,32 @@ class FirmwareNode:
                 "interlock_s": round(self.init_steps * self.config.control_period_s, 6),
                 "rearm_s": round(self.rearm_steps * self.config.control_period_s, 6),
                 "rearm_fault_bits": self.rearm_bits,
-                "first_rearm_fault_t_s": self.first_rearm_fault_t_s}
+                "first_rearm_fault_t_s": self.first_rearm_fault_t_s,
+                "input_timeouts": self.input_timeouts()}
+
+    def input_timeouts(self) -> dict[str, dict[str, Any]]:
+        """The input messages that timed out, by their DBC name, in the DBC's order: how often
+        (``count``), when the first was detected (``first_t_s``, the t_s signals.csv gives that
+        step) and the most time between two fresh frames (``longest_gap_s``, the gap still
+        open at the end included). As the fault steps, a timeout still going on at STOP that
+        began in the run of timeouts that ended the ride (the plant having finished first) is
+        the shutdown's, not the ride's."""
+        period = self.config.control_period_s
+        shutdown = self._shutdown_steps()
+        shutdown_from = self.step_index - shutdown
+        out: dict[str, dict[str, Any]] = {}
+        for name, record in zip((FIELD_MESSAGES[f] for f in INPUT_FIELDS),
+                                self.controller.input_timeouts()):
+            count, longest = record.timeouts, record.longest_gap_steps
+            if shutdown and count and record.latest_step >= shutdown_from:
+                count -= 1
+                if record.gap_steps:  # (still open: the gap since the plant's last frame)
+                    longest = record.closed_gap_steps
+            if count:
+                out[name] = {"count": count,
+                             "first_t_s": round((record.first_step + 1) * period, 6),
+                             "longest_gap_s": round(longest * period, 6)}
+        return out
 
 
 def ride_steps(duration_s: float, period_s: float) -> int:

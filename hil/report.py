@@ -119,6 +119,7 @@ def build_summary(scenario: Scenario, *, mode: str, interface: str, channel: str
         "safe_start_zero_s": scenario.tree.firmware.safe_start_zero_s,
         "fault_bits_seen": firmware.get("fault_bits_seen", 0),
         "faults_seen": fault_list(firmware.get("fault_bits_seen", 0)),
+        "input_timeouts": firmware.get("input_timeouts", {}),
         "wall_s": round(wall_s, 3),
         "realtime_factor": (round(duration_s / wall_s, 3)
                             if wall_s > 0 and duration_s is not None else None),
@@ -133,7 +134,8 @@ def build_summary(scenario: Scenario, *, mode: str, interface: str, channel: str
             summary.update({key: None for key in ("faults", "shutdown_timeout_steps",
                                                   "queued_frame_steps", "interlock_s",
                                                   "rearm_s", "rearm_faults",
-                                                  "fault_bits_seen", "faults_seen")})
+                                                  "fault_bits_seen", "faults_seen",
+                                                  "input_timeouts")})
     for key in TIME_KEYS:  # sums of control periods: 7.3580000000000005 is 7.358
         if isinstance(summary.get(key), float):
             summary[key] = round(summary[key], TIME_DIGITS)
@@ -282,12 +284,22 @@ def format_summary(summary: dict[str, Any], out_dir: Path) -> str:
           if any(abs(v) >= FLOW_SHOWN_WH for v in (summary.get("energy_flows_wh") or {}).values())
           else []),
         frames,
+        *timeout_lines(summary.get("input_timeouts")),
         f"  wall      {summary['wall_s']} s for {seconds('duration_s')} s simulated"
         + (f" ({summary['realtime_factor']} x real time)"
            if summary.get("realtime_factor") is not None else ""),
         f"  wrote     {out_dir}/ ({', '.join(written(summary, Path(out_dir))) or 'nothing'})",
     ]
     return "\n".join(lines)
+
+
+def timeout_lines(timeouts: Optional[dict[str, Any]]) -> list[str]:
+    """The summary's line per input message that timed out (``input_timeouts``), e.g.
+    ``timeout   WHEEL_SPEED timed out 2 times, first at 7.02 s, longest gap 40 ms``."""
+    return [f"  timeout   {name} timed out {plural(t['count'], 'time')}, first at "
+            f"{format_seconds(t['first_t_s'])} s, longest gap "
+            f"{_plain(t['longest_gap_s'] * 1000.0)} ms"
+            for name, t in (timeouts or {}).items()]
 
 
 def written(summary: dict[str, Any], out_dir: Path) -> list[str]:

@@ -94,3 +94,41 @@ def test_a_jump_or_a_bad_crc_among_queued_frames_is_the_steps_e2e_error() -> Non
     assert not monitor.check_frame(False, 4) and monitor.check_frame(True, 4)
     assert monitor.end_step() and monitor.e2e_error
     assert monitor.update(True, True, 5) and not monitor.e2e_error
+
+
+def test_the_timeout_record_counts_each_timeout_its_first_step_and_the_longest_gap() -> None:
+    """Power-up silence is no timeout; each run of missed (or rejected) frames reaching the
+    timeout counts once, from its first timed-out step; the gap is between fresh frames."""
+    monitor = MessageMonitor(timeout_steps=2, max_counter_delta=1)
+    for _ in range(5):  # steps 0..4: nothing yet (the peer not started)
+        monitor.update(False, False, 0)
+    assert monitor.timed_out and monitor.record().timeouts == 0
+    counter = 0
+    script = ([True] * 3  # steps 5..7: fresh
+              + [False] * 3  # steps 8..10: timed out at step 9
+              + [True] * 2  # steps 11, 12: the gap from step 7 to 11 was 4 periods
+              + [False]  # step 13: one missed frame, no timeout
+              + [True]  # step 14
+              + [False] * 2)  # steps 15, 16: timed out at step 16, still open (2 periods)
+    for present in script:
+        counter = (counter + present) % 15
+        monitor.update(present, True, counter)
+    record = monitor.record()
+    assert (record.timeouts, record.first_step, record.latest_step) == (2, 9, 16)
+    assert (record.longest_gap_steps, record.gap_steps, record.closed_gap_steps) == (4, 2, 4)
+    for _ in range(5):  # the open gap grows past the longest closed one
+        monitor.update(False, False, 0)
+    assert monitor.record().longest_gap_steps == 7 and monitor.record().timeouts == 2
+    monitor.update(True, False, counter + 1)  # a rejected frame keeps it timed out: no new one
+    assert monitor.record().timeouts == 2
+    monitor.reset()
+    assert monitor.record() == (0, -1, -1, 0, 0, 0)
+
+
+def test_a_timeout_on_rejected_frames_counts_as_a_timeout() -> None:
+    monitor = MessageMonitor(2, 1)
+    monitor.update(True, True, 0)
+    monitor.update(True, False, 1)
+    monitor.update(True, False, 1)  # step 2: timed out on rejects
+    assert monitor.timed_out_on_rejects()
+    assert monitor.record()[:3] == (1, 2, 2)

@@ -81,6 +81,7 @@ def test_default_two_process_udp_multicast_run_is_clean(udp_run):
     assert s["scenario"] == "m365-urban" and s["vehicle"] == "m365-bench"
     assert s["status"] == "completed"
     assert s["frames_lost"] == 0 and s["e2e_errors"] == 0 and s["faults"] == 0
+    assert s["input_timeouts"] == {}  # no input message timed out
     assert s["processes"]["plant"] != s["processes"]["firmware"]
     assert s["max_battery_voltage_v"] <= 42.0
     assert s["energy_recovered_wh"] > 0 and s["distance_m"] > 500
@@ -94,7 +95,7 @@ def test_summary_has_every_documented_key(udp_run):
                 "speed_mean_abs_err_mps", "speed_rmse_mps", "max_battery_voltage_v",
                 "max_battery_charge_current_a", "max_supercap_voltage_v", "max_motor_current_a",
                 "frames_sent", "frames_received", "frames_lost", "e2e_errors", "deadline_misses",
-                "faults", "wall_s", "realtime_factor", "processes"):
+                "faults", "input_timeouts", "wall_s", "realtime_factor", "processes"):
         assert key in keys, key
 
 
