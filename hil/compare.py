@@ -140,6 +140,7 @@ def read_ride(folder: Path) -> Ride:
                             f"{path}:{line_of(text, key) or 1}")
         if isinstance(value, float) and not math.isfinite(value):
             summary[key] = None  # NaN or Infinity: no figure (compare.json must be JSON)
+    _check_timeouts(summary.get("input_timeouts"), path, text)
     signals: Optional[Path] = None  # None: no signals.csv, or one stopped before its header
     columns: tuple[str, ...] = ()
     col = None
@@ -162,6 +163,38 @@ def read_ride(folder: Path) -> Ride:
     return Ride(folder, summary, signals, columns, col,
                 _cut_note(summary, col, cut, folder / "signals.csv"),
                 None if killed is None else f"{folder}: {killed}")
+
+
+def _check_timeouts(timeouts: Any, path: Path, text: str) -> None:
+    """``input_timeouts`` is absent (a summary from before it), null (no firmware report) or
+    ``{MESSAGE: {"count": N, ...}}``; UserError naming its line otherwise."""
+    if timeouts is None:
+        return
+    where = f"{path}:{line_of(text, 'input_timeouts') or 1}"
+    if not isinstance(timeouts, dict):
+        raise UserError(f"field input_timeouts: {timeouts!r} is not an object of messages",
+                        where)
+    for name, record in timeouts.items():
+        count = record.get("count") if isinstance(record, dict) else None
+        if isinstance(count, bool) or not isinstance(count, int) or count < 0:
+            raise UserError(f"field input_timeouts.{name}: {record!r} has no whole count",
+                            where)
+
+
+def timeout_rows(a: Ride, b: Ride) -> list[dict[str, Any]]:
+    """A row per input message that timed out in either ride: how often in each (0 where a
+    ride's summary has ``input_timeouts`` without it, none where it has no such key)."""
+    ta, tb = a.summary.get("input_timeouts"), b.summary.get("input_timeouts")
+    rows = []
+    for name in dict.fromkeys([*(ta or {}), *(tb or {})]):
+        va = None if ta is None else ta.get(name, {"count": 0})["count"]
+        vb = None if tb is None else tb.get(name, {"count": 0})["count"]
+        change = vb - va if va is not None and vb is not None else None
+        rows.append({"key": f"input_timeouts.{name}", "unit": "",
+                     "meaning": f"times {name} timed out", "a": va, "b": vb, "change": change,
+                     "change_pct": (100.0 * change / va if change is not None and va
+                                    else None)})
+    return rows
 
 
 def _cut_note(summary: dict[str, Any], col: Optional[Callable[[str], list[float]]],
@@ -207,6 +240,9 @@ def compare_rows(a: Ride, b: Ride) -> list[dict[str, Any]]:
                and math.isfinite(change) else None)
         rows.append({"key": key, "unit": unit, "meaning": meaning, "a": va, "b": vb,
                      "change": change, "change_pct": pct})
+    # Which input messages timed out, after the fault steps they were.
+    at = next((i + 1 for i, row in enumerate(rows) if row["key"] == "faults"), len(rows))
+    rows[at:at] = timeout_rows(a, b)
     return rows
 
 

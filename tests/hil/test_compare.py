@@ -450,3 +450,33 @@ def test_a_plot_that_fails_on_a_bug_names_the_exceptions_type(tmp_path, capsys, 
     assert main(["compare", str(a), str(b), "--out", str(out)]) == 0
     assert json.loads((out / "compare.json").read_text())["plot_error"] == "ValueError: bad panel"
     assert "compare.png not written: ValueError: bad panel" in capsys.readouterr().out
+
+
+def test_each_input_message_that_timed_out_in_either_ride_is_a_row_after_the_fault_steps():
+    """A WHEEL_SPEED cut in B: compare showed only the fault steps moving, not which input it
+    was; a summary from before input_timeouts has none ("-"), one without the message 0."""
+    a = Ride(Path("a"), {"faults": 0, "frames_lost": 0, "input_timeouts": {}}, None, ())
+    b = Ride(Path("b"), {"faults": 9, "frames_lost": 0, "input_timeouts": {
+        "WHEEL_SPEED": {"count": 2, "first_t_s": 0.604, "longest_gap_s": 0.012},
+        "SENSOR_ADC": {"count": 1, "first_t_s": 1.0, "longest_gap_s": 0.006}}}, None, ())
+    rows = compare_rows(a, b)
+    keys = [r["key"] for r in rows]
+    assert keys == ["faults", "input_timeouts.WHEEL_SPEED", "input_timeouts.SENSOR_ADC",
+                    "frames_lost"]
+    assert (rows[1]["a"], rows[1]["b"], rows[1]["change"]) == (0, 2, 2)
+    assert rows[1]["meaning"] == "times WHEEL_SPEED timed out"
+    old = Ride(Path("old"), {"faults": 0}, None, ())
+    assert [(r["a"], r["b"]) for r in compare_rows(old, b)[1:3]] == [(None, 2), (None, 1)]
+
+
+def test_input_timeouts_without_a_whole_count_is_one_line_naming_its_line(tmp_path, capsys):
+    from hil.cli import main
+
+    a = folder(tmp_path, "a", SUMMARY)
+    b = folder(tmp_path, "b", '{\n  "mode": "sil",\n  "faults": 3,\n  "input_timeouts": '
+               '{"WHEEL_SPEED": {"count": "two"}}\n}\n')
+    out = tmp_path / "cmp"
+    assert main(["compare", str(a), str(b), "--out", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and f"{b}/summary.json:4: field input_timeouts.WHEEL_SPEED" in err
+    assert not out.exists()
