@@ -35,7 +35,7 @@ from .nodes import FirmwareNode, Frame, LinkStats, firmware_refusal
 from .interrupts import no_interrupts
 from .node_procs import NodeInterrupted
 from .recorder import BusLog, SignalRecorder, write_json
-from .report import fault_list, fault_names, plot_after
+from .report import fault_list, fault_names, plot_after, timeout_lines
 from .recordings import (BENCH_TARGET, LOG_SUFFIXES, Holes, Recorded, Step,
                          bench_unread_columns, count_steps, read_bench_csv, read_bus_log,
                          replay_unread)
@@ -598,6 +598,9 @@ def _summary(status: str, recording: Path, scenario: Scenario, is_log: bool,
         "fault_bits_seen": bits,
         "fault_steps": firmware_report.get("fault_steps", 0) if faults_from == "report" else None,
         "faults_seen": fault_list(bits),
+        # Which recorded input messages timed out in the firmware (None: no report of ours).
+        "input_timeouts": (firmware_report.get("input_timeouts", {}) if faults_from == "report"
+                           else None),
         "link": (node.stats if node else LinkStats()).as_dict(),
         # What the firmware found in the recorded frames it took (its own link counters).
         "inputs_e2e": ({k: firmware_report["link"][k]
@@ -615,7 +618,8 @@ def format_summary(summary: dict[str, Any], out_dir: Path) -> str:
                if summary.get("recording_truncated") else []),
              f"  steps     {summary['steps']} ({summary['duration_s']:.1f} s), fault bits seen "
              f"0x{summary['fault_bits_seen']:03x}"
-             + fault_names(summary["fault_bits_seen"], " ({})") + _fault_steps(summary)]
+             + fault_names(summary["fault_bits_seen"], " ({})") + _fault_steps(summary),
+             *timeout_lines(summary.get("input_timeouts"))]
     inputs = summary.get("inputs_e2e")
     line = (f"  E2E       errors: firmware's frames {summary['link']['crc_errors']} CRC / "
             f"{summary['link']['counter_jumps']} counter; ")

@@ -898,8 +898,15 @@ def test_fault_steps_between_two_statuses_are_counted_and_shown(sil_bus_log, tmp
     s = summary(out)
     steps = s["firmware_report"]["fault_steps"]
     assert steps == s["fault_steps"] == 2 and s["fault_bits_seen"] & faults.CAN_TIMEOUT
+    printed = capsys.readouterr().out
     assert f"{s['fault_bits_seen']:03x} ({'|'.join(s['faults_seen'])}) in 2 fault steps" \
-        in capsys.readouterr().out
+        in printed
+    # which message it was: the frames of steps 701, 702 lost, timed out at step 702 (t_s
+    # 1.406); step 703's rejected (its alive counter jumped), so 8 ms from 700's to 704's
+    assert s["input_timeouts"] == {"WHEEL_SPEED": {"count": 1, "first_t_s": 1.406,
+                                                   "longest_gap_s": 0.008}}
+    assert "  timeout   WHEEL_SPEED timed out 1 time, first at 1.406 s, longest gap 8 ms" \
+        in printed.splitlines()
     with open(out / "replay.csv", newline="") as f:
         faulty = [r for r in csv.DictReader(f) if r["fault_bits"] != "0"]
     assert len(faulty) == 2 and int(faulty[0]["fault_bits"]) == faults.CAN_TIMEOUT
