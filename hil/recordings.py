@@ -19,6 +19,7 @@ import csv
 import io
 import math
 import re
+from fractions import Fraction
 from pathlib import Path
 from typing import Any, Callable, Iterator, NamedTuple, Optional
 
@@ -29,7 +30,7 @@ from plant import sensors as S
 
 from . import codec as C
 from .errors import UserError, close_match
-from .numbers import written_number
+from .numbers import decimal_of, written_exact, written_number
 from .nodes import COLUMNS as SIGNALS_COLUMNS, Frame
 from .schedule import send_every
 
@@ -853,7 +854,6 @@ def read_bench_csv(path: Path, tree: Any, codec: C.Codec,
     """A bench CSV's control periods (module notes), frames numbered as the plant numbers them."""
     period = tree.firmware.control_period_s
     rows = bench_rows(path, target_column, period)
-    table = rows[1:]
     sensing = _Sensing(tree)
     counters = {C.SENSOR_ADC: 0, C.WHEEL_SPEED: 0, C.RIDER_INPUT: 0, C.SPEED_TARGET: 0}
     rider_every = send_every(codec, C.RIDER_INPUT, period)
@@ -864,16 +864,11 @@ def read_bench_csv(path: Path, tree: Any, codec: C.Codec,
         counters[name] = e2e.next_counter(value)
         return value
 
-    t0 = table[0][1]["t_s"]  # a log's clock (time since boot) need not start at 0
-    t_end = table[-1][1]["t_s"] - t0
     edges = 0.0
-    i = 0
-    k = 0
-    while k * period <= t_end + 1e-9:
+    current = (i for i, held in bench_schedule(rows, period) for _ in range(held))
+    for k, i in enumerate(current):
         t = k * period
-        while i + 1 < len(table) and table[i + 1][1]["t_s"] - t0 <= t + 1e-9:
-            i += 1
-        _, row = table[i]
+        _, row, _t = rows[i]
         counts = [row[c] if c in row else None for _, c, _p in BENCH_INPUTS]
         for j, (_, c, p) in enumerate(BENCH_INPUTS[:4]):
             if counts[j] is None:
@@ -897,7 +892,22 @@ def read_bench_csv(path: Path, tree: Any, codec: C.Codec,
             recorded = Recorded(row["motor_current_cmd_a"], bool(row["supercap_switch"]),
                                 row["supercap_current_cmd_a"], None)
         yield Step(t, frames, recorded)
-        k += 1
+
+
+def bench_schedule(table: list[Any], period_s: float) -> list[tuple[int, int]]:
+    """The one rule for which row of a bench CSV (``bench_rows``' table) each control period
+    replays, and so how many periods it holds: period k, k periods after the first row (a
+    log's clock need not start at 0), replays the latest row at or before it, up to the last
+    row's time. Times are the rows' exact decimals less the first row's, the period as written
+    (``decimal_of``): no float rounding, whatever the clock's offset (Unix time, uptime).
+    Returns (index into ``table``, periods it is held), in order; the holds add up to the
+    number of periods (a row superseded within one period is held for none)."""
+    period = decimal_of(period_s)
+    first: Fraction = table[1][2]
+    total = math.floor((table[-1][2] - first) / period) + 1
+    starts = [math.ceil((t - first) / period) for _n, _row, t in table[1:]] + [total]
+    return [(i, min(end, total) - start) for i, (start, end) in
+            enumerate(zip(starts, starts[1:]), start=1) if min(end, total) > start]
 
 
 def bench_read_columns(target_column: str = BENCH_TARGET) -> set[str]:
@@ -927,7 +937,8 @@ def bench_unread_columns(path: Path, target_column: str = BENCH_TARGET) -> list[
 
 def bench_rows(path: Path, target_column: str = BENCH_TARGET,
                period_s: Optional[float] = None) -> list[Any]:
-    """[header, (line, {column: value}), ...], every field checked; raises UserError. With
+    """[header, (line, {column: value}, t_s exactly as written), ...], every field checked
+    (``t_s`` compared as written: ``written_exact``); raises UserError. With
     ``period_s`` (the control period) the rows' median step must be at most
     ``BENCH_MAX_MEDIAN_STEPS`` periods: t_s in seconds, not milliseconds."""
     _refuse_utf16(path)
@@ -974,7 +985,7 @@ def bench_rows(path: Path, target_column: str = BENCH_TARGET,
         seen[name] = j
     optional_blank = {target_column, *BENCH_COMMANDS}
     table: list[Any] = [header]
-    last_t = -math.inf
+    last_t: Optional[Fraction] = None
     for n, fields in enumerate(lines[1:], start=2):
         if not fields or all(not x.strip() for x in fields):
             continue
@@ -987,6 +998,7 @@ def bench_rows(path: Path, target_column: str = BENCH_TARGET,
         if len(fields) != len(header):
             raise UserError(f"{len(fields)} fields, the header has {len(header)}", f"{path}:{n}")
         row: dict[str, float] = {}
+        exact = Fraction(0)
         for j, name in keep:
             text = fields[j].strip()
             if text == "" and name in optional_blank:
@@ -1003,19 +1015,22 @@ def bench_rows(path: Path, target_column: str = BENCH_TARGET,
                 raise UserError(f"field {name}: {text!r} is not {kind} within {low:g}..{high:g}",
                                 f"{path}:{n}")
             row[name] = value
-        if row["t_s"] <= last_t:
+            if name == "t_s":
+                exact = written_exact(text)
+        if last_t is not None and exact <= last_t:
             raise UserError(f"field t_s: {row['t_s']:g} does not increase", f"{path}:{n}")
-        if last_t > -math.inf and row["t_s"] - last_t > BENCH_MAX_GAP_S:
-            raise UserError(f"field t_s: {row['t_s']:g} is {row['t_s'] - last_t:g} s after the "
-                            f"row before; rows more than {BENCH_MAX_GAP_S:g} s apart are a gap "
-                            "in the log, or t_s is not in seconds", f"{path}:{n}")
-        last_t = row["t_s"]
-        table.append((n, row))
+        if last_t is not None and exact - last_t > BENCH_MAX_GAP_S:
+            raise UserError(f"field t_s: {row['t_s']:g} is {float(exact - last_t):g} s after "
+                            f"the row before; rows more than {BENCH_MAX_GAP_S:g} s apart are a "
+                            "gap in the log, or t_s is not in seconds", f"{path}:{n}")
+        last_t = exact
+        table.append((n, row, exact))
     if len(table) < 2:
         raise UserError("no data rows", str(path))
     if period_s is not None and len(table) > 2:
-        steps = sorted((b[1]["t_s"] - a[1]["t_s"], a, b) for a, b in zip(table[1:], table[2:]))
-        median, (line_a, row_a), (line_b, row_b) = steps[(len(steps) - 1) // 2]
+        steps = sorted((b[2] - a[2], a, b) for a, b in zip(table[1:], table[2:]))
+        exact_median, (line_a, row_a, _a), (line_b, row_b, _b) = steps[(len(steps) - 1) // 2]
+        median = float(exact_median)
         if median > BENCH_MAX_MEDIAN_STEPS * period_s:
             # The unit is the column's, not a row's: the header line, with a step as found.
             raise UserError(f"field t_s: its rows are {median:g} apart (the median step, e.g. "
@@ -1044,6 +1059,6 @@ def count_steps(recording: Path, tree: Any, codec: C.Codec,
             on = f" on channel {channel} (--log-channel)" if channel is not None else ""
             raise UserError(f"no SENSOR_ADC frame{on} in it: nothing to replay", str(recording))
         return steps
-    table = bench_rows(recording, period_s=tree.firmware.control_period_s)
-    t_end = table[-1][1]["t_s"] - table[1][1]["t_s"]
-    return int(math.floor(t_end / tree.firmware.control_period_s + 1e-9)) + 1
+    period_s = tree.firmware.control_period_s
+    return sum(held for _i, held in bench_schedule(bench_rows(recording, period_s=period_s),
+                                                   period_s))

@@ -410,6 +410,28 @@ def test_a_bench_clock_that_does_not_start_at_zero_is_read_from_its_first_row(tm
     assert summary(out)["steps"] == 501
 
 
+def test_a_bench_clock_far_from_zero_replays_as_one_from_zero(tmp_path):
+    """Time since boot (3 days) or Unix time: the rows are as far apart as the file says, so
+    the replay is the same whatever the clock's offset (a float subtraction of 1.8e9 s was
+    off by 2e-7 s: a period dropped, rows replayed a period late)."""
+    header = "t_s,bus_current_a,battery_voltage_v,supercap_voltage_v,supercap_current_a," \
+             "speed_mps,throttle,brake"
+    replayed = []
+    for offset in (0.0, 259200.0, 1798126224.123):
+        rows = [header]
+        for i in range(500):
+            t = i * 0.002
+            throttle, speed = (0, 0) if t < 0.2 else (min(0.5, t - 0.2), 2 * (t - 0.2))
+            rows.append(f"{t + offset:.4f},1.0,39.0,39.0,0,{speed:.3f},{throttle:.3f},0")
+        csv_path = tmp_path / f"bench-{offset:.0f}.csv"
+        csv_path.write_text("\n".join(rows) + "\n")
+        out = tmp_path / f"replay-{offset:.0f}"
+        assert main(["replay", str(csv_path), "--out", str(out), "--no-progress"]) == 0
+        assert summary(out)["steps"] == 500
+        replayed.append((out / "replay.csv").read_text())
+    assert replayed[1] == replayed[0] and replayed[2] == replayed[0]
+
+
 def test_a_target_speed_runs_signals_csv_replays_with_its_speed_target(tmp_path):
     """signals.csv's target_speed_mps is the profile; for a target-speed scenario (named by
     the run's summary.json) it went out as SPEED_TARGET frames, and the replay sends it too.
