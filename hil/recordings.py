@@ -156,7 +156,8 @@ def read_log_frames(path: Path, special: bool = False,
     BLF read to where its file ends (python-can reads whole objects only)."""
     reader, lines, blf_cut = _open_log(path, lenient=cut is not None)
     last = math.nan
-    last_stamp: dict[tuple[Any, int, bool, bool], float] = {}
+    #: per id: the time stamp of its last frame and where that is (``line 201``, ``frame 37``)
+    last_stamp: dict[tuple[Any, int, bool, bool], tuple[float, str]] = {}
     first: Optional[float] = None
     n = 0
 
@@ -202,15 +203,16 @@ def read_log_frames(path: Path, special: bool = False,
                     yield LogFrame(stamp, log_channel(msg, path), msg, where())
                 continue
             key = (msg.channel, msg.arbitration_id, msg.is_extended_id, msg.is_fd)
-            before = last_stamp.get(key)
+            before, at = last_stamp.get(key, (None, ""))
             if before is not None and stamp < before:
                 # Per id: frames of different senders may interleave a few ms out of order in
                 # a real-time capture (each stamped by its sender), one sender's never.
-                raise UserError(f"field timestamp: {stamp - first:.6f} s goes backwards (the "
-                                f"previous frame {msg.arbitration_id:03X} is at "
-                                f"{before - first:.6f} s; times from the log's first frame)",
+                raise UserError(f"field timestamp: {stamp - first:.6f} s goes backwards from "
+                                f"{at}'s {before - first:.6f} s, the previous frame "
+                                f"{msg.arbitration_id:03X} (times from the log's first frame)",
                                 where())
-            last_stamp[key] = stamp
+            last_stamp[key] = (stamp, f"line {lines.number}" if lines is not None
+                               else f"frame {n}")
             last = stamp
             yield LogFrame(stamp, log_channel(msg, path), msg, where())
     finally:

@@ -737,8 +737,8 @@ def test_time_going_backwards_is_named_in_seconds_from_the_first_frame(log, tmp_
     assert code == 2
     line = index_of(path.read_text().splitlines(), "SENSOR_ADC", 5) + 2
     assert err == (f"regen-hil: error: {path}:{line}: field timestamp: {adc[0]:.6f} s goes "
-                   f"backwards (the previous frame 110 is at {adc[5]:.6f} s; times from the "
-                   "log's first frame)\n")
+                   f"backwards from line {line - 1}'s {adc[5]:.6f} s, the previous frame 110 "
+                   "(times from the log's first frame)\n")
 
 
 BENCH_DBC = """VERSION ""

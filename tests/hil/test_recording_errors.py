@@ -74,8 +74,12 @@ ADC_LINE = 2 * 50  # line of the 50th SENSOR_ADC in candump_lines()
     # A frame stamped before the previous frame of its id, inserted after line 100.
     (lambda lines: lines[:ADC_LINE] + ["(0.000100) can0 110#5F004133564F1434 R"]
      + lines[ADC_LINE:], f"bus.log:{ADC_LINE + 1}: field timestamp: 0.000100 s goes backwards "
-                         "(the previous frame 110 is at 0.098200 s; times from the log's first "
-                         "frame)"),
+                         f"from line {ADC_LINE}'s 0.098200 s, the previous frame 110 (times from "
+                         "the log's first frame)"),
+    # A SENSOR_ADC's stamp edited 0.5 s on: the error, at the next one, names the edited line.
+    (lambda lines: lines[:ADC_LINE - 1] + ["(0.598200) can0 110#5F004133564F1434 R"]
+     + lines[ADC_LINE:], f"bus.log:{ADC_LINE + 2}: field timestamp: 0.100200 s goes backwards "
+                         f"from line {ADC_LINE}'s 0.598200 s, the previous frame 110"),
     (lambda lines: lines[:ADC_LINE - 1] + ["(nan) can0 110#5F004133564F1434 R"]
      + lines[ADC_LINE:], f"bus.log:{ADC_LINE}: field timestamp: 'nan' is not a finite number"),
     (lambda lines: lines[:ADC_LINE - 1] + ["(0.099000) can0 110#5F004133564F143 R"]
@@ -169,6 +173,16 @@ def test_senders_interleaved_a_few_ms_out_of_order_still_replay(tmp_path, capsys
     code, out = replay(tmp_path, log)
     assert code == 0, capsys.readouterr().err
     assert json.loads((out / "summary.json").read_text())["steps"] == STEPS
+
+
+def test_time_going_backwards_in_a_blf_names_the_frame_it_goes_back_from(tmp_path, capsys):
+    """A BLF has no lines: the frames are numbered, the earlier one named by its number."""
+    frames = messages()
+    frames[99].timestamp += 0.5  # the 50th SENSOR_ADC, frame 100
+    write_log(tmp_path / "bus.blf", frames)
+    assert_refused(tmp_path, capsys, tmp_path / "bus.blf",
+                   "bus.blf: frame 102: field timestamp: 0.100200 s goes backwards from frame "
+                   "100's 0.598200 s, the previous frame 110")
 
 
 def test_a_whole_asc_and_blf_replay_and_a_truncated_one_as_far_as_it_is_whole(tmp_path,
