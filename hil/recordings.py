@@ -946,15 +946,15 @@ def bench_rows(path: Path, target_column: str = BENCH_TARGET,
     _refuse_utf16(path)
     try:
         with path.open(newline="", encoding="utf-8-sig") as f:  # a UTF-8 byte-order mark is dropped
-            text = f.read()
-        lines = list(csv.reader(io.StringIO(text, newline="")))
+            content = f.read()
+        lines = list(csv.reader(io.StringIO(content, newline="")))
     except UnicodeDecodeError as exc:
         raise UserError(f"not UTF-8 text ({exc.reason} at byte {exc.start})", str(path)) from None
     except (OSError, csv.Error) as exc:
         raise UserError(f"cannot read: {exc}", str(path)) from None
     if not lines:
         raise UserError("empty file: expected a header line", str(path))
-    if text[-1] not in "\r\n" and text.splitlines()[-1].strip():  # a logger stopped mid-row
+    if content[-1] not in "\r\n" and content.splitlines()[-1].strip():  # a logger stopped mid-row
         raise UserError("the last line has no end of line: the file was cut short here "
                         "(truncated); if the line is whole, end it with a newline",
                         f"{path}:{len(lines)}")
@@ -994,9 +994,17 @@ def bench_rows(path: Path, target_column: str = BENCH_TARGET,
         for j, cell in enumerate(fields):
             if "\n" in cell or "\r" in cell:  # csv ran a quoted field on past its line's end
                 name = header[j] if j < len(header) else f"column {j + 1}"
-                raise UserError(f"field {name}: a quote opened and not closed "
-                                f"({cell.splitlines()[0]!r}...): its field runs on into the "
-                                "lines after", f"{path}:{n}")
+                # Unclosed, csv reads the field to the end of the file: its tail, as written.
+                if n == len(lines) and j == len(fields) - 1 \
+                        and content.endswith(cell.replace('"', '""')):
+                    raise UserError(f"field {name}: a quote opened and not closed "
+                                    f"({cell.splitlines()[0]!r}...): its field runs on into "
+                                    "the lines after", f"{path}:{n}")
+                closes = n + len(re.findall(r"\r\n|\r|\n", cell))
+                raise UserError(f"field {name}: a quoted field spans lines {n} to {closes} "
+                                f"(it opens here with {cell.splitlines()[0]!r} and its quote "
+                                f"closes on line {closes}): a field may not span lines",
+                                f"{path}:{n}")
         if len(fields) != len(header):
             raise UserError(f"{len(fields)} fields, the header has {len(header)}", f"{path}:{n}")
         row: dict[str, float] = {}

@@ -279,6 +279,14 @@ def test_a_whole_asc_and_blf_replay_and_a_truncated_one_as_far_as_it_is_whole(tm
     (COUNTS_HEADER + f"\n0,{ROW}\n0.1," + ROW.replace("833", '"833', 1) + f"\n0.2,{ROW}\n",
      "bench.csv:3: field bus_current_counts: a quote opened and not closed ("
      "'833,1390,1111,833,65535,662,662'...): its field runs on into the lines after"),
+    # A quote closed on the next line: the field spans two lines, which no field may.
+    (COUNTS_HEADER + f"\n0,{ROW}\n0.1," + ROW.replace("833,1390", '"833\n1390"', 1)
+     + f"\n0.2,{ROW}\n",
+     "bench.csv:3: field bus_current_counts: a quoted field spans lines 3 to 4 (it opens here "
+     "with '833' and its quote closes on line 4): a field may not span lines"),
+    (COUNTS_HEADER + f"\n0,{ROW}\n0.1," + ROW.replace("833,1390", '"833\r\n\r\n1390"', 1)
+     + f"\n0.2,{ROW}\n",
+     "bench.csv:3: field bus_current_counts: a quoted field spans lines 3 to 5"),
     ("t_s,bus_current_a,battery_voltage_v,supercap_voltage_v,supercap_current_a,speed_mps,"
      "throttle,brake\n0,0,40,40,0,1e9,0,0\n",
      "bench.csv:2: field speed_mps: '1e9' is not a number within -100..100"),
