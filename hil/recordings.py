@@ -21,7 +21,7 @@ import math
 import re
 from fractions import Fraction
 from pathlib import Path
-from typing import Any, Callable, Iterator, NamedTuple, Optional
+from typing import Any, Callable, Iterable, Iterator, NamedTuple, Optional
 
 import can
 
@@ -931,10 +931,62 @@ def bench_unread_columns(path: Path, target_column: str = BENCH_TARGET) -> list[
     for column in header:
         if column in bench_read_columns(target_column) or column in SIGNALS_COLUMNS:
             continue
-        close = close_match(column, absent, cutoff=0.85, fold_case=True)
+        close = column_meant(column, absent)
         if close:
             found.append(f"{column} (did you mean {close}?)")
     return found
+
+
+#: A unit written after a column's name, ``t_s [s]``, ``speed_mps (m/s)``: names carry their units.
+UNIT_AFTER_NAME = re.compile(r"\s*(?:\[[^\]]*\]|\([^)]*\))$")
+
+
+def column_meant(column: str, names: Iterable[str]) -> Optional[str]:
+    """The one of ``names`` (columns the replay reads) that header ``column`` looks like a
+    misspelling of, None if none: the one hint for a bench CSV's column names. Letters' case
+    and a unit after the name (``T_S``, ``t_s [s]``) aside, difflib-close (``hall_edge``)."""
+    return close_match(UNIT_AFTER_NAME.sub("", column), names, cutoff=0.85, fold_case=True)
+
+
+def _missing_column_hint(header: list[str], names: tuple[str, ...]) -> str:
+    """What the header has instead of a required column (one of ``names``), as the error's
+    end: ``; columns are lower-case: found 'T_S'``; empty if nothing in it looks like one."""
+    for column in header:
+        name = column_meant(column, names)
+        if name is None:
+            continue
+        bare = UNIT_AFTER_NAME.sub("", column)
+        if bare != column and bare.lower() == name:
+            return f"; {column!r}: units go in the name, as {name}"
+        if column.lower() == name:
+            return f"; columns are lower-case: found {column!r}, give {name}"
+        return f"; found {column!r}: did you mean {name}?"
+    return ""
+
+
+#: What a spreadsheet may split its columns by instead of ',' (its locale's list separator).
+OTHER_DELIMITERS = {";": "';'", "\t": "tabs", "|": "'|'"}
+
+
+def _header_not_read(content: str) -> str:
+    """Why a bench CSV's first line reads as no header (``no t_s column``), if the file says:
+    comment lines before the header, or columns split by another delimiter than ','; else
+    empty."""
+    first = content.splitlines()[0]
+    if first.lstrip().startswith("#"):
+        comments = 0
+        for line in content.splitlines():
+            if not line.lstrip().startswith("#"):
+                break
+            comments += 1
+        which = "line 1 starts" if comments == 1 else f"lines 1 to {comments} start"
+        return (f": {which} with '#': no comment lines before the header (delete them: the "
+                "header is the first line)")
+    split = max(OTHER_DELIMITERS, key=first.count)
+    if first.count(split) > first.count(","):
+        return (f": the header is split by {OTHER_DELIMITERS[split]}, not ',' (a bench CSV is "
+                "comma-separated, with '.' for decimal points: export it so)")
+    return ""
 
 
 def bench_rows(path: Path, target_column: str = BENCH_TARGET,
@@ -964,10 +1016,12 @@ def bench_rows(path: Path, target_column: str = BENCH_TARGET,
                         f"log with python -m can.logconvert {path} {path.with_suffix('.log')}",
                         f"{path}:1")
     if "t_s" not in header:
-        raise UserError("no t_s column in the header", f"{path}:1")
+        raise UserError("no t_s column in the header" + (_header_not_read(content) or
+                        _missing_column_hint(header, ("t_s",))), f"{path}:1")
     for what, counts, physical in BENCH_INPUTS:
         if counts not in header and physical not in header:
-            raise UserError(f"no {what} column: give {counts} or {physical}", f"{path}:1")
+            raise UserError(f"no {what} column: give {counts} or {physical}"
+                            + _missing_column_hint(header, (counts, physical)), f"{path}:1")
         if counts in header and physical in header:
             raise UserError(f"the {what} twice: columns {counts} and {physical} (raw counts and "
                             f"physical value); keep one of them", f"{path}:1")

@@ -290,6 +290,20 @@ def test_a_whole_asc_and_blf_replay_and_a_truncated_one_as_far_as_it_is_whole(tm
     ("t_s,bus_current_a,battery_voltage_v,supercap_voltage_v,supercap_current_a,speed_mps,"
      "throttle,brake\n0,0,40,40,0,1e9,0,0\n",
      "bench.csv:2: field speed_mps: '1e9' is not a number within -100..100"),
+    # Common exports that are no bench CSV as they are: each refused saying what it saw.
+    (f"{COUNTS_HEADER}\n0,{ROW}\n".replace(",", ";"), "bench.csv:1: no t_s column in the "
+     "header: the header is split by ';', not ',' (a bench CSV is comma-separated"),
+    (f"{COUNTS_HEADER}\n0,{ROW}\n".replace(",", "\t"), "the header is split by tabs, not ','"),
+    (f"{COUNTS_HEADER.upper()}\n0,{ROW}\n", "bench.csv:1: no t_s column in the header; "
+     "columns are lower-case: found 'T_S', give t_s"),
+    (f"{COUNTS_HEADER.replace('t_s', 't_s [s]')}\n0,{ROW}\n",
+     "bench.csv:1: no t_s column in the header; 't_s [s]': units go in the name, as t_s"),
+    (f"# exported by the bench\n# 2026-12-24\n{COUNTS_HEADER}\n0,{ROW}\n",
+     "bench.csv:1: no t_s column in the header: lines 1 to 2 start with '#': no comment lines "
+     "before the header"),
+    (f"{COUNTS_HEADER.replace('brake_counts', 'Brake_Counts')}\n0,{ROW}\n",
+     "bench.csv:1: no brake column: give brake_counts or brake; columns are lower-case: found "
+     "'Brake_Counts', give brake_counts"),
 ])
 def test_a_bench_csv_with_a_column_twice_a_clock_in_ms_or_an_implausible_value_is_refused(
         tmp_path, capsys, text, fragment):

@@ -8,7 +8,8 @@ import pytest
 from firmware.io import Outputs
 from hil import codec as C
 from hil.errors import UserError
-from hil.recordings import BENCH_INPUTS, bench_rows, read_bench_csv, read_bus_log
+from hil.recordings import (BENCH_INPUTS, bench_rows, bench_unread_columns, read_bench_csv,
+                             read_bus_log)
 from hil.scenario import load_scenario
 
 CODEC = C.Codec()
@@ -136,3 +137,13 @@ def test_a_millisecond_clock_with_one_short_step_is_still_refused_by_its_median(
         in str(info.value)
     assert "t_s looks like milliseconds" in str(info.value)
     assert str(info.value).startswith(f"{path}:1: field t_s")  # the column's unit: the header
+
+
+def test_an_optional_column_with_its_unit_after_its_name_is_named_as_not_read(tmp_path):
+    """``hall_edges [1]`` is not ``hall_edges``: left out, it is named with the column meant,
+    as a misspelling is (names carry their units)."""
+    path = bench(tmp_path, COUNTS_HEADER + ",hall_edges [1],Speed_Target_mps (m/s)",
+                 ["0,833,1390,1111,833,65535,662,662,0,1"])
+    assert bench_unread_columns(path) == [
+        "hall_edges [1] (did you mean hall_edges?)",
+        "Speed_Target_mps (m/s) (did you mean speed_target_mps?)"]
