@@ -517,6 +517,15 @@ def _phases(data: Any, text: str, where: str) -> tuple[Phase, ...]:
 MAX_RIDE_STEPS = 100_000_000
 
 
+def refuse_under_one_step(duration_s: float, step_s: float, step: str,
+                          what: str = "ride") -> None:
+    """A ``--duration`` shorter than one step (``step_s``, ``step`` naming it) of this ride
+    (``what``: or replay) is refused: it rode no step, and said "completed"."""
+    if duration_s < step_s:
+        raise UserError(f"--duration {duration_s!r}: shorter than one step of this {what} "
+                        f"({step_s:g} s, {step})")
+
+
 def _whole_steps(length_s: float, step_s: float) -> bool:
     """``length_s`` is a whole number (>= 1) of ``step_s``, to float rounding."""
     n = round(length_s / step_s)
@@ -1065,9 +1074,7 @@ def load_scenario(ref: str, overrides: tuple[str, ...] = (), duration_s: Optiona
             raise UserError(f"--duration {duration_s!r}: duration must be a positive number "
                             "of seconds")
         length = duration_s
-        if length < step_s:  # it rode no step, and said "completed"
-            raise UserError(f"--duration {duration_s!r}: shorter than one step of this ride "
-                            f"({step_s:g} s, {step})")
+        refuse_under_one_step(duration_s, step_s, step)
     # A scooter ride's length of no whole number of periods rides the whole periods with a
     # note saying so (``hil.report``); a study ride's is refused, as is a phase on either.
     given = "" if tree.plant.layout == "scooter" else (
