@@ -19,8 +19,9 @@ import csv
 import io
 import math
 import re
+from fractions import Fraction
 from pathlib import Path
-from typing import Any, Callable, Iterator, NamedTuple, Optional
+from typing import Any, Callable, Iterable, Iterator, NamedTuple, Optional
 
 import can
 
@@ -29,7 +30,7 @@ from plant import sensors as S
 
 from . import codec as C
 from .errors import UserError, close_match
-from .numbers import written_number
+from .numbers import decimal_of, written_exact, written_number
 from .nodes import COLUMNS as SIGNALS_COLUMNS, Frame
 from .schedule import send_every
 
@@ -155,7 +156,8 @@ def read_log_frames(path: Path, special: bool = False,
     BLF read to where its file ends (python-can reads whole objects only)."""
     reader, lines, blf_cut = _open_log(path, lenient=cut is not None)
     last = math.nan
-    last_stamp: dict[tuple[Any, int, bool, bool], float] = {}
+    #: per id: the time stamp of its last frame and where that is (``line 201``, ``frame 37``)
+    last_stamp: dict[tuple[Any, int, bool, bool], tuple[float, str]] = {}
     first: Optional[float] = None
     n = 0
 
@@ -201,15 +203,16 @@ def read_log_frames(path: Path, special: bool = False,
                     yield LogFrame(stamp, log_channel(msg, path), msg, where())
                 continue
             key = (msg.channel, msg.arbitration_id, msg.is_extended_id, msg.is_fd)
-            before = last_stamp.get(key)
+            before, at = last_stamp.get(key, (None, ""))
             if before is not None and stamp < before:
                 # Per id: frames of different senders may interleave a few ms out of order in
                 # a real-time capture (each stamped by its sender), one sender's never.
-                raise UserError(f"field timestamp: {stamp - first:.6f} s goes backwards (the "
-                                f"previous frame {msg.arbitration_id:03X} is at "
-                                f"{before - first:.6f} s; times from the log's first frame)",
+                raise UserError(f"field timestamp: {stamp - first:.6f} s goes backwards from "
+                                f"{at}'s {before - first:.6f} s, the previous frame "
+                                f"{msg.arbitration_id:03X} (times from the log's first frame)",
                                 where())
-            last_stamp[key] = stamp
+            last_stamp[key] = (stamp, f"line {lines.number}" if lines is not None
+                               else f"frame {n}")
             last = stamp
             yield LogFrame(stamp, log_channel(msg, path), msg, where())
     finally:
@@ -856,7 +859,6 @@ def read_bench_csv(path: Path, tree: Any, codec: C.Codec,
     """A bench CSV's control periods (module notes), frames numbered as the plant numbers them."""
     period = tree.firmware.control_period_s
     rows = bench_rows(path, target_column, period)
-    table = rows[1:]
     sensing = _Sensing(tree)
     counters = {C.SENSOR_ADC: 0, C.WHEEL_SPEED: 0, C.RIDER_INPUT: 0, C.SPEED_TARGET: 0}
     rider_every = send_every(codec, C.RIDER_INPUT, period)
@@ -867,16 +869,11 @@ def read_bench_csv(path: Path, tree: Any, codec: C.Codec,
         counters[name] = e2e.next_counter(value)
         return value
 
-    t0 = table[0][1]["t_s"]  # a log's clock (time since boot) need not start at 0
-    t_end = table[-1][1]["t_s"] - t0
     edges = 0.0
-    i = 0
-    k = 0
-    while k * period <= t_end + 1e-9:
+    current = (i for i, held in bench_schedule(rows, period) for _ in range(held))
+    for k, i in enumerate(current):
         t = k * period
-        while i + 1 < len(table) and table[i + 1][1]["t_s"] - t0 <= t + 1e-9:
-            i += 1
-        _, row = table[i]
+        _, row, _t = rows[i]
         counts = [row[c] if c in row else None for _, c, _p in BENCH_INPUTS]
         for j, (_, c, p) in enumerate(BENCH_INPUTS[:4]):
             if counts[j] is None:
@@ -900,7 +897,22 @@ def read_bench_csv(path: Path, tree: Any, codec: C.Codec,
             recorded = Recorded(row["motor_current_cmd_a"], bool(row["supercap_switch"]),
                                 row["supercap_current_cmd_a"], None)
         yield Step(t, frames, recorded)
-        k += 1
+
+
+def bench_schedule(table: list[Any], period_s: float) -> list[tuple[int, int]]:
+    """The one rule for which row of a bench CSV (``bench_rows``' table) each control period
+    replays, and so how many periods it holds: period k, k periods after the first row (a
+    log's clock need not start at 0), replays the latest row at or before it, up to the last
+    row's time. Times are the rows' exact decimals less the first row's, the period as written
+    (``decimal_of``): no float rounding, whatever the clock's offset (Unix time, uptime).
+    Returns (index into ``table``, periods it is held), in order; the holds add up to the
+    number of periods (a row superseded within one period is held for none)."""
+    period = decimal_of(period_s)
+    first: Fraction = table[1][2]
+    total = math.floor((table[-1][2] - first) / period) + 1
+    starts = [math.ceil((t - first) / period) for _n, _row, t in table[1:]] + [total]
+    return [(i, min(end, total) - start) for i, (start, end) in
+            enumerate(zip(starts, starts[1:]), start=1) if min(end, total) > start]
 
 
 def bench_read_columns(target_column: str = BENCH_TARGET) -> set[str]:
@@ -922,29 +934,82 @@ def bench_unread_columns(path: Path, target_column: str = BENCH_TARGET) -> list[
     for column in header:
         if column in bench_read_columns(target_column) or column in SIGNALS_COLUMNS:
             continue
-        close = close_match(column, absent, cutoff=0.85, fold_case=True)
+        close = column_meant(column, absent)
         if close:
             found.append(f"{column} (did you mean {close}?)")
     return found
 
 
+#: A unit written after a column's name, ``t_s [s]``, ``speed_mps (m/s)``: names carry their units.
+UNIT_AFTER_NAME = re.compile(r"\s*(?:\[[^\]]*\]|\([^)]*\))$")
+
+
+def column_meant(column: str, names: Iterable[str]) -> Optional[str]:
+    """The one of ``names`` (columns the replay reads) that header ``column`` looks like a
+    misspelling of, None if none: the one hint for a bench CSV's column names. Letters' case
+    and a unit after the name (``T_S``, ``t_s [s]``) aside, difflib-close (``hall_edge``)."""
+    return close_match(UNIT_AFTER_NAME.sub("", column), names, cutoff=0.85, fold_case=True)
+
+
+def _missing_column_hint(header: list[str], names: tuple[str, ...]) -> str:
+    """What the header has instead of a required column (one of ``names``), as the error's
+    end: ``; columns are lower-case: found 'T_S'``; empty if nothing in it looks like one."""
+    for column in header:
+        name = column_meant(column, names)
+        if name is None:
+            continue
+        bare = UNIT_AFTER_NAME.sub("", column)
+        if bare != column and bare.lower() == name:
+            return f"; {column!r}: units go in the name, as {name}"
+        if column.lower() == name:
+            return f"; columns are lower-case: found {column!r}, give {name}"
+        return f"; found {column!r}: did you mean {name}?"
+    return ""
+
+
+#: What a spreadsheet may split its columns by instead of ',' (its locale's list separator).
+OTHER_DELIMITERS = {";": "';'", "\t": "tabs", "|": "'|'"}
+
+
+def _header_not_read(content: str) -> str:
+    """Why a bench CSV's first line reads as no header (``no t_s column``), if the file says:
+    comment lines before the header, or columns split by another delimiter than ','; else
+    empty."""
+    first = content.splitlines()[0]
+    if first.lstrip().startswith("#"):
+        comments = 0
+        for line in content.splitlines():
+            if not line.lstrip().startswith("#"):
+                break
+            comments += 1
+        which = "line 1 starts" if comments == 1 else f"lines 1 to {comments} start"
+        return (f": {which} with '#': no comment lines before the header (delete them: the "
+                "header is the first line)")
+    split = max(OTHER_DELIMITERS, key=first.count)
+    if first.count(split) > first.count(","):
+        return (f": the header is split by {OTHER_DELIMITERS[split]}, not ',' (a bench CSV is "
+                "comma-separated, with '.' for decimal points: export it so)")
+    return ""
+
+
 def bench_rows(path: Path, target_column: str = BENCH_TARGET,
                period_s: Optional[float] = None) -> list[Any]:
-    """[header, (line, {column: value}), ...], every field checked; raises UserError. With
+    """[header, (line, {column: value}, t_s exactly as written), ...], every field checked
+    (``t_s`` compared as written: ``written_exact``); raises UserError. With
     ``period_s`` (the control period) the rows' median step must be at most
     ``BENCH_MAX_MEDIAN_STEPS`` periods: t_s in seconds, not milliseconds."""
     _refuse_utf16(path)
     try:
         with path.open(newline="", encoding="utf-8-sig") as f:  # a UTF-8 byte-order mark is dropped
-            text = f.read()
-        lines = list(csv.reader(io.StringIO(text, newline="")))
+            content = f.read()
+        lines = list(csv.reader(io.StringIO(content, newline="")))
     except UnicodeDecodeError as exc:
         raise UserError(f"not UTF-8 text ({exc.reason} at byte {exc.start})", str(path)) from None
     except (OSError, csv.Error) as exc:
         raise UserError(f"cannot read: {exc}", str(path)) from None
     if not lines:
         raise UserError("empty file: expected a header line", str(path))
-    if text[-1] not in "\r\n" and text.splitlines()[-1].strip():  # a logger stopped mid-row
+    if content[-1] not in "\r\n" and content.splitlines()[-1].strip():  # a logger stopped mid-row
         raise UserError("the last line has no end of line: the file was cut short here "
                         "(truncated); if the line is whole, end it with a newline",
                         f"{path}:{len(lines)}")
@@ -954,10 +1019,12 @@ def bench_rows(path: Path, target_column: str = BENCH_TARGET,
                         f"log with python -m can.logconvert {path} {path.with_suffix('.log')}",
                         f"{path}:1")
     if "t_s" not in header:
-        raise UserError("no t_s column in the header", f"{path}:1")
+        raise UserError("no t_s column in the header" + (_header_not_read(content) or
+                        _missing_column_hint(header, ("t_s",))), f"{path}:1")
     for what, counts, physical in BENCH_INPUTS:
         if counts not in header and physical not in header:
-            raise UserError(f"no {what} column: give {counts} or {physical}", f"{path}:1")
+            raise UserError(f"no {what} column: give {counts} or {physical}"
+                            + _missing_column_hint(header, (counts, physical)), f"{path}:1")
         if counts in header and physical in header:
             raise UserError(f"the {what} twice: columns {counts} and {physical} (raw counts and "
                             f"physical value); keep one of them", f"{path}:1")
@@ -977,19 +1044,28 @@ def bench_rows(path: Path, target_column: str = BENCH_TARGET,
         seen[name] = j
     optional_blank = {target_column, *BENCH_COMMANDS}
     table: list[Any] = [header]
-    last_t = -math.inf
+    last_t: Optional[Fraction] = None
     for n, fields in enumerate(lines[1:], start=2):
         if not fields or all(not x.strip() for x in fields):
             continue
         for j, cell in enumerate(fields):
             if "\n" in cell or "\r" in cell:  # csv ran a quoted field on past its line's end
                 name = header[j] if j < len(header) else f"column {j + 1}"
-                raise UserError(f"field {name}: a quote opened and not closed "
-                                f"({cell.splitlines()[0]!r}...): its field runs on into the "
-                                "lines after", f"{path}:{n}")
+                # Unclosed, csv reads the field to the end of the file: its tail, as written.
+                if n == len(lines) and j == len(fields) - 1 \
+                        and content.endswith(cell.replace('"', '""')):
+                    raise UserError(f"field {name}: a quote opened and not closed "
+                                    f"({cell.splitlines()[0]!r}...): its field runs on into "
+                                    "the lines after", f"{path}:{n}")
+                closes = n + len(re.findall(r"\r\n|\r|\n", cell))
+                raise UserError(f"field {name}: a quoted field spans lines {n} to {closes} "
+                                f"(it opens here with {cell.splitlines()[0]!r} and its quote "
+                                f"closes on line {closes}): a field may not span lines",
+                                f"{path}:{n}")
         if len(fields) != len(header):
             raise UserError(f"{len(fields)} fields, the header has {len(header)}", f"{path}:{n}")
         row: dict[str, float] = {}
+        exact = Fraction(0)
         for j, name in keep:
             text = fields[j].strip()
             if text == "" and name in optional_blank:
@@ -1006,19 +1082,22 @@ def bench_rows(path: Path, target_column: str = BENCH_TARGET,
                 raise UserError(f"field {name}: {text!r} is not {kind} within {low:g}..{high:g}",
                                 f"{path}:{n}")
             row[name] = value
-        if row["t_s"] <= last_t:
+            if name == "t_s":
+                exact = written_exact(text)
+        if last_t is not None and exact <= last_t:
             raise UserError(f"field t_s: {row['t_s']:g} does not increase", f"{path}:{n}")
-        if last_t > -math.inf and row["t_s"] - last_t > BENCH_MAX_GAP_S:
-            raise UserError(f"field t_s: {row['t_s']:g} is {row['t_s'] - last_t:g} s after the "
-                            f"row before; rows more than {BENCH_MAX_GAP_S:g} s apart are a gap "
-                            "in the log, or t_s is not in seconds", f"{path}:{n}")
-        last_t = row["t_s"]
-        table.append((n, row))
+        if last_t is not None and exact - last_t > BENCH_MAX_GAP_S:
+            raise UserError(f"field t_s: {row['t_s']:g} is {float(exact - last_t):g} s after "
+                            f"the row before; rows more than {BENCH_MAX_GAP_S:g} s apart are a "
+                            "gap in the log, or t_s is not in seconds", f"{path}:{n}")
+        last_t = exact
+        table.append((n, row, exact))
     if len(table) < 2:
         raise UserError("no data rows", str(path))
     if period_s is not None and len(table) > 2:
-        steps = sorted((b[1]["t_s"] - a[1]["t_s"], a, b) for a, b in zip(table[1:], table[2:]))
-        median, (line_a, row_a), (line_b, row_b) = steps[(len(steps) - 1) // 2]
+        steps = sorted((b[2] - a[2], a, b) for a, b in zip(table[1:], table[2:]))
+        exact_median, (line_a, row_a, _a), (line_b, row_b, _b) = steps[(len(steps) - 1) // 2]
+        median = float(exact_median)
         if median > BENCH_MAX_MEDIAN_STEPS * period_s:
             # The unit is the column's, not a row's: the header line, with a step as found.
             raise UserError(f"field t_s: its rows are {median:g} apart (the median step, e.g. "
@@ -1047,6 +1126,6 @@ def count_steps(recording: Path, tree: Any, codec: C.Codec,
             on = f" on channel {channel} (--log-channel)" if channel is not None else ""
             raise UserError(f"no SENSOR_ADC frame{on} in it: nothing to replay", str(recording))
         return steps
-    table = bench_rows(recording, period_s=tree.firmware.control_period_s)
-    t_end = table[-1][1]["t_s"] - table[1][1]["t_s"]
-    return int(math.floor(t_end / tree.firmware.control_period_s + 1e-9)) + 1
+    period_s = tree.firmware.control_period_s
+    return sum(held for _i, held in bench_schedule(bench_rows(recording, period_s=period_s),
+                                                   period_s))

@@ -74,8 +74,12 @@ ADC_LINE = 2 * 50  # line of the 50th SENSOR_ADC in candump_lines()
     # A frame stamped before the previous frame of its id, inserted after line 100.
     (lambda lines: lines[:ADC_LINE] + ["(0.000100) can0 110#5F004133564F1434 R"]
      + lines[ADC_LINE:], f"bus.log:{ADC_LINE + 1}: field timestamp: 0.000100 s goes backwards "
-                         "(the previous frame 110 is at 0.098200 s; times from the log's first "
-                         "frame)"),
+                         f"from line {ADC_LINE}'s 0.098200 s, the previous frame 110 (times from "
+                         "the log's first frame)"),
+    # A SENSOR_ADC's stamp edited 0.5 s on: the error, at the next one, names the edited line.
+    (lambda lines: lines[:ADC_LINE - 1] + ["(0.598200) can0 110#5F004133564F1434 R"]
+     + lines[ADC_LINE:], f"bus.log:{ADC_LINE + 2}: field timestamp: 0.100200 s goes backwards "
+                         f"from line {ADC_LINE}'s 0.598200 s, the previous frame 110"),
     (lambda lines: lines[:ADC_LINE - 1] + ["(nan) can0 110#5F004133564F1434 R"]
      + lines[ADC_LINE:], f"bus.log:{ADC_LINE}: field timestamp: 'nan' is not a finite number"),
     (lambda lines: lines[:ADC_LINE - 1] + ["(0.099000) can0 110#5F004133564F143 R"]
@@ -169,6 +173,16 @@ def test_senders_interleaved_a_few_ms_out_of_order_still_replay(tmp_path, capsys
     code, out = replay(tmp_path, log)
     assert code == 0, capsys.readouterr().err
     assert json.loads((out / "summary.json").read_text())["steps"] == STEPS
+
+
+def test_time_going_backwards_in_a_blf_names_the_frame_it_goes_back_from(tmp_path, capsys):
+    """A BLF has no lines: the frames are numbered, the earlier one named by its number."""
+    frames = messages()
+    frames[99].timestamp += 0.5  # the 50th SENSOR_ADC, frame 100
+    write_log(tmp_path / "bus.blf", frames)
+    assert_refused(tmp_path, capsys, tmp_path / "bus.blf",
+                   "bus.blf: frame 102: field timestamp: 0.100200 s goes backwards from frame "
+                   "100's 0.598200 s, the previous frame 110")
 
 
 def test_a_whole_asc_and_blf_replay_and_a_truncated_one_as_far_as_it_is_whole(tmp_path,
@@ -265,9 +279,31 @@ def test_a_whole_asc_and_blf_replay_and_a_truncated_one_as_far_as_it_is_whole(tm
     (COUNTS_HEADER + f"\n0,{ROW}\n0.1," + ROW.replace("833", '"833', 1) + f"\n0.2,{ROW}\n",
      "bench.csv:3: field bus_current_counts: a quote opened and not closed ("
      "'833,1390,1111,833,65535,662,662'...): its field runs on into the lines after"),
+    # A quote closed on the next line: the field spans two lines, which no field may.
+    (COUNTS_HEADER + f"\n0,{ROW}\n0.1," + ROW.replace("833,1390", '"833\n1390"', 1)
+     + f"\n0.2,{ROW}\n",
+     "bench.csv:3: field bus_current_counts: a quoted field spans lines 3 to 4 (it opens here "
+     "with '833' and its quote closes on line 4): a field may not span lines"),
+    (COUNTS_HEADER + f"\n0,{ROW}\n0.1," + ROW.replace("833,1390", '"833\r\n\r\n1390"', 1)
+     + f"\n0.2,{ROW}\n",
+     "bench.csv:3: field bus_current_counts: a quoted field spans lines 3 to 5"),
     ("t_s,bus_current_a,battery_voltage_v,supercap_voltage_v,supercap_current_a,speed_mps,"
      "throttle,brake\n0,0,40,40,0,1e9,0,0\n",
      "bench.csv:2: field speed_mps: '1e9' is not a number within -100..100"),
+    # Common exports that are no bench CSV as they are: each refused saying what it saw.
+    (f"{COUNTS_HEADER}\n0,{ROW}\n".replace(",", ";"), "bench.csv:1: no t_s column in the "
+     "header: the header is split by ';', not ',' (a bench CSV is comma-separated"),
+    (f"{COUNTS_HEADER}\n0,{ROW}\n".replace(",", "\t"), "the header is split by tabs, not ','"),
+    (f"{COUNTS_HEADER.upper()}\n0,{ROW}\n", "bench.csv:1: no t_s column in the header; "
+     "columns are lower-case: found 'T_S', give t_s"),
+    (f"{COUNTS_HEADER.replace('t_s', 't_s [s]')}\n0,{ROW}\n",
+     "bench.csv:1: no t_s column in the header; 't_s [s]': units go in the name, as t_s"),
+    (f"# exported by the bench\n# 2026-12-24\n{COUNTS_HEADER}\n0,{ROW}\n",
+     "bench.csv:1: no t_s column in the header: lines 1 to 2 start with '#': no comment lines "
+     "before the header"),
+    (f"{COUNTS_HEADER.replace('brake_counts', 'Brake_Counts')}\n0,{ROW}\n",
+     "bench.csv:1: no brake column: give brake_counts or brake; columns are lower-case: found "
+     "'Brake_Counts', give brake_counts"),
 ])
 def test_a_bench_csv_with_a_column_twice_a_clock_in_ms_or_an_implausible_value_is_refused(
         tmp_path, capsys, text, fragment):
