@@ -1014,7 +1014,8 @@ def cmd_params(args: argparse.Namespace) -> int:
                         f"{args.vehicle_option}; give one")
     vehicle = args.vehicle_option or args.vehicle or "m365-bench"
     name, tree = load_checked_vehicle(vehicle)  # one no ride accepts: refused here too
-    read, refused = [], []
+    read: list[tuple[str, str, str, str]] = []  # (name, value, unit, meaning or why refused)
+    refused: list[tuple[str, str, str, str]] = []
     for p in iter_params(tree):
         reason = refused_as_is(tree, p.name)
         row = (p.name, repr(p.value) if isinstance(p.value, str) else str(p.value), p.unit,

@@ -50,7 +50,7 @@ def _is_record(value: Any) -> bool:
     return isinstance(value, tuple) and hasattr(value, "_fields")
 
 
-def _hints(record: Any) -> dict[str, Any]:
+def _hints(record: tuple[Any, ...]) -> dict[str, Any]:  # a config record (a NamedTuple)
     return _type_hints(type(record))
 
 

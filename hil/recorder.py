@@ -114,7 +114,7 @@ class _WholeUpToLastFlush:
 
     path: Path
     error: Optional[OSError] = None
-    _good = 0  # the file's size after its last successful flush
+    _good: Optional[int] = 0  # the file's size after its last flush (None: never cut back, a BLF)
 
     def _flushed(self, file: Any) -> None:
         file.flush()
@@ -260,7 +260,7 @@ class BusLog(_WholeUpToLastFlush):
                  hold_periods: int = 6, start_s: float = 0.0) -> None:
         self.path = Path(path)
         if self.path.suffix == ".log":
-            self.writer: can.io.generic.MessageWriter = can.CanutilsLogWriter(
+            self.writer: can.io.generic.FileIOMessageWriter[Any] = can.CanutilsLogWriter(
                 str(self.path), channel=channel)
         elif self.path.suffix == ".asc":
             self.writer = AscWriter(str(self.path))
@@ -285,7 +285,7 @@ class BusLog(_WholeUpToLastFlush):
         text = self.path.suffix in (".log", ".asc") and hasattr(self.writer, "file")
         self._good = self._position() if text else None
 
-    def _position(self) -> int:
+    def _position(self) -> Optional[int]:
         try:
             self._flushed(self.writer.file)
         except OSError as exc:

@@ -100,6 +100,7 @@ class Wheel:
         jw = self.inertia_kgm2
         m = self.mass_kg
         c_lin = brake_max_nm / self.theta_radps
+        zones: tuple[tuple[float, float], ...]  # (brake torque at dW = 0, its slope in dW), in turn
         if abs(w0) < self.theta_radps:
             zones = ((w0 * c_lin, c_lin),)
         else:
