@@ -54,9 +54,10 @@ def _rows(kind: str) -> Iterator[tuple[str, str, str]]:
         for name in builtin_names(kind):
             _, tree = load_vehicle(name)
             mark = " (default)" if name == DEFAULT_VEHICLE else ""
-            v = tree.plant.vehicle
-            mass = (f"{v.mass_kg:g} kg + {v.rider_mass_kg:g} kg rider" if v.rider_mass_kg
-                    else f"{v.mass_kg:g} kg")  # the go-kart's 150 kg: with its driver
+            body = tree.plant.vehicle
+            mass = (f"{body.mass_kg:g} kg + {body.rider_mass_kg:g} kg rider"
+                    if body.rider_mass_kg
+                    else f"{body.mass_kg:g} kg")  # the go-kart's 150 kg: with its driver
             about = _about(kind, name, ".toml")
             yield name + mark, f"{tree.plant.layout}, {mass}", about[:1].upper() + about[1:]
     elif kind == "profiles":

@@ -148,11 +148,12 @@ def _duplicates(db: cantools.database.can.Database, blocks: list[Optional[_Block
         if (first := by_name.setdefault(msg.name, i)) != i:
             found.append((line(i), f"{where}: message name {msg.name} is already used by "
                                    f"0x{db.messages[first].frame_id:03X} (line {line(first)})"))
+        block = blocks[i]
         seen: dict[str, int] = {}
         for sig in msg.signals:
             n = seen[sig.name] = seen.get(sig.name, 0) + 1
             if n > 1:
-                at = blocks[i].signals.get(sig.name, []) if blocks[i] else []
+                at = block.signals.get(sig.name, []) if block else []
                 found.append((at[n - 1] if len(at) >= n else line(i),
                               f"{where}: signal {sig.name} is defined twice"
                               + (f" (first at line {at[0]})" if at else "")))
@@ -218,8 +219,8 @@ def check(path: Path, control_period_s: Optional[float] = None) -> CheckResult:
         raise UserError(f"cannot read: {exc.strerror or exc}", str(path)) from None
     except Exception as exc:  # cantools raises several types; all mean "bad file"
         reason = " ".join(str(exc).split())  # one line, whatever cantools' layout
-        at = re.search(r"at line (\d+), column (\d+)", reason)
-        where = f"{path}:{at.group(1)}" if at else str(path)
+        place = re.search(r"at line (\d+), column (\d+)", reason)
+        where = f"{path}:{place.group(1)}" if place else str(path)
         raise UserError(f"cantools cannot parse it: {reason}", where) from None
     if not isinstance(db, cantools.database.can.Database):
         raise UserError("not a CAN database (give a .dbc file)", str(path))
@@ -291,11 +292,11 @@ def check(path: Path, control_period_s: Optional[float] = None) -> CheckResult:
             if sig.minimum > sig.maximum:
                 problem(line, f"{at}: minimum above maximum")
             once = sum(s.name == sig.name for s in msg.signals) == 1  # else reported above
-            start = (None if sig.raw_initial is None or not once
-                     else sig.raw_initial * sig.scale + sig.offset)  # physical
-            if start is not None and not sig.minimum - 1e-9 <= start <= sig.maximum + 1e-9:
+            initial = (None if sig.raw_initial is None or not once
+                       else sig.raw_initial * sig.scale + sig.offset)  # physical
+            if initial is not None and not sig.minimum - 1e-9 <= initial <= sig.maximum + 1e-9:
                 problem(lines.start.get((dbc_id(msg), sig.name), line),
-                        f"{at}: GenSigStartValue {sig.raw_initial:g} (raw) is {start:g}, "
+                        f"{at}: GenSigStartValue {sig.raw_initial:g} (raw) is {initial:g}, "
                         f"outside [{sig.minimum:g}|{sig.maximum:g}]")
             if not sig.unit and not sig.choices and not sig.name.endswith(("_CRC", "_Counter")) \
                     and sig.length > 1:

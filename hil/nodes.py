@@ -247,13 +247,13 @@ class FirmwareNode:
         """One control period with what arrived since the last one; FW_STATUS then ESC_CMD."""
         fields: dict[str, Any] = {}
         queued = False
-        for field, frames in self._rx.items():
-            if frames:
-                fields[field] = frames[-1]
-                if len(frames) > 1:
-                    fields[field + "_earlier"] = tuple(frames[:-1])
+        for field, arrived in self._rx.items():
+            if arrived:
+                fields[field] = arrived[-1]
+                if len(arrived) > 1:
+                    fields[field + "_earlier"] = tuple(arrived[:-1])
                     queued = True
-                frames.clear()
+                arrived.clear()
         self.queued_frame_steps += queued
         inputs = Inputs(**fields)
         if not self.inputs_seen:

@@ -630,9 +630,9 @@ def fit_profile(profile: Profile, top_mps: float, how: str,
         return profile, ""
     if how == "scale":
         factor = top_mps / peak
-        speeds = tuple(v * factor for v in profile.speed_mps)
         note = (f"profile {profile.name} peaks at {peak * 3.6:.1f} km/h, above {limit}, "
                 f"{top_mps * 3.6:.1f} km/h: scaled by {factor:.3f}")
+        return profile._replace(speed_mps=tuple(v * factor for v in profile.speed_mps)), note
     else:  # a point where a segment crosses top_mps: between rows the ride is linear, so
         # clipping the rows alone rode a sparse profile's peak as a scaled-down ramp
         t_s, speeds, grades = [profile.t_s[0]], [min(profile.speed_mps[0], top_mps)], \
@@ -657,7 +657,6 @@ def fit_profile(profile: Profile, top_mps: float, how: str,
             f"{ride:.0f} s ridden")
         return profile._replace(t_s=tuple(t_s), speed_mps=tuple(speeds),
                                 grade_pct=tuple(grades)), note
-    return profile._replace(speed_mps=speeds), note
 
 
 def _ridden_above(profile: Profile, top: float, ride_s: float) -> float:
@@ -853,10 +852,10 @@ def _unread(tree: Tree, parts: list[str], profile_ride: bool) -> Optional[str]:
             return (f"a {layout}-layout ride does not read firmware.* (no scooter firmware: "
                     "its controller is the study's law, set in plant.study)")
         if section in STUDY_UNUSED.get(layout, ()):
-            whose = ("the single_wheel layout's: the two_axle car's wheels are rigid"
+            owner = ("the single_wheel layout's: the two_axle car's wheels are rigid"
                      if section in STUDY_UNUSED["two_axle"] and section not in
                      STUDY_UNUSED["single_wheel"] else "the scooter layout's")
-            return f"a {layout}-layout ride does not read plant.{section} ({whose})"
+            return f"a {layout}-layout ride does not read plant.{section} ({owner})"
         if section == "study" and parts[2] in REPRODUCE_ONLY:
             return ("read only by `regen-hil reproduce`'s own cases, not by a sil ride (its "
                     "[[phase]] levers, or a profile fitted by the scenario's cycle_fit)")
@@ -994,13 +993,13 @@ def load_scenario(ref: str, overrides: tuple[str, ...] = (), duration_s: Optiona
     assigned: list[tuple[int, str]] = []
     tree = _apply(tree, table, text, where, True, origin, assigned)
     for assignment in overrides:
-        name, value = parse_assignment(assignment)
+        param, value = parse_assignment(assignment)
         try:
-            tree = set_param(tree, name, value)
+            tree = set_param(tree, param, value)
         except UserError as exc:
             raise UserError(f"--set {assignment}: {exc}") from None
-        origin.pop(name, None)
-        origin[name] = f"--set {assignment}"
+        origin.pop(param, None)
+        origin[param] = f"--set {assignment}"
     _refuse_layout_change(tree, vehicle_name, from_layout, origin)
     validate_where(tree, origin)
     _refuse_unread(tree, [n for n in origin if from_vehicle.get(n) != origin[n]], origin,
