@@ -235,8 +235,8 @@ def compare_rows(a: Ride, b: Ride) -> list[dict[str, Any]]:
         if va is None and vb is None:
             continue
         change = vb - va if va is not None and vb is not None else None
-        pct = (100.0 * change / abs(va) if change is not None and va not in (0, 0.0)
-               and math.isfinite(change) else None)
+        pct = (100.0 * change / abs(va) if change is not None and va is not None
+               and va not in (0, 0.0) and math.isfinite(change) else None)
         rows.append({"key": key, "unit": unit, "meaning": meaning, "a": va, "b": vb,
                      "change": change, "change_pct": pct})
     # Which input messages timed out, after the fault steps they were.
@@ -277,9 +277,9 @@ def _basis(basis: Any) -> str:
 def compare(a: Ride, b: Ride, out_dir: Path) -> dict[str, Any]:
     """Compare two rides (``read_ride``); writes ``compare.json`` and ``compare.png`` into
     ``out_dir``."""
-    result = {"a": {"folder": str(a.folder), "ride": _describe(a)},
-              "b": {"folder": str(b.folder), "ride": _describe(b)},
-              "rows": compare_rows(a, b)}
+    result: dict[str, Any] = {"a": {"folder": str(a.folder), "ride": _describe(a)},
+                              "b": {"folder": str(b.folder), "ride": _describe(b)},
+                              "rows": compare_rows(a, b)}
     notes = differences(a, b)
     bases = [r.summary.get("energy_recovered_basis") for r in (a, b)]
     if bases[0] != bases[1]:

@@ -534,7 +534,7 @@ def recorded_figures(signals_csv: Path) -> dict[str, Any]:
         t_s = col("t_s") if col is not None else []
     except (UserError, KeyError, OSError):
         return {}
-    if not len(t_s):
+    if col is None or not len(t_s):
         return {}
     figures: dict[str, Any] = {"t_s": t_s[-1]}
     for key, (column, how) in FROM_ROWS.items():

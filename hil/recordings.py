@@ -787,11 +787,11 @@ def _recorded_cmd(codec: C.Codec, frame: Frame,
     may fail its CRC: it is then marked (``crc_ok``, ``status_crc_failed``), not compared."""
     rec = codec.decode(*frame)
     assert isinstance(rec, C.EscCmd)  # the caller checked its id and length
-    good = status is not None and status.crc_ok
+    good = status if status is not None and status.crc_ok else None
     return Recorded(rec.motor_current_cmd_a, rec.supercap_switch_closed,
                     rec.supercap_current_cmd_a, frame[1],
-                    (status.state, status.fault_bits) if good else None,
-                    status.counter if good else None, rec.crc_ok,
+                    (good.state, good.fault_bits) if good is not None else None,
+                    good.counter if good is not None else None, rec.crc_ok,
                     status is not None and not status.crc_ok)
 
 
@@ -874,15 +874,15 @@ def read_bench_csv(path: Path, tree: Any, codec: C.Codec,
     for k, i in enumerate(current):
         t = k * period
         _, row, _t = rows[i]
-        counts = [row[c] if c in row else None for _, c, _p in BENCH_INPUTS]
-        for j, (_, c, p) in enumerate(BENCH_INPUTS[:4]):
-            if counts[j] is None:
-                counts[j] = sensing.adc(j, row[p])
-        if counts[4] is None:
-            counts[4] = sensing.hall_period_us(row["speed_mps"])
+        # each input's counts as given, else from its physical value (BENCH_INPUTS' order)
+        counts = [row[c] if c in row
+                  else sensing.adc(j, row[p]) if j < 4
+                  else sensing.hall_period_us(row[p]) if p == "speed_mps"
+                  else sensing.lever(row[p])
+                  for j, (_, c, p) in enumerate(BENCH_INPUTS)]
+        if "hall_period_us" not in row:
             edges += abs(row["speed_mps"]) * sensing.edges_per_m * period
-        throttle = counts[5] if counts[5] is not None else sensing.lever(row["throttle"])
-        brake = counts[6] if counts[6] is not None else sensing.lever(row["brake"])
+        throttle, brake = counts[5:7]
         hall_edges = int(row["hall_edges"]) if "hall_edges" in row else int(edges)
         frames = [codec.wheel_speed(int(counts[4]), hall_edges & 0xFF, nxt(C.WHEEL_SPEED))]
         if k % rider_every == 0:

@@ -492,6 +492,7 @@ def replay(recording: Path, scenario: Scenario, out_dir: Path,
             loops.run_sil(node, firmware, progress)  # type: ignore[arg-type]
             firmware_report = firmware.report()
         else:
+            assert bus is not None  # no firmware node in this process: one answers on the bus
             firmware_report = bus.run(node, progress)
         status = "completed"
     except NodesNotStarted as exc:  # nothing replayed: no output, as `run` leaves none

@@ -55,8 +55,9 @@ def _draw_panel(ax: Any, name: str, panel: dict[str, Any], colours: list[str]) -
     else:
         for line in lines:
             kind = line["kind"]
-            c = colour.get(_key(line) if kind in ("line", "alt") or line["group"] is not None
-                           else None, "black" if kind == "published" else "grey")
+            plain = "black" if kind == "published" else "grey"
+            grouped = kind in ("line", "alt") or line["group"] is not None
+            c = colour.get(_key(line), plain) if grouped else plain
             if kind == "published" and line["x"] is None:
                 ax.axhline(line["y"], color=c, ls="--", lw=1.2, label=line["label"])
             elif kind == "published":

@@ -169,10 +169,10 @@ def ride(scenario: Any, out_dir: Optional[Path], record_hz: float,
     def extra() -> dict[str, Any]:
         n = max(1, err["n"])
         return {"profile": prof.name, "profile_fit": scenario.profile_fit or None,
-                "controller": ("the EV study's PI speed loop (firmware.speed_loop)"
-                               if tree.plant.layout == "single_wheel" else
-                               "the AWD study's trace follower, coast mode "
-                               f"{follower.mode} (awd.trace_force, awd.brake_split)"),
+                "controller": ("the AWD study's trace follower, coast mode "
+                               f"{follower.mode} (awd.trace_force, awd.brake_split)"
+                               if isinstance(follower, _TraceFollower) else
+                               "the EV study's PI speed loop (firmware.speed_loop)"),
                 "speed_mean_abs_err_mps": err["abs"] / n,
                 "speed_rmse_mps": (err["sq"] / n) ** 0.5,
                 **({} if tree.plant.layout == "single_wheel" else {"braking_note": AWD_BRAKING})}
