@@ -106,16 +106,17 @@ def split_report(duration_s: Optional[float] = 60.0, scenario: str = DEFAULT_SCE
     def cut(key: str, f: Figures) -> Optional[float]:
         if base_figures is None:
             return None
-        return 100.0 * (1.0 - f[key] / base_figures[key]) if base_figures[key] > 0 else 0.0
+        base = _figure(base_figures, key)
+        return 100.0 * (1.0 - _figure(f, key) / base) if base > 0 else 0.0
 
     rows = []
     for case, coupling in zip(cases, couplings):
-        if case.index not in figures:
+        if case.number not in figures:
             continue
-        f = figures[case.index]
-        rows.append(SplitRow(case.values[0], coupling, f["battery_peak_a"], f["battery_rms_a"],
-                             cut("battery_peak_a", f), cut("battery_rms_a", f),
-                             int(f["fault_steps"])))
+        f = figures[case.number]
+        rows.append(SplitRow(case.values[0], coupling, _figure(f, "battery_peak_a"),
+                             _figure(f, "battery_rms_a"), cut("battery_peak_a", f),
+                             cut("battery_rms_a", f), int(_figure(f, "fault_steps"))))
     if out_dir is not None:
         from .recorder import write_json
 
@@ -131,6 +132,15 @@ def split_report(duration_s: Optional[float] = 60.0, scenario: str = DEFAULT_SCE
     if failed is not None:
         raise failed
     return SplitReport(rows, status)
+
+
+def _figure(figures: Figures, key: str) -> float:
+    """A figure every split-report case has (a scooter ride's battery current and fault
+    steps: a sweep leaves a figure blank only on a study plant, or where it is not finite)."""
+    value = figures[key]
+    if value is None:
+        raise RuntimeError(f"split-report: the ride's {key} is not a finite number")
+    return value
 
 
 def format_table(rows: list[SplitRow]) -> str:

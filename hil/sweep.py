@@ -25,7 +25,7 @@ from traceback import format_exc
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from concurrent.futures.process import BrokenProcessPool
 from pathlib import Path
-from typing import Any, Callable, Iterator, NamedTuple, Optional, Sequence
+from typing import Any, Callable, Generator, NamedTuple, Optional, Sequence
 
 from . import codec as C
 from . import loops
@@ -68,7 +68,7 @@ Figures = dict[str, Optional[float]]
 
 
 class Case(NamedTuple):
-    index: int
+    number: int  # its place in the sweep, from 0 (a field named index would hide tuple.index)
     values: tuple[str, ...]  # one per Vary, in order
     overrides: tuple[str, ...]  # the base --set, then NAME=VALUE per Vary
 
@@ -282,12 +282,12 @@ def _ride_case(job: tuple[int, Scenario]) -> tuple[int, Figures]:
 
 
 def run_cases(cases: Sequence[Case], scenarios: Sequence[Scenario], jobs: int = 1
-              ) -> Iterator[tuple[int, Figures]]:
+              ) -> Generator[tuple[int, Figures], None, None]:
     """(case index, figures) as the cases finish, each case riding its loaded scenario (from
     :func:`check_cases`), over ``jobs`` worker processes (in this process for 1). Raises
     CaseFailed for a case that failed (a worker that died included). Closing the iterator
     early, or an exception, stops the workers at once."""
-    work = [(case.index, sc) for case, sc in zip(cases, scenarios, strict=True)]
+    work = [(case.number, sc) for case, sc in zip(cases, scenarios, strict=True)]
     if jobs <= 1 or len(work) <= 1:
         for job in work:
             yield _ride_case(job)
@@ -467,7 +467,7 @@ def fit_notes(varies: Sequence[Vary], cases: Sequence[Case],
     by_fit: dict[str, list[str]] = {}
     for case, sc in zip(cases, scenarios):
         if sc.profile_fit:
-            by_fit.setdefault(sc.profile_fit, []).append(f"{case.index} ({describe(varies, case)})")
+            by_fit.setdefault(sc.profile_fit, []).append(f"{case.number} ({describe(varies, case)})")
     return [f"case{'s' if len(c) > 1 else ''} {', '.join(c)}: {fit}" for fit, c in by_fit.items()]
 
 
@@ -539,9 +539,12 @@ def write_plot(varies: Sequence[Vary], rows: Sequence[dict[str, Any]], png: Path
 
     first, rest = varies[0], varies[1:]
     values = list(first.parsed or first.values)  # as the rows hold them
-    numeric = all(_number(v) is not None for v in first.values)
-    pos = {_key(v): (_number(x) if numeric else float(i))
-           for i, (v, x) in enumerate(zip(values, first.values))}
+    numbers = [_number(x) for x in first.values]
+    numeric = None not in numbers
+    # x positions: the values themselves if they are numbers, else 0, 1, 2... (labelled)
+    xs = ([n for n in numbers if n is not None] if numeric
+          else [float(i) for i in range(len(values))])
+    pos = dict(zip(map(_key, values), xs))
     labels = dict(zip(map(_key, values), first.values))
     units = {k: u for k, u, _ in METRICS}
     fig, axes = plt.subplots(2, 2, figsize=(11, 7), constrained_layout=True)
