@@ -363,6 +363,11 @@ def validate(tree: Tree) -> None:
         _check_frame_timing(tree, codec)
         _check_command_range(tree.firmware, codec)
     split, bank = tree.firmware.split_mode, tree.plant.bank
+    if tree.plant.layout == "scooter" and not bank.enabled and split != "passive":
+        raise UserError(f"firmware.split_mode {split!r} needs the ionistor bank, and "
+                        "plant.bank.enabled is false (its bank faults would trip every "
+                        "period): use 'passive' on a bankless scooter, or set "
+                        "plant.bank.enabled=true too", field="firmware.split_mode")
     if bank.enabled and (split in DCDC_MODES) != (bank.coupling == "dcdc"):
         need = "plant.bank.coupling=dcdc" if split in DCDC_MODES else \
             "a passive bank (plant.bank.coupling=passive)"

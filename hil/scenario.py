@@ -903,6 +903,9 @@ def _unread(tree: Tree, parts: list[str], profile_ride: bool) -> Optional[str]:
     if section == "tyre_slip" and parts[2] != "enabled" and not tree.plant.tyre_slip.enabled:
         return ("has no effect while plant.tyre_slip.enabled is false (set "
                 "plant.tyre_slip.enabled=true too)")
+    if section == "bank" and parts[2] != "enabled" and not tree.plant.bank.enabled:
+        return ("has no effect while plant.bank.enabled is false (no ionistor bank: set "
+                "plant.bank.enabled=true too)")
     model = tree.plant.battery.model
     other = [m for m in BATTERY_FIELDS if m != model]
     if section == "battery" and other and parts[2] in BATTERY_FIELDS[other[0]]:

@@ -74,7 +74,9 @@ def split_report(duration_s: Optional[float] = 60.0, scenario: str = DEFAULT_SCE
             raise UserError(f"--set {item}: split-report sets {name} in its cases (no bank, then "
                             "each strategy); leave it out")
     couplings = ["none"] + ["dcdc" if mode in DCDC_MODES else "passive" for mode in modes]
-    cases = [Case(0, ("no bank",), base + ("plant.bank.enabled=false",))] + [
+    # no bank, no strategy to split with (a bankless scooter refuses any but passive)
+    cases = [Case(0, ("no bank",), base + ("plant.bank.enabled=false",
+                                           "firmware.split_mode=passive"))] + [
         Case(i, (mode,), base + ("plant.bank.enabled=true", f"firmware.split_mode={mode}",
                                  f"plant.bank.coupling={coupling}"))
         for i, (mode, coupling) in enumerate(zip(modes, couplings[1:]), 1)]

@@ -270,9 +270,35 @@ def test_a_split_mode_that_does_not_fit_the_bank_coupling_is_refused(overrides, 
     assert str(err.value).startswith(named + ": ")
 
 
-def test_a_dcdc_split_on_a_dcdc_bank_and_any_split_without_a_bank_load():
+def test_a_dcdc_split_on_a_dcdc_bank_and_the_passive_one_without_a_bank_load():
     load_scenario("m365-urban", ("firmware.split_mode=soe_target", "plant.bank.coupling=dcdc"))
-    load_scenario("m365-urban", ("firmware.split_mode=dcdc", "plant.bank.enabled=false"))
+    load_scenario("m365-urban", ("firmware.split_mode=passive", "plant.bank.enabled=false"))
+    load_scenario("m365-urban-nobank", ("firmware.split_mode=passive",))
+
+
+@pytest.mark.parametrize("overrides", [("firmware.split_mode=switched",),
+                                       ("firmware.split_mode=dcdc", "plant.bank.coupling=dcdc")])
+def test_a_split_strategy_on_a_bankless_scooter_is_refused(overrides):
+    """The stock m365 with `switched` rode every period with BANK_UNDERVOLTAGE set, silently."""
+    with pytest.raises(UserError) as err:
+        load_scenario("m365-urban-nobank", overrides)
+    assert str(err.value).startswith(f"--set {overrides[0]}: firmware.split_mode ")
+    assert "needs the ionistor bank, and plant.bank.enabled is false" in str(err.value)
+
+
+@pytest.mark.parametrize("assignment", ["plant.bank.cell_capacitance_f=80",
+                                        "plant.bank.initial_voltage_v=30",
+                                        "plant.bank.coupling=dcdc"])
+def test_a_bank_parameter_on_a_bankless_scooter_is_refused_as_unread(assignment):
+    """The m365's 5 F and 80 F cells rode identical rides (no bank is built to read them)."""
+    with pytest.raises(UserError) as err:
+        load_scenario("m365-coast", (assignment,), vehicle="m365")
+    name = assignment.partition("=")[0]
+    assert str(err.value) == (f"--set {assignment}: {name}: has no effect while "
+                              "plant.bank.enabled is false (no ionistor bank: set "
+                              "plant.bank.enabled=true too)")
+    load_scenario("m365-coast", (assignment, "plant.bank.enabled=true", "firmware.split_mode="
+                  + ("dcdc" if "dcdc" in assignment else "passive")), vehicle="m365")
 
 
 

@@ -275,7 +275,8 @@ def test_params_lists_every_parameter_with_unit_and_meaning():
     assert header.startswith(f"# m365: {len(read)} parameters its rides read"), header
     assert f"; {len(refused)} more refused as it stands (listed last, with why)" in header
     assert {"plant.tyre.surface", "plant.layout", "plant.drivetrain.boost_max_ratio",
-            "plant.battery.constant_ocv_v"} <= {p.name for p in refused}
+            "plant.battery.constant_ocv_v", "plant.bank.cell_capacitance_f"} <= {
+                p.name for p in refused}  # the m365 has no bank
     expected = read + refused
     assert len(lines) == len(expected)
     # columns: name, value, unit, meaning; separated by 2+ spaces (a unit may be "N m/A")

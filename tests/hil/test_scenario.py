@@ -598,6 +598,7 @@ RIDER = {f"plant.rider.{f}" for f in ("kp_per_mps", "ki_per_m", "dead_zone",
      {"plant.study.coast_high_decel_mps2", "plant.axles.cg_to_front_m"}),
     ("gokart-coast-brake", (), 4.0, SCOOTER_ALWAYS | RIDER, {"plant.drivetrain.max_power_w"}),
     ("m365-coast", (), 4.0, SCOOTER_ALWAYS | RIDER, set()),
+    ("m365-coast", ("plant.bank.enabled=false",), 4.0, {"plant.bank.cell_capacitance_f"}, set()),
     ("m365-urban", (), 4.0, SCOOTER_ALWAYS, {"plant.drivetrain.gear_ratio"} | RIDER),
     ("m365-target-speed", (), 4.0, SCOOTER_ALWAYS, RIDER)])
 def test_no_ride_reads_a_parameter_its_overrides_refuse(monkeypatch, tmp_path, ref, overrides,
