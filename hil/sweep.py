@@ -31,7 +31,7 @@ from . import codec as C
 from . import loops
 from .errors import UserError
 from .interrupts import no_interrupts, quiet_worker, spawning_workers
-from .params import default_tree, set_param
+from .params import default_tree, iter_params, set_param
 from .recorder import write_png
 from .harness import make_nodes, plan_sil, ride_study
 from .scenario import Scenario, load_scenario
@@ -81,9 +81,15 @@ def parse_vary(items: Sequence[str], base: Sequence[str] = ()) -> list[Vary]:
     for item in items:
         name, eq, rest = item.partition("=")
         name = name.strip()
-        values = tuple(v.strip() for v in rest.split(","))
         if not eq or not name or not rest.strip():
             raise UserError(f"--vary {item!r}: expected NAME=V1,V2,... (comma-separated values)")
+        values = _split_values(item, rest)
+        if _is_table(name):
+            bare = [v for v in values if v and not v.startswith(("(", "["))]
+            if bare:
+                raise UserError(f"--vary {item!r}: {name} is a table: give each value in "
+                                f"parentheses, as `regen-hil params` prints it, e.g. "
+                                f"{name}=\"(3200, 3460, 4200),(3300, 3500, 4200)\"")
         empty = [i for i, v in enumerate(values, 1) if not v]
         if empty:
             raise UserError(f"--vary {item!r}: value {empty[0]} of {len(values)} is empty "
@@ -102,6 +108,30 @@ def parse_vary(items: Sequence[str], base: Sequence[str] = ()) -> list[Vary]:
     if not out:
         raise UserError("sweep: give at least one --vary NAME=V1,V2,...")
     return out
+
+
+def _split_values(item: str, text: str) -> tuple[str, ...]:
+    """``--vary``'s values: ``text`` split at the commas outside parentheses and brackets, so
+    a table's value is one value (``(3200, 3460),(3300, 3500)`` is two)."""
+    values, depth, start = [], 0, 0
+    for i, char in enumerate(text):
+        if char in "([":
+            depth += 1
+        elif char in ")]":
+            depth -= 1
+        elif char == "," and depth == 0:
+            values.append(text[start:i].strip())
+            start = i + 1
+        if depth < 0:
+            break
+    if depth != 0:
+        raise UserError(f"--vary {item!r}: unbalanced parentheses or brackets")
+    return tuple(values + [text[start:].strip()])
+
+
+def _is_table(name: str) -> bool:
+    """True where ``name`` is a table parameter (a tuple, such as firmware.cell_ocv_mv)."""
+    return any(p.name == name and isinstance(p.value, tuple) for p in iter_params(default_tree()))
 
 
 def parsed_value(name: str, text: str) -> Any:

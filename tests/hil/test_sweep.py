@@ -198,6 +198,9 @@ def test_battery_peak_rms_and_recovered_pct_follow_from_the_ride(set_and_vary):
     (["--vary", "plant.rider.kp_per_mps=1,2"],  # a [[phase]] ride's levers are open-loop
      "--vary plant.rider.kp_per_mps=1: plant.rider.kp_per_mps: read only on a profile ride"),
     ([], "the following arguments are required: --vary"),
+    (["--vary", "firmware.cell_ocv_mv=3200,3460,4200"], "firmware.cell_ocv_mv is a table: give "
+     "each value in parentheses"),
+    (["--vary", "firmware.cell_ocv_mv=(3200, 3460,(3300, 3500)"], "unbalanced parentheses"),
 ])
 def test_bad_input_exits_2_with_one_line_and_no_output(tmp_path, args, fragment):
     out = tmp_path / "out"
@@ -207,6 +210,17 @@ def test_bad_input_exits_2_with_one_line_and_no_output(tmp_path, args, fragment)
     lines = err.strip().splitlines()
     assert len(lines) == 1 and fragment in lines[0]
     assert not out.exists()
+
+
+def test_a_table_is_varied_with_each_value_as_params_prints_it():
+    """A table's commas are its own: `(3200, 3460, 4200),(3300, 3500, 4200)` is two values (it
+    was six, and 4200 "given twice")."""
+    varies = sweep.parse_vary(["firmware.cell_ocv_mv=(3200, 3460, 4200),[3300, 3500, 4200]"])
+    assert varies[0].values == ("(3200, 3460, 4200)", "[3300, 3500, 4200]")
+    assert varies[0].parsed == ([3200, 3460, 4200], [3300, 3500, 4200])
+    cases = sweep.make_cases(varies)
+    trees = [sc.tree for sc in sweep.check_cases(SCENARIO, cases, varies, 1.0, None)]
+    assert [t.firmware.cell_ocv_mv for t in trees] == [(3200, 3460, 4200), (3300, 3500, 4200)]
 
 
 def test_a_case_that_fails_ends_the_sweep_naming_it_and_keeps_the_rows_before(tmp_path,
