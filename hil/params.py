@@ -96,7 +96,7 @@ class NotFinite(UserError):
 
 def _convert(name: str, hint: Any, value: Any, parse_text: bool = True) -> Any:
     """Check ``value`` against ``hint``; with ``parse_text``, a string (from ``--set``) is
-    parsed as the type. A TOML file's values come typed and are only checked (``"4.4"`` is not
+    parsed as the type (a string parameter's value may be quoted, as ``params`` prints it). A TOML file's values come typed and are only checked (``"4.4"`` is not
     a number there). Floats must be finite."""
     text = parse_text and isinstance(value, str)
     if hint is bool:
@@ -131,6 +131,8 @@ def _convert(name: str, hint: Any, value: Any, parse_text: bool = True) -> Any:
                 raise NotFinite(f"{name} must be a finite number, got {value!r}", field=name)
             return number
     elif hint is str:
+        if text and len(value) >= 2 and value[0] == value[-1] and value[0] in "'\"":
+            return value[1:-1]  # quoted as `regen-hil params` prints it ('medium')
         if isinstance(value, str):
             return value
     elif typing.get_origin(hint) is tuple:

@@ -542,6 +542,22 @@ def test_a_table_is_set_as_params_prints_it_or_as_bare_commas(text):
     assert tree.firmware.cell_ocv_mv == (3200, 3460, 4200)
 
 
+@pytest.mark.parametrize("text", ["strong", "'strong'", '"strong"'])
+def test_a_string_is_set_as_params_prints_it_quoted_or_bare(text):
+    """``regen-hil params`` prints ``'medium'``: given back so, it was refused as "\"'strong'\"
+    is not one of weak|medium|strong"."""
+    tree = load_scenario("m365-urban", (f"firmware.kers_level={text}",)).tree
+    assert tree.firmware.kers_level == "strong"
+
+
+@pytest.mark.parametrize("text", ["'strong", "'strong\"", "strong'"])
+def test_a_string_quoted_on_one_side_only_is_refused_as_given(text):
+    with pytest.raises(UserError) as err:
+        load_scenario("m365-urban", (f"firmware.kers_level={text}",))
+    assert str(err.value).endswith(f"firmware.kers_level: {text!r} is not one of "
+                                   "weak|medium|strong")
+
+
 def test_a_table_of_the_wrong_type_says_how_a_table_is_written():
     with pytest.raises(UserError, match=r"^--set firmware.cell_ocv_mv=3200,3460.5: wrong type "
                                         r"for firmware.cell_ocv_mv: expected tuple\[int, \.\.\.\] "
