@@ -778,7 +778,34 @@ def validate_where(tree: Tree, origin: dict[str, str]) -> None:
     try:
         validate(tree)
     except UserError as exc:
-        _refuse_at(_where_set(origin, exc.field, exc.message), exc.message, exc.field)
+        at = _where_set(origin, exc.field, exc.message)
+        changed = [name for name, where in origin.items() if where == at]
+        hint = _also_set(tree, exc.field, exc.message) if at and exc.field not in changed else ""
+        _refuse_at(at, exc.message + hint, exc.field)
+
+
+def _also_set(tree: Tree, field: str, message: str) -> str:
+    """What to do where a cross-field rule refuses ``field`` for a change to another parameter
+    it names (max_regen_current_a=8 under the default target_max_regen_a 10): set ``field``
+    too, to the first value of the rule's other parameters that passes every check, where one
+    does; "" where the message already says what to do."""
+    if not field or re.search(r"; (?:set|use) ", message):
+        return ""
+    section = field.rsplit(".", 1)[0]
+    for word in dict.fromkeys(re.findall(r"[A-Za-z_][\w.]*", message)):
+        name = word if word.split(".")[0] in Tree._fields else f"{section}.{word}"
+        value: Any = tree
+        for part in name.split("."):
+            value = getattr(value, part, None) if hasattr(value, "_fields") else None
+        if name == field or value is None or hasattr(value, "_fields"):
+            continue
+        try:
+            validate(set_param(tree, field, value, parse_text=False))
+        except UserError:
+            continue
+        shown = f"{value:g}" if isinstance(value, float) else value
+        return f"; set {field} too (e.g. {field}={shown})"
+    return f"; set {field} too"
 
 
 def _refuse_at(at: str, message: str, field: str) -> None:

@@ -259,6 +259,29 @@ def test_the_record_rate_defaults_to_the_control_rate_where_that_is_below_100_hz
     assert len(rows) - 1 == pytest.approx(50, abs=2)  # 1 s at 50 Hz
 
 
+@pytest.mark.parametrize("assignment,refused,fits", [
+    ("firmware.max_regen_current_a=8", "firmware.target_max_regen_a", "8"),
+    ("firmware.coast_regen_medium_a=20", "firmware.coast_regen_strong_a", "20"),
+    ("plant.bank.coupling=dcdc", "firmware.split_mode", "dcdc")])
+def test_a_rule_broken_by_another_parameter_says_to_set_the_refused_one_too(assignment, refused,
+                                                                           fits):
+    """"firmware.target_max_regen_a = 10.0: must be in [0, max_regen_current_a]" for a --set of
+    max_regen_current_a said what was wrong, not what to do; the value it suggests rides."""
+    with pytest.raises(UserError) as err:
+        load_scenario("m365-urban", (assignment,))
+    assert str(err.value).startswith(f"--set {assignment}: {refused}")
+    assert str(err.value).endswith(f"; set {refused} too (e.g. {refused}={fits})")
+    load_scenario("m365-urban", (assignment, f"{refused}={fits}"))
+
+
+def test_a_rule_broken_by_the_refused_parameter_itself_gets_no_set_too_hint():
+    with pytest.raises(UserError) as err:
+        load_scenario("m365-urban", ("firmware.target_max_regen_a=40",))
+    assert str(err.value) == ("--set firmware.target_max_regen_a=40: firmware.target_max_regen_a "
+                              "= 40.0: must be in [0, max_regen_current_a] (max_regen_current_a "
+                              "= 20.0)")
+
+
 @pytest.mark.parametrize("overrides,named", [
     (("firmware.split_mode=dcdc",), "--set firmware.split_mode=dcdc"),
     (("plant.bank.coupling=dcdc",), "--set plant.bank.coupling=dcdc"),
