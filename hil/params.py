@@ -96,7 +96,7 @@ class NotFinite(UserError):
 
 def _convert(name: str, hint: Any, value: Any, parse_text: bool = True) -> Any:
     """Check ``value`` against ``hint``; with ``parse_text``, a string (from ``--set``) is
-    parsed as the type. A TOML file's values come typed and are only checked (``"4.4"`` is not
+    parsed as the type (a string parameter's value may be quoted, as ``params`` prints it). A TOML file's values come typed and are only checked (``"4.4"`` is not
     a number there). Floats must be finite."""
     text = parse_text and isinstance(value, str)
     if hint is bool:
@@ -131,6 +131,8 @@ def _convert(name: str, hint: Any, value: Any, parse_text: bool = True) -> Any:
                 raise NotFinite(f"{name} must be a finite number, got {value!r}", field=name)
             return number
     elif hint is str:
+        if text and len(value) >= 2 and value[0] == value[-1] and value[0] in "'\"":
+            return value[1:-1]  # quoted as `regen-hil params` prints it ('medium')
         if isinstance(value, str):
             return value
     elif typing.get_origin(hint) is tuple:
@@ -363,6 +365,11 @@ def validate(tree: Tree) -> None:
         _check_frame_timing(tree, codec)
         _check_command_range(tree.firmware, codec)
     split, bank = tree.firmware.split_mode, tree.plant.bank
+    if tree.plant.layout == "scooter" and not bank.enabled and split != "passive":
+        raise UserError(f"firmware.split_mode {split!r} needs the ionistor bank, and "
+                        "plant.bank.enabled is false (its bank faults would trip every "
+                        "period): use 'passive' on a bankless scooter, or set "
+                        "plant.bank.enabled=true too", field="firmware.split_mode")
     if bank.enabled and (split in DCDC_MODES) != (bank.coupling == "dcdc"):
         need = "plant.bank.coupling=dcdc" if split in DCDC_MODES else \
             "a passive bank (plant.bank.coupling=passive)"

@@ -259,6 +259,29 @@ def test_the_record_rate_defaults_to_the_control_rate_where_that_is_below_100_hz
     assert len(rows) - 1 == pytest.approx(50, abs=2)  # 1 s at 50 Hz
 
 
+@pytest.mark.parametrize("assignment,refused,fits", [
+    ("firmware.max_regen_current_a=8", "firmware.target_max_regen_a", "8"),
+    ("firmware.coast_regen_medium_a=20", "firmware.coast_regen_strong_a", "20"),
+    ("plant.bank.coupling=dcdc", "firmware.split_mode", "dcdc")])
+def test_a_rule_broken_by_another_parameter_says_to_set_the_refused_one_too(assignment, refused,
+                                                                           fits):
+    """"firmware.target_max_regen_a = 10.0: must be in [0, max_regen_current_a]" for a --set of
+    max_regen_current_a said what was wrong, not what to do; the value it suggests rides."""
+    with pytest.raises(UserError) as err:
+        load_scenario("m365-urban", (assignment,))
+    assert str(err.value).startswith(f"--set {assignment}: {refused}")
+    assert str(err.value).endswith(f"; set {refused} too (e.g. {refused}={fits})")
+    load_scenario("m365-urban", (assignment, f"{refused}={fits}"))
+
+
+def test_a_rule_broken_by_the_refused_parameter_itself_gets_no_set_too_hint():
+    with pytest.raises(UserError) as err:
+        load_scenario("m365-urban", ("firmware.target_max_regen_a=40",))
+    assert str(err.value) == ("--set firmware.target_max_regen_a=40: firmware.target_max_regen_a "
+                              "= 40.0: must be in [0, max_regen_current_a] (max_regen_current_a "
+                              "= 20.0)")
+
+
 @pytest.mark.parametrize("overrides,named", [
     (("firmware.split_mode=dcdc",), "--set firmware.split_mode=dcdc"),
     (("plant.bank.coupling=dcdc",), "--set plant.bank.coupling=dcdc"),
@@ -270,9 +293,35 @@ def test_a_split_mode_that_does_not_fit_the_bank_coupling_is_refused(overrides, 
     assert str(err.value).startswith(named + ": ")
 
 
-def test_a_dcdc_split_on_a_dcdc_bank_and_any_split_without_a_bank_load():
+def test_a_dcdc_split_on_a_dcdc_bank_and_the_passive_one_without_a_bank_load():
     load_scenario("m365-urban", ("firmware.split_mode=soe_target", "plant.bank.coupling=dcdc"))
-    load_scenario("m365-urban", ("firmware.split_mode=dcdc", "plant.bank.enabled=false"))
+    load_scenario("m365-urban", ("firmware.split_mode=passive", "plant.bank.enabled=false"))
+    load_scenario("m365-urban-nobank", ("firmware.split_mode=passive",))
+
+
+@pytest.mark.parametrize("overrides", [("firmware.split_mode=switched",),
+                                       ("firmware.split_mode=dcdc", "plant.bank.coupling=dcdc")])
+def test_a_split_strategy_on_a_bankless_scooter_is_refused(overrides):
+    """The stock m365 with `switched` rode every period with BANK_UNDERVOLTAGE set, silently."""
+    with pytest.raises(UserError) as err:
+        load_scenario("m365-urban-nobank", overrides)
+    assert str(err.value).startswith(f"--set {overrides[0]}: firmware.split_mode ")
+    assert "needs the ionistor bank, and plant.bank.enabled is false" in str(err.value)
+
+
+@pytest.mark.parametrize("assignment", ["plant.bank.cell_capacitance_f=80",
+                                        "plant.bank.initial_voltage_v=30",
+                                        "plant.bank.coupling=dcdc"])
+def test_a_bank_parameter_on_a_bankless_scooter_is_refused_as_unread(assignment):
+    """The m365's 5 F and 80 F cells rode identical rides (no bank is built to read them)."""
+    with pytest.raises(UserError) as err:
+        load_scenario("m365-coast", (assignment,), vehicle="m365")
+    name = assignment.partition("=")[0]
+    assert str(err.value) == (f"--set {assignment}: {name}: has no effect while "
+                              "plant.bank.enabled is false (no ionistor bank: set "
+                              "plant.bank.enabled=true too)")
+    load_scenario("m365-coast", (assignment, "plant.bank.enabled=true", "firmware.split_mode="
+                  + ("dcdc" if "dcdc" in assignment else "passive")), vehicle="m365")
 
 
 
@@ -514,6 +563,22 @@ def test_a_table_is_set_as_params_prints_it_or_as_bare_commas(text):
     that form it was a wrong type (only the bare ``3200,3460,...`` was read)."""
     tree = load_scenario("m365-urban", (f"firmware.cell_ocv_mv={text}",)).tree
     assert tree.firmware.cell_ocv_mv == (3200, 3460, 4200)
+
+
+@pytest.mark.parametrize("text", ["strong", "'strong'", '"strong"'])
+def test_a_string_is_set_as_params_prints_it_quoted_or_bare(text):
+    """``regen-hil params`` prints ``'medium'``: given back so, it was refused as "\"'strong'\"
+    is not one of weak|medium|strong"."""
+    tree = load_scenario("m365-urban", (f"firmware.kers_level={text}",)).tree
+    assert tree.firmware.kers_level == "strong"
+
+
+@pytest.mark.parametrize("text", ["'strong", "'strong\"", "strong'"])
+def test_a_string_quoted_on_one_side_only_is_refused_as_given(text):
+    with pytest.raises(UserError) as err:
+        load_scenario("m365-urban", (f"firmware.kers_level={text}",))
+    assert str(err.value).endswith(f"firmware.kers_level: {text!r} is not one of "
+                                   "weak|medium|strong")
 
 
 def test_a_table_of_the_wrong_type_says_how_a_table_is_written():
