@@ -295,8 +295,7 @@ def compare(a: Ride, b: Ride, out_dir: Path) -> dict[str, Any]:
             csv_path = ride.folder / "signals.csv"
             notes.append(f"compare.png not written: {label}'s {csv_path} "
                          f"{'has no header' if csv_path.is_file() else 'is missing'}")
-    if notes:
-        result["notes"] = notes
+    result["notes"] = notes  # [] where there are none: a reader need not test for the key
     if a.signals is not None and b.signals is not None and panels:
         try:
             write_plot(a, b, panels, out_dir / "compare.png")

@@ -368,7 +368,7 @@ def test_a_signals_csv_cut_at_a_lines_end_is_said_with_where_its_curves_stop(rid
                                                                            capsys):
     """`head -n 500` of a signals.csv: whole rows, so nothing read as cut, and B's curves
     stopped at 5 s of a 26 s ride without a word. A whole ride's file is not flagged (the
-    ride compared with itself has no note)."""
+    ride compared with itself has no note: an empty `notes`, which compare.json left out)."""
     from hil.cli import main
 
     cut = tmp_path / "cut"
@@ -384,7 +384,7 @@ def test_a_signals_csv_cut_at_a_lines_end_is_said_with_where_its_curves_stop(rid
     assert f"note: {notes[0]}" in capsys.readouterr().out.splitlines()
     assert main(["compare", str(rides / "b"), str(rides / "b"), "--out",
                  str(tmp_path / "same")]) == 0
-    assert "notes" not in json.loads((tmp_path / "same" / "compare.json").read_text())
+    assert json.loads((tmp_path / "same" / "compare.json").read_text())["notes"] == []
 
 
 def test_rides_of_another_length_scenario_vehicle_or_seed_are_said_to_differ(tmp_path, capsys):
@@ -411,7 +411,7 @@ def test_rides_of_another_length_scenario_vehicle_or_seed_are_said_to_differ(tmp
         "the rides differ in scenario: A m365-urban, B m365-urban-nobank",
         "the rides differ in vehicle: A m365-bench, B m365", "the rides differ in seed: A 1, B 2"]
     assert main(["compare", str(a), str(a), "--out", str(tmp_path / "aa")]) == 0
-    assert "notes" not in json.loads((tmp_path / "aa" / "compare.json").read_text())
+    assert json.loads((tmp_path / "aa" / "compare.json").read_text())["notes"] == []
 
 
 def test_a_ride_without_a_bank_has_no_bank_figures_not_zeros(tmp_path, capsys):
