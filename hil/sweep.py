@@ -40,7 +40,8 @@ from .scenario import Scenario, load_scenario
 METRICS = (
     ("distance_m", "m", "distance ridden"),
     ("energy_battery_out_wh", "Wh", "energy out of the battery"),
-    ("energy_recovered_wh", "Wh", "energy the motor regenerated onto the bus"),
+    ("energy_recovered_wh", "Wh", "energy recovered, counted as the row's "
+                                  "energy_recovered_basis says (as its ride's summary counts it)"),
     ("recovered_pct", "%", "recovered over battery out"),
     ("battery_peak_a", "A", "largest |battery current| (sampled every control period; every "
                             "plant step on a study plant)"),
@@ -64,7 +65,9 @@ class Vary(NamedTuple):
     parsed: tuple[Any, ...] = ()  # as the parameter takes them (numbers as numbers)
 
 
-Figures = dict[str, Optional[float]]
+#: A case's figures (:data:`KEYS`, each a number or None) and ``energy_recovered_basis``, how
+#: its ride counted ``energy_recovered_wh`` (the text its ``sil`` summary gives).
+Figures = dict[str, Any]
 
 
 class Case(NamedTuple):
@@ -205,6 +208,8 @@ def ride_scenario(sc: Scenario) -> Figures:
     if plan_sil(sc, None).study:  # sil's ride of it, without its files
         rep = ride_study(sc, None, 1.0)
         return _figures(rep, rep["battery_peak_a"], rep["battery_rms_a"], None)
+    from .report import RECOVERED_BASIS  # what a scooter ride's summary says it counts
+
     plant, firmware, _ = make_nodes(sc, C.Codec(), None, 100.0)
     peak = sq = 0.0
     n = 0
@@ -217,14 +222,16 @@ def ride_scenario(sc: Scenario) -> Figures:
         n += 1
 
     loops.run_sil(plant, firmware, on_step=sample)
-    return _figures(plant.report(), peak, math.sqrt(sq / max(1, n)),
+    return _figures({**plant.report(), "energy_recovered_basis": RECOVERED_BASIS}, peak,
+                    math.sqrt(sq / max(1, n)),
                     firmware.report()["fault_steps"])
 
 
 def _figures(rep: dict[str, Any], peak_a: float, rms_a: float,
              fault_steps: Optional[int]) -> Figures:
-    """A case's row from its ride's summary (``rep``), the battery current's peak and RMS, and
-    its CAN firmware's fault steps (None: a study plant's, which has none)."""
+    """A case's row from its ride's summary (``rep``, whose ``energy_recovered_basis`` it
+    keeps), the battery current's peak and RMS, and its CAN firmware's fault steps (None: a
+    study plant's, which has none)."""
     out = rep["energy_battery_out_wh"]
     figures = {
         "distance_m": rep["distance_m"],
@@ -240,7 +247,8 @@ def _figures(rep: dict[str, Any], peak_a: float, rms_a: float,
         "fault_steps": fault_steps,
         "energy_balance_error_pct": rep["energy_balance_error_pct"],
     }
-    return {k: _finite(v) for k, v in figures.items()}
+    return {**{k: _finite(v) for k, v in figures.items()},
+            "energy_recovered_basis": rep.get("energy_recovered_basis")}
 
 
 class CaseFailed(RuntimeError):
@@ -437,7 +445,10 @@ def summary_of(scenario: str, scenarios: Sequence[Scenario], status: str, error:
                **extra: Any) -> dict[str, Any]:
     """summary.json of a run of cases (a sweep's, split-report's): what they rode (the
     scenario's own duration and seed where none was given), how far they got, every figure's
-    unit and meaning, the rows in case order; ``extra`` keys before the counts."""
+    unit and meaning, how the rows count ``energy_recovered_wh`` (``energy_recovered_basis``,
+    as a ride's summary says it: their rides' where all share it, else None and each row's
+    own), the rows in case order; ``extra`` keys before the counts."""
+    bases = {r.get("energy_recovered_basis") for r in rows}
     return {"scenario": scenario, "status": status, "error": error,
             "vehicle": scenarios[0].vehicle if scenarios else None,
             "vehicle_ref": scenarios[0].vehicle_ref if scenarios else None,
@@ -448,6 +459,7 @@ def summary_of(scenario: str, scenarios: Sequence[Scenario], status: str, error:
             "cases": cases, "finished": len(rows), "jobs": jobs,
             "wall_s": round(wall_s, 3),
             "metrics": {k: {"unit": u, "meaning": m} for k, u, m in METRICS},
+            "energy_recovered_basis": bases.pop() if len(bases) == 1 else None,
             "rows": rows}
 
 

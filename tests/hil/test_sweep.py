@@ -95,7 +95,7 @@ def test_a_worker_rides_a_case_exactly_as_this_process_does(swept):
     here = sweep.ride(scenario, ("firmware.kers_level=strong", "plant.vehicle.rider_mass_kg=100"),
                       DURATION_S, None)
     row = summary["rows"][3]
-    assert {k: row[k] for k in sweep.KEYS} == here  # bit for bit
+    assert {k: row[k] for k in here} == here  # bit for bit
 
 
 def test_stronger_kers_and_a_heavier_rider_recover_more(swept):
@@ -470,6 +470,29 @@ def test_a_study_preset_sweeps_its_coast_modes_on_the_study_plant_as_sil_rides_t
     with (out / "sweep.csv").open() as f:
         cells = list(csv.DictReader(f))
     assert [c["fault_steps"] for c in cells] == ["", ""]
+
+
+@pytest.mark.parametrize("scenario, vary", [
+    ("awd-throttle-coast", "plant.study.coast_mode=LOW,HIGH"),
+    (SCENARIO, "firmware.kers_level=weak,strong"),
+])
+def test_the_summary_says_how_its_rides_counted_the_energy_recovered(tmp_path, scenario, vary):
+    """A study ride's summary counts energy_recovered_wh as the battery's input while
+    regenerating, a scooter ride's as the motor's regeneration onto the bus; the sweep's
+    summary said the latter of both (and compare warns where two rides differ in it)."""
+    from hil.harness import plan_sil, ride_sil
+
+    summary = sweep.sweep(scenario, sweep.parse_vary([vary]), tmp_path / "out",
+                          duration_s=2.0, jobs=1)
+    name, value = vary.split(",")[0].split("=")
+    sc = load_scenario(scenario, (f"{name}={value}",), duration_s=2.0)
+    (tmp_path / "sil").mkdir()
+    basis = ride_sil(sc, plan_sil(sc, None), tmp_path / "sil")["energy_recovered_basis"]
+    assert summary["energy_recovered_basis"] == basis
+    assert [r["energy_recovered_basis"] for r in summary["rows"]] == [basis, basis]
+    written = json.loads((tmp_path / "out" / "summary.json").read_text())
+    assert written["energy_recovered_basis"] == basis
+    assert "onto the bus" not in written["metrics"]["energy_recovered_wh"]["meaning"]
 
 
 def test_a_study_plants_battery_peak_and_rms_are_of_every_step(tmp_path):
