@@ -34,7 +34,7 @@ from .interrupts import no_interrupts, quiet_worker, spawning_workers
 from .params import default_tree, set_param
 from .recorder import write_png
 from .harness import make_nodes, plan_sil, ride_study
-from .scenario import Scenario, load_scenario
+from .scenario import Scenario, load_scenario, scenario_ref
 
 #: The figures of one case: (key, unit, meaning).
 METRICS = (
@@ -378,8 +378,9 @@ def sweep(scenario: str, varies: Sequence[Vary], out_dir: Path, base: tuple[str,
     scenarios = check_cases(scenario, cases, varies, duration_s, seed, vehicle,
                             check_progress if len(cases) >= CHECK_PROGRESS_FROM else None)
     check_s = time.perf_counter() - wall
+    notes = fit_notes(varies, cases, scenarios)
     if note is not None:
-        for text in fit_notes(varies, cases, scenarios):
+        for text in notes:
             note(text)
     jobs = min(jobs or default_jobs(len(cases)), len(cases))
     names = [v.name for v in varies]
@@ -409,7 +410,8 @@ def sweep(scenario: str, varies: Sequence[Vary], out_dir: Path, base: tuple[str,
                              # the fit every case shares; where they differ, each row's own
                              profile_fit=_common_fit(scenarios),
                              vary={v.name: list(v.parsed or v.values) for v in varies},
-                             check_s=round(check_s, 3))
+                             check_s=round(check_s, 3),
+                             notes=notes)  # what it printed, as sil's summary keeps its own
         write_json(out_dir / "summary.json", summary)
         if ordered:
             write_plot(varies, ordered, out_dir / "sweep.png", f"sweep of {scenario}")
@@ -444,12 +446,15 @@ def summary_of(scenario: str, scenarios: Sequence[Scenario], status: str, error:
                cases: int, jobs: int, wall_s: float, rows: list[dict[str, Any]],
                **extra: Any) -> dict[str, Any]:
     """summary.json of a run of cases (a sweep's, split-report's): what they rode (the
-    scenario's own duration and seed where none was given), how far they got, every figure's
+    scenario by name and ``scenario_ref``, as a run's summary names it; the scenario's own
+    duration and seed where none was given), how far they got, every figure's
     unit and meaning, how the rows count ``energy_recovered_wh`` (``energy_recovered_basis``,
     as a ride's summary says it: their rides' where all share it, else None and each row's
     own), the rows in case order; ``extra`` keys before the counts."""
     bases = {r.get("energy_recovered_basis") for r in rows}
-    return {"scenario": scenario, "status": status, "error": error,
+    return {"scenario": scenarios[0].name if scenarios else scenario,
+            "scenario_ref": scenario_ref(scenarios[0]) if scenarios else scenario,
+            "status": status, "error": error,
             "vehicle": scenarios[0].vehicle if scenarios else None,
             "vehicle_ref": scenarios[0].vehicle_ref if scenarios else None,
             "duration_s": scenarios[0].duration_s if scenarios else duration_s,

@@ -333,6 +333,31 @@ def test_a_sweep_says_when_its_profile_was_fitted_to_the_vehicle(tmp_path, capsy
     assert note in capsys.readouterr().err
 
 
+def test_the_summary_names_its_scenario_as_a_run_does_and_keeps_the_printed_notes(
+        tmp_path, capsys, monkeypatch, phase_scenario):
+    """A scenario file given by a relative path: summary.json's scenario was that path as
+    typed (a run's summary has the scenario's name, and its scenario_ref an absolute path that
+    loads it from anywhere), and the note the sweep printed (a --duration past the phases'
+    end) was in no list of notes, as sil's summary keeps its own."""
+    phase_scenario(tmp_path, "short-coast", [{"duration_s": 1, "throttle": 1.0}])
+    monkeypatch.chdir(tmp_path)
+    out = tmp_path / "out"
+    assert main(["sweep", "--scenario", "short-coast.toml", "--duration", "2", "--vary",
+                 "firmware.kers_level=weak,strong", "--jobs", "1", "--out", str(out),
+                 "--no-progress"]) == 0
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["scenario"] == "short-coast"
+    assert summary["scenario_ref"] == str(tmp_path / "short-coast.toml")
+    assert summary["notes"] == ["--duration 2 s is longer than the scenario's 1 s: after its "
+                                "end the rider releases both levers"]
+    assert [f"regen-hil: {n}" for n in summary["notes"]] == capsys.readouterr().err.splitlines()
+    # a built-in scenario by its name, which loads it from anywhere; no note, an empty list
+    summary = sweep.sweep(SCENARIO, sweep.parse_vary(["firmware.kers_level=weak"]),
+                          tmp_path / "built-in", duration_s=0.5, jobs=1)
+    assert (summary["scenario"], summary["scenario_ref"], summary["notes"]) == (
+        SCENARIO, SCENARIO, [])
+
+
 def _children(pid):
     out = []
     for task in os.listdir(f"/proc/{pid}/task"):
