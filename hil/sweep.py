@@ -414,7 +414,7 @@ def sweep(scenario: str, varies: Sequence[Vary], out_dir: Path, base: tuple[str,
                              notes=notes)  # what it printed, as sil's summary keeps its own
         write_json(out_dir / "summary.json", summary)
         if ordered:
-            write_plot(varies, ordered, out_dir / "sweep.png", f"sweep of {scenario}")
+            write_plot(varies, ordered, out_dir / "sweep.png", f"sweep of {summary['scenario']}")
     return summary
 
 
@@ -543,12 +543,53 @@ def _hold_flat(ax: Any, values: list[float]) -> None:
 #: Lines per panel up to which sweep.png labels them in a legend: a 2000-case sweep's 100
 #: lines took a 12 s legend that squeezed the panels to nothing.
 LEGEND_UP_TO = 12
+#: Characters per line of sweep.png's title: wrapped there, it fits the 11-inch figure (the
+#: note of too many lines, one per panel, ran into the next panel and off the figure's edge).
+TITLE_WIDTH = 110
+
+
+def _line_colours(rest: Sequence[Vary], groups: Sequence[tuple[Any, ...]]
+                  ) -> Optional[tuple[list[Any], Any, str, Optional[tuple[list[float],
+                                                                          list[str]]]]]:
+    """Where the lines outnumber matplotlib's colour cycle (which repeated its 10 colours), a
+    colour per line from viridis, and the colorbar that reads it: (colours, mappable, label,
+    ticks or None). One other varied parameter, numbers: the colour is its value. Else the
+    line's place in case order (the first of the others varying slowest, so its values are
+    bands of colour, its ticks); None where the cycle suffices."""
+    import matplotlib
+    from matplotlib.cm import ScalarMappable
+    from matplotlib.colors import Normalize
+
+    if len(groups) <= len(matplotlib.rcParams["axes.prop_cycle"]):
+        return None
+    cmap = matplotlib.colormaps["viridis"]
+    numbers = [_number(str(g[0])) if not isinstance(g[0], (bool, list, tuple)) else None
+               for g in groups]
+    if len(rest) == 1 and all(x is not None for x in numbers):
+        values = [float(x) for x in numbers if x is not None]
+        norm = Normalize(min(values), max(values))
+        return [cmap(norm(x)) for x in values], ScalarMappable(norm, cmap), rest[0].name, None
+    norm = Normalize(0, len(groups) - 1)
+    firsts: dict[Any, list[int]] = {}
+    for i, g in enumerate(groups):
+        firsts.setdefault(g[0], []).append(i)
+    every = max(1, math.ceil(len(firsts) / LEGEND_UP_TO))  # at most 12 ticks, in order
+    shown = list(firsts.items())[::every]
+    ticks = ([0.5 * (at[0] + at[-1]) for _, at in shown], [_shown(v) for v, _ in shown])
+    label = rest[0].name if len(rest) == 1 else (
+        f"{rest[0].name} (then {', '.join(v.name for v in rest[1:])} rising within each)")
+    return ([cmap(norm(i)) for i in range(len(groups))], ScalarMappable(norm, cmap), label,
+            ticks)
 
 
 def write_plot(varies: Sequence[Vary], rows: Sequence[dict[str, Any]], png: Path,
                title: str = "") -> None:
     """The plotted figures against the first varied parameter, a line per combination of the
-    others (categorical values at even spacing, labelled)."""
+    others (categorical values at even spacing, labelled): in a legend up to
+    ``LEGEND_UP_TO`` lines, else said in the title; coloured from a colour map with a
+    colorbar where they outnumber the colour cycle (:func:`_line_colours`)."""
+    import textwrap
+
     import matplotlib
 
     matplotlib.use("Agg")
@@ -565,13 +606,15 @@ def write_plot(varies: Sequence[Vary], rows: Sequence[dict[str, Any]], png: Path
     groups: dict[tuple[str, ...], list[dict[str, Any]]] = {}
     for row in rows:
         groups.setdefault(tuple(_key(row[v.name]) for v in rest), []).append(row)
+    legend = bool(rest) and len(groups) <= LEGEND_UP_TO
+    coloured = _line_colours(rest, list(groups)) if rest else None
     for ax, key in zip(axes.flat, PLOTTED):
-        for group, members in groups.items():
+        for i, (group, members) in enumerate(groups.items()):
             members = sorted(members, key=lambda r: pos[_key(r[first.name])])
             label = ", ".join(f"{v.name}={_shown(x)}" for v, x in zip(rest, group)) or None
             members = [r for r in members if r[key] is not None]
             ax.plot([pos[_key(r[first.name])] for r in members], [r[key] for r in members],
-                    "o-", label=label)
+                    "o-", label=label, **({"color": coloured[0][i]} if coloured else {}))
         _hold_flat(ax, [r[key] for r in rows if r[key] is not None])
         ax.set_xlabel(first.name)
         ax.set_ylabel(f"{key} ({units[key]})" if units[key] else key)
@@ -579,13 +622,21 @@ def write_plot(varies: Sequence[Vary], rows: Sequence[dict[str, Any]], png: Path
             ax.set_xticks(list(pos.values()), [labels[k] for k in pos])
         ax.ticklabel_format(axis="y", useOffset=False)
         ax.grid(alpha=0.3)
-        if rest and len(groups) <= LEGEND_UP_TO:
+        if legend:
             ax.legend(fontsize=7)
-        elif rest:
-            ax.set_title(f"{len(groups)} lines, one per {', '.join(v.name for v in rest)} "
-                         "(too many to label: sweep.csv has them)", fontsize=8)
-    if title:
-        fig.suptitle(title)
+    heading = [title] if title else []
+    if rest and not legend:  # one note for the four panels, in the title
+        heading.append(f"{len(groups)} lines per panel, one per {', '.join(v.name for v in rest)}"
+                       " (too many to label: sweep.csv has them)")
+    if coloured and not legend:
+        _, mappable, label, ticks = coloured
+        bar = fig.colorbar(mappable, ax=axes, shrink=0.9, aspect=40)
+        bar.set_label("\n".join(textwrap.wrap(label, 60)), fontsize=8)
+        if ticks is not None:
+            bar.set_ticks(ticks[0], labels=ticks[1])
+        bar.ax.tick_params(labelsize=7)
+    if heading:
+        fig.suptitle("\n".join(textwrap.fill(h, TITLE_WIDTH) for h in heading), fontsize=10)
     write_png(fig, png, dpi=90)
 
 

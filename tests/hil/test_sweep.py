@@ -715,13 +715,76 @@ def test_a_plot_of_too_many_lines_to_label_says_so_instead_of_a_legend(monkeypat
     rows = [{"plant.vehicle.rider_mass_kg": m, "firmware.max_regen_current_a": 10.0 + i,
              **{k: m + i for k in sweep.PLOTTED}} for m in (60.0, 80.0) for i in range(n)]
     sweep.write_plot(varies, rows, tmp_path / "sweep.png")
-    for ax in drawn["fig"].axes:
+    panels = drawn["fig"].axes[:4]  # then the colorbar's
+    for ax in panels:
         assert ax.get_legend() is None and len(ax.lines) == n
-        assert ax.get_title().startswith(f"{n} lines, one per firmware.max_regen_current_a")
+    assert f"{n} lines per panel, one per firmware.max_regen_current_a" in \
+        drawn["fig"].get_suptitle()
     sweep.write_plot(varies[:1] + [varies[1]._replace(values=("10",), parsed=(10.0,))],
                      [r for r in rows if r["firmware.max_regen_current_a"] == 10.0],
                      tmp_path / "sweep.png")
     assert all(ax.get_legend() is not None for ax in drawn["fig"].axes)
+
+
+def _big_grid(lines_per_panel):
+    """A sweep's varies and rows as the user test's: KERS level first, then rider masses and
+    regen currents making ``lines_per_panel`` lines."""
+    masses = tuple(50.0 + 10 * i for i in range(lines_per_panel // 5))
+    currents = (10.0, 15.0, 20.0, 25.0, 30.0)[:lines_per_panel // len(masses)]
+    varies = [sweep.Vary("firmware.kers_level", ("weak", "medium", "strong"),
+                         ("weak", "medium", "strong")),
+              sweep.Vary("plant.vehicle.rider_mass_kg", tuple(f"{m:g}" for m in masses), masses),
+              sweep.Vary("firmware.max_regen_current_a", tuple(f"{c:g}" for c in currents),
+                         currents)]
+    rows = [{"firmware.kers_level": k, "plant.vehicle.rider_mass_kg": m,
+             "firmware.max_regen_current_a": c,
+             **{key: i + m / 10 + c / 100 for key in sweep.PLOTTED}}
+            for i, k in enumerate(("weak", "medium", "strong")) for m in masses for c in currents]
+    return varies, rows
+
+
+@pytest.mark.parametrize("lines", [40, 5])
+def test_the_plot_s_titles_fit_inside_the_figure(monkeypatch, tmp_path, lines):
+    """The 40-line note, a title per panel, ran into the next panel and off the figure."""
+    drawn = {}
+    monkeypatch.setattr(sweep, "write_png", lambda fig, png, dpi: drawn.update(fig=fig))
+    varies, rows = _big_grid(lines)
+    sweep.write_plot(varies, rows, tmp_path / "sweep.png", "sweep of m365-coast")
+    fig = drawn["fig"]
+    fig.set_dpi(90)  # as written
+    fig.canvas.draw()
+    renderer = fig.canvas.get_renderer()
+    box = fig.bbox
+    texts = [t for t in [fig._suptitle, *(ax.title for ax in fig.axes)] if t and t.get_text()]
+    assert texts
+    for text in texts:
+        extent = text.get_window_extent(renderer)
+        assert box.x0 <= extent.x0 and extent.x1 <= box.x1 and extent.y1 <= box.y1, \
+            text.get_text()
+    titles = [t.get_window_extent(renderer) for t in texts]
+    for i, a in enumerate(titles):  # none runs into another
+        assert not any(a.overlaps(b) for b in titles[i + 1:])
+
+
+@pytest.mark.parametrize("lines", [40, 11])
+def test_lines_beyond_the_colour_cycle_each_get_their_own_colour(monkeypatch, tmp_path, lines):
+    """40 lines shared matplotlib's 10 default colours (and 11 in a legend, two alike)."""
+    from matplotlib.colors import to_rgba
+
+    drawn = {}
+    monkeypatch.setattr(sweep, "write_png", lambda fig, png, dpi: drawn.update(fig=fig))
+    varies, rows = _big_grid(40)
+    if lines == 11:  # one regen current for 11 masses: a legend
+        varies = [varies[0], varies[1]._replace(
+            values=tuple(f"{50 + 5 * i}" for i in range(11)),
+            parsed=tuple(50.0 + 5 * i for i in range(11)))]
+        rows = [{"firmware.kers_level": k, "plant.vehicle.rider_mass_kg": 50.0 + 5 * i,
+                 **{key: j + i for key in sweep.PLOTTED}}
+                for j, k in enumerate(("weak", "medium", "strong")) for i in range(11)]
+    sweep.write_plot(varies, rows, tmp_path / "sweep.png")
+    for ax in drawn["fig"].axes[:4]:
+        assert len(ax.lines) == lines
+        assert len({to_rgba(line.get_color()) for line in ax.lines}) == lines
 
 
 def test_the_usage_shows_vary_as_required():
