@@ -34,13 +34,14 @@ from .interrupts import no_interrupts, quiet_worker, spawning_workers
 from .params import default_tree, iter_params, set_param
 from .recorder import write_png
 from .harness import make_nodes, plan_sil, ride_study
-from .scenario import Scenario, load_scenario
+from .scenario import Scenario, load_scenario, scenario_ref
 
 #: The figures of one case: (key, unit, meaning).
 METRICS = (
     ("distance_m", "m", "distance ridden"),
     ("energy_battery_out_wh", "Wh", "energy out of the battery"),
-    ("energy_recovered_wh", "Wh", "energy the motor regenerated onto the bus"),
+    ("energy_recovered_wh", "Wh", "energy recovered, counted as the row's "
+                                  "energy_recovered_basis says (as its ride's summary counts it)"),
     ("recovered_pct", "%", "recovered over battery out"),
     ("battery_peak_a", "A", "largest |battery current| (sampled every control period; every "
                             "plant step on a study plant)"),
@@ -64,7 +65,9 @@ class Vary(NamedTuple):
     parsed: tuple[Any, ...] = ()  # as the parameter takes them (numbers as numbers)
 
 
-Figures = dict[str, Optional[float]]
+#: A case's figures (:data:`KEYS`, each a number or None) and ``energy_recovered_basis``, how
+#: its ride counted ``energy_recovered_wh`` (the text its ``sil`` summary gives).
+Figures = dict[str, Any]
 
 
 class Case(NamedTuple):
@@ -235,6 +238,8 @@ def ride_scenario(sc: Scenario) -> Figures:
     if plan_sil(sc, None).study:  # sil's ride of it, without its files
         rep = ride_study(sc, None, 1.0)
         return _figures(rep, rep["battery_peak_a"], rep["battery_rms_a"], None)
+    from .report import RECOVERED_BASIS  # what a scooter ride's summary says it counts
+
     plant, firmware, _ = make_nodes(sc, C.Codec(), None, 100.0)
     peak = sq = 0.0
     n = 0
@@ -247,14 +252,16 @@ def ride_scenario(sc: Scenario) -> Figures:
         n += 1
 
     loops.run_sil(plant, firmware, on_step=sample)
-    return _figures(plant.report(), peak, math.sqrt(sq / max(1, n)),
+    return _figures({**plant.report(), "energy_recovered_basis": RECOVERED_BASIS}, peak,
+                    math.sqrt(sq / max(1, n)),
                     firmware.report()["fault_steps"])
 
 
 def _figures(rep: dict[str, Any], peak_a: float, rms_a: float,
              fault_steps: Optional[int]) -> Figures:
-    """A case's row from its ride's summary (``rep``), the battery current's peak and RMS, and
-    its CAN firmware's fault steps (None: a study plant's, which has none)."""
+    """A case's row from its ride's summary (``rep``, whose ``energy_recovered_basis`` it
+    keeps), the battery current's peak and RMS, and its CAN firmware's fault steps (None: a
+    study plant's, which has none)."""
     out = rep["energy_battery_out_wh"]
     figures = {
         "distance_m": rep["distance_m"],
@@ -270,7 +277,8 @@ def _figures(rep: dict[str, Any], peak_a: float, rms_a: float,
         "fault_steps": fault_steps,
         "energy_balance_error_pct": rep["energy_balance_error_pct"],
     }
-    return {k: _finite(v) for k, v in figures.items()}
+    return {**{k: _finite(v) for k, v in figures.items()},
+            "energy_recovered_basis": rep.get("energy_recovered_basis")}
 
 
 class CaseFailed(RuntimeError):
@@ -400,8 +408,9 @@ def sweep(scenario: str, varies: Sequence[Vary], out_dir: Path, base: tuple[str,
     scenarios = check_cases(scenario, cases, varies, duration_s, seed, vehicle,
                             check_progress if len(cases) >= CHECK_PROGRESS_FROM else None)
     check_s = time.perf_counter() - wall
+    notes = fit_notes(varies, cases, scenarios)
     if note is not None:
-        for text in fit_notes(varies, cases, scenarios):
+        for text in notes:
             note(text)
     jobs = min(jobs or default_jobs(len(cases)), len(cases))
     names = [v.name for v in varies]
@@ -431,10 +440,11 @@ def sweep(scenario: str, varies: Sequence[Vary], out_dir: Path, base: tuple[str,
                              # the fit every case shares; where they differ, each row's own
                              profile_fit=_common_fit(scenarios),
                              vary={v.name: list(v.parsed or v.values) for v in varies},
-                             check_s=round(check_s, 3))
+                             check_s=round(check_s, 3),
+                             notes=notes)  # what it printed, as sil's summary keeps its own
         write_json(out_dir / "summary.json", summary)
         if ordered:
-            write_plot(varies, ordered, out_dir / "sweep.png", f"sweep of {scenario}")
+            write_plot(varies, ordered, out_dir / "sweep.png", f"sweep of {summary['scenario']}")
     return summary
 
 
@@ -466,9 +476,15 @@ def summary_of(scenario: str, scenarios: Sequence[Scenario], status: str, error:
                cases: int, jobs: int, wall_s: float, rows: list[dict[str, Any]],
                **extra: Any) -> dict[str, Any]:
     """summary.json of a run of cases (a sweep's, split-report's): what they rode (the
-    scenario's own duration and seed where none was given), how far they got, every figure's
-    unit and meaning, the rows in case order; ``extra`` keys before the counts."""
-    return {"scenario": scenario, "status": status, "error": error,
+    scenario by name and ``scenario_ref``, as a run's summary names it; the scenario's own
+    duration and seed where none was given), how far they got, every figure's
+    unit and meaning, how the rows count ``energy_recovered_wh`` (``energy_recovered_basis``,
+    as a ride's summary says it: their rides' where all share it, else None and each row's
+    own), the rows in case order; ``extra`` keys before the counts."""
+    bases = {r.get("energy_recovered_basis") for r in rows}
+    return {"scenario": scenarios[0].name if scenarios else scenario,
+            "scenario_ref": scenario_ref(scenarios[0]) if scenarios else scenario,
+            "status": status, "error": error,
             "vehicle": scenarios[0].vehicle if scenarios else None,
             "vehicle_ref": scenarios[0].vehicle_ref if scenarios else None,
             "duration_s": scenarios[0].duration_s if scenarios else duration_s,
@@ -478,6 +494,7 @@ def summary_of(scenario: str, scenarios: Sequence[Scenario], status: str, error:
             "cases": cases, "finished": len(rows), "jobs": jobs,
             "wall_s": round(wall_s, 3),
             "metrics": {k: {"unit": u, "meaning": m} for k, u, m in METRICS},
+            "energy_recovered_basis": bases.pop() if len(bases) == 1 else None,
             "rows": rows}
 
 
@@ -556,12 +573,53 @@ def _hold_flat(ax: Any, values: list[float]) -> None:
 #: Lines per panel up to which sweep.png labels them in a legend: a 2000-case sweep's 100
 #: lines took a 12 s legend that squeezed the panels to nothing.
 LEGEND_UP_TO = 12
+#: Characters per line of sweep.png's title: wrapped there, it fits the 11-inch figure (the
+#: note of too many lines, one per panel, ran into the next panel and off the figure's edge).
+TITLE_WIDTH = 110
+
+
+def _line_colours(rest: Sequence[Vary], groups: Sequence[tuple[Any, ...]]
+                  ) -> Optional[tuple[list[Any], Any, str, Optional[tuple[list[float],
+                                                                          list[str]]]]]:
+    """Where the lines outnumber matplotlib's colour cycle (which repeated its 10 colours), a
+    colour per line from viridis, and the colorbar that reads it: (colours, mappable, label,
+    ticks or None). One other varied parameter, numbers: the colour is its value. Else the
+    line's place in case order (the first of the others varying slowest, so its values are
+    bands of colour, its ticks); None where the cycle suffices."""
+    import matplotlib
+    from matplotlib.cm import ScalarMappable
+    from matplotlib.colors import Normalize
+
+    if len(groups) <= len(matplotlib.rcParams["axes.prop_cycle"]):
+        return None
+    cmap = matplotlib.colormaps["viridis"]
+    numbers = [_number(str(g[0])) if not isinstance(g[0], (bool, list, tuple)) else None
+               for g in groups]
+    if len(rest) == 1 and all(x is not None for x in numbers):
+        values = [float(x) for x in numbers if x is not None]
+        norm = Normalize(min(values), max(values))
+        return [cmap(norm(x)) for x in values], ScalarMappable(norm, cmap), rest[0].name, None
+    norm = Normalize(0, len(groups) - 1)
+    firsts: dict[Any, list[int]] = {}
+    for i, g in enumerate(groups):
+        firsts.setdefault(g[0], []).append(i)
+    every = max(1, math.ceil(len(firsts) / LEGEND_UP_TO))  # at most 12 ticks, in order
+    shown = list(firsts.items())[::every]
+    ticks = ([0.5 * (at[0] + at[-1]) for _, at in shown], [_shown(v) for v, _ in shown])
+    label = rest[0].name if len(rest) == 1 else (
+        f"{rest[0].name} (then {', '.join(v.name for v in rest[1:])} rising within each)")
+    return ([cmap(norm(i)) for i in range(len(groups))], ScalarMappable(norm, cmap), label,
+            ticks)
 
 
 def write_plot(varies: Sequence[Vary], rows: Sequence[dict[str, Any]], png: Path,
                title: str = "") -> None:
     """The plotted figures against the first varied parameter, a line per combination of the
-    others (categorical values at even spacing, labelled)."""
+    others (categorical values at even spacing, labelled): in a legend up to
+    ``LEGEND_UP_TO`` lines, else said in the title; coloured from a colour map with a
+    colorbar where they outnumber the colour cycle (:func:`_line_colours`)."""
+    import textwrap
+
     import matplotlib
 
     matplotlib.use("Agg")
@@ -581,13 +639,15 @@ def write_plot(varies: Sequence[Vary], rows: Sequence[dict[str, Any]], png: Path
     groups: dict[tuple[str, ...], list[dict[str, Any]]] = {}
     for row in rows:
         groups.setdefault(tuple(_key(row[v.name]) for v in rest), []).append(row)
+    legend = bool(rest) and len(groups) <= LEGEND_UP_TO
+    coloured = _line_colours(rest, list(groups)) if rest else None
     for ax, key in zip(axes.flat, PLOTTED):
-        for group, members in groups.items():
+        for i, (group, members) in enumerate(groups.items()):
             members = sorted(members, key=lambda r: pos[_key(r[first.name])])
             label = ", ".join(f"{v.name}={_shown(x)}" for v, x in zip(rest, group)) or None
             members = [r for r in members if r[key] is not None]
             ax.plot([pos[_key(r[first.name])] for r in members], [r[key] for r in members],
-                    "o-", label=label)
+                    "o-", label=label, **({"color": coloured[0][i]} if coloured else {}))
         _hold_flat(ax, [r[key] for r in rows if r[key] is not None])
         ax.set_xlabel(first.name)
         ax.set_ylabel(f"{key} ({units[key]})" if units[key] else key)
@@ -595,13 +655,21 @@ def write_plot(varies: Sequence[Vary], rows: Sequence[dict[str, Any]], png: Path
             ax.set_xticks(list(pos.values()), [labels[k] for k in pos])
         ax.ticklabel_format(axis="y", useOffset=False)
         ax.grid(alpha=0.3)
-        if rest and len(groups) <= LEGEND_UP_TO:
+        if legend:
             ax.legend(fontsize=7)
-        elif rest:
-            ax.set_title(f"{len(groups)} lines, one per {', '.join(v.name for v in rest)} "
-                         "(too many to label: sweep.csv has them)", fontsize=8)
-    if title:
-        fig.suptitle(title)
+    heading = [title] if title else []
+    if rest and not legend:  # one note for the four panels, in the title
+        heading.append(f"{len(groups)} lines per panel, one per {', '.join(v.name for v in rest)}"
+                       " (too many to label: sweep.csv has them)")
+    if coloured and not legend:
+        _, mappable, label, ticks = coloured
+        bar = fig.colorbar(mappable, ax=axes, shrink=0.9, aspect=40)
+        bar.set_label("\n".join(textwrap.wrap(label, 60)), fontsize=8)
+        if ticks is not None:
+            bar.set_ticks(ticks[0], labels=ticks[1])
+        bar.ax.tick_params(labelsize=7)
+    if heading:
+        fig.suptitle("\n".join(textwrap.fill(h, TITLE_WIDTH) for h in heading), fontsize=10)
     write_png(fig, png, dpi=90)
 
 
