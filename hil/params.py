@@ -96,8 +96,9 @@ class NotFinite(UserError):
 
 def _convert(name: str, hint: Any, value: Any, parse_text: bool = True) -> Any:
     """Check ``value`` against ``hint``; with ``parse_text``, a string (from ``--set``) is
-    parsed as the type (a string parameter's value may be quoted, as ``params`` prints it). A TOML file's values come typed and are only checked (``"4.4"`` is not
-    a number there). Floats must be finite."""
+    parsed as the type (a string parameter's value may be quoted, as ``params`` prints it). A
+    TOML file's values come typed and are only checked (``"4.4"`` is not a number there).
+    Floats must be finite."""
     text = parse_text and isinstance(value, str)
     if hint is bool:
         if isinstance(value, bool):
