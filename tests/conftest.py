@@ -65,3 +65,35 @@ def phase_scenario():
     """``phase_scenario(folder, name, phases, settings=None) -> Path``: a [[phase]] scenario
     TOML of m365-bench (seed 1) written into ``folder``."""
     return _phase_scenario
+
+
+def _fed_firmware():
+    """(codec, node, step): m365-urban's firmware node, where ``step(feed=True)`` feeds it one
+    period of its inputs (standstill, throttle and lever at rest; ``feed=False`` none), steps
+    it and returns its last output."""
+    from hil import codec as C
+    from hil.nodes import FirmwareNode
+    from hil.scenario import load_scenario
+
+    codec = C.Codec()
+    node = FirmwareNode(load_scenario("m365-urban"), codec)
+    counter = [0]
+
+    def step(feed=True):
+        if feed:
+            c = counter[0]
+            counter[0] += 1
+            for frame in (codec.wheel_speed(65535, 0, c), codec.rider_input(662, 662, False, 0, c),
+                          codec.sensor_adc((833, 1459, 1459, 833), c)):
+                node.receive(*frame)
+        node.step()
+        return node.last_output
+
+    return codec, node, step
+
+
+@pytest.fixture
+def fed_firmware():
+    """``fed_firmware() -> (codec, node, step)``: a firmware node fed period by period
+    (``step(feed=True)``)."""
+    return _fed_firmware

@@ -310,31 +310,10 @@ def test_a_clear_faults_frame_clears_a_latched_over_current():
     assert not step(833).fault_bits & faults.OVERCURRENT
 
 
-def _fed_firmware():
-    from hil.nodes import FirmwareNode
-    from hil.scenario import load_scenario
-
-    codec = C.Codec()
-    node = FirmwareNode(load_scenario("m365-urban"), codec)
-    counter = [0]
-
-    def step(feed=True):
-        if feed:
-            c = counter[0]
-            counter[0] += 1
-            for frame in (codec.wheel_speed(65535, 0, c), codec.rider_input(662, 662, False, 0, c),
-                          codec.sensor_adc((833, 1459, 1459, 833), c)):
-                node.receive(*frame)
-        node.step()
-        return node.last_output
-
-    return codec, node, step
-
-
-def test_timeouts_still_running_at_stop_are_shutdown_not_ride_faults():
+def test_timeouts_still_running_at_stop_are_shutdown_not_ride_faults(fed_firmware):
     from firmware import faults
 
-    codec, node, step = _fed_firmware()
+    codec, node, step = fed_firmware()
     for _ in range(20):
         step()
     for _ in range(10):  # a blip during the ride: counted

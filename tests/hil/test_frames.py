@@ -818,17 +818,24 @@ def test_dbc_decodes_with_another_dbc_and_gives_no_e2e_verdict_where_it_has_none
                                                              for m in msgs))
 
 
-def test_a_messages_late_frames_are_those_its_periods_show_a_malformed_frame_apart(tmp_path,
-                                                                                   capsys):
-    """PACK every 2 ms, with a malformed (short) PACK 4 ms after the second frame and a good one
-    2 ms later: PACK's row, whose periods leave the malformed frame out, showed a 6 ms max and
-    0 late, and the malformed row (no periods) 1 late, by the gap that counted it."""
+def _malformed_pack_log(tmp_path):
+    """(dbc, log): the bench DBC and a candump log of PACK every 2 ms, with a malformed (short)
+    PACK 4 ms after the second frame and a good one 2 ms later."""
     dbc = tmp_path / "bench.dbc"
     dbc.write_text(BENCH_DBC)
     log = tmp_path / "cap.log"
     good, short = "100#010203040506", "100#01020304"
     log.write_text("".join(f"({t:.6f}) can0 {frame}\n" for t, frame in [
         (0.0, good), (0.002, good), (0.006, short), (0.008, good)]))
+    return dbc, log
+
+
+def test_a_messages_late_frames_are_those_its_periods_show_a_malformed_frame_apart(tmp_path,
+                                                                                   capsys):
+    """PACK every 2 ms, with a malformed (short) PACK 4 ms after the second frame and a good one
+    2 ms later: PACK's row, whose periods leave the malformed frame out, showed a 6 ms max and
+    0 late, and the malformed row (no periods) 1 late, by the gap that counted it."""
+    dbc, log = _malformed_pack_log(tmp_path)
     code, lines, err = frames(capsys, log, "--dbc", dbc, "--stats")
     assert (code, err) == (0, "")
     rows = stats_table(lines)[1]
@@ -844,12 +851,7 @@ def test_the_listing_says_late_the_frames_stats_count_late_a_malformed_frame_apa
     good one after it on time (2 ms after the malformed one), where --stats counts the good one
     late (6 ms since the last good one) and the malformed one not. The listing now measures
     as --stats does."""
-    dbc = tmp_path / "bench.dbc"
-    dbc.write_text(BENCH_DBC)
-    log = tmp_path / "cap.log"
-    good, short = "100#010203040506", "100#01020304"
-    log.write_text("".join(f"({t:.6f}) can0 {frame}\n" for t, frame in [
-        (0.0, good), (0.002, good), (0.006, short), (0.008, good)]))
+    dbc, log = _malformed_pack_log(tmp_path)
     code, lines, err = frames(capsys, log, "--dbc", dbc)
     assert (code, err, len(lines)) == (0, "", 4)
     assert ["late" in line for line in lines] == [False, False, False, True], lines

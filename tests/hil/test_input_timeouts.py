@@ -5,8 +5,7 @@ import json
 
 from hil import codec as C
 from hil.cli import main
-from hil.nodes import FirmwareNode, PlantNode
-from hil.scenario import load_scenario
+from hil.nodes import PlantNode
 
 RIDE = ["--duration", "2", "--no-progress"]
 
@@ -57,28 +56,12 @@ def test_a_clean_ride_has_no_input_timeouts(tmp_path, capsys):
     assert "timed out" not in printed
 
 
-def _fed_firmware():
-    codec = C.Codec()
-    node = FirmwareNode(load_scenario("m365-urban"), codec)
-    counter = [0]
-
-    def step(feed=True):
-        if feed:
-            c = counter[0]
-            counter[0] += 1
-            for frame in (codec.wheel_speed(65535, 0, c), codec.rider_input(662, 662, False, 0, c),
-                          codec.sensor_adc((833, 1459, 1459, 833), c)):
-                node.receive(*frame)
-        node.step()
-
-    return codec, node, step
-
-
-def test_the_timeouts_of_the_plant_having_finished_before_stop_are_not_the_rides():
+def test_the_timeouts_of_the_plant_having_finished_before_stop_are_not_the_rides(
+        fed_firmware):
     """A 10-period blip at steps 20..29 (SENSOR_ADC and WHEEL_SPEED time out at step 21;
     RIDER_INPUT's timeout is longer), then silence until STOP (real time: the plant finished
     first): that run of timeouts is the shutdown's, as its fault steps are."""
-    codec, node, step = _fed_firmware()
+    codec, node, step = fed_firmware()
     for feed in [True] * 20 + [False] * 10 + [True] * 20 + [False] * 50:
         step(feed)
     blip = {"count": 1, "first_t_s": 0.044, "longest_gap_s": 0.022}  # fresh at 19, then 30
