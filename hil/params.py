@@ -258,13 +258,10 @@ def _period_settings(tree: Tree, codec: "Codec", period_s: float) -> list[str]:
         else [])
 
 
-def _check_frame_timing(tree: Tree, codec: "Codec") -> None:
-    """The firmware's supervision counts control periods; the plant sends each cyclic frame at
-    its DBC cycle time. Where the two disagree every RIDER_INPUT (or SPEED_TARGET) timed out:
-    the scooter never left INIT, and the ride still said completed. A period that does not
-    divide a frame's cycle sent it at another rate (RIDER_INPUT every 8 ms at 4 ms), and one
-    whose every-period frames do not fit the bus pushed bus.log's stamps past their period.
-    The periods it suggests instead ride as suggested (``_period_settings``)."""
+def _check_period_divides(tree: Tree, codec: "Codec") -> None:
+    """The control period must divide each cyclic frame's DBC cycle (else it goes at another
+    rate). Checked before the firmware's own checks too: a period the bus cannot ride is the
+    error to hear first, not what it does to a time counted in its periods."""
     from . import schedule
 
     fw = tree.firmware
@@ -285,6 +282,21 @@ def _check_frame_timing(tree: Tree, codec: "Codec") -> None:
             + f" ({every * period_s * 1000:g} ms) instead"
             + (f"; use a period that divides it, e.g. {' or '.join(fits)}" if fits else ""),
             field="firmware.control_period_s")
+
+
+def _check_frame_timing(tree: Tree, codec: "Codec") -> None:
+    """The firmware's supervision counts control periods; the plant sends each cyclic frame at
+    its DBC cycle time. Where the two disagree every RIDER_INPUT (or SPEED_TARGET) timed out:
+    the scooter never left INIT, and the ride still said completed. A period that does not
+    divide a frame's cycle sent it at another rate (RIDER_INPUT every 8 ms at 4 ms), and one
+    whose every-period frames do not fit the bus pushed bus.log's stamps past their period.
+    The periods it suggests instead ride as suggested (``_period_settings``)."""
+    from . import schedule
+
+    _check_period_divides(tree, codec)
+    fw = tree.firmware
+    cycles = codec.cycle_s
+    period_s = fw.control_period_s
     load = schedule.load_pct(codec.db.messages, period_s)
     if load > 100.0:
         every_period = [codec.messages[n] for n in schedule.EVERY_PERIOD]
@@ -340,6 +352,11 @@ def _dividing_step_s(plant: plant_config.PlantConfig, period_s: float) -> float:
 def validate(tree: Tree) -> None:
     """Cross-field checks of both records; raises UserError naming the parameter (its
     ``field``: the first dotted name in the message)."""
+    period_s = tree.firmware.control_period_s
+    if tree.plant.layout == "scooter" and math.isfinite(period_s) and period_s > 0.0:
+        from .codec import Codec
+
+        _check_period_divides(tree, Codec())  # before what the period does to other times
     for module, record in ((fw_config, tree.firmware), (plant_config, tree.plant)):
         check = getattr(module, "validate", None)
         if check is not None:

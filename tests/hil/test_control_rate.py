@@ -38,6 +38,17 @@ def test_a_period_that_does_not_divide_a_frames_cycle_is_refused(capsys, tmp_pat
     assert not (tmp_path / "o").exists()
 
 
+@pytest.mark.parametrize("period", ["0.03", "0.05"])
+def test_a_long_period_hears_that_it_does_not_divide_a_cycle_first(capsys, tmp_path, period):
+    """Over 28 ms the rider margin (0.014 s) rounds to no period: that refusal came first, and
+    once the margin was set to 0 the period was refused anyway. The period is the error."""
+    code, _, err = ride(capsys, tmp_path, "--duration", "0.1", "--set",
+                        f"firmware.control_period_s={period}")
+    assert code == 2 and len(err.splitlines()) == 1
+    assert f"firmware.control_period_s {period} s does not divide RIDER_INPUT's" in err, err
+    assert "rider_timeout_margin_s" not in err
+
+
 @pytest.mark.parametrize("period", ["0.004", "0.003", "0.02"])
 def test_the_periods_a_refusal_suggests_ride_as_suggested(capsys, tmp_path, period):
     """0.004 s suggested 0.0025 s (plant.step_s 0.001 does not divide it) and 0.005 s (refused
