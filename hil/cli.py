@@ -100,6 +100,9 @@ class Parser(argparse.ArgumentParser):
                                cutoff=0.6)
             if near is not None:
                 message += f"; did you mean {near}?"
+        if re.fullmatch(r"argument (--resume|--vary)( \S+)?: not allowed with argument "
+                        r"(--resume|--vary)( \S+)?", message):  # in this parser's own words
+            message = "--resume takes the sweep from DIR/summary.json; drop --vary"
         self.exit(2, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
 
     def parse_args(self, args: Optional[Sequence[str]] = None,  # type: ignore[override]
@@ -417,7 +420,8 @@ def build_parser() -> argparse.ArgumentParser:
                     "combination of the --vary values, on all cores, and tabulate per case the "
                     "energy recovered, its share of the battery's output, the battery's peak and "
                     "RMS current, the end SOC and the fault steps. Writes sweep.csv (a row per "
-                    "case as it finishes: a stopped sweep keeps its finished cases), "
+                    "case as it finishes: a stopped sweep keeps its finished cases, and "
+                    "--resume DIR finishes it), "
                     "summary.json (every figure, with units) and sweep.png (the figures against "
                     "the first varied parameter, a line per combination of the others). A "
                     "scenario on a study preset (vehicles ev-speed-pi, ev-iswara, hev-brake, "
@@ -431,9 +435,18 @@ def build_parser() -> argparse.ArgumentParser:
                "  regen-hil sweep --scenario awd-throttle-coast "
                "--vary plant.study.coast_mode=LOW,HIGH")
     _scenario_options(sw)
-    sw.add_argument("--vary", action="append", required=True, metavar="NAME=V1,V2,...",
-                    help="a parameter and the values to ride it at (repeatable; the sweep rides "
-                         "every combination; `regen-hil params` lists the names)")
+    sw.set_defaults(scenario=None)  # (m365-urban: None tells a --scenario given to --resume)
+    what = sw.add_mutually_exclusive_group(required=True)
+    what.add_argument("--vary", action="append", metavar="NAME=V1,V2,...",
+                      help="a parameter and the values to ride it at (repeatable; the sweep "
+                           "rides every combination; `regen-hil params` lists the names)")
+    what.add_argument("--resume", type=Path, default=None, metavar="DIR",
+                      help="finish the sweep in DIR, one stopped by Ctrl-C, a signal, a failed "
+                           "case or a kill: the same sweep (its summary.json keeps the "
+                           "scenario, --vary, --set, --duration, --seed and --vehicle, which "
+                           "are not given again), its finished rows in sweep.csv kept and only "
+                           "the other cases ridden; refused where the scenario file has "
+                           "changed since")
     sw.add_argument("--jobs", type=int, default=None, metavar="N",
                     help="worker processes (default: one per core, at most one per case)")
     sw.add_argument("--out", type=Path, default=None, metavar="DIR",
@@ -845,14 +858,33 @@ def cmd_replay(args: argparse.Namespace) -> int:
 def cmd_sweep(args: argparse.Namespace) -> int:
     from .progress import Stage
     from .scenario import load_scenario
-    from .sweep import format_table, parse_vary, sweep
+    from .outdir import take_over
+    from .sweep import format_table, parse_vary, read_sweep, resume_args, sweep
 
-    varies = parse_vary(args.vary, args.overrides)
     if args.jobs is not None and args.jobs < 1:
         raise UserError(f"--jobs {args.jobs}: must be 1 or more")
-    base = load_scenario(args.scenario, tuple(args.overrides), args.duration, args.seed,
-                         args.vehicle)
-    out = choose_out_dir(args.out, f"sweep-{base.name}")
+    resume = None
+    if args.resume is not None:
+        out = args.resume
+        given = [name for name, value in (
+            ("--scenario", args.scenario), ("--set", args.overrides), ("--duration", args.duration),
+            ("--seed", args.seed), ("--vehicle", args.vehicle)) if value not in (None, [])]
+        if given:
+            raise UserError(f"--resume takes the sweep from {out}/summary.json; drop {given[0]}")
+        if args.out is not None:
+            raise UserError(f"--resume writes into {out} itself; drop --out")
+        read_sweep(out)  # a sweep's folder, before any claim on it
+        take_over(out)
+        resume = read_sweep(out)  # as it stands now that it is this process's
+        if resume["status"] == "completed":
+            raise UserError("the sweep completed: nothing to resume", str(out / "summary.json"))
+        scenario, varies, overrides, duration, seed, vehicle = resume_args(resume)
+    else:
+        scenario, overrides = args.scenario or "m365-urban", tuple(args.overrides)
+        duration, seed, vehicle = args.duration, args.seed, args.vehicle
+        varies = parse_vary(args.vary, overrides)
+        base = load_scenario(scenario, overrides, duration, seed, vehicle)
+        out = choose_out_dir(args.out, f"sweep-{base.name}")
     checking = Stage(not args.no_progress, "checking cases", "checked")
     riding = Stage(not args.no_progress)
 
@@ -860,8 +892,8 @@ def cmd_sweep(args: argparse.Namespace) -> int:
         print(f"regen-hil: {text}", file=sys.stderr)
 
     try:
-        summary = sweep(args.scenario, varies, out, tuple(args.overrides), args.duration,
-                        args.seed, args.jobs, riding, note, args.vehicle, checking)
+        summary = sweep(scenario, varies, out, overrides, duration, seed, args.jobs, riding,
+                        note, vehicle, checking, resume)
     finally:
         checking.close()
         riding.close()

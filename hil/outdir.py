@@ -86,6 +86,46 @@ def _release_last(failed: bool) -> None:
                 break
 
 
+def take_over(folder: Path) -> Optional[str]:
+    """Claim ``folder``, which holds what an earlier command wrote (``sweep --resume``), for
+    this process: where a killed command's marker is left (``writer_of``), it is moved aside
+    and removed first. Returns that marker's text (None where there was none); UserError
+    where a command that still runs holds it.
+
+    Only the marker judged dead is removed: it is renamed (atomic, so one process alone moves
+    it) and its inode compared with the one judged; one made meanwhile by another command
+    (renamed by mistake) is linked back, exclusively. The claim itself is ``_claim``'s
+    ``O_EXCL``."""
+    marker = folder / CLAIM_FILE
+    dead: Optional[str] = None
+    for _ in range(10):  # each pass ends in a claim, a refusal, or another command's move
+        found = _writer(folder)
+        if found is None:
+            holder = _claim(folder, [])
+            if holder is None:
+                return dead
+            continue  # claimed meanwhile: look at who holds it
+        text, alive, inode = found
+        if alive:
+            raise UserError(f"{folder} is being written by another command ({text}); "
+                            "resume it once that command has ended")
+        aside = folder / f"{CLAIM_FILE}.dead-{os.getpid()}"
+        try:
+            os.rename(marker, aside)
+        except FileNotFoundError:  # moved by another command meanwhile
+            continue
+        if os.stat(aside).st_ino == inode:
+            dead = text
+        else:  # another command's, made since the look: give it back
+            try:
+                os.link(aside, marker)
+            except FileExistsError:
+                pass
+        aside.unlink()
+    raise UserError(f"{folder}: its marker {CLAIM_FILE} keeps changing (other commands "
+                    "claiming it); try again")
+
+
 #: What a marker that names no process (``pid N``) is called: one a kill cut short between
 #: its creation and its pid, or another program's.
 NO_PID = "a marker without a process id"
@@ -107,12 +147,18 @@ def writer_of(folder: Path) -> Optional[tuple[str, bool]]:
     The marker is opened once: its text and time are the same file's, and a writer that ended
     between the read and the look at its pid is told from a killed one by the marker it
     removed (no link left to the open file), not by a second read."""
+    found = _writer(folder)
+    return None if found is None else found[:2]
+
+
+def _writer(folder: Path) -> Optional[tuple[str, bool, int]]:
+    """``writer_of``'s answer and the marker's inode (which file it judged)."""
     try:
         with open(folder / CLAIM_FILE, "rb") as f:
             text = f.read().decode("utf-8").strip()
             made_s = os.fstat(f.fileno()).st_mtime
             if not (text.startswith("pid ") and text[4:].isdigit()):
-                writer = NO_PID, time.time() - made_s < UNNAMED_MARKER_S
+                writer: tuple[str, bool] = NO_PID, time.time() - made_s < UNNAMED_MARKER_S
             else:
                 pid = int(text[4:])
                 started = _started_s(pid)
@@ -120,7 +166,7 @@ def writer_of(folder: Path) -> Optional[tuple[str, bool]]:
                                                 or started <= made_s + START_SLACK_S)
             if not writer[1] and os.fstat(f.fileno()).st_nlink == 0:
                 return None  # removed meanwhile: its writer ended, and was not killed
-            return writer
+            return (*writer, os.fstat(f.fileno()).st_ino)
     except (OSError, UnicodeDecodeError):  # FileNotFoundError among them: no writer
         return None
 
@@ -185,10 +231,10 @@ def _alive(pid: int) -> bool:
 
 
 def _others(folder: Path) -> list[Path]:
-    """What ``folder`` holds but this mechanism's own marker and another command's passing
-    probe (``check_can_create``)."""
+    """What ``folder`` holds but this mechanism's own marker, another command's passing
+    probe (``check_can_create``) and a dead marker being moved aside (``take_over``)."""
     return [p for p in folder.iterdir()
-            if p.name != CLAIM_FILE and not p.name.startswith(PROBE_PREFIX)]
+            if p.name != CLAIM_FILE and not p.name.startswith((PROBE_PREFIX, CLAIM_FILE + "."))]
 
 
 def clear(folder: Path) -> None:
@@ -206,11 +252,28 @@ def _refuse_not_empty(folder: Path, claimed: bool = False) -> None:
         return
     busy, killed = marker_says(folder)
     if killed is not None:
-        raise UserError(f"output folder {folder}: {killed}; choose another --out")
+        raise UserError(f"output folder {folder}: {killed}; choose another --out"
+                        f"{_resume_hint(folder)}")
     if busy is not None and not claimed:
         raise UserError(f"output folder {folder} {busy}; choose another --out")
     if _others(folder):
-        raise UserError(f"output folder {folder} exists and is not empty; choose another --out")
+        raise UserError(f"output folder {folder} exists and is not empty; choose another --out"
+                        f"{_resume_hint(folder)}")
+
+
+def _resume_hint(folder: Path) -> str:
+    """Where ``folder`` holds a sweep that did not complete (its summary.json has the sweep's
+    ``definition``, written as it starts), the clause saying how to finish it; else ""."""
+    import json
+
+    try:
+        summary = json.loads((folder / "summary.json").read_text())
+    except (OSError, ValueError):
+        return ""
+    if not isinstance(summary, dict) or not isinstance(summary.get("definition"), dict) \
+            or summary.get("status") == "completed":
+        return ""
+    return f", or finish the sweep it holds with `regen-hil sweep --resume {folder}`"
 
 
 def _make(folder: Path, new: bool = False) -> list[Path]:

@@ -16,7 +16,10 @@ from __future__ import annotations
 
 import csv
 import functools
+import hashlib
+import io
 import itertools
+import json
 import math
 import multiprocessing
 import os
@@ -34,7 +37,7 @@ from .interrupts import no_interrupts, quiet_worker, spawning_workers
 from .params import default_tree, iter_params, set_param
 from .recorder import write_png
 from .harness import make_nodes, plan_sil, ride_study
-from .scenario import Scenario, load_scenario, scenario_ref
+from .scenario import DATA, Scenario, is_builtin, load_scenario, pinned_ref, scenario_ref
 
 #: The figures of one case: (key, unit, meaning).
 METRICS = (
@@ -391,61 +394,276 @@ def sweep(scenario: str, varies: Sequence[Vary], out_dir: Path, base: tuple[str,
           progress: Optional[Callable[[int, int], None]] = None,
           note: Optional[Callable[[str], None]] = None,
           vehicle: Optional[str] = None,
-          check_progress: Optional[Callable[[int, int], None]] = None) -> dict[str, Any]:
-    """Ride every case into ``out_dir`` (sweep.csv as they finish, then summary.json and
-    sweep.png); returns the summary. Ctrl-C keeps the finished rows (status "interrupted"); a
-    case that fails ends the sweep with status "failed" and the error in the summary.
-    ``note(text)`` hears, once the cases are checked and before any rides, how their profile
-    was fitted to the vehicle (``fit_notes``). ``vehicle`` (``--vehicle``) rides in place of
-    the scenario's own. ``check_progress(done, total)`` hears the check of a sweep of
+          check_progress: Optional[Callable[[int, int], None]] = None,
+          resume: Optional[dict[str, Any]] = None) -> dict[str, Any]:
+    """Ride every case into ``out_dir`` (summary.json with status "running" and the sweep's
+    ``definition`` once the cases are checked, then sweep.csv as they finish, then summary.json
+    again and sweep.png); returns the summary. Ctrl-C keeps the finished rows (status
+    "interrupted"); a case that fails ends the sweep with status "failed" and the error in the
+    summary. ``note(text)`` hears, once the cases are checked and before any rides, how their
+    profile was fitted to the vehicle (``fit_notes``). ``vehicle`` (``--vehicle``) rides in
+    place of the scenario's own. ``check_progress(done, total)`` hears the check of a sweep of
     ``CHECK_PROGRESS_FROM`` cases or more, case by case; ``progress(done, total)`` the rides,
     from ``(0, total)`` as they start. The summary's ``wall_s`` counts both, ``check_s`` the
-    check alone."""
+    check alone.
+
+    ``resume``: the summary.json of the sweep in ``out_dir`` (:func:`read_sweep`; the other
+    arguments are its ``definition``'s, :func:`resume_args`), which this call finishes: the rows
+    in its sweep.csv are kept (checked to be this sweep's first, a last line cut short by a kill
+    dropped) and only the other cases ride; the summary's ``resumed`` counts the rows kept."""
     from .recorder import write_json
 
     wall = time.perf_counter()
+    if resume is not None:
+        _check_digest(resume, out_dir / "summary.json")
+    try:  # before the check reads it: a file changed during the check is not taken as it
+        digest = _digest(scenario_path(scenario))
+    except OSError:  # (no such file: the check says so)
+        digest = None
     cases = make_cases(varies, base)
     scenarios = check_cases(scenario, cases, varies, duration_s, seed, vehicle,
                             check_progress if len(cases) >= CHECK_PROGRESS_FROM else None)
+    given = definition(scenarios[0], varies, base, duration_s, seed, vehicle,
+                       digest or _digest(scenario_path(scenario)))
+    names = [v.name for v in varies]
+
+    def row_of(index: int, figures: Figures) -> dict[str, Any]:
+        return {"case": index, **dict(zip(names, _parsed(varies, cases[index]))), **figures,
+                "profile_fit": scenarios[index].profile_fit or None}
+
+    carried: dict[int, Figures] = {}
+    cut: Optional[int] = None  # where sweep.csv's whole rows end, where a kill cut one short
+    header = False  # sweep.csv has its header
+    if resume is not None:
+        carried, cut, header = read_rows(out_dir / "sweep.csv", varies, cases, scenarios)
     check_s = time.perf_counter() - wall
     notes = fit_notes(varies, cases, scenarios)
+    todo = [case for case in cases if case.number not in carried]
+    if resume is not None:
+        how = {"running": "killed"}.get(resume["status"], resume["status"])
+        notes.append(f"resuming the {how} sweep in {out_dir}: {len(carried)} of {len(cases)} "
+                     f"cases finished before, riding the other {len(todo)}")
+        if cut is not None:
+            notes.append(f"{out_dir / 'sweep.csv'}: dropped its last line, cut short by the "
+                         f"kill (line {_lines_in(out_dir / 'sweep.csv', cut) + 1})")
     if note is not None:
         for text in notes:
             note(text)
-    jobs = min(jobs or default_jobs(len(cases)), len(cases))
-    names = [v.name for v in varies]
-    rows: dict[int, dict[str, Any]] = {}
-    if progress is not None:
-        progress(0, len(cases))
+    jobs = min(jobs or default_jobs(len(todo)), len(todo))
+    rows: dict[int, dict[str, Any]] = {i: row_of(i, f) for i, f in carried.items()}
+
+    def summary(status: str, error: Optional[str], ordered: list[dict[str, Any]]
+                ) -> dict[str, Any]:
+        return summary_of(scenario, scenarios, status, error, duration_s, seed, base,
+                          len(cases), jobs, time.perf_counter() - wall, ordered,
+                          # the fit every case shares; where they differ, each row's own
+                          profile_fit=_common_fit(scenarios),
+                          vary={v.name: list(v.parsed or v.values) for v in varies},
+                          check_s=round(check_s, 3),
+                          notes=notes,  # what it printed, as sil's summary keeps its own
+                          resumed=len(carried), definition=given)
+
     out_dir.mkdir(parents=True, exist_ok=True)
-    with RowFile(out_dir / "sweep.csv", names) as table:
+    # The definition is in the folder before any row: a sweep killed outright resumes too.
+    write_json(out_dir / "summary.json", summary("running", None, []))
+    if cut is not None:
+        with open(out_dir / "sweep.csv", "r+b") as f:
+            f.truncate(cut)
+    for case in todo:  # a failed case's traceback, from the ride it rides again
+        (out_dir / f"case-{case.number}-traceback.txt").unlink(missing_ok=True)
+    if progress is not None:
+        progress(len(rows), len(cases))
+    with RowFile(out_dir / "sweep.csv", names, append=header) as table:
 
         def on_row(index: int, figures: Figures) -> None:
-            case = cases[index]
-            table.write(index, case.values, figures)
-            rows[index] = {"case": index, **dict(zip(names, _parsed(varies, case))), **figures,
-                           "profile_fit": scenarios[index].profile_fit or None}
+            table.write(index, cases[index].values, figures)
+            rows[index] = row_of(index, figures)
             if progress is not None:
                 progress(len(rows), len(cases))
 
-        status, failed = ride_cases(cases, scenarios, jobs, on_row)
+        status, failed = ride_cases(todo, [scenarios[c.number] for c in todo], jobs, on_row)
     if failed is not None:
         failed.keep_traceback(out_dir)
     error = (None if failed is None else
              f"case {failed.index} ({describe(varies, cases[failed.index])}) failed: {failed}")
     with no_interrupts():
         ordered = [rows[i] for i in sorted(rows)]
-        summary = summary_of(scenario, scenarios, status, error, duration_s, seed, base,
-                             len(cases), jobs, time.perf_counter() - wall, ordered,
-                             # the fit every case shares; where they differ, each row's own
-                             profile_fit=_common_fit(scenarios),
-                             vary={v.name: list(v.parsed or v.values) for v in varies},
-                             check_s=round(check_s, 3),
-                             notes=notes)  # what it printed, as sil's summary keeps its own
-        write_json(out_dir / "summary.json", summary)
+        done = summary(status, error, ordered)
+        write_json(out_dir / "summary.json", done)
         if ordered:
-            write_plot(varies, ordered, out_dir / "sweep.png", f"sweep of {summary['scenario']}")
+            write_plot(varies, ordered, out_dir / "sweep.png", f"sweep of {done['scenario']}")
+    return done
+
+
+def definition(sc: Scenario, varies: Sequence[Vary], base: Sequence[str],
+               duration_s: Optional[float], seed: Optional[int], vehicle: Optional[str],
+               digest: str) -> dict[str, Any]:
+    """What ``--resume`` rides again, as given (``None``: not given), kept in summary.json:
+    the scenario (what loads it from anywhere) and ``digest``, the sha256 of its file's text,
+    each --vary as NAME=V1,V2,..., --set, --duration, --seed, --vehicle (a path made
+    absolute)."""
+    return {"scenario": scenario_ref(sc), "scenario_sha256": digest,
+            "vary": [f"{v.name}={','.join(v.values)}" for v in varies], "set": list(base),
+            "duration_s": duration_s, "seed": seed,
+            "vehicle": None if vehicle is None else pinned_ref("vehicles", vehicle)}
+
+
+def scenario_path(ref: str) -> Path:
+    """The file a scenario ``ref`` (``--scenario``) is read from: a built-in's in the
+    installed package, else the path itself (as ``load_scenario`` reads it)."""
+    if is_builtin("scenarios", ref):
+        return Path(str(DATA / "scenarios" / f"{ref}.toml"))
+    return Path(ref)
+
+
+def _digest(path: Path) -> str:
+    return hashlib.sha256(path.read_bytes()).hexdigest()
+
+
+def _texts(value: Any) -> bool:
+    return isinstance(value, list) and all(isinstance(x, str) for x in value)
+
+
+def _optional(kind: Any) -> Callable[[Any], bool]:
+    """None, or a ``kind`` (a type or a tuple of them) that is no bool."""
+    return lambda value: value is None or isinstance(value, kind) and not isinstance(value, bool)
+
+
+#: A definition's fields, each with what tells a value a sweep wrote there.
+_DEFINITION: dict[str, Callable[[Any], bool]] = {
+    "scenario": lambda v: isinstance(v, str), "scenario_sha256": lambda v: isinstance(v, str),
+    "vary": _texts, "set": _texts, "duration_s": _optional((int, float)), "seed": _optional(int),
+    "vehicle": _optional(str)}
+
+
+def read_sweep(folder: Path) -> dict[str, Any]:
+    """The summary.json of the sweep in ``folder``, for ``--resume``; UserError naming the file
+    where ``folder`` holds no sweep's summary with its ``definition``, or a bad one."""
+    path = folder / "summary.json"
+    if not folder.is_dir():
+        raise UserError(f"--resume {folder}: no such folder" if not folder.exists() else
+                        f"--resume {folder}: is a file, not a sweep's folder")
+    try:
+        summary = json.loads(path.read_text(encoding="utf-8"))
+    except FileNotFoundError:
+        raise UserError(f"--resume {folder}: not a sweep's folder (no summary.json)") from None
+    except json.JSONDecodeError as exc:
+        raise UserError(f"not valid JSON: {exc.msg}", f"{path}:{exc.lineno}") from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise UserError(f"cannot read: {exc}", str(path)) from None
+    given = summary.get("definition") if isinstance(summary, dict) else None
+    if not isinstance(given, dict) or "cases" not in summary:
+        raise UserError("not the summary of a sweep that can be resumed (no definition field: "
+                        "a ride's, split-report's, or a sweep's from before --resume)", str(path))
+    for key, fits in _DEFINITION.items():
+        value = given.get(key)
+        if not fits(value):
+            raise UserError(f"field definition.{key}: {value!r} is not what a sweep wrote",
+                            str(path))
     return summary
+
+
+def resume_args(summary: dict[str, Any]) -> tuple[str, list[Vary], tuple[str, ...],
+                                                   Optional[float], Optional[int],
+                                                   Optional[str]]:
+    """:func:`sweep`'s arguments from a summary's ``definition`` (:func:`read_sweep`): the
+    scenario, the varies, the base --set, duration, seed, vehicle."""
+    d = summary["definition"]
+    base = tuple(d["set"])
+    return (d["scenario"], parse_vary(d["vary"], base), base, d["duration_s"], d["seed"],
+            d["vehicle"])
+
+
+def _check_digest(summary: dict[str, Any], path: Path) -> None:
+    """UserError where the scenario file the sweep rode has changed (or gone) since."""
+    d = summary["definition"]
+    file = scenario_path(d["scenario"])
+    try:
+        now = _digest(file)
+    except OSError as exc:
+        raise UserError(f"the sweep's scenario file {file} cannot be read: "
+                        f"{exc.strerror or exc}", str(path)) from None
+    if now != d["scenario_sha256"]:
+        raise UserError(f"the sweep's scenario file {file} has changed since the sweep started "
+                        "(its sha256 differs): its rows would not be one scenario's; start a "
+                        "new sweep in another --out", str(path))
+
+
+def read_rows(path: Path, varies: Sequence[Vary], cases: Sequence[Case],
+              scenarios: Sequence[Scenario]) -> tuple[dict[int, Figures], Optional[int], bool]:
+    """The rows of a sweep's ``path`` (sweep.csv) to keep, checked to be of ``cases`` (the
+    header, each case number, its varied values as given, every figure a number): (their
+    figures by case, the size to truncate the file to where a kill cut its last line short
+    (else None), whether it has its header). UserError naming the line and field of the
+    first row that is not the sweep's; nothing is written."""
+    try:
+        data = path.read_bytes()
+    except FileNotFoundError:  # killed before its header
+        return {}, None, False
+    end = data.rfind(b"\n") + 1  # every whole row ends in a newline
+    cut = end if end < len(data) else None
+    reader = csv.reader(io.TextIOWrapper(io.BytesIO(data[:end]), newline=""))
+    want = ["case", *(v.name for v in varies), *KEYS]
+    n = len(varies)
+    figures: dict[int, Figures] = {}
+    first: dict[int, int] = {}
+    try:
+        head = next(reader, None)
+        if head is None:
+            return {}, cut, False
+        if head != want:
+            raise UserError(f"not this sweep's header: expected {','.join(want)}", f"{path}:1")
+        for row in reader:
+            where = f"{path}:{reader.line_num}"
+            if len(row) != len(want):
+                raise UserError(f"{len(row)} fields, expected {len(want)}", where)
+            if not row[0].isdigit() or int(row[0]) >= len(cases):
+                raise UserError(f"field case: {row[0]!r} is not one of this sweep's cases "
+                                f"(0 to {len(cases) - 1})", where, "case")
+            index = int(row[0])
+            if index in first:
+                raise UserError(f"field case: case {index} again (first on line "
+                                f"{first[index]})", where, "case")
+            for v, got, meant in zip(varies, row[1:1 + n], cases[index].values):
+                if got != meant:
+                    raise UserError(f"field {v.name}: {got!r} is not case {index}'s value "
+                                    f"({meant})", where, v.name)
+            first[index] = reader.line_num
+            figures[index] = {**{k: _cell(x, k, where) for k, x in zip(KEYS, row[1 + n:])},
+                              "energy_recovered_basis": recovered_basis(scenarios[index])}
+    except (csv.Error, UnicodeDecodeError) as exc:
+        raise UserError(f"not a sweep's CSV: {exc}", f"{path}:{reader.line_num}") from None
+    return figures, cut, True
+
+
+def _cell(text: str, key: str, where: str) -> Any:
+    """A figure as :class:`RowFile` wrote it: blank None, else its repr (an int, a float)."""
+    if text == "":
+        return None
+    try:
+        value = int(text) if text.lstrip("-").isdigit() else float(text)
+    except ValueError:
+        value = None
+    if value is None or not math.isfinite(value):
+        raise UserError(f"field {key}: {text!r} is not a number", where, key)
+    return value
+
+
+def _lines_in(path: Path, size: int) -> int:
+    with open(path, "rb") as f:
+        return f.read(size).count(b"\n")
+
+
+def recovered_basis(sc: Scenario) -> str:
+    """How a case of ``sc`` counts ``energy_recovered_wh`` (:func:`ride_scenario`'s
+    ``energy_recovered_basis``), without riding it."""
+    if plan_sil(sc, None).study:
+        from .studies.phase_ride import RECOVERED_BASIS as STUDY_BASIS
+
+        return STUDY_BASIS
+    from .report import RECOVERED_BASIS
+
+    return RECOVERED_BASIS
 
 
 class RowFile:
@@ -453,11 +671,13 @@ class RowFile:
     finished cases): ``case``, the case's ``names`` (its varied values, or split-report's
     strategy and coupling), then every figure (:data:`KEYS`; blank where it is None)."""
 
-    def __init__(self, path: Path, names: Sequence[str]) -> None:
-        self._file = open(path, "w", newline="")
+    def __init__(self, path: Path, names: Sequence[str], append: bool = False) -> None:
+        """``append``: the rows go after those ``path`` already has (a resumed sweep's)."""
+        self._file = open(path, "a" if append else "w", newline="")
         self._writer = csv.writer(self._file)
-        self._writer.writerow(["case", *names, *KEYS])
-        self._file.flush()
+        if not append:
+            self._writer.writerow(["case", *names, *KEYS])
+            self._file.flush()
 
     def write(self, index: int, values: Sequence[Any], figures: Figures) -> None:
         self._writer.writerow([index, *values, *("" if figures[k] is None else repr(figures[k])

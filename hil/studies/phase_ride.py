@@ -238,6 +238,10 @@ def _row(columns: tuple[str, ...], values: dict[str, float]) -> list[str]:
     return [format(values[c], ".6g") if c in values else "" for c in columns]
 
 
+#: How a study ride counts ``energy_recovered_wh`` (its summary's ``energy_recovered_basis``).
+RECOVERED_BASIS = "battery input while regenerating (the study plants have no bank)"
+
+
 def _summary(scenario: Any, ledger: Ledger, status: str, duration_s: float, distance_m: float,
              peak_speed_mps: float, out_j: float, in_j: float, last: dict[str, float],
              wall_s: float) -> dict[str, Any]:
@@ -258,7 +262,7 @@ def _summary(scenario: Any, ledger: Ledger, status: str, duration_s: float, dist
         "energy_battery_out_wh": out_j / 3600.0,
         "energy_battery_in_wh": in_j / 3600.0,
         "energy_recovered_wh": in_j / 3600.0,
-        "energy_recovered_basis": "battery input while regenerating (the study plants have no bank)",
+        "energy_recovered_basis": RECOVERED_BASIS,
         "energy_flows_wh": {k: v / 3600.0 for k, v in ledger.as_dict().items()
                             if k != "energy_balance_error_pct" and not k.startswith("gap_")},
         "energy_balance_error_pct": ledger.balance_error_pct(),

@@ -197,7 +197,7 @@ def test_battery_peak_rms_and_recovered_pct_follow_from_the_ride(set_and_vary):
     (["--vary", "firmware.kers_level=weak", "--jobs", "0"], "--jobs 0: must be 1 or more"),
     (["--vary", "plant.rider.kp_per_mps=1,2"],  # a [[phase]] ride's levers are open-loop
      "--vary plant.rider.kp_per_mps=1: plant.rider.kp_per_mps: read only on a profile ride"),
-    ([], "the following arguments are required: --vary"),
+    ([], "one of the arguments --vary --resume is required"),
     (["--vary", "firmware.cell_ocv_mv=3200,3460,4200"], "firmware.cell_ocv_mv is a table: give "
      "each value in parentheses"),
     (["--vary", "firmware.cell_ocv_mv=(3200, 3460,(3300, 3500)"], "unbalanced parentheses"),
@@ -802,8 +802,9 @@ def test_lines_beyond_the_colour_cycle_each_get_their_own_colour(monkeypatch, tm
 
 
 def test_the_usage_shows_vary_as_required():
-    """`sweep --help` showed ``[--vary ...]``, optional, though a sweep without one is refused."""
+    """`sweep --help` showed ``[--vary ...]``, optional, though a sweep without one (or
+    without --resume, which takes the sweep's from its folder) is refused."""
     proc = run_cli("sweep", "--help")
     out, _ = proc.communicate(timeout=120)
     usage = " ".join(out.split("\n\n", 1)[0].split())
-    assert " --vary NAME=V1,V2,..." in usage and "[--vary" not in usage
+    assert " (--vary NAME=V1,V2,... | --resume DIR)" in usage and "[--vary" not in usage
