@@ -723,19 +723,32 @@ def _common_fit(scenarios: Sequence[Scenario]) -> Optional[str]:
     return (fits.pop() or None) if len(fits) == 1 else None
 
 
+def case_notes(sc: Scenario) -> list[str]:
+    """What a ride of ``sc`` notes before it rides, as run and sil note it: how its profile
+    was fitted to the vehicle, and a length that is no whole number of control periods (a
+    scooter ride's; the study plants step their laws once per plant step)."""
+    from .report import duration_note
+
+    notes = [sc.profile_fit] if sc.profile_fit else []
+    if sc.tree.plant.layout == "scooter":
+        note = duration_note(sc.duration_s, sc.tree.firmware.control_period_s)
+        if note:
+            notes.append(note)
+    return notes
+
+
 def fit_notes(varies: Sequence[Vary], cases: Sequence[Case],
               scenarios: Sequence[Scenario]) -> list[str]:
-    """How the cases' profile was fitted to the vehicle (clipped or scaled to its top speed,
-    which a varied parameter may move): the note alone where every case shares it, else one
-    line per fit naming its cases."""
-    common = _common_fit(scenarios)
-    if common is not None or len({sc.profile_fit for sc in scenarios}) == 1:
-        return [common] if common else []
-    by_fit: dict[str, list[str]] = {}
+    """The cases' notes (``case_notes``: the profile's fit, which a varied parameter may move,
+    and a length no whole number of periods, which a varied period may make): a note alone
+    where every case has it, else one line per note naming its cases."""
+    by_note: dict[str, list[str]] = {}
     for case, sc in zip(cases, scenarios):
-        if sc.profile_fit:
-            by_fit.setdefault(sc.profile_fit, []).append(f"{case.number} ({describe(varies, case)})")
-    return [f"case{'s' if len(c) > 1 else ''} {', '.join(c)}: {fit}" for fit, c in by_fit.items()]
+        for note in case_notes(sc):
+            by_note.setdefault(note, []).append(f"{case.number} ({describe(varies, case)})")
+    return [note if len(names) == len(cases) else
+            f"case{'s' if len(names) > 1 else ''} {', '.join(names)}: {note}"
+            for note, names in by_note.items()]
 
 
 PLOTTED = ("energy_recovered_wh", "recovered_pct", "battery_peak_a", "battery_rms_a")

@@ -347,6 +347,26 @@ def test_a_sweep_says_when_its_profile_was_fitted_to_the_vehicle(tmp_path, capsy
     assert note in capsys.readouterr().err
 
 
+def test_a_sweep_notes_a_length_that_is_no_whole_number_of_periods_as_sil_does(tmp_path,
+                                                                               capsys):
+    """sil notes that 0.501 s at 2 ms rides 250 periods; a sweep said nothing of it. Where
+    the cases' periods differ, the note names the cases it applies to."""
+    out = tmp_path / "out"
+    assert main(["sweep", "--duration", "0.501", "--vary", "firmware.kers_level=weak,strong",
+                 "--jobs", "1", "--out", str(out), "--no-progress"]) == 0
+    note = ("duration 0.501 s is no whole number of control periods (0.002 s): the ride is 250 "
+            "periods, 0.5 s")
+    assert json.loads((out / "summary.json").read_text())["notes"] == [note]
+    assert f"regen-hil: {note}" in capsys.readouterr().err.splitlines()
+    varies = sweep.parse_vary(["firmware.kers_level=weak,strong"])
+    cases = sweep.make_cases(varies)
+    scenarios = [load_scenario(SCENARIO, duration_s=0.501),
+                 load_scenario(SCENARIO, ("firmware.control_period_s=0.001",
+                                          "firmware.rider_cycle_steps=10"), 0.501)]
+    assert sweep.fit_notes(varies, cases, scenarios) == [
+        "case 0 (firmware.kers_level=weak): " + note]
+
+
 def test_the_summary_names_its_scenario_as_a_run_does_and_keeps_the_printed_notes(
         tmp_path, capsys, monkeypatch, phase_scenario):
     """A scenario file given by a relative path: summary.json's scenario was that path as
