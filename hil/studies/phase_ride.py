@@ -3,7 +3,10 @@
 ``regen-hil sil`` sends a scenario whose vehicle has one of these layouts here: the EV, HEV and
 AWD presets have no CAN firmware node (their controllers are the studies' laws, not the
 scooter's frames), so the ride runs in one process on the same plant code the studies use, with
-the firmware's laws where the study has one. Lever positions are fractions of full travel:
+the firmware's laws where the study has one. Lever positions are fractions of full travel,
+and the brake overrides the throttle, as in the scooter firmware (``firmware.controller``): in
+any step with the brake above zero the throttle is not applied (signals.csv still records the
+lever as set):
 
 * ``single_wheel`` (``ev-speed-pi``, ``ev-iswara``, ``hev-brake``; ``plant.single_wheel.SingleWheelCar``):
   throttle = that fraction of the DC machine's current limit; brake = that fraction of the
@@ -70,6 +73,8 @@ class _SingleWheel(_Adapter):
 
     def step(self, throttle: float, brake: float, grade_pct: float) -> dict[str, float]:
         car = self.car
+        if brake > 0.0:  # the brake overrides the throttle, as in the scooter firmware
+            throttle = 0.0
         request_nm = brake * car.brake_full_nm
         if self.slip is not None and request_nm > 0.0:
             request_nm = self.slip.update(car.w * self.radius_m, car.v, request_nm, self.step_s)
@@ -95,8 +100,8 @@ def single_wheel_row(s: Any, radius_m: float) -> dict[str, float]:
 
 class _TwoAxle(_Adapter):
     """Phase commands to tyre forces on ``TwoAxleCar``: the throttle is that fraction of both
-    motors' capacity at this speed, shared equally; with it released the coast mode's
-    regeneration (``awd.coast_force_n``, front motor) applies. The brake adds that fraction of
+    motors' capacity at this speed, shared equally (not applied while the brake is above
+    zero); with it released the coast mode's regeneration (``awd.coast_force_n``, front motor) applies. The brake adds that fraction of
     M g (full pedal: 1 g) to the braking demand, and a demand with the pedal pressed follows
     the published series strategy (``firmware.brake_distribution.distribute``): curve I over
     the axles, each motor regenerating its share up to its capacity at this speed, friction
@@ -118,6 +123,8 @@ class _TwoAxle(_Adapter):
         from .awd import brake_split, coast_force_n
 
         car, tree = self.car, self.tree
+        if brake > 0.0:  # the brake overrides the throttle, as in the scooter firmware
+            throttle = 0.0
         p = tree.plant
         vc, ax = p.vehicle, p.axles
         v0 = car.v

@@ -128,3 +128,32 @@ def test_awd_high_coast_mode_slows_harder_and_recovers_more_than_low(tmp_path):
         coast = [r for r in rows if 16.0 <= r["t_s"] <= 18.0]
         a = (coast[0]["speed_mps"] - coast[-1]["speed_mps"]) / (coast[-1]["t_s"] - coast[0]["t_s"])
         assert a == pytest.approx(decel, rel=0.02)
+
+
+
+@pytest.mark.parametrize("vehicle", ["ev-speed-pi", "awd-regen"])
+def test_the_brake_overrides_the_throttle_on_a_study_plant(tmp_path, vehicle):
+    """As in the scooter firmware, a pressed brake means the throttle is not applied: with both
+    levers at half from speed the car brakes (regeneration or friction) exactly as with the brake
+    alone, and never drives."""
+    runs = {}
+    for name, throttle in (("both", 0.5), ("brake", 0.0)):
+        toml = tmp_path / f"{name}.toml"
+        toml.write_text(f'name = "{name}"\nvehicle = "{vehicle}"\n'
+                        '[[phase]]\nduration_s = 10\nthrottle = 1.0\n'
+                        f'[[phase]]\nduration_s = 5\nthrottle = {throttle}\nbrake = 0.5\n')
+        out = tmp_path / name
+        out.mkdir()
+        runs[name] = (phase_ride.ride(load_scenario(str(toml)), out, 10.0), signals(out))
+    summary, rows = runs["both"]
+    at_10 = next(r for r in rows if r["t_s"] == pytest.approx(10.0))
+    both = [r for r in rows if r["t_s"] > 10.05]
+    assert at_10["speed_mps"] > 5.0
+    assert all(b["speed_mps"] < a["speed_mps"] for a, b in zip([at_10] + both, both))
+    for r in both:
+        assert r["drive_force_n"] <= 0.0  # never driving
+        assert r["friction_force_n"] > 0.0 or r["drive_force_n"] < 0.0
+    for r, alone in zip(rows, runs["brake"][1]):
+        assert {k: v for k, v in r.items() if k != "throttle"} == \
+            {k: v for k, v in alone.items() if k != "throttle"}
+    assert summary["energy_balance_error_pct"] <= 0.1
