@@ -1086,6 +1086,11 @@ def load_scenario(ref: str, overrides: tuple[str, ...] = (), duration_s: Optiona
     if not isinstance(target_speed, bool) or (target_speed and profile is None):
         raise UserError("field target_speed must be true or false, and needs a profile",
                         f"{where}:{line_of(text, 'target_speed')}")
+    if target_speed and tree.plant.layout != "scooter":  # no firmware node to send it to
+        raise UserError(f"field target_speed: vehicle {vehicle_name!r} rides on the "
+                        f"{tree.plant.layout} study plant, with no scooter firmware to send "
+                        "SPEED_TARGET to (the study's own closed loop follows its profile): "
+                        "remove target_speed", f"{where}:{line_of(text, 'target_speed')}")
     length = data.get("duration_s", natural)
     if not isinstance(length, (int, float)) or isinstance(length, bool) or \
             not 0 < length < math.inf:  # the file's own, checked even when --duration overrides it

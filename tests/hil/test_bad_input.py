@@ -402,6 +402,16 @@ def test_cycle_fit_on_a_phase_ride_is_refused_at_its_line(tmp_path, fit):
     assert msg.startswith(f"{tmp_path / 's.toml'}:2: field cycle_fit needs a profile"), msg
 
 
+@pytest.mark.parametrize("vehicle", ["ev-speed-pi", "hev-brake", "awd-regen", "ev-iswara"])
+def test_target_speed_on_a_study_preset_is_refused_at_its_line(tmp_path, vehicle):
+    """A study plant has no firmware node to take SPEED_TARGET: the field was ignored."""
+    msg = scenario_error(tmp_path, f'name = "s"\nvehicle = "{vehicle}"\nprofile = "udds"\n'
+                         'target_speed = true\n')
+    assert msg.startswith(f"{tmp_path / 's.toml'}:4: field target_speed: vehicle {vehicle!r} "
+                          "rides on the "), msg
+    assert "\n" not in msg
+
+
 @pytest.mark.parametrize("text, line, got", [("# a profile\nt_s,speed_mps\n", 2, 0),
                                              ("t_s,speed_mps\r\n\r\n0,0\r\n", 3, 1)])
 def test_a_profile_of_fewer_than_two_rows_names_its_last_line(tmp_path, text, line, got):
