@@ -98,11 +98,27 @@ def single_wheel_row(s: Any, radius_m: float) -> dict[str, float]:
             "slip": 0.0 - s.slip, "machine_current_a": s.motor_current_a}
 
 
+def start_row(car: Any) -> dict[str, float]:
+    """A study car's state before its first step (signals.csv's t = 0 row): its speed and
+    starting SOC, no current or force yet; on ``SingleWheelCar`` the wheel rolling with the car
+    (slip 0) and no armature current."""
+    from plant.single_wheel import SingleWheelCar
+
+    row = {"speed_mps": float(car.v), "drive_force_n": 0.0, "friction_force_n": 0.0,
+           "battery_current_a": 0.0, "battery_power_w": 0.0}
+    if isinstance(car, SingleWheelCar):
+        return {**row, "soc_pct": car.battery.soc_frac * 100.0,
+                "wheel_speed_radps": float(car.w), "slip": 0.0,
+                "machine_current_a": car.machine.current_a}
+    return {**row, "soc_pct": car.soc_frac * 100.0}
+
+
 class _TwoAxle(_Adapter):
     """Phase commands to tyre forces on ``TwoAxleCar``: the throttle is that fraction of both
     motors' capacity at this speed, shared equally (not applied while the brake is above
-    zero); with it released the coast mode's regeneration (``awd.coast_force_n``, front motor) applies. The brake adds that fraction of
-    M g (full pedal: 1 g) to the braking demand, and a demand with the pedal pressed follows
+    zero); with it released the coast mode's regeneration (``awd.coast_force_n``, front
+    motor) applies. The brake adds that fraction of M g (full pedal: 1 g) to the braking
+    demand, and a demand with the pedal pressed follows
     the published series strategy (``firmware.brake_distribution.distribute``): curve I over
     the axles, each motor regenerating its share up to its capacity at this speed, friction
     only beyond it (split by beta where both axles need it). At rest or rolling backwards
@@ -173,11 +189,12 @@ def record_ride(scenario: Any, out_dir: Optional[Path], record_hz: float, car: A
                 progress: Optional[Callable[[int, int], None]] = None,
                 columns: tuple[str, ...] = COLUMNS, first: Optional[dict[str, float]] = None,
                 extra: Optional[Callable[[], dict[str, Any]]] = None) -> dict[str, Any]:
-    """The run folder of a study-plant ride: ``step(t)`` advances ``car`` one step from time
-    ``t`` and returns that step's values (the levers, grade and the car's figures); every
-    ``1 / record_hz`` a row of ``columns`` goes to signals.csv (``first``: the t = 0 row's values
-    beyond the car's speed), then summary.json (``extra()`` adds to it) and run.png; with
-    ``out_dir`` None, no file (the summary only). Used by the phase ride and the profile ride
+    """The run folder of a study-plant ride: ``step(t)`` advances ``car`` (an adapter whose
+    ``car`` is the study plant's car) one step from time ``t`` and returns that step's values
+    (the levers, grade and the car's figures); every ``1 / record_hz`` a row of ``columns`` goes
+    to signals.csv (the t = 0 row: the car's state before its first step, ``start_row``, levers
+    at rest; ``first``: its values beyond those), then summary.json (``extra()`` adds to it)
+    and run.png; with ``out_dir`` None, no file (the summary only). Used by the phase ride and the profile ride
     (``profile_ride``)."""
     started = time.monotonic()
     h = car.step_s
@@ -197,7 +214,7 @@ def record_ride(scenario: Any, out_dir: Optional[Path], record_hz: float, car: A
             writer = None if f is None else csv.writer(f)
             if writer is not None:
                 writer.writerow(columns)
-                writer.writerow(_row(columns, {"t_s": 0.0, "speed_mps": car.speed_mps,
+                writer.writerow(_row(columns, {"t_s": 0.0, **start_row(car.car),
                                                "distance_m": 0.0, "throttle": 0.0, "brake": 0.0,
                                                "grade_pct": 0.0, **(first or {})}))
             for k in range(n):

@@ -159,3 +159,33 @@ def test_an_awd_profile_ride_says_it_brakes_by_the_coast_mode_not_the_series_str
     (tmp_path / "e.toml").write_text('name = "e"\nvehicle = "ev-speed-pi"\nprofile = "alt.csv"\n')
     _, summary = sil(tmp_path / "e.toml", tmp_path / "out_ev")
     assert not any("series strategy" in note for note in summary["notes"])
+
+
+@pytest.mark.parametrize("vehicle, kind", [("ev-speed-pi", "profile"), ("awd-regen", "profile"),
+                                           ("ev-speed-pi", "phase"), ("hev-brake", "phase"),
+                                           ("awd-regen", "phase")])
+def test_the_t0_row_of_a_study_ride_holds_the_state_at_the_start(tmp_path, vehicle, kind):
+    """The t = 0 row was blank past the levers: it is the starting SOC, no current or force,
+    the wheel rolling with the car (slip 0); blank only where the layout has no such part."""
+    (tmp_path / "p.csv").write_text("t_s,speed_mps\n0,0\n5,5\n")
+    ride = 'profile = "p.csv"\n[set]\n' if kind == "profile" else \
+        '[[phase]]\nduration_s = 5\nbrake = 0.5\n[set]\n' \
+        '"plant.vehicle.initial_speed_mps" = 10.0\n'
+    toml = tmp_path / "s.toml"
+    toml.write_text(f'name = "s"\nvehicle = "{vehicle}"\n{ride}'
+                    '"plant.battery.initial_soc_pct" = 55.0\n')
+    scenario, _ = sil(toml, tmp_path / "out")
+    first = signals(tmp_path / "out")[0]
+    assert first["t_s"] == 0.0 and first["soc_pct"] == 55.0
+    assert first["speed_mps"] == (0.0 if kind == "profile" else 10.0)
+    for column in ("battery_current_a", "battery_power_w", "drive_force_n", "friction_force_n"):
+        assert first[column] == 0.0, column
+    wheel = ("wheel_speed_radps", "slip", "machine_current_a")
+    if vehicle == "awd-regen":  # the two_axle car has no wheel or DC machine
+        assert all(first[c] is None for c in wheel)
+    else:
+        assert (first["slip"], first["machine_current_a"]) == (0.0, 0.0)
+        radius_m = scenario.tree.plant.vehicle.wheel_radius_m
+        assert first["wheel_speed_radps"] == pytest.approx(first["speed_mps"] / radius_m,
+                                                           rel=1e-5)
+        assert all(v is not None for v in first.values())
