@@ -280,9 +280,7 @@ def format_summary(summary: dict[str, Any], out_dir: Path) -> str:
           if summary.get("bank_enabled", True) else []),  # (a vehicle without a bank: none)
         f"  recovered {num('energy_recovered_wh', '.3f')} Wh; energy balance error "
         f"{num('energy_balance_error_pct', '.4f')} %",
-        *([f"  flows     {format_flows(summary['energy_flows_wh'])}"]
-          if any(abs(v) >= FLOW_SHOWN_WH for v in (summary.get("energy_flows_wh") or {}).values())
-          else []),
+        *flows_lines(summary),
         frames,
         *timeout_lines(summary.get("input_timeouts")),
         f"  wall      {summary['wall_s']} s for {seconds('duration_s')} s simulated"
@@ -471,6 +469,15 @@ def _rearm_note(summary: dict[str, Any], needed: float) -> str:
 
 RECOVERED_BASIS = "motor regeneration onto the DC bus"
 FLOW_SHOWN_WH = 5e-4  # flows below this print as 0.000 Wh: left out
+
+
+def flows_lines(summary: dict[str, Any]) -> list[str]:
+    """A printed summary's ``flows`` line, none where no flow is large enough to show (a ride
+    where nothing moved)."""
+    flows = summary.get("energy_flows_wh") or {}
+    if not any(abs(v) >= FLOW_SHOWN_WH for v in flows.values()):
+        return []
+    return [f"  flows     {format_flows(flows)}"]
 
 
 def format_flows(flows_wh: dict[str, float]) -> str:

@@ -303,7 +303,7 @@ def study_notes(summary: dict[str, Any]) -> list[str]:
 
 
 def format_study_summary(summary: dict[str, Any], out_dir: Path) -> str:
-    from hil.report import format_flows, written
+    from hil.report import flows_lines, written
 
     return "\n".join([
         f"{summary['scenario']} on {summary['vehicle']} ({summary['layout']}): "
@@ -320,7 +320,7 @@ def format_study_summary(summary: dict[str, Any], out_dir: Path) -> str:
         *([f"  profile   {summary['profile']} ({summary['controller']}): speed error mean "
            f"{summary['speed_mean_abs_err_mps']:.3f} m/s, rms {summary['speed_rmse_mps']:.3f} m/s"]
           if "profile" in summary else []),
-        f"  flows     {format_flows(summary['energy_flows_wh'])}",
+        *flows_lines(summary),
         f"  energy balance error {summary['energy_balance_error_pct']:.6f} %",
         f"  wall      {summary['wall_s']} s",
         f"  wrote     {out_dir}/ ({', '.join(written(summary, Path(out_dir))) or 'nothing'})",

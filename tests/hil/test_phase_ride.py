@@ -157,3 +157,19 @@ def test_the_brake_overrides_the_throttle_on_a_study_plant(tmp_path, vehicle):
         assert {k: v for k, v in r.items() if k != "throttle"} == \
             {k: v for k, v in alone.items() if k != "throttle"}
     assert summary["energy_balance_error_pct"] <= 0.1
+
+
+def test_a_study_ride_where_nothing_moves_prints_no_empty_flows_line(tmp_path):
+    """Throttle and brake at half from rest on the AWD car: nothing moves, no energy flows, and
+    the printed summary had a 'flows' line with no entries ('flows      Wh')."""
+    toml = tmp_path / "still.toml"
+    toml.write_text('name = "still"\nvehicle = "awd-regen"\n'
+                    '[[phase]]\nduration_s = 5\nthrottle = 0.5\nbrake = 0.5\n')
+    out = tmp_path / "still"
+    out.mkdir()
+    summary = phase_ride.ride(load_scenario(str(toml)), out, 10.0)
+    assert summary["distance_m"] == 0.0
+    text = phase_ride.format_study_summary(summary, out)
+    assert "flows" not in text, text
+    moving = phase_ride.ride(load_scenario("awd-throttle-coast", duration_s=5.0), None, 10.0)
+    assert "  flows     " in phase_ride.format_study_summary(moving, out)  # a ride's own flows
