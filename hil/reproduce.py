@@ -1,5 +1,6 @@
-"""``regen-hil reproduce [STUDY|all] [--out DIR]``: run the published studies' cases in SIL and
-print, per study, case, quantity, published, simulated, relative error, tolerance and ok.
+"""``regen-hil reproduce [STUDY ...|all] [--out DIR]``: run the published studies' cases in SIL
+(the studies named, in the order given, each once; all of them by default) and print, per study,
+case, quantity, published, simulated, relative error, tolerance and ok.
 
 Writes reproduce.json and reproduce.csv into the output folder (default
 runs/reproduce-<timestamp>/), and one figure per study, <study>.png, beside them: the curves
@@ -29,7 +30,7 @@ import json
 import sys
 import time
 from pathlib import Path
-from typing import Any, Callable, Optional
+from typing import Any, Callable, Optional, Sequence, Union
 
 from .interrupts import no_interrupts, quiet_worker, spawning_workers
 from .progress import progress_lines
@@ -55,11 +56,18 @@ def study_name(name: str) -> str:
     return found
 
 
-def reproduce(study: str = "all", out_dir: Optional[Path] = None, progress: bool = True,
-              echo: bool = True) -> list[Row]:
-    """Run the studies; each one's table is printed and reproduce.json/csv rewritten as it
-    finishes, so a stop (Ctrl-C) keeps the studies done."""
-    names = list(STUDIES) if study == "all" else [study_name(study)]
+def study_names(studies: Sequence[str]) -> list[str]:
+    """The studies named (``study_name``; ``all``: every study), in the order given, each
+    once."""
+    names = [n for s in studies for n in (STUDIES if s == "all" else [study_name(s)])]
+    return list(dict.fromkeys(names))
+
+
+def reproduce(study: Union[str, Sequence[str]] = "all", out_dir: Optional[Path] = None,
+              progress: bool = True, echo: bool = True) -> list[Row]:
+    """Run the studies (a name, or several: ``study_names``); each one's table is printed and
+    reproduce.json/csv rewritten as it finishes, so a stop (Ctrl-C) keeps the studies done."""
+    names = study_names([study] if isinstance(study, str) else study)
     if out_dir is None:
         out_dir = Path("runs") / f"reproduce-{time.strftime('%Y%m%d-%H%M%S')}"
     bar = lines = None
@@ -281,13 +289,15 @@ def format_tables(rows: list[Row]) -> str:
 def add_parser(subparsers: Any) -> argparse.ArgumentParser:
     p = subparsers.add_parser(
         "reproduce", help="run the published studies' cases and compare with their figures",
-        description="Run each study's published cases in SIL (no bus) from its vehicle preset, "
+        description="Run each study's published cases in SIL (no bus) from its vehicle preset "
+                    "(the studies named, in the order given, each once; all by default), "
                     "print a table per study and write reproduce.json, reproduce.csv and a plot "
                     "per study (<study>.png: its curves, the published figures marked). Exit 1 "
                     "when a figure is out of tolerance (3 % for each figure a study publishes; "
                     "energy balance <= 0.1 %).")
-    p.add_argument("study", nargs="?", default="all",
-                   help=f"{', '.join(STUDIES)} (or its vehicle preset's name) or all (default)")
+    p.add_argument("study", nargs="*", default=["all"], metavar="STUDY",
+                   help=f"{', '.join(STUDIES)} (or its vehicle preset's name), one or more, run "
+                        "in the order given (each once), or all (default)")
     p.add_argument("--out", type=Path, default=None, metavar="DIR",
                    help="output folder (default: runs/reproduce-<timestamp>/)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
@@ -298,10 +308,10 @@ def main(args: argparse.Namespace) -> int:
     from . import outdir
     from .interrupts import interrupted_status
 
-    study = args.study if args.study == "all" else study_name(args.study)
+    studies = study_names(args.study)  # an unknown name is refused before any folder is made
     out = outdir.choose_out_dir(args.out, "reproduce")
     try:
-        rows = reproduce(study, out, progress=not args.no_progress)
+        rows = reproduce(studies, out, progress=not args.no_progress)
     except KeyboardInterrupt:  # said on stdout ("interrupted after ..."): one message, as run's
         if not (out / "reproduce.json").is_file():
             outdir.release(failed=True)  # no study done: the folder made for it goes

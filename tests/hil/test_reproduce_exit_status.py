@@ -100,3 +100,30 @@ def test_the_records_say_which_rows_are_judged_how_and_the_table_shows_notes_and
                          "  [3] " + BALANCE_NOTE,
                          "  c: computed here (e.g. a cycle's length), not a published figure",
                          "  ~: an approximate published figure, shown, not judged"]
+
+
+def test_reproduce_runs_several_studies_in_the_order_given_each_once(tmp_path, monkeypatch,
+                                                                    capsys):
+    """`reproduce hev gokart` was refused ("unrecognized arguments"); several studies run in
+    the order given, a study named twice once, one table each, and the exit status is all's."""
+    from hil.studies import gokart
+
+    ran = []
+
+    def fake(study, figure):
+        def run(*a, **k):
+            ran.append(study)
+            return [Row(study, "c", "figure", 20.0, figure, "m", REFERENCE_TOL)]
+        return run
+
+    monkeypatch.setattr(hev, "run", fake("hev", 20.0))
+    monkeypatch.setattr(gokart, "run", fake("gokart", 30.0))  # out of tolerance
+    status = main(["reproduce", "gokart", "hev-brake", "gokart", "--out", str(tmp_path),
+                   "--no-progress"])
+    assert status == 1 and ran == ["gokart", "hev"]
+    out = capsys.readouterr().out
+    assert out.index("== gokart (gokart-regen) ==") < out.index("== hev (hev-brake) ==")
+    assert out.count("== gokart") == 1 and "2 rows, 1 out of tolerance" in out
+    data = json.loads((tmp_path / "reproduce.json").read_text())
+    assert data["studies"] == ["gokart", "hev"] and data["complete"]
+    assert main(["reproduce", "hev", "--out", str(tmp_path / "one"), "--no-progress"]) == 0
