@@ -8,11 +8,12 @@ behind the rows (recorded by the run itself, ``run(..., traces=...)``; nothing i
 twice) with the published figures marked, to compare with the papers' figures. The exit status
 is 1 when any figure is out of tolerance, 128 + the signal's number when interrupted.
 Tolerances: 3 % relative for every figure REFERENCE.md gives; ``energy_balance_error_pct`` must
-be <= 0.1 (absolute, in %); yes/no checks must hold; rows without a published figure, or with
-an approximate one, are reported, not judged (their tolerance is null; ``tolerance_kind`` says
-"relative" or "absolute" for the others). A row's note is a numbered footnote under its study's
-table; a reference value this project computed is marked "c", an approximate one "~"
-(``reference`` in the records: "published", "computed" or "approximate").
+be <= 0.1 (absolute, in %); yes/no checks must hold (reference 1, tolerance 0 "exact"); rows
+without a published figure, or with an approximate one, are reported, not judged (their
+tolerance is null; ``tolerance_kind`` says "relative", "absolute" or "exact" for the others).
+A row's note is a numbered footnote under its study's table; a reference value this project
+computed is marked "c", an approximate one "~", a yes/no check's "y/n" (``reference`` in the
+records: "published", "computed", "approximate" or "check").
 
 A row is *derived* (``Row.derived``) when its published figure was used to fix a model input
 (e.g. a mass or gear ratio worked out from that very figure): agreeing with it checks the
@@ -223,10 +224,13 @@ def _status(r: Row) -> str:
 
 def tolerance_of(r: Row) -> tuple[Optional[float], Optional[str]]:
     """A row's tolerance and its kind: "relative" (a fraction of the published figure),
-    "absolute" (in the row's unit: the energy balance's limit, in %), or (None, None) for a
-    row that is not judged (no published figure, or an approximate one)."""
+    "absolute" (in the row's unit: the energy balance's limit, in %), "exact" (a yes/no
+    check: 1, it holds, or 0), or (None, None) for a row that is not judged (no published
+    figure, or an approximate one)."""
     if r.quantity == BALANCE_QUANTITY:
         return r.tolerance, "absolute"
+    if r.reference == "check":
+        return r.tolerance, "exact"
     if not r.judged:
         return None, None
     return r.tolerance, "relative"
@@ -250,7 +254,9 @@ def _fmt(x: Optional[float]) -> str:
 #: How the printed table marks a reference value that is no published figure, and the line
 #: under the table that says so.
 MARKS = {"computed": ("{} c", "c: computed here (e.g. a cycle's length), not a published figure"),
-         "approximate": ("~{}", "~: an approximate published figure, shown, not judged")}
+         "approximate": ("~{}", "~: an approximate published figure, shown, not judged"),
+         "check": ("{} y/n", "y/n: a yes/no check of what the study states (1 = holds, 0 = "
+                   "does not), not a published figure; it must hold")}
 
 
 def format_tables(rows: list[Row]) -> str:
@@ -270,7 +276,7 @@ def format_tables(rows: list[Row]) -> str:
             rel = "-" if r.relative_error is None else f"{100 * r.relative_error:+.2f}%"
             tolerance, kind = tolerance_of(r)
             tol = ("-" if tolerance is None else f"<= {tolerance:g}" if kind == "absolute" else
-                   f"{100 * tolerance:g}%")
+                   kind if kind == "exact" else f"{100 * tolerance:g}%")
             published = _fmt(r.published)
             if r.published is not None and r.reference in MARKS:
                 form, legend = MARKS[r.reference]

@@ -21,14 +21,15 @@ class Row(NamedTuple):
     published: Optional[float]
     simulated: float
     unit: str
-    tolerance: float  # relative; for checks (published 1 = "true") 0; the balance's limit in %
+    tolerance: float  # relative; for checks 0 (exact); the balance's limit in %
     note: str = ""
     # The published figure was used to fix a model input, so agreeing with it is a consistency
     # check of that derivation, not an independent reproduction.
     derived: bool = False
     # What ``published`` is: "published" (REFERENCE's figure), "computed" (a reference value
     # this project works out, e.g. a drive cycle's length from its samples: no one published
-    # it) or "approximate" (REFERENCE's rough figure, "about 15 %": shown, not judged).
+    # it), "approximate" (REFERENCE's rough figure, "about 15 %": shown, not judged) or
+    # "check" (a yes/no property the study states, ``check``: 1 = holds, which it must).
     reference: str = "published"
 
     @property
@@ -56,8 +57,10 @@ class Row(NamedTuple):
 
 
 def check(study: str, case: str, quantity: str, holds: bool, note: str = "") -> Row:
-    """A yes/no property the study states (published 1 = holds)."""
-    return Row(study, case, quantity, 1.0, 1.0 if holds else 0.0, "bool", 0.0, note)
+    """A yes/no property the study states: its reference 1 (holds), no published figure; the
+    simulated value 1 if it holds, else 0 (out of tolerance)."""
+    return Row(study, case, quantity, 1.0, 1.0 if holds else 0.0, "bool", 0.0, note,
+               reference="check")
 
 
 BALANCE_NOTE = ("must be <= 0.1 (kinetic, potential, battery, bank, copper, inverter, "

@@ -6,6 +6,7 @@ the energy balance (<= 0.1 %) and a yes/no check. A real study takes seconds to 
 (hev, the cheapest, about 9 s of CPU); the bench study's rows are checked in test_studies.
 """
 
+import csv
 import json
 import re
 
@@ -69,7 +70,8 @@ def test_the_records_say_which_rows_are_judged_how_and_the_table_shows_notes_and
     """A row without a published figure carried tolerance 0.0 where the table printed "-"; the
     balance's absolute 0.1 (%) sat in the column of the relative 0.03s with nothing to tell
     them apart; a computed reference (a cycle's length) and an approximate one ("about 15 %",
-    shown as "-") looked like published figures, and the notes were in the CSV only."""
+    shown as "-") looked like published figures, and the notes were in the CSV only; a
+    yes/no check was a "published" 1 within 0 % "relative"."""
     given = [Row("hev", "c", "cycle length driven", 11990.4, 11990.0, "m", REFERENCE_TOL,
                  "the cycle's own length", reference="computed"),
              Row("hev", "c", "recovery", 15.0, 5.2, "%", 0.0, "about 15 %",
@@ -85,21 +87,28 @@ def test_the_records_say_which_rows_are_judged_how_and_the_table_shows_notes_and
         ("recovery", None, None, "approximate", True),
         ("stopping distance", 0.03, "relative", "published", True),
         ("energy_balance_error_pct", 0.1, "absolute", None, True),
-        ("the wheel never locks", 0.0, "relative", "published", True),
+        ("the wheel never locks", 0.0, "exact", "check", True),  # a check, not a figure
         ("peak slip", None, None, None, True)]
     csv_lines = (tmp_path / "reproduce.csv").read_text().splitlines()
     assert csv_lines[0].split(",")[9:11] == ["tolerance", "tolerance_kind"]
     assert csv_lines[-1].split(",")[9:11] == ["", ""]  # peak slip: not judged
+    by_quantity = {r["quantity"]: r for r in csv.DictReader(csv_lines)}
+    assert [by_quantity["the wheel never locks"][k] for k in ("reference", "tolerance_kind")] \
+        == ["check", "exact"]
     out = capsys.readouterr().out
     table = out.split("== hev (hev-brake) ==\n", 1)[1].split("\n\n", 1)[0].splitlines()
     cells = {c[1]: c for c in (re.split(r"\s{2,}", line) for line in table[1:7])}
     assert cells["cycle length driven"][2] == "11990.4 c"
     assert cells["recovery"][2:4] == ["~15", "5.2"]
     assert cells["recovery"][-3:] == ["-", "[2]", "ok"]  # tolerance: none, not judged
+    assert cells["the wheel never locks"][2:5] == ["1 y/n", "1", "bool"]
+    assert cells["the wheel never locks"][-2:] == ["exact", "ok"]
     assert table[7:] == ["  [1] the cycle's own length", "  [2] about 15 %",
                          "  [3] " + BALANCE_NOTE,
                          "  c: computed here (e.g. a cycle's length), not a published figure",
-                         "  ~: an approximate published figure, shown, not judged"]
+                         "  ~: an approximate published figure, shown, not judged",
+                         "  y/n: a yes/no check of what the study states (1 = holds, 0 = does "
+                         "not), not a published figure; it must hold"]
 
 
 def test_reproduce_runs_several_studies_in_the_order_given_each_once(tmp_path, monkeypatch,
