@@ -1,5 +1,6 @@
-"""``regen-hil reproduce [STUDY|all] [--out DIR]``: run the published studies' cases in SIL and
-print, per study, case, quantity, published, simulated, relative error, tolerance and ok.
+"""``regen-hil reproduce [STUDY ...|all] [--out DIR]``: run the published studies' cases in SIL
+(the studies named, in the order given, each once; all of them by default) and print, per study,
+case, quantity, published, simulated, relative error, tolerance and ok.
 
 Writes reproduce.json and reproduce.csv into the output folder (default
 runs/reproduce-<timestamp>/), and one figure per study, <study>.png, beside them: the curves
@@ -7,11 +8,12 @@ behind the rows (recorded by the run itself, ``run(..., traces=...)``; nothing i
 twice) with the published figures marked, to compare with the papers' figures. The exit status
 is 1 when any figure is out of tolerance, 128 + the signal's number when interrupted.
 Tolerances: 3 % relative for every figure REFERENCE.md gives; ``energy_balance_error_pct`` must
-be <= 0.1 (absolute, in %); yes/no checks must hold; rows without a published figure, or with
-an approximate one, are reported, not judged (their tolerance is null; ``tolerance_kind`` says
-"relative" or "absolute" for the others). A row's note is a numbered footnote under its study's
-table; a reference value this project computed is marked "c", an approximate one "~"
-(``reference`` in the records: "published", "computed" or "approximate").
+be <= 0.1 (absolute, in %); yes/no checks must hold (reference 1, tolerance 0 "exact"); rows
+without a published figure, or with an approximate one, are reported, not judged (their
+tolerance is null; ``tolerance_kind`` says "relative", "absolute" or "exact" for the others).
+A row's note is a numbered footnote under its study's table; a reference value this project
+computed is marked "c", an approximate one "~", a yes/no check's "y/n" (``reference`` in the
+records: "published", "computed", "approximate" or "check").
 
 A row is *derived* (``Row.derived``) when its published figure was used to fix a model input
 (e.g. a mass or gear ratio worked out from that very figure): agreeing with it checks the
@@ -29,7 +31,7 @@ import json
 import sys
 import time
 from pathlib import Path
-from typing import Any, Callable, Optional
+from typing import Any, Callable, Optional, Sequence, Union
 
 from .interrupts import no_interrupts, quiet_worker, spawning_workers
 from .progress import progress_lines
@@ -55,11 +57,18 @@ def study_name(name: str) -> str:
     return found
 
 
-def reproduce(study: str = "all", out_dir: Optional[Path] = None, progress: bool = True,
-              echo: bool = True) -> list[Row]:
-    """Run the studies; each one's table is printed and reproduce.json/csv rewritten as it
-    finishes, so a stop (Ctrl-C) keeps the studies done."""
-    names = list(STUDIES) if study == "all" else [study_name(study)]
+def study_names(studies: Sequence[str]) -> list[str]:
+    """The studies named (``study_name``; ``all``: every study), in the order given, each
+    once."""
+    names = [n for s in studies for n in (STUDIES if s == "all" else [study_name(s)])]
+    return list(dict.fromkeys(names))
+
+
+def reproduce(study: Union[str, Sequence[str]] = "all", out_dir: Optional[Path] = None,
+              progress: bool = True, echo: bool = True) -> list[Row]:
+    """Run the studies (a name, or several: ``study_names``); each one's table is printed and
+    reproduce.json/csv rewritten as it finishes, so a stop (Ctrl-C) keeps the studies done."""
+    names = study_names([study] if isinstance(study, str) else study)
     if out_dir is None:
         out_dir = Path("runs") / f"reproduce-{time.strftime('%Y%m%d-%H%M%S')}"
     bar = lines = None
@@ -215,10 +224,13 @@ def _status(r: Row) -> str:
 
 def tolerance_of(r: Row) -> tuple[Optional[float], Optional[str]]:
     """A row's tolerance and its kind: "relative" (a fraction of the published figure),
-    "absolute" (in the row's unit: the energy balance's limit, in %), or (None, None) for a
-    row that is not judged (no published figure, or an approximate one)."""
+    "absolute" (in the row's unit: the energy balance's limit, in %), "exact" (a yes/no
+    check: 1, it holds, or 0), or (None, None) for a row that is not judged (no published
+    figure, or an approximate one)."""
     if r.quantity == BALANCE_QUANTITY:
         return r.tolerance, "absolute"
+    if r.reference == "check":
+        return r.tolerance, "exact"
     if not r.judged:
         return None, None
     return r.tolerance, "relative"
@@ -242,7 +254,9 @@ def _fmt(x: Optional[float]) -> str:
 #: How the printed table marks a reference value that is no published figure, and the line
 #: under the table that says so.
 MARKS = {"computed": ("{} c", "c: computed here (e.g. a cycle's length), not a published figure"),
-         "approximate": ("~{}", "~: an approximate published figure, shown, not judged")}
+         "approximate": ("~{}", "~: an approximate published figure, shown, not judged"),
+         "check": ("{} y/n", "y/n: a yes/no check of what the study states (1 = holds, 0 = "
+                   "does not), not a published figure; it must hold")}
 
 
 def format_tables(rows: list[Row]) -> str:
@@ -262,7 +276,7 @@ def format_tables(rows: list[Row]) -> str:
             rel = "-" if r.relative_error is None else f"{100 * r.relative_error:+.2f}%"
             tolerance, kind = tolerance_of(r)
             tol = ("-" if tolerance is None else f"<= {tolerance:g}" if kind == "absolute" else
-                   f"{100 * tolerance:g}%")
+                   kind if kind == "exact" else f"{100 * tolerance:g}%")
             published = _fmt(r.published)
             if r.published is not None and r.reference in MARKS:
                 form, legend = MARKS[r.reference]
@@ -281,13 +295,15 @@ def format_tables(rows: list[Row]) -> str:
 def add_parser(subparsers: Any) -> argparse.ArgumentParser:
     p = subparsers.add_parser(
         "reproduce", help="run the published studies' cases and compare with their figures",
-        description="Run each study's published cases in SIL (no bus) from its vehicle preset, "
+        description="Run each study's published cases in SIL (no bus) from its vehicle preset "
+                    "(the studies named, in the order given, each once; all by default), "
                     "print a table per study and write reproduce.json, reproduce.csv and a plot "
                     "per study (<study>.png: its curves, the published figures marked). Exit 1 "
                     "when a figure is out of tolerance (3 % for each figure a study publishes; "
                     "energy balance <= 0.1 %).")
-    p.add_argument("study", nargs="?", default="all",
-                   help=f"{', '.join(STUDIES)} (or its vehicle preset's name) or all (default)")
+    p.add_argument("study", nargs="*", default=["all"], metavar="STUDY",
+                   help=f"{', '.join(STUDIES)} (or its vehicle preset's name), one or more, run "
+                        "in the order given (each once), or all (default)")
     p.add_argument("--out", type=Path, default=None, metavar="DIR",
                    help="output folder (default: runs/reproduce-<timestamp>/)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
@@ -298,10 +314,10 @@ def main(args: argparse.Namespace) -> int:
     from . import outdir
     from .interrupts import interrupted_status
 
-    study = args.study if args.study == "all" else study_name(args.study)
+    studies = study_names(args.study)  # an unknown name is refused before any folder is made
     out = outdir.choose_out_dir(args.out, "reproduce")
     try:
-        rows = reproduce(study, out, progress=not args.no_progress)
+        rows = reproduce(studies, out, progress=not args.no_progress)
     except KeyboardInterrupt:  # said on stdout ("interrupted after ..."): one message, as run's
         if not (out / "reproduce.json").is_file():
             outdir.release(failed=True)  # no study done: the folder made for it goes
