@@ -119,9 +119,12 @@ def write_c_source(out_dir: Union[str, Path], dbc_path: Optional[Union[str, Path
                         f"{' and '.join(E2E_FILES)}; rename it", str(path))
     names = (header_name, source_name) + E2E_FILES
     if not force:
-        for existing in (out / n for n in names):
-            if existing.exists() or existing.is_symlink():
-                raise UserError("already exists; give --force to replace it", str(existing))
+        existing = [out / n for n in names if (out / n).exists() or (out / n).is_symlink()]
+        if existing:
+            one = len(existing) == 1
+            raise UserError(f"{'already exists' if one else 'already exist'}; give --force to "
+                            f"replace {'it' if one else 'them'}",
+                            ", ".join(str(p) for p in existing))
     db = usable_database(path, "; no C files written")
     # Floating point on (signals are scaled), bit fields off, double, packers and unpackers for
     # every message (no node filter), as `cantools generate_c_source` defaults to; but encoders

@@ -425,6 +425,19 @@ def test_an_existing_header_is_refused_without_force_and_replaced_with_it(tmp_pa
         "e2e_p01.c", "e2e_p01.h", "scooter.c", "scooter.h"]
 
 
+def test_every_existing_file_is_named_in_the_one_refusal(tmp_path, capsys):
+    """A folder with the header and a helper already: both named, not only the first, so one
+    look says what --force would replace."""
+    (tmp_path / "scooter.h").write_text("/* keep */\n")
+    (tmp_path / "e2e_p01.c").write_text("/* keep */\n")
+    assert main(["dbc", "c-header", str(tmp_path)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "--force" in err[0], err
+    assert str(tmp_path / "scooter.h") in err[0] and str(tmp_path / "e2e_p01.c") in err[0], err
+    assert str(tmp_path / "scooter.c") not in err[0], err
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["e2e_p01.c", "scooter.h"]
+
+
 def test_an_existing_source_alone_is_refused_too(tmp_path, capsys):
     (tmp_path / "scooter.c").write_text("int keep;\n")
     assert main(["dbc", "c-header", str(tmp_path)]) == 2
