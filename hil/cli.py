@@ -262,7 +262,8 @@ def build_parser() -> argparse.ArgumentParser:
         help="print a bus log's frames decoded, with their E2E verdicts, or --stats per message",
         description="Print each frame of a bus log (candump -L .log, Vector .asc or .blf: a\n"
                     "run's bus.log or a bench capture) on one line, decoded with the project's\n"
-                    "DBC (or --dbc FILE's): time in seconds from the log's first frame, the channel where the log\n"
+                    "DBC (or --dbc FILE's): time in seconds from the log's earliest frame (it\n"
+                    "need not be the first line), the channel where the log\n"
                     "has several, the id in hex, the message and its signals (units, value-table\n"
                     "names, FaultBits' set bits by name), then the E2E verdict: ok, CRC error,\n"
                     "counter jump by N (frames lost before it), repeated counter (a stale\n"
@@ -299,9 +300,9 @@ def build_parser() -> argparse.ArgumentParser:
                              "writes it, also one not in the DBC (110, or 0x110; 00000110, 8 "
                              "digits: the 29-bit id); repeatable")
     frames.add_argument("--start", type=float, default=None, metavar="S",
-                        help="only frames from S seconds after the log's first frame")
+                        help="only frames from S seconds after the log's earliest frame")
     frames.add_argument("--end", type=float, default=None, metavar="S",
-                        help="only frames up to S seconds after the log's first frame")
+                        help="only frames up to S seconds after the log's earliest frame")
     frames.add_argument("--errors", action="store_true",
                         help="only error frames and frames with an E2E error (CRC, counter) or a "
                              "malformed length")
@@ -314,10 +315,11 @@ def build_parser() -> argparse.ArgumentParser:
                              "messages with <NAME>_CRC and <NAME>_Counter signals")
     frames.add_argument("--stats", action="store_true",
                         help="instead of frames, a table per message: count, the bus load the "
-                             "frames put on the bus over the log's span (dbc check's bit count, at "
+                             "frames put on the bus over the log's span, or --start to --end (dbc check's bit count, at "
                              "the DBC's Baudrate), mean/min/max period (ms) against the DBC's "
                              "cycle time, late frames, CRC errors, counter jumps and repeats, "
-                             "malformed frames; and the totals, the load against the DBC's")
+                             "malformed frames; and the totals, the load against the DBC's worst case (of the "
+                             "--message ones)")
     dbc_sub.add_parser(
         "path", help="print where the installed DBC file is",
         description="Print the path of the DBC the harness and the firmware use (inside the "
@@ -966,6 +968,9 @@ def cmd_dbc_frames(args: argparse.Namespace) -> int:
     shape = frames.begin(args.log, codec, selection)
     if shape.truncated:  # what a crashed rig recorded is still read: said first, on stderr
         print(f"regen-hil: {args.log}: {shape.truncated}", file=sys.stderr, flush=True)
+    if shape.earliest_at:  # two captures put one after the other, say
+        print(f"regen-hil: {args.log}: not in time order: times are from its earliest frame, "
+              f"{shape.earliest_at}, not its first line", file=sys.stderr, flush=True)
     note = frames.period_note(codec, shape)
     picked = ([f"--message {m}" for m in args.message]
               + [f"--{o} {getattr(args, o):g}" for o in ("start", "end")
@@ -981,9 +986,10 @@ def cmd_dbc_frames(args: argparse.Namespace) -> int:
         rows = frames.stats(args.log, codec, selection, shape)
         print(frames.format_stats(rows))
         loads = frames.bus_loads(codec, shape, rows, selection)
-        dbc_pct = check(args.dbc or DBC_PATH, shape.period_s).total_load_pct  # as nodes send
+        dbc_pct, dbc_of = frames.dbc_worst_case(  # as the nodes send
+            codec, check(args.dbc or DBC_PATH, shape.period_s).rows, selection)
         for load in loads:
-            print(frames.format_load(load, dbc_pct, several=len(loads) > 1))
+            print(frames.format_load(load, dbc_pct, several=len(loads) > 1, dbc_of=dbc_of))
         note = note or frames.late_note(shape, rows)
         if note:
             print(f"note: {note}")

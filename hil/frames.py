@@ -3,7 +3,8 @@ E2E verdict of each (profile 1 CRC in byte 0, alive counter in byte 1) and its t
 the DBC's ``GenMsgCycleTime``; or, with ``--stats``, a table per message.
 
 The log is read twice: once to check all of it (a bad log refused, a cut-short one noted, before a
-line is printed) and find its first frame and channels, then to print. E2E verdicts and
+line is printed) and find its earliest frame and channels, then to print. Times are from
+the earliest frame, which need not be the first line. E2E verdicts and
 periods are worked out over every frame of an id on its channel, whatever the filters show,
 so a frame has the same verdict with or without ``--message``, ``--start`` or ``--end``.
 """
@@ -12,6 +13,7 @@ from __future__ import annotations
 
 import math
 import re
+from array import array
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Hashable, Iterator, NamedTuple, Optional
@@ -70,7 +72,7 @@ ERROR_CLASSES = ("tx timeout", "lost arbitration", "controller problem", "protoc
 
 
 class Selection(NamedTuple):
-    """What to show: frames by (id, 29-bit) (None: all), a time window (s from the log's first
+    """What to show: frames by (id, 29-bit) (None: all), a time window (s from the log's earliest
     frame), one channel (None: all), errors only."""
 
     ids: Optional[frozenset[tuple[int, bool]]] = None
@@ -83,7 +85,7 @@ class Selection(NamedTuple):
 class Inspected(NamedTuple):
     """One frame with what this DBC and the E2E checks make of it."""
 
-    t_s: float  # from the log's first frame
+    t_s: float  # from the log's earliest frame
     channel: str
     frame_id: int
     extended: bool
@@ -105,7 +107,7 @@ class Inspected(NamedTuple):
 
 
 class LogShape(NamedTuple):
-    """What the checking pass finds: the first frame's time stamp, the channels in order of
+    """What the checking pass finds: the earliest frame's time stamp, the channels in order of
     their first frame, those that carry this DBC's frames, and the control period the first
     HIL_CTRL START states (None: no START states one, as in a ``sil --bus-log`` log)."""
 
@@ -114,10 +116,13 @@ class LogShape(NamedTuple):
     dbc_channels: list[str]
     period_s: Optional[float] = None
     frames_to_end: Optional[int] = None  # frames up to the last one before scan's end_s
-    last_s: float = 0.0  # that last frame's time from the first
+    last_s: float = 0.0  # the latest time of those frames, from the earliest
     #: A log cut short (a writer killed, a full disk), read as far as it is whole: the one
     #: line that says so (``recordings.truncation``); None for a whole log.
     truncated: Optional[str] = None
+    #: Where the earliest frame is (``FILE:LINE``, a BLF's ``FILE: frame N``) when it is not the
+    #: first: times are from it, and a line says so.
+    earliest_at: str = ""
 
 
 def message_ids(codec: C.Codec, names: list[str]) -> Optional[frozenset[tuple[int, bool]]]:
@@ -171,21 +176,20 @@ def _frame_id(text: str, by_id: dict[tuple[int, bool], str], names: list[str]
 
 
 def scan(path: Path, codec: C.Codec, end_s: float = math.inf) -> LogShape:
-    """Read and check the whole log (``read_log_frames``): its first time stamp, channels,
-    the control period its first HIL_CTRL START states, and how many frames there are up to
-    the last one at most ``end_s`` after the first (the second pass need read no further)."""
-    t0: Optional[float] = None
+    """Read and check the whole log (``read_log_frames``): its earliest time stamp (a log need
+    not be in time order: two captures put one after the other, frames of two senders
+    stamped each by its own), channels, the control period its first HIL_CTRL START states,
+    and how many frames there are up to the last one at most ``end_s`` after the earliest
+    (the second pass need read no further)."""
     period_s: Optional[float] = None
     channels: dict[str, bool] = {}  # channel: carries this DBC's frames
-    frames_to_end = 0
-    last_s = 0.0
+    stamps = array("d")
+    earliest_at = ""
     cut: list[str] = []
-    for index, (stamp, channel, msg, _) in enumerate(read_log_frames(path, special=True,
-                                                                     cut=cut)):
-        t0 = stamp if t0 is None else t0
-        if stamp - t0 <= end_s:
-            frames_to_end = index + 1
-            last_s = stamp - t0
+    for stamp, channel, msg, where in read_log_frames(path, special=True, cut=cut):
+        if not stamps or stamp < min_stamp:
+            min_stamp, earliest_at = stamp, where if stamps else ""
+        stamps.append(stamp)
         frame = codec.frame_of(msg)
         channels[channel] = channels.get(channel, False) or frame is not None
         if (period_s is None and frame is not None and frame[0] == codec.ids.get(C.HIL_CTRL)
@@ -194,8 +198,14 @@ def scan(path: Path, codec: C.Codec, end_s: float = math.inf) -> LogShape:
             if (isinstance(record, C.HilCtrl) and record.crc_ok
                     and record.command == C.CMD_START and record.period_us):
                 period_s = record.period_us / 1e6
+    t0 = min(stamps) if stamps else None
+    frames_to_end, last_s = 0, 0.0
+    if t0 is not None:
+        for index, stamp in enumerate(stamps):
+            if stamp - t0 <= end_s:
+                frames_to_end, last_s = index + 1, max(last_s, stamp - t0)
     return LogShape(t0, list(channels), [c for c, ours in channels.items() if ours], period_s,
-                    frames_to_end, last_s, cut[0] if cut else None)
+                    frames_to_end, last_s, cut[0] if cut else None, earliest_at)
 
 
 def cycle_s(codec: C.Codec, name: str, period_s: Optional[float]) -> float:
@@ -481,11 +491,36 @@ class BusLoad(NamedTuple):
     bitrate_given: bool  # whether the DBC gives a Baudrate (else 500 kbit/s assumed)
     error_frames: int  # left out: their bits are not known (an error flag cuts a frame short)
     fd_frames: int  # left out: a CAN FD frame's data goes at another bitrate
+    window: str = "from the earliest frame to the latest"  # what the span is (``window``)
+
+
+def window(selection: Selection = Selection()) -> str:
+    """The time ``span_s`` measures, in words: ``from the earliest frame to the latest``, or
+    ``from --start 5 s to the latest frame up to --end 10 s``."""
+    start = ("the earliest frame" if selection.start_s == 0
+             else f"--start {selection.start_s:g} s")
+    if selection.end_s == math.inf:
+        return f"from {start} to the latest" + ("" if selection.start_s == 0 else " frame")
+    return f"from {start} to the latest frame up to --end {selection.end_s:g} s"
+
+
+def dbc_worst_case(codec: C.Codec, rows: list[Any], selection: Selection = Selection()
+                   ) -> tuple[Optional[float], str]:
+    """The DBC's worst-case load (``dbc check``'s ``rows``, a ``LoadRow`` per message) to set
+    the measured one against: the whole bus's, or with ``--message`` that of the DBC messages
+    it picks, and their names; None if it picks none of the DBC's."""
+    if selection.ids is None:
+        return sum(r.load_pct for r in rows), ""
+    names = [n for n, m in codec.messages.items()
+             if (m.frame_id, bool(m.is_extended_frame)) in selection.ids]
+    if not names:
+        return None, ""
+    return sum(r.load_pct for r in rows if r.name in names), ", ".join(names)
 
 
 def span_s(shape: LogShape, selection: Selection = Selection()) -> float:
-    """The time the measured load is over: from the log's first frame (or ``--start``) to its
-    last (or the last up to ``--end``)."""
+    """The time the measured load is over: from the log's earliest frame (or ``--start``) to
+    its latest (or the latest up to ``--end``)."""
     return max(0.0, shape.last_s - selection.start_s)
 
 
@@ -570,23 +605,27 @@ def bus_loads(codec: C.Codec, shape: LogShape, rows: list[StatsRow],
         loads.append(BusLoad(channel, bits, span,
                              bus_load_pct(bits, span, bitrate) if span > 0 else None, bitrate,
                              given, sum(r.count for r in mine if r.kind == ERROR_FRAME),
-                             sum(r.count for r in mine if r.fd)))
+                             sum(r.count for r in mine if r.fd), window(selection)))
     return loads
 
 
-def format_load(load: BusLoad, dbc_pct: float, several: bool = False) -> str:
-    """``bus load: 38.95 % of 500 kbit/s, ...``: the measured load, the bits and span it is
-    worked out from, and the DBC's worst case (``dbc_pct``) to set it against."""
+def format_load(load: BusLoad, dbc_pct: Optional[float], several: bool = False,
+                dbc_of: str = "") -> str:
+    """``bus load: 38.95 % of 500 kbit/s, ...``: the measured load, the bits and the window
+    (``load.window``) it is worked out over, and the DBC's worst case (``dbc_pct``, of the
+    messages ``dbc_of`` names where --message picks some: ``dbc_worst_case``) to set it
+    against; None: the frames shown are none of the DBC's messages."""
     rate = f"{load.bitrate_bps / 1000:g} kbit/s" + (
         "" if load.bitrate_given else " (the DBC gives no Baudrate; this bus's rate assumed)")
     figure = "-" if load.load_pct is None else f"{load.load_pct:.2f} %"
     out = ([f"{load.error_frames} error frames"] * bool(load.error_frames)
            + [f"{load.fd_frames} CAN FD frames"] * bool(load.fd_frames))
     left = f"; leaves out {' and '.join(out)}, whose bits it cannot count" if out else ""
+    worst = ("no message of the DBC shown to compare with" if dbc_pct is None else
+             f"the DBC's worst case{f' for {dbc_of}' if dbc_of else ''}: {dbc_pct:.2f} %")
     return (f"bus load{f' on {load.channel}' if several else ''}: {figure} of {rate}, "
             f"{load.bits} bits (55 + 10 n a frame, as dbc check counts) in the "
-            f"{load.span_s:.3f} s from the first frame to the last{left}; the DBC's worst "
-            f"case: {dbc_pct:.2f} %")
+            f"{load.span_s:.3f} s {load.window}{left}; {worst}")
 
 
 def late_note(shape: LogShape, rows: list[StatsRow]) -> str:

@@ -295,7 +295,7 @@ def test_stats_give_the_bus_load_the_frames_put_on_the_bus_over_the_logs_span(lo
     assert float(total_row(lines)[2]) == pytest.approx(whole, abs=0.01)
     assert lines[-1] == (f"bus load: {whole:.2f} % of 500 kbit/s, {sum(bits.values())} bits "
                          f"(55 + 10 n a frame, as dbc check counts) in the {span:.3f} s from "
-                         f"the first frame to the last; the DBC's worst case: "
+                         f"the earliest frame to the latest; the DBC's worst case: "
                          f"{check(DBC_PATH).total_load_pct:.2f} %")
     # over a window: --start to the last frame up to --end, the frames --message picks
     _, lines, _ = frames(capsys, log, "--stats", "--start", "0.5", "--end", "0.6",
@@ -303,6 +303,12 @@ def test_stats_give_the_bus_load_the_frames_put_on_the_bus_over_the_logs_span(lo
     _, rows = stats_table(lines)
     assert rows["WHEEL_SPEED"]["load %"] == f"{100 * 51 * 105 / 0.1 / 500e3:.2f}"
     assert " 5355 bits " in lines[-1] and " in the 0.100 s " in lines[-1]
+    # the line says that window, and sets the load against WHEEL_SPEED's worst case alone
+    wheel = next(r for r in check(DBC_PATH).rows if r.name == "WHEEL_SPEED").load_pct
+    assert lines[-1].endswith(" in the 0.100 s from --start 0.5 s to the latest frame up to "
+                              f"--end 0.6 s; the DBC's worst case for WHEEL_SPEED: {wheel:.2f} %")
+    _, lines, _ = frames(capsys, log, "--stats", "--start", "0.5")
+    assert f" in the {span - 0.5:.3f} s from --start 0.5 s to the latest frame; " in lines[-1]
 
 
 def test_message_filter_takes_names_and_ids_and_repeats(log, capsys):
@@ -326,6 +332,50 @@ def test_time_window_counts_from_the_first_frame_and_keeps_its_ends(log, capsys)
                          "--message", "WHEEL_SPEED")
     _, rows = stats_table(stats)
     assert rows["WHEEL_SPEED"]["count"] == "51" and list(rows) == ["WHEEL_SPEED"]
+
+
+def test_frames_stamped_before_the_first_line_are_all_counted_from_the_earliest(log, tmp_path,
+                                                                                 capsys):
+    """Two captures put one after the other, the second on can1 and 1 s earlier, with a CRC
+    error in it: every frame is listed, counted and found by --errors, times from the earliest
+    stamp, the span from the earliest frame to the latest; and a log whose first two lines
+    are swapped loses neither."""
+    head = log.read_text().splitlines()[:200]
+    second = []
+    for line in head:
+        stamp, _, ident, data = candump_line(line)
+        second.append(f"({stamp - 1:.6f}) can1 {ident:03X}#{data.hex().upper()} R")
+    i = index_of(second, "ESC_CMD", 3)
+    stamp, _, ident, data = candump_line(second[i])
+    second[i] = f"({stamp:.6f}) can1 {ident:03X}#{bytes([data[0] ^ 1]).hex().upper()}" \
+                f"{data[1:].hex().upper()} R"
+    path = tmp_path / "two.log"
+    path.write_text("\n".join(head + second) + "\n")
+    t0 = candump_line(second[0])[0]
+    code, lines, err = frames(capsys, path)
+    assert code == 0 and len(lines) == 400
+    assert "earliest" in err and f"{path}:201" in err  # said once where times count from
+    assert sorted(float(r["t"]) for r in parsed(lines))[0] == 0.0
+    assert float(parsed(lines)[0]["t"]) == pytest.approx(candump_line(head[0])[0] - t0,
+                                                         abs=1.5e-6)
+    code, found, _ = frames(capsys, path, "--errors")
+    assert code == 0 and len(found) == 1 and "can1" in found[0] and "CRC error" in found[0]
+    assert float(parsed(found)[0]["t"]) == pytest.approx(stamp - t0, abs=1.5e-6)
+    code, on_can1, _ = frames(capsys, path, "--log-channel", "can1")
+    assert code == 0 and len(on_can1) == 200
+    code, table, _ = frames(capsys, path, "--stats")
+    assert code == 0 and total_row(table)[:2] == ["total", "400"]
+    assert any(line.startswith("can1 ") for line in table)
+    span = candump_line(head[-1])[0] - t0
+    assert all(f" in the {span:.3f} s " in line for line in table if line.startswith("bus load"))
+
+    swapped = log.read_text().splitlines()[:40]
+    swapped[0], swapped[1] = swapped[1], swapped[0]
+    path.write_text("\n".join(swapped) + "\n")
+    code, lines, _ = frames(capsys, path)
+    assert code == 0 and [r["id"] for r in parsed(lines)] == [
+        f"{candump_line(x)[2]:03X}" for x in swapped]
+    assert float(parsed(lines)[1]["t"]) == 0.0
 
 
 def test_a_log_of_two_buses_shows_channels_and_log_channel_picks_one(log, tmp_path, capsys):
