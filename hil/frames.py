@@ -184,11 +184,11 @@ def scan(path: Path, codec: C.Codec, end_s: float = math.inf) -> LogShape:
     period_s: Optional[float] = None
     channels: dict[str, bool] = {}  # channel: carries this DBC's frames
     stamps = array("d")
-    earliest_at = ""
+    earliest, earliest_at = math.inf, ""  # the earliest frame after the first, and where
     cut: list[str] = []
     for stamp, channel, msg, where in read_log_frames(path, special=True, cut=cut):
-        if not stamps or stamp < min_stamp:
-            min_stamp, earliest_at = stamp, where if stamps else ""
+        if stamps and stamp < min(stamps[0], earliest):
+            earliest, earliest_at = stamp, where
         stamps.append(stamp)
         frame = codec.frame_of(msg)
         channels[channel] = channels.get(channel, False) or frame is not None
