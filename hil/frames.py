@@ -93,7 +93,8 @@ class Inspected(NamedTuple):
     data: bytes
     name: Optional[str]  # the DBC message; None for a frame not of this DBC
     error: str  # "" (ok, or not this DBC's), CRC, JUMP, REPEAT, INVALID or MALFORMED
-    verdict: str  # "ok", "CRC error ...", "counter jump by N ...", ...; "" if not this DBC's
+    verdict: str  # "ok", "CRC error ...", "counter jump A -> B (N frames lost)", ...; "" if
+    #  not this DBC's
     #  or a message without the E2E signals (``Codec.has_e2e``)
     gap_s: Optional[float]  # since the previous frame of its id on its channel (``Gaps``);
     #  None: the first, or a malformed frame
@@ -295,8 +296,7 @@ def inspect(path: Path, codec: C.Codec, t0: float, period_s: Optional[float] = N
                 bad_since_good[key] = 0
                 if status == e2e.STATUS_WRONG_SEQUENCE:
                     error = JUMP
-                    delta = (counter - previous + e2e.COUNTER_MODULO) % e2e.COUNTER_MODULO
-                    verdict = f"counter jump by {delta} ({previous} -> {counter})"
+                    verdict = jump_verdict(previous, counter, bad)
                 elif status == e2e.STATUS_REPEATED:
                     error = REPEAT
                     verdict = f"repeated counter {counter}"
@@ -308,6 +308,16 @@ def inspect(path: Path, codec: C.Codec, t0: float, period_s: Optional[float] = N
         yield Inspected(stamp - t0, channel, msg.arbitration_id, bool(msg.is_extended_id),
                         bool(msg.is_fd), data, name, error, verdict,
                         gaps.since((*key, ""), stamp, error == MALFORMED), cycle)
+
+
+def jump_verdict(previous: int, counter: int, bad: int = 0) -> str:
+    """``counter jump 2 -> 4 (1 frame lost)``: the frames the counter stepped over (modulo
+    15: 5 -> 1 is 10 lost), less the ``bad`` ones since the last good frame, which came (with
+    a CRC error or the wrong length) and are reported at their own frames."""
+    delta = (counter - previous) % e2e.COUNTER_MODULO
+    lost = delta - 1 - bad
+    besides = f", besides {bad} with an error" if bad else ""
+    return f"counter jump {previous} -> {counter} ({lost} frame{'s' * (lost != 1)} lost{besides})"
 
 
 def shown(frame: Inspected, selection: Selection) -> bool:

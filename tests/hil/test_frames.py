@@ -187,8 +187,39 @@ def test_a_frame_left_out_is_a_counter_jump_at_the_next_one(log, tmp_path, capsy
     assert len(found) == 1
     t, ident, rest = found[0]
     assert ident == 0x110 and t == pytest.approx(at["t"] - t0, abs=1.5e-6)
-    assert rest.endswith(f"E2E counter jump by 2 ({at['before']} -> {at['counter']}); late: "
-                         "4.00 ms after the previous (cycle 2 ms)")
+    assert rest.endswith(f"E2E counter jump {at['before']} -> {at['counter']} (1 frame lost); "
+                         "late: 4.00 ms after the previous (cycle 2 ms)")
+
+
+def _with_counters(counters, bad=()):
+    """A candump log of WHEEL_SPEED frames 2 ms apart with these alive counters, each with its
+    CRC (those at the indices ``bad``: a wrong one)."""
+    from firmware import e2e
+
+    lines = []
+    for i, counter in enumerate(counters):
+        data = bytearray(DB.get_message_by_name("WHEEL_SPEED").encode(
+            {"WHEEL_SPEED_CRC": 0, "WHEEL_SPEED_Counter": 0, "HallPeriod": 1000,
+             "HallEdges": i}))
+        e2e.protect(0x120, data, counter)
+        data[0] ^= 0xFF * (i in bad)
+        lines.append(f"({1798134472 + i * 0.002:.6f}) can0 120#{data.hex().upper()} R")
+    return "\n".join(lines) + "\n"
+
+
+def test_a_counter_jump_says_how_many_frames_were_lost_counting_modulo_15(tmp_path, capsys):
+    """2 -> 4 is one frame lost, 5 -> 1 (the counter wraps at 15) ten; a frame between with a
+    CRC error came, and is no lost one; 15 is no counter value (its own verdict)."""
+    path = tmp_path / "jumps.log"
+    path.write_text(_with_counters([1, 2, 4, 5, 1, 2, 3, 5, 6, 15], bad=(6,)))
+    verdicts = [rest.split("E2E ")[1] for _, _, rest in errors_of(capsys, path)]
+    assert verdicts[:3] == ["counter jump 2 -> 4 (1 frame lost)",
+                            "counter jump 5 -> 1 (10 frames lost)"] + verdicts[2:3]
+    assert verdicts[2].startswith("CRC error")
+    assert verdicts[3:] == ["counter jump 2 -> 5 (1 frame lost, besides 1 with an error)",
+                            "invalid counter 15 (0..14)"]
+    _, table, _ = frames(capsys, path, "--stats")
+    assert any("1 frames with an invalid alive counter (15)" in line for line in table)
 
 
 def test_a_frame_sent_twice_is_a_repeated_counter(log, tmp_path, capsys):
@@ -602,6 +633,10 @@ def test_help_explains_the_line_and_gives_examples(capsys):
     assert done.value.code == 0
     assert "usage: regen-hil dbc frames" in text and "examples:" in text
     assert "regen-hil dbc frames capture.blf --stats" in text
+    # every verdict a line can end with is named (a test above prints each)
+    flat = " ".join(text.split())
+    assert all(v in flat for v in ("ok, CRC error", "counter jump A -> B (N frames lost",
+                                   "repeated counter", "invalid counter 15"))
 
 
 def test_a_message_name_or_3_digit_id_picks_no_29_bit_frame_of_that_id(log, tmp_path, capsys):
