@@ -190,8 +190,10 @@ class ReplayNode:
         self.stats = LinkStats()
         self.recorder = SignalRecorder(out_dir / "replay.csv", COLUMNS)
         self.log = BusLog(out_dir / "bus.log", period_s, lockstep=False, schedule={}, order=())
-        # The replayed session's times are the recording's, from its first frame, counted from
-        # the whole wall-clock second the replay starts at (a date for log2asc and the like).
+        # The replayed session's times are the recording's, from its first frame (a bench
+        # CSV's: the step's number times the period), counted from the whole wall-clock second
+        # the replay starts at (a date for log2asc and the like; summary.json's
+        # bus_log_start_s).
         self.log_start_s = float(int(time.time()))
         self._last_stamp: Optional[float] = None  # of the last frame into bus.log
         self.start_requested = self.stop_requested = False
@@ -610,6 +612,9 @@ def _summary(status: str, recording: Path, scenario: Scenario, is_log: bool,
         "input_timeouts": (firmware_report.get("input_timeouts", {}) if faults_from == "report"
                            else None),
         "link": (node.stats if node else LinkStats()).as_dict(),
+        # bus.log's time origin, as a run's: a frame's stamp less this is its step's time from
+        # the recording's first frame (ReplayNode.log_start_s)
+        "bus_log_start_s": node.log_start_s if node else None,
         # What the firmware found in the recorded frames it took (its own link counters).
         "inputs_e2e": ({k: firmware_report["link"][k]
                         for k in ("received", "crc_errors", "counter_jumps")}

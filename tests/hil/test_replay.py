@@ -1150,3 +1150,23 @@ def test_a_firmware_node_interrupted_alone_says_interrupted_as_run_does(virtual_
     assert s["status"] == "interrupted: the firmware node was interrupted (a signal to it)", \
         s["status"]
     assert json.loads((out / "firmware.json").read_text())["status"] == "interrupted"
+
+
+def test_a_replays_bus_log_carries_the_recordings_times_from_bus_log_start_s(sil_bus_log,
+                                                                           tmp_path):
+    """Each step's inputs at its recorded SENSOR_ADC's time from the recording's first frame,
+    counted from summary.json's bus_log_start_s (as a run's), the firmware's answers after."""
+    out = tmp_path / "replay"
+    assert main(["replay", str(sil_bus_log), "--duration", "0.2", "--out", str(out),
+                 "--no-progress"]) == 0
+    start = summary(out)["bus_log_start_s"]
+    assert start == int(start) and abs(start - time.time()) < 600
+
+    def adc_times(log, origin=None):
+        stamps = [float(ln.split()[0].strip("()")) for ln in log.read_text().splitlines()]
+        origin = stamps[0] if origin is None else origin
+        return [round(s - origin, 6) for s, ln in zip(stamps, log.read_text().splitlines())
+                if " 110#" in ln]
+
+    replayed = adc_times(out / "bus.log", start)
+    assert replayed == adc_times(sil_bus_log)[:len(replayed)] and len(replayed) == 100
