@@ -76,11 +76,18 @@ class _Lines:
     _CYCLE = re.compile(r'^BA_\s+"GenMsgCycleTime"\s+BO_\s+(\d+)\s')
     _START = re.compile(r'^BA_\s+"GenSigStartValue"\s+SG_\s+(\d+)\s+(\w+)\s')
     _KEYWORD = re.compile(r"^[A-Z][A-Z_]*\b")  # a top-level DBC section ends a message block
+    #: An attribute's assignment and its object: the network, a node, message, signal or
+    #: environment variable.
+    _BA = re.compile(r'^BA_\s+"(\w+)"\s+(?:(BU_)\s+(\w+)|(BO_)\s+(\d+)|(SG_)\s+(\d+)\s+(\w+)'
+                     r'|(EV_)\s+(\w+))?')
 
     def __init__(self, text: str) -> None:
         self.blocks: list[_Block] = []
         self.cycle: dict[int, int] = {}
         self.start: dict[tuple[int, str], int] = {}  # (id, signal): its GenSigStartValue line
+        #: (attribute, object kind, object...): the lines assigning it, in order (cantools
+        #: keeps the last; the cycle and start lines above are the last too).
+        self.assigned: dict[tuple[str, ...], list[int]] = {}
         current: Optional[_Block] = None
         for number, line in enumerate(text.split("\n"), 1):
             if m := self._BO.match(line):
@@ -88,10 +95,14 @@ class _Lines:
                 self.blocks.append(current)
             elif current is not None and (m := self._SG.match(line)):
                 current.signals.setdefault(m.group(1), []).append(number)
-            elif m := self._CYCLE.match(line):
-                self.cycle.setdefault(int(m.group(1)), number)
-            elif m := self._START.match(line):
-                self.start.setdefault((int(m.group(1)), m.group(2)), number)
+            elif m := self._BA.match(line):
+                key = tuple(g for g in m.groups() if g is not None)
+                self.assigned.setdefault(key, []).append(number)
+                if c := self._CYCLE.match(line):
+                    self.cycle[int(c.group(1))] = number
+                elif c := self._START.match(line):
+                    self.start[(int(c.group(1)), c.group(2))] = number
+                current = None
             elif self._KEYWORD.match(line):
                 current = None
 
@@ -157,6 +168,29 @@ def _duplicates(db: cantools.database.can.Database, blocks: list[Optional[_Block
                 found.append((at[n - 1] if len(at) >= n else line(i),
                               f"{where}: signal {sig.name} is defined twice"
                               + (f" (first at line {at[0]})" if at else "")))
+    return found
+
+
+def _assigned_twice(db: cantools.database.can.Database, lines: _Lines
+                    ) -> list[tuple[int, str]]:
+    """(line, text) for each ``BA_`` that assigns an attribute to an object (the network, a
+    node, message or signal) a second time: cantools keeps the later value without a word."""
+    names = {dbc_id(m): m.name for m in db.messages}
+    found = []
+    for key, at in lines.assigned.items():
+        name, kind, *obj = key + ("",) if len(key) == 1 else key
+        if kind == "BO_":
+            what = f"{names.get(int(obj[0]), 'message')} (0x{int(obj[0]) & 0x1FFFFFFF:03X})"
+        elif kind == "SG_":
+            what = (f"{names.get(int(obj[0]), 'message')} (0x{int(obj[0]) & 0x1FFFFFFF:03X}) "
+                    f"signal {obj[1]}")
+        elif kind:
+            what = f"{'node' if kind == 'BU_' else 'environment variable'} {obj[0]}"
+        else:
+            what = "the network"
+        for line in at[1:]:
+            found.append((line, f"{what}: attribute {name} assigned again (first at line "
+                                f"{at[0]}); cantools keeps the later value"))
     return found
 
 
@@ -256,6 +290,11 @@ def check(path: Path, control_period_s: Optional[float] = None) -> CheckResult:
                     fatal=True)
         strict_db = None
 
+    for line, message in _assigned_twice(db, lines):
+        problem(line, message)
+    # A DBC that gives signals their start values (README: this one gives every signal one)
+    # must give each: a receiver's C code starts one without it at the definition's default.
+    starts = any(key[:2] == ("GenSigStartValue", "SG_") for key in lines.assigned)
     nodes = {n.name for n in db.nodes}
     bitrate, given = bitrate_bps(db)
     rows: list[LoadRow] = []
@@ -298,6 +337,8 @@ def check(path: Path, control_period_s: Optional[float] = None) -> CheckResult:
                 problem(lines.start.get((dbc_id(msg), sig.name), line),
                         f"{at}: GenSigStartValue {sig.raw_initial:g} (raw) is {initial:g}, "
                         f"outside [{sig.minimum:g}|{sig.maximum:g}]")
+            if starts and once and (dbc_id(msg), sig.name) not in lines.start:
+                problem(line, f"{at}: no GenSigStartValue (the DBC gives its other signals one)")
             if not sig.unit and not sig.choices and not sig.name.endswith(("_CRC", "_Counter")) \
                     and sig.length > 1:
                 problem(line, f"{at}: no unit and no value table")

@@ -143,6 +143,34 @@ def test_a_start_value_outside_its_signals_range_is_a_problem_at_its_line(tmp_pa
         "outside [0|100]"]
 
 
+def test_an_attribute_assigned_twice_and_a_signal_left_without_a_start_value_are_problems(
+        tmp_path):
+    """HallPeriod's start value line turned into one of HallEdges, before HallEdges' own:
+    cantools keeps the later value without a word and HallPeriod has none; both at their lines.
+    The Baudrate written twice is the network's attribute assigned again."""
+    text = C.DBC_PATH.read_text()
+    period = 'BA_ "GenSigStartValue" SG_ 288 HallPeriod 65535;'
+    edges = 'BA_ "GenSigStartValue" SG_ 288 HallEdges 0;'
+    rate = 'BA_ "Baudrate" 500000;'
+    assert period in text and edges in text and rate in text
+    bad = tmp_path / "twice.dbc"
+    bad.write_text(text.replace(period, 'BA_ "GenSigStartValue" SG_ 288 HallEdges 3;')
+                   .replace(rate, rate + "\n" + rate))
+    lines = bad.read_text().splitlines()
+    first_rate, second_edges = lines.index(rate) + 1, lines.index(edges) + 1
+    first_edges = lines.index('BA_ "GenSigStartValue" SG_ 288 HallEdges 3;') + 1  # HallPeriod's
+    sg = next(i for i, x in enumerate(lines, 1) if x.strip().startswith("SG_ HallPeriod "))
+    assert check(bad).problems == [
+        f"{bad}:{first_rate + 1}: the network: attribute Baudrate assigned again (first at line "
+        f"{first_rate}); cantools keeps the later value",
+        f"{bad}:{second_edges}: WHEEL_SPEED (0x120) signal HallEdges: attribute "
+        f"GenSigStartValue assigned again (first at line {first_edges}); cantools keeps the "
+        "later value",
+        f"{bad}:{sg}: WHEEL_SPEED (0x120) signal HallPeriod: no GenSigStartValue (the DBC "
+        "gives its other signals one)"]
+    assert main(["dbc", "check", str(bad)]) == 1
+
+
 def test_fault_codes_and_states_have_the_firmwares_names():
     """cantools, CANalyzer and the like print LastFaultCode and State by name: the same names,
     in the same order, as the firmware's fault and state tables."""
