@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import contextlib
 import errno
 import faulthandler
 import math
@@ -290,12 +291,16 @@ def build_parser() -> argparse.ArgumentParser:
                "  regen-hil dbc frames capture.asc --errors      # only the frames with an error\n"
                "  regen-hil dbc frames capture.blf --stats       # periods and errors per message\n"
                "  regen-hil dbc frames runs/RUN/bus.log | grep -v 'E2E ok$'\n"
+               "  candump -L can0 | regen-hil dbc frames - --stats   # Ctrl-C: the table\n"
                "\n"
                "a line (one per frame):\n"
                "  0.004480  100  ESC_CMD(ESC_CMD_CRC: 124, ESC_CMD_Counter: 2, SupercapSwitch: "
                "Closed, BrakeLight: Off, MotorCurrentCmd: 0.00 A, SupercapCurrentCmd: 0.00 A)  "
                "E2E ok")
-    frames.add_argument("log", type=Path, metavar="LOG", help="bus log (.log, .asc, .blf)")
+    frames.add_argument("log", type=Path, metavar="LOG",
+                        help="bus log (.log, .asc, .blf); - for standard input, or a pipe: "
+                             "read to its end (or Ctrl-C) first, its format told by its first "
+                             "bytes (candump -L can0 | regen-hil dbc frames -)")
     frames.add_argument("--message", action="append", default=[], metavar="NAME",
                         help="only this message: a DBC name, or an id in hex as candump "
                              "writes it, also one not in the DBC (110, or 0x110; 00000110, 8 "
@@ -945,7 +950,7 @@ def cmd_dbc(args: argparse.Namespace) -> int:
 def cmd_dbc_frames(args: argparse.Namespace) -> int:
     from . import frames
     from .codec import Codec
-    from .recordings import check_recording_path
+    from .recordings import check_recording_path, is_stream, spooled_log, stream_name
 
     for option in ("start", "end"):
         value = getattr(args, option)
@@ -956,7 +961,9 @@ def cmd_dbc_frames(args: argparse.Namespace) -> int:
     if args.stats and args.errors:
         raise UserError("--errors lists the frames with an error; --stats counts them already: "
                         "give one of the two")
-    check_recording_path(args.log)
+    stream = is_stream(args.log)
+    if not stream:
+        check_recording_path(args.log)
     if args.dbc is not None:
         from .dbc_check import usable_database
 
@@ -966,12 +973,24 @@ def cmd_dbc_frames(args: argparse.Namespace) -> int:
         frames.message_ids(codec, args.message),
         args.start if args.start is not None else 0.0,
         args.end if args.end is not None else math.inf, args.log_channel, args.errors)
-    shape = frames.begin(args.log, codec, selection)
+    # A pipe or standard input is read to its end into a file first: the log is checked whole
+    # before a line is printed, then read again.
+    with spooled_log(args.log) if stream else contextlib.nullcontext(args.log) as log:
+        return _dbc_frames(args, codec, selection, log, stream_name(args.log))
+
+
+def _dbc_frames(args: argparse.Namespace, codec: Any, selection: Any, log: Path,
+                name: str) -> int:
+    """``dbc frames`` of the log at ``log`` (a stream's spooled copy), named ``name``."""
+    from . import frames
+
+    shape = frames.begin(log, codec, selection)
     if shape.truncated:  # what a crashed rig recorded is still read: said first, on stderr
-        print(f"regen-hil: {args.log}: {shape.truncated}", file=sys.stderr, flush=True)
+        print(f"regen-hil: {name}: {shape.truncated}", file=sys.stderr, flush=True)
     if shape.earliest_at:  # two captures put one after the other, say
-        print(f"regen-hil: {args.log}: not in time order: times are from its earliest frame, "
-              f"{shape.earliest_at}, not its first line", file=sys.stderr, flush=True)
+        print(f"regen-hil: {name}: not in time order: times are from its earliest frame, "
+              f"{shape.earliest_at.replace(str(log), name)}, not its first line",
+              file=sys.stderr, flush=True)
     note = frames.period_note(codec, shape)
     picked = ([f"--message {m}" for m in args.message]
               + [f"--{o} {getattr(args, o):g}" for o in ("start", "end")
@@ -979,12 +998,12 @@ def cmd_dbc_frames(args: argparse.Namespace) -> int:
               + [f"--log-channel {args.log_channel}"] * (args.log_channel is not None)
               + ["--errors"] * args.errors)
     # grep's convention: exit 1 when nothing matched (a log with no frame at all is refused).
-    nothing = f"regen-hil: {args.log}: no frame matches {' '.join(picked) or 'the selection'}"
+    nothing = f"regen-hil: {name}: no frame matches {' '.join(picked) or 'the selection'}"
     if args.stats:
         from .codec import DBC_PATH
         from .dbc_check import check
 
-        rows = frames.stats(args.log, codec, selection, shape)
+        rows = frames.stats(log, codec, selection, shape)
         print(frames.format_stats(rows))
         loads = frames.bus_loads(codec, shape, rows, selection)
         dbc_pct, dbc_of = frames.dbc_worst_case(  # as the nodes send
@@ -1003,7 +1022,7 @@ def cmd_dbc_frames(args: argparse.Namespace) -> int:
         print(f"regen-hil: {note}", file=sys.stderr)
     write = sys.stdout.write
     shown = 0
-    for line in frames.frame_lines(args.log, codec, selection, shape):
+    for line in frames.frame_lines(log, codec, selection, shape):
         write(line + "\n")
         shown += 1
     if not shown:

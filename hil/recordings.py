@@ -15,10 +15,14 @@ readers check every field and raise ``UserError`` naming the file, line and fiel
 
 from __future__ import annotations
 
+import contextlib
 import csv
 import io
 import math
 import re
+import stat
+import sys
+import tempfile
 from fractions import Fraction
 from pathlib import Path
 from typing import Any, Callable, Iterable, Iterator, NamedTuple, Optional
@@ -643,9 +647,70 @@ def check_recording_path(path: Path, bench_csv: bool = False) -> None:
         raise UserError(f"expected {kinds}{convert}", str(path))
 
 
+def is_stream(path: Path) -> bool:
+    """Whether ``path`` is standard input (``-``) or a pipe, FIFO or terminal to read a log
+    from as it comes (``/dev/stdin``, a shell's ``<(...)``), not a file to read twice."""
+    if str(path) == "-":
+        return True
+    try:
+        mode = path.stat().st_mode
+    except OSError:
+        return False
+    return stat.S_ISFIFO(mode) or stat.S_ISCHR(mode) or stat.S_ISSOCK(mode)
+
+
+def stream_name(path: Path) -> str:
+    """How messages name a log: ``<stdin>`` for ``-``, else its path."""
+    return "<stdin>" if str(path) == "-" else str(path)
+
+
+@contextlib.contextmanager
+def spooled_log(path: Path) -> Iterator[Path]:
+    """A bus log read from a stream (``is_stream``: ``-`` for standard input) into a temporary
+    file, named for its format as its first bytes show it (a BLF's signature, an ASC header,
+    else candump text), so the log can be checked whole and then read again as a file is.
+    Read to the stream's end, or to a Ctrl-C (a live ``candump -L can0 | ...``: what came
+    before it is the log, a last line cut in half left out as a log cut short is). Errors
+    name the stream (``<stdin>:3: ...``), not the temporary file."""
+    label = stream_name(path)
+    with tempfile.TemporaryDirectory(prefix="regen-hil-") as folder:
+        spool = Path(folder) / "stdin.log"
+        try:
+            with (open(sys.stdin.fileno(), "rb", closefd=False) if str(path) == "-"
+                  else path.open("rb")) as stream, spool.open("wb") as out:
+                try:
+                    while chunk := stream.read1(1 << 16):
+                        out.write(chunk)
+                except KeyboardInterrupt:
+                    pass  # the end of a live capture
+        except OSError as exc:
+            raise UserError(f"cannot read: {exc.strerror or exc}", label) from None
+        with spool.open("rb") as f:
+            kind = _format_of(f.read(4096)) or ".log"
+        named = spool.rename(spool.with_suffix(kind))
+        try:
+            yield named
+        except UserError as exc:
+            raise UserError(str(exc).replace(str(named), label)) from None
+
+
 #: What the first line of an ASC log starts with (its header, or a comment).
 ASC_FIRST_LINE = re.compile(r"(?:date\s|base\s+(?:hex|dec)\b|begin\s+triggerblock\b)",
                             re.IGNORECASE)
+
+
+def _format_of(start: bytes) -> Optional[str]:
+    """The suffix of the bus log format a file's first bytes are (a BLF's signature, an ASC
+    header's first line, a candump frame's line), None if they show none."""
+    first = next((line.strip() for line in start.decode("utf-8", "replace").splitlines()
+                  if line.strip()), "")
+    if start.startswith(BLF_SIGNATURE):
+        return ".blf"
+    if ASC_FIRST_LINE.match(first):
+        return ".asc"
+    if CANDUMP_LINE.fullmatch(first):
+        return ".log"
+    return None
 
 
 def _refuse_misnamed(path: Path) -> None:
@@ -657,17 +722,8 @@ def _refuse_misnamed(path: Path) -> None:
             start = f.read(4096)
     except OSError as exc:
         raise UserError(f"cannot read: {exc.strerror or exc}", str(path)) from None
-    first = next((line.strip() for line in start.decode("utf-8", "replace").splitlines()
-                  if line.strip()), "")
-    if start.startswith(BLF_SIGNATURE):
-        kind = ".blf"
-    elif ASC_FIRST_LINE.match(first):
-        kind = ".asc"
-    elif CANDUMP_LINE.fullmatch(first):
-        kind = ".log"
-    else:
-        return
-    if kind != suffix:
+    kind = _format_of(start)
+    if kind is not None and kind != suffix:
         names = {".blf": "a BLF file (it starts with LOGG)", ".asc": "a Vector ASC log (its "
                  "first line is an ASC header's)", ".log": "a candump -L log (its first line "
                  "is a candump frame's)"}

@@ -626,6 +626,61 @@ def test_a_pipe_closed_before_a_short_output_ends_it_quietly(log):
     assert err == "" and proc.returncode == 1
 
 
+def test_a_log_on_standard_input_or_a_pipe_reads_as_the_file_does(logs, tmp_path, capsys):
+    """`head log | regen-hil dbc frames -`, `/dev/stdin` or a FIFO: the same lines as from the
+    file, any of the three formats (told by its first bytes); a bad line named as
+    <stdin>'s."""
+    import threading
+
+    for fmt, path in logs.items():
+        _, expected, _ = frames(capsys, path, "--stats")
+        for name in ("-", "/dev/stdin"):
+            done = subprocess.run([sys.executable, "-m", "hil", "dbc", "frames", name,
+                                   "--stats"], input=path.read_bytes(), capture_output=True,
+                                  timeout=120)
+            assert done.returncode == 0 and done.stdout.decode().splitlines() == expected, fmt
+    _, expected, _ = frames(capsys, logs["candump"], "--errors")
+    fifo = tmp_path / "fifo"
+    os.mkfifo(fifo)
+    writer = threading.Thread(target=lambda: fifo.write_bytes(logs["candump"].read_bytes()))
+    writer.start()
+    assert frames(capsys, fifo, "--start", "1")[:2] == frames(capsys, logs["candump"],
+                                                              "--start", "1")[:2]
+    writer.join(timeout=60)
+    done = subprocess.run([sys.executable, "-m", "hil", "dbc", "frames", "-"],
+                          input=b"(1.000000) can0 120#00\nnot a frame\n", capture_output=True,
+                          timeout=120)
+    assert done.returncode == 2 and done.stdout == b""
+    assert done.stderr.decode().startswith("regen-hil: error: <stdin>:2: not a readable bus "
+                                           "log"), done.stderr
+
+
+def test_a_live_capture_piped_in_is_read_up_to_ctrl_c(log):
+    """`candump -L can0 | regen-hil dbc frames -`, then Ctrl-C: what came is the log."""
+    import signal
+    import time
+
+    env = {k: v for k, v in os.environ.items() if k != "PYTHONUNBUFFERED"}
+    proc = subprocess.Popen([sys.executable, "-m", "hil", "dbc", "frames", "-", "--stats"],
+                            stdin=subprocess.PIPE, stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, env=env)
+    lines = log.read_text().splitlines(True)[:100]
+    proc.stdin.write("".join(lines).encode() + b"(1798134472.9) can0 12")  # a line cut off
+    proc.stdin.flush()
+    wchan = f"/proc/{proc.pid}/wchan"
+    for _ in range(600):  # until it waits on the pipe for more (not a timing of it)
+        with open(wchan) as f:
+            if "pipe" in f.read():
+                break
+        time.sleep(0.1)
+    proc.send_signal(signal.SIGINT)
+    out, err = proc.communicate(timeout=120)
+    proc.stdin.close()
+    assert proc.returncode == 0, err
+    assert total_row(out.decode().splitlines())[:2] == ["total", "100"]
+    assert "truncated: its last line 101 has no end of line" in err.decode()
+
+
 def test_help_explains_the_line_and_gives_examples(capsys):
     with pytest.raises(SystemExit) as done:
         main(["dbc", "frames", "--help"])
