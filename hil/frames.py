@@ -94,8 +94,7 @@ class Inspected(NamedTuple):
     name: Optional[str]  # the DBC message; None for a frame not of this DBC
     error: str  # "" (ok, or not this DBC's), CRC, JUMP, REPEAT, INVALID or MALFORMED
     verdict: str  # "ok", "CRC error ...", "counter jump A -> B (N frames lost)", ...; "" if
-    #  not this DBC's
-    #  or a message without the E2E signals (``Codec.has_e2e``)
+    #  not this DBC's or a message without the E2E signals (``Codec.has_e2e``)
     gap_s: Optional[float]  # since the previous frame of its id on its channel (``Gaps``);
     #  None: the first, or a malformed frame
     cycle_s: float  # the DBC's cycle time, 0 for an event message or a foreign frame
