@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import contextlib
 import errno
 import faulthandler
 import math
@@ -265,11 +266,13 @@ def build_parser() -> argparse.ArgumentParser:
         help="print a bus log's frames decoded, with their E2E verdicts, or --stats per message",
         description="Print each frame of a bus log (candump -L .log, Vector .asc or .blf: a\n"
                     "run's bus.log or a bench capture) on one line, decoded with the project's\n"
-                    "DBC (or --dbc FILE's): time in seconds from the log's first frame, the channel where the log\n"
-                    "has several, the id in hex, the message and its signals (units, value-table\n"
-                    "names, FaultBits' set bits by name), then the E2E verdict: ok, CRC error,\n"
-                    "counter jump by N (frames lost before it), repeated counter (a stale\n"
-                    "frame);"
+                    "DBC (or --dbc FILE's): time in seconds from the log's earliest frame (it\n"
+                    "need not be the first line), the channel where the log has several, the\n"
+                    "id in hex, the message and its signals (units, value-table names,\n"
+                    "FaultBits' set bits by name), then the E2E verdict: ok, CRC error,\n"
+                    "counter jump A -> B (N frames lost: the counter runs 0..14, so 2 -> 4 is\n"
+                    "1 lost, 5 -> 1 is 10), repeated counter (a stale frame), invalid counter\n"
+                    "15 (0..14: 15 is no counter value);"
                     " and \"; late: ...\" where a frame came more than 1.5 cycle times\n"
                     "(GenMsgCycleTime; in a log whose HIL_CTRL START states another control\n"
                     "period, the cycle the nodes send at it) after the previous one of its id.\n"
@@ -291,20 +294,24 @@ def build_parser() -> argparse.ArgumentParser:
                "  regen-hil dbc frames capture.asc --errors      # only the frames with an error\n"
                "  regen-hil dbc frames capture.blf --stats       # periods and errors per message\n"
                "  regen-hil dbc frames runs/RUN/bus.log | grep -v 'E2E ok$'\n"
+               "  candump -L can0 | regen-hil dbc frames - --stats   # Ctrl-C: the table\n"
                "\n"
                "a line (one per frame):\n"
                "  0.004480  100  ESC_CMD(ESC_CMD_CRC: 124, ESC_CMD_Counter: 2, SupercapSwitch: "
                "Closed, BrakeLight: Off, MotorCurrentCmd: 0.00 A, SupercapCurrentCmd: 0.00 A)  "
                "E2E ok")
-    frames.add_argument("log", type=Path, metavar="LOG", help="bus log (.log, .asc, .blf)")
+    frames.add_argument("log", type=Path, metavar="LOG",
+                        help="bus log (.log, .asc, .blf); - for standard input, or a pipe: "
+                             "read to its end (or Ctrl-C) first, its format told by its first "
+                             "bytes (candump -L can0 | regen-hil dbc frames -)")
     frames.add_argument("--message", action="append", default=[], metavar="NAME",
                         help="only this message: a DBC name, or an id in hex as candump "
                              "writes it, also one not in the DBC (110, or 0x110; 00000110, 8 "
                              "digits: the 29-bit id); repeatable")
     frames.add_argument("--start", type=float, default=None, metavar="S",
-                        help="only frames from S seconds after the log's first frame")
+                        help="only frames from S seconds after the log's earliest frame")
     frames.add_argument("--end", type=float, default=None, metavar="S",
-                        help="only frames up to S seconds after the log's first frame")
+                        help="only frames up to S seconds after the log's earliest frame")
     frames.add_argument("--errors", action="store_true",
                         help="only error frames and frames with an E2E error (CRC, counter) or a "
                              "malformed length")
@@ -317,10 +324,11 @@ def build_parser() -> argparse.ArgumentParser:
                              "messages with <NAME>_CRC and <NAME>_Counter signals")
     frames.add_argument("--stats", action="store_true",
                         help="instead of frames, a table per message: count, the bus load the "
-                             "frames put on the bus over the log's span (dbc check's bit count, at "
+                             "frames put on the bus over the log's span, or --start to --end (dbc check's bit count, at "
                              "the DBC's Baudrate), mean/min/max period (ms) against the DBC's "
                              "cycle time, late frames, CRC errors, counter jumps and repeats, "
-                             "malformed frames; and the totals, the load against the DBC's")
+                             "malformed frames; and the totals, the load against the DBC's worst case (of the "
+                             "--message ones)")
     dbc_sub.add_parser(
         "path", help="print where the installed DBC file is",
         description="Print the path of the DBC the harness and the firmware use (inside the "
@@ -974,7 +982,7 @@ def cmd_dbc(args: argparse.Namespace) -> int:
 def cmd_dbc_frames(args: argparse.Namespace) -> int:
     from . import frames
     from .codec import Codec
-    from .recordings import check_recording_path
+    from .recordings import check_recording_path, is_stream, spooled_log, stream_name
 
     for option in ("start", "end"):
         value = getattr(args, option)
@@ -985,7 +993,9 @@ def cmd_dbc_frames(args: argparse.Namespace) -> int:
     if args.stats and args.errors:
         raise UserError("--errors lists the frames with an error; --stats counts them already: "
                         "give one of the two")
-    check_recording_path(args.log)
+    stream = is_stream(args.log)
+    if not stream:
+        check_recording_path(args.log)
     if args.dbc is not None:
         from .dbc_check import usable_database
 
@@ -995,9 +1005,24 @@ def cmd_dbc_frames(args: argparse.Namespace) -> int:
         frames.message_ids(codec, args.message),
         args.start if args.start is not None else 0.0,
         args.end if args.end is not None else math.inf, args.log_channel, args.errors)
-    shape = frames.begin(args.log, codec, selection)
+    # A pipe or standard input is read to its end into a file first: the log is checked whole
+    # before a line is printed, then read again.
+    with spooled_log(args.log) if stream else contextlib.nullcontext(args.log) as log:
+        return _dbc_frames(args, codec, selection, log, stream_name(args.log))
+
+
+def _dbc_frames(args: argparse.Namespace, codec: Any, selection: Any, log: Path,
+                name: str) -> int:
+    """``dbc frames`` of the log at ``log`` (a stream's spooled copy), named ``name``."""
+    from . import frames
+
+    shape = frames.begin(log, codec, selection)
     if shape.truncated:  # what a crashed rig recorded is still read: said first, on stderr
-        print(f"regen-hil: {args.log}: {shape.truncated}", file=sys.stderr, flush=True)
+        print(f"regen-hil: {name}: {shape.truncated}", file=sys.stderr, flush=True)
+    if shape.earliest_at:  # two captures put one after the other, say
+        print(f"regen-hil: {name}: not in time order: times are from its earliest frame, "
+              f"{shape.earliest_at.replace(str(log), name)}, not its first line",
+              file=sys.stderr, flush=True)
     note = frames.period_note(codec, shape)
     picked = ([f"--message {m}" for m in args.message]
               + [f"--{o} {getattr(args, o):g}" for o in ("start", "end")
@@ -1005,17 +1030,18 @@ def cmd_dbc_frames(args: argparse.Namespace) -> int:
               + [f"--log-channel {args.log_channel}"] * (args.log_channel is not None)
               + ["--errors"] * args.errors)
     # grep's convention: exit 1 when nothing matched (a log with no frame at all is refused).
-    nothing = f"regen-hil: {args.log}: no frame matches {' '.join(picked) or 'the selection'}"
+    nothing = f"regen-hil: {name}: no frame matches {' '.join(picked) or 'the selection'}"
     if args.stats:
         from .codec import DBC_PATH
         from .dbc_check import check
 
-        rows = frames.stats(args.log, codec, selection, shape)
+        rows = frames.stats(log, codec, selection, shape)
         print(frames.format_stats(rows))
         loads = frames.bus_loads(codec, shape, rows, selection)
-        dbc_pct = check(args.dbc or DBC_PATH, shape.period_s).total_load_pct  # as nodes send
+        dbc_pct, dbc_of = frames.dbc_worst_case(  # as the nodes send
+            codec, check(args.dbc or DBC_PATH, shape.period_s).rows, selection)
         for load in loads:
-            print(frames.format_load(load, dbc_pct, several=len(loads) > 1))
+            print(frames.format_load(load, dbc_pct, several=len(loads) > 1, dbc_of=dbc_of))
         note = note or frames.late_note(shape, rows)
         if note:
             print(f"note: {note}")
@@ -1028,7 +1054,7 @@ def cmd_dbc_frames(args: argparse.Namespace) -> int:
         print(f"regen-hil: {note}", file=sys.stderr)
     write = sys.stdout.write
     shown = 0
-    for line in frames.frame_lines(args.log, codec, selection, shape):
+    for line in frames.frame_lines(log, codec, selection, shape):
         write(line + "\n")
         shown += 1
     if not shown:

@@ -187,8 +187,39 @@ def test_a_frame_left_out_is_a_counter_jump_at_the_next_one(log, tmp_path, capsy
     assert len(found) == 1
     t, ident, rest = found[0]
     assert ident == 0x110 and t == pytest.approx(at["t"] - t0, abs=1.5e-6)
-    assert rest.endswith(f"E2E counter jump by 2 ({at['before']} -> {at['counter']}); late: "
-                         "4.00 ms after the previous (cycle 2 ms)")
+    assert rest.endswith(f"E2E counter jump {at['before']} -> {at['counter']} (1 frame lost); "
+                         "late: 4.00 ms after the previous (cycle 2 ms)")
+
+
+def _with_counters(counters, bad=()):
+    """A candump log of WHEEL_SPEED frames 2 ms apart with these alive counters, each with its
+    CRC (those at the indices ``bad``: a wrong one)."""
+    from firmware import e2e
+
+    lines = []
+    for i, counter in enumerate(counters):
+        data = bytearray(DB.get_message_by_name("WHEEL_SPEED").encode(
+            {"WHEEL_SPEED_CRC": 0, "WHEEL_SPEED_Counter": 0, "HallPeriod": 1000,
+             "HallEdges": i}))
+        e2e.protect(0x120, data, counter)
+        data[0] ^= 0xFF * (i in bad)
+        lines.append(f"({1798134472 + i * 0.002:.6f}) can0 120#{data.hex().upper()} R")
+    return "\n".join(lines) + "\n"
+
+
+def test_a_counter_jump_says_how_many_frames_were_lost_counting_modulo_15(tmp_path, capsys):
+    """2 -> 4 is one frame lost, 5 -> 1 (the counter wraps at 15) ten; a frame between with a
+    CRC error came, and is no lost one; 15 is no counter value (its own verdict)."""
+    path = tmp_path / "jumps.log"
+    path.write_text(_with_counters([1, 2, 4, 5, 1, 2, 3, 5, 6, 15], bad=(6,)))
+    verdicts = [rest.split("E2E ")[1] for _, _, rest in errors_of(capsys, path)]
+    assert verdicts[:3] == ["counter jump 2 -> 4 (1 frame lost)",
+                            "counter jump 5 -> 1 (10 frames lost)"] + verdicts[2:3]
+    assert verdicts[2].startswith("CRC error")
+    assert verdicts[3:] == ["counter jump 2 -> 5 (1 frame lost, besides 1 with an error)",
+                            "invalid counter 15 (0..14)"]
+    _, table, _ = frames(capsys, path, "--stats")
+    assert any("1 frames with an invalid alive counter (15)" in line for line in table)
 
 
 def test_a_frame_sent_twice_is_a_repeated_counter(log, tmp_path, capsys):
@@ -295,7 +326,7 @@ def test_stats_give_the_bus_load_the_frames_put_on_the_bus_over_the_logs_span(lo
     assert float(total_row(lines)[2]) == pytest.approx(whole, abs=0.01)
     assert lines[-1] == (f"bus load: {whole:.2f} % of 500 kbit/s, {sum(bits.values())} bits "
                          f"(55 + 10 n a frame, as dbc check counts) in the {span:.3f} s from "
-                         f"the first frame to the last; the DBC's worst case: "
+                         f"the earliest frame to the latest; the DBC's worst case: "
                          f"{check(DBC_PATH).total_load_pct:.2f} %")
     # over a window: --start to the last frame up to --end, the frames --message picks
     _, lines, _ = frames(capsys, log, "--stats", "--start", "0.5", "--end", "0.6",
@@ -303,6 +334,12 @@ def test_stats_give_the_bus_load_the_frames_put_on_the_bus_over_the_logs_span(lo
     _, rows = stats_table(lines)
     assert rows["WHEEL_SPEED"]["load %"] == f"{100 * 51 * 105 / 0.1 / 500e3:.2f}"
     assert " 5355 bits " in lines[-1] and " in the 0.100 s " in lines[-1]
+    # the line says that window, and sets the load against WHEEL_SPEED's worst case alone
+    wheel = next(r for r in check(DBC_PATH).rows if r.name == "WHEEL_SPEED").load_pct
+    assert lines[-1].endswith(" in the 0.100 s from --start 0.5 s to the latest frame up to "
+                              f"--end 0.6 s; the DBC's worst case for WHEEL_SPEED: {wheel:.2f} %")
+    _, lines, _ = frames(capsys, log, "--stats", "--start", "0.5")
+    assert f" in the {span - 0.5:.3f} s from --start 0.5 s to the latest frame; " in lines[-1]
 
 
 def test_message_filter_takes_names_and_ids_and_repeats(log, capsys):
@@ -326,6 +363,50 @@ def test_time_window_counts_from_the_first_frame_and_keeps_its_ends(log, capsys)
                          "--message", "WHEEL_SPEED")
     _, rows = stats_table(stats)
     assert rows["WHEEL_SPEED"]["count"] == "51" and list(rows) == ["WHEEL_SPEED"]
+
+
+def test_frames_stamped_before_the_first_line_are_all_counted_from_the_earliest(log, tmp_path,
+                                                                                 capsys):
+    """Two captures put one after the other, the second on can1 and 1 s earlier, with a CRC
+    error in it: every frame is listed, counted and found by --errors, times from the earliest
+    stamp, the span from the earliest frame to the latest; and a log whose first two lines
+    are swapped loses neither."""
+    head = log.read_text().splitlines()[:200]
+    second = []
+    for line in head:
+        stamp, _, ident, data = candump_line(line)
+        second.append(f"({stamp - 1:.6f}) can1 {ident:03X}#{data.hex().upper()} R")
+    i = index_of(second, "ESC_CMD", 3)
+    stamp, _, ident, data = candump_line(second[i])
+    second[i] = f"({stamp:.6f}) can1 {ident:03X}#{bytes([data[0] ^ 1]).hex().upper()}" \
+                f"{data[1:].hex().upper()} R"
+    path = tmp_path / "two.log"
+    path.write_text("\n".join(head + second) + "\n")
+    t0 = candump_line(second[0])[0]
+    code, lines, err = frames(capsys, path)
+    assert code == 0 and len(lines) == 400
+    assert "earliest" in err and f"{path}:201" in err  # said once where times count from
+    assert sorted(float(r["t"]) for r in parsed(lines))[0] == 0.0
+    assert float(parsed(lines)[0]["t"]) == pytest.approx(candump_line(head[0])[0] - t0,
+                                                         abs=1.5e-6)
+    code, found, _ = frames(capsys, path, "--errors")
+    assert code == 0 and len(found) == 1 and "can1" in found[0] and "CRC error" in found[0]
+    assert float(parsed(found)[0]["t"]) == pytest.approx(stamp - t0, abs=1.5e-6)
+    code, on_can1, _ = frames(capsys, path, "--log-channel", "can1")
+    assert code == 0 and len(on_can1) == 200
+    code, table, _ = frames(capsys, path, "--stats")
+    assert code == 0 and total_row(table)[:2] == ["total", "400"]
+    assert any(line.startswith("can1 ") for line in table)
+    span = candump_line(head[-1])[0] - t0
+    assert all(f" in the {span:.3f} s " in line for line in table if line.startswith("bus load"))
+
+    swapped = log.read_text().splitlines()[:40]
+    swapped[0], swapped[1] = swapped[1], swapped[0]
+    path.write_text("\n".join(swapped) + "\n")
+    code, lines, _ = frames(capsys, path)
+    assert code == 0 and [r["id"] for r in parsed(lines)] == [
+        f"{candump_line(x)[2]:03X}" for x in swapped]
+    assert float(parsed(lines)[1]["t"]) == 0.0
 
 
 def test_a_log_of_two_buses_shows_channels_and_log_channel_picks_one(log, tmp_path, capsys):
@@ -545,6 +626,61 @@ def test_a_pipe_closed_before_a_short_output_ends_it_quietly(log):
     assert err == "" and proc.returncode == 1
 
 
+def test_a_log_on_standard_input_or_a_pipe_reads_as_the_file_does(logs, tmp_path, capsys):
+    """`head log | regen-hil dbc frames -`, `/dev/stdin` or a FIFO: the same lines as from the
+    file, any of the three formats (told by its first bytes); a bad line named as
+    <stdin>'s."""
+    import threading
+
+    for fmt, path in logs.items():
+        _, expected, _ = frames(capsys, path, "--stats")
+        for name in ("-", "/dev/stdin"):
+            done = subprocess.run([sys.executable, "-m", "hil", "dbc", "frames", name,
+                                   "--stats"], input=path.read_bytes(), capture_output=True,
+                                  timeout=120)
+            assert done.returncode == 0 and done.stdout.decode().splitlines() == expected, fmt
+    _, expected, _ = frames(capsys, logs["candump"], "--errors")
+    fifo = tmp_path / "fifo"
+    os.mkfifo(fifo)
+    writer = threading.Thread(target=lambda: fifo.write_bytes(logs["candump"].read_bytes()))
+    writer.start()
+    assert frames(capsys, fifo, "--start", "1")[:2] == frames(capsys, logs["candump"],
+                                                              "--start", "1")[:2]
+    writer.join(timeout=60)
+    done = subprocess.run([sys.executable, "-m", "hil", "dbc", "frames", "-"],
+                          input=b"(1.000000) can0 120#00\nnot a frame\n", capture_output=True,
+                          timeout=120)
+    assert done.returncode == 2 and done.stdout == b""
+    assert done.stderr.decode().startswith("regen-hil: error: <stdin>:2: not a readable bus "
+                                           "log"), done.stderr
+
+
+def test_a_live_capture_piped_in_is_read_up_to_ctrl_c(log):
+    """`candump -L can0 | regen-hil dbc frames -`, then Ctrl-C: what came is the log."""
+    import signal
+    import time
+
+    env = {k: v for k, v in os.environ.items() if k != "PYTHONUNBUFFERED"}
+    proc = subprocess.Popen([sys.executable, "-m", "hil", "dbc", "frames", "-", "--stats"],
+                            stdin=subprocess.PIPE, stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, env=env)
+    lines = log.read_text().splitlines(True)[:100]
+    proc.stdin.write("".join(lines).encode() + b"(1798134472.9) can0 12")  # a line cut off
+    proc.stdin.flush()
+    wchan = f"/proc/{proc.pid}/wchan"
+    for _ in range(600):  # until it waits on the pipe for more (not a timing of it)
+        with open(wchan) as f:
+            if "pipe" in f.read():
+                break
+        time.sleep(0.1)
+    proc.send_signal(signal.SIGINT)
+    out, err = proc.communicate(timeout=120)
+    proc.stdin.close()
+    assert proc.returncode == 0, err
+    assert total_row(out.decode().splitlines())[:2] == ["total", "100"]
+    assert "truncated: its last line 101 has no end of line" in err.decode()
+
+
 def test_help_explains_the_line_and_gives_examples(capsys):
     with pytest.raises(SystemExit) as done:
         main(["dbc", "frames", "--help"])
@@ -552,6 +688,10 @@ def test_help_explains_the_line_and_gives_examples(capsys):
     assert done.value.code == 0
     assert "usage: regen-hil dbc frames" in text and "examples:" in text
     assert "regen-hil dbc frames capture.blf --stats" in text
+    # every verdict a line can end with is named (a test above prints each)
+    flat = " ".join(text.split())
+    assert all(v in flat for v in ("ok, CRC error", "counter jump A -> B (N frames lost",
+                                   "repeated counter", "invalid counter 15"))
 
 
 def test_a_message_name_or_3_digit_id_picks_no_29_bit_frame_of_that_id(log, tmp_path, capsys):
