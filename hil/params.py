@@ -19,6 +19,7 @@ from firmware.split import DCDC_MODES
 from plant import config as plant_config
 
 from .errors import UserError, close_match
+from .numbers import misread, written_integer, written_number
 
 if typing.TYPE_CHECKING:
     from .codec import Codec
@@ -94,11 +95,16 @@ class NotFinite(UserError):
     """A number that is NaN or infinite (the right type, the wrong value)."""
 
 
+class Misread(UserError):
+    """Text Python would read as another number (``80_0``, ``0x10``): refused, said why."""
+
+
 def _convert(name: str, hint: Any, value: Any, parse_text: bool = True) -> Any:
     """Check ``value`` against ``hint``; with ``parse_text``, a string (from ``--set``) is
     parsed as the type (a string parameter's value may be quoted, as ``params`` prints it). A
-    TOML file's values come typed and are only checked (``"4.4"`` is not a number there).
-    Floats must be finite."""
+    TOML file's values come typed and are only checked (``"4.4"`` is not a number there; TOML's
+    own ``1_0`` and ``0x10`` are its syntax). Floats must be finite; text is read as a profile's
+    numbers are (``hil.numbers``: decimal, no underscore)."""
     text = parse_text and isinstance(value, str)
     if hint is bool:
         if isinstance(value, bool):
@@ -112,7 +118,7 @@ def _convert(name: str, hint: Any, value: Any, parse_text: bool = True) -> Any:
             return value
         if text:
             try:
-                return int(value, 0)
+                return written_integer(value)
             except ValueError:
                 pass
     elif hint is float:
@@ -124,7 +130,7 @@ def _convert(name: str, hint: Any, value: Any, parse_text: bool = True) -> Any:
                 number = math.inf
         elif text:
             try:
-                number = float(value)
+                number = written_number(value)
             except ValueError:
                 pass
         if number is not None:
@@ -143,11 +149,14 @@ def _convert(name: str, hint: Any, value: Any, parse_text: bool = True) -> Any:
             try:
                 return tuple(_convert(name, elem, item.strip() if isinstance(item, str) else item,
                                       parse_text) for item in items)
-            except NotFinite:
+            except (NotFinite, Misread):
                 raise
             except UserError:
                 pass  # an element of the wrong type: the tuple's type is what to name
     form = " (values separated by commas, e.g. 1,2,3)" if typing.get_origin(hint) is tuple else ""
+    why = misread(value) if text and hint in (int, float) else ""
+    if why:
+        raise Misread(f"{name}: {value!r}: {why}", field=name)
     raise UserError(f"wrong type for {name}: expected {_type_name(hint)}{form}, got {value!r}",
                     field=name)
 

@@ -59,6 +59,29 @@ def test_bad_set_names_the_parameter(name, value, fragment):
         set_param(default_tree(), name, value)
 
 
+@pytest.mark.parametrize("name,value,fragment", [
+    # float("80_0") and int("1_0", 0) read another number; int("0x10", 0) reads 16
+    ("plant.vehicle.rider_mass_kg", "80_0", "Python would read 80_0 as 800"),
+    ("firmware.cell_count", "1_0", "Python would read 1_0 as 10"),
+    ("firmware.cell_count", "0x10", "numbers are decimal (Python would read 0x10 as 16"),
+    ("firmware.cell_ocv_mv", "3200,3_460,4200", "'3_460': an underscore in a number"),
+])
+def test_a_set_number_python_would_read_as_another_is_refused(name, value, fragment):
+    with pytest.raises(UserError, match=re.escape(f"--set {name}={value}: ") + ".*"
+                       + re.escape(fragment)):
+        load_scenario("m365-urban", (f"{name}={value}",))
+
+
+def test_a_scenario_set_keeps_tomls_own_number_syntax(tmp_path):
+    """TOML reads ``1_0`` as 10 itself (and ``0x0a``): that is the file's syntax, not
+    text the harness converts."""
+    path = tmp_path / "s.toml"
+    path.write_text('name = "s"\nprofile = "m365-urban"\n[set]\n"firmware.cell_count" = 1_0\n'
+                    '"plant.vehicle.rider_mass_kg" = 8_0.0\n')
+    tree = load_scenario(str(path)).tree
+    assert tree.firmware.cell_count == 10 and tree.plant.vehicle.rider_mass_kg == 80.0
+
+
 def test_cli_override_and_set_table_apply(tmp_path):
     path = tmp_path / "s.toml"
     path.write_text('name = "x"\nprofile = "m365-urban"\n[set]\n"firmware.kers_level" = "weak"\n')

@@ -195,6 +195,9 @@ def test_battery_peak_rms_and_recovered_pct_follow_from_the_ride(set_and_vary):
     (["--vary", "firmware.kers_level=weak,WEAK"],
      "--vary firmware.kers_level=WEAK: firmware.kers_level: 'WEAK' is not one of"),
     (["--vary", "firmware.kers_level=weak", "--jobs", "0"], "--jobs 0: must be 1 or more"),
+    (["--vary", "plant.vehicle.rider_mass_kg=60,80_0"],  # float() reads 80_0 as 800
+     "--vary plant.vehicle.rider_mass_kg=80_0: plant.vehicle.rider_mass_kg: '80_0': an "
+     "underscore in a number is refused"),
     (["--vary", "plant.rider.kp_per_mps=1,2"],  # a [[phase]] ride's levers are open-loop
      "--vary plant.rider.kp_per_mps=1: plant.rider.kp_per_mps: read only on a profile ride"),
     ([], "the following arguments are required: --vary"),
