@@ -572,16 +572,31 @@ def _refuse_part_steps(phases: tuple[Phase, ...], text: str, where: str, length_
         raise UserError(f"field duration_s: {message}", f"{where}:{line_of(text, 'duration_s')}")
 
 
-def _refuse_step_count(length_s: float, plant_step_s: float, origin: dict[str, str]) -> None:
+def _refuse_step_count(length_s: float, plant_step_s: float, own_step_s: float,
+                       origin: dict[str, str], given: str, at: str) -> None:
     """A ride of more than ``MAX_RIDE_STEPS`` plant steps would run for hours or days without a
-    word (plant.step_s = 1e-9 s: 5e10 steps in 50 s); refused where plant.step_s was set."""
+    word (plant.step_s = 1e-9 s: 5e10 steps in 50 s). Refused where plant.step_s was set where
+    the step is what is out of reach (the vehicle's own step, ``own_step_s``, would ride the
+    length), else naming the length: ``given`` ("--duration", "field duration_s" at ``at``,
+    FILE:LINE, or "" for the profile's or phases' own length)."""
     count = length_s / plant_step_s
-    if count > MAX_RIDE_STEPS:
-        _refuse_at(origin.get("plant.step_s", ""),
-                   f"plant.step_s {plant_step_s:g} s makes this {length_s:g} s ride "
-                   f"{count:.3g} plant steps, more than the {MAX_RIDE_STEPS:.0e} any real ride "
-                   "needs (an 1800 s cycle at 1 ms is 1.8e+06): use a longer step",
-                   "plant.step_s")
+    if count <= MAX_RIDE_STEPS:
+        return
+    steps = (f"{count:.3g} plant steps, more than the {MAX_RIDE_STEPS:.0e} any real ride needs "
+             "(an 1800 s cycle at 1 ms is 1.8e+06)")
+    step_set = origin.get("plant.step_s", "")
+    if step_set and length_s / own_step_s <= MAX_RIDE_STEPS:
+        _refuse_at(step_set, f"plant.step_s {plant_step_s:g} s makes this {length_s:g} s ride "
+                   f"{steps}: use a longer step", "plant.step_s")
+    at_step = f"at plant.step_s {plant_step_s:g} s"
+    if given == "--duration":
+        raise UserError(f"--duration {length_s:g}: {at_step} this ride is {steps}: give a "
+                        "shorter --duration")
+    if given:
+        raise UserError(f"{given} {length_s:g} s: {at_step} this ride is {steps}: give a "
+                        "shorter one", at)
+    raise UserError(f"the scenario's own {length_s:g} s {at_step} is {steps}: give a shorter "
+                    "--duration", at)
 
 
 def toml_value(value: Any) -> str:
@@ -1021,6 +1036,7 @@ def load_scenario(ref: str, overrides: tuple[str, ...] = (), duration_s: Optiona
     if not isinstance(table, dict):
         raise UserError("[set] must be a table", f"{where}:{line_of(text, 'set')}")
     assigned: list[tuple[int, str]] = []
+    own_step_s = tree.plant.step_s  # the vehicle's own, before [set] and --set
     tree = _apply(tree, table, text, where, True, origin, assigned)
     for assignment in overrides:
         param, value = parse_assignment(assignment)
@@ -1109,7 +1125,11 @@ def load_scenario(ref: str, overrides: tuple[str, ...] = (), duration_s: Optiona
     given = "" if tree.plant.layout == "scooter" else (
         "--duration" if duration_s is not None else "duration_s" if "duration_s" in data else "")
     _refuse_part_steps(phases, text, where, float(length), step_s, step, given)
-    _refuse_step_count(float(length), tree.plant.step_s, origin)
+    _refuse_step_count(float(length), tree.plant.step_s, own_step_s, origin,
+                       "--duration" if duration_s is not None else
+                       "field duration_s" if "duration_s" in data else "",
+                       f"{where}:{line_of(text, 'duration_s')}" if "duration_s" in data
+                       and duration_s is None else where)
     if profile is not None:
         profile, fitted = fit_profile(profile, top, fit, limit, float(length))
     if length > natural:  # --duration's, or the file's own duration_s (said as --duration's)

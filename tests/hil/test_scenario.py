@@ -1120,3 +1120,16 @@ def test_a_ride_of_an_absurd_number_of_plant_steps_is_refused():
         load_scenario("awd-throttle-coast", ("plant.step_s=1e-9",))
     with pytest.raises(UserError, match=r"plant\.step_s .* plant steps"):
         load_scenario("m365-coast", ("plant.step_s=1e-9",))
+
+
+def test_a_ride_too_long_for_any_step_names_its_length_not_the_step(tmp_path):
+    """--duration 1e9 said "plant.step_s 0.001 s ... use a longer step", though the step was
+    the vehicle's own and the length was what no ride reaches."""
+    with pytest.raises(UserError, match=r"^--duration 1e\+09: at plant\.step_s 0\.001 s this "
+                                        r"ride is 1e\+12 plant steps.*give a shorter --duration"):
+        load_scenario("m365-urban", duration_s=1e9)
+    path = tmp_path / "long.toml"
+    path.write_text('name = "long"\nprofile = "m365-urban"\nduration_s = 1e9\n')
+    with pytest.raises(UserError, match=r"field duration_s 1e\+09 s: at plant\.step_s") as err:
+        load_scenario(str(path))
+    assert err.value.where == f"{path}:3" and "plant.step_s 0.001 s makes" not in str(err.value)
