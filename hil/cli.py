@@ -24,6 +24,7 @@ from . import interrupts
 from .interrupts import (exit_status, hang_up_on_broken_pipe, interrupted_status,
                          signals_request_stop, terminate_as_interrupt)
 from .recorder import record_rate_hz, write_json
+from .params import refuse_repeated
 
 EPILOG_BUS = """bus options:
   udp_multicast  python-can over UDP multicast on this machine: no root, no kernel module (default)
@@ -1044,6 +1045,7 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
 
 
 def _command(parser: argparse.ArgumentParser, args: argparse.Namespace) -> int:
+    refuse_repeated(getattr(args, "overrides", None) or ())
     if args.command in ("run", "sil"):
         return cmd_run(args, sil=args.command == "sil")
     if args.command == "node":

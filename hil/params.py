@@ -12,7 +12,7 @@ import functools
 import math
 import re
 import typing
-from typing import Any, Iterator, NamedTuple
+from typing import Any, Iterator, NamedTuple, Sequence
 
 from firmware import config as fw_config
 from firmware.split import DCDC_MODES
@@ -230,6 +230,31 @@ def parse_assignment(text: str) -> tuple[str, str]:
         raise UserError(f"--set {text!r}: expected NAME=VALUE")
     name, value = text.split("=", 1)
     return name.strip(), value.strip()
+
+
+def refuse_repeated(assignments: Sequence[str]) -> None:
+    """A parameter given twice in ``--set`` with two values is refused, naming both (the last
+    silently won, where [set] and --vary refuse a name given twice). The same value twice
+    (``1800`` and ``1.8e3`` too) is let be: nothing is lost, and a script may repeat one."""
+    first: dict[str, str] = {}
+    for assignment in assignments:
+        name, value = parse_assignment(assignment)
+        if name in first and not _same_value(name, first[name], value):
+            raise UserError(f"--set {name} is given twice, as {first[name]} and as {value}: "
+                            "give it once", field=name)
+        first.setdefault(name, value)
+
+
+def _same_value(name: str, a: str, b: str) -> bool:
+    """True where texts ``a`` and ``b`` are one value of parameter ``name`` (as it parses
+    them; the same text where it parses neither)."""
+    if a == b:
+        return True
+    try:
+        tree_a, tree_b = set_param(default_tree(), name, a), set_param(default_tree(), name, b)
+    except UserError:
+        return False
+    return tree_a == tree_b
 
 
 _NAMED = re.compile(r"\b(?:firmware|plant)(?:\.\w+)+")

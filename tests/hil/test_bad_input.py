@@ -603,3 +603,25 @@ def test_a_not_empty_out_is_refused_before_the_profiles_note(tmp_path, command, 
     assert done.returncode == 2
     assert done.stderr.splitlines() == ["regen-hil: error: output folder full exists and is not "
                                         "empty; choose another --out"]
+
+
+@pytest.mark.parametrize("command", ["sil", "sweep", "replay"])
+def test_a_parameter_set_twice_with_two_values_is_refused_naming_both(tmp_path, command):
+    """The last --set silently won (25 A asked, 5 A ridden), where [set] and --vary refuse a
+    name given twice."""
+    args = {"sil": ("sil", "--duration", "1"),
+            "sweep": ("sweep", "--vary", "firmware.kers_level=weak,strong"),
+            "replay": ("replay", str(tmp_path / "none.log"))}[command]
+    done = cli(*args, "--set", "firmware.max_drive_current_a=25", "--set",
+               "firmware.max_drive_current_a=5", "--out", str(tmp_path / "o"), "--no-progress")
+    assert done.returncode == 2 and done.stderr.strip().splitlines() == [
+        "regen-hil: error: --set firmware.max_drive_current_a is given twice, as 25 and as 5: "
+        "give it once"]
+    assert not (tmp_path / "o").exists()
+
+
+def test_a_parameter_set_twice_to_one_value_rides(tmp_path):
+    done = cli("sil", "--duration", "0.1", "--set", "firmware.max_drive_current_a=20",
+               "--set", "firmware.max_drive_current_a=20.0", "--out", str(tmp_path / "o"),
+               "--no-progress")
+    assert done.returncode == 0, done.stderr
