@@ -462,6 +462,25 @@ def _held_grades(t_s: list[float], speed_mps: list[float],
     return times, speeds, grades
 
 
+#: Keys that give a phase a time of its own: phases run one after another, each its duration.
+_PHASE_TIMES = re.compile(r"(?:start|end|begin|stop|from|to|until|at|t|time)(?:_s)?")
+
+
+def _phase_field_hint(field: str) -> str:
+    """What a phase's unknown ``field`` most likely meant, and the fields a phase has: a
+    scenario's own key written below a [[phase]] (TOML puts it in that phase's table), a start
+    or end time (phases follow one another), or the phase field it misspells."""
+    fields = f"a phase has {', '.join(Phase._fields[:-1])} and {Phase._fields[-1]}"
+    if field in SCENARIO_KEYS:
+        return (f"{field} is the scenario's: move it above the first [[phase]], as TOML puts a "
+                "key written below a [[phase]] header in that phase")
+    if _PHASE_TIMES.fullmatch(field.lower()):
+        return (f"phases run one after another, each for its duration_s, from the end of the "
+                f"one before: {fields}")
+    near = close_match(field, Phase._fields, cutoff=0.7)
+    return (f"did you mean {near}? " if near else "") + fields
+
+
 def _phases(data: Any, text: str, where: str) -> tuple[Phase, ...]:
     if not isinstance(data, list) or not data:  # phase = [] was a bad duration, at no line
         raise UserError("phase must be an array of tables ([[phase]])"
@@ -485,7 +504,8 @@ def _phases(data: Any, text: str, where: str) -> tuple[Phase, ...]:
         unknown = set(table) - set(Phase._fields)
         if unknown:  # the misspelt key's own line, not its [[phase]] header's
             field = sorted(unknown)[0]
-            raise UserError(f"[[phase]] {index + 1}: unknown field {field!r}", at_field(field))
+            raise UserError(f"[[phase]] {index + 1}: unknown field {field!r} "
+                            f"({_phase_field_hint(field)})", at_field(field))
         for field, value in table.items():
             if isinstance(value, bool) or not isinstance(value, (int, float)):
                 raise UserError(f"[[phase]] {index + 1}: field {field} must be a number, got "

@@ -483,6 +483,23 @@ def test_phase_errors_name_the_line_of_the_phase(tmp_path, body, line, fragment)
     assert str(err.value).startswith(f"{path}:{line}: ") and fragment in str(err.value)
 
 
+@pytest.mark.parametrize("key, fragment", [
+    ("throttel = 0.5", "unknown field 'throttel' (did you mean throttle? a phase has "
+     "duration_s, throttle, brake and grade_pct)"),
+    ("start_s = 0", "unknown field 'start_s' (phases run one after another, each for its "
+     "duration_s"),
+    # TOML puts a key written below a [[phase]] header in that phase's table
+    ('vehicle = "m365"', "unknown field 'vehicle' (vehicle is the scenario's: move it above "
+     "the first [[phase]]"),
+])
+def test_an_unknown_phase_field_says_what_it_likely_meant(tmp_path, key, fragment):
+    path = tmp_path / "p.toml"
+    path.write_text(f'name = "p"\n[[phase]]\nduration_s = 5\n{key}\n')
+    with pytest.raises(UserError) as err:
+        load_scenario(str(path))
+    assert err.value.where == f"{path}:4" and fragment in str(err.value)
+
+
 @pytest.mark.parametrize("name", [
     "plant.vehicle.rolling_resistance", "plant.vehicle.drag_area_m2",
     "plant.vehicle.air_density_kgpm3", "plant.vehicle.gravity_mps2",
