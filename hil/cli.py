@@ -50,7 +50,7 @@ def _scenario_options(p: argparse.ArgumentParser) -> None:
 
 
 def _output_options(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--out", type=Path, default=None, metavar="DIR",
+    p.add_argument("--out", type=outdir.folder_arg, default=None, metavar="DIR",
                    help="output folder (default: runs/<scenario>-<timestamp>/)")
     p.add_argument("--record-hz", type=float, default=None, metavar="N",
                    help="signals.csv sample rate in Hz: the control rate divided by a whole "
@@ -210,7 +210,7 @@ def build_parser() -> argparse.ArgumentParser:
     node.add_argument("--wait-start", action="store_true",
                       help="wait for a HIL_CTRL START frame before the first step (and, for the "
                            "plant, leave START and STOP to whoever sends them)")
-    node.add_argument("--out", type=Path, default=None, metavar="DIR",
+    node.add_argument("--out", type=outdir.folder_arg, default=None, metavar="DIR",
                       help="plant only: write signals.csv into DIR")
     node.add_argument("--record-hz", type=float, default=None, metavar="N",
                       help="plant only: signals.csv sample rate in Hz: the control rate divided "
@@ -384,7 +384,7 @@ def build_parser() -> argparse.ArgumentParser:
                           "the plant only a bench CSV's sensor chain, plant.sensors.* and the "
                           "Hall geometry, is read: other plant.* are refused); with a "
                           "summary.json beside the recording its overrides come first")
-    rep.add_argument("--out", type=Path, default=None, metavar="DIR",
+    rep.add_argument("--out", type=outdir.folder_arg, default=None, metavar="DIR",
                      help="output folder (default: runs/replay-<recording>-<timestamp>/)")
     rep.add_argument("--duration", type=float, default=None, metavar="S",
                      help="replay only the recording's first S seconds (default: all of it)")
@@ -437,7 +437,7 @@ def build_parser() -> argparse.ArgumentParser:
                          "every combination; `regen-hil params` lists the names)")
     sw.add_argument("--jobs", type=int, default=None, metavar="N",
                     help="worker processes (default: one per core, at most one per case)")
-    sw.add_argument("--out", type=Path, default=None, metavar="DIR",
+    sw.add_argument("--out", type=outdir.folder_arg, default=None, metavar="DIR",
                     help="output folder (default: runs/sweep-<scenario>-<timestamp>/)")
     sw.add_argument("--no-progress", action="store_true", help="no progress bar")
 
@@ -457,7 +457,7 @@ def build_parser() -> argparse.ArgumentParser:
     _scenario_options(split)
     split.add_argument("--jobs", type=int, default=None, metavar="N",
                        help="worker processes (default: one per core, at most one per ride)")
-    split.add_argument("--out", type=Path, default=None, metavar="DIR",
+    split.add_argument("--out", type=outdir.folder_arg, default=None, metavar="DIR",
                        help="output folder for split.csv and summary.json (default: none, the "
                             "table only)")
     split.add_argument("--no-progress", action="store_true", help="no progress bar")
@@ -474,7 +474,7 @@ def build_parser() -> argparse.ArgumentParser:
                "--set firmware.max_regen_current_a=25 && regen-hil compare runs/a runs/b")
     cmp_.add_argument("a", type=Path, metavar="A", help="the first run folder (the baseline)")
     cmp_.add_argument("b", type=Path, metavar="B", help="the second run folder")
-    cmp_.add_argument("--out", type=Path, default=None, metavar="DIR",
+    cmp_.add_argument("--out", type=outdir.folder_arg, default=None, metavar="DIR",
                       help="output folder (default: runs/compare-<timestamp>/)")
     return parser
 

@@ -9,6 +9,7 @@ the folders the claim made where the command left them empty (bad input)."""
 
 from __future__ import annotations
 
+import argparse
 import os
 import time
 from pathlib import Path
@@ -23,6 +24,15 @@ PROBE_PREFIX = ".regen-hil-probe-"
 
 #: The folders claimed by this process: (folder, the folders its claim made, deepest first).
 _claims: list[tuple[Path, list[Path]]] = []
+
+
+def folder_arg(text: str) -> Path:
+    """``--out``'s value as a folder (argparse's ``type``). An empty one is refused: ``Path("")``
+    is ".", so ``--out ""`` was refused as "output folder . exists and is not empty"."""
+    if not text.strip():
+        raise argparse.ArgumentTypeError(
+            f"{text!r} is an empty folder name: give a folder, or no --out for runs/NAME-TIME/")
+    return Path(text)
 
 
 def choose_out_dir(given: Optional[Path], scenario_name: str) -> Path:
@@ -50,7 +60,7 @@ def choose_out_dir(given: Optional[Path], scenario_name: str) -> Path:
         return given
     stamp = time.strftime("%Y%m%d-%H%M%S")
     base = Path("runs") / f"{scenario_name}-{stamp}"
-    check_can_create(base)
+    check_can_create(base, default=True)
     n = 1
     while True:
         path = base if n == 1 else base.with_name(f"{base.name}-{n}")
@@ -250,20 +260,23 @@ def _claim(folder: Path, made: list[Path]) -> Optional[str]:
     return None
 
 
-def check_can_create(path: Path) -> None:
+def check_can_create(path: Path, default: bool = False) -> None:
     """A one-line error, before anything runs, where ``path`` cannot be made a folder: its
-    nearest existing ancestor is a file or cannot be written."""
+    nearest existing ancestor is a file or cannot be written. ``default``: ``path`` is the
+    default output folder (no --out was given), said so, with what to do."""
+    said, fix = ((f"the default output folder {path}", " (give --out)") if default else
+                 (f"--out {path}", ""))
     here = path.absolute()
     while not here.exists() and here != here.parent:
         here = here.parent
     if not here.is_dir():
-        raise UserError(f"--out {path}: {here} is a file, so no folder can be made below it")
+        raise UserError(f"{said}: {here} is a file, so no folder can be made below it{fix}")
     if not os.access(here, os.W_OK | os.X_OK):
-        raise UserError(f"--out {path}: {here} is not writable")
+        raise UserError(f"{said}: {here} is not writable{fix}")
     probe = here / f"{PROBE_PREFIX}{os.getpid()}"
     try:  # access() says yes to root anywhere, and to /proc or a full inode table
         probe.mkdir()
     except OSError as exc:
-        raise UserError(f"--out {path}: no folder can be made in {here}: "
-                        f"{exc.strerror or exc}") from None
+        raise UserError(f"{said}: no folder can be made in {here}: "
+                        f"{exc.strerror or exc}{fix}") from None
     probe.rmdir()

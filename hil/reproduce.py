@@ -279,6 +279,8 @@ def format_tables(rows: list[Row]) -> str:
 
 
 def add_parser(subparsers: Any) -> argparse.ArgumentParser:
+    from . import outdir
+
     p = subparsers.add_parser(
         "reproduce", help="run the published studies' cases and compare with their figures",
         description="Run each study's published cases in SIL (no bus) from its vehicle preset, "
@@ -288,7 +290,7 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
                     "energy balance <= 0.1 %).")
     p.add_argument("study", nargs="?", default="all",
                    help=f"{', '.join(STUDIES)} (or its vehicle preset's name) or all (default)")
-    p.add_argument("--out", type=Path, default=None, metavar="DIR",
+    p.add_argument("--out", type=outdir.folder_arg, default=None, metavar="DIR",
                    help="output folder (default: runs/reproduce-<timestamp>/)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     return p

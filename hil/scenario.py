@@ -87,6 +87,8 @@ def _read(kind: str, ref: str, suffix: str) -> tuple[str, str]:
     scenario's own references come here through :func:`ref_beside`)."""
     if is_builtin(kind, ref):
         return (DATA / kind / f"{ref}{suffix}").read_text(encoding="utf-8"), f"{ref}{suffix}"
+    if not ref.strip():  # Path("") is the working folder: "scenario : a folder" said nothing
+        raise UserError(f"{kind[:-1]} {ref!r}: an empty name ({_WHAT[kind]})")
     path = Path(ref)
     if path.is_file():
         other = path.suffix.lower()

@@ -3,6 +3,7 @@ never write into one folder and both say they wrote it."""
 
 import subprocess
 import sys
+from pathlib import Path
 
 import pytest
 
@@ -254,3 +255,30 @@ def test_a_command_that_ends_between_the_claim_and_the_read_of_its_marker_is_not
     out = tmp_path / "out"
     assert choose_out_dir(out, "x") == out and held
     assert (out / outdir.CLAIM_FILE).read_text() == f"pid {outdir.os.getpid()}\n"
+
+
+def test_an_unwritable_default_folder_is_named_as_the_default_not_as_an_out(tmp_path,
+                                                                            monkeypatch):
+    """With no --out in a read-only working folder the error read "--out runs/...: not
+    writable", though no --out was given."""
+    monkeypatch.chdir(tmp_path)
+    monkeypatch.setattr(outdir.time, "strftime", lambda fmt: "20260101-000000")
+    monkeypatch.setattr(outdir.os, "access", lambda path, mode: False)  # (root may write anywhere)
+    with pytest.raises(UserError) as err:
+        choose_out_dir(None, "ride")
+    assert str(err.value) == (f"the default output folder runs/ride-20260101-000000: {tmp_path} "
+                              "is not writable (give --out)")
+    with pytest.raises(UserError, match=r"^--out o: .* is not writable$"):
+        choose_out_dir(Path("o"), "ride")
+
+
+@pytest.mark.parametrize("option, fragment", [
+    ("--out", "argument --out: '' is an empty folder name"),  # was "output folder . exists"
+    ("--scenario", "scenario '': an empty name"),  # was "scenario : a folder, not a file"
+])
+def test_an_empty_out_or_scenario_is_refused_as_empty(tmp_path, option, fragment):
+    (tmp_path / "x").write_text("the working folder is not empty")
+    done = sil(option, "", cwd=tmp_path)
+    assert done.returncode == 2 and fragment in done.stderr, done.stderr
+    assert len(done.stderr.strip().splitlines()) == 1
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["x"]
