@@ -392,6 +392,7 @@ class PlantNode:
                             C.SPEED_TARGET: 0}
         self.cmd = C.EscCmd(0, True, 0.0, True, 0.0, False)
         self.fw_state = 0
+        self.fw_status_seen = False  # a good FW_STATUS has arrived (fw_state is its state)
         self.fw_faults = 0
         self.throttle = 0.0
         self.brake = 0.0
@@ -432,7 +433,10 @@ class PlantNode:
 
     def _update_rider(self) -> None:
         s = self.scooter
-        cmd = self.rider.command(self.t_s, s.speed_mps, self.period_s, s.distance_m)
+        # The firmware's last FW_STATUS said INIT: its safe-start interlock waits for the
+        # throttle to be let go (none heard yet, e.g. a firmware that sends none: no wait).
+        interlock = self.fw_status_seen and self.fw_state == states.INIT
+        cmd = self.rider.command(self.t_s, s.speed_mps, self.period_s, s.distance_m, interlock)
         self.throttle, self.brake, self.grade_pct = cmd.throttle, cmd.brake, cmd.grade_pct
         if self.target_speed:
             self.throttle = 0.0  # the speed loop drives; the rider only brakes where regen can't
@@ -472,6 +476,7 @@ class PlantNode:
             self.stats.seen(frame_id, C.FW_STATUS, record)
             if record.crc_ok:
                 self.fw_state = record.state
+                self.fw_status_seen = True
                 self.fw_faults = record.fault_bits
         elif isinstance(record, C.HilCtrl):
             self.stats.seen(frame_id, C.HIL_CTRL, record, sequence=False)

@@ -5,8 +5,11 @@ conditional integration): a positive output opens the throttle (0..1), a negativ
 brake lever (0..1), with a dead zone between them so it does not dither, and the throttle is
 released fully for one step before the lever moves.  Like a human rider it corrects a speed
 error only once it notices it (``notice_speed_error_mps``), until the speed looks right again
-(``settle_speed_error_mps``), and holds the levers still in between. ``PhaseRider`` plays open-loop phases.
-Both answer ``command(t_s, speed_mps, step_s, distance_m) -> RiderCommand``: ``distance_m`` is
+(``settle_speed_error_mps``), and holds the levers still in between; it lets go of the throttle
+where the scooter waits for it to (``interlock``: a safe-start interlock) and where its target
+is 0 and it has (nearly) stopped. ``PhaseRider`` plays open-loop phases.
+Both answer ``command(t_s, speed_mps, step_s, distance_m[, interlock]) -> RiderCommand``:
+``distance_m`` is
 the vehicle's distance along the road, where ``SpeedFollower`` looks up the profile's grade (the
 road is a place: a rider who lags the profile still rides the road the file gives); a phase is
 a time span, so ``PhaseRider``'s grade goes by time and it ignores the distance.
@@ -43,11 +46,17 @@ class SpeedFollower:
         return self.profile.duration_s
 
     def command(self, t_s: float, speed_mps: float, step_s: float,
-                distance_m: float) -> RiderCommand:
+                distance_m: float, interlock: bool = False) -> RiderCommand:
+        """The levers now. ``interlock``: the scooter shows it waits for the throttle to be
+        let go (a safe-start interlock): the rider holding it open for a correction would wait
+        for good."""
         cfg = self.config
         target_mps = self.profile.speed_at(t_s)
         grade_pct = self.profile.grade_at(distance_m)
         error = target_mps - speed_mps
+        # A rider told to stand still who has (nearly) stopped lets go of the throttle (the
+        # brake may stay held): held where a correction left it, it stayed open at a standstill.
+        let_go = interlock or (target_mps <= 0.0 and speed_mps <= cfg.notice_speed_error_mps)
         # A rider corrects a speed error once it is noticed, until the speed looks right again,
         # and holds the levers still in between. One reacting to every mm/s held the throttle on
         # the firmware's drive/coast edge down a slope, between drive and coast regen several
@@ -55,14 +64,18 @@ class SpeedFollower:
         if self.correcting != 0 and self.correcting * error <= cfg.settle_speed_error_mps:
             self.correcting = 0
             self.integral = self.output  # the levers stay where the correction left them
+        if let_go and self.integral > 0.0:
+            self.integral = 0.0
         if self.correcting == 0 and abs(error) > cfg.notice_speed_error_mps:
             self.correcting = 1 if error > 0.0 else -1
         if self.correcting == 0:
             error = 0.0
         p = cfg.kp_per_mps * error
         u = p + self.integral
-        # Integrate only while the output is not saturated in the error's direction.
-        if not ((u >= 1.0 and error > 0.0) or (u <= -1.0 and error < 0.0)):
+        # Integrate only while the output is not saturated in the error's direction (nor
+        # towards the throttle while letting go of it).
+        if not ((u >= 1.0 and error > 0.0) or (u <= -1.0 and error < 0.0)
+                or (let_go and error > 0.0)):
             self.integral += cfg.ki_per_m * error * step_s
             if self.integral > 1.0:
                 self.integral = 1.0
@@ -70,6 +83,8 @@ class SpeedFollower:
                 self.integral = -1.0
             u = p + self.integral
         u = 1.0 if u > 1.0 else (-1.0 if u < -1.0 else u)
+        if let_go and u > 0.0:
+            u = 0.0
         self.output = u
         dz = cfg.dead_zone
         throttle = (u - dz) / (1.0 - dz) if u > dz else 0.0
@@ -111,7 +126,9 @@ class PhaseRider:
     END_TOLERANCE_S = 1e-9
 
     def command(self, t_s: float, speed_mps: float, step_s: float,
-                distance_m: float) -> RiderCommand:
+                distance_m: float, interlock: bool = False) -> RiderCommand:
+        """The phase's levers at ``t_s``: open-loop, so ``interlock`` changes nothing (the
+        scenario's phases are what is ridden; a ride says where the firmware waited)."""
         for end, p in zip(self.ends_s, self.phases):
             if t_s < end - self.END_TOLERANCE_S:
                 return RiderCommand(p.throttle, p.brake, p.grade_pct)

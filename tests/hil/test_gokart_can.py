@@ -243,3 +243,15 @@ def test_coast_regen_on_a_downhill_resumes_only_above_its_band(sil, tmp_path):
     assert bare > 40 and banded <= 12
     late = signals["t_s"] > 3.0  # past the first slow-down to the threshold
     assert 2.4 < signals["speed_mps"][late].min() and signals["speed_mps"][late].max() < 3.1
+
+
+def test_a_profile_rising_from_the_start_rides_once_the_interlock_clears(sil, tmp_path):
+    """A target rising from t = 0 had the rider open the throttle before the firmware's 0.5 s
+    safe-start interlock cleared, and hold it open: the go-kart waited in INIT for the whole
+    ride. The rider lets go while the firmware says INIT, and the ride goes."""
+    (tmp_path / "up.csv").write_text("t_s,speed_mps,grade_pct\n0,0,0\n10,5,0\n")
+    (tmp_path / "up.toml").write_text('name = "up"\nvehicle = "gokart-regen"\n'
+                                      'profile = "up.csv"\n')
+    run = sil(str(tmp_path / "up.toml"), duration_s=3.0)
+    assert run.summary["interlock_s"] == pytest.approx(0.5, abs=0.05)
+    assert run.summary["distance_m"] > 1.0 and not run.summary["notes"]

@@ -110,3 +110,37 @@ def test_a_phase_boundary_on_a_control_period_switches_at_that_period():
             before = rider.command((boundary_step - 1) * period_s, 0.0, period_s, 0.0)
             at = rider.command(boundary_step * period_s, 0.0, period_s, 0.0)
             assert (before.grade_pct, at.grade_pct) == (float(i), float(i + 1)), durations
+
+
+def _ride_still(rider, until_s, speed_mps=0.0, interlock=False, t0_s=0.0):
+    """The rider's commands each step from ``t0_s`` to ``until_s`` at a speed held still."""
+    steps = round((until_s - t0_s) / H)
+    said = {"interlock": True} if interlock else {}
+    return [rider.command(t0_s + i * H, speed_mps, H, 0.0, **said) for i in range(steps)]
+
+
+def test_a_rider_told_to_stop_who_has_stopped_lets_go_of_the_throttle():
+    """Target 5 m/s with the scooter going nowhere winds the throttle open; when the target
+    drops to 0 the rider stood still holding it where the correction left it (0.45 on a
+    go-kart ride that never left INIT), for good."""
+    rider = SpeedFollower(RiderConfig(), SpeedProfile([0.0, 10.0, 11.0, 20.0],
+                                                      [5.0, 5.0, 0.0, 0.0]))
+    assert _ride_still(rider, 10.0)[-1].throttle > 0.9
+    stopped = _ride_still(rider, 20.0, t0_s=11.0)
+    assert all(cmd.throttle == 0.0 for cmd in stopped)
+
+
+def test_a_rider_told_to_stop_still_moving_keeps_correcting():
+    """Only a (nearly) stopped rider lets go: one rolling at 2 m/s towards a 0 target brakes."""
+    rider = SpeedFollower(RiderConfig(), _flat(0.0))
+    assert _ride_still(rider, 1.0, speed_mps=2.0)[-1].brake > 0.0
+
+
+def test_a_rider_lets_go_of_the_throttle_while_the_scooter_waits_for_it_then_rides():
+    """A firmware in INIT waits for the throttle to read zero (its safe-start interlock); a
+    rider who opened it for a target rising from t = 0 held it open, and it never cleared."""
+    rider = SpeedFollower(RiderConfig(), SpeedProfile([0.0, 10.0], [0.0, 5.0]))
+    waiting = _ride_still(rider, 1.0, interlock=True)
+    assert all(cmd.throttle == 0.0 for cmd in waiting)
+    assert rider.integral <= 0.0  # no throttle wound up while waiting
+    assert rider.command(1.0, 0.0, H, 0.0).throttle > 0.0
