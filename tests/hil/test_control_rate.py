@@ -81,7 +81,8 @@ def test_a_step_that_does_not_divide_the_period_suggests_the_longest_round_one_t
     assert code == 2 and len(err.splitlines()) == 1
     assert f"plant.step_s {step} s does not divide" in err
     assert err.rstrip().endswith(f"use e.g. {suggested} s"), err
-    code, _, err = ride(capsys, tmp_path, "--duration", "0.1", *args,
+    again = [a for s in sets if not s.startswith("plant.step_s=") for a in ("--set", s)]
+    code, _, err = ride(capsys, tmp_path, "--duration", "0.1", *again,
                         "--set", f"plant.step_s={suggested}", name="again")
     assert code == 0, err
 

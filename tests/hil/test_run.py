@@ -396,8 +396,10 @@ def test_can_utils_reads_the_candump_log(udp_run, tmp_path):
 
 
 def test_a_ride_that_never_clears_the_throttle_interlock_says_so(tmp_path):
-    (tmp_path / "go.csv").write_text("t_s,speed_mps\n0,0\n2,3\n10,3\n")
-    (tmp_path / "go.toml").write_text('name = "go"\nprofile = "go.csv"\n')
+    # open-loop phases hold the throttle open from power-up (a profile's rider lets go of it
+    # while the firmware waits in INIT)
+    (tmp_path / "go.toml").write_text('name = "go"\n[[phase]]\nduration_s = 10\n'
+                                      'throttle = 0.5\n')
     out = tmp_path / "out"
     result = run_cli("sil", "--scenario", str(tmp_path / "go.toml"), "--out", str(out),
                      "--no-progress")
