@@ -12,13 +12,14 @@ import functools
 import math
 import re
 import typing
-from typing import Any, Iterator, NamedTuple
+from typing import Any, Iterator, NamedTuple, Sequence
 
 from firmware import config as fw_config
 from firmware.split import DCDC_MODES
 from plant import config as plant_config
 
 from .errors import UserError, close_match
+from .numbers import misread, written_integer, written_number
 
 if typing.TYPE_CHECKING:
     from .codec import Codec
@@ -94,11 +95,16 @@ class NotFinite(UserError):
     """A number that is NaN or infinite (the right type, the wrong value)."""
 
 
+class Misread(UserError):
+    """Text Python would read as another number (``80_0``, ``0x10``): refused, said why."""
+
+
 def _convert(name: str, hint: Any, value: Any, parse_text: bool = True) -> Any:
     """Check ``value`` against ``hint``; with ``parse_text``, a string (from ``--set``) is
     parsed as the type (a string parameter's value may be quoted, as ``params`` prints it). A
-    TOML file's values come typed and are only checked (``"4.4"`` is not a number there).
-    Floats must be finite."""
+    TOML file's values come typed and are only checked (``"4.4"`` is not a number there; TOML's
+    own ``1_0`` and ``0x10`` are its syntax). Floats must be finite; text is read as a profile's
+    numbers are (``hil.numbers``: decimal, no underscore)."""
     text = parse_text and isinstance(value, str)
     if hint is bool:
         if isinstance(value, bool):
@@ -112,7 +118,7 @@ def _convert(name: str, hint: Any, value: Any, parse_text: bool = True) -> Any:
             return value
         if text:
             try:
-                return int(value, 0)
+                return written_integer(value)
             except ValueError:
                 pass
     elif hint is float:
@@ -124,7 +130,7 @@ def _convert(name: str, hint: Any, value: Any, parse_text: bool = True) -> Any:
                 number = math.inf
         elif text:
             try:
-                number = float(value)
+                number = written_number(value)
             except ValueError:
                 pass
         if number is not None:
@@ -143,11 +149,14 @@ def _convert(name: str, hint: Any, value: Any, parse_text: bool = True) -> Any:
             try:
                 return tuple(_convert(name, elem, item.strip() if isinstance(item, str) else item,
                                       parse_text) for item in items)
-            except NotFinite:
+            except (NotFinite, Misread):
                 raise
             except UserError:
                 pass  # an element of the wrong type: the tuple's type is what to name
     form = " (values separated by commas, e.g. 1,2,3)" if typing.get_origin(hint) is tuple else ""
+    why = misread(value) if text and hint in (int, float) else ""
+    if why:
+        raise Misread(f"{name}: {value!r}: {why}", field=name)
     raise UserError(f"wrong type for {name}: expected {_type_name(hint)}{form}, got {value!r}",
                     field=name)
 
@@ -221,6 +230,31 @@ def parse_assignment(text: str) -> tuple[str, str]:
         raise UserError(f"--set {text!r}: expected NAME=VALUE")
     name, value = text.split("=", 1)
     return name.strip(), value.strip()
+
+
+def refuse_repeated(assignments: Sequence[str]) -> None:
+    """A parameter given twice in ``--set`` with two values is refused, naming both (the last
+    silently won, where [set] and --vary refuse a name given twice). The same value twice
+    (``1800`` and ``1.8e3`` too) is let be: nothing is lost, and a script may repeat one."""
+    first: dict[str, str] = {}
+    for assignment in assignments:
+        name, value = parse_assignment(assignment)
+        if name in first and not _same_value(name, first[name], value):
+            raise UserError(f"--set {name} is given twice, as {first[name]} and as {value}: "
+                            "give it once", field=name)
+        first.setdefault(name, value)
+
+
+def _same_value(name: str, a: str, b: str) -> bool:
+    """True where texts ``a`` and ``b`` are one value of parameter ``name`` (as it parses
+    them; the same text where it parses neither)."""
+    if a == b:
+        return True
+    try:
+        tree_a, tree_b = set_param(default_tree(), name, a), set_param(default_tree(), name, b)
+    except UserError:
+        return False
+    return tree_a == tree_b
 
 
 _NAMED = re.compile(r"\b(?:firmware|plant)(?:\.\w+)+")

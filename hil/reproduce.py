@@ -293,6 +293,8 @@ def format_tables(rows: list[Row]) -> str:
 
 
 def add_parser(subparsers: Any) -> argparse.ArgumentParser:
+    from . import outdir
+
     p = subparsers.add_parser(
         "reproduce", help="run the published studies' cases and compare with their figures",
         description="Run each study's published cases in SIL (no bus) from its vehicle preset "
@@ -304,7 +306,7 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
     p.add_argument("study", nargs="*", default=["all"], metavar="STUDY",
                    help=f"{', '.join(STUDIES)} (or its vehicle preset's name), one or more, run "
                         "in the order given (each once), or all (default)")
-    p.add_argument("--out", type=Path, default=None, metavar="DIR",
+    p.add_argument("--out", type=outdir.folder_arg, default=None, metavar="DIR",
                    help="output folder (default: runs/reproduce-<timestamp>/)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     return p

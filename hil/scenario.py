@@ -87,6 +87,8 @@ def _read(kind: str, ref: str, suffix: str) -> tuple[str, str]:
     scenario's own references come here through :func:`ref_beside`)."""
     if is_builtin(kind, ref):
         return (DATA / kind / f"{ref}{suffix}").read_text(encoding="utf-8"), f"{ref}{suffix}"
+    if not ref.strip():  # Path("") is the working folder: "scenario : a folder" said nothing
+        raise UserError(f"{kind[:-1]} {ref!r}: an empty name ({_WHAT[kind]})")
     path = Path(ref)
     if path.is_file():
         other = path.suffix.lower()
@@ -462,6 +464,25 @@ def _held_grades(t_s: list[float], speed_mps: list[float],
     return times, speeds, grades
 
 
+#: Keys that give a phase a time of its own: phases run one after another, each its duration.
+_PHASE_TIMES = re.compile(r"(?:start|end|begin|stop|from|to|until|at|t|time)(?:_s)?")
+
+
+def _phase_field_hint(field: str) -> str:
+    """What a phase's unknown ``field`` most likely meant, and the fields a phase has: a
+    scenario's own key written below a [[phase]] (TOML puts it in that phase's table), a start
+    or end time (phases follow one another), or the phase field it misspells."""
+    fields = f"a phase has {', '.join(Phase._fields[:-1])} and {Phase._fields[-1]}"
+    if field in SCENARIO_KEYS:
+        return (f"{field} is the scenario's: move it above the first [[phase]], as TOML puts a "
+                "key written below a [[phase]] header in that phase")
+    if _PHASE_TIMES.fullmatch(field.lower()):
+        return (f"phases run one after another, each for its duration_s, from the end of the "
+                f"one before: {fields}")
+    near = close_match(field, Phase._fields, cutoff=0.7)
+    return (f"did you mean {near}? " if near else "") + fields
+
+
 def _phases(data: Any, text: str, where: str) -> tuple[Phase, ...]:
     if not isinstance(data, list) or not data:  # phase = [] was a bad duration, at no line
         raise UserError("phase must be an array of tables ([[phase]])"
@@ -485,7 +506,8 @@ def _phases(data: Any, text: str, where: str) -> tuple[Phase, ...]:
         unknown = set(table) - set(Phase._fields)
         if unknown:  # the misspelt key's own line, not its [[phase]] header's
             field = sorted(unknown)[0]
-            raise UserError(f"[[phase]] {index + 1}: unknown field {field!r}", at_field(field))
+            raise UserError(f"[[phase]] {index + 1}: unknown field {field!r} "
+                            f"({_phase_field_hint(field)})", at_field(field))
         for field, value in table.items():
             if isinstance(value, bool) or not isinstance(value, (int, float)):
                 raise UserError(f"[[phase]] {index + 1}: field {field} must be a number, got "
@@ -572,16 +594,31 @@ def _refuse_part_steps(phases: tuple[Phase, ...], text: str, where: str, length_
         raise UserError(f"field duration_s: {message}", f"{where}:{line_of(text, 'duration_s')}")
 
 
-def _refuse_step_count(length_s: float, plant_step_s: float, origin: dict[str, str]) -> None:
+def _refuse_step_count(length_s: float, plant_step_s: float, own_step_s: float,
+                       origin: dict[str, str], given: str, at: str) -> None:
     """A ride of more than ``MAX_RIDE_STEPS`` plant steps would run for hours or days without a
-    word (plant.step_s = 1e-9 s: 5e10 steps in 50 s); refused where plant.step_s was set."""
+    word (plant.step_s = 1e-9 s: 5e10 steps in 50 s). Refused where plant.step_s was set where
+    the step is what is out of reach (the vehicle's own step, ``own_step_s``, would ride the
+    length), else naming the length: ``given`` ("--duration", "field duration_s" at ``at``,
+    FILE:LINE, or "" for the profile's or phases' own length)."""
     count = length_s / plant_step_s
-    if count > MAX_RIDE_STEPS:
-        _refuse_at(origin.get("plant.step_s", ""),
-                   f"plant.step_s {plant_step_s:g} s makes this {length_s:g} s ride "
-                   f"{count:.3g} plant steps, more than the {MAX_RIDE_STEPS:.0e} any real ride "
-                   "needs (an 1800 s cycle at 1 ms is 1.8e+06): use a longer step",
-                   "plant.step_s")
+    if count <= MAX_RIDE_STEPS:
+        return
+    steps = (f"{count:.3g} plant steps, more than the {MAX_RIDE_STEPS:.0e} any real ride needs "
+             "(an 1800 s cycle at 1 ms is 1.8e+06)")
+    step_set = origin.get("plant.step_s", "")
+    if step_set and length_s / own_step_s <= MAX_RIDE_STEPS:
+        _refuse_at(step_set, f"plant.step_s {plant_step_s:g} s makes this {length_s:g} s ride "
+                   f"{steps}: use a longer step", "plant.step_s")
+    at_step = f"at plant.step_s {plant_step_s:g} s"
+    if given == "--duration":
+        raise UserError(f"--duration {length_s:g}: {at_step} this ride is {steps}: give a "
+                        "shorter --duration")
+    if given:
+        raise UserError(f"{given} {length_s:g} s: {at_step} this ride is {steps}: give a "
+                        "shorter one", at)
+    raise UserError(f"the scenario's own {length_s:g} s {at_step} is {steps}: give a shorter "
+                    "--duration", at)
 
 
 def toml_value(value: Any) -> str:
@@ -1021,6 +1058,7 @@ def load_scenario(ref: str, overrides: tuple[str, ...] = (), duration_s: Optiona
     if not isinstance(table, dict):
         raise UserError("[set] must be a table", f"{where}:{line_of(text, 'set')}")
     assigned: list[tuple[int, str]] = []
+    own_step_s = tree.plant.step_s  # the vehicle's own, before [set] and --set
     tree = _apply(tree, table, text, where, True, origin, assigned)
     for assignment in overrides:
         param, value = parse_assignment(assignment)
@@ -1114,7 +1152,11 @@ def load_scenario(ref: str, overrides: tuple[str, ...] = (), duration_s: Optiona
     given = "" if tree.plant.layout == "scooter" else (
         "--duration" if duration_s is not None else "duration_s" if "duration_s" in data else "")
     _refuse_part_steps(phases, text, where, float(length), step_s, step, given)
-    _refuse_step_count(float(length), tree.plant.step_s, origin)
+    _refuse_step_count(float(length), tree.plant.step_s, own_step_s, origin,
+                       "--duration" if duration_s is not None else
+                       "field duration_s" if "duration_s" in data else "",
+                       f"{where}:{line_of(text, 'duration_s')}" if "duration_s" in data
+                       and duration_s is None else where)
     if profile is not None:
         profile, fitted = fit_profile(profile, top, fit, limit, float(length))
     if length > natural:  # --duration's, or the file's own duration_s (said as --duration's)

@@ -59,6 +59,29 @@ def test_bad_set_names_the_parameter(name, value, fragment):
         set_param(default_tree(), name, value)
 
 
+@pytest.mark.parametrize("name,value,fragment", [
+    # float("80_0") and int("1_0", 0) read another number; int("0x10", 0) reads 16
+    ("plant.vehicle.rider_mass_kg", "80_0", "Python would read 80_0 as 800"),
+    ("firmware.cell_count", "1_0", "Python would read 1_0 as 10"),
+    ("firmware.cell_count", "0x10", "numbers are decimal (Python would read 0x10 as 16"),
+    ("firmware.cell_ocv_mv", "3200,3_460,4200", "'3_460': an underscore in a number"),
+])
+def test_a_set_number_python_would_read_as_another_is_refused(name, value, fragment):
+    with pytest.raises(UserError, match=re.escape(f"--set {name}={value}: ") + ".*"
+                       + re.escape(fragment)):
+        load_scenario("m365-urban", (f"{name}={value}",))
+
+
+def test_a_scenario_set_keeps_tomls_own_number_syntax(tmp_path):
+    """TOML reads ``1_0`` as 10 itself (and ``0x0a``): that is the file's syntax, not
+    text the harness converts."""
+    path = tmp_path / "s.toml"
+    path.write_text('name = "s"\nprofile = "m365-urban"\n[set]\n"firmware.cell_count" = 1_0\n'
+                    '"plant.vehicle.rider_mass_kg" = 8_0.0\n')
+    tree = load_scenario(str(path)).tree
+    assert tree.firmware.cell_count == 10 and tree.plant.vehicle.rider_mass_kg == 80.0
+
+
 def test_cli_override_and_set_table_apply(tmp_path):
     path = tmp_path / "s.toml"
     path.write_text('name = "x"\nprofile = "m365-urban"\n[set]\n"firmware.kers_level" = "weak"\n')
@@ -458,6 +481,23 @@ def test_phase_errors_name_the_line_of_the_phase(tmp_path, body, line, fragment)
     with pytest.raises(UserError) as err:
         load_scenario(str(path))
     assert str(err.value).startswith(f"{path}:{line}: ") and fragment in str(err.value)
+
+
+@pytest.mark.parametrize("key, fragment", [
+    ("throttel = 0.5", "unknown field 'throttel' (did you mean throttle? a phase has "
+     "duration_s, throttle, brake and grade_pct)"),
+    ("start_s = 0", "unknown field 'start_s' (phases run one after another, each for its "
+     "duration_s"),
+    # TOML puts a key written below a [[phase]] header in that phase's table
+    ('vehicle = "m365"', "unknown field 'vehicle' (vehicle is the scenario's: move it above "
+     "the first [[phase]]"),
+])
+def test_an_unknown_phase_field_says_what_it_likely_meant(tmp_path, key, fragment):
+    path = tmp_path / "p.toml"
+    path.write_text(f'name = "p"\n[[phase]]\nduration_s = 5\n{key}\n')
+    with pytest.raises(UserError) as err:
+        load_scenario(str(path))
+    assert err.value.where == f"{path}:4" and fragment in str(err.value)
 
 
 @pytest.mark.parametrize("name", [
@@ -1097,3 +1137,16 @@ def test_a_ride_of_an_absurd_number_of_plant_steps_is_refused():
         load_scenario("awd-throttle-coast", ("plant.step_s=1e-9",))
     with pytest.raises(UserError, match=r"plant\.step_s .* plant steps"):
         load_scenario("m365-coast", ("plant.step_s=1e-9",))
+
+
+def test_a_ride_too_long_for_any_step_names_its_length_not_the_step(tmp_path):
+    """--duration 1e9 said "plant.step_s 0.001 s ... use a longer step", though the step was
+    the vehicle's own and the length was what no ride reaches."""
+    with pytest.raises(UserError, match=r"^--duration 1e\+09: at plant\.step_s 0\.001 s this "
+                                        r"ride is 1e\+12 plant steps.*give a shorter --duration"):
+        load_scenario("m365-urban", duration_s=1e9)
+    path = tmp_path / "long.toml"
+    path.write_text('name = "long"\nprofile = "m365-urban"\nduration_s = 1e9\n')
+    with pytest.raises(UserError, match=r"field duration_s 1e\+09 s: at plant\.step_s") as err:
+        load_scenario(str(path))
+    assert err.value.where == f"{path}:3" and "plant.step_s 0.001 s makes" not in str(err.value)
