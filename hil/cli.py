@@ -478,22 +478,6 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
-def _progress(enabled: bool, total_s: float) -> tuple[Any, Any]:
-    if not enabled:
-        return None, None
-    from tqdm import tqdm
-
-    bar = tqdm(total=round(total_s, 1), unit="sim s", desc="riding", disable=None,
-               bar_format="{desc}: {percentage:3.0f}%|{bar}| {n:.1f}/{total:.1f} sim s "
-                          "[{elapsed}<{remaining}]")
-
-    def update(done: int, total: int) -> None:
-        value = round(total_s * done / max(1, total), 1)
-        bar.update(value - bar.n)
-
-    return bar, update
-
-
 def cmd_run(args: argparse.Namespace, sil: bool) -> int:
     from .harness import SilPlan, plan_sil, ride_sil, run_hil
     from .report import format_summary
@@ -519,7 +503,7 @@ def cmd_run(args: argparse.Namespace, sil: bool) -> int:
     if not sil:
         print(f"regen-hil: {scenario.name} on {args.interface} channel {channel}, "
               f"mode {args.mode}, writing {out}/", file=sys.stderr)
-    bar, update = _progress(not args.no_progress, scenario.duration_s)
+    bar, update = _ride_progress(args, scenario)
     ref = args.scenario if not Path(args.scenario).is_file() else str(Path(args.scenario).resolve())
     try:
         if sil:
@@ -532,6 +516,13 @@ def cmd_run(args: argparse.Namespace, sil: bool) -> int:
             bar.close()
     print(format_summary(summary, out))
     return exit_status(summary["status"])
+
+
+def _ride_progress(args: argparse.Namespace, scenario: Any) -> tuple[Any, Any]:
+    """A ride's progress bar, or its plain lines without a terminal (``ride_progress``)."""
+    from .progress import ride_progress
+
+    return ride_progress(not args.no_progress, scenario.duration_s)
 
 
 def _say_profile_fit(scenario: Any) -> None:
@@ -548,7 +539,7 @@ def _study_ride(args: argparse.Namespace, scenario: Any, plan: Any) -> int:
 
     out = choose_out_dir(args.out, scenario.name)
     _say_profile_fit(scenario)
-    bar, update = _progress(not args.no_progress, scenario.duration_s)
+    bar, update = _ride_progress(args, scenario)
     try:
         summary = ride_sil(scenario, plan, out, update)
     finally:
@@ -806,20 +797,11 @@ def cmd_replay(args: argparse.Namespace) -> int:
         scenario_ref = ref if not Path(ref).is_file() else str(Path(ref).resolve())
         bus = BusFirmware(scenario, scenario_ref, args.interface, channel, out,
                           args.external_firmware, args.mode)
-    bar = None
-    period = scenario.tree.firmware.control_period_s
-    if not args.no_progress:
-        from tqdm import tqdm
+    from .progress import ride_progress
 
-        bar = tqdm(unit="sim s", desc="replaying", disable=None,
-                   bar_format="{desc}: {percentage:3.0f}%|{bar}| {n:.1f}/{total:.1f} sim s "
-                              "[{elapsed}<{remaining}]")
-
-    def progress(done: int, total: int) -> None:
-        if bar is not None:
-            bar.total = round(total * period, 1)
-            bar.update(round(done * period, 1) - bar.n)
-
+    bar, progress = ride_progress(not args.no_progress,
+                                  period_s=scenario.tree.firmware.control_period_s,
+                                  desc="replaying", verb="replayed")
     try:
         summary = replay(recording, scenario, out, progress, args.duration, bus, column,
                          args.log_channel)

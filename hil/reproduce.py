@@ -32,7 +32,7 @@ from pathlib import Path
 from typing import Any, Callable, Optional
 
 from .interrupts import no_interrupts, quiet_worker, spawning_workers
-from .progress import progress_lines
+from .progress import progress_lines, terminal_bar
 from .studies import PRESETS, STUDIES
 from .studies.common import BALANCE_QUANTITY, Row
 
@@ -64,9 +64,7 @@ def reproduce(study: str = "all", out_dir: Optional[Path] = None, progress: bool
         out_dir = Path("runs") / f"reproduce-{time.strftime('%Y%m%d-%H%M%S')}"
     bar = lines = None
     if progress and sys.stderr.isatty():
-        from tqdm import tqdm
-
-        bar = tqdm(total=len(names), unit="study", desc="reproducing")
+        bar = terminal_bar(total=len(names), unit="study", desc="reproducing")
     elif progress:  # no terminal (a log file, CI): sweep's plain lines, and each case's
         lines = progress_lines("studies")
     say = bar.write if bar is not None else print
