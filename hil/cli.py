@@ -25,10 +25,42 @@ from .interrupts import (exit_status, hang_up_on_broken_pipe, interrupted_status
                          signals_request_stop, terminate_as_interrupt)
 from .recorder import record_rate_hz, write_json
 
-EPILOG_BUS = """bus options:
+EPILOG_NODE_BUS = """bus options:
   udp_multicast  python-can over UDP multicast on this machine: no root, no kernel module (default)
-  socketcan      a Linux CAN device such as vcan0 or can0 (--channel names it)
+  socketcan      a Linux CAN device such as vcan0 or can0 (--channel names it)"""
+EPILOG_BUS = EPILOG_NODE_BUS + """
   virtual        python-can's in-process bus; `run` then runs both nodes as threads"""
+
+#: The exit statuses every command gives (README, "Commands").
+EPILOG_EXIT = """exit status:
+  0            completed (replay --check: every command agrees; dbc check: no problem;
+               reproduce: every figure within tolerance)
+  1            failed: a ride or replay that failed, a replay --check that differs, a dbc
+               check problem, a reproduce figure out of tolerance, output into a pipe that
+               closed early (| head)
+  2            bad input or usage: one line naming the file, line and field, no output folder
+  130 143 129  interrupted by Ctrl-C, SIGTERM or SIGHUP (128 + the signal's number)"""
+
+EXAMPLES_RUN = """examples:
+  regen-hil run --duration 60 --out runs/urban
+  regen-hil run --scenario m365-coast --set firmware.kers_level=strong --bus-log asc
+  regen-hil run --interface socketcan --channel vcan0 --mode realtime"""
+
+EXAMPLES_SIL = """examples:
+  regen-hil sil --scenario m365-coast --bus-log --out runs/coast
+  regen-hil sil --vehicle m365 --set firmware.max_regen_current_a=25 --duration 60
+  regen-hil sil --scenario ev-throttle-brake      # a study preset: its study plant"""
+
+EXAMPLES_NODE = """examples (two shells, or a real controller in place of one side):
+  regen-hil node firmware --channel ff15::1@46001
+  regen-hil node plant --channel ff15::1@46001 --duration 30 --out runs/pair
+  regen-hil node firmware --interface socketcan --channel can0 --wait-start --report fw.json"""
+
+EXAMPLES_REPLAY = """examples:
+  regen-hil replay runs/RUN/bus.log --check          # exit 1 where the firmware now differs
+  regen-hil replay runs/RUN/bus.log --set firmware.kers_level=strong --out runs/strong
+  regen-hil replay bench.csv --scenario m365-urban --duration 30
+  regen-hil replay capture.blf --log-channel 1 --interface udp_multicast"""
 
 
 VEHICLE_HELP = ("ride this vehicle in place of the scenario's own: a built-in's name "
@@ -134,12 +166,14 @@ def build_parser() -> argparse.ArgumentParser:
         prog="regen-hil",
         description="E-scooter regenerative-braking firmware and its CAN hardware-in-the-loop "
                     "harness. Start with `regen-hil run`.",
-        formatter_class=argparse.RawDescriptionHelpFormatter, epilog=EPILOG_BUS)
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+        epilog=f"{EPILOG_BUS}\n\n{EPILOG_EXIT}")
     parser.add_argument("--version", action="version", version=f"%(prog)s {_version()}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
 
     run = sub.add_parser(
-        "run", formatter_class=argparse.RawDescriptionHelpFormatter, epilog=EPILOG_BUS,
+        "run", formatter_class=argparse.RawDescriptionHelpFormatter,
+        epilog=f"{EXAMPLES_RUN}\n\n{EPILOG_BUS}",
         help="HIL ride: plant and firmware as two processes talking CAN",
         description=(
             "Run a scenario as a hardware-in-the-loop test: the plant (scooter, battery, ionistor\n"
@@ -152,10 +186,11 @@ def build_parser() -> argparse.ArgumentParser:
     _output_options(run)
     run.add_argument("--bus-log", nargs="?", const="candump", default="candump",
                      choices=("candump", "asc", "blf"), metavar="FORMAT", dest="log_format",
-                     help="bus log format (a run always writes one; sil's option of the same "
-                          "name): candump -L text (bus.log, default), Vector ASC (bus.asc) or "
-                          "Vector BLF (bus.blf); python-can reads all three, can-utils the "
-                          "candump log (and ASC through asc2log), Vector tools ASC and BLF")
+                     help="bus log format, candump|asc|blf (a run always writes one; sil's "
+                          "option of the same name): candump -L text (bus.log, the default), "
+                          "Vector ASC (bus.asc) or Vector BLF (bus.blf); python-can reads all "
+                          "three, can-utils the candump log (and ASC through asc2log), Vector "
+                          "tools ASC and BLF")
     # --log-format: this option's old name (before it was spelt --bus-log, as sil's is), kept
     # unlisted so that scripts giving it still work.
     run.add_argument("--log-format", choices=("candump", "asc", "blf"), dest="log_format",
@@ -163,10 +198,12 @@ def build_parser() -> argparse.ArgumentParser:
 
     sil = sub.add_parser(
         "sil", help="the same closed loop in one process, no bus",
-        description="Software-in-the-loop: plant and firmware in one process with no bus; frames "
+        formatter_class=argparse.RawDescriptionHelpFormatter, epilog=EXAMPLES_SIL,
+        description=textwrap.fill(
+                    "Software-in-the-loop: plant and firmware in one process with no bus; frames "
                     "are still encoded and decoded with the DBC, so signals.csv is byte-identical "
                     "to `run --mode lockstep` for the same scenario and seed. Writes signals.csv, "
-                    "summary.json and run.png.")
+                    "summary.json and run.png.", 80))
     _scenario_options(sil)
     _output_options(sil)
     sil.add_argument("--bus-log", nargs="?", const="candump", default=None,
@@ -176,7 +213,8 @@ def build_parser() -> argparse.ArgumentParser:
                           "without the harness's HIL_CTRL START and STOP")
 
     node = sub.add_parser(
-        "node", formatter_class=argparse.RawDescriptionHelpFormatter, epilog=EPILOG_BUS,
+        "node", formatter_class=argparse.RawDescriptionHelpFormatter,
+        epilog=f"{EXAMPLES_NODE}\n\n{EPILOG_NODE_BUS}",
         help="run one side alone (firmware or plant) on a bus",
         description=(
             "Run the firmware or the plant alone on a bus, so the other side can be real\n"
@@ -369,7 +407,8 @@ def build_parser() -> argparse.ArgumentParser:
                "optional: hall_edges, speed_target_mps (sends SPEED_TARGET), and the recorded\n"
                "  motor_current_cmd_a, supercap_switch, supercap_current_cmd_a to compare with.\n"
                "Physical values go through the vehicle's sensor chain (ACS712, dividers, ADS1015,\n"
-               "Hall timing, handlebar ADC) without noise. A run's signals.csv is a bench CSV.")
+               "Hall timing, handlebar ADC) without noise. A run's signals.csv is a bench CSV.\n\n"
+               + EXAMPLES_REPLAY)
     rep.add_argument("recording", type=Path, metavar="RECORDING",
                      help="bus log (.log, .asc, .blf) or bench CSV (.csv)")
     rep.add_argument("--scenario", default=None, metavar="S",

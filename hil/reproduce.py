@@ -27,6 +27,7 @@ import csv
 import importlib
 import json
 import sys
+import textwrap
 import time
 from pathlib import Path
 from typing import Any, Callable, Optional
@@ -279,11 +280,17 @@ def format_tables(rows: list[Row]) -> str:
 def add_parser(subparsers: Any) -> argparse.ArgumentParser:
     p = subparsers.add_parser(
         "reproduce", help="run the published studies' cases and compare with their figures",
-        description="Run each study's published cases in SIL (no bus) from its vehicle preset, "
+        description=textwrap.fill(
+                    "Run each study's published cases in SIL (no bus) from its vehicle preset, "
                     "print a table per study and write reproduce.json, reproduce.csv and a plot "
                     "per study (<study>.png: its curves, the published figures marked). Exit 1 "
-                    "when a figure is out of tolerance (3 % for each figure a study publishes; "
-                    "energy balance <= 0.1 %).")
+                    "when a figure is out of tolerance (3 % for each figure a study publishes, "
+                    "0.1 % for the energy balance).", 80),
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+        epilog="examples:\n"
+               "  regen-hil reproduce                    # every study, about a minute\n"
+               "  regen-hil reproduce gokart --out runs/gokart\n"
+               "  regen-hil reproduce gokart-regen       # the same study, by its vehicle's name")
     p.add_argument("study", nargs="?", default="all",
                    help=f"{', '.join(STUDIES)} (or its vehicle preset's name) or all (default)")
     p.add_argument("--out", type=Path, default=None, metavar="DIR",
