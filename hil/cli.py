@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import errno
 import faulthandler
+import json
 import math
 import os
 import re
@@ -581,6 +582,11 @@ def _study_ride(args: argparse.Namespace, scenario: Any, plan: Any) -> int:
     bar, update = _ride_progress(args, scenario)
     try:
         summary = ride_sil(scenario, plan, out, update)
+    except KeyboardInterrupt:  # (a study plant's ride ends on it, its summary.json written)
+        written = out / "summary.json"
+        if not written.is_file():
+            raise
+        summary = json.loads(written.read_text(encoding="utf-8"))  # printed, as a scooter's
     finally:
         if bar is not None:
             bar.close()

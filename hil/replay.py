@@ -36,7 +36,7 @@ from .interrupts import no_interrupts
 from .node_procs import NodeInterrupted, NodesNotStarted
 from .outdir import clear
 from .recorder import BusLog, SignalRecorder, write_json
-from .report import fault_list, fault_names, plot_after, timeout_lines
+from .report import fault_list, fault_names, interrupted_note, plot_after, timeout_lines
 from .recordings import (BENCH_TARGET, LOG_SUFFIXES, Holes, Recorded, Step,
                          bench_unread_columns, count_steps, read_bench_csv, read_bus_log,
                          replay_unread)
@@ -468,7 +468,9 @@ def replay(recording: Path, scenario: Scenario, out_dir: Path,
         # summary.json saying so.
         summary = _summary("interrupted", recording, scenario, is_log, log_channel, bus, period,
                            None, {})
-        summary["note"] = "interrupted while checking the recording, before the first step"
+        _recording_figures(summary, duration_s, cut, holes, None, bus, is_log, recording,
+                           target_column)
+        summary["notes"] = [CHECK_INTERRUPTED, *replay_notes(summary, interrupted=False)]
         write_json(out_dir / "summary.json", summary)
         return summary
     duration_note = None
@@ -515,16 +517,8 @@ def replay(recording: Path, scenario: Scenario, out_dir: Path,
                 firmware_report = bus.firmware_report()
             summary = _summary(status, recording, scenario, is_log, log_channel, bus, period,
                                node, firmware_report)
-            summary["recording_truncated"] = cut[0] if cut else None
-            summary["recording_holes"] = holes[0].note if holes else None
-            summary["recording_hole_count"] = holes[0].hole_count if holes else 0
-            summary["longest_recording_hole_s"] = holes[0].longest_s if holes else None
-            summary["longest_recording_hole_from_s"] = holes[0].longest_from_s if holes else None
-            summary["duration_note"] = duration_note
-            if bus is not None and bus.node_exits:
-                summary["node_exits"] = bus.node_exits
-            if not is_log:
-                summary["unread_columns"] = bench_unread_columns(recording, target_column)
+            _recording_figures(summary, total * period, cut, holes, duration_note, bus, is_log,
+                               recording, target_column)
             summary["notes"] = replay_notes(summary)
             write_json(out_dir / "summary.json", summary)
     plot_after(summary, out_dir / "summary.json", out_dir / "replay.png",
@@ -533,12 +527,40 @@ def replay(recording: Path, scenario: Scenario, out_dir: Path,
     return summary
 
 
-def replay_notes(summary: dict[str, Any]) -> list[str]:
-    """summary.json's ``notes`` of a replay: a --duration longer than the recording, a bus
-    log's holes, a replay.png that could not be written (every other figure has its own field
-    and printed line)."""
+#: The note of a replay interrupted before its first step, while its recording was checked.
+CHECK_INTERRUPTED = "interrupted while checking the recording, before the first step"
+
+
+def _recording_figures(summary: dict[str, Any], requested_s: Optional[float], cut: list[str],
+                       holes: list[Holes], duration_note: Optional[str],
+                       bus: Optional["BusFirmware"], is_log: bool, recording: Path,
+                       target_column: str) -> None:
+    """What every replay's summary.json says of its recording beside the replay's figures:
+    the length asked (``requested_s``: the recording's or --duration's, None where the check
+    was cut short without a --duration), a log cut short, its holes, a --duration past its
+    end, how the firmware node ended, a bench CSV's unread columns."""
+    summary["duration_requested_s"] = None if requested_s is None else round(requested_s, 6)
+    summary["recording_truncated"] = cut[0] if cut else None
+    summary["recording_holes"] = holes[0].note if holes else None
+    summary["recording_hole_count"] = holes[0].hole_count if holes else 0
+    summary["longest_recording_hole_s"] = holes[0].longest_s if holes else None
+    summary["longest_recording_hole_from_s"] = holes[0].longest_from_s if holes else None
+    summary["duration_note"] = duration_note
+    if bus is not None and bus.node_exits:
+        summary["node_exits"] = bus.node_exits
+    if not is_log:
+        summary["unread_columns"] = bench_unread_columns(recording, target_column)
+
+
+def replay_notes(summary: dict[str, Any], interrupted: bool = True) -> list[str]:
+    """summary.json's ``notes`` of a replay: how far an interrupted one got (not with
+    ``interrupted`` False: one interrupted while its recording was checked, which has
+    ``CHECK_INTERRUPTED`` instead), a --duration longer than the recording, a bus log's
+    holes, a replay.png that could not be written (every other figure has its own field and
+    printed line)."""
     error = summary.get("plot_error")
-    return [note for note in (summary.get("duration_note"), summary.get("recording_holes"),
+    return [note for note in (interrupted_note(summary, "to replay") if interrupted else None,
+                              summary.get("duration_note"), summary.get("recording_holes"),
                               f"replay.png not written: {error}" if error else None) if note]
 
 
@@ -668,8 +690,8 @@ def format_summary(summary: dict[str, Any], out_dir: Path) -> str:
                      for name, f in summary.get("fields", {}).items() if f["differing"]]
         if differing:
             lines.append(f"  differ    {', '.join(differing)}")
-    elif summary.get("note"):
-        lines.append(f"  commands  none compared: {summary['note']}")
+    elif CHECK_INTERRUPTED in summary.get("notes", []):
+        lines.append("  commands  none compared: nothing was replayed")
     elif "refused HIL_CTRL START" in summary["status"]:
         lines.append("  commands  none compared: the firmware refused the replay's HIL_CTRL START")
     elif summary["status"].startswith("failed") and summary["steps"] <= 1:

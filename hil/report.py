@@ -71,6 +71,7 @@ def build_summary(scenario: Scenario, *, mode: str, interface: str, channel: str
         **ride_record(scenario),
         "profile_fit": scenario.profile_fit or None,
         "duration_s": duration_s,
+        "duration_requested_s": round(scenario.duration_s, TIME_DIGITS),
         "duration_note": duration_note(scenario.duration_s,
                                        scenario.tree.firmware.control_period_s),
         "steps": plant.get("steps", 0),
@@ -164,9 +165,20 @@ def duration_note(duration_s: float, period_s: float) -> Optional[str]:
             f"{_plain(ridden_s)} s")
 
 
+def interrupted_note(summary: dict[str, Any], asked: str = "asked") -> Optional[str]:
+    """``interrupted at 13.78 s of the 60 s asked`` for a ride (or replay: ``asked``) a signal
+    stopped before its ``duration_requested_s``; None otherwise."""
+    done, requested = summary.get("duration_s"), summary.get("duration_requested_s")
+    if not str(summary.get("status", "")).startswith("interrupted") or done is None \
+            or requested is None or done >= requested:
+        return None
+    return f"interrupted at {format_seconds(done)} s of the {_plain(requested)} s {asked}"
+
+
 def summary_notes(summary: dict[str, Any]) -> list[str]:
     """Every note the printed summary shows, in its order (summary.json's ``notes``)."""
-    return [note for note in (summary.get("profile_fit"), summary.get("duration_note"),
+    return [note for note in (interrupted_note(summary), summary.get("profile_fit"),
+                              summary.get("duration_note"),
                               summary.get("link_problem"), summary.get("frame_rate_note"),
                               _interlock_note(summary), _realtime_note(summary),
                               command_timeout_note(summary), summary.get("figures_note"),

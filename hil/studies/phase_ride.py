@@ -213,8 +213,8 @@ def record_ride(scenario: Any, out_dir: Optional[Path], record_hz: float, car: A
                     progress(k + 1, n)
         status = "completed"
     finally:
-        summary = _summary(scenario, car.ledger, status, n * h, distance, peak_speed, energy_out,
-                           energy_in, last, time.monotonic() - started)
+        summary = _summary(scenario, car.ledger, status, round(done * h, 6), distance,
+                           peak_speed, energy_out, energy_in, last, time.monotonic() - started)
         summary["battery_peak_a"] = current_peak
         summary["battery_rms_a"] = (current_sq / done) ** 0.5 if done else 0.0
         if done:
@@ -251,6 +251,7 @@ def _summary(scenario: Any, ledger: Ledger, status: str, duration_s: float, dist
         "seed": scenario.seed,
         **ride_record(scenario),
         "duration_s": duration_s,
+        "duration_requested_s": scenario.duration_s,
         "distance_m": distance_m,
         "max_speed_mps": peak_speed_mps,
         "final_speed_mps": last.get("speed_mps", 0.0),
@@ -268,13 +269,15 @@ def _summary(scenario: Any, ledger: Ledger, status: str, duration_s: float, dist
 
 def study_notes(summary: dict[str, Any]) -> list[str]:
     """The notes a study ride's printed summary shows, in its order (summary.json's ``notes``):
-    a profile fitted to the vehicle (``profile_fit``, a profile ride's), an AWD profile ride's
-    braking reading (``braking_note``), a SOC past full or below
-    empty, a ``run.png`` not written; the scooter ride's (``report.summary_notes``) in the same
+    where a signal stopped the ride, how far it got (``interrupted at ...``), a profile fitted
+    to the vehicle (``profile_fit``, a profile ride's), an AWD profile ride's braking reading
+    (``braking_note``), a SOC past full or below empty, a ``run.png`` not written; the scooter
+    ride's (``report.summary_notes``) in the same
     order, minus those of the bus and the firmware node the study plants have not."""
-    from hil.report import plot_note, soc_note
+    from hil.report import interrupted_note, plot_note, soc_note
 
-    return [note for note in [summary.get("profile_fit"), summary.get("braking_note"),
+    return [note for note in [interrupted_note(summary), summary.get("profile_fit"),
+                              summary.get("braking_note"),
                               soc_note(summary, study=True), plot_note(summary)] if note]
 
 

@@ -59,10 +59,11 @@ def test_an_interrupted_two_process_run_keeps_what_it_recorded(tmp_path, sig, ct
     proc = start("run", "--duration", "120", "--out", str(out), "--no-progress", ctrl_c=ctrl_c)
     wait_for(out / "bus.log", 200_000, proc)  # riding: the bus log is being written
     proc.send_signal(sig)
-    _, err = proc.communicate(timeout=60)
+    printed, err = proc.communicate(timeout=60)
     assert proc.returncode == 128 + sig, err  # as a shell says a process the signal ended
     summary = json.loads((out / "summary.json").read_text())
     assert summary["status"] == "interrupted"
+    assert_says_how_far(summary, printed, 120)
     frames = list(can.LogReader(str(out / "bus.log")))
     assert len(frames) > 2000 and frames[-1].timestamp - summary["bus_log_start_s"] < 120.0
     # the harness's STOP states the outcome in bus.log, as after a whole ride (there was none)
@@ -80,6 +81,19 @@ def test_an_interrupted_two_process_run_keeps_what_it_recorded(tmp_path, sig, ct
         assert report["status"] == "interrupted" and gone(report["pid"])
 
 
+def assert_says_how_far(summary, printed, asked_s, asked="asked"):
+    """An interrupted ride's summary printed its `ride 13.78 s` alone, and its summary.json
+    kept no trace of the length asked: now `duration_requested_s` and a note, first (printed
+    too, where ``printed`` is not None)."""
+    from hil.report import format_seconds
+
+    assert summary["duration_requested_s"] == asked_s
+    note = (f"interrupted at {format_seconds(summary['duration_s'])} s of the {asked_s:g} s "
+            f"{asked}")
+    assert summary["notes"][0] == note
+    assert printed is None or f"  note      {note}\n" in printed
+
+
 @pytest.mark.parametrize("command, sig", [(("run", "--interface", "virtual"), signal.SIGINT),
                                           (("run", "--interface", "virtual"), signal.SIGTERM),
                                           (("sil",), signal.SIGTERM)],
@@ -91,11 +105,12 @@ def test_an_interrupted_in_process_run_sums_up_the_part_ridden(tmp_path, command
     proc = start(*command, "--duration", "120", "--out", str(out), "--no-progress")
     wait_for(out / "signals.csv", 60_000, proc)  # a few seconds into the ride
     proc.send_signal(sig)
-    _, err = proc.communicate(timeout=60)
+    printed, err = proc.communicate(timeout=60)
     assert proc.returncode == 128 + sig, err
     summary = json.loads((out / "summary.json").read_text())
     assert summary["status"] == "interrupted"
     assert 0 < summary["duration_s"] < 120 and summary["distance_m"] > 0
+    assert_says_how_far(summary, printed, 120)
     assert summary["energy_battery_out_wh"] > 0 and summary["frames_sent"] > 1000
     last = (out / "signals.csv").read_text().splitlines()[-1].split(",")
     assert abs(float(last[0]) - summary["duration_s"]) < 0.05  # the summary is of the rows
@@ -116,10 +131,11 @@ def test_an_interrupted_replay_keeps_its_rows_and_says_so(tmp_path):
                  str(out), "--no-progress")
     wait_for(out / "replay.csv", 20_000, proc)
     proc.send_signal(signal.SIGINT)
-    _, err = proc.communicate(timeout=60)
+    printed, err = proc.communicate(timeout=60)
     assert proc.returncode == 130, err
     summary = json.loads((out / "summary.json").read_text())
     assert summary["status"] == "interrupted" and 0 < summary["steps"] < 6000
+    assert_says_how_far(summary, printed, 12, "to replay")
     assert summary["commands_differing"] == 0  # what was replayed before the stop still agrees
     assert len((out / "replay.csv").read_text().splitlines()) == summary["steps"] + 1  # header
     assert "pid" in summary["firmware_report"], summary.get("node_exits")
@@ -378,3 +394,75 @@ def test_a_process_with_workers_killed_outright_leaves_no_resource_tracker_warni
               "os.kill(os.getpid(), signal.SIGKILL)\n")
     status, _, err = run_script(script)  # (until the tracker, which shares stderr, has ended)
     assert (status, err) == (-signal.SIGKILL, "")
+
+
+def interrupt_at(monkeypatch, share):
+    """Ctrl-C (SIGINT to this process) once, as a `sil` ride passes ``share`` of its steps."""
+    from hil import harness
+
+    ride_sil = harness.ride_sil
+
+    def interrupted_ride(scenario, plan, out_dir, progress=None):
+        sent = []
+
+        def update(done, total):
+            if done >= share * total and not sent:
+                sent.append(done)
+                os.kill(os.getpid(), signal.SIGINT)
+        return ride_sil(scenario, plan, out_dir, update)
+
+    monkeypatch.setattr(harness, "ride_sil", interrupted_ride)
+
+
+@pytest.mark.parametrize("scenario, asked_s", [("m365-urban", 4), ("ev-throttle-brake", 50)],
+                         ids=["scooter", "study-plant"])
+def test_an_interrupted_sil_ride_says_how_far_it_got_of_the_length_asked(
+        tmp_path, monkeypatch, capsys, scenario, asked_s):
+    """A study plant's interrupted ride also said it had ridden the whole length asked
+    (``duration_s`` 50 for a ride stopped at a quarter of it)."""
+    from hil.cli import main
+
+    interrupt_at(monkeypatch, 0.25)
+    out = tmp_path / "sil"
+    duration = ["--duration", "4"] if asked_s == 4 else []
+    assert main(["sil", "--scenario", scenario, *duration, "--out", str(out)]) == 130
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["status"] == "interrupted"
+    assert 0.2 * asked_s < summary["duration_s"] < 0.35 * asked_s
+    assert_says_how_far(summary, capsys.readouterr().out, asked_s)  # (a study ride's: none)
+
+
+def test_a_completed_ride_has_no_interruption_note(tmp_path, capsys):
+    from hil.cli import main
+
+    assert main(["sil", "--duration", "1", "--out", str(tmp_path / "sil"), "--no-progress"]) == 0
+    summary = json.loads((tmp_path / "sil" / "summary.json").read_text())
+    assert summary["duration_requested_s"] == 1 and summary["notes"] == []
+
+
+def test_a_replay_interrupted_while_its_recording_is_checked_has_every_replay_key(
+        tmp_path, monkeypatch, capsys):
+    """Its summary.json had a ``note`` string of its own and none of ``notes``,
+    ``duration_note``, ``recording_truncated``, ``recording_holes`` or ``recording_hole_*``,
+    so a script reading every replay's summary the same way failed on it."""
+    from hil.cli import main
+
+    checking = "interrupted while checking the recording, before the first step"
+    ride = tmp_path / "ride"
+    assert main(["sil", "--duration", "1", "--bus-log", "--out", str(ride), "--no-progress"]) == 0
+    assert main(["replay", str(ride / "bus.log"), "--out", str(tmp_path / "whole"),
+                 "--no-progress"]) == 0
+    whole = json.loads((tmp_path / "whole" / "summary.json").read_text())
+
+    def interrupted(*args, **kwargs):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr("hil.replay.count_steps", interrupted)
+    out = tmp_path / "replay"
+    assert main(["replay", str(ride / "bus.log"), "--duration", "0.5", "--out", str(out),
+                 "--no-progress"]) == 130
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["status"] == "interrupted" and sorted(summary) == sorted(whole)
+    assert summary["notes"] == [checking] and summary["duration_requested_s"] == 0.5
+    assert summary["recording_hole_count"] == 0 and summary["recording_holes"] is None
+    assert f"  note      {checking}" in capsys.readouterr().out
