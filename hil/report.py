@@ -282,8 +282,8 @@ def format_summary(summary: dict[str, Any], out_dir: Path) -> str:
         + (f"speed error mean {num('speed_mean_abs_err_mps', '.3f')} m/s, "
            f"rms {num('speed_rmse_mps', '.3f')} m/s"
            if summary.get("speed_mean_abs_err_mps") is not None else  # [[phase]]: no target
-           f"top speed {num('max_speed_mps', '.3f')} m/s, at the end "
-           f"{num('final_speed_mps', '.3f')} m/s"),
+           f"top speed {num('max_speed_mps', '.3f')} m/s")
+        + f", at the end {num('final_speed_mps', '.3f')} m/s",
         f"  battery   out {num('energy_battery_out_wh', '.3f')} Wh, in {num('energy_battery_in_wh', '.3f')} Wh, "
         f"max {num('max_battery_voltage_v')} V, max charge {num('max_battery_charge_current_a')} A, "
         f"SOC at end {num('final_soc_pct', '.2f')} %",

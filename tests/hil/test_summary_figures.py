@@ -361,3 +361,13 @@ def test_the_bus_line_counts_in_the_singular_where_there_is_one(scenario):
     unknown = summarise(scenario, mode="realtime", plant={"deadline_misses": 2}, firmware={})
     unknown.update(deadline_misses=None, faults=None)  # (a node that left no report)
     assert ", - deadline misses, - fault steps\n" in format_summary(unknown, "out")
+
+
+def test_a_profile_ride_prints_the_speed_it_ended_at(scenario, tmp_path):
+    """A profile ride's ride line had its speed error but no end speed (only a [[phase]] ride
+    showed `at the end`): a go-kart still at 2 m/s when the profile ended said nothing of it."""
+    summary = summarise(scenario, plant={"speed_mean_abs_err_mps": 0.1, "speed_rmse_mps": 0.2,
+                                         "final_speed_mps": 2.0, "distance_m": 2091.0})
+    ride = next(line for line in format_summary(summary, tmp_path).splitlines()
+                if line.startswith("  ride "))
+    assert ride.endswith("speed error mean 0.100 m/s, rms 0.200 m/s, at the end 2.000 m/s")
