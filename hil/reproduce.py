@@ -29,12 +29,13 @@ import csv
 import importlib
 import json
 import sys
+import textwrap
 import time
 from pathlib import Path
 from typing import Any, Callable, Optional, Sequence, Union
 
 from .interrupts import no_interrupts, quiet_worker, spawning_workers
-from .progress import progress_lines
+from .progress import progress_lines, terminal_bar
 from .studies import PRESETS, STUDIES
 from .studies.common import BALANCE_QUANTITY, Row
 
@@ -73,9 +74,7 @@ def reproduce(study: Union[str, Sequence[str]] = "all", out_dir: Optional[Path] 
         out_dir = Path("runs") / f"reproduce-{time.strftime('%Y%m%d-%H%M%S')}"
     bar = lines = None
     if progress and sys.stderr.isatty():
-        from tqdm import tqdm
-
-        bar = tqdm(total=len(names), unit="study", desc="reproducing")
+        bar = terminal_bar(total=len(names), unit="study", desc="reproducing")
     elif progress:  # no terminal (a log file, CI): sweep's plain lines, and each case's
         lines = progress_lines("studies")
     say = bar.write if bar is not None else print
@@ -297,12 +296,18 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
 
     p = subparsers.add_parser(
         "reproduce", help="run the published studies' cases and compare with their figures",
-        description="Run each study's published cases in SIL (no bus) from its vehicle preset "
+        description=textwrap.fill(
+                    "Run each study's published cases in SIL (no bus) from its vehicle preset "
                     "(the studies named, in the order given, each once; all by default), "
                     "print a table per study and write reproduce.json, reproduce.csv and a plot "
                     "per study (<study>.png: its curves, the published figures marked). Exit 1 "
-                    "when a figure is out of tolerance (3 % for each figure a study publishes; "
-                    "energy balance <= 0.1 %).")
+                    "when a figure is out of tolerance (3 % for each figure a study publishes, "
+                    "0.1 % for the energy balance).", 80),
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+        epilog="examples:\n"
+               "  regen-hil reproduce                    # every study, about a minute\n"
+               "  regen-hil reproduce gokart hev --out runs/two   # two studies, in that order\n"
+               "  regen-hil reproduce gokart-regen       # the same study, by its vehicle's name")
     p.add_argument("study", nargs="*", default=["all"], metavar="STUDY",
                    help=f"{', '.join(STUDIES)} (or its vehicle preset's name), one or more, run "
                         "in the order given (each once), or all (default)")
