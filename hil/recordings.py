@@ -649,8 +649,10 @@ def check_recording_path(path: Path, bench_csv: bool = False) -> None:
 
 def is_stream(path: Path) -> bool:
     """Whether ``path`` is standard input (``-``) or a pipe, FIFO or terminal to read a log
-    from as it comes (``/dev/stdin``, a shell's ``<(...)``), not a file to read twice."""
-    if str(path) == "-":
+    from as it comes (``/dev/stdin``, a shell's ``<(...)``), not a file to read twice. The
+    standard input's names (``/dev/stdin``, ``/dev/fd/N``) are one whatever it is: a file
+    redirected with ``<`` has no name to tell its format by, only its first bytes."""
+    if str(path) == "-" or str(path) == "/dev/stdin" or str(path).startswith("/dev/fd/"):
         return True
     try:
         mode = path.stat().st_mode

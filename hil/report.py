@@ -165,9 +165,10 @@ def duration_note(duration_s: float, period_s: float) -> Optional[str]:
             f"{_plain(ridden_s)} s")
 
 
-def interrupted_note(summary: dict[str, Any], asked: str = "asked") -> Optional[str]:
-    """``interrupted at 13.78 s of the 60 s asked`` for a ride (or replay: ``asked``) a signal
-    stopped before its ``duration_requested_s``; None otherwise."""
+def interrupted_note(summary: dict[str, Any], asked: str = "ride") -> Optional[str]:
+    """``interrupted at 13.78 s of the 60 s ride`` for a ride (a replay: ``asked`` "to
+    replay") a signal stopped before its ``duration_requested_s`` (--duration, or the
+    scenario's own length); None otherwise."""
     done, requested = summary.get("duration_s"), summary.get("duration_requested_s")
     if not str(summary.get("status", "")).startswith("interrupted") or done is None \
             or requested is None or done >= requested:

@@ -444,8 +444,8 @@ def sweep(scenario: str, varies: Sequence[Vary], out_dir: Path, base: tuple[str,
         notes.append(f"resuming the {how} sweep in {out_dir}: {len(carried)} of {len(cases)} "
                      f"cases finished before, riding the other {len(todo)}")
         if cut is not None:
-            notes.append(f"{out_dir / 'sweep.csv'}: dropped its last line, cut short by the "
-                         f"kill (line {_lines_in(out_dir / 'sweep.csv', cut) + 1})")
+            notes.append(f"{out_dir / 'sweep.csv'}: dropped its last line, which has no end of "
+                         f"line (cut short: line {_lines_in(out_dir / 'sweep.csv', cut) + 1})")
     if note is not None:
         for text in notes:
             note(text)

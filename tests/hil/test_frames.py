@@ -639,6 +639,13 @@ def test_a_log_on_standard_input_or_a_pipe_reads_as_the_file_does(logs, tmp_path
                                    "--stats"], input=path.read_bytes(), capture_output=True,
                                   timeout=120)
             assert done.returncode == 0 and done.stdout.decode().splitlines() == expected, fmt
+        for name in ("/dev/stdin", "/dev/fd/0"):  # `< bus.log`: a file, but no name to read
+            with open(path, "rb") as redirected:
+                done = subprocess.run([sys.executable, "-m", "hil", "dbc", "frames", name,
+                                       "--stats"], stdin=redirected, capture_output=True,
+                                      timeout=120)
+            assert done.returncode == 0, (fmt, name, done.stderr)
+            assert done.stdout.decode().splitlines() == expected, (fmt, name)
     _, expected, _ = frames(capsys, logs["candump"], "--errors")
     fifo = tmp_path / "fifo"
     os.mkfifo(fifo)

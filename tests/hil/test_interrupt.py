@@ -81,7 +81,7 @@ def test_an_interrupted_two_process_run_keeps_what_it_recorded(tmp_path, sig, ct
         assert report["status"] == "interrupted" and gone(report["pid"])
 
 
-def assert_says_how_far(summary, printed, asked_s, asked="asked"):
+def assert_says_how_far(summary, printed, asked_s, asked="ride"):
     """An interrupted ride's summary printed its `ride 13.78 s` alone, and its summary.json
     kept no trace of the length asked: now `duration_requested_s` and a note, first (printed
     too, where ``printed`` is not None)."""

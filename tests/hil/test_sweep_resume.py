@@ -135,7 +135,7 @@ def test_a_sweep_killed_outright_with_a_row_cut_short_is_resumed(tmp_path, whole
     assert assert_same_sweep(out, whole)["resumed"] == 1
     err = capsys.readouterr().err
     assert f"resuming the killed sweep in {out}: 1 of 3 cases finished before" in err
-    assert f"{out / 'sweep.csv'}: dropped its last line, cut short by the kill (line 3)" in err
+    assert f"{out / 'sweep.csv'}: dropped its last line, which has no end of line (cut short: line 3)" in err
 
 
 def interrupted(tmp_path, monkeypatch, scenario=SCENARIO):
