@@ -264,7 +264,9 @@ def build_parser() -> argparse.ArgumentParser:
                       help="write the node's counters and status as JSON to FILE (at the end, "
                            "also when it failed or was interrupted)")
     node.add_argument("--progress", action="store_true",
-                      help="print PROGRESS <step> <total> lines (used by `run`)")
+                      help="the plant: print PROGRESS <step> <total> lines (used by `run`); the "
+                           "firmware, which rides until the plant's STOP, knows no total and "
+                           "prints none")
 
     dbc = sub.add_parser("dbc", help="DBC tools")
     dbc_sub = dbc.add_subparsers(dest="dbc_command", metavar="ACTION")

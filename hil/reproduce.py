@@ -305,7 +305,7 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
                     "0.1 % for the energy balance).", 80),
         formatter_class=argparse.RawDescriptionHelpFormatter,
         epilog="examples:\n"
-               "  regen-hil reproduce                    # every study, about a minute\n"
+               "  regen-hil reproduce                    # every study, 1 to 2.5 minutes\n"
                "  regen-hil reproduce gokart hev --out runs/two   # two studies, in that order\n"
                "  regen-hil reproduce gokart-regen       # the same study, by its vehicle's name")
     p.add_argument("study", nargs="*", default=["all"], metavar="STUDY",
