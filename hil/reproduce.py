@@ -117,9 +117,16 @@ def reproduce(study: Union[str, Sequence[str]] = "all", out_dir: Optional[Path] 
         if bar is not None:
             bar.close()
         if echo:
+            # the plots drawn, of the studies done (the last ones may be drawing still)
+            drawn = [f"{n}.png" for n in names[:done] if (out_dir / f"{n}.png").is_file()]
+            undrawn = [f"{n}.png" for n in names[:done] if f"{n}.png" not in drawn]
             kept = (f"; {summary_line(rows[:written])}, kept in {out_dir}/: reproduce.json, "
-                    "reproduce.csv" if (out_dir / "reproduce.json").is_file() else "")
-            print(f"\ninterrupted after {done} of {len(names)} studies{kept}")
+                    "reproduce.csv" + "".join(f", {png}" for png in drawn)
+                    + (f" (not drawn: {', '.join(undrawn)})" if undrawn else "")
+                    if (out_dir / "reproduce.json").is_file() else "")
+            what = (f"after {done} of {len(names)} studies" if done < len(names) else
+                    f"while drawing the plots, all {done} studies done")
+            print(f"\ninterrupted {what}{kept}")
         raise
     if echo:
         print(f"\n{summary_line(rows)}; written to {out_dir}/: reproduce.json, reproduce.csv"

@@ -64,3 +64,33 @@ def test_a_signal_to_the_process_group_mid_reproduce_prints_no_traceback(tmp_pat
     assert "interrupted after 1 of 5 studies" in stdout
     kept = json.loads((out / "reproduce.json").read_text())
     assert len(kept["rows"]) == 1 and not kept["complete"]  # the study done, kept
+
+
+def test_a_stop_while_the_plots_are_drawn_says_so_and_names_the_plots_not_drawn(
+        tmp_path, monkeypatch, capsys):
+    """Every study done, then Ctrl-C while the plots were drawn: it said "interrupted after 5 of
+    5 studies" beside a reproduce.json that is complete, and named no plot missing."""
+    import importlib
+
+    from hil import reproduce
+    from hil.studies import STUDIES
+    from hil.studies.common import check
+
+    def quick(tree=None, progress=None, traces=None):
+        return [check(STUDIES[0], "case", "holds", True)]
+
+    for name in STUDIES[:2]:
+        monkeypatch.setattr(importlib.import_module(f"hil.studies.{name}"), "run", quick)
+
+    def stopped(self):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(reproduce.FigureWriter, "finish", stopped)
+    monkeypatch.setattr(reproduce.FigureWriter, "submit", lambda self, study, traces: None)
+    out = tmp_path / "out"
+    with pytest.raises(KeyboardInterrupt):
+        reproduce.reproduce(list(STUDIES[:2]), out, progress=False)
+    printed = capsys.readouterr().out
+    assert "interrupted while drawing the plots, all 2 studies done" in printed
+    assert f"(not drawn: {STUDIES[0]}.png, {STUDIES[1]}.png)" in printed
+    assert json.loads((out / "reproduce.json").read_text())["complete"]
