@@ -124,6 +124,20 @@ def _version() -> str:
         return "(not installed)"
 
 
+#: The command line being parsed (``Parser.parse_args``), for an error to name what it gave.
+_ARGV: tuple[str, ...] = ()
+
+
+def _option_value(argv: Sequence[str], option: str) -> Optional[str]:
+    """The value given to ``option`` in ``argv`` (``--opt V`` or ``--opt=V``), else None."""
+    for i, item in enumerate(argv):
+        if item == option and i + 1 < len(argv):
+            return argv[i + 1]
+        if item.startswith(option + "="):
+            return item[len(option) + 1:]
+    return None
+
+
 class Parser(argparse.ArgumentParser):
     """argparse with its errors on one line (the usage is one `--help` away), exit status 2."""
 
@@ -137,11 +151,14 @@ class Parser(argparse.ArgumentParser):
                 message += f"; did you mean {near}?"
         if re.fullmatch(r"argument (--resume|--vary)( \S+)?: not allowed with argument "
                         r"(--resume|--vary)( \S+)?", message):  # in this parser's own words
-            message = "--resume takes the sweep from DIR/summary.json; drop --vary"
+            folder = _option_value(_ARGV, "--resume") or "DIR"
+            message = f"--resume takes the sweep from {folder}/summary.json; drop --vary"
         self.exit(2, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
 
     def parse_args(self, args: Optional[Sequence[str]] = None,  # type: ignore[override]
                    namespace: Optional[argparse.Namespace] = None) -> argparse.Namespace:
+        global _ARGV
+        _ARGV = tuple(sys.argv[1:] if args is None else args)  # for ``error``'s words
         """As argparse's, but an option no parser knows is refused by the (sub)command it was
         given to, with the option meant where one is close: argparse's top parser said
         ``regen-hil: error: unrecognized arguments: --duraton`` for ``regen-hil run

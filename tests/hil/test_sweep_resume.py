@@ -197,7 +197,7 @@ def test_the_options_of_the_sweep_are_not_given_again(tmp_path, monkeypatch, cap
     proc = subprocess.run([sys.executable, "-m", "hil", "sweep", "--resume", str(out), "--vary",
                            VARY], capture_output=True, text=True, timeout=120)
     assert proc.returncode == 2 and proc.stderr.count("\n") == 1
-    assert "--resume takes the sweep from DIR/summary.json; drop --vary" in proc.stderr
+    assert f"--resume takes the sweep from {out}/summary.json; drop --vary" in proc.stderr
 
 
 def test_a_scenario_file_changed_since_is_refused(tmp_path, monkeypatch, capsys, phase_scenario):
