@@ -9,12 +9,11 @@ from pathlib import Path
 from typing import Iterator
 
 from .errors import UserError
-from .scenario import (DATA, SUFFIX, builtin_names, load_profile, load_scenario,
-                       load_vehicle)
+from .scenario import (DATA, DEFAULT_SCENARIO, SUFFIX, builtin_names, load_profile,
+                       load_scenario, load_vehicle)
 from .studies import PRESETS, STUDIES
 
 KINDS = ("scenarios", "vehicles", "profiles", "studies")
-DEFAULT_SCENARIO = "m365-urban"
 DEFAULT_VEHICLE = "m365-bench"
 
 

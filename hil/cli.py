@@ -71,9 +71,9 @@ VEHICLE_HELP = ("ride this vehicle in place of the scenario's own: a built-in's 
 
 
 def _scenario_options(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--scenario", default="m365-urban", metavar="S",
+    p.add_argument("--scenario", default=catalogue.DEFAULT_SCENARIO, metavar="S",
                    help="built-in scenario name (`regen-hil list` shows them) or path to a "
-                        "scenario TOML (default: m365-urban)")
+                        f"scenario TOML (default: {catalogue.DEFAULT_SCENARIO})")
     p.add_argument("--vehicle", default=None, metavar="NAME|PATH", help=VEHICLE_HELP)
     p.add_argument("--duration", type=float, default=None, metavar="S",
                    help="simulated seconds to run (default: the scenario's length)")
@@ -935,7 +935,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
             raise UserError("the sweep completed: nothing to resume", str(out / "summary.json"))
         scenario, varies, overrides, duration, seed, vehicle = resume_args(resume)
     else:
-        scenario, overrides = args.scenario or "m365-urban", tuple(args.overrides)
+        scenario, overrides = args.scenario or catalogue.DEFAULT_SCENARIO, tuple(args.overrides)
         duration, seed, vehicle = args.duration, args.seed, args.vehicle
         varies = parse_vary(args.vary, overrides)
         base = load_scenario(scenario, overrides, duration, seed, vehicle)

@@ -652,7 +652,7 @@ def is_stream(path: Path) -> bool:
     from as it comes (``/dev/stdin``, a shell's ``<(...)``), not a file to read twice. The
     standard input's names (``/dev/stdin``, ``/dev/fd/N``) are one whatever it is: a file
     redirected with ``<`` has no name to tell its format by, only its first bytes."""
-    if str(path) == "-" or str(path) == "/dev/stdin" or str(path).startswith("/dev/fd/"):
+    if str(path) in ("-", "/dev/stdin") or str(path).startswith("/dev/fd/"):
         return True
     try:
         mode = path.stat().st_mode

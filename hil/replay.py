@@ -42,7 +42,7 @@ from .recordings import (BENCH_TARGET, LOG_SUFFIXES, Holes, Recorded, Step,
                          replay_unread)
 from .params import parse_assignment
 from .schedule import send_every
-from .scenario import Scenario, ride_record, scenario_ref
+from .scenario import DEFAULT_SCENARIO, Scenario, ride_record, scenario_ref
 
 COLUMNS = ["t_s", "motor_current_cmd_a", "recorded_motor_current_cmd_a", "supercap_switch",
            "recorded_supercap_switch", "supercap_current_cmd_a", "recorded_supercap_current_cmd_a",
@@ -412,7 +412,7 @@ def recorded_scenario(recording: Path, scenario: Optional[str], overrides: tuple
         overrides = (*overrides, f"plant.step_s={periods[-1]}")
     beside = recording.parent / "summary.json"
     if scenario is not None or not beside.is_file():
-        return scenario or "m365-urban", overrides, None
+        return scenario or DEFAULT_SCENARIO, overrides, None
     try:
         recorded = json.loads(beside.read_text(encoding="utf-8-sig"))
         ref = str(recorded.get("scenario_ref") or recorded["scenario"])

@@ -27,6 +27,8 @@ from .params import (Tree, default_tree, iter_params, leaves, parse_assignment, 
                      validate)
 
 DATA = resources.files("hil.data")
+#: The scenario a command rides where none is given.
+DEFAULT_SCENARIO = "m365-urban"
 # A scenario's name names its output folder: no path separators, not hidden, printable.
 SAFE_NAME = re.compile(r"[^./\\\s][^/\\\x00-\x1f]*")
 

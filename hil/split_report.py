@@ -23,11 +23,9 @@ from firmware.split import DCDC_MODES
 
 from .errors import UserError
 from .interrupts import exit_status, no_interrupts
-from .scenario import load_scenario, require_can_path
+from .scenario import DEFAULT_SCENARIO, load_scenario, require_can_path
 from .sweep import (Case, Figures, RowFile, check_cases, default_jobs, ride_cases,
                     summary_of)
-
-DEFAULT_SCENARIO = "m365-urban"
 
 
 class SplitRow(NamedTuple):

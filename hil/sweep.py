@@ -401,7 +401,7 @@ def sweep(scenario: str, varies: Sequence[Vary], out_dir: Path, base: tuple[str,
     again and sweep.png); returns the summary. Ctrl-C keeps the finished rows (status
     "interrupted"); a case that fails ends the sweep with status "failed" and the error in the
     summary. ``note(text)`` hears, once the cases are checked and before any rides, how their
-    profile was fitted to the vehicle (``fit_notes``). ``vehicle`` (``--vehicle``) rides in
+    profile was fitted to the vehicle (``sweep_notes``). ``vehicle`` (``--vehicle``) rides in
     place of the scenario's own. ``check_progress(done, total)`` hears the check of a sweep of
     ``CHECK_PROGRESS_FROM`` cases or more, case by case; ``progress(done, total)`` the rides,
     from ``(0, total)`` as they start. The summary's ``wall_s`` counts both, ``check_s`` the
@@ -437,7 +437,7 @@ def sweep(scenario: str, varies: Sequence[Vary], out_dir: Path, base: tuple[str,
     if resume is not None:
         carried, cut, header = read_rows(out_dir / "sweep.csv", varies, cases, scenarios)
     check_s = time.perf_counter() - wall
-    notes = fit_notes(varies, cases, scenarios)
+    notes = sweep_notes(varies, cases, scenarios)
     todo = [case for case in cases if case.number not in carried]
     if resume is not None:
         how = {"running": "killed"}.get(resume["status"], resume["status"])
@@ -737,7 +737,7 @@ def case_notes(sc: Scenario) -> list[str]:
     return notes
 
 
-def fit_notes(varies: Sequence[Vary], cases: Sequence[Case],
+def sweep_notes(varies: Sequence[Vary], cases: Sequence[Case],
               scenarios: Sequence[Scenario]) -> list[str]:
     """The cases' notes (``case_notes``: the profile's fit, which a varied parameter may move,
     and a length no whole number of periods, which a varied period may make): a note alone

@@ -366,7 +366,7 @@ def test_a_sweep_notes_a_length_that_is_no_whole_number_of_periods_as_sil_does(t
     scenarios = [load_scenario(SCENARIO, duration_s=0.501),
                  load_scenario(SCENARIO, ("firmware.control_period_s=0.001",
                                           "firmware.rider_cycle_steps=10"), 0.501)]
-    assert sweep.fit_notes(varies, cases, scenarios) == [
+    assert sweep.sweep_notes(varies, cases, scenarios) == [
         "case 0 (firmware.kers_level=weak): " + note]
 
 
