@@ -24,7 +24,6 @@ from __future__ import annotations
 
 import csv
 import math
-import weakref
 from pathlib import Path
 from typing import (TYPE_CHECKING, Any, Callable, Collection, Mapping, NamedTuple, Optional,
                     Sequence, Union)
@@ -251,18 +250,20 @@ class Frames:
         self.bank_fitted = bank_fitted  # without a bank its divider reads 0 V
         self._target_every: Optional[int] = None  # SPEED_TARGET's DBC cycle in periods
         self._own = _Link()  # frames built for no controller in particular
-        self._links: "weakref.WeakKeyDictionary[Controller, _Link]" = weakref.WeakKeyDictionary()
+        # id(controller) -> (the controller, its link), the controller kept so that its id is
+        # not another's: keyed by id, a wrapper of the test's (a dataclass, which is
+        # unhashable, or a class with __slots__, which takes no weak reference) is one too
+        self._links: dict[int, tuple[Any, _Link]] = {}
 
     def _link(self, controller: "Optional[Controller]") -> _Link:
+        """What is kept for ``controller``: anything with a callable ``step`` may be one."""
         if controller is None:
             return self._own
-        try:
-            if not callable(getattr(controller, "step", None)):
-                raise TypeError
-            return self._links.setdefault(controller, _Link())
-        except TypeError:
+        if not callable(getattr(controller, "step", None)):
             raise TypeError(f"frames: {controller!r} is not a controller (give the "
-                            "firmware.controller.Controller the frames are for)") from None
+                            "firmware.controller.Controller the frames are for, or an object "
+                            "with its step method)")
+        return self._links.setdefault(id(controller), (controller, _Link()))[1]
 
     def periods(self, controller: "Optional[Controller]" = None) -> int:
         """Control periods of frames built for ``controller`` so far (without one: those

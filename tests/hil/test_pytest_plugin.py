@@ -274,6 +274,37 @@ def test_something_that_is_not_a_controller_is_a_type_error_saying_so(frames):
             call()
 
 
+class _Slotted:
+    """A wrapper of a test's that takes no weak reference."""
+    __slots__ = ("inner",)
+
+    def __init__(self, inner):
+        self.inner = inner
+
+    def step(self, inputs):
+        return self.inner.step(inputs)
+
+
+def test_a_wrapper_with_a_step_method_is_driven_as_a_controller(fw_config, frames):
+    """A @dataclass wrapper (unhashable) or one with __slots__ (no weak reference) was refused
+    as "not a controller": the per-controller links were a WeakKeyDictionary."""
+    from dataclasses import dataclass
+
+    @dataclass
+    class Logged:
+        inner: Controller
+
+        def step(self, inputs):
+            return self.inner.step(inputs)
+
+    for wrapper in (Logged(Controller(fw_config)), _Slotted(Controller(fw_config))):
+        assert frames.power_up(wrapper).state == states.IDLE
+        assert frames.run(wrapper, 0.5, throttle=0.5, speed_mps=4.0).motor_current_cmd_a > 0
+    twins = [Logged(Controller(fw_config)), Logged(Controller(fw_config))]  # equal, not one
+    frames.step(twins[0])
+    assert [frames.periods(t) for t in twins] == [1, 0]
+
+
 def test_a_power_up_limit_shorter_than_the_safe_start_time_is_refused_naming_both(controller,
                                                                                   frames):
     """limit_s=0.1 said "the throttle never read at rest for the safe-start time (raw counts
