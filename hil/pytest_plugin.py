@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import csv
 import math
+import os
 from pathlib import Path
 from typing import (TYPE_CHECKING, Any, Callable, Collection, Mapping, NamedTuple, Optional,
                     Sequence, Union)
@@ -111,7 +112,6 @@ def _first_fix(config: pytest.Config, where: Path, import_mode: bool = True) -> 
     comes first on ``sys.path``: whatever of the ini's ``pythonpath``, PYTHONPATH,
     ``python -m`` and (``import_mode``: for a package imported after the plugin) pytest's
     import mode puts it there."""
-    import os
     import sys
 
     def same(paths: Any) -> bool:
@@ -629,10 +629,21 @@ def _override_list(overrides: Any) -> tuple[str, ...]:
     return tuple(overrides)
 
 
-def _scenario(scenario: str, duration_s: Optional[float], overrides: Any,
+#: A scenario or vehicle as a fixture takes it: a built-in's name, or a path as text or PathLike.
+Ref = Union[str, "os.PathLike[str]"]
+
+
+def _ref_text(ref: Any) -> Any:
+    """A path given as a ``pathlib.Path`` (any ``os.PathLike``) as the text the loaders take;
+    anything else as it is."""
+    return os.fsdecode(ref) if isinstance(ref, os.PathLike) else ref
+
+
+def _scenario(scenario: Ref, duration_s: Optional[float], overrides: Any,
               seed: Optional[int]) -> tuple[Any, str]:
     from hil.scenario import load_scenario
 
+    scenario = _ref_text(scenario)
     loaded = load_scenario(scenario, _override_list(overrides), duration_s, seed)
     ref = str(Path(scenario).resolve()) if Path(scenario).is_file() else scenario
     return loaded, ref
@@ -727,7 +738,7 @@ def sil(tmp_path_factory: pytest.TempPathFactory) -> RunFn:
     The vehicle is the scenario's (not ``regen_vehicle``'s)."""
     from hil import harness
 
-    def run(scenario: str = "m365-urban", duration_s: Optional[float] = 10.0,
+    def run(scenario: Ref = "m365-urban", duration_s: Optional[float] = 10.0,
             overrides: Overrides = (), seed: Optional[int] = None,
             record_hz: Optional[float] = None) -> RunResult:
         loaded, _ = _scenario(scenario, duration_s, overrides, seed)
@@ -750,8 +761,6 @@ REQUIRE_BUS = "REGEN_HIL_REQUIRE_BUS"
 def udp_multicast_channel() -> str:
     """A private udp_multicast channel that works here; where the machine has no multicast at
     all (a container without it), skips the test, or with ``REGEN_HIL_REQUIRE_BUS=1`` fails it."""
-    import os
-
     from hil import bus
     from hil.errors import UserError
 
@@ -778,7 +787,7 @@ def hil_run(tmp_path_factory: pytest.TempPathFactory) -> RunFn:
     from hil.recorder import record_rate_hz
     from hil.scenario import require_can_path
 
-    def run(scenario: str = "m365-urban", duration_s: Optional[float] = 10.0,
+    def run(scenario: Ref = "m365-urban", duration_s: Optional[float] = 10.0,
             overrides: Overrides = (), seed: Optional[int] = None,
             record_hz: Optional[float] = None, mode: str = "lockstep") -> RunResult:
         if mode not in MODES:
@@ -807,9 +816,10 @@ def replay(tmp_path_factory: pytest.TempPathFactory) -> Callable[..., ReplayResu
     from hil.replay import replay as run_replay
     from hil.scenario import load_scenario, require_can_path
 
-    def run(recording: "str | Path", scenario: Optional[str] = None, overrides: Overrides = (),
-            duration_s: Optional[float] = None, vehicle: Optional[str] = None) -> ReplayResult:
+    def run(recording: Ref, scenario: Optional[Ref] = None, overrides: Overrides = (),
+            duration_s: Optional[float] = None, vehicle: Optional[Ref] = None) -> ReplayResult:
         recording = Path(recording)
+        scenario, vehicle = _ref_text(scenario), _ref_text(vehicle)
         ref, items, beside = recorded_scenario(recording, scenario, _override_list(overrides),
                                                flag="scenario=")
         if vehicle is None and beside is not None:

@@ -464,6 +464,25 @@ def test_a_study_preset_rides_its_study_plant_in_sil_and_is_refused_on_the_bus(s
             run()
 
 
+def test_a_scenario_or_vehicle_path_may_be_a_pathlib_path(sil, hil_run, replay, tmp_path):
+    """sil(Path(...) / "brake.toml") was TypeError: argument of type 'PosixPath' is not
+    iterable, from inside hil/scenario.py; hil_run's and replay's scenario and vehicle too."""
+    from hil.errors import UserError
+    from hil.scenario import DATA
+
+    scenarios, vehicles = DATA / "scenarios", DATA / "vehicles"
+    ride = sil(scenarios / "m365-urban.toml", duration_s=0.5)
+    assert ride.status == "completed" and ride.summary["scenario"] == "m365-urban"
+    assert len(ride.signals["t_s"]) == 50  # 0.5 s at 100 Hz
+    with pytest.raises(UserError, match="only 'scooter' layouts ride over CAN"):  # not TypeError
+        hil_run(scenarios / "ev-throttle-brake.toml", duration_s=1)
+    (tmp_path / "bench.csv").write_text(BENCH_ROWS)
+    got = replay(tmp_path / "bench.csv", scenario=scenarios / "m365-urban-nobank.toml",
+                 vehicle=vehicles / "m365-bench.toml")
+    assert got.status == "completed" and got.summary["scenario"] == "m365-urban-nobank"
+    assert got.summary["vehicle"] == "m365-bench"
+
+
 def test_a_failed_run_without_signals_says_how_it_ended(hil_run, monkeypatch):
     from hil import harness
 
