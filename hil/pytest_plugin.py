@@ -163,11 +163,17 @@ def _ini_vehicle(config: pytest.Config) -> tuple[str, "Tree"]:
     try:
         return _checked_vehicle(config, ref)
     except UserError as exc:
-        overridden = any(str(item).split("=", 1)[0].strip() == INI_VEHICLE
-                         for item in config.getoption("override_ini", None) or ())
-        source = (f"-o {INI_VEHICLE}={given}" if overridden or config.inipath is None
-                  else f"{config.inipath}: {INI_VEHICLE} = {given}")
-        raise pytest.UsageError(f"{source}: {exc}") from None
+        raise pytest.UsageError(f"{_ini_source(config)}: {exc}") from None
+
+
+def _ini_source(config: pytest.Config) -> str:
+    """Where the ini option's vehicle was given, as the user wrote it: ``-o NAME=VALUE`` or
+    the ini file's line."""
+    given = str(config.getini(INI_VEHICLE) or DEFAULT_VEHICLE)
+    overridden = any(str(item).split("=", 1)[0].strip() == INI_VEHICLE
+                     for item in config.getoption("override_ini", None) or ())
+    return (f"-o {INI_VEHICLE}={given}" if overridden or config.inipath is None
+            else f"{config.inipath}: {INI_VEHICLE} = {given}")
 
 
 #: Raw readings a test may give instead of a physical value, under their bench CSV names:
@@ -679,8 +685,7 @@ def _marker_vehicle(marker: pytest.Mark, item: pytest.Item) -> tuple[str, "Tree"
     from hil.errors import UserError
     from hil.scenario import NoSuchFile, ref_beside, unknown_ref
 
-    said = ", ".join([*map(repr, marker.args), *(f"{k}={v!r}" for k, v in marker.kwargs.items())])
-    source = f"@pytest.mark.{MARKER}({said}) on {item.nodeid}"
+    source = _marker_source(marker, item)
     if len(marker.args) != 1 or marker.kwargs:
         pytest.fail(f"{source}: takes one vehicle, a preset's name or a TOML path",
                     pytrace=False)
@@ -694,10 +699,44 @@ def _marker_vehicle(marker: pytest.Mark, item: pytest.Item) -> tuple[str, "Tree"
     pytest.fail(f"{source}: {why}", pytrace=False)  # out of the except: no chained report
 
 
+def _marker_source(marker: pytest.Mark, item: pytest.Item) -> str:
+    """The marker as the test wrote it, and the test."""
+    said = ", ".join([*map(repr, marker.args), *(f"{k}={v!r}" for k, v in marker.kwargs.items())])
+    return f"@pytest.mark.{MARKER}({said}) on {item.nodeid}"
+
+
+def _firmware_vehicle(request: pytest.FixtureRequest, vehicle: tuple[str, "Tree"]) -> "Tree":
+    """The tree of a vehicle that has the scooter firmware; a study preset (a plant layout of
+    its own, with no firmware node) fails the test's setup in one line naming where it was
+    chosen and what rides it."""
+    import tomllib
+
+    from hil.scenario import DATA, builtin_names
+
+    name, tree = vehicle
+    layout = tree.plant.layout
+    if layout == "scooter":
+        return tree
+    marker = request.node.get_closest_marker(MARKER)
+    source = (_marker_source(marker, request.node) if marker is not None
+              else _ini_source(request.config))
+    rides = [scenario for scenario in builtin_names("scenarios")
+             if tomllib.loads((DATA / "scenarios" / f"{scenario}.toml").read_text(
+                 encoding="utf-8")).get("vehicle") == name]
+    example = ", ".join(f"sil({scenario!r})" for scenario in rides) or \
+        "sil(a [[phase]] or profile scenario naming it)"
+    pytest.fail(f"{source}: vehicle {name!r} rides its own {layout} study plant with no "
+                f"firmware node, so it has no fw_config, controller, frames or plant (those "
+                f"take a scooter-layout preset such as {DEFAULT_VEHICLE}); ride it with the "
+                f"sil fixture, {example}, or its study with `regen-hil reproduce`",
+                pytrace=False)
+
+
 @pytest.fixture
-def fw_config(regen_vehicle: tuple[str, "Tree"]) -> "FirmwareConfig":
+def fw_config(request: pytest.FixtureRequest,
+              regen_vehicle: tuple[str, "Tree"]) -> "FirmwareConfig":
     """The preset's ``firmware.config.FirmwareConfig`` (limits, sensor scaling, timing)."""
-    return regen_vehicle[1].firmware
+    return _firmware_vehicle(request, regen_vehicle).firmware
 
 
 @pytest.fixture
@@ -720,11 +759,11 @@ def frames(fw_config: "FirmwareConfig", regen_vehicle: tuple[str, "Tree"]) -> Fr
 
 
 @pytest.fixture
-def plant(regen_vehicle: tuple[str, "Tree"]) -> "Scooter":
+def plant(request: pytest.FixtureRequest, regen_vehicle: tuple[str, "Tree"]) -> "Scooter":
     """The preset's scooter, battery, bank and sensors, seed 1, at rest."""
     from plant.scooter import Scooter
 
-    return Scooter(regen_vehicle[1].plant, 1)
+    return Scooter(_firmware_vehicle(request, regen_vehicle).plant, 1)
 
 
 @pytest.fixture(scope="session")  # stateless: a module fixture may ride once

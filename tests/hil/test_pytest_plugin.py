@@ -659,6 +659,36 @@ def test_a_markers_vehicle_that_cannot_be_ridden_fails_that_tests_setup_in_one_l
         "bad_plant.toml:4: plant.battery.capacity_ah must be > 0, got -4.0")
 
 
+def test_a_study_preset_has_no_firmware_fixtures_and_says_what_rides_it(pytester):
+    """A study preset named by the marker or the ini gave the test a scooter plant and a
+    working controller of its [firmware] table, though its rides have no firmware node."""
+    pytester.makeini("[pytest]\nregen_hil_vehicle = awd-regen\n")
+    (pytester.path / "tests").mkdir()
+    (pytester.path / "tests" / "test_v.py").write_text(
+        "import pytest\n\n"
+        "@pytest.mark.regen_vehicle('hev-brake')\ndef test_plant(plant):\n    pass\n\n"
+        "@pytest.mark.regen_vehicle('hev-brake')\ndef test_frames(controller, frames):\n"
+        "    pass\n\n"
+        "def test_ini(fw_config):\n    pass\n\n"
+        "@pytest.mark.regen_vehicle('gokart-regen')\ndef test_gokart(controller, frames):\n"
+        "    frames.step(controller)\n\n"
+        "def test_sil(sil):\n    assert sil('hev-coast-brake', duration_s=0.5).status == "
+        "'completed'\n")
+    result = pytester.runpytest("-p", "no:cacheprovider")
+    result.assert_outcomes(passed=2, errors=3)
+    marker = "@pytest.mark.regen_vehicle('hev-brake') on tests/test_v.py::{}: "
+    why = ("vehicle {!r} rides its own {} study plant with no firmware node, so it has no "
+           "fw_config, controller, frames or plant (those take a scooter-layout preset such as "
+           "m365-bench); ride it with the sil fixture, sil({!r}), or its study with "
+           "`regen-hil reproduce`")
+    hev = why.format("hev-brake", "single_wheel", "hev-coast-brake")
+    assert _setup_errors(result) == {
+        "test_plant": [marker.format("test_plant") + hev],
+        "test_frames": [marker.format("test_frames") + hev],
+        "test_ini": [f"{pytester.path / 'tox.ini'}: regen_hil_vehicle = awd-regen: "
+                     + why.format("awd-regen", "two_axle", "awd-throttle-coast")]}
+
+
 def test_a_markers_vehicle_file_is_read_beside_the_test_file(pytester, monkeypatch):
     """It was read from the working folder (the ini's beside the ini): the test passed from
     one folder and failed from another."""
