@@ -645,12 +645,64 @@ def _ref_text(ref: Any) -> Any:
     return os.fsdecode(ref) if isinstance(ref, os.PathLike) else ref
 
 
+def _as_written(overrides: Any, duration_s: Any = None, seed: Any = None,
+                vehicle: Any = None) -> list[tuple[str, str]]:
+    """(command line's spelling, the test's) of each argument a fixture passes on as an
+    option: ``--set NAME=VALUE`` as ``overrides['NAME']=VALUE`` (a mapping's item) or
+    ``overrides[0]='NAME=VALUE'`` (a list's), ``--duration`` as ``duration_s=``, ``--seed``
+    as ``seed=``, ``--vehicle`` as ``vehicle=``; the longest first, so that one is never
+    taken for the start of another (``--set a=1`` of ``--set a=10``)."""
+    words = []
+    if isinstance(overrides, Mapping):
+        for (name, value), item in zip(overrides.items(), _override_list(overrides)):
+            words.append((item, f"overrides[{name!r}]={value!r}"))
+    elif isinstance(overrides, str):
+        words.append((overrides, f"overrides={overrides!r}"))
+    else:
+        words += [(item, f"overrides[{i}]={item!r}") for i, item in enumerate(overrides)]
+    words = [(f"--set {spelt}", said) for item, said in words
+             for spelt in (repr(item), item)]  # parse_assignment's NAME=VALUE is quoted
+    if duration_s is not None:
+        words.append((f"--duration {duration_s!r}", f"duration_s={duration_s!r}"))
+        if isinstance(duration_s, (int, float)):
+            words.append((f"--duration {duration_s:g}", f"duration_s={duration_s!r}"))
+    if seed is not None:
+        words.append((f"--seed {seed}", f"seed={seed!r}"))
+    if vehicle is not None:
+        words.append((f"--vehicle {vehicle}", f"vehicle={vehicle!r}"))
+    words.append(("--duration", "duration_s"))  # "give a shorter --duration"
+    return sorted(words, key=lambda word: -len(word[0]))
+
+
+def _spelt(words: list[tuple[str, str]]) -> Any:
+    """A context in which a ``UserError`` names the fixture's arguments as the test wrote them
+    (``words``: :func:`_as_written`), where the loaders' messages give the command line's."""
+    import contextlib
+
+    from hil.errors import UserError
+
+    @contextlib.contextmanager
+    def spelt() -> Any:
+        try:
+            yield
+        except UserError as exc:
+            message = exc.message
+            for cli, said in words:
+                message = message.replace(cli, said)
+            if message == exc.message:
+                raise
+            raise UserError(message, exc.where, exc.field) from None
+
+    return spelt()
+
+
 def _scenario(scenario: Ref, duration_s: Optional[float], overrides: Any,
               seed: Optional[int]) -> tuple[Any, str]:
     from hil.scenario import load_scenario
 
     scenario = _ref_text(scenario)
-    loaded = load_scenario(scenario, _override_list(overrides), duration_s, seed)
+    with _spelt(_as_written(overrides, duration_s, seed)):
+        loaded = load_scenario(scenario, _override_list(overrides), duration_s, seed)
     ref = str(Path(scenario).resolve()) if Path(scenario).is_file() else scenario
     return loaded, ref
 
@@ -859,11 +911,12 @@ def replay(tmp_path_factory: pytest.TempPathFactory) -> Callable[..., ReplayResu
             duration_s: Optional[float] = None, vehicle: Optional[Ref] = None) -> ReplayResult:
         recording = Path(recording)
         scenario, vehicle = _ref_text(scenario), _ref_text(vehicle)
-        ref, items, beside = recorded_scenario(recording, scenario, _override_list(overrides),
-                                               flag="scenario=")
-        if vehicle is None and beside is not None:
-            vehicle = recorded_vehicle(beside)
-        loaded = load_scenario(ref, items, vehicle=vehicle)
+        with _spelt(_as_written(overrides, vehicle=vehicle)):
+            ref, items, beside = recorded_scenario(recording, scenario,
+                                                   _override_list(overrides), flag="scenario=")
+            if vehicle is None and beside is not None:
+                vehicle = recorded_vehicle(beside)
+            loaded = load_scenario(ref, items, vehicle=vehicle)
         require_can_path(loaded)
         target = target_column(recording, loaded)
         out = tmp_path_factory.mktemp("replay")

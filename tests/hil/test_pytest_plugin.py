@@ -446,9 +446,45 @@ def test_bad_arguments_are_refused_before_riding(sil, hil_run, replay):
     with pytest.raises(TypeError, match=r"^replay\(\) got an unexpected keyword argument "
                                         r"'scenaro'"):
         replay("bus.log", scenaro="m365-urban")
-    # overrides may be a mapping; a bad value is named as NAME=VALUE
-    with pytest.raises(UserError, match="firmware.kers_level=bogus"):
+    # overrides may be a mapping; a bad value is named as the test wrote it
+    with pytest.raises(UserError, match=r"^overrides\['firmware.kers_level'\]='bogus': "):
         sil("m365-urban", duration_s=1, overrides={"firmware.kers_level": "bogus"})
+
+
+@pytest.mark.parametrize("given, said", [
+    ({"duration_s": 0}, "duration_s=0: duration must be a positive number of seconds"),
+    ({"duration_s": 1e9}, "duration_s=1000000000.0: at plant.step_s 0.001 s this ride is "
+                          "1e+12 plant steps, more than the 1e+08 any real ride needs (an "
+                          "1800 s cycle at 1 ms is 1.8e+06): give a shorter duration_s"),
+    ({"seed": -1}, "seed=-1: must be 0 or more"),
+    ({"overrides": {"firmware.kers_level": 3}},
+     "overrides['firmware.kers_level']=3: firmware.kers_level: '3' is not one of"),
+    ({"overrides": ["firmware.kers_level=strong", "firmware.kers_level=3"]},
+     "overrides[1]='firmware.kers_level=3': firmware.kers_level: '3' is not one of"),
+    ({"overrides": ["firmware.kers_level"]},
+     "overrides[0]='firmware.kers_level': expected NAME=VALUE"),
+])
+def test_an_argument_refused_is_named_as_the_test_wrote_it(sil, hil_run, given, said):
+    """They were named as the command line spells them: --duration 0, --seed -1,
+    --set firmware.kers_level=3."""
+    from hil.errors import UserError
+
+    for run in (sil, hil_run):  # refused before the bus is looked for
+        with pytest.raises(UserError) as refused:
+            run("m365-urban", **{"duration_s": 1, **given})
+        assert str(refused.value).startswith(said), str(refused.value)
+        assert "--" not in str(refused.value)
+
+
+def test_replay_names_its_arguments_as_the_test_wrote_them(replay, tmp_path):
+    from hil.errors import UserError
+
+    (tmp_path / "bench.csv").write_text(BENCH_ROWS)
+    with pytest.raises(UserError, match=r"^overrides\['plant.battery.capacity_ah'\]=3: a "
+                                        "replay runs the firmware alone"):
+        replay(tmp_path / "bench.csv", overrides={"plant.battery.capacity_ah": 3})
+    with pytest.raises(UserError, match=r"^vehicle='nosuch': unknown vehicle 'nosuch'"):
+        replay(tmp_path / "bench.csv", vehicle="nosuch")
 
 
 def test_a_study_preset_rides_its_study_plant_in_sil_and_is_refused_on_the_bus(sil, hil_run,
