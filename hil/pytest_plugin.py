@@ -154,16 +154,28 @@ def _ini_vehicle(config: pytest.Config) -> tuple[str, "Tree"]:
     """The vehicle of the ini option (a relative path beside the ini file, as pytest's own
     paths); one it cannot load is a ``pytest.UsageError`` naming the ini file and option."""
     from hil.errors import UserError
-    from hil.scenario import ref_beside
 
     given = str(config.getini(INI_VEHICLE) or DEFAULT_VEHICLE)
-    ref = given
-    if config.inipath is not None:
-        ref = ref_beside(ref, str(config.inipath), "vehicles")
+    beside = None if config.inipath is None else str(config.inipath)
     try:
-        return _checked_vehicle(config, ref)
+        return _given_vehicle(config, given, beside)
     except UserError as exc:
         raise pytest.UsageError(f"{_ini_source(config)}: {exc}") from None
+
+
+def _given_vehicle(config: pytest.Config, given: str, beside: Optional[str]) -> tuple[str, "Tree"]:
+    """The vehicle the ini or a marker names (``given``; a relative path read beside the file
+    ``beside``), checked as the CLI checks one; a name that is no built-in and no file is
+    refused as it was given, with where it was looked for and the built-in it most likely
+    misspells."""
+    from hil.errors import UserError
+    from hil.scenario import NoSuchFile, ref_beside, unknown_ref
+
+    try:
+        return _checked_vehicle(config, given if beside is None
+                                else ref_beside(given, beside, "vehicles"))
+    except NoSuchFile as exc:
+        raise UserError(unknown_ref("vehicles", given, exc.path)) from None
 
 
 def _ini_source(config: pytest.Config) -> str:
@@ -735,17 +747,13 @@ def _marker_vehicle(marker: pytest.Mark, item: pytest.Item) -> tuple[str, "Tree"
     is beside the ini); one it cannot load fails the test's setup in one line naming the
     marker and the test."""
     from hil.errors import UserError
-    from hil.scenario import NoSuchFile, ref_beside, unknown_ref
 
     source = _marker_source(marker, item)
     if len(marker.args) != 1 or marker.kwargs:
         pytest.fail(f"{source}: takes one vehicle, a preset's name or a TOML path",
                     pytrace=False)
-    given = str(marker.args[0])
     try:
-        return _checked_vehicle(item.config, ref_beside(given, str(item.path), "vehicles"))
-    except NoSuchFile as exc:  # said as the marker says it, with where it was looked for
-        why = unknown_ref("vehicles", given, exc.path)
+        return _given_vehicle(item.config, str(marker.args[0]), str(item.path))
     except UserError as exc:
         why = str(exc)
     pytest.fail(f"{source}: {why}", pytrace=False)  # out of the except: no chained report

@@ -610,9 +610,30 @@ def test_a_vehicle_the_ini_names_that_is_not_there_stops_the_run_once(pytester):
     ini = pytester.path / "tox.ini"  # (pytester's makeini)
     assert len(lines) == 1, lines
     assert lines[0].startswith(f"ERROR: {ini}: regen_hil_vehicle = vehicles/nope.toml: unknown "
-                               f"vehicle '{pytester.path / 'vehicles' / 'nope.toml'}': no such "
-                               "file (the built-ins"), lines[0]
+                               f"vehicle 'vehicles/nope.toml': no file "
+                               f"{pytester.path / 'vehicles' / 'nope.toml'} (the built-ins"), lines[0]
     assert "passed" not in result.stdout.str() and "error" not in result.stdout.str()
+
+
+@pytest.mark.parametrize("where", ["ini", "-o"])
+def test_a_misspelt_vehicle_in_the_ini_gets_the_did_you_mean_the_marker_gets(pytester, where):
+    """-o regen_hil_vehicle=m365x said "unknown vehicle '/tmp/.../m365x': no such file", with
+    no "did you mean m365?", where the marker said both."""
+    pytester.makepyfile("def test_a(frames):\n    pass\n")
+    if where == "ini":
+        pytester.makeini("[pytest]\nregen_hil_vehicle = m365x\n")
+        result = pytester.runpytest("-p", "no:cacheprovider")
+        source = f"{pytester.path / 'tox.ini'}: regen_hil_vehicle = m365x"
+    else:
+        pytester.makeini("[pytest]\n")
+        result = pytester.runpytest("-p", "no:cacheprovider", "-o", "regen_hil_vehicle=m365x")
+        source = "-o regen_hil_vehicle=m365x"
+    assert result.ret == pytest.ExitCode.USAGE_ERROR
+    lines = [line for line in result.stderr.lines if line.strip()]
+    assert lines == [f"ERROR: {source}: unknown vehicle 'm365x': no built-in of that name and "
+                     f"no file {pytester.path / 'm365x'} (did you mean m365? the built-ins are "
+                     "awd-regen, ev-iswara, ev-speed-pi, gokart-regen, hev-brake, m365, "
+                     "m365-bench)"]
 
 
 BAD_FIRMWARE = ('name = "bad"\n\n[firmware]\nkers_level = "strong"\n'
