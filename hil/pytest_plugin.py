@@ -275,6 +275,9 @@ class Frames:
 
     def _link(self, controller: "Optional[Controller]") -> _Link:
         """What is kept for ``controller``: anything with a callable ``step`` may be one."""
+        # each helper that may refuse what a test gave hides its frame: pytest shows the
+        # test's line and the message, not the helper's source
+        __tracebackhide__ = True
         if controller is None:
             return self._own
         if not callable(getattr(controller, "step", None)):
@@ -286,6 +289,7 @@ class Frames:
     def periods(self, controller: "Optional[Controller]" = None) -> int:
         """Control periods of frames built for ``controller`` so far (without one: those
         ``inputs()`` and the frame methods built for no controller)."""
+        __tracebackhide__ = True
         return self._link(controller).steps
 
     @property
@@ -354,6 +358,7 @@ class Frames:
 
     # -- frames --------------------------------------------------------------------------------
     def _counter(self, controller: "Optional[Controller]", name: str) -> int:
+        __tracebackhide__ = True
         counters = self._link(controller).counters
         value = counters[name]
         from firmware.e2e import next_counter  # lazy: the plugin loads in every pytest run
@@ -367,6 +372,7 @@ class Frames:
             bus_current_a: float = 0.0, bank_v: Optional[float] = None,
             bank_current_a: float = 0.0, crc_ok: bool = True) -> "AdcFrame":
         """SENSOR_ADC; the bank voltage defaults to the battery's (passive parallel bank)."""
+        __tracebackhide__ = True
         from firmware.io import AdcFrame
 
         if bank_v is None:
@@ -378,6 +384,7 @@ class Frames:
     def wheel(self, controller: "Optional[Controller]" = None, /, *, speed_mps: float = 0.0,
               crc_ok: bool = True) -> "WheelFrame":
         """WHEEL_SPEED, with the rolling edge count advanced by one control period of travel."""
+        __tracebackhide__ = True
         from firmware.io import WheelFrame
 
         c = self.config
@@ -393,6 +400,7 @@ class Frames:
               crc_ok: bool = True) -> "RiderFrame":
         """RIDER_INPUT; ``kers_level`` 0 means the configured level, 1..3 weak..strong
         (a name such as ``"strong"`` is taken too, as the config spells it)."""
+        __tracebackhide__ = True
         from firmware.io import RiderFrame
         from firmware.regen import kers_level_code
 
@@ -413,6 +421,7 @@ class Frames:
                target_speed_mps: float, enable: bool = True,
                crc_ok: bool = True) -> "TargetFrame":
         """SPEED_TARGET: track ``target_speed_mps`` (``enable`` False: back to the rider)."""
+        __tracebackhide__ = True
         from firmware.io import TargetFrame
 
         return TargetFrame(self._counter(controller, "target"), crc_ok, float(target_speed_mps), enable)
@@ -454,6 +463,7 @@ class Frames:
         ``adc_earlier=(self.adc(c), self.adc(c))``: frames a late step found queued before
         this step's own, built first so their counters come just before its), so inputs the
         core gains later are usable before this helper knows them."""
+        __tracebackhide__ = True
         from firmware.io import Inputs
 
         given = {"throttle": throttle, "brake": brake, "speed_mps": speed_mps,
@@ -516,12 +526,14 @@ class Frames:
     def step(self, controller: "Controller", **values: Any) -> "Outputs":
         """One ``controller.step`` on its next period's frames for these values (see
         :meth:`inputs`: RIDER_INPUT, and so the levers, only every ``rider_cycle_steps``)."""
+        __tracebackhide__ = True
         inputs = self.inputs(controller, **values)  # first: it refuses a non-controller
         return controller.step(inputs)
 
     def _periods_in(self, seconds: float, name: str) -> int:
         """Control periods in a duration: the nearest whole number (a half rounded up, not to
         even as ``round`` does), at least one."""
+        __tracebackhide__ = True
         if isinstance(seconds, bool) or not isinstance(seconds, (int, float)) \
                 or not math.isfinite(seconds) or seconds <= 0:
             raise ValueError(f"{name}={seconds!r}: a duration in seconds, above zero")
@@ -531,6 +543,7 @@ class Frames:
     def run(self, controller: "Controller", seconds: float, **values: Any) -> "Outputs":
         """Hold these values for ``seconds`` (above zero) of control periods, the nearest
         whole number of them (a half rounded up) and at least one; the last step's outputs."""
+        __tracebackhide__ = True
         out = None
         for _ in range(self._periods_in(seconds, "seconds")):
             out = self.step(controller, **values)
@@ -544,6 +557,7 @@ class Frames:
         active faults, if it is still in INIT or FAULT after ``limit_s`` or comes out with a
         fault active; ValueError for an open ``throttle``, which the interlock never clears,
         and for a ``limit_s`` shorter than the interlock's ``safe_start_zero_s``."""
+        __tracebackhide__ = True
         from firmware import faults, states
 
         throttle = values.get("throttle")

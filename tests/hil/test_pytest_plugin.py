@@ -746,6 +746,37 @@ def test_a_study_preset_has_no_firmware_fixtures_and_says_what_rides_it(pytester
                      + why.format("awd-regen", "two_axle", "awd-throttle-coast")]}
 
 
+def test_a_frames_helper_that_refuses_shows_the_tests_line_and_the_message(pytester):
+    """A failure inside power_up, run, step or inputs printed some 40 lines of the plugin's
+    source before the message."""
+    pytester.makepyfile("""
+        def test_open_throttle(controller, frames):
+            frames.power_up(controller, throttle=0.5)
+
+        def test_misspelt(controller, frames):
+            frames.power_up(controller)
+            frames.run(controller, 0.1, throtle=0.5)
+
+        def test_stuck(controller, frames):
+            frames.power_up(controller, throttle_counts=3000)
+
+        def test_not_a_controller(frames):
+            frames.step("x")
+    """)
+    result = pytester.runpytest("-p", "no:cacheprovider")
+    result.assert_outcomes(failed=4)
+    report = result.stdout.str()
+    assert "pytest_plugin.py" not in report and "def power_up" not in report, report
+    for line, error in [("frames.power_up(controller, throttle=0.5)", "ValueError: power_up"),
+                        ("frames.run(controller, 0.1, throtle=0.5)", "TypeError: frames: "
+                         "unexpected keyword argument 'throtle'"),
+                        ("frames.power_up(controller, throttle_counts=3000)",
+                         "AssertionError: controller still in INIT"),
+                        ('frames.step("x")', "TypeError: frames: 'x' is not a controller")]:
+        assert re.search(rf"^>\s+{re.escape(line)}\nE\s+{re.escape(error)}", report, re.M), \
+            (line, report)
+
+
 def test_a_markers_vehicle_file_is_read_beside_the_test_file(pytester, monkeypatch):
     """It was read from the working folder (the ini's beside the ini): the test passed from
     one folder and failed from another."""
