@@ -235,6 +235,22 @@ class _Link:
         self.steps = 0
         self.counters = dict.fromkeys(FRAME_NAMES, 0)
         self.edges = 0.0
+        self.history: list[tuple[int, "Outputs"]] = []  # (period, outputs) of each step
+
+
+class Step(NamedTuple):
+    """One ``step`` of a controller, as ``Frames.history`` lists it."""
+
+    t_s: float  # its period's time, the controller's first period at 0 (signals.csv's t_s)
+    state: str  # the state it left the controller in, by name: "IDLE", "REGEN", ...
+    faults: tuple[str, ...]  # the faults active after it, by name (empty: none)
+    outputs: "Outputs"
+
+
+def _fault_names(bits: int) -> tuple[str, ...]:
+    from firmware import faults
+
+    return tuple(name for bit, name in enumerate(faults.NAMES) if bits >> bit & 1)
 
 
 # --- frames from physical values ----------------------------------------------------------------
@@ -258,7 +274,8 @@ class Frames:
 
     ``step(controller, **values)`` runs one period, ``run(controller, seconds, **values)``
     holds the values for a while, ``power_up(controller)`` steps with the throttle at rest
-    until the safe-start interlock lets the controller into a driveable state. One helper may
+    until the safe-start interlock lets the controller into a driveable state;
+    ``history(controller)`` lists every step so far (time, state, faults, outputs). One helper may
     drive several controllers: the periods sent, the alive counters and the Hall edges are
     kept per controller (``periods(controller)``), so each sees its own unbroken sequence.
     """
@@ -528,7 +545,22 @@ class Frames:
         :meth:`inputs`: RIDER_INPUT, and so the levers, only every ``rider_cycle_steps``)."""
         __tracebackhide__ = True
         inputs = self.inputs(controller, **values)  # first: it refuses a non-controller
-        return controller.step(inputs)
+        link = self._link(controller)
+        out = controller.step(inputs)
+        link.history.append((link.steps - 1, out))
+        return out
+
+    def history(self, controller: "Controller") -> list[Step]:
+        """Every ``step`` (``run`` and ``power_up`` step too) of ``controller`` so far, in
+        order: each one's time, the state and faults it left, and its outputs, so that a test
+        sees what a hold did between its first step and the last (``run`` gives the last)."""
+        __tracebackhide__ = True
+        from firmware import states
+
+        period_s = self.config.control_period_s
+        return [Step(round(period * period_s, 9), states.NAMES[out.state],
+                     _fault_names(out.fault_bits), out)
+                for period, out in self._link(controller).history]
 
     def _periods_in(self, seconds: float, name: str) -> int:
         """Control periods in a duration: the nearest whole number (a half rounded up, not to
@@ -558,7 +590,7 @@ class Frames:
         fault active; ValueError for an open ``throttle``, which the interlock never clears,
         and for a ``limit_s`` shorter than the interlock's ``safe_start_zero_s``."""
         __tracebackhide__ = True
-        from firmware import faults, states
+        from firmware import states
 
         throttle = values.get("throttle")
         if throttle is not None and throttle != 0.0:
@@ -575,7 +607,7 @@ class Frames:
             if out.state not in (states.INIT, states.FAULT):
                 break
         state = states.NAMES[out.state]
-        active = [name for bit, name in enumerate(faults.NAMES) if out.fault_bits >> bit & 1]
+        active = _fault_names(out.fault_bits)
         if out.state in (states.INIT, states.FAULT):
             why = (f"active faults: {', '.join(active)}" if active else
                    "no fault active: the throttle never read at rest for the safe-start time "

@@ -236,6 +236,33 @@ def test_one_frames_helper_drives_several_controllers(fw_config, frames):
     assert first.adc.counter == 0 and first.rider is not None and frames.periods() == 0
 
 
+def test_history_lists_each_step_of_a_hold_with_its_time_state_and_faults(fw_config, frames):
+    """run gave only the last step's outputs: a fault that came and went during a hold, or
+    when a state began, could not be seen."""
+    controller, other = Controller(fw_config), Controller(fw_config)
+    frames.power_up(controller)
+    powered = len(frames.history(controller))
+    assert powered == frames.periods(controller) and frames.history(other) == []
+    frames.run(controller, 0.2, throttle=0.5, speed_mps=4.0)
+    frames.run(controller, 0.2, brake=0.5, speed_mps=4.0)
+    last = frames.step(controller, speed_mps=4.0)
+    steps = frames.history(controller)
+    period = fw_config.control_period_s
+    assert len(steps) == powered + 201 and steps[-1].outputs == last
+    assert [s.t_s for s in steps[:3]] == [0.0, period, 2 * period]
+    assert steps[-1].t_s == pytest.approx(200 * period + steps[powered].t_s)
+    states_seen = [s.state for s in steps[powered:]]
+    drive_to_regen = states_seen.index("REGEN")
+    assert set(states_seen[:drive_to_regen]) == {"DRIVE"} and 100 <= drive_to_regen <= 105
+    assert all(s.faults == () for s in steps)
+    # a fault that clears again within a hold: the last outputs show none, the history shows it
+    frames.power_up(other)
+    frames.run(other, 0.1, drop="adc")
+    end = frames.run(other, 1.0)
+    seen = {fault for s in frames.history(other) for fault in s.faults}
+    assert end.fault_bits == 0 and seen == {"CAN_TIMEOUT"}
+
+
 def test_target_frames_to_drop_or_corrupt_need_a_target_speed(frames):
     """Without target_speed_mps no SPEED_TARGET is sent: drop="target" did nothing, silently."""
     for name in ("drop", "corrupt"):
