@@ -40,6 +40,8 @@ if TYPE_CHECKING:
 
 DEFAULT_VEHICLE = "m365-bench"
 INI_VEHICLE = "regen_hil_vehicle"
+#: A resting Li-ion cell's voltage, about half charged: the frames' battery voltage by default.
+RESTING_CELL_V = 3.8
 MARKER = "regen_vehicle"
 
 
@@ -385,13 +387,23 @@ class Frames:
 
     # Each frame method takes the next alive counter of its message for ``controller`` (none
     # given: for no controller in particular).
-    def adc(self, controller: "Optional[Controller]" = None, /, *, battery_v: float = 38.0,
-            bus_current_a: float = 0.0, bank_v: Optional[float] = None,
-            bank_current_a: float = 0.0, crc_ok: bool = True) -> "AdcFrame":
-        """SENSOR_ADC; the bank voltage defaults to the battery's (passive parallel bank)."""
+    @property
+    def resting_battery_v(self) -> float:
+        """The battery voltage the frames give when none is: a resting pack at 3.8 V a cell
+        (``cell_count`` x 3.8 V: 38 V on the 10S scooters, 49.4 V on the 13S go-kart)."""
+        return RESTING_CELL_V * self.config.cell_count
+
+    def adc(self, controller: "Optional[Controller]" = None, /, *,
+            battery_v: Optional[float] = None, bus_current_a: float = 0.0,
+            bank_v: Optional[float] = None, bank_current_a: float = 0.0,
+            crc_ok: bool = True) -> "AdcFrame":
+        """SENSOR_ADC; the battery voltage defaults to a resting pack's
+        (``resting_battery_v``), the bank's to the battery's (passive parallel bank)."""
         __tracebackhide__ = True
         from firmware.io import AdcFrame
 
+        if battery_v is None:
+            battery_v = self.resting_battery_v
         if bank_v is None:
             bank_v = battery_v if self.bank_fitted else 0.0
         return AdcFrame(self._counter(controller, "adc"), crc_ok, self.bus_current_counts(bus_current_a),
@@ -470,7 +482,8 @@ class Frames:
         (``target_enable=False``: the same frames handing control back to the rider); without
         it no SPEED_TARGET is sent, and ``drop``/``corrupt`` naming ``"target"`` is an error.
 
-        Physical values default to a standing scooter at rest (38 V, no current, levers
+        Physical values default to a standing scooter at rest (``resting_battery_v``: 38 V on
+        the scooters; no current, levers
         released). A raw reading instead of a physical value, under its bench CSV name
         (``bus_current_counts``, ``battery_voltage_counts``, ``supercap_voltage_counts``,
         ``supercap_current_counts``, ``hall_period_us``, ``hall_edges``, ``throttle_counts``,
@@ -509,7 +522,7 @@ class Frames:
         if target_speed_mps is not None and "target" in fields:
             raise ValueError("give target_speed_mps or target, not both")
         v = {name: 0.0 if value is None else value for name, value in given.items()}
-        v["battery_v"] = 38.0 if battery_v is None else battery_v
+        v["battery_v"] = self.resting_battery_v if battery_v is None else battery_v
         if "battery_voltage_counts" in raw and bank_v is None:
             # a passive bank sits at the battery's voltage: the one these counts stand for
             v["battery_v"] = self.battery_voltage_v(int(raw["battery_voltage_counts"]))

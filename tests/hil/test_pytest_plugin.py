@@ -954,3 +954,21 @@ def test_the_readme_examples_pass(pytester):
     result = pytester.runpytest_subprocess("-p", "no:cacheprovider")
     result.assert_outcomes(passed=sum(code.count("\ndef test_") + code.startswith("def test_")
                                       for code in examples))
+
+
+def test_power_up_at_rest_works_on_the_go_kart_without_a_battery_voltage(pytester):
+    """The frames' battery voltage defaulted to 38 V, the 10S scooters' rest: a 13S go-kart's
+    controller then saw a pack under its 43.2 V under-voltage and power_up failed on
+    BATTERY_UNDERVOLTAGE unless the test gave battery_v."""
+    pytester.makepyfile(
+        "import pytest\n\n"
+        "@pytest.mark.regen_vehicle('gokart-regen')\n"
+        "def test_kart(controller, frames):\n"
+        "    assert frames.resting_battery_v == pytest.approx(13 * 3.8)\n"
+        "    frames.power_up(controller)\n"
+        "    assert frames.run(controller, 0.5, throttle=0.5, speed_mps=4.0)"
+        ".motor_current_cmd_a > 0\n\n"
+        "def test_scooter(controller, frames):\n"
+        "    assert frames.resting_battery_v == pytest.approx(38.0)\n"
+        "    frames.power_up(controller)\n")
+    pytester.runpytest("-p", "no:cacheprovider").assert_outcomes(passed=2)
