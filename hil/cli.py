@@ -717,6 +717,7 @@ def cmd_node(args: argparse.Namespace) -> int:
     from . import codec as C
     from . import loops
     from .harness import make_nodes
+    from .nodes import foreign_stop
     from .scenario import load_scenario, require_can_path
 
     scenario = load_scenario(args.scenario, tuple(args.overrides), args.duration, args.seed,
@@ -801,6 +802,8 @@ def cmd_node(args: argparse.Namespace) -> int:
             if status == "completed" and args.role == "firmware":
                 status, how = _firmware_end(firmware)
             link_problem = node.stats.lockstep_problem() if args.mode == "lockstep" else None
+            if leads and not stopped_by:  # (a STOP to a plant with --wait-start is the way)
+                link_problem = foreign_stop(plant) or link_problem
             if status == "completed" and link_problem is not None:
                 status = f"failed: {link_problem}"
                 print(f"regen-hil: error: {link_problem}", file=sys.stderr, flush=True)

@@ -97,6 +97,16 @@ class LinkStats:
                 f"{self.counter_jumps} alive-counter jumps) in lock-step: {ANOTHER_SENDER}")
 
 
+def foreign_stop(plant: "PlantNode") -> Optional[str]:
+    """Why the ride of a plant that leads it (sends START and STOP itself) broke off, or None:
+    a HIL_CTRL STOP it heard, since it sends its own only after its last step."""
+    step = plant.stop_heard_step
+    if step is None:
+        return None
+    return (f"a HIL_CTRL STOP this plant did not send came at step {step} "
+            f"({step * plant.period_s:g} s): {ANOTHER_SENDER}")
+
+
 #: What broken lock-step link counters most likely mean, and what to do about it.
 ANOTHER_SENDER = ("another sender on this channel? each node pair needs its own PORT "
                   "(--channel GROUP@PORT; the group alone does not isolate)")
@@ -399,6 +409,10 @@ class PlantNode:
         self.grade_pct = 0.0
         self.start_requested = False
         self.stop_requested = False
+        #: The step at which a HIL_CTRL STOP was first heard (None: none came). A plant that
+        #: leads the ride sends the only STOP itself, after its last step: one heard before
+        #: is another sender's (``foreign_stop``).
+        self.stop_heard_step: Optional[int] = None
         #: How this plant steps (None: not checked); see ``FirmwareNode.mode``.
         self.mode: Optional[str] = None
         self.refusal: Optional[str] = None  # a START it cannot ride, or the firmware's REFUSE
@@ -484,7 +498,10 @@ class PlantNode:
                 if record.command == C.CMD_START:
                     self.refusal = _refusal_line(record, self.period_s, self.mode, "plant")
                     self.start_requested |= self.refusal is None
-                self.stop_requested |= record.command == C.CMD_STOP
+                if record.command == C.CMD_STOP:
+                    self.stop_requested = True
+                    if self.stop_heard_step is None:
+                        self.stop_heard_step = self.step_index
                 if record.command == C.CMD_REFUSE and self.refusal is None:
                     self.refusal = firmware_refusal(record, self.period_s, self.mode, "plant")
         return False

@@ -120,6 +120,57 @@ def test_a_stop_stating_a_failed_ride_fails_the_firmware_node():
                                     "plant's ride failed), 0 steps (0 s)")
 
 
+def _stop_from_a_third_sender(channel, plant, *start):
+    """Once ``plant`` has ridden a little (its PROGRESS lines), a HIL_CTRL STOP stating a
+    completed ride from another sender on ``channel`` (``start``: a START first, for a plant
+    that waits for one); the plant's (stdout, stderr)."""
+    codec = C.Codec()
+    bus = open_bus("udp_multicast", channel)
+    try:
+        for command in start:
+            bus.send(can.Message(arbitration_id=0x7F0, is_extended_id=False,
+                                 data=codec.hil_ctrl(command, 4)[1]))
+        for _ in range(3):
+            assert plant.stdout.readline().startswith("PROGRESS")
+        bus.send(can.Message(arbitration_id=0x7F0, is_extended_id=False,
+                             data=codec.hil_ctrl(C.CMD_STOP, 5, outcome="completed")[1]))
+        return finish(plant, timeout=60)
+    finally:
+        bus.shutdown()
+
+
+def test_a_stop_the_leading_plant_did_not_send_fails_its_ride(tmp_path):
+    """A plant started without --wait-start sends START and STOP itself: a STOP from another
+    sender mid-ride ended it early as "completed", exit 0 (a user's injector at 4 s: 844
+    steps of a 20 s ride); it is another sender on the channel, and the ride fails."""
+    channel = private_channel("udp_multicast")
+    report = tmp_path / "plant.json"
+    firmware = start_node("firmware", channel)
+    plant = start_node("plant", channel, "--duration", "60", "--progress", "--report",
+                       str(report))
+    try:
+        out, err = _stop_from_a_third_sender(channel, plant)
+    finally:
+        finish(firmware)
+    assert plant.returncode == 1, (out, err)
+    status = json.loads(report.read_text())["status"]
+    assert status.startswith("failed: a HIL_CTRL STOP this plant did not send came at step ")
+    assert "another sender on this channel?" in status
+    assert err.splitlines() == [f"regen-hil: error: {status[len('failed: '):]}"]
+    assert out.splitlines()[-1].startswith("regen-hil node plant: failed, ")
+
+
+def test_a_plant_that_waits_for_start_ends_completed_on_the_stop_of_whoever_started_it():
+    """With --wait-start, START and STOP come from another node (a harness, a tool): its
+    STOP is how that node ends the ride early, not another sender."""
+    channel = private_channel("udp_multicast")
+    plant = start_node("plant", channel, "--wait-start", "--mode", "realtime",
+                       "--duration", "60", "--progress")
+    out, err = _stop_from_a_third_sender(channel, plant, C.CMD_START)
+    assert plant.returncode == 0, err
+    assert out.splitlines()[-1].startswith("regen-hil node plant: completed, ")
+
+
 def test_a_restarted_plant_gets_a_firmware_started_afresh(tmp_path):
     """A plant killed mid-ride and started again: its START mid-ride resets the controller as
     at power-up (INIT: the safe-start interlock again) and the report covers the new ride;
