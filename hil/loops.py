@@ -145,19 +145,49 @@ def plant_lockstep(bus: can.BusABC, plant: PlantNode, timeout_s: float = 10.0,
             progress(plant.step_index, plant.steps_total)
 
 
-def firmware_lockstep(bus: can.BusABC, firmware: FirmwareNode, idle_timeout_s: float = 60.0) -> None:
-    """Step once per SENSOR_ADC frame (the plant's last frame of a period) until HIL_CTRL STOP."""
-    last = time.monotonic()
+#: How long a firmware goes without a frame from the plant before it gives up, in either mode.
+PLANT_SILENCE_S = 60.0
+
+
+class PlantSilence:
+    """Whether a firmware has heard nothing from the plant (no frame it acts on) for
+    ``limit_s``: ``check`` raises LinkTimeout then, naming the step after which it went
+    silent. A real ECU would run on; a HIL node left running for ever is no use to anyone."""
+
+    def __init__(self, firmware: FirmwareNode, limit_s: float) -> None:
+        self.firmware = firmware
+        self.limit_s = limit_s
+        self._heard = firmware.stats.received
+        self._since = time.monotonic()
+
+    def check(self, deadline_misses: int = 0) -> None:
+        heard = self.firmware.stats.received  # (reset by a restart: any change is a frame)
+        now = time.monotonic()
+        if heard != self._heard:
+            self._heard, self._since = heard, now
+        elif now - self._since > self.limit_s:
+            raise LinkTimeout(self.message(), deadline_misses)
+
+    def message(self) -> str:
+        step = self.firmware.heard_step
+        when = "" if step is None else (
+            f" after step {step} ({step * self.firmware.config.control_period_s:g} s)")
+        return f"no frame from the plant for {self.limit_s:g} s{when}"
+
+
+def firmware_lockstep(bus: can.BusABC, firmware: FirmwareNode,
+                      idle_timeout_s: float = PLANT_SILENCE_S) -> None:
+    """Step once per SENSOR_ADC frame (the plant's last frame of a period) until HIL_CTRL STOP;
+    give up after ``idle_timeout_s`` without a frame from the plant."""
+    silence = PlantSilence(firmware, idle_timeout_s)
     while not firmware.stop_requested:
         msg = bus.recv(timeout=WAIT_SLICE_S)
+        trigger = _receive(firmware, msg)
+        silence.check()
         if msg is None:
-            if time.monotonic() - last > idle_timeout_s:
-                raise LinkTimeout(f"no frame from the plant for {idle_timeout_s:g} s")
             if harness_gone():
                 raise LinkTimeout("the harness that started this node is gone")
             continue
-        last = time.monotonic()
-        trigger = _receive(firmware, msg)
         _refused(bus, firmware)
         if trigger:
             _send(bus, firmware.step())
@@ -252,15 +282,20 @@ def plant_realtime(bus: can.BusABC, plant: PlantNode, timeout_s: float = 10.0,
     return pacer.deadline_misses
 
 
-def firmware_realtime(bus: can.BusABC, firmware: FirmwareNode) -> int:
-    """Steps every control period with whatever arrived (or nothing: safe outputs, fault bits)."""
+def firmware_realtime(bus: can.BusABC, firmware: FirmwareNode,
+                      idle_timeout_s: float = PLANT_SILENCE_S) -> int:
+    """Steps every control period with whatever arrived (or nothing: safe outputs, fault
+    bits); gives up, as in lock-step, after ``idle_timeout_s`` without a frame from the plant."""
     pacer = Pacer(firmware.config.control_period_s, catch_up=False)
+    silence = PlantSilence(firmware, idle_timeout_s)
     while not firmware.stop_requested:
         _send(bus, firmware.step())
         pacer.receive_until_deadline(bus, firmware)
         _refused(bus, firmware)
         pacer.tick()
-        if pacer.check_due() and harness_gone():
-            raise LinkTimeout("the harness that started this node is gone",
-                              pacer.deadline_misses)
+        if pacer.check_due():
+            if harness_gone():
+                raise LinkTimeout("the harness that started this node is gone",
+                                  pacer.deadline_misses)
+            silence.check(pacer.deadline_misses)
     return pacer.deadline_misses

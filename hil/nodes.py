@@ -208,6 +208,8 @@ class FirmwareNode:
         self._trailing_comm_steps = 0
         self._trailing_bits = 0
         self.last_output: Optional[Outputs] = None
+        #: The step at which the last frame from the plant (one this node acts on) arrived.
+        self.heard_step: Optional[int] = None
         self.inputs_seen = False
         self._seen: set[str] = set()
 
@@ -218,6 +220,7 @@ class FirmwareNode:
         record = self.codec.decode(frame_id, data)
         if record is None:
             return False  # malformed (a wrong length): no frame of the DBC's
+        self.heard_step = self.step_index
         name = self.codec.names[frame_id]
         field = RX_FIELDS.get(name)
         if field is not None:
@@ -317,10 +320,17 @@ class FirmwareNode:
 
     @property
     def fault_bits_seen(self) -> int:
-        return self._bits_committed | (0 if self.stop_requested else self._trailing_bits)
+        return self._bits_committed | (0 if self._stopped_by_plant else self._trailing_bits)
+
+    @property
+    def _stopped_by_plant(self) -> bool:
+        """A HIL_CTRL STOP reached this firmware: the run of input timeouts going on then is
+        the plant having finished first. Stopped otherwise (a signal, the plant gone silent),
+        it is an outage of the ride's."""
+        return self.stop_outcome is not None
 
     def _shutdown_steps(self) -> int:
-        return self._trailing_comm_steps if self.stop_requested else 0
+        return self._trailing_comm_steps if self._stopped_by_plant else 0
 
     def report(self) -> dict[str, Any]:
         return {"steps": self.step_index, "link": self.stats.as_dict(),

@@ -444,3 +444,58 @@ def test_the_firmwares_report_gives_its_interlock_time_to_the_microsecond():
     firmware = FirmwareNode(load_scenario("m365-urban"), Codec())
     firmware.init_steps = 287
     assert repr(firmware.report()["interlock_s"]) == "0.574"
+
+
+def _firmware_after_an_outage(end):
+    """A firmware that rode 200 periods with the plant, then 300 with nothing from it (the
+    plant killed), then ``end(firmware)``: its report."""
+    plant, firmware, _ = make_nodes(load_scenario("m365-urban", (), 5.0, 1), C.Codec(), None,
+                                    100.0)
+    for _ in range(200):
+        for frame in plant.frames():
+            firmware.receive(*frame)
+        for frame in firmware.step():
+            plant.receive(*frame)
+        plant.step()
+    for _ in range(300):
+        firmware.step()
+    end(firmware)
+    return firmware.report()
+
+
+def test_a_firmware_whose_plant_went_silent_counts_the_outage_as_faults_not_shutdown():
+    """A real-time firmware whose plant was SIGKILLed, then Ctrl-C'd itself: its report filed
+    the whole outage as shutdown (shutdown_timeout_steps 35821, 71.6 s with no plant), since
+    the signal sets the flag a STOP sets. Only a STOP that reached it ends a ride that way."""
+    def signalled(firmware):  # as cli.cmd_node's request_stop
+        firmware.stop_requested = True
+
+    outage = _firmware_after_an_outage(signalled)
+    assert outage["shutdown_timeout_steps"] == 0 and outage["stop_outcome"] is None
+    assert outage["fault_steps"] >= 298  # (inputs time out after two missed periods)
+    assert outage["input_timeouts"]["SENSOR_ADC"]["longest_gap_s"] >= 0.6
+    codec = C.Codec()
+    stopped = _firmware_after_an_outage(
+        lambda firmware: firmware.receive(*codec.hil_ctrl(C.CMD_STOP, 1, outcome="completed")))
+    assert stopped["shutdown_timeout_steps"] == outage["fault_steps"]
+    assert stopped["fault_steps"] == 0 and stopped["input_timeouts"] == {}
+
+
+@pytest.mark.parametrize("mode", ["lockstep", "realtime"])
+def test_a_firmware_gives_up_after_its_plant_went_silent_in_either_mode(mode):
+    """A real-time firmware whose plant was killed ran on for ever (a user's, 71.6 s until
+    Ctrl-C); it now gives up as a lock-step one does, naming the step it last heard the
+    plant at."""
+    plant, firmware, _ = make_nodes(load_scenario("m365-urban", (), 5.0, 1), C.Codec(), None,
+                                    100.0)
+    for frame in plant.frames():
+        firmware.receive(*frame)
+    firmware.step()
+    bus = open_bus("virtual", private_channel("virtual"))
+    run = loops.firmware_lockstep if mode == "lockstep" else loops.firmware_realtime
+    try:
+        with pytest.raises(loops.LinkTimeout, match=r"^no frame from the plant for 0.3 s "
+                                                    r"after step 0 \(0 s\)$"):
+            run(bus, firmware, idle_timeout_s=0.3)
+    finally:
+        bus.shutdown()
