@@ -745,9 +745,9 @@ def cmd_node(args: argparse.Namespace) -> int:
     if args.role == "firmware":
         def restarted(ridden: int) -> None:  # a plant restarted: HIL_CTRL START mid-ride
             print(f"regen-hil node firmware: HIL_CTRL START after {ridden} steps ("
-                  f"{ridden * period_s:g} s), a plant restarted: the controller starts afresh "
-                  "as at power-up and the report covers the new ride only", file=sys.stderr,
-                  flush=True)
+                  f"{ridden * period_s:g} s), a plant restarted (or another one started on "
+                  "this channel): the controller starts afresh as at power-up and the report "
+                  "covers the new ride only", file=sys.stderr, flush=True)
         firmware.on_restart = restarted
     # A plant nobody else starts runs the ride: HIL_CTRL START before its first step, STOP
     # after its last (however it ended), so a firmware node started by hand ends with it.
@@ -804,8 +804,10 @@ def cmd_node(args: argparse.Namespace) -> int:
             link_problem = node.stats.lockstep_problem() if args.mode == "lockstep" else None
             if leads and not stopped_by:  # (a STOP to a plant with --wait-start is the way)
                 link_problem = foreign_stop(plant) or link_problem
-            if status == "completed" and link_problem is not None:
-                status = f"failed: {link_problem}"
+            # A broken link is the likelier cause of how a plant's STOP says its ride ended
+            # (two pairs on one channel: both plants fail on it, and so does each firmware).
+            if link_problem is not None and not stopped_by and failure is None:
+                status, how = f"failed: {link_problem}", ""
                 print(f"regen-hil: error: {link_problem}", file=sys.stderr, flush=True)
             if recorder is not None:
                 recorder.close()

@@ -212,14 +212,20 @@ def test_two_node_pairs_on_one_channel_fail_naming_the_port():
                                 channel, "--duration", "4"], stdout=subprocess.PIPE,
                                stderr=subprocess.PIPE, text=True) for _ in range(2)]
     results = [finish(p, timeout=180) for p in plants]
-    for firmware in firmwares:
-        finish(firmware)
+    finished = [finish(firmware) for firmware in firmwares]
     for plant, (out, err) in zip(plants, results):
         assert plant.returncode == 1, (out, err)
         assert "E2E errors" in err and "alive-counter jumps) in lock-step: another sender on " \
             "this channel? each node pair needs its own PORT" in err, err
         assert out.splitlines()[-1].startswith("regen-hil node plant: failed, ")
-    assert all(f.returncode == 1 for f in firmwares)
+    # Each firmware fails on its own E2E errors too, in one line, as the plants do: it used
+    # to end "failed (HIL_CTRL STOP: the plant's ride failed)", its jumps only in its report.
+    for firmware, (out, err) in zip(firmwares, finished):
+        assert firmware.returncode == 1, (out, err)
+        errors = [line for line in err.splitlines() if line.startswith("regen-hil: error:")]
+        assert len(errors) == 1 and "alive-counter jumps) in lock-step: another sender on " \
+            "this channel?" in errors[0], err
+        assert out.splitlines()[-1].startswith("regen-hil node firmware: failed, "), out
 
 
 def _run_beside_a_stray_wheel_speed_sender(tmp_path, extended):
