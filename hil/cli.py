@@ -833,6 +833,7 @@ def cmd_node(args: argparse.Namespace) -> int:
     print(f"regen-hil node {args.role}: {status.split(':')[0]}{how}, {steps} steps "
           f"({steps * scenario.tree.firmware.control_period_s:g} s)"
           f"{_realtime_counts(args.role, node, misses) if args.mode == 'realtime' else ''}"
+          f"{', ' + not_taken if (not_taken := node.stats.not_taken_note()) else ''}"
           f"{'; wrote ' + ', '.join(written) if written else ''}", flush=True)
     if stopped_by:  # a signal to this node: 128 + its number, as any command's
         return interrupted_status(stopped_by[0])

@@ -32,6 +32,12 @@ CMD_NONE, CMD_START, CMD_STOP, CMD_CLEAR_FAULTS, CMD_REFUSE = 0, 1, 2, 3, 4
 MODES = {"lockstep": 1, "realtime": 2}
 #: HIL_CTRL Outcome (STOP): how the sender's ride ended.
 OUTCOMES = ("completed", "failed", "interrupted")
+#: Why a frame on the bus is none of the DBC's (``Codec.not_taken``): an id the DBC does not
+#: have; a DBC id number in the other 11/29-bit or classic/FD format (another node's traffic);
+#: a DBC id as a remote frame or with another length than the DBC's (no node here sends such:
+#: ``MALFORMED``); an error frame.
+NOT_TAKEN = ("unknown_id", "other_format", "remote", "wrong_length", "error_frame")
+MALFORMED = ("remote", "wrong_length")
 
 
 class EscCmd(NamedTuple):
@@ -183,17 +189,29 @@ class Codec:
         frame whose id is the DBC message's, with the 11- or 29-bit id and the classic or CAN FD
         format the DBC gives it. None for anything else: another node's 29-bit or CAN FD
         traffic that shares an id number (a BMS's extended 0x00000110 is not SENSOR_ADC), a
-        remote or an error frame."""
-        if msg.is_error_frame or msg.is_remote_frame:
+        remote or an error frame (``not_taken`` says which). Its length is ``decode``'s to
+        check."""
+        if self.not_taken(msg) not in (None, "wrong_length"):
             return None
+        return msg.arbitration_id, bytes(msg.data)
+
+    def not_taken(self, msg: can.Message) -> Optional[str]:
+        """Why ``msg`` is none of this DBC's well-formed frames (one of ``NOT_TAKEN``), or None
+        where it is one."""
+        if msg.is_error_frame:
+            return "error_frame"
         name = self.names.get(msg.arbitration_id)
         if name is None:
-            return None
+            return "unknown_id"
         message = self.messages[name]
         if (bool(msg.is_extended_id) != bool(message.is_extended_frame)
                 or bool(msg.is_fd) != bool(message.is_fd)):
-            return None
-        return msg.arbitration_id, bytes(msg.data)
+            return "other_format"
+        if msg.is_remote_frame:
+            return "remote"
+        if len(msg.data) != message.length:
+            return "wrong_length"
+        return None
 
     def can_filters(self) -> list[can.typechecking.CanFilter]:
         """python-can receive filters passing only this DBC's ids, each with its 11- or 29-bit

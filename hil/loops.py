@@ -94,10 +94,16 @@ def harness_gone() -> bool:
 
 
 def _receive(node: PlantNode | FirmwareNode, msg: Optional[can.Message]) -> bool:
-    """Hand ``msg`` to ``node`` if it is one of the DBC's frames (``Codec.frame_of``: another
-    node's 29-bit or CAN FD traffic with the same id number is not); the node's answer."""
-    frame = None if msg is None else node.codec.frame_of(msg)
-    return frame is not None and bool(node.receive(*frame))
+    """Hand ``msg`` to ``node`` if it is one of the DBC's frames (``Codec.not_taken``: another
+    node's 29-bit or CAN FD traffic with the same id number is not), else count it by why not
+    (``LinkStats.not_taken``); the node's answer."""
+    if msg is None:
+        return False
+    reason = node.codec.not_taken(msg)
+    if reason is not None:
+        node.stats.not_taken[reason] = node.stats.not_taken.get(reason, 0) + 1
+        return False
+    return bool(node.receive(msg.arbitration_id, bytes(msg.data)))
 
 
 def wait_for_start(bus: can.BusABC, node: PlantNode | FirmwareNode,

@@ -59,6 +59,8 @@ class LinkStats:
         self.crc_errors = 0
         self.counter_jumps = 0
         self.by_message: dict[str, int] = {}
+        #: Frames heard that are none of the DBC's, by why not (``codec.NOT_TAKEN``).
+        self.not_taken: dict[str, int] = {}
         self._monitors: dict[int, e2e.CounterMonitor] = {}
         self._bad_since_good: dict[int, int] = {}
 
@@ -85,16 +87,45 @@ class LinkStats:
 
     def as_dict(self) -> dict[str, Any]:
         return {"sent": self.sent, "received": self.received, "crc_errors": self.crc_errors,
-                "counter_jumps": self.counter_jumps, "received_by_message": self.by_message}
+                "counter_jumps": self.counter_jumps, "received_by_message": self.by_message,
+                "not_taken": {k: self.not_taken[k] for k in C.NOT_TAKEN if k in self.not_taken}}
+
+    @property
+    def malformed(self) -> int:
+        """Frames of a DBC id that cannot be that message (a remote frame, another length)."""
+        return sum(self.not_taken.get(reason, 0) for reason in C.MALFORMED)
+
+    def not_taken_note(self) -> str:
+        """The frames not taken, by why not (``3 frames not taken (2 unknown_id, 1 remote)``),
+        or "" where there were none."""
+        from .report import plural
+
+        if not self.not_taken:
+            return ""
+        return (f"{plural(sum(self.not_taken.values()), 'frame')} not taken ("
+                + ", ".join(f"{self.not_taken[k]} {k}" for k in C.NOT_TAKEN if k in self.not_taken)
+                + ")")
 
     def lockstep_problem(self) -> Optional[str]:
         """Why this node's lock-step link was broken, or None: in lock-step no frame is ever
         lost or repeated on a healthy bus, so any CRC failure or alive-counter jump means
-        frames that were not its peer's (another pair on the channel) or a failing bus."""
-        if not self.e2e_errors:
+        frames that were not its peer's (another pair on the channel) or a failing bus; so
+        does a frame of one of the DBC's ids that cannot be that message (no node here sends
+        one). Frames of ids the DBC does not have are only counted (``not_taken``)."""
+        from .report import plural
+
+        found = []
+        if self.e2e_errors:
+            found.append(f"{plural(self.e2e_errors, 'E2E error')} "
+                         f"({plural(self.crc_errors, 'CRC failure')}, "
+                         f"{plural(self.counter_jumps, 'alive-counter jump')})")
+        if self.malformed:
+            found.append(f"{plural(self.malformed, 'malformed frame')} of the DBC's ids ("
+                         + ", ".join(f"{self.not_taken[k]} {k}" for k in C.MALFORMED
+                                     if k in self.not_taken) + ")")
+        if not found:
             return None
-        return (f"{self.e2e_errors} E2E errors ({self.crc_errors} CRC failures, "
-                f"{self.counter_jumps} alive-counter jumps) in lock-step: {ANOTHER_SENDER}")
+        return f"{' and '.join(found)} in lock-step: {ANOTHER_SENDER}"
 
 
 def foreign_stop(plant: "PlantNode") -> Optional[str]:

@@ -171,6 +171,61 @@ def test_a_plant_that_waits_for_start_ends_completed_on_the_stop_of_whoever_star
     assert out.splitlines()[-1].startswith("regen-hil node plant: completed, ")
 
 
+FOREIGN = {  # a frame of each kind no node here sends, by the reason it is not taken
+    "unknown_id": can.Message(arbitration_id=0x555, data=bytes(8), is_extended_id=False),
+    "other_format": can.Message(arbitration_id=0x100, data=bytes(6), is_extended_id=True),
+    "remote": can.Message(arbitration_id=0x110, is_remote_frame=True, dlc=8,
+                          is_extended_id=False),
+    "wrong_length": can.Message(arbitration_id=0x110, data=bytes(3), is_extended_id=False),
+}
+
+
+def _ride_beside_foreign_frames(tmp_path, kinds):
+    """A 3 s lock-step pair on a private channel, while a third sender puts out one frame of
+    each of ``kinds`` (``FOREIGN``): {role: (process, stdout, stderr, report)}."""
+    channel = private_channel("udp_multicast")
+    reports = {role: tmp_path / f"{role}.json" for role in ("firmware", "plant")}
+    firmware = start_node("firmware", channel, "--report", str(reports["firmware"]))
+    plant = start_node("plant", channel, "--duration", "3", "--progress", "--report",
+                       str(reports["plant"]))
+    bus = open_bus("udp_multicast", channel)
+    try:
+        for _ in range(3):
+            assert plant.stdout.readline().startswith("PROGRESS")
+        for kind in kinds:
+            bus.send(FOREIGN[kind])
+        ended = {"plant": (plant, *finish(plant, timeout=60)),
+                 "firmware": (firmware, *finish(firmware))}
+    finally:
+        bus.shutdown()
+    return {role: (*ended[role], json.loads(reports[role].read_text())) for role in ended}
+
+
+def test_frames_of_ids_the_dbc_lacks_are_counted_and_said_but_fail_no_ride(tmp_path):
+    """Foreign frames were dropped silently, counted nowhere: each node now counts those it
+    did not take by why not, in its report and its end line."""
+    ended = _ride_beside_foreign_frames(tmp_path, ["unknown_id", "other_format"])
+    for role, (proc, out, err, report) in ended.items():
+        assert proc.returncode == 0, (role, out, err)
+        assert report["link"]["not_taken"] == {"unknown_id": 1, "other_format": 1}
+        assert out.splitlines()[-1].startswith(f"regen-hil node {role}: completed")
+        assert ", 2 frames not taken (1 unknown_id, 1 other_format); wrote " in out
+
+
+def test_a_frame_of_a_dbc_id_that_cannot_be_that_message_fails_a_lockstep_ride(tmp_path):
+    """A 3-byte SENSOR_ADC, a remote frame with SENSOR_ADC's id: no node here sends such, so
+    in lock-step each is another sender on the channel, as an E2E error is."""
+    ended = _ride_beside_foreign_frames(tmp_path, ["remote", "wrong_length"])
+    for role, (proc, out, err, report) in ended.items():
+        assert proc.returncode == 1, (role, out, err)
+        assert report["link"]["not_taken"] == {"remote": 1, "wrong_length": 1}
+        assert report["status"] == (
+            "failed: 2 malformed frames of the DBC's ids (1 remote, 1 wrong_length) in "
+            "lock-step: another sender on this channel? each node pair needs its own PORT "
+            "(--channel GROUP@PORT; the group alone does not isolate)")
+        assert f"regen-hil: error: {report['status'][len('failed: '):]}" in err.splitlines()
+
+
 def test_a_restarted_plant_gets_a_firmware_started_afresh(tmp_path):
     """A plant killed mid-ride and started again: its START mid-ride resets the controller as
     at power-up (INIT: the safe-start interlock again) and the report covers the new ride;
