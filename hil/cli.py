@@ -670,8 +670,8 @@ NODE_START_TIMEOUT_S = 120.0
 
 
 def _node_timeout_hint(args: argparse.Namespace, node: Any, channel: str) -> str:
-    """For a link timeout of a node that never heard the other side: where it listened and how
-    to start that side (or, waiting for START, who sends it)."""
+    """For a link timeout, where the node listened and how to start the other side: it never
+    heard that side, or it went silent mid-ride (or, waiting for START, who sends it)."""
     where = f"on {args.interface} channel {channel}"
     if args.wait_start and not node.start_requested:
         return (f" {where} (HIL_CTRL START comes from `regen-hil run` or `replay`, or from a "
@@ -679,12 +679,14 @@ def _node_timeout_hint(args: argparse.Namespace, node: Any, channel: str) -> str
     other = "firmware" if args.role == "plant" else "plant"
     theirs = ("ESC_CMD", "FW_STATUS") if args.role == "plant" else ("SENSOR_ADC", "WHEEL_SPEED",
                                                                      "RIDER_INPUT", "SPEED_TARGET")
+    start = (f"`regen-hil node {other} --interface {args.interface} --channel {channel} "
+             f"--mode {args.mode}`")
     if any(node.stats.by_message.get(name) for name in theirs):
-        return ""
+        return (f": the {other} heard {where} went silent (stopped or killed?); start it "
+                f"with {start}")
     first = (" before the plant: in lock-step the plant sends each period's frames once"
              if args.role == "plant" and args.mode == "lockstep" else "")
-    return (f": nothing from a {other} was heard {where} (start `regen-hil node {other} "
-            f"--interface {args.interface} --channel {channel} --mode {args.mode}`{first})")
+    return f": nothing from a {other} was heard {where} (start {start}{first})"
 
 
 def _firmware_end(firmware: Any) -> tuple[str, str]:
@@ -789,7 +791,8 @@ def cmd_node(args: argparse.Namespace) -> int:
         except loops.LinkTimeout as exc:  # the other side never came, or went quiet: one line
             misses = exc.deadline_misses  # a real-time loop's, up to there
             failure = f"failed: {exc}"
-            timed_out = f"{exc}{_node_timeout_hint(args, node, channel)}"
+            hint = _node_timeout_hint(args, node, channel) if exc.other_side else ""
+            timed_out = f"{exc}{hint}"
         except loops.StartRefused as exc:  # the sides disagree: one line naming both values
             failure = f"failed: {exc}"
             timed_out = str(exc)

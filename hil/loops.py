@@ -19,11 +19,16 @@ WAIT_SLICE_S = 0.5
 
 class LinkTimeout(RuntimeError):
     """The other node went quiet (or never came); ``deadline_misses``: a real-time loop's
-    count up to there, which its report keeps."""
+    count up to there, which its report keeps. ``other_side``: False where it was not the
+    other node (the harness that started this one is gone)."""
 
-    def __init__(self, message: str, deadline_misses: int = 0) -> None:
+    def __init__(self, message: str, deadline_misses: int = 0, other_side: bool = True) -> None:
         super().__init__(message)
         self.deadline_misses = deadline_misses
+        self.other_side = other_side
+
+
+HARNESS_GONE = "the harness that started this node is gone"
 
 
 class StartRefused(RuntimeError):
@@ -192,7 +197,7 @@ def firmware_lockstep(bus: can.BusABC, firmware: FirmwareNode,
         silence.check()
         if msg is None:
             if harness_gone():
-                raise LinkTimeout("the harness that started this node is gone")
+                raise LinkTimeout(HARNESS_GONE, other_side=False)
             continue
         _refused(bus, firmware)
         if trigger:
@@ -301,7 +306,6 @@ def firmware_realtime(bus: can.BusABC, firmware: FirmwareNode,
         pacer.tick()
         if pacer.check_due():
             if harness_gone():
-                raise LinkTimeout("the harness that started this node is gone",
-                                  pacer.deadline_misses)
+                raise LinkTimeout(HARNESS_GONE, pacer.deadline_misses, other_side=False)
             silence.check(pacer.deadline_misses)
     return pacer.deadline_misses

@@ -499,3 +499,58 @@ def test_a_firmware_gives_up_after_its_plant_went_silent_in_either_mode(mode):
             run(bus, firmware, idle_timeout_s=0.3)
     finally:
         bus.shutdown()
+
+
+@pytest.mark.parametrize("role", ["plant", "firmware"])
+def test_a_node_whose_other_side_went_silent_mid_ride_says_where_and_how_to_start_it(
+        monkeypatch, capfd, role):
+    """The give-up lines mid-ride (`no ESC_CMD from the firmware within 10 s at step 1581`,
+    `no frame from the plant for 60 s`) named neither the channel nor the command that starts
+    the other side, as the line for a side never heard does."""
+    import functools
+
+    limit = {"timeout_s": 1.0} if role == "plant" else {"idle_timeout_s": 1.0}
+    loop = "plant_lockstep" if role == "plant" else "firmware_lockstep"
+    monkeypatch.setattr(loops, loop, functools.partial(getattr(loops, loop), **limit))
+    channel = private_channel("udp_multicast")
+    plant, firmware, _ = make_nodes(load_scenario("m365-urban", (), 5.0, 1), C.Codec(), None,
+                                    100.0)
+    peer_bus = open_bus("udp_multicast", channel)
+    done = threading.Event()
+
+    ids = C.Codec().ids
+    wanted = ids[C.ESC_CMD] if role == "firmware" else ids[C.SENSOR_ADC]
+
+    def peer():  # five periods of the other side, then silence
+        answered = 0
+        while answered < 5 and not done.is_set():
+            if role == "firmware":  # a period, until the node (listening by then) answers it
+                send(plant.frames())
+            msg = peer_bus.recv(timeout=0.2)
+            while msg is not None and msg.arbitration_id != wanted:
+                msg = peer_bus.recv(timeout=0.2)
+            if msg is not None:
+                answered += 1
+                if role == "plant":
+                    send(firmware.step())
+
+    def send(frames):
+        for frame_id, data in frames:
+            peer_bus.send(can.Message(arbitration_id=frame_id, data=data, is_extended_id=False))
+
+    helper = threading.Thread(target=peer)
+    helper.start()
+    try:
+        assert main(["node", role, "--channel", channel, "--duration", "5"]) == 1
+    finally:
+        done.set()
+        helper.join()
+        peer_bus.shutdown()
+    other = "firmware" if role == "plant" else "plant"
+    gave_up = ("no ESC_CMD from the firmware within 1 s at step 5" if role == "plant" else
+               "no frame from the plant for 1 s after step 4 (0.008 s)")
+    errors = [line for line in capfd.readouterr().err.splitlines() if "error" in line]
+    assert errors == [
+        f"regen-hil: error: {gave_up}: the {other} heard on udp_multicast channel {channel} "
+        f"went silent (stopped or killed?); start it with `regen-hil node {other} --interface "
+        f"udp_multicast --channel {channel} --mode lockstep`"]
