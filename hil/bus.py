@@ -35,9 +35,26 @@ DEFAULT_NODE_CHANNEL = {
 }
 
 
-def check_interface(interface: str) -> None:
+#: What ``regen-hil node`` takes: a node alone on python-can's in-process bus has nobody to
+#: talk to.
+NODE_INTERFACES = ("udp_multicast", "socketcan")
+
+
+def check_interface(interface: str, accepted: tuple[str, ...] = INTERFACES) -> None:
+    """Refuse an interface this project does not know, naming those the command ``accepted``
+    (one it knows but the command does not take is the command's to refuse, with why)."""
     if interface not in INTERFACES:
-        raise UserError(f"unknown interface {interface!r}: choose one of {', '.join(INTERFACES)}")
+        raise UserError(f"unknown interface {interface!r}: choose one of {', '.join(accepted)}")
+
+
+def check_socketcan_name(channel: str) -> None:
+    """Refuse a channel that cannot be a Linux network device's name (up to 15 characters, no
+    '/', ':' or white space: a udp_multicast GROUP@PORT given with --interface socketcan),
+    before a device of that name is looked for or suggested."""
+    if (not 0 < len(channel) <= 15 or channel in (".", "..")
+            or any(c in "/:" or c.isspace() for c in channel)):
+        raise UserError(f"socketcan channel {channel!r}: not a SocketCAN device name (such as "
+                        "vcan0 or can0: up to 15 characters, no '/', ':' or space)")
 
 
 def _free_udp_port() -> int:
@@ -155,6 +172,8 @@ def open_bus(interface: str, channel: str, receive_own_messages: bool = False) -
     A udp_multicast channel is ``GROUP`` or ``GROUP@PORT`` (python-can's port 43113 by default).
     """
     check_interface(interface)
+    if interface == "socketcan":
+        check_socketcan_name(channel)
     if interface == "socketcan" and not os.path.exists(f"/sys/class/net/{channel}"):
         raise UserError(f"socketcan device {channel!r} does not exist "
                         f"(create one: ip link add dev {channel} type vcan && ip link set up {channel})")

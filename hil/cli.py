@@ -725,7 +725,7 @@ def cmd_node(args: argparse.Namespace) -> int:
     scenario = load_scenario(args.scenario, tuple(args.overrides), args.duration, args.seed,
                              args.vehicle)
     require_can_path(scenario, vehicle_option=args.vehicle)
-    busmod.check_interface(args.interface)
+    busmod.check_interface(args.interface, busmod.NODE_INTERFACES)
     _node_refusals(args)
     args.record_hz = record_rate_hz(args.record_hz, scenario.tree.firmware.control_period_s)
     channel = busmod.default_channel(args.interface, args.channel)

@@ -242,7 +242,8 @@ def lockstep_link_problem(mode: str, status: str, lost: int, e2e_errors: int) ->
 
     if mode != "lockstep" or not (e2e_errors or (lost and status == "completed")):
         return None
-    return f"{lost} frames lost and {e2e_errors} E2E errors in lock-step: {ANOTHER_SENDER}"
+    return (f"{plural(lost, 'frame')} lost and {plural(e2e_errors, 'E2E error')} in lock-step: "
+            f"{ANOTHER_SENDER}")
 
 
 #: The figures that need both node reports.

@@ -49,3 +49,17 @@ def test_frames_lost_after_a_corrupt_one_are_still_a_jump():
             data = bytes([data[0] ^ 0xFF]) + data[1:]
         stats.seen(ident, C.ESC_CMD, CODEC.decode(ident, data))
     assert (stats.crc_errors, stats.counter_jumps) == (1, 1)
+
+
+def test_a_link_line_says_one_count_in_the_singular():
+    """`1 E2E errors (1 CRC failures, ...)`: the counts of one now read as one."""
+    from hil.report import lockstep_link_problem
+
+    codec = CODEC
+    stats = LinkStats()
+    frame_id, data = codec.wheel_speed(65535, 0, 0)
+    stats.seen(frame_id, "WHEEL_SPEED", codec.decode(frame_id, bytes([data[0] ^ 1]) + data[1:]))
+    assert stats.lockstep_problem().startswith(
+        "1 E2E error (1 CRC failure, 0 alive-counter jumps) in lock-step: ")
+    assert lockstep_link_problem("lockstep", "completed", 1, 1).startswith(
+        "1 frame lost and 1 E2E error in lock-step: ")

@@ -205,6 +205,10 @@ def test_a_realtime_summary_counts_the_firmware_steps_that_found_frames_queued(s
     (["sil", "--record-hz", "0"], "--record-hz 0: must be above 0"),
     (["run", "--duration", "-1"], "duration must be a positive"),
     (["run", "--interface", "socketcan", "--channel", "vcan-missing"], "does not exist"),
+    # a udp_multicast channel given to socketcan: refused as no device name, not suggested as
+    # one (`ip link add dev ff15::1@47301 type vcan`)
+    (["run", "--interface", "socketcan", "--channel", "ff15::1@47301"],
+     "socketcan channel 'ff15::1@47301': not a SocketCAN device name (such as vcan0"),
     (["run", "--scenario", "ev-throttle-brake"], "only 'scooter' layouts ride over CAN"),
     (["sil", "--scenario", "ev-throttle-brake", "--record-hz", "1000"], "--record-hz 1000"),
 ])
@@ -228,6 +232,13 @@ def test_a_node_on_a_bad_bus_exits_2_before_writing(tmp_path, args, fragment):
     lines = result.stderr.strip().splitlines()
     assert len(lines) == 1 and fragment in lines[0]
     assert not out.exists()
+
+
+def test_a_node_given_an_unknown_interface_lists_only_those_a_node_takes(capsys):
+    """It listed virtual too, which a node then refuses."""
+    assert main(["node", "plant", "--interface", "kvaser"]) == 2
+    assert capsys.readouterr().err.strip().splitlines() == [
+        "regen-hil: error: unknown interface 'kvaser': choose one of udp_multicast, socketcan"]
 
 
 def test_malformed_scenario_file_exits_2_naming_its_line(tmp_path):
