@@ -703,16 +703,28 @@ def _firmware_end(firmware: Any) -> tuple[str, str]:
             " (HIL_CTRL STOP: the plant's ride failed)")
 
 
-def _realtime_counts(role: str, node: Any, misses: int) -> str:
+def _realtime_counts(role: str, node: Any, misses: int, timing: dict[str, float]) -> str:
     """What a real-time node's end line adds: its deadline misses, and the plant's command
-    timeout steps or the firmware's fault steps (as summary.json counts them)."""
+    timeout steps or the firmware's fault steps (as summary.json counts them), then how late
+    its latest period ended and how far it was behind the wall clock at the end
+    (``timing``: ``_pacer_timing``)."""
     from .report import plural
 
     if role == "plant":
         other = plural(node.command_timeout_steps, "command timeout step")
     else:
         other = plural(node.report()["fault_steps"], "fault step")
-    return f", {plural(misses, 'deadline miss')}, {other}"
+    return (f", {plural(misses, 'deadline miss')}, {other}, at most "
+            f"{timing['max_lateness_s']:.3f} s late, {timing['end_lag_s']:.3f} s behind at "
+            "the end")
+
+
+def _pacer_timing(pacer: Any) -> dict[str, float]:
+    """A real-time node's report figures of its pacer (zero where it never started)."""
+    if pacer is None:
+        return {"max_lateness_s": 0.0, "end_lag_s": 0.0}
+    return {"max_lateness_s": round(max(0.0, pacer.max_lateness_s), 6),
+            "end_lag_s": round(max(0.0, pacer.lag_s()), 6)}
 
 
 def cmd_node(args: argparse.Namespace) -> int:
@@ -755,6 +767,7 @@ def cmd_node(args: argparse.Namespace) -> int:
     # after its last (however it ended), so a firmware node started by hand ends with it.
     leads = args.role == "plant" and not args.wait_start
     misses = 0
+    pacer: Optional[loops.Pacer] = None
     stopped_by: list[str] = []
     failure: Optional[str] = None
     timed_out: Optional[str] = None  # the error line of a link that failed (also a refusal)
@@ -779,15 +792,17 @@ def cmd_node(args: argparse.Namespace) -> int:
                 loops.wait_for_start(bus, node, timeout_s=NODE_START_TIMEOUT_S)
             if leads:
                 control(C.CMD_START, 0, mode=args.mode, period_s=period_s)
+            if args.mode == "realtime":
+                pacer = loops.Pacer(period_s, catch_up=args.role == "plant")
             if args.role == "plant":
                 if args.mode == "lockstep":
                     loops.plant_lockstep(bus, plant, progress=progress)
                 else:
-                    misses = loops.plant_realtime(bus, plant, progress=progress)
+                    misses = loops.plant_realtime(bus, plant, progress=progress, pacer=pacer)
             elif args.mode == "lockstep":
                 loops.firmware_lockstep(bus, firmware)
             else:
-                misses = loops.firmware_realtime(bus, firmware)
+                misses = loops.firmware_realtime(bus, firmware, pacer=pacer)
         except loops.LinkTimeout as exc:  # the other side never came, or went quiet: one line
             misses = exc.deadline_misses  # a real-time loop's, up to there
             failure = f"failed: {exc}"
@@ -800,6 +815,7 @@ def cmd_node(args: argparse.Namespace) -> int:
             failure = f"failed: {exc}"
             raise
         finally:  # files and report, however the loop ended (a signal only sets a flag)
+            timing = _pacer_timing(pacer) if args.mode == "realtime" else {}
             status = "interrupted" if stopped_by else failure or "completed"
             how = f" ({stopped_by[0]})" if stopped_by else ""
             if status == "completed" and args.role == "firmware":
@@ -824,7 +840,8 @@ def cmd_node(args: argparse.Namespace) -> int:
             finally:
                 bus.shutdown()
             if args.report is not None:
-                report = {**node.report(), "deadline_misses": misses, "status": status,
+                report = {**node.report(), "deadline_misses": misses, **timing,
+                          "status": status,
                           "pid": os.getpid(),
                           **({"stop_error": stop_error} if stop_error else {})}
                 write_json(args.report, report)
@@ -834,8 +851,8 @@ def cmd_node(args: argparse.Namespace) -> int:
                if p is not None]
     steps = node.step_index
     print(f"regen-hil node {args.role}: {status.split(':')[0]}{how}, {steps} steps "
-          f"({steps * scenario.tree.firmware.control_period_s:g} s)"
-          f"{_realtime_counts(args.role, node, misses) if args.mode == 'realtime' else ''}"
+          f"({steps * period_s:g} s)"
+          f"{_realtime_counts(args.role, node, misses, timing) if timing else ''}"
           f"{', ' + not_taken if (not_taken := node.stats.not_taken_note()) else ''}"
           f"{'; wrote ' + ', '.join(written) if written else ''}", flush=True)
     if stopped_by:  # a signal to this node: 128 + its number, as any command's

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 import os
 import time
 from typing import Callable, Optional
@@ -219,6 +220,10 @@ class Pacer:
         self.t0 = time.perf_counter()
         self.k = 0
         self.deadline_misses = 0
+        self.ticks = 0  # periods worked (the firmware's skipped ones not among them)
+        #: The latest a period's work ended past its deadline (0: never late).
+        self.max_lateness_s = 0.0
+        self._late_periods = 0  # whole periods behind at the last tick (catch_up)
         self._check_every = max(1, round(WAIT_SLICE_S / period_s))
         self._next_check = self._check_every
 
@@ -249,15 +254,26 @@ class Pacer:
             if msg is not None:
                 _receive(node, msg)
 
+    def lag_s(self) -> float:
+        """Wall time behind simulated time: the time since the start less the periods worked
+        (a firmware's skipped periods are lag too: it stepped that much less)."""
+        return time.perf_counter() - self.t0 - self.ticks * self.period_s
+
     def tick(self) -> None:
         """End this period. A miss is a period gone by before its work could start: with
-        ``catch_up`` each late period of the burst counts one, without it each skipped
-        period, so a stall counts alike in both nodes (``deadline_misses``)."""
+        ``catch_up`` each whole period it fell further behind (a stall of n periods, then
+        the burst that catches up: n; a node a quarter too slow: one in four periods),
+        without it each skipped period, so a stall or a slow node counts alike in both
+        (``deadline_misses``)."""
         now = time.perf_counter()
-        late = now > self.deadline() + self.period_s
+        lateness = now - self.deadline()
+        self.max_lateness_s = max(self.max_lateness_s, lateness)
         self.k += 1
+        self.ticks += 1
         if self.catch_up:
-            self.deadline_misses += late
+            behind = max(0, math.floor(lateness / self.period_s))
+            self.deadline_misses += max(0, behind - self._late_periods)
+            self._late_periods = behind
             return
         behind = int((now - self.t0) / self.period_s)
         if behind > self.k:
@@ -267,12 +283,14 @@ class Pacer:
 
 def plant_realtime(bus: can.BusABC, plant: PlantNode, timeout_s: float = 10.0,
                    progress: Optional[ProgressFn] = None,
-                   watch: Optional[Callable[[], None]] = None) -> int:
+                   watch: Optional[Callable[[], None]] = None,
+                   pacer: Optional["Pacer"] = None) -> int:
     """Paced to the wall clock: cyclic sensor frames whatever arrives; returns deadline misses.
     Without an ESC_CMD for a few periods the plant applies zero current
     (``PlantNode.command_timeout_periods``); without one for ``timeout_s`` it gives up, as in
-    lock-step. ``watch`` is called every ``WAIT_SLICE_S`` or so, as in lock-step."""
-    pacer = Pacer(plant.period_s)
+    lock-step. ``watch`` is called every ``WAIT_SLICE_S`` or so, as in lock-step. ``pacer``:
+    one of the caller's, to read its lateness and lag after (a fresh one where None)."""
+    pacer = pacer or Pacer(plant.period_s)
     every = max(1, plant.steps_total // 200)
     last_command = time.monotonic()
     while not plant.done and not plant.stop_requested:
@@ -294,10 +312,12 @@ def plant_realtime(bus: can.BusABC, plant: PlantNode, timeout_s: float = 10.0,
 
 
 def firmware_realtime(bus: can.BusABC, firmware: FirmwareNode,
-                      idle_timeout_s: float = PLANT_SILENCE_S) -> int:
+                      idle_timeout_s: float = PLANT_SILENCE_S,
+                      pacer: Optional["Pacer"] = None) -> int:
     """Steps every control period with whatever arrived (or nothing: safe outputs, fault
-    bits); gives up, as in lock-step, after ``idle_timeout_s`` without a frame from the plant."""
-    pacer = Pacer(firmware.config.control_period_s, catch_up=False)
+    bits); gives up, as in lock-step, after ``idle_timeout_s`` without a frame from the plant.
+    ``pacer``: as ``plant_realtime``'s (``catch_up=False``)."""
+    pacer = pacer or Pacer(firmware.config.control_period_s, catch_up=False)
     silence = PlantSilence(firmware, idle_timeout_s)
     while not firmware.stop_requested:
         _send(bus, firmware.step())

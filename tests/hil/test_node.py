@@ -387,6 +387,32 @@ def test_a_realtime_loop_looks_at_its_other_side_though_its_pacer_skips_periods(
     assert len(looked) == ticks - 1  # at each tick that passed a slice: all but the first
 
 
+def test_a_node_too_slow_for_its_period_counts_as_many_misses_as_periods_it_lost(monkeypatch):
+    """A node whose every period takes 1.25 control periods: the plant counted each of its
+    periods a miss (a user's: 4999 of 5000), the firmware one in four (3086), so the two
+    counts of the same slowness differed. Each is now the periods lost, and the pacer says
+    how late a period ended at most and how far behind the wall clock it is."""
+    clock = [0.0]
+    monkeypatch.setattr(loops.time, "perf_counter", lambda: clock[0])
+    period = 0.002
+    found = {}
+    for catch_up in (True, False):
+        clock[0] = 0.0
+        pacer = loops.Pacer(period, catch_up=catch_up)
+        for _ in range(400):  # each period's work: 1.25 periods, started at once
+            clock[0] = max(clock[0], pacer.deadline() - period) + 1.25 * period
+            pacer.tick()
+        found[catch_up] = (pacer.deadline_misses, pacer.ticks, pacer.max_lateness_s,
+                           pacer.lag_s())
+    plant, firmware = found[True], found[False]
+    assert 95 <= plant[0] <= 100 and 75 <= firmware[0] <= 100  # ~ one period lost in four
+    assert plant[1] == firmware[1] == 400
+    assert plant[3] == pytest.approx(100 * period)  # 400 periods worked in 500 of wall time
+    assert plant[3] == pytest.approx(firmware[3])
+    assert plant[2] == pytest.approx(plant[3])  # the plant: ever later
+    assert firmware[2] <= 1.25 * period  # the firmware: skips, never more than a period late
+
+
 @pytest.mark.parametrize("stall_periods", [3, 10, 250])
 def test_a_stall_counts_as_many_deadline_misses_in_the_firmware_as_in_the_plant(monkeypatch,
                                                                               stall_periods):
@@ -424,16 +450,21 @@ def test_realtime_nodes_end_lines_give_their_deadline_misses_and_timeouts_or_fau
     def counted(n, thing):
         return f"{n} {thing}" + ("" if n == 1 else "es" if thing.endswith("miss") else "s")
 
+    def timing(report):  # how late its latest period ended, how far behind it ended
+        return (f"at most {report['max_lateness_s']:.3f} s late, {report['end_lag_s']:.3f} s "
+                "behind at the end")
+
     assert len(plant.stdout.splitlines()) == 2  # READY and the end line
     assert plant.stdout.splitlines()[-1] == (
         f"regen-hil node plant: completed, 1000 steps (2 s), "
         f"{counted(p['deadline_misses'], 'deadline miss')}, "
-        f"{counted(p['command_timeout_steps'], 'command timeout step')}; wrote "
+        f"{counted(p['command_timeout_steps'], 'command timeout step')}, {timing(p)}; wrote "
         f"{tmp_path}/signals.csv, {plant_report}")
     assert out.splitlines()[-1] == (
         f"regen-hil node firmware: completed (HIL_CTRL STOP), {f['steps']} steps "
-        f"({f['steps'] * 0.002:g} s), {counted(f['deadline_misses'], 'deadline miss')}, "
-        f"{counted(f['fault_steps'], 'fault step')}; wrote {fw_report}")
+        f"({f['steps'] * 0.002:g} s), "
+        f"{counted(f['deadline_misses'], 'deadline miss')}, "
+        f"{counted(f['fault_steps'], 'fault step')}, {timing(f)}; wrote {fw_report}")
 
 
 def test_the_firmwares_report_gives_its_interlock_time_to_the_microsecond():
