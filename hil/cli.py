@@ -850,8 +850,9 @@ def cmd_node(args: argparse.Namespace) -> int:
     written = [str(p) for p in ((out / "signals.csv") if out is not None else None, args.report)
                if p is not None]
     steps = node.step_index
+    early = getattr(node, "steps_before_start", 0)  # (a real-time firmware's, from power-up)
     print(f"regen-hil node {args.role}: {status.split(':')[0]}{how}, {steps} steps "
-          f"({steps * period_s:g} s)"
+          f"({steps * period_s:g} s{f'; {early} of them before HIL_CTRL START' if early else ''})"
           f"{_realtime_counts(args.role, node, misses, timing) if timing else ''}"
           f"{', ' + not_taken if (not_taken := node.stats.not_taken_note()) else ''}"
           f"{'; wrote ' + ', '.join(written) if written else ''}", flush=True)

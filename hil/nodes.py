@@ -215,6 +215,9 @@ class FirmwareNode:
         self.controller = Controller(self.config)
         self.stats = LinkStats()
         self.step_index = 0
+        #: Steps before the first HIL_CTRL START (a real-time firmware runs from power-up, as
+        #: an ECU does: safe outputs, and fault bits once it has heard its inputs).
+        self.steps_before_start = 0
         self.status_every = send_every(codec, C.FW_STATUS, self.config.control_period_s)
         # Frames received since the last step, per Inputs field, in arrival order: the
         # controller's RX FIFO (in real time a late step finds two or more of one message).
@@ -341,6 +344,7 @@ class FirmwareNode:
             frames.append(self.codec.fw_status(out, self._next(C.FW_STATUS)))
         frames.append(self.codec.esc_cmd(out, self._next(C.ESC_CMD)))  # always last: the token
         self.step_index += 1
+        self.steps_before_start += not self.start_requested
         self.stats.sent += len(frames)
         return frames
 
@@ -364,7 +368,8 @@ class FirmwareNode:
         return self._trailing_comm_steps if self._stopped_by_plant else 0
 
     def report(self) -> dict[str, Any]:
-        return {"steps": self.step_index, "link": self.stats.as_dict(),
+        return {"steps": self.step_index, "steps_before_start": self.steps_before_start,
+                "link": self.stats.as_dict(),
                 "restarts": self.restarts, "stop_outcome": self.stop_outcome,
                 "fault_bits_seen": self.fault_bits_seen,
                 "fault_steps": self.fault_steps - self._shutdown_steps(),

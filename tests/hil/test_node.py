@@ -460,9 +460,12 @@ def test_realtime_nodes_end_lines_give_their_deadline_misses_and_timeouts_or_fau
         f"{counted(p['deadline_misses'], 'deadline miss')}, "
         f"{counted(p['command_timeout_steps'], 'command timeout step')}, {timing(p)}; wrote "
         f"{tmp_path}/signals.csv, {plant_report}")
+    # The firmware runs from power-up, as an ECU: its steps before the plant's START apart.
+    early = f["steps_before_start"]
+    assert early > 0
     assert out.splitlines()[-1] == (
         f"regen-hil node firmware: completed (HIL_CTRL STOP), {f['steps']} steps "
-        f"({f['steps'] * 0.002:g} s), "
+        f"({f['steps'] * 0.002:g} s; {early} of them before HIL_CTRL START), "
         f"{counted(f['deadline_misses'], 'deadline miss')}, "
         f"{counted(f['fault_steps'], 'fault step')}, {timing(f)}; wrote {fw_report}")
 
