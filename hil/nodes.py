@@ -215,8 +215,9 @@ class FirmwareNode:
         self.controller = Controller(self.config)
         self.stats = LinkStats()
         self.step_index = 0
-        #: Steps before the first HIL_CTRL START (a real-time firmware runs from power-up, as
-        #: an ECU does: safe outputs, and fault bits once it has heard its inputs).
+        #: Steps before the first HIL_CTRL START of a real-time firmware (``mode``), which
+        #: runs from power-up, as an ECU does: safe outputs, fault bits once it has heard its
+        #: inputs.
         self.steps_before_start = 0
         self.status_every = send_every(codec, C.FW_STATUS, self.config.control_period_s)
         # Frames received since the last step, per Inputs field, in arrival order: the
@@ -344,7 +345,8 @@ class FirmwareNode:
             frames.append(self.codec.fw_status(out, self._next(C.FW_STATUS)))
         frames.append(self.codec.esc_cmd(out, self._next(C.ESC_CMD)))  # always last: the token
         self.step_index += 1
-        self.steps_before_start += not self.start_requested
+        # (only a real-time node runs before a START: SIL and lock-step step on frames)
+        self.steps_before_start += self.mode == "realtime" and not self.start_requested
         self.stats.sent += len(frames)
         return frames
 

@@ -588,3 +588,12 @@ def test_a_node_whose_other_side_went_silent_mid_ride_says_where_and_how_to_star
         f"regen-hil: error: {gave_up}: the {other} heard on udp_multicast channel {channel} "
         f"went silent (stopped or killed?); start it with `regen-hil node {other} --interface "
         f"udp_multicast --channel {channel} --mode lockstep`"]
+
+
+def test_a_sil_ride_has_no_firmware_steps_before_start():
+    """One process has no HIL_CTRL: the ride starts at once, so none of its steps is before
+    a START (only a real-time firmware node, from power-up, has such)."""
+    plant, firmware, _ = make_nodes(load_scenario("m365-urban", (), 0.1, 1), C.Codec(), None,
+                                    100.0)
+    loops.run_sil(plant, firmware)
+    assert firmware.report()["steps"] == 50 and firmware.report()["steps_before_start"] == 0
