@@ -248,8 +248,8 @@ def build_parser() -> argparse.ArgumentParser:
             "`run` and `replay` send); without it the plant leads the ride: it sends HIL_CTRL\n"
             "START before its first step and STOP after its last, however it ends. The plant\n"
             "stops at the end of the scenario (--duration); the firmware on HIL_CTRL STOP,\n"
-            "Ctrl-C, SIGTERM or SIGHUP, or after 60 s without a frame from the plant (lock-step,\n"
-            "exit 1). Either side takes Ctrl-C, SIGTERM and SIGHUP (also a broken stdout or\n"
+            "Ctrl-C, SIGTERM or SIGHUP, or after 60 s without a frame from the plant (either\n"
+            "mode, exit 1). Either side takes Ctrl-C, SIGTERM and SIGHUP (also a broken stdout or\n"
             "stderr pipe) as a stop request: it closes its files and writes its report.\n"
             "The firmware's parameters are its own --scenario's and --set's. START states the\n"
             "control period and the mode: a firmware that runs another refuses it in one line\n"
@@ -670,8 +670,8 @@ NODE_START_TIMEOUT_S = 120.0
 
 
 def _node_timeout_hint(args: argparse.Namespace, node: Any, channel: str) -> str:
-    """For a link timeout of a node that never heard the other side: where it listened and how
-    to start that side (or, waiting for START, who sends it)."""
+    """For a link timeout, where the node listened and how to start the other side: it never
+    heard that side, or it went silent mid-ride (or, waiting for START, who sends it)."""
     where = f"on {args.interface} channel {channel}"
     if args.wait_start and not node.start_requested:
         return (f" {where} (HIL_CTRL START comes from `regen-hil run` or `replay`, or from a "
@@ -679,12 +679,14 @@ def _node_timeout_hint(args: argparse.Namespace, node: Any, channel: str) -> str
     other = "firmware" if args.role == "plant" else "plant"
     theirs = ("ESC_CMD", "FW_STATUS") if args.role == "plant" else ("SENSOR_ADC", "WHEEL_SPEED",
                                                                      "RIDER_INPUT", "SPEED_TARGET")
+    start = (f"`regen-hil node {other} --interface {args.interface} --channel {channel} "
+             f"--mode {args.mode}`")
     if any(node.stats.by_message.get(name) for name in theirs):
-        return ""
+        return (f": the {other} heard {where} went silent (stopped or killed?); start it "
+                f"with {start}")
     first = (" before the plant: in lock-step the plant sends each period's frames once"
              if args.role == "plant" and args.mode == "lockstep" else "")
-    return (f": nothing from a {other} was heard {where} (start `regen-hil node {other} "
-            f"--interface {args.interface} --channel {channel} --mode {args.mode}`{first})")
+    return f": nothing from a {other} was heard {where} (start {start}{first})"
 
 
 def _firmware_end(firmware: Any) -> tuple[str, str]:
@@ -701,28 +703,41 @@ def _firmware_end(firmware: Any) -> tuple[str, str]:
             " (HIL_CTRL STOP: the plant's ride failed)")
 
 
-def _realtime_counts(role: str, node: Any, misses: int) -> str:
+def _realtime_counts(role: str, node: Any, misses: int, timing: dict[str, float]) -> str:
     """What a real-time node's end line adds: its deadline misses, and the plant's command
-    timeout steps or the firmware's fault steps (as summary.json counts them)."""
+    timeout steps or the firmware's fault steps (as summary.json counts them), then how late
+    its latest period ended and how far it was behind the wall clock at the end
+    (``timing``: ``_pacer_timing``)."""
     from .report import plural
 
     if role == "plant":
         other = plural(node.command_timeout_steps, "command timeout step")
     else:
         other = plural(node.report()["fault_steps"], "fault step")
-    return f", {plural(misses, 'deadline miss')}, {other}"
+    return (f", {plural(misses, 'deadline miss')}, {other}, at most "
+            f"{timing['max_lateness_s']:.3f} s late, {timing['end_lag_s']:.3f} s behind at "
+            "the end")
+
+
+def _pacer_timing(pacer: Any) -> dict[str, float]:
+    """A real-time node's report figures of its pacer (zero where it never started)."""
+    if pacer is None:
+        return {"max_lateness_s": 0.0, "end_lag_s": 0.0}
+    return {"max_lateness_s": round(max(0.0, pacer.max_lateness_s), 6),
+            "end_lag_s": round(max(0.0, pacer.lag_s()), 6)}
 
 
 def cmd_node(args: argparse.Namespace) -> int:
     from . import codec as C
     from . import loops
     from .harness import make_nodes
+    from .nodes import foreign_stop
     from .scenario import load_scenario, require_can_path
 
     scenario = load_scenario(args.scenario, tuple(args.overrides), args.duration, args.seed,
                              args.vehicle)
     require_can_path(scenario, vehicle_option=args.vehicle)
-    busmod.check_interface(args.interface)
+    busmod.check_interface(args.interface, busmod.NODE_INTERFACES)
     _node_refusals(args)
     args.record_hz = record_rate_hz(args.record_hz, scenario.tree.firmware.control_period_s)
     channel = busmod.default_channel(args.interface, args.channel)
@@ -744,14 +759,15 @@ def cmd_node(args: argparse.Namespace) -> int:
     if args.role == "firmware":
         def restarted(ridden: int) -> None:  # a plant restarted: HIL_CTRL START mid-ride
             print(f"regen-hil node firmware: HIL_CTRL START after {ridden} steps ("
-                  f"{ridden * period_s:g} s), a plant restarted: the controller starts afresh "
-                  "as at power-up and the report covers the new ride only", file=sys.stderr,
-                  flush=True)
+                  f"{ridden * period_s:g} s), a plant restarted (or another one started on "
+                  "this channel): the controller starts afresh as at power-up and the report "
+                  "covers the new ride only", file=sys.stderr, flush=True)
         firmware.on_restart = restarted
     # A plant nobody else starts runs the ride: HIL_CTRL START before its first step, STOP
     # after its last (however it ended), so a firmware node started by hand ends with it.
     leads = args.role == "plant" and not args.wait_start
     misses = 0
+    pacer: Optional[loops.Pacer] = None
     stopped_by: list[str] = []
     failure: Optional[str] = None
     timed_out: Optional[str] = None  # the error line of a link that failed (also a refusal)
@@ -776,19 +792,22 @@ def cmd_node(args: argparse.Namespace) -> int:
                 loops.wait_for_start(bus, node, timeout_s=NODE_START_TIMEOUT_S)
             if leads:
                 control(C.CMD_START, 0, mode=args.mode, period_s=period_s)
+            if args.mode == "realtime":
+                pacer = loops.Pacer(period_s, catch_up=args.role == "plant")
             if args.role == "plant":
                 if args.mode == "lockstep":
                     loops.plant_lockstep(bus, plant, progress=progress)
                 else:
-                    misses = loops.plant_realtime(bus, plant, progress=progress)
+                    misses = loops.plant_realtime(bus, plant, progress=progress, pacer=pacer)
             elif args.mode == "lockstep":
                 loops.firmware_lockstep(bus, firmware)
             else:
-                misses = loops.firmware_realtime(bus, firmware)
+                misses = loops.firmware_realtime(bus, firmware, pacer=pacer)
         except loops.LinkTimeout as exc:  # the other side never came, or went quiet: one line
             misses = exc.deadline_misses  # a real-time loop's, up to there
             failure = f"failed: {exc}"
-            timed_out = f"{exc}{_node_timeout_hint(args, node, channel)}"
+            hint = _node_timeout_hint(args, node, channel) if exc.other_side else ""
+            timed_out = f"{exc}{hint}"
         except loops.StartRefused as exc:  # the sides disagree: one line naming both values
             failure = f"failed: {exc}"
             timed_out = str(exc)
@@ -796,13 +815,18 @@ def cmd_node(args: argparse.Namespace) -> int:
             failure = f"failed: {exc}"
             raise
         finally:  # files and report, however the loop ended (a signal only sets a flag)
+            timing = _pacer_timing(pacer) if args.mode == "realtime" else {}
             status = "interrupted" if stopped_by else failure or "completed"
             how = f" ({stopped_by[0]})" if stopped_by else ""
             if status == "completed" and args.role == "firmware":
                 status, how = _firmware_end(firmware)
             link_problem = node.stats.lockstep_problem() if args.mode == "lockstep" else None
-            if status == "completed" and link_problem is not None:
-                status = f"failed: {link_problem}"
+            if leads and not stopped_by:  # (a STOP to a plant with --wait-start is the way)
+                link_problem = foreign_stop(plant) or link_problem
+            # A broken link is the likelier cause of how a plant's STOP says its ride ended
+            # (two pairs on one channel: both plants fail on it, and so does each firmware).
+            if link_problem is not None and not stopped_by and failure is None:
+                status, how = f"failed: {link_problem}", ""
                 print(f"regen-hil: error: {link_problem}", file=sys.stderr, flush=True)
             if recorder is not None:
                 recorder.close()
@@ -816,7 +840,8 @@ def cmd_node(args: argparse.Namespace) -> int:
             finally:
                 bus.shutdown()
             if args.report is not None:
-                report = {**node.report(), "deadline_misses": misses, "status": status,
+                report = {**node.report(), "deadline_misses": misses, **timing,
+                          "status": status,
                           "pid": os.getpid(),
                           **({"stop_error": stop_error} if stop_error else {})}
                 write_json(args.report, report)
@@ -825,9 +850,11 @@ def cmd_node(args: argparse.Namespace) -> int:
     written = [str(p) for p in ((out / "signals.csv") if out is not None else None, args.report)
                if p is not None]
     steps = node.step_index
+    early = getattr(node, "steps_before_start", 0)  # (a real-time firmware's, from power-up)
     print(f"regen-hil node {args.role}: {status.split(':')[0]}{how}, {steps} steps "
-          f"({steps * scenario.tree.firmware.control_period_s:g} s)"
-          f"{_realtime_counts(args.role, node, misses) if args.mode == 'realtime' else ''}"
+          f"({steps * period_s:g} s{f'; {early} of them before HIL_CTRL START' if early else ''})"
+          f"{_realtime_counts(args.role, node, misses, timing) if timing else ''}"
+          f"{', ' + not_taken if (not_taken := node.stats.not_taken_note()) else ''}"
           f"{'; wrote ' + ', '.join(written) if written else ''}", flush=True)
     if stopped_by:  # a signal to this node: 128 + its number, as any command's
         return interrupted_status(stopped_by[0])

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 import os
 import time
 from typing import Callable, Optional
@@ -19,11 +20,16 @@ WAIT_SLICE_S = 0.5
 
 class LinkTimeout(RuntimeError):
     """The other node went quiet (or never came); ``deadline_misses``: a real-time loop's
-    count up to there, which its report keeps."""
+    count up to there, which its report keeps. ``other_side``: False where it was not the
+    other node (the harness that started this one is gone)."""
 
-    def __init__(self, message: str, deadline_misses: int = 0) -> None:
+    def __init__(self, message: str, deadline_misses: int = 0, other_side: bool = True) -> None:
         super().__init__(message)
         self.deadline_misses = deadline_misses
+        self.other_side = other_side
+
+
+HARNESS_GONE = "the harness that started this node is gone"
 
 
 class StartRefused(RuntimeError):
@@ -94,10 +100,16 @@ def harness_gone() -> bool:
 
 
 def _receive(node: PlantNode | FirmwareNode, msg: Optional[can.Message]) -> bool:
-    """Hand ``msg`` to ``node`` if it is one of the DBC's frames (``Codec.frame_of``: another
-    node's 29-bit or CAN FD traffic with the same id number is not); the node's answer."""
-    frame = None if msg is None else node.codec.frame_of(msg)
-    return frame is not None and bool(node.receive(*frame))
+    """Hand ``msg`` to ``node`` if it is one of the DBC's frames (``Codec.not_taken``: another
+    node's 29-bit or CAN FD traffic with the same id number is not), else count it by why not
+    (``LinkStats.not_taken``); the node's answer."""
+    if msg is None:
+        return False
+    reason = node.codec.not_taken(msg)
+    if reason is not None:
+        node.stats.not_taken[reason] = node.stats.not_taken.get(reason, 0) + 1
+        return False
+    return bool(node.receive(msg.arbitration_id, bytes(msg.data)))
 
 
 def wait_for_start(bus: can.BusABC, node: PlantNode | FirmwareNode,
@@ -145,19 +157,49 @@ def plant_lockstep(bus: can.BusABC, plant: PlantNode, timeout_s: float = 10.0,
             progress(plant.step_index, plant.steps_total)
 
 
-def firmware_lockstep(bus: can.BusABC, firmware: FirmwareNode, idle_timeout_s: float = 60.0) -> None:
-    """Step once per SENSOR_ADC frame (the plant's last frame of a period) until HIL_CTRL STOP."""
-    last = time.monotonic()
+#: How long a firmware goes without a frame from the plant before it gives up, in either mode.
+PLANT_SILENCE_S = 60.0
+
+
+class PlantSilence:
+    """Whether a firmware has heard nothing from the plant (no frame it acts on) for
+    ``limit_s``: ``check`` raises LinkTimeout then, naming the step after which it went
+    silent. A real ECU would run on; a HIL node left running for ever is no use to anyone."""
+
+    def __init__(self, firmware: FirmwareNode, limit_s: float) -> None:
+        self.firmware = firmware
+        self.limit_s = limit_s
+        self._heard = firmware.stats.received
+        self._since = time.monotonic()
+
+    def check(self, deadline_misses: int = 0) -> None:
+        heard = self.firmware.stats.received  # (reset by a restart: any change is a frame)
+        now = time.monotonic()
+        if heard != self._heard:
+            self._heard, self._since = heard, now
+        elif now - self._since > self.limit_s:
+            raise LinkTimeout(self.message(), deadline_misses)
+
+    def message(self) -> str:
+        step = self.firmware.heard_step
+        when = "" if step is None else (
+            f" after step {step} ({step * self.firmware.config.control_period_s:g} s)")
+        return f"no frame from the plant for {self.limit_s:g} s{when}"
+
+
+def firmware_lockstep(bus: can.BusABC, firmware: FirmwareNode,
+                      idle_timeout_s: float = PLANT_SILENCE_S) -> None:
+    """Step once per SENSOR_ADC frame (the plant's last frame of a period) until HIL_CTRL STOP;
+    give up after ``idle_timeout_s`` without a frame from the plant."""
+    silence = PlantSilence(firmware, idle_timeout_s)
     while not firmware.stop_requested:
         msg = bus.recv(timeout=WAIT_SLICE_S)
-        if msg is None:
-            if time.monotonic() - last > idle_timeout_s:
-                raise LinkTimeout(f"no frame from the plant for {idle_timeout_s:g} s")
-            if harness_gone():
-                raise LinkTimeout("the harness that started this node is gone")
-            continue
-        last = time.monotonic()
         trigger = _receive(firmware, msg)
+        silence.check()
+        if msg is None:
+            if harness_gone():
+                raise LinkTimeout(HARNESS_GONE, other_side=False)
+            continue
         _refused(bus, firmware)
         if trigger:
             _send(bus, firmware.step())
@@ -178,6 +220,10 @@ class Pacer:
         self.t0 = time.perf_counter()
         self.k = 0
         self.deadline_misses = 0
+        self.ticks = 0  # periods worked (the firmware's skipped ones not among them)
+        #: The latest a period's work ended past its deadline (0: never late).
+        self.max_lateness_s = 0.0
+        self._late_periods = 0  # whole periods behind at the last tick (catch_up)
         self._check_every = max(1, round(WAIT_SLICE_S / period_s))
         self._next_check = self._check_every
 
@@ -208,15 +254,26 @@ class Pacer:
             if msg is not None:
                 _receive(node, msg)
 
+    def lag_s(self) -> float:
+        """Wall time behind simulated time: the time since the start less the periods worked
+        (a firmware's skipped periods are lag too: it stepped that much less)."""
+        return time.perf_counter() - self.t0 - self.ticks * self.period_s
+
     def tick(self) -> None:
         """End this period. A miss is a period gone by before its work could start: with
-        ``catch_up`` each late period of the burst counts one, without it each skipped
-        period, so a stall counts alike in both nodes (``deadline_misses``)."""
+        ``catch_up`` each whole period it fell further behind (a stall of n periods, then
+        the burst that catches up: n; a node a quarter too slow: one in four periods),
+        without it each skipped period, so a stall or a slow node counts alike in both
+        (``deadline_misses``)."""
         now = time.perf_counter()
-        late = now > self.deadline() + self.period_s
+        lateness = now - self.deadline()
+        self.max_lateness_s = max(self.max_lateness_s, lateness)
         self.k += 1
+        self.ticks += 1
         if self.catch_up:
-            self.deadline_misses += late
+            behind = max(0, math.floor(lateness / self.period_s))
+            self.deadline_misses += max(0, behind - self._late_periods)
+            self._late_periods = behind
             return
         behind = int((now - self.t0) / self.period_s)
         if behind > self.k:
@@ -226,12 +283,14 @@ class Pacer:
 
 def plant_realtime(bus: can.BusABC, plant: PlantNode, timeout_s: float = 10.0,
                    progress: Optional[ProgressFn] = None,
-                   watch: Optional[Callable[[], None]] = None) -> int:
+                   watch: Optional[Callable[[], None]] = None,
+                   pacer: Optional["Pacer"] = None) -> int:
     """Paced to the wall clock: cyclic sensor frames whatever arrives; returns deadline misses.
     Without an ESC_CMD for a few periods the plant applies zero current
     (``PlantNode.command_timeout_periods``); without one for ``timeout_s`` it gives up, as in
-    lock-step. ``watch`` is called every ``WAIT_SLICE_S`` or so, as in lock-step."""
-    pacer = Pacer(plant.period_s)
+    lock-step. ``watch`` is called every ``WAIT_SLICE_S`` or so, as in lock-step. ``pacer``:
+    one of the caller's, to read its lateness and lag after (a fresh one where None)."""
+    pacer = pacer or Pacer(plant.period_s)
     every = max(1, plant.steps_total // 200)
     last_command = time.monotonic()
     while not plant.done and not plant.stop_requested:
@@ -252,15 +311,21 @@ def plant_realtime(bus: can.BusABC, plant: PlantNode, timeout_s: float = 10.0,
     return pacer.deadline_misses
 
 
-def firmware_realtime(bus: can.BusABC, firmware: FirmwareNode) -> int:
-    """Steps every control period with whatever arrived (or nothing: safe outputs, fault bits)."""
-    pacer = Pacer(firmware.config.control_period_s, catch_up=False)
+def firmware_realtime(bus: can.BusABC, firmware: FirmwareNode,
+                      idle_timeout_s: float = PLANT_SILENCE_S,
+                      pacer: Optional["Pacer"] = None) -> int:
+    """Steps every control period with whatever arrived (or nothing: safe outputs, fault
+    bits); gives up, as in lock-step, after ``idle_timeout_s`` without a frame from the plant.
+    ``pacer``: as ``plant_realtime``'s (``catch_up=False``)."""
+    pacer = pacer or Pacer(firmware.config.control_period_s, catch_up=False)
+    silence = PlantSilence(firmware, idle_timeout_s)
     while not firmware.stop_requested:
         _send(bus, firmware.step())
         pacer.receive_until_deadline(bus, firmware)
         _refused(bus, firmware)
         pacer.tick()
-        if pacer.check_due() and harness_gone():
-            raise LinkTimeout("the harness that started this node is gone",
-                              pacer.deadline_misses)
+        if pacer.check_due():
+            if harness_gone():
+                raise LinkTimeout(HARNESS_GONE, pacer.deadline_misses, other_side=False)
+            silence.check(pacer.deadline_misses)
     return pacer.deadline_misses

@@ -59,6 +59,8 @@ class LinkStats:
         self.crc_errors = 0
         self.counter_jumps = 0
         self.by_message: dict[str, int] = {}
+        #: Frames heard that are none of the DBC's, by why not (``codec.NOT_TAKEN``).
+        self.not_taken: dict[str, int] = {}
         self._monitors: dict[int, e2e.CounterMonitor] = {}
         self._bad_since_good: dict[int, int] = {}
 
@@ -85,16 +87,55 @@ class LinkStats:
 
     def as_dict(self) -> dict[str, Any]:
         return {"sent": self.sent, "received": self.received, "crc_errors": self.crc_errors,
-                "counter_jumps": self.counter_jumps, "received_by_message": self.by_message}
+                "counter_jumps": self.counter_jumps, "received_by_message": self.by_message,
+                "not_taken": {k: self.not_taken[k] for k in C.NOT_TAKEN if k in self.not_taken}}
+
+    @property
+    def malformed(self) -> int:
+        """Frames of a DBC id that cannot be that message (a remote frame, another length)."""
+        return sum(self.not_taken.get(reason, 0) for reason in C.MALFORMED)
+
+    def not_taken_note(self) -> str:
+        """The frames not taken, by why not (``3 frames not taken (2 unknown_id, 1 remote)``),
+        or "" where there were none."""
+        from .report import plural
+
+        if not self.not_taken:
+            return ""
+        return (f"{plural(sum(self.not_taken.values()), 'frame')} not taken ("
+                + ", ".join(f"{self.not_taken[k]} {k}" for k in C.NOT_TAKEN if k in self.not_taken)
+                + ")")
 
     def lockstep_problem(self) -> Optional[str]:
         """Why this node's lock-step link was broken, or None: in lock-step no frame is ever
         lost or repeated on a healthy bus, so any CRC failure or alive-counter jump means
-        frames that were not its peer's (another pair on the channel) or a failing bus."""
-        if not self.e2e_errors:
+        frames that were not its peer's (another pair on the channel) or a failing bus; so
+        does a frame of one of the DBC's ids that cannot be that message (no node here sends
+        one). Frames of ids the DBC does not have are only counted (``not_taken``)."""
+        from .report import plural
+
+        found = []
+        if self.e2e_errors:
+            found.append(f"{plural(self.e2e_errors, 'E2E error')} "
+                         f"({plural(self.crc_errors, 'CRC failure')}, "
+                         f"{plural(self.counter_jumps, 'alive-counter jump')})")
+        if self.malformed:
+            found.append(f"{plural(self.malformed, 'malformed frame')} of the DBC's ids ("
+                         + ", ".join(f"{self.not_taken[k]} {k}" for k in C.MALFORMED
+                                     if k in self.not_taken) + ")")
+        if not found:
             return None
-        return (f"{self.e2e_errors} E2E errors ({self.crc_errors} CRC failures, "
-                f"{self.counter_jumps} alive-counter jumps) in lock-step: {ANOTHER_SENDER}")
+        return f"{' and '.join(found)} in lock-step: {ANOTHER_SENDER}"
+
+
+def foreign_stop(plant: "PlantNode") -> Optional[str]:
+    """Why the ride of a plant that leads it (sends START and STOP itself) broke off, or None:
+    a HIL_CTRL STOP it heard, since it sends its own only after its last step."""
+    step = plant.stop_heard_step
+    if step is None:
+        return None
+    return (f"a HIL_CTRL STOP this plant did not send came at step {step} "
+            f"({step * plant.period_s:g} s): {ANOTHER_SENDER}")
 
 
 #: What broken lock-step link counters most likely mean, and what to do about it.
@@ -174,6 +215,10 @@ class FirmwareNode:
         self.controller = Controller(self.config)
         self.stats = LinkStats()
         self.step_index = 0
+        #: Steps before the first HIL_CTRL START of a real-time firmware (``mode``), which
+        #: runs from power-up, as an ECU does: safe outputs, fault bits once it has heard its
+        #: inputs.
+        self.steps_before_start = 0
         self.status_every = send_every(codec, C.FW_STATUS, self.config.control_period_s)
         # Frames received since the last step, per Inputs field, in arrival order: the
         # controller's RX FIFO (in real time a late step finds two or more of one message).
@@ -198,6 +243,8 @@ class FirmwareNode:
         self._trailing_comm_steps = 0
         self._trailing_bits = 0
         self.last_output: Optional[Outputs] = None
+        #: The step at which the last frame from the plant (one this node acts on) arrived.
+        self.heard_step: Optional[int] = None
         self.inputs_seen = False
         self._seen: set[str] = set()
 
@@ -208,6 +255,7 @@ class FirmwareNode:
         record = self.codec.decode(frame_id, data)
         if record is None:
             return False  # malformed (a wrong length): no frame of the DBC's
+        self.heard_step = self.step_index
         name = self.codec.names[frame_id]
         field = RX_FIELDS.get(name)
         if field is not None:
@@ -297,6 +345,8 @@ class FirmwareNode:
             frames.append(self.codec.fw_status(out, self._next(C.FW_STATUS)))
         frames.append(self.codec.esc_cmd(out, self._next(C.ESC_CMD)))  # always last: the token
         self.step_index += 1
+        # (only a real-time node runs before a START: SIL and lock-step step on frames)
+        self.steps_before_start += self.mode == "realtime" and not self.start_requested
         self.stats.sent += len(frames)
         return frames
 
@@ -307,13 +357,21 @@ class FirmwareNode:
 
     @property
     def fault_bits_seen(self) -> int:
-        return self._bits_committed | (0 if self.stop_requested else self._trailing_bits)
+        return self._bits_committed | (0 if self._stopped_by_plant else self._trailing_bits)
+
+    @property
+    def _stopped_by_plant(self) -> bool:
+        """A HIL_CTRL STOP reached this firmware: the run of input timeouts going on then is
+        the plant having finished first. Stopped otherwise (a signal, the plant gone silent),
+        it is an outage of the ride's."""
+        return self.stop_outcome is not None
 
     def _shutdown_steps(self) -> int:
-        return self._trailing_comm_steps if self.stop_requested else 0
+        return self._trailing_comm_steps if self._stopped_by_plant else 0
 
     def report(self) -> dict[str, Any]:
-        return {"steps": self.step_index, "link": self.stats.as_dict(),
+        return {"steps": self.step_index, "steps_before_start": self.steps_before_start,
+                "link": self.stats.as_dict(),
                 "restarts": self.restarts, "stop_outcome": self.stop_outcome,
                 "fault_bits_seen": self.fault_bits_seen,
                 "fault_steps": self.fault_steps - self._shutdown_steps(),
@@ -399,6 +457,10 @@ class PlantNode:
         self.grade_pct = 0.0
         self.start_requested = False
         self.stop_requested = False
+        #: The step at which a HIL_CTRL STOP was first heard (None: none came). A plant that
+        #: leads the ride sends the only STOP itself, after its last step: one heard before
+        #: is another sender's (``foreign_stop``).
+        self.stop_heard_step: Optional[int] = None
         #: How this plant steps (None: not checked); see ``FirmwareNode.mode``.
         self.mode: Optional[str] = None
         self.refusal: Optional[str] = None  # a START it cannot ride, or the firmware's REFUSE
@@ -484,7 +546,10 @@ class PlantNode:
                 if record.command == C.CMD_START:
                     self.refusal = _refusal_line(record, self.period_s, self.mode, "plant")
                     self.start_requested |= self.refusal is None
-                self.stop_requested |= record.command == C.CMD_STOP
+                if record.command == C.CMD_STOP:
+                    self.stop_requested = True
+                    if self.stop_heard_step is None:
+                        self.stop_heard_step = self.step_index
                 if record.command == C.CMD_REFUSE and self.refusal is None:
                     self.refusal = firmware_refusal(record, self.period_s, self.mode, "plant")
         return False

@@ -120,6 +120,112 @@ def test_a_stop_stating_a_failed_ride_fails_the_firmware_node():
                                     "plant's ride failed), 0 steps (0 s)")
 
 
+def _stop_from_a_third_sender(channel, plant, *start):
+    """Once ``plant`` has ridden a little (its PROGRESS lines), a HIL_CTRL STOP stating a
+    completed ride from another sender on ``channel`` (``start``: a START first, for a plant
+    that waits for one); the plant's (stdout, stderr)."""
+    codec = C.Codec()
+    bus = open_bus("udp_multicast", channel)
+    try:
+        for command in start:
+            bus.send(can.Message(arbitration_id=0x7F0, is_extended_id=False,
+                                 data=codec.hil_ctrl(command, 4)[1]))
+        for _ in range(3):
+            assert plant.stdout.readline().startswith("PROGRESS")
+        bus.send(can.Message(arbitration_id=0x7F0, is_extended_id=False,
+                             data=codec.hil_ctrl(C.CMD_STOP, 5, outcome="completed")[1]))
+        return finish(plant, timeout=60)
+    finally:
+        bus.shutdown()
+
+
+def test_a_stop_the_leading_plant_did_not_send_fails_its_ride(tmp_path):
+    """A plant started without --wait-start sends START and STOP itself: a STOP from another
+    sender mid-ride ended it early as "completed", exit 0 (a user's injector at 4 s: 844
+    steps of a 20 s ride); it is another sender on the channel, and the ride fails."""
+    channel = private_channel("udp_multicast")
+    report = tmp_path / "plant.json"
+    firmware = start_node("firmware", channel)
+    plant = start_node("plant", channel, "--duration", "60", "--progress", "--report",
+                       str(report))
+    try:
+        out, err = _stop_from_a_third_sender(channel, plant)
+    finally:
+        finish(firmware)
+    assert plant.returncode == 1, (out, err)
+    status = json.loads(report.read_text())["status"]
+    assert status.startswith("failed: a HIL_CTRL STOP this plant did not send came at step ")
+    assert "another sender on this channel?" in status
+    assert err.splitlines() == [f"regen-hil: error: {status[len('failed: '):]}"]
+    assert out.splitlines()[-1].startswith("regen-hil node plant: failed, ")
+
+
+def test_a_plant_that_waits_for_start_ends_completed_on_the_stop_of_whoever_started_it():
+    """With --wait-start, START and STOP come from another node (a harness, a tool): its
+    STOP is how that node ends the ride early, not another sender."""
+    channel = private_channel("udp_multicast")
+    plant = start_node("plant", channel, "--wait-start", "--mode", "realtime",
+                       "--duration", "60", "--progress")
+    out, err = _stop_from_a_third_sender(channel, plant, C.CMD_START)
+    assert plant.returncode == 0, err
+    assert out.splitlines()[-1].startswith("regen-hil node plant: completed, ")
+
+
+FOREIGN = {  # a frame of each kind no node here sends, by the reason it is not taken
+    "unknown_id": can.Message(arbitration_id=0x555, data=bytes(8), is_extended_id=False),
+    "other_format": can.Message(arbitration_id=0x100, data=bytes(6), is_extended_id=True),
+    "remote": can.Message(arbitration_id=0x110, is_remote_frame=True, dlc=8,
+                          is_extended_id=False),
+    "wrong_length": can.Message(arbitration_id=0x110, data=bytes(3), is_extended_id=False),
+}
+
+
+def _ride_beside_foreign_frames(tmp_path, kinds):
+    """A 3 s lock-step pair on a private channel, while a third sender puts out one frame of
+    each of ``kinds`` (``FOREIGN``): {role: (process, stdout, stderr, report)}."""
+    channel = private_channel("udp_multicast")
+    reports = {role: tmp_path / f"{role}.json" for role in ("firmware", "plant")}
+    firmware = start_node("firmware", channel, "--report", str(reports["firmware"]))
+    plant = start_node("plant", channel, "--duration", "3", "--progress", "--report",
+                       str(reports["plant"]))
+    bus = open_bus("udp_multicast", channel)
+    try:
+        for _ in range(3):
+            assert plant.stdout.readline().startswith("PROGRESS")
+        for kind in kinds:
+            bus.send(FOREIGN[kind])
+        ended = {"plant": (plant, *finish(plant, timeout=60)),
+                 "firmware": (firmware, *finish(firmware))}
+    finally:
+        bus.shutdown()
+    return {role: (*ended[role], json.loads(reports[role].read_text())) for role in ended}
+
+
+def test_frames_of_ids_the_dbc_lacks_are_counted_and_said_but_fail_no_ride(tmp_path):
+    """Foreign frames were dropped silently, counted nowhere: each node now counts those it
+    did not take by why not, in its report and its end line."""
+    ended = _ride_beside_foreign_frames(tmp_path, ["unknown_id", "other_format"])
+    for role, (proc, out, err, report) in ended.items():
+        assert proc.returncode == 0, (role, out, err)
+        assert report["link"]["not_taken"] == {"unknown_id": 1, "other_format": 1}
+        assert out.splitlines()[-1].startswith(f"regen-hil node {role}: completed")
+        assert ", 2 frames not taken (1 unknown_id, 1 other_format); wrote " in out
+
+
+def test_a_frame_of_a_dbc_id_that_cannot_be_that_message_fails_a_lockstep_ride(tmp_path):
+    """A 3-byte SENSOR_ADC, a remote frame with SENSOR_ADC's id: no node here sends such, so
+    in lock-step each is another sender on the channel, as an E2E error is."""
+    ended = _ride_beside_foreign_frames(tmp_path, ["remote", "wrong_length"])
+    for role, (proc, out, err, report) in ended.items():
+        assert proc.returncode == 1, (role, out, err)
+        assert report["link"]["not_taken"] == {"remote": 1, "wrong_length": 1}
+        assert report["status"] == (
+            "failed: 2 malformed frames of the DBC's ids (1 remote, 1 wrong_length) in "
+            "lock-step: another sender on this channel? each node pair needs its own PORT "
+            "(--channel GROUP@PORT; the group alone does not isolate)")
+        assert f"regen-hil: error: {report['status'][len('failed: '):]}" in err.splitlines()
+
+
 def test_a_restarted_plant_gets_a_firmware_started_afresh(tmp_path):
     """A plant killed mid-ride and started again: its START mid-ride resets the controller as
     at power-up (INIT: the safe-start interlock again) and the report covers the new ride;
@@ -161,14 +267,20 @@ def test_two_node_pairs_on_one_channel_fail_naming_the_port():
                                 channel, "--duration", "4"], stdout=subprocess.PIPE,
                                stderr=subprocess.PIPE, text=True) for _ in range(2)]
     results = [finish(p, timeout=180) for p in plants]
-    for firmware in firmwares:
-        finish(firmware)
+    finished = [finish(firmware) for firmware in firmwares]
     for plant, (out, err) in zip(plants, results):
         assert plant.returncode == 1, (out, err)
         assert "E2E errors" in err and "alive-counter jumps) in lock-step: another sender on " \
             "this channel? each node pair needs its own PORT" in err, err
         assert out.splitlines()[-1].startswith("regen-hil node plant: failed, ")
-    assert all(f.returncode == 1 for f in firmwares)
+    # Each firmware fails on its own E2E errors too, in one line, as the plants do: it used
+    # to end "failed (HIL_CTRL STOP: the plant's ride failed)", its jumps only in its report.
+    for firmware, (out, err) in zip(firmwares, finished):
+        assert firmware.returncode == 1, (out, err)
+        errors = [line for line in err.splitlines() if line.startswith("regen-hil: error:")]
+        assert len(errors) == 1 and "alive-counter jumps) in lock-step: another sender on " \
+            "this channel?" in errors[0], err
+        assert out.splitlines()[-1].startswith("regen-hil node firmware: failed, "), out
 
 
 def _run_beside_a_stray_wheel_speed_sender(tmp_path, extended):

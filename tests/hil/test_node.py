@@ -387,6 +387,32 @@ def test_a_realtime_loop_looks_at_its_other_side_though_its_pacer_skips_periods(
     assert len(looked) == ticks - 1  # at each tick that passed a slice: all but the first
 
 
+def test_a_node_too_slow_for_its_period_counts_as_many_misses_as_periods_it_lost(monkeypatch):
+    """A node whose every period takes 1.25 control periods: the plant counted each of its
+    periods a miss (a user's: 4999 of 5000), the firmware one in four (3086), so the two
+    counts of the same slowness differed. Each is now the periods lost, and the pacer says
+    how late a period ended at most and how far behind the wall clock it is."""
+    clock = [0.0]
+    monkeypatch.setattr(loops.time, "perf_counter", lambda: clock[0])
+    period = 0.002
+    found = {}
+    for catch_up in (True, False):
+        clock[0] = 0.0
+        pacer = loops.Pacer(period, catch_up=catch_up)
+        for _ in range(400):  # each period's work: 1.25 periods, started at once
+            clock[0] = max(clock[0], pacer.deadline() - period) + 1.25 * period
+            pacer.tick()
+        found[catch_up] = (pacer.deadline_misses, pacer.ticks, pacer.max_lateness_s,
+                           pacer.lag_s())
+    plant, firmware = found[True], found[False]
+    assert 95 <= plant[0] <= 100 and 75 <= firmware[0] <= 100  # ~ one period lost in four
+    assert plant[1] == firmware[1] == 400
+    assert plant[3] == pytest.approx(100 * period)  # 400 periods worked in 500 of wall time
+    assert plant[3] == pytest.approx(firmware[3])
+    assert plant[2] == pytest.approx(plant[3])  # the plant: ever later
+    assert firmware[2] <= 1.25 * period  # the firmware: skips, never more than a period late
+
+
 @pytest.mark.parametrize("stall_periods", [3, 10, 250])
 def test_a_stall_counts_as_many_deadline_misses_in_the_firmware_as_in_the_plant(monkeypatch,
                                                                               stall_periods):
@@ -424,16 +450,24 @@ def test_realtime_nodes_end_lines_give_their_deadline_misses_and_timeouts_or_fau
     def counted(n, thing):
         return f"{n} {thing}" + ("" if n == 1 else "es" if thing.endswith("miss") else "s")
 
+    def timing(report):  # how late its latest period ended, how far behind it ended
+        return (f"at most {report['max_lateness_s']:.3f} s late, {report['end_lag_s']:.3f} s "
+                "behind at the end")
+
     assert len(plant.stdout.splitlines()) == 2  # READY and the end line
     assert plant.stdout.splitlines()[-1] == (
         f"regen-hil node plant: completed, 1000 steps (2 s), "
         f"{counted(p['deadline_misses'], 'deadline miss')}, "
-        f"{counted(p['command_timeout_steps'], 'command timeout step')}; wrote "
+        f"{counted(p['command_timeout_steps'], 'command timeout step')}, {timing(p)}; wrote "
         f"{tmp_path}/signals.csv, {plant_report}")
+    # The firmware runs from power-up, as an ECU: its steps before the plant's START apart.
+    early = f["steps_before_start"]
+    assert early > 0
     assert out.splitlines()[-1] == (
         f"regen-hil node firmware: completed (HIL_CTRL STOP), {f['steps']} steps "
-        f"({f['steps'] * 0.002:g} s), {counted(f['deadline_misses'], 'deadline miss')}, "
-        f"{counted(f['fault_steps'], 'fault step')}; wrote {fw_report}")
+        f"({f['steps'] * 0.002:g} s; {early} of them before HIL_CTRL START), "
+        f"{counted(f['deadline_misses'], 'deadline miss')}, "
+        f"{counted(f['fault_steps'], 'fault step')}, {timing(f)}; wrote {fw_report}")
 
 
 def test_the_firmwares_report_gives_its_interlock_time_to_the_microsecond():
@@ -444,3 +478,122 @@ def test_the_firmwares_report_gives_its_interlock_time_to_the_microsecond():
     firmware = FirmwareNode(load_scenario("m365-urban"), Codec())
     firmware.init_steps = 287
     assert repr(firmware.report()["interlock_s"]) == "0.574"
+
+
+def _firmware_after_an_outage(end):
+    """A firmware that rode 200 periods with the plant, then 300 with nothing from it (the
+    plant killed), then ``end(firmware)``: its report."""
+    plant, firmware, _ = make_nodes(load_scenario("m365-urban", (), 5.0, 1), C.Codec(), None,
+                                    100.0)
+    for _ in range(200):
+        for frame in plant.frames():
+            firmware.receive(*frame)
+        for frame in firmware.step():
+            plant.receive(*frame)
+        plant.step()
+    for _ in range(300):
+        firmware.step()
+    end(firmware)
+    return firmware.report()
+
+
+def test_a_firmware_whose_plant_went_silent_counts_the_outage_as_faults_not_shutdown():
+    """A real-time firmware whose plant was SIGKILLed, then Ctrl-C'd itself: its report filed
+    the whole outage as shutdown (shutdown_timeout_steps 35821, 71.6 s with no plant), since
+    the signal sets the flag a STOP sets. Only a STOP that reached it ends a ride that way."""
+    def signalled(firmware):  # as cli.cmd_node's request_stop
+        firmware.stop_requested = True
+
+    outage = _firmware_after_an_outage(signalled)
+    assert outage["shutdown_timeout_steps"] == 0 and outage["stop_outcome"] is None
+    assert outage["fault_steps"] >= 298  # (inputs time out after two missed periods)
+    assert outage["input_timeouts"]["SENSOR_ADC"]["longest_gap_s"] >= 0.6
+    codec = C.Codec()
+    stopped = _firmware_after_an_outage(
+        lambda firmware: firmware.receive(*codec.hil_ctrl(C.CMD_STOP, 1, outcome="completed")))
+    assert stopped["shutdown_timeout_steps"] == outage["fault_steps"]
+    assert stopped["fault_steps"] == 0 and stopped["input_timeouts"] == {}
+
+
+@pytest.mark.parametrize("mode", ["lockstep", "realtime"])
+def test_a_firmware_gives_up_after_its_plant_went_silent_in_either_mode(mode):
+    """A real-time firmware whose plant was killed ran on for ever (a user's, 71.6 s until
+    Ctrl-C); it now gives up as a lock-step one does, naming the step it last heard the
+    plant at."""
+    plant, firmware, _ = make_nodes(load_scenario("m365-urban", (), 5.0, 1), C.Codec(), None,
+                                    100.0)
+    for frame in plant.frames():
+        firmware.receive(*frame)
+    firmware.step()
+    bus = open_bus("virtual", private_channel("virtual"))
+    run = loops.firmware_lockstep if mode == "lockstep" else loops.firmware_realtime
+    try:
+        with pytest.raises(loops.LinkTimeout, match=r"^no frame from the plant for 0.3 s "
+                                                    r"after step 0 \(0 s\)$"):
+            run(bus, firmware, idle_timeout_s=0.3)
+    finally:
+        bus.shutdown()
+
+
+@pytest.mark.parametrize("role", ["plant", "firmware"])
+def test_a_node_whose_other_side_went_silent_mid_ride_says_where_and_how_to_start_it(
+        monkeypatch, capfd, role):
+    """The give-up lines mid-ride (`no ESC_CMD from the firmware within 10 s at step 1581`,
+    `no frame from the plant for 60 s`) named neither the channel nor the command that starts
+    the other side, as the line for a side never heard does."""
+    import functools
+
+    limit = {"timeout_s": 1.0} if role == "plant" else {"idle_timeout_s": 1.0}
+    loop = "plant_lockstep" if role == "plant" else "firmware_lockstep"
+    monkeypatch.setattr(loops, loop, functools.partial(getattr(loops, loop), **limit))
+    channel = private_channel("udp_multicast")
+    plant, firmware, _ = make_nodes(load_scenario("m365-urban", (), 5.0, 1), C.Codec(), None,
+                                    100.0)
+    peer_bus = open_bus("udp_multicast", channel)
+    done = threading.Event()
+
+    ids = C.Codec().ids
+    wanted = ids[C.ESC_CMD] if role == "firmware" else ids[C.SENSOR_ADC]
+
+    def peer():  # five periods of the other side, then silence
+        answered = 0
+        while answered < 5 and not done.is_set():
+            if role == "firmware":  # a period, until the node (listening by then) answers it
+                send(plant.frames())
+            msg = peer_bus.recv(timeout=0.2)
+            while msg is not None and msg.arbitration_id != wanted:
+                msg = peer_bus.recv(timeout=0.2)
+            if msg is not None:
+                answered += 1
+                if role == "plant":
+                    send(firmware.step())
+
+    def send(frames):
+        for frame_id, data in frames:
+            peer_bus.send(can.Message(arbitration_id=frame_id, data=data, is_extended_id=False))
+
+    helper = threading.Thread(target=peer)
+    helper.start()
+    try:
+        assert main(["node", role, "--channel", channel, "--duration", "5"]) == 1
+    finally:
+        done.set()
+        helper.join()
+        peer_bus.shutdown()
+    other = "firmware" if role == "plant" else "plant"
+    gave_up = ("no ESC_CMD from the firmware within 1 s at step 5" if role == "plant" else
+               "no frame from the plant for 1 s after step 4 (0.008 s)")
+    errors = [line for line in capfd.readouterr().err.splitlines() if "error" in line]
+    assert errors == [
+        f"regen-hil: error: {gave_up}: the {other} heard on udp_multicast channel {channel} "
+        f"went silent (stopped or killed?); start it with `regen-hil node {other} --interface "
+        f"udp_multicast --channel {channel} --mode lockstep`"]
+
+
+def test_a_sil_ride_has_no_firmware_steps_before_start():
+    """One process has no HIL_CTRL: the ride starts at once, so none of its steps is before
+    a START (only a real-time firmware node, from power-up, has such)."""
+    plant, firmware, _ = make_nodes(load_scenario("m365-urban", (), 0.1, 1), C.Codec(), None,
+                                    100.0)
+    loops.run_sil(plant, firmware)
+    assert firmware.report()["steps"] == 50 and firmware.report()["steps_before_start"] == 0
