@@ -91,29 +91,40 @@ BENCH_RANGES = {
 
 
 class Recorded(NamedTuple):
+    """A period's recorded command (a bus log's ESC_CMD, a bench CSV row's command columns)."""
+
     motor_current_cmd_a: float
     supercap_switch: bool
     supercap_current_cmd_a: float
     data: Optional[bytes]  # the recorded ESC_CMD's payload (bus logs only)
-    #: The firmware's FW_STATUS of the same period (it comes just before the ESC_CMD), as
-    #: (state, fault_bits); None where the period has none (a bus log sends one every few
-    #: periods), it failed its CRC, or the recording cannot have one (a bench CSV).
-    status: Optional[tuple[int, int]] = None
-    #: That FW_STATUS's alive counter: its place in the firmware's own sequence of statuses.
-    status_counter: Optional[int] = None
     #: False where the recorded ESC_CMD fails its CRC: its fields are nothing trustworthy to
-    #: compare with (``status`` still is, if the period has one that passes its own).
+    #: compare with.
     crc_ok: bool = True
-    #: The period's recorded FW_STATUS failed its CRC (``status`` is None: not compared).
-    status_crc_failed: bool = False
+
+
+class RecordedStatus(NamedTuple):
+    """A bus log period's recorded FW_STATUS (it comes just before the period's ESC_CMD, and
+    is the period's whether or not that ESC_CMD was recorded whole)."""
+
+    state: int
+    fault_bits: int
+    #: Its alive counter: its place in the firmware's own sequence of statuses.
+    counter: int
+    #: False where it fails its CRC: nothing to compare, counted as such.
+    crc_ok: bool = True
 
 
 class Step(NamedTuple):
     t_s: float
     inputs: list[Frame]  # what the firmware received before stepping, trigger last
+    #: The recorded command in answer; None where the period has none (a bus log's ESC_CMD
+    #: lost or malformed, a bench CSV row without one, or no command columns at all).
     recorded: Optional[Recorded]
-    where: str = ""  # a bus log's: where its SENSOR_ADC is (``file:line``, ``file: frame n``)
-
+    #: Where the period is: a bus log's SENSOR_ADC (``file:line``, ``file: frame n``), a bench
+    #: CSV's row (``file:line``).
+    where: str = ""
+    #: The period's recorded FW_STATUS, if it has one (a bus log sends one every few periods).
+    status: Optional[RecordedStatus] = None
 
 
 class LogFrame(NamedTuple):
@@ -272,7 +283,7 @@ def read_bus_log(path: Path, codec: C.Codec, with_inputs: bool = True,
                                                C.SPEED_TARGET, C.HIL_CTRL)}
     adc_id, cmd_id, ctrl_id, status_id = (codec.ids[C.SENSOR_ADC], codec.ids[C.ESC_CMD],
                                           codec.ids[C.HIL_CTRL], codec.ids[C.FW_STATUS])
-    status: Optional[C.FwStatus] = None  # the period's recorded FW_STATUS, if any
+    status: Optional[RecordedStatus] = None  # the period's recorded FW_STATUS, if any
     length = {codec.ids[name]: m.length for name, m in codec.messages.items()}
     first_on: dict[str, str] = {}  # channel: where its first DBC frame is
     for stamp, on, msg, where in read_log_frames(path, cut=cut):
@@ -295,10 +306,9 @@ def read_bus_log(path: Path, codec: C.Codec, with_inputs: bool = True,
         well_formed = len(frame[1]) == length.get(frame[0], -1)
         if msg.arbitration_id == cmd_id:
             if pending is not None and well_formed:  # a malformed one answers nothing
-                yield Step(pending[0], pending[1], _recorded_cmd(codec, frame, status)
-                           if with_inputs else None, pending[2])
-                pending = None
-            status = None
+                yield Step(pending[0], pending[1], _recorded_cmd(codec, frame)
+                           if with_inputs else None, pending[2], status)
+                pending, status = None, None
             continue
         if msg.arbitration_id == status_id:
             if pending is not None and with_inputs:
@@ -315,13 +325,13 @@ def read_bus_log(path: Path, codec: C.Codec, with_inputs: bool = True,
         if msg.arbitration_id == adc_id and well_formed:
             # A malformed SENSOR_ADC goes to the firmware as recorded (it ignores it, as
             # on the bus) but triggers no step: the firmware would not answer it.
-            if pending is not None:  # the previous step had no recorded answer
-                yield Step(pending[0], pending[1], None, pending[2])
+            if pending is not None:  # the previous step had no recorded answer (its status
+                yield Step(pending[0], pending[1], None, pending[2], status)  # is still its)
             pending = (stamp - t0, inputs, where)
             status = None
             inputs = []
     if pending is not None:
-        yield Step(pending[0], pending[1], None, pending[2])
+        yield Step(pending[0], pending[1], None, pending[2], status)
 
 
 def log_channel(msg: can.Message, path: Path) -> str:
@@ -839,25 +849,20 @@ def _is_clear_faults(codec: C.Codec, frame: Frame) -> bool:
                               and record.command == C.CMD_CLEAR_FAULTS)
 
 
-def _recorded_cmd(codec: C.Codec, frame: Frame,
-                  status: Optional[C.FwStatus] = None) -> Recorded:
-    """A recorded ESC_CMD and the period's FW_STATUS (``_recorded_status``) before it. Either
-    may fail its CRC: it is then marked (``crc_ok``, ``status_crc_failed``), not compared."""
+def _recorded_cmd(codec: C.Codec, frame: Frame) -> Recorded:
+    """A recorded ESC_CMD; one failing its CRC is marked (``crc_ok``), not compared."""
     rec = codec.decode(*frame)
     assert isinstance(rec, C.EscCmd)  # the caller checked its id and length
-    good = status if status is not None and status.crc_ok else None
     return Recorded(rec.motor_current_cmd_a, rec.supercap_switch_closed,
-                    rec.supercap_current_cmd_a, frame[1],
-                    (good.state, good.fault_bits) if good is not None else None,
-                    good.counter if good is not None else None, rec.crc_ok,
-                    status is not None and not status.crc_ok)
+                    rec.supercap_current_cmd_a, frame[1], rec.crc_ok)
 
 
-def _recorded_status(codec: C.Codec, frame: Frame) -> Optional[C.FwStatus]:
-    """A recorded FW_STATUS, decoded; None if it is malformed (its CRC ``_recorded_cmd``
-    judges)."""
+def _recorded_status(codec: C.Codec, frame: Frame) -> Optional[RecordedStatus]:
+    """A recorded FW_STATUS; None if it is malformed (one failing its CRC is marked)."""
     rec = codec.decode(*frame)
-    return rec if isinstance(rec, C.FwStatus) else None
+    if not isinstance(rec, C.FwStatus):
+        return None
+    return RecordedStatus(rec.state, rec.fault_bits, rec.counter, rec.crc_ok)
 
 
 #: The plant parameters a replay reads (``_Sensing``: a bench CSV's physical values turned into
@@ -931,7 +936,7 @@ def read_bench_csv(path: Path, tree: Any, codec: C.Codec,
     current = (i for i, held in bench_schedule(rows, period) for _ in range(held))
     for k, i in enumerate(current):
         t = k * period
-        _, row, _t = rows[i]
+        line, row, _t = rows[i]
         # each input's counts as given, else from its physical value (BENCH_INPUTS' order)
         counts = [row[c] if c in row
                   else sensing.adc(j, row[p]) if j < 4
@@ -954,7 +959,7 @@ def read_bench_csv(path: Path, tree: Any, codec: C.Codec,
         if all(c in row for c in BENCH_COMMANDS):
             recorded = Recorded(row["motor_current_cmd_a"], bool(row["supercap_switch"]),
                                 row["supercap_current_cmd_a"], None)
-        yield Step(t, frames, recorded)
+        yield Step(t, frames, recorded, f"{path}:{line}")
 
 
 def bench_schedule(table: list[Any], period_s: float) -> list[tuple[int, int]]:

@@ -37,9 +37,9 @@ from .node_procs import NodeInterrupted, NodesNotStarted
 from .outdir import clear
 from .recorder import BusLog, SignalRecorder, write_json
 from .report import fault_list, fault_names, interrupted_note, plot_after, timeout_lines
-from .recordings import (BENCH_TARGET, LOG_SUFFIXES, Holes, Recorded, Step,
-                         bench_unread_columns, count_steps, read_bench_csv, read_bus_log,
-                         replay_unread)
+from .recordings import (BENCH_TARGET, LOG_SUFFIXES, Holes, Recorded, RecordedStatus,
+                         Step, bench_unread_columns, count_steps, read_bench_csv,
+                         read_bus_log, replay_unread)
 from .params import parse_assignment
 from .schedule import send_every
 from .scenario import DEFAULT_SCENARIO, Scenario, ride_record, scenario_ref
@@ -207,6 +207,10 @@ class ReplayNode:
         self.status_shifted = 0  # pairs whose replayed status came in another period
         self.status_crc_failed = 0  # recorded FW_STATUS failing their CRC: not compared
         self.commands_crc_failed = 0  # recorded ESC_CMD failing their CRC: not compared
+        #: Steps with no recorded command (a bus log's ESC_CMD lost or malformed, a bench CSV
+        #: row without one), and the first one's time and place (``Step.where``).
+        self.commands_missing = 0
+        self.first_missing: Optional[tuple[float, str]] = None
         self.compared = self.matched = self.identical = 0
         self.first_difference_s: Optional[float] = None
         self.max_difference_a = 0.0
@@ -311,14 +315,20 @@ class ReplayNode:
         out = self._outputs() if self._outputs is not None else None
         if out is not None:  # this step's, not the last FW_STATUS's
             self.state, self.fault_bits = out.state, out.fault_bits
-        rec = self._step.recorded
-        if rec is not None and self.mode != "realtime":
+        rec, status = self._step.recorded, self._step.status
+        if status is not None and self.mode != "realtime":
             # (paced by two clocks, a real-time replay's statuses are not compared: the
-            # commands are, the latest against the recorded)
-            self.status_crc_failed += rec.status_crc_failed
-            if rec.status is not None and rec.status_counter is not None:
-                self.statuses.recorded(self.t_s, rec.status, rec.status_counter,
-                                       self.step_index)
+            # commands are, the latest against the recorded). A period's status is compared
+            # whether or not its ESC_CMD was recorded.
+            if not status.crc_ok:
+                self.status_crc_failed += 1
+            else:
+                self.statuses.recorded(self.t_s, (status.state, status.fault_bits),
+                                       status.counter, self.step_index)
+        if rec is None:  # no recorded command: lost, malformed, a row without one
+            self.commands_missing += 1
+            if self.first_missing is None:
+                self.first_missing = (self.t_s, self._step.where)
         if rec is not None and not rec.crc_ok:
             # a recorded ESC_CMD failing its CRC: nothing trustworthy to compare with
             self.commands_crc_failed += 1
@@ -330,7 +340,7 @@ class ReplayNode:
                                  "", self._switch_cell(rec), math.nan,
                                  rec.supercap_current_cmd_a if rec else math.nan, self.state,
                                  self.fault_bits, "", "", self._brake_light(rec),
-                                 *self._status_cells(rec)])
+                                 *self._status_cells(status)])
             self._next_period()
             return
         cmd, data = self.cmd
@@ -360,7 +370,7 @@ class ReplayNode:
             int(cmd.supercap_switch_closed), self._switch_cell(rec),
             cmd.supercap_current_cmd_a, rec.supercap_current_cmd_a if rec else math.nan,
             self.state, self.fault_bits, match, int(cmd.brake_light), brake,
-            *self._status_cells(rec)])
+            *self._status_cells(status)])
         self._next_period()
 
     def _next_period(self) -> None:
@@ -373,9 +383,11 @@ class ReplayNode:
         return int(rec.supercap_switch) if rec is not None and rec.crc_ok else ""
 
     @staticmethod
-    def _status_cells(rec: Optional[Recorded]) -> tuple[Any, Any]:
-        """replay.csv's recorded_state, recorded_fault_bits: blank where the period has none."""
-        return rec.status if rec is not None and rec.status is not None else ("", "")
+    def _status_cells(status: Optional[RecordedStatus]) -> tuple[Any, Any]:
+        """replay.csv's recorded_state, recorded_fault_bits: blank where the period has none
+        (or one failing its CRC)."""
+        return ((status.state, status.fault_bits) if status is not None and status.crc_ok
+                else ("", ""))
 
     def _brake_light(self, rec: Optional[Recorded]) -> Any:
         """The recorded ESC_CMD's brake light (1, 0), "" where the recording has none."""
@@ -606,6 +618,13 @@ def _summary(status: str, recording: Path, scenario: Scenario, is_log: bool,
         "commands_byte_identical": (node.identical if node else 0) if is_log else None,
         # recorded ESC_CMD failing their CRC, not compared (nothing trustworthy in them)
         "commands_crc_failed": node.commands_crc_failed if node else 0,
+        # steps with no recorded command (a bus log's ESC_CMD lost or malformed, a bench CSV
+        # row without one), not compared; the first one's time and where it is
+        "commands_missing": node.commands_missing if node else 0,
+        "first_command_missing_s": us(node.first_missing[0]) if node and node.first_missing
+        else None,
+        "first_command_missing_where": node.first_missing[1] if node and node.first_missing
+        else None,
         "first_difference_s": us(node.first_difference_s if node else None),
         "max_current_difference_a": node.max_difference_a if node else 0.0,
         "fields": fields,
@@ -678,6 +697,8 @@ def format_summary(summary: dict[str, Any], out_dir: Path) -> str:
                      f"{summary['max_current_difference_a']:.2f} A")
         if summary.get("commands_crc_failed"):
             line += f"; {summary['commands_crc_failed']} failing their CRC, not compared"
+        if summary.get("commands_missing"):
+            line += "; " + missing_commands(summary)
         lines.append(line)
         status = [f"{summary[key]} {text}" for key, text in (
             ("status_shifted", "a period or more apart (paired by alive counter)"),
@@ -718,6 +739,18 @@ def format_summary(summary: dict[str, Any], out_dir: Path) -> str:
                if (out_dir / n).is_file()]
     lines.append(f"  wrote     {out_dir}/ ({', '.join(written) or 'nothing'})")
     return "\n".join(lines)
+
+
+def missing_commands(summary: dict[str, Any]) -> str:
+    """The steps with no recorded command, for the ``commands`` line: how many, and the
+    first's time and place (``1 step with no recorded command (lost or malformed), the first
+    at 1.0000 s (lost.log:1648), not compared``)."""
+    n = summary["commands_missing"]
+    why = ("an ESC_CMD lost or malformed" if summary["kind"] == "bus log"
+           else "a row with a command cell empty")
+    return (f"{n} step{'s' * (n != 1)} with no recorded command ({why}), the first at "
+            f"{_at(summary['first_command_missing_s'])} "
+            f"({summary['first_command_missing_where']}), not compared")
 
 
 def _at(t_s: float) -> str:

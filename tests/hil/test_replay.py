@@ -1170,3 +1170,58 @@ def test_a_replays_bus_log_carries_the_recordings_times_from_bus_log_start_s(sil
 
     replayed = adc_times(out / "bus.log", start)
     assert replayed == adc_times(sil_bus_log)[:len(replayed)] and len(replayed) == 100
+
+
+@pytest.mark.parametrize("how", ["lost", "malformed"])
+def test_a_lost_or_malformed_recorded_command_is_counted_and_its_status_still_compared(
+        sil_bus_log, tmp_path, capsys, how):
+    """The ESC_CMD of a period with a FW_STATUS lost (or cut to 5 bytes): the period's status
+    rode on the recorded command, so it went unchecked with it ("status 99 of 99" of 100) and
+    the step without a command was counted nowhere ("commands 999 of 999" of 1000 steps).
+    Now the status is compared on its own and the step is counted, with where it is: a note
+    on the commands line, not a failure of --check."""
+    from hil import codec as C
+
+    lines = sil_bus_log.read_text().splitlines()
+    status = frame_lines(sil_bus_log, C.FW_STATUS)[10]  # period 100's
+    cmd = next(i for i in frame_lines(sil_bus_log, C.ESC_CMD) if i > status)
+    adc = max(i for i in frame_lines(sil_bus_log, C.SENSOR_ADC) if i < status)
+    if how == "lost":
+        log = edited_log(sil_bus_log, tmp_path, drop=[cmd])
+    else:
+        head, data = lines[cmd].rsplit("#", 1)
+        lines[cmd] = f"{head}#{data.split()[0][:10]} R"
+        log = tmp_path / "edited.log"
+        log.write_text("\n".join(lines) + "\n")
+    out = tmp_path / "replay"
+    assert main(["replay", str(log), "--check", "--out", str(out), "--no-progress"]) == 0
+    s = summary(out)
+    assert s["steps"] == 1000 and s["commands_compared"] == s["commands_matching"] == 999
+    assert (s["status_compared"], s["status_differing"]) == (100, 0)
+    assert s["commands_missing"] == 1 and s["first_command_missing_s"] == pytest.approx(0.2, abs=1e-3)
+    assert s["first_command_missing_where"] == f"{log}:{adc + 1}"
+    assert (f"; 1 step with no recorded command (an ESC_CMD lost or malformed), the first at "
+            f"{s['first_command_missing_s']:.4f} s ({log}:{adc + 1}), not compared"
+            in capsys.readouterr().out)
+    with (out / "replay.csv").open() as f:
+        row = list(csv.DictReader(f))[100]
+    assert row["match"] == "" and row["recorded_state"] != ""
+
+
+def test_a_bench_row_with_an_empty_command_cell_is_counted_as_not_compared(tmp_path, capsys):
+    """A row with motor_current_cmd_a empty has no recorded command: its periods were left
+    out of the comparison without a word ("1491 of 1491 agree" of 1496 steps), while an empty
+    input cell is refused. They are counted as a bus log's lost ESC_CMD is, with the row."""
+    csv_path = tmp_path / "bench.csv"
+    rows = [COUNTS_HEADER + ",motor_current_cmd_a,supercap_switch,supercap_current_cmd_a"] + \
+        [f"{t / 100:.2f},833,1390,1111,833,65535,662,662,{'' if t == 10 else 0},0,0"
+         for t in range(21)]
+    csv_path.write_text("\n".join(rows) + "\n")
+    out = tmp_path / "replay"
+    assert main(["replay", str(csv_path), "--out", str(out), "--no-progress"]) == 0
+    s = summary(out)
+    assert s["steps"] == 101 and s["commands_compared"] == 96 and s["commands_missing"] == 5
+    assert s["first_command_missing_s"] == 0.1
+    assert s["first_command_missing_where"] == f"{csv_path}:12"
+    assert (f"; 5 steps with no recorded command (a row with a command cell empty), the first "
+            f"at 0.1000 s ({csv_path}:12), not compared" in capsys.readouterr().out)
