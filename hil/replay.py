@@ -31,11 +31,12 @@ from firmware.io import Outputs
 from . import codec as C
 from . import loops
 from .errors import UserError
-from .nodes import FirmwareNode, Frame, LinkStats, firmware_refusal
+from .nodes import FirmwareNode, Frame, LinkStats, firmware_refusal, ride_steps
 from .interrupts import no_interrupts
 from .node_procs import NodeInterrupted, NodesNotStarted
 from .outdir import clear
 from .recorder import BusLog, SignalRecorder, write_json
+from .report import duration_note as report_duration_note
 from .report import fault_list, fault_names, interrupted_note, plot_after, timeout_lines
 from .recordings import (BENCH_TARGET, LOG_SUFFIXES, Holes, Recorded, RecordedStatus,
                          Step, bench_unread_columns, count_steps, read_bench_csv,
@@ -482,17 +483,25 @@ def replay(recording: Path, scenario: Scenario, out_dir: Path,
         # summary.json saying so.
         summary = _summary("interrupted", recording, scenario, is_log, log_channel, bus, period,
                            None, {})
-        _recording_figures(summary, duration_s, cut, holes, None, bus, is_log, recording,
-                           target_column)
+        _recording_figures(summary, duration_s, cut, holes,
+                           None if duration_s is None
+                           else report_duration_note(duration_s, period, "replay"),
+                           bus, is_log, recording, target_column)
         summary["notes"] = [CHECK_INTERRUPTED, *replay_notes(summary, interrupted=False)]
         write_json(out_dir / "summary.json", summary)
         return summary
     duration_note = None
+    requested_s = total * period  # the recording's length, or the --duration given
     if duration_s is not None:
-        if round(duration_s / period) > total:  # as run and sil say a --duration past a ride's
+        requested_s = duration_s
+        # As run and sil say a --duration past their ride's end, or of no whole number of
+        # control periods (the nearest is replayed, as they ride it).
+        if ride_steps(duration_s, period) > total:
             duration_note = (f"--duration {duration_s:g} s is longer than the recording's "
                              f"{round(total * period, 6):g} s: it replays all of it")
-        total = min(total, max(1, round(duration_s / period)))
+        else:
+            duration_note = report_duration_note(duration_s, period, "replay")
+        total = min(total, ride_steps(duration_s, period))
     steps = (read_bus_log(recording, codec, channel=log_channel, cut=[]) if is_log
              else read_bench_csv(recording, tree, codec, target_column))
     # In process, replay.csv's state and fault bits are the controller's of every step.
@@ -531,7 +540,7 @@ def replay(recording: Path, scenario: Scenario, out_dir: Path,
                 firmware_report = bus.firmware_report()
             summary = _summary(status, recording, scenario, is_log, log_channel, bus, period,
                                node, firmware_report)
-            _recording_figures(summary, total * period, cut, holes, duration_note, bus, is_log,
+            _recording_figures(summary, requested_s, cut, holes, duration_note, bus, is_log,
                                recording, target_column)
             summary["notes"] = replay_notes(summary)
             write_json(out_dir / "summary.json", summary)

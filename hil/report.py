@@ -151,9 +151,9 @@ TIME_KEYS = ("duration_s", "interlock_s", "rearm_s", "bms_discharge_open_s",
 TIME_DIGITS = 6
 
 
-def duration_note(duration_s: float, period_s: float) -> Optional[str]:
-    """Say so where a ride's length is no whole number of control periods: it rides the
-    nearest (``nodes.ride_steps``)."""
+def duration_note(duration_s: float, period_s: float, what: str = "ride") -> Optional[str]:
+    """Say so where a ride's (``what``: or a replay's) length is no whole number of control
+    periods: it rides the nearest (``nodes.ride_steps``)."""
     from .nodes import ride_steps
 
     steps = ride_steps(duration_s, period_s)
@@ -161,7 +161,7 @@ def duration_note(duration_s: float, period_s: float) -> Optional[str]:
     if abs(ridden_s - duration_s) <= 1e-9 * max(1.0, duration_s):
         return None
     return (f"duration {_plain(duration_s)} s is no whole number of control periods "
-            f"({period_s:g} s): the ride is {steps} period{'' if steps == 1 else 's'}, "
+            f"({period_s:g} s): the {what} is {steps} period{'' if steps == 1 else 's'}, "
             f"{_plain(ridden_s)} s")
 
 

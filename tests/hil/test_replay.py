@@ -1225,3 +1225,25 @@ def test_a_bench_row_with_an_empty_command_cell_is_counted_as_not_compared(tmp_p
     assert s["first_command_missing_where"] == f"{csv_path}:12"
     assert (f"; 5 steps with no recorded command (a row with a command cell empty), the first "
             f"at 0.1000 s ({csv_path}:12), not compared" in capsys.readouterr().out)
+
+
+def test_the_length_asked_is_the_duration_given_and_a_rounded_one_is_noted(sil_bus_log,
+                                                                           tmp_path):
+    """--duration 3 on a 2 s log wrote duration_requested_s 2.0, where README says "the
+    recording's, or its --duration"; --duration 1.0011 replayed 501 periods with
+    duration_requested_s 1.002 and no word, where run and sil note the rounded length."""
+    out = tmp_path / "longer"
+    assert main(["replay", str(sil_bus_log), "--duration", "3", "--out", str(out),
+                 "--no-progress"]) == 0
+    assert (summary(out)["duration_requested_s"], summary(out)["duration_s"]) == (3.0, 2.0)
+    out = tmp_path / "rounded"
+    assert main(["replay", str(sil_bus_log), "--duration", "1.0011", "--out", str(out),
+                 "--no-progress"]) == 0
+    s = summary(out)
+    assert (s["steps"], s["duration_s"], s["duration_requested_s"]) == (501, 1.002, 1.0011)
+    note = ("duration 1.0011 s is no whole number of control periods (0.002 s): the replay "
+            "is 501 periods, 1.002 s")
+    assert s["duration_note"] == note and s["notes"] == [note]
+    out = tmp_path / "whole"
+    assert main(["replay", str(sil_bus_log), "--out", str(out), "--no-progress"]) == 0
+    assert summary(out)["duration_requested_s"] == 2.0 and summary(out)["notes"] == []
