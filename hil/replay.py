@@ -253,9 +253,8 @@ class ReplayNode:
         the session on the bus: START at the first step's time, before its frames, STOP a
         microsecond after the last frame; counted as sent (``link.sent``), as the firmware
         counts it received."""
-        stamp = self.log_start_s + self.t_s
-        if self._last_stamp is not None:
-            stamp = max(stamp, self._last_stamp + 1e-6)
+        stamp = (self.log_start_s + self.t_s if self._last_stamp is None  # START
+                 else self._last_stamp + 1e-6)  # STOP, however far the replay got
         self._write(stamp, frame_id, data)
         self.stats.sent += 1
 

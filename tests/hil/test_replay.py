@@ -1006,6 +1006,12 @@ def test_a_virtual_replay_writes_the_firmware_report_and_logs_its_start_and_stop
              for ln in (out / "bus.log").read_text().splitlines()
              if f" {codec.ids[C.HIL_CTRL]:03X}#" in ln)]
     assert [c.command for c in ctrl] == [C.CMD_START, C.CMD_STOP]
+    # START at the first step's time, STOP a microsecond after the last frame (it was
+    # stamped at steps x period: 2.000000 after a last ESC_CMD at 1.998211)
+    stamps = [float(ln.split()[0].strip("()")) for ln in
+              (out / "bus.log").read_text().splitlines()]
+    assert stamps[0] == stamps[1]  # START, then the first step's inputs
+    assert round((stamps[-1] - stamps[-2]) * 1e6) == 1
     sent = sum(1 for ln in (out / "bus.log").read_text().splitlines()
                if int(ln.split()[2].split("#")[0], 16) not in
                (codec.ids[C.ESC_CMD], codec.ids[C.FW_STATUS]))
