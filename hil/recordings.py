@@ -778,9 +778,10 @@ def _check_start_period(codec: C.Codec, frame: Frame, period_s: float, where: st
                         + _period_hint(record.period_us, period_s), where)
 
 
-#: A bus log's SENSOR_ADC frames further apart than this many control periods are a hole in
-#: the log (a capture that stopped a while): the replay steps once per SENSOR_ADC, so the
-#: firmware sees none of it, the frames either side one period apart; the summary notes it.
+#: A recording's steps further apart than this many of its usual steps are a hole in it (a
+#: capture or logger that stopped a while; ``find_holes``): a bus log's SENSOR_ADC frames
+#: come a control period apart, a bench CSV's rows its median row step apart. The summary
+#: notes each kind's holes (``holes_summary``).
 LOG_HOLE_PERIODS = 50
 #: The SENSOR_ADC spacings averaged per stretch for the period check: enough to smooth the
 #: frames' varying offsets within their periods (a real-time capture's jitter, a driver that
@@ -788,9 +789,18 @@ LOG_HOLE_PERIODS = 50
 SPACING_STRETCH = 50
 
 
+class Hole(NamedTuple):
+    """One hole in a recording (``find_holes``): its length, where it starts (s from the
+    recording's start; the SENSOR_ADC or row before it, ``file:line``) and ends (s)."""
+    gap_s: float
+    from_s: float
+    where: str
+    until_s: float
+
+
 class Holes(NamedTuple):
-    """A bus log's holes (``check_spacing``): how many, the longest and where it starts (s from
-    the log's first frame; its file and line), and the note that says so."""
+    """A recording's holes (``holes_summary``): how many, the longest and where it starts (s
+    from the recording's start; its file and line), and the note that says so."""
     hole_count: int
     longest_s: float
     longest_from_s: float
@@ -798,18 +808,47 @@ class Holes(NamedTuple):
     note: str
 
 
-def check_spacing(path: Path, steps: list[tuple[float, str]], period_s: float
-                  ) -> Optional[Holes]:
+def find_holes(points: list[tuple[float, str]], usual_s: float) -> list[Hole]:
+    """The one rule for a recording's holes: two of its steps (``points``: a bus log's
+    SENSOR_ADC frames, a bench CSV's rows, as (s from its start, where)) more than
+    ``LOG_HOLE_PERIODS`` times ``usual_s``, its usual step, apart."""
+    return [Hole(b[0] - a[0], a[0], a[1], b[0]) for a, b in zip(points, points[1:])
+            if b[0] - a[0] > LOG_HOLE_PERIODS * usual_s]
+
+
+def holes_summary(holes: list[Hole], bus_log: bool) -> Optional[Holes]:
+    """What the summary says of a recording's ``holes`` (``find_holes``), None for none: a
+    bus log's steps are its SENSOR_ADC frames, so the firmware sees no hole; a bench CSV's
+    periods go on through one, its row before held."""
+    if not holes:
+        return None
+    longest = max(holes, key=lambda h: h.gap_s)
+    first = holes[0]
+    many = (f"{len(holes)} holes, the first at {first.from_s:.6f} s ({first.where}), the "
+            "longest " if len(holes) > 1 else "a hole: ")
+    if bus_log:
+        note = (f"the recording's SENSOR_ADC frames have {many}{longest.gap_s:.6f} s between "
+                f"two, from {longest.from_s:.6f} s after the log's first frame "
+                f"({longest.where}); the firmware steps once per SENSOR_ADC, so in the replay "
+                "the frames either side of a hole are one control period apart")
+    else:
+        note = (f"the recording's rows have {many}{longest.gap_s:.6f} s between two, from "
+                f"{longest.from_s:.6f} s after its first row ({longest.where}); the replay "
+                "holds the row before a hole through it, as it holds every row until the next")
+    return Holes(len(holes), round(longest.gap_s, 6), round(longest.from_s, 6), longest.where,
+                 note)
+
+
+def check_spacing(path: Path, steps: list[tuple[float, str]], period_s: float) -> list[Hole]:
     """A bus log's SENSOR_ADC frames (``steps``: their times and where each is) must come about
     one control period apart. Two more than ``BENCH_MAX_GAP_S`` apart (the bench CSV's limit)
     are refused at the second's line: a hole in the log, or a clock in other units. The period
     is the median over stretches of ``SPACING_STRETCH`` spacings of their mean (a median, so a
     hole does not read as another period; of means, as the frames sit at varying offsets within
-    their periods), holes left out, within ``PERIOD_TOLERANCE``. Returns a note on the holes
-    longer than ``LOG_HOLE_PERIODS`` periods (None: none), which replay as one period each, as
-    :class:`Holes`."""
+    their periods), holes left out, within ``PERIOD_TOLERANCE``. Returns the log's holes
+    (``find_holes``, at the control period), which replay as one period each."""
     if len(steps) < 2:
-        return None
+        return []
     gaps = [(b[0] - a[0], a, b) for a, b in zip(steps, steps[1:])]
     for gap, (t_a, where_a), (t_b, where_b) in gaps:
         if gap > BENCH_MAX_GAP_S:
@@ -818,7 +857,6 @@ def check_spacing(path: Path, steps: list[tuple[float, str]], period_s: float
                             f"more than {BENCH_MAX_GAP_S:g} s apart are a hole in the log (or a "
                             "clock not in seconds): replay the parts either side on their own",
                             where_b)
-    holes = [(gap, a) for gap, a, _b in gaps if gap > LOG_HOLE_PERIODS * period_s]
     spacings = [gap for gap, _a, _b in gaps if gap <= LOG_HOLE_PERIODS * period_s] \
         or [gap for gap, _a, _b in gaps]
     means = sorted(math.fsum(spacings[k:k + SPACING_STRETCH]) / len(spacings[k:k + SPACING_STRETCH])
@@ -829,17 +867,7 @@ def check_spacing(path: Path, steps: list[tuple[float, str]], period_s: float
         raise UserError(f"field timestamp: its SENSOR_ADC frames are {spacing_us} us apart (the "
                         f"median of their spacing over stretches of {SPACING_STRETCH} frames); "
                         + _period_hint(spacing_us, period_s), str(path))
-    if not holes:
-        return None
-    gap, (t_s, where) = max(holes, key=lambda h: h[0])
-    first = holes[0][1]
-    many = (f"{len(holes)} holes, the first at {first[0]:.6f} s ({first[1]}), the longest "
-            if len(holes) > 1 else "a hole: ")
-    note = (f"the recording's SENSOR_ADC frames have {many}{gap:.6f} s between two, from "
-            f"{t_s:.6f} s after the log's first frame ({where}); the firmware steps once per "
-            "SENSOR_ADC, so in the replay the frames either side of a hole are one control "
-            "period apart")
-    return Holes(len(holes), round(gap, 6), round(t_s, 6), where, note)
+    return find_holes(steps, period_s)
 
 
 def _is_clear_faults(codec: C.Codec, frame: Frame) -> bool:
@@ -1158,8 +1186,7 @@ def bench_rows(path: Path, target_column: str = BENCH_TARGET,
     if len(table) < 2:
         raise UserError("no data rows", str(path))
     if period_s is not None and len(table) > 2:
-        steps = sorted((b[2] - a[2], a, b) for a, b in zip(table[1:], table[2:]))
-        exact_median, (line_a, row_a, _a), (line_b, row_b, _b) = steps[(len(steps) - 1) // 2]
+        exact_median, (line_a, row_a, _a), (line_b, row_b, _b) = _median_step(table)
         median = float(exact_median)
         if median > BENCH_MAX_MEDIAN_STEPS * period_s:
             # The unit is the column's, not a row's: the header line, with a step as found.
@@ -1171,24 +1198,41 @@ def bench_rows(path: Path, target_column: str = BENCH_TARGET,
     return table
 
 
+def _median_step(table: list[Any]) -> tuple[Fraction, Any, Any]:
+    """A bench CSV's (``bench_rows``' table, two rows at least) median step between rows, as
+    written, with the two rows it is between."""
+    steps = sorted(((b[2] - a[2], a, b) for a, b in zip(table[1:], table[2:])),
+                   key=lambda step: step[0])
+    return steps[(len(steps) - 1) // 2]
+
+
+def bench_median_step(table: list[Any]) -> float:
+    """A bench CSV's usual row step (s): the median, 0 for a single row."""
+    return float(_median_step(table)[0]) if len(table) > 2 else 0.0
+
+
 def count_steps(recording: Path, tree: Any, codec: C.Codec,
                 channel: Optional[str] = None, cut: Optional[list[str]] = None,
-                holes: Optional[list[Holes]] = None) -> int:
+                holes: Optional[list[Hole]] = None) -> int:
     """How many control periods the recording holds; reads (and so checks) all of it. With
     ``cut``, a bus log cut short is read as far as it is whole (``read_log_frames``); with
-    ``holes`` (a list), it gets a bus log's :class:`Holes` (``check_spacing``), if any."""
+    ``holes`` (a list), it gets the recording's holes (``find_holes``: a bus log's
+    ``check_spacing``, a bench CSV's at its median row step), if any."""
+    period_s = tree.firmware.control_period_s
     if recording.suffix.lower() in LOG_SUFFIXES:
-        period_s = tree.firmware.control_period_s
         stamps = [(step.t_s, step.where) for step in read_bus_log(
             recording, codec, with_inputs=False, channel=channel, period_s=period_s, cut=cut)]
-        steps = len(stamps)
         found = check_spacing(recording, stamps, period_s)
-        if found is not None and holes is not None:
-            holes.append(found)
-        if steps == 0:
+        if not stamps:
             on = f" on channel {channel} (--log-channel)" if channel is not None else ""
             raise UserError(f"no SENSOR_ADC frame{on} in it: nothing to replay", str(recording))
-        return steps
-    period_s = tree.firmware.control_period_s
-    return sum(held for _i, held in bench_schedule(bench_rows(recording, period_s=period_s),
-                                                   period_s))
+    else:
+        rows = bench_rows(recording, period_s=period_s)
+        first = rows[1][2]
+        rows_at = [(float(t - first), f"{recording}:{line}") for line, _row, t in rows[1:]]
+        found = find_holes(rows_at, bench_median_step(rows))
+    if holes is not None:
+        holes.extend(found)
+    if recording.suffix.lower() in LOG_SUFFIXES:
+        return len(stamps)
+    return sum(held for _i, held in bench_schedule(rows, period_s))

@@ -37,10 +37,11 @@ from .node_procs import NodeInterrupted, NodesNotStarted
 from .outdir import clear
 from .recorder import BusLog, SignalRecorder, write_json
 from .report import duration_note as report_duration_note
-from .report import fault_list, fault_names, interrupted_note, plot_after, timeout_lines
-from .recordings import (BENCH_TARGET, LOG_SUFFIXES, Holes, Recorded, RecordedStatus,
-                         Step, bench_unread_columns, count_steps, read_bench_csv,
-                         read_bus_log, replay_unread)
+from .report import (fault_list, fault_names, format_seconds, interrupted_note, plot_after,
+                     timeout_lines)
+from .recordings import (BENCH_TARGET, LOG_SUFFIXES, Hole, Holes, Recorded, RecordedStatus,
+                         Step, bench_unread_columns, count_steps, holes_summary,
+                         read_bench_csv, read_bus_log, replay_unread)
 from .params import parse_assignment
 from .schedule import send_every
 from .scenario import DEFAULT_SCENARIO, Scenario, ride_record, scenario_ref
@@ -212,6 +213,9 @@ class ReplayNode:
         #: row without one), and the first one's time and place (``Step.where``).
         self.commands_missing = 0
         self.first_missing: Optional[tuple[float, str]] = None
+        #: The first and the last step replayed, in the recording's time.
+        self.first_t_s: Optional[float] = None
+        self.last_t_s: Optional[float] = None
         self.compared = self.matched = self.identical = 0
         self.first_difference_s: Optional[float] = None
         self.max_difference_a = 0.0
@@ -374,6 +378,8 @@ class ReplayNode:
         self._next_period()
 
     def _next_period(self) -> None:
+        self.last_t_s = self.t_s
+        self.first_t_s = self.t_s if self.first_t_s is None else self.first_t_s
         self.step_index += 1
         self._advance()
 
@@ -472,7 +478,7 @@ def replay(recording: Path, scenario: Scenario, out_dir: Path,
     period = tree.firmware.control_period_s
     is_log = recording.suffix.lower() in LOG_SUFFIXES
     cut: list[str] = []  # a bus log cut short (its writer killed): read as far as it is whole
-    holes: list[Holes] = []  # a bus log's holes (check_spacing)
+    holes: list[Hole] = []  # the recording's holes (recordings.find_holes)
     try:
         total = count_steps(recording, tree, codec, log_channel, cut=cut, holes=holes)
     except KeyboardInterrupt:
@@ -482,7 +488,7 @@ def replay(recording: Path, scenario: Scenario, out_dir: Path,
         # summary.json saying so.
         summary = _summary("interrupted", recording, scenario, is_log, log_channel, bus, period,
                            None, {})
-        _recording_figures(summary, duration_s, cut, holes,
+        _recording_figures(summary, duration_s, cut, holes_summary(holes, is_log),
                            None if duration_s is None
                            else report_duration_note(duration_s, period, "replay"),
                            bus, is_log, recording, target_column)
@@ -539,7 +545,11 @@ def replay(recording: Path, scenario: Scenario, out_dir: Path,
                 firmware_report = bus.firmware_report()
             summary = _summary(status, recording, scenario, is_log, log_channel, bus, period,
                                node, firmware_report)
-            _recording_figures(summary, requested_s, cut, holes, duration_note, bus, is_log,
+            # the holes in what was replayed (a --duration or Ctrl-C may stop before one)
+            replayed = [h for h in holes if node.last_t_s is not None
+                        and h.until_s <= node.last_t_s + 1e-9]
+            _recording_figures(summary, requested_s, cut, holes_summary(replayed, is_log),
+                               duration_note, bus, is_log,
                                recording, target_column)
             summary["notes"] = replay_notes(summary)
             write_json(out_dir / "summary.json", summary)
@@ -554,7 +564,7 @@ CHECK_INTERRUPTED = "interrupted while checking the recording, before the first 
 
 
 def _recording_figures(summary: dict[str, Any], requested_s: Optional[float], cut: list[str],
-                       holes: list[Holes], duration_note: Optional[str],
+                       holes: Optional[Holes], duration_note: Optional[str],
                        bus: Optional["BusFirmware"], is_log: bool, recording: Path,
                        target_column: str) -> None:
     """What every replay's summary.json says of its recording beside the replay's figures:
@@ -563,10 +573,10 @@ def _recording_figures(summary: dict[str, Any], requested_s: Optional[float], cu
     end, how the firmware node ended, a bench CSV's unread columns."""
     summary["duration_requested_s"] = None if requested_s is None else round(requested_s, 6)
     summary["recording_truncated"] = cut[0] if cut else None
-    summary["recording_holes"] = holes[0].note if holes else None
-    summary["recording_hole_count"] = holes[0].hole_count if holes else 0
-    summary["longest_recording_hole_s"] = holes[0].longest_s if holes else None
-    summary["longest_recording_hole_from_s"] = holes[0].longest_from_s if holes else None
+    summary["recording_holes"] = holes.note if holes else None
+    summary["recording_hole_count"] = holes.hole_count if holes else 0
+    summary["longest_recording_hole_s"] = holes.longest_s if holes else None
+    summary["longest_recording_hole_from_s"] = holes.longest_from_s if holes else None
     summary["duration_note"] = duration_note
     if bus is not None and bus.node_exits:
         summary["node_exits"] = bus.node_exits
@@ -620,6 +630,12 @@ def _summary(status: str, recording: Path, scenario: Scenario, is_log: bool,
         "external_firmware": bus is not None and bus.external,
         "steps": steps,
         "duration_s": us(steps * period),
+        # The recording's time those steps replayed: from the first step's to the last one's,
+        # and its period (a bus log's holes make it longer than duration_s: the firmware
+        # steps once per SENSOR_ADC, so it sees no hole).
+        "recording_span_s": (us(node.last_t_s - node.first_t_s + period)
+                             if node and node.last_t_s is not None
+                             and node.first_t_s is not None else None),
         "commands_compared": compared,
         "commands_matching": matched,
         "commands_differing": compared - matched,
@@ -678,7 +694,8 @@ def format_summary(summary: dict[str, Any], out_dir: Path) -> str:
              f"  firmware  {summary['firmware']}",
              *([f"  note      the recording is {summary['recording_truncated']}"]
                if summary.get("recording_truncated") else []),
-             f"  steps     {summary['steps']} ({summary['duration_s']:.1f} s), fault bits seen "
+             f"  steps     {summary['steps']} ({summary['duration_s']:.1f} s{_span(summary)}), "
+             f"fault bits seen "
              f"0x{summary['fault_bits_seen']:03x}"
              + fault_names(summary["fault_bits_seen"], " ({})") + _fault_steps(summary),
              *timeout_lines(summary.get("input_timeouts"))]
@@ -747,6 +764,17 @@ def format_summary(summary: dict[str, Any], out_dir: Path) -> str:
                if (out_dir / n).is_file()]
     lines.append(f"  wrote     {out_dir}/ ({', '.join(written) or 'nothing'})")
     return "\n".join(lines)
+
+
+def _span(summary: dict[str, Any]) -> str:
+    """The ``steps`` line's word on the recording's time those steps replayed, where holes
+    in it make that longer than the steps (a bus log's: the firmware sees no hole)."""
+    span, steps_s = summary.get("recording_span_s"), summary["duration_s"]
+    if not summary.get("recording_hole_count") or span is None or span == steps_s:
+        return ""
+    n = summary["recording_hole_count"]
+    return (f"; {format_seconds(span)} s of the recording, with "
+            f"{'its hole' if n == 1 else f'its {n} holes'}")
 
 
 def missing_commands(summary: dict[str, Any]) -> str:

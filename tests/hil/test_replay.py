@@ -1253,3 +1253,56 @@ def test_the_length_asked_is_the_duration_given_and_a_rounded_one_is_noted(sil_b
     out = tmp_path / "whole"
     assert main(["replay", str(sil_bus_log), "--out", str(out), "--no-progress"]) == 0
     assert summary(out)["duration_requested_s"] == 2.0 and summary(out)["notes"] == []
+
+
+def test_a_bus_logs_hole_shows_in_the_length_figures_and_only_where_it_is_replayed(
+        sil_bus_log, tmp_path, capsys):
+    """A half-second hole: "steps 1000 (2.0 s)" and duration_s 2.0 while replay.csv ran to
+    2.5 s of the recording, which said nowhere how long a stretch of it was replayed. And a
+    --duration that stops before the hole noted it all the same."""
+    log = shifted_log(sil_bus_log, tmp_path, 1500, 0.5)
+    out = tmp_path / "replay"
+    assert main(["replay", str(log), "--out", str(out), "--no-progress"]) == 0
+    s = summary(out)
+    assert s["duration_s"] == 2.0 and 2.499 < s["recording_span_s"] < 2.503
+    with (out / "replay.csv").open() as f:
+        rows = list(csv.DictReader(f))
+    assert s["recording_span_s"] == pytest.approx(
+        float(rows[-1]["t_s"]) - float(rows[0]["t_s"]) + 0.002, abs=2e-6)
+    assert (f"  steps     1000 (2.0 s; {s['recording_span_s']:g} s of the recording, with its "
+            "hole), " in capsys.readouterr().out)
+    out = tmp_path / "before"
+    assert main(["replay", str(log), "--duration", "0.5", "--out", str(out),
+                 "--no-progress"]) == 0
+    s = summary(out)
+    assert s["recording_hole_count"] == 0 and s["recording_holes"] is None and s["notes"] == []
+    assert "of the recording" not in capsys.readouterr().out
+
+
+def test_a_bench_csvs_hole_is_noted_by_the_bus_logs_rule(tmp_path, capsys):
+    """Rows every 10 ms with a 2 s jump replayed with no word (recording_hole_count 0), where
+    a bus log's hole of over 50 periods is noted: a hole is a gap of more than 50 of the
+    recording's usual steps (a bench CSV's: its median row step), so 10 ms rows with none
+    missing have none."""
+    def bench_csv(name, jump):
+        path = tmp_path / name
+        rows = [f"{t / 100 + (2.0 if jump and t >= 50 else 0):.2f},833,1390,1111,833,65535,662,"
+                "662" for t in range(100)]
+        path.write_text("\n".join([COUNTS_HEADER, *rows]) + "\n")
+        return path
+
+    out = tmp_path / "even"
+    assert main(["replay", str(bench_csv("even.csv", False)), "--out", str(out),
+                 "--no-progress"]) == 0
+    assert summary(out)["recording_hole_count"] == 0 and summary(out)["notes"] == []
+    out = tmp_path / "jump"
+    path = bench_csv("jump.csv", True)
+    assert main(["replay", str(path), "--out", str(out), "--no-progress"]) == 0
+    s = summary(out)
+    assert s["recording_hole_count"] == 1 and s["longest_recording_hole_s"] == 2.01
+    assert s["longest_recording_hole_from_s"] == 0.49
+    note = ("the recording's rows have a hole: 2.010000 s between two, from 0.490000 s after "
+            f"its first row ({path}:51); the replay holds the row before a hole through it, as "
+            "it holds every row until the next")
+    assert s["recording_holes"] == note and s["notes"] == [note]
+    assert f"  note      {note}" in capsys.readouterr().out
