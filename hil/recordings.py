@@ -1198,6 +1198,21 @@ def bench_rows(path: Path, target_column: str = BENCH_TARGET,
     return table
 
 
+def _channels_hint(path: Path, codec: C.Codec) -> str:
+    """The channels a bus log has this DBC's frames on, as the error's end (the several-buses
+    error names them so): ``; this DBC's frames are on channels can0, can1: replay one with
+    --log-channel can0 or --log-channel can1``."""
+    channels: list[str] = []
+    for _stamp, on, msg, _where in read_log_frames(path, cut=[]):
+        if codec.frame_of(msg) is not None and on not in channels:
+            channels.append(on)
+    if not channels:
+        return "; it has no frame of this DBC on any channel"
+    options = " or ".join(f"--log-channel {c}" for c in channels)
+    return (f"; this DBC's frames are on channel{'s' * (len(channels) > 1)} "
+            f"{', '.join(channels)}: replay {'one' if len(channels) > 1 else 'it'} with {options}")
+
+
 def _median_step(table: list[Any]) -> tuple[Fraction, Any, Any]:
     """A bench CSV's (``bench_rows``' table, two rows at least) median step between rows, as
     written, with the two rows it is between."""
@@ -1225,7 +1240,9 @@ def count_steps(recording: Path, tree: Any, codec: C.Codec,
         found = check_spacing(recording, stamps, period_s)
         if not stamps:
             on = f" on channel {channel} (--log-channel)" if channel is not None else ""
-            raise UserError(f"no SENSOR_ADC frame{on} in it: nothing to replay", str(recording))
+            raise UserError(f"no SENSOR_ADC frame{on} in it: nothing to replay"
+                            + (_channels_hint(recording, codec) if channel is not None else ""),
+                            str(recording))
     else:
         rows = bench_rows(recording, period_s=period_s)
         first = rows[1][2]

@@ -446,6 +446,14 @@ def test_a_log_of_two_buses_is_refused_unless_log_channel_picks_one(tmp_path, ca
     s = replayed(tmp_path, capsys, log, "--log-channel", "can0")
     assert s["steps"] == STEPS and s["log_channel"] == "can0"
     assert replayed(tmp_path, capsys, log, "--log-channel", "can1")["steps"] == 5
+    # a channel the log does not have: the ones it has, named as the several-buses error does
+    # (it said "no SENSOR_ADC frame on channel can7 ... nothing to replay" alone)
+    code, out = replay(tmp_path, log, "--log-channel", "can7")
+    err = capsys.readouterr().err.strip()
+    assert code == 2 and not out.exists() and len(err.splitlines()) == 1
+    assert err.endswith("bus.log: no SENSOR_ADC frame on channel can7 (--log-channel) in it: "
+                        "nothing to replay; this DBC's frames are on channels can0, can1: "
+                        "replay one with --log-channel can0 or --log-channel can1")
 
     asc, at = asc_lines(tmp_path)
     asc[at] = asc[at].replace(" 1  110 ", " 2  110 ")
