@@ -694,7 +694,7 @@ def format_summary(summary: dict[str, Any], out_dir: Path) -> str:
              f"  firmware  {summary['firmware']}",
              *([f"  note      the recording is {summary['recording_truncated']}"]
                if summary.get("recording_truncated") else []),
-             f"  steps     {summary['steps']} ({summary['duration_s']:.1f} s{_span(summary)}), "
+             f"  steps     {summary['steps']} ({format_seconds(summary['duration_s'])} s{_span(summary)}), "
              f"fault bits seen "
              f"0x{summary['fault_bits_seen']:03x}"
              + fault_names(summary["fault_bits_seen"], " ({})") + _fault_steps(summary),

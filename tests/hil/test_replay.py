@@ -1306,3 +1306,11 @@ def test_a_bench_csvs_hole_is_noted_by_the_bus_logs_rule(tmp_path, capsys):
             "it holds every row until the next")
     assert s["recording_holes"] == note and s["notes"] == [note]
     assert f"  note      {note}" in capsys.readouterr().out
+
+
+def test_a_short_replays_length_is_printed_with_the_digits_it_needs(sil_bus_log, tmp_path,
+                                                                    capsys):
+    """--duration 0.002 printed "steps 1 (0.0 s)"; run and sil print 0.002 s."""
+    assert main(["replay", str(sil_bus_log), "--duration", "0.002", "--out",
+                 str(tmp_path / "r"), "--no-progress"]) == 0
+    assert "  steps     1 (0.002 s), " in capsys.readouterr().out
