@@ -25,7 +25,7 @@ from .outdir import check_can_create, choose_out_dir
 from . import interrupts
 from .interrupts import (exit_status, hang_up_on_broken_pipe, interrupted_status,
                          signals_request_stop, terminate_as_interrupt)
-from .recorder import record_rate_hz, write_json
+from .recorder import LOG_FILES, record_rate_hz, write_json
 from .params import refuse_repeated
 
 EPILOG_NODE_BUS = """bus options:
@@ -476,6 +476,10 @@ def build_parser() -> argparse.ArgumentParser:
                      help="a bus log of several buses (candump -L any, a two-channel ASC or "
                           "BLF): replay the DBC's frames of this channel (candump: the "
                           "interface, e.g. can0; ASC, BLF: its number, 1, 2, ...)")
+    rep.add_argument("--bus-log", nargs="?", const="candump", default="candump",
+                     choices=tuple(LOG_FILES), metavar="FORMAT", dest="log_format",
+                     help="the replayed session's log format, as run's: candump -L text "
+                          "(bus.log, the default), Vector ASC (bus.asc) or BLF (bus.blf)")
     rep.add_argument("--check", action="store_true",
                      help="exit 1 when any recorded command, or a bus log's firmware state "
                           "or fault bits (FW_STATUS), differs from the replayed one")
@@ -890,7 +894,7 @@ def cmd_replay(args: argparse.Namespace) -> int:
                                   desc="replaying", verb="replayed")
     try:
         summary = replay(recording, scenario, out, progress, args.duration, bus, column,
-                         args.log_channel)
+                         args.log_channel, args.log_format)
     except UserError:
         # A bad recording leaves no partial output (an empty --out given in advance stays), nor
         # the folders made for it (outdir.release: runs/ where this made it).

@@ -35,7 +35,7 @@ from .nodes import FirmwareNode, Frame, LinkStats, firmware_refusal, ride_steps
 from .interrupts import no_interrupts
 from .node_procs import NodeInterrupted, NodesNotStarted
 from .outdir import clear
-from .recorder import BusLog, SignalRecorder, write_json
+from .recorder import LOG_FILES, BusLog, SignalRecorder, write_json
 from .report import duration_note as report_duration_note
 from .report import (fault_list, fault_names, format_seconds, interrupted_note, plot_after,
                      timeout_lines)
@@ -181,7 +181,8 @@ class ReplayNode:
 
     def __init__(self, steps: Iterator[Step], steps_total: int, codec: C.Codec, period_s: float,
                  out_dir: Path, status_every: int = 1,
-                 outputs: Optional[Callable[[], Optional[Outputs]]] = None) -> None:
+                 outputs: Optional[Callable[[], Optional[Outputs]]] = None,
+                 log_file: str = "bus.log") -> None:
         self.codec = codec
         self.period_s = period_s
         self.steps_total = steps_total
@@ -191,7 +192,7 @@ class ReplayNode:
         self._advance()
         self.stats = LinkStats()
         self.recorder = SignalRecorder(out_dir / "replay.csv", COLUMNS)
-        self.log = BusLog(out_dir / "bus.log", period_s, lockstep=False, schedule={}, order=())
+        self.log = BusLog(out_dir / log_file, period_s, lockstep=False, schedule={}, order=())
         # The replayed session's times are the recording's, from its first frame (a bench
         # CSV's: the step's number times the period), counted from the whole wall-clock second
         # the replay starts at (a date for log2asc and the like; summary.json's
@@ -467,12 +468,13 @@ def replay(recording: Path, scenario: Scenario, out_dir: Path,
            duration_s: Optional[float] = None,
            bus: Optional["BusFirmware"] = None,
            target_column: str = BENCH_TARGET,
-           log_channel: Optional[str] = None) -> dict[str, Any]:
+           log_channel: Optional[str] = None, log_format: str = "candump") -> dict[str, Any]:
     """Replay ``recording`` (at most its first ``duration_s``) into the firmware of
     ``scenario``'s vehicle and write ``out_dir``. With ``bus`` (a ``BusFirmware``), the
     recording goes onto that bus in lock-step and a firmware node there answers; without, the
     firmware node runs in this process (``loops.run_sil``). ``log_channel``: the bus log's
-    channel to replay, for a log of several buses."""
+    channel to replay, for a log of several buses; ``log_format``: the replayed session's log
+    (``recorder.LOG_FILES``: bus.log, bus.asc or bus.blf)."""
     codec = C.Codec()
     tree = scenario.tree
     period = tree.firmware.control_period_s
@@ -513,7 +515,8 @@ def replay(recording: Path, scenario: Scenario, out_dir: Path,
     firmware = FirmwareNode(scenario, codec) if bus is None else None
     node = ReplayNode(steps, total, codec, period, out_dir,
                       send_every(codec, C.FW_STATUS, period),
-                      outputs=None if firmware is None else lambda: firmware.last_output)
+                      outputs=None if firmware is None else lambda: firmware.last_output,
+                      log_file=LOG_FILES[log_format])
     firmware_report: dict[str, Any] = {}
     status = "failed"  # until the replay ends one of the ways below
     not_started: Optional[NodesNotStarted] = None
@@ -760,8 +763,8 @@ def format_summary(summary: dict[str, Any], out_dir: Path) -> str:
         lines.append(f"  realtime  {summary['steps_unanswered']} periods before the first answer, "
                      f"{summary['deadline_misses']} deadline misses")
     lines += [f"  note      {note}" for note in summary.get("notes", [])]
-    written = [n for n in ("summary.json", "replay.csv", "bus.log", "replay.png", "firmware.json")
-               if (out_dir / n).is_file()]
+    written = [n for n in ("summary.json", "replay.csv", *LOG_FILES.values(), "replay.png",
+                           "firmware.json") if (out_dir / n).is_file()]
     lines.append(f"  wrote     {out_dir}/ ({', '.join(written) or 'nothing'})")
     return "\n".join(lines)
 

@@ -1314,3 +1314,19 @@ def test_a_short_replays_length_is_printed_with_the_digits_it_needs(sil_bus_log,
     assert main(["replay", str(sil_bus_log), "--duration", "0.002", "--out",
                  str(tmp_path / "r"), "--no-progress"]) == 0
     assert "  steps     1 (0.002 s), " in capsys.readouterr().out
+
+
+@pytest.mark.parametrize("fmt", ["asc", "blf"])
+def test_a_replay_writes_its_session_as_asc_or_blf_as_run_and_sil_do(sil_bus_log, tmp_path,
+                                                                      capsys, fmt):
+    """--bus-log asc|blf, as run and sil take it: the replayed session as bus.asc / bus.blf
+    (it could only be bus.log), which replays bit for bit again."""
+    out = tmp_path / "replay"
+    assert main(["replay", str(sil_bus_log), "--bus-log", fmt, "--out", str(out),
+                 "--no-progress"]) == 0
+    assert f"replay.csv, bus.{fmt}, replay.png)" in capsys.readouterr().out
+    assert not (out / "bus.log").exists()
+    again = tmp_path / "again"
+    assert main(["replay", str(out / f"bus.{fmt}"), "--check", "--scenario", "m365-urban",
+                 "--out", str(again), "--no-progress"]) == 0
+    assert summary(again)["commands_byte_identical"] == 1000
