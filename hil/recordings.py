@@ -91,29 +91,40 @@ BENCH_RANGES = {
 
 
 class Recorded(NamedTuple):
+    """A period's recorded command (a bus log's ESC_CMD, a bench CSV row's command columns)."""
+
     motor_current_cmd_a: float
     supercap_switch: bool
     supercap_current_cmd_a: float
     data: Optional[bytes]  # the recorded ESC_CMD's payload (bus logs only)
-    #: The firmware's FW_STATUS of the same period (it comes just before the ESC_CMD), as
-    #: (state, fault_bits); None where the period has none (a bus log sends one every few
-    #: periods), it failed its CRC, or the recording cannot have one (a bench CSV).
-    status: Optional[tuple[int, int]] = None
-    #: That FW_STATUS's alive counter: its place in the firmware's own sequence of statuses.
-    status_counter: Optional[int] = None
     #: False where the recorded ESC_CMD fails its CRC: its fields are nothing trustworthy to
-    #: compare with (``status`` still is, if the period has one that passes its own).
+    #: compare with.
     crc_ok: bool = True
-    #: The period's recorded FW_STATUS failed its CRC (``status`` is None: not compared).
-    status_crc_failed: bool = False
+
+
+class RecordedStatus(NamedTuple):
+    """A bus log period's recorded FW_STATUS (it comes just before the period's ESC_CMD, and
+    is the period's whether or not that ESC_CMD was recorded whole)."""
+
+    state: int
+    fault_bits: int
+    #: Its alive counter: its place in the firmware's own sequence of statuses.
+    counter: int
+    #: False where it fails its CRC: nothing to compare, counted as such.
+    crc_ok: bool = True
 
 
 class Step(NamedTuple):
     t_s: float
     inputs: list[Frame]  # what the firmware received before stepping, trigger last
+    #: The recorded command in answer; None where the period has none (a bus log's ESC_CMD
+    #: lost or malformed, a bench CSV row without one, or no command columns at all).
     recorded: Optional[Recorded]
-    where: str = ""  # a bus log's: where its SENSOR_ADC is (``file:line``, ``file: frame n``)
-
+    #: Where the period is: a bus log's SENSOR_ADC (``file:line``, ``file: frame n``), a bench
+    #: CSV's row (``file:line``).
+    where: str = ""
+    #: The period's recorded FW_STATUS, if it has one (a bus log sends one every few periods).
+    status: Optional[RecordedStatus] = None
 
 
 class LogFrame(NamedTuple):
@@ -272,7 +283,7 @@ def read_bus_log(path: Path, codec: C.Codec, with_inputs: bool = True,
                                                C.SPEED_TARGET, C.HIL_CTRL)}
     adc_id, cmd_id, ctrl_id, status_id = (codec.ids[C.SENSOR_ADC], codec.ids[C.ESC_CMD],
                                           codec.ids[C.HIL_CTRL], codec.ids[C.FW_STATUS])
-    status: Optional[C.FwStatus] = None  # the period's recorded FW_STATUS, if any
+    status: Optional[RecordedStatus] = None  # the period's recorded FW_STATUS, if any
     length = {codec.ids[name]: m.length for name, m in codec.messages.items()}
     first_on: dict[str, str] = {}  # channel: where its first DBC frame is
     for stamp, on, msg, where in read_log_frames(path, cut=cut):
@@ -295,10 +306,9 @@ def read_bus_log(path: Path, codec: C.Codec, with_inputs: bool = True,
         well_formed = len(frame[1]) == length.get(frame[0], -1)
         if msg.arbitration_id == cmd_id:
             if pending is not None and well_formed:  # a malformed one answers nothing
-                yield Step(pending[0], pending[1], _recorded_cmd(codec, frame, status)
-                           if with_inputs else None, pending[2])
-                pending = None
-            status = None
+                yield Step(pending[0], pending[1], _recorded_cmd(codec, frame)
+                           if with_inputs else None, pending[2], status)
+                pending, status = None, None
             continue
         if msg.arbitration_id == status_id:
             if pending is not None and with_inputs:
@@ -315,13 +325,13 @@ def read_bus_log(path: Path, codec: C.Codec, with_inputs: bool = True,
         if msg.arbitration_id == adc_id and well_formed:
             # A malformed SENSOR_ADC goes to the firmware as recorded (it ignores it, as
             # on the bus) but triggers no step: the firmware would not answer it.
-            if pending is not None:  # the previous step had no recorded answer
-                yield Step(pending[0], pending[1], None, pending[2])
+            if pending is not None:  # the previous step had no recorded answer (its status
+                yield Step(pending[0], pending[1], None, pending[2], status)  # is still its)
             pending = (stamp - t0, inputs, where)
             status = None
             inputs = []
     if pending is not None:
-        yield Step(pending[0], pending[1], None, pending[2])
+        yield Step(pending[0], pending[1], None, pending[2], status)
 
 
 def log_channel(msg: can.Message, path: Path) -> str:
@@ -768,9 +778,10 @@ def _check_start_period(codec: C.Codec, frame: Frame, period_s: float, where: st
                         + _period_hint(record.period_us, period_s), where)
 
 
-#: A bus log's SENSOR_ADC frames further apart than this many control periods are a hole in
-#: the log (a capture that stopped a while): the replay steps once per SENSOR_ADC, so the
-#: firmware sees none of it, the frames either side one period apart; the summary notes it.
+#: A recording's steps further apart than this many of its usual steps are a hole in it (a
+#: capture or logger that stopped a while; ``find_holes``): a bus log's SENSOR_ADC frames
+#: come a control period apart, a bench CSV's rows its median row step apart. The summary
+#: notes each kind's holes (``holes_summary``).
 LOG_HOLE_PERIODS = 50
 #: The SENSOR_ADC spacings averaged per stretch for the period check: enough to smooth the
 #: frames' varying offsets within their periods (a real-time capture's jitter, a driver that
@@ -778,9 +789,18 @@ LOG_HOLE_PERIODS = 50
 SPACING_STRETCH = 50
 
 
+class Hole(NamedTuple):
+    """One hole in a recording (``find_holes``): its length, where it starts (s from the
+    recording's start; the SENSOR_ADC or row before it, ``file:line``) and ends (s)."""
+    gap_s: float
+    from_s: float
+    where: str
+    until_s: float
+
+
 class Holes(NamedTuple):
-    """A bus log's holes (``check_spacing``): how many, the longest and where it starts (s from
-    the log's first frame; its file and line), and the note that says so."""
+    """A recording's holes (``holes_summary``): how many, the longest and where it starts (s
+    from the recording's start; its file and line), and the note that says so."""
     hole_count: int
     longest_s: float
     longest_from_s: float
@@ -788,18 +808,47 @@ class Holes(NamedTuple):
     note: str
 
 
-def check_spacing(path: Path, steps: list[tuple[float, str]], period_s: float
-                  ) -> Optional[Holes]:
+def find_holes(points: list[tuple[float, str]], usual_s: float) -> list[Hole]:
+    """The one rule for a recording's holes: two of its steps (``points``: a bus log's
+    SENSOR_ADC frames, a bench CSV's rows, as (s from its start, where)) more than
+    ``LOG_HOLE_PERIODS`` times ``usual_s``, its usual step, apart."""
+    return [Hole(b[0] - a[0], a[0], a[1], b[0]) for a, b in zip(points, points[1:])
+            if b[0] - a[0] > LOG_HOLE_PERIODS * usual_s]
+
+
+def holes_summary(holes: list[Hole], bus_log: bool) -> Optional[Holes]:
+    """What the summary says of a recording's ``holes`` (``find_holes``), None for none: a
+    bus log's steps are its SENSOR_ADC frames, so the firmware sees no hole; a bench CSV's
+    periods go on through one, its row before held."""
+    if not holes:
+        return None
+    longest = max(holes, key=lambda h: h.gap_s)
+    first = holes[0]
+    many = (f"{len(holes)} holes, the first at {first.from_s:.6f} s ({first.where}), the "
+            "longest " if len(holes) > 1 else "a hole: ")
+    if bus_log:
+        note = (f"the recording's SENSOR_ADC frames have {many}{longest.gap_s:.6f} s between "
+                f"two, from {longest.from_s:.6f} s after the log's first frame "
+                f"({longest.where}); the firmware steps once per SENSOR_ADC, so in the replay "
+                "the frames either side of a hole are one control period apart")
+    else:
+        note = (f"the recording's rows have {many}{longest.gap_s:.6f} s between two, from "
+                f"{longest.from_s:.6f} s after its first row ({longest.where}); the replay "
+                "holds the row before a hole through it, as it holds every row until the next")
+    return Holes(len(holes), round(longest.gap_s, 6), round(longest.from_s, 6), longest.where,
+                 note)
+
+
+def check_spacing(path: Path, steps: list[tuple[float, str]], period_s: float) -> list[Hole]:
     """A bus log's SENSOR_ADC frames (``steps``: their times and where each is) must come about
     one control period apart. Two more than ``BENCH_MAX_GAP_S`` apart (the bench CSV's limit)
     are refused at the second's line: a hole in the log, or a clock in other units. The period
     is the median over stretches of ``SPACING_STRETCH`` spacings of their mean (a median, so a
     hole does not read as another period; of means, as the frames sit at varying offsets within
-    their periods), holes left out, within ``PERIOD_TOLERANCE``. Returns a note on the holes
-    longer than ``LOG_HOLE_PERIODS`` periods (None: none), which replay as one period each, as
-    :class:`Holes`."""
+    their periods), holes left out, within ``PERIOD_TOLERANCE``. Returns the log's holes
+    (``find_holes``, at the control period), which replay as one period each."""
     if len(steps) < 2:
-        return None
+        return []
     gaps = [(b[0] - a[0], a, b) for a, b in zip(steps, steps[1:])]
     for gap, (t_a, where_a), (t_b, where_b) in gaps:
         if gap > BENCH_MAX_GAP_S:
@@ -808,7 +857,6 @@ def check_spacing(path: Path, steps: list[tuple[float, str]], period_s: float
                             f"more than {BENCH_MAX_GAP_S:g} s apart are a hole in the log (or a "
                             "clock not in seconds): replay the parts either side on their own",
                             where_b)
-    holes = [(gap, a) for gap, a, _b in gaps if gap > LOG_HOLE_PERIODS * period_s]
     spacings = [gap for gap, _a, _b in gaps if gap <= LOG_HOLE_PERIODS * period_s] \
         or [gap for gap, _a, _b in gaps]
     means = sorted(math.fsum(spacings[k:k + SPACING_STRETCH]) / len(spacings[k:k + SPACING_STRETCH])
@@ -819,17 +867,7 @@ def check_spacing(path: Path, steps: list[tuple[float, str]], period_s: float
         raise UserError(f"field timestamp: its SENSOR_ADC frames are {spacing_us} us apart (the "
                         f"median of their spacing over stretches of {SPACING_STRETCH} frames); "
                         + _period_hint(spacing_us, period_s), str(path))
-    if not holes:
-        return None
-    gap, (t_s, where) = max(holes, key=lambda h: h[0])
-    first = holes[0][1]
-    many = (f"{len(holes)} holes, the first at {first[0]:.6f} s ({first[1]}), the longest "
-            if len(holes) > 1 else "a hole: ")
-    note = (f"the recording's SENSOR_ADC frames have {many}{gap:.6f} s between two, from "
-            f"{t_s:.6f} s after the log's first frame ({where}); the firmware steps once per "
-            "SENSOR_ADC, so in the replay the frames either side of a hole are one control "
-            "period apart")
-    return Holes(len(holes), round(gap, 6), round(t_s, 6), where, note)
+    return find_holes(steps, period_s)
 
 
 def _is_clear_faults(codec: C.Codec, frame: Frame) -> bool:
@@ -839,25 +877,20 @@ def _is_clear_faults(codec: C.Codec, frame: Frame) -> bool:
                               and record.command == C.CMD_CLEAR_FAULTS)
 
 
-def _recorded_cmd(codec: C.Codec, frame: Frame,
-                  status: Optional[C.FwStatus] = None) -> Recorded:
-    """A recorded ESC_CMD and the period's FW_STATUS (``_recorded_status``) before it. Either
-    may fail its CRC: it is then marked (``crc_ok``, ``status_crc_failed``), not compared."""
+def _recorded_cmd(codec: C.Codec, frame: Frame) -> Recorded:
+    """A recorded ESC_CMD; one failing its CRC is marked (``crc_ok``), not compared."""
     rec = codec.decode(*frame)
     assert isinstance(rec, C.EscCmd)  # the caller checked its id and length
-    good = status if status is not None and status.crc_ok else None
     return Recorded(rec.motor_current_cmd_a, rec.supercap_switch_closed,
-                    rec.supercap_current_cmd_a, frame[1],
-                    (good.state, good.fault_bits) if good is not None else None,
-                    good.counter if good is not None else None, rec.crc_ok,
-                    status is not None and not status.crc_ok)
+                    rec.supercap_current_cmd_a, frame[1], rec.crc_ok)
 
 
-def _recorded_status(codec: C.Codec, frame: Frame) -> Optional[C.FwStatus]:
-    """A recorded FW_STATUS, decoded; None if it is malformed (its CRC ``_recorded_cmd``
-    judges)."""
+def _recorded_status(codec: C.Codec, frame: Frame) -> Optional[RecordedStatus]:
+    """A recorded FW_STATUS; None if it is malformed (one failing its CRC is marked)."""
     rec = codec.decode(*frame)
-    return rec if isinstance(rec, C.FwStatus) else None
+    if not isinstance(rec, C.FwStatus):
+        return None
+    return RecordedStatus(rec.state, rec.fault_bits, rec.counter, rec.crc_ok)
 
 
 #: The plant parameters a replay reads (``_Sensing``: a bench CSV's physical values turned into
@@ -931,7 +964,7 @@ def read_bench_csv(path: Path, tree: Any, codec: C.Codec,
     current = (i for i, held in bench_schedule(rows, period) for _ in range(held))
     for k, i in enumerate(current):
         t = k * period
-        _, row, _t = rows[i]
+        line, row, _t = rows[i]
         # each input's counts as given, else from its physical value (BENCH_INPUTS' order)
         counts = [row[c] if c in row
                   else sensing.adc(j, row[p]) if j < 4
@@ -954,7 +987,7 @@ def read_bench_csv(path: Path, tree: Any, codec: C.Codec,
         if all(c in row for c in BENCH_COMMANDS):
             recorded = Recorded(row["motor_current_cmd_a"], bool(row["supercap_switch"]),
                                 row["supercap_current_cmd_a"], None)
-        yield Step(t, frames, recorded)
+        yield Step(t, frames, recorded, f"{path}:{line}")
 
 
 def bench_schedule(table: list[Any], period_s: float) -> list[tuple[int, int]]:
@@ -1153,8 +1186,7 @@ def bench_rows(path: Path, target_column: str = BENCH_TARGET,
     if len(table) < 2:
         raise UserError("no data rows", str(path))
     if period_s is not None and len(table) > 2:
-        steps = sorted((b[2] - a[2], a, b) for a, b in zip(table[1:], table[2:]))
-        exact_median, (line_a, row_a, _a), (line_b, row_b, _b) = steps[(len(steps) - 1) // 2]
+        exact_median, (line_a, row_a, _a), (line_b, row_b, _b) = _median_step(table)
         median = float(exact_median)
         if median > BENCH_MAX_MEDIAN_STEPS * period_s:
             # The unit is the column's, not a row's: the header line, with a step as found.
@@ -1166,24 +1198,58 @@ def bench_rows(path: Path, target_column: str = BENCH_TARGET,
     return table
 
 
+def _channels_hint(path: Path, codec: C.Codec) -> str:
+    """The channels a bus log has this DBC's frames on, as the error's end (the several-buses
+    error names them so): ``; this DBC's frames are on channels can0, can1: replay one with
+    --log-channel can0 or --log-channel can1``."""
+    channels: list[str] = []
+    for _stamp, on, msg, _where in read_log_frames(path, cut=[]):
+        if codec.frame_of(msg) is not None and on not in channels:
+            channels.append(on)
+    if not channels:
+        return "; it has no frame of this DBC on any channel"
+    options = " or ".join(f"--log-channel {c}" for c in channels)
+    return (f"; this DBC's frames are on channel{'s' * (len(channels) > 1)} "
+            f"{', '.join(channels)}: replay {'one' if len(channels) > 1 else 'it'} with {options}")
+
+
+def _median_step(table: list[Any]) -> tuple[Fraction, Any, Any]:
+    """A bench CSV's (``bench_rows``' table, two rows at least) median step between rows, as
+    written, with the two rows it is between."""
+    steps = sorted(((b[2] - a[2], a, b) for a, b in zip(table[1:], table[2:])),
+                   key=lambda step: step[0])
+    return steps[(len(steps) - 1) // 2]
+
+
+def bench_median_step(table: list[Any]) -> float:
+    """A bench CSV's usual row step (s): the median, 0 for a single row."""
+    return float(_median_step(table)[0]) if len(table) > 2 else 0.0
+
+
 def count_steps(recording: Path, tree: Any, codec: C.Codec,
                 channel: Optional[str] = None, cut: Optional[list[str]] = None,
-                holes: Optional[list[Holes]] = None) -> int:
+                holes: Optional[list[Hole]] = None) -> int:
     """How many control periods the recording holds; reads (and so checks) all of it. With
     ``cut``, a bus log cut short is read as far as it is whole (``read_log_frames``); with
-    ``holes`` (a list), it gets a bus log's :class:`Holes` (``check_spacing``), if any."""
+    ``holes`` (a list), it gets the recording's holes (``find_holes``: a bus log's
+    ``check_spacing``, a bench CSV's at its median row step), if any."""
+    period_s = tree.firmware.control_period_s
     if recording.suffix.lower() in LOG_SUFFIXES:
-        period_s = tree.firmware.control_period_s
         stamps = [(step.t_s, step.where) for step in read_bus_log(
             recording, codec, with_inputs=False, channel=channel, period_s=period_s, cut=cut)]
-        steps = len(stamps)
         found = check_spacing(recording, stamps, period_s)
-        if found is not None and holes is not None:
-            holes.append(found)
-        if steps == 0:
+        if not stamps:
             on = f" on channel {channel} (--log-channel)" if channel is not None else ""
-            raise UserError(f"no SENSOR_ADC frame{on} in it: nothing to replay", str(recording))
-        return steps
-    period_s = tree.firmware.control_period_s
-    return sum(held for _i, held in bench_schedule(bench_rows(recording, period_s=period_s),
-                                                   period_s))
+            raise UserError(f"no SENSOR_ADC frame{on} in it: nothing to replay"
+                            + (_channels_hint(recording, codec) if channel is not None else ""),
+                            str(recording))
+    else:
+        rows = bench_rows(recording, period_s=period_s)
+        first = rows[1][2]
+        rows_at = [(float(t - first), f"{recording}:{line}") for line, _row, t in rows[1:]]
+        found = find_holes(rows_at, bench_median_step(rows))
+    if holes is not None:
+        holes.extend(found)
+    if recording.suffix.lower() in LOG_SUFFIXES:
+        return len(stamps)
+    return sum(held for _i, held in bench_schedule(rows, period_s))

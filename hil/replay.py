@@ -31,15 +31,17 @@ from firmware.io import Outputs
 from . import codec as C
 from . import loops
 from .errors import UserError
-from .nodes import FirmwareNode, Frame, LinkStats, firmware_refusal
+from .nodes import FirmwareNode, Frame, LinkStats, firmware_refusal, ride_steps
 from .interrupts import no_interrupts
 from .node_procs import NodeInterrupted, NodesNotStarted
 from .outdir import clear
-from .recorder import BusLog, SignalRecorder, write_json
-from .report import fault_list, fault_names, interrupted_note, plot_after, timeout_lines
-from .recordings import (BENCH_TARGET, LOG_SUFFIXES, Holes, Recorded, Step,
-                         bench_unread_columns, count_steps, read_bench_csv, read_bus_log,
-                         replay_unread)
+from .recorder import LOG_FILES, BusLog, SignalRecorder, write_json
+from .report import duration_note as report_duration_note
+from .report import (fault_list, fault_names, format_seconds, interrupted_note, plot_after,
+                     timeout_lines)
+from .recordings import (BENCH_TARGET, LOG_SUFFIXES, Hole, Holes, Recorded, RecordedStatus,
+                         Step, bench_unread_columns, count_steps, holes_summary,
+                         read_bench_csv, read_bus_log, replay_unread)
 from .params import parse_assignment
 from .schedule import send_every
 from .scenario import DEFAULT_SCENARIO, Scenario, ride_record, scenario_ref
@@ -179,7 +181,8 @@ class ReplayNode:
 
     def __init__(self, steps: Iterator[Step], steps_total: int, codec: C.Codec, period_s: float,
                  out_dir: Path, status_every: int = 1,
-                 outputs: Optional[Callable[[], Optional[Outputs]]] = None) -> None:
+                 outputs: Optional[Callable[[], Optional[Outputs]]] = None,
+                 log_file: str = "bus.log") -> None:
         self.codec = codec
         self.period_s = period_s
         self.steps_total = steps_total
@@ -189,7 +192,7 @@ class ReplayNode:
         self._advance()
         self.stats = LinkStats()
         self.recorder = SignalRecorder(out_dir / "replay.csv", COLUMNS)
-        self.log = BusLog(out_dir / "bus.log", period_s, lockstep=False, schedule={}, order=())
+        self.log = BusLog(out_dir / log_file, period_s, lockstep=False, schedule={}, order=())
         # The replayed session's times are the recording's, from its first frame (a bench
         # CSV's: the step's number times the period), counted from the whole wall-clock second
         # the replay starts at (a date for log2asc and the like; summary.json's
@@ -207,6 +210,13 @@ class ReplayNode:
         self.status_shifted = 0  # pairs whose replayed status came in another period
         self.status_crc_failed = 0  # recorded FW_STATUS failing their CRC: not compared
         self.commands_crc_failed = 0  # recorded ESC_CMD failing their CRC: not compared
+        #: Steps with no recorded command (a bus log's ESC_CMD lost or malformed, a bench CSV
+        #: row without one), and the first one's time and place (``Step.where``).
+        self.commands_missing = 0
+        self.first_missing: Optional[tuple[float, str]] = None
+        #: The first and the last step replayed, in the recording's time.
+        self.first_t_s: Optional[float] = None
+        self.last_t_s: Optional[float] = None
         self.compared = self.matched = self.identical = 0
         self.first_difference_s: Optional[float] = None
         self.max_difference_a = 0.0
@@ -248,9 +258,8 @@ class ReplayNode:
         the session on the bus: START at the first step's time, before its frames, STOP a
         microsecond after the last frame; counted as sent (``link.sent``), as the firmware
         counts it received."""
-        stamp = self.log_start_s + self.t_s
-        if self._last_stamp is not None:
-            stamp = max(stamp, self._last_stamp + 1e-6)
+        stamp = (self.log_start_s + self.t_s if self._last_stamp is None  # START
+                 else self._last_stamp + 1e-6)  # STOP, however far the replay got
         self._write(stamp, frame_id, data)
         self.stats.sent += 1
 
@@ -311,14 +320,20 @@ class ReplayNode:
         out = self._outputs() if self._outputs is not None else None
         if out is not None:  # this step's, not the last FW_STATUS's
             self.state, self.fault_bits = out.state, out.fault_bits
-        rec = self._step.recorded
-        if rec is not None and self.mode != "realtime":
+        rec, status = self._step.recorded, self._step.status
+        if status is not None and self.mode != "realtime":
             # (paced by two clocks, a real-time replay's statuses are not compared: the
-            # commands are, the latest against the recorded)
-            self.status_crc_failed += rec.status_crc_failed
-            if rec.status is not None and rec.status_counter is not None:
-                self.statuses.recorded(self.t_s, rec.status, rec.status_counter,
-                                       self.step_index)
+            # commands are, the latest against the recorded). A period's status is compared
+            # whether or not its ESC_CMD was recorded.
+            if not status.crc_ok:
+                self.status_crc_failed += 1
+            else:
+                self.statuses.recorded(self.t_s, (status.state, status.fault_bits),
+                                       status.counter, self.step_index)
+        if rec is None:  # no recorded command: lost, malformed, a row without one
+            self.commands_missing += 1
+            if self.first_missing is None:
+                self.first_missing = (self.t_s, self._step.where)
         if rec is not None and not rec.crc_ok:
             # a recorded ESC_CMD failing its CRC: nothing trustworthy to compare with
             self.commands_crc_failed += 1
@@ -330,7 +345,7 @@ class ReplayNode:
                                  "", self._switch_cell(rec), math.nan,
                                  rec.supercap_current_cmd_a if rec else math.nan, self.state,
                                  self.fault_bits, "", "", self._brake_light(rec),
-                                 *self._status_cells(rec)])
+                                 *self._status_cells(status)])
             self._next_period()
             return
         cmd, data = self.cmd
@@ -360,10 +375,12 @@ class ReplayNode:
             int(cmd.supercap_switch_closed), self._switch_cell(rec),
             cmd.supercap_current_cmd_a, rec.supercap_current_cmd_a if rec else math.nan,
             self.state, self.fault_bits, match, int(cmd.brake_light), brake,
-            *self._status_cells(rec)])
+            *self._status_cells(status)])
         self._next_period()
 
     def _next_period(self) -> None:
+        self.last_t_s = self.t_s
+        self.first_t_s = self.t_s if self.first_t_s is None else self.first_t_s
         self.step_index += 1
         self._advance()
 
@@ -373,9 +390,11 @@ class ReplayNode:
         return int(rec.supercap_switch) if rec is not None and rec.crc_ok else ""
 
     @staticmethod
-    def _status_cells(rec: Optional[Recorded]) -> tuple[Any, Any]:
-        """replay.csv's recorded_state, recorded_fault_bits: blank where the period has none."""
-        return rec.status if rec is not None and rec.status is not None else ("", "")
+    def _status_cells(status: Optional[RecordedStatus]) -> tuple[Any, Any]:
+        """replay.csv's recorded_state, recorded_fault_bits: blank where the period has none
+        (or one failing its CRC)."""
+        return ((status.state, status.fault_bits) if status is not None and status.crc_ok
+                else ("", ""))
 
     def _brake_light(self, rec: Optional[Recorded]) -> Any:
         """The recorded ESC_CMD's brake light (1, 0), "" where the recording has none."""
@@ -449,18 +468,19 @@ def replay(recording: Path, scenario: Scenario, out_dir: Path,
            duration_s: Optional[float] = None,
            bus: Optional["BusFirmware"] = None,
            target_column: str = BENCH_TARGET,
-           log_channel: Optional[str] = None) -> dict[str, Any]:
+           log_channel: Optional[str] = None, log_format: str = "candump") -> dict[str, Any]:
     """Replay ``recording`` (at most its first ``duration_s``) into the firmware of
     ``scenario``'s vehicle and write ``out_dir``. With ``bus`` (a ``BusFirmware``), the
     recording goes onto that bus in lock-step and a firmware node there answers; without, the
     firmware node runs in this process (``loops.run_sil``). ``log_channel``: the bus log's
-    channel to replay, for a log of several buses."""
+    channel to replay, for a log of several buses; ``log_format``: the replayed session's log
+    (``recorder.LOG_FILES``: bus.log, bus.asc or bus.blf)."""
     codec = C.Codec()
     tree = scenario.tree
     period = tree.firmware.control_period_s
     is_log = recording.suffix.lower() in LOG_SUFFIXES
     cut: list[str] = []  # a bus log cut short (its writer killed): read as far as it is whole
-    holes: list[Holes] = []  # a bus log's holes (check_spacing)
+    holes: list[Hole] = []  # the recording's holes (recordings.find_holes)
     try:
         total = count_steps(recording, tree, codec, log_channel, cut=cut, holes=holes)
     except KeyboardInterrupt:
@@ -470,24 +490,33 @@ def replay(recording: Path, scenario: Scenario, out_dir: Path,
         # summary.json saying so.
         summary = _summary("interrupted", recording, scenario, is_log, log_channel, bus, period,
                            None, {})
-        _recording_figures(summary, duration_s, cut, holes, None, bus, is_log, recording,
-                           target_column)
+        _recording_figures(summary, duration_s, cut, holes_summary(holes, is_log),
+                           None if duration_s is None
+                           else report_duration_note(duration_s, period, "replay"),
+                           bus, is_log, recording, target_column)
         summary["notes"] = [CHECK_INTERRUPTED, *replay_notes(summary, interrupted=False)]
         write_json(out_dir / "summary.json", summary)
         return summary
     duration_note = None
+    requested_s = total * period  # the recording's length, or the --duration given
     if duration_s is not None:
-        if round(duration_s / period) > total:  # as run and sil say a --duration past a ride's
+        requested_s = duration_s
+        # As run and sil say a --duration past their ride's end, or of no whole number of
+        # control periods (the nearest is replayed, as they ride it).
+        if ride_steps(duration_s, period) > total:
             duration_note = (f"--duration {duration_s:g} s is longer than the recording's "
                              f"{round(total * period, 6):g} s: it replays all of it")
-        total = min(total, max(1, round(duration_s / period)))
+        else:
+            duration_note = report_duration_note(duration_s, period, "replay")
+        total = min(total, ride_steps(duration_s, period))
     steps = (read_bus_log(recording, codec, channel=log_channel, cut=[]) if is_log
              else read_bench_csv(recording, tree, codec, target_column))
     # In process, replay.csv's state and fault bits are the controller's of every step.
     firmware = FirmwareNode(scenario, codec) if bus is None else None
     node = ReplayNode(steps, total, codec, period, out_dir,
                       send_every(codec, C.FW_STATUS, period),
-                      outputs=None if firmware is None else lambda: firmware.last_output)
+                      outputs=None if firmware is None else lambda: firmware.last_output,
+                      log_file=LOG_FILES[log_format])
     firmware_report: dict[str, Any] = {}
     status = "failed"  # until the replay ends one of the ways below
     not_started: Optional[NodesNotStarted] = None
@@ -519,7 +548,11 @@ def replay(recording: Path, scenario: Scenario, out_dir: Path,
                 firmware_report = bus.firmware_report()
             summary = _summary(status, recording, scenario, is_log, log_channel, bus, period,
                                node, firmware_report)
-            _recording_figures(summary, total * period, cut, holes, duration_note, bus, is_log,
+            # the holes in what was replayed (a --duration or Ctrl-C may stop before one)
+            replayed = [h for h in holes if node.last_t_s is not None
+                        and h.until_s <= node.last_t_s + 1e-9]
+            _recording_figures(summary, requested_s, cut, holes_summary(replayed, is_log),
+                               duration_note, bus, is_log,
                                recording, target_column)
             summary["notes"] = replay_notes(summary)
             write_json(out_dir / "summary.json", summary)
@@ -534,7 +567,7 @@ CHECK_INTERRUPTED = "interrupted while checking the recording, before the first 
 
 
 def _recording_figures(summary: dict[str, Any], requested_s: Optional[float], cut: list[str],
-                       holes: list[Holes], duration_note: Optional[str],
+                       holes: Optional[Holes], duration_note: Optional[str],
                        bus: Optional["BusFirmware"], is_log: bool, recording: Path,
                        target_column: str) -> None:
     """What every replay's summary.json says of its recording beside the replay's figures:
@@ -543,10 +576,10 @@ def _recording_figures(summary: dict[str, Any], requested_s: Optional[float], cu
     end, how the firmware node ended, a bench CSV's unread columns."""
     summary["duration_requested_s"] = None if requested_s is None else round(requested_s, 6)
     summary["recording_truncated"] = cut[0] if cut else None
-    summary["recording_holes"] = holes[0].note if holes else None
-    summary["recording_hole_count"] = holes[0].hole_count if holes else 0
-    summary["longest_recording_hole_s"] = holes[0].longest_s if holes else None
-    summary["longest_recording_hole_from_s"] = holes[0].longest_from_s if holes else None
+    summary["recording_holes"] = holes.note if holes else None
+    summary["recording_hole_count"] = holes.hole_count if holes else 0
+    summary["longest_recording_hole_s"] = holes.longest_s if holes else None
+    summary["longest_recording_hole_from_s"] = holes.longest_from_s if holes else None
     summary["duration_note"] = duration_note
     if bus is not None and bus.node_exits:
         summary["node_exits"] = bus.node_exits
@@ -600,12 +633,25 @@ def _summary(status: str, recording: Path, scenario: Scenario, is_log: bool,
         "external_firmware": bus is not None and bus.external,
         "steps": steps,
         "duration_s": us(steps * period),
+        # The recording's time those steps replayed: from the first step's to the last one's,
+        # and its period (a bus log's holes make it longer than duration_s: the firmware
+        # steps once per SENSOR_ADC, so it sees no hole).
+        "recording_span_s": (us(node.last_t_s - node.first_t_s + period)
+                             if node and node.last_t_s is not None
+                             and node.first_t_s is not None else None),
         "commands_compared": compared,
         "commands_matching": matched,
         "commands_differing": compared - matched,
         "commands_byte_identical": (node.identical if node else 0) if is_log else None,
         # recorded ESC_CMD failing their CRC, not compared (nothing trustworthy in them)
         "commands_crc_failed": node.commands_crc_failed if node else 0,
+        # steps with no recorded command (a bus log's ESC_CMD lost or malformed, a bench CSV
+        # row without one), not compared; the first one's time and where it is
+        "commands_missing": node.commands_missing if node else 0,
+        "first_command_missing_s": us(node.first_missing[0]) if node and node.first_missing
+        else None,
+        "first_command_missing_where": node.first_missing[1] if node and node.first_missing
+        else None,
         "first_difference_s": us(node.first_difference_s if node else None),
         "max_current_difference_a": node.max_difference_a if node else 0.0,
         "fields": fields,
@@ -651,7 +697,8 @@ def format_summary(summary: dict[str, Any], out_dir: Path) -> str:
              f"  firmware  {summary['firmware']}",
              *([f"  note      the recording is {summary['recording_truncated']}"]
                if summary.get("recording_truncated") else []),
-             f"  steps     {summary['steps']} ({summary['duration_s']:.1f} s), fault bits seen "
+             f"  steps     {summary['steps']} ({format_seconds(summary['duration_s'])} s{_span(summary)}), "
+             f"fault bits seen "
              f"0x{summary['fault_bits_seen']:03x}"
              + fault_names(summary["fault_bits_seen"], " ({})") + _fault_steps(summary),
              *timeout_lines(summary.get("input_timeouts"))]
@@ -678,6 +725,8 @@ def format_summary(summary: dict[str, Any], out_dir: Path) -> str:
                      f"{summary['max_current_difference_a']:.2f} A")
         if summary.get("commands_crc_failed"):
             line += f"; {summary['commands_crc_failed']} failing their CRC, not compared"
+        if summary.get("commands_missing"):
+            line += "; " + missing_commands(summary)
         lines.append(line)
         status = [f"{summary[key]} {text}" for key, text in (
             ("status_shifted", "a period or more apart (paired by alive counter)"),
@@ -714,10 +763,33 @@ def format_summary(summary: dict[str, Any], out_dir: Path) -> str:
         lines.append(f"  realtime  {summary['steps_unanswered']} periods before the first answer, "
                      f"{summary['deadline_misses']} deadline misses")
     lines += [f"  note      {note}" for note in summary.get("notes", [])]
-    written = [n for n in ("summary.json", "replay.csv", "bus.log", "replay.png", "firmware.json")
-               if (out_dir / n).is_file()]
+    written = [n for n in ("summary.json", "replay.csv", *LOG_FILES.values(), "replay.png",
+                           "firmware.json") if (out_dir / n).is_file()]
     lines.append(f"  wrote     {out_dir}/ ({', '.join(written) or 'nothing'})")
     return "\n".join(lines)
+
+
+def _span(summary: dict[str, Any]) -> str:
+    """The ``steps`` line's word on the recording's time those steps replayed, where holes
+    in it make that longer than the steps (a bus log's: the firmware sees no hole)."""
+    span, steps_s = summary.get("recording_span_s"), summary["duration_s"]
+    if not summary.get("recording_hole_count") or span is None or span == steps_s:
+        return ""
+    n = summary["recording_hole_count"]
+    return (f"; {format_seconds(span)} s of the recording, with "
+            f"{'its hole' if n == 1 else f'its {n} holes'}")
+
+
+def missing_commands(summary: dict[str, Any]) -> str:
+    """The steps with no recorded command, for the ``commands`` line: how many, and the
+    first's time and place (``1 step with no recorded command (lost or malformed), the first
+    at 1.0000 s (lost.log:1648), not compared``)."""
+    n = summary["commands_missing"]
+    why = ("an ESC_CMD lost or malformed" if summary["kind"] == "bus log"
+           else "a row with a command cell empty")
+    return (f"{n} step{'s' * (n != 1)} with no recorded command ({why}), the first at "
+            f"{_at(summary['first_command_missing_s'])} "
+            f"({summary['first_command_missing_where']}), not compared")
 
 
 def _at(t_s: float) -> str:

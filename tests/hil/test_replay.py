@@ -1006,6 +1006,12 @@ def test_a_virtual_replay_writes_the_firmware_report_and_logs_its_start_and_stop
              for ln in (out / "bus.log").read_text().splitlines()
              if f" {codec.ids[C.HIL_CTRL]:03X}#" in ln)]
     assert [c.command for c in ctrl] == [C.CMD_START, C.CMD_STOP]
+    # START at the first step's time, STOP a microsecond after the last frame (it was
+    # stamped at steps x period: 2.000000 after a last ESC_CMD at 1.998211)
+    stamps = [float(ln.split()[0].strip("()")) for ln in
+              (out / "bus.log").read_text().splitlines()]
+    assert stamps[0] == stamps[1]  # START, then the first step's inputs
+    assert round((stamps[-1] - stamps[-2]) * 1e6) == 1
     sent = sum(1 for ln in (out / "bus.log").read_text().splitlines()
                if int(ln.split()[2].split("#")[0], 16) not in
                (codec.ids[C.ESC_CMD], codec.ids[C.FW_STATUS]))
@@ -1170,3 +1176,157 @@ def test_a_replays_bus_log_carries_the_recordings_times_from_bus_log_start_s(sil
 
     replayed = adc_times(out / "bus.log", start)
     assert replayed == adc_times(sil_bus_log)[:len(replayed)] and len(replayed) == 100
+
+
+@pytest.mark.parametrize("how", ["lost", "malformed"])
+def test_a_lost_or_malformed_recorded_command_is_counted_and_its_status_still_compared(
+        sil_bus_log, tmp_path, capsys, how):
+    """The ESC_CMD of a period with a FW_STATUS lost (or cut to 5 bytes): the period's status
+    rode on the recorded command, so it went unchecked with it ("status 99 of 99" of 100) and
+    the step without a command was counted nowhere ("commands 999 of 999" of 1000 steps).
+    Now the status is compared on its own and the step is counted, with where it is: a note
+    on the commands line, not a failure of --check."""
+    from hil import codec as C
+
+    lines = sil_bus_log.read_text().splitlines()
+    status = frame_lines(sil_bus_log, C.FW_STATUS)[10]  # period 100's
+    cmd = next(i for i in frame_lines(sil_bus_log, C.ESC_CMD) if i > status)
+    adc = max(i for i in frame_lines(sil_bus_log, C.SENSOR_ADC) if i < status)
+    if how == "lost":
+        log = edited_log(sil_bus_log, tmp_path, drop=[cmd])
+    else:
+        head, data = lines[cmd].rsplit("#", 1)
+        lines[cmd] = f"{head}#{data.split()[0][:10]} R"
+        log = tmp_path / "edited.log"
+        log.write_text("\n".join(lines) + "\n")
+    out = tmp_path / "replay"
+    assert main(["replay", str(log), "--check", "--out", str(out), "--no-progress"]) == 0
+    s = summary(out)
+    assert s["steps"] == 1000 and s["commands_compared"] == s["commands_matching"] == 999
+    assert (s["status_compared"], s["status_differing"]) == (100, 0)
+    assert s["commands_missing"] == 1 and s["first_command_missing_s"] == pytest.approx(0.2, abs=1e-3)
+    assert s["first_command_missing_where"] == f"{log}:{adc + 1}"
+    assert (f"; 1 step with no recorded command (an ESC_CMD lost or malformed), the first at "
+            f"{s['first_command_missing_s']:.4f} s ({log}:{adc + 1}), not compared"
+            in capsys.readouterr().out)
+    with (out / "replay.csv").open() as f:
+        row = list(csv.DictReader(f))[100]
+    assert row["match"] == "" and row["recorded_state"] != ""
+
+
+def test_a_bench_row_with_an_empty_command_cell_is_counted_as_not_compared(tmp_path, capsys):
+    """A row with motor_current_cmd_a empty has no recorded command: its periods were left
+    out of the comparison without a word ("1491 of 1491 agree" of 1496 steps), while an empty
+    input cell is refused. They are counted as a bus log's lost ESC_CMD is, with the row."""
+    csv_path = tmp_path / "bench.csv"
+    rows = [COUNTS_HEADER + ",motor_current_cmd_a,supercap_switch,supercap_current_cmd_a"] + \
+        [f"{t / 100:.2f},833,1390,1111,833,65535,662,662,{'' if t == 10 else 0},0,0"
+         for t in range(21)]
+    csv_path.write_text("\n".join(rows) + "\n")
+    out = tmp_path / "replay"
+    assert main(["replay", str(csv_path), "--out", str(out), "--no-progress"]) == 0
+    s = summary(out)
+    assert s["steps"] == 101 and s["commands_compared"] == 96 and s["commands_missing"] == 5
+    assert s["first_command_missing_s"] == 0.1
+    assert s["first_command_missing_where"] == f"{csv_path}:12"
+    assert (f"; 5 steps with no recorded command (a row with a command cell empty), the first "
+            f"at 0.1000 s ({csv_path}:12), not compared" in capsys.readouterr().out)
+
+
+def test_the_length_asked_is_the_duration_given_and_a_rounded_one_is_noted(sil_bus_log,
+                                                                           tmp_path):
+    """--duration 3 on a 2 s log wrote duration_requested_s 2.0, where README says "the
+    recording's, or its --duration"; --duration 1.0011 replayed 501 periods with
+    duration_requested_s 1.002 and no word, where run and sil note the rounded length."""
+    out = tmp_path / "longer"
+    assert main(["replay", str(sil_bus_log), "--duration", "3", "--out", str(out),
+                 "--no-progress"]) == 0
+    assert (summary(out)["duration_requested_s"], summary(out)["duration_s"]) == (3.0, 2.0)
+    out = tmp_path / "rounded"
+    assert main(["replay", str(sil_bus_log), "--duration", "1.0011", "--out", str(out),
+                 "--no-progress"]) == 0
+    s = summary(out)
+    assert (s["steps"], s["duration_s"], s["duration_requested_s"]) == (501, 1.002, 1.0011)
+    note = ("duration 1.0011 s is no whole number of control periods (0.002 s): the replay "
+            "is 501 periods, 1.002 s")
+    assert s["duration_note"] == note and s["notes"] == [note]
+    out = tmp_path / "whole"
+    assert main(["replay", str(sil_bus_log), "--out", str(out), "--no-progress"]) == 0
+    assert summary(out)["duration_requested_s"] == 2.0 and summary(out)["notes"] == []
+
+
+def test_a_bus_logs_hole_shows_in_the_length_figures_and_only_where_it_is_replayed(
+        sil_bus_log, tmp_path, capsys):
+    """A half-second hole: "steps 1000 (2.0 s)" and duration_s 2.0 while replay.csv ran to
+    2.5 s of the recording, which said nowhere how long a stretch of it was replayed. And a
+    --duration that stops before the hole noted it all the same."""
+    log = shifted_log(sil_bus_log, tmp_path, 1500, 0.5)
+    out = tmp_path / "replay"
+    assert main(["replay", str(log), "--out", str(out), "--no-progress"]) == 0
+    s = summary(out)
+    assert s["duration_s"] == 2.0 and 2.499 < s["recording_span_s"] < 2.503
+    with (out / "replay.csv").open() as f:
+        rows = list(csv.DictReader(f))
+    assert s["recording_span_s"] == pytest.approx(
+        float(rows[-1]["t_s"]) - float(rows[0]["t_s"]) + 0.002, abs=2e-6)
+    assert (f"  steps     1000 (2.0 s; {s['recording_span_s']:g} s of the recording, with its "
+            "hole), " in capsys.readouterr().out)
+    out = tmp_path / "before"
+    assert main(["replay", str(log), "--duration", "0.5", "--out", str(out),
+                 "--no-progress"]) == 0
+    s = summary(out)
+    assert s["recording_hole_count"] == 0 and s["recording_holes"] is None and s["notes"] == []
+    assert "of the recording" not in capsys.readouterr().out
+
+
+def test_a_bench_csvs_hole_is_noted_by_the_bus_logs_rule(tmp_path, capsys):
+    """Rows every 10 ms with a 2 s jump replayed with no word (recording_hole_count 0), where
+    a bus log's hole of over 50 periods is noted: a hole is a gap of more than 50 of the
+    recording's usual steps (a bench CSV's: its median row step), so 10 ms rows with none
+    missing have none."""
+    def bench_csv(name, jump):
+        path = tmp_path / name
+        rows = [f"{t / 100 + (2.0 if jump and t >= 50 else 0):.2f},833,1390,1111,833,65535,662,"
+                "662" for t in range(100)]
+        path.write_text("\n".join([COUNTS_HEADER, *rows]) + "\n")
+        return path
+
+    out = tmp_path / "even"
+    assert main(["replay", str(bench_csv("even.csv", False)), "--out", str(out),
+                 "--no-progress"]) == 0
+    assert summary(out)["recording_hole_count"] == 0 and summary(out)["notes"] == []
+    out = tmp_path / "jump"
+    path = bench_csv("jump.csv", True)
+    assert main(["replay", str(path), "--out", str(out), "--no-progress"]) == 0
+    s = summary(out)
+    assert s["recording_hole_count"] == 1 and s["longest_recording_hole_s"] == 2.01
+    assert s["longest_recording_hole_from_s"] == 0.49
+    note = ("the recording's rows have a hole: 2.010000 s between two, from 0.490000 s after "
+            f"its first row ({path}:51); the replay holds the row before a hole through it, as "
+            "it holds every row until the next")
+    assert s["recording_holes"] == note and s["notes"] == [note]
+    assert f"  note      {note}" in capsys.readouterr().out
+
+
+def test_a_short_replays_length_is_printed_with_the_digits_it_needs(sil_bus_log, tmp_path,
+                                                                    capsys):
+    """--duration 0.002 printed "steps 1 (0.0 s)"; run and sil print 0.002 s."""
+    assert main(["replay", str(sil_bus_log), "--duration", "0.002", "--out",
+                 str(tmp_path / "r"), "--no-progress"]) == 0
+    assert "  steps     1 (0.002 s), " in capsys.readouterr().out
+
+
+@pytest.mark.parametrize("fmt", ["asc", "blf"])
+def test_a_replay_writes_its_session_as_asc_or_blf_as_run_and_sil_do(sil_bus_log, tmp_path,
+                                                                      capsys, fmt):
+    """--bus-log asc|blf, as run and sil take it: the replayed session as bus.asc / bus.blf
+    (it could only be bus.log), which replays bit for bit again."""
+    out = tmp_path / "replay"
+    assert main(["replay", str(sil_bus_log), "--bus-log", fmt, "--out", str(out),
+                 "--no-progress"]) == 0
+    assert f"replay.csv, bus.{fmt}, replay.png)" in capsys.readouterr().out
+    assert not (out / "bus.log").exists()
+    again = tmp_path / "again"
+    assert main(["replay", str(out / f"bus.{fmt}"), "--check", "--scenario", "m365-urban",
+                 "--out", str(again), "--no-progress"]) == 0
+    assert summary(again)["commands_byte_identical"] == 1000
