@@ -5,8 +5,8 @@ once per ``firmware.split_mode`` with it (the DC/DC strategies with ``plant.bank
 returns one row per case; ``main()`` prints them as a table. The rides are a sweep's cases
 (``hil.sweep.run_cases``: one worker process each, the same figures); the battery current is
 sampled every control period (positive = discharging; the peak is of its magnitude). Stopped
-(Ctrl-C, SIGTERM), it keeps the rides that finished, as a sweep does. ``--set``, ``--vehicle``,
-``--seed`` and ``--jobs`` mean what they mean to a sweep; ``--out`` writes a sweep's files
+(Ctrl-C, SIGTERM), it keeps the rides that finished, as a sweep does. ``--set`` (a bank parameter's
+to the bank cases alone), ``--vehicle``, ``--seed`` and ``--jobs`` mean what they mean to a sweep; ``--out`` writes a sweep's files
 (split.csv a row per ride as it finishes, then summary.json).
 """
 
@@ -47,6 +47,9 @@ class SplitReport(NamedTuple):
 #: The parameters split-report's cases set: a --set of one is refused (the cases would
 #: override it, or it would undo what a case compares).
 CASE_PARAMS = ("plant.bank.enabled", "firmware.split_mode", "plant.bank.coupling")
+#: The bank's parameters: a --set of one applies to the cases with the bank; the no-bank case
+#: rides without it (its unread-parameter check would refuse it there).
+BANK_PREFIX = "plant.bank."
 
 
 def split_report(duration_s: Optional[float] = 60.0, scenario: str = DEFAULT_SCENARIO,
@@ -59,7 +62,7 @@ def split_report(duration_s: Optional[float] = 60.0, scenario: str = DEFAULT_SCE
     """One row for the no-bank case, then one per split mode with the vehicle's bank switched
     on (``duration_s`` None: the scenario's own length); ``progress(done, total)`` after each
     ride. ``overrides`` (``--set``), ``seed`` and ``vehicle`` apply to every case, as in a
-    sweep. Every case is checked first (UserError: an unknown scenario, a bad duration or
+    sweep, but for a bank parameter's (``BANK_PREFIX``), which the no-bank case does not ride. Every case is checked first (UserError: an unknown scenario, a bad duration or
     --set, a study layout that has no scooter bank to split with). With ``out_dir``, split.csv
     gets a row as each ride finishes and summary.json follows (a sweep's writers). Stopped, it
     keeps the rows that finished (``sweep.ride_cases``, as a sweep does); a ride that fails
@@ -72,14 +75,17 @@ def split_report(duration_s: Optional[float] = 60.0, scenario: str = DEFAULT_SCE
             raise UserError(f"--set {item}: split-report sets {name} in its cases (no bank, then "
                             "each strategy); leave it out")
     couplings = ["none"] + ["dcdc" if mode in DCDC_MODES else "passive" for mode in modes]
-    # no bank, no strategy to split with (a bankless scooter refuses any but passive)
-    cases = [Case(0, ("no bank",), base + ("plant.bank.enabled=false",
-                                           "firmware.split_mode=passive"))] + [
+    # no bank, no strategy to split with (a bankless scooter refuses any but passive); the
+    # bank's own --set (another bank size) is the bank cases', not read without the bank
+    no_bank = tuple(item for item in base if not item.partition("=")[0].strip().startswith(
+        BANK_PREFIX))
+    cases = [Case(0, ("no bank",), no_bank + ("plant.bank.enabled=false",
+                                              "firmware.split_mode=passive"))] + [
         Case(i, (mode,), base + ("plant.bank.enabled=true", f"firmware.split_mode={mode}",
                                  f"plant.bank.coupling={coupling}"))
         for i, (mode, coupling) in enumerate(zip(modes, couplings[1:]), 1)]
     # the layout first: a study plant would refuse the cases' plant.bank settings as unread
-    require_can_path(load_scenario(scenario, base, duration_s, seed, vehicle),
+    require_can_path(load_scenario(scenario, no_bank, duration_s, seed, vehicle),
                      "in split-report (its cases switch the scooter's ionistor bank on and off)",
                      vehicle)
     wall = time.perf_counter()

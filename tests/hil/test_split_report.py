@@ -155,3 +155,29 @@ def test_python_m_split_report_exits_as_the_command_does_when_interrupted(
     monkeypatch.setattr(module, "split_report",
                         lambda *a, **k: module.SplitReport([], "interrupted"))
     assert module.main(["--duration", "1"]) == status
+
+
+def test_the_help_example_rides_its_bank_set_in_the_bank_cases_only(tmp_path, capsys):
+    """`--set plant.bank.cell_capacitance_f=80` (split-report's own --help example, README's
+    larger bank) was refused, exit 2: the no-bank case rode the bank's --set with the bank
+    switched off, which the unread-parameter check refuses. The no-bank case rides without
+    the bank; the bank cases ride the larger bank."""
+    import json
+    import shlex
+
+    from hil.cli import main
+
+    with pytest.raises(SystemExit):
+        main(["split-report", "--help"])
+    text = " ".join(capsys.readouterr().out.split())
+    example = shlex.split(text.split("example: ", 1)[1])
+    assert example[:2] == ["regen-hil", "split-report"]
+    argv = example[1:]
+    argv[argv.index("--duration") + 1] = "2"
+    argv[argv.index("--out") + 1] = str(tmp_path / "split")
+    assert main([*argv, "--no-progress"]) == 0, capsys.readouterr().err
+    rows = {r["strategy"]: r for r in
+            json.loads((tmp_path / "split" / "summary.json").read_text())["rows"]}
+    plain = split_report(2.0, modes=("passive",), overrides=("firmware.lowpass_tau_s=1",))
+    assert rows["no bank"]["battery_rms_a"] == plain.rows[0].rms_a  # the bank's set unread
+    assert rows["passive"]["battery_rms_a"] != plain.rows[1].rms_a  # the larger bank ridden
