@@ -18,7 +18,7 @@ import time
 from pathlib import Path
 from typing import Callable, NamedTuple, Optional, Sequence
 
-from firmware.config import SPLIT_MODES
+from firmware.config import SPLIT_MODES, FirmwareConfig
 from firmware.split import DCDC_MODES
 
 from .errors import UserError
@@ -33,7 +33,8 @@ class SplitRow(NamedTuple):
     coupling: str  # plant bank coupling: none | passive | dcdc
     peak_a: float  # largest |battery current|
     rms_a: float
-    # reduction against the no-bank case (positive = better); None where it did not finish
+    # reduction against the no-bank case (positive = better); None where that did not finish
+    # or its figure is below the current sensor's resolution (``current_resolution_a``)
     peak_cut_pct: Optional[float]
     rms_cut_pct: Optional[float]
     faults: int  # control periods with a fault bit set
@@ -108,12 +109,15 @@ def split_report(duration_s: Optional[float] = 60.0, scenario: str = DEFAULT_SCE
     if failed is not None:
         failed.keep_traceback(out_dir)
     base_figures = figures.get(0)
+    smallest_a = current_resolution_a(scenarios[0].tree.firmware)
 
     def cut(key: str, f: Figures) -> Optional[float]:
+        """None where the no-bank figure did not finish, or is below what the firmware's
+        current sensor resolves (a standing ride's 0 A: no cut to speak of, not 0 %)."""
         if base_figures is None:
             return None
         base = _figure(base_figures, key)
-        return 100.0 * (1.0 - _figure(f, key) / base) if base > 0 else 0.0
+        return 100.0 * (1.0 - _figure(f, key) / base) if base >= smallest_a else None
 
     rows = []
     for case, coupling in zip(cases, couplings):
@@ -140,6 +144,13 @@ def split_report(duration_s: Optional[float] = 60.0, scenario: str = DEFAULT_SCE
     return SplitReport(rows, status)
 
 
+def current_resolution_a(fw: FirmwareConfig) -> float:
+    """One ADS1015 count of the battery-side ACS712, in amperes (3 mV / 66 mV/A = 0.045 A on
+    the stock front end): a no-bank current below it is no base to cut a percentage from."""
+    return (fw.ads1015_full_scale_mv / fw.ads1015_full_scale_counts /
+            fw.bus_current_sensitivity_mv_per_a)
+
+
 def _figure(figures: Figures, key: str) -> float:
     """A figure every split-report case has (a scooter ride's battery current and fault
     steps: a sweep leaves a figure blank only on a study plant, or where it is not finite)."""
@@ -153,7 +164,7 @@ def format_table(rows: list[SplitRow]) -> str:
     lines = [f"{'strategy':<12} {'coupling':<8} {'peak A':>8} {'RMS A':>8} "
              f"{'peak cut':>9} {'RMS cut':>8} {'faults':>6}"]
     def pct(x: Optional[float], width: int) -> str:
-        if x is None:  # the no-bank case did not finish: nothing to cut against
+        if x is None:  # no no-bank figure to cut against (not finished, or below a count)
             return f"{'-':>{width + 1}}"
         return f"{x if abs(x) >= 0.05 else 0.0:{width}.1f}%"  # no "-0.0 %" for a cut of nothing
 

@@ -181,3 +181,25 @@ def test_the_help_example_rides_its_bank_set_in_the_bank_cases_only(tmp_path, ca
     plain = split_report(2.0, modes=("passive",), overrides=("firmware.lowpass_tau_s=1",))
     assert rows["no bank"]["battery_rms_a"] == plain.rows[0].rms_a  # the bank's set unread
     assert rows["passive"]["battery_rms_a"] != plain.rows[1].rms_a  # the larger bank ridden
+
+
+def test_no_cut_is_given_against_a_no_bank_current_below_the_sensors_resolution(tmp_path):
+    """m365 stands for its first 2 s: the no-bank ride draws 0 A, and every cut read 0.0 %
+    (``peak_cut_pct`` 0.0) where there is nothing to cut. Below one count of the battery
+    current sensor the cut is null, printed `-`."""
+    import json
+
+    from hil.split_report import current_resolution_a
+    from hil.params import default_tree
+
+    assert current_resolution_a(default_tree().firmware) == pytest.approx(3.0 / 66.0)
+    report = split_report(2.0, vehicle="m365", modes=("soe_target",), out_dir=tmp_path)
+    base, bank = report.rows
+    assert base.peak_a < 3.0 / 66.0 and base.rms_a < 3.0 / 66.0
+    assert bank.rms_a > 3.0 / 66.0  # the bank case draws a current: a 0 % cut was wrong
+    assert [r.peak_cut_pct for r in report.rows] == [r.rms_cut_pct for r in report.rows] == [
+        None, None]
+    for line in format_table(report.rows).splitlines()[1:]:
+        assert line.split()[-3:-1] == ["-", "-"], line
+    rows = json.loads((tmp_path / "summary.json").read_text())["rows"]
+    assert [(r["peak_cut_pct"], r["rms_cut_pct"]) for r in rows] == [(None, None)] * 2
