@@ -696,8 +696,8 @@ def summary_of(scenario: str, scenarios: Sequence[Scenario], status: str, error:
                cases: int, jobs: int, wall_s: float, rows: list[dict[str, Any]],
                **extra: Any) -> dict[str, Any]:
     """summary.json of a run of cases (a sweep's, split-report's): what they rode (the
-    scenario by name and ``scenario_ref``, as a run's summary names it; the scenario's own
-    duration and seed where none was given), how far they got, every figure's
+    scenario by name and ``scenario_ref``, as a run's summary names it; the length ridden and
+    asked, :func:`ride_lengths`; the scenario's own duration and seed where none was given), how far they got, every figure's
     unit and meaning, how the rows count ``energy_recovered_wh`` (``energy_recovered_basis``,
     as a ride's summary says it: their rides' where all share it, else None and each row's
     own), the rows in case order; ``extra`` keys before the counts."""
@@ -707,7 +707,9 @@ def summary_of(scenario: str, scenarios: Sequence[Scenario], status: str, error:
             "status": status, "error": error,
             "vehicle": scenarios[0].vehicle if scenarios else None,
             "vehicle_ref": scenarios[0].vehicle_ref if scenarios else None,
-            "duration_s": scenarios[0].duration_s if scenarios else duration_s,
+            # what the cases rode, as sil's summary says it (None: a varied period or plant
+            # step rode them for different lengths), and what was asked
+            **ride_lengths(scenarios, duration_s),
             "seed": scenarios[0].seed if scenarios else seed,
             "set": list(base),
             "scenario_set": list(scenarios[0].scenario_set) if scenarios else [], **extra,
@@ -716,6 +718,34 @@ def summary_of(scenario: str, scenarios: Sequence[Scenario], status: str, error:
             "metrics": {k: {"unit": u, "meaning": m} for k, u, m in METRICS},
             "energy_recovered_basis": bases.pop() if len(bases) == 1 else None,
             "rows": rows}
+
+
+def ridden_s(sc: Scenario) -> float:
+    """The length a ride of ``sc`` takes, as its sil summary's ``duration_s`` says it: whole
+    control periods on a scooter layout (``nodes.ride_steps``), whole plant steps on a study
+    plant (``studies.phase_ride``, which steps its laws once per plant step)."""
+    from .nodes import ride_steps
+    from .report import TIME_DIGITS
+
+    if sc.tree.plant.layout == "scooter":
+        period_s = sc.tree.firmware.control_period_s
+        return round(ride_steps(sc.duration_s, period_s) * period_s, TIME_DIGITS)
+    step_s = sc.tree.plant.step_s
+    return round(int(round(sc.duration_s / step_s)) * step_s, TIME_DIGITS)
+
+
+def ride_lengths(scenarios: Sequence[Scenario], duration_s: Optional[float]
+                 ) -> dict[str, Optional[float]]:
+    """``duration_s``, the length every case rode (None where they differ), and
+    ``duration_requested_s``, the length asked (``--duration``, else the scenario's), as a sil
+    summary has them."""
+    if not scenarios:
+        return {"duration_s": duration_s, "duration_requested_s": duration_s}
+    from .report import TIME_DIGITS
+
+    lengths = {ridden_s(sc) for sc in scenarios}
+    return {"duration_s": lengths.pop() if len(lengths) == 1 else None,
+            "duration_requested_s": round(scenarios[0].duration_s, TIME_DIGITS)}
 
 
 def _common_fit(scenarios: Sequence[Scenario]) -> Optional[str]:

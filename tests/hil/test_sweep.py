@@ -831,3 +831,22 @@ def test_the_usage_shows_vary_as_required():
     out, _ = proc.communicate(timeout=120)
     usage = " ".join(out.split("\n\n", 1)[0].split())
     assert " (--vary NAME=V1,V2,... | --resume DIR)" in usage and "[--vary" not in usage
+
+
+def test_the_summary_gives_the_length_ridden_and_the_length_asked_as_sil_does(tmp_path):
+    """--duration 0.0037 rides 2 control periods, 0.004 s (the sweep's note says so), but
+    summary.json said duration_s 0.0037, where sil's says 0.004 and duration_requested_s
+    0.0037. A varied period that rides the cases for different lengths leaves it null."""
+    assert main(["sil", "--duration", "0.0037", "--out", str(tmp_path / "sil")]) == 0
+    ride = json.loads((tmp_path / "sil" / "summary.json").read_text())
+    out = tmp_path / "sweep"
+    assert main(["sweep", "--duration", "0.0037", "--vary", "firmware.kers_level=weak,strong",
+                 "--out", str(out), "--no-progress", "--jobs", "1"]) == 0
+    summary = json.loads((out / "summary.json").read_text())
+    assert (summary["duration_s"], summary["duration_requested_s"]) == (0.004, 0.0037)
+    assert (ride["duration_s"], ride["duration_requested_s"]) == (0.004, 0.0037)
+    slow = ("firmware.control_period_s=0.005", "firmware.rider_cycle_steps=2")
+    cases = [load_scenario("m365-urban", (), 0.011), load_scenario("m365-urban", slow, 0.011)]
+    assert [sweep.ridden_s(sc) for sc in cases] == [0.012, 0.01]
+    assert sweep.ride_lengths(cases, 0.011) == {"duration_s": None,
+                                                "duration_requested_s": 0.011}
