@@ -517,6 +517,9 @@ def build_parser() -> argparse.ArgumentParser:
                            "changed since")
     sw.add_argument("--jobs", type=int, default=None, metavar="N",
                     help="worker processes (default: one per core, at most one per case)")
+    sw.add_argument("--max-cases", type=int, default=None, metavar="N",
+                    help="ride up to N cases (default: 2000); a sweep of more is refused "
+                         "before its check, saying how many it has")
     sw.add_argument("--out", type=outdir.folder_arg, default=None, metavar="DIR",
                     help="output folder (default: runs/sweep-<scenario>-<timestamp>/)")
     sw.add_argument("--no-progress", action="store_true", help="no progress bar")
@@ -915,7 +918,8 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     from .progress import Stage
     from .scenario import load_scenario
     from .outdir import take_over
-    from .sweep import format_table, parse_vary, read_sweep, resume_args, sweep
+    from .sweep import (MAX_CASES, format_table, parse_vary, read_sweep, refuse_too_many,
+                        resume_args, sweep)
 
     if args.jobs is not None and args.jobs < 1:
         raise UserError(f"--jobs {args.jobs}: must be 1 or more")
@@ -929,6 +933,9 @@ def cmd_sweep(args: argparse.Namespace) -> int:
             raise UserError(f"--resume takes the sweep from {out}/summary.json; drop {given[0]}")
         if args.out is not None:
             raise UserError(f"--resume writes into {out} itself; drop --out")
+        if args.max_cases is not None:
+            raise UserError(f"--resume rides the cases the sweep in {out} started with; drop "
+                            "--max-cases")
         read_sweep(out)  # a sweep's folder, before any claim on it
         take_over(out)
         resume = read_sweep(out)  # as it stands now that it is this process's
@@ -939,13 +946,18 @@ def cmd_sweep(args: argparse.Namespace) -> int:
         scenario, overrides = args.scenario or catalogue.DEFAULT_SCENARIO, tuple(args.overrides)
         duration, seed, vehicle = args.duration, args.seed, args.vehicle
         varies = parse_vary(args.vary, overrides)
+        if args.max_cases is not None and args.max_cases < 1:
+            raise UserError(f"--max-cases {args.max_cases}: must be 1 or more")
+        refuse_too_many(varies, MAX_CASES if args.max_cases is None else args.max_cases)
         base = load_scenario(scenario, overrides, duration, seed, vehicle)
         out = choose_out_dir(args.out, f"sweep-{base.name}")
     checking = Stage(not args.no_progress, "checking cases", "checked")
     riding = Stage(not args.no_progress)
 
     def note(text: str) -> None:  # as run and sil say it, for the cases it applies to
-        print(f"regen-hil: {text}", file=sys.stderr)
+        from tqdm import tqdm
+
+        tqdm.write(f"regen-hil: {text}", file=sys.stderr)  # above a progress bar, if any
 
     try:
         summary = sweep(scenario, varies, out, overrides, duration, seed, args.jobs, riding,

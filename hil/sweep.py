@@ -384,6 +384,42 @@ def ride_cases(cases: Sequence[Case], scenarios: Sequence[Scenario], jobs: int,
 CHECK_PROGRESS_FROM = 100
 
 
+#: The most cases a sweep rides unless ``--max-cases`` allows more: three --vary lists of 20, 30
+#: and 40 values made 24,000 cases, two minutes of checking, then days of rides at a start.
+MAX_CASES = 2000
+
+
+def refuse_too_many(varies: Sequence[Vary], max_cases: int = MAX_CASES) -> None:
+    """UserError where the cases of ``varies`` (the product of their value counts) are more
+    than ``max_cases``: the count, what makes it, and how to allow it."""
+    count = math.prod(len(v.values) for v in varies)
+    if count > max_cases:
+        made = " x ".join(f"{len(v.values)} {v.name}" for v in varies)
+        raise UserError(f"--vary: {count} cases ({made}) are more than --max-cases {max_cases}"
+                        f": give --max-cases {count} to ride them all, or fewer values")
+
+
+def _about(seconds: float) -> str:
+    """A length of wall time, roughly: ``40 s``, ``12 min``, ``3 h 20 min``, ``2.5 days``."""
+    if seconds < 90:
+        return f"{max(1, round(seconds))} s"
+    if seconds < 5400:
+        return f"{round(seconds / 60)} min"
+    if seconds < 48 * 3600:
+        hours, minutes = divmod(round(seconds / 60), 60)
+        return f"{hours} h {minutes} min" if minutes else f"{hours} h"
+    return f"{seconds / 86400:.1f} days"
+
+
+def estimate_note(done: int, todo: int, jobs: int, elapsed_s: float) -> str:
+    """What the other cases will take, from the first ``done`` (one per worker), which took
+    ``elapsed_s`` of wall time: the sweep is some ``todo / jobs`` such waves."""
+    rest = todo - done
+    return (f"the first {done} case{'s' if done > 1 else ''} took {_about(elapsed_s)}: the "
+            f"other {rest} should take about {_about(elapsed_s * rest / max(1, done))} more "
+            f"on {jobs} worker{'s' if jobs > 1 else ''}")
+
+
 def default_jobs(n_cases: int) -> int:
     return max(1, min(n_cases, os.cpu_count() or 1))
 
@@ -401,7 +437,9 @@ def sweep(scenario: str, varies: Sequence[Vary], out_dir: Path, base: tuple[str,
     again and sweep.png); returns the summary. Ctrl-C keeps the finished rows (status
     "interrupted"); a case that fails ends the sweep with status "failed" and the error in the
     summary. ``note(text)`` hears, once the cases are checked and before any rides, how their
-    profile was fitted to the vehicle (``sweep_notes``). ``vehicle`` (``--vehicle``) rides in
+    profile was fitted to the vehicle (``sweep_notes``), and, once the first case per worker
+    has ridden, what the others should take (:func:`estimate_note`; a sweep of more than two
+    cases per worker). ``vehicle`` (``--vehicle``) rides in
     place of the scenario's own. ``check_progress(done, total)`` hears the check of a sweep of
     ``CHECK_PROGRESS_FROM`` cases or more, case by case; ``progress(done, total)`` the rides,
     from ``(0, total)`` as they start. The summary's ``wall_s`` counts both, ``check_s`` the
@@ -473,11 +511,15 @@ def sweep(scenario: str, varies: Sequence[Vary], out_dir: Path, base: tuple[str,
         (out_dir / f"case-{case.number}-traceback.txt").unlink(missing_ok=True)
     if progress is not None:
         progress(len(rows), len(cases))
+    riding_from = time.perf_counter()
     with RowFile(out_dir / "sweep.csv", names, append=header) as table:
 
         def on_row(index: int, figures: Figures) -> None:
             table.write(index, cases[index].values, figures)
             rows[index] = row_of(index, figures)
+            ridden = len(rows) - len(carried)
+            if note is not None and ridden == jobs and len(todo) > 2 * jobs:
+                note(estimate_note(ridden, len(todo), jobs, time.perf_counter() - riding_from))
             if progress is not None:
                 progress(len(rows), len(cases))
 

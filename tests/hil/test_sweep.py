@@ -850,3 +850,46 @@ def test_the_summary_gives_the_length_ridden_and_the_length_asked_as_sil_does(tm
     assert [sweep.ridden_s(sc) for sc in cases] == [0.012, 0.01]
     assert sweep.ride_lengths(cases, 0.011) == {"duration_s": None,
                                                 "duration_requested_s": 0.011}
+
+
+def test_a_sweep_of_more_cases_than_max_cases_is_refused_before_its_check(tmp_path, capsys):
+    """Three --vary lists made 24,000 cases: two minutes of checking, then days of rides,
+    with no word of how many. More than --max-cases (2000 unless given) is refused at once,
+    in one line saying how many and how to allow them."""
+    out = tmp_path / "out"
+    masses = ",".join(str(m) for m in range(40, 90))
+    currents = ",".join(str(a) for a in range(5, 55))
+    assert main(["sweep", "--vary", f"plant.vehicle.rider_mass_kg={masses}", "--vary",
+                 f"firmware.max_regen_current_a={currents}", "--out", str(out)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "2500 cases (50 plant.vehicle.rider_mass_kg x 50 " \
+        "firmware.max_regen_current_a) are more than --max-cases 2000: give --max-cases " \
+        "2500" in err[0], err
+    assert not out.exists() and sweep.MAX_CASES == 2000
+    assert "(default: 2000)" in " ".join(build_help("sweep").split())
+    assert main(["sweep", "--vary", "firmware.kers_level=weak,medium,strong", "--max-cases",
+                 "2", "--out", str(out)]) == 2
+    assert "3 cases (3 firmware.kers_level) are more than --max-cases 2" in \
+        capsys.readouterr().err and not out.exists()
+    assert main(["sweep", "--vary", "firmware.kers_level=weak,medium,strong", "--max-cases",
+                 "3", "--duration", "0.01", "--out", str(out), "--no-progress"]) == 0
+
+
+def build_help(command):
+    from hil.cli import build_parser
+
+    parser = build_parser()
+    sub = next(a for a in parser._actions if a.choices and command in a.choices)
+    return sub.choices[command].format_help()
+
+
+def test_a_sweep_says_what_its_other_cases_should_take_once_the_first_have_ridden(tmp_path):
+    """No estimate: a sweep of hours said nothing of it (a bar's ETA only on a terminal)."""
+    notes = []
+    sweep.sweep("m365-urban", sweep.parse_vary(["firmware.kers_level=weak,medium,strong"]),
+                tmp_path / "out", duration_s=0.01, jobs=1, note=notes.append)
+    said = [n for n in notes if n.startswith("the first ")]
+    assert len(said) == 1 and said[0].startswith("the first 1 case took ") and \
+        "s: the other 2 should take about " in said[0] and said[0].endswith(" more on 1 worker")
+    assert sweep._about(40) == "40 s" and sweep._about(720) == "12 min"
+    assert sweep._about(12000) == "3 h 20 min" and sweep._about(216000) == "2.5 days"
