@@ -89,7 +89,7 @@ def parse_vary(items: Sequence[str], base: Sequence[str] = ()) -> list[Vary]:
         name = name.strip()
         if not eq or not name or not rest.strip():
             raise UserError(f"--vary {item!r}: expected NAME=V1,V2,... (comma-separated values)")
-        values = _split_values(item, rest)
+        values = _expand_ranges(item, name, _split_values(item, rest))
         if _is_table(name):
             bare = [v for v in values if v and not v.startswith(("(", "["))]
             if bare:
@@ -133,6 +133,70 @@ def _split_values(item: str, text: str) -> tuple[str, ...]:
     if depth != 0:
         raise UserError(f"--vary {item!r}: unbalanced parentheses or brackets")
     return tuple(values + [text[start:].strip()])
+
+
+#: Values a START:STOP:STEP range of --vary may give, at most (a typo's step of 1e-9 made a
+#: billion of them before the case count could be refused).
+RANGE_VALUES_UP_TO = 100_000
+
+
+def _expand_ranges(item: str, name: str, values: Sequence[str]) -> tuple[str, ...]:
+    """``values`` with each ``START:STOP:STEP`` given as the values it ranges over: START,
+    START + STEP, ... up to STOP, STOP included where it lands on a step, in exact decimal
+    arithmetic (``0:0.3:0.1`` is 0, 0.1, 0.2, 0.3, as written). A number parameter's only;
+    UserError for a range of none (a zero step, or one leading away from STOP)."""
+    import decimal
+
+    from .numbers import written_number
+
+    out: list[str] = []
+    for value in values:
+        parts = value.split(":")
+        if len(parts) != 3 or value.startswith(("(", "[")):
+            out.append(value)
+            continue
+        kind = _param_type(name)
+        if kind not in ("int", "float"):
+            if kind is None:  # no parameter: the cases' check names it
+                out.append(value)
+                continue
+            raise UserError(f"--vary {item!r}: START:STOP:STEP ranges are for number "
+                            f"parameters; {name} is a {kind} parameter")
+        try:
+            for part in parts:
+                written_number(part.strip())
+            with decimal.localcontext() as ctx:
+                ctx.prec = 60
+                start, stop, step = (decimal.Decimal(p.strip()) for p in parts)
+                if not all(x.is_finite() for x in (start, stop, step)):
+                    raise ValueError(value)
+                count = 0 if step == 0 else int(((stop - start) / step).to_integral_value(
+                    rounding=decimal.ROUND_FLOOR)) + 1
+                if count > RANGE_VALUES_UP_TO:
+                    raise UserError(f"--vary {item!r}: {value} is {count} values, more than "
+                                    f"{RANGE_VALUES_UP_TO} (a step too small?)")
+                ranged = [start + i * step for i in range(count)]
+        except (ValueError, decimal.InvalidOperation):
+            raise UserError(f"--vary {item!r}: {value!r} is no START:STOP:STEP range of "
+                            "numbers") from None
+        if count < 1:
+            raise UserError(f"--vary {item!r}: {value} ranges over no value (the step "
+                            + ("is 0" if step == 0 else f"{step} leads from {start} away from {stop}") + ")")
+        out.extend(_plain_decimal(x) for x in ranged)
+    return tuple(out)
+
+
+def _plain_decimal(x: Any) -> str:
+    """A Decimal as a --vary value is written: ``10``, ``0.3``, ``-2.5`` (no exponent)."""
+    if x == x.to_integral_value():
+        return str(int(x))
+    return format(x.normalize(), "f")
+
+
+def _param_type(name: str) -> Optional[str]:
+    """Parameter ``name``'s type name (``iter_params``: int, float, str, bool, a tuple's), or
+    None where ``name`` is no parameter."""
+    return next((p.type_name for p in iter_params(default_tree()) if p.name == name), None)
 
 
 def _is_table(name: str) -> bool:

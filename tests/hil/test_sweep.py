@@ -893,3 +893,35 @@ def test_a_sweep_says_what_its_other_cases_should_take_once_the_first_have_ridde
         "s: the other 2 should take about " in said[0] and said[0].endswith(" more on 1 worker")
     assert sweep._about(40) == "40 s" and sweep._about(720) == "12 min"
     assert sweep._about(12000) == "3 h 20 min" and sweep._about(216000) == "2.5 days"
+
+
+@pytest.mark.parametrize("given, values", [
+    ("5:25:5", ("5", "10", "15", "20", "25")),  # STOP included where it lands on a step
+    ("0:1:0.3", ("0", "0.3", "0.6", "0.9")),  # and not passed where it does not
+    ("0.1:0.7:0.1", ("0.1", "0.2", "0.3", "0.4", "0.5", "0.6", "0.7")),  # no 0.30000000000000004
+    ("25:15:-5", ("25", "20", "15")),
+    ("2,5:7:1", ("2", "5", "6", "7")),  # a range beside listed values
+])
+def test_vary_takes_a_start_stop_step_range_of_a_number_parameter(given, values):
+    """`firmware.max_regen_current_a=5:25:5` was refused as the wrong type."""
+    (vary,) = sweep.parse_vary([f"firmware.max_regen_current_a={given}"])
+    assert vary.values == values
+    assert vary.parsed == tuple(float(v) for v in values)
+
+
+@pytest.mark.parametrize("item, fragment", [
+    ("firmware.max_regen_current_a=5:1:1", "5:1:1 ranges over no value (the step 1 leads "
+                                           "from 5 away from 1)"),
+    ("firmware.max_regen_current_a=5:25:0", "5:25:0 ranges over no value (the step is 0)"),
+    ("firmware.max_regen_current_a=5:25:x", "'5:25:x' is no START:STOP:STEP range of numbers"),
+    ("firmware.kers_level=1:3:1", "ranges are for number parameters; firmware.kers_level is a "
+                                  "str parameter"),
+    ("firmware.max_regen_current_a=0:1:1e-9", "is 1000000001 values, more than 100000"),
+])
+def test_a_range_of_no_values_or_of_no_number_parameter_is_one_line(item, fragment, tmp_path,
+                                                                     capsys):
+    out = tmp_path / "out"
+    assert main(["sweep", "--vary", item, "--out", str(out)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and f"--vary {item!r}: " in err[0] and fragment in err[0], err
+    assert not out.exists()
