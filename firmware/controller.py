@@ -78,15 +78,18 @@ class Controller:
         self._envelope_drive = c.drive_law == "torque_envelope"
         self._fraction_coast = c.regen_law == "constant_fraction"
         # The laws' speed gates (hysteresis): coast regen as a whole, and the constant_fraction
-        # law's resume band above its threshold.
+        # law's resume band above its threshold. Each law's own parameters are read only where
+        # it is the law (the others' are no setting of this ride: hil refuses them as unread).
         self._coast_gate = regen.SpeedGate(c.coast_regen_off_speed_mps,
                                            c.coast_regen_on_speed_mps)
-        self._fraction_gate = regen.SpeedGate(
-            c.coast_fraction_min_speed_mps,
-            c.coast_fraction_min_speed_mps + c.coast_fraction_resume_band_mps)
+        fraction_off_mps = c.coast_fraction_min_speed_mps if self._fraction_coast else 0.0
+        fraction_band_mps = c.coast_fraction_resume_band_mps if self._fraction_coast else 0.0
+        self._fraction_gate = regen.SpeedGate(fraction_off_mps,
+                                              fraction_off_mps + fraction_band_mps)
         self._decel_coast = c.regen_law == "target_decel"
-        self._coast_decel_mps2 = (c.coast_decel_high_mps2 if c.coast_decel_level == "high"
-                                  else c.coast_decel_low_mps2)
+        self._coast_decel_mps2 = (
+            0.0 if not self._decel_coast else c.coast_decel_high_mps2
+            if c.coast_decel_level == "high" else c.coast_decel_low_mps2)
         self._bank_faults_apply = c.split_mode != "passive"
         self._bank_dcdc = c.split_mode in split.DCDC_MODES  # the bank's DC/DC is commanded
         tau_s = c.speed_filter_tau_s
@@ -95,7 +98,8 @@ class Controller:
         self._split = split.STRATEGIES[c.split_mode]
         self._split_state = split.SplitState()
         self._lowpass_alpha = period_s / (c.lowpass_tau_s + period_s)
-        self._default_kers = regen.kers_level_code(c.kers_level)
+        self._default_kers = (regen.kers_level_code(c.kers_level) if c.regen_law == "kers"
+                              else 0)  # (the KERS law's alone)
         self._adc_monitor = MessageMonitor(c.adc_timeout_steps, c.e2e_max_counter_delta)
         self._wheel_monitor = MessageMonitor(c.wheel_timeout_steps, c.e2e_max_counter_delta)
         self._rider_monitor = MessageMonitor(

@@ -905,6 +905,24 @@ def rides_no_profile(tree: Tree) -> bool:
     return tree.plant.layout == "single_wheel" and tree.plant.study.brake_slip_control
 
 
+#: What each coast-regen law reads (``firmware.controller``'s coast target), and the law a
+#: firmware parameter is read under alone (below ``firmware.``): the others ignore it.
+REGEN_LAW_READS = {
+    "kers": "firmware.kers_level and coast_regen_weak_a, coast_regen_medium_a, "
+            "coast_regen_strong_a",
+    "constant_fraction": "firmware.coast_fraction, coast_fraction_min_speed_mps and "
+                         "coast_fraction_resume_band_mps",
+    "target_decel": "firmware.coast_decel_level, coast_decel_low_mps2 and "
+                    "coast_decel_high_mps2"}
+REGEN_LAW_OF = {
+    **{name: "kers" for name in ("kers_level", "coast_regen_weak_a", "coast_regen_medium_a",
+                                 "coast_regen_strong_a")},
+    **{name: "constant_fraction" for name in ("coast_fraction", "coast_fraction_min_speed_mps",
+                                              "coast_fraction_resume_band_mps")},
+    **{name: "target_decel" for name in ("coast_decel_level", "coast_decel_low_mps2",
+                                         "coast_decel_high_mps2")}}
+
+
 def _unread(tree: Tree, parts: list[str], profile_ride: bool) -> Optional[str]:
     """Why a ride of ``tree`` (a profile ride if ``profile_ride``, else a [[phase]] ride) never
     reads the parameter ``parts`` (dotted name split); None if it may (``plant.config.
@@ -950,6 +968,11 @@ def _unread(tree: Tree, parts: list[str], profile_ride: bool) -> Optional[str]:
             return ("read only with plant.study.coast_mode = 'HIGH' (this ride's mode is "
                     f"{tree.plant.study.coast_mode!r}: plant.study.coast_low_decel_mps2)")
         return None
+    law = REGEN_LAW_OF.get(".".join(parts[1:])) if parts[0] == "firmware" else None
+    if law is not None and tree.firmware.regen_law != law:
+        ridden = tree.firmware.regen_law
+        return (f"read only with firmware.regen_law = {law!r}; this ride's law is {ridden!r}, "
+                f"which reads {REGEN_LAW_READS[ridden]} (set firmware.regen_law too)")
     if parts[0] != "plant" or not section:
         return None
     if section in SCOOTER_UNUSED:

@@ -925,3 +925,26 @@ def test_a_range_of_no_values_or_of_no_number_parameter_is_one_line(item, fragme
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and f"--vary {item!r}: " in err[0] and fragment in err[0], err
     assert not out.exists()
+
+
+def test_a_coast_regen_parameter_the_vehicles_law_ignores_is_refused_as_unread(capsys, tmp_path):
+    """The go-kart's law is constant_fraction: --vary firmware.kers_level=weak,strong gave two
+    identical rows with no word, where a parameter the ride never reads is refused."""
+    out = tmp_path / "out"
+    assert main(["sweep", "--vehicle", "gokart-regen", "--vary",
+                 "firmware.kers_level=weak,strong", "--out", str(out)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "--vary firmware.kers_level=weak: firmware.kers_level: read only " \
+        "with firmware.regen_law = 'kers'; this ride's law is 'constant_fraction', which reads " \
+        "firmware.coast_fraction" in err[0], err
+    assert not out.exists()
+    with pytest.raises(UserError, match="coast_fraction: read only with firmware.regen_law = "
+                                        "'constant_fraction'; this ride's law is 'kers'"):
+        load_scenario("m365-urban", ("firmware.coast_fraction=0.3",))
+    with pytest.raises(UserError, match="read only with firmware.regen_law = 'target_decel'"):
+        load_scenario("m365-urban", ("firmware.coast_decel_level=high",))
+    tree = load_scenario("m365-urban", ("firmware.regen_law=constant_fraction",
+                                        "firmware.coast_fraction=0.3")).tree  # read: let be
+    assert tree.firmware.coast_fraction == 0.3
+    assert load_scenario("m365-urban", ("firmware.kers_level=strong",)).tree.firmware.kers_level \
+        == "strong"
