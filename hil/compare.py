@@ -125,8 +125,8 @@ def read_ride(folder: Path) -> Ride:
     if not isinstance(summary, dict):
         raise UserError("expected a JSON object (a run's summary)", f"{path}:1")
     if "mode" not in summary or "cases" in summary or "recording" in summary:
-        kind = ("a sweep's" if "cases" in summary else "a replay's" if "recording" in summary
-                else "no mode field")
+        kind = ("a sweep's" if "vary" in summary else "a split-report's" if "cases" in summary
+                else "a replay's" if "recording" in summary else "no mode field")
         raise UserError(f"not the summary of a ride ({kind}): give a folder run or sil wrote",
                         str(path))
     if summary.get("bank_enabled") is False:  # no bank: its figures are none, not 0
@@ -281,6 +281,9 @@ def compare(a: Ride, b: Ride, out_dir: Path) -> dict[str, Any]:
                               "b": {"folder": str(b.folder), "ride": _describe(b)},
                               "rows": compare_rows(a, b)}
     notes = differences(a, b)
+    if a.folder.resolve() == b.folder.resolve():
+        notes.insert(0, f"A and B are the same folder ({a.folder}): every figure is the same "
+                        "ride's")
     bases = [r.summary.get("energy_recovered_basis") for r in (a, b)]
     if bases[0] != bases[1]:
         notes.append(f"energy_recovered_wh is counted differently: A as {_basis(bases[0])}, "

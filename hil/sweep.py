@@ -906,8 +906,8 @@ def _shown(value: Any) -> str:
     """A varied value as the table and the plot's legend show it: 60, not 60.0."""
     if isinstance(value, float) and value.is_integer() and abs(value) < 1e15:
         return str(int(value))
-    if isinstance(value, (list, tuple)):
-        return ",".join(map(_shown, value))
+    if isinstance(value, (list, tuple)):  # a table's, as --vary takes it
+        return f"({', '.join(map(_shown, value))})"
     return str(value).lower() if isinstance(value, bool) else str(value)
 
 
@@ -1069,5 +1069,7 @@ def format_table(summary: dict[str, Any], out_dir: Path) -> str:
     lines.append(f"{summary['finished']} of {summary['cases']} cases finished"
                  f"{'' if status == 'completed' else ' (sweep ' + status + ')'} in "
                  f"{summary['wall_s']:.1f} s on {summary['jobs']} worker(s); wrote {out_dir}/ "
-                 "(sweep.csv, summary.json" + (", sweep.png)" if summary["rows"] else ")"))
+                 "(sweep.csv, summary.json" + (", sweep.png)" if summary["rows"] else ")")
+                 + ("" if status == "completed" else
+                    f"; `regen-hil sweep --resume {out_dir}/` finishes it"))
     return "\n".join(lines)

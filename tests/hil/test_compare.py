@@ -49,8 +49,18 @@ def test_a_stronger_regen_limit_shows_as_more_energy_recovered(rides, tmp_path):
 def test_a_ride_compared_with_itself_changes_nothing(rides, tmp_path):
     done = cli("compare", str(rides / "a"), str(rides / "a"), "--out", str(tmp_path / "cmp"))
     assert done.returncode == 0, done.stderr
-    rows = json.loads((tmp_path / "cmp" / "compare.json").read_text())["rows"]
+    result = json.loads((tmp_path / "cmp" / "compare.json").read_text())
+    rows = result["rows"]
     assert len(rows) > 10 and all(r["change"] == 0 for r in rows)
+    # it said nothing of A and B being one folder (a typo for runs/b looks like no change)
+    same = f"A and B are the same folder ({rides / 'a'}): every figure is the same ride's"
+    assert result["notes"] == [same] and f"note: {same}" in done.stdout
+    import shutil
+
+    shutil.copytree(rides / "a", tmp_path / "copy")  # another folder of the same ride: no note
+    done = cli("compare", str(rides / "a"), str(tmp_path / "copy"), "--out",
+               str(tmp_path / "cmp2"))
+    assert done.returncode == 0 and "same folder" not in done.stdout, done.stdout
 
 
 def test_figures_one_ride_lacks_are_shown_without_a_change():
@@ -69,7 +79,11 @@ def test_figures_one_ride_lacks_are_shown_without_a_change():
     ('{"mode": "sil",\n "distance_m": "far"}\n', "summary.json:2: field distance_m: 'far' is "
                                                   "not a number"),
     ("[1, 2]\n", "expected a JSON object"),
-    ('{"status": "completed", "cases": 3, "rows": []}\n', "not the summary of a ride (a sweep's)"),
+    ('{"status": "completed", "cases": 3, "vary": {}, "rows": []}\n',
+     "not the summary of a ride (a sweep's)"),
+    # split-report's folder was called a sweep's
+    ('{"status": "completed", "cases": 6, "rows": []}\n',
+     "not the summary of a ride (a split-report's)"),
     ('{"status": "completed", "recording": "bus.log"}\n', "not the summary of a ride (a replay's)"),
 ])
 def test_a_bad_run_folder_is_one_line_and_writes_nothing(rides, tmp_path, summary, message):

@@ -948,3 +948,20 @@ def test_a_coast_regen_parameter_the_vehicles_law_ignores_is_refused_as_unread(c
     assert tree.firmware.coast_fraction == 0.3
     assert load_scenario("m365-urban", ("firmware.kers_level=strong",)).tree.firmware.kers_level \
         == "strong"
+
+
+def test_the_table_prints_a_tables_value_as_vary_takes_it_and_a_stop_names_resume():
+    """README's cell_ocv_mv sweep printed 3200,3460,4200, which --vary refuses for a table;
+    an interrupted sweep's closing line did not say how to finish it."""
+    row = dict.fromkeys(sweep.KEYS, 1.0)
+    summary = {"vary": {"firmware.cell_ocv_mv": [[3200, 3460, 4200]]}, "finished": 1,
+               "cases": 2, "rows": [{**row, "firmware.cell_ocv_mv": [3200, 3460, 4200]}],
+               "status": "interrupted", "wall_s": 0.5, "jobs": 1, "error": None}
+    lines = sweep.format_table(summary, Path("ci")).splitlines()
+    assert lines[1].startswith("(3200, 3460, 4200)  ")
+    sweep.parse_vary([f"firmware.cell_ocv_mv={lines[1].split('  ')[0]}"])  # taken as printed
+    assert lines[-1].startswith("1 of 2 cases finished (sweep interrupted) in 0.5 s")
+    assert lines[-1].endswith("wrote ci/ (sweep.csv, summary.json, sweep.png); "
+                              "`regen-hil sweep --resume ci/` finishes it")
+    done = sweep.format_table({**summary, "status": "completed", "cases": 1}, Path("ci"))
+    assert "--resume" not in done
