@@ -118,7 +118,8 @@ def test_set_seed_vehicle_and_out_ride_every_case_and_write_a_sweeps_files(tmp_p
     lowpass = by_case[4]
     assert lowpass["strategy"] == "lowpass"
     assert f"{lowpass['battery_rms_a']:8.2f}" in table["lowpass"]
-    assert f"{lowpass['rms_cut_pct']:7.1f}%" in table["lowpass"]
+    # the first 3 s stand still: no cut against the no-bank ride's 0 A (it printed 0.0 %)
+    assert lowpass["rms_cut_pct"] is None and table["lowpass"].split()[-3:-1] == ["-", "-"]
 
 
 @pytest.mark.parametrize("out", [False, True], ids=["printed", "kept in --out"])
