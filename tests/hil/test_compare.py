@@ -398,7 +398,8 @@ def test_a_signals_csv_cut_at_a_lines_end_is_said_with_where_its_curves_stop(rid
     assert f"note: {notes[0]}" in capsys.readouterr().out.splitlines()
     assert main(["compare", str(rides / "b"), str(rides / "b"), "--out",
                  str(tmp_path / "same")]) == 0
-    assert json.loads((tmp_path / "same" / "compare.json").read_text())["notes"] == []
+    assert json.loads((tmp_path / "same" / "compare.json").read_text())["notes"] == [
+        f"A and B are the same folder ({rides / 'b'}): every figure is the same ride's"]
 
 
 def test_rides_of_another_length_scenario_vehicle_or_seed_are_said_to_differ(tmp_path, capsys):
@@ -425,7 +426,8 @@ def test_rides_of_another_length_scenario_vehicle_or_seed_are_said_to_differ(tmp
         "the rides differ in scenario: A m365-urban, B m365-urban-nobank",
         "the rides differ in vehicle: A m365-bench, B m365", "the rides differ in seed: A 1, B 2"]
     assert main(["compare", str(a), str(a), "--out", str(tmp_path / "aa")]) == 0
-    assert json.loads((tmp_path / "aa" / "compare.json").read_text())["notes"] == []
+    assert json.loads((tmp_path / "aa" / "compare.json").read_text())["notes"] == [
+        f"A and B are the same folder ({a}): every figure is the same ride's"]
 
 
 def test_a_ride_without_a_bank_has_no_bank_figures_not_zeros(tmp_path, capsys):
