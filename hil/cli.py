@@ -511,7 +511,8 @@ def build_parser() -> argparse.ArgumentParser:
     what = sw.add_mutually_exclusive_group(required=True)
     what.add_argument("--vary", action="append", metavar="NAME=V1,V2,...",
                       help="a parameter and the values to ride it at (repeatable; the sweep "
-                           "rides every combination; `regen-hil params` lists the names)")
+                           "rides every combination; `regen-hil params` lists the names); a "
+                           "number's may be a START:STOP:STEP range, e.g. 5:25:5")
     what.add_argument("--resume", type=Path, default=None, metavar="DIR",
                       help="finish the sweep in DIR, one stopped by Ctrl-C, a signal, a failed "
                            "case or a kill: the same sweep (its summary.json keeps the "
@@ -521,6 +522,9 @@ def build_parser() -> argparse.ArgumentParser:
                            "changed since")
     sw.add_argument("--jobs", type=int, default=None, metavar="N",
                     help="worker processes (default: one per core, at most one per case)")
+    sw.add_argument("--max-cases", type=int, default=None, metavar="N",
+                    help="ride up to N cases (default: 2000); a sweep of more is refused "
+                         "before its check, saying how many it has")
     sw.add_argument("--out", type=outdir.folder_arg, default=None, metavar="DIR",
                     help="output folder (default: runs/sweep-<scenario>-<timestamp>/)")
     sw.add_argument("--no-progress", action="store_true", help="no progress bar")
@@ -534,7 +538,8 @@ def build_parser() -> argparse.ArgumentParser:
                     "as it finishes, sweep.csv's columns) and summary.json (the rows with the "
                     "cuts, units). Scooter-layout scenarios only (the study presets have no "
                     "bank). --set applies to every ride (another bank size, "
-                    "firmware.lowpass_tau_s, ...), as in a sweep; the cases set "
+                    "firmware.lowpass_tau_s, ...), as in a sweep (a plant.bank.* one to the "
+                    "bank rides alone); the cases set "
                     "plant.bank.enabled, firmware.split_mode and plant.bank.coupling.",
         epilog="example: regen-hil split-report --duration 60 --set firmware.lowpass_tau_s=1 "
                "--set plant.bank.cell_capacitance_f=80 --out runs/split")
@@ -945,7 +950,8 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     from .progress import Stage
     from .scenario import load_scenario
     from .outdir import take_over
-    from .sweep import format_table, parse_vary, read_sweep, resume_args, sweep
+    from .sweep import (MAX_CASES, format_table, parse_vary, read_sweep, refuse_too_many,
+                        resume_args, sweep)
 
     if args.jobs is not None and args.jobs < 1:
         raise UserError(f"--jobs {args.jobs}: must be 1 or more")
@@ -959,6 +965,9 @@ def cmd_sweep(args: argparse.Namespace) -> int:
             raise UserError(f"--resume takes the sweep from {out}/summary.json; drop {given[0]}")
         if args.out is not None:
             raise UserError(f"--resume writes into {out} itself; drop --out")
+        if args.max_cases is not None:
+            raise UserError(f"--resume rides the cases the sweep in {out} started with; drop "
+                            "--max-cases")
         read_sweep(out)  # a sweep's folder, before any claim on it
         take_over(out)
         resume = read_sweep(out)  # as it stands now that it is this process's
@@ -969,13 +978,18 @@ def cmd_sweep(args: argparse.Namespace) -> int:
         scenario, overrides = args.scenario or catalogue.DEFAULT_SCENARIO, tuple(args.overrides)
         duration, seed, vehicle = args.duration, args.seed, args.vehicle
         varies = parse_vary(args.vary, overrides)
+        if args.max_cases is not None and args.max_cases < 1:
+            raise UserError(f"--max-cases {args.max_cases}: must be 1 or more")
+        refuse_too_many(varies, MAX_CASES if args.max_cases is None else args.max_cases)
         base = load_scenario(scenario, overrides, duration, seed, vehicle)
         out = choose_out_dir(args.out, f"sweep-{base.name}")
     checking = Stage(not args.no_progress, "checking cases", "checked")
     riding = Stage(not args.no_progress)
 
     def note(text: str) -> None:  # as run and sil say it, for the cases it applies to
-        print(f"regen-hil: {text}", file=sys.stderr)
+        from tqdm import tqdm
+
+        tqdm.write(f"regen-hil: {text}", file=sys.stderr)  # above a progress bar, if any
 
     try:
         summary = sweep(scenario, varies, out, overrides, duration, seed, args.jobs, riding,

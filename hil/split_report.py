@@ -5,8 +5,8 @@ once per ``firmware.split_mode`` with it (the DC/DC strategies with ``plant.bank
 returns one row per case; ``main()`` prints them as a table. The rides are a sweep's cases
 (``hil.sweep.run_cases``: one worker process each, the same figures); the battery current is
 sampled every control period (positive = discharging; the peak is of its magnitude). Stopped
-(Ctrl-C, SIGTERM), it keeps the rides that finished, as a sweep does. ``--set``, ``--vehicle``,
-``--seed`` and ``--jobs`` mean what they mean to a sweep; ``--out`` writes a sweep's files
+(Ctrl-C, SIGTERM), it keeps the rides that finished, as a sweep does. ``--set`` (a bank parameter's
+to the bank cases alone), ``--vehicle``, ``--seed`` and ``--jobs`` mean what they mean to a sweep; ``--out`` writes a sweep's files
 (split.csv a row per ride as it finishes, then summary.json).
 """
 
@@ -18,7 +18,7 @@ import time
 from pathlib import Path
 from typing import Callable, NamedTuple, Optional, Sequence
 
-from firmware.config import SPLIT_MODES
+from firmware.config import SPLIT_MODES, FirmwareConfig
 from firmware.split import DCDC_MODES
 
 from .errors import UserError
@@ -33,7 +33,8 @@ class SplitRow(NamedTuple):
     coupling: str  # plant bank coupling: none | passive | dcdc
     peak_a: float  # largest |battery current|
     rms_a: float
-    # reduction against the no-bank case (positive = better); None where it did not finish
+    # reduction against the no-bank case (positive = better); None where that did not finish
+    # or its figure is below the current sensor's resolution (``current_resolution_a``)
     peak_cut_pct: Optional[float]
     rms_cut_pct: Optional[float]
     faults: int  # control periods with a fault bit set
@@ -47,6 +48,9 @@ class SplitReport(NamedTuple):
 #: The parameters split-report's cases set: a --set of one is refused (the cases would
 #: override it, or it would undo what a case compares).
 CASE_PARAMS = ("plant.bank.enabled", "firmware.split_mode", "plant.bank.coupling")
+#: The bank's parameters: a --set of one applies to the cases with the bank; the no-bank case
+#: rides without it (its unread-parameter check would refuse it there).
+BANK_PREFIX = "plant.bank."
 
 
 def split_report(duration_s: Optional[float] = 60.0, scenario: str = DEFAULT_SCENARIO,
@@ -59,7 +63,7 @@ def split_report(duration_s: Optional[float] = 60.0, scenario: str = DEFAULT_SCE
     """One row for the no-bank case, then one per split mode with the vehicle's bank switched
     on (``duration_s`` None: the scenario's own length); ``progress(done, total)`` after each
     ride. ``overrides`` (``--set``), ``seed`` and ``vehicle`` apply to every case, as in a
-    sweep. Every case is checked first (UserError: an unknown scenario, a bad duration or
+    sweep, but for a bank parameter's (``BANK_PREFIX``), which the no-bank case does not ride. Every case is checked first (UserError: an unknown scenario, a bad duration or
     --set, a study layout that has no scooter bank to split with). With ``out_dir``, split.csv
     gets a row as each ride finishes and summary.json follows (a sweep's writers). Stopped, it
     keeps the rows that finished (``sweep.ride_cases``, as a sweep does); a ride that fails
@@ -72,14 +76,17 @@ def split_report(duration_s: Optional[float] = 60.0, scenario: str = DEFAULT_SCE
             raise UserError(f"--set {item}: split-report sets {name} in its cases (no bank, then "
                             "each strategy); leave it out")
     couplings = ["none"] + ["dcdc" if mode in DCDC_MODES else "passive" for mode in modes]
-    # no bank, no strategy to split with (a bankless scooter refuses any but passive)
-    cases = [Case(0, ("no bank",), base + ("plant.bank.enabled=false",
-                                           "firmware.split_mode=passive"))] + [
+    # no bank, no strategy to split with (a bankless scooter refuses any but passive); the
+    # bank's own --set (another bank size) is the bank cases', not read without the bank
+    no_bank = tuple(item for item in base if not item.partition("=")[0].strip().startswith(
+        BANK_PREFIX))
+    cases = [Case(0, ("no bank",), no_bank + ("plant.bank.enabled=false",
+                                              "firmware.split_mode=passive"))] + [
         Case(i, (mode,), base + ("plant.bank.enabled=true", f"firmware.split_mode={mode}",
                                  f"plant.bank.coupling={coupling}"))
         for i, (mode, coupling) in enumerate(zip(modes, couplings[1:]), 1)]
     # the layout first: a study plant would refuse the cases' plant.bank settings as unread
-    require_can_path(load_scenario(scenario, base, duration_s, seed, vehicle),
+    require_can_path(load_scenario(scenario, no_bank, duration_s, seed, vehicle),
                      "in split-report (its cases switch the scooter's ionistor bank on and off)",
                      vehicle)
     wall = time.perf_counter()
@@ -102,12 +109,15 @@ def split_report(duration_s: Optional[float] = 60.0, scenario: str = DEFAULT_SCE
     if failed is not None:
         failed.keep_traceback(out_dir)
     base_figures = figures.get(0)
+    smallest_a = current_resolution_a(scenarios[0].tree.firmware)
 
     def cut(key: str, f: Figures) -> Optional[float]:
+        """None where the no-bank figure did not finish, or is below what the firmware's
+        current sensor resolves (a standing ride's 0 A: no cut to speak of, not 0 %)."""
         if base_figures is None:
             return None
         base = _figure(base_figures, key)
-        return 100.0 * (1.0 - _figure(f, key) / base) if base > 0 else 0.0
+        return 100.0 * (1.0 - _figure(f, key) / base) if base >= smallest_a else None
 
     rows = []
     for case, coupling in zip(cases, couplings):
@@ -134,6 +144,13 @@ def split_report(duration_s: Optional[float] = 60.0, scenario: str = DEFAULT_SCE
     return SplitReport(rows, status)
 
 
+def current_resolution_a(fw: FirmwareConfig) -> float:
+    """One ADS1015 count of the battery-side ACS712, in amperes (3 mV / 66 mV/A = 0.045 A on
+    the stock front end): a no-bank current below it is no base to cut a percentage from."""
+    return (fw.ads1015_full_scale_mv / fw.ads1015_full_scale_counts /
+            fw.bus_current_sensitivity_mv_per_a)
+
+
 def _figure(figures: Figures, key: str) -> float:
     """A figure every split-report case has (a scooter ride's battery current and fault
     steps: a sweep leaves a figure blank only on a study plant, or where it is not finite)."""
@@ -147,7 +164,7 @@ def format_table(rows: list[SplitRow]) -> str:
     lines = [f"{'strategy':<12} {'coupling':<8} {'peak A':>8} {'RMS A':>8} "
              f"{'peak cut':>9} {'RMS cut':>8} {'faults':>6}"]
     def pct(x: Optional[float], width: int) -> str:
-        if x is None:  # the no-bank case did not finish: nothing to cut against
+        if x is None:  # no no-bank figure to cut against (not finished, or below a count)
             return f"{'-':>{width + 1}}"
         return f"{x if abs(x) >= 0.05 else 0.0:{width}.1f}%"  # no "-0.0 %" for a cut of nothing
 

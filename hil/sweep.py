@@ -89,7 +89,7 @@ def parse_vary(items: Sequence[str], base: Sequence[str] = ()) -> list[Vary]:
         name = name.strip()
         if not eq or not name or not rest.strip():
             raise UserError(f"--vary {item!r}: expected NAME=V1,V2,... (comma-separated values)")
-        values = _split_values(item, rest)
+        values = _expand_ranges(item, name, _split_values(item, rest))
         if _is_table(name):
             bare = [v for v in values if v and not v.startswith(("(", "["))]
             if bare:
@@ -133,6 +133,70 @@ def _split_values(item: str, text: str) -> tuple[str, ...]:
     if depth != 0:
         raise UserError(f"--vary {item!r}: unbalanced parentheses or brackets")
     return tuple(values + [text[start:].strip()])
+
+
+#: Values a START:STOP:STEP range of --vary may give, at most (a typo's step of 1e-9 made a
+#: billion of them before the case count could be refused).
+RANGE_VALUES_UP_TO = 100_000
+
+
+def _expand_ranges(item: str, name: str, values: Sequence[str]) -> tuple[str, ...]:
+    """``values`` with each ``START:STOP:STEP`` given as the values it ranges over: START,
+    START + STEP, ... up to STOP, STOP included where it lands on a step, in exact decimal
+    arithmetic (``0:0.3:0.1`` is 0, 0.1, 0.2, 0.3, as written). A number parameter's only;
+    UserError for a range of none (a zero step, or one leading away from STOP)."""
+    import decimal
+
+    from .numbers import written_number
+
+    out: list[str] = []
+    for value in values:
+        parts = value.split(":")
+        if len(parts) != 3 or value.startswith(("(", "[")):
+            out.append(value)
+            continue
+        kind = _param_type(name)
+        if kind not in ("int", "float"):
+            if kind is None:  # no parameter: the cases' check names it
+                out.append(value)
+                continue
+            raise UserError(f"--vary {item!r}: START:STOP:STEP ranges are for number "
+                            f"parameters; {name} is a {kind} parameter")
+        try:
+            for part in parts:
+                written_number(part.strip())
+            with decimal.localcontext() as ctx:
+                ctx.prec = 60
+                start, stop, step = (decimal.Decimal(p.strip()) for p in parts)
+                if not all(x.is_finite() for x in (start, stop, step)):
+                    raise ValueError(value)
+                count = 0 if step == 0 else int(((stop - start) / step).to_integral_value(
+                    rounding=decimal.ROUND_FLOOR)) + 1
+                if count > RANGE_VALUES_UP_TO:
+                    raise UserError(f"--vary {item!r}: {value} is {count} values, more than "
+                                    f"{RANGE_VALUES_UP_TO} (a step too small?)")
+                ranged = [start + i * step for i in range(count)]
+        except (ValueError, decimal.InvalidOperation):
+            raise UserError(f"--vary {item!r}: {value!r} is no START:STOP:STEP range of "
+                            "numbers") from None
+        if count < 1:
+            raise UserError(f"--vary {item!r}: {value} ranges over no value (the step "
+                            + ("is 0" if step == 0 else f"{step} leads from {start} away from {stop}") + ")")
+        out.extend(_plain_decimal(x) for x in ranged)
+    return tuple(out)
+
+
+def _plain_decimal(x: Any) -> str:
+    """A Decimal as a --vary value is written: ``10``, ``0.3``, ``-2.5`` (no exponent)."""
+    if x == x.to_integral_value():
+        return str(int(x))
+    return format(x.normalize(), "f")
+
+
+def _param_type(name: str) -> Optional[str]:
+    """Parameter ``name``'s type name (``iter_params``: int, float, str, bool, a tuple's), or
+    None where ``name`` is no parameter."""
+    return next((p.type_name for p in iter_params(default_tree()) if p.name == name), None)
 
 
 def _is_table(name: str) -> bool:
@@ -384,6 +448,42 @@ def ride_cases(cases: Sequence[Case], scenarios: Sequence[Scenario], jobs: int,
 CHECK_PROGRESS_FROM = 100
 
 
+#: The most cases a sweep rides unless ``--max-cases`` allows more: three --vary lists of 20, 30
+#: and 40 values made 24,000 cases, two minutes of checking, then days of rides at a start.
+MAX_CASES = 2000
+
+
+def refuse_too_many(varies: Sequence[Vary], max_cases: int = MAX_CASES) -> None:
+    """UserError where the cases of ``varies`` (the product of their value counts) are more
+    than ``max_cases``: the count, what makes it, and how to allow it."""
+    count = math.prod(len(v.values) for v in varies)
+    if count > max_cases:
+        made = " x ".join(f"{len(v.values)} {v.name}" for v in varies)
+        raise UserError(f"--vary: {count} cases ({made}) are more than --max-cases {max_cases}"
+                        f": give --max-cases {count} to ride them all, or fewer values")
+
+
+def _about(seconds: float) -> str:
+    """A length of wall time, roughly: ``40 s``, ``12 min``, ``3 h 20 min``, ``2.5 days``."""
+    if seconds < 90:
+        return f"{max(1, round(seconds))} s"
+    if seconds < 5400:
+        return f"{round(seconds / 60)} min"
+    if seconds < 48 * 3600:
+        hours, minutes = divmod(round(seconds / 60), 60)
+        return f"{hours} h {minutes} min" if minutes else f"{hours} h"
+    return f"{seconds / 86400:.1f} days"
+
+
+def estimate_note(done: int, todo: int, jobs: int, elapsed_s: float) -> str:
+    """What the other cases will take, from the first ``done`` (one per worker), which took
+    ``elapsed_s`` of wall time: the sweep is some ``todo / jobs`` such waves."""
+    rest = todo - done
+    return (f"the first {done} case{'s' if done > 1 else ''} took {_about(elapsed_s)}: the "
+            f"other {rest} should take about {_about(elapsed_s * rest / max(1, done))} more "
+            f"on {jobs} worker{'s' if jobs > 1 else ''}")
+
+
 def default_jobs(n_cases: int) -> int:
     return max(1, min(n_cases, os.cpu_count() or 1))
 
@@ -401,7 +501,9 @@ def sweep(scenario: str, varies: Sequence[Vary], out_dir: Path, base: tuple[str,
     again and sweep.png); returns the summary. Ctrl-C keeps the finished rows (status
     "interrupted"); a case that fails ends the sweep with status "failed" and the error in the
     summary. ``note(text)`` hears, once the cases are checked and before any rides, how their
-    profile was fitted to the vehicle (``sweep_notes``). ``vehicle`` (``--vehicle``) rides in
+    profile was fitted to the vehicle (``sweep_notes``), and, once the first case per worker
+    has ridden, what the others should take (:func:`estimate_note`; a sweep of more than two
+    cases per worker). ``vehicle`` (``--vehicle``) rides in
     place of the scenario's own. ``check_progress(done, total)`` hears the check of a sweep of
     ``CHECK_PROGRESS_FROM`` cases or more, case by case; ``progress(done, total)`` the rides,
     from ``(0, total)`` as they start. The summary's ``wall_s`` counts both, ``check_s`` the
@@ -473,11 +575,15 @@ def sweep(scenario: str, varies: Sequence[Vary], out_dir: Path, base: tuple[str,
         (out_dir / f"case-{case.number}-traceback.txt").unlink(missing_ok=True)
     if progress is not None:
         progress(len(rows), len(cases))
+    riding_from = time.perf_counter()
     with RowFile(out_dir / "sweep.csv", names, append=header) as table:
 
         def on_row(index: int, figures: Figures) -> None:
             table.write(index, cases[index].values, figures)
             rows[index] = row_of(index, figures)
+            ridden = len(rows) - len(carried)
+            if note is not None and ridden == jobs and len(todo) > 2 * jobs:
+                note(estimate_note(ridden, len(todo), jobs, time.perf_counter() - riding_from))
             if progress is not None:
                 progress(len(rows), len(cases))
 
@@ -696,8 +802,8 @@ def summary_of(scenario: str, scenarios: Sequence[Scenario], status: str, error:
                cases: int, jobs: int, wall_s: float, rows: list[dict[str, Any]],
                **extra: Any) -> dict[str, Any]:
     """summary.json of a run of cases (a sweep's, split-report's): what they rode (the
-    scenario by name and ``scenario_ref``, as a run's summary names it; the scenario's own
-    duration and seed where none was given), how far they got, every figure's
+    scenario by name and ``scenario_ref``, as a run's summary names it; the length ridden and
+    asked, :func:`ride_lengths`; the scenario's own duration and seed where none was given), how far they got, every figure's
     unit and meaning, how the rows count ``energy_recovered_wh`` (``energy_recovered_basis``,
     as a ride's summary says it: their rides' where all share it, else None and each row's
     own), the rows in case order; ``extra`` keys before the counts."""
@@ -707,7 +813,9 @@ def summary_of(scenario: str, scenarios: Sequence[Scenario], status: str, error:
             "status": status, "error": error,
             "vehicle": scenarios[0].vehicle if scenarios else None,
             "vehicle_ref": scenarios[0].vehicle_ref if scenarios else None,
-            "duration_s": scenarios[0].duration_s if scenarios else duration_s,
+            # what the cases rode, as sil's summary says it (None: a varied period or plant
+            # step rode them for different lengths), and what was asked
+            **ride_lengths(scenarios, duration_s),
             "seed": scenarios[0].seed if scenarios else seed,
             "set": list(base),
             "scenario_set": list(scenarios[0].scenario_set) if scenarios else [], **extra,
@@ -716,6 +824,34 @@ def summary_of(scenario: str, scenarios: Sequence[Scenario], status: str, error:
             "metrics": {k: {"unit": u, "meaning": m} for k, u, m in METRICS},
             "energy_recovered_basis": bases.pop() if len(bases) == 1 else None,
             "rows": rows}
+
+
+def ridden_s(sc: Scenario) -> float:
+    """The length a ride of ``sc`` takes, as its sil summary's ``duration_s`` says it: whole
+    control periods on a scooter layout (``nodes.ride_steps``), whole plant steps on a study
+    plant (``studies.phase_ride``, which steps its laws once per plant step)."""
+    from .nodes import ride_steps
+    from .report import TIME_DIGITS
+
+    if sc.tree.plant.layout == "scooter":
+        period_s = sc.tree.firmware.control_period_s
+        return round(ride_steps(sc.duration_s, period_s) * period_s, TIME_DIGITS)
+    step_s = sc.tree.plant.step_s
+    return round(int(round(sc.duration_s / step_s)) * step_s, TIME_DIGITS)
+
+
+def ride_lengths(scenarios: Sequence[Scenario], duration_s: Optional[float]
+                 ) -> dict[str, Optional[float]]:
+    """``duration_s``, the length every case rode (None where they differ), and
+    ``duration_requested_s``, the length asked (``--duration``, else the scenario's), as a sil
+    summary has them."""
+    if not scenarios:
+        return {"duration_s": duration_s, "duration_requested_s": duration_s}
+    from .report import TIME_DIGITS
+
+    lengths = {ridden_s(sc) for sc in scenarios}
+    return {"duration_s": lengths.pop() if len(lengths) == 1 else None,
+            "duration_requested_s": round(scenarios[0].duration_s, TIME_DIGITS)}
 
 
 def _common_fit(scenarios: Sequence[Scenario]) -> Optional[str]:
@@ -770,8 +906,8 @@ def _shown(value: Any) -> str:
     """A varied value as the table and the plot's legend show it: 60, not 60.0."""
     if isinstance(value, float) and value.is_integer() and abs(value) < 1e15:
         return str(int(value))
-    if isinstance(value, (list, tuple)):
-        return ",".join(map(_shown, value))
+    if isinstance(value, (list, tuple)):  # a table's, as --vary takes it
+        return f"({', '.join(map(_shown, value))})"
     return str(value).lower() if isinstance(value, bool) else str(value)
 
 
@@ -933,5 +1069,7 @@ def format_table(summary: dict[str, Any], out_dir: Path) -> str:
     lines.append(f"{summary['finished']} of {summary['cases']} cases finished"
                  f"{'' if status == 'completed' else ' (sweep ' + status + ')'} in "
                  f"{summary['wall_s']:.1f} s on {summary['jobs']} worker(s); wrote {out_dir}/ "
-                 "(sweep.csv, summary.json" + (", sweep.png)" if summary["rows"] else ")"))
+                 "(sweep.csv, summary.json" + (", sweep.png)" if summary["rows"] else ")")
+                 + ("" if status == "completed" else
+                    f"; `regen-hil sweep --resume {out_dir}/` finishes it"))
     return "\n".join(lines)

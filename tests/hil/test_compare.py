@@ -49,8 +49,18 @@ def test_a_stronger_regen_limit_shows_as_more_energy_recovered(rides, tmp_path):
 def test_a_ride_compared_with_itself_changes_nothing(rides, tmp_path):
     done = cli("compare", str(rides / "a"), str(rides / "a"), "--out", str(tmp_path / "cmp"))
     assert done.returncode == 0, done.stderr
-    rows = json.loads((tmp_path / "cmp" / "compare.json").read_text())["rows"]
+    result = json.loads((tmp_path / "cmp" / "compare.json").read_text())
+    rows = result["rows"]
     assert len(rows) > 10 and all(r["change"] == 0 for r in rows)
+    # it said nothing of A and B being one folder (a typo for runs/b looks like no change)
+    same = f"A and B are the same folder ({rides / 'a'}): every figure is the same ride's"
+    assert result["notes"] == [same] and f"note: {same}" in done.stdout
+    import shutil
+
+    shutil.copytree(rides / "a", tmp_path / "copy")  # another folder of the same ride: no note
+    done = cli("compare", str(rides / "a"), str(tmp_path / "copy"), "--out",
+               str(tmp_path / "cmp2"))
+    assert done.returncode == 0 and "same folder" not in done.stdout, done.stdout
 
 
 def test_figures_one_ride_lacks_are_shown_without_a_change():
@@ -69,7 +79,11 @@ def test_figures_one_ride_lacks_are_shown_without_a_change():
     ('{"mode": "sil",\n "distance_m": "far"}\n', "summary.json:2: field distance_m: 'far' is "
                                                   "not a number"),
     ("[1, 2]\n", "expected a JSON object"),
-    ('{"status": "completed", "cases": 3, "rows": []}\n', "not the summary of a ride (a sweep's)"),
+    ('{"status": "completed", "cases": 3, "vary": {}, "rows": []}\n',
+     "not the summary of a ride (a sweep's)"),
+    # split-report's folder was called a sweep's
+    ('{"status": "completed", "cases": 6, "rows": []}\n',
+     "not the summary of a ride (a split-report's)"),
     ('{"status": "completed", "recording": "bus.log"}\n', "not the summary of a ride (a replay's)"),
 ])
 def test_a_bad_run_folder_is_one_line_and_writes_nothing(rides, tmp_path, summary, message):
@@ -384,7 +398,8 @@ def test_a_signals_csv_cut_at_a_lines_end_is_said_with_where_its_curves_stop(rid
     assert f"note: {notes[0]}" in capsys.readouterr().out.splitlines()
     assert main(["compare", str(rides / "b"), str(rides / "b"), "--out",
                  str(tmp_path / "same")]) == 0
-    assert json.loads((tmp_path / "same" / "compare.json").read_text())["notes"] == []
+    assert json.loads((tmp_path / "same" / "compare.json").read_text())["notes"] == [
+        f"A and B are the same folder ({rides / 'b'}): every figure is the same ride's"]
 
 
 def test_rides_of_another_length_scenario_vehicle_or_seed_are_said_to_differ(tmp_path, capsys):
@@ -411,7 +426,8 @@ def test_rides_of_another_length_scenario_vehicle_or_seed_are_said_to_differ(tmp
         "the rides differ in scenario: A m365-urban, B m365-urban-nobank",
         "the rides differ in vehicle: A m365-bench, B m365", "the rides differ in seed: A 1, B 2"]
     assert main(["compare", str(a), str(a), "--out", str(tmp_path / "aa")]) == 0
-    assert json.loads((tmp_path / "aa" / "compare.json").read_text())["notes"] == []
+    assert json.loads((tmp_path / "aa" / "compare.json").read_text())["notes"] == [
+        f"A and B are the same folder ({a}): every figure is the same ride's"]
 
 
 def test_a_ride_without_a_bank_has_no_bank_figures_not_zeros(tmp_path, capsys):

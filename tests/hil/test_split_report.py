@@ -118,7 +118,8 @@ def test_set_seed_vehicle_and_out_ride_every_case_and_write_a_sweeps_files(tmp_p
     lowpass = by_case[4]
     assert lowpass["strategy"] == "lowpass"
     assert f"{lowpass['battery_rms_a']:8.2f}" in table["lowpass"]
-    assert f"{lowpass['rms_cut_pct']:7.1f}%" in table["lowpass"]
+    # the first 3 s stand still: no cut against the no-bank ride's 0 A (it printed 0.0 %)
+    assert lowpass["rms_cut_pct"] is None and table["lowpass"].split()[-3:-1] == ["-", "-"]
 
 
 @pytest.mark.parametrize("out", [False, True], ids=["printed", "kept in --out"])
@@ -155,3 +156,51 @@ def test_python_m_split_report_exits_as_the_command_does_when_interrupted(
     monkeypatch.setattr(module, "split_report",
                         lambda *a, **k: module.SplitReport([], "interrupted"))
     assert module.main(["--duration", "1"]) == status
+
+
+def test_the_help_example_rides_its_bank_set_in_the_bank_cases_only(tmp_path, capsys):
+    """`--set plant.bank.cell_capacitance_f=80` (split-report's own --help example, README's
+    larger bank) was refused, exit 2: the no-bank case rode the bank's --set with the bank
+    switched off, which the unread-parameter check refuses. The no-bank case rides without
+    the bank; the bank cases ride the larger bank."""
+    import json
+    import shlex
+
+    from hil.cli import main
+
+    with pytest.raises(SystemExit):
+        main(["split-report", "--help"])
+    text = " ".join(capsys.readouterr().out.split())
+    example = shlex.split(text.split("example: ", 1)[1])
+    assert example[:2] == ["regen-hil", "split-report"]
+    argv = example[1:]
+    argv[argv.index("--duration") + 1] = "2"
+    argv[argv.index("--out") + 1] = str(tmp_path / "split")
+    assert main([*argv, "--no-progress"]) == 0, capsys.readouterr().err
+    rows = {r["strategy"]: r for r in
+            json.loads((tmp_path / "split" / "summary.json").read_text())["rows"]}
+    plain = split_report(2.0, modes=("passive",), overrides=("firmware.lowpass_tau_s=1",))
+    assert rows["no bank"]["battery_rms_a"] == plain.rows[0].rms_a  # the bank's set unread
+    assert rows["passive"]["battery_rms_a"] != plain.rows[1].rms_a  # the larger bank ridden
+
+
+def test_no_cut_is_given_against_a_no_bank_current_below_the_sensors_resolution(tmp_path):
+    """m365 stands for its first 2 s: the no-bank ride draws 0 A, and every cut read 0.0 %
+    (``peak_cut_pct`` 0.0) where there is nothing to cut. Below one count of the battery
+    current sensor the cut is null, printed `-`."""
+    import json
+
+    from hil.split_report import current_resolution_a
+    from hil.params import default_tree
+
+    assert current_resolution_a(default_tree().firmware) == pytest.approx(3.0 / 66.0)
+    report = split_report(2.0, vehicle="m365", modes=("soe_target",), out_dir=tmp_path)
+    base, bank = report.rows
+    assert base.peak_a < 3.0 / 66.0 and base.rms_a < 3.0 / 66.0
+    assert bank.rms_a > 3.0 / 66.0  # the bank case draws a current: a 0 % cut was wrong
+    assert [r.peak_cut_pct for r in report.rows] == [r.rms_cut_pct for r in report.rows] == [
+        None, None]
+    for line in format_table(report.rows).splitlines()[1:]:
+        assert line.split()[-3:-1] == ["-", "-"], line
+    rows = json.loads((tmp_path / "summary.json").read_text())["rows"]
+    assert [(r["peak_cut_pct"], r["rms_cut_pct"]) for r in rows] == [(None, None)] * 2

@@ -831,3 +831,137 @@ def test_the_usage_shows_vary_as_required():
     out, _ = proc.communicate(timeout=120)
     usage = " ".join(out.split("\n\n", 1)[0].split())
     assert " (--vary NAME=V1,V2,... | --resume DIR)" in usage and "[--vary" not in usage
+
+
+def test_the_summary_gives_the_length_ridden_and_the_length_asked_as_sil_does(tmp_path):
+    """--duration 0.0037 rides 2 control periods, 0.004 s (the sweep's note says so), but
+    summary.json said duration_s 0.0037, where sil's says 0.004 and duration_requested_s
+    0.0037. A varied period that rides the cases for different lengths leaves it null."""
+    assert main(["sil", "--duration", "0.0037", "--out", str(tmp_path / "sil")]) == 0
+    ride = json.loads((tmp_path / "sil" / "summary.json").read_text())
+    out = tmp_path / "sweep"
+    assert main(["sweep", "--duration", "0.0037", "--vary", "firmware.kers_level=weak,strong",
+                 "--out", str(out), "--no-progress", "--jobs", "1"]) == 0
+    summary = json.loads((out / "summary.json").read_text())
+    assert (summary["duration_s"], summary["duration_requested_s"]) == (0.004, 0.0037)
+    assert (ride["duration_s"], ride["duration_requested_s"]) == (0.004, 0.0037)
+    slow = ("firmware.control_period_s=0.005", "firmware.rider_cycle_steps=2")
+    cases = [load_scenario("m365-urban", (), 0.011), load_scenario("m365-urban", slow, 0.011)]
+    assert [sweep.ridden_s(sc) for sc in cases] == [0.012, 0.01]
+    assert sweep.ride_lengths(cases, 0.011) == {"duration_s": None,
+                                                "duration_requested_s": 0.011}
+
+
+def test_a_sweep_of_more_cases_than_max_cases_is_refused_before_its_check(tmp_path, capsys):
+    """Three --vary lists made 24,000 cases: two minutes of checking, then days of rides,
+    with no word of how many. More than --max-cases (2000 unless given) is refused at once,
+    in one line saying how many and how to allow them."""
+    out = tmp_path / "out"
+    masses = ",".join(str(m) for m in range(40, 90))
+    currents = ",".join(str(a) for a in range(5, 55))
+    assert main(["sweep", "--vary", f"plant.vehicle.rider_mass_kg={masses}", "--vary",
+                 f"firmware.max_regen_current_a={currents}", "--out", str(out)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "2500 cases (50 plant.vehicle.rider_mass_kg x 50 " \
+        "firmware.max_regen_current_a) are more than --max-cases 2000: give --max-cases " \
+        "2500" in err[0], err
+    assert not out.exists() and sweep.MAX_CASES == 2000
+    assert "(default: 2000)" in " ".join(build_help("sweep").split())
+    assert main(["sweep", "--vary", "firmware.kers_level=weak,medium,strong", "--max-cases",
+                 "2", "--out", str(out)]) == 2
+    assert "3 cases (3 firmware.kers_level) are more than --max-cases 2" in \
+        capsys.readouterr().err and not out.exists()
+    assert main(["sweep", "--vary", "firmware.kers_level=weak,medium,strong", "--max-cases",
+                 "3", "--duration", "0.01", "--out", str(out), "--no-progress"]) == 0
+
+
+def build_help(command):
+    from hil.cli import build_parser
+
+    parser = build_parser()
+    sub = next(a for a in parser._actions if a.choices and command in a.choices)
+    return sub.choices[command].format_help()
+
+
+def test_a_sweep_says_what_its_other_cases_should_take_once_the_first_have_ridden(tmp_path):
+    """No estimate: a sweep of hours said nothing of it (a bar's ETA only on a terminal)."""
+    notes = []
+    sweep.sweep("m365-urban", sweep.parse_vary(["firmware.kers_level=weak,medium,strong"]),
+                tmp_path / "out", duration_s=0.01, jobs=1, note=notes.append)
+    said = [n for n in notes if n.startswith("the first ")]
+    assert len(said) == 1 and said[0].startswith("the first 1 case took ") and \
+        "s: the other 2 should take about " in said[0] and said[0].endswith(" more on 1 worker")
+    assert sweep._about(40) == "40 s" and sweep._about(720) == "12 min"
+    assert sweep._about(12000) == "3 h 20 min" and sweep._about(216000) == "2.5 days"
+
+
+@pytest.mark.parametrize("given, values", [
+    ("5:25:5", ("5", "10", "15", "20", "25")),  # STOP included where it lands on a step
+    ("0:1:0.3", ("0", "0.3", "0.6", "0.9")),  # and not passed where it does not
+    ("0.1:0.7:0.1", ("0.1", "0.2", "0.3", "0.4", "0.5", "0.6", "0.7")),  # no 0.30000000000000004
+    ("25:15:-5", ("25", "20", "15")),
+    ("2,5:7:1", ("2", "5", "6", "7")),  # a range beside listed values
+])
+def test_vary_takes_a_start_stop_step_range_of_a_number_parameter(given, values):
+    """`firmware.max_regen_current_a=5:25:5` was refused as the wrong type."""
+    (vary,) = sweep.parse_vary([f"firmware.max_regen_current_a={given}"])
+    assert vary.values == values
+    assert vary.parsed == tuple(float(v) for v in values)
+
+
+@pytest.mark.parametrize("item, fragment", [
+    ("firmware.max_regen_current_a=5:1:1", "5:1:1 ranges over no value (the step 1 leads "
+                                           "from 5 away from 1)"),
+    ("firmware.max_regen_current_a=5:25:0", "5:25:0 ranges over no value (the step is 0)"),
+    ("firmware.max_regen_current_a=5:25:x", "'5:25:x' is no START:STOP:STEP range of numbers"),
+    ("firmware.kers_level=1:3:1", "ranges are for number parameters; firmware.kers_level is a "
+                                  "str parameter"),
+    ("firmware.max_regen_current_a=0:1:1e-9", "is 1000000001 values, more than 100000"),
+])
+def test_a_range_of_no_values_or_of_no_number_parameter_is_one_line(item, fragment, tmp_path,
+                                                                     capsys):
+    out = tmp_path / "out"
+    assert main(["sweep", "--vary", item, "--out", str(out)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and f"--vary {item!r}: " in err[0] and fragment in err[0], err
+    assert not out.exists()
+
+
+def test_a_coast_regen_parameter_the_vehicles_law_ignores_is_refused_as_unread(capsys, tmp_path):
+    """The go-kart's law is constant_fraction: --vary firmware.kers_level=weak,strong gave two
+    identical rows with no word, where a parameter the ride never reads is refused."""
+    out = tmp_path / "out"
+    assert main(["sweep", "--vehicle", "gokart-regen", "--vary",
+                 "firmware.kers_level=weak,strong", "--out", str(out)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "--vary firmware.kers_level=weak: firmware.kers_level: read only " \
+        "with firmware.regen_law = 'kers'; this ride's law is 'constant_fraction', which reads " \
+        "firmware.coast_fraction" in err[0], err
+    assert not out.exists()
+    with pytest.raises(UserError, match="coast_fraction: read only with firmware.regen_law = "
+                                        "'constant_fraction'; this ride's law is 'kers'"):
+        load_scenario("m365-urban", ("firmware.coast_fraction=0.3",))
+    with pytest.raises(UserError, match="read only with firmware.regen_law = 'target_decel'"):
+        load_scenario("m365-urban", ("firmware.coast_decel_level=high",))
+    tree = load_scenario("m365-urban", ("firmware.regen_law=constant_fraction",
+                                        "firmware.coast_fraction=0.3")).tree  # read: let be
+    assert tree.firmware.coast_fraction == 0.3
+    assert load_scenario("m365-urban", ("firmware.kers_level=strong",)).tree.firmware.kers_level \
+        == "strong"
+
+
+def test_the_table_prints_a_tables_value_as_vary_takes_it_and_a_stop_names_resume():
+    """README's cell_ocv_mv sweep printed 3200,3460,4200, which --vary refuses for a table;
+    an interrupted sweep's closing line did not say how to finish it."""
+    row = dict.fromkeys(sweep.KEYS, 1.0)
+    summary = {"vary": {"firmware.cell_ocv_mv": [[3200, 3460, 4200]]}, "finished": 1,
+               "cases": 2, "rows": [{**row, "firmware.cell_ocv_mv": [3200, 3460, 4200]}],
+               "status": "interrupted", "wall_s": 0.5, "jobs": 1, "error": None}
+    lines = sweep.format_table(summary, Path("ci")).splitlines()
+    assert lines[1].startswith("(3200, 3460, 4200)  ")
+    sweep.parse_vary([f"firmware.cell_ocv_mv={lines[1].split('  ')[0]}"])  # taken as printed
+    assert lines[-1].startswith("1 of 2 cases finished (sweep interrupted) in 0.5 s")
+    assert lines[-1].endswith("wrote ci/ (sweep.csv, summary.json, sweep.png); "
+                              "`regen-hil sweep --resume ci/` finishes it")
+    done = sweep.format_table({**summary, "status": "completed", "cases": 1}, Path("ci"))
+    assert "--resume" not in done
