@@ -512,7 +512,7 @@ def build_parser() -> argparse.ArgumentParser:
     what.add_argument("--vary", action="append", metavar="NAME=V1,V2,...",
                       help="a parameter and the values to ride it at (repeatable; the sweep "
                            "rides every combination; `regen-hil params` lists the names); a "
-                           "number's may be a START:STOP:STEP range, e.g. 5:25:5")
+                           "number's may be a START:STOP:STEP range, e.g. 10:25:5")
     what.add_argument("--resume", type=Path, default=None, metavar="DIR",
                       help="finish the sweep in DIR, one stopped by Ctrl-C, a signal, a failed "
                            "case or a kill: the same sweep (its summary.json keeps the "

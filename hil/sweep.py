@@ -107,7 +107,7 @@ def parse_vary(items: Sequence[str], base: Sequence[str] = ()) -> list[Vary]:
             if value in parsed[:i]:
                 first = values[parsed.index(value)]
                 same = "" if first == values[i] else f" ({values[i]} is {first})"
-                raise UserError(f"--vary {item!r}: a value is given twice{same}")
+                raise UserError(f"--vary {item!r}: the value {first} is given twice{same}")
         if name in set_names:
             raise UserError(f"--vary {item!r}: {name} is also given with --set; vary it or set it")
         out.append(Vary(name, values, parsed))
@@ -152,10 +152,16 @@ def _expand_ranges(item: str, name: str, values: Sequence[str]) -> tuple[str, ..
     out: list[str] = []
     for value in values:
         parts = value.split(":")
-        if len(parts) != 3 or value.startswith(("(", "[")):
+        if len(parts) not in (2, 3) or value.startswith(("(", "[")):
             out.append(value)
             continue
         kind = _param_type(name)
+        if len(parts) == 2:
+            if kind in ("int", "float"):
+                raise UserError(f"--vary {item!r}: {value} is no range: a range is "
+                                f"START:STOP:STEP, with its step (e.g. {value}:1)")
+            out.append(value)
+            continue
         if kind not in ("int", "float"):
             if kind is None:  # no parameter: the cases' check names it
                 out.append(value)
@@ -173,8 +179,9 @@ def _expand_ranges(item: str, name: str, values: Sequence[str]) -> tuple[str, ..
                 count = 0 if step == 0 else int(((stop - start) / step).to_integral_value(
                     rounding=decimal.ROUND_FLOOR)) + 1
                 if count > RANGE_VALUES_UP_TO:
-                    raise UserError(f"--vary {item!r}: {value} is {count} values, more than "
-                                    f"{RANGE_VALUES_UP_TO} (a step too small?)")
+                    many = f"{count:,}" if count < 10**12 else f"about {float(count):.1e}"
+                    raise UserError(f"--vary {item!r}: {value} is {many} values, more than "
+                                    f"{RANGE_VALUES_UP_TO:,} (a step too small?)")
                 ranged = [start + i * step for i in range(count)]
         except (ValueError, decimal.InvalidOperation):
             raise UserError(f"--vary {item!r}: {value!r} is no START:STOP:STEP range of "
@@ -182,6 +189,11 @@ def _expand_ranges(item: str, name: str, values: Sequence[str]) -> tuple[str, ..
         if count < 1:
             raise UserError(f"--vary {item!r}: {value} ranges over no value (the step "
                             + ("is 0" if step == 0 else f"{step} leads from {start} away from {stop}") + ")")
+        if kind == "int":
+            fraction = next((x for x in ranged if x != x.to_integral_value()), None)
+            if fraction is not None:
+                raise UserError(f"--vary {item!r}: {value} gives {_plain_decimal(fraction)}, "
+                                f"but {name} takes whole numbers (give a whole START and STEP)")
         out.extend(_plain_decimal(x) for x in ranged)
     return tuple(out)
 
@@ -464,9 +476,12 @@ def refuse_too_many(varies: Sequence[Vary], max_cases: int = MAX_CASES) -> None:
 
 
 def _about(seconds: float) -> str:
-    """A length of wall time, roughly: ``40 s``, ``12 min``, ``3 h 20 min``, ``2.5 days``."""
+    """A length of wall time, roughly: ``0.2 s``, ``40 s``, ``12 min``, ``3 h 20 min``,
+    ``2.5 days``."""
+    if seconds < 9.95:
+        return f"{seconds:.1f} s"
     if seconds < 90:
-        return f"{max(1, round(seconds))} s"
+        return f"{round(seconds)} s"
     if seconds < 5400:
         return f"{round(seconds / 60)} min"
     if seconds < 48 * 3600:
@@ -479,7 +494,7 @@ def estimate_note(done: int, todo: int, jobs: int, elapsed_s: float) -> str:
     """What the other cases will take, from the first ``done`` (one per worker), which took
     ``elapsed_s`` of wall time: the sweep is some ``todo / jobs`` such waves."""
     rest = todo - done
-    return (f"the first {done} case{'s' if done > 1 else ''} took {_about(elapsed_s)}: the "
+    return (f"the first {f'{done} cases' if done > 1 else 'case'} took {_about(elapsed_s)}: the "
             f"other {rest} should take about {_about(elapsed_s * rest / max(1, done))} more "
             f"on {jobs} worker{'s' if jobs > 1 else ''}")
 

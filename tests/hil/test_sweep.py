@@ -187,9 +187,10 @@ def test_battery_peak_rms_and_recovered_pct_follow_from_the_ride(set_and_vary):
     (["--vary", "firmware.no_such=1,2"], "--vary firmware.no_such=1: unknown parameter"),
     (["--vary", "plant.vehicle.rider_mass_kg=60,heavy"],
      "--vary plant.vehicle.rider_mass_kg=heavy: wrong type"),
-    (["--vary", "firmware.kers_level=weak,weak"], "a value is given twice"),
+    (["--vary", "firmware.kers_level=weak,weak"], "the value weak is given twice"),
     (["--vary", "plant.vehicle.mass_kg=1800,1800.0,1.8e3"],
-     "a value is given twice (1800.0 is 1800)"),
+     "the value 1800 is given twice (1800.0 is 1800)"),
+    (["--vary", "plant.vehicle.rider_mass_kg=70,60:80:10"], "the value 70 is given twice"),
     (["--vary", "firmware.kers_level=weak", "--set", "firmware.kers_level=strong"],
      "also given with --set"),
     (["--vary", "firmware.kers_level=weak,WEAK"],
@@ -889,9 +890,10 @@ def test_a_sweep_says_what_its_other_cases_should_take_once_the_first_have_ridde
     sweep.sweep("m365-urban", sweep.parse_vary(["firmware.kers_level=weak,medium,strong"]),
                 tmp_path / "out", duration_s=0.01, jobs=1, note=notes.append)
     said = [n for n in notes if n.startswith("the first ")]
-    assert len(said) == 1 and said[0].startswith("the first 1 case took ") and \
+    assert len(said) == 1 and said[0].startswith("the first case took ") and \
         "s: the other 2 should take about " in said[0] and said[0].endswith(" more on 1 worker")
     assert sweep._about(40) == "40 s" and sweep._about(720) == "12 min"
+    assert sweep._about(0.07) == "0.1 s" and sweep._about(9.94) == "9.9 s"  # was "1 s"
     assert sweep._about(12000) == "3 h 20 min" and sweep._about(216000) == "2.5 days"
 
 
@@ -916,7 +918,12 @@ def test_vary_takes_a_start_stop_step_range_of_a_number_parameter(given, values)
     ("firmware.max_regen_current_a=5:25:x", "'5:25:x' is no START:STOP:STEP range of numbers"),
     ("firmware.kers_level=1:3:1", "ranges are for number parameters; firmware.kers_level is a "
                                   "str parameter"),
-    ("firmware.max_regen_current_a=0:1:1e-9", "is 1000000001 values, more than 100000"),
+    ("firmware.max_regen_current_a=0:1:1e-9", "is 1,000,000,001 values, more than 100,000"),
+    ("firmware.max_regen_current_a=1e-300:1:1e-300", "is about 1.0e+300 values, more than"),
+    ("firmware.max_regen_current_a=5:25", "5:25 is no range: a range is START:STOP:STEP, "
+                                          "with its step (e.g. 5:25:1)"),
+    ("firmware.e2e_error_weight=1:2:0.5", "1:2:0.5 gives 1.5, but firmware.e2e_error_weight "
+                                          "takes whole numbers"),
 ])
 def test_a_range_of_no_values_or_of_no_number_parameter_is_one_line(item, fragment, tmp_path,
                                                                      capsys):
@@ -965,3 +972,16 @@ def test_the_table_prints_a_tables_value_as_vary_takes_it_and_a_stop_names_resum
                               "`regen-hil sweep --resume ci/` finishes it")
     done = sweep.format_table({**summary, "status": "completed", "cases": 1}, Path("ci"))
     assert "--resume" not in done
+
+
+def test_the_readmes_range_example_passes_the_cases_check(tmp_path):
+    """README's `--vary firmware.max_regen_current_a=5:25:5` on m365-coast was refused: 5 A is
+    under that scenario's coast_regen_strong_a (7 A)."""
+    import re
+    import shlex
+
+    readme = (Path(__file__).resolve().parents[2] / "README.md").read_text()
+    (command,) = [line for line in readme.splitlines()
+                  if line.startswith("regen-hil sweep") and re.search(r"=\S*\d:\d", line)]
+    argv = shlex.split(command)[1:]
+    assert main([*argv, "--duration", "0.004", "--out", str(tmp_path / "out")]) == 0
