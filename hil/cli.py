@@ -184,6 +184,18 @@ class Parser(argparse.ArgumentParser):
             parser = actions[0].choices[chosen]
 
 
+def bus_log_format(text: str) -> str:
+    """``--bus-log``'s value: a format of ``LOG_FILES``. Its value is optional, so a recording
+    written straight after it (``replay --bus-log ride.log``) is taken for the format: say so."""
+    if text in LOG_FILES:
+        return text
+    near = close_match(text, list(LOG_FILES), cutoff=0.6)
+    hint = (": a recording's name? its value is optional, so put the recording before "
+            "--bus-log, or give the format (--bus-log candump)") if "." in text or "/" in text \
+        else f"; did you mean {near}?" if near else ""
+    raise argparse.ArgumentTypeError(f"{text!r} is no log format (candump, asc or blf){hint}")
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = Parser(
         prog="regen-hil",
@@ -208,7 +220,7 @@ def build_parser() -> argparse.ArgumentParser:
     _bus_options(run, node=False)
     _output_options(run)
     run.add_argument("--bus-log", nargs="?", const="candump", default="candump",
-                     choices=("candump", "asc", "blf"), metavar="FORMAT", dest="log_format",
+                     type=bus_log_format, metavar="FORMAT", dest="log_format",
                      help="bus log format, candump|asc|blf (a run always writes one; sil's "
                           "option of the same name): candump -L text (bus.log, the default), "
                           "Vector ASC (bus.asc) or Vector BLF (bus.blf); python-can reads all "
@@ -216,7 +228,7 @@ def build_parser() -> argparse.ArgumentParser:
                           "tools ASC and BLF")
     # --log-format: this option's old name (before it was spelt --bus-log, as sil's is), kept
     # unlisted so that scripts giving it still work.
-    run.add_argument("--log-format", choices=("candump", "asc", "blf"), dest="log_format",
+    run.add_argument("--log-format", type=bus_log_format, dest="log_format",
                      default=argparse.SUPPRESS, help=argparse.SUPPRESS)
 
     sil = sub.add_parser(
@@ -230,7 +242,7 @@ def build_parser() -> argparse.ArgumentParser:
     _scenario_options(sil)
     _output_options(sil)
     sil.add_argument("--bus-log", nargs="?", const="candump", default=None,
-                     choices=("candump", "asc", "blf"), metavar="FORMAT",
+                     type=bus_log_format, metavar="FORMAT",
                      help="also log every frame, as a lock-step run's bus.log (candump, the "
                           "default; or asc, blf): the same frames, stamped the same way, "
                           "without the harness's HIL_CTRL START and STOP")
@@ -477,7 +489,7 @@ def build_parser() -> argparse.ArgumentParser:
                           "BLF): replay the DBC's frames of this channel (candump: the "
                           "interface, e.g. can0; ASC, BLF: its number, 1, 2, ...)")
     rep.add_argument("--bus-log", nargs="?", const="candump", default="candump",
-                     choices=tuple(LOG_FILES), metavar="FORMAT", dest="log_format",
+                     type=bus_log_format, metavar="FORMAT", dest="log_format",
                      help="the replayed session's log format, as run's: candump -L text "
                           "(bus.log, the default), Vector ASC (bus.asc) or BLF (bus.blf)")
     rep.add_argument("--check", action="store_true",

@@ -493,6 +493,15 @@ def test_a_negative_seed_is_refused_in_a_file_and_on_the_command_line(tmp_path, 
     (("run", "--mode", "lockstp"), "regen-hil run: error: argument --mode: invalid choice: "
                                    "'lockstp' (choose from 'lockstep', 'realtime'); did you "
                                    "mean lockstep? (see regen-hil run --help)"),
+    (("sil", "--bus-log", "ascc"), "regen-hil sil: error: argument --bus-log: 'ascc' is no log "
+                                   "format (candump, asc or blf); did you mean asc? (see "
+                                   "regen-hil sil --help)"),
+    # --bus-log's value is optional: a recording written after it was taken for the format,
+    # "invalid choice: 'ride.log'" with no word of why
+    (("replay", "--bus-log", "ride.log"), "regen-hil replay: error: argument --bus-log: "
+     "'ride.log' is no log format (candump, asc or blf): a recording's name? its value is "
+     "optional, so put the recording before --bus-log, or give the format (--bus-log candump) "
+     "(see regen-hil replay --help)"),
 ])
 def test_a_misspelt_option_or_command_is_refused_by_its_command_with_the_one_meant(
         args, line, capsys):
