@@ -436,7 +436,13 @@ class PlantNode:
         # The firmware's last FW_STATUS said INIT: its safe-start interlock waits for the
         # throttle to be let go (none heard yet, e.g. a firmware that sends none: no wait).
         interlock = self.fw_status_seen and self.fw_state == states.INIT
-        cmd = self.rider.command(self.t_s, s.speed_mps, self.period_s, s.distance_m, interlock)
+        # Cruise holding the speed: a rider held below the speed it wants lets go of the
+        # throttle and twists again. Not on a target-speed ride: the rider is off the throttle
+        # and the firmware's own speed loop (also reported as CRUISE) tracks the profile.
+        cruise = (self.fw_status_seen and self.fw_state == states.CRUISE
+                  and not self.target_speed)
+        cmd = self.rider.command(self.t_s, s.speed_mps, self.period_s, s.distance_m, interlock,
+                                 cruise)
         self.throttle, self.brake, self.grade_pct = cmd.throttle, cmd.brake, cmd.grade_pct
         if self.target_speed:
             self.throttle = 0.0  # the speed loop drives; the rider only brakes where regen can't

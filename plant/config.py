@@ -106,6 +106,8 @@ class RiderConfig(NamedTuple):
     dead_zone: float = 0.03
     notice_speed_error_mps: float = 0.139
     settle_speed_error_mps: float = 0.069
+    cruise_reaction_s: float = 1.0
+    cruise_let_go_s: float = 0.3
 
 
 class TyreConfig(NamedTuple):
@@ -374,6 +376,12 @@ DOCS: dict[str, tuple[str, str]] = {
                                             "error is back to this (0.069 m/s, half the notice "
                                             "threshold: the speed looks right again), or past "
                                             "the target; at most notice_speed_error_mps"),
+    "rider.cruise_reaction_s": ("s", "speed-following rider: held this long by cruise control "
+                                     "below a speed it wants, it lets go of the throttle and "
+                                     "twists it again (which releases cruise)"),
+    "rider.cruise_let_go_s": ("s", "speed-following rider: how long it lets go of the throttle "
+                                   "to leave cruise (the firmware must read it closed: its "
+                                   "RIDER_INPUT cycle times the throttle filter, 30 ms)"),
     "layout": ("str", "which plant rides: 'scooter' (plant.scooter, one driven wheel, optional "
                       "gear; run, sil, sweep, node); 'single_wheel', 'two_axle': the studies' cars "
                       "(sil [[phase]] rides and reproduce; no CAN nodes)"),

@@ -7,8 +7,12 @@ released fully for one step before the lever moves.  Like a human rider it corre
 error only once it notices it (``notice_speed_error_mps``), until the speed looks right again
 (``settle_speed_error_mps``), and holds the levers still in between; it lets go of the throttle
 where the scooter waits for it to (``interlock``: a safe-start interlock) and where its target
-is 0 and it has (nearly) stopped. ``PhaseRider`` plays open-loop phases.
-Both answer ``command(t_s, speed_mps, step_s, distance_m[, interlock]) -> RiderCommand``:
+is 0 and it has (nearly) stopped. Held by cruise control (``cruise``) below the speed it wants,
+it lets go of the throttle and twists it again, as a rider of the stock scooter does: cruise
+keeps the speed while the throttle is let go and hands control back once it opens again.
+``PhaseRider`` plays open-loop phases.
+Both answer ``command(t_s, speed_mps, step_s, distance_m[, interlock, cruise]) ->
+RiderCommand``:
 ``distance_m`` is
 the vehicle's distance along the road, where ``SpeedFollower`` looks up the profile's grade (the
 road is a place: a rider who lags the profile still rides the road the file gives); a phase is
@@ -40,16 +44,19 @@ class SpeedFollower:
         self.brake = 0.0
         self.correcting = 0  # the sign of the speed error being corrected; 0: levers held
         self.output = 0.0  # last PI output, -1 (full brake lever) .. 1 (full throttle)
+        self.held_by_cruise_s = 0.0  # how long cruise has held it below a speed it wants
+        self.letting_go_s = 0.0  # what is left of letting go of the throttle to leave cruise
 
     @property
     def duration_s(self) -> float:
         return self.profile.duration_s
 
     def command(self, t_s: float, speed_mps: float, step_s: float,
-                distance_m: float, interlock: bool = False) -> RiderCommand:
+                distance_m: float, interlock: bool = False, cruise: bool = False) -> RiderCommand:
         """The levers now. ``interlock``: the scooter shows it waits for the throttle to be
         let go (a safe-start interlock): the rider holding it open for a correction would wait
-        for good."""
+        for good. ``cruise``: the scooter shows cruise control holding the speed, which an
+        opened throttle cannot raise (at full throttle it cannot open further)."""
         cfg = self.config
         target_mps = self.profile.speed_at(t_s)
         grade_pct = self.profile.grade_at(distance_m)
@@ -70,12 +77,25 @@ class SpeedFollower:
             self.correcting = 1 if error > 0.0 else -1
         if self.correcting == 0:
             error = 0.0
+        # Cruise holding it below a speed it wants: once it has noticed for a reaction time
+        # that the throttle does nothing, it lets go (cruise keeps the speed) and twists again
+        # (which releases cruise). Held at full throttle it stayed at the speed cruise took.
+        if cruise and self.correcting > 0 and self.letting_go_s <= 0.0:
+            self.held_by_cruise_s += step_s
+            if self.held_by_cruise_s >= cfg.cruise_reaction_s:
+                self.held_by_cruise_s = 0.0
+                self.letting_go_s = cfg.cruise_let_go_s
+        else:
+            self.held_by_cruise_s = 0.0
+        letting_go = self.letting_go_s > 0.0
+        if letting_go:
+            self.letting_go_s -= step_s
         p = cfg.kp_per_mps * error
         u = p + self.integral
         # Integrate only while the output is not saturated in the error's direction (nor
         # towards the throttle while letting go of it).
         if not ((u >= 1.0 and error > 0.0) or (u <= -1.0 and error < 0.0)
-                or (let_go and error > 0.0)):
+                or ((let_go or letting_go) and error > 0.0)):
             self.integral += cfg.ki_per_m * error * step_s
             if self.integral > 1.0:
                 self.integral = 1.0
@@ -87,7 +107,7 @@ class SpeedFollower:
             u = 0.0
         self.output = u
         dz = cfg.dead_zone
-        throttle = (u - dz) / (1.0 - dz) if u > dz else 0.0
+        throttle = (u - dz) / (1.0 - dz) if u > dz and not letting_go else 0.0
         brake = (-u - dz) / (1.0 - dz) if u < -dz else 0.0
         if (brake > 0.0 and self.throttle > 0.0) or (throttle > 0.0 and self.brake > 0.0):
             throttle = brake = 0.0  # one hand at a time: release first
@@ -126,9 +146,10 @@ class PhaseRider:
     END_TOLERANCE_S = 1e-9
 
     def command(self, t_s: float, speed_mps: float, step_s: float,
-                distance_m: float, interlock: bool = False) -> RiderCommand:
-        """The phase's levers at ``t_s``: open-loop, so ``interlock`` changes nothing (the
-        scenario's phases are what is ridden; a ride says where the firmware waited)."""
+                distance_m: float, interlock: bool = False, cruise: bool = False) -> RiderCommand:
+        """The phase's levers at ``t_s``: open-loop, so ``interlock`` and ``cruise`` change
+        nothing (the scenario's phases are what is ridden; a ride says where the firmware
+        waited)."""
         for end, p in zip(self.ends_s, self.phases):
             if t_s < end - self.END_TOLERANCE_S:
                 return RiderCommand(p.throttle, p.brake, p.grade_pct)

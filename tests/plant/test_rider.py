@@ -144,3 +144,38 @@ def test_a_rider_lets_go_of_the_throttle_while_the_scooter_waits_for_it_then_rid
     assert all(cmd.throttle == 0.0 for cmd in waiting)
     assert rider.integral <= 0.0  # no throttle wound up while waiting
     assert rider.command(1.0, 0.0, H, 0.0).throttle > 0.0
+
+
+def _ride_in_cruise(rider, until_s, speed_mps, t0_s=0.0):
+    """The rider's throttle each step from ``t0_s`` to ``until_s``, cruise holding the speed."""
+    steps = round((until_s - t0_s) / H)
+    return [rider.command(t0_s + i * H, speed_mps, H, 0.0, cruise=True).throttle
+            for i in range(steps)]
+
+
+def test_a_rider_held_by_cruise_below_its_target_lets_go_and_twists_again():
+    """Cruise holding 5 m/s against a 6 m/s target: the rider at full throttle held it open
+    for good, and cruise, which releases only on a throttle opening further, kept the speed."""
+    cfg = RiderConfig()
+    rider = SpeedFollower(cfg, _flat(6.0))
+    throttle = _ride_in_cruise(rider, cfg.cruise_reaction_s + cfg.cruise_let_go_s + 0.5, 5.0)
+    closed = [i for i, t in enumerate(throttle) if t == 0.0]
+    assert throttle[0] > 0.9  # wide open before it reacts
+    assert closed, "never let go"
+    assert closed[0] * H == pytest.approx(cfg.cruise_reaction_s, abs=2 * H)
+    assert len(closed) * H == pytest.approx(cfg.cruise_let_go_s, abs=2 * H)
+    assert closed == list(range(closed[0], closed[-1] + 1))  # one let-go, then
+    assert throttle[closed[-1] + 1] > 0.9  # twisted wide open again at once
+
+
+def test_a_rider_cruising_at_its_target_or_driving_below_it_keeps_the_throttle():
+    """Only cruise holding it too slow makes the rider let go: cruising at the speed it wants,
+    or below it with cruise off, the throttle stays open."""
+    rider = SpeedFollower(RiderConfig(), _flat(6.0))
+    for i in range(1000):  # a correction opens the throttle ...
+        rider.command(i * H, 3.0, H, 0.0)
+    while rider.correcting:  # ... until the speed looks right, and cruise takes over
+        rider.command(1.0, 6.0, H, 0.0, cruise=True)
+    assert min(_ride_in_cruise(rider, 5.0, 6.0, t0_s=1.0)) > 0.0
+    driving = SpeedFollower(RiderConfig(), _flat(6.0))
+    assert min(driving.command(i * H, 5.0, H, 0.0).throttle for i in range(3000)) > 0.9
