@@ -804,8 +804,7 @@ def cmd_node(args: argparse.Namespace) -> int:
             if status == "completed" and link_problem is not None:
                 status = f"failed: {link_problem}"
                 print(f"regen-hil: error: {link_problem}", file=sys.stderr, flush=True)
-            if recorder is not None:
-                recorder.close()
+            plant.close_recording()  # its last row: where the ride ended
             stop_error = None
             try:
                 if leads:

@@ -71,7 +71,8 @@ def run_sil(scenario: Scenario, out_dir: Path, record_hz: float = 100.0,
         try:
             loops.run_sil(plant, firmware, progress, on_frame=on_frame)
         finally:  # both, whatever raised
-            problem = _shut_down(*(f.close for f in (recorder, log) if f is not None))
+            problem = _shut_down(plant.close_recording,
+                                 *(f.close for f in (log,) if f is not None))
         if problem is not None:
             raise problem
         wall = time.perf_counter() - wall
@@ -442,8 +443,7 @@ def _run_threads(scenario: Scenario, codec: C.Codec, interface: str, channel: st
     finally:  # (run_hil takes signals as a stop request meanwhile: nothing cuts this short)
         # all of them, whatever raised: a signals.csv that cannot be closed (a full disk) left
         # both buses open ("VirtualBus was not properly shut down")
-        problem = _shut_down(*(f.close for f in (recorder,) if f is not None),
-                             plant_bus.shutdown, fw_bus.shutdown)
+        problem = _shut_down(plant.close_recording, plant_bus.shutdown, fw_bus.shutdown)
     if problem is not None:
         raise problem
     interrupted = bool(stop) and not plant.done

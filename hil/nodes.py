@@ -382,6 +382,7 @@ class PlantNode:
         self.stats = LinkStats()
         self.recorder = recorder
         self.record_every = max(1, round(1.0 / (record_hz * self.period_s)))
+        self._recorded_step = -1  # the step index of signals.csv's last row (-1: none yet)
         self.rider_every = send_every(codec, C.RIDER_INPUT, self.period_s)
         self.target_every = send_every(codec, C.SPEED_TARGET, self.period_s)
         # With target_speed the bench sends the profile as SPEED_TARGET and the rider keeps
@@ -500,7 +501,7 @@ class PlantNode:
             self.cmd = self.cmd._replace(motor_current_cmd_a=0.0, supercap_current_cmd_a=0.0)
         self.command_age_steps = age + 1
         if self.recorder is not None and self.step_index % self.record_every == 0:
-            self.recorder.write(self.row())
+            self._record()
         self._track()
         cmd = self.cmd
         for _ in range(self.substeps):
@@ -508,6 +509,24 @@ class PlantNode:
                    cmd.supercap_current_cmd_a, self.throttle, self.brake, self.grade_pct)
         self.step_index += 1
         self._update_rider()
+
+    def _record(self) -> None:
+        assert self.recorder is not None
+        self._recorded_step = self.step_index
+        self.recorder.write(self.row())
+
+    def close_recording(self) -> None:
+        """signals.csv's last row, the ride's end (where the steps stopped, completed or
+        interrupted: the state the report's distance, final speed and SOC give), then the file
+        closed; no row for a ride that took no step, nor one its row already holds."""
+        if self.recorder is None:
+            return
+        try:
+            if self.step_index > max(0, self._recorded_step) \
+                    and self.recorder.error is None:
+                self._record()
+        finally:
+            self.recorder.close()
 
     def _track(self) -> None:
         s = self.scooter

@@ -193,7 +193,7 @@ def record_ride(scenario: Any, out_dir: Optional[Path], record_hz: float, car: A
     ``car`` is the study plant's car) one step from time ``t`` and returns that step's values
     (the levers, grade and the car's figures); every ``1 / record_hz`` a row of ``columns`` goes
     to signals.csv (the t = 0 row: the car's state before its first step, ``start_row``, levers
-    at rest; ``first``: its values beyond those), then summary.json (``extra()`` adds to it)
+    at rest; ``first``: its values beyond those; the last row: the ride's end), then summary.json (``extra()`` adds to it)
     and run.png; with ``out_dir`` None, no file (the summary only). Used by the phase ride and the profile ride
     (``profile_ride``)."""
     started = time.monotonic()
@@ -217,24 +217,29 @@ def record_ride(scenario: Any, out_dir: Optional[Path], record_hz: float, car: A
                 writer.writerow(_row(columns, {"t_s": 0.0, **start_row(car.car),
                                                "distance_m": 0.0, "throttle": 0.0, "brake": 0.0,
                                                "grade_pct": 0.0, **(first or {})}))
-            for k in range(n):
-                s = step(k * h)
-                distance += s["distance_m"]
-                peak_speed = max(peak_speed, s["speed_mps"])
-                e = s["battery_power_w"] * h
-                energy_out += max(0.0, e)
-                energy_in += max(0.0, -e)
-                i = s["battery_current_a"]
-                soc_low, soc_high = min(soc_low, s["soc_pct"]), max(soc_high, s["soc_pct"])
-                current_peak = max(current_peak, abs(i))
-                current_sq += i * i
-                done += 1
-                last = s
-                if writer is not None and (k + 1) % every == 0:
-                    writer.writerow(_row(columns, {**s, "t_s": (k + 1) * h,
+            try:
+                for k in range(n):
+                    s = step(k * h)
+                    distance += s["distance_m"]
+                    peak_speed = max(peak_speed, s["speed_mps"])
+                    e = s["battery_power_w"] * h
+                    energy_out += max(0.0, e)
+                    energy_in += max(0.0, -e)
+                    i = s["battery_current_a"]
+                    soc_low, soc_high = min(soc_low, s["soc_pct"]), max(soc_high, s["soc_pct"])
+                    current_peak = max(current_peak, abs(i))
+                    current_sq += i * i
+                    done += 1
+                    last = s
+                    if writer is not None and (k + 1) % every == 0:
+                        writer.writerow(_row(columns, {**s, "t_s": (k + 1) * h,
+                                                       "distance_m": distance}))
+                    if progress is not None and (k % 1000 == 0 or k == n - 1):
+                        progress(k + 1, n)
+            finally:  # the last row is the ride's end, off the record rate or interrupted too
+                if writer is not None and done % every:
+                    writer.writerow(_row(columns, {**last, "t_s": done * h,
                                                    "distance_m": distance}))
-                if progress is not None and (k % 1000 == 0 or k == n - 1):
-                    progress(k + 1, n)
         status = "completed"
     finally:
         summary = _summary(scenario, car.ledger, status, round(done * h, 6), distance,

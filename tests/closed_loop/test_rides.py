@@ -22,11 +22,10 @@ def ride(tmp_path: Path, phases: list[tuple[float, float, float, float]],
     out = tmp_path / f"{name}-out"
     out.mkdir()
     # The harness's loop and recorder without its summary plot (run_sil would draw run.png).
-    plant, firmware, recorder = make_nodes(load_scenario(str(path), overrides=overrides),
-                                           C.Codec(), out, 100.0)
+    plant, firmware, _ = make_nodes(load_scenario(str(path), overrides=overrides),
+                                    C.Codec(), out, 100.0)
     loops.run_sil(plant, firmware)
-    assert recorder is not None
-    recorder.close()
+    plant.close_recording()
     assert firmware.fault_bits_seen == 0, firmware.fault_bits_seen
     with open(out / "signals.csv") as f:
         return [{k: float(v) if v else float("nan") for k, v in row.items()}

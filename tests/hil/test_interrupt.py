@@ -113,7 +113,7 @@ def test_an_interrupted_in_process_run_sums_up_the_part_ridden(tmp_path, command
     assert_says_how_far(summary, printed, 120)
     assert summary["energy_battery_out_wh"] > 0 and summary["frames_sent"] > 1000
     last = (out / "signals.csv").read_text().splitlines()[-1].split(",")
-    assert abs(float(last[0]) - summary["duration_s"]) < 0.05  # the summary is of the rows
+    assert float(last[0]) == summary["duration_s"]  # its last row: where the ride stopped
     if command[0] == "run":
         assert summary["frames_logged"] > 1000
         for role in ("plant", "firmware"):

@@ -422,7 +422,7 @@ def test_sil_returns_the_summary_and_the_signals_as_columns(sil):
     assert ride.status == "completed" and ride.summary["duration_s"] == pytest.approx(5.0)
     assert ride.summary["overrides"] == ["firmware.kers_level=strong"]
     speed = ride.signals["speed_mps"]
-    assert len(speed) == len(ride.signals["t_s"]) == 500 and speed.max() > 0.5
+    assert len(speed) == len(ride.signals["t_s"]) == 501 and speed.max() > 0.5  # and 5.0
     assert (ride.out_dir / "summary.json").is_file()
 
 
@@ -536,7 +536,7 @@ def test_a_scenario_or_vehicle_path_may_be_a_pathlib_path(sil, hil_run, replay, 
     scenarios, vehicles = DATA / "scenarios", DATA / "vehicles"
     ride = sil(scenarios / "m365-urban.toml", duration_s=0.5)
     assert ride.status == "completed" and ride.summary["scenario"] == "m365-urban"
-    assert len(ride.signals["t_s"]) == 50  # 0.5 s at 100 Hz
+    assert len(ride.signals["t_s"]) == 51  # 0.5 s at 100 Hz, and its end
     with pytest.raises(UserError, match="only 'scooter' layouts ride over CAN"):  # not TypeError
         hil_run(scenarios / "ev-throttle-brake.toml", duration_s=1)
     (tmp_path / "bench.csv").write_text(BENCH_ROWS)

@@ -148,7 +148,7 @@ def set_and_vary(tmp_path_factory):
     plant, firmware, recorder = make_nodes(sc, C.Codec(), direct,
                                            1.0 / sc.tree.firmware.control_period_s)
     loops.run_sil(plant, firmware)
-    recorder.close()
+    plant.close_recording()
     with (direct / "signals.csv").open() as f:
         current = [float(r["battery_current_a"]) for r in csv.DictReader(f)]
     return summary, plant.report(), firmware.report(), current
