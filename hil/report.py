@@ -12,6 +12,7 @@ from typing import Any, Callable, Optional
 from firmware import faults
 
 from .errors import UserError
+from .mismatch import mismatch_notes
 from .recorder import write_json, write_png
 from .scenario import Scenario, ride_record, scenario_ref
 
@@ -74,6 +75,7 @@ def build_summary(scenario: Scenario, *, mode: str, interface: str, channel: str
         "duration_requested_s": round(scenario.duration_s, TIME_DIGITS),
         "duration_note": duration_note(scenario.duration_s,
                                        scenario.tree.firmware.control_period_s),
+        "mismatch_notes": mismatch_notes(scenario.tree),
         "steps": plant.get("steps", 0),
         **frame_rates(scenario.tree.firmware.control_period_s),
         "bank_enabled": scenario.tree.plant.bank.enabled,
@@ -179,7 +181,7 @@ def interrupted_note(summary: dict[str, Any], asked: str = "ride") -> Optional[s
 def summary_notes(summary: dict[str, Any]) -> list[str]:
     """Every note the printed summary shows, in its order (summary.json's ``notes``)."""
     return [note for note in (interrupted_note(summary), summary.get("profile_fit"),
-                              summary.get("duration_note"),
+                              summary.get("duration_note"), *(summary.get("mismatch_notes") or ()),
                               summary.get("link_problem"), summary.get("frame_rate_note"),
                               _interlock_note(summary), _realtime_note(summary),
                               command_timeout_note(summary), summary.get("figures_note"),

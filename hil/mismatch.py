@@ -1,0 +1,127 @@
+"""Where a scooter-layout vehicle's firmware does not fit its plant: the notes that say so.
+
+A firmware set for another pack, wheel or sensor is a legitimate HIL test (what does it do with
+a 13S pack, a bigger wheel?), so none of this is refused: each mismatch is one line in the
+summary's notes, naming both values and what follows from them. The study layouts have no
+scooter firmware, so nothing here applies to them.
+"""
+
+from __future__ import annotations
+
+from typing import Any, Optional
+
+from plant.battery import ocv_v
+
+#: Relative difference below which two values of one quantity are the same (float noise).
+SAME = 1e-9
+
+
+def _g(value: float) -> str:
+    return f"{value:.4g}"
+
+
+def _differs(a: float, b: float) -> bool:
+    return abs(a - b) > SAME * max(abs(a), abs(b))
+
+
+def pack_rest_v(battery: Any, soc_pct: float) -> float:
+    """The plant's pack at rest at ``soc_pct``: the ecm pack's cells on their OCV table, or the
+    constant-voltage source's own voltage."""
+    if battery.model == "constant_voltage":
+        return float(battery.constant_ocv_v)
+    return battery.series_cells * ocv_v(soc_pct / 100.0, battery.cell_ocv_v)
+
+
+def _pack(battery: Any) -> str:
+    """The pack, with its verb: "the pack's 13 cells (...) rest", "the ... pack (...) rests"."""
+    if battery.model == "constant_voltage":
+        return "the constant-voltage pack (plant.battery.constant_ocv_v) rests"
+    return f"the pack's {battery.series_cells} cells (plant.battery.series_cells) rest"
+
+
+def _pack_notes(fw: Any, battery: Any) -> list[str]:
+    notes = []
+    start_v = pack_rest_v(battery, battery.initial_soc_pct)
+    full_v = pack_rest_v(battery, 100.0)
+    at = ("" if battery.model == "constant_voltage"
+          else f" at its initial {_g(battery.initial_soc_pct)} % SOC")
+    if start_v > fw.battery_overvoltage_v:
+        notes.append(f"{_pack(battery)} at {start_v:.1f} V{at}, over the firmware's "
+                     f"{_g(fw.battery_overvoltage_v)} V over-voltage "
+                     "(firmware.battery_overvoltage_v): no regen")
+    if full_v < fw.battery_undervoltage_v:
+        full = "" if battery.model == "constant_voltage" else " even full"
+        notes.append(f"{_pack(battery)} at {full_v:.1f} V{full}, under the firmware's "
+                     f"{_g(fw.battery_undervoltage_v)} V under-voltage cut-off "
+                     "(firmware.battery_undervoltage_v): no drive")
+    if battery.model != "constant_voltage" and battery.series_cells != fw.cell_count:
+        notes.append(f"firmware.cell_count {fw.cell_count} for the pack's "
+                     f"{battery.series_cells} cells (plant.battery.series_cells): its SOC "
+                     f"estimate reads each cell at {battery.series_cells / fw.cell_count:.3g} x "
+                     "its voltage")
+    return notes
+
+
+def _speed_note(fw: Any, plant: Any) -> Optional[str]:
+    """The firmware's speed from the Hall edges against the road's: its wheel, gear, pole
+    pairs and edges per electrical revolution against the plant's."""
+    pairs = [("wheel_radius_m", fw.wheel_radius_m, "plant.vehicle.wheel_radius_m",
+              plant.vehicle.wheel_radius_m, 1),
+             ("gear_ratio", fw.gear_ratio, "plant.drivetrain.gear_ratio",
+              plant.drivetrain.gear_ratio, -1),
+             ("motor_pole_pairs", fw.motor_pole_pairs, "plant.motor.pole_pairs",
+              plant.motor.pole_pairs, -1),
+             ("hall_edges_per_erev", fw.hall_edges_per_erev,
+              "plant.sensors.hall_edges_per_electrical_rev",
+              plant.sensors.hall_edges_per_electrical_rev, -1)]
+    differ = [p for p in pairs if _differs(p[1], p[3])]
+    if not differ:
+        return None
+    ratio = 1.0
+    for _name, own, _plant_name, theirs, power in pairs:
+        ratio *= (own / theirs) ** power  # travel per edge: r / (G p e)
+    what = ", ".join(f"firmware.{name} {_g(own)} for {plant_name} {_g(theirs)}"
+                     for name, own, plant_name, theirs, _p in differ)
+    return (f"{what}: the firmware reads the speed as {ratio:.3g} x the road's (its speed "
+            "limits, cruise, speed target and regen fade act at other speeds)")
+
+
+def _divider_note(what: str, fw_top: float, fw_bottom: float, top: float, bottom: float,
+                  section: str) -> Optional[str]:
+    if not (_differs(fw_top, top) or _differs(fw_bottom, bottom)):
+        return None
+    ratio = (fw_top + fw_bottom) / fw_bottom * bottom / (top + bottom)
+    return (f"firmware.{section}_divider_top_ohm/bottom_ohm {_g(fw_top)}/{_g(fw_bottom)} ohm for "
+            f"plant.sensors.{section}_divider_top_ohm/bottom_ohm {_g(top)}/{_g(bottom)} ohm: "
+            f"the firmware reads the {what} voltage as {ratio:.3g} x its own")
+
+
+def _current_note(fw: Any, sensors: Any, bank: bool) -> Optional[str]:
+    own = sensors.acs712_sensitivity_vpa * 1000.0
+    sensed = [("bus_current_sensitivity_mv_per_a", fw.bus_current_sensitivity_mv_per_a)]
+    if bank:
+        sensed.append(("bank_current_sensitivity_mv_per_a", fw.bank_current_sensitivity_mv_per_a))
+    differ = [(name, value) for name, value in sensed if _differs(value, own)]
+    if not differ:
+        return None
+    return "; ".join(f"firmware.{name} {_g(value)} for plant.sensors.acs712_sensitivity_vpa "
+                     f"{_g(sensors.acs712_sensitivity_vpa)} (V/A): the firmware reads that "
+                     f"current as {own / value:.3g} x its own" for name, value in differ)
+
+
+def mismatch_notes(tree: Any) -> list[str]:
+    """One line for each way the scooter layout's firmware does not fit its plant (none for a
+    study layout): the pack's voltage against the firmware's battery thresholds and cell count,
+    the speed the firmware reads from the Hall edges, the voltages and currents it reads."""
+    plant, fw = tree.plant, tree.firmware
+    if plant.layout != "scooter":
+        return []
+    s = plant.sensors
+    notes = [*_pack_notes(fw, plant.battery), _speed_note(fw, plant),
+             _divider_note("battery", fw.battery_divider_top_ohm, fw.battery_divider_bottom_ohm,
+                           s.battery_divider_top_ohm, s.battery_divider_bottom_ohm, "battery"),
+             _divider_note("bank", fw.bank_divider_top_ohm, fw.bank_divider_bottom_ohm,
+                           s.bank_divider_top_ohm, s.bank_divider_bottom_ohm, "bank")
+             if plant.bank.enabled else None,
+             _current_note(fw, s, plant.bank.enabled)]
+    return [n for n in notes if n]
