@@ -299,6 +299,7 @@ def load_vehicle(ref: str, origin: Optional[dict[str, str]] = None) -> tuple[str
     if not isinstance(name, str) or not name.strip():
         raise UserError(f"field name must be the vehicle's name (text), got {name!r}",
                         f"{where}:{line_of(text, 'name')}")
+    refuse_non_text_description(data, text, where, "vehicle")
     data.pop("description", None)
     unknown = [k for k in data if k not in Tree._fields]
     if unknown and set(unknown) <= SCENARIO_KEYS:
@@ -310,6 +311,15 @@ def load_vehicle(ref: str, origin: Optional[dict[str, str]] = None) -> tuple[str
                            f"{where}:{line_of(text, unknown[0])}")
     return name, _apply(default_tree(), data, text, where, False,
                              origin if origin is not None else {})
+
+
+def refuse_non_text_description(data: dict[str, Any], text: str, where: str, kind: str) -> None:
+    """A vehicle or scenario file's ``description`` is text, as its ``name`` is (nothing reads
+    it but people: ``description = 5`` is a slip, refused at its line)."""
+    value = data.get("description")
+    if value is not None and not isinstance(value, str):
+        raise UserError(f"field description must be the {kind}'s description (text), got "
+                        f"{value!r}", f"{where}:{line_of(text, 'description')}")
 
 
 def load_checked_vehicle(ref: str) -> tuple[str, Tree]:
@@ -1169,6 +1179,7 @@ def load_scenario(ref: str, overrides: tuple[str, ...] = (), duration_s: Optiona
         fitted = "; ".join(x for x in (fitted, (
             f"{given} {length:g} s is longer than the {what} {natural:g} s: "
             f"after its end {after}")) if x)
+    refuse_non_text_description(data, text, where, "scenario")
     name = data.get("name")
     if name is None:  # the file's name, made safe for a folder name
         name = re.sub(r"[^A-Za-z0-9._-]+", "-", Path(where).stem).strip(".-_") or "scenario"

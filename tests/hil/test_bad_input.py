@@ -183,6 +183,26 @@ def test_a_scenario_name_that_is_not_a_plain_folder_name_is_refused(tmp_path, na
     assert msg.startswith(f"{tmp_path / 's.toml'}:1: field name: ")
 
 
+@pytest.mark.parametrize("value", ["5", "true", "[1, 2]"])
+def test_a_description_that_is_not_text_is_refused_as_a_name_is(tmp_path, value):
+    """A vehicle file's `description = 5` rode with exit 0 while `name = 5` was refused; a
+    scenario's too."""
+    (tmp_path / "v.toml").write_text(f'name = "v"\ndescription = {value}\n')
+    msg = scenario_error(tmp_path, 'vehicle = "v.toml"\nprofile = "udds"\n')
+    assert msg == (f"{tmp_path / 'v.toml'}:2: field description must be the vehicle's "
+                   f"description (text), got {load_toml_value(value)!r}")
+    msg = scenario_error(tmp_path, f'name = "s"\ndescription = {value}\nprofile = "udds"\n')
+    assert msg == (f"{tmp_path / 's.toml'}:2: field description must be the scenario's "
+                   f"description (text), got {load_toml_value(value)!r}")
+    (tmp_path / "v.toml").write_text('name = "v"\ndescription = "a text"\n')
+    assert load_vehicle(str(tmp_path / "v.toml"))[0] == "v"
+
+
+def load_toml_value(value):
+    import tomllib
+    return tomllib.loads(f"x = {value}")["x"]
+
+
 def test_without_a_name_the_file_name_is_made_safe_for_a_folder(tmp_path):
     path = tmp_path / "my ride (v2).toml"
     path.write_text('profile = "udds"\n')
