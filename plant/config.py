@@ -504,8 +504,12 @@ def validate(config: PlantConfig) -> None:
                          f"got {config.bank.coupling!r}")
     if len(config.battery.cell_ocv_v) < 2:
         raise ValueError("plant.battery.cell_ocv_v needs at least 2 points")
-    if any(b < a for a, b in zip(config.battery.cell_ocv_v, config.battery.cell_ocv_v[1:])):
-        raise ValueError("plant.battery.cell_ocv_v must not decrease with SOC")
+    table = config.battery.cell_ocv_v
+    # The firmware's cell_ocv_mv rule (firmware/config.py; the plant may not import it): a flat
+    # table has no SOC to read from its voltage, and a pack that never changes voltage.
+    if any(b < a for a, b in zip(table, table[1:])) or table[-1] <= table[0]:
+        raise ValueError("plant.battery.cell_ocv_v must not decrease with SOC, and rise from "
+                         "its first point to its last")
     if config.layout not in LAYOUTS:
         raise ValueError(f"plant.layout must be one of {', '.join(LAYOUTS)}, got {config.layout!r}")
     if config.battery.model not in BATTERY_MODELS:

@@ -203,6 +203,21 @@ def load_toml_value(value):
     return tomllib.loads(f"x = {value}")["x"]
 
 
+@pytest.mark.parametrize("table, refused", [("[3.2, 3.2, 3.2]", True), ("[4.2, 3.2]", True),
+                                           ("[3.2, 3.2, 4.2]", False)])
+def test_the_plants_cell_table_must_rise_as_the_firmwares_must(tmp_path, table, refused):
+    """A flat plant.battery.cell_ocv_v rode, while the firmware's cell_ocv_mv must "rise from
+    its first point to its last"."""
+    (tmp_path / "v.toml").write_text(f'name = "v"\n[plant.battery]\ncell_ocv_v = {table}\n')
+    if not refused:
+        tree = load_scenario("m365-urban", vehicle=str(tmp_path / "v.toml")).tree
+        assert tree.plant.battery.cell_ocv_v == (3.2, 3.2, 4.2)
+        return
+    msg = scenario_error(tmp_path, 'vehicle = "v.toml"\nprofile = "udds"\n')
+    assert msg == (f"{tmp_path / 'v.toml'}:3: plant.battery.cell_ocv_v must not decrease with "
+                   "SOC, and rise from its first point to its last")
+
+
 def test_without_a_name_the_file_name_is_made_safe_for_a_folder(tmp_path):
     path = tmp_path / "my ride (v2).toml"
     path.write_text('profile = "udds"\n')
