@@ -66,7 +66,7 @@ def test_separately_started_nodes_ride_and_the_plant_stops_the_firmware_at_its_e
     assert plant_report["steps"] == 1000 == fw["steps"] and fw["status"] == "completed"
     assert fw["link"]["received_by_message"]["SENSOR_ADC"] == 1000
     assert fw["link"]["received_by_message"]["HIL_CTRL"] == 2  # the plant's START and STOP
-    assert (tmp_path / "signals.csv").read_text().count("\n") == 201  # header + 100 Hz x 2 s
+    assert (tmp_path / "signals.csv").read_text().count("\n") == 202  # header + 100 Hz x 2 s + the end
 
 
 @pytest.mark.parametrize("args, fragment", [

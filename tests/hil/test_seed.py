@@ -69,7 +69,7 @@ def test_another_seed_moves_only_what_sensor_noise_moves(seeded):
     tmp, _ = seeded
     a, b = signals(tmp / "sil2"), signals(tmp / "sil3")
     assert summary(tmp / "sil2")["seed"] == 2
-    assert len(a) == len(b) == 300
+    assert len(a) == len(b) == 301  # 100 Hz for 3 s, and the end
     for column in UNMOVED:
         assert [r[column] for r in a] == [r[column] for r in b], column
     sensors = load_vehicle("m365-bench")[1].plant.sensors

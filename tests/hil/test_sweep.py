@@ -169,8 +169,8 @@ def test_a_sweep_rides_each_case_with_the_set_and_its_varied_value(set_and_vary)
 def test_battery_peak_rms_and_recovered_pct_follow_from_the_ride(set_and_vary):
     summary, rep, _, current = set_and_vary
     row = summary["rows"][0]
-    assert len(current) == round(5.0 / 0.002)
-    # the recorder samples before each period, the sweep after: one sample apart at each end
+    assert len(current) == round(5.0 / 0.002) + 1
+    # the recorder samples t = 0 to the ride's end, the sweep after each period: the t = 0 row more
     assert row["battery_peak_a"] == pytest.approx(max(abs(i) for i in current), abs=1e-5)
     rms = math.sqrt(sum(i * i for i in current) / len(current))
     assert row["battery_rms_a"] == pytest.approx(rms, rel=1e-3)
