@@ -849,8 +849,7 @@ def cmd_node(args: argparse.Namespace) -> int:
             if link_problem is not None and not stopped_by and failure is None:
                 status, how = f"failed: {link_problem}", ""
                 print(f"regen-hil: error: {link_problem}", file=sys.stderr, flush=True)
-            if recorder is not None:
-                recorder.close()
+            plant.close_recording()  # its last row: where the ride ended
             stop_error = None
             try:
                 if leads:
