@@ -828,7 +828,12 @@ def validate_where(tree: Tree, origin: dict[str, str]) -> None:
     except UserError as exc:
         at = _where_set(origin, exc.field, exc.message)
         changed = [name for name, where in origin.items() if where == at]
-        hint = _also_set(tree, exc.field, exc.message) if at and exc.field not in changed else ""
+        hint = ""
+        if at and exc.field in origin and exc.field not in changed:
+            # both sides of the pair were given: "set it too" would be no advice
+            hint = f" ({exc.field} is set at {origin[exc.field]})"
+        elif at and exc.field not in changed:
+            hint = _also_set(tree, exc.field, exc.message)
         _refuse_at(at, exc.message + hint, exc.field)
 
 

@@ -309,6 +309,23 @@ def test_a_rule_broken_by_another_parameter_says_to_set_the_refused_one_too(assi
     load_scenario("m365-urban", (assignment, f"{refused}={fits}"))
 
 
+def test_a_pair_given_together_that_breaks_a_rule_names_where_each_is_set(tmp_path):
+    """min_regen_current_a = 9 and max_regen_current_a = 8 in one file were refused at the max
+    line with "set firmware.min_regen_current_a too", though the file sets it a line above."""
+    path = tmp_path / "mm.toml"
+    path.write_text('name = "mm"\n\n[firmware]\nmin_regen_current_a = 9\n'
+                    'max_regen_current_a = 8\n')
+    with pytest.raises(UserError) as err:
+        load_scenario("m365-urban", vehicle=str(path))
+    assert str(err.value).startswith(f"{path}:5: firmware.min_regen_current_a = 9.0: ")
+    assert str(err.value).endswith(f"(firmware.min_regen_current_a is set at {path}:4)")
+    with pytest.raises(UserError) as err:
+        load_scenario("m365-urban", ("firmware.min_regen_current_a=9",
+                                     "firmware.max_regen_current_a=8"))
+    assert "too" not in str(err.value) and str(err.value).endswith(
+        "(firmware.min_regen_current_a is set at --set firmware.min_regen_current_a=9)")
+
+
 def test_a_rule_broken_by_the_refused_parameter_itself_gets_no_set_too_hint():
     with pytest.raises(UserError) as err:
         load_scenario("m365-urban", ("firmware.target_max_regen_a=40",))
