@@ -186,8 +186,9 @@ def test_a_hand_started_plant_hung_up_finishes_its_files_and_stops_its_firmware(
     report = json.loads((tmp_path / "plant.json").read_text())
     assert report["status"] == "interrupted", report
     assert 0 < report["steps"] < 60_000
-    rows = rows_of(tmp_path / "ride" / "signals.csv")  # every row up to the last step: 100 Hz
-    assert abs(rows - report["steps"] / 5) <= 1, (rows, report["steps"])
+    rows = rows_of(tmp_path / "ride" / "signals.csv")  # every row up to the last step: 100 Hz,
+    # t = 0 the first (steps 0, 5, ... below the last), and the end row at the last step
+    assert rows == -(-report["steps"] // 5) + 1, (rows, report["steps"])
     fw = json.loads((tmp_path / "fw.json").read_text())
     assert fw["status"].startswith("interrupted") and abs(fw["steps"] - report["steps"]) <= 1
 
