@@ -23,6 +23,9 @@ from hil.scenario import load_vehicle
 DB = cantools.database.load_file(str(C.DBC_PATH), strict=True)
 README = Path(__file__).resolve().parents[2] / "README.md"
 SHORT = ["--duration", "12", "--no-progress"]
+# The default scenario's first 40 s: a start, cruise (from 14.46 s), a brake to a stop at 22 s
+# and a start again; the whole 170 s took two minutes of the suite's ten on two cores.
+DEFAULT_PART = ["--duration", "40", "--no-progress"]
 
 
 def run_cli(*args):
@@ -50,9 +53,10 @@ def sil_run(tmp_path_factory):
 
 @pytest.fixture(scope="module")
 def udp_run(tmp_path_factory):
-    """The README's main job: `regen-hil run` with its defaults (the whole default scenario)."""
+    """The README's main job: `regen-hil run` with its defaults, over the default scenario's
+    first 40 s (DEFAULT_PART)."""
     out = tmp_path_factory.mktemp("udp") / "run"
-    result = run_cli("run", "--out", str(out), "--no-progress")
+    result = run_cli("run", "--out", str(out), *DEFAULT_PART)
     assert result.returncode == 0, result.stderr
     return out
 
@@ -60,7 +64,7 @@ def udp_run(tmp_path_factory):
 @pytest.fixture(scope="module")
 def sil_full(tmp_path_factory):
     out = tmp_path_factory.mktemp("silfull") / "run"
-    assert main(["sil", "--out", str(out), "--no-progress", "--bus-log"]) == 0
+    assert main(["sil", "--out", str(out), *DEFAULT_PART, "--bus-log"]) == 0
     return out
 
 
@@ -84,7 +88,7 @@ def test_default_two_process_udp_multicast_run_is_clean(udp_run):
     assert s["input_timeouts"] == {}  # no input message timed out
     assert s["processes"]["plant"] != s["processes"]["firmware"]
     assert s["max_battery_voltage_v"] <= 42.0
-    assert s["energy_recovered_wh"] > 0 and s["distance_m"] > 500
+    assert s["energy_recovered_wh"] > 0 and s["distance_m"] > 100
 
 
 def test_summary_has_every_documented_key(udp_run):
@@ -128,7 +132,7 @@ def test_sil_logs_the_frames_the_two_process_run_put_on_the_bus(sil_full, udp_ru
                 for m in can.LogReader(str(run / "bus.log")) if m.arbitration_id != ctrl]
 
     sil, hil = frames(sil_full), frames(udp_run)
-    assert len(sil) == len(hil) == read_summary(sil_full)["frames_logged"] > 200_000
+    assert len(sil) == len(hil) == read_summary(sil_full)["frames_logged"] > 60_000
     assert [f[1:] for f in sil] == [f[1:] for f in hil]
     period_s = 0.002
     later = [(a[0], b[0]) for a, b in zip(sil, hil) if b[0] >= period_s]
