@@ -91,6 +91,13 @@ def _output_options(p: argparse.ArgumentParser) -> None:
                         "number, any other is refused (default: 100 Hz, or where the control "
                         "rate is no multiple of 100, the highest such rate below 100)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    _no_plot_option(p, "run.png")
+
+
+def _no_plot_option(p: argparse.ArgumentParser, png: str) -> None:
+    p.add_argument("--no-plot", action="store_true",
+                   help=f"draw no {png}: everything else is written as with it (about a "
+                        "second less a ride, for scripted batches)")
 
 
 def _bus_options(p: argparse.ArgumentParser, node: bool) -> None:
@@ -496,6 +503,7 @@ def build_parser() -> argparse.ArgumentParser:
                      help="exit 1 when any recorded command, or a bus log's firmware state "
                           "or fault bits (FW_STATUS), differs from the replayed one")
     rep.add_argument("--no-progress", action="store_true", help="no progress display")
+    _no_plot_option(rep, "replay.png")
 
     sw = sub.add_parser(
         "sweep", help="ride a scenario in SIL for every combination of parameter values",
@@ -588,11 +596,13 @@ def cmd_run(args: argparse.Namespace, sil: bool) -> int:
     scenario = load_scenario(args.scenario, tuple(args.overrides), args.duration, args.seed,
                              args.vehicle)
     if sil:
-        plan = plan_sil(scenario, args.record_hz, bus_log=args.bus_log)
+        plan = plan_sil(scenario, args.record_hz, bus_log=args.bus_log,
+                        plot=not args.no_plot)
     else:
         require_can_path(scenario, vehicle_option=args.vehicle)
         plan = SilPlan(False, record_rate_hz(args.record_hz,
-                                             scenario.tree.firmware.control_period_s))
+                                             scenario.tree.firmware.control_period_s),
+                       plot=not args.no_plot)
     if plan.study:
         return _study_ride(args, scenario, plan)
     args.record_hz = plan.record_hz
@@ -612,7 +622,7 @@ def cmd_run(args: argparse.Namespace, sil: bool) -> int:
             summary = ride_sil(scenario, plan, out, update)
         else:
             summary = run_hil(scenario, ref, args.interface, channel, args.mode, out,
-                              args.record_hz, update, args.log_format)
+                              args.record_hz, update, args.log_format, plot=plan.plot)
     finally:
         if bar is not None:
             bar.close()
@@ -937,7 +947,7 @@ def cmd_replay(args: argparse.Namespace) -> int:
                                   desc="replaying", verb="replayed")
     try:
         summary = replay(recording, scenario, out, progress, args.duration, bus, column,
-                         args.log_channel, args.log_format)
+                         args.log_channel, args.log_format, plot=not args.no_plot)
     except UserError:
         # A bad recording leaves no partial output (an empty --out given in advance stays), nor
         # the folders made for it (outdir.release: runs/ where this made it).

@@ -48,10 +48,11 @@ def make_nodes(scenario: Scenario, codec: C.Codec, out_dir: Optional[Path],
 
 def run_sil(scenario: Scenario, out_dir: Path, record_hz: float = 100.0,
             progress: Optional[loops.ProgressFn] = None,
-            bus_log: Optional[str] = None) -> dict[str, Any]:
+            bus_log: Optional[str] = None, plot: bool = True) -> dict[str, Any]:
     """Closed loop in one process, no bus; returns the summary (also written to out_dir).
     ``bus_log`` (candump, asc or blf) also logs every frame, stamped as a lock-step run's
-    bus.log is (the same frames and times, but the harness's HIL_CTRL START and STOP)."""
+    bus.log is (the same frames and times, but the harness's HIL_CTRL START and STOP);
+    ``plot`` False draws no run.png."""
     codec = C.Codec()
     stop = StopRequest()
     with signals_request_stop(stop):  # a signal ends the ride between two steps
@@ -83,7 +84,7 @@ def run_sil(scenario: Scenario, out_dir: Path, record_hz: float = 100.0,
                       plant_report=plant.report(), firmware_report=firmware.report(),
                       bus_frames=frames, wall_s=wall, processes={"plant": os.getpid(),
                                                                  "firmware": os.getpid()},
-                      status=status)
+                      status=status, plot=plot)
 
 
 def _log_frames_to(log: BusLog) -> Callable[[int, bytes], None]:
@@ -94,16 +95,19 @@ def _log_frames_to(log: BusLog) -> Callable[[int, bytes], None]:
 
 class SilPlan(NamedTuple):
     """How ``sil`` rides a scenario: on its study plant (an open-loop ``[[phase]]`` ride, or a
-    profile followed by the study's closed loop) or on the scooter's CAN path, the checked signals.csv rate, and the bus log's format (None:
-    no bus log; the CAN path only)."""
+    profile followed by the study's closed loop) or on the scooter's CAN path, the checked
+    signals.csv rate, the bus log's format (None: no bus log; the CAN path only) and whether
+    run.png is drawn."""
 
     study: bool
     record_hz: float
     bus_log: Optional[str] = None
+    plot: bool = True
 
 
 def plan_sil(scenario: Scenario, record_hz: Optional[float],
-             option: str = "--record-hz ", bus_log: Optional[str] = None) -> SilPlan:
+             option: str = "--record-hz ", bus_log: Optional[str] = None,
+             plot: bool = True) -> SilPlan:
     """Check, before anything is written, that ``sil`` can ride ``scenario`` at ``record_hz``
     (None: the default rate) and, with ``bus_log``, log its frames; ``option`` names the rate
     in an error."""
@@ -118,22 +122,23 @@ def plan_sil(scenario: Scenario, record_hz: Optional[float],
         if bus_log is not None:
             raise UserError(f"--bus-log: vehicle {scenario.vehicle!r} rides its study plant, "
                             "which exchanges no CAN frames")
-        return SilPlan(True, record_rate_hz(record_hz, tree.plant.step_s, option))
+        return SilPlan(True, record_rate_hz(record_hz, tree.plant.step_s, option), plot=plot)
     require_can_path(scenario)
     return SilPlan(False, record_rate_hz(record_hz, tree.firmware.control_period_s, option),
-                   bus_log)
+                   bus_log, plot)
 
 
 def ride_sil(scenario: Scenario, plan: SilPlan, out_dir: Path,
              progress: Optional[loops.ProgressFn] = None) -> dict[str, Any]:
     """The ``sil`` ride ``plan`` chose; returns the summary (also written to out_dir)."""
     if plan.study:
-        return ride_study(scenario, out_dir, plan.record_hz, progress)
-    return run_sil(scenario, out_dir, plan.record_hz, progress, plan.bus_log)
+        return ride_study(scenario, out_dir, plan.record_hz, progress, plan.plot)
+    return run_sil(scenario, out_dir, plan.record_hz, progress, plan.bus_log, plan.plot)
 
 
 def ride_study(scenario: Scenario, out_dir: Optional[Path], record_hz: float,
-               progress: Optional[loops.ProgressFn] = None) -> dict[str, Any]:
+               progress: Optional[loops.ProgressFn] = None, plot: bool = True
+               ) -> dict[str, Any]:
     """A study-plant ride (``plan_sil`` chose it): the profile ride for a scenario with a
     profile, else the ``[[phase]]`` ride; its summary, its run folder in ``out_dir`` (None:
     no file, as a sweep's case)."""
@@ -142,7 +147,7 @@ def ride_study(scenario: Scenario, out_dir: Optional[Path], record_hz: float,
     else:
         from .studies.phase_ride import ride
 
-    return ride(scenario, out_dir, record_hz, progress)
+    return ride(scenario, out_dir, record_hz, progress, plot)
 
 
 def scenario_args(scenario: Scenario, ref: str) -> list[str]:
@@ -228,14 +233,15 @@ def _failure(exc: Exception) -> str:
 def run_hil(scenario: Scenario, scenario_ref: str, interface: str, channel: str, mode: str,
             out_dir: Path, record_hz: float = 100.0,
             progress: Optional[loops.ProgressFn] = None,
-            log_format: str = "candump") -> dict[str, Any]:
-    """Plant and firmware as two processes (two threads for ``virtual``) over a real bus."""
+            log_format: str = "candump", plot: bool = True) -> dict[str, Any]:
+    """Plant and firmware as two processes (two threads for ``virtual``) over a real bus;
+    ``plot`` False draws no run.png."""
     stop = StopRequest()
     # Nodes in this process take a signal as a stop request (their loops check it); node
     # processes are stopped from the KeyboardInterrupt it raises here.
     with (signals_request_stop(stop) if interface == "virtual" else contextlib.nullcontext()):
         return _run_hil(scenario, scenario_ref, interface, channel, mode, out_dir, record_hz,
-                        progress, log_format, stop)
+                        progress, log_format, stop, plot)
 
 
 def log_channel(interface: str, channel: str) -> str:
@@ -246,7 +252,7 @@ def log_channel(interface: str, channel: str) -> str:
 
 def _run_hil(scenario: Scenario, scenario_ref: str, interface: str, channel: str, mode: str,
              out_dir: Path, record_hz: float, progress: Optional[loops.ProgressFn],
-             log_format: str, stop: StopRequest) -> dict[str, Any]:
+             log_format: str, stop: StopRequest, plot: bool) -> dict[str, Any]:
     codec = C.Codec()
     period_s = scenario.tree.firmware.control_period_s
     bus = open_bus(interface, channel)  # the recorder's connection
@@ -319,7 +325,7 @@ def _run_hil(scenario: Scenario, scenario_ref: str, interface: str, channel: str
                       bus_frames={"logged": log.frames, "harness_sent": harness_sent,
                                   "log_file": log.path.name, "log_start_s": log_start_s},
                       wall_s=wall, processes=processes, status=status,
-                      node_exits=node_exits or None)
+                      node_exits=node_exits or None, plot=plot)
 
 
 def _read_reports(out_dir: Path) -> dict[str, Any]:
@@ -464,9 +470,10 @@ def _run_threads(scenario: Scenario, codec: C.Codec, interface: str, channel: st
 def finish(scenario: Scenario, out_dir: Path, *, mode: str, interface: str, channel: str,
            plant_report: dict[str, Any], firmware_report: dict[str, Any],
            bus_frames: Optional[dict[str, Any]], wall_s: float, processes: dict[str, int],
-           status: str, node_exits: Optional[dict[str, Any]] = None) -> dict[str, Any]:
-    """Build summary.json (atomically) and run.png from the node reports; ``node_exits``
-    (two-process runs) says how each node process ended."""
+           status: str, node_exits: Optional[dict[str, Any]] = None,
+           plot: bool = True) -> dict[str, Any]:
+    """Build summary.json (atomically) and run.png (``plot``) from the node reports;
+    ``node_exits`` (two-process runs) says how each node process ended."""
     from .report import build_summary, plot_after, summary_notes, write_plot
 
     recorded = {} if plant_report else recorded_figures(out_dir / "signals.csv")
@@ -481,7 +488,7 @@ def finish(scenario: Scenario, out_dir: Path, *, mode: str, interface: str, chan
     except OSError as exc:  # a full disk: say how the run went too, on the one error line
         raise OSError(exc.errno, f"{exc.strerror}; the run {status}"
                       if status != "completed" else exc.strerror, exc.filename) from None
-    if (out_dir / "signals.csv").is_file():
+    if plot and (out_dir / "signals.csv").is_file():
         fw = scenario.tree.firmware
         plot_after(summary, out_dir / "summary.json", out_dir / "run.png", lambda: write_plot(
             out_dir / "signals.csv", out_dir / "run.png", title=f"{scenario.name} ({mode})",

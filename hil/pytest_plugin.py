@@ -637,7 +637,8 @@ class Frames:
 
 class RunResult(NamedTuple):
     """A finished SIL or HIL run: ``summary`` as in summary.json, ``signals`` as columns of
-    signals.csv (numpy arrays), ``out_dir`` the run folder (bus.log of a HIL run, run.png)."""
+    signals.csv (numpy arrays), ``out_dir`` the run folder (bus.log of a HIL run; run.png
+    where the ride was asked to draw it, ``plot=True``)."""
 
     summary: dict[str, Any]
     signals: dict[str, Any]  # column name -> numpy float array, from signals.csv
@@ -887,9 +888,11 @@ def plant(request: pytest.FixtureRequest, regen_vehicle: tuple[str, "Tree"]) -> 
 
 @pytest.fixture(scope="session")  # stateless: a module fixture may ride once
 def sil(tmp_path_factory: pytest.TempPathFactory) -> RunFn:
-    """``sil(scenario="m365-urban", duration_s=10, overrides=(), seed=None, record_hz=None)
-    -> RunResult``: plant and firmware in one process (frames still through the DBC codec), as
-    `regen-hil sil`; a study preset's ``[[phase]]`` scenario rides its study plant.
+    """``sil(scenario="m365-urban", duration_s=10, overrides=(), seed=None, record_hz=None,
+    plot=False) -> RunResult``: plant and firmware in one process (frames still through the DBC
+    codec), as `regen-hil sil`; a study preset's ``[[phase]]`` scenario rides its study plant.
+    ``plot=True`` draws run.png into ``out_dir`` (a test reads figures: the plot, about a second
+    a ride, is drawn only when asked for).
     ``overrides``: ``["firmware.kers_level=strong"]`` or ``{"firmware.kers_level": "strong"}``;
     ``duration_s=None`` rides the whole scenario; ``record_hz=None``: 100 Hz. The result has
     ``.summary`` (summary.json), ``.signals`` (signals.csv columns), ``.status``, ``.out_dir``.
@@ -898,9 +901,9 @@ def sil(tmp_path_factory: pytest.TempPathFactory) -> RunFn:
 
     def run(scenario: Ref = "m365-urban", duration_s: Optional[float] = 10.0,
             overrides: Overrides = (), seed: Optional[int] = None,
-            record_hz: Optional[float] = None) -> RunResult:
+            record_hz: Optional[float] = None, plot: bool = False) -> RunResult:
         loaded, _ = _scenario(scenario, duration_s, overrides, seed)
-        plan = harness.plan_sil(loaded, record_hz, option=RECORD_HZ)
+        plan = harness.plan_sil(loaded, record_hz, option=RECORD_HZ, plot=plot)
         out = tmp_path_factory.mktemp("sil")
         summary = harness.ride_sil(loaded, plan, out)
         return RunResult(summary, _read_table(out / "signals.csv", summary), out)
@@ -936,9 +939,9 @@ def udp_multicast_channel() -> str:
 @pytest.fixture(scope="session")  # stateless: a module fixture may ride once
 def hil_run(tmp_path_factory: pytest.TempPathFactory) -> RunFn:
     """``hil_run(scenario="m365-urban", duration_s=10, overrides=(), seed=None, record_hz=None,
-    mode="lockstep") -> RunResult``: as ``sil`` (scooter presets only), but plant and firmware
-    as two OS processes over python-can's ``udp_multicast`` (`regen-hil run`), on a private
-    multicast group (IPv6, else IPv4); ``.out_dir`` holds its bus.log. Skips the test where
+    mode="lockstep", plot=False) -> RunResult``: as ``sil`` (scooter presets only), but plant
+    and firmware as two OS processes over python-can's ``udp_multicast`` (`regen-hil run`), on
+    a private multicast group (IPv6, else IPv4); ``.out_dir`` holds its bus.log. Skips the test where
     this machine has no working multicast (fails it with ``REGEN_HIL_REQUIRE_BUS=1``)."""
     from hil import harness
     from hil.errors import UserError
@@ -947,7 +950,8 @@ def hil_run(tmp_path_factory: pytest.TempPathFactory) -> RunFn:
 
     def run(scenario: Ref = "m365-urban", duration_s: Optional[float] = 10.0,
             overrides: Overrides = (), seed: Optional[int] = None,
-            record_hz: Optional[float] = None, mode: str = "lockstep") -> RunResult:
+            record_hz: Optional[float] = None, mode: str = "lockstep",
+            plot: bool = False) -> RunResult:
         if mode not in MODES:
             raise UserError(f"mode={mode!r}: choose {' or '.join(MODES)}")
         loaded, ref = _scenario(scenario, duration_s, overrides, seed)
@@ -955,7 +959,8 @@ def hil_run(tmp_path_factory: pytest.TempPathFactory) -> RunFn:
         hz = record_rate_hz(record_hz, loaded.tree.firmware.control_period_s, RECORD_HZ)
         channel = udp_multicast_channel()
         out = tmp_path_factory.mktemp("hil")
-        summary = harness.run_hil(loaded, ref, "udp_multicast", channel, mode, out, hz)
+        summary = harness.run_hil(loaded, ref, "udp_multicast", channel, mode, out, hz,
+                                  plot=plot)
         return RunResult(summary, _read_table(out / "signals.csv", summary), out)
 
     return _named(run, "hil_run")
@@ -963,19 +968,21 @@ def hil_run(tmp_path_factory: pytest.TempPathFactory) -> RunFn:
 
 @pytest.fixture(scope="session")  # stateless: a module fixture may ride once
 def replay(tmp_path_factory: pytest.TempPathFactory) -> Callable[..., ReplayResult]:
-    """``replay(recording, scenario=None, overrides=(), duration_s=None, vehicle=None) ->
-    ReplayResult``: a bus log (candump, ASC, BLF) or bench CSV fed to the firmware in this
-    process, each ESC_CMD compared with the recorded one, as `regen-hil replay`: without
+    """``replay(recording, scenario=None, overrides=(), duration_s=None, vehicle=None,
+    plot=False) -> ReplayResult``: a bus log (candump, ASC, BLF) or bench CSV fed to the
+    firmware in this process, each ESC_CMD compared with the recorded one, as `regen-hil replay`: without
     ``scenario``, a run folder's summary.json beside the recording names the scenario, its
     vehicle (a ``--vehicle`` the run rode) and overrides (``overrides`` apply on top), else
     m365-urban; ``vehicle`` (a built-in's name or a vehicle TOML path) rides another. The result has ``.summary`` (``commands_compared``,
-    ``commands_differing``, ...), ``.rows`` (replay.csv columns), ``.status``, ``.out_dir``."""
+    ``commands_differing``, ...), ``.rows`` (replay.csv columns), ``.status``, ``.out_dir``
+    (replay.png in it with ``plot=True``)."""
     from hil.replay import recorded_scenario, recorded_vehicle, target_column
     from hil.replay import replay as run_replay
     from hil.scenario import load_scenario, require_can_path
 
     def run(recording: Ref, scenario: Optional[Ref] = None, overrides: Overrides = (),
-            duration_s: Optional[float] = None, vehicle: Optional[Ref] = None) -> ReplayResult:
+            duration_s: Optional[float] = None, vehicle: Optional[Ref] = None,
+            plot: bool = False) -> ReplayResult:
         recording = Path(recording)
         scenario, vehicle = _ref_text(scenario), _ref_text(vehicle)
         with _spelt(_as_written(overrides, vehicle=vehicle)):
@@ -987,7 +994,8 @@ def replay(tmp_path_factory: pytest.TempPathFactory) -> Callable[..., ReplayResu
         require_can_path(loaded)
         target = target_column(recording, loaded)
         out = tmp_path_factory.mktemp("replay")
-        summary = run_replay(recording, loaded, out, duration_s=duration_s, target_column=target)
+        summary = run_replay(recording, loaded, out, duration_s=duration_s, target_column=target,
+                             plot=plot)
         return ReplayResult(summary, _read_table(out / "replay.csv", summary), out)
 
     return _named(run, "replay")

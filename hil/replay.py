@@ -468,13 +468,14 @@ def replay(recording: Path, scenario: Scenario, out_dir: Path,
            duration_s: Optional[float] = None,
            bus: Optional["BusFirmware"] = None,
            target_column: str = BENCH_TARGET,
-           log_channel: Optional[str] = None, log_format: str = "candump") -> dict[str, Any]:
+           log_channel: Optional[str] = None, log_format: str = "candump",
+           plot: bool = True) -> dict[str, Any]:
     """Replay ``recording`` (at most its first ``duration_s``) into the firmware of
     ``scenario``'s vehicle and write ``out_dir``. With ``bus`` (a ``BusFirmware``), the
     recording goes onto that bus in lock-step and a firmware node there answers; without, the
     firmware node runs in this process (``loops.run_sil``). ``log_channel``: the bus log's
     channel to replay, for a log of several buses; ``log_format``: the replayed session's log
-    (``recorder.LOG_FILES``: bus.log, bus.asc or bus.blf)."""
+    (``recorder.LOG_FILES``: bus.log, bus.asc or bus.blf); ``plot`` False draws no replay.png."""
     codec = C.Codec()
     tree = scenario.tree
     period = tree.firmware.control_period_s
@@ -556,9 +557,10 @@ def replay(recording: Path, scenario: Scenario, out_dir: Path,
                                recording, target_column)
             summary["notes"] = replay_notes(summary)
             write_json(out_dir / "summary.json", summary)
-    plot_after(summary, out_dir / "summary.json", out_dir / "replay.png",
-               lambda: write_plot(out_dir / "replay.csv", out_dir / "replay.png",
-                                  f"replay of {recording.name}"), replay_notes)
+    if plot:
+        plot_after(summary, out_dir / "summary.json", out_dir / "replay.png",
+                   lambda: write_plot(out_dir / "replay.csv", out_dir / "replay.png",
+                                      f"replay of {recording.name}"), replay_notes)
     return summary
 
 

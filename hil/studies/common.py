@@ -76,10 +76,10 @@ def balance_row(study: str, case: str, error_pct: float, note: str = BALANCE_NOT
 def ride_sil(scenario: Any, out_dir: Any, record_hz: float) -> dict[str, Any]:
     """``hil.harness.run_sil`` for a study's row: run_sil takes Ctrl-C as the end of the ride
     (its files kept, status "interrupted"); a study stops there instead of judging half a
-    ride, so ``reproduce`` stops too."""
+    ride, so ``reproduce`` stops too. Its run.png would go unseen: none is drawn."""
     from hil.harness import run_sil
 
-    summary = run_sil(scenario, out_dir, record_hz=record_hz)
+    summary = run_sil(scenario, out_dir, record_hz=record_hz, plot=False)
     if summary["status"] == "interrupted":
         raise KeyboardInterrupt
     return summary

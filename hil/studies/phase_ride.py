@@ -170,9 +170,10 @@ def _car(tree: Any) -> Any:
 
 
 def ride(scenario: Any, out_dir: Optional[Path], record_hz: float,
-         progress: Optional[Callable[[int, int], None]] = None) -> dict[str, Any]:
+         progress: Optional[Callable[[int, int], None]] = None, plot: bool = True
+         ) -> dict[str, Any]:
     """Ride ``scenario``'s phases on its study plant; write the run folder (none for
-    ``out_dir`` None: a sweep's case); return the summary."""
+    ``out_dir`` None: a sweep's case; no run.png for ``plot`` False); return the summary."""
     car = _car(scenario.tree)
     rider = PhaseRider(scenario.phases)
 
@@ -181,20 +182,21 @@ def ride(scenario: Any, out_dir: Optional[Path], record_hz: float,
         s = car.step(cmd.throttle, cmd.brake, cmd.grade_pct)
         return {"throttle": cmd.throttle, "brake": cmd.brake, "grade_pct": cmd.grade_pct, **s}
 
-    return record_ride(scenario, out_dir, record_hz, car, step, progress)
+    return record_ride(scenario, out_dir, record_hz, car, step, progress, plot=plot)
 
 
 def record_ride(scenario: Any, out_dir: Optional[Path], record_hz: float, car: Any,
                 step: Callable[[float], dict[str, float]],
                 progress: Optional[Callable[[int, int], None]] = None,
                 columns: tuple[str, ...] = COLUMNS, first: Optional[dict[str, float]] = None,
-                extra: Optional[Callable[[], dict[str, Any]]] = None) -> dict[str, Any]:
+                extra: Optional[Callable[[], dict[str, Any]]] = None,
+                plot: bool = True) -> dict[str, Any]:
     """The run folder of a study-plant ride: ``step(t)`` advances ``car`` (an adapter whose
     ``car`` is the study plant's car) one step from time ``t`` and returns that step's values
     (the levers, grade and the car's figures); every ``1 / record_hz`` a row of ``columns`` goes
     to signals.csv (the t = 0 row: the car's state before its first step, ``start_row``, levers
     at rest; ``first``: its values beyond those; the last row: the ride's end), then summary.json (``extra()`` adds to it)
-    and run.png; with ``out_dir`` None, no file (the summary only). Used by the phase ride and the profile ride
+    and run.png (``plot``); with ``out_dir`` None, no file (the summary only). Used by the phase ride and the profile ride
     (``profile_ride``)."""
     started = time.monotonic()
     h = car.step_s
@@ -253,7 +255,7 @@ def record_ride(scenario: Any, out_dir: Optional[Path], record_hz: float, car: A
         summary["notes"] = study_notes(summary)
         if out_dir is not None:
             write_json(out_dir / "summary.json", summary)
-    if signals is not None and out_dir is not None:
+    if plot and signals is not None and out_dir is not None:
         from hil.report import plot_after
 
         plot_after(summary, out_dir / "summary.json", out_dir / "run.png",

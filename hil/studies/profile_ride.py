@@ -142,9 +142,10 @@ class _TraceFollower:
 
 
 def ride(scenario: Any, out_dir: Optional[Path], record_hz: float,
-         progress: Optional[Callable[[int, int], None]] = None) -> dict[str, Any]:
+         progress: Optional[Callable[[int, int], None]] = None, plot: bool = True
+         ) -> dict[str, Any]:
     """Ride ``scenario``'s profile on its study plant; write the run folder (none for
-    ``out_dir`` None); return the summary (the phase ride's, with the profile's tracking
+    ``out_dir`` None; no run.png for ``plot`` False); return the summary (the phase ride's, with the profile's tracking
     error)."""
     require_profile_ride(scenario)
     tree = scenario.tree
@@ -179,4 +180,4 @@ def ride(scenario: Any, out_dir: Optional[Path], record_hz: float,
 
     v0, g0 = profile.speed_at(0.0), profile.grade_at(0.0)
     return record_ride(scenario, out_dir, record_hz, follower, step, progress, COLUMNS,
-                       {"grade_pct": g0, "target_speed_mps": v0}, extra)
+                       {"grade_pct": g0, "target_speed_mps": v0}, extra, plot)

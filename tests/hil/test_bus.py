@@ -95,7 +95,7 @@ def test_a_two_process_run_over_an_ipv4_group_is_clean(tmp_path, monkeypatch):
     channel = private_channel("udp_multicast")
     out = tmp_path / "run"
     done = subprocess.run([sys.executable, "-m", "hil", "run", "--channel", channel, "--duration",
-                           "5", "--out", str(out), "--no-progress"], capture_output=True,
+                           "5", "--out", str(out), "--no-progress", "--no-plot"], capture_output=True,
                           text=True, timeout=300)
     assert done.returncode == 0, done.stderr
     summary = json.loads((out / "summary.json").read_text())
@@ -124,7 +124,7 @@ def test_a_run_given_a_group_without_a_port_rides_a_port_of_its_own(tmp_path):
     started by hand on the default channel shared its bus."""
     out = tmp_path / "run"
     result = subprocess.run([sys.executable, "-m", "hil", "run", "--channel", "ff15::1",
-                             "--duration", "0.5", "--no-progress", "--out", str(out)],
+                             "--duration", "0.5", "--no-progress", "--no-plot", "--out", str(out)],
                             capture_output=True, text=True, timeout=300)
     assert result.returncode == 0, result.stderr
     channel = json.loads((out / "summary.json").read_text())["channel"]
@@ -185,7 +185,7 @@ def test_a_bus_that_cannot_send_is_said_to_be_the_bus_not_the_output_folder(
     failing_bus(monkeypatch, 1, "send", error)
     out = tmp_path / "run"
     assert main(["run", "--interface", "virtual", "--duration", "1", "--out", str(out),
-                 "--no-progress"]) == 1
+                 "--no-progress", "--no-plot"]) == 1
     assert capsys.readouterr().err.splitlines()[-1] == f"regen-hil: error: {said}; no row recorded"
 
 
@@ -197,7 +197,7 @@ def test_a_bus_the_recorder_cannot_read_fails_the_run_saying_so(tmp_path, monkey
     failing_bus(monkeypatch, 0, "recv", can.CanOperationError("failed to receive"))
     out = tmp_path / "run"
     assert main(["run", "--interface", "virtual", "--duration", "1", "--out", str(out),
-                 "--no-progress"]) == 1
+                 "--no-progress", "--no-plot"]) == 1
     summary = json.loads((out / "summary.json").read_text())
     assert summary["status"] == "failed: the bus: failed to receive"
     assert "Traceback" not in capsys.readouterr().err

@@ -23,7 +23,7 @@ def rides(tmp_path_factory):
 
     root = tmp_path_factory.mktemp("rides")
     for name, extra in (("a", []), ("b", ["--set", "firmware.max_regen_current_a=25"])):
-        assert main(["sil", "--duration", "26", "--out", str(root / name), "--no-progress",
+        assert main(["sil", "--duration", "26", "--out", str(root / name), "--no-progress", "--no-plot",
                      *extra]) == 0
     return root
 
@@ -308,7 +308,7 @@ def test_two_study_rides_compare_their_battery_current_and_speeds(tmp_path):
     for name, mode in (("low", "LOW"), ("high", "HIGH")):
         assert main(["sil", "--scenario", "awd-throttle-coast", "--duration", "30", "--out",
                      str(tmp_path / name), "--set", f"plant.study.coast_mode={mode}",
-                     "--no-progress"]) == 0
+                     "--no-progress", "--no-plot"]) == 0
     a, b = read_ride(tmp_path / "low"), read_ride(tmp_path / "high")
     rows = {r["key"]: r for r in compare_rows(a, b)}
     for key in ("battery_peak_a", "battery_rms_a", "max_speed_mps", "final_speed_mps"):

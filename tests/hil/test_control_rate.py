@@ -16,7 +16,7 @@ from hil.cli import main
 
 
 def ride(capsys, tmp_path, *args, name="o"):
-    code = main(["sil", "--no-progress", "--out", str(tmp_path / name), *args])
+    code = main(["sil", "--no-progress", "--no-plot", "--out", str(tmp_path / name), *args])
     out, err = capsys.readouterr()
     return code, out, err
 
@@ -150,7 +150,7 @@ def test_dbc_check_gives_the_load_at_a_control_period(capsys):
 def log_at_5_ms(tmp_path_factory):
     """A 1 s ride's bus log at a 5 ms control period, alone (no summary.json beside it)."""
     out = tmp_path_factory.mktemp("ride5")
-    assert main(["sil", "--no-progress", "--out", str(out / "run"), "--duration", "1",
+    assert main(["sil", "--no-progress", "--no-plot", "--out", str(out / "run"), "--duration", "1",
                  "--bus-log", "--set", "firmware.control_period_s=0.005",
                  "--set", "firmware.rider_cycle_steps=2"]) == 0
     lone = out / "lone"
@@ -162,7 +162,7 @@ def log_at_5_ms(tmp_path_factory):
 def test_a_bus_log_at_another_period_is_refused_by_its_frame_spacing(capsys, log_at_5_ms,
                                                                     tmp_path):
     capsys.readouterr()
-    code = main(["replay", str(log_at_5_ms / "lone" / "bus.log"), "--no-progress",
+    code = main(["replay", str(log_at_5_ms / "lone" / "bus.log"), "--no-progress", "--no-plot",
                  "--out", str(tmp_path / "r")])
     err = capsys.readouterr().err
     assert code == 2 and len(err.splitlines()) == 1
@@ -182,7 +182,7 @@ def test_a_bus_log_whose_start_states_another_period_is_refused_at_that_line(cap
     start = f"({first - 0.0005:.6f}) can0 7F0#{data.hex().upper()} R"
     path = tmp_path / "bus.log"
     path.write_text("\n".join([start, *lines]) + "\n")
-    code = main(["replay", str(path), "--no-progress", "--out", str(tmp_path / "r"),
+    code = main(["replay", str(path), "--no-progress", "--no-plot", "--out", str(tmp_path / "r"),
                  "--set", "firmware.control_period_s=0.0025",
                  "--set", "firmware.rider_cycle_steps=4"])
     err = capsys.readouterr().err
@@ -194,7 +194,7 @@ def test_a_bus_log_whose_start_states_another_period_is_refused_at_that_line(cap
 def test_a_bus_log_beside_its_summary_replays_at_its_own_period(capsys, log_at_5_ms,
                                                                tmp_path):
     capsys.readouterr()
-    assert main(["replay", str(log_at_5_ms / "run" / "bus.log"), "--no-progress", "--check",
+    assert main(["replay", str(log_at_5_ms / "run" / "bus.log"), "--no-progress", "--no-plot", "--check",
                  "--out", str(tmp_path / "r")]) == 0
     summary = json.loads((tmp_path / "r" / "summary.json").read_text())
     assert summary["commands_compared"] == 200 and summary["commands_differing"] == 0

@@ -29,7 +29,7 @@ def logs(tmp_path_factory):
     for fmt, seconds in (("candump", "2"), ("asc", "1"), ("blf", "1")):
         out = tmp_path_factory.mktemp("ride") / fmt
         assert main(["sil", "--duration", seconds, "--bus-log", fmt, "--out", str(out),
-                     "--no-progress"]) == 0
+                     "--no-progress", "--no-plot"]) == 0
         found[fmt] = next(out.glob("bus.*"))
     return found
 
@@ -570,7 +570,7 @@ def test_a_blf_ride_killed_outright_reads_back_with_its_absolute_times(logs, tmp
     out = tmp_path / "killed"
     launched = time.time()
     proc = subprocess.Popen([sys.executable, "-m", "hil", "sil", "--bus-log", "blf", "--out",
-                             str(out), "--no-progress"], stdout=subprocess.DEVNULL,
+                             str(out), "--no-progress", "--no-plot"], stdout=subprocess.DEVNULL,
                             stderr=subprocess.DEVNULL)
     blf = out / "bus.blf"
     try:
@@ -751,7 +751,7 @@ def test_an_id_that_is_ambiguous_or_malformed_is_refused_in_one_line(log, capsys
 @pytest.fixture(scope="module")
 def log_5ms(tmp_path_factory):
     out = tmp_path_factory.mktemp("ride5")
-    assert main(["sil", "--duration", "0.5", "--bus-log", "--out", str(out), "--no-progress",
+    assert main(["sil", "--duration", "0.5", "--bus-log", "--out", str(out), "--no-progress", "--no-plot",
                  "--set", "firmware.control_period_s=0.005",
                  "--set", "firmware.rider_cycle_steps=2"]) == 0
     return out / "bus.log"

@@ -124,11 +124,11 @@ def test_an_interrupted_in_process_run_sums_up_the_part_ridden(tmp_path, command
 def test_an_interrupted_replay_keeps_its_rows_and_says_so(tmp_path):
     ride = tmp_path / "ride"
     subprocess.run([sys.executable, "-m", "hil", "run", "--interface", "virtual", "--duration",
-                    "12", "--out", str(ride), "--no-progress"], check=True, capture_output=True,
+                    "12", "--out", str(ride), "--no-progress", "--no-plot"], check=True, capture_output=True,
                    timeout=300)
     out = tmp_path / "replay"
     proc = start("replay", str(ride / "bus.log"), "--interface", "udp_multicast", "--out",
-                 str(out), "--no-progress")
+                 str(out), "--no-progress", "--no-plot")
     wait_for(out / "replay.csv", 20_000, proc)
     proc.send_signal(signal.SIGINT)
     printed, err = proc.communicate(timeout=60)
@@ -308,7 +308,7 @@ def test_an_interrupt_before_the_ride_starts_exits_as_an_interrupted_ride(tmp_pa
 
     monkeypatch.setattr("hil.scenario.load_scenario", interrupted)
     out = tmp_path / "sil"
-    assert cli.main(["sil", "--out", str(out), "--no-progress"]) == 130
+    assert cli.main(["sil", "--out", str(out), "--no-progress", "--no-plot"]) == 130
     assert capsys.readouterr().err == "regen-hil: interrupted\n"
     assert not out.exists()
 
@@ -436,7 +436,7 @@ def test_an_interrupted_sil_ride_says_how_far_it_got_of_the_length_asked(
 def test_a_completed_ride_has_no_interruption_note(tmp_path, capsys):
     from hil.cli import main
 
-    assert main(["sil", "--duration", "1", "--out", str(tmp_path / "sil"), "--no-progress"]) == 0
+    assert main(["sil", "--duration", "1", "--out", str(tmp_path / "sil"), "--no-progress", "--no-plot"]) == 0
     summary = json.loads((tmp_path / "sil" / "summary.json").read_text())
     assert summary["duration_requested_s"] == 1 and summary["notes"] == []
 
@@ -450,9 +450,9 @@ def test_a_replay_interrupted_while_its_recording_is_checked_has_every_replay_ke
 
     checking = "interrupted while checking the recording, before the first step"
     ride = tmp_path / "ride"
-    assert main(["sil", "--duration", "1", "--bus-log", "--out", str(ride), "--no-progress"]) == 0
+    assert main(["sil", "--duration", "1", "--bus-log", "--out", str(ride), "--no-progress", "--no-plot"]) == 0
     assert main(["replay", str(ride / "bus.log"), "--out", str(tmp_path / "whole"),
-                 "--no-progress"]) == 0
+                 "--no-progress", "--no-plot"]) == 0
     whole = json.loads((tmp_path / "whole" / "summary.json").read_text())
 
     def interrupted(*args, **kwargs):
@@ -461,7 +461,7 @@ def test_a_replay_interrupted_while_its_recording_is_checked_has_every_replay_ke
     monkeypatch.setattr("hil.replay.count_steps", interrupted)
     out = tmp_path / "replay"
     assert main(["replay", str(ride / "bus.log"), "--duration", "0.5", "--out", str(out),
-                 "--no-progress"]) == 130
+                 "--no-progress", "--no-plot"]) == 130
     summary = json.loads((out / "summary.json").read_text())
     assert summary["status"] == "interrupted" and sorted(summary) == sorted(whole)
     assert summary["notes"] == [checking] and summary["duration_requested_s"] == 0.5

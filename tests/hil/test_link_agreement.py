@@ -303,7 +303,7 @@ def _run_beside_a_stray_wheel_speed_sender(tmp_path, extended):
     sender.start()
     try:
         code = main(["run", "--interface", "virtual", "--channel", channel, "--duration", "2",
-                     "--no-progress", "--out", str(tmp_path / "run")])
+                     "--no-progress", "--no-plot", "--out", str(tmp_path / "run")])
     finally:
         stop.set()
         sender.join()

@@ -36,7 +36,7 @@ def test_a_firmware_that_does_not_fit_its_plant_rides_with_a_note_saying_so(tmp_
     vehicle.write_text(toml)
     out = tmp_path / "sil"
     assert main(["sil", "--vehicle", str(vehicle), "--duration", "0.5", "--out", str(out),
-                 "--no-progress"]) == 0
+                 "--no-progress", "--no-plot"]) == 0
     summary = json.loads((out / "summary.json").read_text())
     assert [n for n in summary["notes"] if "firmware" in n] == says
     printed = capsys.readouterr().out

@@ -20,12 +20,6 @@ ROW = "833,1390,1111,833,65535,662,662"
 STEPS = 60
 
 
-@pytest.fixture(autouse=True)
-def no_plot(monkeypatch):
-    """replay.png is not what these tests look at, and takes most of a short replay's time."""
-    monkeypatch.setattr("hil.replay.write_plot", lambda *args, **kwargs: None)
-
-
 def messages(steps=STEPS):
     """A plant's frames for ``steps`` control periods: WHEEL_SPEED, then SENSOR_ADC."""
     codec = C.Codec()
@@ -55,7 +49,7 @@ def write_log(path, messages_):
 def replay(tmp_path, recording, *extra):
     out = tmp_path / "replay"
     code = main(["replay", str(recording), "--scenario", "m365-urban", "--out", str(out),
-                 "--no-progress", *extra])
+                 "--no-progress", "--no-plot", *extra])
     return code, out
 
 
@@ -319,12 +313,12 @@ def test_a_utf8_byte_order_mark_is_dropped_and_utf16_is_named(tmp_path, capsys):
     log = tmp_path / "bom.log"
     log.write_bytes(b"\xef\xbb\xbf" + ("\n".join(candump_lines()) + "\n").encode())
     assert main(["replay", str(log), "--scenario", "m365-urban", "--out", str(tmp_path / "r2"),
-                 "--no-progress"]) == 0, capsys.readouterr().err
+                 "--no-progress", "--no-plot"]) == 0, capsys.readouterr().err
     wide = tmp_path / "wide.csv"
     wide.write_bytes(f"{COUNTS_HEADER}\n0,{ROW}\n".encode("utf-16"))
     capsys.readouterr()
     out = tmp_path / "r3"
-    assert main(["replay", str(wide), "--out", str(out), "--no-progress"]) == 2
+    assert main(["replay", str(wide), "--out", str(out), "--no-progress", "--no-plot"]) == 2
     err = capsys.readouterr().err
     assert "wide.csv: UTF-16 text (it starts with a UTF-16 byte-order mark): save it as UTF-8" \
         in err
@@ -335,7 +329,7 @@ def test_a_bad_recording_leaves_no_runs_folder(tmp_path, capsys, monkeypatch):
     monkeypatch.chdir(tmp_path)
     log = tmp_path / "bus.log"
     log.write_text("\n".join(candump_lines()[:-1] + ["(nan) can0 110#00 R"]) + "\n")
-    assert main(["replay", str(log), "--scenario", "m365-urban", "--no-progress"]) == 2
+    assert main(["replay", str(log), "--scenario", "m365-urban", "--no-progress", "--no-plot"]) == 2
     assert "field timestamp" in capsys.readouterr().err
     assert sorted(os.listdir(tmp_path)) == ["bus.log"]
 

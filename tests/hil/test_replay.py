@@ -18,7 +18,7 @@ COUNTS_HEADER = "t_s," + ",".join(c for _, c, _p in BENCH_INPUTS)
 def sil_ride(tmp_path_factory):
     """The default ride's first 20 s: standstill, the drive to 4.1 m/s, cruise from 14.46 s."""
     out = tmp_path_factory.mktemp("ride") / "run"
-    assert main(["sil", "--duration", "20", "--out", str(out), "--no-progress"]) == 0
+    assert main(["sil", "--duration", "20", "--out", str(out), "--no-progress", "--no-plot"]) == 0
     return out
 
 
@@ -104,7 +104,7 @@ def test_raw_counts_go_to_the_firmware_as_they_are(tmp_path):
     rows = [COUNTS_HEADER] + [f"{t / 10:.1f},833,1390,1111,833,65535,662,662" for t in range(11)]
     csv_path.write_text("\n".join(rows) + "\n")
     out = tmp_path / "replay"
-    assert main(["replay", str(csv_path), "--out", str(out), "--no-progress"]) == 0
+    assert main(["replay", str(csv_path), "--out", str(out), "--no-progress", "--no-plot"]) == 0
     s = summary(out)
     assert s["commands_compared"] == 0 and s["fault_bits_seen"] == 0 and s["steps"] == 501
     lines = (out / "replay.csv").read_text().splitlines()
@@ -139,7 +139,7 @@ def test_a_bad_recording_exits_2_naming_line_and_field_and_writes_nothing(tmp_pa
     recording = tmp_path / name
     recording.write_text(text)
     out = tmp_path / "replay"
-    assert main(["replay", str(recording), "--out", str(out), "--no-progress"]) == 2
+    assert main(["replay", str(recording), "--out", str(out), "--no-progress", "--no-plot"]) == 2
     err = capsys.readouterr().err.strip()
     assert fragment in err and len(err.splitlines()) == 1
     assert not out.exists()
@@ -149,7 +149,7 @@ def test_a_bad_recording_exits_2_naming_line_and_field_and_writes_nothing(tmp_pa
 def virtual_run(tmp_path_factory):
     out = tmp_path_factory.mktemp("virtual") / "run"
     assert main(["run", "--interface", "virtual", "--duration", "5", "--out", str(out),
-                 "--no-progress"]) == 0
+                 "--no-progress", "--no-plot"]) == 0
     return out
 
 
@@ -189,7 +189,7 @@ def test_a_firmware_node_that_cannot_be_started_leaves_no_output(virtual_run, tm
     for out in (new, empty):
         assert main(["replay", str(virtual_run / "bus.log"), "--interface", "udp_multicast",
                      "--channel", udp_multicast_channel, "--out", str(out),
-                     "--no-progress"]) == 1
+                     "--no-progress", "--no-plot"]) == 1
         captured = capsys.readouterr()
         assert captured.err.splitlines()[-1] == (
             f"regen-hil: error: {python}: cannot start a node process: Permission denied"), \
@@ -215,7 +215,7 @@ def test_a_bus_log_replays_to_a_firmware_already_on_the_bus(virtual_run, tmp_pat
         out = tmp_path / "replay"
         assert main(["replay", str(virtual_run / "bus.log"), "--interface", "udp_multicast",
                      "--channel", channel, "--external-firmware", "--check", "--out", str(out),
-                     "--no-progress"]) == 0
+                     "--no-progress", "--no-plot"]) == 0
         s = summary(out)
         assert s["firmware"].startswith("on the bus already") and s["status"] == "completed"
         assert s["steps"] == s["commands_byte_identical"] == 2500
@@ -258,7 +258,7 @@ def test_a_recorded_fw_status_the_firmware_no_longer_sends_fails_the_check(virtu
     log.write_text("\n".join(lines) + "\n")
     out = tmp_path / "replay"
     assert main(["replay", str(log), "--scenario", "m365-urban", "--check", "--out", str(out),
-                 "--no-progress"]) == 1
+                 "--no-progress", "--no-plot"]) == 1
     s = summary(out)
     assert s["status"] == "completed" and s["commands_differing"] == 0
     assert s["status_compared"] == 250 and s["status_differing"] == 1
@@ -290,7 +290,7 @@ def test_a_firmware_on_the_bus_that_refuses_the_replays_start_ends_it_at_once(
         out = tmp_path / "replay"
         assert main(["replay", str(virtual_run / "bus.log"), "--interface", "udp_multicast",
                      "--channel", channel, "--external-firmware", "--out", str(out),
-                     "--no-progress"]) == 1
+                     "--no-progress", "--no-plot"]) == 1
         s = summary(out)
         assert s["status"] == ("failed: the firmware refused HIL_CTRL START: it runs realtime "
                                "mode, this replay lockstep (start both sides with the same "
@@ -359,7 +359,7 @@ def test_a_realtime_replay_paces_the_recording_and_compares_the_latest_command(v
     started = time.monotonic()
     assert main(["replay", str(virtual_run / "bus.log"), "--interface", "udp_multicast",
                  "--mode", "realtime", *REALTIME_TOLERANT, "--out", str(out),
-                 "--no-progress"]) == 0
+                 "--no-progress", "--no-plot"]) == 0
     wall_s = time.monotonic() - started
     s = summary(out)
     assert s["status"] == "completed" and s["steps"] == 2500 and "realtime" in s["firmware"]
@@ -419,7 +419,7 @@ def test_a_misspelt_optional_column_is_named_as_not_read(tmp_path, capsys):
         [f"{t / 10:.1f},833,1390,1111,833,65535,662,662,0,0,30" for t in range(11)]
     csv_path.write_text("\n".join(rows) + "\n")
     out = tmp_path / "replay"
-    assert main(["replay", str(csv_path), "--out", str(out), "--no-progress"]) == 0
+    assert main(["replay", str(csv_path), "--out", str(out), "--no-progress", "--no-plot"]) == 0
     assert summary(out)["unread_columns"] == ["hall_edge (did you mean hall_edges?)",
                                               "Speed_Target_mps (did you mean speed_target_mps?)"]
     assert "  columns   not read: hall_edge (did you mean hall_edges?), Speed_Target_mps " \
@@ -433,7 +433,7 @@ def test_a_bench_clock_that_does_not_start_at_zero_is_read_from_its_first_row(tm
                               for t in range(11)]
     csv_path.write_text("\n".join(rows) + "\n")
     out = tmp_path / "replay"
-    assert main(["replay", str(csv_path), "--out", str(out), "--no-progress"]) == 0
+    assert main(["replay", str(csv_path), "--out", str(out), "--no-progress", "--no-plot"]) == 0
     assert summary(out)["steps"] == 501
 
 
@@ -453,7 +453,7 @@ def test_a_bench_clock_far_from_zero_replays_as_one_from_zero(tmp_path):
         csv_path = tmp_path / f"bench-{offset:.0f}.csv"
         csv_path.write_text("\n".join(rows) + "\n")
         out = tmp_path / f"replay-{offset:.0f}"
-        assert main(["replay", str(csv_path), "--out", str(out), "--no-progress"]) == 0
+        assert main(["replay", str(csv_path), "--out", str(out), "--no-progress", "--no-plot"]) == 0
         assert summary(out)["steps"] == 500
         replayed.append((out / "replay.csv").read_text())
     assert replayed[1] == replayed[0] and replayed[2] == replayed[0]
@@ -465,11 +465,11 @@ def test_a_target_speed_runs_signals_csv_replays_with_its_speed_target(tmp_path)
     Without it the firmware's speed loop has nothing to track and the commands differ widely."""
     ride = tmp_path / "ride"
     assert main(["sil", "--scenario", "m365-target-speed", "--duration", "12", "--out",
-                 str(ride), "--no-progress"]) == 0
+                 str(ride), "--no-progress", "--no-plot"]) == 0
     out, plain = tmp_path / "replay", tmp_path / "plain"
-    assert main(["replay", str(ride / "signals.csv"), "--out", str(out), "--no-progress"]) == 0
+    assert main(["replay", str(ride / "signals.csv"), "--out", str(out), "--no-progress", "--no-plot"]) == 0
     assert main(["replay", str(ride / "signals.csv"), "--scenario", "m365-urban", "--out",
-                 str(plain), "--no-progress"]) == 0
+                 str(plain), "--no-progress", "--no-plot"]) == 0
     with_target, without = summary(out), summary(plain)
     assert with_target["max_current_difference_a"] < 3.0  # close: the ride's noise is not in it
     assert without["max_current_difference_a"] > 10.0
@@ -483,10 +483,10 @@ def test_a_run_from_a_scenario_file_replays_into_that_scenarios_firmware(tmp_pat
                         '[set]\n"firmware.max_drive_current_a" = 20.0\n')
     ride = tmp_path / "ride"
     assert main(["run", "--interface", "virtual", "--scenario", str(scenario), "--duration", "6",
-                 "--out", str(ride), "--no-progress"]) == 0
+                 "--out", str(ride), "--no-progress", "--no-plot"]) == 0
     out = tmp_path / "replay"
     assert main(["replay", str(ride / "bus.log"), "--check", "--out", str(out),
-                 "--no-progress"]) == 0
+                 "--no-progress", "--no-plot"]) == 0
     assert summary(out)["scenario_ref"] == str(scenario.resolve())
 
 
@@ -502,7 +502,7 @@ def test_malformed_frames_in_a_log_go_to_the_firmware_but_trigger_and_answer_not
     log.write_text("\n".join(bad) + "\n")
     out = tmp_path / "replay"
     assert main(["replay", str(log), "--scenario", "m365-urban", "--out", str(out),
-                 "--no-progress"]) in (0, 1)
+                 "--no-progress", "--no-plot"]) in (0, 1)
     s = summary(out)
     assert s["status"] == "completed" and 2490 <= s["steps"] < 2500
 
@@ -519,7 +519,7 @@ def test_bad_replay_options_exit_2_and_write_nothing(tmp_path, capsys, args, fra
     csv_path = tmp_path / "bench.csv"
     csv_path.write_text(COUNTS_HEADER + "\n0,833,1390,1111,833,65535,662,662\n")
     out = tmp_path / "r"
-    assert main(["replay", str(csv_path), *args, "--out", str(out), "--no-progress"]) == 2
+    assert main(["replay", str(csv_path), *args, "--out", str(out), "--no-progress", "--no-plot"]) == 2
     assert fragment in capsys.readouterr().err
     assert not out.exists()
 
@@ -530,12 +530,12 @@ def test_a_folder_given_as_the_recording_is_named_as_a_folder(tmp_path, capsys):
     folder = tmp_path / "bus.log"
     folder.mkdir()
     out = tmp_path / "r"
-    assert main(["replay", str(folder), "--out", str(out), "--no-progress"]) == 2
+    assert main(["replay", str(folder), "--out", str(out), "--no-progress", "--no-plot"]) == 2
     err = capsys.readouterr().err.strip()
     assert err == (f"regen-hil: error: {folder}: is a folder, not a recording: give a bus log "
                    "(.log, .asc, .blf) or a bench CSV (.csv)")
     assert not out.exists()
-    assert main(["replay", str(tmp_path / "nope.log"), "--out", str(out), "--no-progress"]) == 2
+    assert main(["replay", str(tmp_path / "nope.log"), "--out", str(out), "--no-progress", "--no-plot"]) == 2
     assert "no such recording" in capsys.readouterr().err
 
 
@@ -543,14 +543,14 @@ def test_check_with_nothing_recorded_to_compare_fails(tmp_path, capsys):
     csv_path = tmp_path / "bench.csv"
     csv_path.write_text(COUNTS_HEADER + "\n0,833,1390,1111,833,65535,662,662\n")
     assert main(["replay", str(csv_path), "--check", "--out", str(tmp_path / "r"),
-                 "--no-progress"]) == 1
+                 "--no-progress", "--no-plot"]) == 1
     assert "no commands to compare" in capsys.readouterr().err
 
 
 @pytest.fixture(scope="module")
 def sil_bus_log(tmp_path_factory):
     out = tmp_path_factory.mktemp("ride") / "run"
-    assert main(["sil", "--duration", "2", "--bus-log", "--out", str(out), "--no-progress"]) == 0
+    assert main(["sil", "--duration", "2", "--bus-log", "--out", str(out), "--no-progress", "--no-plot"]) == 0
     return out / "bus.log"
 
 
@@ -559,7 +559,7 @@ def test_the_comparison_names_the_field_that_differs(sil_bus_log, tmp_path, caps
     where it used to read "largest 0.00 A" alone, and replay.png draws the switch."""
     out = tmp_path / "replay"
     assert main(["replay", str(sil_bus_log), "--set", "firmware.split_mode=switched",
-                 "--out", str(out), "--no-progress"]) == 0
+                 "--out", str(out), "--no-progress", "--no-plot"]) == 0
     printed = capsys.readouterr().out
     s = summary(out)
     fields = s["fields"]
@@ -599,7 +599,7 @@ def test_recorded_inputs_failing_e2e_are_shown(sil_bus_log, tmp_path, capsys):
     bad.write_text("\n".join(lines) + "\n")
     out = tmp_path / "replay"
     assert main(["replay", str(bad), "--scenario", "m365-urban", "--out", str(out),
-                 "--no-progress"]) == 0
+                 "--no-progress", "--no-plot"]) == 0
     printed = capsys.readouterr().out
     inputs = summary(out)["inputs_e2e"]
     assert inputs["received"] > 0 and inputs["crc_errors"] == inputs["received"]
@@ -623,7 +623,7 @@ def test_ctrl_c_while_the_recording_is_checked_ends_as_an_interrupted_replay(tmp
     log.write_text("\n".join(lines) + "\n")
     out = tmp_path / "replay"
     proc = subprocess.Popen([sys.executable, "-m", "hil", "replay", str(log), "--scenario",
-                             "m365-urban", "--out", str(out), "--no-progress"],
+                             "m365-urban", "--out", str(out), "--no-progress", "--no-plot"],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                             preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     deadline = time.monotonic() + 60
@@ -655,7 +655,7 @@ def test_each_command_field_is_compared_to_the_dbc_resolution(tmp_path, monkeypa
     csv_path = tmp_path / "bench.csv"
     csv_path.write_text("\n".join(rows) + "\n")
     out = tmp_path / "replay"
-    assert main(["replay", str(csv_path), "--out", str(out), "--no-progress"]) == 0
+    assert main(["replay", str(csv_path), "--out", str(out), "--no-progress", "--no-plot"]) == 0
     printed = capsys.readouterr().out
     with (out / "replay.csv").open() as f:
         replayed = list(csv.DictReader(f))
@@ -685,7 +685,7 @@ def test_a_command_one_raw_step_off_differs_and_fails_the_check(sil_bus_log, tmp
     log = signal_edited_log(sil_bus_log, tmp_path, C.ESC_CMD, 600, "MotorCurrentCmd",
                             lambda amps: amps + 0.01)
     out = tmp_path / "replay"
-    assert main(["replay", str(log), "--check", "--out", str(out), "--no-progress"]) == 1
+    assert main(["replay", str(log), "--check", "--out", str(out), "--no-progress", "--no-plot"]) == 1
     s = summary(out)
     assert (s["commands_compared"], s["commands_matching"], s["commands_byte_identical"]) \
         == (1000, 999, 999)
@@ -728,7 +728,7 @@ def test_a_plant_parameter_the_replay_never_reads_is_refused(sil_bus_log, tmp_pa
     """Both were accepted and changed nothing: the replay runs the firmware alone."""
     out = tmp_path / "replay"
     assert main(["replay", str(sil_bus_log.parent / recording), "--set", assignment, "--out", str(out),
-                 "--no-progress"]) == 2
+                 "--no-progress", "--no-plot"]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and f"--set {assignment}: " in err[0] and fragment in err[0]
     assert not out.exists()
@@ -740,14 +740,14 @@ def test_a_runs_own_plant_overrides_and_a_bench_csvs_sensor_chain_are_replayed(t
     the SENSOR_ADC frames the replay sends carry other counts."""
     run = tmp_path / "run"
     assert main(["sil", "--duration", "3", "--set", "plant.vehicle.rider_mass_kg=90",
-                 "--out", str(run), "--no-progress", "--bus-log"]) == 0
+                 "--out", str(run), "--no-progress", "--no-plot", "--bus-log"]) == 0
     out = tmp_path / "log"
-    assert main(["replay", str(run / "bus.log"), "--out", str(out), "--no-progress",
+    assert main(["replay", str(run / "bus.log"), "--out", str(out), "--no-progress", "--no-plot",
                  "--check"]) == 0
     assert summary(out)["overrides"] == ["plant.vehicle.rider_mass_kg=90"]
     plain, changed = tmp_path / "plain", tmp_path / "changed"
-    assert main(["replay", str(run / "signals.csv"), "--out", str(plain), "--no-progress"]) == 0
-    assert main(["replay", str(run / "signals.csv"), "--out", str(changed), "--no-progress",
+    assert main(["replay", str(run / "signals.csv"), "--out", str(plain), "--no-progress", "--no-plot"]) == 0
+    assert main(["replay", str(run / "signals.csv"), "--out", str(changed), "--no-progress", "--no-plot",
                  "--set", "plant.sensors.battery_divider_top_ohm=2300"]) == 0
     def adc_payloads(out):
         return [line.split()[2] for line in (out / "bus.log").read_text().splitlines()
@@ -762,7 +762,7 @@ def test_a_bad_set_of_the_users_own_gets_no_hint_about_the_recorded_scenario(sil
     the user's own bad --set too, pointing away from the value at fault."""
     out = tmp_path / "replay"
     assert main(["replay", str(sil_bus_log), "--set", "firmware.max_drive_current_a=-5",
-                 "--out", str(out), "--no-progress"]) == 2
+                 "--out", str(out), "--no-progress", "--no-plot"]) == 2
     err = capsys.readouterr().err.strip()
     assert err.startswith("regen-hil: error: --set firmware.max_drive_current_a=-5: ")
     assert "summary.json names" not in err and not out.exists()
@@ -777,7 +777,7 @@ def test_a_recorded_scenario_that_no_longer_loads_is_named_with_how_to_give_anot
     recorded = json.loads((run / "summary.json").read_text())
     (run / "summary.json").write_text(json.dumps({**recorded, "scenario_ref": "gone-scenario"}))
     out = tmp_path / "replay"
-    assert main(["replay", str(run / "bus.log"), "--out", str(out), "--no-progress"]) == 2
+    assert main(["replay", str(run / "bus.log"), "--out", str(out), "--no-progress", "--no-plot"]) == 2
     err = capsys.readouterr().err.strip().splitlines()[-1]
     assert "unknown scenario 'gone-scenario'" in err
     assert err.endswith(f"(the scenario {run / 'summary.json'} names; give another with "
@@ -869,7 +869,7 @@ def test_a_capture_that_lost_frames_pairs_each_status_with_the_replayed_one_of_i
     drop = [adc[103], status[30], *status[40:60]]
     out = tmp_path / "replay"
     assert main(["replay", str(edited_log(sil_bus_log, tmp_path, drop)), "--check", "--out",
-                 str(out), "--no-progress"]) == 0
+                 str(out), "--no-progress", "--no-plot"]) == 0
     s = summary(out)
     assert s["steps"] == 999 and s["commands_differing"] == 0
     assert (s["status_compared"], s["status_differing"]) == (100 - 21, 0)
@@ -881,7 +881,7 @@ def test_a_capture_that_lost_frames_pairs_each_status_with_the_replayed_one_of_i
     out = tmp_path / "tail"
     # (every 8th period from 901: none of them one that sends a status)
     assert main(["replay", str(edited_log(sil_bus_log, tmp_path, adc[901:997:8])), "--check",
-                 "--out", str(out), "--no-progress"]) == 0
+                 "--out", str(out), "--no-progress", "--no-plot"]) == 0
     s = summary(out)
     assert s["steps"] == 988 and s["status_after_end"] == 1 and s["status_unpaired"] == 0
     assert s["status_compared"] == 99 and s["status_differing"] == 0
@@ -905,7 +905,7 @@ def test_a_firmware_that_stops_sending_status_fails_the_check(sil_bus_log, tmp_p
     monkeypatch.setattr(FirmwareNode, "step", quiet_after_half)
     out = tmp_path / "replay"
     assert main(["replay", str(sil_bus_log), "--check", "--out", str(out),
-                 "--no-progress"]) == 1
+                 "--no-progress", "--no-plot"]) == 1
     s = summary(out)
     assert s["commands_differing"] == 0
     assert (s["status_compared"], s["status_differing"], s["status_unpaired"]) == (50, 0, 50)
@@ -921,7 +921,7 @@ def test_a_recorded_command_failing_its_crc_is_not_compared(sil_bus_log, tmp_pat
     cmds, status = frame_lines(sil_bus_log, C.ESC_CMD), frame_lines(sil_bus_log, C.FW_STATUS)
     log = edited_log(sil_bus_log, tmp_path, flip=[cmds[500], status[7]])
     out = tmp_path / "replay"
-    assert main(["replay", str(log), "--check", "--out", str(out), "--no-progress"]) == 0
+    assert main(["replay", str(log), "--check", "--out", str(out), "--no-progress", "--no-plot"]) == 0
     s = summary(out)
     assert s["steps"] == 1000 and s["commands_crc_failed"] == 1
     assert s["commands_compared"] == s["commands_matching"] == 999
@@ -946,7 +946,7 @@ def test_fault_steps_between_two_statuses_are_counted_and_shown(sil_bus_log, tmp
     wheel = frame_lines(sil_bus_log, "WHEEL_SPEED")
     log = edited_log(sil_bus_log, tmp_path, drop=wheel[701:703])  # faults at steps 702, 703
     out = tmp_path / "replay"
-    assert main(["replay", str(log), "--out", str(out), "--no-progress"]) == 0
+    assert main(["replay", str(log), "--out", str(out), "--no-progress", "--no-plot"]) == 0
     s = summary(out)
     steps = s["firmware_report"]["fault_steps"]
     assert steps == s["fault_steps"] == 2 and s["fault_bits_seen"] & faults.CAN_TIMEOUT
@@ -975,7 +975,7 @@ def test_over_a_bus_the_fault_steps_are_the_firmware_nodes_own(sil_bus_log, tmp_
                             lambda raw: 4095)
     out = tmp_path / "replay"
     assert main(["replay", str(log), "--interface", "udp_multicast", "--set",
-                 "firmware.fault_holdoff_s=0", "--out", str(out), "--no-progress"]) == 0
+                 "firmware.fault_holdoff_s=0", "--out", str(out), "--no-progress", "--no-plot"]) == 0
     s = summary(out)
     fw = json.loads((out / "firmware.json").read_text())
     assert fw["fault_steps"] == s["fault_steps"] == 5
@@ -1046,7 +1046,7 @@ def test_a_bus_log_with_an_hour_long_hole_is_refused_at_the_line_after_it(sil_bu
     before = max(i for i in adc if i < 1500) + 1
     log = shifted_log(sil_bus_log, tmp_path, 1500, 3600.0)
     out = tmp_path / "replay"
-    assert main(["replay", str(log), "--out", str(out), "--no-progress"]) == 2
+    assert main(["replay", str(log), "--out", str(out), "--no-progress", "--no-plot"]) == 2
     err = capsys.readouterr().err.strip().splitlines()[-1]
     assert f"{log}:{after}: field timestamp: this SENSOR_ADC is 3600 s after the one before " \
         f"({log}:{before}, at " in err
@@ -1060,7 +1060,7 @@ def test_a_half_second_hole_in_a_bus_log_replays_with_a_note_saying_where(sil_bu
     SENSOR_ADC, so it sees no hole: every command agrees, and a note says where it was."""
     log = shifted_log(sil_bus_log, tmp_path, 1500, 0.5)
     out = tmp_path / "replay"
-    assert main(["replay", str(log), "--check", "--out", str(out), "--no-progress"]) == 0
+    assert main(["replay", str(log), "--check", "--out", str(out), "--no-progress", "--no-plot"]) == 0
     s = summary(out)
     assert s["commands_byte_identical"] == s["steps"] == 1000
     note = s["recording_holes"]
@@ -1077,7 +1077,7 @@ def test_a_duration_longer_than_the_recording_is_noted(sil_bus_log, tmp_path, ca
     --duration past their ride's end)."""
     out = tmp_path / "replay"
     assert main(["replay", str(sil_bus_log), "--duration", "50", "--out", str(out),
-                 "--no-progress"]) == 0
+                 "--no-progress", "--no-plot"]) == 0
     s = summary(out)
     note = "--duration 50 s is longer than the recording's 2 s: it replays all of it"
     assert s["steps"] == 1000 and s["notes"] == [note]
@@ -1092,7 +1092,7 @@ def test_a_refused_out_is_the_only_line_even_for_a_run_folders_recording(sil_rid
     taken.mkdir()
     (taken / "x").write_text("")
     assert main(["replay", str(sil_ride / "signals.csv"), "--out", str(taken),
-                 "--no-progress"]) == 2
+                 "--no-progress", "--no-plot"]) == 2
     assert capsys.readouterr().err == (f"regen-hil: error: output folder {taken} exists and "
                                        "is not empty; choose another --out\n")
 
@@ -1117,7 +1117,7 @@ def test_a_firmware_node_killed_mid_replay_is_named_at_once(virtual_run, tmp_pat
     monkeypatch.setattr(NodeProcesses, "await_ready", ready_then_killed)
     out = tmp_path / "replay"
     assert main(["replay", str(virtual_run / "bus.log"), "--interface", "udp_multicast",
-                 "--mode", mode, "--out", str(out), "--no-progress"]) == 1
+                 "--mode", mode, "--out", str(out), "--no-progress", "--no-plot"]) == 1
     s = summary(out)
     assert s["status"] == ("failed: firmware node failed before the replay's end: "
                            "killed by SIGKILL"), s["status"]
@@ -1151,7 +1151,7 @@ def test_a_firmware_node_interrupted_alone_says_interrupted_as_run_does(virtual_
     monkeypatch.setattr(loops, "plant_lockstep", loop_then_a_signal_to_the_node)
     out = tmp_path / "replay"
     assert main(["replay", str(virtual_run / "bus.log"), "--interface", "udp_multicast",
-                 "--channel", udp_multicast_channel, "--out", str(out), "--no-progress"]) == 1
+                 "--channel", udp_multicast_channel, "--out", str(out), "--no-progress", "--no-plot"]) == 1
     s = summary(out)
     assert s["status"] == "interrupted: the firmware node was interrupted (a signal to it)", \
         s["status"]
@@ -1164,7 +1164,7 @@ def test_a_replays_bus_log_carries_the_recordings_times_from_bus_log_start_s(sil
     counted from summary.json's bus_log_start_s (as a run's), the firmware's answers after."""
     out = tmp_path / "replay"
     assert main(["replay", str(sil_bus_log), "--duration", "0.2", "--out", str(out),
-                 "--no-progress"]) == 0
+                 "--no-progress", "--no-plot"]) == 0
     start = summary(out)["bus_log_start_s"]
     assert start == int(start) and abs(start - time.time()) < 600
 
@@ -1200,7 +1200,7 @@ def test_a_lost_or_malformed_recorded_command_is_counted_and_its_status_still_co
         log = tmp_path / "edited.log"
         log.write_text("\n".join(lines) + "\n")
     out = tmp_path / "replay"
-    assert main(["replay", str(log), "--check", "--out", str(out), "--no-progress"]) == 0
+    assert main(["replay", str(log), "--check", "--out", str(out), "--no-progress", "--no-plot"]) == 0
     s = summary(out)
     assert s["steps"] == 1000 and s["commands_compared"] == s["commands_matching"] == 999
     assert (s["status_compared"], s["status_differing"]) == (100, 0)
@@ -1224,7 +1224,7 @@ def test_a_bench_row_with_an_empty_command_cell_is_counted_as_not_compared(tmp_p
          for t in range(21)]
     csv_path.write_text("\n".join(rows) + "\n")
     out = tmp_path / "replay"
-    assert main(["replay", str(csv_path), "--out", str(out), "--no-progress"]) == 0
+    assert main(["replay", str(csv_path), "--out", str(out), "--no-progress", "--no-plot"]) == 0
     s = summary(out)
     assert s["steps"] == 101 and s["commands_compared"] == 96 and s["commands_missing"] == 5
     assert s["first_command_missing_s"] == 0.1
@@ -1240,18 +1240,18 @@ def test_the_length_asked_is_the_duration_given_and_a_rounded_one_is_noted(sil_b
     duration_requested_s 1.002 and no word, where run and sil note the rounded length."""
     out = tmp_path / "longer"
     assert main(["replay", str(sil_bus_log), "--duration", "3", "--out", str(out),
-                 "--no-progress"]) == 0
+                 "--no-progress", "--no-plot"]) == 0
     assert (summary(out)["duration_requested_s"], summary(out)["duration_s"]) == (3.0, 2.0)
     out = tmp_path / "rounded"
     assert main(["replay", str(sil_bus_log), "--duration", "1.0011", "--out", str(out),
-                 "--no-progress"]) == 0
+                 "--no-progress", "--no-plot"]) == 0
     s = summary(out)
     assert (s["steps"], s["duration_s"], s["duration_requested_s"]) == (501, 1.002, 1.0011)
     note = ("duration 1.0011 s is no whole number of control periods (0.002 s): the replay "
             "is 501 periods, 1.002 s")
     assert s["duration_note"] == note and s["notes"] == [note]
     out = tmp_path / "whole"
-    assert main(["replay", str(sil_bus_log), "--out", str(out), "--no-progress"]) == 0
+    assert main(["replay", str(sil_bus_log), "--out", str(out), "--no-progress", "--no-plot"]) == 0
     assert summary(out)["duration_requested_s"] == 2.0 and summary(out)["notes"] == []
 
 
@@ -1262,7 +1262,7 @@ def test_a_bus_logs_hole_shows_in_the_length_figures_and_only_where_it_is_replay
     --duration that stops before the hole noted it all the same."""
     log = shifted_log(sil_bus_log, tmp_path, 1500, 0.5)
     out = tmp_path / "replay"
-    assert main(["replay", str(log), "--out", str(out), "--no-progress"]) == 0
+    assert main(["replay", str(log), "--out", str(out), "--no-progress", "--no-plot"]) == 0
     s = summary(out)
     assert s["duration_s"] == 2.0 and 2.499 < s["recording_span_s"] < 2.503
     with (out / "replay.csv").open() as f:
@@ -1273,7 +1273,7 @@ def test_a_bus_logs_hole_shows_in_the_length_figures_and_only_where_it_is_replay
             "hole), " in capsys.readouterr().out)
     out = tmp_path / "before"
     assert main(["replay", str(log), "--duration", "0.5", "--out", str(out),
-                 "--no-progress"]) == 0
+                 "--no-progress", "--no-plot"]) == 0
     s = summary(out)
     assert s["recording_hole_count"] == 0 and s["recording_holes"] is None and s["notes"] == []
     assert "of the recording" not in capsys.readouterr().out
@@ -1293,11 +1293,11 @@ def test_a_bench_csvs_hole_is_noted_by_the_bus_logs_rule(tmp_path, capsys):
 
     out = tmp_path / "even"
     assert main(["replay", str(bench_csv("even.csv", False)), "--out", str(out),
-                 "--no-progress"]) == 0
+                 "--no-progress", "--no-plot"]) == 0
     assert summary(out)["recording_hole_count"] == 0 and summary(out)["notes"] == []
     out = tmp_path / "jump"
     path = bench_csv("jump.csv", True)
-    assert main(["replay", str(path), "--out", str(out), "--no-progress"]) == 0
+    assert main(["replay", str(path), "--out", str(out), "--no-progress", "--no-plot"]) == 0
     s = summary(out)
     assert s["recording_hole_count"] == 1 and s["longest_recording_hole_s"] == 2.01
     assert s["longest_recording_hole_from_s"] == 0.49
@@ -1312,7 +1312,7 @@ def test_a_short_replays_length_is_printed_with_the_digits_it_needs(sil_bus_log,
                                                                     capsys):
     """--duration 0.002 printed "steps 1 (0.0 s)"; run and sil print 0.002 s."""
     assert main(["replay", str(sil_bus_log), "--duration", "0.002", "--out",
-                 str(tmp_path / "r"), "--no-progress"]) == 0
+                 str(tmp_path / "r"), "--no-progress", "--no-plot"]) == 0
     assert "  steps     1 (0.002 s), " in capsys.readouterr().out
 
 

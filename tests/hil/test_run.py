@@ -150,7 +150,7 @@ def test_virtual_interface_runs_both_nodes_in_one_process(tmp_path, sil_run):
 
 def test_realtime_mode_paces_to_the_wall_clock(tmp_path):
     out = tmp_path / "rt"
-    result = run_cli("run", "--mode", "realtime", "--duration", "3", "--no-progress",
+    result = run_cli("run", "--mode", "realtime", "--duration", "3", "--no-progress", "--no-plot",
                      "--out", str(out))
     assert result.returncode == 0, result.stderr
     s = read_summary(out)
@@ -383,13 +383,13 @@ def test_vector_log_formats_are_read_back_whole(tmp_path, fmt, name, option):
     """run's option is spelt as sil's, --bus-log; its old name, --log-format, still works."""
     out = tmp_path / fmt
     assert main(["run", "--interface", "virtual", "--duration", "2", option, fmt,
-                 "--out", str(out), "--no-progress"]) == 0
+                 "--out", str(out), "--no-progress", "--no-plot"]) == 0
     s = read_summary(out)
     frames = decode_log(out / name)
     assert len(frames) == s["frames_sent"] == s["frames_logged"] and s["bus_log"] == name
     replayed = tmp_path / "replay"  # and the firmware gives back its commands from it
     assert main(["replay", str(out / name), "--check", "--out", str(replayed),
-                 "--no-progress"]) == 0
+                 "--no-progress", "--no-plot"]) == 0
     assert read_summary(replayed)["commands_byte_identical"] == 1000
 
 
@@ -417,12 +417,12 @@ def test_a_ride_that_never_clears_the_throttle_interlock_says_so(tmp_path):
                                       'throttle = 0.5\n')
     out = tmp_path / "out"
     result = run_cli("sil", "--scenario", str(tmp_path / "go.toml"), "--out", str(out),
-                     "--no-progress")
+                     "--no-progress", "--no-plot")
     assert result.returncode == 0, result.stderr
     assert "throttle interlock" in result.stdout and "standstill" in result.stdout
     assert read_summary(out)["interlock_s"] == pytest.approx(10.0, abs=0.1)
     ok = tmp_path / "ok"
-    result = run_cli("sil", "--duration", "5", "--out", str(ok), "--no-progress")
+    result = run_cli("sil", "--duration", "5", "--out", str(ok), "--no-progress", "--no-plot")
     assert result.returncode == 0 and "interlock" not in result.stdout
     assert read_summary(ok)["interlock_s"] < 1.0
 
@@ -430,7 +430,7 @@ def test_a_ride_that_never_clears_the_throttle_interlock_says_so(tmp_path):
 def test_the_readme_inspection_commands_read_a_bus_log(tmp_path):
     out = tmp_path / "v"
     assert main(["run", "--interface", "virtual", "--duration", "1", "--out", str(out),
-                 "--no-progress"]) == 0
+                 "--no-progress", "--no-plot"]) == 0
     dbc = str(C.DBC_PATH)
     log = (out / "bus.log").read_text()
     decoded = subprocess.run([sys.executable, "-m", "cantools", "decode", dbc], input=log,
@@ -452,14 +452,14 @@ def test_the_two_process_bus_log_replays_into_the_firmware_bit_for_bit(udp_run, 
     run's log gives back every recorded ESC_CMD byte for byte; a changed firmware does not."""
     same, changed = tmp_path / "same", tmp_path / "changed"
     assert main(["replay", str(udp_run / "bus.log"), "--duration", "8", "--check",
-                 "--out", str(same), "--no-progress"]) == 0
+                 "--out", str(same), "--no-progress", "--no-plot"]) == 0
     s = read_summary(same)
     assert s["steps"] == 4000 and s["commands_compared"] == 4000
     assert s["commands_byte_identical"] == 4000 and s["link"]["crc_errors"] == 0
     assert len(decode_log(same / "bus.log")) > 8000  # the replayed session, decodable
     assert main(["replay", str(udp_run / "bus.log"), "--duration", "8", "--check",
                  "--set", "firmware.max_drive_current_a=20", "--out", str(changed),
-                 "--no-progress"]) == 1
+                 "--no-progress", "--no-plot"]) == 1
     c = read_summary(changed)
     assert c["commands_differing"] > 0 and 0.0 < c["first_difference_s"] < 8.0
     assert c["max_current_difference_a"] == pytest.approx(5.0, abs=0.06)  # 25 A vs 20 A cap
@@ -487,7 +487,7 @@ def test_a_summary_missing_a_node_report_leaves_its_counts_unknown(tmp_path):
 
     ride = tmp_path / "ride"
     assert main(["run", "--interface", "virtual", "--duration", "2", "--out", str(ride),
-                 "--no-progress"]) == 0
+                 "--no-progress", "--no-plot"]) == 0
     summary = read_summary(ride)
     plant = json.loads((ride / "plant.json").read_text())
     firmware = json.loads((ride / "firmware.json").read_text())
@@ -529,7 +529,7 @@ def test_a_run_whose_firmware_node_alone_is_interrupted_says_interrupted(tmp_pat
     out = tmp_path / "run"
     env = {**os.environ, "PYTHONPATH": str(Path(__file__).resolve().parents[2])}
     run = subprocess.Popen([sys.executable, "-m", "hil", "run", "--duration", "600",
-                            "--no-progress", "--out", str(out)], env=env, text=True,
+                            "--no-progress", "--no-plot", "--out", str(out)], env=env, text=True,
                            stdout=subprocess.PIPE, stderr=subprocess.PIPE)
     try:
         firmware = _node_pid(run.pid, "firmware")
@@ -563,7 +563,7 @@ def test_nodes_that_cannot_be_started_leave_no_partial_folder(tmp_path, monkeypa
     monkeypatch.setattr(node_procs.sys, "executable", str(python))
     out = tmp_path / "run"
     assert main(["run", "--duration", "1", "--channel", udp_multicast_channel, "--out", str(out),
-                 "--no-progress"]) == 1
+                 "--no-progress", "--no-plot"]) == 1
     err = capsys.readouterr().err.splitlines()
     assert err[-1] == (f"regen-hil: error: {python}: cannot start a node process: "
                        "Permission denied"), err

@@ -330,7 +330,7 @@ def test_a_ride_on_an_altitude_profile_books_the_climb_as_potential_energy(tmp_p
     (tmp_path / "hill.toml").write_text('name = "hill"\nprofile = "hill.csv"\n')
     out = tmp_path / "out"
     assert main(["sil", "--scenario", str(tmp_path / "hill.toml"), "--out", str(out),
-                 "--no-progress"]) == 0
+                 "--no-progress", "--no-plot"]) == 0
     summary = json.loads((out / "summary.json").read_text())
     mass = 14.0 + 75.0  # m365-bench with its rider
     climbed_wh = mass * 9.81 * 4.0 / 3600.0
@@ -830,7 +830,7 @@ def test_sil_refuses_a_study_parameter_its_ride_never_reads_in_one_line(tmp_path
     out = tmp_path / "o"
     done = subprocess.run([sys.executable, "-m", "hil", "sil", "--scenario", "ev-throttle-brake",
                            "--set", "plant.study.coast_mode=LOW", "--out", str(out),
-                           "--no-progress"], capture_output=True, text=True, timeout=120)
+                           "--no-progress", "--no-plot"], capture_output=True, text=True, timeout=120)
     lines = done.stderr.strip().splitlines()
     assert done.returncode == 2 and len(lines) == 1, done.stderr
     assert lines[0] == ("regen-hil: error: --set plant.study.coast_mode=LOW: "
@@ -1023,7 +1023,7 @@ def test_summary_json_records_the_scenarios_own_set_beside_the_command_lines(tmp
         '[set.plant.battery]\ninitial_soc_pct = 70\n')
     out = tmp_path / "out"
     assert main(["sil", "--scenario", str(tmp_path / "s.toml"), "--duration", "0.5",
-                 "--set", "plant.vehicle.mass_kg=80", "--out", str(out), "--no-progress"]) == 0
+                 "--set", "plant.vehicle.mass_kg=80", "--out", str(out), "--no-progress", "--no-plot"]) == 0
     summary = json.loads((out / "summary.json").read_text())
     assert summary["overrides"] == ["plant.vehicle.mass_kg=80"]
     assert summary["scenario_set"] == ["plant.vehicle.rider_mass_kg=90",

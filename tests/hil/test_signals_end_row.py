@@ -19,7 +19,7 @@ def last_row_and_summary(out):
 @pytest.mark.parametrize("duration", ["6", "6.004"], ids=["on-the-record-rate", "between-rows"])
 def test_the_last_row_of_a_scooter_ride_is_the_state_at_its_end(tmp_path, duration):
     out = tmp_path / "sil"
-    assert main(["sil", "--duration", duration, "--out", str(out), "--no-progress"]) == 0
+    assert main(["sil", "--duration", duration, "--out", str(out), "--no-progress", "--no-plot"]) == 0
     rows, summary = last_row_and_summary(out)
     last = rows[-1]
     assert float(last["t_s"]) == summary["duration_s"] == float(duration)
@@ -35,7 +35,7 @@ def test_the_last_row_of_a_scooter_ride_is_the_state_at_its_end(tmp_path, durati
 def test_the_last_row_of_a_study_ride_off_the_record_rate_is_its_end(tmp_path):
     out = tmp_path / "sil"
     assert main(["sil", "--scenario", "ev-throttle-brake", "--duration", "3.05", "--record-hz",
-                 "10", "--out", str(out), "--no-progress"]) == 0
+                 "10", "--out", str(out), "--no-progress", "--no-plot"]) == 0
     rows, summary = last_row_and_summary(out)
     assert float(rows[-1]["t_s"]) == summary["duration_s"] == 3.05
     assert float(rows[-1]["distance_m"]) == pytest.approx(summary["distance_m"], rel=1e-5)

@@ -166,7 +166,7 @@ def test_a_folder_that_holds_no_sweep_is_refused(tmp_path, capsys):
             in refused(["--resume", str(tmp_path)], capsys))
     run = tmp_path / "run"
     assert main(["sil", "--scenario", SCENARIO, "--duration", "0.2", "--out", str(run),
-                 "--no-progress"]) == 0
+                 "--no-progress", "--no-plot"]) == 0
     assert (f"{run / 'summary.json'}: not the summary of a sweep that can be resumed"
             in refused(["--resume", str(run)], capsys))
 

@@ -26,7 +26,7 @@ def heavy_ride(tmp_path_factory):
     folder = tmp_path_factory.mktemp("heavy")
     (folder / "m365-heavy.toml").write_text(readme_vehicle())
     result = subprocess.run([sys.executable, "-m", "hil", "sil", "--vehicle", "m365-heavy.toml",
-                             "--duration", "6", "--bus-log", "--no-progress", "--out", "run"],
+                             "--duration", "6", "--bus-log", "--no-progress", "--no-plot", "--out", "run"],
                             cwd=folder, capture_output=True, text=True, timeout=300)
     assert result.returncode == 0, result.stderr
     return folder, result.stdout
@@ -56,7 +56,7 @@ def test_a_replay_of_the_ride_uses_its_vehicle(heavy_ride, tmp_path, monkeypatch
     folder, _ = heavy_ride
     monkeypatch.chdir(tmp_path)  # the vehicle's path is pinned, not relative to here
     out = tmp_path / "replay"
-    assert main(["replay", str(folder / "run" / "bus.log"), "--check", "--no-progress",
+    assert main(["replay", str(folder / "run" / "bus.log"), "--check", "--no-progress", "--no-plot",
                  "--out", str(out)]) == 0
     assert json.loads((out / "summary.json").read_text())["vehicle"] == "m365-heavy"
 
