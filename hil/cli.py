@@ -1045,7 +1045,7 @@ def cmd_split_report(args: argparse.Namespace) -> int:
     finally:
         if bar is not None:
             bar.close()
-    print(format_table(report.rows))
+    print(format_table(report.rows, report.notes))
     if out is not None:
         print(f"wrote {out}/ (split.csv, summary.json)")
     if report.status != "completed":  # the rides that finished, as a stopped sweep keeps them

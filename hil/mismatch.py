@@ -125,3 +125,37 @@ def mismatch_notes(tree: Any) -> list[str]:
              if plant.bank.enabled else None,
              _current_note(fw, s, plant.bank.enabled)]
     return [n for n in notes if n]
+
+
+#: Case ids a line of :func:`by_case` lists before it counts the rest (a 2000-case sweep's
+#: note of half its cases is one line, not a thousand ids).
+IDS_SHOWN = 12
+
+
+def _ids(numbers: list[int]) -> str:
+    """Case numbers in runs: ``0-3, 7, 9, 10, 12-15``, the first ``IDS_SHOWN`` runs, then how many
+    cases in all."""
+    runs: list[list[int]] = []
+    for n in numbers:
+        if runs and n == runs[-1][1] + 1:
+            runs[-1][1] = n
+        else:
+            runs.append([n, n])
+    shown = ", ".join(f"{a}" if a == b else f"{a}, {b}" if b == a + 1 else f"{a}-{b}"
+                      for a, b in runs[:IDS_SHOWN])
+    if len(runs) > IDS_SHOWN:
+        shown += f", ... ({len(numbers)} cases in all)"
+    return shown
+
+
+def by_case(notes: list[tuple[int, list[str]]]) -> list[str]:
+    """A run of cases' mismatch notes (``(case number, its notes)``, in case order: a sweep's,
+    split-report's) as one line per distinct note, with the cases it applies to: ``cases 1,
+    3-5: NOTE``, or ``every case: NOTE`` where all have it; ``[]`` where none has one."""
+    cases: dict[str, list[int]] = {}
+    for number, own in notes:
+        for note in own:
+            cases.setdefault(note, []).append(number)
+    return [f"every case: {note}" if len(numbers) == len(notes) else
+            f"case{'s' if len(numbers) > 1 else ''} {_ids(numbers)}: {note}"
+            for note, numbers in cases.items()]

@@ -22,6 +22,7 @@ from firmware.config import SPLIT_MODES, FirmwareConfig
 from firmware.split import DCDC_MODES
 
 from .errors import UserError
+from .mismatch import by_case, mismatch_notes
 from .interrupts import exit_status, no_interrupts
 from .scenario import DEFAULT_SCENARIO, load_scenario, require_can_path
 from .sweep import (Case, Figures, RowFile, check_cases, default_jobs, ride_cases,
@@ -43,6 +44,9 @@ class SplitRow(NamedTuple):
 class SplitReport(NamedTuple):
     rows: list[SplitRow]  # the cases that finished, in case order
     status: str  # "completed", or "interrupted" (Ctrl-C, SIGTERM, SIGHUP: the rows so far)
+    # where a case's firmware does not fit its plant: a line per note, naming its cases
+    # (``mismatch.by_case``, as summary.json's ``mismatch_notes``)
+    notes: list[str] = []
 
 
 #: The parameters split-report's cases set: a --set of one is refused (the cases would
@@ -141,7 +145,8 @@ def split_report(duration_s: Optional[float] = 60.0, scenario: str = DEFAULT_SCE
                 base, len(cases), jobs, time.perf_counter() - wall, ordered))
     if failed is not None:
         raise failed
-    return SplitReport(rows, status)
+    return SplitReport(rows, status,
+                       by_case([(i, mismatch_notes(sc.tree)) for i, sc in enumerate(scenarios)]))
 
 
 def current_resolution_a(fw: FirmwareConfig) -> float:
@@ -160,7 +165,8 @@ def _figure(figures: Figures, key: str) -> float:
     return value
 
 
-def format_table(rows: list[SplitRow]) -> str:
+def format_table(rows: list[SplitRow], notes: Sequence[str] = ()) -> str:
+    """The rows, then a ``note:`` line per mismatch note (``SplitReport.notes``)."""
     lines = [f"{'strategy':<12} {'coupling':<8} {'peak A':>8} {'RMS A':>8} "
              f"{'peak cut':>9} {'RMS cut':>8} {'faults':>6}"]
     def pct(x: Optional[float], width: int) -> str:
@@ -171,6 +177,7 @@ def format_table(rows: list[SplitRow]) -> str:
     for r in rows:
         lines.append(f"{r.case:<12} {r.coupling:<8} {r.peak_a:8.2f} {r.rms_a:8.2f} "
                      f"{pct(r.peak_cut_pct, 8)} {pct(r.rms_cut_pct, 7)} {r.faults:6d}")
+    lines += [f"note: {note}" for note in notes]
     return "\n".join(lines)
 
 
@@ -181,7 +188,7 @@ def main(argv: Optional[list[str]] = None) -> int:
     parser.add_argument("--scenario", default=DEFAULT_SCENARIO)
     args = parser.parse_args(argv)
     report = split_report(args.duration, args.scenario)
-    print(format_table(report.rows))
+    print(format_table(report.rows, report.notes))
     return exit_status(report.status)
 
 

@@ -34,6 +34,7 @@ from .errors import UserError
 from .interrupts import no_interrupts, quiet_worker, spawning_workers
 from .recorder import write_png
 from .harness import make_nodes, plan_sil, ride_study
+from .mismatch import by_case, mismatch_notes
 from .scenario import DATA, Scenario, is_builtin, load_scenario, pinned_ref, scenario_ref
 from .vary import Case, Vary, _parsed, describe, make_cases, parse_vary  # noqa: F401 (sweep.*)
 
@@ -638,8 +639,11 @@ def summary_of(scenario: str, scenarios: Sequence[Scenario], status: str, error:
     asked, :func:`ride_lengths`; the scenario's own duration and seed where none was given), how far they got, every figure's
     unit and meaning, how the rows count ``energy_recovered_wh`` (``energy_recovered_basis``,
     as a ride's summary says it: their rides' where all share it, else None and each row's
-    own), the rows in case order; ``extra`` keys before the counts."""
+    own), the cases' mismatch notes (``mismatch_notes``: where a case's firmware does not fit
+    its plant, one line per distinct note naming its cases, :func:`mismatch.by_case`; each
+    row has its case's own), the rows in case order; ``extra`` keys before the counts."""
     bases = {r.get("energy_recovered_basis") for r in rows}
+    fits = [mismatch_notes(sc.tree) for sc in scenarios]  # scenarios[i] is case i's
     return {"scenario": scenarios[0].name if scenarios else scenario,
             "scenario_ref": scenario_ref(scenarios[0]) if scenarios else scenario,
             "status": status, "error": error,
@@ -651,11 +655,12 @@ def summary_of(scenario: str, scenarios: Sequence[Scenario], status: str, error:
             "seed": scenarios[0].seed if scenarios else seed,
             "set": list(base),
             "scenario_set": list(scenarios[0].scenario_set) if scenarios else [], **extra,
+            "mismatch_notes": by_case(list(enumerate(fits))),
             "cases": cases, "finished": len(rows), "jobs": jobs,
             "wall_s": round(wall_s, 3),
             "metrics": {k: {"unit": u, "meaning": m} for k, u, m in METRICS},
             "energy_recovered_basis": bases.pop() if len(bases) == 1 else None,
-            "rows": rows}
+            "rows": [{**r, "mismatch_notes": fits[r["case"]]} for r in rows]}
 
 
 def ridden_s(sc: Scenario) -> float:
@@ -895,6 +900,7 @@ def format_table(summary: dict[str, Any], out_dir: Path) -> str:
         lines.append(f"{cells}  " + " ".join(
             f"{'-':>{w}}" if r[k] is None else f"{r[k]:>{w}d}" if isinstance(r[k], int)
             else f"{r[k]:>{w}.4g}" for k, w in cols))
+    lines += [f"note: {note}" for note in summary.get("mismatch_notes") or ()]
     if summary.get("error"):
         lines.append(f"error: {summary['error']}")
     status = summary["status"]

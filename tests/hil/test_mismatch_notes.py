@@ -60,3 +60,49 @@ def test_a_set_that_makes_them_fit_again_leaves_no_note(tmp_path):
 def test_no_built_in_scenario_has_a_mismatch(scenario):
     from hil.mismatch import mismatch_notes
     assert mismatch_notes(load_scenario(scenario).tree) == []
+
+
+CELLS_13 = ("the pack's 13 cells (plant.battery.series_cells) rest at 51.6 V at its initial 80 % "
+            "SOC, over the firmware's 43 V over-voltage (firmware.battery_overvoltage_v): no regen")
+FW_CELLS = ("firmware.cell_count 10 for the pack's 13 cells (plant.battery.series_cells): its SOC "
+            "estimate reads each cell at 1.3 x its voltage")
+
+
+def test_a_sweep_notes_the_mismatch_of_the_cases_that_have_it_and_no_other(tmp_path, capsys):
+    """A sweep of plant.battery.series_cells=10,13 rode its 13-cell case under the 10-cell
+    firmware without a word: neither its row, summary.json nor the printout said so."""
+    out = tmp_path / "sweep"
+    assert main(["sweep", "--duration", "0.1", "--vary", "plant.battery.series_cells=10,13",
+                 "--vary", "firmware.kers_level=weak,strong", "--jobs", "1", "--out", str(out),
+                 "--no-progress"]) == 0
+    summary = json.loads((out / "summary.json").read_text())
+    assert [(r["plant.battery.series_cells"], r["mismatch_notes"]) for r in summary["rows"]] == [
+        (10, []), (10, []), (13, [CELLS_13, FW_CELLS]), (13, [CELLS_13, FW_CELLS])]
+    assert summary["mismatch_notes"] == [f"cases 2, 3: {CELLS_13}", f"cases 2, 3: {FW_CELLS}"]
+    printed = capsys.readouterr().out.splitlines()
+    assert [line for line in printed if line.startswith("note:")] == [
+        f"note: cases 2, 3: {CELLS_13}", f"note: cases 2, 3: {FW_CELLS}"]
+
+
+def test_a_note_of_many_cases_is_one_line_naming_them_in_runs():
+    from hil.mismatch import by_case
+
+    notes = [(i, ["a"] if i in (0, 1, 2, 3, 5, 7, 8) else []) for i in range(10)]
+    assert by_case(notes) == ["cases 0-3, 5, 7, 8: a"]
+    assert by_case([(i, ["b"]) for i in range(3)]) == ["every case: b"]
+    assert by_case([(i, ["c"] if i % 2 else []) for i in range(40)]) == [
+        "cases 1, 3, 5, 7, 9, 11, 13, 15, 17, 19, 21, 23, ... (20 cases in all): c"]
+
+
+def test_split_report_notes_a_firmware_that_does_not_fit_in_every_case(tmp_path, capsys):
+    """A --set firmware.wheel_radius_m=0.2 for the 0.109 m wheel: split-report said nothing."""
+    out = tmp_path / "split"
+    assert main(["split-report", "--duration", "0.1", "--set", "firmware.wheel_radius_m=0.2",
+                 "--jobs", "1", "--out", str(out), "--no-progress"]) == 0
+    note = ("firmware.wheel_radius_m 0.2 for plant.vehicle.wheel_radius_m 0.109: the firmware "
+            "reads the speed as 1.83 x the road's (its speed limits, cruise, speed target and "
+            "regen fade act at other speeds)")
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["mismatch_notes"] == [f"every case: {note}"]
+    assert all(r["mismatch_notes"] == [note] for r in summary["rows"])
+    assert f"note: every case: {note}\n" in capsys.readouterr().out
