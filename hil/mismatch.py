@@ -109,11 +109,12 @@ def _current_note(fw: Any, sensors: Any, bank: bool) -> Optional[str]:
                      f"current as {own / value:.3g} x its own" for name, value in differ)
 
 
-def mismatch_notes(tree: Any) -> list[str]:
+def mismatch_notes(tree: Any, plant: Any = None) -> list[str]:
     """One line for each way the scooter layout's firmware does not fit its plant (none for a
     study layout): the pack's voltage against the firmware's battery thresholds and cell count,
-    the speed the firmware reads from the Hall edges, the voltages and currents it reads."""
-    plant, fw = tree.plant, tree.firmware
+    the speed the firmware reads from the Hall edges, the voltages and currents it reads.
+    ``plant``: another plant for the tree's firmware (a replay's: the recording's)."""
+    plant, fw = tree.plant if plant is None else plant, tree.firmware
     if plant.layout != "scooter":
         return []
     s = plant.sensors

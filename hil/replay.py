@@ -42,6 +42,7 @@ from .report import (fault_list, fault_names, format_seconds, interrupted_note, 
 from .recordings import (BENCH_TARGET, LOG_SUFFIXES, Hole, Holes, Recorded, RecordedStatus,
                          Step, bench_unread_columns, count_steps, holes_summary,
                          read_bench_csv, read_bus_log, replay_unread)
+from .mismatch import mismatch_notes
 from .params import parse_assignment
 from .schedule import send_every
 from .scenario import DEFAULT_SCENARIO, Scenario, ride_record, scenario_ref
@@ -452,6 +453,26 @@ def recorded_vehicle(summary: Path) -> Optional[str]:
     return ref
 
 
+def recorded_plant(recording: Path, scenario: Scenario, is_log: bool) -> Any:
+    """The plant the recording was made with, for its mismatch notes: a bench CSV's, the one
+    its physical values are read through (``scenario``'s, ``recordings.read_bench_csv``); a
+    bus log's, its run's (the scenario, overrides and vehicle its folder's summary.json names,
+    whatever the replay's --scenario or --vehicle); None where that is not known (no
+    summary.json beside it, or one that does not load)."""
+    if not is_log:
+        return scenario.tree.plant
+    beside = recording.parent / "summary.json"
+    if not beside.is_file():
+        return None
+    from .scenario import load_scenario
+
+    try:
+        ref, overrides, _ = recorded_scenario(recording, None, ())
+        return load_scenario(ref, overrides, vehicle=recorded_vehicle(beside)).tree.plant
+    except (UserError, ValueError, OSError):
+        return None
+
+
 def target_column(recording: Path, scenario: Scenario) -> str:
     """The CSV column holding the speed target to send: the bench CSV's, except for a
     target-speed scenario's own signals.csv, which has the SPEED_TARGET it sent as
@@ -481,6 +502,8 @@ def replay(recording: Path, scenario: Scenario, out_dir: Path,
     is_log = recording.suffix.lower() in LOG_SUFFIXES
     cut: list[str] = []  # a bus log cut short (its writer killed): read as far as it is whole
     holes: list[Hole] = []  # the recording's holes (recordings.find_holes)
+    plant = recorded_plant(recording, scenario, is_log)
+    fits = None if plant is None else mismatch_notes(tree, plant)  # None: plant not known
     try:
         total = count_steps(recording, tree, codec, log_channel, cut=cut, holes=holes)
     except KeyboardInterrupt:
@@ -489,7 +512,7 @@ def replay(recording: Path, scenario: Scenario, out_dir: Path,
         # (exit_status), with nothing replayed and so no replay.csv, bus.log or plot, only
         # summary.json saying so.
         summary = _summary("interrupted", recording, scenario, is_log, log_channel, bus, period,
-                           None, {})
+                           None, {}, fits)
         _recording_figures(summary, duration_s, cut, holes_summary(holes, is_log),
                            None if duration_s is None
                            else report_duration_note(duration_s, period, "replay"),
@@ -547,7 +570,7 @@ def replay(recording: Path, scenario: Scenario, out_dir: Path,
             if bus is not None and not firmware_report:
                 firmware_report = bus.firmware_report()
             summary = _summary(status, recording, scenario, is_log, log_channel, bus, period,
-                               node, firmware_report)
+                               node, firmware_report, fits)
             # the holes in what was replayed (a --duration or Ctrl-C may stop before one)
             replayed = [h for h in holes if node.last_t_s is not None
                         and h.until_s <= node.last_t_s + 1e-9]
@@ -590,19 +613,22 @@ def _recording_figures(summary: dict[str, Any], requested_s: Optional[float], cu
 def replay_notes(summary: dict[str, Any], interrupted: bool = True) -> list[str]:
     """summary.json's ``notes`` of a replay: how far an interrupted one got (not with
     ``interrupted`` False: one interrupted while its recording was checked, which has
-    ``CHECK_INTERRUPTED`` instead), a --duration longer than the recording, a bus log's
-    holes, a replay.png that could not be written (every other figure has its own field and
-    printed line)."""
+    ``CHECK_INTERRUPTED`` instead), a --duration longer than the recording, a firmware that
+    does not fit the recording's plant (``mismatch_notes``), a bus log's holes, a replay.png
+    that could not be written (every other figure has its own field and printed line)."""
     error = summary.get("plot_error")
     return [note for note in (interrupted_note(summary, "to replay") if interrupted else None,
-                              summary.get("duration_note"), summary.get("recording_holes"),
+                              summary.get("duration_note"), *(summary.get("mismatch_notes") or ()),
+                              summary.get("recording_holes"),
                               f"replay.png not written: {error}" if error else None) if note]
 
 
 def _summary(status: str, recording: Path, scenario: Scenario, is_log: bool,
              log_channel: Optional[str], bus: Optional["BusFirmware"], period: float,
-             node: Optional[ReplayNode], firmware_report: dict[str, Any]) -> dict[str, Any]:
-    """summary.json's contents; ``node`` None: nothing was replayed (interrupted before)."""
+             node: Optional[ReplayNode], firmware_report: dict[str, Any],
+             fits: Optional[list[str]]) -> dict[str, Any]:
+    """summary.json's contents; ``node`` None: nothing was replayed (interrupted before);
+    ``fits``: the firmware's mismatch notes against the recording's plant (None: not known)."""
     steps = node.step_index if node else 0
     external = bus is not None and bus.external
     faults_from = ("report" if "fault_bits_seen" in firmware_report and not external
@@ -627,6 +653,8 @@ def _summary(status: str, recording: Path, scenario: Scenario, is_log: bool,
         "vehicle": scenario.vehicle,
         "vehicle_ref": scenario.vehicle_ref,
         **ride_record(scenario),
+        # where the firmware replayed into does not fit the recording's plant (recorded_plant)
+        "mismatch_notes": fits,
         "firmware": "this process" if bus is None else bus.describe(),
         "interface": None if bus is None else bus.interface,
         "channel": None if bus is None else bus.channel,

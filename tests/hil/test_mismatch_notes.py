@@ -106,3 +106,56 @@ def test_split_report_notes_a_firmware_that_does_not_fit_in_every_case(tmp_path,
     assert summary["mismatch_notes"] == [f"every case: {note}"]
     assert all(r["mismatch_notes"] == [note] for r in summary["rows"])
     assert f"note: every case: {note}\n" in capsys.readouterr().out
+
+
+@pytest.fixture(scope="module")
+def run_folder(tmp_path_factory):
+    out = tmp_path_factory.mktemp("ride") / "run"
+    assert main(["sil", "--duration", "0.5", "--bus-log", "--out", str(out), "--no-progress"]) == 0
+    return out
+
+
+FW_9_CELLS = ("firmware.cell_count 9 for the pack's 10 cells (plant.battery.series_cells): its "
+              "SOC estimate reads each cell at 1.11 x its voltage")
+
+
+def test_a_replay_into_a_firmware_that_does_not_fit_the_recorded_plant_notes_it(
+        run_folder, tmp_path, capsys):
+    """A run's bus log replayed into a 9-cell firmware (--set), or another vehicle's (the
+    gokart's, --vehicle: the plant is still the run's 10-cell m365), said nothing of it."""
+    out = tmp_path / "replay"
+    assert main(["replay", str(run_folder / "bus.log"), "--set", "firmware.cell_count=9",
+                 "--out", str(out), "--no-progress"]) == 0
+    got = json.loads((out / "summary.json").read_text())
+    assert got["mismatch_notes"] == [FW_9_CELLS] and FW_9_CELLS in got["notes"]
+    assert f"  note      {FW_9_CELLS}\n" in capsys.readouterr().out
+    other = tmp_path / "gokart"
+    assert main(["replay", str(run_folder / "bus.log"), "--vehicle", "gokart-regen",
+                 "--out", str(other), "--no-progress"]) == 0
+    assert ("firmware.cell_count 13 for the pack's 10 cells (plant.battery.series_cells): its "
+            "SOC estimate reads each cell at 0.769 x its voltage"
+            ) in json.loads((other / "summary.json").read_text())["mismatch_notes"]
+
+
+def test_a_bench_csv_replay_notes_a_firmware_that_does_not_fit_the_plant_it_reads_through(
+        run_folder, tmp_path, capsys):
+    out = tmp_path / "replay"
+    assert main(["replay", str(run_folder / "signals.csv"), "--set",
+                 "firmware.wheel_radius_m=0.2", "--out", str(out), "--no-progress"]) == 0
+    note = ("firmware.wheel_radius_m 0.2 for plant.vehicle.wheel_radius_m 0.109: the firmware "
+            "reads the speed as 1.83 x the road's (its speed limits, cruise, speed target and "
+            "regen fade act at other speeds)")
+    assert json.loads((out / "summary.json").read_text())["mismatch_notes"] == [note]
+    assert f"  note      {note}\n" in capsys.readouterr().out
+
+
+def test_a_bus_log_of_no_known_plant_has_no_mismatch_notes_to_give(run_folder, tmp_path):
+    """Without its run's summary.json the recording's plant is not known: null, not []."""
+    alone = tmp_path / "alone"
+    alone.mkdir()
+    (alone / "bus.log").write_bytes((run_folder / "bus.log").read_bytes())
+    out = tmp_path / "replay"
+    assert main(["replay", str(alone / "bus.log"), "--set", "firmware.cell_count=9",
+                 "--out", str(out), "--no-progress"]) == 0
+    got = json.loads((out / "summary.json").read_text())
+    assert got["mismatch_notes"] is None and FW_9_CELLS not in got["notes"]
