@@ -90,14 +90,17 @@ class Controller:
         self._coast_decel_mps2 = (
             0.0 if not self._decel_coast else c.coast_decel_high_mps2
             if c.coast_decel_level == "high" else c.coast_decel_low_mps2)
-        self._bank_faults_apply = c.split_mode != "passive"
+        # BANK_UNDERVOLTAGE: not on the passive bench (split.READS), which commands nothing
+        self._bank_faults_apply = "bank_undervoltage_v" in split.READS[c.split_mode]
         self._bank_dcdc = c.split_mode in split.DCDC_MODES  # the bank's DC/DC is commanded
         tau_s = c.speed_filter_tau_s
         period_s = c.control_period_s
         self._speed_alpha = 1.0 if tau_s <= 0.0 else period_s / (tau_s + period_s)
         self._split = split.STRATEGIES[c.split_mode]
         self._split_state = split.SplitState()
-        self._lowpass_alpha = period_s / (c.lowpass_tau_s + period_s)
+        # The strategy's own parameters alone (the others' are no setting of this ride: hil
+        # refuses them as unread), the low-pass's as its per-step factor.
+        self._split_params = split.own_inputs(c.split_mode, c, period_s)
         self._default_kers = (regen.kers_level_code(c.kers_level) if c.regen_law == "kers"
                               else 0)  # (the KERS law's alone)
         self._adc_monitor = MessageMonitor(c.adc_timeout_steps, c.e2e_max_counter_delta)
@@ -425,7 +428,7 @@ class Controller:
             if self._sensor_range_fault or (
                     c.sensor_stuck_steps > 0 and self._stuck_steps >= c.sensor_stuck_steps):
                 detected |= faults.SENSOR_FAULT
-            if self._bank_voltage_v < c.bank_undervoltage_v and self._bank_faults_apply:
+            if self._bank_faults_apply and self._bank_voltage_v < c.bank_undervoltage_v:
                 detected |= faults.BANK_UNDERVOLTAGE
         if self._implausible_wheel_steps >= c.wheel_timeout_steps:
             detected |= faults.SENSOR_FAULT
@@ -600,9 +603,10 @@ class Controller:
             self._battery_voltage_v, c.battery_regen_cut_start_v, c.battery_regen_cut_end_v)
         bank_allow_a = 0.0
         if fm.bank_current_allowed():
+            own = self._split_params  # the DC/DC's limits: the DC/DC strategies' alone
             bank_allow_a = split.bank_regen_allowance_a(
                 self._bank_dcdc, self._bank_voltage_v, c.bank_rated_voltage_v,
-                c.dcdc_current_limit_a, c.dcdc_charge_taper_v)
+                own["dcdc_limit_a"], own["charge_taper_v"])
         # The limiter integrates every step so that it unwinds while there is no regen.
         allowed_bus_a = self._charge_limiter.update(
             max(0.0, -self._battery_current_a()), battery_allow_a,
@@ -646,13 +650,8 @@ class Controller:
         split_command = self._split(split.SplitInputs(
             bus_current_a=bus_a, battery_charge_allow_a=battery_allow_a,
             bank_voltage_v=self._bank_voltage_v, rated_voltage_v=c.bank_rated_voltage_v,
-            dcdc_limit_a=c.dcdc_current_limit_a, charge_taper_v=c.dcdc_charge_taper_v,
-            discharge_taper_v=c.dcdc_discharge_taper_v,
-            assist_threshold_a=c.dcdc_assist_threshold_a, speed_mps=self._speed_mps,
-            mass_kg=c.vehicle_mass_kg, capacitance_f=c.bank_capacitance_f,
-            lowpass_alpha=self._lowpass_alpha, soe_gain_a_per_v=c.soe_gain_a_per_v,
-            soe_efficiency=c.soe_regen_efficiency, soe_recharge_a=c.soe_recharge_a,
-            measured_bus_current_a=self._bus_current_a),
+            speed_mps=self._speed_mps, mass_kg=c.vehicle_mass_kg,
+            measured_bus_current_a=self._bus_current_a, **self._split_params),
             self._split_state)
         switch_closed = split_command.switch_closed and self._faults.bank_switch_allowed()
         bank_command_a = (split_command.bank_current_a if self._faults.bank_current_allowed()

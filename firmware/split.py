@@ -101,6 +101,42 @@ class SplitState:
 
 DCDC_MODES = ("dcdc", "lowpass", "soe_target")
 
+#: The firmware parameters (``FirmwareConfig`` fields) that only some strategies read, by
+#: strategy: the controller passes a strategy only its own (:func:`own_inputs`), so one no
+#: chosen strategy lists is no setting of the ride (the harness refuses it as unread).
+#: ``bank_undervoltage_v`` is the bank's fault threshold, which the passive bench (nothing
+#: commanded, nothing to stop) does not check.
+_DCDC_LIMITS = ("dcdc_current_limit_a", "dcdc_charge_taper_v", "dcdc_discharge_taper_v")
+_SOE = ("soe_gain_a_per_v", "soe_regen_efficiency", "soe_recharge_a", "bank_capacitance_f")
+READS: dict[str, tuple[str, ...]] = {
+    "passive": (),
+    "switched": ("dcdc_assist_threshold_a", "bank_undervoltage_v"),
+    "dcdc": _DCDC_LIMITS + ("dcdc_assist_threshold_a", "bank_undervoltage_v"),
+    "lowpass": _DCDC_LIMITS + ("lowpass_tau_s", "bank_undervoltage_v"),
+    "soe_target": _DCDC_LIMITS + ("dcdc_assist_threshold_a",) + _SOE + ("bank_undervoltage_v",),
+}
+
+#: The :class:`SplitInputs` field each strategy parameter gives (``lowpass_tau_s`` the
+#: low-pass's per-step factor, with the control period).
+_INPUT_OF = {"dcdc_current_limit_a": "dcdc_limit_a", "dcdc_charge_taper_v": "charge_taper_v",
+             "dcdc_discharge_taper_v": "discharge_taper_v",
+             "dcdc_assist_threshold_a": "assist_threshold_a", "lowpass_tau_s": "lowpass_alpha",
+             "soe_gain_a_per_v": "soe_gain_a_per_v", "soe_regen_efficiency": "soe_efficiency",
+             "soe_recharge_a": "soe_recharge_a", "bank_capacitance_f": "capacitance_f"}
+
+
+def own_inputs(split_mode: str, config: object, period_s: float) -> dict[str, float]:
+    """The :class:`SplitInputs` fields of the strategy parameters, from the firmware
+    ``config`` for ``split_mode``'s own (:data:`READS`) and 0 for the others' (which it never
+    reads: its command is the same whatever they are set to)."""
+    inputs = dict.fromkeys(_INPUT_OF.values(), 0.0)
+    for name in READS[split_mode]:
+        if name in _INPUT_OF:
+            value = getattr(config, name)
+            inputs[_INPUT_OF[name]] = (period_s / (value + period_s)
+                                       if name == "lowpass_tau_s" else value)
+    return inputs
+
 
 def bank_regen_allowance_a(dcdc: bool, bank_voltage_v: float, rated_voltage_v: float,
                            dcdc_limit_a: float, charge_taper_v: float) -> float:

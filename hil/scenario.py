@@ -16,6 +16,8 @@ from importlib import resources
 from pathlib import Path
 from typing import Any, Iterator, NamedTuple, Optional
 
+from firmware.config import SPLIT_MODES
+from firmware.split import READS as SPLIT_READS
 from plant.config import (BATTERY_FIELDS, REPRODUCE_ONLY, SCOOTER_UNUSED, SCOOTER_UNUSED_FIELDS,
                           SLIP_CONTROL_FIELDS, SPEED_LOOP_FIELDS, STUDY_UNUSED,
                           STUDY_UNUSED_FIELDS)
@@ -937,6 +939,25 @@ REGEN_LAW_OF = {
     **{name: "target_decel" for name in ("coast_decel_level", "coast_decel_low_mps2",
                                          "coast_decel_high_mps2")}}
 
+#: The split strategies that read a firmware parameter (below ``firmware.``) that only some
+#: read (``firmware.split.READS``, what the controller passes each): the others ignore it.
+SPLIT_MODES_OF = {name: tuple(mode for mode in SPLIT_MODES if name in SPLIT_READS[mode])
+                  for own in SPLIT_READS.values() for name in own}
+
+
+def _split_unread(tree: Tree, name: str) -> Optional[str]:
+    """Why the split strategy of ``tree`` never reads ``firmware.<name>``; None if it may."""
+    readers = SPLIT_MODES_OF.get(name)
+    chosen = tree.firmware.split_mode
+    if readers is None or chosen in readers:
+        return None
+    own = SPLIT_READS[chosen]
+    reads = (f"which reads firmware.{', '.join(own[:-1])} and {own[-1]}" if own else
+             "which commands nothing and reads none of the strategies' parameters")
+    either = " or ".join(filter(None, (", ".join(map(repr, readers[:-1])), repr(readers[-1]))))
+    return (f"read only with firmware.split_mode = {either}; this ride's strategy is "
+            f"{chosen!r}, {reads} (set firmware.split_mode too)")
+
 
 def _unread(tree: Tree, parts: list[str], profile_ride: bool) -> Optional[str]:
     """Why a ride of ``tree`` (a profile ride if ``profile_ride``, else a [[phase]] ride) never
@@ -988,6 +1009,10 @@ def _unread(tree: Tree, parts: list[str], profile_ride: bool) -> Optional[str]:
         ridden = tree.firmware.regen_law
         return (f"read only with firmware.regen_law = {law!r}; this ride's law is {ridden!r}, "
                 f"which reads {REGEN_LAW_READS[ridden]} (set firmware.regen_law too)")
+    if parts[0] == "firmware" and len(parts) == 2:
+        split_reason = _split_unread(tree, parts[1])
+        if split_reason is not None:
+            return split_reason
     if parts[0] != "plant" or not section:
         return None
     if section in SCOOTER_UNUSED:

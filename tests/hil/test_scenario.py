@@ -608,6 +608,10 @@ AWD_ALWAYS = {"plant.vehicle.wheel_inertia_kgm2", "plant.axles.track_m", "plant.
 SCOOTER_ALWAYS = {"plant.drivetrain.max_torque_nm", "plant.drivetrain.boost_max_ratio"}
 RIDER = {f"plant.rider.{f}" for f in ("kp_per_mps", "ki_per_m", "dead_zone",
                                       "notice_speed_error_mps", "settle_speed_error_mps")}
+SPLIT_OWN = {f"firmware.{f}" for f in (
+    "dcdc_current_limit_a", "dcdc_charge_taper_v", "dcdc_discharge_taper_v",
+    "dcdc_assist_threshold_a", "lowpass_tau_s", "soe_gain_a_per_v", "soe_regen_efficiency",
+    "soe_recharge_a", "bank_capacitance_f", "bank_undervoltage_v")}  # the passive split's none
 
 
 @pytest.mark.parametrize("ref,overrides,duration_s,refused_too,read_too", [
@@ -641,8 +645,19 @@ RIDER = {f"plant.rider.{f}" for f in ("kp_per_mps", "ki_per_m", "dead_zone",
     ("m365-coast", (), 4.0, SCOOTER_ALWAYS | RIDER, set()),
     ("m365-coast", ("plant.bank.enabled=false",), 4.0, {"plant.bank.cell_capacitance_f"}, set()),
     ("m365-urban", (), 4.0, SCOOTER_ALWAYS | {"firmware.coast_fraction",
-                                              "firmware.coast_decel_level"},
+                                              "firmware.coast_decel_level"} | SPLIT_OWN,
      {"plant.drivetrain.gear_ratio", "firmware.kers_level"} | RIDER),
+    # each split strategy reads its own parameters alone (firmware.split.READS)
+    ("m365-urban", ("firmware.split_mode=switched",), 4.0,
+     SPLIT_OWN - {"firmware.dcdc_assist_threshold_a", "firmware.bank_undervoltage_v"},
+     {"firmware.dcdc_assist_threshold_a", "firmware.bank_undervoltage_v"}),
+    ("m365-urban", ("firmware.split_mode=lowpass", "plant.bank.coupling=dcdc"), 4.0,
+     {"firmware.dcdc_assist_threshold_a", "firmware.soe_recharge_a",
+      "firmware.bank_capacitance_f"},
+     {"firmware.lowpass_tau_s", "firmware.dcdc_current_limit_a",
+      "firmware.dcdc_discharge_taper_v"}),
+    ("m365-urban", ("firmware.split_mode=soe_target", "plant.bank.coupling=dcdc"), 4.0,
+     {"firmware.lowpass_tau_s"}, SPLIT_OWN - {"firmware.lowpass_tau_s"}),
     ("m365-target-speed", (), 4.0, SCOOTER_ALWAYS, RIDER)])
 def test_no_ride_reads_a_parameter_its_overrides_refuse(monkeypatch, tmp_path, ref, overrides,
                                                         duration_s, refused_too, read_too):

@@ -985,3 +985,43 @@ def test_the_readmes_range_example_passes_the_cases_check(tmp_path):
                   if line.startswith("regen-hil sweep") and re.search(r"=\S*\d:\d", line)]
     argv = shlex.split(command)[1:]
     assert main([*argv, "--duration", "0.004", "--out", str(tmp_path / "out")]) == 0
+
+
+def test_a_split_parameter_the_chosen_strategy_ignores_is_refused_as_unread(capsys, tmp_path):
+    """m365-urban's bank splits passively: --vary firmware.lowpass_tau_s=0.5,5 gave two
+    identical rows with no word (the controller passed every strategy's parameters to the
+    chosen one, which read only its own), where a parameter the ride never reads is refused."""
+    out = tmp_path / "out"
+    assert main(["sweep", "--vary", "firmware.lowpass_tau_s=0.5,5", "--out", str(out)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "--vary firmware.lowpass_tau_s=0.5: firmware.lowpass_tau_s: read " \
+        "only with firmware.split_mode = 'lowpass'; this ride's strategy is 'passive', which " \
+        "commands nothing" in err[0], err
+    assert not out.exists()
+
+
+def test_a_split_parameter_set_under_a_strategy_that_ignores_it_is_refused(tmp_path):
+    """A file's [set] and --set alike: a parameter several strategies read is refused where
+    the chosen one is none of them, and rides where it is one of them."""
+    path = tmp_path / "s.toml"
+    path.write_text('name = "s"\nvehicle = "m365-bench"\nprofile = "m365-urban"\n[set]\n'
+                    '"firmware.split_mode" = "lowpass"\n"plant.bank.coupling" = "dcdc"\n'
+                    '"firmware.dcdc_assist_threshold_a" = 8\n')
+    with pytest.raises(UserError) as exc:
+        load_scenario(str(path))
+    assert str(exc.value) == (
+        f"{path}:7: firmware.dcdc_assist_threshold_a: read only with firmware.split_mode = "
+        "'switched', 'dcdc' or 'soe_target'; this ride's strategy is 'lowpass', which reads "
+        "firmware.dcdc_current_limit_a, dcdc_charge_taper_v, dcdc_discharge_taper_v, "
+        "lowpass_tau_s and bank_undervoltage_v (set firmware.split_mode too)")
+    with pytest.raises(UserError, match=r"^--set firmware.soe_recharge_a=2: firmware.soe_recharge"
+                                        r"_a: read only with firmware.split_mode = 'soe_target'; "
+                                        r"this ride's strategy is 'switched', which reads "
+                                        r"firmware.dcdc_assist_threshold_a and "):
+        load_scenario("m365-urban", ("firmware.split_mode=switched", "firmware.soe_recharge_a=2"))
+    # read by the chosen strategy: accepted, and it changes the ride
+    rms_a = {threshold: sweep.ride_scenario(load_scenario(
+        "m365-urban", ("firmware.split_mode=switched",
+                       f"firmware.dcdc_assist_threshold_a={threshold}"), 6.0))["battery_rms_a"]
+        for threshold in (1, 15)}
+    assert rms_a[1] != rms_a[15], rms_a
