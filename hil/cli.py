@@ -551,7 +551,7 @@ def build_parser() -> argparse.ArgumentParser:
                     "cuts, units). Scooter-layout scenarios only (the study presets have no "
                     "bank). --set applies to every ride (another bank size, "
                     "firmware.lowpass_tau_s, ...), as in a sweep (a plant.bank.* one to the "
-                    "bank rides alone); the cases set "
+                    "bank rides alone, a strategy's own to that strategy's ride); the cases set "
                     "plant.bank.enabled, firmware.split_mode and plant.bank.coupling.",
         epilog="example: regen-hil split-report --duration 60 --set firmware.lowpass_tau_s=1 "
                "--set plant.bank.cell_capacitance_f=80 --out runs/split")

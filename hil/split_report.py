@@ -6,7 +6,7 @@ returns one row per case; ``main()`` prints them as a table. The rides are a swe
 (``hil.sweep.run_cases``: one worker process each, the same figures); the battery current is
 sampled every control period (positive = discharging; the peak is of its magnitude). Stopped
 (Ctrl-C, SIGTERM), it keeps the rides that finished, as a sweep does. ``--set`` (a bank parameter's
-to the bank cases alone), ``--vehicle``, ``--seed`` and ``--jobs`` mean what they mean to a sweep; ``--out`` writes a sweep's files
+to the bank cases alone, a strategy's own to its case), ``--vehicle``, ``--seed`` and ``--jobs`` mean what they mean to a sweep; ``--out`` writes a sweep's files
 (split.csv a row per ride as it finishes, then summary.json).
 """
 
@@ -23,7 +23,7 @@ from firmware.split import DCDC_MODES
 
 from .errors import UserError
 from .interrupts import exit_status, no_interrupts
-from .scenario import DEFAULT_SCENARIO, load_scenario, require_can_path
+from .scenario import DEFAULT_SCENARIO, SPLIT_MODES_OF, load_scenario, require_can_path
 from .sweep import (Case, Figures, RowFile, check_cases, default_jobs, ride_cases,
                     summary_of)
 
@@ -63,7 +63,10 @@ def split_report(duration_s: Optional[float] = 60.0, scenario: str = DEFAULT_SCE
     """One row for the no-bank case, then one per split mode with the vehicle's bank switched
     on (``duration_s`` None: the scenario's own length); ``progress(done, total)`` after each
     ride. ``overrides`` (``--set``), ``seed`` and ``vehicle`` apply to every case, as in a
-    sweep, but for a bank parameter's (``BANK_PREFIX``), which the no-bank case does not ride. Every case is checked first (UserError: an unknown scenario, a bad duration or
+    sweep, but for a bank parameter's (``BANK_PREFIX``), which the no-bank case does not
+    ride, and a strategy's own parameter's (``firmware.lowpass_tau_s``), which only the cases
+    of the strategies that read it ride (``_read_by``). Every case is checked first
+    (UserError: an unknown scenario, a bad duration or
     --set, a study layout that has no scooter bank to split with). With ``out_dir``, split.csv
     gets a row as each ride finishes and summary.json follows (a sweep's writers). Stopped, it
     keeps the rows that finished (``sweep.ride_cases``, as a sweep does); a ride that fails
@@ -77,13 +80,16 @@ def split_report(duration_s: Optional[float] = 60.0, scenario: str = DEFAULT_SCE
                             "each strategy); leave it out")
     couplings = ["none"] + ["dcdc" if mode in DCDC_MODES else "passive" for mode in modes]
     # no bank, no strategy to split with (a bankless scooter refuses any but passive); the
-    # bank's own --set (another bank size) is the bank cases', not read without the bank
-    no_bank = tuple(item for item in base if not item.partition("=")[0].strip().startswith(
-        BANK_PREFIX))
+    # bank's own --set (another bank size) is the bank cases', not read without the
+    # bank, nor a strategy's own (another filter constant) but where that strategy rides
+    no_bank = _read_by("passive", tuple(
+        item for item in base if not item.partition("=")[0].strip().startswith(BANK_PREFIX)),
+        modes)
     cases = [Case(0, ("no bank",), no_bank + ("plant.bank.enabled=false",
                                               "firmware.split_mode=passive"))] + [
-        Case(i, (mode,), base + ("plant.bank.enabled=true", f"firmware.split_mode={mode}",
-                                 f"plant.bank.coupling={coupling}"))
+        Case(i, (mode,), _read_by(mode, base, modes) + (
+            "plant.bank.enabled=true", f"firmware.split_mode={mode}",
+            f"plant.bank.coupling={coupling}"))
         for i, (mode, coupling) in enumerate(zip(modes, couplings[1:]), 1)]
     # the layout first: a study plant would refuse the cases' plant.bank settings as unread
     require_can_path(load_scenario(scenario, no_bank, duration_s, seed, vehicle),
@@ -142,6 +148,20 @@ def split_report(duration_s: Optional[float] = 60.0, scenario: str = DEFAULT_SCE
     if failed is not None:
         raise failed
     return SplitReport(rows, status)
+
+
+def _read_by(mode: str, overrides: tuple[str, ...], modes: Sequence[str]) -> tuple[str, ...]:
+    """The ``overrides`` a ``mode`` case rides: a strategy's own parameter's (``firmware.
+    lowpass_tau_s``: ``scenario.SPLIT_MODES_OF``) only where the strategy reads it, the others
+    everywhere; one that none of ``modes`` reads stays in every case, whose check refuses it
+    as unread."""
+    def rides(item: str) -> bool:
+        name = item.partition("=")[0].strip()
+        readers = SPLIT_MODES_OF.get(name[len("firmware."):]) if name.startswith(
+            "firmware.") else None
+        return readers is None or mode in readers or not set(readers) & set(modes)
+
+    return tuple(item for item in overrides if rides(item))
 
 
 def current_resolution_a(fw: FirmwareConfig) -> float:

@@ -179,7 +179,7 @@ def test_the_help_example_rides_its_bank_set_in_the_bank_cases_only(tmp_path, ca
     assert main([*argv, "--no-progress"]) == 0, capsys.readouterr().err
     rows = {r["strategy"]: r for r in
             json.loads((tmp_path / "split" / "summary.json").read_text())["rows"]}
-    plain = split_report(2.0, modes=("passive",), overrides=("firmware.lowpass_tau_s=1",))
+    plain = split_report(2.0, modes=("passive",))  # (lowpass_tau_s: the lowpass ride's alone)
     assert rows["no bank"]["battery_rms_a"] == plain.rows[0].rms_a  # the bank's set unread
     assert rows["passive"]["battery_rms_a"] != plain.rows[1].rms_a  # the larger bank ridden
 
@@ -204,3 +204,19 @@ def test_no_cut_is_given_against_a_no_bank_current_below_the_sensors_resolution(
         assert line.split()[-3:-1] == ["-", "-"], line
     rows = json.loads((tmp_path / "summary.json").read_text())["rows"]
     assert [(r["peak_cut_pct"], r["rms_cut_pct"]) for r in rows] == [(None, None)] * 2
+
+
+def test_a_strategys_own_set_rides_in_the_cases_of_the_strategies_that_read_it() -> None:
+    """A split strategy's own parameter is read by it alone, and refused as unread elsewhere:
+    `--set firmware.dcdc_assist_threshold_a=1` (switched's, dcdc's and soe_target's) rides in
+    the switched case and not in the no-bank, passive and lowpass ones, which would refuse it.
+    One that none of the report's strategies reads is refused, as a sweep refuses it."""
+    from hil.errors import UserError
+
+    report = split_report(2.0, modes=("passive", "switched", "lowpass"),
+                          overrides=("firmware.dcdc_assist_threshold_a=1",))
+    assert [r.case for r in report.rows] == ["no bank", "passive", "switched", "lowpass"]
+    with pytest.raises(UserError, match=r"^--set firmware.lowpass_tau_s=1: firmware.lowpass_tau_"
+                                        r"s: read only with firmware.split_mode = 'lowpass'; "
+                                        r"this ride's strategy is 'passive'"):
+        split_report(2.0, modes=("passive", "switched"), overrides=("firmware.lowpass_tau_s=1",))
