@@ -95,7 +95,8 @@ def test_a_two_process_run_over_an_ipv4_group_is_clean(tmp_path, monkeypatch):
     channel = private_channel("udp_multicast")
     out = tmp_path / "run"
     done = subprocess.run([sys.executable, "-m", "hil", "run", "--channel", channel, "--duration",
-                           "5", "--out", str(out), "--no-progress", "--no-plot"], capture_output=True,
+                           "5", "--out", str(out), "--no-progress",
+                           "--no-plot"], capture_output=True,
                           text=True, timeout=300)
     assert done.returncode == 0, done.stderr
     summary = json.loads((out / "summary.json").read_text())

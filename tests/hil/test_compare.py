@@ -23,7 +23,8 @@ def rides(tmp_path_factory):
 
     root = tmp_path_factory.mktemp("rides")
     for name, extra in (("a", []), ("b", ["--set", "firmware.max_regen_current_a=25"])):
-        assert main(["sil", "--duration", "26", "--out", str(root / name), "--no-progress", "--no-plot",
+        assert main(["sil", "--duration", "26", "--out", str(root / name), "--no-progress",
+                     "--no-plot",
                      *extra]) == 0
     return root
 

@@ -194,7 +194,8 @@ def test_a_bus_log_whose_start_states_another_period_is_refused_at_that_line(cap
 def test_a_bus_log_beside_its_summary_replays_at_its_own_period(capsys, log_at_5_ms,
                                                                tmp_path):
     capsys.readouterr()
-    assert main(["replay", str(log_at_5_ms / "run" / "bus.log"), "--no-progress", "--no-plot", "--check",
+    assert main(["replay", str(log_at_5_ms / "run" / "bus.log"), "--no-progress",
+                 "--no-plot", "--check",
                  "--out", str(tmp_path / "r")]) == 0
     summary = json.loads((tmp_path / "r" / "summary.json").read_text())
     assert summary["commands_compared"] == 200 and summary["commands_differing"] == 0

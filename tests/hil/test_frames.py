@@ -751,7 +751,8 @@ def test_an_id_that_is_ambiguous_or_malformed_is_refused_in_one_line(log, capsys
 @pytest.fixture(scope="module")
 def log_5ms(tmp_path_factory):
     out = tmp_path_factory.mktemp("ride5")
-    assert main(["sil", "--duration", "0.5", "--bus-log", "--out", str(out), "--no-progress", "--no-plot",
+    assert main(["sil", "--duration", "0.5", "--bus-log", "--out", str(out), "--no-progress",
+                 "--no-plot",
                  "--set", "firmware.control_period_s=0.005",
                  "--set", "firmware.rider_cycle_steps=2"]) == 0
     return out / "bus.log"

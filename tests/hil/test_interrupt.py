@@ -124,7 +124,8 @@ def test_an_interrupted_in_process_run_sums_up_the_part_ridden(tmp_path, command
 def test_an_interrupted_replay_keeps_its_rows_and_says_so(tmp_path):
     ride = tmp_path / "ride"
     subprocess.run([sys.executable, "-m", "hil", "run", "--interface", "virtual", "--duration",
-                    "12", "--out", str(ride), "--no-progress", "--no-plot"], check=True, capture_output=True,
+                    "12", "--out", str(ride), "--no-progress",
+                    "--no-plot"], check=True, capture_output=True,
                    timeout=300)
     out = tmp_path / "replay"
     proc = start("replay", str(ride / "bus.log"), "--interface", "udp_multicast", "--out",
@@ -436,7 +437,8 @@ def test_an_interrupted_sil_ride_says_how_far_it_got_of_the_length_asked(
 def test_a_completed_ride_has_no_interruption_note(tmp_path, capsys):
     from hil.cli import main
 
-    assert main(["sil", "--duration", "1", "--out", str(tmp_path / "sil"), "--no-progress", "--no-plot"]) == 0
+    assert main(["sil", "--duration", "1", "--out", str(tmp_path / "sil"), "--no-progress",
+                 "--no-plot"]) == 0
     summary = json.loads((tmp_path / "sil" / "summary.json").read_text())
     assert summary["duration_requested_s"] == 1 and summary["notes"] == []
 
@@ -450,7 +452,8 @@ def test_a_replay_interrupted_while_its_recording_is_checked_has_every_replay_ke
 
     checking = "interrupted while checking the recording, before the first step"
     ride = tmp_path / "ride"
-    assert main(["sil", "--duration", "1", "--bus-log", "--out", str(ride), "--no-progress", "--no-plot"]) == 0
+    assert main(["sil", "--duration", "1", "--bus-log", "--out", str(ride), "--no-progress",
+                 "--no-plot"]) == 0
     assert main(["replay", str(ride / "bus.log"), "--out", str(tmp_path / "whole"),
                  "--no-progress", "--no-plot"]) == 0
     whole = json.loads((tmp_path / "whole" / "summary.json").read_text())

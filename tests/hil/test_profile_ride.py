@@ -96,7 +96,8 @@ def test_a_profile_on_hev_brake_exits_2_with_one_line_saying_why(tmp_path):
     toml = tmp_path / "cycle.toml"
     toml.write_text('name = "cycle"\nvehicle = "hev-brake"\n\nprofile = "udds"\n')
     out = tmp_path / "out"
-    result = run_cli("sil", "--scenario", str(toml), "--out", str(out), "--no-progress", "--no-plot")
+    result = run_cli("sil", "--scenario", str(toml), "--out", str(out), "--no-progress",
+                     "--no-plot")
     assert result.returncode == 2
     lines = result.stderr.strip().splitlines()
     assert len(lines) == 1 and f"{toml}:4: field profile: vehicle 'hev-brake'" in lines[0]
@@ -104,7 +105,8 @@ def test_a_profile_on_hev_brake_exits_2_with_one_line_saying_why(tmp_path):
     assert "or set plant.study.brake_slip_control = false" in lines[0]  # what would ride it
     assert not out.exists()
     # ... as it does: the EV study's PI loop follows the profile
-    result = run_cli("sil", "--scenario", str(toml), "--out", str(out), "--no-progress", "--no-plot",
+    result = run_cli("sil", "--scenario", str(toml), "--out", str(out), "--no-progress",
+                     "--no-plot",
                      "--duration", "5", "--set", "plant.study.brake_slip_control=false")
     assert result.returncode == 0, result.stderr
 
@@ -132,7 +134,8 @@ def test_a_fitted_profile_on_a_study_plant_is_a_note_of_its_summary_and_summary_
     fitted = load_scenario(str(toml)).profile_fit
     assert fitted.startswith("profile fast peaks at") and ("scaled by" in fitted) == (fit == "scale")
     out = tmp_path / "out"
-    result = run_cli("sil", "--scenario", str(toml), "--out", str(out), "--no-progress", "--no-plot")
+    result = run_cli("sil", "--scenario", str(toml), "--out", str(out), "--no-progress",
+                     "--no-plot")
     assert result.returncode == 0, result.stderr
     assert result.stdout.splitlines()[1] == f"  note      {fitted}"
     assert result.stdout.count(fitted) == 1

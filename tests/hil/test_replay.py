@@ -467,7 +467,8 @@ def test_a_target_speed_runs_signals_csv_replays_with_its_speed_target(tmp_path)
     assert main(["sil", "--scenario", "m365-target-speed", "--duration", "12", "--out",
                  str(ride), "--no-progress", "--no-plot"]) == 0
     out, plain = tmp_path / "replay", tmp_path / "plain"
-    assert main(["replay", str(ride / "signals.csv"), "--out", str(out), "--no-progress", "--no-plot"]) == 0
+    assert main(["replay", str(ride / "signals.csv"), "--out", str(out), "--no-progress",
+                 "--no-plot"]) == 0
     assert main(["replay", str(ride / "signals.csv"), "--scenario", "m365-urban", "--out",
                  str(plain), "--no-progress", "--no-plot"]) == 0
     with_target, without = summary(out), summary(plain)
@@ -519,7 +520,8 @@ def test_bad_replay_options_exit_2_and_write_nothing(tmp_path, capsys, args, fra
     csv_path = tmp_path / "bench.csv"
     csv_path.write_text(COUNTS_HEADER + "\n0,833,1390,1111,833,65535,662,662\n")
     out = tmp_path / "r"
-    assert main(["replay", str(csv_path), *args, "--out", str(out), "--no-progress", "--no-plot"]) == 2
+    assert main(["replay", str(csv_path), *args, "--out", str(out), "--no-progress",
+                 "--no-plot"]) == 2
     assert fragment in capsys.readouterr().err
     assert not out.exists()
 
@@ -535,7 +537,8 @@ def test_a_folder_given_as_the_recording_is_named_as_a_folder(tmp_path, capsys):
     assert err == (f"regen-hil: error: {folder}: is a folder, not a recording: give a bus log "
                    "(.log, .asc, .blf) or a bench CSV (.csv)")
     assert not out.exists()
-    assert main(["replay", str(tmp_path / "nope.log"), "--out", str(out), "--no-progress", "--no-plot"]) == 2
+    assert main(["replay", str(tmp_path / "nope.log"), "--out", str(out), "--no-progress",
+                 "--no-plot"]) == 2
     assert "no such recording" in capsys.readouterr().err
 
 
@@ -550,7 +553,8 @@ def test_check_with_nothing_recorded_to_compare_fails(tmp_path, capsys):
 @pytest.fixture(scope="module")
 def sil_bus_log(tmp_path_factory):
     out = tmp_path_factory.mktemp("ride") / "run"
-    assert main(["sil", "--duration", "2", "--bus-log", "--out", str(out), "--no-progress", "--no-plot"]) == 0
+    assert main(["sil", "--duration", "2", "--bus-log", "--out", str(out), "--no-progress",
+                 "--no-plot"]) == 0
     return out / "bus.log"
 
 
@@ -685,7 +689,8 @@ def test_a_command_one_raw_step_off_differs_and_fails_the_check(sil_bus_log, tmp
     log = signal_edited_log(sil_bus_log, tmp_path, C.ESC_CMD, 600, "MotorCurrentCmd",
                             lambda amps: amps + 0.01)
     out = tmp_path / "replay"
-    assert main(["replay", str(log), "--check", "--out", str(out), "--no-progress", "--no-plot"]) == 1
+    assert main(["replay", str(log), "--check", "--out", str(out), "--no-progress",
+                 "--no-plot"]) == 1
     s = summary(out)
     assert (s["commands_compared"], s["commands_matching"], s["commands_byte_identical"]) \
         == (1000, 999, 999)
@@ -746,8 +751,10 @@ def test_a_runs_own_plant_overrides_and_a_bench_csvs_sensor_chain_are_replayed(t
                  "--check"]) == 0
     assert summary(out)["overrides"] == ["plant.vehicle.rider_mass_kg=90"]
     plain, changed = tmp_path / "plain", tmp_path / "changed"
-    assert main(["replay", str(run / "signals.csv"), "--out", str(plain), "--no-progress", "--no-plot"]) == 0
-    assert main(["replay", str(run / "signals.csv"), "--out", str(changed), "--no-progress", "--no-plot",
+    assert main(["replay", str(run / "signals.csv"), "--out", str(plain), "--no-progress",
+                 "--no-plot"]) == 0
+    assert main(["replay", str(run / "signals.csv"), "--out", str(changed), "--no-progress",
+                 "--no-plot",
                  "--set", "plant.sensors.battery_divider_top_ohm=2300"]) == 0
     def adc_payloads(out):
         return [line.split()[2] for line in (out / "bus.log").read_text().splitlines()
@@ -777,7 +784,8 @@ def test_a_recorded_scenario_that_no_longer_loads_is_named_with_how_to_give_anot
     recorded = json.loads((run / "summary.json").read_text())
     (run / "summary.json").write_text(json.dumps({**recorded, "scenario_ref": "gone-scenario"}))
     out = tmp_path / "replay"
-    assert main(["replay", str(run / "bus.log"), "--out", str(out), "--no-progress", "--no-plot"]) == 2
+    assert main(["replay", str(run / "bus.log"), "--out", str(out), "--no-progress",
+                 "--no-plot"]) == 2
     err = capsys.readouterr().err.strip().splitlines()[-1]
     assert "unknown scenario 'gone-scenario'" in err
     assert err.endswith(f"(the scenario {run / 'summary.json'} names; give another with "
@@ -921,7 +929,8 @@ def test_a_recorded_command_failing_its_crc_is_not_compared(sil_bus_log, tmp_pat
     cmds, status = frame_lines(sil_bus_log, C.ESC_CMD), frame_lines(sil_bus_log, C.FW_STATUS)
     log = edited_log(sil_bus_log, tmp_path, flip=[cmds[500], status[7]])
     out = tmp_path / "replay"
-    assert main(["replay", str(log), "--check", "--out", str(out), "--no-progress", "--no-plot"]) == 0
+    assert main(["replay", str(log), "--check", "--out", str(out), "--no-progress",
+                 "--no-plot"]) == 0
     s = summary(out)
     assert s["steps"] == 1000 and s["commands_crc_failed"] == 1
     assert s["commands_compared"] == s["commands_matching"] == 999
@@ -975,7 +984,8 @@ def test_over_a_bus_the_fault_steps_are_the_firmware_nodes_own(sil_bus_log, tmp_
                             lambda raw: 4095)
     out = tmp_path / "replay"
     assert main(["replay", str(log), "--interface", "udp_multicast", "--set",
-                 "firmware.fault_holdoff_s=0", "--out", str(out), "--no-progress", "--no-plot"]) == 0
+                 "firmware.fault_holdoff_s=0", "--out", str(out), "--no-progress",
+                 "--no-plot"]) == 0
     s = summary(out)
     fw = json.loads((out / "firmware.json").read_text())
     assert fw["fault_steps"] == s["fault_steps"] == 5
@@ -1060,7 +1070,8 @@ def test_a_half_second_hole_in_a_bus_log_replays_with_a_note_saying_where(sil_bu
     SENSOR_ADC, so it sees no hole: every command agrees, and a note says where it was."""
     log = shifted_log(sil_bus_log, tmp_path, 1500, 0.5)
     out = tmp_path / "replay"
-    assert main(["replay", str(log), "--check", "--out", str(out), "--no-progress", "--no-plot"]) == 0
+    assert main(["replay", str(log), "--check", "--out", str(out), "--no-progress",
+                 "--no-plot"]) == 0
     s = summary(out)
     assert s["commands_byte_identical"] == s["steps"] == 1000
     note = s["recording_holes"]
@@ -1151,7 +1162,8 @@ def test_a_firmware_node_interrupted_alone_says_interrupted_as_run_does(virtual_
     monkeypatch.setattr(loops, "plant_lockstep", loop_then_a_signal_to_the_node)
     out = tmp_path / "replay"
     assert main(["replay", str(virtual_run / "bus.log"), "--interface", "udp_multicast",
-                 "--channel", udp_multicast_channel, "--out", str(out), "--no-progress", "--no-plot"]) == 1
+                 "--channel", udp_multicast_channel, "--out", str(out), "--no-progress",
+                 "--no-plot"]) == 1
     s = summary(out)
     assert s["status"] == "interrupted: the firmware node was interrupted (a signal to it)", \
         s["status"]
@@ -1200,7 +1212,8 @@ def test_a_lost_or_malformed_recorded_command_is_counted_and_its_status_still_co
         log = tmp_path / "edited.log"
         log.write_text("\n".join(lines) + "\n")
     out = tmp_path / "replay"
-    assert main(["replay", str(log), "--check", "--out", str(out), "--no-progress", "--no-plot"]) == 0
+    assert main(["replay", str(log), "--check", "--out", str(out), "--no-progress",
+                 "--no-plot"]) == 0
     s = summary(out)
     assert s["steps"] == 1000 and s["commands_compared"] == s["commands_matching"] == 999
     assert (s["status_compared"], s["status_differing"]) == (100, 0)

@@ -29,7 +29,8 @@ def test_a_ride_without_a_terminal_says_how_far_it_is_on_plain_lines(tmp_path, c
 
 def test_a_replay_without_a_terminal_says_how_far_it_is_on_plain_lines(tmp_path, capsys):
     run = tmp_path / "run"
-    assert main(["sil", "--duration", "1", "--bus-log", "--out", str(run), "--no-progress", "--no-plot"]) == 0
+    assert main(["sil", "--duration", "1", "--bus-log", "--out", str(run), "--no-progress",
+                 "--no-plot"]) == 0
     capsys.readouterr()
     assert main(["replay", str(run / "bus.log"), "--out", str(tmp_path / "replay")]) == 0
     lines = ride_lines(capsys.readouterr().err, "replayed")

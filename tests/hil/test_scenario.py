@@ -845,7 +845,8 @@ def test_sil_refuses_a_study_parameter_its_ride_never_reads_in_one_line(tmp_path
     out = tmp_path / "o"
     done = subprocess.run([sys.executable, "-m", "hil", "sil", "--scenario", "ev-throttle-brake",
                            "--set", "plant.study.coast_mode=LOW", "--out", str(out),
-                           "--no-progress", "--no-plot"], capture_output=True, text=True, timeout=120)
+                           "--no-progress",
+                           "--no-plot"], capture_output=True, text=True, timeout=120)
     lines = done.stderr.strip().splitlines()
     assert done.returncode == 2 and len(lines) == 1, done.stderr
     assert lines[0] == ("regen-hil: error: --set plant.study.coast_mode=LOW: "
@@ -1038,7 +1039,8 @@ def test_summary_json_records_the_scenarios_own_set_beside_the_command_lines(tmp
         '[set.plant.battery]\ninitial_soc_pct = 70\n')
     out = tmp_path / "out"
     assert main(["sil", "--scenario", str(tmp_path / "s.toml"), "--duration", "0.5",
-                 "--set", "plant.vehicle.mass_kg=80", "--out", str(out), "--no-progress", "--no-plot"]) == 0
+                 "--set", "plant.vehicle.mass_kg=80", "--out", str(out), "--no-progress",
+                 "--no-plot"]) == 0
     summary = json.loads((out / "summary.json").read_text())
     assert summary["overrides"] == ["plant.vehicle.mass_kg=80"]
     assert summary["scenario_set"] == ["plant.vehicle.rider_mass_kg=90",

@@ -19,7 +19,8 @@ def last_row_and_summary(out):
 @pytest.mark.parametrize("duration", ["6", "6.004"], ids=["on-the-record-rate", "between-rows"])
 def test_the_last_row_of_a_scooter_ride_is_the_state_at_its_end(tmp_path, duration):
     out = tmp_path / "sil"
-    assert main(["sil", "--duration", duration, "--out", str(out), "--no-progress", "--no-plot"]) == 0
+    assert main(["sil", "--duration", duration, "--out", str(out), "--no-progress",
+                 "--no-plot"]) == 0
     rows, summary = last_row_and_summary(out)
     last = rows[-1]
     assert float(last["t_s"]) == summary["duration_s"] == float(duration)

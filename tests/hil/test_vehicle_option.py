@@ -26,7 +26,8 @@ def heavy_ride(tmp_path_factory):
     folder = tmp_path_factory.mktemp("heavy")
     (folder / "m365-heavy.toml").write_text(readme_vehicle())
     result = subprocess.run([sys.executable, "-m", "hil", "sil", "--vehicle", "m365-heavy.toml",
-                             "--duration", "6", "--bus-log", "--no-progress", "--no-plot", "--out", "run"],
+                             "--duration", "6", "--bus-log", "--no-progress",
+                             "--no-plot", "--out", "run"],
                             cwd=folder, capture_output=True, text=True, timeout=300)
     assert result.returncode == 0, result.stderr
     return folder, result.stdout
