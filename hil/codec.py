@@ -19,6 +19,7 @@ import cantools
 from firmware import e2e
 from firmware.io import AdcFrame, Outputs, RiderFrame, TargetFrame, WheelFrame
 
+from . import packing
 from .errors import UserError
 
 DBC_PATH = Path(str(resources.files("dbc") / "scooter.dbc"))
@@ -115,6 +116,9 @@ class Codec:
         self._raw_zero = {name: {s.name: s.offset for s in m.signals}
                           for name, m in self.messages.items()}
         self._e2e_keys = {name: (f"{name}_CRC", f"{name}_Counter") for name in self.messages}
+        # Each message's signals as integer fields (``packing``), None where cantools packs
+        # them (a multiplexed or float signal: a user's DBC, ``--dbc``).
+        self._layouts = {name: packing.layout_of(m) for name, m in self.messages.items()}
 
     def has_e2e(self, name: str) -> bool:
         """Whether message ``name`` carries E2E profile 1 as this project lays it out:
@@ -174,13 +178,19 @@ class Codec:
             if high is not None and value > high:
                 value = high
             values[key] = value
-        data = bytearray(message.encode(values, scaling=True, strict=False))  # clamped above
+        layout = self._layouts[name]
+        data = packing.encode(layout, values) if layout is not None else None
+        if data is None:  # not laid out, or what cantools refuses: its error
+            data = bytearray(message.encode(values, scaling=True, strict=False))  # clamped above
         e2e.protect(message.frame_id, data, counter)
         return message.frame_id, bytes(data)
 
     def decode_signals(self, frame_id: int, data: bytes) -> tuple[str, dict[str, Any], bool]:
         """(name, physical signal values, CRC ok) of a frame; KeyError for an unknown id."""
         name = self.names[frame_id]
+        layout = self._layouts[name]
+        if layout is not None and len(data) == layout.length:
+            return name, packing.decode(layout, data), e2e.check(frame_id, data)
         values = self.messages[name].decode(data, decode_choices=False, scaling=True)
         return name, dict(values), e2e.check(frame_id, data)
 
