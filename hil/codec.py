@@ -179,7 +179,7 @@ class Codec:
                 value = high
             values[key] = value
         layout = self._layouts[name]
-        data = packing.encode(layout, values) if layout is not None else None
+        data = layout.encode(values) if layout is not None else None
         if data is None:  # not laid out, or what cantools refuses: its error
             data = bytearray(message.encode(values, scaling=True, strict=False))  # clamped above
         e2e.protect(message.frame_id, data, counter)
@@ -190,7 +190,7 @@ class Codec:
         name = self.names[frame_id]
         layout = self._layouts[name]
         if layout is not None and len(data) == layout.length:
-            return name, packing.decode(layout, data), e2e.check(frame_id, data)
+            return name, layout.decode(data), e2e.check(frame_id, data)
         values = self.messages[name].decode(data, decode_choices=False, scaling=True)
         return name, dict(values), e2e.check(frame_id, data)
 

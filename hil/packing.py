@@ -24,7 +24,7 @@ round), so that the caller asks cantools and gets its very error.
 
 from __future__ import annotations
 
-from typing import Any, Mapping, NamedTuple, Optional
+from typing import Any, Callable, Mapping, NamedTuple, Optional
 
 from cantools.database.conversion import (BaseConversion, IdentityConversion,
                                           LinearConversion, LinearIntegerConversion)
@@ -51,12 +51,17 @@ class Field(NamedTuple):
 
 
 class Layout(NamedTuple):
-    """A message's fields, in the order cantools decodes them."""
+    """A message's fields, in the order cantools decodes them, and its packing functions."""
 
     length: int  # payload bytes
     fields: tuple[Field, ...]
-    has_big: bool
-    has_little: bool
+    #: ``encode(values)``: the payload (a bytearray) of physical ``values`` (every field's;
+    #: others are ignored) as cantools' ``Message.encode(values, scaling=True, strict=False)``
+    #: gives it; None where cantools raises.
+    encode: Callable[[Mapping[str, Any]], Optional[bytearray]]
+    #: ``decode(data)``: the physical values of a payload of ``length`` bytes as cantools'
+    #: ``Message.decode(data, decode_choices=False, scaling=True)`` gives them, in its order.
+    decode: Callable[[bytes], dict[str, Any]]
 
 
 def _field(signal: Any, length_bytes: int) -> Optional[Field]:
@@ -96,51 +101,60 @@ def layout_of(message: Any) -> Optional[Layout]:
         if field is None:
             return None
         fields.append(field)
-    return Layout(message.length, tuple(fields), any(f.big for f in fields),
-                  any(not f.big for f in fields))
+    return Layout(message.length, tuple(fields), *_compile(message.length, tuple(fields)))
 
 
-def encode(layout: Layout, values: Mapping[str, Any]) -> Optional[bytearray]:
-    """The payload of physical ``values`` (every field's; others are ignored), as cantools'
-    ``Message.encode(values, scaling=True, strict=False)`` gives it; None where cantools
-    raises."""
-    little = big = 0
-    try:
-        for name, is_big, shift, mask, low, high, kind, scale, offset in layout.fields:
-            value = values[name]
-            if kind == IDENTITY:
-                raw = round(value)
-            elif kind == LINEAR:
-                raw = round((value - offset) / scale)
-            else:
-                shifted = value - offset
-                quotient, remainder = divmod(shifted, scale)
-                raw = round(quotient if remainder == 0 else shifted / scale)
-            raw = int(raw)  # a numpy integer as a Python one: no wrap when shifted
-            if not low <= raw <= high:
-                return None
-            if is_big:
-                big |= (raw & mask) << shift
-            else:
-                little |= (raw & mask) << shift
-    except (KeyError, TypeError, ValueError, OverflowError, ZeroDivisionError):
-        return None
-    if not layout.has_big:
-        return bytearray(little.to_bytes(layout.length, "little"))
-    if layout.has_little:
-        big |= int.from_bytes(little.to_bytes(layout.length, "little"), "big")
-    return bytearray(big.to_bytes(layout.length, "big"))
+def _raw_source(field: Field, i: int) -> list[str]:
+    """Lines setting ``r<i>`` to a field's raw value from ``values``, rounded as cantools
+    rounds it (the conversions' ``numeric_scaled_to_raw``)."""
+    value = f"values[{field.name!r}]"
+    if field.kind == IDENTITY:
+        # round() of an int is the int; int() makes a numpy integer one that shifts unwrapped
+        return [f"v = {value}", f"r{i} = v if type(v) is int else int(round(v))"]
+    if field.kind == LINEAR:
+        return [f"r{i} = int(round(({value} - o{i}) / s{i}))"]
+    return [f"d = {value} - o{i}", f"q, m = divmod(d, s{i})",  # exact where it divides
+            f"r{i} = int(round(q if m == 0 else d / s{i}))"]
 
 
-def decode(layout: Layout, data: bytes) -> dict[str, Any]:
-    """Physical values of a payload of the layout's length, as cantools'
-    ``Message.decode(data, decode_choices=False, scaling=True)`` gives them."""
-    little = int.from_bytes(data, "little") if layout.has_little else 0
-    big = int.from_bytes(data, "big") if layout.has_big else 0
-    out: dict[str, Any] = {}
-    for name, is_big, shift, mask, low, high, kind, scale, offset in layout.fields:
-        raw = ((big if is_big else little) >> shift) & mask
-        if raw > high:  # a signed field's negative value
-            raw -= mask + 1
-        out[name] = raw if kind == IDENTITY else raw * scale + offset
-    return out
+def _compile(length: int, fields: tuple[Field, ...]) -> tuple[Callable[..., Any], ...]:
+    """The layout's ``encode(values)`` and ``decode(data)``, generated with each field's shift,
+    mask and range as constants: a loop over the fields took as long as cantools."""
+    names: dict[str, Any] = {"from_bytes": int.from_bytes}
+    for i, field in enumerate(fields):
+        names[f"s{i}"], names[f"o{i}"] = field.scale, field.offset
+    has_big, has_little = any(f.big for f in fields), any(not f.big for f in fields)
+
+    enc = ["def encode(values):", "    try:"]
+    enc += [f"        {line}" for i, f in enumerate(fields) for line in _raw_source(f, i)]
+    enc += ["    except (KeyError, TypeError, ValueError, OverflowError, ZeroDivisionError):",
+            "        return None"]
+    if fields:
+        checks = " and ".join(f"{f.low} <= r{i} <= {f.high}" for i, f in enumerate(fields))
+        enc += [f"    if not ({checks}):", "        return None"]
+    for word, big in (("big", True), ("little", False)):
+        parts = [f"((r{i} & {f.mask}) << {f.shift})" for i, f in enumerate(fields)
+                 if f.big == big]
+        enc.append(f"    {word} = {' | '.join(parts) or '0'}")
+    if has_big and has_little:
+        enc.append(f"    big |= from_bytes(little.to_bytes({length}, 'little'), 'big')")
+    enc.append(f"    return bytearray(big.to_bytes({length}, 'big'))" if has_big else
+               f"    return bytearray(little.to_bytes({length}, 'little'))")
+
+    dec = ["def decode(data):"]
+    if has_little:
+        dec.append("    little = from_bytes(data, 'little')")
+    if has_big:
+        dec.append("    big = from_bytes(data, 'big')")
+    items = []
+    for i, f in enumerate(fields):
+        dec.append(f"    r{i} = ({'big' if f.big else 'little'} >> {f.shift}) & {f.mask}")
+        if f.low < 0:
+            dec.append(f"    if r{i} > {f.high}:")
+            dec.append(f"        r{i} -= {f.mask + 1}")
+        items.append(f"{f.name!r}: r{i}" if f.kind == IDENTITY else
+                     f"{f.name!r}: r{i} * s{i} + o{i}")
+    dec.append(f"    return {{{', '.join(items)}}}")
+
+    exec("\n".join(enc + dec), names)  # noqa: S102 - source built above from ints and reprs
+    return names["encode"], names["decode"]

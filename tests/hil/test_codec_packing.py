@@ -71,7 +71,6 @@ DBCS = {"project": C.DBC_PATH.read_text(encoding="utf-8"), "layouts": LAYOUTS,
 DATABASES = {label: cantools.database.load_string(text, strict=True)
              for label, text in DBCS.items()}
 CASES = [(label, m.name) for label, db in DATABASES.items() for m in db.messages]
-LAID_OUT = [case for case in CASES if case[0] != "fallback"]
 
 
 @pytest.fixture(scope="module")
@@ -108,8 +107,9 @@ def physical(signal: Any) -> st.SearchStrategy[Any]:
         st.just(math.nan))
 
 
-def values_of(draw: Any, message: Any) -> dict[str, Any]:
-    return {s.name: draw(physical(s)) for s in message.signals}
+#: Each message's values, every signal's drawn as ``physical`` draws it.
+VALUES = {(label, m.name): st.fixed_dictionaries({s.name: physical(s) for s in m.signals})
+          for label, db in DATABASES.items() for m in db.messages}
 
 
 def cantools_encode(message: Any, values: dict[str, Any]) -> Any:
@@ -135,42 +135,36 @@ def clamped(message: Any, values: dict[str, Any]) -> dict[str, Any]:
     return out
 
 
-@pytest.mark.parametrize("label,name", LAID_OUT)
-@given(data=st.data())
-def test_a_layout_packs_any_values_to_cantools_bytes_or_leaves_cantools_its_error(
-        label, name, data):
-    message = DATABASES[label].get_message_by_name(name)
-    layout = packing.layout_of(message)
-    assert layout is not None
-    values = values_of(data.draw, message)
-    expected = cantools_encode(message, values)
-    ours = packing.encode(layout, values)
-    if isinstance(expected, bytes):
-        assert ours is not None and bytes(ours) == expected, values
-    else:  # NaN, a raw value outside its field: the codec asks cantools, which raises
-        assert ours is None, (values, expected)
-
-
 @pytest.mark.parametrize("label,name", CASES)
 @given(data=st.data())
 def test_the_codec_encodes_what_cantools_encodes_after_clamping(codecs, label, name, data):
+    """The codec's frame is cantools' payload of the clamped values, E2E protected; and the
+    layout alone, unclamped, packs cantools' bytes or refuses (NaN, a raw value outside its
+    field) where cantools raises, for the codec to give cantools' error."""
     codec = codecs[label]
     message = codec.messages[name]
+    values = data.draw(VALUES[label, name])
+    layout = packing.layout_of(message)
+    if layout is not None:
+        expected = cantools_encode(message, values)
+        ours = layout.encode(values)
+        assert (bytes(ours) if ours is not None else "refused") == (
+            expected if isinstance(expected, bytes) else "refused"), (values, expected)
+
     crc, counter_key = f"{name}_CRC", f"{name}_Counter"
-    values = {k: v for k, v in values_of(data.draw, message).items()
-              if k not in (crc, counter_key)}
+    values = {k: v for k, v in values.items() if k not in (crc, counter_key)}
     counter = data.draw(st.integers(0, 40))
     reference = clamped(message, {crc: 0, counter_key: counter % e2e.COUNTER_MODULO, **values})
     expected = cantools_encode(message, reference)
     try:
-        frame_id, ours = codec.encode(name, values, counter)
+        frame_id, payload = codec.encode(name, values, counter)
     except Exception as error:  # noqa: BLE001
         assert type(error) is expected, (values, error)
         return
     assert isinstance(expected, bytes), (values, expected)
     protected = bytearray(expected)
     e2e.protect(message.frame_id, protected, counter % e2e.COUNTER_MODULO)
-    assert (frame_id, ours) == (message.frame_id, bytes(protected)), values
+    assert (frame_id, payload) == (message.frame_id, bytes(protected)), values
 
 
 @pytest.mark.parametrize("label,name", CASES)
@@ -192,22 +186,33 @@ def test_the_codec_decodes_any_payload_as_cantools_does(codecs, label, name, dat
 
 
 def test_a_multiplexed_or_float_message_is_left_to_cantools(codecs, monkeypatch):
-    for message in DATABASES["fallback"].messages:
-        assert packing.layout_of(message) is None, message.name
-    codec = codecs["fallback"]
+    """The codec packs these with cantools' Message.encode / decode, and the project's
+    messages without them."""
     calls = []
 
-    def refuse(*args: Any) -> None:
-        calls.append(args)
-        raise AssertionError("packing used for a message it does not lay out")
+    def spy(message: Any, method: str) -> None:
+        original = getattr(message, method)
 
-    monkeypatch.setattr(packing, "encode", refuse)
-    monkeypatch.setattr(packing, "decode", refuse)
+        def counted(*args: Any, **kwargs: Any) -> Any:
+            calls.append((message.name, method))
+            return original(*args, **kwargs)
+        monkeypatch.setattr(message, method, counted)
+
+    for label in ("fallback", "project"):
+        for message in codecs[label].messages.values():
+            spy(message, "encode")
+            spy(message, "decode")
+    codec = codecs["fallback"]
+    assert all(packing.layout_of(m) is None for m in codec.messages.values())
     _, payload = codec.encode("MUXED", {"Mux": 1, "Torque": -5}, 3)
     assert codec.decode_signals(200, payload)[1] == {"Mux": 1, "Torque": -5}
     _, payload = codec.encode("FLOATY", {"Ratio": 0.1}, 3)
     assert codec.decode_signals(201, payload)[1]["Ratio"] == pytest.approx(0.1)
-    assert calls == []
+    assert calls == [("MUXED", "encode"), ("MUXED", "decode"), ("FLOATY", "encode"),
+                     ("FLOATY", "decode")]
+    project = codecs["project"]
+    project.decode(*project.wheel_speed(1200, 7, 3))
+    assert calls[4:] == []
 
 
 def test_the_project_dbc_is_all_laid_out():
