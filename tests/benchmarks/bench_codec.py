@@ -5,8 +5,9 @@ in one run.
 
 Prints, per project message, one frame's encode + decode as ``Codec.encode`` and
 ``Codec.decode_signals`` do it (clamping and E2E included) through cantools' Message.encode /
-decode and through the packing, then a short SIL ride's wall time with each. Figures, not
-assertions: compare them between commits.
+decode and through the packing, then a short SIL ride's wall time with each. Each figure is
+the best of ``--repeat`` runs taken in turns, cantools then packing, so that a busy machine
+slows both alike. Figures, not assertions: compare them between commits.
 """
 
 from __future__ import annotations
@@ -47,7 +48,8 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0],
                                      formatter_class=argparse.ArgumentDefaultsHelpFormatter)
     parser.add_argument("--duration", type=float, default=5.0, help="simulated seconds of SIL")
-    parser.add_argument("--frames", type=int, default=5000, help="frames per message")
+    parser.add_argument("--frames", type=int, default=2000, help="frames per message and run")
+    parser.add_argument("--repeat", type=int, default=5, help="runs of each, the best kept")
     args = parser.parse_args()
     fast, slow = C.Codec(), cantools_only(C.Codec())
     print(f"{'encode + decode, one frame':<28}{'cantools':>12}{'packing':>12}{'ratio':>9}")
@@ -56,14 +58,17 @@ def main() -> None:
         e2e_keys = (f"{name}_CRC", f"{name}_Counter")
         values = {s.name: (s.minimum + s.maximum) / 2 for s in message.signals
                   if s.name not in e2e_keys}
-        slow_us = frame_us(slow, name, values, args.frames)
-        fast_us = frame_us(fast, name, values, args.frames)
+        runs = [(frame_us(slow, name, values, args.frames),
+                 frame_us(fast, name, values, args.frames)) for _ in range(args.repeat)]
+        slow_us, fast_us = min(r[0] for r in runs), min(r[1] for r in runs)
         total_slow, total_fast = total_slow + slow_us, total_fast + fast_us
         print(f"{name:<28}{slow_us:9.2f} us{fast_us:9.2f} us{fast_us / slow_us:8.2f} x")
     print(f"{'all messages':<28}{total_slow:9.2f} us{total_fast:9.2f} us"
           f"{total_fast / total_slow:8.2f} x")
-    slow_s, steps = ride_s(cantools_only(C.Codec()), args.duration)
-    fast_s, _ = ride_s(C.Codec(), args.duration)
+    rides = [(ride_s(cantools_only(C.Codec()), args.duration), ride_s(C.Codec(), args.duration))
+             for _ in range(max(1, args.repeat // 2))]
+    slow_s, fast_s = min(r[0][0] for r in rides), min(r[1][0] for r in rides)
+    steps = rides[0][0][1]
     print(f"{f'SIL ride, {args.duration:g} s ({steps} steps)':<28}{slow_s:10.2f} s{fast_s:10.2f} s"
           f"{fast_s / slow_s:8.2f} x")
 
