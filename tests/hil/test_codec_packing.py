@@ -181,7 +181,9 @@ def test_the_codec_decodes_any_payload_as_cantools_does(codecs, label, name, dat
         return
     got_name, ours, crc_ok = codec.decode_signals(message.frame_id, payload)
     assert got_name == name and crc_ok == e2e.check(message.frame_id, payload)
-    assert list(ours.items()) == list(expected.items())  # the same order
+    # the same order, values and types; repr holds a float to its bits and a NaN (a float
+    # signal's) equal to itself
+    assert [(k, repr(v)) for k, v in ours.items()] == [(k, repr(v)) for k, v in expected.items()]
     assert [type(v) for v in ours.values()] == [type(v) for v in expected.values()]
 
 
