@@ -96,8 +96,8 @@ def _output_options(p: argparse.ArgumentParser) -> None:
 
 def _no_plot_option(p: argparse.ArgumentParser, png: str) -> None:
     p.add_argument("--no-plot", action="store_true",
-                   help=f"draw no {png}: everything else is written as with it (about a "
-                        "second less a ride, for scripted batches)")
+                   help=f"draw no {png}: everything else is written as with it (half a second "
+                        "to two less a ride, for scripted batches)")
 
 
 def _bus_options(p: argparse.ArgumentParser, node: bool) -> None:

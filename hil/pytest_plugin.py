@@ -891,8 +891,8 @@ def sil(tmp_path_factory: pytest.TempPathFactory) -> RunFn:
     """``sil(scenario="m365-urban", duration_s=10, overrides=(), seed=None, record_hz=None,
     plot=False) -> RunResult``: plant and firmware in one process (frames still through the DBC
     codec), as `regen-hil sil`; a study preset's ``[[phase]]`` scenario rides its study plant.
-    ``plot=True`` draws run.png into ``out_dir`` (a test reads figures: the plot, about a second
-    a ride, is drawn only when asked for).
+    ``plot=True`` draws run.png into ``out_dir`` (a test reads figures: the plot, half a second to
+    two a ride, is drawn only when asked for).
     ``overrides``: ``["firmware.kers_level=strong"]`` or ``{"firmware.kers_level": "strong"}``;
     ``duration_s=None`` rides the whole scenario; ``record_hz=None``: 100 Hz. The result has
     ``.summary`` (summary.json), ``.signals`` (signals.csv columns), ``.status``, ``.out_dir``.
