@@ -126,6 +126,7 @@ class FirmwareConfig(NamedTuple):
     cruise_enabled: bool = True
     cruise_engage_delay_s: float = 5.0
     cruise_throttle_tolerance: float = 0.03
+    cruise_speed_tolerance_mps: float = 0.01
     cruise_min_speed_mps: float = 1.667
     cruise_kp_a_per_mps: float = 60.0
     cruise_ki_a_per_m: float = 200.0
@@ -311,8 +312,11 @@ DOCS: dict[str, tuple[str, str]] = {
     "speed_limit_regen_gain_a_per_mps": ("A/(m/s)", "regen current per m/s above the limit"),
     "speed_limit_regen_max_a": ("A", "largest regen current the limiter applies above the limit"),
     "cruise_enabled": ("-", "whether cruise control may engage at all"),
-    "cruise_engage_delay_s": ("s", "throttle held steady this long engages cruise"),
+    "cruise_engage_delay_s": ("s", "throttle and speed held steady this long engage cruise"),
     "cruise_throttle_tolerance": ("fraction", "throttle variation still counted as steady"),
+    "cruise_speed_tolerance_mps": ("m/s", "speed variation still counted as steady (about twice "
+                                   "the 0.004 m/s a held throttle's filtered Hall speed wanders "
+                                   "by over 5 s at cruise on the m365)"),
     "cruise_min_speed_mps": ("m/s", "cruise engages only above this speed"),
     "cruise_kp_a_per_mps": ("A/(m/s)", "cruise PI proportional gain"),
     "cruise_ki_a_per_m": ("A/m", "cruise PI integral gain (A per m/s of error per second)"),
@@ -608,6 +612,7 @@ def _require_values(c: FirmwareConfig) -> None:
     _require(c.cruise_min_speed_mps > 0.0, "cruise_min_speed_mps",
              "must be > 0 (cruise lets go of a wheel that stops below it)")
     _require(c.cruise_throttle_tolerance >= 0.0, "cruise_throttle_tolerance", "must be >= 0")
+    _require(c.cruise_speed_tolerance_mps >= 0.0, "cruise_speed_tolerance_mps", "must be >= 0")
     _require(c.cruise_kp_a_per_mps >= 0.0, "cruise_kp_a_per_mps", "must be >= 0")
     _require(c.cruise_ki_a_per_m >= 0.0, "cruise_ki_a_per_m", "must be >= 0")
     _require(c.cruise_max_regen_a >= 0.0, "cruise_max_regen_a", "must be >= 0")

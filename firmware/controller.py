@@ -561,7 +561,8 @@ class Controller:
             self._cruise, c.cruise_enabled and drive_allowed and not tracking,
             self._throttle_target, braking, self._cruise_button, self._speed_mps,
             self._last_command_a, self._cruise_engage_steps,
-            c.cruise_throttle_tolerance, c.cruise_min_speed_mps, c.speed_limit_mps)
+            c.cruise_throttle_tolerance, c.cruise_speed_tolerance_mps, c.cruise_min_speed_mps,
+            c.speed_limit_mps)
         target_demand_a = speed_loop.target_current_a(
             self._target, tracking, self._target_speed_mps, self._speed_mps,
             self._last_command_a, c.target_kp_a_per_mps, c.target_ki_a_per_m,

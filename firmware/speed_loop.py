@@ -69,7 +69,7 @@ class CruiseState:
     """Cruise control memory: engagement, target and the steadiness count (periods)."""
 
     __slots__ = ("engaged", "target_speed_mps", "steady_steps", "steady_ref_throttle",
-                 "min_throttle_since_engage", "button_was_pressed", "pi")
+                 "steady_ref_speed_mps", "min_throttle_since_engage", "button_was_pressed", "pi")
 
     def __init__(self) -> None:
         self.pi = PiState()
@@ -77,6 +77,7 @@ class CruiseState:
         self.target_speed_mps = 0.0
         self.steady_steps = 0
         self.steady_ref_throttle = 0.0
+        self.steady_ref_speed_mps = 0.0
         self.min_throttle_since_engage = 0.0
         self.button_was_pressed = False
 
@@ -86,6 +87,7 @@ class CruiseState:
         self.target_speed_mps = 0.0
         self.steady_steps = 0
         self.steady_ref_throttle = 0.0
+        self.steady_ref_speed_mps = 0.0
         self.min_throttle_since_engage = 0.0
         self.pi.integral_a = 0.0
         self.pi.output_a = 0.0
@@ -104,14 +106,17 @@ def _engage(state: CruiseState, speed_mps: float, throttle: float, present_comma
 
 def cruise_update(state: CruiseState, enabled: bool, throttle: float, braking: bool,
                   button_pressed: bool, speed_mps: float, present_command_a: float,
-                  engage_steps: int, tolerance: float, min_speed_mps: float,
-                  speed_limit_mps: float) -> bool:
+                  engage_steps: int, tolerance: float, speed_tolerance_mps: float,
+                  min_speed_mps: float, speed_limit_mps: float) -> bool:
     """Advance cruise engagement by one step; return True while cruise is engaged.
 
-    Engages when the throttle (fraction, > 0) has stayed within ``tolerance`` of one value for
-    ``engage_steps`` control periods (``cruise_engage_delay_s`` in whole periods) above
-    ``min_speed_mps``, or on a cruise-button press while moving above
-    ``min_speed_mps``; the PI starts from ``present_command_a`` (the last motor command).
+    Engages when the throttle (fraction, > 0) has stayed within ``tolerance`` of one value and
+    the speed within ``speed_tolerance_mps`` of one value for ``engage_steps`` control periods
+    (``cruise_engage_delay_s`` in whole periods) above ``min_speed_mps`` (as the stock M365:
+    after a steady speed, so a throttle held while still accelerating does not latch a speed
+    passed through; either leaving its band restarts the count from the present values), or on
+    a cruise-button press while moving above ``min_speed_mps``; the target is the speed at
+    engagement, and the PI starts from ``present_command_a`` (the last motor command).
     Releases on the brake, on a second button press, when the throttle rises by more than
     ``tolerance`` above the lowest it has been since engaging (so letting go of the throttle
     keeps cruising, and opening it again hands control back to the rider), or when the speed
@@ -135,12 +140,14 @@ def cruise_update(state: CruiseState, enabled: bool, throttle: float, braking: b
     if button_edge and moving:
         _engage(state, speed_mps, throttle, present_command_a, speed_limit_mps)
         return True
-    if throttle > 0.0 and moving and abs(throttle - state.steady_ref_throttle) <= tolerance:
+    if (throttle > 0.0 and moving and abs(throttle - state.steady_ref_throttle) <= tolerance
+            and abs(speed_mps - state.steady_ref_speed_mps) <= speed_tolerance_mps):
         if state.steady_steps < engage_steps:  # saturating
             state.steady_steps += 1
     else:
         state.steady_steps = 0
         state.steady_ref_throttle = throttle
+        state.steady_ref_speed_mps = speed_mps
     if state.steady_steps >= engage_steps:
         _engage(state, speed_mps, throttle, present_command_a, speed_limit_mps)
         return True

@@ -1,13 +1,16 @@
 """Speed loop: PI with clamping anti-windup, cruise engagement, top-speed limiter."""
 
-from typing import Any
+import math
+from typing import Any, Callable
 
 import pytest
 
 from firmware import speed_loop
+from firmware.config import FirmwareConfig
 from firmware.speed_loop import CruiseState, PiState, pi_step
 
 DT = 0.002
+SPEED_TOLERANCE_MPS = FirmwareConfig().cruise_speed_tolerance_mps
 
 
 def test_pi_is_proportional_plus_integral_inside_the_limits() -> None:
@@ -49,7 +52,8 @@ def engage_args(throttle: float = 0.4, braking: bool = False, button: bool = Fal
                 speed_mps: float = 5.0) -> dict[str, Any]:
     return dict(enabled=True, throttle=throttle, braking=braking, button_pressed=button,
                 speed_mps=speed_mps, present_command_a=throttle * 25.0, engage_steps=2500,
-                tolerance=0.03, min_speed_mps=1.667, speed_limit_mps=6.944)  # 5 s at DT
+                tolerance=0.03, speed_tolerance_mps=SPEED_TOLERANCE_MPS, min_speed_mps=1.667,
+                speed_limit_mps=6.944)  # 5 s at DT
 
 
 def run_cruise(state: CruiseState, seconds: float, **kwargs: Any) -> bool:
@@ -57,6 +61,47 @@ def run_cruise(state: CruiseState, seconds: float, **kwargs: Any) -> bool:
     for _ in range(round(seconds / DT)):
         engaged = speed_loop.cruise_update(state, **engage_args(**kwargs))
     return engaged
+
+
+def ride_cruise(state: CruiseState, seconds: float, speed_at: Callable[[float], float],
+                throttle: float = 0.4) -> list[float]:
+    """Steady throttle, the speed ``speed_at(t)``; the times (s) cruise was engaged."""
+    engaged = []
+    for k in range(round(seconds / DT)):
+        if speed_loop.cruise_update(state, **engage_args(throttle=throttle,
+                                                         speed_mps=speed_at(k * DT))):
+            engaged.append(k * DT)
+    return engaged
+
+
+def test_cruise_does_not_engage_while_the_steady_throttle_still_accelerates() -> None:
+    """Full throttle held for 10 s while the speed climbs at 0.2 m/s^2 (2 to 4 m/s): the
+    throttle is steady but the speed is not, so cruise latches no speed passed through."""
+    assert ride_cruise(CruiseState(), 10.0, lambda t: 2.0 + 0.2 * t, throttle=1.0) == []
+
+
+def test_cruise_engages_the_delay_after_the_speed_steadies() -> None:
+    """The throttle held from 0 s, the speed climbing at 0.5 m/s^2 until 3 s and steady at
+    4 m/s after: cruise engages 5 s after the speed came within the tolerance of its steady
+    value (not 5 s after the throttle), at 4 m/s."""
+    state = CruiseState()
+    engaged = ride_cruise(state, 9.0, lambda t: min(4.0, 2.5 + 0.5 * t))
+    came_within_s = 3.0 - SPEED_TOLERANCE_MPS / 0.5
+    assert engaged and came_within_s + 5.0 <= engaged[0] <= 8.0 + 2 * DT, engaged[:1]
+    assert state.target_speed_mps == 4.0
+
+
+def test_cruise_speed_wandering_beyond_the_tolerance_restarts_the_count() -> None:
+    """Steady at 5 m/s, then 1.1 tolerances above it from 3 s: the count restarts there; the
+    speed wandering by 0.9 tolerances about its new value after does not restart it again."""
+    def speed_at(t: float) -> float:
+        if t < 3.0:
+            return 5.0
+        wander = 0.9 * SPEED_TOLERANCE_MPS * math.sin(4.0 * (t - 3.0))
+        return 5.0 + 1.1 * SPEED_TOLERANCE_MPS + wander
+
+    engaged = ride_cruise(CruiseState(), 8.5, speed_at)
+    assert engaged and engaged[0] == pytest.approx(8.0, abs=2 * DT)
 
 
 def test_cruise_engages_after_five_seconds_of_steady_throttle() -> None:
