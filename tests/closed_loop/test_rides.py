@@ -36,10 +36,19 @@ def between(rows: list[dict[str, float]], t0: float, t1: float) -> list[dict[str
     return [r for r in rows if t0 <= r["t_s"] < t1]
 
 
-def test_cruise_engages_and_holds_speed(tmp_path: Path) -> None:
-    rows = ride(tmp_path, [(1.0, 0.0, 0.0, 0.0), (4.0, 1.0, 0.0, 0.0), (5.5, 0.5, 0.0, 0.0),
+def test_cruise_engages_once_throttle_and_speed_are_steady_and_holds_speed(
+        tmp_path: Path) -> None:
+    """Full throttle, then half from 5 s: at 0.5 the scooter still accelerates (5.8 m/s at 10 s,
+    where a steady throttle alone engaged cruise) until its speed settles at 6.79 m/s by about
+    14.5 s; cruise engages once the throttle and the speed have both been steady for 5 s, and
+    after letting go of the throttle holds the speed."""
+    rows = ride(tmp_path, [(1.0, 0.0, 0.0, 0.0), (4.0, 1.0, 0.0, 0.0), (20.0, 0.5, 0.0, 0.0),
                            (4.0, 0.0, 0.0, 0.0)], name="cruise")
-    held = between(rows, 11.0, 14.5)
+    engaged = next(r for r in rows if r["state"] == 4)
+    five_s_before = min(rows, key=lambda r: abs(r["t_s"] - (engaged["t_s"] - 5.0)))
+    assert engaged["t_s"] > 15.0, engaged["t_s"]  # not 5 s after the throttle steadied
+    assert abs(engaged["speed_mps"] - five_s_before["speed_mps"]) <= 0.01
+    held = between(rows, 25.5, 29.0)
     assert all(r["state"] == 4 for r in held)  # CRUISE after letting go of the throttle
     speeds = [r["speed_mps"] for r in held]
     assert max(speeds) - min(speeds) < 0.1 and min(speeds) > 2.0
