@@ -23,8 +23,9 @@ from hil.scenario import load_vehicle
 DB = cantools.database.load_file(str(C.DBC_PATH), strict=True)
 README = Path(__file__).resolve().parents[2] / "README.md"
 SHORT = ["--duration", "12", "--no-progress"]
-# The default scenario's first 40 s: a start, cruise (from 14.46 s), a brake to a stop at 22 s
-# and a start again; the whole 170 s took two minutes of the suite's ten on two cores.
+# The default scenario's first 40 s: a start, a brake from 22 s to a stop and a start again (its
+# first cruise engages only at 44.98 s); the whole 170 s took two minutes of the suite's ten on
+# two cores.
 DEFAULT_PART = ["--duration", "40", "--no-progress"]
 
 
