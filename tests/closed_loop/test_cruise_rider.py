@@ -1,9 +1,10 @@
-"""A profile's rider held by cruise control below the speed it wants lets go of the throttle
-and twists it again, as a rider of the stock scooter does, and reaches its target.
+"""Cruise and the speed-following rider at full throttle.
 
-Cruise engages after 5 s of steady throttle, full throttle included, and releases only when
-the throttle opens above the lowest it has been since: a rider who held it wide open stayed
-at the speed cruise took, for good."""
+Cruise engages once the throttle and the speed have stayed steady for 5 s, full throttle
+included, and releases only when the throttle opens above the lowest it has been since: a rider
+held wide open by cruise below the speed it wants lets go of the throttle and twists it again,
+as a rider of the stock scooter does. Accelerating, the speed is not steady, so that happens
+only where full throttle holds a steady speed below the target: on a climb."""
 
 import csv
 from pathlib import Path
@@ -22,15 +23,14 @@ capacity_ah = 7.8
 enabled = false
 """
 
-# Up to 6 m/s, climbing 8 m, then down 5 m: full throttle for over 5 s while still accelerating.
-HILLS = """t_s,speed_mps,altitude_m
+# Up to 6 m/s, then 360 m of road at 8 % (28.8 m up) and flat: on the climb full throttle slows
+# to about 5.2 m/s, steady enough for cruise from 53.92 s (5.25 m/s); the road flattens at 81 s.
+CLIMB = """t_s,speed_mps,altitude_m
 0,0,10
 3,0,10
-13,6,12
-40,6,20
-60,6,15
-70,0,15
-75,0,15
+13,6,10
+73,6,38.8
+100,6,38.8
 """
 
 
@@ -43,31 +43,43 @@ def _errors(rows: list[dict[str, float]], t0_s: float, t1_s: float) -> list[floa
     return [r["target_speed_mps"] - r["speed_mps"] for r in rows if t0_s <= r["t_s"] < t1_s]
 
 
-def test_the_heavy_rider_leaves_cruise_and_reaches_its_target(tmp_path: Path) -> None:
-    """README's m365-heavy: cruise took over at 38 s at 5.07 m/s, still accelerating at full
-    throttle, and held it against the 6.67 m/s target until 67 s."""
+def test_a_heavy_rider_at_full_throttle_is_not_held_by_cruise_below_its_target(
+        tmp_path: Path) -> None:
+    """README's m365-heavy, its rider never letting go of the throttle (the re-twist off): cruise
+    waits for a steady speed, so full throttle held while still accelerating latches nothing on
+    the way (with a steady throttle alone it latched 5.07 m/s at 38 s against the 6.67 m/s
+    target, and held it until 67 s); it engages only from 52.84 s, at 6.73 m/s, above the
+    target."""
     (tmp_path / "m365-heavy.toml").write_text(HEAVY)
     out = tmp_path / "run"
     out.mkdir()
-    summary = run_sil(load_scenario("m365-urban", duration_s=66.0,
-                                    vehicle=str(tmp_path / "m365-heavy.toml")), out)
+    summary = run_sil(load_scenario("m365-urban", ("plant.rider.cruise_reaction_s=1000",),
+                                    duration_s=66.0, vehicle=str(tmp_path / "m365-heavy.toml")),
+                      out)
     assert summary["faults"] == 0
     errors = _errors(_rows(out), 46.0, 66.0)  # the profile holds 6.67 m/s here
     assert max(abs(e) for e in errors) < 0.2, max(errors)
 
 
-def test_a_rider_climbing_at_full_throttle_leaves_cruise_and_reaches_its_target(
-        tmp_path: Path) -> None:
-    """On the m365 cruise took over at 3.8 m/s against 6 m/s and held it for 45 s with the
-    throttle wide open (13.4 A of 25 A), regenerating 5 A on the descent."""
-    (tmp_path / "hills.csv").write_text(HILLS)
-    (tmp_path / "hills.toml").write_text(
-        'name = "hills"\nvehicle = "m365"\nseed = 1\nprofile = "hills.csv"\n')
+def _climb(tmp_path: Path, *overrides: str) -> list[dict[str, float]]:
+    (tmp_path / "climb.csv").write_text(CLIMB)
+    (tmp_path / "climb.toml").write_text(
+        'name = "climb"\nvehicle = "m365"\nseed = 1\nprofile = "climb.csv"\n')
     out = tmp_path / "run"
     out.mkdir()
-    summary = run_sil(load_scenario(str(tmp_path / "hills.toml"), duration_s=60.0), out)
+    summary = run_sil(load_scenario(str(tmp_path / "climb.toml"), overrides), out)
     assert summary["faults"] == 0
-    rows = _rows(out)
-    errors = _errors(rows, 26.0, 60.0)  # the profile holds 6 m/s here
+    return _rows(out)
+
+
+def test_a_rider_held_by_cruise_on_a_climb_twists_again_and_reaches_its_target(
+        tmp_path: Path) -> None:
+    """On the 8 % climb full throttle settles at about 5.2 m/s against 6 m/s and cruise takes
+    it with the throttle wide open (53.92 s and 68.54 s); the rider lets go and twists again
+    (1.3 s later each time), so on the flat after the climb it reaches its target (0.14 m/s
+    at most from 90 s). Holding on (the re-twist off, cruise_reaction_s = 1000 s), cruise
+    kept 5.25 m/s from 53.92 s, 0.75 m/s short on the flat."""
+    rows = _climb(tmp_path)
+    assert [r for r in rows if r["t_s"] < 75.0 and r["state"] == 4]  # cruise took the climb
+    errors = _errors(rows, 90.0, 100.0)  # on the flat after the climb
     assert max(abs(e) for e in errors) < 0.2, max(errors)
-    assert not [r["t_s"] for r in rows if r["throttle"] >= 0.99 and r["motor_current_a"] < 0.0]
