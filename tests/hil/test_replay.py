@@ -16,7 +16,8 @@ COUNTS_HEADER = "t_s," + ",".join(c for _, c, _p in BENCH_INPUTS)
 
 @pytest.fixture(scope="module")
 def sil_ride(tmp_path_factory):
-    """The default ride's first 20 s: standstill, the drive to 4.1 m/s, cruise from 14.46 s."""
+    """The default ride's first 20 s: standstill, the drive to 4.4 m/s, the throttle worked
+    in DRIVE to the end (no brake, no cruise: the steady-speed rule engages it later)."""
     out = tmp_path_factory.mktemp("ride") / "run"
     assert main(["sil", "--duration", "20", "--out", str(out), "--no-progress"]) == 0
     return out
@@ -26,21 +27,26 @@ def summary(out):
     return json.loads((out / "summary.json").read_text())
 
 
-def test_a_runs_signals_csv_replays_close_to_its_commands_until_cruise(sil_ride, tmp_path):
-    """signals.csv is a bench CSV in physical units at 100 Hz, each row held for five control
-    periods. Until cruise engages, the replayed firmware follows the recorded inputs: each
-    replayed command lies between the recorded commands of its row and the next (the replayed
-    current ramps from period to period where the recorded one is a sample every 10 ms), within
-    0.05 A: the ride's firmware read noisy counts, the replay the rows' noise-free ones,
-    and that moves a current by a few of the DBC's 0.01 A steps (3 at most, measured on this
-    ride; ``--check`` itself asks equal raw values). Cruise then holds the
-    speed with a PI on the measured speed, a loop the ride closed through the plant and a
-    replay cannot (the recorded speed goes on as ridden): cruise engages at another moment and
-    set speed in the replay, its integral runs the difference up, and that is where the
-    commands part most."""
+def test_a_runs_signals_csv_replays_close_to_its_commands_away_from_the_levers_steps(
+        sil_ride, tmp_path):
+    """signals.csv is a bench CSV in physical units at 100 Hz, each row held until the next
+    (five control periods). The replayed firmware follows the recorded inputs: each replayed
+    command lies between the recorded commands of its row and the next (the replayed current
+    ramps from period to period where the recorded one is a sample every 10 ms), within
+    0.05 A: the ride's firmware read noisy counts, the replay the rows' noise-free ones, and
+    that moves a current by a few of the DBC's 0.01 A steps. Except for one RIDER_INPUT cycle
+    (firmware.rider_cycle_steps periods) from a row whose throttle or brake differs from the
+    row before: a row carries the lever from its instant, and the replay's RIDER_INPUT
+    reaches the firmware up to one cycle before the ride's did, so where the rider steps the
+    throttle (15.88 s and 18.99 s of this ride) the replayed command runs a cycle ahead, out
+    of the band by tenths of an ampere; that is where the largest difference is. The ride has
+    no cruise in these 20 s, so this says nothing of cruise (whose PI on the measured speed
+    the replay cannot close through the plant)."""
     from firmware import states
+    from firmware.config import FirmwareConfig
 
     noise_a = 0.05
+    cycle = FirmwareConfig().rider_cycle_steps
     out = tmp_path / "replay"
     assert main(["replay", str(sil_ride / "signals.csv"), "--out", str(out),
                  "--no-progress"]) == 0
@@ -48,28 +54,35 @@ def test_a_runs_signals_csv_replays_close_to_its_commands_until_cruise(sil_ride,
     assert s["kind"] == "bench CSV" and s["commands_compared"] == s["steps"] > 9900
     assert s["fault_bits_seen"] == 0 and s["faults_seen"] == [] and s["unread_columns"] == []
     with (sil_ride / "signals.csv").open() as f:
-        ride_cruise_s = next(float(r["t_s"]) for r in csv.DictReader(f)
-                             if int(r["state"]) == states.CRUISE)
+        recorded = list(csv.DictReader(f))
     with (out / "replay.csv").open() as f:
         rows = list(csv.DictReader(f))
-    replay_cruise_s = next(float(r["t_s"]) for r in rows if int(r["state"]) == states.CRUISE)
-    cruise_s = min(ride_cruise_s, replay_cruise_s)
-    assert 10.0 < cruise_s < 19.0  # the ride reaches cruise, and both sides get there
-    before = after = 0.0
+    assert states.CRUISE not in {int(r["state"]) for r in recorded + rows}
+    period_s = summary(sil_ride)["control_period_s"]
+    starts = [round(float(r["t_s"]) / period_s) for r in recorded]  # each row's first step
+    lever_steps = {starts[j] for j in range(1, len(recorded))
+                   if (recorded[j]["throttle"], recorded[j]["brake"])
+                   != (recorded[j - 1]["throttle"], recorded[j - 1]["brake"])}
+    checked, outside, largest = 0, [], (0.0, False)
+    j = 0
     for k, row in enumerate(rows):
-        t = float(row["t_s"])
-        later = rows[min(len(rows) - 1, (k // 5 + 1) * 5)]  # the next row of signals.csv
+        while j + 1 < len(starts) and starts[j + 1] <= k:
+            j += 1
+        later = rows[min(len(rows) - 1, starts[min(j + 1, len(starts) - 1)])]  # the next row's
+        at_a_lever_step = starts[j] in lever_steps and k - starts[j] < cycle
+        checked += not at_a_lever_step
         for name in ("motor_current_cmd_a", "supercap_current_cmd_a"):
             replayed = float(row[name])
-            recorded = (float(row[f"recorded_{name}"]), float(later[f"recorded_{name}"]))
-            if t < cruise_s:
-                assert min(recorded) - noise_a <= replayed <= max(recorded) + noise_a, \
-                    (t, name, replayed, recorded)
-                before = max(before, abs(replayed - recorded[0]))
-            else:
-                after = max(after, abs(replayed - recorded[0]))
-    assert s["max_current_difference_a"] == pytest.approx(max(before, after))
-    assert after > before
+            band = (float(row[f"recorded_{name}"]), float(later[f"recorded_{name}"]))
+            inside = min(band) - noise_a <= replayed <= max(band) + noise_a
+            if not at_a_lever_step:
+                assert inside, (row["t_s"], name, replayed, band)
+            elif not inside:
+                outside.append(row["t_s"])
+            largest = max(largest, (abs(replayed - band[0]), at_a_lever_step))
+    assert checked > len(rows) // 2  # most steps are checked: the throttle is often held
+    assert outside  # and the steps left out are those that leave the band
+    assert s["max_current_difference_a"] == pytest.approx(largest[0]) and largest[1]
     for name in ("replay.csv", "bus.log", "replay.png"):
         assert (out / name).stat().st_size > 0
 
