@@ -46,7 +46,7 @@ class SplitReport(NamedTuple):
     status: str  # "completed", or "interrupted" (Ctrl-C, SIGTERM, SIGHUP: the rows so far)
     # where a case's firmware does not fit its plant: a line per note, naming its cases
     # (``mismatch.by_case``, as summary.json's ``mismatch_notes``)
-    notes: list[str] = []
+    notes: tuple[str, ...] = ()
 
 
 #: The parameters split-report's cases set: a --set of one is refused (the cases would
@@ -151,8 +151,8 @@ def split_report(duration_s: Optional[float] = 60.0, scenario: str = DEFAULT_SCE
                 base, len(cases), jobs, time.perf_counter() - wall, ordered))
     if failed is not None:
         raise failed
-    return SplitReport(rows, status,
-                       by_case([(i, mismatch_notes(sc.tree)) for i, sc in enumerate(scenarios)]))
+    return SplitReport(rows, status, tuple(
+        by_case([(i, mismatch_notes(sc.tree)) for i, sc in enumerate(scenarios)])))
 
 
 def _read_by(mode: str, overrides: tuple[str, ...], modes: Sequence[str]) -> tuple[str, ...]:
