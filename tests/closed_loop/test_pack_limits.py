@@ -16,12 +16,17 @@ vehicle = "m365-bench"
 [[phase]]
 duration_s = 1
 [[phase]]
-duration_s = 40
+duration_s = {throttle_s}
 throttle = 0.8
 [set]
 "firmware.cruise_enabled" = false
 "plant.battery.initial_soc_pct" = {soc}
 """
+# 20 s of throttle (it was 40): from 5 % BATTERY_UNDERVOLTAGE trips at 8.64 s and the resting
+# pack climbs back past the 33 V trip voltage (not the 34 V recovery) by 11 s, where a cut-off
+# without hysteresis would let drive chatter; a firmware that lets the pack go empty meets its
+# BMS from 1 % at 17.6 s.
+EMPTY_THROTTLE_S = 20.0
 
 FULL_DOWNHILL = """name = "full-downhill"
 vehicle = "{vehicle}"
@@ -31,7 +36,7 @@ duration_s = 1
 duration_s = 4
 throttle = 0.8
 [[phase]]
-duration_s = 20
+duration_s = 12
 grade_pct = -8
 [[phase]]
 duration_s = 5
@@ -42,11 +47,14 @@ brake = 0.6
 "firmware.kers_level" = "strong"
 "plant.battery.initial_soc_pct" = 99.98
 """
+# 12 s of coasting downhill before the brake (it was 20): without the fold-back the pack is past
+# full from 15.3 s (m365-bench) and 15.8 s (m365) coasting, 100.09 % and 100.04 % at the end.
 
 
-def _ride(tmp_path, text, *overrides):
+def _ride(tmp_path, text, *overrides, plot=False):
+    """The summary and signals.csv rows of a SIL ride of ``text``; run.png only if ``plot``."""
     (tmp_path / "s.toml").write_text(text)
-    summary = run_sil(load_scenario(str(tmp_path / "s.toml"), overrides), tmp_path)
+    summary = run_sil(load_scenario(str(tmp_path / "s.toml"), overrides), tmp_path, plot=plot)
     with (tmp_path / "signals.csv").open() as f:
         rows = list(csv.DictReader(f))
     return summary, rows
@@ -64,7 +72,8 @@ def test_a_nearly_empty_pack_stops_drive_once_and_for_good_before_it_is_empty(tm
     import hil.report
     drawn = {}
     monkeypatch.setattr(hil.report, "write_png", lambda fig, png, dpi: drawn.update(fig=fig))
-    summary, rows = _ride(tmp_path, EMPTY.format(soc=soc_pct))
+    summary, rows = _ride(tmp_path, EMPTY.format(soc=soc_pct, throttle_s=EMPTY_THROTTLE_S),
+                          plot=True)
     legend = [t.get_text() for t in drawn["fig"].axes[2].get_legend().get_texts()]
     assert "33 V under-voltage\ncut-off (firmware)" in legend
     assert summary["status"] == "completed"
@@ -85,11 +94,13 @@ def test_a_firmware_that_lets_the_pack_go_empty_meets_its_bms(tmp_path):
     """A firmware set up for a smaller pack (8 cells, 28 V) does not stop drive before empty:
     the plant's BMS opens the discharge FET at 0 %, the SOC stays there (it went to -0.2 %),
     and the summary says when and for how long."""
-    summary, _ = _ride(tmp_path, EMPTY.format(soc=1.0), "firmware.cell_count=8",
+    summary, _ = _ride(tmp_path, EMPTY.format(soc=1.0, throttle_s=EMPTY_THROTTLE_S),
+                       "firmware.cell_count=8",
                        "firmware.battery_undervoltage_v=28", "firmware.battery_undervoltage_recover_v=29")
     assert summary["min_soc_pct"] >= 0.0 and summary["final_soc_pct"] < 0.01
     assert summary["bms_openings"] >= 1 and summary["bms_discharge_open_s"] > 1.0
-    assert 0.0 < summary["bms_first_open_t_s"] < 41.0 - summary["bms_discharge_open_s"] + 0.01
+    ride_s = 1.0 + EMPTY_THROTTLE_S
+    assert 0.0 < summary["bms_first_open_t_s"] < ride_s - summary["bms_discharge_open_s"] + 0.01
     assert summary["energy_balance_error_pct"] <= 0.1
     text = format_summary(summary, tmp_path)
     assert "the pack's BMS cut it off empty 1 time, first at" in text
