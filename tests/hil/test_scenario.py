@@ -319,24 +319,15 @@ def test_impossible_altitude_names_line_and_field(tmp_path, rows, fragment):
     assert fragment in str(err.value)
 
 
-def test_a_ride_on_an_altitude_profile_books_the_climb_as_potential_energy(tmp_path, capsys):
-    import json
-
-    from hil.cli import main
-
-    # One climb at the profile test's 4 % grade, 20 s (100 m, 4 m up) instead of its 100 s: the
-    # booking is per metre climbed, so a shorter climb shows it as well.
-    _hill_csv(tmp_path, rise_m=4.0, climb_s=20)
-    (tmp_path / "hill.toml").write_text('name = "hill"\nprofile = "hill.csv"\n')
-    out = tmp_path / "out"
-    assert main(["sil", "--scenario", str(tmp_path / "hill.toml"), "--out", str(out),
-                 "--no-progress", "--no-plot"]) == 0
-    summary = json.loads((out / "summary.json").read_text())
+def test_a_ride_on_an_altitude_profile_books_the_climb_as_potential_energy(descent_ride):
+    # The descent ride below (up 2 m at the profile test's 4 % grade, down 1 m): its own 43 s
+    # ride of one 4 m climb is not needed, the booking is per metre climbed either way.
+    summary, printed = descent_ride
     mass = 14.0 + 75.0  # m365-bench with its rider
-    climbed_wh = mass * 9.81 * 4.0 / 3600.0
+    climbed_wh = mass * 9.81 * 1.0 / 3600.0
     assert summary["energy_flows_wh"]["potential_gain"] == pytest.approx(climbed_wh, rel=0.05)
     assert summary["energy_balance_error_pct"] <= 0.1
-    assert "potential gain" in capsys.readouterr().out
+    assert "potential gain" in printed
 
 
 def _road_altitudes(prof, start_m):
@@ -373,8 +364,8 @@ def test_an_altitude_profile_reproduces_its_altitudes_at_every_row(tmp_path):
 
 
 def _ride_profile(tmp_path, rows, *sets):
-    """The summary of a sil ride on m365-bench along a profile CSV of ``rows``, with ``sets``
-    (``NAME=VALUE``) as --set."""
+    """The summary of a sil ride on m365-bench (no run.png) along a profile CSV of ``rows``,
+    with ``sets`` (``NAME=VALUE``) as --set."""
     import json
 
     from hil.cli import main
@@ -382,11 +373,29 @@ def _ride_profile(tmp_path, rows, *sets):
     (tmp_path / "alt.csv").write_text(rows)
     (tmp_path / "alt.toml").write_text('name = "alt"\nprofile = "alt.csv"\n')
     out = tmp_path / "out"
-    args = ["sil", "--scenario", str(tmp_path / "alt.toml"), "--out", str(out), "--no-progress"]
+    args = ["sil", "--scenario", str(tmp_path / "alt.toml"), "--out", str(out), "--no-progress",
+            "--no-plot"]
     for assignment in sets:
         args += ["--set", assignment]
     assert main(args) == 0
     return json.loads((out / "summary.json").read_text())
+
+
+# Down 1 m while slowing from 5 m/s to a stop over 20 s, after 2 m up at 4 %.
+_DESCENT = "t_s,speed_mps,altitude_m\n0,0,100\n3,0,100\n13,5,100\n23,5,100\n33,5,102\n53,0,101\n"
+
+
+@pytest.fixture(scope="module")
+def descent_ride(tmp_path_factory):
+    """(summary, printed): the sil ride along ``_DESCENT`` (a rider that follows it closely) and
+    what ``regen-hil sil`` printed; shared by the tests that book its potential energy."""
+    import contextlib
+    import io
+
+    printed = io.StringIO()
+    with contextlib.redirect_stdout(printed):
+        summary = _ride_profile(tmp_path_factory.mktemp("descent"), _DESCENT)
+    return summary, printed.getvalue()
 
 
 def test_a_rider_lagging_an_altitude_profile_still_ends_at_its_altitude(tmp_path):
@@ -403,11 +412,10 @@ def test_a_rider_lagging_an_altitude_profile_still_ends_at_its_altitude(tmp_path
         mass * 9.81 * 1.0 / 3600.0, rel=0.01)
 
 
-def test_a_ride_on_an_altitude_profile_gains_m_g_delta_h(tmp_path):
+def test_a_ride_on_an_altitude_profile_gains_m_g_delta_h(descent_ride):
     # Down 1 m while slowing from 5 m/s to a stop over 20 s (a rider that follows it closely):
     # the climb came out 1.25 m, 25 % too much potential energy.
-    summary = _ride_profile(tmp_path, "t_s,speed_mps,altitude_m\n0,0,100\n3,0,100\n13,5,100\n"
-                                      "23,5,100\n33,5,102\n53,0,101\n")
+    summary, _ = descent_ride
     mass = 14.0 + 75.0  # m365-bench with its rider
     assert summary["energy_flows_wh"]["potential_gain"] == pytest.approx(
         mass * 9.81 * 1.0 / 3600.0, rel=0.05)
