@@ -55,7 +55,7 @@ def test_a_heavy_rider_at_full_throttle_is_not_held_by_cruise_below_its_target(
     out.mkdir()
     summary = run_sil(load_scenario("m365-urban", ("plant.rider.cruise_reaction_s=1000",),
                                     duration_s=66.0, vehicle=str(tmp_path / "m365-heavy.toml")),
-                      out)
+                      out, plot=False)  # no run.png: the rows are checked, not the plot
     assert summary["faults"] == 0
     errors = _errors(_rows(out), 46.0, 66.0)  # the profile holds 6.67 m/s here
     assert max(abs(e) for e in errors) < 0.2, max(errors)
@@ -67,7 +67,7 @@ def _climb(tmp_path: Path, *overrides: str) -> list[dict[str, float]]:
         'name = "climb"\nvehicle = "m365"\nseed = 1\nprofile = "climb.csv"\n')
     out = tmp_path / "run"
     out.mkdir()
-    summary = run_sil(load_scenario(str(tmp_path / "climb.toml"), overrides), out)
+    summary = run_sil(load_scenario(str(tmp_path / "climb.toml"), overrides), out, plot=False)
     assert summary["faults"] == 0
     return _rows(out)
 

@@ -18,7 +18,7 @@ from hil.scenario import load_scenario
 def ride(tmp_path: Path, scenario: str, t0_s: float, t1_s: float) -> list[dict[str, str]]:
     """The signals.csv rows from t0_s to t1_s of a SIL ride of ``scenario`` (TOML text)."""
     (tmp_path / "s.toml").write_text(scenario)
-    summary = run_sil(load_scenario(str(tmp_path / "s.toml")), tmp_path)
+    summary = run_sil(load_scenario(str(tmp_path / "s.toml")), tmp_path, plot=False)  # no run.png
     assert summary["faults"] == 0
     with (tmp_path / "signals.csv").open() as f:
         return [r for r in csv.DictReader(f) if t0_s <= float(r["t_s"]) < t1_s]

@@ -21,7 +21,7 @@ grade_pct = -2.5
 
 def test_coast_regen_does_not_chatter_rolling_down_a_slope_near_the_cutoff(tmp_path):
     (tmp_path / "s.toml").write_text(SCENARIO)
-    summary = run_sil(load_scenario(str(tmp_path / "s.toml")), tmp_path)
+    summary = run_sil(load_scenario(str(tmp_path / "s.toml")), tmp_path, plot=False)  # no run.png
     assert summary["faults"] == 0
     with (tmp_path / "signals.csv").open() as f:
         rows = [r for r in csv.DictReader(f) if float(r["t_s"]) > 8.0]
@@ -43,7 +43,7 @@ def test_a_stall_on_a_steep_hill_is_reported_as_the_stall_and_its_re_arm(tmp_pat
     (tmp_path / "hill.toml").write_text(
         'name = "hill"\nvehicle = "m365-bench"\n[[phase]]\nduration_s = 1\n'
         '[[phase]]\nduration_s = 8\nthrottle = 1.0\ngrade_pct = 20\n')
-    summary = run_sil(load_scenario(str(tmp_path / "hill.toml")), tmp_path)
+    summary = run_sil(load_scenario(str(tmp_path / "hill.toml")), tmp_path, plot=False)
     assert abs(summary["interlock_s"] - summary["safe_start_zero_s"]) < 0.01  # armed at once
     assert summary["rearm_faults"] == ["MOTOR_STALL"]
     assert 1.0 < summary["first_rearm_fault_t_s"] < 9.0 - 1.5

@@ -27,7 +27,7 @@ def steady_errors(rows, settle_s=3.0, record_hz=100):
 def test_steady_tracking_error_of_a_can_target_is_below_a_centimetre_per_second(tmp_path):
     (tmp_path / "p.csv").write_text(PROFILE)
     (tmp_path / "s.toml").write_text('name = "t"\nprofile = "p.csv"\ntarget_speed = true\n')
-    summary = run_sil(load_scenario(str(tmp_path / "s.toml")), tmp_path)
+    summary = run_sil(load_scenario(str(tmp_path / "s.toml")), tmp_path, plot=False)  # no run.png
     assert summary["faults"] == 0
     with (tmp_path / "signals.csv").open() as f:
         errors = steady_errors(list(csv.DictReader(f)))
