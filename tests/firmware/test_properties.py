@@ -64,8 +64,10 @@ def run(config: FirmwareConfig, sequence: list[Inputs]) -> list[Outputs]:
 
 # One test for the three properties of a random sequence: drawing a sequence costs some twenty
 # times as much as stepping the controller through it, so every drawn sequence is checked for
-# all three (they were three tests of 150, 50 and 30 sequences, each drawing its own).
-@settings(max_examples=150, deadline=None)
+# all three (they were three tests of 150, 50 and 30 sequences, each drawing its own). 60
+# sequences, not 150: nearly every one reaches FAULT (59 of CI's derandomized 60, 149 of 150) and
+# most INIT (42 of 60, 92 of 150), so 150 checked the same states 2.5 times as long.
+@settings(max_examples=60, deadline=None)
 @given(input_sequences(), st.sampled_from(["passive", "dcdc"]))
 def test_any_sequence_stays_in_bounds_commands_nothing_faulted_and_replays_identically(
         sequence: list[Inputs], mode: str) -> None:
