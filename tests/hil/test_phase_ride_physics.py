@@ -107,7 +107,9 @@ def test_a_full_battery_takes_no_charge_and_the_friction_brake_stops_the_car(tmp
 ])
 def test_hev_braking_into_a_full_battery_never_lifts_its_soc_above_100_pct(tmp_path, soc_pct,
                                                                           brake, extra):
-    text = (f'name = "hev-stop"\nvehicle = "hev-brake"\n[[phase]]\nduration_s = 15\n'
+    # stopped at 5.1 s by the 0.5 pedal, at 11.9 s by the 0.1 one: a few seconds at rest after
+    duration_s = 8 if brake == 0.5 else 15
+    text = (f'name = "hev-stop"\nvehicle = "hev-brake"\n[[phase]]\nduration_s = {duration_s}\n'
             f'brake = {brake}\n[set]\n"plant.vehicle.initial_speed_mps" = 20.0\n')
     summary, rows, scenario = _ride(tmp_path, text, f"plant.battery.initial_soc_pct={soc_pct}",
                                     *extra, record_hz=1000.0)  # every 1 ms step
