@@ -7,7 +7,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from firmware import faults, states
-from firmware.config import FirmwareConfig
+from firmware.config import SPLIT_MODES, FirmwareConfig
 from firmware.controller import Controller
 from firmware.io import AdcFrame, Inputs, Outputs, RiderFrame, WheelFrame
 
@@ -106,3 +106,57 @@ def test_reset_replays_identically() -> None:
     second = [controller.step(i) for i in sequence]
     assert first == second
     assert any(o.motor_current_cmd_a != 0.0 for o in first)  # the run did something
+
+
+# The random sequences above fault or stay unarmed at once (their ADC counts are anything from
+# -10 to 2100): no step of theirs commands a current, so their bounds hold whatever the limits
+# do. These start from a good, armed ride (the throttle released for 0.6 s) and then draw
+# plausible readings (a battery near its 36 V, a bank below its 54 V, currents inside the ACS712's
+# range), any lever positions and a rare drop or CRC failure: the controller drives, brakes and
+# regenerates in them, and its commands must stay within its limits all the while.
+PLAUSIBLE_BUS = st.integers(700, 1350)  # the ACS712 at 1024 counts for 0 A
+PLAUSIBLE_BATTERY = st.integers(1320, 1460)  # ~34 to 37.5 V through the divider
+PLAUSIBLE_BANK = st.integers(900, 1450)
+PLAUSIBLE_LEVER = st.integers(600, 3500)  # idle 662, full 3475: inside the valid band
+BRAKE_LEVER = st.one_of(st.just(662), PLAUSIBLE_LEVER)  # released half the time
+PLAUSIBLE_PERIOD = st.integers(1500, 65535)  # Hall periods from standstill to ~25 km/h
+ONE_IN_50 = st.integers(0, 49)
+ARMING = [Inputs(AdcFrame(k % 15, True, 1024, 1400, 1200, 1024),
+                 WheelFrame(k % 15, True, 65535, 0),
+                 RiderFrame((k // 5) % 15, True, 662, 662, False, 0) if k % 5 == 0 else None)
+          for k in range(300)]  # 0.6 s: safe_start_zero_s is 0.5 s
+
+
+@st.composite
+def armed_sequences(draw: st.DrawFn) -> list[Inputs]:
+    sequence = list(ARMING)
+    edges, period, since_edge_us = 0, 65535, 0
+    for k in range(len(ARMING), len(ARMING) + draw(st.integers(50, 400))):
+        adc = None if draw(ONE_IN_50) == 0 else AdcFrame(
+            k % 15, draw(ONE_IN_50) != 0, draw(PLAUSIBLE_BUS), draw(PLAUSIBLE_BATTERY),
+            draw(PLAUSIBLE_BANK), draw(PLAUSIBLE_BUS))
+        if draw(ONE_IN_20) == 0:
+            period = draw(PLAUSIBLE_PERIOD)  # the wheel speeds up or slows down
+        since_edge_us += 2000  # a 2 ms control period
+        edges = (edges + since_edge_us // period) & 0xFF
+        since_edge_us %= period
+        wheel = WheelFrame(k % 15, True, period, edges)
+        rider = None if k % 5 else RiderFrame((k // 5) % 15, True, draw(PLAUSIBLE_LEVER),
+                                              draw(BRAKE_LEVER), draw(BOOL), draw(KERS))
+        sequence.append(Inputs(adc, wheel, rider))
+    return sequence
+
+
+@settings(max_examples=30, deadline=None)
+@given(armed_sequences(), st.sampled_from(SPLIT_MODES))
+def test_an_armed_ride_on_any_levers_keeps_its_commands_within_the_limits(
+        sequence: list[Inputs], mode: str) -> None:
+    config = FirmwareConfig(split_mode=mode)
+    outputs = run(config, sequence)
+    assert outputs[len(ARMING) - 1].state != states.INIT  # the interlock cleared: armed
+    for out in outputs:
+        assert -config.max_regen_current_a <= out.motor_current_cmd_a <= config.max_drive_current_a
+        assert abs(out.supercap_current_cmd_a) <= config.dcdc_current_limit_a
+        if out.state == states.FAULT:
+            assert out.motor_current_cmd_a == 0.0
+    assert run(config, sequence) == outputs
