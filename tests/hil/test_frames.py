@@ -626,33 +626,72 @@ def test_a_pipe_closed_before_a_short_output_ends_it_quietly(log):
     assert err == "" and proc.returncode == 1
 
 
-def test_a_log_on_standard_input_or_a_pipe_reads_as_the_file_does(logs, tmp_path, capsys):
+@pytest.fixture(scope="module")
+def short_logs(tmp_path_factory):
+    """0.1 s rides' logs, by format: each of the 12 ways below decodes its log whole."""
+    found = {}
+    for fmt in ("candump", "asc", "blf"):
+        out = tmp_path_factory.mktemp("short") / fmt
+        assert main(["sil", "--duration", "0.1", "--bus-log", fmt, "--out", str(out),
+                     "--no-progress", "--no-plot"]) == 0
+        found[fmt] = next(out.glob("bus.*"))
+    return found
+
+
+# `regen-hil dbc frames NAME --stats` for each log given, with its standard input (fd 0) each
+# of: a pipe read as `-` and as /dev/stdin, and the log redirected (`< bus.log`) read as
+# /dev/stdin and /dev/fd/0: a process, as from a shell, for the 12 ways (one each was 13 s of
+# imports). Prints their (exit status, stdout lines, stderr) as JSON.
+STDIN_FORMS = """
+import contextlib, io, json, os, sys, threading
+from hil.cli import main
+done = []
+for path in sys.argv[1:]:
+    for name, piped in (("-", True), ("/dev/stdin", True), ("/dev/stdin", False),
+                        ("/dev/fd/0", False)):
+        writer = None
+        if piped:
+            read, write = os.pipe()
+            data = open(path, "rb").read()
+            writer = threading.Thread(target=lambda w=write: open(w, "wb").write(data))
+            writer.start()
+        else:
+            read = os.open(path, os.O_RDONLY)
+        os.dup2(read, 0)
+        os.close(read)
+        out, err = io.StringIO(), io.StringIO()
+        with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+            code = main(["dbc", "frames", name, "--stats"])
+        if writer is not None:
+            writer.join()
+        done.append([path, name, piped, code, out.getvalue().splitlines(), err.getvalue()])
+print(json.dumps(done))
+"""
+
+
+def test_a_log_on_standard_input_or_a_pipe_reads_as_the_file_does(short_logs, tmp_path,
+                                                                  capsys):
     """`head log | regen-hil dbc frames -`, `/dev/stdin` or a FIFO: the same lines as from the
     file, any of the three formats (told by its first bytes); a bad line named as
     <stdin>'s."""
+    import json
     import threading
 
-    for fmt, path in logs.items():
-        _, expected, _ = frames(capsys, path, "--stats")
-        for name in ("-", "/dev/stdin"):
-            done = subprocess.run([sys.executable, "-m", "hil", "dbc", "frames", name,
-                                   "--stats"], input=path.read_bytes(), capture_output=True,
-                                  timeout=120)
-            assert done.returncode == 0 and done.stdout.decode().splitlines() == expected, fmt
-        for name in ("/dev/stdin", "/dev/fd/0"):  # `< bus.log`: a file, but no name to read
-            with open(path, "rb") as redirected:
-                done = subprocess.run([sys.executable, "-m", "hil", "dbc", "frames", name,
-                                       "--stats"], stdin=redirected, capture_output=True,
-                                      timeout=120)
-            assert done.returncode == 0, (fmt, name, done.stderr)
-            assert done.stdout.decode().splitlines() == expected, (fmt, name)
-    _, expected, _ = frames(capsys, logs["candump"], "--errors")
+    done = subprocess.run([sys.executable, "-c", STDIN_FORMS, *map(str, short_logs.values())],
+                          capture_output=True, text=True, timeout=120)
+    assert done.returncode == 0, done.stderr
+    ways = json.loads(done.stdout)
+    assert len(ways) == 12
+    expected = {str(path): frames(capsys, path, "--stats")[1] for path in short_logs.values()}
+    for path, name, piped, code, lines, err in ways:
+        assert code == 0 and lines == expected[path], (path, name, piped, err)
+    log = short_logs["candump"]
     fifo = tmp_path / "fifo"
     os.mkfifo(fifo)
-    writer = threading.Thread(target=lambda: fifo.write_bytes(logs["candump"].read_bytes()))
+    writer = threading.Thread(target=lambda: fifo.write_bytes(log.read_bytes()))
     writer.start()
-    assert frames(capsys, fifo, "--start", "1")[:2] == frames(capsys, logs["candump"],
-                                                              "--start", "1")[:2]
+    assert frames(capsys, fifo, "--start", "0.05")[:2] == frames(capsys, log,
+                                                                 "--start", "0.05")[:2]
     writer.join(timeout=60)
     done = subprocess.run([sys.executable, "-m", "hil", "dbc", "frames", "-"],
                           input=b"(1.000000) can0 120#00\nnot a frame\n", capture_output=True,
