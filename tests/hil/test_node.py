@@ -169,21 +169,27 @@ def test_a_ctrl_c_the_kernel_hands_to_another_thread_stops_a_waiting_lockstep_pl
         bus.shutdown()
 
 
-def test_a_plant_node_whose_firmware_never_answers_says_so_in_one_line_and_its_report(tmp_path):
+def test_a_plant_node_whose_firmware_never_answers_says_so_in_one_line_and_its_report(
+        tmp_path, monkeypatch, capfd):
+    """The plant waits up to 10 s for each ESC_CMD (its default, which `node` keeps); here
+    up to 1 s, in this process (a 10 s wait in a process of its own was 10.8 s of the file)."""
+    import functools
+    import inspect
+
+    assert inspect.signature(loops.plant_lockstep).parameters["timeout_s"].default == 10.0
+    monkeypatch.setattr(loops, "plant_lockstep",
+                        functools.partial(loops.plant_lockstep, timeout_s=1.0))
     report = tmp_path / "plant.json"
     channel = private_channel("udp_multicast")  # nobody else on it
-    plant = subprocess.run(
-        [sys.executable, "-m", "hil", "node", "plant", "--channel", channel, "--duration", "2",
-         "--report", str(report), "--out", str(tmp_path)],
-        capture_output=True, text=True, timeout=120)
-    assert plant.returncode == 1
-    assert plant.stderr.splitlines() == [
-        "regen-hil: error: no ESC_CMD from the firmware within 10 s at step 0: nothing from a "
+    assert main(["node", "plant", "--channel", channel, "--duration", "2",
+                 "--report", str(report), "--out", str(tmp_path)]) == 1
+    assert capfd.readouterr().err.splitlines() == [
+        "regen-hil: error: no ESC_CMD from the firmware within 1 s at step 0: nothing from a "
         f"firmware was heard on udp_multicast channel {channel} (start `regen-hil node firmware "
         f"--interface udp_multicast --channel {channel} --mode lockstep` before the plant: in lock-step the "
         "plant sends each period's frames once)"]
     status = json.loads(report.read_text())["status"]
-    assert status == "failed: no ESC_CMD from the firmware within 10 s at step 0"
+    assert status == "failed: no ESC_CMD from the firmware within 1 s at step 0"
 
 
 def test_a_plant_waiting_for_a_start_nobody_sends_says_who_sends_it(monkeypatch, capfd):
