@@ -56,7 +56,8 @@ def gone(pid):
                               "sighup-terminal-closed"])
 def test_an_interrupted_two_process_run_keeps_what_it_recorded(tmp_path, sig, ctrl_c):
     out = tmp_path / "run"
-    proc = start("run", "--duration", "120", "--out", str(out), "--no-progress", ctrl_c=ctrl_c)
+    proc = start("run", "--duration", "120", "--out", str(out), "--no-progress", "--no-plot",
+                 ctrl_c=ctrl_c)
     wait_for(out / "bus.log", 200_000, proc)  # riding: the bus log is being written
     proc.send_signal(sig)
     printed, err = proc.communicate(timeout=60)
@@ -102,7 +103,7 @@ def test_an_interrupted_in_process_run_sums_up_the_part_ridden(tmp_path, command
     """Both nodes in the harness's process: the signal stops their loops between two steps,
     and their reports and the summary carry what the plant rode until then."""
     out = tmp_path / "run"
-    proc = start(*command, "--duration", "120", "--out", str(out), "--no-progress")
+    proc = start(*command, "--duration", "120", "--out", str(out), "--no-progress", "--no-plot")
     wait_for(out / "signals.csv", 60_000, proc)  # a few seconds into the ride
     proc.send_signal(sig)
     printed, err = proc.communicate(timeout=60)
@@ -122,11 +123,12 @@ def test_an_interrupted_in_process_run_sums_up_the_part_ridden(tmp_path, command
 
 
 def test_an_interrupted_replay_keeps_its_rows_and_says_so(tmp_path):
+    """A 4 s ride (2000 steps) replayed, stopped about 540 steps in (20 kB of replay.csv)."""
+    from hil.cli import main
+
     ride = tmp_path / "ride"
-    subprocess.run([sys.executable, "-m", "hil", "run", "--interface", "virtual", "--duration",
-                    "12", "--out", str(ride), "--no-progress",
-                    "--no-plot"], check=True, capture_output=True,
-                   timeout=300)
+    assert main(["run", "--interface", "virtual", "--duration", "4", "--out", str(ride),
+                 "--no-progress", "--no-plot"]) == 0
     out = tmp_path / "replay"
     proc = start("replay", str(ride / "bus.log"), "--interface", "udp_multicast", "--out",
                  str(out), "--no-progress", "--no-plot")
@@ -135,8 +137,8 @@ def test_an_interrupted_replay_keeps_its_rows_and_says_so(tmp_path):
     printed, err = proc.communicate(timeout=60)
     assert proc.returncode == 130, err
     summary = json.loads((out / "summary.json").read_text())
-    assert summary["status"] == "interrupted" and 0 < summary["steps"] < 6000
-    assert_says_how_far(summary, printed, 12, "to replay")
+    assert summary["status"] == "interrupted" and 0 < summary["steps"] < 2000
+    assert_says_how_far(summary, printed, 4, "to replay")
     assert summary["commands_differing"] == 0  # what was replayed before the stop still agrees
     assert len((out / "replay.csv").read_text().splitlines()) == summary["steps"] + 1  # header
     assert "pid" in summary["firmware_report"], summary.get("node_exits")
@@ -213,7 +215,7 @@ def test_a_node_killed_mid_run_is_named_at_once_and_the_summary_invents_no_count
     summary leaves the counts of the node without a report unknown (it said "5558 lost" for
     frames all in bus.log, or a 0.0 s ride for 3 s recorded)."""
     out = tmp_path / "run"
-    proc = start("run", "--duration", "120", "--out", str(out), "--no-progress")
+    proc = start("run", "--duration", "120", "--out", str(out), "--no-progress", "--no-plot")
     wait_for(out / "signals.csv", 30_000, proc)
     os.kill(node_pid(proc.pid, role), signal.SIGKILL)
     killed_at = time.time()
@@ -254,7 +256,7 @@ def test_the_nodes_of_a_harness_killed_outright_do_not_outlive_it(tmp_path):
     """SIGKILL to `run` itself (no handler runs): its plant stops on the broken pipe, and its
     firmware, idle in its own session and writing to no pipe, waited out its 60 s timeout."""
     out = tmp_path / "run"
-    proc = start("run", "--duration", "120", "--out", str(out), "--no-progress")
+    proc = start("run", "--duration", "120", "--out", str(out), "--no-progress", "--no-plot")
     wait_for(out / "signals.csv", 30_000, proc)
     nodes = [node_pid(proc.pid, role) for role in ("firmware", "plant")]
     proc.kill()
