@@ -703,9 +703,9 @@ def test_a_hangup_to_the_process_group_mid_sweep_prints_no_traceback(tmp_path):
     and says it was interrupted, but multiprocessing's resource tracker, which ignores Ctrl-C
     and SIGTERM but not SIGHUP, died of it and was relaunched (a warning and a KeyError
     traceback per lock on stderr)."""
-    out = tmp_path / "out"
-    proc = run_cli("sweep", "--scenario", SCENARIO, "--duration", "30", "--jobs", "2",
-                   "--vary", "plant.vehicle.rider_mass_kg=60,70,80,90", "--out", str(out),
+    out = tmp_path / "out"  # three waves of 6 s rides: two still to ride at the first row
+    proc = run_cli("sweep", "--scenario", SCENARIO, "--duration", "6", "--jobs", "2",
+                   "--vary", "plant.vehicle.rider_mass_kg=60,70,80,90,100,110", "--out", str(out),
                    "--no-progress", start_new_session=True)
     csv_path = out / "sweep.csv"
     deadline = time.monotonic() + 180
@@ -720,10 +720,12 @@ def test_a_hangup_to_the_process_group_mid_sweep_prints_no_traceback(tmp_path):
     assert summary["status"] == "interrupted" and summary["finished"] >= 1
 
 
-def test_a_long_check_says_how_far_it_is_and_counts_in_wall_s(tmp_path, capsys):
+def test_a_long_check_says_how_far_it_is_and_counts_in_wall_s(tmp_path, capsys, monkeypatch):
     """A sweep of many cases checked them all (about 5 ms each, 75 ms each before the DBC was
     parsed once) without a word: 10,000 cases were four silent minutes, and the summary's
-    wall_s left the check out."""
+    wall_s left the check out. Here "many" is 40, not CHECK_PROGRESS_FROM's 100 (two sweeps
+    of 100 cases were 9.6 s): still a line per 5 % of them, every other case."""
+    monkeypatch.setattr(sweep, "CHECK_PROGRESS_FROM", 40)
     out = tmp_path / "out"
     masses = ",".join(str(m) for m in range(40, 40 + sweep.CHECK_PROGRESS_FROM))
     assert main(["sweep", "--scenario", SCENARIO, "--duration", "0.002", "--jobs", "1",
