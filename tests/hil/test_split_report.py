@@ -10,7 +10,7 @@ from hil.split_report import format_table, split_report
 
 
 def test_split_report_rows_and_the_bank_cuts_rms_current() -> None:
-    report = split_report(6.0, modes=("passive", "soe_target"))
+    report = split_report(6.0, modes=("passive", "soe_target"), jobs=1)
     assert report.status == "completed"
     rows = report.rows
     assert [(r.case, r.coupling) for r in rows] == [
@@ -35,7 +35,7 @@ def test_split_report_rows_and_the_bank_cuts_rms_current() -> None:
 def test_a_vehicle_without_a_bank_gets_one_for_the_strategies() -> None:
     """m365-urban-nobank: the strategy rows ride with the bank switched on (they were the
     no-bank ride again, every step a fault for the DC/DC ones)."""
-    rows = split_report(6.0, "m365-urban-nobank", modes=("soe_target",)).rows
+    rows = split_report(6.0, "m365-urban-nobank", modes=("soe_target",), jobs=1).rows
     assert all(r.faults == 0 for r in rows)
     assert rows[1].rms_a < rows[0].rms_a
 
@@ -93,8 +93,9 @@ def test_set_seed_vehicle_and_out_ride_every_case_and_write_a_sweeps_files(tmp_p
 
     from hil.cli import main
 
-    quick = split_report(3.0, modes=("lowpass",), overrides=("firmware.lowpass_tau_s=0.5",))
-    slow = split_report(3.0, modes=("lowpass",))
+    quick = split_report(3.0, modes=("lowpass",), overrides=("firmware.lowpass_tau_s=0.5",),
+                         jobs=1)
+    slow = split_report(3.0, modes=("lowpass",), jobs=1)
     assert quick.rows[0] == slow.rows[0]  # no bank: the low-pass is not ridden
     assert quick.rows[1].rms_a != slow.rows[1].rms_a
     out = tmp_path / "out"
@@ -176,10 +177,11 @@ def test_the_help_example_rides_its_bank_set_in_the_bank_cases_only(tmp_path, ca
     argv = example[1:]
     argv[argv.index("--duration") + 1] = "2"
     argv[argv.index("--out") + 1] = str(tmp_path / "split")
-    assert main([*argv, "--no-progress"]) == 0, capsys.readouterr().err
+    assert main([*argv, "--jobs", "1", "--no-progress"]) == 0, capsys.readouterr().err
     rows = {r["strategy"]: r for r in
             json.loads((tmp_path / "split" / "summary.json").read_text())["rows"]}
-    plain = split_report(2.0, modes=("passive",))  # (lowpass_tau_s: the lowpass ride's alone)
+    # (lowpass_tau_s: the lowpass ride's alone)
+    plain = split_report(2.0, modes=("passive",), jobs=1)
     assert rows["no bank"]["battery_rms_a"] == plain.rows[0].rms_a  # the bank's set unread
     assert rows["passive"]["battery_rms_a"] != plain.rows[1].rms_a  # the larger bank ridden
 
@@ -194,7 +196,8 @@ def test_no_cut_is_given_against_a_no_bank_current_below_the_sensors_resolution(
     from hil.params import default_tree
 
     assert current_resolution_a(default_tree().firmware) == pytest.approx(3.0 / 66.0)
-    report = split_report(2.0, vehicle="m365", modes=("soe_target",), out_dir=tmp_path)
+    report = split_report(2.0, vehicle="m365", modes=("soe_target",), out_dir=tmp_path,
+                          jobs=1)
     base, bank = report.rows
     assert base.peak_a < 3.0 / 66.0 and base.rms_a < 3.0 / 66.0
     assert bank.rms_a > 3.0 / 66.0  # the bank case draws a current: a 0 % cut was wrong
@@ -213,7 +216,7 @@ def test_a_strategys_own_set_rides_in_the_cases_of_the_strategies_that_read_it()
     One that none of the report's strategies reads is refused, as a sweep refuses it."""
     from hil.errors import UserError
 
-    report = split_report(2.0, modes=("passive", "switched", "lowpass"),
+    report = split_report(2.0, modes=("passive", "switched", "lowpass"), jobs=1,
                           overrides=("firmware.dcdc_assist_threshold_a=1",))
     assert [r.case for r in report.rows] == ["no bank", "passive", "switched", "lowpass"]
     with pytest.raises(UserError, match=r"^--set firmware.lowpass_tau_s=1: firmware.lowpass_tau_"
