@@ -13,8 +13,8 @@ import pytest
 from hil import outdir, sweep
 from hil.cli import main
 
-SCENARIO = "m365-coast"  # 2 s standstill, then full throttle: 4 s rides move
-DURATION = "4"
+SCENARIO = "m365-coast"  # 2 s standstill, then full throttle: 3 s rides move
+DURATION = "3"
 VARY = "plant.vehicle.rider_mass_kg=60,80,100"
 ARGS = ["--scenario", SCENARIO, "--duration", DURATION, "--vary", VARY, "--jobs", "1",
         "--no-progress"]
@@ -126,11 +126,8 @@ def test_a_sweep_killed_outright_with_a_row_cut_short_is_resumed(tmp_path, whole
     out = killed_sweep(tmp_path)
     with (out / "sweep.csv").open("a") as f:  # as a kill mid-write leaves it
         f.write("1,80,12.5,0.0")
-    refused = subprocess.run([sys.executable, "-m", "hil", "sweep", *ARGS, "--out", str(out)],
-                             capture_output=True, text=True, timeout=120)
-    assert refused.returncode == 2 and refused.stderr.count("\n") == 1
-    assert f"`regen-hil sweep --resume {out}`" in refused.stderr  # the hint for this folder
-    capsys.readouterr()
+    # the hint for this folder (exit 2, one line)
+    assert f"`regen-hil sweep --resume {out}`" in refused([*ARGS, "--out", str(out)], capsys)
     assert main(["sweep", "--resume", str(out), "--no-progress"]) == 0
     assert assert_same_sweep(out, whole)["resumed"] == 1
     err = capsys.readouterr().err
