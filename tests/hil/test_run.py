@@ -34,6 +34,25 @@ def run_cli(*args):
                           timeout=600)
 
 
+@pytest.fixture
+def cli(capsys, monkeypatch):
+    """``cli(*args)``: `regen-hil ARGS` in this process (``hil.cli.main``), returned as run_cli
+    returns it (returncode, stdout, stderr): for what a command prints and exits with, where
+    its processes are not the point (a process of its own is 0.8 s of imports)."""
+    monkeypatch.setenv("COLUMNS", os.environ.get("COLUMNS", "80"))  # help wrapped as in a pipe
+
+    def run(*args):
+        capsys.readouterr()
+        try:
+            code = main(list(args))
+        except SystemExit as exc:  # argparse: --help, a usage error
+            code = exc.code
+        printed = capsys.readouterr()
+        return subprocess.CompletedProcess(list(args), code, printed.out, printed.err)
+
+    return run
+
+
 def read_summary(out):
     return json.loads((out / "summary.json").read_text())
 
@@ -57,7 +76,7 @@ def udp_run(tmp_path_factory):
     """The README's main job: `regen-hil run` with its defaults, over the default scenario's
     first 40 s (DEFAULT_PART)."""
     out = tmp_path_factory.mktemp("udp") / "run"
-    result = run_cli("run", "--out", str(out), *DEFAULT_PART)
+    result = run_cli("run", "--out", str(out), *DEFAULT_PART, "--no-plot")  # (no test reads it)
     assert result.returncode == 0, result.stderr
     return out
 
@@ -65,7 +84,7 @@ def udp_run(tmp_path_factory):
 @pytest.fixture(scope="module")
 def sil_full(tmp_path_factory):
     out = tmp_path_factory.mktemp("silfull") / "run"
-    assert main(["sil", "--out", str(out), *DEFAULT_PART, "--bus-log"]) == 0
+    assert main(["sil", "--out", str(out), *DEFAULT_PART, "--bus-log", "--no-plot"]) == 0
     return out
 
 
@@ -217,9 +236,9 @@ def test_a_realtime_summary_counts_the_firmware_steps_that_found_frames_queued(s
     (["run", "--scenario", "ev-throttle-brake"], "only 'scooter' layouts ride over CAN"),
     (["sil", "--scenario", "ev-throttle-brake", "--record-hz", "1000"], "--record-hz 1000"),
 ])
-def test_bad_input_exits_2_with_one_line_and_no_output(tmp_path, args, fragment):
+def test_bad_input_exits_2_with_one_line_and_no_output(tmp_path, cli, args, fragment):
     out = tmp_path / "out"
-    result = run_cli(*args, "--out", str(out), "--no-progress")
+    result = cli(*args, "--out", str(out), "--no-progress")
     assert result.returncode == 2
     lines = result.stderr.strip().splitlines()
     assert len(lines) == 1 and fragment in lines[0]
@@ -246,17 +265,17 @@ def test_a_node_given_an_unknown_interface_lists_only_those_a_node_takes(capsys)
         "regen-hil: error: unknown interface 'kvaser': choose one of udp_multicast, socketcan"]
 
 
-def test_malformed_scenario_file_exits_2_naming_its_line(tmp_path):
+def test_malformed_scenario_file_exits_2_naming_its_line(tmp_path, cli):
     bad = tmp_path / "bad.toml"
     bad.write_text('name = "bad"\nprofile = "m365-urban"\nseed = [1,\n')
     out = tmp_path / "out"
-    result = run_cli("run", "--scenario", str(bad), "--out", str(out))
+    result = cli("run", "--scenario", str(bad), "--out", str(out))
     assert result.returncode == 2
     assert f"{bad}:" in result.stderr and "malformed TOML" in result.stderr
     assert not out.exists()
 
 
-def test_help_of_every_subcommand_says_what_it_writes():
+def test_help_of_every_subcommand_says_what_it_writes(cli):
     def commands(parser, prefix=()):
         """Every leaf subcommand, from argparse itself, so none can be left out."""
         subs = [a for a in parser._actions if isinstance(a, argparse._SubParsersAction)]
@@ -267,21 +286,21 @@ def test_help_of_every_subcommand_says_what_it_writes():
     found = list(commands(build_parser()))
     assert {("run",), ("compare",), ("dbc", "check"), ("dbc", "c-header")} <= set(found)
     for args in found:
-        result = run_cli(*args, "--help")
+        result = cli(*args, "--help")
         assert result.returncode == 0, args
         assert "usage: regen-hil" in result.stdout
         assert f"`regen-hil {' '.join(args)}" in README.read_text(encoding="utf-8"), args
-    assert "bus.log" in run_cli("run", "--help").stdout
-    replay_help = run_cli("replay", "--help").stdout
+    assert "bus.log" in cli("run", "--help").stdout
+    replay_help = cli("replay", "--help").stdout
     assert "replay.csv" in replay_help and "bus_current_counts | bus_current_a" in replay_help
-    assert "sweep.csv" in run_cli("sweep", "--help").stdout
-    assert "compare.png" in run_cli("compare", "--help").stdout
+    assert "sweep.csv" in cli("sweep", "--help").stdout
+    assert "compare.png" in cli("compare", "--help").stdout
 
 
-def test_params_lists_every_parameter_with_unit_and_meaning():
+def test_params_lists_every_parameter_with_unit_and_meaning(cli):
     from hil.scenario import refused_as_is
 
-    result = run_cli("params", "m365", "--all")
+    result = cli("params", "m365", "--all")
     assert result.returncode == 0, result.stderr
     header, *lines = result.stdout.splitlines()
     tree = load_vehicle("m365")[1]
@@ -304,7 +323,7 @@ def test_params_lists_every_parameter_with_unit_and_meaning():
         why = refused_as_is(tree, name)
         assert unit == p.unit and meaning == (p.doc if why is None else f"refused: {why}"), name
         assert unit and meaning, name
-    default = run_cli("params", "m365").stdout.splitlines()
+    default = cli("params", "m365").stdout.splitlines()
     assert default[0].endswith(f"; {len(refused)} more refused as it stands (--all lists them)")
     assert default[1:] == lines[:len(read)]
     by_name = {row[0]: row[1:] for row in rows}
@@ -314,10 +333,10 @@ def test_params_lists_every_parameter_with_unit_and_meaning():
     assert by_name["firmware.kers_level"][0] == "'medium'"
 
 
-def test_params_of_a_study_vehicle_lists_what_its_rides_read():
+def test_params_of_a_study_vehicle_lists_what_its_rides_read(cli):
     """`params ev-speed-pi` listed the scooter firmware's 130 parameters, each refused by
     --set on that car."""
-    names = [line.split()[0] for line in run_cli("params", "ev-speed-pi").stdout.splitlines()[1:]]
+    names = [line.split()[0] for line in cli("params", "ev-speed-pi").stdout.splitlines()[1:]]
     assert not [n for n in names if n.startswith(("firmware.", "plant.bank.", "plant.motor."))]
     # read on a profile ride only (the PI speed loop), and on every ride
     assert {"plant.study.speed_kp_nm_per_mps", "plant.friction_brake.theta_radps",
@@ -325,29 +344,29 @@ def test_params_of_a_study_vehicle_lists_what_its_rides_read():
     assert "plant.study.target_slip" not in names  # only with study.brake_slip_control = true
 
 
-def test_params_of_the_hev_lists_no_speed_loop_gain_it_never_reads():
+def test_params_of_the_hev_lists_no_speed_loop_gain_it_never_reads(cli):
     """`params hev-brake` listed the EV speed loop's gains, which only a profile ride reads and
     the HEV (slip control) rides no profile: --set refused them on every ride it allows."""
-    names = [line.split()[0] for line in run_cli("params", "hev-brake").stdout.splitlines()[1:]]
+    names = [line.split()[0] for line in cli("params", "hev-brake").stdout.splitlines()[1:]]
     assert "plant.study.target_slip" in names
     assert not [n for n in names if n.startswith("plant.study.speed_k")]
-    refused = [line for line in run_cli("params", "hev-brake", "--all").stdout.splitlines()
+    refused = [line for line in cli("params", "hev-brake", "--all").stdout.splitlines()
                if line.startswith("plant.study.speed_kp_nm_per_mps ")]
     assert len(refused) == 1 and "this vehicle rides no profile" in refused[0]
 
 
-def test_params_takes_the_vehicle_as_option_too():
+def test_params_takes_the_vehicle_as_option_too(cli):
     """Every other command takes --vehicle; `params --vehicle X` was "unrecognized"."""
-    by_option = run_cli("params", "--vehicle", "ev-speed-pi")
+    by_option = cli("params", "--vehicle", "ev-speed-pi")
     assert by_option.returncode == 0, by_option.stderr
-    assert by_option.stdout == run_cli("params", "ev-speed-pi").stdout
-    both = run_cli("params", "m365", "--vehicle", "ev-speed-pi")
+    assert by_option.stdout == cli("params", "ev-speed-pi").stdout
+    both = cli("params", "m365", "--vehicle", "ev-speed-pi")
     assert both.returncode == 2 and both.stderr.splitlines() == [
         "regen-hil: error: params: vehicle given twice, m365 and --vehicle ev-speed-pi; give one"]
 
 
-def test_dbc_check_prints_the_load_and_passes():
-    result = run_cli("dbc", "check")
+def test_dbc_check_prints_the_load_and_passes(cli):
+    result = cli("dbc", "check")
     assert result.returncode == 0, result.stdout
     assert "total" in result.stdout and "ok:" in result.stdout
 
@@ -411,19 +430,19 @@ def test_can_utils_reads_the_candump_log(udp_run, tmp_path):
     assert max(abs(r - (t - stamps[0])) for r, t in zip(rows, stamps)) < 2e-6
 
 
-def test_a_ride_that_never_clears_the_throttle_interlock_says_so(tmp_path):
+def test_a_ride_that_never_clears_the_throttle_interlock_says_so(tmp_path, cli):
     # open-loop phases hold the throttle open from power-up (a profile's rider lets go of it
     # while the firmware waits in INIT)
     (tmp_path / "go.toml").write_text('name = "go"\n[[phase]]\nduration_s = 10\n'
                                       'throttle = 0.5\n')
     out = tmp_path / "out"
-    result = run_cli("sil", "--scenario", str(tmp_path / "go.toml"), "--out", str(out),
+    result = cli("sil", "--scenario", str(tmp_path / "go.toml"), "--out", str(out),
                      "--no-progress", "--no-plot")
     assert result.returncode == 0, result.stderr
     assert "throttle interlock" in result.stdout and "standstill" in result.stdout
     assert read_summary(out)["interlock_s"] == pytest.approx(10.0, abs=0.1)
     ok = tmp_path / "ok"
-    result = run_cli("sil", "--duration", "5", "--out", str(ok), "--no-progress", "--no-plot")
+    result = cli("sil", "--duration", "5", "--out", str(ok), "--no-progress", "--no-plot")
     assert result.returncode == 0 and "interlock" not in result.stdout
     assert read_summary(ok)["interlock_s"] < 1.0
 
@@ -452,13 +471,22 @@ def test_the_two_process_bus_log_replays_into_the_firmware_bit_for_bit(udp_run, 
     """`regen-hil replay` feeds the recorded plant frames to the firmware core: a lock-step
     run's log gives back every recorded ESC_CMD byte for byte; a changed firmware does not."""
     same, changed = tmp_path / "same", tmp_path / "changed"
-    assert main(["replay", str(udp_run / "bus.log"), "--duration", "8", "--check",
+    # The log's first 9 s, beside the run's summary.json: a replay reads (and checks) every
+    # line of its recording before its first step; the whole 40 s log was over half the time
+    # of an 8 s replay.
+    run = tmp_path / "run"
+    run.mkdir()
+    (run / "summary.json").write_bytes((udp_run / "summary.json").read_bytes())
+    start = read_summary(udp_run)["bus_log_start_s"]
+    with (udp_run / "bus.log").open() as log, (run / "bus.log").open("w") as part:
+        part.writelines(line for line in log if float(line[1:line.index(")")]) < start + 9.0)
+    assert main(["replay", str(run / "bus.log"), "--duration", "8", "--check",
                  "--out", str(same), "--no-progress", "--no-plot"]) == 0
     s = read_summary(same)
     assert s["steps"] == 4000 and s["commands_compared"] == 4000
     assert s["commands_byte_identical"] == 4000 and s["link"]["crc_errors"] == 0
     assert len(decode_log(same / "bus.log")) > 8000  # the replayed session, decodable
-    assert main(["replay", str(udp_run / "bus.log"), "--duration", "8", "--check",
+    assert main(["replay", str(run / "bus.log"), "--duration", "8", "--check",
                  "--set", "firmware.max_drive_current_a=20", "--out", str(changed),
                  "--no-progress", "--no-plot"]) == 1
     c = read_summary(changed)
@@ -473,8 +501,9 @@ def test_a_run_started_in_a_folder_holding_dbc_and_plant_folders_uses_the_projec
     for name in ("dbc", "plant", "firmware"):
         (tmp_path / name).mkdir()
         (tmp_path / name / "notes.txt").write_text("not the project's\n")
-    result = subprocess.run([sys.executable, "-P", "-m", "hil", "run", "--out", "ride", *SHORT],
-                            cwd=tmp_path, capture_output=True, text=True, timeout=600)
+    # The nodes import the packages as they start: two seconds of ride show it as twelve did.
+    result = subprocess.run([sys.executable, "-P", "-m", "hil", "run", "--out", "ride",
+                             "--duration", "2", "--no-progress", "--no-plot"], cwd=tmp_path, capture_output=True, text=True, timeout=600)
     assert result.returncode == 0, result.stderr
     assert read_summary(tmp_path / "ride")["status"] == "completed"
 
