@@ -89,10 +89,17 @@ def test_constant_voltage_battery_and_the_study_envelope(tree):
 COAST_ON_S, COAST_OFF_S = 25.0, 40.0
 
 
-def test_coasting_with_regen_stops_sooner_and_ends_with_more_soc(sil, tmp_path):
-    on_path = coast_file(tmp_path, True, duration=COAST_ON_S)
+@pytest.fixture(scope="module")
+def coast_regen(sil, tmp_path_factory):
+    """(scenario path, ride): the COAST_ON_S coast with regen on the CAN path, ridden once for
+    the three tests that read it (each rode its own)."""
+    path = coast_file(tmp_path_factory.mktemp("coast"), True, duration=COAST_ON_S)
+    return path, sil(path, duration_s=None, record_hz=20)
+
+
+def test_coasting_with_regen_stops_sooner_and_ends_with_more_soc(sil, tmp_path, coast_regen):
+    on_path, on = coast_regen
     off_path = coast_file(tmp_path, False, duration=COAST_OFF_S)
-    on = sil(on_path, duration_s=None, record_hz=20)
     off = sil(off_path, duration_s=None, record_hz=20)
     for run in (on, off):
         assert run.summary["status"] == "completed" and run.summary["faults"] == 0
@@ -129,8 +136,14 @@ brake = {pedal}
 """
 
 
+#: Brake ride lengths: the study's equations put the kart at rest after 14.0 s (25 % pedal) and
+#: 8.3 s (full pedal); each ride lasts about three seconds more (one that does not stop in time
+#: has no stop time, and the test fails).
+BRAKE_S = {0.25: 17.0, 1.0: 11.0}
+
+
 @pytest.mark.parametrize("pedal", [0.25, 1.0])
-def test_the_brake_pedal_adds_friction_to_the_coast_regen(sil, tmp_path, pedal):
+def test_the_brake_pedal_adds_friction_to_the_coast_regen(sil, tmp_path, coast_regen, pedal):
     """The study's pedal is a friction brake on top of the -0.5 T_max(w) that a released
     throttle regenerates: the CAN path stops sooner than coasting, keeps the coast law's
     torque while braking, and agrees with the study's own equations (the firmware arms
@@ -140,11 +153,11 @@ def test_the_brake_pedal_adds_friction_to_the_coast_regen(sil, tmp_path, pedal):
     from hil.studies import gokart
 
     path = tmp_path / f"brake-{pedal}.toml"
-    path.write_text(BRAKE.format(pedal=pedal, duration=COAST_ON_S))
+    path.write_text(BRAKE.format(pedal=pedal, duration=BRAKE_S[pedal]))
     run = sil(str(path), duration_s=None, record_hz=20)
     assert run.summary["status"] == "completed" and run.summary["faults"] == 0
     assert run.summary["energy_balance_error_pct"] <= 0.1
-    coast = sil(coast_file(tmp_path, True, duration=COAST_ON_S), duration_s=None, record_hz=20)
+    _, coast = coast_regen
     t_brake = stop_time(run.signals)
     assert t_brake < stop_time(coast.signals)
     study = gokart.run_scenario(load_scenario(str(path), (), None, None))
