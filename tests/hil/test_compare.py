@@ -15,6 +15,25 @@ def cli(*args):
                           timeout=300)
 
 
+@pytest.fixture
+def here(capsys):
+    """``here(*args)``: `regen-hil ARGS` in this process (``hil.cli.main``), returned as ``cli``
+    returns it (returncode, stdout, stderr); a process of its own is 0.8 s of imports, and what
+    compare prints and writes is the same (test_a_stronger_regen_limit_... runs the command)."""
+    from hil.cli import main
+
+    def run(*args):
+        capsys.readouterr()
+        try:
+            code = main(list(args))
+        except SystemExit as exc:  # argparse's usage errors
+            code = exc.code
+        printed = capsys.readouterr()
+        return subprocess.CompletedProcess(list(args), code, printed.out, printed.err)
+
+    return run
+
+
 @pytest.fixture(scope="module")
 def rides(tmp_path_factory):
     """Two real `sil` rides (in this process: the folders are what compare reads) of the default
@@ -47,8 +66,8 @@ def test_a_stronger_regen_limit_shows_as_more_energy_recovered(rides, tmp_path):
     assert (out / "compare.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
 
-def test_a_ride_compared_with_itself_changes_nothing(rides, tmp_path):
-    done = cli("compare", str(rides / "a"), str(rides / "a"), "--out", str(tmp_path / "cmp"))
+def test_a_ride_compared_with_itself_changes_nothing(rides, tmp_path, here):
+    done = here("compare", str(rides / "a"), str(rides / "a"), "--out", str(tmp_path / "cmp"))
     assert done.returncode == 0, done.stderr
     result = json.loads((tmp_path / "cmp" / "compare.json").read_text())
     rows = result["rows"]
@@ -59,7 +78,7 @@ def test_a_ride_compared_with_itself_changes_nothing(rides, tmp_path):
     import shutil
 
     shutil.copytree(rides / "a", tmp_path / "copy")  # another folder of the same ride: no note
-    done = cli("compare", str(rides / "a"), str(tmp_path / "copy"), "--out",
+    done = here("compare", str(rides / "a"), str(tmp_path / "copy"), "--out",
                str(tmp_path / "cmp2"))
     assert done.returncode == 0 and "same folder" not in done.stdout, done.stdout
 
@@ -87,64 +106,65 @@ def test_figures_one_ride_lacks_are_shown_without_a_change():
      "not the summary of a ride (a split-report's)"),
     ('{"status": "completed", "recording": "bus.log"}\n', "not the summary of a ride (a replay's)"),
 ])
-def test_a_bad_run_folder_is_one_line_and_writes_nothing(rides, tmp_path, summary, message):
+def test_a_bad_run_folder_is_one_line_and_writes_nothing(rides, tmp_path, here, summary, message):
     bad = tmp_path / "bad"
     bad.mkdir()
     if summary is not None:
         (bad / "summary.json").write_text(summary)
     out = tmp_path / "cmp"
-    done = cli("compare", str(rides / "a"), str(bad), "--out", str(out))
+    done = here("compare", str(rides / "a"), str(bad), "--out", str(out))
     assert done.returncode == 2
     assert done.stderr.count("\n") == 1 and message in done.stderr, done.stderr
     assert str(bad) in done.stderr and not out.exists()
 
 
-def test_a_run_stopped_before_its_first_row_compares_its_figures_without_a_plot(rides, tmp_path):
+def test_a_run_stopped_before_its_first_row_compares_its_figures_without_a_plot(rides, tmp_path,
+                                                                               here):
     stopped = tmp_path / "stopped"
     stopped.mkdir()
     summary = json.loads((rides / "a" / "summary.json").read_text())
     (stopped / "summary.json").write_text(json.dumps({**summary, "status": "interrupted"}))
     (stopped / "signals.csv").write_text("")  # killed before the header
-    done = cli("compare", str(rides / "a"), str(stopped), "--out", str(tmp_path / "cmp"))
+    done = here("compare", str(rides / "a"), str(stopped), "--out", str(tmp_path / "cmp"))
     assert done.returncode == 0, done.stderr
     result = json.loads((tmp_path / "cmp" / "compare.json").read_text())
     assert result["plot"] is None and not (tmp_path / "cmp" / "compare.png").exists()
     assert "interrupted" in result["b"]["ride"]
 
 
-def test_a_last_row_cut_short_is_left_out_of_the_plot(rides, tmp_path):
+def test_a_last_row_cut_short_is_left_out_of_the_plot(rides, tmp_path, here):
     cut = tmp_path / "cut"
     cut.mkdir()
     (cut / "summary.json").write_text((rides / "b" / "summary.json").read_text())
     lines = (rides / "b" / "signals.csv").read_text().splitlines()
     (cut / "signals.csv").write_text("\n".join(lines + [lines[-1][:7]]) + "\n")
-    done = cli("compare", str(rides / "a"), str(cut), "--out", str(tmp_path / "cmp"))
+    done = here("compare", str(rides / "a"), str(cut), "--out", str(tmp_path / "cmp"))
     assert done.returncode == 0, done.stderr
     assert "not written" not in done.stdout and (tmp_path / "cmp" / "compare.png").is_file()
 
 
-def test_a_signals_file_that_is_not_text_is_one_line(rides, tmp_path):
+def test_a_signals_file_that_is_not_text_is_one_line(rides, tmp_path, here):
     bad = tmp_path / "bad"
     bad.mkdir()
     (bad / "summary.json").write_text((rides / "a" / "summary.json").read_text())
     (bad / "signals.csv").write_bytes(b"t_s,speed_mps\n\xff\xfe\x00\n")
-    done = cli("compare", str(rides / "a"), str(bad), "--out", str(tmp_path / "cmp"))
+    done = here("compare", str(rides / "a"), str(bad), "--out", str(tmp_path / "cmp"))
     assert done.returncode == 2 and done.stderr.count("\n") == 1
     assert f"{bad / 'signals.csv'}:2: cannot read: not UTF-8 text (byte 0xff)" in done.stderr
     assert not (tmp_path / "cmp").exists()
 
 
-def test_a_missing_folder_is_named(tmp_path):
-    done = cli("compare", str(tmp_path / "nope"), str(tmp_path / "nope2"))
+def test_a_missing_folder_is_named(tmp_path, here):
+    done = here("compare", str(tmp_path / "nope"), str(tmp_path / "nope2"))
     assert done.returncode == 2 and done.stderr.strip() == (
         f"regen-hil: error: no such run folder: {tmp_path / 'nope'}")
 
 
-def test_a_file_given_as_a_run_folder_is_named_as_a_file(rides, tmp_path):
+def test_a_file_given_as_a_run_folder_is_named_as_a_file(rides, tmp_path, here):
     """A run's summary.json (or signals.csv) in the folder's place was "no such run folder",
     as if it did not exist."""
     given = rides / "b" / "summary.json"
-    done = cli("compare", str(rides / "a"), str(given), "--out", str(tmp_path / "cmp"))
+    done = here("compare", str(rides / "a"), str(given), "--out", str(tmp_path / "cmp"))
     assert done.returncode == 2 and done.stderr.strip() == (
         f"regen-hil: error: {given}: is a file, not a run folder: give the folder run or sil "
         f"wrote ({rides / 'b'}?)")
