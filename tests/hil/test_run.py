@@ -503,7 +503,8 @@ def test_a_run_started_in_a_folder_holding_dbc_and_plant_folders_uses_the_projec
         (tmp_path / name / "notes.txt").write_text("not the project's\n")
     # The nodes import the packages as they start: two seconds of ride show it as twelve did.
     result = subprocess.run([sys.executable, "-P", "-m", "hil", "run", "--out", "ride",
-                             "--duration", "2", "--no-progress", "--no-plot"], cwd=tmp_path, capture_output=True, text=True, timeout=600)
+                             "--duration", "2", "--no-progress", "--no-plot"], cwd=tmp_path,
+                            capture_output=True, text=True, timeout=600)
     assert result.returncode == 0, result.stderr
     assert read_summary(tmp_path / "ride")["status"] == "completed"
 
