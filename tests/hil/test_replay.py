@@ -100,8 +100,8 @@ def test_a_replay_png_that_cannot_be_written_is_said_in_the_summary_and_the_prin
 
     monkeypatch.setattr("hil.replay.write_plot", full)
     out = tmp_path / "replay"
-    assert main(["replay", str(sil_ride / "signals.csv"), "--out", str(out),
-                 "--no-progress"]) == 0
+    assert main(["replay", str(sil_ride / "signals.csv"), "--duration", "2", "--out", str(out),
+                 "--no-progress"]) == 0  # (2 s of the 20 s: the plot is tried all the same)
     note = f"replay.png not written: {out / 'replay.png'}: No space left on device"
     s = summary(out)
     assert s["status"] == "completed" and s["notes"] == [note]
@@ -477,7 +477,9 @@ def test_a_target_speed_runs_signals_csv_replays_with_its_speed_target(tmp_path)
     the run's summary.json) it went out as SPEED_TARGET frames, and the replay sends it too.
     Without it the firmware's speed loop has nothing to track and the commands differ widely."""
     ride = tmp_path / "ride"
-    assert main(["sil", "--scenario", "m365-target-speed", "--duration", "12", "--out",
+    # 6 s: the speed loop's first climb, from 3 s; the figures are 12 s's (1.11 A with the
+    # target, 29.0 A without, from 3.02 s)
+    assert main(["sil", "--scenario", "m365-target-speed", "--duration", "6", "--out",
                  str(ride), "--no-progress", "--no-plot"]) == 0
     out, plain = tmp_path / "replay", tmp_path / "plain"
     assert main(["replay", str(ride / "signals.csv"), "--out", str(out), "--no-progress",
