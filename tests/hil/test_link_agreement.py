@@ -302,7 +302,7 @@ def _run_beside_a_stray_wheel_speed_sender(tmp_path, extended):
     sender = threading.Thread(target=send_stray, daemon=True)
     sender.start()
     try:
-        code = main(["run", "--interface", "virtual", "--channel", channel, "--duration", "2",
+        code = main(["run", "--interface", "virtual", "--channel", channel, "--duration", "1",
                      "--no-progress", "--no-plot", "--out", str(tmp_path / "run")])
     finally:
         stop.set()
