@@ -35,7 +35,8 @@ def seeded(tmp_path_factory, phase_scenario):
     scenario = phase_scenario(tmp, "full-battery-brake", PHASES, SETTINGS)
     ride = ["--scenario", str(scenario), "--no-progress"]
     for seed in (2, 3):
-        assert main(["sil", "--seed", str(seed), "--out", str(tmp / f"sil{seed}"), *ride]) == 0
+        assert main(["sil", "--seed", str(seed), "--out", str(tmp / f"sil{seed}"), *ride,
+                     "--no-plot"]) == 0  # (no test reads a run.png; sweep takes no --no-plot)
     return tmp, ride
 
 
@@ -44,7 +45,7 @@ def seeded_run(seeded, udp_multicast_channel):
     """The seed-3 ride as two node processes over udp_multicast (skipped without multicast)."""
     tmp, ride = seeded
     result = subprocess.run([sys.executable, "-m", "hil", "run", "--seed", "3",
-                             "--out", str(tmp / "run3"), *ride],
+                             "--out", str(tmp / "run3"), *ride, "--no-plot"],
                             capture_output=True, text=True, timeout=600)
     assert result.returncode == 0, result.stderr
     return tmp, ride
