@@ -22,7 +22,8 @@ from hil.scenario import load_vehicle
 
 DB = cantools.database.load_file(str(C.DBC_PATH), strict=True)
 README = Path(__file__).resolve().parents[2] / "README.md"
-SHORT = ["--duration", "12", "--no-progress"]
+# A start, the pull-away (3 s to 7 s) and a second at 4.17 m/s (12 s rode five more of it).
+SHORT = ["--duration", "8", "--no-progress"]
 # The default scenario's first 40 s: a start, a brake from 22 s to a stop and a start again (its
 # first cruise engages only at 44.98 s); the whole 170 s took two minutes of the suite's ten on
 # two cores.
@@ -161,7 +162,7 @@ def test_sil_logs_the_frames_the_two_process_run_put_on_the_bus(sil_full, udp_ru
 
 def test_virtual_interface_runs_both_nodes_in_one_process(tmp_path, sil_run):
     out = tmp_path / "virtual"
-    assert main(["run", "--interface", "virtual", "--out", str(out), *SHORT]) == 0
+    assert main(["run", "--interface", "virtual", "--out", str(out), *SHORT, "--no-plot"]) == 0
     s = read_summary(out)
     assert s["processes"]["plant"] == s["processes"]["firmware"]
     assert s["frames_lost"] == 0
