@@ -116,6 +116,16 @@ class Codec:
         self._raw_zero = {name: {s.name: s.offset for s in m.signals}
                           for name, m in self.messages.items()}
         self._e2e_keys = {name: (f"{name}_CRC", f"{name}_Counter") for name in self.messages}
+        # What ``encode`` reads of a signal, in one look-up per signal: (minimum, maximum,
+        # the value sent for a NaN).
+        self._bounds = {name: {key: (low, high, self._raw_zero[name][key])
+                               for key, (low, high) in self._limits[name].items()}
+                        for name in self.messages}
+        # What ``decode`` checks of a frame id, in one look-up: (name, payload length,
+        # extended, FD, the counter signal's name).
+        self._frames = {m.frame_id: (m.name, m.length, bool(m.is_extended_frame),
+                                     bool(m.is_fd), self._e2e_keys[m.name][1])
+                        for m in self.db.messages}
         # Each message's signals as integer fields (``packing``), None where cantools packs
         # them (a multiplexed or float signal: a user's DBC, ``--dbc``).
         self._layouts = {name: packing.layout_of(m) for name, m in self.messages.items()}
@@ -164,15 +174,15 @@ class Codec:
         """(frame id, payload) for message ``name``, signals clamped to their DBC range and a
         NaN sent as raw 0 (as the C encoders do)."""
         message = self.messages[name]
-        limits = self._limits[name]
+        bounds = self._bounds[name]
         crc_key, counter_key = self._e2e_keys[name]
         counter %= e2e.COUNTER_MODULO
         values: dict[str, Any] = {crc_key: 0, counter_key: counter}
         for key, value in signals.items():
+            low, high, raw_zero = bounds[key]
             if value != value:  # NaN
-                values[key] = self._raw_zero[name][key]
+                values[key] = raw_zero
                 continue
-            low, high = limits[key]
             if low is not None and value < low:
                 value = low
             if high is not None and value > high:
@@ -182,17 +192,21 @@ class Codec:
         data = layout.encode(values) if layout is not None else None
         if data is None:  # not laid out, or what cantools refuses: its error
             data = bytearray(message.encode(values, scaling=True, strict=False))  # clamped above
-        e2e.protect(message.frame_id, data, counter)
-        return message.frame_id, bytes(data)
+        frame_id = message.frame_id
+        e2e.protect(frame_id, data, counter)
+        return frame_id, bytes(data)
 
     def decode_signals(self, frame_id: int, data: bytes) -> tuple[str, dict[str, Any], bool]:
         """(name, physical signal values, CRC ok) of a frame; KeyError for an unknown id."""
         name = self.names[frame_id]
+        return name, self._values(name, data), e2e.check(frame_id, data)
+
+    def _values(self, name: str, data: bytes) -> dict[str, Any]:
+        """The physical signal values of a payload of message ``name``."""
         layout = self._layouts[name]
         if layout is not None and len(data) == layout.length:
-            return name, layout.decode(data), e2e.check(frame_id, data)
-        values = self.messages[name].decode(data, decode_choices=False, scaling=True)
-        return name, dict(values), e2e.check(frame_id, data)
+            return layout.decode(data)
+        return dict(self.messages[name].decode(data, decode_choices=False, scaling=True))
 
     def frame_of(self, msg: can.Message) -> Optional[tuple[int, bytes]]:
         """(frame id, payload) of a python-can message that is one of this DBC's frames: a data
@@ -235,36 +249,15 @@ class Codec:
         or an id with the other 11/29-bit or classic/FD format than the DBC's (``extended``,
         ``fd``: the frame's flags; a transport that drops them passes only 11-bit classic
         frames here, or uses ``frame_of``)."""
-        name = self.names.get(frame_id)
-        if name is None or len(data) != self.messages[name].length:
+        known = self._frames.get(frame_id)
+        if known is None:
             return None
-        message = self.messages[name]
-        if extended != bool(message.is_extended_frame) or fd != bool(message.is_fd):
+        name, length, is_extended, is_fd, counter_key = known
+        if len(data) != length or extended != is_extended or fd != is_fd:
             return None
-        _, v, ok = self.decode_signals(frame_id, data)
-        counter = int(v[self._e2e_keys[name][1]])
-        if name == SENSOR_ADC:
-            return AdcFrame(counter, ok, int(v["BusCurrentRaw"]), int(v["BatteryVoltageRaw"]),
-                            int(v["SupercapVoltageRaw"]), int(v["SupercapCurrentRaw"]))
-        if name == WHEEL_SPEED:
-            return WheelFrame(counter, ok, int(v["HallPeriod"]), int(v["HallEdges"]))
-        if name == RIDER_INPUT:
-            return RiderFrame(counter, ok, int(v["ThrottleRaw"]), int(v["BrakeRaw"]),
-                              bool(v["CruiseButton"]), int(v["KersLevel"]))
-        if name == SPEED_TARGET:
-            return TargetFrame(counter, ok, float(v["TargetSpeed"]), bool(v["TargetEnable"]))
-        if name == ESC_CMD:
-            return EscCmd(counter, ok, float(v["MotorCurrentCmd"]), bool(v["SupercapSwitch"]),
-                          float(v["SupercapCurrentCmd"]), bool(v["BrakeLight"]))
-        if name == FW_STATUS:
-            return FwStatus(counter, ok, int(v["State"]), int(v["FaultBits"]),
-                            int(v["LastFaultCode"]), float(v["SpeedEstimate"]),
-                            float(v["SocEstimate"]), float(v["BankSoe"]))
-        modes = {code: name for name, code in MODES.items()}
-        outcome = int(v["Outcome"])
-        return HilCtrl(counter, ok, int(v["Command"]), modes.get(int(v["Mode"])),
-                       int(v["ControlPeriod"]),
-                       OUTCOMES[outcome] if outcome < len(OUTCOMES) else f"outcome {outcome}")
+        layout = self._layouts[name]
+        v = layout.decode(data) if layout is not None else self._values(name, data)
+        return _RECORDS.get(name, _hil_ctrl)(int(v[counter_key]), e2e.check(frame_id, data), v)
 
     # -- typed encoders ------------------------------------------------------------------------
     def esc_cmd(self, out: Outputs, counter: int) -> tuple[int, bytes]:
@@ -315,3 +308,47 @@ class Codec:
             "Command": command, "Mode": MODES[mode] if mode is not None else 0,
             "ControlPeriod": round(period_s * 1e6) if period_s is not None else 0,
             "Outcome": OUTCOMES.index(outcome) if command == CMD_STOP else 0}, counter)
+
+
+# -- typed records: ``Codec.decode``'s, from a frame's counter, CRC verdict and signal values --
+def _adc_frame(counter: int, ok: bool, v: dict[str, Any]) -> AdcFrame:
+    return AdcFrame(counter, ok, int(v["BusCurrentRaw"]), int(v["BatteryVoltageRaw"]),
+                    int(v["SupercapVoltageRaw"]), int(v["SupercapCurrentRaw"]))
+
+
+def _wheel_frame(counter: int, ok: bool, v: dict[str, Any]) -> WheelFrame:
+    return WheelFrame(counter, ok, int(v["HallPeriod"]), int(v["HallEdges"]))
+
+
+def _rider_frame(counter: int, ok: bool, v: dict[str, Any]) -> RiderFrame:
+    return RiderFrame(counter, ok, int(v["ThrottleRaw"]), int(v["BrakeRaw"]),
+                      bool(v["CruiseButton"]), int(v["KersLevel"]))
+
+
+def _target_frame(counter: int, ok: bool, v: dict[str, Any]) -> TargetFrame:
+    return TargetFrame(counter, ok, float(v["TargetSpeed"]), bool(v["TargetEnable"]))
+
+
+def _esc_cmd(counter: int, ok: bool, v: dict[str, Any]) -> EscCmd:
+    return EscCmd(counter, ok, float(v["MotorCurrentCmd"]), bool(v["SupercapSwitch"]),
+                  float(v["SupercapCurrentCmd"]), bool(v["BrakeLight"]))
+
+
+def _fw_status(counter: int, ok: bool, v: dict[str, Any]) -> FwStatus:
+    return FwStatus(counter, ok, int(v["State"]), int(v["FaultBits"]), int(v["LastFaultCode"]),
+                    float(v["SpeedEstimate"]), float(v["SocEstimate"]), float(v["BankSoe"]))
+
+
+_MODE_NAMES = {code: name for name, code in MODES.items()}
+
+
+def _hil_ctrl(counter: int, ok: bool, v: dict[str, Any]) -> HilCtrl:
+    outcome = int(v["Outcome"])
+    return HilCtrl(counter, ok, int(v["Command"]), _MODE_NAMES.get(int(v["Mode"])),
+                   int(v["ControlPeriod"]),
+                   OUTCOMES[outcome] if outcome < len(OUTCOMES) else f"outcome {outcome}")
+
+
+#: Each message's record; any other message name is read as HIL_CTRL.
+_RECORDS = {SENSOR_ADC: _adc_frame, WHEEL_SPEED: _wheel_frame, RIDER_INPUT: _rider_frame,
+            SPEED_TARGET: _target_frame, ESC_CMD: _esc_cmd, FW_STATUS: _fw_status}
