@@ -50,7 +50,9 @@ def crc8_j1850(data: bytes | bytearray, crc: int = 0xFF) -> int:
 def _profile1_register(data_id: int, payload: bytes | bytearray, start: int) -> int:
     reg = _TABLE[0x00 ^ (data_id & 0xFF)]
     reg = _TABLE[reg ^ ((data_id >> 8) & 0xFF)]
-    return _update(reg, payload, start)
+    for i in range(start, len(payload)):  # (_update's loop, run on every frame sent and read)
+        reg = _TABLE[reg ^ payload[i]]
+    return reg
 
 
 def profile1_crc(data_id: int, payload_wo_crc: bytes | bytearray) -> int:
