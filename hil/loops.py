@@ -71,15 +71,16 @@ def run_sil(plant: PlantNode, firmware: FirmwareNode,
     ``plant.stop_requested`` is set (a signal, via ``interrupts.StopRequest``).
     """
     every = max(1, plant.steps_total // 200)
+    firmware_receive, plant_receive = firmware.receive, plant.receive
     while not plant.done and not plant.stop_requested:
         for frame_id, data in plant.frames():
             if on_frame is not None:
                 on_frame(frame_id, data)
-            firmware.receive(frame_id, data)
+            firmware_receive(frame_id, data)
         for frame_id, data in firmware.step():
             if on_frame is not None:
                 on_frame(frame_id, data)
-            plant.receive(frame_id, data)
+            plant_receive(frame_id, data)
         plant.step()
         if on_step is not None:
             on_step(plant)

@@ -36,6 +36,9 @@ PLANT_RECEIVES = (C.ESC_CMD, C.FW_STATUS, C.HIL_CTRL)
 RX_FIELDS = {C.SENSOR_ADC: "adc", C.WHEEL_SPEED: "wheel", C.RIDER_INPUT: "rider",
              C.SPEED_TARGET: "target"}
 FIELD_MESSAGES = {field: name for name, field in RX_FIELDS.items()}
+# FirmwareNode.step builds its Inputs by position, in this order.
+assert Inputs._fields == (*RX_FIELDS.values(), "temperature_c",
+                          *(f"{field}_earlier" for field in RX_FIELDS.values()))
 
 
 def _ids(codec: C.Codec, names: tuple[str, ...]) -> frozenset[int]:
@@ -75,9 +78,14 @@ class LinkStats:
             return
         if not sequence:
             return
-        monitor = self._monitors.setdefault(frame_id, e2e.CounterMonitor())
-        bad = self._bad_since_good.pop(frame_id, 0)
-        monitor.max_delta = 1 + min(bad, e2e.COUNTER_MODULO - 2)
+        monitor = self._monitors.get(frame_id)
+        if monitor is None:
+            monitor = self._monitors[frame_id] = e2e.CounterMonitor()
+        if self._bad_since_good:
+            bad = self._bad_since_good.pop(frame_id, 0)
+            monitor.max_delta = 1 + min(bad, e2e.COUNTER_MODULO - 2)
+        else:  # (no CRC failure since the last good frame of any id)
+            monitor.max_delta = 1
         if not e2e.status_accepted(monitor.check(record.counter)):
             self.counter_jumps += 1
 
@@ -293,17 +301,25 @@ class FirmwareNode:
 
     def step(self) -> list[Frame]:
         """One control period with what arrived since the last one; FW_STATUS then ESC_CMD."""
-        fields: dict[str, Any] = {}
+        # Inputs' fields by position: each message's newest frame (None: none came), in
+        # RX_FIELDS' order (Inputs' own), then the temperature, then those before it.
+        newest: list[Any] = []
+        earlier: list[tuple[Any, ...]] = []
         queued = False
-        for field, arrived in self._rx.items():
-            if arrived:
-                fields[field] = arrived[-1]
-                if len(arrived) > 1:
-                    fields[field + "_earlier"] = tuple(arrived[:-1])
-                    queued = True
-                arrived.clear()
+        for arrived in self._rx.values():
+            if not arrived:
+                newest.append(None)
+                earlier.append(())
+                continue
+            newest.append(arrived[-1])
+            if len(arrived) > 1:
+                earlier.append(tuple(arrived[:-1]))
+                queued = True
+            else:
+                earlier.append(())
+            arrived.clear()
         self.queued_frame_steps += queued
-        inputs = Inputs(**fields)
+        inputs = Inputs(*newest, None, *earlier)
         if not self.inputs_seen:
             self._seen |= {name for name, frame in zip(("adc", "wheel", "rider"), inputs[:3])
                            if frame is not None}
@@ -566,7 +582,8 @@ class PlantNode:
         current once it is ``command_timeout_periods`` old, as an inverter's command timeout)."""
         s = self.scooter
         age = self.command_age_steps
-        self.longest_command_gap_steps = max(self.longest_command_gap_steps, age)
+        if age > self.longest_command_gap_steps:
+            self.longest_command_gap_steps = age
         if age >= self.command_timeout_periods:
             self.command_timeout_steps += 1
             self.cmd = self.cmd._replace(motor_current_cmd_a=0.0, supercap_current_cmd_a=0.0)
@@ -575,9 +592,11 @@ class PlantNode:
             self._record()
         self._track()
         cmd = self.cmd
+        motor_a, switch, bank_a = (cmd.motor_current_cmd_a, cmd.supercap_switch_closed,
+                                   cmd.supercap_current_cmd_a)
+        throttle, brake, grade_pct = self.throttle, self.brake, self.grade_pct
         for _ in range(self.substeps):
-            s.step(cmd.motor_current_cmd_a, cmd.supercap_switch_closed,
-                   cmd.supercap_current_cmd_a, self.throttle, self.brake, self.grade_pct)
+            s.step(motor_a, switch, bank_a, throttle, brake, grade_pct)
         self.step_index += 1
         self._update_rider()
 
@@ -606,14 +625,23 @@ class PlantNode:
             self._err_abs_sum += abs(err)
             self._err_sq_sum += err * err
             self._err_n += 1
-        self.max_battery_voltage_v = max(self.max_battery_voltage_v, s.battery_voltage_v)
-        self.max_battery_charge_current_a = max(self.max_battery_charge_current_a,
-                                                -s.battery_current_a)
-        self.max_supercap_voltage_v = max(self.max_supercap_voltage_v, s.supercap_voltage_v)
-        self.max_motor_current_a = max(self.max_motor_current_a, abs(s.motor_current_a))
-        self.max_speed_mps = max(self.max_speed_mps, s.speed_mps)
-        self.min_soc_pct = min(self.min_soc_pct, s.soc_pct)
-        self.max_soc_pct = max(self.max_soc_pct, s.soc_pct)
+        # Each as max() / min() of the two (the held value unless the new one is past it),
+        # without the calls: this runs every control period.
+        if s.battery_voltage_v > self.max_battery_voltage_v:
+            self.max_battery_voltage_v = s.battery_voltage_v
+        if -s.battery_current_a > self.max_battery_charge_current_a:
+            self.max_battery_charge_current_a = -s.battery_current_a
+        if s.supercap_voltage_v > self.max_supercap_voltage_v:
+            self.max_supercap_voltage_v = s.supercap_voltage_v
+        if abs(s.motor_current_a) > self.max_motor_current_a:
+            self.max_motor_current_a = abs(s.motor_current_a)
+        if s.speed_mps > self.max_speed_mps:
+            self.max_speed_mps = s.speed_mps
+        soc_pct = s.soc_pct
+        if soc_pct < self.min_soc_pct:
+            self.min_soc_pct = soc_pct
+        if soc_pct > self.max_soc_pct:
+            self.max_soc_pct = soc_pct
 
     def row(self) -> list[Any]:
         s = self.scooter
