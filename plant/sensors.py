@@ -93,27 +93,34 @@ class Ads1015:
 
     def advance(self, t0_s: float, t1_s: float, values: tuple[float, float, float, float]) -> None:
         """Run every conversion completing in (t0, t1]; ``values`` are the channels at t1."""
-        if self.next_time_s <= t1_s:
+        next_time_s = self.next_time_s
+        if next_time_s <= t1_s:
             prev = self.previous
             span = t1_s - t0_s
             vdd = self._vdd
             scale = self._counts_per_v
             max_code = self._max_code
-            while self.next_time_s <= t1_s:
-                ch = self.conversions % 4
-                frac = (self.next_time_s - t0_s) / span
+            front_ends, noise, counts = self.front_ends, self.noise, self.counts
+            gauss = self.rng.gauss
+            rate_sps = self.rate_sps
+            conversions = self.conversions
+            while next_time_s <= t1_s:
+                ch = conversions % 4
+                frac = (next_time_s - t0_s) / span
                 x = prev[ch] + (values[ch] - prev[ch]) * frac
-                gain, offset = self.front_ends[ch]
+                gain, offset = front_ends[ch]
                 v = gain * x + offset
-                sigma = self.noise[ch]
+                sigma = noise[ch]
                 if sigma > 0.0:
-                    v += self.rng.gauss(0.0, sigma)
+                    v += gauss(0.0, sigma)
                 # Same as ads1015_counts, inlined for speed.
                 v = 0.0 if v < 0.0 else (vdd if v > vdd else v)
                 code = int(round(v * scale))
-                self.counts[ch] = max_code if code > max_code else code
-                self.conversions += 1
-                self.next_time_s = (self.conversions + 1) / self.rate_sps
+                counts[ch] = max_code if code > max_code else code
+                conversions += 1
+                next_time_s = (conversions + 1) / rate_sps
+            self.conversions = conversions
+            self.next_time_s = next_time_s
         self.previous = values
 
 

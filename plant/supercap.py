@@ -48,6 +48,8 @@ class Bank:
         else:
             self._current_to_mean_ohm = self.leakage_ohm * (1.0 - self.k.mean_weight)
         self.effective_resistance_ohm = self.esr_ohm + self._current_to_mean_ohm
+        # No leakage path (or none within a step's resolution): the capacitor integrates.
+        self._integrating = math.isinf(self.k.cross_s) or self.k.decay == 1.0
 
     def thevenin(self) -> tuple[float, float]:
         """(source_v, resistance_ohm) such that the step-mean terminal voltage is E - R i."""
@@ -61,7 +63,7 @@ class Bank:
         h = self.step_s
         v0 = self.voltage_v
         mean_v = v0 * self.k.mean_weight - current_a * self._current_to_mean_ohm
-        if math.isinf(self.k.cross_s) or self.k.decay == 1.0:
+        if self._integrating:
             v1 = v0 - current_a * h / self.capacitance_f
         else:
             v_ss = -current_a * self.leakage_ohm
