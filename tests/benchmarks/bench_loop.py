@@ -1,8 +1,10 @@
 """Benchmark: where a lock-step step's time goes, as ratios measured in one run.
 
-    python tests/benchmarks/bench_loop.py [--duration S]
+    python tests/benchmarks/bench_loop.py [--duration S] [--repeat N]
 
-Prints the cost of one control step in SIL (plant + firmware + DBC codec, no bus) and over each
+Prints the cost of one control step in SIL (plant + firmware + DBC codec, no bus: the best of
+``--repeat`` rides, in wall time and in this process's CPU time, which a machine shared with
+other work disturbs less, so compare that between commits) and over each
 bus, each as a ratio to SIL (whole ride, then past its start and stop: a ride of one step gives
 those, node processes starting and the bus probed and drained), and the codec's encode cost with cantools' own range check against
 the clamp-then-encode the codec uses. Figures, not assertions: compare them between commits.
@@ -19,7 +21,7 @@ from hil import codec as C
 from hil.harness import make_nodes, run_hil
 from hil import loops
 from hil.bus import private_channel
-from hil.scenario import load_scenario
+from hil.scenario import Scenario, load_scenario
 
 
 def per_step_us(seconds: float, steps: int) -> float:
@@ -42,18 +44,26 @@ def bench_codec(n: int = 20000) -> tuple[float, float]:
     return strict, ours
 
 
+def sil_step_us(scenario: Scenario) -> tuple[float, float]:
+    """One SIL ride's (wall, CPU) time per control step, in us."""
+    plant, firmware, _ = make_nodes(scenario, C.Codec(), None, 100.0)
+    t, cpu = time.perf_counter(), time.process_time()
+    loops.run_sil(plant, firmware)
+    return (per_step_us(time.perf_counter() - t, plant.steps_total),
+            per_step_us(time.process_time() - cpu, plant.steps_total))
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0],
                                      formatter_class=argparse.ArgumentDefaultsHelpFormatter)
     parser.add_argument("--duration", type=float, default=10.0, help="simulated seconds per run")
+    parser.add_argument("--repeat", type=int, default=3, help="SIL rides, the best kept")
     args = parser.parse_args()
     scenario = load_scenario("m365-urban", duration_s=args.duration)
 
-    plant, firmware, _ = make_nodes(scenario, C.Codec(), None, 100.0)
-    t = time.perf_counter()
-    loops.run_sil(plant, firmware)
-    sil_us = per_step_us(time.perf_counter() - t, plant.steps_total)
+    sil_us, cpu_us = min(sil_step_us(scenario) for _ in range(max(1, args.repeat)))
     print(f"{'SIL (no bus)':<42}{sil_us:9.1f} us/step   1.00 x")
+    print(f"{'  its CPU time (this process)':<42}{cpu_us:9.1f} us/step {cpu_us / sil_us:6.2f} x")
     one_step = load_scenario("m365-urban",
                              duration_s=scenario.tree.firmware.control_period_s)
     for interface in ("virtual", "udp_multicast"):
