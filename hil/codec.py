@@ -10,7 +10,7 @@ import functools
 import os
 from importlib import resources
 from pathlib import Path
-from typing import Any, NamedTuple, Optional, Union
+from typing import Any, Callable, NamedTuple, Optional, Union
 
 import can
 import can.typechecking
@@ -350,5 +350,6 @@ def _hil_ctrl(counter: int, ok: bool, v: dict[str, Any]) -> HilCtrl:
 
 
 #: Each message's record; any other message name is read as HIL_CTRL.
-_RECORDS = {SENSOR_ADC: _adc_frame, WHEEL_SPEED: _wheel_frame, RIDER_INPUT: _rider_frame,
-            SPEED_TARGET: _target_frame, ESC_CMD: _esc_cmd, FW_STATUS: _fw_status}
+_RECORDS: dict[str, Callable[[int, bool, dict[str, Any]], Decoded]] = {
+    SENSOR_ADC: _adc_frame, WHEEL_SPEED: _wheel_frame, RIDER_INPUT: _rider_frame,
+    SPEED_TARGET: _target_frame, ESC_CMD: _esc_cmd, FW_STATUS: _fw_status}

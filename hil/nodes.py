@@ -319,7 +319,10 @@ class FirmwareNode:
                 earlier.append(())
             arrived.clear()
         self.queued_frame_steps += queued
-        inputs = Inputs(*newest, None, *earlier)
+        adc, wheel, rider, target = newest
+        adc_earlier, wheel_earlier, rider_earlier, target_earlier = earlier
+        inputs = Inputs(adc, wheel, rider, target, None,
+                        adc_earlier, wheel_earlier, rider_earlier, target_earlier)
         if not self.inputs_seen:
             self._seen |= {name for name, frame in zip(("adc", "wheel", "rider"), inputs[:3])
                            if frame is not None}
