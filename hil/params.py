@@ -12,7 +12,7 @@ import functools
 import math
 import re
 import typing
-from typing import Any, Iterator, NamedTuple, Sequence
+from typing import Any, Callable, Iterator, NamedTuple, Optional, Sequence
 
 from firmware import config as fw_config
 from firmware.split import DCDC_MODES
@@ -383,14 +383,30 @@ def _dividing_step_s(plant: plant_config.PlantConfig, period_s: float) -> float:
     return period_s / max(1, math.ceil(period_s / plant.step_s - 1e-6))
 
 
-def validate(tree: Tree) -> None:
-    """Cross-field checks of both records; raises UserError naming the parameter (its
-    ``field``: the first dotted name in the message)."""
-    period_s = tree.firmware.control_period_s
-    if tree.plant.layout == "scooter" and math.isfinite(period_s) and period_s > 0.0:
+def dbc_codec() -> Callable[[], "Codec"]:
+    """The codec of the project's DBC, built on the first call and the same one on every call
+    after: one for all of a check's uses (a build took 6 ms, most of it compiling each
+    message's packing; a sweep's check built three a case). cantools is imported only at that
+    first call (a study plant's check needs none)."""
+
+    @functools.cache
+    def build() -> "Codec":
         from .codec import Codec
 
-        _check_period_divides(tree, Codec())  # before what the period does to other times
+        return Codec()
+
+    return build
+
+
+def validate(tree: Tree, codec: Optional[Callable[[], "Codec"]] = None) -> None:
+    """Cross-field checks of both records; raises UserError naming the parameter (its
+    ``field``: the first dotted name in the message). ``codec``: where the scooter checks
+    take the DBC's codec (:func:`dbc_codec`, a fresh one if None; a sweep's check passes
+    one for all its cases)."""
+    codec = codec or dbc_codec()
+    period_s = tree.firmware.control_period_s
+    if tree.plant.layout == "scooter" and math.isfinite(period_s) and period_s > 0.0:
+        _check_period_divides(tree, codec())  # before what the period does to other times
     for module, record in ((fw_config, tree.firmware), (plant_config, tree.plant)):
         check = getattr(module, "validate", None)
         if check is not None:
@@ -411,11 +427,8 @@ def validate(tree: Tree) -> None:
                         f"(else the plant's clock runs fast or slow); use e.g. "
                         f"{_dividing_step_s(tree.plant, period_s):g} s", field="plant.step_s")
     if tree.plant.layout == "scooter":  # the bus nodes' frames (cantools: loaded only here)
-        from .codec import Codec
-
-        codec = Codec()
-        _check_frame_timing(tree, codec)
-        _check_command_range(tree.firmware, codec)
+        _check_frame_timing(tree, codec())
+        _check_command_range(tree.firmware, codec())
     split, bank = tree.firmware.split_mode, tree.plant.bank
     if tree.plant.layout == "scooter" and not bank.enabled and split != "passive":
         raise UserError(f"firmware.split_mode {split!r} needs the ionistor bank, and "

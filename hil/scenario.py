@@ -14,7 +14,7 @@ import re
 import tomllib
 from importlib import resources
 from pathlib import Path
-from typing import Any, Iterator, NamedTuple, Optional
+from typing import TYPE_CHECKING, Any, Callable, Iterator, NamedTuple, Optional
 
 from firmware.config import SPLIT_MODES
 from firmware.split import READS as SPLIT_READS
@@ -27,6 +27,9 @@ from .errors import UserError, close_match, line_of
 from .numbers import written_number
 from .params import (Tree, default_tree, iter_params, leaves, parse_assignment, set_param,
                      validate)
+
+if TYPE_CHECKING:
+    from .codec import Codec
 
 DATA = resources.files("hil.data")
 #: The scenario a command rides where none is given.
@@ -822,11 +825,12 @@ def _where_set(origin: dict[str, str], field: str, message: str) -> str:
     return named[-1] if named else ""
 
 
-def validate_where(tree: Tree, origin: dict[str, str]) -> None:
-    """The cross-field checks (:func:`hil.params.validate`); an error names where the value it
-    refused was set (``origin``: parameter -> FILE:LINE or ``--set ...``)."""
+def validate_where(tree: Tree, origin: dict[str, str],
+                   codec: Optional[Callable[[], Codec]] = None) -> None:
+    """The cross-field checks (:func:`hil.params.validate`, with its ``codec``); an error names
+    where the value it refused was set (``origin``: parameter -> FILE:LINE or ``--set ...``)."""
     try:
-        validate(tree)
+        validate(tree, codec)
     except UserError as exc:
         at = _where_set(origin, exc.field, exc.message)
         changed = [name for name, where in origin.items() if where == at]
@@ -1083,10 +1087,12 @@ def _single_wheel_unread(tree: Tree, parts: list[str], profile_ride: bool) -> Op
 
 
 def load_scenario(ref: str, overrides: tuple[str, ...] = (), duration_s: Optional[float] = None,
-                  seed: Optional[int] = None, vehicle: Optional[str] = None) -> Scenario:
+                  seed: Optional[int] = None, vehicle: Optional[str] = None,
+                  codec: Optional[Callable[[], Codec]] = None) -> Scenario:
     """Load a scenario and apply ``--set`` overrides; raises UserError on any bad input.
     ``vehicle`` (``--vehicle``: a built-in's name or a path from the working folder) rides in
-    place of the scenario's own vehicle, checked as the scenario's own would be."""
+    place of the scenario's own vehicle, checked as the scenario's own would be. ``codec``:
+    the DBC codec its checks take (:func:`hil.params.dbc_codec`; a sweep's check shares one)."""
     text, where = _read("scenarios", ref, ".toml")
     data = _toml(text, where)
     unknown = sorted(set(data) - SCENARIO_KEYS)
@@ -1134,7 +1140,7 @@ def load_scenario(ref: str, overrides: tuple[str, ...] = (), duration_s: Optiona
         origin.pop(param, None)
         origin[param] = f"--set {assignment}"
     _refuse_layout_change(tree, vehicle_name, from_layout, origin)
-    validate_where(tree, origin)
+    validate_where(tree, origin, codec)
     _refuse_unread(tree, [n for n in origin if from_vehicle.get(n) != origin[n]], origin,
                    "profile" in data)
 

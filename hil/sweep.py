@@ -35,6 +35,7 @@ from .interrupts import no_interrupts, quiet_worker, spawning_workers
 from .recorder import write_png
 from .harness import make_nodes, plan_sil, ride_study
 from .mismatch import by_case, mismatch_notes
+from .params import dbc_codec
 from .scenario import DATA, Scenario, is_builtin, load_scenario, pinned_ref, scenario_ref
 from .vary import Case, Vary, _parsed, describe, make_cases, parse_vary  # noqa: F401 (sweep.*)
 
@@ -65,11 +66,11 @@ NEGLIGIBLE_WH = 1e-9
 Figures = dict[str, Any]
 
 
-def _check_ride(sc: Scenario) -> None:
+def _check_ride(sc: Scenario, codec: Callable[[], C.Codec]) -> None:
     """What ``sil`` checks before it rides ``sc`` (``harness.plan_sil``), and the nodes a
-    scooter layout's case builds."""
+    scooter layout's case builds (with ``codec()``)."""
     if not plan_sil(sc, None).study:
-        make_nodes(sc, C.Codec(), None, 100.0)
+        make_nodes(sc, codec(), None, 100.0)
 
 
 def check_cases(scenario: str, cases: Sequence[Case], varies: Sequence[Vary],
@@ -83,13 +84,16 @@ def check_cases(scenario: str, cases: Sequence[Case], varies: Sequence[Vary],
     ``progress(done, total)`` after each case checked (about 5 ms a case)."""
     n_base = len(cases[0].overrides) - len(varies) if cases else 0
     base = cases[0].overrides[:n_base] if cases and varies else ()
+    # One codec for every case's checks and nodes: all take the project's DBC, which no case
+    # names otherwise (each case built three, 6 ms each).
+    codec = dbc_codec()
 
     def shared(text: str) -> bool:
         """True when the scenario with the base --set alone fails so too: an error of no one
         case (checked only once a case failed: a varied value may be what makes the base
         ride, as brake_slip_control=false makes a profile ride on hev-brake)."""
         try:
-            _check_ride(load_scenario(scenario, base, duration_s, seed, vehicle))
+            _check_ride(load_scenario(scenario, base, duration_s, seed, vehicle, codec), codec)
         except UserError as exc:
             return str(exc) == text
         return False
@@ -97,8 +101,8 @@ def check_cases(scenario: str, cases: Sequence[Case], varies: Sequence[Vary],
     loaded = []
     for case in cases:
         try:
-            sc = load_scenario(scenario, case.overrides, duration_s, seed, vehicle)
-            _check_ride(sc)
+            sc = load_scenario(scenario, case.overrides, duration_s, seed, vehicle, codec)
+            _check_ride(sc, codec)
             loaded.append(sc)
         except UserError as exc:
             text = str(exc)

@@ -227,6 +227,29 @@ def test_a_table_is_varied_with_each_value_as_params_prints_it():
     assert [t.firmware.cell_ocv_mv for t in trees] == [(3200, 3460, 4200), (3300, 3500, 4200)]
 
 
+def test_the_check_builds_one_codec_for_all_its_cases(monkeypatch):
+    """Every case takes the project's DBC: the check builds its codec once (it built three a
+    case, for the cross-field checks and the nodes), and refuses and loads as before."""
+    built = []
+    real = C.Codec.__init__
+
+    def counting(self, *args, **kwargs):
+        built.append(args)
+        real(self, *args, **kwargs)
+
+    monkeypatch.setattr(C.Codec, "__init__", counting)
+    varies = sweep.parse_vary(["firmware.kers_level=weak,medium,strong"])
+    cases = sweep.make_cases(varies)
+    checked = sweep.check_cases(SCENARIO, cases, varies, 1.0, None)
+    assert built == [()]
+    assert [sc.tree for sc in checked] == [
+        load_scenario(SCENARIO, case.overrides, 1.0).tree for case in cases]
+    bad = sweep.make_cases(sweep.parse_vary(["firmware.max_regen_current_a=10,500"]))
+    with pytest.raises(UserError, match="--vary firmware.max_regen_current_a=500: .*ESC_CMD"):
+        sweep.check_cases(SCENARIO, bad, sweep.parse_vary(
+            ["firmware.max_regen_current_a=10,500"]), 1.0, None)
+
+
 def test_a_case_that_fails_ends_the_sweep_naming_it_and_keeps_the_rows_before(tmp_path,
                                                                             monkeypatch):
     real = sweep.ride_scenario
