@@ -1112,8 +1112,10 @@ def cmd_dbc_frames(args: argparse.Namespace) -> int:
     if args.dbc is not None:
         from .dbc_check import usable_database
 
-        usable_database(args.dbc)  # a bad DBC is one line naming it, as c-header says it
-    codec = Codec(args.dbc) if args.dbc is not None else Codec()
+        # a bad DBC is one line naming it, as c-header says it; a good one is loaded once
+        codec = Codec(args.dbc, usable_database(args.dbc))
+    else:
+        codec = Codec()
     selection = frames.Selection(
         frames.message_ids(codec, args.message),
         args.start if args.start is not None else 0.0,
@@ -1152,7 +1154,7 @@ def _dbc_frames(args: argparse.Namespace, codec: Any, selection: Any, log: Path,
         print(frames.format_stats(rows))
         loads = frames.bus_loads(codec, shape, rows, selection)
         dbc_pct, dbc_of = frames.dbc_worst_case(  # as the nodes send
-            codec, check(args.dbc or DBC_PATH, shape.period_s).rows, selection)
+            codec, check(args.dbc or DBC_PATH, shape.period_s, codec.db).rows, selection)
         for load in loads:
             print(frames.format_load(load, dbc_pct, several=len(loads) > 1, dbc_of=dbc_of))
         note = note or frames.late_note(shape, rows)

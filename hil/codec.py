@@ -99,10 +99,14 @@ def _load_database(path: str, mtime_ns: int, size: int) -> Any:
 class Codec:
     """Encode and decode the project's messages with a cantools database."""
 
-    def __init__(self, path: Union[str, Path] = DBC_PATH) -> None:
+    def __init__(self, path: Union[str, Path] = DBC_PATH, db: Any = None) -> None:
+        """``db``: the DBC at ``path`` as a strict load gave it already (``dbc frames --dbc``
+        checks the file first), else loaded here."""
         self.path = Path(path)
-        stat = os.stat(path)
-        self.db = _load_database(str(path), stat.st_mtime_ns, stat.st_size)
+        if db is None:
+            stat = os.stat(path)
+            db = _load_database(str(path), stat.st_mtime_ns, stat.st_size)
+        self.db = db
         self.messages = {m.name: m for m in self.db.messages}
         self.ids = {name: m.frame_id for name, m in self.messages.items()}
         self.names = {m.frame_id: m.name for m in self.db.messages}

@@ -233,7 +233,8 @@ def usable_database(path: Path, consequence: str = "") -> cantools.database.can.
     return result.database
 
 
-def check(path: Path, control_period_s: Optional[float] = None) -> CheckResult:
+def check(path: Path, control_period_s: Optional[float] = None,
+          database: Optional[cantools.database.can.Database] = None) -> CheckResult:
     """All problems found in the file (empty when clean), each ``FILE:LINE: text`` or
     ``FILE: text``, and the load table: at the DBC's cycle times, or with ``control_period_s``
     as the nodes send at that period (``hil.schedule``: ESC_CMD, SENSOR_ADC and WHEEL_SPEED
@@ -241,10 +242,17 @@ def check(path: Path, control_period_s: Optional[float] = None) -> CheckResult:
 
     Raises UserError when the file is missing or does not parse at all; what cantools' strict
     load refuses in a file that parses (a signal that does not fit its frame) is a problem of
-    the list, at the line of what it names."""
+    the list, at the line of what it names. ``database``: the file's strict load, where the
+    caller has it already (``dbc frames --stats``: its codec's), not loaded again."""
     try:
         text = Path(path).read_text(encoding="utf-8", errors="replace")
-        db = _load(path, strict=False)
+        # The strict load first: where it loads, it is the database (parsing took 0.19 s, and
+        # it was parsed twice); where it refuses the file, the lenient load is the one read.
+        try:
+            strict_db, strict_error = database or _load(path, strict=True), None
+        except Exception as exc:  # what it refuses is a problem below; no parse: raised again
+            strict_db, strict_error = None, exc
+        db = strict_db if strict_db is not None else _load(path, strict=False)
     except FileNotFoundError:
         raise UserError("no such file", str(path)) from None
     except IsADirectoryError:
@@ -281,14 +289,10 @@ def check(path: Path, control_period_s: Optional[float] = None) -> CheckResult:
     duplicates = _duplicates(db, blocks)
     for line, message in duplicates:
         problem(line, message, fatal=True)
-    try:
-        strict_db = _load(path, strict=True)
-    except Exception as exc:
-        if not duplicates:  # else the duplicate is what it tripped on: reported above
-            reason = str(exc).splitlines()[0]
-            problem(_line_named(lines.blocks, reason), f"cantools strict load: {reason}",
-                    fatal=True)
-        strict_db = None
+    if strict_error is not None and not duplicates:  # else the duplicate is what it
+        reason = str(strict_error).splitlines()[0]  # tripped on: reported above
+        problem(_line_named(lines.blocks, reason), f"cantools strict load: {reason}",
+                fatal=True)
 
     for line, message in _assigned_twice(db, lines):
         problem(line, message)

@@ -1110,3 +1110,22 @@ def test_stats_give_an_event_message_no_period_count_malformed_frames_apart_and_
     assert [(r["message"], r["count"]) for r in rows if r["channel"] == "can1"] == [
         ("SENSOR_ADC", "1")]
     assert total_row(lines)[1] == str(len(msgs) + 3)
+
+
+@pytest.mark.parametrize("args", [["--stats"], ["--dbc"], ["--dbc", "--stats"]])
+def test_each_call_parses_the_dbc_once(log, tmp_path, capsys, monkeypatch, args):
+    """The DBC is parsed once a call (0.19 s a parse): --dbc's check of the file and the codec,
+    and --stats' bus load at the DBC's cycle times, take the one load (it was 3 to 5)."""
+    from hil import codec as C
+
+    dbc = tmp_path / "copy.dbc"
+    dbc.write_bytes(DBC_PATH.read_bytes())
+    args = [a for arg in args for a in ((arg, dbc) if arg == "--dbc" else (arg,))]
+    expected = frames(capsys, log, *args)
+    C._load_database.cache_clear()
+    loads = []
+    real = cantools.database.load_file
+    monkeypatch.setattr(cantools.database, "load_file",
+                        lambda *a, **k: loads.append(a) or real(*a, **k))
+    assert frames(capsys, log, *args) == expected
+    assert len(loads) == 1
