@@ -94,10 +94,10 @@ def _output_options(p: argparse.ArgumentParser) -> None:
     _no_plot_option(p, "run.png")
 
 
-def _no_plot_option(p: argparse.ArgumentParser, png: str) -> None:
+def _no_plot_option(p: argparse.ArgumentParser, png: str, each: str = "ride") -> None:
     p.add_argument("--no-plot", action="store_true",
                    help=f"draw no {png}: everything else is written as with it (half a second "
-                        "to two less a ride, for scripted batches)")
+                        f"to two less a {each}, for scripted batches)")
 
 
 def _bus_options(p: argparse.ArgumentParser, node: bool) -> None:
@@ -548,6 +548,7 @@ def build_parser() -> argparse.ArgumentParser:
     sw.add_argument("--out", type=outdir.folder_arg, default=None, metavar="DIR",
                     help="output folder (default: runs/sweep-<scenario>-<timestamp>/)")
     sw.add_argument("--no-progress", action="store_true", help="no progress bar")
+    _no_plot_option(sw, "sweep.png", "sweep")
 
     split = sub.add_parser(
         "split-report", help="battery peak and RMS current per ionistor split strategy",
@@ -1014,11 +1015,11 @@ def cmd_sweep(args: argparse.Namespace) -> int:
 
     try:
         summary = sweep(scenario, varies, out, overrides, duration, seed, args.jobs, riding,
-                        note, vehicle, checking, resume)
+                        note, vehicle, checking, resume, plot=not args.no_plot)
     finally:
         checking.close()
         riding.close()
-    print(format_table(summary, out))
+    print(format_table(summary, out, plot=not args.no_plot))
     if summary["error"]:
         print(f"regen-hil: {summary['error']}", file=sys.stderr)
     return exit_status(summary["status"])

@@ -332,10 +332,10 @@ def sweep(scenario: str, varies: Sequence[Vary], out_dir: Path, base: tuple[str,
           note: Optional[Callable[[str], None]] = None,
           vehicle: Optional[str] = None,
           check_progress: Optional[Callable[[int, int], None]] = None,
-          resume: Optional[dict[str, Any]] = None) -> dict[str, Any]:
+          resume: Optional[dict[str, Any]] = None, plot: bool = True) -> dict[str, Any]:
     """Ride every case into ``out_dir`` (summary.json with status "running" and the sweep's
     ``definition`` once the cases are checked, then sweep.csv as they finish, then summary.json
-    again and sweep.png); returns the summary. Ctrl-C keeps the finished rows (status
+    again and sweep.png, unless ``plot`` is False: ``--no-plot``); returns the summary. Ctrl-C keeps the finished rows (status
     "interrupted"); a case that fails ends the sweep with status "failed" and the error in the
     summary. ``note(text)`` hears, once the cases are checked and before any rides, how their
     profile was fitted to the vehicle (``sweep_notes``), and, once the first case per worker
@@ -410,6 +410,8 @@ def sweep(scenario: str, varies: Sequence[Vary], out_dir: Path, base: tuple[str,
             f.truncate(cut)
     for case in todo:  # a failed case's traceback, from the ride it rides again
         (out_dir / f"case-{case.number}-traceback.txt").unlink(missing_ok=True)
+    if not plot:  # the stopped sweep's plot, of fewer rows than this one ends with
+        (out_dir / "sweep.png").unlink(missing_ok=True)
     if progress is not None:
         progress(len(rows), len(cases))
     riding_from = time.perf_counter()
@@ -433,7 +435,7 @@ def sweep(scenario: str, varies: Sequence[Vary], out_dir: Path, base: tuple[str,
         ordered = [rows[i] for i in sorted(rows)]
         done = summary(status, error, ordered)
         write_json(out_dir / "summary.json", done)
-        if ordered:
+        if ordered and plot:
             write_plot(varies, ordered, out_dir / "sweep.png", f"sweep of {done['scenario']}")
     return done
 
@@ -893,7 +895,8 @@ TABLE = (("distance_m", "dist m"), ("energy_battery_out_wh", "out Wh"),
 TABLE_WIDTH = 9  # "-1.23e-05", a figure's .4g at its widest but for a minus exponent past 99
 
 
-def format_table(summary: dict[str, Any], out_dir: Path) -> str:
+def format_table(summary: dict[str, Any], out_dir: Path, plot: bool = True) -> str:
+    """The rows as a table and what the sweep wrote (``plot`` False: no sweep.png)."""
     names = list(summary["vary"])
     widths = [max([len(n)] + [len(_shown(r[n])) for r in summary["rows"]]) for n in names]
     cols = [(k, max(TABLE_WIDTH, len(h))) for k, h in TABLE]
@@ -911,7 +914,7 @@ def format_table(summary: dict[str, Any], out_dir: Path) -> str:
     lines.append(f"{summary['finished']} of {summary['cases']} cases finished"
                  f"{'' if status == 'completed' else ' (sweep ' + status + ')'} in "
                  f"{summary['wall_s']:.1f} s on {summary['jobs']} worker(s); wrote {out_dir}/ "
-                 "(sweep.csv, summary.json" + (", sweep.png)" if summary["rows"] else ")")
+                 "(sweep.csv, summary.json" + (", sweep.png)" if summary["rows"] and plot else ")")
                  + ("" if status == "completed" else
                     f"; `regen-hil sweep --resume {out_dir}/` finishes it"))
     return "\n".join(lines)

@@ -74,7 +74,7 @@ def test_a_sweep_notes_the_mismatch_of_the_cases_that_have_it_and_no_other(tmp_p
     out = tmp_path / "sweep"
     assert main(["sweep", "--duration", "0.1", "--vary", "plant.battery.series_cells=10,13",
                  "--vary", "firmware.kers_level=weak,strong", "--jobs", "1", "--out", str(out),
-                 "--no-progress"]) == 0
+                 "--no-progress", "--no-plot"]) == 0
     summary = json.loads((out / "summary.json").read_text())
     assert [(r["plant.battery.series_cells"], r["mismatch_notes"]) for r in summary["rows"]] == [
         (10, []), (10, []), (13, [CELLS_13, FW_CELLS]), (13, [CELLS_13, FW_CELLS])]

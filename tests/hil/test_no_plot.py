@@ -40,3 +40,19 @@ def test_a_replay_with_no_plot_writes_no_replay_png(tmp_path):
 def test_the_plugins_rides_draw_run_png_only_when_asked(sil):
     assert not (sil(duration_s=1.0).out_dir / "run.png").exists()
     assert (sil(duration_s=1.0, plot=True).out_dir / "run.png").stat().st_size > 0
+
+
+def test_a_sweep_with_no_plot_writes_no_sweep_png_and_the_same_rows(tmp_path, capsys):
+    drawn, plain = tmp_path / "drawn", tmp_path / "plain"
+    args = ["sweep", "--scenario", "m365-coast", "--vary", "firmware.kers_level=weak,strong",
+            "--duration", "1", "--jobs", "1", "--no-progress"]
+    assert main([*args, "--out", str(drawn)]) == 0
+    assert main([*args, "--no-plot", "--out", str(plain)]) == 0
+    wrote = capsys.readouterr().out.splitlines()[-1]
+    assert (drawn / "sweep.png").stat().st_size > 0
+    assert sorted(p.name for p in plain.iterdir()) == ["summary.json", "sweep.csv"]
+    assert "sweep.png" not in wrote and "sweep.csv" in wrote
+    assert (plain / "sweep.csv").read_bytes() == (drawn / "sweep.csv").read_bytes()
+    wall = {"check_s"}
+    assert ({k: v for k, v in _summary(plain).items() if k not in wall}
+            == {k: v for k, v in _summary(drawn).items() if k not in wall})

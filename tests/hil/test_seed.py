@@ -36,7 +36,7 @@ def seeded(tmp_path_factory, phase_scenario):
     ride = ["--scenario", str(scenario), "--no-progress"]
     for seed in (2, 3):
         assert main(["sil", "--seed", str(seed), "--out", str(tmp / f"sil{seed}"), *ride,
-                     "--no-plot"]) == 0  # (no test reads a run.png; sweep takes no --no-plot)
+                     "--no-plot"]) == 0  # (no test reads a run.png)
     return tmp, ride
 
 
@@ -94,7 +94,7 @@ def test_a_sweep_case_with_a_seed_is_the_sil_ride_with_that_seed(seeded):
     tmp, ride = seeded
     out = tmp / "sweep3"
     assert main(["sweep", "--seed", "3", "--vary", "firmware.kers_level=medium", "--jobs", "1",
-                 "--out", str(out), *ride]) == 0
+                 "--out", str(out), *ride, "--no-plot"]) == 0
     s = summary(out)
     assert s["seed"] == 3
     row = s["rows"][0]

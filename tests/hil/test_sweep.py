@@ -140,7 +140,7 @@ def set_and_vary(tmp_path_factory):
     scenario.write_text(BRAKE_TOML)
     out = tmp / "out"
     assert main(["sweep", "--scenario", str(scenario), "--set", SET, "--vary", f"{VARY}=60,100",
-                 "--jobs", "1", "--out", str(out), "--no-progress"]) == 0
+                 "--jobs", "1", "--out", str(out), "--no-progress", "--no-plot"]) == 0
     summary = json.loads((out / "summary.json").read_text())
     sc = load_scenario(str(scenario), (SET, f"{VARY}=60"))
     direct = tmp / "direct"
@@ -261,7 +261,7 @@ def test_a_case_that_fails_ends_the_sweep_naming_it_and_keeps_the_rows_before(tm
 
     monkeypatch.setattr(sweep, "ride_scenario", ride)
     varies = sweep.parse_vary(["plant.vehicle.rider_mass_kg=60,80,100"])
-    summary = sweep.sweep(SCENARIO, varies, tmp_path, duration_s=3.0, jobs=1)
+    summary = sweep.sweep(SCENARIO, varies, tmp_path, duration_s=3.0, jobs=1, plot=False)
     assert summary["status"] == "failed" and summary["finished"] == 1
     # A bug's traceback is kept beside the rows (it was one line, with nothing to debug it by).
     kept = tmp_path / "case-1-traceback.txt"
@@ -281,7 +281,7 @@ def test_a_case_refused_as_bad_input_is_one_line_and_keeps_no_traceback(tmp_path
 
     monkeypatch.setattr(sweep, "ride_scenario", ride)
     varies = sweep.parse_vary(["plant.vehicle.rider_mass_kg=60,80"])
-    summary = sweep.sweep(SCENARIO, varies, tmp_path, duration_s=3.0, jobs=1)
+    summary = sweep.sweep(SCENARIO, varies, tmp_path, duration_s=3.0, jobs=1, plot=False)
     assert summary["error"] == ("case 0 (plant.vehicle.rider_mass_kg=60) failed: "
                                 "UserError: gears.toml:3: no such gear")
     assert not list(tmp_path.glob("*traceback*"))
@@ -368,7 +368,7 @@ def test_a_sweep_says_when_its_profile_was_fitted_to_the_vehicle(tmp_path, capsy
     out = tmp_path / "out"
     assert main(["sweep", "--scenario", str(tmp_path / "udds.toml"), "--duration", "6",
                  "--vary", "firmware.kers_level=weak,strong", "--jobs", "1", "--out", str(out),
-                 "--no-progress"]) == 0
+                 "--no-progress", "--no-plot"]) == 0
     note = json.loads((out / "summary.json").read_text())["profile_fit"]
     assert note and "clipped" in note
     assert note in capsys.readouterr().err
@@ -380,7 +380,7 @@ def test_a_sweep_notes_a_length_that_is_no_whole_number_of_periods_as_sil_does(t
     the cases' periods differ, the note names the cases it applies to."""
     out = tmp_path / "out"
     assert main(["sweep", "--duration", "0.501", "--vary", "firmware.kers_level=weak,strong",
-                 "--jobs", "1", "--out", str(out), "--no-progress"]) == 0
+                 "--jobs", "1", "--out", str(out), "--no-progress", "--no-plot"]) == 0
     note = ("duration 0.501 s is no whole number of control periods (0.002 s): the ride is 250 "
             "periods, 0.5 s")
     assert json.loads((out / "summary.json").read_text())["notes"] == [note]
@@ -405,7 +405,7 @@ def test_the_summary_names_its_scenario_as_a_run_does_and_keeps_the_printed_note
     out = tmp_path / "out"
     assert main(["sweep", "--scenario", "short-coast.toml", "--duration", "2", "--vary",
                  "firmware.kers_level=weak,strong", "--jobs", "1", "--out", str(out),
-                 "--no-progress"]) == 0
+                 "--no-progress", "--no-plot"]) == 0
     summary = json.loads((out / "summary.json").read_text())
     assert summary["scenario"] == "short-coast"
     assert summary["scenario_ref"] == str(tmp_path / "short-coast.toml")
@@ -414,7 +414,7 @@ def test_the_summary_names_its_scenario_as_a_run_does_and_keeps_the_printed_note
     assert [f"regen-hil: {n}" for n in summary["notes"]] == capsys.readouterr().err.splitlines()
     # a built-in scenario by its name, which loads it from anywhere; no note, an empty list
     summary = sweep.sweep(SCENARIO, sweep.parse_vary(["firmware.kers_level=weak"]),
-                          tmp_path / "built-in", duration_s=0.5, jobs=1)
+                          tmp_path / "built-in", duration_s=0.5, jobs=1, plot=False)
     assert (summary["scenario"], summary["scenario_ref"], summary["notes"]) == (
         SCENARIO, SCENARIO, [])
 
@@ -569,7 +569,7 @@ def test_the_summary_says_how_its_rides_counted_the_energy_recovered(tmp_path, s
     from hil.harness import plan_sil, ride_sil
 
     summary = sweep.sweep(scenario, sweep.parse_vary([vary]), tmp_path / "out",
-                          duration_s=2.0, jobs=1)
+                          duration_s=2.0, jobs=1, plot=False)
     name, value = vary.split(",")[0].split("=")
     sc = load_scenario(scenario, (f"{name}={value}",), duration_s=2.0)
     (tmp_path / "sil").mkdir()
@@ -604,7 +604,8 @@ def test_a_profile_case_on_a_study_plant_gives_its_tracking_error(tmp_path):
     (tmp_path / "v.csv").write_text("t_s,speed_mps\n0,0\n10,10\n20,10\n")
     (tmp_path / "v.toml").write_text('name = "v"\nvehicle = "ev-speed-pi"\nprofile = "v.csv"\n')
     varies = sweep.parse_vary(["plant.vehicle.mass_kg=1000,1500"])
-    summary = sweep.sweep(str(tmp_path / "v.toml"), varies, tmp_path / "out", jobs=1)
+    summary = sweep.sweep(str(tmp_path / "v.toml"), varies, tmp_path / "out", jobs=1,
+                          plot=False)
     light, heavy = summary["rows"]
     assert 0.0 < light["speed_mean_abs_err_mps"] < 0.5 and heavy["speed_mean_abs_err_mps"] > 0
     assert heavy["energy_battery_out_wh"] > light["energy_battery_out_wh"]
@@ -642,7 +643,8 @@ def test_a_value_that_makes_the_base_ride_lets_the_sweep_ride(tmp_path):
     (tmp_path / "h.toml").write_text('name = "h"\nvehicle = "hev-brake"\nprofile = "v.csv"\n')
     varies = sweep.parse_vary(["plant.study.brake_slip_control=false",
                                "plant.vehicle.mass_kg=400,500"])
-    summary = sweep.sweep(str(tmp_path / "h.toml"), varies, tmp_path / "out", jobs=1)
+    summary = sweep.sweep(str(tmp_path / "h.toml"), varies, tmp_path / "out", jobs=1,
+                          plot=False)
     assert summary["status"] == "completed" and len(summary["rows"]) == 2
 
 
@@ -673,7 +675,7 @@ def test_cases_whose_profile_is_fitted_differently_are_named_with_their_fit(tmp_
     out = tmp_path / "out"
     assert main(["sweep", "--scenario", str(tmp_path / "f.toml"), "--duration", "9",
                  "--vary", "plant.battery.constant_ocv_v=400,150", "--jobs", "1",
-                 "--out", str(out), "--no-progress"]) == 0
+                 "--out", str(out), "--no-progress", "--no-plot"]) == 0
     summary = json.loads((out / "summary.json").read_text())
     assert summary["profile_fit"] is None
     fits = [r["profile_fit"] for r in summary["rows"]]
@@ -752,7 +754,8 @@ def test_a_long_check_says_how_far_it_is_and_counts_in_wall_s(tmp_path, capsys, 
     out = tmp_path / "out"
     masses = ",".join(str(m) for m in range(40, 40 + sweep.CHECK_PROGRESS_FROM))
     assert main(["sweep", "--scenario", SCENARIO, "--duration", "0.002", "--jobs", "1",
-                 "--vary", f"plant.vehicle.rider_mass_kg={masses}", "--out", str(out)]) == 0
+                 "--vary", f"plant.vehicle.rider_mass_kg={masses}", "--out", str(out),
+                 "--no-plot"]) == 0
     n = sweep.CHECK_PROGRESS_FROM
     lines = [line for line in capsys.readouterr().err.splitlines() if " of " in line]
     assert len(lines) == 40  # a line per 5 % of the check, then of the rides
@@ -762,7 +765,7 @@ def test_a_long_check_says_how_far_it_is_and_counts_in_wall_s(tmp_path, capsys, 
     assert 0 < summary["check_s"] <= summary["wall_s"]
     assert main(["sweep", "--scenario", SCENARIO, "--duration", "0.002", "--jobs", "1",
                  "--vary", f"plant.vehicle.rider_mass_kg={masses}", "--out", str(tmp_path / "2"),
-                 "--no-progress"]) == 0
+                 "--no-progress", "--no-plot"]) == 0
     assert " of " not in capsys.readouterr().err
 
 
@@ -867,7 +870,7 @@ def test_the_summary_gives_the_length_ridden_and_the_length_asked_as_sil_does(tm
     ride = json.loads((tmp_path / "sil" / "summary.json").read_text())
     out = tmp_path / "sweep"
     assert main(["sweep", "--duration", "0.0037", "--vary", "firmware.kers_level=weak,strong",
-                 "--out", str(out), "--no-progress", "--jobs", "1"]) == 0
+                 "--out", str(out), "--no-progress", "--jobs", "1", "--no-plot"]) == 0
     summary = json.loads((out / "summary.json").read_text())
     assert (summary["duration_s"], summary["duration_requested_s"]) == (0.004, 0.0037)
     assert (ride["duration_s"], ride["duration_requested_s"]) == (0.004, 0.0037)
@@ -898,7 +901,8 @@ def test_a_sweep_of_more_cases_than_max_cases_is_refused_before_its_check(tmp_pa
     assert "3 cases (3 firmware.kers_level) are more than --max-cases 2" in \
         capsys.readouterr().err and not out.exists()
     assert main(["sweep", "--vary", "firmware.kers_level=weak,medium,strong", "--max-cases",
-                 "3", "--duration", "0.01", "--out", str(out), "--no-progress"]) == 0
+                 "3", "--duration", "0.01", "--out", str(out), "--no-progress",
+                 "--no-plot"]) == 0
 
 
 def build_help(command):
@@ -913,7 +917,7 @@ def test_a_sweep_says_what_its_other_cases_should_take_once_the_first_have_ridde
     """No estimate: a sweep of hours said nothing of it (a bar's ETA only on a terminal)."""
     notes = []
     sweep.sweep("m365-urban", sweep.parse_vary(["firmware.kers_level=weak,medium,strong"]),
-                tmp_path / "out", duration_s=0.01, jobs=1, note=notes.append)
+                tmp_path / "out", duration_s=0.01, jobs=1, note=notes.append, plot=False)
     said = [n for n in notes if n.startswith("the first ")]
     assert len(said) == 1 and said[0].startswith("the first case took ") and \
         "s: the other 2 should take about " in said[0] and said[0].endswith(" more on 1 worker")
