@@ -94,10 +94,10 @@ def _output_options(p: argparse.ArgumentParser) -> None:
     _no_plot_option(p, "run.png")
 
 
-def _no_plot_option(p: argparse.ArgumentParser, png: str) -> None:
+def _no_plot_option(p: argparse.ArgumentParser, png: str, each: str = "ride") -> None:
     p.add_argument("--no-plot", action="store_true",
                    help=f"draw no {png}: everything else is written as with it (half a second "
-                        "to two less a ride, for scripted batches)")
+                        f"to two less a {each}, for scripted batches)")
 
 
 def _bus_options(p: argparse.ArgumentParser, node: bool) -> None:
@@ -548,6 +548,7 @@ def build_parser() -> argparse.ArgumentParser:
     sw.add_argument("--out", type=outdir.folder_arg, default=None, metavar="DIR",
                     help="output folder (default: runs/sweep-<scenario>-<timestamp>/)")
     sw.add_argument("--no-progress", action="store_true", help="no progress bar")
+    _no_plot_option(sw, "sweep.png", "sweep")
 
     split = sub.add_parser(
         "split-report", help="battery peak and RMS current per ionistor split strategy",
@@ -1014,11 +1015,11 @@ def cmd_sweep(args: argparse.Namespace) -> int:
 
     try:
         summary = sweep(scenario, varies, out, overrides, duration, seed, args.jobs, riding,
-                        note, vehicle, checking, resume)
+                        note, vehicle, checking, resume, plot=not args.no_plot)
     finally:
         checking.close()
         riding.close()
-    print(format_table(summary, out))
+    print(format_table(summary, out, plot=not args.no_plot))
     if summary["error"]:
         print(f"regen-hil: {summary['error']}", file=sys.stderr)
     return exit_status(summary["status"])
@@ -1112,8 +1113,10 @@ def cmd_dbc_frames(args: argparse.Namespace) -> int:
     if args.dbc is not None:
         from .dbc_check import usable_database
 
-        usable_database(args.dbc)  # a bad DBC is one line naming it, as c-header says it
-    codec = Codec(args.dbc) if args.dbc is not None else Codec()
+        # a bad DBC is one line naming it, as c-header says it; a good one is loaded once
+        codec = Codec(args.dbc, usable_database(args.dbc))
+    else:
+        codec = Codec()
     selection = frames.Selection(
         frames.message_ids(codec, args.message),
         args.start if args.start is not None else 0.0,
@@ -1152,7 +1155,7 @@ def _dbc_frames(args: argparse.Namespace, codec: Any, selection: Any, log: Path,
         print(frames.format_stats(rows))
         loads = frames.bus_loads(codec, shape, rows, selection)
         dbc_pct, dbc_of = frames.dbc_worst_case(  # as the nodes send
-            codec, check(args.dbc or DBC_PATH, shape.period_s).rows, selection)
+            codec, check(args.dbc or DBC_PATH, shape.period_s, codec.db).rows, selection)
         for load in loads:
             print(frames.format_load(load, dbc_pct, several=len(loads) > 1, dbc_of=dbc_of))
         note = note or frames.late_note(shape, rows)

@@ -35,6 +35,7 @@ from .interrupts import no_interrupts, quiet_worker, spawning_workers
 from .recorder import write_png
 from .harness import make_nodes, plan_sil, ride_study
 from .mismatch import by_case, mismatch_notes
+from .params import dbc_codec
 from .scenario import DATA, Scenario, is_builtin, load_scenario, pinned_ref, scenario_ref
 from .vary import Case, Vary, _parsed, describe, make_cases, parse_vary  # noqa: F401 (sweep.*)
 
@@ -65,11 +66,11 @@ NEGLIGIBLE_WH = 1e-9
 Figures = dict[str, Any]
 
 
-def _check_ride(sc: Scenario) -> None:
+def _check_ride(sc: Scenario, codec: Callable[[], C.Codec]) -> None:
     """What ``sil`` checks before it rides ``sc`` (``harness.plan_sil``), and the nodes a
-    scooter layout's case builds."""
+    scooter layout's case builds (with ``codec()``)."""
     if not plan_sil(sc, None).study:
-        make_nodes(sc, C.Codec(), None, 100.0)
+        make_nodes(sc, codec(), None, 100.0)
 
 
 def check_cases(scenario: str, cases: Sequence[Case], varies: Sequence[Vary],
@@ -83,13 +84,16 @@ def check_cases(scenario: str, cases: Sequence[Case], varies: Sequence[Vary],
     ``progress(done, total)`` after each case checked (about 5 ms a case)."""
     n_base = len(cases[0].overrides) - len(varies) if cases else 0
     base = cases[0].overrides[:n_base] if cases and varies else ()
+    # One codec for every case's checks and nodes: all take the project's DBC, which no case
+    # names otherwise (each case built three, 6 ms each).
+    codec = dbc_codec()
 
     def shared(text: str) -> bool:
         """True when the scenario with the base --set alone fails so too: an error of no one
         case (checked only once a case failed: a varied value may be what makes the base
         ride, as brake_slip_control=false makes a profile ride on hev-brake)."""
         try:
-            _check_ride(load_scenario(scenario, base, duration_s, seed, vehicle))
+            _check_ride(load_scenario(scenario, base, duration_s, seed, vehicle, codec), codec)
         except UserError as exc:
             return str(exc) == text
         return False
@@ -97,8 +101,8 @@ def check_cases(scenario: str, cases: Sequence[Case], varies: Sequence[Vary],
     loaded = []
     for case in cases:
         try:
-            sc = load_scenario(scenario, case.overrides, duration_s, seed, vehicle)
-            _check_ride(sc)
+            sc = load_scenario(scenario, case.overrides, duration_s, seed, vehicle, codec)
+            _check_ride(sc, codec)
             loaded.append(sc)
         except UserError as exc:
             text = str(exc)
@@ -328,10 +332,10 @@ def sweep(scenario: str, varies: Sequence[Vary], out_dir: Path, base: tuple[str,
           note: Optional[Callable[[str], None]] = None,
           vehicle: Optional[str] = None,
           check_progress: Optional[Callable[[int, int], None]] = None,
-          resume: Optional[dict[str, Any]] = None) -> dict[str, Any]:
+          resume: Optional[dict[str, Any]] = None, plot: bool = True) -> dict[str, Any]:
     """Ride every case into ``out_dir`` (summary.json with status "running" and the sweep's
     ``definition`` once the cases are checked, then sweep.csv as they finish, then summary.json
-    again and sweep.png); returns the summary. Ctrl-C keeps the finished rows (status
+    again and sweep.png, unless ``plot`` is False: ``--no-plot``); returns the summary. Ctrl-C keeps the finished rows (status
     "interrupted"); a case that fails ends the sweep with status "failed" and the error in the
     summary. ``note(text)`` hears, once the cases are checked and before any rides, how their
     profile was fitted to the vehicle (``sweep_notes``), and, once the first case per worker
@@ -406,6 +410,8 @@ def sweep(scenario: str, varies: Sequence[Vary], out_dir: Path, base: tuple[str,
             f.truncate(cut)
     for case in todo:  # a failed case's traceback, from the ride it rides again
         (out_dir / f"case-{case.number}-traceback.txt").unlink(missing_ok=True)
+    if not plot:  # the stopped sweep's plot, of fewer rows than this one ends with
+        (out_dir / "sweep.png").unlink(missing_ok=True)
     if progress is not None:
         progress(len(rows), len(cases))
     riding_from = time.perf_counter()
@@ -429,7 +435,7 @@ def sweep(scenario: str, varies: Sequence[Vary], out_dir: Path, base: tuple[str,
         ordered = [rows[i] for i in sorted(rows)]
         done = summary(status, error, ordered)
         write_json(out_dir / "summary.json", done)
-        if ordered:
+        if ordered and plot:
             write_plot(varies, ordered, out_dir / "sweep.png", f"sweep of {done['scenario']}")
     return done
 
@@ -889,7 +895,8 @@ TABLE = (("distance_m", "dist m"), ("energy_battery_out_wh", "out Wh"),
 TABLE_WIDTH = 9  # "-1.23e-05", a figure's .4g at its widest but for a minus exponent past 99
 
 
-def format_table(summary: dict[str, Any], out_dir: Path) -> str:
+def format_table(summary: dict[str, Any], out_dir: Path, plot: bool = True) -> str:
+    """The rows as a table and what the sweep wrote (``plot`` False: no sweep.png)."""
     names = list(summary["vary"])
     widths = [max([len(n)] + [len(_shown(r[n])) for r in summary["rows"]]) for n in names]
     cols = [(k, max(TABLE_WIDTH, len(h))) for k, h in TABLE]
@@ -907,7 +914,7 @@ def format_table(summary: dict[str, Any], out_dir: Path) -> str:
     lines.append(f"{summary['finished']} of {summary['cases']} cases finished"
                  f"{'' if status == 'completed' else ' (sweep ' + status + ')'} in "
                  f"{summary['wall_s']:.1f} s on {summary['jobs']} worker(s); wrote {out_dir}/ "
-                 "(sweep.csv, summary.json" + (", sweep.png)" if summary["rows"] else ")")
+                 "(sweep.csv, summary.json" + (", sweep.png)" if summary["rows"] and plot else ")")
                  + ("" if status == "completed" else
                     f"; `regen-hil sweep --resume {out_dir}/` finishes it"))
     return "\n".join(lines)
