@@ -10,7 +10,6 @@ are cantools'."""
 from __future__ import annotations
 
 import math
-from pathlib import Path
 from typing import Any
 
 import cantools
