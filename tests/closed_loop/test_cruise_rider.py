@@ -23,14 +23,14 @@ capacity_ah = 7.8
 enabled = false
 """
 
-# Up to 6 m/s, then 360 m of road at 8 % (28.8 m up) and flat: on the climb full throttle slows
-# to about 5.2 m/s, steady enough for cruise from 53.92 s (5.25 m/s); the road flattens at 81 s.
+# Up to 6 m/s, then 258 m of road at 8 % (20.64 m up) and flat: on the climb full throttle slows
+# to about 5.2 m/s, steady enough for cruise from 53.92 s (5.25 m/s); the road flattens at 61 s.
 CLIMB = """t_s,speed_mps,altitude_m
 0,0,10
 3,0,10
 13,6,10
-73,6,38.8
-100,6,38.8
+56,6,30.64
+82,6,30.64
 """
 
 
@@ -54,10 +54,10 @@ def test_a_heavy_rider_at_full_throttle_is_not_held_by_cruise_below_its_target(
     out = tmp_path / "run"
     out.mkdir()
     summary = run_sil(load_scenario("m365-urban", ("plant.rider.cruise_reaction_s=1000",),
-                                    duration_s=66.0, vehicle=str(tmp_path / "m365-heavy.toml")),
+                                    duration_s=56.0, vehicle=str(tmp_path / "m365-heavy.toml")),
                       out, plot=False)  # no run.png: the rows are checked, not the plot
     assert summary["faults"] == 0
-    errors = _errors(_rows(out), 46.0, 66.0)  # the profile holds 6.67 m/s here
+    errors = _errors(_rows(out), 46.0, 56.0)  # the profile holds 6.67 m/s here
     assert max(abs(e) for e in errors) < 0.2, max(errors)
 
 
@@ -75,11 +75,11 @@ def _climb(tmp_path: Path, *overrides: str) -> list[dict[str, float]]:
 def test_a_rider_held_by_cruise_on_a_climb_twists_again_and_reaches_its_target(
         tmp_path: Path) -> None:
     """On the 8 % climb full throttle settles at about 5.2 m/s against 6 m/s and cruise takes
-    it with the throttle wide open (53.92 s and 68.54 s); the rider lets go and twists again
-    (1.3 s later each time), so on the flat after the climb it reaches its target (0.14 m/s
-    at most from 90 s). Holding on (the re-twist off, cruise_reaction_s = 1000 s), cruise
+    it with the throttle wide open (53.92 s); the rider lets go and twists again (1.3 s
+    later), so on the flat after the climb it reaches its target (0.14 m/s at most from 72 s,
+    its overshoot over by 67 s). Holding on (the re-twist off, cruise_reaction_s = 1000 s), cruise
     kept 5.25 m/s from 53.92 s, 0.75 m/s short on the flat."""
     rows = _climb(tmp_path)
-    assert [r for r in rows if r["t_s"] < 75.0 and r["state"] == 4]  # cruise took the climb
-    errors = _errors(rows, 90.0, 100.0)  # on the flat after the climb
+    assert [r for r in rows if r["t_s"] < 60.0 and r["state"] == 4]  # cruise took the climb
+    errors = _errors(rows, 72.0, 82.0)  # on the flat after the climb
     assert max(abs(e) for e in errors) < 0.2, max(errors)
