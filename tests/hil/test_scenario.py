@@ -403,7 +403,7 @@ def test_a_rider_lagging_an_altitude_profile_still_ends_at_its_altitude(tmp_path
     # target by metres. Looked up by time, the grade put the climb where the target was: 9 %
     # too much potential energy.
     summary = _ride_profile(tmp_path, "t_s,speed_mps,altitude_m\n0,0,100\n3,0,100\n13,5,100\n"
-                                      "23,5,100\n43,5,101\n63,5,101\n73,0,101\n",
+                                      "23,5,100\n43,5,101\n53,5,101\n63,0,101\n",
                             "plant.rider.kp_per_mps=0.1", "plant.rider.ki_per_m=0.02")
     assert summary["speed_mean_abs_err_mps"] > 0.5  # it did lag
     assert summary["distance_m"] > 175.0  # past the climb's end
