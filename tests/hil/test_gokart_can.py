@@ -202,8 +202,9 @@ def test_gokart_regen_over_udp_multicast(hil_run, sil, tmp_path):
 
 #: How long the 30 % throttle is held on the CAN path. The published 7.2 m/s is the steady speed
 #: the study reads at 100 s; measured on this path the speed is within 0.05 % of its 100 s value
-#: from 60 s on and within the ride's ripple (0.01 %) from 65 s, so 70 s reads the same figure.
-SETTLED_S = 70.0
+#: from 60 s on (0.034 % below it at 60 s, 7.0785 against 7.0808 m/s), so 60 s reads the same
+#: figure: 1.69 % under 7.2 m/s (1.66 % at 70 s), 1.37 % under the study (1.37 %).
+SETTLED_S = 60.0
 
 
 def test_thirty_percent_throttle_reaches_the_published_speed_on_the_can_path(tree):
