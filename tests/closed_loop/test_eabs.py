@@ -33,7 +33,8 @@ from hil.scenario import load_scenario
 START_MPS = 20.0 / 3.6
 PERIOD_S = load_scenario("m365-urban", duration_s=1.0).tree.firmware.control_period_s
 BRAKE_AT_S = 1.0
-RIDE_S = 13.0
+RIDE_S = 12.0  # the ice rides stop at 8.4 s (e-ABS off) and 9.6 s (on)
+DRY_RIDE_S = 5.0  # the dry ride stops at 2.6 s
 
 
 class Sample(NamedTuple):
@@ -47,10 +48,10 @@ class Sample(NamedTuple):
 
 
 def ride(tmp_path: Path, name: str, surface: str, abs_enabled: bool,
-         rear_brake_n: float, *overrides: str) -> list[Sample]:
+         rear_brake_n: float, *overrides: str, ride_s: float = RIDE_S) -> list[Sample]:
     lines = [f'name = "{name}"', 'vehicle = "m365-bench"', "seed = 1",
              "[[phase]]", f"duration_s = {BRAKE_AT_S}", "throttle = 0.0", "brake = 0.0",
-             "[[phase]]", f"duration_s = {RIDE_S - BRAKE_AT_S}", "throttle = 0.0", "brake = 1.0",
+             "[[phase]]", f"duration_s = {ride_s - BRAKE_AT_S}", "throttle = 0.0", "brake = 1.0",
              "[set]",
              '"plant.tyre_slip.enabled" = true',
              f'"plant.tyre_slip.surface" = "{surface}"',
@@ -145,7 +146,7 @@ def test_with_eabs_the_slip_stays_near_the_target_on_ice(ice: dict[bool, list[Sa
 
 
 def test_on_dry_asphalt_the_same_lever_neither_slips_nor_triggers_eabs(tmp_path: Path) -> None:
-    samples = ride(tmp_path, "dry-abs-on", "dry", True, 250.0)
+    samples = ride(tmp_path, "dry-abs-on", "dry", True, 250.0, ride_s=DRY_RIDE_S)
     b = braking(samples)
     assert max(abs(s.slip) for s in b) < 0.05
     assert not any(s.limiting for s in b)
