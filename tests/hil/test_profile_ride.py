@@ -18,10 +18,10 @@ def run_cli(*args):
                           timeout=300)
 
 
-def sil(toml, out, *overrides):
+def sil(toml, out, *overrides, plot=True):
     scenario = load_scenario(str(toml), tuple(overrides))
     out.mkdir()
-    return scenario, ride_sil(scenario, plan_sil(scenario, None), out)
+    return scenario, ride_sil(scenario, plan_sil(scenario, None, plot=plot), out)
 
 
 def signals(out):
@@ -56,15 +56,20 @@ def _cycle_distance_m(profile, duration_s):
                if t[i + 1] <= duration_s)
 
 
+#: UDDS's first 335 s: up to its 91 km/h (24 m/s from 226 s, 25.3 m/s at 240 s) and down to
+#: the stop at 333 s.
+UDDS_S = 335.0
+
+
 @pytest.mark.parametrize("mode", ["LOW", "HIGH"])
 def test_awd_regen_rides_udds_closing_its_balance_and_covering_the_cycle(tmp_path, mode):
     (tmp_path / "udds.toml").write_text('name = "awd-udds"\nvehicle = "awd-regen"\n'
-                                        'profile = "udds"\nduration_s = 400\n')
+                                        f'profile = "udds"\nduration_s = {UDDS_S!r}\n')
     scenario, summary = sil(tmp_path / "udds.toml", tmp_path / "out",
-                            f"plant.study.coast_mode={mode}")
+                            f"plant.study.coast_mode={mode}", plot=False)  # run.png unread
     assert summary["status"] == "completed" and summary["layout"] == "two_axle"
     assert summary["energy_balance_error_pct"] <= 0.1
-    cycle = _cycle_distance_m(scenario.profile, 400.0)
+    cycle = _cycle_distance_m(scenario.profile, UDDS_S)
     assert summary["distance_m"] == pytest.approx(cycle, rel=0.01)
     assert summary["max_speed_mps"] > 24.0  # UDDS's 91 km/h, not a firmware's 25 km/h
     assert summary["energy_flows_wh"]["battery"] > 0.0
