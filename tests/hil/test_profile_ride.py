@@ -4,7 +4,6 @@
 import csv
 import math
 import subprocess
-import sys
 
 import pytest
 
@@ -13,9 +12,15 @@ from hil.scenario import load_scenario, load_vehicle
 from hil.studies.ev_speed_pi import constant_reference, simulate
 
 
-def run_cli(*args):
-    return subprocess.run([sys.executable, "-m", "hil.cli", *args], capture_output=True, text=True,
-                          timeout=300)
+def run_cli(capsys, *args):
+    """``regen-hil ARGS`` in this process (hil.cli.main: the same exit status and output, without
+    a process's 0.8 s of imports): its status, stdout and stderr."""
+    from hil.cli import main
+
+    capsys.readouterr()
+    status = main(list(args))
+    out, err = capsys.readouterr()
+    return subprocess.CompletedProcess(args, status, out, err)
 
 
 def sil(toml, out, *overrides, plot=True):
@@ -97,11 +102,11 @@ def test_a_csv_grade_reaches_the_ev_plant_as_potential_energy_of_its_sign(tmp_pa
     assert summary["energy_balance_error_pct"] <= 0.1
 
 
-def test_a_profile_on_hev_brake_exits_2_with_one_line_saying_why(tmp_path):
+def test_a_profile_on_hev_brake_exits_2_with_one_line_saying_why(tmp_path, capsys):
     toml = tmp_path / "cycle.toml"
     toml.write_text('name = "cycle"\nvehicle = "hev-brake"\n\nprofile = "udds"\n')
     out = tmp_path / "out"
-    result = run_cli("sil", "--scenario", str(toml), "--out", str(out), "--no-progress",
+    result = run_cli(capsys, "sil", "--scenario", str(toml), "--out", str(out), "--no-progress",
                      "--no-plot")
     assert result.returncode == 2
     lines = result.stderr.strip().splitlines()
@@ -110,7 +115,7 @@ def test_a_profile_on_hev_brake_exits_2_with_one_line_saying_why(tmp_path):
     assert "or set plant.study.brake_slip_control = false" in lines[0]  # what would ride it
     assert not out.exists()
     # ... as it does: the EV study's PI loop follows the profile
-    result = run_cli("sil", "--scenario", str(toml), "--out", str(out), "--no-progress",
+    result = run_cli(capsys, "sil", "--scenario", str(toml), "--out", str(out), "--no-progress",
                      "--no-plot",
                      "--duration", "5", "--set", "plant.study.brake_slip_control=false")
     assert result.returncode == 0, result.stderr
@@ -127,7 +132,7 @@ def test_the_ev_speed_pi_udds_profile_is_not_clipped_to_a_firmware_limit(tmp_pat
 @pytest.mark.parametrize("vehicle, peak_mps", [("ev-speed-pi", 45.0), ("awd-regen", 90.0)])
 @pytest.mark.parametrize("fit", ["clip", "scale"])
 def test_a_fitted_profile_on_a_study_plant_is_a_note_of_its_summary_and_summary_json(
-        tmp_path, vehicle, peak_mps, fit):
+        tmp_path, capsys, vehicle, peak_mps, fit):
     """The study rides said a clipped or scaled profile on stderr alone: the printed summary had
     no note and summary.json's notes were [] (as the scooter ride: its second line and notes)."""
     import json
@@ -139,7 +144,7 @@ def test_a_fitted_profile_on_a_study_plant_is_a_note_of_its_summary_and_summary_
     fitted = load_scenario(str(toml)).profile_fit
     assert fitted.startswith("profile fast peaks at") and ("scaled by" in fitted) == (fit == "scale")
     out = tmp_path / "out"
-    result = run_cli("sil", "--scenario", str(toml), "--out", str(out), "--no-progress",
+    result = run_cli(capsys, "sil", "--scenario", str(toml), "--out", str(out), "--no-progress",
                      "--no-plot")
     assert result.returncode == 0, result.stderr
     assert result.stdout.splitlines()[1] == f"  note      {fitted}"
@@ -158,14 +163,14 @@ def test_an_awd_profile_ride_says_it_brakes_by_the_coast_mode_not_the_series_str
     (tmp_path / "alt.csv").write_text("t_s,speed_mps,grade_pct\n0,0,0\n10,10,0\n20,10,-20\n"
                                       "40,10,-20\n")
     (tmp_path / "a.toml").write_text('name = "a"\nvehicle = "awd-regen"\nprofile = "alt.csv"\n')
-    _, summary = sil(tmp_path / "a.toml", tmp_path / "out")
+    _, summary = sil(tmp_path / "a.toml", tmp_path / "out", plot=False)  # run.png unread
     assert any("not the series strategy" in note for note in summary["notes"])
     rows = [r for r in signals(tmp_path / "out") if r["t_s"] > 25.0]
     # the HIGH mode's ~1650 N at 10 m/s, a quarter of one motor's 7104 N
     assert all(r["friction_force_n"] > -r["drive_force_n"] > 0.0 for r in rows)
     assert all(-r["drive_force_n"] < 0.25 * 7104.0 for r in rows)
     (tmp_path / "e.toml").write_text('name = "e"\nvehicle = "ev-speed-pi"\nprofile = "alt.csv"\n')
-    _, summary = sil(tmp_path / "e.toml", tmp_path / "out_ev")
+    _, summary = sil(tmp_path / "e.toml", tmp_path / "out_ev", plot=False)
     assert not any("series strategy" in note for note in summary["notes"])
 
 
