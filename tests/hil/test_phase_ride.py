@@ -42,16 +42,19 @@ def test_sil_rides_an_ev_phase_scenario_and_writes_the_run_folder(tmp_path):
     assert summary["energy_recovered_wh"] > 0.0
 
 
-def _ride(tmp_path, name, *overrides):
-    scenario = load_scenario(name, tuple(overrides))
+def _ride(tmp_path, name, *overrides, duration_s=None):
+    scenario = load_scenario(name, tuple(overrides), duration_s=duration_s)
     out = tmp_path / "_".join((name,) + tuple(o.split("=")[-1] for o in overrides))
     out.mkdir()
     return phase_ride.ride(scenario, out, 100.0), signals(out)
 
 
 def test_hev_slip_control_holds_the_braking_slip_near_its_target(tmp_path):
-    with_pi, rows = _ride(tmp_path, "hev-coast-brake")
-    without, rows_off = _ride(tmp_path, "hev-coast-brake", "plant.study.brake_slip_control=false")
+    # 40 s of the preset's 50: the half pedal from 30 s has slowed the car below 1 m/s by 34.5 s
+    # with the slip PI, by 37.2 s without it
+    with_pi, rows = _ride(tmp_path, "hev-coast-brake", duration_s=40.0)
+    without, rows_off = _ride(tmp_path, "hev-coast-brake", "plant.study.brake_slip_control=false",
+                              duration_s=40.0)
 
     def braking_slip(rs):
         xs = [abs(r["slip"]) for r in rs if 31.0 <= r["t_s"] and r["speed_mps"] > 1.0]
