@@ -259,8 +259,7 @@ class Codec:
         name, length, is_extended, is_fd, counter_key = known
         if len(data) != length or extended != is_extended or fd != is_fd:
             return None
-        layout = self._layouts[name]
-        v = layout.decode(data) if layout is not None else self._values(name, data)
+        v = self._values(name, data)
         return _RECORDS.get(name, _hil_ctrl)(int(v[counter_key]), e2e.check(frame_id, data), v)
 
     # -- typed encoders ------------------------------------------------------------------------

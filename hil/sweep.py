@@ -335,9 +335,9 @@ def sweep(scenario: str, varies: Sequence[Vary], out_dir: Path, base: tuple[str,
           resume: Optional[dict[str, Any]] = None, plot: bool = True) -> dict[str, Any]:
     """Ride every case into ``out_dir`` (summary.json with status "running" and the sweep's
     ``definition`` once the cases are checked, then sweep.csv as they finish, then summary.json
-    again and sweep.png, unless ``plot`` is False: ``--no-plot``); returns the summary. Ctrl-C keeps the finished rows (status
-    "interrupted"); a case that fails ends the sweep with status "failed" and the error in the
-    summary. ``note(text)`` hears, once the cases are checked and before any rides, how their
+    again and sweep.png, unless ``plot`` is False: ``--no-plot``); returns the summary. Ctrl-C
+    keeps the finished rows (status "interrupted"); a case that fails ends the sweep with status
+    "failed" and the error in the summary. ``note(text)`` hears, once the cases are checked and before any rides, how their
     profile was fitted to the vehicle (``sweep_notes``), and, once the first case per worker
     has ridden, what the others should take (:func:`estimate_note`; a sweep of more than two
     cases per worker). ``vehicle`` (``--vehicle``) rides in
