@@ -13,6 +13,20 @@ settings.load_profile("ci" if os.environ.get("CI") else "dev")
 import pytest  # noqa: E402
 
 
+def pytest_xdist_auto_num_workers(config):
+    """`-n auto` (pyproject's addopts): one worker more than the cores this process may run
+    on (at most 4, ``--maxprocesses``). A HIL test spends part of its time waiting (node
+    processes starting, a real-time ride paced to the wall clock, a bus drained): with a
+    worker per core a core idles then; a third worker on 2 cores took the suite from 11 min
+    51 s to 11 min 24 s on this project's machine, the same CPU time. PYTEST_XDIST_AUTO_NUM_WORKERS
+    still decides where set (None: xdist's own count)."""
+    if os.environ.get("PYTEST_XDIST_AUTO_NUM_WORKERS"):
+        return None
+    affinity = getattr(os, "sched_getaffinity", None)
+    cores = len(affinity(0)) if affinity is not None else (os.cpu_count() or 1)
+    return cores + 1
+
+
 @pytest.fixture(scope="session")
 def udp_multicast_channel():
     """A private udp_multicast channel that works here; skips the test where the machine has
