@@ -140,6 +140,7 @@ def read_ride(folder: Path) -> Ride:
         if isinstance(value, float) and not math.isfinite(value):
             summary[key] = None  # NaN or Infinity: no figure (compare.json must be JSON)
     _check_timeouts(summary.get("input_timeouts"), path, text)
+    _check_never_heard(summary.get("inputs_never_heard"), path, text)
     signals: Optional[Path] = None  # None: no signals.csv, or one stopped before its header
     columns: tuple[str, ...] = ()
     col = None
@@ -178,6 +179,33 @@ def _check_timeouts(timeouts: Any, path: Path, text: str) -> None:
         if isinstance(count, bool) or not isinstance(count, int) or count < 0:
             raise UserError(f"field input_timeouts.{name}: {record!r} has no whole count",
                             where)
+
+
+def _check_never_heard(names: Any, path: Path, text: str) -> None:
+    """``inputs_never_heard`` is absent (a summary from before it), null (no firmware report)
+    or a list of message names; UserError naming its line otherwise."""
+    if names is None:
+        return
+    if not isinstance(names, list) or not all(isinstance(n, str) for n in names):
+        raise UserError(f"field inputs_never_heard: {names!r} is not a list of message names",
+                        f"{path}:{line_of(text, 'inputs_never_heard') or 1}")
+
+
+def never_heard_rows(a: Ride, b: Ride) -> list[dict[str, Any]]:
+    """A row per input message either ride's firmware never heard: 1 where it never did, 0
+    where that ride's summary has ``inputs_never_heard`` without it, none where it has no such
+    key (or null)."""
+    na, nb = a.summary.get("inputs_never_heard"), b.summary.get("inputs_never_heard")
+    rows = []
+    for name in dict.fromkeys([*(na or []), *(nb or [])]):
+        va = None if na is None else int(name in na)
+        vb = None if nb is None else int(name in nb)
+        change = vb - va if va is not None and vb is not None else None
+        rows.append({"key": f"inputs_never_heard.{name}", "unit": "",
+                     "meaning": f"{name} never heard (1: never)", "a": va, "b": vb,
+                     "change": change,
+                     "change_pct": 100.0 * change / va if change is not None and va else None})
+    return rows
 
 
 def timeout_rows(a: Ride, b: Ride) -> list[dict[str, Any]]:
@@ -239,9 +267,10 @@ def compare_rows(a: Ride, b: Ride) -> list[dict[str, Any]]:
                and va not in (0, 0.0) and math.isfinite(change) else None)
         rows.append({"key": key, "unit": unit, "meaning": meaning, "a": va, "b": vb,
                      "change": change, "change_pct": pct})
-    # Which input messages timed out, after the fault steps they were.
+    # Which input messages timed out, after the fault steps they were, then those the
+    # firmware never heard (its faults not counted).
     at = next((i + 1 for i, row in enumerate(rows) if row["key"] == "faults"), len(rows))
-    rows[at:at] = timeout_rows(a, b)
+    rows[at:at] = timeout_rows(a, b) + never_heard_rows(a, b)
     return rows
 
 

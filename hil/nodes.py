@@ -36,6 +36,13 @@ PLANT_RECEIVES = (C.ESC_CMD, C.FW_STATUS, C.HIL_CTRL)
 RX_FIELDS = {C.SENSOR_ADC: "adc", C.WHEEL_SPEED: "wheel", C.RIDER_INPUT: "rider",
              C.SPEED_TARGET: "target"}
 FIELD_MESSAGES = {field: name for name, field in RX_FIELDS.items()}
+#: The input messages the firmware arms on: until a frame of each has arrived it never arms
+#: (INIT, then FAULT once that message's timeout, CAN_TIMEOUT, has passed; the safe-start
+#: interlock needs RIDER_INPUT's throttle read at zero), and this node counts no fault (in
+#: real time the plant may simply not have started yet). SPEED_TARGET is not one: the
+#: firmware arms and idles without it, but a ride on a CAN target (``target_speed``) then has
+#: no speed to track.
+ARMING_INPUTS = (C.SENSOR_ADC, C.WHEEL_SPEED, C.RIDER_INPUT)
 # FirmwareNode.step builds its Inputs by position, in this order.
 assert Inputs._fields == (*RX_FIELDS.values(), "temperature_c",
                           *(f"{field}_earlier" for field in RX_FIELDS.values()))
@@ -215,6 +222,11 @@ class FirmwareNode:
         self.stop_requested = False
         self.start_requested = False
         self._listens = _ids(codec, FIRMWARE_RECEIVES)
+        #: The input messages this ride needs (``inputs_never_heard``): the arming ones, and
+        #: SPEED_TARGET where the scenario rides on a CAN target.
+        self.needed_inputs = tuple(name for name in RX_FIELDS if name in ARMING_INPUTS
+                                   or (name == C.SPEED_TARGET and scenario.target_speed
+                                       and scenario.profile is not None))
         self._fresh()
 
     def _fresh(self) -> None:
@@ -253,8 +265,9 @@ class FirmwareNode:
         self.last_output: Optional[Outputs] = None
         #: The step at which the last frame from the plant (one this node acts on) arrived.
         self.heard_step: Optional[int] = None
+        #: Every input message has been heard (ARMING_INPUTS): faults count from then on.
         self.inputs_seen = False
-        self._seen: set[str] = set()
+        self._heard: set[str] = set()  # the input messages a frame of has arrived (DBC names)
 
     def receive(self, frame_id: int, data: bytes) -> bool:
         """Take one frame; True when it is this step's trigger."""
@@ -269,6 +282,7 @@ class FirmwareNode:
         if field is not None:
             self.stats.seen(frame_id, name, record)
             self._rx[field].append(record)
+            self._heard.add(name)
             return name == self.trigger
         if isinstance(record, C.HilCtrl):
             if record.crc_ok and record.command == C.CMD_START:
@@ -324,9 +338,7 @@ class FirmwareNode:
         inputs = Inputs(adc, wheel, rider, target, None,
                         adc_earlier, wheel_earlier, rider_earlier, target_earlier)
         if not self.inputs_seen:
-            self._seen |= {name for name, frame in zip(("adc", "wheel", "rider"), inputs[:3])
-                           if frame is not None}
-            self.inputs_seen = len(self._seen) == 3
+            self.inputs_seen = self._heard.issuperset(ARMING_INPUTS)
         out = self.controller.step(inputs)
         self.last_output = out
         # Faults count once every input has been heard: before that, in real time, the plant
@@ -400,7 +412,15 @@ class FirmwareNode:
                 "rearm_s": round(self.rearm_steps * self.config.control_period_s, 6),
                 "rearm_fault_bits": self.rearm_bits,
                 "first_rearm_fault_t_s": self.first_rearm_fault_t_s,
-                "input_timeouts": self.input_timeouts()}
+                "input_timeouts": self.input_timeouts(),
+                "inputs_never_heard": self.inputs_never_heard()}
+
+    def inputs_never_heard(self) -> list[str]:
+        """The input messages this ride needs of which no frame arrived (a bad CRC's too: the
+        message was there), by their DBC name, in the DBC's order: an arming one kept the
+        firmware from ever arming and this node from counting faults; SPEED_TARGET, on a
+        ride on a CAN target, left the speed loop nothing to track."""
+        return [name for name in self.needed_inputs if name not in self._heard]
 
     def input_timeouts(self) -> dict[str, dict[str, Any]]:
         """The input messages that timed out, by their DBC name, in the DBC's order: how often

@@ -37,8 +37,8 @@ from .node_procs import NodeInterrupted, NodesNotStarted
 from .outdir import clear
 from .recorder import LOG_FILES, BusLog, SignalRecorder, write_json
 from .report import duration_note as report_duration_note
-from .report import (fault_list, fault_names, format_seconds, interrupted_note, plot_after,
-                     timeout_lines)
+from .report import (fault_list, fault_names, format_seconds, interrupted_note,
+                     never_heard_lines, plot_after, timeout_lines)
 from .recordings import (BENCH_TARGET, LOG_SUFFIXES, Hole, Holes, Recorded, RecordedStatus,
                          Step, bench_unread_columns, count_steps, holes_summary,
                          read_bench_csv, read_bus_log, replay_unread)
@@ -709,6 +709,9 @@ def _summary(status: str, recording: Path, scenario: Scenario, is_log: bool,
         # Which recorded input messages timed out in the firmware (None: no report of ours).
         "input_timeouts": (firmware_report.get("input_timeouts", {}) if faults_from == "report"
                            else None),
+        # Which input messages the recording never gave the firmware (None: no report of ours).
+        "inputs_never_heard": (firmware_report.get("inputs_never_heard", [])
+                               if faults_from == "report" else None),
         "link": (node.stats if node else LinkStats()).as_dict(),
         # bus.log's time origin, as a run's: a frame's stamp less this is its step's time from
         # the recording's first frame (ReplayNode.log_start_s)
@@ -731,7 +734,8 @@ def format_summary(summary: dict[str, Any], out_dir: Path) -> str:
              f"fault bits seen "
              f"0x{summary['fault_bits_seen']:03x}"
              + fault_names(summary["fault_bits_seen"], " ({})") + _fault_steps(summary),
-             *timeout_lines(summary.get("input_timeouts"))]
+             *timeout_lines(summary.get("input_timeouts")),
+             *never_heard_lines(summary.get("inputs_never_heard"))]
     inputs = summary.get("inputs_e2e")
     line = (f"  E2E       errors: firmware's frames {summary['link']['crc_errors']} CRC / "
             f"{summary['link']['counter_jumps']} counter; ")

@@ -123,6 +123,7 @@ def build_summary(scenario: Scenario, *, mode: str, interface: str, channel: str
         "fault_bits_seen": firmware.get("fault_bits_seen", 0),
         "faults_seen": fault_list(firmware.get("fault_bits_seen", 0)),
         "input_timeouts": firmware.get("input_timeouts", {}),
+        "inputs_never_heard": firmware.get("inputs_never_heard", []),
         "wall_s": round(wall_s, 3),
         "realtime_factor": (round(duration_s / wall_s, 3)
                             if wall_s > 0 and duration_s is not None else None),
@@ -138,7 +139,7 @@ def build_summary(scenario: Scenario, *, mode: str, interface: str, channel: str
                                                   "queued_frame_steps", "interlock_s",
                                                   "rearm_s", "rearm_faults",
                                                   "fault_bits_seen", "faults_seen",
-                                                  "input_timeouts")})
+                                                  "input_timeouts", "inputs_never_heard")})
     for key in TIME_KEYS:  # sums of control periods: 7.3580000000000005 is 7.358
         if isinstance(summary.get(key), float):
             summary[key] = round(summary[key], TIME_DIGITS)
@@ -299,6 +300,7 @@ def format_summary(summary: dict[str, Any], out_dir: Path) -> str:
         *flows_lines(summary),
         frames,
         *timeout_lines(summary.get("input_timeouts")),
+        *never_heard_lines(summary.get("inputs_never_heard")),
         f"  wall      {summary['wall_s']} s for {seconds('duration_s')} s simulated"
         + (f" ({summary['realtime_factor']} x real time)"
            if summary.get("realtime_factor") is not None else ""),
@@ -314,6 +316,28 @@ def timeout_lines(timeouts: Optional[dict[str, Any]]) -> list[str]:
             f"{format_seconds(t['first_t_s'])} s, longest gap "
             f"{_plain(t['longest_gap_s'] * 1000.0)} ms"
             for name, t in (timeouts or {}).items()]
+
+
+def never_heard_lines(names: Optional[list[str]]) -> list[str]:
+    """The summary's line saying which input messages the firmware never heard
+    (``inputs_never_heard``), e.g. ``inputs    RIDER_INPUT never heard: the firmware never
+    armed (it arms once every input has arrived)``; a CAN target's SPEED_TARGET a line of its
+    own (the firmware arms without it)."""
+    names = names or []
+    arming = [name for name in names if name != "SPEED_TARGET"]
+    lines = []
+    if arming:
+        lines.append(f"  inputs    {_and(arming)} never heard: the firmware never armed (it arms "
+                     "once every input has arrived)")
+    if "SPEED_TARGET" in names:
+        lines.append("  inputs    SPEED_TARGET never heard: the firmware's speed loop had no "
+                     "target to track (this scenario rides on a CAN target)")
+    return lines
+
+
+def _and(names: list[str]) -> str:
+    """``A``, ``A and B``, ``A, B and C``."""
+    return names[0] if len(names) == 1 else f"{', '.join(names[:-1])} and {names[-1]}"
 
 
 def written(summary: dict[str, Any], out_dir: Path) -> list[str]:
