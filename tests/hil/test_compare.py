@@ -506,6 +506,39 @@ def test_each_input_message_that_timed_out_in_either_ride_is_a_row_after_the_fau
     assert [(r["a"], r["b"]) for r in compare_rows(old, b)[1:3]] == [(None, 2), (None, 1)]
 
 
+def test_each_input_message_either_rides_firmware_never_heard_is_a_row_after_the_timeouts():
+    """RIDER_INPUT never heard in B (its firmware never armed): compare showed fault steps 0
+    in both, as if nothing differed; a summary from before inputs_never_heard has none ("-"),
+    one without the message 0."""
+    a = Ride(Path("a"), {"faults": 0, "frames_lost": 0, "input_timeouts": {},
+                         "inputs_never_heard": []}, None, ())
+    b = Ride(Path("b"), {"faults": 0, "frames_lost": 0, "input_timeouts": {
+        "WHEEL_SPEED": {"count": 1, "first_t_s": 0.604, "longest_gap_s": 0.012}},
+        "inputs_never_heard": ["RIDER_INPUT"]}, None, ())
+    rows = compare_rows(a, b)
+    assert [r["key"] for r in rows] == ["faults", "input_timeouts.WHEEL_SPEED",
+                                        "inputs_never_heard.RIDER_INPUT", "frames_lost"]
+    assert (rows[2]["a"], rows[2]["b"], rows[2]["change"]) == (0, 1, 1)
+    assert rows[2]["meaning"] == "RIDER_INPUT never heard (1: never)"
+    old = Ride(Path("old"), {"faults": 0}, None, ())
+    assert [(r["a"], r["b"]) for r in compare_rows(old, b)[2:3]] == [(None, 1)]
+    assert [r["key"] for r in compare_rows(a, a)] == ["faults", "frames_lost"]
+
+
+def test_inputs_never_heard_that_is_no_list_of_names_is_one_line_naming_its_line(tmp_path,
+                                                                                 capsys):
+    from hil.cli import main
+
+    a = folder(tmp_path, "a", SUMMARY)
+    b = folder(tmp_path, "b", '{\n  "mode": "sil",\n  "faults": 3,\n  "inputs_never_heard": '
+               '"RIDER_INPUT"\n}\n')
+    out = tmp_path / "cmp"
+    assert main(["compare", str(a), str(b), "--out", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and f"{b}/summary.json:4: field inputs_never_heard" in err
+    assert not out.exists()
+
+
 def test_input_timeouts_without_a_whole_count_is_one_line_naming_its_line(tmp_path, capsys):
     from hil.cli import main
 

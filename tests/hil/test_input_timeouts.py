@@ -53,7 +53,54 @@ def test_a_cut_wheel_speed_is_named_with_its_count_first_time_and_longest_gap(
 def test_a_clean_ride_has_no_input_timeouts(tmp_path, capsys):
     summary, printed = _ride("sil", tmp_path / "sil", capsys)
     assert summary["input_timeouts"] == {} and summary["faults"] == 0
-    assert "timed out" not in printed
+    assert summary["inputs_never_heard"] == []
+    assert "timed out" not in printed and "never heard" not in printed
+
+
+def test_a_plant_that_never_sends_rider_input_is_named_as_never_heard(
+        monkeypatch, tmp_path, capsys):
+    """A bench whose throttle board is unplugged: no RIDER_INPUT all ride. The firmware never
+    arms (its faults count once every input has arrived), and the summary said only "0 fault
+    steps" with input_timeouts {}; it names the message now, in sil and in a two-process run
+    (its nodes on a virtual bus in this process)."""
+    _cut(monkeypatch, C.RIDER_INPUT, range(10**9))
+    line = ("  inputs    RIDER_INPUT never heard: the firmware never armed (it arms once every "
+            "input has arrived)")
+    for command, args in (("sil", ()), ("run", ("--interface", "virtual"))):
+        summary, printed = _ride(command, tmp_path / command, capsys, "--duration", "0.2",
+                                 "--no-plot", *args)
+        assert summary["status"] == "completed", command
+        assert summary["faults"] == 0 and summary["input_timeouts"] == {}, command
+        assert summary["inputs_never_heard"] == ["RIDER_INPUT"], command
+        assert line in printed.splitlines(), printed
+
+
+def test_a_target_speed_ride_needs_speed_target_and_another_ride_does_not():
+    """The firmware arms without SPEED_TARGET, so a ride on a CAN target that never gets one
+    stands still with no fault and nothing timed out: the report names it there, and not on
+    a ride whose rider follows the profile."""
+    from hil.nodes import FirmwareNode
+    from hil.report import never_heard_lines
+    from hil.scenario import load_scenario
+
+    codec = C.Codec()
+    nodes = {name: FirmwareNode(load_scenario(name), codec)
+             for name in ("m365-target-speed", "m365-urban")}
+    for c in range(50):
+        for node in nodes.values():
+            for frame in (codec.wheel_speed(65535, 0, c), codec.rider_input(662, 662, False, 0, c),
+                          codec.sensor_adc((833, 1459, 1459, 833), c)):
+                node.receive(*frame)
+            node.step()
+    target = nodes["m365-target-speed"]
+    assert target.report()["inputs_never_heard"] == ["SPEED_TARGET"]
+    assert target.report()["input_timeouts"] == {} and target.report()["fault_steps"] == 0
+    assert never_heard_lines(["SPEED_TARGET"]) == [
+        "  inputs    SPEED_TARGET never heard: the firmware's speed loop had no target to "
+        "track (this scenario rides on a CAN target)"]
+    assert nodes["m365-urban"].report()["inputs_never_heard"] == []
+    target.receive(*codec.speed_target(3.0, True, 0))
+    assert target.report()["inputs_never_heard"] == []
 
 
 def test_the_timeouts_of_the_plant_having_finished_before_stop_are_not_the_rides(

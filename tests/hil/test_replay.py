@@ -988,6 +988,26 @@ def test_fault_steps_between_two_statuses_are_counted_and_shown(sil_bus_log, tmp
     assert len(faulty) == 2 and int(faulty[0]["fault_bits"]) == faults.CAN_TIMEOUT
 
 
+def test_a_bus_log_without_rider_input_names_it_as_never_heard(sil_bus_log, tmp_path, capsys):
+    """A capture of a bench whose throttle board was unplugged (every RIDER_INPUT dropped):
+    the firmware never armed and counted no fault, and the replay's summary said nothing of
+    why; it names the message now. The whole log's replay names none."""
+    log = edited_log(sil_bus_log, tmp_path, drop=frame_lines(sil_bus_log, "RIDER_INPUT"))
+    out = tmp_path / "replay"
+    assert main(["replay", str(log), "--out", str(out), "--duration", "0.5", "--no-progress",
+                 "--no-plot"]) == 0
+    s = summary(out)
+    assert s["inputs_never_heard"] == ["RIDER_INPUT"] and s["fault_steps"] == 0
+    assert s["firmware_report"]["inputs_never_heard"] == ["RIDER_INPUT"]
+    assert ("  inputs    RIDER_INPUT never heard: the firmware never armed (it arms once every "
+            "input has arrived)") in capsys.readouterr().out.splitlines()
+    whole = tmp_path / "whole"
+    assert main(["replay", str(sil_bus_log), "--out", str(whole), "--duration", "0.5",
+                 "--no-progress", "--no-plot"]) == 0
+    assert summary(whole)["inputs_never_heard"] == []
+    assert "never heard" not in capsys.readouterr().out
+
+
 def test_over_a_bus_the_fault_steps_are_the_firmware_nodes_own(sil_bus_log, tmp_path, capsys):
     """One RIDER_INPUT with the brake lever out of its window: BRAKE_SENSOR_FAULT for its 5
     steps (no hold-off), between two FW_STATUS. The replay over a lock-step bus printed "fault

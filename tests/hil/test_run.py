@@ -107,6 +107,7 @@ def test_default_two_process_udp_multicast_run_is_clean(udp_run):
     assert s["status"] == "completed"
     assert s["frames_lost"] == 0 and s["e2e_errors"] == 0 and s["faults"] == 0
     assert s["input_timeouts"] == {}  # no input message timed out
+    assert s["inputs_never_heard"] == []  # and the firmware heard every one
     assert s["processes"]["plant"] != s["processes"]["firmware"]
     assert s["max_battery_voltage_v"] <= 42.0
     assert s["energy_recovered_wh"] > 0 and s["distance_m"] > 100
@@ -120,7 +121,8 @@ def test_summary_has_every_documented_key(udp_run):
                 "speed_mean_abs_err_mps", "speed_rmse_mps", "max_battery_voltage_v",
                 "max_battery_charge_current_a", "max_supercap_voltage_v", "max_motor_current_a",
                 "frames_sent", "frames_received", "frames_lost", "e2e_errors", "deadline_misses",
-                "faults", "input_timeouts", "wall_s", "realtime_factor", "processes"):
+                "faults", "input_timeouts", "inputs_never_heard", "wall_s", "realtime_factor",
+                "processes"):
         assert key in keys, key
 
 
@@ -531,6 +533,7 @@ def test_a_summary_missing_a_node_report_leaves_its_counts_unknown(tmp_path):
     no_fw = build_summary(sc, plant=plant, firmware={}, **common)
     assert no_fw["frames_lost"] is None and no_fw["frames_sent"] is None
     assert no_fw["faults"] is None and no_fw["duration_s"] == plant["duration_s"]
+    assert no_fw["input_timeouts"] is None and no_fw["inputs_never_heard"] is None
     no_plant = build_summary(sc, plant={}, firmware=firmware, recorded_s=3.2, **common)
     assert no_plant["duration_s"] == 3.2 and no_plant["steps"] is None
     assert no_plant["frames_lost"] is None and no_plant["faults"] == firmware["fault_steps"]
