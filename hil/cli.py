@@ -261,8 +261,11 @@ def build_parser() -> argparse.ArgumentParser:
         description=(
             "Run the firmware or the plant alone on a bus, so the other side can be real\n"
             "hardware, another tool or a node in another shell.\n\n"
-            "Start the firmware first: in lock-step the firmware steps once per SENSOR_ADC, and\n"
-            "the plant sends each period's frames once and waits up to 10 s for each ESC_CMD.\n"
+            "Either side may start first: in lock-step the firmware steps once per SENSOR_ADC,\n"
+            "and the plant sends each period's frames once and waits up to 10 s for each\n"
+            "ESC_CMD; until a firmware has answered (it may start up to 10 s after the plant),\n"
+            "the plant sends the first period's again after each 0.5 s of silence\n"
+            "(first_period_resends in its report).\n"
             "With --wait-start a node waits up to 120 s for a HIL_CTRL START frame (id 0x7F0, as\n"
             "`run` and `replay` send); without it the plant leads the ride: it sends HIL_CTRL\n"
             "START before its first step and STOP after its last, however it ends. The plant\n"
@@ -716,9 +719,19 @@ def _node_timeout_hint(args: argparse.Namespace, node: Any, channel: str) -> str
     if any(node.stats.by_message.get(name) for name in theirs):
         return (f": the {other} heard {where} went silent (stopped or killed?); start it "
                 f"with {start}")
-    first = (" before the plant: in lock-step the plant sends each period's frames once"
-             if args.role == "plant" and args.mode == "lockstep" else "")
-    return f": nothing from a {other} was heard {where} (start {start}{first})"
+    return f": nothing from a {other} was heard {where} (start {start})"
+
+
+def _resends_note(node: Any) -> str:
+    """What a plant's end line adds where its first period went out again (no firmware had
+    answered: it started after the plant), else ""."""
+    from .report import plural
+
+    resends = getattr(node, "first_period_resends", 0)
+    if not resends:
+        return ""
+    return (f", first period resent {plural(resends, 'time')} before a firmware answered "
+            f"(it started after the plant)")
 
 
 def _firmware_end(firmware: Any) -> tuple[str, str]:
@@ -885,6 +898,7 @@ def cmd_node(args: argparse.Namespace) -> int:
     print(f"regen-hil node {args.role}: {status.split(':')[0]}{how}, {steps} steps "
           f"({steps * period_s:g} s{f'; {early} of them before HIL_CTRL START' if early else ''})"
           f"{_realtime_counts(args.role, node, misses, timing) if timing else ''}"
+          f"{_resends_note(node)}"
           f"{', ' + not_taken if (not_taken := node.stats.not_taken_note()) else ''}"
           f"{'; wrote ' + ', '.join(written) if written else ''}", flush=True)
     if stopped_by:  # a signal to this node: 128 + its number, as any command's

@@ -11,7 +11,7 @@ import can
 
 from . import codec as C
 from .interrupts import parent_gone
-from .nodes import FirmwareNode, Frame, PlantNode
+from .nodes import FIRMWARE_SENDS, FirmwareNode, Frame, PlantNode
 
 ProgressFn = Callable[[int, int], None]
 #: The longest a loop blocks on the bus before it looks again (and notices a stop request).
@@ -132,10 +132,20 @@ def plant_lockstep(bus: can.BusABC, plant: PlantNode, timeout_s: float = 10.0,
                    watch: Optional[Callable[[], None]] = None) -> None:
     """Advance one control period at a time: send sensor frames, wait for ESC_CMD, step.
     ``watch`` is called whenever a wait slice passes with nothing heard: it raises where the
-    firmware can no longer answer (``NodeProcesses.check``: its process died)."""
+    firmware can no longer answer (``NodeProcesses.check``: its process died).
+
+    Until it has heard the firmware (any of ``FIRMWARE_SENDS``), the plant sends its first
+    period's frames again, byte for byte, whenever a wait slice passes in silence
+    (``plant.resent`` counts them): a firmware started after it, which missed them, steps
+    on a copy. After the firmware's first frame it never resends, so each later period
+    goes out once, as the firmware's one step per SENSOR_ADC needs. The copies a firmware
+    hears after its first step (its answer came after a slice: it found them waiting) it
+    takes as heard and does not step on (``FirmwareNode.receive``)."""
     every = max(1, plant.steps_total // 200)
+    heard_firmware = False
     while not plant.done and not plant.stop_requested:
-        _send(bus, plant.frames())
+        frames = plant.frames()
+        _send(bus, frames)
         deadline = time.monotonic() + timeout_s
         while True:
             left = deadline - time.monotonic()
@@ -147,6 +157,11 @@ def plant_lockstep(bus: can.BusABC, plant: PlantNode, timeout_s: float = 10.0,
             msg = bus.recv(timeout=min(WAIT_SLICE_S, left))
             if msg is None and watch is not None:
                 watch()
+            if msg is None and not heard_firmware and not plant.stop_requested:
+                heard_firmware = any(plant.stats.by_message.get(n) for n in FIRMWARE_SENDS)
+                if not heard_firmware:
+                    _send(bus, frames)
+                    plant.resent(frames)
             answered = _receive(plant, msg)
             _refused(bus, plant)  # the firmware's REFUSE of this plant's START
             if answered:

@@ -32,6 +32,8 @@ SEND_ORDER = (C.WHEEL_SPEED, C.RIDER_INPUT, C.SPEED_TARGET, C.SENSOR_ADC, C.FW_S
 #: What each node acts on (the DBC's receivers); anything else it hears is skipped undecoded.
 FIRMWARE_RECEIVES = (C.SENSOR_ADC, C.WHEEL_SPEED, C.RIDER_INPUT, C.SPEED_TARGET, C.HIL_CTRL)
 PLANT_RECEIVES = (C.ESC_CMD, C.FW_STATUS, C.HIL_CTRL)
+#: The firmware's own frames: a plant that has heard none of them has heard no firmware.
+FIRMWARE_SENDS = (C.FW_STATUS, C.ESC_CMD)
 #: The firmware's input messages and the ``firmware.io.Inputs`` field each goes into.
 RX_FIELDS = {C.SENSOR_ADC: "adc", C.WHEEL_SPEED: "wheel", C.RIDER_INPUT: "rider",
              C.SPEED_TARGET: "target"}
@@ -88,6 +90,14 @@ class LinkStats:
             monitor.max_delta = 1
         if not e2e.status_accepted(monitor.check(record.counter)):
             self.counter_jumps += 1
+
+    def repeated(self, name: str) -> None:
+        """Count a frame heard again, byte for byte, that the node does not take (a plant's
+        resent first period, ``FirmwareNode.receive``): received, as every frame on the bus
+        is, so ``frames_lost`` (sent less received) does not count it lost; no E2E check,
+        since it is the frame already checked, not a stale one."""
+        self.received += 1
+        self.by_message[name] = self.by_message.get(name, 0) + 1
 
     @property
     def e2e_errors(self) -> int:
@@ -255,18 +265,40 @@ class FirmwareNode:
         self.heard_step: Optional[int] = None
         self.inputs_seen = False
         self._seen: set[str] = set()
+        # The input frames this firmware took before its first step, by id, and how many of
+        # them it heard again, byte for byte, after it (a lock-step plant's resends: ``receive``).
+        self._first_period: dict[int, bytes] = {}
+        self.first_period_repeats = 0
 
     def receive(self, frame_id: int, data: bytes) -> bool:
-        """Take one frame; True when it is this step's trigger."""
+        """Take one frame; True when it is this step's trigger.
+
+        After its first step, a frame identical to one of its id taken before it is the
+        plant's first period again: a lock-step plant that has heard no firmware resends that
+        period, byte for byte, every ``loops.WAIT_SLICE_S`` (``loops.plant_lockstep``), and
+        a firmware whose answer came later than that (it joined late and found the copies
+        waiting, or it was slow) hears them after its step. It counts them received
+        (``first_period_repeats``) and does not step on them: one step per period. Nothing
+        else can be such a frame: each of the plant's frames has the next alive counter of
+        its id, so the next period's differ from the first's, and the plant resends nothing
+        once it has heard the firmware."""
         if frame_id not in self._listens:
             return False  # its own frames heard back, or another node's traffic
+        step = self.step_index
+        if step == 1 and self._first_period.get(frame_id) == data:
+            self.heard_step = step
+            self.stats.repeated(self.codec.names[frame_id])
+            self.first_period_repeats += 1
+            return False
         record = self.codec.decode(frame_id, data)
         if record is None:
             return False  # malformed (a wrong length): no frame of the DBC's
-        self.heard_step = self.step_index
+        self.heard_step = step
         name = self.codec.names[frame_id]
         field = RX_FIELDS.get(name)
         if field is not None:
+            if step == 0:
+                self._first_period[frame_id] = data
             self.stats.seen(frame_id, name, record)
             self._rx[field].append(record)
             return name == self.trigger
@@ -392,6 +424,7 @@ class FirmwareNode:
         return {"steps": self.step_index, "steps_before_start": self.steps_before_start,
                 "link": self.stats.as_dict(),
                 "restarts": self.restarts, "stop_outcome": self.stop_outcome,
+                "first_period_repeats": self.first_period_repeats,
                 "fault_bits_seen": self.fault_bits_seen,
                 "fault_steps": self.fault_steps - self._shutdown_steps(),
                 "shutdown_timeout_steps": self._shutdown_steps(),
@@ -486,6 +519,9 @@ class PlantNode:
         self.refusal: Optional[str] = None  # a START it cannot ride, or the firmware's REFUSE
         self.reply: list[Frame] = []
         self.invalid_commands = 0
+        #: Times the first period's frames went out again: no firmware had answered yet
+        #: (``loops.plant_lockstep``; a firmware started after the plant).
+        self.first_period_resends = 0
         # An inverter's command timeout: with no fresh ESC_CMD for this many periods it applies
         # zero current until the next one (only in real time: lock-step and SIL step on one).
         self.command_timeout_periods = max(1, round(cfg.inverter.command_timeout_s
@@ -546,6 +582,12 @@ class PlantNode:
                                             self._next(C.SENSOR_ADC)))
         self.stats.sent += len(frames)
         return frames
+
+    def resent(self, frames: list[Frame]) -> None:
+        """``frames`` (this period's, as ``frames`` gave them) went out again: sent frames,
+        counted as such (``link.sent``), and one more ``first_period_resends``."""
+        self.stats.sent += len(frames)
+        self.first_period_resends += 1
 
     def receive(self, frame_id: int, data: bytes) -> bool:
         if frame_id not in self._listens:
@@ -692,6 +734,7 @@ class PlantNode:
             "invalid_commands": self.invalid_commands,
             "command_timeout_steps": self.command_timeout_steps,
             "longest_command_gap_s": round(self.longest_command_gap_steps * self.period_s, 6),
+            "first_period_resends": self.first_period_resends,
             "link": self.stats.as_dict(),
         }
 

@@ -64,9 +64,107 @@ def test_separately_started_nodes_ride_and_the_plant_stops_the_firmware_at_its_e
     plant_report = json.loads((tmp_path / "plant.json").read_text())
     fw = json.loads(fw_report.read_text())
     assert plant_report["steps"] == 1000 == fw["steps"] and fw["status"] == "completed"
+    assert plant_report["first_period_resends"] == 0 == fw["first_period_repeats"]
     assert fw["link"]["received_by_message"]["SENSOR_ADC"] == 1000
     assert fw["link"]["received_by_message"]["HIL_CTRL"] == 2  # the plant's START and STOP
     assert (tmp_path / "signals.csv").read_text().count("\n") == 202  # header + 100 Hz x 2 s + the end
+
+
+def _sent_and_heard(report):
+    """A node report's frames sent, and heard of its peer's (HIL_CTRL apart)."""
+    link = report["link"]
+    return link["sent"], sum(n for k, n in link["received_by_message"].items() if k != "HIL_CTRL")
+
+
+def test_a_firmware_started_after_a_lockstep_plant_steps_on_its_resent_first_period(tmp_path):
+    """The plant first, the firmware a second later (as the README's two shells may be): the
+    plant sent its first period once, the firmware never heard it, and the plant failed with
+    "no ESC_CMD from the firmware within 10 s at step 0". Now it resends that period after
+    each silent wait slice until a firmware answers, and the ride goes on as usual."""
+    channel = private_channel("udp_multicast")
+    plant = start_node("plant", channel, "--duration", "2", "--out", str(tmp_path),
+                       "--report", str(tmp_path / "plant.json"))
+    try:
+        time.sleep(1.0)  # the plant's first period has gone out, unheard
+        firmware = start_node("firmware", channel, "--report", str(tmp_path / "fw.json"))
+        try:
+            plant_out, plant_err = plant.communicate(timeout=60)
+            out, err = firmware.communicate(timeout=30)
+        finally:
+            if firmware.poll() is None:
+                firmware.kill()
+    finally:
+        if plant.poll() is None:
+            plant.kill()
+    assert plant.returncode == 0, plant_err
+    assert firmware.returncode == 0, err
+    p = json.loads((tmp_path / "plant.json").read_text())
+    fw = json.loads((tmp_path / "fw.json").read_text())
+    resends = p["first_period_resends"]
+    assert resends >= 1
+    assert plant_out.splitlines()[-1] == (
+        f"regen-hil node plant: completed, 1000 steps (2 s), first period resent "
+        f"{resends} time{'s' if resends > 1 else ''} before a firmware answered (it started "
+        f"after the plant); wrote {tmp_path}/signals.csv, {tmp_path}/plant.json")
+    assert p["steps"] == 1000 == fw["steps"]  # one firmware step per period
+    assert (tmp_path / "signals.csv").read_text().count("\n") == 202
+    for link in (p["link"], fw["link"]):
+        assert link["crc_errors"] == 0 and link["counter_jumps"] == 0
+    plant_sent, plant_heard = _sent_and_heard(p)
+    fw_sent, fw_heard = _sent_and_heard(fw)
+    assert plant_heard == fw_sent  # nothing the firmware sent was lost
+    # What the firmware did not hear is whole copies of the first period (WHEEL_SPEED,
+    # RIDER_INPUT, SENSOR_ADC) sent before it listened; the resends are sent frames.
+    first = 3
+    assert plant_sent == 2200 + resends * first
+    unheard = plant_sent - fw_heard
+    assert unheard % first == 0 and first <= unheard <= resends * first
+    assert fw["first_period_repeats"] == resends * first - unheard
+
+
+def test_a_firmware_that_answers_after_a_resend_steps_once_on_the_first_period():
+    """A firmware listening from the start whose first answer came after the wait slices (it
+    found the plant's first period and its resends waiting) steps once on them, counts
+    the copies received, not as E2E errors, and the ride's frames_lost stays 0."""
+    from hil.codec import Codec
+    from hil.nodes import FirmwareNode, PlantNode
+    from hil.report import build_summary
+
+    codec = Codec()
+    scenario = load_scenario("m365-urban", duration_s=0.2)
+    plant, firmware = PlantNode(scenario, codec), FirmwareNode(scenario, codec)
+    channel = private_channel("virtual")
+    plant_bus, fw_bus = open_bus("virtual", channel), open_bus("virtual", channel)
+    errors = []
+
+    def late_firmware():
+        try:
+            time.sleep(2.2 * loops.WAIT_SLICE_S)  # its bus queues what comes meanwhile
+            loops.firmware_lockstep(fw_bus, firmware)
+        except BaseException as exc:
+            errors.append(exc)
+
+    thread = threading.Thread(target=late_firmware)
+    thread.start()
+    try:
+        loops.plant_lockstep(plant_bus, plant, timeout_s=10.0)
+    finally:
+        firmware.stop_requested = True
+        thread.join()
+        plant_bus.shutdown()
+        fw_bus.shutdown()
+    assert errors == []
+    resends = plant.first_period_resends
+    assert resends >= 1  # (2 unless a slice ran long on a loaded machine)
+    assert firmware.step_index == plant.step_index == 100
+    # every copy heard (WHEEL_SPEED, RIDER_INPUT, SENSOR_ADC each), none stepped on
+    assert firmware.first_period_repeats == resends * 3
+    assert firmware.stats.e2e_errors == 0 == plant.stats.e2e_errors
+    s = build_summary(scenario, mode="lockstep", interface="virtual", channel=channel,
+                      plant=plant.report(), firmware=firmware.report(), bus_frames=None,
+                      wall_s=1.0, processes={}, status="completed")
+    assert s["frames_lost"] == 0 and s["e2e_errors"] == 0 and s["status"] == "completed"
+    assert s["frames_sent"] == plant.stats.sent + firmware.stats.sent == 220 + resends * 3 + 110
 
 
 @pytest.mark.parametrize("args, fragment", [
@@ -121,7 +219,10 @@ def test_node_help_says_how_each_side_starts_stops_and_times_out(capsys):
     answer = inspect.signature(loops.plant_lockstep).parameters["timeout_s"].default
     assert f"after {idle:g} s without a frame from the plant" in text
     assert f"waits up to {answer:g} s for each ESC_CMD" in text
-    assert "Start the firmware first" in text
+    assert "Either side may start first" in text
+    assert (f"until a firmware has answered (it may start up to {answer:g} s after the plant), "
+            f"the plant sends the first period's again after each {loops.WAIT_SLICE_S:g} s of "
+            "silence") in text
     assert "sends HIL_CTRL START before its first step and STOP after its last" in text
     assert "READY <pid> <role> <interface> <channel>" in text
     assert f"waits up to {cli.NODE_START_TIMEOUT_S:g} s for a HIL_CTRL START frame" in text
@@ -186,8 +287,7 @@ def test_a_plant_node_whose_firmware_never_answers_says_so_in_one_line_and_its_r
     assert capfd.readouterr().err.splitlines() == [
         "regen-hil: error: no ESC_CMD from the firmware within 1 s at step 0: nothing from a "
         f"firmware was heard on udp_multicast channel {channel} (start `regen-hil node firmware "
-        f"--interface udp_multicast --channel {channel} --mode lockstep` before the plant: in lock-step the "
-        "plant sends each period's frames once)"]
+        f"--interface udp_multicast --channel {channel} --mode lockstep`)"]
     status = json.loads(report.read_text())["status"]
     assert status == "failed: no ESC_CMD from the firmware within 1 s at step 0"
 
