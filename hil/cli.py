@@ -841,7 +841,7 @@ def cmd_node(args: argparse.Namespace) -> int:
                 pacer = loops.Pacer(period_s, catch_up=args.role == "plant")
             if args.role == "plant":
                 if args.mode == "lockstep":
-                    loops.plant_lockstep(bus, plant, progress=progress)
+                    loops.plant_lockstep(bus, plant, progress=progress, resend_first=leads)
                 else:
                     misses = loops.plant_realtime(bus, plant, progress=progress, pacer=pacer)
             elif args.mode == "lockstep":

@@ -129,20 +129,23 @@ def wait_for_start(bus: can.BusABC, node: PlantNode | FirmwareNode,
 
 def plant_lockstep(bus: can.BusABC, plant: PlantNode, timeout_s: float = 10.0,
                    progress: Optional[ProgressFn] = None,
-                   watch: Optional[Callable[[], None]] = None) -> None:
+                   watch: Optional[Callable[[], None]] = None,
+                   resend_first: bool = False) -> None:
     """Advance one control period at a time: send sensor frames, wait for ESC_CMD, step.
     ``watch`` is called whenever a wait slice passes with nothing heard: it raises where the
     firmware can no longer answer (``NodeProcesses.check``: its process died).
 
-    Until it has heard the firmware (any of ``FIRMWARE_SENDS``), the plant sends its first
-    period's frames again, byte for byte, whenever a wait slice passes in silence
-    (``plant.resent`` counts them): a firmware started after it, which missed them, steps
-    on a copy. After the firmware's first frame it never resends, so each later period
+    With ``resend_first`` (a plant that leads its ride, started by hand: ``cmd_node`` without
+    --wait-start; one started by a HIL_CTRL START has a firmware that listened before it, and
+    resends nothing however late its first answer), until it has heard the firmware (any of
+    ``FIRMWARE_SENDS``) the plant sends its first period's frames again, byte for byte,
+    whenever a wait slice passes in silence (``plant.resent`` counts them): a firmware
+    started after it, which missed them, steps on a copy. After the firmware's first frame it never resends, so each later period
     goes out once, as the firmware's one step per SENSOR_ADC needs. The copies a firmware
     hears after its first step (its answer came after a slice: it found them waiting) it
     takes as heard and does not step on (``FirmwareNode.receive``)."""
     every = max(1, plant.steps_total // 200)
-    heard_firmware = False
+    heard_firmware = not resend_first
     while not plant.done and not plant.stop_requested:
         frames = plant.frames()
         _send(bus, frames)

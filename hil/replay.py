@@ -272,13 +272,6 @@ class ReplayNode:
         self.stats.sent += len(self._step.inputs)
         return self._step.inputs
 
-    def resent(self, frames: list[Frame]) -> None:
-        """``frames`` (the first step's, no firmware having answered yet) went out again
-        (``loops.plant_lockstep``): into bus.log, as on the bus, and counted as sent."""
-        for frame_id, data in frames:
-            self._write(self.log_start_s + self.t_s, frame_id, data)
-        self.stats.sent += len(frames)
-
     def receive(self, frame_id: int, data: bytes) -> bool:
         record = self.codec.decode(frame_id, data)
         if isinstance(record, C.EscCmd):

@@ -45,8 +45,8 @@ def build_summary(scenario: Scenario, *, mode: str, interface: str, channel: str
     # never stepped), and those were not lost: the harness's log, which listened to the end,
     # alone says what the bus lost there. A lock-step plant's resent first period
     # (``loops.plant_lockstep``) is sent frames, and the firmware counts each copy it heard
-    # received (``LinkStats.repeated``), so it adds nothing here: the nodes of a run listen
-    # before its START, so they hear every copy.
+    # received (``LinkStats.repeated``), so it adds nothing here; a run's plant, started by
+    # its START once both nodes listen, resends nothing.
     lost = 0
     if mode != "realtime" and (status == "completed" or bus_frames is None):
         lost = max(0, plant_sent - fw_got) + max(0, fw_sent - plant_got)

@@ -147,7 +147,7 @@ def test_a_firmware_that_answers_after_a_resend_steps_once_on_the_first_period()
     thread = threading.Thread(target=late_firmware)
     thread.start()
     try:
-        loops.plant_lockstep(plant_bus, plant, timeout_s=10.0)
+        loops.plant_lockstep(plant_bus, plant, timeout_s=10.0, resend_first=True)
     finally:
         firmware.stop_requested = True
         thread.join()
