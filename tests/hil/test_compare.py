@@ -525,28 +525,19 @@ def test_each_input_message_either_rides_firmware_never_heard_is_a_row_after_the
     assert [r["key"] for r in compare_rows(a, a)] == ["faults", "frames_lost"]
 
 
-def test_inputs_never_heard_that_is_no_list_of_names_is_one_line_naming_its_line(tmp_path,
-                                                                                 capsys):
+@pytest.mark.parametrize("field, value, named", [
+    ("input_timeouts", '{"WHEEL_SPEED": {"count": "two"}}', "input_timeouts.WHEEL_SPEED"),
+    ("inputs_never_heard", '"RIDER_INPUT"', "inputs_never_heard"),  # no list of names
+])
+def test_a_malformed_input_timeouts_or_never_heard_list_is_one_line_naming_its_line(
+        tmp_path, capsys, field, value, named):
     from hil.cli import main
 
     a = folder(tmp_path, "a", SUMMARY)
-    b = folder(tmp_path, "b", '{\n  "mode": "sil",\n  "faults": 3,\n  "inputs_never_heard": '
-               '"RIDER_INPUT"\n}\n')
+    b = folder(tmp_path, "b", '{\n  "mode": "sil",\n  "faults": 3,\n  "' + field + '": '
+               + value + '\n}\n')
     out = tmp_path / "cmp"
     assert main(["compare", str(a), str(b), "--out", str(out)]) == 2
     err = capsys.readouterr().err
-    assert err.count("\n") == 1 and f"{b}/summary.json:4: field inputs_never_heard" in err
-    assert not out.exists()
-
-
-def test_input_timeouts_without_a_whole_count_is_one_line_naming_its_line(tmp_path, capsys):
-    from hil.cli import main
-
-    a = folder(tmp_path, "a", SUMMARY)
-    b = folder(tmp_path, "b", '{\n  "mode": "sil",\n  "faults": 3,\n  "input_timeouts": '
-               '{"WHEEL_SPEED": {"count": "two"}}\n}\n')
-    out = tmp_path / "cmp"
-    assert main(["compare", str(a), str(b), "--out", str(out)]) == 2
-    err = capsys.readouterr().err
-    assert err.count("\n") == 1 and f"{b}/summary.json:4: field input_timeouts.WHEEL_SPEED" in err
+    assert err.count("\n") == 1 and f"{b}/summary.json:4: field {named}" in err
     assert not out.exists()
