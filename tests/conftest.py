@@ -2,6 +2,7 @@
 must not turn a slow example into a failure) and, under CI, derandomized so a red run repeats."""
 
 import os
+import signal
 
 from hypothesis import settings
 
@@ -11,6 +12,13 @@ settings.load_profile("ci" if os.environ.get("CI") else "dev")
 
 
 import pytest  # noqa: E402
+
+# Ctrl-C deliverable to this process and so to every command a test starts, as an interactive
+# shell leaves it: where pytest was started with it ignored (a script's `pytest &` without job
+# control), each command would inherit that and rightly ignore the Ctrl-C a test sends it (a
+# reproduce, python-can's logger), and an in-process ride would ride on to its end.
+if signal.getsignal(signal.SIGINT) == signal.SIG_IGN:
+    signal.signal(signal.SIGINT, signal.default_int_handler)
 
 
 def pytest_xdist_auto_num_workers(config):

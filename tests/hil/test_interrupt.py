@@ -400,17 +400,6 @@ def test_a_process_with_workers_killed_outright_leaves_no_resource_tracker_warni
     assert (status, err) == (-signal.SIGKILL, "")
 
 
-@pytest.fixture
-def ctrl_c_taken():
-    """Ctrl-C left to this process as an interactive shell leaves it to a command (Python's
-    KeyboardInterrupt) for the test, even where pytest was started with it ignored (a script's
-    ``pytest &`` without job control): there a study-plant ride, which rightly leaves an ignored
-    Ctrl-C ignored, rode on to its end (exit 0, not 130)."""
-    previous = signal.signal(signal.SIGINT, signal.default_int_handler)
-    yield
-    signal.signal(signal.SIGINT, previous)
-
-
 def interrupt_at(monkeypatch, share):
     """Ctrl-C (SIGINT to this process) once, as a `sil` ride passes ``share`` of its steps."""
     from hil import harness
@@ -432,7 +421,7 @@ def interrupt_at(monkeypatch, share):
 @pytest.mark.parametrize("scenario, asked_s", [("m365-urban", 4), ("ev-throttle-brake", 50)],
                          ids=["scooter", "study-plant"])
 def test_an_interrupted_sil_ride_says_how_far_it_got_of_the_length_asked(
-        tmp_path, monkeypatch, capsys, ctrl_c_taken, scenario, asked_s):
+        tmp_path, monkeypatch, capsys, scenario, asked_s):
     """A study plant's interrupted ride also said it had ridden the whole length asked
     (``duration_s`` 50 for a ride stopped at a quarter of it)."""
     from hil.cli import main
