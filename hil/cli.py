@@ -711,9 +711,10 @@ def _node_timeout_hint(args: argparse.Namespace, node: Any, channel: str) -> str
     if args.wait_start and not node.start_requested:
         return (f" {where} (HIL_CTRL START comes from `regen-hil run` or `replay`, or from a "
                 "plant node started without --wait-start)")
+    from .nodes import FIRMWARE_SENDS, RX_FIELDS
+
     other = "firmware" if args.role == "plant" else "plant"
-    theirs = ("ESC_CMD", "FW_STATUS") if args.role == "plant" else ("SENSOR_ADC", "WHEEL_SPEED",
-                                                                     "RIDER_INPUT", "SPEED_TARGET")
+    theirs = FIRMWARE_SENDS if args.role == "plant" else tuple(RX_FIELDS)  # (the plant's)
     start = (f"`regen-hil node {other} --interface {args.interface} --channel {channel} "
              f"--mode {args.mode}`")
     if any(node.stats.by_message.get(name) for name in theirs):
