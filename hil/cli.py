@@ -264,8 +264,9 @@ def build_parser() -> argparse.ArgumentParser:
             "Either side may start first: in lock-step the firmware steps once per SENSOR_ADC,\n"
             "and the plant sends each period's frames once and waits up to 10 s for each\n"
             "ESC_CMD; until a firmware has answered (it may start up to 10 s after the plant),\n"
-            "the plant sends the first period's again after each 0.5 s of silence (one\n"
-            "without --wait-start, which leads its ride; first_period_resends in its report).\n"
+            "the plant sends its HIL_CTRL START and the first period's frames again after\n"
+            "each 0.5 s of silence (one without --wait-start, which leads its ride;\n"
+            "first_period_resends in its report), so a late firmware checks that START too.\n"
             "With --wait-start a node waits up to 120 s for a HIL_CTRL START frame (id 0x7F0, as\n"
             "`run` and `replay` send); without it the plant leads the ride: it sends HIL_CTRL\n"
             "START before its first step and STOP after its last, however it ends. The plant\n"
@@ -826,8 +827,8 @@ def cmd_node(args: argparse.Namespace) -> int:
         stopped_by.append(signal_name)
         node.stop_requested = True
 
-    def control(command: int, counter: int, **fields: Any) -> None:
-        loops.send_control(bus, codec, command, counter, **fields)
+    def control(command: int, counter: int, **fields: Any) -> tuple[int, bytes]:
+        return loops.send_control(bus, codec, command, counter, **fields)
 
     # A harness that has to kill this node first asks for every thread's stack (node_procs).
     faulthandler.register(signal.SIGUSR1, all_threads=True)
@@ -836,13 +837,12 @@ def cmd_node(args: argparse.Namespace) -> int:
             print(f"READY {os.getpid()} {args.role} {args.interface} {channel}", flush=True)
             if args.wait_start:
                 loops.wait_for_start(bus, node, timeout_s=NODE_START_TIMEOUT_S)
-            if leads:
-                control(C.CMD_START, 0, mode=args.mode, period_s=period_s)
+            start = control(C.CMD_START, 0, mode=args.mode, period_s=period_s) if leads else None
             if args.mode == "realtime":
                 pacer = loops.Pacer(period_s, catch_up=args.role == "plant")
             if args.role == "plant":
                 if args.mode == "lockstep":
-                    loops.plant_lockstep(bus, plant, progress=progress, resend_first=leads)
+                    loops.plant_lockstep(bus, plant, progress=progress, led_with=start)
                 else:
                     misses = loops.plant_realtime(bus, plant, progress=progress, pacer=pacer)
             elif args.mode == "lockstep":

@@ -130,22 +130,24 @@ def wait_for_start(bus: can.BusABC, node: PlantNode | FirmwareNode,
 def plant_lockstep(bus: can.BusABC, plant: PlantNode, timeout_s: float = 10.0,
                    progress: Optional[ProgressFn] = None,
                    watch: Optional[Callable[[], None]] = None,
-                   resend_first: bool = False) -> None:
+                   led_with: Optional[Frame] = None) -> None:
     """Advance one control period at a time: send sensor frames, wait for ESC_CMD, step.
     ``watch`` is called whenever a wait slice passes with nothing heard: it raises where the
     firmware can no longer answer (``NodeProcesses.check``: its process died).
 
-    With ``resend_first`` (a plant that leads its ride, started by hand: ``cmd_node`` without
-    --wait-start; one started by a HIL_CTRL START has a firmware that listened before it, and
-    resends nothing however late its first answer), until it has heard the firmware (any of
-    ``FIRMWARE_SENDS``) the plant sends its first period's frames again, byte for byte,
-    whenever a wait slice passes in silence (``plant.resent`` counts them): a firmware
-    started after it, which missed them, steps on a copy. After the firmware's first frame it never resends, so each later period
-    goes out once, as the firmware's one step per SENSOR_ADC needs. The copies a firmware
-    hears after its first step (its answer came after a slice: it found them waiting) it
-    takes as heard and does not step on (``FirmwareNode.receive``)."""
+    ``led_with``: the HIL_CTRL START of a plant that leads its ride (started by hand:
+    ``cmd_node`` without --wait-start; one started by a harness's START has a firmware that
+    listened before it, and resends nothing however late its first answer). Until it has
+    heard the firmware (any of ``FIRMWARE_SENDS``), such a plant sends that START and its
+    first period's frames again, byte for byte, whenever a wait slice passes in silence
+    (``plant.resent`` counts them): a firmware started after it, which missed them, checks
+    the START's control period and mode (and refuses one it cannot ride) and steps on the
+    copy. After the firmware's first frame it never resends, so each later period goes out
+    once, as the firmware's one step per SENSOR_ADC needs. The copies a firmware hears after
+    its first step (its answer came after a slice: it found them waiting) it takes as heard
+    and does not step on, nor restart on (``FirmwareNode.receive``)."""
     every = max(1, plant.steps_total // 200)
-    heard_firmware = not resend_first
+    heard_firmware = led_with is None
     while not plant.done and not plant.stop_requested:
         frames = plant.frames()
         _send(bus, frames)
@@ -162,8 +164,8 @@ def plant_lockstep(bus: can.BusABC, plant: PlantNode, timeout_s: float = 10.0,
                 watch()
             if msg is None and not heard_firmware and not plant.stop_requested:
                 heard_firmware = any(plant.stats.by_message.get(n) for n in FIRMWARE_SENDS)
-                if not heard_firmware:
-                    _send(bus, frames)
+                if not heard_firmware and led_with is not None:
+                    _send(bus, [led_with, *frames])
                     plant.resent(frames)
             answered = _receive(plant, msg)
             _refused(bus, plant)  # the firmware's REFUSE of this plant's START

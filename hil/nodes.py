@@ -278,8 +278,9 @@ class FirmwareNode:
         #: Every input message has been heard (ARMING_INPUTS): faults count from then on.
         self.inputs_seen = False
         self._heard: set[str] = set()  # the input messages a frame of has arrived (DBC names)
-        # The input frames this firmware took before its first step, by id, and how many of
-        # them it heard again, byte for byte, after it (a lock-step plant's resends: ``receive``).
+        # The input frames (and the HIL_CTRL START) this firmware took before its first step,
+        # by id, and how many of them it heard again, byte for byte, after it (a lock-step
+        # plant's resends: ``receive``).
         self._first_period: dict[int, bytes] = {}
         self.first_period_repeats = 0
 
@@ -287,14 +288,15 @@ class FirmwareNode:
         """Take one frame; True when it is this step's trigger.
 
         After its first step, a frame identical to one of its id taken before it is the
-        plant's first period again: a lock-step plant that has heard no firmware resends that
-        period, byte for byte, every ``loops.WAIT_SLICE_S`` (``loops.plant_lockstep``), and
-        a firmware whose answer came later than that (it joined late and found the copies
-        waiting, or it was slow) hears them after its step. It counts them received
-        (``first_period_repeats``) and does not step on them: one step per period. Nothing
-        else can be such a frame: each of the plant's frames has the next alive counter of
-        its id, so the next period's differ from the first's, and the plant resends nothing
-        once it has heard the firmware."""
+        plant's first period again: a lock-step plant that leads its ride and has heard no
+        firmware resends its HIL_CTRL START and that period, byte for byte, every
+        ``loops.WAIT_SLICE_S`` (``loops.plant_lockstep``), and a firmware whose answer came
+        later than that (it joined late and found the copies waiting, or it was slow) hears
+        them after its step. It counts them received (``first_period_repeats``) and neither
+        steps on them (one step per period) nor restarts on the START. Nothing else can be
+        such a frame: each of the plant's frames has the next alive counter of its id, so the
+        next period's differ from the first's, and the plant resends nothing once it has
+        heard the firmware."""
         if frame_id not in self._listens:
             return False  # its own frames heard back, or another node's traffic
         step = self.step_index
@@ -318,6 +320,8 @@ class FirmwareNode:
             return name == self.trigger
         if isinstance(record, C.HilCtrl):
             if record.crc_ok and record.command == C.CMD_START:
+                if step == 0:
+                    self._first_period[frame_id] = data
                 self._start(record)
             self.stats.seen(frame_id, C.HIL_CTRL, record, sequence=False)
             if record.crc_ok:

@@ -12,6 +12,7 @@ import time
 from pathlib import Path
 
 import can
+import pytest
 
 from hil import codec as C
 from hil.bus import open_bus, private_channel
@@ -40,14 +41,40 @@ def finish(proc, timeout=30):
             proc.communicate()
 
 
+def late_firmware(channel, *args):
+    """A lock-step plant leading a 2 s ride, then a firmware node (``args``) started a second
+    after it, as the README's two shells may be: (the plant's finished process, as
+    ``ride_plant`` gives it; the firmware's process)."""
+    plant = subprocess.Popen([sys.executable, "-m", "hil", "node", "plant", "--channel",
+                              channel, "--duration", "2"], stdout=subprocess.PIPE,
+                             stderr=subprocess.PIPE, text=True)
+    try:
+        assert plant.stdout.readline().startswith("READY")
+        time.sleep(1.0)  # the plant's START and first period have gone out, unheard
+        firmware = start_node("firmware", channel, *args)
+        out, err = finish(plant, timeout=60)
+    finally:
+        if plant.poll() is None:
+            plant.kill()
+    return subprocess.CompletedProcess(plant.args, plant.returncode, out, err), firmware
+
+
+@pytest.mark.parametrize("firmware_first", [True, False], ids=["firmware-first", "plant-first"])
 def test_a_firmware_with_another_control_period_refuses_the_start_and_the_plant_says_so(
-        tmp_path):
+        tmp_path, firmware_first):
+    """Also a firmware started after the plant: it heard no START and rode the plant's 2 ms
+    periods as its own 5 ms ones (each a step), until the plant resent its START with its
+    first period for such a firmware to check."""
     channel = private_channel("udp_multicast")
     report = tmp_path / "fw.json"
-    firmware = start_node("firmware", channel, "--set", "firmware.control_period_s=0.005",
-                          "--set", "firmware.rider_cycle_steps=2",  # RIDER_INPUT's 10 ms at 5 ms
-                          "--report", str(report))
-    plant = ride_plant(channel, "--duration", "2")
+    args = ("--set", "firmware.control_period_s=0.005",
+            "--set", "firmware.rider_cycle_steps=2",  # RIDER_INPUT's 10 ms at 5 ms
+            "--report", str(report))
+    if firmware_first:
+        firmware = start_node("firmware", channel, *args)
+        plant = ride_plant(channel, "--duration", "2")
+    else:
+        plant, firmware = late_firmware(channel, *args)
     out, err = finish(firmware)
     assert firmware.returncode == 1 and plant.returncode == 1
     assert err.splitlines() == [
@@ -61,7 +88,7 @@ def test_a_firmware_with_another_control_period_refuses_the_start_and_the_plant_
     assert fw["steps"] == 0 and fw["status"].startswith("failed: HIL_CTRL START asks for")
     # after its error, each node's end line, as every node prints (a refusal printed none)
     assert out.splitlines()[-1] == f"regen-hil node firmware: failed, 0 steps (0 s); wrote {report}"
-    assert plant.stdout.splitlines()[-1].startswith("regen-hil node plant: failed, ")
+    assert plant.stdout.splitlines()[-1].startswith("regen-hil node plant: failed, 0 steps")
 
 
 def test_a_realtime_firmware_refuses_a_lockstep_plant():

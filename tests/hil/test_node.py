@@ -114,12 +114,17 @@ def test_a_firmware_started_after_a_lockstep_plant_steps_on_its_resent_first_per
     fw_sent, fw_heard = _sent_and_heard(fw)
     assert plant_heard == fw_sent  # nothing the firmware sent was lost
     # What the firmware did not hear is whole copies of the first period (WHEEL_SPEED,
-    # RIDER_INPUT, SENSOR_ADC) sent before it listened; the resends are sent frames.
+    # RIDER_INPUT, SENSOR_ADC) sent before it listened; the resends are sent frames. Each
+    # went out after a copy of the START (HIL_CTRL: the firmware hears the STOP too), which
+    # the firmware took once, before its first step, not as a restart.
     first = 3
     assert plant_sent == 2200 + resends * first
     unheard = plant_sent - fw_heard
     assert unheard % first == 0 and first <= unheard <= resends * first
-    assert fw["first_period_repeats"] == resends * first - unheard
+    starts_heard = fw["link"]["received_by_message"]["HIL_CTRL"] - 1
+    assert starts_heard == resends + 1 - unheard // first
+    assert fw["restarts"] == 0 and fw["stop_outcome"] == "completed"
+    assert fw["first_period_repeats"] == (resends * first - unheard) + (starts_heard - 1)
 
 
 def test_a_firmware_that_answers_after_a_resend_steps_once_on_the_first_period():
@@ -147,7 +152,9 @@ def test_a_firmware_that_answers_after_a_resend_steps_once_on_the_first_period()
     thread = threading.Thread(target=late_firmware)
     thread.start()
     try:
-        loops.plant_lockstep(plant_bus, plant, timeout_s=10.0, resend_first=True)
+        start = loops.send_control(plant_bus, codec, C.CMD_START, 0, mode="lockstep",
+                                   period_s=scenario.tree.firmware.control_period_s)
+        loops.plant_lockstep(plant_bus, plant, timeout_s=10.0, led_with=start)
     finally:
         firmware.stop_requested = True
         thread.join()
@@ -157,8 +164,10 @@ def test_a_firmware_that_answers_after_a_resend_steps_once_on_the_first_period()
     resends = plant.first_period_resends
     assert resends >= 1  # (2 unless a slice ran long on a loaded machine)
     assert firmware.step_index == plant.step_index == 100
-    # every copy heard (WHEEL_SPEED, RIDER_INPUT, SENSOR_ADC each), none stepped on
-    assert firmware.first_period_repeats == resends * 3
+    # every copy heard (the START, WHEEL_SPEED, RIDER_INPUT, SENSOR_ADC each), none stepped
+    # on, the START's none restarting the ride
+    assert firmware.first_period_repeats == resends * 4
+    assert firmware.restarts == 0 and firmware.start_requested
     assert firmware.stats.e2e_errors == 0 == plant.stats.e2e_errors
     s = build_summary(scenario, mode="lockstep", interface="virtual", channel=channel,
                       plant=plant.report(), firmware=firmware.report(), bus_frames=None,
