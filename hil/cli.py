@@ -744,6 +744,8 @@ def _firmware_end(firmware: Any) -> tuple[str, str]:
         return "completed", ""
     if outcome == "completed":
         return "completed", " (HIL_CTRL STOP)"
+    if outcome == "unstated":  # (another tool's STOP, stating no outcome)
+        return "completed", " (HIL_CTRL STOP, stating no outcome)"
     if outcome == "interrupted":
         return "interrupted", " (HIL_CTRL STOP: the plant's ride was interrupted)"
     return ("failed: the plant's ride failed (HIL_CTRL STOP)",

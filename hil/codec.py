@@ -31,7 +31,8 @@ ESC_CMD, SENSOR_ADC, WHEEL_SPEED, RIDER_INPUT, SPEED_TARGET, FW_STATUS, HIL_CTRL
 CMD_NONE, CMD_START, CMD_STOP, CMD_CLEAR_FAULTS, CMD_REFUSE = 0, 1, 2, 3, 4
 #: HIL_CTRL Mode (START and REFUSE): how the sender steps; 0 = unstated, not checked.
 MODES = {"lockstep": 1, "realtime": 2}
-#: HIL_CTRL Outcome (STOP): how the sender's ride ended.
+#: HIL_CTRL Outcome (STOP): how the sender's ride ended, from 1 (0: None, no outcome: any other
+#: command, or a STOP not stating one, whose record says "unstated").
 OUTCOMES = ("completed", "failed", "interrupted")
 #: Why a frame on the bus is none of the DBC's (``Codec.not_taken``): an id the DBC does not
 #: have; a DBC id number in the other 11/29-bit or classic/FD format (another node's traffic);
@@ -69,7 +70,7 @@ class HilCtrl(NamedTuple):
     command: int
     mode: Optional[str] = None  # START, REFUSE: "lockstep", "realtime" or None (unstated)
     period_us: int = 0  # START, REFUSE: the sender's control period, 0 = unstated
-    outcome: str = "completed"  # STOP: how the sender's ride ended (OUTCOMES)
+    outcome: Optional[str] = None  # STOP: how the sender's ride ended (OUTCOMES, "unstated")
 
 
 Decoded = Union[AdcFrame, WheelFrame, RiderFrame, TargetFrame, EscCmd, FwStatus, HilCtrl]
@@ -310,7 +311,7 @@ class Codec:
         return self.encode(HIL_CTRL, {
             "Command": command, "Mode": MODES[mode] if mode is not None else 0,
             "ControlPeriod": round(period_s * 1e6) if period_s is not None else 0,
-            "Outcome": OUTCOMES.index(outcome) if command == CMD_STOP else 0}, counter)
+            "Outcome": OUTCOMES.index(outcome) + 1 if command == CMD_STOP else 0}, counter)
 
 
 # -- typed records: ``Codec.decode``'s, from a frame's counter, CRC verdict and signal values --
@@ -346,10 +347,10 @@ _MODE_NAMES = {code: name for name, code in MODES.items()}
 
 
 def _hil_ctrl(counter: int, ok: bool, v: dict[str, Any]) -> HilCtrl:
-    outcome = int(v["Outcome"])
-    return HilCtrl(counter, ok, int(v["Command"]), _MODE_NAMES.get(int(v["Mode"])),
-                   int(v["ControlPeriod"]),
-                   OUTCOMES[outcome] if outcome < len(OUTCOMES) else f"outcome {outcome}")
+    command, outcome = int(v["Command"]), int(v["Outcome"])  # (2 bits: 0..3, each named)
+    stated = OUTCOMES[outcome - 1] if outcome else "unstated" if command == CMD_STOP else None
+    return HilCtrl(counter, ok, command, _MODE_NAMES.get(int(v["Mode"])),
+                   int(v["ControlPeriod"]), stated)
 
 
 #: Each message's record; any other message name is read as HIL_CTRL.

@@ -1013,7 +1013,7 @@ class _FirmwareThread(threading.Thread):
         outcome = self.firmware.stop_outcome  # the STOP's, as a node process reports it
         status = (f"failed: {self.error}" if self.error is not None
                   else "interrupted" if outcome in (None, "interrupted")
-                  else "completed" if outcome == "completed"
+                  else "completed" if outcome in ("completed", "unstated")
                   else "failed: the replay failed (HIL_CTRL STOP)")
         write_json(report, {**self.firmware.report(), "deadline_misses": self.deadline_misses,
                             "status": status, "pid": os.getpid()})

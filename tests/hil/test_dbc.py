@@ -203,11 +203,11 @@ def test_hil_ctrl_carries_what_the_sides_must_agree_on_and_how_a_ride_ended():
     choices = {name: {k: str(v) for k, v in msg.get_signal_by_name(name).choices.items()}
                for name in ("Mode", "Outcome", "Command")}
     assert choices["Mode"] == {0: "Unstated", 1: "Lockstep", 2: "Realtime"}
-    assert choices["Outcome"] == {0: "Completed", 1: "Failed", 2: "Interrupted"}
+    assert choices["Outcome"] == {0: "None", 1: "Completed", 2: "Failed", 3: "Interrupted"}
     assert choices["Command"][C.CMD_REFUSE] == "Refuse"
     codec = C.Codec()
     start = codec.decode(*codec.hil_ctrl(C.CMD_START, 3, mode="realtime", period_s=0.004))
-    assert start == C.HilCtrl(3, True, C.CMD_START, "realtime", 4000, "completed")
+    assert start == C.HilCtrl(3, True, C.CMD_START, "realtime", 4000, None)
     stop = codec.decode(*codec.hil_ctrl(C.CMD_STOP, 4, outcome="interrupted"))
     assert (stop.command, stop.mode, stop.period_us, stop.outcome) == (
         C.CMD_STOP, None, 0, "interrupted")
@@ -480,17 +480,32 @@ def test_a_file_cantools_cannot_parse_is_one_line_at_its_line(tmp_path, capsys):
     assert not (tmp_path / "c").exists()
 
 
-def test_a_stop_with_an_outcome_the_dbc_does_not_name_decodes_to_its_number():
-    """HIL_CTRL's Outcome is 2 bits wide: a sender (another tool, a newer harness) can put 3
-    in it. The codec gives "outcome 3" for it (the STOP still stops), not an IndexError."""
+def test_only_a_stop_states_an_outcome_and_one_stating_none_ends_the_firmware_completed():
+    """Outcome 0 meant "Completed", so every START and REFUSE decoded (by cantools, by any DBC
+    tool) as a completed ride. It is "None" now, and a ride's three outcomes follow it; a STOP
+    stating none (another tool's, its Outcome left 0) reads "unstated" and ends a firmware
+    node as completed, saying so, not as failed."""
+    from hil.cli import _firmware_end
+    from hil.nodes import FirmwareNode
+    from hil.scenario import load_scenario
+
     codec = C.Codec()
-    frame_id, data = codec.hil_ctrl(C.CMD_STOP, 5, outcome="completed")
+    for command in (C.CMD_START, C.CMD_REFUSE, C.CMD_CLEAR_FAULTS):
+        frame = codec.hil_ctrl(command, 1, mode="lockstep", period_s=0.002)
+        assert str(DB.decode_message(*frame)["Outcome"]) == "None"
+        assert codec.decode(*frame).outcome is None
+    for outcome in C.OUTCOMES:
+        frame = codec.hil_ctrl(C.CMD_STOP, 2, outcome=outcome)
+        assert str(DB.decode_message(*frame)["Outcome"]).lower() == outcome
+        assert codec.decode(*frame).outcome == outcome
+    frame_id, data = codec.hil_ctrl(C.CMD_STOP, 5, outcome="interrupted")
     raw = bytearray(data)
-    raw[1] |= 0xC0  # Outcome: bits 14..15, raw 3 (the DBC's range stops at 2)
+    raw[1] &= 0x3F  # Outcome: bits 14..15, raw 0
     e2e.protect(frame_id, raw, 5)
-    assert DB.decode_message(frame_id, bytes(raw), decode_choices=False)["Outcome"] == 3
-    stop = codec.decode(frame_id, bytes(raw))
-    assert (stop.crc_ok, stop.command, stop.outcome) == (True, C.CMD_STOP, "outcome 3")
+    firmware = FirmwareNode(load_scenario("m365-urban", duration_s=0.1), codec)
+    firmware.receive(frame_id, bytes(raw))
+    assert firmware.stop_requested and firmware.stop_outcome == "unstated"
+    assert _firmware_end(firmware) == ("completed", " (HIL_CTRL STOP, stating no outcome)")
 
 
 def test_receive_filters_of_an_extended_message_pass_only_its_own_29_bit_id(tmp_path):
