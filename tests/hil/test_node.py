@@ -230,8 +230,9 @@ def test_node_help_says_how_each_side_starts_stops_and_times_out(capsys):
     assert f"waits up to {answer:g} s for each ESC_CMD" in text
     assert "Either side may start first" in text
     assert (f"until a firmware has answered (it may start up to {answer:g} s after the plant), "
-            f"the plant sends the first period's again after each {loops.WAIT_SLICE_S:g} s of "
-            "silence") in text
+            f"the plant sends its HIL_CTRL START and the first period's frames again after "
+            f"each {loops.WAIT_SLICE_S:g} s of silence") in text
+    assert "so a late firmware checks that START too" in text
     assert "sends HIL_CTRL START before its first step and STOP after its last" in text
     assert "READY <pid> <role> <interface> <channel>" in text
     assert f"waits up to {cli.NODE_START_TIMEOUT_S:g} s for a HIL_CTRL START frame" in text
