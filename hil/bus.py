@@ -248,3 +248,36 @@ def default_channel(interface: str, channel: Optional[str]) -> str:
         _check_group(channel, channel)
         return f"{channel}@{NODE_PORT}"
     return channel
+
+
+#: Where Linux lists each UDP socket, with the datagrams it dropped (its ``drops`` column).
+PROC_NET_UDP = ("/proc/net/udp", "/proc/net/udp6")
+
+
+def socket_drops(bus: can.BusABC) -> Optional[int]:
+    """The datagrams a udp_multicast bus's socket lost because its receive buffer was full (the
+    kernel's count, since the socket opened); None where unknown: another interface, not
+    Linux, or the socket not listed (closed). Read it before ``bus.shutdown()``."""
+    if not isinstance(bus, UdpMulticastBus):
+        return None
+    try:
+        inode = str(os.fstat(bus.fileno()).st_ino)
+    except (OSError, ValueError):
+        return None
+    for table in PROC_NET_UDP:
+        try:
+            with open(table, encoding="ascii") as file:
+                header = file.readline().split()
+                lines = file.readlines()
+        except OSError:
+            continue  # not Linux, or no IPv6 there
+        # Counted from the end: the header's "tx_queue rx_queue" and "tr tm->when" are one
+        # field each in the rows ("00000000:00000000"), and the columns after them are alike.
+        if not header or header[-1] != "drops" or "inode" not in header:
+            continue
+        at = header.index("inode") - len(header)
+        for line in lines:
+            fields = line.split()
+            if len(fields) >= -at and fields[at] == inode and fields[-1].isdigit():
+                return int(fields[-1])
+    return None

@@ -29,7 +29,7 @@ from firmware import e2e
 
 from . import codec as C
 from . import loops
-from .bus import open_bus
+from .bus import open_bus, socket_drops
 from .errors import UserError
 from .interrupts import StopRequest, no_interrupts, signals_request_stop
 from .node_procs import NodeInterrupted, NodeProcesses, NodesNotStarted
@@ -162,7 +162,8 @@ class _Recorder(threading.Thread):
     """Reads the harness's own bus connection into bus.log until told to stop. A write that
     fails (a full disk) or a bus that cannot be read ends the ride at once, as a signal would,
     rather than let it go on unrecorded; ``drain_and_stop`` then raises it (an OSError naming
-    the log, or python-can's CanError)."""
+    the log, or python-can's CanError). ``dropped``, once stopped: the frames its socket
+    dropped, its receive buffer full (``bus.socket_drops``; None: unknown)."""
 
     def __init__(self, bus: can.BusABC, log: BusLog) -> None:
         super().__init__(daemon=True, name="bus-recorder")
@@ -171,6 +172,7 @@ class _Recorder(threading.Thread):
         self.stop_event = threading.Event()
         self.last_frame = time.monotonic()
         self.error: Optional[Exception] = None
+        self.dropped: Optional[int] = None
 
     def run(self) -> None:
         try:
@@ -189,6 +191,7 @@ class _Recorder(threading.Thread):
             time.sleep(0.05)
         self.stop_event.set()
         self.join(timeout=2.0)
+        self.dropped = socket_drops(self.bus)
         if self.error is not None:
             raise self.error
 
@@ -323,7 +326,8 @@ def _run_hil(scenario: Scenario, scenario_ref: str, interface: str, channel: str
         return finish(scenario, out_dir, mode=mode, interface=interface, channel=channel,
                       plant_report=plant_report, firmware_report=firmware_report,
                       bus_frames={"logged": log.frames, "harness_sent": harness_sent,
-                                  "log_file": log.path.name, "log_start_s": log_start_s},
+                                  "log_file": log.path.name, "log_start_s": log_start_s,
+                                  "dropped": recorder.dropped},
                       wall_s=wall, processes=processes, status=status,
                       node_exits=node_exits or None, plot=plot)
 

@@ -47,16 +47,22 @@ def build_summary(scenario: Scenario, *, mode: str, interface: str, channel: str
     # (``loops.plant_lockstep``) is sent frames, and the firmware counts each copy it heard
     # received (``LinkStats.repeated``), so it adds nothing here; a run's plant, started by
     # its START once both nodes listen, resends nothing.
-    lost = 0
+    # The harness's log misses frames of its own where its socket dropped them (its receive
+    # buffer full: the recorder not scheduled for seconds on a busy machine), however whole the
+    # nodes' links were: ``log_dropped`` says so, where the kernel counts it (``socket_drops``).
+    lost = link_lost = 0
     if mode != "realtime" and (status == "completed" or bus_frames is None):
-        lost = max(0, plant_sent - fw_got) + max(0, fw_sent - plant_got)
+        lost = link_lost = max(0, plant_sent - fw_got) + max(0, fw_sent - plant_got)
     if bus_frames is not None:
         lost = max(lost, frames_sent - int(bus_frames["logged"]))
+    log_dropped = (bus_frames or {}).get("dropped")
     e2e_errors = (plant_link.get("crc_errors", 0) + plant_link.get("counter_jumps", 0)
                   + fw_link.get("crc_errors", 0) + fw_link.get("counter_jumps", 0))
     link_problem = None
     if plant and firmware:  # without both reports the link's counts are unknown
-        link_problem = lockstep_link_problem(mode, status, lost, e2e_errors)
+        link_problem = lockstep_link_problem(
+            mode, status, lost, e2e_errors, None if link_lost else log_dropped,
+            (bus_frames or {}).get("log_file") or "bus.log")
         if link_problem is not None and status == "completed":
             status = f"failed: {link_problem}"
     duration_s = plant.get("duration_s", 0.0) if plant else recorded_s
@@ -108,6 +114,7 @@ def build_summary(scenario: Scenario, *, mode: str, interface: str, channel: str
         # Lock-step: the log's time origin (simulated time = timestamp - this); real time: none,
         # the log has the receive times.
         "bus_log_start_s": (bus_frames or {}).get("log_start_s"),
+        "bus_log_dropped": log_dropped,
         "frames_lost": lost,
         "e2e_errors": e2e_errors,
         "link_problem": link_problem,
@@ -238,16 +245,28 @@ def frame_rates(period_s: float) -> dict[str, Any]:
             "frame_rate_note": schedule.rate_note(codec, period_s) or None}
 
 
-def lockstep_link_problem(mode: str, status: str, lost: int, e2e_errors: int) -> Optional[str]:
+def lockstep_link_problem(mode: str, status: str, lost: int, e2e_errors: int,
+                          log_dropped: Optional[int] = None,
+                          log_file: str = "bus.log") -> Optional[str]:
     """Why a lock-step ride's link was broken, or None. In lock-step no frame is ever lost on a
     healthy bus, so lost frames or E2E errors (CRC failures, alive-counter jumps) mean frames
     that were not the peer's: another sender on the channel, or a failing bus. Frames lost
     alone count only in a ride that completed (one stopped or failed mid-period leaves some
-    unanswered); real time misses frames by design (its deadline misses say so)."""
+    unanswered); real time misses frames by design (its deadline misses say so).
+
+    ``log_dropped``, given where the nodes' links lost nothing: the frames the harness's own
+    socket dropped. Where they account for every frame lost, the bus was whole and it is the
+    log, ``log_file``, that is not: the machine was too busy for the recorder to keep up. The
+    run fails all the same (its log is incomplete), saying that instead."""
     from .nodes import ANOTHER_SENDER
 
     if mode != "lockstep" or not (e2e_errors or (lost and status == "completed")):
         return None
+    if not e2e_errors and log_dropped is not None and lost <= log_dropped:
+        return (f"the harness's {log_file} missed {plural(lost, 'frame')} that its socket "
+                f"dropped ({log_file} is incomplete; the nodes heard every frame): this machine "
+                "was too busy for the recorder to keep up; fewer parallel jobs, or --interface "
+                "virtual, avoid it")
     return (f"{plural(lost, 'frame')} lost and {plural(e2e_errors, 'E2E error')} in lock-step: "
             f"{ANOTHER_SENDER}")
 

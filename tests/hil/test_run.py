@@ -120,7 +120,8 @@ def test_summary_has_every_documented_key(udp_run):
                 "energy_supercap_in_wh", "energy_supercap_out_wh", "energy_recovered_wh",
                 "speed_mean_abs_err_mps", "speed_rmse_mps", "max_battery_voltage_v",
                 "max_battery_charge_current_a", "max_supercap_voltage_v", "max_motor_current_a",
-                "frames_sent", "frames_received", "frames_lost", "e2e_errors", "deadline_misses",
+                "frames_sent", "frames_received", "frames_lost", "bus_log_dropped", "e2e_errors",
+                "deadline_misses",
                 "faults", "input_timeouts", "inputs_never_heard", "wall_s", "realtime_factor",
                 "processes"):
         assert key in keys, key

@@ -72,6 +72,49 @@ def test_the_firmwares_reply_after_an_interrupted_plant_stopped_is_not_lost(scen
     assert completed["frames_lost"] == 1 and completed["link_problem"] is not None
 
 
+# The 40 s run that failed on a loaded machine: each node heard every frame of the other, and
+# the harness's bus.log missed 442 that its socket dropped (summary.json blamed another sender).
+WHOLE = {"plant": {"steps": 8000, "link": {"sent": 44000, "received_by_message": {
+             "HIL_CTRL": 1, "ESC_CMD": 8000, "FW_STATUS": 14000}}},
+         "firmware": {"steps": 8000, "link": {"sent": 22000, "received_by_message": {
+             "HIL_CTRL": 2, "SENSOR_ADC": 8000, "WHEEL_SPEED": 20000, "RIDER_INPUT": 16000}}}}
+
+
+def whole_links_logged(scenario, logged, dropped):
+    return build_summary(scenario, mode="lockstep", interface="udp_multicast", channel="c",
+                         bus_frames={"logged": logged, "log_file": "bus.log", "harness_sent": 2,
+                                     "dropped": dropped},
+                         wall_s=40.0, processes={}, status="completed", **WHOLE)
+
+
+def test_a_bus_log_short_by_what_its_socket_dropped_says_so_not_another_sender(scenario):
+    s = whole_links_logged(scenario, 66002 - 442, dropped=442)
+    assert s["frames_lost"] == 442 and s["bus_log_dropped"] == 442 and s["e2e_errors"] == 0
+    assert s["link_problem"].startswith(
+        "the harness's bus.log missed 442 frames that its socket dropped (bus.log is incomplete")
+    assert "another sender" not in s["link_problem"]
+    assert s["status"] == f"failed: {s['link_problem']}"  # its log is incomplete all the same
+    assert s["link_problem"] in s["notes"]
+
+
+@pytest.mark.parametrize("dropped", [None, 0, 441])
+def test_a_bus_log_short_by_more_than_its_socket_dropped_is_still_another_sender(scenario,
+                                                                                   dropped):
+    s = whole_links_logged(scenario, 66002 - 442, dropped=dropped)
+    assert s["bus_log_dropped"] == dropped
+    assert s["link_problem"].startswith("442 frames lost and 0 E2E errors in lock-step: another")
+
+
+def test_a_node_link_that_lost_frames_is_another_sender_whatever_the_log_dropped(scenario):
+    links = {role: {**r, "link": {**r["link"]}} for role, r in WHOLE.items()}
+    links["plant"]["link"]["sent"] += 3  # three frames the firmware never heard
+    s = build_summary(scenario, mode="lockstep", interface="udp_multicast", channel="c",
+                      bus_frames={"logged": 66005 - 3, "log_file": "bus.log",
+                                  "harness_sent": 2, "dropped": 3},
+                      wall_s=40.0, processes={}, status="completed", **links)
+    assert s["link_problem"].startswith("3 frames lost and 0 E2E errors in lock-step: another")
+
+
 def test_realtime_factor_is_simulated_over_wall_time_and_both_nodes_misses_count(scenario):
     s = summarise(scenario, mode="realtime", plant={"deadline_misses": 2},
                   firmware={"deadline_misses": 3}, wall_s=5.0)
