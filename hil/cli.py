@@ -724,6 +724,17 @@ def _node_timeout_hint(args: argparse.Namespace, node: Any, channel: str) -> str
     return f": nothing from a {other} was heard {where} (start {start})"
 
 
+def _drops_note(drops: Optional[int]) -> str:
+    """What a node's timeout line adds where its own socket dropped frames (its receive buffer
+    full): the other side's missing frame may be among them, not the other side gone."""
+    from .report import plural
+
+    if not drops:
+        return ""
+    return (f"; this node's socket dropped {plural(drops, 'frame')}, its receive buffer full "
+            "(this machine too busy for it to keep up?): the frame waited for may be one")
+
+
 def _resends_note(node: Any) -> str:
     """What a plant's end line adds where its first period went out again (no firmware had
     answered: it started after the plant), else ""."""
@@ -855,7 +866,7 @@ def cmd_node(args: argparse.Namespace) -> int:
             misses = exc.deadline_misses  # a real-time loop's, up to there
             failure = f"failed: {exc}"
             hint = _node_timeout_hint(args, node, channel) if exc.other_side else ""
-            timed_out = f"{exc}{hint}"
+            timed_out = f"{exc}{hint}{_drops_note(busmod.socket_drops(bus))}"
         except loops.StartRefused as exc:  # the sides disagree: one line naming both values
             failure = f"failed: {exc}"
             timed_out = str(exc)
@@ -885,10 +896,11 @@ def cmd_node(args: argparse.Namespace) -> int:
                 stop_error = f"HIL_CTRL STOP not sent: {exc}"
                 print(f"regen-hil: warning: {stop_error}", file=sys.stderr)
             finally:
+                drops = busmod.socket_drops(bus)
                 bus.shutdown()
             if args.report is not None:
                 report = {**node.report(), "deadline_misses": misses, **timing,
-                          "status": status,
+                          "status": status, "socket_drops": drops,
                           "pid": os.getpid(),
                           **({"stop_error": stop_error} if stop_error else {})}
                 write_json(args.report, report)

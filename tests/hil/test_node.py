@@ -299,6 +299,28 @@ def test_a_plant_node_whose_firmware_never_answers_says_so_in_one_line_and_its_r
         f"--interface udp_multicast --channel {channel} --mode lockstep`)"]
     status = json.loads(report.read_text())["status"]
     assert status == "failed: no ESC_CMD from the firmware within 1 s at step 0"
+    assert json.loads(report.read_text())["socket_drops"] == 0  # counted: none dropped
+
+
+def test_a_node_whose_own_socket_dropped_frames_names_them_on_its_timeout_line(
+        tmp_path, monkeypatch, capfd):
+    """A lock-step node whose socket dropped the peer's frame (its receive buffer full on a
+    busy machine) waits for it in vain: its timeout line says the drops, as its report does."""
+    import functools
+
+    from hil import bus as busmod
+
+    monkeypatch.setattr(loops, "plant_lockstep",
+                        functools.partial(loops.plant_lockstep, timeout_s=0.5))
+    monkeypatch.setattr(busmod, "socket_drops", lambda bus: 7)  # (test_bus counts real ones)
+    report = tmp_path / "plant.json"
+    assert main(["node", "plant", "--channel", private_channel("udp_multicast"),
+                 "--duration", "2", "--report", str(report), "--out", str(tmp_path)]) == 1
+    err = capfd.readouterr().err.splitlines()
+    assert len(err) == 1 and err[0].endswith(
+        "; this node's socket dropped 7 frames, its receive buffer full (this machine too busy "
+        "for it to keep up?): the frame waited for may be one"), err
+    assert json.loads(report.read_text())["socket_drops"] == 7
 
 
 def test_a_plant_waiting_for_a_start_nobody_sends_says_who_sends_it(monkeypatch, capfd):

@@ -106,6 +106,9 @@ def test_default_two_process_udp_multicast_run_is_clean(udp_run):
     assert s["scenario"] == "m365-urban" and s["vehicle"] == "m365-bench"
     assert s["status"] == "completed"
     assert s["frames_lost"] == 0 and s["e2e_errors"] == 0 and s["faults"] == 0
+    assert s["bus_log_dropped"] == 0  # counted (Linux), and the recorder kept up
+    for role in ("plant", "firmware"):  # and each node's own socket
+        assert json.loads((udp_run / f"{role}.json").read_text())["socket_drops"] == 0
     assert s["input_timeouts"] == {}  # no input message timed out
     assert s["inputs_never_heard"] == []  # and the firmware heard every one
     assert s["processes"]["plant"] != s["processes"]["firmware"]
