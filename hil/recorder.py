@@ -273,9 +273,11 @@ class BusLog(_WholeUpToLastFlush):
         self.rank = {frame_id: i for i, frame_id in enumerate(order)}
         self.hold_periods = hold_periods
         self.frames = 0
-        self.by_id: dict[int, int] = {}
+        self._unranked = len(self.rank)  # a scheduled id out of ``order``
+        self._off_rank = len(self.rank) + 1  # a frame off the schedule, in a period under way
         self._sends: dict[int, tuple[int, int]] = {}  # id -> (send index, its counter)
-        self._held: list[tuple[int, int, int, can.Message]] = []  # (period, rank, arrival, msg)
+        # The reorder buffer: period -> its frames waiting, (rank, arrival, msg) each.
+        self._held: dict[int, list[tuple[int, int, can.Message]]] = {}
         self._latest = -1  # the latest period a scheduled frame has been seen in
         self._written_period = -1  # periods up to this one are in the file
         self._last_stamp = 0.0
@@ -293,24 +295,30 @@ class BusLog(_WholeUpToLastFlush):
         return self._good
 
     def add(self, msg: can.Message) -> None:
+        """Log ``msg``, which is the log's from here on: it is written as it is, re-stamped
+        (its timestamp, channel and direction set), not copied, once it is a classic data
+        frame (the one kind the log writes; anything else is written as one)."""
         if self.error is not None:
             raise self.error
         self.frames += 1
-        self.by_id[msg.arbitration_id] = self.by_id.get(msg.arbitration_id, 0) + 1
         if not self.lockstep:
             self._write(msg, msg.timestamp)
             return
         every = self.schedule.get(msg.arbitration_id)
         if every is None:  # off the schedule: before the first period, else with the latest one
-            period, rank = (0, -1) if self._latest < 0 else (self._latest, len(self.rank) + 1)
+            period, rank = (0, -1) if self._latest < 0 else (self._latest, self._off_rank)
         else:
             period = every * self._send_index(msg)
-            rank = self.rank.get(msg.arbitration_id, len(self.rank))
-        new_period = period > self._latest
-        self._latest = max(self._latest, period)
-        self._held.append((max(period, self._written_period), rank, self.frames, msg))
-        if new_period:
-            self._flush(self._latest - self.hold_periods)
+            rank = self.rank.get(msg.arbitration_id, self._unranked)
+        key = period if period > self._written_period else self._written_period
+        held = self._held.get(key)
+        if held is None:
+            self._held[key] = [(rank, self.frames, msg)]
+        else:
+            held.append((rank, self.frames, msg))
+        if period > self._latest:
+            self._latest = period
+            self._flush(period - self.hold_periods)
 
     def _send_index(self, msg: can.Message) -> int:
         """Which send of its id this frame is, from its alive counter (mod 15) and the last."""
@@ -326,25 +334,30 @@ class BusLog(_WholeUpToLastFlush):
         return max(index, 0)
 
     def _flush(self, up_to_period: int) -> None:
-        ready = [h for h in self._held if h[0] <= up_to_period]
+        ready = sorted(period for period in self._held if period <= up_to_period)
         if not ready:
             return
-        self._held = [h for h in self._held if h[0] > up_to_period]
-        for period, _rank, _arrival, msg in sorted(ready, key=lambda h: h[:3]):
+        for period in ready:  # each period's frames by rank, then arrival
+            frames = self._held.pop(period)
+            frames.sort()  # (arrival is unique: no two tuples compare their messages)
             if period != self._offset_period:
                 self._offset_period, self._offset_s = period, 0.0
-            stamp = max(self.start_s + period * self.period_s + self._offset_s, self._last_stamp)
-            self._offset_s += frame_bits(msg.dlc, msg.is_extended_id) / BITRATE_BPS
-            self._write(msg, stamp)
+            at_s = self.start_s + period * self.period_s
+            for _rank, _arrival, msg in frames:
+                stamp = max(at_s + self._offset_s, self._last_stamp)
+                self._offset_s += frame_bits(msg.dlc, msg.is_extended_id) / BITRATE_BPS
+                self._write(msg, stamp)
         self._written_period = max(self._written_period, up_to_period)
 
     def _write(self, msg: can.Message, stamp: float) -> None:
         self._last_stamp = stamp
-        out = can.Message(timestamp=stamp, arbitration_id=msg.arbitration_id,
-                          is_extended_id=msg.is_extended_id, data=msg.data, dlc=msg.dlc,
-                          is_rx=True, channel=None)
+        if (msg.is_remote_frame or msg.is_error_frame or msg.is_fd or msg.bitrate_switch
+                or msg.error_state_indicator):
+            msg = can.Message(arbitration_id=msg.arbitration_id, data=msg.data, dlc=msg.dlc,
+                              is_extended_id=msg.is_extended_id)  # logged as a data frame
+        msg.timestamp, msg.is_rx, msg.channel = stamp, True, None
         try:
-            self.writer.on_message_received(out)
+            self.writer.on_message_received(msg)
             self._written += 1
             if self._written % FLUSH_FRAMES == 0 and hasattr(self.writer, "file"):
                 if self._good is None:
@@ -360,7 +373,7 @@ class BusLog(_WholeUpToLastFlush):
         if self.error is not None:
             return
         try:
-            self._flush(max([self._latest] + [h[0] for h in self._held]))
+            self._flush(max([self._latest, *self._held]))
             self.writer.stop()
         except OSError as exc:
             self._fail(exc, self.writer.stop)
