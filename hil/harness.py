@@ -18,6 +18,7 @@ import json
 import os
 import queue
 import subprocess
+import sys
 import threading
 import time
 from pathlib import Path
@@ -29,7 +30,7 @@ from firmware import e2e
 
 from . import codec as C
 from . import loops
-from .bus import open_bus, socket_drops
+from .bus import RECORDER_RECEIVE_BUFFER_BYTES, open_bus, socket_drops
 from .errors import UserError
 from .interrupts import StopRequest, no_interrupts, signals_request_stop
 from .node_procs import NodeInterrupted, NodeProcesses, NodesNotStarted
@@ -165,10 +166,11 @@ class _Recorder(threading.Thread):
     the log, or python-can's CanError). ``dropped``, once stopped: the frames its socket
     dropped, its receive buffer full (``bus.socket_drops``; None: unknown)."""
 
-    def __init__(self, bus: can.BusABC, log: BusLog) -> None:
+    def __init__(self, bus: can.BusABC, log: BusLog, batch_s: float = 0.0) -> None:
         super().__init__(daemon=True, name="bus-recorder")
         self.bus = bus
         self.log = log
+        self.batch_s = batch_s
         self.stop_event = threading.Event()
         self.last_frame = time.monotonic()
         self.error: Optional[Exception] = None
@@ -176,7 +178,11 @@ class _Recorder(threading.Thread):
 
     def run(self) -> None:
         try:
-            while not self.stop_event.is_set():
+            if self.batch_s > 0:  # what came meanwhile every batch_s, and once more at the end
+                while not self.stop_event.wait(self.batch_s):
+                    self._drain()
+                self._drain()
+            while not self.stop_event.is_set():  # each frame as it comes
                 msg = self.bus.recv(timeout=0.05)
                 if msg is not None:
                     self.log.add(msg)
@@ -184,6 +190,13 @@ class _Recorder(threading.Thread):
         except (OSError, can.CanError) as exc:  # (the thread died alone on a CanError)
             self.error = exc
             _stop_the_ride()
+
+    def _drain(self) -> None:
+        """Every frame the socket holds, without waiting for more."""
+        recv, add = self.bus.recv, self.log.add
+        while (msg := recv(timeout=0.0)) is not None:
+            add(msg)
+            self.last_frame = time.monotonic()
 
     def drain_and_stop(self, quiet_s: float = 0.3, limit_s: float = 5.0) -> None:
         start = time.monotonic()
@@ -194,6 +207,15 @@ class _Recorder(threading.Thread):
         self.dropped = socket_drops(self.bus)
         if self.error is not None:
             raise self.error
+
+
+#: How often the recorder takes the frames its socket holds, where it may wait (a frame's time
+#: is its arrival's, the kernel's on Linux, or simulated time in lock-step; elsewhere python-
+#: can stamps a udp_multicast frame as it reads it, and a real-time log reads each as it
+#: comes). Waking once a batch, not once a frame (some 1650 a second in lock-step), costs the
+#: recorder a third of the CPU time (tests/benchmarks/bench_recorder.py), and the socket's
+#: receive buffer holds seconds of frames.
+RECORDER_BATCH_S = 0.02
 
 
 def _stop_the_ride() -> None:
@@ -258,7 +280,8 @@ def _run_hil(scenario: Scenario, scenario_ref: str, interface: str, channel: str
              log_format: str, stop: StopRequest, plot: bool) -> dict[str, Any]:
     codec = C.Codec()
     period_s = scenario.tree.firmware.control_period_s
-    bus = open_bus(interface, channel)  # the recorder's connection
+    bus = open_bus(interface, channel,  # the recorder's connection
+                   receive_buffer_bytes=RECORDER_RECEIVE_BUFFER_BYTES)
     ctrl_bus = open_bus(interface, channel)  # the harness's own sender: the recorder hears it
     # Lock-step frames are stamped in simulated time from the whole wall-clock second the run
     # starts at (whole, so each stamp's fraction is the simulated time's own).
@@ -266,7 +289,8 @@ def _run_hil(scenario: Scenario, scenario_ref: str, interface: str, channel: str
     log = BusLog(out_dir / LOG_FILES[log_format], period_s, mode == "lockstep",
                  send_schedule(codec, period_s), [codec.ids[n] for n in SEND_ORDER],
                  channel=log_channel(interface, channel), start_s=log_start_s or 0.0)
-    recorder = _Recorder(bus, log)
+    recorder = _Recorder(bus, log, RECORDER_BATCH_S if mode == "lockstep"
+                         or sys.platform.startswith("linux") else 0.0)
     recorder.start()
     harness_sent = 0
     ctrl_counter = 0
