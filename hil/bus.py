@@ -166,10 +166,13 @@ def _check_group(group: str, given: str) -> None:
 MULTICAST_RANGES = "IPv4 224.0.0.0/4, IPv6 ff00::/8; e.g. ff15::1@46001"
 
 
-def open_bus(interface: str, channel: str, receive_own_messages: bool = False) -> can.BusABC:
+def open_bus(interface: str, channel: str, receive_own_messages: bool = False,
+             receive_buffer_bytes: Optional[int] = None) -> can.BusABC:
     """Open a python-can bus, with errors a user can act on.
 
-    A udp_multicast channel is ``GROUP`` or ``GROUP@PORT`` (python-can's port 43113 by default).
+    A udp_multicast channel is ``GROUP`` or ``GROUP@PORT`` (python-can's port 43113 by default);
+    its socket gets ``receive_buffer_bytes`` of receive buffer (``RECEIVE_BUFFER_BYTES`` by
+    default), as far as the kernel allows (``_enlarge_receive_buffer``).
     """
     check_interface(interface)
     if interface == "socketcan":
@@ -207,14 +210,18 @@ def open_bus(interface: str, channel: str, receive_own_messages: bool = False) -
     if failure:
         raise UserError(failure)
     if interface == "udp_multicast":
-        _enlarge_receive_buffer(bus.fileno())
+        _enlarge_receive_buffer(bus.fileno(), receive_buffer_bytes or RECEIVE_BUFFER_BYTES)
     return bus
 
 
 RECEIVE_BUFFER_BYTES = 8 << 20
+#: The harness's recorder's: the one connection that must hear every frame, and the one a busy
+#: machine leaves behind (some 40 s of lock-step traffic, where the kernel grants it: root or
+#: CAP_NET_ADMIN; anyone else gets net.core.rmem_max, as every other socket).
+RECORDER_RECEIVE_BUFFER_BYTES = 32 << 20
 
 
-def _enlarge_receive_buffer(fd: int) -> None:
+def _enlarge_receive_buffer(fd: int, size: int = RECEIVE_BUFFER_BYTES) -> None:
     """Give a UDP socket room for a few seconds of frames.
 
     The kernel's default (about 200 kB, some 200 datagrams) overflows when a busy machine leaves
@@ -226,7 +233,7 @@ def _enlarge_receive_buffer(fd: int) -> None:
             if option is None:
                 continue
             try:
-                sock.setsockopt(socket.SOL_SOCKET, option, RECEIVE_BUFFER_BYTES)
+                sock.setsockopt(socket.SOL_SOCKET, option, size)
                 return
             except OSError:
                 continue

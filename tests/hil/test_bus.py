@@ -160,7 +160,7 @@ def failing_bus(monkeypatch, which, method, error):
 
     opened = []
 
-    def open_bus(interface, channel):
+    def open_bus(interface, channel, **kwargs):  # (the recorder's: receive_buffer_bytes)
         bus = can.Bus(interface="virtual", channel=channel)
         if len(opened) == which:
             def fail(*args, **kwargs):

@@ -124,7 +124,7 @@ def kept_buses(monkeypatch):
     """The harness's buses, opened as virtual ones and kept to check they were shut down."""
     buses = []
 
-    def open_bus(*args):
+    def open_bus(*args, **kwargs):
         buses.append(can.Bus(interface="virtual", channel=args[1]))
         return buses[-1]
 
