@@ -53,6 +53,58 @@ def test_udp_buses_get_a_receive_buffer_of_megabytes():
         bus.shutdown()
 
 
+def test_the_frames_a_full_receive_buffer_dropped_are_counted_as_the_kernel_counts_them():
+    """A receiver not read while more frames come than its buffer holds (shrunk to take some
+    hundreds, not the thousands a bus gets): what it then reads and what it dropped add up to
+    what was sent."""
+    channel = private_channel("udp_multicast")
+    rx, tx = open_bus("udp_multicast", channel), open_bus("udp_multicast", channel)
+    try:
+        with socket.socket(fileno=os.dup(rx.fileno())) as sock:
+            sock.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 400_000)
+        assert busmod.socket_drops(rx) == 0 and busmod.socket_drops(tx) == 0
+        sent = 3000
+        for counter in range(sent):
+            tx.send(can.Message(arbitration_id=0x100, data=bytes([0, counter % 15]),
+                                is_extended_id=False))
+        dropped = busmod.socket_drops(rx)
+        got = 0
+        while rx.recv(timeout=0.2) is not None:
+            got += 1
+        assert 0 < got < sent and dropped == sent - got
+        assert busmod.socket_drops(tx) == 0  # (another socket's count)
+    finally:
+        rx.shutdown()
+        tx.shutdown()
+    assert busmod.socket_drops(rx) is None  # closed: unknown
+    virtual = open_bus("virtual", private_channel("virtual"))
+    try:
+        assert busmod.socket_drops(virtual) is None
+    finally:
+        virtual.shutdown()
+
+
+def test_a_run_whose_recorder_socket_dropped_frames_blames_its_log_not_another_sender(
+        tmp_path, monkeypatch):
+    """A recorder socket whose buffer holds a few frames, read every 20 ms: its bus.log misses
+    frames, the nodes' links none. The run fails (its log is incomplete) saying so."""
+    from hil import harness
+    from hil.cli import main
+
+    monkeypatch.setattr(harness, "RECORDER_RECEIVE_BUFFER_BYTES", 4096)
+    out = tmp_path / "run"
+    assert main(["run", "--duration", "1", "--out", str(out), "--no-progress",
+                 "--no-plot"]) == 1
+    s = json.loads((out / "summary.json").read_text())
+    assert s["bus_log_dropped"] > 0 and s["frames_lost"] == s["bus_log_dropped"]
+    assert s["frames_logged"] == s["frames_sent"] - s["bus_log_dropped"]
+    assert s["e2e_errors"] == 0 and s["frames_received"] == s["frames_sent"] - 2  # the HIL_CTRLs
+    assert s["status"] == (
+        f"failed: the harness's bus.log missed {s['bus_log_dropped']} frames that its socket "
+        "dropped (bus.log is incomplete; the nodes heard every frame): this machine was too "
+        "busy for the recorder to keep up; fewer parallel jobs, or --interface virtual, avoid it")
+
+
 def assert_carries_a_frame(channel):
     """A frame sent on one bus of ``channel`` comes out of another."""
     a, b = open_bus("udp_multicast", channel), open_bus("udp_multicast", channel)

@@ -112,6 +112,7 @@ def test_a_node_link_that_lost_frames_is_another_sender_whatever_the_log_dropped
                       bus_frames={"logged": 66005 - 3, "log_file": "bus.log",
                                   "harness_sent": 2, "dropped": 3},
                       wall_s=40.0, processes={}, status="completed", **links)
+    assert s["bus_log_dropped"] == 3
     assert s["link_problem"].startswith("3 frames lost and 0 E2E errors in lock-step: another")
 
 
