@@ -166,10 +166,13 @@ def _check_group(group: str, given: str) -> None:
 MULTICAST_RANGES = "IPv4 224.0.0.0/4, IPv6 ff00::/8; e.g. ff15::1@46001"
 
 
-def open_bus(interface: str, channel: str, receive_own_messages: bool = False) -> can.BusABC:
+def open_bus(interface: str, channel: str, receive_own_messages: bool = False,
+             receive_buffer_bytes: Optional[int] = None) -> can.BusABC:
     """Open a python-can bus, with errors a user can act on.
 
-    A udp_multicast channel is ``GROUP`` or ``GROUP@PORT`` (python-can's port 43113 by default).
+    A udp_multicast channel is ``GROUP`` or ``GROUP@PORT`` (python-can's port 43113 by default);
+    its socket gets ``receive_buffer_bytes`` of receive buffer (``RECEIVE_BUFFER_BYTES`` by
+    default), as far as the kernel allows (``_enlarge_receive_buffer``).
     """
     check_interface(interface)
     if interface == "socketcan":
@@ -207,14 +210,18 @@ def open_bus(interface: str, channel: str, receive_own_messages: bool = False) -
     if failure:
         raise UserError(failure)
     if interface == "udp_multicast":
-        _enlarge_receive_buffer(bus.fileno())
+        _enlarge_receive_buffer(bus.fileno(), receive_buffer_bytes or RECEIVE_BUFFER_BYTES)
     return bus
 
 
 RECEIVE_BUFFER_BYTES = 8 << 20
+#: The harness's recorder's: the one connection that must hear every frame, and the one a busy
+#: machine leaves behind (some 40 s of lock-step traffic, where the kernel grants it: root or
+#: CAP_NET_ADMIN; anyone else gets net.core.rmem_max, as every other socket).
+RECORDER_RECEIVE_BUFFER_BYTES = 32 << 20
 
 
-def _enlarge_receive_buffer(fd: int) -> None:
+def _enlarge_receive_buffer(fd: int, size: int = RECEIVE_BUFFER_BYTES) -> None:
     """Give a UDP socket room for a few seconds of frames.
 
     The kernel's default (about 200 kB, some 200 datagrams) overflows when a busy machine leaves
@@ -226,7 +233,7 @@ def _enlarge_receive_buffer(fd: int) -> None:
             if option is None:
                 continue
             try:
-                sock.setsockopt(socket.SOL_SOCKET, option, RECEIVE_BUFFER_BYTES)
+                sock.setsockopt(socket.SOL_SOCKET, option, size)
                 return
             except OSError:
                 continue
@@ -248,3 +255,36 @@ def default_channel(interface: str, channel: Optional[str]) -> str:
         _check_group(channel, channel)
         return f"{channel}@{NODE_PORT}"
     return channel
+
+
+#: Where Linux lists each UDP socket, with the datagrams it dropped (its ``drops`` column).
+PROC_NET_UDP = ("/proc/net/udp", "/proc/net/udp6")
+
+
+def socket_drops(bus: can.BusABC) -> Optional[int]:
+    """The datagrams a udp_multicast bus's socket lost because its receive buffer was full (the
+    kernel's count, since the socket opened); None where unknown: another interface, not
+    Linux, or the socket not listed (closed). Read it before ``bus.shutdown()``."""
+    if not isinstance(bus, UdpMulticastBus):
+        return None
+    try:
+        inode = str(os.fstat(bus.fileno()).st_ino)
+    except (OSError, ValueError):
+        return None
+    for table in PROC_NET_UDP:
+        try:
+            with open(table, encoding="ascii") as file:
+                header = file.readline().split()
+                lines = file.readlines()
+        except OSError:
+            continue  # not Linux, or no IPv6 there
+        # Counted from the end: the header's "tx_queue rx_queue" and "tr tm->when" are one
+        # field each in the rows ("00000000:00000000"), and the columns after them are alike.
+        if not header or header[-1] != "drops" or "inode" not in header:
+            continue
+        at = header.index("inode") - len(header)
+        for line in lines:
+            fields = line.split()
+            if len(fields) >= -at and fields[at] == inode and fields[-1].isdigit():
+                return int(fields[-1])
+    return None

@@ -18,6 +18,7 @@ import json
 import os
 import queue
 import subprocess
+import sys
 import threading
 import time
 from pathlib import Path
@@ -29,7 +30,7 @@ from firmware import e2e
 
 from . import codec as C
 from . import loops
-from .bus import open_bus
+from .bus import RECORDER_RECEIVE_BUFFER_BYTES, open_bus, socket_drops
 from .errors import UserError
 from .interrupts import StopRequest, no_interrupts, signals_request_stop
 from .node_procs import NodeInterrupted, NodeProcesses, NodesNotStarted
@@ -162,19 +163,26 @@ class _Recorder(threading.Thread):
     """Reads the harness's own bus connection into bus.log until told to stop. A write that
     fails (a full disk) or a bus that cannot be read ends the ride at once, as a signal would,
     rather than let it go on unrecorded; ``drain_and_stop`` then raises it (an OSError naming
-    the log, or python-can's CanError)."""
+    the log, or python-can's CanError). ``dropped``, once stopped: the frames its socket
+    dropped, its receive buffer full (``bus.socket_drops``; None: unknown)."""
 
-    def __init__(self, bus: can.BusABC, log: BusLog) -> None:
+    def __init__(self, bus: can.BusABC, log: BusLog, batch_s: float = 0.0) -> None:
         super().__init__(daemon=True, name="bus-recorder")
         self.bus = bus
         self.log = log
+        self.batch_s = batch_s
         self.stop_event = threading.Event()
         self.last_frame = time.monotonic()
         self.error: Optional[Exception] = None
+        self.dropped: Optional[int] = None
 
     def run(self) -> None:
         try:
-            while not self.stop_event.is_set():
+            if self.batch_s > 0:  # what came meanwhile every batch_s, and once more at the end
+                while not self.stop_event.wait(self.batch_s):
+                    self._drain()
+                self._drain()
+            while not self.stop_event.is_set():  # each frame as it comes
                 msg = self.bus.recv(timeout=0.05)
                 if msg is not None:
                     self.log.add(msg)
@@ -183,14 +191,31 @@ class _Recorder(threading.Thread):
             self.error = exc
             _stop_the_ride()
 
+    def _drain(self) -> None:
+        """Every frame the socket holds, without waiting for more."""
+        recv, add = self.bus.recv, self.log.add
+        while (msg := recv(timeout=0.0)) is not None:
+            add(msg)
+            self.last_frame = time.monotonic()
+
     def drain_and_stop(self, quiet_s: float = 0.3, limit_s: float = 5.0) -> None:
         start = time.monotonic()
         while time.monotonic() - self.last_frame < quiet_s and time.monotonic() - start < limit_s:
             time.sleep(0.05)
         self.stop_event.set()
         self.join(timeout=2.0)
+        self.dropped = socket_drops(self.bus)
         if self.error is not None:
             raise self.error
+
+
+#: How often the recorder takes the frames its socket holds, where it may wait (a frame's time
+#: is its arrival's, the kernel's on Linux, or simulated time in lock-step; elsewhere python-
+#: can stamps a udp_multicast frame as it reads it, and a real-time log reads each as it
+#: comes). Waking once a batch, not once a frame (some 1650 a second in lock-step), costs the
+#: recorder a third of the CPU time (tests/benchmarks/bench_recorder.py), and the socket's
+#: receive buffer holds seconds of frames.
+RECORDER_BATCH_S = 0.02
 
 
 def _stop_the_ride() -> None:
@@ -255,7 +280,8 @@ def _run_hil(scenario: Scenario, scenario_ref: str, interface: str, channel: str
              log_format: str, stop: StopRequest, plot: bool) -> dict[str, Any]:
     codec = C.Codec()
     period_s = scenario.tree.firmware.control_period_s
-    bus = open_bus(interface, channel)  # the recorder's connection
+    bus = open_bus(interface, channel,  # the recorder's connection
+                   receive_buffer_bytes=RECORDER_RECEIVE_BUFFER_BYTES)
     ctrl_bus = open_bus(interface, channel)  # the harness's own sender: the recorder hears it
     # Lock-step frames are stamped in simulated time from the whole wall-clock second the run
     # starts at (whole, so each stamp's fraction is the simulated time's own).
@@ -263,7 +289,8 @@ def _run_hil(scenario: Scenario, scenario_ref: str, interface: str, channel: str
     log = BusLog(out_dir / LOG_FILES[log_format], period_s, mode == "lockstep",
                  send_schedule(codec, period_s), [codec.ids[n] for n in SEND_ORDER],
                  channel=log_channel(interface, channel), start_s=log_start_s or 0.0)
-    recorder = _Recorder(bus, log)
+    recorder = _Recorder(bus, log, RECORDER_BATCH_S if mode == "lockstep"
+                         or sys.platform.startswith("linux") else 0.0)
     recorder.start()
     harness_sent = 0
     ctrl_counter = 0
@@ -323,7 +350,8 @@ def _run_hil(scenario: Scenario, scenario_ref: str, interface: str, channel: str
         return finish(scenario, out_dir, mode=mode, interface=interface, channel=channel,
                       plant_report=plant_report, firmware_report=firmware_report,
                       bus_frames={"logged": log.frames, "harness_sent": harness_sent,
-                                  "log_file": log.path.name, "log_start_s": log_start_s},
+                                  "log_file": log.path.name, "log_start_s": log_start_s,
+                                  "dropped": recorder.dropped},
                       wall_s=wall, processes=processes, status=status,
                       node_exits=node_exits or None, plot=plot)
 
