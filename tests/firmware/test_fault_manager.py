@@ -174,6 +174,22 @@ def test_stuck_current_reading_while_driving_is_a_sensor_fault(
     assert out.fault_bits & faults.SENSOR_FAULT
 
 
+def test_a_stuck_current_reading_is_a_sensor_fault_after_sensor_stuck_steps_exactly(
+        make_bench: Callable[..., "Bench"]) -> None:
+    """The stuck count starts with the first step whose previous command exceeded
+    sensor_stuck_min_current_a (the bench's bus current never changes) and SENSOR_FAULT comes
+    when it reaches sensor_stuck_steps, not before."""
+    bench = make_bench(sensor_stuck_steps=100)
+    bench.start()
+    bench.speed_mps = 3.0
+    bench.throttle(0.5)
+    outs = [bench.step() for _ in range(250)]
+    driving = next(k for k, o in enumerate(outs)
+                   if abs(o.motor_current_cmd_a) > bench.config.sensor_stuck_min_current_a)
+    faulted = next(k for k, o in enumerate(outs) if o.fault_bits & faults.SENSOR_FAULT)
+    assert faulted - driving == 100
+
+
 def test_bank_undervoltage_opens_the_switch_and_stops_the_dcdc(
         make_bench: Callable[..., "Bench"]) -> None:
     bench = make_bench(split_mode="switched")
