@@ -346,6 +346,23 @@ def test_the_brake_light_has_hysteresis_between_its_on_and_off_currents(
     assert -out.motor_current_cmd_a == pytest.approx(2.5) and not out.brake_light
 
 
+@pytest.mark.parametrize("start_level, lit", [(2, True), (1, False)])
+def test_the_brake_light_needs_a_regen_above_its_thresholds_not_at_them(
+        make_bench: Callable[..., "Bench"], start_level: int, lit: bool) -> None:
+    """Coast regen of exactly brake_light_regen_off_a (weak) from a lit light (medium) turns
+    it off; exactly brake_light_regen_on_a (weak) from a dark one leaves it dark: both
+    thresholds are strict."""
+    c = make_bench().config
+    level_a = c.brake_light_regen_off_a if lit else c.brake_light_regen_on_a
+    bench = make_bench(coast_regen_weak_a=level_a)
+    bench.kers_level = start_level
+    rolling(bench)
+    assert bench.run_s(1.0).brake_light is lit
+    bench.kers_level = 1
+    out = bench.run_s(1.0)
+    assert -out.motor_current_cmd_a == level_a and not out.brake_light
+
+
 def test_speed_estimate_from_the_hall_period(bench: "Bench") -> None:
     out = rolling(bench, speed_mps=5.0).run(100)
     assert out.speed_est_mps == pytest.approx(5.0, abs=0.005)

@@ -281,6 +281,34 @@ def test_a_throttle_fault_at_power_up_still_lets_the_lever_brake(bench: "Bench")
     assert bench.run_s(0.5).motor_current_cmd_a <= 0.0  # and never drives
 
 
+def test_a_throttle_back_from_a_fault_inside_the_drive_hysteresis_is_released(
+        instant_bench: "Bench") -> None:
+    """A throttle fault forgets the drive/coast decision: a reading that comes back just past
+    the deadband but within throttle_drive_hysteresis_counts is a released throttle (it had
+    not engaged drive), so the interlock re-arms on it and the scooter coasts, not drives."""
+    bench = instant_bench
+    c = bench.config
+    bench.start()
+    bench.speed_mps = 4.0
+    bench.throttle(0.6)
+    assert bench.run(100).motor_current_cmd_a > 5.0
+    bench.throttle_counts = 4000  # shorted to supply
+    assert bench.run(20).fault_bits & faults.THROTTLE_FAULT
+    edge = c.throttle_idle_counts + c.throttle_deadband * (c.throttle_full_counts
+                                                          - c.throttle_idle_counts)
+    bench.throttle_counts = round(edge + c.throttle_drive_hysteresis_counts / 2)
+    out = bench.run_s(1.0)
+    assert out.state != states.INIT and out.fault_bits == 0 and out.motor_current_cmd_a <= 0.0
+
+
+def test_before_the_first_rider_input_the_brake_reads_released(bench: "Bench") -> None:
+    """No RIDER_INPUT heard yet (the handlebar node starts late): no lever is pulled, so the
+    brake light stays off."""
+    bench.speed_mps = 4.0
+    outs = [bench.step(drop=["rider"]) for _ in range(20)]
+    assert not any(o.brake_light for o in outs)
+
+
 def test_a_throttle_fault_while_riding_needs_the_throttle_closed_before_it_drives_again(
         bench: "Bench") -> None:
     """A throttle wire that drops out for 100 ms while held open comes back reading 60 %: the
