@@ -1,8 +1,11 @@
 """Switched, low-pass and state-of-energy split strategies."""
 
+import math
+
 import pytest
 
 from firmware import split
+from firmware.config import FirmwareConfig
 from firmware.split import SplitInputs, SplitState
 
 
@@ -21,6 +24,7 @@ def inputs(bus_a: float, bank_v: float = 40.0, allow_a: float = 5.0, speed: floa
     (12.0, 26.0, False),   # accelerating, bank empty
     (2.0, 40.0, False),    # cruising lightly: isolated
     (0.0, 40.0, False),
+    (5.0, 40.0, False),    # at the assist threshold: assist needs more
 ])
 def test_switched_table(bus_a: float, bank_v: float, closed: bool) -> None:
     assert split.switched_split(inputs(bus_a, bank_v)) == (closed, 0.0)
@@ -34,6 +38,19 @@ def test_lowpass_bank_takes_a_step_then_hands_it_to_the_battery() -> None:
         last = split.lowpass_split(inputs(8.0, alpha=0.01), state)
     assert last.bank_current_a == pytest.approx(0.0, abs=1e-3)
     assert not first.switch_closed
+
+
+def test_the_lowpass_battery_share_has_the_configured_time_constant() -> None:
+    """own_inputs turns lowpass_tau_s into the filter's per-step factor: after a bus-current
+    step the battery's share reaches 1 - 1/e of it in lowpass_tau_s."""
+    c = FirmwareConfig()
+    params = split.own_inputs("lowpass", c, c.control_period_s)
+    state = SplitState()
+    for _ in range(round(c.lowpass_tau_s / c.control_period_s)):
+        split.lowpass_split(SplitInputs(bus_current_a=8.0, battery_charge_allow_a=5.0,
+                                        bank_voltage_v=40.0, rated_voltage_v=54.0, **params),
+                            state)
+    assert state.battery_share_a == pytest.approx(8.0 * (1.0 - math.exp(-1.0)), rel=1e-3)
 
 
 def test_lowpass_regen_beyond_the_battery_allowance_goes_to_the_bank() -> None:
