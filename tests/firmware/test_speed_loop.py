@@ -41,6 +41,18 @@ def test_pi_leaves_saturation_as_soon_as_the_error_reverses() -> None:
     assert pi_step(state, -0.1, 4.0, 10.0, DT, -5.0, 25.0) < 0.0  # no wound-up integral to undo
 
 
+@pytest.mark.parametrize("integral_a, error, limit_a", [(-15.0, 0.1, -5.0), (40.0, -0.1, 25.0)])
+def test_pi_beyond_a_limit_with_the_error_pulling_back_clamps_its_integrator_to_that_limit(
+        integral_a: float, error: float, limit_a: float) -> None:
+    """An integrator left beyond a limit (a bumpless engagement starts it at present current
+    minus the proportional term) is taken to the nearer limit as soon as the error pulls back,
+    the output held at that limit meanwhile."""
+    state = PiState()
+    state.integral_a = integral_a
+    assert pi_step(state, error, 4.0, 10.0, DT, -5.0, 25.0) == limit_a
+    assert state.integral_a == limit_a
+
+
 def test_pi_integrates_toward_the_limit_then_stops() -> None:
     state = PiState()
     for _ in range(100_000):
@@ -102,6 +114,15 @@ def test_cruise_speed_wandering_beyond_the_tolerance_restarts_the_count() -> Non
 
     engaged = ride_cruise(CruiseState(), 8.5, speed_at)
     assert engaged and engaged[0] == pytest.approx(8.0, abs=2 * DT)
+
+
+def test_cruise_update_says_engaged_on_the_step_it_engages() -> None:
+    """A steady throttle and speed: cruise_update returns True from the very step that
+    engages (its return value and the state agree on every step)."""
+    state = CruiseState()
+    args = dict(engage_args(), engage_steps=3)
+    returned = [speed_loop.cruise_update(state, **args) for _ in range(5)]
+    assert returned == [False, False, False, True, True] and state.engaged
 
 
 def test_cruise_engages_after_five_seconds_of_steady_throttle() -> None:

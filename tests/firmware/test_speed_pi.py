@@ -9,6 +9,7 @@ from firmware import speed_loop as sl
     (1.0, 0.0, 20.0),      # no rate limit: kp e + ki e dt = 20 + 0.08
     (1.0, 100.0, 0.2),     # 100 A/s x 2 ms from 0
     (-1.0, 100.0, -0.2),
+    (1.0, 0.5, 0.001),     # a slow rate (below 1 A/s) limits too
     (10.0, 0.0, 25.0),     # output limit
     (-10.0, 0.0, -5.0),    # regen limit
 ])
