@@ -89,6 +89,11 @@ def test_circumference_of_the_m365_wheel() -> None:
     assert adc.hall_circumference_um(0.109) == 684867  # 2 pi 0.109 m = 0.6848672 m
 
 
+def test_the_hall_shaft_is_the_wheel_unless_a_gear_ratio_is_given() -> None:
+    """The default gear ratio is a hub motor's 1: the travel per shaft turn is the wheel's."""
+    assert adc.hall_shaft_travel_um(0.109) == adc.hall_shaft_travel_um(0.109, 1.0)
+
+
 @pytest.mark.parametrize(
     ("period_us", "mmps"),
     [

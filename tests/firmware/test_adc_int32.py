@@ -6,7 +6,7 @@ the conversion must still be the exact rounded quotient circumference x 1000 / (
 """
 
 from fractions import Fraction
-from typing import Any, Union
+from typing import Any, Callable, Union
 
 import pytest
 
@@ -222,3 +222,24 @@ def test_validate_refuses_a_divider_whose_arithmetic_leaves_int32(store: str) ->
                                           f"{store}_divider_bottom_ohm": 25_600})
     with pytest.raises(ValueError, match=f"FirmwareConfig.{store}_divider_top_ohm = [^:]*: .*32-bit"):
         validate(config)
+
+
+def traced_largest(convert: Callable[..., Any], *args: int) -> int:
+    """The largest magnitude of any value ``convert`` formed from ``args``."""
+    seen: list[int] = []
+    convert(*(Traced(arg, seen) for arg in args))
+    return max(abs(v) for v in seen)
+
+
+@pytest.mark.parametrize(("convert", "args", "bound"), [
+    (adc.ads1015_counts_to_mv, (2048, 6144, 2048), adc.ads1015_intermediate_bound(6144, 2048)),
+    (adc.acs712_mv_to_ma, (6144, 2500, 66), adc.acs712_intermediate_bound(6144, 2500, 66)),
+    (adc.acs712_mv_to_ma, (0, 4000, 66), adc.acs712_intermediate_bound(6144, 4000, 66)),
+    (adc.divider_mv_to_bus_mv, (6144, 2200, 256), adc.divider_intermediate_bound(6144, 2200, 256)),
+], ids=["ADS1015 at full scale", "ACS712 at full scale", "ACS712 at 0 mV, zero above half",
+        "divider at a full-scale tap"])
+def test_each_analog_bound_is_what_its_conversion_forms_at_the_extreme_reading(
+        convert: Callable[..., Any], args: tuple[int, ...], bound: int) -> None:
+    """Each intermediate bound validate checks is reached, not merely never exceeded: a looser
+    one would refuse configurations that fit int32."""
+    assert traced_largest(convert, *args) == bound
