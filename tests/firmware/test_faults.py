@@ -11,6 +11,24 @@ def test_fault_bits_are_the_documented_positions() -> None:
             faults.OVERCURRENT] == [1 << i for i in range(8)]
 
 
+@pytest.mark.parametrize("battery_v, tripped", [(33.0, False), (32.99, True)])
+def test_battery_undervoltage_is_below_the_trip_voltage_not_at_it(battery_v: float,
+                                                                   tripped: bool) -> None:
+    bits = faults.measurement_faults(battery_v, 40.0, 0.0, 0.0, battery_overvoltage_v=42.0,
+                                     battery_undervoltage_v=33.0, bank_overvoltage_v=60.0,
+                                     overcurrent_a=50.0)
+    assert bool(bits & faults.BATTERY_UNDERVOLTAGE) is tripped
+
+
+def test_a_fresh_manager_reports_its_first_fault_whichever_it_is() -> None:
+    """Nothing is active at power-up: the first CAN_TIMEOUT (bit 0) is a newly raised fault
+    and its code the last one."""
+    manager = faults.FaultManager()
+    assert manager.active_bits == 0
+    manager.update(faults.CAN_TIMEOUT)
+    assert manager.last_code == faults.code_of(faults.CAN_TIMEOUT)
+
+
 def test_fault_codes_are_bit_index_plus_one() -> None:
     assert faults.code_of(faults.CAN_TIMEOUT) == 1
     assert faults.code_of(faults.OVERCURRENT) == 8

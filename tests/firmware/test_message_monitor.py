@@ -11,6 +11,14 @@ def test_nothing_received_times_out_after_the_timeout() -> None:
     assert monitor.timed_out
 
 
+def test_after_reset_a_step_without_a_frame_is_not_fresh() -> None:
+    """reset is power-up: no data, and a step in which nothing arrives delivers nothing."""
+    monitor = MessageMonitor(timeout_steps=2, max_counter_delta=1)
+    assert monitor.update(True, True, 0)
+    monitor.reset()
+    assert not monitor.update(False, False, 0) and not monitor.has_data
+
+
 def test_a_fresh_frame_clears_the_timeout() -> None:
     monitor = MessageMonitor(2, 1)
     for _ in range(5):
