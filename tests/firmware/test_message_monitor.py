@@ -12,10 +12,17 @@ def test_nothing_received_times_out_after_the_timeout() -> None:
 
 
 def test_after_reset_a_step_without_a_frame_is_not_fresh() -> None:
-    """reset is power-up: no data, and a step in which nothing arrives delivers nothing."""
+    """reset is power-up: no flag left from before (a rejected frame, a timeout), no data,
+    and a step in which nothing arrives delivers nothing."""
     monitor = MessageMonitor(timeout_steps=2, max_counter_delta=1)
     assert monitor.update(True, True, 0)
+    monitor.update(True, False, 1)
+    monitor.update(False, False, 0)
+    assert monitor.timed_out and monitor.e2e_error is False
+    monitor.update(True, False, 1)
+    assert monitor.e2e_error
     monitor.reset()
+    assert not monitor.timed_out and not monitor.e2e_error
     assert not monitor.update(False, False, 0) and not monitor.has_data
 
 
