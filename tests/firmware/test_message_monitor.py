@@ -1,6 +1,6 @@
 """Per-message supervision: fresh frames, E2E rejects and the missed-frame timeout."""
 
-from firmware.message_monitor import MessageMonitor
+from firmware.message_monitor import NO_STEP, MessageMonitor, TimeoutRecord
 
 
 def test_nothing_received_times_out_after_the_timeout() -> None:
@@ -15,6 +15,8 @@ def test_after_reset_a_step_without_a_frame_is_not_fresh() -> None:
     """reset is power-up: no flag left from before (a rejected frame, a timeout), no data,
     and a step in which nothing arrives delivers nothing."""
     monitor = MessageMonitor(timeout_steps=2, max_counter_delta=1)
+    power_up = TimeoutRecord(0, NO_STEP, NO_STEP, 0, 0, 0)
+    assert monitor.record() == power_up
     assert monitor.update(True, True, 0)
     monitor.update(True, False, 1)
     monitor.update(False, False, 0)
@@ -23,6 +25,7 @@ def test_after_reset_a_step_without_a_frame_is_not_fresh() -> None:
     assert monitor.e2e_error
     monitor.reset()
     assert not monitor.timed_out and not monitor.e2e_error
+    assert monitor.record() == power_up
     assert not monitor.update(False, False, 0) and not monitor.has_data
 
 

@@ -3,6 +3,7 @@
 import pytest
 
 from firmware import soc
+from plant.config import CELL_OCV_V
 
 TABLE = soc.M365_CELL_OCV_MV
 
@@ -23,6 +24,11 @@ def test_a_table_of_any_length_spans_0_to_100_pct() -> None:
     assert soc.soc_from_cell_ocv_pct(3600, (3200, 3600, 4200)) == pytest.approx(50.0)
     assert soc.soc_from_cell_ocv_pct(3900, (3200, 3600, 4200)) == pytest.approx(75.0)
     assert soc.soc_from_cell_ocv_pct(3600, (3200, 3600, 3600, 4200)) == pytest.approx(100 / 3)
+
+
+def test_the_shipped_table_is_the_plant_pack_curve_point_for_point() -> None:
+    """M365_CELL_OCV_MV is calibrated to the cells the plant models: every point in mV."""
+    assert TABLE == tuple(round(v * 1000.0) for v in CELL_OCV_V)
 
 
 def test_soc_table_is_monotone() -> None:
