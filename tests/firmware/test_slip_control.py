@@ -205,6 +205,19 @@ def make_cycle() -> ReleaseReapply:
                           settle_s=0.01, max_release_s=0.3)
 
 
+@pytest.mark.parametrize("rate, accepted", [(0.5, True), (0.0, False)])
+def test_cycle_takes_any_positive_reapply_rate(rate: float, accepted: bool) -> None:
+    """Any reapply_rate > 0 is a ramp (0.5 N m/s for a brake-torque user), 0 is refused."""
+    def build() -> ReleaseReapply:
+        return ReleaseReapply(target_slip=0.1, reapply_fraction=0.5, reapply_rate=rate,
+                              settle_s=0.01, max_release_s=0.3)
+    if accepted:
+        assert build().reapply_rate == rate
+    else:
+        with pytest.raises(ValueError, match="reapply_rate"):
+            build()
+
+
 @pytest.mark.parametrize("request_a", [0.0, 3.0, 12.0, 20.0])
 def test_cycle_passes_the_request_while_the_wheel_rolls(request_a: float) -> None:
     rr = make_cycle()
