@@ -293,7 +293,8 @@ DOCS: dict[str, tuple[str, str]] = {
     "abs_reapply_fraction": ("fraction", "e-ABS: after a release regen restarts at this share "
                                          "of the current that locked the wheel"),
     "abs_reapply_rate_a_per_s": ("A/s", "e-ABS: regen ramps back up at this rate after a "
-                                        "release"),
+                                        "release, until it meets the request or no regen is "
+                                        "asked (the next pull starts afresh)"),
     "abs_release_settle_s": ("s", "e-ABS: a release ends once the wheel has stopped spinning "
                                   "up for this long (the reference is re-anchored on it)"),
     "abs_release_max_s": ("s", "e-ABS: longest release (regen at 0)"),

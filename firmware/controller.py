@@ -614,9 +614,10 @@ class Controller:
             battery_allow_a + bank_allow_a, c.charge_limiter_gain_per_s, c.control_period_s)
         command_a = 0.0
         regen_unfaded_a = 0.0
+        regenerating = demand_a < 0.0 and fm.regen_allowed()
         if demand_a > 0.0 and fm.drive_allowed():
             command_a = min(demand_a, c.max_drive_current_a)
-        elif demand_a < 0.0 and fm.regen_allowed():
+        elif regenerating:
             allowed_motor_a = regen.bus_to_motor_current_a(
                 allowed_bus_a, self._battery_voltage_v, self._bemf_v_per_mps * self._speed_mps,
                 c.max_regen_current_a)
@@ -631,6 +632,8 @@ class Controller:
             # caller's sign test (math.copysign) would tell from it.
             command_a = 0.0 - regen_unfaded_a * regen.fade_factor(
                 vehicle_speed_mps, c.regen_fade_start_speed_mps, c.regen_fade_end_speed_mps)
+        if not regenerating and self._slip.limiting:  # no regen asked (the brake released,
+            self._slip.reset()  # driving): an e-ABS cycle under way ends, a pull starts afresh
         # Coast regen ramps on from the regen applied now (before the speed fade, which is
         # continuous by itself), so releasing the lever, a lifted allowance or the end of a
         # cruise/limiter regen never steps the current; driving leaves it at 0.

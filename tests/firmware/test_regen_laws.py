@@ -176,3 +176,33 @@ def test_both_coast_gates_switch_off_at_their_off_speed_exactly(
     out = bench.run_s(1.0)
     assert off_mps < out.speed_est_mps < on_mps
     assert out.motor_current_cmd_a == 0.0
+
+
+def test_a_brake_pull_after_driving_starts_afresh_not_where_an_e_abs_cycle_stopped(
+        make_bench: Callable[..., "Bench"]) -> None:
+    """A wheel lock, its release and the reapply begun, then the lever let go and the throttle
+    opened: the e-ABS cycle ends there (no regen asked: "the brake released"). It used to stay
+    in its reapply while the scooter drove, so the next pull, on a rolling wheel, crept up
+    from the reapply level at abs_reapply_rate_a_per_s instead of braking as a first pull
+    does."""
+    def ride(lock: bool) -> list[float]:
+        bench = make_bench(battery_charge_current_limit_a=50.0)
+        bench.start()
+        bench.speed_mps = 6.0
+        bench.brake(1.0)
+        assert -bench.run_s(0.5).motor_current_cmd_a == pytest.approx(20.0, abs=0.1)
+        if lock:
+            for _ in range(30):  # 40 m/s^2: the front wheel locking
+                bench.speed_mps = max(2.5, bench.speed_mps - 40.0 * 0.002)
+                bench.step()
+        bench.speed_mps = 5.5  # rolling with the scooter again
+        reapplying = -bench.run_s(0.1).motor_current_cmd_a
+        assert (reapplying < 15.0) is lock
+        bench.brake(0.0)
+        bench.throttle(0.5)
+        assert bench.run_s(0.5).motor_current_cmd_a > 0.0
+        bench.throttle(0.0)
+        bench.brake(1.0)
+        return [-bench.step().motor_current_cmd_a for _ in range(50)]
+
+    assert ride(lock=True) == pytest.approx(ride(lock=False), abs=1e-9)
