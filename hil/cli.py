@@ -735,6 +735,17 @@ def _drops_note(drops: Optional[int]) -> str:
             "(this machine too busy for it to keep up?): the frame waited for may be one")
 
 
+def _before_start_note(node: Any, early: int, firmware: bool) -> str:
+    """What a firmware's end line adds in its steps' brackets: how many came before HIL_CTRL
+    START (a real-time firmware steps from power-up), or that none came, where it stepped
+    (started after a real-time plant, or driven by a tool that sends none): then nothing
+    checked the control period and the mode against the plant's."""
+    if firmware and node.step_index and not node.start_requested:
+        return ("; no HIL_CTRL START heard (started after a real-time plant?): the control "
+                "period and mode were not checked against the plant's")
+    return f"; {early} of them before HIL_CTRL START" if early else ""
+
+
 def _resends_note(node: Any) -> str:
     """What a plant's end line adds where its first period went out again (no firmware had
     answered: it started after the plant), else ""."""
@@ -792,6 +803,7 @@ def cmd_node(args: argparse.Namespace) -> int:
     from . import loops
     from .harness import make_nodes
     from .nodes import foreign_stop
+    from .report import plural
     from .scenario import load_scenario, require_can_path
 
     scenario = load_scenario(args.scenario, tuple(args.overrides), args.duration, args.seed,
@@ -910,8 +922,8 @@ def cmd_node(args: argparse.Namespace) -> int:
                if p is not None]
     steps = node.step_index
     early = getattr(node, "steps_before_start", 0)  # (a real-time firmware's, from power-up)
-    print(f"regen-hil node {args.role}: {status.split(':')[0]}{how}, {steps} steps "
-          f"({steps * period_s:g} s{f'; {early} of them before HIL_CTRL START' if early else ''})"
+    print(f"regen-hil node {args.role}: {status.split(':')[0]}{how}, {plural(steps, 'step')} "
+          f"({steps * period_s:g} s{_before_start_note(node, early, args.role == 'firmware')})"
           f"{_realtime_counts(args.role, node, misses, timing) if timing else ''}"
           f"{_resends_note(node)}"
           f"{', ' + not_taken if (not_taken := node.stats.not_taken_note()) else ''}"

@@ -438,6 +438,7 @@ class FirmwareNode:
 
     def report(self) -> dict[str, Any]:
         return {"steps": self.step_index, "steps_before_start": self.steps_before_start,
+                "start_heard": self.start_requested,
                 "link": self.stats.as_dict(),
                 "restarts": self.restarts, "stop_outcome": self.stop_outcome,
                 "first_period_repeats": self.first_period_repeats,

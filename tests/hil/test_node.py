@@ -574,6 +574,43 @@ def test_a_stall_counts_as_many_deadline_misses_in_the_firmware_as_in_the_plant(
     assert counts[True] == counts[False] == stall_periods
 
 
+def test_a_firmware_that_never_heard_a_start_says_nothing_checked_its_period_and_mode(
+        tmp_path):
+    """A firmware driven by a tool that sends no HIL_CTRL START (or started after a real-time
+    plant, which sends its START once): its end line said "1 steps (0.002 s; 1 of them before
+    HIL_CTRL START)" in real time and nothing in lock-step, as if a START had come and been
+    checked. Now it says none came, so the period and the mode went unchecked; its report's
+    start_heard is false."""
+    from hil.nodes import PlantNode
+
+    channel = private_channel("udp_multicast")
+    report = tmp_path / "fw.json"
+    firmware = start_node("firmware", channel, "--report", str(report))
+    codec = C.Codec()
+    bus = open_bus("udp_multicast", channel)
+    try:
+        plant = PlantNode(load_scenario("m365-urban", duration_s=1.0), codec)
+        for frame_id, data in plant.frames():  # one period's, as a tool may send them
+            bus.send(can.Message(arbitration_id=frame_id, data=data, is_extended_id=False))
+        esc_cmd = codec.ids[C.ESC_CMD]
+        while (msg := bus.recv(timeout=10)) is not None and msg.arbitration_id != esc_cmd:
+            pass  # (its answer: it stepped once)
+        assert msg is not None
+        bus.send(can.Message(arbitration_id=0x7F0, is_extended_id=False,
+                             data=codec.hil_ctrl(C.CMD_STOP, 1, outcome="completed")[1]))
+        out, err = firmware.communicate(timeout=30)
+    finally:
+        bus.shutdown()
+        if firmware.poll() is None:
+            firmware.kill()
+    assert firmware.returncode == 0, err
+    assert out.splitlines()[-1] == (
+        "regen-hil node firmware: completed (HIL_CTRL STOP), 1 step (0.002 s; no HIL_CTRL START "
+        "heard (started after a real-time plant?): the control period and mode were not checked "
+        f"against the plant's); wrote {report}")
+    assert json.loads(report.read_text())["start_heard"] is False
+
+
 def test_realtime_nodes_end_lines_give_their_deadline_misses_and_timeouts_or_faults(tmp_path):
     """In real time each node's one end line also says what the summary would count: its
     deadline misses, and the plant's command timeout steps or the firmware's fault steps,
