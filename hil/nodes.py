@@ -320,9 +320,9 @@ class FirmwareNode:
             return name == self.trigger
         if isinstance(record, C.HilCtrl):
             if record.crc_ok and record.command == C.CMD_START:
-                if step == 0:
-                    self._first_period[frame_id] = data
                 self._start(record)
+                if self.step_index == 0:  # (also a restart's: its plant may resend it too)
+                    self._first_period[frame_id] = data
             self.stats.seen(frame_id, C.HIL_CTRL, record, sequence=False)
             if record.crc_ok:
                 if record.command == C.CMD_STOP:

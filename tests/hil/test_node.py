@@ -176,6 +176,42 @@ def test_a_firmware_that_answers_after_a_resend_steps_once_on_the_first_period()
     assert s["frames_sent"] == plant.stats.sent + firmware.stats.sent == 220 + resends * 3 + 110
 
 
+def test_a_restarted_plants_resent_start_does_not_restart_the_firmware_again():
+    """A plant restarted mid-ride (its START starts the firmware afresh) that then resends
+    its START and first period, the firmware's answer being late: the copies are the new
+    ride's first period again, heard and not stepped on, and no second restart."""
+    from hil.codec import Codec
+    from hil.nodes import FirmwareNode, PlantNode
+
+    codec = Codec()
+    scenario = load_scenario("m365-urban", duration_s=0.2)
+    firmware = FirmwareNode(scenario, codec)
+    start = codec.hil_ctrl(C.CMD_START, 0, mode="lockstep",
+                           period_s=scenario.tree.firmware.control_period_s)
+
+    def ride(plant, periods):
+        """The plant's START, then ``periods`` periods; the first period's frames."""
+        firmware.receive(*start)
+        sent = []
+        for period in range(periods):
+            if period:
+                plant.step()
+            frames = plant.frames()
+            sent = sent or frames
+            for frame_id, data in frames:
+                if firmware.receive(frame_id, data):
+                    firmware.step()
+        return sent
+
+    ride(PlantNode(scenario, codec), 5)
+    first = ride(PlantNode(scenario, codec), 1)  # restarted: its alive counters from 0 again
+    assert firmware.restarts == 1 and firmware.step_index == 1
+    for frame in [start, *first]:  # its resend, heard after the firmware's first step
+        assert not firmware.receive(*frame)
+    assert firmware.restarts == 1 and firmware.step_index == 1
+    assert firmware.first_period_repeats == 1 + len(first)
+
+
 @pytest.mark.parametrize("args, fragment", [
     (["firmware", "--interface", "virtual"], "--interface virtual: a node alone"),
     (["firmware", "--out", "{tmp}/fw"], "--out is the plant's signals.csv"),
