@@ -276,6 +276,18 @@ def test_cycle_ends_a_release_after_max_release_s() -> None:
     assert rr.phase == ABS_REAPPLY and rr.anchor_mps == pytest.approx(wheel - 0.001)
 
 
+def test_a_wheel_that_stops_falling_but_never_spins_up_stays_released_to_max_release_s(
+        ) -> None:
+    """A wheel held at 2 m/s under a 5 m/s reference after the release: it never rose, so no
+    recovery was seen and settle_s does not end the release; only max_release_s does."""
+    rr = make_cycle()
+    rr.update(5.0, 5.0, 20.0, 0.002)
+    rr.update(2.0, 5.0, 20.0, 0.002)
+    for _ in range(149):
+        assert rr.update(2.0, 5.0, 20.0, 0.002) == 0.0 and rr.phase == ABS_RELEASE
+    assert rr.update(2.0, 5.0, 20.0, 0.002) == pytest.approx(10.0)
+
+
 @pytest.mark.parametrize("request_a, steps, phase, out_a", [
     (20.0, 100, ABS_REAPPLY, 12.0),  # 10 A + 10 A/s x 0.2 s
     (11.0, 100, ABS_OFF, 11.0),      # the ramp reached the request: handed back

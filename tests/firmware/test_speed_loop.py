@@ -125,6 +125,17 @@ def test_cruise_update_says_engaged_on_the_step_it_engages() -> None:
     assert returned == [False, False, False, True, True] and state.engaged
 
 
+def test_a_fresh_cruise_state_counts_steadiness_from_its_first_update() -> None:
+    """A fresh CruiseState holds no reference throttle or speed: the first update starts the
+    count from the present ones, so a light throttle near 1 m/s (min speed 0.5 m/s) engages
+    on the 4th update of engage_steps 3, as any other."""
+    state = CruiseState()
+    args = dict(engage_args(throttle=0.02, speed_mps=1.0 + SPEED_TOLERANCE_MPS / 2),
+                engage_steps=3, min_speed_mps=0.5)
+    returned = [speed_loop.cruise_update(state, **args) for _ in range(5)]
+    assert returned == [False, False, False, True, True]
+
+
 def test_cruise_engages_after_five_seconds_of_steady_throttle() -> None:
     state = CruiseState()
     assert not run_cruise(state, 4.9)
