@@ -63,6 +63,22 @@ def test_the_resume_window_measures_the_outage_from_the_last_good_frame(period_s
         assert (out.state == states.INIT) == (not resumes)
 
 
+def test_with_a_one_period_timeout_the_resume_window_still_counts_from_the_last_good_frame(
+        ) -> None:
+    """adc_timeout_steps 1 (the fault on the first missing frame): comm_fault_resume_s of
+    missing SENSOR_ADC frames right after the interlock cleared still resumes at once, one
+    more needs a re-arm."""
+    config = FirmwareConfig(adc_timeout_steps=1)
+    window = periods(config.comm_fault_resume_s, config.control_period_s)
+    for missing, resumes in ((window, True), (window + 1, False)):
+        controller, frames = Controller(config), Frames(config)
+        frames.power_up(controller)
+        for _ in range(missing):
+            assert frames.step(controller, drop="adc", **RIDE).fault_bits & faults.CAN_TIMEOUT
+        out = frames.run(controller, 0.02, **RIDE)
+        assert out.fault_bits == 0 and (out.state == states.INIT) == (not resumes)
+
+
 @pytest.mark.parametrize("period_s,rider_steps", PERIODS)
 def test_a_lost_speed_target_times_out_after_target_timeout_s_at_any_period(period_s,
                                                                            rider_steps):
