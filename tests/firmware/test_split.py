@@ -3,6 +3,7 @@
 import pytest
 
 from firmware import split
+from firmware.config import FirmwareConfig
 from firmware.split import SplitInputs
 
 
@@ -73,3 +74,16 @@ def test_bank_regen_allowance_only_in_dcdc_mode() -> None:
 def test_every_split_mode_has_a_strategy() -> None:
     from firmware.config import SPLIT_MODES
     assert set(split.STRATEGIES) == set(SPLIT_MODES)
+
+
+def test_split_inputs_left_out_take_the_firmware_defaults() -> None:
+    """SplitInputs built without the soe_target parameters (mass, capacitance, gain,
+    efficiency, recharge) commands what the firmware's default configuration does."""
+    c = FirmwareConfig()
+    base = inputs(2.0, bank_voltage_v=38.0)._replace(speed_mps=5.0)
+    explicit = base._replace(mass_kg=c.vehicle_mass_kg, capacitance_f=c.bank_capacitance_f,
+                             soe_gain_a_per_v=c.soe_gain_a_per_v,
+                             soe_efficiency=c.soe_regen_efficiency,
+                             soe_recharge_a=c.soe_recharge_a)
+    assert split.soe_target_split(base) == split.soe_target_split(explicit)
+    assert split.soe_target_split(base).bank_current_a != 0.0
