@@ -125,15 +125,23 @@ def test_cruise_update_says_engaged_on_the_step_it_engages() -> None:
     assert returned == [False, False, False, True, True] and state.engaged
 
 
-def test_a_fresh_cruise_state_counts_steadiness_from_its_first_update() -> None:
-    """A fresh CruiseState holds no reference throttle or speed: the first update starts the
-    count from the present ones, so a light throttle near 1 m/s (min speed 0.5 m/s) engages
-    on the 4th update of engage_steps 3, as any other."""
+@pytest.mark.parametrize("reset, speed_mps, returned", [
+    (False, 1.0 + SPEED_TOLERANCE_MPS / 2, [False, False, False, True, True]),  # (restart)
+    (True, SPEED_TOLERANCE_MPS / 2, [False, False, True, True, True]),  # (within: counts)
+])
+def test_a_fresh_or_reset_cruise_state_counts_steadiness_from_no_throttle_at_standstill(
+        reset: bool, speed_mps: float, returned: list[bool]) -> None:
+    """A fresh or reset CruiseState's reference is no throttle at 0 m/s, its count 0: a light
+    throttle (min speed a quarter tolerance) at a speed off that reference restarts the count
+    on the first update and engages on the 4th of engage_steps 3; within the tolerance of it
+    the first update counts and it engages on the 3rd."""
     state = CruiseState()
-    args = dict(engage_args(throttle=0.02, speed_mps=1.0 + SPEED_TOLERANCE_MPS / 2),
-                engage_steps=3, min_speed_mps=0.5)
-    returned = [speed_loop.cruise_update(state, **args) for _ in range(5)]
-    assert returned == [False, False, False, True, True]
+    if reset:
+        run_cruise(state, 0.1)
+        state.reset()
+    args = dict(engage_args(throttle=0.02, speed_mps=speed_mps), engage_steps=3,
+                min_speed_mps=SPEED_TOLERANCE_MPS / 4)
+    assert [speed_loop.cruise_update(state, **args) for _ in range(5)] == returned
 
 
 def test_cruise_engages_after_five_seconds_of_steady_throttle() -> None:
