@@ -29,6 +29,16 @@ def test_after_reset_a_step_without_a_frame_is_not_fresh() -> None:
     assert not monitor.update(False, False, 0) and not monitor.has_data
 
 
+def test_after_reset_a_clean_frame_is_no_e2e_error() -> None:
+    """reset leaves no rejected frame pending: the first step after it, a clean frame, is
+    fresh with no E2E error and no reject count."""
+    monitor = MessageMonitor(timeout_steps=2, max_counter_delta=1)
+    monitor.update(True, False, 0)
+    monitor.reset()
+    assert monitor.update(True, True, 0)
+    assert not monitor.e2e_error and monitor.reject_steps == 0
+
+
 def test_a_fresh_frame_clears_the_timeout() -> None:
     monitor = MessageMonitor(2, 1)
     for _ in range(5):

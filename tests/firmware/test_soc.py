@@ -47,3 +47,11 @@ def test_soc_filter_starts_at_the_first_sample_then_follows_slowly() -> None:
     assert f.update(50.0, 5.0, 0.002) == 50.0
     after = f.update(100.0, 5.0, 0.002)
     assert 50.0 < after < 50.1
+
+
+def test_soc_filter_step_is_period_over_tau_plus_period() -> None:
+    """The first-order filter moves by period / (tau + period) of the gap each sample: a third
+    of it at tau 1 s and period 0.5 s."""
+    f = soc.SocFilter()
+    f.update(50.0, 1.0, 0.5)
+    assert f.update(80.0, 1.0, 0.5) == pytest.approx(60.0)
