@@ -548,17 +548,18 @@ def test_an_escalated_e2e_error_stays_until_the_bucket_has_drained(bench: "Bench
     assert clean[-1].fault_bits == 0
 
 
-@pytest.mark.parametrize("clean_steps", [0, 500])
+@pytest.mark.parametrize("clean_steps, score", [(0, 3), (500, 3), (0, 1)])
 def test_the_e2e_bucket_starts_empty_and_a_clean_link_takes_it_no_lower(
-        make_bench: Callable[..., "Bench"], clean_steps: int) -> None:
+        make_bench: Callable[..., "Bench"], clean_steps: int, score: int) -> None:
     """The score is 0 at power-up and after any clean run, no credit and no debt: with
     e2e_error_weight 1, exactly e2e_escalate_score rejected steps in a row escalate (the
-    timeout longer than that, so that it is the bucket's verdict)."""
-    bench = make_bench(e2e_error_weight=1, e2e_escalate_score=3, adc_timeout_steps=10)
+    timeout longer than that, so that it is the bucket's verdict), a score of 1 on the first."""
+    bench = make_bench(e2e_error_weight=1, e2e_escalate_score=score, adc_timeout_steps=10)
     for _ in range(clean_steps):
         bench.step()
     outs = [bench.step(corrupt=["adc"]) for _ in range(3)]
-    assert [bool(o.fault_bits & faults.E2E_ERROR) for o in outs] == [False, False, True]
+    assert [bool(o.fault_bits & faults.E2E_ERROR) for o in outs] == [k + 1 >= score
+                                                                     for k in range(3)]
 
 
 def test_an_occasional_e2e_error_is_still_a_blip(bench: "Bench") -> None:
