@@ -83,6 +83,23 @@ def test_a_late_step_uses_the_newest_frames_data(make_bench: Any) -> None:
     assert out == twin.controller.step(Inputs(adc=alone, wheel=wheel, rider=rider))
 
 
+@pytest.mark.parametrize("older_ok, over_current", [(True, True), (False, False)])
+def test_a_late_step_whose_newest_frame_is_corrupt_uses_the_newest_accepted_earlier_one(
+        make_bench: Any, older_ok: bool, over_current: bool) -> None:
+    """Two SENSOR_ADC frames, the older reading an over-current, the newest's CRC bad: a
+    good older frame is the newest accepted and its over-current is seen; a corrupt one is
+    not used either (the held reading stays)."""
+    bench = make_bench()
+    drive(bench)
+    bench.bus_a = bench.config.overcurrent_a + 5.0
+    older = bench.adc_frame(crc_ok=older_ok)
+    bench.bus_a = 0.0
+    newest = bench.adc_frame(crc_ok=False)
+    out = bench.controller.step(Inputs(adc=newest, wheel=bench.wheel_frame(),
+                                       adc_earlier=(older,)))
+    assert bool(out.fault_bits & faults.OVERCURRENT) == over_current
+
+
 @pytest.mark.parametrize("periods", [4, 5])
 def test_a_jump_within_the_queued_frames_is_still_a_jump(bench: "Bench", periods: int) -> None:
     """Two frames lost (a counter jump of 3, one more than may skip) between two of those
