@@ -363,6 +363,23 @@ def test_the_brake_light_needs_a_regen_above_its_thresholds_not_at_them(
     assert -out.motor_current_cmd_a == level_a and not out.brake_light
 
 
+def test_a_brake_light_set_below_1_a_stays_dark_while_driving(
+        make_bench: Callable[..., "Bench"]) -> None:
+    """Thresholds below 1 A (a sensitive light): driving, no regen at all, leaves it dark; a
+    coast regen of 0.6 A lights it."""
+    bench = make_bench(brake_light_regen_on_a=0.5, brake_light_regen_off_a=0.2,
+                       coast_regen_weak_a=0.6)
+    bench.kers_level = 1
+    bench.start()
+    bench.speed_mps = 3.0
+    bench.throttle(0.5)
+    out = bench.run_s(0.5)
+    assert out.motor_current_cmd_a > 0.0 and not out.brake_light
+    bench.throttle(0.0)
+    out = bench.run_s(1.0)
+    assert -out.motor_current_cmd_a == pytest.approx(0.6) and out.brake_light
+
+
 def test_speed_estimate_from_the_hall_period(bench: "Bench") -> None:
     out = rolling(bench, speed_mps=5.0).run(100)
     assert out.speed_est_mps == pytest.approx(5.0, abs=0.005)
@@ -372,6 +389,18 @@ def test_soc_estimate_of_a_resting_pack(bench: "Bench") -> None:
     bench.battery_v = 37.4  # 3.74 V a cell: 50 % on the M365 cells' curve
     out = bench.run(10)
     assert out.soc_est_pct == pytest.approx(50.0, abs=1.0)
+
+
+def test_the_soc_sag_correction_takes_the_battery_current_bus_less_bank(
+        make_bench: Callable[..., "Bench"]) -> None:
+    """The battery's current is the bus current less the bank's: 10 A on the bus alone and
+    10 A into a charging bank with none on the bus both load the battery by 10 A, and both
+    estimate the same SOC, above that of the pack at rest."""
+    loaded, charging, resting = make_bench(), make_bench(), make_bench()
+    loaded.bus_a = 10.0
+    charging.bank_a = -10.0
+    socs = [b.run(10).soc_est_pct for b in (loaded, charging, resting)]
+    assert socs[0] == socs[1] > socs[2] + 1.0
 
 
 def test_bank_soe_output(bench: "Bench") -> None:
