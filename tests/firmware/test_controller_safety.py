@@ -435,8 +435,8 @@ def test_no_frames_at_all_is_a_timeout(bench: "Bench") -> None:
 
 
 def test_an_empty_pack_must_not_be_drained_but_may_be_charged(bench: "Bench") -> None:
-    """Below battery_undervoltage_v the throttle drives nothing; the lever still regenerates
-    (charging is what an empty pack needs)."""
+    """Below battery_undervoltage_v the throttle drives nothing; the throttle closed coast
+    regen and the lever still regenerate (charging is what an empty pack needs)."""
     bench.start()
     bench.speed_mps = 4.0
     bench.throttle(0.8)
@@ -445,6 +445,8 @@ def test_an_empty_pack_must_not_be_drained_but_may_be_charged(bench: "Bench") ->
     out = bench.run_s(0.2)
     assert out.fault_bits & faults.BATTERY_UNDERVOLTAGE and out.motor_current_cmd_a <= 0.0
     bench.throttle(0.0)
+    out = bench.run_s(0.5)
+    assert out.fault_bits & faults.BATTERY_UNDERVOLTAGE and out.motor_current_cmd_a < 0.0
     bench.brake(1.0)
     assert bench.run_s(0.2).motor_current_cmd_a < -4.0
 
