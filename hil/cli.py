@@ -893,7 +893,7 @@ def cmd_node(args: argparse.Namespace) -> int:
                 status, how = _firmware_end(firmware)
             link_problem = node.stats.lockstep_problem() if args.mode == "lockstep" else None
             if leads and not stopped_by:  # (a STOP to a plant with --wait-start is the way)
-                link_problem = foreign_stop(plant) or link_problem
+                link_problem = foreign_stop(plant, link_problem) or link_problem
             # A broken link is the likelier cause of how a plant's STOP says its ride ended
             # (two pairs on one channel: both plants fail on it, and so does each firmware).
             if link_problem is not None and not stopped_by and failure is None:

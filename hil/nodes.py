@@ -153,14 +153,19 @@ class LinkStats:
         return f"{' and '.join(found)} in lock-step: {ANOTHER_SENDER}"
 
 
-def foreign_stop(plant: "PlantNode") -> Optional[str]:
+def foreign_stop(plant: "PlantNode", link_problem: Optional[str] = None) -> Optional[str]:
     """Why the ride of a plant that leads it (sends START and STOP itself) broke off, or None:
-    a HIL_CTRL STOP it heard, since it sends its own only after its last step."""
+    a HIL_CTRL STOP it heard, since it sends its own only after its last step; with the
+    broken link it had counted before (``LinkStats.lockstep_problem``) where there is one
+    (two pairs on one channel: the pair that ends first stops the other)."""
     step = plant.stop_heard_step
     if step is None:
         return None
-    return (f"a HIL_CTRL STOP this plant did not send came at step {step} "
-            f"({step * plant.period_s:g} s): {ANOTHER_SENDER}")
+    stop = (f"a HIL_CTRL STOP this plant did not send came at step {step} "
+            f"({step * plant.period_s:g} s)")
+    if link_problem is not None:
+        return f"{stop}, after {link_problem}"
+    return f"{stop}: {ANOTHER_SENDER}"
 
 
 #: What broken lock-step link counters most likely mean, and what to do about it.

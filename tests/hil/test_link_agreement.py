@@ -287,7 +287,8 @@ def test_a_restarted_plant_gets_a_firmware_started_afresh(tmp_path):
 
 def test_two_node_pairs_on_one_channel_fail_naming_the_port():
     """The operator's case: two pairs by hand on the same channel hear each other's frames;
-    every node used to print "completed" and exit 0."""
+    every node used to print "completed" and exit 0. Each plant fails on its E2E errors;
+    where the other pair ended first, its STOP is named before them (``foreign_stop``)."""
     channel = private_channel("udp_multicast")
     firmwares = [start_node("firmware", channel) for _ in range(2)]
     plants = [subprocess.Popen([sys.executable, "-m", "hil", "node", "plant", "--channel",

@@ -808,3 +808,36 @@ def test_a_sil_ride_has_no_firmware_steps_before_start():
                                     100.0)
     loops.run_sil(plant, firmware)
     assert firmware.report()["steps"] == 50 and firmware.report()["steps_before_start"] == 0
+
+
+def test_a_foreign_stop_after_a_broken_link_names_both():
+    """Two pairs on one channel: the pair that ends first stops the other plant, which had
+    already counted the other firmware's frames as E2E errors. Its failure said only "a STOP
+    this plant did not send" (and the suite's check for the E2E errors failed whenever the
+    other pair ended first); it now names both, the STOP first."""
+    from hil.codec import Codec
+    from hil.nodes import FirmwareNode, PlantNode, foreign_stop
+
+    codec = Codec()
+    scenario = load_scenario("m365-urban", duration_s=1.0)
+    plant = PlantNode(scenario, codec)
+    ours, theirs = FirmwareNode(scenario, codec), FirmwareNode(scenario, codec)
+    for k in range(20):
+        for frame in plant.frames():
+            ours.receive(*frame)
+            theirs.receive(*frame)
+        for frame in ours.step() + (theirs.step() if k >= 10 else []):  # the other pair's
+            plant.receive(*frame)
+        plant.step()
+    assert foreign_stop(plant, plant.stats.lockstep_problem()) is None  # no STOP heard yet
+    plant.receive(*codec.hil_ctrl(C.CMD_STOP, 3, outcome="completed"))
+    alone = foreign_stop(plant)
+    assert alone == ("a HIL_CTRL STOP this plant did not send came at step 20 (0.04 s): "
+                     "another sender on this channel? each node pair needs its own PORT "
+                     "(--channel GROUP@PORT; the group alone does not isolate)")
+    both = foreign_stop(plant, plant.stats.lockstep_problem())
+    assert both.startswith("a HIL_CTRL STOP this plant did not send came at step 20 (0.04 s), "
+                           "after ")
+    assert "E2E errors (" in both and both.endswith(
+        "alive-counter jumps) in lock-step: another sender on this channel? each node pair "
+        "needs its own PORT (--channel GROUP@PORT; the group alone does not isolate)")
