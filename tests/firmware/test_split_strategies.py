@@ -73,6 +73,7 @@ def test_soe_target_voltage_falls_with_speed(speed: float, expected_v: float) ->
     (0.0, 40.0, 6.9, 5.0),     # above target at speed: discharge (within what the battery takes)
     (0.0, 40.0, 0.0, -1.0),    # below target at standstill: refill gently from the battery
     (8.0, 40.0, 0.0, 3.0),     # heavy drive: assist, never recharge
+    (5.0, 40.0, 0.0, -1.0),    # at the assist threshold: not loaded yet, still refills
     (-12.0, 40.0, 6.9, -7.0),  # regen beyond the battery allowance: bank takes it
     (-3.0, 35.0, 0.5, -4.0),   # low bank, light regen: all the regen plus the gentle refill
     (-12.0, 35.0, 0.5, -10.0),  # low bank, strong regen: the DC/DC limit
