@@ -174,6 +174,13 @@ def test_cruise_engages_on_the_button() -> None:
     assert speed_loop.cruise_update(state, **engage_args(button=True))
 
 
+@pytest.mark.parametrize(("speed_mps", "engaged"), [(1.667, False), (1.668, True)])
+def test_the_cruise_button_engages_only_above_the_minimum_speed_not_at_it(
+        speed_mps: float, engaged: bool) -> None:
+    assert speed_loop.cruise_update(CruiseState(),
+                                    **engage_args(button=True, speed_mps=speed_mps)) is engaged
+
+
 def test_cruise_releases_on_the_brake() -> None:
     state = CruiseState()
     run_cruise(state, 5.1)
@@ -225,6 +232,13 @@ def test_limiter_tapers_drive_and_regenerates_above_the_limit(speed_mps: float,
                                                               expected_a: float) -> None:
     assert speed_loop.speed_limit_current_a(20.0, speed_mps, **LIMIT) == pytest.approx(
         expected_a, abs=1e-9)
+
+
+@pytest.mark.parametrize(("speed_mps", "expected_a"), [(6.943, 20.0), (6.944, 0.0)])
+def test_limiter_without_a_taper_drives_fully_up_to_the_limit_and_not_at_it(
+        speed_mps: float, expected_a: float) -> None:
+    assert speed_loop.speed_limit_current_a(20.0, speed_mps, **{**LIMIT, "taper_mps": 0.0}) \
+        == expected_a
 
 
 def test_limiter_keeps_stronger_braking() -> None:
