@@ -46,6 +46,15 @@ def test_slip_below_target_does_not_limit() -> None:
     assert sc.update(4.8, 5.0, 15.0, 0.002) == pytest.approx(15.0)  # slip 0.04
 
 
+def test_slip_at_exactly_the_target_is_not_excess_and_a_rising_request_passes() -> None:
+    """Slip equal to target_slip (0.25: wheel 3 m/s, vehicle 4 m/s) is no excess slip: the
+    limit still follows the request at once, so a request rising there passes unchanged."""
+    sc = SlipController(kp=50.0, ki=500.0, target_slip=0.25, torque_min=0.0, torque_max=30.0)
+    assert sc.update(4.0, 4.0, 10.0, 0.002) == 10.0
+    assert sc.update(3.0, 4.0, 20.0, 0.002) == 20.0
+    assert not sc.limiting
+
+
 def test_torque_min_is_kept_while_slipping() -> None:
     sc = SlipController(kp=1000.0, ki=1e5, target_slip=0.1, torque_min=2.0, torque_max=20.0)
     for _ in range(100):
