@@ -20,6 +20,17 @@ def test_battery_undervoltage_is_below_the_trip_voltage_not_at_it(battery_v: flo
     assert bool(bits & faults.BATTERY_UNDERVOLTAGE) is tripped
 
 
+@pytest.mark.parametrize("battery_v, low", [(33.99, True), (34.0, False)])
+def test_a_low_pack_recovers_once_it_reaches_the_recover_voltage(battery_v: float,
+                                                                  low: bool) -> None:
+    """A pack found low stays low below battery_undervoltage_recover_v and recovers at it."""
+    bits = faults.measurement_faults(battery_v, 40.0, 0.0, 0.0, battery_overvoltage_v=42.0,
+                                     battery_undervoltage_v=33.0, bank_overvoltage_v=60.0,
+                                     overcurrent_a=50.0, battery_low=True,
+                                     battery_undervoltage_recover_v=34.0)
+    assert bool(bits & faults.BATTERY_UNDERVOLTAGE) is low
+
+
 def test_a_fresh_manager_reports_its_first_fault_whichever_it_is() -> None:
     """Nothing is active at power-up: the first CAN_TIMEOUT (bit 0) is a newly raised fault
     and its code the last one."""
