@@ -102,3 +102,15 @@ def test_measurement_faults(battery_v: float, bank_v: float, bus_a: float, bank_
                             bits: int) -> None:
     assert faults.measurement_faults(battery_v, bank_v, bus_a, bank_a, 43.0, 28.0, 55.0,
                                      35.0) == bits
+
+
+@pytest.mark.parametrize("steps, command_a, speed_mps, expected", [
+    (3, 20.0, 0.49, 4),    # at least stall_current_a, below stall_speed_mps: counts
+    (3, 19.99, 0.0, 0),    # less current: restarts
+    (3, 20.0, 0.5, 0),     # at the stall speed the wheel turns: restarts
+    (10, 25.0, 0.0, 10),   # saturates at limit_steps
+])
+def test_the_stall_count_needs_at_least_the_stall_current_below_the_stall_speed(
+        steps: int, command_a: float, speed_mps: float, expected: int) -> None:
+    assert faults.stall_steps(steps, command_a, speed_mps, stall_current_a=20.0,
+                              stall_speed_mps=0.5, limit_steps=10) == expected
