@@ -132,6 +132,11 @@ def test_lever_fraction_with_deadband(counts: int, fraction: float) -> None:
     assert lever(counts) == pytest.approx(fraction)
 
 
+@pytest.mark.parametrize("counts", [250, 3900])
+def test_the_lever_windows_edges_are_valid_readings(counts: int) -> None:
+    assert not adc.lever_fault(counts, 250, 3900)
+
+
 @pytest.mark.parametrize("counts", [0, 249, 3901, 4095])
 def test_lever_outside_window_is_a_fault(counts: int) -> None:
     assert adc.lever_fault(counts, 250, 3900)
