@@ -69,3 +69,9 @@ def test_rear_axle_gets_nothing_once_it_would_lift() -> None:
 
 def test_negative_demand_is_no_braking() -> None:
     assert sum(split(-100.0, 1000.0, 1000.0)[:4]) == 0.0
+
+
+def test_motors_that_can_brake_exactly_their_axles_ideal_shares_need_no_friction() -> None:
+    front_n, rear_n = bd.ideal_split_n(10000.0, M, A, B, HG)
+    out = split(10000.0, front_n, rear_n)
+    assert out == (front_n, 0.0, rear_n, 0.0, bd.CASE_REGEN_ONLY)
