@@ -75,3 +75,14 @@ def test_motors_that_can_brake_exactly_their_axles_ideal_shares_need_no_friction
     front_n, rear_n = bd.ideal_split_n(10000.0, M, A, B, HG)
     out = split(10000.0, front_n, rear_n)
     assert out == (front_n, 0.0, rear_n, 0.0, bd.CASE_REGEN_ONLY)
+
+
+def test_a_motor_reporting_a_negative_capacity_brakes_nothing() -> None:
+    front_n, rear_n = bd.ideal_split_n(10000.0, M, A, B, HG)
+    out = split(10000.0, 8000.0, -50.0)
+    assert out == (front_n, 0.0, 0.0, rear_n, bd.CASE_REAR_FRICTION)
+
+
+def test_the_decision_tree_cases_are_the_documented_codes_1_to_4() -> None:
+    assert [bd.CASE_REGEN_ONLY, bd.CASE_REAR_FRICTION, bd.CASE_FRONT_FRICTION,
+            bd.CASE_BOTH_FRICTION] == [1, 2, 3, 4]
