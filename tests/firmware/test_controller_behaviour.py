@@ -436,3 +436,8 @@ def test_lowpass_never_charges_the_bank_from_a_battery_at_the_bus_current_limit(
         out = bench.run(1)
         battery_a = bench.bus_a - out.supercap_current_cmd_a
         assert battery_a <= 17.0 + 0.05, battery_a
+
+
+def test_each_state_code_is_its_index_in_names() -> None:
+    """FW_STATUS carries the state code and its value table names the codes by states.NAMES."""
+    assert [getattr(states, name) for name in states.NAMES] == list(range(len(states.NAMES)))
