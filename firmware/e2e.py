@@ -48,10 +48,13 @@ def crc8_j1850(data: bytes | bytearray, crc: int = 0xFF) -> int:
 
 
 def _profile1_register(data_id: int, payload: bytes | bytearray, start: int) -> int:
-    reg = _TABLE[0x00 ^ (data_id & 0xFF)]
-    reg = _TABLE[reg ^ ((data_id >> 8) & 0xFF)]
-    for i in range(start, len(payload)):  # (_update's loop, run on every frame sent and read)
-        reg = _TABLE[reg ^ payload[i]]
+    table = _TABLE
+    reg = table[0x00 ^ (data_id & 0xFF)]
+    reg = table[reg ^ ((data_id >> 8) & 0xFF)]
+    # _update's loop, run on every frame sent and read: over the bytes themselves (a slice of
+    # at most 7), which Python runs in about half the time of indexing i in range(start, n).
+    for byte in payload[start:]:
+        reg = table[reg ^ byte]
     return reg
 
 
