@@ -134,6 +134,19 @@ class Codec:
         # Each message's signals as integer fields (``packing``), None where cantools packs
         # them (a multiplexed or float signal: a user's DBC, ``--dbc``).
         self._layouts = {name: packing.layout_of(m) for name, m in self.messages.items()}
+        # All ``encode`` reads of a message, in one look-up per frame (it runs for every frame
+        # sent): (cantools message, signal bounds, E2E keys, layout's encode or None, id).
+        self._encoders = {
+            name: (m, self._bounds[name], *self._e2e_keys[name],
+                   self._layouts[name].encode if self._layouts[name] is not None else None,
+                   m.frame_id)
+            for name, m in self.messages.items()}
+        # And all ``decode`` reads past ``_frames``' checks: (layout's decode and payload
+        # length, or None where cantools decodes; the record builder).
+        self._decoders = {
+            m.frame_id: (self._layouts[m.name].decode if self._layouts[m.name] is not None
+                         else None, _RECORDS.get(m.name, _hil_ctrl))
+            for m in self.db.messages}
 
     def has_e2e(self, name: str) -> bool:
         """Whether message ``name`` carries E2E profile 1 as this project lays it out:
@@ -178,9 +191,7 @@ class Codec:
     def encode(self, name: str, signals: dict[str, Any], counter: int) -> tuple[int, bytes]:
         """(frame id, payload) for message ``name``, signals clamped to their DBC range and a
         NaN sent as raw 0 (as the C encoders do)."""
-        message = self.messages[name]
-        bounds = self._bounds[name]
-        crc_key, counter_key = self._e2e_keys[name]
+        message, bounds, crc_key, counter_key, layout_encode, frame_id = self._encoders[name]
         counter %= e2e.COUNTER_MODULO
         values: dict[str, Any] = {crc_key: 0, counter_key: counter}
         for key, value in signals.items():
@@ -193,11 +204,9 @@ class Codec:
             if high is not None and value > high:
                 value = high
             values[key] = value
-        layout = self._layouts[name]
-        data = layout.encode(values) if layout is not None else None
+        data = layout_encode(values) if layout_encode is not None else None
         if data is None:  # not laid out, or what cantools refuses: its error
             data = bytearray(message.encode(values, scaling=True, strict=False))  # clamped above
-        frame_id = message.frame_id
         e2e.protect(frame_id, data, counter)
         return frame_id, bytes(data)
 
@@ -260,8 +269,10 @@ class Codec:
         name, length, is_extended, is_fd, counter_key = known
         if len(data) != length or extended != is_extended or fd != is_fd:
             return None
-        v = self._values(name, data)
-        return _RECORDS.get(name, _hil_ctrl)(int(v[counter_key]), e2e.check(frame_id, data), v)
+        layout_decode, record = self._decoders[frame_id]
+        # (``_values``, inlined: the length is the layout's, checked above)
+        v = layout_decode(data) if layout_decode is not None else self._values(name, data)
+        return record(int(v[counter_key]), e2e.check(frame_id, data), v)
 
     # -- typed encoders ------------------------------------------------------------------------
     def esc_cmd(self, out: Outputs, counter: int) -> tuple[int, bytes]:
