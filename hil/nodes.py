@@ -360,20 +360,22 @@ class FirmwareNode:
         # RX_FIELDS' order (Inputs' own), then the temperature, then those before it.
         newest: list[Any] = []
         earlier: list[tuple[Any, ...]] = []
+        add_newest, add_earlier = newest.append, earlier.append
         queued = False
         for arrived in self._rx.values():
             if not arrived:
-                newest.append(None)
-                earlier.append(())
+                add_newest(None)
+                add_earlier(())
                 continue
-            newest.append(arrived[-1])
+            add_newest(arrived[-1])
             if len(arrived) > 1:
-                earlier.append(tuple(arrived[:-1]))
+                add_earlier(tuple(arrived[:-1]))
                 queued = True
             else:
-                earlier.append(())
+                add_earlier(())
             arrived.clear()
-        self.queued_frame_steps += queued
+        if queued:
+            self.queued_frame_steps += 1
         adc, wheel, rider, target = newest
         adc_earlier, wheel_earlier, rider_earlier, target_earlier = earlier
         inputs = Inputs(adc, wheel, rider, target, None,
@@ -382,17 +384,18 @@ class FirmwareNode:
             self.inputs_seen = self._heard.issuperset(ARMING_INPUTS)
         out = self.controller.step(inputs)
         self.last_output = out
+        state, fault_bits = out.state, out.fault_bits
         # Faults count once every input has been heard: before that, in real time, the plant
         # may simply not have started yet.
-        if out.state not in (states.INIT, states.FAULT):
+        if state != states.INIT and state != states.FAULT:
             self._armed_once = True
             self._cause_bits = 0
             self._cause_t_s = None
-        elif self._armed_once and out.fault_bits:
+        elif self._armed_once and fault_bits:
             if self._cause_t_s is None:  # (the t_s signals.csv gives this step)
                 self._cause_t_s = round((self.step_index + 1) * self.config.control_period_s, 6)
-            self._cause_bits |= out.fault_bits
-        if out.state == states.INIT and self.inputs_seen:
+            self._cause_bits |= fault_bits
+        if state == states.INIT and self.inputs_seen:
             if not self._armed_once:
                 self.init_steps += 1
             else:
@@ -402,23 +405,27 @@ class FirmwareNode:
                     self.first_rearm_fault_t_s = self._cause_t_s
         # A run of input timeouts still going on when STOP arrives is the plant having finished
         # first (in real time the firmware keeps stepping until told): counted apart.
-        counted = bool(out.fault_bits) and self.inputs_seen
+        counted = bool(fault_bits) and self.inputs_seen
         if counted:
             self.fault_steps += 1
-        if counted and not out.fault_bits & ~faults.COMM_MASK:
+        if counted and not fault_bits & ~faults.COMM_MASK:
             self._trailing_comm_steps += 1
-            self._trailing_bits |= out.fault_bits
+            self._trailing_bits |= fault_bits
         else:
             self._trailing_comm_steps = 0
-            self._bits_committed |= self._trailing_bits | (out.fault_bits if counted else 0)
+            self._bits_committed |= self._trailing_bits | (fault_bits if counted else 0)
             self._trailing_bits = 0
-        frames: list[Frame] = []
-        if self.step_index % self.status_every == 0:
-            frames.append(self.codec.fw_status(out, self._next(C.FW_STATUS)))
-        frames.append(self.codec.esc_cmd(out, self._next(C.ESC_CMD)))  # always last: the token
-        self.step_index += 1
+        codec = self.codec
+        step = self.step_index
+        if step % self.status_every == 0:
+            frames = [codec.fw_status(out, self._next(C.FW_STATUS)),
+                      codec.esc_cmd(out, self._next(C.ESC_CMD))]  # always last: the token
+        else:
+            frames = [codec.esc_cmd(out, self._next(C.ESC_CMD))]
+        self.step_index = step + 1
         # (only a real-time node runs before a START: SIL and lock-step step on frames)
-        self.steps_before_start += self.mode == "realtime" and not self.start_requested
+        if self.mode == "realtime" and not self.start_requested:
+            self.steps_before_start += 1
         self.stats.sent += len(frames)
         return frames
 
@@ -597,19 +604,20 @@ class PlantNode:
 
     def frames(self) -> list[Frame]:
         """This step's sensor frames: WHEEL_SPEED, RIDER_INPUT when due, SENSOR_ADC last."""
-        r = self.scooter.sensors()
-        frames = [self.codec.wheel_speed(r.hall_period_us, r.hall_edges,
-                                         self._next(C.WHEEL_SPEED))]
-        if self.step_index % self.rider_every == 0:
-            frames.append(self.codec.rider_input(r.throttle_counts, r.brake_counts, False, 0,
-                                                 self._next(C.RIDER_INPUT)))
-        if self.target_speed and self.step_index % self.target_every == 0:
+        (bus_counts, battery_counts, bank_v_counts, bank_i_counts, hall_period_us, hall_edges,
+         throttle_counts, brake_counts) = self.scooter.sensors()
+        codec = self.codec
+        step = self.step_index
+        frames = [codec.wheel_speed(hall_period_us, hall_edges, self._next(C.WHEEL_SPEED))]
+        if step % self.rider_every == 0:
+            frames.append(codec.rider_input(throttle_counts, brake_counts, False, 0,
+                                            self._next(C.RIDER_INPUT)))
+        if self.target_speed and step % self.target_every == 0:
             assert self.profile is not None
-            frames.append(self.codec.speed_target(self.profile.speed_at(self.t_s), True,
-                                                  self._next(C.SPEED_TARGET)))
-        frames.append(self.codec.sensor_adc((r.bus_current_counts, r.battery_voltage_counts,
-                                             r.supercap_voltage_counts, r.supercap_current_counts),
-                                            self._next(C.SENSOR_ADC)))
+            frames.append(codec.speed_target(self.profile.speed_at(self.t_s), True,
+                                             self._next(C.SPEED_TARGET)))
+        frames.append(codec.sensor_adc((bus_counts, battery_counts, bank_v_counts, bank_i_counts),
+                                       self._next(C.SENSOR_ADC)))
         self.stats.sent += len(frames)
         return frames
 
@@ -695,23 +703,28 @@ class PlantNode:
 
     def _track(self) -> None:
         s = self.scooter
+        speed_mps = s.speed_mps
         if self.profile is not None:
-            err = s.speed_mps - self.profile.speed_at(self.t_s)
+            err = speed_mps - self.profile.speed_at(self.t_s)
             self._err_abs_sum += abs(err)
             self._err_sq_sum += err * err
             self._err_n += 1
         # Each as max() / min() of the two (the held value unless the new one is past it),
         # without the calls: this runs every control period.
-        if s.battery_voltage_v > self.max_battery_voltage_v:
-            self.max_battery_voltage_v = s.battery_voltage_v
-        if -s.battery_current_a > self.max_battery_charge_current_a:
-            self.max_battery_charge_current_a = -s.battery_current_a
-        if s.supercap_voltage_v > self.max_supercap_voltage_v:
-            self.max_supercap_voltage_v = s.supercap_voltage_v
-        if abs(s.motor_current_a) > self.max_motor_current_a:
-            self.max_motor_current_a = abs(s.motor_current_a)
-        if s.speed_mps > self.max_speed_mps:
-            self.max_speed_mps = s.speed_mps
+        battery_v = s.battery_voltage_v
+        if battery_v > self.max_battery_voltage_v:
+            self.max_battery_voltage_v = battery_v
+        charge_a = -s.battery_current_a
+        if charge_a > self.max_battery_charge_current_a:
+            self.max_battery_charge_current_a = charge_a
+        bank_v = s.supercap_voltage_v
+        if bank_v > self.max_supercap_voltage_v:
+            self.max_supercap_voltage_v = bank_v
+        motor_a = abs(s.motor_current_a)
+        if motor_a > self.max_motor_current_a:
+            self.max_motor_current_a = motor_a
+        if speed_mps > self.max_speed_mps:
+            self.max_speed_mps = speed_mps
         soc_pct = s.soc_pct
         if soc_pct < self.min_soc_pct:
             self.min_soc_pct = soc_pct
