@@ -63,7 +63,10 @@ class Inverter:
         k = self.k
         r = self.resistance_ohm
         steady = motor.steady_current_to_reach(current_a, target, k)
-        a, b, c = self._quadratic(current_a, back_emf_v)
+        # (``_quadratic``, inlined: this runs every plant step)
+        a = self._a
+        b = self._b_i0 * current_a + self._b_e * back_emf_v
+        c = self._c_i0 * back_emf_v * current_a + self._c_i0sq * current_a * current_a
         power = (a * steady + b) * steady + c
         if power > bus_power_limit_w:
             vertex = -b / (2.0 * a)

@@ -82,6 +82,9 @@ class Ads1015:
         self.rng = rng
         adc_noise = config.adc_noise_v
         self.noise = tuple((n * n + adc_noise * adc_noise) ** 0.5 for n in noise_v)
+        # What a conversion reads of its channel, in one look-up: (gain, offset, noise).
+        self._channels = tuple((gain, offset, sigma)
+                               for (gain, offset), sigma in zip(self.front_ends, self.noise))
         self._vdd = config.supply_v
         self._counts_per_v = config.adc_full_scale_counts / config.adc_full_scale_v
         self._max_code = config.adc_full_scale_counts - 1
@@ -100,7 +103,7 @@ class Ads1015:
             vdd = self._vdd
             scale = self._counts_per_v
             max_code = self._max_code
-            front_ends, noise, counts = self.front_ends, self.noise, self.counts
+            channels, counts = self._channels, self.counts
             gauss = self.rng.gauss
             rate_sps = self.rate_sps
             conversions = self.conversions
@@ -108,14 +111,13 @@ class Ads1015:
                 ch = conversions % 4
                 frac = (next_time_s - t0_s) / span
                 x = prev[ch] + (values[ch] - prev[ch]) * frac
-                gain, offset = front_ends[ch]
+                gain, offset, sigma = channels[ch]
                 v = gain * x + offset
-                sigma = noise[ch]
                 if sigma > 0.0:
                     v += gauss(0.0, sigma)
-                # Same as ads1015_counts, inlined for speed.
+                # Same as ads1015_counts, inlined for speed (round of a float is an int).
                 v = 0.0 if v < 0.0 else (vdd if v > vdd else v)
-                code = int(round(v * scale))
+                code = round(v * scale)
                 counts[ch] = max_code if code > max_code else code
                 conversions += 1
                 next_time_s = (conversions + 1) / rate_sps
