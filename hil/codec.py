@@ -135,18 +135,17 @@ class Codec:
         # them (a multiplexed or float signal: a user's DBC, ``--dbc``).
         self._layouts = {name: packing.layout_of(m) for name, m in self.messages.items()}
         # All ``encode`` reads of a message, in one look-up per frame (it runs for every frame
-        # sent): (cantools message, signal bounds, E2E keys, layout's encode or None, id).
-        self._encoders = {
-            name: (m, self._bounds[name], *self._e2e_keys[name],
-                   self._layouts[name].encode if self._layouts[name] is not None else None,
-                   m.frame_id)
-            for name, m in self.messages.items()}
-        # And all ``decode`` reads past ``_frames``' checks: (layout's decode and payload
-        # length, or None where cantools decodes; the record builder).
-        self._decoders = {
-            m.frame_id: (self._layouts[m.name].decode if self._layouts[m.name] is not None
-                         else None, _RECORDS.get(m.name, _hil_ctrl))
-            for m in self.db.messages}
+        # sent): (cantools message, signal bounds, E2E keys, layout's encode or None, id);
+        # and all ``decode`` reads past ``_frames``' checks, by frame id: (layout's decode,
+        # None where cantools decodes; the record builder).
+        self._encoders: dict[str, tuple[Any, ...]] = {}
+        self._decoders: dict[int, tuple[Any, ...]] = {}
+        for name, m in self.messages.items():
+            layout = self._layouts[name]
+            self._encoders[name] = (m, self._bounds[name], *self._e2e_keys[name],
+                                    layout.encode if layout is not None else None, m.frame_id)
+            self._decoders[m.frame_id] = (layout.decode if layout is not None else None,
+                                          _RECORDS.get(name, _hil_ctrl))
 
     def has_e2e(self, name: str) -> bool:
         """Whether message ``name`` carries E2E profile 1 as this project lays it out:
