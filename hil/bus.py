@@ -8,6 +8,7 @@ devices, ``virtual`` inside one process.
 
 from __future__ import annotations
 
+import copy
 import gc
 import inspect
 import ipaddress
@@ -33,6 +34,29 @@ DEFAULT_NODE_CHANNEL = {
     "socketcan": "vcan0",
     "virtual": "regen-hil",
 }
+
+
+class SentMessage(can.Message):
+    """A frame this project puts on a bus: a ``can.Message`` in every field. python-can's
+    ``virtual`` bus hands each other bus on the channel a ``copy.deepcopy`` of what is sent,
+    and ``can.Message.__deepcopy__`` copies the payload's bytearray through copy's generic
+    reduce protocol: in a lock-step ride over ``virtual`` those copies took about half the
+    CPU (tests/benchmarks/bench_loop.py). This one makes the same copy, ``bytearray(data)``,
+    and hands on a plain ``can.Message``; every other bus reads the fields as they are."""
+
+    __slots__ = ()
+
+    def __deepcopy__(self, memo: Optional[dict[int, Any]]) -> can.Message:
+        channel = self.channel
+        return can.Message(
+            timestamp=self.timestamp, arbitration_id=self.arbitration_id,
+            is_extended_id=self.is_extended_id, is_remote_frame=self.is_remote_frame,
+            is_error_frame=self.is_error_frame,
+            channel=channel if channel is None or isinstance(channel, (str, int))
+            else copy.deepcopy(channel, memo),
+            dlc=self.dlc, data=bytearray(self.data), is_fd=self.is_fd, is_rx=self.is_rx,
+            bitrate_switch=self.bitrate_switch,
+            error_state_indicator=self.error_state_indicator)
 
 
 #: What ``regen-hil node`` takes: a node alone on python-can's in-process bus has nobody to

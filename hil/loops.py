@@ -10,6 +10,7 @@ from typing import Callable, Optional
 import can
 
 from . import codec as C
+from .bus import SentMessage
 from .interrupts import parent_gone
 from .nodes import FIRMWARE_SENDS, FirmwareNode, Frame, PlantNode
 
@@ -47,7 +48,7 @@ def _refused(bus: can.BusABC, node: object) -> None:
 
 def _send(bus: can.BusABC, frames: list[Frame]) -> None:
     for frame_id, data in frames:
-        bus.send(can.Message(arbitration_id=frame_id, data=data, is_extended_id=False))
+        bus.send(SentMessage(arbitration_id=frame_id, data=data, is_extended_id=False))
 
 
 def send_control(bus: can.BusABC, codec: "C.Codec", command: int, counter: int,

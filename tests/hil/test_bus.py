@@ -265,3 +265,36 @@ def test_a_nodes_udp_multicast_channel_always_names_its_port(given, shown):
     assert busmod.default_channel("udp_multicast", given) == shown
     assert busmod.default_channel("udp_multicast", None).endswith("@43113")
     assert busmod.default_channel("virtual", None) == "regen-hil"
+
+
+def test_what_a_node_sends_on_a_virtual_bus_each_other_bus_gets_as_its_own_plain_message():
+    """loops' frames are SentMessage, whose copy (python-can's virtual bus deep-copies a frame
+    for each other bus) skips copy's generic path: each receiver still gets a can.Message of
+    its own, every field as sent, its payload not shared with the sender's or the other's."""
+    import copy
+
+    from hil import loops
+
+    channel = private_channel("virtual")
+    sender, *receivers = (open_bus("virtual", channel) for _ in range(3))
+    try:
+        loops._send(sender, [(0x110, b"\x12\x34\x56"), (0x7F0, bytes(8))])
+        for bus in receivers:
+            got = [bus.recv(timeout=1.0) for _ in range(2)]
+            assert [type(m) for m in got] == [can.Message, can.Message]
+            assert [(m.arbitration_id, bytes(m.data), m.dlc, m.is_extended_id, m.is_rx)
+                    for m in got] == [(0x110, b"\x12\x34\x56", 3, False, True),
+                                      (0x7F0, bytes(8), 8, False, True)]
+            got[0].data[0] = 0xFF  # a receiver's payload is its own
+        assert receivers[0].recv(timeout=0.1) is None  # each frame came once
+    finally:
+        for bus in (sender, *receivers):
+            bus.shutdown()
+    sent = busmod.SentMessage(timestamp=1.5, arbitration_id=0x18FF0001, is_extended_id=True,
+                              data=b"\x01\x02", is_fd=True, bitrate_switch=True,
+                              error_state_indicator=True, channel=("can", 1))
+    twin = copy.deepcopy(sent)
+    assert type(twin) is can.Message and twin.equals(sent, timestamp_delta=None)
+    assert (twin.channel, twin.bitrate_switch, twin.error_state_indicator) == (("can", 1), True,
+                                                                                True)
+    assert twin.data == sent.data and twin.data is not sent.data
