@@ -23,7 +23,7 @@ from . import catalogue, outdir, reproduce
 from .errors import UserError, close_match
 from .outdir import check_can_create, choose_out_dir
 from . import interrupts
-from .interrupts import (exit_status, hang_up_on_broken_pipe, interrupted_status,
+from .interrupts import (deferred, exit_status, hang_up_on_broken_pipe, interrupted_status,
                          signals_request_stop, terminate_as_interrupt)
 from .recorder import LOG_FILES, record_rate_hz, write_json
 from .params import refuse_repeated
@@ -1009,6 +1009,16 @@ def cmd_replay(args: argparse.Namespace) -> int:
                                 or summary["status_unpaired"]) else 0
 
 
+def say_above_bars(text: str) -> None:
+    """``regen-hil: text`` on stderr, above a progress bar if one is drawn (a sweep's notes, as
+    run and sil say them, for the cases they apply to); a stop signal meanwhile is taken
+    after the line (``deferred``), not inside tqdm's lock."""
+    from tqdm import tqdm
+
+    with deferred():
+        tqdm.write(f"regen-hil: {text}", file=sys.stderr)
+
+
 def cmd_sweep(args: argparse.Namespace) -> int:
     from .progress import Stage
     from .scenario import load_scenario
@@ -1049,14 +1059,9 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     checking = Stage(not args.no_progress, "checking cases", "checked")
     riding = Stage(not args.no_progress)
 
-    def note(text: str) -> None:  # as run and sil say it, for the cases it applies to
-        from tqdm import tqdm
-
-        tqdm.write(f"regen-hil: {text}", file=sys.stderr)  # above a progress bar, if any
-
     try:
         summary = sweep(scenario, varies, out, overrides, duration, seed, args.jobs, riding,
-                        note, vehicle, checking, resume, plot=not args.no_plot)
+                        say_above_bars, vehicle, checking, resume, plot=not args.no_plot)
     finally:
         checking.close()
         riding.close()

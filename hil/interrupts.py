@@ -162,6 +162,36 @@ def no_interrupts() -> Iterator[None]:
 
 
 @contextlib.contextmanager
+def deferred() -> Iterator[None]:
+    """The stop signals that come in the block taken after it, as the handlers before it take
+    them (Ctrl-C's KeyboardInterrupt then): for a short write into a library that must not be
+    cut half-way (tqdm creating its lock on its first ``write``: a KeyboardInterrupt there
+    left it without one, and its own clean-up raised AttributeError in place of the stop),
+    while the signal still stops the command. Python runs a handler in the main thread
+    whichever thread the kernel gave the signal, so a handler swapped here catches it."""
+    if not _main_thread():
+        yield
+        return
+    came: list[int] = []
+
+    def keep(signum: int, frame: Any) -> None:
+        came.append(signum)
+
+    previous = {int(sig): signal.signal(sig, keep) for sig in STOP_SIGNALS}
+    try:
+        yield
+    finally:
+        for sig, old in previous.items():
+            signal.signal(sig, old)
+        if came:  # the first, as it would have been taken
+            old = previous[came[0]]
+            if callable(old):
+                old(came[0], None)
+            elif old == signal.SIG_DFL:
+                os.kill(os.getpid(), came[0])
+
+
+@contextlib.contextmanager
 def signals_request_stop(request: Callable[[str], None]) -> Iterator[None]:
     """Ctrl-C, SIGTERM and SIGHUP call ``request(signal name)`` instead of raising KeyboardInterrupt,
     for a loop that checks a stop flag every so often (a node: every bus wait is at most half a

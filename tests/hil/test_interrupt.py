@@ -472,3 +472,41 @@ def test_a_replay_interrupted_while_its_recording_is_checked_has_every_replay_ke
     assert summary["notes"] == [checking] and summary["duration_requested_s"] == 0.5
     assert summary["recording_hole_count"] == 0 and summary["recording_holes"] is None
     assert f"  note      {checking}" in capsys.readouterr().out
+
+
+def test_a_stop_signal_in_a_deferred_block_stops_the_command_after_it():
+    from hil.interrupts import deferred
+
+    went_on = []
+    with pytest.raises(KeyboardInterrupt):
+        with deferred():
+            os.kill(os.getpid(), signal.SIGINT)
+            time.sleep(0.01)  # (where Python would run the handler)
+            went_on.append(True)
+    assert went_on == [True]
+    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler  # put back
+    with deferred():  # none came: nothing after it either
+        pass
+
+
+def test_a_ctrl_c_while_a_sweep_note_creates_tqdms_lock_ends_as_a_ctrl_c(monkeypatch, capsys):
+    """The suite's `sweep --jobs 1` stopped by Ctrl-C as its first case finished ended in a
+    traceback, exit 1: the Ctrl-C came while tqdm.write, writing the sweep's first note with no
+    bar drawn, created its lock; the KeyboardInterrupt left tqdm without one and its clean-up
+    raised AttributeError in its place. The note is written whole, then the Ctrl-C stops it."""
+    from tqdm import std, tqdm
+
+    from hil.cli import say_above_bars
+
+    monkeypatch.delattr(tqdm, "_lock", raising=False)  # as in a process that drew no bar yet
+    creates = std.TqdmDefaultWriteLock.create_mp_lock.__func__
+
+    def ctrl_c_meanwhile(cls):
+        os.kill(os.getpid(), signal.SIGINT)
+        time.sleep(0.01)
+        creates(cls)
+
+    monkeypatch.setattr(std.TqdmDefaultWriteLock, "create_mp_lock", classmethod(ctrl_c_meanwhile))
+    with pytest.raises(KeyboardInterrupt):
+        say_above_bars("the first case took 2 s")
+    assert capsys.readouterr().err == "regen-hil: the first case took 2 s\n"
