@@ -40,8 +40,8 @@ class SentMessage(can.Message):
     """A frame this project puts on a bus: a ``can.Message`` in every field. python-can's
     ``virtual`` bus hands each other bus on the channel a ``copy.deepcopy`` of what is sent,
     and ``can.Message.__deepcopy__`` copies the payload's bytearray through copy's generic
-    reduce protocol: in a lock-step ride over ``virtual`` those copies took about half the
-    CPU (tests/benchmarks/bench_loop.py). This one makes the same copy, ``bytearray(data)``,
+    reduce protocol: a lock-step step over ``virtual`` took a quarter more CPU with those
+    copies (tests/benchmarks/bench_loop.py). This one makes the same copy, ``bytearray(data)``,
     and hands on a plain ``can.Message``; every other bus reads the fields as they are."""
 
     __slots__ = ()
