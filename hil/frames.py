@@ -18,6 +18,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Hashable, Iterator, NamedTuple, Optional
 
+import cantools
+
 from firmware import e2e
 
 from . import codec as C
@@ -391,8 +393,11 @@ def format_frame(codec: C.Codec, frame: Inspected, channel_width: Optional[int] 
     if frame.error == MALFORMED:
         line = f"{head}{frame.name} {_raw(frame)}  {frame.verdict}"
     else:
-        line = f"{head}{frame.name}({format_signals(codec, frame.name, frame.data)})" \
-               + (f"  E2E {frame.verdict}" if frame.verdict else "")
+        try:
+            line = f"{head}{frame.name}({format_signals(codec, frame.name, frame.data)})"
+        except cantools.database.DecodeError as e:  # a multiplexer value with no signals
+            line = f"{head}{frame.name} {_raw(frame)}  undecodable: {e}"
+        line += f"  E2E {frame.verdict}" if frame.verdict else ""
     if frame.late:
         assert frame.gap_s is not None
         line += (f"; late: {frame.gap_s * 1e3:.2f} ms after the previous "
@@ -453,6 +458,8 @@ def format_signals(codec: C.Codec, name: str, data: bytes) -> str:
     raw: Any = codec.messages[name].decode(data, decode_choices=False, scaling=False)
     parts = []
     for f in _formats(codec, name):
+        if f.name not in raw:  # a multiplexed signal of another multiplexer value
+            continue
         value = int(raw[f.name])
         if value in f.choices:
             parts.append(f"{f.name}: {f.choices[value]}")

@@ -1048,6 +1048,33 @@ def test_the_listing_says_late_the_frames_stats_count_late_a_malformed_frame_apa
     assert stats_table(stat_lines)[1]["PACK"]["late"] == str(sum("late" in ln for ln in lines))
 
 
+MUX_DBC = BENCH_DBC.replace("BA_DEF_", """BO_ 1280 MODE: 3 BMS
+ SG_ Page M : 0|8@1+ (1,0) [0|255] "" Vector__XXX
+ SG_ CellVolt m0 : 8|16@1+ (0.001,0) [0|65.535] "V" Vector__XXX
+ SG_ CellTemp m1 : 8|16@1- (0.5,0) [-40|200] "degC" Vector__XXX
+
+BA_DEF_""", 1)
+
+
+def test_a_multiplexed_message_of_another_dbc_shows_the_signals_its_page_carries(tmp_path,
+                                                                                 capsys):
+    """A multiplexed message lists the signals of the multiplexer value the frame carries, as
+    cantools decode prints them (a signal of another page is not in the frame); a value the
+    DBC gives no signals for is the frame raw with cantools' reason. Both ended the listing
+    with a traceback (KeyError, cantools' DecodeError)."""
+    dbc = tmp_path / "mux.dbc"
+    dbc.write_text(MUX_DBC)
+    log = tmp_path / "cap.log"
+    log.write_text("(0.000000) can0 500#00D20F\n(0.010000) can0 500#01B5FF\n"
+                   "(0.020000) can0 500#070102\n")
+    code, lines, err = frames(capsys, log, "--dbc", dbc)
+    assert (code, err) == (0, "")
+    assert lines == ["  0.000000  500  MODE(Page: 0, CellVolt: 4.050 V)",
+                     "  0.010000  500  MODE(Page: 1, CellTemp: -37.5 degC)",
+                     "  0.020000  500  MODE [3] 07 01 02  undecodable: expected multiplexer "
+                     "id 0 or 1, but got 7"]
+
+
 @pytest.mark.parametrize("text, message", [
     (None, ": no such file"),
     (BENCH_DBC + "\nBO_ 256 AGAIN: 2 BMS\n SG_ X : 0|8@1+ (1,0) [0|255] \"\" Vector__XXX\n",
