@@ -419,7 +419,7 @@ class _SignalFormat(NamedTuple):
     bit_names: Optional[tuple[str, ...]]  # a bit field's names, bit 0 first
     scale: float
     offset: float
-    decimals: int  # -1: a whole number
+    decimals: Optional[int]  # -1: a whole number; None: a float signal, shown as it is
     unit: str
 
 
@@ -442,10 +442,11 @@ def _formats(codec: C.Codec, name: str) -> list[_SignalFormat]:
                                   for bit in range(signal.length))
             scale, offset = float(signal.scale), float(signal.offset)
             whole = scale == int(scale) and offset == int(offset)
+            decimals = (None if signal.is_float else -1 if whole
+                        else max(_decimals(scale), _decimals(offset)))
             formats.append(_SignalFormat(
                 signal.name, {int(k): str(v) for k, v in (signal.choices or {}).items()},
-                bit_names, scale, offset,
-                -1 if whole else max(_decimals(scale), _decimals(offset)), signal.unit or ""))
+                bit_names, scale, offset, decimals, signal.unit or ""))
         _FORMATS[key] = formats
     return _FORMATS[key]
 
@@ -459,6 +460,10 @@ def format_signals(codec: C.Codec, name: str, data: bytes) -> str:
     parts = []
     for f in _formats(codec, name):
         if f.name not in raw:  # a multiplexed signal of another multiplexer value
+            continue
+        if f.decimals is None:  # an IEEE float: no count of steps to round
+            text = str(raw[f.name] * f.scale + f.offset)
+            parts.append(f"{f.name}: {text} {f.unit}" if f.unit else f"{f.name}: {text}")
             continue
         value = int(raw[f.name])
         if value in f.choices:

@@ -1075,6 +1075,24 @@ def test_a_multiplexed_message_of_another_dbc_shows_the_signals_its_page_carries
                      "id 0 or 1, but got 7"]
 
 
+def test_a_float_signal_of_another_dbc_is_shown_with_its_fraction(tmp_path, capsys):
+    """An IEEE float signal (SIG_VALTYPE_) is shown as cantools decode prints it: 1.75 m was
+    shown as 1 m, its raw value taken for an integer count of its scale 1."""
+    dbc = tmp_path / "float.dbc"
+    dbc.write_text(BENCH_DBC.replace("BA_DEF_", """BO_ 1536 POS: 6 BMS
+ SG_ Distance : 0|32@1- (1,0) [-1000|1000] "m" Vector__XXX
+ SG_ Heading : 32|16@1- (0.25,0) [-180|180] "deg" Vector__XXX
+
+SIG_VALTYPE_ 1536 Distance : 1;
+
+BA_DEF_""", 1))
+    log = tmp_path / "cap.log"
+    log.write_text("(0.000000) can0 600#0000E03FF7FF\n")
+    code, lines, err = frames(capsys, log, "--dbc", dbc)
+    assert (code, err) == (0, "")
+    assert lines == ["  0.000000  600  POS(Distance: 1.75 m, Heading: -2.25 deg)"]
+
+
 @pytest.mark.parametrize("text, message", [
     (None, ": no such file"),
     (BENCH_DBC + "\nBO_ 256 AGAIN: 2 BMS\n SG_ X : 0|8@1+ (1,0) [0|255] \"\" Vector__XXX\n",
