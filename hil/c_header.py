@@ -14,6 +14,7 @@ as 0, clamped too).
 from __future__ import annotations
 
 import os
+import re
 import secrets
 from pathlib import Path
 from typing import NamedTuple, Optional, Union
@@ -113,6 +114,10 @@ def write_c_source(out_dir: Union[str, Path], dbc_path: Optional[Union[str, Path
     if out.exists() and not out.is_dir():
         raise UserError("not a folder; give a folder to write the C files into", str(out))
     name = database_name(path)
+    if not re.fullmatch(r"[A-Za-z_]\w*", name, re.ASCII):
+        raise UserError(f"a DBC named {path.name} gives the C prefix {name}, which is no C "
+                        f"identifier (its #include guard and functions would not compile); "
+                        f"rename it", str(path))
     header_name, source_name = f"{name}.h", f"{name}.c"
     if header_name in E2E_FILES or source_name in E2E_FILES:
         raise UserError(f"a DBC named {path.name} would write over the E2E helpers "

@@ -456,3 +456,18 @@ def test_another_projects_dbc_without_this_ones_conventions_gets_its_c_files(tmp
     assert check(plain).problems  # the project's lint has things to say
     written = write_c_source(tmp_path / "out", plain)
     assert written.header.name == "engine.h" and "engine_engine_pack" in written.source.read_text()
+
+
+def test_a_dbc_whose_name_makes_no_c_identifier_is_refused_in_one_line(tmp_path, capsys):
+    """The C prefix is the DBC's file name: `48v.dbc` gave `#ifndef 48V_H` and functions named
+    `48v_...`, files gcc cannot compile, written with exit status 0."""
+    dbc = tmp_path / "48v.dbc"
+    dbc.write_text('VERSION ""\n\nNS_ :\n\nBS_:\n\nBU_: ECU\n\n'
+                   'BO_ 256 ENGINE: 2 ECU\n'
+                   ' SG_ Rpm : 0|12@1+ (1,0) [0|4000] "" Vector__XXX\n')
+    out = tmp_path / "out"
+    assert main(["dbc", "c-header", str(out), "--dbc", str(dbc)]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith(f"regen-hil: error: {dbc}: ") and err.count("\n") == 1
+    assert "48v" in err and "rename it" in err
+    assert not out.exists() or not any(out.iterdir())
