@@ -54,3 +54,30 @@ def test_the_signals_row_points_to_where_a_study_rides_columns_are():
             "`signals.csv` has these columns\")") in row
     assert "A study layout's `signals.csv` has these columns" in _section(
         text, "Reproducing the published studies")
+
+
+def test_the_commands_table_names_every_option_of_every_command():
+    """The Commands table's replay row had no --bus-log, which `regen-hil replay --help` lists."""
+    import argparse
+
+    from hil.cli import build_parser
+
+    def commands(parser):
+        subs = [a for a in parser._actions if isinstance(a, argparse._SubParsersAction)]
+        return subs[0].choices if subs else {}
+
+    rows = [line.split(" | ")[0] for line in _section(README.read_text(encoding="utf-8"),
+                                                      "Commands").splitlines()
+            if line.startswith("| `regen-hil ")]
+    missing = {}
+    for name, parser in commands(build_parser()).items():
+        subs = {f"{name} {k}": v for k, v in commands(parser).items()} or {name: parser}
+        for full, sub in subs.items():
+            usage = f"`regen-hil {name if name == 'node' else full}"  # one row for both nodes
+            row = [r for r in rows if usage in r]
+            assert row, f"no row for regen-hil {full}"
+            options = [o for a in sub._actions if a.help != argparse.SUPPRESS
+                       for o in a.option_strings if o.startswith("--") and o != "--help"]
+            if [o for o in options if o not in row[0]]:
+                missing[full] = [o for o in options if o not in row[0]]
+    assert missing == {}
