@@ -476,6 +476,9 @@ ASC_NOT_EVENT = re.compile(r"(?:date\b|base\s|(?:no\s+)?internal\s+events\s+logg
                            r"begin\s+triggerblock\b|end\s+triggerblock\b)", re.IGNORECASE)
 #: An ASC frame's id, in the header's base (``x`` after it: a 29-bit id).
 ASC_ID = {16: re.compile(r"[0-9A-Fa-f]+x?", re.IGNORECASE), 10: re.compile(r"\d+x?", re.IGNORECASE)}
+#: An event's time as python-can's reader matches it (digits, a point, digits): a frame line
+#: with another (``5``, ``-0.5``, ``1e3``) it skips without a word.
+ASC_TIME = re.compile(r"\d+\.\d+", re.ASCII)
 #: A frame's direction: python-can reads as a frame any event whose third field starts so.
 ASC_DIRECTION = re.compile(r"(?:Rx|Tx)", re.IGNORECASE)
 #: The directions Vector writes: received, sent, a transmit request.
@@ -534,6 +537,10 @@ class _AscCheck:
         if not math.isfinite(stamp):
             raise UserError(f"field timestamp: {stamp_text!r} is not a finite number of seconds",
                             where)
+        if frame and ASC_TIME.fullmatch(stamp_text) is None:  # python-can skips the line
+            raise UserError(f"field timestamp: {stamp_text!r} is not written as an ASC time is, "
+                            "SECONDS.FRACTION (0.056210): python-can's reader skips a frame "
+                            "line whose time is not, so the frame would be lost", where)
         if self.relative:
             if stamp < 0:
                 raise UserError(f"field timestamp: {stamp_text!r} is negative: with relative "

@@ -357,6 +357,10 @@ def asc_lines(tmp_path):
     (lambda ln: ln.replace(" 110 ", " 1G0 "), "field id: '1G0' is not a CAN id in hex"),
     (lambda ln: ln.replace(" 110 ", " 810 "), "field id: 810 is above 7FF, the largest 11-bit id"),
     (lambda ln: ln.replace(" d 8 ", " q 8 "), "field type: 'q' is not d (a data frame) or r"),
+    # A time python-can's reader does not match (digits, a point, digits): it skipped the frame.
+    (lambda ln: " 5" + ln[ln.index(" ", 1):], "field timestamp: '5' is not written as an ASC"),
+    (lambda ln: " 9.81e-2" + ln[ln.index(" ", 1):], "field timestamp: '9.81e-2' is not written"),
+    (lambda ln: " -0.5" + ln[ln.index(" ", 1):], "field timestamp: '-0.5' is not written"),
 ])
 def test_a_bad_line_in_an_asc_log_is_named_by_line_and_field(tmp_path, capsys, edit, fragment):
     """python-can's ASC reader skips a line it cannot match: without a check of its own the
