@@ -1098,11 +1098,14 @@ def bench_rows(path: Path, target_column: str = BENCH_TARGET,
     ``BENCH_MAX_MEDIAN_STEPS`` periods: t_s in seconds, not milliseconds."""
     _refuse_utf16(path)
     try:
-        with path.open(newline="", encoding="utf-8-sig") as f:  # a UTF-8 byte-order mark is dropped
-            content = f.read()
+        data = path.read_bytes()
+        content = data.decode("utf-8-sig")  # a UTF-8 byte-order mark is dropped
         lines = list(csv.reader(io.StringIO(content, newline="")))
-    except UnicodeDecodeError as exc:
-        raise UserError(f"not UTF-8 text ({exc.reason} at byte {exc.start})", str(path)) from None
+    except UnicodeDecodeError as exc:  # named at its line, as a profile's or scenario's is
+        line_start = data.rfind(b"\n", 0, exc.start) + 1
+        line = data.count(b"\n", 0, exc.start) + 1
+        raise UserError(f"not UTF-8 text: byte 0x{data[exc.start]:02x} at column "
+                        f"{exc.start - line_start + 1}", f"{path}:{line}") from None
     except (OSError, csv.Error) as exc:
         raise UserError(f"cannot read: {exc}", str(path)) from None
     if not lines:

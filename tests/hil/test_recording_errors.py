@@ -325,6 +325,15 @@ def test_a_utf8_byte_order_mark_is_dropped_and_utf16_is_named(tmp_path, capsys):
     assert not out.exists()
 
 
+def test_a_bench_csv_not_in_utf8_is_named_at_its_line_and_column(tmp_path, capsys):
+    """A Latin-1 byte in a row (an exporter's degree sign) is named where it is, as a profile's
+    is, not as a byte offset into the file."""
+    csv_path = tmp_path / "bench.csv"
+    csv_path.write_bytes(f"{COUNTS_HEADER}\n0,{ROW}\n0.1,{ROW}\n".encode()
+                         .replace(b"\n0.1,", b"\n0.1\xb0,"))
+    assert_refused(tmp_path, capsys, csv_path, "bench.csv:3: not UTF-8 text: byte 0xb0 at column 4")
+
+
 def test_a_bad_recording_leaves_no_runs_folder(tmp_path, capsys, monkeypatch):
     monkeypatch.chdir(tmp_path)
     log = tmp_path / "bus.log"
