@@ -328,6 +328,10 @@ def check(path: Path, control_period_s: Optional[float] = None,
             if sig.minimum is None or sig.maximum is None:
                 problem(line, f"{at}: no [min|max] range")
                 continue
+            if sig.scale == 0:  # cantools' encoder divides by it: C generator and codec raised
+                problem(line, f"{at}: scale 0: every raw value is its offset {sig.offset:g}, "
+                              "and no value can be encoded", fatal=True)
+                continue
             low, high = raw_range(sig)
             if sig.minimum < low - 1e-9 or sig.maximum > high + 1e-9:
                 problem(line, f"{at}: range [{sig.minimum}|{sig.maximum}] does not fit "

@@ -387,6 +387,9 @@ def _bad_dbc(tmp_path, kind):
     text = C.DBC_PATH.read_text()
     if kind == "dlc 99":
         text = text.replace("BO_ 256 ESC_CMD: 6 FW", "BO_ 256 ESC_CMD: 99 FW")
+    elif kind == "scale 0":  # cantools' encoder divides by the scale
+        text = text.replace("MotorCurrentCmd : 16|16@1- (0.01,0)",
+                            "MotorCurrentCmd : 16|16@1- (0,0)")
     elif kind == "no messages":
         text = text[:text.index("BO_ ")]
     else:  # duplicate frame id
@@ -396,7 +399,7 @@ def _bad_dbc(tmp_path, kind):
     return path
 
 
-@pytest.mark.parametrize("kind", ["dlc 99", "no messages", "duplicate id"])
+@pytest.mark.parametrize("kind", ["dlc 99", "no messages", "duplicate id", "scale 0"])
 def test_a_dbc_that_fails_the_check_writes_nothing_one_line_exit_2(tmp_path, capsys, kind):
     bad = _bad_dbc(tmp_path, kind)
     assert main(["dbc", "check", str(bad)]) == 1
