@@ -52,7 +52,7 @@ def raw_range(signal: cantools.database.can.Signal) -> tuple[float, float]:
         raw = (-(1 << (signal.length - 1)), (1 << (signal.length - 1)) - 1)
     else:
         raw = (0, (1 << signal.length) - 1)
-    ends = [r * signal.scale + signal.offset for r in raw]
+    ends = [float(r) * float(signal.scale) + float(signal.offset) for r in raw]
     return min(ends), max(ends)
 
 

@@ -558,3 +558,14 @@ def test_a_signal_without_a_range_is_a_one_line_error_naming_the_dbc_line(tmp_pa
     assert str(refused.value) == (f"{path}:{line}: field ESC_CMD.MotorCurrentCmd: has no "
                                   "[minimum|maximum] range, which the codec clamps to")
     assert C.Codec(path).signal_range("ESC_CMD", "SupercapCurrentCmd") == (-60.0, 60.0)
+
+
+def test_a_scale_past_what_a_float_holds_is_checked_not_a_traceback(tmp_path, capsys):
+    """cantools reads a whole-number scale such as 1e308 as a Python int: the raw range times
+    it was an int too large for the float range check (OverflowError in dbc check)."""
+    text = C.DBC_PATH.read_text()
+    path = tmp_path / "huge-scale.dbc"
+    path.write_text(text.replace("MotorCurrentCmd : 16|16@1- (0.01,0)",
+                                 "MotorCurrentCmd : 16|16@1- (1e308,0)", 1))
+    assert main(["dbc", "check", str(path)]) == 0  # its [-300|300] fits, coarse as it is
+    assert "ok: strict load" in capsys.readouterr().out
