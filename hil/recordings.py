@@ -342,10 +342,11 @@ def log_channel(msg: can.Message, path: Path) -> str:
     return "none" if msg.channel is None else str(msg.channel)
 
 
-#: A candump -L line: (seconds) interface id#data, python-can's R/T after it; CAN FD's data
-#: after ``##`` and a flags digit, a remote frame's as ``R`` and an optional DLC.
+#: A candump -L line: (seconds) interface id#data, python-can's R/T after it (a space right
+#: before it: python-can's reader tells it so, and failed on a tab with a ValueError); CAN FD's
+#: data after ``##`` and a flags digit, a remote frame's as ``R`` and an optional DLC.
 CANDUMP_LINE = re.compile(r"\((?P<stamp>[^()\s]*)\)\s+\S+\s+(?P<id>[0-9A-Fa-f]{1,8})#"
-                          r"(?P<fd>#[0-9A-Fa-f])?(?P<data>\S*)(?:\s+[RrTt])?")
+                          r"(?P<fd>#[0-9A-Fa-f])?(?P<data>\S*)(?:\s* [RrTt])?")
 HEX_BYTES = re.compile(r"(?:[0-9A-Fa-f]{2})*")
 
 

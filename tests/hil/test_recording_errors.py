@@ -88,6 +88,10 @@ ADC_LINE = 2 * 50  # line of the 50th SENSOR_ADC in candump_lines()
      f"bus.log:{ADC_LINE + 1}: field id: '0110' has 4 hex digits"),
     (lambda lines: lines[:ADC_LINE] + ["(0.098100) can0 110##1" + "00" * 19 + " R"]
      + lines[ADC_LINE:], f"bus.log:{ADC_LINE + 1}: field data: 19 bytes, not a CAN FD frame's"),
+    # python-can's reader takes R or T after a space only: after a tab it raised ValueError.
+    (lambda lines: lines[:ADC_LINE - 1] + ["(0.099000)\tcan0\t110#5F004133564F1434\tR"]
+     + lines[ADC_LINE:], f"bus.log:{ADC_LINE}: not a readable bus log: expected a candump -L "
+                         "line, (SECONDS) IFACE ID#HEXDATA, got '(0.099000)\\tcan0"),
 ])
 def test_a_bad_frame_in_a_candump_log_is_named_by_line_and_field(tmp_path, capsys, edit,
                                                                  fragment):
