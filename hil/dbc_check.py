@@ -52,7 +52,7 @@ def raw_range(signal: cantools.database.can.Signal) -> tuple[float, float]:
         raw = (-(1 << (signal.length - 1)), (1 << (signal.length - 1)) - 1)
     else:
         raw = (0, (1 << signal.length) - 1)
-    ends = [r * signal.scale + signal.offset for r in raw]
+    ends = [float(r) * float(signal.scale) + float(signal.offset) for r in raw]
     return min(ends), max(ends)
 
 
@@ -327,6 +327,10 @@ def check(path: Path, control_period_s: Optional[float] = None,
             line = _signal_line(block, sig.name, at_msg)
             if sig.minimum is None or sig.maximum is None:
                 problem(line, f"{at}: no [min|max] range")
+                continue
+            if sig.scale == 0:  # cantools' encoder divides by it: C generator and codec raised
+                problem(line, f"{at}: scale 0: every raw value is its offset {sig.offset:g}, "
+                              "and no value can be encoded", fatal=True)
                 continue
             low, high = raw_range(sig)
             if sig.minimum < low - 1e-9 or sig.maximum > high + 1e-9:

@@ -342,10 +342,11 @@ def log_channel(msg: can.Message, path: Path) -> str:
     return "none" if msg.channel is None else str(msg.channel)
 
 
-#: A candump -L line: (seconds) interface id#data, python-can's R/T after it; CAN FD's data
-#: after ``##`` and a flags digit, a remote frame's as ``R`` and an optional DLC.
+#: A candump -L line: (seconds) interface id#data, python-can's R/T after it (a space right
+#: before it: python-can's reader tells it so, and failed on a tab with a ValueError); CAN FD's
+#: data after ``##`` and a flags digit, a remote frame's as ``R`` and an optional DLC.
 CANDUMP_LINE = re.compile(r"\((?P<stamp>[^()\s]*)\)\s+\S+\s+(?P<id>[0-9A-Fa-f]{1,8})#"
-                          r"(?P<fd>#[0-9A-Fa-f])?(?P<data>\S*)(?:\s+[RrTt])?")
+                          r"(?P<fd>#[0-9A-Fa-f])?(?P<data>\S*)(?:\s* [RrTt])?")
 HEX_BYTES = re.compile(r"(?:[0-9A-Fa-f]{2})*")
 
 
@@ -476,6 +477,9 @@ ASC_NOT_EVENT = re.compile(r"(?:date\b|base\s|(?:no\s+)?internal\s+events\s+logg
                            r"begin\s+triggerblock\b|end\s+triggerblock\b)", re.IGNORECASE)
 #: An ASC frame's id, in the header's base (``x`` after it: a 29-bit id).
 ASC_ID = {16: re.compile(r"[0-9A-Fa-f]+x?", re.IGNORECASE), 10: re.compile(r"\d+x?", re.IGNORECASE)}
+#: An event's time as python-can's reader matches it (digits, a point, digits): a frame line
+#: with another (``5``, ``-0.5``, ``1e3``) it skips without a word.
+ASC_TIME = re.compile(r"\d+\.\d+", re.ASCII)
 #: A frame's direction: python-can reads as a frame any event whose third field starts so.
 ASC_DIRECTION = re.compile(r"(?:Rx|Tx)", re.IGNORECASE)
 #: The directions Vector writes: received, sent, a transmit request.
@@ -534,6 +538,10 @@ class _AscCheck:
         if not math.isfinite(stamp):
             raise UserError(f"field timestamp: {stamp_text!r} is not a finite number of seconds",
                             where)
+        if frame and ASC_TIME.fullmatch(stamp_text) is None:  # python-can skips the line
+            raise UserError(f"field timestamp: {stamp_text!r} is not written as an ASC time is, "
+                            "SECONDS.FRACTION (0.056210): python-can's reader skips a frame "
+                            "line whose time is not, so the frame would be lost", where)
         if self.relative:
             if stamp < 0:
                 raise UserError(f"field timestamp: {stamp_text!r} is negative: with relative "
@@ -1091,11 +1099,14 @@ def bench_rows(path: Path, target_column: str = BENCH_TARGET,
     ``BENCH_MAX_MEDIAN_STEPS`` periods: t_s in seconds, not milliseconds."""
     _refuse_utf16(path)
     try:
-        with path.open(newline="", encoding="utf-8-sig") as f:  # a UTF-8 byte-order mark is dropped
-            content = f.read()
+        data = path.read_bytes()
+        content = data.decode("utf-8-sig")  # a UTF-8 byte-order mark is dropped
         lines = list(csv.reader(io.StringIO(content, newline="")))
-    except UnicodeDecodeError as exc:
-        raise UserError(f"not UTF-8 text ({exc.reason} at byte {exc.start})", str(path)) from None
+    except UnicodeDecodeError as exc:  # named at its line, as a profile's or scenario's is
+        line_start = data.rfind(b"\n", 0, exc.start) + 1
+        line = data.count(b"\n", 0, exc.start) + 1
+        raise UserError(f"not UTF-8 text: byte 0x{data[exc.start]:02x} at column "
+                        f"{exc.start - line_start + 1}", f"{path}:{line}") from None
     except (OSError, csv.Error) as exc:
         raise UserError(f"cannot read: {exc}", str(path)) from None
     if not lines:

@@ -88,6 +88,10 @@ ADC_LINE = 2 * 50  # line of the 50th SENSOR_ADC in candump_lines()
      f"bus.log:{ADC_LINE + 1}: field id: '0110' has 4 hex digits"),
     (lambda lines: lines[:ADC_LINE] + ["(0.098100) can0 110##1" + "00" * 19 + " R"]
      + lines[ADC_LINE:], f"bus.log:{ADC_LINE + 1}: field data: 19 bytes, not a CAN FD frame's"),
+    # python-can's reader takes R or T after a space only: after a tab it raised ValueError.
+    (lambda lines: lines[:ADC_LINE - 1] + ["(0.099000)\tcan0\t110#5F004133564F1434\tR"]
+     + lines[ADC_LINE:], f"bus.log:{ADC_LINE}: not a readable bus log: expected a candump -L "
+                         "line, (SECONDS) IFACE ID#HEXDATA, got '(0.099000)\\tcan0"),
 ])
 def test_a_bad_frame_in_a_candump_log_is_named_by_line_and_field(tmp_path, capsys, edit,
                                                                  fragment):
@@ -325,6 +329,15 @@ def test_a_utf8_byte_order_mark_is_dropped_and_utf16_is_named(tmp_path, capsys):
     assert not out.exists()
 
 
+def test_a_bench_csv_not_in_utf8_is_named_at_its_line_and_column(tmp_path, capsys):
+    """A Latin-1 byte in a row (an exporter's degree sign) is named where it is, as a profile's
+    is, not as a byte offset into the file."""
+    csv_path = tmp_path / "bench.csv"
+    csv_path.write_bytes(f"{COUNTS_HEADER}\n0,{ROW}\n0.1,{ROW}\n".encode()
+                         .replace(b"\n0.1,", b"\n0.1\xb0,"))
+    assert_refused(tmp_path, capsys, csv_path, "bench.csv:3: not UTF-8 text: byte 0xb0 at column 4")
+
+
 def test_a_bad_recording_leaves_no_runs_folder(tmp_path, capsys, monkeypatch):
     monkeypatch.chdir(tmp_path)
     log = tmp_path / "bus.log"
@@ -357,6 +370,10 @@ def asc_lines(tmp_path):
     (lambda ln: ln.replace(" 110 ", " 1G0 "), "field id: '1G0' is not a CAN id in hex"),
     (lambda ln: ln.replace(" 110 ", " 810 "), "field id: 810 is above 7FF, the largest 11-bit id"),
     (lambda ln: ln.replace(" d 8 ", " q 8 "), "field type: 'q' is not d (a data frame) or r"),
+    # A time python-can's reader does not match (digits, a point, digits): it skipped the frame.
+    (lambda ln: " 5" + ln[ln.index(" ", 1):], "field timestamp: '5' is not written as an ASC"),
+    (lambda ln: " 9.81e-2" + ln[ln.index(" ", 1):], "field timestamp: '9.81e-2' is not written"),
+    (lambda ln: " -0.5" + ln[ln.index(" ", 1):], "field timestamp: '-0.5' is not written"),
 ])
 def test_a_bad_line_in_an_asc_log_is_named_by_line_and_field(tmp_path, capsys, edit, fragment):
     """python-can's ASC reader skips a line it cannot match: without a check of its own the
