@@ -15,6 +15,18 @@ class UserError(Exception):
         super().__init__(f"{where}: {message}" if where else message)
 
 
+def utf8_text(data: bytes, path: object) -> str:
+    """``data``, a file's bytes, as text (a UTF-8 byte-order mark dropped); bytes that are not
+    UTF-8 are a UserError at ``path``'s line, naming the byte and its column."""
+    try:
+        return data.decode("utf-8-sig")
+    except UnicodeDecodeError as exc:
+        line_start = data.rfind(b"\n", 0, exc.start) + 1
+        line = data.count(b"\n", 0, exc.start) + 1
+        raise UserError(f"not UTF-8 text: byte 0x{data[exc.start]:02x} at column "
+                        f"{exc.start - line_start + 1}", f"{path}:{line}") from None
+
+
 def line_of(text: str, needle: str) -> int:
     """1-based number of the line of ``text`` where ``needle`` is defined (0 if nowhere): the
     first line assigning it as a TOML key (``needle =``, ``"needle" =``) or opening it as a table

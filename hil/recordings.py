@@ -33,7 +33,7 @@ from firmware import e2e
 from plant import sensors as S
 
 from . import codec as C
-from .errors import UserError, close_match
+from .errors import UserError, close_match, utf8_text
 from .numbers import decimal_of, written_exact, written_number
 from .nodes import COLUMNS as SIGNALS_COLUMNS, Frame
 from .schedule import send_every
@@ -1099,14 +1099,8 @@ def bench_rows(path: Path, target_column: str = BENCH_TARGET,
     ``BENCH_MAX_MEDIAN_STEPS`` periods: t_s in seconds, not milliseconds."""
     _refuse_utf16(path)
     try:
-        data = path.read_bytes()
-        content = data.decode("utf-8-sig")  # a UTF-8 byte-order mark is dropped
+        content = utf8_text(path.read_bytes(), path)
         lines = list(csv.reader(io.StringIO(content, newline="")))
-    except UnicodeDecodeError as exc:  # named at its line, as a profile's or scenario's is
-        line_start = data.rfind(b"\n", 0, exc.start) + 1
-        line = data.count(b"\n", 0, exc.start) + 1
-        raise UserError(f"not UTF-8 text: byte 0x{data[exc.start]:02x} at column "
-                        f"{exc.start - line_start + 1}", f"{path}:{line}") from None
     except (OSError, csv.Error) as exc:
         raise UserError(f"cannot read: {exc}", str(path)) from None
     if not lines:

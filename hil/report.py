@@ -11,7 +11,7 @@ from typing import Any, Callable, Optional
 
 from firmware import faults
 
-from .errors import UserError
+from .errors import UserError, utf8_text
 from .mismatch import mismatch_notes
 from .recorder import write_json, write_png
 from .scenario import Scenario, ride_record, scenario_ref
@@ -579,12 +579,7 @@ def read_table(signals_csv: Path, cut: Optional[list[str]] = None
     value: rows of cell strings held the whole file as some 60 Python objects a row (a 600 s
     ride's plot took 200 MB; ``tests/benchmarks/bench_memory.py``)."""
     data = signals_csv.read_bytes()
-    try:
-        text = data.decode("utf-8-sig")
-    except UnicodeDecodeError as exc:
-        line = data.count(b"\n", 0, exc.start) + 1
-        raise UserError(f"cannot read: not UTF-8 text (byte 0x{data[exc.start]:02x})",
-                        f"{signals_csv}:{line}") from None
+    text = utf8_text(data, signals_csv)
     del data
     reader = csv.reader(io.StringIO(text, newline=""))
     try:

@@ -23,7 +23,7 @@ from plant.config import (BATTERY_FIELDS, REPRODUCE_ONLY, SCOOTER_UNUSED, SCOOTE
                           STUDY_UNUSED_FIELDS)
 from plant.rider import Phase
 
-from .errors import UserError, close_match, line_of
+from .errors import UserError, close_match, line_of, utf8_text
 from .numbers import written_number
 from .params import (Tree, default_tree, iter_params, leaves, parse_assignment, set_param,
                      validate)
@@ -105,13 +105,7 @@ def _read(kind: str, ref: str, suffix: str) -> tuple[str, str]:
             data = path.read_bytes()
         except OSError as exc:
             raise UserError(f"cannot read: {exc.strerror or exc}", str(path)) from None
-        try:
-            return data.decode("utf-8-sig"), str(path)  # a byte-order mark is dropped
-        except UnicodeDecodeError as exc:
-            line_start = data.rfind(b"\n", 0, exc.start) + 1
-            line = data.count(b"\n", 0, exc.start) + 1
-            raise UserError(f"not UTF-8 text: byte 0x{data[exc.start]:02x} at column "
-                            f"{exc.start - line_start + 1}", f"{path}:{line}") from None
+        return utf8_text(data, path), str(path)
     if path.exists():
         raise UserError(f"{kind[:-1]} {ref}: a folder, not a file ({_WHAT[kind]})")
     raise NoSuchFile(kind, ref)

@@ -150,7 +150,7 @@ def test_a_signals_file_that_is_not_text_is_one_line(rides, tmp_path, here):
     (bad / "signals.csv").write_bytes(b"t_s,speed_mps\n\xff\xfe\x00\n")
     done = here("compare", str(rides / "a"), str(bad), "--out", str(tmp_path / "cmp"))
     assert done.returncode == 2 and done.stderr.count("\n") == 1
-    assert f"{bad / 'signals.csv'}:2: cannot read: not UTF-8 text (byte 0xff)" in done.stderr
+    assert f"{bad / 'signals.csv'}:2: not UTF-8 text: byte 0xff at column 1" in done.stderr
     assert not (tmp_path / "cmp").exists()
 
 
