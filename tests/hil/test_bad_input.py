@@ -516,6 +516,18 @@ def test_a_grade_steeper_than_45_degrees_is_refused_at_its_line(tmp_path, text, 
     assert load_scenario(str(tmp_path / "ok.toml")).phases[0].grade_pct == 100.0
 
 
+@pytest.mark.parametrize("speed", ["100.5", "1e308"])
+def test_a_profile_faster_than_any_road_vehicle_is_refused_at_its_line(tmp_path, speed):
+    """1e308 m/s rode, its note saying the profile peaks at inf km/h (and 'scaled by 0.000'
+    with cycle_fit = "scale"); 100 m/s itself is a speed a profile may give."""
+    (tmp_path / "p.csv").write_text(f"t_s,speed_mps\n0,0\n10,{speed}\n20,0\n")
+    msg = scenario_error(tmp_path, 'name = "s"\nprofile = "p.csv"\n')
+    assert msg.startswith(f"{tmp_path / 'p.csv'}:3: field speed_mps: {speed} m/s is faster "
+                          "than 100 m/s (360 km/h)"), msg
+    (tmp_path / "p.csv").write_text("t_s,speed_mps\n0,0\n10,100\n20,0\n")
+    assert max(load_profile(str(tmp_path / "p.csv")).speed_mps) == 100.0
+
+
 def test_a_negative_seed_is_refused_in_a_file_and_on_the_command_line(tmp_path, capsys):
     """Python's random takes -4 as 4: seed -4 rode seed 4's sensor noise, so a sweep over
     seeds -5..5 rode most of them twice."""
