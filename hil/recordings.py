@@ -87,6 +87,9 @@ BENCH_RANGES = {
     "throttle": (0.0, 1.0, False), "brake": (0.0, 1.0, False),
     "supercap_switch": (0.0, 1.0, True),
     **{c: (-limit, limit, False) for c, limit in BENCH_PHYSICAL_LIMIT.items()},
+    # a speed target is a speed to reach, never negative (SPEED_TARGET's 0 up: the codec
+    # clamped a -5 to 0 without a word)
+    **{c: (0.0, BENCH_PHYSICAL_LIMIT[c], False) for c in ("speed_target_mps", "target_speed_mps")},
 }
 
 

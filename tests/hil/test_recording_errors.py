@@ -288,6 +288,8 @@ def test_a_whole_asc_and_blf_replay_and_a_truncated_one_as_far_as_it_is_whole(tm
     ("t_s,bus_current_a,battery_voltage_v,supercap_voltage_v,supercap_current_a,speed_mps,"
      "throttle,brake\n0,0,40,40,0,1e9,0,0\n",
      "bench.csv:2: field speed_mps: '1e9' is not a number within -100..100"),
+    (f"{COUNTS_HEADER},speed_target_mps\n0,{ROW},3\n0.1,{ROW},-5\n",
+     "bench.csv:3: field speed_target_mps: '-5' is not a number within 0..100"),
     # Common exports that are no bench CSV as they are: each refused saying what it saw.
     (f"{COUNTS_HEADER}\n0,{ROW}\n".replace(",", ";"), "bench.csv:1: no t_s column in the "
      "header: the header is split by ';', not ',' (a bench CSV is comma-separated"),
