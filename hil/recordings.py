@@ -225,8 +225,8 @@ def read_log_frames(path: Path, special: bool = False,
             if before is not None and stamp < before:
                 # Per id: frames of different senders may interleave a few ms out of order in
                 # a real-time capture (each stamped by its sender), one sender's never.
-                raise UserError(f"field timestamp: {stamp - first:.6f} s goes backwards from "
-                                f"{at}'s {before - first:.6f} s, the previous frame "
+                raise UserError(f"field timestamp: {_seconds(stamp - first)} s goes backwards "
+                                f"from {at}'s {_seconds(before - first)} s, the previous frame "
                                 f"{msg.arbitration_id:03X} (times from the log's first frame)",
                                 where())
             last_stamp[key] = (stamp, f"line {lines.number}" if lines is not None
@@ -343,6 +343,12 @@ def log_channel(msg: can.Message, path: Path) -> str:
     if isinstance(msg.channel, int) and path.suffix.lower() in (".asc", ".blf"):
         return str(msg.channel + 1)
     return "none" if msg.channel is None else str(msg.channel)
+
+
+def _seconds(t_s: float) -> str:
+    """A log time for an error: to the microsecond, or in powers of ten past 1e9 s (a frame
+    stamped 1e300 printed 300 digits)."""
+    return f"{t_s:.6f}" if abs(t_s) < 1e9 else f"{t_s:.6g}"
 
 
 #: A candump -L line: (seconds) interface id#data, python-can's R/T after it (a space right

@@ -74,6 +74,10 @@ ADC_LINE = 2 * 50  # line of the 50th SENSOR_ADC in candump_lines()
     (lambda lines: lines[:ADC_LINE - 1] + ["(0.598200) can0 110#5F004133564F1434 R"]
      + lines[ADC_LINE:], f"bus.log:{ADC_LINE + 2}: field timestamp: 0.100200 s goes backwards "
                          f"from line {ADC_LINE}'s 0.598200 s, the previous frame 110"),
+    # ... stamped 1e300: its time in powers of ten (it printed 300 digits)
+    (lambda lines: lines[:ADC_LINE - 1] + ["(1e300) can0 110#5F004133564F1434 R"]
+     + lines[ADC_LINE:], f"bus.log:{ADC_LINE + 2}: field timestamp: 0.100200 s goes backwards "
+                         f"from line {ADC_LINE}'s 1e+300 s, the previous frame 110"),
     (lambda lines: lines[:ADC_LINE - 1] + ["(nan) can0 110#5F004133564F1434 R"]
      + lines[ADC_LINE:], f"bus.log:{ADC_LINE}: field timestamp: 'nan' is not a finite number"),
     (lambda lines: lines[:ADC_LINE - 1] + ["(0.099000) can0 110#5F004133564F143 R"]
