@@ -113,27 +113,35 @@ class SingleWheelCar:
         motor_wheel_nm = max(-self.motor_max_wheel_nm, min(self.motor_max_wheel_nm, wheel_demand_nm))
         if friction_demand_nm < 0.0:
             friction_demand_nm = max(0.0, -wheel_demand_nm - self.motor_max_wheel_nm)
-        w_m = gear * (self.w + 0.5 * (self.w - self.w_prev))
         machine, battery = self.machine, self.battery
         want_a = motor_wheel_nm / (gear * self.k_nm_per_a)
         braking = want_a < 0.0
-        if braking and w_m <= 0.0:
-            want_a = 0.0  # nothing turns the machine forwards: it cannot generate
-        volts = self._within_ratio_v(machine.voltage_for_current(want_a, w_m), w_m)
-        held_v = (self._generating_voltage_v(volts, w_m) if braking
-                  else self._within_headroom_v(volts, w_m))
-        if held_v is not None:
-            held_v = self._within_charge_left_v(held_v, w_m)
-        e0 = machine.magnetic_energy_j()
-        mot = machine.open_step() if held_v is None else machine.step(held_v, w_m)
-        motor_nm = mot.torque_nm * gear
-        if braking:  # the friction brake takes what the machine did not brake
-            friction_demand_nm += max(0.0, motor_nm - motor_wheel_nm)
-        capacity = self.brake.step(friction_demand_nm / self.brake_full_nm)
         g = vc.gravity_mps2
         climb_n = longitudinal.grade_n(m, g, grade_pct)
         roll_n = longitudinal.rolling_n(m, vc.rolling_resistance, g, grade_pct)
-        st = self._mechanics(motor_nm, capacity, climb_n, roll_n, vc.allow_rollback, h)
+        # The back-EMF at the step's mean machine speed: predicted from the last step's
+        # acceleration, then the step is ridden again at the mean speed that prediction gave
+        # (predictor-corrector), so the electrical and mechanical sides exchange the same energy
+        # even where the torque reverses from one step to the next.
+        w_m = gear * (self.w + 0.5 * (self.w - self.w_prev))
+        start_a, start_pa = machine.current_a, self.brake.pressure_pa
+        for corrector in (False, True):
+            machine.current_a, self.brake.pressure_pa = start_a, start_pa
+            want = 0.0 if braking and w_m <= 0.0 else want_a  # nothing turns it forwards: no generating
+            volts = self._within_ratio_v(machine.voltage_for_current(want, w_m), w_m)
+            held_v = (self._generating_voltage_v(volts, w_m) if braking
+                      else self._within_headroom_v(volts, w_m))
+            if held_v is not None:
+                held_v = self._within_charge_left_v(held_v, w_m)
+            e0 = machine.magnetic_energy_j()
+            mot = machine.open_step() if held_v is None else machine.step(held_v, w_m)
+            motor_nm = mot.torque_nm * gear
+            brake_nm = friction_demand_nm
+            if braking:  # the friction brake takes what the machine did not brake
+                brake_nm += max(0.0, motor_nm - motor_wheel_nm)
+            capacity = self.brake.step(brake_nm / self.brake_full_nm)
+            st = self._mechanics(motor_nm, capacity, climb_n, roll_n, vc.allow_rollback, h)
+            w_m = gear * st.angle_rad / h
         self.w_prev = self.w
         self.w, self.v = st.wheel_speed_radps, st.speed_mps
         if self.v == 0.0 and abs(self.w) * self.wheel.radius_m < STANDSTILL_MPS and \

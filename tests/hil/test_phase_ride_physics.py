@@ -194,3 +194,15 @@ def test_documented_signs_hold_exactly(tmp_path, vehicle, rollback):
     assert min(r["friction_force_n"] for r in rows) >= 0.0
     assert max(r["soc_pct"] for r in rows) <= 100.0
     assert max(r["friction_force_n"] for r in rows) > 0.0
+
+
+def test_balance_closes_with_the_levers_swapped_every_step(tmp_path):
+    # full throttle and full brake in turn, one 5 ms step each, from 10 m/s: the machine's
+    # back-EMF taken at a speed extrapolated from the step before ran the wrong way at every
+    # reversal, and the electrical and mechanical sides parted by 1.25 % of the energy moved
+    phases = "".join(f"[[phase]]\nduration_s = 0.005\nthrottle = {i % 2}\nbrake = {1 - i % 2}\n"
+                     for i in range(40))
+    text = ('name = "pump"\nvehicle = "ev-speed-pi"\n' + phases
+            + '[set]\n"plant.vehicle.initial_speed_mps" = 10.0\n')
+    summary, rows, _ = _ride(tmp_path, text)  # asserts the house bound, 0.1 %
+    assert rows[-1]["t_s"] == pytest.approx(0.2)
