@@ -935,14 +935,12 @@ def cmd_node(args: argparse.Namespace) -> int:
 
 def cmd_replay(args: argparse.Namespace) -> int:
     from .recordings import LOG_SUFFIXES, check_recording_path
-    from .replay import (BusFirmware, format_summary, recorded_scenario, recorded_vehicle,
-                         replay, target_column)
-    from .scenario import load_scenario, refuse_under_one_step, require_can_path
+    from .replay import (BusFirmware, check_duration, format_summary, recorded_scenario,
+                         recorded_vehicle, replay, target_column)
+    from .scenario import load_scenario, require_can_path
 
     recording: Path = args.recording
     check_recording_path(recording, bench_csv=True)
-    if args.duration is not None and not (math.isfinite(args.duration) and args.duration > 0):
-        raise UserError("--duration must be a positive number of seconds")
     if args.log_channel is not None and recording.suffix.lower() not in LOG_SUFFIXES:
         raise UserError("--log-channel picks a bus log's channel: a bench CSV has none")
     if args.interface is None and (args.external_firmware or args.mode != "lockstep"
@@ -960,9 +958,7 @@ def cmd_replay(args: argparse.Namespace) -> int:
         raise UserError(f"{exc} (the scenario {beside} names; give another with --scenario)",
                         field=exc.field) from None
     require_can_path(scenario, vehicle_option=args.vehicle)
-    if args.duration is not None:  # the firmware's period: a replay steps it alone
-        refuse_under_one_step(args.duration, scenario.tree.firmware.control_period_s,
-                              "the firmware's control_period_s", "replay")
+    check_duration(args.duration, scenario)
     column = target_column(recording, scenario)
     channel = ""
     if args.interface is not None:

@@ -976,7 +976,7 @@ def replay(tmp_path_factory: pytest.TempPathFactory) -> Callable[..., ReplayResu
     m365-urban; ``vehicle`` (a built-in's name or a vehicle TOML path) rides another. The result has ``.summary`` (``commands_compared``,
     ``commands_differing``, ...), ``.rows`` (replay.csv columns), ``.status``, ``.out_dir``
     (replay.png in it with ``plot=True``)."""
-    from hil.replay import recorded_scenario, recorded_vehicle, target_column
+    from hil.replay import check_duration, recorded_scenario, recorded_vehicle, target_column
     from hil.replay import replay as run_replay
     from hil.scenario import load_scenario, require_can_path
 
@@ -992,6 +992,8 @@ def replay(tmp_path_factory: pytest.TempPathFactory) -> Callable[..., ReplayResu
                 vehicle = recorded_vehicle(beside)
             loaded = load_scenario(ref, items, vehicle=vehicle)
         require_can_path(loaded)
+        with _spelt(_as_written((), duration_s)):  # as `regen-hil replay --duration` checks it
+            check_duration(duration_s, loaded)
         target = target_column(recording, loaded)
         out = tmp_path_factory.mktemp("replay")
         summary = run_replay(recording, loaded, out, duration_s=duration_s, target_column=target,

@@ -45,7 +45,8 @@ from .recordings import (BENCH_TARGET, LOG_SUFFIXES, Hole, Holes, Recorded, Reco
 from .mismatch import mismatch_notes
 from .params import parse_assignment
 from .schedule import send_every
-from .scenario import DEFAULT_SCENARIO, Scenario, ride_record, scenario_ref
+from .scenario import (DEFAULT_SCENARIO, Scenario, refuse_under_one_step, ride_record,
+                       scenario_ref)
 
 COLUMNS = ["t_s", "motor_current_cmd_a", "recorded_motor_current_cmd_a", "supercap_switch",
            "recorded_supercap_switch", "supercap_current_cmd_a", "recorded_supercap_current_cmd_a",
@@ -471,6 +472,20 @@ def recorded_plant(recording: Path, scenario: Scenario, is_log: bool) -> Any:
         return load_scenario(ref, overrides, vehicle=recorded_vehicle(beside)).tree.plant
     except (UserError, ValueError, OSError):
         return None
+
+
+def check_duration(duration_s: Optional[float], scenario: Scenario) -> None:
+    """A replay's ``--duration`` (None: the whole recording): a positive number of seconds,
+    at least one of the firmware's periods (a replay steps it alone); else it replayed one
+    command and said "completed"."""
+    if duration_s is None:
+        return
+    if isinstance(duration_s, bool) or not isinstance(duration_s, (int, float)) \
+            or not (math.isfinite(duration_s) and duration_s > 0):
+        raise UserError(f"--duration {duration_s!r}: duration must be a positive number of "
+                        "seconds")
+    refuse_under_one_step(duration_s, scenario.tree.firmware.control_period_s,
+                          "the firmware's control_period_s", "replay")
 
 
 def target_column(recording: Path, scenario: Scenario) -> str:

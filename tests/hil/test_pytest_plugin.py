@@ -514,6 +514,25 @@ def test_replay_names_its_arguments_as_the_test_wrote_them(replay, tmp_path):
         replay(tmp_path / "bench.csv", vehicle="nosuch")
 
 
+@pytest.mark.parametrize("duration_s, said", [
+    (0, "duration_s=0: duration must be a positive number of seconds"),
+    (-1, "duration_s=-1: duration must be a positive number of seconds"),
+    (math.nan, "duration_s=nan: duration must be a positive number of seconds"),
+    ("1", "duration_s='1': duration must be a positive number of seconds"),
+    (0.001, "duration_s=0.001: shorter than one step of this replay (0.002 s, "),
+])
+def test_a_replay_duration_is_refused_as_the_command_line_refuses_it(replay, tmp_path,
+                                                                      duration_s, said):
+    """It went to the replay unchecked: 0, -1 and 0.001 replayed one command and said
+    "completed", nan and '1' raised a ValueError and a TypeError from inside hil/replay.py."""
+    from hil.errors import UserError
+
+    (tmp_path / "bench.csv").write_text(BENCH_ROWS)
+    with pytest.raises(UserError) as refused:
+        replay(tmp_path / "bench.csv", duration_s=duration_s)
+    assert str(refused.value).startswith(said), str(refused.value)
+
+
 def test_a_study_preset_rides_its_study_plant_in_sil_and_is_refused_on_the_bus(sil, hil_run,
                                                                             replay, tmp_path):
     from hil.errors import UserError

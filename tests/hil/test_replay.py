@@ -524,7 +524,7 @@ def test_malformed_frames_in_a_log_go_to_the_firmware_but_trigger_and_answer_not
 
 
 @pytest.mark.parametrize("args, fragment", [
-    (["--duration", "nan"], "--duration must be a positive number"),
+    (["--duration", "nan"], "--duration nan: duration must be a positive number"),
     # It replayed one step and exited 0, where sil refuses it.
     (["--duration", "0.001"], "--duration 0.001: shorter than one step of this replay (0.002 s, "
                               "the firmware's control_period_s)"),
