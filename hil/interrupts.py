@@ -184,11 +184,19 @@ def deferred() -> Iterator[None]:
         for sig, old in previous.items():
             signal.signal(sig, old)
         if came:  # the first, as it would have been taken
-            old = previous[came[0]]
-            if callable(old):
-                old(came[0], None)
-            elif old == signal.SIG_DFL:
-                os.kill(os.getpid(), came[0])
+            take_as_before(came[0])
+
+
+def take_as_before(signum: int) -> None:
+    """A stop signal that came while something else took it, taken now as this process's
+    handler for it takes it: Python's Ctrl-C handler raises KeyboardInterrupt, a signal left
+    to its default action ends the process, an ignored one does nothing."""
+    __tracebackhide__ = True  # pytest: the KeyboardInterrupt is shown at its caller's line
+    handler = signal.getsignal(signum)
+    if callable(handler):
+        handler(signum, None)
+    elif handler == signal.SIG_DFL:
+        os.kill(os.getpid(), signum)
 
 
 @contextlib.contextmanager

@@ -662,6 +662,24 @@ def read_signals(path: Path) -> dict[str, Any]:
     return {name: table[:, i] for i, name in enumerate(header)}
 
 
+def _interrupted(summary: dict[str, Any], taken_before: int) -> None:
+    """A ride that a stop signal to this process ended (Ctrl-C, SIGTERM, SIGHUP: status
+    "interrupted", its files closed and its nodes stopped) stops the test run as the signal
+    does outside a ride (Ctrl-C: pytest's KeyboardInterrupt), not hand the test a result it
+    goes on with. ``taken_before``: ``len(hil.interrupts.taken)`` before the ride (a signal
+    Python's own handler raised for is not noted there: Ctrl-C)."""
+    __tracebackhide__ = True
+    import signal
+
+    from hil.interrupts import take_as_before, taken
+
+    if summary.get("status") != "interrupted":
+        return
+    came = taken[taken_before:]
+    take_as_before(came[0] if came else signal.SIGINT)
+    raise KeyboardInterrupt  # a signal this process ignores, which the ride took all the same
+
+
 def _read_table(path: Path, summary: dict[str, Any]) -> dict[str, Any]:
     """A run's or replay's table as columns; a run that failed before writing it says how."""
     if not path.is_file():
@@ -898,6 +916,7 @@ def sil(tmp_path_factory: pytest.TempPathFactory) -> RunFn:
     ``.summary`` (summary.json), ``.signals`` (signals.csv columns), ``.status``, ``.out_dir``.
     The vehicle is the scenario's (not ``regen_vehicle``'s)."""
     from hil import harness
+    from hil.interrupts import taken
 
     def run(scenario: Ref = "m365-urban", duration_s: Optional[float] = 10.0,
             overrides: Overrides = (), seed: Optional[int] = None,
@@ -905,7 +924,9 @@ def sil(tmp_path_factory: pytest.TempPathFactory) -> RunFn:
         loaded, _ = _scenario(scenario, duration_s, overrides, seed)
         plan = harness.plan_sil(loaded, record_hz, option=RECORD_HZ, plot=plot)
         out = tmp_path_factory.mktemp("sil")
+        before = len(taken)
         summary = harness.ride_sil(loaded, plan, out)
+        _interrupted(summary, before)
         return RunResult(summary, _read_table(out / "signals.csv", summary), out)
 
     return _named(run, "sil")
@@ -945,6 +966,7 @@ def hil_run(tmp_path_factory: pytest.TempPathFactory) -> RunFn:
     this machine has no working multicast (fails it with ``REGEN_HIL_REQUIRE_BUS=1``)."""
     from hil import harness
     from hil.errors import UserError
+    from hil.interrupts import taken
     from hil.recorder import record_rate_hz
     from hil.scenario import require_can_path
 
@@ -959,8 +981,10 @@ def hil_run(tmp_path_factory: pytest.TempPathFactory) -> RunFn:
         hz = record_rate_hz(record_hz, loaded.tree.firmware.control_period_s, RECORD_HZ)
         channel = udp_multicast_channel()
         out = tmp_path_factory.mktemp("hil")
+        before = len(taken)
         summary = harness.run_hil(loaded, ref, "udp_multicast", channel, mode, out, hz,
                                   plot=plot)
+        _interrupted(summary, before)
         return RunResult(summary, _read_table(out / "signals.csv", summary), out)
 
     return _named(run, "hil_run")
@@ -976,6 +1000,7 @@ def replay(tmp_path_factory: pytest.TempPathFactory) -> Callable[..., ReplayResu
     m365-urban; ``vehicle`` (a built-in's name or a vehicle TOML path) rides another. The result has ``.summary`` (``commands_compared``,
     ``commands_differing``, ...), ``.rows`` (replay.csv columns), ``.status``, ``.out_dir``
     (replay.png in it with ``plot=True``)."""
+    from hil.interrupts import taken
     from hil.replay import check_duration, recorded_scenario, recorded_vehicle, target_column
     from hil.replay import replay as run_replay
     from hil.scenario import load_scenario, require_can_path
@@ -996,8 +1021,10 @@ def replay(tmp_path_factory: pytest.TempPathFactory) -> Callable[..., ReplayResu
             check_duration(duration_s, loaded)
         target = target_column(recording, loaded)
         out = tmp_path_factory.mktemp("replay")
+        before = len(taken)
         summary = run_replay(recording, loaded, out, duration_s=duration_s, target_column=target,
                              plot=plot)
+        _interrupted(summary, before)
         return ReplayResult(summary, _read_table(out / "replay.csv", summary), out)
 
     return _named(run, "replay")

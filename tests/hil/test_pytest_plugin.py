@@ -943,6 +943,32 @@ def test_a_module_fixture_may_ride_once_for_all_its_tests(pytester):
     pytester.runpytest("-p", "no:cacheprovider").assert_outcomes(passed=2)
 
 
+@pytest.mark.parametrize("fixture", ["sil", "hil_run"])
+def test_ctrl_c_during_a_ride_stops_the_test_run(pytester, request, fixture):
+    """Ctrl-C mid-ride stopped the ride (its files closed, its nodes stopped), and then the
+    fixture gave the test the interrupted ride as a result: the test went on, the next ones
+    ran, and the run passed with exit status 0."""
+    if fixture == "hil_run":
+        request.getfixturevalue("udp_multicast_channel")  # skipped where there is no bus
+    pytester.makepyfile(f"""
+        import os
+        import signal
+        import threading
+
+        def test_ride({fixture}):
+            signal.signal(signal.SIGINT, signal.default_int_handler)  # as in a terminal
+            threading.Timer(1.5, os.kill, (os.getpid(), signal.SIGINT)).start()
+            {fixture}("m365-urban", duration_s=None)
+
+        def test_after():
+            pass
+    """)
+    result = pytester.runpytest_subprocess("-p", "no:cacheprovider", "-v")
+    assert result.ret == pytest.ExitCode.INTERRUPTED, result.stdout.str()
+    result.stdout.fnmatch_lines(["*KeyboardInterrupt*"])
+    assert "test_after" not in result.stdout.str()
+
+
 def test_pytest_fixtures_shows_each_fixture_with_how_to_call_it_and_what_it_gives(pytester):
     result = pytester.runpytest("--fixtures", "-p", "no:cacheprovider")
     text = result.stdout.str()
