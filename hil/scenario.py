@@ -1189,6 +1189,8 @@ def load_scenario(ref: str, overrides: tuple[str, ...] = (), duration_s: Optiona
         raise UserError(f"field seed must be 0 or more, got {scenario_seed} "
                         f"({_negative_seed(scenario_seed)})",
                         f"{where}:{line_of(text, 'seed')}")
+    if seed is not None and (isinstance(seed, bool) or not isinstance(seed, int)):
+        raise UserError(f"--seed {seed}: must be a whole number, 0 or more")  # a fixture's seed=
     if seed is not None and seed < 0:
         raise UserError(f"--seed {seed}: must be 0 or more ({_negative_seed(seed)})")
     target_speed = data.get("target_speed", False)

@@ -484,6 +484,10 @@ def test_bad_arguments_are_refused_before_riding(sil, hil_run, replay):
                           "1e+12 plant steps, more than the 1e+08 any real ride needs (an "
                           "1800 s cycle at 1 ms is 1.8e+06): give a shorter duration_s"),
     ({"seed": -1}, "seed=-1: must be 0 or more"),
+    # sil rode seed 1.5 (summary.json's seed, which --seed cannot take); hil_run's nodes failed
+    # on it; seed='1' was a TypeError from inside hil/scenario.py
+    ({"seed": 1.5}, "seed=1.5: must be a whole number, 0 or more"),
+    ({"seed": "1"}, "seed='1': must be a whole number, 0 or more"),
     ({"overrides": {"firmware.kers_level": 3}},
      "overrides['firmware.kers_level']=3: firmware.kers_level: '3' is not one of"),
     ({"overrides": ["firmware.kers_level=strong", "firmware.kers_level=3"]},
