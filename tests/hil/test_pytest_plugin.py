@@ -484,6 +484,10 @@ def test_bad_arguments_are_refused_before_riding(sil, hil_run, replay):
                           "1e+12 plant steps, more than the 1e+08 any real ride needs (an "
                           "1800 s cycle at 1 ms is 1.8e+06): give a shorter duration_s"),
     ({"seed": -1}, "seed=-1: must be 0 or more"),
+    # sil rode seed 1.5 (summary.json's seed, which --seed cannot take); hil_run's nodes failed
+    # on it; seed='1' was a TypeError from inside hil/scenario.py
+    ({"seed": 1.5}, "seed=1.5: must be a whole number, 0 or more"),
+    ({"seed": "1"}, "seed='1': must be a whole number, 0 or more"),
     ({"overrides": {"firmware.kers_level": 3}},
      "overrides['firmware.kers_level']=3: firmware.kers_level: '3' is not one of"),
     ({"overrides": ["firmware.kers_level=strong", "firmware.kers_level=3"]},
@@ -512,6 +516,25 @@ def test_replay_names_its_arguments_as_the_test_wrote_them(replay, tmp_path):
         replay(tmp_path / "bench.csv", overrides={"plant.battery.capacity_ah": 3})
     with pytest.raises(UserError, match=r"^vehicle='nosuch': unknown vehicle 'nosuch'"):
         replay(tmp_path / "bench.csv", vehicle="nosuch")
+
+
+@pytest.mark.parametrize("duration_s, said", [
+    (0, "duration_s=0: duration must be a positive number of seconds"),
+    (-1, "duration_s=-1: duration must be a positive number of seconds"),
+    (math.nan, "duration_s=nan: duration must be a positive number of seconds"),
+    ("1", "duration_s='1': duration must be a positive number of seconds"),
+    (0.001, "duration_s=0.001: shorter than one step of this replay (0.002 s, "),
+])
+def test_a_replay_duration_is_refused_as_the_command_line_refuses_it(replay, tmp_path,
+                                                                      duration_s, said):
+    """It went to the replay unchecked: 0, -1 and 0.001 replayed one command and said
+    "completed", nan and '1' raised a ValueError and a TypeError from inside hil/replay.py."""
+    from hil.errors import UserError
+
+    (tmp_path / "bench.csv").write_text(BENCH_ROWS)
+    with pytest.raises(UserError) as refused:
+        replay(tmp_path / "bench.csv", duration_s=duration_s)
+    assert str(refused.value).startswith(said), str(refused.value)
 
 
 def test_a_study_preset_rides_its_study_plant_in_sil_and_is_refused_on_the_bus(sil, hil_run,
@@ -922,6 +945,32 @@ def test_a_module_fixture_may_ride_once_for_all_its_tests(pytester):
             assert ride.summary["duration_s"] == pytest.approx(0.5)
     """)
     pytester.runpytest("-p", "no:cacheprovider").assert_outcomes(passed=2)
+
+
+@pytest.mark.parametrize("fixture", ["sil", "hil_run"])
+def test_ctrl_c_during_a_ride_stops_the_test_run(pytester, request, fixture):
+    """Ctrl-C mid-ride stopped the ride (its files closed, its nodes stopped), and then the
+    fixture gave the test the interrupted ride as a result: the test went on, the next ones
+    ran, and the run passed with exit status 0."""
+    if fixture == "hil_run":
+        request.getfixturevalue("udp_multicast_channel")  # skipped where there is no bus
+    pytester.makepyfile(f"""
+        import os
+        import signal
+        import threading
+
+        def test_ride({fixture}):
+            signal.signal(signal.SIGINT, signal.default_int_handler)  # as in a terminal
+            threading.Timer(1.5, os.kill, (os.getpid(), signal.SIGINT)).start()
+            {fixture}("m365-urban", duration_s=None)
+
+        def test_after():
+            pass
+    """)
+    result = pytester.runpytest_subprocess("-p", "no:cacheprovider", "-v")
+    assert result.ret == pytest.ExitCode.INTERRUPTED, result.stdout.str()
+    result.stdout.fnmatch_lines(["*KeyboardInterrupt*"])
+    assert "test_after" not in result.stdout.str()
 
 
 def test_pytest_fixtures_shows_each_fixture_with_how_to_call_it_and_what_it_gives(pytester):
