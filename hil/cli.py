@@ -699,6 +699,9 @@ def _node_refusals(args: argparse.Namespace) -> None:
                     raise UserError(f"--report {args.report}: cannot make its folder "
                                     f"({parent} is a file)")
                 break
+        # as --out is checked: the report is written as the ride ends, so a folder that
+        # cannot take it (read-only) lost a whole ride's counters after it
+        check_can_create(args.report.parent, said=f"--report {args.report}")
 
 
 #: How long a node started with --wait-start waits for HIL_CTRL START.

@@ -323,12 +323,13 @@ def _claim(folder: Path, made: list[Path]) -> Optional[str]:
     return None
 
 
-def check_can_create(path: Path, default: bool = False) -> None:
+def check_can_create(path: Path, default: bool = False, said: Optional[str] = None) -> None:
     """A one-line error, before anything runs, where ``path`` cannot be made a folder: its
     nearest existing ancestor is a file or cannot be written. ``default``: ``path`` is the
-    default output folder (no --out was given), said so, with what to do."""
+    default output folder (no --out was given), said so, with what to do; ``said``: what the
+    error names instead of ``--out PATH`` (a node's ``--report FILE``, in folder ``path``)."""
     said, fix = ((f"the default output folder {path}", " (give --out)") if default else
-                 (f"--out {path}", ""))
+                 (said or f"--out {path}", ""))
     here = path.absolute()
     while not here.exists() and here != here.parent:
         here = here.parent

@@ -254,6 +254,24 @@ def test_a_node_refuses_to_write_over_a_previous_ride(tmp_path, capsys, args, fr
     assert sorted(p.name for p in tmp_path.iterdir()) == ["ride"]
 
 
+@pytest.mark.parametrize("role", ["firmware", "plant"])
+def test_a_node_refuses_a_report_it_could_not_write_before_riding(tmp_path, capsys,
+                                                                   monkeypatch, role):
+    """A --report in a read-only folder was found only as the ride ended: the node rode (a
+    firmware waited a minute for a plant), then lost the ride's report with exit 1."""
+    locked = tmp_path / "locked"
+    locked.mkdir()
+    real_access = os.access
+    monkeypatch.setattr(os, "access", lambda path, mode: (  # (root may write anywhere)
+        False if os.path.abspath(path) == str(locked) else real_access(path, mode)))
+    report = locked / "report.json"
+    assert main(["node", role, "--report", str(report), "--duration", "1",
+                 "--channel", "ff15::1@1"]) == 2  # port 1: never opened
+    lines = capsys.readouterr().err.strip().splitlines()
+    assert lines == [f"regen-hil: error: --report {report}: {locked} is not writable"]
+    assert list(locked.iterdir()) == []
+
+
 def test_node_help_says_how_each_side_starts_stops_and_times_out(capsys):
     import inspect
 
