@@ -32,6 +32,7 @@ from . import codec as C
 from . import loops
 from .errors import UserError
 from .nodes import FirmwareNode, Frame, LinkStats, firmware_refusal, ride_steps
+from .harness import _failure, _shut_down
 from .interrupts import no_interrupts
 from .node_procs import NodeInterrupted, NodesNotStarted
 from .outdir import clear
@@ -405,11 +406,13 @@ class ReplayNode:
         return int(record.brake_light) if isinstance(record, C.EscCmd) else ""
 
     def close(self) -> None:
-        close = getattr(self._steps, "close", None)
-        if close is not None:
-            close()  # a recording left part-read (--duration, Ctrl-C) closes its reader
-        self.recorder.close()
-        self.log.close()
+        """The recording's reader (left part-read by --duration or Ctrl-C), replay.csv and the
+        bus log closed, each whatever an earlier one raised; the first OSError raised after."""
+        reader = getattr(self._steps, "close", None)
+        problem = _shut_down(*(close for close in (reader, self.recorder.close, self.log.close)
+                               if close is not None))
+        if problem is not None:
+            raise problem
 
 
 def recorded_scenario(recording: Path, scenario: Optional[str], overrides: tuple[str, ...],
@@ -560,9 +563,15 @@ def replay(recording: Path, scenario: Scenario, out_dir: Path,
         status = f"interrupted: {exc}"
     except RuntimeError as exc:  # the link timed out, or the firmware node failed
         status = f"failed: {exc}"
+    except OSError as exc:  # a write that failed (a full disk): what was written is whole
+        if not exc.filename:
+            raise
+        status = _failure(exc)
     finally:
         with no_interrupts():  # a second Ctrl-C must not cut the wrap-up short
-            node.close()
+            problem = _shut_down(node.close)  # as a run's: its files' last flush may fail
+            if problem is not None and not status.startswith("failed"):
+                status = _failure(problem)
             if not_started is not None:  # the folder as given (outdir.clear)
                 clear(out_dir)
                 raise not_started

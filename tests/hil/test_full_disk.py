@@ -224,3 +224,29 @@ def test_a_run_png_that_fails_on_a_bug_says_the_exceptions_type(tmp_path, monkey
     assert main(["sil", "--duration", "1", "--out", str(out), "--no-progress"]) == 0
     summary = json.loads((out / "summary.json").read_text())
     assert summary["notes"][-1] == f"run.png not written: {out / 'run.png'}: ValueError: bad axis"
+
+
+@pytest.mark.parametrize("full_log", [_bus_log_full_after(20_000), unclosable(BusLog)],
+                         ids=["mid-replay", "at-close"])
+def test_a_replay_that_fills_the_disk_says_which_file_in_its_summary(tmp_path, monkeypatch,
+                                                                      capsys, full_log):
+    """A replay's bus.log that filled the disk ended it with an error line alone: a summary.json
+    saying only `failed` where the disk filled mid-replay, none where it filled as the log
+    closed. As a run's, the replay's summary names the file, and what it replayed is kept."""
+    from hil import replay
+
+    ride = tmp_path / "ride"
+    assert main(["sil", "--duration", "2", "--bus-log", "--out", str(ride), "--no-progress",
+                 "--no-plot"]) == 0
+    monkeypatch.setattr(replay, "BusLog", full_log)
+    out = tmp_path / "replay"
+    capsys.readouterr()
+    assert main(["replay", str(ride / "bus.log"), "--out", str(out), "--no-progress",
+                 "--no-plot"]) == 1
+    captured = capsys.readouterr()
+    status = f"failed: {out / 'bus.log'}: No space left on device"
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["status"] == status and summary["steps"] > 0
+    assert captured.out.splitlines()[0].endswith(status)
+    assert "error" not in captured.err and "Traceback" not in captured.err
+    assert len(read_table(out / "replay.csv")[1]("t_s")) == summary["steps"]
