@@ -685,8 +685,7 @@ def _node_refusals(args: argparse.Namespace) -> None:
     if args.role == "plant" and args.out is not None:
         check_can_create(args.out)
         if (args.out / "signals.csv").exists():  # as `run` refuses a folder with a ride in it
-            raise UserError(f"--out {args.out}: {args.out / 'signals.csv'} exists (a previous "
-                            "ride?); choose another --out or remove it")
+            raise _ride_in(args.out)
     if args.report is not None:
         if args.report.is_dir():
             raise UserError(f"--report {args.report}: is a folder; name the JSON file to write")
@@ -702,6 +701,22 @@ def _node_refusals(args: argparse.Namespace) -> None:
         # as --out is checked: the report is written as the ride ends, so a folder that
         # cannot take it (read-only) lost a whole ride's counters after it
         check_can_create(args.report.parent, said=f"--report {args.report}")
+
+
+def _ride_in(out: Path) -> UserError:
+    """A plant node's refusal of an ``--out`` whose signals.csv another ride wrote (or writes)."""
+    return UserError(f"--out {out}: {out / 'signals.csv'} exists (a previous ride, or another "
+                     "plant node writing it?); choose another --out or remove it")
+
+
+def _take_signals_csv(out: Path) -> None:
+    """Create ``out``'s signals.csv exclusively for this plant node: two started together
+    with one --out both passed the look for it in ``_node_refusals``, rode, and wrote one
+    file, each saying it wrote it (one ride lost, or the two mixed)."""
+    try:
+        (out / "signals.csv").open("x").close()
+    except FileExistsError:
+        raise _ride_in(out) from None
 
 
 #: How long a node started with --wait-start waits for HIL_CTRL START.
@@ -822,6 +837,7 @@ def cmd_node(args: argparse.Namespace) -> int:
         out = args.out if args.role == "plant" else None
         if out is not None:
             out.mkdir(parents=True, exist_ok=True)
+            _take_signals_csv(out)
         if args.report is not None:
             args.report.parent.mkdir(parents=True, exist_ok=True)
         plant, firmware, recorder = make_nodes(scenario, codec, out, args.record_hz)
