@@ -73,7 +73,7 @@ def run_sil(scenario: Scenario, out_dir: Path, record_hz: float = 100.0,
         try:
             loops.run_sil(plant, firmware, progress, on_frame=on_frame)
         finally:  # both, whatever raised
-            problem = _shut_down(plant.close_recording,
+            problem = shut_down(plant.close_recording,
                                  *(f.close for f in (log,) if f is not None))
         if problem is not None:
             raise problem
@@ -228,7 +228,7 @@ def _stop_the_ride() -> None:
     _thread.interrupt_main(signal.SIGTERM if handled else signal.SIGINT)
 
 
-def _shut_down(*steps: Callable[[], Any]) -> Optional[Exception]:
+def shut_down(*steps: Callable[[], Any]) -> Optional[Exception]:
     """Run every step whatever an earlier one raised (a log that cannot be closed must not
     leave the buses open); the first OSError (a file that could not be written) or CanError (a
     bus that could not be read) is returned, anything else raised once all have run."""
@@ -246,7 +246,7 @@ def _shut_down(*steps: Callable[[], Any]) -> Optional[Exception]:
     return problem
 
 
-def _failure(exc: Exception) -> str:
+def failure_status(exc: Exception) -> str:
     """A write error as a status names the file: ``failed: FILE: No space left on device``; a
     bus error says it is one: ``failed: the bus: ...``."""
     if not isinstance(exc, OSError):
@@ -329,10 +329,10 @@ def _run_hil(scenario: Scenario, scenario_ref: str, interface: str, channel: str
         reports = _read_reports(out_dir)
     finally:
         with no_interrupts():  # all of it, whatever raised; a recording cut short fails the run
-            problem = _shut_down(recorder.drain_and_stop, log.close, bus.shutdown,
+            problem = shut_down(recorder.drain_and_stop, log.close, bus.shutdown,
                                  ctrl_bus.shutdown)
             if problem is not None and not status.startswith("failed"):
-                status = _failure(problem)
+                status = failure_status(problem)
     if not_started is not None:  # nothing ridden: no partial output, the folder as given
         clear(out_dir)
         raise not_started
@@ -477,7 +477,7 @@ def _run_threads(scenario: Scenario, codec: C.Codec, interface: str, channel: st
     finally:  # (run_hil takes signals as a stop request meanwhile: nothing cuts this short)
         # all of them, whatever raised: a signals.csv that cannot be closed (a full disk) left
         # both buses open ("VirtualBus was not properly shut down")
-        problem = _shut_down(plant.close_recording, plant_bus.shutdown, fw_bus.shutdown)
+        problem = shut_down(plant.close_recording, plant_bus.shutdown, fw_bus.shutdown)
     if problem is not None:
         raise problem
     interrupted = bool(stop) and not plant.done

@@ -31,8 +31,8 @@ from firmware.io import Outputs
 from . import codec as C
 from . import loops
 from .errors import UserError
+from .harness import failure_status, shut_down
 from .nodes import FirmwareNode, Frame, LinkStats, firmware_refusal, ride_steps
-from .harness import _failure, _shut_down
 from .interrupts import no_interrupts
 from .node_procs import NodeInterrupted, NodesNotStarted
 from .outdir import clear
@@ -410,7 +410,7 @@ class ReplayNode:
         """The recording's reader (left part-read by --duration or Ctrl-C), replay.csv and the
         bus log closed, each whatever an earlier one raised; the first OSError raised after."""
         reader = getattr(self._steps, "close", None)
-        problem = _shut_down(*(close for close in (reader, self.recorder.close, self.log.close)
+        problem = shut_down(*(close for close in (reader, self.recorder.close, self.log.close)
                                if close is not None))
         if problem is not None:
             raise problem
@@ -581,12 +581,12 @@ def replay(recording: Path, scenario: Scenario, out_dir: Path,
     except OSError as exc:  # a write that failed (a full disk): what was written is whole
         if not exc.filename:
             raise
-        status = _failure(exc)
+        status = failure_status(exc)
     finally:
         with no_interrupts():  # a second Ctrl-C must not cut the wrap-up short
-            problem = _shut_down(node.close)  # as a run's: its files' last flush may fail
+            problem = shut_down(node.close)  # as a run's: its files' last flush may fail
             if problem is not None and not status.startswith("failed"):
-                status = _failure(problem)
+                status = failure_status(problem)
             if not_started is not None:  # the folder as given (outdir.clear)
                 clear(out_dir)
                 raise not_started
