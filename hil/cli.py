@@ -1014,7 +1014,7 @@ def cmd_replay(args: argparse.Namespace) -> int:
         if bar is not None:
             bar.close()
     print(format_summary(summary, out))
-    if summary["status"] != "completed":
+    if summary["status"] != "completed" or exit_status("completed"):  # or a signal as it plotted
         return exit_status(summary["status"])
     if args.check and not summary["commands_compared"]:
         print("regen-hil: --check: the recording has no commands to compare with",

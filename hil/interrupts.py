@@ -51,9 +51,11 @@ def interrupted_status(signal_name: Optional[str] = None) -> int:
 
 def exit_status(status: str) -> int:
     """A ride's or replay's exit status from its summary's status: 0 completed, 128 + the
-    signal for "interrupted" (``interrupted_status``), else 1 (failed)."""
+    signal for "interrupted" (``interrupted_status``), else 1 (failed). A ride that completed
+    before a stop signal came (as its plot was drawn: ``report.plot_after``) is 128 + that
+    signal too: the status a shell gives an interrupted command, whenever the signal came."""
     if status == "completed":
-        return 0
+        return interrupted_status() if taken else 0
     return interrupted_status() if status == "interrupted" else 1
 
 
@@ -132,6 +134,10 @@ def raise_interrupt(signum: int, frame: Any) -> None:
     raise KeyboardInterrupt
 
 
+#: The stop signals the command takes (``terminate_as_interrupt``), for ``stop_raises``.
+_command_takes: Optional[Sequence[int]] = None
+
+
 @contextlib.contextmanager
 def terminate_as_interrupt() -> Iterator[None]:
     """SIGTERM (a CI runner's timeout, ``kill``) and SIGHUP (the terminal closed) stop a
@@ -144,8 +150,31 @@ def terminate_as_interrupt() -> Iterator[None]:
 
     # Ctrl-C too, where Python's own handler takes it (not where it is ignored: a background
     # job of a script), so the exit status can say which signal it was.
+    global _command_takes
     takes = [sig for sig in STOP_SIGNALS
              if sig != signal.SIGINT or signal.getsignal(sig) is signal.default_int_handler]
+    _command_takes = takes
+    try:
+        with _handled(takes, raise_interrupt):
+            yield
+    finally:
+        _command_takes = None
+
+
+@contextlib.contextmanager
+def stop_raises() -> Iterator[None]:
+    """The stop signals the command takes raise KeyboardInterrupt in the block (noted for the
+    exit status), whatever took them around it (a wrap-up's ``no_interrupts``, a ride's stop
+    request): for work that a signal may cut short and the caller then says so, such as a
+    plot drawn once the recordings are whole. A Ctrl-C the process ignores stays ignored (a
+    background job of a script). The previous handlers come back after."""
+    if not _main_thread() or _early is not None:
+        yield
+        return
+    takes = _command_takes
+    if takes is None:  # not under a command's terminate_as_interrupt (a test's own call)
+        takes = [sig for sig in STOP_SIGNALS
+                 if sig != signal.SIGINT or signal.getsignal(sig) is not signal.SIG_IGN]
     with _handled(takes, raise_interrupt):
         yield
 

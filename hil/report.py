@@ -5,6 +5,7 @@ from __future__ import annotations
 import csv
 import io
 import math
+import signal
 from array import array
 from pathlib import Path
 from typing import Any, Callable, Optional
@@ -219,16 +220,26 @@ def plot_after(summary: dict[str, Any], summary_json: Path, png: Path, draw: Cal
     drawn from the recordings, which are whole, so one that cannot be written (a full disk)
     costs neither them nor the summary, and the ride's status stands. Its error goes into the
     summary (``plot_error``, and ``notes(summary)`` as ``notes``), which is written again; where
-    not even that fits, the one written before stays, and the printout still says it."""
+    not even that fits, the one written before stays, and the printout still says it.
+
+    A stop signal (Ctrl-C, SIGTERM, SIGHUP) while it is drawn ends the drawing, not the
+    command's wrap-up: the plot is not written (``plot_error``: ``interrupted by SIGINT``),
+    the summary is, and the command exits 128 + the signal (``interrupts.exit_status``)."""
+    from .interrupts import no_interrupts, stop_raises, taken
+
     try:
-        draw()
-    except Exception as exc:  # a plot must never cost the recorded data
-        summary["plot_error"] = f"{png}: {plot_failure(exc)}"
-        summary["notes"] = notes(summary)
-        try:
-            write_json(summary_json, summary)
-        except OSError:
-            pass
+        with stop_raises():
+            draw()
+    except (Exception, KeyboardInterrupt) as exc:  # a plot must never cost the recorded data
+        why = (f"interrupted by {signal.Signals(taken[-1]).name if taken else 'SIGINT'}"
+               if isinstance(exc, KeyboardInterrupt) else plot_failure(exc))
+        with no_interrupts():
+            summary["plot_error"] = f"{png}: {why}"
+            summary["notes"] = notes(summary)
+            try:
+                write_json(summary_json, summary)
+            except OSError:
+                pass
 
 
 def frame_rates(period_s: float) -> dict[str, Any]:

@@ -435,8 +435,13 @@ def sweep(scenario: str, varies: Sequence[Vary], out_dir: Path, base: tuple[str,
         ordered = [rows[i] for i in sorted(rows)]
         done = summary(status, error, ordered)
         write_json(out_dir / "summary.json", done)
-        if ordered and plot:
-            write_plot(varies, ordered, out_dir / "sweep.png", f"sweep of {done['scenario']}")
+        if ordered and plot:  # a plot a stop signal cut short is said so, as a ride's
+            from .report import plot_after
+
+            plot_after(done, out_dir / "summary.json", out_dir / "sweep.png",
+                       lambda: write_plot(varies, ordered, out_dir / "sweep.png",
+                                          f"sweep of {done['scenario']}"),
+                       lambda s: [*notes, f"sweep.png not written: {s['plot_error']}"])
     return done
 
 
@@ -908,13 +913,16 @@ def format_table(summary: dict[str, Any], out_dir: Path, plot: bool = True) -> s
             f"{'-':>{w}}" if r[k] is None else f"{r[k]:>{w}d}" if isinstance(r[k], int)
             else f"{r[k]:>{w}.4g}" for k, w in cols))
     lines += [f"note: {note}" for note in summary.get("mismatch_notes") or ()]
+    plotted = summary["rows"] and plot and not summary.get("plot_error")
+    if summary.get("plot_error"):
+        lines.append(f"note: sweep.png not written: {summary['plot_error']}")
     if summary.get("error"):
         lines.append(f"error: {summary['error']}")
     status = summary["status"]
     lines.append(f"{summary['finished']} of {summary['cases']} cases finished"
                  f"{'' if status == 'completed' else ' (sweep ' + status + ')'} in "
                  f"{summary['wall_s']:.1f} s on {summary['jobs']} worker(s); wrote {out_dir}/ "
-                 "(sweep.csv, summary.json" + (", sweep.png)" if summary["rows"] and plot else ")")
+                 "(sweep.csv, summary.json" + (", sweep.png)" if plotted else ")")
                  + ("" if status == "completed" else
                     f"; `regen-hil sweep --resume {out_dir}/` finishes it"))
     return "\n".join(lines)

@@ -510,3 +510,63 @@ def test_a_ctrl_c_while_a_sweep_note_creates_tqdms_lock_ends_as_a_ctrl_c(monkeyp
     with pytest.raises(KeyboardInterrupt):
         say_above_bars("the first case took 2 s")
     assert capsys.readouterr().err == "regen-hil: the first case took 2 s\n"
+
+
+def signalled_while_drawing(monkeypatch, target, sig):
+    """``target``'s plot function, replaced by one that a stop signal reaches mid-draw."""
+    def drawing(*args, **kwargs):
+        os.kill(os.getpid(), sig)
+        time.sleep(5)  # the handler runs before this returns
+        raise AssertionError("the stop signal did not stop the drawing")
+
+    monkeypatch.setattr(target, drawing)
+
+
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
+def test_a_stop_signal_while_the_plot_is_drawn_ends_the_plot_and_exits_as_interrupted(
+        tmp_path, monkeypatch, capsys, sig):
+    """`sil` and `run` went on drawing run.png through a Ctrl-C (their wrap-up ignores stop
+    signals) and exited 0; `replay` exited 130 on a traceback-free line without printing its
+    summary, its summary.json saying completed with no word of the plot. Each now stops the
+    drawing, keeps the summary (completed, the plot named not written), prints it, and exits
+    128 + the signal."""
+    from hil.cli import main
+
+    signalled_while_drawing(monkeypatch, "hil.report.write_plot", sig)
+    out = tmp_path / "sil"
+    assert main(["sil", "--duration", "1", "--out", str(out), "--no-progress",
+                 "--bus-log"]) == 128 + sig
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["status"] == "completed"
+    why = f"{out / 'run.png'}: interrupted by {signal.Signals(sig).name}"
+    assert summary["plot_error"] == why and f"run.png not written: {why}" in summary["notes"]
+    assert f"run.png not written: {why}" in capsys.readouterr().out
+    assert not (out / "run.png").exists() and len((out / "signals.csv").read_text().split()) > 100
+
+    signalled_while_drawing(monkeypatch, "hil.replay.write_plot", sig)
+    again = tmp_path / "replay"
+    assert main(["replay", str(out / "bus.log"), "--out", str(again), "--no-progress",
+                 "--check"]) == 128 + sig
+    replayed = json.loads((again / "summary.json").read_text())
+    assert replayed["status"] == "completed" and replayed["commands_differing"] == 0
+    assert replayed["plot_error"] == f"{again / 'replay.png'}: interrupted by " \
+                                     f"{signal.Signals(sig).name}"
+    printed = capsys.readouterr().out
+    assert "replay.png" in printed and "interrupted by" in printed
+
+
+def test_a_stop_signal_while_sweep_png_is_drawn_keeps_the_sweep_and_says_so(
+        tmp_path, monkeypatch, capsys):
+    """A sweep drew sweep.png through a SIGTERM and exited 0."""
+    from hil.cli import main
+
+    signalled_while_drawing(monkeypatch, "hil.sweep.write_plot", signal.SIGTERM)
+    out = tmp_path / "sweep"
+    assert main(["sweep", "--vary", "firmware.max_regen_current_a=10,12", "--duration", "0.5",
+                 "--jobs", "1", "--out", str(out), "--no-progress"]) == 143
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["status"] == "completed" and len(summary["rows"]) == 2
+    assert summary["plot_error"] == f"{out / 'sweep.png'}: interrupted by SIGTERM"
+    printed = capsys.readouterr().out
+    assert "note: sweep.png not written" in printed and "sweep.png)" not in printed
+    assert not (out / "sweep.png").exists()
