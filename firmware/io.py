@@ -37,6 +37,8 @@ class WheelFrame(NamedTuple):
     hall_period_us: int  # time between the last two Hall edges, or since the last one if longer;
     # 65535 means no edge for 65.535 ms or more (standstill)
     hall_edges: int  # rolling 8-bit count of Hall edges (6 per electrical revolution)
+    hall_reverse: bool = False  # the last Hall edge ran backwards (the Hall states' order):
+    # the wheel rolls back; False (forward) where the sender does not say
 
 
 class RiderFrame(NamedTuple):

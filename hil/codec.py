@@ -76,7 +76,8 @@ class HilCtrl(NamedTuple):
 Decoded = Union[AdcFrame, WheelFrame, RiderFrame, TargetFrame, EscCmd, FwStatus, HilCtrl]
 
 
-#: The signals ``Codec.decode`` reads of each of the project's messages.
+#: The signals ``Codec.decode`` needs of each of the project's messages (WHEEL_SPEED's
+#: HallReverse it reads where the DBC has it, forward where not).
 PROJECT_SIGNALS = {
     SENSOR_ADC: {"BusCurrentRaw", "BatteryVoltageRaw", "SupercapVoltageRaw", "SupercapCurrentRaw"},
     WHEEL_SPEED: {"HallPeriod", "HallEdges"},
@@ -299,9 +300,12 @@ class Codec:
             "SupercapVoltageRaw": bank_v, "SupercapCurrentRaw": bank_i,
         }, counter)
 
-    def wheel_speed(self, hall_period_us: int, hall_edges: int, counter: int) -> tuple[int, bytes]:
+    def wheel_speed(self, hall_period_us: int, hall_edges: int, counter: int,
+                    reverse: bool = False) -> tuple[int, bytes]:
+        """WHEEL_SPEED; ``reverse``: the last Hall edge ran backwards (HallReverse 1)."""
         return self.encode(WHEEL_SPEED, {"HallPeriod": hall_period_us,
-                                         "HallEdges": hall_edges & 0xFF}, counter)
+                                         "HallEdges": hall_edges & 0xFF,
+                                         "HallReverse": int(reverse)}, counter)
 
     def rider_input(self, throttle_counts: int, brake_counts: int, cruise: bool, kers_level: int,
                     counter: int) -> tuple[int, bytes]:
@@ -331,7 +335,10 @@ def _adc_frame(counter: int, ok: bool, v: dict[str, Any]) -> AdcFrame:
 
 
 def _wheel_frame(counter: int, ok: bool, v: dict[str, Any]) -> WheelFrame:
-    return WheelFrame(counter, ok, int(v["HallPeriod"]), int(v["HallEdges"]))
+    # A DBC without HallReverse (one from before it, ``--dbc``) reads forward, as its bit 12
+    # (then unused, sent 0) does.
+    return WheelFrame(counter, ok, int(v["HallPeriod"]), int(v["HallEdges"]),
+                      bool(v.get("HallReverse", 0)))
 
 
 def _rider_frame(counter: int, ok: bool, v: dict[str, Any]) -> RiderFrame:

@@ -605,10 +605,11 @@ class PlantNode:
     def frames(self) -> list[Frame]:
         """This step's sensor frames: WHEEL_SPEED, RIDER_INPUT when due, SENSOR_ADC last."""
         (bus_counts, battery_counts, bank_v_counts, bank_i_counts, hall_period_us, hall_edges,
-         throttle_counts, brake_counts) = self.scooter.sensors()
+         throttle_counts, brake_counts, hall_reverse) = self.scooter.sensors()
         codec = self.codec
         step = self.step_index
-        frames = [codec.wheel_speed(hall_period_us, hall_edges, self._next(C.WHEEL_SPEED))]
+        frames = [codec.wheel_speed(hall_period_us, hall_edges, self._next(C.WHEEL_SPEED),
+                                    hall_reverse)]
         if step % self.rider_every == 0:
             frames.append(codec.rider_input(throttle_counts, brake_counts, False, 0,
                                             self._next(C.RIDER_INPUT)))

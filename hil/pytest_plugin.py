@@ -412,7 +412,8 @@ class Frames:
 
     def wheel(self, controller: "Optional[Controller]" = None, /, *, speed_mps: float = 0.0,
               crc_ok: bool = True) -> "WheelFrame":
-        """WHEEL_SPEED, with the rolling edge count advanced by one control period of travel."""
+        """WHEEL_SPEED, with the rolling edge count advanced by one control period of travel;
+        a negative ``speed_mps`` rolls back: the period of its magnitude, HallReverse set."""
         __tracebackhide__ = True
         from firmware.io import WheelFrame
 
@@ -422,7 +423,8 @@ class Frames:
         link = self._link(controller)
         link.edges += abs(speed_mps) * c.control_period_s * edges_per_m
         return WheelFrame(self._counter(controller, "wheel"), crc_ok,
-                          self.hall_period_us(speed_mps), int(link.edges) & 0xFF)
+                          self.hall_period_us(abs(speed_mps)), int(link.edges) & 0xFF,
+                          speed_mps < 0.0)
 
     def rider(self, controller: "Optional[Controller]" = None, /, *, throttle: float = 0.0,
               brake: float = 0.0, cruise: bool = False, kers_level: "int | str" = 0,
@@ -484,7 +486,7 @@ class Frames:
 
         Physical values default to a standing scooter at rest (``resting_battery_v``: 38 V on
         the scooters; no current, levers
-        released). A raw reading instead of a physical value, under its bench CSV name
+        released); a negative ``speed_mps`` rolls back (WHEEL_SPEED's HallReverse set). A raw reading instead of a physical value, under its bench CSV name
         (``bus_current_counts``, ``battery_voltage_counts``, ``supercap_voltage_counts``,
         ``supercap_current_counts``, ``hall_period_us``, ``hall_edges``, ``throttle_counts``,
         ``brake_counts``), goes into its frame as given, alive counter and CRC flag kept; a

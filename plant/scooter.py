@@ -211,7 +211,8 @@ class Scooter:
         c = self.adc.counts
         throttle_counts, brake_counts = self._handlebar()
         return SensorReadings(c[0], c[1], c[2], c[3], self.hall.period_us(self.t_s),
-                              self.hall.edge_count(), throttle_counts, brake_counts)
+                              self.hall.edge_count(), throttle_counts, brake_counts,
+                              self.hall.reverse)
 
     def _handlebar(self) -> tuple[int, int]:
         """The ESP32's throttle and brake readings, sampled once per step on first request.

@@ -29,6 +29,7 @@ class SensorReadings(NamedTuple):
     hall_edges: int  # rolling 8-bit edge count
     throttle_counts: int  # ESP32 ADC, 0..4095
     brake_counts: int  # ESP32 ADC, 0..4095
+    hall_reverse: bool = False  # the last Hall edge ran backwards (the Hall states' order)
 
 
 def ads1015_counts(input_v: float, config: SensorConfig) -> int:
@@ -137,7 +138,11 @@ def divider_front_end(top_ohm: float, bottom_ohm: float) -> tuple[float, float]:
 
 
 class HallTimer:
-    """Hall edges from the integrated wheel angle, timed inside the step by interpolation."""
+    """Hall edges from the integrated wheel angle, timed inside the step by interpolation.
+
+    The three Hall sensors' states follow one another in one order turning forward and in the
+    other turning back, so the timer also knows the direction of the last edge (``reverse``:
+    the angle decreased across it); it holds while no edge comes (forward at power-up)."""
 
     def __init__(self, pole_pairs: int, edges_per_electrical_rev: int):
         self.edges_per_rad = pole_pairs * edges_per_electrical_rev / (2.0 * math.pi)
@@ -145,6 +150,7 @@ class HallTimer:
         self.edges = 0  # total edges seen
         self.last_edge_s = -math.inf
         self.previous_edge_s = -math.inf
+        self.reverse = False  # the last edge was crossed with the angle decreasing
 
     def advance(self, t0_s: float, step_s: float, angle0_rad: float, angle1_rad: float) -> None:
         """Register the edges crossed while the wheel turned from angle0 to angle1 in the step."""
@@ -165,6 +171,7 @@ class HallTimer:
         self.last_edge_s = last_t
         self.edges += n
         self.edge_index = index
+        self.reverse = not forward
 
     def period_us(self, t_s: float) -> int:
         """max(time between the last two edges, time since the last edge), saturating at 65535."""

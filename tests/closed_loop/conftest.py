@@ -56,7 +56,8 @@ class PlantLoop:
         inputs = Inputs(
             adc=AdcFrame(self._next(0), True, r.bus_current_counts, r.battery_voltage_counts,
                          r.supercap_voltage_counts, r.supercap_current_counts),
-            wheel=WheelFrame(self._next(1), True, r.hall_period_us, r.hall_edges),
+            wheel=WheelFrame(self._next(1), True, r.hall_period_us, r.hall_edges,
+                             r.hall_reverse),
             rider=rider, target=target)
         out = self.controller.step(inputs)
         for _ in range(self.substeps):

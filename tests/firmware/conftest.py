@@ -30,6 +30,7 @@ class Bench:
         self.bank_v = 38.0
         self.bank_a = 0.0
         self.speed_mps = 0.0
+        self.hall_reverse = False  # WHEEL_SPEED's HallReverse: the wheel rolls back
         self.throttle_counts = THROTTLE_IDLE
         self.brake_counts = 662
         self.cruise_button = False
@@ -85,7 +86,7 @@ class Bench:
 
     def wheel_frame(self, crc_ok: bool = True, repeat: bool = False) -> WheelFrame:
         return WheelFrame(self._next("wheel", repeat), crc_ok,
-                          self.hall_period_us(self.speed_mps), self.k & 0xFF)
+                          self.hall_period_us(self.speed_mps), self.k & 0xFF, self.hall_reverse)
 
     def rider_frame(self, crc_ok: bool = True, repeat: bool = False) -> RiderFrame:
         return RiderFrame(self._next("rider", repeat), crc_ok, self.throttle_counts,
