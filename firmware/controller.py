@@ -7,7 +7,7 @@ One :meth:`Controller.step` call is one control period (``control_period_s``).  
 3. input mapping (throttle, brake lever, cruise button, KERS level);
 4. safety: fault detection and the fault manager, the INIT interlock, brake over throttle;
 5. demand: lever regen, cruise speed loop, throttle (``drive_law``), coast regen; then the
-   speed limiter;
+   speed limiter; no regen while the wheel rolls back;
 6. regen limits (speed fade, voltage fold-back, battery charge-current limit);
 7. current split between battery and bank;
 8. outputs (state, faults, brake light, speed, SOC, bank SOE).
@@ -182,7 +182,8 @@ class Controller:
         self._battery_low = False
         self._raw_speed_mps = 0.0
         self._implausible_wheel_steps = 0  # consecutive Hall readings too fast to be real
-        self._speed_mps = 0.0
+        self._speed_mps = 0.0  # a magnitude: the Hall period has no sign
+        self._reverse = False  # the last Hall edge ran backwards: the wheel rolls back
         self._throttle = 0.0  # after the ramp
         self._throttle_target = 0.0  # mapped and filtered, before the ramp
         self._throttle_engaged = False  # past the drive hysteresis: throttle, not coast regen
@@ -355,7 +356,8 @@ class Controller:
         self._last_bus_counts = a.bus_current_counts
 
     def _convert_wheel(self, w: WheelFrame) -> None:
-        """The Hall period to the raw wheel speed, glitches held."""
+        """The Hall period to the raw wheel speed and the direction of the last edge, glitches
+        held."""
         c = self._config
         speed_mmps = adc.hall_period_to_speed_mmps(
             w.hall_period_us, self._circumference_um, self._edges_per_wheel_rev,
@@ -365,6 +367,7 @@ class Controller:
         # a run of them is a sensor fault.
         if speed_mmps <= HALL_PLAUSIBLE_SPEED_FACTOR * c.speed_limit_mps * 1000.0:
             self._raw_speed_mps = speed_mmps / 1000.0
+            self._reverse = w.hall_reverse
             self._implausible_wheel_steps = 0
         elif self._implausible_wheel_steps < c.wheel_timeout_steps:
             self._implausible_wheel_steps += 1
@@ -502,14 +505,16 @@ class Controller:
 
     def _demand(self, braking: bool) -> tuple[float, bool]:
         """The motor current demand (A; < 0 regenerates) and whether a speed loop holds the
-        speed (reported as CRUISE)."""
+        speed (reported as CRUISE). Rolling back (the Hall edges run backwards) no regen is
+        asked, of any law: ``regen.no_regen_in_reverse_a``."""
         c = self._config
         self._coast_gate.update(self._speed_mps)
         if self._state == states.INIT and braking and c.lever_regen:
             # Not armed for drive (safe start pending, or a throttle fault), but braking needs no
             # throttle interlock: the lever regenerates as in any other state.
-            return -regen.lever_regen_a(self._brake, c.min_regen_current_a,
-                                        c.max_regen_current_a), False
+            return regen.no_regen_in_reverse_a(
+                -regen.lever_regen_a(self._brake, c.min_regen_current_a,
+                                     c.max_regen_current_a), self._reverse), False
         if self._state == states.FAULT or self._state == states.INIT:
             return 0.0, False
         speed_mps = self._speed_mps
@@ -549,7 +554,7 @@ class Controller:
         demand_a = speed_loop.speed_limit_current_a(
             demand_a, speed_mps, c.speed_limit_mps, taper_mps,
             c.speed_limit_regen_gain_a_per_mps, c.speed_limit_regen_max_a)
-        return demand_a, cruising
+        return regen.no_regen_in_reverse_a(demand_a, self._reverse), cruising
 
     def _speed_loops(self, braking: bool) -> tuple[bool, bool, float]:
         """Advance the speed loops: whether the CAN target is tracked, whether cruise is

@@ -12,6 +12,9 @@ Pieces, applied by the controller in this order:
    integrating limiter on the measured battery charge current; the demand is cut to it;
 3. speed fade: a smoothstep from 1 at the fade start speed to 0 at the cutoff speed, scaling
    what the allowance left (so near standstill the fade, not the allowance, sets the current).
+
+Rolling backwards (the Hall edges' direction) the demand asks no regen at all
+(``no_regen_in_reverse_a``): a regen current there would drive the wheel backwards.
 """
 
 KERS_WEAK = 1
@@ -35,6 +38,21 @@ def lever_regen_a(brake_fraction: float, min_regen_a: float, max_regen_a: float)
         return 0.0
     fraction = min(1.0, brake_fraction)
     return min_regen_a + (max_regen_a - min_regen_a) * fraction
+
+
+def no_regen_in_reverse_a(demand_a: float, reverse: bool) -> float:
+    """No braking request may drive the wheel: ``demand_a`` (A, < 0 regenerates) with a regen
+    demand cut to 0 while the wheel turns backwards (``reverse``, the Hall edges' order).
+
+    The firmware's speed is a magnitude (the Hall period has no sign), so a negative current
+    there is a torque adding to the backward roll: coast regen at -4 A rolling back at 4.3 m/s
+    pushed the scooter downhill with the battery discharging 2 A. Every regen law, the lever
+    and the speed loops go through this; a drive demand (the throttle) stays, as it brakes
+    the roll; the rear mechanical brake still brakes by the lever.
+    """
+    if reverse and demand_a < 0.0:
+        return 0.0
+    return demand_a
 
 
 def coast_regen_target_a(level: int, weak_a: float, medium_a: float, strong_a: float) -> float:
