@@ -7,7 +7,8 @@ released fully for one step before the lever moves.  Like a human rider it corre
 error only once it notices it (``notice_speed_error_mps``), until the speed looks right again
 (``settle_speed_error_mps``), and holds the levers still in between; it lets go of the throttle
 where the scooter waits for it to (``interlock``: a safe-start interlock) and where its target
-is 0 and it has (nearly) stopped. Held by cruise control (``cruise``) below the speed it wants,
+is 0 and it has (nearly) stopped; told to stand still while rolling backwards, it brakes the
+roll as it would a forward one. Held by cruise control (``cruise``) below the speed it wants,
 it lets go of the throttle and twists it again, as a rider of the stock scooter does: cruise
 keeps the speed while the throttle is let go and hands control back once it opens again.
 ``PhaseRider`` plays open-loop phases.
@@ -60,10 +61,14 @@ class SpeedFollower:
         cfg = self.config
         target_mps = self.profile.speed_at(t_s)
         grade_pct = self.profile.grade_at(distance_m)
-        error = target_mps - speed_mps
+        # A rider told to stand still who rolls backwards (a hill, ``allow_rollback``) brakes
+        # that roll to a stop as a forward one: the lever brakes either way. Judged by the
+        # signed speed it counted as stopped, let go of everything and rolled on.
+        stopping = target_mps <= 0.0
+        error = target_mps - (abs(speed_mps) if stopping else speed_mps)
         # A rider told to stand still who has (nearly) stopped lets go of the throttle (the
         # brake may stay held): held where a correction left it, it stayed open at a standstill.
-        let_go = interlock or (target_mps <= 0.0 and speed_mps <= cfg.notice_speed_error_mps)
+        let_go = interlock or (stopping and abs(speed_mps) <= cfg.notice_speed_error_mps)
         # A rider corrects a speed error once it is noticed, until the speed looks right again,
         # and holds the levers still in between. One reacting to every mm/s held the throttle on
         # the firmware's drive/coast edge down a slope, between drive and coast regen several

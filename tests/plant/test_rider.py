@@ -179,3 +179,18 @@ def test_a_rider_cruising_at_its_target_or_driving_below_it_keeps_the_throttle()
     assert min(_ride_in_cruise(rider, 5.0, 6.0, t0_s=1.0)) > 0.0
     driving = SpeedFollower(RiderConfig(), _flat(6.0))
     assert min(driving.command(i * H, 5.0, H, 0.0).throttle for i in range(3000)) > 0.9
+
+
+def test_a_rider_told_to_stand_still_brakes_a_backward_roll():
+    """Rolling back down a hill (``allow_rollback``) with the target at 0 is a speed to brake
+    away, as a forward one: judged by the signed speed the rider counted as stopped and rolled
+    on with the levers released."""
+    rider = SpeedFollower(RiderConfig(), _flat(0.0))
+    cmd = rider.command(0.0, -3.0, H, 0.0)
+    assert cmd.brake > 0.0 and cmd.throttle == 0.0
+    forward = SpeedFollower(RiderConfig(), _flat(0.0)).command(0.0, 3.0, H, 0.0)
+    assert cmd == forward  # the same lever as for the same speed forwards
+    # Behind a target above 0 it still drives forwards out of the roll.
+    behind = SpeedFollower(RiderConfig(), _flat(2.0)).command(0.0, -1.0, H, 0.0)
+    assert behind.throttle > 0.0 and behind.brake == 0.0
+
