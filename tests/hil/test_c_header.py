@@ -159,7 +159,7 @@ int main(void)
     scooter_fw_status_init(&status);
     printf("%u %u %u %u\n", adc.bus_current_raw, adc.battery_voltage_raw,
            adc.supercap_voltage_raw, adc.supercap_current_raw);
-    printf("%u %u\n", wheel.hall_period, wheel.hall_edges);
+    printf("%u %u %u\n", wheel.hall_period, wheel.hall_edges, wheel.hall_reverse);
     printf("%u %u %u %u\n", rider.throttle_raw, rider.brake_raw, rider.cruise_button,
            rider.kers_level);
     printf("%u %u %u\n", status.state, status.fault_bits, status.soc_estimate);
@@ -184,10 +184,10 @@ def test_the_c_init_functions_set_the_dbcs_start_values(tmp_path):
     assert run.stdout.splitlines() == [
         starts("SENSOR_ADC", "BusCurrentRaw", "BatteryVoltageRaw", "SupercapVoltageRaw",
                "SupercapCurrentRaw"),
-        starts("WHEEL_SPEED", "HallPeriod", "HallEdges"),
+        starts("WHEEL_SPEED", "HallPeriod", "HallEdges", "HallReverse"),
         starts("RIDER_INPUT", "ThrottleRaw", "BrakeRaw", "CruiseButton", "KersLevel"),
         starts("FW_STATUS", "State", "FaultBits", "SocEstimate")]
-    assert run.stdout.splitlines()[:3] == ["833 0 0 833", "65535 0", "662 662 0 0"]
+    assert run.stdout.splitlines()[:3] == ["833 0 0 833", "65535 0 0", "662 662 0 0"]
 
 
 @needs_gcc

@@ -270,6 +270,23 @@ def test_esc_cmd_round_trip_through_cantools():
     assert record.crc_ok and record.counter == 7 and record.supercap_switch_closed
 
 
+def test_wheel_speed_hall_reverse_round_trip_through_cantools():
+    """HallReverse sits in bit 12 (byte 1's bit 4, beside the alive counter); a frame of a log
+    recorded before it has that bit 0 and reads forward."""
+    codec = C.Codec()
+    frame_id, back = codec.wheel_speed(1522, 200, 5, reverse=True)
+    decoded = DB.decode_message(frame_id, back, decode_choices=False)
+    assert (decoded["HallReverse"], decoded["HallPeriod"], decoded["HallEdges"],
+            decoded["WHEEL_SPEED_Counter"]) == (1, 1522, 200, 5)
+    assert str(DB.decode_message(frame_id, back)["HallReverse"]) == "Reverse"
+    assert back[1] == 0x10 | 5
+    record = codec.decode(frame_id, back)
+    assert record.crc_ok and record.hall_reverse and record.hall_period_us == 1522
+    _, ahead = codec.wheel_speed(1522, 200, 5)
+    assert ahead[1] == 5 and not codec.decode(frame_id, ahead).hall_reverse
+    assert DB.decode_message(frame_id, ahead)["HallReverse"] == "Forward"
+
+
 def test_a_flipped_bit_fails_the_crc():
     codec = C.Codec()
     frame_id, data = codec.sensor_adc((833, 1459, 1500, 900), counter=3)

@@ -200,7 +200,7 @@ def _with_counters(counters, bad=()):
     for i, counter in enumerate(counters):
         data = bytearray(DB.get_message_by_name("WHEEL_SPEED").encode(
             {"WHEEL_SPEED_CRC": 0, "WHEEL_SPEED_Counter": 0, "HallPeriod": 1000,
-             "HallEdges": i}))
+             "HallEdges": i, "HallReverse": 0}))
         e2e.protect(0x120, data, counter)
         data[0] ^= 0xFF * (i in bad)
         lines.append(f"({1798134472 + i * 0.002:.6f}) can0 120#{data.hex().upper()} R")

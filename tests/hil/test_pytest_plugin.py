@@ -92,6 +92,15 @@ def test_step_takes_physical_values_and_the_controller_reads_them(controller, fr
     assert out.speed_est_mps == pytest.approx(4.0, abs=0.02)
 
 
+def test_a_negative_speed_rolls_back_hall_reverse_set_at_the_speeds_period(frames):
+    """WHEEL_SPEED's HallReverse: a negative speed_mps is that speed backwards (the Hall
+    period has no sign); 0 and forward speeds send forward."""
+    back, ahead = (frames.inputs(speed_mps=s).wheel for s in (-4.3, 4.3))
+    assert back.hall_reverse and not ahead.hall_reverse
+    assert back.hall_period_us == ahead.hall_period_us < frames.hall_period_us(0.0)
+    assert not frames.inputs(speed_mps=0.0).wheel.hall_reverse
+
+
 def test_corrupt_and_dropped_frames_reach_the_controller_as_such(controller, frames):
     frames.power_up(controller)
     out = frames.run(controller, 0.05, speed_mps=3.0, corrupt=("adc",))
@@ -166,7 +175,7 @@ def test_raw_counts_go_into_the_frames_as_given_with_counters_and_crc_kept(frame
     assert first.adc[2:] == (812, 1301, 17, 790)
     assert first.wheel.hall_period_us == frames.hall_period_us(4.0)
     second = frames.inputs(hall_period_us=4321, hall_edges=200, throttle_counts=3000)
-    assert second.wheel[2:] == (4321, 200)
+    assert second.wheel[2:4] == (4321, 200)
     assert second.adc.counter == first.adc.counter + 1 and second.adc.crc_ok
     with pytest.raises(ValueError, match="brake or brake_counts, not both"):
         frames.inputs(brake=0.5, brake_counts=3000)

@@ -143,3 +143,20 @@ def test_hall_period_saturates_when_the_wheel_stops():
     timer = HallTimer(15, 6)
     _spin(timer, 10.0, 0.2)
     assert timer.period_us(0.2 + 0.1) == 65535
+
+
+def test_the_hall_timer_tells_the_direction_of_the_last_edge():
+    """The Hall states' order gives the direction: reverse once an edge is crossed with the
+    angle decreasing, held while no edge comes, forward again at the next forward edge."""
+    timer = HallTimer(15, 6)
+    assert not timer.reverse  # at power-up
+    _spin(timer, 10.0, 0.1)
+    assert not timer.reverse
+    spacing = 2.0 * math.pi / 90.0
+    angle = timer.edge_index * spacing + 0.5 * spacing  # between two edges
+    timer.advance(0.1, 0.001, angle, angle - spacing)  # back across one edge
+    assert timer.reverse
+    timer.advance(0.101, 0.001, angle - spacing, angle - 0.9 * spacing)  # no edge: held
+    assert timer.reverse
+    timer.advance(0.102, 0.001, angle - 0.9 * spacing, angle + 0.1 * spacing)
+    assert not timer.reverse
