@@ -992,7 +992,10 @@ def read_bench_csv(path: Path, tree: Any, codec: C.Codec,
             edges += abs(row["speed_mps"]) * sensing.edges_per_m * period
         throttle, brake = counts[5:7]
         hall_edges = int(row["hall_edges"]) if "hall_edges" in row else int(edges)
-        frames = [codec.wheel_speed(int(counts[4]), hall_edges & 0xFF, nxt(C.WHEEL_SPEED))]
+        # a negative speed_mps rolls back: the Hall edges' direction (a period has no sign)
+        reverse = "hall_period_us" not in row and row["speed_mps"] < 0.0
+        frames = [codec.wheel_speed(int(counts[4]), hall_edges & 0xFF, nxt(C.WHEEL_SPEED),
+                                    reverse=reverse)]
         if k % rider_every == 0:
             frames.append(codec.rider_input(int(throttle), int(brake), False, 0,
                                             nxt(C.RIDER_INPUT)))

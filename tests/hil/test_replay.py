@@ -1378,3 +1378,26 @@ def test_a_replay_writes_its_session_as_asc_or_blf_as_run_and_sil_do(sil_bus_log
     assert main(["replay", str(out / f"bus.{fmt}"), "--check", "--scenario", "m365-urban",
                  "--out", str(again), "--no-progress"]) == 0
     assert summary(again)["commands_byte_identical"] == 1000
+
+
+def test_a_bench_csv_rolling_back_replays_with_the_hall_edges_running_backwards(tmp_path):
+    """A negative speed_mps is a roll back (a run's own signals.csv has them with rollback
+    allowed): it replayed as forward, so the firmware coast-regenerated, a current that drives
+    a backward roll, where the ride's own firmware, told the direction, asked none."""
+    header = "t_s,bus_current_a,battery_voltage_v,supercap_voltage_v,supercap_current_a," \
+             "speed_mps,throttle,brake"
+    commands = {}
+    for sign in (1, -1):
+        rows = [header]
+        for i in range(1500):  # 3 s: the safe start cleared at rest, then coasting at 4 m/s
+            t = i * 0.002
+            rows.append(f"{t:.3f},0,39.0,39.0,0,{0 if t < 1.0 else sign * 4.0:.1f},0,0")
+        path = tmp_path / f"bench{sign}.csv"
+        path.write_text("\n".join(rows) + "\n")
+        out = tmp_path / f"replay{sign}"
+        assert main(["replay", str(path), "--out", str(out), "--no-progress", "--no-plot"]) == 0
+        with open(out / "replay.csv", newline="") as f:
+            commands[sign] = [float(r["motor_current_cmd_a"]) for r in csv.DictReader(f)
+                              if float(r["t_s"]) > 2.0]
+    assert min(commands[1]) < -1.0  # coasting forwards regenerates
+    assert min(commands[-1]) == 0.0 and max(commands[-1]) == 0.0  # rolling back: none
