@@ -125,11 +125,12 @@ def _compile(length: int, fields: tuple[Field, ...]) -> tuple[Callable[..., Any]
         names[f"s{i}"], names[f"o{i}"] = field.scale, field.offset
     has_big, has_little = any(f.big for f in fields), any(not f.big for f in fields)
 
-    enc = ["def encode(values):", "    try:"]
-    enc += [f"        {line}" for i, f in enumerate(fields) for line in _raw_source(f, i)]
-    enc += ["    except (KeyError, TypeError, ValueError, OverflowError, ZeroDivisionError):",
-            "        return None"]
-    if fields:
+    enc = ["def encode(values):"]
+    if fields:  # (a message without signals, a sync frame say, has nothing to convert)
+        enc += ["    try:"]
+        enc += [f"        {line}" for i, f in enumerate(fields) for line in _raw_source(f, i)]
+        enc += ["    except (KeyError, TypeError, ValueError, OverflowError, ZeroDivisionError):",
+                "        return None"]
         checks = " and ".join(f"{f.low} <= r{i} <= {f.high}" for i, f in enumerate(fields))
         enc += [f"    if not ({checks}):", "        return None"]
     for word, big in (("big", True), ("little", False)):

@@ -1174,3 +1174,17 @@ def test_each_call_parses_the_dbc_once(log, tmp_path, capsys, monkeypatch, args)
                         lambda *a, **k: loads.append(a) or real(*a, **k))
     assert frames(capsys, log, *args) == expected
     assert len(loads) == 1
+
+
+def test_a_message_of_another_dbc_without_signals_is_listed(tmp_path, capsys):
+    """A message with no signals (a placeholder, a wake-up or sync frame, of 0 or more bytes) is
+    listed as cantools decode prints it: the codec's packing code for it did not compile, an
+    IndentationError traceback before a line was printed."""
+    dbc = tmp_path / "sync.dbc"
+    dbc.write_text(BENCH_DBC.replace("BA_DEF_", "BO_ 1792 SYNC: 0 BMS\n\nBO_ 1793 WAKE: 2 BMS\n\n"
+                                                "BA_DEF_", 1))
+    log = tmp_path / "cap.log"
+    log.write_text("(0.000000) can0 700#\n(0.001000) can0 701#0000\n")
+    code, lines, err = frames(capsys, log, "--dbc", dbc)
+    assert (code, err) == (0, "")
+    assert lines == ["  0.000000  700  SYNC()", "  0.001000  701  WAKE()"]
