@@ -413,6 +413,14 @@ def _decimals(step: float) -> int:
     return 10
 
 
+def _fixed(steps: int, decimals: int) -> str:
+    """A whole number of 10**-decimals steps in decimals (12345, 2: 123.45; -1: 12345)."""
+    if decimals <= 0:
+        return str(steps)
+    whole, fraction = divmod(abs(steps), 10 ** decimals)
+    return f"{'-' * (steps < 0)}{whole}.{fraction:0{decimals}d}"
+
+
 class _SignalFormat(NamedTuple):
     name: str
     choices: dict[int, str]  # the value table, {} for none
@@ -421,6 +429,10 @@ class _SignalFormat(NamedTuple):
     offset: float
     decimals: Optional[int]  # -1: a whole number; None: a float signal, shown as it is
     unit: str
+    #: The scale and offset in whole steps of 10**-decimals (0.01 A: 1 and 0), so that a value
+    #: is worked out in integers to its last digit (a float holds 53 bits of a 64-bit field);
+    #: None where they are no exact decimals (a scale of 1/3) or for a float signal.
+    steps: Optional[tuple[int, int]] = None
 
 
 _FORMATS: dict[tuple[int, str], list[_SignalFormat]] = {}
@@ -444,9 +456,12 @@ def _formats(codec: C.Codec, name: str) -> list[_SignalFormat]:
             whole = scale == int(scale) and offset == int(offset)
             decimals = (None if signal.is_float else -1 if whole
                         else max(_decimals(scale), _decimals(offset)))
+            exact = decimals is not None and decimals < 10
+            unit = 10 ** max(decimals or 0, 0)
             formats.append(_SignalFormat(
                 signal.name, {int(k): str(v) for k, v in (signal.choices or {}).items()},
-                bit_names, scale, offset, decimals, signal.unit or ""))
+                bit_names, scale, offset, decimals, signal.unit or "",
+                (round(scale * unit), round(offset * unit)) if exact else None))
         _FORMATS[key] = formats
     return _FORMATS[key]
 
@@ -472,9 +487,11 @@ def format_signals(codec: C.Codec, name: str, data: bytes) -> str:
             bits = [b for i, b in enumerate(f.bit_names) if value >> i & 1]
             parts.append(f"{f.name}: {value}" + (f" {f.unit}" if f.unit else "")
                          + (f" ({'|'.join(bits)})" if bits else ""))
+        elif f.steps is not None:
+            text = _fixed(value * f.steps[0] + f.steps[1], f.decimals)
+            parts.append(f"{f.name}: {text} {f.unit}" if f.unit else f"{f.name}: {text}")
         else:
-            text = (str(int(value * f.scale + f.offset)) if f.decimals < 0
-                    else f"{value * f.scale + f.offset:.{f.decimals}f}")
+            text = f"{value * f.scale + f.offset:.{f.decimals}f}"
             parts.append(f"{f.name}: {text} {f.unit}" if f.unit else f"{f.name}: {text}")
     return ", ".join(parts)
 

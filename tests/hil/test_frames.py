@@ -1188,3 +1188,28 @@ def test_a_message_of_another_dbc_without_signals_is_listed(tmp_path, capsys):
     code, lines, err = frames(capsys, log, "--dbc", dbc)
     assert (code, err) == (0, "")
     assert lines == ["  0.000000  700  SYNC()", "  0.001000  701  WAKE()"]
+
+
+def test_a_signal_of_more_than_53_bits_is_shown_to_its_last_digit(tmp_path, capsys):
+    """A 64-bit counter or a 63-bit signed field is shown as cantools decode prints it, every
+    digit: its raw value went through a float, so 2**62 - 1 read 4611686018427387904 and a
+    63-bit field of 0.001 steps showed float noise as its decimals."""
+    dbc = tmp_path / "wide.dbc"
+    dbc.write_text(BENCH_DBC.replace("BA_DEF_", """BO_ 1794 WIDE: 8 BMS
+ SG_ Serial : 0|64@1+ (1,0) [0|0] "" Vector__XXX
+
+BO_ 1795 FINE: 8 BMS
+ SG_ Energy : 0|63@1- (0.001,-5) [0|0] "Wh" Vector__XXX
+
+BA_DEF_""", 1))
+    serial, energy = 2**64 - 1 - 2**62 - 1, -(2**62) + 12345
+    data = serial.to_bytes(8, "little").hex(), (energy & (2**63 - 1)).to_bytes(8, "little").hex()
+    log = tmp_path / "cap.log"
+    log.write_text(f"(0.000000) can0 702#{data[0]}\n(0.001000) can0 703#{data[1]}\n")
+    code, lines, err = frames(capsys, log, "--dbc", dbc)
+    assert (code, err) == (0, "")
+    from decimal import Decimal
+
+    assert lines == [f"  0.000000  702  WIDE(Serial: {serial})",
+                     f"  0.001000  703  FINE(Energy: {energy * Decimal('0.001') - 5} Wh)"]
+    assert lines[1].endswith("380.559 Wh)")
