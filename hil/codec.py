@@ -111,6 +111,9 @@ class Codec:
         self.messages = {m.name: m for m in self.db.messages}
         self.ids = {name: m.frame_id for name, m in self.messages.items()}
         self.names = {m.frame_id: m.name for m in self.db.messages}
+        # By id and 11/29-bit format: a DBC may give an 11-bit and a 29-bit frame one number.
+        self._by_format = {(m.frame_id, bool(m.is_extended_frame)): m.name
+                           for m in self.db.messages}
         self.cycle_s = {name: (m.cycle_time or 0) / 1000.0 for name, m in self.messages.items()}
         self._limits = {
             name: {s.name: (s.minimum, s.maximum) for s in m.signals}
@@ -232,17 +235,21 @@ class Codec:
             return None
         return msg.arbitration_id, bytes(msg.data)
 
+    def name_of(self, msg: can.Message) -> Optional[str]:
+        """The DBC message of a python-can frame's id with its 11- or 29-bit format (None for
+        none; its classic or CAN FD format and its length are ``not_taken``'s to check)."""
+        return self._by_format.get((msg.arbitration_id, bool(msg.is_extended_id)))
+
     def not_taken(self, msg: can.Message) -> Optional[str]:
         """Why ``msg`` is none of this DBC's well-formed frames (one of ``NOT_TAKEN``), or None
         where it is one."""
         if msg.is_error_frame:
             return "error_frame"
-        name = self.names.get(msg.arbitration_id)
+        name = self.name_of(msg)
         if name is None:
-            return "unknown_id"
+            return "other_format" if msg.arbitration_id in self.names else "unknown_id"
         message = self.messages[name]
-        if (bool(msg.is_extended_id) != bool(message.is_extended_frame)
-                or bool(msg.is_fd) != bool(message.is_fd)):
+        if bool(msg.is_fd) != bool(message.is_fd):
             return "other_format"
         if msg.is_remote_frame:
             return "remote"

@@ -261,17 +261,14 @@ def inspect(path: Path, codec: C.Codec, t0: float, period_s: Optional[float] = N
         if msg.is_remote_frame:
             gap = gaps.since((channel, msg.arbitration_id, bool(msg.is_extended_id), REMOTE),
                              stamp)
-            named = codec.names.get(msg.arbitration_id)
-            if named is not None and (bool(codec.messages[named].is_extended_frame)
-                                      != bool(msg.is_extended_id)):
-                named = None
+            named = codec.name_of(msg)
             yield Inspected(stamp - t0, channel, msg.arbitration_id, bool(msg.is_extended_id),
                             False, b"", named, "", "", gap, 0.0, REMOTE, msg.dlc)
             continue
         key = (channel, msg.arbitration_id, bool(msg.is_extended_id), bool(msg.is_fd))
         data = bytes(msg.data)
         frame = codec.frame_of(msg)
-        name = codec.names[frame[0]] if frame is not None else None
+        name = codec.name_of(msg) if frame is not None else None
         error = verdict = ""
         cycle = 0.0
         if name is not None:

@@ -1213,3 +1213,27 @@ BA_DEF_""", 1))
     assert lines == [f"  0.000000  702  WIDE(Serial: {serial})",
                      f"  0.001000  703  FINE(Energy: {energy * Decimal('0.001') - 5} Wh)"]
     assert lines[1].endswith("380.559 Wh)")
+
+
+def test_an_11_bit_and_a_29_bit_message_of_one_id_number_are_each_decoded(tmp_path, capsys):
+    """A DBC may give an 11-bit and a 29-bit frame the same id number (0x100 and 0x00000100
+    are two frames on the bus): the 11-bit PACK was listed unknown, since the message looked
+    up by the number was the 29-bit one, and --stats counted PACK's frames as unknown and
+    PACK as never sent."""
+    dbc = tmp_path / "both.dbc"
+    dbc.write_text(BENCH_DBC.replace("BA_DEF_", """BO_ 2147483904 CELLS: 2 BMS
+ SG_ Cell : 0|16@1+ (0.001,0) [0|65.535] "V" Vector__XXX
+
+BA_DEF_""", 1))
+    log = tmp_path / "cap.log"
+    log.write_text("(0.000000) can0 100#E80302000000\n(0.001000) can0 00000100#A00F\n"
+                   "(0.002000) can0 100#E80302000000\n")
+    code, lines, err = frames(capsys, log, "--dbc", dbc)
+    assert (code, err) == (0, "")
+    assert lines == ["  0.000000  100  PACK(Voltage: 10.00 V, Current: 0.02 A)",
+                     "  0.001000  00000100  CELLS(Cell: 4.000 V)",
+                     "  0.002000  100  PACK(Voltage: 10.00 V, Current: 0.02 A)"]
+    code, lines, err = frames(capsys, log, "--dbc", dbc, "--stats")
+    rows = stats_table(lines)[1]
+    assert (rows["PACK"]["count"], rows["CELLS"]["count"]) == ("2", "1")
+    assert "unknown" not in rows
