@@ -13,6 +13,7 @@ as 0, clamped too).
 
 from __future__ import annotations
 
+import math
 import os
 import re
 import secrets
@@ -64,17 +65,14 @@ def _clamp_encoders(source: str, db: cantools.database.can.Database, name: str) 
     then clamped. cantools' encoder converts whatever it gets: 451 A went out as -204.36 A (a
     drive command as regen), 41 m/s as 0.04 m/s, and a value beyond the C type or NaN is
     undefined behaviour (the conversion of a double to an integer that cannot hold it)."""
-    from .dbc_check import raw_range
-
     for message in db.messages:
         for signal in message.signals:
             if signal.conversion.is_float:
                 continue
             low, high = signal.minimum, signal.maximum
-            if signal.length <= 53:  # the raw field's ends are exact in a double
-                raw_low, raw_high = raw_range(signal)
-                low = raw_low if low is None else max(low, raw_low)
-                high = raw_high if high is None else min(high, raw_high)
+            raw_low, raw_high = _field_ends(signal)
+            low = raw_low if low is None else max(low, raw_low)
+            high = raw_high if high is None else min(high, raw_high)
             clamp = "    if (isnan(value)) {\n        value = 0.0;\n    }\n"
             for op, end in (("<", low), (">", high)):
                 if end is not None:
@@ -85,6 +83,32 @@ def _clamp_encoders(source: str, db: cantools.database.can.Database, name: str) 
             assert source.count(head) == 1, head
             source = source.replace(head, head + clamp)
     return source
+
+
+def _field_ends(signal: cantools.database.can.Signal) -> tuple[float, float]:
+    """The lowest and highest physical values an integer signal's encoder takes into its raw
+    field: the field's ends, each moved in by as few doubles as it takes for the encoder's
+    ``rint((value - offset) / scale)`` to give a raw value the field holds. A field's top is no
+    double past 53 bits (2**64 - 1 rounds to 2**64, beyond uint64_t: undefined behaviour), and
+    with a scale such as 0.7 the end of a wide field came back one raw step past it (2**52 in
+    52 bits, packed as 0)."""
+    if signal.is_signed:
+        ends = (-(1 << (signal.length - 1)), (1 << (signal.length - 1)) - 1)
+    else:
+        ends = (0, (1 << signal.length) - 1)
+    scale, offset = float(signal.scale), float(signal.offset)
+
+    def held(value: float) -> bool:
+        raw = (value - offset) / scale
+        return math.isfinite(raw) and ends[0] <= round(raw) <= ends[1]
+
+    found = []
+    for raw, other in (ends, ends[::-1]):
+        value, inward = float(raw) * scale + offset, float(other) * scale + offset
+        while not held(value) and value != inward:  # (an end past the doubles: the largest)
+            value = math.nextafter(value, inward)
+        found.append(value)
+    return min(found), max(found)
 
 
 def database_name(dbc_path: Union[str, Path]) -> str:

@@ -474,3 +474,48 @@ def test_a_dbc_whose_name_makes_no_c_identifier_is_refused_in_one_line(tmp_path,
     assert err.startswith(f"regen-hil: error: {dbc}: ") and err.count("\n") == 1
     assert "48v" in err and "rename it" in err
     assert not out.exists() or not any(out.iterdir())
+
+
+# Encodes values far past each field of wide.dbc; prints the raw values the encoders give.
+WIDE_C = r"""
+#include <inttypes.h>
+#include <math.h>
+#include <stdio.h>
+#include "wide.h"
+
+int main(void)
+{
+    printf("%" PRIu64 "\n", wide_wide_serial_encode(1e20));
+    printf("%" PRId64 "\n", wide_wide_offset_offset_encode(1e19));
+    printf("%" PRId64 "\n", wide_wide_offset_offset_encode(-1e19));
+    printf("%" PRIu64 "\n", wide_wide_odd_odd_encode(1e300));
+    printf("%d\n", (int)wide_wide_odd_huge_encode(INFINITY));
+    return 0;
+}
+"""
+
+
+@needs_gcc
+def test_c_encoders_keep_a_value_inside_a_field_of_more_than_53_bits(tmp_path):
+    """A 64-bit field's top is no double (2**64 - 1 rounds to 2**64): its encoder was not
+    clamped at all, so 1e20 was undefined behaviour (0 on x86) and 1e19 in a signed field
+    came out as its most negative value; a 52-bit field of 0.7 steps came back one raw step
+    past its top (2**52, packed as 0); and a scale of 1e308 put `inf`, no C, in the clamp."""
+    dbc = tmp_path / "wide.dbc"
+    dbc.write_text('VERSION ""\n\nNS_ :\n\nBS_:\n\nBU_: ECU\n\n'
+                   'BO_ 256 WIDE: 8 ECU\n'
+                   ' SG_ Serial : 0|64@1+ (1,0) [0|0] "" Vector__XXX\n\n'
+                   'BO_ 257 WIDE_OFFSET: 8 ECU\n'
+                   ' SG_ Offset : 7|64@0- (1,0) [0|0] "" Vector__XXX\n\n'
+                   'BO_ 258 WIDE_ODD: 8 ECU\n'
+                   ' SG_ Odd : 0|52@1+ (0.7,0) [0|0] "" Vector__XXX\n'
+                   ' SG_ Huge : 52|12@1- (1e308,0) [0|0] "" Vector__XXX\n')
+    write_c_source(tmp_path, dbc)
+    (tmp_path / "wide_main.c").write_text(WIDE_C)
+    gcc("wide_main.c", "wide.c", "-o", "wide", cwd=tmp_path)
+    run = subprocess.run([str(tmp_path / "wide")], capture_output=True, text=True, timeout=10)
+    assert run.returncode == 0
+    serial, top, bottom, odd, huge = map(int, run.stdout.split())
+    assert (serial, top, bottom) == (2**64 - 2**11, 2**63 - 2**10, -(2**63))  # the last doubles
+    assert 2**52 - 3 <= odd <= 2**52 - 1
+    assert 0 < huge <= 2
