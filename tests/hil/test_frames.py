@@ -1174,3 +1174,66 @@ def test_each_call_parses_the_dbc_once(log, tmp_path, capsys, monkeypatch, args)
                         lambda *a, **k: loads.append(a) or real(*a, **k))
     assert frames(capsys, log, *args) == expected
     assert len(loads) == 1
+
+
+def test_a_message_of_another_dbc_without_signals_is_listed(tmp_path, capsys):
+    """A message with no signals (a placeholder, a wake-up or sync frame, of 0 or more bytes) is
+    listed as cantools decode prints it: the codec's packing code for it did not compile, an
+    IndentationError traceback before a line was printed."""
+    dbc = tmp_path / "sync.dbc"
+    dbc.write_text(BENCH_DBC.replace("BA_DEF_", "BO_ 1792 SYNC: 0 BMS\n\nBO_ 1793 WAKE: 2 BMS\n\n"
+                                                "BA_DEF_", 1))
+    log = tmp_path / "cap.log"
+    log.write_text("(0.000000) can0 700#\n(0.001000) can0 701#0000\n")
+    code, lines, err = frames(capsys, log, "--dbc", dbc)
+    assert (code, err) == (0, "")
+    assert lines == ["  0.000000  700  SYNC()", "  0.001000  701  WAKE()"]
+
+
+def test_a_signal_of_more_than_53_bits_is_shown_to_its_last_digit(tmp_path, capsys):
+    """A 64-bit counter or a 63-bit signed field is shown as cantools decode prints it, every
+    digit: its raw value went through a float, so 2**62 - 1 read 4611686018427387904 and a
+    63-bit field of 0.001 steps showed float noise as its decimals."""
+    dbc = tmp_path / "wide.dbc"
+    dbc.write_text(BENCH_DBC.replace("BA_DEF_", """BO_ 1794 WIDE: 8 BMS
+ SG_ Serial : 0|64@1+ (1,0) [0|0] "" Vector__XXX
+
+BO_ 1795 FINE: 8 BMS
+ SG_ Energy : 0|63@1- (0.001,-5) [0|0] "Wh" Vector__XXX
+
+BA_DEF_""", 1))
+    serial, energy = 2**64 - 1 - 2**62 - 1, -(2**62) + 12345
+    data = serial.to_bytes(8, "little").hex(), (energy & (2**63 - 1)).to_bytes(8, "little").hex()
+    log = tmp_path / "cap.log"
+    log.write_text(f"(0.000000) can0 702#{data[0]}\n(0.001000) can0 703#{data[1]}\n")
+    code, lines, err = frames(capsys, log, "--dbc", dbc)
+    assert (code, err) == (0, "")
+    from decimal import Decimal
+
+    assert lines == [f"  0.000000  702  WIDE(Serial: {serial})",
+                     f"  0.001000  703  FINE(Energy: {energy * Decimal('0.001') - 5} Wh)"]
+    assert lines[1].endswith("380.559 Wh)")
+
+
+def test_an_11_bit_and_a_29_bit_message_of_one_id_number_are_each_decoded(tmp_path, capsys):
+    """A DBC may give an 11-bit and a 29-bit frame the same id number (0x100 and 0x00000100
+    are two frames on the bus): the 11-bit PACK was listed unknown, since the message looked
+    up by the number was the 29-bit one, and --stats counted PACK's frames as unknown and
+    PACK as never sent."""
+    dbc = tmp_path / "both.dbc"
+    dbc.write_text(BENCH_DBC.replace("BA_DEF_", """BO_ 2147483904 CELLS: 2 BMS
+ SG_ Cell : 0|16@1+ (0.001,0) [0|65.535] "V" Vector__XXX
+
+BA_DEF_""", 1))
+    log = tmp_path / "cap.log"
+    log.write_text("(0.000000) can0 100#E80302000000\n(0.001000) can0 00000100#A00F\n"
+                   "(0.002000) can0 100#E80302000000\n")
+    code, lines, err = frames(capsys, log, "--dbc", dbc)
+    assert (code, err) == (0, "")
+    assert lines == ["  0.000000  100  PACK(Voltage: 10.00 V, Current: 0.02 A)",
+                     "  0.001000  00000100  CELLS(Cell: 4.000 V)",
+                     "  0.002000  100  PACK(Voltage: 10.00 V, Current: 0.02 A)"]
+    code, lines, err = frames(capsys, log, "--dbc", dbc, "--stats")
+    rows = stats_table(lines)[1]
+    assert (rows["PACK"]["count"], rows["CELLS"]["count"]) == ("2", "1")
+    assert "unknown" not in rows
