@@ -31,6 +31,13 @@ class LoadRow(NamedTuple):
     bits: int
     load_pct: float  # 0 for a message sent on event only or one whose cycle is missing
     cycle_missing: bool = False  # a cyclic message without a cycle time: its load is unknown
+    extended: bool = False  # a 29-bit id (80 + 10 n bits a frame)
+
+
+def id_text(frame_id: int, extended: bool) -> str:
+    """A frame id as the check writes it: 0x110 for an 11-bit id, 0x00000110 for a 29-bit one
+    (so two of one number are told apart)."""
+    return f"0x{frame_id:08X}" if extended else f"0x{frame_id:03X}"
 
 
 class CheckResult(NamedTuple):
@@ -151,14 +158,17 @@ def _duplicates(db: cantools.database.can.Database, blocks: list[Optional[_Block
         return block.line if block else 0
 
     for i, msg in enumerate(db.messages):
-        where = f"{msg.name} (0x{msg.frame_id:03X})"
+        where = f"{msg.name} ({id_text(msg.frame_id, msg.is_extended_frame)})"
         if (first := by_id.setdefault(dbc_id(msg), i)) != i:
             other = db.messages[first]
-            found.append((line(i), f"{where}: frame id 0x{msg.frame_id:03X} already belongs to "
-                                   f"{other.name} (line {line(first)})"))
+            found.append((line(i), f"{where}: frame id "
+                                   f"{id_text(msg.frame_id, msg.is_extended_frame)} already "
+                                   f"belongs to {other.name} (line {line(first)})"))
         if (first := by_name.setdefault(msg.name, i)) != i:
+            earlier = db.messages[first]
             found.append((line(i), f"{where}: message name {msg.name} is already used by "
-                                   f"0x{db.messages[first].frame_id:03X} (line {line(first)})"))
+                                   f"{id_text(earlier.frame_id, earlier.is_extended_frame)} "
+                                   f"(line {line(first)})"))
         block = blocks[i]
         seen: dict[str, int] = {}
         for sig in msg.signals:
@@ -171,6 +181,11 @@ def _duplicates(db: cantools.database.can.Database, blocks: list[Optional[_Block
     return found
 
 
+def _dbc_id_text(dbc_frame_id: int) -> str:
+    """``id_text`` of an id as a DBC writes it (bit 31 set: a 29-bit id)."""
+    return id_text(dbc_frame_id & 0x1FFFFFFF, bool(dbc_frame_id & 0x80000000))
+
+
 def _assigned_twice(db: cantools.database.can.Database, lines: _Lines
                     ) -> list[tuple[int, str]]:
     """(line, text) for each ``BA_`` that assigns an attribute to an object (the network, a
@@ -180,9 +195,9 @@ def _assigned_twice(db: cantools.database.can.Database, lines: _Lines
     for key, at in lines.assigned.items():
         name, kind, *obj = key + ("",) if len(key) == 1 else key
         if kind == "BO_":
-            what = f"{names.get(int(obj[0]), 'message')} (0x{int(obj[0]) & 0x1FFFFFFF:03X})"
+            what = f"{names.get(int(obj[0]), 'message')} ({_dbc_id_text(int(obj[0]))})"
         elif kind == "SG_":
-            what = (f"{names.get(int(obj[0]), 'message')} (0x{int(obj[0]) & 0x1FFFFFFF:03X}) "
+            what = (f"{names.get(int(obj[0]), 'message')} ({_dbc_id_text(int(obj[0]))}) "
                     f"signal {obj[1]}")
         elif kind:
             what = f"{'node' if kind == 'BU_' else 'environment variable'} {obj[0]}"
@@ -303,7 +318,7 @@ def check(path: Path, control_period_s: Optional[float] = None,
     bitrate, given = bitrate_bps(db)
     rows: list[LoadRow] = []
     for msg, block in zip(db.messages, blocks):
-        where = f"{msg.name} (0x{msg.frame_id:03X})"
+        where = f"{msg.name} ({id_text(msg.frame_id, msg.is_extended_frame)})"
         at_msg = block.line if block else 0
         if msg.is_extended_frame:
             problem(at_msg, f"{where}: extended id; this bus is 11-bit classic CAN")
@@ -365,7 +380,7 @@ def check(path: Path, control_period_s: Optional[float] = None,
         bits = frame_bits(msg.length, msg.is_extended_frame)
         load = bus_load_pct(bits, cycle / 1000.0, bitrate) if cycle else 0.0
         rows.append(LoadRow(msg.name, msg.frame_id, msg.length, cycle, bits, load,
-                            not cycle and msg.send_type != "Event"))
+                            not cycle and msg.send_type != "Event", msg.is_extended_frame))
     total = sum(r.load_pct for r in rows)
     if total > MAX_LOAD_PCT:
         problem(0, f"worst-case bus load {total:.1f} % exceeds {MAX_LOAD_PCT:g} % of "
@@ -403,18 +418,21 @@ def format_result(path: Path, result: CheckResult) -> str:
     rate = (f"{result.bitrate_bps / 1000:g} kbit/s" + ("" if result.bitrate_given else
             " (the DBC gives no Baudrate; this bus's rate assumed)"))
     at = result.control_period_s
+    width = 12 if any(r.extended for r in result.rows) else 6  # the id column: 0x00000110
     lines = [f"{path}: {len(result.rows)} messages, classic CAN at {rate}"
              + ("" if at is None else f", as sent at a {at * 1000:g} ms control period ("
                 f"{', '.join(schedule.EVERY_PERIOD)} every period)"),
-             f"{'message':<14}{'id':>6}{'dlc':>5}{'cycle ms':>10}{'bits':>6}{'load %':>9}"]
+             f"{'message':<14}{'id':>{width}}{'dlc':>5}{'cycle ms':>10}{'bits':>6}{'load %':>9}"]
     for r in result.rows:
         cycle = ("missing" if r.cycle_missing else format(r.cycle_ms, 'g') if r.cycle_ms
                  else "event")
         load = "-" if r.cycle_missing else f"{r.load_pct:.2f}"
-        lines.append(f"{r.name:<14}{'0x%03X' % r.frame_id:>6}{r.dlc:>5}{cycle:>10}{r.bits:>6}"
-                     f"{load:>9}")
+        lines.append(f"{r.name:<14}{id_text(r.frame_id, r.extended):>{width}}{r.dlc:>5}"
+                     f"{cycle:>10}{r.bits:>6}{load:>9}")
     missing = [r.name for r in result.rows if r.cycle_missing]
-    lines.append(f"{'total (worst case, 55 + 10 n bits per frame)':<50}{result.total_load_pct:>9.2f}"
+    bits = ("55 + 10 n bits per frame" if width == 6 else
+            "55 + 10 n bits per 11-bit frame, 80 + 10 n per 29-bit")
+    lines.append(f"{f'total (worst case, {bits})':<{44 + width}}{result.total_load_pct:>9.2f}"
                  + (f"  without {', '.join(missing)} (no cycle time: load unknown)"
                     if missing else ""))
     if result.problems:

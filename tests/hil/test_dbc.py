@@ -7,7 +7,7 @@ from firmware import e2e
 from firmware.io import Outputs
 from hil import codec as C
 from hil.cli import main
-from hil.dbc_check import check
+from hil.dbc_check import check, format_result
 from hil.recorder import frame_bits
 
 DB = cantools.database.load_file(str(C.DBC_PATH), strict=True)
@@ -441,9 +441,16 @@ def test_an_extended_frame_with_a_standard_frames_number_is_not_a_duplicate(tmp_
                       'BO_ 2147483936 EXT_WHEEL: 2 FW\n SG_ EXT_WHEEL_CRC : 0|8@1+ (1,0) [0|255] '
                       '"" PLANT\n SG_ EXT_WHEEL_Counter : 8|4@1+ (1,0) [0|14] "" PLANT\n\n'
                       "BO_ 288 WHEEL_SPEED")
-    problems = check(bad).problems
+    result = check(bad)
+    problems = result.problems
     assert [p for p in problems if "already" in p] == []
-    assert any("EXT_WHEEL (0x120): extended id" in p for p in problems)
+    # its id written as a 29-bit one, told apart from WHEEL_SPEED's 0x120 (both read 0x120)
+    assert any("EXT_WHEEL (0x00000120): extended id" in p for p in problems)
+    table = format_result(bad, result).splitlines()
+    assert any(ln.startswith("EXT_WHEEL") and " 0x00000120 " in ln for ln in table)
+    assert any(ln.startswith("WHEEL_SPEED") and " 0x120 " in ln for ln in table)
+    assert any(ln.startswith("total (worst case, 55 + 10 n bits per 11-bit frame, 80 + 10 n "
+                             "per 29-bit)") for ln in table)
 
 
 def test_check_says_a_dbc_without_messages_has_none(tmp_path):
