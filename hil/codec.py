@@ -98,6 +98,16 @@ def _load_database(path: str, mtime_ns: int, size: int) -> Any:
     return cantools.database.load_file(path, strict=True)
 
 
+def _clamped_zero(low: Optional[float], high: Optional[float]) -> float:
+    """0 within a signal's [min|max] (either end may be missing)."""
+    value = 0.0
+    if low is not None and value < low:
+        value = float(low)
+    if high is not None and value > high:
+        value = float(high)
+    return value
+
+
 class Codec:
     """Encode and decode the project's messages with a cantools database."""
 
@@ -120,14 +130,17 @@ class Codec:
             name: {s.name: (s.minimum, s.maximum) for s in m.signals}
             for name, m in self.messages.items()
         }
-        # A NaN goes out as raw 0, as the generated C encoders send it: the value whose raw
-        # field is 0 (cantools raised on it: "cannot convert float NaN to integer").
-        self._raw_zero = {name: {s.name: s.offset for s in m.signals}
-                          for name, m in self.messages.items()}
+        # A NaN goes out as the value 0 clamped to the signal's range, as the generated C
+        # encoders send it (cantools raised on it: "cannot convert float NaN to integer"): a
+        # command that is no number is none, 0 A, not the raw field's 0, which with an offset
+        # is the offset (-500 A of a current offset by -500).
+        self._nan_value = {name: {s.name: _clamped_zero(s.minimum, s.maximum)
+                                  for s in m.signals}
+                           for name, m in self.messages.items()}
         self._e2e_keys = {name: (f"{name}_CRC", f"{name}_Counter") for name in self.messages}
         # What ``encode`` reads of a signal, in one look-up per signal: (minimum, maximum,
         # the value sent for a NaN).
-        self._bounds = {name: {key: (low, high, self._raw_zero[name][key])
+        self._bounds = {name: {key: (low, high, self._nan_value[name][key])
                                for key, (low, high) in self._limits[name].items()}
                         for name in self.messages}
         # What ``decode`` checks of a frame id, in one look-up: (name, payload length,
@@ -193,14 +206,14 @@ class Codec:
     # -- generic -------------------------------------------------------------------------------
     def encode(self, name: str, signals: dict[str, Any], counter: int) -> tuple[int, bytes]:
         """(frame id, payload) for message ``name``, signals clamped to their DBC range and a
-        NaN sent as raw 0 (as the C encoders do)."""
+        NaN sent as 0, clamped too (as the C encoders do)."""
         message, bounds, crc_key, counter_key, layout_encode, frame_id = self._encoders[name]
         counter %= e2e.COUNTER_MODULO
         values: dict[str, Any] = {crc_key: 0, counter_key: counter}
         for key, value in signals.items():
-            low, high, raw_zero = bounds[key]
+            low, high, nan_value = bounds[key]
             if value != value:  # NaN
-                values[key] = raw_zero
+                values[key] = nan_value
                 continue
             if low is not None and value < low:
                 value = low

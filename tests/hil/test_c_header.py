@@ -228,7 +228,7 @@ def test_c_encoders_clamp_to_the_dbc_range_as_the_codec_does(tmp_path):
     NaN as 0: cantools' encoder converted it as is, so 451 A went out as -204.36 A (a drive
     command as full regen), 128 % as 0 % (256 in 8 bits), and a value beyond int16_t or NaN was
     undefined behaviour (x86 gives 0 or a wrapped value, an ARM core saturates). The codec
-    sends NaN as raw 0 too (it raised cantools' "cannot convert float NaN to integer")."""
+    sends NaN as 0 too (it raised cantools' "cannot convert float NaN to integer")."""
     import math
 
     motor = [451.0, -1300.0, 300.01, 1e6, -1e6, math.inf, -math.inf, math.nan, 300.0]

@@ -120,13 +120,14 @@ def cantools_encode(message: Any, values: dict[str, Any]) -> Any:
 
 
 def clamped(message: Any, values: dict[str, Any]) -> dict[str, Any]:
-    """What the codec hands cantools: NaN as the value of raw 0, others clamped to range."""
+    """What the codec hands cantools: NaN as 0, all clamped to range (a NaN went as the value
+    of raw 0, the offset: -100 for a signal offset by -100, where the C encoders send 0)."""
     out = {}
     for signal in message.signals:
         value = values[signal.name]
         if value != value:
-            value = signal.offset
-        elif signal.minimum is not None and value < signal.minimum:
+            value = 0.0
+        if signal.minimum is not None and value < signal.minimum:
             value = signal.minimum
         elif signal.maximum is not None and value > signal.maximum:
             value = signal.maximum
