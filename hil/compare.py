@@ -65,7 +65,7 @@ RIDE_FIELDS = (("scenario_ref", "scenario"), ("vehicle_ref", "vehicle"),
 class Ride(NamedTuple):
     folder: Path
     summary: dict[str, Any]
-    signals: Optional[Path]  # None when the folder has no signals.csv
+    signals: Optional[Path]  # None when the folder has no signals.csv with a whole row
     columns: tuple[str, ...]
     col: Optional[Callable[[str], list[float]]] = None  # signals.csv's columns, read and checked
     cut: Optional[str] = None  # the line saying signals.csv was cut short (read_table)
@@ -141,7 +141,7 @@ def read_ride(folder: Path) -> Ride:
             summary[key] = None  # NaN or Infinity: no figure (compare.json must be JSON)
     _check_timeouts(summary.get("input_timeouts"), path, text)
     _check_never_heard(summary.get("inputs_never_heard"), path, text)
-    signals: Optional[Path] = None  # None: no signals.csv, or one stopped before its header
+    signals: Optional[Path] = None  # None: no signals.csv, or one with no whole row
     columns: tuple[str, ...] = ()
     col = None
     cut: list[str] = []
@@ -155,7 +155,7 @@ def read_ride(folder: Path) -> Ride:
             raise UserError(f"cannot read: {exc}", str(csv_path)) from None
         if columns and "t_s" not in columns:
             raise UserError("no t_s column in the header", f"{csv_path}:1")
-        if columns:  # a run stopped before its header: figures only, no plot
+        if col is not None:  # a run stopped before its header or first row: no plot
             signals = csv_path
         if col is not None:
             for name in ("t_s", *(p[0] for p in PANELS if p[0] in columns)):
@@ -325,8 +325,9 @@ def compare(a: Ride, b: Ride, out_dir: Path) -> dict[str, Any]:
     for label, ride in (("A", a), ("B", b)):
         if ride.signals is None:
             csv_path = ride.folder / "signals.csv"
-            notes.append(f"compare.png not written: {label}'s {csv_path} "
-                         f"{'has no header' if csv_path.is_file() else 'is missing'}")
+            why = ("is missing" if not csv_path.is_file() else "has no header"
+                   if not ride.columns else "has no rows")
+            notes.append(f"compare.png not written: {label}'s {csv_path} {why}")
     result["notes"] = notes  # [] where there are none: a reader need not test for the key
     if a.signals is not None and b.signals is not None and panels:
         try:

@@ -132,6 +132,23 @@ def test_a_run_stopped_before_its_first_row_compares_its_figures_without_a_plot(
     assert "interrupted" in result["b"]["ride"]
 
 
+def test_a_signals_csv_with_a_header_and_no_rows_is_said_to_cost_the_plot(rides, tmp_path,
+                                                                          here):
+    """A header and no row (a node killed before its first sample) drew compare.png with A's
+    curves alone, B's missing from every panel, and no note saying why."""
+    stopped = tmp_path / "stopped"
+    stopped.mkdir()
+    (stopped / "summary.json").write_text((rides / "b" / "summary.json").read_text())
+    header = (rides / "b" / "signals.csv").read_text().splitlines(keepends=True)[0]
+    (stopped / "signals.csv").write_text(header)
+    done = here("compare", str(rides / "a"), str(stopped), "--out", str(tmp_path / "cmp"))
+    assert done.returncode == 0, done.stderr
+    result = json.loads((tmp_path / "cmp" / "compare.json").read_text())
+    line = f"compare.png not written: B's {stopped / 'signals.csv'} has no rows"
+    assert result["notes"] == [line] and f"note: {line}" in done.stdout.splitlines()
+    assert result["plot"] is None and not (tmp_path / "cmp" / "compare.png").exists()
+
+
 def test_a_last_row_cut_short_is_left_out_of_the_plot(rides, tmp_path, here):
     cut = tmp_path / "cut"
     cut.mkdir()
