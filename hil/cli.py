@@ -1036,10 +1036,9 @@ def say_above_bars(text: str) -> None:
 
 def cmd_sweep(args: argparse.Namespace) -> int:
     from .progress import Stage
-    from .scenario import load_scenario
     from .outdir import take_over
-    from .sweep import (MAX_CASES, format_table, parse_vary, read_sweep, refuse_too_many,
-                        resume_args, sweep)
+    from .sweep import (MAX_CASES, check_cases, format_table, make_cases, parse_vary,
+                        read_sweep, refuse_too_many, resume_args, sweep)
 
     if args.jobs is not None and args.jobs < 1:
         raise UserError(f"--jobs {args.jobs}: must be 1 or more")
@@ -1069,8 +1068,11 @@ def cmd_sweep(args: argparse.Namespace) -> int:
         if args.max_cases is not None and args.max_cases < 1:
             raise UserError(f"--max-cases {args.max_cases}: must be 1 or more")
         refuse_too_many(varies, MAX_CASES if args.max_cases is None else args.max_cases)
-        base = load_scenario(scenario, overrides, duration, seed, vehicle)
-        out = choose_out_dir(args.out, f"sweep-{base.name}")
+        # the first case names the folder, checked as the sweep checks them all: the --set
+        # alone may not ride (a DC/DC bank needs the DC/DC strategy each case varies)
+        first = check_cases(scenario, make_cases(varies, overrides)[:1], varies, duration,
+                            seed, vehicle)[0]
+        out = choose_out_dir(args.out, f"sweep-{first.name}")
     checking = Stage(not args.no_progress, "checking cases", "checked")
     riding = Stage(not args.no_progress)
 

@@ -648,6 +648,24 @@ def test_a_value_that_makes_the_base_ride_lets_the_sweep_ride(tmp_path):
     assert summary["status"] == "completed" and len(summary["rows"]) == 2
 
 
+def test_a_set_that_only_the_varied_values_make_valid_lets_the_command_ride(tmp_path, capsys):
+    """The DC/DC strategies side by side need the DC/DC bank: the command refused `--set
+    plant.bank.coupling=dcdc` against the vehicle's passive split, though every case sets a
+    DC/DC strategy (it loaded the scenario with --set alone to name the output folder)."""
+    out = tmp_path / "out"
+    assert main(["sweep", "--scenario", SCENARIO, "--vary", "firmware.split_mode=dcdc,lowpass",
+                 "--set", "plant.bank.coupling=dcdc", "--duration", "0.004", "--jobs", "1",
+                 "--out", str(out), "--no-progress", "--no-plot"]) == 0, capsys.readouterr().err
+    summary = json.loads((out / "summary.json").read_text())
+    assert [r["firmware.split_mode"] for r in summary["rows"]] == ["dcdc", "lowpass"]
+    assert main(["sweep", "--scenario", SCENARIO, "--vary", "firmware.split_mode=passive,dcdc",
+                 "--set", "plant.bank.coupling=dcdc", "--duration", "0.004",
+                 "--out", str(tmp_path / "bad"), "--no-progress"]) == 2
+    err = capsys.readouterr().err  # a case the --set does not fit is still refused
+    assert err.count("\n") == 1 and "firmware.split_mode 'passive' needs a passive bank" in err
+    assert not (tmp_path / "bad").exists()
+
+
 def test_an_error_every_case_shares_is_named_once_without_a_case(tmp_path):
     (tmp_path / "h.toml").write_text('name = "h"\nvehicle = "hev-brake"\nprofile = "udds"\n')
     with pytest.raises(UserError) as info:
