@@ -1058,8 +1058,9 @@ def cmd_sweep(args: argparse.Namespace) -> int:
         read_sweep(out)  # a sweep's folder, before any claim on it
         take_over(out)
         resume = read_sweep(out)  # as it stands now that it is this process's
-        if resume["status"] == "completed":
+        if resume["status"] == "completed" and (not resume.get("plot_error") or args.no_plot):
             raise UserError("the sweep completed: nothing to resume", str(out / "summary.json"))
+        # (one whose sweep.png was not drawn, a stop signal or a full disk: drawn now)
         scenario, varies, overrides, duration, seed, vehicle = resume_args(resume)
     else:
         scenario, overrides = args.scenario or catalogue.DEFAULT_SCENARIO, tuple(args.overrides)

@@ -921,7 +921,10 @@ def format_table(summary: dict[str, Any], out_dir: Path, plot: bool = True) -> s
     status = summary["status"]
     lines.append(f"{summary['finished']} of {summary['cases']} cases finished"
                  f"{'' if status == 'completed' else ' (sweep ' + status + ')'} in "
-                 f"{summary['wall_s']:.1f} s on {summary['jobs']} worker(s); wrote {out_dir}/ "
+                 f"{summary['wall_s']:.1f} s "
+                 + (f"on {summary['jobs']} worker(s)" if summary["jobs"] else
+                    "(every case's row kept from before, none ridden)")
+                 + f"; wrote {out_dir}/ "
                  "(sweep.csv, summary.json" + (", sweep.png)" if plotted else ")")
                  + ("" if status == "completed" else
                     f"; `regen-hil sweep --resume {out_dir}/` finishes it"))

@@ -557,7 +557,8 @@ def test_a_stop_signal_while_the_plot_is_drawn_ends_the_plot_and_exits_as_interr
 
 def test_a_stop_signal_while_sweep_png_is_drawn_keeps_the_sweep_and_says_so(
         tmp_path, monkeypatch, capsys):
-    """A sweep drew sweep.png through a SIGTERM and exited 0."""
+    """A sweep drew sweep.png through a SIGTERM and exited 0; the plot not drawn, --resume
+    draws it."""
     from hil.cli import main
 
     signalled_while_drawing(monkeypatch, "hil.sweep.write_plot", signal.SIGTERM)
@@ -570,3 +571,13 @@ def test_a_stop_signal_while_sweep_png_is_drawn_keeps_the_sweep_and_says_so(
     printed = capsys.readouterr().out
     assert "note: sweep.png not written" in printed and "sweep.png)" not in printed
     assert not (out / "sweep.png").exists()
+    # --resume draws it, riding nothing again (it said "nothing to resume": no command drew it)
+    rows = (out / "sweep.csv").read_bytes()
+    monkeypatch.undo()
+    assert main(["sweep", "--resume", str(out), "--no-progress"]) == 0
+    printed = capsys.readouterr().out
+    assert "none ridden" in printed and "sweep.png)" in printed and "0 worker" not in printed
+    assert (out / "sweep.png").is_file() and (out / "sweep.csv").read_bytes() == rows
+    again = json.loads((out / "summary.json").read_text())
+    assert again["status"] == "completed" and "plot_error" not in again
+    assert main(["sweep", "--resume", str(out), "--no-progress"]) == 2  # nothing left to do
