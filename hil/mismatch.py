@@ -109,6 +109,26 @@ def _current_note(fw: Any, sensors: Any, bank: bool) -> Optional[str]:
                      f"current as {own / value:.3g} x its own" for name, value in differ)
 
 
+def _saturation_note(what: str, highest_v: float, top: float, bottom: float, section: str,
+                     sensors: Any) -> Optional[str]:
+    """The plant's own divider against its ADC: a store whose highest voltage (the pack full, the
+    bank at its rating) puts the tap past what the ADS1015 reads (its VDD, or its full scale)
+    reads as that ceiling, so the firmware never sees the store's voltage above it. A reading
+    short by one count is the ADC's resolution, not a note (a 48 V pack through 2200/256 ohm
+    reads one count under its own, 47.98 V)."""
+    tap_v = highest_v * bottom / (top + bottom)
+    full, fsr = sensors.adc_full_scale_counts, sensors.adc_full_scale_v
+    scale_v = fsr * (full - 1) / full  # the highest code's voltage
+    ceiling_v, limit = ((sensors.supply_v, "plant.sensors.supply_v")
+                        if sensors.supply_v < scale_v else (scale_v, "plant.sensors.adc_full_scale_v"))
+    if round(tap_v * full / fsr) - round(ceiling_v * full / fsr) <= 1:
+        return None
+    return (f"plant.sensors.{section}_divider_top_ohm/bottom_ohm {_g(top)}/{_g(bottom)} ohm put "
+            f"{what} {highest_v:.1f} V at {tap_v:.2f} V on the ADC, over the {ceiling_v:.3g} V "
+            f"it reads ({limit}): the firmware reads the {section} voltage as "
+            f"{ceiling_v * (top + bottom) / bottom:.1f} V at most")
+
+
 def mismatch_notes(tree: Any, plant: Any = None) -> list[str]:
     """One line for each way the scooter layout's firmware does not fit its plant (none for a
     study layout): the pack's voltage against the firmware's battery thresholds and cell count,
@@ -124,7 +144,15 @@ def mismatch_notes(tree: Any, plant: Any = None) -> list[str]:
              _divider_note("bank", fw.bank_divider_top_ohm, fw.bank_divider_bottom_ohm,
                            s.bank_divider_top_ohm, s.bank_divider_bottom_ohm, "bank")
              if plant.bank.enabled else None,
-             _current_note(fw, s, plant.bank.enabled)]
+             _current_note(fw, s, plant.bank.enabled),
+             _saturation_note("the pack's full" if plant.battery.model != "constant_voltage"
+                              else "the pack's", pack_rest_v(plant.battery, 100.0),
+                              s.battery_divider_top_ohm, s.battery_divider_bottom_ohm,
+                              "battery", s),
+             _saturation_note("the bank's rated",
+                              plant.bank.series_cells * plant.bank.cell_rated_voltage_v,
+                              s.bank_divider_top_ohm, s.bank_divider_bottom_ohm, "bank", s)
+             if plant.bank.enabled else None]
     return [n for n in notes if n]
 
 

@@ -17,7 +17,14 @@ from hil.scenario import builtin_names, load_scenario
      ["the pack's 13 cells (plant.battery.series_cells) rest at 51.6 V at its initial 80 % SOC, "
       "over the firmware's 43 V over-voltage (firmware.battery_overvoltage_v): no regen",
       "firmware.cell_count 10 for the pack's 13 cells (plant.battery.series_cells): its SOC "
-      "estimate reads each cell at 1.3 x its voltage"]),
+      "estimate reads each cell at 1.3 x its voltage",
+      "plant.sensors.battery_divider_top_ohm/bottom_ohm 2200/256 ohm put the pack's full 54.6 V "
+      "at 5.69 V on the ADC, over the 5 V it reads (plant.sensors.supply_v): the firmware reads "
+      "the battery voltage as 48.0 V at most"]),
+    ("[plant.bank]\nenabled = true\nseries_cells = 24\n",
+     ["plant.sensors.bank_divider_top_ohm/bottom_ohm 2200/200 ohm put the bank's rated 64.8 V "
+      "at 5.40 V on the ADC, over the 5 V it reads (plant.sensors.supply_v): the firmware reads "
+      "the bank voltage as 60.0 V at most"]),
     ('[plant.battery]\nmodel = "constant_voltage"\nconstant_ocv_v = 48.0\n',
      ["the constant-voltage pack (plant.battery.constant_ocv_v) rests at 48.0 V, over the "
       "firmware's 43 V over-voltage (firmware.battery_overvoltage_v): no regen"]),
@@ -29,7 +36,7 @@ from hil.scenario import builtin_names, load_scenario
      "battery_undervoltage_v = 30.0\nbattery_undervoltage_recover_v = 31.0\n",
      ["the pack's 7 cells (plant.battery.series_cells) rest at 29.4 V even full, under the "
       "firmware's 30 V under-voltage cut-off (firmware.battery_undervoltage_v): no drive"]),
-], ids=["13-cells", "constant-48v", "wheel", "under-voltage"])
+], ids=["13-cells", "bank-divider", "constant-48v", "wheel", "under-voltage"])
 def test_a_firmware_that_does_not_fit_its_plant_rides_with_a_note_saying_so(tmp_path, capsys,
                                                                             toml, says):
     vehicle = tmp_path / "mis.toml"
@@ -46,8 +53,10 @@ def test_a_firmware_that_does_not_fit_its_plant_rides_with_a_note_saying_so(tmp_
 
 def test_a_set_that_makes_them_fit_again_leaves_no_note(tmp_path):
     vehicle = tmp_path / "s13.toml"
-    vehicle.write_text("[plant.battery]\nseries_cells = 13\n")
+    vehicle.write_text("[plant.battery]\nseries_cells = 13\n"
+                       "[plant.sensors]\nbattery_divider_top_ohm = 3000.0\n")
     scenario = load_scenario("m365-urban", ("firmware.cell_count=13",
+                                            "firmware.battery_divider_top_ohm=3000",
                                             "firmware.battery_overvoltage_v=56.0",
                                             "firmware.battery_undervoltage_v=42.9",
                                             "firmware.battery_undervoltage_recover_v=44.2"),
@@ -66,6 +75,9 @@ CELLS_13 = ("the pack's 13 cells (plant.battery.series_cells) rest at 51.6 V at 
             "SOC, over the firmware's 43 V over-voltage (firmware.battery_overvoltage_v): no regen")
 FW_CELLS = ("firmware.cell_count 10 for the pack's 13 cells (plant.battery.series_cells): its SOC "
             "estimate reads each cell at 1.3 x its voltage")
+DIVIDER_13 = ("plant.sensors.battery_divider_top_ohm/bottom_ohm 2200/256 ohm put the pack's full "
+              "54.6 V at 5.69 V on the ADC, over the 5 V it reads (plant.sensors.supply_v): the "
+              "firmware reads the battery voltage as 48.0 V at most")
 
 
 def test_a_sweep_notes_the_mismatch_of_the_cases_that_have_it_and_no_other(tmp_path, capsys):
@@ -77,11 +89,14 @@ def test_a_sweep_notes_the_mismatch_of_the_cases_that_have_it_and_no_other(tmp_p
                  "--no-progress", "--no-plot"]) == 0
     summary = json.loads((out / "summary.json").read_text())
     assert [(r["plant.battery.series_cells"], r["mismatch_notes"]) for r in summary["rows"]] == [
-        (10, []), (10, []), (13, [CELLS_13, FW_CELLS]), (13, [CELLS_13, FW_CELLS])]
-    assert summary["mismatch_notes"] == [f"cases 2, 3: {CELLS_13}", f"cases 2, 3: {FW_CELLS}"]
+        (10, []), (10, []), (13, [CELLS_13, FW_CELLS, DIVIDER_13]),
+        (13, [CELLS_13, FW_CELLS, DIVIDER_13])]
+    assert summary["mismatch_notes"] == [f"cases 2, 3: {CELLS_13}", f"cases 2, 3: {FW_CELLS}",
+                                         f"cases 2, 3: {DIVIDER_13}"]
     printed = capsys.readouterr().out.splitlines()
     assert [line for line in printed if line.startswith("note:")] == [
-        f"note: cases 2, 3: {CELLS_13}", f"note: cases 2, 3: {FW_CELLS}"]
+        f"note: cases 2, 3: {CELLS_13}", f"note: cases 2, 3: {FW_CELLS}",
+        f"note: cases 2, 3: {DIVIDER_13}"]
 
 
 def test_a_note_of_many_cases_is_one_line_naming_them_in_runs():
