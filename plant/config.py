@@ -612,6 +612,21 @@ def validate(config: PlantConfig) -> None:
         raise ValueError(f"plant.bank.initial_voltage_v must be at most the bank's rated "
                          f"{rated_v:g} V (series_cells x cell_rated_voltage_v), "
                          f"got {config.bank.initial_voltage_v}")
+    if (config.layout == "scooter" and config.bank.enabled
+            and config.bank.initial_voltage_v == 0.0):
+        # 0 starts the bank at the battery's initial OCV (plant.scooter): that start is held to
+        # the rating as a given one is (a 13S pack at 100 % charged an 18-cell bank to 54.6 V)
+        from .battery import ocv_v  # plant.battery imports this module
+        b = config.battery
+        start_v = (b.constant_ocv_v if b.model == "constant_voltage"
+                   else b.series_cells * ocv_v(b.initial_soc_pct / 100.0, b.cell_ocv_v))
+        if start_v > rated_v:
+            raise ValueError(f"plant.bank.initial_voltage_v 0 starts the bank at the battery's "
+                             f"initial {start_v:.4g} V (plant.battery.series_cells, "
+                             f"initial_soc_pct), over the bank's rated {rated_v:.4g} V "
+                             "(plant.bank.series_cells x cell_rated_voltage_v); set "
+                             "plant.bank.initial_voltage_v to a start at most its rating, or "
+                             "give the bank more cells")
     if (config.layout == "scooter" and config.battery.model == "constant_voltage"
             and config.battery.internal_resistance_ohm <= 0.0):
         raise ValueError("plant.battery.internal_resistance_ohm must be > 0 on the scooter "

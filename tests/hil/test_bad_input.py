@@ -395,6 +395,20 @@ def test_counts_and_surfaces_that_cannot_work_are_refused(assignment, fragment):
         load_scenario(scenario, (assignment,))
 
 
+def test_a_bank_its_default_start_charges_past_its_rating_is_refused_at_its_line(tmp_path):
+    """initial_voltage_v 0 starts the bank at the battery's initial OCV: a 13S pack at 100 %
+    charged an 18-cell (48.6 V) bank to 54.6 V silently, while a given 54.6 V was refused."""
+    path = tmp_path / "v.toml"
+    path.write_text("[plant.battery]\nseries_cells = 13\ninitial_soc_pct = 100.0\n"
+                    "[plant.bank]\nenabled = true\nseries_cells = 18\n")
+    with pytest.raises(UserError) as err:
+        load_scenario("m365-urban", vehicle=str(path))
+    assert str(err.value).startswith(
+        f"{path}:6: plant.bank.initial_voltage_v 0 starts the bank at the battery's initial "
+        "54.6 V (plant.battery.series_cells, initial_soc_pct), over the bank's rated 48.6 V")
+    load_scenario("m365-urban", ("plant.bank.initial_voltage_v=48",), vehicle=str(path))
+
+
 def test_the_surface_names_the_checks_know_are_the_tyre_tables():
     from plant import config, tyre
 
