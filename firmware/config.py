@@ -13,6 +13,7 @@ from typing import NamedTuple
 from firmware import adc, soc
 
 INT32_MAX = 2**31 - 1  # the target's int: integer intermediates must stay at or below this
+LEVER_ADC_MAX_COUNTS = 4095  # the ESP32's 12-bit ADC: RIDER_INPUT's throttle and brake counts
 
 KERS_LEVELS = ("weak", "medium", "strong")
 SPLIT_MODES = ("passive", "switched", "dcdc", "lowpass", "soe_target")
@@ -545,6 +546,12 @@ def _require_values(c: FirmwareConfig) -> None:
         lo = getattr(c, f"{lever}_valid_min_counts")
         hi = getattr(c, f"{lever}_valid_max_counts")
         _require(idle < full, f"{lever}_full_counts", f"must be above {lever}_idle_counts")
+        for end in ("idle", "full"):
+            _require(0 <= getattr(c, f"{lever}_{end}_counts") <= LEVER_ADC_MAX_COUNTS,
+                     f"{lever}_{end}_counts",
+                     f"must be a reading the handlebar's 12-bit ADC gives, "
+                     f"0..{LEVER_ADC_MAX_COUNTS} (else the lever's travel never reaches "
+                     f"{'0' if end == 'idle' else '1'})")
         _require(lo <= idle, f"{lever}_valid_min_counts", f"must be <= {lever}_idle_counts")
         _require(hi >= full, f"{lever}_valid_max_counts", f"must be >= {lever}_full_counts")
         db = getattr(c, f"{lever}_deadband")

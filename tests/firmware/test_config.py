@@ -206,3 +206,22 @@ def test_bench_defaults(field: str, value: object) -> None:
 
 def test_charge_limit_keeps_a_margin_below_the_bms_trip() -> None:
     assert FirmwareConfig().battery_charge_current_limit_a < 6.0
+
+
+@pytest.mark.parametrize(("field", "calibration"), [
+    ("throttle_full_counts", dict(throttle_full_counts=5000, throttle_valid_max_counts=6000)),
+    ("brake_full_counts", dict(brake_full_counts=4096, brake_valid_max_counts=4096)),
+    ("throttle_idle_counts", dict(throttle_idle_counts=-300, throttle_valid_min_counts=-400)),
+    ("brake_idle_counts", dict(brake_idle_counts=-1, brake_valid_min_counts=-1)),
+])
+def test_a_lever_calibrated_past_the_handlebar_adc_is_refused(field: str,
+                                                              calibration: dict[str, int]) -> None:
+    """RIDER_INPUT's counts are the ESP32's 12-bit 0..4095: a full travel at 5000 counts rode
+    with full throttle at 79 % of max_drive_current_a, an idle below 0 read a released
+    throttle as 25 % travel (the firmware waited in INIT for it to read zero)."""
+    with pytest.raises(ValueError) as refused:
+        validate(FirmwareConfig()._replace(**calibration))
+    assert str(refused.value).startswith(f"FirmwareConfig.{field} = ")
+    assert "12-bit ADC gives, 0..4095" in str(refused.value)
+    edge = 4095 if "full" in field else 0  # the ADC's own ends are readings it gives
+    validate(FirmwareConfig()._replace(**{k: edge for k in calibration}))
