@@ -526,6 +526,16 @@ def _require_values(c: FirmwareConfig) -> None:
                  f"ads1015_full_scale_mv x ({store}_divider_top_ohm + {store}_divider_bottom_ohm) "
                  f"must be under {INT32_MAX // 2} (32-bit divider arithmetic: use smaller "
                  f"resistor values of the same ratio)")
+    # An over-voltage trip the divider cannot bring under the ADS1015's full scale never sets.
+    for store in ("battery", "bank"):
+        top = getattr(c, f"{store}_divider_top_ohm")
+        bottom = getattr(c, f"{store}_divider_bottom_ohm")
+        readable_v = c.ads1015_full_scale_mv * (top + bottom) / bottom / 1000.0
+        _require(getattr(c, f"{store}_overvoltage_v") < readable_v, f"{store}_overvoltage_v",
+                 f"must be below {readable_v:.2f} V, the most the ADC reads through the "
+                 f"divider (ads1015_full_scale_mv x ({store}_divider_top_ohm + "
+                 f"{store}_divider_bottom_ohm) / {store}_divider_bottom_ohm): above it the "
+                 f"fault never sets")
     _require(adc.ads1015_intermediate_bound(c.ads1015_full_scale_mv, c.ads1015_full_scale_counts)
              <= INT32_MAX, "ads1015_full_scale_mv",
              "ads1015_full_scale_mv x ads1015_full_scale_counts leaves 32-bit arithmetic")

@@ -225,3 +225,20 @@ def test_a_lever_calibrated_past_the_handlebar_adc_is_refused(field: str,
     assert "12-bit ADC gives, 0..4095" in str(refused.value)
     edge = 4095 if "full" in field else 0  # the ADC's own ends are readings it gives
     validate(FirmwareConfig()._replace(**{k: edge for k in calibration}))
+
+
+@pytest.mark.parametrize(("store", "readable_v"), [("battery", 58.94), ("bank", 73.73)])
+def test_an_over_voltage_trip_beyond_what_the_adc_reads_is_refused(store: str,
+                                                                   readable_v: float) -> None:
+    """The divider and the ADS1015's 6.144 V full scale read the battery up to 58.94 V (6.144 x
+    2456 / 256) and the bank up to 73.73 V: battery_overvoltage_v = 60 was accepted and the
+    over-voltage fault could never set."""
+    field = f"{store}_overvoltage_v"
+    with pytest.raises(ValueError) as refused:
+        validate(FirmwareConfig()._replace(**{field: readable_v + 0.01}))
+    assert str(refused.value).startswith(f"FirmwareConfig.{field} = {readable_v + 0.01!r}: "
+                                         f"must be below {readable_v:.2f} V, the most the ADC")
+    validate(FirmwareConfig()._replace(**{field: readable_v - 0.01}))
+    # a larger divider ratio reads higher, and the same trip is then fine
+    validate(FirmwareConfig()._replace(**{field: readable_v + 0.01,
+                                          f"{store}_divider_bottom_ohm": 150}))
