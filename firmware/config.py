@@ -13,6 +13,7 @@ from typing import NamedTuple
 from firmware import adc, soc
 
 INT32_MAX = 2**31 - 1  # the target's int: integer intermediates must stay at or below this
+LEVER_ADC_MAX_COUNTS = 4095  # the ESP32's 12-bit ADC: RIDER_INPUT's throttle and brake counts
 
 KERS_LEVELS = ("weak", "medium", "strong")
 SPLIT_MODES = ("passive", "switched", "dcdc", "lowpass", "soe_target")
@@ -525,6 +526,16 @@ def _require_values(c: FirmwareConfig) -> None:
                  f"ads1015_full_scale_mv x ({store}_divider_top_ohm + {store}_divider_bottom_ohm) "
                  f"must be under {INT32_MAX // 2} (32-bit divider arithmetic: use smaller "
                  f"resistor values of the same ratio)")
+    # An over-voltage trip the divider cannot bring under the ADS1015's full scale never sets.
+    for store in ("battery", "bank"):
+        top = getattr(c, f"{store}_divider_top_ohm")
+        bottom = getattr(c, f"{store}_divider_bottom_ohm")
+        readable_v = c.ads1015_full_scale_mv * (top + bottom) / bottom / 1000.0
+        _require(getattr(c, f"{store}_overvoltage_v") < readable_v, f"{store}_overvoltage_v",
+                 f"must be below {readable_v:.2f} V, the most the ADC reads through the "
+                 f"divider (ads1015_full_scale_mv x ({store}_divider_top_ohm + "
+                 f"{store}_divider_bottom_ohm) / {store}_divider_bottom_ohm): above it the "
+                 f"fault never sets")
     _require(adc.ads1015_intermediate_bound(c.ads1015_full_scale_mv, c.ads1015_full_scale_counts)
              <= INT32_MAX, "ads1015_full_scale_mv",
              "ads1015_full_scale_mv x ads1015_full_scale_counts leaves 32-bit arithmetic")
@@ -545,6 +556,12 @@ def _require_values(c: FirmwareConfig) -> None:
         lo = getattr(c, f"{lever}_valid_min_counts")
         hi = getattr(c, f"{lever}_valid_max_counts")
         _require(idle < full, f"{lever}_full_counts", f"must be above {lever}_idle_counts")
+        for end in ("idle", "full"):
+            _require(0 <= getattr(c, f"{lever}_{end}_counts") <= LEVER_ADC_MAX_COUNTS,
+                     f"{lever}_{end}_counts",
+                     f"must be a reading the handlebar's 12-bit ADC gives, "
+                     f"0..{LEVER_ADC_MAX_COUNTS} (else the lever's travel never reaches "
+                     f"{'0' if end == 'idle' else '1'})")
         _require(lo <= idle, f"{lever}_valid_min_counts", f"must be <= {lever}_idle_counts")
         _require(hi >= full, f"{lever}_valid_max_counts", f"must be >= {lever}_full_counts")
         db = getattr(c, f"{lever}_deadband")
