@@ -758,7 +758,7 @@ def _before_start_note(node: Any, early: int, firmware: bool) -> str:
     START (a real-time firmware steps from power-up), or that none came, where it stepped
     (started after a real-time plant, or driven by a tool that sends none): then nothing
     checked the control period and the mode against the plant's."""
-    if firmware and node.step_index and not node.start_requested:
+    if firmware and node.step_index and not node.start_heard:
         return ("; no HIL_CTRL START heard (started after a real-time plant?): the control "
                 "period and mode were not checked against the plant's")
     return f"; {early} of them before HIL_CTRL START" if early else ""

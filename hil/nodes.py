@@ -354,6 +354,12 @@ class FirmwareNode:
                 self.on_restart(ridden)
         self.start_requested = True
 
+    @property
+    def start_heard(self) -> bool:
+        """A good HIL_CTRL START came, so its control period and mode were checked against
+        this firmware's: taken, or refused (``refusal``)."""
+        return self.start_requested or self.refusal is not None
+
     def step(self) -> list[Frame]:
         """One control period with what arrived since the last one; FW_STATUS then ESC_CMD."""
         # Inputs' fields by position: each message's newest frame (None: none came), in
@@ -450,7 +456,7 @@ class FirmwareNode:
 
     def report(self) -> dict[str, Any]:
         return {"steps": self.step_index, "steps_before_start": self.steps_before_start,
-                "start_heard": self.start_requested,
+                "start_heard": self.start_heard,
                 "link": self.stats.as_dict(),
                 "restarts": self.restarts, "stop_outcome": self.stop_outcome,
                 "first_period_repeats": self.first_period_repeats,

@@ -91,11 +91,18 @@ def test_a_firmware_with_another_control_period_refuses_the_start_and_the_plant_
     assert plant.stdout.splitlines()[-1].startswith("regen-hil node plant: failed, 0 steps")
 
 
-def test_a_realtime_firmware_refuses_a_lockstep_plant():
+def test_a_realtime_firmware_refuses_a_lockstep_plant(tmp_path):
+    """It heard that START and checked it: its end line said "no HIL_CTRL START heard ...: the
+    control period and mode were not checked against the plant's" and its report start_heard
+    false, as of a firmware that missed the START."""
     channel = private_channel("udp_multicast")
-    firmware = start_node("firmware", channel, "--mode", "realtime")
+    report = tmp_path / "fw.json"
+    firmware = start_node("firmware", channel, "--mode", "realtime", "--report", str(report))
     plant = ride_plant(channel, "--duration", "2")
-    _, err = finish(firmware)
+    out, err = finish(firmware)
+    assert "no HIL_CTRL START heard" not in out
+    assert "of them before HIL_CTRL START)" in out.splitlines()[-1]
+    assert json.loads(report.read_text())["start_heard"] is True
     assert firmware.returncode == 1 and plant.returncode == 1
     assert err.splitlines()[-1] == (
         "regen-hil: error: HIL_CTRL START asks for lockstep mode, this firmware runs "
