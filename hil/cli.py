@@ -687,6 +687,11 @@ def _node_refusals(args: argparse.Namespace) -> None:
         if (args.out / "signals.csv").exists():  # as `run` refuses a folder with a ride in it
             raise _ride_in(args.out)
     if args.report is not None:
+        if args.role == "plant" and args.out is not None:  # (resolved: before they exist)
+            for what, path in (("folder", args.out), ("signals.csv", args.out / "signals.csv")):
+                if args.report.resolve() == path.resolve():
+                    raise UserError(f"--report {args.report}: is --out's {what}; name "
+                                    f"another JSON file, such as {args.out / 'plant.json'}")
         if args.report.is_dir():
             raise UserError(f"--report {args.report}: is a folder; name the JSON file to write")
         if args.report.exists() or args.report.is_symlink():

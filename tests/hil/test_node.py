@@ -220,6 +220,13 @@ def test_a_restarted_plants_resent_start_does_not_restart_the_firmware_again():
     (["plant", "--report", "{tmp}/file/plant.json"], "--report {tmp}/file/plant.json: cannot"),
     (["plant", "--out", "{tmp}/file"], "--out {tmp}/file: {tmp}/file is a file"),
     (["plant", "--out", "{tmp}/file/ride"], "--out {tmp}/file/ride: {tmp}/file is a file"),
+    # the report in the place of --out's folder or its signals.csv: the first rode (10 s with
+    # no firmware) to "ride: Is a directory; no row recorded" and no report, the second
+    # wrote its report over the ride's signals.csv
+    (["plant", "--out", "{tmp}/ride", "--report", "{tmp}/ride"],
+     "--report {tmp}/ride: is --out's folder"),
+    (["plant", "--out", "{tmp}/ride", "--report", "{tmp}/ride/signals.csv"],
+     "--report {tmp}/ride/signals.csv: is --out's signals.csv"),
 ])
 def test_a_node_refuses_what_it_cannot_do_before_opening_the_bus(tmp_path, capsys, args,
                                                                  fragment):
