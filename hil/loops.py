@@ -85,7 +85,7 @@ def run_sil(plant: PlantNode, firmware: FirmwareNode,
         plant.step()
         if on_step is not None:
             on_step(plant)
-        if progress is not None and plant.step_index % every == 0:
+        if progress is not None and (plant.step_index % every == 0 or plant.done):
             progress(plant.step_index, plant.steps_total)
 
 
@@ -175,7 +175,7 @@ def plant_lockstep(bus: can.BusABC, plant: PlantNode, timeout_s: float = 10.0,
             if plant.stop_requested:  # HIL_CTRL STOP, or a signal to the node (cli.cmd_node)
                 return
         plant.step()
-        if progress is not None and plant.step_index % every == 0:
+        if progress is not None and (plant.step_index % every == 0 or plant.done):
             progress(plant.step_index, plant.steps_total)
 
 
@@ -328,7 +328,7 @@ def plant_realtime(bus: can.BusABC, plant: PlantNode, timeout_s: float = 10.0,
         pacer.tick()
         if watch is not None and pacer.check_due():
             watch()
-        if progress is not None and plant.step_index % every == 0:
+        if progress is not None and (plant.step_index % every == 0 or plant.done):
             progress(plant.step_index, plant.steps_total)
     return pacer.deadline_misses
 

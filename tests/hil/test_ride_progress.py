@@ -9,6 +9,8 @@ import sys
 import termios
 import threading
 
+import pytest
+
 from hil.cli import main
 
 
@@ -25,6 +27,17 @@ def test_a_ride_without_a_terminal_says_how_far_it_is_on_plain_lines(tmp_path, c
     assert main(["sil", "--duration", "2", "--out", str(tmp_path / "quiet"),
                  "--no-progress", "--no-plot"]) == 0
     assert capsys.readouterr().err == ""
+
+
+@pytest.mark.parametrize("command", [["sil"], ["run"], ["run", "--mode", "realtime"]],
+                         ids=["sil", "run", "run-realtime"])
+def test_a_ride_of_steps_no_multiple_of_its_progress_stride_says_it_rode_them_all(
+        tmp_path, capsys, command):
+    """1.01 s is 505 steps, reported every 2: the last line said 0.9 of 1.0 sim s, the last
+    PROGRESS 504 505 (a bar left short of its end)."""
+    assert main([*command, "--duration", "1.01", "--out", str(tmp_path / "ride"),
+                 "--no-plot"]) == 0
+    assert ride_lines(capsys.readouterr().err)[-1] == "regen-hil: 1.0 of 1.0 sim s ridden"
 
 
 def test_a_replay_without_a_terminal_says_how_far_it_is_on_plain_lines(tmp_path, capsys):
