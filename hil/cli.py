@@ -771,12 +771,15 @@ def _before_start_note(node: Any, early: int, firmware: bool) -> str:
 
 def _resends_note(node: Any) -> str:
     """What a plant's end line adds where its first period went out again (no firmware had
-    answered: it started after the plant), else ""."""
+    answered: it started after the plant, or none came: the ride ended first), else ""."""
+    from .nodes import FIRMWARE_SENDS
     from .report import plural
 
     resends = getattr(node, "first_period_resends", 0)
     if not resends:
         return ""
+    if node.refusal is None and not any(node.stats.by_message.get(n) for n in FIRMWARE_SENDS):
+        return f", first period resent {plural(resends, 'time')}: no firmware answered"
     return (f", first period resent {plural(resends, 'time')} before a firmware answered "
             f"(it started after the plant)")
 

@@ -76,6 +76,26 @@ def _sent_and_heard(report):
     return link["sent"], sum(n for k, n in link["received_by_message"].items() if k != "HIL_CTRL")
 
 
+def test_a_plant_no_firmware_answered_does_not_say_one_did(tmp_path):
+    """Alone on its channel, stopped while it resent its first period: its end line said
+    "first period resent 3 times before a firmware answered (it started after the plant)",
+    as after a late firmware; the 10 s timeout's said it beside "nothing from a firmware was
+    heard"."""
+    plant = start_node("plant", private_channel("udp_multicast"), "--duration", "2")
+    try:
+        time.sleep(1.5)  # (two or three resends)
+        plant.send_signal(signal.SIGINT)
+        out, _ = plant.communicate(timeout=30)
+    finally:
+        if plant.poll() is None:
+            plant.kill()
+    assert plant.returncode == 130
+    line = out.splitlines()[-1]
+    assert line.startswith("regen-hil node plant: interrupted (SIGINT), 0 steps (0 s), first "
+                           "period resent "), line
+    assert line.endswith(" no firmware answered"), line
+
+
 def test_a_firmware_started_after_a_lockstep_plant_steps_on_its_resent_first_period(tmp_path):
     """The plant first, the firmware a second later (as the README's two shells may be): the
     plant sent its first period once, the firmware never heard it, and the plant failed with
