@@ -687,6 +687,11 @@ def _node_refusals(args: argparse.Namespace) -> None:
         if (args.out / "signals.csv").exists():  # as `run` refuses a folder with a ride in it
             raise _ride_in(args.out)
     if args.report is not None:
+        if args.role == "plant" and args.out is not None:  # (resolved: before they exist)
+            for what, path in (("folder", args.out), ("signals.csv", args.out / "signals.csv")):
+                if args.report.resolve() == path.resolve():
+                    raise UserError(f"--report {args.report}: is --out's {what}; name "
+                                    f"another JSON file, such as {args.out / 'plant.json'}")
         if args.report.is_dir():
             raise UserError(f"--report {args.report}: is a folder; name the JSON file to write")
         if args.report.exists() or args.report.is_symlink():
@@ -758,7 +763,7 @@ def _before_start_note(node: Any, early: int, firmware: bool) -> str:
     START (a real-time firmware steps from power-up), or that none came, where it stepped
     (started after a real-time plant, or driven by a tool that sends none): then nothing
     checked the control period and the mode against the plant's."""
-    if firmware and node.step_index and not node.start_requested:
+    if firmware and node.step_index and not node.start_heard:
         return ("; no HIL_CTRL START heard (started after a real-time plant?): the control "
                 "period and mode were not checked against the plant's")
     return f"; {early} of them before HIL_CTRL START" if early else ""
@@ -766,12 +771,15 @@ def _before_start_note(node: Any, early: int, firmware: bool) -> str:
 
 def _resends_note(node: Any) -> str:
     """What a plant's end line adds where its first period went out again (no firmware had
-    answered: it started after the plant), else ""."""
+    answered: it started after the plant, or none came: the ride ended first), else ""."""
+    from .nodes import FIRMWARE_SENDS
     from .report import plural
 
     resends = getattr(node, "first_period_resends", 0)
     if not resends:
         return ""
+    if node.refusal is None and not any(node.stats.by_message.get(n) for n in FIRMWARE_SENDS):
+        return f", first period resent {plural(resends, 'time')}: no firmware answered"
     return (f", first period resent {plural(resends, 'time')} before a firmware answered "
             f"(it started after the plant)")
 
