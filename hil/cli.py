@@ -802,15 +802,21 @@ def _firmware_end(firmware: Any) -> tuple[str, str]:
 
 def _realtime_counts(role: str, node: Any, misses: int, timing: dict[str, float]) -> str:
     """What a real-time node's end line adds: its deadline misses, and the plant's command
-    timeout steps or the firmware's fault steps (as summary.json counts them), then how late
-    its latest period ended and how far it was behind the wall clock at the end
-    (``timing``: ``_pacer_timing``)."""
+    timeout steps or the firmware's fault steps (as summary.json counts them), the E2E errors
+    it counted where there were any (a real-time ride does not fail on them, but two senders on
+    one channel show as thousands), then how late its latest period ended and how far it was
+    behind the wall clock at the end (``timing``: ``_pacer_timing``)."""
     from .report import plural
 
     if role == "plant":
         other = plural(node.command_timeout_steps, "command timeout step")
     else:
         other = plural(node.report()["fault_steps"], "fault step")
+    stats = node.stats
+    if stats.e2e_errors:
+        other += (f", {plural(stats.e2e_errors, 'E2E error')} ("
+                  f"{plural(stats.crc_errors, 'CRC failure')}, "
+                  f"{plural(stats.counter_jumps, 'alive-counter jump')})")
     return (f", {plural(misses, 'deadline miss')}, {other}, at most "
             f"{timing['max_lateness_s']:.3f} s late, {timing['end_lag_s']:.3f} s behind at "
             "the end")

@@ -728,9 +728,14 @@ def test_realtime_nodes_end_lines_give_their_deadline_misses_and_timeouts_or_fau
     def counted(n, thing):
         return f"{n} {thing}" + ("" if n == 1 else "es" if thing.endswith("miss") else "s")
 
-    def timing(report):  # how late its latest period ended, how far behind it ended
-        return (f"at most {report['max_lateness_s']:.3f} s late, {report['end_lag_s']:.3f} s "
-                "behind at the end")
+    def timing(report):  # its E2E errors where it counted any, how late its latest period
+        # ended, how far behind it ended
+        link = report["link"]
+        errors = link["crc_errors"] + link["counter_jumps"]
+        e2e = (f"{counted(errors, 'E2E error')} ({counted(link['crc_errors'], 'CRC failure')}, "
+               f"{counted(link['counter_jumps'], 'alive-counter jump')}), " if errors else "")
+        return (f"{e2e}at most {report['max_lateness_s']:.3f} s late, "
+                f"{report['end_lag_s']:.3f} s behind at the end")
 
     assert len(plant.stdout.splitlines()) == 2  # READY and the end line
     assert plant.stdout.splitlines()[-1] == (
@@ -746,6 +751,24 @@ def test_realtime_nodes_end_lines_give_their_deadline_misses_and_timeouts_or_fau
         f"({f['steps'] * 0.002:g} s; {early} of them before HIL_CTRL START), "
         f"{counted(f['deadline_misses'], 'deadline miss')}, "
         f"{counted(f['fault_steps'], 'fault step')}, {timing(f)}; wrote {fw_report}")
+
+
+def test_a_realtime_nodes_end_line_names_the_e2e_errors_it_counted():
+    """Two real-time firmwares on one plant: the plant counted 1435 alive-counter jumps in its
+    report and its end line said nothing of them (a real-time ride does not fail on them)."""
+    from types import SimpleNamespace
+
+    from hil.cli import _realtime_counts
+    from hil.nodes import LinkStats
+
+    stats = LinkStats()
+    node = SimpleNamespace(command_timeout_steps=0, stats=stats)
+    timing = {"max_lateness_s": 0.001, "end_lag_s": 0.0}
+    assert "E2E" not in _realtime_counts("plant", node, 0, timing)
+    stats.crc_errors, stats.counter_jumps = 1, 1435
+    assert _realtime_counts("plant", node, 2, timing) == (
+        ", 2 deadline misses, 0 command timeout steps, 1436 E2E errors (1 CRC failure, 1435 "
+        "alive-counter jumps), at most 0.001 s late, 0.000 s behind at the end")
 
 
 def test_the_firmwares_report_gives_its_interlock_time_to_the_microsecond():
