@@ -1280,6 +1280,10 @@ def cmd_params(args: argparse.Namespace) -> int:
 
 
 def main(argv: Optional[Sequence[str]] = None) -> int:
+    if sys.stdout is None:  # started with it closed (`>&-`): every print would vanish
+        print("regen-hil: error: standard output is closed, so nothing could be printed: "
+              "give it a file, or /dev/null to discard it", file=sys.stderr)
+        return 1
     parser = build_parser()
     args = parser.parse_args(argv)
     if args.command == "node" and argv is None:  # its stdout and stderr: pipes to a harness

@@ -85,3 +85,18 @@ def test_studies_have_no_file_to_print(capsys):
     assert main(["list", "studies", "--path"]) == 2
     out, err = capsys.readouterr()
     assert out == "" and "a study is code, not a file" in err
+
+
+@pytest.mark.parametrize("args", [["list", "--path"], ["params"], ["--version"]])
+def test_a_closed_standard_output_is_one_line_not_a_traceback(args):
+    """`regen-hil list --path >&-`: Python's sys.stdout is None, and every command ended in
+    an AttributeError traceback at its last flush (a ride after it had run), --version and
+    --help in exit status 0 with nothing printed."""
+    import subprocess
+    import sys
+
+    proc = subprocess.run(["sh", "-c", '"$0" -m hil "$@" >&-', sys.executable, *args],
+                          stderr=subprocess.PIPE, text=True, timeout=120)
+    assert proc.returncode == 1
+    assert proc.stderr.startswith("regen-hil: error: standard output is closed")
+    assert proc.stderr.count("\n") == 1, proc.stderr
