@@ -1261,10 +1261,13 @@ def cmd_params(args: argparse.Namespace) -> int:
     from .params import iter_params
     from .scenario import load_checked_vehicle, refused_as_is
 
-    if args.vehicle and args.vehicle_option and args.vehicle != args.vehicle_option:
+    if (args.vehicle is not None and args.vehicle_option is not None
+            and args.vehicle != args.vehicle_option):
         raise UserError(f"params: vehicle given twice, {args.vehicle} and --vehicle "
                         f"{args.vehicle_option}; give one")
-    vehicle = args.vehicle_option or args.vehicle or "m365-bench"
+    # (an empty name is the loader's to refuse, as `sil --vehicle ''` does: not the default)
+    vehicle = next((v for v in (args.vehicle_option, args.vehicle) if v is not None),
+                   "m365-bench")
     name, tree = load_checked_vehicle(vehicle)  # one no ride accepts: refused here too
     read: list[tuple[str, str, str, str]] = []  # (name, value, unit, meaning or why refused)
     refused: list[tuple[str, str, str, str]] = []

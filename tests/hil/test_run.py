@@ -340,6 +340,16 @@ def test_params_lists_every_parameter_with_unit_and_meaning(cli):
     assert by_name["firmware.kers_level"][0] == "'medium'"
 
 
+@pytest.mark.parametrize("args", [("params", ""), ("params", "--vehicle", "")])
+def test_params_of_an_empty_vehicle_name_is_refused_as_a_ride_refuses_it(cli, args):
+    """`params ''` listed the default m365-bench, where `sil --vehicle ''` refuses the name."""
+    done = cli(*args)
+    assert done.returncode == 2 and done.stdout == ""
+    assert done.stderr == ("regen-hil: error: vehicle '': an empty name (a vehicle is a TOML "
+                           "file (name, [firmware] and [plant] tables; see `regen-hil list "
+                           "vehicles`))\n")
+
+
 def test_params_of_a_study_vehicle_lists_what_its_rides_read(cli):
     """`params ev-speed-pi` listed the scooter firmware's 130 parameters, each refused by
     --set on that car."""
