@@ -202,3 +202,24 @@ def test_the_t0_row_of_a_study_ride_holds_the_state_at_the_start(tmp_path, vehic
         assert first["wheel_speed_radps"] == pytest.approx(first["speed_mps"] / radius_m,
                                                            rel=1e-5)
         assert all(v is not None for v in first.values())
+
+
+def test_the_readmes_awd_steep_descent_forces_are_the_rides(tmp_path):
+    """README's awd-regen profile row quotes a -20 % descent at 5 m/s: the regenerated and the
+    friction force it gives are the ones such a ride records (they had the friction at 3702 N,
+    more than the 3433 N the descent needs beyond rolling and drag, where the ride gives 1745)."""
+    import re
+    from pathlib import Path
+
+    readme = (Path(__file__).parents[2] / "README.md").read_text()
+    found = re.search(r"-20 % at 5 m/s: (\d+) N regenerated, (\d+) N friction", readme)
+    assert found, "README's steep-descent example is gone"
+    regen_n, friction_n = (float(x) for x in found.groups())
+    (tmp_path / "steep.csv").write_text("t_s,speed_mps,grade_pct\n0,5,-20\n20,5,-20\n")
+    (tmp_path / "a.toml").write_text('name = "a"\nvehicle = "awd-regen"\nprofile = "steep.csv"\n'
+                                     '[set]\n"plant.vehicle.initial_speed_mps" = 5.0\n')
+    sil(tmp_path / "a.toml", tmp_path / "out", plot=False)
+    last = signals(tmp_path / "out")[-1]
+    assert last["speed_mps"] == pytest.approx(5.0)
+    assert -last["drive_force_n"] == pytest.approx(regen_n, abs=0.5)
+    assert last["friction_force_n"] == pytest.approx(friction_n, abs=0.5)
