@@ -223,3 +223,22 @@ def test_the_readmes_awd_steep_descent_forces_are_the_rides(tmp_path):
     assert last["speed_mps"] == pytest.approx(5.0)
     assert -last["drive_force_n"] == pytest.approx(regen_n, abs=0.5)
     assert last["friction_force_n"] == pytest.approx(friction_n, abs=0.5)
+
+
+def test_the_readmes_creep_speeds_on_a_braked_descent_are_the_rides(tmp_path):
+    """README: ev-speed-pi, pedal full on -20 %, creeps at 0.06 m/s, and with
+    plant.friction_brake.theta_radps 0.1 at the speed it names (it said 0.006 m/s, "in
+    proportion", where the ride gives 0.0086: the tyre's slip at its floor does not scale)."""
+    import re
+    from pathlib import Path
+
+    readme = (Path(__file__).parents[2] / "README.md").read_text()
+    found = re.search(r"0\.1 rad/s: ([0-9.]+) m/s\)", readme)
+    assert found, "README's creep example is gone"
+    (tmp_path / "c.toml").write_text('name = "c"\nvehicle = "ev-speed-pi"\n[[phase]]\n'
+                                     'duration_s = 20\nbrake = 1.0\ngrade_pct = -20\n')
+    sil(tmp_path / "c.toml", tmp_path / "out", plot=False)
+    assert signals(tmp_path / "out")[-1]["speed_mps"] == pytest.approx(0.06, abs=0.005)
+    sil(tmp_path / "c.toml", tmp_path / "out2", "plant.friction_brake.theta_radps=0.1", plot=False)
+    creep = signals(tmp_path / "out2")[-1]["speed_mps"]
+    assert creep == pytest.approx(float(found.group(1)), rel=0.02)
