@@ -125,9 +125,10 @@ class SingleWheelCar:
         # even where the torque reverses from one step to the next.
         w_m = gear * (self.w + 0.5 * (self.w - self.w_prev))
         start_a, start_pa = machine.current_a, self.brake.pressure_pa
-        for corrector in (False, True):
+        for _ in range(2):  # the prediction, then the correction
             machine.current_a, self.brake.pressure_pa = start_a, start_pa
-            want = 0.0 if braking and w_m <= 0.0 else want_a  # nothing turns it forwards: no generating
+            # nothing turns the machine forwards: it cannot generate
+            want = 0.0 if braking and w_m <= 0.0 else want_a
             volts = self._within_ratio_v(machine.voltage_for_current(want, w_m), w_m)
             held_v = (self._generating_voltage_v(volts, w_m) if braking
                       else self._within_headroom_v(volts, w_m))
