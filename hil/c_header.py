@@ -92,10 +92,9 @@ def _field_ends(signal: cantools.database.can.Signal) -> tuple[float, float]:
     double past 53 bits (2**64 - 1 rounds to 2**64, beyond uint64_t: undefined behaviour), and
     with a scale such as 0.7 the end of a wide field came back one raw step past it (2**52 in
     52 bits, packed as 0)."""
-    if signal.is_signed:
-        ends = (-(1 << (signal.length - 1)), (1 << (signal.length - 1)) - 1)
-    else:
-        ends = (0, (1 << signal.length) - 1)
+    from .dbc_check import raw_ends
+
+    ends = raw_ends(signal)
     scale, offset = float(signal.scale), float(signal.offset)
 
     def held(value: float) -> bool:

@@ -54,12 +54,16 @@ class CheckResult(NamedTuple):
     control_period_s: Optional[float] = None  # the load is at this control period's schedule
 
 
-def raw_range(signal: cantools.database.can.Signal) -> tuple[float, float]:
+def raw_ends(signal: cantools.database.can.Signal) -> tuple[int, int]:
+    """The lowest and highest raw value a signal's field holds (two's complement if signed)."""
     if signal.is_signed:
-        raw = (-(1 << (signal.length - 1)), (1 << (signal.length - 1)) - 1)
-    else:
-        raw = (0, (1 << signal.length) - 1)
-    ends = [float(r) * float(signal.scale) + float(signal.offset) for r in raw]
+        return -(1 << (signal.length - 1)), (1 << (signal.length - 1)) - 1
+    return 0, (1 << signal.length) - 1
+
+
+def raw_range(signal: cantools.database.can.Signal) -> tuple[float, float]:
+    """The physical values of the field's raw ends, lowest first."""
+    ends = [float(r) * float(signal.scale) + float(signal.offset) for r in raw_ends(signal)]
     return min(ends), max(ends)
 
 

@@ -36,6 +36,7 @@ from . import codec as C
 from .errors import UserError, close_match, utf8_text
 from .numbers import decimal_of, written_exact, written_number
 from .nodes import COLUMNS as SIGNALS_COLUMNS, Frame
+from .scenario import MAX_SPEED_MPS
 from .schedule import send_every
 
 LOG_SUFFIXES = (".log", ".asc", ".blf")
@@ -75,7 +76,8 @@ BENCH_MAX_MEDIAN_STEPS = 250
 #: mix-up, not a scooter): amperes, volts, metres per second.
 BENCH_PHYSICAL_LIMIT = {"bus_current_a": 1000.0, "supercap_current_a": 1000.0,
                         "battery_voltage_v": 1000.0, "supercap_voltage_v": 1000.0,
-                        "speed_mps": 100.0, "speed_target_mps": 100.0, "target_speed_mps": 100.0,
+                        "speed_mps": MAX_SPEED_MPS, "speed_target_mps": MAX_SPEED_MPS,
+                        "target_speed_mps": MAX_SPEED_MPS,
                         "motor_current_cmd_a": 1000.0, "supercap_current_cmd_a": 1000.0}
 #: (low, high, whole number) for the columns with a hardware range: the ADS1015's single-ended
 #: codes, the ESP32's 12-bit ADC, the 16-bit Hall timer, lever travel and the switch state.

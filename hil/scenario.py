@@ -334,9 +334,9 @@ def load_checked_vehicle(ref: str) -> tuple[str, Tree]:
 #: The steepest road grade a scenario may give (45 degrees): the steepest streets are under
 #: 40 %; 5000 % rode the scooter backwards into a firmware restart blamed on the throttle.
 MAX_GRADE_PCT = 100.0
-#: The fastest speed a profile may ask for: 100 m/s (360 km/h), a replay's bound for a recorded
-#: speed; past it a number is a unit mix-up (km/h or mm/s), not a road vehicle's speed.
-MAX_PROFILE_SPEED_MPS = 100.0
+#: The fastest speed a profile may ask for and a bench CSV may record (``recordings``): 100 m/s
+#: (360 km/h); past it a number is a unit mix-up (km/h or mm/s), not a road vehicle's speed.
+MAX_SPEED_MPS = 100.0
 _STEEP = (f"is steeper than {MAX_GRADE_PCT:g} % (45 degrees, rise over run): a wall, not a road "
           "(the steepest streets are under 40 %)")
 
@@ -412,9 +412,9 @@ def load_profile(ref: str) -> Profile:
                             f"{where}:{number}")
         if values[1] < 0:
             raise UserError(f"field speed_mps: negative speed {cells[1]}", f"{where}:{number}")
-        if values[1] > MAX_PROFILE_SPEED_MPS:  # 1e308 rode, its note peaking "at inf km/h"
+        if values[1] > MAX_SPEED_MPS:  # 1e308 rode, its note peaking "at inf km/h"
             raise UserError(f"field speed_mps: {cells[1]} m/s is faster than "
-                            f"{MAX_PROFILE_SPEED_MPS:g} m/s ({MAX_PROFILE_SPEED_MPS * 3.6:g} "
+                            f"{MAX_SPEED_MPS:g} m/s ({MAX_SPEED_MPS * 3.6:g} "
                             "km/h): km/h or another unit, not m/s?", f"{where}:{number}")
         if t_s and values[0] <= t_s[-1]:
             raise UserError(f"field t_s: time must increase ({cells[0]} after {t_s[-1]:g})",
