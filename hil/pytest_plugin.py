@@ -485,8 +485,9 @@ class Frames:
         it no SPEED_TARGET is sent, and ``drop``/``corrupt`` naming ``"target"`` is an error.
 
         Physical values default to a standing scooter at rest (``resting_battery_v``: 38 V on
-        the scooters; no current, levers
-        released); a negative ``speed_mps`` rolls back (WHEEL_SPEED's HallReverse set). A raw reading instead of a physical value, under its bench CSV name
+        the scooters; no current, levers released); a negative ``speed_mps`` rolls back
+        (WHEEL_SPEED's HallReverse set). A raw reading instead of a physical value, under its
+        bench CSV name
         (``bus_current_counts``, ``battery_voltage_counts``, ``supercap_voltage_counts``,
         ``supercap_current_counts``, ``hall_period_us``, ``hall_edges``, ``throttle_counts``,
         ``brake_counts``), goes into its frame as given, alive counter and CRC flag kept; a
