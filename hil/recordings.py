@@ -835,10 +835,12 @@ def find_holes(points: list[tuple[float, str]], usual_s: float) -> list[Hole]:
             if b[0] - a[0] > LOG_HOLE_PERIODS * usual_s]
 
 
-def holes_summary(holes: list[Hole], bus_log: bool) -> Optional[Holes]:
+def holes_summary(holes: list[Hole], bus_log: bool,
+                  ended_inside: bool = False) -> Optional[Holes]:
     """What the summary says of a recording's ``holes`` (``find_holes``), None for none: a
     bus log's steps are its SENSOR_ADC frames, so the firmware sees no hole; a bench CSV's
-    periods go on through one, its row before held."""
+    periods go on through one, its row before held (``ended_inside``: a replay that ended
+    inside the last of them, as a bench CSV's can)."""
     if not holes:
         return None
     longest = max(holes, key=lambda h: h.gap_s)
@@ -854,6 +856,10 @@ def holes_summary(holes: list[Hole], bus_log: bool) -> Optional[Holes]:
         note = (f"the recording's rows have {many}{longest.gap_s:.6f} s between two, from "
                 f"{longest.from_s:.6f} s after its first row ({longest.where}); the replay "
                 "holds the row before a hole through it, as it holds every row until the next")
+        if ended_inside:
+            last = holes[-1]
+            note += (f"; the replay ended inside {'it' if len(holes) == 1 else 'the last'}, the "
+                     f"row before it held from {last.from_s:.6f} s to the end")
     return Holes(len(holes), round(longest.gap_s, 6), round(longest.from_s, 6), longest.where,
                  note)
 

@@ -596,10 +596,13 @@ def replay(recording: Path, scenario: Scenario, out_dir: Path,
                 firmware_report = bus.firmware_report()
             summary = _summary(status, recording, scenario, is_log, log_channel, bus, period,
                                node, firmware_report, fits)
-            # the holes in what was replayed (a --duration or Ctrl-C may stop before one)
-            replayed = [h for h in holes if node.last_t_s is not None
-                        and h.until_s <= node.last_t_s + 1e-9]
-            _recording_figures(summary, requested_s, cut, holes_summary(replayed, is_log),
+            # the holes in what was replayed (a --duration or Ctrl-C may stop before one, or,
+            # in a bench CSV, inside one: its row before held to the end)
+            last = node.last_t_s
+            replayed = [h for h in holes if last is not None and h.from_s < last - 1e-9]
+            inside = bool(replayed) and last is not None and replayed[-1].until_s > last + 1e-9
+            _recording_figures(summary, requested_s, cut,
+                               holes_summary(replayed, is_log, ended_inside=inside),
                                duration_note, bus, is_log,
                                recording, target_column)
             summary["notes"] = replay_notes(summary)

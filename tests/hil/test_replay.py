@@ -1401,3 +1401,29 @@ def test_a_bench_csv_rolling_back_replays_with_the_hall_edges_running_backwards(
                               if float(r["t_s"]) > 2.0]
     assert min(commands[1]) < -1.0  # coasting forwards regenerates
     assert min(commands[-1]) == 0.0 and max(commands[-1]) == 0.0  # rolling back: none
+
+
+def test_a_duration_ending_inside_a_bench_csvs_hole_notes_the_hole_it_held_the_row_through(
+        tmp_path, capsys):
+    """Rows every 10 ms with a 2.01 s hole from 0.49 s, replayed for 1 s: the last 0.51 s held
+    the row before the hole, so the note says the hole and that the replay ended inside it (it
+    said nothing: only holes wholly replayed counted). One stopping before the hole: no note."""
+    path = tmp_path / "jump.csv"
+    rows = [f"{t / 100 + (2.0 if t >= 50 else 0):.2f},833,1390,1111,833,65535,662,662"
+            for t in range(100)]
+    path.write_text("\n".join([COUNTS_HEADER, *rows]) + "\n")
+    out = tmp_path / "inside"
+    assert main(["replay", str(path), "--out", str(out), "--duration", "1", "--no-progress",
+                 "--no-plot"]) == 0
+    s = summary(out)
+    assert s["recording_hole_count"] == 1 and s["longest_recording_hole_s"] == 2.01
+    assert s["recording_holes"] == (
+        "the recording's rows have a hole: 2.010000 s between two, from 0.490000 s after "
+        f"its first row ({path}:51); the replay holds the row before a hole through it, as it "
+        "holds every row until the next; the replay ended inside it, the row before it held "
+        "from 0.490000 s to the end")
+    assert s["notes"] == [s["recording_holes"]]
+    out = tmp_path / "before"
+    assert main(["replay", str(path), "--out", str(out), "--duration", "0.4", "--no-progress",
+                 "--no-plot"]) == 0
+    assert summary(out)["recording_hole_count"] == 0 and summary(out)["notes"] == []
