@@ -10,10 +10,17 @@ from __future__ import annotations
 
 from typing import Any, Optional
 
+from firmware.soc import soc_from_cell_ocv_pct
 from plant.battery import ocv_v
+from plant.sensors import acs712_front_end
 
 #: Relative difference below which two values of one quantity are the same (float noise).
 SAME = 1e-9
+
+#: Largest difference (mV) between the firmware's OCV table and the plant's at one of the
+#: firmware's points that is still the same curve: the firmware's table is whole mV, so a plant
+#: table in volts rounds to it within half of one.
+OCV_SAME_MV = 1.0
 
 
 def _g(value: float) -> str:
@@ -62,6 +69,40 @@ def _pack_notes(fw: Any, battery: Any) -> list[str]:
     return notes
 
 
+def _ocv_note(fw: Any, battery: Any) -> Optional[str]:
+    """The firmware's OCV table (whole mV at its own points) against the plant's cells' (V at
+    the plant's points), compared at the firmware's points: where they differ by more than
+    ``OCV_SAME_MV``, the SOC the firmware reads from the plant's resting cell, at its initial
+    SOC and at worst. A constant-voltage pack has no OCV curve to compare."""
+    if battery.model == "constant_voltage":
+        return None
+    table_mv, plant_v = fw.cell_ocv_mv, battery.cell_ocv_v
+    last = len(table_mv) - 1
+    points = [(k * 100.0 / last, mv, 1000.0 * ocv_v(k / last, plant_v))
+              for k, mv in enumerate(table_mv)]
+    differ = [p for p in points if abs(p[1] - p[2]) > OCV_SAME_MV]
+    if not differ:
+        return None
+    soc, own_mv, plant_mv = max(differ, key=lambda p: abs(p[1] - p[2]))
+
+    def read_pct(soc_pct: float) -> float:
+        return soc_from_cell_ocv_pct(1000.0 * ocv_v(soc_pct / 100.0, plant_v), table_mv)
+
+    # The error is linear between the plant's points and the SOCs where the plant's cell is at
+    # one of the firmware's points: its largest is at one of them.
+    plant_mv_table = [1000.0 * v for v in plant_v]
+    corners = {k * 100.0 / (len(plant_v) - 1) for k in range(len(plant_v))} | {
+        soc_from_cell_ocv_pct(mv, plant_mv_table) for mv in table_mv}
+    worst = max(sorted(corners), key=lambda c: abs(read_pct(c) - c))
+    start = battery.initial_soc_pct
+    return (f"firmware.cell_ocv_mv for plant.battery.cell_ocv_v: {len(differ)} of its "
+            f"{len(table_mv)} points {'differs' if len(differ) == 1 else 'differ'} by more than "
+            f"{OCV_SAME_MV:g} mV, the most {own_mv} mV for the plant's {plant_mv:.0f} mV at "
+            f"{_g(soc)} % SOC: its SOC "
+            f"estimate reads the pack's initial {_g(start)} % as {read_pct(start):.3g} % "
+            f"(at worst {read_pct(worst):.3g} % where it is {worst:.3g} %)")
+
+
 def _speed_note(fw: Any, plant: Any) -> Optional[str]:
     """The firmware's speed from the Hall edges against the road's: its wheel, gear, pole
     pairs and edges per electrical revolution against the plant's."""
@@ -96,17 +137,91 @@ def _divider_note(what: str, fw_top: float, fw_bottom: float, top: float, bottom
             f"the firmware reads the {what} voltage as {ratio:.3g} x its own")
 
 
+def _acs712(sensors: Any) -> tuple[float, float, str]:
+    """The plant's ACS712 as the ADC sees it (ratiometric, ``acs712_front_end``): its
+    sensitivity (V/A) and zero (V) at the plant's supply, and ``" at the 3.3 V supply
+    (plant.sensors.supply_v)"`` where that is not the 5 V its fields are given at."""
+    gain, zero_v = acs712_front_end(sensors)
+    at = ("" if not _differs(sensors.supply_v, 5.0)
+          else f" at the {_g(sensors.supply_v)} V supply (plant.sensors.supply_v)")
+    return gain, zero_v, at
+
+
+def _current_sensors(bank: bool) -> list[str]:
+    return ["bus", "bank"] if bank else ["bus"]
+
+
 def _current_note(fw: Any, sensors: Any, bank: bool) -> Optional[str]:
-    own = sensors.acs712_sensitivity_vpa * 1000.0
-    sensed = [("bus_current_sensitivity_mv_per_a", fw.bus_current_sensitivity_mv_per_a)]
-    if bank:
-        sensed.append(("bank_current_sensitivity_mv_per_a", fw.bank_current_sensitivity_mv_per_a))
-    differ = [(name, value) for name, value in sensed if _differs(value, own)]
+    gain, _zero, at = _acs712(sensors)
+    own = gain * 1000.0
+    differ = [(f"{name}_current_sensitivity_mv_per_a",
+               getattr(fw, f"{name}_current_sensitivity_mv_per_a"))
+              for name in _current_sensors(bank)]
+    differ = [(name, value) for name, value in differ if _differs(value, own)]
     if not differ:
         return None
     return "; ".join(f"firmware.{name} {_g(value)} for plant.sensors.acs712_sensitivity_vpa "
-                     f"{_g(sensors.acs712_sensitivity_vpa)} (V/A): the firmware reads that "
+                     f"{_g(sensors.acs712_sensitivity_vpa)} (V/A){at}: the firmware reads that "
                      f"current as {own / value:.3g} x its own" for name, value in differ)
+
+
+def _zero_note(fw: Any, sensors: Any, bank: bool) -> Optional[str]:
+    """The firmware's zero-current output against the plant's ACS712's: a zero within one
+    ADS1015 count of the plant's is the ADC's resolution, not a note."""
+    _gain, zero_v, at = _acs712(sensors)
+    count_v = sensors.adc_full_scale_v / sensors.adc_full_scale_counts
+    notes = []
+    for name in _current_sensors(bank):
+        zero_mv = getattr(fw, f"{name}_current_zero_mv")
+        if abs(zero_mv / 1000.0 - zero_v) <= count_v * (1.0 + SAME):
+            continue
+        reads_a = (getattr(fw, f"{name}_current_polarity") * (zero_v * 1000.0 - zero_mv)
+                   / getattr(fw, f"{name}_current_sensitivity_mv_per_a"))
+        notes.append(f"firmware.{name}_current_zero_mv {zero_mv} for plant.sensors.acs712_zero_v "
+                     f"{_g(sensors.acs712_zero_v)} V{at}: the firmware reads a {name} current "
+                     f"of {reads_a:+.3g} A ({'discharging' if reads_a > 0.0 else 'charging'}) "
+                     "where none flows")
+    return "; ".join(notes) or None
+
+
+def _adc_ceiling(sensors: Any) -> tuple[float, str]:
+    """The highest voltage the ADS1015 reads (its VDD, or its highest code's), and its field."""
+    full, fsr = sensors.adc_full_scale_counts, sensors.adc_full_scale_v
+    scale_v = fsr * (full - 1) / full  # the highest code's voltage
+    return ((sensors.supply_v, "plant.sensors.supply_v") if sensors.supply_v < scale_v
+            else (scale_v, "plant.sensors.adc_full_scale_v"))
+
+
+def _range_note(section: str, sensors: Any, limits: list[tuple[str, float, bool]]
+                ) -> Optional[str]:
+    """The currents the plant's ACS712 puts inside what the ADC reads (0 V to its ceiling)
+    against the currents the plant carries and the firmware acts on: ``(field, A, either
+    way)``, on the discharge side only where not either way. One count past an end is the
+    ADC's resolution, not a note."""
+    gain, zero_v, at = _acs712(sensors)
+    ceiling_v, limit = _adc_ceiling(sensors)
+    slack_a = sensors.adc_full_scale_v / sensors.adc_full_scale_counts / gain
+    high_a, low_a = (ceiling_v - zero_v) / gain, -zero_v / gain
+    past = []
+    for field, amps, either in limits:
+        sides = [side for side, out in (("discharge", amps > high_a + slack_a),
+                                        ("charge", either and -amps < low_a - slack_a)) if out]
+        if not sides:
+            continue
+        if field == "firmware.overcurrent_a":
+            past.append(f"{field} {_g(amps)} A is past it: OVERCURRENT cannot set on "
+                        f"{' or '.join(sides)}")
+        else:
+            ends = " and ".join(f"{high_a:.3g} A of discharge" if side == "discharge" else
+                                f"{-low_a:.3g} A of charge" for side in sides)
+            past.append(f"{field} {_g(amps)} A is past it: the {section} current reads as "
+                        f"{ends} at most")
+    if not past:
+        return None
+    return (f"plant.sensors.acs712_sensitivity_vpa/zero_v {_g(sensors.acs712_sensitivity_vpa)} "
+            f"V/A / {_g(sensors.acs712_zero_v)} V{at} put {low_a:.3g} to {high_a:.3g} A of "
+            f"{section} current on the 0 to {ceiling_v:.3g} V the ADC reads ({limit}): "
+            + "; ".join(past))
 
 
 def _saturation_note(what: str, highest_v: float, top: float, bottom: float, section: str,
@@ -118,9 +233,7 @@ def _saturation_note(what: str, highest_v: float, top: float, bottom: float, sec
     reads one count under its own, 47.98 V)."""
     tap_v = highest_v * bottom / (top + bottom)
     full, fsr = sensors.adc_full_scale_counts, sensors.adc_full_scale_v
-    scale_v = fsr * (full - 1) / full  # the highest code's voltage
-    ceiling_v, limit = ((sensors.supply_v, "plant.sensors.supply_v")
-                        if sensors.supply_v < scale_v else (scale_v, "plant.sensors.adc_full_scale_v"))
+    ceiling_v, limit = _adc_ceiling(sensors)
     if round(tap_v * full / fsr) - round(ceiling_v * full / fsr) <= 1:
         return None
     return (f"plant.sensors.{section}_divider_top_ohm/bottom_ohm {_g(top)}/{_g(bottom)} ohm put "
@@ -138,13 +251,20 @@ def mismatch_notes(tree: Any, plant: Any = None) -> list[str]:
     if plant.layout != "scooter":
         return []
     s = plant.sensors
-    notes = [*_pack_notes(fw, plant.battery), _speed_note(fw, plant),
+    notes = [*_pack_notes(fw, plant.battery), _ocv_note(fw, plant.battery),
+             _speed_note(fw, plant),
              _divider_note("battery", fw.battery_divider_top_ohm, fw.battery_divider_bottom_ohm,
                            s.battery_divider_top_ohm, s.battery_divider_bottom_ohm, "battery"),
              _divider_note("bank", fw.bank_divider_top_ohm, fw.bank_divider_bottom_ohm,
                            s.bank_divider_top_ohm, s.bank_divider_bottom_ohm, "bank")
              if plant.bank.enabled else None,
              _current_note(fw, s, plant.bank.enabled),
+             _zero_note(fw, s, plant.bank.enabled),
+             _range_note("bus", s, [("plant.inverter.battery_current_limit_a",
+                                     plant.inverter.battery_current_limit_a, False),
+                                    ("firmware.overcurrent_a", fw.overcurrent_a, True)]),
+             _range_note("bank", s, [("firmware.overcurrent_a", fw.overcurrent_a, True)])
+             if plant.bank.enabled else None,
              _saturation_note("the pack's full" if plant.battery.model != "constant_voltage"
                               else "the pack's", pack_rest_v(plant.battery, 100.0),
                               s.battery_divider_top_ohm, s.battery_divider_bottom_ohm,
