@@ -244,8 +244,9 @@ def _saturation_note(what: str, highest_v: float, top: float, bottom: float, sec
 
 def mismatch_notes(tree: Any, plant: Any = None) -> list[str]:
     """One line for each way the scooter layout's firmware does not fit its plant (none for a
-    study layout): the pack's voltage against the firmware's battery thresholds and cell count,
-    the speed the firmware reads from the Hall edges, the voltages and currents it reads.
+    study layout): the pack's voltage against the firmware's battery thresholds, cell count and
+    OCV table, the speed the firmware reads from the Hall edges, the voltages and currents it
+    reads (dividers, current-sensor sensitivity, zero and range, the ADC's ceiling).
     ``plant``: another plant for the tree's firmware (a replay's: the recording's)."""
     plant, fw = tree.plant if plant is None else plant, tree.firmware
     if plant.layout != "scooter":

@@ -36,7 +36,26 @@ from hil.scenario import builtin_names, load_scenario
      "battery_undervoltage_v = 30.0\nbattery_undervoltage_recover_v = 31.0\n",
      ["the pack's 7 cells (plant.battery.series_cells) rest at 29.4 V even full, under the "
       "firmware's 30 V under-voltage cut-off (firmware.battery_undervoltage_v): no drive"]),
-], ids=["13-cells", "bank-divider", "constant-48v", "wheel", "under-voltage"])
+    ("[plant.battery]\ncell_ocv_v = [3.0, 3.5, 3.7, 3.9, 4.2]\n",
+     ["firmware.cell_ocv_mv for plant.battery.cell_ocv_v: 10 of its 11 points differ by more "
+      "than 1 mV, the most 3460 mV for the plant's 3200 mV at 10 % SOC: its SOC estimate reads "
+      "the pack's initial 80 % as 78.8 % (at worst 10 % where it is 23 %)"]),
+    ("[firmware]\nbus_current_zero_mv = 2550\n",
+     ["firmware.bus_current_zero_mv 2550 for plant.sensors.acs712_zero_v 2.5 V: the firmware "
+      "reads a bus current of -0.758 A (charging) where none flows"]),
+    ("[plant.sensors]\nacs712_sensitivity_vpa = 0.185\n"
+     "[firmware]\nbus_current_sensitivity_mv_per_a = 185\n"
+     "bank_current_sensitivity_mv_per_a = 185\n",
+     ["plant.sensors.acs712_sensitivity_vpa/zero_v 0.185 V/A / 2.5 V put -13.5 to 13.5 A of bus "
+      "current on the 0 to 5 V the ADC reads (plant.sensors.supply_v): "
+      "plant.inverter.battery_current_limit_a 17 A is past it: the bus current reads as 13.5 A "
+      "of discharge at most; firmware.overcurrent_a 35 A is past it: OVERCURRENT cannot set on "
+      "discharge or charge",
+      "plant.sensors.acs712_sensitivity_vpa/zero_v 0.185 V/A / 2.5 V put -13.5 to 13.5 A of "
+      "bank current on the 0 to 5 V the ADC reads (plant.sensors.supply_v): "
+      "firmware.overcurrent_a 35 A is past it: OVERCURRENT cannot set on discharge or charge"]),
+], ids=["13-cells", "bank-divider", "constant-48v", "wheel", "under-voltage", "ocv-table",
+        "acs712-zero", "acs712-5a"])
 def test_a_firmware_that_does_not_fit_its_plant_rides_with_a_note_saying_so(tmp_path, capsys,
                                                                             toml, says):
     vehicle = tmp_path / "mis.toml"
@@ -63,6 +82,60 @@ def test_a_set_that_makes_them_fit_again_leaves_no_note(tmp_path):
                              0.5, 1, vehicle=str(vehicle))
     from hil.mismatch import mismatch_notes
     assert mismatch_notes(scenario.tree) == []
+
+
+def _notes(*sets):
+    from hil.mismatch import mismatch_notes
+    return mismatch_notes(load_scenario("m365-urban-nobank", sets, 0.5, 1).tree)
+
+
+def test_an_ocv_table_is_compared_at_the_firmware_points_within_a_mv():
+    """The plant's table in volts, at other points (21 for the firmware's 11) or a fraction of
+    a mV off the firmware's whole mV, is the same curve; 2 mV off at one point is not."""
+    stock = [3.20, 3.46, 3.55, 3.62, 3.68, 3.74, 3.81, 3.89, 3.97, 4.07, 4.20]
+    finer = [v for a, b in zip(stock, stock[1:]) for v in (a, (a + b) / 2)] + [4.20]
+    assert _notes(f"plant.battery.cell_ocv_v={finer}") == []
+    assert _notes(f"plant.battery.cell_ocv_v={[3.2004, 3.4596] + stock[2:]}") == []
+    assert _notes(f"plant.battery.cell_ocv_v={[3.202] + stock[1:]}") == [
+        "firmware.cell_ocv_mv for plant.battery.cell_ocv_v: 1 of its 11 points differs by more "
+        "than 1 mV, the most 3200 mV for the plant's 3202 mV at 0 % SOC: its SOC estimate reads "
+        "the pack's initial 80 % as 80 % (at worst 0.0769 % where it is 0 %)"]
+    assert _notes('plant.battery.model="constant_voltage"', "plant.battery.constant_ocv_v=40",
+                  "firmware.cell_ocv_mv=[3000, 4200]") == []  # the plant's pack has no curve
+
+
+def test_an_acs712_zero_within_one_adc_count_is_the_same_and_the_supply_scales_it():
+    assert _notes("firmware.bus_current_zero_mv=2503") == []  # 3 mV: one ADS1015 count
+    assert _notes("firmware.bus_current_zero_mv=2504") == [
+        "firmware.bus_current_zero_mv 2504 for plant.sensors.acs712_zero_v 2.5 V: the firmware "
+        "reads a bus current of -0.0606 A (charging) where none flows"]
+    # The ratiometric ACS712 at 4.5 V: 2.25 V at zero, 59.4 mV/A, whatever its 5 V fields say.
+    assert _notes("plant.sensors.supply_v=4.5") == [
+        "firmware.bus_current_sensitivity_mv_per_a 66 for plant.sensors.acs712_sensitivity_vpa "
+        "0.066 (V/A) at the 4.5 V supply (plant.sensors.supply_v): the firmware reads that "
+        "current as 0.9 x its own",
+        "firmware.bus_current_zero_mv 2500 for plant.sensors.acs712_zero_v 2.5 V at the 4.5 V "
+        "supply (plant.sensors.supply_v): the firmware reads a bus current of -3.79 A "
+        "(charging) where none flows"]
+
+
+def test_a_current_past_one_end_of_what_the_sensor_reads_names_that_end():
+    """Off-centre zeros leave one side short: the charge side at 1 V, the discharge side at
+    3.5 V; the 30 A part's +-37.9 A hold a 38 A limit but not a 38 A one past the count."""
+    assert _notes("plant.sensors.acs712_zero_v=1.0", "firmware.bus_current_zero_mv=1000") == [
+        "plant.sensors.acs712_sensitivity_vpa/zero_v 0.066 V/A / 1 V put -15.2 to 60.6 A of bus "
+        "current on the 0 to 5 V the ADC reads (plant.sensors.supply_v): firmware.overcurrent_a "
+        "35 A is past it: OVERCURRENT cannot set on charge"]
+    assert _notes("plant.sensors.acs712_zero_v=3.5", "firmware.bus_current_zero_mv=3500") == [
+        "plant.sensors.acs712_sensitivity_vpa/zero_v 0.066 V/A / 3.5 V put -53 to 22.7 A of bus "
+        "current on the 0 to 5 V the ADC reads (plant.sensors.supply_v): firmware.overcurrent_a "
+        "35 A is past it: OVERCURRENT cannot set on discharge"]
+    assert _notes("plant.inverter.battery_current_limit_a=37.9") == []  # within one count
+    assert _notes("plant.inverter.battery_current_limit_a=38") == [
+        "plant.sensors.acs712_sensitivity_vpa/zero_v 0.066 V/A / 2.5 V put -37.9 to 37.9 A of "
+        "bus current on the 0 to 5 V the ADC reads (plant.sensors.supply_v): "
+        "plant.inverter.battery_current_limit_a 38 A is past it: the bus current reads as 37.9 A "
+        "of discharge at most"]
 
 
 @pytest.mark.parametrize("scenario", builtin_names("scenarios"))
