@@ -220,8 +220,21 @@ def _unexpected(name: str) -> str:
             f"raw readings: {', '.join(RAW_COUNTS)}; or a firmware.io.Inputs field)")
 
 
-def _frame_names(names: "str | Collection[str]") -> set[str]:
-    return {names} if isinstance(names, str) else set(names)
+def _is_number(value: Any) -> bool:
+    """A real number (numpy's too), not a bool: what a value or a duration of a test's is."""
+    import numbers
+
+    return isinstance(value, numbers.Real) and not isinstance(value, bool)
+
+
+def _frame_names(names: "str | Collection[str]", name: str) -> set[str]:
+    """The frames ``drop`` or ``corrupt`` (``name``) names: one, or a collection of them."""
+    if isinstance(names, str):
+        return {names}
+    if not isinstance(names, Collection) or not all(isinstance(n, str) for n in names):
+        raise ValueError(f"{name}={names!r}: a frame's name or several (adc, wheel, rider, "
+                         "target)")
+    return set(names)
 
 
 #: The frames the helper builds (``drop`` and ``corrupt`` take these names).
@@ -511,9 +524,12 @@ class Frames:
             value = RAW_COUNTS[name][1]
             if value is not None and given[value] is not None:
                 raise ValueError(f"give {value} or {name}, not both")
-            if isinstance(reading, bool) or not float(reading).is_integer():
+            if not _is_number(reading) or not float(reading).is_integer():
                 raise ValueError(f"{name}={reading!r}: a raw reading is a whole number of counts")
-        drop, corrupt = _frame_names(drop), _frame_names(corrupt)
+        for name, value in {**given, "target_speed_mps": target_speed_mps}.items():
+            if value is not None and not _is_number(value):
+                raise ValueError(f"{name}={value!r}: a number")
+        drop, corrupt = _frame_names(drop, "drop"), _frame_names(corrupt, "corrupt")
         bad = (drop | corrupt) - set(FRAME_NAMES)
         if bad:
             raise ValueError(f"unknown frame {sorted(bad)[0]!r}: use adc, wheel, rider or "
@@ -582,8 +598,7 @@ class Frames:
         """Control periods in a duration: the nearest whole number (a half rounded up, not to
         even as ``round`` does), at least one."""
         __tracebackhide__ = True
-        if isinstance(seconds, bool) or not isinstance(seconds, (int, float)) \
-                or not math.isfinite(seconds) or seconds <= 0:
+        if not _is_number(seconds) or not math.isfinite(seconds) or seconds <= 0:
             raise ValueError(f"{name}={seconds!r}: a duration in seconds, above zero")
         periods = seconds / self.config.control_period_s
         return max(1, math.floor(periods + 0.5 + 1e-9 * periods))  # 0.005 / 0.002: 2.5
@@ -720,11 +735,20 @@ def _set_text(value: Any) -> str:
 
 
 def _override_list(overrides: Any) -> tuple[str, ...]:
-    """``--set`` items from a list of NAME=VALUE, one such string, or a {name: value} mapping."""
+    """``--set`` items from a list of NAME=VALUE, one such string, or a {name: value} mapping;
+    anything else is refused naming ``overrides`` (it was a TypeError from inside)."""
+    from hil.errors import UserError
+
     if isinstance(overrides, str):
         return (overrides,)
     if isinstance(overrides, Mapping):
         return tuple(f"{name}={_set_text(value)}" for name, value in overrides.items())
+    if not isinstance(overrides, Sequence):
+        raise UserError(f"overrides={overrides!r}: a list of 'NAME=VALUE' texts or a "
+                        "{name: value} dict")
+    for i, item in enumerate(overrides):
+        if not isinstance(item, str):
+            raise UserError(f"overrides[{i}]={item!r}: expected a 'NAME=VALUE' text")
     return tuple(overrides)
 
 
@@ -732,10 +756,17 @@ def _override_list(overrides: Any) -> tuple[str, ...]:
 Ref = Union[str, "os.PathLike[str]"]
 
 
-def _ref_text(ref: Any) -> Any:
-    """A path given as a ``pathlib.Path`` (any ``os.PathLike``) as the text the loaders take;
-    anything else as it is."""
-    return os.fsdecode(ref) if isinstance(ref, os.PathLike) else ref
+def _ref_text(ref: Any, name: str, what: str = "a built-in's name or a path") -> Any:
+    """A path given as a ``pathlib.Path`` (any ``os.PathLike``) as the text the loaders take,
+    text as it is; anything else is refused, naming the argument ``name`` (it was a TypeError
+    from inside the loaders)."""
+    from hil.errors import UserError
+
+    if isinstance(ref, os.PathLike):
+        return os.fsdecode(ref)
+    if not isinstance(ref, str):
+        raise UserError(f"{name}={ref!r}: {what} (text or a pathlib.Path)")
+    return ref
 
 
 def _as_written(overrides: Any, duration_s: Any = None, seed: Any = None,
@@ -793,9 +824,9 @@ def _scenario(scenario: Ref, duration_s: Optional[float], overrides: Any,
               seed: Optional[int]) -> tuple[Any, str]:
     from hil.scenario import load_scenario
 
-    scenario = _ref_text(scenario)
+    scenario, items = _ref_text(scenario, "scenario"), _override_list(overrides)
     with _spelt(_as_written(overrides, duration_s, seed)):
-        loaded = load_scenario(scenario, _override_list(overrides), duration_s, seed)
+        loaded = load_scenario(scenario, items, duration_s, seed)
     ref = str(Path(scenario).resolve()) if Path(scenario).is_file() else scenario
     return loaded, ref
 
@@ -1011,11 +1042,12 @@ def replay(tmp_path_factory: pytest.TempPathFactory) -> Callable[..., ReplayResu
     def run(recording: Ref, scenario: Optional[Ref] = None, overrides: Overrides = (),
             duration_s: Optional[float] = None, vehicle: Optional[Ref] = None,
             plot: bool = False) -> ReplayResult:
-        recording = Path(recording)
-        scenario, vehicle = _ref_text(scenario), _ref_text(vehicle)
+        recording = Path(_ref_text(recording, "recording", "a bus log's or bench CSV's path"))
+        scenario = None if scenario is None else _ref_text(scenario, "scenario")
+        vehicle = None if vehicle is None else _ref_text(vehicle, "vehicle")
+        items = _override_list(overrides)
         with _spelt(_as_written(overrides, vehicle=vehicle)):
-            ref, items, beside = recorded_scenario(recording, scenario,
-                                                   _override_list(overrides), flag="scenario=")
+            ref, items, beside = recorded_scenario(recording, scenario, items, flag="scenario=")
             if vehicle is None and beside is not None:
                 vehicle = recorded_vehicle(beside)
             loaded = load_scenario(ref, items, vehicle=vehicle)

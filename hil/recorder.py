@@ -9,6 +9,7 @@ from __future__ import annotations
 import contextlib
 import json
 import math
+import numbers
 import os
 import struct
 import time
@@ -69,6 +70,9 @@ def record_rate_hz(record_hz: Optional[float], period_s: float,
     top = 1.0 / period_s
     if record_hz is None:  # 100 Hz, or the nearest rate below it that is top / N
         return top / math.ceil(top / 100.0 - 1e-9)
+    if isinstance(record_hz, bool) or not isinstance(record_hz, numbers.Real):  # a fixture's
+        raise UserError(f"{option}{record_hz!r}: must be a number of Hz, above 0 and at most "
+                        f"the control rate, {top:g} Hz")
     if not 0.0 < record_hz <= top * (1.0 + 1e-6):
         raise UserError(f"{option}{record_hz:g}: must be above 0 and at most the control "
                         f"rate, {top:g} Hz")

@@ -201,6 +201,22 @@ def test_raw_readings_are_whole_counts_and_frames_are_not_keywords(controller, f
     assert out.fault_bits == 0  # raw lever counts at rest instead of the fractions
 
 
+@pytest.mark.parametrize("values, said", [
+    ({"throttle": "0.5"}, "throttle='0.5': a number"),
+    ({"speed_mps": None, "battery_v": [38.0]}, r"battery_v=\[38.0\]: a number"),
+    ({"target_speed_mps": "4"}, "target_speed_mps='4': a number"),
+    ({"brake_counts": None}, "brake_counts=None: a raw reading is a whole number"),
+    ({"drop": None}, "drop=None: a frame's name or several"),
+    ({"corrupt": 3}, "corrupt=3: a frame's name or several"),
+])
+def test_a_value_of_the_wrong_type_is_refused_naming_it(controller, frames, values, said):
+    """They were TypeErrors from inside the helper ('>' not supported between 'str' and
+    'float', 'NoneType' object is not iterable), naming no argument."""
+    with pytest.raises(ValueError, match=f"^{said}"):
+        frames.step(controller, **values)
+    assert frames.periods(controller) == 0
+
+
 @pytest.mark.parametrize("values,why", [
     ({"throttle_counts": 2500}, "no fault active: the throttle never read at rest"),
     ({"throttle_counts": 0}, "active faults: THROTTLE_FAULT")])
@@ -503,6 +519,12 @@ def test_bad_arguments_are_refused_before_riding(sil, hil_run, replay):
      "overrides[1]='firmware.kers_level=3': firmware.kers_level: '3' is not one of"),
     ({"overrides": ["firmware.kers_level"]},
      "overrides[0]='firmware.kers_level': expected NAME=VALUE"),
+    # these were TypeErrors from inside hil/ ('NoneType' object is not iterable, ...)
+    ({"overrides": None}, "overrides=None: a list of 'NAME=VALUE' texts or a {name: value} dict"),
+    ({"overrides": ["firmware.kers_level=strong", 3]}, "overrides[1]=3: expected a 'NAME=VALUE'"),
+    ({"scenario": None}, "scenario=None: a built-in's name or a path"),
+    ({"scenario": {"vehicle": "m365"}}, "scenario={'vehicle': 'm365'}: a built-in's name"),
+    ({"record_hz": "50"}, "record_hz='50': must be a number of Hz"),
 ])
 def test_an_argument_refused_is_named_as_the_test_wrote_it(sil, hil_run, given, said):
     """They were named as the command line spells them: --duration 0, --seed -1,
@@ -511,7 +533,7 @@ def test_an_argument_refused_is_named_as_the_test_wrote_it(sil, hil_run, given, 
 
     for run in (sil, hil_run):  # refused before the bus is looked for
         with pytest.raises(UserError) as refused:
-            run("m365-urban", **{"duration_s": 1, **given})
+            run(**{"scenario": "m365-urban", "duration_s": 1, **given})
         assert str(refused.value).startswith(said), str(refused.value)
         assert "--" not in str(refused.value)
 
@@ -525,6 +547,14 @@ def test_replay_names_its_arguments_as_the_test_wrote_them(replay, tmp_path):
         replay(tmp_path / "bench.csv", overrides={"plant.battery.capacity_ah": 3})
     with pytest.raises(UserError, match=r"^vehicle='nosuch': unknown vehicle 'nosuch'"):
         replay(tmp_path / "bench.csv", vehicle="nosuch")
+    # these were TypeErrors from inside pathlib and hil/scenario.py
+    for given, said in [({"recording": None}, "recording=None: a bus log's or bench CSV's path"),
+                        ({"vehicle": 3}, "vehicle=3: a built-in's name or a path"),
+                        ({"scenario": 3}, "scenario=3: a built-in's name or a path"),
+                        ({"overrides": None}, "overrides=None: a list of 'NAME=VALUE'")]:
+        with pytest.raises(UserError) as refused:
+            replay(**{"recording": tmp_path / "bench.csv", **given})
+        assert str(refused.value).startswith(said), str(refused.value)
 
 
 @pytest.mark.parametrize("duration_s, said", [
