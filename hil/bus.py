@@ -9,6 +9,7 @@ devices, ``virtual`` inside one process.
 from __future__ import annotations
 
 import copy
+import errno
 import gc
 import inspect
 import ipaddress
@@ -17,6 +18,7 @@ import os
 import secrets
 import socket
 import time
+from pathlib import Path
 from typing import Any, Optional
 
 import can
@@ -204,6 +206,10 @@ def open_bus(interface: str, channel: str, receive_own_messages: bool = False,
     if interface == "socketcan" and not os.path.exists(f"/sys/class/net/{channel}"):
         raise UserError(f"socketcan device {channel!r} does not exist "
                         f"(create one: ip link add dev {channel} type vcan && ip link set up {channel})")
+    if interface == "socketcan" and _link_type(channel) not in (None, ARPHRD_CAN):
+        raise UserError(f"socketcan device {channel!r} is no CAN device (a network interface "
+                        "of another kind): give a CAN or vcan device (create one: ip link add "
+                        "dev vcan0 type vcan && ip link set up vcan0)")
     kwargs: dict[str, Any] = {}
     if interface == "virtual":
         kwargs["receive_own_messages"] = receive_own_messages
@@ -226,7 +232,7 @@ def open_bus(interface: str, channel: str, receive_own_messages: bool = False,
         try:
             bus = can.Bus(interface=interface, channel=channel, **kwargs)
         except (OSError, ValueError, can.CanError, ImportError) as exc:
-            failure = f"cannot open {interface} bus on {given!r}: {exc}"
+            failure = f"cannot open {interface} bus on {given!r}: {exc}{_why(exc, kwargs)}"
         if failure:
             gc.collect()
     finally:
@@ -236,6 +242,31 @@ def open_bus(interface: str, channel: str, receive_own_messages: bool = False,
     if interface == "udp_multicast":
         _enlarge_receive_buffer(bus.fileno(), receive_buffer_bytes or RECEIVE_BUFFER_BYTES)
     return bus
+
+
+def _why(exc: BaseException, kwargs: dict[str, Any]) -> str:
+    """What python-can's "could not create or configure socket" leaves out: the OS error
+    under it, and for a port in use what to do (a function, so that no reference to the
+    failed bus outlives the gc.collect() that quiets its warning)."""
+    cause = exc.__cause__
+    if not isinstance(cause, OSError) or not cause.strerror or cause.strerror in str(exc):
+        return ""
+    if cause.errno == errno.EADDRINUSE:
+        return (f" (port {kwargs.get('port', NODE_PORT)} is held by another program's socket: "
+                "give a free one, --channel GROUP@PORT)")
+    return f" ({cause.strerror})"
+
+
+#: /sys/class/net/DEVICE/type of a CAN device (linux/if_arp.h), a vcan's too.
+ARPHRD_CAN = 280
+
+
+def _link_type(device: str) -> Optional[int]:
+    """The kernel's link type of network device ``device`` (None where it cannot be read)."""
+    try:
+        return int(Path(f"/sys/class/net/{device}/type").read_text().strip())
+    except (OSError, ValueError):
+        return None
 
 
 RECEIVE_BUFFER_BYTES = 8 << 20

@@ -36,6 +36,24 @@ def test_missing_socketcan_device_is_a_user_error():
         open_bus("socketcan", "vcan-not-here")
 
 
+def test_a_network_device_of_another_kind_is_refused_as_no_can_device():
+    """socketcan on lo or eth0 said only '[Errno 97] Address family not supported by
+    protocol'."""
+    with pytest.raises(UserError, match=r"^socketcan device 'lo' is no CAN device .* ip link "
+                                        r"add dev vcan0 type vcan"):
+        open_bus("socketcan", "lo")
+
+
+def test_a_udp_port_held_by_another_program_is_said_so():
+    """It said only 'could not create or configure socket'."""
+    with socket.socket(socket.AF_INET6, socket.SOCK_DGRAM) as held:
+        held.bind(("::", 0))  # no SO_REUSEADDR: a multicast bus cannot share it
+        port = held.getsockname()[1]
+        with pytest.raises(UserError, match=rf"ff15::1@{port}'.*\(port {port} is held by "
+                                            r"another program's socket: give a free one"):
+            open_bus("udp_multicast", f"ff15::1@{port}")
+
+
 def test_bad_udp_port_is_a_user_error_naming_the_channel_as_given():
     with pytest.raises(UserError, match=r"ff15::1@http: port must be a number"):
         open_bus("udp_multicast", "ff15::1@http")
