@@ -526,9 +526,9 @@ class Frames:
                 raise ValueError(f"give {value} or {name}, not both")
             if not _is_number(reading) or not float(reading).is_integer():
                 raise ValueError(f"{name}={reading!r}: a raw reading is a whole number of counts")
-        for name, value in {**given, "target_speed_mps": target_speed_mps}.items():
-            if value is not None and not _is_number(value):
-                raise ValueError(f"{name}={value!r}: a number")
+        for name, number in {**given, "target_speed_mps": target_speed_mps}.items():
+            if number is not None and not _is_number(number):
+                raise ValueError(f"{name}={number!r}: a number")
         drop, corrupt = _frame_names(drop, "drop"), _frame_names(corrupt, "corrupt")
         bad = (drop | corrupt) - set(FRAME_NAMES)
         if bad:
