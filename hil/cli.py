@@ -25,6 +25,7 @@ from .outdir import check_can_create, choose_out_dir
 from . import interrupts
 from .interrupts import (deferred, exit_status, hang_up_on_broken_pipe, interrupted_status,
                          signals_request_stop, terminate_as_interrupt)
+from .node_report import ReportClaim, report_exists
 from .recorder import LOG_FILES, record_rate_hz, write_json
 from .params import refuse_repeated
 
@@ -695,8 +696,7 @@ def _node_refusals(args: argparse.Namespace) -> None:
         if args.report.is_dir():
             raise UserError(f"--report {args.report}: is a folder; name the JSON file to write")
         if args.report.exists() or args.report.is_symlink():
-            raise UserError(f"--report {args.report}: exists (a previous ride's report?); "
-                            "choose another --report or remove it")
+            raise report_exists(args.report)
         for parent in args.report.parents:  # the folder it goes in, made as --out's is
             if parent.exists():
                 if not parent.is_dir():
@@ -847,16 +847,20 @@ def cmd_node(args: argparse.Namespace) -> int:
     channel = busmod.default_channel(args.interface, args.channel)
     codec = C.Codec()
     bus = busmod.open_bus(args.interface, channel)  # fail before any output exists
+    claim: Optional[ReportClaim] = None  # this node's claim on its --report, until written
     try:
+        if args.report is not None:  # first: a node refused it has written nothing
+            args.report.parent.mkdir(parents=True, exist_ok=True)
+            claim = ReportClaim(args.report)  # another node given the same one is refused
         out = args.out if args.role == "plant" else None
         if out is not None:
             out.mkdir(parents=True, exist_ok=True)
             _take_signals_csv(out)
-        if args.report is not None:
-            args.report.parent.mkdir(parents=True, exist_ok=True)
         plant, firmware, recorder = make_nodes(scenario, codec, out, args.record_hz)
     except BaseException:
         bus.shutdown()
+        if claim is not None:
+            claim.release()
         raise
     node: Any = plant if args.role == "plant" else firmware
     node.mode = args.mode  # a START stating another mode or control period is refused
@@ -890,7 +894,8 @@ def cmd_node(args: argparse.Namespace) -> int:
 
     # A harness that has to kill this node first asks for every thread's stack (node_procs).
     faulthandler.register(signal.SIGUSR1, all_threads=True)
-    with signals_request_stop(request_stop):
+    # however the node ends, a report it did not write leaves no claim behind
+    with claim or contextlib.nullcontext(), signals_request_stop(request_stop):
         try:
             print(f"READY {os.getpid()} {args.role} {args.interface} {channel}", flush=True)
             if args.wait_start:
@@ -943,12 +948,12 @@ def cmd_node(args: argparse.Namespace) -> int:
             finally:
                 drops = busmod.socket_drops(bus)
                 bus.shutdown()
-            if args.report is not None:
+            if claim is not None:
                 report = {**node.report(), "deadline_misses": misses, **timing,
                           "status": status, "socket_drops": drops,
                           "pid": os.getpid(),
                           **({"stop_error": stop_error} if stop_error else {})}
-                write_json(args.report, report)
+                claim.write(report)
     if timed_out is not None:  # the error, then the end line every node prints
         print(f"regen-hil: error: {timed_out}", file=sys.stderr, flush=True)
     written = [str(p) for p in ((out / "signals.csv") if out is not None else None, args.report)

@@ -328,6 +328,7 @@ def _run_hil(scenario: Scenario, scenario_ref: str, interface: str, channel: str
         status = f"failed: {exc}"
         reports = _read_reports(out_dir)
     finally:
+        nodes.drop_killed_claims()  # (a killed node's report.tmp: no stray file in the folder)
         with no_interrupts():  # all of it, whatever raised; a recording cut short fails the run
             problem = shut_down(recorder.drain_and_stop, log.close, bus.shutdown,
                                  ctrl_bus.shutdown)

@@ -57,13 +57,17 @@ class NodeProcesses:
         self._readers: dict[str, threading.Thread] = {}
         self._stopped_by: dict[str, str] = {}
         self._stderr_lock = threading.Lock()
+        self._reports: dict[str, Path] = {}  # each spawned node's --report
 
     def spawn(self, role: str, args: list[str]) -> subprocess.Popen[str]:
         """``regen-hil node ROLE ARGS...`` as a child process."""
         # -P: the working directory is not put on sys.path, so a folder there named like one
         # of the project's packages (dbc/, plant/) cannot stand in for it.
-        return self.start(role, [sys.executable, "-P", "-m", "hil", "node", role, *args],
+        proc = self.start(role, [sys.executable, "-P", "-m", "hil", "node", role, *args],
                           held=True)
+        if "--report" in args:
+            self._reports[role] = Path(args[args.index("--report") + 1])
+        return proc
 
     def start(self, role: str, cmd: list[str], held: bool = False) -> subprocess.Popen[str]:
         """Any command as the node ``role`` (``spawn`` is the usual way); ``held``: a node that
@@ -205,6 +209,15 @@ class NodeProcesses:
         if own:
             return own[-1]
         return lines[-1].strip() if lines else f"exit status {code}"
+
+    def drop_killed_claims(self) -> None:
+        """Remove the claim on its report (``node_report``) that a node killed outright (SIGKILL,
+        the OOM killer) left: only the node held it, in the harness's own folder."""
+        from .recorder import temp_path
+
+        for role, report in self._reports.items():
+            if self.procs[role].poll() is not None:
+                temp_path(report).unlink(missing_ok=True)
 
     def exits(self) -> dict[str, dict[str, Any]]:
         """How each node ended: pid, exit status, the last signal the harness sent it (None

@@ -163,8 +163,14 @@ def writer_of(folder: Path) -> Optional[tuple[str, bool]]:
 
 def _writer(folder: Path) -> Optional[tuple[str, bool, int]]:
     """``writer_of``'s answer and the marker's inode (which file it judged)."""
+    return marker_writer(folder / CLAIM_FILE)
+
+
+def marker_writer(marker: Path) -> Optional[tuple[str, bool, int]]:
+    """``writer_of``'s answer for the marker file ``marker`` (a folder's, or a node's claim on
+    its --report: ``node_report``), and its inode."""
     try:
-        with open(folder / CLAIM_FILE, "rb") as f:
+        with open(marker, "rb") as f:
             text = f.read().decode("utf-8").strip()
             made_s = os.fstat(f.fileno()).st_mtime
             if not (text.startswith("pid ") and text[4:].isdigit()):

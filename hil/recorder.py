@@ -31,11 +31,17 @@ def named(exc: OSError, path: Path) -> OSError:
     return OSError(exc.errno, exc.strerror or str(exc), str(path))
 
 
+def temp_path(path: Path) -> Path:
+    """The temporary file ``write_json`` writes ``path`` into (a node claims its report by
+    creating it: ``node_report``)."""
+    return path.with_name(path.name + ".tmp")
+
+
 def write_json(path: Path, data: Any) -> None:
     """``data`` as indented JSON, atomically: a reader (or a crash) never sees half a file, and
     a write that fails (a full disk) leaves the old file, no temporary, and an OSError naming
     ``path``."""
-    tmp = path.with_name(path.name + ".tmp")
+    tmp = temp_path(path)
     try:
         tmp.write_text(json.dumps(data, indent=2) + "\n")
         tmp.replace(path)

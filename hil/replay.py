@@ -988,6 +988,7 @@ class BusFirmware:
             nodes.stop()
             raise
         finally:
+            nodes.drop_killed_claims()
             self.thread = thread
             self.node_exits = nodes.exits()
             try:

@@ -250,6 +250,7 @@ def test_a_node_killed_mid_run_is_named_at_once_and_the_summary_invents_no_count
     assert summary["node_exits"][other]["stopped_by"] == "SIGINT"
     assert gone(summary["node_exits"][other]["pid"])
     assert "killed by SIGKILL" in printed and "- frames sent, - lost" in printed, printed
+    assert not (out / f"{role}.json.tmp").exists()  # the killed node's claim on its report
 
 
 def test_the_nodes_of_a_harness_killed_outright_do_not_outlive_it(tmp_path):

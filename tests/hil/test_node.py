@@ -303,7 +303,8 @@ def test_two_plant_nodes_started_together_into_one_out_do_not_share_its_signals_
         tmp_path, capsys, monkeypatch):
     """Both looked for a signals.csv before either had made one, rode, and wrote the same file,
     each saying it wrote it: one ride lost. Here the other node makes it just after this one
-    looked: this one is refused, the other's file left alone."""
+    looked: this one is refused, the other's file left alone, and the claim it had taken on
+    its --report removed."""
     ride = tmp_path / "ride"
     looked = cli._node_refusals
 
@@ -313,12 +314,13 @@ def test_two_plant_nodes_started_together_into_one_out_do_not_share_its_signals_
         (ride / "signals.csv").write_text("t_s\n0\n")
 
     monkeypatch.setattr(cli, "_node_refusals", other_node_meanwhile)
-    assert main(["node", "plant", "--out", str(ride), "--duration", "1",
-                 "--channel", "ff15::1@47311"]) == 2
+    assert main(["node", "plant", "--out", str(ride), "--duration", "1", "--report",
+                 str(tmp_path / "plant.json"), "--channel", "ff15::1@47311"]) == 2
     lines = capsys.readouterr().err.strip().splitlines()
     assert lines == [f"regen-hil: error: --out {ride}: {ride / 'signals.csv'} exists (a previous "
                      "ride, or another plant node writing it?); choose another --out or remove it"]
     assert (ride / "signals.csv").read_text() == "t_s\n0\n"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["ride"]
 
 
 def test_node_help_says_how_each_side_starts_stops_and_times_out(capsys):
