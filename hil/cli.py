@@ -26,7 +26,7 @@ from . import interrupts
 from .interrupts import (deferred, exit_status, hang_up_on_broken_pipe, interrupted_status,
                          signals_request_stop, terminate_as_interrupt)
 from .node_report import ReportClaim, report_exists
-from .recorder import LOG_FILES, record_rate_hz, write_json
+from .recorder import LOG_FILES, record_rate_hz
 from .params import refuse_repeated
 
 EPILOG_NODE_BUS = """bus options:
