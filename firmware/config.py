@@ -11,6 +11,7 @@ import math
 from typing import NamedTuple
 
 from firmware import adc, soc
+from firmware.io import HALL_PERIOD_MAX_US
 
 INT32_MAX = 2**31 - 1  # the target's int: integer intermediates must stay at or below this
 LEVER_ADC_MAX_COUNTS = 4095  # the ESP32's 12-bit ADC: RIDER_INPUT's throttle and brake counts
@@ -203,7 +204,12 @@ DOCS: dict[str, tuple[str, str]] = {
     "wheel_radius_m": ("m", "effective rolling radius of the front wheel"),
     "motor_pole_pairs": ("-", "hub motor pole pairs (electrical revs per mechanical rev)"),
     "hall_edges_per_erev": ("-", "Hall edges per electrical revolution"),
-    "hall_standstill_period_us": ("us", "hall_period_us at or above which the wheel stands still"),
+    "hall_standstill_period_us": ("us", "hall_period_us at or above which the wheel stands still: "
+                                        "at most 65535, WHEEL_SPEED's HallPeriod maximum (its "
+                                        "standstill), and at least the Hall period at the lowest "
+                                        "speed a law of this configuration tells from standstill "
+                                        "(every slower wheel reads 0 m/s): 25366 us on the m365, "
+                                        "7.61 mm per edge at stall_speed_mps 0.3 m/s"),
     "speed_filter_tau_s": ("s", "first-order filter time constant on the Hall speed (0 = none)"),
     "motor_bemf_v_per_mps": ("V/(m/s)", "motor back-EMF per wheel speed at gear 1, Ke / "
                                         "wheel_radius_m; the default is the M365 community "
@@ -354,7 +360,10 @@ DOCS: dict[str, tuple[str, str]] = {
                                             "what a resting pack's relaxation returns, so only "
                                             "charge (regen) brings drive back, not the sag "
                                             "going away; a power cycle judges it afresh"),
-    "overcurrent_a": ("A", "bus or bank current magnitude above which OVERCURRENT is set"),
+    "overcurrent_a": ("A", "bus or bank current magnitude above which OVERCURRENT is set; "
+                           "below the most each current sensor reads in both directions short "
+                           "of the ADS1015's rails (37.83 A on the 66 mV/A ACS712 with its "
+                           "2.5 V zero: count 1, 3 mV, reads (3 - 2500) / 66 A)"),
     "fault_holdoff_s": ("s", "a non-link fault stays active this long after its cause is gone"),
     "temperature_derate_start_c": ("C", "current limits start falling at this temperature"),
     "temperature_derate_end_c": ("C", "current limits reach zero here: OVER_TEMPERATURE"),
@@ -437,6 +446,23 @@ _KINDS = {float: "a number", int: "an integer", bool: "true or false", str: "a s
           tuple[int, ...]: "a list of integers"}
 
 
+def _speed_thresholds(c: FirmwareConfig) -> list[tuple[str, float]]:
+    """The speeds (m/s, > 0) at which a law this configuration runs starts or stops acting,
+    each with the field(s) it comes from: a wheel reading 0 m/s must be on the standstill side of
+    each (a threshold of 0 is "at any speed", which no Hall period resolves)."""
+    thresholds = [("regen_fade_end_speed_mps", c.regen_fade_end_speed_mps),  # regen, e-ABS
+                  ("coast_regen_off_speed_mps", c.coast_regen_off_speed_mps),
+                  ("speed_limit_mps - speed_limit_taper_mps",
+                   c.speed_limit_mps - c.speed_limit_taper_mps)]
+    if c.regen_law == "constant_fraction":
+        thresholds.append(("coast_fraction_min_speed_mps", c.coast_fraction_min_speed_mps))
+    if c.cruise_enabled:
+        thresholds.append(("cruise_min_speed_mps", c.cruise_min_speed_mps))
+    if c.stall_time_s > 0.0:  # the stall check: a wheel below it is not turning
+        thresholds.append(("stall_speed_mps", c.stall_speed_mps))
+    return [(name, mps) for name, mps in thresholds if mps > 0.0]
+
+
 def _require_types(c: FirmwareConfig) -> None:
     """Each field holds its annotated type (an int where a float is wanted is fine; a bool is
     no int), and every number is finite: a string or a NaN must not get as far as a law, and a
@@ -494,9 +520,15 @@ def _require_values(c: FirmwareConfig) -> None:
     _require(c.speed_filter_tau_s >= 0.0, "speed_filter_tau_s", "must be >= 0")
     _require(c.motor_bemf_v_per_mps > 0.0, "motor_bemf_v_per_mps", "must be > 0")
     _require(c.gear_ratio > 0.0, "gear_ratio", "must be > 0")
+    edges = c.motor_pole_pairs * c.hall_edges_per_erev
+    max_period_mps = (adc.hall_shaft_travel_um(c.wheel_radius_m, c.gear_ratio)
+                      / (edges * HALL_PERIOD_MAX_US))
+    _require(c.hall_standstill_period_us <= HALL_PERIOD_MAX_US, "hall_standstill_period_us",
+             f"must be at most {HALL_PERIOD_MAX_US}, the largest period WHEEL_SPEED's 16-bit "
+             f"HallPeriod carries (its standstill): above it no frame reads standstill and a "
+             f"stopped wheel reads {max_period_mps:.3g} m/s")
     # The Hall period -> speed conversion runs in 32-bit integers on the target: bound what it
     # forms (adc.hall_speed_intermediate_bound), ten times edges x period and the speed at 1 us.
-    edges = c.motor_pole_pairs * c.hall_edges_per_erev
     _require(10 * edges * (c.hall_standstill_period_us - 1) <= INT32_MAX,
              "hall_standstill_period_us",
              f"motor_pole_pairs x hall_edges_per_erev x (hall_standstill_period_us - 1) must be "
@@ -663,6 +695,20 @@ def _require_values(c: FirmwareConfig) -> None:
              < c.battery_overvoltage_v, "battery_undervoltage_recover_v",
              "must be in [battery_undervoltage_v, battery_overvoltage_v)")
     _require(c.overcurrent_a > 0.0, "overcurrent_a", "must be > 0")
+    # OVERCURRENT compares the current's magnitude: above what a sensor reads short of the
+    # ADS1015's rails (counts 0 and full scale - 1 are a range fault), in either direction,
+    # the reading saturates below the trip.
+    for sensor in ("bus", "bank"):
+        readable_a = min(abs(adc.acs712_mv_to_ma(
+            adc.ads1015_counts_to_mv(counts, c.ads1015_full_scale_mv, c.ads1015_full_scale_counts),
+            getattr(c, f"{sensor}_current_zero_mv"),
+            getattr(c, f"{sensor}_current_sensitivity_mv_per_a")))
+            for counts in (1, c.ads1015_full_scale_counts - 2)) / 1000.0
+        _require(c.overcurrent_a < readable_a, "overcurrent_a",
+                 f"must be below {readable_a:.2f} A, the most the {sensor} current sensor reads "
+                 f"in both directions (ADS1015 counts 1 and ads1015_full_scale_counts - 2, the "
+                 f"last short of its rails, through {sensor}_current_zero_mv and "
+                 f"{sensor}_current_sensitivity_mv_per_a): above it OVERCURRENT never sets")
     _require(c.fault_holdoff_s >= 0.0, "fault_holdoff_s", "must be >= 0")
     _require(c.temperature_derate_start_c < c.temperature_derate_end_c,
              "temperature_derate_end_c", "must be above temperature_derate_start_c")
@@ -692,3 +738,21 @@ def _require_values(c: FirmwareConfig) -> None:
         _require(seconds == 0.0 or periods(seconds, c.control_period_s) >= 1, name,
                  "is counted in whole control periods (control_period_s) and rounds to none: "
                  "give 0 or at least half a period")
+    # Last, once the laws' speeds are known good: a wheel slower than its travel per Hall edge
+    # over the standstill period reads 0 m/s, so that speed must be one no law tells apart from
+    # standstill (at 1 us every wheel read 0: no regen, no limiter, a ride as if stopped).
+    edges = c.motor_pole_pairs * c.hall_edges_per_erev
+    label, lowest_mps = min(_speed_thresholds(c), key=lambda t: t[1])
+    circumference_um = adc.hall_circumference_um(c.wheel_radius_m, c.gear_ratio)
+    shortest_us = math.ceil(circumference_um / (edges * lowest_mps))
+    if shortest_us > 1 and circumference_um / (edges * (shortest_us - 1)) <= lowest_mps:
+        shortest_us -= 1  # edges x lowest_mps rounded up: 152172 / 7.2 is 21135, not 21136
+    standstill_mps = circumference_um / (edges * c.hall_standstill_period_us)
+    beyond = ("" if shortest_us <= HALL_PERIOD_MAX_US else
+              f"; that is above the {HALL_PERIOD_MAX_US} us WHEEL_SPEED carries: raise {label} "
+              f"or give the wheel more Hall edges per metre")
+    _require(c.hall_standstill_period_us >= shortest_us, "hall_standstill_period_us",
+             f"must be at least {shortest_us} us, the Hall period at {lowest_mps:g} m/s ({label}, "
+             f"the lowest speed a firmware law tells from standstill): a wheel slower than its "
+             f"travel per Hall edge / hall_standstill_period_us ({standstill_mps:.3g} m/s here) "
+             f"reads 0 m/s{beyond}")

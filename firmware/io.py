@@ -17,6 +17,10 @@ is the usual step of one frame per message.  Sensor readings stay integers
 
 from typing import NamedTuple, Optional
 
+#: WHEEL_SPEED's HallPeriod is 16 bits: its largest value, which the sender gives for no edge in
+#: this long or longer (standstill); a standstill period above it would never be reached.
+HALL_PERIOD_MAX_US = 65535
+
 
 class AdcFrame(NamedTuple):
     """SENSOR_ADC: the ADS1015's four single-ended results (0..2047 each)."""
@@ -35,7 +39,7 @@ class WheelFrame(NamedTuple):
     counter: int
     crc_ok: bool
     hall_period_us: int  # time between the last two Hall edges, or since the last one if longer;
-    # 65535 means no edge for 65.535 ms or more (standstill)
+    # HALL_PERIOD_MAX_US (65535) means no edge for 65.535 ms or more (standstill)
     hall_edges: int  # rolling 8-bit count of Hall edges (6 per electrical revolution)
     hall_reverse: bool = False  # the last Hall edge ran backwards (the Hall states' order):
     # the wheel rolls back; False (forward) where the sender does not say

@@ -123,16 +123,26 @@ def largest_accepted_radius(**fixed: Any) -> float:
     return lo
 
 
-# Configurations validate() accepts, from the shipped ones to the edges of its bound.
+#: Every law's speed threshold at 40 m/s or more: a wheel of up to 2.6 m per Hall edge (32-bit
+#: bounds' edge: 2.15 m) then reads 0 m/s only where no law acts (validate refuses a standstill
+#: speed above the lowest threshold), so the bisection below finds the 32-bit bound, not that one.
+FAST_LAWS: dict[str, Any] = dict(regen_fade_end_speed_mps=40.0, regen_fade_start_speed_mps=41.0,
+                                 coast_regen_off_speed_mps=40.0, coast_regen_on_speed_mps=41.0,
+                                 speed_limit_mps=50.0, cruise_enabled=False, stall_time_s=0.0)
+
+# Configurations validate() accepts, from the shipped ones to the edges of its bound. The
+# standstill period is at most WHEEL_SPEED's 65535 us (test_config), so the edges x period bound
+# is the edge count's at that period.
 ACCEPTED: list[tuple[str, dict[str, Any]]] = [
     ("m365 hub motor (default)", {}),
     ("gokart geared motor", dict(wheel_radius_m=0.15, gear_ratio=6.1935, motor_pole_pairs=4)),
-    ("e-bike 28 inch hub motor", dict(wheel_radius_m=0.35)),
+    # its 0.373 m/s standstill speed (24.4 mm per Hall edge) is a stall at the default 0.3 m/s
+    ("e-bike 28 inch hub motor", dict(wheel_radius_m=0.35, stall_speed_mps=0.4)),
     ("0.2 m hub motor", dict(wheel_radius_m=0.2)),
     ("overdriven Hall shaft", dict(gear_ratio=0.5)),
     ("most Hall edges the bound allows", dict(motor_pole_pairs=546)),  # 3276 x 65534 x 10
-    ("longest standstill period the bound allows",
-     dict(hall_standstill_period_us=2_147_483_647 // 900 + 1)),
+    ("one Hall edge a shaft revolution", dict(motor_pole_pairs=1, hall_edges_per_erev=1,
+                                              **FAST_LAWS)),
 ]
 
 
@@ -149,8 +159,9 @@ def test_every_value_the_conversion_forms_fits_int32(overrides: dict[str, Any]) 
         assert speed == exact_speed(period_us, circumference_um, edges), period_us
 
 
-@pytest.mark.parametrize("fixed", [{}, dict(motor_pole_pairs=1, hall_edges_per_erev=1),
-                                   dict(motor_pole_pairs=546)],
+@pytest.mark.parametrize("fixed", [FAST_LAWS, dict(motor_pole_pairs=1, hall_edges_per_erev=1,
+                                                  **FAST_LAWS),
+                                   dict(motor_pole_pairs=546, **FAST_LAWS)],
                          ids=["90 edges", "1 edge", "3276 edges"])
 def test_the_largest_wheel_the_bound_allows_fits_int32(fixed: dict[str, Any]) -> None:
     config = FirmwareConfig()._replace(wheel_radius_m=largest_accepted_radius(**fixed), **fixed)
@@ -166,7 +177,6 @@ def test_the_largest_wheel_the_bound_allows_fits_int32(fixed: dict[str, Any]) ->
     ("overrides", "field"),
     [
         (dict(motor_pole_pairs=547), "hall_standstill_period_us"),  # 3282 x 65534 x 10 > 2**31
-        (dict(hall_standstill_period_us=2_147_483_647 // 900 + 2), "hall_standstill_period_us"),
         (dict(wheel_radius_m=31.0), "wheel_radius_m"),  # 2.16e9 mm/s at 1 us
         (dict(gear_ratio=0.003), "wheel_radius_m"),
         (dict(wheel_radius_m=0.35, motor_pole_pairs=1, hall_edges_per_erev=1), "wheel_radius_m"),

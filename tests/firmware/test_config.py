@@ -242,3 +242,88 @@ def test_an_over_voltage_trip_beyond_what_the_adc_reads_is_refused(store: str,
     # a larger divider ratio reads higher, and the same trip is then fine
     validate(FirmwareConfig()._replace(**{field: readable_v + 0.01,
                                           f"{store}_divider_bottom_ohm": 150}))
+
+
+def test_the_hall_period_field_maximum_is_wheel_speeds_in_the_dbc() -> None:
+    """The firmware cannot import hil: its HallPeriod maximum is its own constant, which must
+    be the DBC's (16 bits, the standstill value the sender gives)."""
+    import cantools
+
+    from firmware.io import HALL_PERIOD_MAX_US
+    from hil.codec import DBC_PATH
+
+    signal = cantools.database.load_file(str(DBC_PATH)).get_message_by_name(
+        "WHEEL_SPEED").get_signal_by_name("HallPeriod")
+    assert signal.maximum == HALL_PERIOD_MAX_US == 2**signal.length - 1
+
+
+def test_a_standstill_period_no_wheel_speed_frame_carries_is_refused() -> None:
+    """HallPeriod tops out at 65535 (no edge for 65.5 ms or more): at 65536 us the standstill
+    never came, and a stopped m365 wheel read 7.61 mm per edge / 65.535 ms = 0.116 m/s."""
+    with pytest.raises(ValueError) as refused:
+        validate(FirmwareConfig(hall_standstill_period_us=65536))
+    assert str(refused.value) == (
+        "FirmwareConfig.hall_standstill_period_us = 65536: must be at most 65535, the largest "
+        "period WHEEL_SPEED's 16-bit HallPeriod carries (its standstill): above it no frame "
+        "reads standstill and a stopped wheel reads 0.116 m/s")
+    validate(FirmwareConfig(hall_standstill_period_us=65535))
+
+
+@pytest.mark.parametrize(("overrides", "shortest_us", "threshold"), [
+    # the m365's 7.610 mm per Hall edge: 25366 us is 0.3000 m/s, the stall check's "not turning"
+    ({}, 25366, "0.3 m/s (stall_speed_mps"),
+    # no stall check: regen (and e-ABS) start above regen_fade_end_speed_mps
+    (dict(stall_time_s=0.0), 7610, "1 m/s (regen_fade_end_speed_mps"),
+    # the go-kart: 6.341 mm per edge on its geared motor shaft, stall check at 0.3 m/s
+    (dict(wheel_radius_m=0.15, gear_ratio=6.1935, motor_pole_pairs=4), 21135,
+     "0.3 m/s (stall_speed_mps"),
+])
+def test_a_standstill_speed_a_law_acts_at_is_refused(overrides: dict[str, Any], shortest_us: int,
+                                                     threshold: str) -> None:
+    """Every period at or above hall_standstill_period_us reads 0 m/s: at 1 us every wheel
+    stood still, so the firmware never regenerated, nor limited the speed. The wheel's travel
+    per Hall edge over that period must be a speed no law tells from standstill."""
+    config = FirmwareConfig()._replace(**overrides)
+    for period_us in (1, shortest_us - 1):
+        with pytest.raises(ValueError) as refused:
+            validate(config._replace(hall_standstill_period_us=period_us))
+        assert str(refused.value).startswith("FirmwareConfig.hall_standstill_period_us")
+        assert (f": must be at least {shortest_us} us, the Hall period at {threshold}, the lowest "
+                f"speed a firmware law tells from standstill)") in str(refused.value)
+    validate(config._replace(hall_standstill_period_us=shortest_us))
+
+
+def test_a_law_threshold_under_the_standstill_speed_says_the_period_cannot_reach_it() -> None:
+    """A stall check at 0.1 m/s needs 76097 us on the m365: past what WHEEL_SPEED carries."""
+    with pytest.raises(ValueError) as refused:
+        validate(FirmwareConfig(stall_speed_mps=0.1))
+    assert "must be at least 76097 us" in str(refused.value)
+    assert "above the 65535 us WHEEL_SPEED carries: raise stall_speed_mps" in str(refused.value)
+    validate(FirmwareConfig(stall_speed_mps=0.1, stall_time_s=0.0))  # no stall check: no limit
+
+
+@pytest.mark.parametrize(("overrides", "sensor", "readable_a"), [
+    # counts 1 (3 mV) read (3 - 2500) / 66 = -37.83 A: the default 35 A trips with 2.8 A to spare
+    ({}, "bus", 37.83),
+    # a 100 mV/A bank sensor reads 24.97 A at most (and 36.4 A discharging)
+    (dict(bank_current_sensitivity_mv_per_a=100), "bank", 24.97),
+    # a zero near the top: 6138 mV (count 2046) reads (6138 - 4000) / 66 = 32.39 A discharging
+    (dict(bus_current_zero_mv=4000), "bus", 32.39),
+    # the go-kart's 20 mV/A sensors: 124.85 A charging, 181.9 A discharging
+    (dict(bus_current_sensitivity_mv_per_a=20, bank_current_sensitivity_mv_per_a=20), "bus",
+     124.85),
+])
+def test_an_over_current_trip_beyond_what_the_sensors_read_is_refused(
+        overrides: dict[str, Any], sensor: str, readable_a: float) -> None:
+    """OVERCURRENT compares |current| with overcurrent_a, but the reading saturates where the
+    ACS712's output leaves the ADS1015's range (its rails are a range fault): a trip above the
+    most a sensor reads, either way, could never set (the go-kart test firmware's 200 A on
+    66 mV/A sensors)."""
+    config = FirmwareConfig()._replace(**overrides)
+    with pytest.raises(ValueError) as refused:
+        validate(config._replace(overcurrent_a=readable_a + 0.01))
+    assert str(refused.value).startswith(
+        f"FirmwareConfig.overcurrent_a = {readable_a + 0.01!r}: must be below {readable_a:.2f} A, "
+        f"the most the {sensor} current sensor reads in both directions")
+    assert "OVERCURRENT never sets" in str(refused.value)
+    validate(config._replace(overcurrent_a=readable_a - 0.01))

@@ -18,12 +18,15 @@ if TYPE_CHECKING:
     from conftest import Bench
 
 KART_G, KART_R = 6.1935, 0.15
-#: Go-kart-like firmware (REFERENCE section 5: 9.971 N m, 1800 W) on the test bench's 38 V.
+#: Go-kart-like firmware (REFERENCE section 5: 9.971 N m, 1800 W) on the test bench's 38 V,
+#: with the gokart-regen preset's 20 mV/A current sensors and 90 A over-current (200 A on the
+#: 66 mV/A sensors, which read 37.8 A at most, was a trip that could never set).
 KART = dict(wheel_radius_m=KART_R, gear_ratio=KART_G, motor_pole_pairs=4,
             motor_bemf_v_per_mps=0.07 / KART_R, motor_torque_constant_nm_per_a=0.07,
             motor_max_torque_nm=9.971, motor_max_power_w=1800.0, max_drive_current_a=142.443,
             max_regen_current_a=71.222, speed_limit_mps=20.0, cruise_enabled=False,
-            throttle_deadband=0.0, overcurrent_a=200.0, safe_start_zero_s=0.0,
+            bus_current_sensitivity_mv_per_a=20, bank_current_sensitivity_mv_per_a=20,
+            throttle_deadband=0.0, overcurrent_a=90.0, safe_start_zero_s=0.0,
             throttle_filter_length=1, throttle_ramp_up_s=0.0, abs_enabled=False,
             speed_filter_tau_s=0.0)
 
