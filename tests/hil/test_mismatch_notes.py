@@ -43,17 +43,14 @@ from hil.scenario import builtin_names, load_scenario
     ("[firmware]\nbus_current_zero_mv = 2550\n",
      ["firmware.bus_current_zero_mv 2550 for plant.sensors.acs712_zero_v 2.5 V: the firmware "
       "reads a bus current of -0.758 A (charging) where none flows"]),
+    # (the firmware's own over-current trip must be under its 5 A part's 13.5 A: refused else)
     ("[plant.sensors]\nacs712_sensitivity_vpa = 0.185\n"
      "[firmware]\nbus_current_sensitivity_mv_per_a = 185\n"
-     "bank_current_sensitivity_mv_per_a = 185\n",
+     "bank_current_sensitivity_mv_per_a = 185\novercurrent_a = 13.0\n",
      ["plant.sensors.acs712_sensitivity_vpa/zero_v 0.185 V/A / 2.5 V put -13.5 to 13.5 A of bus "
       "current on the 0 to 5 V the ADC reads (plant.sensors.supply_v): "
       "plant.inverter.battery_current_limit_a 17 A is past it: the bus current reads as 13.5 A "
-      "of discharge at most; firmware.overcurrent_a 35 A is past it: OVERCURRENT cannot set on "
-      "discharge or charge",
-      "plant.sensors.acs712_sensitivity_vpa/zero_v 0.185 V/A / 2.5 V put -13.5 to 13.5 A of "
-      "bank current on the 0 to 5 V the ADC reads (plant.sensors.supply_v): "
-      "firmware.overcurrent_a 35 A is past it: OVERCURRENT cannot set on discharge or charge"]),
+      "of discharge at most"]),
 ], ids=["13-cells", "bank-divider", "constant-48v", "wheel", "under-voltage", "ocv-table",
         "acs712-zero", "acs712-5a"])
 def test_a_firmware_that_does_not_fit_its_plant_rides_with_a_note_saying_so(tmp_path, capsys,
@@ -64,7 +61,7 @@ def test_a_firmware_that_does_not_fit_its_plant_rides_with_a_note_saying_so(tmp_
     assert main(["sil", "--vehicle", str(vehicle), "--duration", "0.5", "--out", str(out),
                  "--no-progress", "--no-plot"]) == 0
     summary = json.loads((out / "summary.json").read_text())
-    assert [n for n in summary["notes"] if "firmware" in n] == says
+    assert [n for n in summary["notes"] if "firmware" in n or n.startswith("plant.")] == says
     printed = capsys.readouterr().out
     for note in says:
         assert f"  note      {note}\n" in printed
@@ -120,12 +117,12 @@ def test_an_acs712_zero_within_one_adc_count_is_the_same_and_the_supply_scales_i
 
 
 def test_a_current_past_one_end_of_what_the_sensor_reads_names_that_end():
-    """Off-centre zeros leave one side short: the charge side at 1 V, the discharge side at
-    3.5 V; the 30 A part's +-37.9 A hold a 38 A limit but not a 38 A one past the count."""
-    assert _notes("plant.sensors.acs712_zero_v=1.0", "firmware.bus_current_zero_mv=1000") == [
-        "plant.sensors.acs712_sensitivity_vpa/zero_v 0.066 V/A / 1 V put -15.2 to 60.6 A of bus "
-        "current on the 0 to 5 V the ADC reads (plant.sensors.supply_v): firmware.overcurrent_a "
-        "35 A is past it: OVERCURRENT cannot set on charge"]
+    """An off-centre zero leaves one side short: at 3.5 V the discharge side, cut by the 5 V
+    supply, which the firmware's own check (the ADS1015's counts, firmware.config) cannot know
+    of; at 1 V the charge side, where that check already holds the trip under it (a 15 A trip
+    fits, no note); the 30 A part's +-37.9 A hold a 37.9 A limit but not a 38 A one."""
+    assert _notes("plant.sensors.acs712_zero_v=1.0", "firmware.bus_current_zero_mv=1000",
+                  "firmware.overcurrent_a=15") == []
     assert _notes("plant.sensors.acs712_zero_v=3.5", "firmware.bus_current_zero_mv=3500") == [
         "plant.sensors.acs712_sensitivity_vpa/zero_v 0.066 V/A / 3.5 V put -53 to 22.7 A of bus "
         "current on the 0 to 5 V the ADC reads (plant.sensors.supply_v): firmware.overcurrent_a "
