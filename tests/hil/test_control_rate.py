@@ -199,3 +199,24 @@ def test_a_bus_log_beside_its_summary_replays_at_its_own_period(capsys, log_at_5
                  "--out", str(tmp_path / "r")]) == 0
     summary = json.loads((tmp_path / "r" / "summary.json").read_text())
     assert summary["commands_compared"] == 200 and summary["commands_differing"] == 0
+
+
+@pytest.mark.parametrize("period,rider", [("0.001", "10"), ("0.01", "1")])
+def test_a_lockstep_run_at_another_period_writes_sils_signals_and_replays_bit_for_bit(
+        capsys, tmp_path, period, rider):
+    """README: a run at 1, 5 and 10 ms writes the signals.csv sil does, and its bus.log replays
+    byte for byte. Over `virtual` (both nodes as threads: the period reaches them as it does
+    over any bus, by their settings and the HIL_CTRL START), the fastest and slowest periods."""
+    sets = ["--set", f"firmware.control_period_s={period}",
+            "--set", f"firmware.rider_cycle_steps={rider}"]
+    short = ["--duration", "0.6", "--no-progress", "--no-plot"]
+    assert main(["sil", *short, *sets, "--out", str(tmp_path / "sil")]) == 0
+    assert main(["run", "--interface", "virtual", *short, *sets,
+                 "--out", str(tmp_path / "run")]) == 0
+    assert (tmp_path / "run" / "signals.csv").read_bytes() == \
+        (tmp_path / "sil" / "signals.csv").read_bytes()
+    assert main(["replay", str(tmp_path / "run" / "bus.log"), "--check", "--no-progress",
+                 "--no-plot", "--out", str(tmp_path / "replay")]) == 0
+    replayed = json.loads((tmp_path / "replay" / "summary.json").read_text())
+    steps = round(0.6 / float(period))
+    assert replayed["commands_byte_identical"] == replayed["commands_compared"] == steps
