@@ -14,17 +14,20 @@ from __future__ import annotations
 
 import argparse
 import time
+from unittest import mock
 
 from hil import codec as C
-from hil import loops
+from hil import loops, packing
 from hil.harness import make_nodes
 from hil.scenario import load_scenario
 
 
-def cantools_only(codec: C.Codec) -> C.Codec:
-    """``codec`` with every message left to cantools, as before the packing."""
-    codec._layouts = dict.fromkeys(codec._layouts)
-    return codec
+def cantools_only() -> C.Codec:
+    """A codec with every message left to cantools, as before the packing: built as for a DBC
+    no layout fits (its per-message plans take the layouts when it is made, so clearing them
+    afterwards left encode and decode on the packing)."""
+    with mock.patch.object(packing, "layout_of", lambda message: None):
+        return C.Codec()
 
 
 def frame_us(codec: C.Codec, name: str, values: dict[str, float], n: int) -> float:
@@ -51,7 +54,7 @@ def main() -> None:
     parser.add_argument("--frames", type=int, default=2000, help="frames per message and run")
     parser.add_argument("--repeat", type=int, default=5, help="runs of each, the best kept")
     args = parser.parse_args()
-    fast, slow = C.Codec(), cantools_only(C.Codec())
+    fast, slow = C.Codec(), cantools_only()
     print(f"{'encode + decode, one frame':<28}{'cantools':>12}{'packing':>12}{'ratio':>9}")
     total_slow = total_fast = 0.0
     for name, message in fast.messages.items():
@@ -65,7 +68,7 @@ def main() -> None:
         print(f"{name:<28}{slow_us:9.2f} us{fast_us:9.2f} us{fast_us / slow_us:8.2f} x")
     print(f"{'all messages':<28}{total_slow:9.2f} us{total_fast:9.2f} us"
           f"{total_fast / total_slow:8.2f} x")
-    rides = [(ride_s(cantools_only(C.Codec()), args.duration), ride_s(C.Codec(), args.duration))
+    rides = [(ride_s(cantools_only(), args.duration), ride_s(C.Codec(), args.duration))
              for _ in range(max(1, args.repeat // 2))]
     slow_s, fast_s = min(r[0][0] for r in rides), min(r[1][0] for r in rides)
     steps = rides[0][0][1]

@@ -222,3 +222,28 @@ def test_the_project_dbc_is_all_laid_out():
     slow every step without a word)."""
     codec = C.Codec()
     assert all(packing.layout_of(m) is not None for m in codec.messages.values())
+
+
+def test_bench_codecs_baseline_encodes_and_decodes_every_frame_with_cantools(monkeypatch):
+    """tests/benchmarks/bench_codec.py's "cantools" column and ride: no frame may take the
+    packing there, or its ratios compare the packing with itself."""
+    import importlib.util
+    from pathlib import Path
+
+    path = Path(__file__).parents[1] / "benchmarks" / "bench_codec.py"
+    spec = importlib.util.spec_from_file_location("bench_codec", path)
+    assert spec is not None and spec.loader is not None
+    bench = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(bench)
+    codec = bench.cantools_only()
+    calls = []
+    for message in codec.messages.values():
+        for method in ("encode", "decode"):
+            original = getattr(message, method)
+            monkeypatch.setattr(message, method,
+                                lambda *a, _o=original, _m=method, **k: (calls.append(_m),
+                                                                          _o(*a, **k))[1])
+    frame_id, data = codec.wheel_speed(1200, 7, 3)
+    assert codec.decode(frame_id, data) is not None
+    codec.decode_signals(frame_id, data)
+    assert calls == ["encode", "decode", "decode"]
