@@ -136,12 +136,15 @@ _ARGV: tuple[str, ...] = ()
 
 
 def _option_value(argv: Sequence[str], option: str) -> Optional[str]:
-    """The value given to ``option`` in ``argv`` (``--opt V`` or ``--opt=V``), else None."""
+    """The value given to ``option`` in ``argv`` (``--opt V`` or ``--opt=V``, also with the
+    abbreviation argparse takes for it, ``--op V``), else None."""
     for i, item in enumerate(argv):
-        if item == option and i + 1 < len(argv):
-            return argv[i + 1]
-        if item.startswith(option + "="):
-            return item[len(option) + 1:]
+        name, equals, value = item.partition("=")
+        if len(name) > 2 and name.startswith("--") and option.startswith(name):
+            if equals:
+                return value
+            if i + 1 < len(argv):
+                return argv[i + 1]
     return None
 
 

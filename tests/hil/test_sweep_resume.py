@@ -249,3 +249,13 @@ def test_a_study_plant_s_rows_kept_from_sweep_csv_say_how_they_counted_the_energ
     assert rows == summary_of(tmp_path / "whole")["rows"]
     assert {r["energy_recovered_basis"] for r in rows} == {
         "battery input while regenerating (the study plants have no bank)"}
+
+
+@pytest.mark.parametrize("given", [["--res", "runs/s"], ["--resu=runs/s"]])
+def test_resume_with_vary_names_the_folder_given_with_an_abbreviated_option(given, capsys):
+    """argparse takes ``--res`` for ``--resume``; the refusal names its folder, not DIR."""
+    with pytest.raises(SystemExit) as stop:
+        main(["sweep", *given, "--vary", VARY])
+    assert stop.value.code == 2
+    refusal = capsys.readouterr().err
+    assert "--resume takes the sweep from runs/s/summary.json; drop --vary" in refusal
