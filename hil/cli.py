@@ -176,6 +176,14 @@ class Parser(argparse.ArgumentParser):
         parsed, extras = self.parse_known_args(args, namespace)
         if extras:
             command = self._command_of(parsed)
+            listed = [a for a in command._actions if not a.option_strings and a.nargs == "*"]
+            if listed and not any(e.startswith("-") for e in extras):
+                # ``reproduce gokart --out DIR hev``: argparse ends a list of positionals at
+                # the first option and leaves the names after it over; they are more of it
+                given = getattr(parsed, listed[0].dest)
+                setattr(parsed, listed[0].dest,
+                        (list(given) if given is not listed[0].default else []) + extras)
+                return parsed
             message = f"unrecognized arguments: {' '.join(extras)}"
             options = list(command._option_string_actions)
             near = close_match(extras[0].split("=", 1)[0], options, cutoff=0.6) \

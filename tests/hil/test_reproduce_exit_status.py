@@ -136,3 +136,17 @@ def test_reproduce_runs_several_studies_in_the_order_given_each_once(tmp_path, m
     data = json.loads((tmp_path / "reproduce.json").read_text())
     assert data["studies"] == ["gokart", "hev"] and data["complete"]
     assert main(["reproduce", "hev", "--out", str(tmp_path / "one"), "--no-progress"]) == 0
+
+
+def test_studies_named_on_both_sides_of_an_option_all_run_in_the_order_given(tmp_path,
+                                                                             monkeypatch):
+    """`reproduce gokart --out DIR hev` was refused ("unrecognized arguments: hev"): argparse
+    ends a list of positionals at the first option; the names after it are more studies."""
+    from hil.studies import gokart
+
+    ran = []
+    for module, study in ((gokart, "gokart"), (hev, "hev")):
+        monkeypatch.setattr(module, "run", lambda *a, _s=study, **k: ran.append(_s) or [
+            Row(_s, "c", "figure", 20.0, 20.0, "m", REFERENCE_TOL)])
+    assert main(["reproduce", "hev", "--out", str(tmp_path), "gokart", "--no-progress"]) == 0
+    assert ran == ["hev", "gokart"]
