@@ -567,7 +567,8 @@ def build_parser() -> argparse.ArgumentParser:
 
     split = sub.add_parser(
         "split-report", help="battery peak and RMS current per ionistor split strategy",
-        description="Ride a scenario in SIL once without the bank and once per "
+        description=textwrap.fill(
+                    "Ride a scenario in SIL once without the bank and once per "
                     "firmware.split_mode (the DC/DC ones with plant.bank.coupling=dcdc) and print "
                     "the battery's peak and RMS current and how much each strategy cuts them "
                     "against the no-bank case. With --out, writes split.csv (a row per ride "
@@ -576,8 +577,10 @@ def build_parser() -> argparse.ArgumentParser:
                     "bank). --set applies to every ride (another bank size, "
                     "firmware.lowpass_tau_s, ...), as in a sweep (a plant.bank.* one to the "
                     "bank rides alone, a strategy's own to that strategy's ride); the cases set "
-                    "plant.bank.enabled, firmware.split_mode and plant.bank.coupling.",
-        epilog="example: regen-hil split-report --duration 60 --set firmware.lowpass_tau_s=1 "
+                    "plant.bank.enabled, firmware.split_mode and plant.bank.coupling.", 80),
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+        epilog="examples:\n"
+               "  regen-hil split-report --duration 60 --set firmware.lowpass_tau_s=1 "
                "--set plant.bank.cell_capacitance_f=80 --out runs/split")
     _scenario_options(split)
     split.add_argument("--jobs", type=int, default=None, metavar="N",
@@ -589,14 +592,18 @@ def build_parser() -> argparse.ArgumentParser:
 
     cmp_ = sub.add_parser(
         "compare", help="two run folders side by side: figures, differences, signals overlaid",
-        description="Put two rides side by side (run, sil or a study ride's folder): each "
+        description=textwrap.fill(
+                    "Put two rides side by side (run, sil or a study ride's folder): each "
                     "one's summary figures (distance, energies in and out of the battery and "
                     "the bank, recovered energy, speed error, voltage and current maxima, SOC, "
                     "faults, balance error), B - A and its percentage of A. Writes "
                     "compare.json (the same table) and compare.png (both rides' speed, "
-                    "currents, bank voltage and SOC overlaid).",
-        epilog="example: regen-hil sil --out runs/a && regen-hil sil --out runs/b "
-               "--set firmware.max_regen_current_a=25 && regen-hil compare runs/a runs/b")
+                    "currents, bank voltage and SOC overlaid).", 80),
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+        epilog="examples (two rides, then the comparison):\n"
+               "  regen-hil sil --out runs/a\n"
+               "  regen-hil sil --out runs/b --set firmware.max_regen_current_a=25\n"
+               "  regen-hil compare runs/a runs/b")
     cmp_.add_argument("a", type=Path, metavar="A", help="the first run folder (the baseline)")
     cmp_.add_argument("b", type=Path, metavar="B", help="the second run folder")
     cmp_.add_argument("--out", type=outdir.folder_arg, default=None, metavar="DIR",

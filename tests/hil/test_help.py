@@ -56,3 +56,13 @@ def test_the_main_help_gives_the_exit_statuses(capsys):
     rows = {line.strip().split("  ")[0] for line in text.splitlines() if line[2:3].strip()}
     assert rows == {"0", "1", "2", "130 143 129"}
     assert "bad input" in text and "Ctrl-C, SIGTERM or SIGHUP" in text
+
+
+@pytest.mark.parametrize("command", ["split-report", "compare"])
+def test_each_example_line_is_a_whole_command_to_paste(capsys, command):
+    """Their one example was wrapped with the description, so the printed lines cut a command
+    in two (`... --set` / `firmware.max_regen_current_a=25 && ...`)."""
+    found = examples(help_of(capsys, command))
+    assert found and found[-1][1] == command
+    for argv in found:
+        build_parser().parse_args(argv[1:])
