@@ -329,13 +329,14 @@ def build_parser() -> argparse.ArgumentParser:
                     "extended one, as can-utils' canbusload counts) at the DBC's Baudrate (500 "
                     "kbit/s if it gives none). Each problem is printed as "
                     "FILE:LINE: text, as a compiler does. Exit 1 on any problem.")
-    check.add_argument("file", nargs="?", type=Path, default=None,
+    check.add_argument("file", nargs="?", type=Path, default=None, metavar="FILE",
                        help="DBC file (default: the project's dbc/scooter.dbc)")
     check.add_argument("--control-period", type=float, default=None, metavar="S",
                        help="the load as the nodes send at this firmware.control_period_s: "
                             "ESC_CMD, SENSOR_ADC and WHEEL_SPEED every period whatever their "
                             "GenMsgCycleTime, the others every whole number of periods (a "
-                            "cycle the period does not divide is a problem)")
+                            "cycle the period does not divide is a problem); in seconds, e.g. "
+                            "0.001 (default: each message at its GenMsgCycleTime)")
     c_header = dbc_sub.add_parser(
         "c-header", help="write the C pack/unpack code for the DBC",
         description="Write <db>.h and <db>.c (e.g. scooter.h, scooter.c) into OUTDIR with "
@@ -435,7 +436,7 @@ def build_parser() -> argparse.ArgumentParser:
                     "The others (another layout's parts, another battery or tyre model's "
                     "constants, ...) are refused there as the vehicle stands; --all lists them "
                     "too, each with the reason it is refused.")
-    params.add_argument("vehicle", nargs="?", default=None,
+    params.add_argument("vehicle", nargs="?", default=None, metavar="VEHICLE",
                         help="preset name or vehicle TOML path (default: m365-bench)")
     params.add_argument("--vehicle", dest="vehicle_option", default=None, metavar="NAME|PATH",
                         help="the same as VEHICLE, spelt as the other commands take it")

@@ -66,3 +66,12 @@ def test_each_example_line_is_a_whole_command_to_paste(capsys, command):
     assert found and found[-1][1] == command
     for argv in found:
         build_parser().parse_args(argv[1:])
+
+
+@pytest.mark.parametrize("command, usage", [(("dbc", "check"), "[--control-period S] [FILE]"),
+                                            (("params",), "[--all] [VEHICLE]")])
+def test_a_positional_is_spelt_as_readme_and_the_help_text_name_it(capsys, command, usage):
+    """`dbc check` and `params` showed `[file]` and `[vehicle]`, where README's Commands table
+    (and `params --vehicle`'s help, "the same as VEHICLE") say FILE and VEHICLE."""
+    text = help_of(capsys, *command)
+    assert usage in text.split("\n\n", 1)[0]
