@@ -46,7 +46,7 @@ EPILOG_EXIT = """exit status:
 
 EXAMPLES_RUN = """examples:
   regen-hil run --duration 60 --out runs/urban
-  regen-hil run --scenario m365-coast --set firmware.kers_level=strong --bus-log asc
+  regen-hil run --scenario m365-coast --set firmware.kers_level=weak --bus-log asc
   regen-hil run --interface socketcan --channel vcan0 --mode realtime"""
 
 EXAMPLES_SIL = """examples:
