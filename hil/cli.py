@@ -47,7 +47,7 @@ EPILOG_EXIT = """exit status:
 
 EXAMPLES_RUN = """examples:
   regen-hil run --duration 60 --out runs/urban
-  regen-hil run --scenario m365-coast --set firmware.kers_level=strong --bus-log asc
+  regen-hil run --scenario m365-coast --set firmware.kers_level=weak --bus-log asc
   regen-hil run --interface socketcan --channel vcan0 --mode realtime"""
 
 EXAMPLES_SIL = """examples:
@@ -137,12 +137,15 @@ _ARGV: tuple[str, ...] = ()
 
 
 def _option_value(argv: Sequence[str], option: str) -> Optional[str]:
-    """The value given to ``option`` in ``argv`` (``--opt V`` or ``--opt=V``), else None."""
+    """The value given to ``option`` in ``argv`` (``--opt V`` or ``--opt=V``, also with the
+    abbreviation argparse takes for it, ``--op V``), else None."""
     for i, item in enumerate(argv):
-        if item == option and i + 1 < len(argv):
-            return argv[i + 1]
-        if item.startswith(option + "="):
-            return item[len(option) + 1:]
+        name, equals, value = item.partition("=")
+        if len(name) > 2 and name.startswith("--") and option.startswith(name):
+            if equals:
+                return value
+            if i + 1 < len(argv):
+                return argv[i + 1]
     return None
 
 
@@ -174,6 +177,14 @@ class Parser(argparse.ArgumentParser):
         parsed, extras = self.parse_known_args(args, namespace)
         if extras:
             command = self._command_of(parsed)
+            listed = [a for a in command._actions if not a.option_strings and a.nargs == "*"]
+            if listed and not any(e.startswith("-") for e in extras):
+                # ``reproduce gokart --out DIR hev``: argparse ends a list of positionals at
+                # the first option and leaves the names after it over; they are more of it
+                given = getattr(parsed, listed[0].dest)
+                setattr(parsed, listed[0].dest,
+                        (list(given) if given is not listed[0].default else []) + extras)
+                return parsed
             message = f"unrecognized arguments: {' '.join(extras)}"
             options = list(command._option_string_actions)
             near = close_match(extras[0].split("=", 1)[0], options, cutoff=0.6) \
@@ -319,13 +330,14 @@ def build_parser() -> argparse.ArgumentParser:
                     "extended one, as can-utils' canbusload counts) at the DBC's Baudrate (500 "
                     "kbit/s if it gives none). Each problem is printed as "
                     "FILE:LINE: text, as a compiler does. Exit 1 on any problem.")
-    check.add_argument("file", nargs="?", type=Path, default=None,
+    check.add_argument("file", nargs="?", type=Path, default=None, metavar="FILE",
                        help="DBC file (default: the project's dbc/scooter.dbc)")
     check.add_argument("--control-period", type=float, default=None, metavar="S",
                        help="the load as the nodes send at this firmware.control_period_s: "
                             "ESC_CMD, SENSOR_ADC and WHEEL_SPEED every period whatever their "
                             "GenMsgCycleTime, the others every whole number of periods (a "
-                            "cycle the period does not divide is a problem)")
+                            "cycle the period does not divide is a problem); in seconds, e.g. "
+                            "0.001 (default: each message at its GenMsgCycleTime)")
     c_header = dbc_sub.add_parser(
         "c-header", help="write the C pack/unpack code for the DBC",
         description="Write <db>.h and <db>.c (e.g. scooter.h, scooter.c) into OUTDIR with "
@@ -425,7 +437,7 @@ def build_parser() -> argparse.ArgumentParser:
                     "The others (another layout's parts, another battery or tyre model's "
                     "constants, ...) are refused there as the vehicle stands; --all lists them "
                     "too, each with the reason it is refused.")
-    params.add_argument("vehicle", nargs="?", default=None,
+    params.add_argument("vehicle", nargs="?", default=None, metavar="VEHICLE",
                         help="preset name or vehicle TOML path (default: m365-bench)")
     params.add_argument("--vehicle", dest="vehicle_option", default=None, metavar="NAME|PATH",
                         help="the same as VEHICLE, spelt as the other commands take it")
@@ -557,7 +569,8 @@ def build_parser() -> argparse.ArgumentParser:
 
     split = sub.add_parser(
         "split-report", help="battery peak and RMS current per ionistor split strategy",
-        description="Ride a scenario in SIL once without the bank and once per "
+        description=textwrap.fill(
+                    "Ride a scenario in SIL once without the bank and once per "
                     "firmware.split_mode (the DC/DC ones with plant.bank.coupling=dcdc) and print "
                     "the battery's peak and RMS current and how much each strategy cuts them "
                     "against the no-bank case. With --out, writes split.csv (a row per ride "
@@ -566,8 +579,10 @@ def build_parser() -> argparse.ArgumentParser:
                     "bank). --set applies to every ride (another bank size, "
                     "firmware.lowpass_tau_s, ...), as in a sweep (a plant.bank.* one to the "
                     "bank rides alone, a strategy's own to that strategy's ride); the cases set "
-                    "plant.bank.enabled, firmware.split_mode and plant.bank.coupling.",
-        epilog="example: regen-hil split-report --duration 60 --set firmware.lowpass_tau_s=1 "
+                    "plant.bank.enabled, firmware.split_mode and plant.bank.coupling.", 80),
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+        epilog="examples:\n"
+               "  regen-hil split-report --duration 60 --set firmware.lowpass_tau_s=1 "
                "--set plant.bank.cell_capacitance_f=80 --out runs/split")
     _scenario_options(split)
     split.add_argument("--jobs", type=int, default=None, metavar="N",
@@ -579,14 +594,18 @@ def build_parser() -> argparse.ArgumentParser:
 
     cmp_ = sub.add_parser(
         "compare", help="two run folders side by side: figures, differences, signals overlaid",
-        description="Put two rides side by side (run, sil or a study ride's folder): each "
+        description=textwrap.fill(
+                    "Put two rides side by side (run, sil or a study ride's folder): each "
                     "one's summary figures (distance, energies in and out of the battery and "
                     "the bank, recovered energy, speed error, voltage and current maxima, SOC, "
                     "faults, balance error), B - A and its percentage of A. Writes "
                     "compare.json (the same table) and compare.png (both rides' speed, "
-                    "currents, bank voltage and SOC overlaid).",
-        epilog="example: regen-hil sil --out runs/a && regen-hil sil --out runs/b "
-               "--set firmware.max_regen_current_a=25 && regen-hil compare runs/a runs/b")
+                    "currents, bank voltage and SOC overlaid).", 80),
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+        epilog="examples (two rides, then the comparison):\n"
+               "  regen-hil sil --out runs/a\n"
+               "  regen-hil sil --out runs/b --set firmware.max_regen_current_a=25\n"
+               "  regen-hil compare runs/a runs/b")
     cmp_.add_argument("a", type=Path, metavar="A", help="the first run folder (the baseline)")
     cmp_.add_argument("b", type=Path, metavar="B", help="the second run folder")
     cmp_.add_argument("--out", type=outdir.folder_arg, default=None, metavar="DIR",
