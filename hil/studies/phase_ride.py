@@ -32,7 +32,7 @@ from typing import Any, Callable, Optional
 
 from firmware.slip_control import SlipController
 from hil.recorder import write_json
-from hil.scenario import ride_record
+from hil.scenario import ride_record, scenario_ref
 from plant.ledger import Ledger
 from plant.rider import PhaseRider
 
@@ -279,6 +279,7 @@ def _summary(scenario: Any, ledger: Ledger, status: str, duration_s: float, dist
     return {
         "status": status,
         "scenario": scenario.name,
+        "scenario_ref": scenario_ref(scenario),
         "vehicle": scenario.vehicle,
         "vehicle_ref": scenario.vehicle_ref,
         "layout": scenario.tree.plant.layout,

@@ -354,6 +354,26 @@ def test_two_study_rides_compare_their_battery_current_and_speeds(tmp_path):
     assert rows["final_speed_mps"]["change"] < 0  # HIGH coasts down harder
 
 
+def test_two_study_rides_of_same_named_scenario_files_are_told_apart(tmp_path, here):
+    """A study ride's summary.json had no scenario_ref (a scooter ride's has): two scenario
+    files of one name in two folders compared as the same scenario, with no note."""
+    for folder_name, throttle in (("a", 0.5), ("b", 0.8)):
+        (tmp_path / folder_name).mkdir()
+        (tmp_path / folder_name / "ride.toml").write_text(
+            f'name = "ride"\nvehicle = "ev-speed-pi"\n[[phase]]\nduration_s = 0.5\n'
+            f"throttle = {throttle}\n")
+        assert here("sil", "--scenario", str(tmp_path / folder_name / "ride.toml"), "--out",
+                    str(tmp_path / f"o{folder_name}"), "--no-progress", "--no-plot"
+                    ).returncode == 0
+    summary = json.loads((tmp_path / "oa" / "summary.json").read_text())
+    assert summary["scenario_ref"] == str((tmp_path / "a" / "ride.toml").resolve())
+    res = here("compare", str(tmp_path / "oa"), str(tmp_path / "ob"), "--out",
+               str(tmp_path / "cmp"))
+    assert res.returncode == 0, res.stderr
+    assert (f"the rides differ in scenario: A {tmp_path / 'a' / 'ride.toml'}, "
+            f"B {tmp_path / 'b' / 'ride.toml'}") in res.stdout + res.stderr
+
+
 @pytest.mark.parametrize("bank_b, shown", [("0", False), ("40", True)])
 def test_the_bank_panel_is_left_out_where_neither_ride_has_a_bank(tmp_path, capsys, monkeypatch,
                                                                    bank_b, shown):
