@@ -288,6 +288,9 @@ def _summary(scenario: Any, ledger: Ledger, status: str, duration_s: float, dist
         **ride_record(scenario),
         "duration_s": duration_s,
         "duration_requested_s": scenario.duration_s,
+        # A ride past its phases' end says so, as a scooter ride's summary does (a profile
+        # ride's fit, ``profile_ride``, is the same field).
+        "profile_fit": scenario.profile_fit or None,
         "distance_m": distance_m,
         "max_speed_mps": peak_speed_mps,
         "final_speed_mps": last.get("speed_mps", 0.0),

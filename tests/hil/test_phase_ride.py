@@ -176,3 +176,25 @@ def test_a_study_ride_where_nothing_moves_prints_no_empty_flows_line(tmp_path):
     assert "flows" not in text, text
     moving = phase_ride.ride(load_scenario("awd-throttle-coast", duration_s=5.0), None, 10.0)
     assert "  flows     " in phase_ride.format_study_summary(moving, out)  # a ride's own flows
+
+
+@pytest.mark.parametrize("given", ["--duration", "duration_s"])
+def test_a_study_phase_ride_past_its_phases_says_so_in_its_summary(tmp_path, capsys, given):
+    """A ride longer than its phases (--duration, or the file's own duration_s) notes that the
+    rider releases both levers: a scooter ride's summary (printout, notes, profile_fit) says so,
+    a study ride's only printed it on stderr before the ride and kept it nowhere."""
+    from hil.cli import main
+
+    toml = tmp_path / "short.toml"
+    head = "duration_s = 0.5\n" if given == "duration_s" else ""
+    toml.write_text(f'vehicle = "ev-iswara"\n{head}[[phase]]\nduration_s = 0.2\n'
+                    "throttle = 0.3\n")
+    extra = ["--duration", "0.5"] if given == "--duration" else []
+    assert main(["sil", "--scenario", str(toml), *extra, "--out", str(tmp_path / "o"),
+                 "--no-progress", "--no-plot"]) == 0
+    whose = "scenario's" if extra else "phases'"
+    note = (f"{given} 0.5 s is longer than the {whose} 0.2 s: "
+            "after its end the rider releases both levers")
+    summary = json.loads((tmp_path / "o" / "summary.json").read_text())
+    assert summary["notes"] == [note] and summary["profile_fit"] == note
+    assert f"  note      {note}\n" in capsys.readouterr().out
