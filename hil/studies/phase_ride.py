@@ -32,7 +32,7 @@ from typing import Any, Callable, Optional
 
 from firmware.slip_control import SlipController
 from hil.recorder import write_json
-from hil.scenario import ride_record
+from hil.scenario import ride_record, scenario_ref
 from plant.ledger import Ledger
 from plant.rider import PhaseRider
 
@@ -279,6 +279,7 @@ def _summary(scenario: Any, ledger: Ledger, status: str, duration_s: float, dist
     return {
         "status": status,
         "scenario": scenario.name,
+        "scenario_ref": scenario_ref(scenario),
         "vehicle": scenario.vehicle,
         "vehicle_ref": scenario.vehicle_ref,
         "layout": scenario.tree.plant.layout,
@@ -287,6 +288,9 @@ def _summary(scenario: Any, ledger: Ledger, status: str, duration_s: float, dist
         **ride_record(scenario),
         "duration_s": duration_s,
         "duration_requested_s": scenario.duration_s,
+        # A ride past its phases' end says so, as a scooter ride's summary does (a profile
+        # ride's fit, ``profile_ride``, is the same field).
+        "profile_fit": scenario.profile_fit or None,
         "distance_m": distance_m,
         "max_speed_mps": peak_speed_mps,
         "final_speed_mps": last.get("speed_mps", 0.0),
