@@ -17,7 +17,6 @@ from __future__ import annotations
 
 import contextlib
 import csv
-import io
 import math
 import re
 import stat
@@ -1111,6 +1110,12 @@ def _header_not_read(content: str) -> str:
     return ""
 
 
+def _text_lines(content: str) -> Iterator[str]:
+    """``content``'s lines, each with its end of line (``\\n``, ``\\r\\n`` or ``\\r``), one
+    at a time, as ``io.StringIO(content, newline="")`` gives them without copying the text."""
+    return (m.group() for m in re.finditer(r"[^\r\n]*(?:\r\n?|\n)|[^\r\n]+\Z", content))
+
+
 def bench_rows(path: Path, target_column: str = BENCH_TARGET,
                period_s: Optional[float] = None) -> list[Any]:
     """[header, (line, {column: value}, t_s exactly as written), ...], every field checked
@@ -1120,16 +1125,19 @@ def bench_rows(path: Path, target_column: str = BENCH_TARGET,
     _refuse_utf16(path)
     try:
         content = utf8_text(path.read_bytes(), path)
-        lines = list(csv.reader(io.StringIO(content, newline="")))
+        # Counted in a first pass, then read row by row: a list of every row's cell strings
+        # held the whole file again, as did a StringIO's copy (4 bytes a character).
+        records = sum(1 for _ in csv.reader(_text_lines(content)))
     except (OSError, csv.Error) as exc:
         raise UserError(f"cannot read: {exc}", str(path)) from None
-    if not lines:
+    if not records:
         raise UserError("empty file: expected a header line", str(path))
     if content[-1] not in "\r\n" and content.splitlines()[-1].strip():  # a logger stopped mid-row
         raise UserError("the last line has no end of line: the file was cut short here "
                         "(truncated); if the line is whole, end it with a newline",
-                        f"{path}:{len(lines)}")
-    header = [h.strip() for h in lines[0]]
+                        f"{path}:{records}")
+    lines = csv.reader(_text_lines(content))  # read whole once above: no csv.Error
+    header = [h.strip() for h in next(lines)]
     if header[:3] == list(PYTHON_CAN_CSV):
         raise UserError("a python-can CSV bus log, not a bench CSV: convert it to a candump "
                         f"log with python -m can.logconvert {path} {path.with_suffix('.log')}",
@@ -1161,14 +1169,14 @@ def bench_rows(path: Path, target_column: str = BENCH_TARGET,
     optional_blank = {target_column, *BENCH_COMMANDS}
     table: list[Any] = [header]
     last_t: Optional[Fraction] = None
-    for n, fields in enumerate(lines[1:], start=2):
+    for n, fields in enumerate(lines, start=2):
         if not fields or all(not x.strip() for x in fields):
             continue
         for j, cell in enumerate(fields):
             if "\n" in cell or "\r" in cell:  # csv ran a quoted field on past its line's end
                 name = header[j] if j < len(header) else f"column {j + 1}"
                 # Unclosed, csv reads the field to the end of the file: its tail, as written.
-                if n == len(lines) and j == len(fields) - 1 \
+                if n == records and j == len(fields) - 1 \
                         and content.endswith(cell.replace('"', '""')):
                     raise UserError(f"field {name}: a quote opened and not closed "
                                     f"({cell.splitlines()[0]!r}...): its field runs on into "
