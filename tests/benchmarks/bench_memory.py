@@ -7,8 +7,10 @@ for four times ``S`` simulated seconds and prints each one's peak resident memor
 growth per simulated minute between them. Then reads the longer ride's signals.csv as run.png
 does (``hil.report.read_table`` and the plotted columns) and prints its peak Python allocation
 against a baseline measured alike: the same file held as rows of cell strings (``csv.reader``),
-as the reader did before it packed each column into an array of doubles. Figures, not
-assertions: compare them between commits.
+as the reader did before it packed each column into an array of doubles. Last, the same
+file read as replay reads a bench CSV (``hil.recordings.bench_rows``, every field checked):
+its peak Python allocation against the table it keeps. Figures, not assertions: compare them
+between commits.
 """
 
 from __future__ import annotations
@@ -23,6 +25,7 @@ import time
 import tracemalloc
 from pathlib import Path
 
+from hil.recordings import bench_rows
 from hil.report import read_table
 
 PLOTTED = ("t_s", "speed_mps", "target_speed_mps", "motor_current_a", "battery_current_a",
@@ -84,6 +87,16 @@ def main() -> None:
               f"   ({size:.1f} MB file, {base_s:.2f} s traced)")
         print(f"{'read_table + the plotted columns':<44}{ours:8.1f} MB peak "
               f"{ours / base:6.2f} x   ({ours_s:.2f} s traced)")
+        tracemalloc.start()
+        t = time.perf_counter()
+        kept_table = bench_rows(signals, period_s=0.002)
+        replay_s = time.perf_counter() - t
+        kept, peak = (n / 1e6 for n in tracemalloc.get_traced_memory())
+        tracemalloc.stop()
+        assert kept_table
+        print(f"{'replay bench_rows: the table kept':<44}{kept:8.1f} MB")
+        print(f"{'replay bench_rows: peak while reading':<44}{peak:8.1f} MB peak "
+              f"{peak / kept:6.2f} x the table   ({replay_s:.2f} s traced)")
 
 
 if __name__ == "__main__":

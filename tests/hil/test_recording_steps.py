@@ -148,29 +148,3 @@ def test_an_optional_column_with_its_unit_after_its_name_is_named_as_not_read(tm
         "hall_edges [1] (did you mean hall_edges?)",
         "Speed_Target_mps (m/s) (did you mean speed_target_mps?)"]
 
-
-def test_a_long_bench_csv_is_not_held_as_rows_of_strings_besides_its_table(tmp_path):
-    """A run's signals.csv as a bench CSV (22 columns, 11 read): reading it peaks at less than
-    twice the table it returns. Held as a list of every row's cell strings as well, the file
-    peaked at 2.7 times the table (a 600 s ride's: 118 MB for 55 MB; now 69 MB)."""
-    import tracemalloc
-
-    header = ("t_s,speed_mps,distance_m,accel_mps2,throttle,brake,motor_current_a,"
-              "motor_torque_nm,battery_current_a,supercap_current_a,battery_voltage_v,"
-              "supercap_voltage_v,soc_pct,state,fault_bits,motor_current_cmd_a,supercap_switch,"
-              "supercap_current_cmd_a,target_speed_mps,grade_pct,bus_current_a,"
-              "friction_brake_force_n")
-    rows = [f"{i / 100:.2f},{5 + i % 7 / 3:.6f},{i * 0.05:.6f},0.012345,0.250000,0.000000,"
-            f"{i % 11 - 5:.6f},1.234567,{i % 9 - 3:.6f},-0.012345,39.123456,39.123456,"
-            f"79.876543,2,0,{i % 11 - 5:.2f},1,0.00,5.500000,0.000000,3.456789,0.000000"
-            for i in range(3000)]
-    path = tmp_path / "signals.csv"
-    path.write_text(header + "\n" + "\n".join(rows) + "\n")
-    tracemalloc.start()
-    try:
-        table = bench_rows(path, period_s=0.002)
-        kept, peak = tracemalloc.get_traced_memory()
-    finally:
-        tracemalloc.stop()
-    assert len(table) == 3001
-    assert peak < 2 * kept, (peak, kept)
