@@ -147,3 +147,4 @@ def test_an_optional_column_with_its_unit_after_its_name_is_named_as_not_read(tm
     assert bench_unread_columns(path) == [
         "hall_edges [1] (did you mean hall_edges?)",
         "Speed_Target_mps (m/s) (did you mean speed_target_mps?)"]
+
