@@ -265,8 +265,21 @@ def record_ride(scenario: Any, out_dir: Optional[Path], record_hz: float, car: A
     return summary
 
 
+#: The columns that grow with the ride, written to the microsecond (micrometre) as the scooter
+#: layout's are: to 6 significant digits a 1.1 km ride's distance kept centimetres, and past
+#: 1000 s two rows 5 ms apart had one time. The others keep 6 significant digits.
+GROWING = ("t_s", "distance_m")
+
+
+def _cell(column: str, value: float) -> str:
+    if column in GROWING:
+        text = f"{value:.6f}".rstrip("0").rstrip(".")
+        return "0" if text in ("-0", "") else text
+    return format(value, ".6g")
+
+
 def _row(columns: tuple[str, ...], values: dict[str, float]) -> list[str]:
-    return [format(values[c], ".6g") if c in values else "" for c in columns]
+    return [_cell(c, values[c]) if c in values else "" for c in columns]
 
 
 #: How a study ride counts ``energy_recovered_wh`` (its summary's ``energy_recovered_basis``).

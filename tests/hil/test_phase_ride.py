@@ -198,3 +198,23 @@ def test_a_study_phase_ride_past_its_phases_says_so_in_its_summary(tmp_path, cap
     summary = json.loads((tmp_path / "o" / "summary.json").read_text())
     assert summary["notes"] == [note] and summary["profile_fit"] == note
     assert f"  note      {note}\n" in capsys.readouterr().out
+
+
+def test_a_study_rides_time_and_distance_columns_keep_the_microsecond_as_they_grow(tmp_path):
+    """signals.csv's t_s and distance_m grow with the ride: written to 6 significant digits, a
+    1.1 km coast's last row said 1083.87 m for the summary's 1083.867.. m, and past 1000 s two
+    rows 5 ms apart (the single_wheel control rate) had one time (1000.005 s written 1000)."""
+    toml = tmp_path / "coast.toml"
+    toml.write_text('name = "coast"\nvehicle = "ev-speed-pi"\n'
+                    '[set]\n"plant.vehicle.initial_speed_mps" = 50.0\n'
+                    '[[phase]]\nduration_s = 31.005\nthrottle = 0.0\n')
+    out = tmp_path / "coast"
+    out.mkdir()
+    summary = phase_ride.ride(load_scenario(str(toml)), out, 200.0, plot=False)
+    rows = signals(out)
+    assert summary["distance_m"] > 1000.0
+    assert rows[-1]["t_s"] == 31.005
+    assert rows[-1]["distance_m"] == pytest.approx(summary["distance_m"], abs=1e-6)
+    late = [phase_ride._row(("t_s", "distance_m"), {"t_s": k * 0.005, "distance_m": k * 0.1})
+            for k in (200000, 200001)]
+    assert late == [["1000", "20000"], ["1000.005", "20000.1"]]
