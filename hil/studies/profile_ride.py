@@ -20,7 +20,8 @@ segment of its altitude_m column) reaches the
 plant every step, looked up at the car's distance along the road the profile's target covers
 (``SpeedProfile.grade_at``), so a car that lags the target still climbs what the file gives.
 The run folder is the phase ride's (``phase_ride.record_ride``), with a
-``target_speed_mps`` column; ``throttle`` and ``brake`` record the loop's command as the phase
+``target_speed_mps`` column (the profile's speed at the row's time, what the tracking error
+compares the row's speed with, as on the scooter layout); ``throttle`` and ``brake`` record the loop's command as the phase
 ride's lever fractions (single_wheel: drive over the machine's limit, braking over the friction
 brake's full torque; two_axle: drive over both motors' capacity, braking over M g).
 """
@@ -161,11 +162,12 @@ def ride(scenario: Any, out_dir: Optional[Path], record_hz: float,
         grade = profile.grade_at(road["distance_m"])
         s = follower.step(target, grade)
         road["distance_m"] += s["distance_m"]
-        e = s["speed_mps"] - profile.speed_at(t + h)
+        wanted = profile.speed_at(t + h)  # at the step's end, the time of its row
+        e = s["speed_mps"] - wanted
         err["abs"] += abs(e)
         err["sq"] += e * e
         err["n"] += 1
-        return {**s, "grade_pct": grade, "target_speed_mps": target}
+        return {**s, "grade_pct": grade, "target_speed_mps": wanted}
 
     def extra() -> dict[str, Any]:
         n = max(1, err["n"])

@@ -242,3 +242,25 @@ def test_the_readmes_creep_speeds_on_a_braked_descent_are_the_rides(tmp_path):
     sil(tmp_path / "c.toml", tmp_path / "out2", "plant.friction_brake.theta_radps=0.1", plot=False)
     creep = signals(tmp_path / "out2")[-1]["speed_mps"]
     assert creep == pytest.approx(float(found.group(1)), rel=0.02)
+
+
+@pytest.mark.parametrize("vehicle, rate_hz", [("ev-speed-pi", 200.0), ("awd-regen", 100.0)])
+def test_signals_target_column_gives_the_summarys_speed_error(tmp_path, vehicle, rate_hz):
+    """A row's target_speed_mps is the profile's speed at the row's time, the speed its
+    speed_mps is judged against, so the rows at the control rate give the summary's tracking
+    error. On ev-speed-pi it was the profile one step earlier (the PI's aim over the step
+    before the row): the rows gave a mean error 1.7 % off the summary's on a ramp."""
+    from hil.studies import profile_ride
+
+    (tmp_path / "p.csv").write_text("t_s,speed_mps\n0,0\n3,10\n6,10\n9,0\n")
+    (tmp_path / "p.toml").write_text(f'name = "p"\nvehicle = "{vehicle}"\nprofile = "p.csv"\n')
+    out = tmp_path / "out"
+    out.mkdir()
+    summary = profile_ride.ride(load_scenario(str(tmp_path / "p.toml")), out, rate_hz, plot=False)
+    rows = signals(out)[1:]  # the steps' ends (the t = 0 row is the start)
+    assert len(rows) == round(9.0 * rate_hz)
+    errors = [r["speed_mps"] - r["target_speed_mps"] for r in rows]
+    assert sum(abs(e) for e in errors) / len(errors) == pytest.approx(
+        summary["speed_mean_abs_err_mps"], rel=1e-4, abs=1e-5)  # abs: the rows' 6 digits
+    assert math.sqrt(sum(e * e for e in errors) / len(errors)) == pytest.approx(
+        summary["speed_rmse_mps"], rel=1e-4, abs=1e-5)
