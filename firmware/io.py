@@ -17,6 +17,8 @@ is the usual step of one frame per message.  Sensor readings stay integers
 
 from typing import NamedTuple, Optional
 
+from firmware import faults, states
+
 #: WHEEL_SPEED's HallPeriod is 16 bits: its largest value, which the sender gives for no edge in
 #: this long or longer (standstill); a standstill period above it would never be reached.
 HALL_PERIOD_MAX_US = 65535
@@ -95,3 +97,22 @@ class Outputs(NamedTuple):
     speed_est_mps: float
     soc_est_pct: float
     bank_soe_pct: float  # bank state of energy between half and full rated voltage, 0..100
+
+    def __repr__(self) -> str:
+        """The fields as keywords, the state and the fault bits first and by name
+        (``state=states.FAULT, fault_bits=faults.CAN_TIMEOUT | faults.E2E_ERROR``): pytest cuts a
+        long repr in its middle in an assertion's message, and it is these two that say why a
+        command is what it is. The text still rebuilds the record (with
+        ``from firmware import faults, states``); a value with no name is given as its number."""
+        state = (f"states.{states.NAMES[self.state]}"
+                 if isinstance(self.state, int) and 0 <= self.state < len(states.NAMES)
+                 else repr(self.state))
+        bits = self.fault_bits
+        if isinstance(bits, int) and 0 < bits < 1 << faults.FAULT_COUNT:
+            fault_bits = " | ".join(f"faults.{name}" for bit, name in enumerate(faults.NAMES)
+                                    if bits >> bit & 1)
+        else:
+            fault_bits = repr(bits)
+        rest = ", ".join(f"{name}={getattr(self, name)!r}" for name in self._fields
+                         if name not in ("state", "fault_bits"))
+        return f"Outputs(state={state}, fault_bits={fault_bits}, {rest})"

@@ -657,6 +657,36 @@ def test_replay_rides_the_vehicle_the_run_beside_the_recording_rode(replay, tmp_
 
 # --- as a user's own project would: pytester, the ini option, the README's examples -----------
 
+def test_a_failed_assertion_on_the_outputs_says_the_state_and_faults_by_name(pytester):
+    """Outputs' tuple repr, cut in its middle by pytest, lost ``state=3, f...16``: a regen
+    command of 0 A did not say the battery over-voltage that cut it."""
+    pytester.makepyfile("""
+        def test_regen_over_full_battery(controller, frames):
+            frames.power_up(controller)
+            frames.run(controller, 0.3, speed_mps=5.0)
+            out = frames.run(controller, 0.6, speed_mps=5.0, brake=1.0, battery_v=43.5)
+            assert out.motor_current_cmd_a < 0
+    """)
+    result = pytester.runpytest("-p", "no:cacheprovider")
+    result.assert_outcomes(failed=1)
+    result.stdout.fnmatch_lines(["*where 0.0 = Outputs(state=states.REGEN, "
+                                 "fault_bits=faults.BATTERY_OVERVOLTAGE, motor_current_cmd_a=0.0*"])
+
+
+def test_the_outputs_repr_rebuilds_them():
+    from firmware.io import Outputs
+
+    out = Outputs(motor_current_cmd_a=0.0, supercap_switch_closed=True, supercap_current_cmd_a=0.0,
+                  brake_light=False, state=states.FAULT,
+                  fault_bits=faults.CAN_TIMEOUT | faults.BATTERY_OVERVOLTAGE, last_fault_code=1,
+                  speed_est_mps=4.0, soc_est_pct=58.4, bank_soe_pct=32.7)
+    assert repr(out).startswith("Outputs(state=states.FAULT, "
+                                "fault_bits=faults.CAN_TIMEOUT | faults.BATTERY_OVERVOLTAGE, ")
+    assert eval(repr(out), {"Outputs": Outputs, "faults": faults, "states": states}) == out
+    odd = out._replace(state=9, fault_bits=0)
+    assert repr(odd).startswith("Outputs(state=9, fault_bits=0, motor_current_cmd_a=")
+
+
 def test_the_ini_option_chooses_the_preset_and_the_marker_wins(pytester):
     pytester.makeini("[pytest]\nregen_hil_vehicle = m365\n")
     pytester.makepyfile("""
