@@ -25,7 +25,8 @@ from typing import NamedTuple, Optional, Protocol, TypeVar
 
 from firmware import adc, faults, input_mapping, regen, slip_control, speed_loop, split, states
 from firmware.config import FirmwareConfig, periods, validate
-from firmware.io import AdcFrame, Inputs, Outputs, RiderFrame, TargetFrame, WheelFrame
+from firmware.io import (AdcFrame, Inputs, Outputs, RiderFrame, TargetFrame, WheelFrame,
+                         state_and_faults_text)
 from firmware.message_monitor import MessageMonitor, TimeoutRecord
 from firmware.soc import SocFilter, soc_from_pack_pct
 
@@ -216,6 +217,11 @@ class Controller:
     def state(self) -> int:
         """Current state code (firmware.states)."""
         return self._state
+
+    def __repr__(self) -> str:
+        """``<Controller state=states.IDLE, fault_bits=0>``: what a failed assertion on
+        ``controller.state`` names it by."""
+        return f"<Controller {state_and_faults_text(self._state, self._faults.active_bits)}>"
 
     def step(self, inputs: Inputs) -> Outputs:
         """Run one control period on the frames that arrived during it: the phases in order."""

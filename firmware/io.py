@@ -24,6 +24,19 @@ from firmware import faults, states
 HALL_PERIOD_MAX_US = 65535
 
 
+def state_and_faults_text(state: int, fault_bits: int) -> str:
+    """``state=states.FAULT, fault_bits=faults.CAN_TIMEOUT | faults.E2E_ERROR``: the two by
+    name, as Python that gives them back (a value with no name as its number), for reprs."""
+    state_text = (f"states.{states.NAMES[state]}"
+                  if isinstance(state, int) and 0 <= state < len(states.NAMES) else repr(state))
+    if isinstance(fault_bits, int) and 0 < fault_bits < 1 << faults.FAULT_COUNT:
+        bits_text = " | ".join(f"faults.{name}" for bit, name in enumerate(faults.NAMES)
+                               if fault_bits >> bit & 1)
+    else:
+        bits_text = repr(fault_bits)
+    return f"state={state_text}, fault_bits={bits_text}"
+
+
 class AdcFrame(NamedTuple):
     """SENSOR_ADC: the ADS1015's four single-ended results (0..2047 each)."""
 
@@ -104,15 +117,6 @@ class Outputs(NamedTuple):
         long repr in its middle in an assertion's message, and it is these two that say why a
         command is what it is. The text still rebuilds the record (with
         ``from firmware import faults, states``); a value with no name is given as its number."""
-        state = (f"states.{states.NAMES[self.state]}"
-                 if isinstance(self.state, int) and 0 <= self.state < len(states.NAMES)
-                 else repr(self.state))
-        bits = self.fault_bits
-        if isinstance(bits, int) and 0 < bits < 1 << faults.FAULT_COUNT:
-            fault_bits = " | ".join(f"faults.{name}" for bit, name in enumerate(faults.NAMES)
-                                    if bits >> bit & 1)
-        else:
-            fault_bits = repr(bits)
         rest = ", ".join(f"{name}={getattr(self, name)!r}" for name in self._fields
                          if name not in ("state", "fault_bits"))
-        return f"Outputs(state={state}, fault_bits={fault_bits}, {rest})"
+        return f"Outputs({state_and_faults_text(self.state, self.fault_bits)}, {rest})"

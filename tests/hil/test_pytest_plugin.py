@@ -687,6 +687,15 @@ def test_the_outputs_repr_rebuilds_them():
     assert repr(odd).startswith("Outputs(state=9, fault_bits=0, motor_current_cmd_a=")
 
 
+def test_a_controller_says_its_state_and_faults(controller, frames):
+    """It was ``<firmware.controller.Controller object at 0x...>``: a failed
+    ``assert controller.state == states.DRIVE`` said ``1 == 2`` and no more."""
+    assert repr(controller) == "<Controller state=states.INIT, fault_bits=0>"
+    frames.power_up(controller)
+    frames.run(controller, 0.1, drop="adc")
+    assert repr(controller) == "<Controller state=states.FAULT, fault_bits=faults.CAN_TIMEOUT>"
+
+
 def test_the_ini_option_chooses_the_preset_and_the_marker_wins(pytester):
     pytester.makeini("[pytest]\nregen_hil_vehicle = m365\n")
     pytester.makepyfile("""
