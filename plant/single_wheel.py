@@ -35,7 +35,7 @@ from .battery import ConstantVoltageBattery
 from .dc_machine import DcMachine
 from .friction_brake import FrictionBrake
 from .ledger import Ledger
-from .wheel import Wheel
+from .wheel import Wheel, slip_ratio
 
 
 # Speed (m/s) below which a decaying vehicle or wheel has come to rest: a numerical floor far
@@ -48,7 +48,7 @@ class CarStep(NamedTuple):
     speed_mps: float  # end of step
     wheel_speed_radps: float
     distance_m: float  # over the step
-    slip: float  # at the start of the step
+    slip: float  # end of step: of speed_mps and wheel_speed_radps (``wheel.slip_ratio``)
     motor_current_a: float  # step mean, positive driving
     motor_wheel_torque_nm: float  # the machine's torque at the wheel, positive driving
     friction_torque_nm: float  # held friction brake torque at the wheel, against its turning
@@ -164,7 +164,10 @@ class SingleWheelCar:
         led.add("potential", climb_n * st.distance_m)
         led.add("rolling_and_aero", st.resist_j - climb_n * st.distance_m)
         led.kinetic_j = self.kinetic_j()
-        return CarStep(self.v, self.w, st.distance_m, st.slip, mot.mean_current_a,
+        # the slip of the speeds the step ends at (the wheel's is that at its start, which
+        # lags them by a step: 0 beside a wheel a full throttle from rest has spun up)
+        slip = slip_ratio(self.w, self.v, self.wheel.radius_m, self.wheel.eps_mps)
+        return CarStep(self.v, self.w, st.distance_m, slip, mot.mean_current_a,
                        motor_nm, st.brake_torque_nm, bat.current_a, bat.terminal_j / h,
                        battery.soc_frac * 100.0)
 

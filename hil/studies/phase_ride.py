@@ -88,8 +88,9 @@ class _SingleWheel(_Adapter):
 
 
 def single_wheel_row(s: Any, radius_m: float) -> dict[str, float]:
-    """A ``SingleWheelCar`` step as signals.csv's columns (``COLUMNS``): forces at the tyre,
-    slip as the studies define it, (v - w r) / max(v, w r), positive while braking."""
+    """A ``SingleWheelCar`` step as signals.csv's columns (``COLUMNS``): forces at the tyre
+    (held over the step), slip as the studies define it, (v - w r) / max(v, w r), positive
+    while braking, of the speeds the step ends at (the row's)."""
     return {"speed_mps": s.speed_mps, "distance_m": s.distance_m,
             "drive_force_n": s.motor_wheel_torque_nm / radius_m,
             "friction_force_n": abs(s.friction_torque_nm) / radius_m,  # against the turning

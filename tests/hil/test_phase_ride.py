@@ -218,3 +218,28 @@ def test_a_study_rides_time_and_distance_columns_keep_the_microsecond_as_they_gr
     late = [phase_ride._row(("t_s", "distance_m"), {"t_s": k * 0.005, "distance_m": k * 0.1})
             for k in (200000, 200001)]
     assert late == [["1000", "20000"], ["1000.005", "20000.1"]]
+
+
+@pytest.mark.parametrize("vehicle", ["ev-speed-pi", "hev-brake"])
+def test_a_study_rows_slip_is_that_of_its_own_speed_and_wheel_speed(tmp_path, vehicle):
+    """signals.csv's speed_mps and wheel_speed_radps are the car's at the row's time (the end of
+    the step before it), and so is its slip: it was the slip at the step's start, so a full
+    throttle from rest wrote slip 0 beside a wheel spinning at 4.1 rad/s under a car at
+    0.037 m/s (-0.97), and a brake applied from speed lagged the wheel by a step."""
+    from plant.wheel import slip_ratio
+
+    toml = tmp_path / "go.toml"
+    toml.write_text(f'name = "go"\nvehicle = "{vehicle}"\n'
+                    '[[phase]]\nduration_s = 0.1\nthrottle = 1.0\n'
+                    '[[phase]]\nduration_s = 0.1\nbrake = 1.0\n')
+    scenario = load_scenario(str(toml))
+    out = tmp_path / "go"
+    out.mkdir()
+    phase_ride.ride(scenario, out, 1.0 / scenario.tree.plant.step_s, plot=False)
+    rows = signals(out)
+    r, eps = scenario.tree.plant.vehicle.wheel_radius_m, scenario.tree.plant.tyre.slip_eps_mps
+    assert len(rows) == round(0.2 / scenario.tree.plant.step_s) + 1  # every step a row
+    assert max(abs(row["slip"]) for row in rows) > 0.02  # the levers make the tyre slip
+    for row in rows:
+        own = -slip_ratio(row["wheel_speed_radps"], row["speed_mps"], r, eps)
+        assert row["slip"] == pytest.approx(own, abs=1e-4), row
