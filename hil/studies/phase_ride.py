@@ -183,7 +183,9 @@ def ride(scenario: Any, out_dir: Optional[Path], record_hz: float,
         s = car.step(cmd.throttle, cmd.brake, cmd.grade_pct)
         return {"throttle": cmd.throttle, "brake": cmd.brake, "grade_pct": cmd.grade_pct, **s}
 
-    return record_ride(scenario, out_dir, record_hz, car, step, progress, plot=plot)
+    start = rider.command(0.0, car.speed_mps, car.step_s, 0.0)  # the t = 0 row's grade
+    return record_ride(scenario, out_dir, record_hz, car, step, progress,
+                       first={"grade_pct": start.grade_pct}, plot=plot)
 
 
 def record_ride(scenario: Any, out_dir: Optional[Path], record_hz: float, car: Any,

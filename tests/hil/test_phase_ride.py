@@ -243,3 +243,18 @@ def test_a_study_rows_slip_is_that_of_its_own_speed_and_wheel_speed(tmp_path, ve
     for row in rows:
         own = -slip_ratio(row["wheel_speed_radps"], row["speed_mps"], r, eps)
         assert row["slip"] == pytest.approx(own, abs=1e-4), row
+
+
+def test_a_study_phase_rides_t0_row_has_the_grade_it_starts_on(tmp_path):
+    """The t = 0 row's grade_pct is the road's under the car at the start, as a profile ride's
+    and a scooter ride's t = 0 rows give it: a phase ride starting on an 8 % hill wrote 0 there,
+    then 8 from the first step on."""
+    toml = tmp_path / "hill.toml"
+    toml.write_text('name = "hill"\nvehicle = "ev-speed-pi"\n'
+                    '[[phase]]\nduration_s = 0.1\nthrottle = 0.3\ngrade_pct = 8\n')
+    out = tmp_path / "hill"
+    out.mkdir()
+    phase_ride.ride(load_scenario(str(toml)), out, 100.0, plot=False)
+    rows = signals(out)
+    assert [r["grade_pct"] for r in rows] == [8.0] * len(rows)
+    assert (rows[0]["throttle"], rows[0]["brake"]) == (0.0, 0.0)  # the levers still at rest
