@@ -523,9 +523,7 @@ class PlantNode:
         self.substeps = max(1, round(self.period_s / cfg.step_s))
         self.scooter = Scooter(cfg, scenario.seed)
         if scenario.profile is not None:
-            p = scenario.profile
-            self.profile: Optional[SpeedProfile] = SpeedProfile(list(p.t_s), list(p.speed_mps),
-                                                                list(p.grade_pct))
+            self.profile: Optional[SpeedProfile] = scenario.profile.road()
             self.rider: Any = SpeedFollower(cfg.rider, self.profile)
         else:
             self.profile = None

@@ -21,6 +21,7 @@ from firmware.split import READS as SPLIT_READS
 from plant.config import (BATTERY_FIELDS, REPRODUCE_ONLY, SCOOTER_UNUSED, SCOOTER_UNUSED_FIELDS,
                           SLIP_CONTROL_FIELDS, SPEED_LOOP_FIELDS, STUDY_UNUSED,
                           STUDY_UNUSED_FIELDS)
+from plant.profile import SpeedProfile
 from plant.rider import Phase
 
 from .errors import UserError, close_match, line_of, utf8_text
@@ -43,10 +44,17 @@ class Profile(NamedTuple):
     t_s: tuple[float, ...]
     speed_mps: tuple[float, ...]
     grade_pct: tuple[float, ...]
+    #: Each row's place along the road (m); None: where the target speed takes it. A profile
+    #: fitted to a slower vehicle (``fit_profile``) keeps the road its file lays out.
+    distance_m: Optional[tuple[float, ...]] = None
 
     @property
     def duration_s(self) -> float:
         return self.t_s[-1]
+
+    def road(self) -> SpeedProfile:
+        """The target over time and the grade along the road, as the plant rides them."""
+        return SpeedProfile(self.t_s, self.speed_mps, self.grade_pct, self.distance_m)
 
 
 class Scenario(NamedTuple):
@@ -683,27 +691,35 @@ def fit_profile(profile: Profile, top_mps: float, how: str,
     peak = max(profile.speed_mps)
     if peak <= top_mps:
         return profile, ""
+    # The road stays where the file lays it (a fitted target covers less of it, as a rider who
+    # lags): laid out by the fitted speeds, a hill shrank with the vehicle's top speed.
+    road = profile.road().distance_m
     if how == "scale":
         factor = top_mps / peak
         note = (f"profile {profile.name} peaks at {peak * 3.6:.1f} km/h, above {limit}, "
                 f"{top_mps * 3.6:.1f} km/h: scaled by {factor:.3f}")
-        return profile._replace(speed_mps=tuple(v * factor for v in profile.speed_mps)), note
+        return profile._replace(speed_mps=tuple(v * factor for v in profile.speed_mps),
+                                distance_m=road), note
     else:  # a point where a segment crosses top_mps: between rows the ride is linear, so
         # clipping the rows alone rode a sparse profile's peak as a scaled-down ramp
         t_s, speeds, grades = [profile.t_s[0]], [min(profile.speed_mps[0], top_mps)], \
             [profile.grade_pct[0]]
-        for a, b, v, w, g, h in zip(profile.t_s, profile.t_s[1:], profile.speed_mps,
-                                    profile.speed_mps[1:], profile.grade_pct,
-                                    profile.grade_pct[1:]):
+        places = [road[0]]
+        for a, b, v, w, g, h, xa, xb in zip(profile.t_s, profile.t_s[1:], profile.speed_mps,
+                                            profile.speed_mps[1:], profile.grade_pct,
+                                            profile.grade_pct[1:], road, road[1:]):
             if (v > top_mps) != (w > top_mps):
                 f = (top_mps - v) / (w - v)
                 if a < a + f * (b - a) < b:
+                    x = xa + f * (b - a) * (v + 0.5 * f * (w - v))  # the file's target's
                     t_s.append(a + f * (b - a))
                     speeds.append(top_mps)
-                    grades.append(g + f * (h - g))
+                    grades.append(g + (h - g) * (x - xa) / (xb - xa))  # linear along the road
+                    places.append(x)
             t_s.append(b)
             speeds.append(min(w, top_mps))
             grades.append(h)
+            places.append(xb)
         ride = profile.duration_s if ride_s is None else ride_s
         above = _ridden_above(profile, top_mps, ride)
         note = "" if above == 0.0 else (  # the ride ends before the profile is too fast
@@ -711,7 +727,7 @@ def fit_profile(profile: Profile, top_mps: float, how: str,
             f"{top_mps * 3.6:.1f} km/h: clipped to it for about {above:.0f} s of "
             f"{ride:.0f} s ridden")
         return profile._replace(t_s=tuple(t_s), speed_mps=tuple(speeds),
-                                grade_pct=tuple(grades)), note
+                                grade_pct=tuple(grades), distance_m=tuple(places)), note
 
 
 def _ridden_above(profile: Profile, top: float, ride_s: float) -> float:

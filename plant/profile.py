@@ -14,7 +14,8 @@ from typing import Optional, Sequence
 
 class SpeedProfile:
     """Target speed (m/s) at any time, linear between the given points; grade (%) at any
-    distance along the road the target covers, linear between the points' distances.
+    distance along the road (by default the one the target covers), linear between the points'
+    distances.
 
     Rows where the target stands still share a distance: if the grade changes over them, the
     road steps there, from the grade the vehicle rides in on to the last such row's, the one it
@@ -25,7 +26,11 @@ class SpeedProfile:
     """
 
     def __init__(self, t_s: Sequence[float], speed_mps: Sequence[float],
-                 grade_pct: Optional[Sequence[float]] = None):
+                 grade_pct: Optional[Sequence[float]] = None,
+                 distance_m: Optional[Sequence[float]] = None):
+        """``distance_m``: each row's place along the road, when the road is not the one the
+        target covers (a profile whose speeds were fitted to a slower vehicle keeps its file's
+        road); by default the target speed integrated from the start."""
         if len(t_s) == 0 or len(t_s) != len(speed_mps):
             raise ValueError("speed profile: t_s and speed_mps must be non-empty and equally long")
         if grade_pct is None:
@@ -39,12 +44,21 @@ class SpeedProfile:
         self.t_s = tuple(float(t) for t in t_s)
         self.speed_mps = tuple(float(v) for v in speed_mps)
         self.grade_pct = tuple(float(g) for g in grade_pct)
-        x = 0.0
-        distance = [x]
-        for i in range(len(self.t_s) - 1):
-            x += 0.5 * (self.speed_mps[i] + self.speed_mps[i + 1]) * (self.t_s[i + 1] - self.t_s[i])
-            distance.append(x)
-        #: Each row's distance along the road: the target speed integrated from the start.
+        if distance_m is None:
+            x = 0.0
+            distance = [x]
+            for i in range(len(self.t_s) - 1):
+                x += 0.5 * (self.speed_mps[i] + self.speed_mps[i + 1]) * (self.t_s[i + 1]
+                                                                           - self.t_s[i])
+                distance.append(x)
+        else:
+            distance = [float(x) for x in distance_m]
+            if len(distance) != len(self.t_s) or any(b < a for a, b in zip(distance,
+                                                                           distance[1:])):
+                raise ValueError("speed profile: distance_m must be as long as t_s and must "
+                                 "not decrease")
+        #: Each row's distance along the road: by default the target speed integrated from the
+        #: start.
         self.distance_m = tuple(distance)
         self._i = 0  # segment of the last lookup: queries usually move forward by small steps
         self._j = 0  # the same for distance lookups

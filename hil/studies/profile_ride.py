@@ -34,7 +34,6 @@ from typing import Any, Callable, Optional
 from firmware.speed_loop import PiState
 from hil.errors import UserError, line_of
 from plant import longitudinal
-from plant.profile import SpeedProfile
 
 from .phase_ride import COLUMNS as PHASE_COLUMNS
 from .phase_ride import record_ride, single_wheel_row
@@ -151,8 +150,7 @@ def ride(scenario: Any, out_dir: Optional[Path], record_hz: float,
     require_profile_ride(scenario)
     tree = scenario.tree
     follower = (_PiFollower if tree.plant.layout == "single_wheel" else _TraceFollower)(tree)
-    prof = scenario.profile
-    profile = SpeedProfile(prof.t_s, prof.speed_mps, prof.grade_pct)
+    profile = scenario.profile.road()
     h = follower.step_s
     err = {"abs": 0.0, "sq": 0.0, "n": 0}
     road = {"distance_m": 0.0}  # the car's distance along the profile's road
@@ -171,7 +169,7 @@ def ride(scenario: Any, out_dir: Optional[Path], record_hz: float,
 
     def extra() -> dict[str, Any]:
         n = max(1, err["n"])
-        return {"profile": prof.name, "profile_fit": scenario.profile_fit or None,
+        return {"profile": scenario.profile.name, "profile_fit": scenario.profile_fit or None,
                 "controller": ("the AWD study's trace follower, coast mode "
                                f"{follower.mode} (awd.trace_force, awd.brake_split)"
                                if isinstance(follower, _TraceFollower) else

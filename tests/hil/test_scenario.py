@@ -363,15 +363,16 @@ def test_an_altitude_profile_reproduces_its_altitudes_at_every_row(tmp_path):
         assert road[t] == pytest.approx(z, abs=1e-6), t
 
 
-def _ride_profile(tmp_path, rows, *sets):
-    """The summary of a sil ride on m365-bench (no run.png) along a profile CSV of ``rows``,
+def _ride_profile(tmp_path, rows, *sets, vehicle="m365-bench"):
+    """The summary of a sil ride on ``vehicle`` (no run.png) along a profile CSV of ``rows``,
     with ``sets`` (``NAME=VALUE``) as --set."""
     import json
 
     from hil.cli import main
 
     (tmp_path / "alt.csv").write_text(rows)
-    (tmp_path / "alt.toml").write_text('name = "alt"\nprofile = "alt.csv"\n')
+    (tmp_path / "alt.toml").write_text(f'name = "alt"\nvehicle = "{vehicle}"\n'
+                                       'profile = "alt.csv"\n')
     out = tmp_path / "out"
     args = ["sil", "--scenario", str(tmp_path / "alt.toml"), "--out", str(out), "--no-progress",
             "--no-plot"]
@@ -410,6 +411,39 @@ def test_a_rider_lagging_an_altitude_profile_still_ends_at_its_altitude(tmp_path
     mass = 14.0 + 75.0  # m365-bench with its rider
     assert summary["energy_flows_wh"]["potential_gain"] == pytest.approx(
         mass * 9.81 * 1.0 / 3600.0, rel=0.01)
+
+
+def test_a_profile_too_fast_for_the_vehicle_keeps_its_road_clipped(tmp_path):
+    # Up 5 m over 100 m at 10 m/s, then flat: the m365 clips it to its 6.67 m/s limit. The road
+    # was laid out by the clipped target, a 66.7 m climb of 3.3 m: the hill shrank with the
+    # vehicle's top speed. The rider passes the climb's end (120 m) and should stand 5 m up.
+    summary = _ride_profile(tmp_path, "t_s,speed_mps,altitude_m\n0,0,100\n3,0,100\n"
+                                      "5,10,100\n15,10,105\n30,10,105\n", vehicle="m365")
+    assert summary["profile_fit"]  # it was clipped
+    assert summary["distance_m"] > 125.0
+    mass = 14.0 + 75.0  # m365 with its rider
+    assert summary["energy_flows_wh"]["potential_gain"] == pytest.approx(
+        mass * 9.81 * 5.0 / 3600.0, rel=0.01)
+
+
+def test_a_profile_scaled_to_the_vehicle_keeps_its_road(tmp_path):
+    # Up 20 m over 400 m at 40 m/s, then flat, on ev-speed-pi (116 km/h): scaled by 0.806 the
+    # road shrank with the speeds, a 16.1 m climb. The car passes the climb's end (600 m).
+    import json
+
+    from hil.cli import main
+
+    (tmp_path / "fast.csv").write_text("t_s,speed_mps,altitude_m\n0,0,0\n10,40,0\n20,40,20\n"
+                                       "30,40,20\n40,0,20\n")
+    (tmp_path / "fast.toml").write_text('name = "fast"\nvehicle = "ev-speed-pi"\n'
+                                        'profile = "fast.csv"\ncycle_fit = "scale"\n')
+    out = tmp_path / "out"
+    assert main(["sil", "--scenario", str(tmp_path / "fast.toml"), "--out", str(out),
+                 "--no-progress", "--no-plot"]) == 0
+    summary = json.loads((out / "summary.json").read_text())
+    assert "scaled" in summary["profile_fit"] and summary["distance_m"] > 700.0
+    assert summary["energy_flows_wh"]["potential"] == pytest.approx(
+        1000.0 * 9.81 * 20.0 / 3600.0, rel=0.01)
 
 
 def test_a_ride_on_an_altitude_profile_gains_m_g_delta_h(descent_ride):
