@@ -460,8 +460,9 @@ def grades_from_altitude(t_s: list[float], speed_mps: list[float], altitude_m: l
     for i in range(n - 1):
         grades.append(None if ds[i] <= 0.0 else
                       100.0 * dz[i] / (ds[i] * ds[i] - dz[i] * dz[i]) ** 0.5)
-        if grades[-1] is not None and abs(grades[-1]) > MAX_GRADE_PCT:
-            raise UserError(f"field altitude_m: a grade of {grades[-1]:.0f} % from t_s "
+        # (a 45-degree climb worked out from its altitudes is 100 % to within float noise)
+        if grades[-1] is not None and abs(grades[-1]) > MAX_GRADE_PCT * (1.0 + 1e-9):
+            raise UserError(f"field altitude_m: a grade of {grades[-1]:.4g} % from t_s "
                             f"{t_s[i]:g} {_STEEP}", f"{where}:{lines[i + 1]}")
     moved = [g for g in grades if g is not None]
     held = moved[0] if moved else 0.0

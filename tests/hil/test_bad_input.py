@@ -516,7 +516,7 @@ def test_a_parameter_set_twice_in_set_is_refused_not_silently_one_of_them(tmp_pa
     ('profile = "p.csv"\n', "t_s,speed_mps,grade_pct\n0,0,0\n10,5,5000\n20,0,0\n",
      "p.csv:3: field grade_pct: 5000 % is steeper than 100 %"),
     ('profile = "p.csv"\n', "t_s,speed_mps,altitude_m\n0,1,0\n1,1,0.8\n2,1,1.6\n3,1,1.6\n",
-     "p.csv:3: field altitude_m: a grade of 133 % from t_s 0 is steeper than 100 %")])
+     "p.csv:3: field altitude_m: a grade of 133.3 % from t_s 0 is steeper than 100 %")])
 def test_a_grade_steeper_than_45_degrees_is_refused_at_its_line(tmp_path, text, csv_text,
                                                                fragment):
     """5000 % in a profile rode the scooter backwards into a firmware restart that the summary
@@ -528,6 +528,12 @@ def test_a_grade_steeper_than_45_degrees_is_refused_at_its_line(tmp_path, text, 
     # 100 % itself (45 degrees) is a grade a scenario may give
     (tmp_path / "ok.toml").write_text('name = "s"\n[[phase]]\nduration_s = 1\ngrade_pct = 100\n')
     assert load_scenario(str(tmp_path / "ok.toml")).phases[0].grade_pct == 100.0
+    # and so is a 45-degree climb given by its altitudes, 100.00000000000001 % in floats (it
+    # was refused as "a grade of 100 % ... steeper than 100 %")
+    (tmp_path / "p45.csv").write_text("t_s,speed_mps,altitude_m\n0,5,0\n5,5,0\n"
+                                      "6,5,3.5355339059327378\n7,5,3.5355339059327378\n")
+    (tmp_path / "ok45.toml").write_text('name = "s"\nprofile = "p45.csv"\n')
+    assert load_scenario(str(tmp_path / "ok45.toml")).name == "s"
 
 
 @pytest.mark.parametrize("speed", ["100.5", "1e308"])
