@@ -47,6 +47,18 @@ class NodesNotStarted(OSError):
     cause)."""
 
 
+def _own_packages_first() -> dict[str, str]:
+    """PYTHONPATH for a node, so that it imports this process's packages: where they came
+    from the folder that ``python -m`` (or ``-c``) put first on sys.path, the working folder
+    of a source tree, that folder goes first (-P keeps it off a node's path, which then found
+    an installed copy, or none); nothing otherwise."""
+    root = Path(__file__).resolve().parents[1]  # the folder holding hil/ and its siblings
+    if sys.flags.safe_path or not sys.path or Path(sys.path[0] or ".").resolve() != root:
+        return {}
+    return {"PYTHONPATH": os.pathsep.join(p for p in (str(root), os.environ.get("PYTHONPATH"))
+                                          if p)}
+
+
 class NodeProcesses:
     def __init__(self, grace_s: tuple[float, float] = STOP_GRACE_S) -> None:
         self.grace_s = grace_s
@@ -64,20 +76,21 @@ class NodeProcesses:
         # -P: the working directory is not put on sys.path, so a folder there named like one
         # of the project's packages (dbc/, plant/) cannot stand in for it.
         proc = self.start(role, [sys.executable, "-P", "-m", "hil", "node", role, *args],
-                          held=True)
+                          held=True, env=_own_packages_first())
         if "--report" in args:
             self._reports[role] = Path(args[args.index("--report") + 1])
         return proc
 
-    def start(self, role: str, cmd: list[str], held: bool = False) -> subprocess.Popen[str]:
+    def start(self, role: str, cmd: list[str], held: bool = False,
+              env: Optional[dict[str, str]] = None) -> subprocess.Popen[str]:
         """Any command as the node ``role`` (``spawn`` is the usual way); ``held``: a node that
-        unblocks the stop signals itself, once it can take them. NodesNotStarted where it
-        cannot be started."""
+        unblocks the stop signals itself, once it can take them; ``env``: variables set on top
+        of this process's. NodesNotStarted where it cannot be started."""
         # Text that is not UTF-8 (a C driver's message) must not stop a reader: a pipe nobody
         # drains would block the node.
         # Its own session (a Ctrl-C reaches it through the harness, in order), so it learns
         # of a harness that died by its parent pid (loops.harness_gone).
-        env = {**os.environ, HARNESS_PID_ENV: str(os.getpid())}
+        env = {**os.environ, **(env or {}), HARNESS_PID_ENV: str(os.getpid())}
         # A node starts with the stop signals blocked: one sent before it can take it as a stop
         # request waits until it can (interrupts.take_stop_signals_early), rather than end it
         # with a KeyboardInterrupt traceback from whatever it was importing.

@@ -526,6 +526,29 @@ def test_a_run_started_in_a_folder_holding_dbc_and_plant_folders_uses_the_projec
     assert read_summary(tmp_path / "ride")["status"] == "completed"
 
 
+def test_python_m_hil_run_in_a_source_tree_runs_that_trees_nodes(tmp_path):
+    """`python -m hil run` in a source tree (a clone, an unpacked sdist) runs that tree's
+    harness, but its nodes (`python -P -m hil node`: the working folder kept off their path)
+    imported another hil: whatever was installed (an older `pip install .`, silently), or none
+    (`firmware node exited early: No module named hil`). They import the harness's own now."""
+    import shutil
+
+    tree = tmp_path / "tree"
+    for name in ("hil", "firmware", "plant", "dbc"):
+        shutil.copytree(Path(__file__).resolve().parents[2] / name, tree / name,
+                        ignore=shutil.ignore_patterns("__pycache__"))
+    imported = tmp_path / "imported"
+    (tree / "hil" / "__init__.py").write_text(
+        f"with open({str(imported)!r}, 'a') as _f:\n    _f.write(__file__ + '\\n')\n")
+    result = subprocess.run([sys.executable, "-m", "hil", "run", "--out", str(tmp_path / "ride"),
+                             "--duration", "1", "--no-progress", "--no-plot"], cwd=tree,
+                            capture_output=True, text=True, timeout=600)
+    assert result.returncode == 0, result.stderr
+    files = imported.read_text().splitlines()  # the harness's, the firmware's, the plant's
+    assert len(files) == 3
+    assert {Path(f).resolve() for f in files} == {tree / "hil" / "__init__.py"}
+
+
 def test_a_summary_missing_a_node_report_leaves_its_counts_unknown(tmp_path):
     """A node that died left no report: the summary does not count its frames as 0 (that made
     every frame the other side sent "lost"), and without the plant's report the ride is as long
