@@ -336,7 +336,11 @@ def check_can_create(path: Path, default: bool = False, said: Optional[str] = No
     error names instead of ``--out PATH`` (a node's ``--report FILE``, in folder ``path``)."""
     said, fix = ((f"the default output folder {path}", " (give --out)") if default else
                  (said or f"--out {path}", ""))
-    here = path.absolute()
+    try:
+        here = path.absolute()
+    except FileNotFoundError:  # os.getcwd(): the working folder was removed from under us
+        raise UserError(f"{said}: the working folder no longer exists (cd into one that does, "
+                        "or give an absolute path)") from None
     while not here.exists() and here != here.parent:
         here = here.parent
     if not here.is_dir():

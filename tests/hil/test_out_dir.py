@@ -272,6 +272,22 @@ def test_an_unwritable_default_folder_is_named_as_the_default_not_as_an_out(tmp_
         choose_out_dir(Path("o"), "ride")
 
 
+@pytest.mark.parametrize("out", [(), ("--out", "ride")])
+def test_a_working_folder_removed_meanwhile_is_named_so(tmp_path, out):
+    """In a working folder removed from under the shell (`rm -r` in another one) the error
+    was `[Errno 2] No such file or directory`, exit 1: neither the folder nor what to do."""
+    gone = tmp_path / "gone"
+    gone.mkdir()
+    done = subprocess.run(["sh", "-c", 'cd "$1" && rmdir "$1" && shift && exec "$@"', "sh",
+                           str(gone), sys.executable, "-m", "hil", "sil", "--duration", "0.05",
+                           "--no-progress", *out], capture_output=True, text=True, timeout=120)
+    said = "the default output folder runs/m365-urban-" if not out else "--out ride"
+    assert done.returncode == 2 and done.stderr.startswith(f"regen-hil: error: {said}")
+    assert done.stderr.strip().endswith(
+        ": the working folder no longer exists (cd into one that does, or give an absolute path)")
+    assert len(done.stderr.strip().splitlines()) == 1 and not tmp_path.joinpath("gone").exists()
+
+
 @pytest.mark.parametrize("option, fragment", [
     ("--out", "argument --out: '' is an empty folder name"),  # was "output folder . exists"
     ("--scenario", "scenario '': an empty name"),  # was "scenario : a folder, not a file"
