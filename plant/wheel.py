@@ -142,6 +142,9 @@ class Wheel:
             fk = self.force_n(wk, vk, normal_n)
             if abs(fk - (f0 + a * dw + b * dv)) <= tolerance_n:  # the step's force is on the curve
                 break
+        else:
+            dw, dv, a, b, f0 = self._bisect(w0, v0, drive_nm, brake_max_nm, normal_n, resist_n,
+                                            h, held, tolerance_n)
         w1 = w0 + dw
         if held:
             # The effective held tyre force (linearised end-of-step value) and the brake torque
@@ -163,3 +166,42 @@ class Wheel:
         return WheelStep(w1, v1, fx, tb, slip_ratio(w0, v0, r, self.eps_mps), dx, dth,
                          fx * (r * dth - dx),
                          tb * dth, drive_nm * dth, resist_n * dx)
+
+    def _bisect(self, w0: float, v0: float, drive_nm: float, brake_max_nm: float,
+                normal_n: float, resist_n: float, h: float, held: bool,
+                tolerance_n: float) -> tuple[float, float, float, float, float]:
+        """The implicit step where Newton did not converge: past a curve's peak (its slope
+        changes sign) and with a stiff contact (a 5 ms step on a 4 kg m^2 wheel on snow, at
+        walking pace) the iterations jump between the curve's two sides, and the step booked a
+        force of the wrong sign (the tyre pushing the braked car forward while its wheel turned
+        slower than the road). Given the held tyre force F, the step's end is linear in it
+        (the brake in its zone as above), so F = mu(s1(F)) Fz is one equation in F, whose
+        residual is continuous, >= 0 at -mu_max Fz and <= 0 at +mu_max Fz: bisected to the
+        Newton tolerance. Returns (dw, dv, a, b, f0) with a = b = 0, f0 = F."""
+        r, jw, m, theta = self.radius_m, self.inertia_kgm2, self.mass_kg, self.theta_radps
+        c_lin = brake_max_nm / theta
+
+        def end(force: float) -> tuple[float, float]:
+            if abs(w0) >= theta:  # saturated brake while the wheel stays beyond theta
+                dw = h * (drive_nm - r * force - _brake(w0, brake_max_nm, theta)) / jw
+                if (w0 + dw) * w0 < theta * abs(w0):
+                    dw = h * (drive_nm - r * force - w0 * c_lin) / (jw + h * c_lin)
+            else:
+                dw = h * (drive_nm - r * force - w0 * c_lin) / (jw + h * c_lin)
+            return dw, (0.0 if held else h * (force - resist_n) / m)
+
+        bound = 1.01 * self.mu_max * abs(normal_n) + tolerance_n
+        lo, hi = -bound, bound
+        force = 0.0
+        for _ in range(200):
+            force = 0.5 * (lo + hi)
+            dw, dv = end(force)
+            g = self.force_n(w0 + dw, v0 + dv, normal_n) - force
+            if abs(g) <= tolerance_n or hi - lo <= tolerance_n:
+                break
+            if g > 0.0:
+                lo = force
+            else:
+                hi = force
+        dw, dv = end(force)
+        return dw, dv, 0.0, 0.0, force

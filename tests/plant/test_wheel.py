@@ -76,3 +76,19 @@ def test_the_forces_the_ledger_books_are_the_tyre_curve_and_the_brake_law(drive_
         worst_brake = max(worst_brake, abs(st.brake_torque_nm - law) / max(brake_nm, 1.0))
     assert worst_force < 0.01  # within 1 % of the normal load at every step
     assert worst_brake < 0.01
+
+
+def test_a_step_past_the_peak_books_the_curve_not_a_diverged_newton_force():
+    """ev-speed-pi braking on snow under slip control at walking pace (5 ms step, 4 kg m^2
+    wheel, eps 0.5 m/s): the wheel turns a little slower than the road and the brake holds
+    449 N m. Newton's iterations jumped between the curve's two sides and the step booked
+    +1599 N (the tyre pushing the braked car forward, a negative slip loss) where the curve at
+    the step's end gave -1510 N; the car sped up under full pedal."""
+    snow = tyre.curve("burckhardt", "snow", (0.0, 0.0, 0.0, 0.0)).mu
+    fz = 1000.0 * 9.81
+    w = Wheel(snow, 0.3, 4.0, 1000.0, 0.5, 1.0)
+    st = w.step(1.4723, 0.47512, 0.0, 448.63, fz, 147.27, 0.005)
+    curve = snow(slip_ratio(st.wheel_speed_radps, st.speed_mps, 0.3, 0.5)) * fz
+    assert abs(st.tyre_force_n - curve) < 0.01 * fz
+    assert st.tyre_force_n < 0.0 and st.speed_mps < 0.47512  # braking slows the car
+    assert st.slip_loss_j >= 0.0  # the contact patch only takes energy
