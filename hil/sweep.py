@@ -865,7 +865,13 @@ def write_plot(varies: Sequence[Vary], rows: Sequence[dict[str, Any]], png: Path
             members = [r for r in members if r[key] is not None]
             ax.plot([pos[_key(r[first.name])] for r in members], [r[key] for r in members],
                     "o-", label=label, **({"color": coloured[0][i]} if coloured else {}))
-        _hold_flat(ax, [r[key] for r in rows if r[key] is not None])
+        present = [r[key] for r in rows if r[key] is not None]
+        if not present:  # nothing drawn: the parameter's axis all the same, and why it is empty
+            ax.update_datalim([(x, 0.0) for x in xs], updatey=False)
+            ax.autoscale_view(scaley=False)
+            ax.text(0.5, 0.5, "no value in any case (blank in sweep.csv)", transform=ax.transAxes,
+                    ha="center", fontsize=8, color="0.4")
+        _hold_flat(ax, present)
         ax.set_xlabel(first.name)
         ax.set_ylabel(f"{key} ({units[key]})" if units[key] else key)
         if not numeric:

@@ -741,6 +741,24 @@ def test_a_small_spread_keeps_its_magnified_axis_and_says_how_small(monkeypatch,
     assert not axes["recovered_pct"].texts  # 12.5 %: a plain autoscaled panel
 
 
+def test_a_figure_blank_in_every_case_says_so_on_the_parameter_s_axis(monkeypatch, tmp_path):
+    """A braking-only study ride (hev-brake from speed, the pedal on) has no recovered_pct in
+    any case: its panel was drawn empty, on matplotlib's -0.05..0.05 x axis for a slip swept
+    from 0.05 to 0.2, with nothing to say why."""
+    drawn = {}
+    monkeypatch.setattr(sweep, "write_png", lambda fig, png, dpi: drawn.update(fig=fig))
+    varies = [sweep.Vary("plant.study.target_slip", ("0.05", "0.1", "0.2"), (0.05, 0.1, 0.2))]
+    rows = [{"plant.study.target_slip": slip, "energy_recovered_wh": 3.0 - i,
+             "recovered_pct": None, "battery_peak_a": 90.0 - i, "battery_rms_a": 30.0 - i}
+            for i, slip in enumerate((0.05, 0.1, 0.2))]
+    sweep.write_plot(varies, rows, tmp_path / "sweep.png")
+    axes = {ax.get_ylabel().split()[0]: ax for ax in drawn["fig"].axes}
+    assert axes["recovered_pct"].get_xlim() == axes["battery_peak_a"].get_xlim()
+    assert [t.get_text() for t in axes["recovered_pct"].texts] == [
+        "no value in any case (blank in sweep.csv)"]
+    assert not axes["battery_peak_a"].texts
+
+
 def test_a_hangup_to_the_process_group_mid_sweep_prints_no_traceback(tmp_path):
     """A closing terminal sends SIGHUP to the whole group: the sweep keeps its finished rows
     and says it was interrupted, but multiprocessing's resource tracker, which ignores Ctrl-C
