@@ -845,12 +845,13 @@ def write_plot(varies: Sequence[Vary], rows: Sequence[dict[str, Any]], png: Path
     first, rest = varies[0], varies[1:]
     values = list(first.parsed or first.values)  # as the rows hold them
     numbers = [_number(x) for x in first.values]
-    numeric = None not in numbers
+    # a boolean given as 1,0 is true and false, as the table shows it, not a number axis
+    numeric = None not in numbers and not any(isinstance(v, bool) for v in values)
     # x positions: the values themselves if they are numbers, else 0, 1, 2... (labelled)
     xs = ([n for n in numbers if n is not None] if numeric
           else [float(i) for i in range(len(values))])
     pos = dict(zip(map(_key, values), xs))
-    labels = dict(zip(map(_key, values), first.values))
+    labels = dict(zip(map(_key, values), map(_shown, first.parsed or first.values)))
     units = {k: u for k, u, _ in METRICS}
     fig, axes = plt.subplots(2, 2, figsize=(11, 7), constrained_layout=True)
     groups: dict[tuple[str, ...], list[dict[str, Any]]] = {}

@@ -759,6 +759,20 @@ def test_a_figure_blank_in_every_case_says_so_on_the_parameter_s_axis(monkeypatc
     assert not axes["battery_peak_a"].texts
 
 
+def test_a_boolean_given_as_1_and_0_is_drawn_as_true_and_false(monkeypatch, tmp_path):
+    """plant.bank.enabled=1,0 rides true and false, as the table shows them: the panels put
+    them on a number axis from 0.0 to 1.0, ticked 0.2, 0.4, ..., as if a fraction of a bank."""
+    drawn = {}
+    monkeypatch.setattr(sweep, "write_png", lambda fig, png, dpi: drawn.update(fig=fig))
+    varies = [sweep.Vary("plant.bank.enabled", ("1", "0"), (True, False))]
+    rows = [{"plant.bank.enabled": on, "energy_recovered_wh": 0.1, "recovered_pct": 3.0,
+             "battery_peak_a": 16.0 + i, "battery_rms_a": 8.0 + i}
+            for i, on in enumerate((True, False))]
+    sweep.write_plot(varies, rows, tmp_path / "sweep.png")
+    for ax in drawn["fig"].axes:
+        assert [t.get_text() for t in ax.get_xticklabels()] == ["true", "false"]
+
+
 def test_a_hangup_to_the_process_group_mid_sweep_prints_no_traceback(tmp_path):
     """A closing terminal sends SIGHUP to the whole group: the sweep keeps its finished rows
     and says it was interrupted, but multiprocessing's resource tracker, which ignores Ctrl-C
