@@ -52,6 +52,12 @@ class SplitReport(NamedTuple):
 #: The parameters split-report's cases set: a --set of one is refused (the cases would
 #: override it, or it would undo what a case compares).
 CASE_PARAMS = ("plant.bank.enabled", "firmware.split_mode", "plant.bank.coupling")
+#: summary.json's unit and meaning of the cuts each row adds to a sweep's figures.
+CUT_METRICS = {
+    f"{what}_cut_pct": {"unit": "%", "meaning": f"cut in battery_{what}_a against the no-bank "
+                        "ride (positive: lower); null where that is below one count of the "
+                        "battery current sensor or did not finish"}
+    for what in ("peak", "rms")}
 #: The bank's parameters: a --set of one applies to the cases with the bank; the no-bank case
 #: rides without it (its unread-parameter check would refuse it there).
 BANK_PREFIX = "plant.bank."
@@ -146,9 +152,11 @@ def split_report(duration_s: Optional[float] = 60.0, scenario: str = DEFAULT_SCE
             ordered = [{"case": i, "strategy": cases[i].values[0], "coupling": couplings[i],
                         **figures[i], "peak_cut_pct": cut("battery_peak_a", figures[i]),
                         "rms_cut_pct": cut("battery_rms_a", figures[i])} for i in sorted(figures)]
-            write_json(out_dir / "summary.json", summary_of(
+            summary = summary_of(
                 scenario, scenarios, "failed" if failed else status, error, duration_s, seed,
-                base, len(cases), jobs, time.perf_counter() - wall, ordered))
+                base, len(cases), jobs, time.perf_counter() - wall, ordered)
+            summary["metrics"].update(CUT_METRICS)  # the rows' two figures beyond a sweep's
+            write_json(out_dir / "summary.json", summary)
     if failed is not None:
         raise failed
     return SplitReport(rows, status, tuple(

@@ -223,3 +223,17 @@ def test_a_strategys_own_set_rides_in_the_cases_of_the_strategies_that_read_it()
                                         r"s: read only with firmware.split_mode = 'lowpass'; "
                                         r"this ride's strategy is 'passive'"):
         split_report(2.0, modes=("passive", "switched"), overrides=("firmware.lowpass_tau_s=1",))
+
+
+def test_summary_json_gives_the_cuts_a_unit_and_meaning_as_every_other_figure(tmp_path):
+    """summary.json's metrics had every sweep figure's unit and meaning but the two it adds,
+    peak_cut_pct and rms_cut_pct, so a reader of the rows' units found none for the cuts."""
+    import json
+
+    split_report(2.0, vehicle="m365", modes=("passive",), out_dir=tmp_path, jobs=1)
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    keys = set(summary["rows"][0]) - {"case", "strategy", "coupling", "mismatch_notes",
+                                      "energy_recovered_basis"}
+    assert keys == set(summary["metrics"])
+    assert summary["metrics"]["peak_cut_pct"]["unit"] == "%"
+    assert summary["metrics"]["rms_cut_pct"]["unit"] == "%"
