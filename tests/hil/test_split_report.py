@@ -172,7 +172,7 @@ def test_the_help_example_rides_its_bank_set_in_the_bank_cases_only(tmp_path, ca
     with pytest.raises(SystemExit):
         main(["split-report", "--help"])
     text = " ".join(capsys.readouterr().out.split())
-    example = shlex.split(text.split("example: ", 1)[1])
+    example = shlex.split(text.split("examples: ", 1)[1])
     assert example[:2] == ["regen-hil", "split-report"]
     argv = example[1:]
     argv[argv.index("--duration") + 1] = "2"
