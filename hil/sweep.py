@@ -845,12 +845,13 @@ def write_plot(varies: Sequence[Vary], rows: Sequence[dict[str, Any]], png: Path
     first, rest = varies[0], varies[1:]
     values = list(first.parsed or first.values)  # as the rows hold them
     numbers = [_number(x) for x in first.values]
-    numeric = None not in numbers
+    # a boolean given as 1,0 is true and false, as the table shows it, not a number axis
+    numeric = None not in numbers and not any(isinstance(v, bool) for v in values)
     # x positions: the values themselves if they are numbers, else 0, 1, 2... (labelled)
     xs = ([n for n in numbers if n is not None] if numeric
           else [float(i) for i in range(len(values))])
     pos = dict(zip(map(_key, values), xs))
-    labels = dict(zip(map(_key, values), first.values))
+    labels = dict(zip(map(_key, values), map(_shown, first.parsed or first.values)))
     units = {k: u for k, u, _ in METRICS}
     fig, axes = plt.subplots(2, 2, figsize=(11, 7), constrained_layout=True)
     groups: dict[tuple[str, ...], list[dict[str, Any]]] = {}
@@ -865,7 +866,13 @@ def write_plot(varies: Sequence[Vary], rows: Sequence[dict[str, Any]], png: Path
             members = [r for r in members if r[key] is not None]
             ax.plot([pos[_key(r[first.name])] for r in members], [r[key] for r in members],
                     "o-", label=label, **({"color": coloured[0][i]} if coloured else {}))
-        _hold_flat(ax, [r[key] for r in rows if r[key] is not None])
+        present = [r[key] for r in rows if r[key] is not None]
+        if not present:  # nothing drawn: the parameter's axis all the same, and why it is empty
+            ax.update_datalim([(x, 0.0) for x in xs], updatey=False)
+            ax.autoscale_view(scaley=False)
+            ax.text(0.5, 0.5, "no value in any case (blank in sweep.csv)", transform=ax.transAxes,
+                    ha="center", fontsize=8, color="0.4")
+        _hold_flat(ax, present)
         ax.set_xlabel(first.name)
         ax.set_ylabel(f"{key} ({units[key]})" if units[key] else key)
         if not numeric:
