@@ -81,3 +81,34 @@ def test_the_commands_table_names_every_option_of_every_command():
             if [o for o in options if o not in row[0]]:
                 missing[full] = [o for o in options if o not in row[0]]
     assert missing == {}
+
+
+def test_every_key_a_summary_json_holds_is_named_in_the_readme(tmp_path):
+    """summary.json had keys the README never named (frames_received, frames_logged, bus_log,
+    command_timeout_s, figures_note, the energies and maxima; a study ride's layout; a replay's
+    kind, log_channel, commands_matching, ...), so a script could not tell what they hold."""
+    import json
+
+    from hil.cli import main
+
+    text = README.read_text(encoding="utf-8")
+    rides = {"What a run writes": [
+        ["sil", "--vehicle", "m365", "--bus-log"],
+        ["run", "--interface", "virtual"]],
+        "Reproducing the published studies": [["sil", "--scenario", "ev-throttle-brake"]]}
+    unnamed = {}
+    for heading, commands in rides.items():
+        for n, args in enumerate(commands):
+            out = tmp_path / f"{heading[:4]}{n}"
+            assert main([*args, "--duration", "0.2", "--out", str(out), "--no-progress",
+                         "--no-plot"]) == 0
+            summary = json.loads((out / "summary.json").read_text())
+            named = _section(text, heading) + _section(text, "What a run writes")
+            unnamed[" ".join(args)] = [k for k in summary if f"`{k}`" not in named]
+    out = tmp_path / "replay"
+    assert main(["replay", str(tmp_path / "What1" / "bus.log"), "--out", str(out),
+                 "--no-progress", "--no-plot"]) == 0
+    summary = json.loads((out / "summary.json").read_text())
+    named = _section(text, "Replaying a recording") + _section(text, "What a run writes")
+    unnamed["replay"] = [k for k in summary if f"`{k}`" not in named]
+    assert unnamed == {c: [] for c in unnamed}, unnamed
