@@ -245,7 +245,9 @@ class Pacer:
         self.ticks = 0  # periods worked (the firmware's skipped ones not among them)
         #: The latest a period's work ended past its deadline (0: never late).
         self.max_lateness_s = 0.0
-        self._late_periods = 0  # whole periods behind at the last tick (catch_up)
+        #: catch_up: the lateness its misses are counted from, the least since (a whole
+        #: period above it is one more missed; less is jitter, not a period lost).
+        self._late_base_s = 0.0
         self._check_every = max(1, round(WAIT_SLICE_S / period_s))
         self._next_check = self._check_every
 
@@ -283,8 +285,9 @@ class Pacer:
 
     def tick(self) -> None:
         """End this period. A miss is a period gone by before its work could start: with
-        ``catch_up`` each whole period it fell further behind (a stall of n periods, then
-        the burst that catches up: n; a node a quarter too slow: one in four periods),
+        ``catch_up`` each whole period it fell further behind than it had been at least
+        since (a stall of n periods, then the burst that catches up: n; a node a quarter too
+        slow: one in four periods; a lag that jitters across a period boundary: none),
         without it each skipped period, so a stall or a slow node counts alike in both
         (``deadline_misses``)."""
         now = time.perf_counter()
@@ -293,9 +296,11 @@ class Pacer:
         self.k += 1
         self.ticks += 1
         if self.catch_up:
-            behind = max(0, math.floor(lateness / self.period_s))
-            self.deadline_misses += max(0, behind - self._late_periods)
-            self._late_periods = behind
+            self._late_base_s = min(self._late_base_s, max(0.0, lateness))
+            behind = math.floor((lateness - self._late_base_s) / self.period_s)
+            if behind > 0:
+                self.deadline_misses += behind
+                self._late_base_s += behind * self.period_s
             return
         behind = int((now - self.t0) / self.period_s)
         if behind > self.k:

@@ -679,6 +679,33 @@ def test_a_stall_counts_as_many_deadline_misses_in_the_firmware_as_in_the_plant(
     assert counts[True] == counts[False] == stall_periods
 
 
+def test_a_plant_behind_by_a_stall_counts_no_misses_for_jitter_across_a_period_boundary(
+        monkeypatch):
+    """A plant left 101 periods behind by one stall (its lag just under a whole number of
+    periods), then keeping pace with each period's work 2 % over or under the period: it
+    counted 600 misses, one each time the jitter took its lag across the period boundary,
+    where it never fell more than 101 periods behind and the firmware counted 101."""
+    clock = [0.0]
+    monkeypatch.setattr(loops.time, "perf_counter", lambda: clock[0])
+    period = 0.002
+    counts = {}
+    for catch_up in (True, False):
+        clock[0] = 0.0
+        pacer = loops.Pacer(period, catch_up=catch_up)
+        clock[0] = 0.3 * period
+        pacer.tick()  # on time
+        clock[0] = pacer.deadline() + 100.99 * period
+        pacer.tick()  # a stall
+        for i in range(1000):  # each period's work takes the period, give or take 2 %
+            clock[0] = (max(clock[0], pacer.deadline() - period)
+                        + (1.02 if i % 2 == 0 else 0.98) * period)
+            pacer.tick()
+        counts[catch_up] = pacer.deadline_misses
+        assert pacer.lag_s() == pytest.approx(101 * period, abs=0.02 * period)
+    assert counts[False] == 101
+    assert counts[True] == 101
+
+
 def test_a_firmware_that_never_heard_a_start_says_nothing_checked_its_period_and_mode(
         tmp_path):
     """A firmware driven by a tool that sends no HIL_CTRL START (or started after a real-time
