@@ -824,7 +824,7 @@ def _realtime_counts(role: str, node: Any, misses: int, timing: dict[str, float]
     timeout steps or the firmware's fault steps (as summary.json counts them), the E2E errors
     it counted where there were any (a real-time ride does not fail on them, but two senders on
     one channel show as thousands), then how late its latest period ended and how far it was
-    behind the wall clock at the end (``timing``: ``_pacer_timing``)."""
+    behind the wall clock at the end (``timing``: ``loops.pacer_timing``)."""
     from .report import plural
 
     if role == "plant":
@@ -839,14 +839,6 @@ def _realtime_counts(role: str, node: Any, misses: int, timing: dict[str, float]
     return (f", {plural(misses, 'deadline miss')}, {other}, at most "
             f"{timing['max_lateness_s']:.3f} s late, {timing['end_lag_s']:.3f} s behind at "
             "the end")
-
-
-def _pacer_timing(pacer: Any) -> dict[str, float]:
-    """A real-time node's report figures of its pacer (zero where it never started)."""
-    if pacer is None:
-        return {"max_lateness_s": 0.0, "end_lag_s": 0.0}
-    return {"max_lateness_s": round(max(0.0, pacer.max_lateness_s), 6),
-            "end_lag_s": round(max(0.0, pacer.lag_s()), 6)}
 
 
 def cmd_node(args: argparse.Namespace) -> int:
@@ -943,7 +935,7 @@ def cmd_node(args: argparse.Namespace) -> int:
             failure = f"failed: {exc}"
             raise
         finally:  # files and report, however the loop ended (a signal only sets a flag)
-            timing = _pacer_timing(pacer) if args.mode == "realtime" else {}
+            timing = loops.pacer_timing(pacer) if args.mode == "realtime" else {}
             status = "interrupted" if stopped_by else failure or "completed"
             how = f" ({stopped_by[0]})" if stopped_by else ""
             if status == "completed" and args.role == "firmware":

@@ -437,6 +437,7 @@ def _run_threads(scenario: Scenario, codec: C.Codec, interface: str, channel: st
     stop.tell(plant, firmware)
     errors: dict[str, BaseException] = {}
     misses = {"plant": 0, "firmware": 0}
+    pacers: dict[str, loops.Pacer] = {}  # a real-time node's, for its report's timing
     plant_bus = open_bus(interface, channel)
     fw_bus = open_bus(interface, channel)
 
@@ -445,7 +446,10 @@ def _run_threads(scenario: Scenario, codec: C.Codec, interface: str, channel: st
             if mode == "lockstep":
                 loops.firmware_lockstep(fw_bus, firmware)
             else:
-                misses["firmware"] = loops.firmware_realtime(fw_bus, firmware)
+                pacers["firmware"] = loops.Pacer(firmware.config.control_period_s,
+                                                 catch_up=False)
+                misses["firmware"] = loops.firmware_realtime(fw_bus, firmware,
+                                                             pacer=pacers["firmware"])
         except BaseException as exc:  # reported by the harness
             errors["firmware"] = exc
 
@@ -455,7 +459,9 @@ def _run_threads(scenario: Scenario, codec: C.Codec, interface: str, channel: st
             if mode == "lockstep":
                 loops.plant_lockstep(plant_bus, plant, progress=progress)
             else:
-                misses["plant"] = loops.plant_realtime(plant_bus, plant, progress=progress)
+                pacers["plant"] = loops.Pacer(plant.period_s)
+                misses["plant"] = loops.plant_realtime(plant_bus, plant, progress=progress,
+                                                       pacer=pacers["plant"])
         except BaseException as exc:
             errors["plant"] = exc
 
@@ -487,8 +493,9 @@ def _run_threads(scenario: Scenario, codec: C.Codec, interface: str, channel: st
         error = errors.get(role)
         status = (f"failed: {error}" if error is not None
                   else "interrupted" if interrupted else "completed")
-        reports[role] = {**node.report(), "deadline_misses": misses[role], "status": status,
-                         "pid": os.getpid()}
+        timing = loops.pacer_timing(pacers.get(role)) if mode == "realtime" else {}
+        reports[role] = {**node.report(), "deadline_misses": misses[role], **timing,
+                         "status": status, "pid": os.getpid()}
         write_json(out_dir / f"{role}.json", reports[role])
     if errors:
         role, error = next(iter(errors.items()))

@@ -308,6 +308,15 @@ class Pacer:
             self.k = behind
 
 
+def pacer_timing(pacer: Optional[Pacer]) -> dict[str, float]:
+    """A real-time node's report figures of its pacer: how late its latest period ended at
+    most and how far behind the wall clock it ended (zero where it never started)."""
+    if pacer is None:
+        return {"max_lateness_s": 0.0, "end_lag_s": 0.0}
+    return {"max_lateness_s": round(max(0.0, pacer.max_lateness_s), 6),
+            "end_lag_s": round(max(0.0, pacer.lag_s()), 6)}
+
+
 def plant_realtime(bus: can.BusABC, plant: PlantNode, timeout_s: float = 10.0,
                    progress: Optional[ProgressFn] = None,
                    watch: Optional[Callable[[], None]] = None,

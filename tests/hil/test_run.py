@@ -193,6 +193,21 @@ def test_realtime_mode_paces_to_the_wall_clock(tmp_path):
     decode_log(out / "bus.log")
 
 
+def test_a_realtime_virtual_rides_node_reports_say_how_late_and_how_far_behind(tmp_path):
+    """README: each real-time node's report says how late its latest period ended and how
+    far behind the wall clock it ended. The node processes' did; a virtual ride's (both
+    nodes threads of the run) had neither."""
+    out = tmp_path / "rt"
+    assert main(["run", "--mode", "realtime", "--interface", "virtual", "--duration", "0.3",
+                 "--no-progress", "--no-plot", "--out", str(out)]) == 0
+    for role in ("plant", "firmware"):
+        report = json.loads((out / f"{role}.json").read_text())
+        assert report["max_lateness_s"] >= 0.0 and report["end_lag_s"] >= 0.0, role
+    firmware = json.loads((out / "firmware.json").read_text())
+    # its skipped periods are lag: it stepped that much less
+    assert firmware["end_lag_s"] >= firmware["deadline_misses"] * 0.002 - 1e-6
+
+
 def test_a_realtime_summary_points_at_the_supervision_only_when_stalls_went_with_faults(sil_run):
     from hil.report import format_summary
 
