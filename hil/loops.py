@@ -283,6 +283,14 @@ class Pacer:
         (a firmware's skipped periods are lag too: it stepped that much less)."""
         return time.perf_counter() - self.t0 - self.ticks * self.period_s
 
+    def restart(self) -> None:
+        """Count afresh from the next period, in the same phase: a firmware's new ride (a
+        START mid-ride) gets its own deadline misses, lateness and lag, as its report."""
+        self.t0 += self.k * self.period_s
+        self.k = self.ticks = self.deadline_misses = 0
+        self.max_lateness_s = self._late_base_s = 0.0
+        self._next_check = self._check_every
+
     def tick(self) -> None:
         """End this period. A miss is a period gone by before its work could start: with
         ``catch_up`` each whole period it fell further behind than it had been at least
@@ -355,11 +363,15 @@ def firmware_realtime(bus: can.BusABC, firmware: FirmwareNode,
     ``pacer``: as ``plant_realtime``'s (``catch_up=False``)."""
     pacer = pacer or Pacer(firmware.config.control_period_s, catch_up=False)
     silence = PlantSilence(firmware, idle_timeout_s)
+    restarts = firmware.restarts
     while not firmware.stop_requested:
         _send(bus, firmware.step())
         pacer.receive_until_deadline(bus, firmware)
         _refused(bus, firmware)
         pacer.tick()
+        if firmware.restarts != restarts:  # a new ride, with a report of its own
+            restarts = firmware.restarts
+            pacer.restart()
         if pacer.check_due():
             if harness_gone():
                 raise LinkTimeout(HARNESS_GONE, pacer.deadline_misses, other_side=False)

@@ -706,6 +706,48 @@ def test_a_plant_behind_by_a_stall_counts_no_misses_for_jitter_across_a_period_b
     assert counts[True] == 101
 
 
+def test_a_realtime_firmware_restarted_by_a_start_counts_its_timing_for_the_new_ride(
+        monkeypatch):
+    """A START mid-ride (a plant killed and started again) gives the firmware a new ride with
+    a report of its own: its steps and faults started afresh, but its deadline misses, how
+    late and how far behind were the whole process's, so a 1 s stall in the ride before
+    showed as 500 misses and 1 s late in a new ride that had none."""
+    _, firmware, _ = make_nodes(load_scenario("m365-urban", (), 5.0, 1), C.Codec(), None,
+                                100.0)
+    firmware.mode = "realtime"
+    channel = private_channel("virtual")
+    bus, plant_side = open_bus("virtual", channel), open_bus("virtual", channel)
+    offset = [0.0]  # the wall clock as this process sees it: a stall moves it on
+    real = time.perf_counter
+    monkeypatch.setattr(loops.time, "perf_counter", lambda: real() + offset[0])
+    tick, ticks = loops.Pacer.tick, [0]
+
+    def ride(pacer):
+        tick(pacer)
+        ticks[0] += 1
+        if ticks[0] == 5:
+            offset[0] += 1.0  # the old ride: a 1 s stall, some 500 periods
+        elif ticks[0] == 10:  # the plant started again
+            loops.send_control(plant_side, C.Codec(), C.CMD_START, 1, mode="realtime",
+                               period_s=0.002)
+        elif ticks[0] == 30:
+            firmware.stop_requested = True
+
+    monkeypatch.setattr(loops.Pacer, "tick", ride)
+    pacer = loops.Pacer(0.002, catch_up=False)
+    try:
+        loops.send_control(plant_side, C.Codec(), C.CMD_START, 0, mode="realtime",
+                           period_s=0.002)
+        misses = loops.firmware_realtime(bus, firmware, pacer=pacer)
+    finally:
+        bus.shutdown()
+        plant_side.shutdown()
+    assert firmware.restarts == 1
+    assert 0 < firmware.step_index < 30
+    assert misses == pacer.deadline_misses < 100
+    assert pacer.max_lateness_s < 0.5 and pacer.lag_s() < 0.5
+
+
 def test_a_firmware_that_never_heard_a_start_says_nothing_checked_its_period_and_mode(
         tmp_path):
     """A firmware driven by a tool that sends no HIL_CTRL START (or started after a real-time
