@@ -1018,6 +1018,7 @@ class _FirmwareThread(threading.Thread):
         self.bus = bus
         self.mode = mode
         self.error: Optional[BaseException] = None
+        self.pacer: Optional[loops.Pacer] = None  # real time: for the report's timing
 
     def run(self) -> None:
         try:
@@ -1025,7 +1026,10 @@ class _FirmwareThread(threading.Thread):
             if self.mode == "lockstep":
                 loops.firmware_lockstep(self.bus, self.firmware)
             else:
-                self.deadline_misses = loops.firmware_realtime(self.bus, self.firmware)
+                self.pacer = loops.Pacer(self.firmware.config.control_period_s,
+                                         catch_up=False)
+                self.deadline_misses = loops.firmware_realtime(self.bus, self.firmware,
+                                                               pacer=self.pacer)
         except BaseException as exc:  # reported by finish()
             self.error = exc
 
@@ -1043,7 +1047,8 @@ class _FirmwareThread(threading.Thread):
                   else "interrupted" if outcome in (None, "interrupted")
                   else "completed" if outcome in ("completed", "unstated")
                   else "failed: the replay failed (HIL_CTRL STOP)")
+        timing = loops.pacer_timing(self.pacer) if self.mode == "realtime" else {}
         write_json(report, {**self.firmware.report(), "deadline_misses": self.deadline_misses,
-                            "status": status, "pid": os.getpid()})
+                            **timing, "status": status, "pid": os.getpid()})
         if self.error is not None and not isinstance(self.error, KeyboardInterrupt):
             raise RuntimeError(f"firmware node failed: {self.error}") from self.error

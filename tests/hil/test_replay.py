@@ -1427,3 +1427,16 @@ def test_a_duration_ending_inside_a_bench_csvs_hole_notes_the_hole_it_held_the_r
     assert main(["replay", str(path), "--out", str(out), "--duration", "0.4", "--no-progress",
                  "--no-plot"]) == 0
     assert summary(out)["recording_hole_count"] == 0 and summary(out)["notes"] == []
+
+
+def test_a_realtime_virtual_replays_firmware_report_says_how_late_and_how_far_behind(
+        virtual_run, tmp_path):
+    """The firmware's report, a node process's or for virtual its thread's (README), says in
+    real time how late its latest period ended and how far behind it ended: the thread's
+    firmware.json had neither."""
+    out = tmp_path / "replay"
+    assert main(["replay", str(virtual_run / "bus.log"), "--interface", "virtual", "--mode",
+                 "realtime", "--duration", "0.2", "--out", str(out), "--no-progress",
+                 "--no-plot"]) == 0
+    report = json.loads((out / "firmware.json").read_text())
+    assert report["max_lateness_s"] >= 0.0 and report["end_lag_s"] >= 0.0
