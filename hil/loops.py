@@ -245,7 +245,9 @@ class Pacer:
         self.ticks = 0  # periods worked (the firmware's skipped ones not among them)
         #: The latest a period's work ended past its deadline (0: never late).
         self.max_lateness_s = 0.0
-        self._late_periods = 0  # whole periods behind at the last tick (catch_up)
+        #: catch_up: the lateness its misses are counted from, the least since (a whole
+        #: period above it is one more missed; less is jitter, not a period lost).
+        self._late_base_s = 0.0
         self._check_every = max(1, round(WAIT_SLICE_S / period_s))
         self._next_check = self._check_every
 
@@ -281,10 +283,19 @@ class Pacer:
         (a firmware's skipped periods are lag too: it stepped that much less)."""
         return time.perf_counter() - self.t0 - self.ticks * self.period_s
 
+    def restart(self) -> None:
+        """Count afresh from the next period, in the same phase: a firmware's new ride (a
+        START mid-ride) gets its own deadline misses, lateness and lag, as its report."""
+        self.t0 += self.k * self.period_s
+        self.k = self.ticks = self.deadline_misses = 0
+        self.max_lateness_s = self._late_base_s = 0.0
+        self._next_check = self._check_every
+
     def tick(self) -> None:
         """End this period. A miss is a period gone by before its work could start: with
-        ``catch_up`` each whole period it fell further behind (a stall of n periods, then
-        the burst that catches up: n; a node a quarter too slow: one in four periods),
+        ``catch_up`` each whole period it fell further behind than it had been at least
+        since (a stall of n periods, then the burst that catches up: n; a node a quarter too
+        slow: one in four periods; a lag that jitters across a period boundary: none),
         without it each skipped period, so a stall or a slow node counts alike in both
         (``deadline_misses``)."""
         now = time.perf_counter()
@@ -293,14 +304,25 @@ class Pacer:
         self.k += 1
         self.ticks += 1
         if self.catch_up:
-            behind = max(0, math.floor(lateness / self.period_s))
-            self.deadline_misses += max(0, behind - self._late_periods)
-            self._late_periods = behind
+            self._late_base_s = min(self._late_base_s, max(0.0, lateness))
+            behind = math.floor((lateness - self._late_base_s) / self.period_s)
+            if behind > 0:
+                self.deadline_misses += behind
+                self._late_base_s += behind * self.period_s
             return
         behind = int((now - self.t0) / self.period_s)
         if behind > self.k:
             self.deadline_misses += behind - self.k
             self.k = behind
+
+
+def pacer_timing(pacer: Optional[Pacer]) -> dict[str, float]:
+    """A real-time node's report figures of its pacer: how late its latest period ended at
+    most and how far behind the wall clock it ended (zero where it never started)."""
+    if pacer is None:
+        return {"max_lateness_s": 0.0, "end_lag_s": 0.0}
+    return {"max_lateness_s": round(max(0.0, pacer.max_lateness_s), 6),
+            "end_lag_s": round(max(0.0, pacer.lag_s()), 6)}
 
 
 def plant_realtime(bus: can.BusABC, plant: PlantNode, timeout_s: float = 10.0,
@@ -341,11 +363,15 @@ def firmware_realtime(bus: can.BusABC, firmware: FirmwareNode,
     ``pacer``: as ``plant_realtime``'s (``catch_up=False``)."""
     pacer = pacer or Pacer(firmware.config.control_period_s, catch_up=False)
     silence = PlantSilence(firmware, idle_timeout_s)
+    restarts = firmware.restarts
     while not firmware.stop_requested:
         _send(bus, firmware.step())
         pacer.receive_until_deadline(bus, firmware)
         _refused(bus, firmware)
         pacer.tick()
+        if firmware.restarts != restarts:  # a new ride, with a report of its own
+            restarts = firmware.restarts
+            pacer.restart()
         if pacer.check_due():
             if harness_gone():
                 raise LinkTimeout(HARNESS_GONE, pacer.deadline_misses, other_side=False)
