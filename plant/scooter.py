@@ -101,6 +101,8 @@ class Scooter:
         self.battery = make_battery(config.battery, h)
         # Either pack has its BMS (plant.bms): its discharge FET cuts the pack off empty.
         self.bms = Bms(config.battery.bms_diode_drop_v, config.battery.bms_release_pct)
+        if self.battery.soc_frac <= 0.0:  # an empty pack powers up with its FET open
+            self.bms.trip(0.0)
         ocv = self.battery.open_circuit_v()
         self.bank: Bank | None = None
         self.dcdc: DcDc | None = None

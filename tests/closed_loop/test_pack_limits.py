@@ -107,9 +107,16 @@ def test_a_firmware_that_lets_the_pack_go_empty_meets_its_bms(tmp_path):
     assert "SOC went" not in text
 
 
-def test_a_ride_from_an_empty_pack_says_it_started_empty_not_that_the_firmware_failed(tmp_path):
-    summary = run_sil(load_scenario("m365-urban", ("plant.battery.initial_soc_pct=0",),
-                                    duration_s=1.0), tmp_path)
+@pytest.mark.parametrize("scenario,duration_s", [("m365-urban", 1.0),
+                                                 ("gokart-coast-regen", 2.0)])
+def test_a_ride_from_an_empty_pack_says_it_started_empty_not_that_the_firmware_failed(
+        tmp_path, scenario, duration_s):
+    """The empty pack's discharge FET is open from the start, whether the first draw comes at
+    once (the bench's bank charging from it) or only when the throttle opens (the go-kart's
+    constant 48 V pack, which no under-voltage cut-off can see empty: its BMS first opened at
+    1.01 s and the note blamed the firmware's limit)."""
+    summary = run_sil(load_scenario(scenario, ("plant.battery.initial_soc_pct=0",),
+                                    duration_s=duration_s), tmp_path)
     assert summary["bms_first_open_t_s"] == 0.0 and summary["energy_battery_out_wh"] < 1e-6
     text = format_summary(summary, tmp_path)
     assert "note      the pack started empty: its BMS cut it off 1 time, from the start" in text
