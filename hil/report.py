@@ -449,6 +449,15 @@ def plural(n: int, thing: str) -> str:
     return f"{n} {thing}es" if thing.endswith(("s", "sh", "ch", "x")) else f"{n} {thing}s"
 
 
+def _pct_past(value: float, bound: float) -> str:
+    """``value`` (%) to two decimals, or as many more as show it past ``bound``: 100.00048 %
+    is ``100.0005``, not a ``100.00`` that reads as full."""
+    digits = 2
+    while digits < 12 and round(value, digits) == bound:
+        digits += 1
+    return f"{value:.{digits}f}"
+
+
 def soc_note(summary: dict[str, Any], study: bool = False) -> str:
     """Say so when the pack went past full, the one way a SOC can still leave 0..100 %: the
     scooter layout's packs (ecm and constant-voltage) have a BMS (``plant.bms``) that keeps
@@ -461,14 +470,14 @@ def soc_note(summary: dict[str, Any], study: bool = False) -> str:
     if low is None or high is None or (low >= 0.0 and high <= 100.0):
         return ""
     if low < 0.0:
-        where = f"below empty (min {low:.2f} %)"
+        where = f"below empty (min {_pct_past(low, 0.0)} %)"
         why = ("the plant's empty cut-off (a study car's own, the scooter layout's BMS) did "
                "not hold")
     elif study:
-        where = f"past full (max {high:.2f} %)"
+        where = f"past full (max {_pct_past(high, 100.0)} %)"
         why = "the study car's full-battery guard did not hold"
     else:
-        where = f"past full (max {high:.2f} %)"
+        where = f"past full (max {_pct_past(high, 100.0)} %)"
         why = ("this pack's BMS never blocks regeneration (it opens only the charger path) "
                "and the firmware's limit (firmware.battery_regen_cut_start_v/end_v) did not "
                "stop it")

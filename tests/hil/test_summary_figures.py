@@ -211,6 +211,11 @@ def test_a_ride_past_an_empty_or_full_pack_says_so_and_a_ride_within_does_not(tm
     full = {**empty, "min_soc_pct": 99.0, "max_soc_pct": 100.04}
     assert "past full (max 100.04 %): this pack's BMS never blocks regeneration" in \
         format_summary(full, tmp_path)
+    # a pack ridden from 100 % went to 100.00048 %: "past full (max 100.00 %)" said it had not
+    barely = format_summary({**full, "max_soc_pct": 100.00047584748002}, tmp_path)
+    assert "past full (max 100.0005 %)" in barely
+    assert "below empty (min -0.00002 %)" in format_summary(
+        {**past, "min_soc_pct": -1.6e-5}, tmp_path)
     within = ride(load_scenario("m365-coast", duration_s=10.0), "within")
     assert 0.0 <= within["min_soc_pct"] <= within["final_soc_pct"] <= within["max_soc_pct"] <= 100
     assert "SOC went" not in format_summary(within, tmp_path)
