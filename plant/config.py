@@ -613,20 +613,31 @@ def validate(config: PlantConfig) -> None:
                          f"{rated_v:g} V (series_cells x cell_rated_voltage_v), "
                          f"got {config.bank.initial_voltage_v}")
     if (config.layout == "scooter" and config.bank.enabled
-            and config.bank.initial_voltage_v == 0.0):
+            and (config.bank.initial_voltage_v == 0.0 or config.bank.coupling == "passive")):
         # 0 starts the bank at the battery's initial OCV (plant.scooter): that start is held to
-        # the rating as a given one is (a 13S pack at 100 % charged an 18-cell bank to 54.6 V)
+        # the rating as a given one is (a 13S pack at 100 % charged an 18-cell bank to 54.6 V);
+        # and a passive bank, in parallel with the battery once its switch closes, is charged to
+        # the battery's voltage whatever it starts at (a 30 V bank started at 25 V rode at 39.7 V)
         from .battery import ocv_v  # plant.battery imports this module
         b = config.battery
         start_v = (b.constant_ocv_v if b.model == "constant_voltage"
                    else b.series_cells * ocv_v(b.initial_soc_pct / 100.0, b.cell_ocv_v))
-        if start_v > rated_v:
+        if start_v > rated_v and config.bank.initial_voltage_v == 0.0:
             raise ValueError(f"plant.bank.initial_voltage_v 0 starts the bank at the battery's "
                              f"initial {start_v:.4g} V (plant.battery.series_cells, "
                              f"initial_soc_pct), over the bank's rated {rated_v:.4g} V "
                              "(plant.bank.series_cells x cell_rated_voltage_v); set "
                              "plant.bank.initial_voltage_v to a start at most its rating, or "
                              "give the bank more cells")
+        if start_v > rated_v:
+            # (the message names no coupling: an error blames the last parameter set that it
+            # names, and split-report sets the coupling in each of its cases)
+            raise ValueError(f"plant.bank.cell_rated_voltage_v x series_cells rates the bank "
+                             f"at {rated_v:.4g} V, under the battery's initial {start_v:.4g} V "
+                             "(plant.battery.series_cells, initial_soc_pct): in parallel with "
+                             "the battery (passive) the bank is charged past its rating as soon "
+                             "as its switch closes; use more cells in series, or the bank "
+                             "behind its DC/DC ('dcdc')")
     if (config.layout == "scooter" and config.battery.model == "constant_voltage"
             and config.battery.internal_resistance_ohm <= 0.0):
         raise ValueError("plant.battery.internal_resistance_ohm must be > 0 on the scooter "

@@ -406,7 +406,21 @@ def test_a_bank_its_default_start_charges_past_its_rating_is_refused_at_its_line
     assert str(err.value).startswith(
         f"{path}:6: plant.bank.initial_voltage_v 0 starts the bank at the battery's initial "
         "54.6 V (plant.battery.series_cells, initial_soc_pct), over the bank's rated 48.6 V")
-    load_scenario("m365-urban", ("plant.bank.initial_voltage_v=48",), vehicle=str(path))
+    load_scenario("m365-urban", ("plant.bank.initial_voltage_v=48", "plant.bank.coupling=dcdc",
+                                 "firmware.split_mode=dcdc"), vehicle=str(path))
+
+
+def test_a_passive_bank_rated_below_the_battery_is_refused_whatever_its_start():
+    """In parallel through its switch the bank sits at the battery's voltage: a 30 V bank
+    started at 25 V beside the 39.7 V pack rode charged to 39.7 V, past its rating, silently."""
+    low = ("plant.bank.cell_rated_voltage_v=1.5", "plant.bank.initial_voltage_v=25")
+    with pytest.raises(UserError) as err:
+        load_scenario("m365-urban", low)
+    assert str(err.value).startswith(
+        "--set plant.bank.cell_rated_voltage_v=1.5: plant.bank.cell_rated_voltage_v x "
+        "series_cells rates the bank at 30 V, under the battery's initial 39.7 V")
+    load_scenario("m365-urban", low + ("plant.bank.coupling=dcdc",
+                                       "firmware.split_mode=dcdc"))
 
 
 def test_the_surface_names_the_checks_know_are_the_tyre_tables():
