@@ -127,6 +127,28 @@ def _speed_note(fw: Any, plant: Any) -> Optional[str]:
             "limits, cruise, speed target and regen fade act at other speeds)")
 
 
+def _bank_note(fw: Any, bank: Any) -> Optional[str]:
+    """The bank the firmware is set for against the plant's: its rated voltage (the window its
+    strategies keep the bank in and its state of energy, every strategy's) and, under the
+    ``soe_target`` strategy that alone reads it, its capacitance."""
+    notes = []
+    rated_v = bank.series_cells * bank.cell_rated_voltage_v
+    if _differs(fw.bank_rated_voltage_v, rated_v):
+        notes.append(f"firmware.bank_rated_voltage_v {_g(fw.bank_rated_voltage_v)} V for the "
+                     f"bank's rated {_g(rated_v)} V (plant.bank.series_cells x "
+                     "cell_rated_voltage_v): its state of energy and its strategies' window "
+                     f"(half rated to rated) are {_g(fw.bank_rated_voltage_v / 2)} to "
+                     f"{_g(fw.bank_rated_voltage_v)} V")
+    capacitance_f = bank.cell_capacitance_f / bank.series_cells
+    if fw.split_mode == "soe_target" and _differs(fw.bank_capacitance_f, capacitance_f):
+        notes.append(f"firmware.bank_capacitance_f {_g(fw.bank_capacitance_f)} F for the bank's "
+                     f"{_g(capacitance_f)} F (plant.bank.cell_capacitance_f / series_cells): its "
+                     "state-of-energy target leaves the bank room for "
+                     f"{_g(capacitance_f / fw.bank_capacitance_f)} x the energy it plans for "
+                     "the next stop")
+    return "; ".join(notes) or None
+
+
 def _divider_note(what: str, fw_top: float, fw_bottom: float, top: float, bottom: float,
                   section: str) -> Optional[str]:
     if not (_differs(fw_top, top) or _differs(fw_bottom, bottom)):
@@ -256,6 +278,7 @@ def mismatch_notes(tree: Any, plant: Any = None) -> list[str]:
              _speed_note(fw, plant),
              _divider_note("battery", fw.battery_divider_top_ohm, fw.battery_divider_bottom_ohm,
                            s.battery_divider_top_ohm, s.battery_divider_bottom_ohm, "battery"),
+             _bank_note(fw, plant.bank) if plant.bank.enabled else None,
              _divider_note("bank", fw.bank_divider_top_ohm, fw.bank_divider_bottom_ohm,
                            s.bank_divider_top_ohm, s.bank_divider_bottom_ohm, "bank")
              if plant.bank.enabled else None,

@@ -22,7 +22,10 @@ from hil.scenario import builtin_names, load_scenario
       "at 5.69 V on the ADC, over the 5 V it reads (plant.sensors.supply_v): the firmware reads "
       "the battery voltage as 48.0 V at most"]),
     ("[plant.bank]\nenabled = true\nseries_cells = 24\n",
-     ["plant.sensors.bank_divider_top_ohm/bottom_ohm 2200/200 ohm put the bank's rated 64.8 V "
+     ["firmware.bank_rated_voltage_v 54 V for the bank's rated 64.8 V (plant.bank.series_cells x "
+      "cell_rated_voltage_v): its state of energy and its strategies' window (half rated to "
+      "rated) are 27 to 54 V",
+      "plant.sensors.bank_divider_top_ohm/bottom_ohm 2200/200 ohm put the bank's rated 64.8 V "
       "at 5.40 V on the ADC, over the 5 V it reads (plant.sensors.supply_v): the firmware reads "
       "the bank voltage as 60.0 V at most"]),
     ('[plant.battery]\nmodel = "constant_voltage"\nconstant_ocv_v = 48.0\n',
@@ -51,8 +54,12 @@ from hil.scenario import builtin_names, load_scenario
       "current on the 0 to 5 V the ADC reads (plant.sensors.supply_v): "
       "plant.inverter.battery_current_limit_a 17 A is past it: the bus current reads as 13.5 A "
       "of discharge at most"]),
+    ("[plant.bank]\ncell_rated_voltage_v = 2.5\n",
+     ["firmware.bank_rated_voltage_v 54 V for the bank's rated 50 V (plant.bank.series_cells x "
+      "cell_rated_voltage_v): its state of energy and its strategies' window (half rated to "
+      "rated) are 27 to 54 V"]),
 ], ids=["13-cells", "bank-divider", "constant-48v", "wheel", "under-voltage", "ocv-table",
-        "acs712-zero", "acs712-5a"])
+        "acs712-zero", "acs712-5a", "bank-rating"])
 def test_a_firmware_that_does_not_fit_its_plant_rides_with_a_note_saying_so(tmp_path, capsys,
                                                                             toml, says):
     vehicle = tmp_path / "mis.toml"
@@ -191,6 +198,21 @@ def test_split_report_notes_a_firmware_that_does_not_fit_in_every_case(tmp_path,
     assert summary["mismatch_notes"] == [f"every case: {note}"]
     assert all(r["mismatch_notes"] == [note] for r in summary["rows"])
     assert f"note: every case: {note}\n" in capsys.readouterr().out
+
+
+def test_split_report_notes_the_bank_capacitance_for_the_strategy_that_reads_it(tmp_path,
+                                                                                capsys):
+    """README's `--set plant.bank.cell_capacitance_f=80` (a 4 F bank) left soe_target's
+    firmware steering a 1 F bank, silently."""
+    out = tmp_path / "split"
+    assert main(["split-report", "--duration", "0.1", "--set", "plant.bank.cell_capacitance_f=80",
+                 "--jobs", "1", "--out", str(out), "--no-progress"]) == 0
+    note = ("firmware.bank_capacitance_f 1 F for the bank's 4 F (plant.bank.cell_capacitance_f / "
+            "series_cells): its state-of-energy target leaves the bank room for 4 x the energy "
+            "it plans for the next stop")
+    summary = json.loads((out / "summary.json").read_text())
+    assert [r["mismatch_notes"] for r in summary["rows"]] == [[]] * 5 + [[note]]
+    assert f"note: case 5: {note}\n" in capsys.readouterr().out
 
 
 @pytest.fixture(scope="module")
