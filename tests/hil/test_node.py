@@ -656,23 +656,36 @@ def test_a_node_too_slow_for_its_period_counts_as_many_misses_as_periods_it_lost
     assert firmware[2] <= 1.25 * period  # the firmware: skips, never more than a period late
 
 
+def _fake_clock(monkeypatch):
+    """loops' perf_counter as a list's one value, the test's clock to set."""
+    clock = [0.0]
+    monkeypatch.setattr(loops.time, "perf_counter", lambda: clock[0])
+    return clock
+
+
+def _stalled_pacer(clock, period, catch_up, on_time_periods, stall_periods):
+    """A pacer started at 0 on ``clock``: one period ended on time (``on_time_periods`` in),
+    then one ``stall_periods`` past its deadline."""
+    clock[0] = 0.0
+    pacer = loops.Pacer(period, catch_up=catch_up)
+    clock[0] = on_time_periods * period
+    pacer.tick()  # on time
+    clock[0] = pacer.deadline() + stall_periods * period
+    pacer.tick()  # a stall
+    return pacer
+
+
 @pytest.mark.parametrize("stall_periods", [3, 10, 250])
 def test_a_stall_counts_as_many_deadline_misses_in_the_firmware_as_in_the_plant(monkeypatch,
                                                                               stall_periods):
     """The firmware skips the periods a stall cost, the plant runs them back to back: each
     counted a missed period as one miss for the plant but a whole stall as one for the
     firmware, and the summary added the two."""
-    clock = [0.0]
-    monkeypatch.setattr(loops.time, "perf_counter", lambda: clock[0])
+    clock = _fake_clock(monkeypatch)
     period = 0.002
     counts = {}
     for catch_up in (True, False):
-        clock[0] = 0.0
-        pacer = loops.Pacer(period, catch_up=catch_up)
-        clock[0] = 0.5 * period
-        pacer.tick()  # on time
-        clock[0] = pacer.deadline() + (stall_periods + 0.25) * period
-        pacer.tick()  # a stall
+        pacer = _stalled_pacer(clock, period, catch_up, 0.5, stall_periods + 0.25)
         while pacer.deadline() <= clock[0]:  # the periods it runs at once (the plant's burst)
             pacer.tick()
         counts[catch_up] = pacer.deadline_misses
@@ -685,17 +698,11 @@ def test_a_plant_behind_by_a_stall_counts_no_misses_for_jitter_across_a_period_b
     periods), then keeping pace with each period's work 2 % over or under the period: it
     counted 600 misses, one each time the jitter took its lag across the period boundary,
     where it never fell more than 101 periods behind and the firmware counted 101."""
-    clock = [0.0]
-    monkeypatch.setattr(loops.time, "perf_counter", lambda: clock[0])
+    clock = _fake_clock(monkeypatch)
     period = 0.002
     counts = {}
     for catch_up in (True, False):
-        clock[0] = 0.0
-        pacer = loops.Pacer(period, catch_up=catch_up)
-        clock[0] = 0.3 * period
-        pacer.tick()  # on time
-        clock[0] = pacer.deadline() + 100.99 * period
-        pacer.tick()  # a stall
+        pacer = _stalled_pacer(clock, period, catch_up, 0.3, 100.99)
         for i in range(1000):  # each period's work takes the period, give or take 2 %
             clock[0] = (max(clock[0], pacer.deadline() - period)
                         + (1.02 if i % 2 == 0 else 0.98) * period)
