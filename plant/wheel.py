@@ -117,34 +117,14 @@ class Wheel:
             a = (self.force_n(wk + dw_eps, vk, normal_n) - fk) / dw_eps  # dFx/dw
             b = (self.force_n(wk, vk + dv_eps, normal_n) - fk) / dv_eps  # dFx/dv
             f0 = fk - a * dw - b * dv
-            # The brake is piecewise linear in w: first assume it stays in the zone it starts
-            # in; if the wheel would cross theta, redo the step in the linear zone
-            # |w| < theta, where the torque is implicit (T_b,max w1 / theta), so it can never
-            # reverse the wheel.
-            for tb0, c in zones:
-                # [jw + h(r a + c)] dW + h r b dV = h (T - r f0 - tb0);
-                # -h a dW + (m - h b) dV = h (f0 - R)
-                a11 = jw + h * (r * a + c)
-                a12 = h * r * b
-                a21 = -h * a
-                a22 = m - h * b
-                r1 = h * (drive_nm - r * f0 - tb0)
-                r2 = h * (f0 - resist_n)
-                if held:  # the vehicle's equation is replaced by dV = 0
-                    dw, dv = r1 / a11, 0.0
-                else:
-                    det = a11 * a22 - a12 * a21
-                    dw = (r1 * a22 - a12 * r2) / det
-                    dv = (a11 * r2 - a21 * r1) / det
-                if c > 0.0 or (w0 + dw) * w0 >= self.theta_radps * abs(w0):  # still saturated
-                    break
+            dw, dv = self._linear_step(w0, zones, a, b, f0, drive_nm, resist_n, h, held)
             wk, vk = w0 + dw, v0 + dv
             fk = self.force_n(wk, vk, normal_n)
             if abs(fk - (f0 + a * dw + b * dv)) <= tolerance_n:  # the step's force is on the curve
                 break
         else:
-            dw, dv, a, b, f0 = self._bisect(w0, v0, drive_nm, brake_max_nm, normal_n, resist_n,
-                                            h, held, tolerance_n)
+            dw, dv, a, b, f0 = self._bisect(w0, v0, zones, drive_nm, normal_n, resist_n, h,
+                                            held, tolerance_n)
         w1 = w0 + dw
         if held:
             # The effective held tyre force (linearised end-of-step value) and the brake torque
@@ -167,28 +147,47 @@ class Wheel:
                          fx * (r * dth - dx),
                          tb * dth, drive_nm * dth, resist_n * dx)
 
-    def _bisect(self, w0: float, v0: float, drive_nm: float, brake_max_nm: float,
-                normal_n: float, resist_n: float, h: float, held: bool,
+    def _linear_step(self, w0: float, zones: tuple[tuple[float, float], ...], a: float,
+                     b: float, f0: float, drive_nm: float, resist_n: float, h: float,
+                     held: bool) -> tuple[float, float]:
+        """(dW, dV) of the step with the tyre force F = f0 + a dW + b dV. The brake is piecewise
+        linear in w: first assume it stays in the zone it starts in; if the wheel would cross
+        theta, redo the step in the linear zone |w| < theta, where the torque is implicit
+        (T_b,max w1 / theta), so it can never reverse the wheel."""
+        r, jw, m = self.radius_m, self.inertia_kgm2, self.mass_kg
+        dw = dv = 0.0
+        for tb0, c in zones:
+            # [jw + h(r a + c)] dW + h r b dV = h (T - r f0 - tb0);
+            # -h a dW + (m - h b) dV = h (f0 - R)
+            a11 = jw + h * (r * a + c)
+            a12 = h * r * b
+            a21 = -h * a
+            a22 = m - h * b
+            r1 = h * (drive_nm - r * f0 - tb0)
+            r2 = h * (f0 - resist_n)
+            if held:  # the vehicle's equation is replaced by dV = 0
+                dw, dv = r1 / a11, 0.0
+            else:
+                det = a11 * a22 - a12 * a21
+                dw = (r1 * a22 - a12 * r2) / det
+                dv = (a11 * r2 - a21 * r1) / det
+            if c > 0.0 or (w0 + dw) * w0 >= self.theta_radps * abs(w0):  # still saturated
+                break
+        return dw, dv
+
+    def _bisect(self, w0: float, v0: float, zones: tuple[tuple[float, float], ...],
+                drive_nm: float, normal_n: float, resist_n: float, h: float, held: bool,
                 tolerance_n: float) -> tuple[float, float, float, float, float]:
         """The implicit step where Newton did not converge: past a curve's peak (its slope
         changes sign) and with a stiff contact (a 5 ms step on a 4 kg m^2 wheel on snow, at
         walking pace) the iterations jump between the curve's two sides, and the step booked a
         force of the wrong sign (the tyre pushing the braked car forward while its wheel turned
         slower than the road). Given the held tyre force F, the step's end is linear in it
-        (the brake in its zone as above), so F = mu(s1(F)) Fz is one equation in F, whose
+        (``_linear_step`` with a = b = 0), so F = mu(s1(F)) Fz is one equation in F, whose
         residual is continuous, >= 0 at -mu_max Fz and <= 0 at +mu_max Fz: bisected to the
         Newton tolerance. Returns (dw, dv, a, b, f0) with a = b = 0, f0 = F."""
-        r, jw, m, theta = self.radius_m, self.inertia_kgm2, self.mass_kg, self.theta_radps
-        c_lin = brake_max_nm / theta
-
         def end(force: float) -> tuple[float, float]:
-            if abs(w0) >= theta:  # saturated brake while the wheel stays beyond theta
-                dw = h * (drive_nm - r * force - _brake(w0, brake_max_nm, theta)) / jw
-                if (w0 + dw) * w0 < theta * abs(w0):
-                    dw = h * (drive_nm - r * force - w0 * c_lin) / (jw + h * c_lin)
-            else:
-                dw = h * (drive_nm - r * force - w0 * c_lin) / (jw + h * c_lin)
-            return dw, (0.0 if held else h * (force - resist_n) / m)
+            return self._linear_step(w0, zones, 0.0, 0.0, force, drive_nm, resist_n, h, held)
 
         bound = 1.01 * self.mu_max * abs(normal_n) + tolerance_n
         lo, hi = -bound, bound
