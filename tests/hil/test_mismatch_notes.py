@@ -186,15 +186,20 @@ def test_a_note_of_many_cases_is_one_line_naming_them_in_runs():
         "cases 1, 3, 5, 7, 9, 11, 13, 15, 17, 19, 21, 23, ... (20 cases in all): c"]
 
 
+def _split_report(tmp_path, setting):
+    """A 0.1 s split-report with one --set, in one process: its summary.json."""
+    out = tmp_path / "split"
+    assert main(["split-report", "--duration", "0.1", "--set", setting, "--jobs", "1", "--out",
+                 str(out), "--no-progress"]) == 0
+    return json.loads((out / "summary.json").read_text())
+
+
 def test_split_report_notes_a_firmware_that_does_not_fit_in_every_case(tmp_path, capsys):
     """A --set firmware.wheel_radius_m=0.2 for the 0.109 m wheel: split-report said nothing."""
-    out = tmp_path / "split"
-    assert main(["split-report", "--duration", "0.1", "--set", "firmware.wheel_radius_m=0.2",
-                 "--jobs", "1", "--out", str(out), "--no-progress"]) == 0
+    summary = _split_report(tmp_path, "firmware.wheel_radius_m=0.2")
     note = ("firmware.wheel_radius_m 0.2 for plant.vehicle.wheel_radius_m 0.109: the firmware "
             "reads the speed as 1.83 x the road's (its speed limits, cruise, speed target and "
             "regen fade act at other speeds)")
-    summary = json.loads((out / "summary.json").read_text())
     assert summary["mismatch_notes"] == [f"every case: {note}"]
     assert all(r["mismatch_notes"] == [note] for r in summary["rows"])
     assert f"note: every case: {note}\n" in capsys.readouterr().out
@@ -204,13 +209,10 @@ def test_split_report_notes_the_bank_capacitance_for_the_strategy_that_reads_it(
                                                                                 capsys):
     """README's `--set plant.bank.cell_capacitance_f=80` (a 4 F bank) left soe_target's
     firmware steering a 1 F bank, silently."""
-    out = tmp_path / "split"
-    assert main(["split-report", "--duration", "0.1", "--set", "plant.bank.cell_capacitance_f=80",
-                 "--jobs", "1", "--out", str(out), "--no-progress"]) == 0
+    summary = _split_report(tmp_path, "plant.bank.cell_capacitance_f=80")
     note = ("firmware.bank_capacitance_f 1 F for the bank's 4 F (plant.bank.cell_capacitance_f / "
             "series_cells): its state-of-energy target leaves the bank room for 4 x the energy "
             "it plans for the next stop")
-    summary = json.loads((out / "summary.json").read_text())
     assert [r["mismatch_notes"] for r in summary["rows"]] == [[]] * 5 + [[note]]
     assert f"note: case 5: {note}\n" in capsys.readouterr().out
 
